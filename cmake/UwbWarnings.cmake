@@ -1,0 +1,10 @@
+# uwb_warnings(target): the project's warning set; errors when UWB_WERROR is ON (CI).
+function(uwb_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic)
+  if(UWB_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# Flags of the firmware-style build: what a microcontroller toolchain would accept.
+set(UWB_MCU_FLAGS -fno-exceptions -fno-rtti -DUWB_SCALAR_FLOAT=1 -DEIGEN_NO_MALLOC -DEIGEN_NO_IO)

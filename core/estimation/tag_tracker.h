@@ -1,0 +1,128 @@
+// TagTracker: the estimator every part of the system runs for one tag (tag firmware, gateway
+// cross-check, `uwbctl replay`).
+//
+// A constant-velocity extended Kalman filter (3D, or 2D with a known height) fed by sequential scalar
+// range updates, each predicted to its own timestamp, with Joseph-form covariance updates,
+// chi-square gating with recovery, NLOS inflation/rejection from the diagnostics, optional per-anchor
+// range bias, and acquisition/re-acquisition from multilateration. Every measurement, fused or not,
+// yields a MeasurementStatus record (in the spirit of PX4's aid-source status).
+//
+// Time: `t_ns` is the caller's monotonic time base in nanoseconds (board time on a tag, receive or
+// board time on the gateway, the log's column in replay). Measurements older than the filter time
+// are rejected as kRejectedStale (out-of-sequence measurements are not retro-fitted).
+// Frame: site frame, metres, z up.
+// Memory: fixed-size members only; no heap after construction; sizeof(TagTracker) stays well under
+// 4 KiB. Ownership: the AnchorTable is borrowed and must outlive the tracker.
+// Thread-safety: none; one thread per tracker.
+#pragma once
+
+#include <cstddef>
+#include <cstdint>
+
+#include "core/common/scalar.h"
+#include "core/common/status.h"
+#include "core/estimation/anchor_table.h"
+#include "core/estimation/filter_settings.h"
+
+namespace uwb {
+
+struct RangeObservation {
+  int64_t t_ns = 0;              // measurement time, ns
+  uint16_t anchor_index = 0;     // index into the tracker's AnchorTable
+  Scalar range_m = 0;            // measured range, metres (after TWR antenna-delay handling)
+  // Received minus first-path power, dB; NaN when the diagnostics are unknown (no NLOS test).
+  Scalar rx_minus_fp_db = Scalar(0) / Scalar(0);
+};
+
+enum class MeasurementResult : uint8_t {
+  kFused = 0,
+  kBuffered,             // no fix yet: kept for acquisition
+  kRejectedGate,         // innovation test ratio > 1
+  kRejectedNlos,         // rx - fp power above nlos_reject_db
+  kRejectedImplausible,  // non-finite, negative beyond min_range_m, above max_range_m
+  kRejectedStale,        // older than the filter time
+  kUnknownAnchor,        // anchor_index not in the table
+};
+
+// Short lower-case name, e.g. "rejected_gate". Never null.
+const char* MeasurementResultName(MeasurementResult r);
+
+struct MeasurementStatus {
+  int64_t t_ns = 0;
+  uint16_t anchor_index = 0;
+  MeasurementResult result = MeasurementResult::kBuffered;
+  bool nlos_suspected = false;       // rx - fp power above nlos_inflate_db
+  Scalar observation_m = 0;          // range after bias correction
+  Scalar predicted_m = 0;            // predicted range before the update
+  Scalar innovation_m = 0;           // observation - predicted
+  Scalar innovation_variance_m2 = 0;
+  Scalar measurement_sigma_m = 0;    // after NLOS inflation
+  Scalar test_ratio = 0;             // innovation^2 / (gate_sigma^2 * innovation_variance)
+};
+
+enum TrackFlags : uint32_t {
+  kTrackHasFix = 1u << 0,
+  kTrackFixedHeight = 1u << 1,
+  kTrackCoasting = 1u << 2,       // no fused measurement for coast_flag_s
+  kTrackReacquired = 1u << 3,     // re-initialised by gate recovery or Reset() since the last fix
+  kTrackGateRecovery = 1u << 4,   // everything rejected recently; recovery armed
+};
+
+struct TrackState {
+  int64_t t_ns = 0;                           // time the state refers to
+  Vector3 position = Vector3::Zero();         // metres
+  Vector3 velocity = Vector3::Zero();         // m/s
+  Matrix3 position_covariance = Matrix3::Zero();  // m^2 (z terms 0 in fixed-height mode)
+  uint32_t flags = 0;                         // TrackFlags
+};
+
+// Counters since construction or the last Reset(). Each MeasurementStatus increments one.
+struct TrackerCounters {
+  uint32_t fused = 0;
+  uint32_t buffered = 0;
+  uint32_t rejected_gate = 0;
+  uint32_t rejected_nlos = 0;
+  uint32_t rejected_implausible = 0;
+  uint32_t rejected_stale = 0;
+  uint32_t unknown_anchor = 0;
+  uint32_t acquisitions = 0;      // initial fixes and re-acquisitions
+};
+
+class TagTracker {
+ public:
+  // `anchors` is borrowed (must outlive this). `settings` must pass Validate(); if not, the tracker
+  // uses the defaults and status() reports the problem.
+  TagTracker(const AnchorTable* anchors, const FilterSettings& settings);
+
+  // Replace the settings between measurements; the track is kept. kInvalidArgument leaves the old
+  // settings in place.
+  Status Configure(const FilterSettings& settings);
+  const FilterSettings& settings() const { return settings_; }
+  const Status& status() const { return status_; }
+
+  // Process one range. Never allocates.
+  MeasurementStatus Update(const RangeObservation& obs);
+  // Process `n` ranges in order; `statuses` may be null, else receives n records. Returns how many
+  // were fused.
+  size_t UpdateBatch(const RangeObservation* obs, size_t n, MeasurementStatus* statuses);
+
+  bool has_fix() const;
+  // The state at the time of the last processed measurement.
+  TrackState state() const;
+  // The state extrapolated (prediction only) to `t_ns`; does not change the tracker.
+  TrackState PredictTo(int64_t t_ns) const;
+  const TrackerCounters& counters() const { return counters_; }
+
+  // Drop the fix and the acquisition buffer; the next ranges re-acquire.
+  void Reset();
+
+ private:
+  // (implementation members: fixed-size Eigen state and covariance, per-anchor acquisition buffer,
+  // gate bookkeeping)
+  const AnchorTable* anchors_;
+  FilterSettings settings_;
+  Status status_;
+  TrackerCounters counters_;
+};
+
+}  // namespace uwb

@@ -1,0 +1,69 @@
+// Multilateration: position from ranges to anchors at known positions.
+//
+// Frame: the site frame, metres, right-handed, z up. Solves with Levenberg-Marquardt (weighted by
+// the per-range sigma) in 3D, or in 2D with the tag height known. Returns the position, its
+// covariance (from the Gauss-Newton normal matrix at the solution, scaled by the range sigmas) and
+// the dilution of precision. Degenerate anchor geometry (too few anchors, collinear anchors, all
+// anchors coplanar when z is solved, or a normal matrix too ill-conditioned to trust) is reported as a
+// non-OK status, never as a confident wrong answer.
+//
+// No heap, no exceptions; inputs are caller-owned arrays read during the call only. Thread-safe.
+#pragma once
+
+#include <cstddef>
+
+#include "core/common/scalar.h"
+#include "core/common/status.h"
+
+namespace uwb {
+
+struct MultilaterationOptions {
+  // Solve only x and y; z is fixed at `fixed_height` (metres).
+  bool fixed_height_mode = false;
+  Scalar fixed_height = 0;
+  // Start point; when `has_initial_guess` is false the solver starts from the anchor centroid
+  // (with z at fixed_height in 2D mode, and below the anchors' mean height in 3D mode).
+  bool has_initial_guess = false;
+  Vector3 initial_guess = Vector3::Zero();
+  int max_iterations = 30;
+  // Stop when the step is shorter than this, metres.
+  Scalar step_tolerance = Scalar(1e-4);
+  // Reject geometry whose normal-matrix condition number exceeds this.
+  Scalar max_condition_number = Scalar(1e8);
+};
+
+struct MultilaterationInput {
+  const Vector3* anchor_positions = nullptr;  // n positions, site frame, metres
+  const Scalar* ranges_m = nullptr;           // n measured ranges, metres
+  const Scalar* sigmas_m = nullptr;           // n range sigmas, metres; null = all `default_sigma_m`
+  size_t count = 0;
+  Scalar default_sigma_m = Scalar(0.1);
+};
+
+struct DilutionOfPrecision {
+  Scalar gdop = 0;  // sqrt(trace) of the unit-sigma position covariance (== pdop here: no clock term)
+  Scalar pdop = 0;
+  Scalar hdop = 0;  // horizontal part
+  Scalar vdop = 0;  // vertical part (0 in fixed-height mode)
+};
+
+struct MultilaterationSolution {
+  Vector3 position = Vector3::Zero();     // site frame, metres
+  Matrix3 covariance = Matrix3::Zero();   // m^2; z row/column zero in fixed-height mode
+  DilutionOfPrecision dop;
+  Scalar rms_residual_m = 0;              // RMS of (measured - predicted range)
+  int iterations = 0;
+};
+
+// Status codes: kInvalidArgument (null arrays, non-finite or negative range),
+// kDegenerate (too few anchors, collinear, coplanar in 3D, ill-conditioned),
+// kNotConverged (iteration limit reached without meeting step_tolerance).
+Result<MultilaterationSolution> Multilaterate(const MultilaterationInput& input,
+                                               const MultilaterationOptions& options);
+
+// DOP of a tag at `position` seen by the given anchors (unit range sigma), as used by the planning
+// heatmap. Returns kDegenerate where the geometry gives no fix.
+Result<DilutionOfPrecision> ComputeDop(const Vector3* anchor_positions, size_t count,
+                                       const Vector3& position, bool fixed_height_mode);
+
+}  // namespace uwb

@@ -1,0 +1,1 @@
+# core/protocol: see core/CMakeLists.txt for uwb_core_sources() and uwb_core_test().

@@ -1,0 +1,1 @@
+uwb_core_test(core_time_test device_time_test.cpp)

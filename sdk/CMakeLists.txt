@@ -1,0 +1,1 @@
+# sdk: filled in by its issue.
