@@ -1,1 +1,2 @@
 # daemon: filled in by its issue.
+add_subdirectory(store)

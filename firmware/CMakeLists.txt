@@ -1,1 +1,4 @@
-# firmware: filled in by its issue.
+# firmware: platform interfaces (hal), portable firmware logic (app) and the host platform (sim).
+add_subdirectory(hal)
+# add_subdirectory(app)
+add_subdirectory(sim)

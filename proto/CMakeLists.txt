@@ -1,1 +1,88 @@
-# proto: filled in by its issue.
+# proto/: protocol buffer definitions and the libraries generated from them.
+#
+#   uwb_proto_nanopb  nanopb C structs of the device protocol (firmware side; fixed-size, no malloc,
+#                     builds with the MCU flags). Headers: #include "uwb/v1/device.npb.h"
+#   uwb_proto_cpp     protoc C++ classes of the device protocol (gateway side, links
+#                     protobuf::libprotobuf). Headers: #include "uwb/v1/device.pb.h"
+#
+# Generated code goes to ${CMAKE_CURRENT_BINARY_DIR}/gen and is never committed. Both generators see
+# the same import root (this folder), so a file's include path is its path below proto/.
+#
+# Later issues add API protos (gRPC, HTTP gateway annotations) with uwb_proto_cpp_library(); add extra
+# import roots such as googleapis with IMPORT_DIRS, or globally through UWB_PROTO_IMPORT_DIRS.
+
+set(UWB_PROTO_ROOT ${CMAKE_CURRENT_SOURCE_DIR} CACHE INTERNAL "Import root of the project's protos")
+set(UWB_PROTO_GEN_DIR ${CMAKE_CURRENT_BINARY_DIR}/gen CACHE INTERNAL "Generated proto code")
+file(MAKE_DIRECTORY ${UWB_PROTO_GEN_DIR})
+
+# Where google/api/annotations.proto lives on Debian (golang-github-grpc-ecosystem-grpc-gateway-dev);
+# empty when the package is absent. Later API protos pass it to IMPORT_DIRS.
+find_path(UWB_GOOGLEAPIS_DIR google/api/annotations.proto
+  PATHS /usr/share/gocode/src/github.com/grpc-ecosystem/grpc-gateway/third_party/googleapis
+        /usr/include /usr/share/googleapis
+  NO_DEFAULT_PATH)
+
+find_program(UWB_PROTOC_GEN_NANOPB protoc-gen-nanopb REQUIRED)
+
+# Protos of the device protocol (nanopb and C++).
+set(UWB_DEVICE_PROTOS uwb/v1/device.proto)
+
+# uwb_proto_cpp_library(<target> PROTOS rel/path.proto ... [IMPORT_DIRS dir ...] [LIBS lib ...])
+# A static library of protoc C++ classes for PROTOS (paths relative to proto/). Extra protoc plugins
+# (gRPC) can be run by the caller with protobuf_generate(TARGET <target> ...) on the same target.
+function(uwb_proto_cpp_library target)
+  cmake_parse_arguments(P "" "" "PROTOS;IMPORT_DIRS;LIBS" ${ARGN})
+  set(_abs "")
+  foreach(p ${P_PROTOS})
+    list(APPEND _abs ${UWB_PROTO_ROOT}/${p})
+  endforeach()
+  add_library(${target} STATIC)
+  protobuf_generate(TARGET ${target} LANGUAGE cpp PROTOS ${_abs}
+    IMPORT_DIRS ${UWB_PROTO_ROOT} ${P_IMPORT_DIRS} ${UWB_PROTO_IMPORT_DIRS}
+    PROTOC_OUT_DIR ${UWB_PROTO_GEN_DIR})
+  # SYSTEM: generated code is not ours to warning-police; our code including it stays -Werror clean.
+  target_include_directories(${target} SYSTEM PUBLIC ${UWB_PROTO_GEN_DIR})
+  target_link_libraries(${target} PUBLIC protobuf::libprotobuf ${P_LIBS})
+endfunction()
+
+# uwb_proto_nanopb_library(<target> PROTOS rel/path.proto ...)
+# A static C library of nanopb structs; each proto's limits come from the .options file beside it.
+function(uwb_proto_nanopb_library target)
+  cmake_parse_arguments(P "" "" "PROTOS" ${ARGN})
+  set(_srcs "")
+  foreach(p ${P_PROTOS})
+    string(REGEX REPLACE "\\.proto$" "" _stem ${p})
+    set(_c ${UWB_PROTO_GEN_DIR}/${_stem}.npb.c)
+    set(_h ${UWB_PROTO_GEN_DIR}/${_stem}.npb.h)
+    set(_deps ${UWB_PROTO_ROOT}/${p})
+    if(EXISTS ${UWB_PROTO_ROOT}/${_stem}.options)
+      list(APPEND _deps ${UWB_PROTO_ROOT}/${_stem}.options)
+    endif()
+    add_custom_command(
+      OUTPUT ${_c} ${_h}
+      COMMAND protobuf::protoc
+        --plugin=protoc-gen-nanopb=${UWB_PROTOC_GEN_NANOPB}
+        -I${UWB_PROTO_ROOT}
+        --nanopb_out=${UWB_PROTO_GEN_DIR}
+        --nanopb_opt=--extension=.npb
+        --nanopb_opt=-I${UWB_PROTO_ROOT}
+        ${p}
+      WORKING_DIRECTORY ${UWB_PROTO_ROOT}
+      DEPENDS ${_deps} ${UWB_PROTOC_GEN_NANOPB}
+      COMMENT "nanopb: ${p}"
+      VERBATIM)
+    list(APPEND _srcs ${_c} ${_h})
+  endforeach()
+  add_library(${target} STATIC ${_srcs})
+  target_include_directories(${target} SYSTEM PUBLIC ${UWB_PROTO_GEN_DIR})
+  target_link_libraries(${target} PUBLIC nanopb::protobuf-nanopb-static)
+  # pb.h and friends: /usr/include (Debian libnanopb-dev). Compiled like firmware code: warnings on,
+  # no exceptions (the C-compatible part of UWB_MCU_FLAGS); C++ users build with UWB_MCU_FLAGS.
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -fno-exceptions)
+  if(UWB_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+uwb_proto_nanopb_library(uwb_proto_nanopb PROTOS ${UWB_DEVICE_PROTOS})
+uwb_proto_cpp_library(uwb_proto_cpp PROTOS ${UWB_DEVICE_PROTOS})

@@ -1,1 +1,7 @@
-# sdk: filled in by its issue.
+# sdk: host-side tools and libraries (CSV I/O, synthetic logs, the uwbctl command).
+find_package(CLI11 CONFIG REQUIRED)
+find_package(tomlplusplus REQUIRED)
+
+add_subdirectory(csv)
+add_subdirectory(synth)
+add_subdirectory(uwbctl)

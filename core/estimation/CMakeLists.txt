@@ -1,1 +1,21 @@
 # core/estimation: see core/CMakeLists.txt for uwb_core_sources() and uwb_core_test().
+uwb_core_sources(
+  acquisition.cpp
+  anchor_table.cpp
+  filter_settings.cpp
+  motion_model.cpp
+  nlos.cpp
+  range_model.cpp
+  tag_tracker.cpp
+)
+
+# Unit tests of the pieces (no multilateration needed).
+uwb_core_test(core_estimation_unit_test
+  anchor_table_test.cpp
+  cv_ekf_test.cpp
+  filter_settings_test.cpp
+  motion_model_test.cpp
+  nlos_test.cpp
+  range_gate_test.cpp
+  range_model_test.cpp
+)

@@ -58,6 +58,10 @@ struct FilterSettings {
   Scalar coast_velocity_decay_s = Scalar(2.0);
   // After this long (seconds) without a fused measurement the track is flagged as coasting.
   Scalar coast_flag_s = Scalar(0.5);
+  // After this long (seconds) without a fused measurement the fix is dropped when the next range
+  // arrives and the tracker re-acquires from multilateration (a track that coasted this long is
+  // worth less than a fresh fix). Must be > 0.
+  Scalar track_timeout_s = Scalar(3.0);
 
   // kInvalidArgument (with a message naming the field) for a value out of its range.
   Status Validate() const;

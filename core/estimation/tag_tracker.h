@@ -21,8 +21,11 @@
 
 #include "core/common/scalar.h"
 #include "core/common/status.h"
+#include "core/estimation/acquisition.h"
 #include "core/estimation/anchor_table.h"
+#include "core/estimation/cv_ekf.h"
 #include "core/estimation/filter_settings.h"
+#include "core/estimation/range_gate.h"
 
 namespace uwb {
 
@@ -94,13 +97,19 @@ class TagTracker {
   // uses the defaults and status() reports the problem.
   TagTracker(const AnchorTable* anchors, const FilterSettings& settings);
 
-  // Replace the settings between measurements; the track is kept. kInvalidArgument leaves the old
-  // settings in place.
+  // Replace the settings between measurements; the track is kept (except when `mode` or
+  // `fixed_height_m` changes: then the track is Reset() and re-acquires). kInvalidArgument leaves the
+  // old settings in place.
   Status Configure(const FilterSettings& settings);
   const FilterSettings& settings() const { return settings_; }
   const Status& status() const { return status_; }
 
-  // Process one range. Never allocates.
+  // Process one range. Never allocates. A measurement that arrives while there is no fix is buffered
+  // and may trigger acquisition (the record then says kBuffered; counters().acquisitions counts the
+  // fix). With a fix, every non-stale measurement first predicts the filter to its own t_ns. When the
+  // predicted range is below kMinJacobianRange_m (tag estimate on the anchor) the range gradient is
+  // undefined: the range is gated with innovation variance R + trace(P_pos) and, if it passes, is
+  // recorded as fused without changing the state.
   MeasurementStatus Update(const RangeObservation& obs);
   // Process `n` ranges in order; `statuses` may be null, else receives n records. Returns how many
   // were fused.
@@ -117,12 +126,26 @@ class TagTracker {
   void Reset();
 
  private:
-  // (implementation members: fixed-size Eigen state and covariance, per-anchor acquisition buffer,
-  // gate bookkeeping)
+  bool fixed_height() const { return settings_.mode == FilterMode::kFixedHeight; }
+  void Advance(int64_t t_ns);
+  void FuseRange(const Anchor& anchor, MeasurementStatus* st);
+  bool TryAcquire(int64_t t_ns);
+  void DropFix();
+  void Count(MeasurementResult r);
+
   const AnchorTable* anchors_;
   FilterSettings settings_;
   Status status_;
   TrackerCounters counters_;
+
+  CvEkf<3> ekf3_;  // used in FilterMode::k3D
+  CvEkf<2> ekf2_;  // used in FilterMode::kFixedHeight
+  AcquisitionBuffer buffer_;
+  GateState gate_;
+  int64_t t_ns_ = 0;        // filter time: latest processed measurement
+  bool have_time_ = false;  // t_ns_ is meaningful
+  bool has_fix_ = false;
+  bool reacquired_ = false;  // set by Reset()/recovery/timeout, cleared by the first fusion after a fix
 };
 
 }  // namespace uwb

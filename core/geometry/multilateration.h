@@ -1,11 +1,15 @@
 // Multilateration: position from ranges to anchors at known positions.
 //
 // Frame: the site frame, metres, right-handed, z up. Solves with Levenberg-Marquardt (weighted by
-// the per-range sigma) in 3D, or in 2D with the tag height known. Returns the position, its
+// the per-range sigma) in 3D, or in 2D with the tag height known. The solver works in coordinates
+// centred on the anchor centroid and scaled by the anchors' RMS spread, so that the float build
+// (Scalar = float on a board) loses nothing to large site coordinates. Returns the position, its
 // covariance (from the Gauss-Newton normal matrix at the solution, scaled by the range sigmas) and
 // the dilution of precision. Degenerate anchor geometry (too few anchors, collinear anchors, all
 // anchors coplanar when z is solved, or a normal matrix too ill-conditioned to trust) is reported as a
-// non-OK status, never as a confident wrong answer.
+// non-OK status, never as a confident wrong answer. In 3D the solver also tries the mirror image of
+// its answer across the anchors' best-fit plane; when the ranges cannot tell the two apart (nearly
+// coplanar anchors, the classic ceiling-mounted layout) it reports kDegenerate.
 //
 // No heap, no exceptions; inputs are caller-owned arrays read during the call only. Thread-safe.
 #pragma once
@@ -21,15 +25,25 @@ struct MultilaterationOptions {
   // Solve only x and y; z is fixed at `fixed_height` (metres).
   bool fixed_height_mode = false;
   Scalar fixed_height = 0;
-  // Start point; when `has_initial_guess` is false the solver starts from the anchor centroid
-  // (with z at fixed_height in 2D mode, and below the anchors' mean height in 3D mode).
+  // Start point; when `has_initial_guess` is false the solver starts from the linear least-squares
+  // solution (differences of squared ranges), or, if that is unusable, from the anchor centroid
+  // (with z at fixed_height in 2D mode, and one anchor spread below the anchors' mean height in 3D).
   bool has_initial_guess = false;
   Vector3 initial_guess = Vector3::Zero();
   int max_iterations = 30;
   // Stop when the step is shorter than this, metres.
   Scalar step_tolerance = Scalar(1e-4);
-  // Reject geometry whose normal-matrix condition number exceeds this.
+  // Reject geometry whose normal-matrix condition number exceeds this. The float build caps it at
+  // 0.01 / epsilon (~8e4): beyond that a float solution carries no information.
   Scalar max_condition_number = Scalar(1e8);
+  // Anchors count as collinear (coplanar) when the RMS spread of their second (third) principal axis
+  // is below this fraction of the first's.
+  Scalar min_anchor_spread_ratio = Scalar(1e-3);
+  // 3D only: also solve from the mirror image across the anchors' best-fit plane; if that gives a
+  // different position whose chi-square (sum of squared sigma-normalised residuals) is within
+  // `mirror_chi2_margin` of the best, the answer is ambiguous -> kDegenerate.
+  bool check_mirror_ambiguity = true;
+  Scalar mirror_chi2_margin = Scalar(9);
 };
 
 struct MultilaterationInput {
@@ -55,14 +69,18 @@ struct MultilaterationSolution {
   int iterations = 0;
 };
 
-// Status codes: kInvalidArgument (null arrays, non-finite or negative range),
-// kDegenerate (too few anchors, collinear, coplanar in 3D, ill-conditioned),
+// Status codes: kInvalidArgument (null arrays, non-finite or negative range, sigma <= 0, non-finite
+// anchor or option),
+// kDegenerate (too few anchors: 3D needs >= 4 not coplanar, 2D >= 3 not collinear in xy; collinear;
+// coplanar in 3D; mirror ambiguity; ill-conditioned at the solution),
 // kNotConverged (iteration limit reached without meeting step_tolerance).
 Result<MultilaterationSolution> Multilaterate(const MultilaterationInput& input,
                                                const MultilaterationOptions& options);
 
 // DOP of a tag at `position` seen by the given anchors (unit range sigma), as used by the planning
-// heatmap. Returns kDegenerate where the geometry gives no fix.
+// heatmap. Returns kDegenerate where the geometry gives no fix (same anchor checks and default
+// thresholds as Multilaterate; anchors closer than 1 mm to `position` are skipped). In fixed-height
+// mode only x and y count (vdop = 0).
 Result<DilutionOfPrecision> ComputeDop(const Vector3* anchor_positions, size_t count,
                                        const Vector3& position, bool fixed_height_mode);
 

@@ -1,0 +1,82 @@
+// HttpRouter: the route table of uwbd's HTTP server: (method, path pattern) -> handler.
+//
+// Patterns are absolute paths whose segments are literals or `{name}` (matches one non-empty
+// segment, value available in RouteParams). The query string is ignored when matching. A path that
+// matches with another method gives 405 (with an Allow header), no match gives 404; both with a JSON
+// error body (JsonError).
+// Upgrade routes (WebSocket) take over the connection: the handler receives the TCP stream and the
+// request, and the server forgets the connection.
+// Thread-safety: add every route before the server starts; afterwards the table is read-only and
+// Find() may run on any thread. Handlers run on the server's io_context threads and must not block
+// (post slow work elsewhere); an exception from a handler becomes a 500.
+#pragma once
+
+#include <boost/beast/core/tcp_stream.hpp>
+#include <boost/beast/http.hpp>
+#include <functional>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+namespace uwb {
+
+using HttpRequest = boost::beast::http::request<boost::beast::http::string_body>;
+using HttpResponse = boost::beast::http::response<boost::beast::http::string_body>;
+using HttpVerb = boost::beast::http::verb;
+using HttpStatus = boost::beast::http::status;
+
+// Values of `{name}` segments of the matched pattern, in pattern order.
+class RouteParams {
+ public:
+  void Add(std::string name, std::string value) { items_.emplace_back(std::move(name), std::move(value)); }
+  // The value of `name`, or "" if the pattern has no such segment.
+  std::string_view Get(std::string_view name) const;
+  size_t size() const { return items_.size(); }
+
+ private:
+  std::vector<std::pair<std::string, std::string>> items_;
+};
+
+using HttpHandler = std::function<HttpResponse(const HttpRequest&, const RouteParams&)>;
+using HttpUpgradeHandler =
+    std::function<void(boost::beast::tcp_stream stream, HttpRequest request, const RouteParams&)>;
+
+class HttpRouter {
+ public:
+  // Throws std::invalid_argument for a pattern that does not start with '/' or an exact duplicate.
+  void Add(HttpVerb method, std::string pattern, HttpHandler handler);
+  // A GET route whose handler takes over the connection (e.g. for a WebSocket upgrade).
+  void AddUpgrade(std::string pattern, HttpUpgradeHandler handler);
+
+  enum class MatchKind { kFound, kMethodNotAllowed, kNotFound };
+  struct Match {
+    MatchKind kind = MatchKind::kNotFound;
+    const HttpHandler* handler = nullptr;          // set for a normal route
+    const HttpUpgradeHandler* upgrade = nullptr;   // set for an upgrade route
+    RouteParams params;
+    std::string allow;                             // for kMethodNotAllowed: "GET, POST"
+  };
+  // `target` is the request target (path and optional query).
+  Match Find(HttpVerb method, std::string_view target) const;
+
+ private:
+  struct Route {
+    HttpVerb method;
+    std::vector<std::string> segments;
+    HttpHandler handler;
+    HttpUpgradeHandler upgrade;
+  };
+  void Insert(Route route, const std::string& pattern);
+  std::vector<Route> routes_;
+};
+
+// A response with a JSON body, the request's version and keep-alive, and Content-Type
+// application/json. `json` must already be valid JSON.
+HttpResponse JsonResponse(const HttpRequest& req, HttpStatus status, std::string json);
+// {"error":{"code":<status>,"message":"<escaped message>"}}
+HttpResponse JsonError(const HttpRequest& req, HttpStatus status, std::string_view message);
+// `s` as a JSON string literal, quotes included.
+std::string JsonQuote(std::string_view s);
+
+}  // namespace uwb

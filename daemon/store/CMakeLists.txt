@@ -1,0 +1,24 @@
+# uwbd_store: the gateway daemon's SQLite store (sites, survey + audit, devices, config revisions,
+# settings, position history) and the survey CSV loader.
+find_package(SQLite3 REQUIRED)
+find_package(spdlog REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+add_library(uwbd_store STATIC
+  schema.cpp
+  sqlite_db.cpp
+  store_anchors.cpp
+  store_config.cpp
+  store_devices.cpp
+  store_open.cpp
+  store_positions.cpp
+  store_sites.cpp
+  store_status.cpp
+  survey_csv.cpp
+  validation.cpp
+)
+target_include_directories(uwbd_store PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwbd_store
+  PUBLIC uwb_core
+  PRIVATE SQLite::SQLite3 spdlog::spdlog nlohmann_json::nlohmann_json uwb_csv)
+uwb_warnings(uwbd_store)

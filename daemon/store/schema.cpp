@@ -1,0 +1,127 @@
+#include "daemon/store/schema.h"
+
+#include <string>
+
+namespace uwb {
+namespace {
+
+// v1: sites, anchors + audit, devices, config revisions, settings.
+constexpr const char* kV1 = R"sql(
+CREATE TABLE sites(
+  id              INTEGER PRIMARY KEY,
+  name            TEXT NOT NULL UNIQUE,
+  floor_plan      BLOB,
+  floor_plan_mime TEXT,
+  scale_px_per_m  REAL NOT NULL,
+  origin_x_px     REAL NOT NULL,
+  origin_y_px     REAL NOT NULL,
+  rotation_rad    REAL NOT NULL,
+  created_at_ms   INTEGER NOT NULL,
+  updated_at_ms   INTEGER NOT NULL
+);
+CREATE TABLE anchors(
+  id                  TEXT PRIMARY KEY CHECK(length(id) BETWEEN 1 AND 32),
+  site_id             INTEGER REFERENCES sites(id) ON DELETE SET NULL,
+  x_m                 REAL NOT NULL,
+  y_m                 REAL NOT NULL,
+  z_m                 REAL NOT NULL,
+  antenna_delay_ticks INTEGER NOT NULL CHECK(antenna_delay_ticks BETWEEN 0 AND 65535),
+  device_id           INTEGER,
+  surveyed_at_ms      INTEGER,
+  method              TEXT NOT NULL DEFAULT '',
+  notes               TEXT NOT NULL DEFAULT '',
+  version             INTEGER NOT NULL DEFAULT 1,
+  created_at_ms       INTEGER NOT NULL,
+  updated_at_ms       INTEGER NOT NULL
+);
+CREATE UNIQUE INDEX anchors_by_device ON anchors(device_id) WHERE device_id IS NOT NULL;
+CREATE TABLE anchor_history(
+  seq          INTEGER PRIMARY KEY AUTOINCREMENT,
+  anchor_id    TEXT NOT NULL,
+  action       TEXT NOT NULL CHECK(action IN ('create', 'update', 'delete')),
+  who          TEXT NOT NULL,
+  at_ms        INTEGER NOT NULL,
+  changes_json TEXT NOT NULL
+);
+CREATE INDEX anchor_history_by_anchor ON anchor_history(anchor_id, seq);
+CREATE TABLE devices(
+  device_id        INTEGER PRIMARY KEY,
+  role             TEXT CHECK(role IN ('tag', 'anchor')),
+  public_key       BLOB NOT NULL CHECK(length(public_key) = 32),
+  state            TEXT NOT NULL CHECK(state IN ('pending', 'approved', 'rejected')),
+  firmware_version TEXT NOT NULL DEFAULT '',
+  last_seen_ms     INTEGER,
+  short_address    INTEGER UNIQUE CHECK(short_address BETWEEN 0 AND 65534),
+  acked_revision   INTEGER,
+  created_at_ms    INTEGER NOT NULL
+);
+CREATE TABLE config_revisions(
+  revision      INTEGER PRIMARY KEY AUTOINCREMENT,
+  created_at_ms INTEGER NOT NULL,
+  who           TEXT NOT NULL,
+  config        BLOB NOT NULL,
+  summary_json  TEXT NOT NULL,
+  reason        TEXT NOT NULL
+);
+CREATE TABLE settings(
+  key           TEXT PRIMARY KEY,
+  value_json    TEXT NOT NULL,
+  updated_at_ms INTEGER NOT NULL,
+  who           TEXT NOT NULL
+);
+)sql";
+
+// v2: hardware revision and the outcome of the last config push per device; state index.
+constexpr const char* kV2 = R"sql(
+ALTER TABLE devices ADD COLUMN hardware_revision TEXT NOT NULL DEFAULT '';
+ALTER TABLE devices ADD COLUMN last_result_revision INTEGER;
+ALTER TABLE devices ADD COLUMN last_config_result TEXT CHECK(last_config_result IN ('accepted', 'refused'));
+ALTER TABLE devices ADD COLUMN last_config_error TEXT;
+CREATE INDEX devices_by_state ON devices(state);
+)sql";
+
+// v3: position history (clustered by tag and time) and the latest position per tag and source.
+constexpr const char* kV3 = R"sql(
+CREATE TABLE position_history(
+  tag_id  INTEGER NOT NULL,
+  t_ns    INTEGER NOT NULL,
+  source  INTEGER NOT NULL CHECK(source IN (0, 1)),
+  x_m REAL NOT NULL, y_m REAL NOT NULL, z_m REAL NOT NULL,
+  cxx REAL NOT NULL, cxy REAL NOT NULL, cxz REAL NOT NULL,
+  cyy REAL NOT NULL, cyz REAL NOT NULL, czz REAL NOT NULL,
+  quality REAL NOT NULL,
+  PRIMARY KEY(tag_id, t_ns, source)
+) WITHOUT ROWID;
+CREATE TABLE position_latest(
+  tag_id  INTEGER NOT NULL,
+  source  INTEGER NOT NULL CHECK(source IN (0, 1)),
+  t_ns    INTEGER NOT NULL,
+  x_m REAL NOT NULL, y_m REAL NOT NULL, z_m REAL NOT NULL,
+  cxx REAL NOT NULL, cxy REAL NOT NULL, cxz REAL NOT NULL,
+  cyy REAL NOT NULL, cyz REAL NOT NULL, czz REAL NOT NULL,
+  quality REAL NOT NULL,
+  PRIMARY KEY(tag_id, source)
+) WITHOUT ROWID;
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}};
+static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
+
+}  // namespace
+
+std::span<const Migration> Migrations() { return kMigrations; }
+
+int ApplyMigrations(Database& db, int from, int to) {
+  int applied = 0;
+  for (const Migration& m : Migrations()) {
+    if (m.version <= from || m.version > to) continue;
+    Transaction txn(db, Durability::kFull);
+    db.Exec(m.sql);
+    db.Exec(("PRAGMA user_version=" + std::to_string(m.version)).c_str());
+    txn.Commit();
+    ++applied;
+  }
+  return applied;
+}
+
+}  // namespace uwb

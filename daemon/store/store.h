@@ -1,0 +1,193 @@
+// Store: the gateway daemon's persistent state in one SQLite file.
+//
+// What it holds: sites and floor plans, anchors with their survey and an audit history of every
+// change, devices (enrollment, keys, roles, short addresses, config acks), config revisions,
+// settings, and the position history of every tag.
+//
+// Opening: Store::Open(path) creates the file if absent and migrates it to kSchemaVersion (schema.h).
+// A file that is not a database or is corrupt gives kDataLoss and is left untouched; a file written
+// by a newer schema gives kFailedPrecondition and is left untouched. Connection settings: WAL
+// journal, foreign keys ON, busy timeout (StoreOptions::busy_timeout_ms), prepared-statement cache.
+// An advisory lock file "<path>.lock" keeps a second Store (any process) from opening the same
+// database for writing: the second Open gives kUnavailable.
+//
+// Durability (see also docs/operations.md, "Durability"):
+//  * Every call that changes sites, anchors, devices (except TouchDevice), config revisions or
+//    settings commits its own transaction with synchronous=FULL before returning OK: once it
+//    returns, the change survives kill -9 and power loss.
+//  * AppendPositions and TouchDevice only buffer in memory. The buffer is written in one transaction
+//    with synchronous=NORMAL when it reaches StoreOptions::position_batch_size samples, when the
+//    caller calls FlushPositions() (from its timer), before a position query, and on destruction.
+//    kill -9 loses at most the samples and last-seen updates appended since the last flush, i.e. the
+//    last batch. A power loss or OS crash may also lose batches flushed since the last FULL commit or
+//    WAL checkpoint (NORMAL does not fsync the WAL at commit).
+//
+// Errors: every call returns StoreStatus / StoreResult (store_status.h); none throws.
+//
+// Thread-safety: NOT thread-safe. The daemon owns one Store and calls it from a single store thread
+// or strand. The object may be moved between threads between calls.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <optional>
+#include <span>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "daemon/store/store_status.h"
+#include "daemon/store/store_types.h"
+
+namespace uwb {
+
+class Database;
+
+struct StoreOptions {
+  // How long a statement waits for a lock held by another connection (e.g. a reader) before
+  // failing with kUnavailable.
+  int busy_timeout_ms = 5000;
+  // Buffered position samples that trigger an automatic flush inside AppendPositions.
+  size_t position_batch_size = 512;
+  // Create the database file if it does not exist (otherwise Open gives kNotFound).
+  bool create_if_missing = true;
+  // Take the "<path>.lock" advisory lock (single writer). Only tests of the locking turn it off.
+  bool lock_file = true;
+  // Wall clock for created/updated/audit times, ms since the Unix epoch. Default: system clock.
+  std::function<int64_t()> now_ms;
+};
+
+class Store {
+ public:
+  static StoreResult<std::unique_ptr<Store>> Open(const std::string& path,
+                                                  StoreOptions options = {});
+  // Flushes buffered positions and last-seen updates (errors are dropped; call FlushPositions()
+  // first to see them), closes the database and releases the lock.
+  ~Store();
+  Store(const Store&) = delete;
+  Store& operator=(const Store&) = delete;
+
+  const std::string& path() const { return path_; }
+  int schema_version() const;
+
+  // ---- anchors (durable) ----
+  // kAlreadyExists for a duplicate id or a device already at another anchor; kInvalidArgument for
+  // a bad id or non-finite coordinate; kNotFound for an unknown site_id.
+  StoreResult<AnchorRecord> AddAnchor(const AnchorFields& fields, const std::string& who);
+  // Applies `patch`; with `expected_version` set, fails with kFailedPrecondition unless the anchor is
+  // at that version (optimistic concurrency for editors). A patch that changes nothing returns the
+  // record unchanged (no version bump, no history row).
+  StoreResult<AnchorRecord> UpdateAnchor(const std::string& id, const AnchorPatch& patch,
+                                         const std::string& who,
+                                         std::optional<int64_t> expected_version = std::nullopt);
+  StoreStatus DeleteAnchor(const std::string& id, const std::string& who,
+                           std::optional<int64_t> expected_version = std::nullopt);
+  StoreResult<AnchorRecord> GetAnchor(const std::string& id);
+  StoreResult<std::vector<AnchorRecord>> ListAnchors();  // ordered by id
+  // Every audited change of `id` (also after deletion), oldest first.
+  StoreResult<std::vector<AnchorHistoryEntry>> AnchorHistory(const std::string& id);
+  // Validates every row first (nothing is written if one is bad: message "line N: ..."), then adds
+  // the anchors not yet in the store in one transaction, with `method` as their survey method.
+  StoreResult<SurveyImportReport> ImportSurvey(std::span<const SurveyRow> rows,
+                                               SurveyImportMode mode, const std::string& who,
+                                               const std::string& method = "csv import");
+
+  // ---- devices ----
+  // A Hello: creates a pending device, or refreshes firmware/hardware/last seen of a known one.
+  // A pending device's key is replaced by the new one; a different key for an approved or rejected
+  // device is refused with kFailedPrecondition (re-enrollment needs an operator). Durable.
+  StoreResult<DeviceUpsert> UpsertDevicePending(const DeviceHello& hello);
+  // Approves with a UWB short address (0..0xFFFE, unique: kAlreadyExists names the holder) and a
+  // role. Durable.
+  StoreResult<DeviceRecord> ApproveDevice(uint64_t device_id, uint16_t short_address,
+                                          DeviceRole role);
+  // Rejects (also an approved device) and frees its short address. Durable.
+  StoreResult<DeviceRecord> RejectDevice(uint64_t device_id);
+  StoreResult<DeviceRecord> SetDeviceRole(uint64_t device_id, DeviceRole role);
+  // Cheap: records last seen (and firmware version when given) in memory; written with the next
+  // position flush. Touches of an unknown device are dropped at flush.
+  void TouchDevice(uint64_t device_id, int64_t seen_at_ms,
+                   std::optional<std::string> firmware_version = std::nullopt);
+  // Records a ConfigAck: accepted raises acked_revision to max(acked, revision); refused keeps it
+  // and stores `error`. Durable.
+  StoreResult<DeviceRecord> SetAckedRevision(uint64_t device_id, int64_t revision,
+                                             ConfigOutcome outcome, const std::string& error = {});
+  // Both include not-yet-flushed touches.
+  StoreResult<DeviceRecord> GetDevice(uint64_t device_id);
+  StoreResult<std::vector<DeviceRecord>> ListDevices(
+      std::optional<DeviceState> state = std::nullopt);  // ordered by device id (as stored)
+
+  // ---- config revisions and settings (durable) ----
+  // `summary_json` must be valid JSON. Returns the new revision number (> every earlier one).
+  StoreResult<int64_t> CreateConfigRevision(std::span<const uint8_t> config,
+                                            const std::string& summary_json,
+                                            const std::string& who, const std::string& reason);
+  StoreResult<ConfigRevision> LatestConfigRevision();  // kNotFound when there is none
+  StoreResult<ConfigRevision> GetConfigRevision(int64_t revision);
+  // Schedule and filter settings etc.: `value_json` must be valid JSON.
+  StoreStatus SetSetting(const std::string& key, const std::string& value_json,
+                         const std::string& who);
+  StoreResult<SettingRecord> GetSetting(const std::string& key);
+  StoreResult<std::vector<SettingRecord>> ListSettings();  // ordered by key
+
+  // ---- sites and floor plans (durable) ----
+  StoreResult<SiteRecord> CreateSite(const SiteFields& fields);
+  StoreResult<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields);
+  // Anchors of the site keep existing with site_id cleared.
+  StoreStatus DeleteSite(int64_t site_id);
+  StoreResult<SiteRecord> GetSite(int64_t site_id);
+  StoreResult<std::vector<SiteRecord>> ListSites();
+  // At most kMaxFloorPlanBytes; mime one of FloorPlan's list.
+  StoreStatus SetFloorPlan(int64_t site_id, const FloorPlan& plan);
+  StoreResult<FloorPlan> GetFloorPlan(int64_t site_id);  // kNotFound when the site has none
+  static constexpr size_t kMaxFloorPlanBytes = 32u << 20;
+
+  // ---- position history (batched, see Durability above) ----
+  // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is
+  // returned; the samples stay buffered for the next attempt).
+  StoreStatus AppendPositions(std::span<const PositionRecord> samples);
+  // Writes buffered samples and last-seen updates in one synchronous=NORMAL transaction.
+  StoreStatus FlushPositions();
+  size_t buffered_positions() const { return pending_positions_.size(); }
+  // Samples dropped because flushes kept failing and the buffer exceeded kMaxBufferedBatches
+  // batches (the oldest are dropped first).
+  uint64_t dropped_positions() const { return dropped_positions_; }
+  static constexpr size_t kMaxBufferedBatches = 64;
+  // Samples of `tag_id` with t0_ns <= t_ns < t1_ns, oldest first, at most `limit`, optionally of one
+  // source. Flushes first.
+  StoreResult<std::vector<PositionRecord>> QueryPositions(
+      uint64_t tag_id, int64_t t0_ns, int64_t t1_ns, size_t limit,
+      std::optional<PositionSource> source = std::nullopt);
+  // The newest sample of every tag and source (kept even when retention removed the history).
+  // Flushes first.
+  StoreResult<std::vector<PositionRecord>> LatestPositions();
+  // Retention and downsampling of the history, relative to `now_ns`; one transaction per tag so
+  // the writer is never blocked for long. Flushes first.
+  StoreResult<PruneReport> PruneHistory(const HistoryPolicy& policy, int64_t now_ns);
+
+ private:
+  struct PendingTouch {
+    int64_t seen_at_ms = 0;
+    std::optional<std::string> firmware_version;
+  };
+
+  Store(std::string path, StoreOptions options, std::unique_ptr<Database> db, int lock_fd);
+  int64_t Now() const;
+  void FlushLocked();  // throws SqliteError
+  void ApplyTouch(DeviceRecord& device) const;
+  std::optional<DeviceRecord> LoadDevice(uint64_t device_id);  // throws
+  std::optional<AnchorRecord> LoadAnchor(const std::string& id);  // throws
+  void InsertAnchor(const AnchorFields& fields, const std::string& who, int64_t now);  // throws
+  std::optional<SiteRecord> LoadSite(int64_t site_id);  // throws
+
+  std::string path_;
+  StoreOptions options_;
+  std::unique_ptr<Database> db_;
+  int lock_fd_ = -1;
+  std::vector<PositionRecord> pending_positions_;
+  std::unordered_map<uint64_t, PendingTouch> pending_touches_;
+  uint64_t dropped_positions_ = 0;
+};
+
+}  // namespace uwb

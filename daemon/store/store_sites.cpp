@@ -1,0 +1,192 @@
+// Store: sites and their floor plans.
+#include <string_view>
+
+#include "daemon/store/sqlite_db.h"
+#include "daemon/store/store.h"
+#include "daemon/store/store_internal.h"
+#include "daemon/store/validation.h"
+
+namespace uwb {
+
+using store_internal::Guard;
+
+namespace {
+
+constexpr const char* kSelectSite =
+    "SELECT id, name, scale_px_per_m, origin_x_px, origin_y_px, rotation_rad, floor_plan_mime,"
+    " coalesce(length(floor_plan), 0), created_at_ms, updated_at_ms FROM sites";
+
+SiteRecord ReadSite(const Statement& s) {
+  SiteRecord r;
+  r.id = s.Int(0);
+  r.fields.name = s.Text(1);
+  r.fields.scale_px_per_m = s.Real(2);
+  r.fields.origin_x_px = s.Real(3);
+  r.fields.origin_y_px = s.Real(4);
+  r.fields.rotation_rad = s.Real(5);
+  r.floor_plan_mime = s.OptText(6);
+  r.floor_plan_bytes = s.Int(7);
+  r.created_at_ms = s.Int(8);
+  r.updated_at_ms = s.Int(9);
+  return r;
+}
+
+StoreStatus ValidateSite(const SiteFields& f) {
+  if (f.name.empty() || f.name.size() > 64) {
+    return {StatusCode::kInvalidArgument,
+            "site name " + QuoteForMessage(f.name) + " must be 1..64 characters"};
+  }
+  for (auto [name, v] : {std::pair{"scale_px_per_m", f.scale_px_per_m},
+                         std::pair{"origin_x_px", f.origin_x_px},
+                         std::pair{"origin_y_px", f.origin_y_px},
+                         std::pair{"rotation_rad", f.rotation_rad}}) {
+    if (StoreStatus s = ValidateFinite(name, v); !s.ok()) {
+      return {s.code(), "site " + f.name + ": " + s.message()};
+    }
+  }
+  if (f.scale_px_per_m <= 0) {
+    return {StatusCode::kInvalidArgument, "site " + f.name + ": scale_px_per_m must be > 0"};
+  }
+  return StoreStatus::Ok();
+}
+
+StoreStatus NoSite(int64_t id) {
+  return {StatusCode::kNotFound, "site " + std::to_string(id) + " not found"};
+}
+
+bool NameTaken(Database& db, const std::string& name, int64_t except_id) {
+  auto s = db.Prepare("SELECT 1 FROM sites WHERE name = ?1 AND id <> ?2");
+  s->Bind(1, name);
+  s->Bind(2, except_id);
+  return s->Step();
+}
+
+StoreStatus NameExists(const std::string& name) {
+  return {StatusCode::kAlreadyExists, "site name " + name + " already exists"};
+}
+
+}  // namespace
+
+std::optional<SiteRecord> Store::LoadSite(int64_t site_id) {
+  auto s = db_->Prepare(std::string(kSelectSite) + " WHERE id = ?1");
+  s->Bind(1, site_id);
+  if (!s->Step()) return std::nullopt;
+  return ReadSite(*s);
+}
+
+StoreResult<SiteRecord> Store::CreateSite(const SiteFields& f) {
+  if (StoreStatus s = ValidateSite(f); !s.ok()) return s;
+  return Guard("create site " + f.name, [&]() -> StoreResult<SiteRecord> {
+    Transaction txn(*db_, Durability::kFull);
+    if (NameTaken(*db_, f.name, -1)) return NameExists(f.name);
+    auto s = db_->Prepare(
+        "INSERT INTO sites(name, scale_px_per_m, origin_x_px, origin_y_px, rotation_rad,"
+        " created_at_ms, updated_at_ms) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?6)");
+    s->Bind(1, f.name);
+    s->Bind(2, f.scale_px_per_m);
+    s->Bind(3, f.origin_x_px);
+    s->Bind(4, f.origin_y_px);
+    s->Bind(5, f.rotation_rad);
+    s->Bind(6, Now());
+    s->Run();
+    std::optional<SiteRecord> r = LoadSite(db_->LastInsertRowid());
+    txn.Commit();
+    return std::move(*r);
+  });
+}
+
+StoreResult<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) {
+  if (StoreStatus s = ValidateSite(f); !s.ok()) return s;
+  return Guard("update site " + f.name, [&]() -> StoreResult<SiteRecord> {
+    Transaction txn(*db_, Durability::kFull);
+    if (!LoadSite(site_id)) return NoSite(site_id);
+    if (NameTaken(*db_, f.name, site_id)) return NameExists(f.name);
+    auto s = db_->Prepare(
+        "UPDATE sites SET name = ?2, scale_px_per_m = ?3, origin_x_px = ?4, origin_y_px = ?5,"
+        " rotation_rad = ?6, updated_at_ms = ?7 WHERE id = ?1");
+    s->Bind(1, site_id);
+    s->Bind(2, f.name);
+    s->Bind(3, f.scale_px_per_m);
+    s->Bind(4, f.origin_x_px);
+    s->Bind(5, f.origin_y_px);
+    s->Bind(6, f.rotation_rad);
+    s->Bind(7, Now());
+    s->Run();
+    std::optional<SiteRecord> r = LoadSite(site_id);
+    txn.Commit();
+    return std::move(*r);
+  });
+}
+
+StoreStatus Store::DeleteSite(int64_t site_id) {
+  return Guard("delete site " + std::to_string(site_id), [&]() -> StoreStatus {
+    Transaction txn(*db_, Durability::kFull);
+    auto s = db_->Prepare("DELETE FROM sites WHERE id = ?1");
+    s->Bind(1, site_id);
+    s->Run();
+    if (db_->Changes() == 0) return NoSite(site_id);
+    txn.Commit();
+    return StoreStatus::Ok();
+  });
+}
+
+StoreResult<SiteRecord> Store::GetSite(int64_t site_id) {
+  return Guard("get site " + std::to_string(site_id), [&]() -> StoreResult<SiteRecord> {
+    std::optional<SiteRecord> r = LoadSite(site_id);
+    if (!r) return NoSite(site_id);
+    return std::move(*r);
+  });
+}
+
+StoreResult<std::vector<SiteRecord>> Store::ListSites() {
+  return Guard("list sites", [&]() -> StoreResult<std::vector<SiteRecord>> {
+    std::vector<SiteRecord> out;
+    auto s = db_->Prepare(std::string(kSelectSite) + " ORDER BY id");
+    while (s->Step()) out.push_back(ReadSite(*s));
+    return out;
+  });
+}
+
+StoreStatus Store::SetFloorPlan(int64_t site_id, const FloorPlan& plan) {
+  constexpr std::string_view kMimes[] = {"image/png", "image/jpeg", "image/svg+xml", "image/webp"};
+  bool known = false;
+  for (std::string_view m : kMimes) known = known || plan.mime == m;
+  if (!known) {
+    return {StatusCode::kInvalidArgument,
+            "floor plan mime " + QuoteForMessage(plan.mime) +
+                " is not one of image/png, image/jpeg, image/svg+xml, image/webp"};
+  }
+  if (plan.bytes.empty() || plan.bytes.size() > kMaxFloorPlanBytes) {
+    return {StatusCode::kInvalidArgument, "floor plan bytes: " + std::to_string(plan.bytes.size()) +
+                                              " bytes, must be 1.." +
+                                              std::to_string(kMaxFloorPlanBytes)};
+  }
+  return Guard("set floor plan of site " + std::to_string(site_id), [&]() -> StoreStatus {
+    Transaction txn(*db_, Durability::kFull);
+    auto s = db_->Prepare(
+        "UPDATE sites SET floor_plan = ?2, floor_plan_mime = ?3, updated_at_ms = ?4 WHERE id = ?1");
+    s->Bind(1, site_id);
+    s->BindBlob(2, plan.bytes);
+    s->Bind(3, plan.mime);
+    s->Bind(4, Now());
+    s->Run();
+    if (db_->Changes() == 0) return NoSite(site_id);
+    txn.Commit();
+    return StoreStatus::Ok();
+  });
+}
+
+StoreResult<FloorPlan> Store::GetFloorPlan(int64_t site_id) {
+  return Guard("get floor plan of site " + std::to_string(site_id), [&]() -> StoreResult<FloorPlan> {
+    auto s = db_->Prepare("SELECT floor_plan_mime, floor_plan FROM sites WHERE id = ?1");
+    s->Bind(1, site_id);
+    if (!s->Step()) return NoSite(site_id);
+    if (s->IsNull(1)) {
+      return StoreStatus(StatusCode::kNotFound,
+                         "site " + std::to_string(site_id) + " has no floor plan");
+    }
+    return FloorPlan{s->Text(0), s->Blob(1)};
+  });
+}
+
+}  // namespace uwb

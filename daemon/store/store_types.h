@@ -1,0 +1,211 @@
+// Records the gateway store reads and writes (see store.h).
+//
+// Units: positions in metres in the site frame (x east-ish, y, z up, as surveyed); times in
+// milliseconds since the Unix epoch (`_ms`) except position samples (`t_ns`, nanoseconds since the
+// Unix epoch, the daemon's time base); antenna delays in DW3000 ticks (~15.65 ps).
+// Device ids are the boards' 64-bit ids; stored bit-for-bit in SQLite's signed 64-bit integers.
+// Thread-safety: plain values.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace uwb {
+
+inline constexpr size_t kMaxAnchorIdLength = 32;
+// Qorvo's example value, used when a survey row or AnchorFields gives no antenna delay.
+inline constexpr uint16_t kDefaultAntennaDelayTicks = 16385;
+
+// ---- anchors and their survey ----
+
+// What a caller sets on an anchor. Anchor ids: 1..32 characters from [A-Za-z0-9_.:-].
+struct AnchorFields {
+  std::string id;
+  std::optional<int64_t> site_id;  // sites.id, or none
+  double x_m = 0;
+  double y_m = 0;
+  double z_m = 0;
+  uint16_t antenna_delay_ticks = kDefaultAntennaDelayTicks;
+  std::optional<uint64_t> device_id;  // the board installed at this anchor (at most one anchor each)
+  std::optional<int64_t> surveyed_at_ms;
+  std::string method;  // how it was surveyed, e.g. "total station", "tape", "csv import"
+  std::string notes;
+};
+
+struct AnchorRecord {
+  AnchorFields fields;
+  int64_t version = 0;  // 1 on create, +1 on every update that changes something
+  int64_t created_at_ms = 0;
+  int64_t updated_at_ms = 0;
+};
+
+// A partial update: only the engaged members change. For nullable columns the inner optional is
+// the new value and an engaged-but-empty inner optional sets the column to NULL.
+struct AnchorPatch {
+  std::optional<std::optional<int64_t>> site_id;
+  std::optional<double> x_m;
+  std::optional<double> y_m;
+  std::optional<double> z_m;
+  std::optional<uint16_t> antenna_delay_ticks;
+  std::optional<std::optional<uint64_t>> device_id;
+  std::optional<std::optional<int64_t>> surveyed_at_ms;
+  std::optional<std::string> method;
+  std::optional<std::string> notes;
+};
+
+enum class HistoryAction { kCreate, kUpdate, kDelete };
+const char* HistoryActionName(HistoryAction action);  // "create" | "update" | "delete"
+
+// One audited change. changes_json is an object with one member per changed field:
+//   {"x_m": {"old": 1.0, "new": 1.25}, "notes": {"old": "", "new": "moved"}}
+// "old" is null for a create and "new" is null for a delete (which lists every field).
+struct AnchorHistoryEntry {
+  int64_t seq = 0;  // strictly increasing over the whole table
+  std::string anchor_id;
+  HistoryAction action = HistoryAction::kCreate;
+  std::string who;
+  int64_t at_ms = 0;
+  std::string changes_json;
+};
+
+// One survey row (CSV or API). `line` is where it came from (0 when not from a file).
+struct SurveyRow {
+  std::string id;
+  double x_m = 0;
+  double y_m = 0;
+  double z_m = 0;
+  std::optional<uint16_t> antenna_delay_ticks;
+  std::optional<uint64_t> device_id;
+  int line = 0;
+};
+
+enum class SurveyImportMode {
+  kAddMissingOnly,  // add anchors not in the store; leave existing ones exactly as edited
+};
+
+struct SurveyImportReport {
+  std::vector<std::string> added;
+  std::vector<std::string> kept_existing;
+};
+
+// ---- devices ----
+
+enum class DeviceRole { kTag, kAnchor };
+enum class DeviceState { kPending, kApproved, kRejected };
+const char* DeviceRoleName(DeviceRole role);    // "tag" | "anchor"
+const char* DeviceStateName(DeviceState state);  // "pending" | "approved" | "rejected"
+
+using PublicKey = std::array<uint8_t, 32>;  // X25519 public key
+
+// What a board's Hello tells the gateway.
+struct DeviceHello {
+  uint64_t device_id = 0;
+  PublicKey public_key{};
+  std::string firmware_version;
+  std::string hardware_revision;
+  std::optional<DeviceRole> role;  // the role the board asks for, if any
+  int64_t seen_at_ms = 0;
+};
+
+enum class ConfigOutcome { kAccepted, kRefused };
+
+struct DeviceRecord {
+  uint64_t device_id = 0;
+  std::optional<DeviceRole> role;  // none until assigned
+  PublicKey public_key{};
+  DeviceState state = DeviceState::kPending;
+  std::string firmware_version;
+  std::string hardware_revision;
+  std::optional<int64_t> last_seen_ms;
+  std::optional<uint16_t> short_address;  // UWB short address, unique, 0..0xFFFE; set when approved
+  std::optional<int64_t> acked_revision;  // highest config revision the board accepted
+  std::optional<int64_t> last_result_revision;  // revision the last ConfigAck was about
+  std::optional<ConfigOutcome> last_config_result;
+  std::optional<std::string> last_config_error;  // the board's reason when refused
+  int64_t created_at_ms = 0;
+};
+
+struct DeviceUpsert {
+  DeviceRecord device;
+  bool created = false;  // a new pending device
+};
+
+// ---- config revisions and settings ----
+
+struct ConfigRevision {
+  int64_t revision = 0;  // 1, 2, ... strictly increasing, never reused
+  int64_t created_at_ms = 0;
+  std::string who;
+  std::vector<uint8_t> config;  // the full config, opaque bytes (serialized protobuf)
+  std::string summary_json;
+  std::string reason;
+};
+
+struct SettingRecord {
+  std::string key;
+  std::string value_json;
+  int64_t updated_at_ms = 0;
+  std::string who;
+};
+
+// ---- sites ----
+
+// Floor plan placement: pixel (u, v) of the image maps to the site frame by
+//   site = R(rotation_rad) * ((u, v) - origin_px) / scale_px_per_m
+// i.e. origin_px is the pixel of the site origin and rotation turns image axes into site axes.
+struct SiteFields {
+  std::string name;  // 1..64 characters, unique
+  double scale_px_per_m = 1;  // > 0
+  double origin_x_px = 0;
+  double origin_y_px = 0;
+  double rotation_rad = 0;
+};
+
+struct SiteRecord {
+  int64_t id = 0;
+  SiteFields fields;
+  std::optional<std::string> floor_plan_mime;  // set when a floor plan is stored
+  int64_t floor_plan_bytes = 0;
+  int64_t created_at_ms = 0;
+  int64_t updated_at_ms = 0;
+};
+
+struct FloorPlan {
+  std::string mime;  // "image/png", "image/jpeg", "image/svg+xml", "image/webp"
+  std::vector<uint8_t> bytes;
+};
+
+// ---- position history ----
+
+enum class PositionSource : uint8_t { kServer = 0, kTag = 1 };
+
+struct PositionRecord {
+  uint64_t tag_id = 0;
+  int64_t t_ns = 0;  // ns since the Unix epoch
+  PositionSource source = PositionSource::kServer;
+  double x_m = 0;
+  double y_m = 0;
+  double z_m = 0;
+  std::array<double, 6> cov_m2{};  // upper triangle of the 3x3 covariance: xx xy xz yy yz zz
+  double quality = 0;              // estimator quality figure, caller-defined scale
+};
+
+// Maintenance of the position history (both are optional).
+struct HistoryPolicy {
+  std::optional<int> retention_days;  // delete samples older than this
+  // Keep at most one sample per tag and source per `downsample_interval_ms` (the earliest in each
+  // aligned interval) among the samples older than `downsample_older_than_ms`.
+  std::optional<int64_t> downsample_interval_ms;
+  int64_t downsample_older_than_ms = 0;
+};
+
+struct PruneReport {
+  int64_t deleted_by_retention = 0;
+  int64_t deleted_by_downsampling = 0;
+};
+
+}  // namespace uwb

@@ -1,0 +1,68 @@
+#include "daemon/store/validation.h"
+
+#include <cmath>
+#include <string>
+
+namespace uwb {
+
+std::string QuoteForMessage(std::string_view value) {
+  std::string out = "\"";
+  for (char c : value.substr(0, 40)) {
+    out += (c >= 0x20 && c < 0x7f) ? c : '?';
+  }
+  if (value.size() > 40) out += "...";
+  out += "\"";
+  return out;
+}
+
+StoreStatus ValidateAnchorId(std::string_view id) {
+  if (id.empty()) return {StatusCode::kInvalidArgument, "anchor id is empty"};
+  if (id.size() > kMaxAnchorIdLength) {
+    return {StatusCode::kInvalidArgument,
+            "anchor id " + QuoteForMessage(id) + " is " + std::to_string(id.size()) +
+                " characters, at most " + std::to_string(kMaxAnchorIdLength) + " allowed"};
+  }
+  for (char c : id) {
+    const bool ok = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') ||
+                    c == '_' || c == '.' || c == ':' || c == '-';
+    if (!ok) {
+      return {StatusCode::kInvalidArgument,
+              "anchor id " + QuoteForMessage(id) + " has a character outside [A-Za-z0-9_.:-]"};
+    }
+  }
+  return StoreStatus::Ok();
+}
+
+StoreStatus ValidateFinite(std::string_view field, double value) {
+  if (std::isfinite(value)) return StoreStatus::Ok();
+  return {StatusCode::kInvalidArgument,
+          std::string(field) + " is not a finite number (" + std::to_string(value) + ")"};
+}
+
+StoreStatus ValidateAnchorFields(const AnchorFields& fields) {
+  if (StoreStatus s = ValidateAnchorId(fields.id); !s.ok()) return s;
+  const std::string prefix = "anchor " + fields.id + ": ";
+  for (auto [name, v] : {std::pair{"x_m", fields.x_m}, std::pair{"y_m", fields.y_m},
+                         std::pair{"z_m", fields.z_m}}) {
+    if (StoreStatus s = ValidateFinite(name, v); !s.ok()) return {s.code(), prefix + s.message()};
+  }
+  return StoreStatus::Ok();
+}
+
+StoreStatus ValidatePosition(const PositionRecord& p) {
+  const std::string prefix = "position of tag " + std::to_string(p.tag_id) + " at t_ns " +
+                             std::to_string(p.t_ns) + ": ";
+  if (p.source != PositionSource::kServer && p.source != PositionSource::kTag) {
+    return {StatusCode::kInvalidArgument, prefix + "source is neither server nor tag"};
+  }
+  const std::pair<const char*, double> values[] = {
+      {"x_m", p.x_m},        {"y_m", p.y_m},        {"z_m", p.z_m},        {"cov_xx", p.cov_m2[0]},
+      {"cov_xy", p.cov_m2[1]}, {"cov_xz", p.cov_m2[2]}, {"cov_yy", p.cov_m2[3]},
+      {"cov_yz", p.cov_m2[4]}, {"cov_zz", p.cov_m2[5]}, {"quality", p.quality}};
+  for (const auto& [name, v] : values) {
+    if (StoreStatus s = ValidateFinite(name, v); !s.ok()) return {s.code(), prefix + s.message()};
+  }
+  return StoreStatus::Ok();
+}
+
+}  // namespace uwb

@@ -1,0 +1,23 @@
+# firmware/sim: the host platform (simulated DW3000 medium, clock, storage, UDP, flash) and the
+# scenario loader. Host-only (heap, std library, toml++); never linked into firmware-style targets.
+find_package(tomlplusplus REQUIRED)
+
+add_library(uwb_sim STATIC
+  airtime.cpp
+  device_clock.cpp
+  event_queue.cpp
+  propagation.cpp
+  medium.cpp
+  sim_radio.cpp
+  sim_clock.cpp
+  sim_storage.cpp
+  sim_flash.cpp
+  sim_udp.cpp
+)
+target_include_directories(uwb_sim PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_sim PUBLIC uwb_core uwb_hal Eigen3::Eigen tomlplusplus::tomlplusplus)
+uwb_warnings(uwb_sim)
+
+uwb_add_test(NAME firmware_sim_test
+  SOURCES airtime_test.cpp device_clock_test.cpp
+  LIBS uwb_sim)

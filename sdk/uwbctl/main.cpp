@@ -1,0 +1,19 @@
+// uwbctl: command-line tool of uwb-rtls. Each subcommand lives in its own <name>_command.cpp and
+// registers itself here.
+#include <CLI/CLI.hpp>
+
+#include "sdk/uwbctl/replay_command.h"
+
+int main(int argc, char** argv) {
+  CLI::App app{"uwbctl: uwb-rtls command-line tool"};
+  app.require_subcommand(1);
+  int exit_code = uwb::kExitOk;
+  uwb::AddReplayCommand(app, &exit_code);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? uwb::kExitOk : uwb::kExitUsage;
+  }
+  return exit_code;
+}

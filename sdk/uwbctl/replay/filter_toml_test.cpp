@@ -1,0 +1,84 @@
+#include "sdk/uwbctl/replay/filter_toml.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace uwb {
+namespace {
+
+TEST(FilterTomlTest, EmptyFileKeepsDefaults) {
+  ReplayFilterConfig c;
+  std::string error;
+  ASSERT_TRUE(ParseFilterToml("", "f.toml", &c, &error)) << error;
+  const FilterSettings d;
+  EXPECT_EQ(c.settings.mode, d.mode);
+  EXPECT_EQ(c.settings.gate_sigma, d.gate_sigma);
+  EXPECT_FALSE(c.power_bias_correction);
+}
+
+TEST(FilterTomlTest, SetsEveryKind) {
+  ReplayFilterConfig c;
+  std::string error;
+  const char* text =
+      "# comment\n"
+      "mode = \"fixed-height\"\n"
+      "fixed_height_m = 1.25\n"
+      "accel_noise_mps2 = 2\n"  // integer for a real key
+      "gate_sigma = 4.5\n"
+      "use_anchor_bias = false\n"
+      "power_bias_correction = true\n";
+  ASSERT_TRUE(ParseFilterToml(text, "f.toml", &c, &error)) << error;
+  EXPECT_EQ(c.settings.mode, FilterMode::kFixedHeight);
+  EXPECT_NEAR(double(c.settings.fixed_height_m), 1.25, 1e-6);
+  EXPECT_NEAR(double(c.settings.accel_noise_mps2), 2.0, 1e-6);
+  EXPECT_NEAR(double(c.settings.gate_sigma), 4.5, 1e-6);
+  EXPECT_FALSE(c.settings.use_anchor_bias);
+  EXPECT_TRUE(c.power_bias_correction);
+}
+
+TEST(FilterTomlTest, ErrorsCarryFileAndLine) {
+  struct Case {
+    const char* text;
+    const char* message;
+  };
+  const Case cases[] = {
+      {"gate_sigma = 3\nbogus_key = 1\n", "f.toml:2: unknown key 'bogus_key'"},
+      {"\n\ngate_sigma = \"wide\"\n", "f.toml:3: gate_sigma: expected a number, got a string"},
+      {"use_anchor_bias = 1\n", "f.toml:1: use_anchor_bias: expected true or false, got an integer"},
+      {"mode = \"2d\"\n", "f.toml:1: mode: expected \"3d\" or \"fixed-height\", got '2d'"},
+      {"[filter]\ngate_sigma = 3\n", "f.toml:1: unknown key 'filter'"},
+      {"range_sigma_m = nan\n", "f.toml:1: range_sigma_m: must be finite"},
+  };
+  for (const Case& k : cases) {
+    ReplayFilterConfig c;
+    std::string error;
+    EXPECT_FALSE(ParseFilterToml(k.text, "f.toml", &c, &error)) << k.text;
+    EXPECT_EQ(error, k.message);
+  }
+}
+
+TEST(FilterTomlTest, SyntaxErrorHasLine) {
+  ReplayFilterConfig c;
+  std::string error;
+  EXPECT_FALSE(ParseFilterToml("gate_sigma = 3\ngate_sigma 4\n", "f.toml", &c, &error));
+  EXPECT_EQ(error.rfind("f.toml:2: ", 0), 0u) << error;
+}
+
+TEST(FilterTomlTest, ValidateIsApplied) {
+  ReplayFilterConfig c;
+  std::string error;
+  EXPECT_FALSE(ParseFilterToml("range_sigma_m = -1\n", "f.toml", &c, &error));
+  EXPECT_EQ(error.rfind("f.toml: invalid filter settings: ", 0), 0u) << error;
+  EXPECT_EQ(c.settings.range_sigma_m, FilterSettings().range_sigma_m);  // unchanged on failure
+}
+
+TEST(FilterTomlTest, MissingFile) {
+  ReplayFilterConfig c;
+  std::string error;
+  EXPECT_FALSE(LoadFilterToml("/nonexistent/f.toml", &c, &error));
+  EXPECT_EQ(error, "/nonexistent/f.toml: cannot open filter file");
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,0 +1,343 @@
+#include "sdk/uwbctl/replay/replay.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <memory>
+#include <string>
+#include <unordered_map>
+#include <vector>
+
+#include "core/ranging/range_bias.h"
+#include "sdk/csv/csv_reader.h"
+#include "sdk/csv/csv_writer.h"
+#include "sdk/uwbctl/replay/anchors_csv.h"
+
+namespace uwb {
+
+const char kPositionsHeader[] =
+    "t_ns,tag,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,"
+    "anchors_fused,anchors_rejected,nlos,mean_test_ratio,flags,vx,vy,vz";
+
+const char* BadRowName(BadRow kind) {
+  switch (kind) {
+    case BadRow::kFieldCount: return "field_count";
+    case BadRow::kMalformed: return "malformed";
+    case BadRow::kNotANumber: return "not_a_number";
+    case BadRow::kBadTag: return "bad_tag";
+    case BadRow::kUnknownAnchor: return "unknown_anchor";
+    case BadRow::kBadRange: return "bad_range";
+    case BadRow::kBadPower: return "bad_power";
+    case BadRow::kTimeBackwards: return "time_backwards";
+  }
+  return "unknown";
+}
+
+namespace {
+
+constexpr std::array<CsvColumn, 6> kRangesSchema = {{{"t_ns", true},
+                                                     {"tag", true},
+                                                     {"anchor", true},
+                                                     {"range_m", true},
+                                                     {"rx_dbm", false},
+                                                     {"fp_dbm", false}}};
+enum RangeColumn : size_t { kT, kTag, kAnchor, kRange, kRx, kFp };
+
+struct StringHash {
+  using is_transparent = void;
+  size_t operator()(std::string_view s) const { return std::hash<std::string_view>()(s); }
+};
+
+// Quality of the epoch being collected for one tag.
+struct EpochQuality {
+  uint32_t fused = 0;
+  uint32_t rejected = 0;
+  uint32_t nlos = 0;
+  uint32_t ratio_count = 0;
+  double ratio_sum = 0;
+};
+
+struct TagContext {
+  TagContext(std::string_view tag_id, const AnchorTable* anchors, const FilterSettings& settings)
+      : id(tag_id), tracker(anchors, settings) {}
+  std::string id;
+  TagTracker tracker;
+  bool has_epoch = false;
+  int64_t epoch_t_ns = 0;
+  EpochQuality quality;
+};
+
+class Engine {
+ public:
+  Engine(const ReplayOptions& options, ReplayResult* result) : options_(options), result_(result) {}
+
+  void Run();
+
+ private:
+  bool Fail(ReplayOutcome outcome, std::string message) {
+    result_->outcome = outcome;
+    result_->error = std::move(message);
+    return false;
+  }
+  // Handles a bad row: counts it when skipping, else stops. Returns true to go on.
+  bool BadRowSeen(BadRow kind, const CsvError& error);
+  bool ProcessRow();
+  TagContext* FindOrAddTag(std::string_view id);
+  void FinishEpoch(TagContext& tag);
+  void WriteHeader();
+
+  const ReplayOptions& options_;
+  ReplayResult* result_;
+  FilterSettings settings_;
+  bool power_bias_ = false;
+  AnchorSet anchors_;
+  CsvReader ranges_;
+  CsvWriter out_;
+  std::vector<std::unique_ptr<TagContext>> tags_;
+  std::unordered_map<std::string, size_t, StringHash, std::equal_to<>> tag_index_;
+  TagContext* last_tag_ = nullptr;
+};
+
+bool Engine::BadRowSeen(BadRow kind, const CsvError& error) {
+  ReplayStats& s = result_->stats;
+  const size_t k = static_cast<size_t>(kind);
+  if (!options_.skip_bad) return Fail(ReplayOutcome::kInputError, error.ToString());
+  if (s.bad_rows[k]++ == 0) s.first_bad_row[k] = error.ToString();
+  ++s.bad_rows_total;
+  return true;
+}
+
+TagContext* Engine::FindOrAddTag(std::string_view id) {
+  if (last_tag_ != nullptr && last_tag_->id == id) return last_tag_;
+  auto it = tag_index_.find(id);
+  if (it != tag_index_.end()) return last_tag_ = tags_[it->second].get();
+  tags_.push_back(std::make_unique<TagContext>(id, &anchors_.table, settings_));
+  tag_index_.emplace(std::string(id), tags_.size() - 1);
+  return last_tag_ = tags_.back().get();
+}
+
+void Engine::WriteHeader() {
+  std::string_view header(kPositionsHeader);
+  size_t start = 0;
+  while (start <= header.size()) {
+    const size_t comma = header.find(',', start);
+    const size_t end = comma == std::string_view::npos ? header.size() : comma;
+    out_.Text(header.substr(start, end - start));
+    if (comma == std::string_view::npos) break;
+    start = comma + 1;
+  }
+  out_.EndRow();
+}
+
+void Engine::FinishEpoch(TagContext& tag) {
+  ++result_->stats.epochs;
+  if (tag.tracker.has_fix()) {
+    const TrackState st = tag.tracker.state();
+    const Matrix3& P = st.position_covariance;
+    out_.Int(tag.epoch_t_ns);
+    out_.Text(tag.id);
+    out_.Fixed(double(st.position.x()), 4);
+    out_.Fixed(double(st.position.y()), 4);
+    out_.Fixed(double(st.position.z()), 4);
+    out_.General(double(P(0, 0)), 5);
+    out_.General(double(P(0, 1)), 5);
+    out_.General(double(P(0, 2)), 5);
+    out_.General(double(P(1, 1)), 5);
+    out_.General(double(P(1, 2)), 5);
+    out_.General(double(P(2, 2)), 5);
+    out_.Uint(tag.quality.fused);
+    out_.Uint(tag.quality.rejected);
+    out_.Uint(tag.quality.nlos);
+    out_.General(tag.quality.ratio_count ? tag.quality.ratio_sum / tag.quality.ratio_count : 0.0, 4);
+    out_.Uint(st.flags);
+    out_.Fixed(double(st.velocity.x()), 3);
+    out_.Fixed(double(st.velocity.y()), 3);
+    out_.Fixed(double(st.velocity.z()), 3);
+    out_.EndRow();
+    ++result_->stats.fixes;
+  }
+  tag.quality = EpochQuality();
+  tag.has_epoch = false;
+}
+
+bool Engine::ProcessRow() {
+  CsvReader& r = ranges_;
+  int64_t t_ns = 0;
+  double range_m = 0;
+  if (!r.GetInt64(kT, &t_ns)) return BadRowSeen(BadRow::kNotANumber, r.error());
+  const std::string_view tag_id = r.Field(kTag);
+  if (tag_id.empty() || tag_id.size() > kMaxTagIdLength) {
+    return BadRowSeen(BadRow::kBadTag,
+                      r.Fail(kTag, tag_id.empty() ? std::string("empty tag id")
+                                                  : "tag id longer than " + std::to_string(kMaxTagIdLength) +
+                                                        " characters"));
+  }
+  const uint16_t anchor = anchors_.Find(r.Field(kAnchor));
+  if (anchor == kNoAnchor) {
+    return BadRowSeen(BadRow::kUnknownAnchor,
+                      r.Fail(kAnchor, "unknown anchor '" + std::string(r.Field(kAnchor)) + "'"));
+  }
+  if (!r.GetDouble(kRange, &range_m)) {
+    return BadRowSeen(r.error().kind == CsvErrorKind::kOutOfRange ? BadRow::kBadRange : BadRow::kNotANumber,
+                      r.error());
+  }
+  if (range_m < kReplayMinRangeM || range_m > kReplayMaxRangeM) {
+    return BadRowSeen(BadRow::kBadRange, r.Fail(kRange, "range " + std::string(r.Field(kRange)) +
+                                                            " m outside [-0.5, 1000] m"));
+  }
+  double rx = 0, fp = 0;
+  bool has_rx = false, has_fp = false;
+  if (!r.GetOptionalDouble(kRx, &rx, &has_rx) || !r.GetOptionalDouble(kFp, &fp, &has_fp)) {
+    return BadRowSeen(r.error().kind == CsvErrorKind::kOutOfRange ? BadRow::kBadPower : BadRow::kNotANumber,
+                      r.error());
+  }
+  if (has_rx && (rx < kReplayMinPowerDbm || rx > kReplayMaxPowerDbm)) {
+    return BadRowSeen(BadRow::kBadPower, r.Fail(kRx, "power " + std::string(r.Field(kRx)) +
+                                                         " dBm outside [-200, 30] dBm"));
+  }
+  if (has_fp && (fp < kReplayMinPowerDbm || fp > kReplayMaxPowerDbm)) {
+    return BadRowSeen(BadRow::kBadPower, r.Fail(kFp, "power " + std::string(r.Field(kFp)) +
+                                                         " dBm outside [-200, 30] dBm"));
+  }
+
+  TagContext* tag = FindOrAddTag(tag_id);
+  if (tag->has_epoch && t_ns < tag->epoch_t_ns) {
+    return BadRowSeen(BadRow::kTimeBackwards,
+                      r.Fail(kT, "time goes backwards for tag '" + tag->id + "' (" + std::to_string(t_ns) +
+                                     " < " + std::to_string(tag->epoch_t_ns) + ")"));
+  }
+  if (tag->has_epoch && t_ns > tag->epoch_t_ns) FinishEpoch(*tag);
+  tag->has_epoch = true;
+  tag->epoch_t_ns = t_ns;
+
+  if (power_bias_ && has_rx) range_m = CorrectRangeForPower(range_m, rx);
+  RangeObservation obs;
+  obs.t_ns = t_ns;
+  obs.anchor_index = anchor;
+  obs.range_m = Scalar(range_m);
+  if (has_rx && has_fp) obs.rx_minus_fp_db = Scalar(rx - fp);
+  const MeasurementStatus ms = tag->tracker.Update(obs);
+  ++result_->stats.rows_used;
+
+  EpochQuality& q = tag->quality;
+  switch (ms.result) {
+    case MeasurementResult::kFused:
+      ++q.fused;
+      break;
+    case MeasurementResult::kBuffered:
+      break;
+    default:
+      ++q.rejected;
+      break;
+  }
+  if (ms.nlos_suspected) ++q.nlos;
+  if (ms.result == MeasurementResult::kFused || ms.result == MeasurementResult::kRejectedGate) {
+    ++q.ratio_count;
+    q.ratio_sum += double(ms.test_ratio);
+  }
+  return true;
+}
+
+void Engine::Run() {
+  using Clock = std::chrono::steady_clock;
+  const auto start = Clock::now();
+  ReplayStats& stats = result_->stats;
+
+  settings_ = options_.filter.settings;
+  power_bias_ = options_.filter.power_bias_correction;
+  if (options_.fixed_height_m) {
+    settings_.mode = FilterMode::kFixedHeight;
+    settings_.fixed_height_m = Scalar(*options_.fixed_height_m);
+  }
+  if (const Status st = settings_.Validate(); !st.ok()) {
+    Fail(ReplayOutcome::kInputError, std::string("invalid filter settings: ") + st.message());
+    return;
+  }
+
+  CsvError error;
+  if (!LoadAnchorsCsv(options_.anchors_path, &anchors_, &error)) {
+    Fail(ReplayOutcome::kInputError, error.ToString());
+    return;
+  }
+  if (!ranges_.Open(options_.ranges_path, kRangesSchema)) {
+    Fail(ReplayOutcome::kInputError, ranges_.error().ToString());
+    return;
+  }
+  if (!out_.Open(options_.out_path)) {
+    Fail(ReplayOutcome::kOutputError, out_.error().ToString());
+    return;
+  }
+  WriteHeader();
+
+  auto last_progress = start;
+  for (;;) {
+    const bool row = ranges_.Next();
+    if (!row && !ranges_.has_error()) break;
+    ++stats.rows;
+    if (!row) {
+      const BadRow kind =
+          ranges_.error().kind == CsvErrorKind::kFieldCount ? BadRow::kFieldCount : BadRow::kMalformed;
+      if (!BadRowSeen(kind, ranges_.error())) break;
+    } else if (!ProcessRow()) {
+      break;
+    }
+    if (options_.progress && (stats.rows & 0xFFFF) == 0) {
+      const auto now = Clock::now();
+      if (std::chrono::duration<double>(now - last_progress).count() >= options_.progress_interval_s) {
+        last_progress = now;
+        ReplayProgress p;
+        p.rows = stats.rows;
+        p.bytes_done = ranges_.bytes_consumed();
+        p.bytes_total = ranges_.bytes_total();
+        p.elapsed_s = std::chrono::duration<double>(now - start).count();
+        options_.progress(p);
+      }
+    }
+  }
+  if (result_->outcome == ReplayOutcome::kOk) {
+    // Close the open epoch of every tag, oldest first, so the tail of the file stays in time order.
+    std::vector<TagContext*> open;
+    for (auto& t : tags_) {
+      if (t->has_epoch) open.push_back(t.get());
+    }
+    std::stable_sort(open.begin(), open.end(),
+                     [](const TagContext* a, const TagContext* b) { return a->epoch_t_ns < b->epoch_t_ns; });
+    for (TagContext* t : open) FinishEpoch(*t);
+  }
+  if (!out_.Close() && result_->outcome == ReplayOutcome::kOk) {
+    Fail(ReplayOutcome::kOutputError, out_.error().ToString());
+  }
+  if (result_->outcome != ReplayOutcome::kOk) {
+    // A failed run leaves no POSITIONS.csv that could be mistaken for a complete one.
+    std::error_code ignored;
+    std::filesystem::remove(options_.out_path, ignored);
+  }
+
+  stats.tags = tags_.size();
+  for (const auto& t : tags_) {
+    const TrackerCounters& c = t->tracker.counters();
+    TrackerCounters& m = stats.measurements;
+    m.fused += c.fused;
+    m.buffered += c.buffered;
+    m.rejected_gate += c.rejected_gate;
+    m.rejected_nlos += c.rejected_nlos;
+    m.rejected_implausible += c.rejected_implausible;
+    m.rejected_stale += c.rejected_stale;
+    m.unknown_anchor += c.unknown_anchor;
+    m.acquisitions += c.acquisitions;
+  }
+  stats.seconds = std::chrono::duration<double>(Clock::now() - start).count();
+}
+
+}  // namespace
+
+ReplayResult RunReplay(const ReplayOptions& options) {
+  ReplayResult result;
+  auto engine = std::make_unique<Engine>(options, &result);  // holds large buffers; keep off the stack
+  engine->Run();
+  return result;
+}
+
+}  // namespace uwb
