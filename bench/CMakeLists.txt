@@ -1,1 +1,7 @@
-# bench: filled in by its issue.
+# bench: Google Benchmark programs (built when UWB_BUILD_BENCH is ON).
+find_package(benchmark REQUIRED)
+
+# replay_bench: rows/s of parse + estimate + write of `uwbctl replay` on a synthetic log.
+add_executable(replay_bench replay_bench.cpp)
+target_link_libraries(replay_bench PRIVATE uwb_replay uwb_synth benchmark::benchmark)
+uwb_warnings(replay_bench)

@@ -1,2 +1,12 @@
 # daemon: filled in by its issue.
 add_subdirectory(store)
+
+# Process shell of uwbd (metrics, hub, http, app). Targets found GLOBAL so tests/ can link them too.
+find_package(Boost 1.74 REQUIRED GLOBAL)            # header-only Asio and Beast
+find_package(spdlog REQUIRED GLOBAL)
+find_package(tomlplusplus REQUIRED GLOBAL)
+find_package(CLI11 REQUIRED GLOBAL)
+pkg_check_modules(SYSTEMD REQUIRED IMPORTED_TARGET GLOBAL libsystemd)
+add_subdirectory(metrics)
+add_subdirectory(hub)
+add_subdirectory(http)

@@ -1,4 +1,4 @@
 # firmware: platform interfaces (hal), portable firmware logic (app) and the host platform (sim).
 add_subdirectory(hal)
-# add_subdirectory(app)
+add_subdirectory(app)
 add_subdirectory(sim)

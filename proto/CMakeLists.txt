@@ -86,3 +86,9 @@ endfunction()
 
 uwb_proto_nanopb_library(uwb_proto_nanopb PROTOS ${UWB_DEVICE_PROTOS})
 uwb_proto_cpp_library(uwb_proto_cpp PROTOS ${UWB_DEVICE_PROTOS})
+
+# The generated headers and nanopb used from C++ with the firmware flags.
+add_library(uwb_proto_nanopb_mcu_check OBJECT nanopb_mcu_check.cpp)
+target_link_libraries(uwb_proto_nanopb_mcu_check PRIVATE uwb_proto_nanopb)
+target_compile_options(uwb_proto_nanopb_mcu_check PRIVATE ${UWB_MCU_FLAGS})
+uwb_warnings(uwb_proto_nanopb_mcu_check)

@@ -1,1 +1,3 @@
 # tests: filled in by its issue.
+add_subdirectory(replay)
+add_subdirectory(protocol)

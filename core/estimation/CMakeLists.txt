@@ -19,3 +19,10 @@ uwb_core_test(core_estimation_unit_test
   range_gate_test.cpp
   range_model_test.cpp
 )
+
+# Tracker behaviour and scenarios on synthetic logs.
+uwb_core_test(core_estimation_tracker_test
+  synthetic_scenario_testutil.cpp
+  tag_tracker_scenario_test.cpp
+  tag_tracker_test.cpp
+)

@@ -63,10 +63,14 @@ class CvEkf {
   }
 
   // Joseph-form scalar update. REQUIRES: innovation_variance == InnovationVariance(h, r_var) > 0.
-  void FuseScalar(const AxisVector& h, Scalar innovation, Scalar r_var, Scalar innovation_variance) {
+  // With update_covariance false only the state moves (used when the geometry cannot observe the
+  // position: the covariance must not shrink).
+  void FuseScalar(const AxisVector& h, Scalar innovation, Scalar r_var, Scalar innovation_variance,
+                  bool update_covariance = true) {
     const StateVector b = P_.template leftCols<kAxes>() * h;  // P H^T
     const StateVector K = b / innovation_variance;
     x_ += K * innovation;
+    if (!update_covariance) return;
     // (I - K H) P = P - K (H P) = P - K b^T  (P symmetric)
     StateMatrix M = P_;
     M.noalias() -= K * b.transpose();

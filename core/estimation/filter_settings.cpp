@@ -42,6 +42,9 @@ Status FilterSettings::Validate() const {
   if (!PositiveFinite(init_max_rms_m)) {
     return Invalid("FilterSettings.init_max_rms_m must be finite and > 0");
   }
+  if (!PositiveFinite(reacquire_sigma_m)) {
+    return Invalid("FilterSettings.reacquire_sigma_m must be finite and > 0");
+  }
   if (!PositiveFinite(init_velocity_sigma_mps)) {
     return Invalid("FilterSettings.init_velocity_sigma_mps must be finite and > 0");
   }

@@ -50,6 +50,10 @@ struct FilterSettings {
   Scalar init_window_s = Scalar(0.5);
   // Largest RMS range residual accepted for an initial fix, metres.
   Scalar init_max_rms_m = Scalar(0.5);
+  // Re-acquisition of an uncertain track: when sqrt(trace(position covariance)) exceeds this
+  // (metres; after a long coast or a stretch with too few anchors) and a multilateration fix is
+  // available, the tracker re-initialises from it instead of fusing into a wide prior.
+  Scalar reacquire_sigma_m = Scalar(1.0);
   // Initial velocity standard deviation, m/s.
   Scalar init_velocity_sigma_mps = Scalar(1.0);
 

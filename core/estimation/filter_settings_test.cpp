@@ -33,6 +33,7 @@ TEST(FilterSettings, EachInvalidFieldIsNamed) {
       {"max_range_m", [](FilterSettings& s) { s.max_range_m = -2; }},
       {"init_window_s", [](FilterSettings& s) { s.init_window_s = 0; }},
       {"init_max_rms_m", [&](FilterSettings& s) { s.init_max_rms_m = nan; }},
+      {"reacquire_sigma_m", [](FilterSettings& s) { s.reacquire_sigma_m = 0; }},
       {"init_velocity_sigma_mps", [](FilterSettings& s) { s.init_velocity_sigma_mps = 0; }},
       {"coast_velocity_decay_s", [](FilterSettings& s) { s.coast_velocity_decay_s = -1; }},
       {"coast_flag_s", [&](FilterSettings& s) { s.coast_flag_s = nan; }},

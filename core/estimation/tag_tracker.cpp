@@ -12,16 +12,19 @@ static_assert(sizeof(TagTracker) < 4096 || kMaxAnchors > 32, "TagTracker must st
 
 namespace {
 
+constexpr Scalar kNoSigmaLimit = Scalar(1e30);
+
 Scalar Seconds(int64_t dt_ns) { return static_cast<Scalar>(static_cast<double>(dt_ns) * 1e-9); }
 int64_t Nanoseconds(Scalar s) { return static_cast<int64_t>(std::llround(static_cast<double>(s) * 1e9)); }
 
 // Predict `ekf` from t0 to t1: constant velocity while fused recently, decaying velocity once the track
 // has coasted for coast_flag_s (the switch may fall inside the step).
 template <int D>
-void PredictEkf(CvEkf<D>& ekf, int64_t t0, int64_t t1, int64_t last_fused, const FilterSettings& s) {
+void PredictEkf(CvEkf<D>& ekf, int64_t t0, int64_t t1, int64_t last_fused, const FilterSettings& s,
+                bool sparse = false) {
   if (t1 <= t0) return;
   const bool decay = s.coast_velocity_decay_s > 0;
-  const int64_t coast_start = last_fused + Nanoseconds(s.coast_flag_s);
+  const int64_t coast_start = sparse ? t0 : last_fused + Nanoseconds(s.coast_flag_s);
   const int64_t t_switch = decay ? (coast_start < t0 ? t0 : (coast_start > t1 ? t1 : coast_start)) : t1;
   if (t_switch > t0) ekf.Predict(ConstantVelocityTransition(Seconds(t_switch - t0), s.accel_noise_mps2));
   if (t1 > t_switch) {
@@ -93,19 +96,34 @@ void TagTracker::Advance(int64_t t_ns) {
     if (Seconds(t_ns - gate_.last_fused_t_ns) > settings_.track_timeout_s) {
       DropFix();
     } else if (fixed_height()) {
-      PredictEkf(ekf2_, t_ns_, t_ns, gate_.last_fused_t_ns, settings_);
+      PredictEkf(ekf2_, t_ns_, t_ns, gate_.last_fused_t_ns, settings_, sparse_);
     } else {
-      PredictEkf(ekf3_, t_ns_, t_ns, gate_.last_fused_t_ns, settings_);
+      PredictEkf(ekf3_, t_ns_, t_ns, gate_.last_fused_t_ns, settings_, sparse_);
     }
   }
   t_ns_ = t_ns;
   have_time_ = true;
 }
 
-bool TagTracker::TryAcquire(int64_t t_ns) {
+size_t TagTracker::AnchorsHeard(int64_t t_ns) const {
+  size_t heard = 0;
+  const int64_t window_ns = Nanoseconds(2 * settings_.init_window_s);
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    heard += e.valid && t_ns - e.t_ns <= window_ns;
+  }
+  return heard;
+}
+
+Scalar TagTracker::PositionSigma() const {
+  return std::sqrt(fixed_height() ? ekf2_.position_variance_trace() : ekf3_.position_variance_trace());
+}
+
+bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m) {
   const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
   if (!acq.ok()) return false;
   const MultilaterationSolution& sol = acq->solution;
+  if (!(std::sqrt(sol.covariance.trace()) < max_sigma_m)) return false;
   // The ranges were taken over `time_span_s` by a tag that may move: widen the position covariance
   // by the distance a tag at init_velocity_sigma_mps covers in half that span.
   const Scalar motion = settings_.init_velocity_sigma_mps * acq->time_span_s / 2;
@@ -149,15 +167,17 @@ void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
     gate_.OnRejected(st->t_ns);
     if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
       DropFix();
-      TryAcquire(st->t_ns);
+      TryAcquire(st->t_ns, kNoSigmaLimit);
     }
     return;
   }
   if (pred.jacobian_valid) {
     if (fixed_height()) {
-      ekf2_.FuseScalar(pred.gradient.head<2>(), st->innovation_m, r_var, st->innovation_variance_m2);
+      ekf2_.FuseScalar(pred.gradient.head<2>(), st->innovation_m, r_var, st->innovation_variance_m2,
+                       /*update_covariance=*/!sparse_);
     } else {
-      ekf3_.FuseScalar(pred.gradient, st->innovation_m, r_var, st->innovation_variance_m2);
+      ekf3_.FuseScalar(pred.gradient, st->innovation_m, r_var, st->innovation_variance_m2,
+                       /*update_covariance=*/!sparse_);
     }
   }
   st->result = MeasurementResult::kFused;
@@ -193,11 +213,14 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
         st.result = MeasurementResult::kRejectedNlos;
       } else {
         buffer_.Record(obs.anchor_index, obs.t_ns, st.observation_m, st.measurement_sigma_m);
-        if (has_fix_) {
+        sparse_ = AnchorsHeard(obs.t_ns) < (fixed_height() ? 2u : 3u);
+        if (has_fix_ && PositionSigma() > settings_.reacquire_sigma_m && TryAcquire(obs.t_ns, PositionSigma())) {
+          st.result = MeasurementResult::kBuffered;  // used by the re-acquisition
+        } else if (has_fix_) {
           FuseRange(anchor, &st);
         } else {
           st.result = MeasurementResult::kBuffered;
-          TryAcquire(obs.t_ns);
+          TryAcquire(obs.t_ns, kNoSigmaLimit);
         }
       }
     }

@@ -110,6 +110,13 @@ class TagTracker {
   // predicted range is below kMinJacobianRange_m (tag estimate on the anchor) the range gradient is
   // undefined: the range is gated with innovation variance R + trace(P_pos) and, if it passes, is
   // recorded as fused without changing the state.
+  // Sparse geometry: while fewer distinct anchors than can observe the position are heard within
+  // 2 * init_window_s (3D: fewer than 3; fixed height: fewer than 2), ranges still correct the state
+  // (they pull it onto the range sphere/circle) but do not shrink the covariance, and the motion model
+  // is the decaying-velocity one: an EKF relinearised along an unobservable manifold otherwise gains
+  // information it does not have and becomes confidently wrong. The covariance therefore grows (as a
+  // coasting track's does) until enough anchors are heard again; then, once the position sigma
+  // exceeds reacquire_sigma_m, the tracker re-acquires from multilateration if it can.
   MeasurementStatus Update(const RangeObservation& obs);
   // Process `n` ranges in order; `statuses` may be null, else receives n records. Returns how many
   // were fused.
@@ -129,7 +136,10 @@ class TagTracker {
   bool fixed_height() const { return settings_.mode == FilterMode::kFixedHeight; }
   void Advance(int64_t t_ns);
   void FuseRange(const Anchor& anchor, MeasurementStatus* st);
-  bool TryAcquire(int64_t t_ns);
+  // Initialise from multilateration unless its position sigma is >= max_sigma_m.
+  bool TryAcquire(int64_t t_ns, Scalar max_sigma_m);
+  size_t AnchorsHeard(int64_t t_ns) const;  // distinct anchors buffered within 2 * init_window_s
+  Scalar PositionSigma() const;             // sqrt(trace(P_pos)), metres
   void DropFix();
   void Count(MeasurementResult r);
 
@@ -145,6 +155,7 @@ class TagTracker {
   int64_t t_ns_ = 0;        // filter time: latest processed measurement
   bool have_time_ = false;  // t_ns_ is meaningful
   bool has_fix_ = false;
+  bool sparse_ = false;      // too few anchors heard to observe the position (see Update())
   bool reacquired_ = false;  // set by Reset()/recovery/timeout, cleared by the first fusion after a fix
 };
 

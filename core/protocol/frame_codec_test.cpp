@@ -249,12 +249,12 @@ TEST_F(FrameCodecTest, FuzzRandomAndMutatedFrames) {
     for (auto& b : p) b = static_cast<uint8_t>(rng());
     seeds.push_back(SealUp(tx, p));
   }
+  const std::vector<uint8_t> hello_payload = {0x0A, 0x00};
   std::vector<uint8_t> hello(kMaxDatagramBytes);
-  hello.resize(tx.Hello({0x0A, 0x00}, hello).value());
+  hello.resize(tx.Hello(hello_payload, hello).value());
   seeds.push_back(hello);
 
   constexpr int kIterations = 100000;
-  uint64_t expected_sealed = 0;
   for (int i = 0; i < kIterations; ++i) {
     std::vector<uint8_t> d;
     const int mode = static_cast<int>(rng() % 4);
@@ -268,23 +268,23 @@ TEST_F(FrameCodecTest, FuzzRandomAndMutatedFrames) {
         d[3] = static_cast<uint8_t>(rng() & 0x07);
       }
     } else {  // mutate a genuine frame: flips, truncation, extension
-      d = seeds[rng() % seeds.size()];
+      const std::vector<uint8_t>& seed = seeds[rng() % seeds.size()];
+      d = seed;
       const int flips = 1 + static_cast<int>(rng() % 4);
-      for (int k = 0; k < flips && !d.empty(); ++k) d[rng() % d.size()] ^= static_cast<uint8_t>(1 + rng() % 255);
+      for (int k = 0; k < flips; ++k) d[rng() % d.size()] ^= static_cast<uint8_t>(1 + rng() % 255);
+      if (d == seed) d[rng() % d.size()] ^= 0x01;  // two flips cancelled out
       if (mode == 2) d.resize(rng() % (d.size() + 1));
       if (mode == 3) d.insert(d.end(), rng() % 8, static_cast<uint8_t>(rng()));
     }
-    // A small or large output buffer, and never one that aliases the input.
+    // Usually a full-size payload buffer, sometimes one that is too small.
     std::vector<uint8_t> out((rng() & 7) == 0 ? rng() % 64 : kMaxDatagramBytes);
     OpenedFrame f = gateway_rx_.Open(d, out);
-    if (f.kind == OpenedFrame::Kind::kSealed) ++expected_sealed;
     ASSERT_LE(f.payload_size, out.size());
   }
   const OpenerCounters& c = gateway_rx_.counters();
   EXPECT_EQ(c.received, static_cast<uint64_t>(kIterations));
   ExpectCountsAddUp(c);
-  // Mutated sealed frames can only be accepted if every flip landed on... nothing: no forgery opens.
-  EXPECT_EQ(c.accepted_sealed, expected_sealed);
+  // Every mutation changes at least one byte, so no sealed frame may open.
   EXPECT_EQ(c.accepted_sealed, 0u);
   EXPECT_GT(c.of(RejectReason::kAuthFailed), 1000u);
   EXPECT_GT(c.of(RejectReason::kBadMagic), 1000u);

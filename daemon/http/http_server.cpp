@@ -88,7 +88,7 @@ class Session : public std::enable_shared_from_this<Session> {
       return Send(JsonError(stub, HttpStatus::bad_request, "malformed request: " + ec.message()), true);
     }
     HttpRequest req = parser_->release();
-    HttpRouter::Match m = state_->router->Find(req.method(), req.target());
+    HttpRouter::Match m = state_->router->Find(req.method(), std::string_view(req.target().data(), req.target().size()));
     switch (m.kind) {
       case HttpRouter::MatchKind::kNotFound:
         return Send(JsonError(req, HttpStatus::not_found, "no such resource"), !req.keep_alive());

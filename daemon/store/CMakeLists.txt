@@ -22,3 +22,15 @@ target_link_libraries(uwbd_store
   PUBLIC uwb_core
   PRIVATE SQLite::SQLite3 spdlog::spdlog nlohmann_json::nlohmann_json uwb_csv)
 uwb_warnings(uwbd_store)
+
+uwb_add_test(NAME uwbd_store_test
+  SOURCES
+    schema_test.cpp
+    store_anchor_test.cpp
+    store_config_test.cpp
+    store_device_test.cpp
+    store_durability_test.cpp
+    store_perf_test.cpp
+    store_position_test.cpp
+    survey_csv_test.cpp
+  LIBS uwbd_store SQLite::SQLite3 nlohmann_json::nlohmann_json)

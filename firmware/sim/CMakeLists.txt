@@ -8,16 +8,24 @@ add_library(uwb_sim STATIC
   event_queue.cpp
   propagation.cpp
   medium.cpp
+  motion.cpp
+  scenario.cpp
   sim_radio.cpp
   sim_clock.cpp
   sim_storage.cpp
   sim_flash.cpp
   sim_udp.cpp
+  world.cpp
 )
 target_include_directories(uwb_sim PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwb_sim PUBLIC uwb_core uwb_hal Eigen3::Eigen tomlplusplus::tomlplusplus)
 uwb_warnings(uwb_sim)
 
 uwb_add_test(NAME firmware_sim_test
-  SOURCES airtime_test.cpp device_clock_test.cpp
+  SOURCES airtime_test.cpp device_clock_test.cpp medium_test.cpp scenario_test.cpp world_test.cpp
+          platform_test.cpp
   LIBS uwb_sim)
+if(TARGET firmware_sim_test)
+  target_compile_definitions(firmware_sim_test PRIVATE
+    UWB_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
+endif()

@@ -1,0 +1,17 @@
+# daemon/app: the process shell of uwbd (settings, logging, state dir and key, systemd, Daemon) and
+# the `uwbd` executable.
+add_library(uwbd_app STATIC settings.cpp logging.cpp state_dir.cpp systemd_notify.cpp daemon.cpp)
+target_include_directories(uwbd_app PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwbd_app PUBLIC uwbd_http uwbd_hub uwbd_metrics uwb_core spdlog::spdlog
+                      tomlplusplus::tomlplusplus CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
+                      PkgConfig::SODIUM Threads::Threads)
+target_compile_definitions(uwbd_app PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
+uwb_warnings(uwbd_app)
+
+add_executable(uwbd main.cpp)
+target_link_libraries(uwbd PRIVATE uwbd_app)
+uwb_warnings(uwbd)
+
+uwb_add_test(NAME uwbd_app_test
+  SOURCES settings_test.cpp logging_test.cpp state_dir_test.cpp
+  LIBS uwbd_app)

@@ -1,0 +1,33 @@
+// uwbd: the gateway daemon. See daemon/app/daemon.h for the process life cycle and
+// docs/operations.md for running it.
+#include <spdlog/spdlog.h>
+
+#include <iostream>
+#include <memory>
+
+#include "daemon/app/daemon.h"
+#include "daemon/app/logging.h"
+#include "daemon/app/settings.h"
+
+int main(int argc, char** argv) {
+  uwb::CommandLine cli;
+  const int rc = uwb::ParseCommandLine(argc, argv, &cli, std::cout, std::cerr);
+  if (rc >= 0) return rc;
+  uwb::Settings settings;
+  std::string error;
+  if (!uwb::LoadSettings(cli, &settings, &error)) {
+    std::cerr << "uwbd: " << error << "\n";
+    return 2;
+  }
+  if (cli.print_config) {
+    std::cout << uwb::SettingsToToml(settings);
+    return 0;
+  }
+  uwb::InitLogging(settings.log_level, uwb::StdoutIsJournal());
+  uwb::Daemon daemon(std::move(cli), std::move(settings));
+  // Components are added here, in start order, e.g.:
+  //   daemon.AddComponent(std::make_unique<uwb::IngestComponent>());
+  const int exit_code = daemon.Run();
+  spdlog::default_logger()->flush();
+  return exit_code;
+}

@@ -1,0 +1,303 @@
+#include "daemon/app/settings.h"
+
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <boost/asio/ip/address.hpp>
+#include <charconv>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <toml++/toml.h>
+
+namespace uwb {
+namespace {
+
+enum class Kind { kString, kInteger };
+
+struct SettingDef {
+  const char* key;
+  const char* help;
+  bool live;
+  Kind kind;
+  // Parses value text into the setting; false with *why on a bad value.
+  std::function<bool(std::string_view text, Settings* s, std::string* why)> parse;
+  std::function<std::string(const Settings& s)> format;  // value text (unquoted)
+};
+
+std::string Quote(std::string_view s) {
+  std::string out = "\"";
+  for (unsigned char c : s) {
+    if (c == '"' || c == '\\') {
+      out += '\\';
+      out += static_cast<char>(c);
+    } else if (c < 0x20 || c == 0x7f) {
+      char buf[8];
+      std::snprintf(buf, sizeof(buf), "\\u%04x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  return out + "\"";
+}
+
+template <typename T>
+SettingDef IntDef(const char* key, const char* help, bool live, T Settings::*member, int64_t min, int64_t max) {
+  return SettingDef{
+      key, help, live, Kind::kInteger,
+      [member, min, max](std::string_view text, Settings* s, std::string* why) {
+        int64_t v = 0;
+        const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
+        if (r.ec != std::errc() || r.ptr != text.data() + text.size()) {
+          *why = "expected an integer, got '" + std::string(text) + "'";
+          return false;
+        }
+        if (v < min || v > max) {
+          *why = "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(v);
+          return false;
+        }
+        s->*member = static_cast<T>(v);
+        return true;
+      },
+      [member](const Settings& s) { return std::to_string(s.*member); }};
+}
+
+SettingDef StringDef(const char* key, const char* help, bool live, std::string Settings::*member,
+                     std::function<std::string(std::string_view)> check = {}) {
+  return SettingDef{key, help, live, Kind::kString,
+                    [member, check](std::string_view text, Settings* s, std::string* why) {
+                      if (check) {
+                        *why = check(text);
+                        if (!why->empty()) return false;
+                      }
+                      s->*member = std::string(text);
+                      return true;
+                    },
+                    [member](const Settings& s) { return s.*member; }};
+}
+
+std::string CheckIpLiteral(std::string_view text) {
+  boost::system::error_code ec;
+  boost::asio::ip::make_address(std::string(text), ec);
+  if (ec) return "not an IPv4 or IPv6 address literal: '" + std::string(text) + "'";
+  return {};
+}
+
+std::string CheckNotEmpty(std::string_view text) { return text.empty() ? "must not be empty" : std::string(); }
+
+std::string CheckLogLevel(std::string_view text) {
+  for (const char* l : {"trace", "debug", "info", "warn", "error", "critical", "off"}) {
+    if (text == l) return {};
+  }
+  return "must be one of trace, debug, info, warn, error, critical, off; got '" + std::string(text) + "'";
+}
+
+const std::vector<SettingDef>& Table() {
+  static const std::vector<SettingDef> table = {
+      StringDef("state_dir", "Directory of the database and the gateway key pair (created 0700 if absent).",
+                false, &Settings::state_dir, CheckNotEmpty),
+      StringDef("bind", "Address every listener binds (IPv4 or IPv6 literal; 0.0.0.0 or :: for all).", false,
+                &Settings::bind, CheckIpLiteral),
+      IntDef("udp_port", "UDP port of the device protocol (0: any free port).", false, &Settings::udp_port, 0,
+             65535),
+      IntDef("http_port", "HTTP port: /healthz, /metrics, REST API, WebSocket (0: any free port).", false,
+             &Settings::http_port, 0, 65535),
+      IntDef("grpc_port", "gRPC API port (0: any free port).", false, &Settings::grpc_port, 0, 65535),
+      SettingDef{"enroll", "Unknown boards: 'manual' waits for operator approval, 'auto' approves at once.",
+                 true, Kind::kString,
+                 [](std::string_view text, Settings* s, std::string* why) {
+                   if (text == "manual") s->enroll = EnrollMode::kManual;
+                   else if (text == "auto") s->enroll = EnrollMode::kAuto;
+                   else {
+                     *why = "must be 'manual' or 'auto', got '" + std::string(text) + "'";
+                     return false;
+                   }
+                   return true;
+                 },
+                 [](const Settings& s) { return std::string(EnrollModeName(s.enroll)); }},
+      StringDef("survey", "Survey CSV (id,x,y,z[,antenna_delay][,device]) merged at start; empty: none.", false,
+                &Settings::survey),
+      StringDef("log_level", "Log level: trace, debug, info, warn, error, critical, off.", true,
+                &Settings::log_level, CheckLogLevel),
+      IntDef("position_history_retention_days", "Days of position history kept in the database.", true,
+             &Settings::position_history_retention_days, 1, 36500),
+      IntDef("position_batch_ms", "Position history is written in batches this often, ms (a crash loses at "
+             "most one batch).", true, &Settings::position_batch_ms, 1, 60000),
+      StringDef("web_root", "Directory of the web UI's static files; empty: no web UI.", false,
+                &Settings::web_root),
+  };
+  return table;
+}
+
+const SettingDef* FindDef(std::string_view key) {
+  for (const auto& d : Table()) {
+    if (key == d.key) return &d;
+  }
+  return nullptr;
+}
+
+std::string FlagName(const char* key) {
+  std::string f = key;
+  for (char& c : f) {
+    if (c == '_') c = '-';
+  }
+  return f;
+}
+
+std::string Where(const std::string& source, const toml::source_region& r) {
+  return source + ":" + std::to_string(r.begin.line) + ":" + std::to_string(r.begin.column);
+}
+
+const char* TomlTypeName(toml::node_type t) {
+  switch (t) {
+    case toml::node_type::string: return "string";
+    case toml::node_type::integer: return "integer";
+    case toml::node_type::floating_point: return "float";
+    case toml::node_type::boolean: return "boolean";
+    case toml::node_type::table: return "table";
+    case toml::node_type::array: return "array";
+    case toml::node_type::date: return "date";
+    case toml::node_type::time: return "time";
+    case toml::node_type::date_time: return "date-time";
+    case toml::node_type::none: return "none";
+  }
+  return "value";
+}
+
+}  // namespace
+
+const char* EnrollModeName(EnrollMode m) { return m == EnrollMode::kAuto ? "auto" : "manual"; }
+
+int ParseCommandLine(int argc, const char* const* argv, CommandLine* cli, std::ostream& out, std::ostream& err) {
+  CLI::App app{"uwbd: the uwb-rtls gateway daemon. Every setting can also be given in the TOML file of "
+               "--config (flat `key = value`, key = flag name with '_' for '-'); flags override the file."};
+  app.add_option("--config", cli->config_file, "TOML config file; reloaded on SIGHUP");
+  app.add_flag("--print-config", cli->print_config, "Print the effective configuration as TOML and exit");
+  const Settings defaults;
+  std::map<std::string, CLI::Option*> options;
+  for (const auto& d : Table()) {
+    CLI::Option* o = app.add_option("--" + FlagName(d.key), cli->flags[d.key],
+                                    std::string(d.help) + (d.live ? " [reloadable]" : " [restart]"));
+    o->type_name(d.kind == Kind::kInteger ? "INT" : "TEXT");
+    o->default_str(d.format(defaults));
+    options[d.key] = o;
+  }
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e, out, err);
+  }
+  for (const auto& [key, opt] : options) {
+    if (opt->count() == 0) cli->flags.erase(key);
+  }
+  return -1;
+}
+
+bool ApplyToml(std::string_view text, const std::string& source, Settings* settings, std::string* error) {
+  toml::table tbl;
+  try {
+    tbl = toml::parse(text, source);
+  } catch (const toml::parse_error& e) {
+    *error = Where(source, e.source()) + ": " + std::string(e.description());
+    return false;
+  }
+  // toml::table iterates in key order; errors are reported in file order.
+  std::vector<std::pair<toml::source_position, std::string>> found;
+  for (auto&& [key, node] : tbl) {
+    const SettingDef* d = FindDef(key.str());
+    std::string why;
+    if (d == nullptr) {
+      why = "unknown key '" + std::string(key.str()) + "'";
+      found.emplace_back(key.source().begin, Where(source, key.source()) + ": " + why);
+      continue;
+    }
+    const bool type_ok = d->kind == Kind::kInteger ? node.is_integer() : node.is_string();
+    if (!type_ok) {
+      why = "key '" + std::string(key.str()) + "': expected " +
+            (d->kind == Kind::kInteger ? "integer" : "string") + ", got " + TomlTypeName(node.type());
+    } else {
+      const std::string value = d->kind == Kind::kInteger ? std::to_string(node.as_integer()->get())
+                                                          : node.as_string()->get();
+      if (!d->parse(value, settings, &why)) why = "key '" + std::string(key.str()) + "': " + why;
+    }
+    if (!why.empty()) found.emplace_back(node.source().begin, Where(source, node.source()) + ": " + why);
+  }
+  if (!found.empty()) {
+    std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) {
+      return a.first.line != b.first.line ? a.first.line < b.first.line : a.first.column < b.first.column;
+    });
+    error->clear();
+    for (const auto& [pos, text] : found) *error += (error->empty() ? "" : "\n") + text;
+    return false;
+  }
+  return true;
+}
+
+bool LoadSettings(const CommandLine& cli, Settings* settings, std::string* error) {
+  Settings s;
+  if (!cli.config_file.empty()) {
+    std::ifstream in(cli.config_file, std::ios::binary);
+    if (!in) {
+      *error = cli.config_file + ": cannot open config file";
+      return false;
+    }
+    std::stringstream text;
+    text << in.rdbuf();
+    if (!ApplyToml(text.str(), cli.config_file, &s, error)) return false;
+  }
+  for (const auto& [key, value] : cli.flags) {
+    const SettingDef* d = FindDef(key);
+    std::string why;
+    if (d == nullptr) {
+      *error = "unknown setting '" + key + "'";
+      return false;
+    }
+    if (!d->parse(value, &s, &why)) {
+      *error = "--" + FlagName(d->key) + ": " + why;
+      return false;
+    }
+  }
+  *settings = std::move(s);
+  return true;
+}
+
+std::string SettingsToToml(const Settings& settings) {
+  std::string out = "# uwbd configuration (uwbd --print-config)\n";
+  for (const auto& d : Table()) {
+    out += "\n# ";
+    out += d.help;
+    out += d.live ? " Reloadable with SIGHUP.\n" : " Needs a restart.\n";
+    out += d.key;
+    out += " = ";
+    out += d.kind == Kind::kString ? Quote(d.format(settings)) : d.format(settings);
+    out += '\n';
+  }
+  return out;
+}
+
+std::vector<SettingChange> DiffSettings(const Settings& before, const Settings& after) {
+  std::vector<SettingChange> changes;
+  for (const auto& d : Table()) {
+    std::string a = d.format(before);
+    std::string b = d.format(after);
+    if (a == b) continue;
+    if (d.kind == Kind::kString) {
+      a = Quote(a);
+      b = Quote(b);
+    }
+    changes.push_back(SettingChange{d.key, std::move(a), std::move(b), d.live});
+  }
+  return changes;
+}
+
+Settings ApplyLiveSettings(const Settings& current, const Settings& loaded) {
+  Settings s = current;
+  for (const auto& d : Table()) {
+    if (!d.live) continue;
+    std::string why;
+    d.parse(d.format(loaded), &s, &why);  // loaded is valid, so this cannot fail
+  }
+  return s;
+}
+
+}  // namespace uwb

@@ -1,0 +1,74 @@
+// Settings of uwbd: every one has an embedded default, may be set in a TOML file (`--config FILE`,
+// flat `key = value` pairs, keys as below) and by a command-line flag (`--key-with-dashes`).
+// Precedence: default < file < flag. `uwbd` with no arguments runs a working site in ./uwbd-state.
+//
+// Reload (SIGHUP): the file is read again and the same flags re-applied; settings marked live take
+// effect at once, the others are logged as needing a restart and keep their old value.
+//
+// Adding a setting: a field in Settings plus one row in the table in settings.cpp (key, help, live,
+// parser); the flag, the TOML key, --help, --print-config and reload diffing follow from it.
+// Thread-safety: plain values; the functions are reentrant.
+#pragma once
+
+#include <cstdint>
+#include <iosfwd>
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+namespace uwb {
+
+enum class EnrollMode : uint8_t { kManual, kAuto };
+
+struct Settings {
+  std::string state_dir = "./uwbd-state";  // database, keys; created 0700 if absent  [restart]
+  std::string bind = "127.0.0.1";          // IPv4/IPv6 literal for every listener     [restart]
+  uint16_t udp_port = 7710;                // device protocol; 0 = any free port        [restart]
+  uint16_t http_port = 8080;               // HTTP: /healthz, /metrics, REST, WebSocket [restart]
+  uint16_t grpc_port = 50051;              // gRPC API                                  [restart]
+  EnrollMode enroll = EnrollMode::kManual; // unknown boards: wait for approval / approve [live]
+  std::string survey;                      // CSV loaded at start; "" = none            [restart]
+  std::string log_level = "info";          // trace|debug|info|warn|error|critical|off  [live]
+  uint32_t position_history_retention_days = 30;  // days of position history kept     [live]
+  uint32_t position_batch_ms = 250;        // position history write batch, ms          [live]
+  std::string web_root;                    // static files for the web UI; "" = none    [restart]
+
+  bool operator==(const Settings&) const = default;
+};
+
+const char* EnrollModeName(EnrollMode m);  // "manual" / "auto"
+
+// What the command line asked for. Filled by ParseCommandLine.
+struct CommandLine {
+  std::string config_file;                  // "" = no file
+  bool print_config = false;                // print the effective config as TOML and exit
+  std::map<std::string, std::string> flags; // TOML key -> flag value text, for flags given
+};
+
+// Parses argv with CLI11. Returns -1 to go on running; otherwise the process exit code (0 after
+// --help, 2 for a usage error) with the text already written to `out` / `err`.
+int ParseCommandLine(int argc, const char* const* argv, CommandLine* cli, std::ostream& out,
+                     std::ostream& err);
+
+// Defaults, then TOML `text` (named `source` in errors), then nothing else. Errors, one per line,
+// as "source:line:column: key 'k': message", into *error.
+bool ApplyToml(std::string_view text, const std::string& source, Settings* settings, std::string* error);
+
+// Defaults < cli.config_file < cli.flags, validated. A missing or unreadable file is an error.
+bool LoadSettings(const CommandLine& cli, Settings* settings, std::string* error);
+
+// The settings as a TOML document, one commented `key = value` per setting, in table order.
+std::string SettingsToToml(const Settings& settings);
+
+struct SettingChange {
+  std::string key;
+  std::string old_value;  // TOML value text
+  std::string new_value;
+  bool live;              // applied at reload; false: needs a restart
+};
+std::vector<SettingChange> DiffSettings(const Settings& before, const Settings& after);
+// `current` with the live settings of `loaded` applied (what a reload switches to).
+Settings ApplyLiveSettings(const Settings& current, const Settings& loaded);
+
+}  // namespace uwb

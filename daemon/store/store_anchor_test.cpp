@@ -1,0 +1,234 @@
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <limits>
+#include <nlohmann/json.hpp>
+
+#include "daemon/store/store.h"
+#include "daemon/store/store_test_util.h"
+
+namespace uwb {
+namespace {
+
+using testing_util::FakeClock;
+using testing_util::MakeAnchor;
+using testing_util::MustOpen;
+using testing_util::TempDir;
+using Json = nlohmann::json;
+
+TEST(StoreAnchors, CrudWithFieldLevelHistory) {
+  TempDir dir;
+  FakeClock clock;
+  auto store = MustOpen(dir.File("s.db"), clock.Options());
+  ASSERT_TRUE(store);
+
+  AnchorFields a = MakeAnchor("A1", 1.0, 2.0, 2.5);
+  a.device_id = 0xDEADBEEF00000001ull;
+  a.method = "total station";
+  auto added = store->AddAnchor(a, "alice");
+  ASSERT_TRUE(added.ok()) << added.status().ToString();
+  EXPECT_EQ(added->version, 1);
+  EXPECT_EQ(added->created_at_ms, clock.now->load());
+  EXPECT_EQ(added->fields.antenna_delay_ticks, kDefaultAntennaDelayTicks);
+  EXPECT_EQ(added->fields.device_id, a.device_id);
+
+  clock.Advance(1000);
+  AnchorPatch patch;
+  patch.x_m = 1.25;
+  patch.notes = "moved 25 cm";
+  patch.device_id = std::optional<uint64_t>();  // clear
+  auto updated = store->UpdateAnchor("A1", patch, "bob");
+  ASSERT_TRUE(updated.ok()) << updated.status().ToString();
+  EXPECT_EQ(updated->version, 2);
+  EXPECT_DOUBLE_EQ(updated->fields.x_m, 1.25);
+  EXPECT_DOUBLE_EQ(updated->fields.y_m, 2.0);
+  EXPECT_FALSE(updated->fields.device_id.has_value());
+  EXPECT_EQ(updated->updated_at_ms, clock.now->load());
+
+  // A patch that changes nothing: no version bump, no history row.
+  AnchorPatch same;
+  same.x_m = 1.25;
+  auto unchanged = store->UpdateAnchor("A1", same, "bob");
+  ASSERT_TRUE(unchanged.ok());
+  EXPECT_EQ(unchanged->version, 2);
+
+  clock.Advance(1000);
+  ASSERT_TRUE(store->DeleteAnchor("A1", "carol").ok());
+  EXPECT_EQ(store->GetAnchor("A1").status().code(), StatusCode::kNotFound);
+
+  auto history = store->AnchorHistory("A1");
+  ASSERT_TRUE(history.ok());
+  ASSERT_EQ(history->size(), 3u);
+  const auto& h = *history;
+  EXPECT_EQ(h[0].action, HistoryAction::kCreate);
+  EXPECT_EQ(h[0].who, "alice");
+  EXPECT_EQ(h[1].action, HistoryAction::kUpdate);
+  EXPECT_EQ(h[1].who, "bob");
+  EXPECT_EQ(h[2].action, HistoryAction::kDelete);
+  EXPECT_EQ(h[2].who, "carol");
+  EXPECT_LT(h[0].seq, h[1].seq);
+  EXPECT_LT(h[1].seq, h[2].seq);
+  EXPECT_EQ(h[2].at_ms - h[1].at_ms, 1000);
+
+  const Json created = Json::parse(h[0].changes_json);
+  EXPECT_TRUE(created["x_m"]["old"].is_null());
+  EXPECT_EQ(created["x_m"]["new"], 1.0);
+  EXPECT_EQ(created["device_id"]["new"], "0xdeadbeef00000001");
+  EXPECT_EQ(created["method"]["new"], "total station");
+
+  const Json changed = Json::parse(h[1].changes_json);
+  EXPECT_EQ(changed.size(), 3u) << changed.dump();  // x_m, notes, device_id only
+  EXPECT_EQ(changed["x_m"]["old"], 1.0);
+  EXPECT_EQ(changed["x_m"]["new"], 1.25);
+  EXPECT_EQ(changed["notes"]["old"], "");
+  EXPECT_EQ(changed["notes"]["new"], "moved 25 cm");
+  EXPECT_EQ(changed["device_id"]["old"], "0xdeadbeef00000001");
+  EXPECT_TRUE(changed["device_id"]["new"].is_null());
+
+  const Json deleted = Json::parse(h[2].changes_json);
+  EXPECT_EQ(deleted["x_m"]["old"], 1.25);
+  EXPECT_TRUE(deleted["x_m"]["new"].is_null());
+  EXPECT_EQ(deleted["z_m"]["old"], 2.5);
+}
+
+TEST(StoreAnchors, DuplicatesAndInvalidInputNameTheField) {
+  TempDir dir;
+  auto store = MustOpen(dir.File("s.db"));
+  ASSERT_TRUE(store);
+  AnchorFields a = MakeAnchor("A1", 0, 0, 2);
+  a.device_id = 7;
+  ASSERT_TRUE(store->AddAnchor(a, "t").ok());
+
+  auto dup = store->AddAnchor(MakeAnchor("A1", 1, 1, 1), "t");
+  EXPECT_EQ(dup.status().code(), StatusCode::kAlreadyExists);
+  EXPECT_NE(dup.status().message().find("A1"), std::string::npos);
+
+  AnchorFields b = MakeAnchor("A2", 1, 0, 2);
+  b.device_id = 7;
+  auto same_board = store->AddAnchor(b, "t");
+  EXPECT_EQ(same_board.status().code(), StatusCode::kAlreadyExists);
+  EXPECT_NE(same_board.status().message().find("already at anchor A1"), std::string::npos)
+      << same_board.status().message();
+
+  auto too_long = store->AddAnchor(MakeAnchor(std::string(33, 'x'), 0, 0, 0), "t");
+  EXPECT_EQ(too_long.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(too_long.status().message().find("33 characters"), std::string::npos);
+  EXPECT_TRUE(store->AddAnchor(MakeAnchor(std::string(32, 'x'), 0, 0, 0), "t").ok());
+
+  auto bad_char = store->AddAnchor(MakeAnchor("A 3", 0, 0, 0), "t");
+  EXPECT_EQ(bad_char.status().code(), StatusCode::kInvalidArgument);
+
+  auto nan = store->AddAnchor(MakeAnchor("A4", 0, std::nan(""), 0), "t");
+  EXPECT_EQ(nan.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(nan.status().message().find("y_m"), std::string::npos) << nan.status().message();
+
+  AnchorPatch inf;
+  inf.z_m = std::numeric_limits<double>::infinity();
+  auto bad_patch = store->UpdateAnchor("A1", inf, "t");
+  EXPECT_EQ(bad_patch.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(bad_patch.status().message().find("z_m"), std::string::npos);
+
+  EXPECT_EQ(store->UpdateAnchor("nope", AnchorPatch{}, "t").status().code(), StatusCode::kNotFound);
+  EXPECT_EQ(store->DeleteAnchor("nope", "t").code(), StatusCode::kNotFound);
+
+  AnchorFields in_site = MakeAnchor("A5", 0, 0, 0);
+  in_site.site_id = 42;
+  auto no_site = store->AddAnchor(in_site, "t");
+  EXPECT_EQ(no_site.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(no_site.status().message().find("site_id 42"), std::string::npos);
+
+  // Nothing of the failed calls was written.
+  auto all = store->ListAnchors();
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all->size(), 2u);
+}
+
+TEST(StoreAnchors, ExpectedVersionGuardsConcurrentEdits) {
+  TempDir dir;
+  auto store = MustOpen(dir.File("s.db"));
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->AddAnchor(MakeAnchor("A1", 0, 0, 0), "t").ok());
+  AnchorPatch p;
+  p.x_m = 1;
+  ASSERT_TRUE(store->UpdateAnchor("A1", p, "t", 1).ok());
+  p.x_m = 2;
+  auto stale = store->UpdateAnchor("A1", p, "t", 1);
+  EXPECT_EQ(stale.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(stale.status().message().find("version 2"), std::string::npos);
+  EXPECT_EQ(store->DeleteAnchor("A1", "t", 1).code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(store->DeleteAnchor("A1", "t", 2).ok());
+}
+
+TEST(StoreAnchors, SurveyImportAddsMissingOnlyAndKeepsEdits) {
+  TempDir dir;
+  auto store = MustOpen(dir.File("s.db"));
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->AddAnchor(MakeAnchor("A1", 0, 0, 2), "op").ok());
+  AnchorPatch edit;
+  edit.x_m = 0.5;  // the operator corrected A1 after the first import
+  ASSERT_TRUE(store->UpdateAnchor("A1", edit, "op").ok());
+
+  std::vector<SurveyRow> rows = {{"A1", 9, 9, 9, std::nullopt, std::nullopt, 2},
+                                 {"A2", 5, 0, 2, uint16_t{16400}, uint64_t{0x22}, 3},
+                                 {"A3", 5, 5, 2, std::nullopt, std::nullopt, 4}};
+  auto report = store->ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, "uwbd --survey");
+  ASSERT_TRUE(report.ok()) << report.status().ToString();
+  EXPECT_EQ(report->added, (std::vector<std::string>{"A2", "A3"}));
+  EXPECT_EQ(report->kept_existing, (std::vector<std::string>{"A1"}));
+
+  auto a1 = store->GetAnchor("A1");
+  ASSERT_TRUE(a1.ok());
+  EXPECT_DOUBLE_EQ(a1->fields.x_m, 0.5);  // the edit, not the file
+  EXPECT_EQ(a1->version, 2);
+  auto a2 = store->GetAnchor("A2");
+  ASSERT_TRUE(a2.ok());
+  EXPECT_EQ(a2->fields.antenna_delay_ticks, 16400);
+  EXPECT_EQ(a2->fields.device_id, uint64_t{0x22});
+  EXPECT_EQ(a2->fields.method, "csv import");
+  EXPECT_TRUE(a2->fields.surveyed_at_ms.has_value());
+  EXPECT_EQ(store->GetAnchor("A3")->fields.antenna_delay_ticks, kDefaultAntennaDelayTicks);
+
+  // Importing the same file again changes nothing.
+  auto again = store->ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, "uwbd --survey");
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->added.empty());
+  EXPECT_EQ(again->kept_existing.size(), 3u);
+  EXPECT_EQ(store->AnchorHistory("A2")->size(), 1u);
+
+  // One bad row rejects the whole import, naming its line.
+  std::vector<SurveyRow> bad = {{"B1", 1, 1, 1, std::nullopt, std::nullopt, 2},
+                                {"B2", std::nan(""), 1, 1, std::nullopt, std::nullopt, 3}};
+  auto failed = store->ImportSurvey(bad, SurveyImportMode::kAddMissingOnly, "t");
+  EXPECT_EQ(failed.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(failed.status().message().find("line 3"), std::string::npos);
+  EXPECT_EQ(store->GetAnchor("B1").status().code(), StatusCode::kNotFound);
+
+  // A board already at an existing anchor cannot be put at a new one.
+  std::vector<SurveyRow> clash = {{"C1", 1, 1, 1, std::nullopt, uint64_t{0x22}, 7}};
+  auto clashed = store->ImportSurvey(clash, SurveyImportMode::kAddMissingOnly, "t");
+  EXPECT_EQ(clashed.status().code(), StatusCode::kAlreadyExists);
+  EXPECT_NE(clashed.status().message().find("line 7"), std::string::npos);
+}
+
+TEST(StoreAnchors, ReopenKeepsAnchorsAndHistory) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->AddAnchor(MakeAnchor("A1", 1, 2, 3), "t").ok());
+    AnchorPatch p;
+    p.antenna_delay_ticks = 16390;
+    ASSERT_TRUE(store->UpdateAnchor("A1", p, "t").ok());
+  }
+  auto store = MustOpen(path);
+  ASSERT_TRUE(store);
+  auto a = store->GetAnchor("A1");
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a->fields.antenna_delay_ticks, 16390);
+  EXPECT_DOUBLE_EQ(a->fields.z_m, 3);
+  EXPECT_EQ(store->AnchorHistory("A1")->size(), 2u);
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,0 +1,142 @@
+#include <gtest/gtest.h>
+
+#include "daemon/store/store.h"
+#include "daemon/store/store_test_util.h"
+
+namespace uwb {
+namespace {
+
+using testing_util::FakeClock;
+using testing_util::MustOpen;
+using testing_util::TempDir;
+
+DeviceHello Hello(uint64_t id, uint8_t key_byte, int64_t at_ms) {
+  DeviceHello h;
+  h.device_id = id;
+  h.public_key.fill(key_byte);
+  h.firmware_version = "1.0.0";
+  h.hardware_revision = "B";
+  h.seen_at_ms = at_ms;
+  return h;
+}
+
+TEST(StoreDevices, EnrollmentLifeCycle) {
+  TempDir dir;
+  FakeClock clock;
+  const std::string path = dir.File("s.db");
+  const uint64_t id = 0xFFFFFFFF00000001ull;  // top bit set: must survive SQLite's signed ints
+  {
+    auto store = MustOpen(path, clock.Options());
+    ASSERT_TRUE(store);
+    auto hello = store->UpsertDevicePending(Hello(id, 0xAB, 100));
+    ASSERT_TRUE(hello.ok()) << hello.status().ToString();
+    EXPECT_TRUE(hello->created);
+    EXPECT_EQ(hello->device.device_id, id);
+    EXPECT_EQ(hello->device.state, DeviceState::kPending);
+    EXPECT_EQ(hello->device.public_key[31], 0xAB);
+    EXPECT_FALSE(hello->device.short_address.has_value());
+    EXPECT_EQ(hello->device.last_seen_ms, 100);
+    EXPECT_EQ(hello->device.hardware_revision, "B");
+
+    // A second Hello of a pending board refreshes it (and may carry a new key).
+    auto again = store->UpsertDevicePending(Hello(id, 0xAC, 200));
+    ASSERT_TRUE(again.ok());
+    EXPECT_FALSE(again->created);
+    EXPECT_EQ(again->device.public_key[0], 0xAC);
+    EXPECT_EQ(again->device.last_seen_ms, 200);
+
+    auto approved = store->ApproveDevice(id, 0x0012, DeviceRole::kTag);
+    ASSERT_TRUE(approved.ok()) << approved.status().ToString();
+    EXPECT_EQ(approved->state, DeviceState::kApproved);
+    EXPECT_EQ(approved->short_address, 0x0012);
+    EXPECT_EQ(approved->role, DeviceRole::kTag);
+
+    // An approved board that comes back with another key is refused.
+    auto impostor = store->UpsertDevicePending(Hello(id, 0x01, 300));
+    EXPECT_EQ(impostor.status().code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(impostor.status().message().find("public_key"), std::string::npos);
+    EXPECT_EQ(store->GetDevice(id)->public_key[0], 0xAC);
+
+    // Duplicate short address names the holder.
+    ASSERT_TRUE(store->UpsertDevicePending(Hello(2, 0x02, 300)).ok());
+    auto dup = store->ApproveDevice(2, 0x0012, DeviceRole::kAnchor);
+    EXPECT_EQ(dup.status().code(), StatusCode::kAlreadyExists);
+    EXPECT_NE(dup.status().message().find("0x0012"), std::string::npos);
+    EXPECT_NE(dup.status().message().find("0xffffffff00000001"), std::string::npos)
+        << dup.status().message();
+    EXPECT_EQ(store->ApproveDevice(2, 0xFFFF, DeviceRole::kAnchor).status().code(),
+              StatusCode::kInvalidArgument);
+    EXPECT_EQ(store->ApproveDevice(99, 0x0099, DeviceRole::kTag).status().code(),
+              StatusCode::kNotFound);
+
+    // Reject frees the short address, which device 2 can then take.
+    auto rejected = store->RejectDevice(id);
+    ASSERT_TRUE(rejected.ok());
+    EXPECT_EQ(rejected->state, DeviceState::kRejected);
+    EXPECT_FALSE(rejected->short_address.has_value());
+    ASSERT_TRUE(store->ApproveDevice(2, 0x0012, DeviceRole::kAnchor).ok());
+    auto role = store->SetDeviceRole(2, DeviceRole::kTag);
+    ASSERT_TRUE(role.ok());
+    EXPECT_EQ(role->role, DeviceRole::kTag);
+
+    // Config acks: accepted raises, refused keeps the acked revision and records the reason.
+    ASSERT_TRUE(store->SetAckedRevision(2, 5, ConfigOutcome::kAccepted).ok());
+    ASSERT_TRUE(store->SetAckedRevision(2, 3, ConfigOutcome::kAccepted).ok());  // late ack
+    auto refused = store->SetAckedRevision(2, 6, ConfigOutcome::kRefused, "slot out of range");
+    ASSERT_TRUE(refused.ok());
+    EXPECT_EQ(refused->acked_revision, 5);
+    EXPECT_EQ(refused->last_result_revision, 6);
+    EXPECT_EQ(refused->last_config_result, ConfigOutcome::kRefused);
+    EXPECT_EQ(refused->last_config_error, "slot out of range");
+    EXPECT_EQ(store->SetAckedRevision(77, 1, ConfigOutcome::kAccepted).status().code(),
+              StatusCode::kNotFound);
+
+    auto pending = store->ListDevices(DeviceState::kPending);
+    ASSERT_TRUE(pending.ok());
+    EXPECT_TRUE(pending->empty());
+    EXPECT_EQ(store->ListDevices(DeviceState::kRejected)->size(), 1u);
+  }
+  // Reopen keeps everything.
+  auto store = MustOpen(path, clock.Options());
+  ASSERT_TRUE(store);
+  auto all = store->ListDevices();
+  ASSERT_TRUE(all.ok());
+  ASSERT_EQ(all->size(), 2u);
+  auto d2 = store->GetDevice(2);
+  ASSERT_TRUE(d2.ok());
+  EXPECT_EQ(d2->state, DeviceState::kApproved);
+  EXPECT_EQ(d2->short_address, 0x0012);
+  EXPECT_EQ(d2->acked_revision, 5);
+  EXPECT_EQ(d2->last_config_error, "slot out of range");
+  EXPECT_EQ(store->GetDevice(id)->state, DeviceState::kRejected);
+}
+
+TEST(StoreDevices, TouchIsBufferedVisibleAndFlushed) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->UpsertDevicePending(Hello(5, 1, 1000)).ok());
+    store->TouchDevice(5, 2000, std::string("1.1.0"));
+    store->TouchDevice(5, 1500);  // out of order: last seen never goes back
+    store->TouchDevice(404, 2000);  // unknown: dropped at flush
+    auto d = store->GetDevice(5);
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d->last_seen_ms, 2000);
+    EXPECT_EQ(d->firmware_version, "1.1.0");
+    EXPECT_EQ(store->ListDevices()->front().last_seen_ms, 2000);
+    ASSERT_TRUE(store->FlushPositions().ok());
+    store->TouchDevice(5, 3000);
+  }  // destructor flushes the last touch
+  auto store = MustOpen(path);
+  ASSERT_TRUE(store);
+  auto d = store->GetDevice(5);
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d->last_seen_ms, 3000);
+  EXPECT_EQ(d->firmware_version, "1.1.0");
+  EXPECT_EQ(store->GetDevice(404).status().code(), StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,0 +1,204 @@
+// Crash and corruption behaviour on real files: kill -9 during a burst of survey edits, corrupt
+// files, and the single-writer lock.
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <fstream>
+#include <iterator>
+#include <map>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <set>
+#include <thread>
+
+#include "daemon/store/store.h"
+#include "daemon/store/store_test_util.h"
+
+namespace uwb {
+namespace {
+
+using testing_util::MakeAnchor;
+using testing_util::MustOpen;
+using testing_util::TempDir;
+
+constexpr int kAnchors = 4;
+constexpr size_t kBatch = 8;
+
+bool WriteAll(int fd, const void* data, size_t n) {
+  const auto* p = static_cast<const char*>(data);
+  while (n > 0) {
+    const ssize_t w = ::write(fd, p, n);
+    if (w <= 0) return false;
+    p += w;
+    n -= static_cast<size_t>(w);
+  }
+  return true;
+}
+
+// The child: edits until killed. Message +i: edit i returned OK; -i: every sample up to i flushed.
+[[noreturn]] void EditForever(const std::string& path, int fd, int64_t first) {
+  StoreOptions o;
+  o.position_batch_size = kBatch;
+  auto opened = Store::Open(path, o);
+  if (!opened.ok()) ::_exit(2);
+  Store& store = **opened;
+  for (int64_t i = first;; ++i) {
+    bool ok;
+    if (i % 10 == 0) {
+      ok = store.AddAnchor(MakeAnchor("E" + std::to_string(i), static_cast<double>(i), 0, 0), "kid")
+               .ok();
+    } else {
+      AnchorPatch p;
+      p.x_m = static_cast<double>(i);
+      ok = store.UpdateAnchor("A" + std::to_string(i % kAnchors), p, "kid").ok();
+    }
+    if (!ok || !WriteAll(fd, &i, sizeof i)) ::_exit(3);
+    PositionRecord s;
+    s.tag_id = 1;
+    s.t_ns = i;
+    if (!store.AppendPositions({&s, 1}).ok()) ::_exit(4);
+    if (store.buffered_positions() == 0) {
+      const int64_t flushed = -i;
+      if (!WriteAll(fd, &flushed, sizeof flushed)) ::_exit(3);
+    }
+  }
+}
+
+TEST(StoreDurability, KillNineLosesNoAcknowledgedSurveyEdit) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    for (int a = 0; a < kAnchors; ++a) {
+      ASSERT_TRUE(store->AddAnchor(MakeAnchor("A" + std::to_string(a), 0, 0, 0), "setup").ok());
+    }
+  }
+  const unsigned seed = std::random_device{}();
+  std::mt19937 rng(seed);
+  SCOPED_TRACE("seed " + std::to_string(seed));
+  for (int round = 0; round < 5; ++round) {
+    const int64_t first = (round + 1) * 1'000'000 + 1;
+    int fds[2];
+    ASSERT_EQ(::pipe(fds), 0);
+    const pid_t pid = ::fork();
+    ASSERT_GE(pid, 0);
+    if (pid == 0) {
+      ::close(fds[0]);
+      EditForever(path, fds[1], first);
+    }
+    ::close(fds[1]);
+    int64_t msg = 0;
+    ASSERT_EQ(::read(fds[0], &msg, sizeof msg), static_cast<ssize_t>(sizeof msg));  // running
+    std::this_thread::sleep_for(std::chrono::microseconds(
+        std::uniform_int_distribution<int>(0, 60'000)(rng)));
+    ASSERT_EQ(::kill(pid, SIGKILL), 0);
+    int status = 0;
+    ASSERT_EQ(::waitpid(pid, &status, 0), pid);
+    ASSERT_TRUE(WIFSIGNALED(status)) << "child exited by itself with " << WEXITSTATUS(status);
+
+    std::vector<int64_t> acked = {msg};
+    int64_t flushed_up_to = 0;
+    while (::read(fds[0], &msg, sizeof msg) == static_cast<ssize_t>(sizeof msg)) {
+      if (msg > 0) acked.push_back(msg); else flushed_up_to = -msg;
+    }
+    ::close(fds[0]);
+
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    std::map<std::string, std::set<double>> history_x;  // every x_m ever written per anchor
+    for (int a = 0; a < kAnchors; ++a) {
+      const std::string id = "A" + std::to_string(a);
+      for (const auto& e : *store->AnchorHistory(id)) {
+        const auto changes = nlohmann::json::parse(e.changes_json);
+        if (changes.contains("x_m")) history_x[id].insert(changes["x_m"]["new"].get<double>());
+      }
+    }
+    for (int64_t i : acked) {
+      if (i % 10 == 0) {
+        auto e = store->GetAnchor("E" + std::to_string(i));
+        ASSERT_TRUE(e.ok()) << "acknowledged add of E" << i << " lost (round " << round << ")";
+        EXPECT_DOUBLE_EQ(e->fields.x_m, static_cast<double>(i));
+      } else {
+        const std::string id = "A" + std::to_string(i % kAnchors);
+        ASSERT_TRUE(history_x[id].count(static_cast<double>(i)))
+            << "acknowledged edit " << i << " of " << id << " lost (round " << round << ")";
+        EXPECT_GE(store->GetAnchor(id)->fields.x_m, static_cast<double>(i));  // x only grows
+      }
+    }
+    // Positions: every flushed sample is there; at most the last batch is missing.
+    auto samples = store->QueryPositions(1, first, first + 10'000'000, 10'000'000);
+    ASSERT_TRUE(samples.ok());
+    if (flushed_up_to > 0) {
+      EXPECT_GE(static_cast<int64_t>(samples->size()), flushed_up_to - first + 1);
+    }
+    const int64_t last_acked = acked.back();
+    EXPECT_GE(static_cast<int64_t>(samples->size()) + static_cast<int64_t>(kBatch),
+              last_acked - first + 1);
+    std::cout << "round " << round << ": " << acked.size() << " acknowledged edits, "
+              << samples->size() << " samples kept, all present\n";
+  }
+}
+
+std::string Bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+void WriteBytes(const std::string& path, const std::string& bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << bytes;
+}
+
+TEST(StoreDurability, GarbageFileGivesDataLossAndIsNotOverwritten) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  std::mt19937 rng(7);
+  std::string garbage(8192, '\0');
+  for (char& c : garbage) c = static_cast<char>(rng());
+  WriteBytes(path, garbage);
+  auto r = Store::Open(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+  EXPECT_NE(r.status().message().find(path), std::string::npos);
+  EXPECT_NE(r.status().message().find("not modified"), std::string::npos);
+  EXPECT_EQ(Bytes(path), garbage);
+}
+
+TEST(StoreDurability, CorruptSchemaPageGivesDataLossAndIsNotOverwritten) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->AddAnchor(MakeAnchor("A1", 1, 2, 3), "t").ok());
+  }
+  std::string bytes = Bytes(path);
+  ASSERT_GT(bytes.size(), 4096u);
+  for (size_t i = 100; i < 4096; ++i) bytes[i] = static_cast<char>(0xA5);
+  WriteBytes(path, bytes);
+  auto r = Store::Open(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+  EXPECT_EQ(Bytes(path), bytes);
+}
+
+TEST(StoreDurability, SecondWriterIsRefused) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  auto first = MustOpen(path);
+  ASSERT_TRUE(first);
+  auto second = Store::Open(path);
+  ASSERT_FALSE(second.ok());
+  EXPECT_EQ(second.status().code(), StatusCode::kUnavailable);
+  EXPECT_NE(second.status().message().find("in use"), std::string::npos);
+  first.reset();
+  EXPECT_TRUE(Store::Open(path).ok());
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,0 +1,60 @@
+// Start-up cost: open a database holding 10 000 devices and load every device and anchor.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <iostream>
+
+#include "daemon/store/store.h"
+#include "daemon/store/store_test_util.h"
+
+namespace uwb {
+namespace {
+
+using testing_util::MakeAnchor;
+using testing_util::MustOpen;
+using testing_util::TempDir;
+
+TEST(StorePerf, OpenAndLoadTenThousandDevicesWellUnderOneSecond) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  constexpr int kDevices = 10'000;
+  constexpr int kAnchorCount = 64;
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    std::vector<SurveyRow> rows;
+    for (int i = 0; i < kAnchorCount; ++i) {
+      rows.push_back({"A" + std::to_string(i), 1.0 * i, 2.0, 2.5, std::nullopt,
+                      static_cast<uint64_t>(i), i + 2});
+    }
+    ASSERT_TRUE(store->ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, "bench").ok());
+    for (int i = 0; i < kDevices; ++i) {
+      DeviceHello h;
+      h.device_id = 0x1000000000000000ull + static_cast<uint64_t>(i);
+      h.public_key.fill(static_cast<uint8_t>(i));
+      h.firmware_version = "1.2.3";
+      ASSERT_TRUE(store->UpsertDevicePending(h).ok());
+      if (i % 2 == 0) {
+        ASSERT_TRUE(store->ApproveDevice(h.device_id, static_cast<uint16_t>(i), DeviceRole::kTag).ok());
+      }
+    }
+  }
+  const auto t0 = std::chrono::steady_clock::now();
+  auto store = MustOpen(path);
+  ASSERT_TRUE(store);
+  const auto t1 = std::chrono::steady_clock::now();
+  auto devices = store->ListDevices();
+  auto anchors = store->ListAnchors();
+  const auto t2 = std::chrono::steady_clock::now();
+  ASSERT_TRUE(devices.ok());
+  ASSERT_TRUE(anchors.ok());
+  EXPECT_EQ(devices->size(), static_cast<size_t>(kDevices));
+  EXPECT_EQ(anchors->size(), static_cast<size_t>(kAnchorCount));
+  auto ms = [](auto d) { return std::chrono::duration<double, std::milli>(d).count(); };
+  std::cout << "open " << ms(t1 - t0) << " ms, load " << kDevices << " devices + " << kAnchorCount
+            << " anchors " << ms(t2 - t1) << " ms\n";
+  EXPECT_LT(ms(t2 - t0), 500.0);  // "well under 1 s", also under sanitizers
+}
+
+}  // namespace
+}  // namespace uwb

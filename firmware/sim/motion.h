@@ -1,0 +1,49 @@
+// TagMotion: where a simulated tag is at simulated time t (the ground truth).
+//
+//   kStatic      stays at points[0].
+//   kWaypoints   walks points[0] -> points[1] -> ... at speed_mps; with loop it returns to
+//                points[0] and repeats, otherwise it stops at the last point.
+//   kStops       rests dwell_s at each point in turn (jumping between them), then repeats.
+//   kRandomWalk  random-waypoint walk inside [box_min, box_max] at speed_mps, legs drawn from
+//                a generator seeded with `seed` (the same seed gives the same path).
+// Positions in metres, site frame. Not thread-safe (random-walk legs are generated lazily);
+// t must be >= 0 (earlier times give the start position).
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <random>
+#include <vector>
+
+namespace uwb::sim {
+
+enum class MotionKind : uint8_t { kStatic, kWaypoints, kStops, kRandomWalk };
+
+struct MotionSpec {
+  MotionKind kind = MotionKind::kStatic;
+  std::vector<Eigen::Vector3d> points;  // kStatic, kWaypoints, kStops
+  double speed_mps = 1.0;               // kWaypoints, kRandomWalk
+  bool loop = true;                     // kWaypoints
+  double dwell_s = 10.0;                // kStops
+  Eigen::Vector3d box_min{0, 0, 0}, box_max{0, 0, 0};  // kRandomWalk
+  uint64_t seed = 1;                    // kRandomWalk
+};
+
+class TagMotion {
+ public:
+  explicit TagMotion(MotionSpec spec);
+  Eigen::Vector3d PositionAt(double t_s);
+  const MotionSpec& spec() const { return spec_; }
+
+ private:
+  Eigen::Vector3d AlongPath(double t_s) const;
+  Eigen::Vector3d RandomWalk(double t_s);
+
+  MotionSpec spec_;
+  std::vector<double> cumulative_m_;  // kWaypoints: distance at each point along the path
+  std::mt19937_64 rng_;
+  std::vector<Eigen::Vector3d> walk_;  // kRandomWalk: leg ends
+  std::vector<double> walk_t_;         // time at each leg end
+};
+
+}  // namespace uwb::sim

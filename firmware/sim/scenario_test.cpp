@@ -1,0 +1,118 @@
+#include "firmware/sim/scenario.h"
+
+#include <gtest/gtest.h>
+
+#include <string>
+
+namespace uwb::sim {
+namespace {
+
+const std::string kDir = UWB_SIM_SCENARIO_DIR;
+
+TEST(Scenario, LoadsPaperRoom) {
+  const ScenarioOrError r = LoadScenario(kDir + "/paper-room.toml");
+  ASSERT_TRUE(r.ok()) << r.error().ToString();
+  const Scenario& s = r.scenario();
+  EXPECT_EQ(s.name, "paper-room");
+  ASSERT_EQ(s.anchors.size(), 5u);
+  EXPECT_EQ(s.anchors[0].id, 0x02u);
+  EXPECT_DOUBLE_EQ(s.anchors[4].position.x(), 2.77);
+  EXPECT_DOUBLE_EQ(s.anchors[4].position.z(), 0.91);
+  ASSERT_EQ(s.tags.size(), 1u);
+  EXPECT_EQ(s.tags[0].motion.kind, MotionKind::kWaypoints);
+  EXPECT_EQ(s.phy.preamble_length, 128);
+  EXPECT_EQ(s.ranging.method, RangingMethod::kOneToMany);
+  // Truth: the loop (2,2)->(6,2)->(6,7)->(2,7) at 1 m/s, 18 m around, z = 1.
+  Truth truth(s);
+  EXPECT_TRUE(truth.TagPositionAt(1, 2'000'000'000)->isApprox(Eigen::Vector3d(4, 2, 1)));
+  EXPECT_TRUE(truth.TagPositionAt(1, 6'000'000'000)->isApprox(Eigen::Vector3d(6, 4, 1)));
+  EXPECT_TRUE(truth.TagPositionAt(1, 20'000'000'000)->isApprox(Eigen::Vector3d(4, 2, 1)));  // looped
+  EXPECT_FALSE(truth.TagPositionAt(99, 0).has_value());
+}
+
+TEST(Scenario, LoadsPaperGrid) {
+  const ScenarioOrError r = LoadScenario(kDir + "/paper-grid.toml");
+  ASSERT_TRUE(r.ok()) << r.error().ToString();
+  const ScenarioTag& tag = r.scenario().tags.at(0);
+  ASSERT_EQ(tag.motion.points.size(), 35u);
+  Truth truth(r.scenario());
+  EXPECT_TRUE(truth.TagPositionAt(1, 5'000'000'000)->isApprox(Eigen::Vector3d(2, 2, 0)));
+  EXPECT_TRUE(truth.TagPositionAt(1, 15'000'000'000)->isApprox(Eigen::Vector3d(2, 3, 0)));
+  EXPECT_TRUE(truth.TagPositionAt(1, 345'000'000'000)->isApprox(Eigen::Vector3d(6, 8, 0)));
+}
+
+TEST(Scenario, LoadsWarehouse) {
+  const ScenarioOrError r = LoadScenario(kDir + "/warehouse.toml");
+  ASSERT_TRUE(r.ok()) << r.error().ToString();
+  const Scenario& s = r.scenario();
+  EXPECT_GE(s.anchors.size(), 8u);
+  EXPECT_GE(s.tags.size(), 50u);
+  EXPECT_GE(s.obstacles.size(), 4u);
+  EXPECT_GE(s.walls.size(), 1u);
+  EXPECT_EQ(s.phy.channel, 9);
+  // A random walk stays in its box and is reproducible.
+  const ScenarioTag& fork = s.tags.at(0);
+  ASSERT_EQ(fork.motion.kind, MotionKind::kRandomWalk);
+  Truth a(s), b(s);
+  for (int64_t t = 0; t < 600'000'000'000; t += 7'000'000'000) {
+    const Eigen::Vector3d p = *a.TagPositionAt(fork.id, t);
+    EXPECT_TRUE((p.array() >= fork.motion.box_min.array() - 1e-9).all());
+    EXPECT_TRUE((p.array() <= fork.motion.box_max.array() + 1e-9).all());
+    EXPECT_EQ(p, *b.TagPositionAt(fork.id, t));
+  }
+}
+
+ScenarioError Broken(const std::string& text) {
+  const ScenarioOrError r = ParseScenario(text, "broken.toml");
+  EXPECT_FALSE(r.ok());
+  return r.ok() ? ScenarioError{} : r.error();
+}
+
+TEST(Scenario, UnknownKeyNamesFileLineAndKey) {
+  const ScenarioError e = Broken("[site]\nname = \"x\"\n\n[[anchors]]\nid = 2\nposition = [0, 0, 3]\npostion = 1\n");
+  EXPECT_EQ(e.file, "broken.toml");
+  EXPECT_EQ(e.line, 7);
+  EXPECT_EQ(e.key, "anchors[0].postion");
+  EXPECT_EQ(e.message, "unknown key");
+  EXPECT_EQ(e.ToString().rfind("broken.toml:7:", 0), 0u) << e.ToString();
+}
+
+TEST(Scenario, WrongTypeAndOutOfRange) {
+  ScenarioError e = Broken("[channel]\nrange_noise_m = \"big\"\n");
+  EXPECT_EQ(e.line, 2);
+  EXPECT_EQ(e.key, "channel.range_noise_m");
+  EXPECT_EQ(e.message, "expected a number");
+  e = Broken("[sim]\nseed = 1\nclock_ppm_spread = 35\n");
+  EXPECT_EQ(e.line, 3);
+  EXPECT_EQ(e.key, "sim.clock_ppm_spread");
+  EXPECT_NE(e.message.find("out of range"), std::string::npos);
+  e = Broken("[[anchors]]\nid = 2\nposition = [0, 0]\n");
+  EXPECT_EQ(e.line, 3);
+  EXPECT_EQ(e.key, "anchors[0].position");
+  e = Broken("[[tags]]\nid = 1\nmotion = \"teleport\"\n");
+  EXPECT_EQ(e.line, 3);
+  EXPECT_EQ(e.key, "tags[0].motion");
+  e = Broken("[phy]\npreamble_length = 100\n");
+  EXPECT_EQ(e.key, "phy");
+  EXPECT_EQ(e.message, "preamble length not supported");
+  e = Broken("[ranging]\nmethod = \"tdoa\"\n");
+  EXPECT_EQ(e.key, "ranging.method");
+}
+
+TEST(Scenario, MissingRequiredDuplicateIdAndSyntax) {
+  ScenarioError e = Broken("[[anchors]]\nid = 2\n");
+  EXPECT_EQ(e.key, "anchors[0].position");
+  EXPECT_EQ(e.message, "required key missing");
+  e = Broken("[[anchors]]\nid = 2\nposition = [0, 0, 1]\n[[tags]]\nid = 2\nmotion = \"static\"\nposition = [1, 1]\n");
+  EXPECT_EQ(e.line, 5);
+  EXPECT_EQ(e.key, "tags[0].id");
+  e = Broken("[site]\nname = = 3\n");
+  EXPECT_EQ(e.line, 2);
+  EXPECT_TRUE(e.key.empty());
+  const ScenarioOrError missing = LoadScenario(kDir + "/no-such-file.toml");
+  ASSERT_FALSE(missing.ok());
+  EXPECT_EQ(missing.error().message, "cannot open file");
+}
+
+}  // namespace
+}  // namespace uwb::sim
