@@ -183,6 +183,11 @@ void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
   st->result = MeasurementResult::kFused;
   gate_.OnFused(st->t_ns);
   reacquired_ = false;
+  if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
+    DropFix();
+    TryAcquire(st->t_ns, kNoSigmaLimit);
+    return;
+  }
   if (!(fixed_height() ? ekf2_.IsFinite() : ekf3_.IsFinite())) {
     // Defensive: never publish a non-finite state.
     status_ = Status(StatusCode::kInternal, "filter state became non-finite; track dropped");

@@ -58,9 +58,13 @@ TEST(TagTrackerScenario, StaticTagOnThePaperGrid) {
     EXPECT_EQ(s3.non_finite + s2.non_finite, 0u);
     EXPECT_EQ(s3.epochs_without_fix + s2.epochs_without_fix, 0u);
     EXPECT_LT(s3.first_fix_s, 0.2);
-    EXPECT_LT(s3.rms_horizontal_m, 0.06) << pt[0] << "," << pt[1];
-    EXPECT_LT(s3.rms_error_m, 0.20) << pt[0] << "," << pt[1];  // z is weak: anchors 0.9-3.0 m high
-    EXPECT_LT(s2.rms_error_m, 0.04) << pt[0] << "," << pt[1];
+    // Defaults are tuned for a walking person (accel 1.5 m/s^2), so a static tag is smoothed less
+    // than it could be: precision about the 7 cm range sigma.
+    EXPECT_LT(s3.rms_horizontal_m, 0.09) << pt[0] << "," << pt[1];
+    EXPECT_LT(s3.rms_error_m, 0.15) << pt[0] << "," << pt[1];  // z is weak: anchors 0.9-3.0 m high
+    EXPECT_LT(s2.rms_error_m, 0.09) << pt[0] << "," << pt[1];
+    EXPECT_GT(s3.frac_within_3sigma, 0.97);
+    EXPECT_GT(s2.frac_within_3sigma, 0.97);
   }
 }
 

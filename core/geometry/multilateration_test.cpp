@@ -260,8 +260,8 @@ TEST(MultilaterationTest, IllConditioned) {
   const auto r = Solve(anchors, ExactRanges(anchors, tag), o);
   EXPECT_EQ(r.status().code(), StatusCode::kDegenerate);
   EXPECT_TRUE(HasText(r.status(), "ill-conditioned"));
-  // Seen from 50 km the anchors subtend under a milliradian: no usable fix.
-  const auto far = ComputeDop(anchors.data(), anchors.size(), V(5e4, 4e4, 1), false);
+  // Seen from 640 km the 10 m layout subtends ~15 microradians: condition number ~1e10.
+  const auto far = ComputeDop(anchors.data(), anchors.size(), V(5e5, 4e5, 1), false);
   EXPECT_EQ(far.status().code(), StatusCode::kDegenerate);
 }
 
@@ -345,7 +345,6 @@ TEST(MultilaterationTest, PaperAnchorsOverTheGrid) {
   }
   EXPECT_EQ(points, 35);
   EXPECT_LT(max_err_3d, kExactTol);
-  // With one low anchor the tag plane z = 0 is below all but one anchor: vertical worse than horizontal.
   std::printf("paper grid: max 2D hdop %.3f, 3D vdop %.3f..%.3f\n", max_hdop_2d, min_vdop_3d, max_vdop_3d);
   EXPECT_GT(min_vdop_3d, 0.0);
   EXPECT_LT(max_hdop_2d, 3.0);

@@ -127,10 +127,12 @@ StoreStatus Prepare(Database& db, const std::string& path, int busy_timeout_ms) 
             "database " + path + " is not a uwbd store (user_version " + std::to_string(version) +
                 ", " + std::to_string(objects) + " schema objects); the file was not modified"};
   }
-  Statement wal(db.raw(), "PRAGMA journal_mode=WAL");
-  if (!wal.Step() || wal.Text(0) != "wal") {
-    return {StatusCode::kUnavailable, "database " + path + ": cannot switch to WAL journal mode"};
-  }
+  {
+    Statement wal(db.raw(), "PRAGMA journal_mode=WAL");
+    if (!wal.Step() || wal.Text(0) != "wal") {
+      return {StatusCode::kUnavailable, "database " + path + ": cannot switch to WAL journal mode"};
+    }
+  }  // finalized before the migrations' transactions
   db.Exec("PRAGMA foreign_keys=ON");
   const int applied = ApplyMigrations(db, static_cast<int>(version), kSchemaVersion);
   if (applied > 0) {

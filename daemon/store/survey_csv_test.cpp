@@ -52,7 +52,7 @@ struct BadCase {
 
 TEST(SurveyCsv, ErrorsNameFileLineAndColumn) {
   const BadCase cases[] = {
-      {"id,x,y\nA1,0,0\n", "s.csv: "},                                  // missing z
+      {"id,x,y\nA1,0,0\n", "s.csv:1: header: missing required column 'z'"},
       {"id,x,y,z,height\nA1,0,0,0,1\n", "height"},                       // unknown column
       {"id,x,y,z\nA1,0,0,2\nA2,abc,0,2\n", "s.csv:3: x: "},              // not a number
       {"id,x,y,z\nA1,0,nan,2\n", "s.csv:2: y: "},                        // not finite

@@ -7,6 +7,13 @@ set(UWB_FIRMWARE_APP_SOURCES
   twr_frames.cpp
   anchor.cpp
   tag_ranging.cpp
+  board_config.cpp
+  record_store.cpp
+  device_identity.cpp
+  gateway_session.cpp
+  tdma.cpp
+  tag_app.cpp
+  board.cpp
 )
 
 add_library(uwb_firmware_app STATIC ${UWB_FIRMWARE_APP_SOURCES})
@@ -22,5 +29,5 @@ uwb_warnings(uwb_firmware_mcu)
 
 
 uwb_add_test(NAME firmware_app_test
-  SOURCES fake_radio_testutil.cpp twr_frames_test.cpp tag_ranging_test.cpp
+  SOURCES fake_radio_testutil.cpp twr_frames_test.cpp tag_ranging_test.cpp anchor_test.cpp
   LIBS uwb_firmware_app)

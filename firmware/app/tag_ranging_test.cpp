@@ -9,6 +9,8 @@
 #include <cmath>
 #include <vector>
 
+#include "core/common/scalar.h"
+#include "core/ranging/twr.h"
 #include "core/time/device_time.h"
 #include "firmware/app/fake_radio_testutil.h"
 
@@ -328,25 +330,19 @@ TEST(TagRangingOneToMany, NoAnswerAtAllStillEndsTheRound) {
   EXPECT_GE(s.tag().counters().timeouts, 3u);
 }
 
-TEST(TagRangingOneToMany, RefusedFinalInvalidatesTheRound) {
+TEST(TagRangingOneToMany, RefusedPollLosesOneRoundOnly) {
   Site s;
   AddFiveAnchors(s);
   s.Configure(RangingMethod::kOneToManyDsTwr);
   s.RunRound();
   s.RunRound();
   ASSERT_EQ(SampleOf(s.tag().result(), 2).status, SampleStatus::kOk);
-  // The next Transmit is the poll; make the final after it late instead.
-  s.radio().refuse_next_tx = false;
-  struct LateFinal {
-  };
-  // Refuse the final by arming the refusal once the poll is out: run a round manually.
-  s.anchors[0].extra_reply_us = 0;
-  s.RunRound();  // normal
-  s.radio().refuse_next_tx = true;  // refuses the next poll: round aborted immediately
-  s.RunRound();
+  s.radio().refuse_next_tx = true;  // the radio refuses the poll: the round ends at once
+  EXPECT_LT(s.RunRound(), 2);
   EXPECT_FALSE(s.tag().busy());
-  s.RunRound();  // previous round invalid: nothing to complete
   EXPECT_EQ(SampleOf(s.tag().result(), 2).status, SampleStatus::kTimeout);
+  s.RunRound();  // the previous round is invalid: nothing to complete
+  EXPECT_FALSE(s.tag().result().has_ranges);
   s.RunRound();
   EXPECT_EQ(SampleOf(s.tag().result(), 2).status, SampleStatus::kOk);
 }
@@ -366,7 +362,9 @@ TEST(TagRangingSsTwr, ClockOffsetCorrectionRemovesDrift) {
     EXPECT_NEAR(smp.range_m, a.distance_m, 0.02) << a.ppm;
     // Without correction the error would be Db * ppm / 2: 400 us * 20 ppm / 2 = 4 ns = 1.2 m.
     const double uncorrected_err_m = 400e-6 * a.ppm * 1e-6 / 2 * kSpeedOfLight;
-    if (std::fabs(a.ppm) > 5) EXPECT_GT(std::fabs(uncorrected_err_m), 0.25);
+    if (std::fabs(a.ppm) > 5) {
+      EXPECT_GT(std::fabs(uncorrected_err_m), 0.25);
+    }
   }
 }
 

@@ -132,8 +132,9 @@ TEST(ReplayCliTest, SampleReplaysWithBoundedError) {
   }
   // Bounds: the sample's ranges have sigma 5 cm; with the paper's anchors (heights 0.9-3.0 m, HDOP
   // about 1, VDOP 2-3 at z = 1.2 m) a filter that fuses them well gets a few cm horizontally and about
-  // 0.1 m vertically. Measured with the default settings: mean 2D 0.072 m, mean 3D 0.127 m, wall
-  // stretch mean 2D 0.12 m, two-anchor stretch max 2D 0.58 m. The bounds leave about 50 % margin for
+  // 0.1 m vertically. Measured with the default settings: mean 2D 0.066-0.072 m, mean 3D
+  // 0.107-0.127 m (two tracker revisions), wall stretch mean 2D 0.12 m, two-anchor stretch max 2D
+  // 0.57 m. The bounds leave about 50 % margin for
   // a retuned estimator and still fail for a worse one: without the gate (gate_sigma = 1000) mean 3D
   // is 0.55 m; without NLOS handling (nlos_*_db = 99/100) the wall stretch mean 2D is 0.25 m.
   const ErrorStats all = Errors(rows, truth, kSampleT0, 0, 1e9);
@@ -349,9 +350,10 @@ TEST(ReplayCliTest, FixedHeightAccurateAcrossSeeds) {
 }
 
 // KNOWN GAP (estimator, not replay): in 3D mode the two-anchor stretch (40-46 s) lets z drift; with
-// some seeds the track then settles on the mirror solution above the anchors' plane (seed 1: z about
-// +3.3 m off for the rest of the log, one anchor rejected every epoch, so gate recovery never fires)
-// or leaves the horizontal error above 1 m (seeds 4, 6, 8). Enable when the tracker handles it.
+// some seeds (2 of 8 when this was written: 2 and 6) the track then settles on the mirror solution
+// above the anchors' plane (z about +3.2 m off for the rest of the log while four anchors still fit and
+// the fifth is rejected every epoch, so gate recovery never fires) or leaves the horizontal error
+// above 1 m. Run with --gtest_also_run_disabled_tests; enable when the tracker handles it.
 TEST(ReplayCliTest, DISABLED_ThreeDSurvivesTwoAnchorStretchAcrossSeeds) {
   for (uint64_t seed = 1; seed <= 8; ++seed) {
     TempDir dir("seed3d");

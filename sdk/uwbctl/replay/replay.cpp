@@ -311,8 +311,11 @@ void Engine::Run() {
   }
   if (result_->outcome != ReplayOutcome::kOk) {
     // A failed run leaves no POSITIONS.csv that could be mistaken for a complete one.
+    // Only a regular file we created: never a device such as /dev/stdout or a symlink.
     std::error_code ignored;
-    std::filesystem::remove(options_.out_path, ignored);
+    if (std::filesystem::symlink_status(options_.out_path, ignored).type() == std::filesystem::file_type::regular) {
+      std::filesystem::remove(options_.out_path, ignored);
+    }
   }
 
   stats.tags = tags_.size();

@@ -1,0 +1,311 @@
+#include "firmware/app/board.h"
+
+namespace uwb {
+
+Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisioning)
+    : hw_(platform),
+      prov_(provisioning),
+      config_store_(platform.storage, kConfigStorageOffset, kConfigSlotBytes),
+      session_(platform.udp, platform.storage, kIdentityStorageOffset),
+      tag_(platform.radio, &session_),
+      anchor_(platform.radio) {}
+
+Status Board::StoreConfig(const BoardConfig& config) {
+  ConfigToPush(config, &push_buf_);
+  const Result<size_t> n = EncodeConfigPush(push_buf_, record_buf_);
+  if (!n.ok()) return n.status();
+  return config_store_.Save(std::span<const uint8_t>(record_buf_.data(), n.value()));
+}
+
+Status Board::Boot() {
+  ++counters_.boots;
+  hw_.radio->Idle();
+  hw_.radio->SetEventSink(this);
+  hw_.clock->SetTimerSink(this);
+  hw_.clock->CancelTimer();
+  ranging_deadline_ns_ = service_deadline_ns_ = identify_end_ns_ = reboot_at_ns_ = kNever;
+  round_pending_start_ = false;
+  has_pending_ = false;
+  ranging_enabled_ = true;
+  role_started_ = false;
+  tag_.ranging().Abort();
+  anchor_.Stop();
+  if (hw_.io != nullptr && hw_.io->LedCount() > 0) hw_.io->SetLed(0, false);
+
+  // 1. Last good config.
+  config_ = BoardConfig{};
+  const Result<size_t> n = config_store_.Load(record_buf_);
+  if (n.ok()) {
+    BoardConfig loaded;
+    if (DecodeConfigPush(std::span<const uint8_t>(record_buf_.data(), n.value()), &push_buf_).ok() &&
+        ConfigFromPush(push_buf_, BoardConfig{}, &loaded).ok()) {
+      config_ = loaded;
+    } else {
+      ++counters_.config_store_errors;
+    }
+  }
+  // 2. Gateway session.
+  const int64_t now = hw_.clock->NowNs();
+  if (prov_.has_gateway && hw_.udp != nullptr) {
+    (void)hw_.udp->SetGateway(prov_.gateway);
+    SessionSettings ss;
+    ss.device_id = prov_.device_id;
+    ss.role = prov_.is_anchor ? uwb_v1_Role_ROLE_ANCHOR : uwb_v1_Role_ROLE_TAG;
+    ss.capabilities = uwb_v1_Capability_CAPABILITY_SS_TWR | uwb_v1_Capability_CAPABILITY_DS_TWR |
+                      uwb_v1_Capability_CAPABILITY_ONE_TO_MANY_DS_TWR |
+                      uwb_v1_Capability_CAPABILITY_CHANNEL_9 |
+                      (prov_.is_anchor ? 0u : uint32_t{uwb_v1_Capability_CAPABILITY_ONBOARD_FILTER});
+    ss.gateway_public_key = prov_.gateway_public_key;
+    const Status s = session_.Start(ss, this, now);
+    if (!s.ok()) return s;
+    service_deadline_ns_ = now;
+  }
+  address_ = prov_.short_address;
+  if (session_.started() && session_.welcomed()) address_ = session_.short_address();
+  // 3. Radio and role.
+  StartRole();
+  ArmTimer();
+  return Status::Ok();
+}
+
+uint16_t Board::OwnTxDelay() const {
+  if (prov_.is_anchor) {
+    const int i = config_.FindAnchor(address_);
+    if (i >= 0) return config_.anchors[size_t(i)].antenna_delay_ticks;
+  }
+  return prov_.tx_antenna_delay_ticks;
+}
+
+uint16_t Board::OwnRxDelay() const {
+  if (prov_.is_anchor) {
+    const int i = config_.FindAnchor(address_);
+    if (i >= 0) return config_.anchors[size_t(i)].antenna_delay_ticks;
+  }
+  return prov_.rx_antenna_delay_ticks;
+}
+
+void Board::StartRole() {
+  role_started_ = false;
+  ranging_deadline_ns_ = kNever;
+  round_pending_start_ = false;
+  if (address_ == 0 || address_ == kBroadcastAddress) return;  // wait for Welcome
+  if (!hw_.radio->Configure(config_.phy).ok()) return;
+  hw_.radio->SetAntennaDelays(OwnTxDelay(), OwnRxDelay());
+  if (prov_.is_anchor) {
+    anchor_.Start(Anchor::Settings{address_, prov_.pan, OwnTxDelay()});
+    role_started_ = true;
+    return;
+  }
+  tag_.Configure(config_, address_, prov_.pan, OwnTxDelay());
+  role_started_ = true;
+  ScheduleNextRound(hw_.clock->NowNs());
+}
+
+void Board::ApplyConfig(const BoardConfig& config) {
+  config_ = config;
+  ++counters_.configs_applied;
+  if (prov_.is_anchor) {
+    // The anchor's own antenna delay may have changed: restart listening (no exchange is cut
+    // short that the tag would not survive).
+    StartRole();
+    return;
+  }
+  if (!hw_.radio->Configure(config_.phy).ok()) return;
+  hw_.radio->SetAntennaDelays(OwnTxDelay(), OwnRxDelay());
+  tag_.Configure(config_, address_, prov_.pan, OwnTxDelay());
+  if (!role_started_) StartRole();
+}
+
+void Board::ScheduleNextRound(int64_t now_ns) {
+  if (prov_.is_anchor || !role_started_) return;
+  if (!ranging_enabled_ || config_.anchor_count == 0) {
+    ranging_deadline_ns_ = kNever;
+    round_pending_start_ = false;
+    return;
+  }
+  ranging_deadline_ns_ = tag_.NextRoundNs(now_ns + 1);
+  round_pending_start_ = true;
+}
+
+void Board::SetRangingTimeout(uint32_t timeout_us, int64_t now_ns) {
+  round_pending_start_ = false;
+  ranging_deadline_ns_ = timeout_us == kNoTimeout ? kNever : now_ns + int64_t{timeout_us} * 1000;
+}
+
+void Board::OnRadioEvent(hal::RadioEvent event) {
+  const int64_t now = hw_.clock->NowNs();
+  if (prov_.is_anchor) {
+    anchor_.OnEvent(event);
+    return;
+  }
+  if (!tag_.ranging().busy()) return;
+  const uint32_t t = tag_.OnEvent(event, now);
+  if (tag_.ranging().busy()) {
+    SetRangingTimeout(t, now);
+  } else {
+    if (has_pending_) {
+      has_pending_ = false;
+      ApplyConfig(pending_);
+    }
+    ScheduleNextRound(now);
+  }
+  ArmTimer();
+}
+
+void Board::HandleRangingTimeout(int64_t now_ns) {
+  if (round_pending_start_) {
+    if (has_pending_) {  // between rounds: the only place a new config takes effect
+      has_pending_ = false;
+      ApplyConfig(pending_);
+    }
+    if (!ranging_enabled_ || config_.anchor_count == 0) {
+      ScheduleNextRound(now_ns);
+      return;
+    }
+    const uint32_t t = tag_.StartRound(now_ns);
+    if (tag_.ranging().busy()) {
+      SetRangingTimeout(t, now_ns);
+    } else {
+      ScheduleNextRound(now_ns);
+    }
+    return;
+  }
+  if (!tag_.ranging().busy()) {
+    ScheduleNextRound(now_ns);
+    return;
+  }
+  const uint32_t t = tag_.OnEvent(hal::RadioEvent::kTimeout, now_ns);
+  if (tag_.ranging().busy()) {
+    SetRangingTimeout(t, now_ns);
+  } else {
+    if (has_pending_) {
+      has_pending_ = false;
+      ApplyConfig(pending_);
+    }
+    ScheduleNextRound(now_ns);
+  }
+}
+
+void Board::OnTimer() {
+  const int64_t now = hw_.clock->NowNs();
+  if (reboot_at_ns_ <= now) {
+    reboot_at_ns_ = kNever;
+    if (factory_reset_) {
+      factory_reset_ = false;
+      (void)session_.EraseIdentity();
+      const std::array<uint8_t, 1> bad{0};
+      (void)config_store_.Save(bad);
+      (void)config_store_.Save(bad);
+    }
+    (void)Boot();
+    return;
+  }
+  if (ranging_deadline_ns_ <= now) {
+    ranging_deadline_ns_ = kNever;
+    HandleRangingTimeout(now);
+  }
+  if (identify_end_ns_ <= now) {
+    identify_end_ns_ = kNever;
+    if (hw_.io != nullptr) hw_.io->SetLed(0, false);
+  }
+  if (service_deadline_ns_ <= now) {
+    const int64_t next = session_.Service(now);
+    const int64_t poll = now + prov_.service_interval_ns;
+    service_deadline_ns_ = next < poll ? next : poll;
+  }
+  ArmTimer();
+}
+
+void Board::ArmTimer() {
+  int64_t d = ranging_deadline_ns_;
+  if (service_deadline_ns_ < d) d = service_deadline_ns_;
+  if (identify_end_ns_ < d) d = identify_end_ns_;
+  if (reboot_at_ns_ < d) d = reboot_at_ns_;
+  if (d == kNever) {
+    hw_.clock->CancelTimer();
+  } else {
+    hw_.clock->SetTimer(d);
+  }
+}
+
+void Board::OnWelcome(uint16_t short_address) {
+  if (short_address == address_ && role_started_) return;
+  address_ = short_address;
+  if (!tag_.ranging().busy()) StartRole();
+}
+
+ConfigVerdict Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
+  const BoardConfig& newest = has_pending_ ? pending_ : config_;
+  if (push.revision != 0 && push.revision < newest.revision) {
+    ++counters_.configs_refused;
+    return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_STALE, "revision: older than applied"};
+  }
+  if (push.revision != 0 && push.revision == newest.revision) return {};  // retransmission
+  BoardConfig next;
+  const ConfigVerdict v = ConfigFromPush(push, BoardConfig{}, &next);
+  if (!v.ok()) {
+    ++counters_.configs_refused;
+    return v;
+  }
+  if (!StoreConfig(next).ok()) {
+    ++counters_.config_store_errors;
+    return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED, "storage: write failed"};
+  }
+  if (prov_.is_anchor || !tag_.ranging().busy()) {
+    ApplyConfig(next);
+    if (!prov_.is_anchor) ScheduleNextRound(hw_.clock->NowNs());
+  } else {
+    pending_ = next;
+    has_pending_ = true;
+  }
+  return {};
+}
+
+uwb_v1_CommandResult Board::OnCommand(const uwb_v1_Command& command) {
+  const int64_t now = hw_.clock->NowNs();
+  switch (command.type) {
+    case uwb_v1_CommandType_COMMAND_TYPE_REBOOT:
+      reboot_at_ns_ = now + int64_t{command.duration_ms} * 1'000'000 + 1;
+      return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
+    case uwb_v1_CommandType_COMMAND_TYPE_IDENTIFY:
+      if (hw_.io == nullptr || hw_.io->LedCount() == 0) {
+        return uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
+      }
+      hw_.io->SetLed(0, true);
+      identify_end_ns_ = now + int64_t{command.duration_ms == 0 ? 5000u : command.duration_ms} * 1'000'000;
+      return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
+    case uwb_v1_CommandType_COMMAND_TYPE_START_RANGING:
+      ranging_enabled_ = true;
+      if (!tag_.ranging().busy()) ScheduleNextRound(now);
+      return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
+    case uwb_v1_CommandType_COMMAND_TYPE_STOP_RANGING:
+      ranging_enabled_ = false;
+      return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
+    case uwb_v1_CommandType_COMMAND_TYPE_SEND_HEARTBEAT:
+      return uwb_v1_CommandResult_COMMAND_RESULT_DONE;  // the session sends it after the ack
+    case uwb_v1_CommandType_COMMAND_TYPE_FACTORY_RESET:
+      factory_reset_ = true;
+      reboot_at_ns_ = now + 1;
+      return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
+    default:
+      return uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
+  }
+}
+
+void Board::FillHeartbeat(uwb_v1_Heartbeat* hb) {
+  hb->uptime_ms = uint64_t(hw_.clock->NowNs() / 1'000'000);
+  hb->config_revision = config_.revision;
+  if (prov_.is_anchor) {
+    const AnchorCounters& c = anchor_.counters();
+    hb->tx_frames = c.tx_frames;
+    hb->rx_frames = c.rx_frames;
+    hb->rx_errors = c.rx_errors + c.bad_frames;
+  } else {
+    const TagRangingCounters& c = tag_.ranging().counters();
+    hb->rounds = c.rounds;
+    hb->rx_errors = c.rx_errors + c.bad_frames;
+    hb->rx_timeouts = c.timeouts;
+  }
+}
+
+}  // namespace uwb

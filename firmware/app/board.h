@@ -1,0 +1,140 @@
+// Board: the whole portable firmware of one board (tag or anchor) on the hal interfaces.
+//
+// It is the radio's event sink and the clock's timer sink and multiplexes the one platform timer
+// between the ranging state machine, the gateway session (UDP polling, Hello, Heartbeat), identify
+// and reboot deadlines. Boot():
+//   1. loads the last good config from storage (RecordStore of ConfigPush bytes; none = factory);
+//   2. starts the GatewaySession if a gateway is provisioned (Hello until Welcome);
+//   3. configures the radio (PHY, antenna delays) and starts the role: an anchor answers polls as
+//      soon as it has a short address; a tag ranges in its TDMA slot once it has a config with
+//      anchors.
+// A ConfigPush is validated (ConfigFromPush), persisted, acked and applied between rounds; a bad
+// or stale one is refused and the running config stays. Commands: REBOOT (re-runs Boot() after
+// duration_ms), IDENTIFY (LED 0 for duration_ms), START/STOP_RANGING, SEND_HEARTBEAT,
+// FACTORY_RESET (forget identity and config, reboot).
+//
+// Storage layout: identity records at 0 (2 x 128 bytes), config records at 256 (2 x 1024 bytes).
+// Memory: fixed size, no heap after construction. Threading: one execution context; all hal
+// objects are borrowed and must outlive the board.
+#pragma once
+
+#include <cstdint>
+
+#include "core/protocol/session_keys.h"
+#include "firmware/app/anchor.h"
+#include "firmware/app/board_config.h"
+#include "firmware/app/board_observer.h"
+#include "firmware/app/gateway_session.h"
+#include "firmware/app/record_store.h"
+#include "firmware/app/tag_app.h"
+#include "firmware/hal/clock.h"
+#include "firmware/hal/io.h"
+#include "firmware/hal/radio.h"
+#include "firmware/hal/storage.h"
+#include "firmware/hal/udp.h"
+
+namespace uwb {
+
+inline constexpr size_t kIdentityStorageOffset = 0;
+inline constexpr size_t kConfigStorageOffset = 256;
+inline constexpr size_t kConfigSlotBytes = 1024;
+inline constexpr size_t kBoardStorageBytes = kConfigStorageOffset + 2 * kConfigSlotBytes;
+
+struct BoardPlatform {
+  hal::Radio* radio = nullptr;      // required
+  hal::Clock* clock = nullptr;      // required
+  hal::Storage* storage = nullptr;  // required, >= kBoardStorageBytes
+  hal::Udp* udp = nullptr;          // null: no gateway (offline)
+  hal::Io* io = nullptr;            // optional
+};
+
+// Factory facts of a board (eFuse / OTP / provisioning), not changed by the gateway.
+struct BoardProvisioning {
+  uint64_t device_id = 0;
+  bool is_anchor = false;
+  uint16_t short_address = 0;  // 0: wait for the gateway's Welcome
+  uint16_t pan = 0xDECA;
+  uint16_t tx_antenna_delay_ticks = 16385;  // own delays; an anchor's config entry overrides
+  uint16_t rx_antenna_delay_ticks = 16385;
+  bool has_gateway = false;
+  PublicKey gateway_public_key{};
+  hal::UdpEndpoint gateway;
+  int64_t service_interval_ns = 10'000'000;  // UDP polling period
+};
+
+struct BoardCounters {
+  uint32_t boots = 0;
+  uint32_t configs_applied = 0;
+  uint32_t configs_refused = 0;
+  uint32_t config_store_errors = 0;
+};
+
+class Board final : public hal::RadioEventSink, public hal::TimerSink, public SessionHandler {
+ public:
+  Board(const BoardPlatform& platform, const BoardProvisioning& provisioning);
+  ~Board() = default;
+  Board(const Board&) = delete;
+  Board& operator=(const Board&) = delete;
+
+  // Writes `config` as the stored config (a provisioning step before Boot(), e.g. uwbsim
+  // --preconfigured). The storage's error on failure.
+  Status StoreConfig(const BoardConfig& config);
+  // (Re)starts the firmware from storage. Errors only for a broken platform (storage, keys).
+  Status Boot();
+
+  void SetObserver(BoardObserver* observer) { tag_.SetObserver(observer); }
+
+  // hal sinks
+  void OnRadioEvent(hal::RadioEvent event) override;
+  void OnTimer() override;
+
+  // SessionHandler
+  void OnWelcome(uint16_t short_address) override;
+  ConfigVerdict OnConfigPush(const uwb_v1_ConfigPush& push) override;
+  uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) override;
+  void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) override;
+
+  const BoardConfig& config() const { return config_; }
+  bool has_config() const { return config_.revision != 0; }
+  uint16_t short_address() const { return address_; }
+  const TagApp& tag() const { return tag_; }
+  const Anchor& anchor() const { return anchor_; }
+  const GatewaySession& session() const { return session_; }
+  const BoardCounters& counters() const { return counters_; }
+  bool ranging_enabled() const { return ranging_enabled_; }
+
+ private:
+  void ApplyConfig(const BoardConfig& config);
+  void StartRole();
+  void ScheduleNextRound(int64_t now_ns);
+  void HandleRangingTimeout(int64_t now_ns);
+  void SetRangingTimeout(uint32_t timeout_us, int64_t now_ns);
+  void ArmTimer();
+  uint16_t OwnTxDelay() const;
+  uint16_t OwnRxDelay() const;
+
+  BoardPlatform hw_;
+  BoardProvisioning prov_;
+  RecordStore config_store_;
+  GatewaySession session_;
+  TagApp tag_;
+  Anchor anchor_;
+  BoardConfig config_;
+  BoardConfig pending_;
+  bool has_pending_ = false;
+  bool ranging_enabled_ = true;
+  bool role_started_ = false;
+  uint16_t address_ = 0;
+  static constexpr int64_t kNever = INT64_MAX;
+  int64_t ranging_deadline_ns_ = kNever;
+  bool round_pending_start_ = false;  // ranging deadline = start of the next round
+  int64_t service_deadline_ns_ = kNever;
+  int64_t identify_end_ns_ = kNever;
+  int64_t reboot_at_ns_ = kNever;
+  bool factory_reset_ = false;
+  std::array<uint8_t, kConfigSlotBytes> record_buf_{};
+  uwb_v1_ConfigPush push_buf_ = uwb_v1_ConfigPush_init_zero;
+  BoardCounters counters_;
+};
+
+}  // namespace uwb

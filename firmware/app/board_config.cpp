@@ -1,0 +1,249 @@
+#include "firmware/app/board_config.h"
+
+#include <cmath>
+
+#include <pb_decode.h>
+#include <pb_encode.h>
+
+namespace uwb {
+namespace {
+
+ConfigVerdict Invalid(const char* detail) {
+  return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, detail};
+}
+ConfigVerdict Unsupported(const char* detail) {
+  return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED, detail};
+}
+bool Finite(float v, float limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
+
+bool ValidPreambleLength(uint32_t n) {
+  switch (n) {
+    case 32: case 64: case 128: case 256: case 512: case 1024: case 1536: case 2048: case 4096:
+      return true;
+    default:
+      return false;
+  }
+}
+
+ConfigVerdict ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
+  if (p.channel != 5 && p.channel != 9) return Invalid("phy.channel: must be 5 or 9");
+  if (!ValidPreambleLength(p.preamble_length)) return Invalid("phy.preamble_length: unsupported");
+  hal::PhyConfig out = *phy;
+  out.channel = static_cast<uint8_t>(p.channel);
+  out.preamble_length = static_cast<uint16_t>(p.preamble_length);
+  switch (p.prf) {
+    case uwb_v1_Prf_PRF_16M: out.prf = hal::Prf::k16MHz; break;
+    case uwb_v1_Prf_PRF_64M: out.prf = hal::Prf::k64MHz; break;
+    default: return Invalid("phy.prf: unspecified");
+  }
+  switch (p.data_rate) {
+    case uwb_v1_DataRate_DATA_RATE_850K: out.data_rate = hal::DataRate::k850kbps; break;
+    case uwb_v1_DataRate_DATA_RATE_6M8: out.data_rate = hal::DataRate::k6M8bps; break;
+    default: return Invalid("phy.data_rate: unspecified");
+  }
+  switch (p.sfd) {
+    case uwb_v1_SfdType_SFD_TYPE_IEEE_8: out.sfd = hal::SfdType::kIeee8; break;
+    case uwb_v1_SfdType_SFD_TYPE_DW_8: out.sfd = hal::SfdType::kDecawave8; break;
+    case uwb_v1_SfdType_SFD_TYPE_DW_16: out.sfd = hal::SfdType::kDecawave16; break;
+    case uwb_v1_SfdType_SFD_TYPE_IEEE_4Z_8: out.sfd = hal::SfdType::kIeee4z8; break;
+    default: return Invalid("phy.sfd: unspecified");
+  }
+  const bool prf64 = out.prf == hal::Prf::k64MHz;
+  if ((prf64 && (p.preamble_code < 9 || p.preamble_code > 24)) ||
+      (!prf64 && (p.preamble_code < 1 || p.preamble_code > 8))) {
+    return Invalid("phy.preamble_code: not valid for the PRF");
+  }
+  out.preamble_code = static_cast<uint8_t>(p.preamble_code);
+  *phy = out;
+  return {};
+}
+
+ConfigVerdict ApplySchedule(const uwb_v1_RangingSchedule& s, BoardConfig* c) {
+  switch (s.method) {
+    case uwb_v1_RangingMethod_RANGING_METHOD_UNSPECIFIED:
+    case uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR:
+      c->method = RangingMethod::kOneToManyDsTwr;
+      break;
+    case uwb_v1_RangingMethod_RANGING_METHOD_SS_TWR: c->method = RangingMethod::kSsTwr; break;
+    case uwb_v1_RangingMethod_RANGING_METHOD_DS_TWR: c->method = RangingMethod::kDsTwr; break;
+    default: return Invalid("schedule.method: unknown");
+  }
+  if (s.superframe_period_us < 1000 || s.superframe_period_us > 10'000'000) {
+    return Invalid("schedule.superframe_period_us: outside 1 ms .. 10 s");
+  }
+  if (s.slot_count == 0) return Invalid("schedule.slot_count: must be >= 1");
+  if (s.slot_index >= s.slot_count) return Invalid("schedule.slot_index: >= slot_count");
+  if (s.slot_length_us < 500) return Invalid("schedule.slot_length_us: below 500 us");
+  if (uint64_t{s.slot_count} * s.slot_length_us > s.superframe_period_us) {
+    return Invalid("schedule.slot_length_us: slots exceed the superframe");
+  }
+  if (!std::isfinite(s.report_rate_hz) || s.report_rate_hz < 0 || s.report_rate_hz > 1000) {
+    return Invalid("schedule.report_rate_hz: outside 0 .. 1000");
+  }
+  c->schedule.superframe_period_us = s.superframe_period_us;
+  c->schedule.slot_index = s.slot_index;
+  c->schedule.slot_count = s.slot_count;
+  c->schedule.slot_length_us = s.slot_length_us;
+  c->schedule.report_rate_hz = s.report_rate_hz;
+  return {};
+}
+
+void ApplyFilter(const uwb_v1_FilterSettings& f, FilterSettings* s) {
+#define UWB_APPLY(field) \
+  if (f.has_##field) s->field = static_cast<decltype(s->field)>(f.field)
+  if (f.has_mode) {
+    s->mode = f.mode == uwb_v1_FilterMode_FILTER_MODE_FIXED_HEIGHT ? FilterMode::kFixedHeight
+                                                                   : FilterMode::k3D;
+  }
+  UWB_APPLY(fixed_height_m);
+  UWB_APPLY(accel_noise_mps2);
+  UWB_APPLY(range_sigma_m);
+  UWB_APPLY(gate_sigma);
+  UWB_APPLY(gate_recovery_s);
+  UWB_APPLY(nlos_inflate_db);
+  UWB_APPLY(nlos_reject_db);
+  UWB_APPLY(nlos_max_inflation);
+  UWB_APPLY(use_anchor_bias);
+  UWB_APPLY(min_range_m);
+  UWB_APPLY(max_range_m);
+  UWB_APPLY(init_window_s);
+  UWB_APPLY(init_max_rms_m);
+  UWB_APPLY(init_velocity_sigma_mps);
+  UWB_APPLY(coast_velocity_decay_s);
+  UWB_APPLY(coast_flag_s);
+#undef UWB_APPLY
+}
+
+}  // namespace
+
+int BoardConfig::FindAnchor(uint16_t id) const {
+  for (size_t i = 0; i < anchor_count; ++i) {
+    if (anchors[i].id == id) return static_cast<int>(i);
+  }
+  return -1;
+}
+
+ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base,
+                             BoardConfig* out) {
+  if (push.revision == 0) return Invalid("revision: must be > 0");
+  if (push.anchors_count > kMaxConfigAnchors) return Invalid("anchors: too many");
+  BoardConfig c = base;
+  c.revision = push.revision;
+  c.anchor_count = static_cast<uint8_t>(push.anchors_count);
+  for (size_t i = 0; i < push.anchors_count; ++i) {
+    const uwb_v1_AnchorConfig& a = push.anchors[i];
+    if (a.id == 0 || a.id >= 0xFFFF) return Invalid("anchors.id: must be 1..65534");
+    for (size_t j = 0; j < i; ++j) {
+      if (push.anchors[j].id == a.id) return Invalid("anchors.id: duplicate");
+    }
+    if (!Finite(a.x_m, 1e4f) || !Finite(a.y_m, 1e4f) || !Finite(a.z_m, 1e4f)) {
+      return Invalid("anchors.position: not finite or beyond 10 km");
+    }
+    if (a.antenna_delay_ticks > 0xFFFF) return Invalid("anchors.antenna_delay_ticks: > 16 bits");
+    if (!Finite(a.range_bias_m, 10.f)) return Invalid("anchors.range_bias_m: beyond 10 m");
+    AnchorEntry& e = c.anchors[i];
+    e.id = static_cast<uint16_t>(a.id);
+    e.x_m = a.x_m;
+    e.y_m = a.y_m;
+    e.z_m = a.z_m;
+    e.antenna_delay_ticks = a.antenna_delay_ticks == 0 ? 16385 : static_cast<uint16_t>(a.antenna_delay_ticks);
+    e.range_bias_m = a.range_bias_m;
+  }
+  if (push.has_schedule) {
+    const ConfigVerdict v = ApplySchedule(push.schedule, &c);
+    if (!v.ok()) return v;
+  }
+  if (push.has_phy) {
+    const ConfigVerdict v = ApplyPhy(push.phy, &c.phy);
+    if (!v.ok()) return v;
+  }
+  if (push.has_filter) ApplyFilter(push.filter, &c.filter);
+  const Status fs = c.filter.Validate();
+  if (!fs.ok()) {
+    return Invalid(fs.message()[0] != '\0' ? fs.message() : "filter: invalid");
+  }
+  *out = c;
+  return {};
+}
+
+void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {
+  *out = uwb_v1_ConfigPush_init_zero;
+  out->revision = c.revision;
+  out->anchors_count = c.anchor_count;
+  for (size_t i = 0; i < c.anchor_count; ++i) {
+    const AnchorEntry& e = c.anchors[i];
+    out->anchors[i] = uwb_v1_AnchorConfig{e.id, e.x_m, e.y_m, e.z_m, e.antenna_delay_ticks,
+                                          e.range_bias_m};
+  }
+  out->has_schedule = true;
+  switch (c.method) {
+    case RangingMethod::kSsTwr: out->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_SS_TWR; break;
+    case RangingMethod::kDsTwr: out->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_DS_TWR; break;
+    case RangingMethod::kOneToManyDsTwr:
+      out->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR;
+      break;
+  }
+  out->schedule.superframe_period_us = c.schedule.superframe_period_us;
+  out->schedule.slot_index = c.schedule.slot_index;
+  out->schedule.slot_count = c.schedule.slot_count;
+  out->schedule.slot_length_us = c.schedule.slot_length_us;
+  out->schedule.report_rate_hz = c.schedule.report_rate_hz;
+  out->has_phy = true;
+  out->phy.channel = c.phy.channel;
+  out->phy.preamble_length = c.phy.preamble_length;
+  out->phy.prf = c.phy.prf == hal::Prf::k16MHz ? uwb_v1_Prf_PRF_16M : uwb_v1_Prf_PRF_64M;
+  out->phy.data_rate = c.phy.data_rate == hal::DataRate::k850kbps ? uwb_v1_DataRate_DATA_RATE_850K
+                                                                  : uwb_v1_DataRate_DATA_RATE_6M8;
+  out->phy.preamble_code = c.phy.preamble_code;
+  switch (c.phy.sfd) {
+    case hal::SfdType::kIeee8: out->phy.sfd = uwb_v1_SfdType_SFD_TYPE_IEEE_8; break;
+    case hal::SfdType::kDecawave8: out->phy.sfd = uwb_v1_SfdType_SFD_TYPE_DW_8; break;
+    case hal::SfdType::kDecawave16: out->phy.sfd = uwb_v1_SfdType_SFD_TYPE_DW_16; break;
+    case hal::SfdType::kIeee4z8: out->phy.sfd = uwb_v1_SfdType_SFD_TYPE_IEEE_4Z_8; break;
+  }
+  out->has_filter = true;
+  uwb_v1_FilterSettings& f = out->filter;
+  const FilterSettings& s = c.filter;
+#define UWB_PUT(field)   \
+  f.has_##field = true; \
+  f.field = static_cast<decltype(f.field)>(s.field)
+  f.has_mode = true;
+  f.mode = s.mode == FilterMode::kFixedHeight ? uwb_v1_FilterMode_FILTER_MODE_FIXED_HEIGHT
+                                              : uwb_v1_FilterMode_FILTER_MODE_3D;
+  UWB_PUT(fixed_height_m);
+  UWB_PUT(accel_noise_mps2);
+  UWB_PUT(range_sigma_m);
+  UWB_PUT(gate_sigma);
+  UWB_PUT(gate_recovery_s);
+  UWB_PUT(nlos_inflate_db);
+  UWB_PUT(nlos_reject_db);
+  UWB_PUT(nlos_max_inflation);
+  UWB_PUT(use_anchor_bias);
+  UWB_PUT(min_range_m);
+  UWB_PUT(max_range_m);
+  UWB_PUT(init_window_s);
+  UWB_PUT(init_max_rms_m);
+  UWB_PUT(init_velocity_sigma_mps);
+  UWB_PUT(coast_velocity_decay_s);
+  UWB_PUT(coast_flag_s);
+#undef UWB_PUT
+}
+
+Result<size_t> EncodeConfigPush(const uwb_v1_ConfigPush& push, std::span<uint8_t> out) {
+  pb_ostream_t os = pb_ostream_from_buffer(out.data(), out.size());
+  if (!pb_encode(&os, uwb_v1_ConfigPush_fields, &push)) {
+    return Status(StatusCode::kResourceExhausted, "config does not fit");
+  }
+  return os.bytes_written;
+}
+
+Status DecodeConfigPush(std::span<const uint8_t> in, uwb_v1_ConfigPush* out) {
+  *out = uwb_v1_ConfigPush_init_zero;
+  pb_istream_t is = pb_istream_from_buffer(in.data(), in.size());
+  if (!pb_decode(&is, uwb_v1_ConfigPush_fields, out)) {
+    return Status(StatusCode::kDataLoss, "config record does not decode");
+  }
+  return Status::Ok();
+}
+
+}  // namespace uwb

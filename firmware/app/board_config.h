@@ -1,0 +1,74 @@
+// BoardConfig: the configuration a board runs with, as the gateway's ConfigPush carries it, plus
+// the validation that decides whether a ConfigPush may replace the running one.
+//
+// ConfigFromPush() is all-or-nothing: it writes `*out` only when every field is valid, otherwise it
+// returns the ConfigAck result (INVALID or UNSUPPORTED) and a detail naming the field (a static
+// string) and the caller keeps its old config. Absent FilterSettings fields keep `base.filter`'s
+// value; an absent schedule or PHY keeps `base`'s. The persistent form of a config is its ConfigPush
+// encoding (ConfigToPush + EncodeConfigPush), so stored records are the protocol's bytes.
+//
+// Units: metres (site frame), microseconds, ticks. Fixed size, no heap; pure functions.
+#pragma once
+
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <span>
+
+#include "core/common/status.h"
+#include "core/estimation/filter_settings.h"
+#include "firmware/app/twr_timing.h"
+#include "firmware/hal/radio.h"
+#include "uwb/v1/device.npb.h"
+
+namespace uwb {
+
+inline constexpr size_t kMaxConfigAnchors = 24;  // = ConfigPush.anchors max_count
+// The largest encoded ConfigPush (nanopb's bound).
+inline constexpr size_t kMaxConfigPushBytes = uwb_v1_ConfigPush_size;
+
+struct AnchorEntry {
+  uint16_t id = 0;            // short address, 1..0xFFFE
+  float x_m = 0, y_m = 0, z_m = 0;
+  uint16_t antenna_delay_ticks = 16385;
+  float range_bias_m = 0;
+};
+
+struct TdmaSchedule {
+  uint32_t superframe_period_us = 100000;  // 10 Hz
+  uint32_t slot_index = 0;
+  uint32_t slot_count = 1;
+  uint32_t slot_length_us = 3000;
+  float report_rate_hz = 0;  // 0 = one report datagram per round
+};
+
+struct BoardConfig {
+  uint32_t revision = 0;  // 0: nothing applied yet (factory)
+  uint8_t anchor_count = 0;
+  std::array<AnchorEntry, kMaxConfigAnchors> anchors{};
+  RangingMethod method = RangingMethod::kOneToManyDsTwr;
+  TdmaSchedule schedule;
+  hal::PhyConfig phy;
+  FilterSettings filter;
+
+  // Index of anchor `id` or -1.
+  int FindAnchor(uint16_t id) const;
+};
+
+struct ConfigVerdict {
+  uwb_v1_ConfigResult result = uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED;
+  const char* detail = "";  // static string naming the offending field
+  bool ok() const { return result == uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED; }
+};
+
+// Validates `push` against the rules in board_config.cpp and, when valid, writes the new config.
+ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base,
+                             BoardConfig* out);
+// The complete ConfigPush describing `config` (every filter field present).
+void ConfigToPush(const BoardConfig& config, uwb_v1_ConfigPush* out);
+
+// nanopb encode/decode of a ConfigPush into caller buffers.
+Result<size_t> EncodeConfigPush(const uwb_v1_ConfigPush& push, std::span<uint8_t> out);
+Status DecodeConfigPush(std::span<const uint8_t> in, uwb_v1_ConfigPush* out);
+
+}  // namespace uwb

@@ -1,0 +1,241 @@
+#include "firmware/app/gateway_session.h"
+
+#include <cstring>
+
+#include <pb_decode.h>
+#include <pb_encode.h>
+
+#include "core/protocol/protocol_init.h"
+
+namespace uwb {
+namespace {
+
+// Largest protobuf payload in one sealed datagram the platform accepts.
+constexpr size_t kMaxUplinkPayload = hal::kMaxDatagramBytes - kSealOverheadBytes;
+
+void CopyString(char* dst, size_t cap, const char* src) {
+  size_t i = 0;
+  for (; src != nullptr && src[i] != '\0' && i + 1 < cap; ++i) dst[i] = src[i];
+  dst[i] = '\0';
+}
+
+}  // namespace
+
+Status GatewaySession::Start(const SessionSettings& settings, SessionHandler* handler,
+                             int64_t now_ns) {
+  settings_ = settings;
+  handler_ = handler;
+  started_ = false;
+  Status s = ProtocolInit();
+  if (!s.ok()) return s;
+  std::array<uint8_t, kDeviceIdentityBytes> rec{};
+  const Result<size_t> n = identity_store_.Load(rec);
+  if (!n.ok() || !DecodeDeviceIdentity(std::span<const uint8_t>(rec.data(), n.value()), &identity_).ok()) {
+    identity_ = DeviceIdentity{};
+    s = GenerateKeyPair(&identity_.keys);
+    if (!s.ok()) return s;
+  }
+  ++identity_.counter_epoch;
+  const Result<size_t> len = EncodeDeviceIdentity(identity_, rec);
+  s = identity_store_.Save(std::span<const uint8_t>(rec.data(), len.value()));
+  if (!s.ok()) return s;
+
+  SessionKeys keys;
+  s = BoardSessionKeys(identity_.keys, settings_.gateway_public_key, &keys);
+  if (!s.ok()) return s;
+  opener_.SetSession(settings_.device_id, keys.rx);
+  sealer_ = FrameSealer(Direction::kUplink, settings_.device_id, keys.tx,
+                        (uint64_t{identity_.counter_epoch} << 32) | 1);
+  WipeKey(&keys.rx);
+  WipeKey(&keys.tx);
+  uplink_ = uwb_v1_Uplink_init_zero;
+  hello_interval_ns_ = settings_.hello_interval_ns;
+  next_hello_ns_ = now_ns;
+  next_heartbeat_ns_ = now_ns + settings_.heartbeat_interval_ns;
+  started_ = true;
+  return Status::Ok();
+}
+
+Status GatewaySession::EraseIdentity() {
+  identity_ = DeviceIdentity{};
+  started_ = false;
+  // A record that does not decode forces a new key pair at the next Start(); written twice so that
+  // neither slot keeps the old keys.
+  const std::array<uint8_t, 1> bad{0xFF};
+  Status s = identity_store_.Save(bad);
+  if (!s.ok()) return s;
+  return identity_store_.Save(bad);
+}
+
+int64_t GatewaySession::Service(int64_t now_ns) {
+  if (!started_) return now_ns + settings_.heartbeat_interval_ns;
+  for (int i = 0; i < 16; ++i) {  // bounded work per call
+    const Result<size_t> r = udp_->Receive(rx_buf_.data(), rx_buf_.size());
+    if (!r.ok()) {
+      ++counters_.downlink_rejected;
+      continue;
+    }
+    if (r.value() == 0) break;
+    HandleDatagram(r.value());
+  }
+  if (!identity_.welcomed && now_ns >= next_hello_ns_) {
+    SendHello();
+    next_hello_ns_ = now_ns + hello_interval_ns_;
+  }
+  if (identity_.welcomed && now_ns >= next_heartbeat_ns_) {
+    SendHeartbeat();
+    next_heartbeat_ns_ = now_ns + settings_.heartbeat_interval_ns;
+  }
+  const int64_t next = identity_.welcomed ? next_heartbeat_ns_ : next_hello_ns_;
+  return next;
+}
+
+void GatewaySession::HandleDatagram(size_t len) {
+  const OpenedFrame f = opener_.Open(std::span<const uint8_t>(rx_buf_.data(), len), payload_buf_);
+  if (f.kind != OpenedFrame::Kind::kSealed) {
+    ++counters_.downlink_rejected;
+    return;
+  }
+  downlink_ = uwb_v1_Downlink_init_zero;
+  pb_istream_t is = pb_istream_from_buffer(payload_buf_.data(), f.payload_size);
+  if (!pb_decode(&is, uwb_v1_Downlink_fields, &downlink_)) {
+    ++counters_.downlink_rejected;
+    return;
+  }
+  ++counters_.downlink_accepted;
+  for (size_t i = 0; i < downlink_.items_count; ++i) {
+    const uwb_v1_DownlinkMessage& m = downlink_.items[i];
+    uwb_v1_UplinkMessage ack = uwb_v1_UplinkMessage_init_zero;
+    switch (m.which_item) {
+      case uwb_v1_DownlinkMessage_welcome_tag: {
+        const uwb_v1_Welcome& w = m.item.welcome;
+        if (w.result == uwb_v1_EnrollmentResult_ENROLLMENT_RESULT_ACCEPTED && w.short_address != 0 &&
+            w.short_address < 0xFFFF) {
+          const bool changed = !identity_.welcomed || identity_.short_address != w.short_address;
+          identity_.welcomed = true;
+          identity_.short_address = static_cast<uint16_t>(w.short_address);
+          if (changed) {
+            std::array<uint8_t, kDeviceIdentityBytes> rec{};
+            const Result<size_t> n = EncodeDeviceIdentity(identity_, rec);
+            (void)identity_store_.Save(std::span<const uint8_t>(rec.data(), n.value()));
+          }
+          if (handler_ != nullptr) handler_->OnWelcome(identity_.short_address);
+        } else if (!identity_.welcomed) {
+          // PENDING or REJECTED: keep asking, less often.
+          hello_interval_ns_ = hello_interval_ns_ * 2 > settings_.hello_max_interval_ns
+                                   ? settings_.hello_max_interval_ns
+                                   : hello_interval_ns_ * 2;
+        }
+        break;
+      }
+      case uwb_v1_DownlinkMessage_config_push_tag: {
+        ++counters_.config_pushes;
+        const ConfigVerdict v = handler_ != nullptr
+                                    ? handler_->OnConfigPush(m.item.config_push)
+                                    : ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED,
+                                                    "no handler"};
+        ack.which_item = uwb_v1_UplinkMessage_config_ack_tag;
+        ack.item.config_ack.revision = m.item.config_push.revision;
+        ack.item.config_ack.result = v.result;
+        CopyString(ack.item.config_ack.error_detail, sizeof(ack.item.config_ack.error_detail),
+                   v.detail);
+        Ack(ack);
+        break;
+      }
+      case uwb_v1_DownlinkMessage_command_tag: {
+        ++counters_.commands;
+        ack.which_item = uwb_v1_UplinkMessage_command_ack_tag;
+        ack.item.command_ack.command_id = m.item.command.command_id;
+        ack.item.command_ack.result =
+            handler_ != nullptr ? handler_->OnCommand(m.item.command)
+                                : uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
+        Ack(ack);
+        if (m.item.command.type == uwb_v1_CommandType_COMMAND_TYPE_SEND_HEARTBEAT) SendHeartbeat();
+        break;
+      }
+      default:
+        break;  // OtaOffer: later issue
+    }
+  }
+}
+
+void GatewaySession::Ack(const uwb_v1_UplinkMessage& item) {
+  (void)Queue(item);
+  (void)Flush();
+}
+
+void GatewaySession::SendHello() {
+  uwb_v1_Uplink hello = uwb_v1_Uplink_init_zero;
+  hello.items_count = 1;
+  hello.items[0].which_item = uwb_v1_UplinkMessage_hello_tag;
+  uwb_v1_Hello& h = hello.items[0].item.hello;
+  h.device_id = settings_.device_id;
+  h.hardware_revision = settings_.hardware_revision;
+  CopyString(h.firmware_version, sizeof(h.firmware_version), kFirmwareVersion);
+  h.role = settings_.role;
+  std::memcpy(h.public_key, identity_.keys.public_key.data(), 32);
+  h.capabilities = settings_.capabilities;
+  pb_ostream_t os = pb_ostream_from_buffer(payload_buf_.data(), payload_buf_.size());
+  if (!pb_encode(&os, uwb_v1_Uplink_fields, &hello)) return;
+  const Result<size_t> n = sealer_.Hello(std::span<const uint8_t>(payload_buf_.data(), os.bytes_written), tx_buf_);
+  if (!n.ok()) return;
+  ++counters_.hellos;
+  if (udp_->Send(tx_buf_.data(), n.value()).ok()) {
+    ++counters_.datagrams_sent;
+  } else {
+    ++counters_.datagrams_dropped;
+  }
+}
+
+void GatewaySession::SendHeartbeat() {
+  uwb_v1_UplinkMessage m = uwb_v1_UplinkMessage_init_zero;
+  m.which_item = uwb_v1_UplinkMessage_heartbeat_tag;
+  if (handler_ != nullptr) handler_->FillHeartbeat(&m.item.heartbeat);
+  m.item.heartbeat.frames_rejected = static_cast<uint32_t>(opener_.counters().rejected_total());
+  ++counters_.heartbeats;
+  Ack(m);
+}
+
+size_t GatewaySession::EncodedSize(const uwb_v1_Uplink& u) const {
+  size_t size = 0;
+  if (!pb_get_encoded_size(&size, uwb_v1_Uplink_fields, &u)) return SIZE_MAX;
+  return size;
+}
+
+Status GatewaySession::Queue(const uwb_v1_UplinkMessage& item) {
+  if (!started_ || !identity_.welcomed) {
+    return Status(StatusCode::kFailedPrecondition, "not enrolled");
+  }
+  if (uplink_.items_count == 4) (void)Flush();
+  uplink_.items[uplink_.items_count++] = item;
+  if (EncodedSize(uplink_) > kMaxUplinkPayload) {
+    --uplink_.items_count;
+    (void)Flush();
+    uplink_.items[uplink_.items_count++] = item;
+    if (EncodedSize(uplink_) > kMaxUplinkPayload) {
+      uplink_.items_count = 0;
+      return Status(StatusCode::kOutOfRange, "item larger than a datagram");
+    }
+  }
+  return Status::Ok();
+}
+
+Status GatewaySession::Flush() {
+  if (uplink_.items_count == 0) return Status::Ok();
+  pb_ostream_t os = pb_ostream_from_buffer(payload_buf_.data(), kMaxUplinkPayload);
+  const bool encoded = pb_encode(&os, uwb_v1_Uplink_fields, &uplink_);
+  uplink_.items_count = 0;
+  if (!encoded) return Status(StatusCode::kInternal, "uplink encoding failed");
+  const Result<size_t> n =
+      sealer_.Seal(std::span<const uint8_t>(payload_buf_.data(), os.bytes_written), tx_buf_);
+  if (!n.ok()) return n.status();
+  const Status s = udp_->Send(tx_buf_.data(), n.value());
+  if (s.ok()) {
+    ++counters_.datagrams_sent;
+  } else {
+    ++counters_.datagrams_dropped;
+  }
+  return s;
+}
+
+}  // namespace uwb

@@ -1,0 +1,210 @@
+#include "firmware/app/tag_app.h"
+
+#include <cmath>
+
+#include "core/ranging/range_bias.h"
+#include "firmware/app/tdma.h"
+
+namespace uwb {
+
+TagApp::TagApp(hal::Radio* radio, GatewaySession* session)
+    : ranging_(radio), session_(session), tracker_(&table_, FilterSettings{}) {}
+
+void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan,
+                       uint16_t tx_antenna_delay_ticks) {
+  bool anchors_changed = config.anchor_count != table_.size();
+  for (size_t i = 0; !anchors_changed && i < config.anchor_count; ++i) {
+    const Anchor& a = table_.at(uint16_t(i));
+    const AnchorEntry& e = config.anchors[i];
+    anchors_changed = a.id != e.id || a.position.x() != Scalar(e.x_m) ||
+                      a.position.y() != Scalar(e.y_m) || a.position.z() != Scalar(e.z_m) ||
+                      a.range_bias_m != Scalar(e.range_bias_m);
+  }
+  config_ = config;
+  address_ = address;
+  pan_ = pan;
+  tx_antd_ = tx_antenna_delay_ticks;
+  if (anchors_changed) {
+    table_.Clear();
+    for (size_t i = 0; i < config.anchor_count; ++i) {
+      const AnchorEntry& e = config.anchors[i];
+      (void)table_.Add(e.id, Vector3(Scalar(e.x_m), Scalar(e.y_m), Scalar(e.z_m)),
+                       Scalar(e.range_bias_m));
+    }
+    tracker_.Reset();
+  }
+  (void)tracker_.Configure(config.filter);
+  SelectAnchors();
+}
+
+void TagApp::SelectAnchors() {
+  TagRanging::Settings s = ranging_.settings();
+  s.address = address_;
+  s.pan = pan_;
+  s.tx_antenna_delay_ticks = tx_antd_;
+  s.method = config_.method;
+  const size_t n = config_.anchor_count;
+  std::array<uint8_t, kMaxConfigAnchors> order{};
+  for (size_t i = 0; i < n; ++i) order[i] = uint8_t(i);
+  if (n > kMaxPollAnchors && tracker_.has_fix()) {
+    const Vector3 p = tracker_.state().position;
+    auto dist2 = [&](uint8_t i) {
+      const AnchorEntry& e = config_.anchors[i];
+      const double dx = double(e.x_m) - double(p.x()), dy = double(e.y_m) - double(p.y()),
+                   dz = double(e.z_m) - double(p.z());
+      return dx * dx + dy * dy + dz * dz;
+    };
+    // Insertion sort by distance (n <= 24).
+    for (size_t i = 1; i < n; ++i) {
+      for (size_t j = i; j > 0 && dist2(order[j]) < dist2(order[j - 1]); --j) {
+        const uint8_t t = order[j];
+        order[j] = order[j - 1];
+        order[j - 1] = t;
+      }
+    }
+    // Keep the slot order stable (ascending config index) so anchors keep their slots.
+    for (size_t i = 1; i < kMaxPollAnchors; ++i) {
+      for (size_t j = i; j > 0 && order[j] < order[j - 1]; --j) {
+        const uint8_t t = order[j];
+        order[j] = order[j - 1];
+        order[j - 1] = t;
+      }
+    }
+  }
+  const size_t m = n < kMaxPollAnchors ? n : kMaxPollAnchors;
+  bool same = s.anchor_count == m;
+  for (size_t i = 0; i < m; ++i) {
+    same = same && s.anchors[i] == config_.anchors[order[i]].id;
+    s.anchors[i] = config_.anchors[order[i]].id;
+  }
+  s.anchor_count = uint8_t(m);
+  const TagRanging::Settings& cur = ranging_.settings();
+  if (same && cur.address == s.address && cur.pan == s.pan && cur.method == s.method &&
+      cur.tx_antenna_delay_ticks == s.tx_antenna_delay_ticks) {
+    return;  // keep the previous round's timestamps
+  }
+  (void)ranging_.Configure(s);
+}
+
+int64_t TagApp::NextRoundNs(int64_t now_ns) const { return NextSlotStartNs(config_.schedule, now_ns); }
+
+uint32_t TagApp::StartRound(int64_t now_ns) {
+  if (ranging_.busy()) return kNoTimeout;
+  SelectAnchors();
+  current_start_ns_ = now_ns;
+  const uint32_t t = ranging_.StartRound();
+  return t;
+}
+
+uint32_t TagApp::OnEvent(hal::RadioEvent event, int64_t now_ns) {
+  if (!ranging_.busy()) return kNoTimeout;
+  const uint32_t t = ranging_.OnEvent(event);
+  if (!ranging_.busy()) ProcessResult(now_ns);
+  return t;
+}
+
+void TagApp::ProcessResult(int64_t now_ns) {
+  const RoundResult& r = ranging_.result();
+  // The round that just ran has id counters().rounds (TagRanging numbers rounds from 1).
+  const uint32_t this_round = ranging_.counters().rounds;
+  round_start_ns_[this_round % 4] = current_start_ns_;
+  const int64_t ranges_t_ns = r.has_ranges ? round_start_ns_[r.round_id % 4] : current_start_ns_;
+
+  EpochQuality q;
+  double ratio_sum = 0;
+  uint32_t ratio_n = 0;
+  bool nlos_seen = false;
+  if (r.has_ranges) {
+    ++rounds_with_ranges_;
+    for (size_t i = 0; i < r.count; ++i) {
+      const RangeSample& s = r.samples[i];
+      corrected_[i] = float(s.range_m);
+      if (s.status != SampleStatus::kOk) continue;
+      corrected_[i] = float(CorrectRangeForPower(s.range_m, double(s.rx_dbm)));
+      RangeObservation obs;
+      obs.t_ns = ranges_t_ns;
+      obs.anchor_index = table_.Find(s.anchor);
+      obs.range_m = Scalar(corrected_[i]);
+      obs.rx_minus_fp_db = Scalar(s.rx_dbm - s.fp_dbm);
+      const MeasurementStatus st = tracker_.Update(obs);
+      statuses_[i] = st;
+      if (st.result == MeasurementResult::kFused) {
+        ++q.fused;
+        ratio_sum += double(st.test_ratio);
+        ++ratio_n;
+      } else if (st.result != MeasurementResult::kBuffered) {
+        ++q.rejected;
+      }
+      if (st.nlos_suspected || st.result == MeasurementResult::kRejectedNlos) {
+        ++q.nlos;
+        nlos_seen = true;
+      }
+    }
+  }
+  q.mean_test_ratio = ratio_n ? ratio_sum / ratio_n : 0.0;
+  if (observer_ != nullptr) {
+    observer_->OnRound(address_, r, corrected_.data(), ranges_t_ns, current_start_ns_, now_ns);
+    if (r.has_ranges && tracker_.has_fix()) observer_->OnTrack(address_, tracker_.state(), q);
+  }
+  if (session_ == nullptr || !session_->welcomed() || !r.has_ranges) return;
+
+  uwb_v1_UplinkMessage m = uwb_v1_UplinkMessage_init_zero;
+  m.which_item = uwb_v1_UplinkMessage_range_report_tag;
+  uwb_v1_RangeReport& rr = m.item.range_report;
+  rr.round_id = r.round_id;
+  rr.board_timestamp_ns = uint64_t(now_ns);
+  rr.measurements_count = pb_size_t(r.count);
+  for (size_t i = 0; i < r.count; ++i) {
+    const RangeSample& s = r.samples[i];
+    uwb_v1_RangeMeasurement& o = rr.measurements[i];
+    o.anchor_id = s.anchor;
+    o.range_m = corrected_[i];
+    o.tof_ticks = int64_t(std::lround(s.tof_ticks));
+    o.rx_dbm = s.rx_dbm;
+    o.fp_dbm = s.fp_dbm;
+    o.clock_offset_ppm = s.clock_offset_ppm;
+    switch (s.status) {
+      case SampleStatus::kOk:
+        o.status = statuses_[i].nlos_suspected ? uwb_v1_RangeStatus_RANGE_STATUS_NLOS_SUSPECTED
+                                               : uwb_v1_RangeStatus_RANGE_STATUS_OK;
+        break;
+      case SampleStatus::kTimeout: o.status = uwb_v1_RangeStatus_RANGE_STATUS_TIMEOUT; break;
+      case SampleStatus::kRxError: o.status = uwb_v1_RangeStatus_RANGE_STATUS_RX_ERROR; break;
+      case SampleStatus::kImplausible: o.status = uwb_v1_RangeStatus_RANGE_STATUS_IMPLAUSIBLE; break;
+    }
+  }
+  (void)session_->Queue(m);
+  if (tracker_.has_fix()) {
+    const TrackState st = tracker_.state();
+    uwb_v1_UplinkMessage pm = uwb_v1_UplinkMessage_init_zero;
+    pm.which_item = uwb_v1_UplinkMessage_position_report_tag;
+    uwb_v1_PositionReport& p = pm.item.position_report;
+    p.timestamp_ns = uint64_t(st.t_ns);
+    p.x_m = float(st.position.x());
+    p.y_m = float(st.position.y());
+    p.z_m = float(st.position.z());
+    const Matrix3& P = st.position_covariance;
+    p.cov_xx = float(P(0, 0));
+    p.cov_xy = float(P(0, 1));
+    p.cov_xz = float(P(0, 2));
+    p.cov_yy = float(P(1, 1));
+    p.cov_yz = float(P(1, 2));
+    p.cov_zz = float(P(2, 2));
+    p.anchors_used = q.fused;
+    uint32_t flags = uwb_v1_FilterStatusFlag_FILTER_STATUS_FIX_VALID;
+    if (st.flags & kTrackCoasting) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_COASTING;
+    if (st.flags & kTrackFixedHeight) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_FIXED_HEIGHT;
+    if (st.flags & kTrackReacquired) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_REACQUIRED;
+    if (nlos_seen) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_NLOS_SEEN;
+    p.filter_status = flags;
+    p.round_id = r.round_id;
+    (void)session_->Queue(pm);
+  }
+  const float rate = config_.schedule.report_rate_hz;
+  if (rate <= 0 || now_ns >= next_report_ns_) {
+    (void)session_->Flush();
+    next_report_ns_ = rate > 0 ? now_ns + int64_t(1e9 / double(rate)) : now_ns;
+  }
+}
+
+}  // namespace uwb

@@ -1,0 +1,67 @@
+// TagApp: the tag's application layer on top of TagRanging: anchor table and EKF (core TagTracker)
+// from the BoardConfig, TDMA slot timing, and RangeReport/PositionReport items for the gateway.
+//
+// For every round: each OK range is corrected for the power-dependent bias (core
+// CorrectRangeForPower with the response's RX level) and fed to the tracker at the time of the round
+// it belongs to; a RangeReport (every anchor, with status) and, with a fix, a PositionReport are
+// queued to the GatewaySession, which is flushed every 1/report_rate_hz (every round when 0).
+// With more anchors than one poll can name (kMaxPollAnchors) the nearest ones to the current
+// estimate are ranged.
+//
+// Memory: fixed size (the tracker dominates), no heap. Threading: one execution context.
+#pragma once
+
+#include <array>
+#include <cstdint>
+
+#include "core/estimation/anchor_table.h"
+#include "core/estimation/tag_tracker.h"
+#include "firmware/app/board_config.h"
+#include "firmware/app/board_observer.h"
+#include "firmware/app/gateway_session.h"
+#include "firmware/app/tag_ranging.h"
+
+namespace uwb {
+
+class TagApp {
+ public:
+  TagApp(hal::Radio* radio, GatewaySession* session);
+
+  // New config (between rounds only; REQUIRES !ranging().busy()). Resets the track when the anchors
+  // changed.
+  void Configure(const BoardConfig& config, uint16_t address, uint16_t pan,
+                 uint16_t tx_antenna_delay_ticks);
+  void SetObserver(BoardObserver* observer) { observer_ = observer; }
+
+  // Start of the next round (board ns) at or after now.
+  int64_t NextRoundNs(int64_t now_ns) const;
+  // Starts a round; returns the radio timeout in us (kNoTimeout if it could not start).
+  uint32_t StartRound(int64_t now_ns);
+  // Forwards a radio/timer event to the running round; when the round ends, processes its result.
+  uint32_t OnEvent(hal::RadioEvent event, int64_t now_ns);
+
+  const TagRanging& ranging() const { return ranging_; }
+  TagRanging& ranging() { return ranging_; }
+  const TagTracker& tracker() const { return tracker_; }
+  uint32_t rounds_with_ranges() const { return rounds_with_ranges_; }
+
+ private:
+  void SelectAnchors();
+  void ProcessResult(int64_t now_ns);
+
+  TagRanging ranging_;
+  GatewaySession* session_;
+  BoardObserver* observer_ = nullptr;
+  BoardConfig config_;
+  AnchorTable table_;
+  TagTracker tracker_;
+  uint16_t address_ = 0, pan_ = 0xDECA, tx_antd_ = 16385;
+  std::array<int64_t, 4> round_start_ns_{};  // by round id % 4
+  int64_t current_start_ns_ = 0;
+  int64_t next_report_ns_ = 0;
+  uint32_t rounds_with_ranges_ = 0;
+  std::array<float, kMaxPollAnchors> corrected_{};
+  std::array<MeasurementStatus, kMaxPollAnchors> statuses_{};
+};
+
+}  // namespace uwb
