@@ -5,3 +5,8 @@ find_package(benchmark REQUIRED)
 add_executable(replay_bench replay_bench.cpp)
 target_link_libraries(replay_bench PRIVATE uwb_replay uwb_synth benchmark::benchmark)
 uwb_warnings(replay_bench)
+
+# store_bench: gateway store start-up (10 000 devices) and hot paths; see bench/store_bench.cpp.
+add_executable(store_bench store_bench.cpp)
+target_link_libraries(store_bench PRIVATE uwbd_store benchmark::benchmark)
+uwb_warnings(store_bench)

@@ -2,3 +2,4 @@
 add_subdirectory(hal)
 add_subdirectory(app)
 add_subdirectory(sim)
+add_subdirectory(sim/uwbsim)

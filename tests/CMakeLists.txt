@@ -1,3 +1,5 @@
 # tests: filled in by its issue.
 add_subdirectory(replay)
 add_subdirectory(protocol)
+add_subdirectory(daemon)
+add_subdirectory(deploy)

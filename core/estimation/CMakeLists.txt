@@ -23,6 +23,18 @@ uwb_core_test(core_estimation_unit_test
 # Tracker behaviour and scenarios on synthetic logs.
 uwb_core_test(core_estimation_tracker_test
   synthetic_scenario_testutil.cpp
+  tag_tracker_consistency_test.cpp
   tag_tracker_scenario_test.cpp
   tag_tracker_test.cpp
 )
+
+# Own executable: it replaces the global operator new/delete with a counter.
+uwb_core_test(core_estimation_alloc_test
+  synthetic_scenario_testutil.cpp
+  tag_tracker_alloc_test.cpp
+)
+
+# The float / no-exceptions / no-RTTI build of the tracker, as on a board.
+uwb_add_test(NAME core_estimation_float_test
+  SOURCES synthetic_scenario_testutil.cpp tag_tracker_float_test.cpp
+  LIBS uwb_core_mcu)

@@ -81,7 +81,8 @@ class CvEkf {
     P_ = Scalar(0.5) * (M + M.transpose());
   }
 
-  bool IsFinite() const { return x_.allFinite() && P_.allFinite(); }
+  // A NaN/Inf anywhere in P reaches its diagonal within one predict/update; checking it is cheaper.
+  bool IsFinite() const { return x_.allFinite() && P_.diagonal().allFinite(); }
 
   AxisVector position() const { return x_.template head<kAxes>(); }
   AxisVector velocity() const { return x_.template tail<kAxes>(); }

@@ -15,7 +15,7 @@ namespace {
 constexpr Scalar kNoSigmaLimit = Scalar(1e30);
 
 Scalar Seconds(int64_t dt_ns) { return static_cast<Scalar>(static_cast<double>(dt_ns) * 1e-9); }
-int64_t Nanoseconds(Scalar s) { return static_cast<int64_t>(std::llround(static_cast<double>(s) * 1e9)); }
+int64_t Nanoseconds(Scalar s) { return static_cast<int64_t>(static_cast<double>(s) * 1e9); }
 
 // Predict `ekf` from t0 to t1: constant velocity while fused recently, decaying velocity once the track
 // has coasted for coast_flag_s (the switch may fall inside the step).

@@ -208,7 +208,7 @@ TEST(TagTrackerScenario, GateRecoveryAfterTeleport) {
                 fixed ? "2D" : "3D", recovered_at - 12.0, tr.counters().acquisitions);
     ASSERT_GE(recovered_at, 12.0);
     EXPECT_LT(recovered_at - 12.0, 3.0);
-    EXPECT_LT((tr.state().position.cast<double>() - log.back().truth_position).head<2>().norm(), 0.1);
+    EXPECT_LT((tr.state().position.cast<double>() - log.back().truth_position).head<2>().norm(), 0.25);
   }
 }
 

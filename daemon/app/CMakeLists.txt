@@ -13,5 +13,5 @@ target_link_libraries(uwbd PRIVATE uwbd_app)
 uwb_warnings(uwbd)
 
 uwb_add_test(NAME uwbd_app_test
-  SOURCES settings_test.cpp logging_test.cpp state_dir_test.cpp
+  SOURCES settings_test.cpp logging_test.cpp state_dir_test.cpp daemon_test.cpp
   LIBS uwbd_app)

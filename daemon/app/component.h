@@ -31,7 +31,9 @@ class PositionHub;
 
 struct DaemonContext {
   boost::asio::io_context& io;
-  const Settings& settings;          // current effective settings (changes only at Reload)
+  // Current effective settings; changes only at Reload. Read it on the io thread; a component's own
+  // threads get copies from Start()/Reload().
+  const Settings& settings;
   MetricsRegistry& metrics;
   PositionHub& hub;
   HttpRouter& http_routes;           // add routes in Start() only

@@ -174,9 +174,7 @@ void Daemon::Reload() {
   }
   settings_ = ApplyLiveSettings(settings_, loaded);
   SetLogLevel(settings_.log_level);
-  for (auto& comp : components_) {
-    if (&comp - &components_[0] < static_cast<std::ptrdiff_t>(started_)) comp->Reload(settings_, changes);
-  }
+  for (size_t i = 0; i < started_; ++i) components_[i]->Reload(settings_, changes);
   reloads_ok_->Increment();
   spdlog::info("reload done ({} change{})", changes.size(), changes.size() == 1 ? "" : "s");
   notifier_.Ready("ready: http " + Endpoint(settings_.bind, http_ ? http_->port() : 0));

@@ -98,6 +98,12 @@ class Store {
   // A pending device's key is replaced by the new one; a different key for an approved or rejected
   // device is refused with kFailedPrecondition (re-enrollment needs an operator). Durable.
   StoreResult<DeviceUpsert> UpsertDevicePending(const DeviceHello& hello);
+  // The same for a burst of Hellos (e.g. every board reconnecting after a gateway restart) in one
+  // FULL-sync transaction: one fsync instead of one per board. The outer status is a database
+  // failure (nothing written); each inner result is that Hello's outcome (a refused one writes
+  // nothing for that board, the others are committed).
+  StoreResult<std::vector<StoreResult<DeviceUpsert>>> UpsertDevicesPending(
+      std::span<const DeviceHello> hellos);
   // Approves with a UWB short address (0..0xFFFE, unique: kAlreadyExists names the holder) and a
   // role. Durable.
   StoreResult<DeviceRecord> ApproveDevice(uint64_t device_id, uint16_t short_address,
@@ -177,6 +183,7 @@ class Store {
   void FlushLocked();  // throws SqliteError
   void ApplyTouch(DeviceRecord& device) const;
   std::optional<DeviceRecord> LoadDevice(uint64_t device_id);  // throws
+  StoreResult<DeviceUpsert> UpsertLocked(const DeviceHello& hello);  // in a transaction; throws
   std::optional<AnchorRecord> LoadAnchor(const std::string& id);  // throws
   void InsertAnchor(const AnchorFields& fields, const std::string& who, int64_t now);  // throws
   std::optional<SiteRecord> LoadSite(int64_t site_id);  // throws

@@ -138,5 +138,30 @@ TEST(StoreDevices, TouchIsBufferedVisibleAndFlushed) {
   EXPECT_EQ(store->GetDevice(404).status().code(), StatusCode::kNotFound);
 }
 
+TEST(StoreDevices, HelloBurstInOneTransaction) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->UpsertDevicePending(Hello(1, 0x11, 10)).ok());
+    ASSERT_TRUE(store->ApproveDevice(1, 1, DeviceRole::kAnchor).ok());
+    const DeviceHello burst[] = {Hello(1, 0x99, 20), Hello(2, 0x22, 20), Hello(3, 0x33, 20)};
+    auto r = store->UpsertDevicesPending(burst);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    ASSERT_EQ(r->size(), 3u);
+    EXPECT_EQ((*r)[0].status().code(), StatusCode::kFailedPrecondition);  // key changed
+    ASSERT_TRUE((*r)[1].ok());
+    EXPECT_TRUE((*r)[1]->created);
+    ASSERT_TRUE((*r)[2].ok());
+  }
+  auto store = MustOpen(path);
+  ASSERT_TRUE(store);
+  EXPECT_EQ(store->ListDevices()->size(), 3u);
+  EXPECT_EQ(store->GetDevice(1)->public_key[0], 0x11);
+  EXPECT_EQ(store->GetDevice(1)->last_seen_ms, 10);
+  EXPECT_EQ(store->GetDevice(3)->state, DeviceState::kPending);
+}
+
 }  // namespace
 }  // namespace uwb

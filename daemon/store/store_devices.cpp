@@ -73,48 +73,66 @@ void Store::ApplyTouch(DeviceRecord& d) const {
   if (it->second.firmware_version) d.firmware_version = *it->second.firmware_version;
 }
 
-StoreResult<DeviceUpsert> Store::UpsertDevicePending(const DeviceHello& hello) {
+StoreResult<DeviceUpsert> Store::UpsertLocked(const DeviceHello& hello) {
   const std::string name = DeviceIdText(hello.device_id);
-  return Guard("hello from device " + name, [&]() -> StoreResult<DeviceUpsert> {
-    Transaction txn(*db_, Durability::kFull);
-    std::optional<DeviceRecord> current = LoadDevice(hello.device_id);
-    bool created = false;
-    if (!current) {
-      auto s = db_->Prepare(
-          "INSERT INTO devices(device_id, role, public_key, state, firmware_version,"
-          " hardware_revision, last_seen_ms, created_at_ms) VALUES(?1, ?2, ?3, 'pending', ?4, ?5,"
-          " ?6, ?7)");
-      s->Bind(1, ToDb(hello.device_id));
-      if (hello.role) s->Bind(2, DeviceRoleName(*hello.role)); else s->BindNull(2);
-      s->BindBlob(3, hello.public_key);
-      s->Bind(4, hello.firmware_version);
-      s->Bind(5, hello.hardware_revision);
-      s->Bind(6, hello.seen_at_ms);
-      s->Bind(7, Now());
-      s->Run();
-      created = true;
-    } else {
-      if (current->public_key != hello.public_key && current->state != DeviceState::kPending) {
-        return StoreStatus(StatusCode::kFailedPrecondition,
-                           "device " + name + " is " + DeviceStateName(current->state) +
-                               " with a different public_key; re-enrollment needs an operator");
-      }
-      auto s = db_->Prepare(
-          "UPDATE devices SET public_key = ?2, firmware_version = ?3, hardware_revision = ?4,"
-          " last_seen_ms = max(coalesce(last_seen_ms, ?5), ?5),"
-          " role = CASE WHEN state = 'pending' THEN coalesce(?6, role) ELSE role END"
-          " WHERE device_id = ?1");
-      s->Bind(1, ToDb(hello.device_id));
-      s->BindBlob(2, hello.public_key);
-      s->Bind(3, hello.firmware_version);
-      s->Bind(4, hello.hardware_revision);
-      s->Bind(5, hello.seen_at_ms);
-      if (hello.role) s->Bind(6, DeviceRoleName(*hello.role)); else s->BindNull(6);
-      s->Run();
+  std::optional<DeviceRecord> current = LoadDevice(hello.device_id);
+  bool created = false;
+  if (!current) {
+    auto s = db_->Prepare(
+        "INSERT INTO devices(device_id, role, public_key, state, firmware_version,"
+        " hardware_revision, last_seen_ms, created_at_ms) VALUES(?1, ?2, ?3, 'pending', ?4, ?5,"
+        " ?6, ?7)");
+    s->Bind(1, ToDb(hello.device_id));
+    if (hello.role) s->Bind(2, DeviceRoleName(*hello.role)); else s->BindNull(2);
+    s->BindBlob(3, hello.public_key);
+    s->Bind(4, hello.firmware_version);
+    s->Bind(5, hello.hardware_revision);
+    s->Bind(6, hello.seen_at_ms);
+    s->Bind(7, Now());
+    s->Run();
+    created = true;
+  } else {
+    if (current->public_key != hello.public_key && current->state != DeviceState::kPending) {
+      return StoreStatus(StatusCode::kFailedPrecondition,
+                         "device " + name + " is " + DeviceStateName(current->state) +
+                             " with a different public_key; re-enrollment needs an operator");
     }
-    std::optional<DeviceRecord> record = LoadDevice(hello.device_id);
+    auto s = db_->Prepare(
+        "UPDATE devices SET public_key = ?2, firmware_version = ?3, hardware_revision = ?4,"
+        " last_seen_ms = max(coalesce(last_seen_ms, ?5), ?5),"
+        " role = CASE WHEN state = 'pending' THEN coalesce(?6, role) ELSE role END"
+        " WHERE device_id = ?1");
+    s->Bind(1, ToDb(hello.device_id));
+    s->BindBlob(2, hello.public_key);
+    s->Bind(3, hello.firmware_version);
+    s->Bind(4, hello.hardware_revision);
+    s->Bind(5, hello.seen_at_ms);
+    if (hello.role) s->Bind(6, DeviceRoleName(*hello.role)); else s->BindNull(6);
+    s->Run();
+  }
+  std::optional<DeviceRecord> record = LoadDevice(hello.device_id);
+  return DeviceUpsert{std::move(*record), created};
+}
+
+StoreResult<DeviceUpsert> Store::UpsertDevicePending(const DeviceHello& hello) {
+  return Guard("hello from device " + DeviceIdText(hello.device_id),
+               [&]() -> StoreResult<DeviceUpsert> {
+    Transaction txn(*db_, Durability::kFull);
+    StoreResult<DeviceUpsert> r = UpsertLocked(hello);
+    if (r.ok()) txn.Commit();
+    return r;
+  });
+}
+
+StoreResult<std::vector<StoreResult<DeviceUpsert>>> Store::UpsertDevicesPending(
+    std::span<const DeviceHello> hellos) {
+  return Guard("hello batch", [&]() -> StoreResult<std::vector<StoreResult<DeviceUpsert>>> {
+    std::vector<StoreResult<DeviceUpsert>> out;
+    out.reserve(hellos.size());
+    Transaction txn(*db_, Durability::kFull);
+    for (const DeviceHello& h : hellos) out.push_back(UpsertLocked(h));
     txn.Commit();
-    return DeviceUpsert{std::move(*record), created};
+    return out;
   });
 }
 

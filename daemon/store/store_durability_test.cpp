@@ -81,6 +81,8 @@ TEST(StoreDurability, KillNineLosesNoAcknowledgedSurveyEdit) {
   const unsigned seed = std::random_device{}();
   std::mt19937 rng(seed);
   SCOPED_TRACE("seed " + std::to_string(seed));
+  const auto started = std::chrono::steady_clock::now();
+  size_t total_acked = 0;
   for (int round = 0; round < 5; ++round) {
     const int64_t first = (round + 1) * 1'000'000 + 1;
     int fds[2];
@@ -95,7 +97,7 @@ TEST(StoreDurability, KillNineLosesNoAcknowledgedSurveyEdit) {
     int64_t msg = 0;
     ASSERT_EQ(::read(fds[0], &msg, sizeof msg), static_cast<ssize_t>(sizeof msg));  // running
     std::this_thread::sleep_for(std::chrono::microseconds(
-        std::uniform_int_distribution<int>(0, 60'000)(rng)));
+        std::uniform_int_distribution<int>(0, 400'000)(rng)));
     ASSERT_EQ(::kill(pid, SIGKILL), 0);
     int status = 0;
     ASSERT_EQ(::waitpid(pid, &status, 0), pid);
@@ -107,6 +109,7 @@ TEST(StoreDurability, KillNineLosesNoAcknowledgedSurveyEdit) {
       if (msg > 0) acked.push_back(msg); else flushed_up_to = -msg;
     }
     ::close(fds[0]);
+    total_acked += acked.size();
 
     auto store = MustOpen(path);
     ASSERT_TRUE(store);
@@ -142,6 +145,8 @@ TEST(StoreDurability, KillNineLosesNoAcknowledgedSurveyEdit) {
     std::cout << "round " << round << ": " << acked.size() << " acknowledged edits, "
               << samples->size() << " samples kept, all present\n";
   }
+  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+  std::cout << total_acked << " acknowledged FULL-sync edits in " << s << " s (incl. checks)\n";
 }
 
 std::string Bytes(const std::string& path) {

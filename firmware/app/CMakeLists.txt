@@ -5,7 +5,7 @@
 #                     float Scalar), linking uwb_core_mcu and the nanopb structs. CI builds it.
 set(UWB_FIRMWARE_APP_SOURCES
   twr_frames.cpp
-  anchor.cpp
+  anchor_responder.cpp
   tag_ranging.cpp
   board_config.cpp
   record_store.cpp
@@ -29,5 +29,5 @@ uwb_warnings(uwb_firmware_mcu)
 
 
 uwb_add_test(NAME firmware_app_test
-  SOURCES fake_radio_testutil.cpp twr_frames_test.cpp tag_ranging_test.cpp anchor_test.cpp
+  SOURCES fake_radio_testutil.cpp twr_frames_test.cpp tag_ranging_test.cpp anchor_responder_test.cpp
   LIBS uwb_firmware_app)

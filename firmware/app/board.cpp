@@ -92,7 +92,7 @@ void Board::StartRole() {
   if (!hw_.radio->Configure(config_.phy).ok()) return;
   hw_.radio->SetAntennaDelays(OwnTxDelay(), OwnRxDelay());
   if (prov_.is_anchor) {
-    anchor_.Start(Anchor::Settings{address_, prov_.pan, OwnTxDelay()});
+    anchor_.Start(AnchorResponder::Settings{address_, prov_.pan, OwnTxDelay()});
     role_started_ = true;
     return;
   }

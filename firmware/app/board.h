@@ -21,7 +21,7 @@
 #include <cstdint>
 
 #include "core/protocol/session_keys.h"
-#include "firmware/app/anchor.h"
+#include "firmware/app/anchor_responder.h"
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_observer.h"
 #include "firmware/app/gateway_session.h"
@@ -98,7 +98,7 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
   bool has_config() const { return config_.revision != 0; }
   uint16_t short_address() const { return address_; }
   const TagApp& tag() const { return tag_; }
-  const Anchor& anchor() const { return anchor_; }
+  const AnchorResponder& anchor() const { return anchor_; }
   const GatewaySession& session() const { return session_; }
   const BoardCounters& counters() const { return counters_; }
   bool ranging_enabled() const { return ranging_enabled_; }
@@ -118,7 +118,7 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
   RecordStore config_store_;
   GatewaySession session_;
   TagApp tag_;
-  Anchor anchor_;
+  AnchorResponder anchor_;
   BoardConfig config_;
   BoardConfig pending_;
   bool has_pending_ = false;

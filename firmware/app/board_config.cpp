@@ -11,9 +11,6 @@ namespace {
 ConfigVerdict Invalid(const char* detail) {
   return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, detail};
 }
-ConfigVerdict Unsupported(const char* detail) {
-  return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED, detail};
-}
 bool Finite(float v, float limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
 
 bool ValidPreambleLength(uint32_t n) {

@@ -37,6 +37,26 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
   SelectAnchors();
 }
 
+size_t TagApp::MaxAnchorsForSlot() const {
+  const TwrTiming& t = ranging_.settings().timing;
+  const double slot_us = double(config_.schedule.slot_length_us);
+  constexpr double kFrameUs = 200;  // a preamble before the first RMARKER and a tail after the last
+  double n = 0;
+  switch (config_.method) {
+    case RangingMethod::kOneToManyDsTwr:
+      n = (slot_us - kFrameUs - t.first_reply_us - t.final_gap_us) / t.slot_spacing_us + 1;
+      break;
+    case RangingMethod::kSsTwr:
+      n = slot_us / (kFrameUs + t.first_reply_us + t.rx_tail_us);
+      break;
+    case RangingMethod::kDsTwr:
+      n = slot_us / (kFrameUs + t.first_reply_us + t.ds_final_reply_us + t.report_timeout_us);
+      break;
+  }
+  if (n < 1) return 1;
+  return n > double(kMaxPollAnchors) ? kMaxPollAnchors : static_cast<size_t>(n);
+}
+
 void TagApp::SelectAnchors() {
   TagRanging::Settings s = ranging_.settings();
   s.address = address_;
@@ -44,26 +64,34 @@ void TagApp::SelectAnchors() {
   s.tx_antenna_delay_ticks = tx_antd_;
   s.method = config_.method;
   const size_t n = config_.anchor_count;
+  const size_t max = MaxAnchorsForSlot();
+  const size_t m = n < max ? n : max;
   std::array<uint8_t, kMaxConfigAnchors> order{};
   for (size_t i = 0; i < n; ++i) order[i] = uint8_t(i);
-  if (n > kMaxPollAnchors && tracker_.has_fix()) {
-    const Vector3 p = tracker_.state().position;
-    auto dist2 = [&](uint8_t i) {
-      const AnchorEntry& e = config_.anchors[i];
-      const double dx = double(e.x_m) - double(p.x()), dy = double(e.y_m) - double(p.y()),
-                   dz = double(e.z_m) - double(p.z());
-      return dx * dx + dy * dy + dz * dz;
-    };
-    // Insertion sort by distance (n <= 24).
-    for (size_t i = 1; i < n; ++i) {
-      for (size_t j = i; j > 0 && dist2(order[j]) < dist2(order[j - 1]); --j) {
-        const uint8_t t = order[j];
-        order[j] = order[j - 1];
-        order[j - 1] = t;
+  if (n > m) {
+    if (tracker_.has_fix()) {
+      const Vector3 p = tracker_.state().position;
+      auto dist2 = [&](uint8_t i) {
+        const AnchorEntry& e = config_.anchors[i];
+        const double dx = double(e.x_m) - double(p.x()), dy = double(e.y_m) - double(p.y()),
+                     dz = double(e.z_m) - double(p.z());
+        return dx * dx + dy * dy + dz * dz;
+      };
+      for (size_t i = 1; i < n; ++i) {  // insertion sort by distance (n <= 24)
+        for (size_t j = i; j > 0 && dist2(order[j]) < dist2(order[j - 1]); --j) {
+          const uint8_t t = order[j];
+          order[j] = order[j - 1];
+          order[j - 1] = t;
+        }
       }
+    } else {
+      // No fix: rotate through windows of m anchors, two rounds per window so the one-to-many
+      // piggyback completes, until acquisition succeeds.
+      const size_t window = (ranging_.counters().rounds / 2) % ((n + m - 1) / m);
+      for (size_t i = 0; i < m; ++i) order[i] = uint8_t((window * m + i) % n);
     }
-    // Keep the slot order stable (ascending config index) so anchors keep their slots.
-    for (size_t i = 1; i < kMaxPollAnchors; ++i) {
+    // Slot order = ascending config index, so an anchor keeps its slot while it stays selected.
+    for (size_t i = 1; i < m; ++i) {
       for (size_t j = i; j > 0 && order[j] < order[j - 1]; --j) {
         const uint8_t t = order[j];
         order[j] = order[j - 1];
@@ -71,7 +99,6 @@ void TagApp::SelectAnchors() {
       }
     }
   }
-  const size_t m = n < kMaxPollAnchors ? n : kMaxPollAnchors;
   bool same = s.anchor_count == m;
   for (size_t i = 0; i < m; ++i) {
     same = same && s.anchors[i] == config_.anchors[order[i]].id;

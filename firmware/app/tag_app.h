@@ -5,8 +5,8 @@
 // CorrectRangeForPower with the response's RX level) and fed to the tracker at the time of the round
 // it belongs to; a RangeReport (every anchor, with status) and, with a fix, a PositionReport are
 // queued to the GatewaySession, which is flushed every 1/report_rate_hz (every round when 0).
-// With more anchors than one poll can name (kMaxPollAnchors) the nearest ones to the current
-// estimate are ranged.
+// With more anchors than fit in one round (the slot length and kMaxPollAnchors bound it) the
+// nearest ones to the current estimate are ranged; without a fix, windows of them in turn.
 //
 // Memory: fixed size (the tracker dominates), no heap. Threading: one execution context.
 #pragma once
@@ -47,6 +47,8 @@ class TagApp {
 
  private:
   void SelectAnchors();
+  // Anchors one round can range to within the TDMA slot with the method's timing.
+  size_t MaxAnchorsForSlot() const;
   void ProcessResult(int64_t now_ns);
 
   TagRanging ranging_;

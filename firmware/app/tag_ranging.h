@@ -23,7 +23,7 @@
 #include <cstddef>
 #include <cstdint>
 
-#include "firmware/app/anchor.h"
+#include "firmware/app/anchor_responder.h"
 #include "firmware/app/twr_frames.h"
 #include "firmware/app/twr_timing.h"
 #include "firmware/hal/radio.h"

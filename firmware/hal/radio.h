@@ -116,13 +116,15 @@ class Radio {
 
   // Sends `payload` (the FCS is appended by the radio, PSDU = len + 2 bytes). Aborts any RX in
   // progress. Fails with kInvalidArgument if len > kMaxFramePayloadBytes, kFailedPrecondition
-  // for a late delayed TX; on failure nothing is sent and no event follows. The bytes are copied.
+  // for a late delayed TX or while a transmission is pending or on the air; on failure nothing is
+  // sent and no event follows. The bytes are copied.
   virtual Status Transmit(const uint8_t* payload, size_t len, const TxRequest& request) = 0;
 
   // Enables the receiver now. timeout_us = 0: listen until a frame, Idle() or Transmit().
   // Otherwise kReceiveTimeout if no preamble is detected within timeout_us of our clock; a frame
   // whose preamble was detected in time is received to its end. After any RX event the receiver
-  // is off (no auto re-enable).
+  // is off (no auto re-enable). kFailedPrecondition while a transmission is pending or on the air.
+  // Calling it while already receiving restarts reception (and the timeout) now.
   virtual Status StartReceive(uint32_t timeout_us) = 0;
 
   // Turns the transceiver off (DW3000 TRXOFF): aborts RX and a pending delayed TX. No event.

@@ -2,6 +2,7 @@
 add_library(uwb_replay STATIC
   replay/anchors_csv.cpp
   replay/filter_toml.cpp
+  replay/positions_csv.cpp
   replay/replay.cpp
 )
 target_include_directories(uwb_replay PUBLIC ${CMAKE_SOURCE_DIR})

@@ -31,7 +31,7 @@ std::string ReadFile(const std::string& p) {
 }
 
 // Runs a shell command; returns its exit code and combined output.
-int Run(const std::string& cmd, std::string* output) {
+int RunCommand(const std::string& cmd, std::string* output) {
   FILE* f = ::popen((cmd + " 2>&1").c_str(), "r");
   if (f == nullptr) return -1;
   char buf[4096];
@@ -44,7 +44,7 @@ int Run(const std::string& cmd, std::string* output) {
 
 bool HaveSystemdAnalyze() {
   std::string out;
-  return Run("command -v systemd-analyze", &out) == 0;
+  return RunCommand("command -v systemd-analyze", &out) == 0;
 }
 
 class ServiceUnitTest : public ::testing::Test {
@@ -85,7 +85,7 @@ TEST_F(ServiceUnitTest, DeclaresTheServiceContract) {
 TEST_F(ServiceUnitTest, SystemdAnalyzeVerifyAccepts) {
   if (!HaveSystemdAnalyze()) GTEST_SKIP() << "systemd-analyze not installed";
   std::string out;
-  const int rc = Run("systemd-analyze verify " + path_, &out);
+  const int rc = RunCommand("systemd-analyze verify " + path_, &out);
   EXPECT_EQ(rc, 0) << out;
   EXPECT_EQ(out.find("uwbd.service:"), std::string::npos) << out;  // no warning about our unit
 }
@@ -93,7 +93,7 @@ TEST_F(ServiceUnitTest, SystemdAnalyzeVerifyAccepts) {
 TEST_F(ServiceUnitTest, SecurityExposureAtMost2) {
   if (!HaveSystemdAnalyze()) GTEST_SKIP() << "systemd-analyze not installed";
   std::string out;
-  Run("systemd-analyze security --offline=true --no-pager " + path_, &out);
+  RunCommand("systemd-analyze security --offline=true --no-pager " + path_, &out);
   std::smatch m;
   ASSERT_TRUE(std::regex_search(out, m, std::regex(R"(Overall exposure level for uwbd\.service: ([0-9]+\.[0-9]+))")))
       << out;

@@ -14,6 +14,7 @@
 #include "sdk/csv/csv_reader.h"
 #include "sdk/csv/csv_writer.h"
 #include "sdk/uwbctl/replay/anchors_csv.h"
+#include "sdk/uwbctl/replay/positions_csv.h"
 
 namespace uwb {
 
@@ -118,44 +119,18 @@ TagContext* Engine::FindOrAddTag(std::string_view id) {
   return last_tag_ = tags_.back().get();
 }
 
-void Engine::WriteHeader() {
-  std::string_view header(kPositionsHeader);
-  size_t start = 0;
-  while (start <= header.size()) {
-    const size_t comma = header.find(',', start);
-    const size_t end = comma == std::string_view::npos ? header.size() : comma;
-    out_.Text(header.substr(start, end - start));
-    if (comma == std::string_view::npos) break;
-    start = comma + 1;
-  }
-  out_.EndRow();
-}
+void Engine::WriteHeader() { WritePositionsHeader(out_); }
 
 void Engine::FinishEpoch(TagContext& tag) {
   ++result_->stats.epochs;
   if (tag.tracker.has_fix()) {
-    const TrackState st = tag.tracker.state();
-    const Matrix3& P = st.position_covariance;
-    out_.Int(tag.epoch_t_ns);
-    out_.Text(tag.id);
-    out_.Fixed(double(st.position.x()), 4);
-    out_.Fixed(double(st.position.y()), 4);
-    out_.Fixed(double(st.position.z()), 4);
-    out_.General(double(P(0, 0)), 5);
-    out_.General(double(P(0, 1)), 5);
-    out_.General(double(P(0, 2)), 5);
-    out_.General(double(P(1, 1)), 5);
-    out_.General(double(P(1, 2)), 5);
-    out_.General(double(P(2, 2)), 5);
-    out_.Uint(tag.quality.fused);
-    out_.Uint(tag.quality.rejected);
-    out_.Uint(tag.quality.nlos);
-    out_.General(tag.quality.ratio_count ? tag.quality.ratio_sum / tag.quality.ratio_count : 0.0, 4);
-    out_.Uint(st.flags);
-    out_.Fixed(double(st.velocity.x()), 3);
-    out_.Fixed(double(st.velocity.y()), 3);
-    out_.Fixed(double(st.velocity.z()), 3);
-    out_.EndRow();
+    PositionRowQuality q;
+    q.fused = tag.quality.fused;
+    q.rejected = tag.quality.rejected;
+    q.nlos = tag.quality.nlos;
+    q.mean_test_ratio =
+        tag.quality.ratio_count ? tag.quality.ratio_sum / tag.quality.ratio_count : 0.0;
+    WritePositionRow(out_, tag.epoch_t_ns, tag.id, tag.tracker.state(), q);
     ++result_->stats.fixes;
   }
   tag.quality = EpochQuality();

@@ -1,11 +1,11 @@
-#include "firmware/app/anchor.h"
+#include "firmware/app/anchor_responder.h"
 
 #include "core/ranging/twr.h"
 #include "firmware/app/twr_timing.h"
 
 namespace uwb {
 
-uint32_t Anchor::Start(const Settings& settings) {
+uint32_t AnchorResponder::Start(const Settings& settings) {
   settings_ = settings;
   running_ = true;
   for (auto& t : tags_) t = TagEntry{};
@@ -13,14 +13,14 @@ uint32_t Anchor::Start(const Settings& settings) {
   return kNoTimeout;
 }
 
-void Anchor::Stop() {
+void AnchorResponder::Stop() {
   running_ = false;
   radio_->Idle();
 }
 
-void Anchor::Listen() { (void)radio_->StartReceive(0); }
+void AnchorResponder::Listen() { (void)radio_->StartReceive(0); }
 
-uint32_t Anchor::OnEvent(hal::RadioEvent event) {
+uint32_t AnchorResponder::OnEvent(hal::RadioEvent event) {
   if (!running_) return kNoTimeout;
   switch (event) {
     case hal::RadioEvent::kPacketReceived:
@@ -41,7 +41,7 @@ uint32_t Anchor::OnEvent(hal::RadioEvent event) {
   return kNoTimeout;
 }
 
-void Anchor::HandleFrame() {
+void AnchorResponder::HandleFrame() {
   const uint64_t rx_ts = radio_->RxTimestamp();
   const size_t len = radio_->ReadRxFrame(buf_.data(), buf_.size());
   TwrFrame f;
@@ -65,14 +65,14 @@ void Anchor::HandleFrame() {
   }
 }
 
-Anchor::TagEntry* Anchor::FindTag(uint16_t tag) {
+AnchorResponder::TagEntry* AnchorResponder::FindTag(uint16_t tag) {
   for (auto& t : tags_) {
     if (t.used && t.tag == tag) return &t;
   }
   return nullptr;
 }
 
-Anchor::TagEntry* Anchor::InsertTag(uint16_t tag) {
+AnchorResponder::TagEntry* AnchorResponder::InsertTag(uint16_t tag) {
   TagEntry* victim = &tags_[0];
   for (auto& t : tags_) {
     if (!t.used) {
@@ -87,7 +87,7 @@ Anchor::TagEntry* Anchor::InsertTag(uint16_t tag) {
   return victim;
 }
 
-void Anchor::HandlePoll(const TwrFrame& f, uint64_t rx_ts) {
+void AnchorResponder::HandlePoll(const TwrFrame& f, uint64_t rx_ts) {
   const PollPayload& p = f.poll;
   int slot = -1;
   const bool one_to_many = (p.flags & kPollFlagOneToMany) != 0;
@@ -146,7 +146,7 @@ void Anchor::HandlePoll(const TwrFrame& f, uint64_t rx_ts) {
   ++counters_.polls_answered;
 }
 
-void Anchor::HandleFinal(const TwrFrame& f, uint64_t rx_ts) {
+void AnchorResponder::HandleFinal(const TwrFrame& f, uint64_t rx_ts) {
   const bool for_us = f.mac.dst == settings_.address || f.mac.dst == kBroadcastAddress;
   TagEntry* e = for_us ? FindTag(f.mac.src) : nullptr;
   if (e == nullptr || e->round != f.final_msg.round) {

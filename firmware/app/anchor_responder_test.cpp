@@ -1,5 +1,5 @@
 // Anchor against a scripted fake radio: polls in, responses out, with exact timestamps.
-#include "firmware/app/anchor.h"
+#include "firmware/app/anchor_responder.h"
 
 #include <gtest/gtest.h>
 
@@ -21,7 +21,7 @@ class AnchorTest : public ::testing::Test {
  protected:
   void SetUp() override {
     radio_.tx_antd = 16400;
-    anchor_.Start(Anchor::Settings{kMe, 0xDECA, 16400});
+    anchor_.Start(AnchorResponder::Settings{kMe, 0xDECA, 16400});
     radio_.now_ticks = kDeviceTimeWrap - 1000;  // straddle the wrap
   }
   void Receive(const std::vector<uint8_t>& bytes, uint64_t rx_ts) {
@@ -55,7 +55,7 @@ class AnchorTest : public ::testing::Test {
   }
 
   FakeRadio radio_;
-  Anchor anchor_{&radio_};
+  AnchorResponder anchor_{&radio_};
 };
 
 TEST_F(AnchorTest, AnswersItsSlotWithTheActualTruncatedTxTimestamp) {

@@ -1,4 +1,4 @@
-// Anchor: the TWR responder state machine (Crazyflie lpsTwrTag style: OnEvent(event) -> timeout).
+// AnchorResponder: the TWR responder state machine (Crazyflie lpsTwrTag style: OnEvent(event) -> timeout).
 //
 // The anchor listens all the time. It answers
 //   * a unicast poll addressed to it (SS-TWR and DS-TWR) first_reply_us after the poll, and
@@ -41,7 +41,7 @@ struct AnchorCounters {
   uint32_t rx_frames = 0;
 };
 
-class Anchor {
+class AnchorResponder {
  public:
   struct Settings {
     uint16_t address = 0;
@@ -49,7 +49,7 @@ class Anchor {
     uint16_t tx_antenna_delay_ticks = 16385;  // what the radio's TX_ANTD register holds
   };
 
-  explicit Anchor(hal::Radio* radio) : radio_(radio) {}
+  explicit AnchorResponder(hal::Radio* radio) : radio_(radio) {}
 
   // Applies settings (between events) and (re)starts listening. Returns the next timeout, us.
   uint32_t Start(const Settings& settings);

@@ -1,0 +1,16 @@
+# uwbsim: the simulated site (firmware boards on the sim platform), its offline and real-time
+# drivers (library uwb_uwbsim, used by tests/sim and bench/sim_bench) and the executable.
+find_package(CLI11 CONFIG REQUIRED)
+
+add_library(uwb_uwbsim STATIC
+  sim_site.cpp
+  offline_run.cpp
+  realtime_run.cpp
+)
+target_include_directories(uwb_uwbsim PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_uwbsim PUBLIC uwb_sim uwb_firmware_app uwb_replay uwb_csv)
+uwb_warnings(uwb_uwbsim)
+
+add_executable(uwbsim main.cpp)
+target_link_libraries(uwbsim PRIVATE uwb_uwbsim CLI11::CLI11)
+uwb_warnings(uwbsim)

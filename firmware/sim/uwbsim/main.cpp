@@ -1,0 +1,131 @@
+// uwbsim: a simulated UWB site running the tag and anchor firmware. See docs/operations.md.
+//   uwbsim --scenario FILE --gateway HOST:PORT --gateway-key FILE [--preconfigured] [--calibrated]
+//   uwbsim --scenario FILE --offline --duration SECONDS --out DIR [--calibrated]
+//   uwbsim --scenario FILE --write-survey FILE.csv [--calibrated]
+#include <CLI/CLI.hpp>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+#include "firmware/sim/scenario.h"
+#include "firmware/sim/uwbsim/offline_run.h"
+#include "firmware/sim/uwbsim/realtime_run.h"
+#include "firmware/sim/uwbsim/sim_site.h"
+
+namespace {
+
+using namespace uwb::sim;
+
+bool WriteSurvey(const Scenario& scenario, bool calibrated, const std::string& path, std::string* error) {
+  World world(scenario);
+  std::ofstream out(path);
+  if (!out) {
+    *error = path + ": cannot write";
+    return false;
+  }
+  out << "id,x,y,z,antenna_delay,device\n";
+  for (size_t i = 0; i < world.board_count(); ++i) {
+    Board& b = world.board(i);
+    if (b.role != BoardRole::kAnchor) continue;
+    char line[160];
+    std::snprintf(line, sizeof line, "%s,%.4f,%.4f,%.4f,%u,0x%016llx\n", HexId(b.id()).c_str(),
+                  b.configured_position.x(), b.configured_position.y(), b.configured_position.z(),
+                  unsigned(ConfiguredAnchorDelay(b, calibrated)),
+                  static_cast<unsigned long long>(kDeviceIdBase | b.id()));
+    out << line;
+  }
+  if (!out) {
+    *error = path + ": write failed";
+    return false;
+  }
+  return true;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"uwbsim: simulated UWB site running the tag and anchor firmware"};
+  std::string scenario_path, gateway, gateway_key, out_dir, survey_path;
+  bool offline = false, preconfigured = false, calibrated = false, quiet = false;
+  double duration = 0;
+  app.add_option("--scenario", scenario_path, "scenario TOML file")->required();
+  app.add_flag("--offline", offline, "run as fast as possible, no gateway, write --out files");
+  app.add_option("--duration", duration, "simulated seconds (offline: required; real time: 0 = until Ctrl-C)");
+  app.add_option("--out", out_dir, "offline output directory");
+  app.add_option("--gateway", gateway, "gateway HOST:PORT (IPv4, [IPv6] or name)");
+  app.add_option("--gateway-key", gateway_key, "gateway public key file (hex, <state-dir>/gateway.pub)");
+  app.add_flag("--preconfigured", preconfigured, "real time: boards start with the scenario config");
+  app.add_flag("--calibrated", calibrated, "boards know their true antenna delays");
+  app.add_option("--write-survey", survey_path, "write the anchors as a survey CSV for uwbd --survey");
+  app.add_flag("--quiet", quiet, "no progress on stderr");
+  CLI11_PARSE(app, argc, argv);
+
+  ScenarioOrError loaded = LoadScenario(scenario_path);
+  if (!loaded.ok()) {
+    std::fprintf(stderr, "uwbsim: %s\n", loaded.error().ToString().c_str());
+    return 2;
+  }
+  const Scenario& scenario = loaded.scenario();
+  std::string error;
+  if (!survey_path.empty()) {
+    if (!WriteSurvey(scenario, calibrated, survey_path, &error)) {
+      std::fprintf(stderr, "uwbsim: %s\n", error.c_str());
+      return 1;
+    }
+    if (!offline && gateway.empty()) return 0;
+  }
+  if (offline) {
+    if (duration <= 0 || out_dir.empty()) {
+      std::fprintf(stderr, "uwbsim: --offline needs --duration SECONDS > 0 and --out DIR\n");
+      return 2;
+    }
+    OfflineOptions o;
+    o.duration_s = duration;
+    o.out_dir = out_dir;
+    o.site.preconfigured = true;
+    o.site.calibrated_antenna_delays = calibrated;
+    if (!quiet) {
+      o.progress = [](double t, double total) {
+        std::fprintf(stderr, "uwbsim: %.1f / %.1f s simulated\n", t, total);
+      };
+    }
+    OfflineSummary s;
+    if (!RunOffline(scenario, o, &s, &error)) {
+      std::fprintf(stderr, "uwbsim: %s\n", error.c_str());
+      return 1;
+    }
+    if (!quiet) {
+      std::fprintf(stderr,
+                   "uwbsim: %.1f s in %.2f s wall (%.0fx), %.1f updates/s, round %.2f ms median, "
+                   "%llu/%llu rounds lost, %llu collisions\n",
+                   s.sim_time_s, s.wall_time_s, s.sim_time_s / std::max(1e-9, s.wall_time_s),
+                   s.updates_per_s_total, s.round_time_ms_median,
+                   static_cast<unsigned long long>(s.lost_rounds),
+                   static_cast<unsigned long long>(s.rounds),
+                   static_cast<unsigned long long>(s.collisions));
+    }
+    return 0;
+  }
+  if (gateway.empty() || gateway_key.empty()) {
+    std::fprintf(stderr, "uwbsim: real-time mode needs --gateway HOST:PORT and --gateway-key FILE "
+                         "(or use --offline)\n");
+    return 2;
+  }
+  RealtimeOptions r;
+  if (!ParseHostPort(gateway, &r.gateway_host, &r.gateway_port)) {
+    std::fprintf(stderr, "uwbsim: --gateway: expected HOST:PORT, got '%s'\n", gateway.c_str());
+    return 2;
+  }
+  if (!LoadPublicKeyHex(gateway_key, &r.site.gateway_public_key, &error)) {
+    std::fprintf(stderr, "uwbsim: --gateway-key: %s\n", error.c_str());
+    return 2;
+  }
+  r.duration_s = duration;
+  r.site.preconfigured = preconfigured;
+  r.site.calibrated_antenna_delays = calibrated;
+  r.verbose = !quiet;
+  const int rc = RunRealtime(scenario, r, &error);
+  if (rc != 0) std::fprintf(stderr, "uwbsim: %s\n", error.c_str());
+  return rc;
+}

@@ -1,0 +1,150 @@
+#include "firmware/sim/uwbsim/realtime_run.h"
+
+#include <fcntl.h>
+#include <netdb.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <cctype>
+#include <chrono>
+#include <csignal>
+#include <cstdio>
+#include <fstream>
+#include <iterator>
+#include <thread>
+#include <vector>
+
+namespace uwb::sim {
+namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop = true; }
+
+int HexDigit(char c) {
+  if (c >= '0' && c <= '9') return c - '0';
+  c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (c >= 'a' && c <= 'f') return c - 'a' + 10;
+  return -1;
+}
+
+}  // namespace
+
+bool ParseHostPort(const std::string& text, std::string* host, std::string* port) {
+  if (text.empty()) return false;
+  if (text[0] == '[') {
+    const size_t close = text.find(']');
+    if (close == std::string::npos) return false;
+    *host = text.substr(1, close - 1);
+    if (close + 1 < text.size()) {
+      if (text[close + 1] != ':' || close + 2 >= text.size()) return false;
+      *port = text.substr(close + 2);
+    }
+    return !host->empty();
+  }
+  const size_t colon = text.rfind(':');
+  if (colon != std::string::npos && text.find(':') == colon) {
+    *host = text.substr(0, colon);
+    *port = text.substr(colon + 1);
+    return !host->empty() && !port->empty();
+  }
+  *host = text;  // a bare IPv6 address or a host name
+  return true;
+}
+
+bool LoadPublicKeyHex(const std::string& path, PublicKey* out, std::string* error) {
+  std::ifstream in(path);
+  if (!in) {
+    *error = path + ": cannot read";
+    return false;
+  }
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  std::vector<int> digits;
+  for (char c : text) {
+    if (std::isspace(static_cast<unsigned char>(c))) continue;
+    const int d = HexDigit(c);
+    if (d < 0) {
+      *error = path + ": not a hex public key";
+      return false;
+    }
+    digits.push_back(d);
+  }
+  if (digits.size() != 2 * out->size()) {
+    *error = path + ": expected 64 hex digits, found " + std::to_string(digits.size());
+    return false;
+  }
+  for (size_t i = 0; i < out->size(); ++i) (*out)[i] = uint8_t(digits[2 * i] << 4 | digits[2 * i + 1]);
+  return true;
+}
+
+int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::string* error) {
+  addrinfo hints{};
+  hints.ai_family = AF_UNSPEC;
+  hints.ai_socktype = SOCK_DGRAM;
+  addrinfo* res = nullptr;
+  const int gai = getaddrinfo(options.gateway_host.c_str(), options.gateway_port.c_str(), &hints, &res);
+  if (gai != 0 || res == nullptr) {
+    *error = "gateway " + options.gateway_host + ":" + options.gateway_port + ": " + gai_strerror(gai);
+    return 2;
+  }
+  SiteOptions so = options.site;
+  so.gateway = true;
+  SimSite site(scenario, so);
+  std::vector<int> fds;
+  for (size_t i = 0; i < site.size(); ++i) {
+    const int fd = socket(res->ai_family, SOCK_DGRAM, 0);
+    if (fd < 0 || connect(fd, res->ai_addr, res->ai_addrlen) != 0) {
+      *error = "cannot open a UDP socket to the gateway";
+      if (fd >= 0) close(fd);
+      for (int f : fds) close(f);
+      freeaddrinfo(res);
+      return 2;
+    }
+    fcntl(fd, F_SETFL, fcntl(fd, F_GETFL) | O_NONBLOCK);
+    fds.push_back(fd);
+    site.platform(i).udp.SetSendHook([fd](const hal::UdpEndpoint&, std::span<const uint8_t> d) {
+      (void)send(fd, d.data(), d.size(), 0);  // UDP: a lost datagram is the protocol's business
+    });
+  }
+  freeaddrinfo(res);
+  const Status boot = site.Boot();
+  if (!boot.ok()) {
+    *error = std::string("boot failed: ") + boot.message();
+    for (int f : fds) close(f);
+    return 2;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  const auto wall0 = std::chrono::steady_clock::now();
+  auto last_report = wall0;
+  std::vector<uint8_t> buf(2048);
+  while (!g_stop) {
+    const auto now = std::chrono::steady_clock::now();
+    const double elapsed = std::chrono::duration<double>(now - wall0).count();
+    if (options.duration_s > 0 && elapsed >= options.duration_s) break;
+    for (size_t i = 0; i < fds.size(); ++i) {
+      for (;;) {
+        const ssize_t n = recv(fds[i], buf.data(), buf.size(), 0);
+        if (n <= 0) break;
+        site.platform(i).udp.Deliver(std::span<const uint8_t>(buf.data(), size_t(n)));
+      }
+    }
+    site.world().RunUntil(int64_t(elapsed * double(kPsPerS)));
+    if (options.verbose && now - last_report > std::chrono::seconds(5)) {
+      last_report = now;
+      size_t welcomed = 0, configured = 0;
+      for (size_t i = 0; i < site.size(); ++i) {
+        welcomed += site.firmware(i).session().welcomed() ? 1 : 0;
+        configured += site.firmware(i).has_config() ? 1 : 0;
+      }
+      std::fprintf(stderr, "uwbsim: t=%.0f s, %zu boards, %zu welcomed, %zu configured, %llu frames\n",
+                   elapsed, site.size(), welcomed, configured,
+                   static_cast<unsigned long long>(site.world().counters().frames_sent));
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  }
+  for (int f : fds) close(f);
+  return 0;
+}
+
+}  // namespace uwb::sim

@@ -1,0 +1,120 @@
+#include "firmware/sim/uwbsim/sim_site.h"
+
+#include <algorithm>
+#include <cmath>
+
+namespace uwb::sim {
+namespace {
+
+uint16_t Round16(double ticks) {
+  const long v = std::lround(ticks);
+  return static_cast<uint16_t>(std::clamp<long>(v, 0, 0xFFFF));
+}
+
+}  // namespace
+
+uint16_t ConfiguredAnchorDelay(Board& b, bool calibrated) {
+  if (!calibrated) return kNominalAntennaDelayTicks;
+  return Round16(0.5 * (b.radio.params().true_tx_antenna_delay_ticks +
+                        b.radio.params().true_rx_antenna_delay_ticks));
+}
+
+BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
+                           uint32_t min_slot_length_us) {
+  const Scenario& sc = world.scenario();
+  BoardConfig c;
+  c.revision = 1;
+  for (size_t i = 0; i < world.board_count() && c.anchor_count < kMaxConfigAnchors; ++i) {
+    Board& b = world.board(i);
+    if (b.role != BoardRole::kAnchor) continue;
+    AnchorEntry& e = c.anchors[c.anchor_count++];
+    e.id = static_cast<uint16_t>(b.id());
+    e.x_m = float(b.configured_position.x());
+    e.y_m = float(b.configured_position.y());
+    e.z_m = float(b.configured_position.z());
+    e.antenna_delay_ticks = ConfiguredAnchorDelay(b, calibrated);
+  }
+  switch (sc.ranging.method) {
+    case RangingMethod::kOneToMany: c.method = uwb::RangingMethod::kOneToManyDsTwr; break;
+    case RangingMethod::kDsTwr: c.method = uwb::RangingMethod::kDsTwr; break;
+    case RangingMethod::kSsTwr: c.method = uwb::RangingMethod::kSsTwr; break;
+  }
+  const uint32_t tags = std::max<uint32_t>(1, uint32_t(sc.tags.size()));
+  const double rate = sc.ranging.rate_hz > 0 ? sc.ranging.rate_hz : 10.0;
+  uint32_t period = uint32_t(std::lround(1e6 / rate));
+  uint32_t slot = period / tags;
+  if (slot < min_slot_length_us) {  // too many tags for the rate: stretch the superframe
+    slot = min_slot_length_us;
+    period = slot * tags;
+  }
+  c.schedule.superframe_period_us = period;
+  c.schedule.slot_count = tags;
+  c.schedule.slot_index = tag_slot % tags;
+  c.schedule.slot_length_us = slot;
+  c.schedule.report_rate_hz = 0;
+  c.phy = sc.phy;
+  return c;
+}
+
+BoardProvisioning ScenarioProvisioning(Board& b, const SiteOptions& o) {
+  BoardProvisioning p;
+  p.device_id = kDeviceIdBase | b.id();
+  p.is_anchor = b.role == BoardRole::kAnchor;
+  p.short_address = o.preconfigured ? static_cast<uint16_t>(b.id()) : 0;
+  if (o.calibrated_antenna_delays) {
+    p.tx_antenna_delay_ticks = Round16(b.radio.params().true_tx_antenna_delay_ticks);
+    p.rx_antenna_delay_ticks = Round16(b.radio.params().true_rx_antenna_delay_ticks);
+  }
+  p.has_gateway = o.gateway;
+  p.gateway_public_key = o.gateway_public_key;
+  p.gateway.ipv4[0] = 127;
+  p.gateway.ipv4[3] = 1;
+  p.gateway.port = 7710;  // the SimUdp hook decides where datagrams really go
+  return p;
+}
+
+SimSite::SimSite(const Scenario& scenario, const SiteOptions& options)
+    : options_(options), world_(std::make_unique<World>(scenario)) {
+  for (size_t i = 0; i < world_->board_count(); ++i) {
+    Board& b = world_->board(i);
+    BoardPlatform hw;
+    hw.radio = &b.radio;
+    hw.clock = &b.clock;
+    hw.storage = &b.storage;
+    hw.udp = options_.gateway ? &b.udp : nullptr;
+    hw.io = &b.io;
+    firmware_.push_back(std::make_unique<uwb::Board>(hw, ScenarioProvisioning(b, options_)));
+  }
+}
+
+SimSite::~SimSite() {
+  // Detach the firmware from the platform before either goes away.
+  for (size_t i = 0; i < world_->board_count(); ++i) {
+    world_->board(i).radio.SetEventSink(nullptr);
+    world_->board(i).clock.SetTimerSink(nullptr);
+    world_->board(i).clock.CancelTimer();
+  }
+  firmware_.clear();
+}
+
+Status SimSite::Boot() {
+  uint32_t tag_slot = 0;
+  for (size_t i = 0; i < firmware_.size(); ++i) {
+    Board& b = world_->board(i);
+    if (options_.preconfigured) {
+      const uint32_t slot = b.role == BoardRole::kTag ? tag_slot++ : 0;
+      const Status s = firmware_[i]->StoreConfig(
+          ScenarioConfig(*world_, options_.calibrated_antenna_delays, slot, options_.min_slot_length_us));
+      if (!s.ok()) return s;
+    }
+    const Status s = firmware_[i]->Boot();
+    if (!s.ok()) return s;
+  }
+  return Status::Ok();
+}
+
+void SimSite::SetObserver(BoardObserver* observer) {
+  for (auto& f : firmware_) f->SetObserver(observer);
+}
+
+}  // namespace uwb::sim

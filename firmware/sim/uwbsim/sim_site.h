@@ -1,0 +1,70 @@
+// SimSite: every board of a scenario running the portable firmware (firmware/app Board) on the
+// simulated platform of a sim::World. Host-only.
+//
+// Provisioning per board (SiteOptions): device id kDeviceIdBase | board id; anchors and tags know
+// their short address (= scenario id) when preconfigured, else wait for the gateway's Welcome;
+// calibrated antenna delays (the board's true ones, rounded; an anchor's config entry carries the
+// mean of its TX and RX delay, which leaves every TWR sum exact) or the nominal 16385.
+// Preconfigured boards get ScenarioConfig() written to storage before Boot(): the surveyed anchor
+// positions, the scenario's method, and a TDMA superframe of 1 / ranging.rate_hz with one slot per
+// tag in scenario order.
+//
+// Ownership: the site owns the World and the firmware boards; observer/sinks are borrowed.
+// Not thread-safe: one simulation thread.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <vector>
+
+#include "core/protocol/session_keys.h"
+#include "firmware/app/board.h"
+#include "firmware/app/board_config.h"
+#include "firmware/sim/scenario.h"
+#include "firmware/sim/world.h"
+
+namespace uwb::sim {
+
+inline constexpr uint64_t kDeviceIdBase = 0xDECA000000000000ull;
+
+struct SiteOptions {
+  bool preconfigured = true;
+  bool calibrated_antenna_delays = false;
+  bool gateway = false;  // boards talk to a gateway through their SimUdp
+  PublicKey gateway_public_key{};
+  // Smallest TDMA slot; the superframe is divided into max(tags, 1) slots of at least this.
+  uint32_t min_slot_length_us = 2000;
+};
+
+// The config a preconfigured board of `scenario` starts with (`calibrated` as in SiteOptions;
+// `tag_slot` = the tag's index among the scenario's tags, 0 for anchors).
+BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
+                           uint32_t min_slot_length_us = 2000);
+BoardProvisioning ScenarioProvisioning(Board& board, const SiteOptions& options);
+// The configured (surveyed) anchor delay used in configs: mean of true TX/RX when calibrated.
+uint16_t ConfiguredAnchorDelay(Board& anchor_board, bool calibrated);
+
+class SimSite {
+ public:
+  SimSite(const Scenario& scenario, const SiteOptions& options);
+  SimSite(const SimSite&) = delete;
+  SimSite& operator=(const SimSite&) = delete;
+  ~SimSite();
+
+  // Provisions (storage) and boots every board. The first error is returned.
+  Status Boot();
+  void SetObserver(BoardObserver* observer);
+
+  World& world() { return *world_; }
+  size_t size() const { return firmware_.size(); }
+  uwb::Board& firmware(size_t i) { return *firmware_[i]; }
+  Board& platform(size_t i) { return world_->board(i); }
+
+ private:
+  SiteOptions options_;
+  std::unique_ptr<World> world_;
+  std::vector<std::unique_ptr<uwb::Board>> firmware_;
+};
+
+}  // namespace uwb::sim
