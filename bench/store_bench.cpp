@@ -118,12 +118,17 @@ void BM_DurableAnchorEdit(benchmark::State& state) {
   auto store = OpenOrDie(Dir().File("edits.db"));
   uwb::AnchorFields f;
   f.id = "A1";
-  if (!store->AddAnchor(f, "bench").ok()) std::exit(1);
+  // The function runs several times on the same file: A1 may already be there.
+  auto added = store->AddAnchor(f, "bench");
+  if (!added.ok() && added.status().code() != uwb::StatusCode::kAlreadyExists) std::exit(1);
   double x = 0;
   for (auto _ : state) {
     uwb::AnchorPatch patch;
     patch.x_m = (x += 0.001);
-    if (!store->UpdateAnchor("A1", patch, "bench").ok()) std::exit(1);
+    if (auto r = store->UpdateAnchor("A1", patch, "bench"); !r.ok()) {
+      std::fprintf(stderr, "store_bench: %s\n", r.status().ToString().c_str());
+      std::exit(1);
+    }
   }
 }
 BENCHMARK(BM_DurableAnchorEdit)->Unit(benchmark::kMillisecond);

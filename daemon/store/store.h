@@ -69,6 +69,7 @@ class Store {
   Store& operator=(const Store&) = delete;
 
   const std::string& path() const { return path_; }
+  // PRAGMA user_version of the open file (kSchemaVersion after Open), -1 if it cannot be read.
   int schema_version() const;
 
   // ---- anchors (durable) ----

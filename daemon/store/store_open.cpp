@@ -199,7 +199,11 @@ int64_t Store::Now() const {
 }
 
 int Store::schema_version() const {
-  return static_cast<int>(db_->QueryInt("PRAGMA user_version"));
+  try {
+    return static_cast<int>(db_->QueryInt("PRAGMA user_version"));
+  } catch (const SqliteError&) {
+    return -1;
+  }
 }
 
 StoreStatus Store::FlushPositions() {

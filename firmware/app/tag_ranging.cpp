@@ -7,7 +7,9 @@ namespace {
 
 constexpr uint32_t kTxGuardUs = 3000;  // a frame we asked for must be sent within this
 
-void FillSample(RangeSample* s, const Result<TofResult>& tof, const hal::RxDiagnostics& d) {
+void FillSample(RangeSample* s, const Result<TofResult>& tof, const hal::RxDiagnostics& d,
+                uint64_t poll_rx, uint64_t response_tx) {
+  s->reply_ticks = double(DeviceTimeDiff(response_tx, poll_rx));
   s->rx_dbm = d.rx_dbm;
   s->fp_dbm = d.fp_dbm;
   s->clock_offset_ppm = d.clock_offset_ppm;
@@ -227,7 +229,7 @@ uint32_t TagRanging::OnCollect(hal::RadioEvent event) {
             ts.response_rx_by_tag = ps.response_rx;
             ts.final_tx_by_tag = prev_.final_tx;
             ts.final_rx_by_anchor = f.response.prev_final_rx_by_anchor;
-            FillSample(&pending_.samples[k], DsTwrTofAsymmetric(ts), ps.diag);
+            FillSample(&pending_.samples[k], DsTwrTofAsymmetric(ts), ps.diag, ps.poll_rx, ps.response_tx);
           }
         }
         bool all = true;
@@ -326,7 +328,8 @@ uint32_t TagRanging::OnWaitResponse(hal::RadioEvent event) {
           ts.response_tx_by_anchor = f.response.response_tx_by_anchor;
           ts.response_rx_by_tag = rx_ts;
           FillSample(&pending_.samples[index_],
-                     SsTwrTofCorrected(ts, double(d.clock_offset_ppm) * 1e-6), d);
+                     SsTwrTofCorrected(ts, double(d.clock_offset_ppm) * 1e-6), d,
+                     ts.poll_rx_by_anchor, ts.response_tx_by_anchor);
           return NextAnchor(SampleStatus::kOk);
         }
         exchange_.valid = true;
@@ -384,7 +387,8 @@ uint32_t TagRanging::OnWaitReport(hal::RadioEvent event) {
         ts.response_rx_by_tag = exchange_.response_rx;
         ts.final_tx_by_tag = radio_->TxTimestamp();
         ts.final_rx_by_anchor = f.report.final_rx_by_anchor;
-        FillSample(&pending_.samples[index_], DsTwrTofAsymmetric(ts), exchange_.diag);
+        FillSample(&pending_.samples[index_], DsTwrTofAsymmetric(ts), exchange_.diag,
+                   exchange_.poll_rx, exchange_.response_tx);
         return NextAnchor(SampleStatus::kOk);
       }
     }

@@ -40,6 +40,7 @@ struct RangeSample {
   float rx_dbm = 0;        // of the response at the tag
   float fp_dbm = 0;
   float clock_offset_ppm = 0;  // anchor relative to tag (hal sign)
+  double reply_ticks = 0;      // Db: the anchor's reply time, anchor ticks (diagnostics)
 };
 
 struct RoundResult {

@@ -308,12 +308,13 @@ TEST_F(UwbdProcessTest, RestartKeepsKeyAndSigintStops) {
     const std::string pub = ReadFile(state_dir_ + "/gateway.pub");
     if (run == 0) {
       first_pub = pub;
-      EXPECT_NE(uwbd.output().find("(created)"), std::string::npos) << uwbd.output();
+      EXPECT_TRUE(uwbd.WaitForOutput("(created)", std::chrono::seconds(5))) << uwbd.output();
     } else {
       EXPECT_EQ(pub, first_pub);
       EXPECT_TRUE(uwbd.WaitForOutput("(loaded)", std::chrono::seconds(5))) << uwbd.output();
     }
     // Not under journald: lines carry a timestamp after the priority.
+    ASSERT_TRUE(uwbd.WaitForOutput("ready in", std::chrono::seconds(5))) << uwbd.output();
     EXPECT_EQ(uwbd.output().rfind("<6>20", 0), 0u) << uwbd.output();
     uwbd.Signal(run == 0 ? SIGTERM : SIGINT);
     EXPECT_EQ(uwbd.WaitExit(std::chrono::seconds(2)), 0) << uwbd.output();

@@ -20,6 +20,8 @@ struct KeyDescriptor {
 
 constexpr KeyDescriptor Real(const char* n, Scalar FilterSettings::*m) { return {n, KeyType::kReal, m, nullptr, nullptr}; }
 
+// Every FilterSettings field, by its name. Keep in sync with core/estimation/filter_settings.h (and the
+// example in docs/formats.md); FilterTomlTest.AcceptsEveryKey lists them too.
 const KeyDescriptor kKeys[] = {
     {"mode", KeyType::kMode, nullptr, nullptr, nullptr},
     Real("fixed_height_m", &FilterSettings::fixed_height_m),
@@ -35,6 +37,7 @@ const KeyDescriptor kKeys[] = {
     Real("max_range_m", &FilterSettings::max_range_m),
     Real("init_window_s", &FilterSettings::init_window_s),
     Real("init_max_rms_m", &FilterSettings::init_max_rms_m),
+    Real("reacquire_sigma_m", &FilterSettings::reacquire_sigma_m),
     Real("init_velocity_sigma_mps", &FilterSettings::init_velocity_sigma_mps),
     Real("coast_velocity_decay_s", &FilterSettings::coast_velocity_decay_s),
     Real("coast_flag_s", &FilterSettings::coast_flag_s),

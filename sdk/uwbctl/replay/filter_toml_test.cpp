@@ -37,6 +37,23 @@ TEST(FilterTomlTest, SetsEveryKind) {
   EXPECT_TRUE(c.power_bias_correction);
 }
 
+TEST(FilterTomlTest, AcceptsEveryKey) {
+  const FilterSettings d;
+  const char* text =
+      "mode = \"3d\"\nfixed_height_m = 1.0\naccel_noise_mps2 = 1.5\nrange_sigma_m = 0.1\n"
+      "gate_sigma = 3.5\ngate_recovery_s = 1.0\nnlos_inflate_db = 6.0\nnlos_reject_db = 12.0\n"
+      "nlos_max_inflation = 4.0\nuse_anchor_bias = true\nmin_range_m = -0.5\nmax_range_m = 200.0\n"
+      "init_window_s = 0.5\ninit_max_rms_m = 0.5\nreacquire_sigma_m = 0.3\ninit_velocity_sigma_mps = 1.0\n"
+      "coast_velocity_decay_s = 2.0\ncoast_flag_s = 0.5\ntrack_timeout_s = 3.0\npower_bias_correction = false\n";
+  ReplayFilterConfig c;
+  std::string error;
+  ASSERT_TRUE(ParseFilterToml(text, "f.toml", &c, &error)) << error;
+  EXPECT_NEAR(double(c.settings.reacquire_sigma_m), 0.3, 1e-6);
+  EXPECT_NEAR(double(c.settings.track_timeout_s), 3.0, 1e-6);
+  EXPECT_NEAR(double(c.settings.fixed_height_m), 1.0, 1e-6);
+  EXPECT_NE(c.settings.fixed_height_m, d.fixed_height_m);
+}
+
 TEST(FilterTomlTest, ErrorsCarryFileAndLine) {
   struct Case {
     const char* text;

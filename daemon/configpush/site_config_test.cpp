@@ -1,0 +1,61 @@
+#include "daemon/configpush/site_config.h"
+
+#include <gtest/gtest.h>
+
+namespace uwb {
+namespace {
+
+TEST(SiteConfig, JsonRoundTripAndPartialUpdate) {
+  SiteSettings s;
+  s.method = TdmaMethod::kDsTwr;
+  s.rate_hz = 5;
+  s.filter.range_sigma_m = Scalar(0.2);
+  SiteSettings back;
+  std::string error;
+  ASSERT_TRUE(SiteSettingsFromJson(SiteSettingsToJson(s), &back, &error)) << error;
+  EXPECT_EQ(back.method, TdmaMethod::kDsTwr);
+  EXPECT_DOUBLE_EQ(back.rate_hz, 5);
+  EXPECT_NEAR(back.filter.range_sigma_m, 0.2, 1e-6);
+  ASSERT_TRUE(SiteSettingsFromJson(R"({"filter":{"mode":"fixed_height","fixed_height_m":1.1}})", &back, &error));
+  EXPECT_EQ(back.filter.mode, FilterMode::kFixedHeight);
+  EXPECT_EQ(back.method, TdmaMethod::kDsTwr);  // untouched
+}
+
+TEST(SiteConfig, BadJsonAndBadValuesAreRefusedAndKeepTheOld) {
+  SiteSettings s;
+  std::string error;
+  EXPECT_FALSE(SiteSettingsFromJson("{", &s, &error));
+  EXPECT_FALSE(SiteSettingsFromJson(R"({"method":"magic"})", &s, &error));
+  EXPECT_FALSE(SiteSettingsFromJson(R"({"filter":{"range_sigma_m":-1}})", &s, &error));
+  EXPECT_NE(error.find("filter"), std::string::npos);
+  EXPECT_FALSE(SiteSettingsFromJson(R"({"rate_hz":"fast"})", &s, &error));
+  EXPECT_NEAR(s.filter.range_sigma_m, 0.10, 1e-6);
+}
+
+TEST(SiteConfig, BuildsPushWithPlanAndPerDeviceSlot) {
+  SiteSettings s;
+  std::vector<ConfigAnchor> anchors{{2, 0.81, 3.63, 3.01, 16400, 0}, {3, 0.81, 6.38, 3.01, 16390, 0.05f}};
+  TdmaPlan plan;
+  const v1::ConfigPush site = BuildSiteConfig(s, anchors, 3, &plan);
+  ASSERT_EQ(site.anchors_size(), 2);
+  EXPECT_EQ(site.anchors(1).id(), 3u);
+  EXPECT_EQ(site.anchors(1).antenna_delay_ticks(), 16390u);
+  EXPECT_EQ(site.revision(), 0u);
+  EXPECT_EQ(site.schedule().slot_count(), 3u);
+  EXPECT_EQ(site.schedule().superframe_period_us(), plan.superframe_period_us);
+  EXPECT_EQ(site.phy().channel(), 5u);
+  EXPECT_TRUE(site.filter().has_range_sigma_m());
+  const v1::ConfigPush mine = ForDevice(site, 7, 2);
+  EXPECT_EQ(mine.revision(), 7u);
+  EXPECT_EQ(mine.schedule().slot_index(), 2u);
+  EXPECT_EQ(ForDevice(site, 7, 9).schedule().slot_index(), 0u);
+  // Deterministic bytes: the same inputs give the same revision content.
+  EXPECT_EQ(site.SerializeAsString(), BuildSiteConfig(s, anchors, 3).SerializeAsString());
+  EXPECT_NE(site.SerializeAsString(), BuildSiteConfig(s, anchors, 4).SerializeAsString());
+  std::vector<ConfigAnchor> many(30, ConfigAnchor{});
+  for (size_t i = 0; i < many.size(); ++i) many[i].short_address = uint16_t(i + 1);
+  EXPECT_EQ(BuildSiteConfig(s, many, 1).anchors_size(), 24);
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,0 +1,95 @@
+#include "daemon/estimation/server_estimator.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+#include <vector>
+
+namespace uwb {
+namespace {
+
+std::vector<EstimatorAnchor> PaperRoom() {
+  return {{2, 102, Vector3(0.81, 3.63, 3.01), 0}, {3, 103, Vector3(0.81, 6.38, 3.01), 0},
+          {4, 104, Vector3(6.31, 7.66, 2.83), 0}, {5, 105, Vector3(6.72, 3.65, 2.64), 0},
+          {6, 106, Vector3(2.77, 0.07, 0.91), 0}};
+}
+
+// Feeds `seconds` of 10 Hz rounds with 3 cm range noise for a static tag at `truth`.
+void Feed(ServerEstimator* est, uint64_t tag, const Vector3& truth, double seconds, int64_t* t_ns,
+          PositionUpdate* u, std::mt19937* rng) {
+  std::normal_distribution<double> noise(0, 0.03);
+  const auto anchors = PaperRoom();
+  for (int k = 0; k < int(seconds * 10); ++k) {
+    std::vector<ServerRange> r;
+    for (const auto& a : anchors) r.push_back({a.short_address, Scalar((a.position_m - truth).norm() + noise(*rng)), 2});
+    *t_ns += 100'000'000;
+    est->OnRanges(tag, *t_ns, *t_ns, r, u);
+  }
+}
+
+TEST(ServerEstimator, ConvergesOnStaticTagAndReportsMeasurements) {
+  ServerEstimator est;
+  ASSERT_EQ(est.SetAnchors(PaperRoom()), 5u);
+  std::mt19937 rng(7);
+  int64_t t = 0;
+  PositionUpdate u;
+  const Vector3 truth(3, 4, 1);
+  Feed(&est, 1, truth, 5, &t, &u, &rng);
+  ASSERT_TRUE(u.server.valid);
+  EXPECT_LT((u.server.position_m - truth).norm(), 0.10);
+  EXPECT_EQ(u.tag_device_id, 1u);
+  EXPECT_EQ(u.measurement_count, 5);
+  EXPECT_EQ(u.measurements[0].anchor_device_id, 102u);
+  EXPECT_FALSE(u.tag.valid);
+  EXPECT_EQ(u.cross_check, CrossCheckState::kNoData);
+}
+
+TEST(ServerEstimator, CrossCheckAgreesThenDivergesThenNoData) {
+  ServerEstimator est;
+  est.SetAnchors(PaperRoom());
+  std::mt19937 rng(11);
+  int64_t t = 0;
+  PositionUpdate u;
+  const Vector3 truth(5, 5, 1.2);
+  Feed(&est, 9, truth, 4, &t, &u, &rng);
+  TagReport good{t, truth + Vector3(0.02, -0.01, 0.03), Matrix3::Identity() * 0.0025};
+  EXPECT_TRUE(est.OnTagReport(9, good, t, &u));
+  EXPECT_EQ(u.cross_check, CrossCheckState::kAgree);
+  EXPECT_TRUE(u.tag.valid);
+  EXPECT_LT(u.discrepancy_m, 0.15);
+  TagReport bad{t, truth + Vector3(1.5, 0, 0), Matrix3::Identity() * 0.0025};
+  bool changed = false;
+  for (int i = 0; i < 3; ++i) {
+    Feed(&est, 9, truth, 0.1, &t, &u, &rng);
+    bad.board_t_ns = t;
+    changed = est.OnTagReport(9, bad, t, &u);
+  }
+  EXPECT_TRUE(changed);
+  EXPECT_EQ(u.cross_check, CrossCheckState::kDiverged);
+  EXPECT_NEAR(u.discrepancy_m, 1.5, 0.15);
+  EXPECT_GT(u.discrepancy_normalised, 4.0);
+  int events = 0;
+  est.Tick(t + 3'000'000'000, [&](uint64_t tag, const PositionUpdate& e) {
+    EXPECT_EQ(tag, 9u);
+    EXPECT_EQ(e.cross_check, CrossCheckState::kNoData);
+    ++events;
+  });
+  EXPECT_EQ(events, 1);
+}
+
+TEST(ServerEstimator, UnknownAnchorIsCountedAndIgnored) {
+  ServerEstimator est;
+  est.SetAnchors(PaperRoom());
+  PositionUpdate u;
+  std::vector<ServerRange> r{{77, 3.0f, 0}, {2, 3.0f, 0}};
+  est.OnRanges(1, 1000, 1000, r, &u);
+  EXPECT_EQ(est.unknown_anchor_ranges(), 1u);
+  EXPECT_EQ(u.measurement_count, 1);
+}
+
+TEST(ServerEstimator, PerTagStateFitsFourKiB) {
+  EXPECT_LE(ServerEstimator::tag_state_bytes(), 4096u);
+}
+
+}  // namespace
+}  // namespace uwb

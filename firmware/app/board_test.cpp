@@ -1,0 +1,297 @@
+// The whole board (Board + GatewaySession + TagApp) against fake hal objects and a scripted
+// gateway that speaks the real protocol (core/protocol framing, nanopb payloads).
+#include "firmware/app/board.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <string>
+#include <vector>
+
+#include <pb_decode.h>
+#include <pb_encode.h>
+
+#include "core/protocol/frame_codec.h"
+#include "core/protocol/protocol_init.h"
+#include "firmware/app/fake_platform_testutil.h"
+#include "firmware/app/fake_radio_testutil.h"
+#include "firmware/app/tdma.h"
+
+namespace uwb {
+namespace {
+
+constexpr uint64_t kDevice = 0xDECA000000000101ull;
+constexpr int64_t kMs = 1'000'000;
+
+class BoardTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(ProtocolInit().ok());
+    ASSERT_TRUE(GenerateKeyPair(&gateway_).ok());
+    prov_.device_id = kDevice;
+    prov_.has_gateway = true;
+    prov_.gateway_public_key = gateway_.public_key;
+    prov_.gateway.port = 7710;
+    board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
+    ASSERT_TRUE(board_->Boot().ok());
+  }
+
+  // Opens every datagram the board sent since the last call; Hellos set up the gateway session.
+  std::vector<uwb_v1_UplinkMessage> Uplinks(int* hellos = nullptr) {
+    std::vector<uwb_v1_UplinkMessage> out;
+    for (; seen_ < udp_.sent.size(); ++seen_) {
+      const auto& d = udp_.sent[seen_];
+      std::vector<uint8_t> payload(d.size());
+      const OpenedFrame f = opener_.Open(d, payload);
+      EXPECT_TRUE(f.ok()) << RejectReasonName(f.reason);
+      if (!f.ok()) continue;
+      uwb_v1_Uplink up = uwb_v1_Uplink_init_zero;
+      pb_istream_t is = pb_istream_from_buffer(payload.data(), f.payload_size);
+      EXPECT_TRUE(pb_decode(&is, uwb_v1_Uplink_fields, &up));
+      for (size_t i = 0; i < up.items_count; ++i) {
+        const uwb_v1_UplinkMessage& m = up.items[i];
+        if (m.which_item == uwb_v1_UplinkMessage_hello_tag) {
+          EXPECT_EQ(f.kind, OpenedFrame::Kind::kHello);
+          EXPECT_EQ(m.item.hello.device_id, kDevice);
+          if (hellos) ++*hellos;
+          std::memcpy(board_public_.data(), m.item.hello.public_key, 32);
+          SessionKeys k;
+          EXPECT_TRUE(GatewaySessionKeys(gateway_, board_public_, &k).ok());
+          opener_.SetSession(kDevice, k.rx, /*keep_replay_state=*/true);
+          tx_key_ = k.tx;
+        }
+        out.push_back(m);
+      }
+    }
+    return out;
+  }
+
+  void SendDownlink(const uwb_v1_DownlinkMessage& m) {
+    uwb_v1_Downlink d = uwb_v1_Downlink_init_zero;
+    d.items_count = 1;
+    d.items[0] = m;
+    std::vector<uint8_t> payload(kMaxDatagramBytes), frame(kMaxDatagramBytes);
+    pb_ostream_t os = pb_ostream_from_buffer(payload.data(), payload.size());
+    ASSERT_TRUE(pb_encode(&os, uwb_v1_Downlink_fields, &d));
+    FrameSealer sealer(Direction::kDownlink, kDevice, tx_key_, ++downlink_counter_);
+    const Result<size_t> n = sealer.Seal(std::span<const uint8_t>(payload.data(), os.bytes_written), frame);
+    ASSERT_TRUE(n.ok());
+    frame.resize(n.value());
+    last_downlink_ = frame;
+    udp_.inbound.push_back(frame);
+  }
+
+  void Welcome(uint32_t address) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_welcome_tag;
+    m.item.welcome.result = uwb_v1_EnrollmentResult_ENROLLMENT_RESULT_ACCEPTED;
+    m.item.welcome.short_address = address;
+    SendDownlink(m);
+    Advance(20 * kMs);
+  }
+
+  static uwb_v1_ConfigPush GoodPush(uint32_t revision) {
+    uwb_v1_ConfigPush p = uwb_v1_ConfigPush_init_zero;
+    p.revision = revision;
+    p.anchors_count = 3;
+    for (uint32_t i = 0; i < 3; ++i) {
+      p.anchors[i] = uwb_v1_AnchorConfig{2 + i, float(i), float(2 * i), 2.5f, 16390, 0};
+    }
+    p.has_schedule = true;
+    p.schedule = uwb_v1_RangingSchedule{uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR,
+                                        100000, 2, 4, 5000, 0};
+    p.has_filter = true;
+    p.filter.has_range_sigma_m = true;
+    p.filter.range_sigma_m = 0.2f;
+    return p;
+  }
+
+  uwb_v1_ConfigAck PushConfig(const uwb_v1_ConfigPush& p) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_config_push_tag;
+    m.item.config_push = p;
+    SendDownlink(m);
+    Advance(20 * kMs);
+    for (const auto& u : Uplinks()) {
+      if (u.which_item == uwb_v1_UplinkMessage_config_ack_tag) return u.item.config_ack;
+    }
+    ADD_FAILURE() << "no ConfigAck";
+    return {};
+  }
+
+  uwb_v1_CommandAck SendCommand(uwb_v1_CommandType type, uint32_t duration_ms = 0) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_command_tag;
+    m.item.command = uwb_v1_Command{++command_id_, type, duration_ms};
+    SendDownlink(m);
+    Advance(15 * kMs);
+    for (const auto& u : Uplinks()) {
+      if (u.which_item == uwb_v1_UplinkMessage_command_ack_tag) return u.item.command_ack;
+    }
+    ADD_FAILURE() << "no CommandAck";
+    return {};
+  }
+
+  void Advance(int64_t dt_ns) { clock_.AdvanceTo(clock_.now_ns + dt_ns); }
+
+  testing::FakeRadio radio_;
+  testing::FakeClock clock_;
+  testing::TearingStorage storage_;
+  testing::FakeUdp udp_;
+  BoardProvisioning prov_;
+  std::unique_ptr<Board> board_;
+  KeyPair gateway_;
+  PublicKey board_public_{};
+  SessionKey tx_key_{};
+  FrameOpener opener_{Direction::kUplink};
+  uint64_t downlink_counter_ = 0;
+  uint32_t command_id_ = 0;
+  size_t seen_ = 0;
+  std::vector<uint8_t> last_downlink_;
+};
+
+TEST_F(BoardTest, FactoryNewSendsHelloEverySecondUntilWelcomeThenHeartbeats) {
+  Advance(3500 * kMs);
+  int hellos = 0;
+  auto up = Uplinks(&hellos);
+  EXPECT_EQ(hellos, 4);  // t = 0, 1, 2, 3 s
+  EXPECT_TRUE(radio_.sent.empty());  // no address, no config: no ranging
+  EXPECT_FALSE(board_->session().welcomed());
+  Welcome(0x0101);
+  EXPECT_TRUE(board_->session().welcomed());
+  EXPECT_EQ(board_->short_address(), 0x0101);
+  Advance(3000 * kMs);
+  hellos = 0;
+  int heartbeats = 0;
+  for (const auto& u : Uplinks(&hellos)) heartbeats += u.which_item == uwb_v1_UplinkMessage_heartbeat_tag;
+  EXPECT_EQ(hellos, 0);
+  EXPECT_GE(heartbeats, 3);
+  EXPECT_LE(heartbeats, 4);
+  EXPECT_TRUE(radio_.sent.empty());  // still no config
+}
+
+TEST_F(BoardTest, ConfigPushIsValidatedAppliedPersistedAndSurvivesReboot) {
+  Advance(10 * kMs);  // the first Hello goes out
+  Uplinks();
+  Welcome(0x0101);
+  const PublicKey key = board_public_;
+  const uwb_v1_ConfigAck ack = PushConfig(GoodPush(5));
+  EXPECT_EQ(ack.revision, 5u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_STREQ(ack.error_detail, "");
+  EXPECT_EQ(board_->config().revision, 5u);
+  EXPECT_FLOAT_EQ(float(board_->config().filter.range_sigma_m), 0.2f);
+  // TDMA: the first poll goes out at the start of slot 2 (10 ms into each 100 ms superframe).
+  const int64_t slot = NextSlotStartNs(board_->config().schedule, clock_.now_ns + 1);
+  EXPECT_EQ(slot % (100 * kMs), 10 * kMs);
+  const size_t before = radio_.sent.size();
+  clock_.AdvanceTo(slot - 1000);
+  EXPECT_EQ(radio_.sent.size(), before);
+  clock_.AdvanceTo(slot);
+  ASSERT_EQ(radio_.sent.size(), before + 1);
+  TwrFrame f;
+  ASSERT_TRUE(DecodeTwrFrame(radio_.sent.back().bytes, &f).ok());
+  EXPECT_EQ(f.function, TwrFunction::kPoll);
+  EXPECT_EQ(f.poll.count, 3);
+  EXPECT_EQ(f.mac.src, 0x0101);
+
+  EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT, 100).result,
+            uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  Advance(200 * kMs);
+  EXPECT_EQ(board_->counters().boots, 2u);
+  EXPECT_EQ(board_->config().revision, 5u);  // booted from storage
+  EXPECT_TRUE(board_->session().welcomed());
+  EXPECT_EQ(board_->session().public_key(), key);  // key pair generated once
+  Advance(2000 * kMs);
+  int hellos = 0;
+  Uplinks(&hellos);
+  EXPECT_EQ(hellos, 0);
+}
+
+TEST_F(BoardTest, BadOrStaleConfigPushIsRefusedAndTheOldConfigStays) {
+  Advance(10 * kMs);  // the first Hello goes out
+  Uplinks();
+  Welcome(0x0101);
+  ASSERT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+
+  uwb_v1_ConfigPush dup = GoodPush(6);
+  dup.anchors[2].id = dup.anchors[0].id;
+  uwb_v1_ConfigAck ack = PushConfig(dup);
+  EXPECT_EQ(ack.revision, 6u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+  EXPECT_NE(std::string(ack.error_detail).find("anchors.id"), std::string::npos) << ack.error_detail;
+
+  uwb_v1_ConfigPush bad_slot = GoodPush(7);
+  bad_slot.schedule.slot_index = 9;
+  ack = PushConfig(bad_slot);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+  EXPECT_NE(std::string(ack.error_detail).find("slot_index"), std::string::npos);
+
+  uwb_v1_ConfigPush bad_filter = GoodPush(8);
+  bad_filter.filter.has_gate_sigma = true;
+  bad_filter.filter.gate_sigma = -1;
+  EXPECT_EQ(PushConfig(bad_filter).result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+
+  EXPECT_EQ(PushConfig(GoodPush(4)).result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_EQ(board_->config().revision, 5u);
+  EXPECT_EQ(board_->counters().configs_refused, 4u);
+  // Nothing refused reached storage either.
+  ASSERT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT).result,
+            uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  Advance(50 * kMs);
+  EXPECT_EQ(board_->config().revision, 5u);
+  EXPECT_EQ(board_->config().anchors[2].id, 4);
+}
+
+TEST_F(BoardTest, ConfigPushTornByPowerLossKeepsTheLastGoodConfig) {
+  Advance(10 * kMs);  // the first Hello goes out
+  Uplinks();
+  Welcome(0x0101);
+  ASSERT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  storage_.tear_after_bytes = 40;  // power fails in the middle of the next config write
+  uwb_v1_ConfigPush next = GoodPush(6);
+  next.anchors_count = 2;
+  PushConfig(next);
+  storage_.Repower();
+  // "Power comes back": a fresh board on the same storage.
+  board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
+  ASSERT_TRUE(board_->Boot().ok());
+  EXPECT_EQ(board_->config().revision, 5u);
+  EXPECT_EQ(board_->config().anchor_count, 3);
+}
+
+TEST_F(BoardTest, GarbageAndReplayedDatagramsAreCountedNotFatal) {
+  Advance(10 * kMs);  // the first Hello goes out
+  Uplinks();
+  Welcome(0x0101);
+  const auto replay = last_downlink_;
+  udp_.inbound.push_back(replay);
+  udp_.inbound.push_back({1, 2, 3});
+  std::vector<uint8_t> flipped = replay;
+  flipped.back() ^= 1;
+  udp_.inbound.push_back(flipped);
+  Advance(20 * kMs);
+  EXPECT_EQ(board_->session().counters().downlink_rejected, 3u);
+  EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_IDENTIFY, 100).result,
+            uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED);  // this board has no LED
+  EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_STOP_RANGING).result,
+            uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  EXPECT_FALSE(board_->ranging_enabled());
+}
+
+TEST(Tdma, SlotsRepeatEverySuperframe) {
+  TdmaSchedule s;
+  s.superframe_period_us = 100000;
+  s.slot_count = 10;
+  s.slot_index = 3;
+  s.slot_length_us = 10000;
+  EXPECT_EQ(NextSlotStartNs(s, 0), 30 * kMs);
+  EXPECT_EQ(NextSlotStartNs(s, 30 * kMs), 30 * kMs);
+  EXPECT_EQ(NextSlotStartNs(s, 30 * kMs + 1), 130 * kMs);
+  EXPECT_TRUE(InsideOwnSlot(s, 130 * kMs, 10 * kMs));
+  EXPECT_FALSE(InsideOwnSlot(s, 135 * kMs, 6 * kMs));
+  EXPECT_FALSE(InsideOwnSlot(s, 120 * kMs, 1 * kMs));
+}
+
+}  // namespace
+}  // namespace uwb

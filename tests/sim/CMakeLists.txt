@@ -1,0 +1,19 @@
+# tests/sim: the firmware end to end on the simulated site (uwbsim's library).
+uwb_add_test(NAME sim_end_to_end_test
+  SOURCES sim_end_to_end_test.cpp
+  LIBS uwb_uwbsim uwb_replay
+  TIMEOUT 600)
+uwb_add_test(NAME sim_no_heap_test
+  SOURCES sim_no_heap_test.cpp
+  LIBS uwb_uwbsim
+  TIMEOUT 600)
+foreach(t sim_end_to_end_test sim_no_heap_test)
+  if(TARGET ${t})
+    target_compile_definitions(${t} PRIVATE
+      UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+  endif()
+endforeach()
+if(TARGET sim_no_heap_test)
+  # The test replaces the global operator new/delete with malloc/free on purpose.
+  target_compile_options(sim_no_heap_test PRIVATE -Wno-mismatched-new-delete)
+endif()
