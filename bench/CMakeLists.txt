@@ -10,3 +10,9 @@ uwb_warnings(replay_bench)
 add_executable(store_bench store_bench.cpp)
 target_link_libraries(store_bench PRIVATE uwbd_store benchmark::benchmark)
 uwb_warnings(store_bench)
+
+# sim_bench: the firmware on the simulated channel: round time, TDMA capacity, offline speed-up.
+add_executable(sim_bench sim_bench.cpp)
+target_link_libraries(sim_bench PRIVATE uwb_uwbsim)
+target_compile_definitions(sim_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+uwb_warnings(sim_bench)

@@ -32,6 +32,8 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
                        Scalar(e.range_bias_m));
     }
     tracker_.Reset();
+    heard_ = {};
+    selected_count_ = 0;
   }
   (void)tracker_.Configure(config.filter);
   SelectAnchors();
@@ -85,10 +87,34 @@ void TagApp::SelectAnchors() {
         }
       }
     } else {
-      // No fix: rotate through windows of m anchors, two rounds per window so the one-to-many
-      // piggyback completes, until acquisition succeeds.
-      const size_t window = (ranging_.counters().rounds / 2) % ((n + m - 1) / m);
-      for (size_t i = 0; i < m; ++i) order[i] = uint8_t((window * m + i) % n);
+      // No fix: keep the anchors heard recently (strongest first) and explore the others in
+      // turn with the remaining places; the choice changes only every second round so that the
+      // one-to-many piggyback completes.
+      const uint32_t round = ranging_.counters().rounds;
+      if (round % 2 != 0 && selected_count_ == m) {
+        for (size_t i = 0; i < m; ++i) order[i] = selected_[i];
+      } else {
+        std::array<bool, kMaxConfigAnchors> taken{};
+        size_t k = 0;
+        for (;;) {  // best recently heard, at most m - 1 so one place keeps exploring
+          int best = -1;
+          for (size_t i = 0; i < n; ++i) {
+            if (taken[i] || heard_[i].last_ok_round == 0 || round - heard_[i].last_ok_round > 20) continue;
+            if (best < 0 || heard_[i].rx_dbm > heard_[size_t(best)].rx_dbm) best = int(i);
+          }
+          if (best < 0 || k + 1 >= m) break;
+          taken[size_t(best)] = true;
+          order[k++] = uint8_t(best);
+        }
+        for (size_t tries = 0; k < m && tries < n; ++tries) {
+          const size_t i = explore_++ % n;
+          if (taken[i]) continue;
+          taken[i] = true;
+          order[k++] = uint8_t(i);
+        }
+      }
+      for (size_t i = 0; i < m; ++i) selected_[i] = order[i];
+      selected_count_ = m;
     }
     // Slot order = ascending config index, so an anchor keeps its slot while it stays selected.
     for (size_t i = 1; i < m; ++i) {
@@ -148,6 +174,8 @@ void TagApp::ProcessResult(int64_t now_ns) {
       corrected_[i] = float(s.range_m);
       if (s.status != SampleStatus::kOk) continue;
       corrected_[i] = float(CorrectRangeForPower(s.range_m, double(s.rx_dbm)));
+      const int ci = config_.FindAnchor(s.anchor);
+      if (ci >= 0) heard_[size_t(ci)] = Heard{this_round, s.rx_dbm};
       RangeObservation obs;
       obs.t_ns = ranges_t_ns;
       obs.anchor_index = table_.Find(s.anchor);

@@ -6,7 +6,8 @@
 // it belongs to; a RangeReport (every anchor, with status) and, with a fix, a PositionReport are
 // queued to the GatewaySession, which is flushed every 1/report_rate_hz (every round when 0).
 // With more anchors than fit in one round (the slot length and kMaxPollAnchors bound it) the
-// nearest ones to the current estimate are ranged; without a fix, windows of them in turn.
+// nearest ones to the current estimate are ranged; without a fix, the recently heard ones
+// (strongest first) plus one that is explored in turn.
 //
 // Memory: fixed size (the tracker dominates), no heap. Threading: one execution context.
 #pragma once
@@ -64,6 +65,14 @@ class TagApp {
   uint32_t rounds_with_ranges_ = 0;
   std::array<float, kMaxPollAnchors> corrected_{};
   std::array<MeasurementStatus, kMaxPollAnchors> statuses_{};
+  struct Heard {
+    uint32_t last_ok_round = 0;  // 0: never
+    float rx_dbm = 0;
+  };
+  std::array<Heard, kMaxConfigAnchors> heard_{};  // by config index
+  std::array<uint8_t, kMaxPollAnchors> selected_{};
+  size_t selected_count_ = 0;
+  size_t explore_ = 0;
 };
 
 }  // namespace uwb

@@ -20,7 +20,7 @@ uint16_t ConfiguredAnchorDelay(Board& b, bool calibrated) {
 }
 
 BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
-                           uint32_t min_slot_length_us) {
+                           uint32_t min_slot_length_us, std::optional<double> tag_height_m) {
   const Scenario& sc = world.scenario();
   BoardConfig c;
   c.revision = 1;
@@ -53,6 +53,17 @@ BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
   c.schedule.slot_length_us = slot;
   c.schedule.report_rate_hz = 0;
   c.phy = sc.phy;
+  // Anchors (nearly) in one plane cannot resolve z: configure the 2D filter at the tag's height,
+  // as an installer would for such a site.
+  double zmin = 1e9, zmax = -1e9;
+  for (size_t i = 0; i < c.anchor_count; ++i) {
+    zmin = std::min(zmin, double(c.anchors[i].z_m));
+    zmax = std::max(zmax, double(c.anchors[i].z_m));
+  }
+  if (c.anchor_count > 0 && zmax - zmin < 1.0 && tag_height_m) {
+    c.filter.mode = FilterMode::kFixedHeight;
+    c.filter.fixed_height_m = Scalar(*tag_height_m);
+  }
   return c;
 }
 
@@ -103,8 +114,10 @@ Status SimSite::Boot() {
     Board& b = world_->board(i);
     if (options_.preconfigured) {
       const uint32_t slot = b.role == BoardRole::kTag ? tag_slot++ : 0;
-      const Status s = firmware_[i]->StoreConfig(
-          ScenarioConfig(*world_, options_.calibrated_antenna_delays, slot, options_.min_slot_length_us));
+      std::optional<double> height;
+      if (b.role == BoardRole::kTag) height = b.configured_position.z();
+      const Status s = firmware_[i]->StoreConfig(ScenarioConfig(
+          *world_, options_.calibrated_antenna_delays, slot, options_.min_slot_length_us, height));
       if (!s.ok()) return s;
     }
     const Status s = firmware_[i]->Boot();

@@ -7,7 +7,7 @@
 // mean of its TX and RX delay, which leaves every TWR sum exact) or the nominal 16385.
 // Preconfigured boards get ScenarioConfig() written to storage before Boot(): the surveyed anchor
 // positions, the scenario's method, and a TDMA superframe of 1 / ranging.rate_hz with one slot per
-// tag in scenario order.
+// tag in scenario order; 2D filter at the tag's height when the anchors are coplanar.
 //
 // Ownership: the site owns the World and the firmware boards; observer/sinks are borrowed.
 // Not thread-safe: one simulation thread.
@@ -38,9 +38,12 @@ struct SiteOptions {
 };
 
 // The config a preconfigured board of `scenario` starts with (`calibrated` as in SiteOptions;
-// `tag_slot` = the tag's index among the scenario's tags, 0 for anchors).
+// `tag_slot` = the tag's index among the scenario's tags, 0 for anchors). When the anchors are
+// within 1 m of one height (z unobservable) and `tag_height_m` is given, the filter is set to
+// fixed-height mode at that height.
 BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
-                           uint32_t min_slot_length_us = 2000);
+                           uint32_t min_slot_length_us = 2000,
+                           std::optional<double> tag_height_m = std::nullopt);
 BoardProvisioning ScenarioProvisioning(Board& board, const SiteOptions& options);
 // The configured (surveyed) anchor delay used in configs: mean of true TX/RX when calibrated.
 uint16_t ConfiguredAnchorDelay(Board& anchor_board, bool calibrated);

@@ -1,0 +1,55 @@
+// GatewayControl: the operator's handle on the running gateway (the gRPC API issue maps its RPCs
+// onto it; for now uwbd's admin HTTP routes do, see daemon/ingest/gateway_component.h).
+//
+// Every call is safe from any thread: it posts the work to the gateway thread and returns a future
+// that is ready once the work is done — for store changes, once they are durable (committed with
+// synchronous=FULL), so an acknowledged change survives kill -9. Changes that affect boards (survey,
+// approvals, site settings) make a new config revision, whose number is in ControlResult::revision;
+// the gateway starts pushing it to every affected board at once.
+// If the gateway is not running the future is never satisfied; wait with a timeout.
+#pragma once
+
+#include <cstdint>
+#include <future>
+#include <optional>
+#include <string>
+
+#include "core/common/status.h"
+#include "daemon/store/store_types.h"
+
+namespace uwb {
+
+struct ControlResult {
+  StatusCode code = StatusCode::kOk;
+  std::string message;    // empty when OK
+  int64_t revision = 0;   // latest config revision after the call (0: none yet)
+  bool ok() const { return code == StatusCode::kOk; }
+};
+
+// Add-or-update of one surveyed anchor; unset members keep their value (update) or take the
+// defaults of AnchorFields (add; x, y, z are then required).
+struct AnchorEdit {
+  std::string id;
+  std::optional<double> x_m, y_m, z_m;
+  std::optional<uint16_t> antenna_delay_ticks;
+  std::optional<std::optional<uint64_t>> device_id;  // engaged-but-empty: no board
+  std::string who = "api";
+};
+
+class GatewayControl {
+ public:
+  virtual ~GatewayControl() = default;
+  // Approves a pending (or rejected) device: assigns the lowest free UWB short address and `role`
+  // (default: the role its Hello asked for, else tag), derives its session keys, sends Welcome and
+  // its config.
+  virtual std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) = 0;
+  // Rejects a device (also an approved one: its session is dropped, its address freed).
+  virtual std::future<ControlResult> RejectDevice(uint64_t device_id) = 0;
+  virtual std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) = 0;
+  virtual std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) = 0;
+  // Schedule / PHY / filter settings as JSON (daemon/configpush/site_config.h); absent members keep
+  // their value.
+  virtual std::future<ControlResult> SetSiteSettings(const std::string& json) = 0;
+};
+
+}  // namespace uwb

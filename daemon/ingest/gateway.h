@@ -1,0 +1,242 @@
+// Gateway: the working core of uwbd — device-protocol ingest, per-device sessions, enrollment,
+// server-side estimation with cross-check, config push — on one gateway thread with its own
+// io_context (docs/architecture.md, "Gateway core").
+//
+// Ingest: the UDP sockets (udp_socket.h) are waited on with asio and drained with recvmmsg in
+// batches of 64 into preallocated buffers; each datagram passes the per-source token bucket
+// (rate_limiter.h), the FrameOpener of its device (replay window, AEAD), and is decoded into one
+// reused protobuf Uplink (no per-packet heap once warm). Every drop is counted by reason in
+// uwbd_datagrams_dropped_total{reason}; nothing a peer sends can stop the loop.
+// Sessions: approved devices' session keys are derived lazily on their first frame (fast start with
+// many devices). Downlink counters are epoch << 32 | n with a gateway epoch bumped durably in the
+// store at every start before anything is sent (setting "gateway.downlink_epoch"), so a downlink
+// nonce never repeats across restarts. The highest accepted uplink counter of each device is
+// persisted every 5 s and at Stop() (setting "gateway.uplink_highest") and restored at start.
+// Store: owned by this class, used only on the gateway thread (Start() uses it before the thread
+// runs). Durable writes (Hello of a new board, approvals, ConfigAck, survey) run inline.
+// Thread-safety: Start/Stop from one thread; GatewayControl and the *Json() snapshots from any.
+#pragma once
+
+#include <boost/asio/io_context.hpp>
+#include <boost/asio/posix/stream_descriptor.hpp>
+#include <boost/asio/steady_timer.hpp>
+#include <atomic>
+#include <cstdint>
+#include <future>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "core/protocol/frame_codec.h"
+#include "core/protocol/session_keys.h"
+#include "daemon/app/settings.h"
+#include "daemon/configpush/retry_backoff.h"
+#include "daemon/configpush/site_config.h"
+#include "daemon/devices/gateway_control.h"
+#include "daemon/estimation/server_estimator.h"
+#include "daemon/ingest/rate_limiter.h"
+#include "daemon/ingest/udp_socket.h"
+#include "daemon/store/store.h"
+#include "uwb/v1/device.pb.h"
+
+namespace uwb {
+
+class Counter;
+class Gauge;
+class Histogram;
+class MetricsRegistry;
+class PositionHub;
+
+struct GatewayOptions {
+  std::string state_dir = "./uwbd-state";  // database: <state_dir>/uwbd.db
+  std::string bind = "127.0.0.1";
+  uint16_t udp_port = 7710;
+  EnrollMode enroll = EnrollMode::kManual;
+  std::string survey;                       // CSV merged at start (add missing anchors only)
+  RateLimitOptions rate_limit;              // all datagrams, per source address
+  RateLimitOptions hello_rate_limit{5, 20, 4096};  // Hellos, per source address
+  size_t max_pending_devices = 1024;        // more unknown boards are dropped (pending_limit)
+  BackoffOptions backoff;                   // ConfigPush retransmission
+};
+
+// Drop reasons (label values of uwbd_datagrams_dropped_total).
+enum class DropReason : uint8_t {
+  kTooLarge, kTruncated, kBadMagic, kBadVersion, kBadFlags, kWrongDirection, kWrongDevice,
+  kUnsealedNotHello, kNoSession, kReplayed, kAuthFailed,  // the FrameOpener's, same order
+  kUnknownDevice,     // sealed frame of a device the gateway does not know
+  kRejectedDevice,    // anything from a rejected device (Hello included)
+  kDecodeError,       // payload is not an Uplink
+  kBadHello,          // Hello whose device id or key is malformed
+  kKeyMismatch,       // Hello of a known approved/rejected device with a different key
+  kRateLimited,
+  kHelloRateLimited,
+  kPendingLimit,
+  kStoreError,
+  kCount,
+};
+const char* DropReasonName(DropReason r);
+
+class Gateway final : public GatewayControl {
+ public:
+  Gateway(GatewayOptions options, const KeyPair& gateway_key, MetricsRegistry* metrics, PositionHub* hub);
+  ~Gateway() override;
+  Gateway(const Gateway&) = delete;
+  Gateway& operator=(const Gateway&) = delete;
+
+  // Opens the store, merges the survey, loads devices/anchors/settings, makes a config revision if
+  // the site config changed, binds the sockets and starts the gateway thread.
+  bool Start(std::string* error);
+  // Stops the thread, persists replay state, flushes and closes the store. Idempotent.
+  void Stop();
+  uint16_t udp_port() const { return udp_.port(); }
+  void SetEnrollMode(EnrollMode mode);
+
+  // GatewayControl
+  std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
+  std::future<ControlResult> RejectDevice(uint64_t device_id) override;
+  std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) override;
+  std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) override;
+  std::future<ControlResult> SetSiteSettings(const std::string& json) override;
+
+  // JSON snapshots for the admin routes, refreshed by the gateway thread (<= 200 ms old).
+  std::string DevicesJson() const;
+  std::string AnchorsJson() const;
+  std::string PositionsJson() const;
+
+  uint64_t dropped(DropReason r) const;
+
+ private:
+  struct Device {
+    DeviceRecord record;
+    std::optional<DeviceRole> hello_role;
+    bool session = false;         // keys derived and installed
+    FrameOpener opener{Direction::kUplink};
+    std::optional<FrameSealer> sealer;
+    PeerAddress endpoint;
+    int64_t last_touch_ns = 0;
+    uint64_t persisted_uplink = 0;
+    // config push
+    int64_t pushing_revision = 0;
+    RetryBackoff backoff;
+    int64_t refused_revision = 0;
+    int64_t reported_revision = 0;  // Heartbeat.config_revision
+  };
+  struct Latest {
+    bool server_valid = false, tag_valid = false;
+    Vector3 server = Vector3::Zero(), tag = Vector3::Zero();
+    double discrepancy_m = 0, normalised = 0;
+    CrossCheckState cross = CrossCheckState::kNoData;
+    int64_t t_ns = 0;
+  };
+
+  template <typename F>
+  std::future<ControlResult> Post(F&& work);
+
+  // ingest
+  void WaitRead(size_t index);
+  void Drain(size_t index);
+  void HandleDatagram(const ReceivedDatagram& d, int64_t now_ns);
+  void Drop(DropReason r);
+  void HandleHello(const FrameHeader& h, const v1::Hello& hello, const PeerAddress& from, int64_t now_ns);
+  void HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns);
+  void HandleRangeReport(Device& dev, const v1::RangeReport& r, int64_t rx_ns);
+  void HandlePositionReport(Device& dev, const v1::PositionReport& r, int64_t rx_ns);
+  void HandleConfigAck(Device& dev, const v1::ConfigAck& ack, int64_t now_ns);
+  void HandleHeartbeat(Device& dev, const v1::Heartbeat& hb, int64_t now_ns);
+  // sessions and enrollment
+  bool InstallSession(Device& dev);
+  ControlResult Approve(uint64_t id, std::optional<DeviceRole> role, int64_t now_ns);
+  ControlResult Reject(uint64_t id);
+  void SendWelcome(Device& dev, v1::EnrollmentResult result);
+  bool SendDownlink(Device& dev, const v1::Downlink& msg);
+  // config
+  ControlResult ApplyAnchorEdit(const AnchorEdit& e);
+  ControlResult ApplyAnchorDelete(const std::string& id);
+  ControlResult ApplySiteSettings(const std::string& json);
+  bool ReloadAnchors(std::string* error);   // store -> survey cache -> estimator + config
+  bool RebuildConfig(std::string* error);   // new revision if the site config changed; push
+  void StartPush(Device& dev, int64_t now_ns);
+  void SendPush(Device& dev);
+  void EnsurePushes(int64_t now_ns);
+  uint32_t SlotOf(const Device& dev) const;
+  // housekeeping
+  void ArmTick();
+  void Tick();
+  void PersistUplinkCounters(bool force);
+  void RefreshSnapshots();
+  void RegisterMetrics();
+
+  GatewayOptions options_;
+  KeyPair key_;
+  MetricsRegistry* metrics_;
+  PositionHub* hub_;
+  std::atomic<int> enroll_mode_;
+
+  boost::asio::io_context io_;
+  std::unique_ptr<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;
+  std::vector<std::unique_ptr<boost::asio::posix::stream_descriptor>> descriptors_;
+  boost::asio::steady_timer tick_timer_;
+  std::thread thread_;
+  bool started_ = false;
+
+  std::unique_ptr<Store> store_;
+  UdpEndpoints udp_;
+  SourceRateLimiter rate_limiter_;
+  SourceRateLimiter hello_limiter_;
+  FrameOpener hello_opener_{Direction::kUplink};  // for frames of unknown devices
+  std::unordered_map<uint64_t, Device> devices_;
+  size_t pending_count_ = 0;
+  std::unordered_set<uint64_t> pushing_;
+  uint64_t downlink_epoch_ = 0;
+  int64_t last_uplink_persist_ns_ = 0;
+  bool uplink_dirty_ = false;
+
+  ServerEstimator estimator_;
+  SiteSettings site_;
+  std::vector<AnchorRecord> anchors_;       // survey, by id
+  v1::ConfigPush site_config_;
+  std::string site_config_bytes_;
+  int64_t revision_ = 0;
+
+  // reused per datagram
+  std::array<ReceivedDatagram, UdpEndpoints::kBatch> batch_{};
+  std::array<uint8_t, kMaxDatagramBytes> payload_{};
+  std::array<uint8_t, kMaxDatagramBytes> tx_payload_{};
+  std::array<uint8_t, kMaxDatagramBytes> tx_frame_{};
+  v1::Uplink uplink_;
+  v1::Downlink downlink_;
+  std::vector<ServerRange> ranges_;
+  PositionUpdate update_;
+  std::unordered_map<uint64_t, Latest> latest_;
+  bool devices_dirty_ = true;
+  bool anchors_dirty_ = true;
+
+  mutable std::mutex snapshot_mu_;
+  std::string devices_json_ = "{\"devices\":[]}";
+  std::string anchors_json_ = "{\"anchors\":[]}";
+  std::string positions_json_ = "{\"positions\":[]}";
+
+  // metrics
+  Counter* packets_ = nullptr;
+  Counter* bytes_ = nullptr;
+  std::array<Counter*, size_t(DropReason::kCount)> drops_{};
+  Counter* ranges_metric_ = nullptr;
+  Counter* position_reports_ = nullptr;
+  Counter* pushes_sent_ = nullptr;
+  Counter* acks_ = nullptr;
+  Counter* refused_ = nullptr;
+  Counter* cross_events_ = nullptr;
+  Histogram* estimator_latency_ = nullptr;
+  Gauge* lagging_ = nullptr;
+  Gauge* refused_devices_ = nullptr;
+  Gauge* revision_metric_ = nullptr;
+  std::array<Gauge*, 3> devices_by_state_{};
+};
+
+}  // namespace uwb
