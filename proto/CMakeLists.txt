@@ -92,3 +92,52 @@ add_library(uwb_proto_nanopb_mcu_check OBJECT nanopb_mcu_check.cpp)
 target_link_libraries(uwb_proto_nanopb_mcu_check PRIVATE uwb_proto_nanopb)
 target_compile_options(uwb_proto_nanopb_mcu_check PRIVATE ${UWB_MCU_FLAGS})
 uwb_warnings(uwb_proto_nanopb_mcu_check)
+
+# ---- Public API (issue 5): uwb_proto_api ----
+# C++ messages + gRPC stubs of proto/uwb/v1/{common,sites,anchors,devices,positions,config,tokens}.proto
+# (package uwb.v1.api, headers "uwb/v1/anchors.pb.h", "uwb/v1/anchors.grpc.pb.h"), the googleapis
+# http annotations they use (compiled in, so the REST mapping can read google.api.http at run time),
+# and the OpenAPI description ${UWB_PROTO_GEN_DIR}/uwb_api.swagger.json (protoc-gen-swagger).
+find_package(gRPC CONFIG REQUIRED)
+find_program(UWB_PROTOC_GEN_SWAGGER protoc-gen-swagger REQUIRED)
+if(NOT UWB_GOOGLEAPIS_DIR)
+  message(FATAL_ERROR "google/api/annotations.proto not found (install golang-github-grpc-ecosystem-grpc-gateway-dev)")
+endif()
+set(UWB_API_PROTOS uwb/v1/common.proto uwb/v1/sites.proto uwb/v1/anchors.proto uwb/v1/devices.proto
+    uwb/v1/positions.proto uwb/v1/config.proto uwb/v1/tokens.proto CACHE INTERNAL "API protos")
+set(UWB_OPENAPI_JSON ${UWB_PROTO_GEN_DIR}/uwb_api.swagger.json CACHE INTERNAL "Generated OpenAPI description")
+set(_api_srcs "")
+set(_api_deps "")
+foreach(p ${UWB_API_PROTOS})
+  string(REGEX REPLACE "\\.proto$" "" _stem ${p})
+  list(APPEND _api_srcs ${UWB_PROTO_GEN_DIR}/${_stem}.pb.cc ${UWB_PROTO_GEN_DIR}/${_stem}.pb.h
+       ${UWB_PROTO_GEN_DIR}/${_stem}.grpc.pb.cc ${UWB_PROTO_GEN_DIR}/${_stem}.grpc.pb.h)
+  list(APPEND _api_deps ${UWB_PROTO_ROOT}/${p})
+endforeach()
+set(_gapi google/api/http.proto google/api/annotations.proto)
+set(_gapi_srcs "")
+foreach(p ${_gapi})
+  string(REGEX REPLACE "\\.proto$" "" _stem ${p})
+  list(APPEND _gapi_srcs ${UWB_PROTO_GEN_DIR}/${_stem}.pb.cc ${UWB_PROTO_GEN_DIR}/${_stem}.pb.h)
+endforeach()
+add_custom_command(
+  OUTPUT ${_gapi_srcs}
+  COMMAND protobuf::protoc -I${UWB_GOOGLEAPIS_DIR} --cpp_out=${UWB_PROTO_GEN_DIR} ${_gapi}
+  WORKING_DIRECTORY ${UWB_GOOGLEAPIS_DIR}
+  COMMENT "protoc: googleapis http annotations"
+  VERBATIM)
+add_custom_command(
+  OUTPUT ${_api_srcs} ${UWB_OPENAPI_JSON}
+  COMMAND protobuf::protoc -I${UWB_PROTO_ROOT} -I${UWB_GOOGLEAPIS_DIR}
+    --cpp_out=${UWB_PROTO_GEN_DIR}
+    --grpc_out=${UWB_PROTO_GEN_DIR} --plugin=protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>
+    --swagger_out=allow_merge=true,merge_file_name=uwb_api:${UWB_PROTO_GEN_DIR}
+    --plugin=protoc-gen-swagger=${UWB_PROTOC_GEN_SWAGGER}
+    ${UWB_API_PROTOS}
+  WORKING_DIRECTORY ${UWB_PROTO_ROOT}
+  DEPENDS ${_api_deps}
+  COMMENT "protoc: API messages, gRPC stubs, OpenAPI"
+  VERBATIM)
+add_library(uwb_proto_api STATIC ${_api_srcs} ${_gapi_srcs} ${UWB_OPENAPI_JSON})
+target_include_directories(uwb_proto_api SYSTEM PUBLIC ${UWB_PROTO_GEN_DIR})
+target_link_libraries(uwb_proto_api PUBLIC protobuf::libprotobuf gRPC::grpc++)

@@ -83,6 +83,7 @@ void TagTracker::DropFix() {
 
 void TagTracker::Reset() {
   has_fix_ = false;
+  sparse_ = false;
   have_time_ = false;
   t_ns_ = 0;
   reacquired_ = true;
@@ -259,13 +260,13 @@ TrackState TagTracker::PredictTo(int64_t t_ns) const {
   if (Seconds(out.t_ns - gate_.last_fused_t_ns) > settings_.coast_flag_s) out.flags |= kTrackCoasting;
   if (fixed_height()) {
     CvEkf<2> e = ekf2_;
-    PredictEkf(e, t_ns_, out.t_ns, gate_.last_fused_t_ns, settings_);
+    PredictEkf(e, t_ns_, out.t_ns, gate_.last_fused_t_ns, settings_, sparse_);
     out.position << e.position(), settings_.fixed_height_m;
     out.velocity << e.velocity(), 0;
     out.position_covariance.topLeftCorner<2, 2>() = e.position_covariance();
   } else {
     CvEkf<3> e = ekf3_;
-    PredictEkf(e, t_ns_, out.t_ns, gate_.last_fused_t_ns, settings_);
+    PredictEkf(e, t_ns_, out.t_ns, gate_.last_fused_t_ns, settings_, sparse_);
     out.position = e.position();
     out.velocity = e.velocity();
     out.position_covariance = e.position_covariance();

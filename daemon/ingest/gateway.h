@@ -237,6 +237,7 @@ class Gateway final : public GatewayControl {
   Gauge* refused_devices_ = nullptr;
   Gauge* revision_metric_ = nullptr;
   std::array<Gauge*, 3> devices_by_state_{};
+  std::atomic<double> tracked_tags_{0};
 };
 
 }  // namespace uwb

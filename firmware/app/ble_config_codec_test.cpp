@@ -46,7 +46,7 @@ TEST(BleConfigCodec, MalformedValuesAreRejected) {
   dup[1 + kBleAnchorEntryBytes] = 2;  // second anchor also id 2
   EXPECT_FALSE(DecodeBleAnchorTable(std::span<const uint8_t>(dup.data(), n), &t).ok());
   auto far = buf;
-  far[5] = 0x7F;  // x of anchor 1 ~ 2e9 mm
+  far[6] = 0x7F;  // top byte of anchor 1 x: ~2e9 mm
   EXPECT_FALSE(DecodeBleAnchorTable(std::span<const uint8_t>(far.data(), n), &t).ok());
   BleAnchorTable big;
   big.count = kMaxBleAnchors + 1;

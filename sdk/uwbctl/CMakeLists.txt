@@ -1,5 +1,6 @@
 # uwb_replay: the replay engine (no CLI), reusable and testable on its own.
 add_library(uwb_replay STATIC
+  replay/accuracy.cpp
   replay/anchors_csv.cpp
   replay/filter_toml.cpp
   replay/positions_csv.cpp
@@ -10,10 +11,10 @@ target_link_libraries(uwb_replay PUBLIC uwb_core uwb_csv PRIVATE tomlplusplus::t
 uwb_warnings(uwb_replay)
 
 uwb_add_test(NAME sdk_replay_test
-  SOURCES replay/anchors_csv_test.cpp replay/filter_toml_test.cpp
+  SOURCES replay/accuracy_test.cpp replay/anchors_csv_test.cpp replay/filter_toml_test.cpp
   LIBS uwb_replay)
 
 # uwbctl: one file per subcommand.
-add_executable(uwbctl main.cpp replay_command.cpp)
+add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp)
 target_link_libraries(uwbctl PRIVATE uwb_replay CLI11::CLI11)
 uwb_warnings(uwbctl)

@@ -2,6 +2,7 @@
 // registers itself here.
 #include <CLI/CLI.hpp>
 
+#include "sdk/uwbctl/accuracy_command.h"
 #include "sdk/uwbctl/replay_command.h"
 
 int main(int argc, char** argv) {
@@ -9,6 +10,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   int exit_code = uwb::kExitOk;
   uwb::AddReplayCommand(app, &exit_code);
+  uwb::AddAccuracyCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,405 @@
+// Gateway: life cycle, ingest loop and uplink dispatch. Enrollment and config push are in
+// gateway_devices.cpp, snapshots and metrics in gateway_status.cpp.
+#include "daemon/ingest/gateway.h"
+
+#include <spdlog/spdlog.h>
+
+#include <boost/asio/post.hpp>
+#include <chrono>
+#include <cstring>
+#include <ctime>
+#include <nlohmann/json.hpp>
+
+#include "daemon/hub/position_hub.h"
+#include "daemon/metrics/metrics_registry.h"
+#include "daemon/store/survey_csv.h"
+
+namespace uwb {
+namespace {
+
+int64_t MonoNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+constexpr const char* kEpochKey = "gateway.downlink_epoch";
+constexpr const char* kUplinkKey = "gateway.uplink_highest";
+constexpr const char* kSiteKey = "site";
+
+}  // namespace
+
+const char* DropReasonName(DropReason r) {
+  switch (r) {
+    case DropReason::kTooLarge: return "too_large";
+    case DropReason::kTruncated: return "truncated";
+    case DropReason::kBadMagic: return "bad_magic";
+    case DropReason::kBadVersion: return "bad_version";
+    case DropReason::kBadFlags: return "bad_flags";
+    case DropReason::kWrongDirection: return "wrong_direction";
+    case DropReason::kWrongDevice: return "wrong_device";
+    case DropReason::kUnsealedNotHello: return "unsealed_not_hello";
+    case DropReason::kNoSession: return "no_session";
+    case DropReason::kReplayed: return "replayed";
+    case DropReason::kAuthFailed: return "auth_failed";
+    case DropReason::kUnknownDevice: return "unknown_device";
+    case DropReason::kRejectedDevice: return "rejected_device";
+    case DropReason::kDecodeError: return "decode_error";
+    case DropReason::kBadHello: return "bad_hello";
+    case DropReason::kKeyMismatch: return "key_mismatch";
+    case DropReason::kRateLimited: return "rate_limited";
+    case DropReason::kHelloRateLimited: return "hello_rate_limited";
+    case DropReason::kPendingLimit: return "pending_limit";
+    case DropReason::kStoreError: return "store_error";
+    case DropReason::kCount: break;
+  }
+  return "unknown";
+}
+
+Gateway::Gateway(GatewayOptions options, const KeyPair& gateway_key, MetricsRegistry* metrics, PositionHub* hub)
+    : options_(std::move(options)),
+      key_(gateway_key),
+      metrics_(metrics),
+      hub_(hub),
+      enroll_mode_(static_cast<int>(options_.enroll)),
+      tick_timer_(io_),
+      rate_limiter_(options_.rate_limit),
+      hello_limiter_(options_.hello_rate_limit) {
+  ranges_.reserve(64);
+  RegisterMetrics();
+}
+
+Gateway::~Gateway() {
+  Stop();
+  WipeKey(&key_.secret_key);
+}
+
+void Gateway::SetEnrollMode(EnrollMode mode) { enroll_mode_ = static_cast<int>(mode); }
+
+uint64_t Gateway::dropped(DropReason r) const { return drops_[size_t(r)]->value(); }
+
+void Gateway::Drop(DropReason r) { drops_[size_t(r)]->Increment(); }
+
+bool Gateway::Start(std::string* error) {
+  auto opened = Store::Open(options_.state_dir + "/uwbd.db");
+  if (!opened.ok()) {
+    *error = "store: " + opened.status().ToString();
+    return false;
+  }
+  store_ = std::move(opened).value();
+
+  // Downlink epoch: bumped and made durable before any frame is sealed.
+  uint64_t epoch = 0;
+  if (auto s = store_->GetSetting(kEpochKey); s.ok()) epoch = std::strtoull(s->value_json.c_str(), nullptr, 10);
+  downlink_epoch_ = epoch + 1;
+  if (auto st = store_->SetSetting(kEpochKey, std::to_string(downlink_epoch_), "uwbd"); !st.ok()) {
+    *error = "store: " + st.ToString();
+    return false;
+  }
+
+  if (!options_.survey.empty()) {
+    auto rows = LoadSurveyCsvFile(options_.survey);
+    if (!rows.ok()) {
+      *error = "survey: " + rows.status().ToString();
+      return false;
+    }
+    auto report = store_->ImportSurvey(*rows, SurveyImportMode::kAddMissingOnly, "uwbd --survey");
+    if (!report.ok()) {
+      *error = "survey: " + report.status().ToString();
+      return false;
+    }
+    spdlog::info("survey {}: {} anchors added, {} kept as edited", options_.survey, report->added.size(),
+                 report->kept_existing.size());
+  }
+  if (auto s = store_->GetSetting(kSiteKey); s.ok()) {
+    std::string why;
+    if (!SiteSettingsFromJson(s->value_json, &site_, &why)) spdlog::warn("stored site settings ignored: {}", why);
+  }
+  estimator_.SetFilterSettings(site_.filter);
+
+  auto devices = store_->ListDevices();
+  if (!devices.ok()) {
+    *error = "store: " + devices.status().ToString();
+    return false;
+  }
+  std::unordered_map<uint64_t, uint64_t> uplink_highest;
+  if (auto s = store_->GetSetting(kUplinkKey); s.ok()) {
+    const nlohmann::json j = nlohmann::json::parse(s->value_json, nullptr, false);
+    if (j.is_object()) {
+      for (auto it = j.begin(); it != j.end(); ++it) {
+        if (it.value().is_number_unsigned()) {
+          uplink_highest[std::strtoull(it.key().c_str(), nullptr, 0)] = it.value().get<uint64_t>();
+        }
+      }
+    }
+  }
+  uint64_t seed = 0x9E3779B97F4A7C15ull;
+  for (DeviceRecord& r : *devices) {
+    Device dev;
+    dev.backoff = RetryBackoff(options_.backoff, seed ^ r.device_id);
+    if (auto it = uplink_highest.find(r.device_id); it != uplink_highest.end()) {
+      dev.opener.replay_window().RestoreHighest(it->second);
+      dev.persisted_uplink = it->second;
+    }
+    if (r.last_config_result == ConfigOutcome::kRefused && r.last_result_revision) {
+      dev.refused_revision = *r.last_result_revision;
+    }
+    if (r.state == DeviceState::kPending) ++pending_count_;
+    dev.record = std::move(r);
+    devices_.emplace(dev.record.device_id, std::move(dev));
+  }
+  if (auto latest = store_->LatestConfigRevision(); latest.ok()) {
+    revision_ = latest->revision;
+    site_config_bytes_.assign(latest->config.begin(), latest->config.end());
+    site_config_.ParseFromString(site_config_bytes_);
+  }
+  if (!ReloadAnchors(error)) return false;
+  if (!RebuildConfig(error)) return false;
+
+  if (!udp_.Open(options_.bind, options_.udp_port, error)) {
+    *error = "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + *error;
+    return false;
+  }
+  for (int fd : udp_.fds()) {
+    descriptors_.push_back(std::make_unique<boost::asio::posix::stream_descriptor>(io_, fd));
+  }
+  spdlog::info("udp listening on {} port {} ({} socket{}), {} devices, {} anchors, config revision {}, "
+               "downlink epoch {}",
+               options_.bind, udp_.port(), udp_.fds().size(), udp_.fds().size() == 1 ? "" : "s", devices_.size(),
+               anchors_.size(), revision_, downlink_epoch_);
+  RefreshSnapshots();
+  for (size_t i = 0; i < descriptors_.size(); ++i) WaitRead(i);
+  ArmTick();
+  work_ = std::make_unique<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>>(
+      io_.get_executor());
+  started_ = true;
+  thread_ = std::thread([this] { io_.run(); });
+  return true;
+}
+
+void Gateway::Stop() {
+  if (started_) {
+    started_ = false;
+    boost::asio::post(io_, [this] {
+      boost::system::error_code ignored;
+      tick_timer_.cancel();
+      for (auto& d : descriptors_) {
+        d->cancel(ignored);
+        d->release();  // UdpEndpoints owns and closes the fds
+      }
+      work_.reset();
+    });
+    if (thread_.joinable()) thread_.join();
+    descriptors_.clear();
+    udp_.Close();
+  }
+  if (store_) {
+    PersistUplinkCounters(true);
+    (void)store_->FlushPositions();
+    store_.reset();
+  }
+}
+
+// ---- ingest ----
+
+void Gateway::WaitRead(size_t index) {
+  descriptors_[index]->async_wait(boost::asio::posix::stream_descriptor::wait_read,
+                                  [this, index](const boost::system::error_code& ec) {
+                                    if (ec) return;
+                                    Drain(index);
+                                    WaitRead(index);
+                                  });
+}
+
+void Gateway::Drain(size_t index) {
+  // Bounded work per wake-up (16 batches) so the other socket and the timers get their turn.
+  for (int round = 0; round < 16; ++round) {
+    const size_t n = udp_.Receive(index, batch_);
+    if (n == 0) return;
+    const int64_t now = MonoNs();
+    for (size_t i = 0; i < n; ++i) HandleDatagram(batch_[i], now);
+    if (n < UdpEndpoints::kBatch) return;
+  }
+}
+
+void Gateway::HandleDatagram(const ReceivedDatagram& d, int64_t now_ns) {
+  packets_->Increment();
+  bytes_->Increment(d.bytes.size());
+  if (!rate_limiter_.Allow(d.from.key(), now_ns)) return Drop(DropReason::kRateLimited);
+  if (d.truncated) return Drop(DropReason::kTooLarge);
+  FrameHeader header;
+  switch (ParseFrameHeader(d.bytes, &header)) {
+    case HeaderError::kNone: break;
+    case HeaderError::kTruncated: return Drop(DropReason::kTruncated);
+    case HeaderError::kBadMagic: return Drop(DropReason::kBadMagic);
+    case HeaderError::kBadVersion: return Drop(DropReason::kBadVersion);
+  }
+  auto it = devices_.find(header.device_id);
+  Device* dev = it == devices_.end() ? nullptr : &it->second;
+  if (dev != nullptr && dev->record.state == DeviceState::kApproved && !dev->session) InstallSession(*dev);
+  FrameOpener& opener = (dev != nullptr && dev->session) ? dev->opener : hello_opener_;
+  const OpenedFrame f = opener.Open(d.bytes, payload_);
+  if (!f.ok()) {
+    if (f.reason == RejectReason::kNoSession) {
+      return Drop(dev == nullptr ? DropReason::kUnknownDevice
+                                 : dev->record.state == DeviceState::kRejected ? DropReason::kRejectedDevice
+                                                                               : DropReason::kNoSession);
+    }
+    return Drop(static_cast<DropReason>(f.reason));
+  }
+  if (!uplink_.ParseFromArray(payload_.data(), static_cast<int>(f.payload_size))) {
+    return Drop(DropReason::kDecodeError);
+  }
+  if (f.kind == OpenedFrame::Kind::kHello) {
+    if (uplink_.items_size() == 0) return Drop(DropReason::kBadHello);
+    for (const v1::UplinkMessage& m : uplink_.items()) {
+      if (m.item_case() != v1::UplinkMessage::kHello) return Drop(DropReason::kUnsealedNotHello);
+    }
+    if (!hello_limiter_.Allow(d.from.key(), now_ns)) return Drop(DropReason::kHelloRateLimited);
+    HandleHello(header, uplink_.items(0).hello(), d.from, now_ns);
+    return;
+  }
+  // Authenticated, fresh, from an approved device.
+  if (!(dev->endpoint == d.from)) dev->endpoint = d.from;
+  if (dev->opener.replay_window().highest() != dev->persisted_uplink) uplink_dirty_ = true;
+  HandleItems(*dev, d.rx_realtime_ns, now_ns);
+}
+
+void Gateway::HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns) {
+  if (now_ns - dev.last_touch_ns > 1'000'000'000) {
+    dev.last_touch_ns = now_ns;
+    store_->TouchDevice(dev.record.device_id, rx_ns / 1'000'000);
+    dev.record.last_seen_ms = rx_ns / 1'000'000;
+  }
+  for (const v1::UplinkMessage& m : uplink_.items()) {
+    switch (m.item_case()) {
+      case v1::UplinkMessage::kRangeReport: HandleRangeReport(dev, m.range_report(), rx_ns); break;
+      case v1::UplinkMessage::kPositionReport: HandlePositionReport(dev, m.position_report(), rx_ns); break;
+      case v1::UplinkMessage::kConfigAck: HandleConfigAck(dev, m.config_ack(), now_ns); break;
+      case v1::UplinkMessage::kHeartbeat: HandleHeartbeat(dev, m.heartbeat(), now_ns); break;
+      default: break;  // Hello inside a sealed frame, OTA status, command acks: nothing to do yet
+    }
+  }
+}
+
+void Gateway::HandleRangeReport(Device& dev, const v1::RangeReport& r, int64_t rx_ns) {
+  if (dev.record.role != DeviceRole::kTag) return;
+  const auto t0 = std::chrono::steady_clock::now();
+  ranges_.clear();
+  for (const v1::RangeMeasurement& m : r.measurements()) {
+    if (m.status() != v1::RANGE_STATUS_OK && m.status() != v1::RANGE_STATUS_NLOS_SUSPECTED) continue;
+    if (m.anchor_id() == 0 || m.anchor_id() >= 0xFFFF) continue;
+    ServerRange s;
+    s.anchor_short_address = static_cast<uint16_t>(m.anchor_id());
+    s.range_m = m.range_m();
+    s.rx_minus_fp_db = (m.rx_dbm() != 0 || m.fp_dbm() != 0) ? Scalar(m.rx_dbm() - m.fp_dbm()) : Scalar(0) / Scalar(0);
+    ranges_.push_back(s);
+  }
+  ranges_metric_->Increment(ranges_.size());
+  estimator_.OnRanges(dev.record.device_id, static_cast<int64_t>(r.board_timestamp_ns()), rx_ns, ranges_, &update_);
+  estimator_latency_->Observe(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+  hub_->Publish(update_);
+  Latest& l = latest_[dev.record.device_id];
+  l.server_valid = update_.server.valid;
+  l.server = update_.server.position_m;
+  l.t_ns = rx_ns;
+  l.cross = update_.cross_check;
+}
+
+void Gateway::HandlePositionReport(Device& dev, const v1::PositionReport& r, int64_t rx_ns) {
+  if (dev.record.role != DeviceRole::kTag) return;
+  position_reports_->Increment();
+  TagReport t;
+  t.board_t_ns = static_cast<int64_t>(r.timestamp_ns());
+  t.position_m = Vector3(r.x_m(), r.y_m(), r.z_m());
+  Matrix3& c = t.covariance_m2;
+  c << r.cov_xx(), r.cov_xy(), r.cov_xz(), r.cov_xy(), r.cov_yy(), r.cov_yz(), r.cov_xz(), r.cov_yz(), r.cov_zz();
+  if (!t.position_m.allFinite() || !c.allFinite()) return;
+  const bool changed = estimator_.OnTagReport(dev.record.device_id, t, rx_ns, &update_);
+  Latest& l = latest_[dev.record.device_id];
+  l.tag_valid = true;
+  l.tag = t.position_m;
+  l.discrepancy_m = update_.discrepancy_m;
+  l.normalised = update_.discrepancy_normalised;
+  l.cross = update_.cross_check;
+  if (changed) {
+    cross_events_->Increment();
+    spdlog::info("tag {:#018x} cross-check now {} (discrepancy {:.2f} m, {:.1f} sigma)", dev.record.device_id,
+                 CrossCheckStateName(update_.cross_check), update_.discrepancy_m, update_.discrepancy_normalised);
+    hub_->Publish(update_);
+  }
+}
+
+// ---- housekeeping ----
+
+void Gateway::ArmTick() {
+  tick_timer_.expires_after(std::chrono::milliseconds(50));
+  tick_timer_.async_wait([this](const boost::system::error_code& ec) {
+    if (ec) return;
+    Tick();
+    ArmTick();
+  });
+}
+
+void Gateway::Tick() {
+  const int64_t now = MonoNs();
+  // Config retransmissions.
+  for (auto it = pushing_.begin(); it != pushing_.end();) {
+    auto d = devices_.find(*it);
+    if (d == devices_.end() || !d->second.backoff.active()) {
+      it = pushing_.erase(it);
+      continue;
+    }
+    Device& dev = d->second;
+    if (dev.backoff.due(now)) {
+      SendPush(dev);
+      dev.backoff.Retried(now);
+    }
+    ++it;
+  }
+  static thread_local int64_t last_slow = 0;
+  if (now - last_slow < 200'000'000) return;
+  last_slow = now;
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  const int64_t real_ns = int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+  estimator_.Tick(real_ns, [this](uint64_t tag, const PositionUpdate& u) {
+    cross_events_->Increment();
+    spdlog::info("tag {:#018x} cross-check now {}", tag, CrossCheckStateName(u.cross_check));
+    latest_[tag].cross = u.cross_check;
+    hub_->Publish(u);
+  });
+  PersistUplinkCounters(false);
+  static thread_local int64_t last_flush = 0;
+  if (now - last_flush > 1'000'000'000) {
+    last_flush = now;
+    if (auto st = store_->FlushPositions(); !st.ok()) spdlog::warn("store flush: {}", st.ToString());
+  }
+  RefreshSnapshots();
+}
+
+void Gateway::PersistUplinkCounters(bool force) {
+  if (!store_) return;
+  const int64_t now = MonoNs();
+  if (!force && (!uplink_dirty_ || now - last_uplink_persist_ns_ < 5'000'000'000)) return;
+  nlohmann::json j = nlohmann::json::object();
+  bool any = false;
+  for (auto& [id, dev] : devices_) {
+    const uint64_t h = dev.opener.replay_window().highest();
+    const uint64_t v = std::max(h, dev.persisted_uplink);
+    if (v == 0) continue;
+    char key[24];
+    std::snprintf(key, sizeof key, "0x%016llx", static_cast<unsigned long long>(id));
+    j[key] = v;
+    any = true;
+  }
+  last_uplink_persist_ns_ = now;
+  uplink_dirty_ = false;
+  if (!any) return;
+  if (auto st = store_->SetSetting(kUplinkKey, j.dump(), "uwbd"); !st.ok()) {
+    spdlog::warn("persisting uplink counters: {}", st.ToString());
+    return;
+  }
+  for (auto& [id, dev] : devices_) dev.persisted_uplink = std::max(dev.persisted_uplink, dev.opener.replay_window().highest());
+}
+
+}  // namespace uwb
