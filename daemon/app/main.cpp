@@ -8,6 +8,7 @@
 #include "daemon/app/daemon.h"
 #include "daemon/app/logging.h"
 #include "daemon/app/settings.h"
+#include "daemon/ingest/gateway_component.h"
 
 int main(int argc, char** argv) {
   uwb::CommandLine cli;
@@ -25,8 +26,8 @@ int main(int argc, char** argv) {
   }
   uwb::InitLogging(settings.log_level, uwb::StdoutIsJournal());
   uwb::Daemon daemon(std::move(cli), std::move(settings));
-  // Components are added here, in start order, e.g.:
-  //   daemon.AddComponent(std::make_unique<uwb::IngestComponent>());
+  // Components, in start order.
+  daemon.AddComponent(std::make_unique<uwb::GatewayComponent>());
   const int exit_code = daemon.Run();
   spdlog::default_logger()->flush();
   return exit_code;

@@ -125,6 +125,9 @@ const std::vector<SettingDef>& Table() {
              "most one batch).", true, &Settings::position_batch_ms, 1, 60000),
       StringDef("web_root", "Directory of the web UI's static files; empty: no web UI.", false,
                 &Settings::web_root),
+      StringDef("api_tls_cert", "PEM certificate (chain) file: the gRPC port serves TLS only; empty: plaintext.",
+                false, &Settings::api_tls_cert),
+      StringDef("api_tls_key", "PEM private key file of api_tls_cert.", false, &Settings::api_tls_key),
   };
   return table;
 }

@@ -33,6 +33,8 @@ struct Settings {
   uint32_t position_history_retention_days = 30;  // days of position history kept     [live]
   uint32_t position_batch_ms = 250;        // position history write batch, ms          [live]
   std::string web_root;                    // static files for the web UI; "" = none    [restart]
+  std::string api_tls_cert;                // PEM certificate chain for gRPC TLS; "" = plaintext [restart]
+  std::string api_tls_key;                 // PEM private key of api_tls_cert           [restart]
 
   bool operator==(const Settings&) const = default;
 };

@@ -104,7 +104,20 @@ CREATE TABLE position_latest(
 ) WITHOUT ROWID;
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}};
+// v4: API access tokens (issue 5). Only the token's hash is stored.
+constexpr const char* kV4 = R"sql(
+CREATE TABLE api_tokens(
+  id            TEXT PRIMARY KEY,
+  name          TEXT NOT NULL,
+  role          TEXT NOT NULL CHECK(role IN ('viewer', 'operator', 'admin')),
+  secret_hash   BLOB NOT NULL,
+  created_at_ms INTEGER NOT NULL,
+  created_by    TEXT NOT NULL,
+  last_used_ms  INTEGER
+) WITHOUT ROWID;
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
 
 }  // namespace

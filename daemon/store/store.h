@@ -150,6 +150,14 @@ class Store {
   StoreResult<FloorPlan> GetFloorPlan(int64_t site_id);  // kNotFound when the site has none
   static constexpr size_t kMaxFloorPlanBytes = 32u << 20;
 
+  // ---- API access tokens (durable; store_tokens.cpp) ----
+  // kAlreadyExists for a duplicate id; kInvalidArgument for an unknown role or empty id/hash.
+  StoreStatus AddApiToken(const ApiTokenRecord& token);
+  StoreResult<std::vector<ApiTokenRecord>> ListApiTokens();  // ordered by id
+  StoreStatus DeleteApiToken(const std::string& id);  // kNotFound when absent
+  // Not synchronous=FULL-critical: a lost last-used time is harmless.
+  StoreStatus TouchApiToken(const std::string& id, int64_t used_at_ms);
+
   // ---- position history (batched, see Durability above) ----
   // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is
   // returned; the samples stay buffered for the next attempt).

@@ -179,6 +179,19 @@ struct FloorPlan {
   std::vector<uint8_t> bytes;
 };
 
+// ---- API access tokens ----
+
+// One bearer token of the API. Only a hash of the secret is stored (daemon/api/token_auth.h).
+struct ApiTokenRecord {
+  std::string id;            // public id (the token's prefix), unique
+  std::string name;
+  std::string role;          // "viewer" | "operator" | "admin"
+  std::vector<uint8_t> secret_hash;
+  int64_t created_at_ms = 0;
+  std::string created_by;
+  std::optional<int64_t> last_used_ms;
+};
+
 // ---- position history ----
 
 enum class PositionSource : uint8_t { kServer = 0, kTag = 1 };

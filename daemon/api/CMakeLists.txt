@@ -1,0 +1,29 @@
+# daemon/api: uwbd's public API (issue 5): gRPC services, REST/JSON + WebSocket mapping derived from
+# the google.api.http annotations, OpenAPI served at /openapi.json, bearer-token access control.
+find_package(gRPC CONFIG REQUIRED)
+
+# The generated OpenAPI description, embedded at build time.
+set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp)
+add_custom_command(
+  OUTPUT ${_openapi_cpp}
+  COMMAND ${CMAKE_COMMAND} -DIN=${UWB_OPENAPI_JSON} -DOUT=${_openapi_cpp} -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake
+  DEPENDS ${UWB_OPENAPI_JSON} ${CMAKE_CURRENT_SOURCE_DIR}/embed_openapi.cmake uwb_proto_api
+  COMMENT "embed OpenAPI description"
+  VERBATIM)
+
+# Token and REST-binding pieces that need no gRPC server (unit-testable).
+add_library(uwbd_api_core STATIC token_auth.cpp rest_binding.cpp store_runner.cpp)
+target_include_directories(uwbd_api_core PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads)
+uwb_warnings(uwbd_api_core)
+
+add_library(uwbd_api STATIC
+  api_status.cpp authorize.cpp survey_services.cpp fleet_services.cpp positions_service.cpp
+  tokens_service.cpp rest_gateway.cpp ws_stream.cpp api_component.cpp ${_openapi_cpp})
+target_include_directories(uwbd_api PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwbd_api
+  PUBLIC uwbd_api_core uwbd_hub uwbd_devices uwbd_configpush uwbd_app gRPC::grpc++ gRPC::grpc++_reflection
+  PRIVATE spdlog::spdlog)
+uwb_warnings(uwbd_api)
+
+uwb_add_test(NAME uwbd_api_test SOURCES token_auth_test.cpp rest_binding_test.cpp LIBS uwbd_api_core)

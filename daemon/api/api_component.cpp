@@ -1,0 +1,213 @@
+#include "daemon/api/api_component.h"
+
+#include <fcntl.h>
+#include <grpcpp/ext/proto_server_reflection_plugin.h>
+#include <grpcpp/grpcpp.h>
+#include <grpcpp/health_check_service_interface.h>
+#include <sodium.h>
+#include <spdlog/spdlog.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <fstream>
+#include <sstream>
+
+#include "daemon/api/api_services.h"
+#include "daemon/api/rest_gateway.h"
+#include "daemon/api/token_auth.h"
+#include "daemon/http/http_router.h"
+
+namespace uwb {
+
+struct ApiServices {
+  explicit ApiServices(const ApiDeps& d)
+      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d) {}
+  SitesServiceImpl sites;
+  AnchorsServiceImpl anchors;
+  DevicesServiceImpl devices;
+  PositionsServiceImpl positions;
+  ConfigServiceImpl config;
+  TokensServiceImpl tokens;
+};
+
+namespace {
+
+class FunctionStoreRunner final : public StoreRunner {
+ public:
+  explicit FunctionStoreRunner(std::function<void(std::function<void(Store&)>)> post) : post_(std::move(post)) {}
+  void Post(std::function<void(Store&)> work) override { post_(std::move(work)); }
+
+ private:
+  std::function<void(std::function<void(Store&)>)> post_;
+};
+
+bool ReadFile(const std::string& path, std::string* out, std::string* error) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    *error = "cannot read " + path;
+    return false;
+  }
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  *out = ss.str();
+  return true;
+}
+
+int64_t NowMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
+}
+
+std::string Endpoint(const std::string& bind, uint16_t port) {
+  return (bind.find(':') != std::string::npos ? "[" + bind + "]" : bind) + ":" + std::to_string(port);
+}
+
+}  // namespace
+
+ApiComponent::ApiComponent(ApiBackend backend) : backend_(std::move(backend)) {}
+ApiComponent::~ApiComponent() { Stop(); }
+
+bool ApiComponent::BootstrapTokens(const std::string& state_dir, std::string* error) {
+  auto listed = RunOnStore<StoreResult<std::vector<ApiTokenRecord>>>(*store_ptr_, std::chrono::seconds(10),
+                                                                     [](Store& s) { return s.ListApiTokens(); });
+  if (!listed) {
+    *error = "store did not answer";
+    return false;
+  }
+  if (!listed->ok()) {
+    *error = "tokens: " + listed->status().ToString();
+    return false;
+  }
+  tokens_->Load(listed->value());
+  if (!listed->value().empty()) {
+    spdlog::info("api: {} access token{} loaded", listed->value().size(), listed->value().size() == 1 ? "" : "s");
+    return true;
+  }
+  NewToken admin = GenerateToken("initial admin", ApiRole::kAdmin, "uwbd first start", NowMs());
+  const std::string path = state_dir + "/admin.token";
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
+  if (fd < 0 || ::fchmod(fd, 0600) != 0) {
+    if (fd >= 0) ::close(fd);
+    *error = "cannot write " + path;
+    return false;
+  }
+  const std::string line = admin.secret + "\n";
+  const bool written = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
+  ::close(fd);
+  if (!written) {
+    *error = "cannot write " + path;
+    return false;
+  }
+  const ApiTokenRecord rec = admin.record;
+  auto added = RunOnStore<StoreStatus>(*store_ptr_, std::chrono::seconds(10), [rec](Store& s) { return s.AddApiToken(rec); });
+  if (!added || !added->ok()) {
+    *error = "storing the admin token: " + (added ? added->ToString() : std::string("store did not answer"));
+    return false;
+  }
+  tokens_->Add(rec);
+  spdlog::warn("api: created the initial admin token {} in {} (mode 0600); use it to create other tokens",
+               rec.id, path);
+  return true;
+}
+
+bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
+  const Settings& settings = ctx.settings;
+  if (sodium_init() < 0) {
+    *error = "libsodium init failed";
+    return false;
+  }
+  if (backend_.post_to_store) {
+    store_ = std::make_unique<FunctionStoreRunner>(backend_.post_to_store);
+  } else {
+    store_ = OwnedStoreRunner::Open(settings.state_dir + "/uwbd.db", error);
+    if (!store_) return false;
+  }
+  store_ptr_ = store_.get();
+  tokens_ = std::make_unique<TokenRegistry>();
+  if (!BootstrapTokens(settings.state_dir, error)) return false;
+
+  ApiDeps deps;
+  deps.store = store_ptr_;
+  deps.gateway = backend_.gateway ? backend_.gateway() : nullptr;
+  deps.tokens = tokens_.get();
+  deps.hub = &ctx.hub;
+  services_ = std::make_unique<ApiServices>(deps);
+
+  grpc::EnableDefaultHealthCheckService(true);
+  grpc::reflection::InitProtoReflectionServerBuilderPlugin();
+  grpc::ServerBuilder builder;
+  std::shared_ptr<grpc::ServerCredentials> creds = grpc::InsecureServerCredentials();
+  if (!settings.api_tls_cert.empty() || !settings.api_tls_key.empty()) {
+    grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
+    if (!ReadFile(settings.api_tls_key, &pair.private_key, error) ||
+        !ReadFile(settings.api_tls_cert, &pair.cert_chain, error)) {
+      *error = "api tls: " + *error;
+      return false;
+    }
+    grpc::SslServerCredentialsOptions opts;
+    opts.pem_key_cert_pairs.push_back(std::move(pair));
+    creds = grpc::SslServerCredentials(opts);
+  }
+  int port = 0;
+  builder.AddListeningPort(Endpoint(settings.bind, settings.grpc_port), creds, &port);
+  builder.RegisterService(&services_->sites);
+  builder.RegisterService(&services_->anchors);
+  builder.RegisterService(&services_->devices);
+  builder.RegisterService(&services_->positions);
+  builder.RegisterService(&services_->config);
+  builder.RegisterService(&services_->tokens);
+  server_ = builder.BuildAndStart();
+  if (!server_ || port == 0) {
+    *error = "grpc: cannot listen on " + Endpoint(settings.bind, settings.grpc_port);
+    server_.reset();
+    return false;
+  }
+  grpc_port_ = static_cast<uint16_t>(port);
+  if (auto* health = server_->GetHealthCheckService()) health->SetServingStatus(true);
+  spdlog::info("grpc listening on {}{}", Endpoint(settings.bind, grpc_port_), settings.api_tls_cert.empty() ? "" : " (TLS)");
+
+  // REST/JSON + WebSocket from the services' http annotations, over an in-process channel.
+  rest_ = std::make_unique<RestGateway>(server_->InProcessChannel(grpc::ChannelArguments()), deps.timeout);
+  std::vector<const google::protobuf::ServiceDescriptor*> descriptors;
+  for (const char* name : {api::SitesService::service_full_name(), api::AnchorsService::service_full_name(),
+                           api::DevicesService::service_full_name(), api::PositionsService::service_full_name(),
+                           api::ConfigService::service_full_name(), api::TokensService::service_full_name()}) {
+    const auto* d = google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(name);
+    if (d == nullptr) {
+      *error = std::string("no descriptor for ") + name;
+      return false;
+    }
+    descriptors.push_back(d);
+  }
+  std::vector<std::string> skipped;
+  if (!rest_->Register(descriptors, &ctx.http_routes, &skipped, error)) {
+    *error = "rest mapping: " + *error;
+    return false;
+  }
+  for (const auto& s : skipped) spdlog::warn("api: route {} already registered by another component; kept theirs", s);
+  spdlog::info("api: {} REST routes from the http annotations", rest_->route_count());
+  try {
+    ctx.http_routes.Add(HttpVerb::get, "/openapi.json", [](const HttpRequest& req, const RouteParams&) {
+      return JsonResponse(req, HttpStatus::ok, kOpenApiJson);
+    });
+  } catch (const std::invalid_argument&) {
+    spdlog::warn("api: /openapi.json already registered");
+  }
+  return true;
+}
+
+void ApiComponent::Stop() {
+  if (rest_) rest_->CloseStreams();
+  if (services_) services_->positions.Shutdown();
+  if (server_) {
+    server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
+    server_->Wait();
+    server_.reset();
+  }
+  rest_.reset();
+  services_.reset();
+  store_.reset();
+  store_ptr_ = nullptr;
+}
+
+}  // namespace uwb

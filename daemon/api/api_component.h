@@ -1,0 +1,66 @@
+// ApiComponent: uwbd's public API (issue 5) — the gRPC server on settings.bind:grpc_port (with
+// server reflection and the standard grpc.health.v1 service), the REST/JSON + WebSocket mapping
+// on the HTTP port (rest_gateway.h), GET /openapi.json (generated from the protos at build time),
+// and bearer-token access control (token_auth.h).
+//
+// Start(): store access (ApiBackend::store, else its own Store at <state-dir>/uwbd.db), tokens
+// loaded; with no token at all it creates an admin token, writes it to <state-dir>/admin.token
+// (mode 0600) and logs where it is. TLS: with settings api_tls_cert and api_tls_key (PEM files) the
+// gRPC port serves TLS only. /healthz and /metrics stay unauthenticated (daemon.h).
+// Ownership: the backend's pointees must outlive the component. Thread-safety: as Component.
+#pragma once
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "daemon/app/component.h"
+#include "daemon/api/store_runner.h"
+#include "daemon/devices/gateway_control.h"
+
+namespace grpc {
+class Server;
+}
+
+namespace uwb {
+
+class RestGateway;
+class TokenRegistry;
+class PositionsServiceImpl;
+struct ApiServices;
+
+// Where the API reaches the gateway core; evaluated at Start() (after the gateway started).
+struct ApiBackend {
+  // Posts store work to the thread owning the Store; empty: the component opens its own Store.
+  std::function<void(std::function<void(Store&)>)> post_to_store;
+  // The gateway's control API; empty or null: board-affecting edits go to the store only.
+  std::function<GatewayControl*()> gateway;
+};
+
+class ApiComponent final : public Component {
+ public:
+  explicit ApiComponent(ApiBackend backend = {});
+  ~ApiComponent() override;
+  const char* name() const override { return "api"; }
+  bool Start(DaemonContext& ctx, std::string* error) override;
+  void Stop() override;
+
+  uint16_t grpc_port() const { return grpc_port_; }
+
+ private:
+  bool BootstrapTokens(const std::string& state_dir, std::string* error);
+
+  ApiBackend backend_;
+  std::unique_ptr<StoreRunner> store_;
+  StoreRunner* store_ptr_ = nullptr;
+  std::unique_ptr<TokenRegistry> tokens_;
+  std::unique_ptr<ApiServices> services_;
+  std::unique_ptr<grpc::Server> server_;
+  std::unique_ptr<RestGateway> rest_;
+  uint16_t grpc_port_ = 0;
+};
+
+// The OpenAPI (swagger 2.0) description generated from proto/uwb/v1 at build time.
+extern const char* const kOpenApiJson;
+
+}  // namespace uwb

@@ -1,0 +1,145 @@
+// The uwb.v1.api gRPC services of uwbd (proto/uwb/v1/*.proto). One implementation serves both
+// transports: gRPC directly, REST/JSON and WebSocket through rest_gateway.h over an in-process channel.
+//
+// Every call first checks the bearer token in the "authorization" metadata (UNAUTHENTICATED when
+// missing or unknown, PERMISSION_DENIED when the role is too low): reads need viewer, survey /
+// device / config changes operator, tokens admin. Errors carry real status codes: INVALID_ARGUMENT
+// naming the field, NOT_FOUND, ALREADY_EXISTS, FAILED_PRECONDITION (e.g. a stale expected_version),
+// UNAVAILABLE when the store thread does not answer within ApiDeps::timeout.
+// Board-affecting changes (anchors, approve/reject, site settings) go through GatewayControl when
+// the gateway core runs (it makes and pushes the config revision); without one (ApiDeps::gateway
+// null) they are written to the store only. Everything else uses the Store on its own thread.
+// Ownership: the services borrow ApiDeps' pointees, which must outlive the gRPC server.
+// Thread-safety: methods run concurrently on gRPC's threads; all shared state is behind the
+// StoreRunner, the TokenRegistry and the hub.
+#pragma once
+
+#include <chrono>
+#include <cstdint>
+#include <functional>
+#include <string>
+
+#include "daemon/api/store_runner.h"
+#include "daemon/api/token_auth.h"
+#include "daemon/devices/gateway_control.h"
+#include "daemon/hub/position_hub.h"
+#include "uwb/v1/anchors.grpc.pb.h"
+#include "uwb/v1/config.grpc.pb.h"
+#include "uwb/v1/devices.grpc.pb.h"
+#include "uwb/v1/positions.grpc.pb.h"
+#include "uwb/v1/sites.grpc.pb.h"
+#include "uwb/v1/tokens.grpc.pb.h"
+
+namespace uwb {
+
+struct ApiDeps {
+  StoreRunner* store = nullptr;       // required
+  GatewayControl* gateway = nullptr;  // optional, see above
+  TokenRegistry* tokens = nullptr;    // required
+  PositionHub* hub = nullptr;         // required by WatchPositions
+  std::chrono::milliseconds timeout{5000};  // per store / gateway call
+  size_t watch_queue = 256;           // hub ring per WatchPositions stream
+};
+
+// OK with *who = "token:<id>(<name>)" when the call's bearer token has at least `need`.
+grpc::Status Authorize(const ApiDeps& deps, const grpc::ServerContext* ctx, ApiRole need, std::string* who);
+
+namespace api = ::uwb::v1::api;
+
+class SitesServiceImpl final : public api::SitesService::Service {
+ public:
+  explicit SitesServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status ListSites(grpc::ServerContext*, const api::ListSitesRequest*, api::ListSitesResponse*) override;
+  grpc::Status GetSite(grpc::ServerContext*, const api::GetSiteRequest*, api::Site*) override;
+  grpc::Status CreateSite(grpc::ServerContext*, const api::CreateSiteRequest*, api::Site*) override;
+  grpc::Status UpdateSite(grpc::ServerContext*, const api::UpdateSiteRequest*, api::Site*) override;
+  grpc::Status DeleteSite(grpc::ServerContext*, const api::DeleteSiteRequest*, google::protobuf::Empty*) override;
+  grpc::Status SetFloorPlan(grpc::ServerContext*, const api::FloorPlan*, api::Site*) override;
+  grpc::Status GetFloorPlan(grpc::ServerContext*, const api::GetFloorPlanRequest*, api::FloorPlan*) override;
+
+ private:
+  ApiDeps d_;
+};
+
+class AnchorsServiceImpl final : public api::AnchorsService::Service {
+ public:
+  explicit AnchorsServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status ListAnchors(grpc::ServerContext*, const api::ListAnchorsRequest*, api::ListAnchorsResponse*) override;
+  grpc::Status GetAnchor(grpc::ServerContext*, const api::GetAnchorRequest*, api::Anchor*) override;
+  grpc::Status CreateAnchor(grpc::ServerContext*, const api::CreateAnchorRequest*, api::AnchorResponse*) override;
+  grpc::Status UpdateAnchor(grpc::ServerContext*, const api::UpdateAnchorRequest*, api::AnchorResponse*) override;
+  grpc::Status DeleteAnchor(grpc::ServerContext*, const api::DeleteAnchorRequest*, google::protobuf::Empty*) override;
+  grpc::Status ImportAnchors(grpc::ServerContext*, const api::ImportAnchorsRequest*,
+                             api::ImportAnchorsResponse*) override;
+  grpc::Status ExportAnchors(grpc::ServerContext*, const api::ExportAnchorsRequest*,
+                             api::ExportAnchorsResponse*) override;
+  grpc::Status GetAnchorHistory(grpc::ServerContext*, const api::GetAnchorHistoryRequest*,
+                                api::GetAnchorHistoryResponse*) override;
+
+ private:
+  ApiDeps d_;
+};
+
+class DevicesServiceImpl final : public api::DevicesService::Service {
+ public:
+  explicit DevicesServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status ListDevices(grpc::ServerContext*, const api::ListDevicesRequest*, api::ListDevicesResponse*) override;
+  grpc::Status GetDevice(grpc::ServerContext*, const api::GetDeviceRequest*, api::Device*) override;
+  grpc::Status ApproveDevice(grpc::ServerContext*, const api::ApproveDeviceRequest*, api::DeviceResponse*) override;
+  grpc::Status RejectDevice(grpc::ServerContext*, const api::RejectDeviceRequest*, api::DeviceResponse*) override;
+  grpc::Status SetDeviceRole(grpc::ServerContext*, const api::SetDeviceRoleRequest*, api::DeviceResponse*) override;
+  grpc::Status IdentifyDevice(grpc::ServerContext*, const api::IdentifyDeviceRequest*, api::CommandResponse*) override;
+  grpc::Status RebootDevice(grpc::ServerContext*, const api::RebootDeviceRequest*, api::CommandResponse*) override;
+
+ private:
+  grpc::Status Load(uint64_t id, api::Device* out);
+  ApiDeps d_;
+};
+
+class PositionsServiceImpl final : public api::PositionsService::Service {
+ public:
+  explicit PositionsServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status GetLatestPositions(grpc::ServerContext*, const api::GetLatestPositionsRequest*,
+                                  api::GetLatestPositionsResponse*) override;
+  grpc::Status ListPositionHistory(grpc::ServerContext*, const api::ListPositionHistoryRequest*,
+                                   api::ListPositionHistoryResponse*) override;
+  // Runs until the client cancels or the server shuts down (Shutdown()).
+  grpc::Status WatchPositions(grpc::ServerContext*, const api::WatchPositionsRequest*,
+                              grpc::ServerWriter<api::PositionUpdate>*) override;
+  // Ends every running WatchPositions (before grpc::Server::Shutdown, which waits for them).
+  void Shutdown() { stopping_.store(true); }
+
+ private:
+  ApiDeps d_;
+  std::atomic<bool> stopping_{false};
+};
+
+class ConfigServiceImpl final : public api::ConfigService::Service {
+ public:
+  explicit ConfigServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status GetSettings(grpc::ServerContext*, const api::GetSettingsRequest*, api::SettingsResponse*) override;
+  grpc::Status UpdateSettings(grpc::ServerContext*, const api::UpdateSettingsRequest*,
+                              api::SettingsResponse*) override;
+  grpc::Status ListRevisions(grpc::ServerContext*, const api::ListRevisionsRequest*,
+                             api::ListRevisionsResponse*) override;
+  grpc::Status GetRevision(grpc::ServerContext*, const api::GetRevisionRequest*, api::ConfigRevision*) override;
+  grpc::Status GetConfigStatus(grpc::ServerContext*, const api::GetConfigStatusRequest*,
+                               api::GetConfigStatusResponse*) override;
+
+ private:
+  grpc::Status ReadSettings(api::SettingsResponse* out);
+  ApiDeps d_;
+};
+
+class TokensServiceImpl final : public api::TokensService::Service {
+ public:
+  explicit TokensServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status CreateToken(grpc::ServerContext*, const api::CreateTokenRequest*, api::CreateTokenResponse*) override;
+  grpc::Status ListTokens(grpc::ServerContext*, const api::ListTokensRequest*, api::ListTokensResponse*) override;
+  grpc::Status RevokeToken(grpc::ServerContext*, const api::RevokeTokenRequest*, google::protobuf::Empty*) override;
+
+ private:
+  ApiDeps d_;
+};
+
+}  // namespace uwb

@@ -1,0 +1,127 @@
+#include "daemon/api/rest_binding.h"
+
+#include <google/protobuf/descriptor.h>
+#include <gtest/gtest.h>
+
+#include "uwb/v1/anchors.pb.h"
+#include "uwb/v1/devices.pb.h"
+#include "uwb/v1/positions.pb.h"
+
+namespace uwb {
+namespace {
+
+namespace api = ::uwb::v1::api;
+
+const google::protobuf::MethodDescriptor* Method(const std::string& full) {
+  const auto* m = google::protobuf::DescriptorPool::generated_pool()->FindMethodByName(full);
+  EXPECT_NE(m, nullptr) << full;
+  return m;
+}
+
+RestRoute Route(const std::string& full) {
+  std::vector<RestRoute> routes;
+  std::string error;
+  EXPECT_TRUE(ParseRoutes(Method(full), &routes, &error)) << error;
+  EXPECT_EQ(routes.size(), 1u);
+  return routes.empty() ? RestRoute{} : routes.front();
+}
+
+TEST(RestBinding, ParsesTemplatesWithVerbsAndVariables) {
+  api::ApproveDeviceRequest::descriptor();  // link the protos
+  RestRoute approve = Route("uwb.v1.api.DevicesService.ApproveDevice");
+  EXPECT_EQ(approve.verb, HttpVerb::post);
+  EXPECT_EQ(approve.custom_verb, "approve");
+  EXPECT_EQ(approve.body, "*");
+  EXPECT_EQ(approve.RouterPattern(), "/v1/devices/{p0}");
+  EXPECT_EQ(approve.grpc_path, "/uwb.v1.api.DevicesService/ApproveDevice");
+  auto b = approve.Match("/v1/devices/42:approve");
+  ASSERT_TRUE(b.has_value());
+  ASSERT_EQ(b->size(), 1u);
+  EXPECT_EQ((*b)[0].first, "id");
+  EXPECT_EQ((*b)[0].second, "42");
+  EXPECT_FALSE(approve.Match("/v1/devices/42:reject").has_value());
+  EXPECT_FALSE(approve.Match("/v1/devices/42").has_value());
+
+  RestRoute get = Route("uwb.v1.api.DevicesService.GetDevice");
+  EXPECT_TRUE(get.Match("/v1/devices/42").has_value());
+  EXPECT_FALSE(get.Match("/v1/devices/42:approve").has_value());
+
+  RestRoute watch = Route("uwb.v1.api.PositionsService.WatchPositions");
+  EXPECT_TRUE(watch.streaming);
+  EXPECT_EQ(watch.RouterPattern(), "/v1/positions:watch");
+  EXPECT_TRUE(watch.Match("/v1/positions:watch").has_value());
+  EXPECT_FALSE(watch.Match("/v1/positions").has_value());
+}
+
+TEST(RestBinding, BindsPathBodyAndQuery) {
+  RestRoute patch = Route("uwb.v1.api.AnchorsService.UpdateAnchor");
+  api::UpdateAnchorRequest req;
+  std::string error;
+  ASSERT_TRUE(BindRequest(patch, {{"id", "A 1"}}, "", R"({"x_m": 1.25, "notes": "moved"})", &req, &error)) << error;
+  EXPECT_EQ(req.id(), "A 1");
+  ASSERT_TRUE(req.has_x_m());
+  EXPECT_DOUBLE_EQ(req.x_m().value(), 1.25);
+  EXPECT_FALSE(req.has_y_m());
+  EXPECT_EQ(req.notes().value(), "moved");
+
+  RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
+  api::ListPositionHistoryRequest h;
+  ASSERT_TRUE(BindRequest(history, {}, "tag_id=7&start_ns=100&source=POSITION_SOURCE_TAG&limit=5", "", &h, &error))
+      << error;
+  EXPECT_EQ(h.tag_id(), 7u);
+  EXPECT_EQ(h.start_ns(), 100);
+  EXPECT_EQ(h.source(), api::POSITION_SOURCE_TAG);
+  EXPECT_EQ(h.limit(), 5u);
+
+  RestRoute watch = Route("uwb.v1.api.PositionsService.WatchPositions");
+  api::WatchPositionsRequest w;
+  ASSERT_TRUE(BindRequest(watch, {}, "tag_ids=1&tag_ids=2&access_token=x", "", &w, &error, {"access_token"})) << error;
+  EXPECT_EQ(w.tag_ids_size(), 2);
+}
+
+TEST(RestBinding, RejectsBadInputNamingTheProblem) {
+  RestRoute create = Route("uwb.v1.api.AnchorsService.CreateAnchor");
+  std::string error;
+  api::CreateAnchorRequest c;
+  EXPECT_FALSE(BindRequest(create, {}, "", "{not json", &c, &error));
+  EXPECT_NE(error.find("request body"), std::string::npos) << error;
+  c.Clear();
+  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","colour":"red"})", &c, &error));
+  EXPECT_NE(error.find("colour"), std::string::npos) << error;
+  c.Clear();
+  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","x_m":"far"})", &c, &error));
+  EXPECT_NE(error.find("x_m"), std::string::npos) << error;
+
+  RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
+  api::ListPositionHistoryRequest h;
+  EXPECT_FALSE(BindRequest(history, {}, "tag=7", "", &h, &error));
+  EXPECT_NE(error.find("tag"), std::string::npos) << error;
+  EXPECT_FALSE(BindRequest(history, {}, "tag_id=-1", "", &h, &error));
+  EXPECT_NE(error.find("tag_id"), std::string::npos) << error;
+  EXPECT_FALSE(BindRequest(history, {}, "", "{}", &h, &error));  // GET takes no body
+
+  RestRoute get = Route("uwb.v1.api.DevicesService.GetDevice");
+  api::GetDeviceRequest g;
+  EXPECT_FALSE(BindRequest(get, {{"id", "0xZZ"}}, "", "", &g, &error));
+  EXPECT_NE(error.find("id"), std::string::npos) << error;
+}
+
+TEST(RestBinding, PercentDecoding) {
+  std::string out;
+  EXPECT_TRUE(PercentDecode("a%20b%2Fc", &out));
+  EXPECT_EQ(out, "a b/c");
+  EXPECT_FALSE(PercentDecode("a%2", &out));
+  EXPECT_FALSE(PercentDecode("a%zz", &out));
+}
+
+TEST(RestBinding, RestJsonUsesProtoNamesAndPrintsDefaults) {
+  api::Anchor a;
+  a.set_id("A1");
+  a.set_device_id(5);
+  const std::string json = MessageToRestJson(a);
+  EXPECT_NE(json.find("\"device_id\":\"5\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"x_m\":0"), std::string::npos) << json;
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,0 +1,412 @@
+// SitesService and AnchorsService: the site, its floor plan and the anchor survey.
+#include <cstdio>
+
+#include "daemon/api/api_services.h"
+#include "daemon/api/api_util.h"
+#include "daemon/store/survey_csv.h"
+
+namespace uwb {
+
+using api_util::Call;
+using api_util::WaitGateway;
+
+namespace {
+
+void ToProto(const SiteRecord& r, api::Site* out) {
+  out->set_id(r.id);
+  out->set_name(r.fields.name);
+  out->set_scale_px_per_m(r.fields.scale_px_per_m);
+  out->set_origin_x_px(r.fields.origin_x_px);
+  out->set_origin_y_px(r.fields.origin_y_px);
+  out->set_rotation_rad(r.fields.rotation_rad);
+  out->set_floor_plan_mime(r.floor_plan_mime.value_or(""));
+  out->set_floor_plan_bytes(r.floor_plan_bytes);
+  out->set_created_at_ms(r.created_at_ms);
+  out->set_updated_at_ms(r.updated_at_ms);
+}
+
+grpc::Status SiteFieldsOf(const api::Site& s, SiteFields* f) {
+  if (s.name().empty()) return InvalidField("site.name", "required");
+  if (!(s.scale_px_per_m() > 0)) return InvalidField("site.scale_px_per_m", "must be > 0");
+  f->name = s.name();
+  f->scale_px_per_m = s.scale_px_per_m();
+  f->origin_x_px = s.origin_x_px();
+  f->origin_y_px = s.origin_y_px();
+  f->rotation_rad = s.rotation_rad();
+  return grpc::Status::OK;
+}
+
+void ToProto(const AnchorRecord& r, api::Anchor* out) {
+  const AnchorFields& f = r.fields;
+  out->set_id(f.id);
+  out->set_site_id(f.site_id.value_or(0));
+  out->set_x_m(f.x_m);
+  out->set_y_m(f.y_m);
+  out->set_z_m(f.z_m);
+  out->set_antenna_delay_ticks(f.antenna_delay_ticks);
+  out->set_device_id(f.device_id.value_or(0));
+  out->set_surveyed_at_ms(f.surveyed_at_ms.value_or(0));
+  out->set_method(f.method);
+  out->set_notes(f.notes);
+  out->set_version(r.version);
+  out->set_created_at_ms(r.created_at_ms);
+  out->set_updated_at_ms(r.updated_at_ms);
+}
+
+grpc::Status CheckAnchorId(const std::string& field, const std::string& id) {
+  if (id.empty()) return InvalidField(field, "required");
+  return grpc::Status::OK;
+}
+
+template <typename T>
+std::optional<T> NonZero(T v) {
+  return v == T{} ? std::nullopt : std::optional<T>(v);
+}
+
+std::string CsvNumber(double v) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+}  // namespace
+
+// ---------------------------------------------------------------- sites
+
+grpc::Status SitesServiceImpl::ListSites(grpc::ServerContext* ctx, const api::ListSitesRequest*,
+                                         api::ListSitesResponse* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  auto [st, r] = Call<StoreResult<std::vector<SiteRecord>>>(d_, "list sites", [](Store& s) { return s.ListSites(); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  for (const auto& site : r->value()) ToProto(site, out->add_sites());
+  return grpc::Status::OK;
+}
+
+grpc::Status SitesServiceImpl::GetSite(grpc::ServerContext* ctx, const api::GetSiteRequest* req, api::Site* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  const int64_t id = req->id();
+  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "get site", [id](Store& s) { return s.GetSite(id); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out);
+  return grpc::Status::OK;
+}
+
+grpc::Status SitesServiceImpl::CreateSite(grpc::ServerContext* ctx, const api::CreateSiteRequest* req,
+                                          api::Site* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
+  if (!req->has_site()) return InvalidField("site", "required");
+  SiteFields f;
+  UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
+  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "create site", [f](Store& s) { return s.CreateSite(f); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out);
+  return grpc::Status::OK;
+}
+
+grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::UpdateSiteRequest* req,
+                                          api::Site* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
+  if (!req->has_site()) return InvalidField("site", "required");
+  SiteFields f;
+  UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
+  const int64_t id = req->id();
+  auto [st, r] =
+      Call<StoreResult<SiteRecord>>(d_, "update site", [id, f](Store& s) { return s.UpdateSite(id, f); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out);
+  return grpc::Status::OK;
+}
+
+grpc::Status SitesServiceImpl::DeleteSite(grpc::ServerContext* ctx, const api::DeleteSiteRequest* req,
+                                          google::protobuf::Empty*) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
+  const int64_t id = req->id();
+  auto [st, r] = Call<StoreStatus>(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); });
+  UWB_API_RETURN_IF_ERROR(st);
+  return ToGrpc(*r);
+}
+
+grpc::Status SitesServiceImpl::SetFloorPlan(grpc::ServerContext* ctx, const api::FloorPlan* req, api::Site* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
+  if (req->mime().empty()) return InvalidField("mime", "required");
+  if (req->image().empty()) return InvalidField("image", "required");
+  FloorPlan plan{req->mime(), std::vector<uint8_t>(req->image().begin(), req->image().end())};
+  const int64_t id = req->site_id();
+  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "set floor plan", [id, plan](Store& s) -> StoreResult<SiteRecord> {
+    if (StoreStatus set = s.SetFloorPlan(id, plan); !set.ok()) return set;
+    return s.GetSite(id);
+  });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out);
+  return grpc::Status::OK;
+}
+
+grpc::Status SitesServiceImpl::GetFloorPlan(grpc::ServerContext* ctx, const api::GetFloorPlanRequest* req,
+                                            api::FloorPlan* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  const int64_t id = req->site_id();
+  auto [st, r] = Call<StoreResult<FloorPlan>>(d_, "get floor plan", [id](Store& s) { return s.GetFloorPlan(id); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  out->set_site_id(id);
+  out->set_mime(r->value().mime);
+  out->set_image(std::string(r->value().bytes.begin(), r->value().bytes.end()));
+  return grpc::Status::OK;
+}
+
+// ---------------------------------------------------------------- anchors
+
+grpc::Status AnchorsServiceImpl::ListAnchors(grpc::ServerContext* ctx, const api::ListAnchorsRequest*,
+                                             api::ListAnchorsResponse* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  auto [st, r] =
+      Call<StoreResult<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  for (const auto& a : r->value()) ToProto(a, out->add_anchors());
+  return grpc::Status::OK;
+}
+
+grpc::Status AnchorsServiceImpl::GetAnchor(grpc::ServerContext* ctx, const api::GetAnchorRequest* req,
+                                           api::Anchor* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
+  const std::string id = req->id();
+  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out);
+  return grpc::Status::OK;
+}
+
+grpc::Status AnchorsServiceImpl::CreateAnchor(grpc::ServerContext* ctx, const api::CreateAnchorRequest* req,
+                                              api::AnchorResponse* out) {
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, &who));
+  if (!req->has_anchor()) return InvalidField("anchor", "required");
+  const api::Anchor& a = req->anchor();
+  UWB_API_RETURN_IF_ERROR(CheckAnchorId("anchor.id", a.id()));
+  if (a.antenna_delay_ticks() > 0xFFFF) return InvalidField("anchor.antenna_delay_ticks", "at most 65535");
+  AnchorFields f;
+  f.id = a.id();
+  f.site_id = NonZero(a.site_id());
+  f.x_m = a.x_m();
+  f.y_m = a.y_m();
+  f.z_m = a.z_m();
+  if (a.antenna_delay_ticks() != 0) f.antenna_delay_ticks = static_cast<uint16_t>(a.antenna_delay_ticks());
+  f.device_id = NonZero(a.device_id());
+  f.surveyed_at_ms = NonZero(a.surveyed_at_ms());
+  f.method = a.method().empty() ? "api" : a.method();
+  f.notes = a.notes();
+  if (d_.gateway == nullptr) {
+    auto [st, r] =
+        Call<StoreResult<AnchorRecord>>(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); });
+    UWB_API_RETURN_IF_ERROR(st);
+    if (!r->ok()) return ToGrpc(r->status());
+    ToProto(r->value(), out->mutable_anchor());
+    return grpc::Status::OK;
+  }
+  // Through the gateway (config revision + push), then the fields it does not carry.
+  auto [st, exists] = Call<bool>(d_, "get anchor", [id = f.id](Store& s) { return s.GetAnchor(id).ok(); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (*exists) return grpc::Status(grpc::StatusCode::ALREADY_EXISTS, "anchor " + f.id + " already exists");
+  AnchorEdit edit;
+  edit.id = f.id;
+  edit.x_m = f.x_m;
+  edit.y_m = f.y_m;
+  edit.z_m = f.z_m;
+  edit.antenna_delay_ticks = f.antenna_delay_ticks;
+  edit.device_id = f.device_id;
+  edit.who = who;
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->UpsertAnchor(edit), "add anchor", &revision));
+  AnchorPatch extra;
+  extra.site_id = f.site_id;
+  extra.surveyed_at_ms = f.surveyed_at_ms;
+  extra.method = f.method;
+  extra.notes = f.notes;
+  auto [st2, r] = Call<StoreResult<AnchorRecord>>(
+      d_, "update anchor", [id = f.id, extra, who](Store& s) { return s.UpdateAnchor(id, extra, who); });
+  UWB_API_RETURN_IF_ERROR(st2);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out->mutable_anchor());
+  out->set_config_revision(revision);
+  return grpc::Status::OK;
+}
+
+grpc::Status AnchorsServiceImpl::UpdateAnchor(grpc::ServerContext* ctx, const api::UpdateAnchorRequest* req,
+                                              api::AnchorResponse* out) {
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, &who));
+  UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
+  const std::string id = req->id();
+  AnchorPatch board;  // what the boards see
+  AnchorPatch extra;  // bookkeeping only
+  if (req->has_x_m()) board.x_m = req->x_m().value();
+  if (req->has_y_m()) board.y_m = req->y_m().value();
+  if (req->has_z_m()) board.z_m = req->z_m().value();
+  if (req->has_antenna_delay_ticks()) {
+    if (req->antenna_delay_ticks().value() > 0xFFFF) return InvalidField("antenna_delay_ticks", "at most 65535");
+    board.antenna_delay_ticks = static_cast<uint16_t>(req->antenna_delay_ticks().value());
+  }
+  if (req->has_device_id()) board.device_id = NonZero(req->device_id().value());
+  if (req->has_site_id()) extra.site_id = NonZero(req->site_id().value());
+  if (req->has_surveyed_at_ms()) extra.surveyed_at_ms = NonZero(req->surveyed_at_ms().value());
+  if (req->has_method()) extra.method = req->method().value();
+  if (req->has_notes()) extra.notes = req->notes().value();
+  const std::optional<int64_t> expected = NonZero(req->expected_version());
+  const bool board_change = board.x_m || board.y_m || board.z_m || board.antenna_delay_ticks || board.device_id;
+
+  int64_t revision = 0;
+  if (d_.gateway != nullptr && board_change) {
+    auto [st, cur] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
+    UWB_API_RETURN_IF_ERROR(st);
+    if (!cur->ok()) return ToGrpc(cur->status());
+    if (expected && cur->value().version != *expected) {
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          "anchor " + id + " is at version " + std::to_string(cur->value().version) + ", not " +
+                              std::to_string(*expected));
+    }
+    AnchorEdit edit;
+    edit.id = id;
+    edit.x_m = board.x_m;
+    edit.y_m = board.y_m;
+    edit.z_m = board.z_m;
+    edit.antenna_delay_ticks = board.antenna_delay_ticks;
+    edit.device_id = board.device_id;
+    edit.who = who;
+    UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->UpsertAnchor(edit), "update anchor", &revision));
+    board = AnchorPatch{};
+  }
+  AnchorPatch all = extra;
+  all.x_m = board.x_m;
+  all.y_m = board.y_m;
+  all.z_m = board.z_m;
+  all.antenna_delay_ticks = board.antenna_delay_ticks;
+  all.device_id = board.device_id;
+  const std::optional<int64_t> expect_now = d_.gateway != nullptr && board_change ? std::nullopt : expected;
+  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", [id, all, who, expect_now](Store& s) {
+    return s.UpdateAnchor(id, all, who, expect_now);
+  });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out->mutable_anchor());
+  out->set_config_revision(revision);
+  return grpc::Status::OK;
+}
+
+grpc::Status AnchorsServiceImpl::DeleteAnchor(grpc::ServerContext* ctx, const api::DeleteAnchorRequest* req,
+                                              google::protobuf::Empty*) {
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, &who));
+  UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
+  const std::string id = req->id();
+  const std::optional<int64_t> expected = NonZero(req->expected_version());
+  if (d_.gateway != nullptr) {
+    auto [st, cur] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
+    UWB_API_RETURN_IF_ERROR(st);
+    if (!cur->ok()) return ToGrpc(cur->status());
+    if (expected && cur->value().version != *expected) {
+      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
+                          "anchor " + id + " is at version " + std::to_string(cur->value().version));
+    }
+    return WaitGateway(d_, d_.gateway->DeleteAnchor(id), "delete anchor", nullptr);
+  }
+  auto [st, r] =
+      Call<StoreStatus>(d_, "delete anchor", [id, who, expected](Store& s) { return s.DeleteAnchor(id, who, expected); });
+  UWB_API_RETURN_IF_ERROR(st);
+  return ToGrpc(*r);
+}
+
+grpc::Status AnchorsServiceImpl::ImportAnchors(grpc::ServerContext* ctx, const api::ImportAnchorsRequest* req,
+                                               api::ImportAnchorsResponse* out) {
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, &who));
+  if (req->rows_size() > 0 && !req->csv().empty()) return InvalidField("csv", "give either rows or csv, not both");
+  std::vector<SurveyRow> rows;
+  if (!req->csv().empty()) {
+    auto parsed = ParseSurveyCsv("csv", req->csv());
+    if (!parsed.ok()) return ToGrpc(parsed.status());
+    rows = std::move(parsed.value());
+  } else {
+    int line = 0;
+    for (const auto& r : req->rows()) {
+      ++line;
+      if (r.id().empty()) return InvalidField("rows[" + std::to_string(line - 1) + "].id", "required");
+      if (r.antenna_delay_ticks() > 0xFFFF) {
+        return InvalidField("rows[" + std::to_string(line - 1) + "].antenna_delay_ticks", "at most 65535");
+      }
+      SurveyRow row;
+      row.id = r.id();
+      row.x_m = r.x_m();
+      row.y_m = r.y_m();
+      row.z_m = r.z_m();
+      if (r.antenna_delay_ticks() != 0) row.antenna_delay_ticks = static_cast<uint16_t>(r.antenna_delay_ticks());
+      row.device_id = NonZero(r.device_id());
+      row.line = line;
+      rows.push_back(std::move(row));
+    }
+  }
+  if (rows.empty()) return InvalidField("rows", "no anchors to import");
+  auto [st, r] = Call<StoreResult<SurveyImportReport>>(d_, "import anchors", [rows, who](Store& s) {
+    return s.ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, who, "api import");
+  });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  for (const auto& id : r->value().added) out->add_added(id);
+  for (const auto& id : r->value().kept_existing) out->add_kept_existing(id);
+  return grpc::Status::OK;
+}
+
+grpc::Status AnchorsServiceImpl::ExportAnchors(grpc::ServerContext* ctx, const api::ExportAnchorsRequest*,
+                                               api::ExportAnchorsResponse* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  auto [st, r] =
+      Call<StoreResult<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  std::string csv = "id,x,y,z,antenna_delay,device\n";
+  for (const auto& a : r->value()) {
+    const AnchorFields& f = a.fields;
+    api::SurveyRow* row = out->add_rows();
+    row->set_id(f.id);
+    row->set_x_m(f.x_m);
+    row->set_y_m(f.y_m);
+    row->set_z_m(f.z_m);
+    row->set_antenna_delay_ticks(f.antenna_delay_ticks);
+    row->set_device_id(f.device_id.value_or(0));
+    csv += f.id + "," + CsvNumber(f.x_m) + "," + CsvNumber(f.y_m) + "," + CsvNumber(f.z_m) + "," +
+           std::to_string(f.antenna_delay_ticks) + "," + (f.device_id ? std::to_string(*f.device_id) : "") + "\n";
+  }
+  out->set_csv(std::move(csv));
+  return grpc::Status::OK;
+}
+
+grpc::Status AnchorsServiceImpl::GetAnchorHistory(grpc::ServerContext* ctx, const api::GetAnchorHistoryRequest* req,
+                                                  api::GetAnchorHistoryResponse* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
+  const std::string id = req->id();
+  auto [st, r] = Call<StoreResult<std::vector<AnchorHistoryEntry>>>(d_, "anchor history",
+                                                                    [id](Store& s) { return s.AnchorHistory(id); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  if (r->value().empty()) return grpc::Status(grpc::StatusCode::NOT_FOUND, "no anchor " + id + " (ever)");
+  for (const auto& e : r->value()) {
+    api::AnchorHistoryEntry* o = out->add_entries();
+    o->set_seq(e.seq);
+    o->set_anchor_id(e.anchor_id);
+    o->set_action(HistoryActionName(e.action));
+    o->set_who(e.who);
+    o->set_at_ms(e.at_ms);
+    o->set_changes_json(e.changes_json);
+  }
+  return grpc::Status::OK;
+}
+
+}  // namespace uwb

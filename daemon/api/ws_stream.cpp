@@ -1,0 +1,247 @@
+#include "daemon/api/ws_stream.h"
+
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+
+#include <boost/asio/post.hpp>
+#include <boost/beast/core/flat_buffer.hpp>
+#include <boost/beast/websocket.hpp>
+#include <deque>
+#include <thread>
+
+#include "daemon/api/api_status.h"
+#include "daemon/api/rest_gateway.h"
+
+namespace uwb {
+namespace {
+
+namespace beast = boost::beast;
+namespace websocket = boost::beast::websocket;
+
+constexpr size_t kMaxQueued = 256;
+
+class WsSession : public std::enable_shared_from_this<WsSession> {
+ public:
+  WsSession(beast::tcp_stream stream, HttpRequest req, std::shared_ptr<std::atomic<size_t>> open,
+            std::shared_ptr<std::atomic<bool>> closing)
+      : ws_(std::move(stream)), req_(std::move(req)), open_(std::move(open)), closing_(std::move(closing)) {
+    open_->fetch_add(1);
+  }
+  ~WsSession() { open_->fetch_sub(1); }
+
+  // On the io thread: a plain HTTP response instead of the upgrade, then close.
+  void Reject(HttpResponse res) {
+    auto self = shared_from_this();
+    auto r = std::make_shared<HttpResponse>(std::move(res));
+    r->keep_alive(false);
+    beast::http::async_write(ws_.next_layer(), *r, [self, r](beast::error_code, size_t) {
+      beast::error_code ignored;
+      self->ws_.next_layer().socket().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ignored);
+    });
+  }
+
+  // Runs the gRPC side on its own thread.
+  void Run(const RestRoute& route, std::unique_ptr<google::protobuf::Message> request,
+           std::shared_ptr<grpc::Channel> channel) {
+    auto self = shared_from_this();
+    std::thread([self, &route, request = std::move(request), channel]() mutable {
+      self->Pump(route, *request, std::move(channel));
+    }).detach();
+  }
+
+ private:
+  bool Next(grpc::CompletionQueue& cq, bool* ok) {
+    void* tag = nullptr;
+    for (;;) {
+      const auto st = cq.AsyncNext(&tag, ok, std::chrono::system_clock::now() + std::chrono::milliseconds(200));
+      if (st == grpc::CompletionQueue::GOT_EVENT) return true;
+      if (st == grpc::CompletionQueue::SHUTDOWN) return false;
+      if (closing_->load() || client_gone_.load()) ctx_.TryCancel();
+    }
+  }
+
+  void Pump(const RestRoute& route, const google::protobuf::Message& request, std::shared_ptr<grpc::Channel> channel) {
+    auto auth = req_.find(beast::http::field::authorization);
+    if (auth != req_.end()) ctx_.AddMetadata("authorization", std::string(auth->value()));
+    else if (!access_token_.empty()) ctx_.AddMetadata("authorization", "Bearer " + access_token_);
+    grpc::GenericStub stub(channel);
+    grpc::CompletionQueue cq;
+    std::unique_ptr<grpc::GenericClientAsyncReaderWriter> call = stub.PrepareCall(&ctx_, route.grpc_path, &cq);
+    bool ok = false;
+    std::string bytes;
+    request.SerializeToString(&bytes);
+    grpc::Slice slice(bytes);
+    grpc::ByteBuffer out(&slice, 1);
+    call->StartCall(nullptr);
+    Next(cq, &ok);
+    if (ok) {
+      call->Write(out, nullptr);
+      Next(cq, &ok);
+    }
+    if (ok) {
+      call->WritesDone(nullptr);
+      Next(cq, &ok);
+    }
+    if (ok) {
+      call->ReadInitialMetadata(nullptr);
+      Next(cq, &ok);
+    }
+    const auto& md = ctx_.GetServerInitialMetadata();
+    const bool opened = ok && md.find(kStreamOpenKey) != md.end();
+    if (opened) {
+      auto self = shared_from_this();
+      boost::asio::post(ws_.get_executor(), [self] { self->Accept(); });
+      const google::protobuf::Message* proto =
+          google::protobuf::MessageFactory::generated_factory()->GetPrototype(route.method->output_type());
+      std::unique_ptr<google::protobuf::Message> msg(proto->New());
+      for (;;) {
+        grpc::ByteBuffer in;
+        call->Read(&in, nullptr);
+        if (!Next(cq, &ok) || !ok) break;
+        std::vector<grpc::Slice> slices;
+        std::string buf;
+        if (in.Dump(&slices).ok()) {
+          for (const auto& s : slices) buf.append(reinterpret_cast<const char*>(s.begin()), s.size());
+        }
+        msg->Clear();
+        if (!msg->ParseFromString(buf)) continue;
+        std::string json = MessageToRestJson(*msg);
+        boost::asio::post(ws_.get_executor(), [self, json = std::move(json)]() mutable { self->Enqueue(std::move(json)); });
+      }
+    }
+    grpc::Status status;
+    call->Finish(&status, nullptr);
+    Next(cq, &ok);
+    cq.Shutdown();
+    void* tag;
+    while (cq.Next(&tag, &ok)) {
+    }
+    auto self = shared_from_this();
+    if (!opened) {
+      if (status.ok()) status = grpc::Status(grpc::StatusCode::INTERNAL, "stream did not open");
+      boost::asio::post(ws_.get_executor(), [self, status] {
+        self->Reject(RestError(self->req_, status.error_code(), status.error_message()));
+      });
+      return;
+    }
+    boost::asio::post(ws_.get_executor(), [self, status] { self->Finish(status); });
+  }
+
+  void Accept() {
+    auto self = shared_from_this();
+    ws_.text(true);
+    ws_.async_accept(req_, [self](beast::error_code ec) {
+      if (ec) {
+        self->client_gone_ = true;
+        return;
+      }
+      self->accepted_ = true;
+      self->ReadLoop();
+      self->Flush();
+    });
+  }
+
+  void ReadLoop() {
+    auto self = shared_from_this();
+    ws_.async_read(rbuf_, [self](beast::error_code ec, size_t) {
+      if (ec) {
+        self->client_gone_ = true;  // closed or disconnected: the pump cancels the call
+        return;
+      }
+      self->rbuf_.consume(self->rbuf_.size());  // client messages are ignored
+      self->ReadLoop();
+    });
+  }
+
+  void Enqueue(std::string json) {
+    if (client_gone_) return;
+    if (queue_.size() >= kMaxQueued) queue_.pop_front();
+    queue_.push_back(std::move(json));
+    Flush();
+  }
+
+  void Flush() {
+    if (!accepted_ || writing_ || queue_.empty() || client_gone_) {
+      if (!writing_ && queue_.empty() && pending_close_ && accepted_ && !client_gone_) Close();
+      return;
+    }
+    writing_ = true;
+    auto self = shared_from_this();
+    ws_.async_write(boost::asio::buffer(queue_.front()), [self](beast::error_code ec, size_t) {
+      self->writing_ = false;
+      self->queue_.pop_front();
+      if (ec) {
+        self->client_gone_ = true;
+        return;
+      }
+      self->Flush();
+    });
+  }
+
+  void Finish(const grpc::Status& status) {
+    close_reason_ = status.ok() ? "end of stream" : std::string(GrpcCodeName(status.error_code())) + ": " +
+                                                        status.error_message();
+    if (close_reason_.size() > 120) close_reason_.resize(120);  // control frames carry <= 123 bytes
+    pending_close_ = true;
+    Flush();
+  }
+
+  void Close() {
+    if (closed_) return;
+    closed_ = true;
+    auto self = shared_from_this();
+    websocket::close_reason reason(websocket::close_code::normal, close_reason_);
+    ws_.async_close(reason, [self](beast::error_code) {});
+  }
+
+  websocket::stream<beast::tcp_stream> ws_;
+  HttpRequest req_;
+  std::shared_ptr<std::atomic<size_t>> open_;
+  std::shared_ptr<std::atomic<bool>> closing_;
+  grpc::ClientContext ctx_;
+  std::atomic<bool> client_gone_{false};
+  beast::flat_buffer rbuf_;
+  std::deque<std::string> queue_;
+  bool accepted_ = false, writing_ = false, pending_close_ = false, closed_ = false;
+  std::string close_reason_;
+
+ public:
+  std::string access_token_;
+};
+
+}  // namespace
+
+void StartWsStream(beast::tcp_stream stream, HttpRequest request, const RestRoute* route,
+                   std::vector<std::pair<std::string, std::string>> bindings, std::shared_ptr<grpc::Channel> channel,
+                   std::shared_ptr<std::atomic<size_t>> open_streams, std::shared_ptr<std::atomic<bool>> closing) {
+  const std::string target(request.target());
+  auto session = std::make_shared<WsSession>(std::move(stream), std::move(request), std::move(open_streams),
+                                             std::move(closing));
+  if (route == nullptr) {
+    HttpRequest probe;
+    session->Reject(RestError(probe, grpc::StatusCode::NOT_FOUND, "no route for " + target));
+    return;
+  }
+  const size_t q = target.find('?');
+  const std::string_view query = q == std::string::npos ? std::string_view() : std::string_view(target).substr(q + 1);
+  // access_token=<token> for browsers, which cannot set headers on a WebSocket.
+  for (size_t i = 0; i <= query.size();) {
+    size_t j = query.find('&', i);
+    if (j == std::string_view::npos) j = query.size();
+    const std::string_view kv = query.substr(i, j - i);
+    if (kv.rfind("access_token=", 0) == 0) PercentDecode(kv.substr(13), &session->access_token_);
+    i = j + 1;
+  }
+  const google::protobuf::Message* proto =
+      google::protobuf::MessageFactory::generated_factory()->GetPrototype(route->method->input_type());
+  std::unique_ptr<google::protobuf::Message> msg(proto->New());
+  std::string error;
+  if (!BindRequest(*route, bindings, query, {}, msg.get(), &error, {"access_token"})) {
+    HttpRequest probe;
+    session->Reject(RestError(probe, grpc::StatusCode::INVALID_ARGUMENT, error));
+    return;
+  }
+  session->Run(*route, std::move(msg), std::move(channel));
+}
+
+}  // namespace uwb

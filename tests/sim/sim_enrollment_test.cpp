@@ -1,0 +1,148 @@
+// Factory-new boards in the simulator enroll with an in-process gateway that speaks the real
+// protocol (core/protocol framing, nanopb payloads) over each board's SimUdp: Hello -> Welcome ->
+// ConfigPush -> ConfigAck, then the tag ranges in its slot and reports positions and ranges.
+#include <gtest/gtest.h>
+
+#include <map>
+#include <memory>
+#include <vector>
+
+#include <pb_decode.h>
+#include <pb_encode.h>
+
+#include "core/protocol/frame_codec.h"
+#include "core/protocol/protocol_init.h"
+#include "firmware/app/board_config.h"
+#include "firmware/sim/uwbsim/sim_site.h"
+#include "tests/sim/sim_test_util.h"
+
+namespace uwb {
+namespace {
+
+struct GatewayPeer {
+  size_t board = 0;
+  std::unique_ptr<FrameOpener> opener;
+  std::unique_ptr<FrameSealer> sealer;
+};
+
+class FakeGateway {
+ public:
+  FakeGateway(sim::SimSite* site, const KeyPair& keys) : site_(site), keys_(keys) {}
+
+  void Receive(size_t board, std::span<const uint8_t> d) {
+    GatewayPeer& p = peers_[board];
+    p.board = board;
+    std::vector<uint8_t> payload(d.size());
+    FrameOpener hello_opener(Direction::kUplink);
+    OpenedFrame f = p.opener ? p.opener->Open(d, payload) : hello_opener.Open(d, payload);
+    if (f.kind == OpenedFrame::Kind::kRejected && p.opener) f = hello_opener.Open(d, payload);
+    if (!f.ok()) {
+      ++rejected;
+      return;
+    }
+    uwb_v1_Uplink up = uwb_v1_Uplink_init_zero;
+    pb_istream_t is = pb_istream_from_buffer(payload.data(), f.payload_size);
+    if (!pb_decode(&is, uwb_v1_Uplink_fields, &up)) {
+      ++rejected;
+      return;
+    }
+    for (size_t i = 0; i < up.items_count; ++i) Handle(p, f, up.items[i]);
+  }
+
+  int hellos = 0, acks_applied = 0, range_reports = 0, position_reports = 0, heartbeats = 0,
+      rejected = 0;
+
+ private:
+  void Handle(GatewayPeer& p, const OpenedFrame& f, const uwb_v1_UplinkMessage& m) {
+    switch (m.which_item) {
+      case uwb_v1_UplinkMessage_hello_tag: {
+        ++hellos;
+        if (p.opener) return;  // already enrolled; Hellos still in flight
+        PublicKey board_key;
+        std::memcpy(board_key.data(), m.item.hello.public_key, 32);
+        SessionKeys k;
+        ASSERT_TRUE(GatewaySessionKeys(keys_, board_key, &k).ok());
+        p.opener = std::make_unique<FrameOpener>(Direction::kUplink);
+        p.opener->SetSession(f.header.device_id, k.rx);
+        p.sealer = std::make_unique<FrameSealer>(Direction::kDownlink, f.header.device_id, k.tx, 1);
+        sim::Board& b = site_->platform(p.board);
+        uwb_v1_DownlinkMessage w = uwb_v1_DownlinkMessage_init_zero;
+        w.which_item = uwb_v1_DownlinkMessage_welcome_tag;
+        w.item.welcome.result = uwb_v1_EnrollmentResult_ENROLLMENT_RESULT_ACCEPTED;
+        w.item.welcome.short_address = b.id();
+        uwb_v1_DownlinkMessage c = uwb_v1_DownlinkMessage_init_zero;
+        c.which_item = uwb_v1_DownlinkMessage_config_push_tag;
+        const bool tag = b.role == sim::BoardRole::kTag;
+        ConfigToPush(sim::ScenarioConfig(site_->world(), true, tag ? tag_slot_++ : 0), &c.item.config_push);
+        c.item.config_push.revision = 3;
+        Send(p, {w, c});
+        break;
+      }
+      case uwb_v1_UplinkMessage_config_ack_tag:
+        EXPECT_EQ(m.item.config_ack.revision, 3u);
+        acks_applied += m.item.config_ack.result == uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED;
+        break;
+      case uwb_v1_UplinkMessage_range_report_tag: ++range_reports; break;
+      case uwb_v1_UplinkMessage_position_report_tag: ++position_reports; break;
+      case uwb_v1_UplinkMessage_heartbeat_tag: ++heartbeats; break;
+      default: break;
+    }
+  }
+
+  void Send(GatewayPeer& p, const std::vector<uwb_v1_DownlinkMessage>& items) {
+    auto d = std::make_unique<uwb_v1_Downlink>();
+    *d = uwb_v1_Downlink_init_zero;
+    for (const auto& it : items) d->items[d->items_count++] = it;
+    std::vector<uint8_t> payload(kMaxDatagramBytes), frame(kMaxDatagramBytes);
+    pb_ostream_t os = pb_ostream_from_buffer(payload.data(), payload.size());
+    ASSERT_TRUE(pb_encode(&os, uwb_v1_Downlink_fields, d.get()));
+    const Result<size_t> n =
+        p.sealer->Seal(std::span<const uint8_t>(payload.data(), os.bytes_written), frame);
+    ASSERT_TRUE(n.ok());
+    site_->platform(p.board).udp.Deliver(std::span<const uint8_t>(frame.data(), n.value()));
+  }
+
+  sim::SimSite* site_;
+  KeyPair keys_;
+  std::map<size_t, GatewayPeer> peers_;
+  uint32_t tag_slot_ = 0;
+};
+
+TEST(SimEnrollment, FactoryNewBoardsEnrollGetConfiguredAndReport) {
+  ASSERT_TRUE(ProtocolInit().ok());
+  const sim::Scenario sc =
+      testing::ScenarioFromFile(std::string(UWB_SCENARIO_DIR) + "/paper-room.toml");
+  KeyPair gateway_keys;
+  ASSERT_TRUE(GenerateKeyPair(&gateway_keys).ok());
+  sim::SiteOptions o;
+  o.preconfigured = false;  // factory-new: no address, no config
+  o.gateway = true;
+  o.gateway_public_key = gateway_keys.public_key;
+  sim::SimSite site(sc, o);
+  FakeGateway gateway(&site, gateway_keys);
+  for (size_t i = 0; i < site.size(); ++i) {
+    site.platform(i).udp.SetSendHook([&gateway, i](const hal::UdpEndpoint&, std::span<const uint8_t> d) {
+      gateway.Receive(i, d);
+    });
+  }
+  ASSERT_TRUE(site.Boot().ok());
+  for (size_t i = 0; i < site.size(); ++i) EXPECT_FALSE(site.firmware(i).has_config());
+  site.world().RunUntil(10 * sim::kPsPerS);
+
+  EXPECT_GE(gateway.hellos, 6);
+  EXPECT_EQ(gateway.acks_applied, 6);
+  for (size_t i = 0; i < site.size(); ++i) {
+    EXPECT_TRUE(site.firmware(i).session().welcomed()) << i;
+    EXPECT_EQ(site.firmware(i).config().revision, 3u);
+    EXPECT_EQ(site.firmware(i).short_address(), site.platform(i).id());
+  }
+  // The tag ranges at 10 Hz once configured (~9.9 s here) and reports every round.
+  EXPECT_GT(gateway.position_reports, 85);
+  EXPECT_GT(gateway.range_reports, 85);
+  EXPECT_GE(gateway.heartbeats, 6 * 8);
+  EXPECT_EQ(gateway.rejected, 0);
+  for (size_t i = 0; i < site.size(); ++i) site.platform(i).udp.SetSendHook(nullptr);
+}
+
+}  // namespace
+}  // namespace uwb
