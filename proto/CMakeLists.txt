@@ -139,5 +139,6 @@ add_custom_command(
   COMMENT "protoc: API messages, gRPC stubs, OpenAPI"
   VERBATIM)
 add_library(uwb_proto_api STATIC ${_api_srcs} ${_gapi_srcs} ${UWB_OPENAPI_JSON})
-target_include_directories(uwb_proto_api SYSTEM PUBLIC ${UWB_PROTO_GEN_DIR})
+target_include_directories(uwb_proto_api SYSTEM PUBLIC $<BUILD_INTERFACE:${UWB_PROTO_GEN_DIR}>
+                           $<INSTALL_INTERFACE:include>)
 target_link_libraries(uwb_proto_api PUBLIC protobuf::libprotobuf gRPC::grpc++)

@@ -10,6 +10,7 @@
 #include <ctime>
 #include <nlohmann/json.hpp>
 
+#include "core/protocol/protocol_init.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
 #include "daemon/store/survey_csv.h"
@@ -80,6 +81,10 @@ uint64_t Gateway::dropped(DropReason r) const { return drops_[size_t(r)]->value(
 void Gateway::Drop(DropReason r) { drops_[size_t(r)]->Increment(); }
 
 bool Gateway::Start(std::string* error) {
+  if (!ProtocolInit().ok()) {
+    *error = "libsodium cannot initialise";
+    return false;
+  }
   auto opened = Store::Open(options_.state_dir + "/uwbd.db");
   if (!opened.ok()) {
     *error = "store: " + opened.status().ToString();

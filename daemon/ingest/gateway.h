@@ -22,6 +22,7 @@
 #include <boost/asio/steady_timer.hpp>
 #include <atomic>
 #include <cstdint>
+#include <functional>
 #include <future>
 #include <map>
 #include <memory>
@@ -103,6 +104,10 @@ class Gateway final : public GatewayControl {
   std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) override;
   std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) override;
   std::future<ControlResult> SetSiteSettings(const std::string& json) override;
+
+  // Runs `work` on the gateway thread with the store (the API's reads and bookkeeping writes that
+  // do not affect boards: sites, notes, tokens). Thread-safe; `work` must own what it captures.
+  void RunOnStore(std::function<void(Store&)> work);
 
   // JSON snapshots for the admin routes, refreshed by the gateway thread (<= 200 ms old).
   std::string DevicesJson() const;

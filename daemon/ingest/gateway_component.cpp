@@ -53,7 +53,7 @@ bool GatewayComponent::Start(DaemonContext& ctx, std::string* error) {
     gateway_.reset();
     return false;
   }
-  AddRoutes(ctx.http_routes);
+  if (admin_routes_) AddRoutes(ctx.http_routes);
   return true;
 }
 

@@ -29,10 +29,14 @@ class GatewayComponent final : public Component {
   void Stop() override;
   // The running gateway (after Start), e.g. for the API component.
   Gateway* gateway() { return gateway_.get(); }
+  // Before Start(): false leaves out the minimal admin routes above (the API component serves
+  // the generated /v1 mapping instead).
+  void set_admin_routes(bool on) { admin_routes_ = on; }
 
  private:
   void AddRoutes(HttpRouter& routes);
   std::unique_ptr<Gateway> gateway_;
+  bool admin_routes_ = true;
 };
 
 }  // namespace uwb

@@ -33,6 +33,10 @@ std::future<ControlResult> Gateway::Post(F&& work) {
   return future;
 }
 
+void Gateway::RunOnStore(std::function<void(Store&)> work) {
+  boost::asio::post(io_, [this, work = std::move(work)] { work(*store_); });
+}
+
 std::future<ControlResult> Gateway::ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) {
   return Post([this, device_id, role] { return Approve(device_id, role, NowNs()); });
 }

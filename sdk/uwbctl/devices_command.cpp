@@ -1,0 +1,120 @@
+// `uwbctl devices list|approve|reject|identify`: boards and their enrollment.
+#include <iostream>
+
+#include "sdk/uwbctl/api_cli.h"
+
+namespace uwb {
+namespace {
+
+namespace api = ::uwb::v1::api;
+
+struct DeviceArgs {
+  ApiCliOptions api;
+  uint64_t id = 0;
+  std::string role, state;
+  uint32_t duration_ms = 0;
+};
+
+std::string StateName(api::DeviceState s) {
+  switch (s) {
+    case api::DEVICE_STATE_PENDING: return "pending";
+    case api::DEVICE_STATE_APPROVED: return "approved";
+    case api::DEVICE_STATE_REJECTED: return "rejected";
+    default: return "?";
+  }
+}
+
+std::string RoleName(api::Role r) {
+  return r == api::ROLE_TAG ? "tag" : r == api::ROLE_ANCHOR ? "anchor" : "-";
+}
+
+std::vector<std::string> Row(const api::Device& d) {
+  return {std::to_string(d.id()), StateName(d.state()), RoleName(d.role()), d.key_fingerprint(),
+          d.has_short_address() ? std::to_string(d.short_address()) : "-", d.firmware_version(),
+          std::to_string(d.acked_revision())};
+}
+
+const std::vector<std::string> kHeader = {"ID", "STATE", "ROLE", "FINGERPRINT", "SHORT_ADDR", "FIRMWARE", "ACKED_REV"};
+
+}  // namespace
+
+void AddDevicesCommand(CLI::App& app, int* exit_code) {
+  auto args = std::make_shared<DeviceArgs>();
+  CLI::App* cmd = app.add_subcommand("devices", "List boards, approve or reject enrollment");
+  cmd->require_subcommand(1);
+
+  CLI::App* list = cmd->add_subcommand("list", "List the boards");
+  AddApiFlags(list, &args->api);
+  list->add_option("--state", args->state, "pending|approved|rejected")
+      ->check(CLI::IsMember({"pending", "approved", "rejected"}));
+  list->callback([args, exit_code] {
+    auto c = ConnectClient(args->api, exit_code);
+    if (!c) return;
+    api::ListDevicesRequest req;
+    if (args->state == "pending") req.set_state(api::DEVICE_STATE_PENDING);
+    if (args->state == "approved") req.set_state(api::DEVICE_STATE_APPROVED);
+    if (args->state == "rejected") req.set_state(api::DEVICE_STATE_REJECTED);
+    auto ctx = c->NewContext();
+    api::ListDevicesResponse res;
+    if ((*exit_code = ReportStatus("devices list", c->devices().ListDevices(ctx.get(), req, &res))) != 0) return;
+    if (args->api.json) return PrintJson(res);
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& d : res.devices()) rows.push_back(Row(d));
+    PrintTable(kHeader, rows);
+  });
+
+  CLI::App* approve = cmd->add_subcommand("approve", "Approve a pending board");
+  AddApiFlags(approve, &args->api);
+  approve->add_option("id", args->id, "device id")->required();
+  approve->add_option("--role", args->role, "tag|anchor (default: what the board asked for)")
+      ->check(CLI::IsMember({"tag", "anchor"}));
+  approve->callback([args, exit_code] {
+    auto c = ConnectClient(args->api, exit_code);
+    if (!c) return;
+    api::ApproveDeviceRequest req;
+    req.set_id(args->id);
+    if (args->role == "tag") req.set_role(api::ROLE_TAG);
+    if (args->role == "anchor") req.set_role(api::ROLE_ANCHOR);
+    auto ctx = c->NewContext();
+    api::DeviceResponse res;
+    if ((*exit_code = ReportStatus("devices approve", c->devices().ApproveDevice(ctx.get(), req, &res))) != 0) return;
+    if (args->api.json) return PrintJson(res);
+    PrintTable(kHeader, {Row(res.device())});
+  });
+
+  CLI::App* reject = cmd->add_subcommand("reject", "Reject a board (also an approved one)");
+  AddApiFlags(reject, &args->api);
+  reject->add_option("id", args->id, "device id")->required();
+  reject->callback([args, exit_code] {
+    auto c = ConnectClient(args->api, exit_code);
+    if (!c) return;
+    api::RejectDeviceRequest req;
+    req.set_id(args->id);
+    auto ctx = c->NewContext();
+    api::DeviceResponse res;
+    if ((*exit_code = ReportStatus("devices reject", c->devices().RejectDevice(ctx.get(), req, &res))) != 0) return;
+    if (args->api.json) return PrintJson(res);
+    PrintTable(kHeader, {Row(res.device())});
+  });
+
+  CLI::App* identify = cmd->add_subcommand("identify", "Make a board blink its LED");
+  AddApiFlags(identify, &args->api);
+  identify->add_option("id", args->id, "device id")->required();
+  identify->add_option("--duration-ms", args->duration_ms, "how long (default 5000)");
+  identify->callback([args, exit_code] {
+    auto c = ConnectClient(args->api, exit_code);
+    if (!c) return;
+    api::IdentifyDeviceRequest req;
+    req.set_id(args->id);
+    req.set_duration_ms(args->duration_ms);
+    auto ctx = c->NewContext();
+    api::CommandResponse res;
+    if ((*exit_code = ReportStatus("devices identify", c->devices().IdentifyDevice(ctx.get(), req, &res))) != 0) {
+      return;
+    }
+    if (args->api.json) return PrintJson(res);
+    std::cout << "sent\n";
+  });
+}
+
+}  // namespace uwb

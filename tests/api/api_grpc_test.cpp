@@ -1,0 +1,246 @@
+// gRPC side of a real uwbd over loopback, through the C++ SDK (sdk/cpp): status codes, health and
+// reflection, a long-running watch across a daemon restart, and uwbctl's exit codes.
+#include <grpcpp/generic/generic_stub.h>
+#include <gtest/gtest.h>
+
+#include <cstdio>
+
+#include "tests/api/api_test_util.h"
+#include "uwb_client/client.h"
+
+namespace uwb::testing {
+namespace {
+
+namespace api = ::uwb::v1::api;
+using client::Client;
+using client::ConnectOptions;
+
+std::unique_ptr<Client> Connect(const UwbdSite& site, const std::string& token) {
+  ConnectOptions o;
+  o.target = "127.0.0.1:" + std::to_string(site.grpc_port());
+  o.token = token;
+  auto c = Client::Connect(o);
+  EXPECT_NE(c, nullptr);
+  return c;
+}
+
+// One unary call with raw bytes (for services whose stubs are not installed: health).
+grpc::Status RawUnary(const UwbdSite& site, const std::string& method, const std::string& req, std::string* res) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(site.grpc_port()),
+                                     grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::Slice slice(req);
+  grpc::ByteBuffer in(&slice, 1), out;
+  std::promise<grpc::Status> done;
+  stub.UnaryCall(&ctx, method, grpc::StubOptions(), &in, &out, [&](grpc::Status s) { done.set_value(s); });
+  grpc::Status st = done.get_future().get();
+  std::vector<grpc::Slice> slices;
+  if (st.ok() && out.Dump(&slices).ok()) {
+    for (auto& s : slices) res->append(reinterpret_cast<const char*>(s.begin()), s.size());
+  }
+  return st;
+}
+
+// The reflection service's list_services answer (raw bytes).
+std::string ListServicesByReflection(const UwbdSite& site) {
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(site.grpc_port()),
+                                     grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::CompletionQueue cq;
+  auto call = stub.PrepareCall(&ctx, "/grpc.reflection.v1alpha.ServerReflection/ServerReflectionInfo", &cq);
+  void* tag;
+  bool ok = false;
+  call->StartCall(reinterpret_cast<void*>(1));
+  cq.Next(&tag, &ok);
+  const std::string req("\x3a\x00", 2);  // list_services: ""
+  grpc::Slice slice(req);
+  call->Write(grpc::ByteBuffer(&slice, 1), reinterpret_cast<void*>(2));
+  cq.Next(&tag, &ok);
+  grpc::ByteBuffer out;
+  call->Read(&out, reinterpret_cast<void*>(3));
+  cq.Next(&tag, &ok);
+  std::string res;
+  std::vector<grpc::Slice> slices;
+  if (ok && out.Dump(&slices).ok()) {
+    for (auto& s : slices) res.append(reinterpret_cast<const char*>(s.begin()), s.size());
+  }
+  ctx.TryCancel();
+  grpc::Status st;
+  call->Finish(&st, reinterpret_cast<void*>(4));
+  cq.Next(&tag, &ok);
+  cq.Shutdown();
+  while (cq.Next(&tag, &ok)) {
+  }
+  return res;
+}
+
+TEST(GrpcApi, HealthReflectionAndRealStatusCodes) {
+  UwbdSite site;
+  site.Start();
+  std::string health;
+  ASSERT_TRUE(RawUnary(site, "/grpc.health.v1.Health/Check", "", &health).ok());
+  EXPECT_EQ(health, std::string("\x08\x01", 2));  // SERVING
+  const std::string services = ListServicesByReflection(site);
+  for (const char* s : {"uwb.v1.api.AnchorsService", "uwb.v1.api.DevicesService", "uwb.v1.api.PositionsService",
+                        "uwb.v1.api.ConfigService", "uwb.v1.api.TokensService", "uwb.v1.api.SitesService"}) {
+    EXPECT_NE(services.find(s), std::string::npos) << s;
+  }
+
+  auto anon = Connect(site, "");
+  std::vector<api::Anchor> anchors;
+  EXPECT_EQ(anon->ListAnchors(&anchors).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+  auto wrong = Connect(site, "uwb_0123456789ab_" + std::string(64, 'f'));
+  EXPECT_EQ(wrong->ListAnchors(&anchors).error_code(), grpc::StatusCode::UNAUTHENTICATED);
+
+  auto admin = Connect(site, site.admin_token());
+  auto viewer = Connect(site, site.MakeToken("TOKEN_ROLE_VIEWER"));
+  api::Anchor a;
+  a.set_id("G1");
+  a.set_x_m(1);
+  a.set_y_m(2);
+  a.set_z_m(3);
+  EXPECT_EQ(viewer->CreateAnchor(a).error_code(), grpc::StatusCode::PERMISSION_DENIED);
+  ASSERT_TRUE(admin->CreateAnchor(a).ok());
+  EXPECT_EQ(admin->CreateAnchor(a).error_code(), grpc::StatusCode::ALREADY_EXISTS);
+  api::Anchor no_id = a;
+  no_id.set_id("");
+  grpc::Status bad = admin->CreateAnchor(no_id);
+  EXPECT_EQ(bad.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(bad.error_message().rfind("anchor.id", 0), 0u) << bad.error_message();
+  api::Anchor got;
+  EXPECT_EQ(admin->GetAnchor("missing", &got).error_code(), grpc::StatusCode::NOT_FOUND);
+  api::UpdateAnchorRequest patch;
+  patch.set_id("G1");
+  patch.mutable_z_m()->set_value(2.75);
+  patch.set_expected_version(7);
+  EXPECT_EQ(admin->UpdateAnchor(patch).error_code(), grpc::StatusCode::FAILED_PRECONDITION);
+  patch.set_expected_version(1);
+  ASSERT_TRUE(admin->UpdateAnchor(patch, &got).ok());
+  EXPECT_DOUBLE_EQ(got.z_m(), 2.75);
+  EXPECT_EQ(got.version(), 2);
+  ASSERT_TRUE(viewer->ListAnchors(&anchors).ok());
+  ASSERT_EQ(anchors.size(), 1u);
+  EXPECT_TRUE(admin->DeleteAnchor("G1").ok());
+  EXPECT_EQ(admin->DeleteAnchor("G1").error_code(), grpc::StatusCode::NOT_FOUND);
+  EXPECT_EQ(site.Stop(), 0);
+}
+
+TEST(GrpcApi, WatchReconnectsAcrossADaemonRestart) {
+  UwbdSite site;
+  site.Start();
+  auto c = Connect(site, site.admin_token());
+  std::atomic<int> ends{0};
+  client::WatchOptions wo;
+  wo.min_backoff = std::chrono::milliseconds(100);
+  wo.max_backoff = std::chrono::milliseconds(500);
+  client::PositionWatch watch(*c, wo, [](const api::PositionUpdate&) {}, [&](const grpc::Status&) { ends++; });
+  auto wait_for = [](auto pred, std::chrono::seconds limit) {
+    const auto deadline = Clock::now() + limit;
+    while (!pred() && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    return pred();
+  };
+  ASSERT_TRUE(wait_for([&] { return watch.connected(); }, std::chrono::seconds(10)));
+  EXPECT_EQ(watch.connects(), 1u);
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();  // the daemon ends the stream within its 2 s budget
+  ASSERT_TRUE(wait_for([&] { return !watch.connected(); }, std::chrono::seconds(5)));
+  EXPECT_GE(ends.load(), 1);
+  EXPECT_TRUE(watch.running());  // not given up
+  std::this_thread::sleep_for(std::chrono::milliseconds(700));  // a few failed reconnects
+  site.Start();  // same ports, same state dir, same admin token
+  ASSERT_TRUE(wait_for([&] { return watch.connected(); }, std::chrono::seconds(15)));
+  EXPECT_EQ(watch.connects(), 2u);
+  watch.Stop();
+  EXPECT_FALSE(watch.running());
+  EXPECT_EQ(site.Stop(), 0);
+}
+
+TEST(GrpcApi, WatchGivesUpOnARevokedToken) {
+  UwbdSite site;
+  site.Start();
+  auto c = Connect(site, "uwb_0123456789ab_" + std::string(64, 'e'));
+  grpc::Status last;
+  std::mutex mu;
+  client::PositionWatch watch(*c, {}, [](const api::PositionUpdate&) {}, [&](const grpc::Status& s) {
+    std::lock_guard<std::mutex> lock(mu);
+    last = s;
+  });
+  const auto deadline = Clock::now() + std::chrono::seconds(10);
+  while (watch.running() && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  EXPECT_FALSE(watch.running());
+  std::lock_guard<std::mutex> lock(mu);
+  EXPECT_EQ(last.error_code(), grpc::StatusCode::UNAUTHENTICATED);
+}
+
+int RunUwbctl(const std::string& args, std::string* out) {
+  const std::string cmd = std::string(UWBCTL_BINARY) + " " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
+
+TEST(Uwbctl, SubcommandsTablesJsonAndExitCodes) {
+  UwbdSite site;
+  site.Start();
+  const std::string server = " --server 127.0.0.1:" + std::to_string(site.grpc_port());
+  const std::string sd = " --state-dir " + site.state_dir();
+  std::string out;
+  EXPECT_EQ(RunUwbctl("anchors add U1 1 2 3 --notes pillar" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find("ID"), std::string::npos) << out;
+  EXPECT_NE(out.find("pillar"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list --json" + server + sd, &out), 0) << out;
+  Json j = Json::parse(out, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << out;
+  EXPECT_EQ(j["anchors"][0]["id"], "U1");
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors set U1 --z 2.5" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors add U1 1 2 3" + server + sd, &out), 7) << out;  // conflict
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors rm NOPE" + server + sd, &out), 6) << out;  // not found
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list --token uwb_0123456789ab_" + std::string(64, 'a') + server, &out), 5) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list --state-dir /nonexistent" + server, &out), 5) << out;  // no token
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list --server 127.0.0.1:1 --timeout-ms 500" + sd, &out), 4) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors export" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find("U1,1,2,2.5"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("tokens create ci --role viewer" + server + sd, &out), 0) << out;
+  const std::string viewer = out.substr(0, out.find('\n'));
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors rm U1 --token " + viewer + server, &out), 5) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("tokens list" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find("ci"), std::string::npos);
+  out.clear();
+  EXPECT_EQ(RunUwbctl("devices list" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("devices approve 99" + server + sd, &out), 6) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("config set '{\"rate_hz\": 8}'" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("config show --json" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find("\"rate_hz\":8"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("config set '{\"rate_hz\": \"fast\"}'" + server + sd, &out), 2) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("positions history 5" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors frob", &out), 1) << out;  // usage
+  EXPECT_EQ(site.Stop(), 0);
+}
+
+}  // namespace
+}  // namespace uwb::testing

@@ -1,0 +1,250 @@
+// The REST/JSON mapping and the WebSocket stream of a real uwbd over loopback.
+#include <gtest/gtest.h>
+
+#include "tests/api/api_test_util.h"
+
+namespace uwb::testing {
+namespace {
+
+using V = http::verb;
+
+class RestApiTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    site_ = new UwbdSite();
+    site_->Start();
+  }
+  static void TearDownTestSuite() {
+    EXPECT_EQ(site_->Stop(), 0) << site_->process().output();
+    delete site_;
+    site_ = nullptr;
+  }
+  static UwbdSite* site_;
+};
+UwbdSite* RestApiTest::site_ = nullptr;
+
+void ExpectError(const Reply& r, unsigned status, const std::string& grpc_code, const std::string& in_message = "") {
+  EXPECT_EQ(r.status, status) << r.body;
+  ASSERT_TRUE(r.json.is_object()) << r.body;
+  EXPECT_EQ(r.json.value("code", 0u), status) << r.body;
+  EXPECT_EQ(r.json.value("grpc_code", ""), grpc_code) << r.body;
+  if (!in_message.empty()) EXPECT_NE(r.json.value("message", "").find(in_message), std::string::npos) << r.body;
+}
+
+TEST_F(RestApiTest, FirstStartWroteAnAdminTokenFileWithMode0600AndLoggedWhere) {
+  struct stat st {};
+  ASSERT_EQ(::stat((site_->state_dir() + "/admin.token").c_str(), &st), 0);
+  EXPECT_EQ(st.st_mode & 0777, 0600u);
+  EXPECT_NE(site_->process().output().find("admin.token"), std::string::npos);
+  // Only the hash is stored: the secret is not in the database file.
+  std::ifstream db(site_->state_dir() + "/uwbd.db", std::ios::binary);
+  std::stringstream ss;
+  ss << db.rdbuf();
+  EXPECT_EQ(ss.str().find(site_->admin_token().substr(17)), std::string::npos);
+}
+
+TEST_F(RestApiTest, HealthMetricsAndOpenApiNeedNoToken) {
+  EXPECT_EQ(site_->Get("/healthz", "").status, 200u);
+  EXPECT_EQ(site_->Get("/metrics", "").status, 200u);
+  Reply o = site_->Get("/openapi.json", "");
+  ASSERT_EQ(o.status, 200u);
+  ASSERT_TRUE(o.json.is_object());
+  EXPECT_EQ(o.json.value("swagger", ""), "2.0");
+  for (const char* p : {"/v1/anchors", "/v1/anchors/{id}", "/v1/devices", "/v1/devices/{id}:approve",
+                        "/v1/positions/latest", "/v1/positions", "/v1/positions:watch", "/v1/tokens"}) {
+    EXPECT_TRUE(o.json["paths"].contains(p)) << p;
+  }
+}
+
+TEST_F(RestApiTest, AuthFailures) {
+  ExpectError(site_->Get("/v1/anchors", ""), 401, "UNAUTHENTICATED", "missing bearer token");
+  ExpectError(site_->Get("/v1/anchors", "uwb_000000000000_" + std::string(64, '0')), 401, "UNAUTHENTICATED");
+  ExpectError(site_->Get("/v1/anchors", "garbage"), 401, "UNAUTHENTICATED");
+  const std::string viewer = site_->MakeToken("TOKEN_ROLE_VIEWER");
+  EXPECT_EQ(site_->Get("/v1/anchors", viewer).status, 200u);
+  ExpectError(site_->Http(V::post, "/v1/anchors", R"({"id":"V1","x_m":1,"y_m":1,"z_m":1})", viewer), 403,
+              "PERMISSION_DENIED", "operator");
+  ExpectError(site_->Http(V::delete_, "/v1/anchors/V1", "", viewer), 403, "PERMISSION_DENIED");
+  ExpectError(site_->Http(V::patch, "/v1/config/settings", R"({"rate_hz":5})", viewer), 403, "PERMISSION_DENIED");
+  ExpectError(site_->Http(V::post, "/v1/devices/5:approve", "", viewer), 403, "PERMISSION_DENIED");
+  const std::string op = site_->MakeToken("TOKEN_ROLE_OPERATOR");
+  ExpectError(site_->Get("/v1/tokens", op), 403, "PERMISSION_DENIED", "admin");
+  ExpectError(site_->Http(V::post, "/v1/tokens", R"({"name":"x","role":"TOKEN_ROLE_ADMIN"})", op), 403,
+              "PERMISSION_DENIED");
+}
+
+TEST_F(RestApiTest, AnchorsCrudHistoryImportExport) {
+  Reply c = site_->Admin(V::post, "/v1/anchors", R"({"id":"A1","x_m":1.5,"y_m":2,"z_m":2.5,"notes":"door"})");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  EXPECT_EQ(c.json["anchor"]["version"], "1");
+  EXPECT_DOUBLE_EQ(c.json["anchor"]["x_m"].get<double>(), 1.5);
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"A1","x_m":0,"y_m":0,"z_m":0})"), 409, "ALREADY_EXISTS");
+  Reply g = site_->Admin(V::get, "/v1/anchors/A1");
+  ASSERT_EQ(g.status, 200u) << g.body;
+  EXPECT_EQ(g.json["notes"], "door");
+  Reply p = site_->Admin(V::patch, "/v1/anchors/A1", R"({"x_m": 1.75})");
+  ASSERT_EQ(p.status, 200u) << p.body;
+  EXPECT_DOUBLE_EQ(p.json["anchor"]["x_m"].get<double>(), 1.75);
+  EXPECT_DOUBLE_EQ(p.json["anchor"]["y_m"].get<double>(), 2.0);  // untouched
+  EXPECT_EQ(p.json["anchor"]["version"], "2");
+  ExpectError(site_->Admin(V::patch, "/v1/anchors/A1", R"({"x_m": 3, "expected_version": "1"})"), 412,
+              "FAILED_PRECONDITION", "version");
+  ExpectError(site_->Admin(V::patch, "/v1/anchors/NOPE", R"({"x_m": 3})"), 404, "NOT_FOUND");
+  Reply l = site_->Admin(V::get, "/v1/anchors");
+  ASSERT_EQ(l.status, 200u);
+  ASSERT_EQ(l.json["anchors"].size(), 1u);
+  Reply h = site_->Admin(V::get, "/v1/anchors/A1/history");
+  ASSERT_EQ(h.status, 200u) << h.body;
+  ASSERT_GE(h.json["entries"].size(), 2u);
+  EXPECT_EQ(h.json["entries"][0]["action"], "create");
+  EXPECT_NE(h.json["entries"][0]["who"].get<std::string>().find("token:"), std::string::npos);
+
+  Reply imp = site_->Admin(V::post, "/v1/anchors:import",
+                           R"({"csv":"id,x,y,z\nA1,9,9,9\nA2,4,0,2.5\n"})");
+  ASSERT_EQ(imp.status, 200u) << imp.body;
+  EXPECT_EQ(imp.json["added"], Json::array({"A2"}));
+  EXPECT_EQ(imp.json["kept_existing"], Json::array({"A1"}));
+  ExpectError(site_->Admin(V::post, "/v1/anchors:import", R"({"csv":"id,x,y,z\nB1,zz,0,0\n"})"), 400,
+              "INVALID_ARGUMENT", "x");
+  Reply ex = site_->Admin(V::get, "/v1/anchors:export");
+  ASSERT_EQ(ex.status, 200u);
+  EXPECT_NE(ex.json["csv"].get<std::string>().find("A1,1.75,2,2.5,"), std::string::npos) << ex.body;
+  EXPECT_EQ(ex.json["rows"].size(), 2u);
+
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/A2").status, 200u);
+  ExpectError(site_->Admin(V::get, "/v1/anchors/A2"), 404, "NOT_FOUND");
+  ExpectError(site_->Admin(V::delete_, "/v1/anchors/A2"), 404, "NOT_FOUND");
+}
+
+TEST_F(RestApiTest, BadJsonUnknownFieldsWrongTypesAndMissingFields) {
+  ExpectError(site_->Admin(V::post, "/v1/anchors", "{\"id\": \"B1\", "), 400, "INVALID_ARGUMENT", "request body");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"B1","colour":"red"})"), 400, "INVALID_ARGUMENT",
+              "colour");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"B1","x_m":"far"})"), 400, "INVALID_ARGUMENT", "x_m");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"x_m":1})"), 400, "INVALID_ARGUMENT", "anchor.id");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"B1","antenna_delay_ticks":70000})"), 400,
+              "INVALID_ARGUMENT", "antenna_delay_ticks");
+  ExpectError(site_->Admin(V::patch, "/v1/anchors/A1", R"({"x_m": true})"), 400, "INVALID_ARGUMENT", "x_m");
+  ExpectError(site_->Admin(V::get, "/v1/positions?tag_id=abc"), 400, "INVALID_ARGUMENT", "tag_id");
+  ExpectError(site_->Admin(V::get, "/v1/positions?colour=red"), 400, "INVALID_ARGUMENT", "colour");
+  ExpectError(site_->Admin(V::get, "/v1/positions"), 400, "INVALID_ARGUMENT", "tag_id");
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x12"), 400, "INVALID_ARGUMENT", "id");
+  ExpectError(site_->Admin(V::get, "/v1/anchors", "{}"), 400, "INVALID_ARGUMENT", "no request body");
+}
+
+TEST_F(RestApiTest, DevicesRoutes) {
+  Reply l = site_->Admin(V::get, "/v1/devices");
+  ASSERT_EQ(l.status, 200u) << l.body;
+  EXPECT_TRUE(l.json["devices"].is_array());
+  EXPECT_EQ(site_->Admin(V::get, "/v1/devices?state=DEVICE_STATE_PENDING").status, 200u);
+  ExpectError(site_->Admin(V::get, "/v1/devices/77"), 404, "NOT_FOUND");
+  ExpectError(site_->Admin(V::post, "/v1/devices/77:approve", R"({"role":"ROLE_TAG"})"), 404, "NOT_FOUND");
+  ExpectError(site_->Admin(V::post, "/v1/devices/77:reject"), 404, "NOT_FOUND");
+  ExpectError(site_->Admin(V::post, "/v1/devices/77:identify"), 404, "NOT_FOUND");
+  ExpectError(site_->Admin(V::post, "/v1/devices/77:reboot"), 404, "NOT_FOUND");
+  ExpectError(site_->Admin(V::post, "/v1/devices/77:setRole", "{}"), 400, "INVALID_ARGUMENT", "role");
+  ExpectError(site_->Admin(V::post, "/v1/devices/77:frobnicate"), 404, "NOT_FOUND");
+}
+
+TEST_F(RestApiTest, PositionsRoutes) {
+  Reply latest = site_->Admin(V::get, "/v1/positions/latest");
+  ASSERT_EQ(latest.status, 200u) << latest.body;
+  EXPECT_TRUE(latest.json["positions"].is_array());
+  Reply hist = site_->Admin(V::get, "/v1/positions?tag_id=42&start_ns=0&limit=10&source=POSITION_SOURCE_SERVER");
+  ASSERT_EQ(hist.status, 200u) << hist.body;
+  EXPECT_TRUE(hist.json["positions"].is_array());
+}
+
+TEST_F(RestApiTest, ConfigRoutes) {
+  Reply s = site_->Admin(V::get, "/v1/config/settings");
+  ASSERT_EQ(s.status, 200u) << s.body;
+  EXPECT_TRUE(s.json["settings"].contains("rate_hz")) << s.body;
+  Reply u = site_->Admin(V::patch, "/v1/config/settings", R"({"rate_hz": 12.5, "filter": {"gate_sigma": 4.5}})");
+  ASSERT_EQ(u.status, 200u) << u.body;
+  EXPECT_DOUBLE_EQ(u.json["settings"]["rate_hz"].get<double>(), 12.5);
+  EXPECT_DOUBLE_EQ(u.json["settings"]["filter"]["gate_sigma"].get<double>(), 4.5);
+  EXPECT_EQ(site_->Admin(V::get, "/v1/config/settings").json["settings"]["rate_hz"], 12.5);
+  ExpectError(site_->Admin(V::patch, "/v1/config/settings", R"({"method": "smoke-signals"})"), 400,
+              "INVALID_ARGUMENT", "method");
+  Reply revs = site_->Admin(V::get, "/v1/config/revisions?limit=5");
+  ASSERT_EQ(revs.status, 200u) << revs.body;
+  ASSERT_FALSE(revs.json["revisions"].empty()) << revs.body;
+  const std::string top = revs.json["revisions"][0]["revision"];
+  EXPECT_EQ(site_->Admin(V::get, "/v1/config/revisions/" + top).status, 200u);
+  ExpectError(site_->Admin(V::get, "/v1/config/revisions/999999"), 404, "NOT_FOUND");
+  Reply st = site_->Admin(V::get, "/v1/config/status");
+  ASSERT_EQ(st.status, 200u) << st.body;
+  EXPECT_EQ(st.json["latest_revision"], top);
+}
+
+TEST_F(RestApiTest, SitesAndFloorPlan) {
+  Reply c = site_->Admin(V::post, "/v1/sites", R"({"name":"hall","scale_px_per_m":50})");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  const std::string id = c.json["id"];
+  ExpectError(site_->Admin(V::post, "/v1/sites", R"({"name":"hall","scale_px_per_m":50})"), 409, "ALREADY_EXISTS");
+  ExpectError(site_->Admin(V::post, "/v1/sites", R"({"name":"x","scale_px_per_m":0})"), 400, "INVALID_ARGUMENT",
+              "scale_px_per_m");
+  Reply u = site_->Admin(V::patch, "/v1/sites/" + id, R"({"name":"hall 2","scale_px_per_m":40})");
+  ASSERT_EQ(u.status, 200u) << u.body;
+  EXPECT_EQ(u.json["name"], "hall 2");
+  Reply fp = site_->Admin(V::put, "/v1/sites/" + id + "/floorplan", R"({"mime":"image/png","image":"iVBORw0KGgo="})");
+  ASSERT_EQ(fp.status, 200u) << fp.body;
+  EXPECT_EQ(fp.json["floor_plan_mime"], "image/png");
+  Reply g = site_->Admin(V::get, "/v1/sites/" + id + "/floorplan");
+  ASSERT_EQ(g.status, 200u);
+  EXPECT_EQ(g.json["image"], "iVBORw0KGgo=");
+  EXPECT_EQ(site_->Admin(V::get, "/v1/sites").json["sites"].size(), 1u);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/sites/" + id).status, 200u);
+  ExpectError(site_->Admin(V::get, "/v1/sites/" + id), 404, "NOT_FOUND");
+}
+
+TEST_F(RestApiTest, TokensCreateListRevoke) {
+  Reply c = site_->Admin(V::post, "/v1/tokens", R"({"name":"dashboard","role":"TOKEN_ROLE_VIEWER"})");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  const std::string secret = c.json["secret"];
+  const std::string id = c.json["token"]["id"];
+  EXPECT_EQ(site_->Get("/v1/devices", secret).status, 200u);
+  Reply l = site_->Admin(V::get, "/v1/tokens");
+  ASSERT_EQ(l.status, 200u);
+  EXPECT_EQ(l.body.find(secret), std::string::npos);  // never the secret
+  EXPECT_NE(l.body.find(id), std::string::npos);
+  ExpectError(site_->Admin(V::post, "/v1/tokens", R"({"name":"x"})"), 400, "INVALID_ARGUMENT", "role");
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/tokens/" + id).status, 200u);
+  ExpectError(site_->Get("/v1/devices", secret), 401, "UNAUTHENTICATED");
+  ExpectError(site_->Admin(V::delete_, "/v1/tokens/" + id), 404, "NOT_FOUND");
+}
+
+TEST_F(RestApiTest, WatchStreamNeedsATokenAndSurvivesClientsThatLeave) {
+  unsigned status = 0;
+  {
+    WsClient anon(site_->http_port(), "/v1/positions:watch", "", &status);
+    EXPECT_FALSE(anon.ok());
+    EXPECT_EQ(status, 401u);
+  }
+  {
+    WsClient bad(site_->http_port(), "/v1/positions:watch?tag_ids=x", site_->admin_token(), &status);
+    EXPECT_FALSE(bad.ok());
+    EXPECT_EQ(status, 400u);
+  }
+  for (int i = 0; i < 3; ++i) {
+    WsClient ws(site_->http_port(), "/v1/positions:watch", site_->admin_token(), &status);
+    ASSERT_TRUE(ws.ok());
+    EXPECT_EQ(status, 101u);
+    if (i % 2 == 0) ws.Abort();  // drop the connection mid-stream
+    else ws.Close();
+  }
+  // Browsers pass the token in the query.
+  WsClient q(site_->http_port(), "/v1/positions:watch?access_token=" + site_->admin_token(), "", &status);
+  EXPECT_TRUE(q.ok());
+  q.Close();
+  EXPECT_EQ(site_->Get("/healthz", "").status, 200u);
+  EXPECT_EQ(site_->Admin(V::get, "/v1/anchors").status, 200u);
+}
+
+TEST_F(RestApiTest, UnknownRoutesAndMethods) {
+  EXPECT_EQ(site_->Admin(V::get, "/v1/nothing").status, 404u);
+  EXPECT_EQ(site_->Admin(V::put, "/v1/devices").status, 405u);
+}
+
+}  // namespace
+}  // namespace uwb::testing
