@@ -15,8 +15,4 @@ add_subdirectory(estimation)
 add_subdirectory(configpush)
 add_subdirectory(ingest)
 add_subdirectory(app)
-# Public API (issue 5). Default OFF only until daemon/api is known to compile everywhere.
-option(UWB_WITH_API "Build uwbd's public API (daemon/api)" OFF)
-if(UWB_WITH_API)
-  add_subdirectory(api)
-endif()
+add_subdirectory(api)   # public API (issue 5): gRPC, REST/JSON, WebSocket, tokens

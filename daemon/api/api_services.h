@@ -6,9 +6,12 @@
 // device / config changes operator, tokens admin. Errors carry real status codes: INVALID_ARGUMENT
 // naming the field, NOT_FOUND, ALREADY_EXISTS, FAILED_PRECONDITION (e.g. a stale expected_version),
 // UNAVAILABLE when the store thread does not answer within ApiDeps::timeout.
-// Board-affecting changes (anchors, approve/reject, site settings) go through GatewayControl when
-// the gateway core runs (it makes and pushes the config revision); without one (ApiDeps::gateway
-// null) they are written to the store only. Everything else uses the Store on its own thread.
+// Board-affecting changes go through GatewayControl when the gateway core runs: approve/reject,
+// site settings and anchor deletes call it directly; anchor create/update/import are written to
+// the store (keeping the caller's identity and expected_version) and then an empty UpsertAnchor
+// makes the gateway reload the survey, make a config revision and push it. Without a gateway
+// (ApiDeps::gateway null) changes are written to the store only. Everything else uses the Store
+// on its thread (StoreRunner).
 // Ownership: the services borrow ApiDeps' pointees, which must outlive the gRPC server.
 // Thread-safety: methods run concurrently on gRPC's threads; all shared state is behind the
 // StoreRunner, the TokenRegistry and the hub.

@@ -241,7 +241,7 @@ grpc::Status ConfigServiceImpl::UpdateSettings(grpc::ServerContext* ctx, const a
   api::SettingsResponse current;
   UWB_API_RETURN_IF_ERROR(ReadSettings(&current));
   std::string current_json;
-  google::protobuf::util::MessageToJsonString(current.settings(), &current_json, popts).IgnoreError();
+  (void)google::protobuf::util::MessageToJsonString(current.settings(), &current_json, popts);
   SiteSettings merged;
   std::string error;
   if (!SiteSettingsFromJson(current_json, &merged, &error) || !SiteSettingsFromJson(patch, &merged, &error)) {

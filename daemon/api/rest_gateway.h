@@ -53,7 +53,7 @@ class RestGateway {
   // Closes every open WebSocket stream (at shutdown).
   void CloseStreams();
   size_t route_count() const { return routes_.size(); }
-  size_t open_streams() const { return open_streams_->load(); }
+  size_t open_streams() const { return open_streams_->load(); }  // running stream calls
 
  private:
   std::shared_ptr<grpc::Channel> channel_;

@@ -63,6 +63,15 @@ std::optional<T> NonZero(T v) {
   return v == T{} ? std::nullopt : std::optional<T>(v);
 }
 
+// The survey changed in the store: an edit without changes makes the gateway reload the survey,
+// rebuild the site config (a new revision if it changed) and push it. No-op without a gateway.
+grpc::Status ReloadGateway(const ApiDeps& d, const std::string& anchor_id, int64_t* revision) {
+  if (d.gateway == nullptr) return grpc::Status::OK;
+  AnchorEdit edit;
+  edit.id = anchor_id;
+  return WaitGateway(d, d.gateway->UpsertAnchor(edit), "config push", revision);
+}
+
 std::string CsvNumber(double v) {
   char buf[64];
   std::snprintf(buf, sizeof buf, "%.17g", v);
@@ -203,38 +212,13 @@ grpc::Status AnchorsServiceImpl::CreateAnchor(grpc::ServerContext* ctx, const ap
   f.surveyed_at_ms = NonZero(a.surveyed_at_ms());
   f.method = a.method().empty() ? "api" : a.method();
   f.notes = a.notes();
-  if (d_.gateway == nullptr) {
-    auto [st, r] =
-        Call<StoreResult<AnchorRecord>>(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); });
-    UWB_API_RETURN_IF_ERROR(st);
-    if (!r->ok()) return ToGrpc(r->status());
-    ToProto(r->value(), out->mutable_anchor());
-    return grpc::Status::OK;
-  }
-  // Through the gateway (config revision + push), then the fields it does not carry.
-  auto [st, exists] = Call<bool>(d_, "get anchor", [id = f.id](Store& s) { return s.GetAnchor(id).ok(); });
+  auto [st, r] =
+      Call<StoreResult<AnchorRecord>>(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); });
   UWB_API_RETURN_IF_ERROR(st);
-  if (*exists) return grpc::Status(grpc::StatusCode::ALREADY_EXISTS, "anchor " + f.id + " already exists");
-  AnchorEdit edit;
-  edit.id = f.id;
-  edit.x_m = f.x_m;
-  edit.y_m = f.y_m;
-  edit.z_m = f.z_m;
-  edit.antenna_delay_ticks = f.antenna_delay_ticks;
-  edit.device_id = f.device_id;
-  edit.who = who;
-  int64_t revision = 0;
-  UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->UpsertAnchor(edit), "add anchor", &revision));
-  AnchorPatch extra;
-  extra.site_id = f.site_id;
-  extra.surveyed_at_ms = f.surveyed_at_ms;
-  extra.method = f.method;
-  extra.notes = f.notes;
-  auto [st2, r] = Call<StoreResult<AnchorRecord>>(
-      d_, "update anchor", [id = f.id, extra, who](Store& s) { return s.UpdateAnchor(id, extra, who); });
-  UWB_API_RETURN_IF_ERROR(st2);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out->mutable_anchor());
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(ReloadGateway(d_, f.id, &revision));
   out->set_config_revision(revision);
   return grpc::Status::OK;
 }
@@ -262,40 +246,20 @@ grpc::Status AnchorsServiceImpl::UpdateAnchor(grpc::ServerContext* ctx, const ap
   const std::optional<int64_t> expected = NonZero(req->expected_version());
   const bool board_change = board.x_m || board.y_m || board.z_m || board.antenna_delay_ticks || board.device_id;
 
-  int64_t revision = 0;
-  if (d_.gateway != nullptr && board_change) {
-    auto [st, cur] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
-    UWB_API_RETURN_IF_ERROR(st);
-    if (!cur->ok()) return ToGrpc(cur->status());
-    if (expected && cur->value().version != *expected) {
-      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
-                          "anchor " + id + " is at version " + std::to_string(cur->value().version) + ", not " +
-                              std::to_string(*expected));
-    }
-    AnchorEdit edit;
-    edit.id = id;
-    edit.x_m = board.x_m;
-    edit.y_m = board.y_m;
-    edit.z_m = board.z_m;
-    edit.antenna_delay_ticks = board.antenna_delay_ticks;
-    edit.device_id = board.device_id;
-    edit.who = who;
-    UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->UpsertAnchor(edit), "update anchor", &revision));
-    board = AnchorPatch{};
-  }
   AnchorPatch all = extra;
   all.x_m = board.x_m;
   all.y_m = board.y_m;
   all.z_m = board.z_m;
   all.antenna_delay_ticks = board.antenna_delay_ticks;
   all.device_id = board.device_id;
-  const std::optional<int64_t> expect_now = d_.gateway != nullptr && board_change ? std::nullopt : expected;
-  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", [id, all, who, expect_now](Store& s) {
-    return s.UpdateAnchor(id, all, who, expect_now);
+  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", [id, all, who, expected](Store& s) {
+    return s.UpdateAnchor(id, all, who, expected);
   });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out->mutable_anchor());
+  int64_t revision = 0;
+  if (board_change) UWB_API_RETURN_IF_ERROR(ReloadGateway(d_, id, &revision));
   out->set_config_revision(revision);
   return grpc::Status::OK;
 }
@@ -358,6 +322,7 @@ grpc::Status AnchorsServiceImpl::ImportAnchors(grpc::ServerContext* ctx, const a
   });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
+  if (!r->value().added.empty()) UWB_API_RETURN_IF_ERROR(ReloadGateway(d_, r->value().added.front(), nullptr));
   for (const auto& id : r->value().added) out->add_added(id);
   for (const auto& id : r->value().kept_existing) out->add_kept_existing(id);
   return grpc::Status::OK;

@@ -24,10 +24,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
  public:
   WsSession(beast::tcp_stream stream, HttpRequest req, std::shared_ptr<std::atomic<size_t>> open,
             std::shared_ptr<std::atomic<bool>> closing)
-      : ws_(std::move(stream)), req_(std::move(req)), open_(std::move(open)), closing_(std::move(closing)) {
-    open_->fetch_add(1);
-  }
-  ~WsSession() { open_->fetch_sub(1); }
+      : ws_(std::move(stream)), req_(std::move(req)), open_(std::move(open)), closing_(std::move(closing)) {}
 
   // On the io thread: a plain HTTP response instead of the upgrade, then close.
   void Reject(HttpResponse res) {
@@ -44,8 +41,10 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   void Run(const RestRoute& route, std::unique_ptr<google::protobuf::Message> request,
            std::shared_ptr<grpc::Channel> channel) {
     auto self = shared_from_this();
+    open_->fetch_add(1);  // counts running gRPC pumps (what CloseStreams waits for)
     std::thread([self, &route, request = std::move(request), channel]() mutable {
       self->Pump(route, *request, std::move(channel));
+      self->open_->fetch_sub(1);
     }).detach();
   }
 

@@ -9,7 +9,7 @@ target_compile_definitions(uwbd_app PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
 uwb_warnings(uwbd_app)
 
 add_executable(uwbd main.cpp)
-target_link_libraries(uwbd PRIVATE uwbd_app uwbd_gateway)
+target_link_libraries(uwbd PRIVATE uwbd_app uwbd_gateway uwbd_api)
 uwb_warnings(uwbd)
 
 uwb_add_test(NAME uwbd_app_test

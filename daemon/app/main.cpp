@@ -8,6 +8,7 @@
 #include "daemon/app/daemon.h"
 #include "daemon/app/logging.h"
 #include "daemon/app/settings.h"
+#include "daemon/api/api_component.h"
 #include "daemon/ingest/gateway_component.h"
 
 int main(int argc, char** argv) {
@@ -27,7 +28,14 @@ int main(int argc, char** argv) {
   uwb::InitLogging(settings.log_level, uwb::StdoutIsJournal());
   uwb::Daemon daemon(std::move(cli), std::move(settings));
   // Components, in start order.
-  daemon.AddComponent(std::make_unique<uwb::GatewayComponent>());
+  auto gateway = std::make_unique<uwb::GatewayComponent>();
+  uwb::GatewayComponent* gw = gateway.get();
+  gateway->set_admin_routes(false);  // the API component serves the generated /v1 mapping
+  daemon.AddComponent(std::move(gateway));
+  uwb::ApiBackend api;
+  api.post_to_store = [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); };
+  api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
+  daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
   const int exit_code = daemon.Run();
   spdlog::default_logger()->flush();
   return exit_code;

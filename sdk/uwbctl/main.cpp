@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 
 #include "sdk/uwbctl/accuracy_command.h"
+#include "sdk/uwbctl/api_cli.h"
 #include "sdk/uwbctl/replay_command.h"
 
 int main(int argc, char** argv) {
@@ -11,6 +12,11 @@ int main(int argc, char** argv) {
   int exit_code = uwb::kExitOk;
   uwb::AddReplayCommand(app, &exit_code);
   uwb::AddAccuracyCommand(app, &exit_code);
+  uwb::AddAnchorsCommand(app, &exit_code);
+  uwb::AddDevicesCommand(app, &exit_code);
+  uwb::AddPositionsCommand(app, &exit_code);
+  uwb::AddConfigCommand(app, &exit_code);
+  uwb::AddTokensCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

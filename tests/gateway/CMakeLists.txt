@@ -1,0 +1,22 @@
+# tests/gateway: uwbd integration tests with real processes (uwbd, uwbsim) over loopback UDP, an
+# in-process stall test, and the TestBoard sender they and bench/gateway_bench share.
+find_package(nlohmann_json 3 REQUIRED)
+
+add_library(uwb_gateway_testutil STATIC test_board.cpp)
+target_include_directories(uwb_gateway_testutil PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_gateway_testutil PUBLIC uwb_core uwb_proto_cpp)
+uwb_warnings(uwb_gateway_testutil)
+
+uwb_add_test(NAME gateway_stall_test SOURCES gateway_stall_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
+             LABELS integration)
+
+if(TARGET uwbd AND TARGET uwbsim)
+  uwb_add_test(NAME gateway_integration_test SOURCES gateway_integration_test.cpp
+               LIBS uwb_gateway_testutil uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 600)
+  if(TARGET gateway_integration_test)
+    add_dependencies(gateway_integration_test uwbd uwbsim)
+    target_compile_definitions(gateway_integration_test PRIVATE
+      UWBD_BIN="$<TARGET_FILE:uwbd>" UWBSIM_BIN="$<TARGET_FILE:uwbsim>"
+      UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  endif()
+endif()

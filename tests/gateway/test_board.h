@@ -1,0 +1,60 @@
+// TestBoard: a device-protocol board built directly on core/protocol and the protoc classes, for
+// the gateway integration tests and bench/gateway_bench: Hello, sealed uplinks, receiving and
+// opening downlinks, and deliberately bad datagrams (garbage, tampered, replayed, wrong key).
+// Blocking UDP on loopback. Not thread-safe.
+#pragma once
+
+#include <netinet/in.h>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/protocol/frame_codec.h"
+#include "core/protocol/session_keys.h"
+#include "uwb/v1/device.pb.h"
+
+namespace uwb::testing {
+
+// Reads <state_dir>/gateway.pub (hex).
+bool ReadGatewayPublicKey(const std::string& path, PublicKey* out);
+
+class TestBoard {
+ public:
+  // `seed` makes the key pair deterministic; `epoch` the counter epoch (counter = epoch<<32 | n).
+  TestBoard(uint64_t device_id, uint8_t seed, const PublicKey& gateway_public, uint16_t gateway_port,
+            uint32_t epoch = 1);
+  ~TestBoard();
+  TestBoard(const TestBoard&) = delete;
+  TestBoard& operator=(const TestBoard&) = delete;
+
+  uint64_t device_id() const { return device_id_; }
+  const KeyPair& key() const { return key_; }
+
+  // Builds datagrams (not sent).
+  std::vector<uint8_t> HelloFrame(v1::Role role = v1::ROLE_TAG);
+  std::vector<uint8_t> SealedFrame(const v1::Uplink& uplink);
+  static v1::Uplink RangeUplink(uint32_t round, uint64_t board_ns, const std::vector<std::pair<uint32_t, float>>& ranges);
+
+  bool Send(const std::vector<uint8_t>& datagram);
+  // Waits up to `timeout_ms` for a downlink that opens with the session keys; false on timeout.
+  // Undecodable or rejected datagrams are skipped and counted in rejected().
+  bool Receive(v1::Downlink* out, int timeout_ms);
+  // Receives until a downlink with an item of `item_case` arrives (or the timeout).
+  bool ReceiveItem(v1::DownlinkMessage::ItemCase item_case, v1::DownlinkMessage* out, int timeout_ms);
+  uint64_t rejected() const { return rejected_; }
+  int fd() const { return fd_; }
+
+ private:
+  uint64_t device_id_;
+  KeyPair key_;
+  SessionKeys session_;
+  FrameSealer sealer_;
+  FrameOpener opener_{Direction::kDownlink};
+  int fd_ = -1;
+  sockaddr_in gateway_{};
+  uint64_t rejected_ = 0;
+};
+
+}  // namespace uwb::testing
