@@ -1,6 +1,7 @@
 #include "core/estimation/tag_tracker.h"
 
 #include <cmath>
+#include <limits>
 
 #include "core/estimation/motion_model.h"
 #include "core/estimation/nlos.h"
@@ -13,6 +14,7 @@ static_assert(sizeof(TagTracker) < 4096 || kMaxAnchors > 32, "TagTracker must st
 namespace {
 
 constexpr Scalar kNoSigmaLimit = Scalar(1e30);
+constexpr int64_t kNoRejectionRun = std::numeric_limits<int64_t>::min();
 
 Scalar Seconds(int64_t dt_ns) { return static_cast<Scalar>(static_cast<double>(dt_ns) * 1e-9); }
 int64_t Nanoseconds(Scalar s) { return static_cast<int64_t>(static_cast<double>(s) * 1e9); }
@@ -50,7 +52,10 @@ const char* MeasurementResultName(MeasurementResult r) {
 TagTracker::TagTracker(const AnchorTable* anchors, const FilterSettings& settings)
     : anchors_(anchors), settings_(settings), status_(settings.Validate()) {
   if (!status_.ok()) settings_ = FilterSettings{};
+  ClearRejectionRuns();
 }
+
+void TagTracker::ClearRejectionRuns() { rejected_since_ns_.fill(kNoRejectionRun); }
 
 Status TagTracker::Configure(const FilterSettings& settings) {
   const Status s = settings.Validate();
@@ -78,7 +83,10 @@ void TagTracker::Count(MeasurementResult r) {
 void TagTracker::DropFix() {
   has_fix_ = false;
   reacquired_ = true;
+  reacquire_armed_ = false;
+  z_range_valid_ = false;
   gate_ = GateState{};
+  ClearRejectionRuns();
 }
 
 void TagTracker::Reset() {
@@ -87,7 +95,10 @@ void TagTracker::Reset() {
   have_time_ = false;
   t_ns_ = 0;
   reacquired_ = true;
+  reacquire_armed_ = false;
+  z_range_valid_ = false;
   gate_ = GateState{};
+  ClearRejectionRuns();
   buffer_.Clear();
   counters_ = TrackerCounters{};
 }
@@ -123,11 +134,15 @@ Scalar TagTracker::PositionSigma() const {
 bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m) {
   const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
   if (!acq.ok()) return false;
-  const MultilaterationSolution& sol = acq->solution;
-  if (!(std::sqrt(sol.covariance.trace()) < max_sigma_m)) return false;
+  if (!(std::sqrt(acq->solution.covariance.trace()) < max_sigma_m)) return false;
+  return InitialiseFrom(acq.value(), t_ns);
+}
+
+bool TagTracker::InitialiseFrom(const Acquisition& acq, int64_t t_ns) {
+  const MultilaterationSolution& sol = acq.solution;
   // The ranges were taken over `time_span_s` by a tag that may move: widen the position covariance
   // by the distance a tag at init_velocity_sigma_mps covers in half that span.
-  const Scalar motion = settings_.init_velocity_sigma_mps * acq->time_span_s / 2;
+  const Scalar motion = settings_.init_velocity_sigma_mps * acq.time_span_s / 2;
   const Scalar v_var = settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps;
   if (fixed_height()) {
     const Matrix2 cov = sol.covariance.topLeftCorner<2, 2>() + Matrix2::Identity() * (motion * motion);
@@ -139,8 +154,62 @@ bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m) {
   has_fix_ = fixed_height() ? ekf2_.IsFinite() : ekf3_.IsFinite();
   if (!has_fix_) return false;
   gate_.Start(t_ns);
+  reacquire_armed_ = false;
+  z_range_valid_ = false;
+  ClearRejectionRuns();
   ++counters_.acquisitions;
   return true;
+}
+
+void TagTracker::OnPersistentRejection(uint16_t anchor_index, int64_t t_ns) {
+  int64_t& since = rejected_since_ns_[anchor_index];
+  if (since == kNoRejectionRun) {
+    since = t_ns;
+    return;
+  }
+  if (Seconds(t_ns - since) < Scalar(kPersistentRejectionWindows) * settings_.gate_recovery_s) return;
+  since = t_ns;  // whatever the outcome, check this anchor again only after another full run
+  if (ReacquireIfInconsistent(t_ns)) reacquired_ = true;
+}
+
+bool TagTracker::ReacquireIfInconsistent(int64_t t_ns) {
+  const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
+  if (!acq.ok()) return false;
+  const MultilaterationSolution& sol = acq->solution;
+  // The fix must use, and explain, every anchor heard in the window (the same window Acquire uses).
+  const int64_t window_ns = Nanoseconds(settings_.init_window_s);
+  size_t in_window = 0;
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    if (!e.valid || e.t_ns > t_ns || t_ns - e.t_ns > window_ns) continue;
+    ++in_window;
+    const Scalar residual = (sol.position - anchors_->at(i).position).norm() - e.range_m;
+    if (!(std::abs(residual) <= settings_.gate_sigma * e.sigma_m)) return false;
+  }
+  if (acq->anchors_used != in_window) return false;
+  // ... and be statistically inconsistent with the track.
+  Scalar d2 = 0;
+  Scalar p_trace = 0;
+  if (fixed_height()) {
+    d2 = (sol.position.head<2>() - ekf2_.position()).squaredNorm();
+    p_trace = ekf2_.position_variance_trace();
+  } else {
+    d2 = (sol.position - ekf3_.position()).squaredNorm();
+    p_trace = ekf3_.position_variance_trace();
+  }
+  const Scalar g2 = settings_.gate_sigma * settings_.gate_sigma;
+  if (!(d2 > g2 * (p_trace + sol.covariance.trace()))) return false;
+  return InitialiseFrom(acq.value(), t_ns);
+}
+
+void TagTracker::HoldHeight() {
+  if (fixed_height() || !z_range_valid_) return;
+  const Scalar z = ekf3_.position().z();
+  const Scalar target = z < z_lo_ ? z_lo_ : (z > z_hi_ ? z_hi_ : z);
+  if (target == z) return;
+  const Vector3 h(0, 0, 1);
+  const Scalar r_var = settings_.range_sigma_m * settings_.range_sigma_m;
+  ekf3_.FuseScalar(h, target - z, r_var, ekf3_.InnovationVariance(h, r_var), /*update_covariance=*/false);
 }
 
 void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
@@ -169,6 +238,8 @@ void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
     if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
       DropFix();
       TryAcquire(st->t_ns, kNoSigmaLimit);
+    } else {
+      OnPersistentRejection(st->anchor_index, st->t_ns);
     }
     return;
   }
@@ -184,6 +255,21 @@ void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
   st->result = MeasurementResult::kFused;
   gate_.OnFused(st->t_ns);
   reacquired_ = false;
+  rejected_since_ns_[st->anchor_index] = kNoRejectionRun;
+  if (!fixed_height()) {
+    if (sparse_) {
+      HoldHeight();
+    } else {
+      const Scalar z = ekf3_.position().z();
+      if (!z_range_valid_) {
+        z_lo_ = z;
+        z_hi_ = z;
+        z_range_valid_ = true;
+      }
+      z_lo_ = z < z_lo_ ? z : z_lo_;
+      z_hi_ = z > z_hi_ ? z : z_hi_;
+    }
+  }
   if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
     DropFix();
     TryAcquire(st->t_ns, kNoSigmaLimit);
@@ -220,7 +306,17 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
       } else {
         buffer_.Record(obs.anchor_index, obs.t_ns, st.observation_m, st.measurement_sigma_m);
         sparse_ = AnchorsHeard(obs.t_ns) < (fixed_height() ? 2u : 3u);
-        if (has_fix_ && PositionSigma() > settings_.reacquire_sigma_m && TryAcquire(obs.t_ns, PositionSigma())) {
+        if (has_fix_) {
+          const Scalar sigma = PositionSigma();
+          if (sigma > settings_.reacquire_sigma_m) {
+            reacquire_limit_m_ = reacquire_armed_ && reacquire_limit_m_ > sigma ? reacquire_limit_m_ : sigma;
+            reacquire_until_ns_ = obs.t_ns + Nanoseconds(settings_.gate_recovery_s);
+            reacquire_armed_ = true;
+          } else if (reacquire_armed_ && obs.t_ns > reacquire_until_ns_) {
+            reacquire_armed_ = false;
+          }
+        }
+        if (has_fix_ && reacquire_armed_ && TryAcquire(obs.t_ns, reacquire_limit_m_)) {
           st.result = MeasurementResult::kBuffered;  // used by the re-acquisition
         } else if (has_fix_) {
           FuseRange(anchor, &st);

@@ -16,6 +16,7 @@
 // Thread-safety: none; one thread per tracker.
 #pragma once
 
+#include <array>
 #include <cstddef>
 #include <cstdint>
 
@@ -28,6 +29,9 @@
 #include "core/estimation/range_gate.h"
 
 namespace uwb {
+
+// Gate-rejection run length, in gate_recovery_s windows, that triggers the persistent-rejection check.
+inline constexpr int kPersistentRejectionWindows = 2;
 
 struct RangeObservation {
   int64_t t_ns = 0;              // measurement time, ns
@@ -116,7 +120,22 @@ class TagTracker {
   // is the decaying-velocity one: an EKF relinearised along an unobservable manifold otherwise gains
   // information it does not have and becomes confidently wrong. The covariance therefore grows (as a
   // coasting track's does) until enough anchors are heard again; then, once the position sigma
-  // exceeds reacquire_sigma_m, the tracker re-acquires from multilateration if it can.
+  // exceeds reacquire_sigma_m, the tracker re-acquires from multilateration if it can. Because the
+  // anchors come back one at a time, the first returning ranges would shrink the covariance before
+  // enough anchors for a multilateration fix are in the buffer (and can pull a drifted 3D track onto
+  // the mirror solution of a ceiling-mounted layout); so re-acquisition stays armed for
+  // gate_recovery_s after the sigma was last above reacquire_sigma_m, with the largest sigma of that
+  // period as the limit. The fix is solved from scratch (Multilaterate's own start and mirror check),
+  // never seeded from the track.
+  // Height hold (3D): while sparse, z is kept within the range of heights the track had while the
+  // geometry observed it (since the last fix), by a state-only pseudo-measurement at the nearest end
+  // of that range with variance range_sigma_m^2; without it z (and with it x, y along the range
+  // circle) wanders freely along the unobserved direction.
+  // Persistent rejection: when one anchor's ranges are gate-rejected continuously for
+  // kPersistentRejectionWindows * gate_recovery_s while others fuse (so gate recovery never fires),
+  // the tracker multilaterates over every anchor heard within init_window_s; if that fix uses all of
+  // them, explains every range within gate_sigma of its sigma, and is inconsistent with the track
+  // (distance^2 > gate_sigma^2 * (trace(P_track) + trace(P_fix))), the track is re-initialised from it.
   MeasurementStatus Update(const RangeObservation& obs);
   // Process `n` ranges in order; `statuses` may be null, else receives n records. Returns how many
   // were fused.
@@ -138,6 +157,12 @@ class TagTracker {
   void FuseRange(const Anchor& anchor, MeasurementStatus* st);
   // Initialise from multilateration unless its position sigma is >= max_sigma_m.
   bool TryAcquire(int64_t t_ns, Scalar max_sigma_m);
+  bool InitialiseFrom(const Acquisition& acq, int64_t t_ns);
+  // Persistent-rejection check for `anchor_index`, called after each of its gate rejections.
+  void OnPersistentRejection(uint16_t anchor_index, int64_t t_ns);
+  bool ReacquireIfInconsistent(int64_t t_ns);  // see Update(): persistent rejection
+  void HoldHeight();                          // see Update(): height hold while sparse
+  void ClearRejectionRuns();
   size_t AnchorsHeard(int64_t t_ns) const;  // distinct anchors buffered within 2 * init_window_s
   Scalar PositionSigma() const;             // sqrt(trace(P_pos)), metres
   void DropFix();
@@ -157,6 +182,16 @@ class TagTracker {
   bool has_fix_ = false;
   bool sparse_ = false;      // too few anchors heard to observe the position (see Update())
   bool reacquired_ = false;  // set by Reset()/recovery/timeout, cleared by the first fusion after a fix
+  // Re-acquisition armed until this time (see Update()), with this sigma limit.
+  int64_t reacquire_until_ns_ = 0;
+  Scalar reacquire_limit_m_ = 0;
+  bool reacquire_armed_ = false;
+  // Heights the track had while observable since the last fix (3D), metres.
+  Scalar z_lo_ = 0;
+  Scalar z_hi_ = 0;
+  bool z_range_valid_ = false;
+  // Per anchor: start of its current run of consecutive gate rejections, or kNoRejectionRun.
+  std::array<int64_t, kMaxAnchors> rejected_since_ns_{};
 };
 
 }  // namespace uwb

@@ -192,6 +192,7 @@ void Gateway::Stop() {
         d->release();  // UdpEndpoints owns and closes the fds
       }
       work_.reset();
+      io_.stop();  // a handler that was already due may have re-armed a wait: do not wait for it
     });
     if (thread_.joinable()) thread_.join();
     descriptors_.clear();

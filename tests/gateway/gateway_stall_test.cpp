@@ -56,7 +56,10 @@ TEST(GatewayStall, StalledSubscriberDoesNotSlowIngest) {
                                                                 {{1, 2.f}, {2, 3.f}, {3, 4.f}, {4, 5.f}, {5, 6.f}}))));
     // Pace to what loopback socket buffers absorb (the gateway is not the bottleneck here).
     if (i % 256 == 255) {
-      while (hub.published() + 512 < uint64_t(i)) std::this_thread::sleep_for(std::chrono::microseconds(100));
+      const auto pace_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+      while (hub.published() + 512 < uint64_t(i) && std::chrono::steady_clock::now() < pace_deadline) {
+        std::this_thread::sleep_for(std::chrono::microseconds(100));
+      }
     }
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
