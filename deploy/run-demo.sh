@@ -1,21 +1,60 @@
 #!/usr/bin/env bash
-# README quick-start command (1): set up, build and run the main job.
-# Today the main job replays the shipped sample log data/samples/paper-room/ through the positioning
-# engine (`uwbctl replay`) and scores it against ground truth (`uwbctl accuracy`).
+# README quick-start command (1): set up, build and run the main job: `uwbd` with a simulated
+# paper-room site (`uwbsim` boards over loopback UDP). Ctrl-C stops both.
+#
+# Environment overrides: UWB_SCENARIO (default firmware/sim/scenarios/paper-room.toml),
+# UWB_STATE_DIR (default build/default/demo-state), UWB_HTTP_PORT (8080), UWB_UDP_PORT (7710),
+# UWB_GRPC_PORT (50051).
 set -euo pipefail
 cd "$(dirname "$0")/.."
+
+scenario=${UWB_SCENARIO:-firmware/sim/scenarios/paper-room.toml}
+state=${UWB_STATE_DIR:-build/default/demo-state}
+http_port=${UWB_HTTP_PORT:-8080}
+udp_port=${UWB_UDP_PORT:-7710}
+grpc_port=${UWB_GRPC_PORT:-50051}
 
 ./deploy/install-deps.sh
 echo "==> configure and build (preset default)"
 cmake --preset default >/dev/null
-cmake --build --preset default -j "$(nproc)" --target uwbctl
+cmake --build --preset default -j "$(nproc)" --target uwbd uwbsim uwbctl
 
 bin=build/default/bin
-sample=data/samples/paper-room
-out=build/default/demo
-mkdir -p "$out"
-echo "==> uwbctl replay on $sample"
-"$bin/uwbctl" replay --anchors "$sample/anchors.csv" --ranges "$sample/ranges.csv" --out "$out/positions.csv"
-echo "==> accuracy against ground truth"
-"$bin/uwbctl" accuracy --positions "$out/positions.csv" --truth "$sample/truth.csv"
-echo "==> positions written to $out/positions.csv (format: docs/formats.md)"
+mkdir -p "$state"
+"$bin/uwbsim" --scenario "$scenario" --write-survey "$state/survey.csv" --calibrated
+
+pids=()
+cleanup() {
+  trap - INT TERM EXIT
+  echo
+  echo "==> stopping"
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup INT TERM EXIT
+
+echo "==> starting uwbd (state in $state)"
+"$bin/uwbd" --state-dir "$state" --enroll auto --survey "$state/survey.csv" \
+  --http-port "$http_port" --udp-port "$udp_port" --grpc-port "$grpc_port" &
+pids+=($!)
+for _ in $(seq 1 50); do
+  if curl -fs "http://127.0.0.1:$http_port/healthz" >/dev/null 2>&1; then break; fi
+  sleep 0.1
+done
+curl -fs "http://127.0.0.1:$http_port/healthz" >/dev/null || { echo "uwbd did not become ready"; exit 1; }
+
+echo "==> starting uwbsim boards ($scenario)"
+"$bin/uwbsim" --scenario "$scenario" --gateway "127.0.0.1:$udp_port" --gateway-key "$state/gateway.pub" \
+  --calibrated --quiet &
+pids+=($!)
+
+echo
+echo "  site API     http://127.0.0.1:$http_port/v1/positions/latest"
+echo "  devices      http://127.0.0.1:$http_port/v1/devices"
+echo "  metrics      http://127.0.0.1:$http_port/metrics"
+if [ -f "$state/admin.token" ]; then
+  echo "  admin token  $(cat "$state/admin.token")   (file: $state/admin.token)"
+fi
+echo "  Ctrl-C stops both processes."
+echo
+wait -n "${pids[@]}"

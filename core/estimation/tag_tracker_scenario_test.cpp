@@ -3,6 +3,8 @@
 #include <cmath>
 #include <cstdio>
 
+#include <Eigen/Dense>
+
 #include <gtest/gtest.h>
 
 #include "core/estimation/synthetic_scenario_testutil.h"
@@ -210,6 +212,48 @@ TEST(TagTrackerScenario, GateRecoveryAfterTeleport) {
     EXPECT_LT(recovered_at - 12.0, 3.0);
     EXPECT_LT((tr.state().position.cast<double>() - log.back().truth_position).head<2>().norm(), 0.25);
   }
+}
+
+// The ceiling-mounted anchors 0x02..0x05 cannot tell a tag from its mirror image across their plane;
+// only the low anchor 0x06 can. A track that sits on the mirror image fuses the four ceiling ranges
+// and rejects 0x06 every epoch, so gate recovery (rejections > fusions) never fires; the
+// persistent-rejection check must re-acquire from a multilateration fix that explains all five.
+TEST(TagTrackerScenario, PersistentlyRejectedAnchorBreaksAMirrorLock) {
+  const std::vector<Eigen::Vector3d> anchors = PaperAnchors();
+  Eigen::Vector3d centroid = Eigen::Vector3d::Zero();
+  for (int i = 0; i < 4; ++i) centroid += anchors[i] / 4;
+  Eigen::Matrix3d scatter = Eigen::Matrix3d::Zero();
+  for (int i = 0; i < 4; ++i) scatter += (anchors[i] - centroid) * (anchors[i] - centroid).transpose();
+  const Eigen::Vector3d normal = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(scatter).eigenvectors().col(0);
+  const Eigen::Vector3d truth(4.0, 4.5, 1.2);
+  const Eigen::Vector3d mirror = truth - 2 * (truth - centroid).dot(normal) * normal;
+  ASSERT_GT(mirror.z(), 4.0);
+  ScenarioConfig c;
+  c.start_position = mirror;
+  c.duration_s = 20;
+  c.teleport_at_s = 8.0;
+  c.teleport_offset = truth - mirror;
+  AnchorTable table;
+  FillTable(anchors, &table);
+  TagTracker tr(&table, FilterSettings{});
+  const auto log = GenerateScenario(c, anchors);
+  double locked_until = -1, recovered_at = -1;
+  for (const SyntheticRange& r : log) {
+    tr.Update(r.obs);
+    const double t = static_cast<double>(r.obs.t_ns) * 1e-9;
+    if (t < 8.0 || !tr.has_fix()) continue;
+    const double err = (tr.state().position.cast<double>() - r.truth_position).norm();
+    if (recovered_at < 0 && err > 2.0) locked_until = t;
+    if (recovered_at < 0 && err < 0.2) recovered_at = t;
+  }
+  std::printf("[ metrics  ] mirror lock: held until %.2f s, within 0.2 m after %.2f s, acquisitions %u\n",
+              locked_until - 8.0, recovered_at - 8.0, tr.counters().acquisitions);
+  // The lock is real (gate recovery alone does not break it within a second) ...
+  EXPECT_GT(locked_until - 8.0, 1.0);
+  // ... and the persistent-rejection check breaks it.
+  ASSERT_GE(recovered_at, 8.0);
+  EXPECT_LT(recovered_at - 8.0, Scalar(kPersistentRejectionWindows) * FilterSettings{}.gate_recovery_s + 1.0);
+  EXPECT_LT((tr.state().position.cast<double>() - log.back().truth_position).norm(), 0.2);
 }
 
 }  // namespace

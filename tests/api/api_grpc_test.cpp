@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <future>
 
 #include "tests/api/api_test_util.h"
 #include "uwb_client/client.h"

@@ -28,7 +28,9 @@ void ExpectError(const Reply& r, unsigned status, const std::string& grpc_code, 
   ASSERT_TRUE(r.json.is_object()) << r.body;
   EXPECT_EQ(r.json.value("code", 0u), status) << r.body;
   EXPECT_EQ(r.json.value("grpc_code", ""), grpc_code) << r.body;
-  if (!in_message.empty()) EXPECT_NE(r.json.value("message", "").find(in_message), std::string::npos) << r.body;
+  if (!in_message.empty()) {
+    EXPECT_NE(r.json.value("message", "").find(in_message), std::string::npos) << r.body;
+  }
 }
 
 TEST_F(RestApiTest, FirstStartWroteAnAdminTokenFileWithMode0600AndLoggedWhere) {
