@@ -84,7 +84,7 @@ void TagTracker::DropFix() {
   has_fix_ = false;
   reacquired_ = true;
   reacquire_armed_ = false;
-  z_range_valid_ = false;
+  heights_.Clear();
   gate_ = GateState{};
   ClearRejectionRuns();
 }
@@ -96,7 +96,7 @@ void TagTracker::Reset() {
   t_ns_ = 0;
   reacquired_ = true;
   reacquire_armed_ = false;
-  z_range_valid_ = false;
+  heights_.Clear();
   gate_ = GateState{};
   ClearRejectionRuns();
   buffer_.Clear();
@@ -155,7 +155,7 @@ bool TagTracker::InitialiseFrom(const Acquisition& acq, int64_t t_ns) {
   if (!has_fix_) return false;
   gate_.Start(t_ns);
   reacquire_armed_ = false;
-  z_range_valid_ = false;
+  heights_.Clear();
   ClearRejectionRuns();
   ++counters_.acquisitions;
   return true;
@@ -203,16 +203,18 @@ bool TagTracker::ReacquireIfInconsistent(int64_t t_ns) {
 }
 
 void TagTracker::HoldHeight() {
-  if (fixed_height() || !z_range_valid_) return;
+  heights_.DiscardRecent();
+  const HeightRange::Span& range = heights_.committed;
+  if (fixed_height() || !range.valid) return;
   const Scalar z = ekf3_.position().z();
-  const Scalar target = z < z_lo_ ? z_lo_ : (z > z_hi_ ? z_hi_ : z);
+  const Scalar target = z < range.lo ? range.lo : (z > range.hi ? range.hi : z);
   if (target == z) return;
   const Vector3 h(0, 0, 1);
   const Scalar r_var = settings_.range_sigma_m * settings_.range_sigma_m;
   ekf3_.FuseScalar(h, target - z, r_var, ekf3_.InnovationVariance(h, r_var), /*update_covariance=*/false);
 }
 
-void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
+void TagTracker::FuseRange(const Anchor& anchor, Scalar sparse_gate_cap_m2, MeasurementStatus* st) {
   const Scalar r_var = st->measurement_sigma_m * st->measurement_sigma_m;
   Vector3 p;
   if (fixed_height()) {
@@ -231,7 +233,12 @@ void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
     st->innovation_variance_m2 =
         r_var + (fixed_height() ? ekf2_.position_variance_trace() : ekf3_.position_variance_trace());
   }
-  st->test_ratio = GateTestRatio(st->innovation_m, st->innovation_variance_m2, settings_.gate_sigma);
+  // Sparse: the state-only updates keep the estimate on each heard anchor's range sphere, so the
+  // covariance (which only grows) overstates how far the next range of that anchor can move.
+  const Scalar gate_variance =
+      sparse_ && st->innovation_variance_m2 - r_var > sparse_gate_cap_m2 ? r_var + sparse_gate_cap_m2
+                                                                          : st->innovation_variance_m2;
+  st->test_ratio = GateTestRatio(st->innovation_m, gate_variance, settings_.gate_sigma);
   if (!(st->test_ratio <= 1)) {
     st->result = MeasurementResult::kRejectedGate;
     gate_.OnRejected(st->t_ns);
@@ -260,14 +267,7 @@ void TagTracker::FuseRange(const Anchor& anchor, MeasurementStatus* st) {
     if (sparse_) {
       HoldHeight();
     } else {
-      const Scalar z = ekf3_.position().z();
-      if (!z_range_valid_) {
-        z_lo_ = z;
-        z_hi_ = z;
-        z_range_valid_ = true;
-      }
-      z_lo_ = z < z_lo_ ? z : z_lo_;
-      z_hi_ = z > z_hi_ ? z : z_hi_;
+      heights_.Observe(st->t_ns, ekf3_.position().z(), Nanoseconds(2 * settings_.init_window_s));
     }
   }
   if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
@@ -304,6 +304,9 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
       if (nlos.reject) {
         st.result = MeasurementResult::kRejectedNlos;
       } else {
+        const AcquisitionBuffer::Entry previous = buffer_.at(obs.anchor_index);
+        const Scalar moved = previous.valid ? settings_.init_velocity_sigma_mps * Seconds(obs.t_ns - previous.t_ns)
+                                            : kNoSigmaLimit;
         buffer_.Record(obs.anchor_index, obs.t_ns, st.observation_m, st.measurement_sigma_m);
         sparse_ = AnchorsHeard(obs.t_ns) < (fixed_height() ? 2u : 3u);
         if (has_fix_) {
@@ -316,10 +319,14 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
             reacquire_armed_ = false;
           }
         }
+        if (sparse_) last_sparse_ns_ = obs.t_ns;
         if (has_fix_ && reacquire_armed_ && TryAcquire(obs.t_ns, reacquire_limit_m_)) {
           st.result = MeasurementResult::kBuffered;  // used by the re-acquisition
+        } else if (has_fix_ && reacquire_armed_ && !sparse_ &&
+                   obs.t_ns - last_sparse_ns_ <= Nanoseconds(settings_.init_window_s)) {
+          st.result = MeasurementResult::kBuffered;  // held for the re-acquisition (see Update())
         } else if (has_fix_) {
-          FuseRange(anchor, &st);
+          FuseRange(anchor, moved * moved, &st);
         } else {
           st.result = MeasurementResult::kBuffered;
           TryAcquire(obs.t_ns, kNoSigmaLimit);

@@ -26,6 +26,7 @@
 #include "core/estimation/anchor_table.h"
 #include "core/estimation/cv_ekf.h"
 #include "core/estimation/filter_settings.h"
+#include "core/estimation/height_range.h"
 #include "core/estimation/range_gate.h"
 
 namespace uwb {
@@ -125,10 +126,16 @@ class TagTracker {
   // enough anchors for a multilateration fix are in the buffer (and can pull a drifted 3D track onto
   // the mirror solution of a ceiling-mounted layout); so re-acquisition stays armed for
   // gate_recovery_s after the sigma was last above reacquire_sigma_m, with the largest sigma of that
-  // period as the limit. The fix is solved from scratch (Multilaterate's own start and mirror check),
+  // period as the limit; and for init_window_s after the geometry stops being sparse, ranges of an
+  // armed, still uncertain track are only buffered (kBuffered) for that fix, not fused into the
+  // wide prior (one range would throw the state across the room). The fix is solved from scratch (Multilaterate's own start and mirror check),
   // never seeded from the track.
+  // Sparse gating: the covariance then overstates the uncertainty of the range to a heard anchor
+  // (each update puts the estimate back on its sphere), so the gate caps the predicted-range variance
+  // at (init_velocity_sigma_mps * time since that anchor's previous range)^2; otherwise a single gross
+  // outlier throws the state across the room.
   // Height hold (3D): while sparse, z is kept within the range of heights the track had while the
-  // geometry observed it (since the last fix), by a state-only pseudo-measurement at the nearest end
+  // geometry observed it (since the last fix; see height_range.h), by a state-only pseudo-measurement at the nearest end
   // of that range with variance range_sigma_m^2; without it z (and with it x, y along the range
   // circle) wanders freely along the unobserved direction.
   // Persistent rejection: when one anchor's ranges are gate-rejected continuously for
@@ -154,7 +161,8 @@ class TagTracker {
  private:
   bool fixed_height() const { return settings_.mode == FilterMode::kFixedHeight; }
   void Advance(int64_t t_ns);
-  void FuseRange(const Anchor& anchor, MeasurementStatus* st);
+  // `sparse_gate_cap_m2`: while sparse, the cap on the predicted-range variance used by the gate.
+  void FuseRange(const Anchor& anchor, Scalar sparse_gate_cap_m2, MeasurementStatus* st);
   // Initialise from multilateration unless its position sigma is >= max_sigma_m.
   bool TryAcquire(int64_t t_ns, Scalar max_sigma_m);
   bool InitialiseFrom(const Acquisition& acq, int64_t t_ns);
@@ -186,10 +194,8 @@ class TagTracker {
   int64_t reacquire_until_ns_ = 0;
   Scalar reacquire_limit_m_ = 0;
   bool reacquire_armed_ = false;
-  // Heights the track had while observable since the last fix (3D), metres.
-  Scalar z_lo_ = 0;
-  Scalar z_hi_ = 0;
-  bool z_range_valid_ = false;
+  int64_t last_sparse_ns_ = 0;  // last range that found the geometry sparse
+  HeightRange heights_;          // heights the track had while observable since the last fix (3D)
   // Per anchor: start of its current run of consecutive gate rejections, or kNoRejectionRun.
   std::array<int64_t, kMaxAnchors> rejected_since_ns_{};
 };

@@ -218,15 +218,15 @@ TEST_F(RestApiTest, TokensCreateListRevoke) {
 
 TEST_F(RestApiTest, WatchStreamNeedsATokenAndSurvivesClientsThatLeave) {
   unsigned status = 0;
+  std::string body;
+  EXPECT_EQ(RefusedUpgradeStatus(site_->http_port(), "/v1/positions:watch", "", &body), 401u);
+  EXPECT_NE(body.find("UNAUTHENTICATED"), std::string::npos) << body;
+  const std::string viewer = site_->MakeToken("TOKEN_ROLE_VIEWER");
+  EXPECT_EQ(RefusedUpgradeStatus(site_->http_port(), "/v1/positions:watch?tag_ids=x", viewer, &body), 400u);
+  EXPECT_NE(body.find("tag_ids"), std::string::npos) << body;
   {
     WsClient anon(site_->http_port(), "/v1/positions:watch", "", &status);
     EXPECT_FALSE(anon.ok());
-    EXPECT_EQ(status, 401u);
-  }
-  {
-    WsClient bad(site_->http_port(), "/v1/positions:watch?tag_ids=x", site_->admin_token(), &status);
-    EXPECT_FALSE(bad.ok());
-    EXPECT_EQ(status, 400u);
   }
   for (int i = 0; i < 3; ++i) {
     WsClient ws(site_->http_port(), "/v1/positions:watch", site_->admin_token(), &status);

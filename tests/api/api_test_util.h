@@ -108,7 +108,10 @@ class Child {
 
  private:
   bool ReadSome(int wait_ms) {
-    if (eof_) return false;
+    if (eof_) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(wait_ms));
+      return false;
+    }
     pollfd p{fd_, POLLIN, 0};
     if (::poll(&p, 1, wait_ms) <= 0) return false;
     char buf[4096];
@@ -208,6 +211,30 @@ class UwbdSite {
   std::string admin_token_;
   std::unique_ptr<Child> uwbd_;
 };
+
+// Status of a WebSocket upgrade request answered with a plain HTTP response (a refused upgrade),
+// and its body in *body.
+inline unsigned RefusedUpgradeStatus(uint16_t port, const std::string& target, const std::string& token,
+                                     std::string* body) {
+  boost::asio::io_context io;
+  boost::asio::ip::tcp::socket s(io);
+  s.connect({boost::asio::ip::make_address("127.0.0.1"), port});
+  http::request<http::string_body> req(http::verb::get, target, 11);
+  req.set(http::field::host, "localhost");
+  req.set(http::field::connection, "Upgrade");
+  req.set(http::field::upgrade, "websocket");
+  req.set(http::field::sec_websocket_version, "13");
+  req.set(http::field::sec_websocket_key, "dGhlIHNhbXBsZSBub25jZQ==");
+  if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
+  http::write(s, req);
+  boost::beast::flat_buffer buf;
+  http::response<http::string_body> res;
+  boost::beast::error_code ec;
+  http::read(s, buf, res, ec);
+  if (ec) return 0;
+  *body = res.body();
+  return res.result_int();
+}
 
 // A blocking WebSocket client of uwbd's HTTP port.
 class WsClient {
