@@ -2,7 +2,11 @@
 # README quick-start command (2): set up, build and run every test.
 #   1. install build and test dependencies (deploy/install-deps.sh)
 #   2. configure, build and test the `ci` preset (RelWithDebInfo, warnings are errors)
-#   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan)
+#   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
+#      handles untrusted input and memory directly: core/, firmware/, the protocol golden vectors, the
+#      CSV/replay tools, the SQLite store and the gateway's ingest, config-push, hub and metrics
+#      units (ASAN_TARGETS below). The gRPC/HTTP process tests run in step 2 only, which keeps the
+#      whole run inside CI's 30 minutes on 2 cores. UWB_ASAN_ALL=1 builds and tests everything.
 # Set UWB_SKIP_ASAN=1 to skip step 3 during development.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -10,18 +14,40 @@ cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
 
 jobs=$(nproc)
+ASAN_TARGETS=(
+  core_common_test core_time_test core_ranging_test core_geometry_test core_geometry_mcu_test
+  core_estimation_unit_test core_estimation_tracker_test core_estimation_alloc_test
+  core_estimation_float_test core_protocol_test protocol_golden_test
+  firmware_app_test firmware_sim_test sim_end_to_end_test sim_enrollment_test sim_no_heap_test
+  sdk_csv_test sdk_replay_test replay_cli_test uwbctl
+  uwbd_store_test uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
+)
+
+# run_preset PRESET [TARGET...]: configure, build (all, or only the targets), test what was built.
 run_preset() {
   local preset=$1
+  shift
   echo "==> [$preset] configure"
   cmake --preset "$preset" >/dev/null
   echo "==> [$preset] build"
-  cmake --build --preset "$preset" -j "$jobs"
-  echo "==> [$preset] test"
-  ctest --preset "$preset" -j "$jobs"
+  if (($# == 0)); then
+    cmake --build --preset "$preset" -j "$jobs"
+    echo "==> [$preset] test"
+    ctest --preset "$preset" -j "$jobs"
+  else
+    cmake --build --preset "$preset" -j "$jobs" --target "$@"
+    echo "==> [$preset] test (targets built above)"
+    # Test executables that were not built register as <target>_NOT_BUILT; leave them out.
+    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$'
+  fi
 }
 
 run_preset ci
 if [ "${UWB_SKIP_ASAN:-0}" != "1" ]; then
-  run_preset ci-asan
+  if [ "${UWB_ASAN_ALL:-0}" = "1" ]; then
+    run_preset ci-asan
+  else
+    run_preset ci-asan "${ASAN_TARGETS[@]}"
+  fi
 fi
 echo "==> all tests passed"
