@@ -305,8 +305,10 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
         st.result = MeasurementResult::kRejectedNlos;
       } else {
         const AcquisitionBuffer::Entry previous = buffer_.at(obs.anchor_index);
-        const Scalar moved = previous.valid ? settings_.init_velocity_sigma_mps * Seconds(obs.t_ns - previous.t_ns)
-                                            : kNoSigmaLimit;
+        // Time this anchor's range has had to move since it last fitted the track.
+        const int64_t run_start = rejected_since_ns_[obs.anchor_index];
+        const int64_t since_ns = (obs.t_ns - previous.t_ns) + (run_start == kNoRejectionRun ? 0 : obs.t_ns - run_start);
+        const Scalar moved = previous.valid ? settings_.init_velocity_sigma_mps * Seconds(since_ns) : kNoSigmaLimit;
         buffer_.Record(obs.anchor_index, obs.t_ns, st.observation_m, st.measurement_sigma_m);
         sparse_ = AnchorsHeard(obs.t_ns) < (fixed_height() ? 2u : 3u);
         if (has_fix_) {

@@ -132,7 +132,8 @@ class TagTracker {
   // never seeded from the track.
   // Sparse gating: the covariance then overstates the uncertainty of the range to a heard anchor
   // (each update puts the estimate back on its sphere), so the gate caps the predicted-range variance
-  // at (init_velocity_sigma_mps * time since that anchor's previous range)^2; otherwise a single gross
+  // at (init_velocity_sigma_mps * dt)^2, dt = time since that anchor's previous range plus the length of
+  // its current gate-rejection run (so a lagging track cannot lock itself out); otherwise a single gross
   // outlier throws the state across the room.
   // Height hold (3D): while sparse, z is kept within the range of heights the track had while the
   // geometry observed it (since the last fix; see height_range.h), by a state-only pseudo-measurement at the nearest end

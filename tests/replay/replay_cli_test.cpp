@@ -349,12 +349,9 @@ TEST(ReplayCliTest, FixedHeightAccurateAcrossSeeds) {
   }
 }
 
-// KNOWN GAP (estimator, not replay): in 3D mode the two-anchor stretch (40-46 s) lets z drift; with
-// some seeds (2 of 8 when this was written: 2 and 6) the track then settles on the mirror solution
-// above the anchors' plane (z about +3.2 m off for the rest of the log while four anchors still fit and
-// the fifth is rejected every epoch, so gate recovery never fires) or leaves the horizontal error
-// above 1 m. Run with --gtest_also_run_disabled_tests; enable when the tracker handles it.
-TEST(ReplayCliTest, DISABLED_ThreeDSurvivesTwoAnchorStretchAcrossSeeds) {
+// 3D mode across seeds with a two-anchor stretch (40-46 s): the track must neither settle on the
+// mirror solution above the anchors nor leave the horizontal error above 1 m.
+TEST(ReplayCliTest, ThreeDSurvivesTwoAnchorStretchAcrossSeeds) {
   for (uint64_t seed = 1; seed <= 8; ++seed) {
     TempDir dir("seed3d");
     WriteSeededSample(dir, seed);
