@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <sstream>
 #include <string>
 
@@ -94,10 +93,14 @@ TEST_F(ServiceUnitTest, SecurityExposureAtMost2) {
   if (!HaveSystemdAnalyze()) GTEST_SKIP() << "systemd-analyze not installed";
   std::string out;
   RunCommand("systemd-analyze security --offline=true --no-pager " + path_, &out);
-  std::smatch m;
-  ASSERT_TRUE(std::regex_search(out, m, std::regex(R"(Overall exposure level for uwbd\.service: ([0-9]+\.[0-9]+))")))
-      << out;
-  const double exposure = std::stod(m[1].str());
+  // "→ Overall exposure level for uwbd.service: 1.2 OK 🙂" (std::regex trips a GCC 12 -Werror
+  // false positive in the sanitizer build, hence plain string search).
+  const std::string marker = "Overall exposure level for uwbd.service: ";
+  const size_t at = out.find(marker);
+  ASSERT_NE(at, std::string::npos) << out;
+  size_t digits = 0;
+  const double exposure = std::stod(out.substr(at + marker.size()), &digits);
+  ASSERT_GT(digits, 0u) << out;
   std::printf("systemd-analyze security exposure: %.1f\n", exposure);
   EXPECT_LE(exposure, 2.0) << out;
 }
