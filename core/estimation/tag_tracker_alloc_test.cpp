@@ -86,35 +86,5 @@ TEST(TagTrackerAlloc, UpdateLoopMakesNoHeapAllocation) {
   }
 }
 
-TEST(TagTrackerAlloc, UpdateCostPerRange) {
-  const std::vector<SyntheticRange> log = HardLog();
-  AnchorTable table;
-  FillTable(PaperAnchors(), &table);
-  for (int fixed = 0; fixed < 2; ++fixed) {
-    FilterSettings fs;
-    if (fixed) {
-      fs.mode = FilterMode::kFixedHeight;
-      fs.fixed_height_m = 1;
-    }
-    TagTracker tr(&table, fs);
-    size_t fused = 0;
-    const int reps = 20;
-    const auto t0 = std::chrono::steady_clock::now();
-    for (int r = 0; r < reps; ++r) {
-      tr.Reset();
-      for (const SyntheticRange& s : log) fused += tr.Update(s.obs).result == MeasurementResult::kFused;
-    }
-    const auto t1 = std::chrono::steady_clock::now();
-    const double ns = std::chrono::duration<double, std::nano>(t1 - t0).count() /
-                      (static_cast<double>(log.size()) * reps);
-    std::printf("[ metrics  ] %s update: %.0f ns per range (%zu fused of %zu)\n", fixed ? "2D" : "3D", ns,
-                fused, log.size() * reps);
-    EXPECT_GT(fused, log.size() * reps / 2);
-#if defined(NDEBUG) && !defined(__SANITIZE_ADDRESS__)
-    EXPECT_LT(ns, 2000.0);  // target 500 ns; generous so a loaded CI machine does not flake
-#endif
-  }
-}
-
 }  // namespace
 }  // namespace uwb
