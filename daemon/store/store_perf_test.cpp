@@ -14,7 +14,7 @@ using testing_util::MakeAnchor;
 using testing_util::MustOpen;
 using testing_util::TempDir;
 
-TEST(StorePerf, OpenAndLoadTenThousandDevicesWellUnderOneSecond) {
+TEST(StorePerf, OpenAndLoadTenThousandDevices) {
   TempDir dir;
   const std::string path = dir.File("s.db");
   constexpr int kDevices = 10'000;
@@ -66,7 +66,7 @@ TEST(StorePerf, OpenAndLoadTenThousandDevicesWellUnderOneSecond) {
   auto ms = [](auto d) { return std::chrono::duration<double, std::milli>(d).count(); };
   std::cout << "open " << ms(t1 - t0) << " ms, load " << kDevices << " devices + " << kAnchorCount
             << " anchors " << ms(t2 - t1) << " ms\n";
-  EXPECT_LT(ms(t2 - t0), 500.0);  // "well under 1 s", also under sanitizers
+  // The time is printed for information only; the start-up claim is measured by bench/store_bench.
 }
 
 }  // namespace
