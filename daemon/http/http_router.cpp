@@ -87,6 +87,10 @@ HttpRouter::Match HttpRouter::Find(HttpVerb method, std::string_view target) con
     const std::string name(boost::beast::http::to_string(r.method));
     if (m.allow.find(name) == std::string::npos) m.allow += m.allow.empty() ? name : ", " + name;
   }
+  if (m.kind == MatchKind::kNotFound && fallback_) {
+    m.kind = MatchKind::kFound;
+    m.handler = &fallback_;
+  }
   return m;
 }
 

@@ -6,6 +6,8 @@
 // error body (JsonError).
 // Upgrade routes (WebSocket) take over the connection: the handler receives the TCP stream and the
 // request, and the server forgets the connection.
+// An optional fallback handler (e.g. the web UI's static files) answers every request whose path
+// matches no route, whatever its method; a path that some route matches never reaches it.
 // Thread-safety: add every route before the server starts; afterwards the table is read-only and
 // Find() may run on any thread. Handlers run on the server's io_context threads and must not block
 // (post slow work elsewhere); an exception from a handler becomes a 500.
@@ -48,6 +50,8 @@ class HttpRouter {
   void Add(HttpVerb method, std::string pattern, HttpHandler handler);
   // A GET route whose handler takes over the connection (e.g. for a WebSocket upgrade).
   void AddUpgrade(std::string pattern, HttpUpgradeHandler handler);
+  // The handler for requests whose path matches no route (instead of the 404). Replaces any earlier one.
+  void SetFallback(HttpHandler handler) { fallback_ = std::move(handler); }
 
   enum class MatchKind { kFound, kMethodNotAllowed, kNotFound };
   struct Match {
@@ -69,6 +73,7 @@ class HttpRouter {
   };
   void Insert(Route route, const std::string& pattern);
   std::vector<Route> routes_;
+  HttpHandler fallback_;
 };
 
 // A response with a JSON body, the request's version and keep-alive, and Content-Type

@@ -113,7 +113,13 @@ class Session : public std::enable_shared_from_this<Session> {
     }
     const bool close = !req.keep_alive() || !res.keep_alive();
     res.keep_alive(!close);
-    res.prepare_payload();
+    if (req.method() == http::verb::head) {
+      // A HEAD answer carries the Content-Length a GET would (the handler's, else the body's) and no body.
+      if (res.find(http::field::content_length) == res.end()) res.prepare_payload();
+      res.body().clear();
+    } else if (res.result() != HttpStatus::not_modified) {
+      res.prepare_payload();  // (a 304 has no body and no Content-Length)
+    }
     Send(std::move(res), close);
   }
 
