@@ -92,6 +92,16 @@ bool Daemon::StartUp(std::string* error) {
     }
     spdlog::info("started {} in {:.1f} ms", c.name(), MsSince(t0));
   }
+  if (!settings_.web_root.empty()) {
+    StaticFilesOptions web_options;
+    web_options.root = settings_.web_root;
+    std::string warning;
+    web_ = StaticFiles::Open(web_options, error, &warning);
+    if (!web_) return false;
+    if (!warning.empty()) spdlog::warn("{}", warning);
+    routes_.SetFallback([web = web_.get()](const HttpRequest& req, const RouteParams&) { return web->Serve(req); });
+    spdlog::info("web UI: static files from {}", web_->root());
+  }
   HttpServerOptions http_options;
   http_options.bind_address = settings_.bind;
   http_options.port = settings_.http_port;

@@ -7,7 +7,9 @@
 // SIGTERM/SIGINT stop: HTTP listener closed, components Stop() in reverse, shutdown hooks in
 // reverse, logs flushed; Run() returns 0.
 // Built-in routes: GET /healthz ({"status":"ok"} 200 when ready, 503 "starting"/"stopping"
-// otherwise) and GET /metrics (Prometheus text format).
+// otherwise) and GET /metrics (Prometheus text format). With settings.web_root set, the web UI's
+// static files are served at `/` for every path no route claims (StaticFiles, the router fallback);
+// a web_root that is not a readable directory fails start-up.
 // Thread-safety: construct, AddComponent and Run from the main thread; RequestStop from any thread.
 #pragma once
 
@@ -27,6 +29,7 @@
 #include "daemon/app/systemd_notify.h"
 #include "daemon/http/http_router.h"
 #include "daemon/http/http_server.h"
+#include "daemon/http/static_files.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
 
@@ -77,6 +80,7 @@ class Daemon {
   PositionHub hub_;
   HttpRouter routes_;
   std::unique_ptr<HttpServer> http_;
+  std::unique_ptr<StaticFiles> web_;  // set when settings.web_root is
   KeyPair gateway_key_;
   std::unique_ptr<DaemonContext> context_;
   std::vector<std::unique_ptr<Component>> components_;

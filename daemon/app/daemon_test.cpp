@@ -106,5 +106,38 @@ TEST_F(DaemonTest, UnusableStateDirFailsStartUp) {
   EXPECT_TRUE(journal_.events.empty());
 }
 
+TEST_F(DaemonTest, ServesTheWebRootBehindTheRoutes) {
+  std::filesystem::create_directories(root_ + "/web/assets");
+  { std::ofstream(root_ + "/web/index.html") << "<!doctype html><p>dashboard</p>\n"; }
+  { std::ofstream(root_ + "/web/assets/a.js") << "export {};\n"; }
+  settings_.web_root = root_ + "/web";
+  Daemon d(CommandLine{}, settings_);
+  d.AddComponent(std::make_unique<RecordingComponent>("a", &journal_));
+  int rc = -1;
+  std::thread runner([&] { rc = d.Run(); });
+  for (int i = 0; i < 2000 && !d.ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(d.ready());
+  const uint16_t port = d.http_port();
+  auto index = testing::HttpGet("127.0.0.1", port, "/");
+  EXPECT_EQ(index.result(), boost::beast::http::status::ok);
+  EXPECT_EQ(index.body(), "<!doctype html><p>dashboard</p>\n");
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/assets/a.js")[boost::beast::http::field::content_type],
+            "text/javascript; charset=utf-8");
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/a").body(), "{\"component\":\"a\"}");
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/healthz").body(), "{\"status\":\"ok\"}");
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/v1/nothing").result(), boost::beast::http::status::not_found);
+  d.RequestStop();
+  runner.join();
+  EXPECT_EQ(rc, 0);
+}
+
+TEST_F(DaemonTest, MissingWebRootFailsStartUp) {
+  settings_.web_root = root_ + "/no-such-web";
+  Daemon d(CommandLine{}, settings_);
+  d.AddComponent(std::make_unique<RecordingComponent>("a", &journal_));
+  EXPECT_EQ(d.Run(), 1);
+  EXPECT_EQ(journal_.events, (std::vector<std::string>{"start a", "stop a", "hook a"}));
+}
+
 }  // namespace
 }  // namespace uwb
