@@ -1,0 +1,275 @@
+// The live site map (#/map): floor plan, metre grid, anchors, tags (server and own estimate, 3-sigma
+// ellipse, trail, divergence), the accuracy heatmap, floor-plan upload and calibration, and a side
+// panel listing the tags. Leaflet with L.CRS.Simple: 1 map unit = 1 metre, lat = y (up), lng = x.
+import * as L from 'leaflet';
+import type { App, View } from '../app';
+import type { Anchor, AnchorResponse } from '../api/types';
+import { crossCheckShort, deviceHex, estimateXY, num } from '../api/json';
+import { ApiError, seg } from '../api/client';
+import { AnchorsLayer } from '../map/anchors-layer';
+import { FloorPlanLayer } from '../map/floorplan-layer';
+import { CalibrationFlow, uploadFloorPlan } from '../map/floorplan-tools';
+import { GridLayer } from '../map/grid-layer';
+import { HeatmapLayer } from '../map/heatmap-layer';
+import { TagsLayer } from '../map/tags-layer';
+import { dopColour } from '../math/dop';
+import { confirmDialog } from '../ui/dialog';
+import { clear, h } from '../ui/dom';
+import { toast, toastError } from '../ui/toast';
+
+export class MapView implements View {
+  readonly el: HTMLElement;
+  private readonly mapEl: HTMLElement;
+  private map: L.Map | null = null;
+  private renderer: L.Renderer | null = null;
+  private tags!: TagsLayer;
+  private anchors!: AnchorsLayer;
+  private grid!: GridLayer;
+  private plan!: FloorPlanLayer;
+  private heat!: HeatmapLayer;
+  private calib: CalibrationFlow | null = null;
+  private fitted = false;
+  private visible = false;
+  private readonly heatToggle: HTMLInputElement;
+  private readonly heightInput: HTMLInputElement;
+  private readonly legend: HTMLElement;
+  private readonly status: HTMLElement;
+  private readonly tagList: HTMLElement;
+  private readonly calibrateBtn: HTMLButtonElement;
+  private listTimer: ReturnType<typeof setTimeout> | null = null;
+  private heightTouched = false;
+
+  constructor(private readonly app: App) {
+    this.mapEl = h('div', { testid: 'map', class: 'map', role: 'application', 'aria-label': 'Site map' });
+    this.heatToggle = h('input', { type: 'checkbox', id: 'heatmap-toggle', testid: 'heatmap-toggle' });
+    this.heightInput = h('input', { type: 'number', id: 'heatmap-height', testid: 'heatmap-height', step: '0.1', value: '1.0', class: 'short' });
+    const upload = h('input', { type: 'file', id: 'floorplan-upload', testid: 'floorplan-upload', accept: 'image/png,image/jpeg,image/svg+xml,image/webp' });
+    this.calibrateBtn = h('button', { type: 'button', testid: 'floorplan-calibrate', class: 'secondary' }, 'Calibrate floor plan');
+    const fit = h('button', { type: 'button', class: 'secondary' }, 'Fit view');
+    this.status = h('p', { class: 'map-status', role: 'status', 'aria-live': 'polite' });
+    this.legend = h('div', { class: 'legend', hidden: true });
+    this.tagList = h('ul', { class: 'tag-list', 'aria-label': 'Tags' });
+    const toolbar = h('div', { class: 'toolbar' },
+      h('label', { class: 'check' }, this.heatToggle, ' Accuracy heatmap'),
+      h('label', { for: 'heatmap-height' }, 'Tag height (m)'), this.heightInput,
+      h('label', { for: 'floorplan-upload', class: 'file-label' }, 'Floor plan'), upload,
+      this.calibrateBtn, fit);
+    const side = h('aside', { class: 'side' }, h('h2', {}, 'Tags'), this.tagList, this.legend,
+      h('p', { class: 'hint' }, 'Drag an anchor to move it (asks first). Click a tag for its diagnostics. ',
+        'Ellipses: 99.73 % (3-sigma) region of the server estimate; ring: the tag’s own estimate.'));
+    this.el = h('section', { class: 'view view-map' }, toolbar, this.status, h('div', { class: 'map-wrap' }, this.mapEl, side));
+
+    this.heatToggle.addEventListener('change', () => this.syncHeatmap());
+    this.heightInput.addEventListener('change', () => {
+      this.heightTouched = true;
+      this.syncHeatmap();
+    });
+    upload.addEventListener('change', () => {
+      const f = upload.files?.[0];
+      if (!f) return;
+      this.say(`Uploading ${f.name}…`);
+      uploadFloorPlan(this.app, f)
+        .then((site) => {
+          this.app.setSite(site);
+          this.say(`Floor plan ${f.name} uploaded; calibrate it with two points of known distance.`);
+          toast(`Floor plan ${f.name} uploaded`);
+        })
+        .catch((e) => {
+          this.say('');
+          toastError(e);
+        })
+        .finally(() => (upload.value = ''));
+    });
+    this.calibrateBtn.addEventListener('click', () => {
+      if (!this.calib || this.calib.active) return;
+      this.calib.start().then((site) => site && this.app.setSite(site)).catch(toastError);
+    });
+    fit.addEventListener('click', () => this.fit());
+  }
+
+  private say(text: string): void {
+    this.status.textContent = text;
+  }
+
+  private init(): void {
+    const map = L.map(this.mapEl, {
+      crs: L.CRS.Simple,
+      minZoom: -3,
+      maxZoom: 7,
+      zoomSnap: 0.25,
+      zoomDelta: 0.5,
+      attributionControl: false,
+      keyboard: true,
+    });
+    this.map = map;
+    this.renderer = L.canvas({ padding: 0.3 });
+    const s = this.app.store;
+    this.plan = new FloorPlanLayer(this.app.api);
+    this.grid = new GridLayer(this.renderer);
+    this.heat = new HeatmapLayer();
+    this.anchors = new AnchorsLayer(s, (a, x, y, revert) => void this.confirmMove(a, x, y, revert));
+    this.tags = new TagsLayer(s, this.renderer, (id) => (location.hash = `#/diagnostics/${encodeURIComponent(id)}`));
+    this.plan.group.addTo(map);
+    this.grid.group.addTo(map);
+    this.anchors.group.addTo(map);
+    this.tags.group.addTo(map);
+    L.control.scale({ imperial: false, metric: true, maxWidth: 150 }).addTo(map);
+    this.calib = new CalibrationFlow(this.app, map, (t) => this.say(t));
+    map.setView([4, 5], 5);
+
+    s.anchorsChanged.on(() => {
+      this.anchors.sync();
+      this.syncGrid();
+      this.syncHeatmap();
+      if (!this.fitted) this.fit();
+    });
+    s.devicesChanged.on(() => this.anchors.refreshStatus());
+    s.settingsChanged.on(() => this.syncHeatmap());
+    s.siteChanged.on(() => {
+      this.calibrateBtn.disabled = !s.site?.floor_plan_mime;
+      this.plan
+        .sync(s.site)
+        .then(() => {
+          this.syncGrid();
+          if (s.site?.floor_plan_mime && !this.fitted) this.fit();
+        })
+        .catch((e) => toast(`floor plan: ${(e as Error).message}`, 'error'));
+    });
+    s.tagsChanged.on((ids) => {
+      this.tags.update(ids);
+      this.scheduleList();
+    });
+    this.calibrateBtn.disabled = !s.site?.floor_plan_mime;
+    this.anchors.sync();
+    this.tags.update(s.tags.keys());
+    void this.plan.sync(s.site).catch(() => undefined);
+    this.syncGrid();
+  }
+
+  private extent(): L.LatLngBounds | null {
+    const parts = [this.anchors.extent(), this.plan.extent(this.app.store.site), this.tags.extent()].filter((b): b is L.LatLngBounds => b !== null);
+    if (parts.length === 0) return null;
+    const b = L.latLngBounds(parts[0].getSouthWest(), parts[0].getNorthEast());
+    for (const p of parts.slice(1)) b.extend(p);
+    return b;
+  }
+
+  private syncGrid(): void {
+    const b = this.extent();
+    this.grid.cover(b ?? L.latLngBounds([0, 0], [10, 10]));
+  }
+
+  private fit(): void {
+    const b = this.extent();
+    if (!this.map || !b) return;
+    this.map.fitBounds(b.pad(0.1), { animate: false });
+    this.fitted = true;
+  }
+
+  private syncHeatmap(): void {
+    if (!this.map) return;
+    const s = this.app.store;
+    const f = s.filter();
+    if (!this.heightTouched && f.mode === 'fixed_height' && f.fixedHeight !== undefined) this.heightInput.value = String(f.fixedHeight);
+    if (!this.heatToggle.checked) {
+      this.heat.group.remove();
+      this.legend.hidden = true;
+      return;
+    }
+    const tagZ = Number(this.heightInput.value);
+    if (!Number.isFinite(tagZ)) {
+      this.say('Tag height: enter a number of metres.');
+      return;
+    }
+    if (!this.map.hasLayer(this.heat.group)) this.heat.group.addTo(this.map);
+    this.heat.group.eachLayer((l) => (l as L.ImageOverlay).bringToBack?.());
+    this.heat.update({ anchors: s.anchors.map((a) => ({ x: a.x_m, y: a.y_m, z: a.z_m })), tagZ, sigma: f.sigma, mode: f.mode });
+    this.renderLegend(f.sigma, f.sigmaFromConfig, f.mode, tagZ);
+  }
+
+  private renderLegend(sigma: number, fromConfig: boolean, mode: string, tagZ: number): void {
+    const g = this.heat.grid;
+    clear(this.legend);
+    this.legend.hidden = false;
+    const swatch = (dop: number, text: string) => {
+      const [r, gg, b] = dopColour(dop);
+      return h('li', {}, h('span', { class: 'swatch', style: `background: rgb(${r},${gg},${b})` }), text);
+    };
+    this.legend.append(
+      h('h2', {}, 'Expected error'),
+      h('p', { class: 'hint' }, `HDOP × σ, σ = ${sigma.toFixed(3)} m ${fromConfig ? '(config filter.range_sigma_m)' : '(default; config has none)'}, `,
+        `${mode === 'fixed_height' ? 'fixed height' : '3-D'} solution, tag at ${tagZ.toFixed(2)} m`),
+      h('ul', { class: 'swatches' },
+        swatch(1, `≤ ${sigma.toFixed(2)} m (HDOP 1)`),
+        swatch(3, `${(3 * sigma).toFixed(2)} m (HDOP 3)`),
+        swatch(6, `≥ ${(6 * sigma).toFixed(2)} m (HDOP 6)`),
+        swatch(Infinity, 'no fix (degenerate geometry)')),
+      h('p', {}, g ? `On this grid: ${g.minFinite.toFixed(2)} … ${g.maxFinite.toFixed(2)} m` : ''),
+    );
+  }
+
+  private async confirmMove(a: Anchor, x: number, y: number, revert: () => void): Promise<void> {
+    const ok = await confirmDialog({
+      testid: 'move-confirm',
+      title: `Move anchor ${a.id}?`,
+      body: `From (${a.x_m.toFixed(2)}, ${a.y_m.toFixed(2)}) m to (${x.toFixed(2)}, ${y.toFixed(2)}) m; height stays ${a.z_m.toFixed(2)} m. The boards get a new config.`,
+      yesId: 'move-confirm-yes',
+      noId: 'move-confirm-no',
+      yesLabel: 'Move',
+      noLabel: 'Cancel',
+    });
+    if (!ok) {
+      revert();
+      return;
+    }
+    const nx = Math.round(x * 1000) / 1000, ny = Math.round(y * 1000) / 1000;
+    try {
+      const r = await this.app.api.patch<AnchorResponse>(`/v1/anchors/${seg(a.id)}`, { x_m: nx, y_m: ny, expected_version: a.version });
+      toast(`Anchor ${a.id} moved to (${nx}, ${ny}) m`);
+      this.app.ack.watch(num(r.config_revision), `Anchor ${a.id} moved`);
+    } catch (e) {
+      revert();
+      toastError(e);
+      if (e instanceof ApiError && e.status === 412) toast('Someone changed this anchor meanwhile; reloaded it.', 'info');
+    }
+    await this.app.reloadAnchors();
+  }
+
+  private scheduleList(): void {
+    if (this.listTimer || !this.visible) return;
+    this.listTimer = setTimeout(() => {
+      this.listTimer = null;
+      this.renderList();
+    }, 500);
+  }
+
+  private renderList(): void {
+    const s = this.app.store;
+    clear(this.tagList);
+    const ids = [...s.tags.keys()].sort();
+    if (ids.length === 0) this.tagList.append(h('li', { class: 'muted' }, 'no tag updates yet'));
+    for (const id of ids) {
+      const t = s.tags.get(id)!;
+      const p = estimateXY(t.latest.server);
+      const cc = crossCheckShort(t.latest.cross_check);
+      this.tagList.append(h('li', { class: `cc-${cc}` },
+        h('a', { href: `#/diagnostics/${encodeURIComponent(id)}` }, deviceHex(id)), ' ',
+        h('span', {}, p ? `(${p.x.toFixed(2)}, ${p.y.toFixed(2)}) m` : 'no fix'), ' ',
+        h('span', { class: `badge cc-${cc}` }, cc === 'diverged' ? `diverged ${t.latest.discrepancy_m.toFixed(2)} m` : cc.replace('_', ' '))));
+    }
+  }
+
+  show(): void {
+    this.visible = true;
+    if (!this.map) this.init();
+    requestAnimationFrame(() => {
+      this.map?.invalidateSize();
+      if (!this.fitted) this.fit();
+    });
+    this.renderList();
+  }
+
+  hide(): void {
+    this.visible = false;
+  }
+}
