@@ -19,7 +19,35 @@ PACKAGES=(
   python3-grpc-tools
   # service checks
   systemd
+  # web dashboard end-to-end tests: Debian's Chromium driven by playwright-core, and a font
+  chromium fonts-dejavu-core
 )
+
+# Node.js (>= 18) and npm build and test the web dashboard. Debian 12's nodejs is 18; a newer node
+# that is already installed (e.g. from another repository, with its own npm) is kept as it is.
+node_major() { node -e 'process.stdout.write(String(process.versions.node.split(".")[0]))' 2>/dev/null || echo 0; }
+if ! command -v node >/dev/null 2>&1 || [ "$(node_major)" -lt 18 ]; then
+  PACKAGES+=(nodejs npm)
+elif ! command -v npm >/dev/null 2>&1; then
+  PACKAGES+=(npm)
+fi
+
+# npm_ci DIR: `npm ci` in DIR when its node_modules is missing or older than its package-lock.json
+# (npm records each install in node_modules/.package-lock.json).
+npm_ci() {
+  local dir=$1
+  [ -f "$dir/package-lock.json" ] || return 0
+  if [ ! -f "$dir/node_modules/.package-lock.json" ] || [ "$dir/package-lock.json" -nt "$dir/node_modules/.package-lock.json" ]; then
+    echo "install-deps: npm ci in $dir"
+    (cd "$dir" && npm ci --no-audit --no-fund --loglevel=error)
+  fi
+}
+web_deps() {
+  local root
+  root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+  npm_ci "$root/web"
+  npm_ci "$root/web/e2e"
+}
 
 missing=()
 for p in "${PACKAGES[@]}"; do
@@ -30,6 +58,7 @@ done
 
 if ((${#missing[@]} == 0)); then
   echo "install-deps: all ${#PACKAGES[@]} packages present"
+  web_deps
   exit 0
 fi
 
@@ -39,4 +68,5 @@ echo "install-deps: installing ${#missing[@]} packages: ${missing[*]}"
 export DEBIAN_FRONTEND=noninteractive
 $SUDO apt-get update -qq
 $SUDO apt-get install -y -qq --no-install-recommends "${missing[@]}"
+web_deps
 echo "install-deps: done"

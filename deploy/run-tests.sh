@@ -38,8 +38,9 @@ run_preset() {
     cmake --build --preset "$preset" -j "$jobs" --target "$@"
     echo "==> [$preset] test (targets built above)"
     # Test executables that were not built register as <target>_NOT_BUILT; leave them out, and the
-    # script-driven tests labelled `sdk`, which need the whole tree (uwbd, the installed SDK).
-    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^sdk$'
+    # script-driven tests labelled `sdk` and `web`, which need the whole tree (uwbd, the installed SDK,
+    # the built dashboard).
+    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web)$'
   fi
 }
 
