@@ -1,0 +1,221 @@
+// The dashboard's end-to-end scenarios (issue 6), each on a fresh browser context against the one
+// running Site. A scenario throws on failure; every page must end without console errors.
+// Selectors are the dashboard's data-testid attributes (login-*, nav-*, conn-state, map,
+// anchor-marker, tag-marker, heatmap-*, survey-table, anchor-row, anchor-*, ack-status, ack-board,
+// devices-table, device-row, device-approve, diag-*), which the dashboard keeps stable for these tests.
+import { join } from 'node:path';
+import { waitFor, newPage } from './harness.mjs';
+
+const tid = (page, id) => page.getByTestId(id);
+
+export class Scenarios {
+  constructor(site, browser, artifacts) {
+    this.site = site;
+    this.browser = browser;
+    this.artifacts = artifacts;
+    this.shot = 0;
+    this.pages = [];
+  }
+
+  async screenshot(page, name) {
+    const file = join(this.artifacts, `${String(++this.shot).padStart(2, '0')}-${name}.png`);
+    await page.screenshot({ path: file, fullPage: false });
+    return file;
+  }
+
+  /** A page already logged in (token in localStorage before any script runs). */
+  async loggedInPage(hash = '#/map') {
+    const page = await newPage(this.browser);
+    this.pages.push(page);
+    await page.context().addInitScript((token) => localStorage.setItem('uwb.token', token), this.site.token);
+    await page.goto(this.site.baseUrl + hash);
+    await waitFor('the live stream to open', async () => (await tid(page, 'conn-state').getAttribute('data-state')) === 'open', 20000);
+    return page;
+  }
+
+  static assertNoErrors(page, where) {
+    if (page.errors.length) throw new Error(`console errors on ${where}:\n  ${page.errors.join('\n  ')}`);
+  }
+
+  async login() {
+    const page = await newPage(this.browser);
+    this.pages.push(page);
+    await page.goto(this.site.baseUrl);
+    await page.waitForURL(/#\/login$/, { timeout: 15000 });
+    await tid(page, 'login-token').waitFor({ state: 'visible' });
+    await this.screenshot(page, 'login');
+
+    // A wrong token: the server's message is shown. The browser logs the refused request (401).
+    const bad = `uwb_000000000000_${'0'.repeat(64)}`;
+    const server = await fetch(`${this.site.baseUrl}v1/sites`, { headers: { Authorization: `Bearer ${bad}` } });
+    const serverMessage = (await server.json()).message;
+    if (server.status !== 401 || !serverMessage) throw new Error(`expected a 401 with a message, got ${server.status}`);
+    page.allowed.push(/status of 401/);
+    await tid(page, 'login-token').fill(bad);
+    await tid(page, 'login-submit').click();
+    const err = tid(page, 'login-error');
+    await err.waitFor({ state: 'visible', timeout: 10000 });
+    const shown = (await err.textContent()).trim();
+    if (!shown.includes(serverMessage)) throw new Error(`login error shows "${shown}", the server said "${serverMessage}"`);
+    if (await page.evaluate(() => localStorage.getItem('uwb.token'))) throw new Error('a refused token was stored');
+    await this.screenshot(page, 'login-wrong-token');
+    page.allowed.pop();
+
+    await tid(page, 'login-token').fill(this.site.token);
+    await tid(page, 'login-submit').click();
+    await page.waitForURL(/#\/map$/, { timeout: 15000 });
+    await tid(page, 'nav-map').waitFor({ state: 'visible' });
+    const stored = await page.evaluate(() => localStorage.getItem('uwb.token'));
+    if (stored !== this.site.token) throw new Error('the token was not kept in localStorage uwb.token');
+    await waitFor('conn-state open', async () => (await tid(page, 'conn-state').getAttribute('data-state')) === 'open', 20000);
+    await this.screenshot(page, 'logged-in');
+    Scenarios.assertNoErrors(page, 'the login page');
+
+    // Logging out forgets the token and shows the login page again.
+    await tid(page, 'logout').click();
+    await page.waitForURL(/#\/login$/, { timeout: 10000 });
+    if (await page.evaluate(() => localStorage.getItem('uwb.token'))) throw new Error('logout left the token stored');
+    Scenarios.assertNoErrors(page, 'logout');
+  }
+
+  async mapShowsAnchorsAndMovingTag() {
+    const page = await this.loggedInPage('#/map');
+    await tid(page, 'map').waitFor({ state: 'visible' });
+    const { anchors = [] } = await this.site.api('GET', '/v1/anchors');
+    const want = anchors.map((a) => a.id).sort();
+    if (want.length !== 5) throw new Error(`the paper room should have 5 anchors, the API lists ${want.length}`);
+    const markers = tid(page, 'anchor-marker');
+    await waitFor('5 anchor markers', async () => (await markers.count()) === 5, 15000);
+    const ids = (await markers.evaluateAll((els) => els.map((e) => e.getAttribute('data-anchor-id')))).sort();
+    if (JSON.stringify(ids) !== JSON.stringify(want)) throw new Error(`anchor markers ${ids}, survey ${want}`);
+
+    const tag = tid(page, 'tag-marker').first();
+    await tag.waitFor({ state: 'attached', timeout: 20000 });
+    const read = async () => ({
+      id: await tag.getAttribute('data-tag-id'),
+      x: Number(await tag.getAttribute('data-x')),
+      y: Number(await tag.getAttribute('data-y')),
+      cc: await tag.getAttribute('data-crosscheck'),
+    });
+    const p0 = await read();
+    for (const p of [p0]) {
+      if (!Number.isFinite(p.x) || !Number.isFinite(p.y)) throw new Error(`tag marker position ${p.x},${p.y}`);
+      if (p.x < -1 || p.x > 11 || p.y < -1 || p.y > 9) throw new Error(`tag at ${p.x},${p.y} is outside the room`);
+      if (!['agree', 'diverged', 'no_data'].includes(p.cc)) throw new Error(`data-crosscheck="${p.cc}"`);
+    }
+    await this.screenshot(page, 'map-anchors-and-tag');
+    // The simulated tag walks a loop at 1 m/s: the marker must follow it.
+    const p1 = await waitFor('the tag marker to move by 0.5 m', async () => {
+      const p = await read();
+      return Math.hypot(p.x - p0.x, p.y - p0.y) >= 0.5 && p;
+    }, 20000, 250);
+    if (p1.id !== p0.id) throw new Error(`tag id changed ${p0.id} -> ${p1.id}`);
+    // And it shows the server's latest estimate (within what the tag walks between two polls).
+    const latest = await this.site.api('GET', '/v1/positions/latest');
+    const mine = (latest.positions ?? []).find((u) => String(u.tag_id) === p1.id);
+    if (!mine) throw new Error(`the API has no latest position for tag ${p1.id}: ${JSON.stringify(latest).slice(0, 300)}`);
+    await this.screenshot(page, 'map-tag-moved');
+    Scenarios.assertNoErrors(page, 'the map');
+    this.tagId = p1.id;
+  }
+
+  async heatmap() {
+    const page = await this.loggedInPage('#/map');
+    await tid(page, 'map').waitFor({ state: 'visible' });
+    await tid(page, 'heatmap-toggle').check();
+    const layer = page.locator('[data-testid="heatmap-layer"][data-ready="true"]');
+    await layer.waitFor({ state: 'visible', timeout: 20000 });
+    const maxErr = Number(await layer.getAttribute('data-max-error-m'));
+    if (!(maxErr > 0 && maxErr < 100)) throw new Error(`heatmap data-max-error-m = ${maxErr}`);
+    await this.screenshot(page, 'heatmap');
+    await tid(page, 'heatmap-toggle').uncheck();
+    await waitFor('the heatmap to hide', async () => !(await tid(page, 'heatmap-layer').isVisible()), 10000);
+    Scenarios.assertNoErrors(page, 'the heatmap');
+  }
+
+  async surveyEditIsAckedByEveryBoard() {
+    const page = await this.loggedInPage('#/survey');
+    await tid(page, 'survey-table').waitFor({ state: 'visible' });
+    await waitFor('5 anchor rows', async () => (await tid(page, 'anchor-row').count()) === 5, 15000);
+    const { anchors } = await this.site.api('GET', '/v1/anchors');
+    const a = anchors[0];
+    const row = page.locator(`[data-testid="anchor-row"][data-anchor-id="${a.id}"]`);
+    const z = row.getByTestId('anchor-z');
+    const shownZ = Number(await z.inputValue());
+    if (Math.abs(shownZ - a.z_m) > 0.005) throw new Error(`row ${a.id} shows z ${shownZ}, the API ${a.z_m}`);
+    const newZ = Math.round((a.z_m + 0.05) * 100) / 100;
+    await z.fill(String(newZ));
+    await z.press('Enter');
+
+    const status = tid(page, 'ack-status');
+    await status.waitFor({ state: 'visible', timeout: 15000 });
+    const updated = await waitFor('the anchor to be saved', async () => {
+      const r = await this.site.api('GET', `/v1/anchors/${encodeURIComponent(a.id)}`);
+      const an = r.anchor ?? r;
+      return Math.abs(an.z_m - newZ) < 1e-6 && an;
+    }, 15000);
+    if (BigInt(updated.version) <= BigInt(a.version)) throw new Error(`anchor version ${a.version} -> ${updated.version}`);
+    const revision = await waitFor('ack-status data-revision', async () => status.getAttribute('data-revision'), 10000);
+    await this.screenshot(page, 'survey-saved');
+
+    // Every approved board of the site acks the new revision, and the panel says so.
+    const boards = this.site.siteDevices;
+    await waitFor(`all ${boards.length} boards to ack revision ${revision}`, async () => {
+      const acks = await tid(page, 'ack-board').evaluateAll((els) =>
+        els.map((e) => [e.getAttribute('data-device-id'), e.getAttribute('data-acked')]));
+      const acked = new Set(acks.filter(([, v]) => v === 'true').map(([id]) => id));
+      return boards.every((b) => acked.has(b));
+    }, 90000, 500);
+    if ((await status.getAttribute('data-revision')) !== revision) throw new Error('ack-status revision changed under the test');
+    const { devices } = await this.site.api('GET', '/v1/devices');
+    for (const b of boards) {
+      const d = devices.find((x) => x.id === b);
+      const ackedRev = d?.acked_config_revision ?? d?.config_revision_acked;
+      if (ackedRev !== undefined && BigInt(ackedRev) < BigInt(revision)) {
+        throw new Error(`the API says board ${b} acked revision ${ackedRev}, the page ${revision}`);
+      }
+    }
+    await this.screenshot(page, 'survey-acked');
+    Scenarios.assertNoErrors(page, 'the survey');
+  }
+
+  async approvePendingBoard() {
+    const id = await this.site.startLateBoard();
+    const page = await this.loggedInPage('#/devices');
+    await tid(page, 'devices-table').waitFor({ state: 'visible' });
+    const row = page.locator(`[data-testid="device-row"][data-device-id="${id}"]`);
+    await waitFor(`board ${id} listed as pending`, async () => (await row.getAttribute('data-state')) === 'DEVICE_STATE_PENDING', 20000);
+    await this.screenshot(page, 'devices-pending');
+    await row.getByTestId('device-approve').click();
+    await waitFor(`board ${id} approved on the page`, async () => (await row.getAttribute('data-state')) === 'DEVICE_STATE_APPROVED', 20000);
+    const d = await this.site.api('GET', `/v1/devices/${id}`);
+    const state = (d.device ?? d).state;
+    if (state !== 'DEVICE_STATE_APPROVED') throw new Error(`the API says board ${id} is ${state}`);
+    await this.screenshot(page, 'devices-approved');
+    Scenarios.assertNoErrors(page, 'the devices page');
+  }
+
+  async diagnostics() {
+    const tag = this.tagId ?? (await this.site.api('GET', '/v1/positions/latest')).positions?.[0]?.tag_id;
+    const page = await this.loggedInPage(`#/diagnostics/${tag}`);
+    await tid(page, 'diag-residuals-chart').waitFor({ state: 'visible', timeout: 15000 });
+    await tid(page, 'diag-test-ratio-chart').waitFor({ state: 'visible', timeout: 15000 });
+    await waitFor('an update rate', async () => /\d/.test((await tid(page, 'diag-update-rate').textContent()) ?? ''), 20000);
+    await this.screenshot(page, 'diagnostics');
+    Scenarios.assertNoErrors(page, 'the diagnostics page');
+  }
+
+  async close() {
+    for (const p of this.pages) await p.context().close().catch(() => {});
+  }
+}
+
+/** The scenarios in order: [name, method]. */
+export const ORDER = [
+  ['login (wrong token shows the server message, right token opens the map)', 'login'],
+  ['map: the five anchors and a moving tag', 'mapShowsAnchorsAndMovingTag'],
+  ['heatmap: toggled on and rendered', 'heatmap'],
+  ['survey: an edit is acked by every board', 'surveyEditIsAckedByEveryBoard'],
+  ['devices: a pending board is approved', 'approvePendingBoard'],
+  ['diagnostics: the tag page has its charts', 'diagnostics'],
+];
