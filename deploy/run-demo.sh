@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # README quick-start command (1): set up, build and run the main job: `uwbd` with a simulated
-# paper-room site (`uwbsim` boards over loopback UDP). Ctrl-C stops both.
+# paper-room site (`uwbsim` boards over loopback UDP) and the web dashboard at
+# http://127.0.0.1:8080/ (log in with the admin token it prints). Ctrl-C stops both.
 #
 # Environment overrides: UWB_SCENARIO (default firmware/sim/scenarios/paper-room.toml),
 # UWB_STATE_DIR (default build/default/demo-state), UWB_HTTP_PORT (8080), UWB_UDP_PORT (7710),
@@ -17,7 +18,13 @@ grpc_port=${UWB_GRPC_PORT:-50051}
 ./deploy/install-deps.sh
 echo "==> configure and build (preset default)"
 cmake --preset default >/dev/null
-cmake --build --preset default -j "$(nproc)" --target uwbd uwbsim uwbctl
+targets=(uwbd uwbsim uwbctl)
+web_root=""
+if grep -q '^UWB_BUILD_WEB:BOOL=ON$' build/default/CMakeCache.txt; then
+  targets+=(web)
+  web_root=build/default/web
+fi
+cmake --build --preset default -j "$(nproc)" --target "${targets[@]}"
 
 bin=build/default/bin
 mkdir -p "$state"
@@ -34,8 +41,10 @@ cleanup() {
 trap cleanup INT TERM EXIT
 
 echo "==> starting uwbd (state in $state)"
+web_args=()
+if [ -n "$web_root" ]; then web_args=(--web-root "$web_root"); fi
 "$bin/uwbd" --state-dir "$state" --enroll auto --survey "$state/survey.csv" \
-  --http-port "$http_port" --udp-port "$udp_port" --grpc-port "$grpc_port" &
+  --http-port "$http_port" --udp-port "$udp_port" --grpc-port "$grpc_port" "${web_args[@]}" &
 pids+=($!)
 for _ in $(seq 1 50); do
   if curl -fs "http://127.0.0.1:$http_port/healthz" >/dev/null 2>&1; then break; fi
@@ -49,6 +58,11 @@ echo "==> starting uwbsim boards ($scenario)"
 pids+=($!)
 
 echo
+if [ -n "$web_root" ]; then
+  echo "  dashboard    http://127.0.0.1:$http_port/"
+else
+  echo "  dashboard    not built (no npm or web/node_modules: run deploy/install-deps.sh)"
+fi
 echo "  site API     http://127.0.0.1:$http_port/v1/positions/latest"
 echo "  devices      http://127.0.0.1:$http_port/v1/devices"
 echo "  metrics      http://127.0.0.1:$http_port/metrics"
