@@ -7,6 +7,7 @@ import { Store } from './store';
 import { FrameBatcher, latestPerTag } from './stream/batch';
 import { PositionStream, watchUrl, type ConnState } from './stream/ws';
 import type { PositionUpdate } from './api/types';
+import { deviceHex, deviceShort } from './api/json';
 import { AckPanel } from './ui/ack-panel';
 import { h } from './ui/dom';
 import { mountToasts, toast } from './ui/toast';
@@ -40,7 +41,7 @@ export class App {
   constructor(root: HTMLElement) {
     this.store.token = localStorage.getItem(TOKEN_KEY);
     this.api = new ApiClient(() => this.store.token);
-    this.ack = new AckPanel(this.api);
+    this.ack = new AckPanel(this.api, (id) => this.boardLabel(id));
     this.batcher = new FrameBatcher<PositionUpdate>(
       (cb) => requestAnimationFrame(cb),
       (batch) => this.store.tagsChanged.emit(new Set(latestPerTag(batch).keys())),
@@ -100,6 +101,14 @@ export class App {
 
   private route(): void {
     const r = parseRoute(location.hash);
+    if (!this.store.token) {
+      // another tab (or a test) may have stored a token since this page loaded
+      const stored = localStorage.getItem(TOKEN_KEY);
+      if (stored) {
+        this.store.token = stored;
+        this.onLogin();
+      }
+    }
     if (!this.store.token && r.name !== 'login') {
       location.replace('#/login');
       return;
@@ -230,6 +239,14 @@ export class App {
     const best = [...counts.entries()].sort((a, b) => b[1] - a[1])[0]?.[0];
     this.store.site = sites.find((s) => s.id === best) ?? sites[0] ?? null;
     this.store.siteChanged.emit();
+  }
+
+  /** A board for people: "anchor 0x02 (…0002)", "tag …0001", else its hex id. */
+  boardLabel(deviceId: string): string {
+    const a = this.store.anchorByDevice(deviceId);
+    if (a) return `anchor ${a.id} (${deviceShort(deviceId)})`;
+    const d = this.store.deviceById(deviceId);
+    return d?.role === 'ROLE_TAG' ? `tag ${deviceShort(deviceId)}` : deviceHex(deviceId);
   }
 
   setSite(site: Site): void {

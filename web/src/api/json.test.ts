@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { covXY, crossCheckShort, deviceHex, estimateXY, num, nsToSeconds, parsePositionUpdate, wrapped } from './json';
+import { covXY, crossCheckShort, deviceHex, deviceShort, estimateXY, num, nsToSeconds, parsePositionUpdate, wrapped } from './json';
 import { ApiClient, ApiError, errorMessage } from './client';
 
 describe('JSON mapping helpers', () => {
@@ -14,6 +14,8 @@ describe('JSON mapping helpers', () => {
     expect(crossCheckShort('CROSS_CHECK_AGREE')).toBe('agree');
     expect(crossCheckShort(undefined)).toBe('no_data');
     expect(deviceHex('2')).toBe('0x02');
+    expect(deviceShort('16053643821715554305')).toBe('…0001');
+    expect(deviceShort('2')).toBe('0x02');
     expect(deviceHex('18446744073709551615')).toBe('0xffffffffffffffff');
     expect(nsToSeconds('1765600000123456789')).toBeCloseTo(1765600000.123456789, 6);
   });

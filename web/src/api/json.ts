@@ -27,6 +27,12 @@ export function deviceHex(id: string): string {
   return '0x' + BigInt(id).toString(16).padStart(2, '0');
 }
 
+/** A board id short enough for a map label: the hex form, or its last 4 hex digits after '…' when longer than 6. */
+export function deviceShort(id: string): string {
+  const hex = deviceHex(id);
+  return hex.startsWith('0x') && hex.length > 8 ? '…' + hex.slice(-4) : hex;
+}
+
 /** Nanoseconds since the epoch (int64 string) to seconds since the epoch (double, ~0.2 µs resolution). */
 export function nsToSeconds(ns: unknown): number {
   if (typeof ns === 'string' && /^-?\d+$/.test(ns)) {

@@ -6,6 +6,8 @@ import type { FloorPlan, Site } from '../api/types';
 import { imageBounds, svgMatrix, type Placement } from '../math/floorplan';
 
 const SVG_NS = 'http://www.w3.org/2000/svg';
+/** Map pane under the vector overlays (the map view creates it). */
+export const FLOORPLAN_PANE = 'floorplan';
 
 export interface LoadedPlan {
   siteId: string;
@@ -73,7 +75,7 @@ export class FloorPlanLayer {
     img.setAttribute('transform', `matrix(${svgMatrix(p).join(' ')})`);
     img.setAttribute('preserveAspectRatio', 'none');
     svg.append(img);
-    this.overlay = L.svgOverlay(svg, L.latLngBounds([b.min.y, b.min.x], [b.max.y, b.max.x]), { interactive: false, opacity: 0.85 });
+    this.overlay = L.svgOverlay(svg, L.latLngBounds([b.min.y, b.min.x], [b.max.y, b.max.x]), { interactive: false, opacity: 0.85, pane: FLOORPLAN_PANE });
     this.group.addLayer(this.overlay);
   }
 

@@ -4,6 +4,9 @@
 import * as L from 'leaflet';
 import { errorGrid, gridAround, gridPixels, type DopMode, type ErrorGrid, type Vec3 } from '../math/dop';
 
+/** Map pane above the floor plan, under the grid, anchors and tags (the map view creates it). */
+export const HEATMAP_PANE = 'heatmap';
+
 export interface HeatmapInput {
   anchors: Vec3[];
   tagZ: number;
@@ -36,7 +39,7 @@ export class HeatmapLayer {
     const url = canvas.toDataURL('image/png');
     const bounds = L.latLngBounds([g.y0, g.x0], [g.y0 + g.rows * g.cell, g.x0 + g.cols * g.cell]);
     if (!this.overlay) {
-      this.overlay = L.imageOverlay(url, bounds, { interactive: false, opacity: 0.75, className: 'heatmap-img' });
+      this.overlay = L.imageOverlay(url, bounds, { interactive: false, opacity: 0.75, className: 'heatmap-img', pane: HEATMAP_PANE });
       this.overlay.on('load', () => this.markReady());
       this.group.addLayer(this.overlay);
     } else {

@@ -5,7 +5,7 @@
 // animation frame with the tags that changed. Main thread only.
 import * as L from 'leaflet';
 import type { Store, TagState } from '../store';
-import { covXY, crossCheckShort, deviceHex, estimateXY } from '../api/json';
+import { covXY, crossCheckShort, deviceHex, deviceShort, estimateXY } from '../api/json';
 import { covarianceEllipse, ellipsePoints } from '../math/ellipse';
 
 const TRAIL_SEGMENTS = 4; // opacity steps of the fading trail, oldest first
@@ -44,7 +44,7 @@ export class TagsLayer {
   private make(t: TagState): TagLayers {
     const label = deviceHex(t.id);
     const server = L.marker([0, 0], {
-      icon: L.divIcon({ className: 'tag-icon', html: `<span class="dot"></span><span class="label">${label}</span>`, iconSize: [14, 14], iconAnchor: [7, 7] }),
+      icon: L.divIcon({ className: 'tag-icon', html: `<span class="dot"></span><span class="label">${deviceShort(t.id)}</span>`, iconSize: [14, 14], iconAnchor: [7, 7] }),
       keyboard: true,
       title: `Tag ${label} (server estimate)`,
       zIndexOffset: 1000,

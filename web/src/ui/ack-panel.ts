@@ -14,7 +14,11 @@ export class AckPanel {
   private timer: ReturnType<typeof setTimeout> | null = null;
   private generation = 0;
 
-  constructor(private readonly api: ApiClient) {}
+  /** `label` names a board for people (e.g. the anchor installed on it). */
+  constructor(
+    private readonly api: ApiClient,
+    private readonly label: (deviceId: string) => string = deviceHex,
+  ) {}
 
   /** Starts watching `revision` (0 = whatever the status calls latest) after a change described by `what`. */
   watch(revision: number, what: string): void {
@@ -65,7 +69,7 @@ export class AckPanel {
     }, h('span', {}, `Config revision ${s.revision}: `));
     if (s.boards.length === 0) box.append(h('span', { class: 'muted' }, 'no approved boards'));
     for (const b of s.boards) {
-      const label = `${deviceHex(b.deviceId)} ${b.acked ? 'acked' : b.refused ? `refused: ${b.error}` : `at ${b.ackedRevision}`}`;
+      const label = `${this.label(b.deviceId)} ${b.acked ? 'acked' : b.refused ? `refused: ${b.error}` : `at ${b.ackedRevision}`}`;
       box.append(h('span', {
         testid: 'ack-board',
         'data-device-id': b.deviceId,

@@ -15,6 +15,7 @@ export function toast(message: string, kind: 'info' | 'error' = 'info'): void {
   close.addEventListener('click', () => el.remove());
   el.append(close);
   region.append(el);
+  while (region.childElementCount > 4) region.firstElementChild?.remove();
   setTimeout(() => el.remove(), kind === 'error' ? 12000 : 6000);
 }
 

@@ -81,7 +81,7 @@ export class DevicesView implements View {
       const pending = d.state === 'DEVICE_STATE_PENDING';
       r.approve.hidden = d.state === 'DEVICE_STATE_APPROVED';
       r.roleSelect.hidden = !pending && d.state !== 'DEVICE_STATE_REJECTED';
-      r.reject.hidden = d.state === 'DEVICE_STATE_REJECTED';
+      r.reject.hidden = !pending;
       this.tbody.append(r.tr);
     }
     for (const [id, r] of this.rows)

@@ -5,7 +5,7 @@
 import uPlot from 'uplot';
 import type { App, View } from '../app';
 import type { Route } from '../router';
-import { crossCheckShort, deviceHex } from '../api/json';
+import { crossCheckShort, deviceHex, deviceShort } from '../api/json';
 import { clear, h } from '../ui/dom';
 
 const COLOURS = ['#1f77b4', '#ff7f0e', '#2ca02c', '#d62728', '#9467bd', '#8c564b', '#e377c2', '#7f7f7f', '#bcbd22', '#17becf'];
@@ -87,7 +87,7 @@ export class DiagnosticsView implements View {
       height: 220,
       scales: { x: { time: false } },
       axes: [{ label: 's (0 = newest update)' }, { label: yLabel }],
-      series: [{ label: 't (s)' }, ...anchors.map((a, i) => ({ label: `anchor ${deviceHex(a)}`, stroke: COLOURS[i % COLOURS.length], width: 1.5, spanGaps: false, points: { show: false } }))],
+      series: [{ label: 't (s)' }, ...anchors.map((a, i) => ({ label: `anchor ${this.anchorLabel(a)}`, stroke: COLOURS[i % COLOURS.length], width: 1.5, spanGaps: false, points: { show: false } }))],
       hooks: refLine === null ? {} : {
         draw: [(u: uPlot) => {
           const y = u.valToPos(refLine, 'y', true);
@@ -105,6 +105,12 @@ export class DiagnosticsView implements View {
     };
     const empty: uPlot.AlignedData = [[], ...anchors.map(() => [])];
     return { plot: new uPlot(opts, empty, box), key };
+  }
+
+  /** The survey id of the anchor on board `deviceId` (its short board id after it), else the board id. */
+  private anchorLabel(deviceId: string): string {
+    const a = this.app.store.anchorByDevice(deviceId);
+    return a ? `${a.id} (${deviceShort(deviceId)})` : deviceHex(deviceId);
   }
 
   private fitWidth(): void {
@@ -146,7 +152,7 @@ export class DiagnosticsView implements View {
     const table = h('table', { class: 'grid-table compact' },
       h('thead', {}, h('tr', {}, h('th', { scope: 'col' }, 'Anchor'), ...kinds.map((k) => h('th', { scope: 'col' }, k)))),
       h('tbody', {}, ...[...counts.entries()].map(([a, m]) =>
-        h('tr', {}, h('th', { scope: 'row' }, deviceHex(a)), ...kinds.map((k) => h('td', { class: 'num' }, String(m.get(k) ?? 0)))))));
+        h('tr', {}, h('th', { scope: 'row' }, this.anchorLabel(a)), ...kinds.map((k) => h('td', { class: 'num' }, String(m.get(k) ?? 0)))))));
     clear(this.results);
     this.results.append(table);
   }

@@ -19,6 +19,7 @@ export class LoginView implements View {
     this.submit = h('button', { type: 'submit', testid: 'login-submit' }, 'Log in');
     const form = h('form', { class: 'login-form', 'aria-labelledby': 'login-title' },
       h('h1', { id: 'login-title' }, 'uwb-rtls dashboard'),
+      h('input', { type: 'text', name: 'username', autocomplete: 'username', value: 'api-token', hidden: true, 'aria-hidden': 'true', tabindex: '-1' }),
       h('label', { for: 'login-token' }, 'API token'),
       this.input,
       h('p', { class: 'hint' }, 'An admin token is in <state-dir>/admin.token on the gateway; ',

@@ -7,10 +7,10 @@ import type { Anchor, AnchorResponse } from '../api/types';
 import { crossCheckShort, deviceHex, estimateXY, num } from '../api/json';
 import { ApiError, seg } from '../api/client';
 import { AnchorsLayer } from '../map/anchors-layer';
-import { FloorPlanLayer } from '../map/floorplan-layer';
+import { FLOORPLAN_PANE, FloorPlanLayer } from '../map/floorplan-layer';
 import { CalibrationFlow, uploadFloorPlan } from '../map/floorplan-tools';
 import { GridLayer } from '../map/grid-layer';
-import { HeatmapLayer } from '../map/heatmap-layer';
+import { HEATMAP_PANE, HeatmapLayer } from '../map/heatmap-layer';
 import { TagsLayer } from '../map/tags-layer';
 import { dopColour } from '../math/dop';
 import { confirmDialog } from '../ui/dialog';
@@ -102,6 +102,9 @@ export class MapView implements View {
       keyboard: true,
     });
     this.map = map;
+    // floor plan (350) < heatmap (360) < overlayPane with the canvas of grid, ellipses, trails (400) < markers (600)
+    map.createPane(FLOORPLAN_PANE).style.zIndex = '350';
+    map.createPane(HEATMAP_PANE).style.zIndex = '360';
     this.renderer = L.canvas({ padding: 0.3 });
     const s = this.app.store;
     this.plan = new FloorPlanLayer(this.app.api);
@@ -182,7 +185,6 @@ export class MapView implements View {
       return;
     }
     if (!this.map.hasLayer(this.heat.group)) this.heat.group.addTo(this.map);
-    this.heat.group.eachLayer((l) => (l as L.ImageOverlay).bringToBack?.());
     this.heat.update({ anchors: s.anchors.map((a) => ({ x: a.x_m, y: a.y_m, z: a.z_m })), tagZ, sigma: f.sigma, mode: f.mode });
     this.renderLegend(f.sigma, f.sigmaFromConfig, f.mode, tagZ);
   }
