@@ -3,7 +3,7 @@
 import { ApiClient, ApiError } from './api/client';
 import type { Anchor, Device, ListResult, Site, SettingsResponse } from './api/types';
 import { parseRoute, type Route } from './router';
-import { Store } from './store';
+import { RENDER_MIN_INTERVAL_MS, Store } from './store';
 import { FrameBatcher, latestPerTag } from './stream/batch';
 import { PositionStream, watchUrl, type ConnState } from './stream/ws';
 import type { PositionUpdate } from './api/types';
@@ -45,6 +45,7 @@ export class App {
     this.batcher = new FrameBatcher<PositionUpdate>(
       (cb) => requestAnimationFrame(cb),
       (batch) => this.store.tagsChanged.emit(new Set(latestPerTag(batch).keys())),
+      RENDER_MIN_INTERVAL_MS,
     );
     this.stream = new PositionStream(() => watchUrl(location, this.store.token ?? ''), {
       onUpdate: (u) => {
@@ -54,7 +55,7 @@ export class App {
       onState: (s, detail) => this.setConn(s, detail),
       onMalformed: (m) => {
         this.store.stats.malformed++;
-        console.warn(m);
+        this.store.stats.lastMalformed = m;
       },
       onRefused: () => this.checkToken(),
     });

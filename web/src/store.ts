@@ -17,6 +17,11 @@ export class Topic<T = void> {
   }
 }
 
+/** The map and the other live views render at most once per animation frame and at most every
+ *  this many ms (25 Hz): updates arrive at 10 Hz per tag, so a render per frame would only redraw
+ *  the canvas more often for the same information. */
+export const RENDER_MIN_INTERVAL_MS = 40;
+
 /** Trail length per tag (points of the server estimate). */
 export const TRAIL_POINTS = 60;
 

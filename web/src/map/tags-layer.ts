@@ -113,7 +113,7 @@ export class TagsLayer {
 
     const c = covXY(u.server?.covariance_m2);
     const e = c ? covarianceEllipse(c.xx, c.xy, c.yy) : null;
-    g.ellipse.setLatLngs(e ? ellipsePoints(p.x, p.y, e).map(([x, y]) => ll(x, y)) : []);
+    g.ellipse.setLatLngs(e ? ellipsePoints(p.x, p.y, e, 24).map(([x, y]) => ll(x, y)) : []);
     g.ellipse.setStyle({ color: cc === 'diverged' ? '#d7301f' : '#2a7ae2' });
 
     const n = t.trail.length;

@@ -28,6 +28,27 @@ describe('FrameBatcher', () => {
     expect(batches.length).toBe(2);
   });
 
+  it('with a minimum interval, early frames are skipped and items keep collecting', () => {
+    let now = 0;
+    const frames: Array<() => void> = [];
+    const batches: number[][] = [];
+    const b = new FrameBatcher<number>((cb) => frames.push(cb), (x) => batches.push(x), 50, () => now);
+    b.push(1);
+    frames.shift()!(); // t = 0: first flush is due at once
+    expect(batches).toEqual([[1]]);
+    b.push(2);
+    now = 16;
+    frames.shift()!(); // too early: re-scheduled, nothing delivered
+    expect(batches.length).toBe(1);
+    expect(frames.length).toBe(1);
+    b.push(3);
+    expect(frames.length).toBe(1); // still one frame pending
+    now = 50;
+    frames.shift()!();
+    expect(batches).toEqual([[1], [2, 3]]);
+    expect(frames.length).toBe(0);
+  });
+
   it('latestPerTag keeps the newest update of each tag', () => {
     const m = latestPerTag([upd('1', '10'), upd('2', '11'), upd('1', '12')]);
     expect([...m.keys()]).toEqual(['1', '2']);

@@ -3,28 +3,42 @@
 import type { PositionUpdate } from '../api/types';
 import { num, nsToSeconds } from '../api/json';
 
-/** Collects items and hands them to `sink` at most once per scheduled frame. */
+/** Collects items and hands them to `sink` at most once per scheduled frame, and no sooner than
+ *  `minIntervalMs` after the previous hand-over (a frame that comes too early is skipped and the next
+ *  one scheduled), so that a busy stream costs one render per interval, not one per item. */
 export class FrameBatcher<T> {
   private pending: T[] = [];
   private scheduled = false;
+  private lastFlush = -Infinity;
 
   constructor(
     private readonly schedule: (cb: () => void) => void,
     private readonly sink: (batch: T[]) => void,
+    private readonly minIntervalMs = 0,
+    private readonly now: () => number = () => performance.now(),
   ) {}
 
   push(item: T): void {
     this.pending.push(item);
     if (!this.scheduled) {
       this.scheduled = true;
-      this.schedule(() => this.flush());
+      this.schedule(() => this.onFrame());
     }
   }
 
-  /** Hands the pending items to the sink now (also what the scheduled callback does). */
+  private onFrame(): void {
+    if (this.minIntervalMs > 0 && this.now() - this.lastFlush < this.minIntervalMs) {
+      this.schedule(() => this.onFrame());
+      return;
+    }
+    this.flush();
+  }
+
+  /** Hands the pending items to the sink now (also what a due frame does). */
   flush(): void {
     this.scheduled = false;
     if (this.pending.length === 0) return;
+    this.lastFlush = this.now();
     const batch = this.pending;
     this.pending = [];
     this.sink(batch);
@@ -104,6 +118,8 @@ export class StreamStats {
   received = 0;
   dropped = 0;
   malformed = 0;
+  /** What was wrong with the last malformed frame. */
+  lastMalformed = '';
   reconnects = 0;
   readonly tags = new Map<string, TagRate>();
 

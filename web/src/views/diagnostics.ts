@@ -131,7 +131,8 @@ export class DiagnosticsView implements View {
       `${s.stats.dropped} updates dropped by the server for this page (all tags), ` +
       `${tagRate ? tagRate.gaps : 0} gaps in this tag's updates` +
       (tagRate && tagRate.gaps ? ` (longest ${tagRate.longestGapS.toFixed(2)} s)` : '') +
-      `, ${s.stats.reconnects} reconnects, ${s.stats.malformed} malformed`;
+      `, ${s.stats.reconnects} reconnects, ${s.stats.malformed} malformed` +
+      (s.stats.lastMalformed ? ` (last: ${s.stats.lastMalformed})` : '');
     if (!t) {
       this.summary.textContent = `No updates for ${deviceHex(this.tagId)} since this page opened.`;
       return;
