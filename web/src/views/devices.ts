@@ -29,7 +29,7 @@ export class DevicesView implements View {
   constructor(private readonly app: App) {
     const table = h('table', { testid: 'devices-table', class: 'grid-table' },
       h('caption', {}, 'Boards. Pending boards wait for approval (uwbd --enroll manual).'),
-      h('thead', {}, h('tr', {}, ...['Board', 'Role', 'State', 'Firmware', 'Hardware', 'Last seen', 'Short address', 'Acked config', 'Cross-check', 'Actions'].map((t) => h('th', { scope: 'col' }, t)))),
+      h('thead', {}, h('tr', {}, ...['Board', 'Role', 'State', 'Firmware', 'Hardware', 'Last seen', 'Short address', 'Acked config', 'Cross-check', 'Actions'].map((t) => h('th', { scope: 'col', class: t === 'Hardware' || t === 'Short address' ? 'wide-only' : undefined }, t)))),
       this.tbody);
     this.el = h('section', { class: 'view view-devices' }, h('div', { class: 'table-wrap' }, table), this.empty);
     app.store.devicesChanged.on(() => this.sync());
@@ -40,7 +40,7 @@ export class DevicesView implements View {
 
   private makeRow(d: Device): Row {
     const td = () => h('td');
-    const cells = { role: td(), state: td(), fw: td(), hw: td(), seen: td(), addr: td(), acked: td(), cc: td() };
+    const cells = { role: td(), state: td(), fw: td(), hw: h('td', { class: 'wide-only' }), seen: td(), addr: h('td', { class: 'wide-only' }), acked: td(), cc: td() };
     const roleSelect = h('select', { testid: 'device-approve-role', 'aria-label': `Role for board ${deviceHex(d.id)}` },
       h('option', { value: 'ROLE_UNSPECIFIED' }, 'as requested'), h('option', { value: 'ROLE_TAG' }, 'tag'), h('option', { value: 'ROLE_ANCHOR' }, 'anchor'));
     const approve = h('button', { type: 'button', testid: 'device-approve', 'aria-label': `Approve board ${deviceHex(d.id)}` }, 'Approve');
@@ -52,7 +52,7 @@ export class DevicesView implements View {
     const tr = h('tr', { testid: 'device-row', 'data-device-id': d.id },
       h('th', { scope: 'row', title: `id ${d.id}` }, deviceHex(d.id)),
       cells.role, cells.state, cells.fw, cells.hw, cells.seen, cells.addr, cells.acked, cells.cc,
-      h('td', { class: 'actions' }, roleSelect, approve, reject, identify));
+      h('td', {}, h('div', { class: 'actions' }, roleSelect, approve, reject, identify)));
     const row: Row = { tr, cells, approve, reject, roleSelect, device: d };
     this.rows.set(d.id, row);
     return row;

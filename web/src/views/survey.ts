@@ -5,7 +5,7 @@
 import type { App, View } from '../app';
 import type { Anchor, AnchorHistoryEntry, AnchorPatch, AnchorResponse, ExportAnchorsResponse, ImportAnchorsResponse } from '../api/types';
 import { seg } from '../api/client';
-import { deviceHex, num } from '../api/json';
+import { deviceHex, deviceShort, num } from '../api/json';
 import { parseSurveyCsv } from '../math/csv';
 import { anchorPatch, describeChanges, FIELDS, type Field } from '../api/survey-edit';
 import { clear, fmtTime, h } from '../ui/dom';
@@ -31,7 +31,7 @@ export class SurveyView implements View {
     this.tbody = h('tbody');
     const table = h('table', { testid: 'survey-table', class: 'grid-table' },
       h('caption', {}, 'Anchors (site frame, metres). Edit a cell, then Enter or Save.'),
-      h('thead', {}, h('tr', {}, ...['Anchor', 'Board', 'x (m)', 'y (m)', 'z (m)', 'Delay (ticks)', 'Version', 'Updated', 'Actions'].map((t) => h('th', { scope: 'col' }, t)))),
+      h('thead', {}, h('tr', {}, ...['Anchor', 'Board', 'x (m)', 'y (m)', 'z (m)', 'Delay (ticks)', 'Version', 'Updated', 'Actions'].map((t) => h('th', { scope: 'col', class: t === 'Updated' ? 'wide-only' : undefined }, t)))),
       this.tbody);
     const importInput = h('input', { type: 'file', id: 'survey-import', testid: 'survey-import', accept: '.csv,text/csv' });
     const exportBtn = h('button', { type: 'button', testid: 'survey-export', class: 'secondary' }, 'Export CSV');
@@ -122,8 +122,8 @@ export class SurveyView implements View {
     for (const r of this.rows.values()) {
       const d = r.anchor.device_id;
       const dev = d !== '0' ? this.app.store.deviceById(d) : undefined;
-      r.board.textContent = d === '0' ? '—' : deviceHex(d);
-      r.board.title = dev ? `${dev.state.replace('DEVICE_STATE_', '').toLowerCase()}, acked revision ${dev.acked_revision}` : d === '0' ? 'no board' : 'board not enrolled';
+      r.board.textContent = d === '0' ? '—' : deviceShort(d);
+      r.board.title = (d === '0' ? '' : `${deviceHex(d)}: `) + (dev ? `${dev.state.replace('DEVICE_STATE_', '').toLowerCase()}, acked revision ${dev.acked_revision}` : d === '0' ? 'no board' : 'board not enrolled');
     }
   }
 
@@ -155,9 +155,9 @@ export class SurveyView implements View {
     del.addEventListener('click', () => void this.remove(a.id));
     const version = h('td', { class: 'num' });
     const board = h('td');
-    const updated = h('td', { class: 'muted' });
+    const updated = h('td', { class: 'muted wide-only' });
     const tr = h('tr', { testid: 'anchor-row', 'data-anchor-id': a.id },
-      h('th', { scope: 'row' }, a.id), board, ...cells, version, updated, h('td', { class: 'actions' }, save, hist, del));
+      h('th', { scope: 'row' }, a.id), board, ...cells, version, updated, h('td', {}, h('div', { class: 'actions' }, save, hist, del)));
     const row: Row = { tr, inputs, version, board, updated, anchor: a };
     this.rows.set(a.id, row);
     return row;
