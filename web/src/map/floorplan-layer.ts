@@ -34,6 +34,7 @@ export class FloorPlanLayer {
   plan: LoadedPlan | null = null;
   private overlay: L.SVGOverlay | null = null;
   private loadedKey = '';
+  private generation = 0;
 
   constructor(private readonly api: ApiClient) {}
 
@@ -45,7 +46,8 @@ export class FloorPlanLayer {
       this.draw(null);
       return;
     }
-    const key = `${site.id}/${site.updated_at_ms}/${site.floor_plan_bytes}`;
+    // placement edits (calibration) change updated_at_ms but not the image: keep it unless invalidated
+    const key = `${site.id}/${site.floor_plan_mime}/${site.floor_plan_bytes}/${this.generation}`;
     if (key !== this.loadedKey) {
       const fp = await this.api.get<FloorPlan>(`/v1/sites/${site.id}/floorplan`);
       const url = `data:${fp.mime};base64,${fp.image}`;
@@ -54,6 +56,11 @@ export class FloorPlanLayer {
       this.loadedKey = key;
     }
     this.draw(site);
+  }
+
+  /** The next sync() fetches the image again (after an upload). */
+  invalidate(): void {
+    this.generation++;
   }
 
   private draw(site: Site | null): void {

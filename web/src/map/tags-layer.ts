@@ -49,11 +49,7 @@ export class TagsLayer {
       title: `Tag ${label} (server estimate)`,
       zIndexOffset: 1000,
     });
-    server.on('click keypress', (ev: L.LeafletEvent) => {
-      const ke = (ev as L.LeafletKeyboardEvent).originalEvent;
-      if (ev.type === 'keypress' && ke && ke.key !== 'Enter') return;
-      this.onSelect(t.id);
-    });
+    server.on('click', () => this.onSelect(t.id)); // Leaflet also fires click for Enter on a focused marker
     const own = L.marker([0, 0], {
       icon: L.divIcon({ className: 'tag-own-icon', html: '<span class="ring"></span>', iconSize: [12, 12], iconAnchor: [6, 6] }),
       keyboard: false,

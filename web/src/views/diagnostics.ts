@@ -76,7 +76,7 @@ export class DiagnosticsView implements View {
   }
 
   private chart(box: HTMLElement, prev: Chart | null, anchors: string[], title: string, yLabel: string, refLine: number | null): Chart {
-    const key = anchors.join(',');
+    const key = anchors.map((a) => this.anchorLabel(a)).join(',');
     if (prev && prev.key === key) return prev;
     prev?.plot.destroy();
     clear(box);

@@ -70,6 +70,7 @@ export class MapView implements View {
       this.say(`Uploading ${f.name}…`);
       uploadFloorPlan(this.app, f)
         .then((site) => {
+          this.plan?.invalidate();
           this.app.setSite(site);
           this.say(`Floor plan ${f.name} uploaded; calibrate it with two points of known distance.`);
           toast(`Floor plan ${f.name} uploaded`);
@@ -245,21 +246,33 @@ export class MapView implements View {
     }, 500);
   }
 
+  /** The side panel's tag list; items are kept by tag id so that keyboard focus on a link survives. */
   private renderList(): void {
     const s = this.app.store;
-    clear(this.tagList);
     const ids = [...s.tags.keys()].sort();
-    if (ids.length === 0) this.tagList.append(h('li', { class: 'muted' }, 'no tag updates yet'));
+    if (ids.length === 0) {
+      if (!this.tagList.firstChild) this.tagList.append(h('li', { class: 'muted' }, 'no tag updates yet'));
+      return;
+    }
+    this.tagList.querySelector('li.muted')?.remove();
     for (const id of ids) {
+      let item = this.tagItems.get(id);
+      if (!item) {
+        const pos = h('span'), badge = h('span', { class: 'badge' });
+        const li = h('li', {}, h('a', { href: `#/diagnostics/${encodeURIComponent(id)}`, title: 'Diagnostics of this tag' }, deviceHex(id)), ' ', pos, ' ', badge);
+        item = { li, pos, badge };
+        this.tagItems.set(id, item);
+        this.tagList.append(li);
+      }
       const t = s.tags.get(id)!;
       const p = estimateXY(t.latest.server);
       const cc = crossCheckShort(t.latest.cross_check);
-      this.tagList.append(h('li', { class: `cc-${cc}` },
-        h('a', { href: `#/diagnostics/${encodeURIComponent(id)}` }, deviceHex(id)), ' ',
-        h('span', {}, p ? `(${p.x.toFixed(2)}, ${p.y.toFixed(2)}) m` : 'no fix'), ' ',
-        h('span', { class: `badge cc-${cc}` }, cc === 'diverged' ? `diverged ${t.latest.discrepancy_m.toFixed(2)} m` : cc.replace('_', ' '))));
+      item.pos.textContent = p ? `(${p.x.toFixed(2)}, ${p.y.toFixed(2)}) m` : 'no fix';
+      item.badge.className = `badge cc-${cc}`;
+      item.badge.textContent = cc === 'diverged' ? `diverged ${t.latest.discrepancy_m.toFixed(2)} m` : cc.replace('_', ' ');
     }
   }
+  private readonly tagItems = new Map<string, { li: HTMLElement; pos: HTMLElement; badge: HTMLElement }>();
 
   show(): void {
     this.visible = true;

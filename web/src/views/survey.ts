@@ -8,6 +8,7 @@ import { seg } from '../api/client';
 import { deviceHex, deviceShort, num } from '../api/json';
 import { parseSurveyCsv } from '../math/csv';
 import { anchorPatch, describeChanges, FIELDS, type Field } from '../api/survey-edit';
+import { confirmDialog } from '../ui/dialog';
 import { clear, fmtTime, h } from '../ui/dom';
 import { toast, toastError } from '../ui/toast';
 
@@ -204,6 +205,17 @@ export class SurveyView implements View {
   private async remove(id: string): Promise<void> {
     const row = this.rows.get(id);
     if (!row) return;
+    const a = row.anchor;
+    const ok = await confirmDialog({
+      testid: 'delete-confirm',
+      title: `Delete anchor ${id}?`,
+      body: `At (${a.x_m}, ${a.y_m}, ${a.z_m}) m, version ${a.version}. The boards get a new config without it; its history stays.`,
+      yesId: 'delete-confirm-yes',
+      noId: 'delete-confirm-no',
+      yesLabel: 'Delete',
+      noLabel: 'Keep',
+    });
+    if (!ok) return;
     try {
       await this.app.api.del(`/v1/anchors/${seg(id)}?expected_version=${row.anchor.version}`);
       toast(`Anchor ${id} deleted (its history keeps the last position)`);
