@@ -49,7 +49,11 @@ export class TagsLayer {
       title: `Tag ${label} (server estimate)`,
       zIndexOffset: 1000,
     });
-    server.on('click', () => this.onSelect(t.id)); // Leaflet also fires click for Enter on a focused marker
+    server.on('click', () => this.onSelect(t.id));
+    // a focused marker gets the map's keypress events: Enter opens the diagnostics too
+    server.on('keypress', (ev: L.LeafletEvent) => {
+      if ((ev as L.LeafletKeyboardEvent).originalEvent?.key === 'Enter') this.onSelect(t.id);
+    });
     const own = L.marker([0, 0], {
       icon: L.divIcon({ className: 'tag-own-icon', html: '<span class="ring"></span>', iconSize: [12, 12], iconAnchor: [6, 6] }),
       keyboard: false,
