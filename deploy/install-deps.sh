@@ -14,6 +14,8 @@ PACKAGES=(
   # gateway daemon and tools
   libgrpc++-dev protobuf-compiler-grpc libspdlog-dev libsqlite3-dev sqlite3 libboost-dev
   libsystemd-dev libtomlplusplus-dev libcli11-dev nlohmann-json3-dev
+  # HTTPS on the HTTP port (Boost.Asio SSL) and the TLS tests' run-time certificates
+  libssl-dev openssl
   # public API tooling (google/api/annotations.proto, protoc-gen-swagger) and Python SDK
   golang-github-grpc-ecosystem-grpc-gateway-dev golang-grpc-gateway python3-grpcio python3-protobuf
   python3-grpc-tools

@@ -27,3 +27,4 @@ target_link_libraries(uwbd_api
 uwb_warnings(uwbd_api)
 
 uwb_add_test(NAME uwbd_api_test SOURCES token_auth_test.cpp rest_binding_test.cpp LIBS uwbd_api_core)
+uwb_add_test(NAME uwbd_api_rest_async_test SOURCES rest_async_test.cpp LIBS uwbd_api)

@@ -167,7 +167,10 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   spdlog::info("grpc listening on {}{}", Endpoint(settings.bind, grpc_port_), settings.api_tls_cert.empty() ? "" : " (TLS)");
 
   // REST/JSON + WebSocket from the services' http annotations, over an in-process channel.
-  rest_ = std::make_unique<RestGateway>(server_->InProcessChannel(grpc::ChannelArguments()), deps.timeout);
+  // The REST deadline exceeds the services' store/gateway timeout, so that a backend that does not
+  // answer gives their UNAVAILABLE (503), not DEADLINE_EXCEEDED from the in-process call.
+  rest_ = std::make_unique<RestGateway>(server_->InProcessChannel(grpc::ChannelArguments()),
+                                        deps.timeout + std::chrono::seconds(2));
   std::vector<const google::protobuf::ServiceDescriptor*> descriptors;
   for (const char* name : {api::SitesService::service_full_name(), api::AnchorsService::service_full_name(),
                            api::DevicesService::service_full_name(), api::PositionsService::service_full_name(),

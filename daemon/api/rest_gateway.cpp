@@ -5,7 +5,6 @@
 #include <grpcpp/grpcpp.h>
 
 #include <algorithm>
-#include <future>
 #include <map>
 
 #include "daemon/api/api_status.h"
@@ -32,42 +31,56 @@ bool Parse(const grpc::ByteBuffer& bb, google::protobuf::Message* m) {
   return m->ParseFromString(bytes);
 }
 
-HttpResponse Unary(grpc::GenericStub& stub, const RestRoute& r, const HttpRequest& req,
-                   const std::vector<std::pair<std::string, std::string>>& bindings, std::string_view query,
-                   std::chrono::milliseconds timeout) {
+// One unary REST call: binds the request, starts the in-process gRPC call and returns at once; the
+// call's completion (on a gRPC thread) converts the result and hands it to `respond`.
+struct UnaryCall {
+  grpc::ClientContext ctx;
+  grpc::ByteBuffer request, response;
+  HttpRequest head;  // version and keep-alive of the HTTP request, for the answer
+  std::shared_ptr<const RestRoute> route;
+  HttpResponder respond;
+};
+
+void StartUnary(const std::shared_ptr<grpc::GenericStub>& stub, std::shared_ptr<const RestRoute> r,
+                const HttpRequest& req, const std::vector<std::pair<std::string, std::string>>& bindings,
+                std::string_view query, std::chrono::milliseconds timeout, HttpResponder respond) {
   const google::protobuf::Message* proto =
-      google::protobuf::MessageFactory::generated_factory()->GetPrototype(r.method->input_type());
+      google::protobuf::MessageFactory::generated_factory()->GetPrototype(r->method->input_type());
   std::unique_ptr<google::protobuf::Message> in(proto->New());
   std::string error;
-  if (!BindRequest(r, bindings, query, req.body(), in.get(), &error)) {
-    return RestError(req, grpc::StatusCode::INVALID_ARGUMENT, error);
+  if (!BindRequest(*r, bindings, query, req.body(), in.get(), &error)) {
+    return respond(RestError(req, grpc::StatusCode::INVALID_ARGUMENT, error));
   }
-  grpc::ClientContext ctx;
-  ctx.set_deadline(std::chrono::system_clock::now() + timeout);
+  auto call = std::make_shared<UnaryCall>();
+  call->head.version(req.version());
+  call->head.keep_alive(req.keep_alive());
+  call->route = std::move(r);
+  call->respond = std::move(respond);
+  call->request = Serialize(*in);
+  call->ctx.set_deadline(std::chrono::system_clock::now() + timeout);
   auto auth = req.find(boost::beast::http::field::authorization);
-  if (auth != req.end()) ctx.AddMetadata("authorization", std::string(auth->value()));
-  const grpc::ByteBuffer request = Serialize(*in);
-  grpc::ByteBuffer response;
-  std::promise<grpc::Status> done;
-  std::future<grpc::Status> result = done.get_future();
-  stub.UnaryCall(&ctx, r.grpc_path, grpc::StubOptions(), &request, &response,
-                 [&done](grpc::Status s) { done.set_value(std::move(s)); });
-  const grpc::Status st = result.get();
-  if (!st.ok()) return RestError(req, st.error_code(), st.error_message());
-  const google::protobuf::Message* out_proto =
-      google::protobuf::MessageFactory::generated_factory()->GetPrototype(r.method->output_type());
-  std::unique_ptr<google::protobuf::Message> out(out_proto->New());
-  if (!Parse(response, out.get())) return RestError(req, grpc::StatusCode::INTERNAL, "cannot parse the response");
-  return JsonResponse(req, HttpStatus::ok, MessageToRestJson(*out));
+  if (auth != req.end()) call->ctx.AddMetadata("authorization", std::string(auth->value()));
+  stub->UnaryCall(&call->ctx, call->route->grpc_path, grpc::StubOptions(), &call->request, &call->response,
+                  [call](grpc::Status st) {
+                    if (!st.ok()) return call->respond(RestError(call->head, st.error_code(), st.error_message()));
+                    const google::protobuf::Message* out_proto =
+                        google::protobuf::MessageFactory::generated_factory()->GetPrototype(
+                            call->route->method->output_type());
+                    std::unique_ptr<google::protobuf::Message> out(out_proto->New());
+                    if (!Parse(call->response, out.get())) {
+                      return call->respond(RestError(call->head, grpc::StatusCode::INTERNAL, "cannot parse the response"));
+                    }
+                    call->respond(JsonResponse(call->head, HttpStatus::ok, MessageToRestJson(*out)));
+                  });
 }
 
 // The first route of `routes` that matches `path`, with its bindings.
-const RestRoute* Pick(const RouteList& routes, std::string_view path,
-                      std::vector<std::pair<std::string, std::string>>* bindings) {
+std::shared_ptr<const RestRoute> Pick(const RouteList& routes, std::string_view path,
+                                      std::vector<std::pair<std::string, std::string>>* bindings) {
   for (const auto& r : routes) {
     if (auto b = r->Match(path)) {
       *bindings = std::move(*b);
-      return r.get();
+      return r;
     }
   }
   return nullptr;
@@ -124,25 +137,28 @@ bool RestGateway::Register(const std::vector<const google::protobuf::ServiceDesc
         auto channel = channel_;
         auto open = open_streams_;
         auto closing = closing_;
-        router->AddUpgrade(key.second, [list, channel, open, closing](boost::beast::tcp_stream stream,
+        router->AddUpgrade(key.second, [list, channel, open, closing](HttpUpgradeStream stream,
                                                                       HttpRequest req, const RouteParams&) {
           const std::string target(req.target());
           const std::string_view path = std::string_view(target).substr(0, target.find('?'));
           std::vector<std::pair<std::string, std::string>> bindings;
-          const RestRoute* r = Pick(list, path, &bindings);
-          StartWsStream(std::move(stream), std::move(req), r, std::move(bindings), channel, open, closing);
+          const std::shared_ptr<const RestRoute> r = Pick(list, path, &bindings);
+          StartWsStream(std::move(stream), std::move(req), r.get(), std::move(bindings), channel, open, closing);
         });
       } else {
         const auto timeout = timeout_;
-        router->Add(verb, key.second, [list, stub, timeout](const HttpRequest& req, const RouteParams&) {
+        router->AddAsync(verb, key.second, [list, stub, timeout](const HttpRequest& req, const RouteParams&,
+                                                                 HttpResponder respond) {
           const std::string_view target(req.target().data(), req.target().size());
           const size_t q = target.find('?');
           const std::string_view path = target.substr(0, q);
           const std::string_view query = q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
           std::vector<std::pair<std::string, std::string>> bindings;
-          const RestRoute* r = Pick(list, path, &bindings);
-          if (r == nullptr) return RestError(req, grpc::StatusCode::NOT_FOUND, "no route for " + std::string(path));
-          return Unary(*stub, *r, req, bindings, query, timeout);
+          std::shared_ptr<const RestRoute> r = Pick(list, path, &bindings);
+          if (r == nullptr) {
+            return respond(RestError(req, grpc::StatusCode::NOT_FOUND, "no route for " + std::string(path)));
+          }
+          StartUnary(stub, std::move(r), req, bindings, query, timeout, std::move(respond));
         });
       }
     } catch (const std::invalid_argument&) {

@@ -18,8 +18,10 @@
 // frame whose reason is the final status; browsers may pass ?access_token=<token> instead of the
 // Authorization header on these routes.
 // Ownership: the gateway must outlive the router's use of its routes and every WebSocket session
-// holds a reference to the channel. Thread-safety: handlers may run on any thread; unary handlers
-// block their thread for at most `timeout` (the HTTP server's handlers are synchronous).
+// holds a reference to the channel. Thread-safety: handlers may run on any thread and never block:
+// unary routes are async HTTP routes; the in-process call (deadline `timeout`) completes on a gRPC
+// thread, which posts the response back to the connection, so a slow store or gateway call holds up
+// only its own request.
 #pragma once
 
 #include <google/protobuf/descriptor.h>

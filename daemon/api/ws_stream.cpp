@@ -6,6 +6,7 @@
 #include <boost/asio/post.hpp>
 #include <boost/beast/core/flat_buffer.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 #include <deque>
 #include <thread>
 
@@ -20,27 +21,29 @@ namespace websocket = boost::beast::websocket;
 
 constexpr size_t kMaxQueued = 256;
 
-class WsSession : public std::enable_shared_from_this<WsSession> {
+// Lower: HttpPlainStream (ws) or HttpTlsStream (wss).
+template <typename Lower>
+class WsSession : public std::enable_shared_from_this<WsSession<Lower>> {
  public:
-  WsSession(beast::tcp_stream stream, HttpRequest req, std::shared_ptr<std::atomic<size_t>> open,
+  WsSession(Lower stream, HttpRequest req, std::shared_ptr<std::atomic<size_t>> open,
             std::shared_ptr<std::atomic<bool>> closing)
       : ws_(std::move(stream)), req_(std::move(req)), open_(std::move(open)), closing_(std::move(closing)) {}
 
   // On the io thread: a plain HTTP response instead of the upgrade, then close.
   void Reject(HttpResponse res) {
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     auto r = std::make_shared<HttpResponse>(std::move(res));
     r->keep_alive(false);
     beast::http::async_write(ws_.next_layer(), *r, [self, r](beast::error_code, size_t) {
       beast::error_code ignored;
-      self->ws_.next_layer().socket().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ignored);
+      beast::get_lowest_layer(self->ws_).socket().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ignored);
     });
   }
 
   // Runs the gRPC side on its own thread.
   void Run(const RestRoute& route, std::unique_ptr<google::protobuf::Message> request,
            std::shared_ptr<grpc::Channel> channel) {
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     open_->fetch_add(1);  // counts running gRPC pumps (what CloseStreams waits for)
     std::thread([self, &route, request = std::move(request), channel]() mutable {
       self->Pump(route, *request, std::move(channel));
@@ -88,7 +91,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     const auto& md = ctx_.GetServerInitialMetadata();
     const bool opened = ok && md.find(kStreamOpenKey) != md.end();
     if (opened) {
-      auto self = shared_from_this();
+      auto self = this->shared_from_this();
       boost::asio::post(ws_.get_executor(), [self] { self->Accept(); });
       const google::protobuf::Message* proto =
           google::protobuf::MessageFactory::generated_factory()->GetPrototype(route.method->output_type());
@@ -115,7 +118,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
     void* tag;
     while (cq.Next(&tag, &ok)) {
     }
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     if (!opened) {
       if (status.ok()) status = grpc::Status(grpc::StatusCode::INTERNAL, "stream did not open");
       boost::asio::post(ws_.get_executor(), [self, status] {
@@ -127,7 +130,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   void Accept() {
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     ws_.text(true);
     ws_.async_accept(req_, [self](beast::error_code ec) {
       if (ec) {
@@ -141,7 +144,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   }
 
   void ReadLoop() {
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     ws_.async_read(rbuf_, [self](beast::error_code ec, size_t) {
       if (ec) {
         self->client_gone_ = true;  // closed or disconnected: the pump cancels the call
@@ -165,7 +168,7 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
       return;
     }
     writing_ = true;
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     ws_.async_write(boost::asio::buffer(queue_.front()), [self](beast::error_code ec, size_t) {
       self->writing_ = false;
       self->queue_.pop_front();
@@ -188,12 +191,12 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   void Close() {
     if (closed_) return;
     closed_ = true;
-    auto self = shared_from_this();
+    auto self = this->shared_from_this();
     websocket::close_reason reason(websocket::close_code::normal, close_reason_);
     ws_.async_close(reason, [self](beast::error_code) {});
   }
 
-  websocket::stream<beast::tcp_stream> ws_;
+  websocket::stream<Lower> ws_;
   HttpRequest req_;
   std::shared_ptr<std::atomic<size_t>> open_;
   std::shared_ptr<std::atomic<bool>> closing_;
@@ -208,13 +211,12 @@ class WsSession : public std::enable_shared_from_this<WsSession> {
   std::string access_token_;
 };
 
-}  // namespace
-
-void StartWsStream(beast::tcp_stream stream, HttpRequest request, const RestRoute* route,
-                   std::vector<std::pair<std::string, std::string>> bindings, std::shared_ptr<grpc::Channel> channel,
-                   std::shared_ptr<std::atomic<size_t>> open_streams, std::shared_ptr<std::atomic<bool>> closing) {
+template <typename Lower>
+void StartTyped(Lower stream, HttpRequest request, const RestRoute* route,
+                std::vector<std::pair<std::string, std::string>> bindings, std::shared_ptr<grpc::Channel> channel,
+                std::shared_ptr<std::atomic<size_t>> open_streams, std::shared_ptr<std::atomic<bool>> closing) {
   const std::string target(request.target());
-  auto session = std::make_shared<WsSession>(std::move(stream), std::move(request), std::move(open_streams),
+  auto session = std::make_shared<WsSession<Lower>>(std::move(stream), std::move(request), std::move(open_streams),
                                              std::move(closing));
   if (route == nullptr) {
     HttpRequest probe;
@@ -241,6 +243,19 @@ void StartWsStream(beast::tcp_stream stream, HttpRequest request, const RestRout
     return;
   }
   session->Run(*route, std::move(msg), std::move(channel));
+}
+
+}  // namespace
+
+void StartWsStream(HttpUpgradeStream stream, HttpRequest request, const RestRoute* route,
+                   std::vector<std::pair<std::string, std::string>> bindings, std::shared_ptr<grpc::Channel> channel,
+                   std::shared_ptr<std::atomic<size_t>> open_streams, std::shared_ptr<std::atomic<bool>> closing) {
+  std::visit(
+      [&](auto& s) {
+        StartTyped(std::move(s), std::move(request), route, std::move(bindings), std::move(channel),
+                   std::move(open_streams), std::move(closing));
+      },
+      stream);
 }
 
 }  // namespace uwb

@@ -25,7 +25,8 @@
 namespace uwb {
 
 // `route` null: no rule matched (404). `open_streams` counts live sessions; `closing` ends them.
-void StartWsStream(boost::beast::tcp_stream stream, HttpRequest request, const RestRoute* route,
+// `stream` is plain TCP (ws) or TLS (wss); the session works the same on both.
+void StartWsStream(HttpUpgradeStream stream, HttpRequest request, const RestRoute* route,
                    std::vector<std::pair<std::string, std::string>> bindings, std::shared_ptr<grpc::Channel> channel,
                    std::shared_ptr<std::atomic<size_t>> open_streams, std::shared_ptr<std::atomic<bool>> closing);
 

@@ -105,12 +105,14 @@ bool Daemon::StartUp(std::string* error) {
   HttpServerOptions http_options;
   http_options.bind_address = settings_.bind;
   http_options.port = settings_.http_port;
+  http_options.tls_cert_file = settings_.http_tls_cert;
+  http_options.tls_key_file = settings_.http_tls_key;
   http_ = std::make_unique<HttpServer>(io_, &routes_, http_options);
   if (!http_->Start(error)) {
     *error = "http: " + *error;
     return false;
   }
-  spdlog::info("http listening on {}", Endpoint(settings_.bind, http_->port()));
+  spdlog::info("{} listening on {}", http_->tls() ? "https" : "http", Endpoint(settings_.bind, http_->port()));
   return true;
 }
 

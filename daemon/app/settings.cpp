@@ -128,6 +128,9 @@ const std::vector<SettingDef>& Table() {
       StringDef("api_tls_cert", "PEM certificate (chain) file: the gRPC port serves TLS only; empty: plaintext.",
                 false, &Settings::api_tls_cert),
       StringDef("api_tls_key", "PEM private key file of api_tls_cert.", false, &Settings::api_tls_key),
+      StringDef("http_tls_cert", "PEM certificate (chain) file: the HTTP port serves HTTPS (and wss) only; empty: "
+                "plain HTTP.", false, &Settings::http_tls_cert),
+      StringDef("http_tls_key", "PEM private key file of http_tls_cert.", false, &Settings::http_tls_key),
   };
   return table;
 }

@@ -35,6 +35,8 @@ struct Settings {
   std::string web_root;                    // static files for the web UI; "" = none    [restart]
   std::string api_tls_cert;                // PEM certificate chain for gRPC TLS; "" = plaintext [restart]
   std::string api_tls_key;                 // PEM private key of api_tls_cert           [restart]
+  std::string http_tls_cert;               // PEM certificate chain: HTTP port is HTTPS only; "" = HTTP [restart]
+  std::string http_tls_key;                // PEM private key of http_tls_cert          [restart]
 
   bool operator==(const Settings&) const = default;
 };

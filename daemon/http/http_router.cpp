@@ -60,11 +60,15 @@ void HttpRouter::Insert(Route route, const std::string& pattern) {
 }
 
 void HttpRouter::Add(HttpVerb method, std::string pattern, HttpHandler handler) {
-  Insert(Route{method, SplitPath(pattern), std::move(handler), {}}, pattern);
+  Insert(Route{method, SplitPath(pattern), std::move(handler), {}, {}}, pattern);
+}
+
+void HttpRouter::AddAsync(HttpVerb method, std::string pattern, HttpAsyncHandler handler) {
+  Insert(Route{method, SplitPath(pattern), {}, {}, std::move(handler)}, pattern);
 }
 
 void HttpRouter::AddUpgrade(std::string pattern, HttpUpgradeHandler handler) {
-  Insert(Route{HttpVerb::get, SplitPath(pattern), {}, std::move(handler)}, pattern);
+  Insert(Route{HttpVerb::get, SplitPath(pattern), {}, std::move(handler), {}}, pattern);
 }
 
 HttpRouter::Match HttpRouter::Find(HttpVerb method, std::string_view target) const {
@@ -78,6 +82,7 @@ HttpRouter::Match HttpRouter::Find(HttpVerb method, std::string_view target) con
       m.kind = MatchKind::kFound;
       m.handler = r.handler ? &r.handler : nullptr;
       m.upgrade = r.upgrade ? &r.upgrade : nullptr;
+      m.async = r.async ? &r.async : nullptr;
       m.params = RouteParams();
       Matches(r.segments, segments, &m.params);
       m.allow.clear();

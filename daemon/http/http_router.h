@@ -15,10 +15,12 @@
 
 #include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl/ssl_stream.hpp>
 #include <functional>
 #include <string>
 #include <string_view>
 #include <utility>
+#include <variant>
 #include <vector>
 
 namespace uwb {
@@ -41,13 +43,22 @@ class RouteParams {
 };
 
 using HttpHandler = std::function<HttpResponse(const HttpRequest&, const RouteParams&)>;
-using HttpUpgradeHandler =
-    std::function<void(boost::beast::tcp_stream stream, HttpRequest request, const RouteParams&)>;
+// Sends the response of an async route; call exactly once, from any thread (it only posts).
+using HttpResponder = std::function<void(HttpResponse)>;
+// `request` stays valid until the responder has been called.
+using HttpAsyncHandler = std::function<void(const HttpRequest& request, const RouteParams&, HttpResponder)>;
+using HttpPlainStream = boost::beast::tcp_stream;
+using HttpTlsStream = boost::beast::ssl_stream<boost::beast::tcp_stream>;  // handshake done
+// The connection an upgrade handler takes over.
+using HttpUpgradeStream = std::variant<HttpPlainStream, HttpTlsStream>;
+using HttpUpgradeHandler = std::function<void(HttpUpgradeStream stream, HttpRequest request, const RouteParams&)>;
 
 class HttpRouter {
  public:
   // Throws std::invalid_argument for a pattern that does not start with '/' or an exact duplicate.
   void Add(HttpVerb method, std::string pattern, HttpHandler handler);
+  // A route answered through an HttpResponder (for handlers that wait on other threads).
+  void AddAsync(HttpVerb method, std::string pattern, HttpAsyncHandler handler);
   // A GET route whose handler takes over the connection (e.g. for a WebSocket upgrade).
   void AddUpgrade(std::string pattern, HttpUpgradeHandler handler);
   // The handler for requests whose path matches no route (instead of the 404). Replaces any earlier one.
@@ -57,6 +68,7 @@ class HttpRouter {
   struct Match {
     MatchKind kind = MatchKind::kNotFound;
     const HttpHandler* handler = nullptr;          // set for a normal route
+    const HttpAsyncHandler* async = nullptr;       // set for an async route
     const HttpUpgradeHandler* upgrade = nullptr;   // set for an upgrade route
     RouteParams params;
     std::string allow;                             // for kMethodNotAllowed: "GET, POST"
@@ -70,6 +82,7 @@ class HttpRouter {
     std::vector<std::string> segments;
     HttpHandler handler;
     HttpUpgradeHandler upgrade;
+    HttpAsyncHandler async;
   };
   void Insert(Route route, const std::string& pattern);
   std::vector<Route> routes_;

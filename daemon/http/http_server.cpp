@@ -1,23 +1,31 @@
 #include "daemon/http/http_server.h"
 
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/asio/strand.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <exception>
 #include <list>
 #include <mutex>
 #include <optional>
+#include <type_traits>
 
 namespace uwb {
 
 namespace beast = boost::beast;
 namespace http = boost::beast::http;
 namespace net = boost::asio;
+namespace ssl = boost::asio::ssl;
 using tcp = net::ip::tcp;
 
 namespace {
-class Session;
+class SessionBase {
+ public:
+  virtual ~SessionBase() = default;
+  virtual void Close() = 0;  // from any thread
+};
 }  // namespace
 
 struct HttpServer::State {
@@ -27,51 +35,70 @@ struct HttpServer::State {
   const HttpRouter* router;
   HttpServerOptions options;
   tcp::acceptor acceptor;
+  std::optional<ssl::context> tls;  // set when serving HTTPS
   uint16_t port = 0;
   bool stopped = false;
-  std::mutex mu;                                // guards sessions
-  std::list<std::weak_ptr<Session>> sessions;   // open connections
+  std::mutex mu;                                    // guards sessions
+  std::list<std::weak_ptr<SessionBase>> sessions;   // open connections
 };
 
 namespace {
 
-class Session : public std::enable_shared_from_this<Session> {
+constexpr bool kIsTls(const HttpPlainStream*) { return false; }
+constexpr bool kIsTls(const HttpTlsStream*) { return true; }
+
+// One connection; Stream is HttpPlainStream or HttpTlsStream.
+template <typename Stream>
+class Session : public SessionBase, public std::enable_shared_from_this<Session<Stream>> {
+  static constexpr bool kTls = kIsTls(static_cast<const Stream*>(nullptr));
+
  public:
-  Session(tcp::socket socket, std::shared_ptr<HttpServer::State> state)
-      : stream_(std::move(socket)), state_(std::move(state)) {}
+  template <typename... Args>
+  Session(std::shared_ptr<HttpServer::State> state, Args&&... stream_args)
+      : stream_(std::forward<Args>(stream_args)...), ex_(stream_.get_executor()), state_(std::move(state)) {}
 
-  void Run(std::list<std::weak_ptr<Session>>::iterator self_it) {
+  void Run(std::list<std::weak_ptr<SessionBase>>::iterator self_it) {
     self_it_ = self_it;
-    net::dispatch(stream_.get_executor(), [self = shared_from_this()] { self->DoRead(); });
-  }
-
-  // Closes the connection from any thread.
-  void Close() {
-    net::post(stream_.get_executor(), [self = shared_from_this()] {
-      beast::error_code ec;
-      self->stream_.socket().shutdown(tcp::socket::shutdown_both, ec);
-      self->stream_.close();
+    net::dispatch(ex_, [self = this->shared_from_this()] {
+      if constexpr (kTls) {
+        self->lowest().expires_after(self->state_->options.idle_timeout);
+        self->stream_.async_handshake(ssl::stream_base::server, [self](beast::error_code ec) {
+          if (ec) return self->CloseSocket();  // not TLS, bad certificate, timeout: no HTTP answer
+          self->DoRead();
+        });
+      } else {
+        self->DoRead();
+      }
     });
   }
 
-  ~Session() {
+  void Close() override {
+    net::post(ex_, [self = this->shared_from_this()] {
+      if (!self->upgraded_) self->CloseSocket();
+    });
+  }
+
+  ~Session() override {
     std::lock_guard lock(state_->mu);
     state_->sessions.erase(self_it_);
   }
 
  private:
+  beast::tcp_stream& lowest() { return beast::get_lowest_layer(stream_); }
+
   void DoRead() {
     parser_.emplace();
     parser_->header_limit(static_cast<std::uint32_t>(state_->options.max_header_bytes));
     parser_->body_limit(state_->options.max_body_bytes);
-    stream_.expires_after(state_->options.idle_timeout);
+    lowest().expires_after(state_->options.idle_timeout);
     http::async_read(stream_, buffer_, *parser_,
-                     [self = shared_from_this()](beast::error_code ec, std::size_t) { self->OnRead(ec); });
+                     [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnRead(ec); });
   }
 
   void OnRead(beast::error_code ec) {
     if (ec == http::error::end_of_stream || ec == beast::error::timeout || ec == net::error::operation_aborted ||
-        ec == net::error::connection_reset || ec == net::error::bad_descriptor) {
+        ec == net::error::connection_reset || ec == net::error::bad_descriptor || ec == net::error::eof ||
+        ec == ssl::error::stream_truncated) {
       return DoClose();
     }
     if (ec) {
@@ -87,33 +114,57 @@ class Session : public std::enable_shared_from_this<Session> {
       }
       return Send(JsonError(stub, HttpStatus::bad_request, "malformed request: " + ec.message()), true);
     }
-    HttpRequest req = parser_->release();
-    HttpRouter::Match m = state_->router->Find(req.method(), std::string_view(req.target().data(), req.target().size()));
+    req_ = parser_->release();
+    awaiting_ = true;
+    HttpRouter::Match m = state_->router->Find(req_.method(), std::string_view(req_.target().data(), req_.target().size()));
     switch (m.kind) {
       case HttpRouter::MatchKind::kNotFound:
-        return Send(JsonError(req, HttpStatus::not_found, "no such resource"), !req.keep_alive());
+        return Send(JsonError(req_, HttpStatus::not_found, "no such resource"), !req_.keep_alive());
       case HttpRouter::MatchKind::kMethodNotAllowed: {
-        HttpResponse res = JsonError(req, HttpStatus::method_not_allowed, "method not allowed");
+        HttpResponse res = JsonError(req_, HttpStatus::method_not_allowed, "method not allowed");
         res.set(http::field::allow, m.allow);
-        return Send(std::move(res), !req.keep_alive());
+        return Send(std::move(res), !req_.keep_alive());
       }
       case HttpRouter::MatchKind::kFound:
         break;
     }
     if (m.upgrade != nullptr) {
-      stream_.expires_never();
-      (*m.upgrade)(std::move(stream_), std::move(req), m.params);
+      lowest().expires_never();
+      upgraded_ = true;
+      (*m.upgrade)(HttpUpgradeStream(std::in_place_type<Stream>, std::move(stream_)), std::move(req_), m.params);
       return;  // the handler owns the connection now
+    }
+    if (m.async != nullptr) {
+      lowest().expires_never();  // the responder has its own deadline; reading resumes after it
+      auto self = this->shared_from_this();
+      HttpResponder respond = [self](HttpResponse res) {
+        auto shared = std::make_shared<HttpResponse>(std::move(res));
+        net::post(self->ex_, [self, shared] { self->Respond(std::move(*shared)); });
+      };
+      try {
+        (*m.async)(req_, m.params, std::move(respond));
+      } catch (const std::exception& e) {
+        // The handler may not have called the responder; answer now (a later call is ignored).
+        Respond(JsonError(req_, HttpStatus::internal_server_error, e.what()));
+      }
+      return;
     }
     HttpResponse res;
     try {
-      res = (*m.handler)(req, m.params);
+      res = (*m.handler)(req_, m.params);
     } catch (const std::exception& e) {
-      res = JsonError(req, HttpStatus::internal_server_error, e.what());
+      res = JsonError(req_, HttpStatus::internal_server_error, e.what());
     }
-    const bool close = !req.keep_alive() || !res.keep_alive();
+    Respond(std::move(res));
+  }
+
+  // The answer to req_; only the first per request counts.
+  void Respond(HttpResponse res) {
+    if (!awaiting_) return;
+    awaiting_ = false;
+    const bool close = !req_.keep_alive() || !res.keep_alive();
     res.keep_alive(!close);
-    if (req.method() == http::verb::head) {
+    if (req_.method() == http::verb::head) {
       // A HEAD answer carries the Content-Length a GET would (the handler's, else the body's) and no body.
       if (res.find(http::field::content_length) == res.end()) res.prepare_payload();
       res.body().clear();
@@ -127,28 +178,54 @@ class Session : public std::enable_shared_from_this<Session> {
     res.keep_alive(!close);
     res_.emplace(std::move(res));
     close_after_write_ = close;
-    stream_.expires_after(state_->options.idle_timeout);
-    http::async_write(stream_, *res_, [self = shared_from_this()](beast::error_code ec, std::size_t) {
+    lowest().expires_after(state_->options.idle_timeout);
+    http::async_write(stream_, *res_, [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
       self->res_.reset();
       if (ec || self->close_after_write_) return self->DoClose();
       self->DoRead();
     });
   }
 
+  // Orderly end: TLS close_notify (bounded by the idle timeout), then the socket.
   void DoClose() {
-    beast::error_code ec;
-    stream_.socket().shutdown(tcp::socket::shutdown_send, ec);
-    stream_.close();
+    if constexpr (kTls) {
+      if (!shutting_down_ && lowest().socket().is_open()) {
+        shutting_down_ = true;
+        lowest().expires_after(state_->options.idle_timeout);
+        stream_.async_shutdown([self = this->shared_from_this()](beast::error_code) { self->CloseSocket(); });
+        return;
+      }
+    }
+    CloseSocket();
   }
 
-  beast::tcp_stream stream_;
+  void CloseSocket() {
+    beast::error_code ec;
+    lowest().socket().shutdown(tcp::socket::shutdown_both, ec);
+    lowest().close();
+  }
+
+  Stream stream_;
+  typename Stream::executor_type ex_;
   std::shared_ptr<HttpServer::State> state_;
-  std::list<std::weak_ptr<Session>>::iterator self_it_;
+  std::list<std::weak_ptr<SessionBase>>::iterator self_it_;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  HttpRequest req_;  // the request being answered (valid until its response is sent)
+  bool awaiting_ = false;  // req_ has no answer yet
+  bool upgraded_ = false;  // stream_ was handed to an upgrade handler
   std::optional<HttpResponse> res_;
   bool close_after_write_ = false;
+  bool shutting_down_ = false;
 };
+
+template <typename S>
+void Launch(const std::shared_ptr<HttpServer::State>& state, const std::shared_ptr<S>& session) {
+  std::unique_lock lock(state->mu);
+  auto it = state->sessions.insert(state->sessions.end(), session);
+  lock.unlock();
+  session->Run(it);
+}
 
 void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
   state->acceptor.async_accept(
@@ -156,19 +233,46 @@ void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
         if (state->stopped || ec == net::error::operation_aborted) return;
         if (!ec) {
           std::unique_lock lock(state->mu);
-          if (state->sessions.size() >= state->options.max_connections) {
-            lock.unlock();
+          const bool full = state->sessions.size() >= state->options.max_connections;
+          lock.unlock();
+          if (full) {
             beast::error_code ignored;
             socket.close(ignored);
+          } else if (state->tls) {
+            Launch(state, std::make_shared<Session<HttpTlsStream>>(state, std::move(socket), *state->tls));
           } else {
-            auto session = std::make_shared<Session>(std::move(socket), state);
-            auto it = state->sessions.insert(state->sessions.end(), session);
-            lock.unlock();
-            session->Run(it);
+            Launch(state, std::make_shared<Session<HttpPlainStream>>(state, std::move(socket)));
           }
         }
         DoAccept(state);
       });
+}
+
+bool LoadTls(const HttpServerOptions& o, std::optional<ssl::context>* out, std::string* error) {
+  if (o.tls_cert_file.empty() && o.tls_key_file.empty()) return true;
+  if (o.tls_cert_file.empty() || o.tls_key_file.empty()) {
+    *error = "tls: both a certificate and a key file are needed (got only the " +
+             std::string(o.tls_cert_file.empty() ? "key" : "certificate") + ")";
+    return false;
+  }
+  ssl::context ctx(ssl::context::tls_server);
+  ctx.set_options(ssl::context::default_workarounds | ssl::context::no_sslv2 | ssl::context::no_sslv3 |
+                  ssl::context::no_tlsv1 | ssl::context::no_tlsv1_1 | ssl::context::single_dh_use);
+  beast::error_code ec;
+  if (ctx.use_certificate_chain_file(o.tls_cert_file, ec); ec) {
+    *error = "tls: cannot load certificate chain " + o.tls_cert_file + ": " + ec.message();
+    return false;
+  }
+  if (ctx.use_private_key_file(o.tls_key_file, ssl::context::pem, ec); ec) {
+    *error = "tls: cannot load private key " + o.tls_key_file + ": " + ec.message();
+    return false;
+  }
+  if (::SSL_CTX_check_private_key(ctx.native_handle()) != 1) {
+    *error = "tls: private key " + o.tls_key_file + " does not match certificate " + o.tls_cert_file;
+    return false;
+  }
+  out->emplace(std::move(ctx));
+  return true;
 }
 
 }  // namespace
@@ -179,6 +283,7 @@ HttpServer::HttpServer(net::io_context& io, const HttpRouter* router, HttpServer
 HttpServer::~HttpServer() { Stop(); }
 
 bool HttpServer::Start(std::string* error) {
+  if (!LoadTls(state_->options, &state_->tls, error)) return false;
   beast::error_code ec;
   const net::ip::address address = net::ip::make_address(state_->options.bind_address, ec);
   if (ec) {
@@ -215,7 +320,7 @@ void HttpServer::Stop() {
   state_->stopped = true;
   beast::error_code ec;
   state_->acceptor.close(ec);
-  std::vector<std::shared_ptr<Session>> open;
+  std::vector<std::shared_ptr<SessionBase>> open;
   {
     std::lock_guard lock(state_->mu);
     for (auto& w : state_->sessions) {
@@ -226,6 +331,8 @@ void HttpServer::Stop() {
 }
 
 uint16_t HttpServer::port() const { return state_->port; }
+
+bool HttpServer::tls() const { return state_->tls.has_value(); }
 
 size_t HttpServer::connection_count() const {
   std::lock_guard lock(state_->mu);

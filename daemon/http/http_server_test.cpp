@@ -38,7 +38,8 @@ class HttpServerTest : public ::testing::Test {
     router_.Add(HttpVerb::get, "/boom", [](const HttpRequest&, const RouteParams&) -> HttpResponse {
       throw std::runtime_error("kaboom \"x\"");
     });
-    router_.AddUpgrade("/stream", [](boost::beast::tcp_stream stream, HttpRequest, const RouteParams&) {
+    router_.AddUpgrade("/stream", [](HttpUpgradeStream upgraded, HttpRequest, const RouteParams&) {
+      auto& stream = std::get<HttpPlainStream>(upgraded);
       const std::string raw = "HTTP/1.1 101 Switching Protocols\r\nUpgrade: test\r\nConnection: Upgrade\r\n\r\nhello";
       boost::beast::error_code ec;
       boost::asio::write(stream.socket(), boost::asio::buffer(raw), ec);

@@ -1,17 +1,33 @@
 # tests/api: the public API (issue 5) against a real uwbd over loopback: REST/JSON + WebSocket,
-# gRPC through the C++ SDK, uwbctl's subcommands, and the installed uwb_client CMake package.
+# gRPC through the C++ SDK, HTTPS/wss/gRPC TLS, live streams from uwbsim boards, uwbctl's
+# subcommands, and the installed uwb_client CMake package.
 find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenSSL REQUIRED)
 
 uwb_add_test(NAME api_rest_test SOURCES api_rest_test.cpp
   LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads LABELS process TIMEOUT 300)
 uwb_add_test(NAME api_grpc_test SOURCES api_grpc_test.cpp
   LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers Threads::Threads LABELS process TIMEOUT 300)
-foreach(t api_rest_test api_grpc_test)
+# HTTPS / wss / gRPC TLS with a self-signed certificate made by the openssl CLI at run time.
+uwb_add_test(NAME api_tls_test SOURCES api_tls_test.cpp
+  LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
+foreach(t api_rest_test api_grpc_test api_tls_test)
   if(TARGET ${t})
     target_compile_definitions(${t} PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>" UWBCTL_BINARY="$<TARGET_FILE:uwbctl>")
     add_dependencies(${t} uwbd uwbctl)
   endif()
 endforeach()
+
+# Live streams with uwbsim boards in real time.
+if(TARGET uwbsim)
+  uwb_add_test(NAME api_live_test SOURCES api_live_test.cpp
+    LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 600)
+  if(TARGET api_live_test)
+    target_compile_definitions(api_live_test PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>"
+      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+    add_dependencies(api_live_test uwbd uwbsim)
+  endif()
+endif()
 
 # find_package(uwb_client) from an install tree: install the component, configure and build a tiny
 # consumer project against it, run it.
@@ -27,5 +43,5 @@ find_program(UWB_SYSTEM_PYTHON3 NAMES python3 PATHS /usr/bin NO_DEFAULT_PATH)
 if(UWB_BUILD_TESTS AND UWB_SYSTEM_PYTHON3 AND TARGET uwb_client_python)
   add_test(NAME api_python_sdk_test COMMAND ${UWB_SYSTEM_PYTHON3} ${CMAKE_CURRENT_SOURCE_DIR}/python_sdk_test.py -v)
   set_tests_properties(api_python_sdk_test PROPERTIES TIMEOUT 120 LABELS "process;sdk"
-    ENVIRONMENT "PYTHONPATH=${UWB_PYTHON_SDK_DIR};UWBD_BINARY=$<TARGET_FILE:uwbd>")
+    ENVIRONMENT "PYTHONPATH=${UWB_PYTHON_SDK_DIR};UWBD_BINARY=$<TARGET_FILE:uwbd>;UWBSIM_BINARY=$<TARGET_FILE:uwbsim>;UWB_SCENARIO=${CMAKE_SOURCE_DIR}/firmware/sim/scenarios/paper-room.toml")
 endif()

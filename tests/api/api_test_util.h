@@ -1,23 +1,19 @@
 // Helpers of the API tests: a real uwbd process on free loopback ports with a temporary state dir
-// (optionally with uwbsim boards), REST requests with a bearer token, and a WebSocket client.
-// Test-only; every call blocks.
+// (optionally HTTPS + gRPC TLS with a self-signed certificate), REST requests with a bearer token,
+// a WebSocket client (ws or wss). Test-only; every call blocks.
 #pragma once
 
-#include <arpa/inet.h>
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <poll.h>
-#include <signal.h>
-#include <sys/socket.h>
-#include <sys/wait.h>
-#include <unistd.h>
+#include <sys/stat.h>
 
 #include <boost/asio/connect.hpp>
 #include <boost/asio/ip/tcp.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
+#include <boost/beast/ssl.hpp>
 #include <boost/beast/websocket.hpp>
+#include <boost/beast/websocket/ssl.hpp>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -30,104 +26,32 @@
 #include <thread>
 #include <vector>
 
+#include "tests/support/process_util.h"
+
 namespace uwb::testing {
 
 namespace http = boost::beast::http;
+namespace ssl = boost::asio::ssl;
 using Json = nlohmann::json;
-using Clock = std::chrono::steady_clock;
 
-inline uint16_t FreePort(int type) {
-  const int fd = ::socket(AF_INET, type, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
+// Makes a self-signed certificate for "localhost" / 127.0.0.1 (P-256) with the openssl CLI;
+// *cert and *key are the PEM file paths. The certificate is its own root (the client's CA file).
+inline bool MakeSelfSignedCert(const std::string& dir, std::string* cert, std::string* key) {
+  *cert = dir + "/cert.pem";
+  *key = dir + "/key.pem";
+  const std::string cmd = "openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -days 2 "
+                          "-subj /CN=localhost -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " +
+                          *key + " -out " + *cert + " >" + dir + "/openssl.log 2>&1";
+  return std::system(cmd.c_str()) == 0;
 }
 
-// A child process with stdout+stderr captured.
-class Child {
- public:
-  Child(const std::string& bin, const std::vector<std::string>& args) {
-    int fds[2];
-    EXPECT_EQ(::pipe2(fds, O_CLOEXEC), 0);
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::dup2(fds[1], 1);
-      ::dup2(fds[1], 2);
-      ::unsetenv("NOTIFY_SOCKET");
-      ::unsetenv("WATCHDOG_USEC");
-      std::vector<std::string> copy = args;
-      std::string b = bin;
-      std::vector<char*> argv{b.data()};
-      for (auto& a : copy) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(b.c_str(), argv.data());
-      ::_exit(127);
-    }
-    ::close(fds[1]);
-    fd_ = fds[0];
-  }
-  ~Child() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    ::close(fd_);
-  }
-  bool WaitForOutput(const std::string& needle, std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    while (out_.find(needle) == std::string::npos) {
-      if (Clock::now() >= deadline || eof_) return out_.find(needle) != std::string::npos;
-      ReadSome(50);
-    }
-    return true;
-  }
-  int Stop(int sig = SIGTERM) {
-    ::kill(pid_, sig);
-    for (int i = 0; i < 1000; ++i) {
-      int status = 0;
-      if (::waitpid(pid_, &status, WNOHANG) == pid_) {
-        exited_ = true;
-        while (ReadSome(0)) {
-        }
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      ReadSome(10);
-    }
-    return -1;
-  }
-  const std::string& output() {
-    while (ReadSome(0)) {
-    }
-    return out_;
-  }
-
- private:
-  bool ReadSome(int wait_ms) {
-    if (eof_) {
-      std::this_thread::sleep_for(std::chrono::milliseconds(wait_ms));
-      return false;
-    }
-    pollfd p{fd_, POLLIN, 0};
-    if (::poll(&p, 1, wait_ms) <= 0) return false;
-    char buf[4096];
-    const ssize_t n = ::read(fd_, buf, sizeof buf);
-    if (n <= 0) {
-      eof_ = true;
-      return false;
-    }
-    out_.append(buf, static_cast<size_t>(n));
-    return true;
-  }
-  pid_t pid_ = -1;
-  int fd_ = -1;
-  bool exited_ = false, eof_ = false;
-  std::string out_;
-};
+// A client TLS context trusting only `ca_file` and checking the name "localhost".
+inline std::unique_ptr<boost::asio::ssl::context> ClientTls(const std::string& ca_file) {
+  auto ctx = std::make_unique<boost::asio::ssl::context>(boost::asio::ssl::context::tls_client);
+  ctx->load_verify_file(ca_file);
+  ctx->set_verify_mode(boost::asio::ssl::verify_peer);
+  return ctx;
+}
 
 struct Reply {
   unsigned status = 0;
@@ -150,24 +74,47 @@ class UwbdSite {
     std::error_code ec;
     std::filesystem::remove_all(dir_, ec);
   }
+  // Appends TOML lines to the config (call before Start()).
+  void AddConfig(const std::string& toml) { extra_ += toml; }
+  // Serves HTTPS and gRPC TLS with a fresh self-signed certificate (call before Start()).
+  void EnableTls() {
+    ASSERT_TRUE(MakeSelfSignedCert(dir_, &cert_, &key_)) << "openssl failed; see " << dir_ << "/openssl.log";
+    extra_ += "http_tls_cert = \"" + cert_ + "\"\nhttp_tls_key = \"" + key_ + "\"\napi_tls_cert = \"" + cert_ +
+              "\"\napi_tls_key = \"" + key_ + "\"\n";
+  }
   void Start() {
     std::ofstream(dir_ + "/uwbd.toml") << "state_dir = \"" << dir_ << "/state\"\nhttp_port = " << http_port_
                                        << "\ngrpc_port = " << grpc_port_ << "\nudp_port = " << udp_port_
                                        << "\nlog_level = \"info\"\n"
                                        << extra_;
-    uwbd_ = std::make_unique<Child>(UWBD_BINARY, std::vector<std::string>{"--config", dir_ + "/uwbd.toml"});
+    uwbd_ = std::make_unique<ChildProcess>(UWBD_BINARY, std::vector<std::string>{"--config", dir_ + "/uwbd.toml"});
     ASSERT_TRUE(uwbd_->WaitForOutput("ready in", std::chrono::seconds(30))) << uwbd_->output();
     std::ifstream in(dir_ + "/state/admin.token");
     std::getline(in, admin_token_);
     ASSERT_FALSE(admin_token_.empty());
   }
-  int Stop(int sig = SIGTERM) { return uwbd_ ? uwbd_->Stop(sig) : -1; }
+  int Stop(int sig = SIGTERM) { return uwbd_ ? uwbd_->Stop(sig, std::chrono::seconds(10)) : -1; }
 
+  // One request on a fresh connection (HTTPS after EnableTls()).
   Reply Http(http::verb verb, const std::string& target, const std::string& body = "",
              const std::string& token = "") const {
     boost::asio::io_context io;
+    if (!cert_.empty()) {
+      auto tls = ClientTls(cert_);
+      boost::beast::ssl_stream<boost::asio::ip::tcp::socket> s(io, *tls);
+      s.set_verify_callback(ssl::host_name_verification("localhost"));
+      SSL_set_tlsext_host_name(s.native_handle(), "localhost");
+      boost::beast::get_lowest_layer(s).connect({boost::asio::ip::make_address("127.0.0.1"), http_port_});
+      s.handshake(ssl::stream_base::client);
+      return Exchange(s, verb, target, body, token);
+    }
     boost::asio::ip::tcp::socket s(io);
     s.connect({boost::asio::ip::make_address("127.0.0.1"), http_port_});
+    return Exchange(s, verb, target, body, token);
+  }
+  template <typename Stream>
+  static Reply Exchange(Stream& s, http::verb verb, const std::string& target, const std::string& body,
+                        const std::string& token) {
     http::request<http::string_body> req(verb, target, 11);
     req.set(http::field::host, "localhost");
     if (!token.empty()) req.set(http::field::authorization, "Bearer " + token);
@@ -202,14 +149,16 @@ class UwbdSite {
   uint16_t grpc_port() const { return grpc_port_; }
   uint16_t udp_port() const { return udp_port_; }
   const std::string& admin_token() const { return admin_token_; }
-  Child& process() { return *uwbd_; }
+  const std::string& cert_file() const { return cert_; }  // "" without TLS
+  ChildProcess& process() { return *uwbd_; }
 
  private:
+  std::string cert_, key_;
   std::string extra_;
   std::string dir_;
   uint16_t http_port_ = 0, grpc_port_ = 0, udp_port_ = 0;
   std::string admin_token_;
-  std::unique_ptr<Child> uwbd_;
+  std::unique_ptr<ChildProcess> uwbd_;
 };
 
 // Status of a WebSocket upgrade request answered with a plain HTTP response (a refused upgrade),
@@ -236,47 +185,84 @@ inline unsigned RefusedUpgradeStatus(uint16_t port, const std::string& target, c
   return res.result_int();
 }
 
-// A blocking WebSocket client of uwbd's HTTP port.
+// A blocking WebSocket client of uwbd's HTTP port; wss when `ca_file` is given (trusted root).
 class WsClient {
  public:
   // Handshake on `target`; *status gets the HTTP status of the handshake response (101 on success).
-  WsClient(uint16_t port, const std::string& target, const std::string& token, unsigned* status) : ws_(io_) {
-    ws_.next_layer().connect({boost::asio::ip::make_address("127.0.0.1"), port});
-    ws_.set_option(boost::beast::websocket::stream_base::decorator([token](boost::beast::websocket::request_type& r) {
-      if (!token.empty()) r.set(http::field::authorization, "Bearer " + token);
-    }));
+  WsClient(uint16_t port, const std::string& target, const std::string& token, unsigned* status,
+           const std::string& ca_file = "") {
+    const boost::asio::ip::tcp::endpoint ep(boost::asio::ip::make_address("127.0.0.1"), port);
+    auto decorate = [token] {
+      return boost::beast::websocket::stream_base::decorator([token](boost::beast::websocket::request_type& r) {
+        if (!token.empty()) r.set(http::field::authorization, "Bearer " + token);
+      });
+    };
     boost::beast::websocket::response_type res;
     boost::beast::error_code ec;
-    ws_.handshake(res, "localhost", target, ec);
+    if (!ca_file.empty()) {
+      tls_ctx_ = ClientTls(ca_file);
+      wss_ = std::make_unique<Wss>(io_, *tls_ctx_);
+      wss_->next_layer().set_verify_callback(ssl::host_name_verification("localhost"));
+      SSL_set_tlsext_host_name(wss_->next_layer().native_handle(), "localhost");
+      boost::beast::get_lowest_layer(*wss_).connect(ep);
+      wss_->next_layer().handshake(ssl::stream_base::client, ec);
+      if (!ec) {
+        wss_->set_option(decorate());
+        wss_->handshake(res, "localhost", target, ec);
+      }
+    } else {
+      ws_ = std::make_unique<Ws>(io_);
+      ws_->next_layer().connect(ep);
+      ws_->set_option(decorate());
+      ws_->handshake(res, "localhost", target, ec);
+    }
     *status = res.result_int();
     ok_ = !ec;
   }
   bool ok() const { return ok_; }
-  // The next text message, or "" on close/error. Blocks.
-  std::string Read() {
+  // The next text message, or "" on close/error or when nothing came within `limit` (a bound on
+  // a broken stream, not a speed check; the connection is dropped then). Blocks.
+  std::string Read(std::chrono::milliseconds limit = std::chrono::seconds(60)) {
     boost::beast::flat_buffer buf;
-    boost::beast::error_code ec;
-    ws_.read(buf, ec);
+    boost::beast::error_code ec = boost::asio::error::would_block;
+    auto done = [&](boost::beast::error_code e, size_t) { ec = e; };
+    if (ws_) ws_->async_read(buf, done);
+    else wss_->async_read(buf, done);
+    io_.restart();
+    io_.run_for(limit);
+    if (ec == boost::asio::error::would_block) {
+      Abort();
+      io_.restart();
+      io_.run();  // completes the read with an error
+      closed_reason_ = "read timed out";
+      return "";
+    }
     if (ec) {
-      closed_reason_ = std::string(ws_.reason().reason.c_str());
+      closed_reason_ = std::string(ws_ ? ws_->reason().reason.c_str() : wss_->reason().reason.c_str());
       return "";
     }
     return boost::beast::buffers_to_string(buf.data());
   }
   void Close() {
     boost::beast::error_code ec;
-    ws_.close(boost::beast::websocket::close_code::normal, ec);
+    if (ws_) ws_->close(boost::beast::websocket::close_code::normal, ec);
+    else wss_->close(boost::beast::websocket::close_code::normal, ec);
   }
   // Drops the TCP connection without a close frame.
   void Abort() {
     boost::beast::error_code ec;
-    ws_.next_layer().close(ec);
+    if (ws_) boost::beast::get_lowest_layer(*ws_).close(ec);
+    else boost::beast::get_lowest_layer(*wss_).close(ec);
   }
   const std::string& closed_reason() const { return closed_reason_; }
 
  private:
+  using Ws = boost::beast::websocket::stream<boost::asio::ip::tcp::socket>;
+  using Wss = boost::beast::websocket::stream<boost::beast::ssl_stream<boost::asio::ip::tcp::socket>>;
   boost::asio::io_context io_;
-  boost::beast::websocket::stream<boost::asio::ip::tcp::socket> ws_;
+  std::unique_ptr<ssl::context> tls_ctx_;
+  std::unique_ptr<Ws> ws_;
+  std::unique_ptr<Wss> wss_;
   bool ok_ = false;
   std::string closed_reason_;
 };

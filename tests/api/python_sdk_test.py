@@ -13,6 +13,8 @@ import grpc
 import uwb_client
 
 UWBD = os.environ["UWBD_BINARY"]
+UWBSIM = os.environ.get("UWBSIM_BINARY", "")
+SCENARIO = os.environ.get("UWB_SCENARIO", "")
 
 
 def free_port(kind=socket.SOCK_STREAM):
@@ -89,6 +91,67 @@ class PythonSdkTest(unittest.TestCase):
         c.close()  # cancels the stream
         t.join(5)
         self.assertFalse(t.is_alive())
+
+
+@unittest.skipUnless(UWBSIM and SCENARIO, "needs UWBSIM_BINARY and UWB_SCENARIO")
+class LivePositionsTest(unittest.TestCase):
+    """uwbd (--enroll auto, the scenario's survey) with uwbsim boards in real time: the SDK's
+    watch_positions() yields the boards' live PositionUpdates."""
+
+    def setUp(self):
+        self.dir = tempfile.TemporaryDirectory()
+        d = self.dir.name
+        survey = os.path.join(d, "survey.csv")
+        subprocess.run([UWBSIM, "--scenario", SCENARIO, "--write-survey", survey, "--calibrated"],
+                       check=True, stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT, timeout=60)
+        self.grpc_port, self.udp_port = free_port(), free_port(socket.SOCK_DGRAM)
+        cfg = os.path.join(d, "uwbd.toml")
+        with open(cfg, "w") as f:
+            f.write('state_dir = "%s/state"\nhttp_port = %d\ngrpc_port = %d\nudp_port = %d\n'
+                    'enroll = "auto"\nsurvey = "%s"\n'
+                    % (d, free_port(), self.grpc_port, self.udp_port, survey))
+        self.log = open(os.path.join(d, "uwbd.log"), "wb")
+        self.uwbd = subprocess.Popen([UWBD, "--config", cfg], stdout=self.log, stderr=subprocess.STDOUT)
+        deadline = time.time() + 60
+        while not os.path.exists(os.path.join(d, "state", "admin.token")) and time.time() < deadline:
+            time.sleep(0.1)
+        self.sim = subprocess.Popen([UWBSIM, "--scenario", SCENARIO, "--gateway", "127.0.0.1:%d" % self.udp_port,
+                                     "--gateway-key", os.path.join(d, "state", "gateway.pub"), "--calibrated",
+                                     "--quiet"], stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+
+    def tearDown(self):
+        self.sim.send_signal(2)
+        self.sim.wait(10)
+        self.uwbd.terminate()
+        rc = self.uwbd.wait(10)
+        self.log.close()
+        self.dir.cleanup()
+        self.assertEqual(rc, 0)
+
+    def test_iterates_live_positions(self):
+        got = []
+        errors = []
+
+        def consume(c):
+            try:
+                for u in c.watch_positions(tag_ids=[1]):
+                    got.append(u)
+                    if len(got) >= 10:
+                        return
+            except Exception as e:  # reported below
+                errors.append(e)
+
+        with uwb_client.Client("127.0.0.1:%d" % self.grpc_port, state_dir=os.path.join(self.dir.name, "state")) as c:
+            t = threading.Thread(target=consume, args=(c,), daemon=True)
+            t.start()
+            t.join(120)  # failure bound: enrolment, config push and the first fixes
+            self.assertFalse(errors, errors)
+            self.assertEqual(len(got), 10, "live updates received: %d" % len(got))
+            for u in got:
+                self.assertEqual(u.tag_id, 1)
+                self.assertGreater(u.t_ns, 0)
+            self.assertTrue(any(u.server.valid for u in got))
+            self.assertEqual(sorted(u.t_ns for u in got), [u.t_ns for u in got])
 
 
 if __name__ == "__main__":

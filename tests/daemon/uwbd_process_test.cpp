@@ -1,14 +1,10 @@
 // Process-level tests: the real `uwbd` binary with a temporary state dir, free ports, a fake
 // NOTIFY_SOCKET, real HTTP requests and real signals.
-#include <fcntl.h>
 #include <gtest/gtest.h>
-#include <netinet/in.h>
-#include <poll.h>
 #include <signal.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
-#include <sys/wait.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -21,6 +17,7 @@
 #include <vector>
 
 #include "daemon/http/http_test_client.h"
+#include "tests/support/process_util.h"
 
 #ifndef UWBD_BINARY
 #error "UWBD_BINARY must name the uwbd executable"
@@ -30,21 +27,10 @@ namespace uwb {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+using testing::FreePort;
 // Generous: the sanitizer build on a loaded 2-core machine starts slowly. The 2 s stop limit is not
 // relaxed.
 constexpr auto kStartTimeout = std::chrono::seconds(20);
-
-uint16_t FreePort(int type) {
-  const int fd = ::socket(AF_INET, type, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  EXPECT_EQ(::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof(a)), 0);
-  socklen_t len = sizeof(a);
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
 
 std::string ReadFile(const std::string& p) {
   std::ifstream in(p);
@@ -101,97 +87,10 @@ class FakeNotifySocket {
 };
 
 // A running uwbd with stdout+stderr captured.
-class UwbdProcess {
+class UwbdProcess : public testing::ChildProcess {
  public:
-  UwbdProcess(const std::vector<std::string>& args, const std::map<std::string, std::string>& env) {
-    int fds[2];
-    EXPECT_EQ(::pipe2(fds, O_CLOEXEC), 0);
-    pid_ = ::fork();
-    if (pid_ == 0) {
-      ::dup2(fds[1], 1);
-      ::dup2(fds[1], 2);
-      ::unsetenv("NOTIFY_SOCKET");
-      ::unsetenv("WATCHDOG_USEC");
-      ::unsetenv("WATCHDOG_PID");
-      ::unsetenv("JOURNAL_STREAM");
-      for (const auto& [k, v] : env) ::setenv(k.c_str(), v.c_str(), 1);
-      std::vector<char*> argv;
-      std::string bin = UWBD_BINARY;
-      argv.push_back(bin.data());
-      std::vector<std::string> copy = args;
-      for (auto& a : copy) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      ::execv(bin.c_str(), argv.data());
-      ::_exit(127);
-    }
-    ::close(fds[1]);
-    out_fd_ = fds[0];
-  }
-  ~UwbdProcess() {
-    if (pid_ > 0 && !exited_) {
-      ::kill(pid_, SIGKILL);
-      ::waitpid(pid_, nullptr, 0);
-    }
-    ::close(out_fd_);
-  }
-
-  pid_t pid() const { return pid_; }
-  void Signal(int sig) { ::kill(pid_, sig); }
-
-  // Reads output until it contains `needle` or the timeout passes.
-  bool WaitForOutput(const std::string& needle, std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    while (output_.find(needle) == std::string::npos) {
-      if (Clock::now() >= deadline) return false;
-      if (!ReadSome(std::chrono::milliseconds(50))) {
-        if (eof_) return output_.find(needle) != std::string::npos;
-      }
-    }
-    return true;
-  }
-
-  // Waits for exit; returns the exit code, -1 on timeout, 128+N when killed by signal N.
-  int WaitExit(std::chrono::milliseconds timeout) {
-    const auto deadline = Clock::now() + timeout;
-    while (Clock::now() < deadline) {
-      int status = 0;
-      const pid_t r = ::waitpid(pid_, &status, WNOHANG);
-      if (r == pid_) {
-        exited_ = true;
-        while (ReadSome(std::chrono::milliseconds(0))) {
-        }
-        return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-      }
-      ReadSome(std::chrono::milliseconds(5));
-    }
-    return -1;
-  }
-
-  const std::string& output() const { return output_; }
-
- private:
-  bool ReadSome(std::chrono::milliseconds wait) {
-    if (eof_) {
-      std::this_thread::sleep_for(wait);
-      return false;
-    }
-    pollfd p{out_fd_, POLLIN, 0};
-    if (::poll(&p, 1, static_cast<int>(wait.count())) <= 0) return false;
-    char buf[4096];
-    const ssize_t n = ::read(out_fd_, buf, sizeof(buf));
-    if (n <= 0) {
-      eof_ = true;
-      return false;
-    }
-    output_.append(buf, static_cast<size_t>(n));
-    return true;
-  }
-
-  pid_t pid_ = -1;
-  int out_fd_ = -1;
-  bool exited_ = false;
-  bool eof_ = false;
-  std::string output_;
+  UwbdProcess(const std::vector<std::string>& args, const std::map<std::string, std::string>& env)
+      : ChildProcess(UWBD_BINARY, args, env) {}
 };
 
 class UwbdProcessTest : public ::testing::Test {

@@ -1,0 +1,152 @@
+// Live streams with real data: uwbd (--enroll auto, survey from `uwbsim --write-survey`) and uwbsim
+// boards in real time over loopback UDP, as deploy/run-demo.sh runs them. The WebSocket and gRPC
+// WatchPositions streams must carry the boards' PositionUpdates; a client that leaves mid-stream
+// does not disturb the others; an SDK watch survives a uwbd restart.
+#include <gtest/gtest.h>
+
+#include <mutex>
+
+#include "tests/api/api_test_util.h"
+#include "uwb_client/client.h"
+
+namespace uwb::testing {
+namespace {
+
+namespace api = ::uwb::v1::api;
+const std::string kScenario = std::string(UWB_SCENARIO_DIR) + "/paper-room.toml";
+constexpr auto kFirstUpdate = std::chrono::seconds(90);  // failure bound: enrol + config + first fix
+
+// uwbd with auto enrolment and the scenario's survey, then the scenario's boards in real time.
+class LiveSite {
+ public:
+  LiveSite() {
+    ChildProcess survey(UWBSIM_BINARY, {"--scenario", kScenario, "--write-survey", site_.dir() + "/survey.csv",
+                                        "--calibrated"});
+    EXPECT_EQ(survey.WaitExit(std::chrono::seconds(30)), 0) << survey.output();
+    site_.AddConfig("enroll = \"auto\"\nsurvey = \"" + site_.dir() + "/survey.csv\"\n");
+  }
+  ~LiveSite() {
+    if (sim_) sim_->Stop(SIGINT);
+  }
+  void Start() {
+    site_.Start();
+    if (!sim_) {
+      sim_ = std::make_unique<ChildProcess>(
+          UWBSIM_BINARY, std::vector<std::string>{"--scenario", kScenario, "--gateway",
+                                                  "127.0.0.1:" + std::to_string(site_.udp_port()), "--gateway-key",
+                                                  site_.state_dir() + "/gateway.pub", "--calibrated", "--quiet"});
+    }
+  }
+  UwbdSite& site() { return site_; }
+  ChildProcess& sim() { return *sim_; }
+
+ private:
+  UwbdSite site_;
+  std::unique_ptr<ChildProcess> sim_;
+};
+
+// A streamed PositionUpdate of the scenario's tag (device id 1) with a server estimate.
+void ExpectTagUpdate(const std::string& frame) {
+  const Json j = Json::parse(frame, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << frame;
+  EXPECT_EQ(j.value("tag_id", ""), "1") << frame;
+  EXPECT_NE(j.value("t_ns", "0"), "0") << frame;
+  ASSERT_TRUE(j.contains("server") && j["server"].contains("position")) << frame;
+  EXPECT_TRUE(j["measurements"].is_array()) << frame;
+}
+
+TEST(LiveStreams, WebSocketCarriesBoardUpdatesAndSurvivesAClientThatLeaves) {
+  LiveSite live;
+  live.Start();
+  UwbdSite& site = live.site();
+  unsigned status = 0;
+  WsClient a(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
+  ASSERT_TRUE(a.ok());
+  WsClient b(site.http_port(), "/v1/positions:watch?tag_ids=1", site.admin_token(), &status);
+  ASSERT_TRUE(b.ok());
+  const std::string first_a = a.Read(kFirstUpdate);
+  ASSERT_FALSE(first_a.empty()) << a.closed_reason() << "\n" << site.process().output();
+  ExpectTagUpdate(first_a);
+  ExpectTagUpdate(b.Read(kFirstUpdate));
+  a.Abort();  // leaves mid-stream without a close frame
+  int64_t last_t = 0;
+  for (int i = 0; i < 10; ++i) {
+    const std::string f = b.Read();
+    ASSERT_FALSE(f.empty()) << b.closed_reason();
+    ExpectTagUpdate(f);
+    const int64_t t = std::stoll(Json::parse(f)["t_ns"].get<std::string>());
+    EXPECT_GE(t, last_t);
+    last_t = t;
+  }
+  // A client that connects after the abort still gets updates.
+  WsClient c(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
+  ASSERT_TRUE(c.ok());
+  ExpectTagUpdate(c.Read(kFirstUpdate));
+  c.Close();
+  EXPECT_FALSE(b.Read().empty());
+  EXPECT_EQ(site.Get("/healthz", "").status, 200u);
+  b.Close();
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
+}
+
+TEST(LiveStreams, GrpcWatchGetsBoardUpdatesAcrossAUwbdRestart) {
+  LiveSite live;
+  live.Start();
+  UwbdSite& site = live.site();
+  client::ConnectOptions o;
+  o.target = "127.0.0.1:" + std::to_string(site.grpc_port());
+  o.token = site.admin_token();
+  auto c = client::Client::Connect(o);
+  ASSERT_NE(c, nullptr);
+  std::mutex mu;
+  std::vector<api::PositionUpdate> got;
+  client::WatchOptions wo;
+  wo.min_backoff = std::chrono::milliseconds(100);
+  wo.max_backoff = std::chrono::milliseconds(500);
+  client::PositionWatch watch(*c, wo, [&](const api::PositionUpdate& u) {
+    std::lock_guard lock(mu);
+    got.push_back(u);
+  });
+  // A second stream that the client cancels mid-stream.
+  {
+    auto ctx = c->NewContext(true);
+    api::WatchPositionsRequest req;
+    auto reader = c->positions().WatchPositions(ctx.get(), req);
+    api::PositionUpdate u;
+    ASSERT_TRUE(reader->Read(&u)) << site.process().output();
+    EXPECT_EQ(u.tag_id(), 1u);
+    ctx->TryCancel();
+    while (reader->Read(&u)) {
+    }
+    EXPECT_EQ(reader->Finish().error_code(), grpc::StatusCode::CANCELLED);
+  }
+  auto count = [&] {
+    std::lock_guard lock(mu);
+    return got.size();
+  };
+  ASSERT_TRUE(WaitUntil([&] { return count() >= 5; }, kFirstUpdate)) << site.process().output();
+  {
+    std::lock_guard lock(mu);
+    for (const auto& u : got) {
+      EXPECT_EQ(u.tag_id(), 1u);
+      EXPECT_GT(u.t_ns(), 0);
+    }
+    EXPECT_TRUE(got.back().server().valid()) << got.back().DebugString();
+  }
+  EXPECT_EQ(watch.connects(), 1u);
+
+  // uwbd restarts (same ports and state); the boards keep running, the watch reconnects by itself.
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
+  ASSERT_TRUE(WaitUntil([&] { return !watch.connected(); }, std::chrono::seconds(10)));
+  const size_t before = count();
+  site.Start();
+  ASSERT_TRUE(WaitUntil([&] { return watch.connects() == 2 && count() >= before + 5; }, kFirstUpdate))
+      << "connects " << watch.connects() << ", updates " << count() << " (" << before << " before the restart)\n"
+      << site.process().output();
+  EXPECT_TRUE(watch.running());
+  watch.Stop();
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
+}
+
+}  // namespace
+}  // namespace uwb::testing
