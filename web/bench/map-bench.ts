@@ -12,11 +12,13 @@ import { TagsLayer } from '../src/map/tags-layer';
 import type { PositionUpdate } from '../src/api/types';
 
 const q = new URLSearchParams(location.search);
+
 const TAGS = Number(q.get('tags') ?? 50), HZ = Number(q.get('hz') ?? 10), SECONDS = Number(q.get('s') ?? 10);
 const MIN_MS = Number(q.get('min_ms') ?? RENDER_MIN_INTERVAL_MS);
 
 const map = L.map('map', { crs: L.CRS.Simple, minZoom: -3, maxZoom: 7, attributionControl: false });
 map.fitBounds([[-1, -1], [21, 21]]);
+if (q.get('zoom')) map.setView([3, 3], Number(q.get('zoom')));
 const store = new Store();
 const layer = new TagsLayer(store, L.canvas({ padding: 0.3 }), () => undefined);
 layer.group.addTo(map);
@@ -91,6 +93,8 @@ function finish(): void {
     frame_interval_ms_p95: r2(pct(frameGaps, 0.95)), frame_interval_ms_max: r2(Math.max(0, ...frameGaps)),
     frames_over_50ms: frameGaps.filter((g) => g > 50).length,
     tag_markers_in_dom: document.querySelectorAll('[data-testid=tag-marker]').length,
+    own_markers_in_dom: document.querySelectorAll('[data-testid=tag-own-marker]').length,
+    diverged_markers: document.querySelectorAll('[data-testid=tag-marker][data-crosscheck=diverged]').length,
   };
   document.getElementById('result')!.textContent = JSON.stringify(result, null, 1);
   document.body.dataset.done = 'true';

@@ -1,5 +1,6 @@
 // Runs bench/map-bench.html in headless Chromium and prints what it measured (JSON).
 // Usage: node bench/run-map-bench.mjs [tags=50] [hz=10] [seconds=10] [min_render_interval_ms=40]
+// SCREENSHOT=file.png also saves a picture of the map at the end.
 // Needs /usr/bin/chromium (or CHROMIUM) and playwright-core, taken from web/e2e/node_modules.
 import { createRequire } from 'node:module';
 import { fileURLToPath } from 'node:url';
@@ -22,9 +23,10 @@ try {
   const errors = [];
   page.on('pageerror', (e) => errors.push(e.message));
   page.on('console', (m) => m.type() === 'error' && errors.push(m.text()));
-  await page.goto(`${url}bench/map-bench.html?tags=${tags}&hz=${hz}&s=${seconds}&min_ms=${minMs}`);
+  await page.goto(`${url}bench/map-bench.html?tags=${tags}&hz=${hz}&s=${seconds}&min_ms=${minMs}${process.env.BENCH_QUERY ? `&${process.env.BENCH_QUERY}` : ''}`);
   await page.waitForSelector('body[data-done=true]', { timeout: (Number(seconds) + 60) * 1000 });
   console.log(await page.textContent('#result'));
+  if (process.env.SCREENSHOT) await page.screenshot({ path: process.env.SCREENSHOT });
   if (errors.length) {
     console.error('page errors:\n  ' + errors.join('\n  '));
     process.exitCode = 1;

@@ -55,14 +55,15 @@ export class TagsLayer {
       if ((ev as L.LeafletKeyboardEvent).originalEvent?.key === 'Enter') this.onSelect(t.id);
     });
     const own = L.marker([0, 0], {
-      icon: L.divIcon({ className: 'tag-own-icon', html: '<span class="ring"></span>', iconSize: [12, 12], iconAnchor: [6, 6] }),
+      icon: L.divIcon({ className: 'tag-own-icon', html: '<span class="ring"></span>', iconSize: [16, 16], iconAnchor: [8, 8] }),
+      zIndexOffset: 1100, // over the server markers' labels
       keyboard: false,
       interactive: false,
       title: `Tag ${label} (own estimate)`,
     });
     const ellipse = L.polygon([], { renderer: this.renderer, color: '#2a7ae2', weight: 1, fillOpacity: 0.12, interactive: false });
     const trail = SEGMENT_OPACITY.map((o) => L.polyline([], { renderer: this.renderer, color: '#2a7ae2', weight: 2, opacity: o, interactive: false }));
-    const link = L.polyline([], { renderer: this.renderer, color: '#d7301f', weight: 2, dashArray: '4 4', interactive: false });
+    const link = L.polyline([], { renderer: this.renderer, color: '#d7301f', weight: 3, dashArray: '6 4', interactive: false });
     const layers: TagLayers = { server, serverEl: null, own, ownShown: false, ellipse, trail, link, shown: false };
     for (const s of trail) this.group.addLayer(s);
     this.group.addLayer(ellipse);
