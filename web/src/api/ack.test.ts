@@ -23,3 +23,20 @@ describe('ackSummary', () => {
     expect(ackSummary({ latest_revision: '1', boards: [] }, 1).allAcked).toBe(true);
   });
 });
+
+import { anchorStatus, ONLINE_MS } from './anchor-status';
+import type { Anchor, Device } from './types';
+
+describe('anchorStatus', () => {
+  const anchor = (device: string) => ({ id: 'A', device_id: device }) as Anchor;
+  const dev = (state: Device['state'], seen: number) => ({ id: '2', state, last_seen_ms: String(seen) }) as Device;
+  const lookup = (d?: Device) => ({ deviceById: (id: string) => (d && d.id === id ? d : undefined) });
+  it('no board, not enrolled, pending, online within ONLINE_MS, else stale', () => {
+    const now = 1_000_000;
+    expect(anchorStatus(lookup(), anchor('0'), now)).toBe('no_board');
+    expect(anchorStatus(lookup(), anchor('2'), now)).toBe('no_board');
+    expect(anchorStatus(lookup(dev('DEVICE_STATE_PENDING', now)), anchor('2'), now)).toBe('pending');
+    expect(anchorStatus(lookup(dev('DEVICE_STATE_APPROVED', now - ONLINE_MS + 1)), anchor('2'), now)).toBe('online');
+    expect(anchorStatus(lookup(dev('DEVICE_STATE_APPROVED', now - ONLINE_MS)), anchor('2'), now)).toBe('stale');
+  });
+});

@@ -5,19 +5,7 @@ import * as L from 'leaflet';
 import type { Anchor } from '../api/types';
 import type { Store } from '../store';
 import { deviceHex } from '../api/json';
-
-/** A board counts as online when it was seen in the last this many ms. */
-export const ONLINE_MS = 10000;
-
-export type AnchorStatus = 'online' | 'stale' | 'no_board' | 'pending';
-
-export function anchorStatus(store: Store, a: Anchor, now = Date.now()): AnchorStatus {
-  if (a.device_id === '0' || !a.device_id) return 'no_board';
-  const d = store.deviceById(a.device_id);
-  if (!d) return 'no_board';
-  if (d.state !== 'DEVICE_STATE_APPROVED') return 'pending';
-  return now - Number(d.last_seen_ms) < ONLINE_MS ? 'online' : 'stale';
-}
+import { anchorStatus } from '../api/anchor-status';
 
 interface Entry {
   marker: L.Marker;
