@@ -55,7 +55,12 @@ export class DiagnosticsView implements View {
     this.resize.observe(this.residualBox);
     app.store.tagsChanged.on((ids) => {
       if (!this.visible) return;
-      if (this.select.options.length !== this.knownTags().length) this.fillSelect();
+      if (this.select.options.length !== this.knownTags().length + 1) this.fillSelect();
+      if (!this.tagId && this.knownTags().length) {
+        // the nav link opens #/diagnostics: show the first tag as soon as one is known
+        location.replace(`#/diagnostics/${encodeURIComponent(this.knownTags()[0])}`);
+        return;
+      }
       if (this.tagId && ids.has(this.tagId) && !this.timer) this.timer = setTimeout(() => { this.timer = null; this.draw(); }, 250);
     });
     app.store.devicesChanged.on(() => this.visible && this.fillSelect());
@@ -121,11 +126,7 @@ export class DiagnosticsView implements View {
   private draw(): void {
     const s = this.app.store;
     const t = this.tagId ? s.tags.get(this.tagId) : undefined;
-    if (!this.tagId) {
-      this.summary.textContent = 'Choose a tag.';
-      return;
-    }
-    const tagRate = s.stats.tags.get(this.tagId);
+    const tagRate = this.tagId ? s.stats.tags.get(this.tagId) : undefined;
     this.rate.textContent = tagRate ? `${tagRate.rateHz().toFixed(1)} Hz` : '0 Hz (no updates yet)';
     this.losses.textContent =
       `${s.stats.dropped} updates dropped by the server for this page (all tags), ` +
@@ -133,6 +134,11 @@ export class DiagnosticsView implements View {
       (tagRate && tagRate.gaps ? ` (longest ${tagRate.longestGapS.toFixed(2)} s)` : '') +
       `, ${s.stats.reconnects} reconnects, ${s.stats.malformed} malformed` +
       (s.stats.lastMalformed ? ` (last: ${s.stats.lastMalformed})` : '');
+    if (!this.tagId) {
+      this.rate.textContent = '—';
+      this.summary.textContent = 'Choose a tag.';
+      return;
+    }
     if (!t) {
       this.summary.textContent = `No updates for ${deviceHex(this.tagId)} since this page opened.`;
       return;
