@@ -168,27 +168,34 @@ grpc::Status DevicesServiceImpl::SetDeviceRole(grpc::ServerContext* ctx, const a
 }
 
 grpc::Status DevicesServiceImpl::IdentifyDevice(grpc::ServerContext* ctx, const api::IdentifyDeviceRequest* req,
-                                                api::CommandResponse*) {
+                                                api::CommandResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckDeviceId(req->id()));
-  api::Device dev;
-  UWB_API_RETURN_IF_ERROR(Load(req->id(), &dev));
-  if (dev.state() != api::DEVICE_STATE_APPROVED) {
-    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "device is not approved");
+  if (d_.gateway == nullptr) {
+    api::Device dev;
+    UWB_API_RETURN_IF_ERROR(Load(req->id(), &dev));
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "identify: no gateway core runs in this process");
   }
-  return grpc::Status(grpc::StatusCode::UNIMPLEMENTED, "the gateway has no board command path (identify) yet");
+  const uint32_t duration_ms = req->duration_ms() == 0 ? 5000u : req->duration_ms();
+  UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->SendCommand(req->id(), BoardCommand::kIdentify, duration_ms),
+                                      "identify device", nullptr));
+  out->set_sent(true);
+  return grpc::Status::OK;
 }
 
 grpc::Status DevicesServiceImpl::RebootDevice(grpc::ServerContext* ctx, const api::RebootDeviceRequest* req,
-                                              api::CommandResponse*) {
+                                              api::CommandResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckDeviceId(req->id()));
-  api::Device dev;
-  UWB_API_RETURN_IF_ERROR(Load(req->id(), &dev));
-  if (dev.state() != api::DEVICE_STATE_APPROVED) {
-    return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION, "device is not approved");
+  if (d_.gateway == nullptr) {
+    api::Device dev;
+    UWB_API_RETURN_IF_ERROR(Load(req->id(), &dev));
+    return grpc::Status(grpc::StatusCode::UNAVAILABLE, "reboot: no gateway core runs in this process");
   }
-  return grpc::Status(grpc::StatusCode::UNIMPLEMENTED, "the gateway has no board command path (reboot) yet");
+  UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->SendCommand(req->id(), BoardCommand::kReboot, req->delay_ms()),
+                                      "reboot device", nullptr));
+  out->set_sent(true);
+  return grpc::Status::OK;
 }
 
 // ---------------------------------------------------------------- config

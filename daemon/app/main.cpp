@@ -30,7 +30,6 @@ int main(int argc, char** argv) {
   // Components, in start order.
   auto gateway = std::make_unique<uwb::GatewayComponent>();
   uwb::GatewayComponent* gw = gateway.get();
-  gateway->set_admin_routes(false);  // the API component serves the generated /v1 mapping
   daemon.AddComponent(std::move(gateway));
   uwb::ApiBackend api;
   api.post_to_store = [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); };

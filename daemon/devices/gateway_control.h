@@ -1,5 +1,5 @@
-// GatewayControl: the operator's handle on the running gateway (the gRPC API issue maps its RPCs
-// onto it; for now uwbd's admin HTTP routes do, see daemon/ingest/gateway_component.h).
+// GatewayControl: the operator's handle on the running gateway; the public API (daemon/api) maps
+// its RPCs onto it.
 //
 // Every call is safe from any thread: it posts the work to the gateway thread and returns a future
 // that is ready once the work is done — for store changes, once they are durable (committed with
@@ -23,6 +23,7 @@ struct ControlResult {
   StatusCode code = StatusCode::kOk;
   std::string message;    // empty when OK
   int64_t revision = 0;   // latest config revision after the call (0: none yet)
+  uint32_t command_id = 0;  // SendCommand: the id the board echoes in its CommandAck
   bool ok() const { return code == StatusCode::kOk; }
 };
 
@@ -34,6 +35,12 @@ struct AnchorEdit {
   std::optional<uint16_t> antenna_delay_ticks;
   std::optional<std::optional<uint64_t>> device_id;  // engaged-but-empty: no board
   std::string who = "api";
+};
+
+// Board commands the operator may send (proto/uwb/v1/device.proto CommandType).
+enum class BoardCommand : uint8_t {
+  kIdentify,  // blink LED 0 for duration_ms (0: the board's default, 5 s)
+  kReboot,    // reboot after duration_ms
 };
 
 class GatewayControl {
@@ -50,6 +57,13 @@ class GatewayControl {
   // Schedule / PHY / filter settings as JSON (daemon/configpush/site_config.h); absent members keep
   // their value.
   virtual std::future<ControlResult> SetSiteSettings(const std::string& json) = 0;
+  // Sends one sealed Command downlink to an approved board at the address it last sent from. The
+  // future is ready once the datagram went out (UDP: not retransmitted, the board may not get it;
+  // its CommandAck is counted in uwbd_command_acks_total{result}); ControlResult::command_id is the
+  // command's id. Errors: kNotFound (unknown device), kFailedPrecondition (not approved, or no
+  // session yet: not heard from since approval or since uwbd started), kUnavailable (send failed).
+  virtual std::future<ControlResult> SendCommand(uint64_t device_id, BoardCommand command,
+                                                 uint32_t duration_ms) = 0;
 };
 
 }  // namespace uwb

@@ -1,5 +1,5 @@
 # daemon/ingest: UDP sockets with batched receive, per-source rate limiting, and the Gateway core
-# (sessions, enrollment, estimation, config push) with its uwbd component and admin routes.
+# (sessions, enrollment, estimation, config push, store thread) with its uwbd component.
 find_package(nlohmann_json 3 REQUIRED)
 
 add_library(uwbd_ingest STATIC rate_limiter.cpp udp_socket.cpp)

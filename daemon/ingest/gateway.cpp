@@ -5,7 +5,9 @@
 #include <spdlog/spdlog.h>
 
 #include <boost/asio/post.hpp>
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <cstring>
 #include <ctime>
 #include <nlohmann/json.hpp>
@@ -65,7 +67,9 @@ Gateway::Gateway(GatewayOptions options, const KeyPair& gateway_key, MetricsRegi
       tick_timer_(io_),
       rate_limiter_(options_.rate_limit),
       hello_limiter_(options_.hello_rate_limit) {
+  SetHistoryOptions(options_.history_retention_days, options_.history_batch_ms);
   ranges_.reserve(64);
+  history_.reserve(1024);
   RegisterMetrics();
 }
 
@@ -75,6 +79,11 @@ Gateway::~Gateway() {
 }
 
 void Gateway::SetEnrollMode(EnrollMode mode) { enroll_mode_ = static_cast<int>(mode); }
+
+void Gateway::SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms) {
+  history_retention_days_ = retention_days;
+  history_batch_ms_ = std::max<uint32_t>(1, batch_ms);
+}
 
 uint64_t Gateway::dropped(DropReason r) const { return drops_[size_t(r)]->value(); }
 
@@ -157,8 +166,23 @@ bool Gateway::Start(std::string* error) {
     site_config_bytes_.assign(latest->config.begin(), latest->config.end());
     site_config_.ParseFromString(site_config_bytes_);
   }
-  if (!ReloadAnchors(error)) return false;
-  if (!RebuildConfig(error)) return false;
+  auto anchors = store_->ListAnchors();
+  if (!anchors.ok()) {
+    *error = "store: " + anchors.status().ToString();
+    return false;
+  }
+  anchors_ = std::move(anchors).value();
+  ApplyAnchorTable();
+  if (ConfigCandidate c; BuildConfig(&c)) {
+    auto rev = store_->CreateConfigRevision(
+        std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(c.bytes.data()), c.bytes.size()), c.summary, "uwbd",
+        "site change");
+    if (!rev.ok()) {
+      *error = "store: " + rev.status().ToString();
+      return false;
+    }
+    AdoptRevision(*rev, std::move(c));
+  }
 
   if (!udp_.Open(options_.bind, options_.udp_port, error)) {
     *error = "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + *error;
@@ -171,9 +195,13 @@ bool Gateway::Start(std::string* error) {
                "downlink epoch {}",
                options_.bind, udp_.port(), udp_.fds().size(), udp_.fds().size() == 1 ? "" : "s", devices_.size(),
                anchors_.size(), revision_, downlink_epoch_);
-  RefreshSnapshots();
+  RefreshMetrics();
   for (size_t i = 0; i < descriptors_.size(); ++i) WaitRead(i);
   ArmTick();
+  // From here on the store belongs to the store thread.
+  store_work_ = std::make_unique<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>>(
+      store_io_.get_executor());
+  store_thread_ = std::thread([this] { store_io_.run(); });
   work_ = std::make_unique<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>>(
       io_.get_executor());
   started_ = true;
@@ -197,10 +225,15 @@ void Gateway::Stop() {
     if (thread_.joinable()) thread_.join();
     descriptors_.clear();
     udp_.Close();
+    // The gateway thread is gone: hand its last state to the store thread, let that drain its
+    // queue (everything posted so far runs) and end.
+    PersistUplinkCounters(true);
+    PostHistory(MonoNs(), true);
+    store_work_.reset();
+    if (store_thread_.joinable()) store_thread_.join();
   }
   if (store_) {
-    PersistUplinkCounters(true);
-    (void)store_->FlushPositions();
+    if (auto st = store_->FlushPositions(); !st.ok()) spdlog::warn("store flush: {}", st.ToString());
     store_.reset();
   }
 }
@@ -273,7 +306,7 @@ void Gateway::HandleDatagram(const ReceivedDatagram& d, int64_t now_ns) {
 void Gateway::HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns) {
   if (now_ns - dev.last_touch_ns > 1'000'000'000) {
     dev.last_touch_ns = now_ns;
-    store_->TouchDevice(dev.record.device_id, rx_ns / 1'000'000);
+    touches_.push_back(Touch{dev.record.device_id, rx_ns / 1'000'000, std::nullopt});
     dev.record.last_seen_ms = rx_ns / 1'000'000;
   }
   for (const v1::UplinkMessage& m : uplink_.items()) {
@@ -282,7 +315,8 @@ void Gateway::HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns) {
       case v1::UplinkMessage::kPositionReport: HandlePositionReport(dev, m.position_report(), rx_ns); break;
       case v1::UplinkMessage::kConfigAck: HandleConfigAck(dev, m.config_ack(), now_ns); break;
       case v1::UplinkMessage::kHeartbeat: HandleHeartbeat(dev, m.heartbeat(), now_ns); break;
-      default: break;  // Hello inside a sealed frame, OTA status, command acks: nothing to do yet
+      case v1::UplinkMessage::kCommandAck: HandleCommandAck(dev, m.command_ack()); break;
+      default: break;  // Hello inside a sealed frame, OTA status: nothing to do yet
     }
   }
 }
@@ -304,11 +338,10 @@ void Gateway::HandleRangeReport(Device& dev, const v1::RangeReport& r, int64_t r
   estimator_.OnRanges(dev.record.device_id, static_cast<int64_t>(r.board_timestamp_ns()), rx_ns, ranges_, &update_);
   estimator_latency_->Observe(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   hub_->Publish(update_);
-  Latest& l = latest_[dev.record.device_id];
-  l.server_valid = update_.server.valid;
-  l.server = update_.server.position_m;
-  l.t_ns = rx_ns;
-  l.cross = update_.cross_check;
+  if (update_.server.valid) {
+    AppendHistory(dev.record.device_id, update_.t_ns, PositionSource::kServer, update_.server.position_m,
+                  update_.server.covariance_m2);
+  }
 }
 
 void Gateway::HandlePositionReport(Device& dev, const v1::PositionReport& r, int64_t rx_ns) {
@@ -321,12 +354,7 @@ void Gateway::HandlePositionReport(Device& dev, const v1::PositionReport& r, int
   c << r.cov_xx(), r.cov_xy(), r.cov_xz(), r.cov_xy(), r.cov_yy(), r.cov_yz(), r.cov_xz(), r.cov_yz(), r.cov_zz();
   if (!t.position_m.allFinite() || !c.allFinite()) return;
   const bool changed = estimator_.OnTagReport(dev.record.device_id, t, rx_ns, &update_);
-  Latest& l = latest_[dev.record.device_id];
-  l.tag_valid = true;
-  l.tag = t.position_m;
-  l.discrepancy_m = update_.discrepancy_m;
-  l.normalised = update_.discrepancy_normalised;
-  l.cross = update_.cross_check;
+  AppendHistory(dev.record.device_id, rx_ns, PositionSource::kTag, t.position_m, c);
   if (changed) {
     cross_events_->Increment();
     spdlog::info("tag {:#018x} cross-check now {} (discrepancy {:.2f} m, {:.1f} sigma)", dev.record.device_id,
@@ -348,6 +376,7 @@ void Gateway::ArmTick() {
 
 void Gateway::Tick() {
   const int64_t now = MonoNs();
+  PostHistory(now, false);
   // Config retransmissions.
   for (auto it = pushing_.begin(); it != pushing_.end();) {
     auto d = devices_.find(*it);
@@ -371,16 +400,10 @@ void Gateway::Tick() {
   estimator_.Tick(real_ns, [this](uint64_t tag, const PositionUpdate& u) {
     cross_events_->Increment();
     spdlog::info("tag {:#018x} cross-check now {}", tag, CrossCheckStateName(u.cross_check));
-    latest_[tag].cross = u.cross_check;
     hub_->Publish(u);
   });
   PersistUplinkCounters(false);
-  static thread_local int64_t last_flush = 0;
-  if (now - last_flush > 1'000'000'000) {
-    last_flush = now;
-    if (auto st = store_->FlushPositions(); !st.ok()) spdlog::warn("store flush: {}", st.ToString());
-  }
-  RefreshSnapshots();
+  RefreshMetrics();
 }
 
 void Gateway::PersistUplinkCounters(bool force) {
@@ -401,11 +424,63 @@ void Gateway::PersistUplinkCounters(bool force) {
   last_uplink_persist_ns_ = now;
   uplink_dirty_ = false;
   if (!any) return;
-  if (auto st = store_->SetSetting(kUplinkKey, j.dump(), "uwbd"); !st.ok()) {
-    spdlog::warn("persisting uplink counters: {}", st.ToString());
-    return;
-  }
+  OnStore([value = j.dump()](Store& s) {
+    if (auto st = s.SetSetting(kUplinkKey, value, "uwbd"); !st.ok()) {
+      spdlog::warn("persisting uplink counters: {}", st.ToString());
+    }
+  });
   for (auto& [id, dev] : devices_) dev.persisted_uplink = std::max(dev.persisted_uplink, dev.opener.replay_window().highest());
+}
+
+void Gateway::AppendHistory(uint64_t tag, int64_t t_ns, PositionSource source, const Vector3& p, const Matrix3& cov) {
+  if (!p.allFinite() || !cov.allFinite()) return;
+  PositionRecord r;
+  r.tag_id = tag;
+  r.t_ns = t_ns;
+  r.source = source;
+  r.x_m = double(p.x());
+  r.y_m = double(p.y());
+  r.z_m = double(p.z());
+  r.cov_m2 = {double(cov(0, 0)), double(cov(0, 1)), double(cov(0, 2)), double(cov(1, 1)), double(cov(1, 2)),
+              double(cov(2, 2))};
+  // Quality: the horizontal 1-sigma position uncertainty, metres.
+  r.quality = std::sqrt(std::max(0.0, r.cov_m2[0] + r.cov_m2[3]));
+  history_.push_back(r);
+}
+
+void Gateway::PostHistory(int64_t now_ns, bool force) {
+  if (!force && now_ns - last_history_post_ns_ < int64_t(history_batch_ms_.load()) * 1'000'000) return;
+  last_history_post_ns_ = now_ns;
+  const uint32_t retention = history_retention_days_.load();
+  const bool prune = !force && retention > 0 && now_ns - last_prune_ns_ > 600'000'000'000;
+  if (prune) last_prune_ns_ = now_ns;
+  if (history_.empty() && touches_.empty() && !prune) return;
+  struct Batch {
+    std::vector<PositionRecord> samples;
+    std::vector<Touch> touches;
+  };
+  auto batch = std::make_shared<Batch>();
+  batch->samples.swap(history_);
+  batch->touches.swap(touches_);
+  history_.reserve(batch->samples.capacity());
+  OnStore([batch, prune, retention](Store& s) {
+    for (Touch& t : batch->touches) s.TouchDevice(t.device_id, t.seen_at_ms, std::move(t.firmware_version));
+    if (!batch->samples.empty()) {
+      if (auto st = s.AppendPositions(batch->samples); !st.ok()) spdlog::warn("position history: {}", st.ToString());
+    }
+    if (auto st = s.FlushPositions(); !st.ok()) spdlog::warn("position history flush: {}", st.ToString());
+    if (prune) {
+      HistoryPolicy policy;
+      policy.retention_days = int(retention);
+      timespec ts{};
+      clock_gettime(CLOCK_REALTIME, &ts);
+      auto r = s.PruneHistory(policy, int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec);
+      if (!r.ok()) spdlog::warn("position history retention: {}", r.status().ToString());
+      else if (r->deleted_by_retention > 0) {
+        spdlog::info("position history: {} samples older than {} days deleted", r->deleted_by_retention, retention);
+      }
+    }
+  });
 }
 
 }  // namespace uwb

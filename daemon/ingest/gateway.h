@@ -1,6 +1,6 @@
 // Gateway: the working core of uwbd — device-protocol ingest, per-device sessions, enrollment,
 // server-side estimation with cross-check, config push — on one gateway thread with its own
-// io_context (docs/architecture.md, "Gateway core").
+// io_context, and the Store on a store thread of its own (docs/architecture.md, "Gateway core").
 //
 // Ingest: the UDP sockets (udp_socket.h) are waited on with asio and drained with recvmmsg in
 // batches of 64 into preallocated buffers; each datagram passes the per-source token bucket
@@ -12,12 +12,21 @@
 // store at every start before anything is sent (setting "gateway.downlink_epoch"), so a downlink
 // nonce never repeats across restarts. The highest accepted uplink counter of each device is
 // persisted every 5 s and at Stop() (setting "gateway.uplink_highest") and restored at start.
-// Store: owned by this class, used only on the gateway thread (Start() uses it before the thread
-// runs). Durable writes (Hello of a new board, approvals, ConfigAck, survey) run inline.
-// Thread-safety: Start/Stop from one thread; GatewayControl and the *Json() snapshots from any.
+// Store: owned by this class. Start() uses it before the threads run; afterwards only the store
+// thread touches it. The gateway thread never waits for it: durable writes (Hello of a new board,
+// approvals, ConfigAcks, survey, config revisions, uplink counters) are posted to the store thread
+// and their outcome is posted back to the gateway thread, which applies it to its state. Operator
+// changes (GatewayControl) run one at a time, in order; each future is ready once its writes are
+// committed. Position history: server estimates and tag-reported positions are collected on the
+// gateway thread and handed to the store thread every history_batch_ms as one batch (one
+// synchronous=NORMAL transaction, with the devices' last-seen times); history older than
+// history_retention_days is pruned every 10 minutes.
+// Thread-safety: Start/Stop from one thread; GatewayControl, RunOnStore, SetEnrollMode and
+// SetHistoryOptions from any.
 #pragma once
 
 #include <boost/asio/io_context.hpp>
+#include <boost/asio/post.hpp>
 #include <boost/asio/posix/stream_descriptor.hpp>
 #include <boost/asio/steady_timer.hpp>
 #include <atomic>
@@ -26,10 +35,12 @@
 #include <future>
 #include <map>
 #include <memory>
+#include <deque>
 #include <mutex>
 #include <optional>
 #include <string>
 #include <thread>
+#include <type_traits>
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>
@@ -64,6 +75,8 @@ struct GatewayOptions {
   RateLimitOptions hello_rate_limit{5, 20, 4096};  // Hellos, per source address
   size_t max_pending_devices = 1024;        // more unknown boards are dropped (pending_limit)
   BackoffOptions backoff;                   // ConfigPush retransmission
+  uint32_t history_retention_days = 30;     // position history kept (days); 0 = forever
+  uint32_t history_batch_ms = 250;          // position history batch period (a crash loses at most one)
 };
 
 // Drop reasons (label values of uwbd_datagrams_dropped_total).
@@ -97,6 +110,7 @@ class Gateway final : public GatewayControl {
   void Stop();
   uint16_t udp_port() const { return udp_.port(); }
   void SetEnrollMode(EnrollMode mode);
+  void SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms);
 
   // GatewayControl
   std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
@@ -104,15 +118,12 @@ class Gateway final : public GatewayControl {
   std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) override;
   std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) override;
   std::future<ControlResult> SetSiteSettings(const std::string& json) override;
+  std::future<ControlResult> SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) override;
 
-  // Runs `work` on the gateway thread with the store (the API's reads and bookkeeping writes that
-  // do not affect boards: sites, notes, tokens). Thread-safe; `work` must own what it captures.
+  // Runs `work` on the store thread with the store (the API's reads and bookkeeping writes that
+  // do not affect boards: sites, notes, tokens), after the writes queued before it. Thread-safe;
+  // `work` must own what it captures. Never runs on the gateway thread.
   void RunOnStore(std::function<void(Store&)> work);
-
-  // JSON snapshots for the admin routes, refreshed by the gateway thread (<= 200 ms old).
-  std::string DevicesJson() const;
-  std::string AnchorsJson() const;
-  std::string PositionsJson() const;
 
   uint64_t dropped(DropReason r) const;
 
@@ -132,16 +143,40 @@ class Gateway final : public GatewayControl {
     int64_t refused_revision = 0;
     int64_t reported_revision = 0;  // Heartbeat.config_revision
   };
-  struct Latest {
-    bool server_valid = false, tag_valid = false;
-    Vector3 server = Vector3::Zero(), tag = Vector3::Zero();
-    double discrepancy_m = 0, normalised = 0;
-    CrossCheckState cross = CrossCheckState::kNoData;
-    int64_t t_ns = 0;
+  using Done = std::function<void(ControlResult)>;
+  // A site config that differs from the current revision's (BuildConfig).
+  struct ConfigCandidate {
+    v1::ConfigPush config;
+    std::string bytes;
+    std::string summary;
+    TdmaPlan plan;
+    size_t anchors = 0;
+    uint32_t tags = 0;
+  };
+  // One batch for the store thread: position samples and last-seen times.
+  struct Touch {
+    uint64_t device_id = 0;
+    int64_t seen_at_ms = 0;
+    std::optional<std::string> firmware_version;
   };
 
+  // Operator changes: `op(done)` runs on the gateway thread after the previous one called its done.
   template <typename F>
-  std::future<ControlResult> Post(F&& work);
+  std::future<ControlResult> Post(F&& op);
+  void EnqueueControl(std::function<void(Done)> op);
+  void RunNextControl();
+  // `work(Store&)` on the store thread, then `then(result)` on the gateway thread.
+  template <typename W, typename K>
+  void StoreThen(W work, K then) {
+    boost::asio::post(store_io_, [this, work = std::move(work), then = std::move(then)]() mutable {
+      auto result = std::make_shared<std::invoke_result_t<W&, Store&>>(work(*store_));
+      boost::asio::post(io_, [then = std::move(then), result]() mutable { then(std::move(*result)); });
+    });
+  }
+  template <typename W>
+  void OnStore(W work) {
+    boost::asio::post(store_io_, [this, work = std::move(work)]() mutable { work(*store_); });
+  }
 
   // ingest
   void WaitRead(size_t index);
@@ -149,23 +184,30 @@ class Gateway final : public GatewayControl {
   void HandleDatagram(const ReceivedDatagram& d, int64_t now_ns);
   void Drop(DropReason r);
   void HandleHello(const FrameHeader& h, const v1::Hello& hello, const PeerAddress& from, int64_t now_ns);
+  void PendingHelloStored(const DeviceHello& hello, const PeerAddress& from, StoreResult<DeviceUpsert> up);
+  void AfterPendingHello(Device& dev);
   void HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns);
   void HandleRangeReport(Device& dev, const v1::RangeReport& r, int64_t rx_ns);
   void HandlePositionReport(Device& dev, const v1::PositionReport& r, int64_t rx_ns);
   void HandleConfigAck(Device& dev, const v1::ConfigAck& ack, int64_t now_ns);
   void HandleHeartbeat(Device& dev, const v1::Heartbeat& hb, int64_t now_ns);
+  void HandleCommandAck(Device& dev, const v1::CommandAck& ack);
   // sessions and enrollment
   bool InstallSession(Device& dev);
-  ControlResult Approve(uint64_t id, std::optional<DeviceRole> role, int64_t now_ns);
-  ControlResult Reject(uint64_t id);
+  bool EnsureSealer(Device& dev);  // downlink sealer only (Welcome PENDING)
+  void Approve(uint64_t id, std::optional<DeviceRole> role, Done done);
+  void Reject(uint64_t id, Done done);
+  ControlResult Command(uint64_t id, BoardCommand command, uint32_t duration_ms);
   void SendWelcome(Device& dev, v1::EnrollmentResult result);
   bool SendDownlink(Device& dev, const v1::Downlink& msg);
   // config
-  ControlResult ApplyAnchorEdit(const AnchorEdit& e);
-  ControlResult ApplyAnchorDelete(const std::string& id);
-  ControlResult ApplySiteSettings(const std::string& json);
-  bool ReloadAnchors(std::string* error);   // store -> survey cache -> estimator + config
-  bool RebuildConfig(std::string* error);   // new revision if the site config changed; push
+  void ApplyAnchorEdit(const AnchorEdit& e, Done done);
+  void ApplyAnchorDelete(const std::string& id, Done done);
+  void ApplySiteSettings(const std::string& json, Done done);
+  void ApplyAnchorTable();                  // survey cache + approved boards -> estimator anchors
+  bool BuildConfig(ConfigCandidate* out) const;  // false: same as the current revision
+  void AdoptRevision(int64_t revision, ConfigCandidate&& c);  // current revision; push
+  void RebuildConfig(Done done);            // new revision (store thread) if the config changed
   void StartPush(Device& dev, int64_t now_ns);
   void SendPush(Device& dev);
   void EnsurePushes(int64_t now_ns);
@@ -174,7 +216,9 @@ class Gateway final : public GatewayControl {
   void ArmTick();
   void Tick();
   void PersistUplinkCounters(bool force);
-  void RefreshSnapshots();
+  void PostHistory(int64_t now_ns, bool force);
+  void AppendHistory(uint64_t tag, int64_t t_ns, PositionSource source, const Vector3& p, const Matrix3& cov);
+  void RefreshMetrics();
   void RegisterMetrics();
 
   GatewayOptions options_;
@@ -190,7 +234,19 @@ class Gateway final : public GatewayControl {
   std::thread thread_;
   bool started_ = false;
 
-  std::unique_ptr<Store> store_;
+  std::unique_ptr<Store> store_;  // store thread only (after Start)
+  boost::asio::io_context store_io_;
+  std::unique_ptr<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> store_work_;
+  std::thread store_thread_;
+  std::deque<std::function<void(Done)>> control_queue_;
+  bool control_busy_ = false;
+  std::unordered_set<uint64_t> hello_in_flight_;  // new/pending boards whose Hello is being stored
+  std::vector<PositionRecord> history_;
+  std::vector<Touch> touches_;
+  int64_t last_history_post_ns_ = 0;
+  int64_t last_prune_ns_ = 0;
+  std::atomic<uint32_t> history_retention_days_{30};
+  std::atomic<uint32_t> history_batch_ms_{250};
   UdpEndpoints udp_;
   SourceRateLimiter rate_limiter_;
   SourceRateLimiter hello_limiter_;
@@ -199,6 +255,7 @@ class Gateway final : public GatewayControl {
   size_t pending_count_ = 0;
   std::unordered_set<uint64_t> pushing_;
   uint64_t downlink_epoch_ = 0;
+  uint32_t last_command_id_ = 0;
   int64_t last_uplink_persist_ns_ = 0;
   bool uplink_dirty_ = false;
 
@@ -218,14 +275,6 @@ class Gateway final : public GatewayControl {
   v1::Downlink downlink_;
   std::vector<ServerRange> ranges_;
   PositionUpdate update_;
-  std::unordered_map<uint64_t, Latest> latest_;
-  bool devices_dirty_ = true;
-  bool anchors_dirty_ = true;
-
-  mutable std::mutex snapshot_mu_;
-  std::string devices_json_ = "{\"devices\":[]}";
-  std::string anchors_json_ = "{\"anchors\":[]}";
-  std::string positions_json_ = "{\"positions\":[]}";
 
   // metrics
   Counter* packets_ = nullptr;
@@ -237,6 +286,8 @@ class Gateway final : public GatewayControl {
   Counter* acks_ = nullptr;
   Counter* refused_ = nullptr;
   Counter* cross_events_ = nullptr;
+  Counter* commands_sent_ = nullptr;
+  std::array<Counter*, 4> command_acks_{};  // by CommandResult (unspecified, done, rejected, unsupported)
   Histogram* estimator_latency_ = nullptr;
   Gauge* lagging_ = nullptr;
   Gauge* refused_devices_ = nullptr;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <boost/asio/post.hpp>
 #include <chrono>
+#include <type_traits>
 
 #include "daemon/devices/short_address.h"
 #include "daemon/ingest/gateway.h"
@@ -22,35 +23,57 @@ ControlResult FromStore(const StoreStatus& s) { return ControlResult{s.code(), s
 }  // namespace
 
 template <typename F>
-std::future<ControlResult> Gateway::Post(F&& work) {
+std::future<ControlResult> Gateway::Post(F&& op) {
   auto promise = std::make_shared<std::promise<ControlResult>>();
   std::future<ControlResult> future = promise->get_future();
-  boost::asio::post(io_, [this, promise, work = std::forward<F>(work)]() mutable {
-    ControlResult r = work();
-    if (r.revision == 0) r.revision = revision_;
-    promise->set_value(std::move(r));
+  boost::asio::post(io_, [this, promise, op = std::forward<F>(op)]() mutable {
+    EnqueueControl([this, promise, op = std::move(op)](Done done) mutable {
+      op([this, promise, done = std::move(done)](ControlResult r) {
+        if (r.revision == 0) r.revision = revision_;
+        promise->set_value(std::move(r));
+        done(ControlResult{});
+      });
+    });
   });
   return future;
 }
 
-void Gateway::RunOnStore(std::function<void(Store&)> work) {
-  boost::asio::post(io_, [this, work = std::move(work)] { work(*store_); });
+void Gateway::EnqueueControl(std::function<void(Done)> op) {
+  control_queue_.push_back(std::move(op));
+  if (!control_busy_) RunNextControl();
 }
 
+void Gateway::RunNextControl() {
+  if (control_queue_.empty()) {
+    control_busy_ = false;
+    return;
+  }
+  control_busy_ = true;
+  std::function<void(Done)> op = std::move(control_queue_.front());
+  control_queue_.pop_front();
+  // The next one starts from a fresh handler, never inside this one's completion.
+  op([this](ControlResult) { boost::asio::post(io_, [this] { RunNextControl(); }); });
+}
+
+void Gateway::RunOnStore(std::function<void(Store&)> work) { OnStore(std::move(work)); }
+
 std::future<ControlResult> Gateway::ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) {
-  return Post([this, device_id, role] { return Approve(device_id, role, NowNs()); });
+  return Post([this, device_id, role](Done done) { Approve(device_id, role, std::move(done)); });
 }
 std::future<ControlResult> Gateway::RejectDevice(uint64_t device_id) {
-  return Post([this, device_id] { return Reject(device_id); });
+  return Post([this, device_id](Done done) { Reject(device_id, std::move(done)); });
 }
 std::future<ControlResult> Gateway::UpsertAnchor(const AnchorEdit& edit) {
-  return Post([this, edit] { return ApplyAnchorEdit(edit); });
+  return Post([this, edit](Done done) { ApplyAnchorEdit(edit, std::move(done)); });
 }
 std::future<ControlResult> Gateway::DeleteAnchor(const std::string& anchor_id) {
-  return Post([this, anchor_id] { return ApplyAnchorDelete(anchor_id); });
+  return Post([this, anchor_id](Done done) { ApplyAnchorDelete(anchor_id, std::move(done)); });
 }
 std::future<ControlResult> Gateway::SetSiteSettings(const std::string& json) {
-  return Post([this, json] { return ApplySiteSettings(json); });
+  return Post([this, json](Done done) { ApplySiteSettings(json, std::move(done)); });
+}
+std::future<ControlResult> Gateway::SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) {
+  return Post([this, device_id, command, duration_ms](Done done) { done(Command(device_id, command, duration_ms)); });
 }
 
 // ---- sessions and enrollment ----
@@ -92,15 +115,16 @@ void Gateway::HandleHello(const FrameHeader& h, const v1::Hello& hello, const Pe
     dev.hello_role = role;
     if (hello.firmware_version() != dev.record.firmware_version) {
       dev.record.firmware_version = hello.firmware_version();
-      store_->TouchDevice(h.device_id, now_ns / 1'000'000, hello.firmware_version());
-      devices_dirty_ = true;
+      touches_.push_back(Touch{h.device_id, now_ns / 1'000'000, hello.firmware_version()});
     }
     if (!dev.session && !InstallSession(dev)) return Drop(DropReason::kBadHello);
     SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
     StartPush(dev, now_ns);
     return;
   }
-  if (it == devices_.end() && pending_count_ >= options_.max_pending_devices) return Drop(DropReason::kPendingLimit);
+  if (it == devices_.end() && pending_count_ + hello_in_flight_.size() >= options_.max_pending_devices) {
+    return Drop(DropReason::kPendingLimit);
+  }
   DeviceHello dh;
   dh.device_id = h.device_id;
   dh.public_key = pk;
@@ -111,41 +135,87 @@ void Gateway::HandleHello(const FrameHeader& h, const v1::Hello& hello, const Pe
                       std::chrono::system_clock::now().time_since_epoch()).count();
   const bool same = it != devices_.end() && it->second.record.public_key == pk &&
                     it->second.record.firmware_version == dh.firmware_version;
-  if (!same) {
-    auto up = store_->UpsertDevicePending(dh);
-    if (!up.ok()) {
-      spdlog::warn("device {:#018x}: {}", h.device_id, up.status().ToString());
-      return Drop(up.status().code() == StatusCode::kFailedPrecondition ? DropReason::kKeyMismatch
-                                                                        : DropReason::kStoreError);
-    }
-    if (it == devices_.end()) {
-      Device dev;
-      dev.backoff = RetryBackoff(options_.backoff, 0x9E3779B97F4A7C15ull ^ h.device_id);
-      it = devices_.emplace(h.device_id, std::move(dev)).first;
-      ++pending_count_;
-    }
-    it->second.record = up->device;
-    devices_dirty_ = true;
-    if (up->created) {
-      spdlog::info("device {:#018x} ({}, firmware {}) pending approval, key fingerprint {}", h.device_id,
-                   role ? DeviceRoleName(*role) : "no role", dh.firmware_version, FingerprintOf(pk).data());
-    }
+  if (same) {
+    Device& dev = it->second;
+    dev.endpoint = from;
+    dev.hello_role = role;
+    AfterPendingHello(dev);
+    return;
   }
-  Device& dev = it->second;
-  dev.endpoint = from;
-  dev.hello_role = role;
-  if (static_cast<EnrollMode>(enroll_mode_.load()) == EnrollMode::kAuto) {
-    const ControlResult r = Approve(h.device_id, role, now_ns);
-    if (!r.ok()) spdlog::warn("auto-approve of {:#018x} failed: {}", h.device_id, r.message);
-  }
+  // New board, or a pending one with another key or firmware: store it (durable) on the store
+  // thread, then carry on in PendingHelloStored. Hellos of the board meanwhile are ignored.
+  if (!hello_in_flight_.insert(h.device_id).second) return;
+  StoreThen([dh](Store& s) { return s.UpsertDevicePending(dh); },
+            [this, dh, from](StoreResult<DeviceUpsert> up) { PendingHelloStored(dh, from, std::move(up)); });
 }
 
-ControlResult Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, int64_t now_ns) {
+void Gateway::PendingHelloStored(const DeviceHello& dh, const PeerAddress& from, StoreResult<DeviceUpsert> up) {
+  hello_in_flight_.erase(dh.device_id);
+  if (!up.ok()) {
+    spdlog::warn("device {:#018x}: {}", dh.device_id, up.status().ToString());
+    return Drop(up.status().code() == StatusCode::kFailedPrecondition ? DropReason::kKeyMismatch
+                                                                      : DropReason::kStoreError);
+  }
+  auto it = devices_.find(dh.device_id);
+  if (it == devices_.end()) {
+    Device dev;
+    dev.backoff = RetryBackoff(options_.backoff, 0x9E3779B97F4A7C15ull ^ dh.device_id);
+    it = devices_.emplace(dh.device_id, std::move(dev)).first;
+    if (up->device.state == DeviceState::kPending) ++pending_count_;
+  }
+  Device& dev = it->second;
+  if (dev.record.public_key != up->device.public_key) dev.sealer.reset();  // a pending board's new key
+  dev.record = up->device;
+  if (up->created) {
+    spdlog::info("device {:#018x} ({}, firmware {}) pending approval, key fingerprint {}", dh.device_id,
+                 dh.role ? DeviceRoleName(*dh.role) : "no role", dh.firmware_version,
+                 FingerprintOf(dh.public_key).data());
+  }
+  dev.endpoint = from;
+  dev.hello_role = dh.role;
+  if (dev.record.state == DeviceState::kPending) AfterPendingHello(dev);
+}
+
+void Gateway::AfterPendingHello(Device& dev) {
+  const uint64_t id = dev.record.device_id;
+  if (static_cast<EnrollMode>(enroll_mode_.load()) == EnrollMode::kAuto) {
+    EnqueueControl([this, id](Done done) {
+      auto it = devices_.find(id);
+      if (it == devices_.end() || it->second.record.state != DeviceState::kPending) return done({});
+      Approve(id, it->second.hello_role, [this, id, done](ControlResult r) {
+        if (!r.ok()) {
+          spdlog::warn("auto-approve of {:#018x} failed: {}", id, r.message);
+          auto d = devices_.find(id);
+          if (d != devices_.end() && d->second.record.state == DeviceState::kPending && EnsureSealer(d->second)) {
+            SendWelcome(d->second, v1::ENROLLMENT_RESULT_PENDING);
+          }
+        }
+        done(r);
+      });
+    });
+    return;
+  }
+  // Tell the board it waits for an operator (sealed with the keys its Hello implies; its uplinks
+  // stay refused until approval), so that it keeps asking at its slower pending pace.
+  if (EnsureSealer(dev)) SendWelcome(dev, v1::ENROLLMENT_RESULT_PENDING);
+}
+
+bool Gateway::EnsureSealer(Device& dev) {
+  if (dev.sealer) return true;
+  SessionKeys keys;
+  if (!GatewaySessionKeys(key_, dev.record.public_key, &keys).ok()) return false;
+  dev.sealer.emplace(Direction::kDownlink, dev.record.device_id, keys.tx, (downlink_epoch_ << 32) | 1);
+  WipeKey(&keys.rx);
+  WipeKey(&keys.tx);
+  return true;
+}
+
+void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
   auto it = devices_.find(id);
-  if (it == devices_.end()) return {StatusCode::kNotFound, "no such device", 0};
+  if (it == devices_.end()) return done({StatusCode::kNotFound, "no such device", 0});
   Device& dev = it->second;
   const DeviceRole want = role ? *role : dev.hello_role ? *dev.hello_role : dev.record.role.value_or(DeviceRole::kTag);
-  if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return {};
+  if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return done({});
   uint16_t address = 0;
   if (dev.record.short_address) {
     address = *dev.record.short_address;
@@ -156,47 +226,80 @@ ControlResult Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, int6
       if (d.record.short_address) used.push_back(*d.record.short_address);
     }
     const auto free = LowestFreeShortAddress(used);
-    if (!free) return {StatusCode::kResourceExhausted, "no free UWB short address", 0};
+    if (!free) return done({StatusCode::kResourceExhausted, "no free UWB short address", 0});
     address = *free;
   }
-  const bool was_pending = dev.record.state == DeviceState::kPending;
-  auto r = store_->ApproveDevice(id, address, want);
-  if (!r.ok()) return FromStore(r.status());
-  dev.record = *r;
-  if (was_pending && pending_count_ > 0) --pending_count_;
-  devices_dirty_ = true;
-  spdlog::info("device {:#018x} approved as {} with short address {:#06x}", id, DeviceRoleName(want), address);
-  if (!InstallSession(dev)) return {StatusCode::kInvalidArgument, "device public key not usable", 0};
-  if (dev.endpoint.valid()) SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
-  std::string error;
-  // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
-  ReloadAnchors(&error);
-  if (!RebuildConfig(&error)) return {StatusCode::kInternal, error, 0};
-  StartPush(dev, now_ns);
-  return {};
+  StoreThen([id, address, want](Store& s) { return s.ApproveDevice(id, address, want); },
+            [this, id, want, address, done = std::move(done)](StoreResult<DeviceRecord> r) {
+              if (!r.ok()) return done(FromStore(r.status()));
+              Device& dev = devices_.at(id);
+              if (dev.record.state == DeviceState::kPending && pending_count_ > 0) --pending_count_;
+              dev.record = *r;
+              spdlog::info("device {:#018x} approved as {} with short address {:#06x}", id, DeviceRoleName(want),
+                           address);
+              if (!InstallSession(dev)) return done({StatusCode::kInvalidArgument, "device public key not usable", 0});
+              if (dev.endpoint.valid()) SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
+              // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
+              ApplyAnchorTable();
+              RebuildConfig([this, id, done](ControlResult rr) {
+                if (rr.ok()) StartPush(devices_.at(id), NowNs());
+                done(rr);
+              });
+            });
 }
 
-ControlResult Gateway::Reject(uint64_t id) {
+void Gateway::Reject(uint64_t id, Done done) {
+  if (devices_.find(id) == devices_.end()) return done({StatusCode::kNotFound, "no such device", 0});
+  StoreThen([id](Store& s) { return s.RejectDevice(id); },
+            [this, id, done = std::move(done)](StoreResult<DeviceRecord> r) {
+              if (!r.ok()) return done(FromStore(r.status()));
+              Device& dev = devices_.at(id);
+              if (dev.record.state == DeviceState::kPending && pending_count_ > 0) --pending_count_;
+              dev.record = *r;
+              if (dev.session) SendWelcome(dev, v1::ENROLLMENT_RESULT_REJECTED);
+              dev.opener.ClearSession();
+              dev.session = false;
+              dev.backoff.Stop();
+              estimator_.Forget(id);
+              spdlog::info("device {:#018x} rejected", id);
+              ApplyAnchorTable();
+              RebuildConfig(done);
+            });
+}
+
+ControlResult Gateway::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
   auto it = devices_.find(id);
   if (it == devices_.end()) return {StatusCode::kNotFound, "no such device", 0};
-  const bool was_pending = it->second.record.state == DeviceState::kPending;
-  auto r = store_->RejectDevice(id);
-  if (!r.ok()) return FromStore(r.status());
   Device& dev = it->second;
-  dev.record = *r;
-  if (was_pending && pending_count_ > 0) --pending_count_;
-  if (dev.session) SendWelcome(dev, v1::ENROLLMENT_RESULT_REJECTED);
-  dev.opener.ClearSession();
-  dev.session = false;
-  dev.backoff.Stop();
-  estimator_.Forget(id);
-  latest_.erase(id);
-  devices_dirty_ = true;
-  spdlog::info("device {:#018x} rejected", id);
-  std::string error;
-  ReloadAnchors(&error);
-  if (!RebuildConfig(&error)) return {StatusCode::kInternal, error, 0};
-  return {};
+  if (dev.record.state != DeviceState::kApproved) {
+    return {StatusCode::kFailedPrecondition, "device is not approved", 0};
+  }
+  if (!dev.endpoint.valid()) {
+    return {StatusCode::kFailedPrecondition, "no session with the device yet: not heard from since approval", 0};
+  }
+  if (!dev.session && !InstallSession(dev)) {
+    return {StatusCode::kFailedPrecondition, "device public key not usable", 0};
+  }
+  if (++last_command_id_ == 0) last_command_id_ = 1;
+  downlink_.Clear();
+  v1::Command* c = downlink_.add_items()->mutable_command();
+  c->set_command_id(last_command_id_);
+  c->set_type(command == BoardCommand::kIdentify ? v1::COMMAND_TYPE_IDENTIFY : v1::COMMAND_TYPE_REBOOT);
+  c->set_duration_ms(duration_ms);
+  if (!SendDownlink(dev, downlink_)) return {StatusCode::kUnavailable, "sending the command failed", 0};
+  commands_sent_->Increment();
+  spdlog::info("device {:#018x}: command {} {} ({} ms) sent", id, last_command_id_,
+               command == BoardCommand::kIdentify ? "identify" : "reboot", duration_ms);
+  ControlResult r;
+  r.command_id = last_command_id_;
+  return r;
+}
+
+void Gateway::HandleCommandAck(Device& dev, const v1::CommandAck& ack) {
+  const size_t i = size_t(ack.result()) < command_acks_.size() ? size_t(ack.result()) : 0;
+  command_acks_[i]->Increment();
+  spdlog::info("device {:#018x}: command {} acked: {}", dev.record.device_id, ack.command_id(),
+               v1::CommandResult_Name(ack.result()));
 }
 
 bool Gateway::SendDownlink(Device& dev, const v1::Downlink& msg) {
@@ -221,8 +324,24 @@ void Gateway::SendWelcome(Device& dev, v1::EnrollmentResult result) {
 
 // ---- survey and config ----
 
-ControlResult Gateway::ApplyAnchorEdit(const AnchorEdit& e) {
-  auto existing = store_->GetAnchor(e.id);
+namespace {
+
+struct AnchorOutcome {
+  ControlResult result;
+  std::vector<AnchorRecord> anchors;  // the survey after the change (when OK)
+};
+
+AnchorOutcome ListAfter(Store& s, ControlResult r) {
+  AnchorOutcome out{std::move(r), {}};
+  if (!out.result.ok()) return out;
+  auto list = s.ListAnchors();
+  if (!list.ok()) out.result = {StatusCode::kInternal, "store: " + list.status().ToString(), 0};
+  else out.anchors = std::move(list).value();
+  return out;
+}
+
+ControlResult EditAnchor(Store& store, const AnchorEdit& e) {
+  auto existing = store.GetAnchor(e.id);
   if (existing.ok()) {
     AnchorPatch p;
     p.x_m = e.x_m;
@@ -230,53 +349,63 @@ ControlResult Gateway::ApplyAnchorEdit(const AnchorEdit& e) {
     p.z_m = e.z_m;
     p.antenna_delay_ticks = e.antenna_delay_ticks;
     p.device_id = e.device_id;
-    auto r = store_->UpdateAnchor(e.id, p, e.who);
-    if (!r.ok()) return FromStore(r.status());
-  } else if (existing.status().code() == StatusCode::kNotFound) {
-    if (!e.x_m || !e.y_m || !e.z_m) return {StatusCode::kInvalidArgument, "a new anchor needs x, y and z", 0};
-    AnchorFields f;
-    f.id = e.id;
-    f.x_m = *e.x_m;
-    f.y_m = *e.y_m;
-    f.z_m = *e.z_m;
-    if (e.antenna_delay_ticks) f.antenna_delay_ticks = *e.antenna_delay_ticks;
-    if (e.device_id) f.device_id = *e.device_id;
-    f.method = "api";
-    auto r = store_->AddAnchor(f, e.who);
-    if (!r.ok()) return FromStore(r.status());
-  } else {
-    return FromStore(existing.status());
+    auto r = store.UpdateAnchor(e.id, p, e.who);
+    return r.ok() ? ControlResult{} : FromStore(r.status());
   }
-  std::string error;
-  if (!ReloadAnchors(&error) || !RebuildConfig(&error)) return {StatusCode::kInternal, error, 0};
-  return {};
+  if (existing.status().code() != StatusCode::kNotFound) return FromStore(existing.status());
+  if (!e.x_m || !e.y_m || !e.z_m) return {StatusCode::kInvalidArgument, "a new anchor needs x, y and z", 0};
+  AnchorFields f;
+  f.id = e.id;
+  f.x_m = *e.x_m;
+  f.y_m = *e.y_m;
+  f.z_m = *e.z_m;
+  if (e.antenna_delay_ticks) f.antenna_delay_ticks = *e.antenna_delay_ticks;
+  if (e.device_id) f.device_id = *e.device_id;
+  f.method = "api";
+  auto r = store.AddAnchor(f, e.who);
+  return r.ok() ? ControlResult{} : FromStore(r.status());
 }
 
-ControlResult Gateway::ApplyAnchorDelete(const std::string& id) {
-  if (auto st = store_->DeleteAnchor(id, "api"); !st.ok()) return FromStore(st);
-  std::string error;
-  if (!ReloadAnchors(&error) || !RebuildConfig(&error)) return {StatusCode::kInternal, error, 0};
-  return {};
+}  // namespace
+
+void Gateway::ApplyAnchorEdit(const AnchorEdit& e, Done done) {
+  StoreThen([e](Store& s) { return ListAfter(s, EditAnchor(s, e)); },
+            [this, done = std::move(done)](AnchorOutcome out) {
+              if (!out.result.ok()) return done(out.result);
+              anchors_ = std::move(out.anchors);
+              ApplyAnchorTable();
+              RebuildConfig(done);
+            });
 }
 
-ControlResult Gateway::ApplySiteSettings(const std::string& json) {
+void Gateway::ApplyAnchorDelete(const std::string& id, Done done) {
+  StoreThen(
+      [id](Store& s) {
+        const StoreStatus st = s.DeleteAnchor(id, "api");
+        return ListAfter(s, st.ok() ? ControlResult{} : FromStore(st));
+      },
+      [this, done = std::move(done)](AnchorOutcome out) {
+        if (!out.result.ok()) return done(out.result);
+        anchors_ = std::move(out.anchors);
+        ApplyAnchorTable();
+        RebuildConfig(done);
+      });
+}
+
+void Gateway::ApplySiteSettings(const std::string& json, Done done) {
   SiteSettings s = site_;
   std::string error;
-  if (!SiteSettingsFromJson(json, &s, &error)) return {StatusCode::kInvalidArgument, error, 0};
-  if (auto st = store_->SetSetting("site", SiteSettingsToJson(s), "api"); !st.ok()) return FromStore(st);
-  site_ = s;
-  estimator_.SetFilterSettings(site_.filter);
-  if (!RebuildConfig(&error)) return {StatusCode::kInternal, error, 0};
-  return {};
+  if (!SiteSettingsFromJson(json, &s, &error)) return done({StatusCode::kInvalidArgument, error, 0});
+  StoreThen([value = SiteSettingsToJson(s)](Store& st) { return st.SetSetting("site", value, "api"); },
+            [this, s, done = std::move(done)](StoreStatus st) {
+              if (!st.ok()) return done(FromStore(st));
+              site_ = s;
+              estimator_.SetFilterSettings(site_.filter);
+              RebuildConfig(done);
+            });
 }
 
-bool Gateway::ReloadAnchors(std::string* error) {
-  auto list = store_->ListAnchors();
-  if (!list.ok()) {
-    *error = "store: " + list.status().ToString();
-    return false;
-  }
-  anchors_ = std::move(list).value();
+void Gateway::ApplyAnchorTable() {
   std::vector<EstimatorAnchor> table;
   for (const AnchorRecord& a : anchors_) {
     if (!a.fields.device_id) continue;
@@ -288,11 +417,9 @@ bool Gateway::ReloadAnchors(std::string* error) {
                                     Vector3(a.fields.x_m, a.fields.y_m, a.fields.z_m), 0});
   }
   estimator_.SetAnchors(table);
-  anchors_dirty_ = true;
-  return true;
 }
 
-bool Gateway::RebuildConfig(std::string* error) {
+bool Gateway::BuildConfig(ConfigCandidate* out) const {
   std::vector<ConfigAnchor> anchors;
   for (const AnchorRecord& a : anchors_) {
     if (!a.fields.device_id) continue;
@@ -307,29 +434,41 @@ bool Gateway::RebuildConfig(std::string* error) {
   for (const auto& [id, d] : devices_) {
     if (d.record.state == DeviceState::kApproved && d.record.role == DeviceRole::kTag) ++tags;
   }
-  TdmaPlan plan;
-  v1::ConfigPush site = BuildSiteConfig(site_, anchors, tags, &plan);
-  std::string bytes = site.SerializeAsString();
-  if (revision_ != 0 && bytes == site_config_bytes_) return true;
-  const std::string summary = "{\"anchors\":" + std::to_string(anchors.size()) + ",\"tags\":" + std::to_string(tags) +
-                              ",\"slot_length_us\":" + std::to_string(plan.slot_length_us) +
-                              ",\"superframe_period_us\":" + std::to_string(plan.superframe_period_us) + "}";
-  auto rev = store_->CreateConfigRevision(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(bytes.data()),
-                                                                   bytes.size()),
-                                          summary, "uwbd", "site change");
-  if (!rev.ok()) {
-    *error = "store: " + rev.status().ToString();
-    return false;
-  }
-  revision_ = *rev;
-  site_config_ = std::move(site);
-  site_config_bytes_ = std::move(bytes);
-  revision_metric_->Set(double(revision_));
-  spdlog::info("config revision {}: {} anchors, {} tags, slot {} us, superframe {} us", revision_, anchors.size(),
-               tags, plan.slot_length_us, plan.superframe_period_us);
-  EnsurePushes(NowNs());
-  devices_dirty_ = true;
+  out->config = BuildSiteConfig(site_, anchors, tags, &out->plan);
+  out->bytes = out->config.SerializeAsString();
+  if (revision_ != 0 && out->bytes == site_config_bytes_) return false;
+  out->anchors = anchors.size();
+  out->tags = tags;
+  out->summary = "{\"anchors\":" + std::to_string(anchors.size()) + ",\"tags\":" + std::to_string(tags) +
+                 ",\"slot_length_us\":" + std::to_string(out->plan.slot_length_us) +
+                 ",\"superframe_period_us\":" + std::to_string(out->plan.superframe_period_us) + "}";
   return true;
+}
+
+void Gateway::AdoptRevision(int64_t revision, ConfigCandidate&& c) {
+  revision_ = revision;
+  site_config_ = std::move(c.config);
+  site_config_bytes_ = std::move(c.bytes);
+  revision_metric_->Set(double(revision_));
+  spdlog::info("config revision {}: {} anchors, {} tags, slot {} us, superframe {} us", revision_, c.anchors, c.tags,
+               c.plan.slot_length_us, c.plan.superframe_period_us);
+  EnsurePushes(NowNs());
+}
+
+void Gateway::RebuildConfig(Done done) {
+  auto c = std::make_shared<ConfigCandidate>();
+  if (!BuildConfig(c.get())) return done({});
+  StoreThen(
+      [c](Store& s) {
+        return s.CreateConfigRevision(
+            std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(c->bytes.data()), c->bytes.size()), c->summary,
+            "uwbd", "site change");
+      },
+      [this, c, done = std::move(done)](StoreResult<int64_t> rev) {
+        if (!rev.ok()) return done({StatusCode::kInternal, "store: " + rev.status().ToString(), 0});
+        AdoptRevision(*rev, std::move(*c));
+        done({});
+      });
 }
 
 uint32_t Gateway::SlotOf(const Device& dev) const {
@@ -372,19 +511,21 @@ void Gateway::EnsurePushes(int64_t now_ns) {
 void Gateway::HandleConfigAck(Device& dev, const v1::ConfigAck& ack, int64_t now_ns) {
   (void)now_ns;
   const int64_t rev = ack.revision();
+  const uint64_t id = dev.record.device_id;
   acks_->Increment();
   if (ack.result() == v1::CONFIG_RESULT_APPLIED) {
     if (rev == dev.pushing_revision) dev.backoff.Stop();
     if (dev.record.acked_revision.value_or(0) >= rev) return;  // repeated ack
-    auto r = store_->SetAckedRevision(dev.record.device_id, rev, ConfigOutcome::kAccepted);
-    if (!r.ok()) {
-      spdlog::warn("device {:#018x}: recording ack of revision {}: {}", dev.record.device_id, rev,
-                   r.status().ToString());
-      return;
-    }
-    dev.record = *r;
-    dev.refused_revision = 0;
-    devices_dirty_ = true;
+    StoreThen([id, rev](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kAccepted); },
+              [this, id, rev](StoreResult<DeviceRecord> r) {
+                if (!r.ok()) {
+                  spdlog::warn("device {:#018x}: recording ack of revision {}: {}", id, rev, r.status().ToString());
+                  return;
+                }
+                Device& d = devices_.at(id);
+                d.record = *r;
+                d.refused_revision = 0;
+              });
     return;
   }
   if (dev.refused_revision == rev) return;
@@ -393,12 +534,13 @@ void Gateway::HandleConfigAck(Device& dev, const v1::ConfigAck& ack, int64_t now
                                                                              : "unsupported";
   const std::string detail = std::string(what) + (ack.error_detail().empty() ? "" : ": " + ack.error_detail());
   refused_->Increment();
-  spdlog::warn("device {:#018x} refused config revision {}: {}", dev.record.device_id, rev, detail);
+  spdlog::warn("device {:#018x} refused config revision {}: {}", id, rev, detail);
   if (rev == dev.pushing_revision) dev.backoff.Stop();
   dev.refused_revision = rev;
-  auto r = store_->SetAckedRevision(dev.record.device_id, rev, ConfigOutcome::kRefused, detail);
-  if (r.ok()) dev.record = *r;
-  devices_dirty_ = true;
+  StoreThen([id, rev, detail](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kRefused, detail); },
+            [this, id](StoreResult<DeviceRecord> r) {
+              if (r.ok()) devices_.at(id).record = *r;
+            });
 }
 
 void Gateway::HandleHeartbeat(Device& dev, const v1::Heartbeat& hb, int64_t now_ns) {

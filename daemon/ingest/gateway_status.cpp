@@ -1,22 +1,9 @@
-// Gateway: metrics and the JSON snapshots of the admin routes (see gateway.h).
-#include <nlohmann/json.hpp>
-
+// Gateway: metrics (see gateway.h).
 #include "daemon/hub/position_hub.h"
 #include "daemon/ingest/gateway.h"
 #include "daemon/metrics/metrics_registry.h"
 
 namespace uwb {
-namespace {
-
-std::string Hex(uint64_t v) {
-  char b[24];
-  std::snprintf(b, sizeof b, "0x%016llx", static_cast<unsigned long long>(v));
-  return b;
-}
-
-nlohmann::json Vec(const Vector3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
-
-}  // namespace
 
 void Gateway::RegisterMetrics() {
   MetricsRegistry& m = *metrics_;
@@ -32,6 +19,10 @@ void Gateway::RegisterMetrics() {
   acks_ = &m.AddCounter("uwbd_config_acks_total", "ConfigAcks received.");
   refused_ = &m.AddCounter("uwbd_config_refused_total", "ConfigAcks refusing a revision (invalid, unsupported, stale).");
   cross_events_ = &m.AddCounter("uwbd_crosscheck_events_total", "Cross-check state changes of tags.");
+  commands_sent_ = &m.AddCounter("uwbd_commands_sent_total", "Command downlinks sent to boards (identify, reboot).");
+  auto& cmd_acks = m.AddCounterFamily("uwbd_command_acks_total", "CommandAcks received, by result.", {"result"});
+  command_acks_ = {&cmd_acks.WithLabels({"unspecified"}), &cmd_acks.WithLabels({"done"}),
+                   &cmd_acks.WithLabels({"rejected"}), &cmd_acks.WithLabels({"unsupported"})};
   estimator_latency_ = &m.AddHistogram(
       "uwbd_estimator_latency_seconds", "Server EKF time per RangeReport.",
       {1e-6, 2e-6, 5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 5e-3});
@@ -46,7 +37,7 @@ void Gateway::RegisterMetrics() {
                      [this] { return tracked_tags_.load(std::memory_order_relaxed); });
 }
 
-void Gateway::RefreshSnapshots() {
+void Gateway::RefreshMetrics() {
   tracked_tags_.store(double(estimator_.tag_count()), std::memory_order_relaxed);
   std::array<int, 3> states{};
   int lagging = 0, refused = 0;
@@ -60,66 +51,6 @@ void Gateway::RefreshSnapshots() {
   lagging_->Set(lagging);
   refused_devices_->Set(refused);
   revision_metric_->Set(double(revision_));
-
-  std::string devices, anchors;
-  if (devices_dirty_) {
-    nlohmann::json list = nlohmann::json::array();
-    for (const auto& [id, d] : devices_) {
-      const DeviceRecord& r = d.record;
-      nlohmann::json j{{"id", Hex(id)},
-                       {"state", DeviceStateName(r.state)},
-                       {"fingerprint", FingerprintOf(r.public_key).data()},
-                       {"firmware_version", r.firmware_version}};
-      j["role"] = r.role ? nlohmann::json(DeviceRoleName(*r.role)) : nlohmann::json(nullptr);
-      j["short_address"] = r.short_address ? nlohmann::json(*r.short_address) : nlohmann::json(nullptr);
-      j["acked_revision"] = r.acked_revision.value_or(0);
-      j["refused_revision"] = d.refused_revision;
-      if (r.last_config_error) j["config_error"] = *r.last_config_error;
-      j["last_seen_ms"] = r.last_seen_ms.value_or(0);
-      j["online"] = d.endpoint.valid();
-      list.push_back(std::move(j));
-    }
-    devices = nlohmann::json{{"revision", revision_}, {"devices", std::move(list)}}.dump();
-    devices_dirty_ = false;
-  }
-  if (anchors_dirty_) {
-    nlohmann::json list = nlohmann::json::array();
-    for (const AnchorRecord& a : anchors_) {
-      nlohmann::json j{{"id", a.fields.id},         {"x", a.fields.x_m},
-                       {"y", a.fields.y_m},         {"z", a.fields.z_m},
-                       {"antenna_delay", a.fields.antenna_delay_ticks}, {"version", a.version}};
-      j["device"] = a.fields.device_id ? nlohmann::json(Hex(*a.fields.device_id)) : nlohmann::json(nullptr);
-      list.push_back(std::move(j));
-    }
-    anchors = nlohmann::json{{"revision", revision_}, {"anchors", std::move(list)}}.dump();
-    anchors_dirty_ = false;
-  }
-  nlohmann::json pos = nlohmann::json::array();
-  for (const auto& [id, l] : latest_) {
-    nlohmann::json j{{"tag", Hex(id)}, {"t_ns", l.t_ns}, {"cross_check", CrossCheckStateName(l.cross)},
-                     {"discrepancy_m", l.discrepancy_m}, {"discrepancy_normalised", l.normalised}};
-    j["server"] = l.server_valid ? Vec(l.server) : nlohmann::json(nullptr);
-    j["tag_estimate"] = l.tag_valid ? Vec(l.tag) : nlohmann::json(nullptr);
-    pos.push_back(std::move(j));
-  }
-  std::string positions = nlohmann::json{{"positions", std::move(pos)}}.dump();
-  std::lock_guard<std::mutex> lock(snapshot_mu_);
-  if (!devices.empty()) devices_json_ = std::move(devices);
-  if (!anchors.empty()) anchors_json_ = std::move(anchors);
-  positions_json_ = std::move(positions);
-}
-
-std::string Gateway::DevicesJson() const {
-  std::lock_guard<std::mutex> lock(snapshot_mu_);
-  return devices_json_;
-}
-std::string Gateway::AnchorsJson() const {
-  std::lock_guard<std::mutex> lock(snapshot_mu_);
-  return anchors_json_;
-}
-std::string Gateway::PositionsJson() const {
-  std::lock_guard<std::mutex> lock(snapshot_mu_);
-  return positions_json_;
 }
 
 }  // namespace uwb

@@ -10,6 +10,14 @@ uwb_warnings(uwb_gateway_testutil)
 uwb_add_test(NAME gateway_stall_test SOURCES gateway_stall_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
              LABELS integration)
 
+if(TARGET uwb_uwbsim)
+  uwb_add_test(NAME gateway_command_test SOURCES gateway_command_test.cpp
+               LIBS uwbd_gateway uwb_gateway_testutil uwb_uwbsim LABELS integration TIMEOUT 120)
+  if(TARGET gateway_command_test)
+    target_compile_definitions(gateway_command_test PRIVATE UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  endif()
+endif()
+
 if(TARGET uwbd AND TARGET uwbsim)
   uwb_add_test(NAME gateway_integration_test SOURCES gateway_integration_test.cpp
                LIBS uwb_gateway_testutil uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 600)

@@ -118,6 +118,11 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
   const auto wall0 = std::chrono::steady_clock::now();
   auto last_report = wall0;
   std::vector<uint8_t> buf(2048);
+  // What the operator would see on the hardware: commands arriving and the identify LED.
+  std::vector<uint32_t> commands_seen(site.size(), 0);
+  std::vector<bool> led_on(site.size(), false);
+  std::vector<uint32_t> boots(site.size(), 0);
+  for (size_t i = 0; i < site.size(); ++i) boots[i] = site.firmware(i).counters().boots;
   while (!g_stop) {
     const auto now = std::chrono::steady_clock::now();
     const double elapsed = std::chrono::duration<double>(now - wall0).count();
@@ -130,6 +135,25 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
       }
     }
     site.world().RunUntil(int64_t(elapsed * double(kPsPerS)));
+    for (size_t i = 0; i < site.size(); ++i) {
+      const unsigned long long id = kDeviceIdBase | site.platform(i).id();
+      const uint32_t booted = site.firmware(i).counters().boots;
+      if (booted != boots[i]) {
+        boots[i] = booted;
+        std::printf("uwbsim: board %#018llx: rebooted (boot %u)\n", id, booted);
+      }
+      const uint32_t commands = site.firmware(i).session().counters().commands;
+      if (commands > commands_seen[i]) {
+        std::printf("uwbsim: board %#018llx: command received (%u since boot)\n", id, commands);
+      }
+      commands_seen[i] = commands;  // a reboot starts the session's counters again
+      const bool led = site.platform(i).io.led(0);
+      if (led != led_on[i]) {
+        led_on[i] = led;
+        std::printf("uwbsim: board %#018llx: LED 0 %s\n", id, led ? "on (identify)" : "off");
+      }
+    }
+    std::fflush(stdout);
     if (options.verbose && now - last_report > std::chrono::seconds(5)) {
       last_report = now;
       size_t welcomed = 0, configured = 0;
