@@ -173,10 +173,14 @@ export class Site {
       return approved.size >= expected;
     }, 60000, 500);
     this.siteDevices = [...approved];
-    await waitFor('a server position estimate', async () => {
-      const r = await this.api('GET', '/v1/positions/latest');
-      return (r.positions ?? r.updates ?? []).length > 0 && r;
+    // Position updates flow once the tag has its config and ranges: the hub has published some.
+    await waitFor('position updates (uwbd_hub_published_total > 0)', async () => {
+      const m = await (await fetch(`${this.baseUrl}metrics`)).text();
+      const v = m.match(/^uwbd_hub_published_total(?:\{[^}]*\})? (\S+)$/m);
+      return v && Number(v[1]) > 0;
     }, 60000, 500);
+    const { devices = [] } = await this.api('GET', '/v1/devices');
+    this.tagIds = devices.filter((d) => d.role === 'ROLE_TAG' && this.siteDevices.includes(d.id)).map((d) => d.id);
   }
 
   /** Number of [[tags]] in the scenario file. */

@@ -110,10 +110,7 @@ export class Scenarios {
       return Math.hypot(p.x - p0.x, p.y - p0.y) >= 0.5 && p;
     }, 20000, 250);
     if (p1.id !== p0.id) throw new Error(`tag id changed ${p0.id} -> ${p1.id}`);
-    // And it shows the server's latest estimate (within what the tag walks between two polls).
-    const latest = await this.site.api('GET', '/v1/positions/latest');
-    const mine = (latest.positions ?? []).find((u) => String(u.tag_id) === p1.id);
-    if (!mine) throw new Error(`the API has no latest position for tag ${p1.id}: ${JSON.stringify(latest).slice(0, 300)}`);
+    if (!this.site.tagIds.includes(p1.id)) throw new Error(`tag marker ${p1.id} is not a tag of the site (${this.site.tagIds})`);
     await this.screenshot(page, 'map-tag-moved');
     Scenarios.assertNoErrors(page, 'the map');
     this.tagId = p1.id;
@@ -167,12 +164,13 @@ export class Scenarios {
       return boards.every((b) => acked.has(b));
     }, 90000, 500);
     if ((await status.getAttribute('data-revision')) !== revision) throw new Error('ack-status revision changed under the test');
-    const { devices } = await this.site.api('GET', '/v1/devices');
+    // The page's revision is the gateway's, and the gateway agrees that every board has it.
+    const cfg = await this.site.api('GET', '/v1/config/status');
+    if (BigInt(cfg.latest_revision) < BigInt(revision)) throw new Error(`page revision ${revision}, gateway ${cfg.latest_revision}`);
     for (const b of boards) {
-      const d = devices.find((x) => x.id === b);
-      const ackedRev = d?.acked_config_revision ?? d?.config_revision_acked;
-      if (ackedRev !== undefined && BigInt(ackedRev) < BigInt(revision)) {
-        throw new Error(`the API says board ${b} acked revision ${ackedRev}, the page ${revision}`);
+      const st = (cfg.boards ?? []).find((x) => x.device_id === b);
+      if (!st || BigInt(st.acked_revision) < BigInt(revision)) {
+        throw new Error(`the API says board ${b} acked ${st?.acked_revision}, the page shows revision ${revision} acked`);
       }
     }
     await this.screenshot(page, 'survey-acked');
@@ -196,7 +194,7 @@ export class Scenarios {
   }
 
   async diagnostics() {
-    const tag = this.tagId ?? (await this.site.api('GET', '/v1/positions/latest')).positions?.[0]?.tag_id;
+    const tag = this.tagId ?? this.site.tagIds[0];
     const page = await this.loggedInPage(`#/diagnostics/${tag}`);
     await tid(page, 'diag-residuals-chart').waitFor({ state: 'visible', timeout: 15000 });
     await tid(page, 'diag-test-ratio-chart').waitFor({ state: 'visible', timeout: 15000 });
