@@ -244,7 +244,7 @@ class Gateway final : public GatewayControl {
   std::vector<PositionRecord> history_;
   std::vector<Touch> touches_;
   int64_t last_history_post_ns_ = 0;
-  int64_t last_prune_ns_ = 0;
+  int64_t last_prune_ns_ = INT64_MIN / 2;  // first prune at the first batch
   std::atomic<uint32_t> history_retention_days_{30};
   std::atomic<uint32_t> history_batch_ms_{250};
   UdpEndpoints udp_;

@@ -9,6 +9,8 @@ uwb_warnings(uwb_gateway_testutil)
 
 uwb_add_test(NAME gateway_stall_test SOURCES gateway_stall_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
              LABELS integration)
+uwb_add_test(NAME gateway_history_test SOURCES gateway_history_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
+             LABELS integration)
 
 if(TARGET uwb_uwbsim)
   uwb_add_test(NAME gateway_command_test SOURCES gateway_command_test.cpp
