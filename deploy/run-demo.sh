@@ -4,7 +4,9 @@
 # http://127.0.0.1:8080/ (log in with the admin token it prints). Ctrl-C stops both.
 #
 # Environment overrides: UWB_SCENARIO (default firmware/sim/scenarios/paper-room.toml),
-# UWB_STATE_DIR (default build/default/demo-state), UWB_HTTP_PORT (8080), UWB_UDP_PORT (7710),
+# UWB_STATE_DIR (default build/default/demo-state, emptied at every start: the simulated boards are
+# factory-new in each run, with new keys, and uwbd refuses a known board whose key changed; a
+# directory given here is kept as it is), UWB_HTTP_PORT (8080), UWB_UDP_PORT (7710),
 # UWB_GRPC_PORT (50051).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -27,7 +29,9 @@ fi
 cmake --build --preset default -j "$(nproc)" --target "${targets[@]}"
 
 bin=build/default/bin
-mkdir -p "$state"
+if [ -z "${UWB_STATE_DIR:-}" ]; then rm -rf "$state"; fi
+mkdir -p "$(dirname "$state")"
+mkdir -p -m 0700 "$state"
 "$bin/uwbsim" --scenario "$scenario" --write-survey "$state/survey.csv" --calibrated
 
 pids=()
