@@ -4,6 +4,7 @@
 //   2. latency: kernel receive timestamp of the datagram -> subscriber Pop(), p50/p99/max, at half load
 //   3. memory per tracked tag: sizeof of the per-tag state and RSS growth over 10 000 tracked tags
 //   4. start-up: Gateway::Start() with 10 000 devices in the database
+//   and after each run of 1./2.: whether the store thread's position history writer kept up
 // Usage: gateway_bench [seconds=5]
 #include <sys/resource.h>
 #include <unistd.h>
@@ -15,6 +16,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <future>
 #include <memory>
 #include <string>
 #include <thread>
@@ -179,6 +181,38 @@ void Print(const char* name, const RunResult& r) {
               Pct(r.latency_ms, 0.5), Pct(r.latency_ms, 0.99), r.latency_ms.empty() ? NAN : r.latency_ms.back());
 }
 
+// The position history writer: how long after a run the store thread has written everything the
+// gateway handed it (a probe queued behind the last batch), and how much it holds or dropped.
+void HistoryProbe(Site* s, const RunResult& r) {
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));  // > one batch period: the last batch is queued
+  struct Out {
+    size_t buffered = 0;
+    uint64_t dropped = 0;
+    size_t tag0 = 0;
+  };
+  auto p = std::make_shared<std::promise<Out>>();
+  auto f = p->get_future();
+  const auto t0 = Clock::now();
+  s->gateway->RunOnStore([p](Store& st) {
+    Out o;
+    o.buffered = st.buffered_positions();
+    o.dropped = st.dropped_positions();
+    auto q = st.QueryPositions(0x7000, 0, INT64_MAX, 1u << 30, PositionSource::kServer);
+    if (q.ok()) o.tag0 = q->size();
+    p->set_value(o);
+  });
+  if (f.wait_for(std::chrono::seconds(60)) != std::future_status::ready) {
+    std::printf("  history: store thread did not catch up within 60 s\n");
+    return;
+  }
+  const Out o = f.get();
+  std::printf("  history: store thread caught up %.0f ms after the last batch; buffered %zu, dropped %llu; "
+              "tag 0x7000: %zu server samples in the file (it got %llu reports this run)\n",
+              std::chrono::duration<double, std::milli>(Clock::now() - t0).count(), o.buffered,
+              static_cast<unsigned long long>(o.dropped), o.tag0,
+              static_cast<unsigned long long>(r.sent / s->tags.size()));
+}
+
 void MemoryPerTag() {
   ServerEstimator est;
   std::vector<EstimatorAnchor> anchors;
@@ -244,9 +278,12 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("site: 5 anchors, %zu tags, loopback UDP port %u\n", site.tags.size(), site.gateway->udp_port());
-  Print("sustained 20k reports/s", Run(&site, 20000, seconds));
-  Print("half load 10k reports/s", Run(&site, 10000, seconds));
-  Print("flat out", Run(&site, 0, seconds));
+  for (auto [name, rate] : {std::pair{"sustained 20k reports/s", 20000.0}, {"half load 10k reports/s", 10000.0},
+                             {"flat out", 0.0}}) {
+    const RunResult r = Run(&site, rate, seconds);
+    Print(name, r);
+    HistoryProbe(&site, r);
+  }
   std::printf("drops: rate_limited %llu, replayed %llu, auth_failed %llu\n",
               static_cast<unsigned long long>(site.gateway->dropped(DropReason::kRateLimited)),
               static_cast<unsigned long long>(site.gateway->dropped(DropReason::kReplayed)),
