@@ -5,9 +5,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(OpenSSL REQUIRED)
 
 uwb_add_test(NAME api_rest_test SOURCES api_rest_test.cpp
-  LIBS nlohmann_json::nlohmann_json Boost::headers Threads::Threads LABELS process TIMEOUT 300)
+  LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
 uwb_add_test(NAME api_grpc_test SOURCES api_grpc_test.cpp
-  LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers Threads::Threads LABELS process TIMEOUT 300)
+  LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
 # HTTPS / wss / gRPC TLS with a self-signed certificate made by the openssl CLI at run time.
 uwb_add_test(NAME api_tls_test SOURCES api_tls_test.cpp
   LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)

@@ -45,11 +45,21 @@ class LiveSite {
   std::unique_ptr<ChildProcess> sim_;
 };
 
-// A streamed PositionUpdate of the scenario's tag (device id 1) with a server estimate.
-void ExpectTagUpdate(const std::string& frame) {
+// The device id of the scenario's one tag board, as enrolled ("" if not (yet) enrolled).
+std::string TagDeviceId(const UwbdSite& site) {
+  const Reply r = site.Admin(http::verb::get, "/v1/devices");
+  if (!r.json.is_object()) return "";
+  for (const auto& d : r.json["devices"]) {
+    if (d.value("role", "") == "ROLE_TAG") return d.value("id", "");
+  }
+  return "";
+}
+
+// A streamed PositionUpdate of the tag board `tag` with a server estimate.
+void ExpectTagUpdate(const std::string& frame, const std::string& tag) {
   const Json j = Json::parse(frame, nullptr, false);
   ASSERT_TRUE(j.is_object()) << frame;
-  EXPECT_EQ(j.value("tag_id", ""), "1") << frame;
+  EXPECT_EQ(j.value("tag_id", ""), tag) << frame;
   EXPECT_NE(j.value("t_ns", "0"), "0") << frame;
   ASSERT_TRUE(j.contains("server") && j["server"].contains("position")) << frame;
   EXPECT_TRUE(j["measurements"].is_array()) << frame;
@@ -62,18 +72,22 @@ TEST(LiveStreams, WebSocketCarriesBoardUpdatesAndSurvivesAClientThatLeaves) {
   unsigned status = 0;
   WsClient a(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
   ASSERT_TRUE(a.ok());
-  WsClient b(site.http_port(), "/v1/positions:watch?tag_ids=1", site.admin_token(), &status);
-  ASSERT_TRUE(b.ok());
   const std::string first_a = a.Read(kFirstUpdate);
   ASSERT_FALSE(first_a.empty()) << a.closed_reason() << "\n" << site.process().output();
-  ExpectTagUpdate(first_a);
-  ExpectTagUpdate(b.Read(kFirstUpdate));
+  const std::string tag = TagDeviceId(site);
+  ASSERT_FALSE(tag.empty());
+  ExpectTagUpdate(first_a, tag);
+  // A second client filtering on the tag.
+  WsClient b(site.http_port(), "/v1/positions:watch?tag_ids=" + tag, site.admin_token(), &status);
+  ASSERT_TRUE(b.ok());
+  ExpectTagUpdate(b.Read(kFirstUpdate), tag);
+  ExpectTagUpdate(a.Read(), tag);
   a.Abort();  // leaves mid-stream without a close frame
   int64_t last_t = 0;
   for (int i = 0; i < 10; ++i) {
     const std::string f = b.Read();
     ASSERT_FALSE(f.empty()) << b.closed_reason();
-    ExpectTagUpdate(f);
+    ExpectTagUpdate(f, tag);
     const int64_t t = std::stoll(Json::parse(f)["t_ns"].get<std::string>());
     EXPECT_GE(t, last_t);
     last_t = t;
@@ -81,7 +95,7 @@ TEST(LiveStreams, WebSocketCarriesBoardUpdatesAndSurvivesAClientThatLeaves) {
   // A client that connects after the abort still gets updates.
   WsClient c(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
   ASSERT_TRUE(c.ok());
-  ExpectTagUpdate(c.Read(kFirstUpdate));
+  ExpectTagUpdate(c.Read(kFirstUpdate), tag);
   c.Close();
   EXPECT_FALSE(b.Read().empty());
   EXPECT_EQ(site.Get("/healthz", "").status, 200u);
@@ -114,7 +128,7 @@ TEST(LiveStreams, GrpcWatchGetsBoardUpdatesAcrossAUwbdRestart) {
     auto reader = c->positions().WatchPositions(ctx.get(), req);
     api::PositionUpdate u;
     ASSERT_TRUE(reader->Read(&u)) << site.process().output();
-    EXPECT_EQ(u.tag_id(), 1u);
+    EXPECT_EQ(std::to_string(u.tag_id()), TagDeviceId(site));
     ctx->TryCancel();
     while (reader->Read(&u)) {
     }
@@ -126,9 +140,10 @@ TEST(LiveStreams, GrpcWatchGetsBoardUpdatesAcrossAUwbdRestart) {
   };
   ASSERT_TRUE(WaitUntil([&] { return count() >= 5; }, kFirstUpdate)) << site.process().output();
   {
+    const std::string tag = TagDeviceId(site);
     std::lock_guard lock(mu);
     for (const auto& u : got) {
-      EXPECT_EQ(u.tag_id(), 1u);
+      EXPECT_EQ(std::to_string(u.tag_id()), tag);
       EXPECT_GT(u.t_ns(), 0);
     }
     EXPECT_TRUE(got.back().server().valid()) << got.back().DebugString();

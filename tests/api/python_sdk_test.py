@@ -134,7 +134,7 @@ class LivePositionsTest(unittest.TestCase):
 
         def consume(c):
             try:
-                for u in c.watch_positions(tag_ids=[1]):
+                for u in c.watch_positions():
                     got.append(u)
                     if len(got) >= 10:
                         return
@@ -147,8 +147,10 @@ class LivePositionsTest(unittest.TestCase):
             t.join(120)  # failure bound: enrolment, config push and the first fixes
             self.assertFalse(errors, errors)
             self.assertEqual(len(got), 10, "live updates received: %d" % len(got))
+            tags = [d.id for d in c.devices() if d.role == 1]  # ROLE_TAG: the scenario's one tag
+            self.assertEqual(len(tags), 1, c.devices())
             for u in got:
-                self.assertEqual(u.tag_id, 1)
+                self.assertEqual(u.tag_id, tags[0])
                 self.assertGreater(u.t_ns, 0)
             self.assertTrue(any(u.server.valid for u in got))
             self.assertEqual(sorted(u.t_ns for u in got), [u.t_ns for u in got])
