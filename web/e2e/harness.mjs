@@ -252,8 +252,8 @@ export async function launchBrowser() {
  * A new page in its own context that records every console error and uncaught page error in
  * `page.errors` (unless `allow(text)` says the message is expected).
  */
-export async function newPage(browser, { viewport = { width: 1280, height: 800 } } = {}) {
-  const context = await browser.newContext({ viewport });
+export async function newPage(browser, contextOptions = {}) {
+  const context = await browser.newContext({ viewport: { width: 1280, height: 800 }, ...contextOptions });
   const page = await context.newPage();
   page.errors = [];
   page.allowed = [];

@@ -203,6 +203,50 @@ export class Scenarios {
     Scenarios.assertNoErrors(page, 'the diagnostics page');
   }
 
+  /** A tablet-sized touch screen, used by keyboard only: log in, then reach the devices page by Tab. */
+  async keyboardOnTablet() {
+    const width = 768;
+    const page = await newPage(this.browser, { viewport: { width, height: 1024 }, hasTouch: true });
+    this.pages.push(page);
+    await page.goto(this.site.baseUrl);
+    await page.waitForURL(/#\/login$/, { timeout: 15000 });
+    await tid(page, 'login-token').waitFor({ state: 'visible' });
+    const focused = () => page.evaluate(() => document.activeElement?.getAttribute('data-testid') ?? '');
+    await waitFor('the token field to have the focus', async () => (await focused()) === 'login-token', 5000);
+    await page.keyboard.type(this.site.token);
+    await page.keyboard.press('Enter');
+    await page.waitForURL(/#\/map$/, { timeout: 15000 });
+    let reached = false;
+    for (let i = 0; i < 30 && !reached; i++) {
+      await page.keyboard.press('Tab');
+      reached = (await focused()) === 'nav-devices';
+    }
+    if (!reached) throw new Error('Tab never reached the Devices link');
+    await page.keyboard.press('Enter');
+    await page.waitForURL(/#\/devices$/, { timeout: 10000 });
+    await tid(page, 'devices-table').waitFor({ state: 'visible' });
+    await waitFor('device rows', async () => (await tid(page, 'device-row').count()) >= this.site.siteDevices.length, 15000);
+    const overflow = await page.evaluate(() => document.documentElement.scrollWidth);
+    if (overflow > width + 1) throw new Error(`the devices page is ${overflow} px wide on a ${width} px screen`);
+    // Every row's actions can be reached: where the table is wider than the screen its box scrolls,
+    // and a scrolled-to button is fully on screen and the element under its centre.
+    const buttons = tid(page, 'device-identify');
+    const cut = await buttons.evaluateAll((els, w) => els.filter((e) => e.getBoundingClientRect().right > w + 0.5).length, width);
+    if (cut) console.log(`note: on a ${width} px screen ${cut} Identify buttons start off screen (the table scrolls sideways)`);
+    for (let i = 0; i < (await buttons.count()); i++) {
+      const b = buttons.nth(i);
+      await b.scrollIntoViewIfNeeded();
+      const ok = await b.evaluate((e, w) => {
+        const r = e.getBoundingClientRect();
+        const hit = document.elementFromPoint((r.left + r.right) / 2, (r.top + r.bottom) / 2);
+        return r.left >= 0 && r.right <= w + 0.5 && (hit === e || e.contains(hit));
+      }, width);
+      if (!ok) throw new Error(`row ${i}: its Identify button cannot be brought on screen on a ${width} px screen`);
+    }
+    await this.screenshot(page, 'tablet-devices-by-keyboard');
+    Scenarios.assertNoErrors(page, 'the tablet pages');
+  }
+
   async close() {
     for (const p of this.pages) await p.context().close().catch(() => {});
   }
@@ -216,4 +260,5 @@ export const ORDER = [
   ['survey: an edit is acked by every board', 'surveyEditIsAckedByEveryBoard'],
   ['devices: a pending board is approved', 'approvePendingBoard'],
   ['diagnostics: the tag page has its charts', 'diagnostics'],
+  ['tablet, keyboard only: log in and reach the devices page', 'keyboardOnTablet'],
 ];
