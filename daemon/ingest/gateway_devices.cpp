@@ -115,7 +115,9 @@ void Gateway::HandleHello(const FrameHeader& h, const v1::Hello& hello, const Pe
     dev.hello_role = role;
     if (hello.firmware_version() != dev.record.firmware_version) {
       dev.record.firmware_version = hello.firmware_version();
-      touches_.push_back(Touch{h.device_id, now_ns / 1'000'000, hello.firmware_version()});
+      const int64_t seen_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                                  std::chrono::system_clock::now().time_since_epoch()).count();
+      touches_.push_back(Touch{h.device_id, seen_ms, hello.firmware_version()});
     }
     if (!dev.session && !InstallSession(dev)) return Drop(DropReason::kBadHello);
     SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
