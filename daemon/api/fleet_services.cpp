@@ -61,16 +61,30 @@ void ToProto(const ConfigRevision& r, api::ConfigRevision* out) {
   out->set_config_bytes(static_cast<uint32_t>(r.config.size()));
 }
 
+// Runs `change` (Store& -> StoreResult<DeviceRecord>) on the store thread; *out = the device it returned.
+template <typename F>
+grpc::Status DeviceFromStore(const ApiDeps& d, const std::string& what, F change, api::Device* out) {
+  auto [st, r] = Call<StoreResult<DeviceRecord>>(d, what, std::move(change));
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!r->ok()) return ToGrpc(r->status());
+  ToProto(r->value(), out);
+  return grpc::Status::OK;
+}
+
 }  // namespace
 
 // ---------------------------------------------------------------- devices
 
 grpc::Status DevicesServiceImpl::Load(uint64_t id, api::Device* out) {
-  auto [st, r] = Call<StoreResult<DeviceRecord>>(d_, "get device", [id](Store& s) { return s.GetDevice(id); });
-  UWB_API_RETURN_IF_ERROR(st);
-  if (!r->ok()) return ToGrpc(r->status());
-  ToProto(r->value(), out);
-  return grpc::Status::OK;
+  return DeviceFromStore(d_, "get device", [id](Store& s) { return s.GetDevice(id); }, out);
+}
+
+grpc::Status DevicesServiceImpl::AfterGateway(uint64_t id, std::future<ControlResult> change, const std::string& what,
+                                              api::DeviceResponse* out) {
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(WaitGateway(d_, std::move(change), what, &revision));
+  out->set_config_revision(revision);
+  return Load(id, out->mutable_device());
 }
 
 grpc::Status DevicesServiceImpl::ListDevices(grpc::ServerContext* ctx, const api::ListDevicesRequest* req,
@@ -106,13 +120,8 @@ grpc::Status DevicesServiceImpl::ApproveDevice(grpc::ServerContext* ctx, const a
   const uint64_t id = req->id();
   const std::optional<DeviceRole> role = FromProto(req->role());
   if (req->role() != api::ROLE_UNSPECIFIED && !role) return InvalidField("role", "unknown value");
-  if (d_.gateway != nullptr) {
-    int64_t revision = 0;
-    UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->ApproveDevice(id, role), "approve device", &revision));
-    out->set_config_revision(revision);
-    return Load(id, out->mutable_device());
-  }
-  auto [st, r] = Call<StoreResult<DeviceRecord>>(d_, "approve device", [id, role](Store& s) -> StoreResult<DeviceRecord> {
+  if (d_.gateway != nullptr) return AfterGateway(id, d_.gateway->ApproveDevice(id, role), "approve device", out);
+  const auto approve = [id, role](Store& s) -> StoreResult<DeviceRecord> {
     auto dev = s.GetDevice(id);
     if (!dev.ok()) return dev.status();
     if (dev.value().state == DeviceState::kApproved) {
@@ -127,11 +136,8 @@ grpc::Status DevicesServiceImpl::ApproveDevice(grpc::ServerContext* ctx, const a
     const std::optional<uint16_t> addr = LowestFreeShortAddress(used);
     if (!addr) return StoreStatus(StatusCode::kResourceExhausted, "no free UWB short address");
     return s.ApproveDevice(id, *addr, role.value_or(dev.value().role.value_or(DeviceRole::kTag)));
-  });
-  UWB_API_RETURN_IF_ERROR(st);
-  if (!r->ok()) return ToGrpc(r->status());
-  ToProto(r->value(), out->mutable_device());
-  return grpc::Status::OK;
+  };
+  return DeviceFromStore(d_, "approve device", approve, out->mutable_device());
 }
 
 grpc::Status DevicesServiceImpl::RejectDevice(grpc::ServerContext* ctx, const api::RejectDeviceRequest* req,
@@ -139,17 +145,8 @@ grpc::Status DevicesServiceImpl::RejectDevice(grpc::ServerContext* ctx, const ap
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckDeviceId(req->id()));
   const uint64_t id = req->id();
-  if (d_.gateway != nullptr) {
-    int64_t revision = 0;
-    UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->RejectDevice(id), "reject device", &revision));
-    out->set_config_revision(revision);
-    return Load(id, out->mutable_device());
-  }
-  auto [st, r] = Call<StoreResult<DeviceRecord>>(d_, "reject device", [id](Store& s) { return s.RejectDevice(id); });
-  UWB_API_RETURN_IF_ERROR(st);
-  if (!r->ok()) return ToGrpc(r->status());
-  ToProto(r->value(), out->mutable_device());
-  return grpc::Status::OK;
+  if (d_.gateway != nullptr) return AfterGateway(id, d_.gateway->RejectDevice(id), "reject device", out);
+  return DeviceFromStore(d_, "reject device", [id](Store& s) { return s.RejectDevice(id); }, out->mutable_device());
 }
 
 grpc::Status DevicesServiceImpl::SetDeviceRole(grpc::ServerContext* ctx, const api::SetDeviceRoleRequest* req,
@@ -159,12 +156,8 @@ grpc::Status DevicesServiceImpl::SetDeviceRole(grpc::ServerContext* ctx, const a
   const std::optional<DeviceRole> role = FromProto(req->role());
   if (!role) return InvalidField("role", "required: ROLE_TAG or ROLE_ANCHOR");
   const uint64_t id = req->id();
-  auto [st, r] = Call<StoreResult<DeviceRecord>>(d_, "set device role",
-                                                 [id, role](Store& s) { return s.SetDeviceRole(id, *role); });
-  UWB_API_RETURN_IF_ERROR(st);
-  if (!r->ok()) return ToGrpc(r->status());
-  ToProto(r->value(), out->mutable_device());
-  return grpc::Status::OK;
+  return DeviceFromStore(d_, "set device role", [id, role](Store& s) { return s.SetDeviceRole(id, *role); },
+                         out->mutable_device());
 }
 
 grpc::Status DevicesServiceImpl::IdentifyDevice(grpc::ServerContext* ctx, const api::IdentifyDeviceRequest* req,
