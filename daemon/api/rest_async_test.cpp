@@ -8,7 +8,6 @@
 #include <boost/asio/post.hpp>
 #include <condition_variable>
 #include <deque>
-#include <filesystem>
 #include <fstream>
 #include <future>
 #include <mutex>
@@ -20,6 +19,7 @@
 #include "daemon/http/http_test_client.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
+#include "tests/support/process_util.h"
 
 namespace uwb {
 namespace {
@@ -73,9 +73,7 @@ class GatedStore {
 class RestAsyncTest : public ::testing::Test {
  protected:
   void SetUp() override {
-    char tmpl[] = "/tmp/uwb_rest_async_XXXXXX";
-    ASSERT_NE(::mkdtemp(tmpl), nullptr);
-    dir_ = tmpl;
+    dir_ = tmp_.path();
     settings_.state_dir = dir_;
     settings_.grpc_port = 0;
     store_ = std::make_unique<GatedStore>(dir_ + "/uwbd.db");
@@ -113,7 +111,6 @@ class RestAsyncTest : public ::testing::Test {
     http_.reset();
     api_.reset();
     store_.reset();
-    std::filesystem::remove_all(dir_);
   }
 
   // Sends a request on its own connection and returns a future of the response.
@@ -130,6 +127,7 @@ class RestAsyncTest : public ::testing::Test {
     });
   }
 
+  testing::TempDir tmp_{"uwb_rest_async"};
   std::string dir_;
   Settings settings_;
   boost::asio::io_context io_;
