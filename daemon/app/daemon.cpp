@@ -96,11 +96,16 @@ bool Daemon::StartUp(std::string* error) {
     StaticFilesOptions web_options;
     web_options.root = settings_.web_root;
     std::string warning;
-    web_ = StaticFiles::Open(web_options, error, &warning);
-    if (!web_) return false;
+    std::string web_error;
+    web_ = StaticFiles::Open(web_options, &web_error, &warning);
     if (!warning.empty()) spdlog::warn("{}", warning);
-    routes_.SetFallback([web = web_.get()](const HttpRequest& req, const RouteParams&) { return web->Serve(req); });
-    spdlog::info("web UI: static files from {}", web_->root());
+    if (web_) {
+      routes_.SetFallback([web = web_.get()](const HttpRequest& req, const RouteParams&) { return web->Serve(req); });
+      spdlog::info("web UI: static files from {}", web_->root());
+    } else {
+      // The API is the product; a missing dashboard must not take the site down.
+      spdlog::warn("web UI disabled: {} (the API and the boards are unaffected)", web_error);
+    }
   }
   HttpServerOptions http_options;
   http_options.bind_address = settings_.bind;

@@ -131,12 +131,20 @@ TEST_F(DaemonTest, ServesTheWebRootBehindTheRoutes) {
   EXPECT_EQ(rc, 0);
 }
 
-TEST_F(DaemonTest, MissingWebRootFailsStartUp) {
+TEST_F(DaemonTest, MissingWebRootDisablesOnlyTheUi) {
   settings_.web_root = root_ + "/no-such-web";
   Daemon d(CommandLine{}, settings_);
   d.AddComponent(std::make_unique<RecordingComponent>("a", &journal_));
-  EXPECT_EQ(d.Run(), 1);
-  EXPECT_EQ(journal_.events, (std::vector<std::string>{"start a", "stop a", "hook a"}));
+  int rc = -1;
+  std::thread runner([&] { rc = d.Run(); });
+  for (int i = 0; i < 2000 && !d.ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_TRUE(d.ready());
+  const uint16_t port = d.http_port();
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/").result(), boost::beast::http::status::not_found);
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/healthz").body(), "{\"status\":\"ok\"}");
+  d.RequestStop();
+  runner.join();
+  EXPECT_EQ(rc, 0);
 }
 
 }  // namespace
