@@ -4,12 +4,17 @@
 
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/ssl.hpp>
 #include <boost/beast/core/tcp_stream.hpp>
+#include <boost/beast/ssl.hpp>
 #include <future>
+#include <mutex>
 #include <stdexcept>
 #include <thread>
 
 #include "daemon/http/http_test_client.h"
+#include "tests/support/process_util.h"
+#include "tests/support/tls_cert.h"
 
 namespace uwb {
 namespace {
@@ -37,6 +42,15 @@ class HttpServerTest : public ::testing::Test {
     });
     router_.Add(HttpVerb::get, "/boom", [](const HttpRequest&, const RouteParams&) -> HttpResponse {
       throw std::runtime_error("kaboom \"x\"");
+    });
+    // Parks the responder; the test answers later from its own thread.
+    router_.AddAsync(HttpVerb::get, "/slow", [this](const HttpRequest& req, const RouteParams&, HttpResponder r) {
+      std::lock_guard lock(slow_mu_);
+      slow_version_ = req.version();
+      slow_.push_back(std::move(r));
+    });
+    router_.AddAsync(HttpVerb::get, "/async-boom", [](const HttpRequest&, const RouteParams&, HttpResponder) {
+      throw std::runtime_error("async kaboom");
     });
     router_.AddUpgrade("/stream", [](HttpUpgradeStream upgraded, HttpRequest, const RouteParams&) {
       auto& stream = std::get<HttpPlainStream>(upgraded);
@@ -77,10 +91,110 @@ class HttpServerTest : public ::testing::Test {
   boost::asio::io_context io_;
   boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_ =
       boost::asio::make_work_guard(io_);
+  size_t parked() {
+    std::lock_guard lock(slow_mu_);
+    return slow_.size();
+  }
+  HttpResponder TakeParked() {
+    std::lock_guard lock(slow_mu_);
+    HttpResponder r = std::move(slow_.front());
+    slow_.erase(slow_.begin());
+    return r;
+  }
+
   HttpRouter router_;
   std::unique_ptr<HttpServer> server_;
   std::thread thread_;
+  std::mutex slow_mu_;
+  std::vector<HttpResponder> slow_;
+  unsigned slow_version_ = 11;
 };
+
+TEST_F(HttpServerTest, AsyncRouteAnswersLaterWhileOtherConnectionsAreServed) {
+  StartServer({});
+  TestHttpConnection slow("127.0.0.1", port());
+  auto pending = std::async(std::launch::async, [&] { return slow.Request(http::verb::get, "/slow"); });
+  ASSERT_TRUE(testing::WaitUntil([&] { return parked() == 1; }, std::chrono::seconds(30)));
+  // The one io thread serves another connection while /slow waits.
+  TestHttpConnection other("127.0.0.1", port());
+  EXPECT_EQ(other.Request(http::verb::get, "/healthz").result(), HttpStatus::ok);
+  EXPECT_EQ(pending.wait_for(std::chrono::milliseconds(0)), std::future_status::timeout);
+  // Answer from this (non-io) thread; a second answer to the same request is ignored.
+  HttpResponder respond = TakeParked();
+  HttpRequest head;
+  head.version(slow_version_);
+  respond(JsonResponse(head, HttpStatus::accepted, "{\"late\":true}"));
+  respond(JsonResponse(head, HttpStatus::ok, "{\"twice\":true}"));
+  auto res = pending.get();
+  EXPECT_EQ(res.result(), HttpStatus::accepted);
+  EXPECT_EQ(res.body(), "{\"late\":true}");
+  // The connection goes on with its next request.
+  EXPECT_EQ(slow.Request(http::verb::get, "/healthz").result(), HttpStatus::ok);
+  auto boom = slow.Request(http::verb::get, "/async-boom");
+  EXPECT_EQ(boom.result(), HttpStatus::internal_server_error);
+  EXPECT_NE(boom.body().find("async kaboom"), std::string::npos);
+}
+
+TEST_F(HttpServerTest, HttpsServesKeepAliveAndDropsPlainHttp) {
+  testing::TempDir dir("uwb_https");
+  HttpServerOptions o;
+  ASSERT_TRUE(testing::MakeSelfSignedCert(dir.path(), &o.tls_cert_file, &o.tls_key_file));
+  o.idle_timeout = std::chrono::milliseconds(2000);
+  StartServer(o);
+  EXPECT_TRUE(server_->tls());
+  boost::asio::io_context io;
+  boost::asio::ssl::context ctx(boost::asio::ssl::context::tls_client);
+  ctx.load_verify_file(o.tls_cert_file);
+  ctx.set_verify_mode(boost::asio::ssl::verify_peer);
+  boost::beast::ssl_stream<boost::asio::ip::tcp::socket> s(io, ctx);
+  s.set_verify_callback(boost::asio::ssl::host_name_verification("localhost"));
+  boost::beast::get_lowest_layer(s).connect({boost::asio::ip::make_address("127.0.0.1"), port()});
+  s.handshake(boost::asio::ssl::stream_base::client);
+  for (int i = 0; i < 2; ++i) {
+    HttpRequest req(http::verb::post, "/echo", 11);
+    req.set(http::field::host, "localhost");
+    req.body() = "tls " + std::to_string(i);
+    req.prepare_payload();
+    http::write(s, req);
+    boost::beast::flat_buffer buf;
+    HttpResponse res;
+    http::read(s, buf, res);
+    EXPECT_EQ(res.body(), "tls " + std::to_string(i));
+  }
+  EXPECT_EQ(server_->connection_count(), 1u);
+  // Plain HTTP on the HTTPS port: no HTTP answer, the connection is closed.
+  TestHttpConnection plain("127.0.0.1", port());
+  plain.WriteRaw("GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+  std::string got;
+  char c;
+  boost::beast::error_code ec;
+  while (!ec) {
+    if (plain.socket().read_some(boost::asio::buffer(&c, 1), ec) == 1) got += c;
+  }
+  EXPECT_EQ(got.rfind("HTTP/", 0), std::string::npos) << got;
+}
+
+TEST(HttpServerTls, UnusableFilesFailStartWithTheFileAndReason) {
+  testing::TempDir dir("uwb_https_bad");
+  std::string cert, key;
+  ASSERT_TRUE(testing::MakeSelfSignedCert(dir.path(), &cert, &key));
+  boost::asio::io_context io;
+  HttpRouter router;
+  auto start = [&](std::string c, std::string k) {
+    HttpServerOptions o;
+    o.port = 0;
+    o.tls_cert_file = std::move(c);
+    o.tls_key_file = std::move(k);
+    HttpServer server(io, &router, o);
+    std::string error;
+    EXPECT_FALSE(server.Start(&error));
+    return error;
+  };
+  EXPECT_NE(start(cert, "").find("both a certificate and a key file"), std::string::npos);
+  EXPECT_NE(start(dir.path() + "/none.pem", key).find("cannot load certificate chain " + dir.path() + "/none.pem"),
+            std::string::npos);
+  EXPECT_NE(start(cert, cert).find("cannot load private key " + cert), std::string::npos);
+}
 
 TEST_F(HttpServerTest, HealthzAndKeepAlive) {
   StartServer({});

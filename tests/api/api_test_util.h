@@ -27,23 +27,13 @@
 #include <vector>
 
 #include "tests/support/process_util.h"
+#include "tests/support/tls_cert.h"
 
 namespace uwb::testing {
 
 namespace http = boost::beast::http;
 namespace ssl = boost::asio::ssl;
 using Json = nlohmann::json;
-
-// Makes a self-signed certificate for "localhost" / 127.0.0.1 (P-256) with the openssl CLI;
-// *cert and *key are the PEM file paths. The certificate is its own root (the client's CA file).
-inline bool MakeSelfSignedCert(const std::string& dir, std::string* cert, std::string* key) {
-  *cert = dir + "/cert.pem";
-  *key = dir + "/key.pem";
-  const std::string cmd = "openssl req -x509 -newkey ec -pkeyopt ec_paramgen_curve:prime256v1 -nodes -days 2 "
-                          "-subj /CN=localhost -addext subjectAltName=DNS:localhost,IP:127.0.0.1 -keyout " +
-                          *key + " -out " + *cert + " >" + dir + "/openssl.log 2>&1";
-  return std::system(cmd.c_str()) == 0;
-}
 
 // A client TLS context trusting only `ca_file` and checking the name "localhost".
 inline std::unique_ptr<boost::asio::ssl::context> ClientTls(const std::string& ca_file) {
