@@ -1,4 +1,5 @@
 // SitesService and AnchorsService: the site, its floor plan and the anchor survey.
+#include <charconv>
 #include <cstdio>
 
 #include "daemon/api/api_services.h"
@@ -72,10 +73,11 @@ grpc::Status ReloadGateway(const ApiDeps& d, const std::string& anchor_id, int64
   return WaitGateway(d, d.gateway->UpsertAnchor(edit), "config push", revision);
 }
 
+// Shortest text that reads back to exactly `v` ("0.81", not "0.81000000000000005").
 std::string CsvNumber(double v) {
   char buf[64];
-  std::snprintf(buf, sizeof buf, "%.17g", v);
-  return buf;
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
 }
 
 }  // namespace

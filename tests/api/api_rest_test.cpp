@@ -102,7 +102,7 @@ TEST_F(RestApiTest, AnchorsCrudHistoryImportExport) {
   EXPECT_NE(h.json["entries"][0]["who"].get<std::string>().find("token:"), std::string::npos);
 
   Reply imp = site_->Admin(V::post, "/v1/anchors:import",
-                           R"({"csv":"id,x,y,z\nA1,9,9,9\nA2,4,0,2.5\n"})");
+                           R"({"csv":"id,x,y,z\nA1,9,9,9\nA2,0.81,0.3,2.5\n"})");
   ASSERT_EQ(imp.status, 200u) << imp.body;
   EXPECT_EQ(imp.json["added"], Json::array({"A2"}));
   EXPECT_EQ(imp.json["kept_existing"], Json::array({"A1"}));
@@ -111,6 +111,8 @@ TEST_F(RestApiTest, AnchorsCrudHistoryImportExport) {
   Reply ex = site_->Admin(V::get, "/v1/anchors:export");
   ASSERT_EQ(ex.status, 200u);
   EXPECT_NE(ex.json["csv"].get<std::string>().find("A1,1.75,2,2.5,"), std::string::npos) << ex.body;
+  // Shortest round-trip text, not 17 significant digits ("0.29999999999999999").
+  EXPECT_NE(ex.json["csv"].get<std::string>().find("A2,0.81,0.3,2.5,"), std::string::npos) << ex.body;
   EXPECT_EQ(ex.json["rows"].size(), 2u);
 
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/A2").status, 200u);

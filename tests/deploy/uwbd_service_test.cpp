@@ -105,14 +105,15 @@ TEST_F(ServiceUnitTest, SecurityExposureAtMost2) {
   EXPECT_LE(exposure, 2.0) << out;
 }
 
-TEST(ShippedConfig, ParsesAndMatchesDefaultsExceptBind) {
+TEST(ShippedConfig, ParsesAndMatchesDefaultsExceptBindAndWebRoot) {
   CommandLine cli;
   cli.config_file = std::string(UWB_SOURCE_DIR) + "/deploy/uwbd.toml";
   Settings s;
   std::string error;
   ASSERT_TRUE(LoadSettings(cli, &s, &error)) << error;
   Settings expected;
-  expected.bind = "0.0.0.0";  // a real site must be reachable by its boards
+  expected.bind = "0.0.0.0";                  // a real site must be reachable by its boards
+  expected.web_root = "/usr/share/uwbd/web";  // where `cmake --install --component web` puts it
   EXPECT_EQ(s, expected) << SettingsToToml(s);
 }
 
