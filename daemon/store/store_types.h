@@ -154,9 +154,10 @@ struct SettingRecord {
 
 // ---- sites ----
 
-// Floor plan placement: pixel (u, v) of the image maps to the site frame by
-//   site = R(rotation_rad) * ((u, v) - origin_px) / scale_px_per_m
-// i.e. origin_px is the pixel of the site origin and rotation turns image axes into site axes.
+// Floor plan placement: the image pixel at (column, row), row 0 at the top, maps to the site frame by
+//   site = R(rotation_rad) * (column - origin_x_px, origin_y_px - row) / scale_px_per_m
+// i.e. origin_px is the pixel of the site origin, image up is site +y (not mirrored) and rotation
+// turns image axes into site axes (as the dashboard draws it, web/README.md).
 struct SiteFields {
   std::string name;  // 1..64 characters, unique
   double scale_px_per_m = 1;  // > 0
