@@ -21,6 +21,7 @@
 #include "daemon/ingest/gateway.h"
 #include "daemon/metrics/metrics_registry.h"
 #include "firmware/sim/uwbsim/sim_site.h"
+#include "tests/gateway/gateway_rig.h"
 #include "tests/gateway/test_board.h"
 
 namespace uwb::testing {
@@ -107,24 +108,14 @@ double MetricValue(const MetricsRegistry& m, const std::string& series) {
 }
 
 TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
-  ASSERT_TRUE(ProtocolInit().ok());
-  char tmpl[] = "/tmp/uwbd-command-XXXXXX";
-  const std::string dir = ::mkdtemp(tmpl);
-  KeyPair gw;
-  ASSERT_TRUE(GenerateKeyPair(&gw).ok());
-  MetricsRegistry metrics;
-  PositionHub hub(&metrics);
-  GatewayOptions o;
-  o.state_dir = dir;
-  o.udp_port = 0;
-  o.enroll = EnrollMode::kAuto;
-  auto g = std::make_unique<Gateway>(o, gw, &metrics, &hub);
+  GatewayRig rig("uwbd-command");
+  auto g = std::make_unique<Gateway>(rig.options, rig.key, &rig.metrics, &rig.hub);
   std::string error;
   ASSERT_TRUE(g->Start(&error)) << error;
 
   auto scenario = sim::LoadScenario(std::string(UWB_GATEWAY_TEST_DIR) + "/paper-room-static.toml");
   ASSERT_TRUE(scenario.ok());
-  LiveSite live(scenario.scenario(), gw.public_key, g->udp_port());
+  LiveSite live(scenario.scenario(), rig.key.public_key, g->udp_port());
   const size_t tag = live.IndexOf(sim::BoardRole::kTag);
   const size_t anchor = live.IndexOf(sim::BoardRole::kAnchor);
   ASSERT_TRUE(live.RunUntil([&] {
@@ -144,9 +135,9 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_NE(r.command_id, 0u);
   ASSERT_TRUE(live.RunUntil([&] { return live.site().platform(tag).io.led(0); }, 2000));
-  EXPECT_TRUE(live.RunUntil([&] { return MetricValue(metrics, "uwbd_command_acks_total{result=\"done\"}") == 1; },
+  EXPECT_TRUE(live.RunUntil([&] { return MetricValue(rig.metrics, "uwbd_command_acks_total{result=\"done\"}") == 1; },
                             2000));
-  EXPECT_EQ(MetricValue(metrics, "uwbd_commands_sent_total"), 1);
+  EXPECT_EQ(MetricValue(rig.metrics, "uwbd_commands_sent_total"), 1);
   ASSERT_TRUE(live.RunUntil([&] { return !live.site().platform(tag).io.led(0); }, 4000));
   const double lit_s = std::chrono::duration<double>(Clock::now() - t_sent).count();
   EXPECT_GT(lit_s, 1.0) << "the LED went off before the requested 1.5 s";
@@ -163,7 +154,7 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   // A pending device (manual enrolment) is refused; so is an approved one not heard from since
   // the gateway started.
   g->SetEnrollMode(EnrollMode::kManual);
-  TestBoard pending(0x5151, 9, gw.public_key, g->udp_port());
+  TestBoard pending(0x5151, 9, rig.key.public_key, g->udp_port());
   ASSERT_TRUE(pending.Send(pending.HelloFrame()));
   ControlResult p;
   for (int i = 0; i < 100; ++i) {
@@ -175,12 +166,11 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   g->Stop();
   MetricsRegistry metrics2;
   PositionHub hub2(&metrics2);
-  g = std::make_unique<Gateway>(o, gw, &metrics2, &hub2);
+  g = std::make_unique<Gateway>(rig.options, rig.key, &metrics2, &hub2);
   ASSERT_TRUE(g->Start(&error)) << error;
   const ControlResult silent = Wait(g->SendCommand(live.DeviceId(tag), BoardCommand::kIdentify, 100));
   EXPECT_EQ(silent.code, StatusCode::kFailedPrecondition) << silent.message;
   g->Stop();
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

@@ -14,6 +14,7 @@
 #include "daemon/ingest/gateway.h"
 #include "daemon/metrics/metrics_registry.h"
 #include "daemon/store/store.h"
+#include "tests/gateway/gateway_rig.h"
 #include "tests/gateway/test_board.h"
 
 namespace uwb::testing {
@@ -58,10 +59,8 @@ v1::Uplink PositionUplink(int i) {
 }
 
 TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
-  ASSERT_TRUE(ProtocolInit().ok());
-  char tmpl[] = "/tmp/uwbd-history-XXXXXX";
-  const std::string dir = ::mkdtemp(tmpl);
-  const std::string db = dir + "/uwbd.db";
+  GatewayRig rig("uwbd-history");
+  const std::string db = rig.dir.path() + "/uwbd.db";
   const int64_t t_start = RealNs();
   {
     auto store = Store::Open(db);
@@ -75,21 +74,13 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
     ASSERT_TRUE((*store)->AppendPositions(std::vector<PositionRecord>{old, recent}).ok());
     ASSERT_TRUE((*store)->FlushPositions().ok());
   }
-  KeyPair gw;
-  ASSERT_TRUE(GenerateKeyPair(&gw).ok());
-  MetricsRegistry metrics;
-  PositionHub hub(&metrics);
-  GatewayOptions o;
-  o.state_dir = dir;
-  o.udp_port = 0;
-  o.enroll = EnrollMode::kAuto;
-  o.history_retention_days = 30;
-  o.history_batch_ms = 100;
-  auto g = std::make_unique<Gateway>(o, gw, &metrics, &hub);
+  rig.options.history_retention_days = 30;
+  rig.options.history_batch_ms = 100;
+  auto g = std::make_unique<Gateway>(rig.options, rig.key, &rig.metrics, &rig.hub);
   std::string error;
   ASSERT_TRUE(g->Start(&error)) << error;
 
-  TestBoard tag(kTag, 4, gw.public_key, g->udp_port());
+  TestBoard tag(kTag, 4, rig.key.public_key, g->udp_port());
   ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
   v1::DownlinkMessage m;
   ASSERT_TRUE(tag.ReceiveItem(v1::DownlinkMessage::kWelcome, &m, 2000));
@@ -120,11 +111,11 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
   // More reports, then a clean stop: every sample is in the file.
   for (int i = kReports; i < 2 * kReports; ++i) ASSERT_TRUE(tag.Send(tag.SealedFrame(PositionUplink(i))));
   const auto received = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  while (MetricValue(metrics, "uwbd_position_reports_total") < 2 * kReports &&
+  while (MetricValue(rig.metrics, "uwbd_position_reports_total") < 2 * kReports &&
          std::chrono::steady_clock::now() < received) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  ASSERT_EQ(MetricValue(metrics, "uwbd_position_reports_total"), 2 * kReports);
+  ASSERT_EQ(MetricValue(rig.metrics, "uwbd_position_reports_total"), 2 * kReports);
   g->Stop();
   g.reset();
   auto store = Store::Open(db);
@@ -137,7 +128,6 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
   ASSERT_EQ(latest->size(), 1u);
   EXPECT_NEAR((*latest)[0].x_m, 1.0 + 0.01 * (2 * kReports - 1), 1e-6);
   store->reset();
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace

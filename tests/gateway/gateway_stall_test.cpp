@@ -11,32 +11,23 @@
 #include "daemon/hub/position_hub.h"
 #include "daemon/ingest/gateway.h"
 #include "daemon/metrics/metrics_registry.h"
+#include "tests/gateway/gateway_rig.h"
 #include "tests/gateway/test_board.h"
 
 namespace uwb::testing {
 namespace {
 
 TEST(GatewayStall, StalledSubscriberDoesNotSlowIngest) {
-  ASSERT_TRUE(ProtocolInit().ok());
-  char tmpl[] = "/tmp/uwbd-stall-XXXXXX";
-  const std::string dir = ::mkdtemp(tmpl);
-  KeyPair gw;
-  ASSERT_TRUE(GenerateKeyPair(&gw).ok());
-  MetricsRegistry metrics;
-  PositionHub hub(&metrics);
-  GatewayOptions o;
-  o.state_dir = dir;
-  o.udp_port = 0;
-  o.enroll = EnrollMode::kAuto;
-  o.rate_limit = RateLimitOptions{1e6, 1e5, 1024};
-  Gateway g(o, gw, &metrics, &hub);
+  GatewayRig rig("uwbd-stall");
+  rig.options.rate_limit = RateLimitOptions{1e6, 1e5, 1024};
+  Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
   std::string error;
   ASSERT_TRUE(g.Start(&error)) << error;
 
-  auto stalled = hub.Subscribe({16, nullptr, "stalled"});
+  auto stalled = rig.hub.Subscribe({16, nullptr, "stalled"});
   std::atomic<uint64_t> live_count{0};
   std::atomic<bool> stop{false};
-  auto live = hub.Subscribe({4096, nullptr, "live"});
+  auto live = rig.hub.Subscribe({4096, nullptr, "live"});
   std::thread consumer([&] {
     PositionUpdate u;
     while (!stop) {
@@ -44,7 +35,7 @@ TEST(GatewayStall, StalledSubscriberDoesNotSlowIngest) {
     }
   });
 
-  TestBoard tag(0x77, 3, gw.public_key, g.udp_port());
+  TestBoard tag(0x77, 3, rig.key.public_key, g.udp_port());
   ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
   v1::DownlinkMessage m;
   ASSERT_TRUE(tag.ReceiveItem(v1::DownlinkMessage::kWelcome, &m, 2000));
@@ -57,17 +48,17 @@ TEST(GatewayStall, StalledSubscriberDoesNotSlowIngest) {
     // Pace to what loopback socket buffers absorb (the gateway is not the bottleneck here).
     if (i % 256 == 255) {
       const auto pace_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
-      while (hub.published() + 512 < uint64_t(i) && std::chrono::steady_clock::now() < pace_deadline) {
+      while (rig.hub.published() + 512 < uint64_t(i) && std::chrono::steady_clock::now() < pace_deadline) {
         std::this_thread::sleep_for(std::chrono::microseconds(100));
       }
     }
   }
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(10);
-  while (hub.published() < uint64_t(kReports) && std::chrono::steady_clock::now() < deadline) {
+  while (rig.hub.published() < uint64_t(kReports) && std::chrono::steady_clock::now() < deadline) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_EQ(hub.published(), uint64_t(kReports));
+  EXPECT_EQ(rig.hub.published(), uint64_t(kReports));
   EXPECT_GE(stalled->dropped(), uint64_t(kReports - 16));
   EXPECT_EQ(stalled->size(), 16u);
   const auto live_deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
@@ -82,7 +73,6 @@ TEST(GatewayStall, StalledSubscriberDoesNotSlowIngest) {
   stop = true;
   consumer.join();
   g.Stop();
-  std::filesystem::remove_all(dir);
 }
 
 }  // namespace
