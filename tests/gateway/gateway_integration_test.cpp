@@ -25,6 +25,7 @@
 
 #include "core/common/scalar.h"
 #include "tests/gateway/test_board.h"
+#include "tests/support/process_util.h"
 
 namespace uwb::testing {
 namespace {
@@ -33,10 +34,6 @@ namespace fs = std::filesystem;
 using Clock = std::chrono::steady_clock;
 using nlohmann::json;
 
-std::string TempDir() {
-  char tmpl[] = "/tmp/uwbd-gwtest-XXXXXX";
-  return ::mkdtemp(tmpl);
-}
 
 std::string ReadFile(const std::string& p) {
   std::ifstream in(p);
@@ -202,7 +199,8 @@ Latest LatestPositions(uint16_t port, const std::string& token) {
 // REST reaching the uwbsim tag, a survey edit acked by every board within 2 s, and a restart that
 // keeps survey, devices and keys (the boards keep working).
 TEST(GatewayIntegration, PaperRoomEnrolPositionSurveyEditRestart) {
-  const std::string dir = TempDir();
+  const testing::TempDir temp("uwbd-gwtest");  // removed at the end of the test
+  const std::string& dir = temp.path();
   Spawn({UWBSIM_BIN, "--scenario", kScenario, "--write-survey", dir + "/survey.csv", "--calibrated"},
         dir + "/sim-survey.log");
   ASSERT_TRUE(WaitFor([&] { return fs::exists(dir + "/survey.csv") && fs::file_size(dir + "/survey.csv") > 100; }, 5000));
@@ -333,7 +331,8 @@ TEST(GatewayIntegration, PaperRoomEnrolPositionSurveyEditRestart) {
 // garbage, wrong-key, unknown-device and truncated datagrams are rejected and counted, a Hello
 // with another key leaves the approved board as it is, and a good frame still gets through.
 TEST(GatewayIntegration, ManualEnrolmentAndBadDatagramsAreCounted) {
-  const std::string dir = TempDir();
+  const testing::TempDir temp("uwbd-gwtest");  // removed at the end of the test
+  const std::string& dir = temp.path();
   Uwbd d = StartUwbd(dir, {"--enroll", "manual"});
   const std::string token = AdminToken(dir);
   ASSERT_FALSE(token.empty());
@@ -432,7 +431,8 @@ TEST(GatewayIntegration, ManualEnrolmentAndBadDatagramsAreCounted) {
 
 // kill -9 during a burst of survey edits loses no acknowledged edit.
 TEST(GatewayIntegration, KillDuringSurveyEditsLosesNoAcknowledgedEdit) {
-  const std::string dir = TempDir();
+  const testing::TempDir temp("uwbd-gwtest");  // removed at the end of the test
+  const std::string& dir = temp.path();
   Uwbd d = StartUwbd(dir, {"--enroll", "manual"});
   const std::string token = AdminToken(dir);
   ASSERT_FALSE(token.empty());
