@@ -123,6 +123,11 @@ const std::vector<SettingDef>& Table() {
              &Settings::position_history_retention_days, 1, 36500),
       IntDef("position_batch_ms", "Position history is written in batches this often, ms (a crash loses at "
              "most one batch).", true, &Settings::position_batch_ms, 1, 60000),
+      IntDef("position_downsample_ms", "Position history older than position_downsample_after_hours keeps one "
+             "sample per tag and source per this many ms; 0: keep every sample.", true,
+             &Settings::position_downsample_ms, 0, 3600000),
+      IntDef("position_downsample_after_hours", "Age in hours from which position history is downsampled.", true,
+             &Settings::position_downsample_after_hours, 0, 876000),
       StringDef("web_root", "Directory of the web UI's static files; empty: no web UI.", false,
                 &Settings::web_root),
       StringDef("api_tls_cert", "PEM certificate (chain) file: the gRPC port serves TLS only; empty: plaintext.",

@@ -32,6 +32,9 @@ struct Settings {
   std::string log_level = "info";          // trace|debug|info|warn|error|critical|off  [live]
   uint32_t position_history_retention_days = 30;  // days of position history kept     [live]
   uint32_t position_batch_ms = 250;        // position history write batch, ms          [live]
+  uint32_t position_downsample_ms = 1000;  // history older than the next one: one sample per tag,
+                                           // source and this many ms; 0 = keep every sample  [live]
+  uint32_t position_downsample_after_hours = 24;  // age at which history is downsampled, hours [live]
   std::string web_root;                    // static files for the web UI; "" = none    [restart]
   std::string api_tls_cert;                // PEM certificate chain for gRPC TLS; "" = plaintext [restart]
   std::string api_tls_key;                 // PEM private key of api_tls_cert           [restart]

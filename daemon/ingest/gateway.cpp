@@ -67,7 +67,8 @@ Gateway::Gateway(GatewayOptions options, const KeyPair& gateway_key, MetricsRegi
       tick_timer_(io_),
       rate_limiter_(options_.rate_limit),
       hello_limiter_(options_.hello_rate_limit) {
-  SetHistoryOptions(options_.history_retention_days, options_.history_batch_ms);
+  SetHistoryOptions(options_.history_retention_days, options_.history_batch_ms, options_.history_downsample_ms,
+                    options_.history_downsample_after_hours);
   ranges_.reserve(64);
   history_.reserve(1024);
   RegisterMetrics();
@@ -80,9 +81,12 @@ Gateway::~Gateway() {
 
 void Gateway::SetEnrollMode(EnrollMode mode) { enroll_mode_ = static_cast<int>(mode); }
 
-void Gateway::SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms) {
+void Gateway::SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms, uint32_t downsample_ms,
+                                uint32_t downsample_after_hours) {
   history_retention_days_ = retention_days;
   history_batch_ms_ = std::max<uint32_t>(1, batch_ms);
+  history_downsample_ms_ = downsample_ms;
+  history_downsample_after_hours_ = downsample_after_hours;
 }
 
 uint64_t Gateway::dropped(DropReason r) const { return drops_[size_t(r)]->value(); }
@@ -451,8 +455,14 @@ void Gateway::AppendHistory(uint64_t tag, int64_t t_ns, PositionSource source, c
 void Gateway::PostHistory(int64_t now_ns, bool force) {
   if (!force && now_ns - last_history_post_ns_ < int64_t(history_batch_ms_.load()) * 1'000'000) return;
   last_history_post_ns_ = now_ns;
-  const uint32_t retention = history_retention_days_.load();
-  const bool prune = !force && retention > 0 && now_ns - last_prune_ns_ > 600'000'000'000;
+  HistoryPolicy policy;
+  if (const uint32_t days = history_retention_days_.load(); days > 0) policy.retention_days = int(days);
+  if (const uint32_t ms = history_downsample_ms_.load(); ms > 0) {
+    policy.downsample_interval_ms = int64_t(ms);
+    policy.downsample_older_than_ms = int64_t(history_downsample_after_hours_.load()) * 3'600'000;
+  }
+  const bool prune = !force && (policy.retention_days || policy.downsample_interval_ms) &&
+                     now_ns - last_prune_ns_ > 600'000'000'000;
   if (prune) last_prune_ns_ = now_ns;
   if (history_.empty() && touches_.empty() && !prune) return;
   struct Batch {
@@ -463,21 +473,21 @@ void Gateway::PostHistory(int64_t now_ns, bool force) {
   batch->samples.swap(history_);
   batch->touches.swap(touches_);
   history_.reserve(batch->samples.capacity());
-  OnStore([batch, prune, retention](Store& s) {
+  OnStore([batch, prune, policy](Store& s) {
     for (Touch& t : batch->touches) s.TouchDevice(t.device_id, t.seen_at_ms, std::move(t.firmware_version));
     if (!batch->samples.empty()) {
       if (auto st = s.AppendPositions(batch->samples); !st.ok()) spdlog::warn("position history: {}", st.ToString());
     }
     if (auto st = s.FlushPositions(); !st.ok()) spdlog::warn("position history flush: {}", st.ToString());
     if (prune) {
-      HistoryPolicy policy;
-      policy.retention_days = int(retention);
       timespec ts{};
       clock_gettime(CLOCK_REALTIME, &ts);
       auto r = s.PruneHistory(policy, int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec);
-      if (!r.ok()) spdlog::warn("position history retention: {}", r.status().ToString());
-      else if (r->deleted_by_retention > 0) {
-        spdlog::info("position history: {} samples older than {} days deleted", r->deleted_by_retention, retention);
+      if (!r.ok()) {
+        spdlog::warn("position history retention: {}", r.status().ToString());
+      } else if (r->deleted_by_retention > 0 || r->deleted_by_downsampling > 0) {
+        spdlog::info("position history: {} samples older than {} days deleted, {} thinned by downsampling",
+                     r->deleted_by_retention, policy.retention_days.value_or(0), r->deleted_by_downsampling);
       }
     }
   });

@@ -20,7 +20,8 @@
 // committed. Position history: server estimates and tag-reported positions are collected on the
 // gateway thread and handed to the store thread every history_batch_ms as one batch (one
 // synchronous=NORMAL transaction, with the devices' last-seen times); history older than
-// history_retention_days is pruned every 10 minutes.
+// history_retention_days is pruned, and history older than history_downsample_after_hours thinned to
+// one sample per tag, source and history_downsample_ms, every 10 minutes (and at the first batch).
 // Thread-safety: Start/Stop from one thread; GatewayControl, RunOnStore, SetEnrollMode and
 // SetHistoryOptions from any.
 #pragma once
@@ -77,6 +78,8 @@ struct GatewayOptions {
   BackoffOptions backoff;                   // ConfigPush retransmission
   uint32_t history_retention_days = 30;     // position history kept (days); 0 = forever
   uint32_t history_batch_ms = 250;          // position history batch period (a crash loses at most one)
+  uint32_t history_downsample_ms = 1000;    // older history: one sample per tag, source and interval; 0 = off
+  uint32_t history_downsample_after_hours = 24;  // age from which history is downsampled
 };
 
 // Drop reasons (label values of uwbd_datagrams_dropped_total).
@@ -110,7 +113,8 @@ class Gateway final : public GatewayControl {
   void Stop();
   uint16_t udp_port() const { return udp_.port(); }
   void SetEnrollMode(EnrollMode mode);
-  void SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms);
+  void SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms, uint32_t downsample_ms,
+                         uint32_t downsample_after_hours);
 
   // GatewayControl
   std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
@@ -247,6 +251,8 @@ class Gateway final : public GatewayControl {
   int64_t last_prune_ns_ = INT64_MIN / 2;  // first prune at the first batch
   std::atomic<uint32_t> history_retention_days_{30};
   std::atomic<uint32_t> history_batch_ms_{250};
+  std::atomic<uint32_t> history_downsample_ms_{1000};
+  std::atomic<uint32_t> history_downsample_after_hours_{24};
   UdpEndpoints udp_;
   SourceRateLimiter rate_limiter_;
   SourceRateLimiter hello_limiter_;

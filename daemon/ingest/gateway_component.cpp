@@ -11,6 +11,8 @@ bool GatewayComponent::Start(DaemonContext& ctx, std::string* error) {
   o.survey = ctx.settings.survey;
   o.history_retention_days = ctx.settings.position_history_retention_days;
   o.history_batch_ms = ctx.settings.position_batch_ms;
+  o.history_downsample_ms = ctx.settings.position_downsample_ms;
+  o.history_downsample_after_hours = ctx.settings.position_downsample_after_hours;
   gateway_ = std::make_unique<Gateway>(o, ctx.gateway_key, &ctx.metrics, &ctx.hub);
   if (!gateway_->Start(error)) {
     gateway_.reset();
@@ -23,7 +25,8 @@ void GatewayComponent::Reload(const Settings& settings, const std::vector<Settin
   (void)changes;
   if (!gateway_) return;
   gateway_->SetEnrollMode(settings.enroll);
-  gateway_->SetHistoryOptions(settings.position_history_retention_days, settings.position_batch_ms);
+  gateway_->SetHistoryOptions(settings.position_history_retention_days, settings.position_batch_ms,
+                              settings.position_downsample_ms, settings.position_downsample_after_hours);
 }
 
 void GatewayComponent::Stop() {

@@ -58,10 +58,11 @@ v1::Uplink PositionUplink(int i) {
   return u;
 }
 
-TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
+TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPrunedAndDownsampled) {
   GatewayRig rig("uwbd-history");
   const std::string db = rig.dir.path() + "/uwbd.db";
   const int64_t t_start = RealNs();
+  const int64_t recent_ns = t_start - 2 * kDayNs - (t_start % 1'000'000'000);  // on a whole second
   {
     auto store = Store::Open(db);
     ASSERT_TRUE(store.ok());
@@ -70,12 +71,18 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
     old.source = PositionSource::kTag;
     old.t_ns = t_start - 40 * kDayNs;  // beyond the 30-day retention
     PositionRecord recent = old;
-    recent.t_ns = t_start - 2 * kDayNs;  // within it
-    ASSERT_TRUE((*store)->AppendPositions(std::vector<PositionRecord>{old, recent}).ok());
+    recent.t_ns = recent_ns;  // within it
+    // Two more in the same second, older than the 24 h downsampling age: thinned to the earliest.
+    PositionRecord thinned1 = recent, thinned2 = recent;
+    thinned1.t_ns += 100'000'000;
+    thinned2.t_ns += 200'000'000;
+    ASSERT_TRUE((*store)->AppendPositions(std::vector<PositionRecord>{old, recent, thinned1, thinned2}).ok());
     ASSERT_TRUE((*store)->FlushPositions().ok());
   }
   rig.options.history_retention_days = 30;
   rig.options.history_batch_ms = 100;
+  rig.options.history_downsample_ms = 1000;
+  rig.options.history_downsample_after_hours = 24;
   auto g = std::make_unique<Gateway>(rig.options, rig.key, &rig.metrics, &rig.hub);
   std::string error;
   ASSERT_TRUE(g->Start(&error)) << error;
@@ -89,7 +96,8 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
     ASSERT_TRUE(tag.Send(tag.SealedFrame(PositionUplink(i))));
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  // Written by the store thread within a few batch periods; the 40-day-old sample is gone.
+  // Written by the store thread within a few batch periods; the 40-day-old sample is gone, the
+  // 2-day-old second is downsampled to one sample, the fresh 10 ms-apart reports are all kept.
   std::vector<PositionRecord> h;
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   while (std::chrono::steady_clock::now() < deadline) {
@@ -98,7 +106,7 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPruned) {
     std::this_thread::sleep_for(std::chrono::milliseconds(50));
   }
   ASSERT_EQ(h.size(), size_t(kReports + 1));
-  EXPECT_EQ(h[0].t_ns, t_start - 2 * kDayNs);
+  EXPECT_EQ(h[0].t_ns, recent_ns);  // its two later neighbours in the same second were thinned
   for (int i = 0; i < kReports; ++i) {
     const PositionRecord& r = h[size_t(i) + 1];
     EXPECT_GE(r.t_ns, t_start);  // stamped with the gateway's receive time
