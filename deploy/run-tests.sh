@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # README quick-start command (2): set up, build and run every test.
 #   1. install build and test dependencies (deploy/install-deps.sh)
-#   2. configure, build and test the `ci` preset (RelWithDebInfo, warnings are errors)
+#   2. configure, build and test the `ci` preset (-O1, no debug info, warnings are errors): everything,
+#      including the process, SDK and browser (web) tests
 #   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
-#      handles untrusted input and memory directly: core/, firmware/, the protocol golden vectors, the
-#      CSV/replay tools, the SQLite store and the gateway's ingest, config-push, hub and metrics
-#      units (ASAN_TARGETS below). The gRPC/HTTP process tests run in step 2 only, which keeps the
-#      whole run inside CI's 30 minutes on 2 cores. UWB_ASAN_ALL=1 builds and tests everything.
+#      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
+#      site, the protocol golden vectors, CSV/replay, the SQLite store and the gateway's ingest,
+#      config-push, hub and metrics units (ASAN_TARGETS below). The float/MCU variants, the gRPC/HTTP
+#      process tests and the web tests run in step 2 only, which keeps the whole run inside CI's
+#      30 minutes on 2 cores. UWB_ASAN_ALL=1 builds and tests everything under ASan.
 # Set UWB_SKIP_ASAN=1 to skip step 3 during development.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,10 +17,10 @@ cd "$(dirname "$0")/.."
 
 jobs=$(nproc)
 ASAN_TARGETS=(
-  core_common_test core_time_test core_ranging_test core_geometry_test core_geometry_mcu_test
+  core_common_test core_time_test core_ranging_test core_geometry_test
   core_estimation_unit_test core_estimation_tracker_test core_estimation_alloc_test
-  core_estimation_float_test core_protocol_test protocol_golden_test
-  firmware_app_test firmware_sim_test sim_end_to_end_test sim_enrollment_test sim_no_heap_test
+  core_protocol_test protocol_golden_test
+  firmware_app_test firmware_sim_test sim_end_to_end_test sim_enrollment_test
   sdk_csv_test sdk_replay_test
   uwbd_store_test uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
 )
