@@ -63,13 +63,32 @@ class DaemonTest : public ::testing::Test {
   Journal journal_;
 };
 
+// Runs a Daemon on its own thread and waits (up to 10 s) until it is ready; Stop() returns its exit code.
+class BackgroundRun {
+ public:
+  explicit BackgroundRun(Daemon& d) : d_(d), runner_([this] { rc_ = d_.Run(); }) {
+    for (int i = 0; i < 2000 && !d_.ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  }
+  ~BackgroundRun() { Stop(); }
+  int Stop() {
+    if (runner_.joinable()) {
+      d_.RequestStop();
+      runner_.join();
+    }
+    return rc_;
+  }
+
+ private:
+  Daemon& d_;
+  int rc_ = -1;
+  std::thread runner_;
+};
+
 TEST_F(DaemonTest, StartsInOrderServesRoutesAndStopsInReverse) {
   Daemon d(CommandLine{}, settings_);
   d.AddComponent(std::make_unique<RecordingComponent>("a", &journal_));
   d.AddComponent(std::make_unique<RecordingComponent>("b", &journal_));
-  int rc = -1;
-  std::thread runner([&] { rc = d.Run(); });
-  for (int i = 0; i < 2000 && !d.ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  BackgroundRun run(d);
   ASSERT_TRUE(d.ready());
   const uint16_t port = d.http_port();
   auto b = testing::HttpGet("127.0.0.1", port, "/b");
@@ -78,9 +97,7 @@ TEST_F(DaemonTest, StartsInOrderServesRoutesAndStopsInReverse) {
   EXPECT_NE(metrics.body().find("\ntest_a_total 1\n"), std::string::npos);
   EXPECT_NE(metrics.body().find("\nuwbd_ready 1\n"), std::string::npos);
   EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/healthz").body(), "{\"status\":\"ok\"}");
-  d.RequestStop();
-  runner.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(run.Stop(), 0);
   EXPECT_FALSE(d.ready());
   EXPECT_EQ(journal_.events,
             (std::vector<std::string>{"start a", "start b", "stop b", "stop a", "hook b", "hook a"}));
@@ -113,9 +130,7 @@ TEST_F(DaemonTest, ServesTheWebRootBehindTheRoutes) {
   settings_.web_root = root_ + "/web";
   Daemon d(CommandLine{}, settings_);
   d.AddComponent(std::make_unique<RecordingComponent>("a", &journal_));
-  int rc = -1;
-  std::thread runner([&] { rc = d.Run(); });
-  for (int i = 0; i < 2000 && !d.ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  BackgroundRun run(d);
   ASSERT_TRUE(d.ready());
   const uint16_t port = d.http_port();
   auto index = testing::HttpGet("127.0.0.1", port, "/");
@@ -126,25 +141,19 @@ TEST_F(DaemonTest, ServesTheWebRootBehindTheRoutes) {
   EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/a").body(), "{\"component\":\"a\"}");
   EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/healthz").body(), "{\"status\":\"ok\"}");
   EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/v1/nothing").result(), boost::beast::http::status::not_found);
-  d.RequestStop();
-  runner.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(run.Stop(), 0);
 }
 
 TEST_F(DaemonTest, MissingWebRootDisablesOnlyTheUi) {
   settings_.web_root = root_ + "/no-such-web";
   Daemon d(CommandLine{}, settings_);
   d.AddComponent(std::make_unique<RecordingComponent>("a", &journal_));
-  int rc = -1;
-  std::thread runner([&] { rc = d.Run(); });
-  for (int i = 0; i < 2000 && !d.ready(); ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  BackgroundRun run(d);
   ASSERT_TRUE(d.ready());
   const uint16_t port = d.http_port();
   EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/").result(), boost::beast::http::status::not_found);
   EXPECT_EQ(testing::HttpGet("127.0.0.1", port, "/healthz").body(), "{\"status\":\"ok\"}");
-  d.RequestStop();
-  runner.join();
-  EXPECT_EQ(rc, 0);
+  EXPECT_EQ(run.Stop(), 0);
 }
 
 }  // namespace
