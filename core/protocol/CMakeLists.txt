@@ -7,6 +7,7 @@ uwb_core_sources(
   frame_seal.cpp
   replay_window.cpp
   frame_codec.cpp
+  handshake.cpp
 )
 
 uwb_core_test(core_protocol_test
@@ -15,4 +16,5 @@ uwb_core_test(core_protocol_test
   frame_seal_test.cpp
   replay_window_test.cpp
   frame_codec_test.cpp
+  handshake_test.cpp
 )

@@ -74,15 +74,13 @@ OpenedFrame FrameOpener::Open(std::span<const uint8_t> datagram, std::span<uint8
   }
 
   if (!header.sealed()) {
-    if (!header.hello() || header.direction() != Direction::kUplink) {
-      return Reject(RejectReason::kUnsealedNotHello, header);
-    }
+    if (!header.hello()) return Reject(RejectReason::kUnsealedNotHello, header);
     const size_t n = datagram.size() - kFrameHeaderBytes;
     if (payload_out.size() < n) return Reject(RejectReason::kTooLarge, header);
     if (n > 0) std::memmove(payload_out.data(), datagram.data() + kFrameHeaderBytes, n);
     ++counters_.accepted_hello;
     OpenedFrame f;
-    f.kind = OpenedFrame::Kind::kHello;
+    f.kind = direction_ == Direction::kUplink ? OpenedFrame::Kind::kHello : OpenedFrame::Kind::kChallenge;
     f.header = header;
     f.payload_size = n;
     return f;
@@ -127,27 +125,44 @@ Result<size_t> FrameSealer::Seal(std::span<const uint8_t> payload, std::span<uin
   return sealed;
 }
 
+namespace {
+
+Result<size_t> UnsealedFrame(const FrameHeader& header, std::span<const uint8_t> payload, std::span<uint8_t> out) {
+  if (payload.size() > kMaxDatagramBytes - kFrameHeaderBytes) {
+    return Status(StatusCode::kOutOfRange, "sealer: payload too large for one datagram");
+  }
+  const size_t total = kFrameHeaderBytes + payload.size();
+  if (out.size() < total) return Status(StatusCode::kResourceExhausted, "sealer: output too small");
+  Status st = EncodeFrameHeader(header, out);
+  if (!st.ok()) return st;
+  if (!payload.empty()) std::memmove(out.data() + kFrameHeaderBytes, payload.data(), payload.size());
+  return total;
+}
+
+}  // namespace
+
+Result<size_t> EncodeChallengeFrame(uint64_t device_id, std::span<const uint8_t> payload, std::span<uint8_t> out) {
+  FrameHeader header;
+  header.flags = kFlagHello | kFlagDownlink;
+  header.device_id = device_id;
+  header.counter = 0;
+  return UnsealedFrame(header, payload, out);
+}
+
 Result<size_t> FrameSealer::Hello(std::span<const uint8_t> payload, std::span<uint8_t> out) {
   if (direction_ != Direction::kUplink) {
     return Status(StatusCode::kFailedPrecondition, "sealer: hello is uplink only");
   }
-  if (payload.size() > kMaxDatagramBytes - kFrameHeaderBytes) {
-    return Status(StatusCode::kOutOfRange, "sealer: payload too large for one datagram");
-  }
   if (next_counter_ == 0 || next_counter_ == UINT64_MAX) {
     return Status(StatusCode::kResourceExhausted, "sealer: counter exhausted or not set");
   }
-  const size_t total = kFrameHeaderBytes + payload.size();
-  if (out.size() < total) return Status(StatusCode::kResourceExhausted, "sealer: output too small");
   FrameHeader header;
   header.flags = kFlagHello;
   header.device_id = device_id_;
   header.counter = next_counter_;
-  Status st = EncodeFrameHeader(header, out);
-  if (!st.ok()) return st;
-  if (!payload.empty()) std::memmove(out.data() + kFrameHeaderBytes, payload.data(), payload.size());
-  ++next_counter_;
-  return total;
+  Result<size_t> n = UnsealedFrame(header, payload, out);
+  if (n.ok()) ++next_counter_;
+  return n;
 }
 
 }  // namespace uwb

@@ -31,7 +31,7 @@ enum class RejectReason : uint8_t {
   kBadFlags,           // unknown flag bits, or sealed and hello both set
   kWrongDirection,     // e.g. a downlink frame arriving at the gateway
   kWrongDevice,        // device id differs from the session's
-  kUnsealedNotHello,   // unsealed frame without the hello flag, or a downlink hello
+  kUnsealedNotHello,   // unsealed frame without the hello flag
   kNoSession,          // sealed frame but no session key installed
   kReplayed,           // counter duplicate or older than the replay window
   kAuthFailed,         // ChaCha20-Poly1305 tag did not verify
@@ -44,7 +44,7 @@ const char* RejectReasonName(RejectReason reason);
 struct OpenerCounters {
   uint64_t received = 0;         // every call of Open()
   uint64_t accepted_sealed = 0;  // authenticated, fresh sealed frames
-  uint64_t accepted_hello = 0;   // unsealed Hello frames (unauthenticated!)
+  uint64_t accepted_hello = 0;   // unsealed Hello (uplink) or Challenge (downlink) frames: unauthenticated!
   std::array<uint64_t, static_cast<size_t>(RejectReason::kCount)> rejected{};
 
   uint64_t rejected_total() const;
@@ -52,7 +52,9 @@ struct OpenerCounters {
 };
 
 struct OpenedFrame {
-  enum class Kind : uint8_t { kRejected, kSealed, kHello };
+  // kHello: an unsealed uplink Hello; kChallenge: an unsealed downlink Challenge (handshake.h). Both
+  // are unauthenticated claims.
+  enum class Kind : uint8_t { kRejected, kSealed, kHello, kChallenge };
   Kind kind = Kind::kRejected;
   RejectReason reason = RejectReason::kCount;  // meaningful when kind == kRejected
   FrameHeader header;                          // meaningful when the header parsed
@@ -70,7 +72,7 @@ class FrameOpener {
   // Installs the session of `device_id`: sealed frames are opened with `rx_key`, frames of other
   // device ids are rejected (kWrongDevice). Resets the replay window unless `keep_replay_state`.
   void SetSession(uint64_t device_id, const SessionKey& rx_key, bool keep_replay_state = false);
-  // No session: only Hello frames are accepted (from any device id); sealed ones are kNoSession.
+  // No session: only unsealed frames are accepted (from any device id); sealed ones are kNoSession.
   void ClearSession();
   bool has_session() const { return has_session_; }
 
@@ -79,8 +81,8 @@ class FrameOpener {
   ReplayWindow& replay_window() { return window_; }
 
   // Classifies `datagram`. On success the payload (protobuf bytes) is in payload_out[0, size):
-  // decrypted for a sealed frame, copied for a Hello frame. A Hello is NOT authenticated and does not
-  // touch the replay window; the caller must treat its content as a claim only. On rejection
+  // decrypted for a sealed frame, copied for a Hello/Challenge frame. Those are NOT authenticated and
+  // do not touch the replay window; the caller must treat their content as a claim only. On rejection
   // payload_out holds no plaintext. Never fails in any other way.
   OpenedFrame Open(std::span<const uint8_t> datagram, std::span<uint8_t> payload_out);
 
@@ -117,6 +119,11 @@ class FrameSealer {
   Result<size_t> Hello(std::span<const uint8_t> payload, std::span<uint8_t> out);
 
   uint64_t next_counter() const { return next_counter_; }
+  // Moves the next counter forward to `counter`; never back (so a counter still cannot repeat).
+  void AdvanceTo(uint64_t counter) {
+    if (counter > next_counter_) next_counter_ = counter;
+  }
+  uint64_t device_id() const { return device_id_; }
 
  private:
   Direction direction_;
@@ -124,5 +131,10 @@ class FrameSealer {
   SessionKey tx_key_;
   uint64_t next_counter_;
 };
+
+// An unsealed Challenge frame (gateway -> board, flags HELLO | DOWNLINK, counter 0: it is not
+// authenticated and not numbered): header then `payload` (a Downlink holding one Challenge item).
+// kOutOfRange if it would exceed kMaxDatagramBytes, kResourceExhausted if `out` is too small.
+Result<size_t> EncodeChallengeFrame(uint64_t device_id, std::span<const uint8_t> payload, std::span<uint8_t> out);
 
 }  // namespace uwb

@@ -128,14 +128,31 @@ TEST_F(FrameCodecTest, HelloIsTheOnlyUnsealedFrame) {
   auto sealed = SealUp(tx, {1});
   EXPECT_EQ(intake.Open(sealed, buf_).reason, RejectReason::kNoSession);
 
-  // Unsealed without the hello flag, and a hello flag on a downlink frame.
+  // Unsealed without the hello flag is refused; a hello flag on a downlink frame is a Challenge,
+  // and a board's opener says so (it is as unauthenticated as a Hello).
   auto plain = out;
   plain[3] = 0;
   EXPECT_EQ(intake.Open(plain, buf_).reason, RejectReason::kUnsealedNotHello);
   FrameOpener board_rx(Direction::kDownlink);
   auto down_hello = out;
   down_hello[3] = kFlagHello | kFlagDownlink;
-  EXPECT_EQ(board_rx.Open(down_hello, buf_).reason, RejectReason::kUnsealedNotHello);
+  EXPECT_EQ(board_rx.Open(down_hello, buf_).kind, OpenedFrame::Kind::kChallenge);
+  EXPECT_TRUE(board_rx.replay_window().empty());
+  EXPECT_EQ(intake.Open(down_hello, buf_).reason, RejectReason::kWrongDirection);
+
+  // EncodeChallengeFrame writes exactly that: header with counter 0, then the payload in clear.
+  std::vector<uint8_t> challenge(kMaxDatagramBytes);
+  Result<size_t> c = EncodeChallengeFrame(kDevice, hello_payload, challenge);
+  ASSERT_TRUE(c.ok());
+  challenge.resize(c.value());
+  EXPECT_EQ(challenge[3], kFlagHello | kFlagDownlink);
+  OpenedFrame cf = board_rx.Open(challenge, buf_);
+  ASSERT_EQ(cf.kind, OpenedFrame::Kind::kChallenge);
+  EXPECT_EQ(cf.header.device_id, kDevice);
+  EXPECT_EQ(cf.header.counter, 0u);
+  EXPECT_EQ(cf.payload_size, hello_payload.size());
+  std::vector<uint8_t> small(kFrameHeaderBytes);
+  EXPECT_EQ(EncodeChallengeFrame(kDevice, hello_payload, small).status().code(), StatusCode::kResourceExhausted);
 
   // A downlink sealer cannot produce a Hello.
   FrameSealer gw(Direction::kDownlink, kDevice, gateway_keys_.tx, 1);
@@ -156,7 +173,7 @@ TEST_F(FrameCodecTest, EveryRejectReasonIsCounted) {
   bad[0] = 'X';
   EXPECT_EQ(OpenAtGateway(bad).reason, RejectReason::kBadMagic);
   bad = good;
-  bad[2] = 2;
+  bad[2] = 1;  // protocol version 1 (static session keys) is no longer spoken
   EXPECT_EQ(OpenAtGateway(bad).reason, RejectReason::kBadVersion);
   bad = good;
   bad[3] |= 0x80;

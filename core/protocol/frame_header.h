@@ -22,7 +22,7 @@ namespace uwb {
 
 inline constexpr uint8_t kFrameMagic0 = 0x55;  // 'U'
 inline constexpr uint8_t kFrameMagic1 = 0x57;  // 'W'
-inline constexpr uint8_t kProtocolVersion = 1;
+inline constexpr uint8_t kProtocolVersion = 2;  // 2: per-session keys (handshake.h)
 inline constexpr size_t kFrameHeaderBytes = 20;
 
 // Flag bits. Bits not listed here must be zero in protocol version 1.

@@ -21,7 +21,7 @@ TEST(FrameHeader, EncodesLittleEndianLayout) {
   std::array<uint8_t, kFrameHeaderBytes> buf{};
   ASSERT_TRUE(EncodeFrameHeader(Sample(), buf).ok());
   const std::array<uint8_t, kFrameHeaderBytes> expected = {
-      0x55, 0x57, 0x01, 0x03,                          // "UW", version 1, sealed|downlink
+      0x55, 0x57, 0x02, 0x03,                          // "UW", version 2, sealed|downlink
       0xEF, 0xCD, 0xAB, 0x89, 0x67, 0x45, 0x23, 0x01,  // device id LE
       0x10, 0x32, 0x54, 0x76, 0x98, 0xBA, 0xDC, 0xFE,  // counter LE
   };
@@ -90,7 +90,7 @@ TEST(FrameHeader, BadMagicInEitherByte) {
 TEST(FrameHeader, UnsupportedVersions) {
   std::array<uint8_t, kFrameHeaderBytes> buf{};
   ASSERT_TRUE(EncodeFrameHeader(Sample(), buf).ok());
-  for (int v : {0, 2, 0x7F, 0xFF}) {
+  for (int v : {0, 1, 3, 0x7F, 0xFF}) {
     auto bad = buf;
     bad[2] = static_cast<uint8_t>(v);
     FrameHeader out;

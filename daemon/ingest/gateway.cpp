@@ -25,8 +25,6 @@ int64_t MonoNs() {
       .count();
 }
 
-constexpr const char* kEpochKey = "gateway.downlink_epoch";
-constexpr const char* kUplinkKey = "gateway.uplink_highest";
 constexpr const char* kSiteKey = "site";
 
 }  // namespace
@@ -53,6 +51,7 @@ const char* DropReasonName(DropReason r) {
     case DropReason::kHelloRateLimited: return "hello_rate_limited";
     case DropReason::kPendingLimit: return "pending_limit";
     case DropReason::kStoreError: return "store_error";
+    case DropReason::kBadProof: return "bad_proof";
     case DropReason::kCount: break;
   }
   return "unknown";
@@ -105,15 +104,6 @@ bool Gateway::Start(std::string* error) {
   }
   store_ = std::move(opened).value();
 
-  // Downlink epoch: bumped and made durable before any frame is sealed.
-  uint64_t epoch = 0;
-  if (auto s = store_->GetSetting(kEpochKey); s.ok()) epoch = std::strtoull(s->value_json.c_str(), nullptr, 10);
-  downlink_epoch_ = epoch + 1;
-  if (auto st = store_->SetSetting(kEpochKey, std::to_string(downlink_epoch_), "uwbd"); !st.ok()) {
-    *error = "store: " + st.ToString();
-    return false;
-  }
-
   if (!options_.survey.empty()) {
     auto rows = LoadSurveyCsvFile(options_.survey);
     if (!rows.ok()) {
@@ -139,25 +129,10 @@ bool Gateway::Start(std::string* error) {
     *error = "store: " + devices.status().ToString();
     return false;
   }
-  std::unordered_map<uint64_t, uint64_t> uplink_highest;
-  if (auto s = store_->GetSetting(kUplinkKey); s.ok()) {
-    const nlohmann::json j = nlohmann::json::parse(s->value_json, nullptr, false);
-    if (j.is_object()) {
-      for (auto it = j.begin(); it != j.end(); ++it) {
-        if (it.value().is_number_unsigned()) {
-          uplink_highest[std::strtoull(it.key().c_str(), nullptr, 0)] = it.value().get<uint64_t>();
-        }
-      }
-    }
-  }
   uint64_t seed = 0x9E3779B97F4A7C15ull;
   for (DeviceRecord& r : *devices) {
     Device dev;
     dev.backoff = RetryBackoff(options_.backoff, seed ^ r.device_id);
-    if (auto it = uplink_highest.find(r.device_id); it != uplink_highest.end()) {
-      dev.opener.replay_window().RestoreHighest(it->second);
-      dev.persisted_uplink = it->second;
-    }
     if (r.last_config_result == ConfigOutcome::kRefused && r.last_result_revision) {
       dev.refused_revision = *r.last_result_revision;
     }
@@ -195,10 +170,9 @@ bool Gateway::Start(std::string* error) {
   for (int fd : udp_.fds()) {
     descriptors_.push_back(std::make_unique<boost::asio::posix::stream_descriptor>(io_, fd));
   }
-  spdlog::info("udp listening on {} port {} ({} socket{}), {} devices, {} anchors, config revision {}, "
-               "downlink epoch {}",
+  spdlog::info("udp listening on {} port {} ({} socket{}), {} devices, {} anchors, config revision {}",
                options_.bind, udp_.port(), udp_.fds().size(), udp_.fds().size() == 1 ? "" : "s", devices_.size(),
-               anchors_.size(), revision_, downlink_epoch_);
+               anchors_.size(), revision_);
   RefreshMetrics();
   for (size_t i = 0; i < descriptors_.size(); ++i) WaitRead(i);
   ArmTick();
@@ -231,7 +205,6 @@ void Gateway::Stop() {
     udp_.Close();
     // The gateway thread is gone: hand its last state to the store thread, let that drain its
     // queue (everything posted so far runs) and end.
-    PersistUplinkCounters(true);
     PostHistory(MonoNs(), true);
     store_work_.reset();
     if (store_thread_.joinable()) store_thread_.join();
@@ -278,32 +251,40 @@ void Gateway::HandleDatagram(const ReceivedDatagram& d, int64_t now_ns) {
   }
   auto it = devices_.find(header.device_id);
   Device* dev = it == devices_.end() ? nullptr : &it->second;
-  if (dev != nullptr && dev->record.state == DeviceState::kApproved && !dev->session) InstallSession(*dev);
-  FrameOpener& opener = (dev != nullptr && dev->session) ? dev->opener : hello_opener_;
-  const OpenedFrame f = opener.Open(d.bytes, payload_);
+  if (!header.sealed()) {
+    const OpenedFrame f = hello_opener_.Open(d.bytes, payload_);
+    if (!f.ok()) return Drop(static_cast<DropReason>(f.reason));
+    if (!uplink_.ParseFromArray(payload_.data(), static_cast<int>(f.payload_size))) {
+      return Drop(DropReason::kDecodeError);
+    }
+    if (uplink_.items_size() == 0) return Drop(DropReason::kBadHello);
+    for (const v1::UplinkMessage& m : uplink_.items()) {
+      if (m.item_case() != v1::UplinkMessage::kHello) return Drop(DropReason::kUnsealedNotHello);
+    }
+    if (!hello_limiter_.Allow(d.from.key(), now_ns)) return Drop(DropReason::kHelloRateLimited);
+    HandleHello(header, uplink_.items(0).hello(), d, now_ns);
+    return;
+  }
+  if (dev == nullptr || !dev->session) {
+    // Classify as the session-less intake does (flags, direction, size), then try the handshakes.
+    const OpenedFrame f = hello_opener_.Open(d.bytes, payload_);
+    if (f.reason != RejectReason::kNoSession) return Drop(static_cast<DropReason>(f.reason));
+    return HandleUnsessioned(dev, header, d, RejectReason::kNoSession, now_ns);
+  }
+  const OpenedFrame f = dev->opener.Open(d.bytes, payload_);
   if (!f.ok()) {
-    if (f.reason == RejectReason::kNoSession) {
-      return Drop(dev == nullptr ? DropReason::kUnknownDevice
-                                 : dev->record.state == DeviceState::kRejected ? DropReason::kRejectedDevice
-                                                                               : DropReason::kNoSession);
+    // A rebooted board proves a new session while the old one is still installed.
+    if (f.reason == RejectReason::kAuthFailed || f.reason == RejectReason::kReplayed) {
+      return HandleUnsessioned(dev, header, d, f.reason, now_ns);
     }
     return Drop(static_cast<DropReason>(f.reason));
   }
   if (!uplink_.ParseFromArray(payload_.data(), static_cast<int>(f.payload_size))) {
     return Drop(DropReason::kDecodeError);
   }
-  if (f.kind == OpenedFrame::Kind::kHello) {
-    if (uplink_.items_size() == 0) return Drop(DropReason::kBadHello);
-    for (const v1::UplinkMessage& m : uplink_.items()) {
-      if (m.item_case() != v1::UplinkMessage::kHello) return Drop(DropReason::kUnsealedNotHello);
-    }
-    if (!hello_limiter_.Allow(d.from.key(), now_ns)) return Drop(DropReason::kHelloRateLimited);
-    HandleHello(header, uplink_.items(0).hello(), d.from, now_ns);
-    return;
-  }
-  // Authenticated, fresh, from an approved device.
+  // Authenticated and fresh under the device's session: the only thing that moves its endpoint.
   if (!(dev->endpoint == d.from)) dev->endpoint = d.from;
-  if (dev->opener.replay_window().highest() != dev->persisted_uplink) uplink_dirty_ = true;
+  if (dev->record.state != DeviceState::kApproved) return;  // a pending board's session carries no data
   HandleItems(*dev, d.rx_realtime_ns, now_ns);
 }
 
@@ -406,34 +387,8 @@ void Gateway::Tick() {
     spdlog::info("tag {:#018x} cross-check now {}", tag, CrossCheckStateName(u.cross_check));
     hub_->Publish(u);
   });
-  PersistUplinkCounters(false);
+  handshakes_.Expire(now);
   RefreshMetrics();
-}
-
-void Gateway::PersistUplinkCounters(bool force) {
-  if (!store_) return;
-  const int64_t now = MonoNs();
-  if (!force && (!uplink_dirty_ || now - last_uplink_persist_ns_ < 5'000'000'000)) return;
-  nlohmann::json j = nlohmann::json::object();
-  bool any = false;
-  for (auto& [id, dev] : devices_) {
-    const uint64_t h = dev.opener.replay_window().highest();
-    const uint64_t v = std::max(h, dev.persisted_uplink);
-    if (v == 0) continue;
-    char key[24];
-    std::snprintf(key, sizeof key, "0x%016llx", static_cast<unsigned long long>(id));
-    j[key] = v;
-    any = true;
-  }
-  last_uplink_persist_ns_ = now;
-  uplink_dirty_ = false;
-  if (!any) return;
-  OnStore([value = j.dump()](Store& s) {
-    if (auto st = s.SetSetting(kUplinkKey, value, "uwbd"); !st.ok()) {
-      spdlog::warn("persisting uplink counters: {}", st.ToString());
-    }
-  });
-  for (auto& [id, dev] : devices_) dev.persisted_uplink = std::max(dev.persisted_uplink, dev.opener.replay_window().highest());
 }
 
 void Gateway::AppendHistory(uint64_t tag, int64_t t_ns, PositionSource source, const Vector3& p, const Matrix3& cov) {

@@ -7,11 +7,16 @@
 // (rate_limiter.h), the FrameOpener of its device (replay window, AEAD), and is decoded into one
 // reused protobuf Uplink (no per-packet heap once warm). Every drop is counted by reason in
 // uwbd_datagrams_dropped_total{reason}; nothing a peer sends can stop the loop.
-// Sessions: approved devices' session keys are derived lazily on their first frame (fast start with
-// many devices). Downlink counters are epoch << 32 | n with a gateway epoch bumped durably in the
-// store at every start before anything is sent (setting "gateway.downlink_epoch"), so a downlink
-// nonce never repeats across restarts. The highest accepted uplink counter of each device is
-// persisted every 5 s and at Stop() (setting "gateway.uplink_highest") and restored at start.
+// Sessions: every session has fresh keys from a handshake (core/protocol/handshake.h,
+// docs/protocol.md): an unsealed Hello gets a Challenge (never larger than the Hello, sent to the
+// Hello's source) and nothing else; only a sealed proof that opens under the handshake's keys
+// creates or replaces a device's session, and only an authenticated frame ever sets the address
+// downlink goes to. Counters restart at 1 in every session; a (key, nonce) pair cannot repeat
+// because the keys are new, whatever the database holds. After a restart no device has a session:
+// a sealed frame that no session opens gets an empty Challenge ("say Hello"), rate-limited per
+// source and never larger than that frame.
+// Auto enrollment approves at most auto_approve_per_minute boards a minute and
+// auto_approve_max_total per run; the rest stay pending (logged, counted).
 // Store: owned by this class. Start() uses it before the threads run; afterwards only the store
 // thread touches it. The gateway thread never waits for it: durable writes (Hello of a new board,
 // approvals, ConfigAcks, survey, config revisions, uplink counters) are posted to the store thread
@@ -47,11 +52,13 @@
 #include <vector>
 
 #include "core/protocol/frame_codec.h"
+#include "core/protocol/handshake.h"
 #include "core/protocol/session_keys.h"
 #include "daemon/app/settings.h"
 #include "daemon/configpush/retry_backoff.h"
 #include "daemon/configpush/site_config.h"
 #include "daemon/devices/gateway_control.h"
+#include "daemon/devices/handshake_table.h"
 #include "daemon/estimation/server_estimator.h"
 #include "daemon/ingest/rate_limiter.h"
 #include "daemon/ingest/udp_socket.h"
@@ -75,6 +82,8 @@ struct GatewayOptions {
   RateLimitOptions rate_limit;              // all datagrams, per source address
   RateLimitOptions hello_rate_limit{5, 20, 4096};  // Hellos, per source address
   size_t max_pending_devices = 1024;        // more unknown boards are dropped (pending_limit)
+  uint32_t auto_approve_per_minute = 10;    // enroll=auto: approvals per minute at most
+  uint32_t auto_approve_max_total = 100;    // enroll=auto: approvals per uwbd run at most
   BackoffOptions backoff;                   // ConfigPush retransmission
   uint32_t history_retention_days = 30;     // position history kept (days); 0 = forever
   uint32_t history_batch_ms = 250;          // position history batch period (a crash loses at most one)
@@ -95,6 +104,7 @@ enum class DropReason : uint8_t {
   kHelloRateLimited,
   kPendingLimit,
   kStoreError,
+  kBadProof,          // a sealed proof that opened but carries no matching Hello
   kCount,
 };
 const char* DropReasonName(DropReason r);
@@ -109,7 +119,7 @@ class Gateway final : public GatewayControl {
   // Opens the store, merges the survey, loads devices/anchors/settings, makes a config revision if
   // the site config changed, binds the sockets and starts the gateway thread.
   bool Start(std::string* error);
-  // Stops the thread, persists replay state, flushes and closes the store. Idempotent.
+  // Stops the thread, flushes and closes the store. Idempotent.
   void Stop();
   uint16_t udp_port() const { return udp_.port(); }
   void SetEnrollMode(EnrollMode mode);
@@ -135,12 +145,11 @@ class Gateway final : public GatewayControl {
   struct Device {
     DeviceRecord record;
     std::optional<DeviceRole> hello_role;
-    bool session = false;         // keys derived and installed
+    bool session = false;         // a handshake established opener and sealer
     FrameOpener opener{Direction::kUplink};
     std::optional<FrameSealer> sealer;
-    PeerAddress endpoint;
+    PeerAddress endpoint;         // source of the last authenticated frame
     int64_t last_touch_ns = 0;
-    uint64_t persisted_uplink = 0;
     // config push
     int64_t pushing_revision = 0;
     RetryBackoff backoff;
@@ -187,8 +196,15 @@ class Gateway final : public GatewayControl {
   void Drain(size_t index);
   void HandleDatagram(const ReceivedDatagram& d, int64_t now_ns);
   void Drop(DropReason r);
-  void HandleHello(const FrameHeader& h, const v1::Hello& hello, const PeerAddress& from, int64_t now_ns);
-  void PendingHelloStored(const DeviceHello& hello, const PeerAddress& from, StoreResult<DeviceUpsert> up);
+  void HandleHello(const FrameHeader& h, const v1::Hello& hello, const ReceivedDatagram& d, int64_t now_ns);
+  // A sealed frame no session opened: a handshake's proof, or a reason to ask for a Hello.
+  void HandleUnsessioned(Device* dev, const FrameHeader& h, const ReceivedDatagram& d, RejectReason why,
+                         int64_t now_ns);
+  void HandleProof(const PendingHandshake& hs, const FrameHeader& h, size_t payload_size, const PeerAddress& from,
+                   int64_t now_ns);
+  void SendChallenge(uint64_t device_id, const HandshakeNonces* nonces, const ReceivedDatagram& cause);
+  void PendingHelloStored(const DeviceHello& hello, const PendingHandshake& hs, uint64_t proof_counter,
+                          const PeerAddress& from, StoreResult<DeviceUpsert> up);
   void AfterPendingHello(Device& dev);
   void HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns);
   void HandleRangeReport(Device& dev, const v1::RangeReport& r, int64_t rx_ns);
@@ -197,8 +213,8 @@ class Gateway final : public GatewayControl {
   void HandleHeartbeat(Device& dev, const v1::Heartbeat& hb, int64_t now_ns);
   void HandleCommandAck(Device& dev, const v1::CommandAck& ack);
   // sessions and enrollment
-  bool InstallSession(Device& dev);
-  bool EnsureSealer(Device& dev);  // downlink sealer only (Welcome PENDING)
+  void EstablishSession(Device& dev, const PendingHandshake& hs, uint64_t proof_counter, const PeerAddress& from);
+  bool AutoApproveAllowed(uint64_t id, int64_t now_ns);
   void Approve(uint64_t id, std::optional<DeviceRole> role, Done done);
   void Reject(uint64_t id, Done done);
   ControlResult Command(uint64_t id, BoardCommand command, uint32_t duration_ms);
@@ -219,7 +235,6 @@ class Gateway final : public GatewayControl {
   // housekeeping
   void ArmTick();
   void Tick();
-  void PersistUplinkCounters(bool force);
   void PostHistory(int64_t now_ns, bool force);
   void AppendHistory(uint64_t tag, int64_t t_ns, PositionSource source, const Vector3& p, const Matrix3& cov);
   void RefreshMetrics();
@@ -256,14 +271,15 @@ class Gateway final : public GatewayControl {
   UdpEndpoints udp_;
   SourceRateLimiter rate_limiter_;
   SourceRateLimiter hello_limiter_;
-  FrameOpener hello_opener_{Direction::kUplink};  // for frames of unknown devices
+  FrameOpener hello_opener_{Direction::kUplink};  // for unsealed frames
+  HandshakeTable handshakes_;
   std::unordered_map<uint64_t, Device> devices_;
   size_t pending_count_ = 0;
   std::unordered_set<uint64_t> pushing_;
-  uint64_t downlink_epoch_ = 0;
   uint32_t last_command_id_ = 0;
-  int64_t last_uplink_persist_ns_ = 0;
-  bool uplink_dirty_ = false;
+  std::deque<int64_t> auto_approvals_ns_;   // times of the auto approvals of the last minute
+  uint32_t auto_approvals_total_ = 0;
+  int64_t auto_cap_logged_ns_ = INT64_MIN / 2;
 
   ServerEstimator estimator_;
   SiteSettings site_;
@@ -293,6 +309,12 @@ class Gateway final : public GatewayControl {
   Counter* refused_ = nullptr;
   Counter* cross_events_ = nullptr;
   Counter* commands_sent_ = nullptr;
+  Counter* challenges_sent_ = nullptr;
+  Counter* hello_requests_sent_ = nullptr;
+  Counter* sessions_established_ = nullptr;
+  Counter* answers_suppressed_ = nullptr;
+  Counter* auto_approvals_ = nullptr;
+  Counter* auto_approvals_capped_ = nullptr;
   std::array<Counter*, 4> command_acks_{};  // by CommandResult (unspecified, done, rejected, unsupported)
   Histogram* estimator_latency_ = nullptr;
   Gauge* lagging_ = nullptr;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <type_traits>
 
+#include "core/protocol/handshake.h"
 #include "daemon/devices/short_address.h"
 #include "daemon/ingest/gateway.h"
 #include "daemon/metrics/metrics_registry.h"
@@ -78,83 +79,147 @@ std::future<ControlResult> Gateway::SendCommand(uint64_t device_id, BoardCommand
 
 // ---- sessions and enrollment ----
 
-bool Gateway::InstallSession(Device& dev) {
-  SessionKeys keys;
-  if (!GatewaySessionKeys(key_, dev.record.public_key, &keys).ok()) return false;
-  dev.opener.SetSession(dev.record.device_id, keys.rx, /*keep_replay_state=*/true);
-  if (!dev.sealer) {
-    dev.sealer.emplace(Direction::kDownlink, dev.record.device_id, keys.tx, (downlink_epoch_ << 32) | 1);
+void Gateway::SendChallenge(uint64_t device_id, const HandshakeNonces* nonces, const ReceivedDatagram& cause) {
+  downlink_.Clear();
+  v1::Challenge* c = downlink_.add_items()->mutable_challenge();
+  if (nonces != nullptr) {
+    c->set_board_nonce(std::string(reinterpret_cast<const char*>(nonces->board.data()), nonces->board.size()));
+    c->set_gateway_nonce(std::string(reinterpret_cast<const char*>(nonces->gateway.data()), nonces->gateway.size()));
   }
-  WipeKey(&keys.rx);
-  WipeKey(&keys.tx);
-  dev.session = true;
-  return true;
+  const size_t n = downlink_.ByteSizeLong();
+  if (n > kMaxSealedPayloadBytes || !downlink_.SerializeToArray(tx_payload_.data(), static_cast<int>(n))) return;
+  const Result<size_t> frame =
+      EncodeChallengeFrame(device_id, std::span<const uint8_t>(tx_payload_.data(), n), tx_frame_);
+  if (!frame.ok()) return;
+  // An answer to an unauthenticated frame is never larger than that frame: no amplification.
+  if (!AnswerAllowed(frame.value(), cause.bytes.size())) {
+    answers_suppressed_->Increment();
+    return;
+  }
+  if (!udp_.Send(std::span<const uint8_t>(tx_frame_.data(), frame.value()), cause.from)) return;
+  (nonces != nullptr ? challenges_sent_ : hello_requests_sent_)->Increment();
 }
 
-void Gateway::HandleHello(const FrameHeader& h, const v1::Hello& hello, const PeerAddress& from, int64_t now_ns) {
-  if (hello.device_id() != h.device_id || hello.public_key().size() != kPublicKeyBytes) {
+void Gateway::HandleHello(const FrameHeader& h, const v1::Hello& hello, const ReceivedDatagram& d, int64_t now_ns) {
+  if (hello.device_id() != h.device_id || hello.public_key().size() != kPublicKeyBytes ||
+      hello.board_nonce().size() != kHandshakeNonceBytes) {
     return Drop(DropReason::kBadHello);
   }
+  // An unsealed Hello is only a claim: it never changes a device, its session or its endpoint. It
+  // gets a Challenge (to its source, no larger than it); the sealed proof does the rest.
   PublicKey pk;
   std::memcpy(pk.data(), hello.public_key().data(), pk.size());
-  std::optional<DeviceRole> role;
-  if (hello.role() == v1::ROLE_TAG) role = DeviceRole::kTag;
-  if (hello.role() == v1::ROLE_ANCHOR) role = DeviceRole::kAnchor;
   auto it = devices_.find(h.device_id);
   if (it != devices_.end() && it->second.record.state != DeviceState::kPending) {
-    Device& dev = it->second;
-    if (dev.record.public_key != pk) {
+    if (it->second.record.public_key != pk) {
       spdlog::warn("device {:#018x}: Hello with a different key (fingerprint {}); ignored, re-enrolment needs "
                    "an operator",
                    h.device_id, FingerprintOf(pk).data());
       return Drop(DropReason::kKeyMismatch);
     }
+    if (it->second.record.state == DeviceState::kRejected) return Drop(DropReason::kRejectedDevice);
+  }
+  if (it == devices_.end() && pending_count_ + hello_in_flight_.size() >= options_.max_pending_devices) {
+    return Drop(DropReason::kPendingLimit);
+  }
+  HandshakeNonces nonces;
+  std::memcpy(nonces.board.data(), hello.board_nonce().data(), kHandshakeNonceBytes);
+  SessionKeys keys;
+  if (!RandomNonce(&nonces.gateway).ok() || !GatewayHandshakeKeys(key_, pk, nonces, &keys).ok()) {
+    return Drop(DropReason::kBadHello);
+  }
+  handshakes_.Add(pk, h.device_id, nonces, keys, now_ns);
+  WipeKey(&keys.rx);
+  WipeKey(&keys.tx);
+  SendChallenge(h.device_id, &nonces, d);
+}
+
+void Gateway::HandleUnsessioned(Device* dev, const FrameHeader& h, const ReceivedDatagram& d, RejectReason why,
+                                int64_t now_ns) {
+  size_t payload_size = 0;
+  if (std::optional<PendingHandshake> hs = handshakes_.Prove(h, d.bytes, payload_, &payload_size, now_ns)) {
+    return HandleProof(*hs, h, payload_size, d.from, now_ns);
+  }
+  if (dev == nullptr) return Drop(why == RejectReason::kNoSession ? DropReason::kUnknownDevice : DropReason(why));
+  if (dev->record.state == DeviceState::kRejected) return Drop(DropReason::kRejectedDevice);
+  Drop(static_cast<DropReason>(why));
+  // A known board whose frames no session opens (uwbd restarted, or its session was replaced): ask
+  // it for a Hello. Unauthenticated, so rate-limited per source and never larger than the frame.
+  if (why == RejectReason::kNoSession && hello_limiter_.Allow(d.from.key(), now_ns)) SendChallenge(h.device_id, nullptr, d);
+}
+
+void Gateway::HandleProof(const PendingHandshake& hs, const FrameHeader& h, size_t payload_size,
+                          const PeerAddress& from, int64_t now_ns) {
+  // The frame opened under keys only the holder of the board's secret key can derive, for the
+  // gateway's fresh nonce: the board is who its Hello claimed, and this is not a replay. Its
+  // content must be that Hello again (now authenticated).
+  if (!uplink_.ParseFromArray(payload_.data(), static_cast<int>(payload_size))) return Drop(DropReason::kDecodeError);
+  const v1::Hello* hello = nullptr;
+  for (const v1::UplinkMessage& m : uplink_.items()) {
+    if (m.item_case() == v1::UplinkMessage::kHello) hello = &m.hello();
+  }
+  if (hello == nullptr || hello->device_id() != h.device_id || hello->public_key().size() != kPublicKeyBytes ||
+      std::memcmp(hello->public_key().data(), hs.board_public.data(), kPublicKeyBytes) != 0) {
+    return Drop(DropReason::kBadProof);
+  }
+  std::optional<DeviceRole> role;
+  if (hello->role() == v1::ROLE_TAG) role = DeviceRole::kTag;
+  if (hello->role() == v1::ROLE_ANCHOR) role = DeviceRole::kAnchor;
+  auto it = devices_.find(h.device_id);
+  if (it != devices_.end() && it->second.record.state != DeviceState::kPending) {
+    Device& dev = it->second;
+    // The key was checked at the Hello; an operator may have changed the device since.
+    if (dev.record.public_key != hs.board_public) return Drop(DropReason::kKeyMismatch);
     if (dev.record.state == DeviceState::kRejected) return Drop(DropReason::kRejectedDevice);
-    // Approved board rebooted: Welcome and the current config again.
-    dev.endpoint = from;
+    EstablishSession(dev, hs, h.counter, from);
     dev.hello_role = role;
-    if (hello.firmware_version() != dev.record.firmware_version) {
-      dev.record.firmware_version = hello.firmware_version();
+    if (hello->firmware_version() != dev.record.firmware_version) {
+      dev.record.firmware_version = hello->firmware_version();
       const int64_t seen_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                                   std::chrono::system_clock::now().time_since_epoch()).count();
-      touches_.push_back(Touch{h.device_id, seen_ms, hello.firmware_version()});
+      touches_.push_back(Touch{h.device_id, seen_ms, hello->firmware_version()});
     }
-    if (!dev.session && !InstallSession(dev)) return Drop(DropReason::kBadHello);
     SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
     StartPush(dev, now_ns);
+    return;
+  }
+  DeviceHello dh;
+  dh.device_id = h.device_id;
+  dh.public_key = hs.board_public;
+  dh.firmware_version = hello->firmware_version();
+  dh.hardware_revision = std::to_string(hello->hardware_revision());
+  dh.role = role;
+  dh.seen_at_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                      std::chrono::system_clock::now().time_since_epoch()).count();
+  const bool same = it != devices_.end() && it->second.record.public_key == dh.public_key &&
+                    it->second.record.firmware_version == dh.firmware_version;
+  if (same) {
+    Device& dev = it->second;
+    EstablishSession(dev, hs, h.counter, from);
+    dev.hello_role = role;
+    AfterPendingHello(dev);
     return;
   }
   if (it == devices_.end() && pending_count_ + hello_in_flight_.size() >= options_.max_pending_devices) {
     return Drop(DropReason::kPendingLimit);
   }
-  DeviceHello dh;
-  dh.device_id = h.device_id;
-  dh.public_key = pk;
-  dh.firmware_version = hello.firmware_version();
-  dh.hardware_revision = std::to_string(hello.hardware_revision());
-  dh.role = role;
-  dh.seen_at_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
-                      std::chrono::system_clock::now().time_since_epoch()).count();
-  const bool same = it != devices_.end() && it->second.record.public_key == pk &&
-                    it->second.record.firmware_version == dh.firmware_version;
-  if (same) {
-    Device& dev = it->second;
-    dev.endpoint = from;
-    dev.hello_role = role;
-    AfterPendingHello(dev);
-    return;
-  }
   // New board, or a pending one with another key or firmware: store it (durable) on the store
-  // thread, then carry on in PendingHelloStored. Hellos of the board meanwhile are ignored.
+  // thread, then carry on in PendingHelloStored. Proofs of the board meanwhile are ignored.
   if (!hello_in_flight_.insert(h.device_id).second) return;
   StoreThen([dh](Store& s) { return s.UpsertDevicePending(dh); },
-            [this, dh, from](StoreResult<DeviceUpsert> up) { PendingHelloStored(dh, from, std::move(up)); });
+            [this, dh, hs, counter = h.counter, from](StoreResult<DeviceUpsert> up) {
+              PendingHelloStored(dh, hs, counter, from, std::move(up));
+            });
 }
 
-void Gateway::PendingHelloStored(const DeviceHello& dh, const PeerAddress& from, StoreResult<DeviceUpsert> up) {
+void Gateway::PendingHelloStored(const DeviceHello& dh, const PendingHandshake& hs, uint64_t proof_counter,
+                                 const PeerAddress& from, StoreResult<DeviceUpsert> up) {
+  PendingHandshake keys = hs;  // wiped below
   hello_in_flight_.erase(dh.device_id);
   if (!up.ok()) {
     spdlog::warn("device {:#018x}: {}", dh.device_id, up.status().ToString());
+    WipeKey(&keys.keys.rx);
+    WipeKey(&keys.keys.tx);
     return Drop(up.status().code() == StatusCode::kFailedPrecondition ? DropReason::kKeyMismatch
                                                                       : DropReason::kStoreError);
   }
@@ -166,29 +231,67 @@ void Gateway::PendingHelloStored(const DeviceHello& dh, const PeerAddress& from,
     if (up->device.state == DeviceState::kPending) ++pending_count_;
   }
   Device& dev = it->second;
-  if (dev.record.public_key != up->device.public_key) dev.sealer.reset();  // a pending board's new key
   dev.record = up->device;
   if (up->created) {
     spdlog::info("device {:#018x} ({}, firmware {}) pending approval, key fingerprint {}", dh.device_id,
                  dh.role ? DeviceRoleName(*dh.role) : "no role", dh.firmware_version,
                  FingerprintOf(dh.public_key).data());
   }
-  dev.endpoint = from;
   dev.hello_role = dh.role;
-  if (dev.record.state == DeviceState::kPending) AfterPendingHello(dev);
+  if (dev.record.state == DeviceState::kPending && dev.record.public_key == keys.board_public) {
+    EstablishSession(dev, keys, proof_counter, from);
+    AfterPendingHello(dev);
+  }
+  WipeKey(&keys.keys.rx);
+  WipeKey(&keys.keys.tx);
+}
+
+void Gateway::EstablishSession(Device& dev, const PendingHandshake& hs, uint64_t proof_counter,
+                               const PeerAddress& from) {
+  dev.opener.SetSession(dev.record.device_id, hs.keys.rx);  // fresh replay window
+  dev.opener.replay_window().Accept(proof_counter);
+  dev.sealer.emplace(Direction::kDownlink, dev.record.device_id, hs.keys.tx, 1);
+  dev.endpoint = from;  // the proof authenticated
+  dev.session = true;
+  sessions_established_->Increment();
+}
+
+bool Gateway::AutoApproveAllowed(uint64_t id, int64_t now_ns) {
+  while (!auto_approvals_ns_.empty() && now_ns - auto_approvals_ns_.front() >= 60'000'000'000) {
+    auto_approvals_ns_.pop_front();
+  }
+  const bool minute_full = auto_approvals_ns_.size() >= options_.auto_approve_per_minute;
+  const bool total_full = auto_approvals_total_ >= options_.auto_approve_max_total;
+  if (!minute_full && !total_full) {
+    auto_approvals_ns_.push_back(now_ns);
+    ++auto_approvals_total_;
+    return true;
+  }
+  auto_approvals_capped_->Increment();
+  if (now_ns - auto_cap_logged_ns_ >= 10'000'000'000) {
+    auto_cap_logged_ns_ = now_ns;
+    spdlog::warn("enroll=auto: device {:#018x} left pending: {} (auto_approve_per_minute {}, "
+                 "auto_approve_max_total {}); approve it by hand",
+                 id, total_full ? "the total cap is reached" : "the per-minute cap is reached",
+                 options_.auto_approve_per_minute, options_.auto_approve_max_total);
+  }
+  return false;
 }
 
 void Gateway::AfterPendingHello(Device& dev) {
   const uint64_t id = dev.record.device_id;
-  if (static_cast<EnrollMode>(enroll_mode_.load()) == EnrollMode::kAuto) {
+  if (static_cast<EnrollMode>(enroll_mode_.load()) == EnrollMode::kAuto && AutoApproveAllowed(id, NowNs())) {
     EnqueueControl([this, id](Done done) {
       auto it = devices_.find(id);
       if (it == devices_.end() || it->second.record.state != DeviceState::kPending) return done({});
       Approve(id, it->second.hello_role, [this, id, done](ControlResult r) {
-        if (!r.ok()) {
+        if (r.ok()) {
+          auto_approvals_->Increment();
+          spdlog::warn("enroll=auto: device {:#018x} approved without an operator", id);
+        } else {
           spdlog::warn("auto-approve of {:#018x} failed: {}", id, r.message);
           auto d = devices_.find(id);
-          if (d != devices_.end() && d->second.record.state == DeviceState::kPending && EnsureSealer(d->second)) {
+          if (d != devices_.end() && d->second.record.state == DeviceState::kPending) {
             SendWelcome(d->second, v1::ENROLLMENT_RESULT_PENDING);
           }
         }
@@ -197,19 +300,9 @@ void Gateway::AfterPendingHello(Device& dev) {
     });
     return;
   }
-  // Tell the board it waits for an operator (sealed with the keys its Hello implies; its uplinks
-  // stay refused until approval), so that it keeps asking at its slower pending pace.
-  if (EnsureSealer(dev)) SendWelcome(dev, v1::ENROLLMENT_RESULT_PENDING);
-}
-
-bool Gateway::EnsureSealer(Device& dev) {
-  if (dev.sealer) return true;
-  SessionKeys keys;
-  if (!GatewaySessionKeys(key_, dev.record.public_key, &keys).ok()) return false;
-  dev.sealer.emplace(Direction::kDownlink, dev.record.device_id, keys.tx, (downlink_epoch_ << 32) | 1);
-  WipeKey(&keys.rx);
-  WipeKey(&keys.tx);
-  return true;
+  // Tell the board it waits for an operator (sealed in its session; its uplinks stay ignored until
+  // approval), so that it keeps asking at its slower pending pace.
+  SendWelcome(dev, v1::ENROLLMENT_RESULT_PENDING);
 }
 
 void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
@@ -239,8 +332,9 @@ void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
               dev.record = *r;
               spdlog::info("device {:#018x} approved as {} with short address {:#06x}", id, DeviceRoleName(want),
                            address);
-              if (!InstallSession(dev)) return done({StatusCode::kInvalidArgument, "device public key not usable", 0});
-              if (dev.endpoint.valid()) SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
+              // With a session the board hears it now; without one (uwbd restarted since its Hello)
+              // it is welcomed at its next handshake.
+              if (dev.session) SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
               // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
               ApplyAnchorTable();
               RebuildConfig([this, id, done](ControlResult rr) {
@@ -260,6 +354,7 @@ void Gateway::Reject(uint64_t id, Done done) {
               dev.record = *r;
               if (dev.session) SendWelcome(dev, v1::ENROLLMENT_RESULT_REJECTED);
               dev.opener.ClearSession();
+              dev.sealer.reset();
               dev.session = false;
               dev.backoff.Stop();
               estimator_.Forget(id);
@@ -276,11 +371,8 @@ ControlResult Gateway::Command(uint64_t id, BoardCommand command, uint32_t durat
   if (dev.record.state != DeviceState::kApproved) {
     return {StatusCode::kFailedPrecondition, "device is not approved", 0};
   }
-  if (!dev.endpoint.valid()) {
+  if (!dev.session || !dev.endpoint.valid()) {
     return {StatusCode::kFailedPrecondition, "no session with the device yet: not heard from since approval", 0};
-  }
-  if (!dev.session && !InstallSession(dev)) {
-    return {StatusCode::kFailedPrecondition, "device public key not usable", 0};
   }
   if (++last_command_id_ == 0) last_command_id_ = 1;
   downlink_.Clear();
@@ -486,7 +578,7 @@ uint32_t Gateway::SlotOf(const Device& dev) const {
 }
 
 void Gateway::StartPush(Device& dev, int64_t now_ns) {
-  if (revision_ == 0 || dev.record.state != DeviceState::kApproved || !dev.endpoint.valid()) return;
+  if (revision_ == 0 || dev.record.state != DeviceState::kApproved || !dev.session) return;
   if (dev.refused_revision == revision_) return;
   dev.pushing_revision = revision_;
   SendPush(dev);

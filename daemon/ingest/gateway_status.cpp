@@ -20,6 +20,16 @@ void Gateway::RegisterMetrics() {
   refused_ = &m.AddCounter("uwbd_config_refused_total", "ConfigAcks refusing a revision (invalid, unsupported, stale).");
   cross_events_ = &m.AddCounter("uwbd_crosscheck_events_total", "Cross-check state changes of tags.");
   commands_sent_ = &m.AddCounter("uwbd_commands_sent_total", "Command downlinks sent to boards (identify, reboot).");
+  challenges_sent_ = &m.AddCounter("uwbd_handshake_challenges_total", "Challenges sent in answer to a Hello.");
+  hello_requests_sent_ = &m.AddCounter("uwbd_handshake_hello_requests_total",
+                                       "Empty Challenges sent for sealed frames no session opens (say Hello).");
+  sessions_established_ = &m.AddCounter("uwbd_sessions_established_total",
+                                        "Sessions established by a proven handshake (new or replacing one).");
+  answers_suppressed_ = &m.AddCounter("uwbd_unauthenticated_answers_suppressed_total",
+                                      "Answers to unauthenticated frames not sent: larger than the frame.");
+  auto_approvals_ = &m.AddCounter("uwbd_auto_approvals_total", "Boards approved by enroll=auto.");
+  auto_approvals_capped_ = &m.AddCounter("uwbd_auto_approvals_capped_total",
+                                         "Boards left pending by enroll=auto's per-minute or total cap.");
   auto& cmd_acks = m.AddCounterFamily("uwbd_command_acks_total", "CommandAcks received, by result.", {"result"});
   command_acks_ = {&cmd_acks.WithLabels({"unspecified"}), &cmd_acks.WithLabels({"done"}),
                    &cmd_acks.WithLabels({"rejected"}), &cmd_acks.WithLabels({"unsupported"})};

@@ -61,7 +61,7 @@ Status Board::Boot() {
     service_deadline_ns_ = now;
   }
   address_ = prov_.short_address;
-  if (session_.started() && session_.welcomed()) address_ = session_.short_address();
+  if (session_.started() && session_.enrolled()) address_ = session_.short_address();
   // 3. Radio and role.
   StartRole();
   ArmTimer();

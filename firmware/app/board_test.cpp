@@ -12,6 +12,7 @@
 #include <pb_encode.h>
 
 #include "core/protocol/frame_codec.h"
+#include "core/protocol/handshake.h"
 #include "core/protocol/protocol_init.h"
 #include "firmware/app/fake_platform_testutil.h"
 #include "firmware/app/fake_radio_testutil.h"
@@ -35,35 +36,88 @@ class BoardTest : public ::testing::Test {
     board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
     ASSERT_TRUE(board_->Boot().ok());
   }
+  void TearDown() override { EXPECT_EQ(unopened_, expected_unopened_) << "uplinks the gateway could not open"; }
 
-  // Opens every datagram the board sent since the last call; Hellos set up the gateway session.
+  // Opens every datagram the board sent since the last call. An unsealed Hello is remembered (its
+  // nonce, for Challenge()); a sealed frame that opens under a Challenge's keys (the proof) makes
+  // them the session, as uwbd does.
   std::vector<uwb_v1_UplinkMessage> Uplinks(int* hellos = nullptr) {
     std::vector<uwb_v1_UplinkMessage> out;
     for (; seen_ < udp_.sent.size(); ++seen_) {
-      const auto& d = udp_.sent[seen_];
+      const std::vector<uint8_t> d = udp_.sent[seen_];
       std::vector<uint8_t> payload(d.size());
-      const OpenedFrame f = opener_.Open(d, payload);
-      EXPECT_TRUE(f.ok()) << RejectReasonName(f.reason);
-      if (!f.ok()) continue;
+      OpenedFrame f = opener_.Open(d, payload);
+      if (!f.ok() && !pending_.empty()) {
+        for (const SessionKeys& k : pending_) {
+          FrameOpener candidate(Direction::kUplink);
+          candidate.SetSession(kDevice, k.rx);
+          f = candidate.Open(d, payload);
+          if (!f.ok()) continue;
+          opener_ = candidate;
+          tx_key_ = k.tx;
+          downlink_counter_ = 0;
+          need_handshake_ = false;
+          ++proofs_;
+          pending_.clear();
+          break;
+        }
+      }
+      if (!f.ok()) {
+        ++unopened_;  // checked in TearDown
+        continue;
+      }
       uwb_v1_Uplink up = uwb_v1_Uplink_init_zero;
       pb_istream_t is = pb_istream_from_buffer(payload.data(), f.payload_size);
       EXPECT_TRUE(pb_decode(&is, uwb_v1_Uplink_fields, &up));
       for (size_t i = 0; i < up.items_count; ++i) {
         const uwb_v1_UplinkMessage& m = up.items[i];
-        if (m.which_item == uwb_v1_UplinkMessage_hello_tag) {
-          EXPECT_EQ(f.kind, OpenedFrame::Kind::kHello);
+        if (m.which_item == uwb_v1_UplinkMessage_hello_tag && f.kind == OpenedFrame::Kind::kHello) {
           EXPECT_EQ(m.item.hello.device_id, kDevice);
           if (hellos) ++*hellos;
           std::memcpy(board_public_.data(), m.item.hello.public_key, 32);
-          SessionKeys k;
-          EXPECT_TRUE(GatewaySessionKeys(gateway_, board_public_, &k).ok());
-          opener_.SetSession(kDevice, k.rx, /*keep_replay_state=*/true);
-          tx_key_ = k.tx;
+          std::memcpy(board_nonce_.data(), m.item.hello.board_nonce, kHandshakeNonceBytes);
+          need_handshake_ = true;
         }
         out.push_back(m);
       }
     }
     return out;
+  }
+
+  static std::vector<uint8_t> ChallengeFrame(const HandshakeNonce* board, const HandshakeNonce* gateway) {
+    uwb_v1_Downlink d = uwb_v1_Downlink_init_zero;
+    d.items_count = 1;
+    d.items[0].which_item = uwb_v1_DownlinkMessage_challenge_tag;
+    uwb_v1_Challenge& c = d.items[0].item.challenge;
+    if (board != nullptr) {
+      c.board_nonce.size = kHandshakeNonceBytes;
+      std::memcpy(c.board_nonce.bytes, board->data(), kHandshakeNonceBytes);
+      c.gateway_nonce.size = kHandshakeNonceBytes;
+      std::memcpy(c.gateway_nonce.bytes, gateway->data(), kHandshakeNonceBytes);
+    }
+    std::vector<uint8_t> payload(kMaxDatagramBytes), frame(kMaxDatagramBytes);
+    pb_ostream_t os = pb_ostream_from_buffer(payload.data(), payload.size());
+    EXPECT_TRUE(pb_encode(&os, uwb_v1_Downlink_fields, &d));
+    const Result<size_t> n =
+        EncodeChallengeFrame(kDevice, std::span<const uint8_t>(payload.data(), os.bytes_written), frame);
+    EXPECT_TRUE(n.ok());
+    frame.resize(n.ok() ? n.value() : 0);
+    return frame;
+  }
+
+  // The gateway answers the board's last unsealed Hello with a Challenge (fresh gateway nonce) and
+  // reads the proof.
+  void Challenge() {
+    HandshakeNonces n;
+    n.board = board_nonce_;
+    ASSERT_TRUE(RandomNonce(&n.gateway).ok());
+    SessionKeys k;
+    ASSERT_TRUE(GatewayHandshakeKeys(gateway_, board_public_, n, &k).ok());
+    pending_.push_back(k);
+    last_challenge_ = ChallengeFrame(&n.board, &n.gateway);
+    udp_.inbound.push_back(last_challenge_);
+    Advance(20 * kMs);
+    Uplinks();
   }
 
   void SendDownlink(const uwb_v1_DownlinkMessage& m) {
@@ -81,7 +135,11 @@ class BoardTest : public ::testing::Test {
     udp_.inbound.push_back(frame);
   }
 
+  // Completes a handshake if the board said Hello since the last one, then welcomes it.
   void Welcome(uint32_t address) {
+    Uplinks();
+    if (need_handshake_) Challenge();
+    ASSERT_FALSE(need_handshake_) << "the board sent no proof";
     uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
     m.which_item = uwb_v1_DownlinkMessage_welcome_tag;
     m.item.welcome.result = uwb_v1_EnrollmentResult_ENROLLMENT_RESULT_ACCEPTED;
@@ -142,6 +200,13 @@ class BoardTest : public ::testing::Test {
   std::unique_ptr<Board> board_;
   KeyPair gateway_;
   PublicKey board_public_{};
+  HandshakeNonce board_nonce_{};
+  bool need_handshake_ = false;
+  std::vector<SessionKeys> pending_;  // keys of Challenges whose proof has not arrived
+  std::vector<uint8_t> last_challenge_;
+  int proofs_ = 0;
+  int unopened_ = 0;           // datagrams of the board the gateway could not open
+  int expected_unopened_ = 0;
   SessionKey tx_key_{};
   FrameOpener opener_{Direction::kUplink};
   uint64_t downlink_counter_ = 0;
@@ -200,10 +265,17 @@ TEST_F(BoardTest, ConfigPushIsValidatedAppliedPersistedAndSurvivesReboot) {
   Advance(200 * kMs);
   EXPECT_EQ(board_->counters().boots, 2u);
   EXPECT_EQ(board_->config().revision, 5u);  // booted from storage
-  EXPECT_TRUE(board_->session().welcomed());
+  EXPECT_TRUE(board_->session().enrolled());
+  EXPECT_EQ(board_->short_address(), 0x0101);  // known before the new session
+  EXPECT_FALSE(board_->session().welcomed()) << "a reboot needs a new session";
   EXPECT_EQ(board_->session().public_key(), key);  // key pair generated once
-  Advance(2000 * kMs);
   int hellos = 0;
+  Uplinks(&hellos);
+  EXPECT_GE(hellos, 1);
+  Welcome(0x0101);
+  EXPECT_TRUE(board_->session().welcomed());
+  Advance(2000 * kMs);
+  hellos = 0;
   Uplinks(&hellos);
   EXPECT_EQ(hellos, 0);
 }
@@ -277,6 +349,66 @@ TEST_F(BoardTest, GarbageAndReplayedDatagramsAreCountedNotFatal) {
   EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_STOP_RANGING).result,
             uwb_v1_CommandResult_COMMAND_RESULT_DONE);
   EXPECT_FALSE(board_->ranging_enabled());
+}
+
+TEST_F(BoardTest, ForgedReplayedAndStaleChallengesGiveNoSession) {
+  Advance(10 * kMs);  // the first Hello goes out
+  Uplinks();
+  const uint32_t rejected0 = board_->session().counters().downlink_rejected;
+  // A Challenge for another board nonce (an older Hello, or a guess) is ignored: no proof is sent.
+  HandshakeNonce other{}, g{};
+  other.fill(0x5A);
+  g.fill(0x11);
+  udp_.inbound.push_back(ChallengeFrame(&other, &g));
+  // A Challenge for our nonce by someone without the gateway's key: the board answers (it cannot
+  // tell), but the proof is worthless and nothing that key seals opens at the board.
+  HandshakeNonce forged_gateway{};
+  forged_gateway.fill(0x22);
+  udp_.inbound.push_back(ChallengeFrame(&board_nonce_, &forged_gateway));
+  Advance(20 * kMs);
+  expected_unopened_ = 1;  // the proof for the forged Challenge
+  const size_t sent_before = udp_.sent.size();
+  EXPECT_EQ(board_->session().counters().downlink_rejected, rejected0 + 1);
+  EXPECT_EQ(board_->session().counters().challenges, 1u);
+  EXPECT_FALSE(board_->session().in_session());
+  // The real gateway's Challenge still works, and a replay of it makes no second candidate.
+  Challenge();
+  EXPECT_EQ(proofs_, 1);
+  udp_.inbound.push_back(last_challenge_);
+  Advance(20 * kMs);
+  EXPECT_EQ(board_->session().counters().challenges, 2u);
+  EXPECT_EQ(udp_.sent.size(), sent_before + 1) << "one proof, for the real Challenge only";
+  Welcome(0x0101);
+  EXPECT_TRUE(board_->session().welcomed());
+  EXPECT_EQ(board_->session().counters().sessions, 1u);
+}
+
+TEST_F(BoardTest, HelloRequestGivesOneHelloAndTheOldSessionStaysUntilANewOneIsProven) {
+  Advance(10 * kMs);
+  Uplinks();
+  Welcome(0x0101);
+  ASSERT_TRUE(board_->session().welcomed());
+  Advance(2000 * kMs);
+  Uplinks();
+  const auto old_downlink = last_downlink_;
+  // "Say Hello" (unauthenticated) three times: one Hello, and the board still takes commands in
+  // its current session meanwhile.
+  for (int i = 0; i < 3; ++i) udp_.inbound.push_back(ChallengeFrame(nullptr, nullptr));
+  Advance(20 * kMs);
+  int hellos = 0;
+  Uplinks(&hellos);
+  EXPECT_EQ(hellos, 1);
+  EXPECT_EQ(board_->session().counters().hello_requests, 3u);
+  EXPECT_TRUE(board_->session().in_session());
+  // Complete the new handshake: frames of the old session no longer open.
+  Welcome(0x0101);
+  EXPECT_EQ(board_->session().counters().sessions, 2u);
+  const uint32_t rejected = board_->session().counters().downlink_rejected;
+  udp_.inbound.push_back(old_downlink);
+  Advance(20 * kMs);
+  EXPECT_EQ(board_->session().counters().downlink_rejected, rejected + 1);
+  EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_STOP_RANGING).result,
+            uwb_v1_CommandResult_COMMAND_RESULT_DONE);
 }
 
 TEST(Tdma, SlotsRepeatEverySuperframe) {

@@ -5,6 +5,7 @@
 #include <pb_decode.h>
 #include <pb_encode.h>
 
+#include "core/protocol/frame_header.h"
 #include "core/protocol/protocol_init.h"
 
 namespace uwb {
@@ -40,17 +41,18 @@ Status GatewaySession::Start(const SessionSettings& settings, SessionHandler* ha
   s = identity_store_.Save(std::span<const uint8_t>(rec.data(), len.value()));
   if (!s.ok()) return s;
 
-  SessionKeys keys;
-  s = BoardSessionKeys(identity_.keys, settings_.gateway_public_key, &keys);
-  if (!s.ok()) return s;
-  opener_.SetSession(settings_.device_id, keys.rx);
-  sealer_ = FrameSealer(Direction::kUplink, settings_.device_id, keys.tx,
-                        (uint64_t{identity_.counter_epoch} << 32) | 1);
-  WipeKey(&keys.rx);
-  WipeKey(&keys.tx);
+  // No session until a handshake completes (keys are new for every session).
+  next_counter_ = (uint64_t{identity_.counter_epoch} << 32) | 1;
+  opener_.ClearSession();
+  sealer_ = FrameSealer(Direction::kUplink, settings_.device_id, SessionKey{}, next_counter_);
+  hello_sealer_ = FrameSealer(Direction::kUplink, settings_.device_id, SessionKey{}, next_counter_);
+  session_ = false;
+  hello_sent_ = false;
+  for (Candidate& c : candidates_) c.active = false;
   uplink_ = uwb_v1_Uplink_init_zero;
   hello_interval_ns_ = settings_.hello_interval_ns;
   next_hello_ns_ = now_ns;
+  last_hello_ns_ = now_ns - settings_.hello_interval_ns;
   next_heartbeat_ns_ = now_ns + settings_.heartbeat_interval_ns;
   started_ = true;
   return Status::Ok();
@@ -76,28 +78,114 @@ int64_t GatewaySession::Service(int64_t now_ns) {
       continue;
     }
     if (r.value() == 0) break;
-    HandleDatagram(r.value());
+    HandleDatagram(r.value(), now_ns);
   }
-  if (!identity_.welcomed && now_ns >= next_hello_ns_) {
-    SendHello();
+  if ((!welcomed() || rehello_) && now_ns >= next_hello_ns_) {
+    SendHello(now_ns);
     next_hello_ns_ = now_ns + hello_interval_ns_;
   }
-  if (identity_.welcomed && now_ns >= next_heartbeat_ns_) {
+  if (welcomed() && now_ns >= next_heartbeat_ns_) {
     SendHeartbeat();
     next_heartbeat_ns_ = now_ns + settings_.heartbeat_interval_ns;
   }
-  const int64_t next = identity_.welcomed ? next_heartbeat_ns_ : next_hello_ns_;
-  return next;
+  if (!welcomed()) return next_hello_ns_;
+  return rehello_ && next_hello_ns_ < next_heartbeat_ns_ ? next_hello_ns_ : next_heartbeat_ns_;
 }
 
-void GatewaySession::HandleDatagram(size_t len) {
-  const OpenedFrame f = opener_.Open(std::span<const uint8_t>(rx_buf_.data(), len), payload_buf_);
+void GatewaySession::HandleDatagram(size_t len, int64_t now_ns) {
+  FrameHeader header;
+  if (ParseFrameHeader(std::span<const uint8_t>(rx_buf_.data(), len), &header) == HeaderError::kNone &&
+      !header.sealed()) {
+    // A Challenge (or garbage with the hello flag): unauthenticated, opened without a session.
+    FrameOpener unsealed(Direction::kDownlink, kMaxDatagramBytes);
+    const OpenedFrame f = unsealed.Open(std::span<const uint8_t>(rx_buf_.data(), len), payload_buf_);
+    if (f.kind != OpenedFrame::Kind::kChallenge || f.header.device_id != settings_.device_id) {
+      ++counters_.downlink_rejected;
+      return;
+    }
+    HandleChallenge(f.payload_size, now_ns);
+    return;
+  }
+  const OpenedFrame f = OpenSealed(len);
   if (f.kind != OpenedFrame::Kind::kSealed) {
     ++counters_.downlink_rejected;
     return;
   }
+  HandleDownlink(f.payload_size);
+}
+
+OpenedFrame GatewaySession::OpenSealed(size_t len) {
+  const std::span<const uint8_t> datagram(rx_buf_.data(), len);
+  for (Candidate& c : candidates_) {
+    if (!c.active) continue;
+    const OpenedFrame f = c.opener.Open(datagram, payload_buf_);
+    if (!f.ok()) continue;
+    // The gateway proved the candidate: it becomes the session, the other candidates are dropped.
+    opener_ = c.opener;
+    sealer_ = c.sealer;
+    session_ = true;
+    ++counters_.sessions;
+    for (Candidate& other : candidates_) other.active = false;
+    return f;
+  }
+  return opener_.Open(datagram, payload_buf_);
+}
+
+void GatewaySession::HandleChallenge(size_t payload_size, int64_t now_ns) {
   downlink_ = uwb_v1_Downlink_init_zero;
-  pb_istream_t is = pb_istream_from_buffer(payload_buf_.data(), f.payload_size);
+  pb_istream_t is = pb_istream_from_buffer(payload_buf_.data(), payload_size);
+  if (!pb_decode(&is, uwb_v1_Downlink_fields, &downlink_) || downlink_.items_count != 1 ||
+      downlink_.items[0].which_item != uwb_v1_DownlinkMessage_challenge_tag) {
+    ++counters_.downlink_rejected;
+    return;
+  }
+  const uwb_v1_Challenge& ch = downlink_.items[0].item.challenge;
+  if (ch.board_nonce.size == 0 && ch.gateway_nonce.size == 0) {
+    // The gateway has no session for us: say Hello soon, at most once per hello interval (a forged
+    // request costs one Hello; the current session stays until a new one is proven).
+    ++counters_.hello_requests;
+    const int64_t earliest = last_hello_ns_ + settings_.hello_interval_ns;
+    const int64_t due = earliest > now_ns ? earliest : now_ns;
+    if (welcomed() || due < next_hello_ns_) next_hello_ns_ = due;
+    rehello_ = true;
+    return;
+  }
+  if (!hello_sent_ || ch.board_nonce.size != kHandshakeNonceBytes ||
+      ch.gateway_nonce.size != kHandshakeNonceBytes) {
+    ++counters_.downlink_rejected;
+    return;
+  }
+  HandshakeNonces nonces;
+  std::memcpy(nonces.board.data(), ch.board_nonce.bytes, kHandshakeNonceBytes);
+  std::memcpy(nonces.gateway.data(), ch.gateway_nonce.bytes, kHandshakeNonceBytes);
+  if (!NoncesEqual(nonces.board, hello_nonce_)) {
+    ++counters_.downlink_rejected;  // answers another (older or forged) Hello
+    return;
+  }
+  for (const Candidate& c : candidates_) {
+    if (c.active && NoncesEqual(c.gateway_nonce, nonces.gateway)) return;  // a repeated Challenge
+  }
+  SessionKeys keys;
+  if (!BoardHandshakeKeys(identity_.keys, settings_.gateway_public_key, nonces, &keys).ok()) {
+    ++counters_.downlink_rejected;
+    return;
+  }
+  Candidate& c = candidates_[next_candidate_];
+  next_candidate_ = (next_candidate_ + 1) % kCandidates;
+  c.active = true;
+  c.gateway_nonce = nonces.gateway;
+  c.opener = FrameOpener(Direction::kDownlink, kMaxDatagramBytes);
+  c.opener.SetSession(settings_.device_id, keys.rx);
+  c.sealer = FrameSealer(Direction::kUplink, settings_.device_id, keys.tx, next_counter_);
+  WipeKey(&keys.rx);
+  WipeKey(&keys.tx);
+  ++counters_.challenges;
+  SendProof(&c);
+}
+
+void GatewaySession::HandleDownlink(size_t payload_size) {
+  downlink_ = uwb_v1_Downlink_init_zero;
+  pb_istream_t is = pb_istream_from_buffer(payload_buf_.data(), payload_size);
   if (!pb_decode(&is, uwb_v1_Downlink_fields, &downlink_)) {
     ++counters_.downlink_rejected;
     return;
@@ -120,8 +208,15 @@ void GatewaySession::HandleDatagram(size_t len) {
             (void)identity_store_.Save(std::span<const uint8_t>(rec.data(), n.value()));
           }
           if (handler_ != nullptr) handler_->OnWelcome(identity_.short_address);
-        } else if (!identity_.welcomed) {
-          // PENDING or REJECTED: keep asking, less often.
+        } else {
+          // PENDING or REJECTED (authenticated: it opened under the session): not enrolled (any
+          // more); keep asking, less often.
+          if (identity_.welcomed) {
+            identity_.welcomed = false;
+            std::array<uint8_t, kDeviceIdentityBytes> rec{};
+            const Result<size_t> n = EncodeDeviceIdentity(identity_, rec);
+            (void)identity_store_.Save(std::span<const uint8_t>(rec.data(), n.value()));
+          }
           hello_interval_ns_ = hello_interval_ns_ * 2 > settings_.hello_max_interval_ns
                                    ? settings_.hello_max_interval_ns
                                    : hello_interval_ns_ * 2;
@@ -164,7 +259,7 @@ void GatewaySession::Ack(const uwb_v1_UplinkMessage& item) {
   (void)Flush();
 }
 
-void GatewaySession::SendHello() {
+bool GatewaySession::EncodeHello(size_t* size) {
   uwb_v1_Uplink hello = uwb_v1_Uplink_init_zero;
   hello.items_count = 1;
   hello.items[0].which_item = uwb_v1_UplinkMessage_hello_tag;
@@ -175,11 +270,46 @@ void GatewaySession::SendHello() {
   h.role = settings_.role;
   std::memcpy(h.public_key, identity_.keys.public_key.data(), 32);
   h.capabilities = settings_.capabilities;
+  std::memcpy(h.board_nonce, hello_nonce_.data(), kHandshakeNonceBytes);
   pb_ostream_t os = pb_ostream_from_buffer(payload_buf_.data(), payload_buf_.size());
-  if (!pb_encode(&os, uwb_v1_Uplink_fields, &hello)) return;
-  const Result<size_t> n = sealer_.Hello(std::span<const uint8_t>(payload_buf_.data(), os.bytes_written), tx_buf_);
+  if (!pb_encode(&os, uwb_v1_Uplink_fields, &hello)) return false;
+  *size = os.bytes_written;
+  return true;
+}
+
+Result<size_t> GatewaySession::SealNext(FrameSealer* sealer, std::span<const uint8_t> payload) {
+  sealer->AdvanceTo(next_counter_);
+  const Result<size_t> n = sealer->Seal(payload, tx_buf_);
+  if (n.ok()) next_counter_ = sealer->next_counter();
+  return n;
+}
+
+void GatewaySession::SendHello(int64_t now_ns) {
+  // A new board nonce for every Hello: a Challenge can only answer the latest one.
+  if (!RandomNonce(&hello_nonce_).ok()) return;
+  for (Candidate& c : candidates_) c.active = false;
+  rehello_ = false;
+  size_t size = 0;
+  if (!EncodeHello(&size)) return;
+  hello_sealer_.AdvanceTo(next_counter_);
+  const Result<size_t> n = hello_sealer_.Hello(std::span<const uint8_t>(payload_buf_.data(), size), tx_buf_);
   if (!n.ok()) return;
+  next_counter_ = hello_sealer_.next_counter();
+  hello_sent_ = true;
+  last_hello_ns_ = now_ns;
   ++counters_.hellos;
+  if (udp_->Send(tx_buf_.data(), n.value()).ok()) {
+    ++counters_.datagrams_sent;
+  } else {
+    ++counters_.datagrams_dropped;
+  }
+}
+
+void GatewaySession::SendProof(Candidate* c) {
+  size_t size = 0;
+  if (!EncodeHello(&size)) return;
+  const Result<size_t> n = SealNext(&c->sealer, std::span<const uint8_t>(payload_buf_.data(), size));
+  if (!n.ok()) return;
   if (udp_->Send(tx_buf_.data(), n.value()).ok()) {
     ++counters_.datagrams_sent;
   } else {
@@ -203,7 +333,7 @@ size_t GatewaySession::EncodedSize(const uwb_v1_Uplink& u) const {
 }
 
 Status GatewaySession::Queue(const uwb_v1_UplinkMessage& item) {
-  if (!started_ || !identity_.welcomed) {
+  if (!started_ || !welcomed()) {
     return Status(StatusCode::kFailedPrecondition, "not enrolled");
   }
   if (uplink_.items_count == 4) (void)Flush();
@@ -226,8 +356,7 @@ Status GatewaySession::Flush() {
   const bool encoded = pb_encode(&os, uwb_v1_Uplink_fields, &uplink_);
   uplink_.items_count = 0;
   if (!encoded) return Status(StatusCode::kInternal, "uplink encoding failed");
-  const Result<size_t> n =
-      sealer_.Seal(std::span<const uint8_t>(payload_buf_.data(), os.bytes_written), tx_buf_);
+  const Result<size_t> n = SealNext(&sealer_, std::span<const uint8_t>(payload_buf_.data(), os.bytes_written));
   if (!n.ok()) return n.status();
   const Status s = udp_->Send(tx_buf_.data(), n.value());
   if (s.ok()) {

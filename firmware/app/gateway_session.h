@@ -1,13 +1,23 @@
 // GatewaySession: the board's end of the device protocol (docs/protocol.md) over hal::Udp.
 //
 // Start(): loads the DeviceIdentity from storage (a factory-new board generates its key pair once
-// and stores it), bumps and persists the counter epoch, derives the session keys from its key pair
-// and the gateway's pinned public key, and installs them in a FrameOpener/FrameSealer.
+// and stores it) and bumps and persists the counter epoch. It has no session yet.
+// Session handshake (core/protocol/handshake.h, docs/protocol.md): the board sends an unsealed Hello
+// with a new random board nonce; each Challenge that echoes the nonce gives a candidate session (keys
+// from the board's key pair, the pinned gateway key and both nonces; at most kCandidates, duplicates
+// of a gateway nonce ignored), answered with a proof: the Hello again, sealed under the candidate.
+// The first downlink frame that opens under a candidate (the gateway's Welcome) makes it the session.
+// Challenges are unauthenticated: one that is forged or replayed gives a candidate nothing opens, and
+// the current session stays until a new one is proven. A Challenge with empty nonces (the gateway
+// has no session for the board, e.g. after a restart) makes the board say Hello again, at most once
+// per hello_interval.
 // Service(now): drains every pending datagram (each is opened and classified; rejects are counted,
 // never fatal), dispatches Welcome / ConfigPush / Command to the SessionHandler and acknowledges
-// them (ConfigAck, CommandAck), sends the unsealed Hello every hello_interval until a Welcome
-// ACCEPTED arrives (backing off while PENDING/REJECTED), and a Heartbeat every heartbeat_interval
+// them (ConfigAck, CommandAck), sends the Hello every hello_interval until it has a session and a
+// Welcome ACCEPTED (backing off while PENDING/REJECTED), and a Heartbeat every heartbeat_interval
 // once welcomed.
+// Counters: every sealed frame of a boot, under any session's key, takes the next value of one
+// counter that starts at epoch << 32 | 1, so no (key, counter) pair can repeat on the board.
 // Queue()/Flush(): uplink items (RangeReport, PositionReport, ...) are batched up to 4 per datagram
 // (the Uplink limit) and as long as the sealed datagram fits hal::kMaxDatagramBytes; Queue() flushes
 // by itself when the next item would not fit. Nothing sealed is sent before the Welcome.
@@ -22,6 +32,7 @@
 
 #include "core/common/status.h"
 #include "core/protocol/frame_codec.h"
+#include "core/protocol/handshake.h"
 #include "core/protocol/session_keys.h"
 #include "firmware/app/board_config.h"
 #include "firmware/app/device_identity.h"
@@ -65,6 +76,9 @@ struct SessionCounters {
   uint32_t downlink_rejected = 0;  // FrameOpener rejects + undecodable payloads
   uint32_t config_pushes = 0;
   uint32_t commands = 0;
+  uint32_t challenges = 0;         // Challenges that matched the current Hello (candidates made)
+  uint32_t sessions = 0;           // sessions established (a candidate opened a downlink frame)
+  uint32_t hello_requests = 0;     // Challenges with empty nonces (the gateway asked for a Hello)
 };
 
 inline constexpr const char* kFirmwareVersion = "0.1.0";
@@ -80,7 +94,11 @@ class GatewaySession {
   // if the identity cannot be persisted.
   Status Start(const SessionSettings& settings, SessionHandler* handler, int64_t now_ns);
   bool started() const { return started_; }
-  bool welcomed() const { return identity_.welcomed; }
+  // Welcomed (enrolled, persisted across reboots) and in a session now: uplinks can be sent.
+  bool welcomed() const { return identity_.welcomed && session_; }
+  // Enrolled with the gateway at some point (persisted): the short address is meaningful.
+  bool enrolled() const { return identity_.welcomed; }
+  bool in_session() const { return session_; }
   uint16_t short_address() const { return identity_.short_address; }
   const PublicKey& public_key() const { return identity_.keys.public_key; }
 
@@ -99,8 +117,23 @@ class GatewaySession {
   const OpenerCounters& opener_counters() const { return opener_.counters(); }
 
  private:
-  void HandleDatagram(size_t len);
-  void SendHello();
+  static constexpr size_t kCandidates = 2;
+  struct Candidate {
+    bool active = false;
+    HandshakeNonce gateway_nonce{};
+    FrameOpener opener{Direction::kDownlink, kMaxDatagramBytes};
+    FrameSealer sealer{Direction::kUplink, 0, SessionKey{}, 1};
+  };
+
+  void HandleDatagram(size_t len, int64_t now_ns);
+  void HandleChallenge(size_t payload_size, int64_t now_ns);
+  // Opens a sealed frame with a candidate (adopting the first that opens it) or the session.
+  OpenedFrame OpenSealed(size_t len);
+  void HandleDownlink(size_t payload_size);
+  Result<size_t> SealNext(FrameSealer* sealer, std::span<const uint8_t> payload);
+  void SendHello(int64_t now_ns);
+  void SendProof(Candidate* c);
+  bool EncodeHello(size_t* size);
   void SendHeartbeat();
   void Ack(const uwb_v1_UplinkMessage& item);
   size_t EncodedSize(const uwb_v1_Uplink& u) const;
@@ -113,6 +146,15 @@ class GatewaySession {
   DeviceIdentity identity_;
   FrameOpener opener_{Direction::kDownlink, kMaxDatagramBytes};
   FrameSealer sealer_{Direction::kUplink, 0, SessionKey{}, 1};
+  FrameSealer hello_sealer_{Direction::kUplink, 0, SessionKey{}, 1};  // unsealed Hello frames only
+  bool session_ = false;
+  uint64_t next_counter_ = 1;       // of every sealed or Hello frame this boot
+  HandshakeNonce hello_nonce_{};    // of the last unsealed Hello
+  bool hello_sent_ = false;
+  bool rehello_ = false;            // the gateway asked for a Hello while we have a session
+  int64_t last_hello_ns_ = 0;
+  std::array<Candidate, kCandidates> candidates_{};
+  size_t next_candidate_ = 0;
   int64_t next_hello_ns_ = 0;
   int64_t hello_interval_ns_ = 0;
   int64_t next_heartbeat_ns_ = 0;
