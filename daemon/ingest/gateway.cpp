@@ -52,6 +52,7 @@ const char* DropReasonName(DropReason r) {
     case DropReason::kPendingLimit: return "pending_limit";
     case DropReason::kStoreError: return "store_error";
     case DropReason::kBadProof: return "bad_proof";
+    case DropReason::kNotApproved: return "not_approved";
     case DropReason::kCount: break;
   }
   return "unknown";
@@ -284,7 +285,12 @@ void Gateway::HandleDatagram(const ReceivedDatagram& d, int64_t now_ns) {
   }
   // Authenticated and fresh under the device's session: the only thing that moves its endpoint.
   if (!(dev->endpoint == d.from)) dev->endpoint = d.from;
-  if (dev->record.state != DeviceState::kApproved) return;  // a pending board's session carries no data
+  if (dev->record.state != DeviceState::kApproved) {  // a pending board's session carries no data
+    for (const v1::UplinkMessage& m : uplink_.items()) {
+      if (m.item_case() != v1::UplinkMessage::kHello) return Drop(DropReason::kNotApproved);
+    }
+    return;
+  }
   HandleItems(*dev, d.rx_realtime_ns, now_ns);
 }
 

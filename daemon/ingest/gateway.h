@@ -105,6 +105,7 @@ enum class DropReason : uint8_t {
   kPendingLimit,
   kStoreError,
   kBadProof,          // a sealed proof that opened but carries no matching Hello
+  kNotApproved,       // data (not Hello) in the session of a pending device
   kCount,
 };
 const char* DropReasonName(DropReason r);

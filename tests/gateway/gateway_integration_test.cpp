@@ -296,7 +296,8 @@ TEST(GatewayIntegration, PaperRoomEnrolPositionSurveyEditRestart) {
   EXPECT_LT(ms, 2000.0);
   std::printf("survey edit -> revision %lld acked by every board in %.0f ms\n", static_cast<long long>(rev), ms);
 
-  // Restart on the same UDP port: survey, devices and key kept; the boards keep working.
+  // Restart on the same UDP port: survey, devices and key kept; the boards re-establish their
+  // sessions and keep working.
   ASSERT_EQ(Terminate(&d.proc), 0);
   const int64_t restart_ns = std::chrono::duration_cast<std::chrono::nanoseconds>(
                                  std::chrono::system_clock::now().time_since_epoch()).count();
@@ -322,7 +323,10 @@ TEST(GatewayIntegration, PaperRoomEnrolPositionSurveyEditRestart) {
     }
     return false;
   }, 5000));
-  EXPECT_EQ(Metric(d2.http, "uwbd_datagrams_dropped_total{reason=\"no_session\"}"), 0);
+  // Sessions do not survive a restart (fresh keys every session): every board was asked for a
+  // Hello and proved a new session.
+  EXPECT_GE(Metric(d2.http, "uwbd_sessions_established_total"), 6);
+  EXPECT_GE(Metric(d2.http, "uwbd_handshake_hello_requests_total"), 1);
   Terminate(&sim, SIGINT);
   EXPECT_EQ(Terminate(&d2.proc), 0);
 }
@@ -340,18 +344,21 @@ TEST(GatewayIntegration, ManualEnrolmentAndBadDatagramsAreCounted) {
   ASSERT_TRUE(ReadGatewayPublicKey(dir + "/state/gateway.pub", &gw));
   TestBoard board(0x1234, 7, gw, d.udp);
   const std::string id = std::to_string(0x1234);
+  // Hello -> Challenge -> proof (TestBoard answers inside Receive) -> the board is stored as pending
+  // and told so in its new session.
   ASSERT_TRUE(board.Send(board.HelloFrame()));
+  v1::DownlinkMessage m;
+  ASSERT_TRUE(board.ReceiveItem(v1::DownlinkMessage::kWelcome, &m, 2000));
+  EXPECT_EQ(m.welcome().result(), v1::ENROLLMENT_RESULT_PENDING);
+  EXPECT_EQ(board.challenges(), 1u);
   ASSERT_TRUE(WaitFor([&] { return GetJson(d.http, "/v1/devices", token)["devices"].size() == 1; }, 2000));
   json dev = GetJson(d.http, "/v1/devices", token)["devices"][0];
   EXPECT_EQ(dev["id"], id);
   EXPECT_EQ(dev["state"], "DEVICE_STATE_PENDING");
   EXPECT_EQ(dev["key_fingerprint"], std::string(FingerprintOf(board.key().public_key).data()));
-  v1::DownlinkMessage m;
-  ASSERT_TRUE(board.ReceiveItem(v1::DownlinkMessage::kWelcome, &m, 2000));
-  EXPECT_EQ(m.welcome().result(), v1::ENROLLMENT_RESULT_PENDING);
-  // Sealed frames of a pending device are not accepted.
+  // Data in a pending device's session is not accepted.
   ASSERT_TRUE(board.Send(board.SealedFrame(TestBoard::RangeUplink(1, 1, {{1, 2.0f}}))));
-  ASSERT_TRUE(WaitFor([&] { return Metric(d.http, "uwbd_datagrams_dropped_total{reason=\"no_session\"}") == 1; }, 2000));
+  ASSERT_TRUE(WaitFor([&] { return Metric(d.http, "uwbd_datagrams_dropped_total{reason=\"not_approved\"}") == 1; }, 2000));
   // Commands need an approved board.
   auto [code, body] = Http(d.http, boost::beast::http::verb::post, "/v1/devices/" + id + ":identify", "{}", token);
   EXPECT_EQ(code, 412) << body;

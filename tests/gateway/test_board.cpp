@@ -7,6 +7,7 @@
 
 #include <array>
 #include <chrono>
+#include <cstring>
 #include <fstream>
 
 #include "core/protocol/protocol_init.h"
@@ -41,6 +42,7 @@ TestBoard::TestBoard(uint64_t device_id, uint8_t seed, const PublicKey& gateway_
                      uint32_t epoch)
     : device_id_(device_id),
       key_(Pair(seed)),
+      gateway_public_(gateway_public),
       session_(Keys(key_, gateway_public)),
       sealer_(Direction::kUplink, device_id, session_.tx, (uint64_t(epoch) << 32) | 1) {
   opener_.SetSession(device_id, session_.rx);
@@ -56,18 +58,69 @@ TestBoard::~TestBoard() {
   if (fd_ >= 0) ::close(fd_);
 }
 
+bool TestBoard::Bind(uint16_t port) {
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(port);
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  return ::bind(fd_, reinterpret_cast<const sockaddr*>(&a), sizeof a) == 0;
+}
+
+v1::Hello TestBoard::MakeHello(v1::Role role) const {
+  v1::Hello h;
+  h.set_device_id(device_id_);
+  h.set_firmware_version("test-1.0");
+  h.set_role(role);
+  h.set_public_key(std::string(reinterpret_cast<const char*>(key_.public_key.data()), key_.public_key.size()));
+  h.set_board_nonce(std::string(reinterpret_cast<const char*>(hello_nonce_.data()), hello_nonce_.size()));
+  return h;
+}
+
 std::vector<uint8_t> TestBoard::HelloFrame(v1::Role role) {
+  (void)RandomNonce(&hello_nonce_);
+  hello_role_ = role;
+  hello_sent_ = true;
+  candidate_.reset();
   v1::Uplink up;
-  v1::Hello* h = up.add_items()->mutable_hello();
-  h->set_device_id(device_id_);
-  h->set_firmware_version("test-1.0");
-  h->set_role(role);
-  h->set_public_key(std::string(reinterpret_cast<const char*>(key_.public_key.data()), key_.public_key.size()));
+  *up.add_items()->mutable_hello() = MakeHello(role);
   const std::string payload = up.SerializeAsString();
   std::vector<uint8_t> out(kMaxDatagramBytes);
   const auto n = sealer_.Hello(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(payload.data()), payload.size()), out);
   out.resize(n.ok() ? n.value() : 0);
   return out;
+}
+
+bool TestBoard::HandleChallenge(const v1::Downlink& d) {
+  if (d.items_size() != 1 || !d.items(0).has_challenge()) return false;
+  const v1::Challenge& c = d.items(0).challenge();
+  if (c.board_nonce().empty() && c.gateway_nonce().empty()) {
+    ++hello_requests_;
+    return true;
+  }
+  if (!hello_sent_ || c.board_nonce().size() != kHandshakeNonceBytes ||
+      c.gateway_nonce().size() != kHandshakeNonceBytes ||
+      std::memcmp(c.board_nonce().data(), hello_nonce_.data(), kHandshakeNonceBytes) != 0) {
+    return false;
+  }
+  HandshakeNonces n;
+  n.board = hello_nonce_;
+  std::memcpy(n.gateway.data(), c.gateway_nonce().data(), kHandshakeNonceBytes);
+  SessionKeys k;
+  if (!BoardHandshakeKeys(key_, gateway_public_, n, &k).ok()) return false;
+  candidate_ = k;
+  // The proof: the Hello again, sealed under the candidate's uplink key.
+  FrameSealer proof_sealer(Direction::kUplink, device_id_, k.tx, sealer_.next_counter());
+  v1::Uplink up;
+  *up.add_items()->mutable_hello() = MakeHello(hello_role_);
+  const std::string payload = up.SerializeAsString();
+  std::vector<uint8_t> out(kMaxDatagramBytes);
+  const auto sealed =
+      proof_sealer.Seal(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(payload.data()), payload.size()), out);
+  if (!sealed.ok()) return false;
+  out.resize(sealed.value());
+  sealer_.AdvanceTo(proof_sealer.next_counter());
+  ++challenges_;
+  return Send(out);
 }
 
 std::vector<uint8_t> TestBoard::SealedFrame(const v1::Uplink& uplink) {
@@ -111,7 +164,33 @@ bool TestBoard::Receive(v1::Downlink* out, int timeout_ms) {
     if (::poll(&p, 1, int(left.count())) <= 0) return false;
     const ssize_t n = ::recv(fd_, buf.data(), buf.size(), 0);
     if (n <= 0) continue;
-    const OpenedFrame f = opener_.Open(std::span<const uint8_t>(buf.data(), size_t(n)), plain);
+    const std::span<const uint8_t> datagram(buf.data(), size_t(n));
+    FrameHeader h;
+    if (ParseFrameHeader(datagram, &h) == HeaderError::kNone && !h.sealed()) {
+      FrameOpener unsealed(Direction::kDownlink);
+      const OpenedFrame f = unsealed.Open(datagram, plain);
+      v1::Downlink d;
+      if (f.kind == OpenedFrame::Kind::kChallenge && d.ParseFromArray(plain.data(), int(f.payload_size))) {
+        last_challenge_bytes_ = size_t(n);
+        if (HandleChallenge(d)) continue;
+      }
+      ++rejected_;
+      continue;
+    }
+    OpenedFrame f;
+    if (candidate_) {
+      FrameOpener c(Direction::kDownlink);
+      c.SetSession(device_id_, candidate_->rx);
+      f = c.Open(datagram, plain);
+      if (f.ok()) {  // the gateway proved the candidate: it is the session now
+        opener_ = c;
+        session_ = *candidate_;
+        sealer_ = FrameSealer(Direction::kUplink, device_id_, session_.tx, sealer_.next_counter());
+        candidate_.reset();
+        ++sessions_;
+      }
+    }
+    if (!f.ok()) f = opener_.Open(datagram, plain);
     if (f.kind != OpenedFrame::Kind::kSealed || !out->ParseFromArray(plain.data(), int(f.payload_size))) {
       ++rejected_;
       continue;

@@ -2,6 +2,8 @@
 
 #include <cstring>
 
+#include "core/protocol/handshake.h"
+
 namespace uwb::golden {
 namespace {
 
@@ -49,6 +51,8 @@ void Hello(uwb::v1::Hello* c, uwb_v1_Hello* n) {
   c->set_capabilities(uwb::v1::CAPABILITY_SS_TWR | uwb::v1::CAPABILITY_DS_TWR |
                       uwb::v1::CAPABILITY_ONBOARD_FILTER | uwb::v1::CAPABILITY_OTA |
                       uwb::v1::CAPABILITY_BATTERY);
+  c->set_board_nonce(std::string(kHandshakeNonceBytes, char(kBoardNonceByte)));
+  std::memset(n->board_nonce, kBoardNonceByte, kHandshakeNonceBytes);
   n->device_id = kDeviceId;
   n->hardware_revision = 3;
   CopyString(n->firmware_version, sizeof(n->firmware_version), "1.4.0-rc.2");
@@ -181,6 +185,15 @@ void CommandAck(uwb::v1::CommandAck* c, uwb_v1_CommandAck* n) {
 }
 
 // ----- downlink
+
+void Challenge(uwb::v1::Challenge* c, uwb_v1_Challenge* n) {
+  c->set_board_nonce(std::string(kHandshakeNonceBytes, char(kBoardNonceByte)));
+  c->set_gateway_nonce(std::string(kHandshakeNonceBytes, char(kGatewayNonceByte)));
+  n->board_nonce.size = kHandshakeNonceBytes;
+  std::memset(n->board_nonce.bytes, kBoardNonceByte, kHandshakeNonceBytes);
+  n->gateway_nonce.size = kHandshakeNonceBytes;
+  std::memset(n->gateway_nonce.bytes, kGatewayNonceByte, kHandshakeNonceBytes);
+}
 
 void Welcome(uwb::v1::Welcome* c, uwb_v1_Welcome* n) {
   c->set_result(uwb::v1::ENROLLMENT_RESULT_ACCEPTED);
@@ -390,6 +403,11 @@ std::vector<DownlinkCase> DownlinkCases() {
       [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
         n->which_item = uwb_v1_DownlinkMessage_command_tag;
         Command(c->mutable_command(), &n->item.command);
+      });
+  add("downlink_challenge", "Downlink { Challenge } (the unsealed answer to the golden Hello)",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_challenge_tag;
+        Challenge(c->mutable_challenge(), &n->item.challenge);
       });
   return cases;
 }

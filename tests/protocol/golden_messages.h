@@ -34,9 +34,12 @@ std::vector<DownlinkCase> DownlinkCases();
 inline constexpr uint64_t kGoldenDeviceId = 0xB0A4D00000C0FFEEull;
 inline constexpr uint8_t kBoardSeedByte = 0xB0;    // board key seed: 32 x 0xB0
 inline constexpr uint8_t kGatewaySeedByte = 0x6A;  // gateway key seed: 32 x 0x6A
+inline constexpr uint8_t kBoardNonceByte = 0xB1;    // handshake board nonce: 16 x 0xB1
+inline constexpr uint8_t kGatewayNonceByte = 0x6B;  // handshake gateway nonce: 16 x 0x6B
 // Counter epoch 3 (third boot), message 17 of that boot; see docs/protocol.md "Counters".
 inline constexpr uint64_t kGoldenUplinkCounter = (uint64_t{3} << 32) | 17;
-inline constexpr uint64_t kGoldenDownlinkCounter = (uint64_t{1} << 32) | 5;
+// Downlink counters restart at 1 in every session (the keys are new): the session's 5th frame.
+inline constexpr uint64_t kGoldenDownlinkCounter = 5;
 // Which golden messages the sealed vectors carry.
 inline constexpr const char* kSealedUplinkCase = "uplink_heartbeat";
 inline constexpr const char* kSealedDownlinkCase = "downlink_command";

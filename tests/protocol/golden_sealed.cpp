@@ -1,6 +1,7 @@
 #include "tests/protocol/golden_sealed.h"
 
 #include "core/protocol/frame_codec.h"
+#include "core/protocol/handshake.h"
 #include "core/protocol/protocol_init.h"
 #include "tests/protocol/golden_io.h"
 #include "tests/protocol/golden_messages.h"
@@ -17,10 +18,14 @@ Entries MakeSealedVector(Direction direction, const std::vector<uint8_t>& payloa
   board_seed.fill(kBoardSeedByte);
   gateway_seed.fill(kGatewaySeedByte);
   KeyPair board, gateway;
-  SessionKeys board_keys, gateway_keys;
+  SessionKeys static_keys, board_keys, gateway_keys;
+  HandshakeNonces nonces;
+  nonces.board.fill(kBoardNonceByte);
+  nonces.gateway.fill(kGatewayNonceByte);
   if (!KeyPairFromSeed(board_seed, &board).ok() || !KeyPairFromSeed(gateway_seed, &gateway).ok() ||
-      !BoardSessionKeys(board, gateway.public_key, &board_keys).ok() ||
-      !GatewaySessionKeys(gateway, board.public_key, &gateway_keys).ok()) {
+      !BoardSessionKeys(board, gateway.public_key, &static_keys).ok() ||
+      !BoardHandshakeKeys(board, gateway.public_key, nonces, &board_keys).ok() ||
+      !GatewayHandshakeKeys(gateway, board.public_key, nonces, &gateway_keys).ok()) {
     return {};
   }
   const bool up = direction == Direction::kUplink;
@@ -37,8 +42,12 @@ Entries MakeSealedVector(Direction direction, const std::vector<uint8_t>& payloa
       {"board_fingerprint", FingerprintOf(board.public_key).data()},
       {"gateway_seed", ToHex(gateway_seed)},
       {"gateway_public_key", ToHex(gateway.public_key)},
-      {"uplink_key", ToHex(board_keys.tx)},    // board tx == gateway rx
-      {"downlink_key", ToHex(board_keys.rx)},  // gateway tx == board rx
+      {"static_uplink_key", ToHex(static_keys.tx)},    // crypto_kx client tx (board)
+      {"static_downlink_key", ToHex(static_keys.rx)},  // crypto_kx client rx (board)
+      {"board_nonce", ToHex(nonces.board)},
+      {"gateway_nonce", ToHex(nonces.gateway)},
+      {"uplink_key", ToHex(board_keys.tx)},    // session: board tx == gateway rx
+      {"downlink_key", ToHex(board_keys.rx)},  // session: gateway tx == board rx
       {"direction", up ? "uplink" : "downlink"},
       {"device_id", U64Hex(kGoldenDeviceId)},
       {"counter", U64Hex(counter)},

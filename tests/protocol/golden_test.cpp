@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "core/protocol/frame_codec.h"
+#include "core/protocol/handshake.h"
 #include "core/protocol/protocol_init.h"
 #include "tests/protocol/golden_io.h"
 #include "tests/protocol/golden_messages.h"
@@ -93,7 +94,7 @@ TEST(ProtocolGolden, UplinkMessagesBothWays) {
 
 TEST(ProtocolGolden, DownlinkMessagesBothWays) {
   const auto cases = DownlinkCases();
-  EXPECT_EQ(cases.size(), 4u);
+  EXPECT_EQ(cases.size(), 5u);
   for (const DownlinkCase& c : cases) {
     CheckCase<DownlinkCase, uwb_v1_Downlink>(c, uwb_v1_Downlink_fields);
   }
@@ -180,8 +181,16 @@ void CheckSealed(Direction direction, const char* case_name) {
   SessionKeys bk, gk;
   ASSERT_TRUE(KeyPairFromSeed(bs, &board).ok());
   ASSERT_TRUE(KeyPairFromSeed(gs, &gateway).ok());
-  ASSERT_TRUE(BoardSessionKeys(board, gateway.public_key, &bk).ok());
-  ASSERT_TRUE(GatewaySessionKeys(gateway, board.public_key, &gk).ok());
+  std::vector<uint8_t> board_nonce, gateway_nonce;
+  ASSERT_TRUE(FromHex(file["board_nonce"], &board_nonce));
+  ASSERT_TRUE(FromHex(file["gateway_nonce"], &gateway_nonce));
+  HandshakeNonces nonces;
+  ASSERT_EQ(board_nonce.size(), nonces.board.size());
+  ASSERT_EQ(gateway_nonce.size(), nonces.gateway.size());
+  std::copy(board_nonce.begin(), board_nonce.end(), nonces.board.begin());
+  std::copy(gateway_nonce.begin(), gateway_nonce.end(), nonces.gateway.begin());
+  ASSERT_TRUE(BoardHandshakeKeys(board, gateway.public_key, nonces, &bk).ok());
+  ASSERT_TRUE(GatewayHandshakeKeys(gateway, board.public_key, nonces, &gk).ok());
   const bool up = direction == Direction::kUplink;
   FrameOpener opener(direction);
   opener.SetSession(kGoldenDeviceId, up ? gk.rx : bk.rx);

@@ -5,12 +5,14 @@
 
 #include <map>
 #include <memory>
+#include <optional>
 #include <vector>
 
 #include <pb_decode.h>
 #include <pb_encode.h>
 
 #include "core/protocol/frame_codec.h"
+#include "core/protocol/handshake.h"
 #include "core/protocol/protocol_init.h"
 #include "firmware/app/board_config.h"
 #include "firmware/sim/uwbsim/sim_site.h"
@@ -23,6 +25,7 @@ struct GatewayPeer {
   size_t board = 0;
   std::unique_ptr<FrameOpener> opener;
   std::unique_ptr<FrameSealer> sealer;
+  std::optional<SessionKeys> pending;  // keys of the Challenge sent, until the proof
 };
 
 class FakeGateway {
@@ -33,9 +36,34 @@ class FakeGateway {
     GatewayPeer& p = peers_[board];
     p.board = board;
     std::vector<uint8_t> payload(d.size());
-    FrameOpener hello_opener(Direction::kUplink);
-    OpenedFrame f = p.opener ? p.opener->Open(d, payload) : hello_opener.Open(d, payload);
-    if (f.kind == OpenedFrame::Kind::kRejected && p.opener) f = hello_opener.Open(d, payload);
+    FrameHeader h;
+    if (ParseFrameHeader(d, &h) == HeaderError::kNone && !h.sealed()) {
+      FrameOpener hello_opener(Direction::kUplink);
+      const OpenedFrame f = hello_opener.Open(d, payload);
+      uwb_v1_Uplink up = uwb_v1_Uplink_init_zero;
+      pb_istream_t is = pb_istream_from_buffer(payload.data(), f.payload_size);
+      if (f.kind != OpenedFrame::Kind::kHello || !pb_decode(&is, uwb_v1_Uplink_fields, &up) || up.items_count == 0) {
+        ++rejected;
+        return;
+      }
+      ++hellos;
+      if (!p.opener) Challenge(p, f.header.device_id, up.items[0].item.hello);
+      return;
+    }
+    OpenedFrame f;
+    if (p.opener) f = p.opener->Open(d, payload);
+    bool proven = false;
+    if (!f.ok() && p.pending) {
+      auto candidate = std::make_unique<FrameOpener>(Direction::kUplink);
+      candidate->SetSession(h.device_id, p.pending->rx);
+      f = candidate->Open(d, payload);
+      if (f.ok()) {
+        p.opener = std::move(candidate);
+        p.sealer = std::make_unique<FrameSealer>(Direction::kDownlink, h.device_id, p.pending->tx, 1);
+        p.pending.reset();
+        proven = true;
+      }
+    }
     if (!f.ok()) {
       ++rejected;
       return;
@@ -46,25 +74,43 @@ class FakeGateway {
       ++rejected;
       return;
     }
-    for (size_t i = 0; i < up.items_count; ++i) Handle(p, f, up.items[i]);
+    for (size_t i = 0; i < up.items_count; ++i) Handle(p, up.items[i], proven);
   }
 
   int hellos = 0, acks_applied = 0, range_reports = 0, position_reports = 0, heartbeats = 0,
       rejected = 0;
 
  private:
-  void Handle(GatewayPeer& p, const OpenedFrame& f, const uwb_v1_UplinkMessage& m) {
+  void Challenge(GatewayPeer& p, uint64_t device_id, const uwb_v1_Hello& hello) {
+    HandshakeNonces n;
+    std::memcpy(n.board.data(), hello.board_nonce, kHandshakeNonceBytes);
+    ASSERT_TRUE(RandomNonce(&n.gateway).ok());
+    PublicKey board_key;
+    std::memcpy(board_key.data(), hello.public_key, 32);
+    SessionKeys k;
+    ASSERT_TRUE(GatewayHandshakeKeys(keys_, board_key, n, &k).ok());
+    p.pending = k;
+    auto d = std::make_unique<uwb_v1_Downlink>();
+    *d = uwb_v1_Downlink_init_zero;
+    d->items_count = 1;
+    d->items[0].which_item = uwb_v1_DownlinkMessage_challenge_tag;
+    d->items[0].item.challenge.board_nonce.size = kHandshakeNonceBytes;
+    std::memcpy(d->items[0].item.challenge.board_nonce.bytes, n.board.data(), kHandshakeNonceBytes);
+    d->items[0].item.challenge.gateway_nonce.size = kHandshakeNonceBytes;
+    std::memcpy(d->items[0].item.challenge.gateway_nonce.bytes, n.gateway.data(), kHandshakeNonceBytes);
+    std::vector<uint8_t> payload(kMaxDatagramBytes), frame(kMaxDatagramBytes);
+    pb_ostream_t os = pb_ostream_from_buffer(payload.data(), payload.size());
+    ASSERT_TRUE(pb_encode(&os, uwb_v1_Downlink_fields, d.get()));
+    const Result<size_t> len =
+        EncodeChallengeFrame(device_id, std::span<const uint8_t>(payload.data(), os.bytes_written), frame);
+    ASSERT_TRUE(len.ok());
+    site_->platform(p.board).udp.Deliver(std::span<const uint8_t>(frame.data(), len.value()));
+  }
+
+  void Handle(GatewayPeer& p, const uwb_v1_UplinkMessage& m, bool proven) {
     switch (m.which_item) {
       case uwb_v1_UplinkMessage_hello_tag: {
-        ++hellos;
-        if (p.opener) return;  // already enrolled; Hellos still in flight
-        PublicKey board_key;
-        std::memcpy(board_key.data(), m.item.hello.public_key, 32);
-        SessionKeys k;
-        ASSERT_TRUE(GatewaySessionKeys(keys_, board_key, &k).ok());
-        p.opener = std::make_unique<FrameOpener>(Direction::kUplink);
-        p.opener->SetSession(f.header.device_id, k.rx);
-        p.sealer = std::make_unique<FrameSealer>(Direction::kDownlink, f.header.device_id, k.tx, 1);
+        if (!proven) return;  // a proof repeated, or Hellos still in flight
         sim::Board& b = site_->platform(p.board);
         uwb_v1_DownlinkMessage w = uwb_v1_DownlinkMessage_init_zero;
         w.which_item = uwb_v1_DownlinkMessage_welcome_tag;
