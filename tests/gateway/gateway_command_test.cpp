@@ -156,6 +156,9 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   g->SetEnrollMode(EnrollMode::kManual);
   TestBoard pending(0x5151, 9, rig.key.public_key, g->udp_port());
   ASSERT_TRUE(pending.Send(pending.HelloFrame()));
+  v1::DownlinkMessage welcome;  // the handshake runs inside Receive; then Welcome PENDING
+  ASSERT_TRUE(pending.ReceiveItem(v1::DownlinkMessage::kWelcome, &welcome, 2000));
+  EXPECT_EQ(welcome.welcome().result(), v1::ENROLLMENT_RESULT_PENDING);
   ControlResult p;
   for (int i = 0; i < 100; ++i) {
     p = Wait(g->SendCommand(0x5151, BoardCommand::kIdentify, 100));
