@@ -1,6 +1,7 @@
 # tests/gateway: uwbd integration tests with real processes (uwbd, uwbsim) over loopback UDP, an
 # in-process stall test, and the TestBoard sender they and bench/gateway_bench share.
 find_package(nlohmann_json 3 REQUIRED)
+find_package(SQLite3 REQUIRED)
 
 add_library(uwb_gateway_testutil STATIC test_board.cpp)
 target_include_directories(uwb_gateway_testutil PUBLIC ${CMAKE_SOURCE_DIR})
@@ -9,6 +10,8 @@ uwb_warnings(uwb_gateway_testutil)
 
 uwb_add_test(NAME gateway_stall_test SOURCES gateway_stall_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
              LABELS integration)
+uwb_add_test(NAME gateway_security_test SOURCES gateway_security_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
+             SQLite::SQLite3 LABELS integration)
 uwb_add_test(NAME gateway_history_test SOURCES gateway_history_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
              LABELS integration)
 

@@ -120,6 +120,7 @@ bool TestBoard::HandleChallenge(const v1::Downlink& d) {
   out.resize(sealed.value());
   sealer_.AdvanceTo(proof_sealer.next_counter());
   ++challenges_;
+  last_proof_ = out;
   return Send(out);
 }
 
@@ -195,6 +196,7 @@ bool TestBoard::Receive(v1::Downlink* out, int timeout_ms) {
       ++rejected_;
       continue;
     }
+    downlink_nonces_.emplace_back(session_.rx, f.header.counter);
     return true;
   }
 }

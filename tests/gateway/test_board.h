@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "core/protocol/frame_codec.h"
@@ -54,6 +55,10 @@ class TestBoard {
   uint64_t sessions() const { return sessions_; }
   // Bytes of the last Challenge datagram received (0: none).
   size_t last_challenge_bytes() const { return last_challenge_bytes_; }
+  // The last proof datagram sent (the sealed Hello answering a Challenge), for replay tests.
+  const std::vector<uint8_t>& last_proof() const { return last_proof_; }
+  // (downlink key, counter) of every sealed downlink opened, in order: the nonces the gateway used.
+  const std::vector<std::pair<SessionKey, uint64_t>>& downlink_nonces() const { return downlink_nonces_; }
   int fd() const { return fd_; }
   // Binds the socket to 127.0.0.1:port (0: any) before anything is sent; false on failure.
   bool Bind(uint16_t port = 0);
@@ -79,6 +84,8 @@ class TestBoard {
   uint64_t hello_requests_ = 0;
   uint64_t sessions_ = 0;
   size_t last_challenge_bytes_ = 0;
+  std::vector<uint8_t> last_proof_;
+  std::vector<std::pair<SessionKey, uint64_t>> downlink_nonces_;
 };
 
 }  // namespace uwb::testing
