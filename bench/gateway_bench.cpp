@@ -75,6 +75,8 @@ bool BuildSite(Site* s, int tags) {
   o.state_dir = s->dir;
   o.udp_port = 0;
   o.enroll = EnrollMode::kAuto;
+  o.auto_approve_per_minute = 1'000'000;  // every simulated board at once
+  o.auto_approve_max_total = 1'000'000;
   o.rate_limit = RateLimitOptions{1e7, 1e6, 1024};
   o.hello_rate_limit = RateLimitOptions{1e6, 1e6, 1024};
   s->gateway = std::make_unique<Gateway>(o, s->key, &s->metrics, s->hub.get());

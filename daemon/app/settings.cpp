@@ -103,7 +103,9 @@ const std::vector<SettingDef>& Table() {
       IntDef("http_port", "HTTP port: /healthz, /metrics, REST API, WebSocket (0: any free port).", false,
              &Settings::http_port, 0, 65535),
       IntDef("grpc_port", "gRPC API port (0: any free port).", false, &Settings::grpc_port, 0, 65535),
-      SettingDef{"enroll", "Unknown boards: 'manual' waits for operator approval, 'auto' approves at once.",
+      SettingDef{"enroll",
+                 "Unknown boards: 'manual' waits for operator approval, 'auto' approves at once (for demos; "
+                 "capped by enroll_auto_per_minute and enroll_auto_max_total).",
                  true, Kind::kString,
                  [](std::string_view text, Settings* s, std::string* why) {
                    if (text == "manual") s->enroll = EnrollMode::kManual;
@@ -115,6 +117,10 @@ const std::vector<SettingDef>& Table() {
                    return true;
                  },
                  [](const Settings& s) { return std::string(EnrollModeName(s.enroll)); }},
+      IntDef("enroll_auto_per_minute", "enroll=auto approves at most this many boards a minute; the rest stay "
+             "pending (auto is for demos and test benches).", false, &Settings::enroll_auto_per_minute, 0, 100000),
+      IntDef("enroll_auto_max_total", "enroll=auto approves at most this many boards per uwbd run.", false,
+             &Settings::enroll_auto_max_total, 0, 1000000),
       StringDef("survey", "Survey CSV (id,x,y,z[,antenna_delay][,device]) merged at start; empty: none.", false,
                 &Settings::survey),
       StringDef("log_level", "Log level: trace, debug, info, warn, error, critical, off.", true,

@@ -28,6 +28,8 @@ struct Settings {
   uint16_t http_port = 8080;               // HTTP: /healthz, /metrics, REST, WebSocket [restart]
   uint16_t grpc_port = 50051;              // gRPC API                                  [restart]
   EnrollMode enroll = EnrollMode::kManual; // unknown boards: wait for approval / approve [live]
+  uint32_t enroll_auto_per_minute = 10;    // enroll=auto approves at most this many a minute [restart]
+  uint32_t enroll_auto_max_total = 100;    // ... and at most this many per uwbd run        [restart]
   std::string survey;                      // CSV loaded at start; "" = none            [restart]
   std::string log_level = "info";          // trace|debug|info|warn|error|critical|off  [live]
   uint32_t position_history_retention_days = 30;  // days of position history kept     [live]

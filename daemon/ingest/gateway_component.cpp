@@ -8,6 +8,8 @@ bool GatewayComponent::Start(DaemonContext& ctx, std::string* error) {
   o.bind = ctx.settings.bind;
   o.udp_port = ctx.settings.udp_port;
   o.enroll = ctx.settings.enroll;
+  o.auto_approve_per_minute = ctx.settings.enroll_auto_per_minute;
+  o.auto_approve_max_total = ctx.settings.enroll_auto_max_total;
   o.survey = ctx.settings.survey;
   o.history_retention_days = ctx.settings.position_history_retention_days;
   o.history_batch_ms = ctx.settings.position_batch_ms;

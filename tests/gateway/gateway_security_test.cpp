@@ -18,6 +18,7 @@
 #include <set>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "core/protocol/frame_header.h"
@@ -174,6 +175,40 @@ TEST(GatewaySecurity, AKnownBoardWithoutASessionIsAskedForAHelloWithASmallerAnsw
   Enroll(tag, tag.HelloFrame(v1::ROLE_TAG));
   EXPECT_EQ(tag.sessions(), 2u);
   g->Stop();
+}
+
+// enroll=auto: 12 forged boards (each with its own key pair, so each proves its handshake) are
+// approved only up to the per-minute cap; then the total cap; the rest stay pending, counted.
+TEST(GatewaySecurity, AutoEnrolmentIsCappedPerMinuteAndInTotal) {
+  for (const auto& [per_minute, total, expect_approved] :
+       std::vector<std::tuple<uint32_t, uint32_t, size_t>>{{4, 100, 4}, {100, 3, 3}}) {
+    GatewayRig rig("uwbd-sec");
+    rig.options.auto_approve_per_minute = per_minute;
+    rig.options.auto_approve_max_total = total;
+    rig.options.hello_rate_limit = RateLimitOptions{1000, 1000, 4096};
+    Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
+    std::string error;
+    ASSERT_TRUE(g.Start(&error)) << error;
+    std::vector<std::unique_ptr<TestBoard>> boards;
+    size_t accepted = 0, pending = 0;
+    for (int i = 0; i < 12; ++i) {
+      boards.push_back(std::make_unique<TestBoard>(0x1000 + uint64_t(i), uint8_t(40 + i), rig.key.public_key,
+                                                   g.udp_port()));
+      TestBoard& b = *boards.back();
+      ASSERT_TRUE(b.Send(b.HelloFrame(v1::ROLE_TAG)));
+      v1::DownlinkMessage m;
+      ASSERT_TRUE(b.ReceiveItem(v1::DownlinkMessage::kWelcome, &m, 3000)) << i;
+      (m.welcome().result() == v1::ENROLLMENT_RESULT_ACCEPTED ? accepted : pending)++;
+    }
+    EXPECT_EQ(accepted, expect_approved);
+    EXPECT_EQ(pending, 12 - expect_approved);
+    const std::string metrics = rig.metrics.RenderPrometheus();
+    EXPECT_NE(metrics.find("uwbd_auto_approvals_total " + std::to_string(expect_approved) + "\n"), std::string::npos)
+        << metrics;
+    EXPECT_NE(metrics.find("uwbd_auto_approvals_capped_total " + std::to_string(12 - expect_approved) + "\n"),
+              std::string::npos);
+    g.Stop();
+  }
 }
 
 // --- downlink nonces never repeat, whatever the database went through ---
