@@ -4,7 +4,9 @@
 
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
+#include "core/geometry/anchor_limits.h"
 #include "daemon/store/survey_csv.h"
+#include "daemon/store/validation.h"
 
 namespace uwb {
 
@@ -57,6 +59,23 @@ void ToProto(const AnchorRecord& r, api::Anchor* out) {
 grpc::Status CheckAnchorId(const std::string& field, const std::string& id) {
   if (id.empty()) return InvalidField(field, "required");
   return grpc::Status::OK;
+}
+
+// The anchor limits every board enforces (core/geometry/anchor_limits.h), checked here so the error
+// names the request's field ("x_m: beyond 10 km (|value| <= 10000 m), got 1e+308"); the Store
+// checks them again.
+grpc::Status CheckCoordinate(const std::string& field, double v) {
+  const Status s = CheckAnchorCoordinate(v);
+  return s.ok() ? grpc::Status::OK : InvalidField(field, std::string(s.message()) + ", got " + NumberForMessage(v));
+}
+grpc::Status CheckDelay(const std::string& field, uint64_t ticks) {
+  const Status s = CheckAnchorAntennaDelay(ticks);
+  return s.ok() ? grpc::Status::OK : InvalidField(field, std::string(s.message()) + ", got " + std::to_string(ticks));
+}
+grpc::Status CheckPosition(const std::string& prefix, double x, double y, double z) {
+  UWB_API_RETURN_IF_ERROR(CheckCoordinate(prefix + "x_m", x));
+  UWB_API_RETURN_IF_ERROR(CheckCoordinate(prefix + "y_m", y));
+  return CheckCoordinate(prefix + "z_m", z);
 }
 
 template <typename T>
@@ -202,7 +221,8 @@ grpc::Status AnchorsServiceImpl::CreateAnchor(grpc::ServerContext* ctx, const ap
   if (!req->has_anchor()) return InvalidField("anchor", "required");
   const api::Anchor& a = req->anchor();
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("anchor.id", a.id()));
-  if (a.antenna_delay_ticks() > 0xFFFF) return InvalidField("anchor.antenna_delay_ticks", "at most 65535");
+  UWB_API_RETURN_IF_ERROR(CheckPosition("anchor.", a.x_m(), a.y_m(), a.z_m()));
+  UWB_API_RETURN_IF_ERROR(CheckDelay("anchor.antenna_delay_ticks", a.antenna_delay_ticks()));
   AnchorFields f;
   f.id = a.id();
   f.site_id = NonZero(a.site_id());
@@ -233,11 +253,14 @@ grpc::Status AnchorsServiceImpl::UpdateAnchor(grpc::ServerContext* ctx, const ap
   const std::string id = req->id();
   AnchorPatch board;  // what the boards see
   AnchorPatch extra;  // bookkeeping only
+  if (req->has_x_m()) UWB_API_RETURN_IF_ERROR(CheckCoordinate("x_m", req->x_m().value()));
+  if (req->has_y_m()) UWB_API_RETURN_IF_ERROR(CheckCoordinate("y_m", req->y_m().value()));
+  if (req->has_z_m()) UWB_API_RETURN_IF_ERROR(CheckCoordinate("z_m", req->z_m().value()));
   if (req->has_x_m()) board.x_m = req->x_m().value();
   if (req->has_y_m()) board.y_m = req->y_m().value();
   if (req->has_z_m()) board.z_m = req->z_m().value();
   if (req->has_antenna_delay_ticks()) {
-    if (req->antenna_delay_ticks().value() > 0xFFFF) return InvalidField("antenna_delay_ticks", "at most 65535");
+    UWB_API_RETURN_IF_ERROR(CheckDelay("antenna_delay_ticks", req->antenna_delay_ticks().value()));
     board.antenna_delay_ticks = static_cast<uint16_t>(req->antenna_delay_ticks().value());
   }
   if (req->has_device_id()) board.device_id = NonZero(req->device_id().value());
@@ -304,9 +327,9 @@ grpc::Status AnchorsServiceImpl::ImportAnchors(grpc::ServerContext* ctx, const a
     for (const auto& r : req->rows()) {
       ++line;
       if (r.id().empty()) return InvalidField("rows[" + std::to_string(line - 1) + "].id", "required");
-      if (r.antenna_delay_ticks() > 0xFFFF) {
-        return InvalidField("rows[" + std::to_string(line - 1) + "].antenna_delay_ticks", "at most 65535");
-      }
+      const std::string row_field = "rows[" + std::to_string(line - 1) + "].";
+      UWB_API_RETURN_IF_ERROR(CheckPosition(row_field, r.x_m(), r.y_m(), r.z_m()));
+      UWB_API_RETURN_IF_ERROR(CheckDelay(row_field + "antenna_delay_ticks", r.antenna_delay_ticks()));
       SurveyRow row;
       row.id = r.id();
       row.x_m = r.x_m();

@@ -6,6 +6,7 @@
 
 #include "daemon/app/logging.h"
 #include "daemon/app/state_dir.h"
+#include "daemon/store/store.h"
 #include "daemon/metrics/process_metrics.h"
 
 #ifndef UWBD_VERSION
@@ -77,10 +78,25 @@ bool Daemon::StartUp(std::string* error) {
   std::string warning;
   if (!EnsureStateDir(settings_.state_dir, error, &warning)) return false;
   if (!warning.empty()) spdlog::warn("{}", warning);
-  bool created = false;
-  if (!LoadOrCreateGatewayKey(settings_.state_dir, &gateway_key_, &created, error)) return false;
+  GatewayKeyPolicy key_policy;
+  key_policy.allow_new_key = cli_.new_gateway_key;
+  key_policy.count_approved_boards = [db = settings_.state_dir + "/" + kStoreFileName](int64_t* n, std::string* why) {
+    const StoreResult<int64_t> count = Store::CountApprovedDevices(db);
+    if (!count.ok()) {
+      *why = count.status().ToString();
+      return false;
+    }
+    *n = count.value();
+    return true;
+  };
+  GatewayKeyOutcome key_outcome;
+  if (!LoadOrCreateGatewayKey(settings_.state_dir, key_policy, &gateway_key_, &key_outcome, error)) return false;
+  for (const std::string& w : key_outcome.warnings) spdlog::warn("{}", w);
+  if (cli_.new_gateway_key && !key_outcome.created) {
+    spdlog::warn("--new-gateway-key ignored: {}/gateway.key exists and is kept", settings_.state_dir);
+  }
   spdlog::info("gateway key {} ({}), public key in {}/gateway.pub",
-               std::string(FingerprintOf(gateway_key_.public_key).data()), created ? "created" : "loaded",
+               std::string(FingerprintOf(gateway_key_.public_key).data()), key_outcome.created ? "created" : "loaded",
                settings_.state_dir);
   notifier_.Status("starting components");
   for (; started_ < components_.size(); ++started_) {

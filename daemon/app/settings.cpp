@@ -184,6 +184,10 @@ int ParseCommandLine(int argc, const char* const* argv, CommandLine* cli, std::o
                "--config (flat `key = value`, key = flag name with '_' for '-'); flags override the file."};
   app.add_option("--config", cli->config_file, "TOML config file; reloaded on SIGHUP");
   app.add_flag("--print-config", cli->print_config, "Print the effective configuration as TOML and exit");
+  app.add_flag("--new-gateway-key", cli->new_gateway_key,
+               "Start even though <state_dir>/gateway.key is missing while the database lists approved boards: "
+               "create a new key (every approved board is locked out until re-provisioned with the new "
+               "gateway.pub). Without it uwbd refuses to start; restore the key from a backup instead");
   const Settings defaults;
   std::map<std::string, CLI::Option*> options;
   for (const auto& d : Table()) {

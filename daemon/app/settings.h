@@ -50,6 +50,10 @@ const char* EnrollModeName(EnrollMode m);  // "manual" / "auto"
 struct CommandLine {
   std::string config_file;                  // "" = no file
   bool print_config = false;                // print the effective config as TOML and exit
+  // --new-gateway-key: when <state_dir>/gateway.key is missing although the database lists approved
+  // boards, create a new key anyway (they are locked out until re-provisioned). A one-off start-up
+  // decision, not a setting: not in the config file, not reloaded.
+  bool new_gateway_key = false;
   std::map<std::string, std::string> flags; // TOML key -> flag value text, for flags given
 };
 

@@ -65,6 +65,11 @@ bool ReadFile(const std::string& path, std::string* out) {
   return true;
 }
 
+// "644" for the permission bits of `mode`.
+std::string ModeText(mode_t mode) {
+  return std::to_string((mode >> 6) & 7) + std::to_string((mode >> 3) & 7) + std::to_string(mode & 7);
+}
+
 std::string Trim(std::string s) {
   while (!s.empty() && (s.back() == '\n' || s.back() == '\r' || s.back() == ' ')) s.pop_back();
   return s;
@@ -109,9 +114,8 @@ bool EnsureStateDir(const std::string& dir, std::string* error, std::string* war
       return false;
     }
     if ((st.st_mode & 077) != 0) {
-      *warning = dir + ": state directory is accessible to group/others (mode " +
-                 std::to_string((st.st_mode >> 6) & 7) + std::to_string((st.st_mode >> 3) & 7) +
-                 std::to_string(st.st_mode & 7) + "); 0700 recommended";
+      *warning = dir + ": state directory is accessible to group/others (mode " + ModeText(st.st_mode) +
+                 "); 0700 recommended";
     }
     return true;
   }
@@ -129,16 +133,21 @@ bool EnsureStateDir(const std::string& dir, std::string* error, std::string* war
   return true;
 }
 
-bool LoadOrCreateGatewayKey(const std::string& dir, KeyPair* key, bool* created, std::string* error) {
+bool LoadOrCreateGatewayKey(const std::string& dir, const GatewayKeyPolicy& policy, KeyPair* key,
+                            GatewayKeyOutcome* outcome, std::string* error) {
   if (!ProtocolInit().ok()) {
     *error = "libsodium initialisation failed";
     return false;
   }
   const std::string key_path = dir + "/gateway.key";
   const std::string pub_path = dir + "/gateway.pub";
-  *created = false;
+  *outcome = GatewayKeyOutcome{};
   struct stat st {};
   if (::stat(key_path.c_str(), &st) == 0) {
+    if ((st.st_mode & 077) != 0) {
+      outcome->warnings.push_back(key_path + ": the gateway's secret key is accessible to group/others (mode " +
+                                  ModeText(st.st_mode) + "); run chmod 0600 " + key_path);
+    }
     std::string text;
     if (!ReadFile(key_path, &text)) {
       *error = Errno("read " + key_path);
@@ -153,6 +162,29 @@ bool LoadOrCreateGatewayKey(const std::string& dir, KeyPair* key, bool* created,
       return false;
     }
   } else if (errno == ENOENT) {
+    int64_t approved = 0;
+    if (policy.count_approved_boards && !policy.count_approved_boards(&approved, error)) {
+      *error = key_path + " is missing and the database cannot be read to tell whether boards depend on it: " +
+               *error;
+      return false;
+    }
+    if (approved > 0) {
+      const std::string boards = std::to_string(approved) + " approved board" + (approved == 1 ? "" : "s");
+      if (!policy.allow_new_key) {
+        std::string old_pub;
+        ReadFile(pub_path, &old_pub);
+        *error = key_path + " is missing, but the database lists " + boards +
+                 " that only accept this gateway's key; a new key would lock them all out. Restore " + key_path +
+                 " from a backup (64 hex digits, mode 0600" +
+                 (Trim(old_pub).empty() ? std::string() : "; its public key is " + Trim(old_pub) + " in " + pub_path) +
+                 "), or start once with --new-gateway-key to make a new key and then re-provision every board "
+                 "with the new gateway.pub (see docs/operations.md, \"Gateway key\")";
+        return false;
+      }
+      outcome->warnings.push_back("--new-gateway-key: " + key_path + " was missing; creating a new key. The " + boards +
+                                  " still hold the old public key and are locked out until each is re-provisioned "
+                                  "with the new " + pub_path);
+    }
     if (!GenerateKeyPair(key).ok()) {
       *error = "cannot generate the gateway key pair";
       return false;
@@ -161,7 +193,7 @@ bool LoadOrCreateGatewayKey(const std::string& dir, KeyPair* key, bool* created,
                          0600, error)) {
       return false;
     }
-    *created = true;
+    outcome->created = true;
   } else {
     *error = Errno("stat " + key_path);
     return false;

@@ -9,7 +9,10 @@
 // Thread-safety: call from one thread at start-up.
 #pragma once
 
+#include <cstdint>
+#include <functional>
 #include <string>
+#include <vector>
 
 #include "core/protocol/session_keys.h"
 
@@ -19,10 +22,28 @@ namespace uwb {
 // if it is accessible to group or others, *warning says so. False with *error on failure.
 bool EnsureStateDir(const std::string& dir, std::string* error, std::string* warning);
 
-// Loads <dir>/gateway.key, or creates a fresh pair if absent (*created = true). (Re)writes
-// gateway.pub when it is missing or does not match. False with *error for an unreadable or malformed
-// key file (it is never overwritten).
-bool LoadOrCreateGatewayKey(const std::string& dir, KeyPair* key, bool* created, std::string* error);
+// What LoadOrCreateGatewayKey may do when gateway.key is absent. Approved boards are pinned to the
+// gateway's public key: a new key locks every one of them out until it is re-provisioned, so a
+// missing key with approved boards is refused unless `allow_new_key` (uwbd --new-gateway-key).
+struct GatewayKeyPolicy {
+  // Called only when gateway.key is absent: the number of boards the database lists as approved,
+  // or false with *error when it cannot be read (then nothing is created). Unset: none.
+  std::function<bool(int64_t* approved, std::string* error)> count_approved_boards;
+  bool allow_new_key = false;
+};
+
+struct GatewayKeyOutcome {
+  bool created = false;               // a new pair was made (gateway.key was absent)
+  std::vector<std::string> warnings;  // e.g. key readable by group/others, new key with approved boards
+};
+
+// Loads <dir>/gateway.key, or creates a fresh pair if absent and `policy` allows it. (Re)writes
+// gateway.pub when it is missing or does not match. A key file readable by group or others gives a
+// warning (it is loaded; chmod 0600 fixes it). False with *error for an unreadable or malformed key
+// file (it is never overwritten) and for a missing key that `policy` refuses; that error names the
+// file and how to restore it.
+bool LoadOrCreateGatewayKey(const std::string& dir, const GatewayKeyPolicy& policy, KeyPair* key,
+                            GatewayKeyOutcome* outcome, std::string* error);
 
 std::string HexEncode(const uint8_t* data, size_t n);
 // Exactly 2*n hex digits (either case) into data; false otherwise.

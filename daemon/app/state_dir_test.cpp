@@ -51,10 +51,11 @@ TEST_F(StateDirTest, CreatesDirectory0700WithParents) {
 
 TEST_F(StateDirTest, CreatesKeyPairOnceAndKeepsIt) {
   KeyPair first, second;
-  bool created = false;
+  GatewayKeyOutcome outcome;
   std::string error;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, &first, &created, &error)) << error;
-  EXPECT_TRUE(created);
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &first, &outcome, &error)) << error;
+  EXPECT_TRUE(outcome.created);
+  EXPECT_TRUE(outcome.warnings.empty());
   EXPECT_EQ(Mode(root_ + "/gateway.key"), 0600u);
   const std::string pub = Read(root_ + "/gateway.pub");
   EXPECT_EQ(pub, HexEncode(first.public_key.data(), 32) + "\n");
@@ -65,8 +66,9 @@ TEST_F(StateDirTest, CreatesKeyPairOnceAndKeepsIt) {
   EXPECT_EQ(derived, first.public_key);
 
   std::filesystem::remove(root_ + "/gateway.pub");
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, &second, &created, &error)) << error;
-  EXPECT_FALSE(created);
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &second, &outcome, &error)) << error;
+  EXPECT_FALSE(outcome.created);
+  EXPECT_TRUE(outcome.warnings.empty());
   EXPECT_EQ(second.secret_key, first.secret_key);
   EXPECT_EQ(second.public_key, first.public_key);
   EXPECT_EQ(Read(root_ + "/gateway.pub"), pub);  // rewritten
@@ -76,11 +78,96 @@ TEST_F(StateDirTest, CreatesKeyPairOnceAndKeepsIt) {
 TEST_F(StateDirTest, MalformedKeyIsAnErrorAndNotOverwritten) {
   std::ofstream(root_ + "/gateway.key") << "not hex\n";
   KeyPair key;
-  bool created = false;
+  GatewayKeyOutcome outcome;
   std::string error;
-  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, &key, &created, &error));
+  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error));
   EXPECT_NE(error.find("malformed"), std::string::npos) << error;
   EXPECT_EQ(Read(root_ + "/gateway.key"), "not hex\n");
+}
+
+// Approved boards only talk to the gateway whose public key they hold: a silently made new key
+// locks every one of them out.
+TEST_F(StateDirTest, MissingKeyWithApprovedBoardsIsRefusedUnlessANewKeyIsAsked) {
+  KeyPair key;
+  GatewayKeyOutcome outcome;
+  std::string error;
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  const std::string pub = Read(root_ + "/gateway.pub");
+  std::filesystem::remove(root_ + "/gateway.key");
+
+  int calls = 0;
+  GatewayKeyPolicy policy;
+  policy.count_approved_boards = [&calls](int64_t* n, std::string*) {
+    ++calls;
+    *n = 3;
+    return true;
+  };
+  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error));
+  EXPECT_EQ(calls, 1);
+  EXPECT_NE(error.find(root_ + "/gateway.key is missing"), std::string::npos) << error;
+  EXPECT_NE(error.find("3 approved boards"), std::string::npos) << error;
+  EXPECT_NE(error.find("Restore " + root_ + "/gateway.key from a backup"), std::string::npos) << error;
+  EXPECT_NE(error.find(pub.substr(0, 64)), std::string::npos) << error;  // which key to look for
+  EXPECT_NE(error.find("--new-gateway-key"), std::string::npos) << error;
+  EXPECT_FALSE(std::filesystem::exists(root_ + "/gateway.key"));
+  EXPECT_EQ(Read(root_ + "/gateway.pub"), pub);
+
+  // The database cannot be read: nothing is created either.
+  GatewayKeyPolicy unreadable;
+  unreadable.count_approved_boards = [](int64_t*, std::string* why) {
+    *why = "data_loss: corrupt";
+    return false;
+  };
+  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, unreadable, &key, &outcome, &error));
+  EXPECT_NE(error.find("data_loss: corrupt"), std::string::npos) << error;
+  EXPECT_FALSE(std::filesystem::exists(root_ + "/gateway.key"));
+
+  policy.allow_new_key = true;
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error)) << error;
+  EXPECT_TRUE(outcome.created);
+  ASSERT_EQ(outcome.warnings.size(), 1u);
+  EXPECT_NE(outcome.warnings[0].find("3 approved boards"), std::string::npos) << outcome.warnings[0];
+  EXPECT_NE(outcome.warnings[0].find("re-provisioned"), std::string::npos) << outcome.warnings[0];
+  EXPECT_EQ(Mode(root_ + "/gateway.key"), 0600u);
+  EXPECT_NE(Read(root_ + "/gateway.pub"), pub);
+
+  // With the key present the database is not asked.
+  calls = 0;
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error)) << error;
+  EXPECT_EQ(calls, 0);
+  EXPECT_FALSE(outcome.created);
+}
+
+TEST_F(StateDirTest, MissingKeyWithoutApprovedBoardsIsCreated) {
+  GatewayKeyPolicy policy;
+  policy.count_approved_boards = [](int64_t* n, std::string*) {
+    *n = 0;
+    return true;
+  };
+  KeyPair key;
+  GatewayKeyOutcome outcome;
+  std::string error;
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error)) << error;
+  EXPECT_TRUE(outcome.created);
+  EXPECT_TRUE(outcome.warnings.empty());
+}
+
+TEST_F(StateDirTest, KeyReadableByOthersGivesAWarning) {
+  KeyPair key;
+  GatewayKeyOutcome outcome;
+  std::string error;
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_EQ(::chmod((root_ + "/gateway.key").c_str(), 0644), 0);
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_EQ(outcome.warnings.size(), 1u);
+  EXPECT_NE(outcome.warnings[0].find("mode 644"), std::string::npos) << outcome.warnings[0];
+  EXPECT_NE(outcome.warnings[0].find("chmod 0600 " + root_ + "/gateway.key"), std::string::npos);
+  ASSERT_EQ(::chmod((root_ + "/gateway.key").c_str(), 0640), 0);
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  EXPECT_EQ(outcome.warnings.size(), 1u);  // group-readable too
+  ASSERT_EQ(::chmod((root_ + "/gateway.key").c_str(), 0600), 0);
+  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  EXPECT_TRUE(outcome.warnings.empty());
 }
 
 TEST(Hex, RoundTrip) {

@@ -13,6 +13,9 @@ void Gateway::RegisterMetrics() {
   for (size_t i = 0; i < size_t(DropReason::kCount); ++i) {
     drops_[i] = &drops.WithLabels({DropReasonName(static_cast<DropReason>(i))});
   }
+  udp_.set_kernel_drop_counter(&m.AddCounter(
+      "uwbd_udp_kernel_drops_total",
+      "Device-protocol datagrams the kernel dropped before uwbd read them (receive buffer full; SO_RXQ_OVFL)."));
   ranges_metric_ = &m.AddCounter("uwbd_range_measurements_total", "Range measurements fed to the server EKF.");
   position_reports_ = &m.AddCounter("uwbd_position_reports_total", "PositionReports received from tags.");
   pushes_sent_ = &m.AddCounter("uwbd_config_pushes_sent_total", "ConfigPush datagrams sent (retransmissions too).");

@@ -29,6 +29,7 @@ int OpenSocket(int family, const void* addr, uint16_t port, bool v6only, std::st
   const int one = 1;
   if (family == AF_INET6 && v6only) ::setsockopt(fd, IPPROTO_IPV6, IPV6_V6ONLY, &one, sizeof one);
   ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
+  ::setsockopt(fd, SOL_SOCKET, SO_RXQ_OVFL, &one, sizeof one);
   const int rcvbuf = 8 << 20;
   ::setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &rcvbuf, sizeof rcvbuf);
   sockaddr_storage ss{};
@@ -119,6 +120,7 @@ bool UdpEndpoints::Open(const std::string& bind, uint16_t port, std::string* err
   auto add = [&](int fd, int family) {
     fds_[fd_count_] = fd;
     families_[fd_count_] = family;
+    kernel_drops_seen_[fd_count_] = 0;  // a new socket counts from 0
     ++fd_count_;
   };
   if (is4) {
@@ -197,6 +199,15 @@ size_t UdpEndpoints::Receive(size_t index, std::span<ReceivedDatagram> out) {
         timespec ts{};
         std::memcpy(&ts, CMSG_DATA(c), sizeof ts);
         d.rx_realtime_ns = int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+      } else if (c->cmsg_level == SOL_SOCKET && c->cmsg_type == SO_RXQ_OVFL) {
+        uint32_t total = 0;  // cumulative for the socket, wraps at 2^32
+        std::memcpy(&total, CMSG_DATA(c), sizeof total);
+        const uint32_t fresh = total - kernel_drops_seen_[index];
+        if (fresh != 0 && fresh < 0x80000000u) {  // never backwards
+          kernel_drops_seen_[index] = total;
+          kernel_drops_.fetch_add(fresh, std::memory_order_relaxed);
+          if (kernel_drop_counter_ != nullptr) kernel_drop_counter_->Increment(fresh);
+        }
       }
     }
     d.socket_index = static_cast<int>(index);

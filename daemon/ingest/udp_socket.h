@@ -6,7 +6,10 @@
 // 127.0.0.1 (the default) -> IPv4 loopback plus IPv6 loopback ::1 on the same port when the host
 // has it. Port 0 picks a free port (the IPv6 socket then reuses the port the IPv4 one got).
 // Sockets are non-blocking with SO_RCVBUF raised (best effort) and SO_TIMESTAMPNS on, so each
-// datagram carries its kernel receive time (CLOCK_REALTIME).
+// datagram carries its kernel receive time (CLOCK_REALTIME). SO_RXQ_OVFL is on too: the kernel
+// attaches its cumulative count of datagrams it dropped on the socket (receive buffer full) to each
+// datagram queued after a drop, so kernel drops are counted (kernel_drops()) as soon as the next
+// datagram is read.
 //
 // Memory: Receive() fills a batch of up to kBatch datagrams of up to kMaxDatagram bytes, all
 // preallocated at construction; no heap afterwards. Thread-safety: none; one ingest thread receives,
@@ -17,6 +20,7 @@
 #include <sys/socket.h>
 
 #include <array>
+#include <atomic>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -24,6 +28,7 @@
 #include <vector>
 
 #include "daemon/ingest/rate_limiter.h"
+#include "daemon/metrics/metrics_registry.h"
 
 namespace uwb {
 
@@ -72,6 +77,12 @@ class UdpEndpoints {
 
   uint64_t receive_errors() const { return receive_errors_; }
   uint64_t send_errors() const { return send_errors_; }
+  // Datagrams the kernel dropped before uwbd could read them (SO_RXQ_OVFL), over every socket since
+  // construction, as far as reported by the datagrams read so far. Thread-safe (relaxed atomic).
+  uint64_t kernel_drops() const { return kernel_drops_.load(std::memory_order_relaxed); }
+  // Also adds every newly reported kernel drop to `counter` (e.g. uwbd_udp_kernel_drops_total);
+  // it must outlive this object. Set before the first Receive().
+  void set_kernel_drop_counter(Counter* counter) { kernel_drop_counter_ = counter; }
 
  private:
   std::array<int, 2> fds_{-1, -1};
@@ -82,7 +93,12 @@ class UdpEndpoints {
   std::vector<mmsghdr> msgs_;
   std::vector<iovec> iovs_;
   std::vector<sockaddr_storage> addrs_;
-  std::vector<std::array<uint8_t, 64>> controls_;
+  // SCM_TIMESTAMPNS (CMSG_SPACE(16) = 32) + SO_RXQ_OVFL (CMSG_SPACE(4) = 24), with room to spare.
+  static constexpr size_t kControlBytes = 128;
+  std::vector<std::array<uint8_t, kControlBytes>> controls_;
+  std::array<uint32_t, 2> kernel_drops_seen_{0, 0};  // last SO_RXQ_OVFL value per socket
+  std::atomic<uint64_t> kernel_drops_{0};
+  Counter* kernel_drop_counter_ = nullptr;
   uint64_t receive_errors_ = 0;
   uint64_t send_errors_ = 0;
 };

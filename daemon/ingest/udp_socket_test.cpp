@@ -1,6 +1,7 @@
 #include "daemon/ingest/udp_socket.h"
 
 #include <arpa/inet.h>
+#include <poll.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -60,6 +61,58 @@ TEST(UdpEndpoints, BatchedReceiveOnLoopbackWithSourceAndTimestamp) {
   timeval tv{1, 0};
   ::setsockopt(s, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
   EXPECT_EQ(::recv(s, got.data(), got.size(), 0), 4);
+  ::close(s);
+}
+
+// A flood into a tiny receive buffer: the kernel drops datagrams uwbd never sees; SO_RXQ_OVFL
+// reports how many with the next datagram read, so every datagram sent is either read or counted.
+TEST(UdpEndpoints, CountsDatagramsTheKernelDroppedOnAFullReceiveBuffer) {
+  UdpEndpoints u;
+  Counter metric;
+  u.set_kernel_drop_counter(&metric);
+  std::string error;
+  ASSERT_TRUE(u.Open("127.0.0.1", 0, &error)) << error;
+  const int small = 4096;  // the kernel doubles it and keeps a minimum; either way a few datagrams
+  ASSERT_EQ(::setsockopt(u.fds()[0], SOL_SOCKET, SO_RCVBUF, &small, sizeof small), 0);
+  const int s = ::socket(AF_INET, SOCK_DGRAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(u.port());
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  std::array<uint8_t, 1000> payload{};
+  std::array<ReceivedDatagram, UdpEndpoints::kBatch> batch{};
+  size_t received = 0;
+  auto drain = [&] {
+    for (size_t n; (n = u.Receive(0, batch)) > 0;) received += n;
+  };
+  auto wait_readable = [&] {
+    pollfd p{u.fds()[0], POLLIN, 0};
+    return ::poll(&p, 1, 5000) == 1;
+  };
+  constexpr size_t kFlood = 300;
+  for (size_t i = 0; i < kFlood; ++i) {
+    ASSERT_EQ(::sendto(s, payload.data(), payload.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to),
+              ssize_t(payload.size()));
+  }
+  ASSERT_TRUE(wait_readable());
+  drain();
+  ASSERT_GT(received, 0u);
+  ASSERT_LT(received, kFlood) << "the flood did not overflow the receive buffer";
+  // The drops are reported with the next datagram queued after them.
+  ASSERT_EQ(::sendto(s, payload.data(), payload.size(), 0, reinterpret_cast<sockaddr*>(&to), sizeof to),
+            ssize_t(payload.size()));
+  ASSERT_TRUE(wait_readable());
+  drain();
+  EXPECT_GT(u.kernel_drops(), 0u);
+  EXPECT_EQ(received + u.kernel_drops(), kFlood + 1);
+  EXPECT_EQ(metric.value(), u.kernel_drops());
+  // Counted once: more traffic without drops adds nothing.
+  ASSERT_EQ(::sendto(s, payload.data(), 10, 0, reinterpret_cast<sockaddr*>(&to), sizeof to), 10);
+  ASSERT_TRUE(wait_readable());
+  const uint64_t drops = u.kernel_drops();
+  drain();
+  EXPECT_EQ(u.kernel_drops(), drops);
+  EXPECT_EQ(received + u.kernel_drops(), kFlood + 2);
   ::close(s);
 }
 

@@ -1,6 +1,9 @@
 #include "daemon/store/schema.h"
 
+#include <map>
+#include <memory>
 #include <string>
+#include <vector>
 
 namespace uwb {
 namespace {
@@ -135,6 +138,63 @@ int ApplyMigrations(Database& db, int from, int to) {
     ++applied;
   }
   return applied;
+}
+
+namespace {
+
+struct SchemaObject {
+  std::string type;                           // table, index, view, trigger
+  std::map<std::string, std::string> columns;  // tables: name -> "name type NOT NULL DEFAULT d PKn"
+};
+
+std::map<std::string, SchemaObject> ReadSchema(Database& db) {
+  std::map<std::string, SchemaObject> out;
+  {
+    Statement s(db.raw(), "SELECT name, type FROM sqlite_schema WHERE name NOT LIKE 'sqlite\\_%' ESCAPE '\\'");
+    while (s.Step()) out[s.Text(0)].type = s.Text(1);
+  }
+  for (auto& [name, object] : out) {
+    if (object.type != "table") continue;
+    Statement s(db.raw(), "SELECT name, type, \"notnull\", dflt_value, pk FROM pragma_table_xinfo(?1)");
+    s.Bind(1, name);
+    while (s.Step()) {
+      object.columns[s.Text(0)] = s.Text(0) + " " + s.Text(1) + (s.Int(2) ? " NOT NULL" : "") +
+                                  (s.IsNull(3) ? "" : " DEFAULT " + s.Text(3)) +
+                                  (s.Int(4) ? " PK" + std::to_string(s.Int(4)) : "");
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+std::string SchemaDifference(Database& db, int version) {
+  std::unique_ptr<Database> expected_db = Database::Open(":memory:", true);
+  ApplyMigrations(*expected_db, 0, version);
+  const std::map<std::string, SchemaObject> expected = ReadSchema(*expected_db);
+  const std::map<std::string, SchemaObject> actual = ReadSchema(db);
+  for (const auto& [name, want] : expected) {
+    auto it = actual.find(name);
+    if (it == actual.end()) return want.type + " " + name + " is missing";
+    const SchemaObject& have = it->second;
+    if (have.type != want.type) return name + " is a " + have.type + ", expected a " + want.type;
+    for (const auto& [column, definition] : want.columns) {
+      auto c = have.columns.find(column);
+      if (c == have.columns.end()) return "table " + name + " has no column " + column;
+      if (c->second != definition) {
+        return "table " + name + " column " + column + " is '" + c->second + "', expected '" + definition + "'";
+      }
+    }
+    for (const auto& [column, definition] : have.columns) {
+      if (want.columns.find(column) == want.columns.end()) {
+        return "table " + name + " has an unexpected column " + column;
+      }
+    }
+  }
+  for (const auto& [name, have] : actual) {
+    if (expected.find(name) == expected.end()) return "unexpected " + have.type + " " + name;
+  }
+  return "";
 }
 
 }  // namespace uwb

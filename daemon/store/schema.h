@@ -8,6 +8,7 @@
 
 #include <cstdint>
 #include <span>
+#include <string>
 
 #include "daemon/store/sqlite_db.h"
 
@@ -25,5 +26,12 @@ inline constexpr int kSchemaVersion = 4;
 // Applies the migrations above `from` up to `to` (REQUIRES from <= to <= kSchemaVersion).
 // Returns the number applied. Throws SqliteError.
 int ApplyMigrations(Database& db, int from, int to);
+
+// Compares the schema of `db` (read only) with what the migrations up to `version` create (built
+// in an in-memory database): every table, index, view and trigger by name and type, and every
+// table's columns (name, declared type, NOT NULL, default, primary key). SQLite's own objects
+// (sqlite_*) are ignored. Returns "" when they match, else the first difference, e.g.
+// "table devices has no column hardware_revision". Throws SqliteError.
+std::string SchemaDifference(Database& db, int version);
 
 }  // namespace uwb

@@ -99,6 +99,8 @@ class Database {
  public:
   // Opens (creating if absent when `create` is set) the file at `path`. Throws SqliteError.
   static std::unique_ptr<Database> Open(const std::string& path, bool create);
+  // Opens an existing file read-only (SQLITE_OPEN_READONLY: no statement can write). Throws SqliteError.
+  static std::unique_ptr<Database> OpenReadOnly(const std::string& path);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;

@@ -58,10 +58,17 @@ struct StoreOptions {
   std::function<int64_t()> now_ms;
 };
 
+// The store's file name in uwbd's state directory.
+inline constexpr const char* kStoreFileName = "uwbd.db";
+
 class Store {
  public:
   static StoreResult<std::unique_ptr<Store>> Open(const std::string& path,
                                                   StoreOptions options = {});
+  // How many boards the database at `path` lists as approved: 0 for a missing file or one without
+  // a schema yet. Reads through a read-only connection and takes no lock, so it can run before Open
+  // (uwbd's gateway-key check at start-up). kDataLoss / kUnavailable as for Open.
+  static StoreResult<int64_t> CountApprovedDevices(const std::string& path);
   // Flushes buffered positions and last-seen updates (errors are dropped; call FlushPositions()
   // first to see them), closes the database and releases the lock.
   ~Store();

@@ -143,6 +143,42 @@ TEST(StoreAnchors, DuplicatesAndInvalidInputNameTheField) {
   EXPECT_EQ(all->size(), 2u);
 }
 
+// The limits every board enforces on a ConfigPush (core/geometry/anchor_limits.h): the store
+// refuses what the boards would refuse, so the survey never holds a value no board can run with.
+TEST(StoreAnchors, CoordinatesBeyond10KmAreRefusedAndNothingChanges) {
+  TempDir dir;
+  auto store = MustOpen(dir.File("s.db"));
+  ASSERT_TRUE(store);
+  ASSERT_TRUE(store->AddAnchor(MakeAnchor("A1", 1, 2, 3), "t").ok());
+  // Exactly at the limit is fine.
+  ASSERT_TRUE(store->AddAnchor(MakeAnchor("EDGE", 10000, -10000, 10000), "t").ok());
+
+  auto far = store->AddAnchor(MakeAnchor("A2", 1e308, 0, 0), "t");
+  EXPECT_EQ(far.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_EQ(far.status().message(), "anchor A2: x_m: beyond 10 km (|value| <= 10000 m), got 1e+308");
+  EXPECT_EQ(store->GetAnchor("A2").status().code(), StatusCode::kNotFound);
+
+  AnchorPatch p;
+  p.y_m = -10000.001;
+  auto patched = store->UpdateAnchor("A1", p, "t");
+  EXPECT_EQ(patched.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(patched.status().message().find("anchor A1: y_m: beyond 10 km"), std::string::npos)
+      << patched.status().message();
+  auto a1 = store->GetAnchor("A1");
+  ASSERT_TRUE(a1.ok());
+  EXPECT_EQ(a1->version, 1);
+  EXPECT_DOUBLE_EQ(a1->fields.y_m, 2);
+  EXPECT_EQ(store->AnchorHistory("A1")->size(), 1u);
+
+  std::vector<SurveyRow> rows = {{"B1", 1, 1, 1, std::nullopt, std::nullopt, 2},
+                                 {"B2", 1, 1, -2e4, std::nullopt, std::nullopt, 3}};
+  auto imported = store->ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, "t");
+  EXPECT_EQ(imported.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(imported.status().message().find("line 3: anchor B2: z_m: beyond 10 km"), std::string::npos)
+      << imported.status().message();
+  EXPECT_EQ(store->GetAnchor("B1").status().code(), StatusCode::kNotFound);
+}
+
 TEST(StoreAnchors, ExpectedVersionGuardsConcurrentEdits) {
   TempDir dir;
   auto store = MustOpen(dir.File("s.db"));

@@ -177,7 +177,12 @@ StoreResult<AnchorRecord> Store::UpdateAnchor(const std::string& id, const Ancho
   for (auto [name, v] : {std::pair{"x_m", patch.x_m}, std::pair{"y_m", patch.y_m},
                          std::pair{"z_m", patch.z_m}}) {
     if (!v) continue;
-    if (StoreStatus s = ValidateFinite(name, *v); !s.ok()) {
+    if (StoreStatus s = ValidateAnchorCoordinate(name, *v); !s.ok()) {
+      return StoreStatus(s.code(), "anchor " + id + ": " + s.message());
+    }
+  }
+  if (patch.antenna_delay_ticks) {
+    if (StoreStatus s = ValidateAntennaDelay("antenna_delay_ticks", *patch.antenna_delay_ticks); !s.ok()) {
       return StoreStatus(s.code(), "anchor " + id + ": " + s.message());
     }
   }
@@ -298,6 +303,7 @@ StoreResult<SurveyImportReport> Store::ImportSurvey(std::span<const SurveyRow> r
     f.x_m = row.x_m;
     f.y_m = row.y_m;
     f.z_m = row.z_m;
+    f.antenna_delay_ticks = row.antenna_delay_ticks.value_or(kDefaultAntennaDelayTicks);
     if (StoreStatus s = ValidateAnchorFields(f); !s.ok()) {
       return StoreStatus(s.code(), where + s.message());
     }

@@ -192,6 +192,128 @@ TEST(StoreDurability, CorruptSchemaPageGivesDataLossAndIsNotOverwritten) {
   EXPECT_EQ(Bytes(path), bytes);
 }
 
+// A store with enough position history to span many pages, none of them free.
+int64_t MakeManyPagesStore(const std::string& path) {
+  auto store = MustOpen(path);
+  if (!store) return 0;
+  EXPECT_TRUE(store->AddAnchor(MakeAnchor("A1", 1, 2, 3), "t").ok());
+  std::vector<PositionRecord> batch(200);
+  for (int64_t round = 0; round < 20; ++round) {
+    for (size_t i = 0; i < batch.size(); ++i) {
+      batch[i].tag_id = 1 + i % 4;
+      batch[i].t_ns = round * 1000 + static_cast<int64_t>(i);
+      batch[i].x_m = static_cast<double>(i);
+    }
+    EXPECT_TRUE(store->AppendPositions(batch).ok());
+    EXPECT_TRUE(store->FlushPositions().ok());
+  }
+  store.reset();  // the last close checkpoints the WAL into the main file and removes it
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  auto query = [db](const char* sql) {
+    sqlite3_stmt* st = nullptr;
+    EXPECT_EQ(sqlite3_prepare_v2(db, sql, -1, &st, nullptr), SQLITE_OK);
+    EXPECT_EQ(sqlite3_step(st), SQLITE_ROW);
+    const int64_t v = sqlite3_column_int64(st, 0);
+    sqlite3_finalize(st);
+    return v;
+  };
+  EXPECT_EQ(query("PRAGMA freelist_count"), 0);  // every page is in use
+  const int64_t pages = query("PRAGMA page_count");
+  EXPECT_EQ(query("PRAGMA page_size"), 4096);
+  sqlite3_close(db);
+  return pages;
+}
+
+// Overwrites page `page` (1-based) of the file with 0xA5.
+void CorruptPage(const std::string& path, int64_t page) {
+  std::string bytes = Bytes(path);
+  const size_t off = static_cast<size_t>(page - 1) * 4096;
+  ASSERT_LE(off + 4096, bytes.size());
+  for (size_t i = off; i < off + 4096; ++i) bytes[i] = static_cast<char>(0xA5);
+  WriteBytes(path, bytes);
+}
+
+bool Exists(const std::string& path) { return ::access(path.c_str(), F_OK) == 0; }
+
+TEST(StoreDurability, CorruptPageInTheMiddleIsRefusedBeforeAnyWrite) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  const int64_t pages = MakeManyPagesStore(path);
+  ASSERT_GT(pages, 20);
+  CorruptPage(path, pages / 2);
+  const std::string before = Bytes(path);
+  auto r = Store::Open(path);
+  ASSERT_FALSE(r.ok()) << "a corrupt database was opened";
+  EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("database " + path + " is corrupt"), std::string::npos)
+      << r.status().message();
+  EXPECT_NE(r.status().message().find("not modified"), std::string::npos);
+  EXPECT_EQ(Bytes(path), before);
+  EXPECT_FALSE(Exists(path + "-wal"));
+  EXPECT_FALSE(Exists(path + "-shm"));
+  // Refused again on the next start, the same way.
+  EXPECT_EQ(Store::Open(path).status().code(), StatusCode::kDataLoss);
+  EXPECT_EQ(Bytes(path), before);
+}
+
+// A WAL left by a crash is not checkpointed into a corrupt main file either.
+TEST(StoreDurability, CorruptPageWithALeftoverWalLeavesBothFilesAsTheyWere) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  const int64_t pages = MakeManyPagesStore(path);
+  ASSERT_GT(pages, 20);
+  {
+    // A writer that dies without checkpointing: its committed frames stay in the WAL.
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    sqlite3_db_config(db, SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+    ASSERT_EQ(sqlite3_exec(db, "PRAGMA wal_autocheckpoint=0;"
+                               "INSERT INTO settings(key, value_json, updated_at_ms, who)"
+                               " VALUES('crash', '1', 1, 't');", nullptr, nullptr, nullptr), SQLITE_OK);
+    sqlite3_close(db);
+  }
+  ASSERT_TRUE(Exists(path + "-wal"));
+  CorruptPage(path, pages / 2);
+  const std::string main_before = Bytes(path);
+  const std::string wal_before = Bytes(path + "-wal");
+  ASSERT_GT(wal_before.size(), 0u);
+  auto r = Store::Open(path);
+  ASSERT_FALSE(r.ok()) << "a corrupt database was opened";
+  EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+  EXPECT_EQ(Bytes(path), main_before);
+  EXPECT_EQ(Bytes(path + "-wal"), wal_before);
+}
+
+TEST(StoreDurability, SchemaThatIsNotItsVersionsIsRefusedAndNotModified) {
+  struct Case {
+    const char* sql;
+    const char* expected;
+  } cases[] = {
+      {"DROP TABLE position_latest", "table position_latest is missing"},
+      {"ALTER TABLE devices DROP COLUMN hardware_revision", "table devices has no column hardware_revision"},
+      {"CREATE TABLE extra(x)", "unexpected table extra"},
+  };
+  for (const Case& c : cases) {
+    TempDir dir;
+    const std::string path = dir.File("s.db");
+    { ASSERT_TRUE(MustOpen(path)); }
+    sqlite3* db = nullptr;
+    ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
+    ASSERT_EQ(sqlite3_exec(db, c.sql, nullptr, nullptr, nullptr), SQLITE_OK) << c.sql;
+    sqlite3_close(db);
+    const std::string before = Bytes(path);
+    auto r = Store::Open(path);
+    ASSERT_FALSE(r.ok()) << c.sql;
+    EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
+    EXPECT_NE(r.status().message().find("does not have the schema of version"), std::string::npos)
+        << r.status().message();
+    EXPECT_NE(r.status().message().find(c.expected), std::string::npos) << r.status().message();
+    EXPECT_EQ(Bytes(path), before) << c.sql;
+    EXPECT_FALSE(Exists(path + "-wal"));
+  }
+}
+
 TEST(StoreDurability, SecondWriterIsRefused) {
   TempDir dir;
   const std::string path = dir.File("s.db");

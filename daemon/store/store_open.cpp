@@ -108,12 +108,20 @@ int TakeLock(const std::string& lock_path, StoreStatus& error) {
   return fd;
 }
 
-// Connection setup and migration; throws SqliteError. Returns a non-OK status for a file that must
-// not be touched (newer schema, not ours).
+// The first line of PRAGMA quick_check: "ok", or the first problem found. Reads every page of the
+// file (and of the WAL) and checks the b-tree structure; writes nothing.
+std::string QuickCheck(Database& db) {
+  Statement check(db.raw(), "PRAGMA quick_check(1)");
+  return check.Step() ? check.Text(0) : "no answer";
+}
+
+// Connection setup and migration; throws SqliteError. Every check that can refuse the file runs
+// first and only reads (user_version, schema objects, integrity, the schema itself); the first write
+// (switching to WAL, the migrations) comes after all of them. Returns a non-OK status for a file that
+// must not be touched (corrupt, newer schema, not ours, a schema that is not the one of its version).
 StoreStatus Prepare(Database& db, const std::string& path, int busy_timeout_ms) {
   sqlite3_busy_timeout(db.raw(), busy_timeout_ms);
-  // Both reads fail for a file that is not a database or whose schema page is corrupt, before
-  // anything is written.
+  // Both reads fail for a file that is not a database or whose schema page is corrupt.
   const int64_t version = db.QueryInt("PRAGMA user_version");
   const int64_t objects = db.QueryInt("SELECT count(*) FROM sqlite_schema");
   if (version > kSchemaVersion) {
@@ -127,6 +135,17 @@ StoreStatus Prepare(Database& db, const std::string& path, int busy_timeout_ms) 
             "database " + path + " is not a uwbd store (user_version " + std::to_string(version) +
                 ", " + std::to_string(objects) + " schema objects); the file was not modified"};
   }
+  if (version > 0) {
+    if (const std::string check = QuickCheck(db); check != "ok") {
+      return {StatusCode::kDataLoss, "database " + path + " is corrupt (integrity check: " + check +
+                                         "); the file was not modified: restore it from a backup"};
+    }
+    if (const std::string diff = SchemaDifference(db, static_cast<int>(version)); !diff.empty()) {
+      return {StatusCode::kDataLoss,
+              "database " + path + " does not have the schema of version " + std::to_string(version) +
+                  ": " + diff + "; the file was not modified: restore it from a backup"};
+    }
+  }
   {
     Statement wal(db.raw(), "PRAGMA journal_mode=WAL");
     if (!wal.Step() || wal.Text(0) != "wal") {
@@ -139,6 +158,14 @@ StoreStatus Prepare(Database& db, const std::string& path, int busy_timeout_ms) 
     spdlog::info("store {}: migrated schema from version {} to {}", path, version, kSchemaVersion);
   }
   return StoreStatus::Ok();
+}
+
+// Closes a refused file. A WAL that an earlier run left (`had_wal`) stays as it is: no checkpoint
+// on close, so none of its frames is copied into the main file. Without one, the close removes the
+// empty -wal/-shm that opening the file created (a checkpoint of an empty WAL writes nothing).
+void CloseUntouched(std::unique_ptr<Database>& db, bool had_wal) {
+  if (db && had_wal) sqlite3_db_config(db->raw(), SQLITE_DBCONFIG_NO_CKPT_ON_CLOSE, 1, nullptr);
+  db.reset();
 }
 
 }  // namespace
@@ -156,15 +183,19 @@ StoreResult<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOp
     lock_fd = TakeLock(path + ".lock", error);
     if (lock_fd < 0) return error;
   }
+  struct stat wal_st {};
+  const bool had_wal = ::stat((path + "-wal").c_str(), &wal_st) == 0 && wal_st.st_size > 0;
+  std::unique_ptr<Database> db;
   try {
-    std::unique_ptr<Database> db = Database::Open(path, options.create_if_missing);
+    db = Database::Open(path, options.create_if_missing);
     if (StoreStatus s = Prepare(*db, path, options.busy_timeout_ms); !s.ok()) {
-      db.reset();
+      CloseUntouched(db, had_wal);
       if (lock_fd >= 0) ::close(lock_fd);
       return s;
     }
     return std::unique_ptr<Store>(new Store(path, std::move(options), std::move(db), lock_fd));
   } catch (const SqliteError& e) {
+    CloseUntouched(db, had_wal);
     if (lock_fd >= 0) ::close(lock_fd);
     StoreStatus s = FromSqlite(e, "open database " + path);
     if (s.code() == StatusCode::kDataLoss) {
@@ -172,6 +203,18 @@ StoreResult<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOp
                                                  "not modified");
     }
     return s;
+  }
+}
+
+StoreResult<int64_t> Store::CountApprovedDevices(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return int64_t{0};
+  try {
+    std::unique_ptr<Database> db = Database::OpenReadOnly(path);
+    if (db->QueryInt("PRAGMA user_version") == 0) return int64_t{0};
+    return db->QueryInt("SELECT count(*) FROM devices WHERE state = 'approved'");
+  } catch (const SqliteError& e) {
+    return FromSqlite(e, "read database " + path);
   }
 }
 

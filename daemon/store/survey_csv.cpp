@@ -3,6 +3,7 @@
 #include <charconv>
 #include <map>
 
+#include "core/geometry/anchor_limits.h"
 #include "daemon/store/validation.h"
 #include "sdk/csv/csv_reader.h"
 
@@ -45,10 +46,17 @@ StoreResult<std::vector<SurveyRow>> ReadRows(CsvReader& reader) {
         !reader.GetDouble(kZ, &row.z_m)) {
       return Bad(reader.error());
     }
+    for (auto [col, v] : {std::pair{kX, row.x_m}, std::pair{kY, row.y_m}, std::pair{kZ, row.z_m}}) {
+      const Status limit = CheckAnchorCoordinate(v);
+      if (!limit.ok()) {
+        return Bad(reader.Fail(col, std::string(limit.message()) + ", got " + QuoteForMessage(reader.Field(col)),
+                               CsvErrorKind::kOutOfRange));
+      }
+    }
     if (reader.Has(kAntennaDelay) && !reader.Field(kAntennaDelay).empty()) {
       int64_t ticks = 0;
       if (!reader.GetInt64(kAntennaDelay, &ticks)) return Bad(reader.error());
-      if (ticks < 0 || ticks > 65535) {
+      if (ticks < 0 || !CheckAnchorAntennaDelay(static_cast<uint64_t>(ticks)).ok()) {
         return Bad(reader.Fail(kAntennaDelay,
                                "antenna delay " + std::to_string(ticks) + " is outside 0..65535 ticks",
                                CsvErrorKind::kOutOfRange));

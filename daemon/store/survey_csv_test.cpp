@@ -56,6 +56,9 @@ TEST(SurveyCsv, ErrorsNameFileLineAndColumn) {
       {"id,x,y,z,height\nA1,0,0,0,1\n", "height"},                       // unknown column
       {"id,x,y,z\nA1,0,0,2\nA2,abc,0,2\n", "s.csv:3: x: "},              // not a number
       {"id,x,y,z\nA1,0,nan,2\n", "s.csv:2: y: "},                        // not finite
+      {"id,x,y,z\nA1,0,0,2\nA2,1e308,0,2\n", "s.csv:3: x: beyond 10 km (|value| <= 10000 m), got \"1e308\""},
+      {"id,x,y,z\nA1,0,-10000.5,2\n", "s.csv:2: y: beyond 10 km"},
+      {"id,x,y,z\nA1,0,0,20000\n", "s.csv:2: z: beyond 10 km"},
       {"id,x,y,z\nA1,0,0,2\nA1,1,1,2\n", "s.csv:3: id: anchor A1 appears twice (first on line 2)"},
       {"id,x,y,z\nthis-id-is-far-too-long-for-an-anchor,0,0,2\n", "s.csv:2: id: "},
       {"id,x,y,z,antenna_delay\nA1,0,0,2,70000\n", "s.csv:2: antenna_delay: "},
@@ -70,6 +73,12 @@ TEST(SurveyCsv, ErrorsNameFileLineAndColumn) {
     EXPECT_NE(rows.status().message().find(c.expected), std::string::npos)
         << "text: " << c.text << "\nmessage: " << rows.status().message();
   }
+}
+
+TEST(SurveyCsv, CoordinatesExactlyAt10KmAreAccepted) {
+  auto rows = ParseSurveyCsv("s.csv", "id,x,y,z,antenna_delay\nA1,10000,-10000,10000,65535\n");
+  ASSERT_TRUE(rows.ok()) << rows.status().ToString();
+  EXPECT_DOUBLE_EQ((*rows)[0].y_m, -10000);
 }
 
 TEST(SurveyCsv, LoadsFileAndImportsIt) {

@@ -1,7 +1,10 @@
 #include "daemon/store/validation.h"
 
+#include <charconv>
 #include <cmath>
 #include <string>
+
+#include "core/geometry/anchor_limits.h"
 
 namespace uwb {
 
@@ -39,12 +42,35 @@ StoreStatus ValidateFinite(std::string_view field, double value) {
           std::string(field) + " is not a finite number (" + std::to_string(value) + ")"};
 }
 
+std::string NumberForMessage(double v) {
+  char buf[64];
+  const auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+StoreStatus ValidateAnchorCoordinate(std::string_view field, double value_m) {
+  const Status s = CheckAnchorCoordinate(value_m);
+  if (s.ok()) return StoreStatus::Ok();
+  return {StatusCode::kInvalidArgument,
+          std::string(field) + ": " + s.message() + ", got " + NumberForMessage(value_m)};
+}
+
+StoreStatus ValidateAntennaDelay(std::string_view field, uint64_t ticks) {
+  const Status s = CheckAnchorAntennaDelay(ticks);
+  if (s.ok()) return StoreStatus::Ok();
+  return {StatusCode::kInvalidArgument,
+          std::string(field) + ": " + s.message() + ", got " + std::to_string(ticks)};
+}
+
 StoreStatus ValidateAnchorFields(const AnchorFields& fields) {
   if (StoreStatus s = ValidateAnchorId(fields.id); !s.ok()) return s;
   const std::string prefix = "anchor " + fields.id + ": ";
   for (auto [name, v] : {std::pair{"x_m", fields.x_m}, std::pair{"y_m", fields.y_m},
                          std::pair{"z_m", fields.z_m}}) {
-    if (StoreStatus s = ValidateFinite(name, v); !s.ok()) return {s.code(), prefix + s.message()};
+    if (StoreStatus s = ValidateAnchorCoordinate(name, v); !s.ok()) return {s.code(), prefix + s.message()};
+  }
+  if (StoreStatus s = ValidateAntennaDelay("antenna_delay_ticks", fields.antenna_delay_ticks); !s.ok()) {
+    return {s.code(), prefix + s.message()};
   }
   return StoreStatus::Ok();
 }

@@ -5,13 +5,14 @@
 #include <pb_decode.h>
 #include <pb_encode.h>
 
+#include "core/geometry/anchor_limits.h"
+
 namespace uwb {
 namespace {
 
 ConfigVerdict Invalid(const char* detail) {
   return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, detail};
 }
-bool Finite(float v, float limit) { return std::isfinite(v) && std::fabs(v) <= limit; }
 
 bool ValidPreambleLength(uint32_t n) {
   switch (n) {
@@ -133,11 +134,10 @@ ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& b
     for (size_t j = 0; j < i; ++j) {
       if (push.anchors[j].id == a.id) return Invalid("anchors.id: duplicate");
     }
-    if (!Finite(a.x_m, 1e4f) || !Finite(a.y_m, 1e4f) || !Finite(a.z_m, 1e4f)) {
-      return Invalid("anchors.position: not finite or beyond 10 km");
-    }
-    if (a.antenna_delay_ticks > 0xFFFF) return Invalid("anchors.antenna_delay_ticks: > 16 bits");
-    if (!Finite(a.range_bias_m, 10.f)) return Invalid("anchors.range_bias_m: beyond 10 m");
+    // The limits the gateway enforces on its side too (core/geometry/anchor_limits.h).
+    const AnchorVerdict limits =
+        CheckAnchorValues(AnchorValues{a.x_m, a.y_m, a.z_m, a.antenna_delay_ticks, a.range_bias_m});
+    if (!limits.ok()) return Invalid(limits.status.message());
     AnchorEntry& e = c.anchors[i];
     e.id = static_cast<uint16_t>(a.id);
     e.x_m = a.x_m;

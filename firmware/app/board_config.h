@@ -6,6 +6,9 @@
 // string) and the caller keeps its old config. Absent FilterSettings fields keep `base.filter`'s
 // value; an absent schedule or PHY keeps `base`'s. The persistent form of a config is its ConfigPush
 // encoding (ConfigToPush + EncodeConfigPush), so stored records are the protocol's bytes.
+// Anchor values are checked with the gateway's own check (core/geometry/anchor_limits.h: |x|, |y|,
+// |z| <= 10 km, antenna delay <= 65535, |range bias| <= 10 m, all finite), so a board never refuses
+// an anchor the gateway accepted; the detail is then that check's message ("x_m: beyond 10 km ...").
 //
 // Units: metres (site frame), microseconds, ticks. Fixed size, no heap; pure functions.
 #pragma once

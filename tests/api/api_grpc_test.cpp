@@ -123,6 +123,19 @@ TEST(GrpcApi, HealthReflectionAndRealStatusCodes) {
   ASSERT_TRUE(admin->UpdateAnchor(patch, &got).ok());
   EXPECT_DOUBLE_EQ(got.z_m(), 2.75);
   EXPECT_EQ(got.version(), 2);
+  // Values no board would accept (core/geometry/anchor_limits.h) are refused, naming the field.
+  api::UpdateAnchorRequest far;
+  far.set_id("G1");
+  far.mutable_x_m()->set_value(1e308);
+  grpc::Status refused = admin->UpdateAnchor(far);
+  EXPECT_EQ(refused.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(refused.error_message().rfind("x_m: beyond 10 km", 0), 0u) << refused.error_message();
+  far.clear_x_m();
+  far.mutable_antenna_delay_ticks()->set_value(70000);
+  EXPECT_EQ(admin->UpdateAnchor(far).error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  ASSERT_TRUE(admin->GetAnchor("G1", &got).ok());
+  EXPECT_DOUBLE_EQ(got.x_m(), 1);
+  EXPECT_EQ(got.version(), 2);
   ASSERT_TRUE(viewer->ListAnchors(&anchors).ok());
   ASSERT_EQ(anchors.size(), 1u);
   EXPECT_TRUE(admin->DeleteAnchor("G1").ok());

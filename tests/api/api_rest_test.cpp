@@ -136,6 +136,46 @@ TEST_F(RestApiTest, BadJsonUnknownFieldsWrongTypesAndMissingFields) {
   ExpectError(site_->Admin(V::get, "/v1/anchors", "{}"), 400, "INVALID_ARGUMENT", "no request body");
 }
 
+// The anchor limits every board enforces (|x|, |y|, |z| <= 10 km, antenna delay <= 65535): the API
+// refuses what the boards would refuse, naming the field, and the anchor stays as it was.
+TEST_F(RestApiTest, AnchorValuesBoardsWouldRefuseAreRefused) {
+  ASSERT_EQ(site_->Admin(V::post, "/v1/anchors", R"({"id":"L1","x_m":1,"y_m":2,"z_m":3})").status, 200u);
+  ExpectError(site_->Admin(V::patch, "/v1/anchors/L1", R"({"x_m":1e308})"), 400, "INVALID_ARGUMENT",
+              "x_m: beyond 10 km (|value| <= 10000 m), got 1e+308");
+  ExpectError(site_->Admin(V::patch, "/v1/anchors/L1", R"({"y_m":"Infinity"})"), 400, "INVALID_ARGUMENT",
+              "y_m: not a finite number");
+  ExpectError(site_->Admin(V::patch, "/v1/anchors/L1", R"({"z_m":-10000.5})"), 400, "INVALID_ARGUMENT", "z_m");
+  Reply g = site_->Admin(V::get, "/v1/anchors/L1");
+  ASSERT_EQ(g.status, 200u) << g.body;
+  EXPECT_DOUBLE_EQ(g.json["x_m"].get<double>(), 1.0);
+  EXPECT_EQ(g.json["version"], "1");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"L2","x_m":0,"y_m":0,"z_m":2e4})"), 400,
+              "INVALID_ARGUMENT", "anchor.z_m: beyond 10 km");
+  ExpectError(site_->Admin(V::post, "/v1/anchors:import", R"({"rows":[{"id":"L3","x_m":1e308}]})"), 400,
+              "INVALID_ARGUMENT", "rows[0].x_m: beyond 10 km");
+  ExpectError(site_->Admin(V::post, "/v1/anchors:import", R"({"csv":"id,x,y,z\nL4,0,0,0\nL5,0,1e308,0\n"})"),
+              400, "INVALID_ARGUMENT", "csv:3: y: beyond 10 km");
+  ExpectError(site_->Admin(V::get, "/v1/anchors/L4"), 404, "NOT_FOUND");
+  // Exactly at the limit is accepted.
+  Reply edge = site_->Admin(V::patch, "/v1/anchors/L1", R"({"x_m":10000,"y_m":-10000,"antenna_delay_ticks":65535})");
+  ASSERT_EQ(edge.status, 200u) << edge.body;
+  EXPECT_DOUBLE_EQ(edge.json["anchor"]["x_m"].get<double>(), 10000.0);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/L1").status, 200u);
+}
+
+// openapi.json (generated from the proto comments) states the limits.
+TEST_F(RestApiTest, OpenApiStatesTheAnchorLimits) {
+  Reply o = site_->Get("/openapi.json", "");
+  ASSERT_EQ(o.status, 200u);
+  for (const char* def : {"apiAnchor", "apiUpdateAnchorRequest", "apiSurveyRow"}) {
+    const Json& props = o.json["definitions"][def]["properties"];
+    for (const char* f : {"x_m", "y_m", "z_m"}) {
+      EXPECT_NE(props[f].value("description", "").find("10000"), std::string::npos) << def << "." << f;
+    }
+    EXPECT_NE(props["antenna_delay_ticks"].value("description", "").find("65535"), std::string::npos) << def;
+  }
+}
+
 TEST_F(RestApiTest, DevicesRoutes) {
   Reply l = site_->Admin(V::get, "/v1/devices");
   ASSERT_EQ(l.status, 200u) << l.body;

@@ -2,6 +2,7 @@
 // NOTIFY_SOCKET, real HTTP requests and real signals.
 #include <gtest/gtest.h>
 #include <signal.h>
+#include <sqlite3.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
 #include <sys/un.h>
@@ -10,6 +11,7 @@
 #include <chrono>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
 #include <map>
 #include <sstream>
 #include <string>
@@ -234,6 +236,97 @@ TEST_F(UwbdProcessTest, BusyHttpPortFailsStartUpWithExit1) {
             std::string::npos)
       << uwbd.output();
   ::close(fd);
+}
+
+// Runs raw SQL on the database file (uwbd not running).
+void Sql(const std::string& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
+  char* err = nullptr;
+  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
+  sqlite3_free(err);
+  sqlite3_close(db);
+}
+
+std::string Bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+TEST_F(UwbdProcessTest, MissingGatewayKeyWithApprovedBoardsRefusesToStartUnlessNewKeyIsAsked) {
+  {
+    UwbdProcess first(Args(), {});
+    ASSERT_TRUE(WaitHealthy(kStartTimeout)) << first.output();
+    first.Signal(SIGTERM);
+    ASSERT_EQ(first.WaitExit(std::chrono::seconds(2)), 0) << first.output();
+  }
+  const std::string old_pub = ReadFile(state_dir_ + "/gateway.pub");
+  Sql(state_dir_ + "/uwbd.db",
+      "INSERT INTO devices(device_id, role, public_key, state, short_address, created_at_ms)"
+      " VALUES(42, 'tag', zeroblob(32), 'approved', 1, 10)");
+  ASSERT_TRUE(std::filesystem::remove(state_dir_ + "/gateway.key"));
+  {
+    UwbdProcess refused(Args(), {});
+    EXPECT_EQ(refused.WaitExit(kStartTimeout), 1) << refused.output();
+    EXPECT_NE(refused.output().find("start-up failed: " + state_dir_ + "/gateway.key is missing, but the database "
+                                    "lists 1 approved board"),
+              std::string::npos)
+        << refused.output();
+    EXPECT_NE(refused.output().find("Restore " + state_dir_ + "/gateway.key from a backup"), std::string::npos);
+    EXPECT_NE(refused.output().find("--new-gateway-key"), std::string::npos);
+    EXPECT_FALSE(std::filesystem::exists(state_dir_ + "/gateway.key"));
+    EXPECT_EQ(ReadFile(state_dir_ + "/gateway.pub"), old_pub);
+  }
+  std::vector<std::string> args = Args();
+  args.push_back("--new-gateway-key");
+  {
+    UwbdProcess renewed(args, {});
+    ASSERT_TRUE(WaitHealthy(kStartTimeout)) << renewed.output();
+    EXPECT_NE(renewed.output().find("<4>"), std::string::npos);
+    EXPECT_NE(renewed.output().find("--new-gateway-key: " + state_dir_ + "/gateway.key was missing; creating a new "
+                                    "key. The 1 approved board still hold"),
+              std::string::npos)
+        << renewed.output();
+    EXPECT_NE(renewed.output().find("(created)"), std::string::npos);
+    EXPECT_NE(ReadFile(state_dir_ + "/gateway.pub"), old_pub);
+    renewed.Signal(SIGTERM);
+    EXPECT_EQ(renewed.WaitExit(std::chrono::seconds(2)), 0) << renewed.output();
+  }
+  // A key readable by others is loaded with a warning.
+  ASSERT_EQ(::chmod((state_dir_ + "/gateway.key").c_str(), 0644), 0);
+  UwbdProcess loose(Args(), {});
+  ASSERT_TRUE(WaitHealthy(kStartTimeout)) << loose.output();
+  EXPECT_NE(loose.output().find(state_dir_ + "/gateway.key: the gateway's secret key is accessible to group/others "
+                                "(mode 644)"),
+            std::string::npos)
+      << loose.output();
+  loose.Signal(SIGTERM);
+  EXPECT_EQ(loose.WaitExit(std::chrono::seconds(2)), 0) << loose.output();
+}
+
+// A corrupt database stops start-up with a clear error, and uwbd writes nothing to it first.
+TEST_F(UwbdProcessTest, CorruptDatabaseStopsStartUpBeforeAnyWrite) {
+  {
+    UwbdProcess first(Args(), {});
+    ASSERT_TRUE(WaitHealthy(kStartTimeout)) << first.output();
+    first.Signal(SIGTERM);
+    ASSERT_EQ(first.WaitExit(std::chrono::seconds(2)), 0) << first.output();
+  }
+  const std::string db = state_dir_ + "/uwbd.db";
+  ASSERT_FALSE(std::filesystem::exists(db + "-wal"));
+  std::string bytes = Bytes(db);
+  const size_t pages = bytes.size() / 4096;
+  ASSERT_GT(pages, 4u);
+  const size_t page = pages / 2;  // every page of a fresh store is in use (no free list)
+  for (size_t i = page * 4096; i < (page + 1) * 4096; ++i) bytes[i] = static_cast<char>(0xA5);
+  { std::ofstream(db, std::ios::binary | std::ios::trunc) << bytes; }
+  UwbdProcess uwbd(Args(), {});
+  EXPECT_EQ(uwbd.WaitExit(kStartTimeout), 1) << uwbd.output();
+  EXPECT_NE(uwbd.output().find("start-up failed: gateway: "), std::string::npos) << uwbd.output();
+  EXPECT_NE(uwbd.output().find("database " + db + " is corrupt"), std::string::npos) << uwbd.output();
+  EXPECT_EQ(Bytes(db), bytes);
+  EXPECT_FALSE(std::filesystem::exists(db + "-wal"));
+  EXPECT_FALSE(std::filesystem::exists(db + "-shm"));
 }
 
 TEST_F(UwbdProcessTest, BadConfigExits2WithFileLineKey) {
