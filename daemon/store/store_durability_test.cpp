@@ -39,6 +39,9 @@ bool WriteAll(int fd, const void* data, size_t n) {
   return true;
 }
 
+// Edit i writes x_m = XOf(i): distinct per edit, growing, and within the 10 km anchor limit.
+double XOf(int64_t i) { return static_cast<double>(i) / 1000.0; }
+
 // The child: edits until killed. Message +i: edit i returned OK; -i: every sample up to i flushed.
 [[noreturn]] void EditForever(const std::string& path, int fd, int64_t first) {
   StoreOptions o;
@@ -49,11 +52,11 @@ bool WriteAll(int fd, const void* data, size_t n) {
   for (int64_t i = first;; ++i) {
     bool ok;
     if (i % 10 == 0) {
-      ok = store.AddAnchor(MakeAnchor("E" + std::to_string(i), static_cast<double>(i), 0, 0), "kid")
+      ok = store.AddAnchor(MakeAnchor("E" + std::to_string(i), XOf(i), 0, 0), "kid")
                .ok();
     } else {
       AnchorPatch p;
-      p.x_m = static_cast<double>(i);
+      p.x_m = XOf(i);
       ok = store.UpdateAnchor("A" + std::to_string(i % kAnchors), p, "kid").ok();
     }
     if (!ok || !WriteAll(fd, &i, sizeof i)) ::_exit(3);
@@ -125,12 +128,12 @@ TEST(StoreDurability, KillNineLosesNoAcknowledgedSurveyEdit) {
       if (i % 10 == 0) {
         auto e = store->GetAnchor("E" + std::to_string(i));
         ASSERT_TRUE(e.ok()) << "acknowledged add of E" << i << " lost (round " << round << ")";
-        EXPECT_DOUBLE_EQ(e->fields.x_m, static_cast<double>(i));
+        EXPECT_DOUBLE_EQ(e->fields.x_m, XOf(i));
       } else {
         const std::string id = "A" + std::to_string(i % kAnchors);
-        ASSERT_TRUE(history_x[id].count(static_cast<double>(i)))
+        ASSERT_TRUE(history_x[id].count(XOf(i)))
             << "acknowledged edit " << i << " of " << id << " lost (round " << round << ")";
-        EXPECT_GE(store->GetAnchor(id)->fields.x_m, static_cast<double>(i));  // x only grows
+        EXPECT_GE(store->GetAnchor(id)->fields.x_m, XOf(i));  // x only grows
       }
     }
     // Positions: every flushed sample is there; at most the last batch is missing.
