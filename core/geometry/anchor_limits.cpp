@@ -55,15 +55,12 @@ const char* AnchorFieldName(AnchorField field) {
 AnchorVerdict CheckAnchorValues(const AnchorValues& v) {
   const struct {
     AnchorField field;
-    double value;
-    double limit;
+    double value_m;
     const FieldMessages& messages;
-  } reals[] = {{AnchorField::kX, v.x_m, kMaxAnchorCoordinateM, kX},
-               {AnchorField::kY, v.y_m, kMaxAnchorCoordinateM, kY},
-               {AnchorField::kZ, v.z_m, kMaxAnchorCoordinateM, kZ}};
-  for (const auto& r : reals) {
-    const Status s = Bounded(r.value, r.limit, r.messages.not_finite, r.messages.beyond);
-    if (!s.ok()) return {r.field, s};
+  } coordinates[] = {{AnchorField::kX, v.x_m, kX}, {AnchorField::kY, v.y_m, kY}, {AnchorField::kZ, v.z_m, kZ}};
+  for (const auto& c : coordinates) {
+    const Status s = Bounded(c.value_m, kMaxAnchorCoordinateM, c.messages.not_finite, c.messages.beyond);
+    if (!s.ok()) return {c.field, s};
   }
   if (v.antenna_delay_ticks > kMaxAntennaDelayTicks) {
     return {AnchorField::kAntennaDelay, Bad("antenna_delay_ticks: above 65535 (a 16-bit register)")};

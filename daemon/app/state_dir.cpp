@@ -181,9 +181,10 @@ bool LoadOrCreateGatewayKey(const std::string& dir, const GatewayKeyPolicy& poli
                  "with the new gateway.pub (see docs/operations.md, \"Gateway key\")";
         return false;
       }
-      outcome->warnings.push_back("--new-gateway-key: " + key_path + " was missing; creating a new key. The " + boards +
-                                  " still hold the old public key and are locked out until each is re-provisioned "
-                                  "with the new " + pub_path);
+      outcome->warnings.push_back("--new-gateway-key: " + key_path + " was missing; creating a new key. " + boards +
+                                  (approved == 1 ? " holds" : " hold") +
+                                  " the old public key and stay locked out until each is re-provisioned with the new " +
+                                  pub_path);
     }
     if (!GenerateKeyPair(key).ok()) {
       *error = "cannot generate the gateway key pair";

@@ -284,7 +284,7 @@ TEST_F(UwbdProcessTest, MissingGatewayKeyWithApprovedBoardsRefusesToStartUnlessN
     ASSERT_TRUE(WaitHealthy(kStartTimeout)) << renewed.output();
     EXPECT_NE(renewed.output().find("<4>"), std::string::npos);
     EXPECT_NE(renewed.output().find("--new-gateway-key: " + state_dir_ + "/gateway.key was missing; creating a new "
-                                    "key. The 1 approved board still hold"),
+                                    "key. 1 approved board holds the old public key"),
               std::string::npos)
         << renewed.output();
     EXPECT_NE(renewed.output().find("(created)"), std::string::npos);
