@@ -119,8 +119,28 @@ std::unique_ptr<sqlite3, int (*)(sqlite3*)> OpenWithFlags(const std::string& pat
 
 }  // namespace
 
-std::unique_ptr<Database> Database::OpenReadOnly(const std::string& path) {
-  return std::unique_ptr<Database>(new Database(OpenWithFlags(path, SQLITE_OPEN_READONLY).release()));
+// "file:" URI of a path: every byte outside [A-Za-z0-9/._~-] percent-encoded.
+static std::string FileUri(const std::string& path) {
+  static constexpr char kHex[] = "0123456789ABCDEF";
+  std::string uri = "file:";
+  for (unsigned char c : path) {
+    const bool plain = (c >= 'A' && c <= 'Z') || (c >= 'a' && c <= 'z') || (c >= '0' && c <= '9') || c == '/' ||
+                       c == '.' || c == '_' || c == '~' || c == '-';
+    if (plain) {
+      uri += static_cast<char>(c);
+    } else {
+      uri += '%';
+      uri += kHex[c >> 4];
+      uri += kHex[c & 15];
+    }
+  }
+  return uri;
+}
+
+std::unique_ptr<Database> Database::OpenReadOnly(const std::string& path, bool immutable) {
+  if (!immutable) return std::unique_ptr<Database>(new Database(OpenWithFlags(path, SQLITE_OPEN_READONLY).release()));
+  return std::unique_ptr<Database>(
+      new Database(OpenWithFlags(FileUri(path) + "?immutable=1", SQLITE_OPEN_READONLY | SQLITE_OPEN_URI).release()));
 }
 
 std::unique_ptr<Database> Database::Open(const std::string& path, bool create) {

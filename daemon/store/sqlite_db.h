@@ -99,8 +99,10 @@ class Database {
  public:
   // Opens (creating if absent when `create` is set) the file at `path`. Throws SqliteError.
   static std::unique_ptr<Database> Open(const std::string& path, bool create);
-  // Opens an existing file read-only (SQLITE_OPEN_READONLY: no statement can write). Throws SqliteError.
-  static std::unique_ptr<Database> OpenReadOnly(const std::string& path);
+  // Opens an existing file read-only (SQLITE_OPEN_READONLY: no statement can write). `immutable`
+  // also tells SQLite the file cannot change (URI parameter immutable=1): no locks, no -wal/-shm
+  // files are created, and a WAL is ignored, so only for a file without one. Throws SqliteError.
+  static std::unique_ptr<Database> OpenReadOnly(const std::string& path, bool immutable);
   ~Database();
   Database(const Database&) = delete;
   Database& operator=(const Database&) = delete;

@@ -66,8 +66,9 @@ class Store {
   static StoreResult<std::unique_ptr<Store>> Open(const std::string& path,
                                                   StoreOptions options = {});
   // How many boards the database at `path` lists as approved: 0 for a missing file or one without
-  // a schema yet. Reads through a read-only connection and takes no lock, so it can run before Open
-  // (uwbd's gateway-key check at start-up). kDataLoss / kUnavailable as for Open.
+  // a schema yet. Reads through a read-only connection (immutable when there is no WAL, so no
+  // -wal/-shm file is created) and takes no lock, so it can run before Open (uwbd's gateway-key
+  // check at start-up). kDataLoss / kUnavailable as for Open.
   static StoreResult<int64_t> CountApprovedDevices(const std::string& path);
   // Flushes buffered positions and last-seen updates (errors are dropped; call FlushPositions()
   // first to see them), closes the database and releases the lock.

@@ -1,5 +1,9 @@
 #include <gtest/gtest.h>
 
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
 #include "daemon/store/store.h"
 #include "daemon/store/store_test_util.h"
 
@@ -161,6 +165,45 @@ TEST(StoreDevices, HelloBurstInOneTransaction) {
   EXPECT_EQ(store->GetDevice(1)->public_key[0], 0x11);
   EXPECT_EQ(store->GetDevice(1)->last_seen_ms, 10);
   EXPECT_EQ(store->GetDevice(3)->state, DeviceState::kPending);
+}
+
+}  // namespace
+}  // namespace uwb
+
+namespace uwb {
+namespace {
+
+std::string FileBytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(in), {});
+}
+
+// uwbd's gateway-key check reads this before the store is opened: it must not change anything.
+TEST(StoreDevices, CountApprovedDevicesReadsWithoutWritingOrCreatingFiles) {
+  TempDir dir;
+  const std::string path = dir.File("s.db");
+  EXPECT_EQ(Store::CountApprovedDevices(path).value(), 0);  // no file yet
+  EXPECT_FALSE(std::filesystem::exists(path));
+  {
+    auto store = MustOpen(path);
+    ASSERT_TRUE(store);
+    for (uint64_t id : {1u, 2u, 3u}) ASSERT_TRUE(store->UpsertDevicePending(Hello(id, 1, 10)).ok());
+    ASSERT_TRUE(store->ApproveDevice(1, 1, DeviceRole::kTag).ok());
+    ASSERT_TRUE(store->ApproveDevice(2, 2, DeviceRole::kAnchor).ok());
+    // While the store is open (WAL in use) the count reads through the WAL.
+    EXPECT_EQ(Store::CountApprovedDevices(path).value(), 2);
+  }
+  ASSERT_FALSE(std::filesystem::exists(path + "-wal"));
+  const std::string before = FileBytes(path);
+  auto n = Store::CountApprovedDevices(path);
+  ASSERT_TRUE(n.ok()) << n.status().ToString();
+  EXPECT_EQ(n.value(), 2);
+  EXPECT_EQ(FileBytes(path), before);
+  EXPECT_FALSE(std::filesystem::exists(path + "-wal"));
+  EXPECT_FALSE(std::filesystem::exists(path + "-shm"));
+  // A file that is not a database is an error, not "no boards".
+  std::ofstream(dir.File("junk.db"), std::ios::binary) << std::string(8192, 'x');
+  EXPECT_EQ(Store::CountApprovedDevices(dir.File("junk.db")).status().code(), StatusCode::kDataLoss);
 }
 
 }  // namespace

@@ -209,8 +209,12 @@ StoreResult<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOp
 StoreResult<int64_t> Store::CountApprovedDevices(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) return int64_t{0};
+  // Without a WAL the main file is complete: read it as immutable, which creates no -wal/-shm.
+  // With one (uwbd running, or a crash), read through it: those files exist already.
+  struct stat wal {};
+  const bool has_wal = ::stat((path + "-wal").c_str(), &wal) == 0 && wal.st_size > 0;
   try {
-    std::unique_ptr<Database> db = Database::OpenReadOnly(path);
+    std::unique_ptr<Database> db = Database::OpenReadOnly(path, !has_wal);
     if (db->QueryInt("PRAGMA user_version") == 0) return int64_t{0};
     return db->QueryInt("SELECT count(*) FROM devices WHERE state = 'approved'");
   } catch (const SqliteError& e) {
