@@ -40,6 +40,10 @@ Status CheckAnchorRangeBias(double bias_m) {
   return Bounded(bias_m, kMaxAnchorRangeBiasM, kNotFinite, "beyond 10 m (|value| <= 10 m)");
 }
 
+Status CheckShortAddress(uint64_t address) {
+  return address == 0 || address >= 0xFFFF ? Bad("outside 1..65534 (0 is none, 0xffff is broadcast)") : Status::Ok();
+}
+
 const char* AnchorFieldName(AnchorField field) {
   switch (field) {
     case AnchorField::kNone: return "";

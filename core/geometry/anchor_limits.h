@@ -6,6 +6,7 @@
 //   antenna_delay_ticks   0..kMaxAntennaDelayTicks (65535, the DW3000's 16-bit register);
 //                         0 in a ConfigPush means the board's default (16385)
 //   range_bias_m          finite, |v| <= kMaxAnchorRangeBiasM (10 m)
+//   id (short address)    1..0xFFFE (0 is "none", 0xFFFF the broadcast address); unique in a push
 //
 // A double within the limits stays within them when narrowed to float (the ConfigPush carries
 // floats): the limits are exactly representable and rounding is monotonic.
@@ -29,6 +30,9 @@ Status CheckAnchorCoordinate(double v_m);
 Status CheckAnchorAntennaDelay(uint64_t ticks);
 // kInvalidArgument with "not a finite number" or "beyond 10 m (|value| <= 10 m)".
 Status CheckAnchorRangeBias(double bias_m);
+// The UWB short address a board gets at approval and anchors carry in a ConfigPush.
+// kInvalidArgument with "outside 1..65534 (0 is none, 0xffff is broadcast)".
+Status CheckShortAddress(uint64_t address);
 
 enum class AnchorField : uint8_t { kNone, kX, kY, kZ, kAntennaDelay, kRangeBias };
 // "x_m", "y_m", "z_m", "antenna_delay_ticks", "range_bias_m" ("" for kNone).

@@ -39,6 +39,14 @@ TEST(AnchorLimits, AntennaDelayAndRangeBias) {
   EXPECT_FALSE(CheckAnchorRangeBias(kNaN).ok());
 }
 
+TEST(AnchorLimits, ShortAddresses) {
+  EXPECT_FALSE(CheckShortAddress(0).ok());
+  EXPECT_TRUE(CheckShortAddress(1).ok());
+  EXPECT_TRUE(CheckShortAddress(0xFFFE).ok());
+  EXPECT_FALSE(CheckShortAddress(0xFFFF).ok());
+  EXPECT_FALSE(CheckShortAddress(0x10000).ok());
+}
+
 TEST(AnchorLimits, AllValuesNameTheFirstFieldAtFault) {
   AnchorValues v;
   v.x_m = kMaxAnchorCoordinateM;

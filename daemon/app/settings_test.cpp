@@ -133,10 +133,22 @@ TEST(Settings, HelpDocumentsEveryFlag) {
   EXPECT_EQ(p.rc, 0);
   for (const char* flag : {"--config", "--print-config", "--state-dir", "--udp-port", "--http-port", "--grpc-port",
                            "--bind", "--enroll", "--survey", "--log-level", "--position-history-retention-days",
-                           "--position-batch-ms", "--web-root"}) {
+                           "--position-batch-ms", "--web-root", "--new-gateway-key"}) {
     EXPECT_NE(p.out.find(flag), std::string::npos) << flag;
   }
   EXPECT_NE(p.out.find("7710"), std::string::npos);  // defaults shown
+}
+
+TEST(Settings, NewGatewayKeyIsAOneOffFlagNotASetting) {
+  EXPECT_FALSE(Parse({}).cli.new_gateway_key);
+  Parsed p = Parse({"--new-gateway-key"});
+  EXPECT_EQ(p.rc, -1) << p.err;
+  EXPECT_TRUE(p.cli.new_gateway_key);
+  EXPECT_TRUE(p.cli.flags.empty());
+  std::string error;
+  Settings s;
+  EXPECT_FALSE(ApplyToml("new_gateway_key = \"yes\"\n", "f.toml", &s, &error));
+  EXPECT_NE(error.find("unknown key 'new_gateway_key'"), std::string::npos) << error;
 }
 
 TEST(Settings, PrintedConfigParsesBackToTheSameSettings) {

@@ -113,7 +113,7 @@ class Store {
   // nothing for that board, the others are committed).
   StoreResult<std::vector<StoreResult<DeviceUpsert>>> UpsertDevicesPending(
       std::span<const DeviceHello> hellos);
-  // Approves with a UWB short address (0..0xFFFE, unique: kAlreadyExists names the holder) and a
+  // Approves with a UWB short address (1..0xFFFE, unique: kAlreadyExists names the holder) and a
   // role. Durable.
   StoreResult<DeviceRecord> ApproveDevice(uint64_t device_id, uint16_t short_address,
                                           DeviceRole role);

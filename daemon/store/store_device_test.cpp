@@ -68,6 +68,10 @@ TEST(StoreDevices, EnrollmentLifeCycle) {
     EXPECT_NE(dup.status().message().find("0x0012"), std::string::npos);
     EXPECT_NE(dup.status().message().find("0xffffffff00000001"), std::string::npos)
         << dup.status().message();
+    auto none = store->ApproveDevice(2, 0, DeviceRole::kAnchor);  // a board refuses anchor id 0
+    EXPECT_EQ(none.status().code(), StatusCode::kInvalidArgument);
+    EXPECT_NE(none.status().message().find("short_address 0 is outside 1..65534"), std::string::npos)
+        << none.status().message();
     EXPECT_EQ(store->ApproveDevice(2, 0xFFFF, DeviceRole::kAnchor).status().code(),
               StatusCode::kInvalidArgument);
     EXPECT_EQ(store->ApproveDevice(99, 0x0099, DeviceRole::kTag).status().code(),

@@ -2,6 +2,7 @@
 #include <algorithm>
 #include <cstdio>
 
+#include "core/geometry/anchor_limits.h"
 #include "daemon/store/sqlite_db.h"
 #include "daemon/store/store.h"
 #include "daemon/store/store_internal.h"
@@ -139,9 +140,10 @@ StoreResult<std::vector<StoreResult<DeviceUpsert>>> Store::UpsertDevicesPending(
 StoreResult<DeviceRecord> Store::ApproveDevice(uint64_t device_id, uint16_t short_address,
                                                DeviceRole role) {
   const std::string name = DeviceIdText(device_id);
-  if (short_address == 0xFFFF) {
-    return StoreStatus(StatusCode::kInvalidArgument,
-                       "short_address 0xffff is the broadcast address (device " + name + ")");
+  // The board refuses a ConfigPush whose anchor ids fall outside this (core/geometry/anchor_limits.h).
+  if (const Status s = CheckShortAddress(short_address); !s.ok()) {
+    return StoreStatus(StatusCode::kInvalidArgument, "short_address " + std::to_string(short_address) + " is " +
+                                                         s.message() + " (device " + name + ")");
   }
   return Guard("approve device " + name, [&]() -> StoreResult<DeviceRecord> {
     Transaction txn(*db_, Durability::kFull);

@@ -47,7 +47,7 @@ TEST(StorePerf, OpenAndLoadTenThousandDevices) {
     for (const auto& one : *r) ASSERT_TRUE(one.ok()) << one.status().ToString();
     for (int i = 0; i < 20; ++i) {  // a few approved ones, so both states are present
       ASSERT_TRUE(store->ApproveDevice(hellos[static_cast<size_t>(i)].device_id,
-                                       static_cast<uint16_t>(i), DeviceRole::kTag).ok());
+                                       static_cast<uint16_t>(i + 1), DeviceRole::kTag).ok());
     }
   }
   const auto t0 = std::chrono::steady_clock::now();

@@ -130,7 +130,7 @@ ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& b
   c.anchor_count = static_cast<uint8_t>(push.anchors_count);
   for (size_t i = 0; i < push.anchors_count; ++i) {
     const uwb_v1_AnchorConfig& a = push.anchors[i];
-    if (a.id == 0 || a.id >= 0xFFFF) return Invalid("anchors.id: must be 1..65534");
+    if (!CheckShortAddress(a.id).ok()) return Invalid("anchors.id: must be 1..65534");
     for (size_t j = 0; j < i; ++j) {
       if (push.anchors[j].id == a.id) return Invalid("anchors.id: duplicate");
     }
