@@ -58,10 +58,18 @@ struct StoreOptions {
   std::function<int64_t()> now_ms;
 };
 
+// The store's file name in uwbd's state directory.
+inline constexpr const char* kStoreFileName = "uwbd.db";
+
 class Store {
  public:
   static StoreResult<std::unique_ptr<Store>> Open(const std::string& path,
                                                   StoreOptions options = {});
+  // How many boards the database at `path` lists as approved: 0 for a missing file or one without
+  // a schema yet. Reads through a read-only connection (immutable when there is no WAL, so no
+  // -wal/-shm file is created) and takes no lock, so it can run before Open (uwbd's gateway-key
+  // check at start-up). kDataLoss / kUnavailable as for Open.
+  static StoreResult<int64_t> CountApprovedDevices(const std::string& path);
   // Flushes buffered positions and last-seen updates (errors are dropped; call FlushPositions()
   // first to see them), closes the database and releases the lock.
   ~Store();
@@ -105,7 +113,7 @@ class Store {
   // nothing for that board, the others are committed).
   StoreResult<std::vector<StoreResult<DeviceUpsert>>> UpsertDevicesPending(
       std::span<const DeviceHello> hellos);
-  // Approves with a UWB short address (0..0xFFFE, unique: kAlreadyExists names the holder) and a
+  // Approves with a UWB short address (1..0xFFFE, unique: kAlreadyExists names the holder) and a
   // role. Durable.
   StoreResult<DeviceRecord> ApproveDevice(uint64_t device_id, uint16_t short_address,
                                           DeviceRole role);
