@@ -43,24 +43,28 @@ void MixHandshakeNonces(const SessionKeys& in, const HandshakeNonces& nonces, Se
   WipeKey(&mixed.tx);
 }
 
+namespace {
+
+// Mixes the static keys (if `derived` says they are usable) and wipes them.
+Status MixAndWipe(Status derived, SessionKeys* fixed, const HandshakeNonces& nonces, SessionKeys* out) {
+  if (derived.ok()) MixHandshakeNonces(*fixed, nonces, out);
+  WipeKey(&fixed->rx);
+  WipeKey(&fixed->tx);
+  return derived;
+}
+
+}  // namespace
+
 Status BoardHandshakeKeys(const KeyPair& board, const PublicKey& gateway_public, const HandshakeNonces& nonces,
                           SessionKeys* out) {
   SessionKeys fixed;
-  Status s = BoardSessionKeys(board, gateway_public, &fixed);
-  if (s.ok()) MixHandshakeNonces(fixed, nonces, out);
-  WipeKey(&fixed.rx);
-  WipeKey(&fixed.tx);
-  return s;
+  return MixAndWipe(BoardSessionKeys(board, gateway_public, &fixed), &fixed, nonces, out);
 }
 
 Status GatewayHandshakeKeys(const KeyPair& gateway, const PublicKey& board_public, const HandshakeNonces& nonces,
                             SessionKeys* out) {
   SessionKeys fixed;
-  Status s = GatewaySessionKeys(gateway, board_public, &fixed);
-  if (s.ok()) MixHandshakeNonces(fixed, nonces, out);
-  WipeKey(&fixed.rx);
-  WipeKey(&fixed.tx);
-  return s;
+  return MixAndWipe(GatewaySessionKeys(gateway, board_public, &fixed), &fixed, nonces, out);
 }
 
 bool NoncesEqual(const HandshakeNonce& a, const HandshakeNonce& b) {
