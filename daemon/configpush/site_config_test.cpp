@@ -1,4 +1,5 @@
 #include "daemon/configpush/site_config.h"
+#include "daemon/configpush/board_acceptance.h"
 
 #include <gtest/gtest.h>
 
@@ -55,6 +56,25 @@ TEST(SiteConfig, BuildsPushWithPlanAndPerDeviceSlot) {
   std::vector<ConfigAnchor> many(30, ConfigAnchor{});
   for (size_t i = 0; i < many.size(); ++i) many[i].short_address = uint16_t(i + 1);
   EXPECT_EQ(BuildSiteConfig(s, many, 1).anchors_size(), 24);
+}
+
+}  // namespace
+}  // namespace uwb
+
+namespace uwb {
+namespace {
+
+// The boards' own check decides what site settings the gateway accepts (daemon/configpush/board_acceptance.h).
+TEST(BoardAcceptance, SiteConfigsTheBoardsWouldRefuseAreNamed) {
+  const std::vector<ConfigAnchor> anchors = {{2, 0, 0, 2.5, 16385, 0}, {3, 5, 0, 2.5, 16385, 0}, {4, 0, 5, 2.5, 16385, 0}};
+  TdmaPlan plan;
+  SiteSettings ok;
+  EXPECT_TRUE(BoardAcceptance(ForDevice(BuildSiteConfig(ok, anchors, 2, &plan), 1, 0)).ok());
+  SiteSettings fast_reports = ok;
+  fast_reports.report_rate_hz = 5000;  // the JSON parser lets it through; boards take 0 .. 1000
+  const Status s = BoardAcceptance(ForDevice(BuildSiteConfig(fast_reports, anchors, 2, &plan), 1, 0));
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(s.message()).find("report_rate_hz"), std::string::npos) << s.message();
 }
 
 }  // namespace

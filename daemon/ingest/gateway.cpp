@@ -153,7 +153,7 @@ bool Gateway::Start(std::string* error) {
   }
   anchors_ = std::move(anchors).value();
   ApplyAnchorTable();
-  if (ConfigCandidate c; BuildConfig(&c)) {
+  if (ConfigCandidate c; BuildConfig(site_, &c)) {
     auto rev = store_->CreateConfigRevision(
         std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(c.bytes.data()), c.bytes.size()), c.summary, "uwbd",
         "site change");

@@ -226,7 +226,9 @@ class Gateway final : public GatewayControl {
   void ApplyAnchorDelete(const std::string& id, Done done);
   void ApplySiteSettings(const std::string& json, Done done);
   void ApplyAnchorTable();                  // survey cache + approved boards -> estimator anchors
-  bool BuildConfig(ConfigCandidate* out) const;  // false: same as the current revision
+  // The approved board a survey row names, if the row takes part (values within the anchor limits).
+  const Device* AnchorBoard(const AnchorRecord& a) const;
+  bool BuildConfig(const SiteSettings& site, ConfigCandidate* out) const;  // false: same as the current revision
   void AdoptRevision(int64_t revision, ConfigCandidate&& c);  // current revision; push
   void RebuildConfig(Done done);            // new revision (store thread) if the config changed
   void StartPush(Device& dev, int64_t now_ns);

@@ -7,6 +7,8 @@
 #include <type_traits>
 
 #include "core/protocol/handshake.h"
+#include "core/geometry/anchor_limits.h"
+#include "daemon/configpush/board_acceptance.h"
 #include "daemon/devices/short_address.h"
 #include "daemon/ingest/gateway.h"
 #include "daemon/metrics/metrics_registry.h"
@@ -490,6 +492,13 @@ void Gateway::ApplySiteSettings(const std::string& json, Done done) {
   SiteSettings s = site_;
   std::string error;
   if (!SiteSettingsFromJson(json, &s, &error)) return done({StatusCode::kInvalidArgument, error, 0});
+  // What the API accepts the boards accept: run the boards' own check on what would be pushed.
+  if (ConfigCandidate c; BuildConfig(s, &c)) {
+    if (const Status b = BoardAcceptance(ForDevice(c.config, 1, 0)); !b.ok()) {
+      return done({StatusCode::kInvalidArgument,
+                   std::string("the boards would refuse these settings: ") + b.message(), 0});
+    }
+  }
   StoreThen([value = SiteSettingsToJson(s)](Store& st) { return st.SetSetting("site", value, "api"); },
             [this, s, done = std::move(done)](StoreStatus st) {
               if (!st.ok()) return done(FromStore(st));
@@ -499,36 +508,46 @@ void Gateway::ApplySiteSettings(const std::string& json, Done done) {
             });
 }
 
+const Gateway::Device* Gateway::AnchorBoard(const AnchorRecord& a) const {
+  if (!a.fields.device_id) return nullptr;
+  auto d = devices_.find(*a.fields.device_id);
+  if (d == devices_.end() || d->second.record.state != DeviceState::kApproved || !d->second.record.short_address) {
+    return nullptr;
+  }
+  // A row stored before the shared limits existed may hold values every board refuses.
+  const AnchorVerdict v = CheckAnchorValues(AnchorValues{a.fields.x_m, a.fields.y_m, a.fields.z_m,
+                                                         a.fields.antenna_delay_ticks, 0});
+  if (!v.ok()) {
+    spdlog::warn("anchor {} left out of the config: {}", a.fields.id, v.status.message());
+    return nullptr;
+  }
+  return &d->second;
+}
+
 void Gateway::ApplyAnchorTable() {
   std::vector<EstimatorAnchor> table;
   for (const AnchorRecord& a : anchors_) {
-    if (!a.fields.device_id) continue;
-    auto d = devices_.find(*a.fields.device_id);
-    if (d == devices_.end() || d->second.record.state != DeviceState::kApproved || !d->second.record.short_address) {
-      continue;
-    }
-    table.push_back(EstimatorAnchor{*d->second.record.short_address, *a.fields.device_id,
+    const Device* d = AnchorBoard(a);
+    if (d == nullptr) continue;
+    table.push_back(EstimatorAnchor{*d->record.short_address, *a.fields.device_id,
                                     Vector3(a.fields.x_m, a.fields.y_m, a.fields.z_m), 0});
   }
   estimator_.SetAnchors(table);
 }
 
-bool Gateway::BuildConfig(ConfigCandidate* out) const {
+bool Gateway::BuildConfig(const SiteSettings& site, ConfigCandidate* out) const {
   std::vector<ConfigAnchor> anchors;
   for (const AnchorRecord& a : anchors_) {
-    if (!a.fields.device_id) continue;
-    auto d = devices_.find(*a.fields.device_id);
-    if (d == devices_.end() || d->second.record.state != DeviceState::kApproved || !d->second.record.short_address) {
-      continue;
-    }
-    anchors.push_back(ConfigAnchor{*d->second.record.short_address, a.fields.x_m, a.fields.y_m, a.fields.z_m,
+    const Device* d = AnchorBoard(a);
+    if (d == nullptr) continue;
+    anchors.push_back(ConfigAnchor{*d->record.short_address, a.fields.x_m, a.fields.y_m, a.fields.z_m,
                                    a.fields.antenna_delay_ticks, 0});
   }
   uint32_t tags = 0;
   for (const auto& [id, d] : devices_) {
     if (d.record.state == DeviceState::kApproved && d.record.role == DeviceRole::kTag) ++tags;
   }
-  out->config = BuildSiteConfig(site_, anchors, tags, &out->plan);
+  out->config = BuildSiteConfig(site, anchors, tags, &out->plan);
   out->bytes = out->config.SerializeAsString();
   if (revision_ != 0 && out->bytes == site_config_bytes_) return false;
   out->anchors = anchors.size();
@@ -551,7 +570,7 @@ void Gateway::AdoptRevision(int64_t revision, ConfigCandidate&& c) {
 
 void Gateway::RebuildConfig(Done done) {
   auto c = std::make_shared<ConfigCandidate>();
-  if (!BuildConfig(c.get())) return done({});
+  if (!BuildConfig(site_, c.get())) return done({});
   StoreThen(
       [c](Store& s) {
         return s.CreateConfigRevision(

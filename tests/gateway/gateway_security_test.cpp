@@ -211,6 +211,25 @@ TEST(GatewaySecurity, AutoEnrolmentIsCappedPerMinuteAndInTotal) {
   }
 }
 
+// Site settings every board would refuse are refused by the gateway (the boards' own check), and the
+// boards keep their revision.
+TEST(GatewaySecurity, SiteSettingsTheBoardsWouldRefuseAreRefused) {
+  GatewayRig rig("uwbd-sec");
+  Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
+  std::string error;
+  ASSERT_TRUE(g.Start(&error)) << error;
+  TestBoard tag(kTag, 3, rig.key.public_key, g.udp_port());
+  const uint32_t rev = Enroll(tag, tag.HelloFrame(v1::ROLE_TAG));
+  const ControlResult r = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5000})"));
+  EXPECT_EQ(r.code, StatusCode::kInvalidArgument);
+  EXPECT_NE(r.message.find("report_rate_hz"), std::string::npos) << r.message;
+  EXPECT_EQ(r.revision, int64_t(rev));
+  const ControlResult fine = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5})"));
+  ASSERT_TRUE(fine.ok()) << fine.message;
+  EXPECT_GT(fine.revision, int64_t(rev));
+  g.Stop();
+}
+
 // --- downlink nonces never repeat, whatever the database went through ---
 
 void Sql(const std::string& db, const std::string& sql) {

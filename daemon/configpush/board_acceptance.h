@@ -1,0 +1,16 @@
+// BoardAcceptance: what a board would answer to a ConfigPush, decided by the board firmware's own
+// check (firmware/app/board_config.h ConfigFromPush) on the bytes a board would decode. The gateway
+// asks it before it accepts site settings, so that what the API accepts no board refuses.
+// Pure function; thread-safe; allocates (gateway only).
+#pragma once
+
+#include "core/common/status.h"
+#include "uwb/v1/device.pb.h"
+
+namespace uwb {
+
+// OK, or kInvalidArgument (invalid) / kOutOfRange (unsupported) with the board's error detail, a static string (e.g.
+// "schedule.superframe_period_us: outside 1 ms .. 10 s").
+Status BoardAcceptance(const v1::ConfigPush& push);
+
+}  // namespace uwb
