@@ -76,7 +76,7 @@ class FrameOpener {
   void ClearSession();
   bool has_session() const { return has_session_; }
 
-  // Replay state to persist across receiver restarts (see ReplayWindow::RestoreHighest).
+  // The session's replay window (the gateway marks a handshake's proof counter as seen).
   const ReplayWindow& replay_window() const { return window_; }
   ReplayWindow& replay_window() { return window_; }
 
@@ -104,8 +104,8 @@ class FrameOpener {
 class FrameSealer {
  public:
   // Sends frames of `device_id` in `direction` sealed with `tx_key`, numbering them from
-  // `next_counter`. The counter must never repeat for this key and direction: on a board start from
-  // a persisted epoch (docs/protocol.md, "Counters"); it must not be 0 (reserved: "nothing sent").
+  // `next_counter`. The counter must never repeat for this key and direction (keys are new for every
+  // session, docs/protocol.md "Counters"); it must not be 0 (reserved: "nothing sent").
   FrameSealer(Direction direction, uint64_t device_id, const SessionKey& tx_key,
               uint64_t next_counter);
 

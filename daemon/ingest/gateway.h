@@ -18,8 +18,8 @@
 // Auto enrollment approves at most auto_approve_per_minute boards a minute and
 // auto_approve_max_total per run; the rest stay pending (logged, counted).
 // Store: owned by this class. Start() uses it before the threads run; afterwards only the store
-// thread touches it. The gateway thread never waits for it: durable writes (Hello of a new board,
-// approvals, ConfigAcks, survey, config revisions, uplink counters) are posted to the store thread
+// thread touches it. The gateway thread never waits for it: durable writes (a newly proven board,
+// approvals, ConfigAcks, survey, config revisions) are posted to the store thread
 // and their outcome is posted back to the gateway thread, which applies it to its state. Operator
 // changes (GatewayControl) run one at a time, in order; each future is ready once its writes are
 // committed. Position history: server estimates and tag-reported positions are collected on the
