@@ -59,10 +59,4 @@ void ReplayWindow::Reset() {
   any_ = false;
 }
 
-void ReplayWindow::RestoreHighest(uint64_t highest) {
-  any_ = true;
-  highest_ = highest;
-  bits_.fill(~uint64_t{0});
-}
-
 }  // namespace uwb

@@ -33,9 +33,6 @@ class ReplayWindow {
   // Forgets everything: the next counter of any value is new.
   void Reset();
 
-  // Restores state persisted across a receiver restart: counters <= `highest` are treated as seen.
-  void RestoreHighest(uint64_t highest);
-
   bool empty() const { return !any_; }
   // Highest accepted counter; 0 when empty().
   uint64_t highest() const { return highest_; }

@@ -92,14 +92,12 @@ TEST(ReplayWindow, AcceptIgnoresNonNew) {
   EXPECT_EQ(w.Check(999), V::kNew);
 }
 
-TEST(ReplayWindow, RestoreAndReset) {
+TEST(ReplayWindow, Reset) {
   ReplayWindow w;
-  w.RestoreHighest(5000);
+  w.Accept(5000);
   EXPECT_FALSE(w.empty());
   EXPECT_EQ(w.Check(5000), V::kDuplicate);
-  EXPECT_EQ(w.Check(4999), V::kDuplicate);
   EXPECT_EQ(w.Check(1), V::kTooOld);
-  EXPECT_EQ(w.Check(5001), V::kNew);
   w.Reset();
   EXPECT_TRUE(w.empty());
   EXPECT_EQ(w.Check(1), V::kNew);
