@@ -149,7 +149,8 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
     creds = grpc::SslServerCredentials(opts);
   }
   int port = 0;
-  builder.AddListeningPort(Endpoint(settings.bind, settings.grpc_port), creds, &port);
+  const std::string& bind = ApiBindAddress(settings);
+  builder.AddListeningPort(Endpoint(bind, settings.grpc_port), creds, &port);
   builder.RegisterService(&services_->sites);
   builder.RegisterService(&services_->anchors);
   builder.RegisterService(&services_->devices);
@@ -158,13 +159,18 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   builder.RegisterService(&services_->tokens);
   server_ = builder.BuildAndStart();
   if (!server_ || port == 0) {
-    *error = "grpc: cannot listen on " + Endpoint(settings.bind, settings.grpc_port);
+    *error = "grpc: cannot listen on " + Endpoint(bind, settings.grpc_port);
     server_.reset();
     return false;
   }
   grpc_port_ = static_cast<uint16_t>(port);
   if (auto* health = server_->GetHealthCheckService()) health->SetServingStatus(true);
-  spdlog::info("grpc listening on {}{}", Endpoint(settings.bind, grpc_port_), settings.api_tls_cert.empty() ? "" : " (TLS)");
+  spdlog::info("grpc listening on {}{}", Endpoint(bind, grpc_port_), settings.api_tls_cert.empty() ? "" : " (TLS)");
+  if (settings.api_tls_cert.empty() && !IsLoopbackAddress(bind)) {
+    spdlog::warn("grpc port {} is reachable beyond this machine without TLS: bearer tokens and API data travel "
+                 "in clear text; set api_tls_cert and api_tls_key, or api_bind = \"127.0.0.1\"",
+                 Endpoint(bind, grpc_port_));
+  }
 
   // REST/JSON + WebSocket from the services' http annotations, over an in-process channel.
   // The REST deadline exceeds the services' store/gateway timeout, so that a backend that does not

@@ -114,6 +114,7 @@ grpc::Status PositionsServiceImpl::WatchPositions(grpc::ServerContext* ctx, cons
   ctx->AddInitialMetadata("uwb-stream", "open");  // ws_stream.h: the REST side upgrades on this
   writer->SendInitialMetadata();
   uint64_t reported_drops = 0;
+  uint64_t token_generation = d_.tokens->generation();
   PositionUpdate u;
   api::PositionUpdate msg;
   grpc::Status result = grpc::Status::OK;
@@ -121,6 +122,15 @@ grpc::Status PositionsServiceImpl::WatchPositions(grpc::ServerContext* ctx, cons
     if (stopping_.load()) {
       result = grpc::Status(grpc::StatusCode::UNAVAILABLE, "uwbd is shutting down");
       break;
+    }
+    // A revoked token ends its streams: checked again whenever the token set changed (at most
+    // 200 ms late, the Pop timeout).
+    if (const uint64_t g = d_.tokens->generation(); g != token_generation) {
+      token_generation = g;
+      if (grpc::Status st = Authorize(d_, ctx, ApiRole::kViewer, nullptr); !st.ok()) {
+        result = st;
+        break;
+      }
     }
     if (!sub->Pop(&u, std::chrono::milliseconds(200))) {
       if (sub->closed()) {

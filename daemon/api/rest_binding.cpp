@@ -2,9 +2,11 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
+#include <set>
 
 #include "google/api/annotations.pb.h"
 
@@ -48,6 +50,28 @@ bool Resolve(const Descriptor* d, std::string_view path, Message* msg, Message**
     d = f->message_type();
     path.remove_prefix(dot + 1);
   }
+}
+
+// The fields along a dotted path (proto or JSON names); false when a part is unknown or has no
+// sub-fields.
+bool ResolveChain(const Descriptor* d, std::string_view path, std::vector<const FieldDescriptor*>* chain) {
+  chain->clear();
+  for (;;) {
+    const size_t dot = path.find('.');
+    const FieldDescriptor* f = FindField(d, path.substr(0, dot));
+    if (f == nullptr) return false;
+    chain->push_back(f);
+    if (dot == std::string_view::npos) return true;
+    if (f->type() != FieldDescriptor::TYPE_MESSAGE || f->is_repeated()) return false;
+    d = f->message_type();
+    path.remove_prefix(dot + 1);
+  }
+}
+
+// One chain is a prefix of the other: setting one touches the other.
+bool Overlap(const std::vector<const FieldDescriptor*>& a, const std::vector<const FieldDescriptor*>& b) {
+  const size_t n = std::min(a.size(), b.size());
+  return std::equal(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(n), b.begin());
 }
 
 template <typename T>
@@ -253,12 +277,17 @@ bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_vie
   const Reflection* refl = owner->GetReflection();
   const bool rep = f->is_repeated();
   auto bad = [&](const char* what) {
-    *error = "field '" + name + "': '" + std::string(text) + "' is not " + what;
+    const std::string shown = text.size() > 64 ? std::string(text.substr(0, 64)) + "..." : std::string(text);
+    *error = "field '" + name + "': '" + shown + "' is not " + what;
     return false;
   };
   switch (f->cpp_type()) {
     case FieldDescriptor::CPPTYPE_STRING:
       if (f->type() == FieldDescriptor::TYPE_BYTES) return bad("settable from text (bytes)");
+      if (!IsValidUtf8(text)) {
+        *error = "field '" + name + "': the value is not valid UTF-8";
+        return false;
+      }
       rep ? refl->AddString(owner, f, std::string(text)) : refl->SetString(owner, f, std::string(text));
       return true;
     case FieldDescriptor::CPPTYPE_INT32: {
@@ -328,6 +357,15 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
       return false;
     }
   } else if (has_body) {
+    if (!IsValidUtf8(body)) {
+      *error = "request body: not valid UTF-8 (JSON text must be UTF-8)";
+      return false;
+    }
+    std::string dup;
+    if (FindDuplicateJsonKey(body, &dup)) {
+      *error = "request body: duplicate JSON key '" + dup + "'";
+      return false;
+    }
     Message* target = msg;
     if (route.body != "*") {
       const FieldDescriptor* f = msg->GetDescriptor()->FindFieldByName(route.body);
@@ -341,42 +379,227 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
       return false;
     }
   }
+  const Descriptor* d = msg->GetDescriptor();
+  std::vector<std::vector<const FieldDescriptor*>> path_chains;
   for (const auto& [field, value] : path_bindings) {
     if (!SetFieldFromText(msg, field, value, error)) return false;
+    path_chains.emplace_back();
+    ResolveChain(d, field, &path_chains.back());  // resolvable: SetFieldFromText succeeded
   }
-  if (!query.empty()) {
-    if (route.body == "*") {
-      *error = "this route takes its parameters in the body, not the query string";
+  if (query.empty()) return true;
+  if (route.body == "*") {
+    *error = "this route takes its parameters in the body, not the query string";
+    return false;
+  }
+  std::vector<const FieldDescriptor*> body_chain;
+  if (!route.body.empty()) body_chain.push_back(d->FindFieldByName(route.body));
+  std::vector<std::vector<const FieldDescriptor*>> seen;  // fields the query set so far
+  std::vector<const FieldDescriptor*> chain;
+  size_t i = 0;
+  while (i <= query.size()) {
+    size_t j = query.find('&', i);
+    if (j == std::string_view::npos) j = query.size();
+    const std::string_view kv = query.substr(i, j - i);
+    i = j + 1;
+    if (kv.empty()) continue;
+    const size_t eq = kv.find('=');
+    std::string key, value;
+    if (!PercentDecode(kv.substr(0, eq), &key) ||
+        !PercentDecode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), &value)) {
+      *error = "query: malformed percent-encoding";
       return false;
     }
-    size_t i = 0;
-    while (i <= query.size()) {
-      size_t j = query.find('&', i);
-      if (j == std::string_view::npos) j = query.size();
-      const std::string_view kv = query.substr(i, j - i);
-      i = j + 1;
-      if (kv.empty()) continue;
-      const size_t eq = kv.find('=');
-      std::string key, value;
-      if (!PercentDecode(kv.substr(0, eq), &key) ||
-          !PercentDecode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), &value)) {
-        *error = "query: malformed percent-encoding";
-        return false;
-      }
-      bool skip = false;
-      for (const auto& s : skip_query) skip = skip || s == key;
-      if (skip) continue;
-      if (!route.body.empty() && (key == route.body || key.rfind(route.body + ".", 0) == 0)) {
+    bool skip = false;
+    for (const auto& s : skip_query) skip = skip || s == key;
+    if (skip) continue;
+    if (ResolveChain(d, key, &chain)) {
+      if (!body_chain.empty() && Overlap(chain, body_chain)) {
         *error = "query parameter '" + key + "' belongs in the body";
         return false;
       }
-      if (!SetFieldFromText(msg, key, value, error)) {
-        *error = "query parameter '" + key + "': " + *error;
-        return false;
+      for (const auto& p : path_chains) {
+        if (Overlap(chain, p)) {
+          *error = "query parameter '" + key + "' names a field the path already binds ('" + p.back()->name() +
+                   "'); it cannot be given in the query";
+          return false;
+        }
       }
+      for (const auto& s : seen) {
+        if (Overlap(chain, s) && !(chain == s && chain.back()->is_repeated())) {
+          *error = "query parameter '" + key + "' is given more than once";
+          return false;
+        }
+      }
+      seen.push_back(chain);
+    }
+    if (!SetFieldFromText(msg, key, value, error)) {
+      *error = "query parameter '" + key + "': " + *error;
+      return false;
     }
   }
   return true;
+}
+
+bool FindDuplicateJsonKey(std::string_view json, std::string* where) {
+  struct Frame {
+    bool object;
+    std::string path;
+    std::set<std::string, std::less<>> keys;
+    size_t index = 0;  // arrays: the element being read
+  };
+  constexpr size_t kMaxDepth = 1000;
+  std::vector<Frame> stack;
+  size_t i = 0;
+  const size_t n = json.size();
+  auto skip_ws = [&] {
+    while (i < n && (json[i] == ' ' || json[i] == '\t' || json[i] == '\r' || json[i] == '\n')) ++i;
+  };
+  auto hex4 = [&](size_t at, uint32_t* v) {
+    if (at + 4 > n) return false;
+    *v = 0;
+    for (size_t k = at; k < at + 4; ++k) {
+      const char c = json[k];
+      const int h = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+      if (h < 0) return false;
+      *v = *v * 16 + static_cast<uint32_t>(h);
+    }
+    return true;
+  };
+  auto put_utf8 = [](uint32_t cp, std::string* out) {
+    if (cp < 0x80) {
+      out->push_back(static_cast<char>(cp));
+    } else if (cp < 0x800) {
+      out->push_back(static_cast<char>(0xC0 | (cp >> 6)));
+      out->push_back(static_cast<char>(0x80 | (cp & 0x3F)));
+    } else if (cp < 0x10000) {
+      out->push_back(static_cast<char>(0xE0 | (cp >> 12)));
+      out->push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F)));
+      out->push_back(static_cast<char>(0x80 | (cp & 0x3F)));
+    } else {
+      out->push_back(static_cast<char>(0xF0 | (cp >> 18)));
+      out->push_back(static_cast<char>(0x80 | ((cp >> 12) & 0x3F)));
+      out->push_back(static_cast<char>(0x80 | ((cp >> 6) & 0x3F)));
+      out->push_back(static_cast<char>(0x80 | (cp & 0x3F)));
+    }
+  };
+  // A string at json[i] == '"', unescaped into *out; i moves past the closing quote.
+  auto read_string = [&](std::string* out) {
+    out->clear();
+    ++i;
+    while (i < n) {
+      const char c = json[i];
+      if (c == '"') {
+        ++i;
+        return true;
+      }
+      if (static_cast<unsigned char>(c) < 0x20) return false;
+      if (c != '\\') {
+        out->push_back(c);
+        ++i;
+        continue;
+      }
+      if (i + 1 >= n) return false;
+      const char e = json[i + 1];
+      i += 2;
+      switch (e) {
+        case '"': out->push_back('"'); break;
+        case '\\': out->push_back('\\'); break;
+        case '/': out->push_back('/'); break;
+        case 'b': out->push_back('\b'); break;
+        case 'f': out->push_back('\f'); break;
+        case 'n': out->push_back('\n'); break;
+        case 'r': out->push_back('\r'); break;
+        case 't': out->push_back('\t'); break;
+        case 'u': {
+          uint32_t cp = 0;
+          if (!hex4(i, &cp)) return false;
+          i += 4;
+          if (cp >= 0xD800 && cp <= 0xDBFF && i + 6 <= n && json[i] == '\\' && json[i + 1] == 'u') {
+            uint32_t lo = 0;
+            if (hex4(i + 2, &lo) && lo >= 0xDC00 && lo <= 0xDFFF) {
+              cp = 0x10000 + ((cp - 0xD800) << 10) + (lo - 0xDC00);
+              i += 6;
+            }
+          }
+          put_utf8(cp, out);
+          break;
+        }
+        default: return false;
+      }
+    }
+    return false;
+  };
+  enum class Want { kValue, kKey, kAfterValue };
+  Want want = Want::kValue;
+  std::string path;  // of the value about to be read
+  std::string text;
+  for (;;) {
+    skip_ws();
+    switch (want) {
+      case Want::kValue: {
+        if (i >= n) return false;
+        const char c = json[i];
+        if (c == '{' || c == '[') {
+          if (stack.size() >= kMaxDepth) return false;
+          stack.push_back(Frame{c == '{', path, {}, 0});
+          ++i;
+          skip_ws();
+          if (i < n && json[i] == (c == '{' ? '}' : ']')) {
+            ++i;
+            stack.pop_back();
+            want = Want::kAfterValue;
+          } else if (c == '{') {
+            want = Want::kKey;
+          } else {
+            path = stack.back().path + "[0]";
+          }
+          continue;
+        }
+        if (c == '"') {
+          if (!read_string(&text)) return false;
+        } else {
+          const size_t start = i;
+          while (i < n && std::string_view(",]} \t\r\n").find(json[i]) == std::string_view::npos) ++i;
+          if (i == start) return false;
+        }
+        want = Want::kAfterValue;
+        continue;
+      }
+      case Want::kKey: {
+        if (i >= n || json[i] != '"' || !read_string(&text)) return false;
+        Frame& top = stack.back();
+        path = top.path.empty() ? text : top.path + "." + text;
+        if (!top.keys.insert(text).second) {
+          *where = path;
+          return true;
+        }
+        skip_ws();
+        if (i >= n || json[i] != ':') return false;
+        ++i;
+        want = Want::kValue;
+        continue;
+      }
+      case Want::kAfterValue: {
+        if (stack.empty()) return false;  // the whole text was read: no duplicate
+        if (i >= n) return false;
+        Frame& top = stack.back();
+        const char c = json[i++];
+        if (c == ',') {
+          if (top.object) {
+            want = Want::kKey;
+          } else {
+            path = top.path + "[" + std::to_string(++top.index) + "]";
+            want = Want::kValue;
+          }
+        } else if (c == (top.object ? '}' : ']')) {
+          stack.pop_back();
+        } else {
+          return false;
+        }
+        continue;
+      }
+    }
+  }
 }
 
 std::string MessageToRestJson(const Message& msg) {

@@ -44,16 +44,28 @@ bool ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<R
 bool PercentDecode(std::string_view in, std::string* out);
 
 // Sets `field_path` (dotted, proto or JSON names) of *msg from text. Scalars, enums (name or number),
-// wrapper types; repeated fields get the value appended. False with *error naming the field.
+// wrapper types; repeated fields get the value appended. False with *error naming the field (also
+// for text that is not valid UTF-8 for a string field).
 bool SetFieldFromText(google::protobuf::Message* msg, std::string_view field_path, std::string_view text,
                       std::string* error);
 
 // Binds a whole request into *msg (of route.method's input type): path bindings, the query string
 // (everything after '?', may be empty) and the body. False with a 400-worthy *error. `skip_query`
 // names parameters that are not fields (e.g. access_token).
+// As google.api.http prescribes, the query only fills fields that neither the path nor the body
+// binds: a query parameter naming a path-bound field (by proto or JSON name, or a sub-field or
+// parent of one), the body field, or any field when the body is "*", is an error; so is a
+// non-repeated field given twice in the query. The body must be valid UTF-8 JSON whose objects
+// have no member name twice (FindDuplicateJsonKey).
 bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string, std::string>>& path_bindings,
                  std::string_view query, std::string_view body, google::protobuf::Message* msg, std::string* error,
                  const std::vector<std::string>& skip_query = {});
+
+// True with *where = the member's path (e.g. "anchors[1].x_m") when some object of the JSON text
+// `json` has the same member name twice (names compared after unescaping). False when there is
+// none, and also for malformed JSON (left to the JSON parser to report). Iterative; nesting deeper
+// than 1000 levels counts as malformed.
+bool FindDuplicateJsonKey(std::string_view json, std::string* where);
 
 // JSON of a message as the REST mapping prints it: proto field names, defaults printed.
 std::string MessageToRestJson(const google::protobuf::Message& msg);

@@ -6,6 +6,8 @@
 #include "uwb/v1/anchors.pb.h"
 #include "uwb/v1/devices.pb.h"
 #include "uwb/v1/positions.pb.h"
+#include "uwb/v1/sites.pb.h"
+#include "uwb/v1/tokens.pb.h"
 
 namespace uwb {
 namespace {
@@ -104,6 +106,80 @@ TEST(RestBinding, RejectsBadInputNamingTheProblem) {
   api::GetDeviceRequest g;
   EXPECT_FALSE(BindRequest(get, {{"id", "0xZZ"}}, "", "", &g, &error));
   EXPECT_NE(error.find("id"), std::string::npos) << error;
+}
+
+// Issue 9 item 3: DELETE /v1/tokens/000000000000?id=VICTIM revoked VICTIM (the query won).
+TEST(RestBinding, QueryCannotOverrideFieldsBoundByThePathOrTheBody) {
+  std::string error;
+  RestRoute revoke = Route("uwb.v1.api.TokensService.RevokeToken");
+  api::RevokeTokenRequest r;
+  EXPECT_FALSE(BindRequest(revoke, {{"id", "000000000000"}}, "id=VICTIM", "", &r, &error));
+  EXPECT_NE(error.find("'id'"), std::string::npos) << error;
+  EXPECT_NE(r.id(), "VICTIM");
+  r.Clear();
+  EXPECT_FALSE(BindRequest(revoke, {{"id", "000000000000"}}, "i%64=VICTIM", "", &r, &error));  // encoded name
+  EXPECT_NE(r.id(), "VICTIM");
+
+  RestRoute del = Route("uwb.v1.api.AnchorsService.DeleteAnchor");
+  api::DeleteAnchorRequest d;
+  EXPECT_FALSE(BindRequest(del, {{"id", "NOPE"}}, "id=OTHER", "", &d, &error));
+  EXPECT_NE(error.find("path"), std::string::npos) << error;
+
+  // body "site": neither the path's id nor anything under site (proto or JSON names) from the query.
+  RestRoute update_site = Route("uwb.v1.api.SitesService.UpdateSite");
+  api::UpdateSiteRequest u;
+  EXPECT_FALSE(BindRequest(update_site, {{"id", "1"}}, "id=2", R"({"name":"a"})", &u, &error));
+  u.Clear();
+  EXPECT_FALSE(BindRequest(update_site, {{"id", "1"}}, "site.name=b", R"({"name":"a"})", &u, &error));
+  EXPECT_NE(error.find("body"), std::string::npos) << error;
+
+  // A non-repeated field given twice (the last would win) is refused; a repeated one appends.
+  RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
+  api::ListPositionHistoryRequest h;
+  EXPECT_FALSE(BindRequest(history, {}, "tag_id=7&limit=5&limit=100000", "", &h, &error));
+  EXPECT_NE(error.find("more than once"), std::string::npos) << error;
+  h.Clear();
+  EXPECT_FALSE(BindRequest(history, {}, "tag_id=7&tagId=8", "", &h, &error));  // JSON name of the same field
+}
+
+TEST(RestBinding, RejectsDuplicateJsonKeysNamingThem) {
+  RestRoute create = Route("uwb.v1.api.AnchorsService.CreateAnchor");
+  std::string error;
+  api::CreateAnchorRequest c;
+  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","x_m":1,"x_m":2})", &c, &error));
+  EXPECT_NE(error.find("duplicate JSON key 'x_m'"), std::string::npos) << error;
+  c.Clear();
+  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","id":"B1"})", &c, &error));  // same after unescaping
+  EXPECT_NE(error.find("'id'"), std::string::npos) << error;
+
+  std::string where;
+  EXPECT_TRUE(FindDuplicateJsonKey(R"({"a":[{"b":1},{"b":2, "c":{}, "b":3}]})", &where));
+  EXPECT_EQ(where, "a[1].b");
+  EXPECT_FALSE(FindDuplicateJsonKey(R"({"a":{"a":1},"b":[{"a":1},{"a":2}],"c":"a\"b"})", &where));
+  EXPECT_FALSE(FindDuplicateJsonKey(R"({"a":1,)", &where));  // malformed: left to the parser
+  EXPECT_FALSE(FindDuplicateJsonKey(std::string(5000, '['), &where));
+  EXPECT_FALSE(FindDuplicateJsonKey("", &where));
+}
+
+// Issue 9 item 5: GET /v1/anchors/%ff gave 500 (protobuf refused to serialize the string) and logged.
+TEST(RestBinding, InvalidUtf8IsRefusedNamingTheField) {
+  std::string error;
+  RestRoute get = Route("uwb.v1.api.AnchorsService.GetAnchor");
+  api::GetAnchorRequest g;
+  EXPECT_FALSE(BindRequest(get, {{"id", "\xff"}}, "", "", &g, &error));
+  EXPECT_NE(error.find("'id'"), std::string::npos) << error;
+  EXPECT_NE(error.find("UTF-8"), std::string::npos) << error;
+  EXPECT_TRUE(BindRequest(get, {{"id", "Ank\xc3\xa4"}}, "", "", &g, &error)) << error;  // valid UTF-8
+
+  RestRoute create = Route("uwb.v1.api.AnchorsService.CreateAnchor");
+  api::CreateAnchorRequest c;
+  EXPECT_FALSE(BindRequest(create, {}, "", "{\"id\":\"\xc0\xaf\"}", &c, &error));  // overlong '/'
+  EXPECT_NE(error.find("UTF-8"), std::string::npos) << error;
+
+  EXPECT_TRUE(IsValidUtf8("a\xc3\xa4\xe2\x82\xac\xf0\x9f\x98\x80"));
+  EXPECT_FALSE(IsValidUtf8("\xed\xa0\x80"));  // a surrogate
+  EXPECT_FALSE(IsValidUtf8("\xf4\x90\x80\x80"));  // above U+10FFFF
+  EXPECT_EQ(JsonQuote("a\xff\xc3\xa4"), "\"a\\ufffd\xc3\xa4\"");
 }
 
 TEST(RestBinding, PercentDecoding) {

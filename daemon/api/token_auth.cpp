@@ -82,6 +82,7 @@ void TokenRegistry::Load(const std::vector<ApiTokenRecord>& tokens) {
   for (const auto& t : tokens) {
     if (auto role = ParseApiRole(t.role)) tokens_[t.id] = Entry{t.name, *role, t.secret_hash};
   }
+  generation_.fetch_add(1, std::memory_order_acq_rel);
 }
 
 void TokenRegistry::Add(const ApiTokenRecord& t) {
@@ -94,6 +95,7 @@ void TokenRegistry::Add(const ApiTokenRecord& t) {
 void TokenRegistry::Remove(const std::string& id) {
   std::lock_guard<std::mutex> lock(mu_);
   tokens_.erase(id);
+  generation_.fetch_add(1, std::memory_order_acq_rel);
 }
 
 size_t TokenRegistry::size() const {

@@ -8,6 +8,7 @@
 // Thread-safety: TokenRegistry is safe from any thread (one mutex); the functions are reentrant.
 #pragma once
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <mutex>
@@ -50,6 +51,9 @@ class TokenRegistry {
   void Add(const ApiTokenRecord& token);
   void Remove(const std::string& id);
   size_t size() const;
+  // Changes whenever a token may have become invalid (Load, Remove): long-running calls (streams)
+  // verify their token again when it differs from the value they saw.
+  uint64_t generation() const { return generation_.load(std::memory_order_acquire); }
   // The identity of a valid token, or none.
   std::optional<TokenIdentity> Verify(std::string_view token) const;
 
@@ -61,6 +65,7 @@ class TokenRegistry {
   };
   mutable std::mutex mu_;
   std::map<std::string, Entry, std::less<>> tokens_;
+  std::atomic<uint64_t> generation_{0};
 };
 
 // The token of an "Authorization: Bearer <token>" header value, or "" when it is not one.

@@ -1,4 +1,7 @@
-// TokensService: create, list and revoke API tokens (admin only).
+// TokensService: create, list and revoke API tokens (admin only). Every creation and revocation
+// is logged (info): which token, by whom.
+#include <spdlog/spdlog.h>
+
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
 
@@ -21,6 +24,14 @@ void ToProto(const ApiTokenRecord& t, api::Token* out) {
   out->set_created_at_ms(t.created_at_ms);
   out->set_created_by(t.created_by);
   out->set_last_used_ms(t.last_used_ms.value_or(0));
+}
+
+// For log lines: control characters of client-chosen text (token names) as '?'.
+std::string LogSafe(std::string s) {
+  for (char& c : s) {
+    if (static_cast<unsigned char>(c) < 0x20 || c == 0x7f) c = '?';
+  }
+  return s;
 }
 
 int64_t NowMs() {
@@ -48,6 +59,7 @@ grpc::Status TokensServiceImpl::CreateToken(grpc::ServerContext* ctx, const api:
   UWB_API_RETURN_IF_ERROR(st);
   UWB_API_RETURN_IF_ERROR(ToGrpc(*r));
   d_.tokens->Add(rec);
+  spdlog::info("api: created token {} (name '{}', role {}) by {}", rec.id, LogSafe(rec.name), rec.role, LogSafe(who));
   ToProto(rec, out->mutable_token());
   out->set_secret(t.secret);
   return grpc::Status::OK;
@@ -66,13 +78,15 @@ grpc::Status TokensServiceImpl::ListTokens(grpc::ServerContext* ctx, const api::
 
 grpc::Status TokensServiceImpl::RevokeToken(grpc::ServerContext* ctx, const api::RevokeTokenRequest* req,
                                             google::protobuf::Empty*) {
-  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kAdmin, nullptr));
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kAdmin, &who));
   if (req->id().empty()) return InvalidField("id", "required");
   const std::string id = req->id();
   auto [st, r] = Call<StoreStatus>(d_, "revoke token", [id](Store& s) { return s.DeleteApiToken(id); });
   UWB_API_RETURN_IF_ERROR(st);
   UWB_API_RETURN_IF_ERROR(ToGrpc(*r));
   d_.tokens->Remove(id);
+  spdlog::info("api: revoked token {} by {}", LogSafe(id), LogSafe(who));
   return grpc::Status::OK;
 }
 

@@ -52,14 +52,28 @@ class WsSession : public std::enable_shared_from_this<WsSession<Lower>> {
   }
 
  private:
+  // The next completion. The call is cancelled as soon as the client is gone or uwbd is stopping,
+  // whether or not messages are flowing (a busy stream used to run on after its client left).
   bool Next(grpc::CompletionQueue& cq, bool* ok) {
     void* tag = nullptr;
     for (;;) {
       const auto st = cq.AsyncNext(&tag, ok, std::chrono::system_clock::now() + std::chrono::milliseconds(200));
+      if (closing_->load() || client_gone_.load()) ctx_.TryCancel();
       if (st == grpc::CompletionQueue::GOT_EVENT) return true;
       if (st == grpc::CompletionQueue::SHUTDOWN) return false;
-      if (closing_->load() || client_gone_.load()) ctx_.TryCancel();
     }
+  }
+
+  // On the stream's executor: the client closed, reset or failed. Cancels the call (the pump then
+  // ends and releases the hub subscriber) and closes the socket now, so its fd and buffers do not
+  // wait for the pump.
+  void ClientGone() {
+    if (client_gone_.exchange(true)) return;
+    ctx_.TryCancel();
+    while (queue_.size() > (writing_ ? 1u : 0u)) queue_.pop_back();  // (a write in flight owns the front)
+    beast::error_code ignored;
+    beast::get_lowest_layer(ws_).socket().shutdown(boost::asio::ip::tcp::socket::shutdown_both, ignored);
+    beast::get_lowest_layer(ws_).close();
   }
 
   void Pump(const RestRoute& route, const google::protobuf::Message& request, std::shared_ptr<grpc::Channel> channel) {
@@ -132,11 +146,14 @@ class WsSession : public std::enable_shared_from_this<WsSession<Lower>> {
   void Accept() {
     auto self = this->shared_from_this();
     ws_.text(true);
+    // A peer that vanished without FIN/RST (cable, Wi-Fi) is found by pings: no frame for 60 s ends it.
+    websocket::stream_base::timeout t = websocket::stream_base::timeout::suggested(beast::role_type::server);
+    t.idle_timeout = std::chrono::seconds(60);
+    t.keep_alive_pings = true;
+    ws_.set_option(t);
+    if (client_gone_) return;
     ws_.async_accept(req_, [self](beast::error_code ec) {
-      if (ec) {
-        self->client_gone_ = true;
-        return;
-      }
+      if (ec) return self->ClientGone();
       self->accepted_ = true;
       self->ReadLoop();
       self->Flush();
@@ -146,10 +163,7 @@ class WsSession : public std::enable_shared_from_this<WsSession<Lower>> {
   void ReadLoop() {
     auto self = this->shared_from_this();
     ws_.async_read(rbuf_, [self](beast::error_code ec, size_t) {
-      if (ec) {
-        self->client_gone_ = true;  // closed or disconnected: the pump cancels the call
-        return;
-      }
+      if (ec) return self->ClientGone();  // closed (close frame answered) or disconnected
       self->rbuf_.consume(self->rbuf_.size());  // client messages are ignored
       self->ReadLoop();
     });
@@ -171,11 +185,8 @@ class WsSession : public std::enable_shared_from_this<WsSession<Lower>> {
     auto self = this->shared_from_this();
     ws_.async_write(boost::asio::buffer(queue_.front()), [self](beast::error_code ec, size_t) {
       self->writing_ = false;
+      if (ec) return self->ClientGone();
       self->queue_.pop_front();
-      if (ec) {
-        self->client_gone_ = true;
-        return;
-      }
       self->Flush();
     });
   }

@@ -108,16 +108,25 @@ bool Daemon::StartUp(std::string* error) {
     }
   }
   HttpServerOptions http_options;
-  http_options.bind_address = settings_.bind;
+  http_options.bind_address = ApiBindAddress(settings_);
   http_options.port = settings_.http_port;
   http_options.tls_cert_file = settings_.http_tls_cert;
   http_options.tls_key_file = settings_.http_tls_key;
+  http_options.max_connections = settings_.http_max_connections;
+  http_options.max_connections_per_source = settings_.http_max_connections_per_source;
+  http_options.header_timeout = std::chrono::milliseconds(settings_.http_header_timeout_ms);
   http_ = std::make_unique<HttpServer>(io_, &routes_, http_options);
   if (!http_->Start(error)) {
     *error = "http: " + *error;
     return false;
   }
-  spdlog::info("{} listening on {}", http_->tls() ? "https" : "http", Endpoint(settings_.bind, http_->port()));
+  spdlog::info("{} listening on {}", http_->tls() ? "https" : "http",
+               Endpoint(http_options.bind_address, http_->port()));
+  if (!http_->tls() && !IsLoopbackAddress(http_options.bind_address)) {
+    spdlog::warn("http port {} is reachable beyond this machine without TLS: bearer tokens and API data travel "
+                 "in clear text; set http_tls_cert and http_tls_key, or api_bind = \"127.0.0.1\"",
+                 Endpoint(http_options.bind_address, http_->port()));
+  }
   return true;
 }
 
@@ -135,7 +144,7 @@ int Daemon::Run() {
   }
   phase_ = Phase::kRunning;
   ready_ = true;
-  const std::string status = "ready: http " + Endpoint(settings_.bind, http_->port());
+  const std::string status = "ready: http " + Endpoint(ApiBindAddress(settings_), http_->port());
   notifier_.Ready(status);
   spdlog::info("ready in {:.1f} ms", MsSince(start_time_));
   ArmWatchdog();
@@ -194,7 +203,7 @@ void Daemon::Reload() {
   for (size_t i = 0; i < started_; ++i) components_[i]->Reload(settings_, changes);
   reloads_ok_->Increment();
   spdlog::info("reload done ({} change{})", changes.size(), changes.size() == 1 ? "" : "s");
-  notifier_.Ready("ready: http " + Endpoint(settings_.bind, http_ ? http_->port() : 0));
+  notifier_.Ready("ready: http " + Endpoint(ApiBindAddress(settings_), http_ ? http_->port() : 0));
 }
 
 void Daemon::Shutdown() {

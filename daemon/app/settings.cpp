@@ -83,6 +83,8 @@ std::string CheckIpLiteral(std::string_view text) {
   return {};
 }
 
+std::string CheckIpLiteralOrEmpty(std::string_view text) { return text.empty() ? std::string() : CheckIpLiteral(text); }
+
 std::string CheckNotEmpty(std::string_view text) { return text.empty() ? "must not be empty" : std::string(); }
 
 std::string CheckLogLevel(std::string_view text) {
@@ -98,6 +100,8 @@ const std::vector<SettingDef>& Table() {
                 false, &Settings::state_dir, CheckNotEmpty),
       StringDef("bind", "Address every listener binds (IPv4 or IPv6 literal; 0.0.0.0 or :: for all).", false,
                 &Settings::bind, CheckIpLiteral),
+      StringDef("api_bind", "Address the HTTP and gRPC ports bind, when it differs from bind (e.g. the UDP port "
+                "on the LAN, the API on loopback); empty: bind.", false, &Settings::api_bind, CheckIpLiteralOrEmpty),
       IntDef("udp_port", "UDP port of the device protocol (0: any free port).", false, &Settings::udp_port, 0,
              65535),
       IntDef("http_port", "HTTP port: /healthz, /metrics, REST API, WebSocket (0: any free port).", false,
@@ -136,6 +140,13 @@ const std::vector<SettingDef>& Table() {
       StringDef("http_tls_cert", "PEM certificate (chain) file: the HTTP port serves HTTPS (and wss) only; empty: "
                 "plain HTTP.", false, &Settings::http_tls_cert),
       StringDef("http_tls_key", "PEM private key file of http_tls_cert.", false, &Settings::http_tls_key),
+      IntDef("http_max_connections", "Open HTTP connections in total; at the limit the oldest one still waiting "
+             "for a request header is closed to make room.", false, &Settings::http_max_connections, 1, 65536),
+      IntDef("http_max_connections_per_source", "Open HTTP connections per client IP address; more are closed at "
+             "accept.", false, &Settings::http_max_connections_per_source, 1, 65536),
+      IntDef("http_header_timeout_ms", "A request's header (and a TLS handshake) must arrive within this many ms "
+             "of the connection (or of the request's first byte); slow senders are disconnected.", false,
+             &Settings::http_header_timeout_ms, 100, 600000),
   };
   return table;
 }
@@ -178,6 +189,18 @@ const char* TomlTypeName(toml::node_type t) {
 }  // namespace
 
 const char* EnrollModeName(EnrollMode m) { return m == EnrollMode::kAuto ? "auto" : "manual"; }
+
+const std::string& ApiBindAddress(const Settings& s) { return s.api_bind.empty() ? s.bind : s.api_bind; }
+
+bool IsLoopbackAddress(std::string_view literal) {
+  boost::system::error_code ec;
+  const boost::asio::ip::address a = boost::asio::ip::make_address(std::string(literal), ec);
+  if (ec) return false;
+  if (a.is_v6() && a.to_v6().is_v4_mapped()) {
+    return boost::asio::ip::make_address_v4(boost::asio::ip::v4_mapped, a.to_v6()).is_loopback();
+  }
+  return a.is_loopback();
+}
 
 int ParseCommandLine(int argc, const char* const* argv, CommandLine* cli, std::ostream& out, std::ostream& err) {
   CLI::App app{"uwbd: the uwb-rtls gateway daemon. Every setting can also be given in the TOML file of "

@@ -24,6 +24,7 @@ enum class EnrollMode : uint8_t { kManual, kAuto };
 struct Settings {
   std::string state_dir = "./uwbd-state";  // database, keys; created 0700 if absent  [restart]
   std::string bind = "127.0.0.1";          // IPv4/IPv6 literal for every listener     [restart]
+  std::string api_bind;                    // for the HTTP and gRPC ports only; "" = bind [restart]
   uint16_t udp_port = 7710;                // device protocol; 0 = any free port        [restart]
   uint16_t http_port = 8080;               // HTTP: /healthz, /metrics, REST, WebSocket [restart]
   uint16_t grpc_port = 50051;              // gRPC API                                  [restart]
@@ -40,11 +41,20 @@ struct Settings {
   std::string api_tls_key;                 // PEM private key of api_tls_cert           [restart]
   std::string http_tls_cert;               // PEM certificate chain: HTTP port is HTTPS only; "" = HTTP [restart]
   std::string http_tls_key;                // PEM private key of http_tls_cert          [restart]
+  uint32_t http_max_connections = 512;     // open HTTP connections in total            [restart]
+  uint32_t http_max_connections_per_source = 32;  // ... per client IP address          [restart]
+  uint32_t http_header_timeout_ms = 10000; // a request's header must arrive within, ms [restart]
 
   bool operator==(const Settings&) const = default;
 };
 
 const char* EnrollModeName(EnrollMode m);  // "manual" / "auto"
+
+// The address the HTTP and gRPC ports bind: api_bind, or bind when api_bind is empty.
+const std::string& ApiBindAddress(const Settings& s);
+// True for an address literal in 127.0.0.0/8 or ::1 (also ::ffff:127.x.y.z); false otherwise,
+// including 0.0.0.0 / :: (all interfaces) and text that is not an address.
+bool IsLoopbackAddress(std::string_view literal);
 
 // What the command line asked for. Filled by ParseCommandLine.
 struct CommandLine {

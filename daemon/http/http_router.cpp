@@ -1,5 +1,6 @@
 #include "daemon/http/http_router.h"
 
+#include <cstdint>
 #include <cstdio>
 #include <stdexcept>
 
@@ -99,9 +100,65 @@ HttpRouter::Match HttpRouter::Find(HttpVerb method, std::string_view target) con
   return m;
 }
 
+namespace {
+
+// Length of the well-formed UTF-8 sequence at the start of `s`, or 0 when it is not one.
+size_t Utf8SequenceLength(std::string_view s) {
+  const auto b = [&](size_t i) { return static_cast<unsigned char>(s[i]); };
+  const unsigned char c = b(0);
+  if (c < 0x80) return 1;
+  size_t n = 0;
+  uint32_t cp = 0;
+  if (c >= 0xC2 && c <= 0xDF) {
+    n = 2;
+    cp = c & 0x1Fu;
+  } else if (c >= 0xE0 && c <= 0xEF) {
+    n = 3;
+    cp = c & 0x0Fu;
+  } else if (c >= 0xF0 && c <= 0xF4) {
+    n = 4;
+    cp = c & 0x07u;
+  } else {
+    return 0;
+  }
+  if (s.size() < n) return 0;
+  for (size_t i = 1; i < n; ++i) {
+    if ((b(i) & 0xC0u) != 0x80u) return 0;
+    cp = (cp << 6) | (b(i) & 0x3Fu);
+  }
+  if ((n == 3 && cp < 0x800) || (n == 4 && cp < 0x10000) || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) {
+    return 0;
+  }
+  return n;
+}
+
+}  // namespace
+
+bool IsValidUtf8(std::string_view s) {
+  while (!s.empty()) {
+    const size_t n = Utf8SequenceLength(s);
+    if (n == 0) return false;
+    s.remove_prefix(n);
+  }
+  return true;
+}
+
 std::string JsonQuote(std::string_view s) {
   std::string out = "\"";
-  for (unsigned char c : s) {
+  while (!s.empty()) {
+    const size_t n = Utf8SequenceLength(s);
+    if (n == 0) {
+      out += "\\ufffd";  // not UTF-8: the replacement character
+      s.remove_prefix(1);
+      continue;
+    }
+    if (n > 1) {
+      out.append(s.data(), n);
+      s.remove_prefix(n);
+      continue;
+    }
+    const auto c = static_cast<unsigned char>(s.front());
+    s.remove_prefix(1);
     switch (c) {
       case '"': out += "\\\""; break;
       case '\\': out += "\\\\"; break;

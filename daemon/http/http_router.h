@@ -94,7 +94,10 @@ class HttpRouter {
 HttpResponse JsonResponse(const HttpRequest& req, HttpStatus status, std::string json);
 // {"error":{"code":<status>,"message":"<escaped message>"}}
 HttpResponse JsonError(const HttpRequest& req, HttpStatus status, std::string_view message);
-// `s` as a JSON string literal, quotes included.
+// `s` as a JSON string literal, quotes included. Bytes that are not valid UTF-8 become U+FFFD, so the
+// result is always valid JSON whatever a client sent.
 std::string JsonQuote(std::string_view s);
+// True when `s` is well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF).
+bool IsValidUtf8(std::string_view s);
 
 }  // namespace uwb

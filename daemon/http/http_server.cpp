@@ -6,11 +6,17 @@
 #include <boost/beast/core.hpp>
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl.hpp>
+#include <atomic>
 #include <exception>
 #include <list>
+#include <map>
 #include <mutex>
 #include <optional>
 #include <type_traits>
+
+#include <spdlog/spdlog.h>
+
+#include "daemon/http/log_rate_limiter.h"
 
 namespace uwb {
 
@@ -25,7 +31,26 @@ class SessionBase {
  public:
   virtual ~SessionBase() = default;
   virtual void Close() = 0;  // from any thread
+  // Waiting for or reading a request header: may be closed to make room for a new connection.
+  std::atomic<bool> evictable{true};
 };
+
+// `s` with control and non-ASCII bytes as \xNN, cut at `max` bytes: safe to put in a log line.
+std::string Printable(std::string_view s, size_t max) {
+  std::string out;
+  for (size_t i = 0; i < s.size() && out.size() < max; ++i) {
+    const auto c = static_cast<unsigned char>(s[i]);
+    if (c < 0x20 || c >= 0x7f || c == '\\') {
+      char buf[8];
+      std::snprintf(buf, sizeof buf, "\\x%02x", c);
+      out += buf;
+    } else {
+      out += static_cast<char>(c);
+    }
+  }
+  if (out.size() >= max) out += "...";
+  return out;
+}
 }  // namespace
 
 struct HttpServer::State {
@@ -38,9 +63,26 @@ struct HttpServer::State {
   std::optional<ssl::context> tls;  // set when serving HTTPS
   uint16_t port = 0;
   bool stopped = false;
-  std::mutex mu;                                    // guards sessions
-  std::list<std::weak_ptr<SessionBase>> sessions;   // open connections
+  std::mutex mu;                                    // guards sessions and per_source
+  std::list<std::weak_ptr<SessionBase>> sessions;   // open connections, oldest first
+  std::map<net::ip::address, size_t> per_source;    // open connections per client address
+  LogRateLimiter client_errors{10, std::chrono::seconds(10)};
+  LogRateLimiter refusals{10, std::chrono::seconds(10)};
 };
+
+namespace {
+// A rate-limited warning (see HttpServerOptions): `what` names the problem.
+void LogLimited(LogRateLimiter& limiter, const char* kind, const std::string& what) {
+  const LogRateLimiter::Decision d = limiter.Admit(LogRateLimiter::Clock::now());
+  if (d.announce) spdlog::warn("http: {} suppressed for up to 10 s (more than 10 in 10 s)", kind);
+  if (!d.log) return;
+  if (d.dropped_before > 0) {
+    spdlog::warn("http: {} ({} more {} suppressed before this one)", what, d.dropped_before, kind);
+  } else {
+    spdlog::warn("http: {}", what);
+  }
+}
+}  // namespace
 
 namespace {
 
@@ -54,14 +96,23 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
 
  public:
   template <typename... Args>
-  Session(std::shared_ptr<HttpServer::State> state, Args&&... stream_args)
-      : stream_(std::forward<Args>(stream_args)...), ex_(stream_.get_executor()), state_(std::move(state)) {}
+  Session(std::shared_ptr<HttpServer::State> state, net::ip::address source, Args&&... stream_args)
+      : stream_(std::forward<Args>(stream_args)...),
+        ex_(stream_.get_executor()),
+        state_(std::move(state)),
+        source_(std::move(source)) {
+    beast::error_code ec;
+    const tcp::endpoint peer = lowest().socket().remote_endpoint(ec);
+    peer_ = ec ? std::string("?") : (peer.address().is_v6() ? "[" + peer.address().to_string() + "]" : peer.address().to_string()) +
+                                       ":" + std::to_string(peer.port());
+  }
 
   void Run(std::list<std::weak_ptr<SessionBase>>::iterator self_it) {
     self_it_ = self_it;
     net::dispatch(ex_, [self = this->shared_from_this()] {
+      // One deadline from the accept for the TLS handshake and the first request's header.
+      self->lowest().expires_after(self->state_->options.header_timeout);
       if constexpr (kTls) {
-        self->lowest().expires_after(self->state_->options.idle_timeout);
         self->stream_.async_handshake(ssl::stream_base::server, [self](beast::error_code ec) {
           if (ec) return self->CloseSocket();  // not TLS, bad certificate, timeout: no HTTP answer
           self->DoRead();
@@ -81,18 +132,55 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
   ~Session() override {
     std::lock_guard lock(state_->mu);
     state_->sessions.erase(self_it_);
+    auto it = state_->per_source.find(source_);
+    if (it != state_->per_source.end() && --it->second == 0) state_->per_source.erase(it);
   }
 
  private:
   beast::tcp_stream& lowest() { return beast::get_lowest_layer(stream_); }
 
+  // The next request: on a kept-alive connection, wait (idle_timeout) for its first byte; then the
+  // header within header_timeout (a fixed deadline), then the body within idle_timeout.
   void DoRead() {
+    evictable = true;
     parser_.emplace();
     parser_->header_limit(static_cast<std::uint32_t>(state_->options.max_header_bytes));
     parser_->body_limit(state_->options.max_body_bytes);
+    if (!first_request_ && buffer_.size() == 0) {
+      lowest().expires_after(state_->options.idle_timeout);
+      stream_.async_read_some(buffer_.prepare(4096),
+                              [self = this->shared_from_this()](beast::error_code ec, std::size_t n) {
+                                if (ec) return self->OnRead(ec);
+                                self->buffer_.commit(n);
+                                self->ReadHeader();
+                              });
+      return;
+    }
+    if (!first_request_) return ReadHeader();
+    first_request_ = false;  // its deadline counts from the accept (or the TLS handshake)
+    http::async_read_header(stream_, buffer_, *parser_,
+                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnHeader(ec); });
+  }
+
+  void ReadHeader() {
+    lowest().expires_after(state_->options.header_timeout);
+    http::async_read_header(stream_, buffer_, *parser_,
+                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnHeader(ec); });
+  }
+
+  void OnHeader(beast::error_code ec) {
+    if (ec) return OnRead(ec);
+    evictable = false;
+    if (parser_->is_done()) return OnRead(ec);
     lowest().expires_after(state_->options.idle_timeout);
     http::async_read(stream_, buffer_, *parser_,
-                     [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnRead(ec); });
+                     [self = this->shared_from_this()](beast::error_code e, std::size_t) { self->OnRead(e); });
+  }
+
+  void LogClientError(unsigned code, const std::string& what, const std::string& body) {
+    LogLimited(state_->client_errors, "client errors",
+               std::to_string(code) + " from " + peer_ + ": " + Printable(what, 200) +
+                   (body.empty() ? "" : ": " + Printable(body, 200)));
   }
 
   void OnRead(beast::error_code ec) {
@@ -105,6 +193,9 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
       HttpRequest stub;  // answer with HTTP/1.1 and close
       stub.version(11);
       stub.keep_alive(false);
+      evictable = false;
+      LogClientError(ec == http::error::body_limit ? 413 : ec == http::error::header_limit ? 431 : 400,
+                     "malformed request: " + ec.message(), "");
       if (ec == http::error::body_limit) {
         return Send(JsonError(stub, HttpStatus::payload_too_large, "request body too large"), true);
       }
@@ -123,7 +214,7 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
       case HttpRouter::MatchKind::kMethodNotAllowed: {
         HttpResponse res = JsonError(req_, HttpStatus::method_not_allowed, "method not allowed");
         res.set(http::field::allow, m.allow);
-        return Send(std::move(res), !req_.keep_alive());
+        return Respond(std::move(res));
       }
       case HttpRouter::MatchKind::kFound:
         break;
@@ -162,6 +253,9 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
   void Respond(HttpResponse res) {
     if (!awaiting_) return;
     awaiting_ = false;
+    if (const unsigned code = res.result_int(); code == 400 || code == 405 || code == 413 || code == 431) {
+      LogClientError(code, std::string(req_.method_string()) + " " + std::string(req_.target()), res.body());
+    }
     const bool close = !req_.keep_alive() || !res.keep_alive();
     res.keep_alive(!close);
     if (req_.method() == http::verb::head) {
@@ -209,6 +303,9 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
   typename Stream::executor_type ex_;
   std::shared_ptr<HttpServer::State> state_;
   std::list<std::weak_ptr<SessionBase>>::iterator self_it_;
+  net::ip::address source_;
+  std::string peer_;  // "address:port" for logs
+  bool first_request_ = true;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
   HttpRequest req_;  // the request being answered (valid until its response is sent)
@@ -227,21 +324,55 @@ void Launch(const std::shared_ptr<HttpServer::State>& state, const std::shared_p
   session->Run(it);
 }
 
+// Admission of a new connection from `source` (see HttpServerOptions). True: take it (counted in
+// per_source); *evict is set when an older connection has to make room.
+bool Admit(HttpServer::State& state, const net::ip::address& source, std::shared_ptr<SessionBase>* evict,
+           std::string* why) {
+  std::lock_guard lock(state.mu);
+  auto it = state.per_source.find(source);
+  if (it != state.per_source.end() && it->second >= state.options.max_connections_per_source) {
+    *why = std::to_string(it->second) + " connections open from this address (http_max_connections_per_source)";
+    return false;
+  }
+  if (state.sessions.size() >= state.options.max_connections) {
+    for (auto& w : state.sessions) {
+      if (auto s = w.lock(); s && s->evictable.exchange(false)) {
+        *evict = std::move(s);
+        break;
+      }
+    }
+    if (!*evict) {
+      *why = std::to_string(state.sessions.size()) + " connections busy (http_max_connections)";
+      return false;
+    }
+  }
+  ++state.per_source[source];
+  return true;
+}
+
 void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
   state->acceptor.async_accept(
       net::make_strand(state->io), [state](beast::error_code ec, tcp::socket socket) {
         if (state->stopped || ec == net::error::operation_aborted) return;
         if (!ec) {
-          std::unique_lock lock(state->mu);
-          const bool full = state->sessions.size() >= state->options.max_connections;
-          lock.unlock();
-          if (full) {
+          beast::error_code pec;
+          const tcp::endpoint peer = socket.remote_endpoint(pec);
+          std::shared_ptr<SessionBase> evict;
+          std::string why;
+          if (pec) {
+            socket.close(pec);  // already gone
+          } else if (!Admit(*state, peer.address(), &evict, &why)) {
+            LogLimited(state->refusals, "refused connections",
+                       "connection from " + peer.address().to_string() + " refused: " + why);
             beast::error_code ignored;
             socket.close(ignored);
-          } else if (state->tls) {
-            Launch(state, std::make_shared<Session<HttpTlsStream>>(state, std::move(socket), *state->tls));
           } else {
-            Launch(state, std::make_shared<Session<HttpPlainStream>>(state, std::move(socket)));
+            if (evict) evict->Close();  // the oldest idle one makes room
+            if (state->tls) {
+              Launch(state, std::make_shared<Session<HttpTlsStream>>(state, peer.address(), std::move(socket), *state->tls));
+            } else {
+              Launch(state, std::make_shared<Session<HttpPlainStream>>(state, peer.address(), std::move(socket)));
+            }
           }
         }
         DoAccept(state);

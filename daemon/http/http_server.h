@@ -1,9 +1,18 @@
 // HttpServer: a small asynchronous HTTP/1.1 server (Boost.Beast) for uwbd's /healthz, /metrics and
 // the later REST API and WebSocket streams.
 //
-// Keep-alive connections, one request at a time per connection, an idle/read timeout, limits on
-// header and body size (431 / 413 with a JSON error, then the connection is closed), malformed
-// requests get 400, and at most `max_connections` open connections (more are closed at accept).
+// Keep-alive connections, one request at a time per connection, limits on header and body size
+// (431 / 413 with a JSON error, then the connection is closed), malformed requests get 400.
+// Slow and half-open clients (issue 9): a request's header must be complete within
+// `header_timeout` of the connection's accept (first request) or of its first byte (later
+// requests); the deadline is fixed, so trickled bytes do not extend it. For TLS the first deadline
+// covers the handshake too. At most `max_connections_per_source` open connections per client address (more
+// are closed at accept) and `max_connections` in total: when the total is reached, the oldest
+// connection that is still waiting for (or reading) a request header is closed to make room, and
+// only when there is none is the new one closed. So a flood of idle connections cannot lock out
+// /healthz, /metrics or the API. Connections handed to an upgrade handler are no longer counted.
+// Client errors (400, 405, 413, 431 answers) are logged as warnings with the peer and the request
+// line, at most 10 lines per 10 s (then one "client errors suppressed" line).
 // Binds one IPv4 or IPv6 literal address. With `tls_cert_file` and `tls_key_file` (PEM) the port
 // serves HTTPS only (TLS 1.2+): a client that does not complete the TLS handshake within
 // idle_timeout is dropped without an HTTP answer; upgrade handlers get the TLS stream (wss).
@@ -31,8 +40,10 @@ struct HttpServerOptions {
   uint16_t port = 8080;                    // 0: any free port (see HttpServer::port())
   size_t max_header_bytes = 16 * 1024;     // request line + headers
   size_t max_body_bytes = 1024 * 1024;     // request body
-  std::chrono::milliseconds idle_timeout{30000};  // for reading a request / writing a response
-  size_t max_connections = 512;
+  std::chrono::milliseconds idle_timeout{30000};  // keep-alive wait, request body, writing a response
+  std::chrono::milliseconds header_timeout{10000};  // TLS handshake + request header (see above)
+  size_t max_connections = 512;           // open connections in total
+  size_t max_connections_per_source = 32; // open connections per client IP address
   std::string tls_cert_file;  // PEM certificate chain; with tls_key_file: HTTPS only; "": plain HTTP
   std::string tls_key_file;   // PEM private key of tls_cert_file
 };

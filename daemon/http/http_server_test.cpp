@@ -300,7 +300,83 @@ TEST_F(HttpServerTest, IdleTimeoutClosesConnection) {
   o.idle_timeout = std::chrono::milliseconds(100);
   StartServer(o);
   TestHttpConnection c("127.0.0.1", port());
-  EXPECT_TRUE(c.ServerClosed());  // waits until the server gives up on the silent client
+  EXPECT_EQ(c.Request(http::verb::get, "/healthz").result(), HttpStatus::ok);
+  EXPECT_TRUE(c.ServerClosed());  // waits until the server gives up on the silent kept-alive client
+}
+
+TEST_F(HttpServerTest, HeaderTimeoutClosesASilentNewConnection) {
+  HttpServerOptions o;
+  o.header_timeout = std::chrono::milliseconds(100);
+  StartServer(o);
+  TestHttpConnection c("127.0.0.1", port());
+  EXPECT_TRUE(c.ServerClosed());
+}
+
+// A connection to the server from `source` (another loopback address, as another client host).
+std::unique_ptr<TestHttpConnection> ConnectFrom(const std::string& source, uint16_t port) {
+  return std::make_unique<TestHttpConnection>("127.0.0.1", port, source);
+}
+
+// Issue 9 item 7: a client trickling its header a byte at a time kept the connection for as long
+// as it liked. The header deadline is fixed: the server closes it mid-header.
+TEST_F(HttpServerTest, TrickledHeaderDoesNotExtendTheHeaderDeadline) {
+  HttpServerOptions o;
+  o.header_timeout = std::chrono::milliseconds(300);
+  o.idle_timeout = std::chrono::seconds(60);
+  StartServer(o);
+  TestHttpConnection c("127.0.0.1", port());
+  const std::string header = "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: " + std::string(4000, 'a');
+  bool closed = false;
+  for (size_t i = 0; i < header.size() && !closed; ++i) {  // 4000 bytes x 20 ms bounds a failure
+    boost::beast::error_code ec;
+    boost::asio::write(c.socket(), boost::asio::buffer(&header[i], 1), ec);
+    closed = ec.failed();
+    if (!closed) {
+      pollfd p{c.socket().native_handle(), POLLIN, 0};
+      closed = ::poll(&p, 1, 20) > 0;  // readable: EOF (or an error answer) from the server
+    }
+  }
+  EXPECT_TRUE(closed);
+  EXPECT_TRUE(c.ServerClosed());
+}
+
+// Issue 9 item 7: 512 half-open connections locked every other client out (closed at accept).
+TEST_F(HttpServerTest, ConnectionFloodFromOneAddressIsCappedPerSource) {
+  HttpServerOptions o;
+  o.max_connections = 64;
+  o.max_connections_per_source = 4;
+  StartServer(o);
+  std::vector<std::unique_ptr<TestHttpConnection>> flood;
+  for (int i = 0; i < 6; ++i) flood.push_back(ConnectFrom("127.0.0.2", port()));
+  ASSERT_TRUE(testing::WaitUntil([&] { return server_->connection_count() == 4; }, std::chrono::seconds(10)))
+      << server_->connection_count();
+  EXPECT_TRUE(flood[4]->ServerClosed());
+  EXPECT_TRUE(flood[5]->ServerClosed());
+  EXPECT_EQ(testing::HttpGet("127.0.0.1", port(), "/healthz").result(), HttpStatus::ok);  // another source
+  EXPECT_EQ(flood[0]->Request(http::verb::get, "/healthz").result(), HttpStatus::ok);   // the admitted ones work
+  flood.clear();  // closing them frees the address's slots
+  ASSERT_TRUE(testing::WaitUntil([&] { return server_->connection_count() == 0; }, std::chrono::seconds(10)));
+  EXPECT_EQ(ConnectFrom("127.0.0.2", port())->Request(http::verb::get, "/healthz").result(), HttpStatus::ok);
+}
+
+TEST_F(HttpServerTest, AtTheTotalLimitTheOldestIdleConnectionMakesRoom) {
+  HttpServerOptions o;
+  o.max_connections = 8;
+  StartServer(o);
+  std::vector<std::unique_ptr<TestHttpConnection>> idle;
+  for (int s = 2; s <= 5; ++s) {
+    for (int i = 0; i < 2; ++i) idle.push_back(ConnectFrom("127.0.0." + std::to_string(s), port()));
+  }
+  ASSERT_TRUE(testing::WaitUntil([&] { return server_->connection_count() == 8; }, std::chrono::seconds(10)));
+  // Full of connections that never sent a request: a new client still gets its answer...
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(testing::HttpGet("127.0.0.1", port(), "/healthz").result(), HttpStatus::ok) << i;
+  }
+  // ... because the oldest idle ones were closed to make room.
+  EXPECT_TRUE(idle[0]->ServerClosed());
+  EXPECT_TRUE(idle[1]->ServerClosed());
+  EXPECT_TRUE(idle[2]->ServerClosed());
+  EXPECT_LE(server_->connection_count(), 8u);
 }
 
 TEST_F(HttpServerTest, Ipv6Loopback) {

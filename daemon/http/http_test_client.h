@@ -16,8 +16,14 @@ using TestResponse = boost::beast::http::response<boost::beast::http::string_bod
 // One connection to host:port (a literal address), for several requests (keep-alive).
 class TestHttpConnection {
  public:
-  TestHttpConnection(const std::string& host, uint16_t port) : socket_(io_) {
-    socket_.connect({boost::asio::ip::make_address(host), port});
+  // `source`: the local address to connect from (e.g. "127.0.0.2", another loopback client); "": any.
+  TestHttpConnection(const std::string& host, uint16_t port, const std::string& source = "") : socket_(io_) {
+    const auto address = boost::asio::ip::make_address(host);
+    if (!source.empty()) {
+      socket_.open(address.is_v6() ? boost::asio::ip::tcp::v6() : boost::asio::ip::tcp::v4());
+      socket_.bind({boost::asio::ip::make_address(source), 0});
+    }
+    socket_.connect({address, port});
   }
 
   // Sends a request (with Host and Content-Length set) and reads the response.

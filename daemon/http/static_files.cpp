@@ -118,6 +118,23 @@ bool EtagListMatches(std::string_view list, std::string_view etag) {
   return false;
 }
 
+// `rel` (decoded segments joined by '/') percent-encoded for a Location header: unreserved
+// characters and '/' stay, everything else (including '\\', '%', '?', '#') becomes %XX.
+std::string EncodePath(std::string_view rel) {
+  std::string out;
+  for (unsigned char c : rel) {
+    if ((c >= 'a' && c <= 'z') || (c >= 'A' && c <= 'Z') || (c >= '0' && c <= '9') || c == '-' || c == '.' ||
+        c == '_' || c == '~' || c == '/') {
+      out += static_cast<char>(c);
+    } else {
+      char buf[4];
+      std::snprintf(buf, sizeof buf, "%%%02X", c);
+      out += buf;
+    }
+  }
+  return out;
+}
+
 HttpResponse Redirect(const HttpRequest& req, std::string location) {
   HttpResponse res(HttpStatus::moved_permanently, req.version());
   res.set(http::field::location, location);
@@ -243,7 +260,9 @@ HttpResponse StaticFiles::Serve(const HttpRequest& req) const {
   struct stat st {};
   if (::stat(real.c_str(), &st) != 0) return JsonError(req, HttpStatus::not_found, "no such file");
   if (S_ISDIR(st.st_mode)) {
-    if (!wants_dir) return Redirect(req, std::string(raw_path) + "/" + std::string(query));
+    // To the canonical form of the path, re-encoded from its segments: never "//host" or "/\\host",
+    // which a browser would read as another site (GET //evil.example gave Location: //evil.example/).
+    if (!wants_dir) return Redirect(req, "/" + EncodePath(rel) + "/" + std::string(query));
     return JsonError(req, HttpStatus::not_found, "no such file");
   }
   if (!S_ISREG(st.st_mode)) return JsonError(req, HttpStatus::not_found, "no such file");

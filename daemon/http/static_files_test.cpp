@@ -212,6 +212,20 @@ TEST_F(StaticFilesTest, DirectoryWithoutSlashRedirects) {
   EXPECT_EQ(Get("/docs/").body(), "docs\n");
 }
 
+// Issue 9: `GET //assets` answered `Location: //assets/`, which a browser follows to host "assets".
+TEST_F(StaticFilesTest, RedirectsNeverGoToAProtocolRelativePath) {
+  fs::create_directories(root_ / "we ird");
+  WriteFile(root_ / "we ird" / "index.html", "w\n");
+  for (const char* t : {"//assets", "///assets", "/%2F%2Fassets", "/%2fassets", "//assets?x=1"}) {
+    TestResponse r = Get(t);
+    EXPECT_EQ(r.result(), http::status::moved_permanently) << t;
+    const std::string location(r[http::field::location]);
+    EXPECT_EQ(location.rfind("/assets/", 0), 0u) << t << " -> " << location;
+  }
+  EXPECT_EQ(Get("//assets?x=1")[http::field::location], "/assets/?x=1");
+  EXPECT_EQ(Get("//we%20ird")[http::field::location], "/we%20ird/");
+}
+
 TEST_F(StaticFilesTest, ConditionalRequests) {
   TestResponse first = Get("/assets/app.css");
   const std::string etag(first[http::field::etag]);

@@ -11,7 +11,10 @@ uwb_add_test(NAME api_grpc_test SOURCES api_grpc_test.cpp
 # HTTPS / wss / gRPC TLS with a self-signed certificate made by the openssl CLI at run time.
 uwb_add_test(NAME api_tls_test SOURCES api_tls_test.cpp
   LIBS uwb_client nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
-foreach(t api_rest_test api_grpc_test api_tls_test)
+# Issue 9: the outside probe's attacks (query overrides, bad UTF-8, WebSocket leaks, slow clients).
+uwb_add_test(NAME api_robustness_test SOURCES api_robustness_test.cpp
+  LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
+foreach(t api_rest_test api_grpc_test api_tls_test api_robustness_test)
   if(TARGET ${t})
     target_compile_definitions(${t} PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>" UWBCTL_BINARY="$<TARGET_FILE:uwbctl>")
     add_dependencies(${t} uwbd uwbctl)
