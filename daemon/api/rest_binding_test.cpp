@@ -151,6 +151,10 @@ TEST(RestBinding, RejectsDuplicateJsonKeysNamingThem) {
   c.Clear();
   EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","id":"B1"})", &c, &error));  // same after unescaping
   EXPECT_NE(error.find("'id'"), std::string::npos) << error;
+  c.Clear();
+  // The same field by its proto and its JSON name.
+  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","device_id":"1","deviceId":"2"})", &c, &error));
+  EXPECT_NE(error.find("device"), std::string::npos) << error;
 
   std::string where;
   EXPECT_TRUE(FindDuplicateJsonKey(R"({"a":[{"b":1},{"b":2, "c":{}, "b":3}]})", &where));

@@ -8,7 +8,10 @@
 //   body    "*": the whole message from the JSON body; "<field>": that field; none: no body allowed
 //   path    {field} values (percent-decoded) set scalar, enum or wrapper fields
 //   query   every parameter not bound otherwise sets a field (repeated: repeat the parameter);
-//           unknown parameters, unknown JSON fields, bad JSON and wrong types are 400 naming them
+//           one naming a field the path or the body binds, or a non-repeated field twice, is a 400
+//           (it must not override them: DELETE /v1/tokens/X?id=Y would have revoked Y);
+//           unknown parameters, unknown JSON fields, bad JSON, duplicate JSON keys, text that is
+//           not UTF-8 and wrong types are 400 naming them
 // and then called through an in-process gRPC channel, so the gRPC service implementation, its
 // authorization (the Authorization header travels as metadata) and its status codes are the same.
 // Responses: 200 with the response message as JSON (proto field names, defaults printed); errors

@@ -5,8 +5,10 @@
 // the server's initial metadata "uwb-stream: open" (sent once the call is authorized). Without it the
 // client gets a plain HTTP error response (401/403/400 ... as RestError) and no upgrade. Otherwise
 // the WebSocket handshake completes and each streamed message is sent as one JSON text frame; the
-// end of the stream closes the socket with the final status as reason. A client that closes or
-// disconnects cancels the gRPC call. At most 256 frames wait for a slow client; older ones are
+// end of the stream closes the socket with the final status as reason. A client that closes (close
+// frame), resets or disconnects cancels the gRPC call at once, whether or not messages are flowing,
+// and its socket is closed then; the session (queue, thread) ends with the call. Pings find a peer
+// that vanished silently (60 s without a frame). At most 256 frames wait for a slow client; older ones are
 // dropped (the PositionUpdate's dropped_before counts only the hub's drops).
 // Threads: one per stream for the gRPC side; socket I/O stays on the stream's executor.
 #pragma once

@@ -156,6 +156,32 @@ TEST(Settings, PrintedConfigParsesBackToTheSameSettings) {
   EXPECT_NE(text.find("\nenroll = \"auto\"\n"), std::string::npos);
 }
 
+TEST(Settings, ApiBindAndHttpLimits) {
+  TempToml t("bind = \"0.0.0.0\"\napi_bind = \"127.0.0.1\"\nhttp_max_connections = 100\n"
+             "http_max_connections_per_source = 4\nhttp_header_timeout_ms = 2500\n");
+  CommandLine cli;
+  cli.config_file = t.path();
+  Settings s;
+  std::string error;
+  ASSERT_TRUE(LoadSettings(cli, &s, &error)) << error;
+  EXPECT_EQ(ApiBindAddress(s), "127.0.0.1");
+  EXPECT_EQ(s.http_max_connections, 100u);
+  EXPECT_EQ(s.http_max_connections_per_source, 4u);
+  EXPECT_EQ(s.http_header_timeout_ms, 2500u);
+  s.api_bind.clear();
+  EXPECT_EQ(ApiBindAddress(s), "0.0.0.0");  // empty: the API follows bind
+  TempToml bad("api_bind = \"localhost\"\nhttp_header_timeout_ms = 0\n");
+  cli.config_file = bad.path();
+  EXPECT_FALSE(LoadSettings(cli, &s, &error));
+  EXPECT_NE(error.find("api_bind"), std::string::npos) << error;
+  EXPECT_NE(error.find("http_header_timeout_ms"), std::string::npos) << error;
+
+  for (const char* a : {"127.0.0.1", "127.1.2.3", "::1", "::ffff:127.0.0.1"}) EXPECT_TRUE(IsLoopbackAddress(a)) << a;
+  for (const char* a : {"0.0.0.0", "::", "192.0.2.1", "::ffff:192.0.2.1", "localhost", ""}) {
+    EXPECT_FALSE(IsLoopbackAddress(a)) << a;
+  }
+}
+
 TEST(Settings, DiffAndLiveApply) {
   Settings a;
   Settings b = a;

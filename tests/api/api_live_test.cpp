@@ -1,7 +1,8 @@
 // Live streams with real data: uwbd (--enroll auto, survey from `uwbsim --write-survey`) and uwbsim
 // boards in real time over loopback UDP, as deploy/run-demo.sh runs them. The WebSocket and gRPC
 // WatchPositions streams must carry the boards' PositionUpdates; a client that leaves mid-stream
-// does not disturb the others; an SDK watch survives a uwbd restart.
+// does not disturb the others; WebSocket sessions are released on every close path while data flows;
+// an SDK watch survives a uwbd restart.
 #include <gtest/gtest.h>
 
 #include <mutex>
@@ -100,6 +101,49 @@ TEST(LiveStreams, WebSocketCarriesBoardUpdatesAndSurvivesAClientThatLeaves) {
   EXPECT_FALSE(b.Read().empty());
   EXPECT_EQ(site.Get("/healthz", "").status, 200u);
   b.Close();
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
+}
+
+// Issue 9 item 6: with updates flowing, WebSocket sessions stayed registered after their client had
+// closed (with or without a close frame): 400 open/close cycles left 538 hub subscribers, 559 fds
+// and 271 MB RSS. Here: 1 000 cycles over every close path, then subscribers, fds and threads are
+// back at the baseline and RSS within 32 MB of it (a leak grows with the cycles; arenas do not).
+TEST(LiveStreams, WebSocketSessionsAreReleasedOnEveryClosePathWhileDataFlows) {
+  LiveSite live;
+  live.Start();
+  UwbdSite& site = live.site();
+  const pid_t pid = site.process().pid();
+  auto subscribers = [&] { return Metric(site, "uwbd_hub_subscribers"); };
+  const double subscribers0 = subscribers();  // before any stream (internal subscribers, if any)
+  {
+    unsigned status = 0;
+    WsClient first(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
+    ASSERT_TRUE(first.ok());
+    ASSERT_FALSE(first.Read(kFirstUpdate).empty()) << first.closed_reason() << "\n" << site.process().output();
+    first.Close();
+  }
+  // Warm-up at the same pace (thread pools and allocator arenas reach their size), then the baseline.
+  for (int i = 0; i < 200; ++i) ASSERT_TRUE(WatchSessionCycle(site, i, i % 40 == 0)) << i;
+  EXPECT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
+  const size_t fds0 = FdCount(pid);
+  const long rss0 = ProcStatus(pid, "VmRSS");
+  const long threads0 = ProcStatus(pid, "Threads");
+  const auto t0 = Clock::now();
+  for (int i = 0; i < 1000; ++i) ASSERT_TRUE(WatchSessionCycle(site, i, i % 40 == 0)) << i;
+  std::printf("after 1000 ws cycles (%.1f s): subscribers %.0f, fds %zu, threads %ld, rss %ld kB\n",
+              std::chrono::duration<double>(Clock::now() - t0).count(), subscribers(), FdCount(pid),
+              ProcStatus(pid, "Threads"), ProcStatus(pid, "VmRSS"));
+  EXPECT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
+  EXPECT_TRUE(WaitUntil([&] { return FdCount(pid) <= fds0 + 8; }, std::chrono::seconds(20))) << FdCount(pid);
+  EXPECT_TRUE(WaitUntil([&] { return ProcStatus(pid, "Threads") <= threads0 + 4; }, std::chrono::seconds(20)))
+      << ProcStatus(pid, "Threads");
+  const long rss1 = ProcStatus(pid, "VmRSS");
+  std::printf("settled: subscribers %.0f, fds %zu -> %zu, threads %ld -> %ld, rss %ld -> %ld kB\n", subscribers(),
+              fds0, FdCount(pid), threads0, ProcStatus(pid, "Threads"), rss0, rss1);
+  EXPECT_LE(rss1, rss0 + 32 * 1024) << "RSS grew from " << rss0 << " kB to " << rss1 << " kB";
+  // The streams of other clients and the rest of the API are unaffected.
+  EXPECT_TRUE(WatchSessionCycle(site, 0, true));
+  EXPECT_EQ(site.Get("/healthz", "").status, 200u);
   EXPECT_EQ(site.Stop(), 0) << site.process().output();
 }
 

@@ -1,12 +1,10 @@
 // Issue 9: what an attacker on the same network (here: loopback) did to a real uwbd, replayed.
-// Query parameters overriding path fields, invalid UTF-8, duplicate JSON keys, WebSocket sessions
-// that leaked on close, a revoked token's stream, and slow / half-open HTTP connections.
+// Query parameters overriding path fields, invalid UTF-8, duplicate JSON keys, a revoked token's
+// stream, and slow / half-open HTTP connections. (WebSocket sessions that leaked on close need
+// live data: api_live_test.)
 #include <gtest/gtest.h>
 
 #include <cstdio>
-#include <dirent.h>
-#include <fstream>
-#include <regex>
 
 #include "tests/api/api_test_util.h"
 
@@ -14,39 +12,6 @@ namespace uwb::testing {
 namespace {
 
 using V = http::verb;
-
-// Open file descriptors of `pid`.
-size_t FdCount(pid_t pid) {
-  DIR* d = ::opendir(("/proc/" + std::to_string(pid) + "/fd").c_str());
-  if (d == nullptr) return 0;
-  size_t n = 0;
-  while (const dirent* e = ::readdir(d)) {
-    if (e->d_name[0] != '.') ++n;
-  }
-  ::closedir(d);
-  return n;
-}
-
-// A "Name:   1234 kB" line of /proc/<pid>/status, as a number.
-long StatusField(pid_t pid, const std::string& name) {
-  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(name + ":", 0) == 0) return std::atol(line.c_str() + name.size() + 1);
-  }
-  return -1;
-}
-
-// The value of an unlabelled metric in /metrics, or -1.
-double Metric(const UwbdSite& site, const std::string& name) {
-  const Reply r = site.Get("/metrics", "");
-  std::istringstream in(r.body);
-  std::string line;
-  while (std::getline(in, line)) {
-    if (line.rfind(name + " ", 0) == 0) return std::atof(line.c_str() + name.size() + 1);
-  }
-  return -1;
-}
 
 size_t Count(const std::string& haystack, const std::string& needle) {
   size_t n = 0;
@@ -144,65 +109,7 @@ TEST_F(RobustnessTest, RevokingATokenClosesItsOpenStreams) {
   EXPECT_NE(ws.closed_reason().find("revoked"), std::string::npos) << ws.closed_reason();
 }
 
-// Item 6: 400 open/close cycles left 538 hub subscribers, 559 fds and 271 MB RSS behind.
-TEST_F(RobustnessTest, WebSocketSessionsAreReleasedOnEveryClosePath) {
-  const pid_t pid = site_->process().pid();
-  auto subscribers = [&] { return Metric(*site_, "uwbd_hub_subscribers"); };
-  const double subscribers0 = subscribers();
-  auto cycle = [&](int i) {
-    unsigned status = 0;
-    switch (i % 4) {
-      case 0: {  // close frame
-        WsClient ws(site_->http_port(), "/v1/positions:watch", site_->admin_token(), &status);
-        ASSERT_TRUE(ws.ok()) << status;
-        ws.Close();
-        break;
-      }
-      case 1: {  // TCP connection dropped, no close frame
-        WsClient ws(site_->http_port(), "/v1/positions:watch", site_->admin_token(), &status);
-        ASSERT_TRUE(ws.ok()) << status;
-        ws.Abort();
-        break;
-      }
-      case 2: {  // browsers: token in the query; the client goes away without reading
-        WsClient ws(site_->http_port(), "/v1/positions:watch?access_token=" + site_->admin_token(), "", &status);
-        ASSERT_TRUE(ws.ok()) << status;
-        break;  // the destructor drops the socket
-      }
-      default: {  // upgrade request sent, connection dropped before the answer
-        boost::asio::io_context io;
-        boost::asio::ip::tcp::socket s(io);
-        s.connect({boost::asio::ip::make_address("127.0.0.1"), site_->http_port()});
-        const std::string req = "GET /v1/positions:watch HTTP/1.1\r\nHost: localhost\r\nConnection: Upgrade\r\n"
-                                "Upgrade: websocket\r\nSec-WebSocket-Version: 13\r\n"
-                                "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nAuthorization: Bearer " +
-                                site_->admin_token() + "\r\n\r\n";
-        boost::asio::write(s, boost::asio::buffer(req));
-        s.close();
-        break;
-      }
-    }
-  };
-  // Warm-up (thread pools, allocator arenas), then the baseline once every stream has ended.
-  for (int i = 0; i < 40; ++i) cycle(i);
-  ASSERT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
-  const size_t fds0 = FdCount(pid);
-  const long rss0 = StatusField(pid, "VmRSS");
-  const long threads0 = StatusField(pid, "Threads");
-  const auto t0 = Clock::now();
-  for (int i = 0; i < 1000; ++i) cycle(i);
-  const double cycle_s = std::chrono::duration<double>(Clock::now() - t0).count();
-  // Every close path releases the hub subscriber, the socket and the session's thread.
-  EXPECT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
-  EXPECT_TRUE(WaitUntil([&] { return FdCount(pid) <= fds0 + 8; }, std::chrono::seconds(20))) << FdCount(pid);
-  EXPECT_TRUE(WaitUntil([&] { return StatusField(pid, "Threads") <= threads0 + 4; }, std::chrono::seconds(20)))
-      << StatusField(pid, "Threads");
-  const long rss1 = StatusField(pid, "VmRSS");
-  std::printf("1000 ws cycles in %.1f s: subscribers %.0f, fds %zu -> %zu, threads %ld -> %ld, rss %ld -> %ld kB\n",
-              cycle_s, subscribers(), fds0, FdCount(pid), threads0, StatusField(pid, "Threads"), rss0, rss1);
-  EXPECT_LE(rss1, rss0 + 32 * 1024) << "RSS grew from " << rss0 << " kB to " << rss1 << " kB";
-  EXPECT_EQ(site_->Get("/healthz", "").status, 200u);
-}
+// Item 6 (WebSocket sessions that leaked on close) needs messages flowing: api_live_test.
 
 // A connection from `source` (a loopback address) to the HTTP port; -1 on failure.
 int ConnectFrom(const std::string& source, uint16_t port) {
@@ -234,13 +141,15 @@ bool ClosedByServer(int fd, std::chrono::milliseconds limit) {
 }
 
 // Item 7: 512 half-open connections blocked /healthz, REST and WebSocket for 30 s. This site caps
-// connections at 100 in total and 20 per source, and gives a request 1 s for its header.
+// connections at 100 in total and 20 per source, and gives a request 1 s for its header; the
+// attack opens 611 connections from 30 loopback addresses.
 TEST_F(RobustnessTest, HalfOpenAndTricklingConnectionsDoNotLockOthersOut) {
   std::vector<int> attack;
-  // One source opens far more than its share; 8 more sources together exceed the total.
+  // One source opens far more than its share; 29 more sources together exceed the total (and
+  // the 512 of the default setting, which the probe had filled).
   for (int i = 0; i < 60; ++i) attack.push_back(ConnectFrom("127.0.0.2", site_->http_port()));
-  for (int s = 3; s <= 10; ++s) {
-    for (int i = 0; i < 15; ++i) attack.push_back(ConnectFrom("127.0.0." + std::to_string(s), site_->http_port()));
+  for (int s = 3; s <= 31; ++s) {
+    for (int i = 0; i < 19; ++i) attack.push_back(ConnectFrom("127.0.0." + std::to_string(s), site_->http_port()));
   }
   // Half of the attack trickles a request header one byte at a time, the rest sends nothing.
   const std::string header = "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: ";
@@ -263,20 +172,20 @@ TEST_F(RobustnessTest, HalfOpenAndTricklingConnectionsDoNotLockOthersOut) {
     WsClient ws(site_->http_port(), "/v1/positions:watch", site_->admin_token(), &status);
     EXPECT_TRUE(ws.ok()) << "round " << round << " status " << status;
   }
-  // A trickled header does not extend its 1 s deadline: the server closes those connections,
+  // A trickled header does not extend its 1 s deadline: the server closes those connections
   // (10 s bounds a failure; the old server held them for its 30 s idle timeout).
-  size_t still_open = 0;
-  for (size_t k = 0; k < attack.size(); k += 2) {
-    if (attack[k] < 0) continue;
-    while (!ClosedByServer(attack[k], std::chrono::milliseconds(100))) {
-      trickle();
-      if (Clock::now() - start > std::chrono::seconds(10)) {
-        ++still_open;
-        break;
-      }
+  auto trickling_open = [&] {
+    size_t n = 0;
+    for (size_t k = 0; k < attack.size(); k += 2) {
+      if (attack[k] >= 0 && !ClosedByServer(attack[k], std::chrono::milliseconds(0))) ++n;
     }
+    return n;
+  };
+  while (trickling_open() > 0 && Clock::now() - start < std::chrono::seconds(10)) {
+    trickle();
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));  // the attacker's pace: a byte per 50 ms
   }
-  EXPECT_EQ(still_open, 0u);
+  EXPECT_EQ(trickling_open(), 0u);
   for (int fd : attack) {
     if (fd >= 0) ::close(fd);
   }

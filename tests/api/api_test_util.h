@@ -3,6 +3,7 @@
 // a WebSocket client (ws or wss). Test-only; every call blocks.
 #pragma once
 
+#include <dirent.h>
 #include <gtest/gtest.h>
 #include <sys/stat.h>
 
@@ -256,5 +257,73 @@ class WsClient {
   bool ok_ = false;
   std::string closed_reason_;
 };
+
+// Open file descriptors of process `pid` (entries of /proc/<pid>/fd).
+inline size_t FdCount(pid_t pid) {
+  DIR* d = ::opendir(("/proc/" + std::to_string(pid) + "/fd").c_str());
+  if (d == nullptr) return 0;
+  size_t n = 0;
+  while (const dirent* e = ::readdir(d)) {
+    if (e->d_name[0] != '.') ++n;
+  }
+  ::closedir(d);
+  return n;
+}
+
+// The number of a "Name:   1234 kB" line of /proc/<pid>/status (VmRSS in kB, Threads), or -1.
+inline long ProcStatus(pid_t pid, const std::string& name) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(name + ":", 0) == 0) return std::atol(line.c_str() + name.size() + 1);
+  }
+  return -1;
+}
+
+// The value of an unlabelled metric in the site's /metrics, or -1.
+inline double Metric(const UwbdSite& site, const std::string& name) {
+  const Reply r = site.Get("/metrics", "");
+  std::istringstream in(r.body);
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind(name + " ", 0) == 0) return std::atof(line.c_str() + name.size() + 1);
+  }
+  return -1;
+}
+
+// One WebSocket client session on /v1/positions:watch ending in one of four ways (kind % 4):
+// close frame, TCP connection dropped, token in the query and the socket dropped unread, and the
+// upgrade request sent but the connection dropped before the answer. `read_one`: read one message
+// first (cases 0 and 1). False when the handshake failed.
+inline bool WatchSessionCycle(const UwbdSite& site, int kind, bool read_one = false) {
+  unsigned status = 0;
+  switch (kind % 4) {
+    case 0:
+    case 1: {
+      WsClient ws(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
+      if (!ws.ok()) return false;
+      if (read_one && ws.Read(std::chrono::seconds(30)).empty()) return false;
+      if (kind % 4 == 0) ws.Close();
+      else ws.Abort();
+      return true;
+    }
+    case 2: {
+      WsClient ws(site.http_port(), "/v1/positions:watch?access_token=" + site.admin_token(), "", &status);
+      return ws.ok();  // the destructor drops the socket
+    }
+    default: {
+      boost::asio::io_context io;
+      boost::asio::ip::tcp::socket s(io);
+      s.connect({boost::asio::ip::make_address("127.0.0.1"), site.http_port()});
+      const std::string req = "GET /v1/positions:watch HTTP/1.1\r\nHost: localhost\r\nConnection: Upgrade\r\n"
+                              "Upgrade: websocket\r\nSec-WebSocket-Version: 13\r\n"
+                              "Sec-WebSocket-Key: dGhlIHNhbXBsZSBub25jZQ==\r\nAuthorization: Bearer " +
+                              site.admin_token() + "\r\n\r\n";
+      boost::asio::write(s, boost::asio::buffer(req));
+      s.close();
+      return true;
+    }
+  }
+}
 
 }  // namespace uwb::testing

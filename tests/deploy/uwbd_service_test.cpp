@@ -113,6 +113,7 @@ TEST(ShippedConfig, ParsesAndMatchesDefaultsExceptBindAndWebRoot) {
   ASSERT_TRUE(LoadSettings(cli, &s, &error)) << error;
   Settings expected;
   expected.bind = "0.0.0.0";                  // a real site must be reachable by its boards
+  expected.api_bind = "127.0.0.1";            // the API stays on loopback until TLS is set up
   expected.web_root = "/usr/share/uwbd/web";  // where `cmake --install --component web` puts it
   EXPECT_EQ(s, expected) << SettingsToToml(s);
 }
