@@ -362,7 +362,9 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
       return false;
     }
     std::string dup;
-    if (FindDuplicateJsonKey(body, &dup)) {
+    const Descriptor* body_type = msg->GetDescriptor();
+    if (route.body != "*") body_type = body_type->FindFieldByName(route.body)->message_type();
+    if (FindDuplicateJsonKey(body, &dup, body_type)) {
       *error = "request body: duplicate JSON key '" + dup + "'";
       return false;
     }
@@ -440,13 +442,28 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
   return true;
 }
 
-bool FindDuplicateJsonKey(std::string_view json, std::string* where) {
+namespace {
+// The message type whose fields name the members of a JSON object of type `d` (null: none, e.g. the
+// well-known types, whose JSON forms are special).
+const Descriptor* FieldsOf(const Descriptor* d) {
+  return d != nullptr && d->full_name().rfind("google.protobuf.", 0) != 0 ? d : nullptr;
+}
+}  // namespace
+
+bool FindDuplicateJsonKey(std::string_view json, std::string* where, const google::protobuf::Descriptor* type) {
   struct Frame {
     bool object;
     std::string path;
     std::set<std::string, std::less<>> keys;
     size_t index = 0;  // arrays: the element being read
+    const Descriptor* type = nullptr;       // objects: the message whose fields the keys name
+    const Descriptor* elements = nullptr;   // arrays: the message type of the elements
+    const Descriptor* map_values = nullptr; // objects of a map field: the message type of the values
   };
+  // What the value about to be read is, from the key (or array) it belongs to.
+  const Descriptor* next_type = FieldsOf(type);
+  const Descriptor* next_map_values = nullptr;
+  bool next_is_map = false;
   constexpr size_t kMaxDepth = 1000;
   std::vector<Frame> stack;
   size_t i = 0;
@@ -541,7 +558,13 @@ bool FindDuplicateJsonKey(std::string_view json, std::string* where) {
         const char c = json[i];
         if (c == '{' || c == '[') {
           if (stack.size() >= kMaxDepth) return false;
-          stack.push_back(Frame{c == '{', path, {}, 0});
+          Frame f{c == '{', path, {}, 0, nullptr, nullptr, nullptr};
+          if (c == '{' && next_is_map) f.map_values = next_map_values;
+          else if (c == '{') f.type = next_type;
+          else f.elements = next_type;
+          stack.push_back(std::move(f));
+          next_type = stack.back().elements;  // the first element's
+          next_is_map = false;
           ++i;
           skip_ws();
           if (i < n && json[i] == (c == '{' ? '}' : ']')) {
@@ -569,9 +592,21 @@ bool FindDuplicateJsonKey(std::string_view json, std::string* where) {
         if (i >= n || json[i] != '"' || !read_string(&text)) return false;
         Frame& top = stack.back();
         path = top.path.empty() ? text : top.path + "." + text;
-        if (!top.keys.insert(text).second) {
-          *where = path;
+        // Members of a message name its fields by proto or JSON name: both count as one key.
+        const FieldDescriptor* field = top.type != nullptr ? FindField(top.type, text) : nullptr;
+        const std::string& canonical = field != nullptr ? field->name() : text;
+        if (!top.keys.insert(canonical).second) {
+          *where = canonical == text ? path : path + " (= " + canonical + ")";
           return true;
+        }
+        next_type = top.map_values;
+        next_is_map = false;
+        next_map_values = nullptr;
+        if (field != nullptr && field->is_map()) {
+          next_is_map = true;
+          next_map_values = FieldsOf(field->message_type()->map_value()->message_type());
+        } else if (field != nullptr) {
+          next_type = FieldsOf(field->message_type());
         }
         skip_ws();
         if (i >= n || json[i] != ':') return false;
@@ -589,6 +624,8 @@ bool FindDuplicateJsonKey(std::string_view json, std::string* where) {
             want = Want::kKey;
           } else {
             path = top.path + "[" + std::to_string(++top.index) + "]";
+            next_type = top.elements;
+            next_is_map = false;
             want = Want::kValue;
           }
         } else if (c == (top.object ? '}' : ']')) {

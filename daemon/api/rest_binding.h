@@ -62,10 +62,13 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
                  const std::vector<std::string>& skip_query = {});
 
 // True with *where = the member's path (e.g. "anchors[1].x_m") when some object of the JSON text
-// `json` has the same member name twice (names compared after unescaping). False when there is
-// none, and also for malformed JSON (left to the JSON parser to report). Iterative; nesting deeper
-// than 1000 levels counts as malformed.
-bool FindDuplicateJsonKey(std::string_view json, std::string* where);
+// `json` has the same member name twice (names compared after unescaping). With `type` (the
+// message the JSON is parsed into) the members of message objects, nested ones included, are
+// compared by field, so a proto name and the JSON name of the same field ("device_id",
+// "deviceId") count as one key. False when there is none, and also for malformed JSON (left to the
+// JSON parser to report). Iterative; nesting deeper than 1000 levels counts as malformed.
+bool FindDuplicateJsonKey(std::string_view json, std::string* where,
+                          const google::protobuf::Descriptor* type = nullptr);
 
 // JSON of a message as the REST mapping prints it: proto field names, defaults printed.
 std::string MessageToRestJson(const google::protobuf::Message& msg);

@@ -122,20 +122,23 @@ TEST(LiveStreams, WebSocketSessionsAreReleasedOnEveryClosePathWhileDataFlows) {
     ASSERT_FALSE(first.Read(kFirstUpdate).empty()) << first.closed_reason() << "\n" << site.process().output();
     first.Close();
   }
-  // Warm-up at the same pace (thread pools and allocator arenas reach their size), then the baseline.
-  for (int i = 0; i < 200; ++i) ASSERT_TRUE(WatchSessionCycle(site, i, i % 40 == 0)) << i;
-  EXPECT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
+  ASSERT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
   const size_t fds0 = FdCount(pid);
-  const long rss0 = ProcStatus(pid, "VmRSS");
   const long threads0 = ProcStatus(pid, "Threads");
+  // Warm-up at the same pace (allocator arenas reach their size), then the RSS baseline.
+  for (int i = 0; i < 200; ++i) ASSERT_TRUE(WatchSessionCycle(site, i, i % 40 == 0)) << i;
+  WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20));
+  const long rss0 = ProcStatus(pid, "VmRSS");
   const auto t0 = Clock::now();
   for (int i = 0; i < 1000; ++i) ASSERT_TRUE(WatchSessionCycle(site, i, i % 40 == 0)) << i;
   std::printf("after 1000 ws cycles (%.1f s): subscribers %.0f, fds %zu, threads %ld, rss %ld kB\n",
               std::chrono::duration<double>(Clock::now() - t0).count(), subscribers(), FdCount(pid),
               ProcStatus(pid, "Threads"), ProcStatus(pid, "VmRSS"));
-  EXPECT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(20))) << subscribers();
-  EXPECT_TRUE(WaitUntil([&] { return FdCount(pid) <= fds0 + 8; }, std::chrono::seconds(20))) << FdCount(pid);
-  EXPECT_TRUE(WaitUntil([&] { return ProcStatus(pid, "Threads") <= threads0 + 4; }, std::chrono::seconds(20)))
+  // A closed session is released at once; 5 s bounds a failure (the old code still held sessions
+  // of the 200 warm-up cycles after 20 s).
+  EXPECT_TRUE(WaitUntil([&] { return subscribers() == subscribers0; }, std::chrono::seconds(5))) << subscribers();
+  EXPECT_TRUE(WaitUntil([&] { return FdCount(pid) <= fds0 + 8; }, std::chrono::seconds(5))) << FdCount(pid);
+  EXPECT_TRUE(WaitUntil([&] { return ProcStatus(pid, "Threads") <= threads0 + 4; }, std::chrono::seconds(5)))
       << ProcStatus(pid, "Threads");
   const long rss1 = ProcStatus(pid, "VmRSS");
   std::printf("settled: subscribers %.0f, fds %zu -> %zu, threads %ld -> %ld, rss %ld -> %ld kB\n", subscribers(),
