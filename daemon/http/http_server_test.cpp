@@ -8,6 +8,7 @@
 #include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/ssl.hpp>
 #include <future>
+#include <poll.h>
 #include <mutex>
 #include <stdexcept>
 #include <thread>
@@ -304,12 +305,19 @@ TEST_F(HttpServerTest, IdleTimeoutClosesConnection) {
   EXPECT_TRUE(c.ServerClosed());  // waits until the server gives up on the silent kept-alive client
 }
 
+// True when the server closes `c` (EOF or reset) within `limit` (a failure bound).
+bool ClosedWithin(TestHttpConnection& c, std::chrono::milliseconds limit) {
+  pollfd p{c.socket().native_handle(), POLLIN, 0};
+  return ::poll(&p, 1, static_cast<int>(limit.count())) > 0 && c.ServerClosed();
+}
+
 TEST_F(HttpServerTest, HeaderTimeoutClosesASilentNewConnection) {
   HttpServerOptions o;
   o.header_timeout = std::chrono::milliseconds(100);
+  o.idle_timeout = std::chrono::seconds(60);  // not what ends it
   StartServer(o);
   TestHttpConnection c("127.0.0.1", port());
-  EXPECT_TRUE(c.ServerClosed());
+  EXPECT_TRUE(ClosedWithin(c, std::chrono::seconds(10)));
 }
 
 // A connection to the server from `source` (another loopback address, as another client host).
@@ -325,9 +333,9 @@ TEST_F(HttpServerTest, TrickledHeaderDoesNotExtendTheHeaderDeadline) {
   o.idle_timeout = std::chrono::seconds(60);
   StartServer(o);
   TestHttpConnection c("127.0.0.1", port());
-  const std::string header = "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: " + std::string(4000, 'a');
+  const std::string header = "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Slow: " + std::string(500, 'a');
   bool closed = false;
-  for (size_t i = 0; i < header.size() && !closed; ++i) {  // 4000 bytes x 20 ms bounds a failure
+  for (size_t i = 0; i < header.size() && !closed; ++i) {  // ~540 bytes x 20 ms (> 10 s) bounds a failure
     boost::beast::error_code ec;
     boost::asio::write(c.socket(), boost::asio::buffer(&header[i], 1), ec);
     closed = ec.failed();
