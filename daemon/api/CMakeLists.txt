@@ -12,7 +12,7 @@ add_custom_command(
   VERBATIM)
 
 # Token and REST-binding pieces that need no gRPC server (unit-testable).
-add_library(uwbd_api_core STATIC token_auth.cpp rest_binding.cpp store_runner.cpp)
+add_library(uwbd_api_core STATIC token_auth.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
 target_include_directories(uwbd_api_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads)
 uwb_warnings(uwbd_api_core)

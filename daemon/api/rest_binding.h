@@ -40,6 +40,10 @@ struct RestRoute {
 // False with *error for a malformed template or a template/body field the input type lacks.
 bool ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<RestRoute>* out, std::string* error);
 
+// The field of `d` named `name` by its proto name or, failing that, its JSON name; null if none.
+const google::protobuf::FieldDescriptor* FindFieldByAnyName(const google::protobuf::Descriptor* d,
+                                                           std::string_view name);
+
 // Percent-decoding ('+' stays '+'); false for a malformed escape.
 bool PercentDecode(std::string_view in, std::string* out);
 
@@ -56,19 +60,10 @@ bool SetFieldFromText(google::protobuf::Message* msg, std::string_view field_pat
 // binds: a query parameter naming a path-bound field (by proto or JSON name, or a sub-field or
 // parent of one), the body field, or any field when the body is "*", is an error; so is a
 // non-repeated field given twice in the query. The body must be valid UTF-8 JSON whose objects
-// have no member name twice (FindDuplicateJsonKey).
+// have no member name twice (FindDuplicateJsonKey, json_keys.h).
 bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string, std::string>>& path_bindings,
                  std::string_view query, std::string_view body, google::protobuf::Message* msg, std::string* error,
                  const std::vector<std::string>& skip_query = {});
-
-// True with *where = the member's path (e.g. "anchors[1].x_m") when some object of the JSON text
-// `json` has the same member name twice (names compared after unescaping). With `type` (the
-// message the JSON is parsed into) the members of message objects, nested ones included, are
-// compared by field, so a proto name and the JSON name of the same field ("device_id",
-// "deviceId") count as one key. False when there is none, and also for malformed JSON (left to the
-// JSON parser to report). Iterative; nesting deeper than 1000 levels counts as malformed.
-bool FindDuplicateJsonKey(std::string_view json, std::string* where,
-                          const google::protobuf::Descriptor* type = nullptr);
 
 // JSON of a message as the REST mapping prints it: proto field names, defaults printed.
 std::string MessageToRestJson(const google::protobuf::Message& msg);

@@ -1,5 +1,7 @@
 #include "daemon/api/rest_binding.h"
 
+#include "daemon/api/json_keys.h"
+
 #include <google/protobuf/descriptor.h>
 #include <gtest/gtest.h>
 

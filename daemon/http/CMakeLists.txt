@@ -5,5 +5,5 @@ find_package(OpenSSL REQUIRED)
 target_link_libraries(uwbd_http PUBLIC Boost::headers OpenSSL::SSL Threads::Threads PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_http)
 
-uwb_add_test(NAME uwbd_http_test SOURCES http_server_test.cpp LIBS uwbd_http)
+uwb_add_test(NAME uwbd_http_test SOURCES http_server_test.cpp log_rate_limiter_test.cpp LIBS uwbd_http)
 uwb_add_test(NAME uwbd_static_files_test SOURCES static_files_test.cpp LIBS uwbd_http)
