@@ -45,7 +45,10 @@ bool FindDuplicateJsonKey(std::string_view json, std::string* where, const googl
     *v = 0;
     for (size_t k = at; k < at + 4; ++k) {
       const char c = json[k];
-      const int h = c >= '0' && c <= '9' ? c - '0' : c >= 'a' && c <= 'f' ? c - 'a' + 10 : c >= 'A' && c <= 'F' ? c - 'A' + 10 : -1;
+      int h = -1;
+      if (c >= '0' && c <= '9') h = c - '0';
+      else if (c >= 'a' && c <= 'f') h = c - 'a' + 10;
+      else if (c >= 'A' && c <= 'F') h = c - 'A' + 10;
       if (h < 0) return false;
       *v = *v * 16 + static_cast<uint32_t>(h);
     }

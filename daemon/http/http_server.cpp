@@ -103,8 +103,12 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
         source_(std::move(source)) {
     beast::error_code ec;
     const tcp::endpoint peer = lowest().socket().remote_endpoint(ec);
-    peer_ = ec ? std::string("?") : (peer.address().is_v6() ? "[" + peer.address().to_string() + "]" : peer.address().to_string()) +
-                                       ":" + std::to_string(peer.port());
+    if (ec) {
+      peer_ = "?";
+    } else {
+      const std::string a = peer.address().to_string();
+      peer_ = (peer.address().is_v6() ? "[" + a + "]" : a) + ":" + std::to_string(peer.port());
+    }
   }
 
   void Run(std::list<std::weak_ptr<SessionBase>>::iterator self_it) {
@@ -158,14 +162,18 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
     }
     if (!first_request_) return ReadHeader();
     first_request_ = false;  // its deadline counts from the accept (or the TLS handshake)
-    http::async_read_header(stream_, buffer_, *parser_,
-                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnHeader(ec); });
+    http::async_read_header(stream_, buffer_, *parser_, [self = this->shared_from_this()](beast::error_code ec,
+                                                                                         std::size_t) {
+      self->OnHeader(ec);
+    });
   }
 
   void ReadHeader() {
     lowest().expires_after(state_->options.header_timeout);
-    http::async_read_header(stream_, buffer_, *parser_,
-                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnHeader(ec); });
+    http::async_read_header(stream_, buffer_, *parser_, [self = this->shared_from_this()](beast::error_code ec,
+                                                                                         std::size_t) {
+      self->OnHeader(ec);
+    });
   }
 
   void OnHeader(beast::error_code ec) {
@@ -369,7 +377,8 @@ void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
           } else {
             if (evict) evict->Close();  // the oldest idle one makes room
             if (state->tls) {
-              Launch(state, std::make_shared<Session<HttpTlsStream>>(state, peer.address(), std::move(socket), *state->tls));
+              Launch(state, std::make_shared<Session<HttpTlsStream>>(state, peer.address(), std::move(socket),
+                                                                     *state->tls));
             } else {
               Launch(state, std::make_shared<Session<HttpPlainStream>>(state, peer.address(), std::move(socket)));
             }

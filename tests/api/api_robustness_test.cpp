@@ -197,16 +197,16 @@ TEST(StartUpWarnings, ApiPortsBeyondLoopbackWithoutTlsAreWarnedAbout) {
   UwbdSite open_site("api_bind = \"0.0.0.0\"\n");  // listens on all interfaces; the test talks to 127.0.0.1 only
   open_site.Start();
   const std::string out = open_site.process().output();
-  EXPECT_NE(out.find("http port 0.0.0.0:" + std::to_string(open_site.http_port()) + " is reachable beyond this machine without TLS"),
-            std::string::npos) << out;
-  EXPECT_NE(out.find("grpc port 0.0.0.0:" + std::to_string(open_site.grpc_port()) + " is reachable beyond this machine without TLS"),
-            std::string::npos) << out;
+  const std::string warning = " is reachable beyond this machine without TLS";
+  EXPECT_NE(out.find("http port 0.0.0.0:" + std::to_string(open_site.http_port()) + warning), std::string::npos) << out;
+  EXPECT_NE(out.find("grpc port 0.0.0.0:" + std::to_string(open_site.grpc_port()) + warning), std::string::npos) << out;
   EXPECT_EQ(open_site.Get("/healthz", "").status, 200u);
   EXPECT_EQ(open_site.Stop(), 0);
 
   UwbdSite loopback_site;  // the default: 127.0.0.1, no warning
   loopback_site.Start();
-  EXPECT_EQ(loopback_site.process().output().find("without TLS"), std::string::npos) << loopback_site.process().output();
+  const std::string& quiet = loopback_site.process().output();
+  EXPECT_EQ(quiet.find("without TLS"), std::string::npos) << quiet;
   EXPECT_EQ(loopback_site.Stop(), 0);
 }
 
