@@ -2,10 +2,12 @@
 
 #include <google/protobuf/util/json_util.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <cstdlib>
 
+#include "daemon/api/json_keys.h"
 #include "google/api/annotations.pb.h"
 
 namespace uwb {
@@ -16,13 +18,7 @@ using google::protobuf::FieldDescriptor;
 using google::protobuf::Message;
 using google::protobuf::Reflection;
 
-const FieldDescriptor* FindField(const Descriptor* d, std::string_view name) {
-  if (const FieldDescriptor* f = d->FindFieldByName(std::string(name))) return f;
-  for (int i = 0; i < d->field_count(); ++i) {
-    if (d->field(i)->json_name() == name) return d->field(i);
-  }
-  return nullptr;
-}
+const FieldDescriptor* FindField(const Descriptor* d, std::string_view name) { return FindFieldByAnyName(d, name); }
 
 // Resolves a dotted path to (message, field), creating sub-messages on the way when msg is set.
 bool Resolve(const Descriptor* d, std::string_view path, Message* msg, Message** owner, const FieldDescriptor** field,
@@ -50,6 +46,28 @@ bool Resolve(const Descriptor* d, std::string_view path, Message* msg, Message**
   }
 }
 
+// The fields along a dotted path (proto or JSON names); false when a part is unknown or has no
+// sub-fields.
+bool ResolveChain(const Descriptor* d, std::string_view path, std::vector<const FieldDescriptor*>* chain) {
+  chain->clear();
+  for (;;) {
+    const size_t dot = path.find('.');
+    const FieldDescriptor* f = FindField(d, path.substr(0, dot));
+    if (f == nullptr) return false;
+    chain->push_back(f);
+    if (dot == std::string_view::npos) return true;
+    if (f->type() != FieldDescriptor::TYPE_MESSAGE || f->is_repeated()) return false;
+    d = f->message_type();
+    path.remove_prefix(dot + 1);
+  }
+}
+
+// One chain is a prefix of the other: setting one touches the other.
+bool Overlap(const std::vector<const FieldDescriptor*>& a, const std::vector<const FieldDescriptor*>& b) {
+  const size_t n = std::min(a.size(), b.size());
+  return std::equal(a.begin(), a.begin() + static_cast<std::ptrdiff_t>(n), b.begin());
+}
+
 template <typename T>
 bool ParseInt(std::string_view s, T* out) {
   if (s.empty()) return false;
@@ -74,6 +92,15 @@ bool IsWrapper(const Descriptor* d) {
 }
 
 }  // namespace
+
+const google::protobuf::FieldDescriptor* FindFieldByAnyName(const google::protobuf::Descriptor* d,
+                                                           std::string_view name) {
+  if (const FieldDescriptor* f = d->FindFieldByName(std::string(name))) return f;
+  for (int i = 0; i < d->field_count(); ++i) {
+    if (d->field(i)->json_name() == name) return d->field(i);
+  }
+  return nullptr;
+}
 
 std::string RestRoute::RouterPattern() const {
   std::string out;
@@ -253,12 +280,17 @@ bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_vie
   const Reflection* refl = owner->GetReflection();
   const bool rep = f->is_repeated();
   auto bad = [&](const char* what) {
-    *error = "field '" + name + "': '" + std::string(text) + "' is not " + what;
+    const std::string shown = text.size() > 64 ? std::string(text.substr(0, 64)) + "..." : std::string(text);
+    *error = "field '" + name + "': '" + shown + "' is not " + what;
     return false;
   };
   switch (f->cpp_type()) {
     case FieldDescriptor::CPPTYPE_STRING:
       if (f->type() == FieldDescriptor::TYPE_BYTES) return bad("settable from text (bytes)");
+      if (!IsValidUtf8(text)) {
+        *error = "field '" + name + "': the value is not valid UTF-8";
+        return false;
+      }
       rep ? refl->AddString(owner, f, std::string(text)) : refl->SetString(owner, f, std::string(text));
       return true;
     case FieldDescriptor::CPPTYPE_INT32: {
@@ -328,6 +360,17 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
       return false;
     }
   } else if (has_body) {
+    if (!IsValidUtf8(body)) {
+      *error = "request body: not valid UTF-8 (JSON text must be UTF-8)";
+      return false;
+    }
+    std::string dup;
+    const Descriptor* body_type = msg->GetDescriptor();
+    if (route.body != "*") body_type = body_type->FindFieldByName(route.body)->message_type();
+    if (FindDuplicateJsonKey(body, &dup, body_type)) {
+      *error = "request body: duplicate JSON key '" + dup + "'";
+      return false;
+    }
     Message* target = msg;
     if (route.body != "*") {
       const FieldDescriptor* f = msg->GetDescriptor()->FindFieldByName(route.body);
@@ -341,39 +384,62 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
       return false;
     }
   }
+  const Descriptor* d = msg->GetDescriptor();
+  std::vector<std::vector<const FieldDescriptor*>> path_chains;
   for (const auto& [field, value] : path_bindings) {
     if (!SetFieldFromText(msg, field, value, error)) return false;
+    path_chains.emplace_back();
+    ResolveChain(d, field, &path_chains.back());  // resolvable: SetFieldFromText succeeded
   }
-  if (!query.empty()) {
-    if (route.body == "*") {
-      *error = "this route takes its parameters in the body, not the query string";
+  if (query.empty()) return true;
+  if (route.body == "*") {
+    *error = "this route takes its parameters in the body, not the query string";
+    return false;
+  }
+  std::vector<const FieldDescriptor*> body_chain;
+  if (!route.body.empty()) body_chain.push_back(d->FindFieldByName(route.body));
+  std::vector<std::vector<const FieldDescriptor*>> seen;  // fields the query set so far
+  std::vector<const FieldDescriptor*> chain;
+  size_t i = 0;
+  while (i <= query.size()) {
+    size_t j = query.find('&', i);
+    if (j == std::string_view::npos) j = query.size();
+    const std::string_view kv = query.substr(i, j - i);
+    i = j + 1;
+    if (kv.empty()) continue;
+    const size_t eq = kv.find('=');
+    std::string key, value;
+    if (!PercentDecode(kv.substr(0, eq), &key) ||
+        !PercentDecode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), &value)) {
+      *error = "query: malformed percent-encoding";
       return false;
     }
-    size_t i = 0;
-    while (i <= query.size()) {
-      size_t j = query.find('&', i);
-      if (j == std::string_view::npos) j = query.size();
-      const std::string_view kv = query.substr(i, j - i);
-      i = j + 1;
-      if (kv.empty()) continue;
-      const size_t eq = kv.find('=');
-      std::string key, value;
-      if (!PercentDecode(kv.substr(0, eq), &key) ||
-          !PercentDecode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), &value)) {
-        *error = "query: malformed percent-encoding";
-        return false;
-      }
-      bool skip = false;
-      for (const auto& s : skip_query) skip = skip || s == key;
-      if (skip) continue;
-      if (!route.body.empty() && (key == route.body || key.rfind(route.body + ".", 0) == 0)) {
+    bool skip = false;
+    for (const auto& s : skip_query) skip = skip || s == key;
+    if (skip) continue;
+    if (ResolveChain(d, key, &chain)) {
+      if (!body_chain.empty() && Overlap(chain, body_chain)) {
         *error = "query parameter '" + key + "' belongs in the body";
         return false;
       }
-      if (!SetFieldFromText(msg, key, value, error)) {
-        *error = "query parameter '" + key + "': " + *error;
-        return false;
+      for (const auto& p : path_chains) {
+        if (Overlap(chain, p)) {
+          *error = "query parameter '" + key + "' names a field the path already binds ('" + p.back()->name() +
+                   "'); it cannot be given in the query";
+          return false;
+        }
       }
+      for (const auto& s : seen) {
+        if (Overlap(chain, s) && !(chain == s && chain.back()->is_repeated())) {
+          *error = "query parameter '" + key + "' is given more than once";
+          return false;
+        }
+      }
+      seen.push_back(chain);
+    }
+    if (!SetFieldFromText(msg, key, value, error)) {
+      *error = "query parameter '" + key + "': " + *error;
+      return false;
     }
   }
   return true;
