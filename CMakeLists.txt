@@ -9,6 +9,9 @@ set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
 option(UWB_WERROR "Treat warnings as errors" OFF)
 option(UWB_BUILD_TESTS "Build unit and integration tests" ON)
 option(UWB_BUILD_BENCH "Build benchmarks" ON)
+# libFuzzer targets of the untrusted-input decoders (fuzz/); clang only. The `fuzz` preset sets it
+# together with the sanitizer flags (docs/fuzzing.md).
+option(UWB_BUILD_FUZZ "Build the libFuzzer targets in fuzz/ (needs clang)" OFF)
 
 # Every executable lands in <build dir>/bin.
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
@@ -37,6 +40,9 @@ add_subdirectory(firmware)
 add_subdirectory(daemon)
 add_subdirectory(sdk)
 add_subdirectory(tests)
+if(UWB_BUILD_FUZZ)
+  add_subdirectory(fuzz)
+endif()
 if(UWB_BUILD_BENCH)
   add_subdirectory(bench)
 endif()

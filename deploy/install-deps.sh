@@ -7,6 +7,8 @@ set -euo pipefail
 PACKAGES=(
   # toolchain
   build-essential g++ cmake ninja-build pkg-config git clang
+  # libFuzzer and the sanitizer runtimes for clang (fuzz/; only recommended by clang, so named here)
+  libclang-rt-14-dev
   # test and benchmark frameworks
   libgtest-dev libgmock-dev libbenchmark-dev
   # core maths, protocol, crypto

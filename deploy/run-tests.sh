@@ -9,7 +9,9 @@
 #      config-push, hub and metrics units (ASAN_TARGETS below). The float/MCU variants, the gRPC/HTTP
 #      process tests and the web tests run in step 2 only, which keeps the whole run inside CI's
 #      30 minutes on 2 cores. UWB_ASAN_ALL=1 builds and tests everything under ASan.
-# Set UWB_SKIP_ASAN=1 to skip step 3 during development.
+#   2b. between them: the `fuzz` preset (clang, ASan + UBSan) and every libFuzzer target of fuzz/ for a
+#      fixed number of executions (deploy/run-fuzz.sh --ci; docs/fuzzing.md)
+# Set UWB_SKIP_ASAN=1 to skip step 3, UWB_SKIP_FUZZ=1 to skip step 2b during development.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -47,6 +49,9 @@ run_preset() {
 }
 
 run_preset ci
+if [ "${UWB_SKIP_FUZZ:-0}" != "1" ]; then
+  ./deploy/run-fuzz.sh --ci
+fi
 if [ "${UWB_SKIP_ASAN:-0}" != "1" ]; then
   if [ "${UWB_ASAN_ALL:-0}" = "1" ]; then
     run_preset ci-asan

@@ -1,0 +1,66 @@
+// Fuzz target: the nanopb decode of what the gateway pushes to a board, and the board's check of it.
+//
+// Every input is decoded twice, as the board does:
+// - as a stored config record: DecodeConfigPush (firmware/app/board_config.cpp), which Board reads
+//   back from flash at start;
+// - as the payload of an opened Downlink: pb_decode(uwb_v1_Downlink_fields) as GatewaySession does.
+// Each decoded ConfigPush goes through ConfigFromPush (the validation that decides whether it may
+// replace the running config). Invariant: an accepted config re-encodes (ConfigToPush +
+// EncodeConfigPush), decodes and is accepted again with the same anchors and revision.
+// Note: nanopb's own decoder is Debian's prebuilt libprotobuf-nanopb.a (no sources are packaged), so
+// libFuzzer gets no coverage from inside pb_decode; the generated field tables and the board code are
+// instrumented.
+#include <pb_decode.h>
+
+#include <array>
+
+#include "firmware/app/board_config.h"
+#include "fuzz/fuzz_util.h"
+#include "uwb/v1/device.npb.h"
+
+namespace {
+
+using namespace uwb;
+
+void CheckPush(const uwb_v1_ConfigPush& push) {
+  static BoardConfig config, again;
+  static uwb_v1_ConfigPush re, decoded;
+  static std::array<uint8_t, kMaxConfigPushBytes> buf;
+  const ConfigVerdict v = ConfigFromPush(push, BoardConfig{}, &config);
+  FUZZ_CHECK(v.detail != nullptr, "verdict detail");
+  if (!v.ok()) {
+    FUZZ_CHECK(v.detail[0] != '\0', "a refusal names the field");
+    return;
+  }
+  ConfigToPush(config, &re);
+  const Result<size_t> n = EncodeConfigPush(re, buf);
+  FUZZ_CHECK(n.ok(), "an accepted config encodes");
+  FUZZ_CHECK(DecodeConfigPush(std::span<const uint8_t>(buf.data(), n.value()), &decoded).ok(),
+             "its encoding decodes");
+  const ConfigVerdict v2 = ConfigFromPush(decoded, BoardConfig{}, &again);
+  FUZZ_CHECK(v2.ok(), "its encoding is accepted");
+  FUZZ_CHECK(again.revision == config.revision && again.anchor_count == config.anchor_count,
+             "round trip keeps revision and anchors");
+  for (size_t i = 0; i < config.anchor_count; ++i) {
+    FUZZ_CHECK(again.anchors[i].id == config.anchors[i].id, "round trip keeps anchor ids");
+  }
+}
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
+  static uwb_v1_ConfigPush push;
+  static uwb_v1_Downlink downlink;
+  if (DecodeConfigPush(std::span<const uint8_t>(data, size), &push).ok()) CheckPush(push);
+
+  downlink = uwb_v1_Downlink_init_zero;
+  pb_istream_t is = pb_istream_from_buffer(data, size);
+  if (!pb_decode(&is, uwb_v1_Downlink_fields, &downlink)) return 0;
+  FUZZ_CHECK(downlink.items_count <= sizeof(downlink.items) / sizeof(downlink.items[0]), "items_count");
+  for (size_t i = 0; i < downlink.items_count; ++i) {
+    if (downlink.items[i].which_item == uwb_v1_DownlinkMessage_config_push_tag) {
+      CheckPush(downlink.items[i].item.config_push);
+    }
+  }
+  return 0;
+}
