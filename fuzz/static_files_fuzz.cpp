@@ -106,9 +106,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   if (!HeaderValueOk(inm) || !HeaderValueOk(ims)) return 0;
 
-  HttpRequest req(verb, target, 11);
-  if (!inm.empty()) req.set(http::field::if_none_match, inm);
-  if (!ims.empty()) req.set(http::field::if_modified_since, ims);
+  HttpRequest req(verb, std::string(target), 11);
+  if (!inm.empty()) req.set(http::field::if_none_match, std::string(inm));
+  if (!ims.empty()) req.set(http::field::if_modified_since, std::string(ims));
   const HttpResponse res = s->files->Serve(req);
 
   const unsigned status = res.result_int();

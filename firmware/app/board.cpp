@@ -1,5 +1,7 @@
 #include "firmware/app/board.h"
 
+#include "firmware/app/npb_enum.h"
+
 namespace uwb {
 
 Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisioning)
@@ -263,7 +265,7 @@ ConfigVerdict Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
 
 uwb_v1_CommandResult Board::OnCommand(const uwb_v1_Command& command) {
   const int64_t now = hw_.clock->NowNs();
-  switch (command.type) {
+  switch (NpbEnumValue(command.type)) {
     case uwb_v1_CommandType_COMMAND_TYPE_REBOOT:
       reboot_at_ns_ = now + int64_t{command.duration_ms} * 1'000'000 + 1;
       return uwb_v1_CommandResult_COMMAND_RESULT_DONE;

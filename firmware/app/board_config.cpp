@@ -5,6 +5,8 @@
 #include <pb_decode.h>
 #include <pb_encode.h>
 
+#include "firmware/app/npb_enum.h"
+
 namespace uwb {
 namespace {
 
@@ -28,17 +30,17 @@ ConfigVerdict ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
   hal::PhyConfig out = *phy;
   out.channel = static_cast<uint8_t>(p.channel);
   out.preamble_length = static_cast<uint16_t>(p.preamble_length);
-  switch (p.prf) {
+  switch (NpbEnumValue(p.prf)) {
     case uwb_v1_Prf_PRF_16M: out.prf = hal::Prf::k16MHz; break;
     case uwb_v1_Prf_PRF_64M: out.prf = hal::Prf::k64MHz; break;
     default: return Invalid("phy.prf: unspecified");
   }
-  switch (p.data_rate) {
+  switch (NpbEnumValue(p.data_rate)) {
     case uwb_v1_DataRate_DATA_RATE_850K: out.data_rate = hal::DataRate::k850kbps; break;
     case uwb_v1_DataRate_DATA_RATE_6M8: out.data_rate = hal::DataRate::k6M8bps; break;
     default: return Invalid("phy.data_rate: unspecified");
   }
-  switch (p.sfd) {
+  switch (NpbEnumValue(p.sfd)) {
     case uwb_v1_SfdType_SFD_TYPE_IEEE_8: out.sfd = hal::SfdType::kIeee8; break;
     case uwb_v1_SfdType_SFD_TYPE_DW_8: out.sfd = hal::SfdType::kDecawave8; break;
     case uwb_v1_SfdType_SFD_TYPE_DW_16: out.sfd = hal::SfdType::kDecawave16; break;
@@ -56,7 +58,7 @@ ConfigVerdict ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
 }
 
 ConfigVerdict ApplySchedule(const uwb_v1_RangingSchedule& s, BoardConfig* c) {
-  switch (s.method) {
+  switch (NpbEnumValue(s.method)) {
     case uwb_v1_RangingMethod_RANGING_METHOD_UNSPECIFIED:
     case uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR:
       c->method = RangingMethod::kOneToManyDsTwr;
@@ -89,7 +91,7 @@ void ApplyFilter(const uwb_v1_FilterSettings& f, FilterSettings* s) {
 #define UWB_APPLY(field) \
   if (f.has_##field) s->field = static_cast<decltype(s->field)>(f.field)
   if (f.has_mode) {
-    s->mode = f.mode == uwb_v1_FilterMode_FILTER_MODE_FIXED_HEIGHT ? FilterMode::kFixedHeight
+    s->mode = NpbEnumValue(f.mode) == uwb_v1_FilterMode_FILTER_MODE_FIXED_HEIGHT ? FilterMode::kFixedHeight
                                                                    : FilterMode::k3D;
   }
   UWB_APPLY(fixed_height_m);

@@ -6,6 +6,7 @@
 
 #include <cstring>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <pb_decode.h>
@@ -241,6 +242,76 @@ TEST_F(BoardTest, BadOrStaleConfigPushIsRefusedAndTheOldConfigStays) {
   Advance(50 * kMs);
   EXPECT_EQ(board_->config().revision, 5u);
   EXPECT_EQ(board_->config().anchors[2].id, 4);
+}
+
+// Stores a number that names no enumerator into a nanopb enum field, as pb_decode does for such a
+// value on the wire (proto3 enums are open). Byte copy: no enum-typed store.
+template <typename E>
+void SetRawEnum(E* field, int32_t value) {
+  const std::underlying_type_t<E> v = static_cast<std::underlying_type_t<E>>(value);
+  std::memcpy(field, &v, sizeof v);
+}
+
+// Found by fuzz/config_push_fuzz.cpp: the board switched on decoded enum fields directly, an
+// undefined-behaviour load for values outside the enum (UBSan aborts the ASan build of this test
+// without the fix). Such values are refused naming the field, or treated as unknown.
+TEST_F(BoardTest, EnumValuesOutsideTheProtoAreRefusedNotTrusted) {
+  Advance(10 * kMs);  // the first Hello goes out
+  Uplinks();
+  uwb_v1_DownlinkMessage welcome = uwb_v1_DownlinkMessage_init_zero;
+  welcome.which_item = uwb_v1_DownlinkMessage_welcome_tag;
+  SetRawEnum(&welcome.item.welcome.result, 77);
+  welcome.item.welcome.short_address = 0x0101;
+  SendDownlink(welcome);  // not ACCEPTED: the board keeps asking
+  Advance(20 * kMs);
+  Welcome(0x0101);
+  ASSERT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+
+  auto with_phy = [](uint32_t revision) {
+    uwb_v1_ConfigPush p = GoodPush(revision);
+    p.has_phy = true;
+    p.phy = uwb_v1_PhySettings{5, 128, uwb_v1_Prf_PRF_64M, uwb_v1_DataRate_DATA_RATE_6M8, 9,
+                               uwb_v1_SfdType_SFD_TYPE_IEEE_4Z_8};
+    return p;
+  };
+  ASSERT_EQ(PushConfig(with_phy(6)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  struct Case {
+    uint32_t revision;
+    const char* field;
+  };
+  for (const Case& c : {Case{7, "phy.prf"}, Case{8, "phy.data_rate"}, Case{9, "phy.sfd"}, Case{10, "schedule.method"}}) {
+    uwb_v1_ConfigPush p = with_phy(c.revision);
+    const std::string field = c.field;
+    if (field == "phy.prf") SetRawEnum(&p.phy.prf, 49151);
+    if (field == "phy.data_rate") SetRawEnum(&p.phy.data_rate, 49151);
+    if (field == "phy.sfd") SetRawEnum(&p.phy.sfd, -3);
+    if (field == "schedule.method") SetRawEnum(&p.schedule.method, 1000);
+    const uwb_v1_ConfigAck ack = PushConfig(p);
+    EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID) << c.field;
+    EXPECT_NE(std::string(ack.error_detail).find(c.field), std::string::npos) << ack.error_detail;
+  }
+  uwb_v1_ConfigPush mode = with_phy(11);
+  mode.filter.has_mode = true;
+  SetRawEnum(&mode.filter.mode, 9);  // unknown mode: the 3D filter, as for FILTER_MODE_UNSPECIFIED
+  ASSERT_EQ(PushConfig(mode).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_EQ(board_->config().filter.mode, FilterMode::k3D);
+  EXPECT_EQ(board_->config().revision, 11u);
+
+  EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_UNSPECIFIED).result, uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED);
+  uwb_v1_DownlinkMessage cmd = uwb_v1_DownlinkMessage_init_zero;
+  cmd.which_item = uwb_v1_DownlinkMessage_command_tag;
+  cmd.item.command.command_id = 99;
+  SetRawEnum(&cmd.item.command.type, 4242);
+  SendDownlink(cmd);
+  Advance(15 * kMs);
+  bool acked = false;
+  for (const auto& u : Uplinks()) {
+    if (u.which_item != uwb_v1_UplinkMessage_command_ack_tag) continue;
+    acked = true;
+    EXPECT_EQ(u.item.command_ack.command_id, 99u);
+    EXPECT_EQ(u.item.command_ack.result, uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED);
+  }
+  EXPECT_TRUE(acked);
 }
 
 TEST_F(BoardTest, ConfigPushTornByPowerLossKeepsTheLastGoodConfig) {

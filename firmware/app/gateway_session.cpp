@@ -6,6 +6,7 @@
 #include <pb_encode.h>
 
 #include "core/protocol/protocol_init.h"
+#include "firmware/app/npb_enum.h"
 
 namespace uwb {
 namespace {
@@ -109,7 +110,7 @@ void GatewaySession::HandleDatagram(size_t len) {
     switch (m.which_item) {
       case uwb_v1_DownlinkMessage_welcome_tag: {
         const uwb_v1_Welcome& w = m.item.welcome;
-        if (w.result == uwb_v1_EnrollmentResult_ENROLLMENT_RESULT_ACCEPTED && w.short_address != 0 &&
+        if (NpbEnumValue(w.result) == uwb_v1_EnrollmentResult_ENROLLMENT_RESULT_ACCEPTED && w.short_address != 0 &&
             w.short_address < 0xFFFF) {
           const bool changed = !identity_.welcomed || identity_.short_address != w.short_address;
           identity_.welcomed = true;
@@ -150,7 +151,7 @@ void GatewaySession::HandleDatagram(size_t len) {
             handler_ != nullptr ? handler_->OnCommand(m.item.command)
                                 : uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
         Ack(ack);
-        if (m.item.command.type == uwb_v1_CommandType_COMMAND_TYPE_SEND_HEARTBEAT) SendHeartbeat();
+        if (NpbEnumValue(m.item.command.type) == uwb_v1_CommandType_COMMAND_TYPE_SEND_HEARTBEAT) SendHeartbeat();
         break;
       }
       default:
