@@ -68,7 +68,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string_view path = target.substr(0, q);
   const std::string_view query = q == std::string_view::npos ? std::string_view() : target.substr(q + 1);
 
-  const pb::MessageFactory* factory = pb::MessageFactory::generated_factory();
+  pb::MessageFactory* factory = pb::MessageFactory::generated_factory();
   for (const RestRoute& r : *routes) {
     const auto bindings = r.Match(path);
     if (!bindings) continue;

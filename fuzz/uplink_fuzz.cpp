@@ -11,6 +11,8 @@
 //   CommandAck and OtaStatus fields are read.
 // The gateway object itself (sockets, store thread) is not built; the conversions above mirror its
 // private handlers. A fresh estimator per input keeps runs reproducible.
+#include <google/protobuf/stubs/logging.h>
+
 #include <array>
 #include <cstring>
 #include <string>
@@ -38,6 +40,8 @@ struct State {
 
 State* Setup() {
   FUZZ_CHECK(ProtocolInit().ok(), "libsodium init");
+  // libprotobuf logs every string field with invalid UTF-8 it refuses; quiet, for speed.
+  google::protobuf::SetLogHandler([](google::protobuf::LogLevel, const char*, int, const std::string&) {});
   auto* s = new State();
   KeySeed seed{};
   seed.fill(0x6a);  // golden gateway_seed

@@ -44,7 +44,8 @@ bool ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<R
 bool PercentDecode(std::string_view in, std::string* out);
 
 // Sets `field_path` (dotted, proto or JSON names) of *msg from text. Scalars, enums (name or number),
-// wrapper types; repeated fields get the value appended. False with *error naming the field.
+// wrapper types; repeated fields get the value appended. Strings must be valid UTF-8 (proto3). False
+// with *error naming the field.
 bool SetFieldFromText(google::protobuf::Message* msg, std::string_view field_path, std::string_view text,
                       std::string* error);
 

@@ -106,6 +106,35 @@ TEST(RestBinding, RejectsBadInputNamingTheProblem) {
   EXPECT_NE(error.find("id"), std::string::npos) << error;
 }
 
+// Found by fuzz/rest_binding_fuzz.cpp: a percent-encoded byte that is not UTF-8 was bound into a
+// proto3 string field, so the request failed later, in serialisation (libprotobuf logging an error
+// per request) instead of a 400 naming the field.
+TEST(RestBinding, StringFieldsMustBeValidUtf8) {
+  RestRoute get = Route("uwb.v1.api.AnchorsService.GetAnchor");
+  auto b = get.Match("/v1/anchors/A%FF1");
+  ASSERT_TRUE(b.has_value());
+  api::GetAnchorRequest g;
+  std::string error;
+  EXPECT_FALSE(BindRequest(get, *b, "", "", &g, &error));
+  EXPECT_NE(error.find("'id': not valid UTF-8"), std::string::npos) << error;
+  for (const char* bad : {"%C0%80", "%ED%A0%80", "%F4%90%80%80", "%E2%82", "%80"}) {  // overlong, surrogate,
+    auto m = get.Match(std::string("/v1/anchors/") + bad);                           // > U+10FFFF, cut, lone
+    ASSERT_TRUE(m.has_value()) << bad;
+    EXPECT_FALSE(BindRequest(get, *m, "", "", &g, &error)) << bad;
+  }
+  auto ok = get.Match("/v1/anchors/A%C3%A9%E2%82%AC%F0%9F%93%A1");  // é € and an emoji
+  ASSERT_TRUE(ok.has_value());
+  ASSERT_TRUE(BindRequest(get, *ok, "", "", &g, &error)) << error;
+  EXPECT_EQ(g.id(), "A\xC3\xA9\xE2\x82\xAC\xF0\x9F\x93\xA1");
+  std::string bytes;
+  EXPECT_TRUE(g.SerializeToString(&bytes));
+
+  RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
+  api::ListPositionHistoryRequest h;
+  EXPECT_FALSE(BindRequest(history, {}, "tag_id=1&source=%FF", "", &h, &error));
+  EXPECT_NE(error.find("source"), std::string::npos) << error;
+}
+
 TEST(RestBinding, PercentDecoding) {
   std::string out;
   EXPECT_TRUE(PercentDecode("a%20b%2Fc", &out));
