@@ -15,11 +15,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 
 TARGETS=(frame_open uplink config_push ble_config rest_binding survey_csv range_log_csv scenario_toml static_files)
-# Executions per target in CI: about 10-25 s each on one core of the CI machine (measured, see
-# docs/fuzzing.md), all together well inside 3 minutes.
+# Executions per target in CI (-runs): each about 5-20 s on one free core, all together about
+# 2 minutes (measured: docs/fuzzing.md).
 declare -A CI_RUNS=(
-  [frame_open]=200000 [uplink]=60000 [config_push]=200000 [ble_config]=300000 [rest_binding]=40000
-  [survey_csv]=100000 [range_log_csv]=100000 [scenario_toml]=20000 [static_files]=40000
+  [frame_open]=600000 [uplink]=200000 [config_push]=600000 [ble_config]=1000000 [rest_binding]=120000
+  [survey_csv]=300000 [range_log_csv]=300000 [scenario_toml]=60000 [static_files]=120000
 )
 BUILD=build/fuzz
 BIN=$BUILD/bin
@@ -70,7 +70,9 @@ known() {
 case "${1:-}" in
   --list) printf '%s\n' "${TARGETS[@]}"; exit 0 ;;
   --ci)
+    start=$SECONDS
     build
+    built=$SECONDS
     mkdir -p "$BUILD/logs"
     failed=()
     for t in "${TARGETS[@]}"; do
@@ -87,7 +89,7 @@ case "${1:-}" in
       echo "==> [fuzz] FAILED: ${failed[*]} (inputs in $BUILD/artifacts/, logs in $BUILD/logs/)"
       exit 1
     fi
-    echo "==> [fuzz] ${#TARGETS[@]} targets: no crash, leak or timeout"
+    echo "==> [fuzz] ${#TARGETS[@]} targets: no crash, leak or timeout (build $((built - start)) s, runs $((SECONDS - built)) s)"
     ;;
   ""|-h|--help) usage ;;
   *)
