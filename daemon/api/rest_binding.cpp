@@ -86,38 +86,6 @@ bool ParseDouble(std::string_view s, double* out) {
   return end == tmp.c_str() + tmp.size() && std::isfinite(*out);
 }
 
-// Well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF), which proto3
-// requires of string fields: an invalid one binds, but the request then fails to serialise/parse.
-bool IsValidUtf8(std::string_view s) {
-  size_t i = 0;
-  while (i < s.size()) {
-    const auto c = static_cast<unsigned char>(s[i]);
-    size_t n = 0;
-    uint32_t cp = 0, min = 0;
-    if (c < 0x80) {
-      ++i;
-      continue;
-    } else if ((c & 0xE0) == 0xC0) {
-      n = 1, cp = c & 0x1F, min = 0x80;
-    } else if ((c & 0xF0) == 0xE0) {
-      n = 2, cp = c & 0x0F, min = 0x800;
-    } else if ((c & 0xF8) == 0xF0) {
-      n = 3, cp = c & 0x07, min = 0x10000;
-    } else {
-      return false;
-    }
-    if (s.size() - i <= n) return false;
-    for (size_t k = 1; k <= n; ++k) {
-      const auto d = static_cast<unsigned char>(s[i + k]);
-      if ((d & 0xC0) != 0x80) return false;
-      cp = (cp << 6) | (d & 0x3F);
-    }
-    if (cp < min || cp > 0x10FFFF || (cp >= 0xD800 && cp <= 0xDFFF)) return false;
-    i += n + 1;
-  }
-  return true;
-}
-
 bool IsWrapper(const Descriptor* d) {
   const std::string& n = d->full_name();
   return n.rfind("google.protobuf.", 0) == 0 && n.size() > 5 && n.compare(n.size() - 5, 5, "Value") == 0 &&

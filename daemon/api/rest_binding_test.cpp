@@ -186,6 +186,8 @@ TEST(RestBinding, InvalidUtf8IsRefusedNamingTheField) {
   EXPECT_FALSE(IsValidUtf8("\xed\xa0\x80"));  // a surrogate
   EXPECT_FALSE(IsValidUtf8("\xf4\x90\x80\x80"));  // above U+10FFFF
   EXPECT_EQ(JsonQuote("a\xff\xc3\xa4"), "\"a\\ufffd\xc3\xa4\"");
+}
+
 // Found by fuzz/rest_binding_fuzz.cpp: a percent-encoded byte that is not UTF-8 was bound into a
 // proto3 string field, so the request failed later, in serialisation (libprotobuf logging an error
 // per request) instead of a 400 naming the field.
