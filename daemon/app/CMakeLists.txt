@@ -2,7 +2,7 @@
 # the `uwbd` executable.
 add_library(uwbd_app STATIC settings.cpp logging.cpp state_dir.cpp systemd_notify.cpp daemon.cpp)
 target_include_directories(uwbd_app PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwbd_app PUBLIC uwbd_http uwbd_hub uwbd_metrics uwbd_store uwb_core spdlog::spdlog
+target_link_libraries(uwbd_app PUBLIC uwbd_http uwbd_hub uwbd_metrics uwbd_store uwb_core spdlog::spdlog protobuf::libprotobuf
                       tomlplusplus::tomlplusplus CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
                       PkgConfig::SODIUM Threads::Threads)
 target_compile_definitions(uwbd_app PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
@@ -14,4 +14,4 @@ uwb_warnings(uwbd)
 
 uwb_add_test(NAME uwbd_app_test
   SOURCES settings_test.cpp logging_test.cpp state_dir_test.cpp daemon_test.cpp
-  LIBS uwbd_app)
+  LIBS uwbd_app uwb_proto_cpp)

@@ -4,8 +4,13 @@
 #include <spdlog/sinks/stdout_sinks.h>
 #include <spdlog/spdlog.h>
 
+#include <google/protobuf/stubs/logging.h>
+
+#include <chrono>
 #include <cstdlib>
 #include <string>
+
+#include "daemon/http/log_rate_limiter.h"
 
 namespace uwb {
 namespace {
@@ -64,6 +69,27 @@ void InitLogging(std::string_view level, bool journal) {
   logger->set_level(l);
   logger->flush_on(spdlog::level::trace);  // every line reaches journald / the pipe at once
   spdlog::set_default_logger(std::move(logger));
+  RouteProtobufLogging();
+}
+
+void RouteProtobufLogging() {
+  google::protobuf::SetLogHandler([](google::protobuf::LogLevel level, const char* file, int line,
+                                     const std::string& message) {
+    static LogRateLimiter limiter(10, std::chrono::seconds(10));
+    const LogRateLimiter::Decision d = limiter.Admit(LogRateLimiter::Clock::now());
+    if (d.announce) {
+      spdlog::warn("libprotobuf: further messages suppressed for a while (rate limit)");
+      return;
+    }
+    if (!d.log) return;
+    const auto lvl = level >= google::protobuf::LOGLEVEL_ERROR ? spdlog::level::warn : spdlog::level::info;
+    if (d.dropped_before > 0) {
+      spdlog::log(lvl, "libprotobuf {}:{}: {} ({} similar messages suppressed)", file ? file : "?", line, message,
+                  d.dropped_before);
+    } else {
+      spdlog::log(lvl, "libprotobuf {}:{}: {}", file ? file : "?", line, message);
+    }
+  });
 }
 
 bool SetLogLevel(std::string_view level) {

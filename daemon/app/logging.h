@@ -22,8 +22,13 @@ std::unique_ptr<spdlog::formatter> MakeLogFormatter(bool journal);
 // True when stdout goes to journald (JOURNAL_STREAM is set).
 bool StdoutIsJournal();
 
-// Installs the stdout logger as spdlog's default logger at `level` (an invalid name means info).
+// Installs the stdout logger as spdlog's default logger at `level` (an invalid name means info), and
+// routes libprotobuf's own log lines (e.g. "String field contains invalid UTF-8" for any datagram or
+// request that carries such a string) through it as warnings, at most 10 per 10 s plus one line
+// saying how many were suppressed, so that no peer can flood the log through protobuf.
 void InitLogging(std::string_view level, bool journal);
+// The protobuf part of InitLogging alone (tests).
+void RouteProtobufLogging();
 // Changes the level of the default logger; false for an unknown name (level unchanged).
 bool SetLogLevel(std::string_view level);
 

@@ -6,6 +6,8 @@
 
 #include <sstream>
 
+#include "uwb/v1/device.pb.h"
+
 namespace uwb {
 namespace {
 
@@ -26,6 +28,32 @@ TEST(Logging, JournalLinesHavePriorityPrefixAndNoTimestamp) {
   EXPECT_EQ(LogOnce(true, spdlog::level::err, "e"), "<3>e\n");
   EXPECT_EQ(LogOnce(true, spdlog::level::critical, "c"), "<2>c\n");
   EXPECT_EQ(LogOnce(true, spdlog::level::debug, "d"), "<7>d\n");
+}
+
+// A Hello whose firmware_version is not UTF-8 makes libprotobuf log an error per parse: from the
+// network, at will. Routed through spdlog and rate-limited, 200 of them give at most 11 lines.
+TEST(Logging, ProtobufLinesGoThroughSpdlogRateLimited) {
+  std::ostringstream out;
+  auto logger = std::make_shared<spdlog::logger>("t", std::make_shared<spdlog::sinks::ostream_sink_mt>(out));
+  logger->set_formatter(MakeLogFormatter(true));
+  auto previous = spdlog::default_logger();
+  spdlog::set_default_logger(logger);
+  RouteProtobufLogging();
+  const std::string bad_hello = "\x1a\x01\xff";  // Hello.firmware_version = "\xff"
+  for (int i = 0; i < 200; ++i) {
+    v1::Hello h;
+    EXPECT_FALSE(h.ParseFromString(bad_hello));
+  }
+  logger->flush();
+  spdlog::set_default_logger(previous);
+  const std::string text = out.str();
+  size_t lines = 0;
+  for (char c : text) lines += c == '\n';
+  EXPECT_GE(lines, 2u) << text;
+  EXPECT_LE(lines, 11u) << text;
+  EXPECT_NE(text.find("libprotobuf"), std::string::npos) << text;
+  EXPECT_NE(text.find("suppressed"), std::string::npos) << text;
+  EXPECT_EQ(text.rfind("<4>", 0), 0u) << "a warning, with the journald priority";
 }
 
 TEST(Logging, TerminalLinesHaveTimestampAndLevel) {
