@@ -8,7 +8,7 @@
 // (controls, space, DEL) are skipped: Serve never sees them.
 // Invariants (the confinement rules of static_files.h): a 200 answer is GET/HEAD and its body is one
 // of the files inside the root, never the secret outside it nor the file under a reserved API
-// prefix; a 301 redirect keeps the target's path.
+// prefix; a 301 redirect goes to the canonical directory path plus "/", never protocol-relative.
 #include <unistd.h>
 
 #include <cstdlib>
@@ -125,8 +125,12 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const auto loc = res.find(http::field::location);
     FUZZ_CHECK(loc != res.end(), "a redirect has a Location");
     const std::string_view l(loc->value().data(), loc->value().size());
-    const std::string_view path = target.substr(0, target.find_first_of("?#"));
-    FUZZ_CHECK(l.substr(0, path.size()) == path && l.substr(path.size(), 1) == "/", "redirect to path + '/'");
+    // To the directory's canonical path plus '/', re-encoded: never protocol-relative ("//host",
+    // "/\\host"), which a browser would read as another site.
+    FUZZ_CHECK(!l.empty() && l[0] == '/', "a redirect is to an absolute path");
+    FUZZ_CHECK(l.size() == 1 || (l[1] != '/' && l[1] != '\\'), "a redirect is never protocol-relative");
+    const std::string_view lpath = l.substr(0, l.find_first_of("?#"));
+    FUZZ_CHECK(!lpath.empty() && lpath.back() == '/', "a directory redirect ends with '/'");
   }
   return 0;
 }
