@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+
+#include "tests/support/sqlite_util.h"
 #include <sqlite3.h>
 
 #include <fstream>
@@ -13,20 +15,6 @@ namespace {
 
 using testing_util::MustOpen;
 using testing_util::TempDir;
-
-void RawExec(const std::string& path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(path.c_str(), &db), SQLITE_OK);
-  char* err = nullptr;
-  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
-  sqlite3_free(err);
-  sqlite3_close(db);
-}
-
-std::string Bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
 
 TEST(StoreSchema, MigrationListIsConsistent) {
   ASSERT_EQ(Migrations().size(), static_cast<size_t>(kSchemaVersion));
@@ -55,7 +43,7 @@ TEST(StoreSchema, MigratesVersion1ToCurrentKeepingData) {
   TempDir dir;
   const std::string path = dir.File("v1.db");
   // A database exactly as the first release left it.
-  RawExec(path, std::string("BEGIN;") + Migrations()[0].sql +
+  uwb::testing::RawSql(path, std::string("BEGIN;") + Migrations()[0].sql +
                     "PRAGMA user_version=1;"
                     "INSERT INTO anchors(id, x_m, y_m, z_m, antenna_delay_ticks, created_at_ms,"
                     " updated_at_ms) VALUES('A1', 1.5, 2.5, 3.0, 16400, 10, 10);"
@@ -89,26 +77,26 @@ TEST(StoreSchema, NewerDatabaseIsRefusedAndLeftAlone) {
   TempDir dir;
   const std::string path = dir.File("s.db");
   { ASSERT_TRUE(MustOpen(path)); }
-  RawExec(path, "PRAGMA user_version=99");
-  const std::string before = Bytes(path);
+  uwb::testing::RawSql(path, "PRAGMA user_version=99");
+  const std::string before = uwb::testing::FileBytes(path);
   auto r = Store::Open(path);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("schema version 99"), std::string::npos)
       << r.status().message();
-  EXPECT_EQ(Bytes(path), before);
+  EXPECT_EQ(uwb::testing::FileBytes(path), before);
 }
 
 TEST(StoreSchema, ForeignSqliteFileIsRefused) {
   TempDir dir;
   const std::string path = dir.File("other.db");
-  RawExec(path, "CREATE TABLE notes(x); INSERT INTO notes VALUES(1);");
-  const std::string before = Bytes(path);
+  uwb::testing::RawSql(path, "CREATE TABLE notes(x); INSERT INTO notes VALUES(1);");
+  const std::string before = uwb::testing::FileBytes(path);
   auto r = Store::Open(path);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("not a uwbd store"), std::string::npos);
-  EXPECT_EQ(Bytes(path), before);
+  EXPECT_EQ(uwb::testing::FileBytes(path), before);
 }
 
 TEST(StoreSchema, MissingFileWithoutCreateIsNotFound) {

@@ -1,6 +1,8 @@
 // Process-level tests: the real `uwbd` binary with a temporary state dir, free ports, a fake
 // NOTIFY_SOCKET, real HTTP requests and real signals.
 #include <gtest/gtest.h>
+
+#include "tests/support/sqlite_util.h"
 #include <signal.h>
 #include <sqlite3.h>
 #include <sys/socket.h>
@@ -238,21 +240,6 @@ TEST_F(UwbdProcessTest, BusyHttpPortFailsStartUpWithExit1) {
   ::close(fd);
 }
 
-// Runs raw SQL on the database file (uwbd not running).
-void Sql(const std::string& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  ASSERT_EQ(sqlite3_open(db_path.c_str(), &db), SQLITE_OK);
-  char* err = nullptr;
-  EXPECT_EQ(sqlite3_exec(db, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
-  sqlite3_free(err);
-  sqlite3_close(db);
-}
-
-std::string Bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), {});
-}
-
 TEST_F(UwbdProcessTest, MissingGatewayKeyWithApprovedBoardsRefusesToStartUnlessNewKeyIsAsked) {
   {
     UwbdProcess first(Args(), {});
@@ -261,7 +248,7 @@ TEST_F(UwbdProcessTest, MissingGatewayKeyWithApprovedBoardsRefusesToStartUnlessN
     ASSERT_EQ(first.WaitExit(std::chrono::seconds(2)), 0) << first.output();
   }
   const std::string old_pub = ReadFile(state_dir_ + "/gateway.pub");
-  Sql(state_dir_ + "/uwbd.db",
+  uwb::testing::RawSql(state_dir_ + "/uwbd.db",
       "INSERT INTO devices(device_id, role, public_key, state, short_address, created_at_ms)"
       " VALUES(42, 'tag', zeroblob(32), 'approved', 1, 10)");
   ASSERT_TRUE(std::filesystem::remove(state_dir_ + "/gateway.key"));
@@ -314,7 +301,7 @@ TEST_F(UwbdProcessTest, CorruptDatabaseStopsStartUpBeforeAnyWrite) {
   }
   const std::string db = state_dir_ + "/uwbd.db";
   ASSERT_FALSE(std::filesystem::exists(db + "-wal"));
-  std::string bytes = Bytes(db);
+  std::string bytes = uwb::testing::FileBytes(db);
   const size_t pages = bytes.size() / 4096;
   ASSERT_GT(pages, 4u);
   const size_t page = pages / 2;  // every page of a fresh store is in use (no free list)
@@ -324,7 +311,7 @@ TEST_F(UwbdProcessTest, CorruptDatabaseStopsStartUpBeforeAnyWrite) {
   EXPECT_EQ(uwbd.WaitExit(kStartTimeout), 1) << uwbd.output();
   EXPECT_NE(uwbd.output().find("start-up failed: gateway: "), std::string::npos) << uwbd.output();
   EXPECT_NE(uwbd.output().find("database " + db + " is corrupt"), std::string::npos) << uwbd.output();
-  EXPECT_EQ(Bytes(db), bytes);
+  EXPECT_EQ(uwb::testing::FileBytes(db), bytes);
   EXPECT_FALSE(std::filesystem::exists(db + "-wal"));
   EXPECT_FALSE(std::filesystem::exists(db + "-shm"));
 }

@@ -24,6 +24,7 @@
 #include "core/protocol/frame_header.h"
 #include "tests/gateway/gateway_rig.h"
 #include "tests/gateway/test_board.h"
+#include "tests/support/sqlite_util.h"
 
 namespace uwb::testing {
 namespace {
@@ -232,15 +233,6 @@ TEST(GatewaySecurity, SiteSettingsTheBoardsWouldRefuseAreRefused) {
 
 // --- downlink nonces never repeat, whatever the database went through ---
 
-void Sql(const std::string& db, const std::string& sql) {
-  sqlite3* h = nullptr;
-  ASSERT_EQ(sqlite3_open(db.c_str(), &h), SQLITE_OK);
-  char* err = nullptr;
-  EXPECT_EQ(sqlite3_exec(h, sql.c_str(), nullptr, nullptr, &err), SQLITE_OK) << (err ? err : "");
-  sqlite3_free(err);
-  sqlite3_close(h);
-}
-
 void CopyDb(const std::string& from_dir, const std::string& to_dir) {
   namespace fs = std::filesystem;
   fs::create_directories(to_dir);
@@ -289,12 +281,12 @@ TEST(GatewaySecurity, NoDownlinkKeyNonceRepeatsAcrossRestartsWhateverTheDatabase
   run("first start", [] {});
   CopyDb(rig.options.state_dir, backup);
   run("plain restart", [] {});
-  run("gateway.* settings rows deleted", [&] { Sql(db, "DELETE FROM settings WHERE key LIKE 'gateway.%'"); });
+  run("gateway.* settings rows deleted", [&] { RawSql(db, "DELETE FROM settings WHERE key LIKE 'gateway.%'"); });
   run("epoch row corrupt", [&] {
-    Sql(db, "INSERT OR REPLACE INTO settings VALUES('gateway.downlink_epoch','not a number',0,'test')");
+    RawSql(db, "INSERT OR REPLACE INTO settings VALUES('gateway.downlink_epoch','not a number',0,'test')");
   });
   run("epoch row at the 32-bit maximum", [&] {
-    Sql(db, "INSERT OR REPLACE INTO settings VALUES('gateway.downlink_epoch','4294967295',0,'test')");
+    RawSql(db, "INSERT OR REPLACE INTO settings VALUES('gateway.downlink_epoch','4294967295',0,'test')");
   });
   run("backup restored", [&] { CopyDb(backup, rig.options.state_dir); });
   run("same backup restored again", [&] { CopyDb(backup, rig.options.state_dir); });
