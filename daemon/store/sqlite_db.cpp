@@ -144,17 +144,8 @@ std::unique_ptr<Database> Database::OpenReadOnly(const std::string& path, bool i
 }
 
 std::unique_ptr<Database> Database::Open(const std::string& path, bool create) {
-  sqlite3* db = nullptr;
-  const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
-  const int rc = sqlite3_open_v2(path.c_str(), &db, flags, nullptr);
-  if (rc != SQLITE_OK) {
-    std::string msg = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
-    const int ext = db ? sqlite3_extended_errcode(db) : rc;
-    sqlite3_close_v2(db);
-    throw SqliteError(rc & 0xff, ext, msg);
-  }
-  sqlite3_extended_result_codes(db, 1);
-  return std::unique_ptr<Database>(new Database(db));
+  const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0);
+  return std::unique_ptr<Database>(new Database(OpenWithFlags(path, flags).release()));
 }
 
 Database::~Database() {
