@@ -14,5 +14,6 @@ add_subdirectory(devices)
 add_subdirectory(estimation)
 add_subdirectory(configpush)
 add_subdirectory(ingest)
+add_subdirectory(core)    # the gateway core: event-driven parts (issue 10)
 add_subdirectory(app)
 add_subdirectory(api)   # public API (issue 5): gRPC, REST/JSON, WebSocket, tokens

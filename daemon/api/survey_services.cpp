@@ -1,5 +1,8 @@
 // SitesService and AnchorsService: the site, its floor plan and the anchor survey.
 #include <charconv>
+#include <future>
+#include <memory>
+#include <optional>
 #include <cstdio>
 
 #include "daemon/api/api_services.h"
@@ -83,13 +86,39 @@ std::optional<T> NonZero(T v) {
   return v == T{} ? std::nullopt : std::optional<T>(v);
 }
 
-// The survey changed in the store: an edit without changes makes the gateway reload the survey,
-// rebuild the site config (a new revision if it changed) and push it. No-op without a gateway.
-grpc::Status ReloadGateway(const ApiDeps& d, const std::string& anchor_id, int64_t* revision) {
-  if (d.gateway == nullptr) return grpc::Status::OK;
-  AnchorEdit edit;
-  edit.id = anchor_id;
-  return WaitGateway(d, d.gateway->UpsertAnchor(edit), "config push", revision);
+const StoreStatus& StatusOf(const StoreStatus& s) { return s; }
+template <typename T>
+const StoreStatus& StatusOf(const StoreResult<T>& r) {
+  static const StoreStatus ok;
+  return r.ok() ? ok : r.status();
+}
+
+// Runs a survey change `change(Store&) -> R` (R: StoreStatus or StoreResult<T>). With a gateway it
+// goes through GatewayControl::ChangeSurvey — the write, the survey reload and the new revision as
+// one step, in order with every other change that affects boards — and *revision is the revision
+// after it; without one (no boards) straight on the store. *out is what the store returned.
+template <typename R, typename F>
+grpc::Status ChangeSurvey(const ApiDeps& d, const char* what, F change, std::optional<R>* out, int64_t* revision) {
+  if (d.gateway == nullptr) {
+    auto [st, r] = Call<R>(d, what, std::move(change));
+    UWB_API_RETURN_IF_ERROR(st);
+    *out = std::move(r);
+    return grpc::Status::OK;
+  }
+  auto result = std::make_shared<std::optional<R>>();
+  auto f = d.gateway->ChangeSurvey([change = std::move(change), result](Store& s) -> StoreStatus {
+    result->emplace(change(s));
+    return StatusOf(**result);
+  });
+  // Only once the future is ready is *result ours to read (the store thread wrote it before).
+  if (f.wait_for(d.timeout) != std::future_status::ready) return BackendTimeout(what);
+  const grpc::Status st = WaitGateway(d, std::move(f), what, revision);
+  if (!result->has_value()) return st;  // the gateway failed before the change ran
+  *out = std::move(*result);
+  // A failed store change is returned as the store's error (below); a failure after it (the new
+  // revision) as the gateway's.
+  if (!st.ok() && StatusOf(**out).ok()) return st;
+  return grpc::Status::OK;
 }
 
 // Shortest text that reads back to exactly `v` ("0.81", not "0.81000000000000005").
@@ -234,13 +263,12 @@ grpc::Status AnchorsServiceImpl::CreateAnchor(grpc::ServerContext* ctx, const ap
   f.surveyed_at_ms = NonZero(a.surveyed_at_ms());
   f.method = a.method().empty() ? "api" : a.method();
   f.notes = a.notes();
-  auto [st, r] =
-      Call<StoreResult<AnchorRecord>>(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); });
-  UWB_API_RETURN_IF_ERROR(st);
+  std::optional<StoreResult<AnchorRecord>> r;
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(ChangeSurvey(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); }, &r,
+                                       &revision));
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out->mutable_anchor());
-  int64_t revision = 0;
-  UWB_API_RETURN_IF_ERROR(ReloadGateway(d_, f.id, &revision));
   out->set_config_revision(revision);
   return grpc::Status::OK;
 }
@@ -277,14 +305,18 @@ grpc::Status AnchorsServiceImpl::UpdateAnchor(grpc::ServerContext* ctx, const ap
   all.z_m = board.z_m;
   all.antenna_delay_ticks = board.antenna_delay_ticks;
   all.device_id = board.device_id;
-  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", [id, all, who, expected](Store& s) {
-    return s.UpdateAnchor(id, all, who, expected);
-  });
-  UWB_API_RETURN_IF_ERROR(st);
+  auto update = [id, all, who, expected](Store& s) { return s.UpdateAnchor(id, all, who, expected); };
+  std::optional<StoreResult<AnchorRecord>> r;
+  int64_t revision = 0;
+  if (board_change) {
+    UWB_API_RETURN_IF_ERROR(ChangeSurvey(d_, "update anchor", update, &r, &revision));
+  } else {  // bookkeeping only (site, notes, method): nothing a board sees
+    auto [st, rr] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", update);
+    UWB_API_RETURN_IF_ERROR(st);
+    r = std::move(rr);
+  }
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out->mutable_anchor());
-  int64_t revision = 0;
-  if (board_change) UWB_API_RETURN_IF_ERROR(ReloadGateway(d_, id, &revision));
   out->set_config_revision(revision);
   return grpc::Status::OK;
 }
@@ -296,19 +328,9 @@ grpc::Status AnchorsServiceImpl::DeleteAnchor(grpc::ServerContext* ctx, const ap
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
   const std::string id = req->id();
   const std::optional<int64_t> expected = NonZero(req->expected_version());
-  if (d_.gateway != nullptr) {
-    auto [st, cur] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
-    UWB_API_RETURN_IF_ERROR(st);
-    if (!cur->ok()) return ToGrpc(cur->status());
-    if (expected && cur->value().version != *expected) {
-      return grpc::Status(grpc::StatusCode::FAILED_PRECONDITION,
-                          "anchor " + id + " is at version " + std::to_string(cur->value().version));
-    }
-    return WaitGateway(d_, d_.gateway->DeleteAnchor(id), "delete anchor", nullptr);
-  }
-  auto [st, r] =
-      Call<StoreStatus>(d_, "delete anchor", [id, who, expected](Store& s) { return s.DeleteAnchor(id, who, expected); });
-  UWB_API_RETURN_IF_ERROR(st);
+  std::optional<StoreStatus> r;
+  UWB_API_RETURN_IF_ERROR(ChangeSurvey(
+      d_, "delete anchor", [id, who, expected](Store& s) { return s.DeleteAnchor(id, who, expected); }, &r, nullptr));
   return ToGrpc(*r);
 }
 
@@ -342,12 +364,12 @@ grpc::Status AnchorsServiceImpl::ImportAnchors(grpc::ServerContext* ctx, const a
     }
   }
   if (rows.empty()) return InvalidField("rows", "no anchors to import");
-  auto [st, r] = Call<StoreResult<SurveyImportReport>>(d_, "import anchors", [rows, who](Store& s) {
-    return s.ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, who, "api import");
-  });
-  UWB_API_RETURN_IF_ERROR(st);
+  std::optional<StoreResult<SurveyImportReport>> r;
+  UWB_API_RETURN_IF_ERROR(ChangeSurvey(
+      d_, "import anchors",
+      [rows, who](Store& s) { return s.ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, who, "api import"); },
+      &r, nullptr));
   if (!r->ok()) return ToGrpc(r->status());
-  if (!r->value().added.empty()) UWB_API_RETURN_IF_ERROR(ReloadGateway(d_, r->value().added.front(), nullptr));
   for (const auto& id : r->value().added) out->add_added(id);
   for (const auto& id : r->value().kept_existing) out->add_kept_existing(id);
   return grpc::Status::OK;

@@ -10,14 +10,18 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <future>
 #include <optional>
 #include <string>
 
 #include "core/common/status.h"
+#include "daemon/store/store_status.h"
 #include "daemon/store/store_types.h"
 
 namespace uwb {
+
+class Store;
 
 struct ControlResult {
   StatusCode code = StatusCode::kOk;
@@ -52,6 +56,13 @@ class GatewayControl {
   virtual std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) = 0;
   // Rejects a device (also an approved one: its session is dropped, its address freed).
   virtual std::future<ControlResult> RejectDevice(uint64_t device_id) = 0;
+  // Every change of the survey (add, update, delete, import) goes through here: `change` runs on the
+  // store in order with the other changes; if it succeeds the gateway reloads the survey, makes a
+  // new revision if the boards' config changed, and pushes it. `change` owns what it captures; what
+  // it must report back it writes into state the caller shares with it (e.g. a shared_ptr), read
+  // once the future is ready. Its failure is the future's result.
+  virtual std::future<ControlResult> ChangeSurvey(std::function<StoreStatus(Store&)> change) = 0;
+  // Shorthands for ChangeSurvey: add-or-update of one anchor (who = edit.who), delete (who = "api").
   virtual std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) = 0;
   virtual std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) = 0;
   // Schedule / PHY / filter settings as JSON (daemon/configpush/site_config.h); absent members keep

@@ -1,15 +1,15 @@
-# daemon/ingest: UDP sockets with batched receive, per-source rate limiting, and the Gateway core
-# (sessions, enrollment, estimation, config push, store thread) with its uwbd component.
+# daemon/ingest: UDP sockets with batched receive, per-source rate limiting, and the Gateway: the
+# wiring of daemon/core (asio sockets and timers, gateway and store threads) with its uwbd component.
 find_package(nlohmann_json 3 REQUIRED)
 
 add_library(uwbd_ingest STATIC rate_limiter.cpp udp_socket.cpp)
 target_include_directories(uwbd_ingest PUBLIC ${CMAKE_SOURCE_DIR})
 uwb_warnings(uwbd_ingest)
 
-add_library(uwbd_gateway STATIC gateway.cpp gateway_devices.cpp gateway_status.cpp gateway_component.cpp)
+add_library(uwbd_gateway STATIC gateway.cpp gateway_component.cpp)
 target_include_directories(uwbd_gateway PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_gateway
-  PUBLIC uwbd_ingest uwbd_devices uwbd_estimation uwbd_configpush uwbd_store uwbd_hub uwbd_metrics uwbd_http
+  PUBLIC uwbd_gateway_core uwbd_ingest uwbd_devices uwbd_estimation uwbd_configpush uwbd_store uwbd_hub uwbd_metrics uwbd_http
          uwb_core uwb_proto_cpp Boost::headers Threads::Threads
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
 uwb_warnings(uwbd_gateway)

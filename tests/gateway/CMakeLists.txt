@@ -8,6 +8,7 @@ target_include_directories(uwb_gateway_testutil PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwb_gateway_testutil PUBLIC uwb_core uwb_proto_cpp)
 uwb_warnings(uwb_gateway_testutil)
 
+uwb_add_test(NAME gateway_core_test SOURCES gateway_core_test.cpp LIBS uwbd_gateway_core uwb_gateway_testutil)
 uwb_add_test(NAME gateway_stall_test SOURCES gateway_stall_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
              LABELS integration)
 uwb_add_test(NAME gateway_security_test SOURCES gateway_security_test.cpp LIBS uwbd_gateway uwb_gateway_testutil

@@ -150,6 +150,10 @@ v1::Uplink TestBoard::RangeUplink(uint32_t round, uint64_t board_ns,
 }
 
 bool TestBoard::Send(const std::vector<uint8_t>& d) {
+  if (outbox_) {
+    outbox_(d);
+    return true;
+  }
   return ::sendto(fd_, d.data(), d.size(), 0, reinterpret_cast<const sockaddr*>(&gateway_), sizeof gateway_) ==
          ssize_t(d.size());
 }
@@ -157,7 +161,6 @@ bool TestBoard::Send(const std::vector<uint8_t>& d) {
 bool TestBoard::Receive(v1::Downlink* out, int timeout_ms) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(timeout_ms);
   std::array<uint8_t, 2048> buf{};
-  std::array<uint8_t, kMaxDatagramBytes> plain{};
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0) return false;
@@ -165,40 +168,44 @@ bool TestBoard::Receive(v1::Downlink* out, int timeout_ms) {
     if (::poll(&p, 1, int(left.count())) <= 0) return false;
     const ssize_t n = ::recv(fd_, buf.data(), buf.size(), 0);
     if (n <= 0) continue;
-    const std::span<const uint8_t> datagram(buf.data(), size_t(n));
-    FrameHeader h;
-    if (ParseFrameHeader(datagram, &h) == HeaderError::kNone && !h.sealed()) {
-      FrameOpener unsealed(Direction::kDownlink);
-      const OpenedFrame f = unsealed.Open(datagram, plain);
-      v1::Downlink d;
-      if (f.kind == OpenedFrame::Kind::kChallenge && d.ParseFromArray(plain.data(), int(f.payload_size))) {
-        last_challenge_bytes_ = size_t(n);
-        if (HandleChallenge(d)) continue;
-      }
-      ++rejected_;
-      continue;
-    }
-    OpenedFrame f;
-    if (candidate_) {
-      FrameOpener c(Direction::kDownlink);
-      c.SetSession(device_id_, candidate_->rx);
-      f = c.Open(datagram, plain);
-      if (f.ok()) {  // the gateway proved the candidate: it is the session now
-        opener_ = c;
-        session_ = *candidate_;
-        sealer_ = FrameSealer(Direction::kUplink, device_id_, session_.tx, sealer_.next_counter());
-        candidate_.reset();
-        ++sessions_;
-      }
-    }
-    if (!f.ok()) f = opener_.Open(datagram, plain);
-    if (f.kind != OpenedFrame::Kind::kSealed || !out->ParseFromArray(plain.data(), int(f.payload_size))) {
-      ++rejected_;
-      continue;
-    }
-    downlink_nonces_.emplace_back(session_.rx, f.header.counter);
-    return true;
+    if (Accept(std::span<const uint8_t>(buf.data(), size_t(n)), out)) return true;
   }
+}
+
+bool TestBoard::Accept(std::span<const uint8_t> datagram, v1::Downlink* out) {
+  std::array<uint8_t, kMaxDatagramBytes> plain{};
+  FrameHeader h;
+  if (ParseFrameHeader(datagram, &h) == HeaderError::kNone && !h.sealed()) {
+    FrameOpener unsealed(Direction::kDownlink);
+    const OpenedFrame f = unsealed.Open(datagram, plain);
+    v1::Downlink d;
+    if (f.kind == OpenedFrame::Kind::kChallenge && d.ParseFromArray(plain.data(), int(f.payload_size))) {
+      last_challenge_bytes_ = datagram.size();
+      if (HandleChallenge(d)) return false;
+    }
+    ++rejected_;
+    return false;
+  }
+  OpenedFrame f;
+  if (candidate_) {
+    FrameOpener c(Direction::kDownlink);
+    c.SetSession(device_id_, candidate_->rx);
+    f = c.Open(datagram, plain);
+    if (f.ok()) {  // the gateway proved the candidate: it is the session now
+      opener_ = c;
+      session_ = *candidate_;
+      sealer_ = FrameSealer(Direction::kUplink, device_id_, session_.tx, sealer_.next_counter());
+      candidate_.reset();
+      ++sessions_;
+    }
+  }
+  if (!f.ok()) f = opener_.Open(datagram, plain);
+  if (f.kind != OpenedFrame::Kind::kSealed || !out->ParseFromArray(plain.data(), int(f.payload_size))) {
+    ++rejected_;
+    return false;
+  }
+  downlink_nonces_.emplace_back(session_.rx, f.header.counter);
+  return true;
 }
 
 bool TestBoard::ReceiveItem(v1::DownlinkMessage::ItemCase item_case, v1::DownlinkMessage* out, int timeout_ms) {

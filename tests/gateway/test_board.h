@@ -5,12 +5,15 @@
 // answered with the proof, and the first downlink that opens under its keys makes them the
 // session (SealedFrame() then seals with them). Before any session, SealedFrame() seals with the
 // static crypto_kx keys (what a protocol-1 board would use): frames no gateway session opens.
-// Blocking UDP on loopback. Not thread-safe.
+// Blocking UDP on loopback, or in memory (set_outbox + Accept: the deterministic harness,
+// tests/gateway/gateway_harness.h). Not thread-safe.
 #pragma once
 
 #include <netinet/in.h>
 
 #include <cstdint>
+#include <functional>
+#include <span>
 #include <optional>
 #include <string>
 #include <utility>
@@ -43,7 +46,13 @@ class TestBoard {
   std::vector<uint8_t> SealedFrame(const v1::Uplink& uplink);
   static v1::Uplink RangeUplink(uint32_t round, uint64_t board_ns, const std::vector<std::pair<uint32_t, float>>& ranges);
 
+  // Sends to the gateway's UDP port, or hands the datagram to the outbox if one is set.
   bool Send(const std::vector<uint8_t>& datagram);
+  // In-memory mode: every datagram Send() would send (the handshake's proof too) goes to `outbox`.
+  void set_outbox(std::function<void(const std::vector<uint8_t>&)> outbox) { outbox_ = std::move(outbox); }
+  // One downlink datagram received: a Challenge is answered (through Send), a sealed downlink that
+  // opens fills *out and returns true; anything else is counted in rejected().
+  bool Accept(std::span<const uint8_t> datagram, v1::Downlink* out);
   // Waits up to `timeout_ms` for a downlink that opens with the session keys; false on timeout.
   // Undecodable or rejected datagrams are skipped and counted in rejected().
   bool Receive(v1::Downlink* out, int timeout_ms);
@@ -86,6 +95,7 @@ class TestBoard {
   size_t last_challenge_bytes_ = 0;
   std::vector<uint8_t> last_proof_;
   std::vector<std::pair<SessionKey, uint64_t>> downlink_nonces_;
+  std::function<void(const std::vector<uint8_t>&)> outbox_;
 };
 
 }  // namespace uwb::testing

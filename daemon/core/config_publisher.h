@@ -1,0 +1,125 @@
+// ConfigPublisher: what the boards are configured with, and getting it to them — the site settings
+// (schedule, PHY, filter), the survey cache, the TDMA plan, config revisions, and every board's push
+// with retransmission (RetryBackoff) until its ConfigAck.
+//
+// A revision is made (durably, through the StoreExecutor) whenever the site config a board would
+// get changes: survey edits, approvals and rejections (the anchor list and the tag count), site
+// settings. Every approved board with a session is then pushed the new revision; a board that
+// refused a revision is not pushed that revision again; a Heartbeat reporting an older revision
+// restarts the push. Operator changes that affect boards all come through here (ChangeSurvey,
+// SetSiteSettings, DevicesChanged), one at a time (GatewayCore's control queue).
+//
+// Calls: DeviceRegistry (devices, records, SendDownlink), TagTracking (anchor table, filter
+// settings), StoreExecutor. Time: explicit Now on events, the Clock only in store completions.
+// Thread-safety: none; the core thread only.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <unordered_map>
+#include <unordered_set>
+#include <vector>
+
+#include "daemon/configpush/retry_backoff.h"
+#include "daemon/configpush/site_config.h"
+#include "daemon/configpush/tdma_plan.h"
+#include "daemon/core/clock.h"
+#include "daemon/core/device_registry.h"
+#include "daemon/core/store_executor.h"
+#include "daemon/core/tag_tracking.h"
+
+namespace uwb {
+
+class Counter;
+class Gauge;
+class MetricsRegistry;
+
+class ConfigPublisher {
+ public:
+  using Done = std::function<void(ControlResult)>;
+  // A survey change run on the store (add, update, delete, import); its output stays with the caller.
+  using SurveyChange = std::function<StoreStatus(Store&)>;
+
+  ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registry, TagTracking& tracking, StoreExecutor& store,
+                  const Clock& clock, MetricsRegistry& metrics);
+
+  // Start-up, before any thread runs (after DeviceRegistry::Load): site settings, survey and latest
+  // revision from `store`; a new revision there if the site config changed since.
+  StoreStatus Load(Store& store, const Now& now);
+
+  int64_t revision() const { return revision_; }
+  const SiteSettings& site() const { return site_; }
+  size_t anchor_rows() const { return anchors_.size(); }
+
+  // Operator changes (`done` once durable).
+  void ChangeSurvey(SurveyChange change, Done done);
+  void SetSiteSettings(const std::string& json, Done done);
+  // Devices were approved or rejected: refresh the anchor table; a new revision if the config changed.
+  void DevicesChanged(Done done);
+
+  // Boards.
+  void StartPush(GatewayDevice& dev, const Now& now);
+  void OnConfigAck(GatewayDevice& dev, const v1::ConfigAck& ack);
+  void OnHeartbeat(GatewayDevice& dev, const v1::Heartbeat& hb, const Now& now);
+  void Forget(uint64_t id);  // rejected: no more pushes
+  // Retransmissions that are due.
+  void Tick(const Now& now);
+  // Monotonic time of the next retransmission (INT64_MAX: none).
+  int64_t next_due_ns() const;
+  void RefreshMetrics();
+
+  // The push a board would get now (tests, diagnostics): revision 0 = none yet.
+  struct PushState {
+    int64_t pushing_revision = 0;
+    RetryBackoff backoff{BackoffOptions{}};
+    int64_t refused_revision = 0;
+    int64_t reported_revision = 0;  // Heartbeat.config_revision
+  };
+  const PushState* push_state(uint64_t id) const;
+
+ private:
+  struct Candidate {
+    v1::ConfigPush config;
+    std::string bytes;
+    std::string summary;
+    TdmaPlan plan;
+    size_t anchors = 0;
+    uint32_t tags = 0;
+  };
+  PushState& StateOf(uint64_t id);
+  void ApplyAnchorTable();
+  const GatewayDevice* AnchorBoard(const AnchorRecord& a) const;
+  bool BuildConfig(const SiteSettings& site, Candidate* out) const;  // false: same as the current revision
+  void AdoptRevision(int64_t revision, Candidate&& c, const Now& now);
+  void RebuildConfig(Done done);
+  void SendPush(GatewayDevice& dev, const PushState& st);
+  void EnsurePushes(const Now& now);
+
+  BackoffOptions backoff_;
+  DeviceRegistry& registry_;
+  TagTracking& tracking_;
+  StoreExecutor& store_;
+  const Clock& clock_;
+
+  SiteSettings site_;
+  std::vector<AnchorRecord> anchors_;  // survey, by id
+  v1::ConfigPush site_config_;
+  std::string site_config_bytes_;
+  int64_t revision_ = 0;
+  std::unordered_map<uint64_t, PushState> push_;
+  std::unordered_set<uint64_t> pushing_;
+  v1::Downlink downlink_;
+
+  Counter* pushes_sent_ = nullptr;
+  Counter* acks_ = nullptr;
+  Counter* refused_ = nullptr;
+  Gauge* lagging_ = nullptr;
+  Gauge* refused_devices_ = nullptr;
+  Gauge* revision_metric_ = nullptr;
+};
+
+// The survey change of an AnchorEdit (GatewayControl::UpsertAnchor): update, or add with x, y, z.
+StoreStatus ApplyAnchorEdit(Store& store, const AnchorEdit& e);
+
+}  // namespace uwb

@@ -1,0 +1,116 @@
+// GatewayCore: the gateway's logic as one single-threaded object driven by events, each with an
+// explicit Now — a datagram, a tick, an operator change, a store completion — over an injected
+// Clock, DatagramTransport and StoreExecutor. It owns the parts and routes between them:
+//
+//   datagram -> FrameIntake -> DeviceRegistry (Hello, handshake proof, session, approval)
+//                           -> TagTracking (RangeReport, PositionReport) -> PositionHub, HistoryBatcher
+//                           -> ConfigPublisher (ConfigAck, Heartbeat) -> DeviceRegistry::SendDownlink
+//   operator change -> ControlQueue -> DeviceRegistry / ConfigPublisher -> StoreExecutor -> completion
+//   tick -> HistoryBatcher (store batches), ConfigPublisher (retransmissions), TagTracking
+//           (cross-check ageing), DeviceRegistry (handshake expiry), metrics
+//
+// The same object runs in uwbd (daemon/ingest/gateway.h wires it to asio sockets, timers and the
+// store thread) and in the deterministic tests (tests/gateway/gateway_harness.h: fake clock,
+// in-memory transport, a store executor that stalls or fails on purpose).
+// Thread-safety: none. Every call, and every StoreJob completion, on one thread.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <optional>
+#include <string>
+
+#include "core/protocol/session_keys.h"
+#include "daemon/configpush/retry_backoff.h"
+#include "daemon/core/clock.h"
+#include "daemon/core/config_publisher.h"
+#include "daemon/core/control_queue.h"
+#include "daemon/core/datagram_transport.h"
+#include "daemon/core/device_registry.h"
+#include "daemon/core/drop_counters.h"
+#include "daemon/core/frame_intake.h"
+#include "daemon/core/history_batcher.h"
+#include "daemon/core/store_executor.h"
+#include "daemon/core/tag_tracking.h"
+#include "daemon/ingest/rate_limiter.h"
+
+namespace uwb {
+
+class MetricsRegistry;
+class PositionHub;
+
+struct GatewayCoreOptions {
+  EnrollMode enroll = EnrollMode::kManual;
+  RateLimitOptions rate_limit;                     // all datagrams, per source address
+  RateLimitOptions hello_rate_limit{5, 20, 4096};  // Hellos and answers to unauthenticated frames, per source
+  size_t max_pending_devices = 1024;
+  uint32_t auto_approve_per_minute = 10;
+  uint32_t auto_approve_max_total = 100;
+  BackoffOptions backoff;                          // ConfigPush retransmission
+  HistoryOptions history;
+};
+
+class GatewayCore final : private RegistryListener {
+ public:
+  using Done = std::function<void(ControlResult)>;
+  static constexpr int64_t kSlowTickNs = 200'000'000;  // cross-check ageing, handshake expiry, metrics
+
+  GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key, const Clock& clock,
+              DatagramTransport& transport, StoreExecutor& store, MetricsRegistry& metrics, PositionHub& hub);
+  ~GatewayCore() override;
+  GatewayCore(const GatewayCore&) = delete;
+  GatewayCore& operator=(const GatewayCore&) = delete;
+
+  // Start-up, before any event: devices, site settings, survey and the latest revision from
+  // `store` (used directly: nothing else runs yet); a new revision if the site config changed.
+  StoreStatus Load(Store& store, const Now& now);
+
+  void OnDatagram(const ReceivedDatagram& d, const Now& now);
+  // Housekeeping due at `now`. Returns the monotonic time of the next thing due (call again by then).
+  int64_t OnTick(const Now& now);
+  // Hands the pending position history and last-seen times to the store now (shutdown).
+  void Flush(const Now& now);
+
+  // Operator changes, run one at a time in order; `done` on this thread once durable, with the
+  // latest revision. (GatewayControl's contract, daemon/devices/gateway_control.h.)
+  void ApproveDevice(uint64_t id, std::optional<DeviceRole> role, Done done);
+  void RejectDevice(uint64_t id, Done done);
+  void ChangeSurvey(ConfigPublisher::SurveyChange change, Done done);
+  void UpsertAnchor(const AnchorEdit& edit, Done done);
+  void DeleteAnchor(const std::string& anchor_id, Done done);
+  void SetSiteSettings(const std::string& json, Done done);
+  void SendCommand(uint64_t id, BoardCommand command, uint32_t duration_ms, Done done);
+  void SetEnrollMode(EnrollMode mode) { registry_.set_enroll_mode(mode); }
+  void SetHistoryOptions(const HistoryOptions& options) { history_.set_options(options); }
+
+  int64_t revision() const { return publisher_.revision(); }
+  uint64_t dropped(DropReason r) const { return drops_.value(r); }
+  const DeviceRegistry& registry() const { return registry_; }
+  const ConfigPublisher& publisher() const { return publisher_; }
+  const TagTracking& tracking() const { return tracking_; }
+  const HistoryBatcher& history() const { return history_; }
+  void RefreshMetrics();
+
+ private:
+  // RegistryListener
+  void OnApprovedSession(GatewayDevice& dev, const Now& now) override;
+  void AutoApprove(uint64_t device_id) override;
+
+  void Control(std::function<void(Done)> op, Done done);
+  void Approve(uint64_t id, std::optional<DeviceRole> role, Done done);
+  void Reject(uint64_t id, Done done);
+  void HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t rx_ns, const Now& now);
+
+  const Clock& clock_;
+  DropCounters drops_;
+  SourceRateLimiter hello_limiter_;
+  HistoryBatcher history_;
+  TagTracking tracking_;
+  DeviceRegistry registry_;
+  ConfigPublisher publisher_;
+  FrameIntake intake_;
+  ControlQueue control_;
+  int64_t last_slow_tick_ns_ = INT64_MIN / 2;
+};
+
+}  // namespace uwb

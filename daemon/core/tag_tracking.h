@@ -1,0 +1,57 @@
+// TagTracking: the gateway's own view of every tag. RangeReports feed the server EKF
+// (daemon/estimation/server_estimator.h); PositionReports (the tag's own estimate) feed its
+// cross-check. Every update goes to the PositionHub (live API/WebSocket) and every valid estimate
+// to the HistoryBatcher. Cross-check state changes are logged and counted.
+// Time: rx_ns is the datagram's kernel receive time (wall clock); Tick takes the core's Now.
+// The latency histogram (uwbd_estimator_latency_seconds) measures CPU time with steady_clock: it is
+// a metric, not state. Thread-safety: none; the core thread only. Memory: buffers reused per report.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <span>
+#include <vector>
+
+#include "daemon/core/clock.h"
+#include "daemon/core/history_batcher.h"
+#include "daemon/estimation/server_estimator.h"
+#include "uwb/v1/device.pb.h"
+
+namespace uwb {
+
+class Counter;
+class Histogram;
+class MetricsRegistry;
+class PositionHub;
+
+class TagTracking {
+ public:
+  TagTracking(MetricsRegistry& metrics, PositionHub& hub, HistoryBatcher& history);
+
+  void SetAnchors(std::span<const EstimatorAnchor> anchors) { estimator_.SetAnchors(anchors); }
+  void SetFilterSettings(const FilterSettings& settings) { estimator_.SetFilterSettings(settings); }
+  void OnRangeReport(uint64_t tag, const v1::RangeReport& r, int64_t rx_ns);
+  void OnPositionReport(uint64_t tag, const v1::PositionReport& r, int64_t rx_ns);
+  // Ages the cross-check of tags whose reports stopped.
+  void Tick(const Now& now);
+  void Forget(uint64_t tag) {
+    estimator_.Forget(tag);
+    tracked_.store(estimator_.tag_count(), std::memory_order_relaxed);
+  }
+  size_t tag_count() const { return estimator_.tag_count(); }
+  const ServerEstimator& estimator() const { return estimator_; }
+
+ private:
+  ServerEstimator estimator_;
+  PositionHub& hub_;
+  HistoryBatcher& history_;
+  std::vector<ServerRange> ranges_;
+  PositionUpdate update_;
+  Counter* ranges_metric_ = nullptr;
+  Counter* position_reports_ = nullptr;
+  Counter* cross_events_ = nullptr;
+  Histogram* latency_ = nullptr;
+  std::atomic<size_t> tracked_{0};  // read by the /metrics gauge on another thread
+};
+
+}  // namespace uwb

@@ -1,0 +1,451 @@
+// The gateway core's behaviour at its seams, deterministically: GatewayCore on a real SQLite file
+// with a fake clock, an in-memory network and a store executor the test runs, stalls and fails
+// (tests/gateway/gateway_harness.h). No threads, no sockets, no sleeps: every step is at a time
+// the test chose, so each of these runs the same way every time.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <vector>
+
+#include "core/protocol/frame_header.h"
+#include "tests/gateway/gateway_harness.h"
+
+namespace uwb::testing {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kS = 1'000'000'000;
+constexpr uint64_t kTag = 0xDECA0000000000A1ull;
+using Item = v1::DownlinkMessage;
+
+struct Site {
+  Site() {
+    EXPECT_TRUE(ProtocolInit().ok());
+    EXPECT_TRUE(GenerateKeyPair(&key).ok());
+  }
+  GatewayCoreOptions Options(EnrollMode mode) const {
+    GatewayCoreOptions o;
+    o.enroll = mode;
+    o.rate_limit = RateLimitOptions{1e6, 1e6, 1024};
+    return o;
+  }
+  TempDir dir{"uwbd-core"};
+  KeyPair key;
+};
+
+v1::Uplink AckOf(uint32_t revision) {
+  v1::Uplink up;
+  auto* a = up.add_items()->mutable_config_ack();
+  a->set_revision(revision);
+  a->set_result(v1::CONFIG_RESULT_APPLIED);
+  return up;
+}
+
+// A RangeReport: always published to the hub once handled (with or without anchors).
+v1::Uplink Ranges(uint32_t round) { return TestBoard::RangeUplink(round, uint64_t(round) * 100'000'000, {{1, 2.f}, {2, 3.f}}); }
+
+v1::Uplink PositionUplink(uint64_t board_ns, double x) {
+  v1::Uplink up;
+  auto* p = up.add_items()->mutable_position_report();
+  p->set_timestamp_ns(board_ns);
+  p->set_x_m(x);
+  p->set_y_m(2);
+  p->set_z_m(1);
+  p->set_cov_xx(0.01f);
+  p->set_cov_yy(0.01f);
+  p->set_cov_zz(0.04f);
+  return up;
+}
+
+// Hello -> Challenge -> proof -> (enroll=auto) approved -> Welcome ACCEPTED + ConfigPush.
+// Returns the pushed revision (not acked).
+uint32_t EnrolAuto(GatewayHarness& g, TestBoard& board, v1::Role role = v1::ROLE_TAG) {
+  EXPECT_TRUE(board.Send(board.HelloFrame(role)));
+  g.Pump();
+  auto welcome = g.Take(board.device_id(), Item::kWelcome);
+  EXPECT_FALSE(welcome.empty());
+  if (!welcome.empty()) {
+    EXPECT_EQ(welcome.back().welcome().result(), v1::ENROLLMENT_RESULT_ACCEPTED);
+  }
+  const auto pushes = g.Take(board.device_id(), Item::kConfigPush);
+  EXPECT_EQ(pushes.size(), 1u);
+  g.received[board.device_id()].clear();
+  return pushes.empty() ? 0u : pushes.back().config_push().revision();
+}
+
+std::vector<uint32_t> PushedRevisions(GatewayHarness& g, uint64_t id) {
+  std::vector<uint32_t> out;
+  for (const auto& m : g.Take(id, Item::kConfigPush)) out.push_back(m.config_push().revision());
+  return out;
+}
+
+double Dropped(const GatewayHarness& g, DropReason r) { return double(g.core->dropped(r)); }
+
+TEST(GatewayCore, EnrolmentPendingApprovedConfiguredAndDurable) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kManual));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  EXPECT_EQ(tag.challenges(), 1u);
+  auto welcome = g.Take(kTag, Item::kWelcome);
+  ASSERT_EQ(welcome.size(), 1u);
+  EXPECT_EQ(welcome[0].welcome().result(), v1::ENROLLMENT_RESULT_PENDING);
+  auto stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->state, DeviceState::kPending);
+  EXPECT_EQ(stored->public_key, tag.key().public_key);
+
+  // A pending board's data is dropped, not tracked.
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(Ranges(1))));
+  g.Pump();
+  EXPECT_EQ(Dropped(g, DropReason::kNotApproved), 1);
+  EXPECT_EQ(g.hub.published(), 0u);
+
+  auto r = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(kTag, std::nullopt, done); });
+  ASSERT_TRUE(r.has_value());
+  ASSERT_TRUE(r->ok()) << r->message;
+  welcome = g.Take(kTag, Item::kWelcome);
+  ASSERT_EQ(welcome.size(), 1u);
+  EXPECT_EQ(welcome[0].welcome().result(), v1::ENROLLMENT_RESULT_ACCEPTED);
+  EXPECT_EQ(welcome[0].welcome().role(), v1::ROLE_TAG);
+  EXPECT_NE(welcome[0].welcome().short_address(), 0u);
+  const int64_t rev = r->revision;
+  ASSERT_GT(rev, 0);
+  EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{uint32_t(rev)});
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(uint32_t(rev)))));
+  g.Pump();
+  stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->state, DeviceState::kApproved);
+  EXPECT_EQ(stored->acked_revision.value_or(0), rev);
+  // Acked: no retransmission however long we wait.
+  const uint64_t sent = g.net.sent_down;
+  g.Run(60 * kS, 500 * kMs);
+  EXPECT_EQ(g.net.sent_down, sent);
+  // Now its data counts.
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(Ranges(2))));
+  g.Pump();
+  EXPECT_EQ(g.hub.published(), 1u);
+}
+
+TEST(GatewayCore, AChangedBoardKeyIsRefusedAndTheEnrolledBoardKeepsItsSession) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  EnrolAuto(g, tag);
+
+  TestBoard other(kTag, 99, site.key.public_key, 0);  // same id, another key
+  g.Attach(other, 2);
+  ASSERT_TRUE(other.Send(other.HelloFrame(v1::ROLE_TAG)));
+  ASSERT_TRUE(other.Send(other.SealedFrame(Ranges(1))));
+  g.Pump();
+  EXPECT_EQ(Dropped(g, DropReason::kKeyMismatch), 1);
+  EXPECT_EQ(other.challenges(), 0u);
+  EXPECT_TRUE(g.received[kTag].empty());
+  EXPECT_EQ(g.hub.published(), 0u);
+  auto stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->public_key, tag.key().public_key);
+
+  // The enrolled board still hears commands at its own address.
+  auto r = g.Control([](GatewayCore& c, auto done) { c.SendCommand(kTag, BoardCommand::kIdentify, 100, done); });
+  ASSERT_TRUE(r.has_value() && r->ok());
+  const auto cmds = g.Take(kTag, Item::kCommand);
+  ASSERT_EQ(cmds.size(), 1u);
+  EXPECT_EQ(cmds[0].command().command_id(), r->command_id);
+}
+
+TEST(GatewayCore, FramesReplayedAcrossARestartAreNeverHandled) {
+  Site site;
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  std::vector<std::vector<uint8_t>> captured;
+  std::vector<uint8_t> proof;
+  {
+    GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+    g.Attach(tag, 1);
+    const uint32_t rev = EnrolAuto(g, tag);
+    proof = tag.last_proof();
+    ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev))));
+    for (int i = 0; i < 3; ++i) {
+      captured.push_back(tag.SealedFrame(Ranges(uint32_t(i))));
+      ASSERT_TRUE(tag.Send(captured.back()));
+    }
+    g.Pump();
+    EXPECT_EQ(g.hub.published(), 3u);
+  }
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  g.Attach(tag, 1);
+  // Replayed from the board's address and from another: no session opens them.
+  for (const auto& f : captured) g.Inject(f, FakeAddress(1));
+  for (const auto& f : captured) g.Inject(f, FakeAddress(66));
+  g.Inject(proof, FakeAddress(66));
+  g.Pump();
+  EXPECT_EQ(g.hub.published(), 0u);
+  EXPECT_EQ(Dropped(g, DropReason::kNoSession), 7);
+  // The board is asked (rate-limited, per source) to say Hello; the attacker's address gets at most
+  // as many bytes as it sent.
+  EXPECT_GE(tag.hello_requests(), 1u);
+  size_t stray_bytes = 0;
+  for (const auto& d : g.stray) stray_bytes += d.bytes.size();
+  EXPECT_LE(stray_bytes, captured.size() * captured[0].size() + proof.size());
+
+  // The board makes a new session; the old frames still never count, new ones do.
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  EXPECT_EQ(tag.sessions(), 2u);
+  for (const auto& f : captured) g.Inject(f, FakeAddress(1));
+  g.Pump();
+  EXPECT_EQ(g.hub.published(), 0u);
+  EXPECT_EQ(Dropped(g, DropReason::kAuthFailed) + Dropped(g, DropReason::kReplayed), 3);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(Ranges(10))));
+  g.Pump();
+  EXPECT_EQ(g.hub.published(), 1u);
+}
+
+TEST(GatewayCore, PushRetriesWithBackoffOverALossyLinkUntilAcked) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  const uint32_t rev1 = EnrolAuto(g, tag);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
+  g.Pump();
+
+  // The next revision's first 4 transmissions are lost.
+  std::vector<int64_t> sent_at;
+  int lost = 0;
+  g.net.lose_down = [&](const Datagram&) {
+    sent_at.push_back(g.clock().now().mono_ns);
+    return lost++ < 4;
+  };
+  auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
+  ASSERT_TRUE(r.has_value() && r->ok()) << (r ? r->message : "not done");
+  const uint32_t rev2 = uint32_t(r->revision);
+  ASSERT_GT(rev2, rev1);
+  std::vector<uint32_t> got;
+  for (int i = 0; i < 20 * 100 && got.empty(); ++i) {
+    g.Run(10 * kMs, 10 * kMs);
+    got = PushedRevisions(g, kTag);
+  }
+  ASSERT_EQ(got, std::vector<uint32_t>{rev2});
+  ASSERT_EQ(sent_at.size(), 5u);
+  // Retries after ~0.5, 1, 2, 4 s (each +/-20 % jitter, 10 ms ticks).
+  const double expected[] = {0.5, 1, 2, 4};
+  for (size_t i = 1; i < sent_at.size(); ++i) {
+    const double gap = double(sent_at[i] - sent_at[i - 1]) / kS;
+    EXPECT_GE(gap, expected[i - 1] * 0.8 - 0.011) << i;
+    EXPECT_LE(gap, expected[i - 1] * 1.2 + 0.011) << i;
+  }
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev2))));
+  g.Pump();
+  const size_t after_ack = sent_at.size();
+  g.Run(120 * kS, 100 * kMs);
+  EXPECT_EQ(sent_at.size(), after_ack);
+  auto stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->acked_revision.value_or(0), rev2);
+}
+
+TEST(GatewayCore, AnAckOfARevisionAlreadyReplacedKeepsTheNewOnePushing) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  const uint32_t rev1 = EnrolAuto(g, tag);
+  auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
+  ASSERT_TRUE(r.has_value() && r->ok());
+  const uint32_t rev2 = uint32_t(r->revision);
+  EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{rev2});
+  // The ack of the old revision arrives now.
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
+  g.Pump();
+  auto stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->acked_revision.value_or(0), rev1);
+  // rev2 is still unacked: it keeps being retransmitted.
+  g.Run(2 * kS);
+  const auto again = PushedRevisions(g, kTag);
+  ASSERT_FALSE(again.empty());
+  for (uint32_t v : again) EXPECT_EQ(v, rev2);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev2))));
+  // A late duplicate of the old ack does not lower what is recorded.
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
+  g.Pump();
+  g.Run(60 * kS, 200 * kMs);
+  EXPECT_TRUE(PushedRevisions(g, kTag).empty());
+  stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->acked_revision.value_or(0), rev2);
+}
+
+TEST(GatewayCore, AStoreStalledFor10SecondsDelaysDurableWorkButNotIngest) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  const uint32_t rev1 = EnrolAuto(g, tag);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
+  g.Pump();
+
+  g.executor->set_stalled(true);
+  std::optional<ControlResult> settings;
+  g.core->SetSiteSettings(R"({"rate_hz":4})", [&](ControlResult r) { settings = r; });
+  TestBoard late(kTag + 1, 4, site.key.public_key, 0);  // a new board whose Hello needs the store
+  g.Attach(late, 2);
+  ASSERT_TRUE(late.Send(late.HelloFrame(v1::ROLE_TAG)));
+  for (int i = 0; i < 100; ++i) {  // 10 s of tag positions at 10 Hz
+    g.clock().Advance(100 * kMs);
+    v1::Uplink up = Ranges(uint32_t(i));
+    *up.add_items() = PositionUplink(uint64_t(i) * 100'000'000, 1.0 + 0.01 * i).items(0);
+    ASSERT_TRUE(tag.Send(tag.SealedFrame(up)));
+    g.Tick();
+  }
+  EXPECT_EQ(g.hub.published(), 100u);  // every report handled while the store was stuck
+  EXPECT_FALSE(settings.has_value());  // not acknowledged before it is durable
+  EXPECT_TRUE(g.received[late.device_id()].empty());
+  EXPECT_GT(g.executor->queued(), 30u);  // ~40 history batches and the two writes, in order
+
+  g.executor->set_stalled(false);
+  g.Pump();
+  ASSERT_TRUE(settings.has_value());
+  EXPECT_TRUE(settings->ok()) << settings->message;
+  EXPECT_GT(settings->revision, rev1);
+  EXPECT_EQ(g.Take(late.device_id(), Item::kWelcome).size(), 1u);
+  g.core->Flush(g.clock().now());
+  g.Pump();
+  auto samples = g.store->QueryPositions(kTag, 0, INT64_MAX, 1000, PositionSource::kTag);
+  ASSERT_TRUE(samples.ok());
+  EXPECT_EQ(samples->size(), 100u);  // nothing lost
+}
+
+TEST(GatewayCore, AFailedStoreWriteFailsTheChangeAndLosesNothingStored) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kManual));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+
+  // The pending-board write fails: the board is not created, the datagram counted.
+  g.executor->FailNext(1, StoreStatus(StatusCode::kUnavailable, "disk gone"));
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  EXPECT_EQ(Dropped(g, DropReason::kStoreError), 1);
+  EXPECT_EQ(g.core->registry().Find(kTag), nullptr);
+  EXPECT_EQ(g.store->GetDevice(kTag).status().code(), StatusCode::kNotFound);
+  // Its next Hello works.
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  ASSERT_EQ(g.Take(kTag, Item::kWelcome).size(), 1u);
+
+  // The approval's write fails: the operator sees the store's error; nothing changed anywhere.
+  g.executor->FailNext(1, StoreStatus(StatusCode::kUnavailable, "disk gone"));
+  auto r = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(kTag, std::nullopt, done); });
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->code, StatusCode::kUnavailable);
+  EXPECT_EQ(r->message, "disk gone");
+  EXPECT_EQ(g.core->registry().Find(kTag)->record.state, DeviceState::kPending);
+  EXPECT_EQ(g.store->GetDevice(kTag)->state, DeviceState::kPending);
+  EXPECT_TRUE(g.Take(kTag, Item::kWelcome).empty());
+  r = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(kTag, std::nullopt, done); });
+  ASSERT_TRUE(r.has_value() && r->ok()) << r->message;
+  const uint32_t rev = uint32_t(r->revision);
+
+  // Recording the ack fails: the revision is pushed again until an ack is recorded.
+  g.received[kTag].clear();
+  g.executor->FailNext(1, StoreStatus(StatusCode::kUnavailable, "disk gone"));
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev))));
+  g.Pump();
+  EXPECT_FALSE(g.store->GetDevice(kTag)->acked_revision.has_value());
+  g.Run(1 * kS, 10 * kMs);
+  const auto again = PushedRevisions(g, kTag);
+  ASSERT_EQ(again, std::vector<uint32_t>{rev});
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev))));
+  g.Pump();
+  EXPECT_EQ(g.store->GetDevice(kTag)->acked_revision.value_or(0), rev);
+
+  // A survey change whose write fails is reported and leaves the revision as it was.
+  g.executor->FailNext(1, StoreStatus(StatusCode::kResourceExhausted, "disk full"));
+  AnchorEdit edit;
+  edit.id = "A1";
+  edit.x_m = 0;
+  edit.y_m = 0;
+  edit.z_m = 2;
+  r = g.Control([&](GatewayCore& c, auto done) { c.UpsertAnchor(edit, done); });
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->code, StatusCode::kResourceExhausted);
+  EXPECT_EQ(r->revision, rev);
+  EXPECT_EQ(g.store->GetAnchor("A1").status().code(), StatusCode::kNotFound);
+}
+
+TEST(GatewayCore, WallClockJumpsMoveNoTimerAndAMonotonicJumpFiresEachTimerOnce) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  const uint32_t rev1 = EnrolAuto(g, tag);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
+  g.Pump();
+
+  // Every push of the next revision (every sealed downlink from here on) is lost; the wall clock
+  // steps back an hour, then forward a day.
+  std::vector<int64_t> sent_at;
+  g.net.lose_down = [&](const Datagram& d) {
+    FrameHeader h;
+    if (ParseFrameHeader(d.bytes, &h) != HeaderError::kNone || !h.sealed()) return false;  // Challenges pass
+    sent_at.push_back(g.clock().now().mono_ns);
+    return true;
+  };
+  auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
+  ASSERT_TRUE(r.has_value() && r->ok());
+  g.Run(700 * kMs, 10 * kMs);
+  g.clock().JumpWall(-3600 * kS);
+  g.Run(1500 * kMs, 10 * kMs);
+  g.clock().JumpWall(86400 * kS);
+  g.Run(2500 * kMs, 10 * kMs);
+  ASSERT_EQ(sent_at.size(), 4u);  // first send + retries after ~0.5, 1, 2 s: the wall clock changed nothing
+  for (size_t i = 1; i < sent_at.size(); ++i) {
+    const double gap = double(sent_at[i] - sent_at[i - 1]) / kS;
+    const double want = 0.5 * double(1 << (i - 1));
+    EXPECT_NEAR(gap, want, want * 0.2 + 0.011) << i;
+  }
+  // History batches keep their monotonic period across the jumps, stamped with the wall time.
+  const size_t ran = g.executor->ran();
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(PositionUplink(1, 1.0))));
+  g.Run(1 * kS, 50 * kMs);
+  EXPECT_GE(g.executor->ran(), ran + 1);
+
+  // The machine sleeps for an hour (mono jumps): the pending retry fires once, not once per missed
+  // period; a handshake opened before the jump has expired.
+  sent_at.clear();
+  std::vector<Datagram> held;
+  g.net.lose_up = [&](const Datagram& d) {
+    held.push_back(d);
+    return true;
+  };
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));  // held too
+  g.net.lose_up = nullptr;
+  g.Inject(held[0].bytes, held[0].peer);  // the Hello arrives; its Challenge is answered...
+  g.net.lose_up = [&](const Datagram& d) {
+    held.push_back(d);
+    return true;
+  };
+  g.Pump();  // ...and the proof is held back
+  ASSERT_EQ(held.size(), 2u);
+  g.net.lose_up = nullptr;
+  g.clock().Advance(3600 * kS);
+  g.Tick();
+  EXPECT_EQ(sent_at.size(), 1u);
+  const uint64_t sessions = tag.sessions();
+  g.Inject(held[1].bytes, held[1].peer);
+  g.Pump();
+  EXPECT_EQ(g.core->registry().open_handshakes(), 0u);
+  EXPECT_TRUE(g.Take(kTag, Item::kWelcome).empty());
+  EXPECT_EQ(tag.sessions(), sessions);
+}
+
+}  // namespace
+}  // namespace uwb::testing
