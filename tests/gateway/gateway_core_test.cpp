@@ -6,6 +6,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
+#include <tuple>
 #include <vector>
 
 #include "core/protocol/frame_header.h"
@@ -445,6 +447,72 @@ TEST(GatewayCore, WallClockJumpsMoveNoTimerAndAMonotonicJumpFiresEachTimerOnce) 
   EXPECT_EQ(g.core->registry().open_handshakes(), 0u);
   EXPECT_TRUE(g.Take(kTag, Item::kWelcome).empty());
   EXPECT_EQ(tag.sessions(), sessions);
+}
+
+TEST(GatewayCore, AutoEnrolmentIsCappedPerMinuteAndInTotalAndTheMinuteRolls) {
+  for (const auto& [per_minute, total, expect_approved] :
+       std::vector<std::tuple<uint32_t, uint32_t, size_t>>{{4, 100, 4}, {100, 3, 3}}) {
+    Site site;
+    GatewayCoreOptions o = site.Options(EnrollMode::kAuto);
+    o.auto_approve_per_minute = per_minute;
+    o.auto_approve_max_total = total;
+    o.hello_rate_limit = RateLimitOptions{1000, 1000, 4096};
+    GatewayHarness g(site.dir.path(), site.key, o);
+    std::vector<std::unique_ptr<TestBoard>> boards;
+    auto count = [&](size_t* accepted, size_t* pending) {
+      *accepted = *pending = 0;
+      for (const auto& b : boards) {
+        for (const auto& m : g.Take(b->device_id(), Item::kWelcome)) {
+          (m.welcome().result() == v1::ENROLLMENT_RESULT_ACCEPTED ? *accepted : *pending) += 1;
+        }
+      }
+    };
+    for (int i = 0; i < 12; ++i) {
+      boards.push_back(std::make_unique<TestBoard>(0x1000 + uint64_t(i), uint8_t(40 + i), site.key.public_key, 0));
+      g.Attach(*boards.back(), uint32_t(10 + i));
+      ASSERT_TRUE(boards.back()->Send(boards.back()->HelloFrame(v1::ROLE_TAG)));
+      g.Pump();
+    }
+    size_t accepted = 0, pending = 0;
+    count(&accepted, &pending);
+    EXPECT_EQ(accepted, expect_approved);
+    EXPECT_EQ(pending, 12 - expect_approved);
+    EXPECT_EQ(g.metric("uwbd_auto_approvals_total"), double(expect_approved));
+    EXPECT_EQ(g.metric("uwbd_auto_approvals_capped_total"), double(12 - expect_approved));
+
+    // A minute later the pending boards ask again: the per-minute cap has room again, the total
+    // cap does not.
+    g.clock().Advance(61 * kS);
+    for (const auto& b : boards) {
+      if (g.core->registry().Find(b->device_id())->record.state != DeviceState::kPending) continue;
+      ASSERT_TRUE(b->Send(b->HelloFrame(v1::ROLE_TAG)));
+      g.Pump();
+    }
+    count(&accepted, &pending);
+    const size_t more = total == 100 ? per_minute : 0;
+    EXPECT_EQ(accepted, more);
+    EXPECT_EQ(pending, 12 - expect_approved - more);
+  }
+}
+
+// Site settings every board would refuse are refused by the gateway (the boards' own check), and the
+// boards keep their revision.
+TEST(GatewayCore, SiteSettingsTheBoardsWouldRefuseAreRefused) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  const uint32_t rev = EnrolAuto(g, tag);
+  auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"report_rate_hz": 5000})", done); });
+  ASSERT_TRUE(r.has_value());
+  EXPECT_EQ(r->code, StatusCode::kInvalidArgument);
+  EXPECT_NE(r->message.find("report_rate_hz"), std::string::npos) << r->message;
+  EXPECT_EQ(r->revision, int64_t(rev));
+  EXPECT_TRUE(PushedRevisions(g, kTag).empty());
+  auto fine = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"report_rate_hz": 5})", done); });
+  ASSERT_TRUE(fine.has_value() && fine->ok()) << fine->message;
+  EXPECT_GT(fine->revision, int64_t(rev));
+  EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{uint32_t(fine->revision)});
 }
 
 }  // namespace

@@ -180,56 +180,7 @@ TEST(GatewaySecurity, AKnownBoardWithoutASessionIsAskedForAHelloWithASmallerAnsw
 
 // enroll=auto: 12 forged boards (each with its own key pair, so each proves its handshake) are
 // approved only up to the per-minute cap; then the total cap; the rest stay pending, counted.
-TEST(GatewaySecurity, AutoEnrolmentIsCappedPerMinuteAndInTotal) {
-  for (const auto& [per_minute, total, expect_approved] :
-       std::vector<std::tuple<uint32_t, uint32_t, size_t>>{{4, 100, 4}, {100, 3, 3}}) {
-    GatewayRig rig("uwbd-sec");
-    rig.options.auto_approve_per_minute = per_minute;
-    rig.options.auto_approve_max_total = total;
-    rig.options.hello_rate_limit = RateLimitOptions{1000, 1000, 4096};
-    Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
-    std::string error;
-    ASSERT_TRUE(g.Start(&error)) << error;
-    std::vector<std::unique_ptr<TestBoard>> boards;
-    size_t accepted = 0, pending = 0;
-    for (int i = 0; i < 12; ++i) {
-      boards.push_back(std::make_unique<TestBoard>(0x1000 + uint64_t(i), uint8_t(40 + i), rig.key.public_key,
-                                                   g.udp_port()));
-      TestBoard& b = *boards.back();
-      ASSERT_TRUE(b.Send(b.HelloFrame(v1::ROLE_TAG)));
-      v1::DownlinkMessage m;
-      ASSERT_TRUE(b.ReceiveItem(v1::DownlinkMessage::kWelcome, &m, 3000)) << i;
-      (m.welcome().result() == v1::ENROLLMENT_RESULT_ACCEPTED ? accepted : pending)++;
-    }
-    EXPECT_EQ(accepted, expect_approved);
-    EXPECT_EQ(pending, 12 - expect_approved);
-    const std::string metrics = rig.metrics.RenderPrometheus();
-    EXPECT_NE(metrics.find("uwbd_auto_approvals_total " + std::to_string(expect_approved) + "\n"), std::string::npos)
-        << metrics;
-    EXPECT_NE(metrics.find("uwbd_auto_approvals_capped_total " + std::to_string(12 - expect_approved) + "\n"),
-              std::string::npos);
-    g.Stop();
-  }
-}
-
-// Site settings every board would refuse are refused by the gateway (the boards' own check), and the
-// boards keep their revision.
-TEST(GatewaySecurity, SiteSettingsTheBoardsWouldRefuseAreRefused) {
-  GatewayRig rig("uwbd-sec");
-  Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
-  std::string error;
-  ASSERT_TRUE(g.Start(&error)) << error;
-  TestBoard tag(kTag, 3, rig.key.public_key, g.udp_port());
-  const uint32_t rev = Enroll(tag, tag.HelloFrame(v1::ROLE_TAG));
-  const ControlResult r = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5000})"));
-  EXPECT_EQ(r.code, StatusCode::kInvalidArgument);
-  EXPECT_NE(r.message.find("report_rate_hz"), std::string::npos) << r.message;
-  EXPECT_EQ(r.revision, int64_t(rev));
-  const ControlResult fine = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5})"));
-  ASSERT_TRUE(fine.ok()) << fine.message;
-  EXPECT_GT(fine.revision, int64_t(rev));
-  g.Stop();
-}
+// Auto-enrolment caps and refused site settings: tests/gateway/gateway_core_test.cpp (harness).
 
 // --- downlink nonces never repeat, whatever the database went through ---
 
