@@ -6,7 +6,8 @@
 #   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
 #      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
 #      site, the protocol golden vectors, CSV/replay, the SQLite store and the gateway's ingest,
-#      config-push, hub and metrics units and the device-protocol attack tests (ASAN_TARGETS below). The float/MCU variants, the gRPC/HTTP
+#      config-push, hub and metrics units, the gateway core on its deterministic harness and the
+#      device-protocol attack tests (ASAN_TARGETS below). The float/MCU variants, the gRPC/HTTP
 #      process tests and the web tests run in step 2 only, which keeps the whole run inside CI's
 #      30 minutes on 2 cores. UWB_ASAN_ALL=1 builds and tests everything under ASan.
 #   2b. between them: the `fuzz` preset (clang, ASan + UBSan) and every libFuzzer target of fuzz/ for a
@@ -25,7 +26,7 @@ ASAN_TARGETS=(
   firmware_app_test firmware_sim_test sim_end_to_end_test sim_enrollment_test
   sdk_csv_test sdk_replay_test
   uwbd_store_test uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
-  gateway_security_test
+  uwbd_core_test gateway_core_test gateway_security_test
 )
 
 # run_preset PRESET [TARGET...]: configure, build (all, or only the targets), test what was built.
