@@ -87,7 +87,6 @@ class FrameOpener {
   OpenedFrame Open(std::span<const uint8_t> datagram, std::span<uint8_t> payload_out);
 
   const OpenerCounters& counters() const { return counters_; }
-  void ResetCounters() { counters_ = OpenerCounters{}; }
 
  private:
   OpenedFrame Reject(RejectReason reason, const FrameHeader& header);

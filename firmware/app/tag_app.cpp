@@ -7,6 +7,17 @@
 
 namespace uwb {
 
+uwb_v1_RangeStatus RangeStatusOf(SampleStatus status, bool nlos_suspected) {
+  switch (status) {
+    case SampleStatus::kOk:
+      return nlos_suspected ? uwb_v1_RangeStatus_RANGE_STATUS_NLOS_SUSPECTED : uwb_v1_RangeStatus_RANGE_STATUS_OK;
+    case SampleStatus::kTimeout: return uwb_v1_RangeStatus_RANGE_STATUS_TIMEOUT;
+    case SampleStatus::kRxError: return uwb_v1_RangeStatus_RANGE_STATUS_RX_ERROR;
+    case SampleStatus::kImplausible: return uwb_v1_RangeStatus_RANGE_STATUS_IMPLAUSIBLE;
+  }
+  return uwb_v1_RangeStatus_RANGE_STATUS_UNSPECIFIED;
+}
+
 TagApp::TagApp(hal::Radio* radio, GatewaySession* session)
     : ranging_(radio), session_(session), tracker_(&table_, FilterSettings{}) {}
 
@@ -218,15 +229,7 @@ void TagApp::ProcessResult(int64_t now_ns) {
     o.rx_dbm = s.rx_dbm;
     o.fp_dbm = s.fp_dbm;
     o.clock_offset_ppm = s.clock_offset_ppm;
-    switch (s.status) {
-      case SampleStatus::kOk:
-        o.status = statuses_[i].nlos_suspected ? uwb_v1_RangeStatus_RANGE_STATUS_NLOS_SUSPECTED
-                                               : uwb_v1_RangeStatus_RANGE_STATUS_OK;
-        break;
-      case SampleStatus::kTimeout: o.status = uwb_v1_RangeStatus_RANGE_STATUS_TIMEOUT; break;
-      case SampleStatus::kRxError: o.status = uwb_v1_RangeStatus_RANGE_STATUS_RX_ERROR; break;
-      case SampleStatus::kImplausible: o.status = uwb_v1_RangeStatus_RANGE_STATUS_IMPLAUSIBLE; break;
-    }
+    o.status = RangeStatusOf(s.status, statuses_[i].nlos_suspected);
   }
   (void)session_->Queue(m);
   if (tracker_.has_fix()) {

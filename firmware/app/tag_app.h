@@ -24,6 +24,10 @@
 
 namespace uwb {
 
+// The RangeMeasurement.status a tag reports for a sample: kOk becomes RANGE_STATUS_NLOS_SUSPECTED
+// when the tracker suspected NLOS for it, else RANGE_STATUS_OK; the others map one to one.
+uwb_v1_RangeStatus RangeStatusOf(SampleStatus status, bool nlos_suspected);
+
 class TagApp {
  public:
   TagApp(hal::Radio* radio, GatewaySession* session);

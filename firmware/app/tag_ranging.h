@@ -30,7 +30,10 @@
 
 namespace uwb {
 
-enum class SampleStatus : uint8_t { kOk = 1, kTimeout = 2, kRxError = 3, kImplausible = 5 };
+// Outcome of one anchor's exchange in a round. Not the wire enum: TagApp maps it to
+// uwb_v1_RangeStatus with RangeStatusOf() (tag_app.h), case by case, so these numbers mean nothing
+// outside the firmware and need not follow the protocol's.
+enum class SampleStatus : uint8_t { kOk, kTimeout, kRxError, kImplausible };
 
 struct RangeSample {
   uint16_t anchor = 0;

@@ -7,11 +7,6 @@
 
 namespace uwb::sim {
 
-void Board::CalibrateAntennaDelays() {
-  radio.SetAntennaDelays(static_cast<uint16_t>(std::lround(radio.params().true_tx_antenna_delay_ticks)),
-                         static_cast<uint16_t>(std::lround(radio.params().true_rx_antenna_delay_ticks)));
-}
-
 World::World(const Scenario& scenario)
     : scenario_(scenario),
       medium_(std::make_unique<Medium>(queue_, scenario_.channel, scenario_.walls, scenario_.obstacles,

@@ -49,8 +49,6 @@ struct Board {
   Eigen::Vector3d configured_position{0, 0, 0};
 
   uint32_t id() const { return radio.id(); }
-  // Set the configured antenna delays to this board's true ones (a perfect calibration).
-  void CalibrateAntennaDelays();
 };
 
 class World {
