@@ -2,6 +2,7 @@
 uwb_core_sources(
   acquisition.cpp
   anchor_table.cpp
+  epoch_quality.cpp
   filter_settings.cpp
   motion_model.cpp
   nlos.cpp
@@ -13,6 +14,7 @@ uwb_core_sources(
 uwb_core_test(core_estimation_unit_test
   anchor_table_test.cpp
   cv_ekf_test.cpp
+  epoch_quality_test.cpp
   filter_settings_test.cpp
   motion_model_test.cpp
   nlos_test.cpp

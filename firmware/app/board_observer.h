@@ -6,17 +6,11 @@
 
 #include <cstdint>
 
+#include "core/estimation/epoch_quality.h"
 #include "core/estimation/tag_tracker.h"
 #include "firmware/app/tag_ranging.h"
 
 namespace uwb {
-
-struct EpochQuality {
-  uint32_t fused = 0;
-  uint32_t rejected = 0;
-  uint32_t nlos = 0;
-  double mean_test_ratio = 0;
-};
 
 class BoardObserver {
  public:
@@ -25,7 +19,8 @@ class BoardObserver {
   // EKF (power-bias corrected). The round itself ran over [round_start_ns, round_end_ns].
   virtual void OnRound(uint16_t tag, const RoundResult& result, const float* corrected_m,
                        int64_t ranges_t_ns, int64_t round_start_ns, int64_t round_end_ns) = 0;
-  // The tag's EKF after the round's ranges were fused (only while it has a fix).
+  // The tag's EKF after the round's ranges were fused (only while it has a fix); `quality` sums the
+  // round's ranges (core/estimation/epoch_quality.h).
   virtual void OnTrack(uint16_t tag, const TrackState& state, const EpochQuality& quality) = 0;
 
  protected:

@@ -175,9 +175,6 @@ void TagApp::ProcessResult(int64_t now_ns) {
   const int64_t ranges_t_ns = r.has_ranges ? round_start_ns_[r.round_id % 4] : current_start_ns_;
 
   EpochQuality q;
-  double ratio_sum = 0;
-  uint32_t ratio_n = 0;
-  bool nlos_seen = false;
   if (r.has_ranges) {
     ++rounds_with_ranges_;
     for (size_t i = 0; i < r.count; ++i) {
@@ -194,20 +191,9 @@ void TagApp::ProcessResult(int64_t now_ns) {
       obs.rx_minus_fp_db = Scalar(s.rx_dbm - s.fp_dbm);
       const MeasurementStatus st = tracker_.Update(obs);
       statuses_[i] = st;
-      if (st.result == MeasurementResult::kFused) {
-        ++q.fused;
-        ratio_sum += double(st.test_ratio);
-        ++ratio_n;
-      } else if (st.result != MeasurementResult::kBuffered) {
-        ++q.rejected;
-      }
-      if (st.nlos_suspected || st.result == MeasurementResult::kRejectedNlos) {
-        ++q.nlos;
-        nlos_seen = true;
-      }
+      q.Add(st);
     }
   }
-  q.mean_test_ratio = ratio_n ? ratio_sum / ratio_n : 0.0;
   if (observer_ != nullptr) {
     observer_->OnRound(address_, r, corrected_.data(), ranges_t_ns, current_start_ns_, now_ns);
     if (r.has_ranges && tracker_.has_fix()) observer_->OnTrack(address_, tracker_.state(), q);
@@ -253,7 +239,7 @@ void TagApp::ProcessResult(int64_t now_ns) {
     if (st.flags & kTrackCoasting) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_COASTING;
     if (st.flags & kTrackFixedHeight) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_FIXED_HEIGHT;
     if (st.flags & kTrackReacquired) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_REACQUIRED;
-    if (nlos_seen) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_NLOS_SEEN;
+    if (q.nlos != 0) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_NLOS_SEEN;
     p.filter_status = flags;
     p.round_id = r.round_id;
     (void)session_->Queue(pm);

@@ -4,8 +4,10 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <sstream>
 #include <string>
+#include <vector>
 
 #include "core/time/device_time.h"
 #include "firmware/sim/uwbsim/offline_run.h"
@@ -173,6 +175,68 @@ TEST(SimEndToEnd, OfflineOutputFilesAreWellFormedAndReplayable) {
   EXPECT_EQ(rr.stats.rows, ranges.size() - 1);
   EXPECT_EQ(rr.stats.bad_rows_total, 0u);
   EXPECT_GT(rr.stats.fixes, 90u);
+  std::filesystem::remove_all(dir);
+}
+
+std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> f;
+  std::stringstream ss(line);
+  for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+  return f;
+}
+
+// POSITIONS.csv rows keyed by "t_ns,tag", each row's fields by column name.
+std::map<std::string, std::map<std::string, std::string>> PositionRows(const std::filesystem::path& p) {
+  const auto lines = Lines(p);
+  std::map<std::string, std::map<std::string, std::string>> rows;
+  if (lines.empty()) return rows;
+  const auto header = Split(lines[0]);
+  for (size_t i = 1; i < lines.size(); ++i) {
+    const auto f = Split(lines[i]);
+    auto& row = rows[f.at(0) + "," + f.at(1)];
+    for (size_t c = 0; c < header.size() && c < f.size(); ++c) row[header[c]] = f[c];
+  }
+  return rows;
+}
+
+// The quality columns mean the same on both paths that write POSITIONS.csv: the tag firmware's own
+// EKF (uwbsim --offline positions.csv) and `uwbctl replay` of the ranges the tags measured. The
+// paper-grid tag jumps 1 m at t = 10 s, so the epochs after the jump have gate-rejected ranges.
+TEST(SimEndToEnd, TagAndReplayAgreeOnTheQualityColumns) {
+  const auto dir = std::filesystem::temp_directory_path() / "uwbsim_quality_test";
+  std::filesystem::remove_all(dir);
+  const sim::Scenario sc = ScenarioFromFile(kScenarioDir + "/paper-grid.toml");
+  sim::OfflineOptions o;
+  o.duration_s = 11;
+  o.out_dir = dir.string();
+  sim::OfflineSummary s;
+  std::string error;
+  ASSERT_TRUE(sim::RunOffline(sc, o, &s, &error)) << error;
+  ReplayOptions ro;
+  ro.anchors_path = (dir / "anchors.csv").string();
+  ro.ranges_path = (dir / "ranges.csv").string();
+  ro.out_path = (dir / "replayed.csv").string();
+  const ReplayResult rr = RunReplay(ro);
+  ASSERT_EQ(rr.outcome, ReplayOutcome::kOk) << rr.error;
+
+  const auto tag = PositionRows(dir / "positions.csv");
+  const auto replayed = PositionRows(dir / "replayed.csv");
+  size_t compared = 0, with_rejections = 0;
+  for (const auto& [key, row] : tag) {
+    const auto it = replayed.find(key);
+    if (it == replayed.end()) continue;
+    const auto& other = it->second;
+    ++compared;
+    EXPECT_EQ(row.at("anchors_fused"), other.at("anchors_fused")) << key;
+    EXPECT_EQ(row.at("anchors_rejected"), other.at("anchors_rejected")) << key;
+    EXPECT_EQ(row.at("nlos"), other.at("nlos")) << key;
+    // The same ranges, rounded to 0.1 mm in ranges.csv: the ratios agree to a few per cent.
+    const double a = std::stod(row.at("mean_test_ratio")), b = std::stod(other.at("mean_test_ratio"));
+    EXPECT_NEAR(a, b, 0.005 + 0.05 * a) << key;
+    if (row.at("anchors_rejected") != "0" && row.at("anchors_fused") != "0") ++with_rejections;
+  }
+  EXPECT_GT(compared, 100u);
+  EXPECT_GT(with_rejections, 0u);  // else this test would not tell the two meanings apart
   std::filesystem::remove_all(dir);
 }
 

@@ -108,8 +108,7 @@ class Recorder final : public BoardObserver {
   void OnTrack(uint16_t tag, const TrackState& state, const EpochQuality& q) override {
     ++updates_[tag];
     if (!files_) return;
-    PositionRowQuality pq{q.fused, q.rejected, q.nlos, q.mean_test_ratio};
-    WritePositionRow(positions_, state.t_ns, HexId(tag), state, pq);
+    WritePositionRow(positions_, state.t_ns, HexId(tag), state, q);
   }
 
   void Fill(OfflineSummary* s) const {

@@ -1,8 +1,10 @@
 #include "sdk/uwbctl/replay/positions_csv.h"
 
-#include "sdk/uwbctl/replay/replay.h"
-
 namespace uwb {
+
+const char kPositionsHeader[] =
+    "t_ns,tag,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,"
+    "anchors_fused,anchors_rejected,nlos,mean_test_ratio,flags,vx,vy,vz";
 
 void WritePositionsHeader(CsvWriter& out) {
   std::string_view header(kPositionsHeader);
@@ -18,7 +20,7 @@ void WritePositionsHeader(CsvWriter& out) {
 }
 
 void WritePositionRow(CsvWriter& out, int64_t t_ns, std::string_view tag, const TrackState& st,
-                      const PositionRowQuality& q) {
+                      const EpochQuality& q) {
   const Matrix3& P = st.position_covariance;
   out.Int(t_ns);
   out.Text(tag);
@@ -34,7 +36,7 @@ void WritePositionRow(CsvWriter& out, int64_t t_ns, std::string_view tag, const 
   out.Uint(q.fused);
   out.Uint(q.rejected);
   out.Uint(q.nlos);
-  out.General(q.mean_test_ratio, 4);
+  out.General(q.mean_test_ratio(), 4);
   out.Uint(st.flags);
   out.Fixed(double(st.velocity.x()), 3);
   out.Fixed(double(st.velocity.y()), 3);

@@ -7,23 +7,20 @@
 #include <cstdint>
 #include <string_view>
 
+#include "core/estimation/epoch_quality.h"
 #include "core/estimation/tag_tracker.h"
 #include "sdk/csv/csv_writer.h"
 
 namespace uwb {
 
-// Per-epoch quality columns of a row.
-struct PositionRowQuality {
-  uint32_t fused = 0;
-  uint32_t rejected = 0;
-  uint32_t nlos = 0;
-  double mean_test_ratio = 0;
-};
+// The POSITIONS.csv header (no trailing newline).
+extern const char kPositionsHeader[];
 
-// Writes the header row (kPositionsHeader of replay.h).
+// Writes the header row (kPositionsHeader).
 void WritePositionsHeader(CsvWriter& out);
-// Writes one row: t_ns, tag, state and quality.
+// Writes one row: t_ns, tag, state and the epoch's quality (anchors_fused, anchors_rejected, nlos,
+// mean_test_ratio: see core/estimation/epoch_quality.h).
 void WritePositionRow(CsvWriter& out, int64_t t_ns, std::string_view tag, const TrackState& state,
-                      const PositionRowQuality& quality);
+                      const EpochQuality& quality);
 
 }  // namespace uwb

@@ -18,10 +18,6 @@
 
 namespace uwb {
 
-const char kPositionsHeader[] =
-    "t_ns,tag,x,y,z,cov_xx,cov_xy,cov_xz,cov_yy,cov_yz,cov_zz,"
-    "anchors_fused,anchors_rejected,nlos,mean_test_ratio,flags,vx,vy,vz";
-
 const char* BadRowName(BadRow kind) {
   switch (kind) {
     case BadRow::kFieldCount: return "field_count";
@@ -51,15 +47,6 @@ struct StringHash {
   size_t operator()(std::string_view s) const { return std::hash<std::string_view>()(s); }
 };
 
-// Quality of the epoch being collected for one tag.
-struct EpochQuality {
-  uint32_t fused = 0;
-  uint32_t rejected = 0;
-  uint32_t nlos = 0;
-  uint32_t ratio_count = 0;
-  double ratio_sum = 0;
-};
-
 struct TagContext {
   TagContext(std::string_view tag_id, const AnchorTable* anchors, const FilterSettings& settings)
       : id(tag_id), tracker(anchors, settings) {}
@@ -67,7 +54,7 @@ struct TagContext {
   TagTracker tracker;
   bool has_epoch = false;
   int64_t epoch_t_ns = 0;
-  EpochQuality quality;
+  EpochQuality quality;  // of the epoch being collected
 };
 
 class Engine {
@@ -124,13 +111,7 @@ void Engine::WriteHeader() { WritePositionsHeader(out_); }
 void Engine::FinishEpoch(TagContext& tag) {
   ++result_->stats.epochs;
   if (tag.tracker.has_fix()) {
-    PositionRowQuality q;
-    q.fused = tag.quality.fused;
-    q.rejected = tag.quality.rejected;
-    q.nlos = tag.quality.nlos;
-    q.mean_test_ratio =
-        tag.quality.ratio_count ? tag.quality.ratio_sum / tag.quality.ratio_count : 0.0;
-    WritePositionRow(out_, tag.epoch_t_ns, tag.id, tag.tracker.state(), q);
+    WritePositionRow(out_, tag.epoch_t_ns, tag.id, tag.tracker.state(), tag.quality);
     ++result_->stats.fixes;
   }
   tag.quality = EpochQuality();
@@ -196,22 +177,7 @@ bool Engine::ProcessRow() {
   const MeasurementStatus ms = tag->tracker.Update(obs);
   ++result_->stats.rows_used;
 
-  EpochQuality& q = tag->quality;
-  switch (ms.result) {
-    case MeasurementResult::kFused:
-      ++q.fused;
-      break;
-    case MeasurementResult::kBuffered:
-      break;
-    default:
-      ++q.rejected;
-      break;
-  }
-  if (ms.nlos_suspected) ++q.nlos;
-  if (ms.result == MeasurementResult::kFused || ms.result == MeasurementResult::kRejectedGate) {
-    ++q.ratio_count;
-    q.ratio_sum += double(ms.test_ratio);
-  }
+  tag->quality.Add(ms);
   return true;
 }
 

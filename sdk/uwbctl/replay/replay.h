@@ -26,6 +26,7 @@
 
 #include "core/estimation/tag_tracker.h"
 #include "sdk/uwbctl/replay/filter_toml.h"
+#include "sdk/uwbctl/replay/positions_csv.h"  // kPositionsHeader
 
 namespace uwb {
 
@@ -51,9 +52,6 @@ enum class BadRow : uint8_t {
 inline constexpr size_t kBadRowKinds = 8;
 // Short name used on stderr and in tests, e.g. "unknown_anchor". Never null.
 const char* BadRowName(BadRow kind);
-
-// The POSITIONS.csv header (no trailing newline).
-extern const char kPositionsHeader[];
 
 struct ReplayProgress {
   uint64_t rows = 0;         // range rows read so far
