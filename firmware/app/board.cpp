@@ -21,6 +21,7 @@ Status Board::StoreConfig(const BoardConfig& config) {
 
 Status Board::Boot() {
   ++counters_.boots;
+  if (const Status s = CheckFlash(); !s.ok()) return s;
   hw_.radio->Idle();
   hw_.radio->SetEventSink(this);
   hw_.clock->SetTimerSink(this);
@@ -67,7 +68,51 @@ Status Board::Boot() {
   // 3. Radio and role.
   StartRole();
   ArmTimer();
+  // 4. The BLE config service.
+  if (hw_.ble != nullptr) {
+    hw_.ble->Stop();
+    if (const Status s = hw_.ble->Start(&ble_service_); !s.ok()) return s;
+  }
   return Status::Ok();
+}
+
+Status Board::CheckFlash() const {
+  if (hw_.flash == nullptr) return Status::Ok();
+  if (hw_.flash->SlotCount() < 2) {
+    return Status(StatusCode::kFailedPrecondition, "platform flash: fewer than 2 image slots");
+  }
+  if (hw_.flash->SlotSize() == 0) return Status(StatusCode::kFailedPrecondition, "platform flash: empty image slots");
+  const int running = hw_.flash->RunningSlot();
+  if (running < 0 || running >= hw_.flash->SlotCount()) {
+    return Status(StatusCode::kFailedPrecondition, "platform flash: running slot out of range");
+  }
+  return Status::Ok();
+}
+
+BleAnchorTable Board::ReadAnchors() {
+  BleAnchorTable t;
+  t.count = uint8_t(config_.anchor_count < kMaxBleAnchors ? config_.anchor_count : kMaxBleAnchors);
+  for (size_t i = 0; i < t.count; ++i) {
+    t.anchors[i] = config_.anchors[i];
+    t.anchors[i].range_bias_m = 0;  // not carried over BLE
+  }
+  return t;
+}
+
+BleGatewayInfo Board::ReadGateway() {
+  BleGatewayInfo g;
+  if (!prov_.has_gateway) return g;  // all zero: none provisioned
+  g.endpoint = prov_.gateway;
+  g.public_key = prov_.gateway_public_key;
+  return g;
+}
+
+Status Board::WriteAnchors(const BleAnchorTable&) {
+  return Status(StatusCode::kFailedPrecondition, "BLE config writes are not supported yet (config comes from the gateway)");
+}
+
+Status Board::WriteGateway(const BleGatewayInfo&) {
+  return Status(StatusCode::kFailedPrecondition, "BLE provisioning writes are not supported yet");
 }
 
 uint16_t Board::OwnTxDelay() const {

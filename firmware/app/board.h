@@ -3,11 +3,16 @@
 // It is the radio's event sink and the clock's timer sink and multiplexes the one platform timer
 // between the ranging state machine, the gateway session (UDP polling, Hello, Heartbeat), identify
 // and reboot deadlines. Boot():
-//   1. loads the last good config from storage (RecordStore of ConfigPush bytes; none = factory);
-//   2. starts the GatewaySession if a gateway is provisioned (Hello until Welcome);
-//   3. configures the radio (PHY, antenna delays) and starts the role: an anchor answers polls as
+//   1. with platform flash: checks its image slots (>= 2, the running one valid);
+//   2. loads the last good config from storage (RecordStore of ConfigPush bytes; none = factory);
+//   3. starts the GatewaySession if a gateway is provisioned (Hello until Welcome);
+//   4. configures the radio (PHY, antenna delays) and starts the role: an anchor answers polls as
 //      soon as it has a short address; a tag ranges in its TDMA slot once it has a config with
-//      anchors.
+//      anchors;
+//   5. with platform BLE: (re)starts the BLE config service (ble_config_codec.h). Its reads serve
+//      the running config's anchors (the first kMaxBleAnchors) and the provisioned gateway (all
+//      zero when none); its writes are refused (kFailedPrecondition) until BLE provisioning is
+//      designed.
 // A ConfigPush is validated (ConfigFromPush), persisted, acked and applied between rounds; a bad
 // or stale one is refused and the running config stays. Commands: REBOOT (re-runs Boot() after
 // duration_ms), IDENTIFY (LED 0 for duration_ms), START/STOP_RANGING, SEND_HEARTBEAT,
@@ -22,12 +27,15 @@
 
 #include "core/protocol/session_keys.h"
 #include "firmware/app/anchor_responder.h"
+#include "firmware/app/ble_config_codec.h"
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_observer.h"
 #include "firmware/app/gateway_session.h"
 #include "firmware/app/record_store.h"
 #include "firmware/app/tag_app.h"
+#include "firmware/hal/ble.h"
 #include "firmware/hal/clock.h"
+#include "firmware/hal/flash.h"
 #include "firmware/hal/io.h"
 #include "firmware/hal/radio.h"
 #include "firmware/hal/storage.h"
@@ -46,6 +54,8 @@ struct BoardPlatform {
   hal::Storage* storage = nullptr;  // required, >= kBoardStorageBytes
   hal::Udp* udp = nullptr;          // null: no gateway (offline)
   hal::Io* io = nullptr;            // optional
+  hal::Flash* flash = nullptr;      // optional: firmware image slots (OTA), >= 2 slots; null: no OTA
+  hal::BleTransport* ble = nullptr; // optional: the BLE config service (provisioning); null: no BLE
 };
 
 // Factory facts of a board (eFuse / OTP / provisioning), not changed by the gateway.
@@ -69,7 +79,10 @@ struct BoardCounters {
   uint32_t config_store_errors = 0;
 };
 
-class Board final : public hal::RadioEventSink, public hal::TimerSink, public SessionHandler {
+class Board final : public hal::RadioEventSink,
+                    public hal::TimerSink,
+                    public SessionHandler,
+                    private BleConfigTarget {
  public:
   Board(const BoardPlatform& platform, const BoardProvisioning& provisioning);
   ~Board() = default;
@@ -79,7 +92,8 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
   // Writes `config` as the stored config (a provisioning step before Boot(), e.g. uwbsim
   // --preconfigured). The storage's error on failure.
   Status StoreConfig(const BoardConfig& config);
-  // (Re)starts the firmware from storage. Errors only for a broken platform (storage, keys).
+  // (Re)starts the firmware from storage. Errors only for a broken platform (storage, keys, a
+  // flash without two image slots, a BLE stack that does not start).
   Status Boot();
 
   void SetObserver(BoardObserver* observer) { tag_.SetObserver(observer); }
@@ -102,6 +116,8 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
   const GatewaySession& session() const { return session_; }
   const BoardCounters& counters() const { return counters_; }
   bool ranging_enabled() const { return ranging_enabled_; }
+  // The image slot running now (platform flash), -1 without flash.
+  int image_slot() const { return hw_.flash != nullptr ? hw_.flash->RunningSlot() : -1; }
 
  private:
   void ApplyConfig(const BoardConfig& config);
@@ -112,6 +128,12 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
   void ArmTimer();
   uint16_t OwnTxDelay() const;
   uint16_t OwnRxDelay() const;
+  Status CheckFlash() const;
+  // BleConfigTarget (the BLE config service)
+  BleAnchorTable ReadAnchors() override;
+  Status WriteAnchors(const BleAnchorTable& table) override;
+  BleGatewayInfo ReadGateway() override;
+  Status WriteGateway(const BleGatewayInfo& info) override;
 
   BoardPlatform hw_;
   BoardProvisioning prov_;
@@ -119,6 +141,7 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
   GatewaySession session_;
   TagApp tag_;
   AnchorResponder anchor_;
+  BleConfigService ble_service_{this};
   BoardConfig config_;
   BoardConfig pending_;
   bool has_pending_ = false;

@@ -1,4 +1,4 @@
-# firmware/sim: the host platform (simulated DW3000 medium, clock, storage, UDP, flash) and the
+# firmware/sim: the host platform (simulated DW3000 medium, clock, storage, UDP, flash, BLE) and the
 # scenario loader. Host-only (heap, std library, toml++); never linked into firmware-style targets.
 find_package(tomlplusplus REQUIRED)
 
@@ -14,6 +14,7 @@ add_library(uwb_sim STATIC
   sim_clock.cpp
   sim_storage.cpp
   sim_flash.cpp
+  sim_ble.cpp
   sim_udp.cpp
   world.cpp
 )

@@ -1,8 +1,9 @@
-// SimStorage, SimFlash, SimUdp, SimIo: the host implementations of the small hal interfaces.
+// SimStorage, SimFlash, SimBle, SimUdp, SimIo: the host implementations of the small hal interfaces.
 #include <gtest/gtest.h>
 
 #include <vector>
 
+#include "firmware/sim/sim_ble.h"
 #include "firmware/sim/sim_flash.h"
 #include "firmware/sim/sim_io.h"
 #include "firmware/sim/sim_storage.h"
@@ -54,6 +55,63 @@ TEST(SimFlash, NorSemanticsAndBootSlot) {
   EXPECT_EQ(f.RunningSlot(), 0);
   f.Reboot();
   EXPECT_EQ(f.RunningSlot(), 1);
+}
+
+// The peripheral side a BleTransport drives: records what the central did.
+class RecordingGattHandler final : public hal::BleGattHandler {
+ public:
+  Result<size_t> OnRead(uint16_t id, uint8_t* out, size_t capacity) override {
+    if (id != 7) return Status(StatusCode::kNotFound, "unknown characteristic");
+    if (capacity < 3) return Status(StatusCode::kResourceExhausted, "small");
+    out[0] = 1;
+    out[1] = 2;
+    out[2] = 3;
+    return size_t{3};
+  }
+  Status OnWrite(uint16_t id, const uint8_t* data, size_t len) override {
+    written.assign(data, data + len);
+    written_id = id;
+    return Status::Ok();
+  }
+  void OnConnectionChanged(bool c) override { connected = c; }
+  std::vector<uint8_t> written;
+  uint16_t written_id = 0;
+  bool connected = false;
+};
+
+TEST(SimBle, CentralReachesTheHandlerOnlyWhileConnected) {
+  SimBle ble;
+  RecordingGattHandler h;
+  uint8_t buf[hal::kMaxGattValueBytes + 1] = {};
+  EXPECT_EQ(ble.Connect().code(), StatusCode::kFailedPrecondition);  // not advertising
+  EXPECT_EQ(ble.Start(nullptr).code(), StatusCode::kInvalidArgument);
+  ASSERT_TRUE(ble.Start(&h).ok());
+  EXPECT_EQ(ble.Start(&h).code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(ble.advertising());
+  EXPECT_EQ(ble.Read(7, buf, sizeof buf).status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(ble.Notify(7, buf, 1).code(), StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(ble.Connect().ok());
+  EXPECT_TRUE(h.connected);
+  EXPECT_TRUE(ble.connected());
+  const Result<size_t> n = ble.Read(7, buf, sizeof buf);
+  ASSERT_TRUE(n.ok());
+  EXPECT_EQ(n.value(), 3u);
+  EXPECT_EQ(buf[2], 3);
+  EXPECT_EQ(ble.Read(8, buf, sizeof buf).status().code(), StatusCode::kNotFound);
+  const uint8_t v[2] = {0xAB, 0xCD};
+  ASSERT_TRUE(ble.Write(2, v, 2).ok());
+  EXPECT_EQ(h.written_id, 2);
+  EXPECT_EQ(h.written, (std::vector<uint8_t>{0xAB, 0xCD}));
+  EXPECT_EQ(ble.Write(2, buf, sizeof buf).code(), StatusCode::kInvalidArgument);  // > 244 bytes
+  ASSERT_TRUE(ble.Notify(9, v, 2).ok());
+  EXPECT_EQ(ble.last_notify_id(), 9);
+  EXPECT_EQ(ble.last_notify_size(), 2u);
+  EXPECT_EQ(ble.last_notify_data()[1], 0xCD);
+  ble.Stop();
+  EXPECT_FALSE(h.connected);
+  EXPECT_FALSE(ble.advertising());
+  ASSERT_TRUE(ble.Start(&h).ok());  // restartable (a board reboot)
+  EXPECT_TRUE(ble.advertising());
 }
 
 TEST(SimUdp, HookQueueAndErrors) {

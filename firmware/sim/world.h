@@ -1,5 +1,5 @@
 // World: one simulated site built from a Scenario: the event queue, the radio medium and one
-// Board (SimRadio + SimClock + SimStorage + SimFlash + SimUdp + SimIo) per anchor and tag.
+// Board (SimRadio + SimClock + SimStorage + SimFlash + SimBle + SimUdp + SimIo) per anchor and tag.
 //
 // Per board, drawn from the scenario seed (deterministic): crystal offset uniform in
 // +/- sim.clock_ppm_spread (or clock_ppm), drifting by sim.clock_drift_ppm_per_sqrt_s; a random
@@ -22,6 +22,7 @@
 #include "firmware/sim/event_queue.h"
 #include "firmware/sim/medium.h"
 #include "firmware/sim/scenario.h"
+#include "firmware/sim/sim_ble.h"
 #include "firmware/sim/sim_clock.h"
 #include "firmware/sim/sim_flash.h"
 #include "firmware/sim/sim_io.h"
@@ -42,6 +43,7 @@ struct Board {
   SimClock clock;
   SimStorage storage;
   SimFlash flash;
+  SimBle ble;
   SimUdp udp;
   SimIo io;
   // What the board is told about itself: anchors get their surveyed position (true + survey

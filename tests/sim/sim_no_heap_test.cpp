@@ -7,11 +7,13 @@
 // while the depth is positive, i.e. by firmware code itself.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cstdlib>
 #include <memory>
 #include <new>
 #include <vector>
 
+#include "firmware/app/ble_config_codec.h"
 #include "firmware/app/board.h"
 #include "firmware/sim/uwbsim/sim_site.h"
 #include "tests/sim/sim_test_util.h"
@@ -125,13 +127,65 @@ class MarkedUdp final : public hal::Udp {
   hal::Udp* inner_;
 };
 
+class MarkedFlash final : public hal::Flash {
+ public:
+  explicit MarkedFlash(hal::Flash* inner) : inner_(inner) {}
+  int SlotCount() const override { InPlatform p; return inner_->SlotCount(); }
+  size_t SlotSize() const override { InPlatform p; return inner_->SlotSize(); }
+  int RunningSlot() const override { InPlatform p; return inner_->RunningSlot(); }
+  int BootSlot() const override { InPlatform p; return inner_->BootSlot(); }
+  Status Erase(int slot) override { InPlatform p; return inner_->Erase(slot); }
+  Status Write(int s, size_t o, const uint8_t* d, size_t n) override { InPlatform p; return inner_->Write(s, o, d, n); }
+  Status Read(int s, size_t o, uint8_t* d, size_t n) const override { InPlatform p; return inner_->Read(s, o, d, n); }
+  Status MarkBoot(int slot) override { InPlatform p; return inner_->MarkBoot(slot); }
+
+ private:
+  hal::Flash* inner_;
+};
+
+// BLE: the firmware's GATT handler is called through this (the central's reads and writes run
+// firmware code), the transport's methods are platform code.
+class MarkedBle final : public hal::BleTransport, public hal::BleGattHandler {
+ public:
+  explicit MarkedBle(hal::BleTransport* inner) : inner_(inner) {}
+  Status Start(hal::BleGattHandler* handler) override {
+    handler_ = handler;
+    InPlatform p;
+    return inner_->Start(this);
+  }
+  void Stop() override { InPlatform p; inner_->Stop(); }
+  bool connected() const override { InPlatform p; return inner_->connected(); }
+  Status Notify(uint16_t id, const uint8_t* d, size_t n) override { InPlatform p; return inner_->Notify(id, d, n); }
+  Result<size_t> OnRead(uint16_t id, uint8_t* out, size_t capacity) override {
+    InFirmware f;
+    ++calls;
+    return handler_->OnRead(id, out, capacity);
+  }
+  Status OnWrite(uint16_t id, const uint8_t* d, size_t n) override {
+    InFirmware f;
+    ++calls;
+    return handler_->OnWrite(id, d, n);
+  }
+  void OnConnectionChanged(bool c) override {
+    InFirmware f;
+    handler_->OnConnectionChanged(c);
+  }
+  uint64_t calls = 0;
+
+ private:
+  hal::BleTransport* inner_;
+  hal::BleGattHandler* handler_ = nullptr;
+};
+
 struct MarkedPlatform {
   explicit MarkedPlatform(sim::Board& b)
-      : radio(&b.radio), clock(&b.clock), storage(&b.storage), udp(&b.udp) {}
+      : radio(&b.radio), clock(&b.clock), storage(&b.storage), udp(&b.udp), flash(&b.flash), ble(&b.ble) {}
   MarkedRadio radio;
   MarkedClock clock;
   MarkedStorage storage;
   MarkedUdp udp;
+  MarkedFlash flash;
+  MarkedBle ble;
 };
 
 TEST(SimNoHeap, SixtySecondRunAllocatesNothingInFirmware) {
@@ -158,7 +212,7 @@ TEST(SimNoHeap, SixtySecondRunAllocatesNothingInFirmware) {
     sim::Board& b = world.board(i);
     platforms.push_back(std::make_unique<MarkedPlatform>(b));
     BoardPlatform hw{&platforms.back()->radio, &platforms.back()->clock, &platforms.back()->storage,
-                     &platforms.back()->udp, &b.io};
+                     &platforms.back()->udp, &b.io, &platforms.back()->flash, &platforms.back()->ble};
     boards.push_back(std::make_unique<Board>(hw, sim::ScenarioProvisioning(b, so)));
     const bool tag = b.role == sim::BoardRole::kTag;
     ASSERT_TRUE(boards.back()->StoreConfig(sim::ScenarioConfig(world, true, tag ? slot++ : 0)).ok());
@@ -173,6 +227,20 @@ TEST(SimNoHeap, SixtySecondRunAllocatesNothingInFirmware) {
   EXPECT_EQ(g_firmware_allocations - after_startup, 0u);
   EXPECT_GT(rec.tracks.size(), 550u);  // the firmware really ran: ~10 fixes/s
   EXPECT_GT(platforms.back()->udp.sent, 50u);  // and the session sent its Hellos
+  // A phone reads each board's BLE config service (the firmware answers from its config and
+  // provisioning) and tries a write (refused): no allocation either.
+  for (size_t i = 0; i < world.board_count(); ++i) {
+    sim::SimBle& central = world.board(i).ble;
+    ASSERT_TRUE(central.Connect().ok()) << i;
+    std::array<uint8_t, hal::kMaxGattValueBytes> buf{};
+    ASSERT_TRUE(central.Read(kBleAnchorTable, buf.data(), buf.size()).ok()) << i;
+    const Result<size_t> g = central.Read(kBleGateway, buf.data(), buf.size());
+    ASSERT_TRUE(g.ok()) << i;
+    EXPECT_FALSE(central.Write(kBleGateway, buf.data(), g.value()).ok()) << i;
+    central.Disconnect();
+    EXPECT_EQ(platforms[i]->ble.calls, 3u) << i;
+  }
+  EXPECT_EQ(g_firmware_allocations - after_startup, 0u);
   for (size_t i = 0; i < world.board_count(); ++i) {
     world.board(i).radio.SetEventSink(nullptr);
     world.board(i).clock.SetTimerSink(nullptr);

@@ -94,6 +94,8 @@ SimSite::SimSite(const Scenario& scenario, const SiteOptions& options)
     hw.storage = &b.storage;
     hw.udp = options_.gateway ? &b.udp : nullptr;
     hw.io = &b.io;
+    hw.flash = &b.flash;
+    hw.ble = &b.ble;
     firmware_.push_back(std::make_unique<uwb::Board>(hw, ScenarioProvisioning(b, options_)));
   }
 }
