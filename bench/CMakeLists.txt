@@ -17,9 +17,10 @@ target_link_libraries(sim_bench PRIVATE uwb_uwbsim)
 target_compile_definitions(sim_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 uwb_warnings(sim_bench)
 
-# gateway_bench: uwbd gateway core over loopback UDP (ingest rate, latency, memory per tag, start-up).
+# gateway_bench: uwbd gateway core over loopback UDP (ingest rate, latency, memory per tag, start-up,
+# and the bare recvmmsg + open + parse loop under the same traffic).
 if(TARGET uwb_gateway_testutil)
-  add_executable(gateway_bench gateway_bench.cpp)
+  add_executable(gateway_bench gateway_bench.cpp bare_ingest_loop.cpp)
   target_link_libraries(gateway_bench PRIVATE uwbd_gateway uwb_gateway_testutil)
   uwb_warnings(gateway_bench)
 endif()

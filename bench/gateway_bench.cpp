@@ -5,8 +5,14 @@
 //   3. memory per tracked tag: sizeof of the per-tag state and RSS growth over 10 000 tracked tags
 //   4. start-up: Gateway::Start() with 10 000 devices in the database
 //   and after each run of 1./2.: whether the store thread's position history writer kept up
+//   5. the floor: the same flat-out traffic (same boards, sockets, datagrams) into a bare loop that only
+//      receives (recvmmsg batches), opens and parses (bench/bare_ingest_loop.h), and the gateway's
+//      flat-out rate as a fraction of it
 // Usage: gateway_bench [seconds=5]
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -22,6 +28,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench/bare_ingest_loop.h"
 #include "core/protocol/protocol_init.h"
 #include "daemon/estimation/server_estimator.h"
 #include "daemon/hub/position_hub.h"
@@ -47,6 +54,18 @@ long RssKiB() {
   long pages = 0, rss = 0;
   in >> pages >> rss;
   return rss * (sysconf(_SC_PAGESIZE) / 1024);
+}
+
+double ThreadCpuS() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return double(ts.tv_sec) + 1e-9 * double(ts.tv_nsec);
+}
+
+double ProcessCpuS() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return double(u.ru_utime.tv_sec + u.ru_stime.tv_sec) + 1e-6 * double(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
 }
 
 std::string TempDir(const char* name) {
@@ -110,22 +129,102 @@ bool BuildSite(Site* s, int tags) {
   return true;
 }
 
+// The i-th report of a run (round-robin over the tags; each tag's board time advancing 10 ms per
+// report from `t_board`), sealed by its tag. Returns the tag.
+TestBoard& NextReport(Site* s, uint64_t i, std::vector<uint64_t>& t_board, std::vector<uint8_t>* datagram) {
+  std::vector<std::pair<uint32_t, float>> ranges(5);
+  const size_t k = i % s->tags.size();
+  TestBoard& tag = *s->tags[k];
+  const uint64_t board_ns = (t_board[k] += 10'000'000);
+  const Vector3 truth(3 + 0.001 * double(k % 100), 4, 1);
+  for (int a = 0; a < 5; ++a) ranges[size_t(a)] = {s->anchor_addresses[size_t(a)], float((kAnchors[a] - truth).norm())};
+  *datagram = tag.SealedFrame(TestBoard::RangeUplink(uint32_t(i), board_ns, ranges));
+  return tag;
+}
+
+// Datagrams sealed before the clock starts, so that flat-out sending is only sendto() and the
+// receiver, not the sealing, sets the pace: the reports NextReport() makes, in order.
+struct PreSealed {
+  std::vector<uint8_t> bytes;    // datagram i is bytes[end[i - 1], end[i])
+  std::vector<size_t> end;
+  std::vector<uint32_t> tag;     // index into Site::tags
+};
+
+PreSealed PreSeal(Site* s, uint64_t count) {
+  PreSealed p;
+  p.end.reserve(count);
+  p.tag.reserve(count);
+  std::vector<uint64_t> t_board(s->tags.size(), 1'000'000'000);
+  std::vector<uint8_t> d;
+  for (uint64_t i = 0; i < count; ++i) {
+    (void)NextReport(s, i, t_board, &d);
+    p.bytes.insert(p.bytes.end(), d.begin(), d.end());
+    p.end.push_back(p.bytes.size());
+    p.tag.push_back(uint32_t(i % s->tags.size()));
+  }
+  return p;
+}
+
+// Sends for `seconds`, each datagram through `send(tag, bytes, size)`: `rate` RangeReports/s
+// sealed while sending, or (rate 0) flat out, but never more than ~4096 datagrams ahead of
+// `processed()` (the socket buffers): sealed while sending, or the `pre` datagrams (until they run
+// out). Returns the reports sent; *seconds_taken the sending time, *held_back how often flat-out
+// sending had to wait for the receiver (0: the sender, not the receiver, set the pace), *cpu_s the
+// sending thread's CPU time.
+template <typename Send, typename Processed>
+uint64_t SendReports(Site* s, double rate, double seconds, const PreSealed* pre, Send send, Processed processed,
+                     double* seconds_taken, uint64_t* held_back, double* cpu_s) {
+  std::vector<uint64_t> t_board(s->tags.size(), 1'000'000'000);
+  std::vector<uint8_t> d;
+  const double cpu0 = ThreadCpuS();
+  const auto t0 = Clock::now();
+  const auto end = t0 + std::chrono::duration<double>(seconds);
+  uint64_t i = 0;
+  while (Clock::now() < end && (pre == nullptr || i < pre->end.size())) {
+    if (rate > 0) {
+      const auto due = t0 + std::chrono::duration<double>(double(i) / rate);
+      while (Clock::now() < due) {}
+    } else if (i % 64 == 0 && i - processed() > 4096) {
+      ++*held_back;
+      while (i - processed() > 4096 && Clock::now() < end) std::this_thread::yield();
+    }
+    if (pre != nullptr) {
+      const size_t from = i == 0 ? 0 : pre->end[i - 1];
+      send(*s->tags[pre->tag[i]], pre->bytes.data() + from, pre->end[i] - from);
+    } else {
+      TestBoard& tag = NextReport(s, i, t_board, &d);
+      send(tag, d.data(), d.size());
+    }
+    ++i;
+  }
+  *seconds_taken = std::chrono::duration<double>(Clock::now() - t0).count();
+  *cpu_s = ThreadCpuS() - cpu0;
+  return i;
+}
+
 struct RunResult {
   double seconds = 0;
   uint64_t sent = 0;
-  uint64_t published = 0;
+  uint64_t published = 0;  // gateway: position updates published; bare loop: Uplinks parsed
   uint64_t received = 0;
+  uint64_t held_back = 0;  // flat out: times the sender waited for the receiver
+  // Process CPU time over the run minus the sender's and the bench subscriber's threads: what the
+  // receiving side (gateway: all its threads; bare loop: its one thread) spent.
+  double receiver_cpu_s = 0;
   std::vector<double> latency_ms;
 };
 
-// Sends `rate` RangeReports/s (0 = flat out) for `seconds`, round-robin over the tags; a subscriber
-// thread pops every update and records datagram -> subscriber latency.
-RunResult Run(Site* s, double rate, double seconds) {
+// Sends `rate` RangeReports/s (0 = flat out; `pre`: those datagrams) for `seconds` to the gateway; a
+// subscriber thread pops every update and records datagram -> subscriber latency.
+RunResult Run(Site* s, double rate, double seconds, const PreSealed* pre = nullptr) {
   RunResult r;
   auto sub = s->hub->Subscribe({1 << 16, nullptr, "bench"});
   std::atomic<bool> stop{false};
   std::atomic<uint64_t> received{0};
+  double consumer_cpu_s = 0;
+  const double process_cpu0 = ProcessCpuS();
   std::thread consumer([&] {
+    const double cpu0 = ThreadCpuS();
     PositionUpdate u;
     r.latency_ms.reserve(1 << 20);
     while (!stop || sub->size() > 0) {
@@ -133,40 +232,54 @@ RunResult Run(Site* s, double rate, double seconds) {
       r.latency_ms.push_back(double(RealNs() - u.t_ns) * 1e-6);
       ++received;
     }
+    consumer_cpu_s = ThreadCpuS() - cpu0;
   });
   const uint64_t published0 = s->hub->published();
-  std::vector<std::vector<uint64_t>> t_board(s->tags.size(), std::vector<uint64_t>(1, 1'000'000'000));
-  const auto t0 = Clock::now();
-  const auto end = t0 + std::chrono::duration<double>(seconds);
-  uint64_t i = 0;
-  std::vector<std::pair<uint32_t, float>> ranges(5);
-  while (Clock::now() < end) {
-    if (rate > 0) {
-      const auto due = t0 + std::chrono::duration<double>(double(i) / rate);
-      while (Clock::now() < due) {}
-    } else if (i % 64 == 0) {
-      // Flat out, but never more than ~4096 datagrams ahead of the gateway (socket buffers).
-      while (i - (s->hub->published() - published0) > 4096 && Clock::now() < end) std::this_thread::yield();
-    }
-    const size_t k = i % s->tags.size();
-    TestBoard& tag = *s->tags[k];
-    const uint64_t board_ns = (t_board[k][0] += 10'000'000);
-    const Vector3 truth(3 + 0.001 * double(k % 100), 4, 1);
-    for (int a = 0; a < 5; ++a) ranges[size_t(a)] = {s->anchor_addresses[size_t(a)], float((kAnchors[a] - truth).norm())};
-    tag.Send(tag.SealedFrame(TestBoard::RangeUplink(uint32_t(i), board_ns, ranges)));
-    ++i;
-  }
-  const auto sent_end = Clock::now();
-  const auto deadline = sent_end + std::chrono::seconds(2);
+  const auto send = [](TestBoard& tag, const uint8_t* d, size_t n) { tag.Send(std::vector<uint8_t>(d, d + n)); };
+  double sender_cpu_s = 0;
+  const uint64_t i = SendReports(s, rate, seconds, pre, send, [&] { return s->hub->published() - published0; },
+                                 &r.seconds, &r.held_back, &sender_cpu_s);
+  const auto deadline = Clock::now() + std::chrono::seconds(2);
   while (s->hub->published() - published0 < i && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(1));
-  r.seconds = std::chrono::duration<double>(sent_end - t0).count();
   stop = true;
   consumer.join();
+  r.receiver_cpu_s = ProcessCpuS() - process_cpu0 - sender_cpu_s - consumer_cpu_s;
   s->hub->Unsubscribe(sub);
   r.sent = i;
   r.published = s->hub->published() - published0;
   r.received = received;
   std::sort(r.latency_ms.begin(), r.latency_ms.end());
+  return r;
+}
+
+// The `pre` datagrams, flat out from the same boards (their sockets; their sessions' keys open them)
+// into a BareIngestLoop instead of the gateway.
+RunResult RunBare(Site* s, double seconds, const PreSealed& pre) {
+  RunResult r;
+  BareIngestLoop loop;
+  std::string error;
+  if (!loop.Open("127.0.0.1", &error)) {
+    std::fprintf(stderr, "bare loop: %s\n", error.c_str());
+    return r;
+  }
+  for (const auto& t : s->tags) loop.AddDevice(t->device_id(), t->session_keys().tx);
+  const double process_cpu0 = ProcessCpuS();
+  loop.Start();
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(loop.port());
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  const auto send = [&](TestBoard& tag, const uint8_t* d, size_t n) {
+    (void)::sendto(tag.fd(), d, n, 0, reinterpret_cast<const sockaddr*>(&to), sizeof to);
+  };
+  const auto handled = [&] { return loop.parsed() + loop.rejected(); };
+  double sender_cpu_s = 0;
+  r.sent = SendReports(s, 0.0, seconds, &pre, send, handled, &r.seconds, &r.held_back, &sender_cpu_s);
+  const auto deadline = Clock::now() + std::chrono::seconds(2);
+  while (handled() < r.sent && Clock::now() < deadline) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+  loop.Stop();
+  r.receiver_cpu_s = ProcessCpuS() - process_cpu0 - sender_cpu_s;
+  r.published = loop.parsed();
   return r;
 }
 
@@ -181,6 +294,12 @@ void Print(const char* name, const RunResult& r) {
               name, static_cast<unsigned long long>(r.sent), r.seconds, double(r.published) / r.seconds,
               5.0 * double(r.published) / r.seconds, 100.0 * double(r.published) / double(std::max<uint64_t>(r.sent, 1)),
               Pct(r.latency_ms, 0.5), Pct(r.latency_ms, 0.99), r.latency_ms.empty() ? NAN : r.latency_ms.back());
+}
+
+void PrintBare(const char* name, const RunResult& r) {
+  std::printf("%-28s sent %7llu reports in %.2f s = %8.0f reports/s = %9.0f ranges/s; parsed %.2f %%\n", name,
+              static_cast<unsigned long long>(r.sent), r.seconds, double(r.published) / r.seconds,
+              5.0 * double(r.published) / r.seconds, 100.0 * double(r.published) / double(std::max<uint64_t>(r.sent, 1)));
 }
 
 // The position history writer: how long after a run the store thread has written everything the
@@ -286,6 +405,34 @@ int main(int argc, char** argv) {
     Print(name, r);
     HistoryProbe(&site, r);
   }
+  // The floor: pre-sealed datagrams flat out into the gateway, then (sealed anew: the counters move
+  // on) into the bare loop. Enough for `seconds` at 120k reports/s.
+  const uint64_t pre_count = uint64_t(120000.0 * seconds);
+  RunResult gw;
+  {
+    const PreSealed pre = PreSeal(&site, pre_count);
+    gw = Run(&site, 0.0, seconds, &pre);
+  }
+  Print("flat out, pre-sealed", gw);
+  HistoryProbe(&site, gw);
+  RunResult bare;
+  {
+    const PreSealed pre = PreSeal(&site, pre_count);
+    bare = RunBare(&site, seconds, pre);
+  }
+  PrintBare("bare loop, pre-sealed", bare);
+  const double gw_rate = gw.seconds > 0 ? double(gw.published) / gw.seconds : 0.0;
+  const double bare_rate = bare.seconds > 0 ? double(bare.published) / bare.seconds : 0.0;
+  std::printf("gateway / bare loop = %.2f (pre-sealed flat out: gateway %.0f reports/s, recvmmsg + open + parse "
+              "%.0f reports/s; sender held back by the receiver: gateway %llu x, bare loop %llu x)\n",
+              bare_rate > 0 ? gw_rate / bare_rate : NAN, gw_rate, bare_rate,
+              static_cast<unsigned long long>(gw.held_back), static_cast<unsigned long long>(bare.held_back));
+  // Receiver CPU per report: what each side could do with one core to itself, whoever set the pace.
+  const double gw_us = gw.published ? 1e6 * gw.receiver_cpu_s / double(gw.published) : NAN;
+  const double bare_us = bare.published ? 1e6 * bare.receiver_cpu_s / double(bare.published) : NAN;
+  std::printf("receiver CPU per report: gateway %.2f us (all its threads), bare loop %.2f us; "
+              "gateway / bare loop by CPU = %.2f\n",
+              gw_us, bare_us, bare_us / gw_us);
   std::printf("drops: rate_limited %llu, replayed %llu, auth_failed %llu\n",
               static_cast<unsigned long long>(site.gateway->dropped(DropReason::kRateLimited)),
               static_cast<unsigned long long>(site.gateway->dropped(DropReason::kReplayed)),

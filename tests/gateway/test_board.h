@@ -60,6 +60,8 @@ class TestBoard {
   // (downlink key, counter) of every sealed downlink opened, in order: the nonces the gateway used.
   const std::vector<std::pair<SessionKey, uint64_t>>& downlink_nonces() const { return downlink_nonces_; }
   int fd() const { return fd_; }
+  // The session's keys: SealedFrame() seals with .tx (what the gateway opens uplinks with).
+  const SessionKeys& session_keys() const { return session_; }
   // Binds the socket to 127.0.0.1:port (0: any) before anything is sent; false on failure.
   bool Bind(uint16_t port = 0);
 
