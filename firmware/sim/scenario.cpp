@@ -81,17 +81,16 @@ class Table {
     if (!n->is_string()) FailAt(n, Key(k), "expected a string");
     return n->value<std::string>().value_or(def);
   }
-  // One of `choices` (returns its index).
-  size_t Choice(std::string_view k, std::initializer_list<std::string_view> choices, size_t def) const {
+  // One of `choices` by name: the value paired with it (`def` when the key is absent).
+  template <typename E>
+  E Pick(std::string_view k, std::initializer_list<std::pair<std::string_view, E>> choices, E def) const {
     const toml::node* n = Get(k);
     if (!n) return def;
     const std::string s = String(k, "");
-    size_t i = 0;
     std::string list;
-    for (std::string_view c : choices) {
-      if (s == c) return i;
-      list += (i ? ", \"" : "\"") + std::string(c) + "\"";
-      ++i;
+    for (const auto& [name, value] : choices) {
+      if (s == name) return value;
+      list += (list.empty() ? "\"" : ", \"") + std::string(name) + "\"";
     }
     FailAt(n, Key(k), "\"" + s + "\" is not one of " + list);
   }
@@ -175,9 +174,16 @@ void ReadPhy(const Table& t, hal::PhyConfig& phy) {
   phy.prf = prf == 16 ? hal::Prf::k16MHz : hal::Prf::k64MHz;
   phy.preamble_length = static_cast<uint16_t>(t.Integer("preamble_length", phy.preamble_length, 32, 4096));
   phy.preamble_code = static_cast<uint8_t>(t.Integer("preamble_code", prf == 16 ? 3 : phy.preamble_code, 1, 24));
-  phy.sfd = static_cast<hal::SfdType>(t.Choice("sfd", {"ieee8", "dw8", "dw16", "ieee4z8"}, 1));
-  phy.data_rate = t.Choice("data_rate", {"850k", "6m8"}, 1) == 0 ? hal::DataRate::k850kbps : hal::DataRate::k6M8bps;
-  phy.phr_rate = t.Choice("phr_rate", {"standard", "data"}, 0) == 0 ? hal::PhrRate::kStandard : hal::PhrRate::kDataRate;
+  phy.sfd = t.Pick<hal::SfdType>("sfd",
+                                  {{"ieee8", hal::SfdType::kIeee8},
+                                   {"dw8", hal::SfdType::kDecawave8},
+                                   {"dw16", hal::SfdType::kDecawave16},
+                                   {"ieee4z8", hal::SfdType::kIeee4z8}},
+                                  hal::SfdType::kDecawave8);
+  phy.data_rate = t.Pick<hal::DataRate>(
+      "data_rate", {{"850k", hal::DataRate::k850kbps}, {"6m8", hal::DataRate::k6M8bps}}, hal::DataRate::k6M8bps);
+  phy.phr_rate = t.Pick<hal::PhrRate>(
+      "phr_rate", {{"standard", hal::PhrRate::kStandard}, {"data", hal::PhrRate::kDataRate}}, hal::PhrRate::kStandard);
   phy.sts_length = static_cast<uint16_t>(t.Integer("sts_length", 0, 0, 2048));
   const Status s = ValidatePhy(phy);
   if (!s.ok()) FailAt(&t.raw(), "phy", s.message());
@@ -210,7 +216,12 @@ void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
   ReadBoard(t, tag, ids);
   MotionSpec& m = tag.motion;
   t.Require("motion");
-  m.kind = static_cast<MotionKind>(t.Choice("motion", {"static", "waypoints", "stops", "random_walk"}, 0));
+  m.kind = t.Pick<MotionKind>("motion",
+                              {{"static", MotionKind::kStatic},
+                               {"waypoints", MotionKind::kWaypoints},
+                               {"stops", MotionKind::kStops},
+                               {"random_walk", MotionKind::kRandomWalk}},
+                              MotionKind::kStatic);
   const double h = t.Number("height_m", 0, -10, 100);
   m.speed_mps = t.Number("speed_mps", m.speed_mps, 0.001, 100);
   m.loop = t.Bool("loop", m.loop);
@@ -294,7 +305,11 @@ Scenario Build(const toml::table& root, std::string_view file) {
   if (const toml::table* r = SubTable(root, "ranging")) {
     Table t(*r, "ranging");
     t.Only({"method", "rate_hz"});
-    s.ranging.method = static_cast<RangingMethod>(t.Choice("method", {"one-to-many", "ds-twr", "ss-twr"}, 0));
+    s.ranging.method = t.Pick<RangingMethod>("method",
+                                             {{"one-to-many", RangingMethod::kOneToMany},
+                                              {"ds-twr", RangingMethod::kDsTwr},
+                                              {"ss-twr", RangingMethod::kSsTwr}},
+                                             RangingMethod::kOneToMany);
     s.ranging.rate_hz = t.Number("rate_hz", s.ranging.rate_hz, 0.01, 1000);
   }
   return s;

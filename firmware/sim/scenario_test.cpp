@@ -99,6 +99,40 @@ TEST(Scenario, WrongTypeAndOutOfRange) {
   EXPECT_EQ(e.key, "ranging.method");
 }
 
+// Every name of a choice key reaches the enum value it names (not the one at its list position).
+TEST(Scenario, ChoiceNamesMapToTheirEnumValues) {
+  const auto parse = [](const std::string& phy, const std::string& motion, const std::string& method) {
+    const std::string text = "[[tags]]\nid = 1\nmotion = \"" + motion +
+                             "\"\nposition = [1, 1, 1]\npoints = [[1, 1, 1], [2, 2, 1]]\n"
+                             "box_min = [0, 0, 0]\nbox_max = [3, 3, 2]\n[phy]\n" + phy +
+                             "\n[ranging]\nmethod = \"" + method + "\"\n";
+    const ScenarioOrError r = ParseScenario(text, "choices.toml");
+    EXPECT_TRUE(r.ok()) << (r.ok() ? "" : r.error().ToString()) << "\n" << text;
+    return r.ok() ? r.scenario() : Scenario{};
+  };
+  for (const auto& [name, sfd] : {std::pair{"ieee8", hal::SfdType::kIeee8}, {"dw8", hal::SfdType::kDecawave8},
+                                  {"dw16", hal::SfdType::kDecawave16}, {"ieee4z8", hal::SfdType::kIeee4z8}}) {
+    EXPECT_EQ(parse(std::string("sfd = \"") + name + "\"", "static", "one-to-many").phy.sfd, sfd) << name;
+  }
+  EXPECT_EQ(parse("data_rate = \"850k\"", "static", "one-to-many").phy.data_rate, hal::DataRate::k850kbps);
+  EXPECT_EQ(parse("data_rate = \"6m8\"", "static", "one-to-many").phy.data_rate, hal::DataRate::k6M8bps);
+  EXPECT_EQ(parse("phr_rate = \"data\"", "static", "one-to-many").phy.phr_rate, hal::PhrRate::kDataRate);
+  EXPECT_EQ(parse("phr_rate = \"standard\"", "static", "one-to-many").phy.phr_rate, hal::PhrRate::kStandard);
+  for (const auto& [name, kind] : {std::pair{"static", MotionKind::kStatic}, {"waypoints", MotionKind::kWaypoints},
+                                   {"stops", MotionKind::kStops}, {"random_walk", MotionKind::kRandomWalk}}) {
+    const Scenario sc = parse("", name, "one-to-many");
+    ASSERT_EQ(sc.tags.size(), 1u) << name;
+    EXPECT_EQ(sc.tags[0].motion.kind, kind) << name;
+  }
+  for (const auto& [name, method] : {std::pair{"one-to-many", RangingMethod::kOneToMany},
+                                     {"ds-twr", RangingMethod::kDsTwr}, {"ss-twr", RangingMethod::kSsTwr}}) {
+    EXPECT_EQ(parse("", "static", name).ranging.method, method) << name;
+  }
+  const ScenarioError e = Broken("[phy]\nsfd = \"dw32\"\n");
+  EXPECT_EQ(e.key, "phy.sfd");
+  EXPECT_EQ(e.message, "\"dw32\" is not one of \"ieee8\", \"dw8\", \"dw16\", \"ieee4z8\"");
+}
+
 TEST(Scenario, MissingRequiredDuplicateIdAndSyntax) {
   ScenarioError e = Broken("[[anchors]]\nid = 2\n");
   EXPECT_EQ(e.key, "anchors[0].position");
