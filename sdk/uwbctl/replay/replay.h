@@ -50,6 +50,8 @@ enum class BadRow : uint8_t {
   kTimeBackwards,   // t_ns smaller than the previous row of the same tag
 };
 inline constexpr size_t kBadRowKinds = 8;
+static_assert(kBadRowKinds == static_cast<size_t>(BadRow::kTimeBackwards) + 1,
+              "kBadRowKinds counts the BadRow values (kTimeBackwards is the last)");
 // Short name used on stderr and in tests, e.g. "unknown_anchor". Never null.
 const char* BadRowName(BadRow kind);
 
