@@ -21,7 +21,7 @@ Status Board::StoreConfig(const BoardConfig& config) {
 
 Status Board::Boot() {
   ++counters_.boots;
-  if (const Status s = CheckFlash(); !s.ok()) return s;
+  if (const Status s = CheckFlash(); !s.ok()) return s;  // 1. image slots
   hw_.radio->Idle();
   hw_.radio->SetEventSink(this);
   hw_.clock->SetTimerSink(this);
@@ -35,7 +35,7 @@ Status Board::Boot() {
   anchor_.Stop();
   if (hw_.io != nullptr && hw_.io->LedCount() > 0) hw_.io->SetLed(0, false);
 
-  // 1. Last good config.
+  // 2. Last good config.
   config_ = BoardConfig{};
   const Result<size_t> n = config_store_.Load(record_buf_);
   if (n.ok()) {
@@ -47,7 +47,7 @@ Status Board::Boot() {
       ++counters_.config_store_errors;
     }
   }
-  // 2. Gateway session.
+  // 3. Gateway session.
   const int64_t now = hw_.clock->NowNs();
   if (prov_.has_gateway && hw_.udp != nullptr) {
     (void)hw_.udp->SetGateway(prov_.gateway);
@@ -65,10 +65,10 @@ Status Board::Boot() {
   }
   address_ = prov_.short_address;
   if (session_.started() && session_.enrolled()) address_ = session_.short_address();
-  // 3. Radio and role.
+  // 4. Radio and role.
   StartRole();
   ArmTimer();
-  // 4. The BLE config service.
+  // 5. The BLE config service.
   if (hw_.ble != nullptr) {
     hw_.ble->Stop();
     if (const Status s = hw_.ble->Start(&ble_service_); !s.ok()) return s;
