@@ -26,6 +26,7 @@
 
 #include "core/estimation/tag_tracker.h"
 #include "sdk/uwbctl/replay/filter_toml.h"
+#include "sdk/uwbctl/replay/positions_csv.h"  // kPositionsHeader
 
 namespace uwb {
 
@@ -49,11 +50,10 @@ enum class BadRow : uint8_t {
   kTimeBackwards,   // t_ns smaller than the previous row of the same tag
 };
 inline constexpr size_t kBadRowKinds = 8;
+static_assert(kBadRowKinds == static_cast<size_t>(BadRow::kTimeBackwards) + 1,
+              "kBadRowKinds counts the BadRow values (kTimeBackwards is the last)");
 // Short name used on stderr and in tests, e.g. "unknown_anchor". Never null.
 const char* BadRowName(BadRow kind);
-
-// The POSITIONS.csv header (no trailing newline).
-extern const char kPositionsHeader[];
 
 struct ReplayProgress {
   uint64_t rows = 0;         // range rows read so far
