@@ -21,4 +21,11 @@ const char* StatusCodeName(StatusCode code) {
   return "unknown";
 }
 
+#if UWB_STATUS_OWNED_MESSAGES
+std::string Status::ToString() const {
+  if (ok()) return "ok";
+  return std::string(StatusCodeName(code_)) + ": " + message();
+}
+#endif
+
 }  // namespace uwb
