@@ -26,10 +26,11 @@ void CheckPush(const uwb_v1_ConfigPush& push) {
   static BoardConfig config, again;
   static uwb_v1_ConfigPush re, decoded;
   static std::array<uint8_t, kMaxConfigPushBytes> buf;
-  const ConfigVerdict v = ConfigFromPush(push, BoardConfig{}, &config);
-  FUZZ_CHECK(v.detail != nullptr, "verdict detail");
+  const Status v = ConfigFromPush(push, BoardConfig{}, &config);
+  FUZZ_CHECK(v.message() != nullptr, "verdict detail");
   if (!v.ok()) {
-    FUZZ_CHECK(v.detail[0] != '\0', "a refusal names the field");
+    FUZZ_CHECK(v.message()[0] != '\0', "a refusal names the field");
+    FUZZ_CHECK(ConfigResultOf(v) == uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, "a refusal is INVALID");
     return;
   }
   ConfigToPush(config, &re);
@@ -37,7 +38,7 @@ void CheckPush(const uwb_v1_ConfigPush& push) {
   FUZZ_CHECK(n.ok(), "an accepted config encodes");
   FUZZ_CHECK(DecodeConfigPush(std::span<const uint8_t>(buf.data(), n.value()), &decoded).ok(),
              "its encoding decodes");
-  const ConfigVerdict v2 = ConfigFromPush(decoded, BoardConfig{}, &again);
+  const Status v2 = ConfigFromPush(decoded, BoardConfig{}, &again);
   FUZZ_CHECK(v2.ok(), "its encoding is accepted");
   FUZZ_CHECK(again.revision == config.revision && again.anchor_count == config.anchor_count,
              "round trip keeps revision and anchors");

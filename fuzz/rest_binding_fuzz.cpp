@@ -47,8 +47,8 @@ std::vector<RestRoute>* Setup() {
         std::string("uwb.v1.api.") + name);
     FUZZ_CHECK(s != nullptr, name);
     for (int i = 0; i < s->method_count(); ++i) {
-      std::string error;
-      FUZZ_CHECK(ParseRoutes(s->method(i), routes, &error), error.c_str());
+      const Status parsed = ParseRoutes(s->method(i), routes);
+      FUZZ_CHECK(parsed.ok(), parsed.message());
     }
   }
   FUZZ_CHECK(!routes->empty(), "routes");
@@ -73,9 +73,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     const auto bindings = r.Match(path);
     if (!bindings) continue;
     std::unique_ptr<pb::Message> msg(factory->GetPrototype(r.method->input_type())->New());
-    std::string error;
-    if (!BindRequest(r, *bindings, query, body, msg.get(), &error, {"access_token"})) {
-      FUZZ_CHECK(!error.empty(), "a refused binding says why");
+    if (const Status bound = BindRequest(r, *bindings, query, body, msg.get(), {"access_token"}); !bound.ok()) {
+      FUZZ_CHECK(bound.message()[0] != '\0', "a refused binding says why");
       continue;
     }
     std::string bytes;

@@ -69,9 +69,10 @@ Site* Setup() {
   fs::create_symlink(s->base / web / "assets" / "app.css", s->base / web / "alias.css");
   StaticFilesOptions options;
   options.root = (s->base / web).string();
-  std::string error, warning;
-  s->files = StaticFiles::Open(options, &error, &warning);
-  FUZZ_CHECK(s->files != nullptr, error.c_str());
+  std::string warning;
+  Result<std::unique_ptr<StaticFiles>> opened = StaticFiles::Open(options, &warning);
+  FUZZ_CHECK(opened.ok(), opened.status().message());
+  s->files = std::move(opened).value();
   return s;
 }
 

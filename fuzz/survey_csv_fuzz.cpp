@@ -15,9 +15,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace uwb;
   if (size > 256 * 1024) return -1;
   const std::string_view text(reinterpret_cast<const char*>(data), size);
-  const StoreResult<std::vector<SurveyRow>> rows = ParseSurveyCsv("fuzz.csv", text);
+  const Result<std::vector<SurveyRow>> rows = ParseSurveyCsv("fuzz.csv", text);
   if (!rows.ok()) {
-    FUZZ_CHECK(rows.status().message().find("fuzz.csv") != std::string::npos, "an error names the file");
+    FUZZ_CHECK(std::string(rows.status().message()).find("fuzz.csv") != std::string::npos, "an error names the file");
     return 0;
   }
   std::set<std::string> ids;

@@ -4,6 +4,7 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
+#include <gtest/gtest.h>
 
 namespace uwb::testing {
 
@@ -13,7 +14,10 @@ std::vector<Eigen::Vector3d> PaperAnchors() {
 
 void FillTable(const std::vector<Eigen::Vector3d>& positions, AnchorTable* table) {
   uint32_t id = 2;
-  for (const Eigen::Vector3d& p : positions) table->Add(id++, p.cast<Scalar>());
+  for (const Eigen::Vector3d& p : positions) {
+    const Result<uint16_t> added = table->Add(id++, p.cast<Scalar>());
+    EXPECT_TRUE(added.ok()) << added.status().message();
+  }
 }
 
 namespace {

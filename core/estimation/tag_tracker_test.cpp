@@ -119,7 +119,7 @@ TEST_F(TagTrackerTest, StatusRecordMatchesHandComputation) {
 
 TEST_F(TagTrackerTest, AnchorBiasSubtractedWhenEnabled) {
   AnchorTable t;
-  t.Add(1, Vector3(0, 0, 3), Scalar(0.3));
+  ASSERT_TRUE(t.Add(1, Vector3(0, 0, 3), Scalar(0.3)).ok());
   FilterSettings fs;
   TagTracker on(&t, fs);
   EXPECT_NEAR(on.Update(Obs(0, 0, Scalar(5.3))).observation_m, 5.0, 1e-6);

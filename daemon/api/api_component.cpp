@@ -41,16 +41,12 @@ class FunctionStoreRunner final : public StoreRunner {
   std::function<void(std::function<void(Store&)>)> post_;
 };
 
-bool ReadFile(const std::string& path, std::string* out, std::string* error) {
+Result<std::string> ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
-  if (!in) {
-    *error = "cannot read " + path;
-    return false;
-  }
+  if (!in) return Status(StatusCode::kNotFound, "cannot read " + path);
   std::ostringstream ss;
   ss << in.rdbuf();
-  *out = ss.str();
-  return true;
+  return ss.str();
 }
 
 int64_t NowMs() {
@@ -67,64 +63,52 @@ std::string Endpoint(const std::string& bind, uint16_t port) {
 ApiComponent::ApiComponent(ApiBackend backend) : backend_(std::move(backend)) {}
 ApiComponent::~ApiComponent() { Stop(); }
 
-bool ApiComponent::BootstrapTokens(const std::string& state_dir, std::string* error) {
-  auto listed = RunOnStore<StoreResult<std::vector<ApiTokenRecord>>>(*store_ptr_, std::chrono::seconds(10),
-                                                                     [](Store& s) { return s.ListApiTokens(); });
-  if (!listed) {
-    *error = "store did not answer";
-    return false;
-  }
-  if (!listed->ok()) {
-    *error = "tokens: " + listed->status().ToString();
-    return false;
-  }
+Status ApiComponent::BootstrapTokens(const std::string& state_dir) {
+  auto listed = RunOnStore<Result<std::vector<ApiTokenRecord>>>(*store_ptr_, std::chrono::seconds(10),
+                                                                [](Store& s) { return s.ListApiTokens(); });
+  if (!listed) return Status(StatusCode::kUnavailable, "store did not answer");
+  if (!listed->ok()) return Status(listed->status().code(), "tokens: " + listed->status().ToString());
   tokens_->Load(listed->value());
   if (!listed->value().empty()) {
     spdlog::info("api: {} access token{} loaded", listed->value().size(), listed->value().size() == 1 ? "" : "s");
-    return true;
+    return Status::Ok();
   }
   NewToken admin = GenerateToken("initial admin", ApiRole::kAdmin, "uwbd first start", NowMs());
   const std::string path = state_dir + "/admin.token";
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0600);
   if (fd < 0 || ::fchmod(fd, 0600) != 0) {
     if (fd >= 0) ::close(fd);
-    *error = "cannot write " + path;
-    return false;
+    return Status(StatusCode::kUnavailable, "cannot write " + path);
   }
   const std::string line = admin.secret + "\n";
   const bool written = ::write(fd, line.data(), line.size()) == static_cast<ssize_t>(line.size()) && ::fsync(fd) == 0;
   ::close(fd);
-  if (!written) {
-    *error = "cannot write " + path;
-    return false;
-  }
+  if (!written) return Status(StatusCode::kUnavailable, "cannot write " + path);
   const ApiTokenRecord rec = admin.record;
-  auto added = RunOnStore<StoreStatus>(*store_ptr_, std::chrono::seconds(10), [rec](Store& s) { return s.AddApiToken(rec); });
+  auto added = RunOnStore<Status>(*store_ptr_, std::chrono::seconds(10), [rec](Store& s) { return s.AddApiToken(rec); });
   if (!added || !added->ok()) {
-    *error = "storing the admin token: " + (added ? added->ToString() : std::string("store did not answer"));
-    return false;
+    return Status(added ? added->code() : StatusCode::kUnavailable,
+                  "storing the admin token: " + (added ? added->ToString() : std::string("store did not answer")));
   }
   tokens_->Add(rec);
   spdlog::warn("api: created the initial admin token {} in {} (mode 0600); use it to create other tokens",
                rec.id, path);
-  return true;
+  return Status::Ok();
 }
 
-bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
+Status ApiComponent::Start(DaemonContext& ctx) {
   const Settings& settings = ctx.settings;
-  if (sodium_init() < 0) {
-    *error = "libsodium init failed";
-    return false;
-  }
+  if (sodium_init() < 0) return Status(StatusCode::kInternal, "libsodium init failed");
   if (backend_.post_to_store) {
     store_ = std::make_unique<FunctionStoreRunner>(backend_.post_to_store);
   } else {
-    store_ = OwnedStoreRunner::Open(settings.state_dir + "/uwbd.db", error);
-    if (!store_) return false;
+    Result<std::unique_ptr<OwnedStoreRunner>> opened = OwnedStoreRunner::Open(settings.state_dir + "/uwbd.db");
+    if (!opened.ok()) return opened.status();
+    store_ = std::move(opened).value();
   }
   store_ptr_ = store_.get();
   tokens_ = std::make_unique<TokenRegistry>();
-  if (!BootstrapTokens(settings.state_dir, error)) return false;
+  if (Status tokens = BootstrapTokens(settings.state_dir); !tokens.ok()) return tokens;
 
   ApiDeps deps;
   deps.store = store_ptr_;
@@ -139,11 +123,12 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   std::shared_ptr<grpc::ServerCredentials> creds = grpc::InsecureServerCredentials();
   if (!settings.api_tls_cert.empty() || !settings.api_tls_key.empty()) {
     grpc::SslServerCredentialsOptions::PemKeyCertPair pair;
-    if (!ReadFile(settings.api_tls_key, &pair.private_key, error) ||
-        !ReadFile(settings.api_tls_cert, &pair.cert_chain, error)) {
-      *error = "api tls: " + *error;
-      return false;
-    }
+    Result<std::string> key = ReadFile(settings.api_tls_key);
+    if (!key.ok()) return Status(key.status().code(), std::string("api tls: ") + key.status().message());
+    Result<std::string> cert = ReadFile(settings.api_tls_cert);
+    if (!cert.ok()) return Status(cert.status().code(), std::string("api tls: ") + cert.status().message());
+    pair.private_key = std::move(key).value();
+    pair.cert_chain = std::move(cert).value();
     grpc::SslServerCredentialsOptions opts;
     opts.pem_key_cert_pairs.push_back(std::move(pair));
     creds = grpc::SslServerCredentials(opts);
@@ -159,9 +144,8 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   builder.RegisterService(&services_->tokens);
   server_ = builder.BuildAndStart();
   if (!server_ || port == 0) {
-    *error = "grpc: cannot listen on " + Endpoint(bind, settings.grpc_port);
     server_.reset();
-    return false;
+    return Status(StatusCode::kUnavailable, "grpc: cannot listen on " + Endpoint(bind, settings.grpc_port));
   }
   grpc_port_ = static_cast<uint16_t>(port);
   if (auto* health = server_->GetHealthCheckService()) health->SetServingStatus(true);
@@ -182,16 +166,12 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
                            api::DevicesService::service_full_name(), api::PositionsService::service_full_name(),
                            api::ConfigService::service_full_name(), api::TokensService::service_full_name()}) {
     const auto* d = google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(name);
-    if (d == nullptr) {
-      *error = std::string("no descriptor for ") + name;
-      return false;
-    }
+    if (d == nullptr) return Status(StatusCode::kInternal, std::string("no descriptor for ") + name);
     descriptors.push_back(d);
   }
   std::vector<std::string> skipped;
-  if (!rest_->Register(descriptors, &ctx.http_routes, &skipped, error)) {
-    *error = "rest mapping: " + *error;
-    return false;
+  if (Status st = rest_->Register(descriptors, &ctx.http_routes, &skipped); !st.ok()) {
+    return Status(st.code(), std::string("rest mapping: ") + st.message());
   }
   for (const auto& s : skipped) spdlog::warn("api: route {} already registered by another component; kept theirs", s);
   spdlog::info("api: {} REST routes from the http annotations", rest_->route_count());
@@ -202,7 +182,7 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   } catch (const std::invalid_argument&) {
     spdlog::warn("api: /openapi.json already registered");
   }
-  return true;
+  return Status::Ok();
 }
 
 void ApiComponent::Stop() {

@@ -42,13 +42,13 @@ class ApiComponent final : public Component {
   explicit ApiComponent(ApiBackend backend = {});
   ~ApiComponent() override;
   const char* name() const override { return "api"; }
-  bool Start(DaemonContext& ctx, std::string* error) override;
+  Status Start(DaemonContext& ctx) override;
   void Stop() override;
 
   uint16_t grpc_port() const { return grpc_port_; }
 
  private:
-  bool BootstrapTokens(const std::string& state_dir, std::string* error);
+  Status BootstrapTokens(const std::string& state_dir);
 
   ApiBackend backend_;
   std::unique_ptr<StoreRunner> store_;

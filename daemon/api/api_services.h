@@ -98,7 +98,7 @@ class DevicesServiceImpl final : public api::DevicesService::Service {
  private:
   grpc::Status Load(uint64_t id, api::Device* out);
   // Waits for a gateway change of device `id`, then answers with the device and the revision made.
-  grpc::Status AfterGateway(uint64_t id, std::future<ControlResult> change, const std::string& what,
+  grpc::Status AfterGateway(uint64_t id, std::future<Result<ControlReply>> change, const std::string& what,
                             api::DeviceResponse* out);
   ApiDeps d_;
 };

@@ -21,14 +21,9 @@ grpc::StatusCode GrpcCodeOf(StatusCode code) {
   return grpc::StatusCode::UNKNOWN;
 }
 
-grpc::Status ToGrpc(const StoreStatus& s) {
+grpc::Status ToGrpc(const Status& s) {
   if (s.ok()) return grpc::Status::OK;
   return grpc::Status(GrpcCodeOf(s.code()), s.message());
-}
-
-grpc::Status ToGrpc(const ControlResult& r) {
-  if (r.ok()) return grpc::Status::OK;
-  return grpc::Status(GrpcCodeOf(r.code), r.message);
 }
 
 grpc::Status InvalidField(const std::string& field, const std::string& problem) {

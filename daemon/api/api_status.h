@@ -1,4 +1,6 @@
-// Status mapping of the API: store / gateway results -> gRPC status, gRPC status -> HTTP status.
+// Status mapping of the API edge, the only place where a uwb::Status becomes a gRPC status (ToGrpc,
+// GrpcCodeOf) and a gRPC status an HTTP status (HttpStatusOf). Everything behind the API returns
+// uwb::Status / uwb::Result<T> (docs/conventions.md, "Errors").
 // Thread-safety: pure functions.
 #pragma once
 
@@ -7,14 +9,12 @@
 #include <string>
 
 #include "core/common/status.h"
-#include "daemon/devices/gateway_control.h"
-#include "daemon/store/store_status.h"
 
 namespace uwb {
 
 grpc::StatusCode GrpcCodeOf(StatusCode code);
-grpc::Status ToGrpc(const StoreStatus& s);
-grpc::Status ToGrpc(const ControlResult& r);
+// The code mapped by GrpcCodeOf, the message as is.
+grpc::Status ToGrpc(const Status& s);
 // INVALID_ARGUMENT "<field>: <problem>".
 grpc::Status InvalidField(const std::string& field, const std::string& problem);
 // DEADLINE_EXCEEDED/UNAVAILABLE for a store or gateway call that did not answer in time.

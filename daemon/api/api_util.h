@@ -13,7 +13,7 @@
 
 namespace uwb::api_util {
 
-// Runs f(Store&) -> StoreResult<T> / StoreStatus on the store thread; UNAVAILABLE on timeout.
+// Runs f(Store&) -> Result<T> / Status on the store thread; UNAVAILABLE on timeout.
 template <typename R, typename F>
 std::pair<grpc::Status, std::optional<R>> Call(const ApiDeps& d, const std::string& what, F f) {
   std::optional<R> r = RunOnStore<R>(*d.store, d.timeout, std::move(f));
@@ -22,7 +22,7 @@ std::pair<grpc::Status, std::optional<R>> Call(const ApiDeps& d, const std::stri
 }
 
 // Waits for a GatewayControl future.
-grpc::Status WaitGateway(const ApiDeps& d, std::future<ControlResult> f, const std::string& what,
+grpc::Status WaitGateway(const ApiDeps& d, std::future<Result<ControlReply>> f, const std::string& what,
                          int64_t* revision);
 
 }  // namespace uwb::api_util

@@ -29,12 +29,13 @@ grpc::Status Authorize(const ApiDeps& deps, const grpc::ServerContext* ctx, ApiR
 
 namespace api_util {
 
-grpc::Status WaitGateway(const ApiDeps& d, std::future<ControlResult> f, const std::string& what,
+grpc::Status WaitGateway(const ApiDeps& d, std::future<Result<ControlReply>> f, const std::string& what,
                          int64_t* revision) {
   if (f.wait_for(d.timeout) != std::future_status::ready) return BackendTimeout(what);
-  const ControlResult r = f.get();
-  if (revision != nullptr) *revision = r.revision;
-  return ToGrpc(r);
+  const Result<ControlReply> r = f.get();
+  if (!r.ok()) return ToGrpc(r.status());
+  if (revision != nullptr) *revision = r->revision;
+  return grpc::Status::OK;
 }
 
 }  // namespace api_util

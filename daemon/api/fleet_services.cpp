@@ -61,10 +61,10 @@ void ToProto(const ConfigRevision& r, api::ConfigRevision* out) {
   out->set_config_bytes(static_cast<uint32_t>(r.config.size()));
 }
 
-// Runs `change` (Store& -> StoreResult<DeviceRecord>) on the store thread; *out = the device it returned.
+// Runs `change` (Store& -> Result<DeviceRecord>) on the store thread; *out = the device it returned.
 template <typename F>
 grpc::Status DeviceFromStore(const ApiDeps& d, const std::string& what, F change, api::Device* out) {
-  auto [st, r] = Call<StoreResult<DeviceRecord>>(d, what, std::move(change));
+  auto [st, r] = Call<Result<DeviceRecord>>(d, what, std::move(change));
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -79,7 +79,7 @@ grpc::Status DevicesServiceImpl::Load(uint64_t id, api::Device* out) {
   return DeviceFromStore(d_, "get device", [id](Store& s) { return s.GetDevice(id); }, out);
 }
 
-grpc::Status DevicesServiceImpl::AfterGateway(uint64_t id, std::future<ControlResult> change, const std::string& what,
+grpc::Status DevicesServiceImpl::AfterGateway(uint64_t id, std::future<Result<ControlReply>> change, const std::string& what,
                                               api::DeviceResponse* out) {
   int64_t revision = 0;
   UWB_API_RETURN_IF_ERROR(WaitGateway(d_, std::move(change), what, &revision));
@@ -98,7 +98,7 @@ grpc::Status DevicesServiceImpl::ListDevices(grpc::ServerContext* ctx, const api
     case api::DEVICE_STATE_UNSPECIFIED: break;
     default: return InvalidField("state", "unknown value " + std::to_string(req->state()));
   }
-  auto [st, r] = Call<StoreResult<std::vector<DeviceRecord>>>(d_, "list devices",
+  auto [st, r] = Call<Result<std::vector<DeviceRecord>>>(d_, "list devices",
                                                               [state](Store& s) { return s.ListDevices(state); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
@@ -121,11 +121,11 @@ grpc::Status DevicesServiceImpl::ApproveDevice(grpc::ServerContext* ctx, const a
   const std::optional<DeviceRole> role = FromProto(req->role());
   if (req->role() != api::ROLE_UNSPECIFIED && !role) return InvalidField("role", "unknown value");
   if (d_.gateway != nullptr) return AfterGateway(id, d_.gateway->ApproveDevice(id, role), "approve device", out);
-  const auto approve = [id, role](Store& s) -> StoreResult<DeviceRecord> {
+  const auto approve = [id, role](Store& s) -> Result<DeviceRecord> {
     auto dev = s.GetDevice(id);
     if (!dev.ok()) return dev.status();
     if (dev.value().state == DeviceState::kApproved) {
-      return StoreStatus(StatusCode::kFailedPrecondition, "device " + std::to_string(id) + " is already approved");
+      return Status(StatusCode::kFailedPrecondition, "device " + std::to_string(id) + " is already approved");
     }
     auto all = s.ListDevices(DeviceState::kApproved);
     if (!all.ok()) return all.status();
@@ -134,7 +134,7 @@ grpc::Status DevicesServiceImpl::ApproveDevice(grpc::ServerContext* ctx, const a
       if (d.short_address) used.push_back(*d.short_address);
     }
     const std::optional<uint16_t> addr = LowestFreeShortAddress(used);
-    if (!addr) return StoreStatus(StatusCode::kResourceExhausted, "no free UWB short address");
+    if (!addr) return Status(StatusCode::kResourceExhausted, "no free UWB short address");
     return s.ApproveDevice(id, *addr, role.value_or(dev.value().role.value_or(DeviceRole::kTag)));
   };
   return DeviceFromStore(d_, "approve device", approve, out->mutable_device());
@@ -195,8 +195,8 @@ grpc::Status DevicesServiceImpl::RebootDevice(grpc::ServerContext* ctx, const ap
 
 grpc::Status ConfigServiceImpl::ReadSettings(api::SettingsResponse* out) {
   struct Read {
-    StoreResult<SettingRecord> setting;
-    StoreResult<ConfigRevision> latest;
+    Result<SettingRecord> setting;
+    Result<ConfigRevision> latest;
   };
   auto [st, r] = Call<Read>(d_, "get settings", [](Store& s) {
     return Read{s.GetSetting(kSiteSettingKey), s.LatestConfigRevision()};
@@ -204,9 +204,8 @@ grpc::Status ConfigServiceImpl::ReadSettings(api::SettingsResponse* out) {
   UWB_API_RETURN_IF_ERROR(st);
   SiteSettings settings;
   if (r->setting.ok()) {
-    std::string error;
-    if (!SiteSettingsFromJson(r->setting.value().value_json, &settings, &error)) {
-      return grpc::Status(grpc::StatusCode::INTERNAL, "stored site settings: " + error);
+    if (const Status st = SiteSettingsFromJson(r->setting.value().value_json, &settings); !st.ok()) {
+      return grpc::Status(grpc::StatusCode::INTERNAL, std::string("stored site settings: ") + st.message());
     }
   } else if (r->setting.status().code() != StatusCode::kNotFound) {
     return ToGrpc(r->setting.status());
@@ -243,16 +242,15 @@ grpc::Status ConfigServiceImpl::UpdateSettings(grpc::ServerContext* ctx, const a
   std::string current_json;
   (void)google::protobuf::util::MessageToJsonString(current.settings(), &current_json, popts);
   SiteSettings merged;
-  std::string error;
-  if (!SiteSettingsFromJson(current_json, &merged, &error) || !SiteSettingsFromJson(patch, &merged, &error)) {
-    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "settings." + error);
-  }
+  Status merge = SiteSettingsFromJson(current_json, &merged);
+  if (merge.ok()) merge = SiteSettingsFromJson(patch, &merged);
+  if (!merge.ok()) return grpc::Status(GrpcCodeOf(merge.code()), "settings." + std::string(merge.message()));
   if (d_.gateway != nullptr) {
     int64_t revision = 0;
     UWB_API_RETURN_IF_ERROR(WaitGateway(d_, d_.gateway->SetSiteSettings(patch), "update settings", &revision));
   } else {
     const std::string json = SiteSettingsToJson(merged);
-    auto [st, r] = Call<StoreStatus>(d_, "update settings",
+    auto [st, r] = Call<Status>(d_, "update settings",
                                      [json, who](Store& s) { return s.SetSetting(kSiteSettingKey, json, who); });
     UWB_API_RETURN_IF_ERROR(st);
     UWB_API_RETURN_IF_ERROR(ToGrpc(*r));
@@ -264,8 +262,8 @@ grpc::Status ConfigServiceImpl::ListRevisions(grpc::ServerContext* ctx, const ap
                                               api::ListRevisionsResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   const uint32_t limit = req->limit() == 0 ? 50 : std::min<uint32_t>(req->limit(), 1000);
-  auto [st, r] = Call<StoreResult<std::vector<ConfigRevision>>>(
-      d_, "list revisions", [limit](Store& s) -> StoreResult<std::vector<ConfigRevision>> {
+  auto [st, r] = Call<Result<std::vector<ConfigRevision>>>(
+      d_, "list revisions", [limit](Store& s) -> Result<std::vector<ConfigRevision>> {
         std::vector<ConfigRevision> revs;
         auto latest = s.LatestConfigRevision();
         if (!latest.ok()) {
@@ -292,7 +290,7 @@ grpc::Status ConfigServiceImpl::GetRevision(grpc::ServerContext* ctx, const api:
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   if (req->revision() <= 0) return InvalidField("revision", "must be >= 1");
   const int64_t n = req->revision();
-  auto [st, r] = Call<StoreResult<ConfigRevision>>(d_, "get revision", [n](Store& s) { return s.GetConfigRevision(n); });
+  auto [st, r] = Call<Result<ConfigRevision>>(d_, "get revision", [n](Store& s) { return s.GetConfigRevision(n); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -303,8 +301,8 @@ grpc::Status ConfigServiceImpl::GetConfigStatus(grpc::ServerContext* ctx, const 
                                                 api::GetConfigStatusResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   struct Read {
-    StoreResult<ConfigRevision> latest;
-    StoreResult<std::vector<DeviceRecord>> devices;
+    Result<ConfigRevision> latest;
+    Result<std::vector<DeviceRecord>> devices;
   };
   auto [st, r] = Call<Read>(d_, "config status", [](Store& s) {
     return Read{s.LatestConfigRevision(), s.ListDevices(DeviceState::kApproved)};

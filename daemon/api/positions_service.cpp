@@ -67,7 +67,7 @@ void ToProto(const PositionUpdate& u, api::PositionUpdate* out) {
 grpc::Status PositionsServiceImpl::GetLatestPositions(grpc::ServerContext* ctx, const api::GetLatestPositionsRequest*,
                                                       api::GetLatestPositionsResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
-  auto [st, r] = Call<StoreResult<std::vector<PositionRecord>>>(d_, "latest positions",
+  auto [st, r] = Call<Result<std::vector<PositionRecord>>>(d_, "latest positions",
                                                                 [](Store& s) { return s.LatestPositions(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
@@ -93,7 +93,7 @@ grpc::Status PositionsServiceImpl::ListPositionHistory(grpc::ServerContext* ctx,
   const uint64_t tag = req->tag_id();
   const int64_t t0 = req->start_ns();
   const size_t limit = req->limit() == 0 ? 1000 : req->limit();
-  auto [st, r] = Call<StoreResult<std::vector<PositionRecord>>>(
+  auto [st, r] = Call<Result<std::vector<PositionRecord>>>(
       d_, "position history", [=](Store& s) { return s.QueryPositions(tag, t0, t1, limit, source); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());

@@ -30,9 +30,9 @@ namespace http = boost::beast::http;
 class GatedStore {
  public:
   explicit GatedStore(const std::string& path) {
-    std::string error;
-    runner_ = OwnedStoreRunner::Open(path, &error);
-    EXPECT_NE(runner_, nullptr) << error;
+    Result<std::unique_ptr<OwnedStoreRunner>> opened = OwnedStoreRunner::Open(path);
+    EXPECT_TRUE(opened.ok()) << opened.status().ToString();
+    if (opened.ok()) runner_ = std::move(opened).value();
   }
   void Post(std::function<void(Store&)> work) {
     std::lock_guard lock(mu_);
@@ -85,15 +85,16 @@ class RestAsyncTest : public ::testing::Test {
     ApiBackend backend;
     backend.post_to_store = [this](std::function<void(Store&)> work) { store_->Post(std::move(work)); };
     api_ = std::make_unique<ApiComponent>(std::move(backend));
-    std::string error;
-    ASSERT_TRUE(api_->Start(*ctx_, &error)) << error;
+    const Status api_started = api_->Start(*ctx_);
+    ASSERT_TRUE(api_started.ok()) << api_started.ToString();
     std::ifstream in(dir_ + "/admin.token");
     std::getline(in, token_);
     ASSERT_FALSE(token_.empty());
     HttpServerOptions o;
     o.port = 0;
     http_ = std::make_unique<HttpServer>(io_, &routes_, o);
-    ASSERT_TRUE(http_->Start(&error)) << error;
+    const Status http_started = http_->Start();
+    ASSERT_TRUE(http_started.ok()) << http_started.ToString();
     io_thread_ = std::thread([this] { io_.run(); });  // the only thread serving HTTP
   }
   void TearDown() override {

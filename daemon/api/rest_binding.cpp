@@ -22,24 +22,22 @@ using google::protobuf::Reflection;
 const FieldDescriptor* FindField(const Descriptor* d, std::string_view name) { return FindFieldByAnyName(d, name); }
 
 // Resolves a dotted path to (message, field), creating sub-messages on the way when msg is set.
-bool Resolve(const Descriptor* d, std::string_view path, Message* msg, Message** owner, const FieldDescriptor** field,
-             std::string* error) {
+Status Resolve(const Descriptor* d, std::string_view path, Message* msg, Message** owner,
+               const FieldDescriptor** field) {
   for (;;) {
     const size_t dot = path.find('.');
     const std::string_view part = path.substr(0, dot);
     const FieldDescriptor* f = FindField(d, part);
     if (f == nullptr) {
-      *error = "unknown field '" + std::string(part) + "' in " + d->full_name();
-      return false;
+      return Status(StatusCode::kInvalidArgument, "unknown field '" + std::string(part) + "' in " + d->full_name());
     }
     if (dot == std::string_view::npos) {
       *field = f;
       if (owner) *owner = msg;
-      return true;
+      return Status::Ok();
     }
     if (f->type() != FieldDescriptor::TYPE_MESSAGE || f->is_repeated()) {
-      *error = "field '" + std::string(part) + "' has no sub-fields";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "field '" + std::string(part) + "' has no sub-fields");
     }
     if (msg != nullptr) msg = msg->GetReflection()->MutableMessage(msg, f);
     d = f->message_type();
@@ -153,10 +151,9 @@ std::optional<std::vector<std::pair<std::string, std::string>>> RestRoute::Match
 
 namespace {
 
-bool ParseTemplate(const std::string& tmpl, RestRoute* r, std::string* error) {
+Status ParseTemplate(const std::string& tmpl, RestRoute* r) {
   if (tmpl.empty() || tmpl.front() != '/') {
-    *error = "template '" + tmpl + "' does not start with '/'";
-    return false;
+    return Status(StatusCode::kInvalidArgument, "template '" + tmpl + "' does not start with '/'");
   }
   std::string_view rest(tmpl);
   // A ":verb" after the last '/' that is outside braces.
@@ -176,23 +173,22 @@ bool ParseTemplate(const std::string& tmpl, RestRoute* r, std::string* error) {
     if (seg.size() > 2 && seg.front() == '{' && seg.back() == '}') {
       s.field = std::string(seg.substr(1, seg.size() - 2));
       if (s.field.find('=') != std::string::npos) {
-        *error = "template '" + tmpl + "': {field=pattern} is not supported";
-        return false;
+        return Status(StatusCode::kInvalidArgument, "template '" + tmpl + "': {field=pattern} is not supported");
       }
     } else if (seg.empty() || seg.find_first_of("{}*") != std::string_view::npos) {
-      *error = "template '" + tmpl + "': unsupported segment '" + std::string(seg) + "'";
-      return false;
+      return Status(StatusCode::kInvalidArgument,
+                    "template '" + tmpl + "': unsupported segment '" + std::string(seg) + "'");
     } else {
       s.literal = std::string(seg);
     }
     r->segments.push_back(std::move(s));
     i = j + 1;
   }
-  return true;
+  return Status::Ok();
 }
 
-bool AddRule(const google::protobuf::MethodDescriptor* m, const google::api::HttpRule& rule, std::vector<RestRoute>* out,
-             std::string* error) {
+Status AddRule(const google::protobuf::MethodDescriptor* m, const google::api::HttpRule& rule,
+               std::vector<RestRoute>* out) {
   RestRoute r;
   r.method = m;
   r.grpc_path = "/" + m->service()->full_name() + "/" + m->name();
@@ -206,46 +202,44 @@ bool AddRule(const google::protobuf::MethodDescriptor* m, const google::api::Htt
     case google::api::HttpRule::kPatch: r.verb = HttpVerb::patch; tmpl = rule.patch(); break;
     case google::api::HttpRule::kDelete: r.verb = HttpVerb::delete_; tmpl = rule.delete_(); break;
     default:
-      *error = m->full_name() + ": custom http patterns are not supported";
-      return false;
+      return Status(StatusCode::kInvalidArgument, m->full_name() + ": custom http patterns are not supported");
   }
   r.pattern = tmpl;
-  if (!ParseTemplate(tmpl, &r, error)) {
-    *error = m->full_name() + ": " + *error;
-    return false;
+  if (Status t = ParseTemplate(tmpl, &r); !t.ok()) {
+    return Status(t.code(), m->full_name() + ": " + t.message());
   }
   for (const auto& s : r.segments) {
     const FieldDescriptor* f = nullptr;
-    if (!s.field.empty() && !Resolve(m->input_type(), s.field, nullptr, nullptr, &f, error)) {
-      *error = m->full_name() + ": " + *error;
-      return false;
+    if (s.field.empty()) continue;
+    if (Status resolved = Resolve(m->input_type(), s.field, nullptr, nullptr, &f); !resolved.ok()) {
+      return Status(resolved.code(), m->full_name() + ": " + resolved.message());
     }
   }
   if (!r.body.empty() && r.body != "*") {
     const FieldDescriptor* f = m->input_type()->FindFieldByName(r.body);
     if (f == nullptr || f->type() != FieldDescriptor::TYPE_MESSAGE || f->is_repeated()) {
-      *error = m->full_name() + ": body field '" + r.body + "' is not a message field of the request";
-      return false;
+      return Status(StatusCode::kInvalidArgument,
+                    m->full_name() + ": body field '" + r.body + "' is not a message field of the request");
     }
   }
   if (r.streaming && (r.verb != HttpVerb::get || m->client_streaming())) {
-    *error = m->full_name() + ": only server-streaming GET rules are supported (as WebSocket)";
-    return false;
+    return Status(StatusCode::kInvalidArgument,
+                  m->full_name() + ": only server-streaming GET rules are supported (as WebSocket)");
   }
   out->push_back(std::move(r));
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace
 
-bool ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<RestRoute>* out, std::string* error) {
-  if (!method->options().HasExtension(google::api::http)) return true;
+Status ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<RestRoute>* out) {
+  if (!method->options().HasExtension(google::api::http)) return Status::Ok();
   const google::api::HttpRule& rule = method->options().GetExtension(google::api::http);
-  if (!AddRule(method, rule, out, error)) return false;
+  if (Status added = AddRule(method, rule, out); !added.ok()) return added;
   for (const auto& extra : rule.additional_bindings()) {
-    if (!AddRule(method, extra, out, error)) return false;
+    if (Status added = AddRule(method, extra, out); !added.ok()) return added;
   }
-  return true;
+  return Status::Ok();
 }
 
 bool PercentDecode(std::string_view in, std::string* out) {
@@ -265,58 +259,58 @@ bool PercentDecode(std::string_view in, std::string* out) {
   return true;
 }
 
-bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_view text, std::string* error) {
+Status SetFieldFromText(Message* msg, std::string_view field_path, std::string_view text) {
   Message* owner = nullptr;
   const FieldDescriptor* f = nullptr;
-  if (!Resolve(msg->GetDescriptor(), field_path, msg, &owner, &f, error)) return false;
+  if (Status resolved = Resolve(msg->GetDescriptor(), field_path, msg, &owner, &f); !resolved.ok()) return resolved;
   const std::string name(field_path);
   if (f->type() == FieldDescriptor::TYPE_MESSAGE) {
     if (f->is_repeated() || !IsWrapper(f->message_type())) {
-      *error = "field '" + name + "' cannot be set from a path or query parameter";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "field '" + name + "' cannot be set from a path or query parameter");
     }
     Message* w = owner->GetReflection()->MutableMessage(owner, f);
-    return SetFieldFromText(w, "value", text, error) || (*error = "field '" + name + "': " + *error, false);
+    if (Status set = SetFieldFromText(w, "value", text); !set.ok()) {
+      return Status(set.code(), "field '" + name + "': " + set.message());
+    }
+    return Status::Ok();
   }
   const Reflection* refl = owner->GetReflection();
   const bool rep = f->is_repeated();
   auto bad = [&](const char* what) {
     const std::string shown = text.size() > 64 ? std::string(text.substr(0, 64)) + "..." : std::string(text);
-    *error = "field '" + name + "': '" + shown + "' is not " + what;
-    return false;
+    return Status(StatusCode::kInvalidArgument, "field '" + name + "': '" + shown + "' is not " + what);
   };
   switch (f->cpp_type()) {
     case FieldDescriptor::CPPTYPE_STRING:
       if (f->type() == FieldDescriptor::TYPE_BYTES) return bad("settable from text (bytes)");
       if (!IsValidUtf8(text)) {
-        *error = "field '" + name + "': the value is not valid UTF-8";
-        return false;
+        return Status(StatusCode::kInvalidArgument, "field '" + name + "': the value is not valid UTF-8");
       }
       rep ? refl->AddString(owner, f, std::string(text)) : refl->SetString(owner, f, std::string(text));
-      return true;
+      return Status::Ok();
     case FieldDescriptor::CPPTYPE_INT32: {
       int32_t v;
       if (!ParseInt(text, &v)) return bad("a 32-bit integer");
       rep ? refl->AddInt32(owner, f, v) : refl->SetInt32(owner, f, v);
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_INT64: {
       int64_t v;
       if (!ParseInt(text, &v)) return bad("a 64-bit integer");
       rep ? refl->AddInt64(owner, f, v) : refl->SetInt64(owner, f, v);
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_UINT32: {
       uint32_t v;
       if (!ParseInt(text, &v)) return bad("an unsigned 32-bit integer");
       rep ? refl->AddUInt32(owner, f, v) : refl->SetUInt32(owner, f, v);
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_UINT64: {
       uint64_t v;
       if (!ParseInt(text, &v)) return bad("an unsigned 64-bit integer");
       rep ? refl->AddUInt64(owner, f, v) : refl->SetUInt64(owner, f, v);
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_DOUBLE:
     case FieldDescriptor::CPPTYPE_FLOAT: {
@@ -327,7 +321,7 @@ bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_vie
       } else {
         rep ? refl->AddFloat(owner, f, static_cast<float>(v)) : refl->SetFloat(owner, f, static_cast<float>(v));
       }
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_BOOL: {
       bool v;
@@ -335,7 +329,7 @@ bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_vie
       else if (text == "false" || text == "0") v = false;
       else return bad("true or false");
       rep ? refl->AddBool(owner, f, v) : refl->SetBool(owner, f, v);
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_ENUM: {
       const auto* e = f->enum_type()->FindValueByName(std::string(text));
@@ -343,34 +337,31 @@ bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_vie
       if (e == nullptr && ParseInt(text, &n)) e = f->enum_type()->FindValueByNumber(n);
       if (e == nullptr) return bad(("a value of " + f->enum_type()->full_name()).c_str());
       rep ? refl->AddEnum(owner, f, e) : refl->SetEnum(owner, f, e);
-      return true;
+      return Status::Ok();
     }
     case FieldDescriptor::CPPTYPE_MESSAGE: break;
   }
   return bad("supported");
 }
 
-bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string, std::string>>& path_bindings,
-                 std::string_view query, std::string_view body, Message* msg, std::string* error,
-                 const std::vector<std::string>& skip_query) {
+Status BindRequest(const RestRoute& route, const std::vector<std::pair<std::string, std::string>>& path_bindings,
+                   std::string_view query, std::string_view body, Message* msg,
+                   const std::vector<std::string>& skip_query) {
   // Body first, so that path values win over body members of the same name.
   const bool has_body = body.find_first_not_of(" \t\r\n") != std::string_view::npos;
   if (route.body.empty()) {
     if (has_body) {
-      *error = "this route takes no request body";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "this route takes no request body");
     }
   } else if (has_body) {
     if (!IsValidUtf8(body)) {
-      *error = "request body: not valid UTF-8 (JSON text must be UTF-8)";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "request body: not valid UTF-8 (JSON text must be UTF-8)");
     }
     std::string dup;
     const Descriptor* body_type = msg->GetDescriptor();
     if (route.body != "*") body_type = body_type->FindFieldByName(route.body)->message_type();
     if (FindDuplicateJsonKey(body, &dup, body_type)) {
-      *error = "request body: duplicate JSON key '" + dup + "'";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "request body: duplicate JSON key '" + dup + "'");
     }
     Message* target = msg;
     if (route.body != "*") {
@@ -381,21 +372,19 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
     opts.ignore_unknown_fields = false;
     const auto st = google::protobuf::util::JsonStringToMessage(body, target, opts);
     if (!st.ok()) {
-      *error = "request body: " + std::string(st.message());
-      return false;
+      return Status(StatusCode::kInvalidArgument, "request body: " + std::string(st.message()));
     }
   }
   const Descriptor* d = msg->GetDescriptor();
   std::vector<std::vector<const FieldDescriptor*>> path_chains;
   for (const auto& [field, value] : path_bindings) {
-    if (!SetFieldFromText(msg, field, value, error)) return false;
+    if (Status set = SetFieldFromText(msg, field, value); !set.ok()) return set;
     path_chains.emplace_back();
     ResolveChain(d, field, &path_chains.back());  // resolvable: SetFieldFromText succeeded
   }
-  if (query.empty()) return true;
+  if (query.empty()) return Status::Ok();
   if (route.body == "*") {
-    *error = "this route takes its parameters in the body, not the query string";
-    return false;
+    return Status(StatusCode::kInvalidArgument, "this route takes its parameters in the body, not the query string");
   }
   std::vector<const FieldDescriptor*> body_chain;
   if (!route.body.empty()) body_chain.push_back(d->FindFieldByName(route.body));
@@ -412,38 +401,33 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
     std::string key, value;
     if (!PercentDecode(kv.substr(0, eq), &key) ||
         !PercentDecode(eq == std::string_view::npos ? std::string_view() : kv.substr(eq + 1), &value)) {
-      *error = "query: malformed percent-encoding";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "query: malformed percent-encoding");
     }
     bool skip = false;
     for (const auto& s : skip_query) skip = skip || s == key;
     if (skip) continue;
     if (ResolveChain(d, key, &chain)) {
       if (!body_chain.empty() && Overlap(chain, body_chain)) {
-        *error = "query parameter '" + key + "' belongs in the body";
-        return false;
+        return Status(StatusCode::kInvalidArgument, "query parameter '" + key + "' belongs in the body");
       }
       for (const auto& p : path_chains) {
         if (Overlap(chain, p)) {
-          *error = "query parameter '" + key + "' names a field the path already binds ('" + p.back()->name() +
-                   "'); it cannot be given in the query";
-          return false;
+          return Status(StatusCode::kInvalidArgument, "query parameter '" + key + "' names a field the path already binds ('" + p.back()->name() +
+                   "'); it cannot be given in the query");
         }
       }
       for (const auto& s : seen) {
         if (Overlap(chain, s) && !(chain == s && chain.back()->is_repeated())) {
-          *error = "query parameter '" + key + "' is given more than once";
-          return false;
+          return Status(StatusCode::kInvalidArgument, "query parameter '" + key + "' is given more than once");
         }
       }
       seen.push_back(chain);
     }
-    if (!SetFieldFromText(msg, key, value, error)) {
-      *error = "query parameter '" + key + "': " + *error;
-      return false;
+    if (Status set = SetFieldFromText(msg, key, value); !set.ok()) {
+      return Status(set.code(), "query parameter '" + key + "': " + set.message());
     }
   }
-  return true;
+  return Status::Ok();
 }
 
 std::string MessageToRestJson(const Message& msg) {

@@ -11,6 +11,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/common/status.h"
 #include "daemon/http/http_router.h"
 
 namespace uwb {
@@ -37,8 +38,9 @@ struct RestRoute {
 };
 
 // Parses the google.api.http option of `method` (additional_bindings too). Empty when it has none.
-// False with *error for a malformed template or a template/body field the input type lacks.
-bool ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<RestRoute>* out, std::string* error);
+// kInvalidArgument, naming the method, for a malformed template or a template/body field the input
+// type lacks.
+Status ParseRoutes(const google::protobuf::MethodDescriptor* method, std::vector<RestRoute>* out);
 
 // The field of `d` named `name` by its proto name or, failing that, its JSON name; null if none.
 const google::protobuf::FieldDescriptor* FindFieldByAnyName(const google::protobuf::Descriptor* d,
@@ -48,22 +50,21 @@ const google::protobuf::FieldDescriptor* FindFieldByAnyName(const google::protob
 bool PercentDecode(std::string_view in, std::string* out);
 
 // Sets `field_path` (dotted, proto or JSON names) of *msg from text. Scalars, enums (name or number),
-// wrapper types; repeated fields get the value appended. False with *error naming the field (also
+// wrapper types; repeated fields get the value appended. kInvalidArgument naming the field (also
 // for text that is not valid UTF-8 for a string field).
-bool SetFieldFromText(google::protobuf::Message* msg, std::string_view field_path, std::string_view text,
-                      std::string* error);
+Status SetFieldFromText(google::protobuf::Message* msg, std::string_view field_path, std::string_view text);
 
 // Binds a whole request into *msg (of route.method's input type): path bindings, the query string
-// (everything after '?', may be empty) and the body. False with a 400-worthy *error. `skip_query`
+// (everything after '?', may be empty) and the body. kInvalidArgument (400) saying what is wrong. `skip_query`
 // names parameters that are not fields (e.g. access_token).
 // As google.api.http prescribes, the query only fills fields that neither the path nor the body
 // binds: a query parameter naming a path-bound field (by proto or JSON name, or a sub-field or
 // parent of one), the body field, or any field when the body is "*", is an error; so is a
 // non-repeated field given twice in the query. The body must be valid UTF-8 JSON whose objects
 // have no member name twice (FindDuplicateJsonKey, json_keys.h).
-bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string, std::string>>& path_bindings,
-                 std::string_view query, std::string_view body, google::protobuf::Message* msg, std::string* error,
-                 const std::vector<std::string>& skip_query = {});
+Status BindRequest(const RestRoute& route, const std::vector<std::pair<std::string, std::string>>& path_bindings,
+                   std::string_view query, std::string_view body, google::protobuf::Message* msg,
+                   const std::vector<std::string>& skip_query = {});
 
 // JSON of a message as the REST mapping prints it: proto field names, defaults printed.
 std::string MessageToRestJson(const google::protobuf::Message& msg);

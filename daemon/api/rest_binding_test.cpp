@@ -11,6 +11,8 @@
 #include "uwb/v1/sites.pb.h"
 #include "uwb/v1/tokens.pb.h"
 
+#include "tests/support/status_util.h"
+
 namespace uwb {
 namespace {
 
@@ -25,7 +27,7 @@ const google::protobuf::MethodDescriptor* Method(const std::string& full) {
 RestRoute Route(const std::string& full) {
   std::vector<RestRoute> routes;
   std::string error;
-  EXPECT_TRUE(ParseRoutes(Method(full), &routes, &error)) << error;
+  EXPECT_TRUE(testing::OkOr(ParseRoutes(Method(full), &routes), &error)) << error;
   EXPECT_EQ(routes.size(), 1u);
   return routes.empty() ? RestRoute{} : routes.front();
 }
@@ -61,7 +63,7 @@ TEST(RestBinding, BindsPathBodyAndQuery) {
   RestRoute patch = Route("uwb.v1.api.AnchorsService.UpdateAnchor");
   api::UpdateAnchorRequest req;
   std::string error;
-  ASSERT_TRUE(BindRequest(patch, {{"id", "A 1"}}, "", R"({"x_m": 1.25, "notes": "moved"})", &req, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(BindRequest(patch, {{"id", "A 1"}}, "", R"({"x_m": 1.25, "notes": "moved"})", &req), &error)) << error;
   EXPECT_EQ(req.id(), "A 1");
   ASSERT_TRUE(req.has_x_m());
   EXPECT_DOUBLE_EQ(req.x_m().value(), 1.25);
@@ -70,7 +72,7 @@ TEST(RestBinding, BindsPathBodyAndQuery) {
 
   RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
   api::ListPositionHistoryRequest h;
-  ASSERT_TRUE(BindRequest(history, {}, "tag_id=7&start_ns=100&source=POSITION_SOURCE_TAG&limit=5", "", &h, &error))
+  ASSERT_TRUE(testing::OkOr(BindRequest(history, {}, "tag_id=7&start_ns=100&source=POSITION_SOURCE_TAG&limit=5", "", &h), &error))
       << error;
   EXPECT_EQ(h.tag_id(), 7u);
   EXPECT_EQ(h.start_ns(), 100);
@@ -79,7 +81,7 @@ TEST(RestBinding, BindsPathBodyAndQuery) {
 
   RestRoute watch = Route("uwb.v1.api.PositionsService.WatchPositions");
   api::WatchPositionsRequest w;
-  ASSERT_TRUE(BindRequest(watch, {}, "tag_ids=1&tag_ids=2&access_token=x", "", &w, &error, {"access_token"})) << error;
+  ASSERT_TRUE(testing::OkOr(BindRequest(watch, {}, "tag_ids=1&tag_ids=2&access_token=x", "", &w, {"access_token"}), &error)) << error;
   EXPECT_EQ(w.tag_ids_size(), 2);
 }
 
@@ -87,26 +89,26 @@ TEST(RestBinding, RejectsBadInputNamingTheProblem) {
   RestRoute create = Route("uwb.v1.api.AnchorsService.CreateAnchor");
   std::string error;
   api::CreateAnchorRequest c;
-  EXPECT_FALSE(BindRequest(create, {}, "", "{not json", &c, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", "{not json", &c), &error));
   EXPECT_NE(error.find("request body"), std::string::npos) << error;
   c.Clear();
-  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","colour":"red"})", &c, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", R"({"id":"A1","colour":"red"})", &c), &error));
   EXPECT_NE(error.find("colour"), std::string::npos) << error;
   c.Clear();
-  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","x_m":"far"})", &c, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", R"({"id":"A1","x_m":"far"})", &c), &error));
   EXPECT_NE(error.find("x_m"), std::string::npos) << error;
 
   RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
   api::ListPositionHistoryRequest h;
-  EXPECT_FALSE(BindRequest(history, {}, "tag=7", "", &h, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(history, {}, "tag=7", "", &h), &error));
   EXPECT_NE(error.find("tag"), std::string::npos) << error;
-  EXPECT_FALSE(BindRequest(history, {}, "tag_id=-1", "", &h, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(history, {}, "tag_id=-1", "", &h), &error));
   EXPECT_NE(error.find("tag_id"), std::string::npos) << error;
-  EXPECT_FALSE(BindRequest(history, {}, "", "{}", &h, &error));  // GET takes no body
+  EXPECT_FALSE(testing::OkOr(BindRequest(history, {}, "", "{}", &h), &error));  // GET takes no body
 
   RestRoute get = Route("uwb.v1.api.DevicesService.GetDevice");
   api::GetDeviceRequest g;
-  EXPECT_FALSE(BindRequest(get, {{"id", "0xZZ"}}, "", "", &g, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(get, {{"id", "0xZZ"}}, "", "", &g), &error));
   EXPECT_NE(error.find("id"), std::string::npos) << error;
 }
 
@@ -115,47 +117,47 @@ TEST(RestBinding, QueryCannotOverrideFieldsBoundByThePathOrTheBody) {
   std::string error;
   RestRoute revoke = Route("uwb.v1.api.TokensService.RevokeToken");
   api::RevokeTokenRequest r;
-  EXPECT_FALSE(BindRequest(revoke, {{"id", "000000000000"}}, "id=VICTIM", "", &r, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(revoke, {{"id", "000000000000"}}, "id=VICTIM", "", &r), &error));
   EXPECT_NE(error.find("'id'"), std::string::npos) << error;
   EXPECT_NE(r.id(), "VICTIM");
   r.Clear();
-  EXPECT_FALSE(BindRequest(revoke, {{"id", "000000000000"}}, "i%64=VICTIM", "", &r, &error));  // encoded name
+  EXPECT_FALSE(testing::OkOr(BindRequest(revoke, {{"id", "000000000000"}}, "i%64=VICTIM", "", &r), &error));  // encoded name
   EXPECT_NE(r.id(), "VICTIM");
 
   RestRoute del = Route("uwb.v1.api.AnchorsService.DeleteAnchor");
   api::DeleteAnchorRequest d;
-  EXPECT_FALSE(BindRequest(del, {{"id", "NOPE"}}, "id=OTHER", "", &d, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(del, {{"id", "NOPE"}}, "id=OTHER", "", &d), &error));
   EXPECT_NE(error.find("path"), std::string::npos) << error;
 
   // body "site": neither the path's id nor anything under site (proto or JSON names) from the query.
   RestRoute update_site = Route("uwb.v1.api.SitesService.UpdateSite");
   api::UpdateSiteRequest u;
-  EXPECT_FALSE(BindRequest(update_site, {{"id", "1"}}, "id=2", R"({"name":"a"})", &u, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(update_site, {{"id", "1"}}, "id=2", R"({"name":"a"})", &u), &error));
   u.Clear();
-  EXPECT_FALSE(BindRequest(update_site, {{"id", "1"}}, "site.name=b", R"({"name":"a"})", &u, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(update_site, {{"id", "1"}}, "site.name=b", R"({"name":"a"})", &u), &error));
   EXPECT_NE(error.find("body"), std::string::npos) << error;
 
   // A non-repeated field given twice (the last would win) is refused; a repeated one appends.
   RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
   api::ListPositionHistoryRequest h;
-  EXPECT_FALSE(BindRequest(history, {}, "tag_id=7&limit=5&limit=100000", "", &h, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(history, {}, "tag_id=7&limit=5&limit=100000", "", &h), &error));
   EXPECT_NE(error.find("more than once"), std::string::npos) << error;
   h.Clear();
-  EXPECT_FALSE(BindRequest(history, {}, "tag_id=7&tagId=8", "", &h, &error));  // JSON name of the same field
+  EXPECT_FALSE(testing::OkOr(BindRequest(history, {}, "tag_id=7&tagId=8", "", &h), &error));  // JSON name of the same field
 }
 
 TEST(RestBinding, RejectsDuplicateJsonKeysNamingThem) {
   RestRoute create = Route("uwb.v1.api.AnchorsService.CreateAnchor");
   std::string error;
   api::CreateAnchorRequest c;
-  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","x_m":1,"x_m":2})", &c, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", R"({"id":"A1","x_m":1,"x_m":2})", &c), &error));
   EXPECT_NE(error.find("duplicate JSON key 'x_m'"), std::string::npos) << error;
   c.Clear();
-  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","id":"B1"})", &c, &error));  // same after unescaping
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", R"({"id":"A1","id":"B1"})", &c), &error));  // same after unescaping
   EXPECT_NE(error.find("'id'"), std::string::npos) << error;
   c.Clear();
   // The same field by its proto and its JSON name.
-  EXPECT_FALSE(BindRequest(create, {}, "", R"({"id":"A1","device_id":"1","deviceId":"2"})", &c, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", R"({"id":"A1","device_id":"1","deviceId":"2"})", &c), &error));
   EXPECT_NE(error.find("device"), std::string::npos) << error;
 
   std::string where;
@@ -172,14 +174,14 @@ TEST(RestBinding, InvalidUtf8IsRefusedNamingTheField) {
   std::string error;
   RestRoute get = Route("uwb.v1.api.AnchorsService.GetAnchor");
   api::GetAnchorRequest g;
-  EXPECT_FALSE(BindRequest(get, {{"id", "\xff"}}, "", "", &g, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(get, {{"id", "\xff"}}, "", "", &g), &error));
   EXPECT_NE(error.find("'id'"), std::string::npos) << error;
   EXPECT_NE(error.find("UTF-8"), std::string::npos) << error;
-  EXPECT_TRUE(BindRequest(get, {{"id", "Ank\xc3\xa4"}}, "", "", &g, &error)) << error;  // valid UTF-8
+  EXPECT_TRUE(testing::OkOr(BindRequest(get, {{"id", "Ank\xc3\xa4"}}, "", "", &g), &error)) << error;  // valid UTF-8
 
   RestRoute create = Route("uwb.v1.api.AnchorsService.CreateAnchor");
   api::CreateAnchorRequest c;
-  EXPECT_FALSE(BindRequest(create, {}, "", "{\"id\":\"\xc0\xaf\"}", &c, &error));  // overlong '/'
+  EXPECT_FALSE(testing::OkOr(BindRequest(create, {}, "", "{\"id\":\"\xc0\xaf\"}", &c), &error));  // overlong '/'
   EXPECT_NE(error.find("UTF-8"), std::string::npos) << error;
 
   EXPECT_TRUE(IsValidUtf8("a\xc3\xa4\xe2\x82\xac\xf0\x9f\x98\x80"));
@@ -197,23 +199,23 @@ TEST(RestBinding, StringFieldsMustBeValidUtf8) {
   ASSERT_TRUE(b.has_value());
   api::GetAnchorRequest g;
   std::string error;
-  EXPECT_FALSE(BindRequest(get, *b, "", "", &g, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(get, *b, "", "", &g), &error));
   EXPECT_NE(error.find("'id': the value is not valid UTF-8"), std::string::npos) << error;
   for (const char* bad : {"%C0%80", "%ED%A0%80", "%F4%90%80%80", "%E2%82", "%80"}) {  // overlong, surrogate,
     auto m = get.Match(std::string("/v1/anchors/") + bad);                           // > U+10FFFF, cut, lone
     ASSERT_TRUE(m.has_value()) << bad;
-    EXPECT_FALSE(BindRequest(get, *m, "", "", &g, &error)) << bad;
+    EXPECT_FALSE(testing::OkOr(BindRequest(get, *m, "", "", &g), &error)) << bad;
   }
   auto ok = get.Match("/v1/anchors/A%C3%A9%E2%82%AC%F0%9F%93%A1");  // é € and an emoji
   ASSERT_TRUE(ok.has_value());
-  ASSERT_TRUE(BindRequest(get, *ok, "", "", &g, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(BindRequest(get, *ok, "", "", &g), &error)) << error;
   EXPECT_EQ(g.id(), "A\xC3\xA9\xE2\x82\xAC\xF0\x9F\x93\xA1");
   std::string bytes;
   EXPECT_TRUE(g.SerializeToString(&bytes));
 
   RestRoute history = Route("uwb.v1.api.PositionsService.ListPositionHistory");
   api::ListPositionHistoryRequest h;
-  EXPECT_FALSE(BindRequest(history, {}, "tag_id=1&source=%FF", "", &h, &error));
+  EXPECT_FALSE(testing::OkOr(BindRequest(history, {}, "tag_id=1&source=%FF", "", &h), &error));
   EXPECT_NE(error.find("source"), std::string::npos) << error;
 }
 

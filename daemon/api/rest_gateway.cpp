@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <map>
+#include <thread>
 
 #include "daemon/api/api_status.h"
 #include "daemon/api/rest_binding.h"
@@ -47,9 +48,8 @@ void StartUnary(const std::shared_ptr<grpc::GenericStub>& stub, std::shared_ptr<
   const google::protobuf::Message* proto =
       google::protobuf::MessageFactory::generated_factory()->GetPrototype(r->method->input_type());
   std::unique_ptr<google::protobuf::Message> in(proto->New());
-  std::string error;
-  if (!BindRequest(*r, bindings, query, req.body(), in.get(), &error)) {
-    return respond(RestError(req, grpc::StatusCode::INVALID_ARGUMENT, error));
+  if (Status bound = BindRequest(*r, bindings, query, req.body(), in.get()); !bound.ok()) {
+    return respond(RestError(req, GrpcCodeOf(bound.code()), bound.message()));
   }
   auto call = std::make_shared<UnaryCall>();
   call->head.version(req.version());
@@ -106,12 +106,12 @@ RestGateway::RestGateway(std::shared_ptr<grpc::Channel> channel, std::chrono::mi
 
 RestGateway::~RestGateway() { CloseStreams(); }
 
-bool RestGateway::Register(const std::vector<const google::protobuf::ServiceDescriptor*>& services,
-                           HttpRouter* router, std::vector<std::string>* skipped, std::string* error) {
+Status RestGateway::Register(const std::vector<const google::protobuf::ServiceDescriptor*>& services,
+                             HttpRouter* router, std::vector<std::string>* skipped) {
   std::vector<RestRoute> parsed;
   for (const auto* s : services) {
     for (int i = 0; i < s->method_count(); ++i) {
-      if (!ParseRoutes(s->method(i), &parsed, error)) return false;
+      if (Status st = ParseRoutes(s->method(i), &parsed); !st.ok()) return st;
     }
   }
   // Group rules that share a router entry; more literal segments first, verbs before none.
@@ -165,7 +165,7 @@ bool RestGateway::Register(const std::vector<const google::protobuf::ServiceDesc
       if (skipped != nullptr) skipped->push_back(std::string(boost::beast::http::to_string(verb)) + " " + key.second);
     }
   }
-  return true;
+  return Status::Ok();
 }
 
 void RestGateway::CloseStreams() {

@@ -31,6 +31,8 @@
 #include <grpcpp/channel.h>
 #include <grpcpp/support/status.h>
 
+#include "core/common/status.h"
+
 #include <atomic>
 #include <chrono>
 #include <memory>
@@ -51,10 +53,10 @@ class RestGateway {
   RestGateway& operator=(const RestGateway&) = delete;
 
   // Adds a route per http rule of every method of `services`. A route that the router already has
-  // (same method and pattern, from another component) is skipped and named in *skipped. False with
-  // *error for a rule the gateway cannot serve (e.g. an unknown field in the template).
-  bool Register(const std::vector<const google::protobuf::ServiceDescriptor*>& services, HttpRouter* router,
-                std::vector<std::string>* skipped, std::string* error);
+  // (same method and pattern, from another component) is skipped and named in *skipped.
+  // kInvalidArgument for a rule the gateway cannot serve (e.g. an unknown field in the template).
+  Status Register(const std::vector<const google::protobuf::ServiceDescriptor*>& services, HttpRouter* router,
+                  std::vector<std::string>* skipped);
   // Closes every open WebSocket stream (at shutdown).
   void CloseStreams();
   size_t route_count() const { return routes_.size(); }

@@ -2,13 +2,10 @@
 
 namespace uwb {
 
-std::unique_ptr<OwnedStoreRunner> OwnedStoreRunner::Open(const std::string& path, std::string* error) {
+Result<std::unique_ptr<OwnedStoreRunner>> OwnedStoreRunner::Open(const std::string& path) {
   auto store = Store::Open(path);
-  if (!store.ok()) {
-    *error = "store " + path + ": " + store.status().ToString();
-    return nullptr;
-  }
-  return std::unique_ptr<OwnedStoreRunner>(new OwnedStoreRunner(std::move(store.value())));
+  if (!store.ok()) return Status(store.status().code(), "store " + path + ": " + store.status().ToString());
+  return std::unique_ptr<OwnedStoreRunner>(new OwnedStoreRunner(std::move(store).value()));
 }
 
 OwnedStoreRunner::OwnedStoreRunner(std::unique_ptr<Store> store)

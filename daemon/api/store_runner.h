@@ -42,8 +42,9 @@ std::optional<T> RunOnStore(StoreRunner& runner, std::chrono::milliseconds timeo
 
 class OwnedStoreRunner final : public StoreRunner {
  public:
-  // Opens (creating if absent) the store at `path` and starts the thread. Null with *error on failure.
-  static std::unique_ptr<OwnedStoreRunner> Open(const std::string& path, std::string* error);
+  // Opens (creating if absent) the store at `path` and starts the thread. On failure the store's
+  // status, its message prefixed with "store <path>: ".
+  static Result<std::unique_ptr<OwnedStoreRunner>> Open(const std::string& path);
   // Runs what is queued, then closes the store (flushing it).
   ~OwnedStoreRunner() override;
   void Post(std::function<void(Store&)> work) override;

@@ -106,7 +106,7 @@ std::string CsvNumber(double v) {
 grpc::Status SitesServiceImpl::ListSites(grpc::ServerContext* ctx, const api::ListSitesRequest*,
                                          api::ListSitesResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
-  auto [st, r] = Call<StoreResult<std::vector<SiteRecord>>>(d_, "list sites", [](Store& s) { return s.ListSites(); });
+  auto [st, r] = Call<Result<std::vector<SiteRecord>>>(d_, "list sites", [](Store& s) { return s.ListSites(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   for (const auto& site : r->value()) ToProto(site, out->add_sites());
@@ -116,7 +116,7 @@ grpc::Status SitesServiceImpl::ListSites(grpc::ServerContext* ctx, const api::Li
 grpc::Status SitesServiceImpl::GetSite(grpc::ServerContext* ctx, const api::GetSiteRequest* req, api::Site* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   const int64_t id = req->id();
-  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "get site", [id](Store& s) { return s.GetSite(id); });
+  auto [st, r] = Call<Result<SiteRecord>>(d_, "get site", [id](Store& s) { return s.GetSite(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -129,7 +129,7 @@ grpc::Status SitesServiceImpl::CreateSite(grpc::ServerContext* ctx, const api::C
   if (!req->has_site()) return InvalidField("site", "required");
   SiteFields f;
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
-  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "create site", [f](Store& s) { return s.CreateSite(f); });
+  auto [st, r] = Call<Result<SiteRecord>>(d_, "create site", [f](Store& s) { return s.CreateSite(f); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -144,7 +144,7 @@ grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::U
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
   const int64_t id = req->id();
   auto [st, r] =
-      Call<StoreResult<SiteRecord>>(d_, "update site", [id, f](Store& s) { return s.UpdateSite(id, f); });
+      Call<Result<SiteRecord>>(d_, "update site", [id, f](Store& s) { return s.UpdateSite(id, f); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -155,7 +155,7 @@ grpc::Status SitesServiceImpl::DeleteSite(grpc::ServerContext* ctx, const api::D
                                           google::protobuf::Empty*) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   const int64_t id = req->id();
-  auto [st, r] = Call<StoreStatus>(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); });
+  auto [st, r] = Call<Status>(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); });
   UWB_API_RETURN_IF_ERROR(st);
   return ToGrpc(*r);
 }
@@ -166,8 +166,8 @@ grpc::Status SitesServiceImpl::SetFloorPlan(grpc::ServerContext* ctx, const api:
   if (req->image().empty()) return InvalidField("image", "required");
   FloorPlan plan{req->mime(), std::vector<uint8_t>(req->image().begin(), req->image().end())};
   const int64_t id = req->site_id();
-  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "set floor plan", [id, plan](Store& s) -> StoreResult<SiteRecord> {
-    if (StoreStatus set = s.SetFloorPlan(id, plan); !set.ok()) return set;
+  auto [st, r] = Call<Result<SiteRecord>>(d_, "set floor plan", [id, plan](Store& s) -> Result<SiteRecord> {
+    if (Status set = s.SetFloorPlan(id, plan); !set.ok()) return set;
     return s.GetSite(id);
   });
   UWB_API_RETURN_IF_ERROR(st);
@@ -180,7 +180,7 @@ grpc::Status SitesServiceImpl::GetFloorPlan(grpc::ServerContext* ctx, const api:
                                             api::FloorPlan* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   const int64_t id = req->site_id();
-  auto [st, r] = Call<StoreResult<FloorPlan>>(d_, "get floor plan", [id](Store& s) { return s.GetFloorPlan(id); });
+  auto [st, r] = Call<Result<FloorPlan>>(d_, "get floor plan", [id](Store& s) { return s.GetFloorPlan(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   out->set_site_id(id);
@@ -195,7 +195,7 @@ grpc::Status AnchorsServiceImpl::ListAnchors(grpc::ServerContext* ctx, const api
                                              api::ListAnchorsResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   auto [st, r] =
-      Call<StoreResult<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
+      Call<Result<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   for (const auto& a : r->value()) ToProto(a, out->add_anchors());
@@ -207,7 +207,7 @@ grpc::Status AnchorsServiceImpl::GetAnchor(grpc::ServerContext* ctx, const api::
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
   const std::string id = req->id();
-  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
+  auto [st, r] = Call<Result<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -235,7 +235,7 @@ grpc::Status AnchorsServiceImpl::CreateAnchor(grpc::ServerContext* ctx, const ap
   f.method = a.method().empty() ? "api" : a.method();
   f.notes = a.notes();
   auto [st, r] =
-      Call<StoreResult<AnchorRecord>>(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); });
+      Call<Result<AnchorRecord>>(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out->mutable_anchor());
@@ -277,7 +277,7 @@ grpc::Status AnchorsServiceImpl::UpdateAnchor(grpc::ServerContext* ctx, const ap
   all.z_m = board.z_m;
   all.antenna_delay_ticks = board.antenna_delay_ticks;
   all.device_id = board.device_id;
-  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", [id, all, who, expected](Store& s) {
+  auto [st, r] = Call<Result<AnchorRecord>>(d_, "update anchor", [id, all, who, expected](Store& s) {
     return s.UpdateAnchor(id, all, who, expected);
   });
   UWB_API_RETURN_IF_ERROR(st);
@@ -297,7 +297,7 @@ grpc::Status AnchorsServiceImpl::DeleteAnchor(grpc::ServerContext* ctx, const ap
   const std::string id = req->id();
   const std::optional<int64_t> expected = NonZero(req->expected_version());
   if (d_.gateway != nullptr) {
-    auto [st, cur] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
+    auto [st, cur] = Call<Result<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
     UWB_API_RETURN_IF_ERROR(st);
     if (!cur->ok()) return ToGrpc(cur->status());
     if (expected && cur->value().version != *expected) {
@@ -307,7 +307,7 @@ grpc::Status AnchorsServiceImpl::DeleteAnchor(grpc::ServerContext* ctx, const ap
     return WaitGateway(d_, d_.gateway->DeleteAnchor(id), "delete anchor", nullptr);
   }
   auto [st, r] =
-      Call<StoreStatus>(d_, "delete anchor", [id, who, expected](Store& s) { return s.DeleteAnchor(id, who, expected); });
+      Call<Status>(d_, "delete anchor", [id, who, expected](Store& s) { return s.DeleteAnchor(id, who, expected); });
   UWB_API_RETURN_IF_ERROR(st);
   return ToGrpc(*r);
 }
@@ -342,7 +342,7 @@ grpc::Status AnchorsServiceImpl::ImportAnchors(grpc::ServerContext* ctx, const a
     }
   }
   if (rows.empty()) return InvalidField("rows", "no anchors to import");
-  auto [st, r] = Call<StoreResult<SurveyImportReport>>(d_, "import anchors", [rows, who](Store& s) {
+  auto [st, r] = Call<Result<SurveyImportReport>>(d_, "import anchors", [rows, who](Store& s) {
     return s.ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, who, "api import");
   });
   UWB_API_RETURN_IF_ERROR(st);
@@ -357,7 +357,7 @@ grpc::Status AnchorsServiceImpl::ExportAnchors(grpc::ServerContext* ctx, const a
                                                api::ExportAnchorsResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   auto [st, r] =
-      Call<StoreResult<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
+      Call<Result<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   std::string csv = "id,x,y,z,antenna_delay,device\n";
@@ -382,7 +382,7 @@ grpc::Status AnchorsServiceImpl::GetAnchorHistory(grpc::ServerContext* ctx, cons
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
   const std::string id = req->id();
-  auto [st, r] = Call<StoreResult<std::vector<AnchorHistoryEntry>>>(d_, "anchor history",
+  auto [st, r] = Call<Result<std::vector<AnchorHistoryEntry>>>(d_, "anchor history",
                                                                     [id](Store& s) { return s.AnchorHistory(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());

@@ -55,7 +55,7 @@ grpc::Status TokensServiceImpl::CreateToken(grpc::ServerContext* ctx, const api:
   }
   NewToken t = GenerateToken(req->name(), role, who, NowMs());
   const ApiTokenRecord rec = t.record;
-  auto [st, r] = Call<StoreStatus>(d_, "create token", [rec](Store& s) { return s.AddApiToken(rec); });
+  auto [st, r] = Call<Status>(d_, "create token", [rec](Store& s) { return s.AddApiToken(rec); });
   UWB_API_RETURN_IF_ERROR(st);
   UWB_API_RETURN_IF_ERROR(ToGrpc(*r));
   d_.tokens->Add(rec);
@@ -69,7 +69,7 @@ grpc::Status TokensServiceImpl::ListTokens(grpc::ServerContext* ctx, const api::
                                            api::ListTokensResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kAdmin, nullptr));
   auto [st, r] =
-      Call<StoreResult<std::vector<ApiTokenRecord>>>(d_, "list tokens", [](Store& s) { return s.ListApiTokens(); });
+      Call<Result<std::vector<ApiTokenRecord>>>(d_, "list tokens", [](Store& s) { return s.ListApiTokens(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   for (const auto& t : r->value()) ToProto(t, out->add_tokens());
@@ -82,7 +82,7 @@ grpc::Status TokensServiceImpl::RevokeToken(grpc::ServerContext* ctx, const api:
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kAdmin, &who));
   if (req->id().empty()) return InvalidField("id", "required");
   const std::string id = req->id();
-  auto [st, r] = Call<StoreStatus>(d_, "revoke token", [id](Store& s) { return s.DeleteApiToken(id); });
+  auto [st, r] = Call<Status>(d_, "revoke token", [id](Store& s) { return s.DeleteApiToken(id); });
   UWB_API_RETURN_IF_ERROR(st);
   UWB_API_RETURN_IF_ERROR(ToGrpc(*r));
   d_.tokens->Remove(id);

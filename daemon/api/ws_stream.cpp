@@ -247,10 +247,9 @@ void StartTyped(Lower stream, HttpRequest request, const RestRoute* route,
   const google::protobuf::Message* proto =
       google::protobuf::MessageFactory::generated_factory()->GetPrototype(route->method->input_type());
   std::unique_ptr<google::protobuf::Message> msg(proto->New());
-  std::string error;
-  if (!BindRequest(*route, bindings, query, {}, msg.get(), &error, {"access_token"})) {
+  if (Status bound = BindRequest(*route, bindings, query, {}, msg.get(), {"access_token"}); !bound.ok()) {
     HttpRequest probe;
-    session->Reject(RestError(probe, grpc::StatusCode::INVALID_ARGUMENT, error));
+    session->Reject(RestError(probe, GrpcCodeOf(bound.code()), bound.message()));
     return;
   }
   session->Run(*route, std::move(msg), std::move(channel));

@@ -4,8 +4,9 @@
 // Life cycle, all on the io_context thread (the main thread):
 //   Start()  in registration order, after the state dir, key pair, metrics and hub exist and before
 //            the HTTP listener opens and READY=1 is sent. Register metrics, HTTP routes and hub
-//            subscriptions here; bind sockets; start own threads. Returning false aborts start-up
-//            (the components already started are stopped, exit code 1).
+//            subscriptions here; bind sockets; start own threads. A failed Status (its message
+//            naming what and where) aborts start-up: the components already started are
+//            stopped, exit code 1.
 //   Reload() after SIGHUP, with the new effective settings (live settings changed, the others as
 //            before) and the list of what changed in the file/flags.
 //   Stop()   in reverse order at SIGTERM/SIGINT: stop accepting work, flush everything durable, join
@@ -20,6 +21,7 @@
 #include <string>
 #include <vector>
 
+#include "core/common/status.h"
 #include "core/protocol/session_keys.h"
 #include "daemon/app/settings.h"
 
@@ -47,7 +49,7 @@ class Component {
   virtual ~Component() = default;
   // Short name for logs, e.g. "ingest".
   virtual const char* name() const = 0;
-  virtual bool Start(DaemonContext& ctx, std::string* error) = 0;
+  virtual Status Start(DaemonContext& ctx) = 0;
   virtual void Reload(const Settings& settings, const std::vector<SettingChange>& changes) {
     (void)settings;
     (void)changes;

@@ -74,23 +74,19 @@ void Daemon::AddBuiltinRoutes() {
   });
 }
 
-bool Daemon::StartUp(std::string* error) {
+Status Daemon::StartUp() {
   std::string warning;
-  if (!EnsureStateDir(settings_.state_dir, error, &warning)) return false;
+  if (Status dir = EnsureStateDir(settings_.state_dir, &warning); !dir.ok()) return dir;
   if (!warning.empty()) spdlog::warn("{}", warning);
   GatewayKeyPolicy key_policy;
   key_policy.allow_new_key = cli_.new_gateway_key;
-  key_policy.count_approved_boards = [db = settings_.state_dir + "/" + kStoreFileName](int64_t* n, std::string* why) {
-    const StoreResult<int64_t> count = Store::CountApprovedDevices(db);
-    if (!count.ok()) {
-      *why = count.status().ToString();
-      return false;
-    }
-    *n = count.value();
-    return true;
+  key_policy.count_approved_boards = [db = settings_.state_dir + "/" + kStoreFileName] {
+    return Store::CountApprovedDevices(db);
   };
   GatewayKeyOutcome key_outcome;
-  if (!LoadOrCreateGatewayKey(settings_.state_dir, key_policy, &gateway_key_, &key_outcome, error)) return false;
+  if (Status key = LoadOrCreateGatewayKey(settings_.state_dir, key_policy, &gateway_key_, &key_outcome); !key.ok()) {
+    return key;
+  }
   for (const std::string& w : key_outcome.warnings) spdlog::warn("{}", w);
   if (cli_.new_gateway_key && !key_outcome.created) {
     spdlog::warn("--new-gateway-key ignored: {}/gateway.key exists and is kept", settings_.state_dir);
@@ -102,25 +98,22 @@ bool Daemon::StartUp(std::string* error) {
   for (; started_ < components_.size(); ++started_) {
     Component& c = *components_[started_];
     const auto t0 = std::chrono::steady_clock::now();
-    if (!c.Start(*context_, error)) {
-      *error = std::string(c.name()) + ": " + *error;
-      return false;
-    }
+    if (Status st = c.Start(*context_); !st.ok()) return Status(st.code(), std::string(c.name()) + ": " + st.message());
     spdlog::info("started {} in {:.1f} ms", c.name(), MsSince(t0));
   }
   if (!settings_.web_root.empty()) {
     StaticFilesOptions web_options;
     web_options.root = settings_.web_root;
     std::string warning;
-    std::string web_error;
-    web_ = StaticFiles::Open(web_options, &web_error, &warning);
+    Result<std::unique_ptr<StaticFiles>> web = StaticFiles::Open(web_options, &warning);
     if (!warning.empty()) spdlog::warn("{}", warning);
-    if (web_) {
+    if (web.ok()) {
+      web_ = std::move(web).value();
       routes_.SetFallback([web = web_.get()](const HttpRequest& req, const RouteParams&) { return web->Serve(req); });
       spdlog::info("web UI: static files from {}", web_->root());
     } else {
       // The API is the product; a missing dashboard must not take the site down.
-      spdlog::warn("web UI disabled: {} (the API and the boards are unaffected)", web_error);
+      spdlog::warn("web UI disabled: {} (the API and the boards are unaffected)", web.status().message());
     }
   }
   HttpServerOptions http_options;
@@ -132,10 +125,7 @@ bool Daemon::StartUp(std::string* error) {
   http_options.max_connections_per_source = settings_.http_max_connections_per_source;
   http_options.header_timeout = std::chrono::milliseconds(settings_.http_header_timeout_ms);
   http_ = std::make_unique<HttpServer>(io_, &routes_, http_options);
-  if (!http_->Start(error)) {
-    *error = "http: " + *error;
-    return false;
-  }
+  if (Status st = http_->Start(); !st.ok()) return Status(st.code(), std::string("http: ") + st.message());
   spdlog::info("{} listening on {}", http_->tls() ? "https" : "http",
                Endpoint(http_options.bind_address, http_->port()));
   if (!http_->tls() && !IsLoopbackAddress(http_options.bind_address)) {
@@ -143,17 +133,16 @@ bool Daemon::StartUp(std::string* error) {
                  "in clear text; set http_tls_cert and http_tls_key, or api_bind = \"127.0.0.1\"",
                  Endpoint(http_options.bind_address, http_->port()));
   }
-  return true;
+  return Status::Ok();
 }
 
 int Daemon::Run() {
   spdlog::info("uwbd {} starting (state dir {}, config {})", UWBD_VERSION, settings_.state_dir,
                cli_.config_file.empty() ? "none" : cli_.config_file);
   WaitSignals();
-  std::string error;
-  if (!StartUp(&error)) {
-    spdlog::critical("start-up failed: {}", error);
-    notifier_.Status("start-up failed: " + error);
+  if (const Status started = StartUp(); !started.ok()) {
+    spdlog::critical("start-up failed: {}", started.message());
+    notifier_.Status(std::string("start-up failed: ") + started.message());
     phase_ = Phase::kStopping;
     Shutdown();
     return 1;
@@ -200,10 +189,9 @@ void Daemon::ArmWatchdog() {
 void Daemon::Reload() {
   notifier_.Reloading();
   Settings loaded;
-  std::string error;
-  if (!LoadSettings(cli_, &loaded, &error)) {
+  if (const Status st = LoadSettings(cli_, &loaded); !st.ok()) {
     reloads_failed_->Increment();
-    spdlog::error("reload failed, keeping the running configuration: {}", error);
+    spdlog::error("reload failed, keeping the running configuration: {}", st.message());
     notifier_.Ready("ready (last reload failed)");
     return;
   }

@@ -61,7 +61,8 @@ class Daemon {
   uint16_t http_port() const { return http_ ? http_->port() : 0; }
 
  private:
-  bool StartUp(std::string* error);
+  // Everything before READY=1; the first failure, prefixed with the component that failed.
+  Status StartUp();
   void Reload();
   void Shutdown();
   void WaitSignals();

@@ -26,19 +26,16 @@ class RecordingComponent : public Component {
   RecordingComponent(std::string name, Journal* journal, bool fail = false)
       : name_(std::move(name)), journal_(journal), fail_(fail) {}
   const char* name() const override { return name_.c_str(); }
-  bool Start(DaemonContext& ctx, std::string* error) override {
+  Status Start(DaemonContext& ctx) override {
     journal_->Add("start " + name_);
-    if (fail_) {
-      *error = "refused";
-      return false;
-    }
+    if (fail_) return Status(StatusCode::kUnavailable, "refused");
     // Components extend the route table and the metrics, and register shutdown hooks.
     ctx.http_routes.Add(HttpVerb::get, "/" + name_, [this](const HttpRequest& req, const RouteParams&) {
       return JsonResponse(req, HttpStatus::ok, "{\"component\":" + JsonQuote(name_) + "}");
     });
     ctx.metrics.AddCounter("test_" + name_ + "_total", "Test.").Increment();
     ctx.add_shutdown_hook("hook " + name_, [this] { journal_->Add("hook " + name_); });
-    return true;
+    return Status::Ok();
   }
   void Stop() override { journal_->Add("stop " + name_); }
 

@@ -16,9 +16,8 @@ int main(int argc, char** argv) {
   const int rc = uwb::ParseCommandLine(argc, argv, &cli, std::cout, std::cerr);
   if (rc >= 0) return rc;
   uwb::Settings settings;
-  std::string error;
-  if (!uwb::LoadSettings(cli, &settings, &error)) {
-    std::cerr << "uwbd: " << error << "\n";
+  if (const uwb::Status loaded = uwb::LoadSettings(cli, &settings); !loaded.ok()) {
+    std::cerr << "uwbd: " << loaded.message() << "\n";
     return 2;
   }
   if (cli.print_config) {

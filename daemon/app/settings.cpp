@@ -19,8 +19,8 @@ struct SettingDef {
   const char* help;
   bool live;
   Kind kind;
-  // Parses value text into the setting; false with *why on a bad value.
-  std::function<bool(std::string_view text, Settings* s, std::string* why)> parse;
+  // Parses value text into the setting; kInvalidArgument saying why on a bad value.
+  std::function<Status(std::string_view text, Settings* s)> parse;
   std::function<std::string(const Settings& s)> format;  // value text (unquoted)
 };
 
@@ -45,19 +45,18 @@ template <typename T>
 SettingDef IntDef(const char* key, const char* help, bool live, T Settings::*member, int64_t min, int64_t max) {
   return SettingDef{
       key, help, live, Kind::kInteger,
-      [member, min, max](std::string_view text, Settings* s, std::string* why) {
+      [member, min, max](std::string_view text, Settings* s) {
         int64_t v = 0;
         const auto r = std::from_chars(text.data(), text.data() + text.size(), v);
         if (r.ec != std::errc() || r.ptr != text.data() + text.size()) {
-          *why = "expected an integer, got '" + std::string(text) + "'";
-          return false;
+          return Status(StatusCode::kInvalidArgument, "expected an integer, got '" + std::string(text) + "'");
         }
         if (v < min || v > max) {
-          *why = "must be in [" + std::to_string(min) + ", " + std::to_string(max) + "], got " + std::to_string(v);
-          return false;
+          return Status(StatusCode::kInvalidArgument, "must be in [" + std::to_string(min) + ", " +
+                                                          std::to_string(max) + "], got " + std::to_string(v));
         }
         s->*member = static_cast<T>(v);
-        return true;
+        return Status::Ok();
       },
       [member](const Settings& s) { return std::to_string(s.*member); }};
 }
@@ -65,13 +64,14 @@ SettingDef IntDef(const char* key, const char* help, bool live, T Settings::*mem
 SettingDef StringDef(const char* key, const char* help, bool live, std::string Settings::*member,
                      std::function<std::string(std::string_view)> check = {}) {
   return SettingDef{key, help, live, Kind::kString,
-                    [member, check](std::string_view text, Settings* s, std::string* why) {
+                    [member, check](std::string_view text, Settings* s) {
                       if (check) {
-                        *why = check(text);
-                        if (!why->empty()) return false;
+                        if (std::string why = check(text); !why.empty()) {
+                          return Status(StatusCode::kInvalidArgument, std::move(why));
+                        }
                       }
                       s->*member = std::string(text);
-                      return true;
+                      return Status::Ok();
                     },
                     [member](const Settings& s) { return s.*member; }};
 }
@@ -111,14 +111,14 @@ const std::vector<SettingDef>& Table() {
                  "Unknown boards: 'manual' waits for operator approval, 'auto' approves at once (for demos; "
                  "capped by enroll_auto_per_minute and enroll_auto_max_total).",
                  true, Kind::kString,
-                 [](std::string_view text, Settings* s, std::string* why) {
+                 [](std::string_view text, Settings* s) {
                    if (text == "manual") s->enroll = EnrollMode::kManual;
                    else if (text == "auto") s->enroll = EnrollMode::kAuto;
                    else {
-                     *why = "must be 'manual' or 'auto', got '" + std::string(text) + "'";
-                     return false;
+                     return Status(StatusCode::kInvalidArgument,
+                                   "must be 'manual' or 'auto', got '" + std::string(text) + "'");
                    }
-                   return true;
+                   return Status::Ok();
                  },
                  [](const Settings& s) { return std::string(EnrollModeName(s.enroll)); }},
       IntDef("enroll_auto_per_minute", "enroll=auto approves at most this many boards a minute; the rest stay "
@@ -237,13 +237,12 @@ int ParseCommandLine(int argc, const char* const* argv, CommandLine* cli, std::o
   return -1;
 }
 
-bool ApplyToml(std::string_view text, const std::string& source, Settings* settings, std::string* error) {
+Status ApplyToml(std::string_view text, const std::string& source, Settings* settings) {
   toml::table tbl;
   try {
     tbl = toml::parse(text, source);
   } catch (const toml::parse_error& e) {
-    *error = Where(source, e.source()) + ": " + std::string(e.description());
-    return false;
+    return Status(StatusCode::kInvalidArgument, Where(source, e.source()) + ": " + std::string(e.description()));
   }
   // toml::table iterates in key order; errors are reported in file order.
   std::vector<std::pair<toml::source_position, std::string>> found;
@@ -262,7 +261,7 @@ bool ApplyToml(std::string_view text, const std::string& source, Settings* setti
     } else {
       const std::string value = d->kind == Kind::kInteger ? std::to_string(node.as_integer()->get())
                                                           : node.as_string()->get();
-      if (!d->parse(value, settings, &why)) why = "key '" + std::string(key.str()) + "': " + why;
+      if (Status p = d->parse(value, settings); !p.ok()) why = "key '" + std::string(key.str()) + "': " + p.message();
     }
     if (!why.empty()) found.emplace_back(node.source().begin, Where(source, node.source()) + ": " + why);
   }
@@ -270,39 +269,31 @@ bool ApplyToml(std::string_view text, const std::string& source, Settings* setti
     std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) {
       return a.first.line != b.first.line ? a.first.line < b.first.line : a.first.column < b.first.column;
     });
-    error->clear();
-    for (const auto& [pos, text] : found) *error += (error->empty() ? "" : "\n") + text;
-    return false;
+    std::string error;
+    for (const auto& [pos, text] : found) error += (error.empty() ? "" : "\n") + text;
+    return Status(StatusCode::kInvalidArgument, std::move(error));
   }
-  return true;
+  return Status::Ok();
 }
 
-bool LoadSettings(const CommandLine& cli, Settings* settings, std::string* error) {
+Status LoadSettings(const CommandLine& cli, Settings* settings) {
   Settings s;
   if (!cli.config_file.empty()) {
     std::ifstream in(cli.config_file, std::ios::binary);
-    if (!in) {
-      *error = cli.config_file + ": cannot open config file";
-      return false;
-    }
+    if (!in) return Status(StatusCode::kNotFound, cli.config_file + ": cannot open config file");
     std::stringstream text;
     text << in.rdbuf();
-    if (!ApplyToml(text.str(), cli.config_file, &s, error)) return false;
+    if (Status applied = ApplyToml(text.str(), cli.config_file, &s); !applied.ok()) return applied;
   }
   for (const auto& [key, value] : cli.flags) {
     const SettingDef* d = FindDef(key);
-    std::string why;
-    if (d == nullptr) {
-      *error = "unknown setting '" + key + "'";
-      return false;
-    }
-    if (!d->parse(value, &s, &why)) {
-      *error = "--" + FlagName(d->key) + ": " + why;
-      return false;
+    if (d == nullptr) return Status(StatusCode::kInvalidArgument, "unknown setting '" + key + "'");
+    if (Status p = d->parse(value, &s); !p.ok()) {
+      return Status(StatusCode::kInvalidArgument, "--" + FlagName(d->key) + ": " + p.message());
     }
   }
   *settings = std::move(s);
-  return true;
+  return Status::Ok();
 }
 
 std::string SettingsToToml(const Settings& settings) {
@@ -338,8 +329,8 @@ Settings ApplyLiveSettings(const Settings& current, const Settings& loaded) {
   Settings s = current;
   for (const auto& d : Table()) {
     if (!d.live) continue;
-    std::string why;
-    d.parse(d.format(loaded), &s, &why);  // loaded is valid, so this cannot fail
+    // Ignored: `loaded` passed LoadSettings, so re-parsing its own formatted value cannot fail.
+    d.parse(d.format(loaded), &s).IgnoreError();
   }
   return s;
 }

@@ -17,6 +17,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/common/status.h"
+
 namespace uwb {
 
 enum class EnrollMode : uint8_t { kManual, kAuto };
@@ -74,12 +76,13 @@ struct CommandLine {
 int ParseCommandLine(int argc, const char* const* argv, CommandLine* cli, std::ostream& out,
                      std::ostream& err);
 
-// Defaults, then TOML `text` (named `source` in errors), then nothing else. Errors, one per line,
-// as "source:line:column: key 'k': message", into *error.
-bool ApplyToml(std::string_view text, const std::string& source, Settings* settings, std::string* error);
+// Defaults, then TOML `text` (named `source` in errors), then nothing else. kInvalidArgument with
+// every error, one per line, as "source:line:column: key 'k': message".
+Status ApplyToml(std::string_view text, const std::string& source, Settings* settings);
 
-// Defaults < cli.config_file < cli.flags, validated. A missing or unreadable file is an error.
-bool LoadSettings(const CommandLine& cli, Settings* settings, std::string* error);
+// Defaults < cli.config_file < cli.flags, validated; *settings is set only when OK. Errors:
+// kNotFound (the file cannot be opened), kInvalidArgument (a bad value, naming where).
+Status LoadSettings(const CommandLine& cli, Settings* settings);
 
 // The settings as a TOML document, one commented `key = value` per setting, in table order.
 std::string SettingsToToml(const Settings& settings);

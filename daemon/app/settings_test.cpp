@@ -9,6 +9,8 @@
 #include <string>
 #include <vector>
 
+#include "tests/support/status_util.h"
+
 namespace uwb {
 namespace {
 
@@ -54,7 +56,7 @@ TEST(Settings, DefaultsWithoutArguments) {
   Settings s;
   s.udp_port = 1;
   std::string error;
-  ASSERT_TRUE(LoadSettings(p.cli, &s, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(LoadSettings(p.cli, &s), &error)) << error;
   EXPECT_EQ(s, Settings());
   EXPECT_EQ(s.state_dir, "./uwbd-state");
   EXPECT_EQ(s.udp_port, 7710);
@@ -70,7 +72,7 @@ TEST(Settings, PrecedenceDefaultFileFlag) {
   ASSERT_EQ(p.rc, -1) << p.err;
   Settings s;
   std::string error;
-  ASSERT_TRUE(LoadSettings(p.cli, &s, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(LoadSettings(p.cli, &s), &error)) << error;
   EXPECT_EQ(s.udp_port, 9000);            // file over default
   EXPECT_EQ(s.http_port, 9101);           // flag over file
   EXPECT_EQ(s.enroll, EnrollMode::kAuto); // file
@@ -82,7 +84,7 @@ TEST(Settings, PrecedenceDefaultFileFlag) {
 TEST(Settings, UnknownKeyAndWrongTypeReportFileLineKey) {
   Settings s;
   std::string error;
-  EXPECT_FALSE(ApplyToml("udp_port = 1\n\nudp_prot = 2\nhttp_port = \"8080\"\n", "site.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("udp_port = 1\n\nudp_prot = 2\nhttp_port = \"8080\"\n", "site.toml", &s), &error));
   EXPECT_EQ(error,
             "site.toml:3:1: unknown key 'udp_prot'\n"
             "site.toml:4:13: key 'http_port': expected integer, got string");
@@ -91,24 +93,24 @@ TEST(Settings, UnknownKeyAndWrongTypeReportFileLineKey) {
 TEST(Settings, BadValuesReportFileLineKey) {
   Settings s;
   std::string error;
-  EXPECT_FALSE(ApplyToml("udp_port = 70000", "a.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("udp_port = 70000", "a.toml", &s), &error));
   EXPECT_EQ(error, "a.toml:1:12: key 'udp_port': must be in [0, 65535], got 70000");
-  EXPECT_FALSE(ApplyToml("enroll = \"sometimes\"", "a.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("enroll = \"sometimes\"", "a.toml", &s), &error));
   EXPECT_EQ(error, "a.toml:1:10: key 'enroll': must be 'manual' or 'auto', got 'sometimes'");
-  EXPECT_FALSE(ApplyToml("bind = \"localhost\"", "a.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("bind = \"localhost\"", "a.toml", &s), &error));
   EXPECT_NE(error.find("a.toml:1:8: key 'bind': not an IPv4 or IPv6 address literal"), std::string::npos);
-  EXPECT_FALSE(ApplyToml("log_level = \"loud\"", "a.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("log_level = \"loud\"", "a.toml", &s), &error));
   EXPECT_NE(error.find("a.toml:1:13: key 'log_level': must be one of"), std::string::npos);
-  EXPECT_FALSE(ApplyToml("[http]\nport = 1\n", "a.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("[http]\nport = 1\n", "a.toml", &s), &error));
   EXPECT_EQ(error, "a.toml:1:2: unknown key 'http'");
-  EXPECT_FALSE(ApplyToml("position_batch_ms = 1.5", "a.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("position_batch_ms = 1.5", "a.toml", &s), &error));
   EXPECT_EQ(error, "a.toml:1:21: key 'position_batch_ms': expected integer, got float");
 }
 
 TEST(Settings, SyntaxErrorReportsLine) {
   Settings s;
   std::string error;
-  EXPECT_FALSE(ApplyToml("udp_port = 1\nhttp_port = = 2\n", "b.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("udp_port = 1\nhttp_port = = 2\n", "b.toml", &s), &error));
   EXPECT_EQ(error.rfind("b.toml:2:", 0), 0u) << error;
 }
 
@@ -117,14 +119,14 @@ TEST(Settings, FlagErrors) {
   ASSERT_EQ(bad_int.rc, -1);
   Settings s;
   std::string error;
-  EXPECT_FALSE(LoadSettings(bad_int.cli, &s, &error));
+  EXPECT_FALSE(testing::OkOr(LoadSettings(bad_int.cli, &s), &error));
   EXPECT_EQ(error, "--udp-port: expected an integer, got 'many'");
   Parsed unknown = Parse({"--no-such-flag"});
   EXPECT_NE(unknown.rc, 0);
   EXPECT_NE(unknown.rc, -1);
   CommandLine missing;
   missing.config_file = "/nonexistent/uwbd.toml";
-  EXPECT_FALSE(LoadSettings(missing, &s, &error));
+  EXPECT_FALSE(testing::OkOr(LoadSettings(missing, &s), &error));
   EXPECT_EQ(error, "/nonexistent/uwbd.toml: cannot open config file");
 }
 
@@ -147,7 +149,7 @@ TEST(Settings, NewGatewayKeyIsAOneOffFlagNotASetting) {
   EXPECT_TRUE(p.cli.flags.empty());
   std::string error;
   Settings s;
-  EXPECT_FALSE(ApplyToml("new_gateway_key = \"yes\"\n", "f.toml", &s, &error));
+  EXPECT_FALSE(testing::OkOr(ApplyToml("new_gateway_key = \"yes\"\n", "f.toml", &s), &error));
   EXPECT_NE(error.find("unknown key 'new_gateway_key'"), std::string::npos) << error;
 }
 
@@ -162,7 +164,7 @@ TEST(Settings, PrintedConfigParsesBackToTheSameSettings) {
   const std::string text = SettingsToToml(s);
   Settings back;
   std::string error;
-  ASSERT_TRUE(ApplyToml(text, "printed", &back, &error)) << error << "\n" << text;
+  ASSERT_TRUE(testing::OkOr(ApplyToml(text, "printed", &back), &error)) << error << "\n" << text;
   EXPECT_EQ(back, s);
   EXPECT_NE(text.find("\nudp_port = 1\n"), std::string::npos);
   EXPECT_NE(text.find("\nenroll = \"auto\"\n"), std::string::npos);
@@ -175,7 +177,7 @@ TEST(Settings, ApiBindAndHttpLimits) {
   cli.config_file = t.path();
   Settings s;
   std::string error;
-  ASSERT_TRUE(LoadSettings(cli, &s, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(LoadSettings(cli, &s), &error)) << error;
   EXPECT_EQ(ApiBindAddress(s), "127.0.0.1");
   EXPECT_EQ(s.http_max_connections, 100u);
   EXPECT_EQ(s.http_max_connections_per_source, 4u);
@@ -184,7 +186,7 @@ TEST(Settings, ApiBindAndHttpLimits) {
   EXPECT_EQ(ApiBindAddress(s), "0.0.0.0");  // empty: the API follows bind
   TempToml bad("api_bind = \"localhost\"\nhttp_header_timeout_ms = 0\n");
   cli.config_file = bad.path();
-  EXPECT_FALSE(LoadSettings(cli, &s, &error));
+  EXPECT_FALSE(testing::OkOr(LoadSettings(cli, &s), &error));
   EXPECT_NE(error.find("api_bind"), std::string::npos) << error;
   EXPECT_NE(error.find("http_header_timeout_ms"), std::string::npos) << error;
 

@@ -16,19 +16,16 @@
 namespace uwb {
 namespace {
 
-std::string Errno(const std::string& what) { return what + ": " + std::strerror(errno); }
+// kUnavailable "<what>: <strerror(errno)>": the OS refused a file operation.
+Status Errno(const std::string& what) { return Status(StatusCode::kUnavailable, what + ": " + std::strerror(errno)); }
 
 // Writes `content` to `path` atomically (tmp + fsync + rename + fsync dir) with `mode`.
-bool WriteFileAtomic(const std::string& dir, const std::string& name, const std::string& content, mode_t mode,
-                     std::string* error) {
+Status WriteFileAtomic(const std::string& dir, const std::string& name, const std::string& content, mode_t mode) {
   const std::string path = dir + "/" + name;
   const std::string tmp = path + ".tmp";
   ::unlink(tmp.c_str());
   const int fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, mode);
-  if (fd < 0) {
-    *error = Errno("create " + tmp);
-    return false;
-  }
+  if (fd < 0) return Errno("create " + tmp);
   bool ok = ::fchmod(fd, mode) == 0;  // independent of the umask
   size_t off = 0;
   while (ok && off < content.size()) {
@@ -38,22 +35,19 @@ bool WriteFileAtomic(const std::string& dir, const std::string& name, const std:
     if (ok) off += static_cast<size_t>(n);
   }
   ok = ok && ::fsync(fd) == 0;
-  if (!ok) *error = Errno("write " + tmp);
+  Status failed = ok ? Status::Ok() : Errno("write " + tmp);
   ::close(fd);
-  if (ok && ::rename(tmp.c_str(), path.c_str()) != 0) {
-    *error = Errno("rename " + tmp);
-    ok = false;
-  }
-  if (!ok) {
+  if (ok && ::rename(tmp.c_str(), path.c_str()) != 0) failed = Errno("rename " + tmp);
+  if (!failed.ok()) {
     ::unlink(tmp.c_str());
-    return false;
+    return failed;
   }
   const int dfd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (dfd >= 0) {
     ::fsync(dfd);
     ::close(dfd);
   }
-  return true;
+  return Status::Ok();
 }
 
 bool ReadFile(const std::string& path, std::string* out) {
@@ -105,40 +99,28 @@ bool HexDecode(std::string_view hex, uint8_t* data, size_t n) {
   return true;
 }
 
-bool EnsureStateDir(const std::string& dir, std::string* error, std::string* warning) {
+Status EnsureStateDir(const std::string& dir, std::string* warning) {
   warning->clear();
   struct stat st {};
   if (::stat(dir.c_str(), &st) == 0) {
-    if (!S_ISDIR(st.st_mode)) {
-      *error = dir + ": exists and is not a directory";
-      return false;
-    }
+    if (!S_ISDIR(st.st_mode)) return Status(StatusCode::kFailedPrecondition, dir + ": exists and is not a directory");
     if ((st.st_mode & 077) != 0) {
       *warning = dir + ": state directory is accessible to group/others (mode " + ModeText(st.st_mode) +
                  "); 0700 recommended";
     }
-    return true;
+    return Status::Ok();
   }
   std::error_code ec;
   const std::filesystem::path p(dir);
   if (p.has_parent_path() && !p.parent_path().empty()) std::filesystem::create_directories(p.parent_path(), ec);
-  if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST) {
-    *error = Errno("create state directory " + dir);
-    return false;
-  }
-  if (::chmod(dir.c_str(), 0700) != 0) {
-    *error = Errno("chmod 0700 " + dir);
-    return false;
-  }
-  return true;
+  if (::mkdir(dir.c_str(), 0700) != 0 && errno != EEXIST) return Errno("create state directory " + dir);
+  if (::chmod(dir.c_str(), 0700) != 0) return Errno("chmod 0700 " + dir);
+  return Status::Ok();
 }
 
-bool LoadOrCreateGatewayKey(const std::string& dir, const GatewayKeyPolicy& policy, KeyPair* key,
-                            GatewayKeyOutcome* outcome, std::string* error) {
-  if (!ProtocolInit().ok()) {
-    *error = "libsodium initialisation failed";
-    return false;
-  }
+Status LoadOrCreateGatewayKey(const std::string& dir, const GatewayKeyPolicy& policy, KeyPair* key,
+                              GatewayKeyOutcome* outcome) {
+  if (!ProtocolInit().ok()) return Status(StatusCode::kInternal, "libsodium initialisation failed");
   const std::string key_path = dir + "/gateway.key";
   const std::string pub_path = dir + "/gateway.pub";
   *outcome = GatewayKeyOutcome{};
@@ -149,62 +131,57 @@ bool LoadOrCreateGatewayKey(const std::string& dir, const GatewayKeyPolicy& poli
                                   ModeText(st.st_mode) + "); run chmod 0600 " + key_path);
     }
     std::string text;
-    if (!ReadFile(key_path, &text)) {
-      *error = Errno("read " + key_path);
-      return false;
-    }
+    if (!ReadFile(key_path, &text)) return Errno("read " + key_path);
     if (!HexDecode(Trim(text), key->secret_key.data(), key->secret_key.size())) {
-      *error = key_path + ": malformed (expected 64 hex digits)";
-      return false;
+      return Status(StatusCode::kDataLoss, key_path + ": malformed (expected 64 hex digits)");
     }
     if (crypto_scalarmult_base(key->public_key.data(), key->secret_key.data()) != 0) {
-      *error = key_path + ": not a usable X25519 secret key";
-      return false;
+      return Status(StatusCode::kDataLoss, key_path + ": not a usable X25519 secret key");
     }
   } else if (errno == ENOENT) {
     int64_t approved = 0;
-    if (policy.count_approved_boards && !policy.count_approved_boards(&approved, error)) {
-      *error = key_path + " is missing and the database cannot be read to tell whether boards depend on it: " +
-               *error;
-      return false;
+    if (policy.count_approved_boards) {
+      const Result<int64_t> counted = policy.count_approved_boards();
+      if (!counted.ok()) {
+        return Status(counted.status().code(),
+                      key_path + " is missing and the database cannot be read to tell whether boards depend on it: " +
+                          counted.status().ToString());
+      }
+      approved = *counted;
     }
     if (approved > 0) {
       const std::string boards = std::to_string(approved) + " approved board" + (approved == 1 ? "" : "s");
       if (!policy.allow_new_key) {
         std::string old_pub;
-        ReadFile(pub_path, &old_pub);
-        *error = key_path + " is missing, but the database lists " + boards +
+        if (!ReadFile(pub_path, &old_pub)) old_pub.clear();  // only makes the message more helpful
+        return Status(StatusCode::kFailedPrecondition, key_path + " is missing, but the database lists " + boards +
                  " that only accept this gateway's key; a new key would lock them all out. Restore " + key_path +
                  " from a backup (64 hex digits, mode 0600" +
                  (Trim(old_pub).empty() ? std::string() : "; its public key is " + Trim(old_pub) + " in " + pub_path) +
                  "), or start once with --new-gateway-key to make a new key and then re-provision every board "
-                 "with the new gateway.pub (see docs/operations.md, \"Gateway key\")";
-        return false;
+                 "with the new gateway.pub (see docs/operations.md, \"Gateway key\")");
       }
       outcome->warnings.push_back("--new-gateway-key: " + key_path + " was missing; creating a new key. " + boards +
                                   (approved == 1 ? " holds" : " hold") +
                                   " the old public key and stay locked out until each is re-provisioned with the new " +
                                   pub_path);
     }
-    if (!GenerateKeyPair(key).ok()) {
-      *error = "cannot generate the gateway key pair";
-      return false;
-    }
-    if (!WriteFileAtomic(dir, "gateway.key", HexEncode(key->secret_key.data(), key->secret_key.size()) + "\n",
-                         0600, error)) {
-      return false;
+    if (!GenerateKeyPair(key).ok()) return Status(StatusCode::kInternal, "cannot generate the gateway key pair");
+    if (Status w = WriteFileAtomic(dir, "gateway.key",
+                                   HexEncode(key->secret_key.data(), key->secret_key.size()) + "\n", 0600);
+        !w.ok()) {
+      return w;
     }
     outcome->created = true;
   } else {
-    *error = Errno("stat " + key_path);
-    return false;
+    return Errno("stat " + key_path);
   }
   const std::string pub = HexEncode(key->public_key.data(), key->public_key.size()) + "\n";
   std::string existing;
   if (!ReadFile(pub_path, &existing) || existing != pub) {
-    if (!WriteFileAtomic(dir, "gateway.pub", pub, 0644, error)) return false;
+    if (Status w = WriteFileAtomic(dir, "gateway.pub", pub, 0644); !w.ok()) return w;
   }
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace uwb

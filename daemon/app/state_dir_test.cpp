@@ -9,8 +9,12 @@
 #include <fstream>
 #include <sstream>
 
+#include "tests/support/status_util.h"
+
 namespace uwb {
 namespace {
+
+using testing::OkOr;
 
 class StateDirTest : public ::testing::Test {
  protected:
@@ -37,15 +41,15 @@ class StateDirTest : public ::testing::Test {
 TEST_F(StateDirTest, CreatesDirectory0700WithParents) {
   const std::string dir = root_ + "/a/b/state";
   std::string error, warning;
-  ASSERT_TRUE(EnsureStateDir(dir, &error, &warning)) << error;
+  ASSERT_TRUE(OkOr(EnsureStateDir(dir, &warning), &error)) << error;
   EXPECT_EQ(Mode(dir), 0700u);
   EXPECT_TRUE(warning.empty());
-  ASSERT_TRUE(EnsureStateDir(dir, &error, &warning)) << error;  // existing: fine
+  ASSERT_TRUE(OkOr(EnsureStateDir(dir, &warning), &error)) << error;  // existing: fine
   ::chmod(dir.c_str(), 0755);
-  ASSERT_TRUE(EnsureStateDir(dir, &error, &warning));
+  ASSERT_TRUE(OkOr(EnsureStateDir(dir, &warning), &error));
   EXPECT_NE(warning.find("mode 755"), std::string::npos) << warning;
   std::ofstream(root_ + "/file") << "x";
-  EXPECT_FALSE(EnsureStateDir(root_ + "/file", &error, &warning));
+  EXPECT_FALSE(OkOr(EnsureStateDir(root_ + "/file", &warning), &error));
   EXPECT_NE(error.find("not a directory"), std::string::npos);
 }
 
@@ -53,7 +57,7 @@ TEST_F(StateDirTest, CreatesKeyPairOnceAndKeepsIt) {
   KeyPair first, second;
   GatewayKeyOutcome outcome;
   std::string error;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &first, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &first, &outcome), &error)) << error;
   EXPECT_TRUE(outcome.created);
   EXPECT_TRUE(outcome.warnings.empty());
   EXPECT_EQ(Mode(root_ + "/gateway.key"), 0600u);
@@ -66,7 +70,7 @@ TEST_F(StateDirTest, CreatesKeyPairOnceAndKeepsIt) {
   EXPECT_EQ(derived, first.public_key);
 
   std::filesystem::remove(root_ + "/gateway.pub");
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &second, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &second, &outcome), &error)) << error;
   EXPECT_FALSE(outcome.created);
   EXPECT_TRUE(outcome.warnings.empty());
   EXPECT_EQ(second.secret_key, first.secret_key);
@@ -80,7 +84,7 @@ TEST_F(StateDirTest, MalformedKeyIsAnErrorAndNotOverwritten) {
   KeyPair key;
   GatewayKeyOutcome outcome;
   std::string error;
-  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error));
+  EXPECT_FALSE(OkOr(LoadOrCreateGatewayKey(root_, {}, &key, &outcome), &error));
   EXPECT_NE(error.find("malformed"), std::string::npos) << error;
   EXPECT_EQ(Read(root_ + "/gateway.key"), "not hex\n");
 }
@@ -91,18 +95,17 @@ TEST_F(StateDirTest, MissingKeyWithApprovedBoardsIsRefusedUnlessANewKeyIsAsked) 
   KeyPair key;
   GatewayKeyOutcome outcome;
   std::string error;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &key, &outcome), &error)) << error;
   const std::string pub = Read(root_ + "/gateway.pub");
   std::filesystem::remove(root_ + "/gateway.key");
 
   int calls = 0;
   GatewayKeyPolicy policy;
-  policy.count_approved_boards = [&calls](int64_t* n, std::string*) {
+  policy.count_approved_boards = [&calls]() -> Result<int64_t> {
     ++calls;
-    *n = 3;
-    return true;
+    return int64_t{3};
   };
-  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error));
+  EXPECT_FALSE(OkOr(LoadOrCreateGatewayKey(root_, policy, &key, &outcome), &error));
   EXPECT_EQ(calls, 1);
   EXPECT_NE(error.find(root_ + "/gateway.key is missing"), std::string::npos) << error;
   EXPECT_NE(error.find("3 approved boards"), std::string::npos) << error;
@@ -114,16 +117,15 @@ TEST_F(StateDirTest, MissingKeyWithApprovedBoardsIsRefusedUnlessANewKeyIsAsked) 
 
   // The database cannot be read: nothing is created either.
   GatewayKeyPolicy unreadable;
-  unreadable.count_approved_boards = [](int64_t*, std::string* why) {
-    *why = "data_loss: corrupt";
-    return false;
+  unreadable.count_approved_boards = []() -> Result<int64_t> {
+    return Status(StatusCode::kDataLoss, "corrupt");
   };
-  EXPECT_FALSE(LoadOrCreateGatewayKey(root_, unreadable, &key, &outcome, &error));
+  EXPECT_FALSE(OkOr(LoadOrCreateGatewayKey(root_, unreadable, &key, &outcome), &error));
   EXPECT_NE(error.find("data_loss: corrupt"), std::string::npos) << error;
   EXPECT_FALSE(std::filesystem::exists(root_ + "/gateway.key"));
 
   policy.allow_new_key = true;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, policy, &key, &outcome), &error)) << error;
   EXPECT_TRUE(outcome.created);
   ASSERT_EQ(outcome.warnings.size(), 1u);
   EXPECT_NE(outcome.warnings[0].find("3 approved boards"), std::string::npos) << outcome.warnings[0];
@@ -133,21 +135,18 @@ TEST_F(StateDirTest, MissingKeyWithApprovedBoardsIsRefusedUnlessANewKeyIsAsked) 
 
   // With the key present the database is not asked.
   calls = 0;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, policy, &key, &outcome), &error)) << error;
   EXPECT_EQ(calls, 0);
   EXPECT_FALSE(outcome.created);
 }
 
 TEST_F(StateDirTest, MissingKeyWithoutApprovedBoardsIsCreated) {
   GatewayKeyPolicy policy;
-  policy.count_approved_boards = [](int64_t* n, std::string*) {
-    *n = 0;
-    return true;
-  };
+  policy.count_approved_boards = []() -> Result<int64_t> { return int64_t{0}; };
   KeyPair key;
   GatewayKeyOutcome outcome;
   std::string error;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, policy, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, policy, &key, &outcome), &error)) << error;
   EXPECT_TRUE(outcome.created);
   EXPECT_TRUE(outcome.warnings.empty());
 }
@@ -156,17 +155,17 @@ TEST_F(StateDirTest, KeyReadableByOthersGivesAWarning) {
   KeyPair key;
   GatewayKeyOutcome outcome;
   std::string error;
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &key, &outcome), &error)) << error;
   ASSERT_EQ(::chmod((root_ + "/gateway.key").c_str(), 0644), 0);
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &key, &outcome), &error)) << error;
   ASSERT_EQ(outcome.warnings.size(), 1u);
   EXPECT_NE(outcome.warnings[0].find("mode 644"), std::string::npos) << outcome.warnings[0];
   EXPECT_NE(outcome.warnings[0].find("chmod 0600 " + root_ + "/gateway.key"), std::string::npos);
   ASSERT_EQ(::chmod((root_ + "/gateway.key").c_str(), 0640), 0);
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &key, &outcome), &error)) << error;
   EXPECT_EQ(outcome.warnings.size(), 1u);  // group-readable too
   ASSERT_EQ(::chmod((root_ + "/gateway.key").c_str(), 0600), 0);
-  ASSERT_TRUE(LoadOrCreateGatewayKey(root_, {}, &key, &outcome, &error)) << error;
+  ASSERT_TRUE(OkOr(LoadOrCreateGatewayKey(root_, {}, &key, &outcome), &error)) << error;
   EXPECT_TRUE(outcome.warnings.empty());
 }
 

@@ -14,11 +14,7 @@ Status BoardAcceptance(const v1::ConfigPush& push) {
       std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()), decoded.get());
   if (!d.ok()) return Status(StatusCode::kInvalidArgument, "the ConfigPush does not decode within the boards' limits");
   auto config = std::make_unique<BoardConfig>();
-  const ConfigVerdict v = ConfigFromPush(*decoded, BoardConfig{}, config.get());
-  if (v.result == uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED) return Status::Ok();
-  return Status(v.result == uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED ? StatusCode::kOutOfRange
-                                                                          : StatusCode::kInvalidArgument,
-                v.detail);
+  return ConfigFromPush(*decoded, BoardConfig{}, config.get());
 }
 
 }  // namespace uwb

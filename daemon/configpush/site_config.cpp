@@ -48,11 +48,10 @@ std::string SiteSettingsToJson(const SiteSettings& s) {
   return j.dump();
 }
 
-bool SiteSettingsFromJson(const std::string& json, SiteSettings* out, std::string* error) {
+Status SiteSettingsFromJson(const std::string& json, SiteSettings* out) {
   const nlohmann::json j = nlohmann::json::parse(json, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
-    *error = "site settings: not a JSON object";
-    return false;
+    return Status(StatusCode::kInvalidArgument, "site settings: not a JSON object");
   }
   SiteSettings s = *out;
   try {
@@ -62,16 +61,14 @@ bool SiteSettingsFromJson(const std::string& json, SiteSettings* out, std::strin
       else if (m == "ds-twr") s.method = TdmaMethod::kDsTwr;
       else if (m == "ss-twr") s.method = TdmaMethod::kSsTwr;
       else {
-        *error = "method: must be one-to-many, ds-twr or ss-twr";
-        return false;
+        return Status(StatusCode::kInvalidArgument, "method: must be one-to-many, ds-twr or ss-twr");
       }
     }
     if (j.contains("rate_hz")) s.rate_hz = j["rate_hz"].get<double>();
     if (j.contains("report_rate_hz")) s.report_rate_hz = j["report_rate_hz"].get<float>();
     if (j.contains("min_slot_us")) s.min_slot_us = j["min_slot_us"].get<uint32_t>();
     if (!(s.rate_hz > 0.1 && s.rate_hz <= 1000)) {
-      *error = "rate_hz: must be in (0.1, 1000]";
-      return false;
+      return Status(StatusCode::kInvalidArgument, "rate_hz: must be in (0.1, 1000]");
     }
     if (j.contains("phy")) {
       const auto& p = j["phy"];
@@ -97,16 +94,14 @@ bool SiteSettingsFromJson(const std::string& json, SiteSettings* out, std::strin
       num("nlos_reject_db", &s.filter.nlos_reject_db);
     }
   } catch (const nlohmann::json::exception& e) {
-    *error = std::string("site settings: ") + e.what();
-    return false;
+    return Status(StatusCode::kInvalidArgument, std::string("site settings: ") + e.what());
   }
   const Status fs = s.filter.Validate();
   if (!fs.ok()) {
-    *error = std::string("filter: ") + fs.message();
-    return false;
+    return Status(StatusCode::kInvalidArgument, std::string("filter: ") + fs.message());
   }
   *out = s;
-  return true;
+  return Status::Ok();
 }
 
 v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnchor> anchors, uint32_t tag_count,

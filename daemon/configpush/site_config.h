@@ -13,6 +13,7 @@
 #include <string>
 #include <vector>
 
+#include "core/common/status.h"
 #include "core/estimation/filter_settings.h"
 #include "daemon/configpush/tdma_plan.h"
 #include "uwb/v1/device.pb.h"
@@ -42,9 +43,9 @@ struct SiteSettings {
 //  "filter":{"mode":"3d"|"fixed_height","fixed_height_m":..,"accel_noise_mps2":..,"range_sigma_m":..,
 //            "gate_sigma":..,"nlos_inflate_db":..,"nlos_reject_db":..}}
 std::string SiteSettingsToJson(const SiteSettings& s);
-// Members absent from `json` keep the value in *s. False with *error on bad JSON or a bad value
-// (also FilterSettings::Validate).
-bool SiteSettingsFromJson(const std::string& json, SiteSettings* s, std::string* error);
+// Members absent from `json` keep the value in *s; *s is changed only when OK. kInvalidArgument
+// naming the member on bad JSON or a bad value (also FilterSettings::Validate).
+Status SiteSettingsFromJson(const std::string& json, SiteSettings* s);
 
 struct ConfigAnchor {
   uint16_t short_address = 0;  // 1..0xFFFE

@@ -3,6 +3,8 @@
 
 #include <gtest/gtest.h>
 
+#include "tests/support/status_util.h"
+
 namespace uwb {
 namespace {
 
@@ -13,11 +15,11 @@ TEST(SiteConfig, JsonRoundTripAndPartialUpdate) {
   s.filter.range_sigma_m = Scalar(0.2);
   SiteSettings back;
   std::string error;
-  ASSERT_TRUE(SiteSettingsFromJson(SiteSettingsToJson(s), &back, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(SiteSettingsFromJson(SiteSettingsToJson(s), &back), &error)) << error;
   EXPECT_EQ(back.method, TdmaMethod::kDsTwr);
   EXPECT_DOUBLE_EQ(back.rate_hz, 5);
   EXPECT_NEAR(back.filter.range_sigma_m, 0.2, 1e-6);
-  ASSERT_TRUE(SiteSettingsFromJson(R"({"filter":{"mode":"fixed_height","fixed_height_m":1.1}})", &back, &error));
+  ASSERT_TRUE(testing::OkOr(SiteSettingsFromJson(R"({"filter":{"mode":"fixed_height","fixed_height_m":1.1}})", &back), &error));
   EXPECT_EQ(back.filter.mode, FilterMode::kFixedHeight);
   EXPECT_EQ(back.method, TdmaMethod::kDsTwr);  // untouched
 }
@@ -25,11 +27,11 @@ TEST(SiteConfig, JsonRoundTripAndPartialUpdate) {
 TEST(SiteConfig, BadJsonAndBadValuesAreRefusedAndKeepTheOld) {
   SiteSettings s;
   std::string error;
-  EXPECT_FALSE(SiteSettingsFromJson("{", &s, &error));
-  EXPECT_FALSE(SiteSettingsFromJson(R"({"method":"magic"})", &s, &error));
-  EXPECT_FALSE(SiteSettingsFromJson(R"({"filter":{"range_sigma_m":-1}})", &s, &error));
+  EXPECT_FALSE(testing::OkOr(SiteSettingsFromJson("{", &s), &error));
+  EXPECT_FALSE(testing::OkOr(SiteSettingsFromJson(R"({"method":"magic"})", &s), &error));
+  EXPECT_FALSE(testing::OkOr(SiteSettingsFromJson(R"({"filter":{"range_sigma_m":-1}})", &s), &error));
   EXPECT_NE(error.find("filter"), std::string::npos);
-  EXPECT_FALSE(SiteSettingsFromJson(R"({"rate_hz":"fast"})", &s, &error));
+  EXPECT_FALSE(testing::OkOr(SiteSettingsFromJson(R"({"rate_hz":"fast"})", &s), &error));
   EXPECT_NEAR(s.filter.range_sigma_m, 0.10, 1e-6);
 }
 

@@ -4,8 +4,10 @@
 // Every call is safe from any thread: it posts the work to the gateway thread and returns a future
 // that is ready once the work is done — for store changes, once they are durable (committed with
 // synchronous=FULL), so an acknowledged change survives kill -9. Changes that affect boards (survey,
-// approvals, site settings) make a new config revision, whose number is in ControlResult::revision;
+// approvals, site settings) make a new config revision, whose number is in ControlReply::revision;
 // the gateway starts pushing it to every affected board at once.
+// Errors: each future holds a Result<ControlReply>: the reply when OK, else a Status with an owned
+// message naming what was refused (store errors pass through with their code and message).
 // If the gateway is not running the future is never satisfied; wait with a timeout.
 #pragma once
 
@@ -19,12 +21,10 @@
 
 namespace uwb {
 
-struct ControlResult {
-  StatusCode code = StatusCode::kOk;
-  std::string message;    // empty when OK
-  int64_t revision = 0;   // latest config revision after the call (0: none yet)
+// What a successful GatewayControl call answers.
+struct ControlReply {
+  int64_t revision = 0;     // latest config revision after the call (0: none yet)
   uint32_t command_id = 0;  // SendCommand: the id the board echoes in its CommandAck
-  bool ok() const { return code == StatusCode::kOk; }
 };
 
 // Add-or-update of one surveyed anchor; unset members keep their value (update) or take the
@@ -49,20 +49,20 @@ class GatewayControl {
   // Approves a pending (or rejected) device: assigns the lowest free UWB short address and `role`
   // (default: the role its Hello asked for, else tag), derives its session keys, sends Welcome and
   // its config.
-  virtual std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) = 0;
+  virtual std::future<Result<ControlReply>> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) = 0;
   // Rejects a device (also an approved one: its session is dropped, its address freed).
-  virtual std::future<ControlResult> RejectDevice(uint64_t device_id) = 0;
-  virtual std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) = 0;
-  virtual std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) = 0;
+  virtual std::future<Result<ControlReply>> RejectDevice(uint64_t device_id) = 0;
+  virtual std::future<Result<ControlReply>> UpsertAnchor(const AnchorEdit& edit) = 0;
+  virtual std::future<Result<ControlReply>> DeleteAnchor(const std::string& anchor_id) = 0;
   // Schedule / PHY / filter settings as JSON (daemon/configpush/site_config.h); absent members keep
   // their value.
-  virtual std::future<ControlResult> SetSiteSettings(const std::string& json) = 0;
+  virtual std::future<Result<ControlReply>> SetSiteSettings(const std::string& json) = 0;
   // Sends one sealed Command downlink to an approved board at the address it last sent from. The
   // future is ready once the datagram went out (UDP: not retransmitted, the board may not get it;
-  // its CommandAck is counted in uwbd_command_acks_total{result}); ControlResult::command_id is the
+  // its CommandAck is counted in uwbd_command_acks_total{result}); ControlReply::command_id is the
   // command's id. Errors: kNotFound (unknown device), kFailedPrecondition (not approved, or no
   // session yet: not heard from since approval or since uwbd started), kUnavailable (send failed).
-  virtual std::future<ControlResult> SendCommand(uint64_t device_id, BoardCommand command,
+  virtual std::future<Result<ControlReply>> SendCommand(uint64_t device_id, BoardCommand command,
                                                  uint32_t duration_ms) = 0;
 };
 

@@ -333,14 +333,14 @@ void Launch(const std::shared_ptr<HttpServer::State>& state, const std::shared_p
 }
 
 // Admission of a new connection from `source` (see HttpServerOptions). True: take it (counted in
-// per_source); *evict is set when an older connection has to make room.
-bool Admit(HttpServer::State& state, const net::ip::address& source, std::shared_ptr<SessionBase>* evict,
-           std::string* why) {
+// per_source); *evict is set when an older connection has to make room. kResourceExhausted naming
+// the limit otherwise.
+Status Admit(HttpServer::State& state, const net::ip::address& source, std::shared_ptr<SessionBase>* evict) {
   std::lock_guard lock(state.mu);
   auto it = state.per_source.find(source);
   if (it != state.per_source.end() && it->second >= state.options.max_connections_per_source) {
-    *why = std::to_string(it->second) + " connections open from this address (http_max_connections_per_source)";
-    return false;
+    return Status(StatusCode::kResourceExhausted,
+                  std::to_string(it->second) + " connections open from this address (http_max_connections_per_source)");
   }
   if (state.sessions.size() >= state.options.max_connections) {
     for (auto& w : state.sessions) {
@@ -350,12 +350,12 @@ bool Admit(HttpServer::State& state, const net::ip::address& source, std::shared
       }
     }
     if (!*evict) {
-      *why = std::to_string(state.sessions.size()) + " connections busy (http_max_connections)";
-      return false;
+      return Status(StatusCode::kResourceExhausted,
+                    std::to_string(state.sessions.size()) + " connections busy (http_max_connections)");
     }
   }
   ++state.per_source[source];
-  return true;
+  return Status::Ok();
 }
 
 void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
@@ -366,12 +366,12 @@ void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
           beast::error_code pec;
           const tcp::endpoint peer = socket.remote_endpoint(pec);
           std::shared_ptr<SessionBase> evict;
-          std::string why;
+          Status admitted;
           if (pec) {
             socket.close(pec);  // already gone
-          } else if (!Admit(*state, peer.address(), &evict, &why)) {
+          } else if (admitted = Admit(*state, peer.address(), &evict); !admitted.ok()) {
             LogLimited(state->refusals, "refused connections",
-                       "connection from " + peer.address().to_string() + " refused: " + why);
+                       "connection from " + peer.address().to_string() + " refused: " + admitted.message());
             beast::error_code ignored;
             socket.close(ignored);
           } else {
@@ -388,31 +388,29 @@ void DoAccept(const std::shared_ptr<HttpServer::State>& state) {
       });
 }
 
-bool LoadTls(const HttpServerOptions& o, std::optional<ssl::context>* out, std::string* error) {
-  if (o.tls_cert_file.empty() && o.tls_key_file.empty()) return true;
+Status LoadTls(const HttpServerOptions& o, std::optional<ssl::context>* out) {
+  if (o.tls_cert_file.empty() && o.tls_key_file.empty()) return Status::Ok();
   if (o.tls_cert_file.empty() || o.tls_key_file.empty()) {
-    *error = "tls: both a certificate and a key file are needed (got only the " +
-             std::string(o.tls_cert_file.empty() ? "key" : "certificate") + ")";
-    return false;
+    return Status(StatusCode::kInvalidArgument, "tls: both a certificate and a key file are needed (got only the " +
+                                                    std::string(o.tls_cert_file.empty() ? "key" : "certificate") + ")");
   }
   ssl::context ctx(ssl::context::tls_server);
   ctx.set_options(ssl::context::default_workarounds | ssl::context::no_sslv2 | ssl::context::no_sslv3 |
                   ssl::context::no_tlsv1 | ssl::context::no_tlsv1_1 | ssl::context::single_dh_use);
   beast::error_code ec;
   if (ctx.use_certificate_chain_file(o.tls_cert_file, ec); ec) {
-    *error = "tls: cannot load certificate chain " + o.tls_cert_file + ": " + ec.message();
-    return false;
+    return Status(StatusCode::kInvalidArgument,
+                  "tls: cannot load certificate chain " + o.tls_cert_file + ": " + ec.message());
   }
   if (ctx.use_private_key_file(o.tls_key_file, ssl::context::pem, ec); ec) {
-    *error = "tls: cannot load private key " + o.tls_key_file + ": " + ec.message();
-    return false;
+    return Status(StatusCode::kInvalidArgument, "tls: cannot load private key " + o.tls_key_file + ": " + ec.message());
   }
   if (::SSL_CTX_check_private_key(ctx.native_handle()) != 1) {
-    *error = "tls: private key " + o.tls_key_file + " does not match certificate " + o.tls_cert_file;
-    return false;
+    return Status(StatusCode::kInvalidArgument,
+                  "tls: private key " + o.tls_key_file + " does not match certificate " + o.tls_cert_file);
   }
   out->emplace(std::move(ctx));
-  return true;
+  return Status::Ok();
 }
 
 }  // namespace
@@ -422,37 +420,34 @@ HttpServer::HttpServer(net::io_context& io, const HttpRouter* router, HttpServer
 
 HttpServer::~HttpServer() { Stop(); }
 
-bool HttpServer::Start(std::string* error) {
-  if (!LoadTls(state_->options, &state_->tls, error)) return false;
+Status HttpServer::Start() {
+  if (Status tls = LoadTls(state_->options, &state_->tls); !tls.ok()) return tls;
   beast::error_code ec;
   const net::ip::address address = net::ip::make_address(state_->options.bind_address, ec);
   if (ec) {
-    *error = "bad bind address '" + state_->options.bind_address + "': " + ec.message();
-    return false;
+    return Status(StatusCode::kInvalidArgument,
+                  "bad bind address '" + state_->options.bind_address + "': " + ec.message());
   }
   const tcp::endpoint endpoint(address, state_->options.port);
   const std::string where = (address.is_v6() ? "[" + address.to_string() + "]" : address.to_string()) + ":" +
                             std::to_string(state_->options.port);
   auto& acc = state_->acceptor;
-  if (acc.open(endpoint.protocol(), ec); ec) {
-    *error = "open " + where + ": " + ec.message();
-    return false;
-  }
+  if (acc.open(endpoint.protocol(), ec); ec) return Status(StatusCode::kUnavailable, "open " + where + ": " + ec.message());
   acc.set_option(net::socket_base::reuse_address(true), ec);
   if (acc.bind(endpoint, ec); ec) {
-    *error = "bind " + where + ": " + ec.message();
+    Status failed(StatusCode::kUnavailable, "bind " + where + ": " + ec.message());
     acc.close(ec);
-    return false;
+    return failed;
   }
   if (acc.listen(net::socket_base::max_listen_connections, ec); ec) {
-    *error = "listen " + where + ": " + ec.message();
+    Status failed(StatusCode::kUnavailable, "listen " + where + ": " + ec.message());
     acc.close(ec);
-    return false;
+    return failed;
   }
   state_->port = acc.local_endpoint(ec).port();
   state_->stopped = false;
   DoAccept(state_);
-  return true;
+  return Status::Ok();
 }
 
 void HttpServer::Stop() {

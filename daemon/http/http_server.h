@@ -31,6 +31,7 @@
 #include <memory>
 #include <string>
 
+#include "core/common/status.h"
 #include "daemon/http/http_router.h"
 
 namespace uwb {
@@ -55,10 +56,11 @@ class HttpServer {
   HttpServer(const HttpServer&) = delete;
   HttpServer& operator=(const HttpServer&) = delete;
 
-  // Loads the TLS files (if any), opens, binds and listens, then accepts asynchronously. On failure
-  // returns false and sets *error (e.g. "bind 127.0.0.1:8080: Address already in use",
-  // "tls: cannot load certificate chain /etc/uwb/cert.pem: ...").
-  bool Start(std::string* error);
+  // Loads the TLS files (if any), opens, binds and listens, then accepts asynchronously. Errors:
+  // kInvalidArgument (TLS files, bind address), kUnavailable (socket calls), each with a message
+  // such as "bind 127.0.0.1:8080: Address already in use" or
+  // "tls: cannot load certificate chain /etc/uwb/cert.pem: ...".
+  Status Start();
   // Stops accepting and closes every open connection (those handed to an upgrade handler excepted).
   void Stop();
 

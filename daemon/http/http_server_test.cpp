@@ -15,6 +15,7 @@
 
 #include "daemon/http/http_test_client.h"
 #include "tests/support/process_util.h"
+#include "tests/support/status_util.h"
 #include "tests/support/tls_cert.h"
 
 namespace uwb {
@@ -66,7 +67,7 @@ class HttpServerTest : public ::testing::Test {
     options.port = 0;
     server_ = std::make_unique<HttpServer>(io_, &router_, options);
     std::string error;
-    ASSERT_TRUE(server_->Start(&error)) << error;
+    ASSERT_TRUE(testing::OkOr(server_->Start(), &error)) << error;
     thread_ = std::thread([this] { io_.run(); });
   }
 
@@ -188,7 +189,7 @@ TEST(HttpServerTls, UnusableFilesFailStartWithTheFileAndReason) {
     o.tls_key_file = std::move(k);
     HttpServer server(io, &router, o);
     std::string error;
-    EXPECT_FALSE(server.Start(&error));
+    EXPECT_FALSE(testing::OkOr(server.Start(), &error));
     return error;
   };
   EXPECT_NE(start(cert, "").find("both a certificate and a key file"), std::string::npos);
@@ -393,7 +394,7 @@ TEST_F(HttpServerTest, Ipv6Loopback) {
   o.port = 0;
   server_ = std::make_unique<HttpServer>(io_, &router_, o);
   std::string error;
-  if (!server_->Start(&error)) GTEST_SKIP() << "no IPv6 loopback here: " << error;
+  if (!testing::OkOr(server_->Start(), &error)) GTEST_SKIP() << "no IPv6 loopback here: " << error;
   thread_ = std::thread([this] { io_.run(); });
   auto res = testing::HttpGet("::1", port(), "/healthz");
   EXPECT_EQ(res.result(), HttpStatus::ok);
@@ -406,14 +407,14 @@ TEST(HttpServer, BindErrorsAreReported) {
   o.port = 0;
   HttpServer first(io, &router, o);
   std::string error;
-  ASSERT_TRUE(first.Start(&error)) << error;
+  ASSERT_TRUE(testing::OkOr(first.Start(), &error)) << error;
   o.port = first.port();
   HttpServer second(io, &router, o);
-  EXPECT_FALSE(second.Start(&error));
+  EXPECT_FALSE(testing::OkOr(second.Start(), &error));
   EXPECT_NE(error.find("bind 127.0.0.1:" + std::to_string(o.port)), std::string::npos) << error;
   o.bind_address = "not-an-address";
   HttpServer third(io, &router, o);
-  EXPECT_FALSE(third.Start(&error));
+  EXPECT_FALSE(testing::OkOr(third.Start(), &error));
   EXPECT_NE(error.find("bad bind address"), std::string::npos) << error;
 }
 

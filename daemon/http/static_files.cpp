@@ -182,21 +182,15 @@ bool PercentDecodePath(std::string_view in, std::string* out) {
   return true;
 }
 
-std::unique_ptr<StaticFiles> StaticFiles::Open(StaticFilesOptions options, std::string* error,
-                                               std::string* warning) {
+Result<std::unique_ptr<StaticFiles>> StaticFiles::Open(StaticFilesOptions options, std::string* warning) {
   std::error_code ec;
   const fs::path canonical = fs::canonical(options.root, ec);
-  if (ec) {
-    *error = "web root '" + options.root + "': " + ec.message();
-    return nullptr;
-  }
+  if (ec) return Status(StatusCode::kNotFound, "web root '" + options.root + "': " + ec.message());
   if (!fs::is_directory(canonical, ec)) {
-    *error = "web root '" + options.root + "' is not a directory";
-    return nullptr;
+    return Status(StatusCode::kFailedPrecondition, "web root '" + options.root + "' is not a directory");
   }
   if (::access(canonical.c_str(), R_OK | X_OK) != 0) {
-    *error = "web root '" + options.root + "': " + std::strerror(errno);
-    return nullptr;
+    return Status(StatusCode::kUnavailable, "web root '" + options.root + "': " + std::strerror(errno));
   }
   if (!fs::is_regular_file(canonical / "index.html", ec)) {
     *warning = "web root '" + options.root + "' has no index.html: '/' will answer 404";

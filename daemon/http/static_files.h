@@ -27,6 +27,7 @@
 #include <string_view>
 #include <vector>
 
+#include "core/common/status.h"
 #include "daemon/http/http_router.h"
 
 namespace uwb {
@@ -41,9 +42,9 @@ struct StaticFilesOptions {
 class StaticFiles {
  public:
   // Resolves and checks the root: it must be an existing, readable directory. On failure returns
-  // nullptr with *error naming the directory and the reason. A root without index.html is served
-  // (with a warning in *warning), since `/` then gives 404.
-  static std::unique_ptr<StaticFiles> Open(StaticFilesOptions options, std::string* error, std::string* warning);
+  // kNotFound / kFailedPrecondition / kUnavailable with a message naming the directory and the
+  // reason. A root without index.html is served (with a warning in *warning), since `/` then gives 404.
+  static Result<std::unique_ptr<StaticFiles>> Open(StaticFilesOptions options, std::string* warning);
 
   // The response to one request (any method; see the header comment).
   HttpResponse Serve(const HttpRequest& req) const;

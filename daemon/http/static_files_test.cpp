@@ -15,6 +15,8 @@
 #include "daemon/http/http_server.h"
 #include "daemon/http/http_test_client.h"
 
+#include "tests/support/status_util.h"
+
 namespace uwb {
 namespace {
 
@@ -55,14 +57,15 @@ class StaticFilesTest : public ::testing::Test {
     StaticFilesOptions options;
     options.root = root_.string();
     std::string error, warning;
-    files_ = StaticFiles::Open(options, &error, &warning);
-    ASSERT_NE(files_, nullptr) << error;
+    Result<std::unique_ptr<StaticFiles>> opened = StaticFiles::Open(options, &warning);
+    ASSERT_TRUE(opened.ok()) << opened.status().ToString();
+    files_ = std::move(opened).value();
     EXPECT_EQ(warning, "");
     router_.SetFallback([this](const HttpRequest& req, const RouteParams&) { return files_->Serve(req); });
     HttpServerOptions http_options;
     http_options.port = 0;
     server_ = std::make_unique<HttpServer>(io_, &router_, http_options);
-    ASSERT_TRUE(server_->Start(&error)) << error;
+    ASSERT_TRUE(testing::OkOr(server_->Start(), &error)) << error;
     thread_ = std::thread([this] { io_.run(); });
   }
 
@@ -260,14 +263,14 @@ TEST(StaticFilesOpen, BadRootsAreErrors) {
   std::string error, warning;
   StaticFilesOptions o;
   o.root = "/nonexistent/uwbd-web";
-  EXPECT_EQ(StaticFiles::Open(o, &error, &warning), nullptr);
+  EXPECT_FALSE(testing::OkOr(StaticFiles::Open(o, &warning), &error));
   EXPECT_NE(error.find("/nonexistent/uwbd-web"), std::string::npos) << error;
 
   const fs::path file = fs::temp_directory_path() / ("uwbd-static-file-" + std::to_string(::getpid()));
   WriteFile(file, "x");
   o.root = file.string();
   error.clear();
-  EXPECT_EQ(StaticFiles::Open(o, &error, &warning), nullptr);
+  EXPECT_FALSE(testing::OkOr(StaticFiles::Open(o, &warning), &error));
   EXPECT_NE(error.find("not a directory"), std::string::npos) << error;
   fs::remove(file);
 
@@ -275,7 +278,7 @@ TEST(StaticFilesOpen, BadRootsAreErrors) {
   fs::create_directories(empty);
   o.root = empty.string();
   error.clear();
-  EXPECT_NE(StaticFiles::Open(o, &error, &warning), nullptr) << error;
+  EXPECT_TRUE(testing::OkOr(StaticFiles::Open(o, &warning), &error)) << error;
   EXPECT_NE(warning.find("no index.html"), std::string::npos) << warning;
   fs::remove_all(empty);
 }

@@ -4,6 +4,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(uwbd_ingest STATIC rate_limiter.cpp udp_socket.cpp)
 target_include_directories(uwbd_ingest PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwbd_ingest PUBLIC uwb_core)  # Status / Result in the public API
 uwb_warnings(uwbd_ingest)
 
 add_library(uwbd_gateway STATIC gateway.cpp gateway_devices.cpp gateway_status.cpp gateway_component.cpp)

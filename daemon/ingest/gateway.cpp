@@ -120,8 +120,9 @@ bool Gateway::Start(std::string* error) {
                  report->kept_existing.size());
   }
   if (auto s = store_->GetSetting(kSiteKey); s.ok()) {
-    std::string why;
-    if (!SiteSettingsFromJson(s->value_json, &site_, &why)) spdlog::warn("stored site settings ignored: {}", why);
+    if (const Status st = SiteSettingsFromJson(s->value_json, &site_); !st.ok()) {
+      spdlog::warn("stored site settings ignored: {}", st.message());
+    }
   }
   estimator_.SetFilterSettings(site_.filter);
 
@@ -164,8 +165,8 @@ bool Gateway::Start(std::string* error) {
     AdoptRevision(*rev, std::move(c));
   }
 
-  if (!udp_.Open(options_.bind, options_.udp_port, error)) {
-    *error = "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + *error;
+  if (const Status st = udp_.Open(options_.bind, options_.udp_port); !st.ok()) {
+    *error = "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + st.message();
     return false;
   }
   for (int fd : udp_.fds()) {

@@ -128,12 +128,12 @@ class Gateway final : public GatewayControl {
                          uint32_t downsample_after_hours);
 
   // GatewayControl
-  std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
-  std::future<ControlResult> RejectDevice(uint64_t device_id) override;
-  std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) override;
-  std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) override;
-  std::future<ControlResult> SetSiteSettings(const std::string& json) override;
-  std::future<ControlResult> SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) override;
+  std::future<Result<ControlReply>> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
+  std::future<Result<ControlReply>> RejectDevice(uint64_t device_id) override;
+  std::future<Result<ControlReply>> UpsertAnchor(const AnchorEdit& edit) override;
+  std::future<Result<ControlReply>> DeleteAnchor(const std::string& anchor_id) override;
+  std::future<Result<ControlReply>> SetSiteSettings(const std::string& json) override;
+  std::future<Result<ControlReply>> SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) override;
 
   // Runs `work` on the store thread with the store (the API's reads and bookkeeping writes that
   // do not affect boards: sites, notes, tokens), after the writes queued before it. Thread-safe;
@@ -157,7 +157,7 @@ class Gateway final : public GatewayControl {
     int64_t refused_revision = 0;
     int64_t reported_revision = 0;  // Heartbeat.config_revision
   };
-  using Done = std::function<void(ControlResult)>;
+  using Done = std::function<void(Result<ControlReply>)>;
   // A site config that differs from the current revision's (BuildConfig).
   struct ConfigCandidate {
     v1::ConfigPush config;
@@ -176,7 +176,7 @@ class Gateway final : public GatewayControl {
 
   // Operator changes: `op(done)` runs on the gateway thread after the previous one called its done.
   template <typename F>
-  std::future<ControlResult> Post(F&& op);
+  std::future<Result<ControlReply>> Post(F&& op);
   void EnqueueControl(std::function<void(Done)> op);
   void RunNextControl();
   // `work(Store&)` on the store thread, then `then(result)` on the gateway thread.
@@ -205,7 +205,7 @@ class Gateway final : public GatewayControl {
                    int64_t now_ns);
   void SendChallenge(uint64_t device_id, const HandshakeNonces* nonces, const ReceivedDatagram& cause);
   void PendingHelloStored(const DeviceHello& hello, const PendingHandshake& hs, uint64_t proof_counter,
-                          const PeerAddress& from, StoreResult<DeviceUpsert> up);
+                          const PeerAddress& from, Result<DeviceUpsert> up);
   void AfterPendingHello(Device& dev);
   void HandleItems(Device& dev, int64_t rx_ns, int64_t now_ns);
   void HandleRangeReport(Device& dev, const v1::RangeReport& r, int64_t rx_ns);
@@ -218,7 +218,7 @@ class Gateway final : public GatewayControl {
   bool AutoApproveAllowed(uint64_t id, int64_t now_ns);
   void Approve(uint64_t id, std::optional<DeviceRole> role, Done done);
   void Reject(uint64_t id, Done done);
-  ControlResult Command(uint64_t id, BoardCommand command, uint32_t duration_ms);
+  Result<ControlReply> Command(uint64_t id, BoardCommand command, uint32_t duration_ms);
   void SendWelcome(Device& dev, v1::EnrollmentResult result);
   bool SendDownlink(Device& dev, const v1::Downlink& msg);
   // config

@@ -2,7 +2,7 @@
 
 namespace uwb {
 
-bool GatewayComponent::Start(DaemonContext& ctx, std::string* error) {
+Status GatewayComponent::Start(DaemonContext& ctx) {
   GatewayOptions o;
   o.state_dir = ctx.settings.state_dir;
   o.bind = ctx.settings.bind;
@@ -16,11 +16,12 @@ bool GatewayComponent::Start(DaemonContext& ctx, std::string* error) {
   o.history_downsample_ms = ctx.settings.position_downsample_ms;
   o.history_downsample_after_hours = ctx.settings.position_downsample_after_hours;
   gateway_ = std::make_unique<Gateway>(o, ctx.gateway_key, &ctx.metrics, &ctx.hub);
-  if (!gateway_->Start(error)) {
+  // Gateway::Start still reports with a string (gateway.cpp is being rewritten); wrapped here.
+  if (std::string error; !gateway_->Start(&error)) {
     gateway_.reset();
-    return false;
+    return Status(StatusCode::kUnavailable, std::move(error));
   }
-  return true;
+  return Status::Ok();
 }
 
 void GatewayComponent::Reload(const Settings& settings, const std::vector<SettingChange>& changes) {

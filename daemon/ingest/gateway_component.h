@@ -12,7 +12,7 @@ namespace uwb {
 class GatewayComponent final : public Component {
  public:
   const char* name() const override { return "gateway"; }
-  bool Start(DaemonContext& ctx, std::string* error) override;
+  Status Start(DaemonContext& ctx) override;
   // Live settings: enroll, position_history_retention_days, position_batch_ms,
   // position_downsample_ms, position_downsample_after_hours.
   void Reload(const Settings& settings, const std::vector<SettingChange>& changes) override;

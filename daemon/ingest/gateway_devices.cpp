@@ -21,20 +21,19 @@ int64_t NowNs() {
       .count();
 }
 
-ControlResult FromStore(const StoreStatus& s) { return ControlResult{s.code(), s.message(), 0}; }
 
 }  // namespace
 
 template <typename F>
-std::future<ControlResult> Gateway::Post(F&& op) {
-  auto promise = std::make_shared<std::promise<ControlResult>>();
-  std::future<ControlResult> future = promise->get_future();
+std::future<Result<ControlReply>> Gateway::Post(F&& op) {
+  auto promise = std::make_shared<std::promise<Result<ControlReply>>>();
+  std::future<Result<ControlReply>> future = promise->get_future();
   boost::asio::post(io_, [this, promise, op = std::forward<F>(op)]() mutable {
     EnqueueControl([this, promise, op = std::move(op)](Done done) mutable {
-      op([this, promise, done = std::move(done)](ControlResult r) {
-        if (r.revision == 0) r.revision = revision_;
+      op([this, promise, done = std::move(done)](Result<ControlReply> r) {
+        if (r.ok() && r->revision == 0) r->revision = revision_;
         promise->set_value(std::move(r));
-        done(ControlResult{});
+        done(ControlReply{});
       });
     });
   });
@@ -55,27 +54,27 @@ void Gateway::RunNextControl() {
   std::function<void(Done)> op = std::move(control_queue_.front());
   control_queue_.pop_front();
   // The next one starts from a fresh handler, never inside this one's completion.
-  op([this](ControlResult) { boost::asio::post(io_, [this] { RunNextControl(); }); });
+  op([this](Result<ControlReply>) { boost::asio::post(io_, [this] { RunNextControl(); }); });
 }
 
 void Gateway::RunOnStore(std::function<void(Store&)> work) { OnStore(std::move(work)); }
 
-std::future<ControlResult> Gateway::ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) {
+std::future<Result<ControlReply>> Gateway::ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) {
   return Post([this, device_id, role](Done done) { Approve(device_id, role, std::move(done)); });
 }
-std::future<ControlResult> Gateway::RejectDevice(uint64_t device_id) {
+std::future<Result<ControlReply>> Gateway::RejectDevice(uint64_t device_id) {
   return Post([this, device_id](Done done) { Reject(device_id, std::move(done)); });
 }
-std::future<ControlResult> Gateway::UpsertAnchor(const AnchorEdit& edit) {
+std::future<Result<ControlReply>> Gateway::UpsertAnchor(const AnchorEdit& edit) {
   return Post([this, edit](Done done) { ApplyAnchorEdit(edit, std::move(done)); });
 }
-std::future<ControlResult> Gateway::DeleteAnchor(const std::string& anchor_id) {
+std::future<Result<ControlReply>> Gateway::DeleteAnchor(const std::string& anchor_id) {
   return Post([this, anchor_id](Done done) { ApplyAnchorDelete(anchor_id, std::move(done)); });
 }
-std::future<ControlResult> Gateway::SetSiteSettings(const std::string& json) {
+std::future<Result<ControlReply>> Gateway::SetSiteSettings(const std::string& json) {
   return Post([this, json](Done done) { ApplySiteSettings(json, std::move(done)); });
 }
-std::future<ControlResult> Gateway::SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) {
+std::future<Result<ControlReply>> Gateway::SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) {
   return Post([this, device_id, command, duration_ms](Done done) { done(Command(device_id, command, duration_ms)); });
 }
 
@@ -209,13 +208,13 @@ void Gateway::HandleProof(const PendingHandshake& hs, const FrameHeader& h, size
   // thread, then carry on in PendingHelloStored. Proofs of the board meanwhile are ignored.
   if (!hello_in_flight_.insert(h.device_id).second) return;
   StoreThen([dh](Store& s) { return s.UpsertDevicePending(dh); },
-            [this, dh, hs, counter = h.counter, from](StoreResult<DeviceUpsert> up) {
+            [this, dh, hs, counter = h.counter, from](Result<DeviceUpsert> up) {
               PendingHelloStored(dh, hs, counter, from, std::move(up));
             });
 }
 
 void Gateway::PendingHelloStored(const DeviceHello& dh, const PendingHandshake& hs, uint64_t proof_counter,
-                                 const PeerAddress& from, StoreResult<DeviceUpsert> up) {
+                                 const PeerAddress& from, Result<DeviceUpsert> up) {
   PendingHandshake keys = hs;  // wiped below
   hello_in_flight_.erase(dh.device_id);
   if (!up.ok()) {
@@ -285,13 +284,13 @@ void Gateway::AfterPendingHello(Device& dev) {
   if (static_cast<EnrollMode>(enroll_mode_.load()) == EnrollMode::kAuto && AutoApproveAllowed(id, NowNs())) {
     EnqueueControl([this, id](Done done) {
       auto it = devices_.find(id);
-      if (it == devices_.end() || it->second.record.state != DeviceState::kPending) return done({});
-      Approve(id, it->second.hello_role, [this, id, done](ControlResult r) {
+      if (it == devices_.end() || it->second.record.state != DeviceState::kPending) return done(ControlReply{});
+      Approve(id, it->second.hello_role, [this, id, done](Result<ControlReply> r) {
         if (r.ok()) {
           auto_approvals_->Increment();
           spdlog::warn("enroll=auto: device {:#018x} approved without an operator", id);
         } else {
-          spdlog::warn("auto-approve of {:#018x} failed: {}", id, r.message);
+          spdlog::warn("auto-approve of {:#018x} failed: {}", id, r.status().message());
           auto d = devices_.find(id);
           if (d != devices_.end() && d->second.record.state == DeviceState::kPending) {
             SendWelcome(d->second, v1::ENROLLMENT_RESULT_PENDING);
@@ -309,10 +308,10 @@ void Gateway::AfterPendingHello(Device& dev) {
 
 void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
   auto it = devices_.find(id);
-  if (it == devices_.end()) return done({StatusCode::kNotFound, "no such device", 0});
+  if (it == devices_.end()) return done(Status(StatusCode::kNotFound, "no such device"));
   Device& dev = it->second;
   const DeviceRole want = role ? *role : dev.hello_role ? *dev.hello_role : dev.record.role.value_or(DeviceRole::kTag);
-  if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return done({});
+  if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return done(ControlReply{});
   uint16_t address = 0;
   if (dev.record.short_address) {
     address = *dev.record.short_address;
@@ -323,12 +322,12 @@ void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
       if (d.record.short_address) used.push_back(*d.record.short_address);
     }
     const auto free = LowestFreeShortAddress(used);
-    if (!free) return done({StatusCode::kResourceExhausted, "no free UWB short address", 0});
+    if (!free) return done(Status(StatusCode::kResourceExhausted, "no free UWB short address"));
     address = *free;
   }
   StoreThen([id, address, want](Store& s) { return s.ApproveDevice(id, address, want); },
-            [this, id, want, address, done = std::move(done)](StoreResult<DeviceRecord> r) {
-              if (!r.ok()) return done(FromStore(r.status()));
+            [this, id, want, address, done = std::move(done)](Result<DeviceRecord> r) {
+              if (!r.ok()) return done(r.status());
               Device& dev = devices_.at(id);
               if (dev.record.state == DeviceState::kPending && pending_count_ > 0) --pending_count_;
               dev.record = *r;
@@ -339,7 +338,7 @@ void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
               if (dev.session) SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
               // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
               ApplyAnchorTable();
-              RebuildConfig([this, id, done](ControlResult rr) {
+              RebuildConfig([this, id, done](Result<ControlReply> rr) {
                 if (rr.ok()) StartPush(devices_.at(id), NowNs());
                 done(rr);
               });
@@ -347,10 +346,10 @@ void Gateway::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
 }
 
 void Gateway::Reject(uint64_t id, Done done) {
-  if (devices_.find(id) == devices_.end()) return done({StatusCode::kNotFound, "no such device", 0});
+  if (devices_.find(id) == devices_.end()) return done(Status(StatusCode::kNotFound, "no such device"));
   StoreThen([id](Store& s) { return s.RejectDevice(id); },
-            [this, id, done = std::move(done)](StoreResult<DeviceRecord> r) {
-              if (!r.ok()) return done(FromStore(r.status()));
+            [this, id, done = std::move(done)](Result<DeviceRecord> r) {
+              if (!r.ok()) return done(r.status());
               Device& dev = devices_.at(id);
               if (dev.record.state == DeviceState::kPending && pending_count_ > 0) --pending_count_;
               dev.record = *r;
@@ -366,15 +365,15 @@ void Gateway::Reject(uint64_t id, Done done) {
             });
 }
 
-ControlResult Gateway::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
+Result<ControlReply> Gateway::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
   auto it = devices_.find(id);
-  if (it == devices_.end()) return {StatusCode::kNotFound, "no such device", 0};
+  if (it == devices_.end()) return Status(StatusCode::kNotFound, "no such device");
   Device& dev = it->second;
   if (dev.record.state != DeviceState::kApproved) {
-    return {StatusCode::kFailedPrecondition, "device is not approved", 0};
+    return Status(StatusCode::kFailedPrecondition, "device is not approved");
   }
   if (!dev.session || !dev.endpoint.valid()) {
-    return {StatusCode::kFailedPrecondition, "no session with the device yet: not heard from since approval", 0};
+    return Status(StatusCode::kFailedPrecondition, "no session with the device yet: not heard from since approval");
   }
   if (++last_command_id_ == 0) last_command_id_ = 1;
   downlink_.Clear();
@@ -382,11 +381,11 @@ ControlResult Gateway::Command(uint64_t id, BoardCommand command, uint32_t durat
   c->set_command_id(last_command_id_);
   c->set_type(command == BoardCommand::kIdentify ? v1::COMMAND_TYPE_IDENTIFY : v1::COMMAND_TYPE_REBOOT);
   c->set_duration_ms(duration_ms);
-  if (!SendDownlink(dev, downlink_)) return {StatusCode::kUnavailable, "sending the command failed", 0};
+  if (!SendDownlink(dev, downlink_)) return Status(StatusCode::kUnavailable, "sending the command failed");
   commands_sent_->Increment();
   spdlog::info("device {:#018x}: command {} {} ({} ms) sent", id, last_command_id_,
                command == BoardCommand::kIdentify ? "identify" : "reboot", duration_ms);
-  ControlResult r;
+  ControlReply r;
   r.command_id = last_command_id_;
   return r;
 }
@@ -423,20 +422,20 @@ void Gateway::SendWelcome(Device& dev, v1::EnrollmentResult result) {
 namespace {
 
 struct AnchorOutcome {
-  ControlResult result;
+  Result<ControlReply> result;
   std::vector<AnchorRecord> anchors;  // the survey after the change (when OK)
 };
 
-AnchorOutcome ListAfter(Store& s, ControlResult r) {
+AnchorOutcome ListAfter(Store& s, Result<ControlReply> r) {
   AnchorOutcome out{std::move(r), {}};
   if (!out.result.ok()) return out;
   auto list = s.ListAnchors();
-  if (!list.ok()) out.result = {StatusCode::kInternal, "store: " + list.status().ToString(), 0};
+  if (!list.ok()) out.result = Status(StatusCode::kInternal, "store: " + list.status().ToString());
   else out.anchors = std::move(list).value();
   return out;
 }
 
-ControlResult EditAnchor(Store& store, const AnchorEdit& e) {
+Result<ControlReply> EditAnchor(Store& store, const AnchorEdit& e) {
   auto existing = store.GetAnchor(e.id);
   if (existing.ok()) {
     AnchorPatch p;
@@ -446,10 +445,11 @@ ControlResult EditAnchor(Store& store, const AnchorEdit& e) {
     p.antenna_delay_ticks = e.antenna_delay_ticks;
     p.device_id = e.device_id;
     auto r = store.UpdateAnchor(e.id, p, e.who);
-    return r.ok() ? ControlResult{} : FromStore(r.status());
+    if (!r.ok()) return r.status();
+    return ControlReply{};
   }
-  if (existing.status().code() != StatusCode::kNotFound) return FromStore(existing.status());
-  if (!e.x_m || !e.y_m || !e.z_m) return {StatusCode::kInvalidArgument, "a new anchor needs x, y and z", 0};
+  if (existing.status().code() != StatusCode::kNotFound) return existing.status();
+  if (!e.x_m || !e.y_m || !e.z_m) return Status(StatusCode::kInvalidArgument, "a new anchor needs x, y and z");
   AnchorFields f;
   f.id = e.id;
   f.x_m = *e.x_m;
@@ -459,7 +459,8 @@ ControlResult EditAnchor(Store& store, const AnchorEdit& e) {
   if (e.device_id) f.device_id = *e.device_id;
   f.method = "api";
   auto r = store.AddAnchor(f, e.who);
-  return r.ok() ? ControlResult{} : FromStore(r.status());
+  if (!r.ok()) return r.status();
+  return ControlReply{};
 }
 
 }  // namespace
@@ -477,8 +478,8 @@ void Gateway::ApplyAnchorEdit(const AnchorEdit& e, Done done) {
 void Gateway::ApplyAnchorDelete(const std::string& id, Done done) {
   StoreThen(
       [id](Store& s) {
-        const StoreStatus st = s.DeleteAnchor(id, "api");
-        return ListAfter(s, st.ok() ? ControlResult{} : FromStore(st));
+        const Status st = s.DeleteAnchor(id, "api");
+        return ListAfter(s, st.ok() ? Result<ControlReply>(ControlReply{}) : Result<ControlReply>(st));
       },
       [this, done = std::move(done)](AnchorOutcome out) {
         if (!out.result.ok()) return done(out.result);
@@ -490,18 +491,17 @@ void Gateway::ApplyAnchorDelete(const std::string& id, Done done) {
 
 void Gateway::ApplySiteSettings(const std::string& json, Done done) {
   SiteSettings s = site_;
-  std::string error;
-  if (!SiteSettingsFromJson(json, &s, &error)) return done({StatusCode::kInvalidArgument, error, 0});
+  if (Status st = SiteSettingsFromJson(json, &s); !st.ok()) return done(st);
   // What the API accepts the boards accept: run the boards' own check on what would be pushed.
   if (ConfigCandidate c; BuildConfig(s, &c)) {
     if (const Status b = BoardAcceptance(ForDevice(c.config, 1, 0)); !b.ok()) {
-      return done({StatusCode::kInvalidArgument,
-                   std::string("the boards would refuse these settings: ") + b.message(), 0});
+      return done(Status(StatusCode::kInvalidArgument,
+                         std::string("the boards would refuse these settings: ") + b.message()));
     }
   }
   StoreThen([value = SiteSettingsToJson(s)](Store& st) { return st.SetSetting("site", value, "api"); },
-            [this, s, done = std::move(done)](StoreStatus st) {
-              if (!st.ok()) return done(FromStore(st));
+            [this, s, done = std::move(done)](Status st) {
+              if (!st.ok()) return done(st);
               site_ = s;
               estimator_.SetFilterSettings(site_.filter);
               RebuildConfig(done);
@@ -570,17 +570,17 @@ void Gateway::AdoptRevision(int64_t revision, ConfigCandidate&& c) {
 
 void Gateway::RebuildConfig(Done done) {
   auto c = std::make_shared<ConfigCandidate>();
-  if (!BuildConfig(site_, c.get())) return done({});
+  if (!BuildConfig(site_, c.get())) return done(ControlReply{});
   StoreThen(
       [c](Store& s) {
         return s.CreateConfigRevision(
             std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(c->bytes.data()), c->bytes.size()), c->summary,
             "uwbd", "site change");
       },
-      [this, c, done = std::move(done)](StoreResult<int64_t> rev) {
-        if (!rev.ok()) return done({StatusCode::kInternal, "store: " + rev.status().ToString(), 0});
+      [this, c, done = std::move(done)](Result<int64_t> rev) {
+        if (!rev.ok()) return done(Status(StatusCode::kInternal, "store: " + rev.status().ToString()));
         AdoptRevision(*rev, std::move(*c));
-        done({});
+        done(ControlReply{});
       });
 }
 
@@ -630,7 +630,7 @@ void Gateway::HandleConfigAck(Device& dev, const v1::ConfigAck& ack, int64_t now
     if (rev == dev.pushing_revision) dev.backoff.Stop();
     if (dev.record.acked_revision.value_or(0) >= rev) return;  // repeated ack
     StoreThen([id, rev](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kAccepted); },
-              [this, id, rev](StoreResult<DeviceRecord> r) {
+              [this, id, rev](Result<DeviceRecord> r) {
                 if (!r.ok()) {
                   spdlog::warn("device {:#018x}: recording ack of revision {}: {}", id, rev, r.status().ToString());
                   return;
@@ -651,7 +651,7 @@ void Gateway::HandleConfigAck(Device& dev, const v1::ConfigAck& ack, int64_t now
   if (rev == dev.pushing_revision) dev.backoff.Stop();
   dev.refused_revision = rev;
   StoreThen([id, rev, detail](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kRefused, detail); },
-            [this, id](StoreResult<DeviceRecord> r) {
+            [this, id](Result<DeviceRecord> r) {
               if (r.ok()) devices_.at(id).record = *r;
             });
 }

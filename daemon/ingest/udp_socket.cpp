@@ -17,15 +17,15 @@ int64_t RealtimeNs() {
   return int64_t(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
 }
 
-std::string Errno(const char* what) { return std::string(what) + ": " + std::strerror(errno); }
+// kUnavailable "<what>: <strerror(errno)>".
+Status Errno(const char* what) {
+  return Status(StatusCode::kUnavailable, std::string(what) + ": " + std::strerror(errno));
+}
 
-// Opens and binds one socket; returns fd or -1 with *error.
-int OpenSocket(int family, const void* addr, uint16_t port, bool v6only, std::string* error) {
+// Opens and binds one socket; its fd.
+Result<int> OpenSocket(int family, const void* addr, uint16_t port, bool v6only) {
   const int fd = ::socket(family, SOCK_DGRAM | SOCK_NONBLOCK | SOCK_CLOEXEC, IPPROTO_UDP);
-  if (fd < 0) {
-    *error = Errno("socket");
-    return -1;
-  }
+  if (fd < 0) return Errno("socket");
   const int one = 1;
   if (family == AF_INET6 && v6only) ::setsockopt(fd, IPPROTO_IPV6, IPV6_V6ONLY, &one, sizeof one);
   ::setsockopt(fd, SOL_SOCKET, SO_TIMESTAMPNS, &one, sizeof one);
@@ -48,9 +48,9 @@ int OpenSocket(int family, const void* addr, uint16_t port, bool v6only, std::st
     len = sizeof(sockaddr_in6);
   }
   if (::bind(fd, reinterpret_cast<sockaddr*>(&ss), len) != 0) {
-    *error = Errno("bind");
+    Status failed = Errno("bind");
     ::close(fd);
-    return -1;
+    return failed;
   }
   return fd;
 }
@@ -107,16 +107,13 @@ void UdpEndpoints::Close() {
   fd_count_ = 0;
 }
 
-bool UdpEndpoints::Open(const std::string& bind, uint16_t port, std::string* error) {
+Status UdpEndpoints::Open(const std::string& bind, uint16_t port) {
   Close();
   in_addr a4{};
   in6_addr a6{};
   const bool is4 = ::inet_pton(AF_INET, bind.c_str(), &a4) == 1;
   const bool is6 = !is4 && ::inet_pton(AF_INET6, bind.c_str(), &a6) == 1;
-  if (!is4 && !is6) {
-    *error = "not an IPv4 or IPv6 literal: " + bind;
-    return false;
-  }
+  if (!is4 && !is6) return Status(StatusCode::kInvalidArgument, "not an IPv4 or IPv6 literal: " + bind);
   auto add = [&](int fd, int family) {
     fds_[fd_count_] = fd;
     families_[fd_count_] = family;
@@ -124,8 +121,9 @@ bool UdpEndpoints::Open(const std::string& bind, uint16_t port, std::string* err
     ++fd_count_;
   };
   if (is4) {
-    const int fd = OpenSocket(AF_INET, &a4, port, false, error);
-    if (fd < 0) return false;
+    const Result<int> opened = OpenSocket(AF_INET, &a4, port, false);
+    if (!opened.ok()) return opened.status();
+    const int fd = *opened;
     add(fd, AF_INET);
     port_ = BoundPort(fd);
     // Wildcard and loopback also get their IPv6 counterpart on the same port (best effort).
@@ -139,28 +137,28 @@ bool UdpEndpoints::Open(const std::string& bind, uint16_t port, std::string* err
       want6 = true;
     }
     if (want6) {
-      std::string ignored;
-      const int fd6 = OpenSocket(AF_INET6, &peer6, port_, true, &ignored);
-      if (fd6 >= 0) add(fd6, AF_INET6);
+      // Best effort: without an IPv6 stack the IPv4 socket alone serves, so a failure is dropped.
+      if (const Result<int> fd6 = OpenSocket(AF_INET6, &peer6, port_, true); fd6.ok()) add(*fd6, AF_INET6);
     }
   } else {
     const bool any = std::memcmp(&a6, &in6addr_any, sizeof a6) == 0;
-    const int fd = OpenSocket(AF_INET6, &a6, port, true, error);
-    if (fd < 0) return false;
+    const Result<int> opened = OpenSocket(AF_INET6, &a6, port, true);
+    if (!opened.ok()) return opened.status();
+    const int fd = *opened;
     add(fd, AF_INET6);
     port_ = BoundPort(fd);
     if (any) {
       in_addr any4{};
       any4.s_addr = htonl(INADDR_ANY);
-      const int fd4 = OpenSocket(AF_INET, &any4, port_, false, error);
-      if (fd4 < 0) {
+      const Result<int> fd4 = OpenSocket(AF_INET, &any4, port_, false);
+      if (!fd4.ok()) {
         Close();
-        return false;
+        return fd4.status();
       }
-      add(fd4, AF_INET);
+      add(*fd4, AF_INET);
     }
   }
-  return true;
+  return Status::Ok();
 }
 
 size_t UdpEndpoints::Receive(size_t index, std::span<ReceivedDatagram> out) {

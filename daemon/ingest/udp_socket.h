@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "core/common/status.h"
 #include "daemon/ingest/rate_limiter.h"
 #include "daemon/metrics/metrics_registry.h"
 
@@ -61,8 +62,9 @@ class UdpEndpoints {
   UdpEndpoints(const UdpEndpoints&) = delete;
   UdpEndpoints& operator=(const UdpEndpoints&) = delete;
 
-  // Opens the sockets per the bind rules. False with *error (nothing stays open).
-  bool Open(const std::string& bind, uint16_t port, std::string* error);
+  // Opens the sockets per the bind rules. Errors (nothing stays open): kInvalidArgument (bind is
+  // not an address literal), kUnavailable (socket/bind failed, with errno text).
+  Status Open(const std::string& bind, uint16_t port);
   void Close();
   uint16_t port() const { return port_; }
   // File descriptors to poll (1 or 2).

@@ -15,8 +15,8 @@ namespace {
 
 TEST(UdpEndpoints, BatchedReceiveOnLoopbackWithSourceAndTimestamp) {
   UdpEndpoints u;
-  std::string error;
-  ASSERT_TRUE(u.Open("127.0.0.1", 0, &error)) << error;
+  const Status opened = u.Open("127.0.0.1", 0);
+  ASSERT_TRUE(opened.ok()) << opened.ToString();
   ASSERT_NE(u.port(), 0);
   const int s = ::socket(AF_INET, SOCK_DGRAM, 0);
   sockaddr_in to{};
@@ -70,8 +70,8 @@ TEST(UdpEndpoints, CountsDatagramsTheKernelDroppedOnAFullReceiveBuffer) {
   UdpEndpoints u;
   Counter metric;
   u.set_kernel_drop_counter(&metric);
-  std::string error;
-  ASSERT_TRUE(u.Open("127.0.0.1", 0, &error)) << error;
+  const Status opened = u.Open("127.0.0.1", 0);
+  ASSERT_TRUE(opened.ok()) << opened.ToString();
   const int small = 4096;  // the kernel doubles it and keeps a minimum; either way a few datagrams
   ASSERT_EQ(::setsockopt(u.fds()[0], SOL_SOCKET, SO_RCVBUF, &small, sizeof small), 0);
   const int s = ::socket(AF_INET, SOCK_DGRAM, 0);
@@ -118,9 +118,9 @@ TEST(UdpEndpoints, CountsDatagramsTheKernelDroppedOnAFullReceiveBuffer) {
 
 TEST(UdpEndpoints, RejectsBadBindAddress) {
   UdpEndpoints u;
-  std::string error;
-  EXPECT_FALSE(u.Open("not-an-ip", 0, &error));
-  EXPECT_FALSE(error.empty());
+  const Status st = u.Open("not-an-ip", 0);
+  EXPECT_FALSE(st.ok());
+  EXPECT_STRNE(st.message(), "");
 }
 
 }  // namespace

@@ -13,7 +13,6 @@ add_library(uwbd_store STATIC
   store_open.cpp
   store_positions.cpp
   store_sites.cpp
-  store_status.cpp
   store_tokens.cpp
   survey_csv.cpp
   validation.cpp

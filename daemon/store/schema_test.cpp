@@ -82,7 +82,7 @@ TEST(StoreSchema, NewerDatabaseIsRefusedAndLeftAlone) {
   auto r = Store::Open(path);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(r.status().message().find("schema version 99"), std::string::npos)
+  EXPECT_NE(std::string(r.status().message()).find("schema version 99"), std::string::npos)
       << r.status().message();
   EXPECT_EQ(uwb::testing::FileBytes(path), before);
 }
@@ -95,7 +95,7 @@ TEST(StoreSchema, ForeignSqliteFileIsRefused) {
   auto r = Store::Open(path);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(r.status().message().find("not a uwbd store"), std::string::npos);
+  EXPECT_NE(std::string(r.status().message()).find("not a uwbd store"), std::string::npos);
   EXPECT_EQ(uwb::testing::FileBytes(path), before);
 }
 

@@ -1,7 +1,7 @@
 // A thin RAII layer over the sqlite3 C API: one connection, a cache of prepared statements and
 // scoped transactions with an explicit durability level.
 //
-// Errors: every failing sqlite3 call throws SqliteError (the Store converts it into a StoreStatus at
+// Errors: every failing sqlite3 call throws SqliteError (the Store converts it into a Status at
 // its API; nothing here is exposed outside daemon/store/).
 // Ownership: Database owns the connection and every cached Statement; a StatementUse borrows one
 // cached statement and resets it (releasing its read locks) when it goes out of scope, so it must

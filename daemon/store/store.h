@@ -22,7 +22,18 @@
 //    last batch. A power loss or OS crash may also lose batches flushed since the last FULL commit or
 //    WAL checkpoint (NORMAL does not fsync the WAL at commit).
 //
-// Errors: every call returns StoreStatus / StoreResult (store_status.h); none throws.
+// Errors: every call returns Status / Result<T> (core/common/status.h); none throws. Messages are
+// owned strings that name the field and the value at fault, e.g.
+//   invalid_argument: anchor id "A-very-long-id..." is 40 characters, at most 32 allowed
+// Codes:
+//   kNotFound            no such anchor/device/site/revision/setting
+//   kAlreadyExists       duplicate anchor id, site name, short address, device already at an anchor
+//   kInvalidArgument     malformed input (id too long, non-finite coordinate, bad JSON, ...)
+//   kFailedPrecondition  expected version mismatch, wrong device state, database newer than the code
+//   kDataLoss            the database file is corrupt or not a database
+//   kUnavailable         database locked by another process/writer
+//   kResourceExhausted   disk full
+//   kInternal            any other SQLite failure
 //
 // Thread-safety: NOT thread-safe. The daemon owns one Store and calls it from a single store thread
 // or strand. The object may be moved between threads between calls.
@@ -37,7 +48,7 @@
 #include <unordered_map>
 #include <vector>
 
-#include "daemon/store/store_status.h"
+#include "core/common/status.h"
 #include "daemon/store/store_types.h"
 
 namespace uwb {
@@ -63,13 +74,13 @@ inline constexpr const char* kStoreFileName = "uwbd.db";
 
 class Store {
  public:
-  static StoreResult<std::unique_ptr<Store>> Open(const std::string& path,
+  static Result<std::unique_ptr<Store>> Open(const std::string& path,
                                                   StoreOptions options = {});
   // How many boards the database at `path` lists as approved: 0 for a missing file or one without
   // a schema yet. Reads through a read-only connection (immutable when there is no WAL, so no
   // -wal/-shm file is created) and takes no lock, so it can run before Open (uwbd's gateway-key
   // check at start-up). kDataLoss / kUnavailable as for Open.
-  static StoreResult<int64_t> CountApprovedDevices(const std::string& path);
+  static Result<int64_t> CountApprovedDevices(const std::string& path);
   // Flushes buffered positions and last-seen updates (errors are dropped; call FlushPositions()
   // first to see them), closes the database and releases the lock.
   ~Store();
@@ -83,22 +94,22 @@ class Store {
   // ---- anchors (durable) ----
   // kAlreadyExists for a duplicate id or a device already at another anchor; kInvalidArgument for
   // a bad id or non-finite coordinate; kNotFound for an unknown site_id.
-  StoreResult<AnchorRecord> AddAnchor(const AnchorFields& fields, const std::string& who);
+  Result<AnchorRecord> AddAnchor(const AnchorFields& fields, const std::string& who);
   // Applies `patch`; with `expected_version` set, fails with kFailedPrecondition unless the anchor is
   // at that version (optimistic concurrency for editors). A patch that changes nothing returns the
   // record unchanged (no version bump, no history row).
-  StoreResult<AnchorRecord> UpdateAnchor(const std::string& id, const AnchorPatch& patch,
+  Result<AnchorRecord> UpdateAnchor(const std::string& id, const AnchorPatch& patch,
                                          const std::string& who,
                                          std::optional<int64_t> expected_version = std::nullopt);
-  StoreStatus DeleteAnchor(const std::string& id, const std::string& who,
+  Status DeleteAnchor(const std::string& id, const std::string& who,
                            std::optional<int64_t> expected_version = std::nullopt);
-  StoreResult<AnchorRecord> GetAnchor(const std::string& id);
-  StoreResult<std::vector<AnchorRecord>> ListAnchors();  // ordered by id
+  Result<AnchorRecord> GetAnchor(const std::string& id);
+  Result<std::vector<AnchorRecord>> ListAnchors();  // ordered by id
   // Every audited change of `id` (also after deletion), oldest first.
-  StoreResult<std::vector<AnchorHistoryEntry>> AnchorHistory(const std::string& id);
+  Result<std::vector<AnchorHistoryEntry>> AnchorHistory(const std::string& id);
   // Validates every row first (nothing is written if one is bad: message "line N: ..."), then adds
   // the anchors not yet in the store in one transaction, with `method` as their survey method.
-  StoreResult<SurveyImportReport> ImportSurvey(std::span<const SurveyRow> rows,
+  Result<SurveyImportReport> ImportSurvey(std::span<const SurveyRow> rows,
                                                SurveyImportMode mode, const std::string& who,
                                                const std::string& method = "csv import");
 
@@ -106,72 +117,72 @@ class Store {
   // A Hello: creates a pending device, or refreshes firmware/hardware/last seen of a known one.
   // A pending device's key is replaced by the new one; a different key for an approved or rejected
   // device is refused with kFailedPrecondition (re-enrollment needs an operator). Durable.
-  StoreResult<DeviceUpsert> UpsertDevicePending(const DeviceHello& hello);
+  Result<DeviceUpsert> UpsertDevicePending(const DeviceHello& hello);
   // The same for a burst of Hellos (e.g. every board reconnecting after a gateway restart) in one
   // FULL-sync transaction: one fsync instead of one per board. The outer status is a database
   // failure (nothing written); each inner result is that Hello's outcome (a refused one writes
   // nothing for that board, the others are committed).
-  StoreResult<std::vector<StoreResult<DeviceUpsert>>> UpsertDevicesPending(
+  Result<std::vector<Result<DeviceUpsert>>> UpsertDevicesPending(
       std::span<const DeviceHello> hellos);
   // Approves with a UWB short address (1..0xFFFE, unique: kAlreadyExists names the holder) and a
   // role. Durable.
-  StoreResult<DeviceRecord> ApproveDevice(uint64_t device_id, uint16_t short_address,
+  Result<DeviceRecord> ApproveDevice(uint64_t device_id, uint16_t short_address,
                                           DeviceRole role);
   // Rejects (also an approved device) and frees its short address. Durable.
-  StoreResult<DeviceRecord> RejectDevice(uint64_t device_id);
-  StoreResult<DeviceRecord> SetDeviceRole(uint64_t device_id, DeviceRole role);
+  Result<DeviceRecord> RejectDevice(uint64_t device_id);
+  Result<DeviceRecord> SetDeviceRole(uint64_t device_id, DeviceRole role);
   // Cheap: records last seen (and firmware version when given) in memory; written with the next
   // position flush. Touches of an unknown device are dropped at flush.
   void TouchDevice(uint64_t device_id, int64_t seen_at_ms,
                    std::optional<std::string> firmware_version = std::nullopt);
   // Records a ConfigAck: accepted raises acked_revision to max(acked, revision); refused keeps it
   // and stores `error`. Durable.
-  StoreResult<DeviceRecord> SetAckedRevision(uint64_t device_id, int64_t revision,
+  Result<DeviceRecord> SetAckedRevision(uint64_t device_id, int64_t revision,
                                              ConfigOutcome outcome, const std::string& error = {});
   // Both include not-yet-flushed touches.
-  StoreResult<DeviceRecord> GetDevice(uint64_t device_id);
-  StoreResult<std::vector<DeviceRecord>> ListDevices(
+  Result<DeviceRecord> GetDevice(uint64_t device_id);
+  Result<std::vector<DeviceRecord>> ListDevices(
       std::optional<DeviceState> state = std::nullopt);  // ordered by device id (as stored)
 
   // ---- config revisions and settings (durable) ----
   // `summary_json` must be valid JSON. Returns the new revision number (> every earlier one).
-  StoreResult<int64_t> CreateConfigRevision(std::span<const uint8_t> config,
+  Result<int64_t> CreateConfigRevision(std::span<const uint8_t> config,
                                             const std::string& summary_json,
                                             const std::string& who, const std::string& reason);
-  StoreResult<ConfigRevision> LatestConfigRevision();  // kNotFound when there is none
-  StoreResult<ConfigRevision> GetConfigRevision(int64_t revision);
+  Result<ConfigRevision> LatestConfigRevision();  // kNotFound when there is none
+  Result<ConfigRevision> GetConfigRevision(int64_t revision);
   // Schedule and filter settings etc.: `value_json` must be valid JSON.
-  StoreStatus SetSetting(const std::string& key, const std::string& value_json,
+  Status SetSetting(const std::string& key, const std::string& value_json,
                          const std::string& who);
-  StoreResult<SettingRecord> GetSetting(const std::string& key);
-  StoreResult<std::vector<SettingRecord>> ListSettings();  // ordered by key
+  Result<SettingRecord> GetSetting(const std::string& key);
+  Result<std::vector<SettingRecord>> ListSettings();  // ordered by key
 
   // ---- sites and floor plans (durable) ----
-  StoreResult<SiteRecord> CreateSite(const SiteFields& fields);
-  StoreResult<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields);
+  Result<SiteRecord> CreateSite(const SiteFields& fields);
+  Result<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields);
   // Anchors of the site keep existing with site_id cleared.
-  StoreStatus DeleteSite(int64_t site_id);
-  StoreResult<SiteRecord> GetSite(int64_t site_id);
-  StoreResult<std::vector<SiteRecord>> ListSites();
+  Status DeleteSite(int64_t site_id);
+  Result<SiteRecord> GetSite(int64_t site_id);
+  Result<std::vector<SiteRecord>> ListSites();
   // At most kMaxFloorPlanBytes; mime one of FloorPlan's list.
-  StoreStatus SetFloorPlan(int64_t site_id, const FloorPlan& plan);
-  StoreResult<FloorPlan> GetFloorPlan(int64_t site_id);  // kNotFound when the site has none
+  Status SetFloorPlan(int64_t site_id, const FloorPlan& plan);
+  Result<FloorPlan> GetFloorPlan(int64_t site_id);  // kNotFound when the site has none
   static constexpr size_t kMaxFloorPlanBytes = 32u << 20;
 
   // ---- API access tokens (durable; store_tokens.cpp) ----
   // kAlreadyExists for a duplicate id; kInvalidArgument for an unknown role or empty id/hash.
-  StoreStatus AddApiToken(const ApiTokenRecord& token);
-  StoreResult<std::vector<ApiTokenRecord>> ListApiTokens();  // ordered by id
-  StoreStatus DeleteApiToken(const std::string& id);  // kNotFound when absent
+  Status AddApiToken(const ApiTokenRecord& token);
+  Result<std::vector<ApiTokenRecord>> ListApiTokens();  // ordered by id
+  Status DeleteApiToken(const std::string& id);  // kNotFound when absent
   // Not synchronous=FULL-critical: a lost last-used time is harmless.
-  StoreStatus TouchApiToken(const std::string& id, int64_t used_at_ms);
+  Status TouchApiToken(const std::string& id, int64_t used_at_ms);
 
   // ---- position history (batched, see Durability above) ----
   // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is
   // returned; the samples stay buffered for the next attempt).
-  StoreStatus AppendPositions(std::span<const PositionRecord> samples);
+  Status AppendPositions(std::span<const PositionRecord> samples);
   // Writes buffered samples and last-seen updates in one synchronous=NORMAL transaction.
-  StoreStatus FlushPositions();
+  Status FlushPositions();
   size_t buffered_positions() const { return pending_positions_.size(); }
   // Samples dropped because flushes kept failing and the buffer exceeded kMaxBufferedBatches
   // batches (the oldest are dropped first).
@@ -179,15 +190,15 @@ class Store {
   static constexpr size_t kMaxBufferedBatches = 64;
   // Samples of `tag_id` with t0_ns <= t_ns < t1_ns, oldest first, at most `limit`, optionally of one
   // source. Flushes first.
-  StoreResult<std::vector<PositionRecord>> QueryPositions(
+  Result<std::vector<PositionRecord>> QueryPositions(
       uint64_t tag_id, int64_t t0_ns, int64_t t1_ns, size_t limit,
       std::optional<PositionSource> source = std::nullopt);
   // The newest sample of every tag and source (kept even when retention removed the history).
   // Flushes first.
-  StoreResult<std::vector<PositionRecord>> LatestPositions();
+  Result<std::vector<PositionRecord>> LatestPositions();
   // Retention and downsampling of the history, relative to `now_ns`; one transaction per tag so
   // the writer is never blocked for long. Flushes first.
-  StoreResult<PruneReport> PruneHistory(const HistoryPolicy& policy, int64_t now_ns);
+  Result<PruneReport> PruneHistory(const HistoryPolicy& policy, int64_t now_ns);
 
  private:
   struct PendingTouch {
@@ -200,7 +211,7 @@ class Store {
   void FlushLocked();  // throws SqliteError
   void ApplyTouch(DeviceRecord& device) const;
   std::optional<DeviceRecord> LoadDevice(uint64_t device_id);  // throws
-  StoreResult<DeviceUpsert> UpsertLocked(const DeviceHello& hello);  // in a transaction; throws
+  Result<DeviceUpsert> UpsertLocked(const DeviceHello& hello);  // in a transaction; throws
   std::optional<AnchorRecord> LoadAnchor(const std::string& id);  // throws
   void InsertAnchor(const AnchorFields& fields, const std::string& who, int64_t now);  // throws
   std::optional<SiteRecord> LoadSite(int64_t site_id);  // throws

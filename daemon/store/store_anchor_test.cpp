@@ -101,18 +101,18 @@ TEST(StoreAnchors, DuplicatesAndInvalidInputNameTheField) {
 
   auto dup = store->AddAnchor(MakeAnchor("A1", 1, 1, 1), "t");
   EXPECT_EQ(dup.status().code(), StatusCode::kAlreadyExists);
-  EXPECT_NE(dup.status().message().find("A1"), std::string::npos);
+  EXPECT_NE(std::string(dup.status().message()).find("A1"), std::string::npos);
 
   AnchorFields b = MakeAnchor("A2", 1, 0, 2);
   b.device_id = 7;
   auto same_board = store->AddAnchor(b, "t");
   EXPECT_EQ(same_board.status().code(), StatusCode::kAlreadyExists);
-  EXPECT_NE(same_board.status().message().find("already at anchor A1"), std::string::npos)
+  EXPECT_NE(std::string(same_board.status().message()).find("already at anchor A1"), std::string::npos)
       << same_board.status().message();
 
   auto too_long = store->AddAnchor(MakeAnchor(std::string(33, 'x'), 0, 0, 0), "t");
   EXPECT_EQ(too_long.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(too_long.status().message().find("33 characters"), std::string::npos);
+  EXPECT_NE(std::string(too_long.status().message()).find("33 characters"), std::string::npos);
   EXPECT_TRUE(store->AddAnchor(MakeAnchor(std::string(32, 'x'), 0, 0, 0), "t").ok());
 
   auto bad_char = store->AddAnchor(MakeAnchor("A 3", 0, 0, 0), "t");
@@ -120,13 +120,13 @@ TEST(StoreAnchors, DuplicatesAndInvalidInputNameTheField) {
 
   auto nan = store->AddAnchor(MakeAnchor("A4", 0, std::nan(""), 0), "t");
   EXPECT_EQ(nan.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(nan.status().message().find("y_m"), std::string::npos) << nan.status().message();
+  EXPECT_NE(std::string(nan.status().message()).find("y_m"), std::string::npos) << nan.status().message();
 
   AnchorPatch inf;
   inf.z_m = std::numeric_limits<double>::infinity();
   auto bad_patch = store->UpdateAnchor("A1", inf, "t");
   EXPECT_EQ(bad_patch.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(bad_patch.status().message().find("z_m"), std::string::npos);
+  EXPECT_NE(std::string(bad_patch.status().message()).find("z_m"), std::string::npos);
 
   EXPECT_EQ(store->UpdateAnchor("nope", AnchorPatch{}, "t").status().code(), StatusCode::kNotFound);
   EXPECT_EQ(store->DeleteAnchor("nope", "t").code(), StatusCode::kNotFound);
@@ -135,7 +135,7 @@ TEST(StoreAnchors, DuplicatesAndInvalidInputNameTheField) {
   in_site.site_id = 42;
   auto no_site = store->AddAnchor(in_site, "t");
   EXPECT_EQ(no_site.status().code(), StatusCode::kNotFound);
-  EXPECT_NE(no_site.status().message().find("site_id 42"), std::string::npos);
+  EXPECT_NE(std::string(no_site.status().message()).find("site_id 42"), std::string::npos);
 
   // Nothing of the failed calls was written.
   auto all = store->ListAnchors();
@@ -155,14 +155,14 @@ TEST(StoreAnchors, CoordinatesBeyond10KmAreRefusedAndNothingChanges) {
 
   auto far = store->AddAnchor(MakeAnchor("A2", 1e308, 0, 0), "t");
   EXPECT_EQ(far.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_EQ(far.status().message(), "anchor A2: x_m: beyond 10 km (|value| <= 10000 m), got 1e+308");
+  EXPECT_STREQ(far.status().message(), "anchor A2: x_m: beyond 10 km (|value| <= 10000 m), got 1e+308");
   EXPECT_EQ(store->GetAnchor("A2").status().code(), StatusCode::kNotFound);
 
   AnchorPatch p;
   p.y_m = -10000.001;
   auto patched = store->UpdateAnchor("A1", p, "t");
   EXPECT_EQ(patched.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(patched.status().message().find("anchor A1: y_m: beyond 10 km"), std::string::npos)
+  EXPECT_NE(std::string(patched.status().message()).find("anchor A1: y_m: beyond 10 km"), std::string::npos)
       << patched.status().message();
   auto a1 = store->GetAnchor("A1");
   ASSERT_TRUE(a1.ok());
@@ -174,7 +174,7 @@ TEST(StoreAnchors, CoordinatesBeyond10KmAreRefusedAndNothingChanges) {
                                  {"B2", 1, 1, -2e4, std::nullopt, std::nullopt, 3}};
   auto imported = store->ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, "t");
   EXPECT_EQ(imported.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(imported.status().message().find("line 3: anchor B2: z_m: beyond 10 km"), std::string::npos)
+  EXPECT_NE(std::string(imported.status().message()).find("line 3: anchor B2: z_m: beyond 10 km"), std::string::npos)
       << imported.status().message();
   EXPECT_EQ(store->GetAnchor("B1").status().code(), StatusCode::kNotFound);
 }
@@ -190,7 +190,7 @@ TEST(StoreAnchors, ExpectedVersionGuardsConcurrentEdits) {
   p.x_m = 2;
   auto stale = store->UpdateAnchor("A1", p, "t", 1);
   EXPECT_EQ(stale.status().code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(stale.status().message().find("version 2"), std::string::npos);
+  EXPECT_NE(std::string(stale.status().message()).find("version 2"), std::string::npos);
   EXPECT_EQ(store->DeleteAnchor("A1", "t", 1).code(), StatusCode::kFailedPrecondition);
   EXPECT_TRUE(store->DeleteAnchor("A1", "t", 2).ok());
 }
@@ -236,14 +236,14 @@ TEST(StoreAnchors, SurveyImportAddsMissingOnlyAndKeepsEdits) {
                                 {"B2", std::nan(""), 1, 1, std::nullopt, std::nullopt, 3}};
   auto failed = store->ImportSurvey(bad, SurveyImportMode::kAddMissingOnly, "t");
   EXPECT_EQ(failed.status().code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(failed.status().message().find("line 3"), std::string::npos);
+  EXPECT_NE(std::string(failed.status().message()).find("line 3"), std::string::npos);
   EXPECT_EQ(store->GetAnchor("B1").status().code(), StatusCode::kNotFound);
 
   // A board already at an existing anchor cannot be put at a new one.
   std::vector<SurveyRow> clash = {{"C1", 1, 1, 1, std::nullopt, uint64_t{0x22}, 7}};
   auto clashed = store->ImportSurvey(clash, SurveyImportMode::kAddMissingOnly, "t");
   EXPECT_EQ(clashed.status().code(), StatusCode::kAlreadyExists);
-  EXPECT_NE(clashed.status().message().find("line 7"), std::string::npos);
+  EXPECT_NE(std::string(clashed.status().message()).find("line 7"), std::string::npos);
 }
 
 TEST(StoreAnchors, ReopenKeepsAnchorsAndHistory) {

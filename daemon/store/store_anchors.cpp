@@ -99,7 +99,7 @@ bool SiteExists(Database& db, int64_t site_id) {
 }
 
 // Device and site references of `f` (for anchor `f.id`); OK or the error to return.
-StoreStatus CheckReferences(Database& db, const AnchorFields& f) {
+Status CheckReferences(Database& db, const AnchorFields& f) {
   if (f.device_id) {
     if (auto other = AnchorOfDevice(db, *f.device_id, f.id)) {
       return {StatusCode::kAlreadyExists, "anchor " + f.id + ": device_id " +
@@ -111,20 +111,20 @@ StoreStatus CheckReferences(Database& db, const AnchorFields& f) {
     return {StatusCode::kNotFound,
             "anchor " + f.id + ": site_id " + std::to_string(*f.site_id) + " does not exist"};
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
-StoreStatus NoAnchor(const std::string& id) {
+Status NoAnchor(const std::string& id) {
   return {StatusCode::kNotFound, "anchor " + id + " not found"};
 }
 
-StoreStatus CheckVersion(const AnchorRecord& r, std::optional<int64_t> expected) {
+Status CheckVersion(const AnchorRecord& r, std::optional<int64_t> expected) {
   if (expected && *expected != r.version) {
     return {StatusCode::kFailedPrecondition,
             "anchor " + r.fields.id + " is at version " + std::to_string(r.version) +
                 ", expected_version was " + std::to_string(*expected)};
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
 }  // namespace
@@ -156,14 +156,14 @@ void Store::InsertAnchor(const AnchorFields& f, const std::string& who, int64_t 
   InsertHistory(*db_, f.id, HistoryAction::kCreate, who, now, Changes(nullptr, FieldsJson(f)));
 }
 
-StoreResult<AnchorRecord> Store::AddAnchor(const AnchorFields& fields, const std::string& who) {
-  if (StoreStatus s = ValidateAnchorFields(fields); !s.ok()) return s;
-  return Guard("add anchor " + fields.id, [&]() -> StoreResult<AnchorRecord> {
+Result<AnchorRecord> Store::AddAnchor(const AnchorFields& fields, const std::string& who) {
+  if (Status s = ValidateAnchorFields(fields); !s.ok()) return s;
+  return Guard("add anchor " + fields.id, [&]() -> Result<AnchorRecord> {
     Transaction txn(*db_, Durability::kFull);
     if (LoadAnchor(fields.id)) {
-      return StoreStatus(StatusCode::kAlreadyExists, "anchor " + fields.id + " already exists");
+      return Status(StatusCode::kAlreadyExists, "anchor " + fields.id + " already exists");
     }
-    if (StoreStatus s = CheckReferences(*db_, fields); !s.ok()) return s;
+    if (Status s = CheckReferences(*db_, fields); !s.ok()) return s;
     InsertAnchor(fields, who, Now());
     std::optional<AnchorRecord> record = LoadAnchor(fields.id);
     txn.Commit();
@@ -171,26 +171,26 @@ StoreResult<AnchorRecord> Store::AddAnchor(const AnchorFields& fields, const std
   });
 }
 
-StoreResult<AnchorRecord> Store::UpdateAnchor(const std::string& id, const AnchorPatch& patch,
+Result<AnchorRecord> Store::UpdateAnchor(const std::string& id, const AnchorPatch& patch,
                                               const std::string& who,
                                               std::optional<int64_t> expected_version) {
   for (auto [name, v] : {std::pair{"x_m", patch.x_m}, std::pair{"y_m", patch.y_m},
                          std::pair{"z_m", patch.z_m}}) {
     if (!v) continue;
-    if (StoreStatus s = ValidateAnchorCoordinate(name, *v); !s.ok()) {
-      return StoreStatus(s.code(), "anchor " + id + ": " + s.message());
+    if (Status s = ValidateAnchorCoordinate(name, *v); !s.ok()) {
+      return Status(s.code(), "anchor " + id + ": " + s.message());
     }
   }
   if (patch.antenna_delay_ticks) {
-    if (StoreStatus s = ValidateAntennaDelay("antenna_delay_ticks", *patch.antenna_delay_ticks); !s.ok()) {
-      return StoreStatus(s.code(), "anchor " + id + ": " + s.message());
+    if (Status s = ValidateAntennaDelay("antenna_delay_ticks", *patch.antenna_delay_ticks); !s.ok()) {
+      return Status(s.code(), "anchor " + id + ": " + s.message());
     }
   }
-  return Guard("update anchor " + id, [&]() -> StoreResult<AnchorRecord> {
+  return Guard("update anchor " + id, [&]() -> Result<AnchorRecord> {
     Transaction txn(*db_, Durability::kFull);
     std::optional<AnchorRecord> current = LoadAnchor(id);
     if (!current) return NoAnchor(id);
-    if (StoreStatus s = CheckVersion(*current, expected_version); !s.ok()) return s;
+    if (Status s = CheckVersion(*current, expected_version); !s.ok()) return s;
     AnchorFields f = current->fields;
     if (patch.site_id) f.site_id = *patch.site_id;
     if (patch.x_m) f.x_m = *patch.x_m;
@@ -203,7 +203,7 @@ StoreResult<AnchorRecord> Store::UpdateAnchor(const std::string& id, const Ancho
     if (patch.notes) f.notes = *patch.notes;
     const Json changes = Changes(FieldsJson(current->fields), FieldsJson(f));
     if (changes.empty()) return std::move(*current);
-    if (StoreStatus s = CheckReferences(*db_, f); !s.ok()) return s;
+    if (Status s = CheckReferences(*db_, f); !s.ok()) return s;
     const int64_t now = Now();
     {
       auto s = db_->Prepare(
@@ -230,13 +230,13 @@ StoreResult<AnchorRecord> Store::UpdateAnchor(const std::string& id, const Ancho
   });
 }
 
-StoreStatus Store::DeleteAnchor(const std::string& id, const std::string& who,
+Status Store::DeleteAnchor(const std::string& id, const std::string& who,
                                 std::optional<int64_t> expected_version) {
-  return Guard("delete anchor " + id, [&]() -> StoreStatus {
+  return Guard("delete anchor " + id, [&]() -> Status {
     Transaction txn(*db_, Durability::kFull);
     std::optional<AnchorRecord> current = LoadAnchor(id);
     if (!current) return NoAnchor(id);
-    if (StoreStatus s = CheckVersion(*current, expected_version); !s.ok()) return s;
+    if (Status s = CheckVersion(*current, expected_version); !s.ok()) return s;
     {
       auto s = db_->Prepare("DELETE FROM anchors WHERE id = ?1");
       s->Bind(1, id);
@@ -245,20 +245,20 @@ StoreStatus Store::DeleteAnchor(const std::string& id, const std::string& who,
     InsertHistory(*db_, id, HistoryAction::kDelete, who, Now(),
                   Changes(FieldsJson(current->fields), nullptr));
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 
-StoreResult<AnchorRecord> Store::GetAnchor(const std::string& id) {
-  return Guard("get anchor " + id, [&]() -> StoreResult<AnchorRecord> {
+Result<AnchorRecord> Store::GetAnchor(const std::string& id) {
+  return Guard("get anchor " + id, [&]() -> Result<AnchorRecord> {
     std::optional<AnchorRecord> r = LoadAnchor(id);
     if (!r) return NoAnchor(id);
     return std::move(*r);
   });
 }
 
-StoreResult<std::vector<AnchorRecord>> Store::ListAnchors() {
-  return Guard("list anchors", [&]() -> StoreResult<std::vector<AnchorRecord>> {
+Result<std::vector<AnchorRecord>> Store::ListAnchors() {
+  return Guard("list anchors", [&]() -> Result<std::vector<AnchorRecord>> {
     std::vector<AnchorRecord> out;
     auto s = db_->Prepare(std::string(kSelectAnchor) + " ORDER BY id");
     while (s->Step()) out.push_back(ReadAnchor(*s));
@@ -266,8 +266,8 @@ StoreResult<std::vector<AnchorRecord>> Store::ListAnchors() {
   });
 }
 
-StoreResult<std::vector<AnchorHistoryEntry>> Store::AnchorHistory(const std::string& id) {
-  return Guard("anchor history " + id, [&]() -> StoreResult<std::vector<AnchorHistoryEntry>> {
+Result<std::vector<AnchorHistoryEntry>> Store::AnchorHistory(const std::string& id) {
+  return Guard("anchor history " + id, [&]() -> Result<std::vector<AnchorHistoryEntry>> {
     std::vector<AnchorHistoryEntry> out;
     auto s = db_->Prepare(
         "SELECT seq, anchor_id, action, who, at_ms, changes_json FROM anchor_history"
@@ -290,7 +290,7 @@ StoreResult<std::vector<AnchorHistoryEntry>> Store::AnchorHistory(const std::str
   });
 }
 
-StoreResult<SurveyImportReport> Store::ImportSurvey(std::span<const SurveyRow> rows,
+Result<SurveyImportReport> Store::ImportSurvey(std::span<const SurveyRow> rows,
                                                     SurveyImportMode mode, const std::string& who,
                                                     const std::string& method) {
   (void)mode;  // kAddMissingOnly is the only mode
@@ -304,23 +304,23 @@ StoreResult<SurveyImportReport> Store::ImportSurvey(std::span<const SurveyRow> r
     f.y_m = row.y_m;
     f.z_m = row.z_m;
     f.antenna_delay_ticks = row.antenna_delay_ticks.value_or(kDefaultAntennaDelayTicks);
-    if (StoreStatus s = ValidateAnchorFields(f); !s.ok()) {
-      return StoreStatus(s.code(), where + s.message());
+    if (Status s = ValidateAnchorFields(f); !s.ok()) {
+      return Status(s.code(), where + s.message());
     }
     if (auto [it, fresh] = line_of_id.try_emplace(row.id, row.line); !fresh) {
-      return StoreStatus(StatusCode::kInvalidArgument, where + "anchor " + row.id +
+      return Status(StatusCode::kInvalidArgument, where + "anchor " + row.id +
                                                            " appears twice (first on line " +
                                                            std::to_string(it->second) + ")");
     }
     if (row.device_id) {
       if (auto [it, fresh] = line_of_device.try_emplace(*row.device_id, row.line); !fresh) {
-        return StoreStatus(StatusCode::kInvalidArgument,
+        return Status(StatusCode::kInvalidArgument,
                            where + "device " + DeviceIdText(*row.device_id) +
                                " appears twice (first on line " + std::to_string(it->second) + ")");
       }
     }
   }
-  return Guard("import survey", [&]() -> StoreResult<SurveyImportReport> {
+  return Guard("import survey", [&]() -> Result<SurveyImportReport> {
     SurveyImportReport report;
     Transaction txn(*db_, Durability::kFull);
     const int64_t now = Now();
@@ -338,8 +338,8 @@ StoreResult<SurveyImportReport> Store::ImportSurvey(std::span<const SurveyRow> r
       f.device_id = row.device_id;
       f.surveyed_at_ms = now;
       f.method = method;
-      if (StoreStatus s = CheckReferences(*db_, f); !s.ok()) {
-        return StoreStatus(s.code(), "line " + std::to_string(row.line) + ": " + s.message());
+      if (Status s = CheckReferences(*db_, f); !s.ok()) {
+        return Status(s.code(), "line " + std::to_string(row.line) + ": " + s.message());
       }
       InsertAnchor(f, who, now);
       report.added.push_back(row.id);

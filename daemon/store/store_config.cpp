@@ -25,19 +25,19 @@ ConfigRevision ReadRevision(const Statement& s) {
   return r;
 }
 
-StoreStatus CheckJson(const std::string& field, const std::string& text) {
-  if (nlohmann::json::accept(text)) return StoreStatus::Ok();
+Status CheckJson(const std::string& field, const std::string& text) {
+  if (nlohmann::json::accept(text)) return Status::Ok();
   return {StatusCode::kInvalidArgument, field + " is not valid JSON"};
 }
 
 }  // namespace
 
-StoreResult<int64_t> Store::CreateConfigRevision(std::span<const uint8_t> config,
+Result<int64_t> Store::CreateConfigRevision(std::span<const uint8_t> config,
                                                  const std::string& summary_json,
                                                  const std::string& who,
                                                  const std::string& reason) {
-  if (StoreStatus s = CheckJson("config summary_json", summary_json); !s.ok()) return s;
-  return Guard("create config revision", [&]() -> StoreResult<int64_t> {
+  if (Status s = CheckJson("config summary_json", summary_json); !s.ok()) return s;
+  return Guard("create config revision", [&]() -> Result<int64_t> {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare(
         "INSERT INTO config_revisions(created_at_ms, who, config, summary_json, reason)"
@@ -54,31 +54,31 @@ StoreResult<int64_t> Store::CreateConfigRevision(std::span<const uint8_t> config
   });
 }
 
-StoreResult<ConfigRevision> Store::LatestConfigRevision() {
-  return Guard("latest config revision", [&]() -> StoreResult<ConfigRevision> {
+Result<ConfigRevision> Store::LatestConfigRevision() {
+  return Guard("latest config revision", [&]() -> Result<ConfigRevision> {
     auto s = db_->Prepare(std::string(kSelectRevision) + " ORDER BY revision DESC LIMIT 1");
-    if (!s->Step()) return StoreStatus(StatusCode::kNotFound, "no config revision yet");
+    if (!s->Step()) return Status(StatusCode::kNotFound, "no config revision yet");
     return ReadRevision(*s);
   });
 }
 
-StoreResult<ConfigRevision> Store::GetConfigRevision(int64_t revision) {
-  return Guard("get config revision", [&]() -> StoreResult<ConfigRevision> {
+Result<ConfigRevision> Store::GetConfigRevision(int64_t revision) {
+  return Guard("get config revision", [&]() -> Result<ConfigRevision> {
     auto s = db_->Prepare(std::string(kSelectRevision) + " WHERE revision = ?1");
     s->Bind(1, revision);
     if (!s->Step()) {
-      return StoreStatus(StatusCode::kNotFound,
+      return Status(StatusCode::kNotFound,
                          "config revision " + std::to_string(revision) + " not found");
     }
     return ReadRevision(*s);
   });
 }
 
-StoreStatus Store::SetSetting(const std::string& key, const std::string& value_json,
+Status Store::SetSetting(const std::string& key, const std::string& value_json,
                               const std::string& who) {
   if (key.empty()) return {StatusCode::kInvalidArgument, "setting key is empty"};
-  if (StoreStatus s = CheckJson("setting " + key + " value_json", value_json); !s.ok()) return s;
-  return Guard("set setting " + key, [&]() -> StoreStatus {
+  if (Status s = CheckJson("setting " + key + " value_json", value_json); !s.ok()) return s;
+  return Guard("set setting " + key, [&]() -> Status {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare(
         "INSERT INTO settings(key, value_json, updated_at_ms, who) VALUES(?1, ?2, ?3, ?4)"
@@ -90,21 +90,21 @@ StoreStatus Store::SetSetting(const std::string& key, const std::string& value_j
     s->Bind(4, who);
     s->Run();
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 
-StoreResult<SettingRecord> Store::GetSetting(const std::string& key) {
-  return Guard("get setting " + key, [&]() -> StoreResult<SettingRecord> {
+Result<SettingRecord> Store::GetSetting(const std::string& key) {
+  return Guard("get setting " + key, [&]() -> Result<SettingRecord> {
     auto s = db_->Prepare("SELECT key, value_json, updated_at_ms, who FROM settings WHERE key = ?1");
     s->Bind(1, key);
-    if (!s->Step()) return StoreStatus(StatusCode::kNotFound, "setting " + key + " not found");
+    if (!s->Step()) return Status(StatusCode::kNotFound, "setting " + key + " not found");
     return SettingRecord{s->Text(0), s->Text(1), s->Int(2), s->Text(3)};
   });
 }
 
-StoreResult<std::vector<SettingRecord>> Store::ListSettings() {
-  return Guard("list settings", [&]() -> StoreResult<std::vector<SettingRecord>> {
+Result<std::vector<SettingRecord>> Store::ListSettings() {
+  return Guard("list settings", [&]() -> Result<std::vector<SettingRecord>> {
     std::vector<SettingRecord> out;
     auto s = db_->Prepare("SELECT key, value_json, updated_at_ms, who FROM settings ORDER BY key");
     while (s->Step()) out.push_back({s->Text(0), s->Text(1), s->Int(2), s->Text(3)});

@@ -87,7 +87,7 @@ TEST(StoreSites, CrudFloorPlanAndAnchorLink) {
     bad.scale_px_per_m = 0;
     auto bad_scale = store->CreateSite(bad);
     EXPECT_EQ(bad_scale.status().code(), StatusCode::kInvalidArgument);
-    EXPECT_NE(bad_scale.status().message().find("scale_px_per_m"), std::string::npos);
+    EXPECT_NE(std::string(bad_scale.status().message()).find("scale_px_per_m"), std::string::npos);
 
     EXPECT_EQ(store->GetFloorPlan(site_id).status().code(), StatusCode::kNotFound);
     EXPECT_EQ(store->SetFloorPlan(site_id, {"text/plain", png}).code(),

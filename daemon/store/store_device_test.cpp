@@ -58,19 +58,19 @@ TEST(StoreDevices, EnrollmentLifeCycle) {
     // An approved board that comes back with another key is refused.
     auto impostor = store->UpsertDevicePending(Hello(id, 0x01, 300));
     EXPECT_EQ(impostor.status().code(), StatusCode::kFailedPrecondition);
-    EXPECT_NE(impostor.status().message().find("public_key"), std::string::npos);
+    EXPECT_NE(std::string(impostor.status().message()).find("public_key"), std::string::npos);
     EXPECT_EQ(store->GetDevice(id)->public_key[0], 0xAC);
 
     // Duplicate short address names the holder.
     ASSERT_TRUE(store->UpsertDevicePending(Hello(2, 0x02, 300)).ok());
     auto dup = store->ApproveDevice(2, 0x0012, DeviceRole::kAnchor);
     EXPECT_EQ(dup.status().code(), StatusCode::kAlreadyExists);
-    EXPECT_NE(dup.status().message().find("0x0012"), std::string::npos);
-    EXPECT_NE(dup.status().message().find("0xffffffff00000001"), std::string::npos)
+    EXPECT_NE(std::string(dup.status().message()).find("0x0012"), std::string::npos);
+    EXPECT_NE(std::string(dup.status().message()).find("0xffffffff00000001"), std::string::npos)
         << dup.status().message();
     auto none = store->ApproveDevice(2, 0, DeviceRole::kAnchor);  // a board refuses anchor id 0
     EXPECT_EQ(none.status().code(), StatusCode::kInvalidArgument);
-    EXPECT_NE(none.status().message().find("short_address 0 is outside 1..65534"), std::string::npos)
+    EXPECT_NE(std::string(none.status().message()).find("short_address 0 is outside 1..65534"), std::string::npos)
         << none.status().message();
     EXPECT_EQ(store->ApproveDevice(2, 0xFFFF, DeviceRole::kAnchor).status().code(),
               StatusCode::kInvalidArgument);

@@ -46,7 +46,7 @@ DeviceRecord ReadDevice(const Statement& s) {
   return d;
 }
 
-StoreStatus NoDevice(uint64_t id) {
+Status NoDevice(uint64_t id) {
   return {StatusCode::kNotFound, "device " + DeviceIdText(id) + " not found"};
 }
 
@@ -74,7 +74,7 @@ void Store::ApplyTouch(DeviceRecord& d) const {
   if (it->second.firmware_version) d.firmware_version = *it->second.firmware_version;
 }
 
-StoreResult<DeviceUpsert> Store::UpsertLocked(const DeviceHello& hello) {
+Result<DeviceUpsert> Store::UpsertLocked(const DeviceHello& hello) {
   const std::string name = DeviceIdText(hello.device_id);
   std::optional<DeviceRecord> current = LoadDevice(hello.device_id);
   bool created = false;
@@ -94,7 +94,7 @@ StoreResult<DeviceUpsert> Store::UpsertLocked(const DeviceHello& hello) {
     created = true;
   } else {
     if (current->public_key != hello.public_key && current->state != DeviceState::kPending) {
-      return StoreStatus(StatusCode::kFailedPrecondition,
+      return Status(StatusCode::kFailedPrecondition,
                          "device " + name + " is " + DeviceStateName(current->state) +
                              " with a different public_key; re-enrollment needs an operator");
     }
@@ -115,20 +115,20 @@ StoreResult<DeviceUpsert> Store::UpsertLocked(const DeviceHello& hello) {
   return DeviceUpsert{std::move(*record), created};
 }
 
-StoreResult<DeviceUpsert> Store::UpsertDevicePending(const DeviceHello& hello) {
+Result<DeviceUpsert> Store::UpsertDevicePending(const DeviceHello& hello) {
   return Guard("hello from device " + DeviceIdText(hello.device_id),
-               [&]() -> StoreResult<DeviceUpsert> {
+               [&]() -> Result<DeviceUpsert> {
     Transaction txn(*db_, Durability::kFull);
-    StoreResult<DeviceUpsert> r = UpsertLocked(hello);
+    Result<DeviceUpsert> r = UpsertLocked(hello);
     if (r.ok()) txn.Commit();
     return r;
   });
 }
 
-StoreResult<std::vector<StoreResult<DeviceUpsert>>> Store::UpsertDevicesPending(
+Result<std::vector<Result<DeviceUpsert>>> Store::UpsertDevicesPending(
     std::span<const DeviceHello> hellos) {
-  return Guard("hello batch", [&]() -> StoreResult<std::vector<StoreResult<DeviceUpsert>>> {
-    std::vector<StoreResult<DeviceUpsert>> out;
+  return Guard("hello batch", [&]() -> Result<std::vector<Result<DeviceUpsert>>> {
+    std::vector<Result<DeviceUpsert>> out;
     out.reserve(hellos.size());
     Transaction txn(*db_, Durability::kFull);
     for (const DeviceHello& h : hellos) out.push_back(UpsertLocked(h));
@@ -137,15 +137,15 @@ StoreResult<std::vector<StoreResult<DeviceUpsert>>> Store::UpsertDevicesPending(
   });
 }
 
-StoreResult<DeviceRecord> Store::ApproveDevice(uint64_t device_id, uint16_t short_address,
+Result<DeviceRecord> Store::ApproveDevice(uint64_t device_id, uint16_t short_address,
                                                DeviceRole role) {
   const std::string name = DeviceIdText(device_id);
   // The board refuses a ConfigPush whose anchor ids fall outside this (core/geometry/anchor_limits.h).
   if (const Status s = CheckShortAddress(short_address); !s.ok()) {
-    return StoreStatus(StatusCode::kInvalidArgument, "short_address " + std::to_string(short_address) + " is " +
+    return Status(StatusCode::kInvalidArgument, "short_address " + std::to_string(short_address) + " is " +
                                                          s.message() + " (device " + name + ")");
   }
-  return Guard("approve device " + name, [&]() -> StoreResult<DeviceRecord> {
+  return Guard("approve device " + name, [&]() -> Result<DeviceRecord> {
     Transaction txn(*db_, Durability::kFull);
     if (!LoadDevice(device_id)) return NoDevice(device_id);
     {
@@ -153,7 +153,7 @@ StoreResult<DeviceRecord> Store::ApproveDevice(uint64_t device_id, uint16_t shor
       s->Bind(1, static_cast<int64_t>(short_address));
       s->Bind(2, ToDb(device_id));
       if (s->Step()) {
-        return StoreStatus(StatusCode::kAlreadyExists,
+        return Status(StatusCode::kAlreadyExists,
                            "short_address " + ShortAddressText(short_address) +
                                " is already assigned to device " + DeviceIdText(FromDb(s->Int(0))));
       }
@@ -170,8 +170,8 @@ StoreResult<DeviceRecord> Store::ApproveDevice(uint64_t device_id, uint16_t shor
   });
 }
 
-StoreResult<DeviceRecord> Store::RejectDevice(uint64_t device_id) {
-  return Guard("reject device " + DeviceIdText(device_id), [&]() -> StoreResult<DeviceRecord> {
+Result<DeviceRecord> Store::RejectDevice(uint64_t device_id) {
+  return Guard("reject device " + DeviceIdText(device_id), [&]() -> Result<DeviceRecord> {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare(
         "UPDATE devices SET state = 'rejected', short_address = NULL WHERE device_id = ?1");
@@ -184,8 +184,8 @@ StoreResult<DeviceRecord> Store::RejectDevice(uint64_t device_id) {
   });
 }
 
-StoreResult<DeviceRecord> Store::SetDeviceRole(uint64_t device_id, DeviceRole role) {
-  return Guard("set role of device " + DeviceIdText(device_id), [&]() -> StoreResult<DeviceRecord> {
+Result<DeviceRecord> Store::SetDeviceRole(uint64_t device_id, DeviceRole role) {
+  return Guard("set role of device " + DeviceIdText(device_id), [&]() -> Result<DeviceRecord> {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare("UPDATE devices SET role = ?2 WHERE device_id = ?1");
     s->Bind(1, ToDb(device_id));
@@ -205,10 +205,10 @@ void Store::TouchDevice(uint64_t device_id, int64_t seen_at_ms,
   if (firmware_version) t.firmware_version = std::move(firmware_version);
 }
 
-StoreResult<DeviceRecord> Store::SetAckedRevision(uint64_t device_id, int64_t revision,
+Result<DeviceRecord> Store::SetAckedRevision(uint64_t device_id, int64_t revision,
                                                   ConfigOutcome outcome, const std::string& error) {
   return Guard("config ack of device " + DeviceIdText(device_id),
-               [&]() -> StoreResult<DeviceRecord> {
+               [&]() -> Result<DeviceRecord> {
     Transaction txn(*db_, Durability::kFull);
     const bool accepted = outcome == ConfigOutcome::kAccepted;
     auto s = db_->Prepare(
@@ -228,16 +228,16 @@ StoreResult<DeviceRecord> Store::SetAckedRevision(uint64_t device_id, int64_t re
   });
 }
 
-StoreResult<DeviceRecord> Store::GetDevice(uint64_t device_id) {
-  return Guard("get device " + DeviceIdText(device_id), [&]() -> StoreResult<DeviceRecord> {
+Result<DeviceRecord> Store::GetDevice(uint64_t device_id) {
+  return Guard("get device " + DeviceIdText(device_id), [&]() -> Result<DeviceRecord> {
     std::optional<DeviceRecord> d = LoadDevice(device_id);
     if (!d) return NoDevice(device_id);
     return std::move(*d);
   });
 }
 
-StoreResult<std::vector<DeviceRecord>> Store::ListDevices(std::optional<DeviceState> state) {
-  return Guard("list devices", [&]() -> StoreResult<std::vector<DeviceRecord>> {
+Result<std::vector<DeviceRecord>> Store::ListDevices(std::optional<DeviceState> state) {
+  return Guard("list devices", [&]() -> Result<std::vector<DeviceRecord>> {
     std::vector<DeviceRecord> out;
     // Two statements so that the filtered one can use devices_by_state.
     auto s = db_->Prepare(std::string(kSelectDevice) +

@@ -172,8 +172,8 @@ TEST(StoreDurability, GarbageFileGivesDataLossAndIsNotOverwritten) {
   auto r = Store::Open(path);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
-  EXPECT_NE(r.status().message().find(path), std::string::npos);
-  EXPECT_NE(r.status().message().find("not modified"), std::string::npos);
+  EXPECT_NE(std::string(r.status().message()).find(path), std::string::npos);
+  EXPECT_NE(std::string(r.status().message()).find("not modified"), std::string::npos);
   EXPECT_EQ(Bytes(path), garbage);
 }
 
@@ -249,9 +249,9 @@ TEST(StoreDurability, CorruptPageInTheMiddleIsRefusedBeforeAnyWrite) {
   auto r = Store::Open(path);
   ASSERT_FALSE(r.ok()) << "a corrupt database was opened";
   EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
-  EXPECT_NE(r.status().message().find("database " + path + " is corrupt"), std::string::npos)
+  EXPECT_NE(std::string(r.status().message()).find("database " + path + " is corrupt"), std::string::npos)
       << r.status().message();
-  EXPECT_NE(r.status().message().find("not modified"), std::string::npos);
+  EXPECT_NE(std::string(r.status().message()).find("not modified"), std::string::npos);
   EXPECT_EQ(Bytes(path), before);
   EXPECT_FALSE(Exists(path + "-wal"));
   EXPECT_FALSE(Exists(path + "-shm"));
@@ -309,9 +309,9 @@ TEST(StoreDurability, SchemaThatIsNotItsVersionsIsRefusedAndNotModified) {
     auto r = Store::Open(path);
     ASSERT_FALSE(r.ok()) << c.sql;
     EXPECT_EQ(r.status().code(), StatusCode::kDataLoss) << r.status().ToString();
-    EXPECT_NE(r.status().message().find("does not have the schema of version"), std::string::npos)
+    EXPECT_NE(std::string(r.status().message()).find("does not have the schema of version"), std::string::npos)
         << r.status().message();
-    EXPECT_NE(r.status().message().find(c.expected), std::string::npos) << r.status().message();
+    EXPECT_NE(std::string(r.status().message()).find(c.expected), std::string::npos) << r.status().message();
     EXPECT_EQ(Bytes(path), before) << c.sql;
     EXPECT_FALSE(Exists(path + "-wal"));
   }
@@ -325,7 +325,7 @@ TEST(StoreDurability, SecondWriterIsRefused) {
   auto second = Store::Open(path);
   ASSERT_FALSE(second.ok());
   EXPECT_EQ(second.status().code(), StatusCode::kUnavailable);
-  EXPECT_NE(second.status().message().find("in use"), std::string::npos);
+  EXPECT_NE(std::string(second.status().message()).find("in use"), std::string::npos);
   first.reset();
   EXPECT_TRUE(Store::Open(path).ok());
 }

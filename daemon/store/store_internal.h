@@ -8,14 +8,14 @@
 #include <string>
 
 #include "daemon/store/sqlite_db.h"
-#include "daemon/store/store_status.h"
+#include "core/common/status.h"
 
 namespace uwb::store_internal {
 
 // Maps an sqlite failure to a store status; `what` names the operation ("add anchor A1").
-StoreStatus FromSqlite(const SqliteError& e, const std::string& what);
+Status FromSqlite(const SqliteError& e, const std::string& what);
 
-// Runs `f` (returning a StoreStatus or StoreResult) and turns a thrown SqliteError or bad_alloc into
+// Runs `f` (returning a Status or Result) and turns a thrown SqliteError or bad_alloc into
 // a status, so that no exception leaves a public Store call.
 template <typename F>
 auto Guard(const std::string& what, F&& f) -> decltype(f()) {
@@ -24,7 +24,7 @@ auto Guard(const std::string& what, F&& f) -> decltype(f()) {
   } catch (const SqliteError& e) {
     return FromSqlite(e, what);
   } catch (const std::bad_alloc&) {
-    return StoreStatus(StatusCode::kResourceExhausted, what + ": out of memory");
+    return Status(StatusCode::kResourceExhausted, what + ": out of memory");
   }
 }
 

@@ -23,7 +23,7 @@ namespace uwb {
 
 namespace store_internal {
 
-StoreStatus FromSqlite(const SqliteError& e, const std::string& what) {
+Status FromSqlite(const SqliteError& e, const std::string& what) {
   StatusCode code = StatusCode::kInternal;
   switch (e.code()) {
     case SQLITE_CORRUPT:
@@ -90,7 +90,7 @@ const char* DeviceStateName(DeviceState state) {
 namespace {
 
 // Takes the single-writer lock; returns the fd or -1 with `error` set.
-int TakeLock(const std::string& lock_path, StoreStatus& error) {
+int TakeLock(const std::string& lock_path, Status& error) {
   const int fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
   if (fd < 0) {
     error = {StatusCode::kUnavailable,
@@ -119,7 +119,7 @@ std::string QuickCheck(Database& db) {
 // first and only reads (user_version, schema objects, integrity, the schema itself); the first write
 // (switching to WAL, the migrations) comes after all of them. Returns a non-OK status for a file that
 // must not be touched (corrupt, newer schema, not ours, a schema that is not the one of its version).
-StoreStatus Prepare(Database& db, const std::string& path, int busy_timeout_ms) {
+Status Prepare(Database& db, const std::string& path, int busy_timeout_ms) {
   sqlite3_busy_timeout(db.raw(), busy_timeout_ms);
   // Both reads fail for a file that is not a database or whose schema page is corrupt.
   const int64_t version = db.QueryInt("PRAGMA user_version");
@@ -157,7 +157,7 @@ StoreStatus Prepare(Database& db, const std::string& path, int busy_timeout_ms) 
   if (applied > 0) {
     spdlog::info("store {}: migrated schema from version {} to {}", path, version, kSchemaVersion);
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
 // Closes a refused file. A WAL that an earlier run left (`had_wal`) stays as it is: no checkpoint
@@ -170,16 +170,16 @@ void CloseUntouched(std::unique_ptr<Database>& db, bool had_wal) {
 
 }  // namespace
 
-StoreResult<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
+Result<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOptions options) {
   struct stat st {};
   const bool exists = ::stat(path.c_str(), &st) == 0;
   if (!exists && !options.create_if_missing) {
-    return StoreStatus(StatusCode::kNotFound, "database " + path + " does not exist");
+    return Status(StatusCode::kNotFound, "database " + path + " does not exist");
   }
   if (options.position_batch_size == 0) options.position_batch_size = 1;
   int lock_fd = -1;
   if (options.lock_file) {
-    StoreStatus error;
+    Status error;
     lock_fd = TakeLock(path + ".lock", error);
     if (lock_fd < 0) return error;
   }
@@ -188,7 +188,7 @@ StoreResult<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOp
   std::unique_ptr<Database> db;
   try {
     db = Database::Open(path, options.create_if_missing);
-    if (StoreStatus s = Prepare(*db, path, options.busy_timeout_ms); !s.ok()) {
+    if (Status s = Prepare(*db, path, options.busy_timeout_ms); !s.ok()) {
       CloseUntouched(db, had_wal);
       if (lock_fd >= 0) ::close(lock_fd);
       return s;
@@ -197,16 +197,16 @@ StoreResult<std::unique_ptr<Store>> Store::Open(const std::string& path, StoreOp
   } catch (const SqliteError& e) {
     CloseUntouched(db, had_wal);
     if (lock_fd >= 0) ::close(lock_fd);
-    StoreStatus s = FromSqlite(e, "open database " + path);
+    Status s = FromSqlite(e, "open database " + path);
     if (s.code() == StatusCode::kDataLoss) {
-      return StoreStatus(s.code(), s.message() + "; the file is corrupt or not a database and was "
+      return Status(s.code(), std::string(s.message()) + "; the file is corrupt or not a database and was "
                                                  "not modified");
     }
     return s;
   }
 }
 
-StoreResult<int64_t> Store::CountApprovedDevices(const std::string& path) {
+Result<int64_t> Store::CountApprovedDevices(const std::string& path) {
   struct stat st {};
   if (::stat(path.c_str(), &st) != 0) return int64_t{0};
   // Without a WAL the main file is complete: read it as immutable, which creates no -wal/-shm.
@@ -253,10 +253,10 @@ int Store::schema_version() const {
   }
 }
 
-StoreStatus Store::FlushPositions() {
-  return store_internal::Guard("flush positions", [&]() -> StoreStatus {
+Status Store::FlushPositions() {
+  return store_internal::Guard("flush positions", [&]() -> Status {
     FlushLocked();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 

@@ -69,7 +69,7 @@ TEST(StorePositions, BatchedBySizeAndByFlush) {
   bad.cov_m2[4] = std::nan("");
   auto rejected = store->AppendPositions({&bad, 1});
   EXPECT_EQ(rejected.code(), StatusCode::kInvalidArgument);
-  EXPECT_NE(rejected.message().find("cov_yz"), std::string::npos) << rejected.message();
+  EXPECT_NE(std::string(rejected.message()).find("cov_yz"), std::string::npos) << rejected.message();
   EXPECT_EQ(store->buffered_positions(), 0u);
 }
 

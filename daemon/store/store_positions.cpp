@@ -38,13 +38,13 @@ constexpr int64_t kNsPerDay = 86'400'000'000'000;
 
 }  // namespace
 
-StoreStatus Store::AppendPositions(std::span<const PositionRecord> samples) {
+Status Store::AppendPositions(std::span<const PositionRecord> samples) {
   for (const PositionRecord& p : samples) {
-    if (StoreStatus s = ValidatePosition(p); !s.ok()) return s;
+    if (Status s = ValidatePosition(p); !s.ok()) return s;
   }
   pending_positions_.insert(pending_positions_.end(), samples.begin(), samples.end());
-  if (pending_positions_.size() < options_.position_batch_size) return StoreStatus::Ok();
-  StoreStatus flushed = FlushPositions();
+  if (pending_positions_.size() < options_.position_batch_size) return Status::Ok();
+  Status flushed = FlushPositions();
   const size_t cap = kMaxBufferedBatches * options_.position_batch_size;
   if (!flushed.ok() && pending_positions_.size() > cap) {
     const size_t excess = pending_positions_.size() - cap;
@@ -55,10 +55,10 @@ StoreStatus Store::AppendPositions(std::span<const PositionRecord> samples) {
   return flushed;
 }
 
-StoreResult<std::vector<PositionRecord>> Store::QueryPositions(uint64_t tag_id, int64_t t0_ns,
+Result<std::vector<PositionRecord>> Store::QueryPositions(uint64_t tag_id, int64_t t0_ns,
                                                                int64_t t1_ns, size_t limit,
                                                                std::optional<PositionSource> source) {
-  return Guard("query positions", [&]() -> StoreResult<std::vector<PositionRecord>> {
+  return Guard("query positions", [&]() -> Result<std::vector<PositionRecord>> {
     FlushLocked();
     std::vector<PositionRecord> out;
     const std::string sql = std::string("SELECT ") + kColumns +
@@ -75,8 +75,8 @@ StoreResult<std::vector<PositionRecord>> Store::QueryPositions(uint64_t tag_id, 
   });
 }
 
-StoreResult<std::vector<PositionRecord>> Store::LatestPositions() {
-  return Guard("latest positions", [&]() -> StoreResult<std::vector<PositionRecord>> {
+Result<std::vector<PositionRecord>> Store::LatestPositions() {
+  return Guard("latest positions", [&]() -> Result<std::vector<PositionRecord>> {
     FlushLocked();
     std::vector<PositionRecord> out;
     auto s = db_->Prepare(std::string("SELECT ") + kColumns +
@@ -86,16 +86,16 @@ StoreResult<std::vector<PositionRecord>> Store::LatestPositions() {
   });
 }
 
-StoreResult<PruneReport> Store::PruneHistory(const HistoryPolicy& policy, int64_t now_ns) {
+Result<PruneReport> Store::PruneHistory(const HistoryPolicy& policy, int64_t now_ns) {
   if (policy.retention_days && *policy.retention_days < 0) {
-    return StoreStatus(StatusCode::kInvalidArgument, "retention_days must be >= 0");
+    return Status(StatusCode::kInvalidArgument, "retention_days must be >= 0");
   }
   if (policy.downsample_interval_ms &&
       (*policy.downsample_interval_ms <= 0 || policy.downsample_older_than_ms < 0)) {
-    return StoreStatus(StatusCode::kInvalidArgument,
+    return Status(StatusCode::kInvalidArgument,
                        "downsample_interval_ms must be > 0 and downsample_older_than_ms >= 0");
   }
-  return Guard("prune position history", [&]() -> StoreResult<PruneReport> {
+  return Guard("prune position history", [&]() -> Result<PruneReport> {
     FlushLocked();
     std::vector<int64_t> tags;
     {

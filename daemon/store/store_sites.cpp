@@ -31,7 +31,7 @@ SiteRecord ReadSite(const Statement& s) {
   return r;
 }
 
-StoreStatus ValidateSite(const SiteFields& f) {
+Status ValidateSite(const SiteFields& f) {
   if (f.name.empty() || f.name.size() > 64) {
     return {StatusCode::kInvalidArgument,
             "site name " + QuoteForMessage(f.name) + " must be 1..64 characters"};
@@ -40,17 +40,17 @@ StoreStatus ValidateSite(const SiteFields& f) {
                          std::pair{"origin_x_px", f.origin_x_px},
                          std::pair{"origin_y_px", f.origin_y_px},
                          std::pair{"rotation_rad", f.rotation_rad}}) {
-    if (StoreStatus s = ValidateFinite(name, v); !s.ok()) {
+    if (Status s = ValidateFinite(name, v); !s.ok()) {
       return {s.code(), "site " + f.name + ": " + s.message()};
     }
   }
   if (f.scale_px_per_m <= 0) {
     return {StatusCode::kInvalidArgument, "site " + f.name + ": scale_px_per_m must be > 0"};
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
-StoreStatus NoSite(int64_t id) {
+Status NoSite(int64_t id) {
   return {StatusCode::kNotFound, "site " + std::to_string(id) + " not found"};
 }
 
@@ -61,7 +61,7 @@ bool NameTaken(Database& db, const std::string& name, int64_t except_id) {
   return s->Step();
 }
 
-StoreStatus NameExists(const std::string& name) {
+Status NameExists(const std::string& name) {
   return {StatusCode::kAlreadyExists, "site name " + name + " already exists"};
 }
 
@@ -74,9 +74,9 @@ std::optional<SiteRecord> Store::LoadSite(int64_t site_id) {
   return ReadSite(*s);
 }
 
-StoreResult<SiteRecord> Store::CreateSite(const SiteFields& f) {
-  if (StoreStatus s = ValidateSite(f); !s.ok()) return s;
-  return Guard("create site " + f.name, [&]() -> StoreResult<SiteRecord> {
+Result<SiteRecord> Store::CreateSite(const SiteFields& f) {
+  if (Status s = ValidateSite(f); !s.ok()) return s;
+  return Guard("create site " + f.name, [&]() -> Result<SiteRecord> {
     Transaction txn(*db_, Durability::kFull);
     if (NameTaken(*db_, f.name, -1)) return NameExists(f.name);
     auto s = db_->Prepare(
@@ -95,9 +95,9 @@ StoreResult<SiteRecord> Store::CreateSite(const SiteFields& f) {
   });
 }
 
-StoreResult<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) {
-  if (StoreStatus s = ValidateSite(f); !s.ok()) return s;
-  return Guard("update site " + f.name, [&]() -> StoreResult<SiteRecord> {
+Result<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) {
+  if (Status s = ValidateSite(f); !s.ok()) return s;
+  return Guard("update site " + f.name, [&]() -> Result<SiteRecord> {
     Transaction txn(*db_, Durability::kFull);
     if (!LoadSite(site_id)) return NoSite(site_id);
     if (NameTaken(*db_, f.name, site_id)) return NameExists(f.name);
@@ -118,28 +118,28 @@ StoreResult<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) 
   });
 }
 
-StoreStatus Store::DeleteSite(int64_t site_id) {
-  return Guard("delete site " + std::to_string(site_id), [&]() -> StoreStatus {
+Status Store::DeleteSite(int64_t site_id) {
+  return Guard("delete site " + std::to_string(site_id), [&]() -> Status {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare("DELETE FROM sites WHERE id = ?1");
     s->Bind(1, site_id);
     s->Run();
     if (db_->Changes() == 0) return NoSite(site_id);
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 
-StoreResult<SiteRecord> Store::GetSite(int64_t site_id) {
-  return Guard("get site " + std::to_string(site_id), [&]() -> StoreResult<SiteRecord> {
+Result<SiteRecord> Store::GetSite(int64_t site_id) {
+  return Guard("get site " + std::to_string(site_id), [&]() -> Result<SiteRecord> {
     std::optional<SiteRecord> r = LoadSite(site_id);
     if (!r) return NoSite(site_id);
     return std::move(*r);
   });
 }
 
-StoreResult<std::vector<SiteRecord>> Store::ListSites() {
-  return Guard("list sites", [&]() -> StoreResult<std::vector<SiteRecord>> {
+Result<std::vector<SiteRecord>> Store::ListSites() {
+  return Guard("list sites", [&]() -> Result<std::vector<SiteRecord>> {
     std::vector<SiteRecord> out;
     auto s = db_->Prepare(std::string(kSelectSite) + " ORDER BY id");
     while (s->Step()) out.push_back(ReadSite(*s));
@@ -147,7 +147,7 @@ StoreResult<std::vector<SiteRecord>> Store::ListSites() {
   });
 }
 
-StoreStatus Store::SetFloorPlan(int64_t site_id, const FloorPlan& plan) {
+Status Store::SetFloorPlan(int64_t site_id, const FloorPlan& plan) {
   constexpr std::string_view kMimes[] = {"image/png", "image/jpeg", "image/svg+xml", "image/webp"};
   bool known = false;
   for (std::string_view m : kMimes) known = known || plan.mime == m;
@@ -161,7 +161,7 @@ StoreStatus Store::SetFloorPlan(int64_t site_id, const FloorPlan& plan) {
                                               " bytes, must be 1.." +
                                               std::to_string(kMaxFloorPlanBytes)};
   }
-  return Guard("set floor plan of site " + std::to_string(site_id), [&]() -> StoreStatus {
+  return Guard("set floor plan of site " + std::to_string(site_id), [&]() -> Status {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare(
         "UPDATE sites SET floor_plan = ?2, floor_plan_mime = ?3, updated_at_ms = ?4 WHERE id = ?1");
@@ -172,17 +172,17 @@ StoreStatus Store::SetFloorPlan(int64_t site_id, const FloorPlan& plan) {
     s->Run();
     if (db_->Changes() == 0) return NoSite(site_id);
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 
-StoreResult<FloorPlan> Store::GetFloorPlan(int64_t site_id) {
-  return Guard("get floor plan of site " + std::to_string(site_id), [&]() -> StoreResult<FloorPlan> {
+Result<FloorPlan> Store::GetFloorPlan(int64_t site_id) {
+  return Guard("get floor plan of site " + std::to_string(site_id), [&]() -> Result<FloorPlan> {
     auto s = db_->Prepare("SELECT floor_plan_mime, floor_plan FROM sites WHERE id = ?1");
     s->Bind(1, site_id);
     if (!s->Step()) return NoSite(site_id);
     if (s->IsNull(1)) {
-      return StoreStatus(StatusCode::kNotFound,
+      return Status(StatusCode::kNotFound,
                          "site " + std::to_string(site_id) + " has no floor plan");
     }
     return FloorPlan{s->Text(0), s->Blob(1)};

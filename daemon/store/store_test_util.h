@@ -44,7 +44,7 @@ struct FakeClock {
 };
 
 inline std::unique_ptr<Store> MustOpen(const std::string& path, StoreOptions options = {}) {
-  StoreResult<std::unique_ptr<Store>> r = Store::Open(path, std::move(options));
+  Result<std::unique_ptr<Store>> r = Store::Open(path, std::move(options));
   EXPECT_TRUE(r.ok()) << r.status().ToString();
   if (!r.ok()) return nullptr;
   return std::move(r).value();

@@ -7,12 +7,12 @@ namespace uwb {
 
 using store_internal::Guard;
 
-StoreStatus Store::AddApiToken(const ApiTokenRecord& t) {
+Status Store::AddApiToken(const ApiTokenRecord& t) {
   if (t.id.empty() || t.secret_hash.empty()) return {StatusCode::kInvalidArgument, "token id and hash are required"};
   if (t.role != "viewer" && t.role != "operator" && t.role != "admin") {
     return {StatusCode::kInvalidArgument, "token role must be viewer, operator or admin, not \"" + t.role + "\""};
   }
-  return Guard("add api token " + t.id, [&]() -> StoreStatus {
+  return Guard("add api token " + t.id, [&]() -> Status {
     Transaction txn(*db_, Durability::kFull);
     {
       auto q = db_->Prepare("SELECT 1 FROM api_tokens WHERE id = ?1");
@@ -31,12 +31,12 @@ StoreStatus Store::AddApiToken(const ApiTokenRecord& t) {
     s->Bind(7, t.last_used_ms);
     s->Run();
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 
-StoreResult<std::vector<ApiTokenRecord>> Store::ListApiTokens() {
-  return Guard("list api tokens", [&]() -> StoreResult<std::vector<ApiTokenRecord>> {
+Result<std::vector<ApiTokenRecord>> Store::ListApiTokens() {
+  return Guard("list api tokens", [&]() -> Result<std::vector<ApiTokenRecord>> {
     auto s = db_->Prepare(
         "SELECT id, name, role, secret_hash, created_at_ms, created_by, last_used_ms FROM api_tokens ORDER BY id");
     std::vector<ApiTokenRecord> out;
@@ -55,27 +55,27 @@ StoreResult<std::vector<ApiTokenRecord>> Store::ListApiTokens() {
   });
 }
 
-StoreStatus Store::DeleteApiToken(const std::string& id) {
-  return Guard("delete api token " + id, [&]() -> StoreStatus {
+Status Store::DeleteApiToken(const std::string& id) {
+  return Guard("delete api token " + id, [&]() -> Status {
     Transaction txn(*db_, Durability::kFull);
     auto s = db_->Prepare("DELETE FROM api_tokens WHERE id = ?1");
     s->Bind(1, id);
     s->Run();
     if (db_->Changes() == 0) return {StatusCode::kNotFound, "no token " + id};
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 
-StoreStatus Store::TouchApiToken(const std::string& id, int64_t used_at_ms) {
-  return Guard("touch api token " + id, [&]() -> StoreStatus {
+Status Store::TouchApiToken(const std::string& id, int64_t used_at_ms) {
+  return Guard("touch api token " + id, [&]() -> Status {
     Transaction txn(*db_, Durability::kNormal);
     auto s = db_->Prepare("UPDATE api_tokens SET last_used_ms = ?2 WHERE id = ?1");
     s->Bind(1, id);
     s->Bind(2, used_at_ms);
     s->Run();
     txn.Commit();
-    return StoreStatus::Ok();
+    return Status::Ok();
   });
 }
 

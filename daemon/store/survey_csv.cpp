@@ -24,12 +24,12 @@ bool ParseDeviceId(std::string_view text, uint64_t* out) {
   return ec == std::errc() && end == text.data() + text.size();
 }
 
-StoreStatus Bad(const CsvError& e) {
+Status Bad(const CsvError& e) {
   return {e.kind == CsvErrorKind::kIo ? StatusCode::kNotFound : StatusCode::kInvalidArgument,
           e.ToString()};
 }
 
-StoreResult<std::vector<SurveyRow>> ReadRows(CsvReader& reader) {
+Result<std::vector<SurveyRow>> ReadRows(CsvReader& reader) {
   std::vector<SurveyRow> rows;
   std::map<std::string, uint64_t, std::less<>> id_line;
   std::map<uint64_t, uint64_t> device_line;
@@ -37,7 +37,7 @@ StoreResult<std::vector<SurveyRow>> ReadRows(CsvReader& reader) {
     SurveyRow row;
     row.line = static_cast<int>(reader.line());
     row.id = std::string(reader.Field(kId));
-    if (StoreStatus s = ValidateAnchorId(row.id); !s.ok()) return Bad(reader.Fail(kId, s.message()));
+    if (Status s = ValidateAnchorId(row.id); !s.ok()) return Bad(reader.Fail(kId, s.message()));
     if (auto [it, fresh] = id_line.try_emplace(row.id, reader.line()); !fresh) {
       return Bad(reader.Fail(kId, "anchor " + row.id + " appears twice (first on line " +
                                       std::to_string(it->second) + ")"));
@@ -84,13 +84,13 @@ StoreResult<std::vector<SurveyRow>> ReadRows(CsvReader& reader) {
 
 }  // namespace
 
-StoreResult<std::vector<SurveyRow>> ParseSurveyCsv(const std::string& name, std::string_view text) {
+Result<std::vector<SurveyRow>> ParseSurveyCsv(const std::string& name, std::string_view text) {
   CsvReader reader;
   if (!reader.OpenBuffer(name, text, kSchema)) return Bad(reader.error());
   return ReadRows(reader);
 }
 
-StoreResult<std::vector<SurveyRow>> LoadSurveyCsvFile(const std::string& path) {
+Result<std::vector<SurveyRow>> LoadSurveyCsvFile(const std::string& path) {
   CsvReader reader;
   if (!reader.Open(path, kSchema)) return Bad(reader.error());
   return ReadRows(reader);

@@ -20,13 +20,13 @@
 #include <string_view>
 #include <vector>
 
-#include "daemon/store/store_status.h"
+#include "core/common/status.h"
 #include "daemon/store/store_types.h"
 
 namespace uwb {
 
 // `name` is the file name used in error messages. Each row's `line` is its line in the text.
-StoreResult<std::vector<SurveyRow>> ParseSurveyCsv(const std::string& name, std::string_view text);
-StoreResult<std::vector<SurveyRow>> LoadSurveyCsvFile(const std::string& path);
+Result<std::vector<SurveyRow>> ParseSurveyCsv(const std::string& name, std::string_view text);
+Result<std::vector<SurveyRow>> LoadSurveyCsvFile(const std::string& path);
 
 }  // namespace uwb

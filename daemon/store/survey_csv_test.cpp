@@ -70,7 +70,7 @@ TEST(SurveyCsv, ErrorsNameFileLineAndColumn) {
     auto rows = ParseSurveyCsv("s.csv", c.text);
     ASSERT_FALSE(rows.ok()) << c.text;
     EXPECT_EQ(rows.status().code(), StatusCode::kInvalidArgument) << c.text;
-    EXPECT_NE(rows.status().message().find(c.expected), std::string::npos)
+    EXPECT_NE(std::string(rows.status().message()).find(c.expected), std::string::npos)
         << "text: " << c.text << "\nmessage: " << rows.status().message();
   }
 }
@@ -100,7 +100,7 @@ TEST(SurveyCsv, LoadsFileAndImportsIt) {
 
   auto missing = LoadSurveyCsvFile(dir.File("absent.csv"));
   EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
-  EXPECT_NE(missing.status().message().find("absent.csv"), std::string::npos);
+  EXPECT_NE(std::string(missing.status().message()).find("absent.csv"), std::string::npos);
 }
 
 }  // namespace

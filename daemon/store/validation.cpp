@@ -18,7 +18,7 @@ std::string QuoteForMessage(std::string_view value) {
   return out;
 }
 
-StoreStatus ValidateAnchorId(std::string_view id) {
+Status ValidateAnchorId(std::string_view id) {
   if (id.empty()) return {StatusCode::kInvalidArgument, "anchor id is empty"};
   if (id.size() > kMaxAnchorIdLength) {
     return {StatusCode::kInvalidArgument,
@@ -33,11 +33,11 @@ StoreStatus ValidateAnchorId(std::string_view id) {
               "anchor id " + QuoteForMessage(id) + " has a character outside [A-Za-z0-9_.:-]"};
     }
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
-StoreStatus ValidateFinite(std::string_view field, double value) {
-  if (std::isfinite(value)) return StoreStatus::Ok();
+Status ValidateFinite(std::string_view field, double value) {
+  if (std::isfinite(value)) return Status::Ok();
   return {StatusCode::kInvalidArgument,
           std::string(field) + " is not a finite number (" + std::to_string(value) + ")"};
 }
@@ -48,34 +48,34 @@ std::string NumberForMessage(double v) {
   return std::string(buf, r.ptr);
 }
 
-StoreStatus ValidateAnchorCoordinate(std::string_view field, double value_m) {
+Status ValidateAnchorCoordinate(std::string_view field, double value_m) {
   const Status s = CheckAnchorCoordinate(value_m);
-  if (s.ok()) return StoreStatus::Ok();
+  if (s.ok()) return Status::Ok();
   return {StatusCode::kInvalidArgument,
           std::string(field) + ": " + s.message() + ", got " + NumberForMessage(value_m)};
 }
 
-StoreStatus ValidateAntennaDelay(std::string_view field, uint64_t ticks) {
+Status ValidateAntennaDelay(std::string_view field, uint64_t ticks) {
   const Status s = CheckAnchorAntennaDelay(ticks);
-  if (s.ok()) return StoreStatus::Ok();
+  if (s.ok()) return Status::Ok();
   return {StatusCode::kInvalidArgument,
           std::string(field) + ": " + s.message() + ", got " + std::to_string(ticks)};
 }
 
-StoreStatus ValidateAnchorFields(const AnchorFields& fields) {
-  if (StoreStatus s = ValidateAnchorId(fields.id); !s.ok()) return s;
+Status ValidateAnchorFields(const AnchorFields& fields) {
+  if (Status s = ValidateAnchorId(fields.id); !s.ok()) return s;
   const std::string prefix = "anchor " + fields.id + ": ";
   for (auto [name, v] : {std::pair{"x_m", fields.x_m}, std::pair{"y_m", fields.y_m},
                          std::pair{"z_m", fields.z_m}}) {
-    if (StoreStatus s = ValidateAnchorCoordinate(name, v); !s.ok()) return {s.code(), prefix + s.message()};
+    if (Status s = ValidateAnchorCoordinate(name, v); !s.ok()) return {s.code(), prefix + s.message()};
   }
-  if (StoreStatus s = ValidateAntennaDelay("antenna_delay_ticks", fields.antenna_delay_ticks); !s.ok()) {
+  if (Status s = ValidateAntennaDelay("antenna_delay_ticks", fields.antenna_delay_ticks); !s.ok()) {
     return {s.code(), prefix + s.message()};
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
-StoreStatus ValidatePosition(const PositionRecord& p) {
+Status ValidatePosition(const PositionRecord& p) {
   const std::string prefix = "position of tag " + std::to_string(p.tag_id) + " at t_ns " +
                              std::to_string(p.t_ns) + ": ";
   if (p.source != PositionSource::kServer && p.source != PositionSource::kTag) {
@@ -86,9 +86,9 @@ StoreStatus ValidatePosition(const PositionRecord& p) {
       {"cov_xy", p.cov_m2[1]}, {"cov_xz", p.cov_m2[2]}, {"cov_yy", p.cov_m2[3]},
       {"cov_yz", p.cov_m2[4]}, {"cov_zz", p.cov_m2[5]}, {"quality", p.quality}};
   for (const auto& [name, v] : values) {
-    if (StoreStatus s = ValidateFinite(name, v); !s.ok()) return {s.code(), prefix + s.message()};
+    if (Status s = ValidateFinite(name, v); !s.ok()) return {s.code(), prefix + s.message()};
   }
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
 }  // namespace uwb

@@ -236,22 +236,22 @@ void Board::OnWelcome(uint16_t short_address) {
   if (!tag_.ranging().busy()) StartRole();
 }
 
-ConfigVerdict Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
+Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
   const BoardConfig& newest = has_pending_ ? pending_ : config_;
   if (push.revision != 0 && push.revision < newest.revision) {
     ++counters_.configs_refused;
-    return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_STALE, "revision: older than applied"};
+    return Status(StatusCode::kFailedPrecondition, "revision: older than applied");  // STALE
   }
-  if (push.revision != 0 && push.revision == newest.revision) return {};  // retransmission
+  if (push.revision != 0 && push.revision == newest.revision) return Status::Ok();  // retransmission
   BoardConfig next;
-  const ConfigVerdict v = ConfigFromPush(push, BoardConfig{}, &next);
+  const Status v = ConfigFromPush(push, BoardConfig{}, &next);
   if (!v.ok()) {
     ++counters_.configs_refused;
     return v;
   }
   if (!StoreConfig(next).ok()) {
     ++counters_.config_store_errors;
-    return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED, "storage: write failed"};
+    return Status(StatusCode::kUnavailable, "storage: write failed");  // UNSUPPORTED
   }
   if (prov_.is_anchor || !tag_.ranging().busy()) {
     ApplyConfig(next);
@@ -260,7 +260,7 @@ ConfigVerdict Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     pending_ = next;
     has_pending_ = true;
   }
-  return {};
+  return Status::Ok();
 }
 
 uwb_v1_CommandResult Board::OnCommand(const uwb_v1_Command& command) {

@@ -90,7 +90,7 @@ class Board final : public hal::RadioEventSink, public hal::TimerSink, public Se
 
   // SessionHandler
   void OnWelcome(uint16_t short_address) override;
-  ConfigVerdict OnConfigPush(const uwb_v1_ConfigPush& push) override;
+  Status OnConfigPush(const uwb_v1_ConfigPush& push) override;
   uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) override;
   void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) override;
 

@@ -11,9 +11,8 @@
 namespace uwb {
 namespace {
 
-ConfigVerdict Invalid(const char* detail) {
-  return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, detail};
-}
+// `detail` is static (a literal or a core message).
+Status Invalid(const char* detail) { return Status(StatusCode::kInvalidArgument, detail); }
 
 bool ValidPreambleLength(uint32_t n) {
   switch (n) {
@@ -24,7 +23,7 @@ bool ValidPreambleLength(uint32_t n) {
   }
 }
 
-ConfigVerdict ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
+Status ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
   if (p.channel != 5 && p.channel != 9) return Invalid("phy.channel: must be 5 or 9");
   if (!ValidPreambleLength(p.preamble_length)) return Invalid("phy.preamble_length: unsupported");
   hal::PhyConfig out = *phy;
@@ -54,10 +53,10 @@ ConfigVerdict ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
   }
   out.preamble_code = static_cast<uint8_t>(p.preamble_code);
   *phy = out;
-  return {};
+  return Status::Ok();
 }
 
-ConfigVerdict ApplySchedule(const uwb_v1_RangingSchedule& s, BoardConfig* c) {
+Status ApplySchedule(const uwb_v1_RangingSchedule& s, BoardConfig* c) {
   switch (NpbEnumValue(s.method)) {
     case uwb_v1_RangingMethod_RANGING_METHOD_UNSPECIFIED:
     case uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR:
@@ -84,7 +83,7 @@ ConfigVerdict ApplySchedule(const uwb_v1_RangingSchedule& s, BoardConfig* c) {
   c->schedule.slot_count = s.slot_count;
   c->schedule.slot_length_us = s.slot_length_us;
   c->schedule.report_rate_hz = s.report_rate_hz;
-  return {};
+  return Status::Ok();
 }
 
 void ApplyFilter(const uwb_v1_FilterSettings& f, FilterSettings* s) {
@@ -122,8 +121,16 @@ int BoardConfig::FindAnchor(uint16_t id) const {
   return -1;
 }
 
-ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base,
-                             BoardConfig* out) {
+uwb_v1_ConfigResult ConfigResultOf(const Status& verdict) {
+  switch (verdict.code()) {
+    case StatusCode::kOk: return uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED;
+    case StatusCode::kInvalidArgument: return uwb_v1_ConfigResult_CONFIG_RESULT_INVALID;
+    case StatusCode::kFailedPrecondition: return uwb_v1_ConfigResult_CONFIG_RESULT_STALE;
+    default: return uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED;
+  }
+}
+
+Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, BoardConfig* out) {
   if (push.revision == 0) return Invalid("revision: must be > 0");
   if (push.anchors_count > kMaxConfigAnchors) return Invalid("anchors: too many");
   BoardConfig c = base;
@@ -148,11 +155,11 @@ ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& b
     e.range_bias_m = a.range_bias_m;
   }
   if (push.has_schedule) {
-    const ConfigVerdict v = ApplySchedule(push.schedule, &c);
+    const Status v = ApplySchedule(push.schedule, &c);
     if (!v.ok()) return v;
   }
   if (push.has_phy) {
-    const ConfigVerdict v = ApplyPhy(push.phy, &c.phy);
+    const Status v = ApplyPhy(push.phy, &c.phy);
     if (!v.ok()) return v;
   }
   if (push.has_filter) ApplyFilter(push.filter, &c.filter);
@@ -161,7 +168,7 @@ ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& b
     return Invalid(fs.message()[0] != '\0' ? fs.message() : "filter: invalid");
   }
   *out = c;
-  return {};
+  return Status::Ok();
 }
 
 void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {

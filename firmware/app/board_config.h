@@ -2,8 +2,8 @@
 // the validation that decides whether a ConfigPush may replace the running one.
 //
 // ConfigFromPush() is all-or-nothing: it writes `*out` only when every field is valid, otherwise it
-// returns the ConfigAck result (INVALID or UNSUPPORTED) and a detail naming the field (a static
-// string) and the caller keeps its old config. Absent FilterSettings fields keep `base.filter`'s
+// returns kInvalidArgument with a static message naming the field, and the caller keeps its old
+// config. ConfigResultOf() turns any config verdict into the ConfigAck result. Absent FilterSettings fields keep `base.filter`'s
 // value; an absent schedule or PHY keeps `base`'s. The persistent form of a config is its ConfigPush
 // encoding (ConfigToPush + EncodeConfigPush), so stored records are the protocol's bytes.
 // Anchor values are checked with the gateway's own check (core/geometry/anchor_limits.h: |x|, |y|,
@@ -58,15 +58,15 @@ struct BoardConfig {
   int FindAnchor(uint16_t id) const;
 };
 
-struct ConfigVerdict {
-  uwb_v1_ConfigResult result = uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED;
-  const char* detail = "";  // static string naming the offending field
-  bool ok() const { return result == uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED; }
-};
+// The ConfigAck result of a verdict on a ConfigPush (the Status's message is the ack's
+// error_detail): OK -> APPLIED, kInvalidArgument -> INVALID (a field is bad),
+// kFailedPrecondition -> STALE (older than the config the board has), any other -> UNSUPPORTED
+// (the board cannot apply it now, e.g. storage failed).
+uwb_v1_ConfigResult ConfigResultOf(const Status& verdict);
 
 // Validates `push` against the rules in board_config.cpp and, when valid, writes the new config.
-ConfigVerdict ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base,
-                             BoardConfig* out);
+// kInvalidArgument with a static message naming the field otherwise.
+Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, BoardConfig* out);
 // The complete ConfigPush describing `config` (every filter field present).
 void ConfigToPush(const BoardConfig& config, uwb_v1_ConfigPush* out);
 

@@ -24,7 +24,7 @@ uwb_v1_ConfigPush PushWith(const uwb_v1_AnchorConfig& anchor) {
   return p;
 }
 
-ConfigVerdict Apply(const uwb_v1_AnchorConfig& anchor) {
+Status Apply(const uwb_v1_AnchorConfig& anchor) {
   BoardConfig out;
   return ConfigFromPush(PushWith(anchor), BoardConfig{}, &out);
 }
@@ -37,8 +37,8 @@ TEST(BoardConfigAnchors, ValuesExactlyAtTheLimitsAreApplied) {
         uwb_v1_AnchorConfig{2, -c, c, -c, 0, -b}, uwb_v1_AnchorConfig{0xFFFE, 0, 0, 0, 1, 0}}) {
     ASSERT_TRUE(CheckAnchorValues({a.x_m, a.y_m, a.z_m, a.antenna_delay_ticks, a.range_bias_m}).ok());
     BoardConfig out;
-    const ConfigVerdict v = ConfigFromPush(PushWith(a), BoardConfig{}, &out);
-    ASSERT_TRUE(v.ok()) << v.detail;
+    const Status v = ConfigFromPush(PushWith(a), BoardConfig{}, &out);
+    ASSERT_TRUE(v.ok()) << v.message();
     EXPECT_EQ(out.anchors[1].x_m, a.x_m);
     EXPECT_EQ(out.anchors[1].range_bias_m, a.range_bias_m);
   }
@@ -63,16 +63,29 @@ TEST(BoardConfigAnchors, BoardAndSharedCheckAgreeOnEveryCandidate) {
         case 4: a.range_bias_m = reals[i]; break;
       }
       const AnchorVerdict shared = CheckAnchorValues({a.x_m, a.y_m, a.z_m, a.antenna_delay_ticks, a.range_bias_m});
-      const ConfigVerdict board = Apply(a);
-      EXPECT_EQ(shared.ok(), board.ok()) << "field " << field << " value " << i << ": " << board.detail;
+      const Status board = Apply(a);
+      EXPECT_EQ(shared.ok(), board.ok()) << "field " << field << " value " << i << ": " << board.message();
       if (!board.ok()) {
         ++refused;
-        EXPECT_EQ(board.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
-        EXPECT_EQ(std::string(board.detail).rfind(AnchorFieldName(shared.field), 0), 0u) << board.detail;
+        EXPECT_EQ(ConfigResultOf(board), uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+        EXPECT_EQ(std::string(board.message()).rfind(AnchorFieldName(shared.field), 0), 0u) << board.message();
       }
     }
   }
   EXPECT_GT(refused, 10);
+}
+
+// The ConfigAck result travels with the Status a board's check returns; every code has one.
+TEST(BoardConfigVerdict, ResultOfEachStatus) {
+  EXPECT_EQ(ConfigResultOf(Status::Ok()), uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_EQ(ConfigResultOf(Status(StatusCode::kInvalidArgument, "x")), uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+  EXPECT_EQ(ConfigResultOf(Status(StatusCode::kFailedPrecondition, "x")), uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_EQ(ConfigResultOf(Status(StatusCode::kUnavailable, "x")), uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED);
+  uwb_v1_ConfigPush bad = uwb_v1_ConfigPush_init_zero;  // revision 0
+  BoardConfig out;
+  const Status v = ConfigFromPush(bad, BoardConfig{}, &out);
+  EXPECT_EQ(ConfigResultOf(v), uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+  EXPECT_STREQ(v.message(), "revision: must be > 0");
 }
 
 }  // namespace

@@ -226,15 +226,13 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
       }
       case uwb_v1_DownlinkMessage_config_push_tag: {
         ++counters_.config_pushes;
-        const ConfigVerdict v = handler_ != nullptr
-                                    ? handler_->OnConfigPush(m.item.config_push)
-                                    : ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED,
-                                                    "no handler"};
+        const Status v = handler_ != nullptr ? handler_->OnConfigPush(m.item.config_push)
+                                             : Status(StatusCode::kUnavailable, "no handler");
         ack.which_item = uwb_v1_UplinkMessage_config_ack_tag;
         ack.item.config_ack.revision = m.item.config_push.revision;
-        ack.item.config_ack.result = v.result;
+        ack.item.config_ack.result = ConfigResultOf(v);
         CopyString(ack.item.config_ack.error_detail, sizeof(ack.item.config_ack.error_detail),
-                   v.detail);
+                   v.message());
         Ack(ack);
         break;
       }

@@ -47,8 +47,9 @@ class SessionHandler {
  public:
   // Enrollment accepted: the gateway assigned `short_address`.
   virtual void OnWelcome(uint16_t short_address) = 0;
-  // Validate and (atomically, between rounds) apply; the verdict goes back in the ConfigAck.
-  virtual ConfigVerdict OnConfigPush(const uwb_v1_ConfigPush& push) = 0;
+  // Validate and (atomically, between rounds) apply; the verdict goes back in the ConfigAck
+  // (ConfigResultOf, board_config.h; the message, static, as its error_detail).
+  virtual Status OnConfigPush(const uwb_v1_ConfigPush& push) = 0;
   virtual uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) = 0;
   virtual void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) = 0;
 

@@ -11,6 +11,7 @@
 #include <string>
 
 #include "daemon/app/settings.h"
+#include "tests/support/status_util.h"
 
 #ifndef UWB_SOURCE_DIR
 #error "UWB_SOURCE_DIR must name the source tree"
@@ -110,7 +111,7 @@ TEST(ShippedConfig, ParsesAndMatchesDefaultsExceptBindAndWebRoot) {
   cli.config_file = std::string(UWB_SOURCE_DIR) + "/deploy/uwbd.toml";
   Settings s;
   std::string error;
-  ASSERT_TRUE(LoadSettings(cli, &s, &error)) << error;
+  ASSERT_TRUE(testing::OkOr(LoadSettings(cli, &s), &error)) << error;
   Settings expected;
   expected.bind = "0.0.0.0";                  // a real site must be reachable by its boards
   expected.api_bind = "127.0.0.1";            // the API stays on loopback until TLS is set up

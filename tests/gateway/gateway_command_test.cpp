@@ -93,9 +93,9 @@ class LiveSite {
   Clock::time_point t0_;
 };
 
-ControlResult Wait(std::future<ControlResult> f) {
+Result<ControlReply> Wait(std::future<Result<ControlReply>> f) {
   if (f.wait_for(std::chrono::seconds(5)) != std::future_status::ready) {
-    return {StatusCode::kUnavailable, "gateway did not answer", 0};
+    return Status(StatusCode::kUnavailable, "gateway did not answer");
   }
   return f.get();
 }
@@ -131,9 +131,9 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   // Identify the tag for 1.5 s: LED 0 on, acked DONE, LED off again after the duration.
   ASSERT_FALSE(live.site().platform(tag).io.led(0));
   const auto t_sent = Clock::now();
-  const ControlResult r = Wait(g->SendCommand(live.DeviceId(tag), BoardCommand::kIdentify, 1500));
-  ASSERT_TRUE(r.ok()) << r.message;
-  EXPECT_NE(r.command_id, 0u);
+  const Result<ControlReply> r = Wait(g->SendCommand(live.DeviceId(tag), BoardCommand::kIdentify, 1500));
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_NE(r->command_id, 0u);
   ASSERT_TRUE(live.RunUntil([&] { return live.site().platform(tag).io.led(0); }, 2000));
   EXPECT_TRUE(live.RunUntil([&] { return MetricValue(rig.metrics, "uwbd_command_acks_total{result=\"done\"}") == 1; },
                             2000));
@@ -159,20 +159,20 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   v1::DownlinkMessage welcome;  // the handshake runs inside Receive; then Welcome PENDING
   ASSERT_TRUE(pending.ReceiveItem(v1::DownlinkMessage::kWelcome, &welcome, 2000));
   EXPECT_EQ(welcome.welcome().result(), v1::ENROLLMENT_RESULT_PENDING);
-  ControlResult p;
+  Result<ControlReply> p = Status(StatusCode::kInternal, "not sent");
   for (int i = 0; i < 100; ++i) {
     p = Wait(g->SendCommand(0x5151, BoardCommand::kIdentify, 100));
-    if (p.code != StatusCode::kNotFound) break;
+    if (p.status().code() != StatusCode::kNotFound) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
   }
-  EXPECT_EQ(p.code, StatusCode::kFailedPrecondition) << p.message;
+  EXPECT_EQ(p.status().code(), StatusCode::kFailedPrecondition) << p.status().message();
   g->Stop();
   MetricsRegistry metrics2;
   PositionHub hub2(&metrics2);
   g = std::make_unique<Gateway>(rig.options, rig.key, &metrics2, &hub2);
   ASSERT_TRUE(g->Start(&error)) << error;
-  const ControlResult silent = Wait(g->SendCommand(live.DeviceId(tag), BoardCommand::kIdentify, 100));
-  EXPECT_EQ(silent.code, StatusCode::kFailedPrecondition) << silent.message;
+  const Result<ControlReply> silent = Wait(g->SendCommand(live.DeviceId(tag), BoardCommand::kIdentify, 100));
+  EXPECT_EQ(silent.status().code(), StatusCode::kFailedPrecondition) << silent.status().message();
   g->Stop();
 }
 

@@ -31,8 +31,8 @@ namespace {
 
 constexpr uint64_t kTag = 0x7A6;
 
-ControlResult Wait(std::future<ControlResult> f) {
-  if (f.wait_for(std::chrono::seconds(5)) != std::future_status::ready) return {StatusCode::kUnavailable, "timeout", 0};
+Result<ControlReply> Wait(std::future<Result<ControlReply>> f) {
+  if (f.wait_for(std::chrono::seconds(5)) != std::future_status::ready) return Status(StatusCode::kUnavailable, "timeout");
   return f.get();
 }
 
@@ -115,11 +115,11 @@ TEST(GatewaySecurity, ReplayedHelloAndProofFromAnotherAddressNeverMoveTheDownlin
   const auto to_attacker = attacker.Drain(300);
 
   // Downlink still goes to the board: a command and a new config revision.
-  const ControlResult c = Wait(g.SendCommand(kTag, BoardCommand::kIdentify, 100));
-  ASSERT_TRUE(c.ok()) << c.message;
+  const Result<ControlReply> c = Wait(g.SendCommand(kTag, BoardCommand::kIdentify, 100));
+  ASSERT_TRUE(c.ok()) << c.status().message();
   v1::DownlinkMessage m;
   ASSERT_TRUE(tag.ReceiveItem(v1::DownlinkMessage::kCommand, &m, 2000));
-  EXPECT_EQ(m.command().command_id(), c.command_id);
+  EXPECT_EQ(m.command().command_id(), c->command_id);
   ASSERT_TRUE(Wait(g.SetSiteSettings(R"({"rate_hz": 5})")).ok());
   ASSERT_TRUE(tag.ReceiveItem(v1::DownlinkMessage::kConfigPush, &m, 2000));
   const auto after = attacker.Drain(300);
@@ -221,13 +221,12 @@ TEST(GatewaySecurity, SiteSettingsTheBoardsWouldRefuseAreRefused) {
   ASSERT_TRUE(g.Start(&error)) << error;
   TestBoard tag(kTag, 3, rig.key.public_key, g.udp_port());
   const uint32_t rev = Enroll(tag, tag.HelloFrame(v1::ROLE_TAG));
-  const ControlResult r = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5000})"));
-  EXPECT_EQ(r.code, StatusCode::kInvalidArgument);
-  EXPECT_NE(r.message.find("report_rate_hz"), std::string::npos) << r.message;
-  EXPECT_EQ(r.revision, int64_t(rev));
-  const ControlResult fine = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5})"));
-  ASSERT_TRUE(fine.ok()) << fine.message;
-  EXPECT_GT(fine.revision, int64_t(rev));
+  const Result<ControlReply> r = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5000})"));
+  EXPECT_EQ(r.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(r.status().message()).find("report_rate_hz"), std::string::npos) << r.status().message();
+  const Result<ControlReply> fine = Wait(g.SetSiteSettings(R"({"report_rate_hz": 5})"));
+  ASSERT_TRUE(fine.ok()) << fine.status().message();
+  EXPECT_EQ(fine->revision, int64_t(rev) + 1) << "the refused settings made no revision";
   g.Stop();
 }
 
