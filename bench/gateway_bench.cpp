@@ -69,7 +69,7 @@ struct Site {
 
 bool BuildSite(Site* s, int tags) {
   s->dir = TempDir("uwbd-bench");
-  (void)GenerateKeyPair(&s->key);
+  if (!GenerateKeyPair(&s->key).ok()) return false;
   s->hub = std::make_unique<PositionHub>(&s->metrics);
   GatewayOptions o;
   o.state_dir = s->dir;
@@ -247,13 +247,22 @@ void StartupWith10kDevices() {
       hellos[i].firmware_version = "1.0.0";
       hellos[i].role = DeviceRole::kTag;
     }
-    (void)(*store)->UpsertDevicesPending(hellos);
+    // A failed setup would time something else: report it and skip the measurement.
+    if (auto up = (*store)->UpsertDevicesPending(hellos); !up.ok()) {
+      std::printf("start-up bench skipped: %s\n", up.status().ToString().c_str());
+      return;
+    }
     const auto t0 = Clock::now();
-    for (size_t i = 0; i < 1000; ++i) (void)(*store)->ApproveDevice(hellos[i].device_id, uint16_t(i + 1), DeviceRole::kTag);
+    for (size_t i = 0; i < 1000; ++i) {
+      if (auto a = (*store)->ApproveDevice(hellos[i].device_id, uint16_t(i + 1), DeviceRole::kTag); !a.ok()) {
+        std::printf("start-up bench skipped: %s\n", a.status().ToString().c_str());
+        return;
+      }
+    }
     std::printf("(setup: 1000 durable approvals in %.2f s)\n", std::chrono::duration<double>(Clock::now() - t0).count());
   }
   KeyPair key;
-  (void)GenerateKeyPair(&key);
+  if (!GenerateKeyPair(&key).ok()) return;
   MetricsRegistry metrics;
   PositionHub hub(&metrics);
   GatewayOptions o;

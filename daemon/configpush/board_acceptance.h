@@ -9,8 +9,8 @@
 
 namespace uwb {
 
-// OK, or kInvalidArgument (invalid) / kOutOfRange (unsupported) with the board's error detail, a static string (e.g.
-// "schedule.superframe_period_us: outside 1 ms .. 10 s").
+// OK, or the board's own verdict (ConfigFromPush): kInvalidArgument with its error detail, a static
+// string (e.g. "schedule.superframe_period_us: outside 1 ms .. 10 s").
 Status BoardAcceptance(const v1::ConfigPush& push);
 
 }  // namespace uwb

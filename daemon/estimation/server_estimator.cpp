@@ -30,7 +30,8 @@ size_t ServerEstimator::SetAnchors(std::span<const EstimatorAnchor> anchors) {
 bool ServerEstimator::SetFilterSettings(const FilterSettings& settings) {
   if (!settings.Validate().ok()) return false;
   settings_ = settings;
-  for (auto& [tag, s] : tags_) (void)s->tracker.Configure(settings_);
+  // Ignored: Configure fails only for settings that fail Validate(), checked above.
+  for (auto& [tag, s] : tags_) s->tracker.Configure(settings_).IgnoreError();
   return true;
 }
 

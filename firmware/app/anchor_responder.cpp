@@ -18,7 +18,9 @@ void AnchorResponder::Stop() {
   radio_->Idle();
 }
 
-void AnchorResponder::Listen() { (void)radio_->StartReceive(0); }
+// Ignored: StartReceive fails only while a transmission is pending (hal/radio.h), and that
+// transmission's kPacketSent event calls Listen() again.
+void AnchorResponder::Listen() { radio_->StartReceive(0).IgnoreError(); }
 
 uint32_t AnchorResponder::OnEvent(hal::RadioEvent event) {
   if (!running_) return kNoTimeout;

@@ -49,7 +49,7 @@ Status Board::Boot() {
   // 2. Gateway session.
   const int64_t now = hw_.clock->NowNs();
   if (prov_.has_gateway && hw_.udp != nullptr) {
-    (void)hw_.udp->SetGateway(prov_.gateway);
+    if (const Status g = hw_.udp->SetGateway(prov_.gateway); !g.ok()) return g;  // e.g. port 0
     SessionSettings ss;
     ss.device_id = prov_.device_id;
     ss.role = prov_.is_anchor ? uwb_v1_Role_ROLE_ANCHOR : uwb_v1_Role_ROLE_TAG;
@@ -194,12 +194,15 @@ void Board::OnTimer() {
     reboot_at_ns_ = kNever;
     if (factory_reset_) {
       factory_reset_ = false;
-      (void)session_.EraseIdentity();
+      // Ignored: a factory reset is best effort; what could not be erased is still checked (and
+      // refused when invalid) by the Boot() below.
+      session_.EraseIdentity().IgnoreError();
       const std::array<uint8_t, 1> bad{0};
-      (void)config_store_.Save(bad);
-      (void)config_store_.Save(bad);
+      config_store_.Save(bad).IgnoreError();
+      config_store_.Save(bad).IgnoreError();
     }
-    (void)Boot();
+    // Ignored: Boot() fails only for provisioning the first Boot() accepted; nothing to report to.
+    Boot().IgnoreError();
     return;
   }
   if (ranging_deadline_ns_ <= now) {

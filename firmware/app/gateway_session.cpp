@@ -206,7 +206,9 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
           if (changed) {
             std::array<uint8_t, kDeviceIdentityBytes> rec{};
             const Result<size_t> n = EncodeDeviceIdentity(identity_, rec);
-            (void)identity_store_.Save(std::span<const uint8_t>(rec.data(), n.value()));
+            // Ignored: a failed write keeps the previous record (record_store.h); the board then
+            // re-enrolls after a reboot, which the gateway answers with the same address.
+            if (n.ok()) identity_store_.Save(std::span<const uint8_t>(rec.data(), *n)).IgnoreError();
           }
           if (handler_ != nullptr) handler_->OnWelcome(identity_.short_address);
         } else {
@@ -216,7 +218,8 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
             identity_.welcomed = false;
             std::array<uint8_t, kDeviceIdentityBytes> rec{};
             const Result<size_t> n = EncodeDeviceIdentity(identity_, rec);
-            (void)identity_store_.Save(std::span<const uint8_t>(rec.data(), n.value()));
+            // Ignored: as above; the stale "welcomed" record only makes the next boot say Hello.
+            if (n.ok()) identity_store_.Save(std::span<const uint8_t>(rec.data(), *n)).IgnoreError();
           }
           hello_interval_ns_ = hello_interval_ns_ * 2 > settings_.hello_max_interval_ns
                                    ? settings_.hello_max_interval_ns
@@ -254,8 +257,10 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
 }
 
 void GatewaySession::Ack(const uwb_v1_UplinkMessage& item) {
-  (void)Queue(item);
-  (void)Flush();
+  // Ignored: acks are best effort like every datagram (UDP); the gateway re-pushes a config
+  // until it is acked.
+  Queue(item).IgnoreError();
+  Flush().IgnoreError();
 }
 
 bool GatewaySession::EncodeHello(size_t* size) {
@@ -335,11 +340,11 @@ Status GatewaySession::Queue(const uwb_v1_UplinkMessage& item) {
   if (!started_ || !welcomed()) {
     return Status(StatusCode::kFailedPrecondition, "not enrolled");
   }
-  if (uplink_.items_count == 4) (void)Flush();
+  if (uplink_.items_count == 4) Flush().IgnoreError();  // a failed send drops the batch (UDP)
   uplink_.items[uplink_.items_count++] = item;
   if (EncodedSize(uplink_) > kMaxUplinkPayload) {
     --uplink_.items_count;
-    (void)Flush();
+    Flush().IgnoreError();  // as above
     uplink_.items[uplink_.items_count++] = item;
     if (EncodedSize(uplink_) > kMaxUplinkPayload) {
       uplink_.items_count = 0;

@@ -28,14 +28,17 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
     table_.Clear();
     for (size_t i = 0; i < config.anchor_count; ++i) {
       const AnchorEntry& e = config.anchors[i];
-      (void)table_.Add(e.id, Vector3(Scalar(e.x_m), Scalar(e.y_m), Scalar(e.z_m)),
-                       Scalar(e.range_bias_m));
+      // Ignored: ConfigFromPush accepted these (unique ids, finite values, at most
+      // kMaxConfigAnchors <= kMaxAnchors), so Add cannot fail.
+      table_.Add(e.id, Vector3(Scalar(e.x_m), Scalar(e.y_m), Scalar(e.z_m)), Scalar(e.range_bias_m))
+          .IgnoreError();
     }
     tracker_.Reset();
     heard_ = {};
     selected_count_ = 0;
   }
-  (void)tracker_.Configure(config.filter);
+  // Ignored: ConfigFromPush ran the same FilterSettings::Validate, the only way Configure fails.
+  tracker_.Configure(config.filter).IgnoreError();
   SelectAnchors();
 }
 
@@ -136,7 +139,9 @@ void TagApp::SelectAnchors() {
       cur.tx_antenna_delay_ticks == s.tx_antenna_delay_ticks) {
     return;  // keep the previous round's timestamps
   }
-  (void)ranging_.Configure(s);
+  // Ignored: called only between rounds (StartRound checks busy(); configs apply when idle) and
+  // m <= MaxAnchorsForSlot() <= kMaxPollAnchors, so neither failure of Configure can happen.
+  ranging_.Configure(s).IgnoreError();
 }
 
 int64_t TagApp::NextRoundNs(int64_t now_ns) const { return NextSlotStartNs(config_.schedule, now_ns); }
@@ -228,7 +233,8 @@ void TagApp::ProcessResult(int64_t now_ns) {
       case SampleStatus::kImplausible: o.status = uwb_v1_RangeStatus_RANGE_STATUS_IMPLAUSIBLE; break;
     }
   }
-  (void)session_->Queue(m);
+  // Ignored: without a session (not enrolled yet) a report has nowhere to go; the next round sends anew.
+  session_->Queue(m).IgnoreError();
   if (tracker_.has_fix()) {
     const TrackState st = tracker_.state();
     uwb_v1_UplinkMessage pm = uwb_v1_UplinkMessage_init_zero;
@@ -253,11 +259,11 @@ void TagApp::ProcessResult(int64_t now_ns) {
     if (nlos_seen) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_NLOS_SEEN;
     p.filter_status = flags;
     p.round_id = r.round_id;
-    (void)session_->Queue(pm);
+    session_->Queue(pm).IgnoreError();  // as above: best effort, the next round reports again
   }
   const float rate = config_.schedule.report_rate_hz;
   if (rate <= 0 || now_ns >= next_report_ns_) {
-    (void)session_->Flush();
+    session_->Flush().IgnoreError();  // UDP, best effort: a lost batch is superseded by the next
     next_report_ns_ = rate > 0 ? now_ns + int64_t(1e9 / double(rate)) : now_ns;
   }
 }

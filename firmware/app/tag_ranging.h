@@ -114,7 +114,9 @@ class TagRanging {
 
   uint32_t Remaining(uint64_t deadline_ticks) const;
   bool ReadFrame(TwrFrame* f);
-  void Listen() { (void)radio_->StartReceive(0); }
+  // Ignored: StartReceive fails only while a transmission is pending; its kPacketSent event or the
+  // round's timeout moves the round on.
+  void Listen() { radio_->StartReceive(0).IgnoreError(); }
   uint32_t Finish();
   // One-to-many
   uint32_t StartOneToMany();

@@ -402,16 +402,18 @@ std::vector<TraceRecord> RunTraffic(uint64_t seed) {
   // Radio 0 broadcasts every 2 ms; the others listen, answer after a delay that depends on their
   // id, so answers sometimes overlap.
   for (int k = 0; k < 50; ++k) {
-    for (size_t i = 1; i < radios.size(); ++i) (void)radios[i]->StartReceive(1500);
-    (void)radios[0]->Transmit(kPayload, sizeof kPayload, {});
+    for (size_t i = 1; i < radios.size(); ++i) EXPECT_TRUE(radios[i]->StartReceive(1500).ok());
+    EXPECT_TRUE(radios[0]->Transmit(kPayload, sizeof kPayload, {}).ok());
     q.RunUntil(q.now_ps() + 400 * kPsPerUs);
     for (size_t i = 1; i < radios.size(); ++i) {
       hal::TxRequest r;
       r.delayed = true;
       r.tx_time_ticks = DeviceTimeAdd(radios[i]->DeviceTime(), static_cast<int64_t>(i) * 9000 + k * 50);
-      (void)radios[i]->Transmit(kPayload, 4, r);
+      // Ignored: a radio whose previous answer is still pending refuses ("transmitter busy"); that
+      // refusal is part of the traffic whose trace must be deterministic.
+      radios[i]->Transmit(kPayload, 4, r).IgnoreError();
     }
-    (void)radios[0]->StartReceive(0);
+    EXPECT_TRUE(radios[0]->StartReceive(0).ok());
     q.RunUntil(q.now_ps() + 1600 * kPsPerUs);
   }
   return trace;

@@ -36,7 +36,7 @@ World::World(const Scenario& scenario)
     return p;
   };
   auto finish = [&](Board& board) {
-    (void)board.radio.Configure(scenario_.phy);  // validated by the scenario loader
+    board.radio.Configure(scenario_.phy).IgnoreError();  // ignored: validated by the scenario loader
     board.radio.SetAntennaDelays(kNominalAntennaDelayTicks, kNominalAntennaDelayTicks);
   };
   for (const ScenarioAnchor& a : scenario_.anchors) {

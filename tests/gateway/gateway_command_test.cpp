@@ -126,7 +126,7 @@ TEST(GatewayCommand, IdentifyAndRebootReachSimulatedBoards) {
   }, 15000)) << "boards did not enrol";
 
   // Unknown device.
-  EXPECT_EQ(Wait(g->SendCommand(0x4242, BoardCommand::kIdentify, 100)).code, StatusCode::kNotFound);
+  EXPECT_EQ(Wait(g->SendCommand(0x4242, BoardCommand::kIdentify, 100)).status().code(), StatusCode::kNotFound);
 
   // Identify the tag for 1.5 s: LED 0 on, acked DONE, LED off again after the duration.
   ASSERT_FALSE(live.site().platform(tag).io.led(0));

@@ -7,6 +7,8 @@
 
 #include <array>
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cstring>
 #include <fstream>
 
@@ -23,17 +25,23 @@ bool ReadGatewayPublicKey(const std::string& path, PublicKey* out) {
 }
 
 namespace {
+// A test board that cannot make its keys cannot test anything: stop at once, saying why.
+void MustOk(const Status& s, const char* what) {
+  if (s.ok()) return;
+  std::fprintf(stderr, "test_board: %s: %s\n", what, s.ToString().c_str());
+  std::abort();
+}
 KeyPair Pair(uint8_t seed) {
-  (void)ProtocolInit();
+  MustOk(ProtocolInit(), "ProtocolInit");
   KeySeed s{};
   s.fill(seed);
   KeyPair p;
-  (void)KeyPairFromSeed(s, &p);
+  MustOk(KeyPairFromSeed(s, &p), "KeyPairFromSeed");
   return p;
 }
 SessionKeys Keys(const KeyPair& board, const PublicKey& gw) {
   SessionKeys k;
-  (void)BoardSessionKeys(board, gw, &k);
+  MustOk(BoardSessionKeys(board, gw, &k), "BoardSessionKeys");
   return k;
 }
 }  // namespace
