@@ -403,6 +403,20 @@ TEST_F(BoardTest, ConfigPushTornByPowerLossKeepsTheLastGoodConfig) {
   EXPECT_EQ(board_->config().anchor_count, 3);
 }
 
+// A gateway endpoint the UDP layer refuses (port 0) fails Boot() with that error, instead of a board
+// that boots and then never reaches anyone.
+TEST_F(BoardTest, BootFailsForAGatewayEndpointTheUdpLayerRefuses) {
+  BoardProvisioning bad = prov_;
+  bad.gateway.port = 0;
+  testing::FakeUdp udp;
+  Board board(BoardPlatform{&radio_, &clock_, &storage_, &udp, nullptr}, bad);
+  const Status st = board.Boot();
+  EXPECT_EQ(st.code(), StatusCode::kInvalidArgument);
+  EXPECT_STREQ(st.message(), "port 0");
+  board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
+  ASSERT_TRUE(board_->Boot().ok());  // the fixture's board again, for TearDown
+}
+
 TEST_F(BoardTest, GarbageAndReplayedDatagramsAreCountedNotFatal) {
   Advance(10 * kMs);  // the first Hello goes out
   Uplinks();
