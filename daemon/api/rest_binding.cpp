@@ -412,8 +412,9 @@ Status BindRequest(const RestRoute& route, const std::vector<std::pair<std::stri
       }
       for (const auto& p : path_chains) {
         if (Overlap(chain, p)) {
-          return Status(StatusCode::kInvalidArgument, "query parameter '" + key + "' names a field the path already binds ('" + p.back()->name() +
-                   "'); it cannot be given in the query");
+          return Status(StatusCode::kInvalidArgument, "query parameter '" + key +
+                                                          "' names a field the path already binds ('" +
+                                                          p.back()->name() + "'); it cannot be given in the query");
         }
       }
       for (const auto& s : seen) {

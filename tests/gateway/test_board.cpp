@@ -85,7 +85,7 @@ v1::Hello TestBoard::MakeHello(v1::Role role) const {
 }
 
 std::vector<uint8_t> TestBoard::HelloFrame(v1::Role role) {
-  (void)RandomNonce(&hello_nonce_);
+  MustOk(RandomNonce(&hello_nonce_), "RandomNonce");
   hello_role_ = role;
   hello_sent_ = true;
   candidate_.reset();
