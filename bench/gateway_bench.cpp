@@ -88,7 +88,7 @@ struct Site {
 
 bool BuildSite(Site* s, int tags) {
   s->dir = TempDir("uwbd-bench");
-  (void)GenerateKeyPair(&s->key);
+  if (!GenerateKeyPair(&s->key).ok()) return false;
   s->hub = std::make_unique<PositionHub>(&s->metrics);
   GatewayOptions o;
   o.state_dir = s->dir;
@@ -99,9 +99,8 @@ bool BuildSite(Site* s, int tags) {
   o.rate_limit = RateLimitOptions{1e7, 1e6, 1024};
   o.hello_rate_limit = RateLimitOptions{1e6, 1e6, 1024};
   s->gateway = std::make_unique<Gateway>(o, s->key, &s->metrics, s->hub.get());
-  std::string error;
-  if (!s->gateway->Start(&error)) {
-    std::fprintf(stderr, "start: %s\n", error.c_str());
+  if (const Status st = s->gateway->Start(); !st.ok()) {
+    std::fprintf(stderr, "start: %s\n", st.ToString().c_str());
     return false;
   }
   for (int a = 0; a < 5; ++a) {
@@ -366,24 +365,33 @@ void StartupWith10kDevices() {
       hellos[i].firmware_version = "1.0.0";
       hellos[i].role = DeviceRole::kTag;
     }
-    (void)(*store)->UpsertDevicesPending(hellos);
+    // A failed setup would time something else: report it and skip the measurement.
+    if (auto up = (*store)->UpsertDevicesPending(hellos); !up.ok()) {
+      std::printf("start-up bench skipped: %s\n", up.status().ToString().c_str());
+      return;
+    }
     const auto t0 = Clock::now();
-    for (size_t i = 0; i < 1000; ++i) (void)(*store)->ApproveDevice(hellos[i].device_id, uint16_t(i + 1), DeviceRole::kTag);
+    for (size_t i = 0; i < 1000; ++i) {
+      if (auto a = (*store)->ApproveDevice(hellos[i].device_id, uint16_t(i + 1), DeviceRole::kTag); !a.ok()) {
+        std::printf("start-up bench skipped: %s\n", a.status().ToString().c_str());
+        return;
+      }
+    }
     std::printf("(setup: 1000 durable approvals in %.2f s)\n", std::chrono::duration<double>(Clock::now() - t0).count());
   }
   KeyPair key;
-  (void)GenerateKeyPair(&key);
+  if (!GenerateKeyPair(&key).ok()) return;
   MetricsRegistry metrics;
   PositionHub hub(&metrics);
   GatewayOptions o;
   o.state_dir = dir;
   o.udp_port = 0;
   Gateway g(o, key, &metrics, &hub);
-  std::string error;
   const auto t0 = Clock::now();
-  const bool ok = g.Start(&error);
+  const Status started = g.Start();
   const double ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-  std::printf("start-up with 10 000 devices (1000 approved) in the database: %s in %.1f ms\n", ok ? "ready" : error.c_str(), ms);
+  std::printf("start-up with 10 000 devices (1000 approved) in the database: %s in %.1f ms\n",
+              started.ok() ? "ready" : started.ToString().c_str(), ms);
   g.Stop();
   std::filesystem::remove_all(dir);
 }

@@ -86,14 +86,11 @@ std::optional<T> NonZero(T v) {
   return v == T{} ? std::nullopt : std::optional<T>(v);
 }
 
-const StoreStatus& StatusOf(const StoreStatus& s) { return s; }
+const Status& StatusOf(const Status& s) { return s; }
 template <typename T>
-const StoreStatus& StatusOf(const StoreResult<T>& r) {
-  static const StoreStatus ok;
-  return r.ok() ? ok : r.status();
-}
+const Status& StatusOf(const Result<T>& r) { return r.status(); }
 
-// Runs a survey change `change(Store&) -> R` (R: StoreStatus or StoreResult<T>). With a gateway it
+// Runs a survey change `change(Store&) -> R` (R: Status or Result<T>). With a gateway it
 // goes through GatewayControl::ChangeSurvey — the write, the survey reload and the new revision as
 // one step, in order with every other change that affects boards — and *revision is the revision
 // after it; without one (no boards) straight on the store. *out is what the store returned.
@@ -106,7 +103,7 @@ grpc::Status ChangeSurvey(const ApiDeps& d, const char* what, F change, std::opt
     return grpc::Status::OK;
   }
   auto result = std::make_shared<std::optional<R>>();
-  auto f = d.gateway->ChangeSurvey([change = std::move(change), result](Store& s) -> StoreStatus {
+  auto f = d.gateway->ChangeSurvey([change = std::move(change), result](Store& s) -> Status {
     result->emplace(change(s));
     return StatusOf(**result);
   });
@@ -135,7 +132,7 @@ std::string CsvNumber(double v) {
 grpc::Status SitesServiceImpl::ListSites(grpc::ServerContext* ctx, const api::ListSitesRequest*,
                                          api::ListSitesResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
-  auto [st, r] = Call<StoreResult<std::vector<SiteRecord>>>(d_, "list sites", [](Store& s) { return s.ListSites(); });
+  auto [st, r] = Call<Result<std::vector<SiteRecord>>>(d_, "list sites", [](Store& s) { return s.ListSites(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   for (const auto& site : r->value()) ToProto(site, out->add_sites());
@@ -145,7 +142,7 @@ grpc::Status SitesServiceImpl::ListSites(grpc::ServerContext* ctx, const api::Li
 grpc::Status SitesServiceImpl::GetSite(grpc::ServerContext* ctx, const api::GetSiteRequest* req, api::Site* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   const int64_t id = req->id();
-  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "get site", [id](Store& s) { return s.GetSite(id); });
+  auto [st, r] = Call<Result<SiteRecord>>(d_, "get site", [id](Store& s) { return s.GetSite(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -158,7 +155,7 @@ grpc::Status SitesServiceImpl::CreateSite(grpc::ServerContext* ctx, const api::C
   if (!req->has_site()) return InvalidField("site", "required");
   SiteFields f;
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
-  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "create site", [f](Store& s) { return s.CreateSite(f); });
+  auto [st, r] = Call<Result<SiteRecord>>(d_, "create site", [f](Store& s) { return s.CreateSite(f); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -173,7 +170,7 @@ grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::U
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
   const int64_t id = req->id();
   auto [st, r] =
-      Call<StoreResult<SiteRecord>>(d_, "update site", [id, f](Store& s) { return s.UpdateSite(id, f); });
+      Call<Result<SiteRecord>>(d_, "update site", [id, f](Store& s) { return s.UpdateSite(id, f); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -184,7 +181,7 @@ grpc::Status SitesServiceImpl::DeleteSite(grpc::ServerContext* ctx, const api::D
                                           google::protobuf::Empty*) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   const int64_t id = req->id();
-  auto [st, r] = Call<StoreStatus>(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); });
+  auto [st, r] = Call<Status>(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); });
   UWB_API_RETURN_IF_ERROR(st);
   return ToGrpc(*r);
 }
@@ -195,8 +192,8 @@ grpc::Status SitesServiceImpl::SetFloorPlan(grpc::ServerContext* ctx, const api:
   if (req->image().empty()) return InvalidField("image", "required");
   FloorPlan plan{req->mime(), std::vector<uint8_t>(req->image().begin(), req->image().end())};
   const int64_t id = req->site_id();
-  auto [st, r] = Call<StoreResult<SiteRecord>>(d_, "set floor plan", [id, plan](Store& s) -> StoreResult<SiteRecord> {
-    if (StoreStatus set = s.SetFloorPlan(id, plan); !set.ok()) return set;
+  auto [st, r] = Call<Result<SiteRecord>>(d_, "set floor plan", [id, plan](Store& s) -> Result<SiteRecord> {
+    if (Status set = s.SetFloorPlan(id, plan); !set.ok()) return set;
     return s.GetSite(id);
   });
   UWB_API_RETURN_IF_ERROR(st);
@@ -209,7 +206,7 @@ grpc::Status SitesServiceImpl::GetFloorPlan(grpc::ServerContext* ctx, const api:
                                             api::FloorPlan* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   const int64_t id = req->site_id();
-  auto [st, r] = Call<StoreResult<FloorPlan>>(d_, "get floor plan", [id](Store& s) { return s.GetFloorPlan(id); });
+  auto [st, r] = Call<Result<FloorPlan>>(d_, "get floor plan", [id](Store& s) { return s.GetFloorPlan(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   out->set_site_id(id);
@@ -224,7 +221,7 @@ grpc::Status AnchorsServiceImpl::ListAnchors(grpc::ServerContext* ctx, const api
                                              api::ListAnchorsResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   auto [st, r] =
-      Call<StoreResult<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
+      Call<Result<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   for (const auto& a : r->value()) ToProto(a, out->add_anchors());
@@ -236,7 +233,7 @@ grpc::Status AnchorsServiceImpl::GetAnchor(grpc::ServerContext* ctx, const api::
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
   const std::string id = req->id();
-  auto [st, r] = Call<StoreResult<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
+  auto [st, r] = Call<Result<AnchorRecord>>(d_, "get anchor", [id](Store& s) { return s.GetAnchor(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -263,7 +260,7 @@ grpc::Status AnchorsServiceImpl::CreateAnchor(grpc::ServerContext* ctx, const ap
   f.surveyed_at_ms = NonZero(a.surveyed_at_ms());
   f.method = a.method().empty() ? "api" : a.method();
   f.notes = a.notes();
-  std::optional<StoreResult<AnchorRecord>> r;
+  std::optional<Result<AnchorRecord>> r;
   int64_t revision = 0;
   UWB_API_RETURN_IF_ERROR(ChangeSurvey(d_, "add anchor", [f, who](Store& s) { return s.AddAnchor(f, who); }, &r,
                                        &revision));
@@ -306,12 +303,12 @@ grpc::Status AnchorsServiceImpl::UpdateAnchor(grpc::ServerContext* ctx, const ap
   all.antenna_delay_ticks = board.antenna_delay_ticks;
   all.device_id = board.device_id;
   auto update = [id, all, who, expected](Store& s) { return s.UpdateAnchor(id, all, who, expected); };
-  std::optional<StoreResult<AnchorRecord>> r;
+  std::optional<Result<AnchorRecord>> r;
   int64_t revision = 0;
   if (board_change) {
     UWB_API_RETURN_IF_ERROR(ChangeSurvey(d_, "update anchor", update, &r, &revision));
   } else {  // bookkeeping only (site, notes, method): nothing a board sees
-    auto [st, rr] = Call<StoreResult<AnchorRecord>>(d_, "update anchor", update);
+    auto [st, rr] = Call<Result<AnchorRecord>>(d_, "update anchor", update);
     UWB_API_RETURN_IF_ERROR(st);
     r = std::move(rr);
   }
@@ -328,7 +325,7 @@ grpc::Status AnchorsServiceImpl::DeleteAnchor(grpc::ServerContext* ctx, const ap
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
   const std::string id = req->id();
   const std::optional<int64_t> expected = NonZero(req->expected_version());
-  std::optional<StoreStatus> r;
+  std::optional<Status> r;
   UWB_API_RETURN_IF_ERROR(ChangeSurvey(
       d_, "delete anchor", [id, who, expected](Store& s) { return s.DeleteAnchor(id, who, expected); }, &r, nullptr));
   return ToGrpc(*r);
@@ -364,7 +361,7 @@ grpc::Status AnchorsServiceImpl::ImportAnchors(grpc::ServerContext* ctx, const a
     }
   }
   if (rows.empty()) return InvalidField("rows", "no anchors to import");
-  std::optional<StoreResult<SurveyImportReport>> r;
+  std::optional<Result<SurveyImportReport>> r;
   UWB_API_RETURN_IF_ERROR(ChangeSurvey(
       d_, "import anchors",
       [rows, who](Store& s) { return s.ImportSurvey(rows, SurveyImportMode::kAddMissingOnly, who, "api import"); },
@@ -379,7 +376,7 @@ grpc::Status AnchorsServiceImpl::ExportAnchors(grpc::ServerContext* ctx, const a
                                                api::ExportAnchorsResponse* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   auto [st, r] =
-      Call<StoreResult<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
+      Call<Result<std::vector<AnchorRecord>>>(d_, "list anchors", [](Store& s) { return s.ListAnchors(); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   std::string csv = "id,x,y,z,antenna_delay,device\n";
@@ -404,7 +401,7 @@ grpc::Status AnchorsServiceImpl::GetAnchorHistory(grpc::ServerContext* ctx, cons
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
   UWB_API_RETURN_IF_ERROR(CheckAnchorId("id", req->id()));
   const std::string id = req->id();
-  auto [st, r] = Call<StoreResult<std::vector<AnchorHistoryEntry>>>(d_, "anchor history",
+  auto [st, r] = Call<Result<std::vector<AnchorHistoryEntry>>>(d_, "anchor history",
                                                                     [id](Store& s) { return s.AnchorHistory(id); });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());

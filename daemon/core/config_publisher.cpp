@@ -13,7 +13,6 @@ namespace {
 
 constexpr const char* kSiteKey = "site";
 constexpr uint64_t kBackoffSeed = 0x9E3779B97F4A7C15ull;
-ControlResult FromStore(const StoreStatus& s) { return ControlResult{s.code(), s.message(), 0}; }
 
 std::span<const uint8_t> Bytes(const std::string& s) {
   return std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(s.data()), s.size());
@@ -21,7 +20,7 @@ std::span<const uint8_t> Bytes(const std::string& s) {
 
 }  // namespace
 
-StoreStatus ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
+Status ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
   auto existing = store.GetAnchor(e.id);
   if (existing.ok()) {
     AnchorPatch p;
@@ -31,10 +30,10 @@ StoreStatus ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
     p.antenna_delay_ticks = e.antenna_delay_ticks;
     p.device_id = e.device_id;
     auto r = store.UpdateAnchor(e.id, p, e.who);
-    return r.ok() ? StoreStatus::Ok() : r.status();
+    return r.ok() ? Status::Ok() : r.status();
   }
   if (existing.status().code() != StatusCode::kNotFound) return existing.status();
-  if (!e.x_m || !e.y_m || !e.z_m) return StoreStatus(StatusCode::kInvalidArgument, "a new anchor needs x, y and z");
+  if (!e.x_m || !e.y_m || !e.z_m) return Status(StatusCode::kInvalidArgument, "a new anchor needs x, y and z");
   AnchorFields f;
   f.id = e.id;
   f.x_m = *e.x_m;
@@ -44,7 +43,7 @@ StoreStatus ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
   if (e.device_id) f.device_id = *e.device_id;
   f.method = "api";
   auto r = store.AddAnchor(f, e.who);
-  return r.ok() ? StoreStatus::Ok() : r.status();
+  return r.ok() ? Status::Ok() : r.status();
 }
 
 ConfigPublisher::ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registry, TagTracking& tracking,
@@ -58,10 +57,11 @@ ConfigPublisher::ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registr
   revision_metric_ = &m.AddGauge("uwbd_config_revision", "Latest config revision.");
 }
 
-StoreStatus ConfigPublisher::Load(Store& store, const Now& now) {
+Status ConfigPublisher::Load(Store& store, const Now& now) {
   if (auto s = store.GetSetting(kSiteKey); s.ok()) {
-    std::string why;
-    if (!SiteSettingsFromJson(s->value_json, &site_, &why)) spdlog::warn("stored site settings ignored: {}", why);
+    if (const Status st = SiteSettingsFromJson(s->value_json, &site_); !st.ok()) {
+      spdlog::warn("stored site settings ignored: {}", st.message());
+    }
   }
   tracking_.SetFilterSettings(site_.filter);
   for (const auto& [id, dev] : registry_.devices()) {
@@ -84,7 +84,7 @@ StoreStatus ConfigPublisher::Load(Store& store, const Now& now) {
     AdoptRevision(*rev, std::move(c), now);
   }
   revision_metric_->Set(double(revision_));
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
 ConfigPublisher::PushState& ConfigPublisher::StateOf(uint64_t id) {
@@ -106,12 +106,12 @@ const ConfigPublisher::PushState* ConfigPublisher::push_state(uint64_t id) const
 void ConfigPublisher::ChangeSurvey(SurveyChange change, Done done) {
   StoreThen(
       store_,
-      [change = std::move(change)](Store& s) -> StoreResult<std::vector<AnchorRecord>> {
-        if (StoreStatus st = change(s); !st.ok()) return st;
+      [change = std::move(change)](Store& s) -> Result<std::vector<AnchorRecord>> {
+        if (Status st = change(s); !st.ok()) return st;
         return s.ListAnchors();
       },
-      [this, done = std::move(done)](StoreResult<std::vector<AnchorRecord>> list) {
-        if (!list.ok()) return done(FromStore(list.status()));
+      [this, done = std::move(done)](Result<std::vector<AnchorRecord>> list) {
+        if (!list.ok()) return done(list.status());
         anchors_ = std::move(list).value();
         ApplyAnchorTable();
         RebuildConfig(done);
@@ -120,18 +120,17 @@ void ConfigPublisher::ChangeSurvey(SurveyChange change, Done done) {
 
 void ConfigPublisher::SetSiteSettings(const std::string& json, Done done) {
   SiteSettings s = site_;
-  std::string error;
-  if (!SiteSettingsFromJson(json, &s, &error)) return done({StatusCode::kInvalidArgument, error, 0});
+  if (Status st = SiteSettingsFromJson(json, &s); !st.ok()) return done(st);
   // What the API accepts the boards accept: run the boards' own check on what would be pushed.
   if (Candidate c; BuildConfig(s, &c)) {
     if (const Status b = BoardAcceptance(ForDevice(c.config, 1, 0)); !b.ok()) {
-      return done({StatusCode::kInvalidArgument,
-                   std::string("the boards would refuse these settings: ") + b.message(), 0});
+      return done(Status(StatusCode::kInvalidArgument,
+                         std::string("the boards would refuse these settings: ") + b.message()));
     }
   }
   StoreThen(store_, [value = SiteSettingsToJson(s)](Store& st) { return st.SetSetting(kSiteKey, value, "api"); },
-            [this, s, done = std::move(done)](StoreStatus st) {
-              if (!st.ok()) return done(FromStore(st));
+            [this, s, done = std::move(done)](Status st) {
+              if (!st.ok()) return done(st);
               site_ = s;
               tracking_.SetFilterSettings(site_.filter);
               RebuildConfig(done);
@@ -202,14 +201,14 @@ void ConfigPublisher::AdoptRevision(int64_t revision, Candidate&& c, const Now& 
 
 void ConfigPublisher::RebuildConfig(Done done) {
   auto c = std::make_shared<Candidate>();
-  if (!BuildConfig(site_, c.get())) return done({});
+  if (!BuildConfig(site_, c.get())) return done(ControlReply{});
   StoreThen(
       store_,
       [c](Store& s) { return s.CreateConfigRevision(Bytes(c->bytes), c->summary, "uwbd", "site change"); },
-      [this, c, done = std::move(done)](StoreResult<int64_t> rev) {
-        if (!rev.ok()) return done({StatusCode::kInternal, "store: " + rev.status().ToString(), 0});
+      [this, c, done = std::move(done)](Result<int64_t> rev) {
+        if (!rev.ok()) return done(Status(StatusCode::kInternal, "store: " + rev.status().ToString()));
         AdoptRevision(*rev, std::move(*c), clock_.now());
-        done({});
+        done(ControlReply{});
       });
 }
 
@@ -281,7 +280,7 @@ void ConfigPublisher::OnConfigAck(GatewayDevice& dev, const v1::ConfigAck& ack) 
     if (rev == st.pushing_revision) st.backoff.Stop();
     if (dev.record.acked_revision.value_or(0) >= rev) return;  // repeated ack
     StoreThen(store_, [id, rev](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kAccepted); },
-              [this, id, rev](StoreResult<DeviceRecord> r) {
+              [this, id, rev](Result<DeviceRecord> r) {
                 if (!r.ok()) {
                   // Not recorded: push the revision again (with backoff), so that the board acks it
                   // again and the write is retried.
@@ -309,7 +308,7 @@ void ConfigPublisher::OnConfigAck(GatewayDevice& dev, const v1::ConfigAck& ack) 
   if (rev == st.pushing_revision) st.backoff.Stop();
   st.refused_revision = rev;
   StoreThen(store_, [id, rev, detail](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kRefused, detail); },
-            [this](StoreResult<DeviceRecord> r) {
+            [this](Result<DeviceRecord> r) {
               if (r.ok()) registry_.UpdateRecord(*r);
             });
 }

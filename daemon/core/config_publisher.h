@@ -37,16 +37,16 @@ class MetricsRegistry;
 
 class ConfigPublisher {
  public:
-  using Done = std::function<void(ControlResult)>;
+  using Done = std::function<void(Result<ControlReply>)>;
   // A survey change run on the store (add, update, delete, import); its output stays with the caller.
-  using SurveyChange = std::function<StoreStatus(Store&)>;
+  using SurveyChange = std::function<Status(Store&)>;
 
   ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registry, TagTracking& tracking, StoreExecutor& store,
                   const Clock& clock, MetricsRegistry& metrics);
 
   // Start-up, before any thread runs (after DeviceRegistry::Load): site settings, survey and latest
   // revision from `store`; a new revision there if the site config changed since.
-  StoreStatus Load(Store& store, const Now& now);
+  Status Load(Store& store, const Now& now);
 
   int64_t revision() const { return revision_; }
   const SiteSettings& site() const { return site_; }
@@ -120,6 +120,6 @@ class ConfigPublisher {
 };
 
 // The survey change of an AnchorEdit (GatewayControl::UpsertAnchor): update, or add with x, y, z.
-StoreStatus ApplyAnchorEdit(Store& store, const AnchorEdit& e);
+Status ApplyAnchorEdit(Store& store, const AnchorEdit& e);
 
 }  // namespace uwb

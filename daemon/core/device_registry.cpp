@@ -11,7 +11,6 @@
 namespace uwb {
 namespace {
 
-ControlResult FromStore(const StoreStatus& s) { return ControlResult{s.code(), s.message(), 0}; }
 
 }  // namespace
 
@@ -226,13 +225,13 @@ void DeviceRegistry::OnProof(const PendingHandshake& hs, const FrameHeader& h, s
   // PendingHelloStored. Proofs of the board meanwhile are ignored.
   if (!hello_in_flight_.insert(h.device_id).second) return;
   StoreThen(store_, [dh](Store& s) { return s.UpsertDevicePending(dh); },
-            [this, dh, hs, counter = h.counter, from](StoreResult<DeviceUpsert> up) {
+            [this, dh, hs, counter = h.counter, from](Result<DeviceUpsert> up) {
               PendingHelloStored(dh, hs, counter, from, std::move(up));
             });
 }
 
 void DeviceRegistry::PendingHelloStored(const DeviceHello& dh, const PendingHandshake& hs, uint64_t proof_counter,
-                                        const PeerAddress& from, StoreResult<DeviceUpsert> up) {
+                                        const PeerAddress& from, Result<DeviceUpsert> up) {
   PendingHandshake keys = hs;  // wiped below
   hello_in_flight_.erase(dh.device_id);
   if (!up.ok()) {
@@ -325,24 +324,24 @@ void DeviceRegistry::AfterPendingHello(GatewayDevice& dev, const Now& now) {
   SendWelcome(dev, v1::ENROLLMENT_RESULT_PENDING);
 }
 
-void DeviceRegistry::AutoApproveDone(uint64_t id, const ControlResult& r) {
+void DeviceRegistry::AutoApproveDone(uint64_t id, const Result<ControlReply>& r) {
   if (r.ok()) {
     auto_approvals_->Increment();
     spdlog::warn("enroll=auto: device {:#018x} approved without an operator", id);
     return;
   }
-  spdlog::warn("auto-approve of {:#018x} failed: {}", id, r.message);
+  spdlog::warn("auto-approve of {:#018x} failed: {}", id, r.status().message());
   GatewayDevice* d = Find(id);
   if (d != nullptr && d->record.state == DeviceState::kPending) SendWelcome(*d, v1::ENROLLMENT_RESULT_PENDING);
 }
 
 void DeviceRegistry::Approve(uint64_t id, std::optional<DeviceRole> role,
-                             std::function<void(ControlResult, bool)> done) {
+                             std::function<void(Result<ControlReply>, bool)> done) {
   GatewayDevice* found = Find(id);
-  if (found == nullptr) return done({StatusCode::kNotFound, "no such device", 0}, false);
+  if (found == nullptr) return done(Status(StatusCode::kNotFound, "no such device"), false);
   GatewayDevice& dev = *found;
   const DeviceRole want = role ? *role : dev.hello_role ? *dev.hello_role : dev.record.role.value_or(DeviceRole::kTag);
-  if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return done({}, false);
+  if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return done(ControlReply{}, false);
   uint16_t address = 0;
   if (dev.record.short_address) {
     address = *dev.record.short_address;
@@ -353,12 +352,12 @@ void DeviceRegistry::Approve(uint64_t id, std::optional<DeviceRole> role,
       if (d.record.short_address) used.push_back(*d.record.short_address);
     }
     const auto free = LowestFreeShortAddress(used);
-    if (!free) return done({StatusCode::kResourceExhausted, "no free UWB short address", 0}, false);
+    if (!free) return done(Status(StatusCode::kResourceExhausted, "no free UWB short address"), false);
     address = *free;
   }
   StoreThen(store_, [id, address, want](Store& s) { return s.ApproveDevice(id, address, want); },
-            [this, id, want, address, done = std::move(done)](StoreResult<DeviceRecord> r) {
-              if (!r.ok()) return done(FromStore(r.status()), false);
+            [this, id, want, address, done = std::move(done)](Result<DeviceRecord> r) {
+              if (!r.ok()) return done(r.status(), false);
               GatewayDevice& dev = devices_.at(id);
               if (dev.record.state == DeviceState::kPending && pending_count_ > 0) --pending_count_;
               dev.record = *r;
@@ -367,15 +366,15 @@ void DeviceRegistry::Approve(uint64_t id, std::optional<DeviceRole> role,
               // With a session the board hears it now; without one (uwbd restarted since its Hello)
               // it is welcomed at its next handshake.
               if (dev.session) SendWelcome(dev, v1::ENROLLMENT_RESULT_ACCEPTED);
-              done({}, true);
+              done(ControlReply{}, true);
             });
 }
 
 void DeviceRegistry::Reject(uint64_t id, Done done) {
-  if (Find(id) == nullptr) return done({StatusCode::kNotFound, "no such device", 0});
+  if (Find(id) == nullptr) return done(Status(StatusCode::kNotFound, "no such device"));
   StoreThen(store_, [id](Store& s) { return s.RejectDevice(id); },
-            [this, id, done = std::move(done)](StoreResult<DeviceRecord> r) {
-              if (!r.ok()) return done(FromStore(r.status()));
+            [this, id, done = std::move(done)](Result<DeviceRecord> r) {
+              if (!r.ok()) return done(r.status());
               GatewayDevice& dev = devices_.at(id);
               if (dev.record.state == DeviceState::kPending && pending_count_ > 0) --pending_count_;
               dev.record = *r;
@@ -384,7 +383,7 @@ void DeviceRegistry::Reject(uint64_t id, Done done) {
               dev.sealer.reset();
               dev.session = false;
               spdlog::info("device {:#018x} rejected", id);
-              done({});
+              done(ControlReply{});
             });
 }
 
@@ -392,15 +391,15 @@ void DeviceRegistry::UpdateRecord(const DeviceRecord& r) {
   if (GatewayDevice* d = Find(r.device_id)) d->record = r;
 }
 
-ControlResult DeviceRegistry::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
+Result<ControlReply> DeviceRegistry::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
   GatewayDevice* found = Find(id);
-  if (found == nullptr) return {StatusCode::kNotFound, "no such device", 0};
+  if (found == nullptr) return Status(StatusCode::kNotFound, "no such device");
   GatewayDevice& dev = *found;
   if (dev.record.state != DeviceState::kApproved) {
-    return {StatusCode::kFailedPrecondition, "device is not approved", 0};
+    return Status(StatusCode::kFailedPrecondition, "device is not approved");
   }
   if (!dev.session || !dev.endpoint.valid()) {
-    return {StatusCode::kFailedPrecondition, "no session with the device yet: not heard from since approval", 0};
+    return Status(StatusCode::kFailedPrecondition, "no session with the device yet: not heard from since approval");
   }
   if (++last_command_id_ == 0) last_command_id_ = 1;
   downlink_.Clear();
@@ -408,11 +407,11 @@ ControlResult DeviceRegistry::Command(uint64_t id, BoardCommand command, uint32_
   c->set_command_id(last_command_id_);
   c->set_type(command == BoardCommand::kIdentify ? v1::COMMAND_TYPE_IDENTIFY : v1::COMMAND_TYPE_REBOOT);
   c->set_duration_ms(duration_ms);
-  if (!SendDownlink(dev, downlink_)) return {StatusCode::kUnavailable, "sending the command failed", 0};
+  if (!SendDownlink(dev, downlink_)) return Status(StatusCode::kUnavailable, "sending the command failed");
   commands_sent_->Increment();
   spdlog::info("device {:#018x}: command {} {} ({} ms) sent", id, last_command_id_,
                command == BoardCommand::kIdentify ? "identify" : "reboot", duration_ms);
-  ControlResult r;
+  ControlReply r;
   r.command_id = last_command_id_;
   return r;
 }

@@ -75,7 +75,7 @@ class RegistryListener {
 
 class DeviceRegistry {
  public:
-  using Done = std::function<void(ControlResult)>;
+  using Done = std::function<void(Result<ControlReply>)>;
 
   DeviceRegistry(RegistryOptions options, const KeyPair& gateway_key, DatagramTransport& transport,
                  StoreExecutor& store, HistoryBatcher& history, DropCounters& drops,
@@ -107,13 +107,13 @@ class DeviceRegistry {
   bool Accept(GatewayDevice& dev, const ReceivedDatagram& d, const v1::Uplink& up, const Now& now);
 
   // Operator changes. `done(result, changed)`: changed = the device's state or role changed.
-  void Approve(uint64_t id, std::optional<DeviceRole> role, std::function<void(ControlResult, bool)> done);
+  void Approve(uint64_t id, std::optional<DeviceRole> role, std::function<void(Result<ControlReply>, bool)> done);
   void Reject(uint64_t id, Done done);
-  ControlResult Command(uint64_t id, BoardCommand command, uint32_t duration_ms);
+  Result<ControlReply> Command(uint64_t id, BoardCommand command, uint32_t duration_ms);
   void OnCommandAck(const GatewayDevice& dev, const v1::CommandAck& ack);
   // The outcome of an approval RegistryListener::AutoApprove asked for: counted and logged; a board
   // that stays pending is told so.
-  void AutoApproveDone(uint64_t id, const ControlResult& r);
+  void AutoApproveDone(uint64_t id, const Result<ControlReply>& r);
   // Replaces a device's record with what the store returned (ConfigPublisher's acks).
   void UpdateRecord(const DeviceRecord& r);
 
@@ -132,7 +132,7 @@ class DeviceRegistry {
   void OnProof(const PendingHandshake& hs, const FrameHeader& h, size_t payload_size, const PeerAddress& from,
                const Now& now);
   void PendingHelloStored(const DeviceHello& hello, const PendingHandshake& hs, uint64_t proof_counter,
-                          const PeerAddress& from, StoreResult<DeviceUpsert> up);
+                          const PeerAddress& from, Result<DeviceUpsert> up);
   void AfterPendingHello(GatewayDevice& dev, const Now& now);
   void EstablishSession(GatewayDevice& dev, const PendingHandshake& hs, uint64_t proof_counter,
                         const PeerAddress& from);

@@ -35,13 +35,13 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
 
 GatewayCore::~GatewayCore() = default;
 
-StoreStatus GatewayCore::Load(Store& store, const Now& now) {
+Status GatewayCore::Load(Store& store, const Now& now) {
   auto devices = store.ListDevices();
   if (!devices.ok()) return devices.status();
   registry_.Load(std::move(devices).value());
-  if (StoreStatus st = publisher_.Load(store, now); !st.ok()) return st;
+  if (Status st = publisher_.Load(store, now); !st.ok()) return st;
   RefreshMetrics();
-  return StoreStatus::Ok();
+  return Status::Ok();
 }
 
 // ---- events ----
@@ -101,8 +101,8 @@ void GatewayCore::RefreshMetrics() {
 
 void GatewayCore::Control(std::function<void(Done)> op, Done done) {
   control_.Enqueue([this, op = std::move(op), done = std::move(done)](std::function<void()> finished) mutable {
-    op([this, done = std::move(done), finished = std::move(finished)](ControlResult r) {
-      if (r.revision == 0) r.revision = revision();
+    op([this, done = std::move(done), finished = std::move(finished)](Result<ControlReply> r) {
+      if (r.ok() && r->revision == 0) r.value().revision = revision();
       if (done) done(std::move(r));
       finished();
     });
@@ -140,10 +140,10 @@ void GatewayCore::SendCommand(uint64_t id, BoardCommand command, uint32_t durati
 }
 
 void GatewayCore::Approve(uint64_t id, std::optional<DeviceRole> role, Done done) {
-  registry_.Approve(id, role, [this, id, done = std::move(done)](ControlResult r, bool changed) {
+  registry_.Approve(id, role, [this, id, done = std::move(done)](Result<ControlReply> r, bool changed) {
     if (!r.ok() || !changed) return done(std::move(r));
     // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
-    publisher_.DevicesChanged([this, id, done](ControlResult rr) {
+    publisher_.DevicesChanged([this, id, done](Result<ControlReply> rr) {
       if (rr.ok()) {
         if (GatewayDevice* dev = registry_.Find(id)) publisher_.StartPush(*dev, clock_.now());
       }
@@ -153,7 +153,7 @@ void GatewayCore::Approve(uint64_t id, std::optional<DeviceRole> role, Done done
 }
 
 void GatewayCore::Reject(uint64_t id, Done done) {
-  registry_.Reject(id, [this, id, done = std::move(done)](ControlResult r) {
+  registry_.Reject(id, [this, id, done = std::move(done)](Result<ControlReply> r) {
     if (!r.ok()) return done(std::move(r));
     publisher_.Forget(id);
     tracking_.Forget(id);
@@ -169,8 +169,8 @@ void GatewayCore::AutoApprove(uint64_t device_id) {
   Control(
       [this, device_id](Done d) {
         const GatewayDevice* dev = registry_.Find(device_id);
-        if (dev == nullptr || dev->record.state != DeviceState::kPending) return d({});
-        Approve(device_id, dev->hello_role, [this, device_id, d](ControlResult r) {
+        if (dev == nullptr || dev->record.state != DeviceState::kPending) return d(ControlReply{});
+        Approve(device_id, dev->hello_role, [this, device_id, d](Result<ControlReply> r) {
           registry_.AutoApproveDone(device_id, r);
           d(std::move(r));
         });

@@ -52,7 +52,7 @@ struct GatewayCoreOptions {
 
 class GatewayCore final : private RegistryListener {
  public:
-  using Done = std::function<void(ControlResult)>;
+  using Done = std::function<void(Result<ControlReply>)>;
   static constexpr int64_t kSlowTickNs = 200'000'000;  // cross-check ageing, handshake expiry, metrics
 
   GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key, const Clock& clock,
@@ -63,7 +63,7 @@ class GatewayCore final : private RegistryListener {
 
   // Start-up, before any event: devices, site settings, survey and the latest revision from
   // `store` (used directly: nothing else runs yet); a new revision if the site config changed.
-  StoreStatus Load(Store& store, const Now& now);
+  Status Load(Store& store, const Now& now);
 
   void OnDatagram(const ReceivedDatagram& d, const Now& now);
   // Housekeeping due at `now`. Returns the monotonic time of the next thing due (call again by then).

@@ -11,7 +11,7 @@
 // when jobs run, stalls them, slows them, fails them).
 //
 // StoreThen(executor, work, then): `work(Store&) -> R` on the store, `then(R)` on the core thread,
-// where R is a StoreStatus or a StoreResult<T> (anything constructible from a StoreStatus).
+// where R is a Status or a Result<T> (anything constructible from a Status).
 // OnStore(executor, work): `work(Store&)` on the store, nothing back.
 // Ownership: jobs own what their lambdas capture; they must not capture references to the core's
 // state for use in Run (Run is on another thread). Thread-safety: Submit on the core thread only.
@@ -32,7 +32,7 @@ class StoreJob {
   // Store thread.
   virtual void Run(Store& store) = 0;
   // Instead of Run: the executor gives up on this job with `why`.
-  virtual void Fail(const StoreStatus& why) = 0;
+  virtual void Fail(const Status& why) = 0;
   // Core thread, after Run or Fail. Only called if has_completion().
   virtual void Complete() = 0;
   virtual bool has_completion() const = 0;
@@ -52,7 +52,7 @@ class Then final : public StoreJob {
   using R = std::invoke_result_t<W&, Store&>;
   Then(W work, K then) : work_(std::move(work)), then_(std::move(then)) {}
   void Run(Store& store) override { result_.emplace(work_(store)); }
-  void Fail(const StoreStatus& why) override { result_.emplace(R(why)); }
+  void Fail(const Status& why) override { result_.emplace(R(why)); }
   void Complete() override {
     if (result_) then_(std::move(*result_));
   }
@@ -69,7 +69,7 @@ class Fire final : public StoreJob {
  public:
   explicit Fire(W work) : work_(std::move(work)) {}
   void Run(Store& store) override { work_(store); }
-  void Fail(const StoreStatus&) override {}
+  void Fail(const Status&) override {}
   void Complete() override {}
   bool has_completion() const override { return false; }
 

@@ -65,39 +65,25 @@ void Gateway::SetHistoryOptions(uint32_t retention_days, uint32_t batch_ms, uint
 
 uint64_t Gateway::dropped(DropReason r) const { return core_->dropped(r); }
 
-bool Gateway::Start(std::string* error) {
-  if (!ProtocolInit().ok()) {
-    *error = "libsodium cannot initialise";
-    return false;
-  }
+Status Gateway::Start() {
+  if (!ProtocolInit().ok()) return Status(StatusCode::kInternal, "libsodium cannot initialise");
   auto opened = Store::Open(options_.state_dir + "/uwbd.db");
-  if (!opened.ok()) {
-    *error = "store: " + opened.status().ToString();
-    return false;
-  }
+  if (!opened.ok()) return Status(opened.status().code(), "store: " + opened.status().ToString());
   store_ = std::move(opened).value();
 
   if (!options_.survey.empty()) {
     auto rows = LoadSurveyCsvFile(options_.survey);
-    if (!rows.ok()) {
-      *error = "survey: " + rows.status().ToString();
-      return false;
-    }
+    if (!rows.ok()) return Status(rows.status().code(), "survey: " + rows.status().ToString());
     auto report = store_->ImportSurvey(*rows, SurveyImportMode::kAddMissingOnly, "uwbd --survey");
-    if (!report.ok()) {
-      *error = "survey: " + report.status().ToString();
-      return false;
-    }
+    if (!report.ok()) return Status(report.status().code(), "survey: " + report.status().ToString());
     spdlog::info("survey {}: {} anchors added, {} kept as edited", options_.survey, report->added.size(),
                  report->kept_existing.size());
   }
-  if (StoreStatus st = core_->Load(*store_, clock_.now()); !st.ok()) {
-    *error = "store: " + st.ToString();
-    return false;
+  if (Status st = core_->Load(*store_, clock_.now()); !st.ok()) {
+    return Status(st.code(), "store: " + st.ToString());
   }
-  if (!udp_.Open(options_.bind, options_.udp_port, error)) {
-    *error = "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + *error;
-    return false;
+  if (const Status st = udp_.Open(options_.bind, options_.udp_port); !st.ok()) {
+    return Status(st.code(), "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + st.message());
   }
   for (int fd : udp_.fds()) {
     descriptors_.push_back(std::make_unique<boost::asio::posix::stream_descriptor>(io_, fd));
@@ -115,7 +101,7 @@ bool Gateway::Start(std::string* error) {
       io_.get_executor());
   started_ = true;
   thread_ = std::thread([this] { io_.run(); });
-  return true;
+  return Status::Ok();
 }
 
 void Gateway::Stop() {
@@ -180,34 +166,34 @@ void Gateway::ArmTick(int64_t due_mono_ns) {
 
 // ---- GatewayControl ----
 
-std::future<ControlResult> Gateway::Post(std::function<void(GatewayCore&, std::function<void(ControlResult)>)> op) {
-  auto promise = std::make_shared<std::promise<ControlResult>>();
-  std::future<ControlResult> future = promise->get_future();
+std::future<Result<ControlReply>> Gateway::Post(std::function<void(GatewayCore&, std::function<void(Result<ControlReply>)>)> op) {
+  auto promise = std::make_shared<std::promise<Result<ControlReply>>>();
+  std::future<Result<ControlReply>> future = promise->get_future();
   boost::asio::post(io_, [this, promise, op = std::move(op)] {
-    op(*core_, [promise](ControlResult r) { promise->set_value(std::move(r)); });
+    op(*core_, [promise](Result<ControlReply> r) { promise->set_value(std::move(r)); });
   });
   return future;
 }
 
-std::future<ControlResult> Gateway::ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) {
+std::future<Result<ControlReply>> Gateway::ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) {
   return Post([device_id, role](GatewayCore& c, auto done) { c.ApproveDevice(device_id, role, std::move(done)); });
 }
-std::future<ControlResult> Gateway::RejectDevice(uint64_t device_id) {
+std::future<Result<ControlReply>> Gateway::RejectDevice(uint64_t device_id) {
   return Post([device_id](GatewayCore& c, auto done) { c.RejectDevice(device_id, std::move(done)); });
 }
-std::future<ControlResult> Gateway::ChangeSurvey(std::function<StoreStatus(Store&)> change) {
+std::future<Result<ControlReply>> Gateway::ChangeSurvey(std::function<Status(Store&)> change) {
   return Post([change = std::move(change)](GatewayCore& c, auto done) { c.ChangeSurvey(change, std::move(done)); });
 }
-std::future<ControlResult> Gateway::UpsertAnchor(const AnchorEdit& edit) {
+std::future<Result<ControlReply>> Gateway::UpsertAnchor(const AnchorEdit& edit) {
   return Post([edit](GatewayCore& c, auto done) { c.UpsertAnchor(edit, std::move(done)); });
 }
-std::future<ControlResult> Gateway::DeleteAnchor(const std::string& anchor_id) {
+std::future<Result<ControlReply>> Gateway::DeleteAnchor(const std::string& anchor_id) {
   return Post([anchor_id](GatewayCore& c, auto done) { c.DeleteAnchor(anchor_id, std::move(done)); });
 }
-std::future<ControlResult> Gateway::SetSiteSettings(const std::string& json) {
+std::future<Result<ControlReply>> Gateway::SetSiteSettings(const std::string& json) {
   return Post([json](GatewayCore& c, auto done) { c.SetSiteSettings(json, std::move(done)); });
 }
-std::future<ControlResult> Gateway::SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) {
+std::future<Result<ControlReply>> Gateway::SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) {
   return Post([device_id, command, duration_ms](GatewayCore& c, auto done) {
     c.SendCommand(device_id, command, duration_ms, std::move(done));
   });

@@ -69,8 +69,9 @@ class Gateway final : public GatewayControl {
   Gateway& operator=(const Gateway&) = delete;
 
   // Opens the store, merges the survey, loads devices/anchors/settings, makes a config revision if
-  // the site config changed, binds the sockets and starts the threads.
-  bool Start(std::string* error);
+  // the site config changed, binds the sockets and starts the threads. The error names the step
+  // ("store: ...", "survey: ...", "udp 127.0.0.1:7710: ...").
+  Status Start();
   // Stops the threads, flushes and closes the store. Idempotent.
   void Stop();
   uint16_t udp_port() const { return udp_.port(); }
@@ -79,13 +80,13 @@ class Gateway final : public GatewayControl {
                          uint32_t downsample_after_hours);
 
   // GatewayControl
-  std::future<ControlResult> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
-  std::future<ControlResult> RejectDevice(uint64_t device_id) override;
-  std::future<ControlResult> ChangeSurvey(std::function<StoreStatus(Store&)> change) override;
-  std::future<ControlResult> UpsertAnchor(const AnchorEdit& edit) override;
-  std::future<ControlResult> DeleteAnchor(const std::string& anchor_id) override;
-  std::future<ControlResult> SetSiteSettings(const std::string& json) override;
-  std::future<ControlResult> SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) override;
+  std::future<Result<ControlReply>> ApproveDevice(uint64_t device_id, std::optional<DeviceRole> role) override;
+  std::future<Result<ControlReply>> RejectDevice(uint64_t device_id) override;
+  std::future<Result<ControlReply>> ChangeSurvey(std::function<Status(Store&)> change) override;
+  std::future<Result<ControlReply>> UpsertAnchor(const AnchorEdit& edit) override;
+  std::future<Result<ControlReply>> DeleteAnchor(const std::string& anchor_id) override;
+  std::future<Result<ControlReply>> SetSiteSettings(const std::string& json) override;
+  std::future<Result<ControlReply>> SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) override;
 
   // Runs `work` on the store thread with the store (the API's reads and bookkeeping writes that
   // do not affect boards: sites, notes, tokens), after the writes queued before it. Thread-safe;
@@ -114,7 +115,7 @@ class Gateway final : public GatewayControl {
     Gateway& g_;
   };
   // `op(core, done)` on the gateway thread, in the core's control order; the future gets the result.
-  std::future<ControlResult> Post(std::function<void(GatewayCore&, std::function<void(ControlResult)>)> op);
+  std::future<Result<ControlReply>> Post(std::function<void(GatewayCore&, std::function<void(Result<ControlReply>)>)> op);
   void WaitRead(size_t index);
   void Drain(size_t index);
   void ArmTick(int64_t due_mono_ns);

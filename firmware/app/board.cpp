@@ -50,7 +50,7 @@ Status Board::Boot() {
   // 3. Gateway session.
   const int64_t now = hw_.clock->NowNs();
   if (prov_.has_gateway && hw_.udp != nullptr) {
-    (void)hw_.udp->SetGateway(prov_.gateway);
+    if (const Status g = hw_.udp->SetGateway(prov_.gateway); !g.ok()) return g;  // e.g. port 0
     SessionSettings ss;
     ss.device_id = prov_.device_id;
     ss.role = prov_.is_anchor ? uwb_v1_Role_ROLE_ANCHOR : uwb_v1_Role_ROLE_TAG;
@@ -239,12 +239,15 @@ void Board::OnTimer() {
     reboot_at_ns_ = kNever;
     if (factory_reset_) {
       factory_reset_ = false;
-      (void)session_.EraseIdentity();
+      // Ignored: a factory reset is best effort; what could not be erased is still checked (and
+      // refused when invalid) by the Boot() below.
+      session_.EraseIdentity().IgnoreError();
       const std::array<uint8_t, 1> bad{0};
-      (void)config_store_.Save(bad);
-      (void)config_store_.Save(bad);
+      config_store_.Save(bad).IgnoreError();
+      config_store_.Save(bad).IgnoreError();
     }
-    (void)Boot();
+    // Ignored: Boot() fails only for provisioning the first Boot() accepted; nothing to report to.
+    Boot().IgnoreError();
     return;
   }
   if (ranging_deadline_ns_ <= now) {
@@ -281,22 +284,22 @@ void Board::OnWelcome(uint16_t short_address) {
   if (!tag_.ranging().busy()) StartRole();
 }
 
-ConfigVerdict Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
+Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
   const BoardConfig& newest = has_pending_ ? pending_ : config_;
   if (push.revision != 0 && push.revision < newest.revision) {
     ++counters_.configs_refused;
-    return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_STALE, "revision: older than applied"};
+    return Status(StatusCode::kFailedPrecondition, "revision: older than applied");  // STALE
   }
-  if (push.revision != 0 && push.revision == newest.revision) return {};  // retransmission
+  if (push.revision != 0 && push.revision == newest.revision) return Status::Ok();  // retransmission
   BoardConfig next;
-  const ConfigVerdict v = ConfigFromPush(push, BoardConfig{}, &next);
+  const Status v = ConfigFromPush(push, BoardConfig{}, &next);
   if (!v.ok()) {
     ++counters_.configs_refused;
     return v;
   }
   if (!StoreConfig(next).ok()) {
     ++counters_.config_store_errors;
-    return ConfigVerdict{uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED, "storage: write failed"};
+    return Status(StatusCode::kUnavailable, "storage: write failed");  // UNSUPPORTED
   }
   if (prov_.is_anchor || !tag_.ranging().busy()) {
     ApplyConfig(next);
@@ -305,7 +308,7 @@ ConfigVerdict Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     pending_ = next;
     has_pending_ = true;
   }
-  return {};
+  return Status::Ok();
 }
 
 uwb_v1_CommandResult Board::OnCommand(const uwb_v1_Command& command) {

@@ -109,13 +109,13 @@ TEST(GatewayCore, EnrolmentPendingApprovedConfiguredAndDurable) {
 
   auto r = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(kTag, std::nullopt, done); });
   ASSERT_TRUE(r.has_value());
-  ASSERT_TRUE(r->ok()) << r->message;
+  ASSERT_TRUE(r->ok()) << r->status().ToString();
   welcome = g.Take(kTag, Item::kWelcome);
   ASSERT_EQ(welcome.size(), 1u);
   EXPECT_EQ(welcome[0].welcome().result(), v1::ENROLLMENT_RESULT_ACCEPTED);
   EXPECT_EQ(welcome[0].welcome().role(), v1::ROLE_TAG);
   EXPECT_NE(welcome[0].welcome().short_address(), 0u);
-  const int64_t rev = r->revision;
+  const int64_t rev = r->value().revision;
   ASSERT_GT(rev, 0);
   EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{uint32_t(rev)});
   ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(uint32_t(rev)))));
@@ -159,7 +159,7 @@ TEST(GatewayCore, AChangedBoardKeyIsRefusedAndTheEnrolledBoardKeepsItsSession) {
   ASSERT_TRUE(r.has_value() && r->ok());
   const auto cmds = g.Take(kTag, Item::kCommand);
   ASSERT_EQ(cmds.size(), 1u);
-  EXPECT_EQ(cmds[0].command().command_id(), r->command_id);
+  EXPECT_EQ(cmds[0].command().command_id(), r->value().command_id);
 }
 
 TEST(GatewayCore, FramesReplayedAcrossARestartAreNeverHandled) {
@@ -226,8 +226,8 @@ TEST(GatewayCore, PushRetriesWithBackoffOverALossyLinkUntilAcked) {
     return lost++ < 4;
   };
   auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
-  ASSERT_TRUE(r.has_value() && r->ok()) << (r ? r->message : "not done");
-  const uint32_t rev2 = uint32_t(r->revision);
+  ASSERT_TRUE(r.has_value() && r->ok()) << (r ? r->status().ToString() : "not done");
+  const uint32_t rev2 = uint32_t(r->value().revision);
   ASSERT_GT(rev2, rev1);
   std::vector<uint32_t> got;
   for (int i = 0; i < 20 * 100 && got.empty(); ++i) {
@@ -261,7 +261,7 @@ TEST(GatewayCore, AnAckOfARevisionAlreadyReplacedKeepsTheNewOnePushing) {
   const uint32_t rev1 = EnrolAuto(g, tag);
   auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
   ASSERT_TRUE(r.has_value() && r->ok());
-  const uint32_t rev2 = uint32_t(r->revision);
+  const uint32_t rev2 = uint32_t(r->value().revision);
   EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{rev2});
   // The ack of the old revision arrives now.
   ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
@@ -295,8 +295,8 @@ TEST(GatewayCore, AStoreStalledFor10SecondsDelaysDurableWorkButNotIngest) {
   g.Pump();
 
   g.executor->set_stalled(true);
-  std::optional<ControlResult> settings;
-  g.core->SetSiteSettings(R"({"rate_hz":4})", [&](ControlResult r) { settings = r; });
+  std::optional<Result<ControlReply>> settings;
+  g.core->SetSiteSettings(R"({"rate_hz":4})", [&](Result<ControlReply> r) { settings = r; });
   TestBoard late(kTag + 1, 4, site.key.public_key, 0);  // a new board whose Hello needs the store
   g.Attach(late, 2);
   ASSERT_TRUE(late.Send(late.HelloFrame(v1::ROLE_TAG)));
@@ -315,8 +315,8 @@ TEST(GatewayCore, AStoreStalledFor10SecondsDelaysDurableWorkButNotIngest) {
   g.executor->set_stalled(false);
   g.Pump();
   ASSERT_TRUE(settings.has_value());
-  EXPECT_TRUE(settings->ok()) << settings->message;
-  EXPECT_GT(settings->revision, rev1);
+  EXPECT_TRUE(settings->ok()) << settings->status().ToString();
+  EXPECT_GT(settings->value().revision, rev1);
   EXPECT_EQ(g.Take(late.device_id(), Item::kWelcome).size(), 1u);
   g.core->Flush(g.clock().now());
   g.Pump();
@@ -332,7 +332,7 @@ TEST(GatewayCore, AFailedStoreWriteFailsTheChangeAndLosesNothingStored) {
   g.Attach(tag, 1);
 
   // The pending-board write fails: the board is not created, the datagram counted.
-  g.executor->FailNext(1, StoreStatus(StatusCode::kUnavailable, "disk gone"));
+  g.executor->FailNext(1, Status(StatusCode::kUnavailable, "disk gone"));
   ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
   g.Pump();
   EXPECT_EQ(Dropped(g, DropReason::kStoreError), 1);
@@ -344,21 +344,21 @@ TEST(GatewayCore, AFailedStoreWriteFailsTheChangeAndLosesNothingStored) {
   ASSERT_EQ(g.Take(kTag, Item::kWelcome).size(), 1u);
 
   // The approval's write fails: the operator sees the store's error; nothing changed anywhere.
-  g.executor->FailNext(1, StoreStatus(StatusCode::kUnavailable, "disk gone"));
+  g.executor->FailNext(1, Status(StatusCode::kUnavailable, "disk gone"));
   auto r = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(kTag, std::nullopt, done); });
   ASSERT_TRUE(r.has_value());
-  EXPECT_EQ(r->code, StatusCode::kUnavailable);
-  EXPECT_EQ(r->message, "disk gone");
+  EXPECT_EQ(r->status().code(), StatusCode::kUnavailable);
+  EXPECT_STREQ(r->status().message(), "disk gone");
   EXPECT_EQ(g.core->registry().Find(kTag)->record.state, DeviceState::kPending);
   EXPECT_EQ(g.store->GetDevice(kTag)->state, DeviceState::kPending);
   EXPECT_TRUE(g.Take(kTag, Item::kWelcome).empty());
   r = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(kTag, std::nullopt, done); });
-  ASSERT_TRUE(r.has_value() && r->ok()) << r->message;
-  const uint32_t rev = uint32_t(r->revision);
+  ASSERT_TRUE(r.has_value() && r->ok()) << r->status().ToString();
+  const uint32_t rev = uint32_t(r->value().revision);
 
   // Recording the ack fails: the revision is pushed again until an ack is recorded.
   g.received[kTag].clear();
-  g.executor->FailNext(1, StoreStatus(StatusCode::kUnavailable, "disk gone"));
+  g.executor->FailNext(1, Status(StatusCode::kUnavailable, "disk gone"));
   ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev))));
   g.Pump();
   EXPECT_FALSE(g.store->GetDevice(kTag)->acked_revision.has_value());
@@ -370,7 +370,7 @@ TEST(GatewayCore, AFailedStoreWriteFailsTheChangeAndLosesNothingStored) {
   EXPECT_EQ(g.store->GetDevice(kTag)->acked_revision.value_or(0), rev);
 
   // A survey change whose write fails is reported and leaves the revision as it was.
-  g.executor->FailNext(1, StoreStatus(StatusCode::kResourceExhausted, "disk full"));
+  g.executor->FailNext(1, Status(StatusCode::kResourceExhausted, "disk full"));
   AnchorEdit edit;
   edit.id = "A1";
   edit.x_m = 0;
@@ -378,8 +378,8 @@ TEST(GatewayCore, AFailedStoreWriteFailsTheChangeAndLosesNothingStored) {
   edit.z_m = 2;
   r = g.Control([&](GatewayCore& c, auto done) { c.UpsertAnchor(edit, done); });
   ASSERT_TRUE(r.has_value());
-  EXPECT_EQ(r->code, StatusCode::kResourceExhausted);
-  EXPECT_EQ(r->revision, rev);
+  EXPECT_EQ(r->status().code(), StatusCode::kResourceExhausted);
+  EXPECT_EQ(g.core->revision(), rev);  // no new revision
   EXPECT_EQ(g.store->GetAnchor("A1").status().code(), StatusCode::kNotFound);
 }
 
@@ -505,14 +505,14 @@ TEST(GatewayCore, SiteSettingsTheBoardsWouldRefuseAreRefused) {
   const uint32_t rev = EnrolAuto(g, tag);
   auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"report_rate_hz": 5000})", done); });
   ASSERT_TRUE(r.has_value());
-  EXPECT_EQ(r->code, StatusCode::kInvalidArgument);
-  EXPECT_NE(r->message.find("report_rate_hz"), std::string::npos) << r->message;
-  EXPECT_EQ(r->revision, int64_t(rev));
+  EXPECT_EQ(r->status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(r->status().message()).find("report_rate_hz"), std::string::npos) << r->status().ToString();
+  EXPECT_EQ(g.core->revision(), int64_t(rev));
   EXPECT_TRUE(PushedRevisions(g, kTag).empty());
   auto fine = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"report_rate_hz": 5})", done); });
-  ASSERT_TRUE(fine.has_value() && fine->ok()) << fine->message;
-  EXPECT_GT(fine->revision, int64_t(rev));
-  EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{uint32_t(fine->revision)});
+  ASSERT_TRUE(fine.has_value() && fine->ok()) << fine->status().ToString();
+  EXPECT_EQ(fine->value().revision, int64_t(rev) + 1) << "the refused settings made no revision";
+  EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{uint32_t(fine->value().revision)});
 }
 
 }  // namespace

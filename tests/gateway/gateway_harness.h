@@ -103,7 +103,7 @@ class ManualStoreExecutor final : public StoreExecutor {
     return n;
   }
   void set_stalled(bool stalled) { stalled_ = stalled; }
-  void FailNext(size_t n, StoreStatus why) {
+  void FailNext(size_t n, Status why) {
     fail_next_ = n;
     fail_with_ = std::move(why);
   }
@@ -115,7 +115,7 @@ class ManualStoreExecutor final : public StoreExecutor {
   std::deque<std::unique_ptr<StoreJob>> queue_;
   bool stalled_ = false;
   size_t fail_next_ = 0;
-  StoreStatus fail_with_;
+  Status fail_with_;
   size_t ran_ = 0;
 };
 
@@ -131,7 +131,7 @@ class GatewayHarness {
     store = std::move(opened).value();
     executor = std::make_unique<ManualStoreExecutor>(store.get());
     core = std::make_unique<GatewayCore>(options, key, *clock_, net, *executor, metrics, hub);
-    const StoreStatus st = core->Load(*store, clock_->now());
+    const Status st = core->Load(*store, clock_->now());
     EXPECT_TRUE(st.ok()) << st.ToString();
   }
   ~GatewayHarness() {
@@ -225,9 +225,9 @@ class GatewayHarness {
 
   // An operator change; the result once it completed (Pump runs the store), or nullopt.
   template <typename F>
-  std::optional<ControlResult> Control(F call) {
-    auto result = std::make_shared<std::optional<ControlResult>>();
-    call(*core, [result](ControlResult r) { *result = std::move(r); });
+  std::optional<Result<ControlReply>> Control(F call) {
+    auto result = std::make_shared<std::optional<Result<ControlReply>>>();
+    call(*core, [result](Result<ControlReply> r) { *result = std::move(r); });
     Pump();
     return *result;
   }

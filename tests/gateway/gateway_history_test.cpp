@@ -84,8 +84,8 @@ TEST(GatewayHistory, TagPositionsAreStoredAndOldHistoryPrunedAndDownsampled) {
   rig.options.history_downsample_ms = 1000;
   rig.options.history_downsample_after_hours = 24;
   auto g = std::make_unique<Gateway>(rig.options, rig.key, &rig.metrics, &rig.hub);
-  std::string error;
-  ASSERT_TRUE(g->Start(&error)) << error;
+  const Status started = g->Start();
+  ASSERT_TRUE(started.ok()) << started.ToString();
 
   TestBoard tag(kTag, 4, rig.key.public_key, g->udp_port());
   ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));

@@ -31,8 +31,8 @@ namespace {
 
 constexpr uint64_t kTag = 0x7A6;
 
-ControlResult Wait(std::future<ControlResult> f) {
-  if (f.wait_for(std::chrono::seconds(5)) != std::future_status::ready) return {StatusCode::kUnavailable, "timeout", 0};
+Result<ControlReply> Wait(std::future<Result<ControlReply>> f) {
+  if (f.wait_for(std::chrono::seconds(5)) != std::future_status::ready) return Status(StatusCode::kUnavailable, "timeout");
   return f.get();
 }
 
@@ -94,8 +94,8 @@ uint32_t Enroll(TestBoard& tag, const std::vector<uint8_t>& hello) {
 TEST(GatewaySecurity, ReplayedHelloAndProofFromAnotherAddressNeverMoveTheDownlink) {
   GatewayRig rig("uwbd-sec");
   Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
-  std::string error;
-  ASSERT_TRUE(g.Start(&error)) << error;
+  const Status started = g.Start();
+  ASSERT_TRUE(started.ok()) << started.ToString();
 
   TestBoard tag(kTag, 3, rig.key.public_key, g.udp_port());
   const std::vector<uint8_t> captured_hello = tag.HelloFrame(v1::ROLE_TAG);
@@ -115,11 +115,11 @@ TEST(GatewaySecurity, ReplayedHelloAndProofFromAnotherAddressNeverMoveTheDownlin
   const auto to_attacker = attacker.Drain(300);
 
   // Downlink still goes to the board: a command and a new config revision.
-  const ControlResult c = Wait(g.SendCommand(kTag, BoardCommand::kIdentify, 100));
-  ASSERT_TRUE(c.ok()) << c.message;
+  const Result<ControlReply> c = Wait(g.SendCommand(kTag, BoardCommand::kIdentify, 100));
+  ASSERT_TRUE(c.ok()) << c.status().message();
   v1::DownlinkMessage m;
   ASSERT_TRUE(tag.ReceiveItem(v1::DownlinkMessage::kCommand, &m, 2000));
-  EXPECT_EQ(m.command().command_id(), c.command_id);
+  EXPECT_EQ(m.command().command_id(), c->command_id);
   ASSERT_TRUE(Wait(g.SetSiteSettings(R"({"rate_hz": 5})")).ok());
   ASSERT_TRUE(tag.ReceiveItem(v1::DownlinkMessage::kConfigPush, &m, 2000));
   const auto after = attacker.Drain(300);
@@ -151,8 +151,8 @@ TEST(GatewaySecurity, ReplayedHelloAndProofFromAnotherAddressNeverMoveTheDownlin
 TEST(GatewaySecurity, AKnownBoardWithoutASessionIsAskedForAHelloWithASmallerAnswer) {
   GatewayRig rig("uwbd-sec");
   auto g = std::make_unique<Gateway>(rig.options, rig.key, &rig.metrics, &rig.hub);
-  std::string error;
-  ASSERT_TRUE(g->Start(&error)) << error;
+  const Status started = g->Start();
+  ASSERT_TRUE(started.ok()) << started.ToString();
   const uint16_t port = g->udp_port();
   TestBoard tag(kTag, 3, rig.key.public_key, port);
   Enroll(tag, tag.HelloFrame(v1::ROLE_TAG));
@@ -161,7 +161,7 @@ TEST(GatewaySecurity, AKnownBoardWithoutASessionIsAskedForAHelloWithASmallerAnsw
   PositionHub hub2(&metrics2);
   rig.options.udp_port = port;
   g = std::make_unique<Gateway>(rig.options, rig.key, &metrics2, &hub2);
-  ASSERT_TRUE(g->Start(&error)) << error;
+  ASSERT_TRUE(g->Start().ok());
   // The board's frames of the old session open under nothing: it is asked for a Hello, with a
   // datagram smaller than its own (an empty sealed frame, the smallest there is).
   const std::vector<uint8_t> smallest = tag.SealedFrame(v1::Uplink());
@@ -210,8 +210,8 @@ TEST(GatewaySecurity, NoDownlinkKeyNonceRepeatsAcrossRestartsWhateverTheDatabase
     PositionHub hub(&metrics);
     rig.options.udp_port = port;
     Gateway g(rig.options, rig.key, &metrics, &hub);
-    std::string error;
-    ASSERT_TRUE(g.Start(&error)) << error;
+    const Status started = g.Start();
+    ASSERT_TRUE(started.ok()) << started.ToString();
     port = g.udp_port();
     TestBoard board(kTag, 3, rig.key.public_key, port);  // same board, same key pair, new boot
     v1::DownlinkMessage m;

@@ -21,8 +21,8 @@ TEST(GatewayStall, StalledSubscriberDoesNotSlowIngest) {
   GatewayRig rig("uwbd-stall");
   rig.options.rate_limit = RateLimitOptions{1e6, 1e5, 1024};
   Gateway g(rig.options, rig.key, &rig.metrics, &rig.hub);
-  std::string error;
-  ASSERT_TRUE(g.Start(&error)) << error;
+  const Status started = g.Start();
+  ASSERT_TRUE(started.ok()) << started.ToString();
 
   auto stalled = rig.hub.Subscribe({16, nullptr, "stalled"});
   std::atomic<uint64_t> live_count{0};
