@@ -12,9 +12,10 @@ add_custom_command(
   VERBATIM)
 
 # Token and REST-binding pieces that need no gRPC server (unit-testable).
-add_library(uwbd_api_core STATIC token_auth.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
+add_library(uwbd_api_core STATIC token_auth.cpp token_use.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
 target_include_directories(uwbd_api_core PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads)
+target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads
+  PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_api_core)
 
 add_library(uwbd_api STATIC
@@ -27,4 +28,6 @@ target_link_libraries(uwbd_api
 uwb_warnings(uwbd_api)
 
 uwb_add_test(NAME uwbd_api_test SOURCES token_auth_test.cpp rest_binding_test.cpp LIBS uwbd_api_core)
+# Issue 10: tokens' last use, batched; real services on an in-process gRPC channel, real SQLite.
+uwb_add_test(NAME uwbd_api_token_use_test SOURCES token_use_test.cpp LIBS uwbd_api)
 uwb_add_test(NAME uwbd_api_rest_async_test SOURCES rest_async_test.cpp LIBS uwbd_api)

@@ -15,6 +15,7 @@
 #include "daemon/api/api_services.h"
 #include "daemon/api/rest_gateway.h"
 #include "daemon/api/token_auth.h"
+#include "daemon/api/token_use.h"
 #include "daemon/http/http_router.h"
 
 namespace uwb {
@@ -125,11 +126,15 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   store_ptr_ = store_.get();
   tokens_ = std::make_unique<TokenRegistry>();
   if (!BootstrapTokens(settings.state_dir, error)) return false;
+  token_uses_ = std::make_unique<TokenUseRecorder>(store_ptr_, NowMs);
+  token_use_timer_ = std::make_unique<boost::asio::steady_timer>(ctx.io);
+  ArmTokenUseFlush();
 
   ApiDeps deps;
   deps.store = store_ptr_;
   deps.gateway = backend_.gateway ? backend_.gateway() : nullptr;
   deps.tokens = tokens_.get();
+  deps.token_uses = token_uses_.get();
   deps.hub = &ctx.hub;
   services_ = std::make_unique<ApiServices>(deps);
 
@@ -205,7 +210,17 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   return true;
 }
 
+void ApiComponent::ArmTokenUseFlush() {
+  token_use_timer_->expires_after(std::chrono::seconds(5));
+  token_use_timer_->async_wait([this](const boost::system::error_code& ec) {
+    if (ec) return;  // cancelled: Stop()
+    token_uses_->FlushIfDue();
+    ArmTokenUseFlush();
+  });
+}
+
 void ApiComponent::Stop() {
+  if (token_use_timer_) token_use_timer_->cancel();
   if (rest_) rest_->CloseStreams();
   if (services_) services_->positions.Shutdown();
   if (server_) {
@@ -215,6 +230,10 @@ void ApiComponent::Stop() {
   }
   rest_.reset();
   services_.reset();
+  // No call runs any more: the pending last-use times go to the store thread before it drains.
+  if (token_uses_) token_uses_->Flush();
+  token_uses_.reset();
+  token_use_timer_.reset();
   store_.reset();
   store_ptr_ = nullptr;
 }

@@ -5,11 +5,13 @@
 //
 // Start(): store access (ApiBackend::store, else its own Store at <state-dir>/uwbd.db), tokens
 // loaded; with no token at all it creates an admin token, writes it to <state-dir>/admin.token
-// (mode 0600) and logs where it is. TLS: with settings api_tls_cert and api_tls_key (PEM files) the
+// (mode 0600) and logs where it is. Tokens' last use is written at most once a minute
+// (token_use.h): a timer on the daemon's io_context checks every 5 s, Stop() writes what is pending. TLS: with settings api_tls_cert and api_tls_key (PEM files) the
 // gRPC port serves TLS only. /healthz and /metrics stay unauthenticated (daemon.h).
 // Ownership: the backend's pointees must outlive the component. Thread-safety: as Component.
 #pragma once
 
+#include <boost/asio/steady_timer.hpp>
 #include <functional>
 #include <memory>
 #include <string>
@@ -26,6 +28,7 @@ namespace uwb {
 
 class RestGateway;
 class TokenRegistry;
+class TokenUseRecorder;
 class PositionsServiceImpl;
 struct ApiServices;
 
@@ -49,11 +52,14 @@ class ApiComponent final : public Component {
 
  private:
   bool BootstrapTokens(const std::string& state_dir, std::string* error);
+  void ArmTokenUseFlush();
 
   ApiBackend backend_;
   std::unique_ptr<StoreRunner> store_;
   StoreRunner* store_ptr_ = nullptr;
   std::unique_ptr<TokenRegistry> tokens_;
+  std::unique_ptr<TokenUseRecorder> token_uses_;   // last_used_ms, batched (token_use.h)
+  std::unique_ptr<boost::asio::steady_timer> token_use_timer_;  // on the daemon's io thread
   std::unique_ptr<ApiServices> services_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<RestGateway> rest_;

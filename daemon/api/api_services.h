@@ -25,6 +25,7 @@
 
 #include "daemon/api/store_runner.h"
 #include "daemon/api/token_auth.h"
+#include "daemon/api/token_use.h"
 #include "daemon/devices/gateway_control.h"
 #include "daemon/hub/position_hub.h"
 #include "uwb/v1/anchors.grpc.pb.h"
@@ -40,12 +41,14 @@ struct ApiDeps {
   StoreRunner* store = nullptr;       // required
   GatewayControl* gateway = nullptr;  // optional, see above
   TokenRegistry* tokens = nullptr;    // required
+  TokenUseRecorder* token_uses = nullptr;  // optional: Authorize() notes each verified token's use
   PositionHub* hub = nullptr;         // required by WatchPositions
   std::chrono::milliseconds timeout{5000};  // per store / gateway call
   size_t watch_queue = 256;           // hub ring per WatchPositions stream
 };
 
-// OK with *who = "token:<id>(<name>)" when the call's bearer token has at least `need`.
+// OK with *who = "token:<id>(<name>)" when the call's bearer token has at least `need`. A token that
+// verifies counts as used (ApiDeps::token_uses), whatever the outcome of the role check.
 grpc::Status Authorize(const ApiDeps& deps, const grpc::ServerContext* ctx, ApiRole need, std::string* who);
 
 namespace api = ::uwb::v1::api;

@@ -18,6 +18,7 @@ grpc::Status Authorize(const ApiDeps& deps, const grpc::ServerContext* ctx, ApiR
   if (token.empty()) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "authorization is not \"Bearer <token>\"");
   const std::optional<TokenIdentity> id = deps.tokens->Verify(token);
   if (!id) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "unknown or revoked token");
+  if (deps.token_uses != nullptr) deps.token_uses->Note(id->id);
   if (static_cast<int>(id->role) < static_cast<int>(need)) {
     return grpc::Status(grpc::StatusCode::PERMISSION_DENIED,
                         std::string("this call needs the ") + ApiRoleName(need) + " role; token " + id->id +

@@ -163,8 +163,11 @@ class Store {
   StoreStatus AddApiToken(const ApiTokenRecord& token);
   StoreResult<std::vector<ApiTokenRecord>> ListApiTokens();  // ordered by id
   StoreStatus DeleteApiToken(const std::string& id);  // kNotFound when absent
-  // Not synchronous=FULL-critical: a lost last-used time is harmless.
+  // Not synchronous=FULL-critical: a lost last-used time is harmless. last_used_ms only moves
+  // forward; unknown ids (revoked tokens) are skipped.
   StoreStatus TouchApiToken(const std::string& id, int64_t used_at_ms);
+  // The same for many tokens in one transaction (the API's batched write, once a minute at most).
+  StoreStatus TouchApiTokens(const std::vector<ApiTokenUse>& uses);
 
   // ---- position history (batched, see Durability above) ----
   // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is

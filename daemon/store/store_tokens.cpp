@@ -68,12 +68,21 @@ StoreStatus Store::DeleteApiToken(const std::string& id) {
 }
 
 StoreStatus Store::TouchApiToken(const std::string& id, int64_t used_at_ms) {
-  return Guard("touch api token " + id, [&]() -> StoreStatus {
+  return TouchApiTokens({ApiTokenUse{id, used_at_ms}});
+}
+
+StoreStatus Store::TouchApiTokens(const std::vector<ApiTokenUse>& uses) {
+  if (uses.empty()) return StoreStatus::Ok();
+  return Guard("touch " + std::to_string(uses.size()) + " api token(s)", [&]() -> StoreStatus {
     Transaction txn(*db_, Durability::kNormal);
-    auto s = db_->Prepare("UPDATE api_tokens SET last_used_ms = ?2 WHERE id = ?1");
-    s->Bind(1, id);
-    s->Bind(2, used_at_ms);
-    s->Run();
+    auto s = db_->Prepare(
+        "UPDATE api_tokens SET last_used_ms = ?2 WHERE id = ?1 AND (last_used_ms IS NULL OR last_used_ms < ?2)");
+    for (const ApiTokenUse& u : uses) {
+      s->Bind(1, u.id);
+      s->Bind(2, u.used_at_ms);
+      s->Run();
+      s->Reset();
+    }
     txn.Commit();
     return StoreStatus::Ok();
   });

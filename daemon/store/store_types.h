@@ -193,6 +193,12 @@ struct ApiTokenRecord {
   std::optional<int64_t> last_used_ms;
 };
 
+// A token's last use, as the API records it (daemon/api/token_use.h): id and ms since the Unix epoch.
+struct ApiTokenUse {
+  std::string id;
+  int64_t used_at_ms = 0;
+};
+
 // ---- position history ----
 
 enum class PositionSource : uint8_t { kServer = 0, kTag = 1 };

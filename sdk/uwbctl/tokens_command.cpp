@@ -58,9 +58,10 @@ void AddTokensCommand(CLI::App& app, int* exit_code) {
     if (args->api.json) return PrintJson(res);
     std::vector<std::vector<std::string>> rows;
     for (const auto& t : res.tokens()) {
-      rows.push_back({t.id(), t.name(), RoleName(t.role()), std::to_string(t.created_at_ms()), t.created_by()});
+      rows.push_back({t.id(), t.name(), RoleName(t.role()), std::to_string(t.created_at_ms()), t.created_by(),
+                      t.last_used_ms() != 0 ? std::to_string(t.last_used_ms()) : "never"});
     }
-    PrintTable({"ID", "NAME", "ROLE", "CREATED_MS", "CREATED_BY"}, rows);
+    PrintTable({"ID", "NAME", "ROLE", "CREATED_MS", "CREATED_BY", "LAST_USED_MS"}, rows);
   });
 
   CLI::App* revoke = cmd->add_subcommand("revoke", "Revoke a token by id");

@@ -258,6 +258,38 @@ TEST_F(RestApiTest, TokensCreateListRevoke) {
   ExpectError(site_->Admin(V::delete_, "/v1/tokens/" + id), 404, "NOT_FOUND");
 }
 
+// Issue 10: a token's last use reaches the store (batched: at most one write a minute, the rest at
+// shutdown) and the token listing. Its own uwbd, stopped and started again on the same state dir.
+TEST(RestTokenUse, ATokensLastUseIsStoredAndListed) {
+  UwbdSite site;
+  site.Start();
+  const std::string viewer = site.MakeToken("TOKEN_ROLE_VIEWER");
+  ASSERT_FALSE(viewer.empty());
+  const std::string viewer_id = viewer.substr(4, 12);
+  auto wall_ms = [] {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  };
+  const int64_t before = wall_ms();
+  ASSERT_EQ(site.Get("/v1/devices", viewer).status, 200u);
+  const int64_t after = wall_ms();
+  // Within the minute of the last batch the use is pending in memory; shutdown writes it.
+  ASSERT_EQ(site.Stop(), 0) << site.process().output();
+  site.Start();
+  Reply l = site.Admin(V::get, "/v1/tokens");
+  ASSERT_EQ(l.status, 200u) << l.body;
+  bool found = false;
+  for (const auto& t : l.json["tokens"]) {
+    if (t.value("id", "") != viewer_id) continue;
+    found = true;
+    const int64_t used = std::stoll(t.value("last_used_ms", "0"));
+    EXPECT_GE(used, before) << l.body;
+    EXPECT_LE(used, after) << l.body;
+  }
+  EXPECT_TRUE(found) << l.body;
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
+}
+
 TEST_F(RestApiTest, WatchStreamNeedsATokenAndSurvivesClientsThatLeave) {
   unsigned status = 0;
   std::string body;
