@@ -1,6 +1,13 @@
 # daemon/api: uwbd's public API (issue 5): gRPC services, REST/JSON + WebSocket mapping derived from
 # the google.api.http annotations, OpenAPI served at /openapi.json, bearer-token access control.
 find_package(gRPC CONFIG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Board ids in the JSON mapping ("0x" + 16 hex digits; board_id.h); also used by uwbctl.
+add_library(uwb_board_id STATIC board_id.cpp)
+target_include_directories(uwb_board_id PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_board_id PUBLIC uwb_proto_api PRIVATE nlohmann_json::nlohmann_json)
+uwb_warnings(uwb_board_id)
 
 # The generated OpenAPI description, embedded at build time.
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp)
@@ -14,7 +21,7 @@ add_custom_command(
 # Token and REST-binding pieces that need no gRPC server (unit-testable).
 add_library(uwbd_api_core STATIC token_auth.cpp token_use.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
 target_include_directories(uwbd_api_core PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads
+target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwb_board_id uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads
   PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_api_core)
 

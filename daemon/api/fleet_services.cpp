@@ -4,6 +4,7 @@
 #include "core/protocol/session_keys.h"
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
+#include "daemon/api/board_id.h"
 #include "daemon/configpush/site_config.h"
 #include "daemon/devices/short_address.h"
 
@@ -125,7 +126,7 @@ grpc::Status DevicesServiceImpl::ApproveDevice(grpc::ServerContext* ctx, const a
     auto dev = s.GetDevice(id);
     if (!dev.ok()) return dev.status();
     if (dev.value().state == DeviceState::kApproved) {
-      return StoreStatus(StatusCode::kFailedPrecondition, "device " + std::to_string(id) + " is already approved");
+      return StoreStatus(StatusCode::kFailedPrecondition, "device " + BoardIdText(id) + " is already approved");
     }
     auto all = s.ListDevices(DeviceState::kApproved);
     if (!all.ok()) return all.status();

@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdlib>
 
+#include "daemon/api/board_id.h"
 #include "daemon/api/json_keys.h"
 #include "google/api/annotations.pb.h"
 
@@ -270,6 +271,22 @@ bool SetFieldFromText(Message* msg, std::string_view field_path, std::string_vie
   const FieldDescriptor* f = nullptr;
   if (!Resolve(msg->GetDescriptor(), field_path, msg, &owner, &f, error)) return false;
   const std::string name(field_path);
+  if (IsBoardIdField(f)) {  // uint64, repeated uint64 or UInt64Value: hex or decimal
+    uint64_t v = 0;
+    if (!ParseBoardId(text, &v)) {
+      const std::string shown = text.size() > 64 ? std::string(text.substr(0, 64)) + "..." : std::string(text);
+      *error = "field '" + name + "': '" + shown + "' is not " + kBoardIdForms;
+      return false;
+    }
+    const Reflection* r = owner->GetReflection();
+    if (f->type() == FieldDescriptor::TYPE_MESSAGE) {
+      Message* w = r->MutableMessage(owner, f);
+      w->GetReflection()->SetUInt64(w, w->GetDescriptor()->FindFieldByName("value"), v);
+    } else {
+      f->is_repeated() ? r->AddUInt64(owner, f, v) : r->SetUInt64(owner, f, v);
+    }
+    return true;
+  }
   if (f->type() == FieldDescriptor::TYPE_MESSAGE) {
     if (f->is_repeated() || !IsWrapper(f->message_type())) {
       *error = "field '" + name + "' cannot be set from a path or query parameter";
@@ -377,9 +394,15 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
       const FieldDescriptor* f = msg->GetDescriptor()->FindFieldByName(route.body);
       target = msg->GetReflection()->MutableMessage(msg, f);
     }
+    std::string decimal_ids;  // board ids in hex -> decimal, which the protobuf parser takes
+    std::string id_error;
+    if (!BoardIdsToDecimal(body, target->GetDescriptor(), &decimal_ids, &id_error)) {
+      *error = "request body: " + id_error;
+      return false;
+    }
     google::protobuf::util::JsonParseOptions opts;
     opts.ignore_unknown_fields = false;
-    const auto st = google::protobuf::util::JsonStringToMessage(body, target, opts);
+    const auto st = google::protobuf::util::JsonStringToMessage(decimal_ids, target, opts);
     if (!st.ok()) {
       *error = "request body: " + std::string(st.message());
       return false;
@@ -446,13 +469,6 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
   return true;
 }
 
-std::string MessageToRestJson(const Message& msg) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions opts;
-  opts.preserve_proto_field_names = true;
-  opts.always_print_primitive_fields = true;
-  if (!google::protobuf::util::MessageToJsonString(msg, &out, opts).ok()) return "{}";
-  return out;
-}
+std::string MessageToRestJson(const Message& msg) { return ApiMessageToJson(msg); }
 
 }  // namespace uwb

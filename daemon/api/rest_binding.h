@@ -65,7 +65,8 @@ bool BindRequest(const RestRoute& route, const std::vector<std::pair<std::string
                  std::string_view query, std::string_view body, google::protobuf::Message* msg, std::string* error,
                  const std::vector<std::string>& skip_query = {});
 
-// JSON of a message as the REST mapping prints it: proto field names, defaults printed.
+// JSON of a message as the REST mapping prints it: proto field names, defaults printed, board ids
+// as "0x" + 16 hex digits (board_id.h; path, query and body take them in hex or decimal).
 std::string MessageToRestJson(const google::protobuf::Message& msg);
 
 }  // namespace uwb

@@ -1,5 +1,6 @@
 #include "daemon/api/rest_binding.h"
 
+#include "daemon/api/board_id.h"
 #include "daemon/api/json_keys.h"
 
 #include <google/protobuf/descriptor.h>
@@ -230,8 +231,62 @@ TEST(RestBinding, RestJsonUsesProtoNamesAndPrintsDefaults) {
   a.set_id("A1");
   a.set_device_id(5);
   const std::string json = MessageToRestJson(a);
-  EXPECT_NE(json.find("\"device_id\":\"5\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"device_id\":\"0x0000000000000005\""), std::string::npos) << json;
   EXPECT_NE(json.find("\"x_m\":0"), std::string::npos) << json;
+}
+
+// Issue 10: one form for board ids in JSON ("0x" + 16 lower-case hex digits), both forms on input.
+TEST(RestBinding, BoardIdsPrintAsHexAndBindFromHexOrDecimal) {
+  uint64_t v = 0;
+  EXPECT_TRUE(ParseBoardId("0xdeca000000000001", &v));
+  EXPECT_EQ(v, 0xdeca000000000001ull);
+  EXPECT_TRUE(ParseBoardId("16053643821715554305", &v));
+  EXPECT_EQ(v, 0xdeca000000000001ull);
+  EXPECT_TRUE(ParseBoardId("0XAB", &v));
+  EXPECT_EQ(v, 0xabull);
+  for (const char* bad : {"", "0x", "-1", "+1", "0x1g", "12ab", "18446744073709551616", "0x10000000000000000", " 1"}) {
+    EXPECT_FALSE(ParseBoardId(bad, &v)) << bad;
+  }
+  EXPECT_EQ(BoardIdText(0xdeca000000000001ull), "0xdeca000000000001");
+  EXPECT_EQ(BoardIdText(1), "0x0000000000000001");
+
+  api::PositionUpdate u;  // nested and repeated board ids; other uint64 (dropped_before) stay decimal
+  u.set_tag_id(0xdeca000000000001ull);
+  u.add_measurements()->set_anchor_device_id(0xdeca000000000002ull);
+  u.set_dropped_before(12);
+  const std::string json = MessageToRestJson(u);
+  EXPECT_NE(json.find("\"tag_id\":\"0xdeca000000000001\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"anchor_device_id\":\"0xdeca000000000002\""), std::string::npos) << json;
+  EXPECT_NE(json.find("\"dropped_before\":\"12\""), std::string::npos) << json;
+
+  const auto* watch = Method("uwb.v1.api.PositionsService.WatchPositions");
+  std::vector<RestRoute> routes;
+  std::string error;
+  ASSERT_TRUE(ParseRoutes(watch, &routes, &error)) << error;
+  api::WatchPositionsRequest w;
+  ASSERT_TRUE(BindRequest(routes[0], {}, "tag_ids=0xdeca000000000001&tag_ids=16053643821715554306&tag_ids=0X3", "", &w,
+                          &error)) << error;
+  ASSERT_EQ(w.tag_ids_size(), 3);
+  EXPECT_EQ(w.tag_ids(0), 0xdeca000000000001ull);
+  EXPECT_EQ(w.tag_ids(1), 0xdeca000000000002ull);
+  EXPECT_EQ(w.tag_ids(2), 3u);
+  api::WatchPositionsRequest w2;
+  EXPECT_FALSE(BindRequest(routes[0], {}, "tag_ids=0xzz", "", &w2, &error));
+  EXPECT_NE(error.find("tag_ids"), std::string::npos) << error;
+
+  const auto* update = Method("uwb.v1.api.AnchorsService.UpdateAnchor");
+  routes.clear();
+  ASSERT_TRUE(ParseRoutes(update, &routes, &error)) << error;
+  auto match = routes[0].Match("/v1/anchors/A1");
+  ASSERT_TRUE(match.has_value());
+  api::UpdateAnchorRequest up;  // a wrapper-typed board id in the body, JSON name, hex
+  ASSERT_TRUE(BindRequest(routes[0], *match, "", R"({"deviceId": "0xDECA000000000001", "x_m": 1.5})", &up, &error))
+      << error;
+  EXPECT_EQ(up.device_id().value(), 0xdeca000000000001ull);
+  EXPECT_EQ(up.x_m().value(), 1.5);
+  api::UpdateAnchorRequest up2;
+  EXPECT_FALSE(BindRequest(routes[0], *match, "", R"({"device_id": "0x12345678901234567"})", &up2, &error));
+  EXPECT_NE(error.find("device_id"), std::string::npos) << error;
 }
 
 }  // namespace

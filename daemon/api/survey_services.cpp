@@ -4,6 +4,7 @@
 
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
+#include "daemon/api/board_id.h"
 #include "core/geometry/anchor_limits.h"
 #include "daemon/store/survey_csv.h"
 #include "daemon/store/validation.h"
@@ -371,7 +372,7 @@ grpc::Status AnchorsServiceImpl::ExportAnchors(grpc::ServerContext* ctx, const a
     row->set_antenna_delay_ticks(f.antenna_delay_ticks);
     row->set_device_id(f.device_id.value_or(0));
     csv += f.id + "," + CsvNumber(f.x_m) + "," + CsvNumber(f.y_m) + "," + CsvNumber(f.z_m) + "," +
-           std::to_string(f.antenna_delay_ticks) + "," + (f.device_id ? std::to_string(*f.device_id) : "") + "\n";
+           std::to_string(f.antenna_delay_ticks) + "," + (f.device_id ? BoardIdText(*f.device_id) : "") + "\n";
   }
   out->set_csv(std::move(csv));
   return grpc::Status::OK;

@@ -132,7 +132,7 @@ TEST_F(RestApiTest, BadJsonUnknownFieldsWrongTypesAndMissingFields) {
   ExpectError(site_->Admin(V::get, "/v1/positions?tag_id=abc"), 400, "INVALID_ARGUMENT", "tag_id");
   ExpectError(site_->Admin(V::get, "/v1/positions?colour=red"), 400, "INVALID_ARGUMENT", "colour");
   ExpectError(site_->Admin(V::get, "/v1/positions"), 400, "INVALID_ARGUMENT", "tag_id");
-  ExpectError(site_->Admin(V::get, "/v1/devices/0x12"), 400, "INVALID_ARGUMENT", "id");
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x12zz"), 400, "INVALID_ARGUMENT", "id");
   ExpectError(site_->Admin(V::get, "/v1/anchors", "{}"), 400, "INVALID_ARGUMENT", "no request body");
 }
 
@@ -188,6 +188,54 @@ TEST_F(RestApiTest, DevicesRoutes) {
   ExpectError(site_->Admin(V::post, "/v1/devices/77:reboot"), 404, "NOT_FOUND");
   ExpectError(site_->Admin(V::post, "/v1/devices/77:setRole", "{}"), 400, "INVALID_ARGUMENT", "role");
   ExpectError(site_->Admin(V::post, "/v1/devices/77:frobnicate"), 404, "NOT_FOUND");
+}
+
+// Issue 10: board ids have one form on every public surface, "0x" + 16 lower-case hex digits; input
+// takes that form (any case, fewer digits) or decimal, in paths, queries and bodies.
+TEST_F(RestApiTest, BoardIdsAreHexInResponsesAndEitherFormOnInput) {
+  const std::string hex = "0xdeca000000000001";
+  const std::string decimal = "16053643821715554305";  // the same id
+  Reply a = site_->Admin(V::post, "/v1/anchors", R"({"id":"H1","x_m":1,"y_m":1,"z_m":1,"device_id":")" + hex + "\"}");
+  ASSERT_EQ(a.status, 200u) << a.body;
+  EXPECT_EQ(a.json["anchor"]["device_id"], hex) << a.body;
+  // 16053643821715554306 = 0xdeca000000000002, as a decimal string.
+  Reply b = site_->Admin(V::post, "/v1/anchors", R"({"id":"H2","x_m":2,"y_m":1,"z_m":1,"device_id":"16053643821715554306"})");
+  ASSERT_EQ(b.status, 200u) << b.body;
+  EXPECT_EQ(b.json["anchor"]["device_id"], "0xdeca000000000002") << b.body;
+  Reply c = site_->Admin(V::patch, "/v1/anchors/H2", R"({"device_id": "0XDECA00000000000F"})");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  EXPECT_EQ(c.json["anchor"]["device_id"], "0xdeca00000000000f") << c.body;
+  Reply d = site_->Admin(V::patch, "/v1/anchors/H2", R"({"device_id": 0})");  // a JSON number; 0 clears
+  ASSERT_EQ(d.status, 200u) << d.body;
+  EXPECT_EQ(d.json["anchor"]["device_id"], "0x0000000000000000") << d.body;
+  Reply g = site_->Admin(V::get, "/v1/anchors/H1");
+  EXPECT_EQ(g.json["device_id"], hex) << g.body;
+  Reply l = site_->Admin(V::get, "/v1/anchors");
+  EXPECT_NE(l.body.find("\"device_id\":\"" + hex + "\""), std::string::npos) << l.body;
+  EXPECT_EQ(l.body.find(decimal), std::string::npos) << l.body;
+  Reply e = site_->Admin(V::get, "/v1/anchors:export");
+  ASSERT_EQ(e.status, 200u) << e.body;
+  EXPECT_NE(e.json.value("csv", "").find("H1,1,1,1,16385," + hex), std::string::npos) << e.body;
+  bool row = false;
+  for (const auto& r : e.json["rows"]) row = row || (r.value("id", "") == "H1" && r.value("device_id", "") == hex);
+  EXPECT_TRUE(row) << e.body;
+  // Paths and queries: hex (any case, short) and decimal name the same board.
+  for (const std::string& id : {hex, std::string("0xDECA000000000001"), decimal}) {
+    Reply r = site_->Admin(V::get, "/v1/devices/" + id);
+    ExpectError(r, 404, "NOT_FOUND", hex);
+    EXPECT_EQ(site_->Admin(V::get, "/v1/positions?tag_id=" + id + "&limit=1").status, 200u) << id;
+  }
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x1"), 404, "NOT_FOUND", "0x0000000000000001");
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x" + std::string(17, '1')), 400, "INVALID_ARGUMENT", "board id");
+  ExpectError(site_->Admin(V::get, "/v1/devices/18446744073709551616"), 400, "INVALID_ARGUMENT", "board id");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"H3","x_m":1,"y_m":1,"z_m":1,"device_id":"0xfoo"})"), 400,
+              "INVALID_ARGUMENT", "device_id");
+  ExpectError(site_->Admin(V::post, "/v1/anchors:import", R"({"rows":[{"id":"H4"},{"id":"H5","device_id":"12ab"}]})"),
+              400, "INVALID_ARGUMENT", "rows[1].device_id");
+  EXPECT_EQ(site_->Admin(V::get, "/v1/anchors/H3").status, 404u);  // nothing stored
+  EXPECT_EQ(site_->Admin(V::get, "/v1/anchors/H4").status, 404u);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/H1").status, 200u);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/H2").status, 200u);
 }
 
 TEST_F(RestApiTest, PositionsRoutes) {

@@ -1,0 +1,150 @@
+#include "daemon/api/board_id.h"
+
+#include <google/protobuf/util/json_util.h>
+
+#include <charconv>
+#include <cstdio>
+#include <nlohmann/json.hpp>
+
+#include "uwb/v1/common.pb.h"
+
+namespace uwb {
+namespace {
+
+using google::protobuf::Descriptor;
+using google::protobuf::FieldDescriptor;
+using Json = nlohmann::ordered_json;
+
+bool IsWellKnown(const Descriptor* d) { return d->full_name().rfind("google.protobuf.", 0) == 0; }
+
+// The field of `d` a JSON member names (proto or JSON name); null if none.
+const FieldDescriptor* FieldOf(const Descriptor* d, const std::string& key) {
+  if (const FieldDescriptor* f = d->FindFieldByName(key)) return f;
+  for (int i = 0; i < d->field_count(); ++i) {
+    if (d->field(i)->json_name() == key) return d->field(i);
+  }
+  return nullptr;
+}
+
+// Visits every board-id value (string or number; not null) of `j`, a JSON object of message `d`.
+// visit(value, path) returns false to stop; Walk returns false then.
+template <typename F>
+bool Walk(Json& j, const Descriptor* d, const std::string& path, F& visit) {
+  if (!j.is_object() || IsWellKnown(d)) return true;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    const FieldDescriptor* f = FieldOf(d, it.key());
+    if (f == nullptr) continue;
+    const std::string at = path.empty() ? it.key() : path + "." + it.key();
+    Json& v = it.value();
+    if (f->is_map()) {
+      const FieldDescriptor* value = f->message_type()->map_value();
+      if (value->cpp_type() != FieldDescriptor::CPPTYPE_MESSAGE || !v.is_object()) continue;
+      for (auto m = v.begin(); m != v.end(); ++m) {
+        if (!Walk(m.value(), value->message_type(), at + "." + m.key(), visit)) return false;
+      }
+      continue;
+    }
+    const bool id = IsBoardIdField(f);
+    const bool message = f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE && !id;
+    if (!id && !message) continue;
+    auto one = [&](Json& e, const std::string& p) {
+      if (message) return Walk(e, f->message_type(), p, visit);
+      return e.is_null() || visit(e, p);
+    };
+    if (f->is_repeated() && v.is_array()) {
+      for (size_t i = 0; i < v.size(); ++i) {
+        if (!one(v[i], at + "[" + std::to_string(i) + "]")) return false;
+      }
+    } else if (!one(v, at)) {
+      return false;
+    }
+  }
+  return true;
+}
+
+}  // namespace
+
+std::string BoardIdText(uint64_t id) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(id));
+  return buf;
+}
+
+bool ParseBoardId(std::string_view s, uint64_t* id) {
+  int base = 10;
+  if (s.size() > 2 && s[0] == '0' && (s[1] == 'x' || s[1] == 'X')) {
+    s.remove_prefix(2);
+    if (s.size() > 16) return false;
+    base = 16;
+  }
+  if (s.empty()) return false;
+  for (char c : s) {
+    const bool digit = c >= '0' && c <= '9';
+    const bool hex = (c >= 'a' && c <= 'f') || (c >= 'A' && c <= 'F');
+    if (!digit && !(base == 16 && hex)) return false;
+  }
+  uint64_t v = 0;
+  const auto r = std::from_chars(s.data(), s.data() + s.size(), v, base);
+  if (r.ec != std::errc() || r.ptr != s.data() + s.size()) return false;
+  *id = v;
+  return true;
+}
+
+bool IsBoardIdField(const FieldDescriptor* f) {
+  return f != nullptr && f->options().GetExtension(::uwb::v1::api::board_id);
+}
+
+std::string ApiMessageToJson(const google::protobuf::Message& msg) {
+  std::string out;
+  google::protobuf::util::JsonPrintOptions opts;
+  opts.preserve_proto_field_names = true;
+  opts.always_print_primitive_fields = true;
+  if (!google::protobuf::util::MessageToJsonString(msg, &out, opts).ok()) return "{}";
+  Json j = Json::parse(out, nullptr, false);
+  if (j.is_discarded()) return out;
+  bool changed = false;
+  auto to_hex = [&changed](Json& v, const std::string&) {
+    uint64_t id = 0;
+    if (v.is_string() && ParseBoardId(v.get<std::string>(), &id)) {
+      v = BoardIdText(id);
+      changed = true;
+    } else if (v.is_number_unsigned()) {
+      v = BoardIdText(v.get<uint64_t>());
+      changed = true;
+    }
+    return true;
+  };
+  Walk(j, msg.GetDescriptor(), "", to_hex);
+  return changed ? j.dump(-1, ' ', false, Json::error_handler_t::replace) : out;
+}
+
+bool BoardIdsToDecimal(std::string_view json, const Descriptor* type, std::string* out, std::string* error) {
+  *out = std::string(json);
+  Json j = Json::parse(json.begin(), json.end(), nullptr, false);
+  if (j.is_discarded()) return true;  // also number overflow (1e400): the protobuf parser reports it
+  bool changed = false;
+  std::string bad;
+  auto to_decimal = [&](Json& v, const std::string& path) {
+    if (!v.is_string()) return true;  // numbers: the protobuf parser checks them
+    const std::string text = v.get<std::string>();
+    uint64_t id = 0;
+    if (!ParseBoardId(text, &id)) {
+      const std::string shown = text.size() > 40 ? text.substr(0, 40) + "..." : text;
+      bad = path + ": \"" + shown + "\" is not " + kBoardIdForms;
+      return false;
+    }
+    if (text.size() > 1 && (text[1] == 'x' || text[1] == 'X')) {
+      v = std::to_string(id);
+      changed = true;
+    }
+    return true;
+  };
+  if (!Walk(j, type, "", to_decimal)) {
+    *error = bad;
+    return false;
+  }
+  if (changed) *out = j.dump(-1, ' ', false, Json::error_handler_t::replace);
+  return true;
+}
+
+}  // namespace uwb
