@@ -17,5 +17,5 @@ uwb_add_test(NAME sdk_replay_test
 # uwbctl: one file per subcommand.
 add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp
   api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp)
-target_link_libraries(uwbctl PRIVATE uwb_replay CLI11::CLI11 uwb_client)
+target_link_libraries(uwbctl PRIVATE uwb_replay CLI11::CLI11 uwb_client uwb_board_id)
 uwb_warnings(uwbctl)

@@ -22,7 +22,7 @@ struct AnchorArgs {
 
 std::vector<std::string> Row(const api::Anchor& a) {
   return {a.id(), FormatNumber(a.x_m()), FormatNumber(a.y_m()), FormatNumber(a.z_m()),
-          std::to_string(a.antenna_delay_ticks()), a.device_id() ? std::to_string(a.device_id()) : "-",
+          std::to_string(a.antenna_delay_ticks()), a.device_id() ? BoardIdText(a.device_id()) : "-",
           std::to_string(a.version()), a.notes()};
 }
 
@@ -57,7 +57,7 @@ void AddAnchorsCommand(CLI::App& app, int* exit_code) {
   add->add_option("y", args->y, "y, m")->required();
   add->add_option("z", args->z, "z, m")->required();
   add->add_option("--antenna-delay", args->antenna_delay, "DW3000 ticks (default 16385)");
-  add->add_option("--device", args->device, "id of the board at this anchor");
+  add->add_option("--device", args->device, "id of the board at this anchor (0x hex or decimal)")->transform(BoardIdArg());
   add->add_option("--notes", args->notes, "free text");
   add->add_option("--method", args->method, "how it was surveyed");
   add->callback([args, exit_code] {
@@ -87,7 +87,7 @@ void AddAnchorsCommand(CLI::App& app, int* exit_code) {
   auto* oy = set->add_option("--y", args->y, "y, m");
   auto* oz = set->add_option("--z", args->z, "z, m");
   auto* od = set->add_option("--antenna-delay", args->antenna_delay, "DW3000 ticks");
-  auto* odev = set->add_option("--device", args->device, "board id (0: none)");
+  auto* odev = set->add_option("--device", args->device, "board id, 0x hex or decimal (0: none)")->transform(BoardIdArg());
   auto* on = set->add_option("--notes", args->notes, "free text");
   set->add_option("--expected-version", args->expected_version, "fail unless the anchor is at this version");
   set->callback([args, exit_code, ox, oy, oz, od, odev, on] {

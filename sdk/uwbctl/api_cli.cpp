@@ -77,13 +77,17 @@ int ReportStatus(const std::string& what, const grpc::Status& st) {
   return ExitCodeOf(st);
 }
 
-void PrintJson(const google::protobuf::Message& m) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions opts;
-  opts.preserve_proto_field_names = true;
-  opts.always_print_primitive_fields = true;
-  (void)google::protobuf::util::MessageToJsonString(m, &out, opts);
-  std::cout << out << "\n";
+void PrintJson(const google::protobuf::Message& m) { std::cout << ApiMessageToJson(m) << "\n"; }
+
+CLI::Validator BoardIdArg() {
+  return CLI::Validator(
+      [](std::string& text) {
+        uint64_t id = 0;
+        if (!ParseBoardId(text, &id)) return "'" + text + "' is not " + kBoardIdForms;
+        text = std::to_string(id);  // what the uint64 option then reads
+        return std::string();
+      },
+      "BOARD_ID");
 }
 
 void PrintTable(const std::vector<std::string>& header, const std::vector<std::vector<std::string>>& rows) {

@@ -20,6 +20,7 @@
 #include <string>
 #include <vector>
 
+#include "daemon/api/board_id.h"
 #include "sdk/uwbctl/replay_command.h"
 #include "uwb_client/client.h"
 
@@ -48,11 +49,14 @@ std::unique_ptr<client::Client> ConnectClient(const ApiCliOptions& opts, int* ex
 // Prints "uwbctl: <what>: <CODE>: <message>" to stderr and returns the exit code of the status.
 int ReportStatus(const std::string& what, const grpc::Status& st);
 int ExitCodeOf(const grpc::Status& st);
-// The message as JSON (proto field names), one document, newline-terminated.
+// The message as JSON (proto field names, board ids as "0x" + 16 hex digits, as the REST API prints
+// it), one document, newline-terminated.
 void PrintJson(const google::protobuf::Message& m);
 // A left-aligned text table with a header row.
 void PrintTable(const std::vector<std::string>& header, const std::vector<std::vector<std::string>>& rows);
 std::string FormatNumber(double v, int decimals = 3);
+// For a uint64 option holding a board id: takes "0x" + 1..16 hex digits or decimal (board_id.h).
+CLI::Validator BoardIdArg();
 
 void AddAnchorsCommand(CLI::App& app, int* exit_code);
 void AddDevicesCommand(CLI::App& app, int* exit_code);

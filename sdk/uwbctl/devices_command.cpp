@@ -29,7 +29,7 @@ std::string RoleName(api::Role r) {
 }
 
 std::vector<std::string> Row(const api::Device& d) {
-  return {std::to_string(d.id()), StateName(d.state()), RoleName(d.role()), d.key_fingerprint(),
+  return {BoardIdText(d.id()), StateName(d.state()), RoleName(d.role()), d.key_fingerprint(),
           d.has_short_address() ? std::to_string(d.short_address()) : "-", d.firmware_version(),
           std::to_string(d.acked_revision())};
 }
@@ -65,7 +65,7 @@ void AddDevicesCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* approve = cmd->add_subcommand("approve", "Approve a pending board");
   AddApiFlags(approve, &args->api);
-  approve->add_option("id", args->id, "device id")->required();
+  approve->add_option("id", args->id, "device id (0x hex or decimal)")->required()->transform(BoardIdArg());
   approve->add_option("--role", args->role, "tag|anchor (default: what the board asked for)")
       ->check(CLI::IsMember({"tag", "anchor"}));
   approve->callback([args, exit_code] {
@@ -84,7 +84,7 @@ void AddDevicesCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* reject = cmd->add_subcommand("reject", "Reject a board (also an approved one)");
   AddApiFlags(reject, &args->api);
-  reject->add_option("id", args->id, "device id")->required();
+  reject->add_option("id", args->id, "device id (0x hex or decimal)")->required()->transform(BoardIdArg());
   reject->callback([args, exit_code] {
     auto c = ConnectClient(args->api, exit_code);
     if (!c) return;
@@ -99,7 +99,7 @@ void AddDevicesCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* identify = cmd->add_subcommand("identify", "Make a board blink its LED");
   AddApiFlags(identify, &args->api);
-  identify->add_option("id", args->id, "device id")->required();
+  identify->add_option("id", args->id, "device id (0x hex or decimal)")->required()->transform(BoardIdArg());
   identify->add_option("--duration-ms", args->duration_ms, "how long (default 5000)");
   identify->callback([args, exit_code] {
     auto c = ConnectClient(args->api, exit_code);

@@ -29,7 +29,7 @@ void AddPositionsCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* watch = cmd->add_subcommand("watch", "Print live position updates (reconnects automatically)");
   AddApiFlags(watch, &args->api);
-  watch->add_option("--tag", args->tags, "only these tag ids (repeatable)");
+  watch->add_option("--tag", args->tags, "only these tag ids (repeatable; 0x hex or decimal)")->transform(BoardIdArg());
   watch->add_option("--count", args->count, "stop after N updates");
   watch->callback([args, exit_code] {
     auto c = ConnectClient(args->api, exit_code);
@@ -50,7 +50,7 @@ void AddPositionsCommand(CLI::App& app, int* exit_code) {
             PrintJson(u);
           } else {
             const auto& p = u.server().position();
-            std::cout << u.tag_id() << "  t=" << u.t_ns() << "  server=" << FormatNumber(p.x_m()) << ","
+            std::cout << BoardIdText(u.tag_id()) << "  t=" << u.t_ns() << "  server=" << FormatNumber(p.x_m()) << ","
                       << FormatNumber(p.y_m()) << "," << FormatNumber(p.z_m())
                       << "  discrepancy_m=" << FormatNumber(u.discrepancy_m()) << std::endl;
           }
@@ -75,7 +75,7 @@ void AddPositionsCommand(CLI::App& app, int* exit_code) {
 
   CLI::App* history = cmd->add_subcommand("history", "Stored positions of one tag");
   AddApiFlags(history, &args->api);
-  history->add_option("tag", args->tag, "tag id")->required();
+  history->add_option("tag", args->tag, "tag id (0x hex or decimal)")->required()->transform(BoardIdArg());
   history->add_option("--start-ns", args->start_ns, "from (ns since the epoch, inclusive)");
   history->add_option("--end-ns", args->end_ns, "to (exclusive; default now)");
   history->add_option("--limit", args->limit, "at most N samples (default 1000)");

@@ -256,5 +256,48 @@ TEST(Uwbctl, SubcommandsTablesJsonAndExitCodes) {
   EXPECT_EQ(site.Stop(), 0);
 }
 
+// Issue 10: uwbctl shows board ids as "0x" + 16 hex digits (tables, --json, CSV export) and takes
+// them in hex or decimal.
+TEST(Uwbctl, BoardIdsAreHexInOutputAndEitherFormInArguments) {
+  UwbdSite site;
+  site.Start();
+  const std::string server = " --server 127.0.0.1:" + std::to_string(site.grpc_port());
+  const std::string sd = " --state-dir " + site.state_dir();
+  std::string out;
+  EXPECT_EQ(RunUwbctl("anchors add X1 1 2 3 --device 0xDECA000000000001" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors add X2 1 2 3 --device 16053643821715554306" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find("0xdeca000000000001"), std::string::npos) << out;
+  EXPECT_NE(out.find("0xdeca000000000002"), std::string::npos) << out;
+  EXPECT_EQ(out.find("16053643821715554306"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list --json" + server + sd, &out), 0) << out;
+  Json j = Json::parse(out, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << out;
+  EXPECT_EQ(j["anchors"][0]["device_id"], "0xdeca000000000001") << out;
+  EXPECT_EQ(j["anchors"][1]["device_id"], "0xdeca000000000002") << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors export" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find(",0xdeca000000000002"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors set X2 --device 0x3" + server + sd, &out), 0) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("anchors list --json" + server + sd, &out), 0) << out;
+  EXPECT_NE(out.find("\"device_id\":\"0x0000000000000003\""), std::string::npos) << out;
+  out.clear();
+  // Both forms reach the server (no such board: NOT_FOUND); a bad id is a usage error.
+  EXPECT_EQ(RunUwbctl("devices identify 0xdeca0000000000ff" + server + sd, &out), 6) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("devices identify 16053643821715554559" + server + sd, &out), 6) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("devices approve 0xnope" + server + sd, &out), 1) << out;
+  EXPECT_NE(out.find("board id"), std::string::npos) << out;
+  out.clear();
+  EXPECT_EQ(RunUwbctl("positions history 0xdeca000000000001" + server + sd, &out), 0) << out;
+  EXPECT_EQ(site.Stop(), 0);
+}
+
 }  // namespace
 }  // namespace uwb::testing
