@@ -13,6 +13,7 @@
 #include <sstream>
 
 #include "daemon/api/api_services.h"
+#include "daemon/api/board_id.h"
 #include "daemon/api/rest_gateway.h"
 #include "daemon/api/token_auth.h"
 #include "daemon/api/token_use.h"
@@ -201,8 +202,10 @@ bool ApiComponent::Start(DaemonContext& ctx, std::string* error) {
   for (const auto& s : skipped) spdlog::warn("api: route {} already registered by another component; kept theirs", s);
   spdlog::info("api: {} REST routes from the http annotations", rest_->route_count());
   try {
-    ctx.http_routes.Add(HttpVerb::get, "/openapi.json", [](const HttpRequest& req, const RouteParams&) {
-      return JsonResponse(req, HttpStatus::ok, kOpenApiJson);
+    // Board ids described as the JSON mapping prints them (board_id.h), not as protoc-gen-swagger's uint64.
+    auto openapi = std::make_shared<const std::string>(BoardIdOpenApi(kOpenApiJson));
+    ctx.http_routes.Add(HttpVerb::get, "/openapi.json", [openapi](const HttpRequest& req, const RouteParams&) {
+      return JsonResponse(req, HttpStatus::ok, *openapi);
     });
   } catch (const std::invalid_argument&) {
     spdlog::warn("api: /openapi.json already registered");

@@ -147,4 +147,57 @@ bool BoardIdsToDecimal(std::string_view json, const Descriptor* type, std::strin
   return true;
 }
 
+std::string BoardIdOpenApi(std::string_view swagger) {
+  Json doc = Json::parse(swagger.begin(), swagger.end(), nullptr, false);
+  if (!doc.is_object()) return std::string(swagger);
+  const auto* pool = google::protobuf::DescriptorPool::generated_pool();
+  auto mark = [](Json& schema) {
+    Json& s = schema.contains("items") ? schema["items"] : schema;
+    s["format"] = "board-id";
+    s["pattern"] = "^(0[xX][0-9a-fA-F]{1,16}|[0-9]{1,20})$";
+    s["example"] = "0xdeca000000000001";
+    const std::string note =
+        "Board id: responses give \"0x\" + 16 lower-case hex digits; requests may use decimal too.";
+    const std::string d = schema.value("description", "");
+    schema["description"] = d.empty() ? note : d + " " + note;
+  };
+  if (doc.contains("definitions")) {
+    for (auto it = doc["definitions"].begin(); it != doc["definitions"].end(); ++it) {
+      if (it.key().rfind("api", 0) != 0 || !it.value().contains("properties")) continue;
+      const Descriptor* d = pool->FindMessageTypeByName("uwb.v1.api." + it.key().substr(3));
+      if (d == nullptr) continue;
+      for (auto p = it.value()["properties"].begin(); p != it.value()["properties"].end(); ++p) {
+        if (IsBoardIdField(FieldOf(d, p.key()))) mark(p.value());
+      }
+    }
+  }
+  if (doc.contains("paths")) {
+    for (auto& [path, ops] : doc["paths"].items()) {
+      for (auto& [verb, op] : ops.items()) {
+        if (!op.is_object() || !op.contains("parameters") || !op.contains("tags") || op["tags"].empty()) continue;
+        const auto* m = pool->FindMethodByName("uwb.v1.api." + op["tags"][0].get<std::string>() + "." +
+                                               op.value("operationId", ""));
+        if (m == nullptr) continue;
+        for (Json& prm : op["parameters"]) {
+          if (prm.value("in", "") == "body") continue;
+          // A dotted parameter name: walk the request's fields.
+          const Descriptor* d = m->input_type();
+          const FieldDescriptor* f = nullptr;
+          std::string_view name = prm.value("name", "");
+          while (d != nullptr && !name.empty()) {
+            const size_t dot = name.find('.');
+            f = FieldOf(d, std::string(name.substr(0, dot)));
+            if (f == nullptr || dot == std::string_view::npos) break;
+            d = f->cpp_type() == FieldDescriptor::CPPTYPE_MESSAGE ? f->message_type() : nullptr;
+            name.remove_prefix(dot + 1);
+            f = nullptr;
+          }
+          if (IsBoardIdField(f)) mark(prm);
+        }
+      }
+    }
+  }
+  return doc.dump(2, ' ', false, Json::error_handler_t::replace);
+}
+
 }  // namespace uwb

@@ -36,4 +36,10 @@ std::string ApiMessageToJson(const google::protobuf::Message& msg);
 bool BoardIdsToDecimal(std::string_view json, const google::protobuf::Descriptor* type, std::string* out,
                        std::string* error);
 
+// The OpenAPI (swagger 2.0) text protoc-gen-swagger made from proto/uwb/v1, with every board-id
+// property and path/query parameter described as such (format "board-id", a pattern accepting both
+// input forms, example "0xdeca000000000001") instead of "uint64". The text unchanged if it does not
+// parse.
+std::string BoardIdOpenApi(std::string_view swagger);
+
 }  // namespace uwb

@@ -56,11 +56,23 @@ std::string TagDeviceId(const UwbdSite& site) {
   return "";
 }
 
+// A board id as REST and the WebSocket show it (issue 10): "0x" + 16 lower-case hex digits.
+std::string HexId(uint64_t id) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(id));
+  return buf;
+}
+
 // A streamed PositionUpdate of the tag board `tag` with a server estimate.
 void ExpectTagUpdate(const std::string& frame, const std::string& tag) {
   const Json j = Json::parse(frame, nullptr, false);
   ASSERT_TRUE(j.is_object()) << frame;
   EXPECT_EQ(j.value("tag_id", ""), tag) << frame;
+  EXPECT_EQ(tag.size(), 18u) << tag;  // the hex form, as REST lists the board
+  EXPECT_EQ(tag.rfind("0x", 0), 0u) << tag;
+  for (const auto& m : j["measurements"]) {
+    EXPECT_EQ(m.value("anchor_device_id", "").rfind("0x", 0), 0u) << frame;
+  }
   EXPECT_NE(j.value("t_ns", "0"), "0") << frame;
   ASSERT_TRUE(j.contains("server") && j["server"].contains("position")) << frame;
   EXPECT_TRUE(j["measurements"].is_array()) << frame;
@@ -175,7 +187,7 @@ TEST(LiveStreams, GrpcWatchGetsBoardUpdatesAcrossAUwbdRestart) {
     auto reader = c->positions().WatchPositions(ctx.get(), req);
     api::PositionUpdate u;
     ASSERT_TRUE(reader->Read(&u)) << site.process().output();
-    EXPECT_EQ(std::to_string(u.tag_id()), TagDeviceId(site));
+    EXPECT_EQ(HexId(u.tag_id()), TagDeviceId(site));
     ctx->TryCancel();
     while (reader->Read(&u)) {
     }
@@ -190,7 +202,7 @@ TEST(LiveStreams, GrpcWatchGetsBoardUpdatesAcrossAUwbdRestart) {
     const std::string tag = TagDeviceId(site);
     std::lock_guard lock(mu);
     for (const auto& u : got) {
-      EXPECT_EQ(std::to_string(u.tag_id()), tag);
+      EXPECT_EQ(HexId(u.tag_id()), tag);
       EXPECT_GT(u.t_ns(), 0);
     }
     EXPECT_TRUE(got.back().server().valid()) << got.back().DebugString();

@@ -236,6 +236,17 @@ TEST_F(RestApiTest, BoardIdsAreHexInResponsesAndEitherFormOnInput) {
   EXPECT_EQ(site_->Admin(V::get, "/v1/anchors/H4").status, 404u);
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/H1").status, 200u);
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/H2").status, 200u);
+  // The OpenAPI description says so.
+  Reply o = site_->Get("/openapi.json", "");
+  ASSERT_EQ(o.status, 200u);
+  const Json& defs = o.json["definitions"];
+  EXPECT_EQ(defs["apiDevice"]["properties"]["id"]["format"], "board-id") << defs["apiDevice"].dump();
+  EXPECT_EQ(defs["apiAnchor"]["properties"]["device_id"]["format"], "board-id");
+  EXPECT_EQ(defs["apiUpdateAnchorRequest"]["properties"]["device_id"]["format"], "board-id");
+  EXPECT_EQ(defs["apiAnchorMeasurement"]["properties"]["anchor_device_id"]["format"], "board-id");
+  EXPECT_EQ(defs["apiPositionUpdate"]["properties"]["dropped_before"]["format"], "uint64");  // a count
+  EXPECT_EQ(o.json["paths"]["/v1/devices/{id}"]["get"]["parameters"][0]["format"], "board-id");
+  EXPECT_EQ(o.json["paths"]["/v1/positions:watch"]["get"]["parameters"][0]["items"]["format"], "board-id");
 }
 
 TEST_F(RestApiTest, PositionsRoutes) {
