@@ -4,7 +4,7 @@ import type { Anchor, Device, PositionUpdate, Site, SiteSettings } from './api/t
 import type { ConnState } from './stream/ws';
 import { StreamStats } from './stream/batch';
 import { DiagBuffer } from './stream/diag';
-import { estimateXY } from './api/json';
+import { deviceHex, estimateXY } from './api/json';
 
 export class Topic<T = void> {
   private readonly fns = new Set<(v: T) => void>();
@@ -74,7 +74,8 @@ export class Store {
   }
 
   deviceById(id: string): Device | undefined {
-    return this.devices.find((d) => d.id === id);
+    const want = deviceHex(id);
+    return this.devices.find((d) => deviceHex(d.id) === want);
   }
 
   /** The filter's range sigma (m), mode and fixed height from the config, with documented defaults

@@ -1,6 +1,6 @@
 // Which boards have acked a config revision (GET /v1/config/status). Pure.
 import type { ConfigStatus } from './types';
-import { num } from './json';
+import { deviceHex, num } from './json';
 
 export interface BoardAck {
   deviceId: string;
@@ -23,7 +23,7 @@ export function ackSummary(status: ConfigStatus, revision: number): AckSummary {
   const boards = (status.boards ?? []).map((b) => {
     const refused = b.refused && num(b.refused_revision) >= rev;
     return {
-      deviceId: String(b.device_id),
+      deviceId: deviceHex(String(b.device_id)),
       ackedRevision: num(b.acked_revision),
       acked: num(b.acked_revision) >= rev && !refused,
       refused,

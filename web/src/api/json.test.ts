@@ -1,5 +1,5 @@
 import { describe, expect, it } from 'vitest';
-import { covXY, crossCheckShort, deviceHex, deviceShort, estimateXY, num, nsToSeconds, parsePositionUpdate, wrapped } from './json';
+import { covXY, crossCheckShort, deviceHex, deviceShort, estimateXY, isNoBoard, num, nsToSeconds, parsePositionUpdate, wrapped } from './json';
 import { ApiClient, ApiError, errorMessage } from './client';
 
 describe('JSON mapping helpers', () => {
@@ -13,10 +13,19 @@ describe('JSON mapping helpers', () => {
     expect(crossCheckShort('CROSS_CHECK_DIVERGED')).toBe('diverged');
     expect(crossCheckShort('CROSS_CHECK_AGREE')).toBe('agree');
     expect(crossCheckShort(undefined)).toBe('no_data');
-    expect(deviceHex('2')).toBe('0x02');
+    expect(deviceHex('2')).toBe('0x0000000000000002');
+    expect(deviceHex('0xdeca000000000001')).toBe('0xdeca000000000001');
+    expect(deviceHex('0XDECA000000000001')).toBe('0xdeca000000000001');
+    expect(deviceHex('16053643821715554305')).toBe('0xdeca000000000001');
     expect(deviceShort('16053643821715554305')).toBe('…0001');
-    expect(deviceShort('2')).toBe('0x02');
+    expect(deviceShort('0xdeca000000000001')).toBe('…0001');
+    expect(deviceShort('2')).toBe('…0002');
     expect(deviceHex('18446744073709551615')).toBe('0xffffffffffffffff');
+    expect(deviceHex('18446744073709551616')).toBe('18446744073709551616');
+    expect(deviceHex('0x12345678901234567')).toBe('0x12345678901234567');
+    expect(isNoBoard('0x0000000000000000')).toBe(true);
+    expect(isNoBoard('0')).toBe(true);
+    expect(isNoBoard('0xdeca000000000001')).toBe(false);
     expect(nsToSeconds('1765600000123456789')).toBeCloseTo(1765600000.123456789, 6);
   });
 
@@ -29,9 +38,9 @@ describe('JSON mapping helpers', () => {
 
   it('parses a PositionUpdate frame and names bad ones', () => {
     const u = parsePositionUpdate('{"tag_id":"1","t_ns":"5","server":{"valid":true,"position":{"x_m":1,"y_m":2,"z_m":1},"covariance_m2":[0.01,0,0,0.01,0,0.04]},"cross_check":"CROSS_CHECK_AGREE","measurements":[{"anchor_device_id":"2","result":"fused","innovation_m":0.01,"test_ratio":0.2}],"dropped_before":"4"}');
-    expect(u.tag_id).toBe('1');
+    expect(u.tag_id).toBe('0x0000000000000001');
     expect(u.dropped_before).toBe('4');
-    expect(u.measurements[0].anchor_device_id).toBe('2');
+    expect(u.measurements[0].anchor_device_id).toBe('0x0000000000000002');
     expect(u.tag).toBeNull();
     expect(() => parsePositionUpdate('{')).toThrow(/bad JSON/);
     expect(() => parsePositionUpdate('[]')).toThrow(/not an object/);

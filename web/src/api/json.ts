@@ -1,5 +1,5 @@
-// Helpers for the REST JSON mapping: 64-bit integers arrive as decimal strings, wrapper types as a
-// plain value or null, enums as names. Pure functions, no DOM.
+// Helpers for the REST JSON mapping: 64-bit integers arrive as decimal strings, board ids as "0x" +
+// 16 hex digits, wrapper types as a plain value or null, enums as names. Pure functions, no DOM.
 import type { CrossCheck, Estimate, PositionUpdate } from './types';
 
 /** A JSON int64/uint64 (string or number) as a JS number; `fallback` when absent or not a number.
@@ -21,10 +21,18 @@ export function wrapped(v: unknown): number | undefined {
   return Number.isNaN(n) ? undefined : n;
 }
 
-/** A board id (uint64 decimal string) as `0x…` hex for display; the input unchanged if it is not a number. */
+/** A board id in its one form, "0x" + 16 lower-case hex digits (as the API, the logs and uwbctl show it),
+ *  from that form, shorter or upper-case hex, or decimal; the input unchanged if it is not a 64-bit id. */
 export function deviceHex(id: string): string {
-  if (!/^\d+$/.test(id)) return id;
-  return '0x' + BigInt(id).toString(16).padStart(2, '0');
+  if (!/^(0[xX][0-9a-fA-F]{1,16}|\d{1,20})$/.test(id)) return id;
+  const v = BigInt(id);
+  if (v >= 1n << 64n) return id;
+  return '0x' + v.toString(16).padStart(16, '0');
+}
+
+/** True for "no board" (an id of 0 in any form, or none at all). */
+export function isNoBoard(id: string | null | undefined): boolean {
+  return !id || deviceHex(id) === '0x0000000000000000';
 }
 
 /** A board id short enough for a map label: the hex form, or its last 4 hex digits after '…' when longer than 6. */
@@ -81,7 +89,7 @@ export function parsePositionUpdate(text: string): PositionUpdate {
   const o = v as Record<string, unknown>;
   if (typeof o.tag_id !== 'string' && typeof o.tag_id !== 'number') throw new Error('position update: tag_id missing');
   return {
-    tag_id: String(o.tag_id),
+    tag_id: deviceHex(String(o.tag_id)),
     t_ns: String(o.t_ns ?? '0'),
     server: (o.server as Estimate | null) ?? null,
     tag: (o.tag as Estimate | null) ?? null,
@@ -89,7 +97,9 @@ export function parsePositionUpdate(text: string): PositionUpdate {
     discrepancy_normalised: num(o.discrepancy_normalised),
     cross_check: (o.cross_check as CrossCheck) ?? 'CROSS_CHECK_NO_DATA',
     diverged_since_ns: String(o.diverged_since_ns ?? '0'),
-    measurements: Array.isArray(o.measurements) ? (o.measurements as PositionUpdate['measurements']) : [],
+    measurements: Array.isArray(o.measurements)
+      ? (o.measurements as PositionUpdate['measurements']).map((m) => ({ ...m, anchor_device_id: deviceHex(String(m.anchor_device_id)) }))
+      : [],
     dropped_before: String(o.dropped_before ?? '0'),
   };
 }

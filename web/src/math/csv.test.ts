@@ -6,15 +6,15 @@ describe('survey CSV', () => {
     const r = parseSurveyCsv('id,x,y,z,antenna_delay,device\nA1,0.81,3.63,3.01,16385,0x02\nA2,1,2,3,,\n');
     expect(r.problems).toEqual([]);
     expect(r.rows).toEqual([
-      { id: 'A1', x_m: 0.81, y_m: 3.63, z_m: 3.01, antenna_delay_ticks: 16385, device_id: '2' },
-      { id: 'A2', x_m: 1, y_m: 2, z_m: 3, antenna_delay_ticks: 0, device_id: '0' },
+      { id: 'A1', x_m: 0.81, y_m: 3.63, z_m: 3.01, antenna_delay_ticks: 16385, device_id: '0x0000000000000002' },
+      { id: 'A2', x_m: 1, y_m: 2, z_m: 3, antenna_delay_ticks: 0, device_id: '0x0000000000000000' },
     ]);
   });
 
   it('accepts the short header, CRLF, comments and blank lines', () => {
     const r = parseSurveyCsv('\uFEFFid,x,y,z\r\n# survey of hall B\r\n\r\nB:1,-1.5,2,0.5\r\n');
     expect(r.problems).toEqual([]);
-    expect(r.rows[0]).toMatchObject({ id: 'B:1', x_m: -1.5, antenna_delay_ticks: 0, device_id: '0' });
+    expect(r.rows[0]).toMatchObject({ id: 'B:1', x_m: -1.5, antenna_delay_ticks: 0, device_id: '0x0000000000000000' });
   });
 
   it('reports every bad line with its number and what is wrong', () => {
@@ -36,11 +36,14 @@ describe('survey CSV', () => {
 
   it('round trips through formatSurveyCsv, quoting where needed', () => {
     const rows = [
-      { id: 'A1', x_m: 0.81, y_m: -3.63, z_m: 3.01, antenna_delay_ticks: 16390, device_id: '18446744073709551615' },
+      { id: 'A1', x_m: 0.81, y_m: -3.63, z_m: 3.01, antenna_delay_ticks: 16390, device_id: '0xffffffffffffffff' },
+      { id: 'A2', x_m: 1, y_m: 2, z_m: 3, antenna_delay_ticks: 0, device_id: '0x0000000000000000' },
     ];
     const text = formatSurveyCsv(rows);
-    expect(text).toBe('id,x,y,z,antenna_delay,device\nA1,0.81,-3.63,3.01,16390,18446744073709551615\n');
+    expect(text).toBe('id,x,y,z,antenna_delay,device\nA1,0.81,-3.63,3.01,16390,0xffffffffffffffff\nA2,1,2,3,0,\n');
     expect(parseSurveyCsv(text).rows).toEqual(rows);
+    // Decimal input (older files) gives the same id in the one form.
+    expect(parseSurveyCsv('id,x,y,z,antenna_delay,device\nA,1,2,3,0,18446744073709551615').rows[0].device_id).toBe('0xffffffffffffffff');
     expect(splitCsvLine('"a,b",c,"d""e"')).toEqual(['a,b', 'c', 'd"e']);
     expect(parseSurveyCsv('id,x,y,z,antenna_delay,device\nA,1,2,3,0,18446744073709551616').problems[0].message).toMatch(/64-bit/);
   });

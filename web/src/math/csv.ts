@@ -2,6 +2,7 @@
 // Parsing here checks a file before it is sent so that the operator sees every bad line at once;
 // the server checks again and writes nothing if one row is bad. Pure, no DOM.
 import type { SurveyRow } from '../api/types';
+import { deviceHex, isNoBoard } from '../api/json';
 
 export interface CsvProblem {
   line: number; // 1-based
@@ -36,11 +37,11 @@ export function splitCsvLine(line: string): string[] {
   return out;
 }
 
+// A board id in the API's form ("0x" + 16 hex digits) from hex or decimal; none = 0.
 function parseDevice(s: string): string | null {
-  if (s === '') return '0';
-  if (/^0[xX][0-9a-fA-F]{1,16}$/.test(s)) return BigInt(s).toString();
-  if (/^\d{1,20}$/.test(s) && BigInt(s) < 1n << 64n) return BigInt(s).toString();
-  return null;
+  if (s === '') return deviceHex('0');
+  const hex = deviceHex(s);
+  return hex.startsWith('0x') ? hex : null;
 }
 
 export function parseSurveyCsv(text: string): ParsedSurvey {
@@ -100,7 +101,7 @@ function field(s: string): string {
 export function formatSurveyCsv(rows: readonly SurveyRow[]): string {
   const out = ['id,x,y,z,antenna_delay,device'];
   for (const r of rows) {
-    out.push([field(r.id), String(r.x_m), String(r.y_m), String(r.z_m), String(r.antenna_delay_ticks), String(r.device_id)].join(','));
+    out.push([field(r.id), String(r.x_m), String(r.y_m), String(r.z_m), String(r.antenna_delay_ticks), isNoBoard(r.device_id) ? '' : deviceHex(String(r.device_id))].join(','));
   }
   return out.join('\n') + '\n';
 }

@@ -53,9 +53,9 @@ describe('PositionStream', () => {
     expect(FakeSocket.all.length).toBe(1);
     const ws = FakeSocket.all[0];
     ws.onopen!();
-    ws.onmessage!({ data: '{"tag_id":"7","t_ns":"1"}' });
+    ws.onmessage!({ data: '{"tag_id":"0x0000000000000007","t_ns":"1"}' });
     ws.onmessage!({ data: '{oops' });
-    expect(updates).toEqual(['7']);
+    expect(updates).toEqual(['0x0000000000000007']);
     expect(bad[0]).toMatch(/bad JSON/);
     ws.onclose!({ code: 1011, reason: 'UNAVAILABLE: shutting down' });
     expect(states).toEqual(['connecting', 'open', 'closed']);

@@ -5,7 +5,7 @@
 import type { App, View } from '../app';
 import type { Anchor, AnchorHistoryEntry, AnchorPatch, AnchorResponse, ExportAnchorsResponse, ImportAnchorsResponse } from '../api/types';
 import { seg } from '../api/client';
-import { deviceHex, deviceShort, num } from '../api/json';
+import { deviceHex, deviceShort, isNoBoard, num } from '../api/json';
 import { parseSurveyCsv } from '../math/csv';
 import { anchorPatch, describeChanges, FIELDS, type Field } from '../api/survey-edit';
 import { confirmDialog } from '../ui/dialog';
@@ -122,9 +122,10 @@ export class SurveyView implements View {
   private syncBoards(): void {
     for (const r of this.rows.values()) {
       const d = r.anchor.device_id;
-      const dev = d !== '0' ? this.app.store.deviceById(d) : undefined;
-      r.board.textContent = d === '0' ? '—' : deviceShort(d);
-      r.board.title = (d === '0' ? '' : `${deviceHex(d)}: `) + (dev ? `${dev.state.replace('DEVICE_STATE_', '').toLowerCase()}, acked revision ${dev.acked_revision}` : d === '0' ? 'no board' : 'board not enrolled');
+      const none = isNoBoard(d);
+      const dev = !none ? this.app.store.deviceById(d) : undefined;
+      r.board.textContent = none ? '—' : deviceShort(d);
+      r.board.title = (none ? '' : `${deviceHex(d)}: `) + (dev ? `${dev.state.replace('DEVICE_STATE_', '').toLowerCase()}, acked revision ${dev.acked_revision}` : none ? 'no board' : 'board not enrolled');
     }
   }
 
