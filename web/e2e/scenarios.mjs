@@ -183,6 +183,10 @@ export class Scenarios {
     await tid(page, 'devices-table').waitFor({ state: 'visible' });
     const row = page.locator(`[data-testid="device-row"][data-device-id="${id}"]`);
     await waitFor(`board ${id} listed as pending`, async () => (await row.getAttribute('data-state')) === 'DEVICE_STATE_PENDING', 20000);
+    // Issue 10: one form of board ids, "0x" + 16 lower-case hex digits, in the API and on the page.
+    if (!/^0x[0-9a-f]{16}$/.test(id)) throw new Error(`the API lists board id ${id}, not 0x + 16 hex digits`);
+    const shown = (await row.locator('th').first().textContent())?.trim();
+    if (shown !== id) throw new Error(`the devices page shows board ${shown}, the API ${id}`);
     await this.screenshot(page, 'devices-pending');
     await row.getByTestId('device-approve').click();
     await waitFor(`board ${id} approved on the page`, async () => (await row.getAttribute('data-state')) === 'DEVICE_STATE_APPROVED', 20000);

@@ -166,7 +166,8 @@ export class DiagnosticsView implements View {
 
   show(route: Route): void {
     this.visible = true;
-    const id = route.name === 'diagnostics' ? route.tagId : null;
+    // Links may name the tag in decimal or short hex: the store keys tags by the API's form.
+    const id = route.name === 'diagnostics' && route.tagId ? deviceHex(route.tagId) : null;
     this.tagId = id ?? (this.knownTags()[0] ?? null);
     this.fillSelect();
     this.draw();
