@@ -10,7 +10,7 @@
 
 namespace uwb {
 
-bool BareIngestLoop::Open(const std::string& bind, std::string* error) { return udp_.Open(bind, 0, error); }
+Status BareIngestLoop::Open(const std::string& bind) { return udp_.Open(bind, 0); }
 
 void BareIngestLoop::AddDevice(uint64_t device_id, const SessionKey& rx_key) {
   auto [it, inserted] = openers_.try_emplace(device_id, Direction::kUplink);

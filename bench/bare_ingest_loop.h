@@ -26,8 +26,8 @@ class BareIngestLoop {
   BareIngestLoop(const BareIngestLoop&) = delete;
   BareIngestLoop& operator=(const BareIngestLoop&) = delete;
 
-  // Opens the sockets on `bind` (UdpEndpoints rules), port 0 (a free one). False with *error.
-  bool Open(const std::string& bind, std::string* error);
+  // Opens the sockets on `bind` (UdpEndpoints rules), port 0 (a free one).
+  Status Open(const std::string& bind);
   uint16_t port() const { return udp_.port(); }
   // Sealed uplinks of `device_id` are opened with `rx_key` (the board's session tx key). Before Start().
   void AddDevice(uint64_t device_id, const SessionKey& rx_key);

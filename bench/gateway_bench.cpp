@@ -256,9 +256,8 @@ RunResult Run(Site* s, double rate, double seconds, const PreSealed* pre = nullp
 RunResult RunBare(Site* s, double seconds, const PreSealed& pre) {
   RunResult r;
   BareIngestLoop loop;
-  std::string error;
-  if (!loop.Open("127.0.0.1", &error)) {
-    std::fprintf(stderr, "bare loop: %s\n", error.c_str());
+  if (const Status st = loop.Open("127.0.0.1"); !st.ok()) {
+    std::fprintf(stderr, "bare loop: %s\n", st.ToString().c_str());
     return r;
   }
   for (const auto& t : s->tags) loop.AddDevice(t->device_id(), t->session_keys().tx);

@@ -1,6 +1,13 @@
 # daemon/api: uwbd's public API (issue 5): gRPC services, REST/JSON + WebSocket mapping derived from
 # the google.api.http annotations, OpenAPI served at /openapi.json, bearer-token access control.
 find_package(gRPC CONFIG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+
+# Board ids in the JSON mapping ("0x" + 16 hex digits; board_id.h); also used by uwbctl.
+add_library(uwb_board_id STATIC board_id.cpp)
+target_include_directories(uwb_board_id PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_board_id PUBLIC uwb_proto_api PRIVATE nlohmann_json::nlohmann_json)
+uwb_warnings(uwb_board_id)
 
 # The generated OpenAPI description, embedded at build time.
 set(_openapi_cpp ${CMAKE_CURRENT_BINARY_DIR}/openapi_json.cpp)
@@ -12,9 +19,10 @@ add_custom_command(
   VERBATIM)
 
 # Token and REST-binding pieces that need no gRPC server (unit-testable).
-add_library(uwbd_api_core STATIC token_auth.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
+add_library(uwbd_api_core STATIC token_auth.cpp token_use.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
 target_include_directories(uwbd_api_core PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads)
+target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwb_board_id uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads
+  PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_api_core)
 
 add_library(uwbd_api STATIC
@@ -27,4 +35,6 @@ target_link_libraries(uwbd_api
 uwb_warnings(uwbd_api)
 
 uwb_add_test(NAME uwbd_api_test SOURCES token_auth_test.cpp rest_binding_test.cpp LIBS uwbd_api_core)
+# Issue 10: tokens' last use, batched; real services on an in-process gRPC channel, real SQLite.
+uwb_add_test(NAME uwbd_api_token_use_test SOURCES token_use_test.cpp LIBS uwbd_api)
 uwb_add_test(NAME uwbd_api_rest_async_test SOURCES rest_async_test.cpp LIBS uwbd_api)

@@ -13,8 +13,10 @@
 #include <sstream>
 
 #include "daemon/api/api_services.h"
+#include "daemon/api/board_id.h"
 #include "daemon/api/rest_gateway.h"
 #include "daemon/api/token_auth.h"
+#include "daemon/api/token_use.h"
 #include "daemon/http/http_router.h"
 
 namespace uwb {
@@ -109,11 +111,15 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   store_ptr_ = store_.get();
   tokens_ = std::make_unique<TokenRegistry>();
   if (Status tokens = BootstrapTokens(settings.state_dir); !tokens.ok()) return tokens;
+  token_uses_ = std::make_unique<TokenUseRecorder>(store_ptr_, NowMs);
+  token_use_timer_ = std::make_unique<boost::asio::steady_timer>(ctx.io);
+  ArmTokenUseFlush();
 
   ApiDeps deps;
   deps.store = store_ptr_;
   deps.gateway = backend_.gateway ? backend_.gateway() : nullptr;
   deps.tokens = tokens_.get();
+  deps.token_uses = token_uses_.get();
   deps.hub = &ctx.hub;
   services_ = std::make_unique<ApiServices>(deps);
 
@@ -176,8 +182,10 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   for (const auto& s : skipped) spdlog::warn("api: route {} already registered by another component; kept theirs", s);
   spdlog::info("api: {} REST routes from the http annotations", rest_->route_count());
   try {
-    ctx.http_routes.Add(HttpVerb::get, "/openapi.json", [](const HttpRequest& req, const RouteParams&) {
-      return JsonResponse(req, HttpStatus::ok, kOpenApiJson);
+    // Board ids described as the JSON mapping prints them (board_id.h), not as protoc-gen-swagger's uint64.
+    auto openapi = std::make_shared<const std::string>(BoardIdOpenApi(kOpenApiJson));
+    ctx.http_routes.Add(HttpVerb::get, "/openapi.json", [openapi](const HttpRequest& req, const RouteParams&) {
+      return JsonResponse(req, HttpStatus::ok, *openapi);
     });
   } catch (const std::invalid_argument&) {
     spdlog::warn("api: /openapi.json already registered");
@@ -185,7 +193,17 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   return Status::Ok();
 }
 
+void ApiComponent::ArmTokenUseFlush() {
+  token_use_timer_->expires_after(std::chrono::seconds(5));
+  token_use_timer_->async_wait([this](const boost::system::error_code& ec) {
+    if (ec) return;  // cancelled: Stop()
+    token_uses_->FlushIfDue();
+    ArmTokenUseFlush();
+  });
+}
+
 void ApiComponent::Stop() {
+  if (token_use_timer_) token_use_timer_->cancel();
   if (rest_) rest_->CloseStreams();
   if (services_) services_->positions.Shutdown();
   if (server_) {
@@ -195,6 +213,10 @@ void ApiComponent::Stop() {
   }
   rest_.reset();
   services_.reset();
+  // No call runs any more: the pending last-use times go to the store thread before it drains.
+  if (token_uses_) token_uses_->Flush();
+  token_uses_.reset();
+  token_use_timer_.reset();
   store_.reset();
   store_ptr_ = nullptr;
 }

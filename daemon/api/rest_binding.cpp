@@ -8,6 +8,7 @@
 #include <cstdint>
 #include <cstdlib>
 
+#include "daemon/api/board_id.h"
 #include "daemon/api/json_keys.h"
 #include "google/api/annotations.pb.h"
 
@@ -264,6 +265,21 @@ Status SetFieldFromText(Message* msg, std::string_view field_path, std::string_v
   const FieldDescriptor* f = nullptr;
   if (Status resolved = Resolve(msg->GetDescriptor(), field_path, msg, &owner, &f); !resolved.ok()) return resolved;
   const std::string name(field_path);
+  if (IsBoardIdField(f)) {  // uint64, repeated uint64 or UInt64Value: hex or decimal
+    uint64_t v = 0;
+    if (!ParseBoardId(text, &v)) {
+      const std::string shown = text.size() > 64 ? std::string(text.substr(0, 64)) + "..." : std::string(text);
+      return Status(StatusCode::kInvalidArgument, "field '" + name + "': '" + shown + "' is not " + kBoardIdForms);
+    }
+    const Reflection* r = owner->GetReflection();
+    if (f->type() == FieldDescriptor::TYPE_MESSAGE) {
+      Message* w = r->MutableMessage(owner, f);
+      w->GetReflection()->SetUInt64(w, w->GetDescriptor()->FindFieldByName("value"), v);
+    } else {
+      f->is_repeated() ? r->AddUInt64(owner, f, v) : r->SetUInt64(owner, f, v);
+    }
+    return Status::Ok();
+  }
   if (f->type() == FieldDescriptor::TYPE_MESSAGE) {
     if (f->is_repeated() || !IsWrapper(f->message_type())) {
       return Status(StatusCode::kInvalidArgument, "field '" + name + "' cannot be set from a path or query parameter");
@@ -368,9 +384,15 @@ Status BindRequest(const RestRoute& route, const std::vector<std::pair<std::stri
       const FieldDescriptor* f = msg->GetDescriptor()->FindFieldByName(route.body);
       target = msg->GetReflection()->MutableMessage(msg, f);
     }
+    // Board ids in hex -> decimal, which the protobuf parser takes.
+    const Result<std::string> decimal = BoardIdsToDecimal(body, target->GetDescriptor());
+    if (!decimal.ok()) {
+      return Status(StatusCode::kInvalidArgument, "request body: " + std::string(decimal.status().message()));
+    }
+    const std::string& decimal_ids = decimal.value();
     google::protobuf::util::JsonParseOptions opts;
     opts.ignore_unknown_fields = false;
-    const auto st = google::protobuf::util::JsonStringToMessage(body, target, opts);
+    const auto st = google::protobuf::util::JsonStringToMessage(decimal_ids, target, opts);
     if (!st.ok()) {
       return Status(StatusCode::kInvalidArgument, "request body: " + std::string(st.message()));
     }
@@ -431,13 +453,6 @@ Status BindRequest(const RestRoute& route, const std::vector<std::pair<std::stri
   return Status::Ok();
 }
 
-std::string MessageToRestJson(const Message& msg) {
-  std::string out;
-  google::protobuf::util::JsonPrintOptions opts;
-  opts.preserve_proto_field_names = true;
-  opts.always_print_primitive_fields = true;
-  if (!google::protobuf::util::MessageToJsonString(msg, &out, opts).ok()) return "{}";
-  return out;
-}
+std::string MessageToRestJson(const Message& msg) { return ApiMessageToJson(msg); }
 
 }  // namespace uwb

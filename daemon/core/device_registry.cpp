@@ -11,6 +11,9 @@
 namespace uwb {
 namespace {
 
+// Board ids in messages as on every public surface: 0x + 16 hex digits.
+Status NoSuchDevice(uint64_t id) { return Status(StatusCode::kNotFound, fmt::format("no device {:#018x}", id)); }
+
 
 }  // namespace
 
@@ -338,7 +341,7 @@ void DeviceRegistry::AutoApproveDone(uint64_t id, const Result<ControlReply>& r)
 void DeviceRegistry::Approve(uint64_t id, std::optional<DeviceRole> role,
                              std::function<void(Result<ControlReply>, bool)> done) {
   GatewayDevice* found = Find(id);
-  if (found == nullptr) return done(Status(StatusCode::kNotFound, "no such device"), false);
+  if (found == nullptr) return done(NoSuchDevice(id), false);
   GatewayDevice& dev = *found;
   const DeviceRole want = role ? *role : dev.hello_role ? *dev.hello_role : dev.record.role.value_or(DeviceRole::kTag);
   if (dev.record.state == DeviceState::kApproved && dev.record.role == want) return done(ControlReply{}, false);
@@ -371,7 +374,7 @@ void DeviceRegistry::Approve(uint64_t id, std::optional<DeviceRole> role,
 }
 
 void DeviceRegistry::Reject(uint64_t id, Done done) {
-  if (Find(id) == nullptr) return done(Status(StatusCode::kNotFound, "no such device"));
+  if (Find(id) == nullptr) return done(NoSuchDevice(id));
   StoreThen(store_, [id](Store& s) { return s.RejectDevice(id); },
             [this, id, done = std::move(done)](Result<DeviceRecord> r) {
               if (!r.ok()) return done(r.status());
@@ -393,7 +396,7 @@ void DeviceRegistry::UpdateRecord(const DeviceRecord& r) {
 
 Result<ControlReply> DeviceRegistry::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
   GatewayDevice* found = Find(id);
-  if (found == nullptr) return Status(StatusCode::kNotFound, "no such device");
+  if (found == nullptr) return NoSuchDevice(id);
   GatewayDevice& dev = *found;
   if (dev.record.state != DeviceState::kApproved) {
     return Status(StatusCode::kFailedPrecondition, "device is not approved");

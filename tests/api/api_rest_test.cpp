@@ -132,7 +132,7 @@ TEST_F(RestApiTest, BadJsonUnknownFieldsWrongTypesAndMissingFields) {
   ExpectError(site_->Admin(V::get, "/v1/positions?tag_id=abc"), 400, "INVALID_ARGUMENT", "tag_id");
   ExpectError(site_->Admin(V::get, "/v1/positions?colour=red"), 400, "INVALID_ARGUMENT", "colour");
   ExpectError(site_->Admin(V::get, "/v1/positions"), 400, "INVALID_ARGUMENT", "tag_id");
-  ExpectError(site_->Admin(V::get, "/v1/devices/0x12"), 400, "INVALID_ARGUMENT", "id");
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x12zz"), 400, "INVALID_ARGUMENT", "id");
   ExpectError(site_->Admin(V::get, "/v1/anchors", "{}"), 400, "INVALID_ARGUMENT", "no request body");
 }
 
@@ -188,6 +188,65 @@ TEST_F(RestApiTest, DevicesRoutes) {
   ExpectError(site_->Admin(V::post, "/v1/devices/77:reboot"), 404, "NOT_FOUND");
   ExpectError(site_->Admin(V::post, "/v1/devices/77:setRole", "{}"), 400, "INVALID_ARGUMENT", "role");
   ExpectError(site_->Admin(V::post, "/v1/devices/77:frobnicate"), 404, "NOT_FOUND");
+}
+
+// Issue 10: board ids have one form on every public surface, "0x" + 16 lower-case hex digits; input
+// takes that form (any case, fewer digits) or decimal, in paths, queries and bodies.
+TEST_F(RestApiTest, BoardIdsAreHexInResponsesAndEitherFormOnInput) {
+  const std::string hex = "0xdeca000000000001";
+  const std::string decimal = "16053643821715554305";  // the same id
+  Reply a = site_->Admin(V::post, "/v1/anchors", R"({"id":"H1","x_m":1,"y_m":1,"z_m":1,"device_id":")" + hex + "\"}");
+  ASSERT_EQ(a.status, 200u) << a.body;
+  EXPECT_EQ(a.json["anchor"]["device_id"], hex) << a.body;
+  // 16053643821715554306 = 0xdeca000000000002, as a decimal string.
+  Reply b = site_->Admin(V::post, "/v1/anchors", R"({"id":"H2","x_m":2,"y_m":1,"z_m":1,"device_id":"16053643821715554306"})");
+  ASSERT_EQ(b.status, 200u) << b.body;
+  EXPECT_EQ(b.json["anchor"]["device_id"], "0xdeca000000000002") << b.body;
+  Reply c = site_->Admin(V::patch, "/v1/anchors/H2", R"({"device_id": "0XDECA00000000000F"})");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  EXPECT_EQ(c.json["anchor"]["device_id"], "0xdeca00000000000f") << c.body;
+  Reply d = site_->Admin(V::patch, "/v1/anchors/H2", R"({"device_id": 0})");  // a JSON number; 0 clears
+  ASSERT_EQ(d.status, 200u) << d.body;
+  EXPECT_EQ(d.json["anchor"]["device_id"], "0x0000000000000000") << d.body;
+  Reply g = site_->Admin(V::get, "/v1/anchors/H1");
+  EXPECT_EQ(g.json["device_id"], hex) << g.body;
+  Reply l = site_->Admin(V::get, "/v1/anchors");
+  EXPECT_NE(l.body.find("\"device_id\":\"" + hex + "\""), std::string::npos) << l.body;
+  EXPECT_EQ(l.body.find(decimal), std::string::npos) << l.body;
+  Reply e = site_->Admin(V::get, "/v1/anchors:export");
+  ASSERT_EQ(e.status, 200u) << e.body;
+  EXPECT_NE(e.json.value("csv", "").find("H1,1,1,1,16385," + hex), std::string::npos) << e.body;
+  bool row = false;
+  for (const auto& r : e.json["rows"]) row = row || (r.value("id", "") == "H1" && r.value("device_id", "") == hex);
+  EXPECT_TRUE(row) << e.body;
+  // Paths and queries: hex (any case, short) and decimal name the same board.
+  for (const std::string& id : {hex, std::string("0xDECA000000000001"), decimal}) {
+    Reply r = site_->Admin(V::get, "/v1/devices/" + id);
+    ExpectError(r, 404, "NOT_FOUND", hex);
+    EXPECT_EQ(site_->Admin(V::get, "/v1/positions?tag_id=" + id + "&limit=1").status, 200u) << id;
+  }
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x1"), 404, "NOT_FOUND", "0x0000000000000001");
+  ExpectError(site_->Admin(V::get, "/v1/devices/0x" + std::string(17, '1')), 400, "INVALID_ARGUMENT", "board id");
+  ExpectError(site_->Admin(V::get, "/v1/devices/18446744073709551616"), 400, "INVALID_ARGUMENT", "board id");
+  ExpectError(site_->Admin(V::post, "/v1/anchors", R"({"id":"H3","x_m":1,"y_m":1,"z_m":1,"device_id":"0xfoo"})"), 400,
+              "INVALID_ARGUMENT", "device_id");
+  ExpectError(site_->Admin(V::post, "/v1/anchors:import", R"({"rows":[{"id":"H4"},{"id":"H5","device_id":"12ab"}]})"),
+              400, "INVALID_ARGUMENT", "rows[1].device_id");
+  EXPECT_EQ(site_->Admin(V::get, "/v1/anchors/H3").status, 404u);  // nothing stored
+  EXPECT_EQ(site_->Admin(V::get, "/v1/anchors/H4").status, 404u);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/H1").status, 200u);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/H2").status, 200u);
+  // The OpenAPI description says so.
+  Reply o = site_->Get("/openapi.json", "");
+  ASSERT_EQ(o.status, 200u);
+  const Json& defs = o.json["definitions"];
+  EXPECT_EQ(defs["apiDevice"]["properties"]["id"]["format"], "board-id") << defs["apiDevice"].dump();
+  EXPECT_EQ(defs["apiAnchor"]["properties"]["device_id"]["format"], "board-id");
+  EXPECT_EQ(defs["apiUpdateAnchorRequest"]["properties"]["device_id"]["format"], "board-id");
+  EXPECT_EQ(defs["apiAnchorMeasurement"]["properties"]["anchor_device_id"]["format"], "board-id");
+  EXPECT_EQ(defs["apiPositionUpdate"]["properties"]["dropped_before"]["format"], "uint64");  // a count
+  EXPECT_EQ(o.json["paths"]["/v1/devices/{id}"]["get"]["parameters"][0]["format"], "board-id");
+  EXPECT_EQ(o.json["paths"]["/v1/positions:watch"]["get"]["parameters"][0]["items"]["format"], "board-id");
 }
 
 TEST_F(RestApiTest, PositionsRoutes) {
@@ -256,6 +315,38 @@ TEST_F(RestApiTest, TokensCreateListRevoke) {
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/tokens/" + id).status, 200u);
   ExpectError(site_->Get("/v1/devices", secret), 401, "UNAUTHENTICATED");
   ExpectError(site_->Admin(V::delete_, "/v1/tokens/" + id), 404, "NOT_FOUND");
+}
+
+// Issue 10: a token's last use reaches the store (batched: at most one write a minute, the rest at
+// shutdown) and the token listing. Its own uwbd, stopped and started again on the same state dir.
+TEST(RestTokenUse, ATokensLastUseIsStoredAndListed) {
+  UwbdSite site;
+  site.Start();
+  const std::string viewer = site.MakeToken("TOKEN_ROLE_VIEWER");
+  ASSERT_FALSE(viewer.empty());
+  const std::string viewer_id = viewer.substr(4, 12);
+  auto wall_ms = [] {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  };
+  const int64_t before = wall_ms();
+  ASSERT_EQ(site.Get("/v1/devices", viewer).status, 200u);
+  const int64_t after = wall_ms();
+  // Within the minute of the last batch the use is pending in memory; shutdown writes it.
+  ASSERT_EQ(site.Stop(), 0) << site.process().output();
+  site.Start();
+  Reply l = site.Admin(V::get, "/v1/tokens");
+  ASSERT_EQ(l.status, 200u) << l.body;
+  bool found = false;
+  for (const auto& t : l.json["tokens"]) {
+    if (t.value("id", "") != viewer_id) continue;
+    found = true;
+    const int64_t used = std::stoll(t.value("last_used_ms", "0"));
+    EXPECT_GE(used, before) << l.body;
+    EXPECT_LE(used, after) << l.body;
+  }
+  EXPECT_TRUE(found) << l.body;
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
 }
 
 TEST_F(RestApiTest, WatchStreamNeedsATokenAndSurvivesClientsThatLeave) {

@@ -132,6 +132,11 @@ TEST(GatewayCore, EnrolmentPendingApprovedConfiguredAndDurable) {
   ASSERT_TRUE(tag.Send(tag.SealedFrame(Ranges(2))));
   g.Pump();
   EXPECT_EQ(g.hub.published(), 1u);
+  // An unknown board is named in the error, in the one public id form.
+  auto unknown = g.Control([](GatewayCore& c, auto done) { c.ApproveDevice(0x1234, std::nullopt, done); });
+  ASSERT_TRUE(unknown.has_value());
+  EXPECT_EQ(unknown->status().code(), StatusCode::kNotFound);
+  EXPECT_STREQ(unknown->status().message(), "no device 0x0000000000001234");
 }
 
 TEST(GatewayCore, AChangedBoardKeyIsRefusedAndTheEnrolledBoardKeepsItsSession) {

@@ -274,9 +274,8 @@ TEST(GatewayIntegration, PaperRoomEnrolPositionSurveyEditRestart) {
                              R"({"duration_ms":1500})", token);
     ASSERT_EQ(code, 200) << body;
     EXPECT_EQ(json::parse(body, nullptr, false)["sent"], true) << body;
-    char hex[24];
-    std::snprintf(hex, sizeof hex, "%#018llx", static_cast<unsigned long long>(std::stoull(tag_id)));
-    EXPECT_TRUE(WaitFor([&] { return ReadFile(dir + "/sim.log").find(std::string("board ") + hex + ": LED 0 on") !=
+    // The API's board id is the form the logs use (0x + 16 hex digits).
+    EXPECT_TRUE(WaitFor([&] { return ReadFile(dir + "/sim.log").find("board " + tag_id + ": LED 0 on") !=
                                      std::string::npos; }, 2000))
         << ReadFile(dir + "/sim.log");
     EXPECT_TRUE(WaitFor([&] { return Metric(d.http, "uwbd_command_acks_total{result=\"done\"}") == 1; }, 2000));
@@ -343,7 +342,7 @@ TEST(GatewayIntegration, ManualEnrolmentAndBadDatagramsAreCounted) {
   PublicKey gw{};
   ASSERT_TRUE(ReadGatewayPublicKey(dir + "/state/gateway.pub", &gw));
   TestBoard board(0x1234, 7, gw, d.udp);
-  const std::string id = std::to_string(0x1234);
+  const std::string id = "0x0000000000001234";  // the API's one board-id form
   // Hello -> Challenge -> proof (TestBoard answers inside Receive) -> the board is stored as pending
   // and told so in its new session.
   ASSERT_TRUE(board.Send(board.HelloFrame()));
