@@ -23,7 +23,6 @@ IntakeVerdict FrameIntake::Take(const ReceivedDatagram& d, int64_t now_ns) {
     case HeaderError::kBadMagic: return Drop(DropReason::kBadMagic);
     case HeaderError::kBadVersion: return Drop(DropReason::kBadVersion);
   }
-  GatewayDevice* dev = registry_.Find(v.header.device_id);
   if (!v.header.sealed()) {
     const OpenedFrame f = hello_opener_.Open(d.bytes, payload_);
     if (!f.ok()) return Drop(DropReasonOf(f.reason));
@@ -38,6 +37,7 @@ IntakeVerdict FrameIntake::Take(const ReceivedDatagram& d, int64_t now_ns) {
     v.kind = IntakeVerdict::Kind::kHello;
     return v;
   }
+  GatewayDevice* dev = registry_.Find(v.header.device_id);
   if (dev == nullptr || !dev->session) {
     // Classify as the session-less intake does (flags, direction, size); the handshakes come next.
     const OpenedFrame f = hello_opener_.Open(d.bytes, payload_);

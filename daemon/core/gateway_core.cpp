@@ -7,19 +7,6 @@
 #include "daemon/metrics/metrics_registry.h"
 
 namespace uwb {
-namespace {
-
-RegistryOptions RegistryOptionsOf(const GatewayCoreOptions& o) {
-  RegistryOptions r;
-  r.enroll = o.enroll;
-  r.max_pending_devices = o.max_pending_devices;
-  r.auto_approve_per_minute = o.auto_approve_per_minute;
-  r.auto_approve_max_total = o.auto_approve_max_total;
-  return r;
-}
-
-}  // namespace
-
 GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key, const Clock& clock,
                          DatagramTransport& transport, StoreExecutor& store, MetricsRegistry& metrics,
                          PositionHub& hub)
@@ -28,7 +15,7 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
       hello_limiter_(options.hello_rate_limit),
       history_(options.history, store),
       tracking_(metrics, hub, history_),
-      registry_(RegistryOptionsOf(options), gateway_key, transport, store, history_, drops_, hello_limiter_, clock,
+      registry_(options.registry, gateway_key, transport, store, history_, drops_, hello_limiter_, clock,
                 metrics, *this),
       publisher_(options.backoff, registry_, tracking_, store, clock, metrics),
       intake_(options.rate_limit, registry_, drops_, hello_limiter_, metrics) {}

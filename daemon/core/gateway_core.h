@@ -40,12 +40,9 @@ class MetricsRegistry;
 class PositionHub;
 
 struct GatewayCoreOptions {
-  EnrollMode enroll = EnrollMode::kManual;
+  RegistryOptions registry;                        // enroll mode, pending limit, auto-approve caps
   RateLimitOptions rate_limit;                     // all datagrams, per source address
   RateLimitOptions hello_rate_limit{5, 20, 4096};  // Hellos and answers to unauthenticated frames, per source
-  size_t max_pending_devices = 1024;
-  uint32_t auto_approve_per_minute = 10;
-  uint32_t auto_approve_max_total = 100;
   BackoffOptions backoff;                          // ConfigPush retransmission
   HistoryOptions history;
 };

@@ -41,12 +41,11 @@ void HistoryBatcher::Append(uint64_t tag, int64_t t_ns, PositionSource source, c
 }
 
 int64_t HistoryBatcher::next_due_ns() const {
-  return posted_ ? last_post_ns_ + int64_t(options_.batch_ms) * 1'000'000 : INT64_MIN / 2;
+  return last_post_ns_ ? *last_post_ns_ + int64_t(options_.batch_ms) * 1'000'000 : INT64_MIN / 2;
 }
 
 void HistoryBatcher::OnTick(const Now& now, bool force) {
-  if (!force && posted_ && now.mono_ns < next_due_ns()) return;
-  posted_ = true;
+  if (!force && now.mono_ns < next_due_ns()) return;
   last_post_ns_ = now.mono_ns;
   HistoryPolicy policy;
   if (options_.retention_days > 0) policy.retention_days = int(options_.retention_days);
@@ -55,11 +54,8 @@ void HistoryBatcher::OnTick(const Now& now, bool force) {
     policy.downsample_older_than_ms = int64_t(options_.downsample_after_hours) * 3'600'000;
   }
   const bool prune = !force && (policy.retention_days || policy.downsample_interval_ms) &&
-                     (!pruned_ || now.mono_ns - last_prune_ns_ > kPruneEveryNs);
-  if (prune) {
-    pruned_ = true;
-    last_prune_ns_ = now.mono_ns;
-  }
+                     (!last_prune_ns_ || now.mono_ns - *last_prune_ns_ > kPruneEveryNs);
+  if (prune) last_prune_ns_ = now.mono_ns;
   if (samples_.empty() && touches_.empty() && !prune) return;
   struct Batch {
     std::vector<PositionRecord> samples;

@@ -55,10 +55,8 @@ class HistoryBatcher {
   StoreExecutor& store_;
   std::vector<PositionRecord> samples_;
   std::vector<DeviceTouch> touches_;
-  int64_t last_post_ns_ = 0;
-  bool posted_ = false;
-  int64_t last_prune_ns_ = 0;
-  bool pruned_ = false;
+  std::optional<int64_t> last_post_ns_;   // mono time of the last batch (none yet: the next tick posts)
+  std::optional<int64_t> last_prune_ns_;  // mono time of the last pruning (none yet: the first batch prunes)
 };
 
 }  // namespace uwb

@@ -36,7 +36,6 @@ void TagTracking::OnRangeReport(uint64_t tag, const v1::RangeReport& r, int64_t 
   }
   ranges_metric_->Increment(ranges_.size());
   estimator_.OnRanges(tag, static_cast<int64_t>(r.board_timestamp_ns()), rx_ns, ranges_, &update_);
-  tracked_.store(estimator_.tag_count(), std::memory_order_relaxed);
   latency_->Observe(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
   hub_.Publish(update_);
   if (update_.server.valid) {
@@ -54,7 +53,6 @@ void TagTracking::OnPositionReport(uint64_t tag, const v1::PositionReport& r, in
   c << r.cov_xx(), r.cov_xy(), r.cov_xz(), r.cov_xy(), r.cov_yy(), r.cov_yz(), r.cov_xz(), r.cov_yz(), r.cov_zz();
   if (!t.position_m.allFinite() || !c.allFinite()) return;
   const bool changed = estimator_.OnTagReport(tag, t, rx_ns, &update_);
-  tracked_.store(estimator_.tag_count(), std::memory_order_relaxed);
   history_.Append(tag, rx_ns, PositionSource::kTag, t.position_m, c);
   if (changed) {
     cross_events_->Increment();

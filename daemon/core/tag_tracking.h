@@ -51,7 +51,7 @@ class TagTracking {
   Counter* position_reports_ = nullptr;
   Counter* cross_events_ = nullptr;
   Histogram* latency_ = nullptr;
-  std::atomic<size_t> tracked_{0};  // read by the /metrics gauge on another thread
+  std::atomic<size_t> tracked_{0};  // tag_count() as of the last Tick/Forget, for the /metrics gauge thread
 };
 
 }  // namespace uwb

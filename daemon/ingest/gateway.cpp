@@ -18,12 +18,9 @@ namespace {
 
 GatewayCoreOptions CoreOptionsOf(const GatewayOptions& o) {
   GatewayCoreOptions c;
-  c.enroll = o.enroll;
+  c.registry = RegistryOptions{o.enroll, o.max_pending_devices, o.auto_approve_per_minute, o.auto_approve_max_total};
   c.rate_limit = o.rate_limit;
   c.hello_rate_limit = o.hello_rate_limit;
-  c.max_pending_devices = o.max_pending_devices;
-  c.auto_approve_per_minute = o.auto_approve_per_minute;
-  c.auto_approve_max_total = o.auto_approve_max_total;
   c.backoff = o.backoff;
   c.history = HistoryOptions{o.history_retention_days, o.history_batch_ms, o.history_downsample_ms,
                              o.history_downsample_after_hours};

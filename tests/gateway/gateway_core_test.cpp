@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <memory>
 #include <tuple>
 #include <vector>
@@ -28,7 +29,7 @@ struct Site {
   }
   GatewayCoreOptions Options(EnrollMode mode) const {
     GatewayCoreOptions o;
-    o.enroll = mode;
+    o.registry.enroll = mode;
     o.rate_limit = RateLimitOptions{1e6, 1e6, 1024};
     return o;
   }
@@ -74,6 +75,25 @@ uint32_t EnrolAuto(GatewayHarness& g, TestBoard& board, v1::Role role = v1::ROLE
   EXPECT_EQ(pushes.size(), 1u);
   g.received[board.device_id()].clear();
   return pushes.empty() ? 0u : pushes.back().config_push().revision();
+}
+
+// EnrolAuto, then the board acks the revision it was pushed. Returns that revision.
+uint32_t EnrolAndAck(GatewayHarness& g, TestBoard& board) {
+  const uint32_t rev = EnrolAuto(g, board);
+  EXPECT_TRUE(board.Send(board.SealedFrame(AckOf(rev))));
+  g.Pump();
+  return rev;
+}
+
+// Loses sealed downlinks (pushes, Welcomes, commands; Challenges pass) and records the monotonic
+// time each was sent. `lose(n)`: whether the n-th recorded one (from 0) is lost.
+void LoseSealedDownlinks(GatewayHarness& g, std::vector<int64_t>* sent_at, std::function<bool(size_t)> lose) {
+  g.net.lose_down = [&g, sent_at, lose = std::move(lose)](const Datagram& d) {
+    FrameHeader h;
+    if (ParseFrameHeader(d.bytes, &h) != HeaderError::kNone || !h.sealed()) return false;
+    sent_at->push_back(g.clock().now().mono_ns);
+    return lose(sent_at->size() - 1);
+  };
 }
 
 std::vector<uint32_t> PushedRevisions(GatewayHarness& g, uint64_t id) {
@@ -219,17 +239,11 @@ TEST(GatewayCore, PushRetriesWithBackoffOverALossyLinkUntilAcked) {
   GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
   TestBoard tag(kTag, 3, site.key.public_key, 0);
   g.Attach(tag, 1);
-  const uint32_t rev1 = EnrolAuto(g, tag);
-  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
-  g.Pump();
+  const uint32_t rev1 = EnrolAndAck(g, tag);
 
   // The next revision's first 4 transmissions are lost.
   std::vector<int64_t> sent_at;
-  int lost = 0;
-  g.net.lose_down = [&](const Datagram&) {
-    sent_at.push_back(g.clock().now().mono_ns);
-    return lost++ < 4;
-  };
+  LoseSealedDownlinks(g, &sent_at, [](size_t n) { return n < 4; });
   auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
   ASSERT_TRUE(r.has_value() && r->ok()) << (r ? r->status().ToString() : "not done");
   const uint32_t rev2 = uint32_t(r->value().revision);
@@ -295,9 +309,7 @@ TEST(GatewayCore, AStoreStalledFor10SecondsDelaysDurableWorkButNotIngest) {
   GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
   TestBoard tag(kTag, 3, site.key.public_key, 0);
   g.Attach(tag, 1);
-  const uint32_t rev1 = EnrolAuto(g, tag);
-  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
-  g.Pump();
+  const uint32_t rev1 = EnrolAndAck(g, tag);
 
   g.executor->set_stalled(true);
   std::optional<Result<ControlReply>> settings;
@@ -393,19 +405,12 @@ TEST(GatewayCore, WallClockJumpsMoveNoTimerAndAMonotonicJumpFiresEachTimerOnce) 
   GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
   TestBoard tag(kTag, 3, site.key.public_key, 0);
   g.Attach(tag, 1);
-  const uint32_t rev1 = EnrolAuto(g, tag);
-  ASSERT_TRUE(tag.Send(tag.SealedFrame(AckOf(rev1))));
-  g.Pump();
+  EnrolAndAck(g, tag);
 
   // Every push of the next revision (every sealed downlink from here on) is lost; the wall clock
   // steps back an hour, then forward a day.
   std::vector<int64_t> sent_at;
-  g.net.lose_down = [&](const Datagram& d) {
-    FrameHeader h;
-    if (ParseFrameHeader(d.bytes, &h) != HeaderError::kNone || !h.sealed()) return false;  // Challenges pass
-    sent_at.push_back(g.clock().now().mono_ns);
-    return true;
-  };
+  LoseSealedDownlinks(g, &sent_at, [](size_t) { return true; });
   auto r = g.Control([](GatewayCore& c, auto done) { c.SetSiteSettings(R"({"rate_hz":5})", done); });
   ASSERT_TRUE(r.has_value() && r->ok());
   g.Run(700 * kMs, 10 * kMs);
@@ -459,8 +464,8 @@ TEST(GatewayCore, AutoEnrolmentIsCappedPerMinuteAndInTotalAndTheMinuteRolls) {
        std::vector<std::tuple<uint32_t, uint32_t, size_t>>{{4, 100, 4}, {100, 3, 3}}) {
     Site site;
     GatewayCoreOptions o = site.Options(EnrollMode::kAuto);
-    o.auto_approve_per_minute = per_minute;
-    o.auto_approve_max_total = total;
+    o.registry.auto_approve_per_minute = per_minute;
+    o.registry.auto_approve_max_total = total;
     o.hello_rate_limit = RateLimitOptions{1000, 1000, 4096};
     GatewayHarness g(site.dir.path(), site.key, o);
     std::vector<std::unique_ptr<TestBoard>> boards;
