@@ -73,13 +73,26 @@ class UwbdSite {
     extra_ += "http_tls_cert = \"" + cert_ + "\"\nhttp_tls_key = \"" + key_ + "\"\napi_tls_cert = \"" + cert_ +
               "\"\napi_tls_key = \"" + key_ + "\"\n";
   }
+  // A free port found by FreePort() can be taken by another process (another test's connection)
+  // before uwbd binds it: then uwbd exits with "Address already in use" and Start() tries again on
+  // new ports (up to 5 times). Any other start-up failure fails the test at once.
   void Start() {
-    std::ofstream(dir_ + "/uwbd.toml") << "state_dir = \"" << dir_ << "/state\"\nhttp_port = " << http_port_
-                                       << "\ngrpc_port = " << grpc_port_ << "\nudp_port = " << udp_port_
-                                       << "\nlog_level = \"info\"\n"
-                                       << extra_;
-    uwbd_ = std::make_unique<ChildProcess>(UWBD_BINARY, std::vector<std::string>{"--config", dir_ + "/uwbd.toml"});
-    ASSERT_TRUE(uwbd_->WaitForOutput("ready in", std::chrono::seconds(30))) << uwbd_->output();
+    for (int attempt = 0;; ++attempt) {
+      std::ofstream(dir_ + "/uwbd.toml") << "state_dir = \"" << dir_ << "/state\"\nhttp_port = " << http_port_
+                                         << "\ngrpc_port = " << grpc_port_ << "\nudp_port = " << udp_port_
+                                         << "\nlog_level = \"info\"\n"
+                                         << extra_;
+      uwbd_ = std::make_unique<ChildProcess>(UWBD_BINARY, std::vector<std::string>{"--config", dir_ + "/uwbd.toml"});
+      if (uwbd_->WaitForOutput("ready in", std::chrono::seconds(30))) break;
+      if (attempt < 4 && uwbd_->output().find("Address already in use") != std::string::npos) {
+        uwbd_->WaitExit(std::chrono::seconds(5));
+        http_port_ = FreePort(SOCK_STREAM);
+        grpc_port_ = FreePort(SOCK_STREAM);
+        udp_port_ = FreePort(SOCK_DGRAM);
+        continue;
+      }
+      FAIL() << uwbd_->output();
+    }
     std::ifstream in(dir_ + "/state/admin.token");
     std::getline(in, admin_token_);
     ASSERT_FALSE(admin_token_.empty());
