@@ -2,6 +2,7 @@
 uwb_core_sources(
   acquisition.cpp
   anchor_table.cpp
+  bounded_acquisition.cpp
   epoch_quality.cpp
   filter_settings.cpp
   motion_model.cpp

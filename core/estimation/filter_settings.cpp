@@ -55,6 +55,43 @@ Status FilterSettings::Validate() const {
   if (!PositiveFinite(track_timeout_s)) {
     return Invalid("FilterSettings.track_timeout_s must be finite and > 0");
   }
+  if (!std::isfinite(huber_k_long) || huber_k_long < Scalar(0.5)) {
+    return Invalid("FilterSettings.huber_k_long must be finite and >= 0.5");
+  }
+  if (!std::isfinite(huber_k_short) || huber_k_short < Scalar(0.5)) {
+    return Invalid("FilterSettings.huber_k_short must be finite and >= 0.5");
+  }
+  if (!NonNegativeFinite(bias_learn_s)) return Invalid("FilterSettings.bias_learn_s must be finite and >= 0");
+  if (!std::isfinite(bias_prior_s) || bias_prior_s <= bias_learn_s) {
+    return Invalid("FilterSettings.bias_prior_s must be finite and > bias_learn_s");
+  }
+  if (!std::isfinite(bias_min_m) || bias_min_m > 0) return Invalid("FilterSettings.bias_min_m must be finite and <= 0");
+  if (!std::isfinite(bias_max_m) || bias_max_m < 0) return Invalid("FilterSettings.bias_max_m must be finite and >= 0");
+  if (!NonNegativeFinite(noise_adapt_s)) return Invalid("FilterSettings.noise_adapt_s must be finite and >= 0");
+  if (!std::isfinite(noise_max_scale) || noise_max_scale < 1) {
+    return Invalid("FilterSettings.noise_max_scale must be finite and >= 1");
+  }
+  if (!NonNegativeFinite(correlation_time_s)) {
+    return Invalid("FilterSettings.correlation_time_s must be finite and >= 0");
+  }
+  if (!PositiveFinite(still_time_s)) return Invalid("FilterSettings.still_time_s must be finite and > 0");
+  if (!std::isfinite(still_exit_nis) || still_exit_nis < 1) {
+    return Invalid("FilterSettings.still_exit_nis must be finite and >= 1");
+  }
+  if (!PositiveFinite(still_accel_noise_mps2)) {
+    return Invalid("FilterSettings.still_accel_noise_mps2 must be finite and > 0");
+  }
+  if (!PositiveFinite(unobserved_velocity_decay_s)) {
+    return Invalid("FilterSettings.unobserved_velocity_decay_s must be finite and > 0");
+  }
+  if (!NonNegativeFinite(hold_diffusion_m2ps)) {
+    return Invalid("FilterSettings.hold_diffusion_m2ps must be finite and >= 0");
+  }
+  if (!NonNegativeFinite(lost_diffusion_m2ps)) {
+    return Invalid("FilterSettings.lost_diffusion_m2ps must be finite and >= 0");
+  }
+  if (!PositiveFinite(lost_max_sigma_m)) return Invalid("FilterSettings.lost_max_sigma_m must be finite and > 0");
+  if (!NonNegativeFinite(bounds_margin_m)) return Invalid("FilterSettings.bounds_margin_m must be finite and >= 0");
   return Status::Ok();
 }
 

@@ -67,6 +67,49 @@ struct FilterSettings {
   // worth less than a fresh fix). Must be > 0.
   Scalar track_timeout_s = Scalar(3.0);
 
+  // Robust update, on the normalised innovation r = innovation / sqrt(innovation variance): up to
+  // huber_k_long (r > 0, range long: NLOS) or huber_k_short (r < 0) a range has full weight; beyond,
+  // its variance is inflated by |r| / k (the Huber weight k / |r|), so one bad range moves the state
+  // by a bounded amount; |r| > gate_sigma is rejected. NLOS errors are long, so the long side is
+  // tighter. Both >= 0.5.
+  Scalar huber_k_long = Scalar(1.5);
+  Scalar huber_k_short = Scalar(2.5);
+  // Online per-anchor range bias (the LOS antenna-delay offset, slow NLOS bias): learnt from the
+  // post-fit residuals of an over-determined track with this time constant (seconds; 0 disables),
+  // pulled back to 0 with bias_prior_s (seconds, > bias_learn_s) and kept in [bias_min_m, bias_max_m]
+  // (a long bias may be large, a short one cannot).
+  Scalar bias_learn_s = Scalar(10.0);
+  Scalar bias_prior_s = Scalar(120.0);
+  Scalar bias_min_m = Scalar(-0.3);
+  Scalar bias_max_m = Scalar(1.5);
+  // Adaptive measurement noise: per anchor, the mean squared normalised innovation over this time
+  // constant (seconds; 0 disables) scales that anchor's sigma, by at most noise_max_scale (>= 1).
+  Scalar noise_adapt_s = Scalar(5.0);
+  Scalar noise_max_scale = Scalar(4.0);
+  // Ranges of one anchor closer in time than this (seconds) are not independent (their error is
+  // mostly the anchor's bias and the multipath of the moment): the variance of each is inflated by
+  // correlation_time_s / interval, so 100 Hz ranging does not make the filter overconfident.
+  Scalar correlation_time_s = Scalar(0.05);
+  // Still detection (anchor_error_model.h, StillDetector): the tag counts as still once the ranges
+  // of every anchor stayed steady (range-rate statistic) for still_time_s (seconds); it is moving
+  // again when the range-rate or innovation statistic exceeds still_exit_nis. While still the motion
+  // model is a hold: velocity decays within 0.2 s, acceleration noise still_accel_noise_mps2.
+  Scalar still_time_s = Scalar(1.0);
+  Scalar still_exit_nis = Scalar(4.0);
+  Scalar still_accel_noise_mps2 = Scalar(0.05);
+  // Under-determined (too few anchors to observe the position): the velocity along directions no
+  // heard anchor observes decays with this time constant (seconds, > 0), and while the tag is held
+  // still its position covariance grows by hold_diffusion_m2ps (m^2/s) so the doubt shows.
+  Scalar unobserved_velocity_decay_s = Scalar(0.5);
+  Scalar hold_diffusion_m2ps = Scalar(0.01);
+  // Lost (no range fused for track_timeout_s): the last position is held as a prior whose variance
+  // grows by lost_diffusion_m2ps (m^2/s); it is forgotten once its sigma exceeds lost_max_sigma_m.
+  Scalar lost_diffusion_m2ps = Scalar(0.05);
+  Scalar lost_max_sigma_m = Scalar(3.0);
+  // Site bounds (TagTracker::SetBounds): fixes farther outside than this (metres) are refused and a
+  // track is kept within it.
+  Scalar bounds_margin_m = Scalar(0.3);
+
   // kInvalidArgument (with a message naming the field) for a value out of its range.
   Status Validate() const;
 };

@@ -38,6 +38,23 @@ TEST(FilterSettings, EachInvalidFieldIsNamed) {
       {"coast_velocity_decay_s", [](FilterSettings& s) { s.coast_velocity_decay_s = -1; }},
       {"coast_flag_s", [&](FilterSettings& s) { s.coast_flag_s = nan; }},
       {"track_timeout_s", [](FilterSettings& s) { s.track_timeout_s = 0; }},
+      {"huber_k_long", [](FilterSettings& s) { s.huber_k_long = Scalar(0.2); }},
+      {"huber_k_short", [&](FilterSettings& s) { s.huber_k_short = nan; }},
+      {"bias_learn_s", [](FilterSettings& s) { s.bias_learn_s = -1; }},
+      {"bias_prior_s", [](FilterSettings& s) { s.bias_prior_s = s.bias_learn_s; }},
+      {"bias_min_m", [](FilterSettings& s) { s.bias_min_m = Scalar(0.1); }},
+      {"bias_max_m", [](FilterSettings& s) { s.bias_max_m = Scalar(-0.1); }},
+      {"noise_adapt_s", [&](FilterSettings& s) { s.noise_adapt_s = nan; }},
+      {"noise_max_scale", [](FilterSettings& s) { s.noise_max_scale = Scalar(0.5); }},
+      {"correlation_time_s", [](FilterSettings& s) { s.correlation_time_s = -1; }},
+      {"still_time_s", [](FilterSettings& s) { s.still_time_s = 0; }},
+      {"still_exit_nis", [](FilterSettings& s) { s.still_exit_nis = Scalar(0.5); }},
+      {"still_accel_noise_mps2", [](FilterSettings& s) { s.still_accel_noise_mps2 = 0; }},
+      {"unobserved_velocity_decay_s", [](FilterSettings& s) { s.unobserved_velocity_decay_s = 0; }},
+      {"hold_diffusion_m2ps", [](FilterSettings& s) { s.hold_diffusion_m2ps = -1; }},
+      {"lost_diffusion_m2ps", [&](FilterSettings& s) { s.lost_diffusion_m2ps = nan; }},
+      {"lost_max_sigma_m", [](FilterSettings& s) { s.lost_max_sigma_m = 0; }},
+      {"bounds_margin_m", [](FilterSettings& s) { s.bounds_margin_m = -1; }},
   };
   for (const Case& c : cases) {
     FilterSettings s;

@@ -3,9 +3,8 @@
 #include <cmath>
 #include <limits>
 
-#include "core/estimation/motion_model.h"
+#include "core/estimation/bounded_acquisition.h"
 #include "core/estimation/nlos.h"
-#include "core/estimation/range_model.h"
 
 namespace uwb {
 
@@ -15,24 +14,11 @@ namespace {
 
 constexpr Scalar kNoSigmaLimit = Scalar(1e30);
 constexpr int64_t kNoRejectionRun = std::numeric_limits<int64_t>::min();
+// While still, the velocity decays within this time constant (seconds): the hold model.
+constexpr Scalar kStillVelocityDecayS = Scalar(0.2);
 
 Scalar Seconds(int64_t dt_ns) { return static_cast<Scalar>(static_cast<double>(dt_ns) * 1e-9); }
 int64_t Nanoseconds(Scalar s) { return static_cast<int64_t>(static_cast<double>(s) * 1e9); }
-
-// Predict `ekf` from t0 to t1: constant velocity while fused recently, decaying velocity once the track
-// has coasted for coast_flag_s (the switch may fall inside the step).
-template <int D>
-void PredictEkf(CvEkf<D>& ekf, int64_t t0, int64_t t1, int64_t last_fused, const FilterSettings& s,
-                bool sparse = false) {
-  if (t1 <= t0) return;
-  const bool decay = s.coast_velocity_decay_s > 0;
-  const int64_t coast_start = sparse ? t0 : last_fused + Nanoseconds(s.coast_flag_s);
-  const int64_t t_switch = decay ? (coast_start < t0 ? t0 : (coast_start > t1 ? t1 : coast_start)) : t1;
-  if (t_switch > t0) ekf.Predict(ConstantVelocityTransition(Seconds(t_switch - t0), s.accel_noise_mps2));
-  if (t1 > t_switch) {
-    ekf.Predict(DecayingVelocityTransition(Seconds(t1 - t_switch), s.accel_noise_mps2, s.coast_velocity_decay_s));
-  }
-}
 
 }  // namespace
 
@@ -49,11 +35,51 @@ const char* MeasurementResultName(MeasurementResult r) {
   return "unknown";
 }
 
+const char* TrackerModeName(TrackerMode m) {
+  switch (m) {
+    case TrackerMode::kAcquiring: return "acquiring";
+    case TrackerMode::kTracking: return "tracking";
+    case TrackerMode::kUnderDetermined: return "under_determined";
+    case TrackerMode::kCoasting: return "coasting";
+    case TrackerMode::kLost: return "lost";
+  }
+  return "unknown";
+}
+
+const char* TrackerTransitionName(TrackerTransition t) {
+  switch (t) {
+    case TrackerTransition::kAcquired: return "acquired";
+    case TrackerTransition::kAcquiredByBounds: return "acquired_by_bounds";
+    case TrackerTransition::kAnchorsLost: return "anchors_lost";
+    case TrackerTransition::kAnchorsBack: return "anchors_back";
+    case TrackerTransition::kSilence: return "silence";
+    case TrackerTransition::kResumed: return "resumed";
+    case TrackerTransition::kTimedOut: return "timed_out";
+    case TrackerTransition::kResumedFromPrior: return "resumed_from_prior";
+    case TrackerTransition::kReacquiredFromLost: return "reacquired_from_lost";
+    case TrackerTransition::kPriorForgotten: return "prior_forgotten";
+    case TrackerTransition::kReacquired: return "reacquired";
+    case TrackerTransition::kGateRecovery: return "gate_recovery";
+    case TrackerTransition::kReset: return "reset";
+  }
+  return "unknown";
+}
+
 TagTracker::TagTracker(const AnchorTable* anchors, const FilterSettings& settings)
     : anchors_(anchors), settings_(settings), status_(settings.Validate()) {
   if (!status_.ok()) settings_ = FilterSettings{};
+  f2_.set_height_m(settings_.fixed_height_m);
   ClearRejectionRuns();
 }
+
+template <>
+TrackFilter<2>& TagTracker::filter<2>() { return f2_; }
+template <>
+TrackFilter<3>& TagTracker::filter<3>() { return f3_; }
+template <>
+const TrackFilter<2>& TagTracker::filter<2>() const { return f2_; }
+template <>
+const TrackFilter<3>& TagTracker::filter<3>() const { return f3_; }
 
 void TagTracker::ClearRejectionRuns() { rejected_since_ns_.fill(kNoRejectionRun); }
 
@@ -68,6 +94,38 @@ Status TagTracker::Configure(const FilterSettings& settings) {
   return Status::Ok();
 }
 
+Status TagTracker::SetBounds(const SiteBounds& bounds) {
+  const Status s = bounds.Validate();
+  if (!s.ok()) return s;
+  bounds_ = bounds;
+  if (has_fix() || have_prior_) {
+    if (fixed_height()) {
+      f2_.KeepInside(bounds_, settings_.bounds_margin_m);
+    } else {
+      f3_.KeepInside(bounds_, settings_.bounds_margin_m);
+    }
+  }
+  return Status::Ok();
+}
+
+void TagTracker::Transition(TrackerTransition t, TrackerMode to) {
+  // Only the table's transitions happen (tracker_mode.h); the tests check every one.
+  if (!TransitionAllowed(mode_, t, to)) {
+    status_ = Status(StatusCode::kInternal, "tracker transition not in the table");
+  }
+  if (to == TrackerMode::kUnderDetermined && mode_ != TrackerMode::kUnderDetermined) {
+    // The unobserved-variance floor grows from here (see Predict).
+    under_since_ns_ = t_ns_;
+    under_sigma_m_ = PositionSigma() / Scalar(fixed_height() ? 1.41421356 : 1.73205081);
+    const Scalar speed = fixed_height() ? f2_.Speed() : f3_.Speed();
+    const Scalar min_speed = settings_.init_velocity_sigma_mps / 2;
+    under_speed_mps_ = still_.still ? Scalar(0) : (speed > min_speed ? speed : min_speed);
+  }
+  mode_ = to;
+  last_transition_ = t;
+  ++counters_.transitions[static_cast<size_t>(t)];
+}
+
 void TagTracker::Count(MeasurementResult r) {
   switch (r) {
     case MeasurementResult::kFused: ++counters_.fused; break;
@@ -80,41 +138,49 @@ void TagTracker::Count(MeasurementResult r) {
   }
 }
 
-void TagTracker::DropFix() {
-  has_fix_ = false;
+void TagTracker::DropFix(TrackerTransition t) {
+  Transition(t, TrackerMode::kAcquiring);
+  have_prior_ = false;
   reacquired_ = true;
-  reacquire_armed_ = false;
   heights_.Clear();
+  still_.Clear();
   gate_ = GateState{};
   ClearRejectionRuns();
 }
 
 void TagTracker::Reset() {
-  has_fix_ = false;
-  sparse_ = false;
+  if (mode_ != TrackerMode::kAcquiring || last_transition_ != TrackerTransition::kReset) {
+    Transition(TrackerTransition::kReset, TrackerMode::kAcquiring);
+  }
+  have_prior_ = false;
   have_time_ = false;
   t_ns_ = 0;
   reacquired_ = true;
-  reacquire_armed_ = false;
   heights_.Clear();
+  still_.Clear();
   gate_ = GateState{};
   ClearRejectionRuns();
   buffer_.Clear();
+  errors_ = {};
+  f2_.set_height_m(settings_.fixed_height_m);
   counters_ = TrackerCounters{};
 }
 
-void TagTracker::Advance(int64_t t_ns) {
-  if (has_fix_) {
-    if (Seconds(t_ns - gate_.last_fused_t_ns) > settings_.track_timeout_s) {
-      DropFix();
-    } else if (fixed_height()) {
-      PredictEkf(ekf2_, t_ns_, t_ns, gate_.last_fused_t_ns, settings_, sparse_);
-    } else {
-      PredictEkf(ekf3_, t_ns_, t_ns, gate_.last_fused_t_ns, settings_, sparse_);
-    }
-  }
-  t_ns_ = t_ns;
-  have_time_ = true;
+void TagTracker::StartTrack(int64_t t_ns) {
+  gate_.Start(t_ns);
+  have_prior_ = false;
+  heights_.Clear();
+  still_.Clear();
+  ClearRejectionRuns();
+}
+
+bool TagTracker::has_fix() const {
+  return mode_ == TrackerMode::kTracking || mode_ == TrackerMode::kUnderDetermined ||
+         mode_ == TrackerMode::kCoasting;
+}
+
+Scalar TagTracker::anchor_bias_m(uint16_t anchor_index) const {
+  return anchor_index < kMaxAnchors ? errors_[anchor_index].bias_m : Scalar(0);
 }
 
 size_t TagTracker::AnchorsHeard(int64_t t_ns) const {
@@ -128,39 +194,136 @@ size_t TagTracker::AnchorsHeard(int64_t t_ns) const {
 }
 
 Scalar TagTracker::PositionSigma() const {
-  return std::sqrt(fixed_height() ? ekf2_.position_variance_trace() : ekf3_.position_variance_trace());
+  return fixed_height() ? f2_.PositionSigma() : f3_.PositionSigma();
 }
 
-bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m) {
-  const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
+// Motion model by state over [t0, t1]: constant velocity while moving (damped along unobserved
+// directions when under-determined and `damp`), the hold model while still, decaying velocity while
+// coasting (switching at the coast start inside the step).
+template <int D>
+void TagTracker::Predict(TrackFilter<D>& f, int64_t t0, int64_t t1, bool damp) const {
+  if (t1 <= t0) return;
+  const Scalar dt = Seconds(t1 - t0);
+  if (mode_ == TrackerMode::kLost) return;  // the prior is held (AdvanceIn grows its variance)
+  const bool under = mode_ == TrackerMode::kUnderDetermined;
+  if (still_.still) {
+    f.PredictDecaying(dt, settings_.still_accel_noise_mps2, kStillVelocityDecayS);
+    if (under || mode_ == TrackerMode::kCoasting) f.AddPositionVariance(settings_.hold_diffusion_m2ps * dt);
+    return;
+  }
+  const bool decay = settings_.coast_velocity_decay_s > 0;
+  const int64_t coast_start = gate_.last_fused_t_ns + Nanoseconds(settings_.coast_flag_s);
+  const int64_t t_switch =
+      !decay ? t1 : (mode_ == TrackerMode::kCoasting ? t0 : (coast_start < t0 ? t0 : (coast_start > t1 ? t1 : coast_start)));
+  if (t_switch > t0) f.PredictConstantVelocity(Seconds(t_switch - t0), settings_.accel_noise_mps2);
+  if (t1 > t_switch) {
+    f.PredictDecaying(Seconds(t1 - t_switch), settings_.accel_noise_mps2, settings_.coast_velocity_decay_s);
+  }
+  if (under && damp) {
+    // Gradients of the anchors heard recently, at the current estimate.
+    typename TrackFilter<D>::Vec g[kMaxAnchors];
+    int n = 0;
+    const int64_t window_ns = Nanoseconds(2 * settings_.init_window_s);
+    const Vector3 p = f.SitePosition();
+    for (uint16_t i = 0; i < anchors_->size(); ++i) {
+      const AcquisitionBuffer::Entry& e = buffer_.at(i);
+      if (!e.valid || t1 - e.t_ns > window_ns) continue;
+      const RangePrediction pred = PredictRange(p, anchors_->at(i).position);
+      if (!pred.jacobian_valid) continue;
+      g[n] = pred.gradient.template head<D>();
+      const Scalar norm = g[n].norm();
+      if (norm > Scalar(1e-3)) {
+        g[n] /= norm;
+        ++n;
+      }
+    }
+    const typename TrackFilter<D>::Mat observed = TrackFilter<D>::ObservedProjector(g, n);
+    f.DampUnobservedVelocity(observed, std::exp(-dt / settings_.unobserved_velocity_decay_s));
+    // The tag may have gone on at the speed it had when the anchors were lost (at least half the
+    // initial velocity sigma): a ballistic floor, capped at lost_max_sigma_m.
+    const Scalar since = Seconds(t1 - under_since_ns_);
+    const Scalar spread = under_speed_mps_ * since;
+    Scalar floor = under_sigma_m_ * under_sigma_m_ + spread * spread;
+    const Scalar cap = settings_.lost_max_sigma_m * settings_.lost_max_sigma_m;
+    floor = floor < cap ? floor : cap;
+    f.FloorUnobservedPositionVariance(observed, floor);
+  }
+}
+
+void TagTracker::AdvanceTo(int64_t t_ns) {
+  if (have_time_ && t_ns < t_ns_) return;
+  if (fixed_height()) {
+    AdvanceIn<2>(t_ns);
+  } else {
+    AdvanceIn<3>(t_ns);
+  }
+}
+
+template <int D>
+void TagTracker::AdvanceIn(int64_t t_ns) {
+  TrackFilter<D>& f = filter<D>();
+  const int64_t t0 = have_time_ ? t_ns_ : t_ns;
+  if (has_fix()) {
+    const int64_t timeout_at = gate_.last_fused_t_ns + Nanoseconds(settings_.track_timeout_s);
+    const int64_t coast_at = gate_.last_fused_t_ns + Nanoseconds(settings_.coast_flag_s);
+    int64_t t = t0;
+    if (mode_ != TrackerMode::kCoasting && t_ns > coast_at) {
+      const int64_t at = coast_at > t ? coast_at : t;
+      Predict<D>(f, t, at, true);
+      t = at;
+      Transition(TrackerTransition::kSilence, TrackerMode::kCoasting);
+    }
+    if (t_ns > timeout_at) {
+      const int64_t at = timeout_at > t ? timeout_at : t;
+      Predict<D>(f, t, at, true);
+      t = at;
+      Transition(TrackerTransition::kTimedOut, TrackerMode::kLost);
+      f.ZeroVelocity(settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps);
+      have_prior_ = true;
+      still_.Clear();
+    } else {
+      Predict<D>(f, t, t_ns, true);
+      t = t_ns;
+    }
+    if (mode_ == TrackerMode::kLost) f.AddPositionVariance(settings_.lost_diffusion_m2ps * Seconds(t_ns - t));
+  } else if (mode_ == TrackerMode::kLost) {
+    f.AddPositionVariance(settings_.lost_diffusion_m2ps * Seconds(t_ns - t0));
+  }
+  if (mode_ == TrackerMode::kLost && f.PositionSigma() > settings_.lost_max_sigma_m) {
+    Transition(TrackerTransition::kPriorForgotten, TrackerMode::kAcquiring);
+    have_prior_ = false;
+  }
+  t_ns_ = t_ns;
+  have_time_ = true;
+}
+
+template <int D>
+bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m, TrackerTransition t) {
+  const Result<BoundedAcquisition> acq = AcquireInBounds(buffer_, *anchors_, t_ns, settings_, bounds_);
   if (!acq.ok()) return false;
-  if (!(std::sqrt(acq->solution.covariance.trace()) < max_sigma_m)) return false;
-  return InitialiseFrom(acq.value(), t_ns);
-}
-
-bool TagTracker::InitialiseFrom(const Acquisition& acq, int64_t t_ns) {
-  const MultilaterationSolution& sol = acq.solution;
+  const MultilaterationSolution& sol = acq->acquisition.solution;
+  if (!(std::sqrt(sol.covariance.trace()) < max_sigma_m)) return false;
   // The ranges were taken over `time_span_s` by a tag that may move: widen the position covariance
   // by the distance a tag at init_velocity_sigma_mps covers in half that span.
-  const Scalar motion = settings_.init_velocity_sigma_mps * acq.time_span_s / 2;
+  const Scalar motion = settings_.init_velocity_sigma_mps * acq->acquisition.time_span_s / 2;
   const Scalar v_var = settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps;
-  if (fixed_height()) {
-    const Matrix2 cov = sol.covariance.topLeftCorner<2, 2>() + Matrix2::Identity() * (motion * motion);
-    ekf2_.Initialise(sol.position.head<2>(), Vector2::Zero(), cov, v_var);
-  } else {
-    const Matrix3 cov = sol.covariance + Matrix3::Identity() * (motion * motion);
-    ekf3_.Initialise(sol.position, Vector3::Zero(), cov, v_var);
-  }
-  has_fix_ = fixed_height() ? ekf2_.IsFinite() : ekf3_.IsFinite();
-  if (!has_fix_) return false;
-  gate_.Start(t_ns);
-  reacquire_armed_ = false;
-  heights_.Clear();
-  ClearRejectionRuns();
+  TrackFilter<D> candidate;
+  candidate.set_height_m(settings_.fixed_height_m);
+  Vector3 p = sol.position;
+  if (D == 2) p.z() = settings_.fixed_height_m;
+  candidate.Initialise(p, sol.covariance + Matrix3::Identity() * (motion * motion), v_var);
+  if (!candidate.IsFinite()) return false;
+  filter<D>() = candidate;
+  TrackerTransition applied = t;
+  if (t == TrackerTransition::kAcquired && acq->by_bounds) applied = TrackerTransition::kAcquiredByBounds;
+  Transition(applied, TrackerMode::kTracking);
+  StartTrack(t_ns);
+  if (t != TrackerTransition::kAcquired) reacquired_ = true;
   ++counters_.acquisitions;
   return true;
 }
 
+template <int D>
 void TagTracker::OnPersistentRejection(uint16_t anchor_index, int64_t t_ns) {
   int64_t& since = rejected_since_ns_[anchor_index];
   if (since == kNoRejectionRun) {
@@ -169,13 +332,14 @@ void TagTracker::OnPersistentRejection(uint16_t anchor_index, int64_t t_ns) {
   }
   if (Seconds(t_ns - since) < Scalar(kPersistentRejectionWindows) * settings_.gate_recovery_s) return;
   since = t_ns;  // whatever the outcome, check this anchor again only after another full run
-  if (ReacquireIfInconsistent(t_ns)) reacquired_ = true;
+  ReacquireIfInconsistent<D>(t_ns);
 }
 
+template <int D>
 bool TagTracker::ReacquireIfInconsistent(int64_t t_ns) {
-  const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
+  const Result<BoundedAcquisition> acq = AcquireInBounds(buffer_, *anchors_, t_ns, settings_, bounds_);
   if (!acq.ok()) return false;
-  const MultilaterationSolution& sol = acq->solution;
+  const MultilaterationSolution& sol = acq->acquisition.solution;
   // The fix must use, and explain, every anchor heard in the window (the same window Acquire uses).
   const int64_t window_ns = Nanoseconds(settings_.init_window_s);
   size_t in_window = 0;
@@ -186,99 +350,169 @@ bool TagTracker::ReacquireIfInconsistent(int64_t t_ns) {
     const Scalar residual = (sol.position - anchors_->at(i).position).norm() - e.range_m;
     if (!(std::abs(residual) <= settings_.gate_sigma * e.sigma_m)) return false;
   }
-  if (acq->anchors_used != in_window) return false;
+  if (acq->acquisition.anchors_used != in_window) return false;
   // ... and be statistically inconsistent with the track.
-  Scalar d2 = 0;
-  Scalar p_trace = 0;
-  if (fixed_height()) {
-    d2 = (sol.position.head<2>() - ekf2_.position()).squaredNorm();
-    p_trace = ekf2_.position_variance_trace();
-  } else {
-    d2 = (sol.position - ekf3_.position()).squaredNorm();
-    p_trace = ekf3_.position_variance_trace();
-  }
+  const TrackFilter<D>& f = filter<D>();
+  const Vector3 d = sol.position - f.SitePosition();
+  const Scalar d2 = D == 2 ? d.template head<2>().squaredNorm() : d.squaredNorm();
   const Scalar g2 = settings_.gate_sigma * settings_.gate_sigma;
-  if (!(d2 > g2 * (p_trace + sol.covariance.trace()))) return false;
-  return InitialiseFrom(acq.value(), t_ns);
+  if (!(d2 > g2 * (f.PositionSigma() * f.PositionSigma() + sol.covariance.trace()))) return false;
+  return TryAcquire<D>(t_ns, kNoSigmaLimit, TrackerTransition::kReacquired);
 }
 
-void TagTracker::HoldHeight() {
-  heights_.DiscardRecent();
-  const HeightRange::Span& range = heights_.committed;
-  if (fixed_height() || !range.valid) return;
-  const Scalar z = ekf3_.position().z();
-  const Scalar target = z < range.lo ? range.lo : (z > range.hi ? range.hi : z);
-  if (target == z) return;
-  const Vector3 h(0, 0, 1);
-  const Scalar r_var = settings_.range_sigma_m * settings_.range_sigma_m;
-  ekf3_.FuseScalar(h, target - z, r_var, ekf3_.InnovationVariance(h, r_var), /*update_covariance=*/false);
+template <int D>
+void TagTracker::OnMotionChange() {
+  TrackFilter<D>& f = filter<D>();
+  if (still_.still) return;
+  // Motion starts: the hold model has made the velocity (and position) confident; open them up.
+  f.WidenVelocity(settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps);
+  f.AddPositionVariance(settings_.range_sigma_m * settings_.range_sigma_m);
 }
 
-void TagTracker::FuseRange(const Anchor& anchor, Scalar sparse_gate_cap_m2, MeasurementStatus* st) {
+template <int D>
+void TagTracker::FuseRange(const Anchor& anchor, bool enough_anchors, size_t heard, Scalar interval_s,
+                           MeasurementStatus* st) {
+  TrackFilter<D>& f = filter<D>();
+  AnchorErrorModel& err = errors_[st->anchor_index];
   const Scalar r_var = st->measurement_sigma_m * st->measurement_sigma_m;
-  Vector3 p;
-  if (fixed_height()) {
-    p << ekf2_.position(), settings_.fixed_height_m;
-  } else {
-    p = ekf3_.position();
-  }
-  const RangePrediction pred = PredictRange(p, anchor.position);
-  st->predicted_m = pred.range_m;
-  st->innovation_m = st->observation_m - pred.range_m;
-  if (pred.jacobian_valid) {
-    st->innovation_variance_m2 = fixed_height() ? ekf2_.InnovationVariance(pred.gradient.head<2>(), r_var)
-                                                : ekf3_.InnovationVariance(pred.gradient, r_var);
-  } else {
-    // |p - a| is 1-Lipschitz in p: var(predicted range) <= trace(P_pos).
-    st->innovation_variance_m2 =
-        r_var + (fixed_height() ? ekf2_.position_variance_trace() : ekf3_.position_variance_trace());
-  }
-  // Sparse: the state-only updates keep the estimate on each heard anchor's range sphere, so the
-  // covariance (which only grows) overstates how far the next range of that anchor can move.
-  const Scalar gate_variance =
-      sparse_ && st->innovation_variance_m2 - r_var > sparse_gate_cap_m2 ? r_var + sparse_gate_cap_m2
-                                                                          : st->innovation_variance_m2;
-  st->test_ratio = GateTestRatio(st->innovation_m, gate_variance, settings_.gate_sigma);
+  const typename TrackFilter<D>::RangeTerms terms = f.Range(anchor.position);
+  st->predicted_m = terms.predicted_m;
+  st->innovation_m = st->observation_m - terms.predicted_m;
+  st->innovation_variance_m2 = terms.predicted_variance_m2 + r_var;
+  st->test_ratio = GateTestRatio(st->innovation_m, st->innovation_variance_m2, settings_.gate_sigma);
+  const Scalar r = st->innovation_m / std::sqrt(st->innovation_variance_m2);
+  const Scalar dt_anchor = interval_s < 1 ? interval_s : Scalar(1);
+  still_.OnInnovation(r * r, last_dt_s_ < 1 ? last_dt_s_ : Scalar(1), settings_);
   if (!(st->test_ratio <= 1)) {
     st->result = MeasurementResult::kRejectedGate;
     gate_.OnRejected(st->t_ns);
     if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
-      DropFix();
-      TryAcquire(st->t_ns, kNoSigmaLimit);
+      DropFix(TrackerTransition::kGateRecovery);
+      TryAcquire<D>(st->t_ns, kNoSigmaLimit, TrackerTransition::kAcquired);
     } else {
-      OnPersistentRejection(st->anchor_index, st->t_ns);
+      OnPersistentRejection<D>(st->anchor_index, st->t_ns);
     }
     return;
   }
-  if (pred.jacobian_valid) {
-    if (fixed_height()) {
-      ekf2_.FuseScalar(pred.gradient.head<2>(), st->innovation_m, r_var, st->innovation_variance_m2,
-                       /*update_covariance=*/!sparse_);
-    } else {
-      ekf3_.FuseScalar(pred.gradient, st->innovation_m, r_var, st->innovation_variance_m2,
-                       /*update_covariance=*/!sparse_);
+  if (terms.jacobian_valid) {
+    // Asymmetric Huber: beyond k sigmas the innovation variance is scaled so the normalised
+    // innovation is exactly k (bounded influence).
+    const Scalar k = r > 0 ? settings_.huber_k_long : settings_.huber_k_short;
+    Scalar s = st->innovation_variance_m2;
+    Scalar rv = r_var;
+    if (std::abs(r) > k) {
+      st->weight = k / std::abs(r);
+      s = st->innovation_variance_m2 / st->weight;
+      rv = s - terms.predicted_variance_m2;
+      ++counters_.downweighted;
+    }
+    f.Fuse(terms, st->innovation_m, rv, s);
+    if (mode_ == TrackerMode::kTracking) {
+      err.AdaptNoise(r * r, dt_anchor, settings_);
+      if (heard > AnchorsNeeded() && st->weight == 1) {
+        // Post-fit residual of the corrected range: what the position cannot explain.
+        const Scalar post = st->observation_m - (f.SitePosition() - anchor.position).norm();
+        err.LearnBias(post, dt_anchor, settings_);
+      }
     }
   }
   st->result = MeasurementResult::kFused;
   gate_.OnFused(st->t_ns);
   reacquired_ = false;
   rejected_since_ns_[st->anchor_index] = kNoRejectionRun;
-  if (!fixed_height()) {
-    if (sparse_) {
-      HoldHeight();
+  f.KeepInside(bounds_, settings_.bounds_margin_m);
+  if (D == 3) {
+    if (!enough_anchors) {
+      heights_.DiscardRecent();
+      const HeightRange::Span& range = heights_.committed;
+      if (range.valid) {
+        const Scalar z = f.SitePosition().z();
+        const Scalar target = z < range.lo ? range.lo : (z > range.hi ? range.hi : z);
+        if (target != z) f.PullHeight(target, settings_.range_sigma_m * settings_.range_sigma_m);
+      }
     } else {
-      heights_.Observe(st->t_ns, ekf3_.position().z(), Nanoseconds(2 * settings_.init_window_s));
+      heights_.Observe(st->t_ns, f.SitePosition().z(), Nanoseconds(2 * settings_.init_window_s));
     }
   }
+  // Stillness is only learnt while the position is observable; an under-determined track keeps
+  // what it knew and leaves "still" when the innovations say it moves.
+  if ((mode_ == TrackerMode::kTracking || still_.still) && still_.Evaluate(st->t_ns, settings_)) {
+    OnMotionChange<D>();
+  }
   if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
-    DropFix();
-    TryAcquire(st->t_ns, kNoSigmaLimit);
+    DropFix(TrackerTransition::kGateRecovery);
+    TryAcquire<D>(st->t_ns, kNoSigmaLimit, TrackerTransition::kAcquired);
     return;
   }
-  if (!(fixed_height() ? ekf2_.IsFinite() : ekf3_.IsFinite())) {
+  if (!f.IsFinite()) {
     // Defensive: never publish a non-finite state.
     status_ = Status(StatusCode::kInternal, "filter state became non-finite; track dropped");
-    DropFix();
+    DropFix(TrackerTransition::kGateRecovery);
+  }
+}
+
+template <int D>
+void TagTracker::UpdateIn(const Anchor& anchor, const RangeObservation& obs, MeasurementStatus* st) {
+  AnchorErrorModel& err = errors_[obs.anchor_index];
+  // Seconds since this anchor's previous (not NLOS-rejected) range; large for the first one.
+  const AcquisitionBuffer::Entry& previous = buffer_.at(obs.anchor_index);
+  const Scalar interval = previous.valid ? Seconds(obs.t_ns - previous.t_ns) : Scalar(1e3);
+  st->bias_m = err.bias_m;
+  st->observation_m = obs.range_m - (settings_.use_anchor_bias ? anchor.range_bias_m : Scalar(0)) - err.bias_m;
+  const NlosAssessment nlos = AssessNlos(obs.rx_minus_fp_db, settings_);
+  st->nlos_suspected = nlos.suspected;
+  const Scalar inflation = AnchorErrorModel::CorrelationInflation(interval, settings_);
+  st->measurement_sigma_m =
+      settings_.range_sigma_m * nlos.sigma_scale * std::sqrt(err.noise_scale2 * inflation);
+  if (nlos.reject) {
+    st->result = MeasurementResult::kRejectedNlos;
+    return;
+  }
+  buffer_.Record(obs.anchor_index, obs.t_ns, st->observation_m, settings_.range_sigma_m * nlos.sigma_scale);
+  still_.OnRangeRate(err.RangeRateStatistic(st->observation_m,
+                                            settings_.range_sigma_m * nlos.sigma_scale * std::sqrt(err.noise_scale2),
+                                            interval, settings_),
+                     last_dt_s_ < 1 ? last_dt_s_ : Scalar(1), settings_);
+  const size_t heard = AnchorsHeard(obs.t_ns);
+  const bool enough = heard >= AnchorsNeeded();
+  const TrackerMode geometry = enough ? TrackerMode::kTracking : TrackerMode::kUnderDetermined;
+
+  switch (mode_) {
+    case TrackerMode::kAcquiring:
+      st->result = MeasurementResult::kBuffered;
+      TryAcquire<D>(obs.t_ns, kNoSigmaLimit, TrackerTransition::kAcquired);
+      return;
+    case TrackerMode::kLost:
+      if (TryAcquire<D>(obs.t_ns, kNoSigmaLimit, TrackerTransition::kReacquiredFromLost)) {
+        st->result = MeasurementResult::kBuffered;
+        return;
+      }
+      Transition(TrackerTransition::kResumedFromPrior, geometry);
+      gate_.Start(obs.t_ns);
+      have_prior_ = false;
+      reacquired_ = true;
+      break;
+    case TrackerMode::kTracking:
+    case TrackerMode::kUnderDetermined:
+    case TrackerMode::kCoasting: {
+      const Scalar sigma = PositionSigma();
+      if (sigma > settings_.reacquire_sigma_m &&
+          TryAcquire<D>(obs.t_ns, sigma, TrackerTransition::kReacquired)) {
+        st->result = MeasurementResult::kBuffered;  // used by the re-initialisation
+        return;
+      }
+      if (mode_ == TrackerMode::kTracking && !enough) {
+        Transition(TrackerTransition::kAnchorsLost, TrackerMode::kUnderDetermined);
+      } else if (mode_ == TrackerMode::kUnderDetermined && enough) {
+        Transition(TrackerTransition::kAnchorsBack, TrackerMode::kTracking);
+      }
+      break;
+    }
+  }
+  const bool was_coasting = mode_ == TrackerMode::kCoasting;
+  FuseRange<D>(anchor, enough, heard, interval, st);
+  if (was_coasting && mode_ == TrackerMode::kCoasting && st->result == MeasurementResult::kFused) {
+    Transition(TrackerTransition::kResumed, geometry);
   }
 }
 
@@ -291,49 +525,16 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
   } else if (have_time_ && obs.t_ns < t_ns_) {
     st.result = MeasurementResult::kRejectedStale;
   } else {
-    Advance(obs.t_ns);
+    last_dt_s_ = have_time_ ? Seconds(obs.t_ns - t_ns_) : Scalar(0);
+    AdvanceTo(obs.t_ns);
     const Anchor& anchor = anchors_->at(obs.anchor_index);
     if (!std::isfinite(obs.range_m) || obs.range_m < settings_.min_range_m || obs.range_m > settings_.max_range_m) {
       st.result = MeasurementResult::kRejectedImplausible;
       st.observation_m = obs.range_m;
+    } else if (fixed_height()) {
+      UpdateIn<2>(anchor, obs, &st);
     } else {
-      st.observation_m = obs.range_m - (settings_.use_anchor_bias ? anchor.range_bias_m : Scalar(0));
-      const NlosAssessment nlos = AssessNlos(obs.rx_minus_fp_db, settings_);
-      st.nlos_suspected = nlos.suspected;
-      st.measurement_sigma_m = settings_.range_sigma_m * nlos.sigma_scale;
-      if (nlos.reject) {
-        st.result = MeasurementResult::kRejectedNlos;
-      } else {
-        const AcquisitionBuffer::Entry previous = buffer_.at(obs.anchor_index);
-        // Time this anchor's range has had to move since it last fitted the track.
-        const int64_t run_start = rejected_since_ns_[obs.anchor_index];
-        const int64_t since_ns = (obs.t_ns - previous.t_ns) + (run_start == kNoRejectionRun ? 0 : obs.t_ns - run_start);
-        const Scalar moved = previous.valid ? settings_.init_velocity_sigma_mps * Seconds(since_ns) : kNoSigmaLimit;
-        buffer_.Record(obs.anchor_index, obs.t_ns, st.observation_m, st.measurement_sigma_m);
-        sparse_ = AnchorsHeard(obs.t_ns) < (fixed_height() ? 2u : 3u);
-        if (has_fix_) {
-          const Scalar sigma = PositionSigma();
-          if (sigma > settings_.reacquire_sigma_m) {
-            reacquire_limit_m_ = reacquire_armed_ && reacquire_limit_m_ > sigma ? reacquire_limit_m_ : sigma;
-            reacquire_until_ns_ = obs.t_ns + Nanoseconds(settings_.gate_recovery_s);
-            reacquire_armed_ = true;
-          } else if (reacquire_armed_ && obs.t_ns > reacquire_until_ns_) {
-            reacquire_armed_ = false;
-          }
-        }
-        if (sparse_) last_sparse_ns_ = obs.t_ns;
-        if (has_fix_ && reacquire_armed_ && TryAcquire(obs.t_ns, reacquire_limit_m_)) {
-          st.result = MeasurementResult::kBuffered;  // used by the re-acquisition
-        } else if (has_fix_ && reacquire_armed_ && !sparse_ &&
-                   obs.t_ns - last_sparse_ns_ <= Nanoseconds(settings_.init_window_s)) {
-          st.result = MeasurementResult::kBuffered;  // held for the re-acquisition (see Update())
-        } else if (has_fix_) {
-          FuseRange(anchor, moved * moved, &st);
-        } else {
-          st.result = MeasurementResult::kBuffered;
-          TryAcquire(obs.t_ns, kNoSigmaLimit);
-        }
-      }
+      UpdateIn<3>(anchor, obs, &st);
     }
   }
   Count(st.result);
@@ -350,31 +551,34 @@ size_t TagTracker::UpdateBatch(const RangeObservation* obs, size_t n, Measuremen
   return fused;
 }
 
-bool TagTracker::has_fix() const { return has_fix_; }
-
 TrackState TagTracker::state() const { return PredictTo(t_ns_); }
 
 TrackState TagTracker::PredictTo(int64_t t_ns) const {
   TrackState out;
   out.t_ns = t_ns < t_ns_ ? t_ns_ : t_ns;
+  out.mode = mode_;
   if (fixed_height()) out.flags |= kTrackFixedHeight;
   if (reacquired_) out.flags |= kTrackReacquired;
   if (gate_.RecoveryArmed()) out.flags |= kTrackGateRecovery;
-  if (!has_fix_) return out;
+  if (!has_fix()) return out;
   out.flags |= kTrackHasFix;
-  if (Seconds(out.t_ns - gate_.last_fused_t_ns) > settings_.coast_flag_s) out.flags |= kTrackCoasting;
+  if (mode_ == TrackerMode::kCoasting || Seconds(out.t_ns - gate_.last_fused_t_ns) > settings_.coast_flag_s) {
+    out.flags |= kTrackCoasting;
+  }
+  if (mode_ == TrackerMode::kUnderDetermined) out.flags |= kTrackUnderDetermined;
+  if (still_.still) out.flags |= kTrackStill;
   if (fixed_height()) {
-    CvEkf<2> e = ekf2_;
-    PredictEkf(e, t_ns_, out.t_ns, gate_.last_fused_t_ns, settings_, sparse_);
-    out.position << e.position(), settings_.fixed_height_m;
-    out.velocity << e.velocity(), 0;
-    out.position_covariance.topLeftCorner<2, 2>() = e.position_covariance();
+    TrackFilter<2> f = f2_;
+    Predict<2>(f, t_ns_, out.t_ns, false);
+    out.position = f.SitePosition();
+    out.velocity = f.SiteVelocity();
+    out.position_covariance = f.SitePositionCovariance();
   } else {
-    CvEkf<3> e = ekf3_;
-    PredictEkf(e, t_ns_, out.t_ns, gate_.last_fused_t_ns, settings_, sparse_);
-    out.position = e.position();
-    out.velocity = e.velocity();
-    out.position_covariance = e.position_covariance();
+    TrackFilter<3> f = f3_;
+    Predict<3>(f, t_ns_, out.t_ns, false);
+    out.position = f.SitePosition();
+    out.velocity = f.SiteVelocity();
+    out.position_covariance = f.SitePositionCovariance();
   }
   return out;
 }

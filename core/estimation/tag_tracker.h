@@ -1,11 +1,17 @@
 // TagTracker: the estimator every part of the system runs for one tag (tag firmware, gateway
-// cross-check, `uwbctl replay`).
+// cross-check, `uwbctl replay --estimator ekf`).
 //
-// A constant-velocity extended Kalman filter (3D, or 2D with a known height) fed by sequential scalar
-// range updates, each predicted to its own timestamp, with Joseph-form covariance updates,
-// chi-square gating with recovery, NLOS inflation/rejection from the diagnostics, optional per-anchor
-// range bias, and acquisition/re-acquisition from multilateration. Every measurement, fused or not,
-// yields a MeasurementStatus record (in the spirit of PX4's aid-source status).
+// A written state machine (tracker_mode.h: acquiring, tracking, under-determined, coasting, lost,
+// and the table of transitions) around one templated constant-velocity EKF (TrackFilter<3>, or
+// TrackFilter<2> with the tag at a known height) fed by sequential scalar range updates, each
+// predicted to its own timestamp. The update is robust: an asymmetric Huber weight on the normalised
+// innovation (NLOS errors are long; module glitches go both ways), a chi-square gate with recovery,
+// NLOS inflation/rejection from the diagnostics when present, the surveyed per-anchor bias plus an
+// online one (anchor_error_model.h), per-anchor noise adapted from the innovations, and a
+// correlation-time inflation so high ranging rates do not make it overconfident. A still tag is held
+// (StillDetector); too few anchors never drag the estimate along a range circle; site bounds reject
+// fixes outside the site and keep the track inside. Every measurement, fused or not, yields a
+// MeasurementStatus record (in the spirit of PX4's aid-source status).
 //
 // Time: `t_ns` is the caller's monotonic time base in nanoseconds (board time on a tag, receive or
 // board time on the gateway, the log's column in replay). Measurements older than the filter time
@@ -23,11 +29,14 @@
 #include "core/common/scalar.h"
 #include "core/common/status.h"
 #include "core/estimation/acquisition.h"
+#include "core/estimation/anchor_error_model.h"
 #include "core/estimation/anchor_table.h"
-#include "core/estimation/cv_ekf.h"
 #include "core/estimation/filter_settings.h"
 #include "core/estimation/height_range.h"
 #include "core/estimation/range_gate.h"
+#include "core/estimation/track_filter.h"
+#include "core/estimation/tracker_mode.h"
+#include "core/geometry/site_bounds.h"
 
 namespace uwb {
 
@@ -64,8 +73,10 @@ struct MeasurementStatus {
   Scalar predicted_m = 0;            // predicted range before the update
   Scalar innovation_m = 0;           // observation - predicted
   Scalar innovation_variance_m2 = 0;
-  Scalar measurement_sigma_m = 0;    // after NLOS inflation
+  Scalar measurement_sigma_m = 0;    // after NLOS inflation, noise adaptation and correlation
   Scalar test_ratio = 0;             // innovation^2 / (gate_sigma^2 * innovation_variance)
+  Scalar weight = 1;                 // robust weight of a fused range (1 = full, < 1 down-weighted)
+  Scalar bias_m = 0;                 // online bias of the anchor subtracted from this range
 };
 
 enum TrackFlags : uint32_t {
@@ -74,6 +85,8 @@ enum TrackFlags : uint32_t {
   kTrackCoasting = 1u << 2,       // no fused measurement for coast_flag_s
   kTrackReacquired = 1u << 3,     // re-initialised by gate recovery or Reset() since the last fix
   kTrackGateRecovery = 1u << 4,   // everything rejected recently; recovery armed
+  kTrackUnderDetermined = 1u << 5,  // too few anchors heard to observe the position
+  kTrackStill = 1u << 6,          // the tag is held still (StillDetector)
 };
 
 struct TrackState {
@@ -82,6 +95,7 @@ struct TrackState {
   Vector3 velocity = Vector3::Zero();         // m/s
   Matrix3 position_covariance = Matrix3::Zero();  // m^2 (z terms 0 in fixed-height mode)
   uint32_t flags = 0;                         // TrackFlags
+  TrackerMode mode = TrackerMode::kAcquiring;
 };
 
 // Counters since construction or the last Reset(). Each MeasurementStatus increments one.
@@ -94,6 +108,14 @@ struct TrackerCounters {
   uint32_t rejected_stale = 0;
   uint32_t unknown_anchor = 0;
   uint32_t acquisitions = 0;      // initial fixes and re-acquisitions
+  uint32_t downweighted = 0;      // fused with a robust weight < 1 (also counted in `fused`)
+  std::array<uint32_t, kTrackerTransitions> transitions{};  // by TrackerTransition
+  // Share of gate decisions (fused + rejected_gate) that rejected: a healthy LOS site keeps this
+  // well under 1 %.
+  double gate_rejected_share() const {
+    const uint32_t n = fused + rejected_gate;
+    return n == 0 ? 0.0 : static_cast<double>(rejected_gate) / static_cast<double>(n);
+  }
 };
 
 class TagTracker {
@@ -108,95 +130,99 @@ class TagTracker {
   Status Configure(const FilterSettings& settings);
   const FilterSettings& settings() const { return settings_; }
   const Status& status() const { return status_; }
+  // Site bounds (site_bounds.h); a default SiteBounds means none. kInvalidArgument (bounds kept) when
+  // `bounds` fails Validate(). The track is kept and moved inside if it lies outside.
+  Status SetBounds(const SiteBounds& bounds);
+  const SiteBounds& bounds() const { return bounds_; }
 
-  // Process one range. Never allocates. A measurement that arrives while there is no fix is buffered
-  // and may trigger acquisition (the record then says kBuffered; counters().acquisitions counts the
-  // fix). With a fix, every non-stale measurement first predicts the filter to its own t_ns. When the
-  // predicted range is below kMinJacobianRange_m (tag estimate on the anchor) the range gradient is
-  // undefined: the range is gated with innovation variance R + trace(P_pos) and, if it passes, is
-  // recorded as fused without changing the state.
-  // Sparse geometry: while fewer distinct anchors than can observe the position are heard within
-  // 2 * init_window_s (3D: fewer than 3; fixed height: fewer than 2), ranges still correct the state
-  // (they pull it onto the range sphere/circle) but do not shrink the covariance, and the motion model
-  // is the decaying-velocity one: an EKF relinearised along an unobservable manifold otherwise gains
-  // information it does not have and becomes confidently wrong. The covariance therefore grows (as a
-  // coasting track's does) until enough anchors are heard again; then, once the position sigma
-  // exceeds reacquire_sigma_m, the tracker re-acquires from multilateration if it can. Because the
-  // anchors come back one at a time, the first returning ranges would shrink the covariance before
-  // enough anchors for a multilateration fix are in the buffer (and can pull a drifted 3D track onto
-  // the mirror solution of a ceiling-mounted layout); so re-acquisition stays armed for
-  // gate_recovery_s after the sigma was last above reacquire_sigma_m, with the largest sigma of that
-  // period as the limit; and for init_window_s after the geometry stops being sparse, ranges of an
-  // armed, still uncertain track are only buffered (kBuffered) for that fix, not fused into the
-  // wide prior (one range would throw the state across the room). The fix is solved from scratch (Multilaterate's own start and mirror check),
-  // never seeded from the track.
-  // Sparse gating: the covariance then overstates the uncertainty of the range to a heard anchor
-  // (each update puts the estimate back on its sphere), so the gate caps the predicted-range variance
-  // at (init_velocity_sigma_mps * dt)^2, dt = time since that anchor's previous range plus the length of
-  // its current gate-rejection run (so a lagging track cannot lock itself out); otherwise a single gross
-  // outlier throws the state across the room.
-  // Height hold (3D): while sparse, z is kept within the range of heights the track had while the
-  // geometry observed it (since the last fix; see height_range.h), by a state-only pseudo-measurement at the nearest end
-  // of that range with variance range_sigma_m^2; without it z (and with it x, y along the range
-  // circle) wanders freely along the unobserved direction.
-  // Persistent rejection: when one anchor's ranges are gate-rejected continuously for
-  // kPersistentRejectionWindows * gate_recovery_s while others fuse (so gate recovery never fires),
-  // the tracker multilaterates over every anchor heard within init_window_s; if that fix uses all of
-  // them, explains every range within gate_sigma of its sigma, and is inconsistent with the track
-  // (distance^2 > gate_sigma^2 * (trace(P_track) + trace(P_fix))), the track is re-initialised from it.
+  // Process one range. Never allocates. Time first passes (AdvanceTo). Then, by state:
+  //  - acquiring / lost: the range is buffered (kBuffered) and an initial fix tried
+  //    (AcquireInBounds); a lost track with no fix resumes from its held prior (kResumedFromPrior)
+  //    and fuses the range;
+  //  - tracking / under-determined / coasting: an uncertain track (position sigma above
+  //    reacquire_sigma_m) is re-initialised from a more certain fix if one is available (the range is
+  //    then kBuffered); otherwise the range is fused robustly (see the class comment), the state
+  //    follows the number of anchors heard within 2 * init_window_s, and a run of gate rejections
+  //    triggers recovery (kGateRecovery) or, for one anchor rejected for
+  //    kPersistentRejectionWindows * gate_recovery_s while others fuse, a consistency check that
+  //    re-initialises from a multilateration fix explaining every anchor.
+  // Under-determined: the velocity along unobserved directions decays with
+  // unobserved_velocity_decay_s (a still tag's is zero), the position covariance grows there
+  // (hold_diffusion_m2ps while still), and in 3-D z is kept within the heights the track had while
+  // observable (height_range.h).
   MeasurementStatus Update(const RangeObservation& obs);
   // Process `n` ranges in order; `statuses` may be null, else receives n records. Returns how many
   // were fused.
   size_t UpdateBatch(const RangeObservation* obs, size_t n, MeasurementStatus* statuses);
+  // Let time pass to `t_ns` without a measurement (time-driven transitions: coasting, lost, prior
+  // forgotten). Earlier times are ignored. Update() calls it first.
+  void AdvanceTo(int64_t t_ns);
 
+  // A fix is reported in tracking, under-determined and coasting (not acquiring, not lost).
   bool has_fix() const;
+  TrackerMode mode() const { return mode_; }
+  // The transition that led to the current state (kReset after construction).
+  TrackerTransition last_transition() const { return last_transition_; }
+  bool still() const { return still_.still; }
+  // The online bias (metres) learnt for anchor `anchor_index` (0 when unknown).
+  Scalar anchor_bias_m(uint16_t anchor_index) const;
   // The state at the time of the last processed measurement.
   TrackState state() const;
   // The state extrapolated (prediction only) to `t_ns`; does not change the tracker.
   TrackState PredictTo(int64_t t_ns) const;
   const TrackerCounters& counters() const { return counters_; }
 
-  // Drop the fix and the acquisition buffer; the next ranges re-acquire.
+  // Drop the fix, the prior and the acquisition buffer; the next ranges re-acquire.
   void Reset();
 
  private:
   bool fixed_height() const { return settings_.mode == FilterMode::kFixedHeight; }
-  void Advance(int64_t t_ns);
-  // `sparse_gate_cap_m2`: while sparse, the cap on the predicted-range variance used by the gate.
-  void FuseRange(const Anchor& anchor, Scalar sparse_gate_cap_m2, MeasurementStatus* st);
-  // Initialise from multilateration unless its position sigma is >= max_sigma_m.
-  bool TryAcquire(int64_t t_ns, Scalar max_sigma_m);
-  bool InitialiseFrom(const Acquisition& acq, int64_t t_ns);
-  // Persistent-rejection check for `anchor_index`, called after each of its gate rejections.
-  void OnPersistentRejection(uint16_t anchor_index, int64_t t_ns);
-  bool ReacquireIfInconsistent(int64_t t_ns);  // see Update(): persistent rejection
-  void HoldHeight();                          // see Update(): height hold while sparse
+  void Transition(TrackerTransition t, TrackerMode to);
+  template <int D> TrackFilter<D>& filter();
+  template <int D> const TrackFilter<D>& filter() const;
+  template <int D> void AdvanceIn(int64_t t_ns);
+  template <int D> void Predict(TrackFilter<D>& f, int64_t t0, int64_t t1, bool damp) const;
+  template <int D> void UpdateIn(const Anchor& anchor, const RangeObservation& obs, MeasurementStatus* st);
+  // `interval_s`: since this anchor's previous range.
+  template <int D>
+  void FuseRange(const Anchor& anchor, bool enough_anchors, size_t heard, Scalar interval_s, MeasurementStatus* st);
+  // Initial fix into the filter; `max_sigma_m` limits its position sigma (re-acquisition).
+  template <int D> bool TryAcquire(int64_t t_ns, Scalar max_sigma_m, TrackerTransition t);
+  template <int D> bool ReacquireIfInconsistent(int64_t t_ns);
+  template <int D> void OnPersistentRejection(uint16_t anchor_index, int64_t t_ns);
+  template <int D> void OnMotionChange();
+  void StartTrack(int64_t t_ns);
+  void DropFix(TrackerTransition t);
   void ClearRejectionRuns();
   size_t AnchorsHeard(int64_t t_ns) const;  // distinct anchors buffered within 2 * init_window_s
-  Scalar PositionSigma() const;             // sqrt(trace(P_pos)), metres
-  void DropFix();
+  size_t AnchorsNeeded() const { return fixed_height() ? 2u : 3u; }
+  Scalar PositionSigma() const;
   void Count(MeasurementResult r);
 
   const AnchorTable* anchors_;
   FilterSettings settings_;
   Status status_;
+  SiteBounds bounds_;
   TrackerCounters counters_;
 
-  CvEkf<3> ekf3_;  // used in FilterMode::k3D
-  CvEkf<2> ekf2_;  // used in FilterMode::kFixedHeight
+  TrackerMode mode_ = TrackerMode::kAcquiring;
+  TrackerTransition last_transition_ = TrackerTransition::kReset;
+  TrackFilter<3> f3_;  // FilterMode::k3D
+  TrackFilter<2> f2_;  // FilterMode::kFixedHeight
   AcquisitionBuffer buffer_;
   GateState gate_;
+  StillDetector still_;
   int64_t t_ns_ = 0;        // filter time: latest processed measurement
   bool have_time_ = false;  // t_ns_ is meaningful
-  bool has_fix_ = false;
-  bool sparse_ = false;      // too few anchors heard to observe the position (see Update())
-  bool reacquired_ = false;  // set by Reset()/recovery/timeout, cleared by the first fusion after a fix
-  // Re-acquisition armed until this time (see Update()), with this sigma limit.
-  int64_t reacquire_until_ns_ = 0;
-  Scalar reacquire_limit_m_ = 0;
-  bool reacquire_armed_ = false;
-  int64_t last_sparse_ns_ = 0;  // last range that found the geometry sparse
-  HeightRange heights_;          // heights the track had while observable since the last fix (3D)
+  Scalar last_dt_s_ = 0;    // seconds between the last two processed measurements
+  bool have_prior_ = false;  // kLost: the filter holds the last position as a prior
+  bool reacquired_ = false;  // set by Reset()/recovery/re-initialisation, cleared by the next fusion
+  // Entry into kUnderDetermined: time, per-axis position sigma and the speed the floor assumes.
+  int64_t under_since_ns_ = 0;
+  Scalar under_sigma_m_ = 0;
+  Scalar under_speed_mps_ = 0;
+  HeightRange heights_;      // heights the track had while observable since the last fix (3-D)
+  std::array<AnchorErrorModel, kMaxAnchors> errors_{};
   // Per anchor: start of its current run of consecutive gate rejections, or kNoRejectionRun.
   std::array<int64_t, kMaxAnchors> rejected_since_ns_{};
 };

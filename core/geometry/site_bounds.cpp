@@ -98,6 +98,25 @@ Scalar SiteBounds::FloorDistance(const Vector2& p) const {
   return best;
 }
 
+Vector2 SiteBounds::ClosestFloorPoint(const Vector2& p) const {
+  if (!has_floor() || vertex_count > kMaxBoundsVertices || InsidePolygon(*this, p)) return p;
+  Scalar best = Scalar(1e30);
+  Vector2 out = p;
+  for (size_t i = 0, j = vertex_count - 1; i < vertex_count; j = i++) {
+    const Vector2 ab = vertices[i] - vertices[j];
+    const Scalar len2 = ab.squaredNorm();
+    Scalar t = len2 > 0 ? (p - vertices[j]).dot(ab) / len2 : Scalar(0);
+    t = t < 0 ? Scalar(0) : (t > 1 ? Scalar(1) : t);
+    const Vector2 q = vertices[j] + t * ab;
+    const Scalar d = (q - p).norm();
+    if (d < best) {
+      best = d;
+      out = q;
+    }
+  }
+  return out;
+}
+
 bool SiteBounds::ContainsFloor(const Vector2& p, Scalar margin_m) const {
   if (!has_floor() || vertex_count > kMaxBoundsVertices) return true;
   if (!p.allFinite()) return false;

@@ -45,6 +45,9 @@ struct SiteBounds {
   // Distance (metres) from `p` to the floor polygon: 0 inside, else to the nearest edge.
   // 0 when there is no floor polygon.
   Scalar FloorDistance(const Vector2& p) const;
+  // The point of the floor polygon (inside or on an edge) nearest to `p`: `p` itself when inside or
+  // when there is no floor polygon.
+  Vector2 ClosestFloorPoint(const Vector2& p) const;
 };
 
 }  // namespace uwb

@@ -23,6 +23,8 @@ TEST(SiteBoundsTest, BoxContainsInsideAndMarginOnly) {
   EXPECT_FALSE(b.Contains(Vector3(5, 8.6, 1), Scalar(0.5)));
   EXPECT_NEAR(b.FloorDistance(Vector2(13, 4)), 3.0, 1e-5);
   EXPECT_NEAR(b.FloorDistance(Vector2(13, 12)), 5.0, 1e-5);
+  EXPECT_NEAR((b.ClosestFloorPoint(Vector2(13, 4)) - Vector2(10, 4)).norm(), 0, 1e-5);
+  EXPECT_NEAR((b.ClosestFloorPoint(Vector2(5, 5)) - Vector2(5, 5)).norm(), 0, 1e-6);
 }
 
 TEST(SiteBoundsTest, ConcavePolygonExcludesTheNotch) {
