@@ -47,13 +47,27 @@ void Medium::Launch(const std::shared_ptr<AirFrame>& frame, const SimRadio* send
     a->reported_rx_dbm = rx_dbm + diag_rx;
     a->reported_fp_dbm = a->fp_dbm + diag_fp;
     const double path_m = link.distance_m + link.nlos_bias_m +
-                          (p.power_bias ? PowerRangeBiasM(rx_dbm) : 0.0) + ts_noise_m;
+                          (p.power_bias ? PowerRangeBiasM(rx_dbm) : 0.0) + ts_noise_m +
+                          sender->params().range_bias_m + r->params().range_bias_m;
     const double flight_ps = std::max(path_m, 0.0) / kSpeedOfLight * 1e12;
     const double whole = std::floor(flight_ps);
     a->rmarker_ps = frame->rmarker_ps + static_cast<int64_t>(whole);
     a->rmarker_frac_ps = flight_ps - whole;
-    a->start_ps = a->rmarker_ps - shr_ps;
-    a->end_ps = a->rmarker_ps + tail_ps;
+    // Drawn only when enabled, so that scenarios without outliers keep their random stream.
+    if (p.outlier_rate > 0 && r->params().initiator) {
+      std::uniform_real_distribution<double> u01(0.0, 1.0);
+      if (u01(rng_) < p.outlier_rate) {
+        double e = p.outlier_min_m + (p.outlier_max_m - p.outlier_min_m) * u01(rng_);
+        if (u01(rng_) < 0.5) e = -std::min(e, std::max(path_m, 0.0));
+        // The range moves by half the reception's timestamp shift; the air timing stays true.
+        const double stamp_ps = flight_ps + 2.0 * e / kSpeedOfLight * 1e12;
+        const double stamp_whole = std::floor(stamp_ps);
+        a->rmarker_ps = frame->rmarker_ps + static_cast<int64_t>(stamp_whole);
+        a->rmarker_frac_ps = stamp_ps - stamp_whole;
+      }
+    }
+    a->start_ps = frame->rmarker_ps + static_cast<int64_t>(whole) - shr_ps;
+    a->end_ps = frame->rmarker_ps + static_cast<int64_t>(whole) + tail_ps;
     queue_.Schedule(a->start_ps, [r, a] { r->OnArrivalStart(a); });
     queue_.Schedule(a->end_ps, [r, a] { r->OnArrivalEnd(a); });
   }

@@ -1,10 +1,12 @@
 // Medium: the shared UWB channel all SimRadios of one simulation transmit into.
 //
 // When a radio launches a frame the medium evaluates the link to every other attached radio at the
-// frame's time (Propagation), draws the per-frame randomness (fading, timestamp noise, diagnostic
-// noise) and schedules the frame's arrival start (preamble at the receiving antenna) and end at
-// that radio. Each receiving SimRadio decides what it hears (see sim_radio.h). The medium keeps the
-// counters and an optional trace of every radio-level event for determinism checks and reports.
+// frame's time (Propagation), adds both boards' range_bias_m to the path, draws the per-frame
+// randomness (fading, timestamp noise, diagnostic noise, gross outliers at initiators: see
+// ChannelParams::outlier_rate) and schedules the frame's arrival start (preamble at the receiving
+// antenna) and end at that radio. Each receiving SimRadio decides what it hears (see sim_radio.h).
+// The medium keeps the counters and an optional trace of every radio-level event for determinism
+// checks and reports.
 //
 // Ownership: the medium references the EventQueue (must outlive it); radios attach themselves on
 // construction and detach on destruction. Not thread-safe: one simulation thread.

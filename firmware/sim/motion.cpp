@@ -21,6 +21,10 @@ TagMotion::TagMotion(MotionSpec spec) : spec_(std::move(spec)), rng_(spec_.seed)
     walk_.push_back((spec_.box_min + spec_.box_max) / 2);
     walk_t_.push_back(0);
   }
+  if (spec_.kind == MotionKind::kStopAndGo) {
+    walk_.push_back(spec_.points.front());
+    walk_t_.push_back(0);
+  }
 }
 
 Eigen::Vector3d TagMotion::PositionAt(double t_s) {
@@ -37,6 +41,8 @@ Eigen::Vector3d TagMotion::PositionAt(double t_s) {
       return AlongPath(t_s);
     case MotionKind::kRandomWalk:
       return RandomWalk(t_s);
+    case MotionKind::kStopAndGo:
+      return StopAndGo(t_s);
   }
   return spec_.points.front();
 }
@@ -71,6 +77,33 @@ Eigen::Vector3d TagMotion::RandomWalk(double t_s) {
     walk_t_.push_back(walk_t_.back() + std::max(leg / speed, 1e-3));
     walk_.push_back(next);
   }
+  return BetweenKnots(t_s);
+}
+
+Eigen::Vector3d TagMotion::StopAndGo(double t_s) {
+  const double speed = std::max(spec_.speed_mps, 1e-6);
+  const size_t n = spec_.points.size();
+  while (walk_t_.back() <= t_s && !stopped_for_good_) {
+    double dwell = spec_.dwell_s;
+    if (spec_.dwell_max_s > spec_.dwell_s) {
+      dwell = std::uniform_real_distribution<double>(spec_.dwell_s, spec_.dwell_max_s)(rng_);
+    }
+    const Eigen::Vector3d here = walk_.back();
+    walk_t_.push_back(walk_t_.back() + std::max(dwell, 1e-9));
+    walk_.push_back(here);
+    if (next_stop_ >= n && !spec_.loop) {
+      stopped_for_good_ = true;
+      break;
+    }
+    const Eigen::Vector3d& next = spec_.points[next_stop_++ % n];
+    walk_t_.push_back(walk_t_.back() + std::max((next - here).norm() / speed, 1e-9));
+    walk_.push_back(next);
+  }
+  if (t_s >= walk_t_.back()) return walk_.back();
+  return BetweenKnots(t_s);
+}
+
+Eigen::Vector3d TagMotion::BetweenKnots(double t_s) const {
   const auto it = std::upper_bound(walk_t_.begin(), walk_t_.end(), t_s);
   const size_t j = static_cast<size_t>(it - walk_t_.begin());  // >= 1
   const double f = (t_s - walk_t_[j - 1]) / (walk_t_[j] - walk_t_[j - 1]);

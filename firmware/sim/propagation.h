@@ -4,9 +4,15 @@
 // height) and boxes (axis-aligned obstacles, e.g. racks) crossed by the straight line between the
 // antennas. Each obstacle crossed attenuates the total power by attenuation_db and the first path by
 // attenuation_db + fp_extra_db (so rx - fp grows from los_fp_gap_db in LOS to > 10 dB behind a
-// wall) and delays the first path by an NLOS bias drawn once per (obstacle, pair of boards) from
-// [bias_min_m, bias_max_m]: stable for a link, different between links, the same both ways.
-// Random part (applied by the Medium per frame): fading, timestamp noise, diagnostic noise, PER.
+// wall) and delays the first path by an NLOS bias in [bias_min_m, bias_max_m] (always long):
+//   bias_corr_m = 0  drawn once per (obstacle, pair of boards): stable for a link, different
+//                    between links, the same both ways;
+//   bias_corr_m > 0  a smooth deterministic random field over the point where the link crosses
+//                    the obstacle (walls: the crossing point; boxes: the middle of the chord),
+//                    drawn per (obstacle, pair of boards), with correlation length bias_corr_m:
+//                    the bias changes smoothly as the tag moves, the same both ways.
+// Random part (applied by the Medium per frame): fading, timestamp noise, gross outliers,
+// diagnostic noise, PER.
 //
 // Units: metres, dBm, dB. Thread-safe after construction (const methods only).
 #pragma once
@@ -22,8 +28,9 @@ namespace uwb::sim {
 struct ObstacleRf {
   double attenuation_db = 6.0;  // total received power loss per crossing
   double fp_extra_db = 8.0;     // additional first-path loss per crossing
-  double bias_min_m = 0.1;      // NLOS range bias per crossing, drawn per link in [min, max]
+  double bias_min_m = 0.1;      // NLOS range bias per crossing, in [min, max] (see above)
   double bias_max_m = 0.5;
+  double bias_corr_m = 0;       // 0: one bias per link; > 0: correlation length of the bias field, m
 };
 
 struct Wall {
@@ -60,6 +67,15 @@ struct ChannelParams {
   // above the summed power of the overlapping frames. Off: every overlap loses both frames.
   bool capture = false;
   double capture_margin_db = 10.0;
+  // Gross range outliers (module glitches, not NLOS): this fraction of the receptions at a
+  // ranging initiator (SimRadioParams::initiator, the tags) gets its RX timestamp shifted so that
+  // the range built from it is off by a magnitude uniform in [outlier_min_m, outlier_max_m],
+  // longer or shorter with equal chance (a shorter one never below a zero range). Every TWR method
+  // uses exactly one timestamped reception at the initiator per range (the response) with weight
+  // 1/2, so this is the fraction of ranges. Powers are untouched (rx - fp keeps its LOS gap).
+  double outlier_rate = 0;
+  double outlier_min_m = 0.5;
+  double outlier_max_m = 3.0;
 };
 
 // Deterministic properties of one link at one geometry.
@@ -87,7 +103,9 @@ class Propagation {
   bool Detectable(double rx_dbm) const;
 
  private:
-  double BiasFor(uint64_t obstacle, uint32_t a, uint32_t b, const ObstacleRf& rf) const;
+  // Bias of obstacle `obstacle` for the link of boards a and b crossing it at `at` (site frame, m).
+  double BiasFor(uint64_t obstacle, uint32_t a, uint32_t b, const ObstacleRf& rf,
+                 const Eigen::Vector3d& at) const;
 
   ChannelParams params_;
   std::vector<Wall> walls_;
@@ -102,5 +120,11 @@ bool SegmentCrossesBox(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const
 
 // splitmix64: the simulator's stateless hash for deriving seeds.
 uint64_t Mix64(uint64_t x);
+
+// A smooth deterministic random field in [0, 1]: Phi(f(x / corr_m)), f a sum of random Fourier
+// features of a unit squared-exponential Gaussian process drawn from `seed` (about N(0, 1) at any
+// point, correlation exp(-d^2 / (2 corr_m^2)) between points d apart), so the value is about
+// uniform in [0, 1] and continuous in x. corr_m > 0.
+double SmoothField01(uint64_t seed, const Eigen::Vector3d& x, double corr_m);
 
 }  // namespace uwb::sim

@@ -151,6 +151,7 @@ ObstacleRf ReadRf(const Table& t) {
   rf.bias_min_m = t.Number("bias_min_m", rf.bias_min_m, 0, 10);
   rf.bias_max_m = t.Number("bias_max_m", rf.bias_max_m, 0, 10);
   if (rf.bias_max_m < rf.bias_min_m) FailAt(t.Get("bias_max_m"), t.Key("bias_max_m"), "must be >= bias_min_m");
+  rf.bias_corr_m = t.Number("bias_corr_m", rf.bias_corr_m, 0, 1000);
   return rf;
 }
 
@@ -161,6 +162,7 @@ void ReadBoard(const Table& t, ScenarioBoard& b, std::set<int64_t>& ids) {
   if (t.Get("tx_antenna_delay_ticks")) b.tx_antenna_delay_ticks = t.Number("tx_antenna_delay_ticks", 0, 15000, 18000);
   if (t.Get("rx_antenna_delay_ticks")) b.rx_antenna_delay_ticks = t.Number("rx_antenna_delay_ticks", 0, 15000, 18000);
   if (t.Get("clock_ppm")) b.clock_ppm = t.Number("clock_ppm", 0, -20, 20);
+  b.range_bias_m = t.Number("range_bias_m", 0, -10, 10);
 }
 
 void ReadPhy(const Table& t, hal::PhyConfig& phy) {
@@ -192,7 +194,8 @@ void ReadPhy(const Table& t, hal::PhyConfig& phy) {
 void ReadChannel(const Table& t, ChannelParams& c) {
   t.Only({"tx_power_dbm", "path_loss_1m_db", "path_loss_exponent", "range_noise_m", "power_bias",
           "los_fp_gap_db", "fading_db", "diag_noise_db", "clock_offset_noise_ppm", "sensitivity_dbm",
-          "per_slope_db", "detect_margin_db", "interference_floor_dbm", "capture", "capture_margin_db"});
+          "per_slope_db", "detect_margin_db", "interference_floor_dbm", "capture", "capture_margin_db",
+          "outlier_rate", "outlier_min_m", "outlier_max_m"});
   c.tx_power_dbm = t.Number("tx_power_dbm", c.tx_power_dbm, -60, 20);
   c.path_loss_1m_db = t.Number("path_loss_1m_db", c.path_loss_1m_db, 0, 100);
   c.path_loss_exponent = t.Number("path_loss_exponent", c.path_loss_exponent, 1, 6);
@@ -208,11 +211,19 @@ void ReadChannel(const Table& t, ChannelParams& c) {
   c.interference_floor_dbm = t.Number("interference_floor_dbm", c.interference_floor_dbm, -150, -50);
   c.capture = t.Bool("capture", c.capture);
   c.capture_margin_db = t.Number("capture_margin_db", c.capture_margin_db, 0, 60);
+  c.outlier_rate = t.Number("outlier_rate", c.outlier_rate, 0, 1);
+  c.outlier_min_m = t.Number("outlier_min_m", c.outlier_min_m, 0, 100);
+  c.outlier_max_m = t.Number("outlier_max_m", c.outlier_max_m, 0, 100);
+  if (c.outlier_max_m < c.outlier_min_m) {
+    const char* k = t.Get("outlier_max_m") ? "outlier_max_m" : "outlier_min_m";
+    FailAt(t.Get(k), t.Key(k), "outlier_max_m must be >= outlier_min_m");
+  }
 }
 
 void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
-  t.Only({"id", "motion", "position", "points", "speed_mps", "loop", "dwell_s", "box_min", "box_max",
-          "seed", "height_m", "clock_ppm", "tx_antenna_delay_ticks", "rx_antenna_delay_ticks"});
+  t.Only({"id", "motion", "position", "points", "speed_mps", "loop", "dwell_s", "dwell_max_s", "box_min",
+          "box_max", "seed", "height_m", "clock_ppm", "tx_antenna_delay_ticks", "rx_antenna_delay_ticks",
+          "range_bias_m"});
   ReadBoard(t, tag, ids);
   MotionSpec& m = tag.motion;
   t.Require("motion");
@@ -220,26 +231,32 @@ void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
                               {{"static", MotionKind::kStatic},
                                {"waypoints", MotionKind::kWaypoints},
                                {"stops", MotionKind::kStops},
-                               {"random_walk", MotionKind::kRandomWalk}},
+                               {"random_walk", MotionKind::kRandomWalk},
+                               {"stop_and_go", MotionKind::kStopAndGo}},
                               MotionKind::kStatic);
   const double h = t.Number("height_m", 0, -10, 100);
   m.speed_mps = t.Number("speed_mps", m.speed_mps, 0.001, 100);
   m.loop = t.Bool("loop", m.loop);
   m.dwell_s = t.Number("dwell_s", m.dwell_s, 0.001, 1e6);
+  m.dwell_max_s = t.Number("dwell_max_s", 0, 0.001, 1e6);
+  if (t.Get("dwell_max_s") && m.dwell_max_s < m.dwell_s) {
+    FailAt(t.Get("dwell_max_s"), t.Key("dwell_max_s"), "must be >= dwell_s");
+  }
   m.seed = static_cast<uint64_t>(t.Integer("seed", static_cast<int64_t>(tag.id), 0, INT64_MAX));
   switch (m.kind) {
     case MotionKind::kStatic:
       m.points = {Table::VecOf(t.Require("position"), t.Key("position"), true, h)};
       break;
     case MotionKind::kWaypoints:
-    case MotionKind::kStops: {
+    case MotionKind::kStops:
+    case MotionKind::kStopAndGo: {
       const toml::node* n = t.Require("points");
       const toml::array* a = n->as_array();
       if (!a || a->empty()) FailAt(n, t.Key("points"), "expected a non-empty array of points");
       for (size_t i = 0; i < a->size(); ++i) {
         m.points.push_back(Table::VecOf(a->get(i), t.Key("points") + "[" + std::to_string(i) + "]", true, h));
       }
-      if (m.kind == MotionKind::kWaypoints && m.points.size() < 2) FailAt(n, t.Key("points"), "a path needs >= 2 points");
+      if (m.kind != MotionKind::kStops && m.points.size() < 2) FailAt(n, t.Key("points"), "a path needs >= 2 points");
       break;
     }
     case MotionKind::kRandomWalk:
@@ -261,7 +278,7 @@ Scenario Build(const toml::table& root, std::string_view file) {
     s.size_m = t.Vec("size_m", true, 3.0, s.size_m);
   }
   ForEachTable(root, "walls", [&](const Table& t, const toml::node*) {
-    t.Only({"from", "to", "height_m", "attenuation_db", "fp_extra_db", "bias_min_m", "bias_max_m"});
+    t.Only({"from", "to", "height_m", "attenuation_db", "fp_extra_db", "bias_min_m", "bias_max_m", "bias_corr_m"});
     Wall w;
     w.a = t.Vec2("from");
     w.b = t.Vec2("to");
@@ -270,7 +287,7 @@ Scenario Build(const toml::table& root, std::string_view file) {
     s.walls.push_back(w);
   });
   ForEachTable(root, "obstacles", [&](const Table& t, const toml::node*) {
-    t.Only({"min", "max", "attenuation_db", "fp_extra_db", "bias_min_m", "bias_max_m"});
+    t.Only({"min", "max", "attenuation_db", "fp_extra_db", "bias_min_m", "bias_max_m", "bias_corr_m"});
     Box b;
     b.min = Table::VecOf(t.Require("min"), t.Key("min"), false, 0);
     b.max = Table::VecOf(t.Require("max"), t.Key("max"), false, 0);
@@ -280,7 +297,8 @@ Scenario Build(const toml::table& root, std::string_view file) {
   });
   std::set<int64_t> ids;
   ForEachTable(root, "anchors", [&](const Table& t, const toml::node*) {
-    t.Only({"id", "position", "tx_antenna_delay_ticks", "rx_antenna_delay_ticks", "survey_error_m", "clock_ppm"});
+    t.Only({"id", "position", "tx_antenna_delay_ticks", "rx_antenna_delay_ticks", "survey_error_m", "clock_ppm",
+            "range_bias_m"});
     ScenarioAnchor a;
     ReadBoard(t, a, ids);
     a.position = Table::VecOf(t.Require("position"), t.Key("position"), false, 0);
@@ -296,11 +314,12 @@ Scenario Build(const toml::table& root, std::string_view file) {
   if (const toml::table* ch = SubTable(root, "channel")) ReadChannel(Table(*ch, "channel"), s.channel);
   if (const toml::table* sim = SubTable(root, "sim")) {
     Table t(*sim, "sim");
-    t.Only({"seed", "clock_ppm_spread", "clock_drift_ppm_per_sqrt_s", "antenna_delay_spread_ticks"});
+    t.Only({"seed", "clock_ppm_spread", "clock_drift_ppm_per_sqrt_s", "antenna_delay_spread_ticks", "diagnostics"});
     s.sim.seed = static_cast<uint64_t>(t.Integer("seed", 1, 0, INT64_MAX));
     s.sim.clock_ppm_spread = t.Number("clock_ppm_spread", s.sim.clock_ppm_spread, 0, 20);
     s.sim.clock_drift_ppm_per_sqrt_s = t.Number("clock_drift_ppm_per_sqrt_s", s.sim.clock_drift_ppm_per_sqrt_s, 0, 1);
     s.sim.antenna_delay_spread_ticks = t.Number("antenna_delay_spread_ticks", s.sim.antenna_delay_spread_ticks, 0, 500);
+    s.sim.diagnostics = t.Bool("diagnostics", s.sim.diagnostics);
   }
   if (const toml::table* r = SubTable(root, "ranging")) {
     Table t(*r, "ranging");
@@ -343,8 +362,17 @@ ScenarioOrError LoadScenario(const std::string& path) {
   return ParseScenario(ss.str(), path);
 }
 
+void ApplyOverrides(const ScenarioOverrides& overrides, Scenario& scenario) {
+  if (overrides.seed) scenario.sim.seed = *overrides.seed;
+  if (overrides.no_diagnostics) scenario.sim.diagnostics = false;
+}
+
 Truth::Truth(const Scenario& scenario) {
-  for (const ScenarioTag& t : scenario.tags) tags_.emplace_back(t.id, std::make_shared<TagMotion>(t.motion));
+  for (const ScenarioTag& t : scenario.tags) {
+    MotionSpec m = t.motion;
+    if (m.kind == MotionKind::kStopAndGo) m.seed = Mix64(m.seed ^ Mix64(scenario.sim.seed));
+    tags_.emplace_back(t.id, std::make_shared<TagMotion>(std::move(m)));
+  }
 }
 
 std::shared_ptr<TagMotion> Truth::motion(uint32_t id) const {

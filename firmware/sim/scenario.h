@@ -3,21 +3,27 @@
 // Tables and keys (every key optional unless marked required; units in the names):
 //   [site]      name, size_m = [x, y] or [x, y, z]
 //   [[walls]]   from = [x, y] (req), to = [x, y] (req), height_m, attenuation_db, fp_extra_db,
-//               bias_min_m, bias_max_m
+//               bias_min_m, bias_max_m, bias_corr_m (0: one NLOS bias per link; > 0: a smooth
+//               field over the crossing point with this correlation length, see propagation.h)
 //   [[obstacles]] min = [x, y, z] (req), max = [x, y, z] (req), + the wall RF keys (boxes, racks)
 //   [[anchors]] id (req, short address 1..65534), position = [x, y, z] (req),
 //               tx_antenna_delay_ticks, rx_antenna_delay_ticks (the board's TRUE delays; default
 //               16385 + a random unit spread), survey_error_m = [dx, dy, dz] (configured minus true
-//               position), clock_ppm (default random within the spread)
-//   [[tags]]    id (req), motion = "static" | "waypoints" | "stops" | "random_walk" (req),
-//               position = [x, y(, z)] (static), points = [[x, y(, z)], ...] (waypoints, stops),
-//               speed_mps, loop, dwell_s, box_min / box_max = [x, y, z] (random_walk), seed,
-//               height_m (z of 2-element points; default 0), clock_ppm, *_antenna_delay_ticks
+//               position), clock_ppm (default random within the spread), range_bias_m (constant
+//               added to every range the board takes part in, m; default 0)
+//   [[tags]]    id (req), motion = "static" | "waypoints" | "stops" | "random_walk" |
+//               "stop_and_go" (req), position = [x, y(, z)] (static), points = [[x, y(, z)], ...]
+//               (waypoints, stops, stop_and_go), speed_mps, loop, dwell_s, dwell_max_s
+//               (stop_and_go: random rests in [dwell_s, dwell_max_s]), box_min / box_max =
+//               [x, y, z] (random_walk), seed (random_walk; stop_and_go mixes it with [sim] seed),
+//               height_m (z of 2-element points; default 0), clock_ppm, *_antenna_delay_ticks,
+//               range_bias_m
 //   [phy]       channel, prf_mhz (16|64), preamble_length, preamble_code,
 //               sfd = "ieee8"|"dw8"|"dw16"|"ieee4z8", data_rate = "850k"|"6m8",
 //               phr_rate = "standard"|"data", sts_length
-//   [channel]   the fields of ChannelParams, same names
-//   [sim]       seed, clock_ppm_spread, clock_drift_ppm_per_sqrt_s, antenna_delay_spread_ticks
+//   [channel]   the fields of ChannelParams, same names (outlier_max_m >= outlier_min_m)
+//   [sim]       seed, clock_ppm_spread, clock_drift_ppm_per_sqrt_s, antenna_delay_spread_ticks,
+//               diagnostics (false: the radios report no rx/fp power, NaN)
 //   [ranging]   method = "one-to-many"|"ds-twr"|"ss-twr", rate_hz
 // Unknown keys, wrong types, out-of-range values and duplicate ids are errors that name the file,
 // line and key. Not thread-safe (TruthAt drives lazily generated random walks).
@@ -44,6 +50,7 @@ struct ScenarioBoard {
   std::optional<double> tx_antenna_delay_ticks;  // true delays, if given
   std::optional<double> rx_antenna_delay_ticks;
   std::optional<double> clock_ppm;
+  double range_bias_m = 0;  // added to every range this board takes part in, m
 };
 
 struct ScenarioAnchor : ScenarioBoard {
@@ -60,6 +67,7 @@ struct SimSettings {
   double clock_ppm_spread = 10.0;             // crystal offsets uniform in +/- this (<= 20)
   double clock_drift_ppm_per_sqrt_s = 0.01;   // random walk of every crystal
   double antenna_delay_spread_ticks = 16.0;   // each true delay uniform in nominal +/- this
+  bool diagnostics = true;                    // false: no rx/fp power diagnostics (NaN)
 };
 
 struct RangingSettings {
@@ -109,6 +117,13 @@ class ScenarioOrError {
 ScenarioOrError LoadScenario(const std::string& path);
 // `file` names the source in errors.
 ScenarioOrError ParseScenario(std::string_view toml_text, std::string_view file);
+
+// Command-line overrides of a loaded scenario (uwbsim --seed, --no-diagnostics).
+struct ScenarioOverrides {
+  std::optional<uint64_t> seed;  // replaces [sim] seed
+  bool no_diagnostics = false;   // forces [sim] diagnostics = false
+};
+void ApplyOverrides(const ScenarioOverrides& overrides, Scenario& scenario);
 
 // Truth: every tag's motion, queried by tag id.
 class Truth {

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstring>
+#include <limits>
 #include <utility>
 
 #include "core/time/device_time.h"
@@ -228,8 +229,10 @@ void SimRadio::Finish(const Arrival& a) {
   std::normal_distribution<double> unit(0.0, 1.0);
   const double offset_ppm =
       f.sender_ppm - clock_.PpmAt(a.rmarker_ps) + p.clock_offset_noise_ppm * unit(medium_.rng());
-  diagnostics_.rx_dbm = static_cast<float>(a.reported_rx_dbm);
-  diagnostics_.fp_dbm = static_cast<float>(a.reported_fp_dbm);
+  diagnostics_.rx_dbm = params_.diagnostics ? static_cast<float>(a.reported_rx_dbm)
+                                            : std::numeric_limits<float>::quiet_NaN();
+  diagnostics_.fp_dbm = params_.diagnostics ? static_cast<float>(a.reported_fp_dbm)
+                                            : std::numeric_limits<float>::quiet_NaN();
   diagnostics_.clock_offset_ppm =
       static_cast<float>(std::round(offset_ppm / kClockOffsetLsbPpm) * kClockOffsetLsbPpm);
   last_rx_link_ = a.link;

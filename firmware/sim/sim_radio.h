@@ -42,6 +42,15 @@ struct SimRadioParams {
   double true_rx_antenna_delay_ticks = kNominalAntennaDelayTicks;
   // Antenna position at a simulated time (ps). Null: the origin.
   std::function<Eigen::Vector3d(int64_t)> position;
+  // Constant path length added to every frame to or from this board, m: every range this board
+  // takes part in reads this much long (an explicit LOS bias, on top of the antenna delays).
+  double range_bias_m = 0;
+  // The board initiates ranging (a tag): its receptions carry the channel's gross outliers
+  // (ChannelParams::outlier_rate).
+  bool initiator = false;
+  // false: the radio has no power diagnostics; ReadRxDiagnostics() reports rx_dbm and fp_dbm as
+  // NaN ("unknown"); the clock offset is still reported.
+  bool diagnostics = true;
 };
 
 class SimRadio final : public hal::Radio {

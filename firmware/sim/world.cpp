@@ -28,6 +28,8 @@ World::World(const Scenario& scenario)
     const double dtx = antd(rng), drx = antd(rng);
     p.true_tx_antenna_delay_ticks = b.tx_antenna_delay_ticks.value_or(kNominalAntennaDelayTicks + dtx);
     p.true_rx_antenna_delay_ticks = b.rx_antenna_delay_ticks.value_or(kNominalAntennaDelayTicks + drx);
+    p.range_bias_m = b.range_bias_m;
+    p.diagnostics = s.diagnostics;
     return p;
   };
   auto finish = [&](Board& board) {
@@ -44,6 +46,7 @@ World::World(const Scenario& scenario)
   }
   for (const ScenarioTag& t : scenario_.tags) {
     SimRadioParams p = make_params(t);
+    p.initiator = true;
     std::shared_ptr<TagMotion> m = truth_.motion(t.id);
     p.position = [m](int64_t t_ps) { return m->PositionAt(static_cast<double>(t_ps) * 1e-12); };
     boards_.push_back(std::make_unique<Board>(*medium_, queue_, std::move(p), BoardRole::kTag));

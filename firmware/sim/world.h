@@ -3,7 +3,9 @@
 //
 // Per board, drawn from the scenario seed (deterministic): crystal offset uniform in
 // +/- sim.clock_ppm_spread (or clock_ppm), drifting by sim.clock_drift_ppm_per_sqrt_s; a random
-// 40-bit start time; true antenna delays 16385 +/- sim.antenna_delay_spread_ticks (or the override).
+// 40-bit start time; true antenna delays 16385 +/- sim.antenna_delay_spread_ticks (or the override);
+// the board's range_bias_m; power diagnostics as sim.diagnostics. Tags are the ranging initiators
+// (they receive the channel's gross outliers).
 // Every radio starts configured with the scenario PHY and the NOMINAL antenna delays (16385, what
 // an uncalibrated board believes); the firmware or a test sets calibrated ones with
 // SetAntennaDelays(). Anchors stand still; tags follow their motion (Truth).

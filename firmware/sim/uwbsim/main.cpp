@@ -2,6 +2,8 @@
 //   uwbsim --scenario FILE --gateway HOST:PORT --gateway-key FILE [--preconfigured] [--calibrated]
 //   uwbsim --scenario FILE --offline --duration SECONDS --out DIR [--calibrated]
 //   uwbsim --scenario FILE --write-survey FILE.csv [--calibrated]
+// Every mode takes [--seed N] (replaces the scenario's [sim] seed) and [--no-diagnostics] (radios
+// report no rx/fp power; ranges.csv gets empty power columns).
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -49,6 +51,8 @@ int main(int argc, char** argv) {
   std::string scenario_path, gateway, gateway_key, out_dir, survey_path;
   bool offline = false, preconfigured = false, calibrated = false, quiet = false;
   double duration = 0;
+  ScenarioOverrides overrides;
+  uint64_t seed = 0;
   app.add_option("--scenario", scenario_path, "scenario TOML file")->required();
   app.add_flag("--offline", offline, "run as fast as possible, no gateway, write --out files");
   app.add_option("--duration", duration, "simulated seconds (offline: required; real time: 0 = until Ctrl-C)");
@@ -59,13 +63,19 @@ int main(int argc, char** argv) {
   app.add_flag("--calibrated", calibrated, "boards know their true antenna delays");
   app.add_option("--write-survey", survey_path, "write the anchors as a survey CSV for uwbd --survey");
   app.add_flag("--quiet", quiet, "no progress on stderr");
+  CLI::Option* seed_option =
+      app.add_option("--seed", seed, "replace the scenario's [sim] seed (every random draw follows it)");
+  app.add_flag("--no-diagnostics", overrides.no_diagnostics,
+               "radios report no rx/fp power (as [sim] diagnostics = false)");
   CLI11_PARSE(app, argc, argv);
+  if (seed_option->count() > 0) overrides.seed = seed;
 
   ScenarioOrError loaded = LoadScenario(scenario_path);
   if (!loaded.ok()) {
     std::fprintf(stderr, "uwbsim: %s\n", loaded.error().ToString().c_str());
     return 2;
   }
+  ApplyOverrides(overrides, loaded.scenario());
   const Scenario& scenario = loaded.scenario();
   std::string error;
   if (!survey_path.empty()) {

@@ -89,8 +89,8 @@ class Recorder final : public BoardObserver {
         ranges_.Text(tag_id);
         ranges_.Text(HexId(s.anchor));
         ranges_.Fixed(double(corrected[i]), 4);
-        ranges_.Fixed(double(s.rx_dbm), 2);
-        ranges_.Fixed(double(s.fp_dbm), 2);
+        Power(s.rx_dbm);
+        Power(s.fp_dbm);
         ranges_.EndRow();
       }
     }
@@ -135,6 +135,15 @@ class Recorder final : public BoardObserver {
   const std::map<uint32_t, uint64_t>& updates() const { return updates_; }
 
  private:
+  // A power column: empty when the radio has no diagnostics (NaN), which replay reads as unknown.
+  void Power(float dbm) {
+    if (std::isfinite(dbm)) {
+      ranges_.Fixed(double(dbm), 2);
+    } else {
+      ranges_.Text("");
+    }
+  }
+
   World& world_;
   bool files_;
   CsvWriter ranges_, truth_, positions_;

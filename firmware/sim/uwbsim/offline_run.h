@@ -3,6 +3,7 @@
 //
 // Files written to OfflineOptions::out_dir (when not empty), formats in docs/formats.md:
 //   ranges.csv     t_ns,tag,anchor,range_m,rx_dbm,fp_dbm   every OK range the tags fed their EKF
+//                  (rx_dbm and fp_dbm empty when the scenario has [sim] diagnostics = false)
 //   truth.csv      t_ns,tag,x,y,z                          true tag position at each ranging epoch
 //   positions.csv  the tags' own EKF output (sdk/uwbctl/replay/positions_csv.h, as replay writes)
 //   anchors.csv    id,x,y,z                                 surveyed anchors (input for uwbctl replay)
