@@ -24,6 +24,14 @@ TagMotion::TagMotion(MotionSpec spec) : spec_(std::move(spec)), rng_(spec_.seed)
   if (spec_.kind == MotionKind::kStopAndGo) {
     walk_.push_back(spec_.points.front());
     walk_t_.push_back(0);
+    // A lap that takes no time (one place, no rests) would never advance: stay put.
+    double lap_s = 0;
+    const size_t n = spec_.points.size();
+    for (size_t i = 0; i < n; ++i) {
+      lap_s += i < spec_.dwells_s.size() ? spec_.dwells_s[i] : spec_.dwell_s;
+      lap_s += (spec_.points[(i + 1) % n] - spec_.points[i]).norm() / std::max(spec_.speed_mps, 1e-6);
+    }
+    if (lap_s < 1e-3) stopped_for_good_ = true;
   }
 }
 
@@ -84,13 +92,16 @@ Eigen::Vector3d TagMotion::StopAndGo(double t_s) {
   const double speed = std::max(spec_.speed_mps, 1e-6);
   const size_t n = spec_.points.size();
   while (walk_t_.back() <= t_s && !stopped_for_good_) {
-    double dwell = spec_.dwell_s;
-    if (spec_.dwell_max_s > spec_.dwell_s) {
-      dwell = std::uniform_real_distribution<double>(spec_.dwell_s, spec_.dwell_max_s)(rng_);
+    const size_t at = (next_stop_ - 1) % n;  // the point the tag is at
+    double dwell = at < spec_.dwells_s.size() ? spec_.dwells_s[at] : spec_.dwell_s;
+    if (dwell > 0 && spec_.dwell_jitter_s > 0) {
+      dwell += std::uniform_real_distribution<double>(0.0, spec_.dwell_jitter_s)(rng_);
     }
     const Eigen::Vector3d here = walk_.back();
-    walk_t_.push_back(walk_t_.back() + std::max(dwell, 1e-9));
-    walk_.push_back(here);
+    if (dwell > 0) {
+      walk_t_.push_back(walk_t_.back() + dwell);
+      walk_.push_back(here);
+    }
     if (next_stop_ >= n && !spec_.loop) {
       stopped_for_good_ = true;
       break;

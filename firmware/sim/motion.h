@@ -8,8 +8,9 @@
 //                a generator seeded with `seed` (the same seed gives the same path).
 //   kStopAndGo   rests at points[0], walks to points[1] at speed_mps, rests there, and so on;
 //                with loop it walks back to points[0] and repeats, otherwise it stays at the last
-//                point. Each rest lasts dwell_s, or, when dwell_max_s > dwell_s, a time uniform in
-//                [dwell_s, dwell_max_s] drawn from a generator seeded with `seed`.
+//                point. The rest at point i lasts dwells_s[i] (or dwell_s when dwells_s is empty;
+//                0: walk through without stopping) plus, for a rest > 0, a time uniform in
+//                [0, dwell_jitter_s] drawn from a generator seeded with `seed`.
 // Positions in metres, site frame. Not thread-safe (random-walk legs are generated lazily);
 // t must be >= 0 (earlier times give the start position).
 #pragma once
@@ -29,7 +30,8 @@ struct MotionSpec {
   double speed_mps = 1.0;               // kWaypoints, kRandomWalk, kStopAndGo
   bool loop = true;                     // kWaypoints, kStopAndGo
   double dwell_s = 10.0;                // kStops, kStopAndGo
-  double dwell_max_s = 0;               // kStopAndGo: > dwell_s for random rests
+  std::vector<double> dwells_s;         // kStopAndGo: per point (empty: dwell_s at every point)
+  double dwell_jitter_s = 0;            // kStopAndGo: random extra per rest
   Eigen::Vector3d box_min{0, 0, 0}, box_max{0, 0, 0};  // kRandomWalk
   uint64_t seed = 1;                    // kRandomWalk, kStopAndGo
 };

@@ -221,7 +221,7 @@ void ReadChannel(const Table& t, ChannelParams& c) {
 }
 
 void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
-  t.Only({"id", "motion", "position", "points", "speed_mps", "loop", "dwell_s", "dwell_max_s", "box_min",
+  t.Only({"id", "motion", "position", "points", "speed_mps", "loop", "dwell_s", "dwell_jitter_s", "box_min",
           "box_max", "seed", "height_m", "clock_ppm", "tx_antenna_delay_ticks", "rx_antenna_delay_ticks",
           "range_bias_m"});
   ReadBoard(t, tag, ids);
@@ -237,11 +237,17 @@ void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
   const double h = t.Number("height_m", 0, -10, 100);
   m.speed_mps = t.Number("speed_mps", m.speed_mps, 0.001, 100);
   m.loop = t.Bool("loop", m.loop);
-  m.dwell_s = t.Number("dwell_s", m.dwell_s, 0.001, 1e6);
-  m.dwell_max_s = t.Number("dwell_max_s", 0, 0.001, 1e6);
-  if (t.Get("dwell_max_s") && m.dwell_max_s < m.dwell_s) {
-    FailAt(t.Get("dwell_max_s"), t.Key("dwell_max_s"), "must be >= dwell_s");
+  const toml::node* dwell = t.Get("dwell_s");
+  if (dwell && dwell->is_array()) {
+    if (m.kind != MotionKind::kStopAndGo) FailAt(dwell, t.Key("dwell_s"), "an array of rests needs motion = \"stop_and_go\"");
+    const toml::array& a = *dwell->as_array();
+    for (size_t i = 0; i < a.size(); ++i) {
+      m.dwells_s.push_back(Table::NumberOf(a.get(i), t.Key("dwell_s") + "[" + std::to_string(i) + "]", 0, 1e6));
+    }
+  } else {
+    m.dwell_s = t.Number("dwell_s", m.dwell_s, 0.001, 1e6);
   }
+  m.dwell_jitter_s = t.Number("dwell_jitter_s", 0, 0, 1e6);
   m.seed = static_cast<uint64_t>(t.Integer("seed", static_cast<int64_t>(tag.id), 0, INT64_MAX));
   switch (m.kind) {
     case MotionKind::kStatic:
@@ -257,6 +263,11 @@ void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
         m.points.push_back(Table::VecOf(a->get(i), t.Key("points") + "[" + std::to_string(i) + "]", true, h));
       }
       if (m.kind != MotionKind::kStops && m.points.size() < 2) FailAt(n, t.Key("points"), "a path needs >= 2 points");
+      if (!m.dwells_s.empty() && m.dwells_s.size() != m.points.size()) {
+        FailAt(t.Get("dwell_s"), t.Key("dwell_s"),
+               "expected one rest per point (" + std::to_string(m.points.size()) + "), got " +
+                   std::to_string(m.dwells_s.size()));
+      }
       break;
     }
     case MotionKind::kRandomWalk:

@@ -13,8 +13,9 @@
 //               added to every range the board takes part in, m; default 0)
 //   [[tags]]    id (req), motion = "static" | "waypoints" | "stops" | "random_walk" |
 //               "stop_and_go" (req), position = [x, y(, z)] (static), points = [[x, y(, z)], ...]
-//               (waypoints, stops, stop_and_go), speed_mps, loop, dwell_s, dwell_max_s
-//               (stop_and_go: random rests in [dwell_s, dwell_max_s]), box_min / box_max =
+//               (waypoints, stops, stop_and_go), speed_mps, loop, dwell_s (stop_and_go: a number
+//               or one rest per point, 0 = walk through), dwell_jitter_s (stop_and_go: random
+//               extra per rest), box_min / box_max =
 //               [x, y, z] (random_walk), seed (random_walk; stop_and_go mixes it with [sim] seed),
 //               height_m (z of 2-element points; default 0), clock_ppm, *_antenna_delay_ticks,
 //               range_bias_m

@@ -82,6 +82,11 @@ class Recorder final : public BoardObserver {
           ++los_;
           sum_ += err;
           sum2_ += err * err;
+        } else {
+          nlos_min_ = nlos_ == 0 ? link.nlos_bias_m : std::min(nlos_min_, link.nlos_bias_m);
+          nlos_max_ = nlos_ == 0 ? link.nlos_bias_m : std::max(nlos_max_, link.nlos_bias_m);
+          nlos_sum_ += link.nlos_bias_m;
+          ++nlos_;
         }
       }
       if (files_) {
@@ -127,6 +132,12 @@ class Recorder final : public BoardObserver {
       const double var = sum2_ / double(los_) - s->range_error_m_mean * s->range_error_m_mean;
       s->range_error_m_std = std::sqrt(std::max(0.0, var));
     }
+    s->nlos_ranges = nlos_;
+    if (nlos_ > 0) {
+      s->nlos_bias_m_min = nlos_min_;
+      s->nlos_bias_m_mean = nlos_sum_ / double(nlos_);
+      s->nlos_bias_m_max = nlos_max_;
+    }
     for (const auto& [tag, n] : updates_) {
       (void)n;
       s->updates_per_s.emplace_back(tag, 0.0);
@@ -149,8 +160,8 @@ class Recorder final : public BoardObserver {
   CsvWriter ranges_, truth_, positions_;
   std::vector<double> round_ms_;
   std::map<uint32_t, uint64_t> updates_;
-  uint64_t rounds_ = 0, lost_rounds_ = 0, ranges_ok_ = 0, los_ = 0;
-  double sum_ = 0, sum2_ = 0;
+  uint64_t rounds_ = 0, lost_rounds_ = 0, ranges_ok_ = 0, los_ = 0, nlos_ = 0;
+  double sum_ = 0, sum2_ = 0, nlos_min_ = 0, nlos_max_ = 0, nlos_sum_ = 0;
 };
 
 std::string Num(double v) {
@@ -247,6 +258,8 @@ std::string SummaryJson(const OfflineSummary& s) {
   o << "  \"lost_rounds\": " << s.lost_rounds << ",\n";
   o << "  \"range_error_m\": {\"mean\": " << Num(s.range_error_m_mean)
     << ", \"std\": " << Num(s.range_error_m_std) << ", \"los_ranges\": " << s.los_ranges << "},\n";
+  o << "  \"nlos_bias_m\": {\"min\": " << Num(s.nlos_bias_m_min) << ", \"mean\": " << Num(s.nlos_bias_m_mean)
+    << ", \"max\": " << Num(s.nlos_bias_m_max) << ", \"nlos_ranges\": " << s.nlos_ranges << "},\n";
   o << "  \"wall_time_s\": " << Num(s.wall_time_s) << "\n";
   o << "}\n";
   return o.str();

@@ -46,6 +46,10 @@ struct OfflineSummary {
   uint64_t los_ranges = 0;
   double range_error_m_mean = 0;  // LOS ranges minus true distance
   double range_error_m_std = 0;
+  uint64_t nlos_ranges = 0;       // OK ranges whose link crossed an obstacle at the epoch
+  double nlos_bias_m_min = 0;     // of those: the channel's NLOS bias (Link::nlos_bias_m)
+  double nlos_bias_m_mean = 0;
+  double nlos_bias_m_max = 0;
 };
 
 // Runs the scenario; false with `*error` set when the site cannot boot or a file cannot be written.
