@@ -23,8 +23,8 @@ target_link_libraries(uwb_sim PUBLIC uwb_core uwb_hal Eigen3::Eigen tomlplusplus
 uwb_warnings(uwb_sim)
 
 uwb_add_test(NAME firmware_sim_test
-  SOURCES airtime_test.cpp device_clock_test.cpp medium_test.cpp scenario_test.cpp world_test.cpp
-          platform_test.cpp
+  SOURCES airtime_test.cpp device_clock_test.cpp medium_test.cpp motion_test.cpp propagation_test.cpp
+          scenario_test.cpp world_test.cpp platform_test.cpp
   LIBS uwb_sim)
 if(TARGET firmware_sim_test)
   target_compile_definitions(firmware_sim_test PRIVATE

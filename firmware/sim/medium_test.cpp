@@ -46,13 +46,15 @@ class MediumTest : public ::testing::Test {
   void Make(const ChannelParams& p, std::vector<Wall> walls = {}, uint64_t seed = 7) {
     medium = std::make_unique<Medium>(q, p, std::move(walls), std::vector<Box>{}, seed);
   }
-  SimRadio& Add(uint32_t id, Eigen::Vector3d pos, double ppm = 0, uint64_t start_ticks = 0) {
+  SimRadio& Add(uint32_t id, Eigen::Vector3d pos, double ppm = 0, uint64_t start_ticks = 0,
+                const std::function<void(SimRadioParams&)>& tweak = {}) {
     SimRadioParams rp;
     rp.id = id;
     rp.clock.initial_ppm = ppm;
     rp.clock.start_ticks = start_ticks;
     rp.clock.seed = id;
     rp.position = [pos](int64_t) { return pos; };
+    if (tweak) tweak(rp);
     radios.push_back(std::make_unique<SimRadio>(*medium, rp));
     recs.push_back(std::make_unique<Recorder>());
     recs.back()->q = &q;
@@ -379,6 +381,96 @@ TEST_F(MediumTest, PacketErrorRateGrowsWithDistance) {
   EXPECT_LT(loss[0], 0.01);
   for (size_t i = 1; i < loss.size(); ++i) EXPECT_GT(loss[i], loss[i - 1]) << i;
   EXPECT_GT(loss.back(), 0.5);
+}
+
+TEST_F(MediumTest, RangeBiasOfBothBoardsAddsToEveryRange) {
+  Make(Quiet());
+  Add(1, {0, 0, 1}, 0, 0, [](SimRadioParams& p) { p.range_bias_m = 0.05; });
+  Add(2, {6, 0, 1}, 0, 0, [](SimRadioParams& p) { p.range_bias_m = 0.2; });
+  Add(3, {0, 5, 1});
+  EXPECT_NEAR(SsTwr(0, 1), 6.0 + 0.25, 0.01);
+  EXPECT_NEAR(SsTwr(1, 0), 6.0 + 0.25, 0.01);
+  EXPECT_NEAR(SsTwr(0, 2), 5.0 + 0.05, 0.01);
+  // A LOS bias, not NLOS: the power gap is the LOS one.
+  const hal::RxDiagnostics d = radios[0]->ReadRxDiagnostics();
+  EXPECT_NEAR(d.rx_dbm - d.fp_dbm, Quiet().los_fp_gap_db, 1e-3);
+}
+
+TEST_F(MediumTest, GrossOutliersAtTheConfiguredRateBothWaysWithLosPowers) {
+  ChannelParams p = Quiet();
+  p.outlier_rate = 0.05;
+  p.outlier_min_m = 0.5;
+  p.outlier_max_m = 2.0;
+  Make(p);
+  Add(1, {0, 0, 1}, 0, 0, [](SimRadioParams& r) { r.initiator = true; });
+  Add(2, {7, 0, 1});
+  int n = 0, shorter = 0, longer = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const double r = SsTwr(0, 1);
+    if (std::isnan(r)) continue;
+    ++n;
+    const double e = r - 7.0;
+    if (std::fabs(e) > 0.01) {
+      EXPECT_GE(std::fabs(e), 0.5 - 0.01) << e;
+      EXPECT_LE(std::fabs(e), 2.0 + 0.01) << e;
+      ++(e < 0 ? shorter : longer);
+    }
+    // The frame is fine and its powers are those of LOS: the power test cannot see an outlier.
+    const hal::RxDiagnostics d = radios[0]->ReadRxDiagnostics();
+    EXPECT_NEAR(d.rx_dbm - d.fp_dbm, p.los_fp_gap_db, 1e-3);
+  }
+  ASSERT_EQ(n, 2000);
+  // 5 % of 2000 = 100 expected (binomial sd 10): a generous band, and both directions.
+  EXPECT_GE(shorter + longer, 60);
+  EXPECT_LE(shorter + longer, 140);
+  EXPECT_GE(shorter, 25);
+  EXPECT_GE(longer, 25);
+}
+
+TEST_F(MediumTest, ShortOutlierNeverGivesANegativeRange) {
+  ChannelParams p = Quiet();
+  p.outlier_rate = 1.0;
+  p.outlier_min_m = 3.0;
+  p.outlier_max_m = 3.0;
+  Make(p);
+  Add(1, {0, 0, 1}, 0, 0, [](SimRadioParams& r) { r.initiator = true; });
+  Add(2, {1, 0, 1});
+  int shorter = 0;
+  for (int k = 0; k < 200; ++k) {
+    const double r = SsTwr(0, 1);
+    ASSERT_FALSE(std::isnan(r));
+    if (r < 1.0) {
+      ++shorter;
+      EXPECT_NEAR(r, 0.0, 0.01);
+    } else {
+      EXPECT_NEAR(r, 4.0, 0.01);
+    }
+  }
+  EXPECT_GT(shorter, 50);
+}
+
+TEST_F(MediumTest, NoOutliersWhereNoInitiatorReceives) {
+  ChannelParams p = Quiet();
+  p.outlier_rate = 0.5;
+  Make(p);
+  Add(1, {0, 0, 1});
+  Add(2, {7, 0, 1});
+  for (int k = 0; k < 100; ++k) EXPECT_NEAR(SsTwr(0, 1), 7.0, 0.01);
+}
+
+TEST_F(MediumTest, WithoutDiagnosticsPowersAreUnknownButRangingWorks) {
+  Make(Quiet());
+  Add(1, {0, 0, 1}, 5.0, 0, [](SimRadioParams& r) { r.diagnostics = false; });
+  Add(2, {6, 0, 1}, -3.0);
+  const double r = SsTwr(0, 1);
+  EXPECT_NEAR(r, 6.0, 0.01);  // with the clock-offset correction, which still works
+  const hal::RxDiagnostics d = radios[0]->ReadRxDiagnostics();
+  EXPECT_TRUE(std::isnan(d.rx_dbm));
+  EXPECT_TRUE(std::isnan(d.fp_dbm));
+  EXPECT_NEAR(d.clock_offset_ppm, -8.0, 0.05);
+  // The other board still has its diagnostics.
+  SsTwr(1, 0);
+  EXPECT_TRUE(std::isfinite(radios[1]->ReadRxDiagnostics().rx_dbm));
 }
 
 std::vector<TraceRecord> RunTraffic(uint64_t seed) {

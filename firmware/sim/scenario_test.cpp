@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <string>
+#include <vector>
 
 namespace uwb::sim {
 namespace {
@@ -119,7 +120,8 @@ TEST(Scenario, ChoiceNamesMapToTheirEnumValues) {
   EXPECT_EQ(parse("phr_rate = \"data\"", "static", "one-to-many").phy.phr_rate, hal::PhrRate::kDataRate);
   EXPECT_EQ(parse("phr_rate = \"standard\"", "static", "one-to-many").phy.phr_rate, hal::PhrRate::kStandard);
   for (const auto& [name, kind] : {std::pair{"static", MotionKind::kStatic}, {"waypoints", MotionKind::kWaypoints},
-                                   {"stops", MotionKind::kStops}, {"random_walk", MotionKind::kRandomWalk}}) {
+                                   {"stops", MotionKind::kStops}, {"random_walk", MotionKind::kRandomWalk},
+                                   {"stop_and_go", MotionKind::kStopAndGo}}) {
     const Scenario sc = parse("", name, "one-to-many");
     ASSERT_EQ(sc.tags.size(), 1u) << name;
     EXPECT_EQ(sc.tags[0].motion.kind, kind) << name;
@@ -146,6 +148,141 @@ TEST(Scenario, MissingRequiredDuplicateIdAndSyntax) {
   const ScenarioOrError missing = LoadScenario(kDir + "/no-such-file.toml");
   ASSERT_FALSE(missing.ok());
   EXPECT_EQ(missing.error().message, "cannot open file");
+}
+
+TEST(Scenario, LoadsBehindWallsCorridorAndBiasedFast) {
+  const ScenarioOrError bw = LoadScenario(kDir + "/behind-walls.toml");
+  ASSERT_TRUE(bw.ok()) << bw.error().ToString();
+  EXPECT_EQ(bw.scenario().anchors.size(), 3u);
+  EXPECT_FALSE(bw.scenario().sim.diagnostics);
+  ASSERT_EQ(bw.scenario().tags.size(), 1u);
+  const MotionSpec& m = bw.scenario().tags[0].motion;
+  EXPECT_EQ(m.kind, MotionKind::kStopAndGo);
+  EXPECT_EQ(m.dwells_s.size(), m.points.size());
+  for (const Eigen::Vector3d& p : m.points) EXPECT_DOUBLE_EQ(p.z(), 0.2);
+  for (const Wall& w : bw.scenario().walls) {
+    EXPECT_GT(w.rf.bias_corr_m, 0);
+    EXPECT_GT(w.rf.bias_max_m, 1.0);
+  }
+
+  const ScenarioOrError co = LoadScenario(kDir + "/corridor.toml");
+  ASSERT_TRUE(co.ok()) << co.error().ToString();
+  EXPECT_EQ(co.scenario().anchors.size(), 3u);
+  EXPECT_FALSE(co.scenario().sim.diagnostics);
+
+  const ScenarioOrError bf = LoadScenario(kDir + "/biased-fast.toml");
+  ASSERT_TRUE(bf.ok()) << bf.error().ToString();
+  EXPECT_EQ(bf.scenario().anchors.size(), 8u);
+  EXPECT_TRUE(bf.scenario().walls.empty() && bf.scenario().obstacles.empty());
+  EXPECT_DOUBLE_EQ(bf.scenario().ranging.rate_hz, 100.0);
+  EXPECT_DOUBLE_EQ(bf.scenario().channel.outlier_rate, 0.005);
+  for (const ScenarioAnchor& a : bf.scenario().anchors) {
+    EXPECT_GE(a.range_bias_m, 0.1);
+    EXPECT_LE(a.range_bias_m, 0.3);
+  }
+}
+
+TEST(Scenario, RobustnessKeysParse) {
+  const ScenarioOrError r = ParseScenario(
+      "[[walls]]\nfrom = [0, 0]\nto = [1, 0]\nbias_corr_m = 0.8\n"
+      "[[obstacles]]\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nbias_corr_m = 2\n"
+      "[[anchors]]\nid = 2\nposition = [0, 0, 2]\nrange_bias_m = 0.25\n"
+      "[[tags]]\nid = 1\nmotion = \"stop_and_go\"\npoints = [[0, 0], [3, 0], [3, 4]]\n"
+      "dwell_s = [5, 0, 12.5]\ndwell_jitter_s = 4\nrange_bias_m = -0.05\n"
+      "[[tags]]\nid = 3\nmotion = \"stop_and_go\"\npoints = [[0, 0], [1, 0]]\ndwell_s = 7\n"
+      "[channel]\noutlier_rate = 0.01\noutlier_min_m = 0.6\noutlier_max_m = 2.5\n"
+      "[sim]\ndiagnostics = false\n",
+      "keys.toml");
+  ASSERT_TRUE(r.ok()) << r.error().ToString();
+  const Scenario& s = r.scenario();
+  EXPECT_DOUBLE_EQ(s.walls[0].rf.bias_corr_m, 0.8);
+  EXPECT_DOUBLE_EQ(s.obstacles[0].rf.bias_corr_m, 2.0);
+  EXPECT_DOUBLE_EQ(s.anchors[0].range_bias_m, 0.25);
+  EXPECT_DOUBLE_EQ(s.tags[0].range_bias_m, -0.05);
+  EXPECT_EQ(s.tags[0].motion.kind, MotionKind::kStopAndGo);
+  EXPECT_EQ(s.tags[0].motion.dwells_s, (std::vector<double>{5, 0, 12.5}));
+  EXPECT_DOUBLE_EQ(s.tags[0].motion.dwell_jitter_s, 4.0);
+  EXPECT_TRUE(s.tags[1].motion.dwells_s.empty());
+  EXPECT_DOUBLE_EQ(s.tags[1].motion.dwell_s, 7.0);
+  EXPECT_DOUBLE_EQ(s.channel.outlier_rate, 0.01);
+  EXPECT_DOUBLE_EQ(s.channel.outlier_min_m, 0.6);
+  EXPECT_DOUBLE_EQ(s.channel.outlier_max_m, 2.5);
+  EXPECT_FALSE(s.sim.diagnostics);
+  // Defaults keep today's behaviour: one bias per link, no outliers, diagnostics on, no LOS bias.
+  const ScenarioOrError d = ParseScenario("[[walls]]\nfrom = [0, 0]\nto = [1, 0]\n[[anchors]]\nid = 2\nposition = [0, 0, 2]\n", "d.toml");
+  ASSERT_TRUE(d.ok()) << d.error().ToString();
+  EXPECT_EQ(d.scenario().walls[0].rf.bias_corr_m, 0.0);
+  EXPECT_EQ(d.scenario().anchors[0].range_bias_m, 0.0);
+  EXPECT_EQ(d.scenario().channel.outlier_rate, 0.0);
+  EXPECT_TRUE(d.scenario().sim.diagnostics);
+}
+
+TEST(Scenario, RobustnessKeysRejectBadValuesNamingFileLineAndKey) {
+  struct Case {
+    std::string text;
+    int line;
+    std::string key, message_part;
+  };
+  const std::string tag = "[[tags]]\nid = 1\nmotion = \"stop_and_go\"\npoints = [[0, 0], [1, 0]]\n";
+  const Case cases[] = {
+      {"[[walls]]\nfrom = [0, 0]\nto = [1, 0]\nbias_corr_m = -1\n", 4, "walls[0].bias_corr_m", "out of range"},
+      {"[[obstacles]]\nmin = [0, 0, 0]\nmax = [1, 1, 1]\nbias_corr_m = \"far\"\n", 4, "obstacles[0].bias_corr_m",
+       "expected a number"},
+      {"[[anchors]]\nid = 2\nposition = [0, 0, 2]\nrange_bias_m = 11\n", 4, "anchors[0].range_bias_m", "out of range"},
+      {"[channel]\noutlier_rate = 1.5\n", 2, "channel.outlier_rate", "out of range"},
+      {"[channel]\noutlier_min_m = -0.5\n", 2, "channel.outlier_min_m", "out of range"},
+      {"[channel]\noutlier_min_m = 2.0\noutlier_max_m = 1.0\n", 3, "channel.outlier_max_m", "outlier_max_m must be >= outlier_min_m"},
+      {"[channel]\noutlier_min_m = 5.0\n", 2, "channel.outlier_min_m", "outlier_max_m must be >= outlier_min_m"},
+      {"[sim]\ndiagnostics = 0\n", 2, "sim.diagnostics", "expected true or false"},
+      {tag + "dwell_s = [1, 2, 3]\n", 5, "tags[0].dwell_s", "expected one rest per point (2), got 3"},
+      {tag + "dwell_s = [1, -2]\n", 5, "tags[0].dwell_s[1]", "out of range"},
+      {tag + "dwell_jitter_s = -1\n", 5, "tags[0].dwell_jitter_s", "out of range"},
+      {"[[tags]]\nid = 1\nmotion = \"stop_and_go\"\npoints = [[0, 0]]\n", 4, "tags[0].points", "a path needs >= 2 points"},
+      {"[[tags]]\nid = 1\nmotion = \"waypoints\"\npoints = [[0, 0], [1, 0]]\ndwell_s = [1, 2]\n", 5, "tags[0].dwell_s",
+       "needs motion = \"stop_and_go\""},
+  };
+  for (const Case& c : cases) {
+    const ScenarioError e = Broken(c.text);
+    EXPECT_EQ(e.line, c.line) << c.text << e.ToString();
+    EXPECT_EQ(e.key, c.key) << c.text;
+    EXPECT_NE(e.message.find(c.message_part), std::string::npos) << e.message;
+    EXPECT_EQ(e.ToString().rfind("broken.toml:" + std::to_string(c.line) + ":", 0), 0u) << e.ToString();
+  }
+}
+
+TEST(Scenario, OverridesReplaceSeedAndTurnDiagnosticsOff) {
+  ScenarioOrError r = LoadScenario(kDir + "/paper-room.toml");
+  ASSERT_TRUE(r.ok()) << r.error().ToString();
+  Scenario s = r.scenario();
+  ApplyOverrides({}, s);
+  EXPECT_EQ(s.sim.seed, 2024u);
+  EXPECT_TRUE(s.sim.diagnostics);
+  ScenarioOverrides o;
+  o.seed = 77;
+  o.no_diagnostics = true;
+  ApplyOverrides(o, s);
+  EXPECT_EQ(s.sim.seed, 77u);
+  EXPECT_FALSE(s.sim.diagnostics);
+}
+
+// The random rests of stop_and_go follow [sim] seed (so --seed varies them), reproducibly.
+TEST(Scenario, StopAndGoRestsFollowTheSimSeed) {
+  const std::string text =
+      "[[tags]]\nid = 1\nmotion = \"stop_and_go\"\npoints = [[0, 0], [5, 0]]\ndwell_s = 10\ndwell_jitter_s = 10\n"
+      "speed_mps = 1\n[sim]\nseed = ";
+  auto first_departure_s = [&](int seed) {
+    ScenarioOrError r = ParseScenario(text + std::to_string(seed) + "\n", "seed.toml");
+    EXPECT_TRUE(r.ok());
+    Truth truth(r.scenario());
+    for (int64_t t = 0;; t += 10'000'000) {  // 10 ms steps
+      if (truth.TagPositionAt(1, t)->x() > 0) return double(t) * 1e-9;
+    }
+  };
+  const double a = first_departure_s(1);
+  EXPECT_GE(a, 10.0);
+  EXPECT_LE(a, 20.01);
+  EXPECT_DOUBLE_EQ(first_departure_s(1), a);
+  EXPECT_NE(first_departure_s(2), a);
 }
 
 }  // namespace
