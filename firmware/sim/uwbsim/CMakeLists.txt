@@ -14,3 +14,11 @@ uwb_warnings(uwb_uwbsim)
 add_executable(uwbsim main.cpp)
 target_link_libraries(uwbsim PRIVATE uwb_uwbsim CLI11::CLI11)
 uwb_warnings(uwbsim)
+
+uwb_add_test(NAME uwbsim_offline_run_test
+  SOURCES offline_run_test.cpp
+  LIBS uwb_uwbsim uwb_replay)
+if(TARGET uwbsim_offline_run_test)
+  target_compile_definitions(uwbsim_offline_run_test PRIVATE
+    UWB_SIM_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+endif()
