@@ -15,8 +15,8 @@
 //               "stop_and_go" (req), position = [x, y(, z)] (static), points = [[x, y(, z)], ...]
 //               (waypoints, stops, stop_and_go), speed_mps, loop, dwell_s (stop_and_go: a number
 //               or one rest per point, 0 = walk through), dwell_jitter_s (stop_and_go: random
-//               extra per rest), box_min / box_max =
-//               [x, y, z] (random_walk), seed (random_walk; stop_and_go mixes it with [sim] seed),
+//               extra per rest), box_min / box_max = [x, y, z] (random_walk), seed (random_walk;
+//               stop_and_go mixes it with [sim] seed),
 //               height_m (z of 2-element points; default 0), clock_ppm, *_antenna_delay_ticks,
 //               range_bias_m
 //   [phy]       channel, prf_mhz (16|64), preamble_length, preamble_code,
