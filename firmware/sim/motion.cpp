@@ -21,6 +21,18 @@ TagMotion::TagMotion(MotionSpec spec) : spec_(std::move(spec)), rng_(spec_.seed)
     walk_.push_back((spec_.box_min + spec_.box_max) / 2);
     walk_t_.push_back(0);
   }
+  if (spec_.kind == MotionKind::kStopAndGo) {
+    walk_.push_back(spec_.points.front());
+    walk_t_.push_back(0);
+    // A lap that takes no time (one place, no rests) would never advance: stay put.
+    double lap_s = 0;
+    const size_t n = spec_.points.size();
+    for (size_t i = 0; i < n; ++i) {
+      lap_s += i < spec_.dwells_s.size() ? spec_.dwells_s[i] : spec_.dwell_s;
+      lap_s += (spec_.points[(i + 1) % n] - spec_.points[i]).norm() / std::max(spec_.speed_mps, 1e-6);
+    }
+    if (lap_s < 1e-3) stopped_for_good_ = true;
+  }
 }
 
 Eigen::Vector3d TagMotion::PositionAt(double t_s) {
@@ -37,6 +49,8 @@ Eigen::Vector3d TagMotion::PositionAt(double t_s) {
       return AlongPath(t_s);
     case MotionKind::kRandomWalk:
       return RandomWalk(t_s);
+    case MotionKind::kStopAndGo:
+      return StopAndGo(t_s);
   }
   return spec_.points.front();
 }
@@ -71,6 +85,36 @@ Eigen::Vector3d TagMotion::RandomWalk(double t_s) {
     walk_t_.push_back(walk_t_.back() + std::max(leg / speed, 1e-3));
     walk_.push_back(next);
   }
+  return BetweenKnots(t_s);
+}
+
+Eigen::Vector3d TagMotion::StopAndGo(double t_s) {
+  const double speed = std::max(spec_.speed_mps, 1e-6);
+  const size_t n = spec_.points.size();
+  while (walk_t_.back() <= t_s && !stopped_for_good_) {
+    const size_t at = (next_stop_ - 1) % n;  // the point the tag is at
+    double dwell = at < spec_.dwells_s.size() ? spec_.dwells_s[at] : spec_.dwell_s;
+    if (dwell > 0 && spec_.dwell_jitter_s > 0) {
+      dwell += std::uniform_real_distribution<double>(0.0, spec_.dwell_jitter_s)(rng_);
+    }
+    const Eigen::Vector3d here = walk_.back();
+    if (dwell > 0) {
+      walk_t_.push_back(walk_t_.back() + dwell);
+      walk_.push_back(here);
+    }
+    if (next_stop_ >= n && !spec_.loop) {
+      stopped_for_good_ = true;
+      break;
+    }
+    const Eigen::Vector3d& next = spec_.points[next_stop_++ % n];
+    walk_t_.push_back(walk_t_.back() + std::max((next - here).norm() / speed, 1e-9));
+    walk_.push_back(next);
+  }
+  if (t_s >= walk_t_.back()) return walk_.back();
+  return BetweenKnots(t_s);
+}
+
+Eigen::Vector3d TagMotion::BetweenKnots(double t_s) const {
   const auto it = std::upper_bound(walk_t_.begin(), walk_t_.end(), t_s);
   const size_t j = static_cast<size_t>(it - walk_t_.begin());  // >= 1
   const double f = (t_s - walk_t_[j - 1]) / (walk_t_[j] - walk_t_[j - 1]);

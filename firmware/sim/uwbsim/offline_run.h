@@ -3,6 +3,7 @@
 //
 // Files written to OfflineOptions::out_dir (when not empty), formats in docs/formats.md:
 //   ranges.csv     t_ns,tag,anchor,range_m,rx_dbm,fp_dbm   every OK range the tags fed their EKF
+//                  (rx_dbm and fp_dbm empty when the scenario has [sim] diagnostics = false)
 //   truth.csv      t_ns,tag,x,y,z                          true tag position at each ranging epoch
 //   positions.csv  the tags' own EKF output (sdk/uwbctl/replay/positions_csv.h, as replay writes)
 //   anchors.csv    id,x,y,z                                 surveyed anchors (input for uwbctl replay)
@@ -45,6 +46,10 @@ struct OfflineSummary {
   uint64_t los_ranges = 0;
   double range_error_m_mean = 0;  // LOS ranges minus true distance
   double range_error_m_std = 0;
+  uint64_t nlos_ranges = 0;       // OK ranges whose link crossed an obstacle at the epoch
+  double nlos_bias_m_min = 0;     // of those: the channel's NLOS bias (Link::nlos_bias_m)
+  double nlos_bias_m_mean = 0;
+  double nlos_bias_m_max = 0;
 };
 
 // Runs the scenario; false with `*error` set when the site cannot boot or a file cannot be written.
