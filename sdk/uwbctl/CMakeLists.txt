@@ -5,6 +5,7 @@ add_library(uwb_replay STATIC
   replay/filter_toml.cpp
   replay/positions_csv.cpp
   replay/replay.cpp
+  replay/static_points.cpp
 )
 target_include_directories(uwb_replay PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwb_replay PUBLIC uwb_core uwb_csv PRIVATE tomlplusplus::tomlplusplus)
@@ -12,10 +13,27 @@ uwb_warnings(uwb_replay)
 
 uwb_add_test(NAME sdk_replay_test
   SOURCES replay/accuracy_test.cpp replay/anchors_csv_test.cpp replay/filter_toml_test.cpp
+    replay/static_points_test.cpp
   LIBS uwb_replay)
+
+# uwb_accuracy_report: the HTML/SVG + JSON accuracy report of `uwbctl accuracy --report`.
+find_package(nlohmann_json 3 REQUIRED)
+add_library(uwb_accuracy_report STATIC
+  report/accuracy_report.cpp
+  report/html_escape.cpp
+  report/paper_reference.cpp
+  report/svg_chart.cpp
+)
+target_include_directories(uwb_accuracy_report PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_accuracy_report PUBLIC uwb_replay PRIVATE nlohmann_json::nlohmann_json)
+uwb_warnings(uwb_accuracy_report)
+
+uwb_add_test(NAME sdk_accuracy_report_test
+  SOURCES report/accuracy_report_test.cpp report/svg_chart_test.cpp
+  LIBS uwb_accuracy_report nlohmann_json::nlohmann_json)
 
 # uwbctl: one file per subcommand.
 add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp
   api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp)
-target_link_libraries(uwbctl PRIVATE uwb_replay CLI11::CLI11 uwb_client uwb_board_id)
+target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id)
 uwb_warnings(uwbctl)

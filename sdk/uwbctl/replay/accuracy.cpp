@@ -9,60 +9,64 @@
 namespace uwb {
 namespace {
 
-struct Point {
-  int64_t t_ns;
-  double x, y, z;
-};
+enum Col : size_t { kT = 0, kTag, kX, kY, kZ, kCovXx, kCovXy, kCovYy };
+constexpr std::array<CsvColumn, 8> kCols{{{"t_ns", true},
+                                          {"tag", true},
+                                          {"x", true},
+                                          {"y", true},
+                                          {"z", true},
+                                          {"cov_xx", false},
+                                          {"cov_xy", false},
+                                          {"cov_yy", false}}};
 
-enum Col : size_t { kT = 0, kTag, kX, kY, kZ };
-constexpr std::array<CsvColumn, 5> kCols{{{"t_ns", true}, {"tag", true}, {"x", true}, {"y", true}, {"z", true}}};
+Status CsvFailure(const CsvError& e) { return Status(StatusCode::kInvalidArgument, e.ToString()); }
 
-// Reads t_ns,tag,x,y,z of every row (other columns ignored) grouped by tag in file order.
-bool ReadTrack(const std::string& path, std::map<std::string, std::vector<Point>>* out, std::string* error) {
+}  // namespace
+
+Result<Tracks> ReadTrackCsv(const std::string& path) {
   CsvReader reader;
   CsvOptions options;
   options.unknown_columns = UnknownColumns::kIgnore;
-  if (!reader.Open(path, kCols, options)) {
-    *error = reader.error().ToString();
-    return false;
-  }
+  if (!reader.Open(path, kCols, options)) return CsvFailure(reader.error());
+  const bool with_cov = reader.Has(kCovXx) && reader.Has(kCovXy) && reader.Has(kCovYy);
+  Tracks out;
   while (reader.Next()) {
-    Point p{};
+    TrackPoint p;
     if (!reader.GetInt64(kT, &p.t_ns) || !reader.GetDouble(kX, &p.x) || !reader.GetDouble(kY, &p.y) ||
         !reader.GetDouble(kZ, &p.z)) {
-      *error = reader.error().ToString();
-      return false;
+      return CsvFailure(reader.error());
     }
-    auto& track = (*out)[std::string(reader.Field(kTag))];
+    if (with_cov) {
+      if (!reader.GetDouble(kCovXx, &p.cov_xx) || !reader.GetDouble(kCovXy, &p.cov_xy) ||
+          !reader.GetDouble(kCovYy, &p.cov_yy)) {
+        return CsvFailure(reader.error());
+      }
+      p.has_cov = true;
+    }
+    auto& track = out[std::string(reader.Field(kTag))];
     if (!track.empty() && p.t_ns < track.back().t_ns) {
-      *error = reader.Fail(kT, "time goes backwards for this tag").ToString();
-      return false;
+      return CsvFailure(reader.Fail(kT, "time goes backwards for this tag"));
     }
     track.push_back(p);
   }
-  if (reader.has_error()) {
-    *error = reader.error().ToString();
-    return false;
-  }
-  return true;
+  if (reader.has_error()) return CsvFailure(reader.error());
+  return out;
 }
 
-// Truth at t by linear interpolation; false outside the truth's span.
-bool TruthAt(const std::vector<Point>& truth, int64_t t, Point* out) {
-  if (truth.empty() || t < truth.front().t_ns || t > truth.back().t_ns) return false;
-  auto it = std::lower_bound(truth.begin(), truth.end(), t, [](const Point& p, int64_t v) { return p.t_ns < v; });
-  if (it->t_ns == t || it == truth.begin()) {
-    *out = *it;
-    return true;
-  }
-  const Point& b = *it;
-  const Point& a = *(it - 1);
+std::optional<TrackPoint> TruthAt(const std::vector<TrackPoint>& truth, int64_t t) {
+  if (truth.empty() || t < truth.front().t_ns || t > truth.back().t_ns) return std::nullopt;
+  auto it = std::lower_bound(truth.begin(), truth.end(), t, [](const TrackPoint& p, int64_t v) { return p.t_ns < v; });
+  if (it->t_ns == t || it == truth.begin()) return *it;
+  const TrackPoint& b = *it;
+  const TrackPoint& a = *(it - 1);
   const double f = double(t - a.t_ns) / double(b.t_ns - a.t_ns);
-  *out = {t, a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.z + f * (b.z - a.z)};
-  return true;
+  TrackPoint out;
+  out.t_ns = t;
+  out.x = a.x + f * (b.x - a.x);
+  out.y = a.y + f * (b.y - a.y);
+  out.z = a.z + f * (b.z - a.z);
+  return out;
 }
-
-}  // namespace
 
 ErrorStats SummariseErrors(std::vector<double>* errors) {
   ErrorStats s;
@@ -86,37 +90,45 @@ ErrorStats SummariseErrors(std::vector<double>* errors) {
   return s;
 }
 
-bool ComputeAccuracy(const AccuracyOptions& options, AccuracyReport* report, std::string* error) {
-  std::map<std::string, std::vector<Point>> estimates, truth;
-  if (!ReadTrack(options.positions_path, &estimates, error)) return false;
-  if (!ReadTrack(options.truth_path, &truth, error)) return false;
+AccuracyReport ScoreTracks(const Tracks& estimates, const Tracks& truth, double skip_s) {
+  AccuracyReport report;
   std::vector<double> all_h, all_s;
-  *report = AccuracyReport{};
   for (const auto& [tag, track] : estimates) {
-    TagAccuracy& acc = report->tags[tag];
+    TagAccuracy& acc = report.tags[tag];
     const auto truth_it = truth.find(tag);
     std::vector<double> h, s;
-    const int64_t start = track.empty() ? 0 : track.front().t_ns + static_cast<int64_t>(options.skip_s * 1e9);
-    for (const Point& p : track) {
-      Point t{};
+    const int64_t start = track.empty() ? 0 : track.front().t_ns + static_cast<int64_t>(skip_s * 1e9);
+    for (const TrackPoint& p : track) {
       if (p.t_ns < start) continue;
-      if (truth_it == truth.end() || !TruthAt(truth_it->second, p.t_ns, &t)) {
+      const std::optional<TrackPoint> t =
+          truth_it == truth.end() ? std::nullopt : TruthAt(truth_it->second, p.t_ns);
+      if (!t) {
         ++acc.unscored;
         continue;
       }
-      const double dx = p.x - t.x, dy = p.y - t.y, dz = p.z - t.z;
-      h.push_back(std::hypot(dx, dy));
-      s.push_back(std::sqrt(dx * dx + dy * dy + dz * dz));
+      const double dx = p.x - t->x, dy = p.y - t->y, dz = p.z - t->z;
+      ScoredFix fix{p, *t, std::hypot(dx, dy), std::sqrt(dx * dx + dy * dy + dz * dz)};
+      h.push_back(fix.error_2d_m);
+      s.push_back(fix.error_3d_m);
+      acc.fixes.push_back(fix);
     }
     all_h.insert(all_h.end(), h.begin(), h.end());
     all_s.insert(all_s.end(), s.begin(), s.end());
-    report->all.unscored += acc.unscored;
+    report.all.unscored += acc.unscored;
     acc.horizontal = SummariseErrors(&h);
     acc.spatial = SummariseErrors(&s);
   }
-  report->all.horizontal = SummariseErrors(&all_h);
-  report->all.spatial = SummariseErrors(&all_s);
-  return true;
+  report.all.horizontal = SummariseErrors(&all_h);
+  report.all.spatial = SummariseErrors(&all_s);
+  return report;
+}
+
+Result<AccuracyReport> ComputeAccuracy(const AccuracyOptions& options) {
+  Result<Tracks> estimates = ReadTrackCsv(options.positions_path);
+  if (!estimates.ok()) return estimates.status();
+  Result<Tracks> truth = ReadTrackCsv(options.truth_path);
+  if (!truth.ok()) return truth.status();
+  return ScoreTracks(*estimates, *truth, options.skip_s);
 }
 
 }  // namespace uwb

@@ -23,10 +23,9 @@ TEST(AccuracyTest, InterpolatesTruthAndSummarises) {
   // At t=500 truth is (5,0,0): errors 0.3 (2D) and 0.5 (3D); at t=1000 exact; t=2000 outside.
   const std::string pos = WriteTemp("pos.csv",
                                     "t_ns,tag,x,y,z,cov_xx\n500,a,5.3,0,0.4,1\n1000,a,10,0,0,1\n2000,a,1,1,1,1\n");
-  AccuracyReport r;
-  std::string err;
-  ASSERT_TRUE(ComputeAccuracy({pos, truth, 0}, &r, &err)) << err;
-  const TagAccuracy& a = r.tags.at("a");
+  const Result<AccuracyReport> r = ComputeAccuracy({pos, truth, 0});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  const TagAccuracy& a = r->tags.at("a");
   EXPECT_EQ(a.horizontal.count, 2u);
   EXPECT_EQ(a.unscored, 1u);
   EXPECT_NEAR(a.horizontal.mean_m, 0.15, 1e-9);
@@ -38,14 +37,17 @@ TEST(AccuracyTest, InterpolatesTruthAndSummarises) {
 TEST(AccuracyTest, UnknownTagIsUnscoredAndBadRowsFail) {
   const std::string truth = WriteTemp("truth2.csv", "t_ns,tag,x,y,z\n0,a,0,0,0\n10,a,0,0,0\n");
   const std::string pos = WriteTemp("pos2.csv", "t_ns,tag,x,y,z\n5,b,0,0,0\n");
-  AccuracyReport r;
-  std::string err;
-  ASSERT_TRUE(ComputeAccuracy({pos, truth, 0}, &r, &err));
-  EXPECT_EQ(r.all.unscored, 1u);
-  EXPECT_EQ(r.all.horizontal.count, 0u);
+  const Result<AccuracyReport> r = ComputeAccuracy({pos, truth, 0});
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_EQ(r->all.unscored, 1u);
+  EXPECT_EQ(r->all.horizontal.count, 0u);
   const std::string bad = WriteTemp("pos3.csv", "t_ns,tag,x,y,z\n5,a,zz,0,0\n");
-  EXPECT_FALSE(ComputeAccuracy({bad, truth, 0}, &r, &err));
-  EXPECT_NE(err.find(":2: x:"), std::string::npos) << err;
+  const Result<AccuracyReport> failed = ComputeAccuracy({bad, truth, 0});
+  ASSERT_FALSE(failed.ok());
+  EXPECT_EQ(failed.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(failed.status().message()).find("pos3.csv:2: x:"), std::string::npos)
+      << failed.status().message();
+  EXPECT_FALSE(ComputeAccuracy({pos, "/nonexistent/truth.csv", 0}).ok());
 }
 
 TEST(AccuracyTest, PercentilesOfKnownList) {
