@@ -24,3 +24,20 @@ if(TARGET uwb_gateway_testutil)
   target_link_libraries(gateway_bench PRIVATE uwbd_gateway uwb_gateway_testutil)
   uwb_warnings(gateway_bench)
 endif()
+
+# accuracy_bench: every estimator (current TagTracker, the frozen pre-issue-11 tracker in
+# bench/legacy/, per-epoch least squares, the window estimator once it exists) on every simulator
+# scenario and several seeds; runs the built uwbsim as a subprocess. Prints a table, asserts nothing.
+add_executable(accuracy_bench accuracy_bench.cpp accuracy_estimators.cpp sim_runner.cpp legacy/tag_tracker.cpp)
+target_include_directories(accuracy_bench PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(accuracy_bench PRIVATE uwb_replay uwb_accuracy_report uwb_core uwb_csv CLI11::CLI11)
+target_compile_definitions(accuracy_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+add_dependencies(accuracy_bench uwbsim)
+uwb_warnings(accuracy_bench)
+if(UWB_BUILD_TESTS)
+  # Smoke run: one short scenario, one seed; the table header and rows must appear (< 20 s).
+  add_test(NAME accuracy_bench_smoke
+    COMMAND accuracy_bench --scenarios paper-room,no-such-scenario --seeds 1 --duration 10)
+  set_tests_properties(accuracy_bench_smoke PROPERTIES LABELS "fast;bench" TIMEOUT 20
+    PASS_REGULAR_EXPRESSION "scenario +seed +estim\\. +fixes.*paper-room +1 ekf +[1-9][0-9]* .*paper-room +1 legacy .*paper-room +1 ls .*paper-room +all ekf .*target paper-room ekf: LOS RMSE.*no-such-scenario skipped")
+endif()
