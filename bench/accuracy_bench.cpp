@@ -52,6 +52,9 @@ constexpr double kPaperRoomRmseM = 0.04;
 constexpr double kGridMeanM = 0.05, kGridSigmaM = 0.03;
 constexpr double kWarehouseToleranceM = 0.01;  // "worse": RMSE above legacy's by more than this
 constexpr uint64_t kWarehouseTrackedFixes = 10;  // a tag legacy tracks: at least this many scored fixes
+// Anchors whose heights span less than this cannot resolve z: uwbsim then configures its tags in
+// fixed-height mode at the tag's height (firmware/sim/uwbsim/sim_site.cpp), and so does the bench.
+constexpr double kCoplanarAnchorsM = 1.0;
 
 struct Options {
   std::vector<std::string> scenarios;
@@ -218,8 +221,15 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
       return false;
     }
     EstimatorSettings settings;
-    if (spec.fixed_height) {
+    double z_lo = 1e300, z_hi = -1e300;
+    for (size_t i = 0; i < log->anchors.table.size(); ++i) {
+      z_lo = std::min(z_lo, double(log->anchors.table.at(uint16_t(i)).position.z()));
+      z_hi = std::max(z_hi, double(log->anchors.table.at(uint16_t(i)).position.z()));
+    }
+    const bool coplanar = z_hi - z_lo < kCoplanarAnchorsM;
+    if (spec.fixed_height || coplanar) {
       std::set<std::string> heights;
+      double h_lo = 1e300, h_hi = -1e300, varies = 0;
       for (const auto& [tag, rows] : *truth) {
         std::vector<double> z;
         double lo = 1e300, hi = -1e300;
@@ -228,14 +238,31 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
           lo = std::min(lo, p.z);
           hi = std::max(hi, p.z);
         }
-        settings.fixed_height_m[tag] = Median(z);
-        char buf[96];
-        std::snprintf(buf, sizeof buf, "%.2f m%s", Median(z), hi - lo > 0.05 ? " (truth z varies!)" : "");
+        const double h = Median(z);
+        settings.fixed_height_m[tag] = h;
+        h_lo = std::min(h_lo, h);
+        h_hi = std::max(h_hi, h);
+        varies = std::max(varies, hi - lo);
+        char buf[32];
+        std::snprintf(buf, sizeof buf, "%.2f m", h);
         heights.insert(buf);
       }
       std::string list;
-      for (const std::string& h : heights) list += (list.empty() ? "" : ", ") + h;
-      mode_note = "fixed height at the truth's median height per tag: " + list;
+      if (heights.size() <= 3) {
+        for (const std::string& h : heights) list += (list.empty() ? "" : ", ") + h;
+      } else {
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.2f-%.2f m over %zu tags", h_lo, h_hi, truth->size());
+        list = buf;
+      }
+      if (varies > 0.05) {
+        char buf[80];
+        std::snprintf(buf, sizeof buf, " (truth z of a tag varies by up to %.2f m)", varies);
+        list += buf;
+      }
+      mode_note = std::string(coplanar && !spec.fixed_height ? "anchors nearly coplanar, so (as uwbsim's tags) "
+                                                             : "") +
+                  "fixed height at the truth's median height per tag: " + list;
     } else {
       mode_note = "3-D";
     }
@@ -342,16 +369,21 @@ void Bench::PrintTargets(const ScenarioSpec& spec, const std::map<Estimator, std
           if (delta > worst_delta) {
             worst_delta = delta;
             char buf[160];
-            std::snprintf(buf, sizeof buf, "tag %s seed %d: %s vs legacy %.3f m", tag.c_str(), base[k].seed,
-                          lost ? "no fix" : (std::to_string(it->second.horizontal.rms_m).substr(0, 5) + " m").c_str(),
-                          b.horizontal.rms_m);
+            if (lost) {
+              std::snprintf(buf, sizeof buf, "tag %s seed %d: no fix vs legacy %.3f m", tag.c_str(), base[k].seed,
+                            b.horizontal.rms_m);
+            } else {
+              std::snprintf(buf, sizeof buf, "tag %s seed %d: %.3f vs legacy %.3f m", tag.c_str(), base[k].seed,
+                            it->second.horizontal.rms_m, b.horizontal.rms_m);
+            }
             worst = buf;
           }
         }
       }
       std::printf("  target %s %s: no tag legacy tracks (>= %llu fixes) worse by > %.0f cm RMSE: %zu of %zu worse; "
                   "largest change %s -> %s\n", name.c_str(), cn, static_cast<unsigned long long>(kWarehouseTrackedFixes),
-                  kWarehouseToleranceM * 100, worse, tracked, worst.c_str(), Verdict(worse == 0));
+                  kWarehouseToleranceM * 100, worse, tracked, tracked ? worst.c_str() : "-",
+                  tracked ? Verdict(worse == 0) : "n/a (legacy tracks no tag)");
     }
   }
   if (name == "paper-grid") {

@@ -60,7 +60,7 @@ double ErrorAxisTop(const ErrorStats& all, bool* clipped) {
 
 std::string StatsCells(const ErrorStats& s) {
   std::string out;
-  for (double v : {s.rms_m, s.mean_m, s.median_m, s.p95_m, s.max_m}) out += "<td>" + Fmt(v) + "</td>";
+  for (double v : {s.rms_m, s.mean_m, s.median_m, s.p95_m, s.max_m}) out += "<td>" + (s.count ? Fmt(v) : "-") + "</td>";
   return out;
 }
 
