@@ -34,6 +34,7 @@ target_link_libraries(accuracy_bench PRIVATE uwb_replay uwb_accuracy_report uwb_
 target_compile_definitions(accuracy_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 add_dependencies(accuracy_bench uwbsim)
 uwb_warnings(accuracy_bench)
+uwb_add_test(NAME accuracy_bench_unit_test SOURCES sim_runner_test.cpp sim_runner.cpp LIBS uwb_core LABELS fast)
 if(UWB_BUILD_TESTS)
   # Smoke run: one short scenario, one seed; the table header and rows must appear (< 20 s).
   add_test(NAME accuracy_bench_smoke
