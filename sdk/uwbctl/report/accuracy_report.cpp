@@ -272,7 +272,7 @@ std::string RenderAccuracyHtml(const AccuracyReportData& d) {
   size_t ellipses = 0, every = 0;
   const std::string plan = Trajectory(d, &ellipses, &every);
   s += "<h2>Trajectory against truth</h2>\n<p>Truth dashed, estimates solid, the 3-sigma ellipse of the "
-       "horizontal covariance of every " + std::to_string(every) + "th fix (" + std::to_string(ellipses) +
+       "horizontal covariance of " + (every == 1 ? std::string("every fix") : "every " + std::to_string(every) + "th fix") + " (" + std::to_string(ellipses) +
        " drawn)" + (d.anchors.empty() ? std::string() : ", anchors as triangles") + ".</p>\n" + plan;
   if (!d.points.empty()) {
     s += "<h2>Static points</h2>\n<p>Truth at rest for at least " + Fmt(d.dwell.min_dwell_s, 1) +
