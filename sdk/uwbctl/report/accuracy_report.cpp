@@ -30,6 +30,49 @@ std::string Fmt(double v, int decimals = 3) {
 
 std::string Cm(double metres) { return Fmt(metres * 100, 1); }
 
+// Where a tag had no fix for a while, its lines break instead of bridging the gap: indices at which
+// a new segment starts (a gap longer than 1 s and 5 times the median interval between fixes).
+std::vector<size_t> SegmentStarts(const std::vector<ScoredFix>& fixes) {
+  std::vector<size_t> starts{0};
+  if (fixes.size() < 2) return starts;
+  std::vector<int64_t> dt;
+  for (size_t k = 1; k < fixes.size(); ++k) dt.push_back(fixes[k].estimate.t_ns - fixes[k - 1].estimate.t_ns);
+  std::nth_element(dt.begin(), dt.begin() + dt.size() / 2, dt.end());
+  const int64_t gap = std::max<int64_t>(1'000'000'000, 5 * dt[dt.size() / 2]);
+  for (size_t k = 1; k < fixes.size(); ++k) {
+    if (fixes[k].estimate.t_ns - fixes[k - 1].estimate.t_ns > gap) starts.push_back(k);
+  }
+  return starts;
+}
+
+// Draws `xy(fix)` of every fix as polylines broken at gaps, about `budget` points in all.
+template <typename F>
+void DrawSegments(SvgChart& chart, const std::vector<ScoredFix>& fixes, F xy, const char* colour, double width,
+                  bool keep_extremes) {
+  const std::vector<size_t> starts = SegmentStarts(fixes);
+  for (size_t s = 0; s < starts.size(); ++s) {
+    const size_t begin = starts[s], end = s + 1 < starts.size() ? starts[s + 1] : fixes.size();
+    std::vector<XY> pts;
+    pts.reserve(end - begin);
+    for (size_t k = begin; k < end; ++k) pts.push_back(xy(fixes[k]));
+    const size_t budget = std::max<size_t>(8, kMaxPointsPerLine * (end - begin) / std::max<size_t>(1, fixes.size()));
+    if (keep_extremes) {
+      pts = DecimateKeepExtremes(pts, budget);
+    } else if (pts.size() > budget) {
+      std::vector<XY> thin;
+      const size_t step = (pts.size() + budget - 1) / budget;
+      for (size_t k = 0; k < pts.size(); k += step) thin.push_back(pts[k]);
+      thin.push_back(pts.back());
+      pts = std::move(thin);
+    }
+    if (pts.size() == 1) {
+      chart.Marker(pts[0].first, pts[0].second, 1.5, colour);
+    } else {
+      chart.Polyline(pts, colour, width);
+    }
+  }
+}
+
 int64_t FirstTime(const AccuracyReport& r) {
   int64_t t0 = std::numeric_limits<int64_t>::max();
   for (const auto& [tag, a] : r.tags) {
@@ -91,10 +134,9 @@ std::string ErrorOverTime(const AccuracyReport& r) {
   chart.Axes("time since the first scored fix, s", "2-D error, m");
   size_t i = 0;
   for (const auto& [tag, a] : r.tags) {
-    std::vector<XY> pts;
-    pts.reserve(a.fixes.size());
-    for (const ScoredFix& f : a.fixes) pts.emplace_back(double(f.estimate.t_ns - t0) * 1e-9, f.error_2d_m);
-    chart.Polyline(DecimateKeepExtremes(pts, kMaxPointsPerLine), PaletteColour(i++), 1.2);
+    DrawSegments(
+        chart, a.fixes, [&](const ScoredFix& f) { return XY(double(f.estimate.t_ns - t0) * 1e-9, f.error_2d_m); },
+        PaletteColour(i++), 1.2, /*keep_extremes=*/true);
   }
   if (r.tags.size() > 1) chart.Legend(TagLegend(r));
   if (clipped) chart.Note("error axis clipped at 4 x p95; max " + Fmt(r.all.horizontal.max_m) + " m");
@@ -164,10 +206,9 @@ std::string Trajectory(const AccuracyReportData& d, size_t* ellipses_drawn, size
       t.emplace_back(truth_it->second.back().x, truth_it->second.back().y);
       chart.Polyline(t, "#444444", 1.6, "5,3");
     }
-    std::vector<XY> est;
-    const size_t step = std::max<size_t>(1, a.fixes.size() / kMaxPointsPerLine);
-    for (size_t k = 0; k < a.fixes.size(); k += step) est.emplace_back(a.fixes[k].estimate.x, a.fixes[k].estimate.y);
-    chart.Polyline(est, colour, 1.0);
+    DrawSegments(
+        chart, a.fixes, [](const ScoredFix& f) { return XY(f.estimate.x, f.estimate.y); }, colour, 1.0,
+        /*keep_extremes=*/false);
     const size_t every = d.ellipse_every > 0 ? d.ellipse_every : std::max<size_t>(1, a.fixes.size() / kEllipsesPerTag);
     every_max = std::max(every_max, every);
     for (size_t k = 0; k < a.fixes.size(); k += every) {
@@ -267,7 +308,8 @@ std::string RenderAccuracyHtml(const AccuracyReportData& d) {
        "are not scored";
   if (d.skip_s > 0) s += "; the first " + Fmt(d.skip_s, 1) + " s of each tag are not scored";
   s += ". Errors in metres.</p>\n<h2>Summary</h2>\n" + SummaryTable(d.accuracy);
-  s += "<h2>2-D error over time</h2>\n" + ErrorOverTime(d.accuracy);
+  s += "<h2>2-D error over time</h2>\n<p>Lines break where a tag had no fix for longer than 1 s and 5 times its usual interval.</p>\n" +
+       ErrorOverTime(d.accuracy);
   s += "<h2>CDF of the 2-D error</h2>\n" + Cdf(d.accuracy);
   size_t ellipses = 0, every = 0;
   const std::string plan = Trajectory(d, &ellipses, &every);

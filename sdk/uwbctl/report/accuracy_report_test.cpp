@@ -148,6 +148,29 @@ TEST_F(AccuracyReportTest, HostileIdsAreEscaped) {
   EXPECT_EQ(HtmlEscape(std::string("a\x01z")), "a&#xFFFD;z");
 }
 
+TEST_F(AccuracyReportTest, LinesBreakWhereATagHadNoFix) {
+  // Fixes at 10 Hz for 0-5 s and 15-20 s; truth throughout.
+  std::ostringstream truth, pos;
+  truth << "t_ns,tag,x,y,z\n";
+  pos << "t_ns,tag,x,y,z\n";
+  for (int i = 0; i <= 200; ++i) {
+    const int64_t t = int64_t(i) * 100'000'000;
+    truth << t << ",g," << i * 0.01 << ",0,0\n";
+    if (i <= 50 || i >= 150) pos << t << ",g," << i * 0.01 << ",0.1,0\n";
+  }
+  Result<AccuracyReportData> data =
+      LoadAccuracyReportData({Write("gp.csv", pos.str()), Write("gt.csv", truth.str()), 0}, "", DwellOptions{});
+  ASSERT_TRUE(data.ok()) << data.status().message();
+  const std::string html = RenderAccuracyHtml(*data);
+  const auto svg_of = [&](const std::string& id) {
+    const size_t at = html.find("clipPath id=\"" + id + "\"");
+    return html.substr(at, html.find("</svg>", at) - at);
+  };
+  EXPECT_EQ(Count(svg_of("err-time"), "<polyline"), 2u);
+  EXPECT_EQ(Count(svg_of("err-cdf"), "<polyline"), 1u);
+  EXPECT_EQ(Count(svg_of("plan"), "<polyline"), 3u);  // truth, and the estimates in two pieces
+}
+
 TEST_F(AccuracyReportTest, BadInputNamesFileAndLine) {
   const std::string bad = Write("bad.csv", "t_ns,tag,x,y,z\n0,a,1,2,3\n1,a,oops,2,3\n");
   Result<AccuracyReportData> data = LoadAccuracyReportData({bad, truth_path_, 0}, "", DwellOptions{});
