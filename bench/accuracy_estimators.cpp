@@ -3,6 +3,7 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <memory>
 
 #include "bench/legacy/tag_tracker.h"
 #include "core/estimation/tag_tracker.h"
@@ -46,28 +47,36 @@ TrackPoint PointOf(int64_t t_ns, const State& st) {
   return p;
 }
 
-// One tracker per tag fed range by range; after each epoch (rows sharing t_ns) the state is
-// recorded when the tracker has a fix, as sdk/uwbctl/replay does.
-template <typename Tracker, typename Observation, typename Result_>
+// One tracker per tag fed epoch by epoch (the rows of a tag sharing t_ns, through UpdateBatch(), which
+// for the EKFs is Update() range by range); after each epoch the state is recorded when the tracker
+// has a fix, as sdk/uwbctl/replay does. Any tracker with TagTracker's interface fits.
+template <typename Tracker, typename Observation, typename Status_, typename Result_>
 EstimatorRun RunTracker(const RangeLog& log, const EstimatorSettings& settings) {
   EstimatorRun run;
+  std::vector<Observation> obs;
+  std::vector<Status_> statuses;
   for (const auto& [tag, rows] : log.tags) {
-    Tracker tracker(&log.anchors.table, SettingsFor(settings, tag));
+    auto tracker = std::make_unique<Tracker>(&log.anchors.table, SettingsFor(settings, tag));
     std::vector<TrackPoint>& out = run.tracks[tag];
-    for (size_t i = 0; i < rows.size(); ++i) {
-      const RangeRow& r = rows[i];
-      Observation obs;
-      obs.t_ns = r.t_ns;
-      obs.anchor_index = r.anchor;
-      obs.range_m = Scalar(r.range_m);
-      obs.rx_minus_fp_db = Scalar(r.rx_minus_fp_db);
-      const auto status = tracker.Update(obs);
-      ++run.ranges;
-      run.gate_rejected += status.result == Result_::kRejectedGate;
-      const bool epoch_ends = i + 1 == rows.size() || rows[i + 1].t_ns != r.t_ns;
-      if (!epoch_ends) continue;
+    size_t begin = 0;
+    while (begin < rows.size()) {
+      obs.clear();
+      size_t end = begin;
+      for (; end < rows.size() && rows[end].t_ns == rows[begin].t_ns; ++end) {
+        Observation o;
+        o.t_ns = rows[end].t_ns;
+        o.anchor_index = rows[end].anchor;
+        o.range_m = Scalar(rows[end].range_m);
+        o.rx_minus_fp_db = Scalar(rows[end].rx_minus_fp_db);
+        obs.push_back(o);
+      }
+      statuses.resize(obs.size());
+      tracker->UpdateBatch(obs.data(), obs.size(), statuses.data());
+      for (const Status_& st : statuses) run.gate_rejected += st.result == Result_::kRejectedGate;
+      run.ranges += obs.size();
       ++run.epochs;
-      if (tracker.has_fix()) out.push_back(PointOf(r.t_ns, tracker.state()));
+      if (tracker->has_fix()) out.push_back(PointOf(rows[begin].t_ns, tracker->state()));
+      begin = end;
     }
   }
   return run;
@@ -117,11 +126,14 @@ EstimatorRun RunLeastSquares(const RangeLog& log, const EstimatorSettings& setti
 }
 
 // ---- WINDOW ESTIMATOR (issue 11 item 5) ----------------------------------------------------------
-// Placeholder for the gateway's sliding-window robust estimator. To add it: run it per tag over
-// log.tags with SettingsFor(settings, tag), feeding each epoch in order and recording the estimate at
-// the head of the window after every epoch (causal: no look-ahead), exactly as RunTracker does; fill
-// ranges / gate_rejected / epochs; then return true from EstimatorAvailable(kWindow). Nothing else in
-// the bench needs to change: the table, the pooled rows and the targets already include "window".
+// Placeholder for the gateway's sliding-window robust estimator. Once it is on this branch: if it
+// has TagTracker's interface (constructor (const AnchorTable*, const FilterSettings&), UpdateBatch,
+// has_fix, state; e.g. a `WindowTracker`), replace the body below with
+//   return RunTracker<WindowTracker, RangeObservation, MeasurementStatus, MeasurementResult>(log, settings);
+// link its library to accuracy_bench (bench/CMakeLists.txt), and set kWindowEstimatorAvailable to
+// true. It must stay causal: record the estimate at the head of the window after each epoch.
+// Nothing else in the bench needs to change: the table, the pooled rows and the targets already
+// include "window".
 constexpr bool kWindowEstimatorAvailable = false;
 EstimatorRun RunWindow(const RangeLog& /*log*/, const EstimatorSettings& /*settings*/) { return {}; }
 // ---- end WINDOW ESTIMATOR -------------------------------------------------------------------------
@@ -168,9 +180,11 @@ bool EstimatorAvailable(Estimator e) { return e != Estimator::kWindow || kWindow
 
 EstimatorRun RunEstimator(Estimator e, const RangeLog& log, const EstimatorSettings& settings) {
   switch (e) {
-    case Estimator::kEkf: return RunTracker<TagTracker, RangeObservation, MeasurementResult>(log, settings);
+    case Estimator::kEkf:
+      return RunTracker<TagTracker, RangeObservation, MeasurementStatus, MeasurementResult>(log, settings);
     case Estimator::kLegacy:
-      return RunTracker<legacy::TagTracker, legacy::RangeObservation, legacy::MeasurementResult>(log, settings);
+      return RunTracker<legacy::TagTracker, legacy::RangeObservation, legacy::MeasurementStatus,
+                        legacy::MeasurementResult>(log, settings);
     case Estimator::kLeastSquares: return RunLeastSquares(log, settings);
     case Estimator::kWindow: return RunWindow(log, settings);
   }
