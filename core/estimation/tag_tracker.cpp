@@ -323,6 +323,23 @@ bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m, TrackerTransition 
   return true;
 }
 
+void TagTracker::LearnBias(uint16_t anchor_index, Scalar step_m, Scalar dt_s) {
+  // Zero-sum: the mean step comes off every heard anchor (see anchor_error_model.h).
+  const int64_t window_ns = Nanoseconds(2 * settings_.init_window_s);
+  size_t n = 0;
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    n += e.valid && t_ns_ - e.t_ns <= window_ns;
+  }
+  if (n < 2) return;
+  const Scalar mean = step_m / Scalar(n);
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    if (!e.valid || t_ns_ - e.t_ns > window_ns) continue;
+    errors_[i].LearnBias((i == anchor_index ? step_m : Scalar(0)) - mean, i == anchor_index ? dt_s : Scalar(0), settings_);
+  }
+}
+
 template <int D>
 void TagTracker::OnPersistentRejection(uint16_t anchor_index, int64_t t_ns) {
   int64_t& since = rejected_since_ns_[anchor_index];
@@ -371,7 +388,7 @@ void TagTracker::OnMotionChange() {
 
 template <int D>
 void TagTracker::FuseRange(const Anchor& anchor, bool enough_anchors, size_t heard, Scalar interval_s,
-                           MeasurementStatus* st) {
+                           Scalar share_s, MeasurementStatus* st) {
   TrackFilter<D>& f = filter<D>();
   AnchorErrorModel& err = errors_[st->anchor_index];
   const Scalar r_var = st->measurement_sigma_m * st->measurement_sigma_m;
@@ -382,7 +399,7 @@ void TagTracker::FuseRange(const Anchor& anchor, bool enough_anchors, size_t hea
   st->test_ratio = GateTestRatio(st->innovation_m, st->innovation_variance_m2, settings_.gate_sigma);
   const Scalar r = st->innovation_m / std::sqrt(st->innovation_variance_m2);
   const Scalar dt_anchor = interval_s < 1 ? interval_s : Scalar(1);
-  still_.OnInnovation(r * r, last_dt_s_ < 1 ? last_dt_s_ : Scalar(1), settings_);
+  still_.OnInnovation(r * r, share_s, settings_);
   if (!(st->test_ratio <= 1)) {
     st->result = MeasurementResult::kRejectedGate;
     gate_.OnRejected(st->t_ns);
@@ -412,7 +429,7 @@ void TagTracker::FuseRange(const Anchor& anchor, bool enough_anchors, size_t hea
       if (heard > AnchorsNeeded() && st->weight == 1) {
         // Post-fit residual of the corrected range: what the position cannot explain.
         const Scalar post = st->observation_m - (f.SitePosition() - anchor.position).norm();
-        err.LearnBias(post, dt_anchor, settings_);
+        LearnBias(st->anchor_index, AnchorErrorModel::BiasStep(post, dt_anchor, settings_), dt_anchor);
       }
     }
   }
@@ -469,11 +486,14 @@ void TagTracker::UpdateIn(const Anchor& anchor, const RangeObservation& obs, Mea
     return;
   }
   buffer_.Record(obs.anchor_index, obs.t_ns, st->observation_m, settings_.range_sigma_m * nlos.sigma_scale);
+  const size_t heard = AnchorsHeard(obs.t_ns);
+  // The still statistics average over time with every anchor weighing the same, whatever the order
+  // of the ranges within a round: each range stands for interval / (anchors heard) seconds.
+  const Scalar share_s = (interval < 1 ? interval : Scalar(1)) / Scalar(heard > 0 ? heard : 1);
   still_.OnRangeRate(err.RangeRateStatistic(st->observation_m,
                                             settings_.range_sigma_m * nlos.sigma_scale * std::sqrt(err.noise_scale2),
                                             interval, settings_),
-                     last_dt_s_ < 1 ? last_dt_s_ : Scalar(1), settings_);
-  const size_t heard = AnchorsHeard(obs.t_ns);
+                     share_s, settings_);
   const bool enough = heard >= AnchorsNeeded();
   const TrackerMode geometry = enough ? TrackerMode::kTracking : TrackerMode::kUnderDetermined;
 
@@ -510,7 +530,7 @@ void TagTracker::UpdateIn(const Anchor& anchor, const RangeObservation& obs, Mea
     }
   }
   const bool was_coasting = mode_ == TrackerMode::kCoasting;
-  FuseRange<D>(anchor, enough, heard, interval, st);
+  FuseRange<D>(anchor, enough, heard, interval, share_s, st);
   if (was_coasting && mode_ == TrackerMode::kCoasting && st->result == MeasurementResult::kFused) {
     Transition(TrackerTransition::kResumed, geometry);
   }
@@ -525,7 +545,6 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
   } else if (have_time_ && obs.t_ns < t_ns_) {
     st.result = MeasurementResult::kRejectedStale;
   } else {
-    last_dt_s_ = have_time_ ? Seconds(obs.t_ns - t_ns_) : Scalar(0);
     AdvanceTo(obs.t_ns);
     const Anchor& anchor = anchors_->at(obs.anchor_index);
     if (!std::isfinite(obs.range_m) || obs.range_m < settings_.min_range_m || obs.range_m > settings_.max_range_m) {

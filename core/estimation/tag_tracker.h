@@ -183,15 +183,18 @@ class TagTracker {
   template <int D> void AdvanceIn(int64_t t_ns);
   template <int D> void Predict(TrackFilter<D>& f, int64_t t0, int64_t t1, bool damp) const;
   template <int D> void UpdateIn(const Anchor& anchor, const RangeObservation& obs, MeasurementStatus* st);
-  // `interval_s`: since this anchor's previous range.
+  // `interval_s`: since this anchor's previous range; `share_s`: the time this range stands for in
+  // the still statistics.
   template <int D>
-  void FuseRange(const Anchor& anchor, bool enough_anchors, size_t heard, Scalar interval_s, MeasurementStatus* st);
+  void FuseRange(const Anchor& anchor, bool enough_anchors, size_t heard, Scalar interval_s, Scalar share_s,
+                 MeasurementStatus* st);
   // Initial fix into the filter; `max_sigma_m` limits its position sigma (re-acquisition).
   template <int D> bool TryAcquire(int64_t t_ns, Scalar max_sigma_m, TrackerTransition t);
   template <int D> bool ReacquireIfInconsistent(int64_t t_ns);
   template <int D> void OnPersistentRejection(uint16_t anchor_index, int64_t t_ns);
   template <int D> void OnMotionChange();
   void StartTrack(int64_t t_ns);
+  void LearnBias(uint16_t anchor_index, Scalar step_m, Scalar dt_s);
   void DropFix(TrackerTransition t);
   void ClearRejectionRuns();
   size_t AnchorsHeard(int64_t t_ns) const;  // distinct anchors buffered within 2 * init_window_s
@@ -214,7 +217,6 @@ class TagTracker {
   StillDetector still_;
   int64_t t_ns_ = 0;        // filter time: latest processed measurement
   bool have_time_ = false;  // t_ns_ is meaningful
-  Scalar last_dt_s_ = 0;    // seconds between the last two processed measurements
   bool have_prior_ = false;  // kLost: the filter holds the last position as a prior
   bool reacquired_ = false;  // set by Reset()/recovery/re-initialisation, cleared by the next fusion
   // Entry into kUnderDetermined: time, per-axis position sigma and the speed the floor assumes.
