@@ -4,6 +4,9 @@
 
 namespace uwb {
 
+static_assert(kMaxConfigPushBytes + kRecordHeaderBytes <= kConfigSlotBytes,
+              "a config slot must hold the largest ConfigPush");
+
 Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisioning)
     : hw_(platform),
       prov_(provisioning),

@@ -45,7 +45,10 @@ namespace uwb {
 
 inline constexpr size_t kIdentityStorageOffset = 0;
 inline constexpr size_t kConfigStorageOffset = 256;
-inline constexpr size_t kConfigSlotBytes = 1024;
+// Holds the largest ConfigPush (24 anchors, 16 bounds vertices: 1171 bytes) + the record header.
+// Was 1024 before site bounds: a board upgraded from then keeps slot A (offset 256) and may lose
+// the newer copy in slot B; the gateway pushes again on the Heartbeat's older revision.
+inline constexpr size_t kConfigSlotBytes = 1280;
 inline constexpr size_t kBoardStorageBytes = kConfigStorageOffset + 2 * kConfigSlotBytes;
 
 struct BoardPlatform {

@@ -114,6 +114,30 @@ void ApplyFilter(const uwb_v1_FilterSettings& f, FilterSettings* s) {
 
 }  // namespace
 
+Status BoundsFromPush(const uwb_v1_SiteBoundsConfig& in, SiteBounds* out) {
+  if (in.floor_count > kMaxBoundsVertices) return Invalid("bounds.floor: more than 16 vertices");
+  SiteBounds b;
+  b.vertex_count = in.floor_count;
+  for (size_t i = 0; i < in.floor_count; ++i) {
+    if (!CheckAnchorCoordinate(in.floor[i].x_m).ok() || !CheckAnchorCoordinate(in.floor[i].y_m).ok()) {
+      return Invalid("bounds.floor: a vertex is not finite or beyond 10 km");
+    }
+    b.vertices[i] = Vector2(Scalar(in.floor[i].x_m), Scalar(in.floor[i].y_m));
+  }
+  if (in.has_z_min_m != in.has_z_max_m) return Invalid("bounds: z_min_m and z_max_m go together");
+  if (in.has_z_min_m) {
+    if (!CheckAnchorCoordinate(in.z_min_m).ok() || !CheckAnchorCoordinate(in.z_max_m).ok()) {
+      return Invalid("bounds: z_min_m/z_max_m not finite or beyond 10 km");
+    }
+    b.has_height = true;
+    b.z_min_m = Scalar(in.z_min_m);
+    b.z_max_m = Scalar(in.z_max_m);
+  }
+  if (const Status v = b.Validate(); !v.ok()) return Invalid(v.message());
+  *out = b;
+  return Status::Ok();
+}
+
 int BoardConfig::FindAnchor(uint16_t id) const {
   for (size_t i = 0; i < anchor_count; ++i) {
     if (anchors[i].id == id) return static_cast<int>(i);
@@ -163,6 +187,11 @@ Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, Bo
     if (!v.ok()) return v;
   }
   if (push.has_filter) ApplyFilter(push.filter, &c.filter);
+  c.bounds = SiteBounds{};
+  if (push.has_bounds) {
+    const Status v = BoundsFromPush(push.bounds, &c.bounds);
+    if (!v.ok()) return v;
+  }
   const Status fs = c.filter.Validate();
   if (!fs.ok()) {
     return Invalid(fs.message()[0] != '\0' ? fs.message() : "filter: invalid");
@@ -232,6 +261,15 @@ void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {
   UWB_PUT(coast_velocity_decay_s);
   UWB_PUT(coast_flag_s);
 #undef UWB_PUT
+  out->has_bounds = !c.bounds.empty();
+  out->bounds.floor_count = static_cast<pb_size_t>(c.bounds.vertex_count);
+  for (size_t i = 0; i < c.bounds.vertex_count; ++i) {
+    out->bounds.floor[i].x_m = static_cast<float>(c.bounds.vertices[i].x());
+    out->bounds.floor[i].y_m = static_cast<float>(c.bounds.vertices[i].y());
+  }
+  out->bounds.has_z_min_m = out->bounds.has_z_max_m = c.bounds.has_height;
+  out->bounds.z_min_m = static_cast<float>(c.bounds.z_min_m);
+  out->bounds.z_max_m = static_cast<float>(c.bounds.z_max_m);
 }
 
 Result<size_t> EncodeConfigPush(const uwb_v1_ConfigPush& push, std::span<uint8_t> out) {

@@ -9,6 +9,8 @@
 // Anchor values are checked with the gateway's own check (core/geometry/anchor_limits.h: |x|, |y|,
 // |z| <= 10 km, antenna delay <= 65535, |range bias| <= 10 m, all finite), so a board never refuses
 // an anchor the gateway accepted; the detail is then that check's message ("x_m: beyond 10 km ...").
+// Site bounds (ConfigPush.bounds) become `BoardConfig::bounds` after SiteBounds::Validate and the same
+// 10 km coordinate limit; an absent `bounds` means no bounds (the push replaces them too).
 //
 // Units: metres (site frame), microseconds, ticks. Fixed size, no heap; pure functions.
 #pragma once
@@ -20,6 +22,7 @@
 
 #include "core/common/status.h"
 #include "core/estimation/filter_settings.h"
+#include "core/geometry/site_bounds.h"
 #include "firmware/app/twr_timing.h"
 #include "firmware/hal/radio.h"
 #include "uwb/v1/device.npb.h"
@@ -53,6 +56,9 @@ struct BoardConfig {
   TdmaSchedule schedule;
   hal::PhyConfig phy;
   FilterSettings filter;
+  // Where the tag can be (site frame, metres); empty = no bounds. Valid (SiteBounds::Validate) once
+  // ConfigFromPush accepted it. The tag app hands it to its TagTracker.
+  SiteBounds bounds;
 
   // Index of anchor `id` or -1.
   int FindAnchor(uint16_t id) const;
@@ -67,6 +73,10 @@ uwb_v1_ConfigResult ConfigResultOf(const Status& verdict);
 // Validates `push` against the rules in board_config.cpp and, when valid, writes the new config.
 // kInvalidArgument with a static message naming the field otherwise.
 Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, BoardConfig* out);
+// ConfigPush.bounds -> SiteBounds: kInvalidArgument with a static "bounds..." message for a
+// coordinate that is not finite or beyond 10 km, a height range with only one end, or a polygon
+// SiteBounds::Validate refuses. `*out` is written only when OK.
+Status BoundsFromPush(const uwb_v1_SiteBoundsConfig& in, SiteBounds* out);
 // The complete ConfigPush describing `config` (every filter field present).
 void ConfigToPush(const BoardConfig& config, uwb_v1_ConfigPush* out);
 

@@ -4,11 +4,13 @@
 
 #include <gtest/gtest.h>
 
+#include <array>
 #include <cmath>
 #include <limits>
 #include <string>
 
 #include "core/geometry/anchor_limits.h"
+#include "core/protocol/frame_seal.h"
 
 namespace uwb {
 namespace {
@@ -86,6 +88,135 @@ TEST(BoardConfigVerdict, ResultOfEachStatus) {
   const Status v = ConfigFromPush(bad, BoardConfig{}, &out);
   EXPECT_EQ(ConfigResultOf(v), uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
   EXPECT_STREQ(v.message(), "revision: must be > 0");
+}
+
+// ---- site bounds (ConfigPush.bounds) ----
+
+// A regular 16-gon of radius 5 m around (3, 4), heights 0..2.5 m.
+uwb_v1_SiteBoundsConfig Polygon16() {
+  uwb_v1_SiteBoundsConfig b = uwb_v1_SiteBoundsConfig_init_zero;
+  b.floor_count = 16;
+  for (int i = 0; i < 16; ++i) {
+    const double a = 2 * 3.14159265358979 * i / 16;
+    b.floor[i] = uwb_v1_FloorVertex{float(3 + 5 * std::cos(a)), float(4 + 5 * std::sin(a))};
+  }
+  b.has_z_min_m = b.has_z_max_m = true;
+  b.z_min_m = 0;
+  b.z_max_m = 2.5f;
+  return b;
+}
+
+TEST(BoardConfigBounds, SixteenVerticesAndHeightAreAppliedAndSurviveTheStoredForm) {
+  uwb_v1_ConfigPush p = PushWith(uwb_v1_AnchorConfig{2, 1, 1, 1, 0, 0});
+  p.has_bounds = true;
+  p.bounds = Polygon16();
+  BoardConfig c;
+  const Status v = ConfigFromPush(p, BoardConfig{}, &c);
+  ASSERT_TRUE(v.ok()) << v.message();
+  ASSERT_EQ(c.bounds.vertex_count, 16u);
+  EXPECT_TRUE(c.bounds.has_height);
+  EXPECT_FLOAT_EQ(float(c.bounds.z_max_m), 2.5f);
+  EXPECT_TRUE(c.bounds.Contains(Vector3(3, 4, 1)));
+  EXPECT_FALSE(c.bounds.Contains(Vector3(3, 9.5, 1)));   // beyond the floor
+  EXPECT_FALSE(c.bounds.Contains(Vector3(3, 4, 3)));     // above the height range
+
+  // The stored record (ConfigToPush + encode) decodes back to the same bounds.
+  uwb_v1_ConfigPush stored;
+  ConfigToPush(c, &stored);
+  std::array<uint8_t, kMaxConfigPushBytes> buf{};
+  const Result<size_t> n = EncodeConfigPush(stored, buf);
+  ASSERT_TRUE(n.ok());
+  uwb_v1_ConfigPush decoded;
+  ASSERT_TRUE(DecodeConfigPush(std::span<const uint8_t>(buf.data(), n.value()), &decoded).ok());
+  BoardConfig again;
+  ASSERT_TRUE(ConfigFromPush(decoded, BoardConfig{}, &again).ok());
+  ASSERT_EQ(again.bounds.vertex_count, 16u);
+  for (size_t i = 0; i < 16; ++i) EXPECT_EQ(again.bounds.vertices[i], c.bounds.vertices[i]) << i;
+  EXPECT_EQ(again.bounds.z_min_m, c.bounds.z_min_m);
+  EXPECT_EQ(again.bounds.z_max_m, c.bounds.z_max_m);
+}
+
+TEST(BoardConfigBounds, APushWithoutBoundsClearsThem) {
+  uwb_v1_ConfigPush p = PushWith(uwb_v1_AnchorConfig{2, 1, 1, 1, 0, 0});
+  p.has_bounds = true;
+  p.bounds = Polygon16();
+  BoardConfig with;
+  ASSERT_TRUE(ConfigFromPush(p, BoardConfig{}, &with).ok());
+  ASSERT_FALSE(with.bounds.empty());
+  p.has_bounds = false;
+  p.revision = 2;
+  BoardConfig without;
+  ASSERT_TRUE(ConfigFromPush(p, with, &without).ok());
+  EXPECT_TRUE(without.bounds.empty());
+}
+
+TEST(BoardConfigBounds, BadBoundsAreRefusedNamingTheFieldAndTheOldConfigStays) {
+  struct Case {
+    const char* name;
+    void (*mutate)(uwb_v1_SiteBoundsConfig*);
+    const char* detail;
+  };
+  const Case cases[] = {
+      {"bow tie", [](uwb_v1_SiteBoundsConfig* b) {
+         b->floor_count = 4;
+         b->floor[0] = {0, 0}; b->floor[1] = {6, 4}; b->floor[2] = {6, 0}; b->floor[3] = {0, 5};
+       }, "cross"},
+      {"two vertices", [](uwb_v1_SiteBoundsConfig* b) { b->floor_count = 2; }, "at least 3"},
+      {"flat", [](uwb_v1_SiteBoundsConfig* b) {
+         b->floor_count = 3;
+         b->floor[0] = {0, 0}; b->floor[1] = {1, 1}; b->floor[2] = {2, 2};
+       }, "no area"},
+      {"nan vertex", [](uwb_v1_SiteBoundsConfig* b) { b->floor[3].x_m = std::nanf(""); }, "bounds.floor"},
+      {"far vertex", [](uwb_v1_SiteBoundsConfig* b) { b->floor[3].y_m = 2e4f; }, "10 km"},
+      {"only z_min", [](uwb_v1_SiteBoundsConfig* b) { b->has_z_max_m = false; }, "go together"},
+      {"z_min > z_max", [](uwb_v1_SiteBoundsConfig* b) { b->z_min_m = 3; }, "z_min_m <= z_max_m"},
+      {"infinite z", [](uwb_v1_SiteBoundsConfig* b) { b->z_max_m = kInf; }, "z_min_m/z_max_m"},
+  };
+  BoardConfig base;
+  base.revision = 7;
+  base.bounds = SiteBounds::Box(0, 0, 1, 1);
+  for (const Case& k : cases) {
+    uwb_v1_ConfigPush p = PushWith(uwb_v1_AnchorConfig{2, 1, 1, 1, 0, 0});
+    p.has_bounds = true;
+    p.bounds = Polygon16();
+    k.mutate(&p.bounds);
+    BoardConfig out = base;
+    const Status v = ConfigFromPush(p, base, &out);
+    ASSERT_FALSE(v.ok()) << k.name;
+    EXPECT_EQ(ConfigResultOf(v), uwb_v1_ConfigResult_CONFIG_RESULT_INVALID) << k.name;
+    EXPECT_EQ(std::string(v.message()).rfind("bounds", 0), 0u) << k.name << ": " << v.message();
+    EXPECT_NE(std::string(v.message()).find(k.detail), std::string::npos) << k.name << ": " << v.message();
+    EXPECT_EQ(out.revision, 7u) << k.name;
+    EXPECT_EQ(out.bounds.vertex_count, 4u) << k.name;
+  }
+}
+
+// The largest ConfigPush a gateway sends (24 anchors, 16 bounds vertices, every field at its widest)
+// fits nanopb's bound, the board's config slot and one sealed downlink datagram.
+TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
+  BoardConfig c;
+  c.revision = 0xFFFFFFFFu;
+  c.anchor_count = kMaxConfigAnchors;
+  for (size_t i = 0; i < kMaxConfigAnchors; ++i) {
+    c.anchors[i] = AnchorEntry{uint16_t(0xFFF0 - i), -9999.5f, -9999.25f, -9999.125f, 65535, -9.5f};
+  }
+  c.schedule = TdmaSchedule{10'000'000, 0xFFFFFFFFu, 0xFFFFFFFFu, 0xFFFFFFFFu, 999.5f};
+  c.bounds.vertex_count = kMaxBoundsVertices;
+  for (size_t i = 0; i < kMaxBoundsVertices; ++i) c.bounds.vertices[i] = Vector2(-9999.5, -9999.5 + double(i));
+  c.bounds.has_height = true;
+  c.bounds.z_min_m = -9999.5;
+  c.bounds.z_max_m = 9999.5;
+  uwb_v1_ConfigPush p;
+  ConfigToPush(c, &p);
+  std::array<uint8_t, kMaxConfigPushBytes + 1> buf{};
+  const Result<size_t> n = EncodeConfigPush(p, buf);
+  ASSERT_TRUE(n.ok());
+  EXPECT_LE(n.value(), kMaxConfigPushBytes);
+  EXPECT_GE(n.value(), 1050u) << "the maximal push is not maximal";
+  RecordProperty("max_config_push_bytes", int(n.value()));
+  static_assert(kMaxConfigPushBytes == 1169, "update docs/protocol.md (largest ConfigPush) with this test");
+  // One DownlinkMessage (tag + 2-byte length) inside a Downlink (tag + 2-byte length), sealed.
+  static_assert(kMaxConfigPushBytes + 3 + 3 <= kMaxSealedPayloadBytes);
 }
 
 }  // namespace

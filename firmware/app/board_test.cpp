@@ -281,6 +281,43 @@ TEST_F(BoardTest, ConfigPushIsValidatedAppliedPersistedAndSurvivesReboot) {
   EXPECT_EQ(hellos, 0);
 }
 
+// Site bounds travel in the push and in the stored record: a push with every anchor and every
+// bounds vertex (the largest the gateway sends) is applied, stored and read back after a reboot.
+TEST_F(BoardTest, LargestConfigPushWithSiteBoundsIsAppliedAndSurvivesReboot) {
+  Advance(10 * kMs);
+  Uplinks();
+  Welcome(0x0101);
+  uwb_v1_ConfigPush p = GoodPush(5);
+  p.anchors_count = kMaxConfigAnchors;
+  for (uint32_t i = 0; i < kMaxConfigAnchors; ++i) {
+    p.anchors[i] = uwb_v1_AnchorConfig{2 + i, -9999.5f + float(i), 9999.25f, -9999.125f, 65535, -9.5f};
+  }
+  p.has_bounds = true;
+  p.bounds.floor_count = 16;
+  for (int i = 0; i < 16; ++i) {
+    const double a = 2 * 3.14159265358979 * i / 16;
+    p.bounds.floor[i] = uwb_v1_FloorVertex{float(-9000 + 500 * std::cos(a)), float(9000 + 500 * std::sin(a))};
+  }
+  p.bounds.has_z_min_m = p.bounds.has_z_max_m = true;
+  p.bounds.z_min_m = -9999.5f;
+  p.bounds.z_max_m = 9999.5f;
+  const uwb_v1_ConfigAck ack = PushConfig(p);
+  ASSERT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED) << ack.error_detail;
+  EXPECT_EQ(board_->config().bounds.vertex_count, 16u);
+  EXPECT_EQ(board_->counters().config_store_errors, 0u);
+
+  ASSERT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT).result,
+            uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  Advance(50 * kMs);
+  EXPECT_EQ(board_->counters().boots, 2u);
+  EXPECT_EQ(board_->counters().config_store_errors, 0u);
+  EXPECT_EQ(board_->config().revision, 5u);  // booted from storage, bounds included
+  ASSERT_EQ(board_->config().bounds.vertex_count, 16u);
+  EXPECT_EQ(board_->config().bounds.vertices[3].x(), Scalar(p.bounds.floor[3].x_m));
+  EXPECT_TRUE(board_->config().bounds.has_height);
+  EXPECT_EQ(board_->config().anchor_count, kMaxConfigAnchors);
+}
+
 TEST_F(BoardTest, BadOrStaleConfigPushIsRefusedAndTheOldConfigStays) {
   Advance(10 * kMs);  // the first Hello goes out
   Uplinks();
