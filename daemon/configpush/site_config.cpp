@@ -105,7 +105,7 @@ Status SiteSettingsFromJson(const std::string& json, SiteSettings* out) {
 }
 
 v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnchor> anchors, uint32_t tag_count,
-                               TdmaPlan* plan_out) {
+                               const SiteBounds& bounds, TdmaPlan* plan_out) {
   v1::ConfigPush push;
   const size_t n = std::min(anchors.size(), kMaxPushAnchors);
   for (size_t i = 0; i < n; ++i) {
@@ -159,6 +159,18 @@ v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnch
   pf->set_init_velocity_sigma_mps(float(f.init_velocity_sigma_mps));
   pf->set_coast_velocity_decay_s(float(f.coast_velocity_decay_s));
   pf->set_coast_flag_s(float(f.coast_flag_s));
+  if (!bounds.empty()) {
+    v1::SiteBoundsConfig* b = push.mutable_bounds();
+    for (size_t i = 0; i < bounds.vertex_count && i < kMaxBoundsVertices; ++i) {
+      v1::FloorVertex* v = b->add_floor();
+      v->set_x_m(float(bounds.vertices[i].x()));
+      v->set_y_m(float(bounds.vertices[i].y()));
+    }
+    if (bounds.has_height) {
+      b->set_z_min_m(float(bounds.z_min_m));
+      b->set_z_max_m(float(bounds.z_max_m));
+    }
+  }
   return push;
 }
 

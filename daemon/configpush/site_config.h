@@ -15,6 +15,7 @@
 
 #include "core/common/status.h"
 #include "core/estimation/filter_settings.h"
+#include "core/geometry/site_bounds.h"
 #include "daemon/configpush/tdma_plan.h"
 #include "uwb/v1/device.pb.h"
 
@@ -54,9 +55,11 @@ struct ConfigAnchor {
   float range_bias_m = 0;
 };
 
-// At most 24 anchors travel (the firmware limit); `anchors` beyond that are left out.
+// At most 24 anchors travel (the firmware limit); `anchors` beyond that are left out. `bounds` (the
+// site's, SiteBounds::Validate()d by the store) travel as ConfigPush.bounds, rounded to float; empty
+// bounds leave the field absent (no bounds).
 v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnchor> anchors, uint32_t tag_count,
-                               TdmaPlan* plan_out = nullptr);
+                               const SiteBounds& bounds, TdmaPlan* plan_out = nullptr);
 // `site` with the revision and slot index set.
 v1::ConfigPush ForDevice(const v1::ConfigPush& site, uint32_t revision, uint32_t slot_index);
 

@@ -178,7 +178,7 @@ bool ConfigPublisher::BuildConfig(const SiteSettings& site, Candidate* out) cons
                                    a.fields.antenna_delay_ticks, 0});
   }
   const uint32_t tags = registry_.approved_tags();
-  out->config = BuildSiteConfig(site, anchors, tags, &out->plan);
+  out->config = BuildSiteConfig(site, anchors, tags, bounds_, &out->plan);
   out->bytes = out->config.SerializeAsString();
   if (revision_ != 0 && out->bytes == site_config_bytes_) return false;
   out->anchors = anchors.size();

@@ -32,6 +32,7 @@ uwb_add_test(NAME uwbd_store_test
     store_durability_test.cpp
     store_perf_test.cpp
     store_position_test.cpp
+    store_site_test.cpp
     store_token_test.cpp
     survey_csv_test.cpp
   LIBS uwbd_store SQLite::SQLite3 nlohmann_json::nlohmann_json)

@@ -120,7 +120,13 @@ CREATE TABLE api_tokens(
 ) WITHOUT ROWID;
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}};
+// v5: site bounds (issue 11): the floor polygon and height range where a tag can be, as JSON
+// {"floor":[[x_m,y_m],...],"z_min_m":..,"z_max_m":..}; NULL = no bounds (docs/formats.md).
+constexpr const char* kV5 = R"sql(
+ALTER TABLE sites ADD COLUMN bounds_json TEXT CHECK(bounds_json IS NULL OR json_valid(bounds_json));
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
 
 }  // namespace

@@ -159,7 +159,9 @@ class Store {
 
   // ---- sites and floor plans (durable) ----
   Result<SiteRecord> CreateSite(const SiteFields& fields);
-  Result<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields);
+  // Replaces name, scale, origin, rotation and, with BoundsUpdate::kReplace, the bounds.
+  // kInvalidArgument naming the field ("site.bounds.floor: ...") on bad bounds; nothing is written.
+  Result<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields, BoundsUpdate bounds);
   // Anchors of the site keep existing with site_id cleared.
   Status DeleteSite(int64_t site_id);
   Result<SiteRecord> GetSite(int64_t site_id);

@@ -76,7 +76,7 @@ TEST(StoreSites, CrudFloorPlanAndAnchorLink) {
   {
     auto store = MustOpen(path);
     ASSERT_TRUE(store);
-    SiteFields f{"Lab", 50.0, 120.0, 80.0, 0.1};
+    SiteFields f{"Lab", 50.0, 120.0, 80.0, 0.1, {}};
     auto site = store->CreateSite(f);
     ASSERT_TRUE(site.ok()) << site.status().ToString();
     site_id = site->id;
@@ -94,7 +94,7 @@ TEST(StoreSites, CrudFloorPlanAndAnchorLink) {
               StatusCode::kInvalidArgument);
     ASSERT_TRUE(store->SetFloorPlan(site_id, {"image/png", png}).ok());
     f.scale_px_per_m = 40;
-    auto updated = store->UpdateSite(site_id, f);
+    auto updated = store->UpdateSite(site_id, f, BoundsUpdate::kReplace);
     ASSERT_TRUE(updated.ok());
     EXPECT_DOUBLE_EQ(updated->fields.scale_px_per_m, 40);
     EXPECT_EQ(updated->floor_plan_bytes, static_cast<int64_t>(png.size()));

@@ -1,6 +1,9 @@
 // Store: sites and their floor plans.
 #include <string_view>
 
+#include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
+
 #include "daemon/store/sqlite_db.h"
 #include "daemon/store/store.h"
 #include "daemon/store/store_internal.h"
@@ -14,7 +17,56 @@ namespace {
 
 constexpr const char* kSelectSite =
     "SELECT id, name, scale_px_per_m, origin_x_px, origin_y_px, rotation_rad, floor_plan_mime,"
-    " coalesce(length(floor_plan), 0), created_at_ms, updated_at_ms FROM sites";
+    " coalesce(length(floor_plan), 0), created_at_ms, updated_at_ms, bounds_json FROM sites";
+
+// bounds_json: {"floor":[[x_m,y_m],...],"z_min_m":..,"z_max_m":..} (floor and z optional);
+// NULL for no bounds.
+std::optional<std::string> BoundsToJson(const SiteBounds& b) {
+  if (b.empty()) return std::nullopt;
+  nlohmann::json j = nlohmann::json::object();
+  if (b.has_floor()) {
+    nlohmann::json floor = nlohmann::json::array();
+    for (size_t i = 0; i < b.vertex_count; ++i) floor.push_back({b.vertices[i].x(), b.vertices[i].y()});
+    j["floor"] = std::move(floor);
+  }
+  if (b.has_height) {
+    j["z_min_m"] = b.z_min_m;
+    j["z_max_m"] = b.z_max_m;
+  }
+  return j.dump();
+}
+
+// A stored value that does not read back as valid bounds (edited by hand) counts as no bounds:
+// bounds must never block positioning by accident.
+SiteBounds BoundsFromJson(int64_t site_id, const std::string& text) {
+  SiteBounds b;
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  bool ok = j.is_object();
+  if (ok && j.contains("floor")) {
+    const nlohmann::json& floor = j["floor"];
+    ok = floor.is_array() && floor.size() <= kMaxBoundsVertices;
+    for (size_t i = 0; ok && i < floor.size(); ++i) {
+      const nlohmann::json& v = floor[i];
+      ok = v.is_array() && v.size() == 2 && v[0].is_number() && v[1].is_number();
+      if (ok) b.vertices[i] = Vector2(v[0].get<double>(), v[1].get<double>());
+    }
+    if (ok) b.vertex_count = floor.size();
+  }
+  if (ok && (j.contains("z_min_m") || j.contains("z_max_m"))) {
+    ok = j.contains("z_min_m") && j.contains("z_max_m") && j["z_min_m"].is_number() && j["z_max_m"].is_number();
+    if (ok) {
+      b.has_height = true;
+      b.z_min_m = j["z_min_m"].get<double>();
+      b.z_max_m = j["z_max_m"].get<double>();
+    }
+  }
+  if (ok && !ValidateSiteBounds(b).ok()) ok = false;
+  if (!ok) {
+    spdlog::warn("site {}: stored bounds {} are not valid; the site has no bounds", site_id, QuoteForMessage(text));
+    return SiteBounds{};
+  }
+  return b;
+}
 
 SiteRecord ReadSite(const Statement& s) {
   SiteRecord r;
@@ -28,6 +80,7 @@ SiteRecord ReadSite(const Statement& s) {
   r.floor_plan_bytes = s.Int(7);
   r.created_at_ms = s.Int(8);
   r.updated_at_ms = s.Int(9);
+  if (const std::optional<std::string> bounds = s.OptText(10)) r.fields.bounds = BoundsFromJson(r.id, *bounds);
   return r;
 }
 
@@ -47,7 +100,15 @@ Status ValidateSite(const SiteFields& f) {
   if (f.scale_px_per_m <= 0) {
     return {StatusCode::kInvalidArgument, "site " + f.name + ": scale_px_per_m must be > 0"};
   }
-  return Status::Ok();
+  return ValidateSiteBounds(f.bounds);
+}
+
+void BindBounds(Statement& s, int index, const SiteBounds& b) {
+  if (const std::optional<std::string> json = BoundsToJson(b)) {
+    s.Bind(index, *json);
+  } else {
+    s.BindNull(index);
+  }
 }
 
 Status NoSite(int64_t id) {
@@ -81,13 +142,14 @@ Result<SiteRecord> Store::CreateSite(const SiteFields& f) {
     if (NameTaken(*db_, f.name, -1)) return NameExists(f.name);
     auto s = db_->Prepare(
         "INSERT INTO sites(name, scale_px_per_m, origin_x_px, origin_y_px, rotation_rad,"
-        " created_at_ms, updated_at_ms) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?6)");
+        " created_at_ms, updated_at_ms, bounds_json) VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?6, ?7)");
     s->Bind(1, f.name);
     s->Bind(2, f.scale_px_per_m);
     s->Bind(3, f.origin_x_px);
     s->Bind(4, f.origin_y_px);
     s->Bind(5, f.rotation_rad);
     s->Bind(6, Now());
+    BindBounds(*s, 7, f.bounds);
     s->Run();
     std::optional<SiteRecord> r = LoadSite(db_->LastInsertRowid());
     txn.Commit();
@@ -95,7 +157,7 @@ Result<SiteRecord> Store::CreateSite(const SiteFields& f) {
   });
 }
 
-Result<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) {
+Result<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f, BoundsUpdate bounds) {
   if (Status s = ValidateSite(f); !s.ok()) return s;
   return Guard("update site " + f.name, [&]() -> Result<SiteRecord> {
     Transaction txn(*db_, Durability::kFull);
@@ -103,7 +165,8 @@ Result<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) {
     if (NameTaken(*db_, f.name, site_id)) return NameExists(f.name);
     auto s = db_->Prepare(
         "UPDATE sites SET name = ?2, scale_px_per_m = ?3, origin_x_px = ?4, origin_y_px = ?5,"
-        " rotation_rad = ?6, updated_at_ms = ?7 WHERE id = ?1");
+        " rotation_rad = ?6, updated_at_ms = ?7, bounds_json = CASE WHEN ?8 THEN ?9 ELSE bounds_json END"
+        " WHERE id = ?1");
     s->Bind(1, site_id);
     s->Bind(2, f.name);
     s->Bind(3, f.scale_px_per_m);
@@ -111,6 +174,8 @@ Result<SiteRecord> Store::UpdateSite(int64_t site_id, const SiteFields& f) {
     s->Bind(5, f.origin_y_px);
     s->Bind(6, f.rotation_rad);
     s->Bind(7, Now());
+    s->Bind(8, int64_t{bounds == BoundsUpdate::kReplace});
+    BindBounds(*s, 9, f.bounds);
     s->Run();
     std::optional<SiteRecord> r = LoadSite(site_id);
     txn.Commit();

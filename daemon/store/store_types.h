@@ -14,6 +14,8 @@
 #include <string_view>
 #include <vector>
 
+#include "core/geometry/site_bounds.h"
+
 namespace uwb {
 
 inline constexpr size_t kMaxAnchorIdLength = 32;
@@ -164,7 +166,14 @@ struct SiteFields {
   double origin_x_px = 0;
   double origin_y_px = 0;
   double rotation_rad = 0;
+  // Where a tag can be (core/geometry/site_bounds.h: floor polygon, height range; site frame,
+  // metres); empty = no bounds. Must pass SiteBounds::Validate (also after rounding to float, as
+  // ConfigPush carries it), every value within 10 km.
+  SiteBounds bounds;
 };
+
+// Store::UpdateSite: whether SiteFields::bounds replaces the stored bounds.
+enum class BoundsUpdate { kKeep, kReplace };
 
 struct SiteRecord {
   int64_t id = 0;

@@ -91,4 +91,50 @@ Status ValidatePosition(const PositionRecord& p) {
   return Status::Ok();
 }
 
+namespace {
+
+// SiteBounds::Validate's "bounds: <reason>" as "site.bounds.floor: <reason>" (only the floor is
+// left to it: counts and values are checked before).
+std::string FloorReason(const char* message) {
+  std::string m = message;
+  if (m.rfind("bounds: ", 0) == 0) m = m.substr(8);
+  if (m == "floor polygon edges cross each other") m = "edges cross each other";
+  if (m == "the floor polygon has (almost) no area") m = "the polygon has (almost) no area";
+  return "site.bounds.floor: " + m;
+}
+
+}  // namespace
+
+Status ValidateSiteBounds(const SiteBounds& b) {
+  if (b.vertex_count > kMaxBoundsVertices || b.vertex_count == 1 || b.vertex_count == 2) {
+    return {StatusCode::kInvalidArgument, "site.bounds.floor: " + std::to_string(b.vertex_count) +
+                                              " vertices, needs 0 (no floor bounds) or 3..16"};
+  }
+  for (size_t i = 0; i < b.vertex_count; ++i) {
+    const std::string f = "site.bounds.floor[" + std::to_string(i) + "].";
+    if (Status s = ValidateAnchorCoordinate(f + "x_m", b.vertices[i].x()); !s.ok()) return s;
+    if (Status s = ValidateAnchorCoordinate(f + "y_m", b.vertices[i].y()); !s.ok()) return s;
+  }
+  if (b.has_height) {
+    if (Status s = ValidateAnchorCoordinate("site.bounds.z_min_m", b.z_min_m); !s.ok()) return s;
+    if (Status s = ValidateAnchorCoordinate("site.bounds.z_max_m", b.z_max_m); !s.ok()) return s;
+    if (b.z_min_m > b.z_max_m) {
+      return {StatusCode::kInvalidArgument, "site.bounds.z_min_m: " + NumberForMessage(b.z_min_m) +
+                                                " is above z_max_m " + NumberForMessage(b.z_max_m)};
+    }
+  }
+  if (Status s = b.Validate(); !s.ok()) return {StatusCode::kInvalidArgument, FloorReason(s.message())};
+  SiteBounds narrowed = b;  // what a board decodes
+  for (size_t i = 0; i < b.vertex_count; ++i) {
+    narrowed.vertices[i] = Vector2(double(float(b.vertices[i].x())), double(float(b.vertices[i].y())));
+  }
+  narrowed.z_min_m = double(float(b.z_min_m));
+  narrowed.z_max_m = double(float(b.z_max_m));
+  if (Status s = narrowed.Validate(); !s.ok()) {
+    return {StatusCode::kInvalidArgument,
+            FloorReason(s.message()) + " (after rounding to float, as the boards get it)"};
+  }
+  return Status::Ok();
+}
+
 }  // namespace uwb

@@ -23,6 +23,11 @@ Status ValidateAntennaDelay(std::string_view field, uint64_t ticks);
 // Id, coordinates and antenna delay of an anchor ("anchor A1: x_m: beyond 10 km ...").
 Status ValidateAnchorFields(const AnchorFields& fields);
 Status ValidatePosition(const PositionRecord& sample);
+// Site bounds as the boards will take them: 0 or 3..16 vertices, every value finite and within
+// 10 km, SiteBounds::Validate passing on the values and on the values rounded to float (ConfigPush
+// carries floats). Messages name the field, e.g. "site.bounds.floor: edges cross each other",
+// "site.bounds.floor[3].x_m: not a finite number, got nan", "site.bounds.z_min_m: above z_max_m".
+Status ValidateSiteBounds(const SiteBounds& bounds);
 // Quotes and truncates a user-supplied value for an error message.
 std::string QuoteForMessage(std::string_view value);
 // Shortest text that reads back to `v` ("1e+308", "0.25", "nan", "inf").
