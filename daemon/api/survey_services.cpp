@@ -30,6 +30,41 @@ void ToProto(const SiteRecord& r, api::Site* out) {
   out->set_floor_plan_bytes(r.floor_plan_bytes);
   out->set_created_at_ms(r.created_at_ms);
   out->set_updated_at_ms(r.updated_at_ms);
+  const SiteBounds& b = r.fields.bounds;
+  if (!b.empty()) {
+    api::SiteBounds* pb = out->mutable_bounds();
+    for (size_t i = 0; i < b.vertex_count; ++i) {
+      api::SitePoint2* v = pb->add_floor();
+      v->set_x_m(b.vertices[i].x());
+      v->set_y_m(b.vertices[i].y());
+    }
+    if (b.has_height) {
+      pb->mutable_z_min_m()->set_value(b.z_min_m);
+      pb->mutable_z_max_m()->set_value(b.z_max_m);
+    }
+  }
+}
+
+// site.bounds -> SiteBounds, validated as the boards will take it (ValidateSiteBounds: the message
+// names the field, "site.bounds.floor: edges cross each other").
+grpc::Status BoundsOf(const api::SiteBounds& in, SiteBounds* out) {
+  if (in.floor_size() > int(kMaxBoundsVertices)) {
+    return InvalidField("site.bounds.floor", std::to_string(in.floor_size()) +
+                                                 " vertices, needs 0 (no floor bounds) or 3..16");
+  }
+  if (in.has_z_min_m() != in.has_z_max_m()) {  // wrappers: presence
+    return InvalidField(in.has_z_min_m() ? "site.bounds.z_max_m" : "site.bounds.z_min_m",
+                        "required with the other end of the height range");
+  }
+  SiteBounds b;
+  b.vertex_count = size_t(in.floor_size());
+  for (int i = 0; i < in.floor_size(); ++i) b.vertices[size_t(i)] = Vector2(in.floor(i).x_m(), in.floor(i).y_m());
+  b.has_height = in.has_z_min_m();
+  b.z_min_m = in.z_min_m().value();
+  b.z_max_m = in.z_max_m().value();
+  if (const Status v = ValidateSiteBounds(b); !v.ok()) return ToGrpc(v);
+  *out = b;
+  return grpc::Status::OK;
 }
 
 grpc::Status SiteFieldsOf(const api::Site& s, SiteFields* f) {
@@ -40,6 +75,7 @@ grpc::Status SiteFieldsOf(const api::Site& s, SiteFields* f) {
   f->origin_x_px = s.origin_x_px();
   f->origin_y_px = s.origin_y_px();
   f->rotation_rad = s.rotation_rad();
+  if (s.has_bounds()) UWB_API_RETURN_IF_ERROR(BoundsOf(s.bounds(), &f->bounds));
   return grpc::Status::OK;
 }
 
@@ -156,8 +192,11 @@ grpc::Status SitesServiceImpl::CreateSite(grpc::ServerContext* ctx, const api::C
   if (!req->has_site()) return InvalidField("site", "required");
   SiteFields f;
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
-  auto [st, r] = Call<Result<SiteRecord>>(d_, "create site", [f](Store& s) { return s.CreateSite(f); });
-  UWB_API_RETURN_IF_ERROR(st);
+  // A survey change: the site's bounds may be the ones the boards get (ConfigPublisher).
+  std::optional<Result<SiteRecord>> r;
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(
+      ChangeSurvey(d_, "create site", [f](Store& s) { return s.CreateSite(f); }, &r, &revision));
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
   return grpc::Status::OK;
@@ -170,9 +209,11 @@ grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::U
   SiteFields f;
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
   const int64_t id = req->id();
-  auto [st, r] =
-      Call<Result<SiteRecord>>(d_, "update site", [id, f](Store& s) { return s.UpdateSite(id, f); });
-  UWB_API_RETURN_IF_ERROR(st);
+  const BoundsUpdate bounds = req->site().has_bounds() ? BoundsUpdate::kReplace : BoundsUpdate::kKeep;
+  std::optional<Result<SiteRecord>> r;
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(ChangeSurvey(
+      d_, "update site", [id, f, bounds](Store& s) { return s.UpdateSite(id, f, bounds); }, &r, &revision));
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
   return grpc::Status::OK;
@@ -182,8 +223,9 @@ grpc::Status SitesServiceImpl::DeleteSite(grpc::ServerContext* ctx, const api::D
                                           google::protobuf::Empty*) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   const int64_t id = req->id();
-  auto [st, r] = Call<Status>(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); });
-  UWB_API_RETURN_IF_ERROR(st);
+  std::optional<Status> r;
+  int64_t revision = 0;
+  UWB_API_RETURN_IF_ERROR(ChangeSurvey(d_, "delete site", [id](Store& s) { return s.DeleteSite(id); }, &r, &revision));
   return ToGrpc(*r);
 }
 

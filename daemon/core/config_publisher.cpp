@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <map>
 #include <memory>
 
 #include "core/geometry/anchor_limits.h"
@@ -19,6 +20,36 @@ std::span<const uint8_t> Bytes(const std::string& s) {
 }
 
 }  // namespace
+
+Result<SurveySnapshot> LoadSurvey(Store& store) {
+  SurveySnapshot out;
+  auto anchors = store.ListAnchors();
+  if (!anchors.ok()) return anchors.status();
+  auto sites = store.ListSites();
+  if (!sites.ok()) return sites.status();
+  out.anchors = std::move(anchors).value();
+  out.sites = std::move(sites).value();
+  return out;
+}
+
+SiteBounds BoundsOfSurvey(const std::vector<AnchorRecord>& anchors, const std::vector<SiteRecord>& sites) {
+  std::map<int64_t, size_t> count;  // site id -> anchors
+  for (const AnchorRecord& a : anchors) {
+    if (a.fields.site_id) ++count[*a.fields.site_id];
+  }
+  int64_t best = 0;
+  size_t best_count = 0;
+  for (const auto& [id, n] : count) {  // ascending ids: a tie keeps the lower
+    if (n > best_count) {
+      best = id;
+      best_count = n;
+    }
+  }
+  for (const SiteRecord& s : sites) {
+    if (best_count > 0 && s.id == best) return s.fields.bounds;
+  }
+  return SiteBounds{};
+}
 
 Status ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
   auto existing = store.GetAnchor(e.id);
@@ -74,10 +105,9 @@ Status ConfigPublisher::Load(Store& store, const Now& now) {
     site_config_bytes_.assign(latest->config.begin(), latest->config.end());
     site_config_.ParseFromString(site_config_bytes_);
   }
-  auto anchors = store.ListAnchors();
-  if (!anchors.ok()) return anchors.status();
-  anchors_ = std::move(anchors).value();
-  ApplyAnchorTable();
+  auto survey = LoadSurvey(store);
+  if (!survey.ok()) return survey.status();
+  ApplySurvey(std::move(survey).value());
   if (Candidate c; BuildConfig(site_, &c)) {
     auto rev = store.CreateConfigRevision(Bytes(c.bytes), c.summary, "uwbd", "site change");
     if (!rev.ok()) return rev.status();
@@ -106,14 +136,13 @@ const ConfigPublisher::PushState* ConfigPublisher::push_state(uint64_t id) const
 void ConfigPublisher::ChangeSurvey(SurveyChange change, Done done) {
   StoreThen(
       store_,
-      [change = std::move(change)](Store& s) -> Result<std::vector<AnchorRecord>> {
+      [change = std::move(change)](Store& s) -> Result<SurveySnapshot> {
         if (Status st = change(s); !st.ok()) return st;
-        return s.ListAnchors();
+        return LoadSurvey(s);
       },
-      [this, done = std::move(done)](Result<std::vector<AnchorRecord>> list) {
-        if (!list.ok()) return done(list.status());
-        anchors_ = std::move(list).value();
-        ApplyAnchorTable();
+      [this, done = std::move(done)](Result<SurveySnapshot> survey) {
+        if (!survey.ok()) return done(survey.status());
+        ApplySurvey(std::move(survey).value());
         RebuildConfig(done);
       });
 }
@@ -158,6 +187,12 @@ const GatewayDevice* ConfigPublisher::AnchorBoard(const AnchorRecord& a) const {
   return d;
 }
 
+void ConfigPublisher::ApplySurvey(SurveySnapshot&& survey) {
+  anchors_ = std::move(survey.anchors);
+  bounds_ = BoundsOfSurvey(anchors_, survey.sites);
+  ApplyAnchorTable();
+}
+
 void ConfigPublisher::ApplyAnchorTable() {
   std::vector<EstimatorAnchor> table;
   for (const AnchorRecord& a : anchors_) {
@@ -184,6 +219,7 @@ bool ConfigPublisher::BuildConfig(const SiteSettings& site, Candidate* out) cons
   out->anchors = anchors.size();
   out->tags = tags;
   out->summary = "{\"anchors\":" + std::to_string(anchors.size()) + ",\"tags\":" + std::to_string(tags) +
+                 ",\"bounds_vertices\":" + std::to_string(bounds_.vertex_count) +
                  ",\"slot_length_us\":" + std::to_string(out->plan.slot_length_us) +
                  ",\"superframe_period_us\":" + std::to_string(out->plan.superframe_period_us) + "}";
   return true;

@@ -9,6 +9,11 @@
 // restarts the push. Operator changes that affect boards all come through here (ChangeSurvey,
 // SetSiteSettings, DevicesChanged), one at a time (GatewayCore's control queue).
 //
+// Site bounds: the gateway has one site configuration but several `sites` rows. The bounds that go
+// to the boards (ConfigPush.bounds) and to the server estimator (bounds()) are those of the site
+// most surveyed anchors belong to (BoundsOfSurvey); a change of them is a survey change (sites are
+// created, updated and deleted through ChangeSurvey) and makes a new revision.
+//
 // Calls: DeviceRegistry (devices, records, SendDownlink), TagTracking (anchor table, filter
 // settings), StoreExecutor. Time: explicit Now on events, the Clock only in store completions.
 // Thread-safety: none; the core thread only.
@@ -35,6 +40,13 @@ class Counter;
 class Gauge;
 class MetricsRegistry;
 
+// What a survey change reloads: the anchors and the sites (for their bounds).
+struct SurveySnapshot {
+  std::vector<AnchorRecord> anchors;
+  std::vector<SiteRecord> sites;
+};
+Result<SurveySnapshot> LoadSurvey(Store& store);
+
 class ConfigPublisher {
  public:
   using Done = std::function<void(Result<ControlReply>)>;
@@ -49,6 +61,8 @@ class ConfigPublisher {
   Status Load(Store& store, const Now& now);
 
   int64_t revision() const { return revision_; }
+  // The site bounds in the current config (empty: none). Changes with ChangeSurvey.
+  const SiteBounds& bounds() const { return bounds_; }
   const SiteSettings& site() const { return site_; }
   size_t anchor_rows() const { return anchors_.size(); }
 
@@ -89,6 +103,7 @@ class ConfigPublisher {
   };
   PushState& StateOf(uint64_t id);
   void ApplyAnchorTable();
+  void ApplySurvey(SurveySnapshot&& survey);
   const GatewayDevice* AnchorBoard(const AnchorRecord& a) const;
   bool BuildConfig(const SiteSettings& site, Candidate* out) const;  // false: same as the current revision
   void AdoptRevision(int64_t revision, Candidate&& c, const Now& now);
@@ -104,6 +119,7 @@ class ConfigPublisher {
 
   SiteSettings site_;
   std::vector<AnchorRecord> anchors_;  // survey, by id
+  SiteBounds bounds_;                  // BoundsOfSurvey of the survey and the sites
   v1::ConfigPush site_config_;
   std::string site_config_bytes_;
   int64_t revision_ = 0;
@@ -118,6 +134,11 @@ class ConfigPublisher {
   Gauge* refused_devices_ = nullptr;
   Gauge* revision_metric_ = nullptr;
 };
+
+
+// The bounds of the site most anchors with a site_id belong to (ties: the lowest site id); empty
+// when no anchor has a site or that site has no bounds.
+SiteBounds BoundsOfSurvey(const std::vector<AnchorRecord>& anchors, const std::vector<SiteRecord>& sites);
 
 // The survey change of an AnchorEdit (GatewayControl::UpsertAnchor): update, or add with x, y, z.
 Status ApplyAnchorEdit(Store& store, const AnchorEdit& e);

@@ -301,6 +301,70 @@ TEST_F(RestApiTest, SitesAndFloorPlan) {
   ExpectError(site_->Admin(V::get, "/v1/sites/" + id), 404, "NOT_FOUND");
 }
 
+// Issue 11: site bounds through /v1/sites. Stored with the site, returned, refused naming the field
+// without losing the stored bounds, kept by a PATCH without bounds, and — for the site the anchors
+// belong to — a new config revision carrying them to the boards.
+TEST_F(RestApiTest, SiteBoundsAreStoredValidatedAndMakeANewRevision) {
+  const std::string box = R"("bounds":{"floor":[{"x_m":0,"y_m":0},{"x_m":8,"y_m":0},{"x_m":8,"y_m":6},{"x_m":0,"y_m":6}],)"
+                          R"("z_min_m":0,"z_max_m":3})";
+  Reply c = site_->Admin(V::post, "/v1/sites", R"({"name":"bounded","scale_px_per_m":50,)" + box + "}");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  const std::string id = c.json["id"];
+  ASSERT_EQ(c.json["bounds"]["floor"].size(), 4u) << c.body;
+  EXPECT_EQ(c.json["bounds"]["floor"][2]["x_m"], 8.0);
+  EXPECT_EQ(c.json["bounds"]["z_max_m"], 3.0);
+  Reply g = site_->Admin(V::get, "/v1/sites/" + id);
+  ASSERT_EQ(g.status, 200u);
+  EXPECT_EQ(g.json["bounds"], c.json["bounds"]) << g.body;
+
+  // An anchor of this site: its bounds are now the ones the boards get.
+  Reply a = site_->Admin(V::post, "/v1/anchors", R"({"id":"BND1","site_id":")" + id + R"(","x_m":1,"y_m":1,"z_m":2.5})");
+  ASSERT_EQ(a.status, 200u) << a.body;
+  auto latest_summary = [&] {
+    Reply revs = site_->Admin(V::get, "/v1/config/revisions?limit=1");
+    EXPECT_EQ(revs.status, 200u) << revs.body;
+    return nlohmann::json::parse(revs.json["revisions"][0].value("summary_json", "{}"));
+  };
+  EXPECT_EQ(latest_summary()["bounds_vertices"], 4) << "the anchor's site bounds are in the config";
+
+  // Bad bounds: INVALID_ARGUMENT naming the field; nothing stored changes.
+  const std::string bowtie = R"({"name":"bounded","scale_px_per_m":50,"bounds":{"floor":[{"x_m":0,"y_m":0},)"
+                             R"({"x_m":6,"y_m":4},{"x_m":6,"y_m":0},{"x_m":0,"y_m":5}]}})";
+  ExpectError(site_->Admin(V::patch, "/v1/sites/" + id, bowtie), 400, "INVALID_ARGUMENT",
+              "site.bounds.floor: edges cross each other");
+  ExpectError(site_->Admin(V::patch, "/v1/sites/" + id,
+                           R"({"name":"bounded","scale_px_per_m":50,"bounds":{"floor":[{"x_m":0,"y_m":0},{"x_m":1,"y_m":0}]}})"),
+              400, "INVALID_ARGUMENT", "site.bounds.floor: 2 vertices");
+  ExpectError(site_->Admin(V::patch, "/v1/sites/" + id, R"({"name":"bounded","scale_px_per_m":50,"bounds":{"z_min_m":1}})"),
+              400, "INVALID_ARGUMENT", "site.bounds.z_max_m");
+  ExpectError(site_->Admin(V::patch, "/v1/sites/" + id,
+                           R"({"name":"bounded","scale_px_per_m":50,"bounds":{"z_min_m":4,"z_max_m":1}})"),
+              400, "INVALID_ARGUMENT", "site.bounds.z_min_m");
+  ExpectError(site_->Admin(V::post, "/v1/sites",
+                           R"({"name":"other","scale_px_per_m":50,"bounds":{"floor":[{"x_m":0,"y_m":0},{"x_m":1,"y_m":0},{"x_m":1,"y_m":1e9}]}})"),
+              400, "INVALID_ARGUMENT", "site.bounds.floor[2].y_m: beyond 10 km");
+  EXPECT_EQ(site_->Admin(V::get, "/v1/sites/" + id).json["bounds"], c.json["bounds"]);
+
+  // A PATCH without bounds keeps them; one with a triangle replaces them (and the boards' config).
+  Reply renamed = site_->Admin(V::patch, "/v1/sites/" + id, R"({"name":"bounded 2","scale_px_per_m":50})");
+  ASSERT_EQ(renamed.status, 200u) << renamed.body;
+  EXPECT_EQ(renamed.json["bounds"], c.json["bounds"]);
+  Reply tri = site_->Admin(V::patch, "/v1/sites/" + id,
+                           R"({"name":"bounded 2","scale_px_per_m":50,"bounds":{"floor":[{"x_m":0,"y_m":0},{"x_m":9,"y_m":0},{"x_m":0,"y_m":7}]}})");
+  ASSERT_EQ(tri.status, 200u) << tri.body;
+  EXPECT_EQ(tri.json["bounds"]["floor"].size(), 3u);
+  EXPECT_FALSE(tri.json["bounds"].contains("z_min_m")) << tri.body;
+  EXPECT_EQ(latest_summary()["bounds_vertices"], 3);
+  // Empty bounds clear them.
+  Reply cleared = site_->Admin(V::patch, "/v1/sites/" + id, R"({"name":"bounded 2","scale_px_per_m":50,"bounds":{}})");
+  ASSERT_EQ(cleared.status, 200u) << cleared.body;
+  EXPECT_FALSE(cleared.json.contains("bounds")) << cleared.body;
+  EXPECT_EQ(latest_summary()["bounds_vertices"], 0);
+
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/anchors/BND1").status, 200u);
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/sites/" + id).status, 200u);
+}
+
 TEST_F(RestApiTest, TokensCreateListRevoke) {
   Reply c = site_->Admin(V::post, "/v1/tokens", R"({"name":"dashboard","role":"TOKEN_ROLE_VIEWER"})");
   ASSERT_EQ(c.status, 200u) << c.body;

@@ -251,6 +251,90 @@ export class Scenarios {
     Scenarios.assertNoErrors(page, 'the tablet pages');
   }
 
+  /**
+   * Issue 11: the site bounds drawn on the map. Four clicks and Enter draw the floor polygon, which the
+   * API then stores with the site; the height range is set in its dialog; a self-crossing polygon is
+   * refused naming the problem and the stored one stays; Clear removes them again.
+   */
+  async siteBounds() {
+    const page = await this.loggedInPage('#/map');
+    await tid(page, 'map').waitFor({ state: 'visible' });
+    const markers = tid(page, 'anchor-marker');
+    await waitFor('5 anchor markers', async () => (await markers.count()) === 5, 15000);
+    // Screen <-> site from two anchors (CRS.Simple: x right, y up, one scale).
+    const { anchors = [] } = await this.site.api('GET', '/v1/anchors');
+    const byId = new Map(anchors.map((a) => [a.id, a]));
+    const seen = [];
+    for (let i = 0; i < 5; i++) {
+      const m = markers.nth(i);
+      const b = await m.boundingBox();
+      seen.push({ a: byId.get(await m.getAttribute('data-anchor-id')), sx: b.x + b.width / 2, sy: b.y + b.height / 2 });
+    }
+    const [p, q] = seen.reduce((best, u) => {
+      for (const v of seen) if (Math.abs(u.a.x_m - v.a.x_m) > Math.abs(best[0].a.x_m - best[1].a.x_m)) best = [u, v];
+      return best;
+    }, [seen[0], seen[1]]);
+    const k = (q.sx - p.sx) / (q.a.x_m - p.a.x_m);
+    const screen = (x, y) => ({ x: p.sx + (x - p.a.x_m) * k, y: p.sy - (y - p.a.y_m) * k });
+    const xs = anchors.map((a) => a.x_m), ys = anchors.map((a) => a.y_m);
+    const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
+    const inset = (a, b, t) => a + (b - a) * t;
+    const corners = [[inset(x0, x1, 0.1), inset(y0, y1, 0.1)], [inset(x0, x1, 0.9), inset(y0, y1, 0.1)],
+      [inset(x0, x1, 0.9), inset(y0, y1, 0.9)], [inset(x0, x1, 0.1), inset(y0, y1, 0.9)]];
+    const draw = async (points) => {
+      await tid(page, 'bounds-draw').click();
+      for (const [x, y] of points) {
+        const s = screen(x, y);
+        await page.mouse.click(s.x, s.y);
+      }
+      await page.keyboard.press('Enter');
+    };
+    const storedSite = async () => {
+      const { sites = [] } = await this.site.api('GET', '/v1/sites');
+      return sites.find((s) => s.bounds?.floor?.length) ?? null;
+    };
+
+    await draw(corners);
+    const summary = tid(page, 'bounds-summary');
+    await waitFor('the bounds summary to show 4 corners', async () => (await summary.getAttribute('data-vertices')) === '4', 10000);
+    const site = await waitFor('the API to list the drawn bounds', storedSite, 10000);
+    const tol = 2 / k + 0.002; // two pixels
+    site.bounds.floor.forEach((v, i) => {
+      const [x, y] = corners[i];
+      if (Math.abs((v.x_m ?? 0) - x) > tol || Math.abs((v.y_m ?? 0) - y) > tol) {
+        throw new Error(`stored corner ${i} (${v.x_m}, ${v.y_m}), drawn (${x.toFixed(3)}, ${y.toFixed(3)}), tolerance ${tol.toFixed(3)} m`);
+      }
+    });
+    await waitFor('4 vertex handles and the outline', async () =>
+      (await tid(page, 'bounds-vertex').count()) === 4 && (await page.locator('path.site-bounds').count()) === 1, 10000);
+    await this.screenshot(page, 'site-bounds-drawn');
+
+    // Height range.
+    await tid(page, 'bounds-height').click();
+    await tid(page, 'bounds-z-min').fill('0');
+    await tid(page, 'bounds-z-max').fill('3.2');
+    await tid(page, 'bounds-height-ok').click();
+    await waitFor('the summary to show the height range', async () => (await summary.getAttribute('data-z-max')) === '3.2', 10000);
+    const withZ = await storedSite();
+    if (withZ.bounds.z_max_m !== 3.2 || (withZ.bounds.z_min_m ?? 0) !== 0 || withZ.bounds.floor.length !== 4) {
+      throw new Error(`stored bounds after the height range: ${JSON.stringify(withZ.bounds)}`);
+    }
+
+    // A self-crossing polygon is refused with the reason; the stored bounds stay.
+    await draw([corners[0], corners[2], corners[1], corners[3]]);
+    const err = page.locator('[data-testid="toast"]', { hasText: 'edges cross each other' });
+    await err.first().waitFor({ state: 'visible', timeout: 10000 });
+    const after = await storedSite();
+    if (JSON.stringify(after.bounds) !== JSON.stringify(withZ.bounds)) throw new Error(`a refused polygon changed the stored bounds: ${JSON.stringify(after.bounds)}`);
+    await this.screenshot(page, 'site-bounds-refused');
+
+    // Cleared again (later runs start without bounds).
+    await tid(page, 'bounds-clear').click();
+    await waitFor('the summary to show no bounds', async () => (await summary.getAttribute('data-vertices')) === '0', 10000);
+    if (await storedSite()) throw new Error('Clear bounds left bounds stored');
+    Scenarios.assertNoErrors(page, 'the site bounds tools');
+  }
+
   async close() {
     for (const p of this.pages) await p.context().close().catch(() => {});
   }
@@ -265,4 +349,5 @@ export const ORDER = [
   ['devices: a pending board is approved', 'approvePendingBoard'],
   ['diagnostics: the tag page has its charts', 'diagnostics'],
   ['tablet, keyboard only: log in and reach the devices page', 'keyboardOnTablet'],
+  ['map: site bounds drawn, stored, height set, a crossing polygon refused, cleared', 'siteBounds'],
 ];

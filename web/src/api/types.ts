@@ -36,6 +36,15 @@ export interface Site {
   floor_plan_bytes: Int64;
   created_at_ms: Int64;
   updated_at_ms: Int64;
+  /** Where a tag can be (absent: none). */
+  bounds?: SiteBounds | null;
+}
+
+/** sites.proto SiteBounds: floor polygon (0 or 3..16 vertices) and height range, metres. */
+export interface SiteBounds {
+  floor?: Array<{ x_m?: number; y_m?: number }>;
+  z_min_m?: number | null;
+  z_max_m?: number | null;
 }
 
 export interface FloorPlan {

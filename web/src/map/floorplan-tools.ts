@@ -19,7 +19,7 @@ function readDataUrl(file: File): Promise<string> {
   });
 }
 
-async function ensureSite(app: App): Promise<Site> {
+export async function ensureSite(app: App): Promise<Site> {
   if (app.store.site) return app.store.site;
   return app.api.post<Site>('/v1/sites', { name: 'site', scale_px_per_m: 100, origin_x_px: 0, origin_y_px: 0, rotation_rad: 0 });
 }

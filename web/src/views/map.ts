@@ -1,14 +1,18 @@
 // The live site map (#/map): floor plan, metre grid, anchors, tags (server and own estimate, 3-sigma
 // ellipse, trail, divergence), the accuracy heatmap, floor-plan upload and calibration, and a side
-// panel listing the tags. Leaflet with L.CRS.Simple: 1 map unit = 1 metre, lat = y (up), lng = x.
+// panel listing the tags, and the site bounds (floor polygon and height range: draw, drag a corner,
+// height, clear). Leaflet with L.CRS.Simple: 1 map unit = 1 metre, lat = y (up), lng = x.
 import * as L from 'leaflet';
 import type { App, View } from '../app';
 import type { Anchor, AnchorResponse } from '../api/types';
 import { crossCheckShort, deviceHex, estimateXY, num } from '../api/json';
 import { ApiError, seg } from '../api/client';
 import { AnchorsLayer } from '../map/anchors-layer';
+import { BoundsLayer } from '../map/bounds-layer';
+import { BoundsDrawFlow, boundsSummary, heightDialog, saveBounds } from '../map/bounds-tools';
+import { boundsOf, type Bounds } from '../math/bounds';
 import { FLOORPLAN_PANE, FloorPlanLayer } from '../map/floorplan-layer';
-import { CalibrationFlow, uploadFloorPlan } from '../map/floorplan-tools';
+import { CalibrationFlow, ensureSite, uploadFloorPlan } from '../map/floorplan-tools';
 import { GridLayer } from '../map/grid-layer';
 import { HEATMAP_PANE, HeatmapLayer } from '../map/heatmap-layer';
 import { TagsLayer } from '../map/tags-layer';
@@ -28,6 +32,9 @@ export class MapView implements View {
   private plan!: FloorPlanLayer;
   private heat!: HeatmapLayer;
   private calib: CalibrationFlow | null = null;
+  private bounds!: BoundsLayer;
+  private boundsDraw: BoundsDrawFlow | null = null;
+  private readonly boundsInfo: HTMLElement;
   private fitted = false;
   private visible = false;
   private readonly heatToggle: HTMLInputElement;
@@ -46,6 +53,10 @@ export class MapView implements View {
     const upload = h('input', { type: 'file', id: 'floorplan-upload', testid: 'floorplan-upload', accept: 'image/png,image/jpeg,image/svg+xml,image/webp' });
     this.calibrateBtn = h('button', { type: 'button', testid: 'floorplan-calibrate', class: 'secondary' }, 'Calibrate floor plan');
     const fit = h('button', { type: 'button', class: 'secondary' }, 'Fit view');
+    const drawBounds = h('button', { type: 'button', testid: 'bounds-draw', class: 'secondary' }, 'Draw site bounds');
+    const heightBtn = h('button', { type: 'button', testid: 'bounds-height', class: 'secondary' }, 'Height range');
+    const clearBounds = h('button', { type: 'button', testid: 'bounds-clear', class: 'secondary' }, 'Clear bounds');
+    this.boundsInfo = h('span', { testid: 'bounds-summary', class: 'muted', 'data-vertices': '0' }, boundsSummary(null));
     this.status = h('p', { class: 'map-status', role: 'status', 'aria-live': 'polite' });
     this.legend = h('div', { class: 'legend', hidden: true });
     this.tagList = h('ul', { class: 'tag-list', 'aria-label': 'Tags' });
@@ -53,7 +64,7 @@ export class MapView implements View {
       h('label', { class: 'check' }, this.heatToggle, ' Accuracy heatmap'),
       h('label', { for: 'heatmap-height' }, 'Tag height (m)'), this.heightInput,
       h('label', { for: 'floorplan-upload', class: 'file-label' }, 'Floor plan'), upload,
-      this.calibrateBtn, fit);
+      this.calibrateBtn, fit, drawBounds, heightBtn, clearBounds, this.boundsInfo);
     const side = h('aside', { class: 'side' }, h('h2', {}, 'Tags'), this.tagList, this.legend,
       h('p', { class: 'hint' }, 'Drag an anchor to move it (asks first). Click a tag for its diagnostics. ',
         'Ellipses: 99.73 % (3-sigma) region of the server estimate; ring: the tag’s own estimate.'));
@@ -86,6 +97,43 @@ export class MapView implements View {
       this.calib.start().then((site) => site && this.app.setSite(site)).catch(toastError);
     });
     fit.addEventListener('click', () => this.fit());
+    drawBounds.addEventListener('click', () => {
+      if (!this.boundsDraw || this.boundsDraw.active) return;
+      void this.boundsDraw.start().then((floor) => floor && this.changeBounds((b) => ({ floor, z: b.z }), 'Site bounds saved'));
+    });
+    heightBtn.addEventListener('click', () => {
+      void heightDialog(boundsOf(this.app.store.site?.bounds)).then((b) => b && this.changeBounds(() => b, 'Height range saved'));
+    });
+    clearBounds.addEventListener('click', () => void this.changeBounds(() => ({ floor: [] }), 'Site bounds cleared'));
+  }
+
+  /** Saves `change(current bounds)` as the site's bounds; the map shows the stored result. */
+  private async changeBounds(change: (b: Bounds) => Bounds, done: string): Promise<void> {
+    try {
+      const site = await ensureSite(this.app);
+      const saved = await saveBounds(this.app, site, change(boundsOf(site.bounds)));
+      this.app.setSite(saved);
+      this.say(`${done}: ${boundsSummary(saved).replace('Site bounds: ', '')}. The boards get it in a new config.`);
+      toast(done);
+    } catch (e) {
+      this.bounds?.sync(this.app.store.site);  // a refused drag goes back
+      toastError(e);
+    }
+  }
+
+  private showBounds(): void {
+    const site = this.app.store.site;
+    const b = boundsOf(site?.bounds);
+    this.bounds?.sync(site);
+    this.boundsInfo.textContent = boundsSummary(site);
+    this.boundsInfo.dataset.vertices = String(b.floor.length);
+    if (b.z) {
+      this.boundsInfo.dataset.zMin = String(b.z.min);
+      this.boundsInfo.dataset.zMax = String(b.z.max);
+    } else {
+      delete this.boundsInfo.dataset.zMin;
+      delete this.boundsInfo.dataset.zMax;
+    }
   }
 
   private say(text: string): void {
@@ -113,12 +161,15 @@ export class MapView implements View {
     this.heat = new HeatmapLayer();
     this.anchors = new AnchorsLayer(s, (a, x, y, revert) => void this.confirmMove(a, x, y, revert));
     this.tags = new TagsLayer(s, this.renderer, (id) => (location.hash = `#/diagnostics/${encodeURIComponent(id)}`));
+    this.bounds = new BoundsLayer((floor) => void this.changeBounds((b) => ({ floor, z: b.z }), 'Site bounds corner moved'));
     this.plan.group.addTo(map);
+    this.bounds.group.addTo(map);
     this.grid.group.addTo(map);
     this.anchors.group.addTo(map);
     this.tags.group.addTo(map);
     L.control.scale({ imperial: false, metric: true, maxWidth: 150 }).addTo(map);
     this.calib = new CalibrationFlow(this.app, map, (t) => this.say(t));
+    this.boundsDraw = new BoundsDrawFlow(map, (t) => this.say(t), (pts) => this.bounds.showDraft(pts));
     map.setView([4, 5], 5);
 
     s.anchorsChanged.on(() => {
@@ -130,6 +181,7 @@ export class MapView implements View {
     s.devicesChanged.on(() => this.anchors.refreshStatus());
     s.settingsChanged.on(() => this.syncHeatmap());
     s.siteChanged.on(() => {
+      this.showBounds();
       this.calibrateBtn.disabled = !s.site?.floor_plan_mime;
       this.plan
         .sync(s.site)
@@ -147,11 +199,12 @@ export class MapView implements View {
     this.anchors.sync();
     this.tags.update(s.tags.keys());
     void this.plan.sync(s.site).catch(() => undefined);
+    this.showBounds();
     this.syncGrid();
   }
 
   private extent(): L.LatLngBounds | null {
-    const parts = [this.anchors.extent(), this.plan.extent(this.app.store.site), this.tags.extent()].filter((b): b is L.LatLngBounds => b !== null);
+    const parts = [this.anchors.extent(), this.plan.extent(this.app.store.site), this.tags.extent(), this.bounds.extent()].filter((b): b is L.LatLngBounds => b !== null);
     if (parts.length === 0) return null;
     const b = L.latLngBounds(parts[0].getSouthWest(), parts[0].getNorthEast());
     for (const p of parts.slice(1)) b.extend(p);
