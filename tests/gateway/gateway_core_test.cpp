@@ -525,5 +525,102 @@ TEST(GatewayCore, SiteSettingsTheBoardsWouldRefuseAreRefused) {
   EXPECT_EQ(PushedRevisions(g, kTag), std::vector<uint32_t>{uint32_t(fine->value().revision)});
 }
 
+// Issue 11: the bounds of the site the surveyed anchors belong to go to the boards in ConfigPush and
+// are what the publisher holds for the server estimator; changing them is a survey change and a new
+// revision; the bounds of another site change nothing.
+TEST(GatewayCore, TheAnchorsSiteBoundsArePushedAndTheirChangeIsANewRevision) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  const uint32_t rev1 = EnrolAndAck(g, tag);
+  auto change = [&g](std::function<Status(Store&)> f) {
+    auto r = g.Control([f](GatewayCore& c, auto done) { c.ChangeSurvey(f, done); });
+    EXPECT_TRUE(r.has_value() && r->ok()) << (r ? r->status().ToString() : "not done");
+    return r && r->ok() ? r->value().revision : 0;
+  };
+  auto last_push = [&g]() -> std::optional<v1::ConfigPush> {
+    auto pushes = g.Take(kTag, Item::kConfigPush);
+    if (pushes.empty()) return std::nullopt;
+    return pushes.back().config_push();
+  };
+  int64_t hall = 0, yard = 0;
+  const int64_t rev2 = change([&](Store& s) -> Status {
+    SiteFields f;
+    f.name = "hall";
+    f.scale_px_per_m = 50;
+    f.bounds = SiteBounds::Box(0, 0, 8, 6);
+    f.bounds.has_height = true;
+    f.bounds.z_max_m = 3;
+    auto h = s.CreateSite(f);
+    if (!h.ok()) return h.status();
+    hall = h->id;
+    f.name = "yard";
+    f.bounds = SiteBounds::Box(-50, -50, 50, 50);
+    auto y = s.CreateSite(f);
+    if (!y.ok()) return y.status();
+    yard = y->id;
+    for (const char* id : {"A1", "A2"}) {
+      AnchorFields a;
+      a.id = id;
+      a.x_m = a.y_m = 1;
+      a.z_m = 2.5;
+      a.site_id = hall;
+      if (auto r = s.AddAnchor(a, "test"); !r.ok()) return r.status();
+    }
+    AnchorFields a;
+    a.id = "Y1";
+    a.z_m = 2.5;
+    a.site_id = yard;
+    return s.AddAnchor(a, "test").status();
+  });
+  ASSERT_GT(rev2, int64_t(rev1));
+  EXPECT_EQ(g.core->publisher().bounds().vertex_count, 4u);
+  EXPECT_EQ(g.core->publisher().bounds().vertices[2], Vector2(8, 6));
+  std::optional<v1::ConfigPush> push = last_push();
+  ASSERT_TRUE(push.has_value());
+  EXPECT_EQ(push->revision(), uint32_t(rev2));
+  ASSERT_EQ(push->bounds().floor_size(), 4);
+  EXPECT_EQ(push->bounds().floor(2).x_m(), 8.f);
+  EXPECT_EQ(push->bounds().floor(2).y_m(), 6.f);
+  EXPECT_EQ(push->bounds().z_max_m(), 3.f);
+
+  // The other site's bounds are not the boards': no new revision.
+  const int64_t same = change([&](Store& s) -> Status {
+    SiteFields f = s.GetSite(yard)->fields;
+    f.bounds = SiteBounds::Box(-40, -40, 40, 40);
+    return s.UpdateSite(yard, f, BoundsUpdate::kReplace).status();
+  });
+  EXPECT_EQ(same, rev2);
+  EXPECT_FALSE(last_push().has_value());
+
+  // The hall's new bounds: a new revision carrying them.
+  const int64_t rev3 = change([&](Store& s) -> Status {
+    SiteFields f = s.GetSite(hall)->fields;
+    f.bounds = SiteBounds::Box(0, 0, 9, 7);
+    return s.UpdateSite(hall, f, BoundsUpdate::kReplace).status();
+  });
+  ASSERT_GT(rev3, rev2);
+  push = last_push();
+  ASSERT_TRUE(push.has_value());
+  EXPECT_EQ(push->bounds().floor(2).x_m(), 9.f);
+  EXPECT_FALSE(push->bounds().has_z_min_m());
+
+  // Most anchors now in the yard: its bounds go out.
+  const int64_t rev4 = change([&](Store& s) -> Status {
+    for (const char* id : {"A1", "A2"}) {
+      AnchorPatch p;
+      p.site_id = yard;
+      if (auto r = s.UpdateAnchor(id, p, "test"); !r.ok()) return r.status();
+    }
+    return Status::Ok();
+  });
+  ASSERT_GT(rev4, rev3);
+  push = last_push();
+  ASSERT_TRUE(push.has_value());
+  EXPECT_EQ(push->bounds().floor(2).x_m(), 40.f);
+  EXPECT_EQ(g.core->publisher().bounds().vertices[2], Vector2(40, 40));
+}
+
 }  // namespace
 }  // namespace uwb::testing
