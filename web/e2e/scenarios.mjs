@@ -321,7 +321,8 @@ export class Scenarios {
     }
 
     // A self-crossing polygon is refused with the reason; the stored bounds stay.
-    await draw([corners[0], corners[2], corners[1], corners[3]]);
+    const at = (tx, ty) => [inset(x0, x1, tx), inset(y0, y1, ty)];
+    await draw([at(0.1, 0.1), at(0.9, 0.7), at(0.9, 0.1), at(0.1, 0.8)]);  // a bow tie with some area
     const err = page.locator('[data-testid="toast"]', { hasText: 'edges cross each other' });
     await err.first().waitFor({ state: 'visible', timeout: 10000 });
     const after = await storedSite();
