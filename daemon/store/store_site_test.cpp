@@ -202,10 +202,23 @@ TEST(StoreSiteBounds, InvalidStoredBoundsReadAsNone) {
     f.bounds = Lshape();
     id = store->CreateSite(f)->id;
   }
-  uwb::testing::RawSql(path, "UPDATE sites SET bounds_json = '{\"floor\":[[0,0],[1,1]]}' WHERE id = " +
-                                 std::to_string(id));
-  auto store = MustOpen(path);
-  EXPECT_TRUE(store->GetSite(id)->fields.bounds.empty());
+  // A valid value written by hand is read (the format of docs/formats.md).
+  uwb::testing::RawSql(path, "UPDATE sites SET bounds_json = '{\"floor\":[[0,0],[5,0],[0,5]],\"z_min_m\":1,"
+                             "\"z_max_m\":2}' WHERE id = " + std::to_string(id));
+  {
+    auto store = MustOpen(path);
+    const SiteBounds b = store->GetSite(id)->fields.bounds;
+    EXPECT_EQ(b.vertex_count, 3u);
+    EXPECT_EQ(b.vertices[1], Vector2(5, 0));
+    EXPECT_TRUE(b.has_height);
+    EXPECT_EQ(b.z_max_m, 2);
+  }
+  for (const char* bad : {"{\"floor\":[[0,0],[1,1]]}", "{\"floor\":[[0,0],[4,4],[4,0],[0,5]]}",
+                          "{\"z_min_m\":1}", "{\"floor\":\"square\"}", "[1,2]"}) {
+    uwb::testing::RawSql(path, std::string("UPDATE sites SET bounds_json = '") + bad + "' WHERE id = " + std::to_string(id));
+    auto store = MustOpen(path);
+    EXPECT_TRUE(store->GetSite(id)->fields.bounds.empty()) << bad;
+  }
 }
 
 }  // namespace
