@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "bench/accuracy_estimators.h"
+#include "firmware/sim/scenario.h"
 #include "bench/sim_runner.h"
 #include "sdk/csv/csv_writer.h"
 #include "sdk/uwbctl/replay/accuracy.h"
@@ -65,6 +66,7 @@ struct Options {
   bool no_diagnostics = false;
   std::vector<std::string> fixed_height;
   bool fixed_height_given = false;
+  bool bounds = true;  // give the trackers the scenario's floor box as site bounds
   std::string uwbsim;
   std::string scenario_dir = UWB_SCENARIO_DIR;
 };
@@ -221,6 +223,11 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
       return false;
     }
     EstimatorSettings settings;
+    // The site's floor as a box from the scenario's [site] size_m, as a user would enter it.
+    if (const sim::ScenarioOrError sc = sim::LoadScenario(scenario_path); sc.ok() && o_.bounds) {
+      const Eigen::Vector3d& size = sc.scenario().size_m;
+      settings.bounds = SiteBounds::Box(0, 0, Scalar(size.x()), Scalar(size.y()));
+    }
     double z_lo = 1e300, z_hi = -1e300;
     for (size_t i = 0; i < log->anchors.table.size(); ++i) {
       z_lo = std::min(z_lo, double(log->anchors.table.at(uint16_t(i)).position.z()));
@@ -446,6 +453,7 @@ int main(int argc, char** argv) {
   app.add_flag("--no-diagnostics", o.no_diagnostics, "ignore rx/fp power in every scenario (ranges only)");
   app.add_option("--fixed-height", fixed_height,
                  "comma-separated scenarios to run in fixed-height mode (default: behind-walls,corridor)");
+  app.add_flag("!--no-bounds", o.bounds, "do not give the trackers the site bounds (the scenario's floor box)");
   app.add_option("--uwbsim", o.uwbsim, "the uwbsim binary")->capture_default_str();
   app.add_option("--scenario-dir", o.scenario_dir, "scenario directory")->capture_default_str();
   CLI11_PARSE(app, argc, argv);

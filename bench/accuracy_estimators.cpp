@@ -57,6 +57,9 @@ EstimatorRun RunTracker(const RangeLog& log, const EstimatorSettings& settings) 
   std::vector<Status_> statuses;
   for (const auto& [tag, rows] : log.tags) {
     auto tracker = std::make_unique<Tracker>(&log.anchors.table, SettingsFor(settings, tag));
+    if constexpr (requires { tracker->SetBounds(settings.bounds); }) {
+      if (const Status st = tracker->SetBounds(settings.bounds); !st.ok()) std::abort();  // validated by the caller
+    }
     std::vector<TrackPoint>& out = run.tracks[tag];
     size_t begin = 0;
     while (begin < rows.size()) {

@@ -17,6 +17,7 @@
 
 #include "core/common/status.h"
 #include "core/estimation/filter_settings.h"
+#include "core/geometry/site_bounds.h"
 #include "sdk/uwbctl/replay/accuracy.h"
 #include "sdk/uwbctl/replay/anchors_csv.h"
 
@@ -49,6 +50,8 @@ struct EstimatorSettings {
   FilterSettings filter;  // defaults, as `uwbctl replay` without --filter
   // Fixed-height mode per tag (2-D at that height, metres); a tag not listed runs in filter.mode.
   std::map<std::string, double> fixed_height_m;
+  // Site bounds given to the trackers that take them (TagTracker::SetBounds); none by default.
+  SiteBounds bounds;
 };
 
 struct EstimatorRun {

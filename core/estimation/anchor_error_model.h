@@ -3,9 +3,7 @@
 // - bias_m: the anchor's range bias (metres, subtracted from its ranges), learnt from the post-fit
 //   residuals of an over-determined track: bias += a (residual) with a = dt / bias_learn_s, pulled
 //   towards 0 by dt / bias_prior_s (the prior), kept within [bias_min_m, bias_max_m]. The tracker
-//   takes the mean step out of all heard anchors' biases: a bias common to every anchor (the tag's
-//   own antenna delay) cannot be told from a height or a range scale, so only the differences are
-//   learnt.
+//   learns only while the tag moves (at one place a residual does not tell bias from geometry).
 // - noise_scale2: the mean squared normalised innovation of its ranges (an exponential average over
 //   noise_adapt_s, each sample capped at 9 so one outlier cannot inflate it), clamped to
 //   [1, noise_max_scale^2]; the tracker multiplies the anchor's range variance by it.
@@ -50,15 +48,11 @@ struct AnchorErrorModel {
     const Scalar f = s.correlation_time_s / (interval_s > Scalar(1e-4) ? interval_s : Scalar(1e-4));
     return f > 1 ? f : Scalar(1);
   }
-  // The step LearnBias takes for `residual_m` (the caller spreads its mean over the other anchors).
-  static Scalar BiasStep(Scalar residual_m, Scalar dt_s, const FilterSettings& s) {
-    if (!(s.bias_learn_s > 0)) return 0;
-    return dt_s / (s.bias_learn_s + dt_s) * residual_m;
-  }
-  // bias += step, pulled towards 0 by dt / bias_prior_s, kept within [bias_min_m, bias_max_m].
-  void LearnBias(Scalar step_m, Scalar dt_s, const FilterSettings& s) {
+  void LearnBias(Scalar residual_m, Scalar dt_s, const FilterSettings& s) {
+    if (!(s.bias_learn_s > 0)) return;
+    const Scalar a = dt_s / (s.bias_learn_s + dt_s);
     const Scalar pull = dt_s / (s.bias_prior_s + dt_s);
-    bias_m += step_m - pull * bias_m;
+    bias_m += a * residual_m - pull * bias_m;
     bias_m = bias_m < s.bias_min_m ? s.bias_min_m : (bias_m > s.bias_max_m ? s.bias_max_m : bias_m);
   }
   void AdaptNoise(Scalar normalised_innovation2, Scalar dt_s, const FilterSettings& s) {

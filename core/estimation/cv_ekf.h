@@ -63,15 +63,21 @@ class CvEkf {
   }
 
   // Joseph-form scalar update. REQUIRES: innovation_variance == InnovationVariance(h, r_var) > 0.
-  // With update_covariance false only the state moves (used when the geometry cannot observe the
-  // position: the covariance must not shrink).
+  // With update_covariance false only the state moves. With `gain_projector` (a projector on the
+  // axes) the gain of the position and of the velocity is projected by it: the update then moves
+  // nothing along the directions it removes (used when the geometry cannot observe them); the
+  // Joseph form keeps the covariance right for that sub-optimal gain.
   void FuseScalar(const AxisVector& h, Scalar innovation, Scalar r_var, Scalar innovation_variance,
-                  bool update_covariance = true) {
+                  bool update_covariance = true, const AxisMatrix* gain_projector = nullptr) {
     const StateVector b = P_.template leftCols<kAxes>() * h;  // P H^T
-    const StateVector K = b / innovation_variance;
+    StateVector K = b / innovation_variance;
+    if (gain_projector != nullptr) {
+      K.template head<kAxes>() = *gain_projector * K.template head<kAxes>();
+      K.template tail<kAxes>() = *gain_projector * K.template tail<kAxes>();
+    }
     x_ += K * innovation;
     if (!update_covariance) return;
-    // (I - K H) P = P - K (H P) = P - K b^T  (P symmetric)
+    // (I - K H) P = P - K (H P) = P - K b^T  (P symmetric; any gain K)
     StateMatrix M = P_;
     M.noalias() -= K * b.transpose();
     // ((I - K H) P) (I - K H)^T = M - (M H^T) K^T

@@ -78,8 +78,8 @@ struct FilterSettings {
   // post-fit residuals of an over-determined track with this time constant (seconds; 0 disables),
   // pulled back to 0 with bias_prior_s (seconds, > bias_learn_s) and kept in [bias_min_m, bias_max_m]
   // (a long bias may be large, a short one cannot).
-  Scalar bias_learn_s = Scalar(30.0);
-  Scalar bias_prior_s = Scalar(300.0);
+  Scalar bias_learn_s = Scalar(10.0);
+  Scalar bias_prior_s = Scalar(120.0);
   Scalar bias_min_m = Scalar(-0.3);
   Scalar bias_max_m = Scalar(1.5);
   // Adaptive measurement noise: per anchor, the mean squared normalised innovation over this time

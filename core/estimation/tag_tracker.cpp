@@ -16,6 +16,10 @@ constexpr Scalar kNoSigmaLimit = Scalar(1e30);
 constexpr int64_t kNoRejectionRun = std::numeric_limits<int64_t>::min();
 // While still, the velocity decays within this time constant (seconds): the hold model.
 constexpr Scalar kStillVelocityDecayS = Scalar(0.2);
+// Per-anchor biases are learnt only while the mean squared normalised innovation is below this.
+constexpr Scalar kBiasLearnMaxNis = Scalar(1.5);
+// ... and one range counts for at most this long (seconds) in the learning.
+constexpr Scalar kBiasLearnMaxStepS = Scalar(0.1);
 
 Scalar Seconds(int64_t dt_ns) { return static_cast<Scalar>(static_cast<double>(dt_ns) * 1e-9); }
 int64_t Nanoseconds(Scalar s) { return static_cast<int64_t>(static_cast<double>(s) * 1e9); }
@@ -197,6 +201,29 @@ Scalar TagTracker::PositionSigma() const {
   return fixed_height() ? f2_.PositionSigma() : f3_.PositionSigma();
 }
 
+// Projector onto the directions observed by the anchors heard within 2 * init_window_s before t_ns,
+// at the current estimate.
+template <int D>
+typename TrackFilter<D>::Mat TagTracker::ObservedDirections(const TrackFilter<D>& f, int64_t t_ns) const {
+  typename TrackFilter<D>::Vec g[kMaxAnchors];
+  int n = 0;
+  const int64_t window_ns = Nanoseconds(2 * settings_.init_window_s);
+  const Vector3 p = f.SitePosition();
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    if (!e.valid || t_ns - e.t_ns > window_ns) continue;
+    const RangePrediction pred = PredictRange(p, anchors_->at(i).position);
+    if (!pred.jacobian_valid) continue;
+    g[n] = pred.gradient.template head<D>();
+    const Scalar norm = g[n].norm();
+    if (norm > Scalar(1e-3)) {
+      g[n] /= norm;
+      ++n;
+    }
+  }
+  return TrackFilter<D>::ObservedProjector(g, n);
+}
+
 // Motion model by state over [t0, t1]: constant velocity while moving (damped along unobserved
 // directions when under-determined and `damp`), the hold model while still, decaying velocity while
 // coasting (switching at the coast start inside the step).
@@ -220,24 +247,7 @@ void TagTracker::Predict(TrackFilter<D>& f, int64_t t0, int64_t t1, bool damp) c
     f.PredictDecaying(Seconds(t1 - t_switch), settings_.accel_noise_mps2, settings_.coast_velocity_decay_s);
   }
   if (under && damp) {
-    // Gradients of the anchors heard recently, at the current estimate.
-    typename TrackFilter<D>::Vec g[kMaxAnchors];
-    int n = 0;
-    const int64_t window_ns = Nanoseconds(2 * settings_.init_window_s);
-    const Vector3 p = f.SitePosition();
-    for (uint16_t i = 0; i < anchors_->size(); ++i) {
-      const AcquisitionBuffer::Entry& e = buffer_.at(i);
-      if (!e.valid || t1 - e.t_ns > window_ns) continue;
-      const RangePrediction pred = PredictRange(p, anchors_->at(i).position);
-      if (!pred.jacobian_valid) continue;
-      g[n] = pred.gradient.template head<D>();
-      const Scalar norm = g[n].norm();
-      if (norm > Scalar(1e-3)) {
-        g[n] /= norm;
-        ++n;
-      }
-    }
-    const typename TrackFilter<D>::Mat observed = TrackFilter<D>::ObservedProjector(g, n);
+    const typename TrackFilter<D>::Mat observed = ObservedDirections<D>(f, t1);
     f.DampUnobservedVelocity(observed, std::exp(-dt / settings_.unobserved_velocity_decay_s));
     // The tag may have gone on at the speed it had when the anchors were lost (at least half the
     // initial velocity sigma): a ballistic floor, capped at lost_max_sigma_m.
@@ -323,23 +333,6 @@ bool TagTracker::TryAcquire(int64_t t_ns, Scalar max_sigma_m, TrackerTransition 
   return true;
 }
 
-void TagTracker::LearnBias(uint16_t anchor_index, Scalar step_m, Scalar dt_s) {
-  // Zero-sum: the mean step comes off every heard anchor (see anchor_error_model.h).
-  const int64_t window_ns = Nanoseconds(2 * settings_.init_window_s);
-  size_t n = 0;
-  for (uint16_t i = 0; i < anchors_->size(); ++i) {
-    const AcquisitionBuffer::Entry& e = buffer_.at(i);
-    n += e.valid && t_ns_ - e.t_ns <= window_ns;
-  }
-  if (n < 2) return;
-  const Scalar mean = step_m / Scalar(n);
-  for (uint16_t i = 0; i < anchors_->size(); ++i) {
-    const AcquisitionBuffer::Entry& e = buffer_.at(i);
-    if (!e.valid || t_ns_ - e.t_ns > window_ns) continue;
-    errors_[i].LearnBias((i == anchor_index ? step_m : Scalar(0)) - mean, i == anchor_index ? dt_s : Scalar(0), settings_);
-  }
-}
-
 template <int D>
 void TagTracker::OnPersistentRejection(uint16_t anchor_index, int64_t t_ns) {
   int64_t& since = rejected_since_ns_[anchor_index];
@@ -380,7 +373,18 @@ bool TagTracker::ReacquireIfInconsistent(int64_t t_ns) {
 template <int D>
 void TagTracker::OnMotionChange() {
   TrackFilter<D>& f = filter<D>();
-  if (still_.still) return;
+  if (still_.still) {
+    // Stopped while under-determined: the unobserved-variance floor stops growing ballistically
+    // (the hold diffusion goes on).
+    if (mode_ == TrackerMode::kUnderDetermined) {
+      const Scalar since = Seconds(t_ns_ - under_since_ns_);
+      const Scalar spread = under_speed_mps_ * since;
+      under_sigma_m_ = std::sqrt(under_sigma_m_ * under_sigma_m_ + spread * spread);
+      under_since_ns_ = t_ns_;
+      under_speed_mps_ = 0;
+    }
+    return;
+  }
   // Motion starts: the hold model has made the velocity (and position) confident; open them up.
   f.WidenVelocity(settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps);
   f.AddPositionVariance(settings_.range_sigma_m * settings_.range_sigma_m);
@@ -423,13 +427,23 @@ void TagTracker::FuseRange(const Anchor& anchor, bool enough_anchors, size_t hea
       rv = s - terms.predicted_variance_m2;
       ++counters_.downweighted;
     }
-    f.Fuse(terms, st->innovation_m, rv, s);
+    if (mode_ == TrackerMode::kUnderDetermined) {
+      const typename TrackFilter<D>::Mat observed = ObservedDirections<D>(f, st->t_ns);
+      f.Fuse(terms, st->innovation_m, rv, s, &observed);
+    } else {
+      f.Fuse(terms, st->innovation_m, rv, s);
+    }
     if (mode_ == TrackerMode::kTracking) {
       err.AdaptNoise(r * r, dt_anchor, settings_);
-      if (heard > AnchorsNeeded() && st->weight == 1) {
+      // Biases are learnt only while the tag moves and the track fits its ranges: at one place a
+      // residual cannot tell an anchor's bias from the geometry, only many places can (a still tag
+      // would absorb its local residual), and while the track catches up after a jump the
+      // residuals are its own error.
+      if (heard > AnchorsNeeded() && st->weight == 1 && !still_.still && still_.nis < kBiasLearnMaxNis) {
         // Post-fit residual of the corrected range: what the position cannot explain.
         const Scalar post = st->observation_m - (f.SitePosition() - anchor.position).norm();
-        LearnBias(st->anchor_index, AnchorErrorModel::BiasStep(post, dt_anchor, settings_), dt_anchor);
+        // An anchor heard again after a gap learns at its usual pace, not in one step.
+        err.LearnBias(post, dt_anchor < kBiasLearnMaxStepS ? dt_anchor : kBiasLearnMaxStepS, settings_);
       }
     }
   }
@@ -451,11 +465,7 @@ void TagTracker::FuseRange(const Anchor& anchor, bool enough_anchors, size_t hea
       heights_.Observe(st->t_ns, f.SitePosition().z(), Nanoseconds(2 * settings_.init_window_s));
     }
   }
-  // Stillness is only learnt while the position is observable; an under-determined track keeps
-  // what it knew and leaves "still" when the innovations say it moves.
-  if ((mode_ == TrackerMode::kTracking || still_.still) && still_.Evaluate(st->t_ns, settings_)) {
-    OnMotionChange<D>();
-  }
+  if (still_.Evaluate(st->t_ns, settings_)) OnMotionChange<D>();
   if (gate_.RecoveryDue(st->t_ns, settings_.gate_recovery_s)) {
     DropFix(TrackerTransition::kGateRecovery);
     TryAcquire<D>(st->t_ns, kNoSigmaLimit, TrackerTransition::kAcquired);

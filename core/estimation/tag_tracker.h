@@ -182,6 +182,7 @@ class TagTracker {
   template <int D> const TrackFilter<D>& filter() const;
   template <int D> void AdvanceIn(int64_t t_ns);
   template <int D> void Predict(TrackFilter<D>& f, int64_t t0, int64_t t1, bool damp) const;
+  template <int D> typename TrackFilter<D>::Mat ObservedDirections(const TrackFilter<D>& f, int64_t t_ns) const;
   template <int D> void UpdateIn(const Anchor& anchor, const RangeObservation& obs, MeasurementStatus* st);
   // `interval_s`: since this anchor's previous range; `share_s`: the time this range stands for in
   // the still statistics.
@@ -194,7 +195,6 @@ class TagTracker {
   template <int D> void OnPersistentRejection(uint16_t anchor_index, int64_t t_ns);
   template <int D> void OnMotionChange();
   void StartTrack(int64_t t_ns);
-  void LearnBias(uint16_t anchor_index, Scalar step_m, Scalar dt_s);
   void DropFix(TrackerTransition t);
   void ClearRejectionRuns();
   size_t AnchorsHeard(int64_t t_ns) const;  // distinct anchors buffered within 2 * init_window_s

@@ -71,8 +71,11 @@ class TrackFilter {
   }
 
   // Scalar update. REQUIRES: t.jacobian_valid, innovation_variance == t.predicted_variance_m2 + r_var.
-  void Fuse(const RangeTerms& t, Scalar innovation, Scalar r_var, Scalar innovation_variance) {
-    ekf_.FuseScalar(t.gradient, innovation, r_var, innovation_variance);
+  // `observed` (optional): the update moves the state only within these directions
+  // (ObservedProjector), so an under-determined track does not slide along its constraint.
+  void Fuse(const RangeTerms& t, Scalar innovation, Scalar r_var, Scalar innovation_variance,
+            const Mat* observed = nullptr) {
+    ekf_.FuseScalar(t.gradient, innovation, r_var, innovation_variance, true, observed);
   }
 
   // Motion models. Each predicts by dt_s >= 0.
