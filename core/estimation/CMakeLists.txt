@@ -28,6 +28,7 @@ uwb_core_test(core_estimation_tracker_test
   synthetic_scenario_testutil.cpp
   tag_tracker_consistency_test.cpp
   tag_tracker_scenario_test.cpp
+  tag_tracker_state_test.cpp
   tag_tracker_test.cpp
 )
 

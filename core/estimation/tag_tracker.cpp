@@ -102,6 +102,16 @@ Status TagTracker::SetBounds(const SiteBounds& bounds) {
   const Status s = bounds.Validate();
   if (!s.ok()) return s;
   bounds_ = bounds;
+  // No position doubt exceeds the floor's extent (a sigma of half its diagonal covers it).
+  bounds_cap_m2_ = kNoSigmaLimit;
+  if (bounds_.has_floor()) {
+    Vector2 lo = bounds_.vertices[0], hi = bounds_.vertices[0];
+    for (size_t i = 1; i < bounds_.vertex_count; ++i) {
+      lo = lo.cwiseMin(bounds_.vertices[i]);
+      hi = hi.cwiseMax(bounds_.vertices[i]);
+    }
+    bounds_cap_m2_ = (hi - lo).squaredNorm() / 4;
+  }
   if (has_fix() || have_prior_) {
     if (fixed_height()) {
       f2_.KeepInside(bounds_, settings_.bounds_margin_m);
@@ -117,13 +127,13 @@ void TagTracker::Transition(TrackerTransition t, TrackerMode to) {
   if (!TransitionAllowed(mode_, t, to)) {
     status_ = Status(StatusCode::kInternal, "tracker transition not in the table");
   }
-  if (to == TrackerMode::kUnderDetermined && mode_ != TrackerMode::kUnderDetermined) {
-    // The unobserved-variance floor grows from here (see Predict).
-    under_since_ns_ = t_ns_;
-    under_sigma_m_ = PositionSigma() / Scalar(fixed_height() ? 1.41421356 : 1.73205081);
-    const Scalar speed = fixed_height() ? f2_.Speed() : f3_.Speed();
-    const Scalar min_speed = settings_.init_velocity_sigma_mps / 2;
-    under_speed_mps_ = still_.still ? Scalar(0) : (speed > min_speed ? speed : min_speed);
+  if ((to == TrackerMode::kUnderDetermined || to == TrackerMode::kLost) && mode_ != to) {
+    // The variance floor of the unobserved directions grows from here (see Predict, AdvanceIn).
+    if (fixed_height()) {
+      StartDoubt<2>();
+    } else {
+      StartDoubt<3>();
+    }
   }
   mode_ = to;
   last_transition_ = t;
@@ -172,6 +182,7 @@ void TagTracker::Reset() {
 
 void TagTracker::StartTrack(int64_t t_ns) {
   gate_.Start(t_ns);
+  enough_since_ns_ = kNoRejectionRun;
   have_prior_ = false;
   heights_.Clear();
   still_.Clear();
@@ -250,13 +261,8 @@ void TagTracker::Predict(TrackFilter<D>& f, int64_t t0, int64_t t1, bool damp) c
     const typename TrackFilter<D>::Mat observed = ObservedDirections<D>(f, t1);
     f.DampUnobservedVelocity(observed, std::exp(-dt / settings_.unobserved_velocity_decay_s));
     // The tag may have gone on at the speed it had when the anchors were lost (at least half the
-    // initial velocity sigma): a ballistic floor, capped at lost_max_sigma_m.
-    const Scalar since = Seconds(t1 - under_since_ns_);
-    const Scalar spread = under_speed_mps_ * since;
-    Scalar floor = under_sigma_m_ * under_sigma_m_ + spread * spread;
-    const Scalar cap = settings_.lost_max_sigma_m * settings_.lost_max_sigma_m;
-    floor = floor < cap ? floor : cap;
-    f.FloorUnobservedPositionVariance(observed, floor);
+    // initial velocity sigma): a ballistic floor, capped by the size of the site bounds if any.
+    f.FloorUnobservedPositionVariance(observed, DoubtVariance(t1, 0));
   }
 }
 
@@ -286,18 +292,19 @@ void TagTracker::AdvanceIn(int64_t t_ns) {
     if (t_ns > timeout_at) {
       const int64_t at = timeout_at > t ? timeout_at : t;
       Predict<D>(f, t, at, true);
-      t = at;
+      t_ns_ = at;
       Transition(TrackerTransition::kTimedOut, TrackerMode::kLost);
+      have_lost_range_ = false;
       f.ZeroVelocity(settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps);
       have_prior_ = true;
       still_.Clear();
     } else {
       Predict<D>(f, t, t_ns, true);
-      t = t_ns;
     }
-    if (mode_ == TrackerMode::kLost) f.AddPositionVariance(settings_.lost_diffusion_m2ps * Seconds(t_ns - t));
-  } else if (mode_ == TrackerMode::kLost) {
-    f.AddPositionVariance(settings_.lost_diffusion_m2ps * Seconds(t_ns - t0));
+  }
+  if (mode_ == TrackerMode::kLost) {
+    // The held prior: the tag may have walked on at its last speed (a still tag only diffuses).
+    f.FloorUnobservedPositionVariance(TrackFilter<D>::Mat::Zero(), DoubtVariance(t_ns, settings_.lost_diffusion_m2ps));
   }
   if (mode_ == TrackerMode::kLost && f.PositionSigma() > settings_.lost_max_sigma_m) {
     Transition(TrackerTransition::kPriorForgotten, TrackerMode::kAcquiring);
@@ -371,17 +378,34 @@ bool TagTracker::ReacquireIfInconsistent(int64_t t_ns) {
 }
 
 template <int D>
+void TagTracker::StartDoubt() {
+  const TrackFilter<D>& f = filter<D>();
+  doubt_since_ns_ = t_ns_;
+  doubt_sigma_m_ = f.PositionSigma() / std::sqrt(Scalar(D));
+  const Scalar min_speed = settings_.init_velocity_sigma_mps / 2;
+  doubt_speed_mps_ = still_.still ? Scalar(0) : (f.Speed() > min_speed ? f.Speed() : min_speed);
+}
+
+// sigma0^2 + (speed t)^2 + diffusion t since the doubt started, capped by the bounds' size.
+Scalar TagTracker::DoubtVariance(int64_t t_ns, Scalar diffusion_m2ps) const {
+  const Scalar since = Seconds(t_ns - doubt_since_ns_);
+  const Scalar spread = doubt_speed_mps_ * since;
+  const Scalar v = doubt_sigma_m_ * doubt_sigma_m_ + spread * spread + diffusion_m2ps * since;
+  return v < bounds_cap_m2_ ? v : bounds_cap_m2_;
+}
+
+template <int D>
 void TagTracker::OnMotionChange() {
   TrackFilter<D>& f = filter<D>();
   if (still_.still) {
     // Stopped while under-determined: the unobserved-variance floor stops growing ballistically
     // (the hold diffusion goes on).
     if (mode_ == TrackerMode::kUnderDetermined) {
-      const Scalar since = Seconds(t_ns_ - under_since_ns_);
-      const Scalar spread = under_speed_mps_ * since;
-      under_sigma_m_ = std::sqrt(under_sigma_m_ * under_sigma_m_ + spread * spread);
-      under_since_ns_ = t_ns_;
-      under_speed_mps_ = 0;
+      const Scalar since = Seconds(t_ns_ - doubt_since_ns_);
+      const Scalar spread = doubt_speed_mps_ * since;
+      doubt_sigma_m_ = std::sqrt(doubt_sigma_m_ * doubt_sigma_m_ + spread * spread);
+      doubt_since_ns_ = t_ns_;
+      doubt_speed_mps_ = 0;
     }
     return;
   }
@@ -513,7 +537,16 @@ void TagTracker::UpdateIn(const Anchor& anchor, const RangeObservation& obs, Mea
       TryAcquire<D>(obs.t_ns, kNoSigmaLimit, TrackerTransition::kAcquired);
       return;
     case TrackerMode::kLost:
+      // A fresh fix first: the ranges of init_window_s after the first one are only buffered.
       if (TryAcquire<D>(obs.t_ns, kNoSigmaLimit, TrackerTransition::kReacquiredFromLost)) {
+        st->result = MeasurementResult::kBuffered;
+        return;
+      }
+      if (!have_lost_range_) {
+        have_lost_range_ = true;
+        lost_first_range_ns_ = obs.t_ns;
+      }
+      if (Seconds(obs.t_ns - lost_first_range_ns_) < settings_.init_window_s) {
         st->result = MeasurementResult::kBuffered;
         return;
       }
@@ -526,10 +559,23 @@ void TagTracker::UpdateIn(const Anchor& anchor, const RangeObservation& obs, Mea
     case TrackerMode::kUnderDetermined:
     case TrackerMode::kCoasting: {
       const Scalar sigma = PositionSigma();
-      if (sigma > settings_.reacquire_sigma_m &&
-          TryAcquire<D>(obs.t_ns, sigma, TrackerTransition::kReacquired)) {
-        st->result = MeasurementResult::kBuffered;  // used by the re-initialisation
-        return;
+      if (!enough) {
+        enough_since_ns_ = kNoRejectionRun;
+      } else if (enough_since_ns_ == kNoRejectionRun) {
+        enough_since_ns_ = obs.t_ns;
+      }
+      if (sigma > settings_.reacquire_sigma_m && enough) {
+        if (TryAcquire<D>(obs.t_ns, sigma, TrackerTransition::kReacquired)) {
+          st->result = MeasurementResult::kBuffered;  // used by the re-initialisation
+          return;
+        }
+        // Anchors come back one at a time: the first two would collapse a wide prior (perhaps
+        // onto the mirror solution) before a fix is possible, so an uncertain track only
+        // buffers for init_window_s after the geometry became sufficient.
+        if (Seconds(obs.t_ns - enough_since_ns_) < settings_.init_window_s) {
+          st->result = MeasurementResult::kBuffered;
+          return;
+        }
       }
       if (mode_ == TrackerMode::kTracking && !enough) {
         Transition(TrackerTransition::kAnchorsLost, TrackerMode::kUnderDetermined);

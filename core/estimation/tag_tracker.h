@@ -25,6 +25,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <limits>
 
 #include "core/common/scalar.h"
 #include "core/common/status.h"
@@ -137,11 +138,13 @@ class TagTracker {
 
   // Process one range. Never allocates. Time first passes (AdvanceTo). Then, by state:
   //  - acquiring / lost: the range is buffered (kBuffered) and an initial fix tried
-  //    (AcquireInBounds); a lost track with no fix resumes from its held prior (kResumedFromPrior)
-  //    and fuses the range;
+  //    (AcquireInBounds); a lost track that found no fix within init_window_s of its first new
+  //    range resumes from its held prior (kResumedFromPrior) and fuses the range;
   //  - tracking / under-determined / coasting: an uncertain track (position sigma above
   //    reacquire_sigma_m) is re-initialised from a more certain fix if one is available (the range is
-  //    then kBuffered); otherwise the range is fused robustly (see the class comment), the state
+  //    then kBuffered), and for init_window_s after enough anchors are heard again its ranges are only
+  //    buffered for that fix (anchors come back one at a time; the first ones would collapse the
+  //    wide prior, perhaps onto the mirror solution); otherwise the range is fused robustly (see the class comment), the state
   //    follows the number of anchors heard within 2 * init_window_s, and a run of gate rejections
   //    triggers recovery (kGateRecovery) or, for one anchor rejected for
   //    kPersistentRejectionWindows * gate_recovery_s while others fuse, a consistency check that
@@ -194,6 +197,9 @@ class TagTracker {
   template <int D> bool ReacquireIfInconsistent(int64_t t_ns);
   template <int D> void OnPersistentRejection(uint16_t anchor_index, int64_t t_ns);
   template <int D> void OnMotionChange();
+  // Starts the ballistic variance floor (kUnderDetermined, kLost) from the current state.
+  template <int D> void StartDoubt();
+  Scalar DoubtVariance(int64_t t_ns, Scalar diffusion_m2ps) const;
   void StartTrack(int64_t t_ns);
   void DropFix(TrackerTransition t);
   void ClearRejectionRuns();
@@ -206,6 +212,7 @@ class TagTracker {
   FilterSettings settings_;
   Status status_;
   SiteBounds bounds_;
+  Scalar bounds_cap_m2_ = Scalar(1e30);  // largest variance the unobserved-variance floor reaches
   TrackerCounters counters_;
 
   TrackerMode mode_ = TrackerMode::kAcquiring;
@@ -218,11 +225,16 @@ class TagTracker {
   int64_t t_ns_ = 0;        // filter time: latest processed measurement
   bool have_time_ = false;  // t_ns_ is meaningful
   bool have_prior_ = false;  // kLost: the filter holds the last position as a prior
+  // Since when enough anchors are heard (the minimum int64_t: not now).
+  int64_t enough_since_ns_ = std::numeric_limits<int64_t>::min();
+  bool have_lost_range_ = false;   // kLost: a range arrived since the track was lost, at:
+  int64_t lost_first_range_ns_ = 0;
   bool reacquired_ = false;  // set by Reset()/recovery/re-initialisation, cleared by the next fusion
-  // Entry into kUnderDetermined: time, per-axis position sigma and the speed the floor assumes.
-  int64_t under_since_ns_ = 0;
-  Scalar under_sigma_m_ = 0;
-  Scalar under_speed_mps_ = 0;
+  // Entry into kUnderDetermined or kLost: time, per-axis position sigma and the speed the
+  // variance floor of the directions nothing observes assumes (see Predict and AdvanceIn).
+  int64_t doubt_since_ns_ = 0;
+  Scalar doubt_sigma_m_ = 0;
+  Scalar doubt_speed_mps_ = 0;
   HeightRange heights_;      // heights the track had while observable since the last fix (3-D)
   std::array<AnchorErrorModel, kMaxAnchors> errors_{};
   // Per anchor: start of its current run of consecutive gate rejections, or kNoRejectionRun.

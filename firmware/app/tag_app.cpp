@@ -50,6 +50,8 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
   }
   // Ignored: ConfigFromPush ran the same FilterSettings::Validate, the only way Configure fails.
   tracker_.Configure(config.filter).IgnoreError();
+  // Ignored: ConfigFromPush ran SiteBounds::Validate, the only way SetBounds fails.
+  tracker_.SetBounds(config.bounds).IgnoreError();
   SelectAnchors();
 }
 
