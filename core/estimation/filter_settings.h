@@ -103,7 +103,9 @@ struct FilterSettings {
   Scalar unobserved_velocity_decay_s = Scalar(0.5);
   Scalar hold_diffusion_m2ps = Scalar(0.01);
   // Lost (no range fused for track_timeout_s): the last position is held as a prior whose variance
-  // grows by lost_diffusion_m2ps (m^2/s); it is forgotten once its sigma exceeds lost_max_sigma_m.
+  // grows by lost_diffusion_m2ps (m^2/s) (and at the last speed, if moving); it is forgotten once its
+  // sigma exceeds lost_max_sigma_m. An under-determined or coasting track whose position sigma
+  // exceeds lost_max_sigma_m is dropped the same way (no fix is reported; the tracker re-acquires).
   Scalar lost_diffusion_m2ps = Scalar(0.05);
   Scalar lost_max_sigma_m = Scalar(3.0);
   // Site bounds (TagTracker::SetBounds): fixes farther outside than this (metres) are refused and a

@@ -64,6 +64,7 @@ const char* TrackerTransitionName(TrackerTransition t) {
     case TrackerTransition::kPriorForgotten: return "prior_forgotten";
     case TrackerTransition::kReacquired: return "reacquired";
     case TrackerTransition::kGateRecovery: return "gate_recovery";
+    case TrackerTransition::kTooUncertain: return "too_uncertain";
     case TrackerTransition::kReset: return "reset";
   }
   return "unknown";
@@ -301,6 +302,10 @@ void TagTracker::AdvanceIn(int64_t t_ns) {
     } else {
       Predict<D>(f, t, t_ns, true);
     }
+  }
+  if ((mode_ == TrackerMode::kUnderDetermined || mode_ == TrackerMode::kCoasting) &&
+      f.PositionSigma() > settings_.lost_max_sigma_m) {
+    DropFix(TrackerTransition::kTooUncertain);
   }
   if (mode_ == TrackerMode::kLost) {
     // The held prior: the tag may have walked on at its last speed (a still tag only diffuses).

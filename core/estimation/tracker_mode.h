@@ -10,6 +10,8 @@
 //   kCoasting        no range fused for coast_flag_s: prediction only, velocity decaying.
 //   kLost            no range fused for track_timeout_s: no fix is reported; the last position is
 //                    kept as a prior whose variance grows, for the next ranges to resume from.
+// A track whose position sigma grows beyond lost_max_sigma_m (under-determined or coasting) is
+// dropped: a fix that says nothing is not reported.
 //
 // Every change of state goes through TagTracker::Transition() with one TrackerTransition, and only
 // the (from, to) pairs of kTrackerTransitions are allowed (a debug check and the tests enforce it).
@@ -49,9 +51,11 @@ enum class TrackerTransition : uint8_t {
                         //   fix (uncertain track, or a track inconsistent with every anchor)
   kGateRecovery,        // Tracking / UnderDetermined / Coasting -> Acquiring: most ranges of a
                         //   gate_recovery_s window rejected
+  kTooUncertain,        // UnderDetermined / Coasting -> Acquiring: the position sigma exceeded
+                        //   lost_max_sigma_m (a fix that says nothing is not reported)
   kReset,               // any -> Acquiring: Reset() or a mode change
 };
-inline constexpr size_t kTrackerTransitions = 13;
+inline constexpr size_t kTrackerTransitions = 14;
 
 struct TrackerTransitionRule {
   TrackerMode from;
@@ -80,6 +84,8 @@ inline constexpr TrackerTransitionRule kTrackerTransitionTable[] = {
     {TrackerMode::kTracking, TrackerTransition::kGateRecovery, TrackerMode::kAcquiring},
     {TrackerMode::kUnderDetermined, TrackerTransition::kGateRecovery, TrackerMode::kAcquiring},
     {TrackerMode::kCoasting, TrackerTransition::kGateRecovery, TrackerMode::kAcquiring},
+    {TrackerMode::kUnderDetermined, TrackerTransition::kTooUncertain, TrackerMode::kAcquiring},
+    {TrackerMode::kCoasting, TrackerTransition::kTooUncertain, TrackerMode::kAcquiring},
 };
 
 inline constexpr bool TransitionAllowed(TrackerMode from, TrackerTransition t, TrackerMode to) {
