@@ -35,10 +35,20 @@ bool ServerEstimator::SetFilterSettings(const FilterSettings& settings) {
   return true;
 }
 
+Status ServerEstimator::SetBounds(const SiteBounds& bounds) {
+  if (const Status st = bounds.Validate(); !st.ok()) return st;
+  bounds_ = bounds;
+  // Ignored: SetBounds fails only for bounds that fail Validate(), checked above.
+  for (auto& [tag, s] : tags_) s->tracker.SetBounds(bounds_).IgnoreError();
+  return Status();
+}
+
 ServerEstimator::TagState& ServerEstimator::Get(uint64_t tag) {
   auto it = tags_.find(tag);
   if (it == tags_.end()) {
     it = tags_.emplace(tag, std::make_unique<TagState>(&table_, settings_, cross_options_)).first;
+    // Ignored: bounds_ passed Validate() in SetBounds (or is the default, empty).
+    it->second->tracker.SetBounds(bounds_).IgnoreError();
   }
   return *it->second;
 }

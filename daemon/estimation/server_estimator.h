@@ -1,5 +1,6 @@
-// ServerEstimator: the gateway's own estimate of every tag (one core TagTracker per tag) and the
-// cross-check of each tag's PositionReport against it.
+// ServerEstimator: the gateway's own estimate of every tag (one WindowTracker per tag: the
+// sliding-window robust estimator, daemon/estimation/window/window_estimator.h; the tag itself keeps
+// its EKF) and the cross-check of each tag's PositionReport against it.
 //
 // Anchor mapping (docs/architecture.md, "Anchor ids"): a RangeMeasurement's anchor_id is the UWB
 // short address of the anchor board (the tag learned it from ConfigPush.anchors[].id). The anchor
@@ -9,10 +10,14 @@
 //
 // Time: trackers run on the tag's board clock (RangeReport.board_timestamp_ns); a PositionReport
 // carries the same clock, so the comparison predicts the server track to the report's own time
-// (TagTracker::PredictTo). Output times (PositionUpdate::t_ns) are the gateway's receive time.
-// Memory: one TagState per tag (sizeof reported by tag_state_bytes(); well under 4 KiB) in a
-// std::unordered_map; the anchor table is shared. Survey changes rebuild the table and reset every
-// track (each re-acquires from multilateration within init_window_s).
+// (WindowTracker::PredictTo, from the head of the window). Output times (PositionUpdate::t_ns) are
+// the gateway's receive time.
+// Settings: FilterSettings (the same struct the tags get) drive both estimators; the window's own
+// tunables (WindowSettings) keep their defaults. Site bounds (SetBounds) apply to every track.
+// Memory: one TagState per tag (sizeof reported by tag_state_bytes(); at most 16 KiB + the
+// cross-check) in a std::unordered_map; the anchor table is shared; solver scratch is per thread.
+// Survey changes rebuild the table and reset every track (each re-acquires from multilateration
+// within init_window_s).
 // Thread-safety: none; the gateway thread owns it.
 #pragma once
 
@@ -27,6 +32,8 @@
 #include "core/estimation/anchor_table.h"
 #include "core/estimation/filter_settings.h"
 #include "core/estimation/tag_tracker.h"
+#include "core/geometry/site_bounds.h"
+#include "daemon/estimation/window/window_estimator.h"
 #include "daemon/estimation/cross_check.h"
 #include "daemon/hub/position_update.h"
 
@@ -61,6 +68,9 @@ class ServerEstimator {
   size_t SetAnchors(std::span<const EstimatorAnchor> anchors);
   // New filter settings for every track (invalid settings are refused and the old ones kept).
   bool SetFilterSettings(const FilterSettings& settings);
+  // Site bounds for every track (fixes outside are refused, estimates pulled back, the 2-D
+  // two-anchor mirror resolved). An invalid SiteBounds is refused with its status; the old kept.
+  Status SetBounds(const SiteBounds& bounds);
   size_t anchor_count() const { return anchors_.size(); }
 
   // The ranges of one RangeReport of `tag` taken at board time `board_t_ns`, received at
@@ -84,7 +94,7 @@ class ServerEstimator {
   struct TagState {
     TagState(const AnchorTable* table, const FilterSettings& s, const CrossCheckOptions& c)
         : tracker(table, s), cross(c) {}
-    TagTracker tracker;
+    WindowTracker tracker;
     CrossCheck cross;
     bool have_report = false;
     TagReport last_report;
@@ -94,6 +104,7 @@ class ServerEstimator {
   void Fill(uint64_t tag, const TagState& s, int64_t rx_ns, PositionUpdate* u) const;
 
   FilterSettings settings_;
+  SiteBounds bounds_;
   CrossCheckOptions cross_options_;
   AnchorTable table_;
   std::vector<EstimatorAnchor> anchors_;  // by table index

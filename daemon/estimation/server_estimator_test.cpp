@@ -87,8 +87,56 @@ TEST(ServerEstimator, UnknownAnchorIsCountedAndIgnored) {
   EXPECT_EQ(u.measurement_count, 1);
 }
 
-TEST(ServerEstimator, PerTagStateFitsFourKiB) {
-  EXPECT_LE(ServerEstimator::tag_state_bytes(), 4096u);
+TEST(ServerEstimator, PerTagStateFitsSixteenKiB) {
+  // The window estimator's fixed state (kWindowBytesLimit) plus the cross-check and last report.
+  EXPECT_LE(ServerEstimator::tag_state_bytes(), kWindowBytesLimit + 1024);
+}
+
+// The server estimate is robust without diagnostics: one anchor reading 1.5 m long (NLOS, power
+// gap unknown) barely moves it.
+TEST(ServerEstimator, LongBiasedAnchorWithoutDiagnosticsIsDownWeighted) {
+  ServerEstimator est;
+  est.SetAnchors(PaperRoom());
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.03);
+  const Vector3 truth(3, 4, 1);
+  PositionUpdate u;
+  int64_t t = 0;
+  for (int k = 0; k < 80; ++k) {
+    std::vector<ServerRange> r;
+    for (const auto& a : PaperRoom()) {
+      const double bias = a.short_address == 4 && k > 20 ? 1.5 : 0.0;
+      r.push_back({a.short_address, Scalar((a.position_m - truth).norm() + bias + noise(rng)), Scalar(NAN)});
+    }
+    t += 100'000'000;
+    est.OnRanges(5, t, t, r, &u);
+  }
+  ASSERT_TRUE(u.server.valid);
+  EXPECT_LT((u.server.position_m - truth).norm(), 0.15);
+  int rejected = 0;
+  for (int i = 0; i < u.measurement_count; ++i) {
+    if (u.measurements[size_t(i)].status.result == MeasurementResult::kRejectedGate) ++rejected;
+  }
+  EXPECT_EQ(rejected, 1);
+}
+
+TEST(ServerEstimator, BoundsAreValidatedAndRefuseAFixOutside) {
+  ServerEstimator est;
+  est.SetAnchors(PaperRoom());
+  SiteBounds broken;
+  broken.vertex_count = 2;
+  EXPECT_FALSE(est.SetBounds(broken).ok());
+  // A box that leaves the tag's true position (3, 4) outside: no fix is accepted.
+  ASSERT_TRUE(est.SetBounds(SiteBounds::Box(5, 5, 9, 9)).ok());
+  std::mt19937 rng(5);
+  int64_t t = 0;
+  PositionUpdate u;
+  Feed(&est, 2, Vector3(3, 4, 1), 2, &t, &u, &rng);
+  EXPECT_FALSE(u.server.valid);
+  // Without bounds the same ranges give a fix.
+  ASSERT_TRUE(est.SetBounds(SiteBounds{}).ok());
+  Feed(&est, 3, Vector3(3, 4, 1), 2, &t, &u, &rng);
+  EXPECT_TRUE(u.server.valid);
 }
 
 }  // namespace
