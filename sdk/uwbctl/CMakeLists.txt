@@ -7,7 +7,7 @@ add_library(uwb_replay STATIC
   replay/replay.cpp
 )
 target_include_directories(uwb_replay PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwb_replay PUBLIC uwb_core uwb_csv PRIVATE tomlplusplus::tomlplusplus)
+target_link_libraries(uwb_replay PUBLIC uwb_core uwb_window uwb_csv PRIVATE tomlplusplus::tomlplusplus)
 uwb_warnings(uwb_replay)
 
 uwb_add_test(NAME sdk_replay_test

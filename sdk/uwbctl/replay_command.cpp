@@ -22,6 +22,8 @@ struct ReplayArgs {
   double fixed_height_m = 0;
   bool skip_bad = false;
   bool quiet = false;
+  std::string estimator = "window";
+  bool smooth = false;
   CLI::Option* fixed_height = nullptr;
 };
 
@@ -39,6 +41,19 @@ int RunReplayCommand(const ReplayArgs& args) {
   options.ranges_path = args.ranges;
   options.out_path = args.out;
   options.skip_bad = args.skip_bad;
+  if (args.estimator == "window") {
+    options.estimator = ReplayEstimator::kWindow;
+  } else if (args.estimator == "ekf") {
+    options.estimator = ReplayEstimator::kEkf;
+  } else {
+    std::fprintf(stderr, "uwbctl replay: --estimator must be 'ekf' or 'window', got '%s'\n", args.estimator.c_str());
+    return kExitUsage;
+  }
+  if (args.smooth && options.estimator != ReplayEstimator::kWindow) {
+    std::fprintf(stderr, "uwbctl replay: --smooth needs --estimator window\n");
+    return kExitUsage;
+  }
+  options.smooth = args.smooth;
   if (!args.filter.empty()) {
     std::string error;
     if (!LoadFilterToml(args.filter, &options.filter, &error)) {
@@ -104,13 +119,17 @@ int RunReplayCommand(const ReplayArgs& args) {
 
 void AddReplayCommand(CLI::App& app, int* exit_code) {
   auto args = std::make_shared<ReplayArgs>();
-  CLI::App* cmd = app.add_subcommand("replay", "Run a recorded range log through the tag estimator");
+  CLI::App* cmd = app.add_subcommand("replay", "Run a recorded range log through an estimator (window or the tag's EKF)");
   cmd->add_option("--anchors", args->anchors, "ANCHORS.csv: id,x,y,z[,range_bias_m] (metres)")->required();
   cmd->add_option("--ranges", args->ranges, "RANGES.csv: t_ns,tag,anchor,range_m[,rx_dbm,fp_dbm]")->required();
   cmd->add_option("--out", args->out, "POSITIONS.csv to write (see docs/formats.md)")->required();
   args->fixed_height = cmd->add_option("--fixed-height", args->fixed_height_m,
                                        "Estimate x,y only, with the tag at this height Z (metres)");
   cmd->add_option("--filter", args->filter, "FILE.toml with FilterSettings keys");
+  cmd->add_option("--estimator", args->estimator,
+                  "window (default: the gateway's sliding-window robust estimator) or ekf (the tag's EKF)");
+  cmd->add_flag("--smooth", args->smooth,
+                "Offline: each row smoothed with the window's later ranges (fixed lag = window; --estimator window)");
   cmd->add_flag("--skip-bad", args->skip_bad, "Skip bad rows (count them by reason) instead of stopping");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress or summary on stderr");
   cmd->callback([args, exit_code] { *exit_code = RunReplayCommand(*args); });

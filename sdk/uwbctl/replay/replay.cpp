@@ -32,6 +32,14 @@ const char* BadRowName(BadRow kind) {
   return "unknown";
 }
 
+const char* ReplayEstimatorName(ReplayEstimator e) {
+  switch (e) {
+    case ReplayEstimator::kWindow: return "window";
+    case ReplayEstimator::kEkf: return "ekf";
+  }
+  return "unknown";
+}
+
 namespace {
 
 constexpr std::array<CsvColumn, 6> kRangesSchema = {{{"t_ns", true},
@@ -47,15 +55,52 @@ struct StringHash {
   size_t operator()(std::string_view s) const { return std::hash<std::string_view>()(s); }
 };
 
+// A row held back by the smoother until its node's smoothed state is known.
+struct HeldRow {
+  int64_t t_ns = 0;
+  size_t tag = 0;
+  TrackState causal;
+  EpochQuality quality;
+};
+
 struct TagContext {
-  TagContext(std::string_view tag_id, const AnchorTable* anchors, const FilterSettings& settings)
-      : id(tag_id), tracker(anchors, settings) {}
+  TagContext(std::string_view tag_id, const AnchorTable* anchors, const FilterSettings& settings, bool window_estimator)
+      : id(tag_id), tracker(anchors, settings) {
+    if (window_estimator) window = std::make_unique<WindowTracker>(anchors, settings);
+  }
   std::string id;
-  TagTracker tracker;
+  TagTracker tracker;                      // kEkf
+  std::unique_ptr<WindowTracker> window;  // kWindow
+  std::vector<RangeObservation> pending;   // kWindow: the epoch being collected
+  std::vector<MeasurementStatus> statuses;
+  std::vector<SmoothedNode> smoothed;      // smooth: nodes as they left the window, in time order
   bool has_epoch = false;
   int64_t epoch_t_ns = 0;
   EpochQuality quality;  // of the epoch being collected
+
+  bool has_fix() const { return window ? window->has_fix() : tracker.has_fix(); }
+  TrackState state() const { return window ? window->state() : tracker.state(); }
+  const TrackerCounters& counters() const { return window ? window->counters() : tracker.counters(); }
 };
+
+void CollectSmoothed(void* context, const SmoothedNode& node) {
+  static_cast<TagContext*>(context)->smoothed.push_back(node);
+}
+
+// The smoothed state of `row`: its node (the latest at or before it) extrapolated to its time.
+TrackState SmoothedState(const TagContext& tag, const HeldRow& row) {
+  const auto it = std::upper_bound(tag.smoothed.begin(), tag.smoothed.end(), row.t_ns,
+                                   [](int64_t t, const SmoothedNode& n) { return t < n.t_ns; });
+  TrackState s = row.causal;
+  if (it == tag.smoothed.begin()) return s;
+  const SmoothedNode& n = *(it - 1);
+  const double dt = double(row.t_ns - n.t_ns) * 1e-9;
+  for (int i = 0; i < n.dimensions; ++i) {
+    s.position(i) = Scalar(n.x(i) + n.x(3 + i) * dt);
+    s.velocity(i) = Scalar(n.x(3 + i));
+  }
+  return s;
+}
 
 class Engine {
  public:
@@ -75,6 +120,7 @@ class Engine {
   TagContext* FindOrAddTag(std::string_view id);
   void FinishEpoch(TagContext& tag);
   void WriteHeader();
+  void WriteSmoothed();
 
   const ReplayOptions& options_;
   ReplayResult* result_;
@@ -86,6 +132,8 @@ class Engine {
   std::vector<std::unique_ptr<TagContext>> tags_;
   std::unordered_map<std::string, size_t, StringHash, std::equal_to<>> tag_index_;
   TagContext* last_tag_ = nullptr;
+  bool window_ = false;
+  std::vector<HeldRow> held_;  // smooth: every row, written at the end
 };
 
 bool Engine::BadRowSeen(BadRow kind, const CsvError& error) {
@@ -101,17 +149,38 @@ TagContext* Engine::FindOrAddTag(std::string_view id) {
   if (last_tag_ != nullptr && last_tag_->id == id) return last_tag_;
   auto it = tag_index_.find(id);
   if (it != tag_index_.end()) return last_tag_ = tags_[it->second].get();
-  tags_.push_back(std::make_unique<TagContext>(id, &anchors_.table, settings_));
+  tags_.push_back(std::make_unique<TagContext>(id, &anchors_.table, settings_, window_));
+  if (options_.smooth) tags_.back()->window->SetSmoothSink(&CollectSmoothed, tags_.back().get());
   tag_index_.emplace(std::string(id), tags_.size() - 1);
   return last_tag_ = tags_.back().get();
 }
 
 void Engine::WriteHeader() { WritePositionsHeader(out_); }
 
+void Engine::WriteSmoothed() {
+  for (auto& t : tags_) t->window->FlushSmoothed();
+  std::stable_sort(held_.begin(), held_.end(), [](const HeldRow& a, const HeldRow& b) { return a.t_ns < b.t_ns; });
+  for (const HeldRow& row : held_) {
+    const TagContext& tag = *tags_[row.tag];
+    WritePositionRow(out_, row.t_ns, tag.id, SmoothedState(tag, row), row.quality);
+  }
+  held_.clear();
+}
+
 void Engine::FinishEpoch(TagContext& tag) {
   ++result_->stats.epochs;
-  if (tag.tracker.has_fix()) {
-    WritePositionRow(out_, tag.epoch_t_ns, tag.id, tag.tracker.state(), tag.quality);
+  if (tag.window) {
+    tag.statuses.resize(tag.pending.size());
+    tag.window->UpdateBatch(tag.pending.data(), tag.pending.size(), tag.statuses.data());
+    for (const MeasurementStatus& ms : tag.statuses) tag.quality.Add(ms);
+    tag.pending.clear();
+  }
+  if (tag.has_fix()) {
+    if (options_.smooth) {
+      held_.push_back(HeldRow{tag.epoch_t_ns, tag_index_.find(tag.id)->second, tag.state(), tag.quality});
+    } else {
+      WritePositionRow(out_, tag.epoch_t_ns, tag.id, tag.state(), tag.quality);
+    }
     ++result_->stats.fixes;
   }
   tag.quality = EpochQuality();
@@ -174,9 +243,12 @@ bool Engine::ProcessRow() {
   obs.anchor_index = anchor;
   obs.range_m = Scalar(range_m);
   if (has_rx && has_fp) obs.rx_minus_fp_db = Scalar(rx - fp);
-  const MeasurementStatus ms = tag->tracker.Update(obs);
   ++result_->stats.rows_used;
-
+  if (tag->window) {
+    tag->pending.push_back(obs);  // solved as one batch when the epoch completes
+    return true;
+  }
+  const MeasurementStatus ms = tag->tracker.Update(obs);
   tag->quality.Add(ms);
   return true;
 }
@@ -194,6 +266,11 @@ void Engine::Run() {
   }
   if (const Status st = settings_.Validate(); !st.ok()) {
     Fail(ReplayOutcome::kInputError, std::string("invalid filter settings: ") + st.message());
+    return;
+  }
+  window_ = options_.estimator == ReplayEstimator::kWindow;
+  if (options_.smooth && !window_) {
+    Fail(ReplayOutcome::kInputError, "smoothing needs the window estimator (--estimator window)");
     return;
   }
 
@@ -246,6 +323,7 @@ void Engine::Run() {
     std::stable_sort(open.begin(), open.end(),
                      [](const TagContext* a, const TagContext* b) { return a->epoch_t_ns < b->epoch_t_ns; });
     for (TagContext* t : open) FinishEpoch(*t);
+    if (options_.smooth) WriteSmoothed();
   }
   if (!out_.Close() && result_->outcome == ReplayOutcome::kOk) {
     Fail(ReplayOutcome::kOutputError, out_.error().ToString());
@@ -261,7 +339,7 @@ void Engine::Run() {
 
   stats.tags = tags_.size();
   for (const auto& t : tags_) {
-    const TrackerCounters& c = t->tracker.counters();
+    const TrackerCounters& c = t->counters();
     TrackerCounters& m = stats.measurements;
     m.fused += c.fused;
     m.buffered += c.buffered;

@@ -1,9 +1,16 @@
 // Replay engine of `uwbctl replay`: runs recorded range logs through the tag estimator.
 //
 // Reads ANCHORS.csv (anchors_csv.h) and RANGES.csv (`t_ns,tag,anchor,range_m[,rx_dbm,fp_dbm]`), runs
-// one TagTracker per tag (the same estimator as the tag firmware and the gateway) and writes
-// POSITIONS.csv: one row per tag per processed timestamp ("epoch": the rows of a tag that share
-// t_ns) once the tag has a fix. Formats: docs/formats.md.
+// one estimator per tag and writes POSITIONS.csv: one row per tag per processed timestamp ("epoch":
+// the rows of a tag that share t_ns) once the tag has a fix. Formats: docs/formats.md.
+// Estimators (ReplayEstimator): kWindow, the gateway's sliding-window robust estimator
+// (daemon/estimation/window/window_estimator.h; each epoch is one batch, the row is the head of the
+// window: causal, no lag), or kEkf, the tag firmware's TagTracker, range by range.
+// smooth (kWindow only): the offline smoother. Every epoch's row is taken from the window state of
+// its node when that node leaves the window (or at the end of the log), i.e. after window_s of
+// LATER ranges were fused as well (fixed-lag smoothing with lag = window_s), extrapolated from the
+// node time to the epoch time; the covariance written is the causal one (conservative). Rows are
+// then written in time order over all tags.
 //
 // Bad rows (field count, unparsable value, bad tag id, unknown anchor, absurd range or power, time
 // going backwards for a tag) stop the run with "FILE:LINE: reason" unless skip_bad is set; then they
@@ -25,6 +32,7 @@
 #include <string_view>
 
 #include "core/estimation/tag_tracker.h"
+#include "daemon/estimation/window/window_estimator.h"
 #include "sdk/uwbctl/replay/filter_toml.h"
 #include "sdk/uwbctl/replay/positions_csv.h"  // kPositionsHeader
 
@@ -62,6 +70,13 @@ struct ReplayProgress {
   double elapsed_s = 0;
 };
 
+enum class ReplayEstimator : uint8_t {
+  kWindow = 0,  // sliding-window robust estimator (the gateway's)
+  kEkf,         // the tag's EKF (TagTracker)
+};
+// "window" / "ekf". Never null.
+const char* ReplayEstimatorName(ReplayEstimator e);
+
 struct ReplayOptions {
   std::string anchors_path;
   std::string ranges_path;
@@ -69,6 +84,8 @@ struct ReplayOptions {
   ReplayFilterConfig filter;            // normally defaults, or LoadFilterToml()
   std::optional<double> fixed_height_m;  // set: fixed-height mode at this height (overrides filter)
   bool skip_bad = false;
+  ReplayEstimator estimator = ReplayEstimator::kWindow;
+  bool smooth = false;  // offline smoother (kWindow only; kInputError with kEkf)
   // Called about every progress_interval_s seconds (checked every 64Ki rows); may be empty.
   std::function<void(const ReplayProgress&)> progress;
   double progress_interval_s = 1.0;
