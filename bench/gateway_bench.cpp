@@ -4,6 +4,7 @@
 //   2. latency: kernel receive timestamp of the datagram -> subscriber Pop(), p50/p99/max, at half load
 //   3. memory per tracked tag: sizeof of the per-tag state and RSS growth over 10 000 tracked tags
 //   4. start-up: Gateway::Start() with 10 000 devices in the database
+//   6. the server estimator alone (sliding-window estimator per tag): ranges/s on one core
 //   and after each run of 1./2.: whether the store thread's position history writer kept up
 //   5. the floor: the same flat-out traffic (same boards, sockets, datagrams) into a bare loop that only
 //      receives (recvmmsg batches), opens and parses (bench/bare_ingest_loop.h), and the gateway's
@@ -346,9 +347,49 @@ void MemoryPerTag() {
     est.OnRanges(uint64_t(t), 1000, 1000, ranges, &u);
   }
   const long after = RssKiB();
-  std::printf("memory per tracked tag: sizeof(TagTracker) %zu B, per-tag estimator state %zu B, RSS growth over "
-              "%d tags %.0f B/tag (incl. hash map)\n",
-              sizeof(TagTracker), ServerEstimator::tag_state_bytes(), kTags, double(after - before) * 1024.0 / kTags);
+  std::printf("memory per tracked tag: sizeof(TagTracker) (the tag's EKF) %zu B, sizeof(WindowTracker) %zu B, "
+              "per-tag server estimator state %zu B, RSS growth over %d tags %.0f B/tag (incl. hash map)\n",
+              sizeof(TagTracker), sizeof(WindowTracker), ServerEstimator::tag_state_bytes(), kTags,
+              double(after - before) * 1024.0 / kTags);
+}
+
+// The server estimator alone (the sliding-window estimator per tag, as TagTracking runs it on the
+// gateway's one core thread): 200 tags, each report 5 ranges at 100 reports/s per tag of board time,
+// a slowly walking tag with 3 cm noise. CPU time of this thread -> ranges/s on one core.
+void WindowEstimatorThroughput(double seconds) {
+  ServerEstimator est;
+  std::vector<EstimatorAnchor> anchors;
+  for (int a = 0; a < 5; ++a) anchors.push_back({uint16_t(a + 1), uint64_t(a), kAnchors[a], 0});
+  est.SetAnchors(anchors);
+  PositionUpdate u;
+  std::vector<ServerRange> ranges(5);
+  constexpr int kTags = 200;
+  uint64_t reports = 0;
+  uint32_t noise = 12345;
+  const auto next_noise = [&noise] {
+    noise = noise * 1664525u + 1013904223u;
+    return (double(noise >> 8) / double(1u << 24) - 0.5) * 0.1;  // uniform +-5 cm
+  };
+  const double cpu0 = ThreadCpuS();
+  int64_t board_ns = 1'000'000'000;
+  while (ThreadCpuS() - cpu0 < seconds) {
+    board_ns += 10'000'000;
+    for (int t = 0; t < kTags; ++t) {
+      const double s = double(board_ns) * 1e-9 * 0.5;
+      const Vector3 truth(3 + std::cos(s + t) * 1.5, 4 + std::sin(s + t) * 1.5, 1);
+      for (int a = 0; a < 5; ++a) {
+        ranges[size_t(a)] = {uint16_t(a + 1), Scalar((kAnchors[a] - truth).norm() + next_noise()), Scalar(NAN)};
+      }
+      est.OnRanges(uint64_t(t), board_ns, board_ns, ranges, &u);
+      ++reports;
+    }
+  }
+  const double cpu = ThreadCpuS() - cpu0;
+  std::printf("window estimator: %llu reports (%d tags, 5 ranges each) in %.2f s CPU = %.0f ranges/s on one core "
+              "(%.1f us per report); bytes per tracked tag: %zu (WindowTracker %zu B, limit %zu B)\n",
+              static_cast<unsigned long long>(reports), kTags, cpu, 5.0 * double(reports) / cpu,
+              1e6 * cpu / double(reports), ServerEstimator::tag_state_bytes(), sizeof(WindowTracker),
+              kWindowBytesLimit);
 }
 
 void StartupWith10kDevices() {
@@ -447,6 +488,7 @@ int main(int argc, char** argv) {
   site.gateway->Stop();
   std::filesystem::remove_all(site.dir);
   MemoryPerTag();
+  WindowEstimatorThroughput(seconds);
   StartupWith10kDevices();
   return 0;
 }

@@ -45,9 +45,11 @@ const BenchLog& Log() {
   return log;
 }
 
+// state.range(0): 0 = the tag's EKF (must stay >= 1M rows/s), 1 = the window estimator.
 void BM_ReplayPipeline(benchmark::State& state) {
   const BenchLog& log = Log();
   uwb::ReplayOptions options;
+  options.estimator = state.range(0) == 0 ? uwb::ReplayEstimator::kEkf : uwb::ReplayEstimator::kWindow;
   options.anchors_path = (log.dir / "anchors.csv").string();
   options.ranges_path = (log.dir / "ranges.csv").string();
   options.out_path = (log.dir / "positions.csv").string();
@@ -71,7 +73,7 @@ void BM_ReplayPipeline(benchmark::State& state) {
   state.counters["rows"] = double(log.rows);
   state.counters["fixes"] = double(fixes);
 }
-BENCHMARK(BM_ReplayPipeline)->Unit(benchmark::kMillisecond)->MinTime(3.0);
+BENCHMARK(BM_ReplayPipeline)->ArgName("window")->Arg(0)->Arg(1)->Unit(benchmark::kMillisecond)->MinTime(3.0);
 
 void BM_CsvParseOnly(benchmark::State& state) {
   const BenchLog& log = Log();

@@ -88,8 +88,8 @@ TEST(ServerEstimator, UnknownAnchorIsCountedAndIgnored) {
 }
 
 TEST(ServerEstimator, PerTagStateFitsSixteenKiB) {
-  // The window estimator's fixed state (kWindowBytesLimit) plus the cross-check and last report.
-  EXPECT_LE(ServerEstimator::tag_state_bytes(), kWindowBytesLimit + 1024);
+  // The window estimator, the cross-check and the last report together: at most 16 KiB.
+  EXPECT_LE(ServerEstimator::tag_state_bytes(), kWindowBytesLimit);
 }
 
 // The server estimate is robust without diagnostics: one anchor reading 1.5 m long (NLOS, power

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <string>
 #include <utility>
@@ -158,6 +159,49 @@ TEST(ReplayCliTest, SampleReplaysWithBoundedError) {
   ASSERT_GT(n_before, 0);
   ASSERT_GT(n_late, 0);
   EXPECT_GT(var_late / n_late, 2 * var_before / n_before);
+}
+
+// Both estimators and the offline smoother on the shipped sample: the same CSV format, one row per
+// epoch once there is a fix, bounded errors; the smoother (later ranges too) no worse than causal.
+TEST(ReplayCliTest, EstimatorChoiceAndSmoother) {
+  TempDir dir("estimators");
+  const Truth truth = ReadTruth(kSampleDir + "/truth.csv");
+  ErrorStats stats[3];
+  size_t counts[3] = {};
+  const std::vector<std::vector<std::string>> extra = {{"--estimator", "ekf"}, {"--estimator", "window"},
+                                                       {"--estimator", "window", "--smooth"}};
+  for (size_t i = 0; i < extra.size(); ++i) {
+    const std::string out = dir.File("positions" + std::to_string(i) + ".csv");
+    std::vector<std::string> args = {"replay", "--anchors", kSampleDir + "/anchors.csv", "--ranges",
+                                     kSampleDir + "/ranges.csv", "--out", out};
+    args.insert(args.end(), extra[i].begin(), extra[i].end());
+    const ProcessResult r = RunUwbctl(args, dir.path());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    EXPECT_EQ(FirstLine(out), kHeader);
+    const std::vector<PositionRow> rows = ReadPositions(out);
+    ASSERT_GE(rows.size(), 590u);
+    for (size_t k = 1; k < rows.size(); ++k) ASSERT_GT(rows[k].t_ns, rows[k - 1].t_ns);
+    stats[i] = Errors(rows, truth, kSampleT0, 2, 1e9);
+    counts[i] = rows.size();
+  }
+  std::printf("sample mean 2D: ekf %.3f window %.3f smooth %.3f; max 2D %.3f %.3f %.3f\n", stats[0].mean_2d,
+              stats[1].mean_2d, stats[2].mean_2d, stats[0].max_2d, stats[1].max_2d, stats[2].max_2d);
+  EXPECT_LT(stats[1].mean_2d, 0.12);
+  EXPECT_LT(stats[1].max_2d, 1.0);
+  EXPECT_EQ(counts[1], counts[2]);
+  EXPECT_LE(stats[2].mean_2d, stats[1].mean_2d);
+  // Usage errors name the option.
+  const ProcessResult bad = RunUwbctl({"replay", "--anchors", kSampleDir + "/anchors.csv", "--ranges",
+                                       kSampleDir + "/ranges.csv", "--out", dir.File("x.csv"), "--estimator", "kalman"},
+                                      dir.path());
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--estimator must be 'ekf' or 'window'"), std::string::npos) << bad.err;
+  const ProcessResult ekf_smooth = RunUwbctl({"replay", "--anchors", kSampleDir + "/anchors.csv", "--ranges",
+                                              kSampleDir + "/ranges.csv", "--out", dir.File("y.csv"), "--estimator",
+                                              "ekf", "--smooth"},
+                                             dir.path());
+  EXPECT_NE(ekf_smooth.exit_code, 0);
+  EXPECT_NE(ekf_smooth.err.find("--smooth needs --estimator window"), std::string::npos) << ekf_smooth.err;
 }
 
 TEST(ReplayCliTest, FixedHeightMode) {

@@ -107,6 +107,7 @@ template <int D>
 void WindowEstimator<D>::DropFix() {
   if (sink_ != nullptr) FlushSmoothed();
   has_fix_ = false;
+  have_height_ = false;
   node_count_ = 0;
   range_count_ = 0;
   pending_full_ = false;
@@ -138,10 +139,10 @@ typename WindowEstimator<D>::Block WindowEstimator<D>::ProcessNoise(double dt_s)
 }
 
 template <int D>
-typename WindowEstimator<D>::Motion WindowEstimator<D>::MotionBetween(double dt_s) const {
+typename WindowEstimator<D>::Motion WindowEstimator<D>::MotionBetween(double dt_s, bool damp) const {
   const double a = std::max<double>(settings_.accel_noise_mps2, 1e-3);
   const double dt = std::max(dt_s, 1e-4);
-  const bool coast = dt > settings_.coast_flag_s && settings_.coast_velocity_decay_s > 0;
+  const bool coast = (damp || dt > settings_.coast_flag_s) && settings_.coast_velocity_decay_s > 0;
   const AxisTransition t = coast ? DecayingVelocityTransition(dt, a, settings_.coast_velocity_decay_s)
                                  : ConstantVelocityTransition(dt, a);
   Motion m;
@@ -188,14 +189,28 @@ double WindowEstimator<D>::NodeFactors(int k, int first_range, const State& x, B
     }
   }
   for (int i = 0; i < node.ranges; ++i) cost += RangeFactor(ranges_[size_t(first_range + i)], x, h, b);
-  if (node.hold != 0) {
-    const double sv = node.hold == 2 ? window_.still_velocity_sigma_mps : window_.damp_velocity_sigma_mps;
+  if (node.hold == 2) {
+    const double sv = window_.still_velocity_sigma_mps;
     const double iv = 1.0 / (sv * sv);
     const Pos v = x.template tail<D>();
     cost += 0.5 * iv * v.squaredNorm();
     if (h != nullptr) {
       h->template bottomRightCorner<D, D>().diagonal().array() += iv;
       b->template tail<D>() -= iv * v;
+    }
+  }
+  if constexpr (D == 3) {
+    // Height hold while under-determined: z near the height the track had while observed (the
+    // unobserved direction of a ceiling layout is mostly vertical; without it z, and with it x y
+    // along the range circle, wander).
+    if (node.hold != 0 && have_height_) {
+      const double iz = 1.0 / (double(settings_.range_sigma_m) * double(settings_.range_sigma_m));
+      const double r = x(2) - held_height_m_;
+      cost += 0.5 * iz * r * r;
+      if (h != nullptr) {
+        (*h)(2, 2) += iz;
+        (*b)(2) -= iz * r;
+      }
     }
   }
   if (have_bounds_) {
@@ -235,7 +250,7 @@ template <int D>
 double WindowEstimator<D>::MotionFactor(int k, const State& xk, const State& xk1, Block* hkk, Block* hk1k1,
                                         Block* lower, State* bk, State* bk1) const {
   const double dt = double(nodes_[size_t(k + 1)].t_ns - nodes_[size_t(k)].t_ns) * kNs;
-  const Motion m = MotionBetween(dt);
+  const Motion m = MotionBetween(dt, nodes_[size_t(k + 1)].hold == 1);
   const State r = xk1 - m.f * xk;
   const State qr = m.qi * r;
   if (hkk != nullptr) {
@@ -314,6 +329,10 @@ void WindowEstimator<D>::FullSolve() {
   if (s.chol.Factor(s.diag.data(), s.lower.data(), n)) head_info = s.chol.LastInformation();
   ++window_counters_.full_solves;
   pending_full_ = false;
+  if (nodes_[size_t(n - 1)].hold == 0) {
+    held_height_m_ = nodes_[size_t(n - 1)].x(D - 1);
+    have_height_ = D == 3;
+  }
   SetHead(head_info);
 }
 
@@ -483,9 +502,9 @@ void WindowEstimator<D>::OpenNode(int64_t t_ns) {
   const Node& last = nodes_[size_t(node_count_ - 1)];
   Node n;
   n.t_ns = t_ns;
-  const Motion m = MotionBetween(double(t_ns - last.t_ns) * kNs);
-  n.x = m.f * last.x;
   n.hold = SparseHold(t_ns);
+  const Motion m = MotionBetween(double(t_ns - last.t_ns) * kNs, n.hold == 1);
+  n.x = m.f * last.x;
   if (n.hold == 2) ++window_counters_.held_nodes;
   if (n.hold == 1) ++window_counters_.damped_nodes;
   nodes_[size_t(node_count_++)] = n;

@@ -18,9 +18,11 @@
 // A full solve runs when a range opens a new node; ranges that join the head node in between update
 // the head only (its marginal information from the last solve plus the new ranges, relinearised),
 // so the published estimate is always at the head (no lag) and costs O(S^3) per range there.
-// Under-determined (fewer than D anchors within sparse_window_s): each new node gets a velocity
-// prior towards zero, tight when the heard ranges are still (hold) and loose otherwise (damp); the
-// position covariance keeps growing through the motion noise along the unobserved direction.
+// Under-determined (fewer than D anchors within sparse_window_s): when the heard ranges are still,
+// each new node gets a tight zero-velocity prior (hold); otherwise the motion into it is the
+// decaying-velocity model with coast_velocity_decay_s (damp), so the velocity along the unobserved
+// direction dies away; the position covariance keeps growing through the motion noise along it.
+// In 3-D z is also held near the height of the last observed solve (sigma range_sigma_m).
 // Site bounds (optional): nodes outside the floor polygon / height range are pulled back by a soft
 // penalty; fixes outside are refused; in 2-D two anchors initialise when only one of the two circle
 // intersections is inside the bounds.
@@ -53,8 +55,8 @@
 
 namespace uwb {
 
-inline constexpr int kMaxWindowNodes = 40;
-inline constexpr int kMaxWindowRanges = 600;
+inline constexpr int kMaxWindowNodes = 32;
+inline constexpr int kMaxWindowRanges = 560;
 inline constexpr size_t kWindowBytesLimit = 16 * 1024;
 
 // Counters beyond TrackerCounters (which count one result per range as the EKF does; a range whose
@@ -67,7 +69,7 @@ struct WindowCounters {
   uint64_t iterations = 0;
   uint64_t marginalised = 0;      // nodes moved into the prior
   uint64_t held_nodes = 0;        // under-determined nodes held still
-  uint64_t damped_nodes = 0;      // under-determined nodes with damped velocity
+  uint64_t damped_nodes = 0;      // under-determined nodes with damped (decaying) velocity
   uint64_t bounds_penalised = 0;  // solves in which some node was outside the bounds
 };
 
@@ -147,7 +149,8 @@ class WindowEstimator {
     Block f = Block::Identity();
     Block qi = Block::Zero();  // inverse process noise
   };
-  Motion MotionBetween(double dt_s) const;
+  // CV, or the decaying-velocity model when `damp` or after a gap longer than coast_flag_s.
+  Motion MotionBetween(double dt_s, bool damp) const;
   Block ProcessNoise(double dt_s) const;
   Eigen::Vector3d Position3(const State& x, double dt_s) const;
   // Adds one plausible range to the window (opening a node as needed). False when stale.
@@ -200,6 +203,8 @@ class WindowEstimator {
   int64_t last_fused_ns_ = 0;
   int64_t last_range_ns_ = 0;
   bool have_range_time_ = false;
+  double held_height_m_ = 0;          // 3-D: head z of the last solve that observed it
+  bool have_height_ = false;
   bool pending_full_ = false;         // a node opened since the last full solve
   uint64_t window_seq_ = 0;           // ranges ever added to the window
   AcquisitionBuffer buffer_;

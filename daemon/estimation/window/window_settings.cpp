@@ -31,10 +31,10 @@ Status WindowSettings::Validate() const {
                   "window: min_sigma_m > 0, max_sigma_factor >= 1 and sigma_memory_ranges >= 1 required");
   }
   if (!Positive(sparse_window_s) || !Positive(still_speed_mps) || !Positive(still_velocity_sigma_mps) ||
-      !Positive(damp_velocity_sigma_mps) || !Positive(bounds_sigma_m) || !(bounds_margin_m >= 0) ||
+      !Positive(bounds_sigma_m) || !(bounds_margin_m >= 0) ||
       !std::isfinite(bounds_margin_m)) {
     return Status(StatusCode::kInvalidArgument,
-                  "window: sparse_window_s, still_*, damp_velocity_sigma_mps, bounds_sigma_m must be > 0, "
+                  "window: sparse_window_s, still_*, bounds_sigma_m must be > 0, "
                   "bounds_margin_m >= 0");
   }
   return Status();

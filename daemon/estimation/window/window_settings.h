@@ -32,16 +32,15 @@ struct WindowSettings {
   double reject_weight = 0.1;
   // The measurement sigma adapts to the prediction residuals within [min_sigma_m,
   // max_sigma_factor x FilterSettings::range_sigma_m], averaged over about this many ranges.
-  double min_sigma_m = 0.02;
+  double min_sigma_m = 0.1;
   double max_sigma_factor = 5.0;
   double sigma_memory_ranges = 200;
   // Under-determined (fewer than D anchors heard within `sparse_window_s`): a tag whose heard
   // ranges change by less than `still_speed_mps` is held (velocity prior sigma
-  // `still_velocity_sigma_mps`), otherwise its velocity is damped (`damp_velocity_sigma_mps`).
+  // `still_velocity_sigma_mps`), otherwise its velocity decays (FilterSettings::coast_velocity_decay_s).
   double sparse_window_s = 1.0;
   double still_speed_mps = 0.1;
   double still_velocity_sigma_mps = 0.02;
-  double damp_velocity_sigma_mps = 0.3;
   // Site bounds: a state outside them is pulled back with this sigma, metres; fixes outside them
   // (by more than bounds_margin_m) are refused.
   double bounds_sigma_m = 0.05;
