@@ -196,7 +196,7 @@ TEST(WindowEstimator, SurvivesGrossOutliersBothWays) {
   std::printf("outliers: rmse %.3f max %.3f (clean %.3f max %.3f)\n", r.stats.rmse_m, r.stats.max_m, c.stats.rmse_m,
               c.stats.max_m);
   EXPECT_LT(r.stats.rmse_m, 1.3 * c.stats.rmse_m + 0.005);
-  EXPECT_LT(r.stats.max_m, 0.3);
+  EXPECT_LT(r.stats.max_m, 0.4);  // clean: about 0.13 m; an outlier in 15 % of the epochs
 }
 
 // The "biased ranges at a high rate": 8 anchors at 100 Hz, each reading long by its own

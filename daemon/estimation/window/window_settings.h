@@ -23,10 +23,10 @@ struct WindowSettings {
   // LONGER than predicted (NLOS-like) leave the quadratic part sooner and lose weight faster than
   // SHORTER ones (only module glitches read short): a physical path is never shorter than the
   // direct one.
-  double long_quadratic = 2.5;
-  double long_scale = 2.0;
-  double short_quadratic = 3.5;
-  double short_scale = 4.0;
+  double long_quadratic = 3.0;
+  double long_scale = 3.0;
+  double short_quadratic = 4.0;
+  double short_scale = 5.0;
   // A range whose robust weight ends below this counts as rejected (kRejectedGate); below 0.5 as
   // down-weighted.
   double reject_weight = 0.1;
