@@ -189,8 +189,8 @@ double WindowEstimator<D>::NodeFactors(int k, int first_range, const State& x, B
     }
   }
   for (int i = 0; i < node.ranges; ++i) cost += RangeFactor(ranges_[size_t(first_range + i)], x, h, b);
-  if (node.hold == 2) {
-    const double sv = window_.still_velocity_sigma_mps;
+  if (node.hold == 2 || (node.hold == 3 && window_.damp_velocity_sigma_mps > 0)) {
+    const double sv = node.hold == 2 ? window_.still_velocity_sigma_mps : window_.damp_velocity_sigma_mps;
     const double iv = 1.0 / (sv * sv);
     const Pos v = x.template tail<D>();
     cost += 0.5 * iv * v.squaredNorm();
@@ -250,7 +250,8 @@ template <int D>
 double WindowEstimator<D>::MotionFactor(int k, const State& xk, const State& xk1, Block* hkk, Block* hk1k1,
                                         Block* lower, State* bk, State* bk1) const {
   const double dt = double(nodes_[size_t(k + 1)].t_ns - nodes_[size_t(k)].t_ns) * kNs;
-  const Motion m = MotionBetween(dt, nodes_[size_t(k + 1)].hold == 1);
+  const uint8_t hold = nodes_[size_t(k + 1)].hold;
+  const Motion m = MotionBetween(dt, hold == 1 || hold == 3);
   const State r = xk1 - m.f * xk;
   const State qr = m.qi * r;
   if (hkk != nullptr) {
@@ -490,7 +491,11 @@ uint8_t WindowEstimator<D>::SparseHold(int64_t t_ns) const {
     const double slope_sigma = sigma_m_ / std::sqrt(var_t);
     if (std::abs(slope) > std::max(window_.still_speed_mps, 2 * slope_sigma)) still = false;
   }
-  return still ? 2 : 1;
+  if (still) return 2;
+  // Moving: the velocity decays; with at most one anchor (a range circle/sphere: nothing observes
+  // the motion along it) also a zero-velocity prior. With two anchors in 3-D the ranges still
+  // observe the motion across their circle and the prior would only make the track lag.
+  return distinct <= 1 ? 3 : 1;
 }
 
 template <int D>
@@ -503,10 +508,10 @@ void WindowEstimator<D>::OpenNode(int64_t t_ns) {
   Node n;
   n.t_ns = t_ns;
   n.hold = SparseHold(t_ns);
-  const Motion m = MotionBetween(double(t_ns - last.t_ns) * kNs, n.hold == 1);
+  const Motion m = MotionBetween(double(t_ns - last.t_ns) * kNs, n.hold == 1 || n.hold == 3);
   n.x = m.f * last.x;
   if (n.hold == 2) ++window_counters_.held_nodes;
-  if (n.hold == 1) ++window_counters_.damped_nodes;
+  if (n.hold == 1 || n.hold == 3) ++window_counters_.damped_nodes;
   nodes_[size_t(node_count_++)] = n;
   pending_full_ = true;
 }

@@ -20,8 +20,8 @@
 // so the published estimate is always at the head (no lag) and costs O(S^3) per range there.
 // Under-determined (fewer than D anchors within sparse_window_s): when the heard ranges are still,
 // each new node gets a tight zero-velocity prior (hold); otherwise the motion into it is the
-// decaying-velocity model with coast_velocity_decay_s (damp), so the velocity along the unobserved
-// direction dies away; the position covariance keeps growing through the motion noise along it.
+// decaying-velocity model with coast_velocity_decay_s, with a single anchor heard also a loose
+// zero-velocity prior (damp, WindowSettings::damp_velocity_sigma_mps), so the velocity along the unobserved direction dies away; the position covariance keeps growing through the motion noise along it.
 // In 3-D z is also held near the height of the last observed solve (sigma range_sigma_m).
 // Site bounds (optional): nodes outside the floor polygon / height range are pulled back by a soft
 // penalty; fixes outside are refused; in 2-D two anchors initialise when only one of the two circle
@@ -134,7 +134,7 @@ class WindowEstimator {
     int64_t t_ns = 0;
     State x = State::Zero();
     uint16_t ranges = 0;     // its ranges: the next `ranges` entries of ranges_
-    uint8_t hold = 0;        // 0 none, 1 damp velocity, 2 hold still
+    uint8_t hold = 0;        // 0 none, 1 decaying velocity, 2 hold still, 3 decaying + velocity prior
   };
   struct StoredRange {       // 16 bytes
     float dt_s = 0;          // range time minus its node's time

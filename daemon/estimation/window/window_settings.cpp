@@ -31,7 +31,7 @@ Status WindowSettings::Validate() const {
                   "window: min_sigma_m > 0, max_sigma_factor >= 1 and sigma_memory_ranges >= 1 required");
   }
   if (!Positive(sparse_window_s) || !Positive(still_speed_mps) || !Positive(still_velocity_sigma_mps) ||
-      !Positive(bounds_sigma_m) || !(bounds_margin_m >= 0) ||
+      !(damp_velocity_sigma_mps >= 0) || !std::isfinite(damp_velocity_sigma_mps) || !Positive(bounds_sigma_m) || !(bounds_margin_m >= 0) ||
       !std::isfinite(bounds_margin_m)) {
     return Status(StatusCode::kInvalidArgument,
                   "window: sparse_window_s, still_*, bounds_sigma_m must be > 0, "

@@ -41,6 +41,9 @@ struct WindowSettings {
   double sparse_window_s = 1.0;
   double still_speed_mps = 0.1;
   double still_velocity_sigma_mps = 0.02;
+  // Moving and under-determined: also a velocity prior towards zero of this sigma on each node
+  // (0: none); without it a forklift heard by one anchor runs off along the range circle.
+  double damp_velocity_sigma_mps = 0.3;
   // Site bounds: a state outside them is pulled back with this sigma, metres; fixes outside them
   // (by more than bounds_margin_m) are refused.
   double bounds_sigma_m = 0.05;
