@@ -354,9 +354,11 @@ void MemoryPerTag() {
 }
 
 // The server estimator alone (the sliding-window estimator per tag, as TagTracking runs it on the
-// gateway's one core thread): 200 tags, each report 5 ranges at 100 reports/s per tag of board time,
-// a slowly walking tag with 3 cm noise. CPU time of this thread -> ranges/s on one core.
-void WindowEstimatorThroughput(double seconds) {
+// gateway's one core thread): 200 tags, each report 5 ranges at `rate_hz` reports/s per tag of
+// board time (10 Hz: every report opens a window state and costs a full window solve; 100 Hz: one in
+// ten does, the others update the head), a slowly walking tag with +-5 cm noise. CPU time of this
+// thread -> ranges/s on one core.
+void WindowEstimatorThroughput(double seconds, double rate_hz) {
   ServerEstimator est;
   std::vector<EstimatorAnchor> anchors;
   for (int a = 0; a < 5; ++a) anchors.push_back({uint16_t(a + 1), uint64_t(a), kAnchors[a], 0});
@@ -373,7 +375,7 @@ void WindowEstimatorThroughput(double seconds) {
   const double cpu0 = ThreadCpuS();
   int64_t board_ns = 1'000'000'000;
   while (ThreadCpuS() - cpu0 < seconds) {
-    board_ns += 10'000'000;
+    board_ns += int64_t(1e9 / rate_hz);
     for (int t = 0; t < kTags; ++t) {
       const double s = double(board_ns) * 1e-9 * 0.5;
       const Vector3 truth(3 + std::cos(s + t) * 1.5, 4 + std::sin(s + t) * 1.5, 1);
@@ -385,9 +387,9 @@ void WindowEstimatorThroughput(double seconds) {
     }
   }
   const double cpu = ThreadCpuS() - cpu0;
-  std::printf("window estimator: %llu reports (%d tags, 5 ranges each) in %.2f s CPU = %.0f ranges/s on one core "
-              "(%.1f us per report); bytes per tracked tag: %zu (WindowTracker %zu B, limit %zu B)\n",
-              static_cast<unsigned long long>(reports), kTags, cpu, 5.0 * double(reports) / cpu,
+  std::printf("window estimator at %.0f Hz per tag: %llu reports (%d tags, 5 ranges each) in %.2f s CPU = %.0f "
+              "ranges/s on one core (%.1f us per report); bytes per tracked tag: %zu (WindowTracker %zu B, limit %zu B)\n",
+              rate_hz, static_cast<unsigned long long>(reports), kTags, cpu, 5.0 * double(reports) / cpu,
               1e6 * cpu / double(reports), ServerEstimator::tag_state_bytes(), sizeof(WindowTracker),
               kWindowBytesLimit);
 }
@@ -488,7 +490,8 @@ int main(int argc, char** argv) {
   site.gateway->Stop();
   std::filesystem::remove_all(site.dir);
   MemoryPerTag();
-  WindowEstimatorThroughput(seconds);
+  WindowEstimatorThroughput(seconds, 10.0);
+  WindowEstimatorThroughput(seconds, 100.0);
   StartupWith10kDevices();
   return 0;
 }

@@ -166,12 +166,18 @@ double WindowEstimator<D>::RangeFactor(const StoredRange& r, const State& x, Blo
   const double e = double(r.range_m) - pred;
   const Robust rob = SkewedLoss(e / sigma, window_);
   if (h != nullptr) {
-    Eigen::Matrix<double, S, 1> j;
     const Pos u = d.template head<D>() / pred;
-    j << u, u * double(r.dt_s);
     const double w = rob.weight / (sigma * sigma);
-    h->noalias() += w * j * j.transpose();
-    b->noalias() += (w * e) * j;
+    const Eigen::Matrix<double, D, D> uu = w * u * u.transpose();
+    h->template topLeftCorner<D, D>() += uu;
+    b->template head<D>() += (w * e) * u;
+    if (r.dt_s != 0) {  // J = [u, dt u]: the velocity blocks only for a range after its node's time
+      const double dt = double(r.dt_s);
+      h->template topRightCorner<D, D>() += dt * uu;
+      h->template bottomLeftCorner<D, D>() += dt * uu;
+      h->template bottomRightCorner<D, D>() += (dt * dt) * uu;
+      b->template tail<D>() += (w * e * dt) * u;
+    }
   }
   return rob.rho;
 }
@@ -298,6 +304,7 @@ void WindowEstimator<D>::FullSolve() {
   const auto trial = [&](int k) -> const State& { return s.trial[size_t(k)]; };
 
   bool factored = false;
+  bool have_info = false;  // s.chol holds the factor at (within 1 mm of) the solution
   for (int it = 0; it < window_.max_iterations; ++it) {
     const double cost = linearise(current, true);
     factored = s.chol.Factor(s.diag.data(), s.lower.data(), n);
@@ -312,22 +319,32 @@ void WindowEstimator<D>::FullSolve() {
     double max_step = 0;
     for (int k = 0; k < n; ++k) max_step = std::max(max_step, step[size_t(k)].template head<D>().cwiseAbs().maxCoeff());
     double scale = 1;
-    bool accepted = false;
-    for (int half = 0; half < 5; ++half, scale *= 0.5) {
+    bool accepted = max_step < 0.01;  // a short Gauss-Newton step near the optimum: no line search
+    for (int half = 0; half < 5 && !accepted; ++half, scale *= 0.5) {
       for (int k = 0; k < n; ++k) s.trial[size_t(k)] = nodes_[size_t(k)].x + scale * step[size_t(k)];
       if (linearise(trial, false) <= cost + 1e-12) {
         accepted = true;
         break;
       }
     }
-    if (!accepted) break;
-    for (int k = 0; k < n; ++k) nodes_[size_t(k)].x = s.trial[size_t(k)];
-    if (max_step * scale < 1e-4) break;
+    if (!accepted) {
+      have_info = true;  // the factor is at the current nodes
+      break;
+    }
+    for (int k = 0; k < n; ++k) nodes_[size_t(k)].x += scale * step[size_t(k)];
+    if (max_step * scale < 1e-3) {
+      have_info = true;
+      break;
+    }
   }
   // The information of the head at the solution (weights of the solution).
-  linearise(current, true);
   Block head_info = Block::Identity() * 1e-6;
-  if (s.chol.Factor(s.diag.data(), s.lower.data(), n)) head_info = s.chol.LastInformation();
+  if (have_info && factored) {
+    head_info = s.chol.LastInformation();
+  } else {
+    linearise(current, true);
+    if (s.chol.Factor(s.diag.data(), s.lower.data(), n)) head_info = s.chol.LastInformation();
+  }
   ++window_counters_.full_solves;
   pending_full_ = false;
   if (nodes_[size_t(n - 1)].hold == 0) {
