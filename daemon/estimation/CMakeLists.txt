@@ -7,5 +7,6 @@ target_include_directories(uwbd_estimation PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_estimation PUBLIC uwb_core uwb_window uwbd_hub)
 uwb_warnings(uwbd_estimation)
 
-uwb_add_test(NAME uwbd_estimation_test SOURCES cross_check_test.cpp server_estimator_test.cpp
+uwb_add_test(NAME uwbd_estimation_test
+             SOURCES cross_check_test.cpp server_estimator_test.cpp window/window_testutil.cpp
              LIBS uwbd_estimation)

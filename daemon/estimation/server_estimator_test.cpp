@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
+
+#include "daemon/estimation/window/window_testutil.h"
 
 namespace uwb {
 namespace {
@@ -118,6 +122,58 @@ TEST(ServerEstimator, LongBiasedAnchorWithoutDiagnosticsIsDownWeighted) {
     if (u.measurements[size_t(i)].status.result == MeasurementResult::kRejectedGate) ++rejected;
   }
   EXPECT_EQ(rejected, 1);
+}
+
+// The "biased ranges at a high rate": 8 anchors at 100 Hz in LOS, each reading long by its
+// own 0.1-0.3 m. The server estimate must keep (not gate away) the good ranges and be no worse than
+// per-epoch least squares on the same ranges. (The EKF server estimate rejected several % of them.)
+TEST(ServerEstimator, BiasedHighRateRangesKeptAndNoWorseThanLeastSquares) {
+  for (uint32_t seed = 1; seed <= 3; ++seed) {
+    testing::EpochScenario sc;
+    sc.seed = seed;
+    sc.anchors = testing::RingAnchors(8, 10, 8, 0.4, 2.9);
+    sc.truth = [](double t) {
+      const double a = t / 2.5;
+      return Eigen::Vector3d(5 + 2.5 * std::cos(a), 4 + 2.5 * std::sin(a), 1.1);
+    };
+    sc.rate_hz = 100;
+    sc.duration_s = 20;
+    sc.noise_sigma_m = 0.05;
+    sc.bias_min_m = 0.1;
+    sc.bias_max_m = 0.3;
+    std::vector<EstimatorAnchor> anchors;
+    AnchorTable table;
+    for (size_t i = 0; i < sc.anchors.size(); ++i) {
+      anchors.push_back({uint16_t(i + 1), 100 + i, sc.anchors[i].cast<Scalar>(), 0});
+      ASSERT_TRUE(table.Add(uint32_t(i + 1), sc.anchors[i].cast<Scalar>()).ok());
+    }
+    ServerEstimator est;
+    ASSERT_EQ(est.SetAnchors(anchors), 8u);
+    const std::vector<testing::Epoch> epochs = testing::GenerateEpochs(sc);
+    testing::ErrorAccumulator acc;
+    size_t fused = 0, rejected = 0;
+    PositionUpdate u;
+    for (const testing::Epoch& e : epochs) {
+      std::vector<ServerRange> r;
+      for (const RangeObservation& o : e.ranges) r.push_back({uint16_t(o.anchor_index + 1), o.range_m, Scalar(NAN)});
+      est.OnRanges(1, e.t_ns, e.t_ns, r, &u);
+      if (double(e.t_ns) * 1e-9 - 1.0 < 3.0) continue;
+      ASSERT_TRUE(u.server.valid);
+      acc.Add((u.server.position_m.cast<double>() - e.truth).norm());
+      for (int i = 0; i < u.measurement_count; ++i) {
+        const MeasurementResult m = u.measurements[size_t(i)].status.result;
+        if (m == MeasurementResult::kFused) ++fused;
+        if (m == MeasurementResult::kRejectedGate) ++rejected;
+      }
+    }
+    const testing::ErrorStats s = acc.Stats();
+    const testing::ErrorStats ls = testing::LeastSquaresBaseline(epochs, table, FilterSettings{}, 3.0);
+    const double rejected_share = double(rejected) / double(fused + rejected);
+    std::printf("seed %u: server rmse %.3f (LS %.3f), gate rejected %.2f %%\n", seed, s.rmse_m, ls.rmse_m,
+                100 * rejected_share);
+    EXPECT_LE(s.rmse_m, ls.rmse_m) << "seed " << seed;
+    EXPECT_LT(rejected_share, 0.01) << "seed " << seed;
+  }
 }
 
 TEST(ServerEstimator, BoundsAreValidatedAndRefuseAFixOutside) {
