@@ -17,6 +17,9 @@ namespace {
 
 constexpr double kNs = 1e-9;
 constexpr double kNewNodeFraction = 0.9;  // a range this far (x node_spacing_s) past the head opens a node
+// A full solve stops after a Gauss-Newton step shorter than this (metres): the next solve starts
+// from its result, so the remainder is not lost, only deferred.
+constexpr double kStepTolerance_m = 5e-3;
 
 // Skewed robust loss of z = residual / sigma: quadratic (weight 1) for |z| <= k, beyond it
 // Cauchy-like, rho = k^2/2 + c^2/2 log(1 + (z^2 - k^2)/c^2), IRLS weight 1 / (1 + (z^2 - k^2)/c^2)
@@ -332,7 +335,7 @@ void WindowEstimator<D>::FullSolve() {
       break;
     }
     for (int k = 0; k < n; ++k) nodes_[size_t(k)].x += scale * step[size_t(k)];
-    if (max_step * scale < 1e-3) {
+    if (max_step * scale < kStepTolerance_m) {
       have_info = true;
       break;
     }

@@ -31,7 +31,10 @@ struct WindowSettings {
   // down-weighted.
   double reject_weight = 0.1;
   // The measurement sigma adapts to the prediction residuals within [min_sigma_m,
-  // max_sigma_factor x FilterSettings::range_sigma_m], averaged over about this many ranges.
+  // max_sigma_factor x FilterSettings::range_sigma_m], averaged over about this many ranges. The
+  // floor is the EKF's default range sigma: uncalibrated per-anchor biases make range errors
+  // correlated over time, and the white-noise spread the residuals show understates them (a floor
+  // of 0.02 m made the smoother follow the noise and lose to the EKF on paper-room).
   double min_sigma_m = 0.1;
   double max_sigma_factor = 5.0;
   double sigma_memory_ranges = 200;
