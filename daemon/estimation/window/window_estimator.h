@@ -8,12 +8,14 @@
 // model with coast_velocity_decay_s, core/estimation/motion_model.h). The oldest node carries a
 // Gaussian prior: the acquisition fix at first, then the marginal (Schur complement, linearised at
 // the current solution) of each node that leaves the window.
-// Robust ranges, no diagnostics needed: a skewed Cauchy loss on r = measured - predicted in units of
-// an adapted sigma (long residuals, NLOS-like, lose weight sooner than short ones, WindowSettings),
-// solved by IRLS inside relinearised Gauss-Newton with step halving. Where rx - fp power is known
-// (not NaN), AssessNlos() inflates the sigma or rejects the range as the tag's EKF does.
-// The sigma adapts to the prediction residuals (e^2 - predicted-range variance, clipped at 3
-// sigma, exponentially averaged), so the reported covariance follows the ranges' real spread.
+// Robust ranges, no diagnostics needed: a skewed loss on r = measured - predicted in units of an
+// adapted sigma, quadratic near zero and Cauchy-like beyond (long residuals, NLOS-like, leave the
+// quadratic part sooner and lose weight faster than short ones; WindowSettings), solved by IRLS
+// inside relinearised Gauss-Newton with step halving. Where rx - fp power is known (not NaN),
+// AssessNlos() inflates the sigma or rejects the range as the tag's EKF does.
+// The sigma adapts to the prediction residuals (e^2 - predicted-range variance, trimmed at 2.5
+// sigma, exponentially averaged, floored at WindowSettings::min_sigma_m), so the reported
+// covariance follows the ranges' real spread.
 // Solve. Normal equations are block tridiagonal (S = 2D): BlockTridiagonalCholesky, O(nodes S^3).
 // A full solve runs when a range opens a new node; ranges that join the head node in between update
 // the head only (its marginal information from the last solve plus the new ranges, relinearised),
@@ -21,7 +23,9 @@
 // Under-determined (fewer than D anchors within sparse_window_s): when the heard ranges are still,
 // each new node gets a tight zero-velocity prior (hold); otherwise the motion into it is the
 // decaying-velocity model with coast_velocity_decay_s, with a single anchor heard also a loose
-// zero-velocity prior (damp, WindowSettings::damp_velocity_sigma_mps), so the velocity along the unobserved direction dies away; the position covariance keeps growing through the motion noise along it.
+// zero-velocity prior (damp, WindowSettings::damp_velocity_sigma_mps), so the velocity along the
+// unobserved direction dies away; the position covariance keeps growing through the motion noise
+// along it.
 // In 3-D z is also held near the height of the last observed solve (sigma range_sigma_m).
 // Site bounds (optional): nodes outside the floor polygon / height range are pulled back by a soft
 // penalty; fixes outside are refused; in 2-D two anchors initialise when only one of the two circle
