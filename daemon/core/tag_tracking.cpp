@@ -12,10 +12,10 @@ namespace uwb {
 TagTracking::TagTracking(MetricsRegistry& m, PositionHub& hub, HistoryBatcher& history)
     : hub_(hub), history_(history) {
   ranges_.reserve(64);
-  ranges_metric_ = &m.AddCounter("uwbd_range_measurements_total", "Range measurements fed to the server EKF.");
+  ranges_metric_ = &m.AddCounter("uwbd_range_measurements_total", "Range measurements fed to the server estimator.");
   position_reports_ = &m.AddCounter("uwbd_position_reports_total", "PositionReports received from tags.");
   cross_events_ = &m.AddCounter("uwbd_crosscheck_events_total", "Cross-check state changes of tags.");
-  latency_ = &m.AddHistogram("uwbd_estimator_latency_seconds", "Server EKF time per RangeReport.",
+  latency_ = &m.AddHistogram("uwbd_estimator_latency_seconds", "Server estimator time per RangeReport.",
                              {1e-6, 2e-6, 5e-6, 1e-5, 2e-5, 5e-5, 1e-4, 2e-4, 5e-4, 1e-3, 5e-3});
   m.AddGaugeCallback("uwbd_tracked_tags", "Tags with a server-side tracker.", [this] {
     return double(tracked_.load(std::memory_order_relaxed));

@@ -1,5 +1,5 @@
-// TagTracking: the gateway's own view of every tag. RangeReports feed the server EKF
-// (daemon/estimation/server_estimator.h); PositionReports (the tag's own estimate) feed its
+// TagTracking: the gateway's own view of every tag. RangeReports feed the server estimator (one
+// sliding-window estimator per tag, daemon/estimation/server_estimator.h); PositionReports (the tag's own estimate) feed its
 // cross-check. Every update goes to the PositionHub (live API/WebSocket) and every valid estimate
 // to the HistoryBatcher. Cross-check state changes are logged and counted.
 // Time: rx_ns is the datagram's kernel receive time (wall clock); Tick takes the core's Now.
