@@ -2,8 +2,12 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <random>
 #include <vector>
+
+#include "daemon/estimation/window/window_testutil.h"
 
 namespace uwb {
 namespace {
@@ -87,8 +91,108 @@ TEST(ServerEstimator, UnknownAnchorIsCountedAndIgnored) {
   EXPECT_EQ(u.measurement_count, 1);
 }
 
-TEST(ServerEstimator, PerTagStateFitsFourKiB) {
-  EXPECT_LE(ServerEstimator::tag_state_bytes(), 4096u);
+TEST(ServerEstimator, PerTagStateFitsSixteenKiB) {
+  // The window estimator, the cross-check and the last report together: at most 16 KiB.
+  EXPECT_LE(ServerEstimator::tag_state_bytes(), kWindowBytesLimit);
+}
+
+// The server estimate is robust without diagnostics: one anchor reading 1.5 m long (NLOS, power
+// gap unknown) barely moves it.
+TEST(ServerEstimator, LongBiasedAnchorWithoutDiagnosticsIsDownWeighted) {
+  ServerEstimator est;
+  est.SetAnchors(PaperRoom());
+  std::mt19937 rng(3);
+  std::normal_distribution<double> noise(0, 0.03);
+  const Vector3 truth(3, 4, 1);
+  PositionUpdate u;
+  int64_t t = 0;
+  for (int k = 0; k < 80; ++k) {
+    std::vector<ServerRange> r;
+    for (const auto& a : PaperRoom()) {
+      const double bias = a.short_address == 4 && k > 20 ? 1.5 : 0.0;
+      r.push_back({a.short_address, Scalar((a.position_m - truth).norm() + bias + noise(rng)), Scalar(NAN)});
+    }
+    t += 100'000'000;
+    est.OnRanges(5, t, t, r, &u);
+  }
+  ASSERT_TRUE(u.server.valid);
+  EXPECT_LT((u.server.position_m - truth).norm(), 0.15);
+  int rejected = 0;
+  for (int i = 0; i < u.measurement_count; ++i) {
+    if (u.measurements[size_t(i)].status.result == MeasurementResult::kRejectedGate) ++rejected;
+  }
+  EXPECT_EQ(rejected, 1);
+}
+
+// The "biased ranges at a high rate": 8 anchors at 100 Hz in LOS, each reading long by its
+// own 0.1-0.3 m. The server estimate must keep (not gate away) the good ranges and be no worse than
+// per-epoch least squares on the same ranges. (The EKF server estimate rejected several % of them.)
+TEST(ServerEstimator, BiasedHighRateRangesKeptAndNoWorseThanLeastSquares) {
+  for (uint32_t seed = 1; seed <= 3; ++seed) {
+    testing::EpochScenario sc;
+    sc.seed = seed;
+    sc.anchors = testing::RingAnchors(8, 10, 8, 0.4, 2.9);
+    sc.truth = [](double t) {
+      const double a = t / 2.5;
+      return Eigen::Vector3d(5 + 2.5 * std::cos(a), 4 + 2.5 * std::sin(a), 1.1);
+    };
+    sc.rate_hz = 100;
+    sc.duration_s = 20;
+    sc.noise_sigma_m = 0.05;
+    sc.bias_min_m = 0.1;
+    sc.bias_max_m = 0.3;
+    std::vector<EstimatorAnchor> anchors;
+    AnchorTable table;
+    for (size_t i = 0; i < sc.anchors.size(); ++i) {
+      anchors.push_back({uint16_t(i + 1), 100 + i, sc.anchors[i].cast<Scalar>(), 0});
+      ASSERT_TRUE(table.Add(uint32_t(i + 1), sc.anchors[i].cast<Scalar>()).ok());
+    }
+    ServerEstimator est;
+    ASSERT_EQ(est.SetAnchors(anchors), 8u);
+    const std::vector<testing::Epoch> epochs = testing::GenerateEpochs(sc);
+    testing::ErrorAccumulator acc;
+    size_t fused = 0, rejected = 0;
+    PositionUpdate u;
+    for (const testing::Epoch& e : epochs) {
+      std::vector<ServerRange> r;
+      for (const RangeObservation& o : e.ranges) r.push_back({uint16_t(o.anchor_index + 1), o.range_m, Scalar(NAN)});
+      est.OnRanges(1, e.t_ns, e.t_ns, r, &u);
+      if (double(e.t_ns) * 1e-9 - 1.0 < 3.0) continue;
+      ASSERT_TRUE(u.server.valid);
+      acc.Add((u.server.position_m.cast<double>() - e.truth).norm());
+      for (int i = 0; i < u.measurement_count; ++i) {
+        const MeasurementResult m = u.measurements[size_t(i)].status.result;
+        if (m == MeasurementResult::kFused) ++fused;
+        if (m == MeasurementResult::kRejectedGate) ++rejected;
+      }
+    }
+    const testing::ErrorStats s = acc.Stats();
+    const testing::ErrorStats ls = testing::LeastSquaresBaseline(epochs, table, FilterSettings{}, 3.0);
+    const double rejected_share = double(rejected) / double(fused + rejected);
+    std::printf("seed %u: server rmse %.3f (LS %.3f), gate rejected %.2f %%\n", seed, s.rmse_m, ls.rmse_m,
+                100 * rejected_share);
+    EXPECT_LE(s.rmse_m, ls.rmse_m) << "seed " << seed;
+    EXPECT_LT(rejected_share, 0.01) << "seed " << seed;
+  }
+}
+
+TEST(ServerEstimator, BoundsAreValidatedAndRefuseAFixOutside) {
+  ServerEstimator est;
+  est.SetAnchors(PaperRoom());
+  SiteBounds broken;
+  broken.vertex_count = 2;
+  EXPECT_FALSE(est.SetBounds(broken).ok());
+  // A box that leaves the tag's true position (3, 4) outside: no fix is accepted.
+  ASSERT_TRUE(est.SetBounds(SiteBounds::Box(5, 5, 9, 9)).ok());
+  std::mt19937 rng(5);
+  int64_t t = 0;
+  PositionUpdate u;
+  Feed(&est, 2, Vector3(3, 4, 1), 2, &t, &u, &rng);
+  EXPECT_FALSE(u.server.valid);
+  // Without bounds the same ranges give a fix.
+  ASSERT_TRUE(est.SetBounds(SiteBounds{}).ok());
+  Feed(&est, 3, Vector3(3, 4, 1), 2, &t, &u, &rng);
+  EXPECT_TRUE(u.server.valid);
 }
 
 }  // namespace
