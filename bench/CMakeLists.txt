@@ -30,7 +30,7 @@ endif()
 # scenario and several seeds; runs the built uwbsim as a subprocess. Prints a table, asserts nothing.
 add_executable(accuracy_bench accuracy_bench.cpp accuracy_estimators.cpp sim_runner.cpp legacy/tag_tracker.cpp)
 target_include_directories(accuracy_bench PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(accuracy_bench PRIVATE uwb_replay uwb_accuracy_report uwb_sim uwb_core uwb_csv CLI11::CLI11)
+target_link_libraries(accuracy_bench PRIVATE uwb_replay uwb_accuracy_report uwb_window uwb_sim uwb_core uwb_csv CLI11::CLI11)
 target_compile_definitions(accuracy_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 add_dependencies(accuracy_bench uwbsim)
 uwb_warnings(accuracy_bench)

@@ -1,4 +1,5 @@
 #include "bench/accuracy_estimators.h"
+#include "daemon/estimation/window/window_estimator.h"
 
 #include <array>
 #include <cmath>
@@ -128,18 +129,12 @@ EstimatorRun RunLeastSquares(const RangeLog& log, const EstimatorSettings& setti
   return run;
 }
 
-// ---- WINDOW ESTIMATOR (issue 11 item 5) ----------------------------------------------------------
-// Placeholder for the gateway's sliding-window robust estimator. Once it is on this branch: if it
-// has TagTracker's interface (constructor (const AnchorTable*, const FilterSettings&), UpdateBatch,
-// has_fix, state; e.g. a `WindowTracker`), replace the body below with
-//   return RunTracker<WindowTracker, RangeObservation, MeasurementStatus, MeasurementResult>(log, settings);
-// link its library to accuracy_bench (bench/CMakeLists.txt), and set kWindowEstimatorAvailable to
-// true. It must stay causal: record the estimate at the head of the window after each epoch.
-// Nothing else in the bench needs to change: the table, the pooled rows and the targets already
-// include "window".
-constexpr bool kWindowEstimatorAvailable = false;
-EstimatorRun RunWindow(const RangeLog& /*log*/, const EstimatorSettings& /*settings*/) { return {}; }
-// ---- end WINDOW ESTIMATOR -------------------------------------------------------------------------
+// The gateway's sliding-window robust estimator (daemon/estimation/window/window_estimator.h), as
+// `uwbctl replay --estimator window` runs it: causal, the estimate at the head of the window.
+constexpr bool kWindowEstimatorAvailable = true;
+EstimatorRun RunWindow(const RangeLog& log, const EstimatorSettings& settings) {
+  return RunTracker<WindowTracker, RangeObservation, MeasurementStatus, MeasurementResult>(log, settings);
+}
 
 }  // namespace
 

@@ -190,6 +190,9 @@ const GatewayDevice* ConfigPublisher::AnchorBoard(const AnchorRecord& a) const {
 void ConfigPublisher::ApplySurvey(SurveySnapshot&& survey) {
   anchors_ = std::move(survey.anchors);
   bounds_ = BoundsOfSurvey(anchors_, survey.sites);
+  // The server estimator uses the bounds the boards get. Ignored: BoundsOfSurvey returns only
+  // bounds the store validated (an invalid stored value reads as none).
+  tracking_.SetBounds(bounds_).IgnoreError();
   ApplyAnchorTable();
 }
 

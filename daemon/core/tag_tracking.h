@@ -30,6 +30,8 @@ class TagTracking {
 
   void SetAnchors(std::span<const EstimatorAnchor> anchors) { estimator_.SetAnchors(anchors); }
   void SetFilterSettings(const FilterSettings& settings) { estimator_.SetFilterSettings(settings); }
+  // Site bounds for every server track; kInvalidArgument (old bounds kept) if they fail Validate().
+  Status SetBounds(const SiteBounds& bounds) { return estimator_.SetBounds(bounds); }
   void OnRangeReport(uint64_t tag, const v1::RangeReport& r, int64_t rx_ns);
   void OnPositionReport(uint64_t tag, const v1::PositionReport& r, int64_t rx_ns);
   // Ages the cross-check of tags whose reports stopped.

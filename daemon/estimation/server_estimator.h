@@ -71,6 +71,7 @@ class ServerEstimator {
   // Site bounds for every track (fixes outside are refused, estimates pulled back, the 2-D
   // two-anchor mirror resolved). An invalid SiteBounds is refused with its status; the old kept.
   Status SetBounds(const SiteBounds& bounds);
+  const SiteBounds& bounds() const { return bounds_; }
   size_t anchor_count() const { return anchors_.size(); }
 
   // The ranges of one RangeReport of `tag` taken at board time `board_t_ns`, received at

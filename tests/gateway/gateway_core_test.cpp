@@ -577,6 +577,9 @@ TEST(GatewayCore, TheAnchorsSiteBoundsArePushedAndTheirChangeIsANewRevision) {
   ASSERT_GT(rev2, int64_t(rev1));
   EXPECT_EQ(g.core->publisher().bounds().vertex_count, 4u);
   EXPECT_EQ(g.core->publisher().bounds().vertices[2], Vector2(8, 6));
+  // The server estimator tracks within the same bounds.
+  EXPECT_EQ(g.core->tracking().estimator().bounds().vertex_count, 4u);
+  EXPECT_EQ(g.core->tracking().estimator().bounds().vertices[2], Vector2(8, 6));
   std::optional<v1::ConfigPush> push = last_push();
   ASSERT_TRUE(push.has_value());
   EXPECT_EQ(push->revision(), uint32_t(rev2));
