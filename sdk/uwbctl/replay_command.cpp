@@ -2,11 +2,14 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdlib>
 #include <cstdio>
 #include <memory>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "sdk/uwbctl/replay/filter_toml.h"
 #include "sdk/uwbctl/replay/replay.h"
@@ -24,8 +27,52 @@ struct ReplayArgs {
   bool quiet = false;
   std::string estimator = "window";
   bool smooth = false;
+  std::string bounds;
   CLI::Option* fixed_height = nullptr;
 };
+
+// "x0,y0,x1,y1" (a box) or "x,y;x,y;x,y[;...]" (a floor polygon, 3..16 vertices), metres.
+bool ParseBounds(const std::string& text, SiteBounds* out, std::string* error) {
+  std::vector<double> v;
+  std::string token;
+  const bool polygon = text.find(';') != std::string::npos;
+  for (size_t i = 0; i <= text.size(); ++i) {
+    const char c = i < text.size() ? text[i] : ';';
+    if (c == ',' || c == ';') {
+      char* end = nullptr;
+      const double x = std::strtod(token.c_str(), &end);
+      if (token.empty() || end == nullptr || *end != '\0' || !std::isfinite(x)) {
+        *error = "--bounds: '" + token + "' is not a number (want x0,y0,x1,y1 or x,y;x,y;x,y...)";
+        return false;
+      }
+      v.push_back(x);
+      token.clear();
+    } else if (c != ' ') {
+      token += c;
+    }
+  }
+  SiteBounds b;
+  if (!polygon) {
+    if (v.size() != 4) {
+      *error = "--bounds: a box is x0,y0,x1,y1 (4 numbers), got " + std::to_string(v.size());
+      return false;
+    }
+    b = SiteBounds::Box(Scalar(std::min(v[0], v[2])), Scalar(std::min(v[1], v[3])), Scalar(std::max(v[0], v[2])),
+                        Scalar(std::max(v[1], v[3])));
+  } else {
+    if (v.size() % 2 != 0 || v.size() / 2 < 3 || v.size() / 2 > kMaxBoundsVertices) {
+      *error = "--bounds: a polygon is 3 to 16 vertices x,y separated by ';'";
+      return false;
+    }
+    for (size_t i = 0; i < v.size(); i += 2) b.vertices[b.vertex_count++] = Vector2(Scalar(v[i]), Scalar(v[i + 1]));
+  }
+  if (const Status st = b.Validate(); !st.ok()) {
+    *error = std::string("--bounds: ") + st.message();
+    return false;
+  }
+  *out = b;
+  return true;
+}
 
 void PrintProgress(const ReplayProgress& p, bool tty) {
   const double pct = p.bytes_total ? 100.0 * double(p.bytes_done) / double(p.bytes_total) : 100.0;
@@ -54,6 +101,13 @@ int RunReplayCommand(const ReplayArgs& args) {
     return kExitUsage;
   }
   options.smooth = args.smooth;
+  if (!args.bounds.empty()) {
+    std::string error;
+    if (!ParseBounds(args.bounds, &options.bounds, &error)) {
+      std::fprintf(stderr, "uwbctl replay: %s\n", error.c_str());
+      return kExitUsage;
+    }
+  }
   if (!args.filter.empty()) {
     std::string error;
     if (!LoadFilterToml(args.filter, &options.filter, &error)) {
@@ -128,6 +182,8 @@ void AddReplayCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--filter", args->filter, "FILE.toml with FilterSettings keys");
   cmd->add_option("--estimator", args->estimator,
                   "window (default: the gateway's sliding-window robust estimator) or ekf (the tag's EKF)");
+  cmd->add_option("--bounds", args->bounds,
+                  "Site bounds: a floor box x0,y0,x1,y1 or polygon x,y;x,y;x,y... (metres); fixes outside are refused");
   cmd->add_flag("--smooth", args->smooth,
                 "Offline: each row smoothed with the window's later ranges (fixed lag = window; --estimator window)");
   cmd->add_flag("--skip-bad", args->skip_bad, "Skip bad rows (count them by reason) instead of stopping");

@@ -3,6 +3,10 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <sstream>
 #include <map>
 #include <string>
 #include <utility>
@@ -447,6 +451,79 @@ TEST(ReplayCliTest, MissingFilesAndBadHeaders) {
     EXPECT_EQ(r.exit_code, 1) << "usage error: --out is required";
     EXPECT_NE(r.err.find("--out"), std::string::npos) << r.err;
   }
+}
+
+
+std::string ReadWhole(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), std::istreambuf_iterator<char>());
+}
+
+// Golden replay: the fixed sample log through each estimator gives exactly the CSV in
+// tests/replay/golden/. A deliberate numerical change regenerates the files in the same commit
+// (UWB_UPDATE_GOLDEN=1 ctest -R replay_cli_test), so numeric drift shows up in review.
+TEST(ReplayCliTest, GoldenReplayIsUnchanged) {
+  TempDir dir("golden");
+  const bool update = std::getenv("UWB_UPDATE_GOLDEN") != nullptr;
+  for (const char* estimator : {"ekf", "window"}) {
+    const std::string out = dir.File(std::string("positions-") + estimator + ".csv");
+    const ProcessResult r = RunUwbctl({"replay", "--anchors", kSampleDir + "/anchors.csv", "--ranges",
+                                       kSampleDir + "/ranges.csv", "--out", out, "--estimator", estimator, "-q"},
+                                      dir.path());
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const std::string golden_path = std::string(UWB_GOLDEN_DIR) + "/paper-room-" + estimator + ".csv";
+    const std::string got = ReadWhole(out);
+    if (update) {
+      std::ofstream(golden_path, std::ios::binary) << got;
+      continue;
+    }
+    const std::string want = ReadWhole(golden_path);
+    ASSERT_FALSE(want.empty()) << golden_path << " missing: run with UWB_UPDATE_GOLDEN=1";
+    if (got == want) continue;
+    // Name the first line that differs.
+    std::istringstream a(got), b(want);
+    std::string la, lb;
+    int line = 0;
+    while (true) {
+      ++line;
+      const bool ga = static_cast<bool>(std::getline(a, la));
+      const bool gb = static_cast<bool>(std::getline(b, lb));
+      if (!ga && !gb) break;
+      if (la != lb || ga != gb) {
+        ADD_FAILURE() << estimator << ": line " << line << " differs from " << golden_path << "\n  got:  " << la
+                      << "\n  want: " << lb;
+        break;
+      }
+    }
+  }
+}
+
+// --bounds refuses fixes outside the site: a box that excludes the sample's path gives no row
+// there, and a malformed box is a usage error naming the option.
+TEST(ReplayCliTest, BoundsOption) {
+  TempDir dir("bounds");
+  const std::string all = dir.File("all.csv"), boxed = dir.File("boxed.csv");
+  const std::vector<std::string> base = {"replay", "--anchors", kSampleDir + "/anchors.csv", "--ranges",
+                                         kSampleDir + "/ranges.csv", "--estimator", "ekf", "-q", "--out"};
+  std::vector<std::string> args = base;
+  args.push_back(all);
+  ASSERT_EQ(RunUwbctl(args, dir.path()).exit_code, 0);
+  args = base;
+  args.insert(args.end(), {boxed, "--bounds", "0,0,4,8"});  // the west half of the room only
+  const ProcessResult r = RunUwbctl(args, dir.path());
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::vector<PositionRow> rows_all = ReadPositions(all), rows_boxed = ReadPositions(boxed);
+  size_t east_all = 0;
+  for (const PositionRow& p : rows_all) east_all += p.x > 5.0;
+  size_t east_boxed = 0;
+  for (const PositionRow& p : rows_boxed) east_boxed += p.x > 4.0 + 0.31;
+  EXPECT_GT(east_all, 50u);
+  EXPECT_EQ(east_boxed, 0u);  // kept within bounds_margin_m (0.3 m) of the box
+  args = base;
+  args.insert(args.end(), {dir.File("bad.csv"), "--bounds", "0,0,4"});
+  const ProcessResult bad = RunUwbctl(args, dir.path());
+  EXPECT_NE(bad.exit_code, 0);
+  EXPECT_NE(bad.err.find("--bounds"), std::string::npos) << bad.err;
 }
 
 }  // namespace

@@ -44,7 +44,11 @@ TEST(FilterTomlTest, AcceptsEveryKey) {
       "gate_sigma = 3.5\ngate_recovery_s = 1.0\nnlos_inflate_db = 6.0\nnlos_reject_db = 12.0\n"
       "nlos_max_inflation = 4.0\nuse_anchor_bias = true\nmin_range_m = -0.5\nmax_range_m = 200.0\n"
       "init_window_s = 0.5\ninit_max_rms_m = 0.5\nreacquire_sigma_m = 0.3\ninit_velocity_sigma_mps = 1.0\n"
-      "coast_velocity_decay_s = 2.0\ncoast_flag_s = 0.5\ntrack_timeout_s = 3.0\npower_bias_correction = false\n";
+      "coast_velocity_decay_s = 2.0\ncoast_flag_s = 0.5\ntrack_timeout_s = 3.0\npower_bias_correction = false\n"
+      "huber_k_long = 1.5\nhuber_k_short = 2.5\nbias_learn_s = 12.0\nbias_prior_s = 120.0\nbias_min_m = -0.3\n"
+      "bias_max_m = 1.5\nnoise_adapt_s = 5.0\nnoise_max_scale = 4.0\ncorrelation_time_s = 0.05\nstill_time_s = 1.0\n"
+      "still_exit_nis = 4.0\nstill_accel_noise_mps2 = 0.05\nunobserved_velocity_decay_s = 0.5\n"
+      "hold_diffusion_m2ps = 0.01\nlost_diffusion_m2ps = 0.05\nlost_max_sigma_m = 3.0\nbounds_margin_m = 0.3\n";
   ReplayFilterConfig c;
   std::string error;
   ASSERT_TRUE(ParseFilterToml(text, "f.toml", &c, &error)) << error;
@@ -52,6 +56,8 @@ TEST(FilterTomlTest, AcceptsEveryKey) {
   EXPECT_NEAR(double(c.settings.track_timeout_s), 3.0, 1e-6);
   EXPECT_NEAR(double(c.settings.fixed_height_m), 1.0, 1e-6);
   EXPECT_NE(c.settings.fixed_height_m, d.fixed_height_m);
+  EXPECT_NEAR(double(c.settings.bias_learn_s), 12.0, 1e-6);
+  EXPECT_NE(c.settings.bias_learn_s, d.bias_learn_s);
 }
 
 TEST(FilterTomlTest, ErrorsCarryFileAndLine) {

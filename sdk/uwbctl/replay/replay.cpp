@@ -150,6 +150,9 @@ TagContext* Engine::FindOrAddTag(std::string_view id) {
   auto it = tag_index_.find(id);
   if (it != tag_index_.end()) return last_tag_ = tags_[it->second].get();
   tags_.push_back(std::make_unique<TagContext>(id, &anchors_.table, settings_, window_));
+  // Ignored: Run() validated the bounds, the only way SetBounds fails.
+  tags_.back()->tracker.SetBounds(options_.bounds).IgnoreError();
+  if (tags_.back()->window) tags_.back()->window->SetBounds(options_.bounds).IgnoreError();
   if (options_.smooth) tags_.back()->window->SetSmoothSink(&CollectSmoothed, tags_.back().get());
   tag_index_.emplace(std::string(id), tags_.size() - 1);
   return last_tag_ = tags_.back().get();
@@ -266,6 +269,10 @@ void Engine::Run() {
   }
   if (const Status st = settings_.Validate(); !st.ok()) {
     Fail(ReplayOutcome::kInputError, std::string("invalid filter settings: ") + st.message());
+    return;
+  }
+  if (const Status st = options_.bounds.Validate(); !st.ok()) {
+    Fail(ReplayOutcome::kInputError, std::string("invalid site bounds: ") + st.message());
     return;
   }
   window_ = options_.estimator == ReplayEstimator::kWindow;

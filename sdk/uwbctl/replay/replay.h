@@ -32,6 +32,7 @@
 #include <string_view>
 
 #include "core/estimation/tag_tracker.h"
+#include "core/geometry/site_bounds.h"
 #include "daemon/estimation/window/window_estimator.h"
 #include "sdk/uwbctl/replay/filter_toml.h"
 #include "sdk/uwbctl/replay/positions_csv.h"  // kPositionsHeader
@@ -83,6 +84,7 @@ struct ReplayOptions {
   std::string out_path;
   ReplayFilterConfig filter;            // normally defaults, or LoadFilterToml()
   std::optional<double> fixed_height_m;  // set: fixed-height mode at this height (overrides filter)
+  SiteBounds bounds;                     // site bounds for every tag (default: none); must Validate()
   bool skip_bad = false;
   ReplayEstimator estimator = ReplayEstimator::kWindow;
   bool smooth = false;  // offline smoother (kWindow only; kInputError with kEkf)
