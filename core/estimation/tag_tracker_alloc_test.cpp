@@ -45,7 +45,8 @@ std::vector<SyntheticRange> HardLog() {
   c.duration_s = 120;
   c.outlier_prob = 0.05;
   c.nlos_prob = 0.1;
-  c.silences = {{20, 25, 0xFFFFFFFFu}, {40, 55, 0b11010u}};
+  // Lost (20-25 s: nothing heard), two anchors (40-55 s), one anchor: under-determined (60-70 s).
+  c.silences = {{20, 25, 0xFFFFFFFFu}, {40, 55, 0b11010u}, {60, 70, 0b11110u}};
   c.teleport_at_s = 80;
   return GenerateScenario(c, PaperAnchors());
 }
@@ -71,15 +72,21 @@ TEST(TagTrackerAlloc, UpdateLoopMakesNoHeapAllocation) {
       fs.fixed_height_m = 1;
     }
     TagTracker tr(&table, fs);
+    ASSERT_TRUE(tr.SetBounds(SiteBounds::Box(-1, -1, 11, 9)).ok());  // bounds checks run too
     for (size_t i = 0; i < 100; ++i) tr.Update(log[i].obs);  // warm-up
     g_allocations = 0;
     g_counting = true;
     for (size_t i = 100; i < log.size(); ++i) statuses[i] = tr.Update(log[i].obs);
+    const std::array<uint32_t, kTrackerTransitions> transitions_seen = tr.counters().transitions;
     tr.Reset();
     tr.UpdateBatch(&log[0].obs, 1, nullptr);
     const TrackState s = tr.PredictTo(log.back().obs.t_ns);
     g_counting = false;
     EXPECT_EQ(g_allocations.load(), 0) << (fixed ? "fixed height" : "3D");
+    // The run went through the states whose code must not allocate either.
+    for (const TrackerTransition t : {TrackerTransition::kAnchorsLost, TrackerTransition::kTimedOut}) {
+      EXPECT_GT(transitions_seen[static_cast<size_t>(t)], 0u) << TrackerTransitionName(t);
+    }
     EXPECT_GT(tr.counters().buffered + s.flags, 0u);
     std::printf("[ metrics  ] %s: %zu ranges, acquisitions during run ok, allocations %ld\n",
                 fixed ? "2D" : "3D", log.size() - 100, g_allocations.load());
