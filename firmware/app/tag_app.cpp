@@ -248,6 +248,8 @@ void TagApp::ProcessResult(int64_t now_ns) {
     if (st.flags & kTrackFixedHeight) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_FIXED_HEIGHT;
     if (st.flags & kTrackReacquired) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_REACQUIRED;
     if (q.nlos != 0) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_NLOS_SEEN;
+    if (st.flags & kTrackUnderDetermined) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_UNDER_DETERMINED;
+    if (st.flags & kTrackStill) flags |= uwb_v1_FilterStatusFlag_FILTER_STATUS_STILL;
     p.filter_status = flags;
     p.round_id = r.round_id;
     session_->Queue(pm).IgnoreError();  // as above: best effort, the next round reports again

@@ -156,15 +156,16 @@ int RunReplayCommand(const ReplayArgs& args) {
     const double rate = s.seconds > 0 ? double(s.rows) / s.seconds : 0.0;
     std::fprintf(stderr,
                  "uwbctl replay: %llu rows (%llu used, %llu bad), %llu tags, %llu epochs, %llu fixes, "
-                 "%llu fused, %llu rejected, %.3f s, %.3g rows/s\n",
+                 "%llu fused (%llu down-weighted), %llu rejected (gate %.2f %%), %.3f s, %.3g rows/s\n",
                  static_cast<unsigned long long>(s.rows), static_cast<unsigned long long>(s.rows_used),
                  static_cast<unsigned long long>(s.bad_rows_total), static_cast<unsigned long long>(s.tags),
                  static_cast<unsigned long long>(s.epochs), static_cast<unsigned long long>(s.fixes),
                  static_cast<unsigned long long>(s.measurements.fused),
+                 static_cast<unsigned long long>(s.measurements.downweighted),
                  static_cast<unsigned long long>(s.measurements.rejected_gate + s.measurements.rejected_nlos +
                                                  s.measurements.rejected_implausible +
                                                  s.measurements.rejected_stale),
-                 s.seconds, rate);
+                 100.0 * s.measurements.gate_rejected_share(), s.seconds, rate);
   }
   return kExitOk;
 }

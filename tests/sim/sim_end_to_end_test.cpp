@@ -216,6 +216,7 @@ TEST(SimEndToEnd, TagAndReplayAgreeOnTheQualityColumns) {
   ro.anchors_path = (dir / "anchors.csv").string();
   ro.ranges_path = (dir / "ranges.csv").string();
   ro.out_path = (dir / "replayed.csv").string();
+  ro.estimator = ReplayEstimator::kEkf;  // the tags' own estimator
   const ReplayResult rr = RunReplay(ro);
   ASSERT_EQ(rr.outcome, ReplayOutcome::kOk) << rr.error;
 

@@ -356,6 +356,7 @@ void Engine::Run() {
     m.rejected_stale += c.rejected_stale;
     m.unknown_anchor += c.unknown_anchor;
     m.acquisitions += c.acquisitions;
+    m.downweighted += c.downweighted;
   }
   stats.seconds = std::chrono::duration<double>(Clock::now() - start).count();
 }
