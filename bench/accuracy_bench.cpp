@@ -223,10 +223,16 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
       return false;
     }
     EstimatorSettings settings;
-    // The site's floor as a box from the scenario's [site] size_m, as a user would enter it.
+    // The site's floor as a user would enter it: the scenario's [site] floor polygon, else a box
+    // from its [site] size_m.
     if (const sim::ScenarioOrError sc = sim::LoadScenario(scenario_path); sc.ok() && o_.bounds) {
-      const Eigen::Vector3d& size = sc.scenario().size_m;
-      settings.bounds = SiteBounds::Box(0, 0, Scalar(size.x()), Scalar(size.y()));
+      const sim::Scenario& scenario = sc.scenario();
+      settings.bounds = SiteBounds::Box(0, 0, Scalar(scenario.size_m.x()), Scalar(scenario.size_m.y()));
+      if (scenario.floor.size() >= 3 && scenario.floor.size() <= kMaxBoundsVertices) {
+        SiteBounds polygon;
+        for (const Eigen::Vector2d& v : scenario.floor) polygon.vertices[polygon.vertex_count++] = v.cast<Scalar>();
+        if (polygon.Validate().ok()) settings.bounds = polygon;
+      }
     }
     double z_lo = 1e300, z_hi = -1e300;
     for (size_t i = 0; i < log->anchors.table.size(); ++i) {

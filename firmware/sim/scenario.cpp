@@ -284,9 +284,19 @@ Scenario Build(const toml::table& root, std::string_view file) {
   Table(root, "").Only({"site", "walls", "obstacles", "anchors", "tags", "phy", "channel", "sim", "ranging"});
   if (const toml::table* site = SubTable(root, "site")) {
     Table t(*site, "site");
-    t.Only({"name", "size_m"});
+    t.Only({"name", "size_m", "floor"});
     s.name = t.String("name", "");
     s.size_m = t.Vec("size_m", true, 3.0, s.size_m);
+    if (const toml::node* n = t.Get("floor")) {
+      const toml::array* a = n->as_array();
+      if (!a || a->size() < 3 || a->size() > 16) FailAt(n, t.Key("floor"), "expected 3 to 16 points [x, y]");
+      for (size_t i = 0; i < a->size(); ++i) {
+        const std::string key = t.Key("floor") + "[" + std::to_string(i) + "]";
+        const toml::array* p = a->get(i)->as_array();
+        if (!p || p->size() != 2) FailAt(a->get(i), key, "expected [x, y]");
+        s.floor.push_back(Table::VecOf(a->get(i), key, true, 0).head<2>());
+      }
+    }
   }
   ForEachTable(root, "walls", [&](const Table& t, const toml::node*) {
     t.Only({"from", "to", "height_m", "attenuation_db", "fp_extra_db", "bias_min_m", "bias_max_m", "bias_corr_m"});

@@ -1,7 +1,8 @@
 // Scenario: a simulated site read from TOML (firmware/sim/scenarios/*.toml).
 //
 // Tables and keys (every key optional unless marked required; units in the names):
-//   [site]      name, size_m = [x, y] or [x, y, z]
+//   [site]      name, size_m = [x, y] or [x, y, z], floor = [[x, y], ...] (3..16 points: the floor
+//               polygon, for tools that give trackers site bounds; the simulation ignores it)
 //   [[walls]]   from = [x, y] (req), to = [x, y] (req), height_m, attenuation_db, fp_extra_db,
 //               bias_min_m, bias_max_m, bias_corr_m (0: one NLOS bias per link; > 0: a smooth
 //               field over the crossing point with this correlation length, see propagation.h)
@@ -80,6 +81,7 @@ struct Scenario {
   std::string file;  // as given to LoadScenario / ParseScenario
   std::string name;
   Eigen::Vector3d size_m{10, 10, 3};
+  std::vector<Eigen::Vector2d> floor;  // [site] floor polygon; empty when not given
   std::vector<Wall> walls;
   std::vector<Box> obstacles;
   std::vector<ScenarioAnchor> anchors;

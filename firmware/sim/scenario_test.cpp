@@ -69,6 +69,22 @@ ScenarioError Broken(const std::string& text) {
   return r.ok() ? ScenarioError{} : r.error();
 }
 
+TEST(Scenario, SiteFloorPolygon) {
+  const ScenarioOrError ok = ParseScenario("[site]\nfloor = [[0, 0], [4, 0], [4, 3], [0, 3]]\n", "floor.toml");
+  ASSERT_TRUE(ok.ok()) << ok.error().ToString();
+  ASSERT_EQ(ok.scenario().floor.size(), 4u);
+  EXPECT_EQ(ok.scenario().floor[2], Eigen::Vector2d(4, 3));
+  EXPECT_TRUE(ParseScenario("[site]\nname = \"x\"\n", "none.toml").scenario().floor.empty());
+  const ScenarioError two = Broken("[site]\nfloor = [[0, 0], [4, 0]]\n");
+  EXPECT_EQ(two.key, "site.floor");
+  EXPECT_EQ(two.line, 2);
+  const ScenarioError three_d = Broken("[site]\nfloor = [[0, 0], [4, 0], [4, 3, 1]]\n");
+  EXPECT_EQ(three_d.key, "site.floor[2]");
+  const ScenarioOrError corridor = LoadScenario(kDir + "/corridor.toml");
+  ASSERT_TRUE(corridor.ok()) << corridor.error().ToString();
+  EXPECT_EQ(corridor.scenario().floor.size(), 8u);
+}
+
 TEST(Scenario, UnknownKeyNamesFileLineAndKey) {
   const ScenarioError e = Broken("[site]\nname = \"x\"\n\n[[anchors]]\nid = 2\nposition = [0, 0, 3]\npostion = 1\n");
   EXPECT_EQ(e.file, "broken.toml");
