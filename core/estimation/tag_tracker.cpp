@@ -113,7 +113,7 @@ Status TagTracker::SetBounds(const SiteBounds& bounds) {
     }
     bounds_cap_m2_ = (hi - lo).squaredNorm() / 4;
   }
-  if (has_fix() || have_prior_) {
+  if (has_fix() || mode_ == TrackerMode::kLost) {  // a lost track holds its prior
     if (fixed_height()) {
       f2_.KeepInside(bounds_, settings_.bounds_margin_m);
     } else {
@@ -155,7 +155,6 @@ void TagTracker::Count(MeasurementResult r) {
 
 void TagTracker::DropFix(TrackerTransition t) {
   Transition(t, TrackerMode::kAcquiring);
-  have_prior_ = false;
   reacquired_ = true;
   heights_.Clear();
   still_.Clear();
@@ -167,7 +166,6 @@ void TagTracker::Reset() {
   if (mode_ != TrackerMode::kAcquiring || last_transition_ != TrackerTransition::kReset) {
     Transition(TrackerTransition::kReset, TrackerMode::kAcquiring);
   }
-  have_prior_ = false;
   have_time_ = false;
   t_ns_ = 0;
   reacquired_ = true;
@@ -184,7 +182,6 @@ void TagTracker::Reset() {
 void TagTracker::StartTrack(int64_t t_ns) {
   gate_.Start(t_ns);
   enough_since_ns_ = kNoRejectionRun;
-  have_prior_ = false;
   heights_.Clear();
   still_.Clear();
   ClearRejectionRuns();
@@ -297,7 +294,6 @@ void TagTracker::AdvanceIn(int64_t t_ns) {
       Transition(TrackerTransition::kTimedOut, TrackerMode::kLost);
       have_lost_range_ = false;
       f.ZeroVelocity(settings_.init_velocity_sigma_mps * settings_.init_velocity_sigma_mps);
-      have_prior_ = true;
       still_.Clear();
     } else {
       Predict<D>(f, t, t_ns, true);
@@ -313,7 +309,6 @@ void TagTracker::AdvanceIn(int64_t t_ns) {
   }
   if (mode_ == TrackerMode::kLost && f.PositionSigma() > settings_.lost_max_sigma_m) {
     Transition(TrackerTransition::kPriorForgotten, TrackerMode::kAcquiring);
-    have_prior_ = false;
   }
   t_ns_ = t_ns;
   have_time_ = true;
@@ -557,7 +552,6 @@ void TagTracker::UpdateIn(const Anchor& anchor, const RangeObservation& obs, Mea
       }
       Transition(TrackerTransition::kResumedFromPrior, geometry);
       gate_.Start(obs.t_ns);
-      have_prior_ = false;
       reacquired_ = true;
       break;
     case TrackerMode::kTracking:

@@ -224,7 +224,6 @@ class TagTracker {
   StillDetector still_;
   int64_t t_ns_ = 0;        // filter time: latest processed measurement
   bool have_time_ = false;  // t_ns_ is meaningful
-  bool have_prior_ = false;  // kLost: the filter holds the last position as a prior
   // Since when enough anchors are heard (the minimum int64_t: not now).
   int64_t enough_since_ns_ = std::numeric_limits<int64_t>::min();
   bool have_lost_range_ = false;   // kLost: a range arrived since the track was lost, at:
