@@ -20,6 +20,10 @@ constexpr double kNewNodeFraction = 0.9;  // a range this far (x node_spacing_s)
 // A full solve stops after a Gauss-Newton step shorter than this (metres): the next solve starts
 // from its result, so the remainder is not lost, only deferred.
 constexpr double kStepTolerance_m = 5e-3;
+// Per-anchor biases learn only from nodes whose mean squared normalised residual is below this,
+// and one range counts for at most kBiasLearnMaxStepS seconds (as the tag's EKF).
+constexpr double kBiasLearnMaxNis = 1.5;
+constexpr double kBiasLearnMaxStepS = 0.1;
 
 // Skewed robust loss of z = residual / sigma: quadratic (weight 1) for |z| <= k, beyond it
 // Cauchy-like, rho = k^2/2 + c^2/2 log(1 + (z^2 - k^2)/c^2), IRLS weight 1 / (1 + (z^2 - k^2)/c^2)
@@ -104,6 +108,8 @@ void WindowEstimator<D>::Reset() {
   window_counters_ = WindowCounters{};
   have_range_time_ = false;
   sigma_m_ = settings_.range_sigma_m;
+  bias_m_.fill(0);
+  bias_t_ns_.fill(0);
 }
 
 template <int D>
@@ -450,12 +456,50 @@ void WindowEstimator<D>::Marginalise() {
     out.x.template segment<D>(3) = x0.template tail<D>();
     sink_(sink_context_, out);
   }
+  LearnBiases(0, nodes_[0]);
   const int drop = nodes_[0].ranges;
   std::copy(ranges_.begin() + drop, ranges_.begin() + range_count_, ranges_.begin());
   range_count_ -= drop;
   std::copy(nodes_.begin() + 1, nodes_.begin() + node_count_, nodes_.begin());
   --node_count_;
   ++window_counters_.marginalised;
+}
+
+template <int D>
+void WindowEstimator<D>::LearnBiases(int first_range, const Node& node) {
+  if (!(settings_.bias_learn_s > 0) || node.hold != 0 || node.ranges == 0) return;
+  // At one place a residual cannot tell an anchor's bias from the geometry, only many places can.
+  if (node.x.template tail<D>().norm() < window_.still_speed_mps) return;
+  std::array<bool, kMaxAnchors> seen{};
+  int distinct = 0;
+  double z2 = 0;
+  for (int i = 0; i < node.ranges; ++i) {
+    const StoredRange& r = ranges_[size_t(first_range + i)];
+    const double pred = (Position3(node.x, r.dt_s) - anchors_->at(r.anchor).position).norm();
+    const double z = (double(r.range_m) - pred) / (sigma_m_ * double(r.sigma_scale));
+    if (SkewedLoss(z, window_).weight < 1) return;  // an outlier in it: the fit is not to be trusted
+    z2 += z * z;
+    if (!seen[r.anchor]) {
+      seen[r.anchor] = true;
+      ++distinct;
+    }
+  }
+  if (distinct <= D || z2 / node.ranges >= kBiasLearnMaxNis) return;
+  for (int i = 0; i < node.ranges; ++i) {
+    const StoredRange& r = ranges_[size_t(first_range + i)];
+    const int64_t t = node.t_ns + ToNs(double(r.dt_s));
+    const double post = double(r.range_m) - (Position3(node.x, r.dt_s) - anchors_->at(r.anchor).position).norm();
+    int64_t& last = bias_t_ns_[r.anchor];
+    // An anchor heard again after a gap learns at its usual pace, not in one step.
+    const double dt = last == 0 || t <= last ? kBiasLearnMaxStepS : std::min(kBiasLearnMaxStepS, double(t - last) * kNs);
+    last = t;
+    const double a = dt / (double(settings_.bias_learn_s) + dt);
+    const double pull = dt / (double(settings_.bias_prior_s) + dt);
+    double b = double(bias_m_[r.anchor]);
+    b += a * post - pull * b;
+    bias_m_[r.anchor] = float(std::clamp(b, double(settings_.bias_min_m), double(settings_.bias_max_m)));
+    ++window_counters_.bias_samples;
+  }
 }
 
 template <int D>
@@ -769,7 +813,8 @@ size_t WindowEstimator<D>::UpdateBatch(const RangeObservation* obs, size_t n, Me
         continue;
       }
       const Anchor& a = anchors_->at(o.anchor_index);
-      const double range = double(o.range_m) - (settings_.use_anchor_bias ? double(a.range_bias_m) : 0.0);
+      const double range = double(o.range_m) - (settings_.use_anchor_bias ? double(a.range_bias_m) : 0.0) -
+                           double(bias_m_[o.anchor_index]);
       st.observation_m = Scalar(range);
       st.measurement_sigma_m = Scalar(sigma_m_ * nlos.sigma_scale);
       buffer_.Record(o.anchor_index, o.t_ns, Scalar(range), Scalar(settings_.range_sigma_m * nlos.sigma_scale));
@@ -813,6 +858,11 @@ size_t WindowEstimator<D>::UpdateBatch(const RangeObservation* obs, size_t n, Me
         if (local[i].result == MeasurementResult::kFused) fused_any = true;
       }
       if (fused_any) last_fused_ns_ = t_last;
+      // Under-determined and lost along the unobserved direction: no fix is better than a guess.
+      if (nodes_[size_t(node_count_ - 1)].hold != 0 && HeadSigma() > double(settings_.lost_max_sigma_m)) {
+        ++window_counters_.too_uncertain;
+        DropFix();
+      }
       CheckRecovery(t_last);
     }
     for (size_t i = 0; i < count; ++i) {

@@ -75,6 +75,8 @@ struct WindowCounters {
   uint64_t held_nodes = 0;        // under-determined nodes held still
   uint64_t damped_nodes = 0;      // under-determined nodes with damped (decaying) velocity
   uint64_t bounds_penalised = 0;  // solves in which some node was outside the bounds
+  uint64_t bias_samples = 0;      // ranges that taught an anchor bias
+  uint64_t too_uncertain = 0;     // under-determined tracks dropped (head sigma > lost_max_sigma_m)
 };
 
 // A node leaving the window (smoothed with window_s of later ranges), for the offline smoother.
@@ -119,6 +121,10 @@ class WindowEstimator {
   const WindowCounters& window_counters() const { return window_counters_; }
   // Adapted LOS range sigma, metres.
   double sigma_m() const { return sigma_m_; }
+  // Learnt range bias of an anchor, metres (subtracted from its ranges; 0 for an unknown index).
+  double anchor_bias_m(uint16_t anchor_index) const {
+    return anchor_index < kMaxAnchors ? double(bias_m_[anchor_index]) : 0.0;
+  }
   int node_count() const { return node_count_; }
   int range_count() const { return range_count_; }
 
@@ -180,6 +186,10 @@ class WindowEstimator {
   void CheckRecovery(int64_t t_ns);
   void FillStatus(const StoredRange& r, const State& x, MeasurementStatus* st) const;
   void Count(MeasurementResult r);
+  // Post-fit residuals of the node leaving the window (smoothed with window_s of later ranges)
+  // teach the per-anchor biases (AnchorErrorModel::LearnBias's rule) when the node moved, was
+  // over-determined and its ranges fit (mean squared normalised residual < 1.5, none down-weighted).
+  void LearnBiases(int first_range, const Node& node);
   double HeadSigma() const;
   void DropFix();
 
@@ -211,6 +221,8 @@ class WindowEstimator {
   bool have_height_ = false;
   bool pending_full_ = false;         // a node opened since the last full solve
   uint64_t window_seq_ = 0;           // ranges ever added to the window
+  std::array<float, kMaxAnchors> bias_m_{};        // learnt per-anchor range bias, metres
+  std::array<int64_t, kMaxAnchors> bias_t_ns_{};   // time of the anchor's last bias sample (0: none)
   AcquisitionBuffer buffer_;
   SmoothSink sink_ = nullptr;
   void* sink_context_ = nullptr;
