@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 #include "core/estimation/motion_model.h"
@@ -97,6 +98,15 @@ Status WindowEstimator<D>::SetBounds(const SiteBounds& bounds) {
   if (const Status st = bounds.Validate(); !st.ok()) return st;
   bounds_ = bounds;
   have_bounds_ = !bounds.empty();
+  bounds_cap_m2_ = 1e30;
+  if (bounds_.has_floor()) {
+    Vector2 lo = bounds_.vertices[0], hi = bounds_.vertices[0];
+    for (size_t i = 1; i < bounds_.vertex_count; ++i) {
+      lo = lo.cwiseMin(bounds_.vertices[i]);
+      hi = hi.cwiseMax(bounds_.vertices[i]);
+    }
+    bounds_cap_m2_ = double((hi - lo).squaredNorm()) / 4;
+  }
   return Status();
 }
 
@@ -117,6 +127,7 @@ void WindowEstimator<D>::DropFix() {
   if (sink_ != nullptr) FlushSmoothed();
   has_fix_ = false;
   have_height_ = false;
+  doubt_active_ = false;
   node_count_ = 0;
   range_count_ = 0;
   pending_full_ = false;
@@ -395,6 +406,64 @@ void WindowEstimator<D>::SetHead(const Block& head_information) {
   f.template topRightCorner<D, D>().diagonal().setConstant(dt);
   head_x_ = f * head.x;
   head_cov_ = f * cov * f.transpose() + ProcessNoise(dt);
+  FloorUnobservedDoubt();
+}
+
+template <int D>
+void WindowEstimator<D>::FloorUnobservedDoubt() {
+  const Node& head = nodes_[size_t(node_count_ - 1)];
+  if (head.hold == 0) {
+    doubt_active_ = false;
+    last_speed_mps_ = head_x_.template tail<D>().norm();
+    return;
+  }
+  const bool still = head.hold == 2;
+  const double min_speed = double(settings_.init_velocity_sigma_mps) / 2;
+  const auto spread = [&](int64_t t_ns) {
+    const double since = std::max(0.0, double(t_ns - doubt_since_ns_) * kNs);
+    const double s = doubt_speed_mps_ * since;
+    return doubt_var_m2_ + s * s + (doubt_still_ ? double(settings_.hold_diffusion_m2ps) * since : 0.0);
+  };
+  if (!doubt_active_) {
+    doubt_active_ = true;
+    doubt_since_ns_ = head_t_ns_;
+    doubt_var_m2_ = head_cov_.template topLeftCorner<D, D>().trace() / D;
+    doubt_speed_mps_ = still ? 0.0 : std::max(min_speed, last_speed_mps_);
+    doubt_still_ = still;
+  } else if (still != doubt_still_) {
+    // Stopped: the doubt stops growing ballistically (it diffuses); moving again: it grows anew.
+    doubt_var_m2_ = spread(head_t_ns_);
+    doubt_since_ns_ = head_t_ns_;
+    doubt_speed_mps_ = still ? 0.0 : min_speed;
+    doubt_still_ = still;
+  }
+  const double floor = std::min(spread(head_t_ns_), bounds_cap_m2_);
+  // Directions observed by the anchors heard within sparse_window_s (unit range gradients; less
+  // than 5 % of the strongest eigenvalue counts as unobserved).
+  using Mat = Eigen::Matrix<double, D, D>;
+  Mat gram = Mat::Zero();
+  const int64_t since = head_t_ns_ - ToNs(window_.sparse_window_s);
+  const Eigen::Vector3d p = Position3(head_x_, 0);
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    if (!e.valid || e.t_ns < since || e.t_ns > head_t_ns_) continue;
+    const Pos g = (p - anchors_->at(i).position).template head<D>();
+    if (g.norm() > 1e-3) gram.noalias() += (g / g.norm()) * (g / g.norm()).transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat> eig(gram);
+  const double top = eig.eigenvalues()(D - 1);
+  for (int k = 0; k < D; ++k) {
+    if (top > 0 && eig.eigenvalues()(k) > 0.05 * top) continue;  // observed
+    Pos u = eig.eigenvectors().col(k);
+    if constexpr (D == 3) {
+      // The height is held while under-determined (NodeFactors): the doubt is horizontal.
+      u(2) = 0;
+      if (u.norm() < 0.5) continue;
+      u.normalize();
+    }
+    const double have = u.dot(head_cov_.template topLeftCorner<D, D>() * u);
+    if (have < floor) head_cov_.template topLeftCorner<D, D>() += (floor - have) * (u * u.transpose());
+  }
 }
 
 template <int D>

@@ -177,6 +177,11 @@ class WindowEstimator {
                       State* bk, State* bk1) const;
   double RangeFactor(const StoredRange& r, const State& x, Block* h, State* b) const;
   void SetHead(const Block& head_information);
+  // Under-determined head: the position covariance along the directions no heard anchor observes
+  // is floored at a "doubt" that grows ballistically at the speed the tag had when the anchors were
+  // lost (at least init_velocity_sigma_mps / 2), or diffuses (hold_diffusion_m2ps) while held still,
+  // capped by the size of the site bounds; as the tag's EKF (TagTracker::DoubtVariance).
+  void FloorUnobservedDoubt();
   void AdaptSigma(const StoredRange& r, int64_t t_ns);
   bool TryAcquire(int64_t t_ns);
   bool TwoAnchorFix(int64_t t_ns, Eigen::Vector3d* position, Eigen::Matrix3d* covariance) const;
@@ -221,6 +226,13 @@ class WindowEstimator {
   bool have_height_ = false;
   bool pending_full_ = false;         // a node opened since the last full solve
   uint64_t window_seq_ = 0;           // ranges ever added to the window
+  bool doubt_active_ = false;         // the head is under-determined; the doubt below applies
+  bool doubt_still_ = false;
+  int64_t doubt_since_ns_ = 0;
+  double doubt_var_m2_ = 0;           // doubt variance at doubt_since_ns_
+  double doubt_speed_mps_ = 0;
+  double last_speed_mps_ = 0;         // head speed of the last over-determined solve
+  double bounds_cap_m2_ = 1e30;       // no doubt exceeds the floor's extent
   std::array<float, kMaxAnchors> bias_m_{};        // learnt per-anchor range bias, metres
   std::array<int64_t, kMaxAnchors> bias_t_ns_{};   // time of the anchor's last bias sample (0: none)
   AcquisitionBuffer buffer_;
