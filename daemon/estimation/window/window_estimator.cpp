@@ -25,6 +25,8 @@ constexpr double kStepTolerance_m = 5e-3;
 // and one range counts for at most kBiasLearnMaxStepS seconds (as the tag's EKF).
 constexpr double kBiasLearnMaxNis = 1.5;
 constexpr double kBiasLearnMaxStepS = 0.1;
+// Sigma of an under-determined node's tie to its predicted position along unobserved directions, m.
+constexpr double kTieSigma_m = 0.05;
 
 // Skewed robust loss of z = residual / sigma: quadratic (weight 1) for |z| <= k, beyond it
 // Cauchy-like, rho = k^2/2 + c^2/2 log(1 + (z^2 - k^2)/c^2), IRLS weight 1 / (1 + (z^2 - k^2)/c^2)
@@ -215,6 +217,7 @@ double WindowEstimator<D>::NodeFactors(int k, int first_range, const State& x, B
     }
   }
   for (int i = 0; i < node.ranges; ++i) cost += RangeFactor(ranges_[size_t(first_range + i)], x, h, b);
+  if (node.hold == 1 || node.hold == 3) cost += TieFactor(node, first_range, x, h, b);
   if (node.hold == 2 || (node.hold == 3 && window_.damp_velocity_sigma_mps > 0)) {
     const double sv = node.hold == 2 ? window_.still_velocity_sigma_mps : window_.damp_velocity_sigma_mps;
     const double iv = 1.0 / (sv * sv);
@@ -267,6 +270,36 @@ double WindowEstimator<D>::NodeFactors(int k, int first_range, const State& x, B
           }
         }
       }
+    }
+  }
+  return cost;
+}
+
+template <int D>
+double WindowEstimator<D>::TieFactor(const Node& node, int first_range, const State& x, Block* h, State* b) const {
+  using Mat = Eigen::Matrix<double, D, D>;
+  Mat gram = Mat::Zero();
+  const Eigen::Vector3d p = Position3(x, 0);
+  for (int i = 0; i < node.ranges; ++i) {
+    const Pos g = (p - anchors_->at(ranges_[size_t(first_range + i)].anchor).position).template head<D>();
+    const double norm = g.norm();
+    if (norm > 1e-3) gram.noalias() += (g / norm) * (g / norm).transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat> eig(gram);
+  const double top = eig.eigenvalues()(D - 1);
+  const double it = 1.0 / (kTieSigma_m * kTieSigma_m);
+  Pos tie;
+  for (int d = 0; d < D; ++d) tie(d) = double(node.tie[size_t(d)]);
+  const Pos dp = x.template head<D>() - tie;
+  double cost = 0;
+  for (int k = 0; k < D; ++k) {
+    if (top > 0 && eig.eigenvalues()(k) > 0.05 * top) continue;  // observed
+    const Pos u = eig.eigenvectors().col(k);
+    const double r = u.dot(dp);
+    cost += 0.5 * it * r * r;
+    if (h != nullptr) {
+      h->template topLeftCorner<D, D>().noalias() += it * u * u.transpose();
+      b->template head<D>() -= (it * r) * u;
     }
   }
   return cost;
@@ -643,6 +676,7 @@ void WindowEstimator<D>::OpenNode(int64_t t_ns) {
   n.hold = SparseHold(t_ns);
   const Motion m = MotionBetween(double(t_ns - last.t_ns) * kNs, n.hold == 1 || n.hold == 3);
   n.x = m.f * last.x;
+  for (int d = 0; d < D; ++d) n.tie[size_t(d)] = float(n.x(d));
   if (n.hold == 2) ++window_counters_.held_nodes;
   if (n.hold == 1 || n.hold == 3) ++window_counters_.damped_nodes;
   nodes_[size_t(node_count_++)] = n;

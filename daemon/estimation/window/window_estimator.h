@@ -145,6 +145,10 @@ class WindowEstimator {
     State x = State::Zero();
     uint16_t ranges = 0;     // its ranges: the next `ranges` entries of ranges_
     uint8_t hold = 0;        // 0 none, 1 decaying velocity, 2 hold still, 3 decaying + velocity prior
+    // Under-determined (hold 1, 3): its position predicted from the node before when it opened;
+    // along the directions its ranges do not observe the node is tied to it (as the EKF's gain
+    // projection: ranges move an under-determined track only along what they observe).
+    std::array<float, D> tie{};
   };
   struct StoredRange {       // 16 bytes
     float dt_s = 0;          // range time minus its node's time
@@ -175,6 +179,8 @@ class WindowEstimator {
   // The motion factor between nodes k and k + 1 at states xk, xk1; adds to the blocks when non-null.
   double MotionFactor(int k, const State& xk, const State& xk1, Block* hkk, Block* hk1k1, Block* lower,
                       State* bk, State* bk1) const;
+  // The tie of an under-determined node (Node::tie) along the directions its ranges do not observe.
+  double TieFactor(const Node& node, int first_range, const State& x, Block* h, State* b) const;
   double RangeFactor(const StoredRange& r, const State& x, Block* h, State* b) const;
   void SetHead(const Block& head_information);
   // Under-determined head: the position covariance along the directions no heard anchor observes
