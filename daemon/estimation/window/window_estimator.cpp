@@ -447,7 +447,12 @@ void WindowEstimator<D>::FloorUnobservedDoubt() {
   const Node& head = nodes_[size_t(node_count_ - 1)];
   if (head.hold == 0) {
     doubt_active_ = false;
+    // The speed the tag had: the fastest over-determined node in the window (the head's own
+    // velocity may already have lost some of it to a bad range as the geometry degrades).
     last_speed_mps_ = head_x_.template tail<D>().norm();
+    for (int k = 0; k < node_count_; ++k) {
+      if (nodes_[size_t(k)].hold == 0) last_speed_mps_ = std::max(last_speed_mps_, nodes_[size_t(k)].x.template tail<D>().norm());
+    }
     return;
   }
   const bool still = head.hold == 2;
