@@ -472,7 +472,9 @@ void WindowEstimator<D>::FloorUnobservedDoubt() {
     // Stopped: the doubt stops growing ballistically (it diffuses); moving again: it grows anew.
     doubt_var_m2_ = spread(head_t_ns_);
     doubt_since_ns_ = head_t_ns_;
-    doubt_speed_mps_ = still ? 0.0 : min_speed;
+    // A range that stays steady does not prove a stop (the tag may move along its circle): when
+    // it changes again the tag is taken to move at the speed it had before.
+    doubt_speed_mps_ = still ? 0.0 : std::max(min_speed, last_speed_mps_);
     doubt_still_ = still;
   }
   const double floor = std::min(spread(head_t_ns_), bounds_cap_m2_);
@@ -576,6 +578,7 @@ template <int D>
 void WindowEstimator<D>::LearnBiases(int first_range, const Node& node) {
   if (!(settings_.bias_learn_s > 0) || node.hold != 0 || node.ranges == 0) return;
   // At one place a residual cannot tell an anchor's bias from the geometry, only many places can.
+  // Moving (its smoothed velocity above still_speed_mps).
   if (node.x.template tail<D>().norm() < window_.still_speed_mps) return;
   std::array<bool, kMaxAnchors> seen{};
   int distinct = 0;

@@ -286,6 +286,95 @@ TEST(WindowEstimator, UnderDeterminedStretchHoldsAndGrowsTheCovarianceAlongTheCi
   EXPECT_GT(eig.eigenvalues()(1), 10 * eig.eigenvalues()(0));
 }
 
+// Per-anchor bias learning (AnchorErrorModel's rule on the post-fit residuals of nodes leaving the
+// window): one anchor of five reads 0.4 m long throughout. While the tag moves its bias is learnt
+// (the others stay near 0) and the track is better than without learning.
+struct BiasRun {
+  ErrorStats stats;
+  double bias[5] = {};
+  uint64_t samples = 0;
+};
+BiasRun RunBiased(double bias_learn_s) {
+  EpochScenario sc;
+  sc.anchors = testing::RingAnchors(5, 8, 6, 0.5, 2.8);
+  sc.truth = Circle(1.5, 1.0);
+  sc.noise_sigma_m = 0.05;
+  sc.duration_s = 90;
+  sc.extra_bias_m = {0, 0, 0.4, 0, 0};
+  AnchorTable table;
+  Fill(sc.anchors, &table);
+  FilterSettings fs = Settings2D(1.0);
+  fs.bias_learn_s = Scalar(bias_learn_s);
+  WindowEstimator<2> w(&table, fs);
+  ErrorAccumulator acc;
+  for (const testing::Epoch& e : GenerateEpochs(sc)) {
+    w.UpdateBatch(e.ranges.data(), e.ranges.size(), nullptr);
+    if (double(e.t_ns) * 1e-9 < 60 || !w.has_fix()) continue;
+    acc.Add((w.state().position.cast<double>() - e.truth).head<2>().norm());
+  }
+  BiasRun out;
+  out.stats = acc.Stats();
+  for (uint16_t i = 0; i < 5; ++i) out.bias[i] = w.anchor_bias_m(i);
+  out.samples = w.window_counters().bias_samples;
+  return out;
+}
+
+TEST(WindowEstimator, LearnsALongAnchorBiasWhileTheTagMoves) {
+  const BiasRun learnt = RunBiased(10.0);
+  const BiasRun off = RunBiased(0.0);
+  std::printf("bias: learnt %.3f %.3f %.3f %.3f %.3f (%llu samples); rmse %.3f vs %.3f without learning\n",
+              learnt.bias[0], learnt.bias[1], learnt.bias[2], learnt.bias[3], learnt.bias[4],
+              (unsigned long long)learnt.samples, learnt.stats.rmse_m, off.stats.rmse_m);
+  EXPECT_GT(learnt.samples, 1000u);
+  EXPECT_GT(learnt.bias[2], 0.2);
+  EXPECT_LT(learnt.bias[2], 0.5);
+  for (int i : {0, 1, 3, 4}) EXPECT_LT(std::abs(learnt.bias[i]), 0.1) << i;
+  EXPECT_LT(learnt.stats.rmse_m, 0.8 * off.stats.rmse_m);
+  EXPECT_EQ(off.samples, 0u);
+}
+
+// A tag walking at 1.5 m/s that hears one anchor for 20 s: its position along the range circle is
+// soon unknown (the doubt grows at the speed it had), so the track is dropped (no fix reported)
+// once its sigma exceeds lost_max_sigma_m, and re-acquired when the anchors return. A still tag
+// in the same stretch keeps its fix (UnderDeterminedStretchHolds... above).
+TEST(WindowEstimator, DropsAMovingTrackThatHearsOneAnchor) {
+  EpochScenario sc;
+  sc.anchors = {{0, 0, 2.5}, {8, 0, 2.5}, {4, 6, 2.5}, {0, 6, 2.5}};
+  sc.truth = Circle(1.5, 1.0);
+  sc.noise_sigma_m = 0.05;
+  sc.duration_s = 45;
+  sc.silent_mask = 0b1110;  // only anchor 0 heard
+  sc.silent_from_s = 10;
+  sc.silent_to_s = 30;
+  AnchorTable table;
+  Fill(sc.anchors, &table);
+  WindowTracker w(&table, Settings2D(1.0));
+  double first_drop_s = -1, max_err_reported = 0;
+  bool fix_at_end = false;
+  double err_at_end = 1e9;
+  for (const testing::Epoch& e : GenerateEpochs(sc)) {
+    w.UpdateBatch(e.ranges.data(), e.ranges.size(), nullptr);
+    const double t = double(e.t_ns) * 1e-9 - 1.0;
+    if (t < 3) continue;
+    if (!w.has_fix()) {
+      if (first_drop_s < 0) first_drop_s = t;
+      continue;
+    }
+    const double err = (w.state().position.cast<double>() - e.truth).head<2>().norm();
+    max_err_reported = std::max(max_err_reported, err);
+    fix_at_end = t > 40;
+    err_at_end = err;
+  }
+  std::printf("drop: first no-fix at %.1f s, max reported error %.2f m, too_uncertain %llu, end error %.3f\n",
+              first_drop_s, max_err_reported, (unsigned long long)w.window_counters().too_uncertain, err_at_end);
+  EXPECT_GE(first_drop_s, 10.0);
+  EXPECT_LT(first_drop_s, 18.0);
+  EXPECT_GT(w.window_counters().too_uncertain, 0u);
+  EXPECT_LT(max_err_reported, 6.0);
+  EXPECT_TRUE(fix_at_end);
+  EXPECT_LT(err_at_end, 0.3);
+}
+
 // 2-D with only two anchors: the two circle intersections are mirror images across the anchors'
 // line. With site bounds that contain only one of them the estimator acquires there; without
 // bounds it does not acquire at all (it cannot know).
