@@ -26,7 +26,20 @@
 // zero-velocity prior (damp, WindowSettings::damp_velocity_sigma_mps), so the velocity along the
 // unobserved direction dies away; the position covariance keeps growing through the motion noise
 // along it.
+// Ranges move an under-determined node only along what they observe: along the directions its
+// ranges do not observe it is tied (sigma 5 cm) to its position predicted when it opened (the
+// EKF's gain projection). Its reported position covariance is floored along those directions by a
+// doubt growing ballistically at the speed the tag had (the fastest over-determined node in the
+// window, at least init_velocity_sigma_mps / 2) or diffusing (hold_diffusion_m2ps) while held still,
+// capped by the bounds' size; a track whose head sigma exceeds lost_max_sigma_m is dropped (no fix
+// reported) and re-acquired when enough anchors are heard again.
 // In 3-D z is also held near the height of the last observed solve (sigma range_sigma_m).
+// Per-anchor biases (FilterSettings::bias_*; AnchorErrorModel's rule: time constant bias_learn_s,
+// pull to 0 over bias_prior_s, clamp [bias_min_m, bias_max_m]) are learnt from the post-fit
+// residuals of each node leaving the window (smoothed with window_s of later ranges) when it was
+// over-determined (more than D anchors), moving (smoothed speed above still_speed_mps) and
+// consistent (no range down-weighted, mean squared normalised residual < 1.5); new ranges are
+// corrected by them.
 // Site bounds (optional): nodes outside the floor polygon / height range are pulled back by a soft
 // penalty; fixes outside are refused; in 2-D two anchors initialise when only one of the two circle
 // intersections is inside the bounds.
