@@ -5,6 +5,7 @@
 #include <limits>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 #include <Eigen/LU>
 
 #include "core/estimation/motion_model.h"
@@ -20,6 +21,12 @@ constexpr double kNewNodeFraction = 0.9;  // a range this far (x node_spacing_s)
 // A full solve stops after a Gauss-Newton step shorter than this (metres): the next solve starts
 // from its result, so the remainder is not lost, only deferred.
 constexpr double kStepTolerance_m = 5e-3;
+// Per-anchor biases learn only from nodes whose mean squared normalised residual is below this,
+// and one range counts for at most kBiasLearnMaxStepS seconds (as the tag's EKF).
+constexpr double kBiasLearnMaxNis = 1.5;
+constexpr double kBiasLearnMaxStepS = 0.1;
+// Sigma of an under-determined node's tie to its predicted position along unobserved directions, m.
+constexpr double kTieSigma_m = 0.05;
 
 // Skewed robust loss of z = residual / sigma: quadratic (weight 1) for |z| <= k, beyond it
 // Cauchy-like, rho = k^2/2 + c^2/2 log(1 + (z^2 - k^2)/c^2), IRLS weight 1 / (1 + (z^2 - k^2)/c^2)
@@ -93,6 +100,15 @@ Status WindowEstimator<D>::SetBounds(const SiteBounds& bounds) {
   if (const Status st = bounds.Validate(); !st.ok()) return st;
   bounds_ = bounds;
   have_bounds_ = !bounds.empty();
+  bounds_cap_m2_ = 1e30;
+  if (bounds_.has_floor()) {
+    Vector2 lo = bounds_.vertices[0], hi = bounds_.vertices[0];
+    for (size_t i = 1; i < bounds_.vertex_count; ++i) {
+      lo = lo.cwiseMin(bounds_.vertices[i]);
+      hi = hi.cwiseMax(bounds_.vertices[i]);
+    }
+    bounds_cap_m2_ = double((hi - lo).squaredNorm()) / 4;
+  }
   return Status();
 }
 
@@ -104,6 +120,8 @@ void WindowEstimator<D>::Reset() {
   window_counters_ = WindowCounters{};
   have_range_time_ = false;
   sigma_m_ = settings_.range_sigma_m;
+  bias_m_.fill(0);
+  bias_t_ns_.fill(0);
 }
 
 template <int D>
@@ -111,6 +129,7 @@ void WindowEstimator<D>::DropFix() {
   if (sink_ != nullptr) FlushSmoothed();
   has_fix_ = false;
   have_height_ = false;
+  doubt_active_ = false;
   node_count_ = 0;
   range_count_ = 0;
   pending_full_ = false;
@@ -198,6 +217,7 @@ double WindowEstimator<D>::NodeFactors(int k, int first_range, const State& x, B
     }
   }
   for (int i = 0; i < node.ranges; ++i) cost += RangeFactor(ranges_[size_t(first_range + i)], x, h, b);
+  if (node.hold == 1 || node.hold == 3) cost += TieFactor(node, first_range, x, h, b);
   if (node.hold == 2 || (node.hold == 3 && window_.damp_velocity_sigma_mps > 0)) {
     const double sv = node.hold == 2 ? window_.still_velocity_sigma_mps : window_.damp_velocity_sigma_mps;
     const double iv = 1.0 / (sv * sv);
@@ -250,6 +270,36 @@ double WindowEstimator<D>::NodeFactors(int k, int first_range, const State& x, B
           }
         }
       }
+    }
+  }
+  return cost;
+}
+
+template <int D>
+double WindowEstimator<D>::TieFactor(const Node& node, int first_range, const State& x, Block* h, State* b) const {
+  using Mat = Eigen::Matrix<double, D, D>;
+  Mat gram = Mat::Zero();
+  const Eigen::Vector3d p = Position3(x, 0);
+  for (int i = 0; i < node.ranges; ++i) {
+    const Pos g = (p - anchors_->at(ranges_[size_t(first_range + i)].anchor).position).template head<D>();
+    const double norm = g.norm();
+    if (norm > 1e-3) gram.noalias() += (g / norm) * (g / norm).transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat> eig(gram);
+  const double top = eig.eigenvalues()(D - 1);
+  const double it = 1.0 / (kTieSigma_m * kTieSigma_m);
+  Pos tie;
+  for (int d = 0; d < D; ++d) tie(d) = double(node.tie[size_t(d)]);
+  const Pos dp = x.template head<D>() - tie;
+  double cost = 0;
+  for (int k = 0; k < D; ++k) {
+    if (top > 0 && eig.eigenvalues()(k) > 0.05 * top) continue;  // observed
+    const Pos u = eig.eigenvectors().col(k);
+    const double r = u.dot(dp);
+    cost += 0.5 * it * r * r;
+    if (h != nullptr) {
+      h->template topLeftCorner<D, D>().noalias() += it * u * u.transpose();
+      b->template head<D>() -= (it * r) * u;
     }
   }
   return cost;
@@ -389,6 +439,71 @@ void WindowEstimator<D>::SetHead(const Block& head_information) {
   f.template topRightCorner<D, D>().diagonal().setConstant(dt);
   head_x_ = f * head.x;
   head_cov_ = f * cov * f.transpose() + ProcessNoise(dt);
+  FloorUnobservedDoubt();
+}
+
+template <int D>
+void WindowEstimator<D>::FloorUnobservedDoubt() {
+  const Node& head = nodes_[size_t(node_count_ - 1)];
+  if (head.hold == 0) {
+    doubt_active_ = false;
+    // The speed the tag had: the fastest over-determined node in the window (the head's own
+    // velocity may already have lost some of it to a bad range as the geometry degrades).
+    last_speed_mps_ = head_x_.template tail<D>().norm();
+    for (int k = 0; k < node_count_; ++k) {
+      if (nodes_[size_t(k)].hold == 0) last_speed_mps_ = std::max(last_speed_mps_, nodes_[size_t(k)].x.template tail<D>().norm());
+    }
+    return;
+  }
+  const bool still = head.hold == 2;
+  const double min_speed = double(settings_.init_velocity_sigma_mps) / 2;
+  const auto spread = [&](int64_t t_ns) {
+    const double since = std::max(0.0, double(t_ns - doubt_since_ns_) * kNs);
+    const double s = doubt_speed_mps_ * since;
+    return doubt_var_m2_ + s * s + (doubt_still_ ? double(settings_.hold_diffusion_m2ps) * since : 0.0);
+  };
+  if (!doubt_active_) {
+    doubt_active_ = true;
+    doubt_since_ns_ = head_t_ns_;
+    doubt_var_m2_ = head_cov_.template topLeftCorner<D, D>().trace() / D;
+    doubt_speed_mps_ = still ? 0.0 : std::max(min_speed, last_speed_mps_);
+    doubt_still_ = still;
+  } else if (still != doubt_still_) {
+    // Stopped: the doubt stops growing ballistically (it diffuses); moving again: it grows anew.
+    doubt_var_m2_ = spread(head_t_ns_);
+    doubt_since_ns_ = head_t_ns_;
+    // A range that stays steady does not prove a stop (the tag may move along its circle): when
+    // it changes again the tag is taken to move at the speed it had before.
+    doubt_speed_mps_ = still ? 0.0 : std::max(min_speed, last_speed_mps_);
+    doubt_still_ = still;
+  }
+  const double floor = std::min(spread(head_t_ns_), bounds_cap_m2_);
+  // Directions observed by the anchors heard within sparse_window_s (unit range gradients; less
+  // than 5 % of the strongest eigenvalue counts as unobserved).
+  using Mat = Eigen::Matrix<double, D, D>;
+  Mat gram = Mat::Zero();
+  const int64_t since = head_t_ns_ - ToNs(window_.sparse_window_s);
+  const Eigen::Vector3d p = Position3(head_x_, 0);
+  for (uint16_t i = 0; i < anchors_->size(); ++i) {
+    const AcquisitionBuffer::Entry& e = buffer_.at(i);
+    if (!e.valid || e.t_ns < since || e.t_ns > head_t_ns_) continue;
+    const Pos g = (p - anchors_->at(i).position).template head<D>();
+    if (g.norm() > 1e-3) gram.noalias() += (g / g.norm()) * (g / g.norm()).transpose();
+  }
+  const Eigen::SelfAdjointEigenSolver<Mat> eig(gram);
+  const double top = eig.eigenvalues()(D - 1);
+  for (int k = 0; k < D; ++k) {
+    if (top > 0 && eig.eigenvalues()(k) > 0.05 * top) continue;  // observed
+    Pos u = eig.eigenvectors().col(k);
+    if constexpr (D == 3) {
+      // The height is held while under-determined (NodeFactors): the doubt is horizontal.
+      u(2) = 0;
+      if (u.norm() < 0.5) continue;
+      u.normalize();
+    }
+    const double have = u.dot(head_cov_.template topLeftCorner<D, D>() * u);
+    if (have < floor) head_cov_.template topLeftCorner<D, D>() += (floor - have) * (u * u.transpose());
+  }
 }
 
 template <int D>
@@ -450,12 +565,51 @@ void WindowEstimator<D>::Marginalise() {
     out.x.template segment<D>(3) = x0.template tail<D>();
     sink_(sink_context_, out);
   }
+  LearnBiases(0, nodes_[0]);
   const int drop = nodes_[0].ranges;
   std::copy(ranges_.begin() + drop, ranges_.begin() + range_count_, ranges_.begin());
   range_count_ -= drop;
   std::copy(nodes_.begin() + 1, nodes_.begin() + node_count_, nodes_.begin());
   --node_count_;
   ++window_counters_.marginalised;
+}
+
+template <int D>
+void WindowEstimator<D>::LearnBiases(int first_range, const Node& node) {
+  if (!(settings_.bias_learn_s > 0) || node.hold != 0 || node.ranges == 0) return;
+  // At one place a residual cannot tell an anchor's bias from the geometry, only many places can.
+  // Moving (its smoothed velocity above still_speed_mps).
+  if (node.x.template tail<D>().norm() < window_.still_speed_mps) return;
+  std::array<bool, kMaxAnchors> seen{};
+  int distinct = 0;
+  double z2 = 0;
+  for (int i = 0; i < node.ranges; ++i) {
+    const StoredRange& r = ranges_[size_t(first_range + i)];
+    const double pred = (Position3(node.x, r.dt_s) - anchors_->at(r.anchor).position).norm();
+    const double z = (double(r.range_m) - pred) / (sigma_m_ * double(r.sigma_scale));
+    if (SkewedLoss(z, window_).weight < 1) return;  // an outlier in it: the fit is not to be trusted
+    z2 += z * z;
+    if (!seen[r.anchor]) {
+      seen[r.anchor] = true;
+      ++distinct;
+    }
+  }
+  if (distinct <= D || z2 / node.ranges >= kBiasLearnMaxNis) return;
+  for (int i = 0; i < node.ranges; ++i) {
+    const StoredRange& r = ranges_[size_t(first_range + i)];
+    const int64_t t = node.t_ns + ToNs(double(r.dt_s));
+    const double post = double(r.range_m) - (Position3(node.x, r.dt_s) - anchors_->at(r.anchor).position).norm();
+    int64_t& last = bias_t_ns_[r.anchor];
+    // An anchor heard again after a gap learns at its usual pace, not in one step.
+    const double dt = last == 0 || t <= last ? kBiasLearnMaxStepS : std::min(kBiasLearnMaxStepS, double(t - last) * kNs);
+    last = t;
+    const double a = dt / (double(settings_.bias_learn_s) + dt);
+    const double pull = dt / (double(settings_.bias_prior_s) + dt);
+    double b = double(bias_m_[r.anchor]);
+    b += a * post - pull * b;
+    bias_m_[r.anchor] = float(std::clamp(b, double(settings_.bias_min_m), double(settings_.bias_max_m)));
+    ++window_counters_.bias_samples;
+  }
 }
 
 template <int D>
@@ -530,6 +684,7 @@ void WindowEstimator<D>::OpenNode(int64_t t_ns) {
   n.hold = SparseHold(t_ns);
   const Motion m = MotionBetween(double(t_ns - last.t_ns) * kNs, n.hold == 1 || n.hold == 3);
   n.x = m.f * last.x;
+  for (int d = 0; d < D; ++d) n.tie[size_t(d)] = float(n.x(d));
   if (n.hold == 2) ++window_counters_.held_nodes;
   if (n.hold == 1 || n.hold == 3) ++window_counters_.damped_nodes;
   nodes_[size_t(node_count_++)] = n;
@@ -769,7 +924,8 @@ size_t WindowEstimator<D>::UpdateBatch(const RangeObservation* obs, size_t n, Me
         continue;
       }
       const Anchor& a = anchors_->at(o.anchor_index);
-      const double range = double(o.range_m) - (settings_.use_anchor_bias ? double(a.range_bias_m) : 0.0);
+      const double range = double(o.range_m) - (settings_.use_anchor_bias ? double(a.range_bias_m) : 0.0) -
+                           double(bias_m_[o.anchor_index]);
       st.observation_m = Scalar(range);
       st.measurement_sigma_m = Scalar(sigma_m_ * nlos.sigma_scale);
       buffer_.Record(o.anchor_index, o.t_ns, Scalar(range), Scalar(settings_.range_sigma_m * nlos.sigma_scale));
@@ -813,6 +969,11 @@ size_t WindowEstimator<D>::UpdateBatch(const RangeObservation* obs, size_t n, Me
         if (local[i].result == MeasurementResult::kFused) fused_any = true;
       }
       if (fused_any) last_fused_ns_ = t_last;
+      // Under-determined and lost along the unobserved direction: no fix is better than a guess.
+      if (nodes_[size_t(node_count_ - 1)].hold != 0 && HeadSigma() > double(settings_.lost_max_sigma_m)) {
+        ++window_counters_.too_uncertain;
+        DropFix();
+      }
       CheckRecovery(t_last);
     }
     for (size_t i = 0; i < count; ++i) {

@@ -26,7 +26,20 @@
 // zero-velocity prior (damp, WindowSettings::damp_velocity_sigma_mps), so the velocity along the
 // unobserved direction dies away; the position covariance keeps growing through the motion noise
 // along it.
+// Ranges move an under-determined node only along what they observe: along the directions its
+// ranges do not observe it is tied (sigma 5 cm) to its position predicted when it opened (the
+// EKF's gain projection). Its reported position covariance is floored along those directions by a
+// doubt growing ballistically at the speed the tag had (the fastest over-determined node in the
+// window, at least init_velocity_sigma_mps / 2) or diffusing (hold_diffusion_m2ps) while held still,
+// capped by the bounds' size; a track whose head sigma exceeds lost_max_sigma_m is dropped (no fix
+// reported) and re-acquired when enough anchors are heard again.
 // In 3-D z is also held near the height of the last observed solve (sigma range_sigma_m).
+// Per-anchor biases (FilterSettings::bias_*; AnchorErrorModel's rule: time constant bias_learn_s,
+// pull to 0 over bias_prior_s, clamp [bias_min_m, bias_max_m]) are learnt from the post-fit
+// residuals of each node leaving the window (smoothed with window_s of later ranges) when it was
+// over-determined (more than D anchors), moving (smoothed speed above still_speed_mps) and
+// consistent (no range down-weighted, mean squared normalised residual < 1.5); new ranges are
+// corrected by them.
 // Site bounds (optional): nodes outside the floor polygon / height range are pulled back by a soft
 // penalty; fixes outside are refused; in 2-D two anchors initialise when only one of the two circle
 // intersections is inside the bounds.
@@ -75,6 +88,8 @@ struct WindowCounters {
   uint64_t held_nodes = 0;        // under-determined nodes held still
   uint64_t damped_nodes = 0;      // under-determined nodes with damped (decaying) velocity
   uint64_t bounds_penalised = 0;  // solves in which some node was outside the bounds
+  uint64_t bias_samples = 0;      // ranges that taught an anchor bias
+  uint64_t too_uncertain = 0;     // under-determined tracks dropped (head sigma > lost_max_sigma_m)
 };
 
 // A node leaving the window (smoothed with window_s of later ranges), for the offline smoother.
@@ -119,6 +134,10 @@ class WindowEstimator {
   const WindowCounters& window_counters() const { return window_counters_; }
   // Adapted LOS range sigma, metres.
   double sigma_m() const { return sigma_m_; }
+  // Learnt range bias of an anchor, metres (subtracted from its ranges; 0 for an unknown index).
+  double anchor_bias_m(uint16_t anchor_index) const {
+    return anchor_index < kMaxAnchors ? double(bias_m_[anchor_index]) : 0.0;
+  }
   int node_count() const { return node_count_; }
   int range_count() const { return range_count_; }
 
@@ -139,6 +158,10 @@ class WindowEstimator {
     State x = State::Zero();
     uint16_t ranges = 0;     // its ranges: the next `ranges` entries of ranges_
     uint8_t hold = 0;        // 0 none, 1 decaying velocity, 2 hold still, 3 decaying + velocity prior
+    // Under-determined (hold 1, 3): its position predicted from the node before when it opened;
+    // along the directions its ranges do not observe the node is tied to it (as the EKF's gain
+    // projection: ranges move an under-determined track only along what they observe).
+    std::array<float, D> tie{};
   };
   struct StoredRange {       // 16 bytes
     float dt_s = 0;          // range time minus its node's time
@@ -169,8 +192,15 @@ class WindowEstimator {
   // The motion factor between nodes k and k + 1 at states xk, xk1; adds to the blocks when non-null.
   double MotionFactor(int k, const State& xk, const State& xk1, Block* hkk, Block* hk1k1, Block* lower,
                       State* bk, State* bk1) const;
+  // The tie of an under-determined node (Node::tie) along the directions its ranges do not observe.
+  double TieFactor(const Node& node, int first_range, const State& x, Block* h, State* b) const;
   double RangeFactor(const StoredRange& r, const State& x, Block* h, State* b) const;
   void SetHead(const Block& head_information);
+  // Under-determined head: the position covariance along the directions no heard anchor observes
+  // is floored at a "doubt" that grows ballistically at the speed the tag had when the anchors were
+  // lost (at least init_velocity_sigma_mps / 2), or diffuses (hold_diffusion_m2ps) while held still,
+  // capped by the size of the site bounds; as the tag's EKF (TagTracker::DoubtVariance).
+  void FloorUnobservedDoubt();
   void AdaptSigma(const StoredRange& r, int64_t t_ns);
   bool TryAcquire(int64_t t_ns);
   bool TwoAnchorFix(int64_t t_ns, Eigen::Vector3d* position, Eigen::Matrix3d* covariance) const;
@@ -180,6 +210,10 @@ class WindowEstimator {
   void CheckRecovery(int64_t t_ns);
   void FillStatus(const StoredRange& r, const State& x, MeasurementStatus* st) const;
   void Count(MeasurementResult r);
+  // Post-fit residuals of the node leaving the window (smoothed with window_s of later ranges)
+  // teach the per-anchor biases (AnchorErrorModel::LearnBias's rule) when the node moved, was
+  // over-determined and its ranges fit (mean squared normalised residual < 1.5, none down-weighted).
+  void LearnBiases(int first_range, const Node& node);
   double HeadSigma() const;
   void DropFix();
 
@@ -211,6 +245,15 @@ class WindowEstimator {
   bool have_height_ = false;
   bool pending_full_ = false;         // a node opened since the last full solve
   uint64_t window_seq_ = 0;           // ranges ever added to the window
+  bool doubt_active_ = false;         // the head is under-determined; the doubt below applies
+  bool doubt_still_ = false;
+  int64_t doubt_since_ns_ = 0;
+  double doubt_var_m2_ = 0;           // doubt variance at doubt_since_ns_
+  double doubt_speed_mps_ = 0;
+  double last_speed_mps_ = 0;         // head speed of the last over-determined solve
+  double bounds_cap_m2_ = 1e30;       // no doubt exceeds the floor's extent
+  std::array<float, kMaxAnchors> bias_m_{};        // learnt per-anchor range bias, metres
+  std::array<int64_t, kMaxAnchors> bias_t_ns_{};   // time of the anchor's last bias sample (0: none)
   AcquisitionBuffer buffer_;
   SmoothSink sink_ = nullptr;
   void* sink_context_ = nullptr;
