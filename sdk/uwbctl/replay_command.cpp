@@ -25,7 +25,7 @@ struct ReplayArgs {
   double fixed_height_m = 0;
   bool skip_bad = false;
   bool quiet = false;
-  std::string estimator = "ekf";
+  std::string estimator = "window";
   bool smooth = false;
   std::string bounds;
   CLI::Option* fixed_height = nullptr;
@@ -182,7 +182,7 @@ void AddReplayCommand(CLI::App& app, int* exit_code) {
                                        "Estimate x,y only, with the tag at this height Z (metres)");
   cmd->add_option("--filter", args->filter, "FILE.toml with FilterSettings keys");
   cmd->add_option("--estimator", args->estimator,
-                  "ekf (default: the tag's tracker) or window (the gateway's sliding-window robust estimator)");
+                  "window (default: the gateway's sliding-window robust estimator) or ekf (the tag's tracker)");
   cmd->add_option("--bounds", args->bounds,
                   "Site bounds: a floor box x0,y0,x1,y1 or polygon x,y;x,y;x,y... (metres); fixes outside are refused");
   cmd->add_flag("--smooth", args->smooth,

@@ -3,10 +3,9 @@
 // Reads ANCHORS.csv (anchors_csv.h) and RANGES.csv (`t_ns,tag,anchor,range_m[,rx_dbm,fp_dbm]`), runs
 // one estimator per tag and writes POSITIONS.csv: one row per tag per processed timestamp ("epoch":
 // the rows of a tag that share t_ns) once the tag has a fix. Formats: docs/formats.md.
-// Estimators (ReplayEstimator): kEkf (the default), the tag firmware's TagTracker, range by range, or
-// kWindow, the gateway's sliding-window robust estimator
+// Estimators (ReplayEstimator): kWindow (the default), the gateway's sliding-window robust estimator
 // (daemon/estimation/window/window_estimator.h; each epoch is one batch, the row is the head of the
-// window: causal, no lag).
+// window: causal, no lag), or kEkf, the tag firmware's TagTracker, range by range.
 // smooth (kWindow only): the offline smoother. Every epoch's row is taken from the window state of
 // its node when that node leaves the window (or at the end of the log), i.e. after window_s of
 // LATER ranges were fused as well (fixed-lag smoothing with lag = window_s), extrapolated from the
@@ -87,7 +86,7 @@ struct ReplayOptions {
   std::optional<double> fixed_height_m;  // set: fixed-height mode at this height (overrides filter)
   SiteBounds bounds;                     // site bounds for every tag (default: none); must Validate()
   bool skip_bad = false;
-  ReplayEstimator estimator = ReplayEstimator::kEkf;
+  ReplayEstimator estimator = ReplayEstimator::kWindow;
   bool smooth = false;  // offline smoother (kWindow only; kInputError with kEkf)
   // Called about every progress_interval_s seconds (checked every 64Ki rows); may be empty.
   std::function<void(const ReplayProgress&)> progress;
