@@ -7,6 +7,7 @@
 #include <memory>
 
 #include "bench/legacy/tag_tracker.h"
+#include "sdk/uwbctl/replay/replay.h"
 #include "core/estimation/tag_tracker.h"
 #include "core/geometry/multilateration.h"
 #include "sdk/csv/csv_reader.h"
@@ -14,13 +15,8 @@
 namespace uwb::bench {
 namespace {
 
-constexpr std::array<CsvColumn, 6> kRangesSchema = {{{"t_ns", true},
-                                                     {"tag", true},
-                                                     {"anchor", true},
-                                                     {"range_m", true},
-                                                     {"rx_dbm", false},
-                                                     {"fp_dbm", false}}};
-enum RangeColumn : size_t { kT, kTag, kAnchor, kRange, kRx, kFp };
+using namespace ranges_csv;  // NOLINT: the column indices
+
 
 Status Csv(const CsvError& e) { return Status(StatusCode::kInvalidArgument, e.ToString()); }
 

@@ -141,18 +141,6 @@ void TagTracker::Transition(TrackerTransition t, TrackerMode to) {
   ++counters_.transitions[static_cast<size_t>(t)];
 }
 
-void TagTracker::Count(MeasurementResult r) {
-  switch (r) {
-    case MeasurementResult::kFused: ++counters_.fused; break;
-    case MeasurementResult::kBuffered: ++counters_.buffered; break;
-    case MeasurementResult::kRejectedGate: ++counters_.rejected_gate; break;
-    case MeasurementResult::kRejectedNlos: ++counters_.rejected_nlos; break;
-    case MeasurementResult::kRejectedImplausible: ++counters_.rejected_implausible; break;
-    case MeasurementResult::kRejectedStale: ++counters_.rejected_stale; break;
-    case MeasurementResult::kUnknownAnchor: ++counters_.unknown_anchor; break;
-  }
-}
-
 void TagTracker::DropFix(TrackerTransition t) {
   Transition(t, TrackerMode::kAcquiring);
   reacquired_ = true;
@@ -611,7 +599,7 @@ MeasurementStatus TagTracker::Update(const RangeObservation& obs) {
       UpdateIn<3>(anchor, obs, &st);
     }
   }
-  Count(st.result);
+  counters_.Count(st.result);
   return st;
 }
 

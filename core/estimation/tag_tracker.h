@@ -111,6 +111,18 @@ struct TrackerCounters {
   uint32_t acquisitions = 0;      // initial fixes and re-acquisitions
   uint32_t downweighted = 0;      // fused with a robust weight < 1 (also counted in `fused`)
   std::array<uint32_t, kTrackerTransitions> transitions{};  // by TrackerTransition
+  // Counts one MeasurementStatus result (every estimator with these counters uses it).
+  void Count(MeasurementResult r) {
+    switch (r) {
+      case MeasurementResult::kFused: ++fused; break;
+      case MeasurementResult::kBuffered: ++buffered; break;
+      case MeasurementResult::kRejectedGate: ++rejected_gate; break;
+      case MeasurementResult::kRejectedNlos: ++rejected_nlos; break;
+      case MeasurementResult::kRejectedImplausible: ++rejected_implausible; break;
+      case MeasurementResult::kRejectedStale: ++rejected_stale; break;
+      case MeasurementResult::kUnknownAnchor: ++unknown_anchor; break;
+    }
+  }
   // Share of gate decisions (fused + rejected_gate) that rejected: a healthy LOS site keeps this
   // well under 1 %.
   double gate_rejected_share() const {
@@ -206,7 +218,6 @@ class TagTracker {
   size_t AnchorsHeard(int64_t t_ns) const;  // distinct anchors buffered within 2 * init_window_s
   size_t AnchorsNeeded() const { return fixed_height() ? 2u : 3u; }
   Scalar PositionSigma() const;
-  void Count(MeasurementResult r);
 
   const AnchorTable* anchors_;
   FilterSettings settings_;

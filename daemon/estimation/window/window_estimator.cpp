@@ -864,19 +864,6 @@ void WindowEstimator<D>::FillStatus(const StoredRange& r, const State& x, Measur
 }
 
 template <int D>
-void WindowEstimator<D>::Count(MeasurementResult r) {
-  switch (r) {
-    case MeasurementResult::kFused: ++counters_.fused; break;
-    case MeasurementResult::kBuffered: ++counters_.buffered; break;
-    case MeasurementResult::kRejectedGate: ++counters_.rejected_gate; break;
-    case MeasurementResult::kRejectedNlos: ++counters_.rejected_nlos; break;
-    case MeasurementResult::kRejectedImplausible: ++counters_.rejected_implausible; break;
-    case MeasurementResult::kRejectedStale: ++counters_.rejected_stale; break;
-    case MeasurementResult::kUnknownAnchor: ++counters_.unknown_anchor; break;
-  }
-}
-
-template <int D>
 MeasurementStatus WindowEstimator<D>::Update(const RangeObservation& obs) {
   MeasurementStatus st;
   UpdateBatch(&obs, 1, &st);
@@ -977,7 +964,7 @@ size_t WindowEstimator<D>::UpdateBatch(const RangeObservation* obs, size_t n, Me
       CheckRecovery(t_last);
     }
     for (size_t i = 0; i < count; ++i) {
-      Count(local[i].result);
+      counters_.Count(local[i].result);
       if (local[i].result == MeasurementResult::kFused) ++fused;
       if (statuses != nullptr) statuses[from + i] = local[i];
     }

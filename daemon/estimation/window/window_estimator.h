@@ -209,7 +209,6 @@ class WindowEstimator {
   uint8_t SparseHold(int64_t t_ns) const;
   void CheckRecovery(int64_t t_ns);
   void FillStatus(const StoredRange& r, const State& x, MeasurementStatus* st) const;
-  void Count(MeasurementResult r);
   // Post-fit residuals of the node leaving the window (smoothed with window_s of later ranges)
   // teach the per-anchor biases (AnchorErrorModel::LearnBias's rule) when the node moved, was
   // over-determined and its ranges fit (mean squared normalised residual < 1.5, none down-weighted).

@@ -42,13 +42,8 @@ const char* ReplayEstimatorName(ReplayEstimator e) {
 
 namespace {
 
-constexpr std::array<CsvColumn, 6> kRangesSchema = {{{"t_ns", true},
-                                                     {"tag", true},
-                                                     {"anchor", true},
-                                                     {"range_m", true},
-                                                     {"rx_dbm", false},
-                                                     {"fp_dbm", false}}};
-enum RangeColumn : size_t { kT, kTag, kAnchor, kRange, kRx, kFp };
+using namespace ranges_csv;  // NOLINT: the schema and its column indices
+
 
 struct StringHash {
   using is_transparent = void;

@@ -34,6 +34,7 @@
 #include "core/estimation/tag_tracker.h"
 #include "core/geometry/site_bounds.h"
 #include "daemon/estimation/window/window_estimator.h"
+#include "sdk/csv/csv_reader.h"
 #include "sdk/uwbctl/replay/filter_toml.h"
 #include "sdk/uwbctl/replay/positions_csv.h"  // kPositionsHeader
 
@@ -47,6 +48,17 @@ inline constexpr double kReplayMaxRangeM = 1000.0;
 inline constexpr double kReplayMinPowerDbm = -200.0;
 inline constexpr double kReplayMaxPowerDbm = 30.0;
 inline constexpr size_t kMaxTagIdLength = 32;
+
+// RANGES.csv: its schema for CsvReader and the column indices (also read by bench/accuracy_bench).
+namespace ranges_csv {
+inline constexpr std::array<CsvColumn, 6> kRangesSchema = {{{"t_ns", true},
+                                                     {"tag", true},
+                                                     {"anchor", true},
+                                                     {"range_m", true},
+                                                     {"rx_dbm", false},
+                                                     {"fp_dbm", false}}};
+enum RangeColumn : size_t { kT, kTag, kAnchor, kRange, kRx, kFp };
+}  // namespace ranges_csv
 
 enum class BadRow : uint8_t {
   kFieldCount = 0,  // wrong number of fields
