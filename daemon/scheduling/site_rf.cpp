@@ -1,0 +1,148 @@
+#include "daemon/scheduling/site_rf.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace uwb {
+namespace {
+
+double Cross(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// Parameters (t along p->q, u along a->b) of the 2-D intersection of two segments; false when they
+// do not intersect (parallel segments never count: a link grazing along a wall is not blocked).
+bool SegmentIntersection(const Eigen::Vector2d& p, const Eigen::Vector2d& q, const Eigen::Vector2d& a,
+                         const Eigen::Vector2d& b, double* t_out) {
+  const Eigen::Vector2d r = q - p, s = b - a;
+  const double den = Cross(r, s);
+  if (std::abs(den) < 1e-12) return false;
+  const double t = Cross(a - p, s) / den;
+  const double u = Cross(a - p, r) / den;
+  if (t < 0 || t > 1 || u < 0 || u > 1) return false;
+  *t_out = t;
+  return true;
+}
+
+bool InsidePolygon(const std::vector<Eigen::Vector2d>& poly, const Eigen::Vector2d& p) {
+  bool inside = false;
+  for (size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+    const Eigen::Vector2d& a = poly[i];
+    const Eigen::Vector2d& b = poly[j];
+    if ((a.y() > p.y()) != (b.y() > p.y()) &&
+        p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+      inside = !inside;
+  }
+  return inside;
+}
+
+bool Finite(const Eigen::Vector2d& v) { return std::isfinite(v.x()) && std::isfinite(v.y()); }
+
+}  // namespace
+
+bool CrossesWall(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const RfWall& w) {
+  double t = 0;
+  if (!SegmentIntersection(p.head<2>(), q.head<2>(), w.a, w.b, &t)) return false;
+  const double z = p.z() + t * (q.z() - p.z());
+  return z >= 0 && z <= w.height_m;
+}
+
+bool CrossesObstacle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const RfObstacle& o) {
+  if (o.footprint.size() < 3) return false;
+  // Clip the segment to the slab z in [z_min, z_max].
+  double t0 = 0, t1 = 1;
+  const double dz = q.z() - p.z();
+  if (std::abs(dz) < 1e-12) {
+    if (p.z() < o.z_min_m || p.z() > o.z_max_m) return false;
+  } else {
+    double ta = (o.z_min_m - p.z()) / dz, tb = (o.z_max_m - p.z()) / dz;
+    if (ta > tb) std::swap(ta, tb);
+    t0 = std::max(t0, ta);
+    t1 = std::min(t1, tb);
+    if (t0 > t1) return false;
+  }
+  const Eigen::Vector2d a = (p + t0 * (q - p)).head<2>();
+  const Eigen::Vector2d b = (p + t1 * (q - p)).head<2>();
+  if (InsidePolygon(o.footprint, a) || InsidePolygon(o.footprint, b)) return true;
+  for (size_t i = 0, j = o.footprint.size() - 1; i < o.footprint.size(); j = i++) {
+    double t = 0;
+    if (SegmentIntersection(a, b, o.footprint[j], o.footprint[i], &t)) return true;
+  }
+  return false;
+}
+
+Status SiteRf::Validate() const {
+  const RfModel& m = model_;
+  for (double v : {m.tx_power_dbm, m.path_loss_1m_db, m.path_loss_exponent, m.sensitivity_dbm,
+                   m.interference_floor_dbm, m.capture_margin_db, m.planning_margin_db})
+    if (!std::isfinite(v)) return Status(StatusCode::kInvalidArgument, "rf model: a value is not finite");
+  if (m.path_loss_exponent <= 0)
+    return Status(StatusCode::kInvalidArgument, "rf model: path_loss_exponent must be > 0");
+  for (size_t i = 0; i < walls_.size(); ++i) {
+    const RfWall& w = walls_[i];
+    const std::string at = "walls[" + std::to_string(i) + "]: ";
+    if (!Finite(w.a) || !Finite(w.b) || !std::isfinite(w.height_m) || !std::isfinite(w.attenuation_db))
+      return Status(StatusCode::kInvalidArgument, at + "a value is not finite");
+    if ((w.b - w.a).norm() < 1e-3) return Status(StatusCode::kInvalidArgument, at + "zero length");
+    if (w.height_m <= 0) return Status(StatusCode::kInvalidArgument, at + "height_m must be > 0");
+    if (w.attenuation_db < 0) return Status(StatusCode::kInvalidArgument, at + "attenuation_db must be >= 0");
+  }
+  for (size_t i = 0; i < obstacles_.size(); ++i) {
+    const RfObstacle& o = obstacles_[i];
+    const std::string at = "obstacles[" + std::to_string(i) + "]: ";
+    if (o.footprint.size() < 3 || o.footprint.size() > 16)
+      return Status(StatusCode::kInvalidArgument,
+                    at + "footprint needs 3..16 vertices, got " + std::to_string(o.footprint.size()));
+    for (const auto& v : o.footprint)
+      if (!Finite(v)) return Status(StatusCode::kInvalidArgument, at + "a footprint vertex is not finite");
+    if (!std::isfinite(o.z_min_m) || !std::isfinite(o.z_max_m) || !std::isfinite(o.attenuation_db))
+      return Status(StatusCode::kInvalidArgument, at + "a value is not finite");
+    if (o.z_min_m > o.z_max_m) return Status(StatusCode::kInvalidArgument, at + "z_min_m > z_max_m");
+    if (o.attenuation_db < 0) return Status(StatusCode::kInvalidArgument, at + "attenuation_db must be >= 0");
+  }
+  return Status::Ok();
+}
+
+int SiteRf::Blockers(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  int n = 0;
+  for (const auto& w : walls_) n += CrossesWall(p, q, w) ? 1 : 0;
+  for (const auto& o : obstacles_) n += CrossesObstacle(p, q, o) ? 1 : 0;
+  return n;
+}
+
+double SiteRf::AttenuationDb(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  double db = 0;
+  for (const auto& w : walls_)
+    if (CrossesWall(p, q, w)) db += w.attenuation_db;
+  for (const auto& o : obstacles_)
+    if (CrossesObstacle(p, q, o)) db += o.attenuation_db;
+  return db;
+}
+
+double SiteRf::RxPowerAtDistanceDbm(double distance_m) const {
+  const double d = std::max(distance_m, 1.0);
+  return model_.tx_power_dbm - model_.path_loss_1m_db - 10.0 * model_.path_loss_exponent * std::log10(d);
+}
+
+double SiteRf::RxPowerDbm(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  return RxPowerAtDistanceDbm((q - p).norm()) - AttenuationDb(p, q);
+}
+
+bool SiteRf::Heard(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  return RxPowerDbm(p, q) >= model_.sensitivity_dbm + model_.planning_margin_db;
+}
+
+bool SiteRf::Disturbs(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  return RxPowerDbm(p, q) >= model_.interference_floor_dbm - model_.planning_margin_db;
+}
+
+bool SiteRf::Captures(double want_dbm, double interference_dbm) const {
+  return model_.capture && want_dbm - interference_dbm >= model_.capture_margin_db + model_.planning_margin_db;
+}
+
+double SumDbm(const std::vector<double>& dbm) {
+  double mw = 0;
+  for (double v : dbm) mw += std::pow(10.0, v / 10.0);
+  return mw > 0 ? 10.0 * std::log10(mw) : -std::numeric_limits<double>::infinity();
+}
+
+}  // namespace uwb
