@@ -214,7 +214,7 @@ TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
   EXPECT_LE(n.value(), kMaxConfigPushBytes);
   EXPECT_GE(n.value(), 1050u) << "the maximal push is not maximal";
   RecordProperty("max_config_push_bytes", int(n.value()));
-  static_assert(kMaxConfigPushBytes == 1169, "update docs/protocol.md (largest ConfigPush) with this test");
+  static_assert(kMaxConfigPushBytes == 1181, "update docs/protocol.md (largest ConfigPush) with this test");
   // One DownlinkMessage (tag + 2-byte length) inside a Downlink (tag + 2-byte length), sealed.
   static_assert(kMaxConfigPushBytes + 3 + 3 <= kMaxSealedPayloadBytes);
 }

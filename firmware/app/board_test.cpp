@@ -158,7 +158,7 @@ class BoardTest : public ::testing::Test {
     }
     p.has_schedule = true;
     p.schedule = uwb_v1_RangingSchedule{uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR,
-                                        100000, 2, 4, 5000, 0};
+                                        100000, 2, 4, 5000, 0, 0, 0};
     p.has_filter = true;
     p.filter.has_range_sigma_m = true;
     p.filter.range_sigma_m = 0.2f;
