@@ -17,6 +17,12 @@ target_link_libraries(sim_bench PRIVATE uwb_uwbsim)
 target_compile_definitions(sim_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 uwb_warnings(sim_bench)
 
+# plan_bench: wall time of the anchor planner (`uwbctl plan`) on warehouse.toml and hall.toml.
+add_executable(plan_bench plan_bench.cpp)
+target_link_libraries(plan_bench PRIVATE uwb_plan)
+target_compile_definitions(plan_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+uwb_warnings(plan_bench)
+
 # gateway_bench: uwbd gateway core over loopback UDP (ingest rate, latency, memory per tag, start-up,
 # and the bare recvmmsg + open + parse loop under the same traffic).
 if(TARGET uwb_gateway_testutil)

@@ -1,5 +1,6 @@
 # tests: filled in by its issue.
 add_subdirectory(replay)
+add_subdirectory(plan)
 add_subdirectory(protocol)
 add_subdirectory(daemon)
 add_subdirectory(deploy)

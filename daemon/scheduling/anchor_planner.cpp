@@ -10,6 +10,8 @@ namespace uwb {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+// MultilaterationOptions::min_anchor_spread_ratio, the ratio ComputeDop checks.
+const double kMinAnchorSpreadRatio = static_cast<double>(MultilaterationOptions{}.min_anchor_spread_ratio);
 
 Status Bad(const std::string& what) { return Status(StatusCode::kInvalidArgument, what); }
 
@@ -52,11 +54,29 @@ bool Meets(int count, double hdop, const CoverageGoal& g) {
   return count >= g.min_anchors && (std::isinf(g.max_hdop) || hdop <= g.max_hdop);
 }
 
-// Information sums of one point (fixed-height rows).
+// Sums of one point over the anchors it hears: the fixed-height information (horizontal unit
+// range rows) and the anchors' position moments (for ComputeDop's anchor-spread check: anchors
+// collinear in xy give no fixed-height fix, core/geometry/anchor_geometry.cpp).
 struct Info {
   int count = 0;
-  double sxx = 0, sxy = 0, syy = 0;
-  double Hdop() const { return count < 3 ? kInf : HdopFromInformation(sxx, sxy, syy); }
+  double sxx = 0, sxy = 0, syy = 0;           // sum of u u^T (horizontal)
+  double mx = 0, my = 0, mz = 0;              // sum of anchor positions
+  double mxx = 0, mxy = 0, myy = 0, mzz = 0;  // sum of their squares / products
+  double Hdop() const {
+    if (count < 3) return kInf;
+    // AnalyzeAnchorGeometry's fixed-height test: the xy scatter normalised by the 3-D spread.
+    const double n = count;
+    const double cx = mx / n, cy = my / n, cz = mz / n;
+    const double vxx = mxx / n - cx * cx, vxy = mxy / n - cx * cy, vyy = myy / n - cy * cy;
+    const double spread2 = vxx + vyy + (mzz / n - cz * cz);
+    if (!(spread2 > 1e-6)) return kInf;
+    const double a = vxx / spread2, b = vxy / spread2, c = vyy / spread2;
+    const double mean = 0.5 * (a + c), disc = std::sqrt(std::max(0.0, 0.25 * (a - c) * (a - c) + b * b));
+    const double ev1 = mean + disc, ev0 = mean - disc;
+    if (!(ev1 > 1e-6)) return kInf;
+    if (std::sqrt(std::max(ev0, 0.0) / ev1) < kMinAnchorSpreadRatio) return kInf;
+    return HdopFromInformation(sxx, sxy, syy);
+  }
 };
 
 struct Entry {
@@ -64,21 +84,32 @@ struct Entry {
   double ux, uy;  // horizontal components of the unit range row (point - anchor) / |point - anchor|
 };
 
-Info Add(Info s, const Entry& e, double sign) {
+// Adds (sign +1) or removes (-1) the anchor at `a` whose row at the point is `e`.
+Info Add(Info s, const Entry& e, const Eigen::Vector3d& a, double sign) {
   s.count += sign > 0 ? 1 : -1;
   s.sxx += sign * e.ux * e.ux;
   s.sxy += sign * e.ux * e.uy;
   s.syy += sign * e.uy * e.uy;
+  s.mx += sign * a.x();
+  s.my += sign * a.y();
+  s.mz += sign * a.z();
+  s.mxx += sign * a.x() * a.x();
+  s.mxy += sign * a.x() * a.y();
+  s.myy += sign * a.y() * a.y();
+  s.mzz += sign * a.z() * a.z();
   return s;
 }
 
+// How far a point is from its goal: 0 when it meets it; else 1 (the point is not covered) + the
+// anchors missing below min_anchors + an HDOP term 1 - max_hdop / hdop in [0, 1) (1 when there is
+// no fix). Every term only falls as anchors are added and the HDOP term falls strictly with the
+// HDOP, so the greedy step always sees the gain of an anchor that improves a point's geometry, and
+// a point that becomes covered is worth at least 1.
 double Deficit(const Info& s, const CoverageGoal& g) {
-  double d = std::max(0, g.min_anchors - s.count);
-  if (!std::isinf(g.max_hdop)) {
-    const double h = s.Hdop();
-    if (std::isinf(h)) d += 1;
-    else if (h > g.max_hdop) d += std::min(1.0, (h - g.max_hdop) / g.max_hdop);
-  }
+  const double h = s.Hdop();
+  if (Meets(s.count, h, g)) return 0;
+  double d = 1 + std::max(0, g.min_anchors - s.count);
+  if (!std::isinf(g.max_hdop)) d += std::isinf(h) ? 1.0 : std::max(0.0, 1.0 - g.max_hdop / h);
   return d;
 }
 
@@ -270,14 +301,14 @@ Result<PlanResult> PlanAnchors(const PlanRequest& req) {
     if (c % 16 == 0) progress("coverage matrix", static_cast<double>(c) / static_cast<double>(nc));
   }
   for (const Eigen::Vector3d& k : req.keep)
-    for (const Entry& e : Column(req.rf, range_m, k, req.points)) state[e.point] = Add(state[e.point], e, 1);
+    for (const Entry& e : Column(req.rf, range_m, k, req.points)) state[e.point] = Add(state[e.point], e, k, 1);
   progress("coverage matrix", 1.0);
 
   // 2. Reachable: met with everything mounted (adding anchors never raises the HDOP).
   PlanResult res;
   std::vector<Info> all = state;
-  for (const auto& col : cols)
-    for (const Entry& e : col) all[e.point] = Add(all[e.point], e, 1);
+  for (size_t c = 0; c < nc; ++c)
+    for (const Entry& e : cols[c]) all[e.point] = Add(all[e.point], e, req.candidates[c], 1);
   std::vector<char> target(np, 0);
   for (size_t p = 0; p < np; ++p) {
     if (!Meets(all[p].count, all[p].Hdop(), goal)) res.unreachable.push_back(p);
@@ -301,7 +332,7 @@ Result<PlanResult> PlanAnchors(const PlanRequest& req) {
       if (mounted[c]) continue;
       double gain = 0;
       for (const Entry& e : cols[c])
-        if (target[e.point]) gain += deficit[e.point] - Deficit(Add(state[e.point], e, 1), goal);
+        if (target[e.point]) gain += deficit[e.point] - Deficit(Add(state[e.point], e, req.candidates[c], 1), goal);
       if (gain > best_gain) {
         best_gain = gain;
         best = c;
@@ -312,7 +343,7 @@ Result<PlanResult> PlanAnchors(const PlanRequest& req) {
     order.push_back(best);
     for (const Entry& e : cols[best]) {
       Info& s = state[e.point];
-      s = Add(s, e, 1);
+      s = Add(s, e, req.candidates[best], 1);
       deficit[e.point] = Deficit(s, goal);
       if (target[e.point] && Meets(s.count, s.Hdop(), goal)) {
         target[e.point] = 0;
@@ -332,14 +363,14 @@ Result<PlanResult> PlanAnchors(const PlanRequest& req) {
       for (const Entry& e : cols[c]) {
         const Info& s = state[e.point];
         if (!Meets(s.count, s.Hdop(), goal)) continue;
-        const Info without = Add(s, e, -1);
+        const Info without = Add(s, e, req.candidates[c], -1);
         if (!Meets(without.count, without.Hdop(), goal)) {
           removable = false;
           break;
         }
       }
       if (!removable) continue;
-      for (const Entry& e : cols[c]) state[e.point] = Add(state[e.point], e, -1);
+      for (const Entry& e : cols[c]) state[e.point] = Add(state[e.point], e, req.candidates[c], -1);
       order.erase(order.begin() + static_cast<std::ptrdiff_t>(i));
       ++res.pruned;
       changed = true;

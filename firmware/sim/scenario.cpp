@@ -278,10 +278,45 @@ void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
   }
 }
 
+void ReadPlan(const Table& t, ScenarioPlan& p) {
+  t.Only({"mounting_height_m", "tag_height_m", "grid_m", "min_anchors", "max_hdop", "max_range_m",
+          "planning_margin_db", "outline", "outline_spacing_m", "outline_inset_m", "obstacle_faces",
+          "obstacle_face_spacing_m", "obstacle_face_offset_m", "columns", "candidates", "first_anchor_id"});
+  p.given = true;
+  p.mounting_height_m = t.Number("mounting_height_m", p.mounting_height_m, 0, 100);
+  p.tag_height_m = t.Number("tag_height_m", p.tag_height_m, 0, 100);
+  p.grid_m = t.Number("grid_m", p.grid_m, 0.05, 100);
+  p.min_anchors = static_cast<int>(t.Integer("min_anchors", p.min_anchors, 3, 32));
+  p.max_hdop = t.Number("max_hdop", p.max_hdop, 0.1, 1000);
+  p.max_range_m = t.Number("max_range_m", p.max_range_m, 0, 10000);
+  p.planning_margin_db = t.Number("planning_margin_db", p.planning_margin_db, 0, 60);
+  p.outline = t.Bool("outline", p.outline);
+  p.outline_spacing_m = t.Number("outline_spacing_m", p.outline_spacing_m, 0.1, 1000);
+  p.outline_inset_m = t.Number("outline_inset_m", p.outline_inset_m, 0, 100);
+  p.obstacle_faces = t.Bool("obstacle_faces", p.obstacle_faces);
+  p.obstacle_face_spacing_m = t.Number("obstacle_face_spacing_m", p.obstacle_face_spacing_m, 0.1, 1000);
+  p.obstacle_face_offset_m = t.Number("obstacle_face_offset_m", p.obstacle_face_offset_m, 0, 100);
+  p.first_anchor_id = static_cast<uint32_t>(t.Integer("first_anchor_id", p.first_anchor_id, 1, 65534));
+  const auto points = [&](std::string_view key, bool three, auto&& add) {
+    const toml::node* n = t.Get(key);
+    if (!n) return;
+    const toml::array* a = n->as_array();
+    if (!a) FailAt(n, t.Key(key), three ? "expected [[x, y, z], ...]" : "expected [[x, y], ...]");
+    for (size_t i = 0; i < a->size(); ++i) {
+      const std::string k = t.Key(key) + "[" + std::to_string(i) + "]";
+      const toml::array* e = a->get(i)->as_array();
+      if (!e || e->size() != (three ? 3u : 2u)) FailAt(a->get(i), k, three ? "expected [x, y, z]" : "expected [x, y]");
+      add(Table::VecOf(a->get(i), k, !three, 0));
+    }
+  };
+  points("columns", false, [&](const Eigen::Vector3d& v) { p.columns.push_back(v.head<2>()); });
+  points("candidates", true, [&](const Eigen::Vector3d& v) { p.candidates.push_back(v); });
+}
+
 Scenario Build(const toml::table& root, std::string_view file) {
   Scenario s;
   s.file = std::string(file);
-  Table(root, "").Only({"site", "walls", "obstacles", "anchors", "tags", "phy", "channel", "sim", "ranging"});
+  Table(root, "").Only({"site", "walls", "obstacles", "anchors", "tags", "phy", "channel", "sim", "ranging", "plan"});
   if (const toml::table* site = SubTable(root, "site")) {
     Table t(*site, "site");
     t.Only({"name", "size_m", "floor"});
@@ -352,6 +387,7 @@ Scenario Build(const toml::table& root, std::string_view file) {
                                              RangingMethod::kOneToMany);
     s.ranging.rate_hz = t.Number("rate_hz", s.ranging.rate_hz, 0.01, 1000);
   }
+  if (const toml::table* p = SubTable(root, "plan")) ReadPlan(Table(*p, "plan"), s.plan);
   return s;
 }
 

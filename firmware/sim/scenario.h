@@ -27,6 +27,11 @@
 //   [sim]       seed, clock_ppm_spread, clock_drift_ppm_per_sqrt_s, antenna_delay_spread_ticks,
 //               diagnostics (false: the radios report no rx/fp power, NaN)
 //   [ranging]   method = "one-to-many"|"ds-twr"|"ss-twr", rate_hz
+//   [plan]      inputs of `uwbctl plan` (anchor planning; the simulation ignores it), see ScenarioPlan:
+//               mounting_height_m, tag_height_m, grid_m, min_anchors, max_hdop, max_range_m,
+//               planning_margin_db, outline, outline_spacing_m, outline_inset_m, obstacle_faces,
+//               obstacle_face_spacing_m, obstacle_face_offset_m, columns = [[x, y], ...],
+//               candidates = [[x, y, z], ...], first_anchor_id
 // Unknown keys, wrong types, out-of-range values and duplicate ids are errors that name the file,
 // line and key. Not thread-safe (TruthAt drives lazily generated random walks).
 #pragma once
@@ -77,6 +82,27 @@ struct RangingSettings {
   double rate_hz = 10.0;  // ranging rounds per second per tag
 };
 
+// [plan]: where `uwbctl plan` may mount anchors and what it aims for (docs/operations.md). Metres.
+struct ScenarioPlan {
+  bool given = false;               // the file has a [plan] table
+  double mounting_height_m = 3.0;   // z of generated candidates
+  double tag_height_m = 1.0;        // z of the evaluation grid
+  double grid_m = 1.0;              // evaluation grid spacing
+  int min_anchors = 4;              // LOS anchors wanted at every point (3..32)
+  double max_hdop = 1.5;            // fixed-height HDOP bound
+  double max_range_m = 0;           // 0: the link budget alone decides the range
+  double planning_margin_db = 6.0;  // link budget margin of every planning decision
+  bool outline = true;              // candidates along the floor outline (the perimeter walls)
+  double outline_spacing_m = 2.0;
+  double outline_inset_m = 0.3;
+  bool obstacle_faces = false;      // candidates along the faces of every obstacle box
+  double obstacle_face_spacing_m = 4.0;
+  double obstacle_face_offset_m = 0.2;
+  std::vector<Eigen::Vector2d> columns;    // one candidate each, at mounting height
+  std::vector<Eigen::Vector3d> candidates; // explicit candidates, own z
+  uint32_t first_anchor_id = 256;   // ids of planned anchors: first_anchor_id, +1, ...
+};
+
 struct Scenario {
   std::string file;  // as given to LoadScenario / ParseScenario
   std::string name;
@@ -90,6 +116,7 @@ struct Scenario {
   ChannelParams channel;
   SimSettings sim;
   RangingSettings ranging;
+  ScenarioPlan plan;
 };
 
 struct ScenarioError {

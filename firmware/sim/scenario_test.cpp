@@ -69,6 +69,43 @@ ScenarioError Broken(const std::string& text) {
   return r.ok() ? ScenarioError{} : r.error();
 }
 
+TEST(Scenario, PlanTableParsesAndNamesBadKeys) {
+  const ScenarioOrError r = ParseScenario(R"([plan]
+mounting_height_m = 6.0
+grid_m = 0.5
+min_anchors = 5
+max_hdop = 1.2
+obstacle_faces = true
+columns = [[10.0, 10.0], [20.0, 10.0]]
+candidates = [[1.0, 2.0, 3.0]]
+first_anchor_id = 300
+)", "p.toml");
+  ASSERT_TRUE(r.ok()) << r.error().ToString();
+  const ScenarioPlan& p = r.scenario().plan;
+  EXPECT_TRUE(p.given);
+  EXPECT_EQ(p.mounting_height_m, 6.0);
+  EXPECT_EQ(p.grid_m, 0.5);
+  EXPECT_EQ(p.min_anchors, 5);
+  EXPECT_EQ(p.max_hdop, 1.2);
+  EXPECT_TRUE(p.obstacle_faces);
+  EXPECT_TRUE(p.outline);  // default
+  ASSERT_EQ(p.columns.size(), 2u);
+  EXPECT_EQ(p.columns[1], Eigen::Vector2d(20, 10));
+  ASSERT_EQ(p.candidates.size(), 1u);
+  EXPECT_EQ(p.candidates[0], Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(p.first_anchor_id, 300u);
+  EXPECT_FALSE(ParseScenario("", "e.toml").scenario().plan.given);
+
+  ScenarioError e = Broken("[plan]\nmin_anchors = 2\n");
+  EXPECT_EQ(e.key, "plan.min_anchors");
+  EXPECT_EQ(e.line, 2);
+  e = Broken("[plan]\ncolumns = [[1.0, 2.0, 3.0]]\n");
+  EXPECT_EQ(e.key, "plan.columns[0]");
+  e = Broken("[plan]\nmounting_hieght_m = 3.0\n");
+  EXPECT_EQ(e.key, "plan.mounting_hieght_m");
+  EXPECT_EQ(e.message, "unknown key");
+}
+
 TEST(Scenario, SiteFloorPolygon) {
   const ScenarioOrError ok = ParseScenario("[site]\nfloor = [[0, 0], [4, 0], [4, 3], [0, 3]]\n", "floor.toml");
   ASSERT_TRUE(ok.ok()) << ok.error().ToString();

@@ -32,8 +32,21 @@ uwb_add_test(NAME sdk_accuracy_report_test
   SOURCES report/accuracy_report_test.cpp report/svg_chart_test.cpp
   LIBS uwb_accuracy_report nlohmann_json::nlohmann_json)
 
+# uwb_plan: the inputs (from a uwbsim scenario) and outputs (survey CSV, SVG map) of `uwbctl plan`.
+add_library(uwb_plan STATIC plan/plan_inputs.cpp plan/plan_output.cpp)
+target_include_directories(uwb_plan PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_plan PUBLIC uwb_scheduling uwb_sim)
+uwb_warnings(uwb_plan)
+
+uwb_add_test(NAME sdk_plan_test SOURCES plan/plan_inputs_test.cpp plan/plan_output_test.cpp LIBS uwb_plan uwbd_store)
+if(TARGET sdk_plan_test)
+  target_compile_definitions(sdk_plan_test PRIVATE UWB_SIM_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+endif()
+
 # uwbctl: one file per subcommand.
 add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp
-  api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp)
-target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id)
+  api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp
+  plan_command.cpp)
+target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id uwb_plan
+  uwbd_store)
 uwb_warnings(uwbctl)

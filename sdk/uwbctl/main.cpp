@@ -4,6 +4,7 @@
 
 #include "sdk/uwbctl/accuracy_command.h"
 #include "sdk/uwbctl/api_cli.h"
+#include "sdk/uwbctl/plan_command.h"
 #include "sdk/uwbctl/replay_command.h"
 
 int main(int argc, char** argv) {
@@ -17,6 +18,7 @@ int main(int argc, char** argv) {
   uwb::AddPositionsCommand(app, &exit_code);
   uwb::AddConfigCommand(app, &exit_code);
   uwb::AddTokensCommand(app, &exit_code);
+  uwb::AddPlanCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
