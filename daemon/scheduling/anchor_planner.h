@@ -25,12 +25,18 @@
 //   2. points that cannot meet the goal even with every candidate (and kept anchor) mounted are
 //      "unreachable": reported, and not targeted (the planner never loops on them);
 //   3. greedy set cover: repeatedly mount the candidate with the largest marginal gain over the
-//      reachable points that do not meet the goal yet (gain = drop of the points' deficit: missing
-//      anchors below min_anchors, plus a 0..1 HDOP term), ties to the lowest candidate index;
+//      reachable points that do not meet the goal yet (gain = drop of the points' deficit: 1 for a
+//      point that comes to meet the goal, plus the anchors missing below min_anchors, plus the HDOP
+//      term 1 - max_hdop / hdop in [0, 1); so points newly covered weigh most and the HDOP gain
+//      breaks ties), ties to the lowest candidate index;
 //   4. pruning: remove a mounted (not kept) anchor when every point keeps its goal without it, in
 //      the reverse order of mounting, until no anchor can go.
-// The result's coverage comes from EvaluateCoverage on the final layout (ComputeDop), so the
-// numbers are those of the evaluation alone. Cost: about candidates x points link checks (each
+// Steps 2-4 use running sums per point (the information matrix of the horizontal range rows and the
+// anchors' position moments, for ComputeDop's check that the anchors are not collinear in xy), so a
+// point the greedy counts as met is met by ComputeDop too. The result's coverage comes from
+// EvaluateCoverage on the final layout (ComputeDop), so the numbers are those of the evaluation
+// alone. The coverage matrix is sparse: one list of (point, row) per candidate, over the points it
+// covers (the "visibility bitsets" of the issue, as lists). Cost: about candidates x points link checks (each
 // SiteRf::Blockers, only for pairs within the free-space hearing range) plus, per greedy step, one
 // pass over the matrix. Not thread-safe for a shared request's progress callback; otherwise pure.
 #pragma once
