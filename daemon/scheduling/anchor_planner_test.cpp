@@ -283,6 +283,29 @@ TEST(AnchorPlannerTest, ObstacleFaceCandidatesSitOutsideEveryFace) {
   EXPECT_FALSE(GenerateCandidates(SiteBounds::Box(0, 0, 10, 10), rf, spec).ok());
 }
 
+TEST(AnchorPlannerTest, CollinearAnchorsGiveNoFixAndThePlannerKnowsIt) {
+  // Three candidates on the line y = 0 and one off it. At (5, 4) the three on the line have a finite
+  // information-matrix HDOP, but ComputeDop refuses anchors collinear in xy (mirror ambiguity), so
+  // they do not meet a goal of 3 anchors with an HDOP bound: the plan must take the off-line one.
+  PlanRequest req;
+  req.candidates = {{0, 0, 3}, {5, 0, 3}, {10, 0, 3}, {5, 8, 3}};
+  req.points = {{5, 4, 1}, {3, 3, 1}};
+  req.goal.min_anchors = 3;
+  req.goal.max_hdop = 10;
+  const Result<CoverageReport> line =
+      EvaluateCoverage(SiteRf{}, {req.candidates[0], req.candidates[1], req.candidates[2]}, req.points, req.goal);
+  ASSERT_TRUE(line.ok());
+  EXPECT_EQ(line->points[0].los_anchors, 3);
+  EXPECT_TRUE(std::isinf(line->points[0].hdop));
+  EXPECT_EQ(line->meeting_goal, 0u);
+  const Result<PlanResult> res = PlanAnchors(req);
+  ASSERT_TRUE(res.ok()) << res.status().ToString();
+  EXPECT_TRUE(res->unreachable.empty());
+  EXPECT_NE(std::find(res->anchors.begin(), res->anchors.end(), req.candidates[3]), res->anchors.end());
+  EXPECT_EQ(res->coverage.meeting_goal, 2u);
+  EXPECT_EQ(res->anchors.size(), 3u);  // two of the line and the off-line one suffice
+}
+
 TEST(AnchorPlannerTest, BadInputIsRefused) {
   PlanRequest req;
   req.goal.min_anchors = 2;

@@ -24,7 +24,7 @@ struct PlanArgs {
   std::optional<double> hdop;
   std::optional<double> grid_m;
   std::optional<double> max_range_m;
-  std::string out_csv, out_svg, out_toml, survey;
+  std::string out_csv, out_svg, out_toml, out_points, survey;
   bool quiet = false;
 };
 
@@ -138,6 +138,20 @@ int Run(const PlanArgs& a) {
     std::fprintf(stderr, "uwbctl plan: %s: cannot write\n", a.out_toml.c_str());
     return kExitOutput;
   }
+  if (!a.out_points.empty()) {
+    std::string text = "x,y,z,los_anchors,hdop,meets_goal\n";
+    for (const PointCoverage& p : coverage.points) {
+      char b[160];
+      std::snprintf(b, sizeof b, "%.3f,%.3f,%.3f,%d,%s,%d\n", p.position.x(), p.position.y(), p.position.z(),
+                    p.los_anchors, std::isfinite(p.hdop) ? std::to_string(p.hdop).c_str() : "inf",
+                    p.meets_goal ? 1 : 0);
+      text += b;
+    }
+    if (!WriteText(a.out_points, text)) {
+      std::fprintf(stderr, "uwbctl plan: %s: cannot write\n", a.out_points.c_str());
+      return kExitOutput;
+    }
+  }
   if (!a.out_svg.empty()) {
     CoverageMap map;
     map.floor = &in->floor;
@@ -187,6 +201,7 @@ void AddPlanCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--out-csv", args->out_csv, "Write the anchors as a survey CSV (id,x,y,z; uwbd --survey)");
   cmd->add_option("--out-svg", args->out_svg, "Write an SVG coverage map");
   cmd->add_option("--out-toml", args->out_toml, "Write the anchors as scenario [[anchors]] tables");
+  cmd->add_option("--out-points", args->out_points, "Write every grid point: x,y,z,los_anchors,hdop,meets_goal");
   cmd->add_option("--survey", args->survey, "Evaluate this survey CSV's anchors instead of planning");
   cmd->add_flag("-q,--quiet", args->quiet, "No progress on stderr");
   cmd->callback([args, exit_code] { *exit_code = Run(*args); });

@@ -60,8 +60,12 @@ TEST(PlanCli, PlansASplitRoomWritesSurveyAndSvgAndReEvaluatesIt) {
   EXPECT_EQ(Count(ReadFile(dir.File("anchors.toml")), "[[anchors]]"), rows->size());
 
   // The survey evaluated: the same coverage. Only its west anchors: the east half (100 points) fails.
-  const ProcessResult again = RunUwbctl({"plan", scenario, "--survey", dir.File("survey.csv"), "-q"}, dir.path());
+  const ProcessResult again = RunUwbctl(
+      {"plan", scenario, "--survey", dir.File("survey.csv"), "-q", "--out-points", dir.File("points.csv")}, dir.path());
   ASSERT_EQ(again.exit_code, 0) << again.err;
+  const std::string points = ReadFile(dir.File("points.csv"));
+  EXPECT_EQ(points.rfind("x,y,z,los_anchors,hdop,meets_goal\n0.500,0.500,1.000,", 0), 0u) << points.substr(0, 80);
+  EXPECT_EQ(Count(points, ",1\n"), 200u);  // every point meets the goal
   EXPECT_NE(again.out.find("coverage: 100.0 %"), std::string::npos) << again.out;
   EXPECT_TRUE(again.err.empty()) << again.err;
   std::string west_only = "id,x,y,z\n";
