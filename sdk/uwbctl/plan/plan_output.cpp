@@ -9,7 +9,7 @@ namespace uwb {
 namespace {
 
 constexpr double kPxPerM = 20.0;
-constexpr double kMargin = 20.0;   // px around the floor
+constexpr double kMargin = 50.0;   // px around the floor (room for the anchor labels)
 constexpr double kLegend = 60.0;   // px below the floor
 
 std::string Num(double v) {

@@ -4,7 +4,7 @@
 // `uwbsim --write-survey` writes): header `id,x,y,z`, one row per anchor, ids "0x%02x" of
 // first_id, first_id + 1, ... (the ids uwbsim gives anchors), positions in metres with 4 decimals.
 //
-// SVG coverage map: the floor (site frame, x right, y up; 20 px per metre plus a margin), one square
+// SVG coverage map: the floor (site frame, x right, y up; 20 px per metre plus a 50 px margin), one square
 // per evaluated point (grid_m wide) coloured by its coverage, obstacles (grey, their footprint),
 // walls (black lines), anchors (blue dots with their id) and a legend with the goal and the share.
 // Colours: green = meets the goal; yellow = enough LOS anchors but HDOP above the bound; orange =
