@@ -206,6 +206,25 @@ Result<std::vector<Eigen::Vector3d>> GenerateCandidates(const SiteBounds& floor,
       }
     }
   }
+  if (spec.on_wall_faces) {
+    for (const RfWall& w : rf.walls()) {
+      const double len = (w.b - w.a).norm();
+      if (len < 1e-6) continue;
+      const Eigen::Vector2d dir = (w.b - w.a) / len;
+      const Eigen::Vector2d left(-dir.y(), dir.x());
+      const int steps = std::max(1, static_cast<int>(std::ceil(len / spec.obstacle_face_spacing_m - 1e-9)));
+      for (double side : {1.0, -1.0}) {
+        for (int k = 0; k < steps; ++k) {
+          const Eigen::Vector2d p = w.a + dir * (len * (k + 0.5) / steps) + side * left * spec.obstacle_face_offset_m;
+          if (!floor.ContainsFloor(p.cast<Scalar>())) continue;
+          const Eigen::Vector3d c(p.x(), p.y(), spec.mounting_height_m);
+          bool inside = false;
+          for (const RfObstacle& o : rf.obstacles()) inside = inside || CrossesObstacle(c, c, o);
+          if (!inside) push(c);
+        }
+      }
+    }
+  }
   for (size_t i = 0; i < spec.columns.size(); ++i) {
     if (!spec.columns[i].allFinite()) return Bad("candidates: columns[" + std::to_string(i) + "]: not finite");
     push({spec.columns[i].x(), spec.columns[i].y(), spec.mounting_height_m});

@@ -72,15 +72,19 @@ struct CandidateSpec {
   bool on_obstacle_faces = false;
   double obstacle_face_spacing_m = 4.0;    // > 0
   double obstacle_face_offset_m = 0.2;     // >= 0
+  // Along both faces of every interior wall of the SiteRf (RfWall), with the obstacle-face spacing
+  // and offset: points on each side of the wall, kept when on the floor and not inside an obstacle.
+  bool on_wall_faces = false;
   std::vector<Eigen::Vector2d> columns;    // one candidate at each (x, y), at mounting height
   std::vector<Eigen::Vector3d> explicit_points;  // as given (their own z)
 };
 
 // The generated candidates: outline points (edge by edge, starting at each vertex plus the inset),
-// then obstacle-face points (obstacle by obstacle, edge by edge), then columns, then explicit
+// then obstacle-face points (obstacle by obstacle, edge by edge), then wall-face points (wall by
+// wall, left side then right side of a -> b), then columns, then explicit
 // points; duplicates (closer than 1 cm) dropped. kInvalidArgument for a bad spec (non-finite value,
 // spacing <= 0, inset or offset < 0) or a floor that fails SiteBounds::Validate or has no polygon.
-// `rf` supplies the obstacles (only used with on_obstacle_faces).
+// `rf` supplies the obstacles and walls (only used with on_obstacle_faces / on_wall_faces).
 Result<std::vector<Eigen::Vector3d>> GenerateCandidates(const SiteBounds& floor, const SiteRf& rf,
                                                         const CandidateSpec& spec);
 

@@ -283,6 +283,19 @@ TEST(AnchorPlannerTest, ObstacleFaceCandidatesSitOutsideEveryFace) {
   EXPECT_FALSE(GenerateCandidates(SiteBounds::Box(0, 0, 10, 10), rf, spec).ok());
 }
 
+TEST(AnchorPlannerTest, WallFaceCandidatesSitOnBothSides) {
+  // A 6 m wall from (2, 5) to (8, 5), spacing 4: two pieces, each side 0.2 m off: left (+y) first.
+  const SiteRf rf(RfModel{}, {RfWall{{2, 5}, {8, 5}, 3.0, 6.0}}, {});
+  CandidateSpec spec;
+  spec.on_outline = false;
+  spec.on_wall_faces = true;
+  const Result<std::vector<Eigen::Vector3d>> c = GenerateCandidates(SiteBounds::Box(0, 0, 10, 10), rf, spec);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  const std::vector<Eigen::Vector3d> want = {{3.5, 5.2, 3}, {6.5, 5.2, 3}, {3.5, 4.8, 3}, {6.5, 4.8, 3}};
+  ASSERT_EQ(c->size(), want.size());
+  for (size_t i = 0; i < want.size(); ++i) EXPECT_NEAR(((*c)[i] - want[i]).norm(), 0, 1e-9) << i;
+}
+
 TEST(AnchorPlannerTest, CollinearAnchorsGiveNoFixAndThePlannerKnowsIt) {
   // Three candidates on the line y = 0 and one off it. At (5, 4) the three on the line have a finite
   // information-matrix HDOP, but ComputeDop refuses anchors collinear in xy (mirror ambiguity), so

@@ -281,7 +281,7 @@ void ReadTag(const Table& t, ScenarioTag& tag, std::set<int64_t>& ids) {
 void ReadPlan(const Table& t, ScenarioPlan& p) {
   t.Only({"mounting_height_m", "tag_height_m", "grid_m", "min_anchors", "max_hdop", "max_range_m",
           "planning_margin_db", "outline", "outline_spacing_m", "outline_inset_m", "obstacle_faces",
-          "obstacle_face_spacing_m", "obstacle_face_offset_m", "columns", "candidates", "first_anchor_id"});
+          "obstacle_face_spacing_m", "obstacle_face_offset_m", "wall_faces", "columns", "candidates", "first_anchor_id"});
   p.given = true;
   p.mounting_height_m = t.Number("mounting_height_m", p.mounting_height_m, 0, 100);
   p.tag_height_m = t.Number("tag_height_m", p.tag_height_m, 0, 100);
@@ -296,6 +296,7 @@ void ReadPlan(const Table& t, ScenarioPlan& p) {
   p.obstacle_faces = t.Bool("obstacle_faces", p.obstacle_faces);
   p.obstacle_face_spacing_m = t.Number("obstacle_face_spacing_m", p.obstacle_face_spacing_m, 0.1, 1000);
   p.obstacle_face_offset_m = t.Number("obstacle_face_offset_m", p.obstacle_face_offset_m, 0, 100);
+  p.wall_faces = t.Bool("wall_faces", p.wall_faces);
   p.first_anchor_id = static_cast<uint32_t>(t.Integer("first_anchor_id", p.first_anchor_id, 1, 65534));
   const auto points = [&](std::string_view key, bool three, auto&& add) {
     const toml::node* n = t.Get(key);

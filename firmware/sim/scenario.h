@@ -30,7 +30,7 @@
 //   [plan]      inputs of `uwbctl plan` (anchor planning; the simulation ignores it), see ScenarioPlan:
 //               mounting_height_m, tag_height_m, grid_m, min_anchors, max_hdop, max_range_m,
 //               planning_margin_db, outline, outline_spacing_m, outline_inset_m, obstacle_faces,
-//               obstacle_face_spacing_m, obstacle_face_offset_m, columns = [[x, y], ...],
+//               obstacle_face_spacing_m, obstacle_face_offset_m, wall_faces, columns = [[x, y], ...],
 //               candidates = [[x, y, z], ...], first_anchor_id
 // Unknown keys, wrong types, out-of-range values and duplicate ids are errors that name the file,
 // line and key. Not thread-safe (TruthAt drives lazily generated random walks).
@@ -98,6 +98,7 @@ struct ScenarioPlan {
   bool obstacle_faces = false;      // candidates along the faces of every obstacle box
   double obstacle_face_spacing_m = 4.0;
   double obstacle_face_offset_m = 0.2;
+  bool wall_faces = false;          // candidates on both faces of every [[walls]] (obstacle spacing, offset)
   std::vector<Eigen::Vector2d> columns;    // one candidate each, at mounting height
   std::vector<Eigen::Vector3d> candidates; // explicit candidates, own z
   uint32_t first_anchor_id = 256;   // ids of planned anchors: first_anchor_id, +1, ...

@@ -76,6 +76,7 @@ grid_m = 0.5
 min_anchors = 5
 max_hdop = 1.2
 obstacle_faces = true
+wall_faces = true
 columns = [[10.0, 10.0], [20.0, 10.0]]
 candidates = [[1.0, 2.0, 3.0]]
 first_anchor_id = 300
@@ -88,6 +89,7 @@ first_anchor_id = 300
   EXPECT_EQ(p.min_anchors, 5);
   EXPECT_EQ(p.max_hdop, 1.2);
   EXPECT_TRUE(p.obstacle_faces);
+  EXPECT_TRUE(p.wall_faces);
   EXPECT_TRUE(p.outline);  // default
   ASSERT_EQ(p.columns.size(), 2u);
   EXPECT_EQ(p.columns[1], Eigen::Vector2d(20, 10));

@@ -52,6 +52,7 @@ Result<PlanInputs> PlanInputsFromScenario(const sim::Scenario& s) {
   in.candidates.on_obstacle_faces = p.obstacle_faces;
   in.candidates.obstacle_face_spacing_m = p.obstacle_face_spacing_m;
   in.candidates.obstacle_face_offset_m = p.obstacle_face_offset_m;
+  in.candidates.on_wall_faces = p.wall_faces;
   in.candidates.columns = p.columns;
   in.candidates.explicit_points = p.candidates;
   in.goal.min_anchors = p.min_anchors;

@@ -8,7 +8,7 @@
 //              rectangle footprint, z range, attenuation); RfModel from [channel] (tx power, path
 //              loss at 1 m plus the simulator's +1.8 dB on channel 9, exponent, sensitivity,
 //              interference floor, capture) with [plan] planning_margin_db;
-//   candidates CandidateSpec from [plan] (outline, obstacle faces, columns, candidates);
+//   candidates CandidateSpec from [plan] (outline, obstacle faces, wall faces, columns, candidates);
 //   goal       [plan] min_anchors, max_hdop, max_range_m (0 = none).
 #pragma once
 
