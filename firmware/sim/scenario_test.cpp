@@ -63,6 +63,24 @@ TEST(Scenario, LoadsWarehouse) {
   }
 }
 
+TEST(Scenario, LoadsWarehouseSparseAndHall) {
+  const ScenarioOrError sparse = LoadScenario(kDir + "/warehouse-sparse.toml");
+  ASSERT_TRUE(sparse.ok()) << sparse.error().ToString();
+  EXPECT_EQ(sparse.scenario().anchors.size(), 10u);  // the stress case keeps the old layout
+  EXPECT_EQ(sparse.scenario().tags.size(), 60u);
+  EXPECT_TRUE(sparse.scenario().plan.given);
+  const ScenarioOrError hall = LoadScenario(kDir + "/hall.toml");
+  ASSERT_TRUE(hall.ok()) << hall.error().ToString();
+  const Scenario& h = hall.scenario();
+  EXPECT_EQ(h.size_m, Eigen::Vector3d(100, 60, 10));
+  EXPECT_EQ(h.anchors.size(), 40u);
+  ASSERT_EQ(h.tags.size(), 500u);
+  size_t still = 0;
+  for (const ScenarioTag& t : h.tags) still += t.motion.kind == MotionKind::kStatic ? 1 : 0;
+  EXPECT_EQ(still, 150u);  // 30 % still, 70 % moving
+  EXPECT_GE(h.obstacles.size(), 8u);
+}
+
 ScenarioError Broken(const std::string& text) {
   const ScenarioOrError r = ParseScenario(text, "broken.toml");
   EXPECT_FALSE(r.ok());
