@@ -127,6 +127,86 @@ double SiteRf::RxPowerDbm(const Eigen::Vector3d& p, const Eigen::Vector3d& q) co
   return RxPowerAtDistanceDbm((q - p).norm()) - AttenuationDb(p, q);
 }
 
+RfLink SiteRf::Link(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  RfLink l;
+  for (const auto& w : walls_)
+    if (CrossesWall(p, q, w)) ++l.blockers, l.attenuation_db += w.attenuation_db;
+  for (const auto& o : obstacles_)
+    if (CrossesObstacle(p, q, o)) ++l.blockers, l.attenuation_db += o.attenuation_db;
+  l.rx_dbm = RxPowerAtDistanceDbm((q - p).norm()) - l.attenuation_db;
+  return l;
+}
+
+namespace {
+
+// Corners of the horizontal square of half-side r around p (just p for r = 0).
+int Corners(const Eigen::Vector3d& p, double r, Eigen::Vector3d out[5], bool with_centre) {
+  int n = 0;
+  if (with_centre || r <= 0) out[n++] = p;
+  if (r > 0)
+    for (double sx : {-1.0, 1.0})
+      for (double sy : {-1.0, 1.0}) out[n++] = p + Eigen::Vector3d(sx * r, sy * r, 0);
+  return n;
+}
+
+bool ConvexFootprint(const std::vector<Eigen::Vector2d>& f) {
+  int sign = 0;
+  for (size_t i = 0; i < f.size(); ++i) {
+    const Eigen::Vector2d& a = f[i];
+    const Eigen::Vector2d& b = f[(i + 1) % f.size()];
+    const Eigen::Vector2d& c = f[(i + 2) % f.size()];
+    const double z = Cross(b - a, c - b);
+    if (std::abs(z) < 1e-12) continue;
+    const int s = z > 0 ? 1 : -1;
+    if (sign != 0 && s != sign) return false;
+    sign = s;
+  }
+  return true;
+}
+
+}  // namespace
+
+double SiteRf::StrongestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::Vector3d& q, double rq) const {
+  const double d = std::max((q - p).norm() - std::max(rp, 0.0) - std::max(rq, 0.0), 0.0);
+  Eigen::Vector3d cp[5], cq[5];
+  const int np = Corners(p, rp, cp, false), nq = Corners(q, rq, cq, false);
+  auto blocks_all = [&](auto&& crosses) {
+    for (int i = 0; i < np; ++i)
+      for (int j = 0; j < nq; ++j)
+        if (!crosses(cp[i], cq[j])) return false;
+    return true;
+  };
+  double att = 0;
+  for (const auto& w : walls_)
+    if (blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesWall(a, b, w); }))
+      att += w.attenuation_db;
+  for (const auto& o : obstacles_)
+    if (ConvexFootprint(o.footprint) &&
+        blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesObstacle(a, b, o); }))
+      att += o.attenuation_db;
+  return RxPowerAtDistanceDbm(d) - att;
+}
+
+double SiteRf::WeakestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::Vector3d& q, double rq) const {
+  const double d = (q - p).norm() + std::max(rp, 0.0) + std::max(rq, 0.0);
+  Eigen::Vector3d cp[5], cq[5];
+  const int np = Corners(p, rp, cp, true), nq = Corners(q, rq, cq, true);
+  auto blocks_any = [&](auto&& crosses) {
+    for (int i = 0; i < np; ++i)
+      for (int j = 0; j < nq; ++j)
+        if (crosses(cp[i], cq[j])) return true;
+    return false;
+  };
+  double att = 0;
+  for (const auto& w : walls_)
+    if (blocks_any([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesWall(a, b, w); }))
+      att += w.attenuation_db;
+  for (const auto& o : obstacles_)
+    if (blocks_any([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesObstacle(a, b, o); }))
+      att += o.attenuation_db;
+  return RxPowerAtDistanceDbm(d) - att;
+}
+
 bool SiteRf::Heard(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
   return RxPowerDbm(p, q) >= model_.sensitivity_dbm + model_.planning_margin_db;
 }

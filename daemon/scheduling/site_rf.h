@@ -52,6 +52,13 @@ struct RfModel {
   double planning_margin_db = 6.0;  // safety margin on every planning decision
 };
 
+// One link in one pass over the blockers.
+struct RfLink {
+  int blockers = 0;
+  double attenuation_db = 0;
+  double rx_dbm = 0;
+};
+
 class SiteRf {
  public:
   SiteRf() = default;
@@ -75,6 +82,29 @@ class SiteRf {
   double RxPowerDbm(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const;
   // Free-space part only, for a distance (m).
   double RxPowerAtDistanceDbm(double distance_m) const;
+
+  // Blockers, attenuation and received power of p -> q in one pass (= Blockers, AttenuationDb,
+  // RxPowerDbm).
+  RfLink Link(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const;
+
+  // Bounds over every link between a point within rp (horizontally) of p and a point within rq of
+  // q (at the z of p and q; rp = rq = 0: the link p -> q itself), for planning with position
+  // uncertainty:
+  //   StrongestRxDbm  an upper bound: free space at max(|p - q| - rp - rq, 1 m) minus only the
+  //                   blockers that block every such link. That a wall, or an obstacle with a convex
+  //                   footprint, blocks them all is proved by the 4 x 4 links between the corners
+  //                   of the squares of half-side rp and rq (the set of points whose link to a
+  //                   point crosses a convex blocker is convex); non-convex obstacles never count.
+  //   WeakestRxDbm    free space at |p - q| + rp + rq minus every blocker on a link from the centre
+  //                   or a corner of either square (a planning estimate of the weakest, not a bound:
+  //                   a small blocker between the corners can be missed).
+  double StrongestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::Vector3d& q, double rq) const;
+  double WeakestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::Vector3d& q, double rq) const;
+  // The thresholds of Heard / Disturbs on a power (dBm) instead of a link.
+  bool HeardDbm(double rx_dbm) const { return rx_dbm >= model_.sensitivity_dbm + model_.planning_margin_db; }
+  bool DisturbsDbm(double rx_dbm) const {
+    return rx_dbm >= model_.interference_floor_dbm - model_.planning_margin_db;
+  }
 
   bool Heard(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const;
   bool Disturbs(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const;
