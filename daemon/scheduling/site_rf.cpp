@@ -70,6 +70,25 @@ bool CrossesObstacle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const R
   return false;
 }
 
+SiteRf::SiteRf(RfModel model, std::vector<RfWall> walls, std::vector<RfObstacle> obstacles)
+    : model_(model), walls_(std::move(walls)), obstacles_(std::move(obstacles)) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  for (const RfObstacle& o : obstacles_) {
+    std::array<double, 6> b = {inf, inf, -inf, -inf, o.z_min_m, o.z_max_m};
+    for (const auto& v : o.footprint) {
+      b[0] = std::min(b[0], v.x()), b[1] = std::min(b[1], v.y());
+      b[2] = std::max(b[2], v.x()), b[3] = std::max(b[3], v.y());
+    }
+    boxes_.push_back(b);
+  }
+}
+
+bool SiteRf::MayCross(size_t i, const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  const std::array<double, 6>& b = boxes_[i];
+  return std::max(p.x(), q.x()) >= b[0] && std::min(p.x(), q.x()) <= b[2] && std::max(p.y(), q.y()) >= b[1] &&
+         std::min(p.y(), q.y()) <= b[3] && std::max(p.z(), q.z()) >= b[4] && std::min(p.z(), q.z()) <= b[5];
+}
+
 Status SiteRf::Validate() const {
   const RfModel& m = model_;
   for (double v : {m.tx_power_dbm, m.path_loss_1m_db, m.path_loss_exponent, m.sensitivity_dbm,
@@ -105,7 +124,7 @@ Status SiteRf::Validate() const {
 int SiteRf::Blockers(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
   int n = 0;
   for (const auto& w : walls_) n += CrossesWall(p, q, w) ? 1 : 0;
-  for (const auto& o : obstacles_) n += CrossesObstacle(p, q, o) ? 1 : 0;
+  for (size_t i = 0; i < obstacles_.size(); ++i) n += MayCross(i, p, q) && CrossesObstacle(p, q, obstacles_[i]) ? 1 : 0;
   return n;
 }
 
@@ -113,8 +132,8 @@ double SiteRf::AttenuationDb(const Eigen::Vector3d& p, const Eigen::Vector3d& q)
   double db = 0;
   for (const auto& w : walls_)
     if (CrossesWall(p, q, w)) db += w.attenuation_db;
-  for (const auto& o : obstacles_)
-    if (CrossesObstacle(p, q, o)) db += o.attenuation_db;
+  for (size_t i = 0; i < obstacles_.size(); ++i)
+    if (MayCross(i, p, q) && CrossesObstacle(p, q, obstacles_[i])) db += obstacles_[i].attenuation_db;
   return db;
 }
 
@@ -131,8 +150,8 @@ RfLink SiteRf::Link(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
   RfLink l;
   for (const auto& w : walls_)
     if (CrossesWall(p, q, w)) ++l.blockers, l.attenuation_db += w.attenuation_db;
-  for (const auto& o : obstacles_)
-    if (CrossesObstacle(p, q, o)) ++l.blockers, l.attenuation_db += o.attenuation_db;
+  for (size_t i = 0; i < obstacles_.size(); ++i)
+    if (MayCross(i, p, q) && CrossesObstacle(p, q, obstacles_[i])) ++l.blockers, l.attenuation_db += obstacles_[i].attenuation_db;
   l.rx_dbm = RxPowerAtDistanceDbm((q - p).norm()) - l.attenuation_db;
   return l;
 }
@@ -176,14 +195,19 @@ double SiteRf::StrongestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::
         if (!crosses(cp[i], cq[j])) return false;
     return true;
   };
+  // A blocker that blocks every corner link blocks the centre link too (the same convexity), so the
+  // centre link is tried first.
   double att = 0;
   for (const auto& w : walls_)
-    if (blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesWall(a, b, w); }))
+    if (CrossesWall(p, q, w) &&
+        blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesWall(a, b, w); }))
       att += w.attenuation_db;
-  for (const auto& o : obstacles_)
-    if (ConvexFootprint(o.footprint) &&
+  for (size_t i = 0; i < obstacles_.size(); ++i) {
+    const RfObstacle& o = obstacles_[i];
+    if (MayCross(i, p, q) && CrossesObstacle(p, q, o) && ConvexFootprint(o.footprint) &&
         blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesObstacle(a, b, o); }))
       att += o.attenuation_db;
+  }
   return RxPowerAtDistanceDbm(d) - att;
 }
 

@@ -22,6 +22,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <array>
 #include <string>
 #include <vector>
 
@@ -62,8 +63,7 @@ struct RfLink {
 class SiteRf {
  public:
   SiteRf() = default;
-  SiteRf(RfModel model, std::vector<RfWall> walls, std::vector<RfObstacle> obstacles)
-      : model_(model), walls_(std::move(walls)), obstacles_(std::move(obstacles)) {}
+  SiteRf(RfModel model, std::vector<RfWall> walls, std::vector<RfObstacle> obstacles);
 
   // kInvalidArgument naming the wall/obstacle and the problem (non-finite value, zero-length
   // wall, height <= 0, footprint not 3..16 vertices, z_min > z_max, negative attenuation).
@@ -111,9 +111,13 @@ class SiteRf {
   bool Captures(double want_dbm, double interference_dbm) const;
 
  private:
+  // The link p -> q may cross obstacle i (its footprint's bounding box meets the link's).
+  bool MayCross(size_t i, const Eigen::Vector3d& p, const Eigen::Vector3d& q) const;
+
   RfModel model_;
   std::vector<RfWall> walls_;
   std::vector<RfObstacle> obstacles_;
+  std::vector<std::array<double, 6>> boxes_;  // per obstacle: x/y min, x/y max, z min, z max
 };
 
 // True if the segment p -> q crosses the wall (2-D intersection, z at the crossing in [0, height]).

@@ -5,8 +5,12 @@
 // of slot_length_us; cycle_frames superframes (default 10, so 1 s) make a cycle. A tag's assignment
 // is (slot_index, frame_divider n, frame_offset o): it ranges in slot `slot_index` of every
 // superframe whose number k (k = floor(t / superframe_period), on the shared time base) has
-// k % n == o. Its rate is 1 / (n x superframe_period). n divides cycle_frames (1, 2, 5, 10 for the
-// default), so the plan repeats every cycle. A cell is one (slot, superframe-in-cycle).
+// k % n == o. Its rate is 1 / (n x superframe_period). n divides cycle_frames, so the plan repeats
+// every cycle. A cell is one (slot, superframe-in-cycle).
+// Rate levels: the planner uses a chain of dividers each dividing the next, so that patterns nest
+// (a slower pattern's cells lie inside one faster pattern, no fragmentation: 2 and 5 do not nest):
+// the prime factors of cycle_frames ascending, 1, 2, 10 for the default (10, 5, 1 Hz), then those of
+// a lengthening (x 2: 20, 0.5 Hz). "One step" of fairness is one level of this chain.
 //
 // Spatial reuse: several tags may use the same cell when CanShare() holds for every pair of them.
 // CanShare(a, b) is a proof from the link budget (SiteRf), not a guess:
@@ -21,10 +25,31 @@
 // planner first gives every tag its floor rate, then raises rates fairly (max-min: the tags with the
 // lowest share of their asked rate first) while cells are left, never above asked_hz. A tag the
 // floor cannot be met for (the channel is over-full even at floor rates) is reported in
-// `starved`, never silently dropped: it keeps the lowest rate the cycle allows.
+// `starved`, never silently dropped: it keeps the lowest rate the cycle allows. When not even every
+// tag fits once per cycle, the planner lengthens the cycle (cycle_frames x 2, 5, 10, up to
+// max_cycle_frames; SlotPlan.cycle_frames says which) so that every tag still gets a (lower than
+// floor) rate, and raises rates max-min fairly from there; a tag that fits nowhere even then has no
+// entry in `tags` and is listed in `starved`.
+// Upgrade order: tags below their floor first (lowest rate / floor first), then the lowest rate /
+// asked. Placement: best fit (the free choice of slot and offset whose cells already hold the most
+// exchanges it may share with), slot-major, so still tags spread over the superframes of a cycle.
+// With capture on, the check is pairwise like the contract says: a cell with three or more
+// exchanges does not sum the interference of the others (max_tags_per_cell bounds that error).
+// Fairness rule of the upgrades: a tag is not raised more than one level above a tag it cannot
+// share with that could not be raised (so conflicting tags differ by at most one level).
 // Stability: Plan() keeps a tag's previous assignment (when it is still valid and its rate is
-// unchanged), so a re-plan changes the schedules of few tags. Reassign() re-plans one tag (its set
-// or rate changed) without touching the others' assignments unless it must.
+// unchanged), so a re-plan changes the schedules of few tags: the rates are planned afresh, then
+// placed again with each tag's previous cells preferred; that placement is used when every tag
+// fits in it, else the fresh one. Reassign() re-plans one tag (its set or rate changed) without
+// touching the others' assignments unless it must: it takes the fastest level that fits (up to
+// asked_hz); below its floor, up to 16 tags it cannot share with and that are above their own
+// floor are slowed one level each (highest rate / asked first); if it fits nowhere, others are
+// slowed below their floor and the cycle lengthened (placed patterns keep their cells). Entries of
+// tags not in `tags` are removed (and not reported, except `device_id`'s); tags in `tags` that have
+// no entry (not reassigned yet) stay without one and are listed in `starved`.
+// Bad input: tags after the first with the same device_id are ignored; a tag with a non-finite
+// position or sigma is treated as not located; an anchor id the planner does not know makes its
+// tag unsharable.
 //
 // Units: microseconds, hertz, metres. The planner is immutable after construction and thread-safe.
 #pragma once
@@ -61,10 +86,12 @@ struct TagDemand {
 struct SlotPlanSettings {
   uint32_t superframe_period_us = 100000;
   uint32_t slot_length_us = 5000;       // from PlanTdma for max set size (tdma_plan.h)
+  uint32_t slot_count = 0;              // slots the planner may use; 0: superframe / slot_length
   uint32_t cycle_frames = 10;
   bool spatial_reuse = true;
   double motion_margin_m = 2.0;         // added to 3 sigma: how far a tag may move before a re-plan
   size_t max_tags_per_cell = 32;
+  uint32_t max_cycle_frames = 100;      // longest cycle when over-full (RangingSchedule.frame_divider <= 100)
 };
 
 struct SlotAssignment {
@@ -100,11 +127,17 @@ class SlotPlanner {
   bool CanShare(const TagDemand& a, const TagDemand& b) const;
 
   const SlotPlanSettings& settings() const { return settings_; }
+  // Slots the planner uses: settings.slot_count, or superframe_period_us / slot_length_us when 0
+  // (at least 1).
+  uint32_t SlotCount() const;
 
  private:
+  friend class SlotPlanContext;
   SiteRf rf_;
   std::vector<PlannedAnchor> anchors_;
   SlotPlanSettings settings_;
+  std::unordered_map<uint16_t, int> anchor_index_;
+  std::vector<double> anchor_rx_dbm_;  // anchors x anchors, RxPowerDbm between them
 };
 
 }  // namespace uwb

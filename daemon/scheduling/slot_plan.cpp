@@ -1,0 +1,594 @@
+#include "daemon/scheduling/slot_plan.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <optional>
+
+namespace uwb {
+namespace {
+
+constexpr double kRateEps = 1e-9;
+
+// The prime factors of n, ascending.
+std::vector<uint32_t> Factors(uint32_t n) {
+  std::vector<uint32_t> f;
+  for (uint32_t p = 2; n > 1 && p * p <= n; ++p)
+    while (n % p == 0) f.push_back(p), n /= p;
+  if (n > 1) f.push_back(n);
+  return f;
+}
+
+// The rate levels of a cycle: a chain of frame dividers, each dividing the next (so patterns nest
+// and a slower tag's cells always lie inside one faster pattern: no fragmentation): the base
+// cycle's prime factors ascending (10: 1, 2, 10), then a lengthened cycle's (x 2: ..., 20).
+std::vector<uint32_t> Chain(uint32_t cycle, uint32_t base) {
+  std::vector<uint32_t> d = {1};
+  if (base == 0 || cycle % base != 0) base = cycle;
+  for (uint32_t f : Factors(base)) d.push_back(d.back() * f);
+  for (uint32_t f : Factors(cycle / base)) d.push_back(d.back() * f);
+  return d;
+}
+
+double DbmToMw(double dbm) { return std::pow(10.0, dbm / 10.0); }
+
+}  // namespace
+
+// Everything one Plan() / Reassign() call knows about its tags: positions, anchor sets as indices,
+// lazily computed link bounds, the pair verdicts (CanShare) and the cell occupancy.
+class SlotPlanContext {
+ public:
+  SlotPlanContext(const SlotPlanner& planner, std::span<const TagDemand> tags)
+      : p_(planner), tags_(tags), n_(tags.size()), info_(n_), pair_(n_ * n_, -1) {
+    index_.reserve(n_ * 2);
+    for (size_t i = 0; i < n_; ++i) {
+      const TagDemand& t = tags_[i];
+      Info& in = info_[i];
+      in.duplicate = !index_.emplace(t.device_id, static_cast<int>(i)).second;
+      in.located = t.located && t.position.allFinite() && std::isfinite(t.sigma_m) && t.sigma_m >= 0;
+      in.radius = 3.0 * (std::isfinite(t.sigma_m) ? std::max(t.sigma_m, 0.0) : 0.0) + p_.settings_.motion_margin_m;
+      in.sharable = in.located && !t.anchors.empty() && p_.settings_.spatial_reuse;
+      for (uint16_t a : t.anchors) {
+        const auto it = p_.anchor_index_.find(a);
+        if (it == p_.anchor_index_.end()) {
+          in.sharable = false;  // an anchor the planner does not know: no proof possible
+          continue;
+        }
+        in.set.push_back(it->second);
+      }
+    }
+  }
+
+  size_t size() const { return n_; }
+  const TagDemand& tag(int i) const { return tags_[static_cast<size_t>(i)]; }
+  bool duplicate(int i) const { return info_[static_cast<size_t>(i)].duplicate; }
+  int IndexOf(uint64_t id) const {
+    const auto it = index_.find(id);
+    return it == index_.end() ? -1 : it->second;
+  }
+
+  bool Share(int a, int b) {
+    if (a == b) return false;
+    int8_t& v = pair_[static_cast<size_t>(a) * n_ + static_cast<size_t>(b)];
+    if (v < 0) {
+      v = Prove(a, b) ? 1 : 0;
+      pair_[static_cast<size_t>(b) * n_ + static_cast<size_t>(a)] = v;
+    }
+    return v == 1;
+  }
+
+ private:
+  struct Info {
+    bool duplicate = false, located = false, sharable = false;
+    double radius = 0;
+    std::vector<int> set;              // anchor indices
+    std::vector<float> to_anchor;      // StrongestRxDbm(tag disc -> anchor), NaN until computed
+    std::vector<float> want_anchor;    // WeakestRxDbm(tag disc -> anchor), NaN until computed
+  };
+
+  double Strongest(int t, int k) {
+    Info& in = info_[static_cast<size_t>(t)];
+    if (in.to_anchor.empty()) in.to_anchor.assign(p_.anchors_.size(), std::numeric_limits<float>::quiet_NaN());
+    float& v = in.to_anchor[static_cast<size_t>(k)];
+    if (std::isnan(v))
+      v = static_cast<float>(p_.rf_.StrongestRxDbm(tag(t).position, in.radius, p_.anchors_[static_cast<size_t>(k)].position, 0));
+    return v;
+  }
+  double Weakest(int t, int k) {
+    Info& in = info_[static_cast<size_t>(t)];
+    if (in.want_anchor.empty()) in.want_anchor.assign(p_.anchors_.size(), std::numeric_limits<float>::quiet_NaN());
+    float& v = in.want_anchor[static_cast<size_t>(k)];
+    if (std::isnan(v))
+      v = static_cast<float>(p_.rf_.WeakestRxDbm(tag(t).position, in.radius, p_.anchors_[static_cast<size_t>(k)].position, 0));
+    return v;
+  }
+  double AnchorRx(int j, int k) const {
+    return p_.anchor_rx_dbm_[static_cast<size_t>(j) * p_.anchors_.size() + static_cast<size_t>(k)];
+  }
+
+  // Every receiver of a's exchange is safe from b's transmitters (the header's rule, one way).
+  // tag_tag: StrongestRxDbm between the two tags' discs, computed at most once per pair.
+  bool SafeFrom(int a, int b, double* tag_tag) {
+    const Info& ia = info_[static_cast<size_t>(a)];
+    const Info& ib = info_[static_cast<size_t>(b)];
+    const SiteRf& rf = p_.rf_;
+    const bool capture = rf.model().capture;
+    // a's anchors hearing tag a; interferers: b's anchors (cheap, first), then tag b.
+    for (int k : ia.set) {
+      double sum_mw = 0;
+      bool disturbed = false;
+      for (int j : ib.set) {
+        const double i = AnchorRx(j, k);
+        if (rf.DisturbsDbm(i)) {
+          if (!capture) return false;
+          disturbed = true;
+        }
+        sum_mw += DbmToMw(i);
+      }
+      const double i = Strongest(b, k);
+      if (rf.DisturbsDbm(i)) {
+        if (!capture) return false;
+        disturbed = true;
+      }
+      sum_mw += DbmToMw(i);
+      if (disturbed && !rf.Captures(Weakest(a, k), 10.0 * std::log10(sum_mw))) return false;
+    }
+    // Tag a hearing its anchors; interferers: b's anchors, tag b.
+    double sum_mw = 0;
+    bool disturbed = false;
+    for (int j : ib.set) {
+      const double i = Strongest(a, j);
+      if (rf.DisturbsDbm(i)) {
+        if (!capture) return false;
+        disturbed = true;
+      }
+      sum_mw += DbmToMw(i);
+    }
+    if (std::isnan(*tag_tag)) *tag_tag = rf.StrongestRxDbm(tag(a).position, ia.radius, tag(b).position, ib.radius);
+    if (rf.DisturbsDbm(*tag_tag)) {
+      if (!capture) return false;
+      disturbed = true;
+    }
+    sum_mw += DbmToMw(*tag_tag);
+    if (disturbed) {
+      double want = std::numeric_limits<double>::infinity();
+      for (int k : ia.set) want = std::min(want, Weakest(a, k));
+      if (!rf.Captures(want, 10.0 * std::log10(sum_mw))) return false;
+    }
+    return true;
+  }
+
+  bool Prove(int a, int b) {
+    const Info& ia = info_[static_cast<size_t>(a)];
+    const Info& ib = info_[static_cast<size_t>(b)];
+    if (!ia.sharable || !ib.sharable) return false;
+    for (int k : ia.set)
+      if (std::find(ib.set.begin(), ib.set.end(), k) != ib.set.end()) return false;
+    double tag_tag = std::numeric_limits<double>::quiet_NaN();
+    return SafeFrom(a, b, &tag_tag) && SafeFrom(b, a, &tag_tag);
+  }
+
+  const SlotPlanner& p_;
+  std::span<const TagDemand> tags_;
+  size_t n_;
+  std::vector<Info> info_;
+  std::vector<int8_t> pair_;  // n x n: -1 unknown, 0 may not share, 1 may
+  std::unordered_map<uint64_t, int> index_;
+};
+
+namespace {
+
+// The cells of one cycle and who occupies them; the rate levels of the cycle.
+class Grid {
+ public:
+  Grid(SlotPlanContext* ctx, uint32_t slots, uint32_t base, uint32_t cycle, size_t max_per_cell,
+       uint32_t superframe_us)
+      : ctx_(ctx), slots_(slots), max_per_cell_(std::max<size_t>(max_per_cell, 1)), superframe_us_(superframe_us),
+        base_(base), at_(ctx->size()) {
+    SetCycle(cycle);
+  }
+
+  uint32_t cycle() const { return cycle_; }
+  uint32_t slots() const { return slots_; }
+  const std::vector<uint32_t>& dividers() const { return divs_; }
+  double Rate(uint32_t divider) const { return 1e6 / (double(divider) * superframe_us_); }
+  const std::optional<SlotAssignment>& at(int t) const { return at_[static_cast<size_t>(t)]; }
+
+  // Lengthens the cycle: every placed pattern (f = o mod n) stays the same cells.
+  void SetCycle(uint32_t cycle) {
+    cycle_ = std::max<uint32_t>(cycle, 1);
+    divs_ = Chain(cycle_, base_);
+    cells_.assign(size_t(slots_) * cycle_, {});
+    for (size_t t = 0; t < at_.size(); ++t)
+      if (at_[t]) Occupy(static_cast<int>(t), *at_[t]);
+  }
+
+  // The cells of a (slot, divider, offset) may take tag t.
+  bool Fits(int t, uint32_t slot, uint32_t div, uint32_t off, size_t* load) {
+    size_t n = 0;
+    for (uint32_t f = off; f < cycle_; f += div) {
+      const std::vector<int>& c = cells_[size_t(slot) * cycle_ + f];
+      if (c.size() >= max_per_cell_) return false;
+      for (int u : c)
+        if (!ctx_->Share(t, u)) return false;
+      n += c.size();
+    }
+    *load = n;
+    return true;
+  }
+
+  // Best fit at `div`: the fitting (slot, offset) whose cells hold the most exchanges, slot-major;
+  // `prefer` (if it is at `div` and fits) wins.
+  bool Place(int t, uint32_t div, const SlotAssignment* prefer) {
+    if (div == 0 || cycle_ % div != 0) return false;
+    size_t load = 0;
+    if (prefer != nullptr && prefer->frame_divider == div && prefer->slot_index < slots_ &&
+        prefer->frame_offset < div && Fits(t, prefer->slot_index, div, prefer->frame_offset, &load)) {
+      Put(t, {prefer->slot_index, div, prefer->frame_offset, Rate(div)});
+      return true;
+    }
+    bool found = false;
+    size_t best = 0;
+    SlotAssignment a;
+    for (uint32_t s = 0; s < slots_; ++s)
+      for (uint32_t o = 0; o < div; ++o) {
+        if (!Fits(t, s, div, o, &load)) continue;
+        if (!found || load > best) {
+          found = true;
+          best = load;
+          a = {s, div, o, Rate(div)};
+        }
+      }
+    if (found) Put(t, a);
+    return found;
+  }
+
+  void Put(int t, const SlotAssignment& a) {
+    at_[static_cast<size_t>(t)] = a;
+    Occupy(t, a);
+  }
+  void Remove(int t) {
+    auto& a = at_[static_cast<size_t>(t)];
+    if (!a) return;
+    for (uint32_t f = a->frame_offset; f < cycle_; f += a->frame_divider) {
+      std::vector<int>& c = cells_[size_t(a->slot_index) * cycle_ + f];
+      c.erase(std::find(c.begin(), c.end(), t));
+    }
+    a.reset();
+  }
+  // A pattern valid in this grid (its divider is one of the levels, in range).
+  bool Valid(const SlotAssignment& a) const {
+    return a.slot_index < slots_ && std::find(divs_.begin(), divs_.end(), a.frame_divider) != divs_.end() &&
+           a.frame_offset < a.frame_divider;
+  }
+
+  void Stats(SlotPlan* plan) const {
+    size_t used = 0, occupied = 0;
+    for (const auto& c : cells_) {
+      used += c.size();
+      occupied += c.empty() ? 0 : 1;
+    }
+    plan->reuse_factor = occupied > 0 ? double(used) / double(occupied) : 0;
+  }
+
+ private:
+  void Occupy(int t, const SlotAssignment& a) {
+    for (uint32_t f = a.frame_offset; f < cycle_; f += a.frame_divider)
+      cells_[size_t(a.slot_index) * cycle_ + f].push_back(t);
+  }
+
+  SlotPlanContext* ctx_;
+  uint32_t slots_;
+  size_t max_per_cell_;
+  uint32_t superframe_us_;
+  uint32_t base_;
+  uint32_t cycle_ = 1;
+  std::vector<uint32_t> divs_;
+  std::vector<std::vector<int>> cells_;
+  std::vector<std::optional<SlotAssignment>> at_;
+};
+
+// Rate levels of a tag in a grid: index into dividers() (0 = fastest).
+struct Levels {
+  size_t max = 0;    // fastest level not above asked_hz (the slowest one if none is)
+  size_t floor = 0;  // slowest level at or above floor_hz (the fastest one if none is)
+};
+
+Levels LevelsOf(const Grid& g, const TagDemand& t) {
+  const auto& d = g.dividers();
+  Levels l;
+  l.max = d.size() - 1;
+  for (size_t i = 0; i < d.size(); ++i)
+    if (g.Rate(d[i]) <= t.asked_hz * (1 + kRateEps)) {
+      l.max = i;
+      break;
+    }
+  l.floor = 0;
+  for (size_t i = d.size(); i-- > 0;)
+    if (g.Rate(d[i]) >= t.floor_hz * (1 - kRateEps)) {
+      l.floor = i;
+      break;
+    }
+  l.floor = std::max(l.floor, l.max);  // a floor above asked: asked wins
+  return l;
+}
+
+size_t LevelOf(const Grid& g, uint32_t divider) {
+  const auto& d = g.dividers();
+  return static_cast<size_t>(std::find(d.begin(), d.end(), divider) - d.begin());
+}
+
+// Max-min key: below floor first (rate / floor), then rate / asked.
+double Key(const Grid& g, const TagDemand& t, uint32_t divider) {
+  const double r = g.Rate(divider);
+  if (t.floor_hz > 0 && r < t.floor_hz * (1 - kRateEps)) return r / t.floor_hz;
+  return 1.0 + (t.asked_hz > 0 ? r / t.asked_hz : 1.0);
+}
+
+void Finish(const Grid& g, SlotPlanContext& ctx, const std::vector<int>& order, SlotPlan* plan) {
+  plan->tags.clear();
+  plan->starved.clear();
+  plan->total_rate_hz = 0;
+  plan->cycle_frames = g.cycle();
+  for (int t : order) {
+    const TagDemand& d = ctx.tag(t);
+    const auto& a = g.at(t);
+    if (a) {
+      plan->tags[d.device_id] = *a;
+      plan->total_rate_hz += a->rate_hz;
+    }
+    if (!a || a->rate_hz < std::min(d.floor_hz, d.asked_hz) * (1 - kRateEps)) plan->starved.push_back(d.device_id);
+  }
+  g.Stats(plan);
+}
+
+// The cycles tried when over-full: cycle x 1, 2, 5, 10, ... up to max_cycle (at least the base).
+std::vector<uint32_t> Cycles(uint32_t base, uint32_t max_cycle) {
+  std::vector<uint32_t> c = {base};
+  for (uint32_t m : {2u, 5u, 10u, 20u, 50u, 100u})
+    if (uint64_t(base) * m <= max_cycle) c.push_back(base * m);
+  return c;
+}
+
+}  // namespace
+
+SlotPlanner::SlotPlanner(SiteRf rf, std::vector<PlannedAnchor> anchors, SlotPlanSettings settings)
+    : rf_(std::move(rf)), anchors_(std::move(anchors)), settings_(settings) {
+  settings_.cycle_frames = std::max<uint32_t>(settings_.cycle_frames, 1);
+  settings_.superframe_period_us = std::max<uint32_t>(settings_.superframe_period_us, 1);
+  settings_.max_cycle_frames = std::max(settings_.max_cycle_frames, settings_.cycle_frames);
+  const size_t n = anchors_.size();
+  for (size_t i = 0; i < n; ++i) anchor_index_.emplace(anchors_[i].id, static_cast<int>(i));
+  anchor_rx_dbm_.assign(n * n, 0);
+  for (size_t j = 0; j < n; ++j)
+    for (size_t k = 0; k < n; ++k)
+      anchor_rx_dbm_[j * n + k] =
+          j == k ? 0 : rf_.StrongestRxDbm(anchors_[j].position, 0, anchors_[k].position, 0);
+}
+
+uint32_t SlotPlanner::SlotCount() const {
+  if (settings_.slot_count > 0) return settings_.slot_count;
+  return std::max<uint32_t>(1, settings_.slot_length_us > 0 ? settings_.superframe_period_us / settings_.slot_length_us : 1);
+}
+
+bool SlotPlanner::CanShare(const TagDemand& a, const TagDemand& b) const {
+  const TagDemand two[2] = {a, b};
+  SlotPlanContext ctx(*this, two);
+  return ctx.Share(0, 1);
+}
+
+SlotPlan SlotPlanner::Plan(std::span<const TagDemand> tags, const SlotPlan* previous) const {
+  SlotPlanContext ctx(*this, tags);
+  SlotPlan plan;
+  plan.superframe_period_us = settings_.superframe_period_us;
+  plan.slot_count = SlotCount();
+  plan.slot_length_us = settings_.slot_length_us;
+  std::vector<int> order;
+  for (size_t i = 0; i < tags.size(); ++i)
+    if (!ctx.duplicate(static_cast<int>(i))) order.push_back(static_cast<int>(i));
+  std::sort(order.begin(), order.end(), [&](int x, int y) { return ctx.tag(x).device_id < ctx.tag(y).device_id; });
+
+  // 1. Everybody at the slowest level; lengthen the cycle until everybody fits (or the longest).
+  const std::vector<uint32_t> cycles = Cycles(settings_.cycle_frames, settings_.max_cycle_frames);
+  Grid grid(&ctx, plan.slot_count, settings_.cycle_frames, cycles[0], settings_.max_tags_per_cell, settings_.superframe_period_us);
+  for (size_t ci = 0; ci < cycles.size(); ++ci) {
+    grid = Grid(&ctx, plan.slot_count, settings_.cycle_frames, cycles[ci], settings_.max_tags_per_cell, settings_.superframe_period_us);
+    bool all = true;
+    for (int t : order) all &= grid.Place(t, grid.cycle(), nullptr);
+    if (all) break;
+    if (ci + 1 == cycles.size()) break;  // the longest cycle: who did not fit is starved
+  }
+
+  // 2. Max-min fair upgrades, one level at a time, lowest key first. A tag that cannot go up is
+  // frozen; a tag is not raised more than one level above a frozen tag it cannot share with.
+  std::vector<char> frozen(tags.size(), 0);
+  std::vector<size_t> level(tags.size(), 0);
+  std::vector<Levels> lv(tags.size());
+  for (int t : order) {
+    lv[static_cast<size_t>(t)] = LevelsOf(grid, ctx.tag(t));
+    if (!grid.at(t)) frozen[static_cast<size_t>(t)] = 1;
+    else level[static_cast<size_t>(t)] = LevelOf(grid, grid.at(t)->frame_divider);
+  }
+  std::vector<int> frozen_list;
+  for (;;) {
+    int pick = -1;
+    double best = std::numeric_limits<double>::infinity();
+    for (int t : order) {
+      const size_t i = static_cast<size_t>(t);
+      if (frozen[i]) continue;
+      if (level[i] <= lv[i].max) {  // at (or above) asked: done
+        frozen[i] = 2;
+        continue;
+      }
+      const double k = Key(grid, ctx.tag(t), grid.at(t)->frame_divider);
+      if (k < best) best = k, pick = t;
+    }
+    if (pick < 0) break;
+    const size_t i = static_cast<size_t>(pick);
+    bool held = false;
+    for (int u : frozen_list)
+      if (level[static_cast<size_t>(u)] > level[i] && !ctx.Share(pick, u)) {
+        held = true;  // level numbers grow as rates fall: u is slower than pick already
+        break;
+      }
+    if (held) {
+      frozen[i] = 1;
+      frozen_list.push_back(pick);
+      continue;
+    }
+    const SlotAssignment old = *grid.at(pick);
+    grid.Remove(pick);
+    if (grid.Place(pick, grid.dividers()[level[i] - 1], nullptr)) {
+      --level[i];
+    } else {
+      grid.Put(pick, old);
+      frozen[i] = 1;
+      frozen_list.push_back(pick);
+    }
+  }
+
+  // 3. Stability: the same rates placed again with each tag's previous cells preferred; used only
+  // if every tag fits as it did in step 2.
+  if (previous != nullptr && !previous->tags.empty()) {
+    Grid stable(&ctx, plan.slot_count, settings_.cycle_frames, grid.cycle(), settings_.max_tags_per_cell, settings_.superframe_period_us);
+    bool ok = true;
+    std::vector<int> rest;
+    for (int t : order) {
+      if (!grid.at(t)) continue;
+      const auto it = previous->tags.find(ctx.tag(t).device_id);
+      if (it != previous->tags.end() && it->second.frame_divider == grid.at(t)->frame_divider &&
+          stable.Valid(it->second)) {
+        if (!stable.Place(t, grid.at(t)->frame_divider, &it->second) ||
+            !(stable.at(t)->slot_index == it->second.slot_index && stable.at(t)->frame_offset == it->second.frame_offset)) {
+          stable.Remove(t);
+          rest.push_back(t);
+        }
+      } else {
+        rest.push_back(t);
+      }
+    }
+    for (int t : rest)
+      if (!stable.Place(t, grid.at(t)->frame_divider, nullptr)) {
+        ok = false;
+        break;
+      }
+    if (ok) {
+      Finish(stable, ctx, order, &plan);
+      return plan;
+    }
+  }
+  Finish(grid, ctx, order, &plan);
+  return plan;
+}
+
+std::vector<uint64_t> SlotPlanner::Reassign(std::span<const TagDemand> tags, uint64_t device_id,
+                                            SlotPlan* plan) const {
+  std::vector<uint64_t> changed;
+  SlotPlanContext ctx(*this, tags);
+  const uint32_t slots = SlotCount();
+  std::unordered_map<uint64_t, SlotAssignment> before = plan->tags;
+  if (plan->slot_count != slots || plan->superframe_period_us != settings_.superframe_period_us ||
+      plan->cycle_frames == 0 || plan->cycle_frames % settings_.cycle_frames != 0 ||
+      plan->cycle_frames > settings_.max_cycle_frames) {
+    // No plan yet, or one made for other settings: a new one, keeping what still fits.
+    *plan = SlotPlan{};
+    plan->superframe_period_us = settings_.superframe_period_us;
+    plan->slot_count = slots;
+    plan->slot_length_us = settings_.slot_length_us;
+    plan->cycle_frames = settings_.cycle_frames;
+  }
+  Grid grid(&ctx, slots, settings_.cycle_frames, plan->cycle_frames, settings_.max_tags_per_cell, settings_.superframe_period_us);
+  std::vector<int> order;
+  for (size_t i = 0; i < tags.size(); ++i)
+    if (!ctx.duplicate(static_cast<int>(i))) order.push_back(static_cast<int>(i));
+  const int me = ctx.IndexOf(device_id);
+  std::optional<SlotAssignment> mine;
+  // The others keep their cells (one that is invalid for this grid, or would collide, is re-placed).
+  std::vector<int> homeless;
+  for (int t : order) {
+    const auto it = before.find(ctx.tag(t).device_id);
+    if (it == before.end()) continue;
+    if (t == me) {
+      mine = it->second;
+      continue;
+    }
+    size_t load = 0;
+    if (grid.Valid(it->second) &&
+        grid.Fits(t, it->second.slot_index, it->second.frame_divider, it->second.frame_offset, &load))
+      grid.Put(t, it->second);
+    else
+      homeless.push_back(t);
+  }
+  // t's levels, fastest first, in the current cycle.
+  auto place_here = [&](int t, const SlotAssignment* prefer) {
+    const Levels l = LevelsOf(grid, ctx.tag(t));
+    for (size_t v = l.max; v < grid.dividers().size(); ++v)
+      if (grid.Place(t, grid.dividers()[v], prefer)) return true;
+    return false;
+  };
+  auto at_floor = [&](int t) {
+    return grid.at(t) && LevelOf(grid, grid.at(t)->frame_divider) <= LevelsOf(grid, ctx.tag(t)).floor;
+  };
+  // Slows by one level the fastest (highest key) placed tag that t cannot share with (keep_floor:
+  // only a tag that stays at or above its floor).
+  auto slow_one = [&](int t, bool keep_floor) {
+    int victim = -1;
+    double best = -1;
+    for (int u : order) {
+      if (u == t || !grid.at(u)) continue;
+      const size_t lvl = LevelOf(grid, grid.at(u)->frame_divider);
+      if (lvl + 1 >= grid.dividers().size() || (keep_floor && lvl + 1 > LevelsOf(grid, ctx.tag(u)).floor)) continue;
+      if (ctx.Share(t, u)) continue;
+      const double k = Key(grid, ctx.tag(u), grid.at(u)->frame_divider);
+      if (k > best) best = k, victim = u;
+    }
+    if (victim < 0) return false;
+    const SlotAssignment old = *grid.at(victim);
+    grid.Remove(victim);
+    if (!grid.Place(victim, grid.dividers()[LevelOf(grid, old.frame_divider) + 1], &old)) {
+      grid.Put(victim, old);
+      return false;
+    }
+    changed.push_back(ctx.tag(victim).device_id);
+    return true;
+  };
+  auto lengthen = [&] {
+    const std::vector<uint32_t> cyc = Cycles(settings_.cycle_frames, settings_.max_cycle_frames);
+    const auto next = std::upper_bound(cyc.begin(), cyc.end(), grid.cycle());
+    if (next == cyc.end()) return false;
+    grid.SetCycle(*next);  // every placed pattern keeps its cells
+    return true;
+  };
+  // Max-min for one tag: the fastest level that fits; below its floor, others above theirs are
+  // slowed to make room; not placed at all, the others are slowed below their floors and the cycle
+  // lengthened (the lowest rate the cycle allows) before it is given up (starved, no entry).
+  auto place = [&](int t, const SlotAssignment* prefer) {
+    place_here(t, prefer);
+    for (int tries = 0; !at_floor(t) && tries < 16 && slow_one(t, true); ++tries) {
+      grid.Remove(t);
+      place_here(t, prefer);
+    }
+    while (!grid.at(t)) {
+      for (int tries = 0; !grid.at(t) && tries < 4 && slow_one(t, false); ++tries) place_here(t, prefer);
+      if (grid.at(t) || !lengthen()) break;
+      place_here(t, prefer);
+    }
+  };
+  if (me >= 0) {
+    place(me, mine ? &*mine : nullptr);
+    if (!grid.at(me) || !mine || !(*grid.at(me) == *mine)) changed.push_back(device_id);
+  } else if (before.count(device_id) != 0) {
+    changed.push_back(device_id);  // gone from the demands: its entry goes
+  }
+  for (int t : homeless) {
+    place(t, nullptr);
+    changed.push_back(ctx.tag(t).device_id);
+  }
+  Finish(grid, ctx, order, plan);
+  std::sort(changed.begin(), changed.end());
+  changed.erase(std::unique(changed.begin(), changed.end()), changed.end());
+  return changed;
+}
+
+}  // namespace uwb
