@@ -42,3 +42,9 @@ if(UWB_BUILD_TESTS)
   set_tests_properties(accuracy_bench_smoke PROPERTIES LABELS "fast;bench" TIMEOUT 20
     PASS_REGULAR_EXPRESSION "scenario +seed +estim\\. +fixes.*paper-room +1 ekf +[1-9][0-9]* .*paper-room +1 legacy .*paper-room +1 ls .*paper-room +all ekf .*target paper-room ekf: LOS RMSE.*no-such-scenario skipped")
 endif()
+
+# scheduling_bench: per-tag anchor sets and the slot plan (issue 12) on a 100 x 60 m hall with 40
+# anchors and 500 tags, and on the warehouse: Plan / Reassign time, updates/s, reuse, starved.
+add_executable(scheduling_bench scheduling_bench.cpp)
+target_link_libraries(scheduling_bench PRIVATE uwb_scheduling)
+uwb_warnings(scheduling_bench)
