@@ -57,5 +57,32 @@ TEST(SiteRfTest, ValidateNamesTheProblem) {
   EXPECT_NE(std::string(few.Validate().message()).find("obstacles[0]: footprint needs 3..16"), std::string::npos);
 }
 
+TEST(SiteRfTest, StrongestAndWeakestBoundTheLinksBetweenTwoDiscs) {
+  const SiteRf rf = Room();  // wall at x = 5 (y 0..10, 3 m), rack x 10..14, y 2..4 (4 m)
+  const Eigen::Vector3d p(2, 5, 1), q(8, 5, 1);
+  // The wall blocks every link between squares of half-side 1 around p and q: it counts.
+  EXPECT_NEAR(rf.StrongestRxDbm(p, 1, q, 1), rf.RxPowerAtDistanceDbm(4) - 6, 1e-9);
+  EXPECT_NEAR(rf.StrongestRxDbm(p, 0, q, 0), rf.RxPowerDbm(p, q), 1e-9);
+  // Near its end (y = 9.5, squares reaching y = 11.5): some links pass beside it: it does not count.
+  const Eigen::Vector3d pe(2, 9.5, 1), qe(8, 9.5, 1);
+  EXPECT_TRUE(rf.LineOfSight(pe + Eigen::Vector3d(0, 2, 0), qe + Eigen::Vector3d(0, 2, 0)));
+  EXPECT_NEAR(rf.StrongestRxDbm(pe, 2, qe, 2), rf.RxPowerAtDistanceDbm(2), 1e-9);
+  EXPECT_NEAR(rf.WeakestRxDbm(pe, 2, qe, 2), rf.RxPowerAtDistanceDbm(10) - 6, 1e-9);
+  // Sampled links between the discs lie between the two.
+  for (const auto& [a, b] : {std::pair{p, q}, std::pair{pe, qe}, std::pair{Eigen::Vector3d(8, 3, 1), Eigen::Vector3d(16, 3.5, 2)}})
+    for (double r : {0.5, 1.5})
+      for (int i = -2; i <= 2; ++i)
+        for (int j = -2; j <= 2; ++j) {
+          const Eigen::Vector3d x = a + Eigen::Vector3d(r * i / 2, r * j / 2, 0);
+          const Eigen::Vector3d y = b + Eigen::Vector3d(-r * j / 2, r * i / 2, 0);
+          EXPECT_LE(rf.RxPowerDbm(x, y), rf.StrongestRxDbm(a, r, b, r) + 1e-9);
+          EXPECT_GE(rf.RxPowerDbm(x, y), rf.WeakestRxDbm(a, r, b, r) - 1e-9);
+        }
+  const RfLink l = rf.Link({1, 3, 1}, {16, 3, 1});
+  EXPECT_EQ(l.blockers, 2);
+  EXPECT_DOUBLE_EQ(l.attenuation_db, 16.0);
+  EXPECT_DOUBLE_EQ(l.rx_dbm, rf.RxPowerDbm({1, 3, 1}, {16, 3, 1}));
+}
+
 }  // namespace
 }  // namespace uwb
