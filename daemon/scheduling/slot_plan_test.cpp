@@ -124,6 +124,25 @@ TEST(SlotPlanTest, TwoTagsBehindAStrongWallFarApartShare) {
   EXPECT_FALSE(planner.CanShare(a, c));
 }
 
+TEST(SlotPlanTest, CaptureLetsFarTagsInLineOfSightShare) {
+  // An open hall (no walls): a group of 4 anchors around x = 0 and another around x = d.
+  for (double d : {60.0, 200.0}) {
+    std::vector<PlannedAnchor> anchors;
+    RoomAnchors(-6, -6, 12, 1, &anchors);     // (-2..2, -2..2) at 3 m
+    RoomAnchors(d - 6, -6, 12, 11, &anchors);
+    const TagDemand a = Tag(1, {0, 0, 1}, {1, 2, 3, 4});
+    const TagDemand b = Tag(2, {d, 0, 1}, {11, 12, 13, 14});
+    RfModel m;
+    const SlotPlanner off(SiteRf(m, {}, {}), anchors, Slots(1));
+    m.capture = true;
+    const SlotPlanner on(SiteRf(m, {}, {}), anchors, Slots(1));
+    SCOPED_TRACE(d);
+    // 200 m LOS still disturbs (-109 dBm >= -110), but the wanted frames (<= 5 m: -77 dBm) capture.
+    EXPECT_FALSE(off.CanShare(a, b));
+    EXPECT_EQ(on.CanShare(a, b), d > 100);
+  }
+}
+
 // Independent check of a shared cell: sample each tag's disc on a 5 x 5 grid and evaluate every
 // link with SiteRf::RxPowerDbm (not the planner's bounds).
 bool SampledSafe(const SiteRf& rf, const std::vector<PlannedAnchor>& anchors, const TagDemand& a,
