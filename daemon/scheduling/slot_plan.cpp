@@ -228,15 +228,23 @@ class Grid {
       Put(t, {prefer->slot_index, div, prefer->frame_offset, Rate(div)});
       return true;
     }
+    // Ties: the pattern whose parent (the next faster level's pattern holding it) is fullest, so
+    // slow tags fill partly used lanes and leave whole lanes for faster ones.
+    const auto level = std::find(divs_.begin(), divs_.end(), div);
+    const uint32_t parent = level != divs_.end() && level != divs_.begin() ? *(level - 1) : 0;
     bool found = false;
-    size_t best = 0;
+    double best = 0;
     SlotAssignment a;
     for (uint32_t s = 0; s < slots_; ++s)
       for (uint32_t o = 0; o < div; ++o) {
         if (!Fits(t, s, div, o, &load)) continue;
-        if (!found || load > best) {
+        size_t parent_load = 0;
+        if (parent > 0)
+          for (uint32_t f = o % parent; f < cycle_; f += parent) parent_load += cells_[size_t(s) * cycle_ + f].size();
+        const double score = double(load) + 1e-3 * double(parent_load);
+        if (!found || score > best) {
           found = true;
-          best = load;
+          best = score;
           a = {s, div, o, Rate(div)};
         }
       }
@@ -402,50 +410,80 @@ SlotPlan SlotPlanner::Plan(std::span<const TagDemand> tags, const SlotPlan* prev
 
   // 2. Max-min fair upgrades, one level at a time, lowest key first. A tag that cannot go up is
   // frozen; a tag is not raised more than one level above a frozen tag it cannot share with.
-  std::vector<char> frozen(tags.size(), 0);
-  std::vector<size_t> level(tags.size(), 0);
-  std::vector<Levels> lv(tags.size());
-  for (int t : order) {
-    lv[static_cast<size_t>(t)] = LevelsOf(grid, ctx.tag(t));
-    if (!grid.at(t)) frozen[static_cast<size_t>(t)] = 1;
-    else level[static_cast<size_t>(t)] = LevelOf(grid, grid.at(t)->frame_divider);
-  }
-  std::vector<int> frozen_list;
-  for (;;) {
-    int pick = -1;
-    double best = std::numeric_limits<double>::infinity();
+  // Returns the number of upgrades.
+  auto upgrade = [&](Grid& g) {
+    size_t ups = 0;
+    std::vector<char> frozen(tags.size(), 0);
+    std::vector<size_t> level(tags.size(), 0);
+    std::vector<Levels> lv(tags.size());
     for (int t : order) {
-      const size_t i = static_cast<size_t>(t);
-      if (frozen[i]) continue;
-      if (level[i] <= lv[i].max) {  // at (or above) asked: done
-        frozen[i] = 2;
+      lv[static_cast<size_t>(t)] = LevelsOf(g, ctx.tag(t));
+      if (!g.at(t)) frozen[static_cast<size_t>(t)] = 1;
+      else level[static_cast<size_t>(t)] = LevelOf(g, g.at(t)->frame_divider);
+    }
+    std::vector<int> frozen_list;
+    for (;;) {
+      int pick = -1;
+      double best = std::numeric_limits<double>::infinity();
+      for (int t : order) {
+        const size_t i = static_cast<size_t>(t);
+        if (frozen[i]) continue;
+        if (level[i] <= lv[i].max) {  // at (or above) asked: done
+          frozen[i] = 2;
+          continue;
+        }
+        const double k = Key(g, ctx.tag(t), g.at(t)->frame_divider);
+        if (k < best) best = k, pick = t;
+      }
+      if (pick < 0) break;
+      const size_t i = static_cast<size_t>(pick);
+      bool held = false;
+      for (int u : frozen_list)
+        if (level[static_cast<size_t>(u)] > level[i] && !ctx.Share(pick, u)) {
+          held = true;  // level numbers grow as rates fall: u is slower than pick already
+          break;
+        }
+      if (held) {
+        frozen[i] = 1;
+        frozen_list.push_back(pick);
         continue;
       }
-      const double k = Key(grid, ctx.tag(t), grid.at(t)->frame_divider);
-      if (k < best) best = k, pick = t;
-    }
-    if (pick < 0) break;
-    const size_t i = static_cast<size_t>(pick);
-    bool held = false;
-    for (int u : frozen_list)
-      if (level[static_cast<size_t>(u)] > level[i] && !ctx.Share(pick, u)) {
-        held = true;  // level numbers grow as rates fall: u is slower than pick already
-        break;
+      const SlotAssignment old = *g.at(pick);
+      g.Remove(pick);
+      if (g.Place(pick, g.dividers()[level[i] - 1], nullptr)) {
+        --level[i];
+        ++ups;
+      } else {
+        g.Put(pick, old);
+        frozen[i] = 1;
+        frozen_list.push_back(pick);
       }
-    if (held) {
-      frozen[i] = 1;
-      frozen_list.push_back(pick);
-      continue;
     }
-    const SlotAssignment old = *grid.at(pick);
-    grid.Remove(pick);
-    if (grid.Place(pick, grid.dividers()[level[i] - 1], nullptr)) {
-      --level[i];
-    } else {
-      grid.Put(pick, old);
-      frozen[i] = 1;
-      frozen_list.push_back(pick);
-    }
+    return ups;
+  };
+  // Upgrades move tags out of cells and leave holes; a repack places the same rates afresh, fastest
+  // first (with nesting patterns this leaves no holes), then tags left out try the slowest level;
+  // then upgrades again, while they gain.
+  auto repack = [&](const Grid& g, Grid* out) {
+    std::vector<int> by_rate;
+    for (int t : order)
+      if (g.at(t)) by_rate.push_back(t);
+    std::stable_sort(by_rate.begin(), by_rate.end(),
+                     [&](int x, int y) { return g.at(x)->frame_divider < g.at(y)->frame_divider; });
+    *out = Grid(&ctx, plan.slot_count, settings_.cycle_frames, g.cycle(), settings_.max_tags_per_cell,
+                settings_.superframe_period_us);
+    for (int t : by_rate)
+      if (!out->Place(t, g.at(t)->frame_divider, nullptr)) return false;
+    for (int t : order)
+      if (!g.at(t)) out->Place(t, out->cycle(), nullptr);
+    return true;
+  };
+  upgrade(grid);
+  for (int round = 0; round < 4; ++round) {
+    Grid packed = grid;
+    if (!repack(grid, &packed)) break;
+    grid = packed;
+    if (upgrade(grid) == 0) break;
   }
 
   // 3. Stability: the same rates placed again with each tag's previous cells preferred; used only

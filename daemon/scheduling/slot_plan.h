@@ -32,7 +32,10 @@
 // entry in `tags` and is listed in `starved`.
 // Upgrade order: tags below their floor first (lowest rate / floor first), then the lowest rate /
 // asked. Placement: best fit (the free choice of slot and offset whose cells already hold the most
-// exchanges it may share with), slot-major, so still tags spread over the superframes of a cycle.
+// exchanges it may share with; ties: the one whose next-faster enclosing pattern is fullest),
+// slot-major, so still tags spread over the superframes of a cycle and leave whole lanes free.
+// After the upgrades the rates are repacked (placed afresh, fastest first, which leaves no holes
+// with nesting patterns) and upgraded again while that gains (at most 4 rounds).
 // With capture on, the check is pairwise like the contract says: a cell with three or more
 // exchanges does not sum the interference of the others (max_tags_per_cell bounds that error).
 // Fairness rule of the upgrades: a tag is not raised more than one level above a tag it cannot
