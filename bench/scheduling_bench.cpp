@@ -1,7 +1,8 @@
 // scheduling_bench: the gateway's per-tag scheduling (issue 12) on a big hall and on the warehouse:
 // anchor-set choice, SlotPlanner::Plan (from scratch and a stable re-plan), Reassign of one tag, and
 // what the plan offers: position updates/s, reuse factor (tag exchanges per occupied cell), starved
-// tags, with capture off and on. Plain main; prints the layout and one line per measurement.
+// tags, with capture off and on; also on walled offices of the hall's size, where reuse is possible.
+// Plain main; prints the layout and one line per measurement.
 // Asserts nothing (the numbers are the point); exits non-zero only on a broken plan (a tag missing).
 //
 //   scheduling_bench [--rack-height M]   (default: the brief's 2.5 m racks; 8 m racks, taller than
@@ -61,6 +62,36 @@ Site Hall(double rack_h, std::mt19937* rng) {
     d.position = {5 + 90 * u(*rng), 4.0 + 5.0 * aisle + 1.5 + 0.5 + 2.5 * u(*rng), 1.0};
     const bool moving = t % 10 < 7;
     d.asked_hz = moving ? 10 : 1;
+    d.floor_hz = 1;
+    d.located = true;
+    d.sigma_m = 0.1 + 0.2 * u(*rng);
+    s.tags.push_back(d);
+  }
+  return s;
+}
+
+// Offices 100 x 60 m: 5 x 3 rooms of 20 x 20 m behind 4 m concrete walls (40 dB), 4 anchors per
+// room at 3 m, 4 m in from its corners (60 anchors); 500 tags spread over the rooms (same mix).
+// Not the issue's hall: the case where spatial reuse is possible, and the slowest for Plan (many
+// pairs need the full proof).
+Site Offices(std::mt19937* rng) {
+  Site s;
+  s.name = "offices";
+  s.w = 100, s.h = 60;
+  for (int c = 1; c < 5; ++c) s.walls.push_back({{20.0 * c, 0}, {20.0 * c, 60}, 4.0, 40});
+  for (int r = 1; r < 3; ++r) s.walls.push_back({{0, 20.0 * r}, {100, 20.0 * r}, 4.0, 40});
+  uint16_t id = 1;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 5; ++c)
+      for (auto [dx, dy] : {std::pair{4.0, 4.0}, std::pair{16.0, 4.0}, std::pair{16.0, 16.0}, std::pair{4.0, 16.0}})
+        s.anchors.push_back({id++, {20.0 * c + dx, 20.0 * r + dy, 3.0}});
+  std::uniform_real_distribution<double> u(0, 1);
+  for (int t = 0; t < 500; ++t) {
+    TagDemand d;
+    d.device_id = 0x2000 + uint64_t(t);
+    const int room = t % 15;
+    d.position = {20.0 * (room % 5) + 3 + 14 * u(*rng), 20.0 * (room / 5) + 3 + 14 * u(*rng), 1.0};
+    d.asked_hz = t % 10 < 7 ? 10 : 1;
     d.floor_hz = 1;
     d.located = true;
     d.sigma_m = 0.1 + 0.2 * u(*rng);
@@ -206,5 +237,6 @@ int main(int argc, char** argv) {
   }
   std::mt19937 rng(12);
   rc |= Run(Warehouse(&rng), 4.0);
+  rc |= Run(Offices(&rng), 0.0);
   return rc;
 }

@@ -39,8 +39,10 @@ double DbmToMw(double dbm) { return std::pow(10.0, dbm / 10.0); }
 // lazily computed link bounds, the pair verdicts (CanShare) and the cell occupancy.
 class SlotPlanContext {
  public:
-  SlotPlanContext(const SlotPlanner& planner, std::span<const TagDemand> tags)
-      : p_(planner), tags_(tags), n_(tags.size()), info_(n_), pair_(n_ * n_, -1) {
+  // dense: an n x n table of pair verdicts (Plan proves most pairs it meets); else a hash map
+  // (Reassign proves few, mostly one tag's).
+  SlotPlanContext(const SlotPlanner& planner, std::span<const TagDemand> tags, bool dense = true)
+      : p_(planner), tags_(tags), n_(tags.size()), info_(n_), pair_(dense ? n_ * n_ : 0, -1), dense_(dense) {
     index_.reserve(n_ * 2);
     for (size_t i = 0; i < n_; ++i) {
       const TagDemand& t = tags_[i];
@@ -70,6 +72,12 @@ class SlotPlanContext {
 
   bool Share(int a, int b) {
     if (a == b) return false;
+    if (!dense_) {
+      const uint64_t key = uint64_t(std::min(a, b)) << 32 | uint32_t(std::max(a, b));
+      const auto [it, fresh] = sparse_.emplace(key, int8_t{0});
+      if (fresh) it->second = Prove(a, b) ? 1 : 0;
+      return it->second == 1;
+    }
     int8_t& v = pair_[static_cast<size_t>(a) * n_ + static_cast<size_t>(b)];
     if (v < 0) {
       v = Prove(a, b) ? 1 : 0;
@@ -173,7 +181,9 @@ class SlotPlanContext {
   std::span<const TagDemand> tags_;
   size_t n_;
   std::vector<Info> info_;
-  std::vector<int8_t> pair_;  // n x n: -1 unknown, 0 may not share, 1 may
+  std::vector<int8_t> pair_;  // dense: n x n, -1 unknown, 0 may not share, 1 may
+  bool dense_;
+  std::unordered_map<uint64_t, int8_t> sparse_;  // not dense: (min, max) index pair -> verdict
   std::unordered_map<uint64_t, int> index_;
 };
 
@@ -523,7 +533,7 @@ SlotPlan SlotPlanner::Plan(std::span<const TagDemand> tags, const SlotPlan* prev
 std::vector<uint64_t> SlotPlanner::Reassign(std::span<const TagDemand> tags, uint64_t device_id,
                                             SlotPlan* plan) const {
   std::vector<uint64_t> changed;
-  SlotPlanContext ctx(*this, tags);
+  SlotPlanContext ctx(*this, tags, /*dense=*/false);
   const uint32_t slots = SlotCount();
   std::unordered_map<uint64_t, SlotAssignment> before = plan->tags;
   if (plan->slot_count != slots || plan->superframe_period_us != settings_.superframe_period_us ||
@@ -542,7 +552,8 @@ std::vector<uint64_t> SlotPlanner::Reassign(std::span<const TagDemand> tags, uin
     if (!ctx.duplicate(static_cast<int>(i))) order.push_back(static_cast<int>(i));
   const int me = ctx.IndexOf(device_id);
   std::optional<SlotAssignment> mine;
-  // The others keep their cells (one that is invalid for this grid, or would collide, is re-placed).
+  // The others keep their cells as planned (not proved again: Plan() does that); one whose pattern
+  // is invalid for this grid is re-placed.
   std::vector<int> homeless;
   for (int t : order) {
     const auto it = before.find(ctx.tag(t).device_id);
@@ -551,9 +562,7 @@ std::vector<uint64_t> SlotPlanner::Reassign(std::span<const TagDemand> tags, uin
       mine = it->second;
       continue;
     }
-    size_t load = 0;
-    if (grid.Valid(it->second) &&
-        grid.Fits(t, it->second.slot_index, it->second.frame_divider, it->second.frame_offset, &load))
+    if (grid.Valid(it->second))
       grid.Put(t, it->second);
     else
       homeless.push_back(t);

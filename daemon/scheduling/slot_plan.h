@@ -47,7 +47,10 @@
 // touching the others' assignments unless it must: it takes the fastest level that fits (up to
 // asked_hz); below its floor, up to 16 tags it cannot share with and that are above their own
 // floor are slowed one level each (highest rate / asked first); if it fits nowhere, others are
-// slowed below their floor and the cycle lengthened (placed patterns keep their cells). Entries of
+// slowed below their floor and the cycle lengthened (placed patterns keep their cells). The other
+// tags' placements are taken as they are, not proved again (that is Plan()'s job, and keeps
+// Reassign fast): call Reassign for every tag whose demand changed (position beyond its margin,
+// sigma, set, rate), and Plan() now and then. Entries of
 // tags not in `tags` are removed (and not reported, except `device_id`'s); tags in `tags` that have
 // no entry (not reassigned yet) stay without one and are listed in `starved`.
 // Bad input: tags after the first with the same device_id are ignored; a tag with a non-finite
