@@ -163,11 +163,12 @@ int Run(Site s, double rack_h) {
     const AnchorSetSelector selector(rf, s.anchors, sets);
     std::vector<TagDemand> tags = s.tags;
     const auto t0 = Clock::now();
-    size_t no_set = 0, total_set = 0;
+    size_t no_set = 0, total_set = 0, four = 0;
     for (auto& t : tags) {
       AnchorSetState st;
       t.anchors = selector.Choose(t.position, t.sigma_m, {}, &st, 0).anchors;
       no_set += t.anchors.empty() ? 1 : 0;
+      four += t.anchors.size() >= 4 ? 1 : 0;
       total_set += t.anchors.size();
     }
     const double choose_ms = Ms(Clock::now() - t0);
@@ -204,8 +205,8 @@ int Run(Site s, double rack_h) {
       if (t.asked_hz > 1) min_moving = std::min(min_moving, it->second.rate_hz);
     }
     if (plan.tags.size() + 0 < s.tags.size() - plan.starved.size()) bad = 1;
-    std::printf("  capture %-3s: anchor sets %.1f ms for %zu tags (mean %.1f anchors, %zu without a set)\n",
-                capture ? "on" : "off", choose_ms, tags.size(), double(total_set) / double(tags.size()), no_set);
+    std::printf("  capture %-3s: anchor sets %.1f ms for %zu tags (mean %.1f anchors, %zu with >= 4, %zu without a set)\n",
+                capture ? "on" : "off", choose_ms, tags.size(), double(total_set) / double(tags.size()), four, no_set);
     std::printf("    Plan %.1f ms (re-plan with previous %.1f ms, %zu of %zu assignments kept)\n", plan_ms, replan_ms,
                 same, again.tags.size());
     std::printf("    Reassign mean %.2f ms, max %.2f ms (%d calls, %.1f tags changed per call)\n", re_sum / n_re, re_max,
