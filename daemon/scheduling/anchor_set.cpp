@@ -144,6 +144,7 @@ AnchorSetChoice AnchorSetSelector::Choose(const Eigen::Vector3d& position, doubl
     return anchors_.size();
   };
   std::vector<double> share(anchors_.size(), 1.0);
+  std::vector<char> answering(anchors_.size(), 0);  // a verdict on >= min_polls polls, and good
   std::vector<uint16_t> probing;  // anchors judged on their counts since the probe began
   for (auto it = state->probes.begin(); it != state->probes.end();) {
     const AnchorAnswerStats* s = FindStats(answers, it->id);
@@ -160,7 +161,10 @@ AnchorSetChoice AnchorSetSelector::Choose(const Eigen::Vector3d& position, doubl
     // Passed (or no verdict yet): the probe stays the baseline, so answers missed before the
     // refusal, still in the caller's counts, do not refuse the anchor again.
     const size_t i = index_of(it->id);
-    if (i < anchors_.size() && polled >= st.min_polls) share[i] = static_cast<double>(answered) / polled;
+    if (i < anchors_.size() && polled >= st.min_polls) {
+      share[i] = static_cast<double>(answered) / polled;
+      answering[i] = 1;
+    }
     probing.push_back(it->id);
     ++it;
   }
@@ -171,9 +175,11 @@ AnchorSetChoice AnchorSetSelector::Choose(const Eigen::Vector3d& position, doubl
     if (s == nullptr || s->polled < st.min_polls) continue;
     share[i] = static_cast<double>(s->answered) / s->polled;
     if (share[i] < st.min_answer_share) refuse(id);
+    else answering[i] = 1;
   }
 
-  // Candidates: in range, heard, not refused.
+  // Candidates: in range, not refused, and Heard by the link budget or answering (the model's margin
+  // is conservative; answers are evidence).
   std::vector<size_t> near;
   Near(position, &near);
   std::vector<Candidate> cands;
@@ -182,13 +188,13 @@ AnchorSetChoice AnchorSetSelector::Choose(const Eigen::Vector3d& position, doubl
     const PlannedAnchor& a = anchors_[i];
     if (Contains(excluded, a.id)) continue;
     const RfLink link = rf_.Link(a.position, position);
-    if (!rf_.HeardDbm(link.rx_dbm)) continue;
+    if (!rf_.HeardDbm(link.rx_dbm) && !answering[i]) continue;
     Candidate c;
     c.index = i;
     c.id = a.id;
     c.los = link.blockers == 0;
     const double margin = link.rx_dbm - (rf_.model().sensitivity_dbm + rf_.model().planning_margin_db);
-    c.weight = share[i] * (0.5 + 0.5 * std::min(1.0, margin / 20.0)) * (c.los ? 1.0 : st.nlos_weight);
+    c.weight = share[i] * (0.5 + 0.5 * std::clamp(margin / 20.0, 0.0, 1.0)) * (c.los ? 1.0 : st.nlos_weight);
     const Eigen::Vector3d d = a.position - position;
     c.u = d.norm() > 1e-9 ? Eigen::Vector3d(d / d.norm()) : Eigen::Vector3d::Zero();
     cands.push_back(c);

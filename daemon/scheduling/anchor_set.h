@@ -2,8 +2,10 @@
 // server estimate (issue 12, "per-tag anchor sets").
 //
 // Criteria, for each candidate anchor within max_range_m of the tag:
-//   - expected link: SiteRf::RxPowerDbm(anchor, tag) (path loss and walls) must be Heard();
-//     line of sight is preferred (an NLOS link is long-biased, docs/architecture.md);
+//   - expected link: SiteRf::RxPowerDbm(anchor, tag) (path loss and walls) must be Heard(), unless
+//     the anchor is answering the tag (at least min_polls polls, answer share >= min_answer_share:
+//     the model's margin is conservative, answers are evidence); line of sight is preferred (an
+//     NLOS link is long-biased, docs/architecture.md);
 //   - whether it actually answered: AnchorAnswerStats over the recent window; an anchor that was
 //     polled and answered less than min_answer_share is not chosen (it is probed again after
 //     retry_after_s, so an anchor that came back is found again; while probed, the verdict counts
@@ -15,7 +17,7 @@
 //     at least min_gain (relative): fewer anchors in a set leave more room for spatial reuse.
 //   Score of a set = 1 / weighted DOP = 1 / sqrt(trace((sum_i w_i u_i u_i^T + 1e-3 I)^-1)), u_i the
 //   unit vector tag -> anchor i (its horizontal part in 2-D), w_i = answer share x (0.5 + 0.5 x
-//   min(1, link margin / 20 dB)) x (1 if LOS else nlos_weight).
+//   clamp(link margin / 20 dB, 0, 1)) x (1 if LOS else nlos_weight), the margin over Heard's threshold.
 // Hysteresis: the current set is kept unless (a) one of its anchors is no longer good (out of
 // range, not Heard, refused): the good rest is kept and grown again (so a drop changes one anchor,
 // not the set), or (b) it has fewer than min_anchors and a good anchor outside it exists (the set is

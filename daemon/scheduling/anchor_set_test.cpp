@@ -50,6 +50,25 @@ TEST(AnchorSetTest, LineOfSightPreferredOverAWeakWall) {
   EXPECT_GE(c.anchors.size(), 4u);
 }
 
+TEST(AnchorSetTest, AnAnchorBeyondTheModelsRangeThatAnswersIsACandidate) {
+  // Three anchors near the tag, a fourth 25 m away (-91 dBm: below Heard's -88 dBm).
+  const std::vector<PlannedAnchor> anchors = {{1, {0, 0, 3}}, {2, {10, 0, 3}}, {3, {5, 8, 3}}, {4, {30, 3, 3}}};
+  const AnchorSetSelector sel(SiteRf{}, anchors, TwoD());
+  const Eigen::Vector3d tag(5, 3, 1);
+  ASSERT_FALSE(sel.rf().Heard(anchors[3].position, tag));
+  AnchorSetState st;
+  EXPECT_FALSE(Has(sel.Choose(tag, 0.1, {}, &st, 0).anchors, 4));
+  // It answered 9 of 10 polls: the set below min_anchors takes it.
+  const std::vector<AnchorAnswerStats> stats = {{4, 10, 9}};
+  const AnchorSetChoice c = sel.Choose(tag, 0.1, stats, &st, 1);
+  EXPECT_TRUE(Has(c.anchors, 4));
+  EXPECT_EQ(c.anchors.size(), 4u);
+  // Too few polls for a verdict: not yet.
+  AnchorSetState fresh;
+  const std::vector<AnchorAnswerStats> few = {{4, 3, 3}};
+  EXPECT_FALSE(Has(sel.Choose(tag, 0.1, few, &fresh, 0).anchors, 4));
+}
+
 TEST(AnchorSetTest, SilentAnchorDroppedAndRetriedAfterRetryAfter) {
   // Only anchors 1, 3, 5, 7 (the corners): the set is all four.
   const std::vector<PlannedAnchor> corners = {{1, {0, 0, 3}}, {3, {20, 0, 3}}, {5, {20, 20, 3}}, {7, {0, 20, 3}}};
