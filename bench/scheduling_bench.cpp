@@ -196,6 +196,10 @@ int Run(Site s, double rack_h) {
       const double ms = Ms(Clock::now() - t2);
       re_sum += ms, re_max = std::max(re_max, ms);
     }
+    // The periodic re-plan after those 50 changes: how many schedules it changes.
+    const SlotPlan after = planner.Plan(tags, &live);
+    size_t kept_after = 0;
+    for (const auto& [id, a] : after.tags) kept_after += live.tags.count(id) && live.tags.at(id) == a ? 1 : 0;
     size_t floor_ok = 0;
     double min_moving = 1e9;
     for (const auto& t : s.tags) {
@@ -211,6 +215,8 @@ int Run(Site s, double rack_h) {
                 same, again.tags.size());
     std::printf("    Reassign mean %.2f ms, max %.2f ms (%d calls, %.1f tags changed per call)\n", re_sum / n_re, re_max,
                 n_re, double(re_changed) / n_re);
+    std::printf("    re-plan after the 50 changes: %zu of %zu assignments kept, %.0f updates/s, starved %zu\n",
+                kept_after, after.tags.size(), after.total_rate_hz, after.starved.size());
     std::printf("    plan: %u slots x %u superframes, %.0f position updates/s, reuse factor %.2f, starved %zu, "
                 "at floor %zu/%zu, slowest moving tag %.1f Hz\n",
                 plan.slot_count, plan.cycle_frames, plan.total_rate_hz, plan.reuse_factor, plan.starved.size(),

@@ -228,6 +228,26 @@ class Grid {
     return true;
   }
 
+  // The tags in the cells of (slot, div, off) that keep t out of them, all slower than t (a larger
+  // divider); false if a blocker is as fast as t or a cell is full without one.
+  bool Blockers(int t, uint32_t slot, uint32_t div, uint32_t off, std::vector<int>* out) {
+    out->clear();
+    for (uint32_t f = off; f < cycle_; f += div) {
+      const std::vector<int>& c = cells_[size_t(slot) * cycle_ + f];
+      size_t sharing = 0;
+      for (int u : c) {
+        if (ctx_->Share(t, u)) {
+          ++sharing;
+          continue;
+        }
+        if (at_[static_cast<size_t>(u)]->frame_divider <= div) return false;
+        if (std::find(out->begin(), out->end(), u) == out->end()) out->push_back(u);
+      }
+      if (sharing >= max_per_cell_) return false;
+    }
+    return true;
+  }
+
   // Best fit at `div`: the fitting (slot, offset) whose cells hold the most exchanges, slot-major;
   // `prefer` (if it is at `div` and fits) wins.
   bool Place(int t, uint32_t div, const SlotAssignment* prefer) {
@@ -398,136 +418,202 @@ bool SlotPlanner::CanShare(const TagDemand& a, const TagDemand& b) const {
 
 SlotPlan SlotPlanner::Plan(std::span<const TagDemand> tags, const SlotPlan* previous) const {
   SlotPlanContext ctx(*this, tags);
-  SlotPlan plan;
-  plan.superframe_period_us = settings_.superframe_period_us;
-  plan.slot_count = SlotCount();
-  plan.slot_length_us = settings_.slot_length_us;
+  SlotPlan base;
+  base.superframe_period_us = settings_.superframe_period_us;
+  base.slot_count = SlotCount();
+  base.slot_length_us = settings_.slot_length_us;
   std::vector<int> order;
   for (size_t i = 0; i < tags.size(); ++i)
     if (!ctx.duplicate(static_cast<int>(i))) order.push_back(static_cast<int>(i));
   std::sort(order.begin(), order.end(), [&](int x, int y) { return ctx.tag(x).device_id < ctx.tag(y).device_id; });
 
-  // 1. Everybody at the slowest level; lengthen the cycle until everybody fits (or the longest).
-  const std::vector<uint32_t> cycles = Cycles(settings_.cycle_frames, settings_.max_cycle_frames);
-  Grid grid(&ctx, plan.slot_count, settings_.cycle_frames, cycles[0], settings_.max_tags_per_cell, settings_.superframe_period_us);
-  for (size_t ci = 0; ci < cycles.size(); ++ci) {
-    grid = Grid(&ctx, plan.slot_count, settings_.cycle_frames, cycles[ci], settings_.max_tags_per_cell, settings_.superframe_period_us);
-    bool all = true;
-    for (int t : order) all &= grid.Place(t, grid.cycle(), nullptr);
-    if (all) break;
-    if (ci + 1 == cycles.size()) break;  // the longest cycle: who did not fit is starved
-  }
-
-  // 2. Max-min fair upgrades, one level at a time, lowest key first. A tag that cannot go up is
-  // frozen; a tag is not raised more than one level above a frozen tag it cannot share with.
-  // Returns the number of upgrades.
-  auto upgrade = [&](Grid& g) {
-    size_t ups = 0;
-    std::vector<char> frozen(tags.size(), 0);
-    std::vector<size_t> level(tags.size(), 0);
-    std::vector<Levels> lv(tags.size());
+  // The previous assignment of a tag (preferred by every placement below when at the same divider).
+  std::vector<const SlotAssignment*> prev(tags.size(), nullptr);
+  if (previous != nullptr)
     for (int t : order) {
-      lv[static_cast<size_t>(t)] = LevelsOf(g, ctx.tag(t));
-      if (!g.at(t)) frozen[static_cast<size_t>(t)] = 1;
-      else level[static_cast<size_t>(t)] = LevelOf(g, g.at(t)->frame_divider);
+      const auto it = previous->tags.find(ctx.tag(t).device_id);
+      if (it != previous->tags.end()) prev[static_cast<size_t>(t)] = &it->second;
     }
-    std::vector<int> frozen_list;
-    for (;;) {
-      int pick = -1;
-      double best = std::numeric_limits<double>::infinity();
+  auto prev_of = [&](int t) { return prev[static_cast<size_t>(t)]; };
+
+  // The plan, with (use_prev) or without the previous cells preferred while rates are planned.
+  auto solve = [&](bool use_prev) {
+    SlotPlan plan = base;
+    auto pref = [&](int t) -> const SlotAssignment* { return use_prev ? prev_of(t) : nullptr; };
+
+    // 1. Everybody at the slowest level; lengthen the cycle until everybody fits (or the longest).
+    const std::vector<uint32_t> cycles = Cycles(settings_.cycle_frames, settings_.max_cycle_frames);
+    Grid grid(&ctx, plan.slot_count, settings_.cycle_frames, cycles[0], settings_.max_tags_per_cell, settings_.superframe_period_us);
+    for (size_t ci = 0; ci < cycles.size(); ++ci) {
+      grid = Grid(&ctx, plan.slot_count, settings_.cycle_frames, cycles[ci], settings_.max_tags_per_cell, settings_.superframe_period_us);
+      bool all = true;
+      for (int t : order) all &= grid.Place(t, grid.cycle(), pref(t));
+      if (all) break;
+      if (ci + 1 == cycles.size()) break;  // the longest cycle: who did not fit is starved
+    }
+
+    // 2. Max-min fair upgrades, one level at a time, lowest key first. A tag that cannot go up is
+    // frozen; a tag is not raised more than one level above a frozen tag it cannot share with.
+    // Returns the number of upgrades.
+    auto upgrade = [&](Grid& g) {
+      size_t ups = 0;
+      std::vector<char> frozen(tags.size(), 0);
+      std::vector<size_t> level(tags.size(), 0);
+      std::vector<Levels> lv(tags.size());
       for (int t : order) {
-        const size_t i = static_cast<size_t>(t);
-        if (frozen[i]) continue;
-        if (level[i] <= lv[i].max) {  // at (or above) asked: done
-          frozen[i] = 2;
+        lv[static_cast<size_t>(t)] = LevelsOf(g, ctx.tag(t));
+        if (!g.at(t)) frozen[static_cast<size_t>(t)] = 1;
+        else level[static_cast<size_t>(t)] = LevelOf(g, g.at(t)->frame_divider);
+      }
+      std::vector<int> frozen_list;
+      for (;;) {
+        int pick = -1;
+        double best = std::numeric_limits<double>::infinity();
+        for (int t : order) {
+          const size_t i = static_cast<size_t>(t);
+          if (frozen[i]) continue;
+          if (level[i] <= lv[i].max) {  // at (or above) asked: done
+            frozen[i] = 2;
+            continue;
+          }
+          // Ties (equal keys): a tag that was faster in the previous plan goes first (stability).
+          const double k = Key(g, ctx.tag(t), g.at(t)->frame_divider);
+          const bool was_faster = pref(t) != nullptr && pref(t)->frame_divider < g.at(t)->frame_divider;
+          const bool pick_was_faster =
+              pick >= 0 && pref(pick) != nullptr && pref(pick)->frame_divider < g.at(pick)->frame_divider;
+          if (k < best - 1e-12 || (k < best + 1e-12 && was_faster && !pick_was_faster)) best = k, pick = t;
+        }
+        if (pick < 0) break;
+        const size_t i = static_cast<size_t>(pick);
+        bool held = false;
+        for (int u : frozen_list)
+          if (level[static_cast<size_t>(u)] > level[i] && !ctx.Share(pick, u)) {
+            held = true;  // level numbers grow as rates fall: u is slower than pick already
+            break;
+          }
+        if (held) {
+          frozen[i] = 1;
+          frozen_list.push_back(pick);
           continue;
         }
-        const double k = Key(g, ctx.tag(t), g.at(t)->frame_divider);
-        if (k < best) best = k, pick = t;
-      }
-      if (pick < 0) break;
-      const size_t i = static_cast<size_t>(pick);
-      bool held = false;
-      for (int u : frozen_list)
-        if (level[static_cast<size_t>(u)] > level[i] && !ctx.Share(pick, u)) {
-          held = true;  // level numbers grow as rates fall: u is slower than pick already
-          break;
+        const SlotAssignment old = *g.at(pick);
+        g.Remove(pick);
+        if (g.Place(pick, g.dividers()[level[i] - 1], pref(pick))) {
+          --level[i];
+          ++ups;
+        } else {
+          g.Put(pick, old);
+          frozen[i] = 1;
+          frozen_list.push_back(pick);
         }
-      if (held) {
-        frozen[i] = 1;
-        frozen_list.push_back(pick);
-        continue;
       }
-      const SlotAssignment old = *g.at(pick);
-      g.Remove(pick);
-      if (g.Place(pick, g.dividers()[level[i] - 1], nullptr)) {
-        --level[i];
-        ++ups;
-      } else {
-        g.Put(pick, old);
-        frozen[i] = 1;
-        frozen_list.push_back(pick);
-      }
+      return ups;
+    };
+    // Upgrades move tags out of cells and leave holes; a repack places the same rates afresh, fastest
+    // first (with nesting patterns this leaves no holes), then tags left out try the slowest level;
+    // then upgrades again, while they gain.
+    auto repack = [&](const Grid& g, Grid* out) {
+      std::vector<int> by_rate;
+      for (int t : order)
+        if (g.at(t)) by_rate.push_back(t);
+      std::stable_sort(by_rate.begin(), by_rate.end(),
+                       [&](int x, int y) { return g.at(x)->frame_divider < g.at(y)->frame_divider; });
+      *out = Grid(&ctx, plan.slot_count, settings_.cycle_frames, g.cycle(), settings_.max_tags_per_cell,
+                  settings_.superframe_period_us);
+      for (int t : by_rate)
+        if (!out->Place(t, g.at(t)->frame_divider, pref(t))) return false;
+      for (int t : order)
+        if (!g.at(t)) out->Place(t, out->cycle(), pref(t));
+      return true;
+    };
+    upgrade(grid);
+    for (int round = 0; round < 4; ++round) {
+      Grid packed = grid;
+      if (!repack(grid, &packed)) break;
+      grid = packed;
+      if (upgrade(grid) == 0) break;
     }
-    return ups;
-  };
-  // Upgrades move tags out of cells and leave holes; a repack places the same rates afresh, fastest
-  // first (with nesting patterns this leaves no holes), then tags left out try the slowest level;
-  // then upgrades again, while they gain.
-  auto repack = [&](const Grid& g, Grid* out) {
-    std::vector<int> by_rate;
-    for (int t : order)
-      if (g.at(t)) by_rate.push_back(t);
-    std::stable_sort(by_rate.begin(), by_rate.end(),
-                     [&](int x, int y) { return g.at(x)->frame_divider < g.at(y)->frame_divider; });
-    *out = Grid(&ctx, plan.slot_count, settings_.cycle_frames, g.cycle(), settings_.max_tags_per_cell,
-                settings_.superframe_period_us);
-    for (int t : by_rate)
-      if (!out->Place(t, g.at(t)->frame_divider, nullptr)) return false;
-    for (int t : order)
-      if (!g.at(t)) out->Place(t, out->cycle(), nullptr);
-    return true;
-  };
-  upgrade(grid);
-  for (int round = 0; round < 4; ++round) {
-    Grid packed = grid;
-    if (!repack(grid, &packed)) break;
-    grid = packed;
-    if (upgrade(grid) == 0) break;
-  }
 
-  // 3. Stability: the same rates placed again with each tag's previous cells preferred; used only
-  // if every tag fits as it did in step 2.
-  if (previous != nullptr && !previous->tags.empty()) {
-    Grid stable(&ctx, plan.slot_count, settings_.cycle_frames, grid.cycle(), settings_.max_tags_per_cell, settings_.superframe_period_us);
-    bool ok = true;
-    std::vector<int> rest;
-    for (int t : order) {
-      if (!grid.at(t)) continue;
-      const auto it = previous->tags.find(ctx.tag(t).device_id);
-      if (it != previous->tags.end() && it->second.frame_divider == grid.at(t)->frame_divider &&
-          stable.Valid(it->second)) {
-        if (!stable.Place(t, grid.at(t)->frame_divider, &it->second) ||
-            !(stable.at(t)->slot_index == it->second.slot_index && stable.at(t)->frame_offset == it->second.frame_offset)) {
-          stable.Remove(t);
+    // 3. Stability: the same rates placed again with each tag's previous cells preferred; used only
+    // if every tag fits as it did in step 2.
+    if (previous != nullptr && !previous->tags.empty()) {
+      Grid stable(&ctx, plan.slot_count, settings_.cycle_frames, grid.cycle(), settings_.max_tags_per_cell, settings_.superframe_period_us);
+      bool ok = true;
+      std::vector<int> rest;
+      for (int t : order) {
+        if (!grid.at(t)) continue;
+        const auto it = previous->tags.find(ctx.tag(t).device_id);
+        if (it != previous->tags.end() && it->second.frame_divider == grid.at(t)->frame_divider &&
+            stable.Valid(it->second)) {
+          if (!stable.Place(t, grid.at(t)->frame_divider, &it->second) ||
+              !(stable.at(t)->slot_index == it->second.slot_index && stable.at(t)->frame_offset == it->second.frame_offset)) {
+            stable.Remove(t);
+            rest.push_back(t);
+          }
+        } else {
           rest.push_back(t);
         }
-      } else {
-        rest.push_back(t);
+      }
+      std::stable_sort(rest.begin(), rest.end(),
+                       [&](int x, int y) { return grid.at(x)->frame_divider < grid.at(y)->frame_divider; });
+      // Fastest first, as a repack. A tag that does not fit (kept slower tags hold its lanes) takes
+      // the lane with the fewest slower blockers, which are placed again after it.
+      size_t evictions = 0;
+      for (size_t qi = 0; qi < rest.size() && ok; ++qi) {
+        const int t = rest[qi];
+        const uint32_t div = grid.at(t)->frame_divider;
+        if (stable.Place(t, div, nullptr)) continue;
+        std::vector<int> best_blockers;
+        SlotAssignment lane;
+        bool found = false;
+        for (uint32_t sl = 0; sl < stable.slots(); ++sl)
+          for (uint32_t o = 0; o < div; ++o) {
+            std::vector<int> blockers;
+            if (!stable.Blockers(t, sl, div, o, &blockers)) continue;
+            if (!found || blockers.size() < best_blockers.size()) {
+              found = true;
+              best_blockers = std::move(blockers);
+              lane = {sl, div, o, stable.Rate(div)};
+            }
+          }
+        evictions += best_blockers.size();
+        if (!found || evictions > 2 * order.size()) {
+          ok = false;
+          break;
+        }
+        for (int u : best_blockers) {
+          stable.Remove(u);
+          rest.push_back(u);
+        }
+        ok = stable.Place(t, div, &lane);
+      }
+      if (ok) {
+        Finish(stable, ctx, order, &plan);
+        return plan;
       }
     }
-    for (int t : rest)
-      if (!stable.Place(t, grid.at(t)->frame_divider, nullptr)) {
-        ok = false;
-        break;
-      }
-    if (ok) {
-      Finish(stable, ctx, order, &plan);
-      return plan;
+    Finish(grid, ctx, order, &plan);
+    return plan;
+  };
+  // Both, when there is a previous plan: the fewer starved tags, then (total rates within 1 %) the
+  // more assignments kept, else the higher total rate.
+  SlotPlan fresh = solve(false);
+  if (previous == nullptr || previous->tags.empty()) return fresh;
+  SlotPlan steady = solve(true);
+  auto kept = [&](const SlotPlan& p) {
+    size_t n = 0;
+    for (const auto& [id, a] : p.tags) {
+      const auto it = previous->tags.find(id);
+      n += it != previous->tags.end() && it->second == a ? 1 : 0;
     }
-  }
-  Finish(grid, ctx, order, &plan);
-  return plan;
+    return n;
+  };
+  if (steady.starved.size() != fresh.starved.size())
+    return steady.starved.size() < fresh.starved.size() ? steady : fresh;
+  const double top = std::max(steady.total_rate_hz, fresh.total_rate_hz);
+  if (steady.total_rate_hz >= 0.99 * top && fresh.total_rate_hz >= 0.99 * top)
+    return kept(steady) >= kept(fresh) ? steady : fresh;
+  return steady.total_rate_hz > fresh.total_rate_hz ? steady : fresh;
 }
 
 std::vector<uint64_t> SlotPlanner::Reassign(std::span<const TagDemand> tags, uint64_t device_id,

@@ -41,9 +41,13 @@
 // Fairness rule of the upgrades: a tag is not raised more than one level above a tag it cannot
 // share with that could not be raised (so conflicting tags differ by at most one level).
 // Stability: Plan() keeps a tag's previous assignment (when it is still valid and its rate is
-// unchanged), so a re-plan changes the schedules of few tags: the rates are planned afresh, then
-// placed again with each tag's previous cells preferred; that placement is used when every tag
-// fits in it, else the fresh one. Reassign() re-plans one tag (its set or rate changed) without
+// unchanged), so a re-plan changes the schedules of few tags. With a previous plan the rates are
+// planned twice, without and with each tag's previous cells preferred by every placement (and, at
+// equal max-min keys, previously faster tags upgraded first); each result is then placed again
+// with the previous cells kept where the rate is the same (a tag that no longer fits takes the lane
+// with the fewest slower blockers, which are placed again after it). Of the two, the one with fewer
+// starved tags wins, then, if the total rates are within 1 %, the one keeping more assignments,
+// else the higher total rate. Reassign() re-plans one tag (its set or rate changed) without
 // touching the others' assignments unless it must: it takes the fastest level that fits (up to
 // asked_hz); below its floor, up to 16 tags it cannot share with and that are above their own
 // floor are slowed one level each (highest rate / asked first); if it fits nowhere, others are
