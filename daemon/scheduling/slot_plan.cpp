@@ -10,6 +10,8 @@ namespace uwb {
 namespace {
 
 constexpr double kRateEps = 1e-9;
+// A re-plan gives up kept assignments only for this much more total rate (relative).
+constexpr double kStabilityGain = 0.05;
 
 // The prime factors of n, ascending.
 std::vector<uint32_t> Factors(uint32_t n) {
@@ -42,7 +44,8 @@ class SlotPlanContext {
   // dense: an n x n table of pair verdicts (Plan proves most pairs it meets); else a hash map
   // (Reassign proves few, mostly one tag's).
   SlotPlanContext(const SlotPlanner& planner, std::span<const TagDemand> tags, bool dense = true)
-      : p_(planner), tags_(tags), n_(tags.size()), info_(n_), pair_(dense ? n_ * n_ : 0, -1), dense_(dense) {
+      : p_(planner), tags_(tags), n_(tags.size()), info_(n_),
+        w_(dense ? n_ * n_ : 0, std::numeric_limits<float>::quiet_NaN()), dense_(dense) {
     index_.reserve(n_ * 2);
     for (size_t i = 0; i < n_; ++i) {
       const TagDemand& t = tags_[i];
@@ -70,21 +73,30 @@ class SlotPlanContext {
     return it == index_.end() ? -1 : it->second;
   }
 
-  bool Share(int a, int b) {
-    if (a == b) return false;
+  // The load of b's exchange on a's: the most, over a's receivers, of the power of all of b's
+  // transmitters there over what that receiver tolerates (below the Disturbs threshold, or with
+  // capture what a's wanted frame still captures, if more). Loads add: a cell is safe when, for
+  // every exchange in it, the loads of the others on it sum below 1. +inf: never together
+  // (unlocated, discovery, overlapping sets, or a single load >= 1).
+  float Load(int a, int b) {
+    if (a == b) return std::numeric_limits<float>::infinity();
     if (!dense_) {
-      const uint64_t key = uint64_t(std::min(a, b)) << 32 | uint32_t(std::max(a, b));
-      const auto [it, fresh] = sparse_.emplace(key, int8_t{0});
-      if (fresh) it->second = Prove(a, b) ? 1 : 0;
-      return it->second == 1;
+      const int lo = std::min(a, b), hi = std::max(a, b);
+      const uint64_t key = uint64_t(lo) << 32 | uint32_t(hi);
+      auto it = sparse_.find(key);
+      if (it == sparse_.end()) it = sparse_.emplace(key, Prove(lo, hi)).first;
+      return a == lo ? it->second.first : it->second.second;
     }
-    int8_t& v = pair_[static_cast<size_t>(a) * n_ + static_cast<size_t>(b)];
-    if (v < 0) {
-      v = Prove(a, b) ? 1 : 0;
-      pair_[static_cast<size_t>(b) * n_ + static_cast<size_t>(a)] = v;
+    float& v = w_[static_cast<size_t>(a) * n_ + static_cast<size_t>(b)];
+    if (std::isnan(v)) {
+      const auto [ab, ba] = Prove(a, b);
+      v = ab;
+      w_[static_cast<size_t>(b) * n_ + static_cast<size_t>(a)] = ba;
     }
-    return v == 1;
+    return v;
   }
+  // The pair alone may share a cell.
+  bool Share(int a, int b) { return Load(a, b) < 1 && Load(b, a) < 1; }
 
  private:
   struct Info {
@@ -115,75 +127,63 @@ class SlotPlanContext {
     return p_.anchor_rx_dbm_[static_cast<size_t>(j) * p_.anchors_.size() + static_cast<size_t>(k)];
   }
 
-  // Every receiver of a's exchange is safe from b's transmitters (the header's rule, one way).
-  // tag_tag: StrongestRxDbm between the two tags' discs, computed at most once per pair.
-  bool SafeFrom(int a, int b, double* tag_tag) {
+  // b's load on a (see Load); tag_tag: StrongestRxDbm between the two tags' discs, computed at
+  // most once per pair.
+  double LoadFrom(int a, int b, double* tag_tag) {
+    constexpr double kNever = std::numeric_limits<double>::infinity();
     const Info& ia = info_[static_cast<size_t>(a)];
     const Info& ib = info_[static_cast<size_t>(b)];
-    const SiteRf& rf = p_.rf_;
-    const bool capture = rf.model().capture;
-    // a's anchors hearing tag a; interferers: b's anchors (cheap, first), then tag b.
+    const RfModel& m = p_.rf_.model();
+    const double limit = DbmToMw(m.interference_floor_dbm - m.planning_margin_db);  // Disturbs: >= limit
+    const double ratio = DbmToMw(m.capture_margin_db + m.planning_margin_db);       // Captures: want / ratio
+    double load = 0;
+    // a's anchors hearing tag a; interferers: b's anchors, tag b.
     for (int k : ia.set) {
-      double sum_mw = 0;
-      bool disturbed = false;
-      for (int j : ib.set) {
-        const double i = AnchorRx(j, k);
-        if (rf.DisturbsDbm(i)) {
-          if (!capture) return false;
-          disturbed = true;
-        }
-        sum_mw += DbmToMw(i);
-      }
-      const double i = Strongest(b, k);
-      if (rf.DisturbsDbm(i)) {
-        if (!capture) return false;
-        disturbed = true;
-      }
-      sum_mw += DbmToMw(i);
-      if (disturbed && !rf.Captures(Weakest(a, k), 10.0 * std::log10(sum_mw))) return false;
+      double sum = DbmToMw(Strongest(b, k));
+      for (int j : ib.set) sum += DbmToMw(AnchorRx(j, k));
+      double allow = limit;
+      if (m.capture && sum >= limit) allow = std::max(limit, DbmToMw(Weakest(a, k)) / ratio);
+      load = std::max(load, sum / allow);
+      if (load >= 1) return kNever;
     }
-    // Tag a hearing its anchors; interferers: b's anchors, tag b.
-    double sum_mw = 0;
-    bool disturbed = false;
-    for (int j : ib.set) {
-      const double i = Strongest(a, j);
-      if (rf.DisturbsDbm(i)) {
-        if (!capture) return false;
-        disturbed = true;
-      }
-      sum_mw += DbmToMw(i);
-    }
-    if (std::isnan(*tag_tag)) *tag_tag = rf.StrongestRxDbm(tag(a).position, ia.radius, tag(b).position, ib.radius);
-    if (rf.DisturbsDbm(*tag_tag)) {
-      if (!capture) return false;
-      disturbed = true;
-    }
-    sum_mw += DbmToMw(*tag_tag);
-    if (disturbed) {
+    // Tag a hearing its anchors (the weakest one wanted); interferers: b's anchors, tag b.
+    if (std::isnan(*tag_tag))
+      *tag_tag = p_.rf_.StrongestRxDbm(tag(a).position, ia.radius, tag(b).position, ib.radius);
+    double sum = DbmToMw(*tag_tag);
+    for (int j : ib.set) sum += DbmToMw(Strongest(a, j));
+    double allow = limit;
+    if (m.capture && sum >= limit) {
       double want = std::numeric_limits<double>::infinity();
       for (int k : ia.set) want = std::min(want, Weakest(a, k));
-      if (!rf.Captures(want, 10.0 * std::log10(sum_mw))) return false;
+      allow = std::max(limit, DbmToMw(want) / ratio);
     }
-    return true;
+    load = std::max(load, sum / allow);
+    return load >= 1 ? kNever : load;
   }
 
-  bool Prove(int a, int b) {
+  // (load of b on a, load of a on b).
+  std::pair<float, float> Prove(int a, int b) {
+    constexpr float kNever = std::numeric_limits<float>::infinity();
     const Info& ia = info_[static_cast<size_t>(a)];
     const Info& ib = info_[static_cast<size_t>(b)];
-    if (!ia.sharable || !ib.sharable) return false;
+    if (!ia.sharable || !ib.sharable) return {kNever, kNever};
     for (int k : ia.set)
-      if (std::find(ib.set.begin(), ib.set.end(), k) != ib.set.end()) return false;
+      if (std::find(ib.set.begin(), ib.set.end(), k) != ib.set.end()) return {kNever, kNever};
     double tag_tag = std::numeric_limits<double>::quiet_NaN();
-    return SafeFrom(a, b, &tag_tag) && SafeFrom(b, a, &tag_tag);
+    const double ab = LoadFrom(a, b, &tag_tag);
+    if (!(ab < 1)) return {kNever, kNever};
+    const double ba = LoadFrom(b, a, &tag_tag);
+    if (!(ba < 1)) return {kNever, kNever};
+    return {static_cast<float>(ab), static_cast<float>(ba)};
   }
 
   const SlotPlanner& p_;
   std::span<const TagDemand> tags_;
   size_t n_;
   std::vector<Info> info_;
-  std::vector<int8_t> pair_;  // dense: n x n, -1 unknown, 0 may not share, 1 may
+  std::vector<float> w_;  // dense: n x n loads (w_[a n + b]: b's on a), NaN until proved
   bool dense_;
-  std::unordered_map<uint64_t, int8_t> sparse_;  // not dense: (min, max) index pair -> verdict
+  std::unordered_map<uint64_t, std::pair<float, float>> sparse_;  // not dense: (lo, hi) -> (hi on lo, lo on hi)
   std::unordered_map<uint64_t, int> index_;
 };
 
@@ -210,11 +210,14 @@ class Grid {
     cycle_ = std::max<uint32_t>(cycle, 1);
     divs_ = Chain(cycle_, base_);
     cells_.assign(size_t(slots_) * cycle_, {});
+    loads_.assign(cells_.size(), {});
+    dirty_.assign(cells_.size(), 0);
     for (size_t t = 0; t < at_.size(); ++t)
       if (at_[t]) Occupy(static_cast<int>(t), *at_[t]);
   }
 
-  // The cells of a (slot, divider, offset) may take tag t.
+  // The cells of a (slot, divider, offset) may take tag t: every occupant may share with it, and
+  // in every cell the loads on each exchange (t's included) stay below 1 with t added.
   bool Fits(int t, uint32_t slot, uint32_t div, uint32_t off, size_t* load) {
     size_t n = 0;
     for (uint32_t f = off; f < cycle_; f += div) {
@@ -223,6 +226,18 @@ class Grid {
       for (int u : c)
         if (!ctx_->Share(t, u)) return false;
       n += c.size();
+    }
+    for (uint32_t f = off; f < cycle_; f += div) {
+      const size_t cell = size_t(slot) * cycle_ + f;
+      const std::vector<int>& c = cells_[cell];
+      if (c.empty()) continue;
+      const std::vector<float>& l = Loads(cell);
+      double mine = 0;
+      for (size_t j = 0; j < c.size(); ++j) {
+        if (l[j] + ctx_->Load(c[j], t) >= 1) return false;
+        mine += ctx_->Load(t, c[j]);
+      }
+      if (mine >= 1) return false;
     }
     *load = n;
     return true;
@@ -290,8 +305,10 @@ class Grid {
     auto& a = at_[static_cast<size_t>(t)];
     if (!a) return;
     for (uint32_t f = a->frame_offset; f < cycle_; f += a->frame_divider) {
-      std::vector<int>& c = cells_[size_t(a->slot_index) * cycle_ + f];
+      const size_t cell = size_t(a->slot_index) * cycle_ + f;
+      std::vector<int>& c = cells_[cell];
       c.erase(std::find(c.begin(), c.end(), t));
+      dirty_[cell] = 1;
     }
     a.reset();
   }
@@ -312,8 +329,25 @@ class Grid {
 
  private:
   void Occupy(int t, const SlotAssignment& a) {
-    for (uint32_t f = a.frame_offset; f < cycle_; f += a.frame_divider)
-      cells_[size_t(a.slot_index) * cycle_ + f].push_back(t);
+    for (uint32_t f = a.frame_offset; f < cycle_; f += a.frame_divider) {
+      const size_t cell = size_t(a.slot_index) * cycle_ + f;
+      cells_[cell].push_back(t);
+      dirty_[cell] = 1;
+    }
+  }
+  // Per occupant of a cell: the sum of the others' loads on it (recomputed when the cell changed,
+  // so that placements taken as planned cost nothing until a cell is tried).
+  const std::vector<float>& Loads(size_t cell) {
+    std::vector<float>& l = loads_[cell];
+    if (dirty_[cell]) {
+      const std::vector<int>& c = cells_[cell];
+      l.assign(c.size(), 0.0f);
+      for (size_t i = 0; i < c.size(); ++i)
+        for (size_t j = 0; j < c.size(); ++j)
+          if (i != j) l[i] += ctx_->Load(c[i], c[j]);
+      dirty_[cell] = 0;
+    }
+    return l;
   }
 
   SlotPlanContext* ctx_;
@@ -324,6 +358,8 @@ class Grid {
   uint32_t cycle_ = 1;
   std::vector<uint32_t> divs_;
   std::vector<std::vector<int>> cells_;
+  std::vector<std::vector<float>> loads_;  // per cell, per occupant (see Loads)
+  std::vector<char> dirty_;
   std::vector<std::optional<SlotAssignment>> at_;
 };
 
@@ -610,10 +646,9 @@ SlotPlan SlotPlanner::Plan(std::span<const TagDemand> tags, const SlotPlan* prev
   };
   if (steady.starved.size() != fresh.starved.size())
     return steady.starved.size() < fresh.starved.size() ? steady : fresh;
-  const double top = std::max(steady.total_rate_hz, fresh.total_rate_hz);
-  if (steady.total_rate_hz >= 0.99 * top && fresh.total_rate_hz >= 0.99 * top)
-    return kept(steady) >= kept(fresh) ? steady : fresh;
-  return steady.total_rate_hz > fresh.total_rate_hz ? steady : fresh;
+  if (fresh.total_rate_hz > (1 + kStabilityGain) * steady.total_rate_hz) return fresh;
+  if (steady.total_rate_hz > (1 + kStabilityGain) * fresh.total_rate_hz) return steady;
+  return kept(steady) >= kept(fresh) ? steady : fresh;
 }
 
 std::vector<uint64_t> SlotPlanner::Reassign(std::span<const TagDemand> tags, uint64_t device_id,

@@ -36,8 +36,14 @@
 // slot-major, so still tags spread over the superframes of a cycle and leave whole lanes free.
 // After the upgrades the rates are repacked (placed afresh, fastest first, which leaves no holes
 // with nesting patterns) and upgraded again while that gains (at most 4 rounds).
-// With capture on, the check is pairwise like the contract says: a cell with three or more
-// exchanges does not sum the interference of the others (max_tags_per_cell bounds that error).
+// Interference adds up: a cell with three or more exchanges needs more than the pairwise proof.
+// The planner keeps, per pair, the load of b on a = the most, over a's receivers, of the power of
+// all of b's transmitters there (the bounds above) over what that receiver tolerates (below the
+// Disturbs threshold, or with capture what a's wanted frame still Captures, if more); a cell is
+// used only if, for every exchange in it, the loads of the others on it sum below 1 (a sum of
+// maxima over receivers, so a bound on the real sum at each receiver). CanShare(a, b) is this
+// rule for a cell of two; it also refuses a single transmitter's power that the contract above
+// would let through when several of b's transmitters together reach the threshold.
 // Fairness rule of the upgrades: a tag is not raised more than one level above a tag it cannot
 // share with that could not be raised (so conflicting tags differ by at most one level).
 // Stability: Plan() keeps a tag's previous assignment (when it is still valid and its rate is
@@ -46,8 +52,8 @@
 // equal max-min keys, previously faster tags upgraded first); each result is then placed again
 // with the previous cells kept where the rate is the same (a tag that no longer fits takes the lane
 // with the fewest slower blockers, which are placed again after it). Of the two, the one with fewer
-// starved tags wins, then, if the total rates are within 1 %, the one keeping more assignments,
-// else the higher total rate. Reassign() re-plans one tag (its set or rate changed) without
+// starved tags wins, then the one with a total rate more than 5 % higher, else the one keeping
+// more assignments. Reassign() re-plans one tag (its set or rate changed) without
 // touching the others' assignments unless it must: it takes the fastest level that fits (up to
 // asked_hz); below its floor, up to 16 tags it cannot share with and that are above their own
 // floor are slowed one level each (highest rate / asked first); if it fits nowhere, others are

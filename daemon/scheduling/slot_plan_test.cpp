@@ -143,6 +143,42 @@ TEST(SlotPlanTest, CaptureLetsFarTagsInLineOfSightShare) {
   }
 }
 
+TEST(SlotPlanTest, InterferenceAddsUpInACell) {
+  // Open space, capture off. Find the distance d* at which two groups (a tag and 4 anchors within
+  // 2 m) may just share; at 1.15 d* each pair may, but a third group on the other side of the
+  // middle one would push its load (about 2 x 1 / 1.15^2 = 1.5) over the limit.
+  auto site = [](double d) {
+    std::vector<PlannedAnchor> anchors;
+    RoomAnchors(-6, -6, 12, 1, &anchors);
+    RoomAnchors(d - 6, -6, 12, 11, &anchors);
+    RoomAnchors(-d - 6, -6, 12, 21, &anchors);
+    return anchors;
+  };
+  const TagDemand a = Tag(1, {0, 0, 1}, {1, 2, 3, 4});
+  double lo = 50, hi = 1000;
+  for (int i = 0; i < 40; ++i) {
+    const double mid = 0.5 * (lo + hi);
+    const double d = mid;
+    const SlotPlanner p(SiteRf{}, site(d), Slots(1));
+    (p.CanShare(a, Tag(2, {d, 0, 1}, {11, 12, 13, 14})) ? hi : lo) = mid;
+  }
+  const double d = 1.15 * hi;
+  const SlotPlanner planner(SiteRf{}, site(d), Slots(1));
+  const TagDemand b = Tag(2, {d, 0, 1}, {11, 12, 13, 14});
+  const TagDemand c = Tag(3, {-d, 0, 1}, {21, 22, 23, 24});
+  ASSERT_TRUE(planner.CanShare(a, b));
+  ASSERT_TRUE(planner.CanShare(a, c));
+  ASSERT_TRUE(planner.CanShare(b, c));
+  const TagDemand three[] = {a, b, c};
+  const SlotPlan plan = planner.Plan(three, nullptr);
+  ASSERT_EQ(plan.tags.size(), 3u);
+  for (const auto& [cell, ids] : Cells(plan)) EXPECT_LT(ids.size(), 3u);
+  // One slot of 10 cells, at most two exchanges per cell: 20 exchanges/s for three tags (the fair
+  // plan is 5 Hz each, or better for b and c), and nobody starved.
+  EXPECT_TRUE(plan.starved.empty());
+  EXPECT_GE(plan.total_rate_hz, 15.0);
+}
+
 // Independent check of a shared cell: sample each tag's disc on a 5 x 5 grid and evaluate every
 // link with SiteRf::RxPowerDbm (not the planner's bounds).
 bool SampledSafe(const SiteRf& rf, const std::vector<PlannedAnchor>& anchors, const TagDemand& a,
