@@ -70,6 +70,25 @@ bool CrossesObstacle(const Eigen::Vector3d& p, const Eigen::Vector3d& q, const R
   return false;
 }
 
+SiteRf::SiteRf(RfModel model, std::vector<RfWall> walls, std::vector<RfObstacle> obstacles)
+    : model_(model), walls_(std::move(walls)), obstacles_(std::move(obstacles)) {
+  constexpr double inf = std::numeric_limits<double>::infinity();
+  for (const RfObstacle& o : obstacles_) {
+    std::array<double, 6> b = {inf, inf, -inf, -inf, o.z_min_m, o.z_max_m};
+    for (const auto& v : o.footprint) {
+      b[0] = std::min(b[0], v.x()), b[1] = std::min(b[1], v.y());
+      b[2] = std::max(b[2], v.x()), b[3] = std::max(b[3], v.y());
+    }
+    boxes_.push_back(b);
+  }
+}
+
+bool SiteRf::MayCross(size_t i, const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  const std::array<double, 6>& b = boxes_[i];
+  return std::max(p.x(), q.x()) >= b[0] && std::min(p.x(), q.x()) <= b[2] && std::max(p.y(), q.y()) >= b[1] &&
+         std::min(p.y(), q.y()) <= b[3] && std::max(p.z(), q.z()) >= b[4] && std::min(p.z(), q.z()) <= b[5];
+}
+
 Status SiteRf::Validate() const {
   const RfModel& m = model_;
   for (double v : {m.tx_power_dbm, m.path_loss_1m_db, m.path_loss_exponent, m.sensitivity_dbm,
@@ -105,7 +124,7 @@ Status SiteRf::Validate() const {
 int SiteRf::Blockers(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
   int n = 0;
   for (const auto& w : walls_) n += CrossesWall(p, q, w) ? 1 : 0;
-  for (const auto& o : obstacles_) n += CrossesObstacle(p, q, o) ? 1 : 0;
+  for (size_t i = 0; i < obstacles_.size(); ++i) n += MayCross(i, p, q) && CrossesObstacle(p, q, obstacles_[i]) ? 1 : 0;
   return n;
 }
 
@@ -113,8 +132,8 @@ double SiteRf::AttenuationDb(const Eigen::Vector3d& p, const Eigen::Vector3d& q)
   double db = 0;
   for (const auto& w : walls_)
     if (CrossesWall(p, q, w)) db += w.attenuation_db;
-  for (const auto& o : obstacles_)
-    if (CrossesObstacle(p, q, o)) db += o.attenuation_db;
+  for (size_t i = 0; i < obstacles_.size(); ++i)
+    if (MayCross(i, p, q) && CrossesObstacle(p, q, obstacles_[i])) db += obstacles_[i].attenuation_db;
   return db;
 }
 
@@ -125,6 +144,91 @@ double SiteRf::RxPowerAtDistanceDbm(double distance_m) const {
 
 double SiteRf::RxPowerDbm(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
   return RxPowerAtDistanceDbm((q - p).norm()) - AttenuationDb(p, q);
+}
+
+RfLink SiteRf::Link(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
+  RfLink l;
+  for (const auto& w : walls_)
+    if (CrossesWall(p, q, w)) ++l.blockers, l.attenuation_db += w.attenuation_db;
+  for (size_t i = 0; i < obstacles_.size(); ++i)
+    if (MayCross(i, p, q) && CrossesObstacle(p, q, obstacles_[i])) ++l.blockers, l.attenuation_db += obstacles_[i].attenuation_db;
+  l.rx_dbm = RxPowerAtDistanceDbm((q - p).norm()) - l.attenuation_db;
+  return l;
+}
+
+namespace {
+
+// Corners of the horizontal square of half-side r around p (just p for r = 0).
+int Corners(const Eigen::Vector3d& p, double r, Eigen::Vector3d out[5], bool with_centre) {
+  int n = 0;
+  if (with_centre || r <= 0) out[n++] = p;
+  if (r > 0)
+    for (double sx : {-1.0, 1.0})
+      for (double sy : {-1.0, 1.0}) out[n++] = p + Eigen::Vector3d(sx * r, sy * r, 0);
+  return n;
+}
+
+bool ConvexFootprint(const std::vector<Eigen::Vector2d>& f) {
+  int sign = 0;
+  for (size_t i = 0; i < f.size(); ++i) {
+    const Eigen::Vector2d& a = f[i];
+    const Eigen::Vector2d& b = f[(i + 1) % f.size()];
+    const Eigen::Vector2d& c = f[(i + 2) % f.size()];
+    const double z = Cross(b - a, c - b);
+    if (std::abs(z) < 1e-12) continue;
+    const int s = z > 0 ? 1 : -1;
+    if (sign != 0 && s != sign) return false;
+    sign = s;
+  }
+  return true;
+}
+
+}  // namespace
+
+double SiteRf::StrongestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::Vector3d& q, double rq) const {
+  const double d = std::max((q - p).norm() - std::max(rp, 0.0) - std::max(rq, 0.0), 0.0);
+  Eigen::Vector3d cp[5], cq[5];
+  const int np = Corners(p, rp, cp, false), nq = Corners(q, rq, cq, false);
+  auto blocks_all = [&](auto&& crosses) {
+    for (int i = 0; i < np; ++i)
+      for (int j = 0; j < nq; ++j)
+        if (!crosses(cp[i], cq[j])) return false;
+    return true;
+  };
+  // A blocker that blocks every corner link blocks the centre link too (the same convexity), so the
+  // centre link is tried first.
+  double att = 0;
+  for (const auto& w : walls_)
+    if (CrossesWall(p, q, w) &&
+        blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesWall(a, b, w); }))
+      att += w.attenuation_db;
+  for (size_t i = 0; i < obstacles_.size(); ++i) {
+    const RfObstacle& o = obstacles_[i];
+    if (MayCross(i, p, q) && CrossesObstacle(p, q, o) && ConvexFootprint(o.footprint) &&
+        blocks_all([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesObstacle(a, b, o); }))
+      att += o.attenuation_db;
+  }
+  return RxPowerAtDistanceDbm(d) - att;
+}
+
+double SiteRf::WeakestRxDbm(const Eigen::Vector3d& p, double rp, const Eigen::Vector3d& q, double rq) const {
+  const double d = (q - p).norm() + std::max(rp, 0.0) + std::max(rq, 0.0);
+  Eigen::Vector3d cp[5], cq[5];
+  const int np = Corners(p, rp, cp, true), nq = Corners(q, rq, cq, true);
+  auto blocks_any = [&](auto&& crosses) {
+    for (int i = 0; i < np; ++i)
+      for (int j = 0; j < nq; ++j)
+        if (crosses(cp[i], cq[j])) return true;
+    return false;
+  };
+  double att = 0;
+  for (const auto& w : walls_)
+    if (blocks_any([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesWall(a, b, w); }))
+      att += w.attenuation_db;
+  for (const auto& o : obstacles_)
+    if (blocks_any([&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return CrossesObstacle(a, b, o); }))
+      att += o.attenuation_db;
+  return RxPowerAtDistanceDbm(d) - att;
 }
 
 bool SiteRf::Heard(const Eigen::Vector3d& p, const Eigen::Vector3d& q) const {
