@@ -294,6 +294,59 @@ void ConfigPush(uwb::v1::ConfigPush* c, uwb_v1_ConfigPush* n) {
   n->filter.coast_flag_s = 0.75f;
 }
 
+// A per-tag schedule: every superframe field set, a divider of 10 at offset 7, three anchors in
+// poll order (one of them, 0x0201, not in the golden ConfigPush's table).
+void TagSchedule(uwb::v1::TagSchedule* c, uwb_v1_TagSchedule* n) {
+  c->set_config_revision(42);
+  c->set_sequence(3000000001u);
+  n->config_revision = 42;
+  n->sequence = 3000000001u;
+  uwb::v1::RangingSchedule* s = c->mutable_schedule();
+  s->set_method(uwb::v1::RANGING_METHOD_ONE_TO_MANY_DS_TWR);
+  s->set_superframe_period_us(100000);
+  s->set_slot_index(17);
+  s->set_slot_count(40);
+  s->set_slot_length_us(2500);
+  s->set_report_rate_hz(1.0f);
+  s->set_frame_divider(10);
+  s->set_frame_offset(7);
+  n->has_schedule = true;
+  n->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR;
+  n->schedule.superframe_period_us = 100000;
+  n->schedule.slot_index = 17;
+  n->schedule.slot_count = 40;
+  n->schedule.slot_length_us = 2500;
+  n->schedule.report_rate_hz = 1.0f;
+  n->schedule.frame_divider = 10;
+  n->schedule.frame_offset = 7;
+  const Anc set[] = {kAnchors[2], {0x0201, 42.5f, -7.25f, 3.0f, 16385, 0.0f}, kAnchors[0]};
+  for (const Anc& a : set) {
+    uwb::v1::AnchorConfig* ca = c->add_anchors();
+    ca->set_id(a.id);
+    ca->set_x_m(a.x);
+    ca->set_y_m(a.y);
+    ca->set_z_m(a.z);
+    ca->set_antenna_delay_ticks(a.delay);
+    ca->set_range_bias_m(a.bias);
+    uwb_v1_AnchorConfig& na = n->anchors[n->anchors_count++];
+    na.id = a.id;
+    na.x_m = a.x;
+    na.y_m = a.y;
+    na.z_m = a.z;
+    na.antenna_delay_ticks = a.delay;
+    na.range_bias_m = a.bias;
+  }
+}
+
+void TagScheduleAck(uwb::v1::TagScheduleAck* c, uwb_v1_TagScheduleAck* n) {
+  c->set_sequence(3000000001u);
+  c->set_result(uwb::v1::CONFIG_RESULT_STALE);
+  c->set_error_detail("config_revision: not the running config");
+  n->sequence = 3000000001u;
+  n->result = uwb_v1_ConfigResult_CONFIG_RESULT_STALE;
+  CopyString(n->error_detail, sizeof(n->error_detail), "config_revision: not the running config");
+}
+
 void OtaOffer(uwb::v1::OtaOffer* c, uwb_v1_OtaOffer* n) {
   c->set_version("1.5.0");
   c->set_size_bytes(1048576);
@@ -362,6 +415,11 @@ std::vector<UplinkCase> UplinkCases() {
         n->which_item = uwb_v1_UplinkMessage_command_ack_tag;
         CommandAck(c->mutable_command_ack(), &n->item.command_ack);
       });
+  add("uplink_tag_schedule_ack", "Uplink { TagScheduleAck STALE }",
+      [](uwb::v1::UplinkMessage* c, uwb_v1_UplinkMessage* n) {
+        n->which_item = uwb_v1_UplinkMessage_tag_schedule_ack_tag;
+        TagScheduleAck(c->mutable_tag_schedule_ack(), &n->item.tag_schedule_ack);
+      });
   // Several messages in one datagram.
   UplinkCase batch{"uplink_batch", "Uplink { RangeReport, PositionReport, Heartbeat }", {},
                    NanoUplink()};
@@ -408,6 +466,11 @@ std::vector<DownlinkCase> DownlinkCases() {
       [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
         n->which_item = uwb_v1_DownlinkMessage_challenge_tag;
         Challenge(c->mutable_challenge(), &n->item.challenge);
+      });
+  add("downlink_tag_schedule", "Downlink { TagSchedule: slot 17 of 40, divider 10 offset 7, 3 anchors }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_tag_schedule_tag;
+        TagSchedule(c->mutable_tag_schedule(), &n->item.tag_schedule);
       });
   return cases;
 }
