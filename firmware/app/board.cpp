@@ -1,6 +1,7 @@
 #include "firmware/app/board.h"
 
 #include "firmware/app/npb_enum.h"
+#include "firmware/app/tdma.h"
 
 namespace uwb {
 
@@ -32,9 +33,11 @@ Status Board::Boot() {
   ranging_deadline_ns_ = service_deadline_ns_ = identify_end_ns_ = reboot_at_ns_ = kNever;
   round_pending_start_ = false;
   has_pending_ = false;
+  has_tag_schedule_ = tag_schedule_pending_ = false;  // RAM only: a boot runs the stored config's
   ranging_enabled_ = true;
   role_started_ = false;
   tag_.ranging().Abort();
+  tag_.ClearTagSchedule();
   anchor_.Stop();
   if (hw_.io != nullptr && hw_.io->LedCount() > 0) hw_.io->SetLed(0, false);
 
@@ -162,8 +165,31 @@ void Board::ApplyConfig(const BoardConfig& config) {
   }
   if (!hw_.radio->Configure(config_.phy).ok()) return;
   hw_.radio->SetAntennaDelays(OwnTxDelay(), OwnRxDelay());
-  tag_.Configure(config_, address_, prov_.pan, OwnTxDelay());
+  tag_.Configure(config_, address_, prov_.pan, OwnTxDelay());  // drops another revision's schedule
+  if (has_tag_schedule_ && tag_schedule_.config_revision == config_.revision) {
+    tag_.SetTagSchedule(tag_schedule_);
+  } else {
+    has_tag_schedule_ = false;
+  }
+  tag_schedule_pending_ = false;
   if (!role_started_) StartRole();
+}
+
+bool Board::ApplyPendingBetweenRounds() {
+  bool applied = false;
+  if (has_pending_) {
+    has_pending_ = false;
+    ApplyConfig(pending_);  // with a tag schedule accepted for it
+    applied = true;
+  }
+  if (tag_schedule_pending_) {
+    tag_schedule_pending_ = false;
+    if (has_tag_schedule_ && tag_schedule_.config_revision == config_.revision) {
+      tag_.SetTagSchedule(tag_schedule_);
+    }
+    applied = true;
+  }
+  return applied;
 }
 
 void Board::ScheduleNextRound(int64_t now_ns) {
@@ -193,10 +219,7 @@ void Board::OnRadioEvent(hal::RadioEvent event) {
   if (tag_.ranging().busy()) {
     SetRangingTimeout(t, now);
   } else {
-    if (has_pending_) {
-      has_pending_ = false;
-      ApplyConfig(pending_);
-    }
+    ApplyPendingBetweenRounds();
     ScheduleNextRound(now);
   }
   ArmTimer();
@@ -204,9 +227,10 @@ void Board::OnRadioEvent(hal::RadioEvent event) {
 
 void Board::HandleRangingTimeout(int64_t now_ns) {
   if (round_pending_start_) {
-    if (has_pending_) {  // between rounds: the only place a new config takes effect
-      has_pending_ = false;
-      ApplyConfig(pending_);
+    // Between rounds: where a new config or tag schedule takes effect. Its slot may be another.
+    if (ApplyPendingBetweenRounds() && !InsideOwnSlot(tag_.schedule(), now_ns, 0)) {
+      ScheduleNextRound(now_ns);
+      return;
     }
     if (!ranging_enabled_ || config_.anchor_count == 0) {
       ScheduleNextRound(now_ns);
@@ -228,10 +252,7 @@ void Board::HandleRangingTimeout(int64_t now_ns) {
   if (tag_.ranging().busy()) {
     SetRangingTimeout(t, now_ns);
   } else {
-    if (has_pending_) {
-      has_pending_ = false;
-      ApplyConfig(pending_);
-    }
+    ApplyPendingBetweenRounds();
     ScheduleNextRound(now_ns);
   }
 }
@@ -304,6 +325,7 @@ Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     ++counters_.config_store_errors;
     return Status(StatusCode::kUnavailable, "storage: write failed");  // UNSUPPORTED
   }
+  has_tag_schedule_ = tag_schedule_pending_ = false;  // a new revision drops the tag schedule
   if (prov_.is_anchor || !tag_.ranging().busy()) {
     ApplyConfig(next);
     if (!prov_.is_anchor) ScheduleNextRound(hw_.clock->NowNs());
@@ -311,6 +333,40 @@ Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     pending_ = next;
     has_pending_ = true;
   }
+  return Status::Ok();
+}
+
+Status Board::OnTagSchedule(const uwb_v1_TagSchedule& in) {
+  if (prov_.is_anchor) {
+    ++counters_.tag_schedules_refused;
+    return Status(StatusCode::kUnavailable, "role: an anchor has no tag schedule");  // UNSUPPORTED
+  }
+  const BoardConfig& newest = has_pending_ ? pending_ : config_;
+  const bool same_revision = has_tag_schedule_ && tag_schedule_.config_revision == in.config_revision &&
+                             in.config_revision == newest.revision;
+  if (same_revision && in.sequence < tag_schedule_.sequence) {
+    ++counters_.tag_schedules_refused;
+    return Status(StatusCode::kFailedPrecondition, "sequence: older than the applied one");  // STALE
+  }
+  TagScheduleConfig next;
+  if (const Status v = TagScheduleFromProto(in, newest, tag_.ranging().settings().timing, &next); !v.ok()) {
+    ++counters_.tag_schedules_refused;
+    return v;
+  }
+  if (same_revision && in.sequence == tag_schedule_.sequence) {
+    if (next == tag_schedule_) return Status::Ok();  // a retransmission: acked again, not re-applied
+    ++counters_.tag_schedules_refused;
+    return Status(StatusCode::kFailedPrecondition, "sequence: reused for another schedule");  // STALE
+  }
+  tag_schedule_ = next;
+  has_tag_schedule_ = true;
+  ++counters_.tag_schedules_applied;
+  if (tag_.ranging().busy()) {
+    tag_schedule_pending_ = true;  // after the round in flight (with the pending config, if any)
+    return Status::Ok();
+  }
+  tag_.SetTagSchedule(tag_schedule_);
+  ScheduleNextRound(hw_.clock->NowNs());
   return Status::Ok();
 }
 

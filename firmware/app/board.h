@@ -14,7 +14,13 @@
 //      zero when none); its writes are refused (kFailedPrecondition) until BLE provisioning is
 //      designed.
 // A ConfigPush is validated (ConfigFromPush), persisted, acked and applied between rounds; a bad
-// or stale one is refused and the running config stays. Commands: REBOOT (re-runs Boot() after
+// or stale one is refused and the running config stays. A TagSchedule (tag_schedule.h; a tag's own
+// slot, rate and anchor set) is validated against the newest config (TagScheduleFromProto), acked
+// and applied between rounds; it is held in RAM only: a reboot and a ConfigPush with a new revision
+// drop it (the tag ranges as the ConfigPush says again). Its sequence must grow within one config
+// revision and boot: an older one is STALE; the same one again is acked APPLIED without re-applying
+// when it carries the same schedule (the ack was lost), STALE otherwise. An anchor answers every
+// TagSchedule UNSUPPORTED. Commands: REBOOT (re-runs Boot() after
 // duration_ms), IDENTIFY (LED 0 for duration_ms), START/STOP_RANGING, SEND_HEARTBEAT,
 // FACTORY_RESET (forget identity and config, reboot).
 //
@@ -33,6 +39,7 @@
 #include "firmware/app/gateway_session.h"
 #include "firmware/app/record_store.h"
 #include "firmware/app/tag_app.h"
+#include "firmware/app/tag_schedule.h"
 #include "firmware/hal/ble.h"
 #include "firmware/hal/clock.h"
 #include "firmware/hal/flash.h"
@@ -80,6 +87,8 @@ struct BoardCounters {
   uint32_t configs_applied = 0;
   uint32_t configs_refused = 0;
   uint32_t config_store_errors = 0;
+  uint32_t tag_schedules_applied = 0;  // accepted (acked APPLIED; retransmissions not counted)
+  uint32_t tag_schedules_refused = 0;  // STALE, INVALID or UNSUPPORTED
 };
 
 class Board final : public hal::RadioEventSink,
@@ -109,6 +118,7 @@ class Board final : public hal::RadioEventSink,
   void OnWelcome(uint16_t short_address) override;
   Status OnConfigPush(const uwb_v1_ConfigPush& push) override;
   uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) override;
+  Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) override;
   void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) override;
 
   const BoardConfig& config() const { return config_; }
@@ -124,6 +134,8 @@ class Board final : public hal::RadioEventSink,
 
  private:
   void ApplyConfig(const BoardConfig& config);
+  // Applies what was accepted while a round ran (config, then tag schedule); true if anything was.
+  bool ApplyPendingBetweenRounds();
   void StartRole();
   void ScheduleNextRound(int64_t now_ns);
   void HandleRangingTimeout(int64_t now_ns);
@@ -148,6 +160,9 @@ class Board final : public hal::RadioEventSink,
   BoardConfig config_;
   BoardConfig pending_;
   bool has_pending_ = false;
+  TagScheduleConfig tag_schedule_;  // the newest accepted TagSchedule (of the newest config)
+  bool has_tag_schedule_ = false;
+  bool tag_schedule_pending_ = false;  // accepted while a round ran: not in the tag app yet
   bool ranging_enabled_ = true;
   bool role_started_ = false;
   uint16_t address_ = 0;

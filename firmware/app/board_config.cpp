@@ -56,36 +56,6 @@ Status ApplyPhy(const uwb_v1_PhySettings& p, hal::PhyConfig* phy) {
   return Status::Ok();
 }
 
-Status ApplySchedule(const uwb_v1_RangingSchedule& s, BoardConfig* c) {
-  switch (NpbEnumValue(s.method)) {
-    case uwb_v1_RangingMethod_RANGING_METHOD_UNSPECIFIED:
-    case uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR:
-      c->method = RangingMethod::kOneToManyDsTwr;
-      break;
-    case uwb_v1_RangingMethod_RANGING_METHOD_SS_TWR: c->method = RangingMethod::kSsTwr; break;
-    case uwb_v1_RangingMethod_RANGING_METHOD_DS_TWR: c->method = RangingMethod::kDsTwr; break;
-    default: return Invalid("schedule.method: unknown");
-  }
-  if (s.superframe_period_us < 1000 || s.superframe_period_us > 10'000'000) {
-    return Invalid("schedule.superframe_period_us: outside 1 ms .. 10 s");
-  }
-  if (s.slot_count == 0) return Invalid("schedule.slot_count: must be >= 1");
-  if (s.slot_index >= s.slot_count) return Invalid("schedule.slot_index: >= slot_count");
-  if (s.slot_length_us < 500) return Invalid("schedule.slot_length_us: below 500 us");
-  if (uint64_t{s.slot_count} * s.slot_length_us > s.superframe_period_us) {
-    return Invalid("schedule.slot_length_us: slots exceed the superframe");
-  }
-  if (!std::isfinite(s.report_rate_hz) || s.report_rate_hz < 0 || s.report_rate_hz > 1000) {
-    return Invalid("schedule.report_rate_hz: outside 0 .. 1000");
-  }
-  c->schedule.superframe_period_us = s.superframe_period_us;
-  c->schedule.slot_index = s.slot_index;
-  c->schedule.slot_count = s.slot_count;
-  c->schedule.slot_length_us = s.slot_length_us;
-  c->schedule.report_rate_hz = s.report_rate_hz;
-  return Status::Ok();
-}
-
 void ApplyFilter(const uwb_v1_FilterSettings& f, FilterSettings* s) {
 #define UWB_APPLY(field) \
   if (f.has_##field) s->field = static_cast<decltype(s->field)>(f.field)
@@ -112,7 +82,80 @@ void ApplyFilter(const uwb_v1_FilterSettings& f, FilterSettings* s) {
 #undef UWB_APPLY
 }
 
+Status AnchorFromProto(const uwb_v1_AnchorConfig& a, AnchorEntry* out) {
+  if (!CheckShortAddress(a.id).ok()) return Invalid("anchors.id: must be 1..65534");
+  // The limits the gateway enforces on its side too (core/geometry/anchor_limits.h).
+  const AnchorVerdict limits =
+      CheckAnchorValues(AnchorValues{a.x_m, a.y_m, a.z_m, a.antenna_delay_ticks, a.range_bias_m});
+  if (!limits.ok()) return Invalid(limits.status.message());
+  AnchorEntry e;
+  e.id = static_cast<uint16_t>(a.id);
+  e.x_m = a.x_m;
+  e.y_m = a.y_m;
+  e.z_m = a.z_m;
+  e.antenna_delay_ticks = a.antenna_delay_ticks == 0 ? 16385 : static_cast<uint16_t>(a.antenna_delay_ticks);
+  e.range_bias_m = a.range_bias_m;
+  *out = e;
+  return Status::Ok();
+}
+
 }  // namespace
+
+Status ScheduleFromProto(const uwb_v1_RangingSchedule& s, RangingMethod* method, TdmaSchedule* out) {
+  RangingMethod m = RangingMethod::kOneToManyDsTwr;
+  switch (NpbEnumValue(s.method)) {
+    case uwb_v1_RangingMethod_RANGING_METHOD_UNSPECIFIED:
+    case uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR: m = RangingMethod::kOneToManyDsTwr; break;
+    case uwb_v1_RangingMethod_RANGING_METHOD_SS_TWR: m = RangingMethod::kSsTwr; break;
+    case uwb_v1_RangingMethod_RANGING_METHOD_DS_TWR: m = RangingMethod::kDsTwr; break;
+    default: return Invalid("schedule.method: unknown");
+  }
+  if (s.superframe_period_us < 1000 || s.superframe_period_us > 10'000'000) {
+    return Invalid("schedule.superframe_period_us: outside 1 ms .. 10 s");
+  }
+  if (s.slot_count == 0) return Invalid("schedule.slot_count: must be >= 1");
+  if (s.slot_index >= s.slot_count) return Invalid("schedule.slot_index: >= slot_count");
+  if (s.slot_length_us < 500) return Invalid("schedule.slot_length_us: below 500 us");
+  if (uint64_t{s.slot_count} * s.slot_length_us > s.superframe_period_us) {
+    return Invalid("schedule.slot_length_us: slots exceed the superframe");
+  }
+  if (!std::isfinite(s.report_rate_hz) || s.report_rate_hz < 0 || s.report_rate_hz > 1000) {
+    return Invalid("schedule.report_rate_hz: outside 0 .. 1000");
+  }
+  if (s.frame_divider > kMaxFrameDivider) return Invalid("schedule.frame_divider: outside 0 .. 100");
+  if (s.frame_divider <= 1 ? s.frame_offset != 0 : s.frame_offset >= s.frame_divider) {
+    return Invalid("schedule.frame_offset: must be < frame_divider");
+  }
+  TdmaSchedule t;
+  t.superframe_period_us = s.superframe_period_us;
+  t.slot_index = s.slot_index;
+  t.slot_count = s.slot_count;
+  t.slot_length_us = s.slot_length_us;
+  t.report_rate_hz = s.report_rate_hz;
+  t.frame_divider = s.frame_divider;
+  t.frame_offset = s.frame_offset;
+  *method = m;
+  *out = t;
+  return Status::Ok();
+}
+
+void ScheduleToProto(RangingMethod method, const TdmaSchedule& t, uwb_v1_RangingSchedule* out) {
+  *out = uwb_v1_RangingSchedule_init_zero;
+  switch (method) {
+    case RangingMethod::kSsTwr: out->method = uwb_v1_RangingMethod_RANGING_METHOD_SS_TWR; break;
+    case RangingMethod::kDsTwr: out->method = uwb_v1_RangingMethod_RANGING_METHOD_DS_TWR; break;
+    case RangingMethod::kOneToManyDsTwr:
+      out->method = uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR;
+      break;
+  }
+  out->superframe_period_us = t.superframe_period_us;
+  out->slot_index = t.slot_index;
+  out->slot_count = t.slot_count;
+  out->slot_length_us = t.slot_length_us;
+  out->report_rate_hz = t.report_rate_hz;
+  out->frame_divider = t.frame_divider;
+  out->frame_offset = t.frame_offset;
+}
 
 Status BoundsFromPush(const uwb_v1_SiteBoundsConfig& in, SiteBounds* out) {
   if (in.floor_count > kMaxBoundsVertices) return Invalid("bounds.floor: more than 16 vertices");
@@ -162,24 +205,13 @@ Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, Bo
   c.anchor_count = static_cast<uint8_t>(push.anchors_count);
   for (size_t i = 0; i < push.anchors_count; ++i) {
     const uwb_v1_AnchorConfig& a = push.anchors[i];
-    if (!CheckShortAddress(a.id).ok()) return Invalid("anchors.id: must be 1..65534");
+    if (const Status v = AnchorFromProto(a, &c.anchors[i]); !v.ok()) return v;
     for (size_t j = 0; j < i; ++j) {
       if (push.anchors[j].id == a.id) return Invalid("anchors.id: duplicate");
     }
-    // The limits the gateway enforces on its side too (core/geometry/anchor_limits.h).
-    const AnchorVerdict limits =
-        CheckAnchorValues(AnchorValues{a.x_m, a.y_m, a.z_m, a.antenna_delay_ticks, a.range_bias_m});
-    if (!limits.ok()) return Invalid(limits.status.message());
-    AnchorEntry& e = c.anchors[i];
-    e.id = static_cast<uint16_t>(a.id);
-    e.x_m = a.x_m;
-    e.y_m = a.y_m;
-    e.z_m = a.z_m;
-    e.antenna_delay_ticks = a.antenna_delay_ticks == 0 ? 16385 : static_cast<uint16_t>(a.antenna_delay_ticks);
-    e.range_bias_m = a.range_bias_m;
   }
   if (push.has_schedule) {
-    const Status v = ApplySchedule(push.schedule, &c);
+    const Status v = ScheduleFromProto(push.schedule, &c.method, &c.schedule);
     if (!v.ok()) return v;
   }
   if (push.has_phy) {
@@ -210,18 +242,7 @@ void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {
                                           e.range_bias_m};
   }
   out->has_schedule = true;
-  switch (c.method) {
-    case RangingMethod::kSsTwr: out->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_SS_TWR; break;
-    case RangingMethod::kDsTwr: out->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_DS_TWR; break;
-    case RangingMethod::kOneToManyDsTwr:
-      out->schedule.method = uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR;
-      break;
-  }
-  out->schedule.superframe_period_us = c.schedule.superframe_period_us;
-  out->schedule.slot_index = c.schedule.slot_index;
-  out->schedule.slot_count = c.schedule.slot_count;
-  out->schedule.slot_length_us = c.schedule.slot_length_us;
-  out->schedule.report_rate_hz = c.schedule.report_rate_hz;
+  ScheduleToProto(c.method, c.schedule, &out->schedule);
   out->has_phy = true;
   out->phy.channel = c.phy.channel;
   out->phy.preamble_length = c.phy.preamble_length;

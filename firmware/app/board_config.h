@@ -30,6 +30,8 @@
 namespace uwb {
 
 inline constexpr size_t kMaxConfigAnchors = 24;  // = ConfigPush.anchors max_count
+// Largest RangingSchedule.frame_divider: a slot used once every 100 superframes.
+inline constexpr uint32_t kMaxFrameDivider = 100;
 // The largest encoded ConfigPush (nanopb's bound).
 inline constexpr size_t kMaxConfigPushBytes = uwb_v1_ConfigPush_size;
 
@@ -46,6 +48,12 @@ struct TdmaSchedule {
   uint32_t slot_count = 1;
   uint32_t slot_length_us = 3000;
   float report_rate_hz = 0;  // 0 = one report datagram per round
+  // Adaptive rates: the slot is used in superframe k (k = floor(t / superframe_period)) only when
+  // k % frame_divider == frame_offset; 0 or 1 = every superframe (then frame_offset is 0).
+  uint32_t frame_divider = 0;  // 0..100
+  uint32_t frame_offset = 0;   // [0, frame_divider)
+
+  friend bool operator==(const TdmaSchedule&, const TdmaSchedule&) = default;
 };
 
 struct BoardConfig {
@@ -69,6 +77,16 @@ struct BoardConfig {
 // kFailedPrecondition -> STALE (older than the config the board has), any other -> UNSUPPORTED
 // (the board cannot apply it now, e.g. storage failed).
 uwb_v1_ConfigResult ConfigResultOf(const Status& verdict);
+
+// RangingSchedule -> method + TdmaSchedule (ConfigPush.schedule and TagSchedule.schedule): method
+// known (UNSPECIFIED = one-to-many), superframe 1 ms .. 10 s, slot_count >= 1, slot_index <
+// slot_count, slot_length_us >= 500 and slot_count x slot_length_us <= superframe, report rate
+// 0 .. 1000 Hz, frame_divider 0..100 (0, an older gateway's or a stored config's absent field,
+// means 1), frame_offset < frame_divider (0 when the divider is 0 or 1).
+// kInvalidArgument with a static "schedule.<field>: ..." message; the outputs are written only
+// when OK.
+Status ScheduleFromProto(const uwb_v1_RangingSchedule& in, RangingMethod* method, TdmaSchedule* out);
+void ScheduleToProto(RangingMethod method, const TdmaSchedule& in, uwb_v1_RangingSchedule* out);
 
 // Validates `push` against the rules in board_config.cpp and, when valid, writes the new config.
 // kInvalidArgument with a static message naming the field otherwise.

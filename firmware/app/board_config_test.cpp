@@ -200,7 +200,7 @@ TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
   for (size_t i = 0; i < kMaxConfigAnchors; ++i) {
     c.anchors[i] = AnchorEntry{uint16_t(0xFFF0 - i), -9999.5f, -9999.25f, -9999.125f, 65535, -9.5f};
   }
-  c.schedule = TdmaSchedule{10'000'000, 0xFFFFFFFFu, 0xFFFFFFFFu, 0xFFFFFFFFu, 999.5f};
+  c.schedule = TdmaSchedule{10'000'000, 0xFFFFFFFFu, 0xFFFFFFFFu, 0xFFFFFFFFu, 999.5f, 100, 99};
   c.bounds.vertex_count = kMaxBoundsVertices;
   for (size_t i = 0; i < kMaxBoundsVertices; ++i) c.bounds.vertices[i] = Vector2(-9999.5, -9999.5 + double(i));
   c.bounds.has_height = true;
@@ -217,6 +217,42 @@ TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
   static_assert(kMaxConfigPushBytes == 1181, "update docs/protocol.md (largest ConfigPush) with this test");
   // One DownlinkMessage (tag + 2-byte length) inside a Downlink (tag + 2-byte length), sealed.
   static_assert(kMaxConfigPushBytes + 3 + 3 <= kMaxSealedPayloadBytes);
+}
+
+// Adaptive rates: frame_divider 0..100 (0 = absent = every superframe, as every push before it had),
+// frame_offset below the divider; both travel through the stored form.
+TEST(BoardConfigSchedule, FrameDividerAndOffsetAreCheckedAndSurviveTheStoredForm) {
+  auto with = [](uint32_t divider, uint32_t offset) {
+    uwb_v1_ConfigPush p = PushWith(uwb_v1_AnchorConfig{2, 1, 1, 1, 16385, 0});
+    p.has_schedule = true;
+    p.schedule = uwb_v1_RangingSchedule{uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR,
+                                        100000, 1, 4, 5000, 0, divider, offset};
+    return p;
+  };
+  BoardConfig out;
+  EXPECT_TRUE(ConfigFromPush(with(0, 0), BoardConfig{}, &out).ok());
+  EXPECT_TRUE(ConfigFromPush(with(1, 0), BoardConfig{}, &out).ok());
+  const Status big = ConfigFromPush(with(101, 0), BoardConfig{}, &out);
+  EXPECT_EQ(big.code(), StatusCode::kInvalidArgument);
+  EXPECT_STREQ(big.message(), "schedule.frame_divider: outside 0 .. 100");
+  for (const auto& [d, o] : {std::pair{10u, 10u}, std::pair{10u, 11u}, std::pair{1u, 1u}, std::pair{0u, 1u}}) {
+    const Status s = ConfigFromPush(with(d, o), BoardConfig{}, &out);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << d << " " << o;
+    EXPECT_STREQ(s.message(), "schedule.frame_offset: must be < frame_divider") << d << " " << o;
+  }
+  ASSERT_TRUE(ConfigFromPush(with(100, 99), BoardConfig{}, &out).ok());
+  EXPECT_EQ(out.schedule.frame_divider, 100u);
+  EXPECT_EQ(out.schedule.frame_offset, 99u);
+  uwb_v1_ConfigPush back;
+  ConfigToPush(out, &back);
+  std::array<uint8_t, kMaxConfigPushBytes> buf{};
+  const Result<size_t> n = EncodeConfigPush(back, buf);
+  ASSERT_TRUE(n.ok());
+  uwb_v1_ConfigPush decoded;
+  ASSERT_TRUE(DecodeConfigPush(std::span<const uint8_t>(buf.data(), n.value()), &decoded).ok());
+  BoardConfig stored;
+  ASSERT_TRUE(ConfigFromPush(decoded, BoardConfig{}, &stored).ok());
+  EXPECT_EQ(stored.schedule, out.schedule);
 }
 
 }  // namespace

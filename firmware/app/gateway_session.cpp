@@ -8,6 +8,7 @@
 #include "core/protocol/frame_header.h"
 #include "core/protocol/protocol_init.h"
 #include "firmware/app/npb_enum.h"
+#include "firmware/app/tag_schedule.h"
 
 namespace uwb {
 namespace {
@@ -248,6 +249,15 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
                                 : uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
         Ack(ack);
         if (NpbEnumValue(m.item.command.type) == uwb_v1_CommandType_COMMAND_TYPE_SEND_HEARTBEAT) SendHeartbeat();
+        break;
+      }
+      case uwb_v1_DownlinkMessage_tag_schedule_tag: {
+        ++counters_.tag_schedules;
+        const Status v = handler_ != nullptr ? handler_->OnTagSchedule(m.item.tag_schedule)
+                                             : Status(StatusCode::kUnavailable, "no handler");
+        ack.which_item = uwb_v1_UplinkMessage_tag_schedule_ack_tag;
+        ack.item.tag_schedule_ack = TagScheduleAckOf(m.item.tag_schedule.sequence, v);
+        Ack(ack);
         break;
       }
       default:

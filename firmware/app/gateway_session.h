@@ -12,8 +12,8 @@
 // has no session for the board, e.g. after a restart) makes the board say Hello again, at most once
 // per hello_interval.
 // Service(now): drains every pending datagram (each is opened and classified; rejects are counted,
-// never fatal), dispatches Welcome / ConfigPush / Command to the SessionHandler and acknowledges
-// them (ConfigAck, CommandAck), sends the Hello every hello_interval until it has a session and a
+// never fatal), dispatches Welcome / ConfigPush / Command / TagSchedule to the SessionHandler and acknowledges
+// them (ConfigAck, CommandAck, TagScheduleAck), sends the Hello every hello_interval until it has a session and a
 // Welcome ACCEPTED (backing off while PENDING/REJECTED), and a Heartbeat every heartbeat_interval
 // once welcomed.
 // Counters: every sealed frame of a boot, under any session's key, takes the next value of one
@@ -51,6 +51,9 @@ class SessionHandler {
   // (ConfigResultOf, board_config.h; the message, static, as its error_detail).
   virtual Status OnConfigPush(const uwb_v1_ConfigPush& push) = 0;
   virtual uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) = 0;
+  // Validate and (between rounds) apply a per-tag schedule; the verdict goes back in the
+  // TagScheduleAck (TagScheduleAckOf, tag_schedule.h), with the TagSchedule's sequence.
+  virtual Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) = 0;
   virtual void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) = 0;
 
  protected:
@@ -77,6 +80,7 @@ struct SessionCounters {
   uint32_t downlink_rejected = 0;  // FrameOpener rejects + undecodable payloads
   uint32_t config_pushes = 0;
   uint32_t commands = 0;
+  uint32_t tag_schedules = 0;      // TagSchedules received (each answered with a TagScheduleAck)
   uint32_t challenges = 0;         // Challenges that matched the current Hello (candidates made)
   uint32_t sessions = 0;           // sessions established (a candidate opened a downlink frame)
   uint32_t hello_requests = 0;     // Challenges with empty nonces (the gateway asked for a Hello)

@@ -31,6 +31,7 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
                       a.position.y() != Scalar(e.y_m) || a.position.z() != Scalar(e.z_m) ||
                       a.range_bias_m != Scalar(e.range_bias_m);
   }
+  if (has_tag_schedule_ && tag_schedule_.config_revision != config.revision) has_tag_schedule_ = false;
   config_ = config;
   address_ = address;
   pan_ = pan;
@@ -55,24 +56,16 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
   SelectAnchors();
 }
 
-size_t TagApp::MaxAnchorsForSlot() const {
-  const TwrTiming& t = ranging_.settings().timing;
-  const double slot_us = double(config_.schedule.slot_length_us);
-  constexpr double kFrameUs = 200;  // a preamble before the first RMARKER and a tail after the last
-  double n = 0;
-  switch (config_.method) {
-    case RangingMethod::kOneToManyDsTwr:
-      n = (slot_us - kFrameUs - t.first_reply_us - t.final_gap_us) / t.slot_spacing_us + 1;
-      break;
-    case RangingMethod::kSsTwr:
-      n = slot_us / (kFrameUs + t.first_reply_us + t.rx_tail_us);
-      break;
-    case RangingMethod::kDsTwr:
-      n = slot_us / (kFrameUs + t.first_reply_us + t.ds_final_reply_us + t.report_timeout_us);
-      break;
-  }
-  if (n < 1) return 1;
-  return n > double(kMaxPollAnchors) ? kMaxPollAnchors : static_cast<size_t>(n);
+void TagApp::SetTagSchedule(const TagScheduleConfig& schedule) {
+  tag_schedule_ = schedule;
+  has_tag_schedule_ = true;
+  SelectAnchors();
+}
+
+void TagApp::ClearTagSchedule() {
+  if (!has_tag_schedule_) return;
+  has_tag_schedule_ = false;
+  SelectAnchors();
 }
 
 void TagApp::SelectAnchors() {
@@ -81,12 +74,13 @@ void TagApp::SelectAnchors() {
   s.pan = pan_;
   s.tx_antenna_delay_ticks = tx_antd_;
   s.method = config_.method;
-  const size_t n = config_.anchor_count;
-  const size_t max = MaxAnchorsForSlot();
+  const bool own_set = has_tag_schedule_ && tag_schedule_.anchor_count > 0;
+  const size_t n = own_set ? tag_schedule_.anchor_count : config_.anchor_count;
+  const size_t max = MaxAnchorsForSlot(config_.method, s.timing, schedule().slot_length_us);
   const size_t m = n < max ? n : max;
   std::array<uint8_t, kMaxConfigAnchors> order{};
-  for (size_t i = 0; i < n; ++i) order[i] = uint8_t(i);
-  if (n > m) {
+  for (size_t i = 0; i < n; ++i) order[i] = own_set ? tag_schedule_.anchors[i] : uint8_t(i);
+  if (!own_set && n > m) {
     if (tracker_.has_fix()) {
       const Vector3 p = tracker_.state().position;
       auto dist2 = [&](uint8_t i) {
@@ -157,7 +151,7 @@ void TagApp::SelectAnchors() {
   ranging_.Configure(s).IgnoreError();
 }
 
-int64_t TagApp::NextRoundNs(int64_t now_ns) const { return NextSlotStartNs(config_.schedule, now_ns); }
+int64_t TagApp::NextRoundNs(int64_t now_ns) const { return NextSlotStartNs(schedule(), now_ns); }
 
 uint32_t TagApp::StartRound(int64_t now_ns) {
   if (ranging_.busy()) return kNoTimeout;
@@ -254,7 +248,7 @@ void TagApp::ProcessResult(int64_t now_ns) {
     p.round_id = r.round_id;
     session_->Queue(pm).IgnoreError();  // as above: best effort, the next round reports again
   }
-  const float rate = config_.schedule.report_rate_hz;
+  const float rate = schedule().report_rate_hz;
   if (rate <= 0 || now_ns >= next_report_ns_) {
     session_->Flush().IgnoreError();  // UDP, best effort: a lost batch is superseded by the next
     next_report_ns_ = rate > 0 ? now_ns + int64_t(1e9 / double(rate)) : now_ns;

@@ -5,15 +5,21 @@
 // CorrectRangeForPower with the response's RX level) and fed to the tracker at the time of the round
 // it belongs to; a RangeReport (every anchor, with status) and, with a fix, a PositionReport are
 // queued to the GatewaySession, which is flushed every 1/report_rate_hz (every round when 0).
-// With more anchors than fit in one round (the slot length and kMaxPollAnchors bound it) the
-// nearest ones to the current estimate are ranged; without a fix, the recently heard ones
-// (strongest first) plus one that is explored in turn.
+// Anchors: with a TagSchedule (SetTagSchedule) naming anchors, exactly those, in its order. Else
+// the whole table of the config (no TagSchedule, or one with an empty set: the discovery round);
+// with more anchors than fit in one round (MaxAnchorsForSlot, tdma.h) the nearest ones to the
+// current estimate are ranged; without a fix, the recently heard ones (strongest first, at most all
+// but one place) and, in the other places, the rest of the table in turn (discovery rotation: the
+// choice moves on every second round, so one-to-many piggybacks complete; with nothing heard, n
+// anchors and m places every anchor is polled within 2 x ceil(n / m) rounds).
+// Slot and rate: the TagSchedule's when there is one, else the config's.
 //
 // Memory: fixed size (the tracker dominates), no heap. Threading: one execution context.
 #pragma once
 
 #include <array>
 #include <cstdint>
+#include <span>
 
 #include "core/estimation/anchor_table.h"
 #include "core/estimation/tag_tracker.h"
@@ -21,6 +27,7 @@
 #include "firmware/app/board_observer.h"
 #include "firmware/app/gateway_session.h"
 #include "firmware/app/tag_ranging.h"
+#include "firmware/app/tag_schedule.h"
 
 namespace uwb {
 
@@ -33,9 +40,23 @@ class TagApp {
   TagApp(hal::Radio* radio, GatewaySession* session);
 
   // New config (between rounds only; REQUIRES !ranging().busy()). Resets the track when the anchors
-  // changed.
+  // changed. Drops a TagSchedule of another config revision.
   void Configure(const BoardConfig& config, uint16_t address, uint16_t pan,
                  uint16_t tx_antenna_delay_ticks);
+  // The per-tag slot, rate and anchor set (between rounds only; REQUIRES !ranging().busy() and
+  // `schedule` accepted by TagScheduleFromProto against the config Configure() got). The track is
+  // kept: the anchors are the same table's.
+  void SetTagSchedule(const TagScheduleConfig& schedule);
+  // Back to the config's own slot and the whole table (REQUIRES !ranging().busy()).
+  void ClearTagSchedule();
+  bool has_tag_schedule() const { return has_tag_schedule_; }
+  const TagScheduleConfig& tag_schedule() const { return tag_schedule_; }
+  // The slot and rate in use: the TagSchedule's or the config's.
+  const TdmaSchedule& schedule() const { return has_tag_schedule_ ? tag_schedule_.schedule : config_.schedule; }
+  // The anchors the next round polls (short addresses, poll order).
+  std::span<const uint16_t> round_anchors() const {
+    return std::span<const uint16_t>(ranging_.settings().anchors.data(), ranging_.settings().anchor_count);
+  }
   void SetObserver(BoardObserver* observer) { observer_ = observer; }
 
   // Start of the next round (board ns) at or after now.
@@ -52,14 +73,14 @@ class TagApp {
 
  private:
   void SelectAnchors();
-  // Anchors one round can range to within the TDMA slot with the method's timing.
-  size_t MaxAnchorsForSlot() const;
   void ProcessResult(int64_t now_ns);
 
   TagRanging ranging_;
   GatewaySession* session_;
   BoardObserver* observer_ = nullptr;
   BoardConfig config_;
+  TagScheduleConfig tag_schedule_;
+  bool has_tag_schedule_ = false;
   AnchorTable table_;
   TagTracker tracker_;
   uint16_t address_ = 0, pan_ = 0xDECA, tx_antd_ = 16385;
