@@ -193,6 +193,67 @@ class BoardTest : public ::testing::Test {
 
   void Advance(int64_t dt_ns) { clock_.AdvanceTo(clock_.now_ns + dt_ns); }
 
+  // TagSchedule for `revision`: slot `slot` of 4 (5 ms) of the 100 ms superframe, divider/offset,
+  // the anchors by id (positions are not needed: the tag takes its table's).
+  static uwb_v1_TagSchedule Schedule(uint32_t revision, uint32_t sequence, uint32_t slot, uint32_t divider,
+                                     uint32_t offset, std::vector<uint32_t> anchors) {
+    uwb_v1_TagSchedule t = uwb_v1_TagSchedule_init_zero;
+    t.config_revision = revision;
+    t.sequence = sequence;
+    t.has_schedule = true;
+    t.schedule = uwb_v1_RangingSchedule{uwb_v1_RangingMethod_RANGING_METHOD_UNSPECIFIED, 100000, slot, 4,
+                                        5000, 0, divider, offset};
+    for (uint32_t id : anchors) t.anchors[t.anchors_count++] = uwb_v1_AnchorConfig{id, 0, 0, 0, 0, 0};
+    return t;
+  }
+
+  uwb_v1_TagScheduleAck SendTagSchedule(const uwb_v1_TagSchedule& t) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_tag_schedule_tag;
+    m.item.tag_schedule = t;
+    SendDownlink(m);
+    Advance(20 * kMs);
+    uwb_v1_TagScheduleAck ack{};
+    int acks = 0;
+    for (const auto& u : Uplinks()) {
+      if (u.which_item == uwb_v1_UplinkMessage_tag_schedule_ack_tag) {
+        ack = u.item.tag_schedule_ack;
+        ++acks;
+      }
+    }
+    EXPECT_EQ(acks, 1) << "one TagScheduleAck per TagSchedule";
+    return ack;
+  }
+
+  struct Poll {
+    int64_t t_ns;  // when it went out (the clock steps 1 ms; slots start on whole ms)
+    std::vector<uint16_t> anchors;
+  };
+  // Runs the board for dt_ns in 1 ms steps and returns the polls it sent.
+  std::vector<Poll> PollsFor(int64_t dt_ns) {
+    std::vector<Poll> polls;
+    const int64_t end = clock_.now_ns + dt_ns;
+    size_t seen = radio_.sent.size();
+    while (clock_.now_ns < end) {
+      Advance(kMs);
+      for (; seen < radio_.sent.size(); ++seen) {
+        TwrFrame f;
+        if (!DecodeTwrFrame(radio_.sent[seen].bytes, &f).ok() || f.function != TwrFunction::kPoll) continue;
+        polls.push_back(Poll{clock_.now_ns, std::vector<uint16_t>(f.poll.anchors.begin(), f.poll.anchors.begin() + f.poll.count)});
+      }
+    }
+    Uplinks();  // the reports of those rounds
+    return polls;
+  }
+
+  // Enrolled, running GoodPush(5): anchors 2, 3, 4; slot 2 of 4 (5 ms) every 100 ms.
+  void EnrollAndConfigure() {
+    Advance(10 * kMs);
+    Uplinks();
+    Welcome(0x0101);
+    ASSERT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  }
+
   testing::FakeRadio radio_;
   testing::FakeClock clock_;
   testing::TearingStorage storage_;
@@ -531,6 +592,216 @@ TEST_F(BoardTest, HelloRequestGivesOneHelloAndTheOldSessionStaysUntilANewOneIsPr
   EXPECT_EQ(board_->session().counters().downlink_rejected, rejected + 1);
   EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_STOP_RANGING).result,
             uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+}
+
+// A TagSchedule gives the tag its own slot, rate and anchors: acked APPLIED with its sequence, the
+// polls then go out only in slot 1 of the superframes k with k % 4 == 2, naming the listed anchors
+// in the listed order.
+TEST_F(BoardTest, TagScheduleIsAckedAndTheTagRangesInItsSlotAtItsRateWithItsAnchors) {
+  EnrollAndConfigure();
+  // Before: slot 2 (10 ms) of every superframe, the whole table.
+  std::vector<Poll> polls = PollsFor(500 * kMs);
+  ASSERT_GE(polls.size(), 4u);
+  for (const Poll& p : polls) {
+    EXPECT_EQ(p.t_ns % (100 * kMs), 10 * kMs);
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{2, 3, 4}));
+  }
+
+  const uwb_v1_TagScheduleAck ack = SendTagSchedule(Schedule(5, 1, 1, 4, 2, {4, 2}));
+  EXPECT_EQ(ack.sequence, 1u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_STREQ(ack.error_detail, "");
+  EXPECT_TRUE(board_->tag().has_tag_schedule());
+  EXPECT_EQ(board_->counters().tag_schedules_applied, 1u);
+  EXPECT_EQ(board_->session().counters().tag_schedules, 1u);
+  EXPECT_EQ(board_->config().revision, 5u) << "no new site revision";
+
+  polls = PollsFor(2000 * kMs);
+  ASSERT_EQ(polls.size(), 5u) << "one round every 4 superframes of 100 ms";
+  for (const Poll& p : polls) {
+    EXPECT_EQ((p.t_ns / (100 * kMs)) % 4, 2) << p.t_ns;
+    EXPECT_EQ(p.t_ns % (100 * kMs), 5 * kMs) << p.t_ns;
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{4, 2})) << "the listed anchors, in order";
+  }
+}
+
+TEST_F(BoardTest, StaleTagSchedulesAreRefusedAndARetransmissionIsAckedAgain) {
+  EnrollAndConfigure();
+  ASSERT_EQ(SendTagSchedule(Schedule(5, 10, 1, 2, 1, {3})).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+
+  uwb_v1_TagScheduleAck ack = SendTagSchedule(Schedule(5, 9, 0, 1, 0, {2}));
+  EXPECT_EQ(ack.sequence, 9u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_STREQ(ack.error_detail, "sequence: older than the applied one");
+
+  ack = SendTagSchedule(Schedule(4, 11, 0, 1, 0, {2}));
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_STREQ(ack.error_detail, "config_revision: not the running config");
+  ack = SendTagSchedule(Schedule(6, 11, 0, 1, 0, {2}));
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE) << "a revision the tag does not run yet";
+
+  // The same sequence again (its ack was lost): acked, not re-applied; with other contents: STALE.
+  ack = SendTagSchedule(Schedule(5, 10, 1, 2, 1, {3}));
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  ack = SendTagSchedule(Schedule(5, 10, 1, 2, 1, {2}));
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_STREQ(ack.error_detail, "sequence: reused for another schedule");
+
+  EXPECT_EQ(board_->counters().tag_schedules_applied, 1u);
+  EXPECT_EQ(board_->counters().tag_schedules_refused, 4u);
+  EXPECT_EQ(board_->tag().tag_schedule().sequence, 10u);
+  for (const Poll& p : PollsFor(1000 * kMs)) {
+    EXPECT_EQ((p.t_ns / (100 * kMs)) % 2, 1);
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{3}));
+  }
+  // A newer one applies.
+  EXPECT_EQ(SendTagSchedule(Schedule(5, 11, 3, 1, 0, {2, 3})).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  for (const Poll& p : PollsFor(500 * kMs)) {
+    EXPECT_EQ(p.t_ns % (100 * kMs), 15 * kMs);
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{2, 3}));
+  }
+}
+
+TEST_F(BoardTest, AnInvalidTagScheduleIsRefusedNamingTheFieldAndThePreviousOneStays) {
+  EnrollAndConfigure();
+  ASSERT_EQ(SendTagSchedule(Schedule(5, 1, 1, 2, 0, {3, 4})).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  struct Case {
+    uwb_v1_TagSchedule t;
+    const char* detail;
+  };
+  std::vector<Case> cases = {
+      {Schedule(5, 2, 4, 1, 0, {2}), "schedule.slot_index: >= slot_count"},
+      {Schedule(5, 3, 0, 0, 0, {2}), "schedule.frame_divider: must be 1..100"},
+      {Schedule(5, 4, 0, 101, 0, {2}), "schedule.frame_divider: must be 1..100"},
+      {Schedule(5, 5, 0, 4, 4, {2}), "schedule.frame_offset: must be < frame_divider"},
+      {Schedule(5, 6, 0, 1, 0, {2, 9}), "anchors.id: not in the anchor table"},
+      {Schedule(5, 7, 0, 1, 0, {2, 3, 2}), "anchors.id: duplicate"},
+  };
+  cases.push_back({Schedule(5, 8, 0, 1, 0, {2}), "schedule.slot_length_us: slots exceed the superframe"});
+  cases.back().t.schedule.slot_length_us = 25001;
+  for (const Case& c : cases) {
+    const uwb_v1_TagScheduleAck ack = SendTagSchedule(c.t);
+    EXPECT_EQ(ack.sequence, c.t.sequence);
+    EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID) << c.detail;
+    EXPECT_STREQ(ack.error_detail, c.detail);
+  }
+  EXPECT_EQ(board_->counters().tag_schedules_refused, cases.size());
+  EXPECT_EQ(board_->tag().tag_schedule().sequence, 1u);
+  for (const Poll& p : PollsFor(600 * kMs)) {
+    EXPECT_EQ((p.t_ns / (100 * kMs)) % 2, 0);
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{3, 4}));
+  }
+}
+
+// RAM only: a retransmitted ConfigPush keeps the tag schedule, a new revision and a reboot drop it
+// (the tag ranges as its ConfigPush says again).
+TEST_F(BoardTest, TagScheduleIsDroppedByANewRevisionAndByAReboot) {
+  EnrollAndConfigure();
+  ASSERT_EQ(SendTagSchedule(Schedule(5, 7, 0, 2, 1, {4})).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  ASSERT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);  // retransmission
+  EXPECT_TRUE(board_->tag().has_tag_schedule());
+  for (const Poll& p : PollsFor(400 * kMs)) EXPECT_EQ(p.anchors, (std::vector<uint16_t>{4}));
+
+  ASSERT_EQ(PushConfig(GoodPush(6)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_FALSE(board_->tag().has_tag_schedule());
+  std::vector<Poll> polls = PollsFor(400 * kMs);
+  ASSERT_GE(polls.size(), 3u);
+  for (const Poll& p : polls) {
+    EXPECT_EQ(p.t_ns % (100 * kMs), 10 * kMs) << "the ConfigPush's slot 2, every superframe";
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{2, 3, 4}));
+  }
+  EXPECT_EQ(SendTagSchedule(Schedule(5, 8, 0, 2, 1, {4})).result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  // Sequences start over with the new revision.
+  ASSERT_EQ(SendTagSchedule(Schedule(6, 1, 3, 1, 0, {3})).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  for (const Poll& p : PollsFor(300 * kMs)) EXPECT_EQ(p.anchors, (std::vector<uint16_t>{3}));
+
+  ASSERT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT).result, uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  Advance(20 * kMs);
+  EXPECT_EQ(board_->counters().boots, 2u);
+  EXPECT_EQ(board_->config().revision, 6u);
+  EXPECT_FALSE(board_->tag().has_tag_schedule());
+  polls = PollsFor(400 * kMs);
+  ASSERT_GE(polls.size(), 3u);
+  for (const Poll& p : polls) {
+    EXPECT_EQ(p.t_ns % (100 * kMs), 10 * kMs);
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{2, 3, 4}));
+  }
+}
+
+// A tag schedule that arrives while a round runs takes effect after it, never mid-round.
+TEST_F(BoardTest, TagScheduleDuringARoundAppliesAfterIt) {
+  EnrollAndConfigure();
+  const int64_t slot = NextSlotStartNs(board_->config().schedule, clock_.now_ns + 1);
+  clock_.AdvanceTo(slot);
+  ASSERT_TRUE(board_->tag().ranging().busy());
+  uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+  m.which_item = uwb_v1_DownlinkMessage_tag_schedule_tag;
+  m.item.tag_schedule = Schedule(5, 1, 3, 1, 0, {2});
+  SendDownlink(m);
+  const size_t sent = radio_.sent.size();
+  Advance(kMs);  // the service poll reads it; the round is still waiting for responses
+  ASSERT_TRUE(board_->tag().ranging().busy());
+  EXPECT_FALSE(board_->tag().has_tag_schedule()) << "applied mid-round";
+  EXPECT_EQ(radio_.sent.size(), sent);
+  std::vector<Poll> polls = PollsFor(500 * kMs);
+  EXPECT_TRUE(board_->tag().has_tag_schedule());
+  ASSERT_GE(polls.size(), 4u);
+  for (const Poll& p : polls) {
+    EXPECT_EQ(p.t_ns % (100 * kMs), 15 * kMs);
+    EXPECT_EQ(p.anchors, (std::vector<uint16_t>{2}));
+  }
+}
+
+// Discovery rotation: with the whole table (no tag schedule, or one with an empty set) and more
+// anchors than the slot fits, a tag that hears nobody polls every anchor of the table in turn.
+TEST_F(BoardTest, DiscoveryRotatesThroughTheWholeTable) {
+  Advance(10 * kMs);
+  Uplinks();
+  Welcome(0x0101);
+  uwb_v1_ConfigPush p = GoodPush(5);
+  p.anchors_count = 12;
+  for (uint32_t i = 0; i < 12; ++i) p.anchors[i] = uwb_v1_AnchorConfig{0x0200 + i, float(3 * i), 1, 2.5f, 16385, 0};
+  p.schedule.slot_length_us = 1500;  // one-to-many: 3 anchors per round
+  ASSERT_EQ(MaxAnchorsForSlot(RangingMethod::kOneToManyDsTwr, TwrTiming{}, 1500), 3u);
+  ASSERT_EQ(PushConfig(p).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  auto covers_all = [](const std::vector<Poll>& polls, size_t rounds) {
+    std::vector<int> count(12, 0);
+    for (size_t r = 0; r < rounds && r < polls.size(); ++r) {
+      EXPECT_EQ(polls[r].anchors.size(), 3u);
+      for (uint16_t a : polls[r].anchors) {
+        EXPECT_GE(a, 0x0200);
+        EXPECT_LT(a, 0x020C);
+        if (a >= 0x0200 && a < 0x020C) ++count[a - 0x0200];
+      }
+    }
+    for (size_t i = 0; i < 12; ++i) EXPECT_GE(count[i], 1) << "anchor 0x" << std::hex << (0x0200 + i) << " never polled";
+  };
+  // 12 anchors, 3 places, the choice moves every second round: all within 2 x 12 / 3 = 8 rounds.
+  std::vector<Poll> polls = PollsFor(900 * kMs);
+  ASSERT_GE(polls.size(), 8u);
+  covers_all(polls, 8);
+  // The same through a TagSchedule with an empty set, in its own slot and rate.
+  uwb_v1_TagSchedule t = Schedule(5, 1, 2, 2, 0, {});
+  t.schedule.slot_length_us = 1500;
+  ASSERT_EQ(SendTagSchedule(t).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  polls = PollsFor(1700 * kMs);
+  ASSERT_GE(polls.size(), 8u);
+  for (const Poll& q : polls) {
+    EXPECT_EQ((q.t_ns / (100 * kMs)) % 2, 0);
+    EXPECT_EQ(q.t_ns % (100 * kMs), 3 * kMs) << "slot 2 of 1.5 ms";
+  }
+  covers_all(polls, 8);
+}
+
+TEST_F(BoardTest, AnAnchorAnswersATagScheduleUnsupported) {
+  prov_.is_anchor = true;
+  board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
+  ASSERT_TRUE(board_->Boot().ok());
+  EnrollAndConfigure();
+  const uwb_v1_TagScheduleAck ack = SendTagSchedule(Schedule(5, 1, 1, 1, 0, {2}));
+  EXPECT_EQ(ack.sequence, 1u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED);
+  EXPECT_STREQ(ack.error_detail, "role: an anchor has no tag schedule");
 }
 
 TEST(Tdma, SlotsRepeatEverySuperframe) {
