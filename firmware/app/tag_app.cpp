@@ -81,31 +81,34 @@ void TagApp::SelectAnchors() {
   std::array<uint8_t, kMaxConfigAnchors> order{};
   for (size_t i = 0; i < n; ++i) order[i] = own_set ? tag_schedule_.anchors[i] : uint8_t(i);
   if (!own_set && n > m) {
-    if (tracker_.has_fix()) {
-      const Vector3 p = tracker_.state().position;
-      auto dist2 = [&](uint8_t i) {
-        const AnchorEntry& e = config_.anchors[i];
-        const double dx = double(e.x_m) - double(p.x()), dy = double(e.y_m) - double(p.y()),
-                     dz = double(e.z_m) - double(p.z());
-        return dx * dx + dy * dy + dz * dz;
-      };
-      for (size_t i = 1; i < n; ++i) {  // insertion sort by distance (n <= 24)
-        for (size_t j = i; j > 0 && dist2(order[j]) < dist2(order[j - 1]); --j) {
-          const uint8_t t = order[j];
-          order[j] = order[j - 1];
-          order[j - 1] = t;
-        }
-      }
+    // The whole table and not all of it fits: all places but one go to the anchors the tag knows
+    // are near (with a fix: the nearest to the estimate) or hears (without: the recently heard,
+    // strongest first); the others, and always at least one place, rotate through the table in
+    // turn (discovery: every anchor is polled now and then). The choice changes only every second
+    // round so that the one-to-many piggyback completes.
+    const uint32_t round = ranging_.counters().rounds;
+    if (round % 2 != 0 && selected_count_ == m) {
+      for (size_t i = 0; i < m; ++i) order[i] = selected_[i];
     } else {
-      // No fix: keep the anchors heard recently (strongest first) and explore the others in
-      // turn with the remaining places; the choice changes only every second round so that the
-      // one-to-many piggyback completes.
-      const uint32_t round = ranging_.counters().rounds;
-      if (round % 2 != 0 && selected_count_ == m) {
-        for (size_t i = 0; i < m; ++i) order[i] = selected_[i];
+      std::array<bool, kMaxConfigAnchors> taken{};
+      size_t k = 0;
+      if (tracker_.has_fix()) {
+        const Vector3 p = tracker_.state().position;
+        auto dist2 = [&](uint8_t i) {
+          const AnchorEntry& e = config_.anchors[i];
+          const double dx = double(e.x_m) - double(p.x()), dy = double(e.y_m) - double(p.y()),
+                       dz = double(e.z_m) - double(p.z());
+          return dx * dx + dy * dy + dz * dz;
+        };
+        for (size_t i = 1; i < n; ++i) {  // insertion sort by distance (n <= 24)
+          for (size_t j = i; j > 0 && dist2(order[j]) < dist2(order[j - 1]); --j) {
+            const uint8_t t = order[j];
+            order[j] = order[j - 1];
+            order[j - 1] = t;
+          }
+        }
+        for (; k + 1 < m; ++k) taken[order[k]] = true;
       } else {
-        std::array<bool, kMaxConfigAnchors> taken{};
-        size_t k = 0;
         for (;;) {  // best recently heard, at most m - 1 so one place keeps exploring
           int best = -1;
           for (size_t i = 0; i < n; ++i) {
@@ -116,12 +119,12 @@ void TagApp::SelectAnchors() {
           taken[size_t(best)] = true;
           order[k++] = uint8_t(best);
         }
-        for (size_t tries = 0; k < m && tries < n; ++tries) {
-          const size_t i = explore_++ % n;
-          if (taken[i]) continue;
-          taken[i] = true;
-          order[k++] = uint8_t(i);
-        }
+      }
+      for (size_t tries = 0; k < m && tries < n; ++tries) {
+        const size_t i = explore_++ % n;
+        if (taken[i]) continue;
+        taken[i] = true;
+        order[k++] = uint8_t(i);
       }
       for (size_t i = 0; i < m; ++i) selected_[i] = order[i];
       selected_count_ = m;
@@ -142,13 +145,17 @@ void TagApp::SelectAnchors() {
   }
   s.anchor_count = uint8_t(m);
   const TagRanging::Settings& cur = ranging_.settings();
-  if (same && cur.address == s.address && cur.pan == s.pan && cur.method == s.method &&
-      cur.tx_antenna_delay_ticks == s.tx_antenna_delay_ticks) {
-    return;  // keep the previous round's timestamps
-  }
+  const bool same_link = cur.address == s.address && cur.pan == s.pan && cur.method == s.method &&
+                         cur.tx_antenna_delay_ticks == s.tx_antenna_delay_ticks;
+  if (same && same_link) return;  // keep the previous round's timestamps
   // Ignored: called only between rounds (StartRound checks busy(); configs apply when idle) and
-  // m <= MaxAnchorsForSlot() <= kMaxPollAnchors, so neither failure of Configure can happen.
-  ranging_.Configure(s).IgnoreError();
+  // m <= MaxAnchorsForSlot() <= kMaxPollAnchors, so neither failure of SetAnchors/Configure can
+  // happen. Only the anchors changed: the ones kept complete the previous round's ranges.
+  if (same_link) {
+    ranging_.SetAnchors(std::span<const uint16_t>(s.anchors.data(), s.anchor_count)).IgnoreError();
+  } else {
+    ranging_.Configure(s).IgnoreError();
+  }
 }
 
 int64_t TagApp::NextRoundNs(int64_t now_ns) const { return NextSlotStartNs(schedule(), now_ns); }

@@ -7,11 +7,11 @@
 // queued to the GatewaySession, which is flushed every 1/report_rate_hz (every round when 0).
 // Anchors: with a TagSchedule (SetTagSchedule) naming anchors, exactly those, in its order. Else
 // the whole table of the config (no TagSchedule, or one with an empty set: the discovery round);
-// with more anchors than fit in one round (MaxAnchorsForSlot, tdma.h) the nearest ones to the
-// current estimate are ranged; without a fix, the recently heard ones (strongest first, at most all
-// but one place) and, in the other places, the rest of the table in turn (discovery rotation: the
-// choice moves on every second round, so one-to-many piggybacks complete; with nothing heard, n
-// anchors and m places every anchor is polled within 2 x ceil(n / m) rounds).
+// with more anchors (n) than fit in one round (m, MaxAnchorsForSlot in tdma.h), m - 1 places go to
+// the nearest anchors to the current estimate or, without a fix, to the recently heard ones
+// (strongest first), and the remaining places rotate through the rest of the table (discovery
+// rotation: every anchor is polled in turn). The choice moves on every second round, so one-to-many
+// piggybacks complete; with nothing heard every anchor is polled within 2 x ceil(n / m) rounds.
 // Slot and rate: the TagSchedule's when there is one, else the config's.
 //
 // Memory: fixed size (the tracker dominates), no heap. Threading: one execution context.

@@ -34,6 +34,14 @@ Status TagRanging::Configure(const Settings& settings) {
   return Status::Ok();
 }
 
+Status TagRanging::SetAnchors(std::span<const uint16_t> anchors) {
+  if (busy()) return Status(StatusCode::kFailedPrecondition, "ranging round in progress");
+  if (anchors.size() > kMaxPollAnchors) return Status(StatusCode::kInvalidArgument, "too many anchors");
+  settings_.anchor_count = static_cast<uint8_t>(anchors.size());
+  for (size_t i = 0; i < anchors.size(); ++i) settings_.anchors[i] = anchors[i];
+  return Status::Ok();
+}
+
 void TagRanging::Abort() {
   if (state_ != State::kIdle) radio_->Idle();
   state_ = State::kIdle;
@@ -268,6 +276,17 @@ void TagRanging::FinishOneToMany(bool final_sent) {
   if (final_sent) {
     cur_.final_tx = radio_->TxTimestamp();
     cur_.valid = true;
+  }
+  if (pending_.has_ranges) {
+    // Only the previous round's anchors this round polled too could complete (SetAnchors()).
+    size_t kept = 0;
+    for (size_t i = 0; i < pending_.count; ++i) {
+      bool polled = false;
+      for (size_t j = 0; j < cur_.count; ++j) polled = polled || cur_.anchors[j] == pending_.samples[i].anchor;
+      if (polled) pending_.samples[kept++] = pending_.samples[i];
+    }
+    pending_.count = kept;
+    pending_.has_ranges = kept > 0;
   }
   prev_ = cur_;  // an invalid cur_ makes the next round report nothing
 }

@@ -22,6 +22,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <span>
 
 #include "firmware/app/anchor_responder.h"
 #include "firmware/app/twr_frames.h"
@@ -83,6 +84,12 @@ class TagRanging {
 
   // New settings; only while !busy() (else kFailedPrecondition). Forgets the previous round.
   Status Configure(const Settings& settings);
+  // A new anchor list (poll order), the rest of the settings kept; only while !busy() (else
+  // kFailedPrecondition), at most kMaxPollAnchors (else kInvalidArgument). Unlike Configure() it
+  // keeps the previous round: one-to-many, the next round completes the ranges of the anchors that
+  // are in both lists (the result names only those), so an anchor set that changes in one place
+  // costs that place's range, not the round's.
+  Status SetAnchors(std::span<const uint16_t> anchors);
   const Settings& settings() const { return settings_; }
 
   // Starts a round now; returns the next timeout (us). kNoTimeout and no round if busy or no anchors.

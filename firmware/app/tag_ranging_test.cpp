@@ -283,6 +283,47 @@ TEST(TagRangingOneToMany, LostResponseSkipsOnlyThatAnchor) {
   EXPECT_NEAR(SampleOf(s.tag().result(), 3).range_m, s.anchors[1].distance_m, kTickTolM);
 }
 
+// SetAnchors() between rounds keeps the previous round: the next round completes the ranges of the
+// anchors both lists name (and names only those); a new anchor ranges from the round after.
+TEST(TagRangingOneToMany, ChangingTheAnchorListCompletesTheRangesOfTheAnchorsKept) {
+  Site s;
+  AddFiveAnchors(s);
+  s.Configure(RangingMethod::kOneToManyDsTwr);
+  const std::array<uint16_t, 4> first{2, 3, 4, 5};
+  ASSERT_TRUE(s.tag().SetAnchors(first).ok());
+  s.RunRound();
+  s.RunRound();
+  ASSERT_TRUE(s.tag().result().has_ranges);
+  ASSERT_EQ(s.tag().result().count, 4u);
+  const std::array<uint16_t, 3> next{6, 4, 2};  // 3 and 5 dropped, 6 new, another order
+  ASSERT_TRUE(s.tag().SetAnchors(next).ok());
+  s.RunRound();
+  const RoundResult& r = s.tag().result();
+  ASSERT_TRUE(r.has_ranges);
+  ASSERT_EQ(r.count, 2u) << "only 2 and 4 were in both rounds";
+  EXPECT_EQ(r.samples[0].anchor, 2);  // the previous round's order
+  EXPECT_EQ(r.samples[1].anchor, 4);
+  for (size_t i = 0; i < r.count; ++i) {
+    EXPECT_EQ(r.samples[i].status, SampleStatus::kOk);
+    const ModelAnchor& a = s.anchors[size_t(r.samples[i].anchor - 2)];
+    EXPECT_NEAR(r.samples[i].range_m, a.distance_m, kTickTolM);
+  }
+  s.RunRound();
+  ASSERT_EQ(s.tag().result().count, 3u);
+  EXPECT_EQ(s.tag().result().samples[0].anchor, 6);
+  EXPECT_EQ(SampleOf(s.tag().result(), 6).status, SampleStatus::kOk);
+  EXPECT_NEAR(SampleOf(s.tag().result(), 6).range_m, s.anchors[4].distance_m, kTickTolM);
+  // No anchor in common: that round reports nothing, the next one all.
+  const std::array<uint16_t, 2> other{3, 5};
+  ASSERT_TRUE(s.tag().SetAnchors(other).ok());
+  s.RunRound();
+  EXPECT_FALSE(s.tag().result().has_ranges);
+  s.RunRound();
+  EXPECT_EQ(s.tag().result().count, 2u);
+  const std::array<uint16_t, kMaxPollAnchors + 1> too_many{};
+  EXPECT_EQ(s.tag().SetAnchors(too_many).code(), StatusCode::kInvalidArgument);
+}
+
 TEST(TagRangingOneToMany, AnchorThatMissedTheFinalIsSkipped) {
   Site s;
   AddFiveAnchors(s);
