@@ -295,7 +295,8 @@ void ConfigPush(uwb::v1::ConfigPush* c, uwb_v1_ConfigPush* n) {
 }
 
 // A per-tag schedule: every superframe field set, a divider of 10 at offset 7, three anchors in
-// poll order (one of them, 0x0201, not in the golden ConfigPush's table).
+// poll order (one of them, 0x0201, not in the golden ConfigPush's table: the wire format carries it,
+// a tag running that push answers INVALID "anchors.id: not in the anchor table").
 void TagSchedule(uwb::v1::TagSchedule* c, uwb_v1_TagSchedule* n) {
   c->set_config_revision(42);
   c->set_sequence(3000000001u);
