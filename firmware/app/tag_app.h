@@ -19,7 +19,6 @@
 
 #include <array>
 #include <cstdint>
-#include <span>
 
 #include "core/estimation/anchor_table.h"
 #include "core/estimation/tag_tracker.h"
@@ -53,10 +52,6 @@ class TagApp {
   const TagScheduleConfig& tag_schedule() const { return tag_schedule_; }
   // The slot and rate in use: the TagSchedule's or the config's.
   const TdmaSchedule& schedule() const { return has_tag_schedule_ ? tag_schedule_.schedule : config_.schedule; }
-  // The anchors the next round polls (short addresses, poll order).
-  std::span<const uint16_t> round_anchors() const {
-    return std::span<const uint16_t>(ranging_.settings().anchors.data(), ranging_.settings().anchor_count);
-  }
   void SetObserver(BoardObserver* observer) { observer_ = observer; }
 
   // Start of the next round (board ns) at or after now.
