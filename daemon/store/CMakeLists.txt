@@ -6,6 +6,7 @@ find_package(nlohmann_json 3 REQUIRED)
 
 add_library(uwbd_store STATIC
   schema.cpp
+  site_layout.cpp
   sqlite_db.cpp
   store_anchors.cpp
   store_config.cpp
@@ -19,7 +20,7 @@ add_library(uwbd_store STATIC
 )
 target_include_directories(uwbd_store PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_store
-  PUBLIC uwb_core
+  PUBLIC uwb_core uwb_scheduling
   PRIVATE SQLite::SQLite3 spdlog::spdlog nlohmann_json::nlohmann_json uwb_csv)
 uwb_warnings(uwbd_store)
 
@@ -33,6 +34,7 @@ uwb_add_test(NAME uwbd_store_test
     store_perf_test.cpp
     store_position_test.cpp
     store_site_test.cpp
+    store_site_layout_test.cpp
     store_token_test.cpp
     survey_csv_test.cpp
   LIBS uwbd_store SQLite::SQLite3 nlohmann_json::nlohmann_json)

@@ -126,7 +126,14 @@ constexpr const char* kV5 = R"sql(
 ALTER TABLE sites ADD COLUMN bounds_json TEXT CHECK(bounds_json IS NULL OR json_valid(bounds_json));
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}};
+// v6: the site's radio layout (issue 12): walls and obstacle prisms as JSON arrays
+// (docs/formats.md); NULL = none.
+constexpr const char* kV6 = R"sql(
+ALTER TABLE sites ADD COLUMN walls_json TEXT CHECK(walls_json IS NULL OR json_valid(walls_json));
+ALTER TABLE sites ADD COLUMN obstacles_json TEXT CHECK(obstacles_json IS NULL OR json_valid(obstacles_json));
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
 
 }  // namespace

@@ -159,9 +159,12 @@ class Store {
 
   // ---- sites and floor plans (durable) ----
   Result<SiteRecord> CreateSite(const SiteFields& fields);
-  // Replaces name, scale, origin, rotation and, with BoundsUpdate::kReplace, the bounds.
-  // kInvalidArgument naming the field ("site.bounds.floor: ...") on bad bounds; nothing is written.
-  Result<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields, BoundsUpdate bounds);
+  // Replaces name, scale, origin, rotation and, with BoundsUpdate::kReplace, the bounds; the walls
+  // and obstacles where `layout` says so (else the stored ones are kept).
+  // kInvalidArgument naming the field ("site.bounds.floor: ...", "site.walls[2]: zero length") on
+  // bad bounds or layout; nothing is written.
+  Result<SiteRecord> UpdateSite(int64_t site_id, const SiteFields& fields, BoundsUpdate bounds,
+                                LayoutUpdate layout = {});
   // Anchors of the site keep existing with site_id cleared.
   Status DeleteSite(int64_t site_id);
   Result<SiteRecord> GetSite(int64_t site_id);

@@ -76,7 +76,7 @@ TEST(StoreSites, CrudFloorPlanAndAnchorLink) {
   {
     auto store = MustOpen(path);
     ASSERT_TRUE(store);
-    SiteFields f{"Lab", 50.0, 120.0, 80.0, 0.1, {}};
+    SiteFields f{"Lab", 50.0, 120.0, 80.0, 0.1, {}, {}, {}};
     auto site = store->CreateSite(f);
     ASSERT_TRUE(site.ok()) << site.status().ToString();
     site_id = site->id;

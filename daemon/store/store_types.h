@@ -156,6 +156,28 @@ struct SettingRecord {
 
 // ---- sites ----
 
+// A wall of the site's radio layout: a straight segment on the floor plan spanning z in
+// [0, height_m]; each crossing costs attenuation_db. Site frame, metres.
+struct SiteWall {
+  Vector2 from{0, 0}, to{0, 0};
+  double height_m = 3.0;
+  double attenuation_db = 6.0;
+};
+
+// An obstacle prism (rack, machine): a floor polygon of 3..16 vertices extruded over
+// z in [z_min_m, z_max_m]. Site frame, metres. `name` is a label (at most 64 bytes).
+struct SiteObstacle {
+  std::vector<Vector2> footprint;
+  double z_min_m = 0;
+  double z_max_m = 3.0;
+  double attenuation_db = 10.0;
+  std::string name;
+};
+
+inline constexpr size_t kMaxSiteWalls = 256;
+inline constexpr size_t kMaxSiteObstacles = 256;
+inline constexpr size_t kMaxObstacleNameLength = 64;
+
 // Floor plan placement: the image pixel at (column, row), row 0 at the top, maps to the site frame by
 //   site = R(rotation_rad) * (column - origin_x_px, origin_y_px - row) / scale_px_per_m
 // i.e. origin_px is the pixel of the site origin, image up is site +y (not mirrored) and rotation
@@ -170,10 +192,21 @@ struct SiteFields {
   // metres); empty = no bounds. Must pass SiteBounds::Validate (also after rounding to float, as
   // ConfigPush carries it), every value within 10 km.
   SiteBounds bounds;
+  // The radio layout (daemon/scheduling/site_rf.h, issue 12): walls and obstacle prisms, site frame,
+  // metres; at most kMaxSiteWalls / kMaxSiteObstacles. Validated by ValidateSiteLayout.
+  std::vector<SiteWall> walls;
+  std::vector<SiteObstacle> obstacles;
 };
 
 // Store::UpdateSite: whether SiteFields::bounds replaces the stored bounds.
 enum class BoundsUpdate { kKeep, kReplace };
+
+// Store::UpdateSite: which of SiteFields::walls / obstacles replace the stored ones (the others
+// are kept).
+struct LayoutUpdate {
+  bool walls = false;
+  bool obstacles = false;
+};
 
 struct SiteRecord {
   int64_t id = 0;
