@@ -19,7 +19,8 @@ add_custom_command(
   VERBATIM)
 
 # Token and REST-binding pieces that need no gRPC server (unit-testable).
-add_library(uwbd_api_core STATIC token_auth.cpp token_use.cpp rest_binding.cpp json_keys.cpp store_runner.cpp)
+add_library(uwbd_api_core STATIC token_auth.cpp token_use.cpp rest_binding.cpp json_keys.cpp store_runner.cpp
+  site_layout_convert.cpp)
 target_include_directories(uwbd_api_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_api_core PUBLIC uwb_proto_api uwb_board_id uwbd_store uwbd_http PkgConfig::SODIUM Threads::Threads
   PRIVATE spdlog::spdlog)

@@ -52,6 +52,8 @@ void ToProto(const PositionUpdate& u, api::PositionUpdate* out) {
     case CrossCheckState::kDiverged: out->set_cross_check(api::CROSS_CHECK_DIVERGED); break;
   }
   out->set_diverged_since_ns(u.diverged_since_ns);
+  out->set_asked_rate_hz(u.asked_rate_hz);
+  out->set_achieved_rate_hz(u.achieved_rate_hz);
   for (size_t i = 0; i < u.measurement_count && i < u.measurements.size(); ++i) {
     const AnchorMeasurementStatus& m = u.measurements[i];
     api::AnchorMeasurement* o = out->add_measurements();

@@ -8,6 +8,7 @@
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
 #include "daemon/api/board_id.h"
+#include "daemon/api/site_layout_convert.h"
 #include "core/geometry/anchor_limits.h"
 #include "daemon/store/survey_csv.h"
 #include "daemon/store/validation.h"
@@ -43,6 +44,7 @@ void ToProto(const SiteRecord& r, api::Site* out) {
       pb->mutable_z_max_m()->set_value(b.z_max_m);
     }
   }
+  LayoutToSite(r.fields, out);
 }
 
 // site.bounds -> SiteBounds, validated as the boards will take it (ValidateSiteBounds: the message
@@ -76,6 +78,7 @@ grpc::Status SiteFieldsOf(const api::Site& s, SiteFields* f) {
   f->origin_y_px = s.origin_y_px();
   f->rotation_rad = s.rotation_rad();
   if (s.has_bounds()) UWB_API_RETURN_IF_ERROR(BoundsOf(s.bounds(), &f->bounds));
+  if (const Status v = LayoutOfSite(s, &f->walls, &f->obstacles); !v.ok()) return ToGrpc(v);
   return grpc::Status::OK;
 }
 
@@ -210,10 +213,21 @@ grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::U
   UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
   const int64_t id = req->id();
   const BoundsUpdate bounds = req->site().has_bounds() ? BoundsUpdate::kReplace : BoundsUpdate::kKeep;
+  // Repeated fields have no presence: walls/obstacles sent without their replace flag would be
+  // silently ignored, so they are refused.
+  if (!req->replace_walls() && req->site().walls_size() > 0) {
+    return InvalidField("site.walls", "given without replace_walls=true (UpdateSite keeps the stored walls unless asked)");
+  }
+  if (!req->replace_obstacles() && req->site().obstacles_size() > 0) {
+    return InvalidField("site.obstacles",
+                        "given without replace_obstacles=true (UpdateSite keeps the stored obstacles unless asked)");
+  }
+  const LayoutUpdate layout{req->replace_walls(), req->replace_obstacles()};
   std::optional<Result<SiteRecord>> r;
   int64_t revision = 0;
   UWB_API_RETURN_IF_ERROR(ChangeSurvey(
-      d_, "update site", [id, f, bounds](Store& s) { return s.UpdateSite(id, f, bounds); }, &r, &revision));
+      d_, "update site", [id, f, bounds, layout](Store& s) { return s.UpdateSite(id, f, bounds, layout); }, &r,
+      &revision));
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
   return grpc::Status::OK;

@@ -3,7 +3,7 @@
 find_package(spdlog REQUIRED)
 
 add_library(uwbd_gateway_core STATIC
-  clock.cpp drop_counters.cpp history_batcher.cpp tag_tracking.cpp device_registry.cpp config_publisher.cpp
+  clock.cpp drop_counters.cpp history_batcher.cpp tag_rates.cpp tag_tracking.cpp device_registry.cpp config_publisher.cpp
   frame_intake.cpp control_queue.cpp gateway_core.cpp)
 target_include_directories(uwbd_gateway_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_gateway_core
@@ -11,4 +11,5 @@ target_link_libraries(uwbd_gateway_core
   PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_gateway_core)
 
-uwb_add_test(NAME uwbd_core_test SOURCES control_queue_test.cpp drop_counters_test.cpp LIBS uwbd_gateway_core)
+uwb_add_test(NAME uwbd_core_test SOURCES control_queue_test.cpp drop_counters_test.cpp tag_rates_test.cpp tag_tracking_test.cpp
+  LIBS uwbd_gateway_core)

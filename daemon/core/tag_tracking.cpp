@@ -37,7 +37,8 @@ void TagTracking::OnRangeReport(uint64_t tag, const v1::RangeReport& r, int64_t 
   ranges_metric_->Increment(ranges_.size());
   estimator_.OnRanges(tag, static_cast<int64_t>(r.board_timestamp_ns()), rx_ns, ranges_, &update_);
   latency_->Observe(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-  hub_.Publish(update_);
+  if (update_.server.valid) rates_.CountEstimate(tag);
+  Publish(update_);
   if (update_.server.valid) {
     history_.Append(tag, update_.t_ns, PositionSource::kServer, update_.server.position_m,
                     update_.server.covariance_m2);
@@ -58,15 +59,30 @@ void TagTracking::OnPositionReport(uint64_t tag, const v1::PositionReport& r, in
     cross_events_->Increment();
     spdlog::info("tag {:#018x} cross-check now {} (discrepancy {:.2f} m, {:.1f} sigma)", tag,
                  CrossCheckStateName(update_.cross_check), update_.discrepancy_m, update_.discrepancy_normalised);
-    hub_.Publish(update_);
+    Publish(update_);
   }
 }
 
+void TagTracking::SetAskedRate(uint64_t device_id, double hz) {
+  if (!rates_.SetAsked(device_id, hz)) {
+    spdlog::warn("tag {:#018x}: asked rate {} Hz refused (must be finite and >= 0); keeping {} Hz", device_id, hz,
+                 rates_.asked_hz(device_id));
+  }
+}
+
+void TagTracking::Publish(PositionUpdate& u) {
+  u.asked_rate_hz = rates_.asked_hz(u.tag_device_id);
+  u.achieved_rate_hz = rates_.achieved_hz(u.tag_device_id);
+  hub_.Publish(u);
+}
+
 void TagTracking::Tick(const Now& now) {
-  estimator_.Tick(now.wall_ns, [this](uint64_t tag, const PositionUpdate& u) {
+  rates_.Tick(now.mono_ns);
+  estimator_.Tick(now.wall_ns, [this](uint64_t tag, const PositionUpdate& changed) {
     cross_events_->Increment();
-    spdlog::info("tag {:#018x} cross-check now {}", tag, CrossCheckStateName(u.cross_check));
-    hub_.Publish(u);
+    spdlog::info("tag {:#018x} cross-check now {}", tag, CrossCheckStateName(changed.cross_check));
+    PositionUpdate u = changed;
+    Publish(u);
   });
   tracked_.store(estimator_.tag_count(), std::memory_order_relaxed);
 }

@@ -2,6 +2,9 @@
 // sliding-window estimator per tag, daemon/estimation/server_estimator.h); PositionReports (the tag's own estimate) feed its
 // cross-check. Every update goes to the PositionHub (live API/WebSocket) and every valid estimate
 // to the HistoryBatcher. Cross-check state changes are logged and counted.
+// Rates (issue 12, daemon/core/tag_rates.h): each tag's asked rate (SetAskedRate, from the
+// scheduler) and achieved rate (valid server estimates per second over the last 5 s, measured at
+// Tick) travel with every update it publishes (PositionUpdate::asked_rate_hz / achieved_rate_hz).
 // Time: rx_ns is the datagram's kernel receive time (wall clock); Tick takes the core's Now.
 // The latency histogram (uwbd_estimator_latency_seconds) measures CPU time with steady_clock: it is
 // a metric, not state. Thread-safety: none; the core thread only. Memory: buffers reused per report.
@@ -14,6 +17,7 @@
 
 #include "daemon/core/clock.h"
 #include "daemon/core/history_batcher.h"
+#include "daemon/core/tag_rates.h"
 #include "daemon/estimation/server_estimator.h"
 #include "uwb/v1/device.pb.h"
 
@@ -34,17 +38,28 @@ class TagTracking {
   Status SetBounds(const SiteBounds& bounds) { return estimator_.SetBounds(bounds); }
   void OnRangeReport(uint64_t tag, const v1::RangeReport& r, int64_t rx_ns);
   void OnPositionReport(uint64_t tag, const v1::PositionReport& r, int64_t rx_ns);
-  // Ages the cross-check of tags whose reports stopped.
+  // Ages the cross-check of tags whose reports stopped; closes the achieved-rate bucket (now.mono_ns).
   void Tick(const Now& now);
   void Forget(uint64_t tag) {
     estimator_.Forget(tag);
+    rates_.Forget(tag);
     tracked_.store(estimator_.tag_count(), std::memory_order_relaxed);
   }
+  // The position rate the scheduler asks of the tag `device_id`, Hz (finite, >= 0; 0 = none). A
+  // bad value is logged and ignored (the previous one is kept). Shown from the next update on.
+  void SetAskedRate(uint64_t device_id, double hz);
+  double asked_rate_hz(uint64_t device_id) const { return rates_.asked_hz(device_id); }
+  // Valid server estimates per second over the last 5 s, as of the last Tick; 0 for an unknown tag.
+  double achieved_rate_hz(uint64_t device_id) const { return rates_.achieved_hz(device_id); }
   size_t tag_count() const { return estimator_.tag_count(); }
   const ServerEstimator& estimator() const { return estimator_; }
 
  private:
+  // Sets the update's rates and publishes it.
+  void Publish(PositionUpdate& u);
+
   ServerEstimator estimator_;
+  TagRates rates_;
   PositionHub& hub_;
   HistoryBatcher& history_;
   std::vector<ServerRange> ranges_;

@@ -50,6 +50,10 @@ struct PositionUpdate {
   double discrepancy_normalised = 0;
   CrossCheckState cross_check = CrossCheckState::kNoData;
   int64_t diverged_since_ns = 0;    // meaningful when cross_check == kDiverged
+  // Issue 12 (daemon/core/tag_rates.h): the rate the scheduler asks of the tag (Hz, 0 = none) and
+  // the valid server estimates per second it achieved over the last 5 s (Hz).
+  double asked_rate_hz = 0;
+  double achieved_rate_hz = 0;
   uint8_t measurement_count = 0;    // valid entries in `measurements`
   uint8_t measurements_dropped = 0; // records that did not fit
   std::array<AnchorMeasurementStatus, kMaxUpdateMeasurements> measurements{};

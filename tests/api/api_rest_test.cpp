@@ -365,6 +365,78 @@ TEST_F(RestApiTest, SiteBoundsAreStoredValidatedAndMakeANewRevision) {
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/sites/" + id).status, 200u);
 }
 
+// Issue 12: the site's walls and obstacles through /v1/sites. Stored with the site with the defaults
+// filled in, refused naming the field without losing what is stored, kept by a PATCH that does not
+// ask to replace them, replaced or cleared by one that does.
+TEST_F(RestApiTest, SiteWallsAndObstaclesAreStoredValidatedAndKeptUnlessReplaced) {
+  const std::string layout =
+      R"("walls":[{"from":{"x_m":5,"y_m":0},"to":{"x_m":5,"y_m":10}},)"
+      R"({"from":{"x_m":0,"y_m":12},"to":{"x_m":20,"y_m":12.25},"height_m":2.5,"attenuation_db":0}],)"
+      R"("obstacles":[{"footprint":[{"x_m":10,"y_m":2},{"x_m":14,"y_m":2},{"x_m":14,"y_m":4},{"x_m":10,"y_m":4}],)"
+      R"("z_max_m":4,"name":"rack A"}])";
+  Reply c = site_->Admin(V::post, "/v1/sites", R"({"name":"walled","scale_px_per_m":50,)" + layout + "}");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  const std::string id = c.json["id"];
+  ASSERT_EQ(c.json["walls"].size(), 2u) << c.body;
+  EXPECT_EQ(c.json["walls"][0]["height_m"], 3.0) << "default wall height";
+  EXPECT_EQ(c.json["walls"][0]["attenuation_db"], 6.0) << "default wall attenuation";
+  EXPECT_EQ(c.json["walls"][1]["to"]["y_m"], 12.25);
+  EXPECT_EQ(c.json["walls"][1]["height_m"], 2.5);
+  EXPECT_EQ(c.json["walls"][1]["attenuation_db"], 0.0) << "an explicit 0 is kept";
+  ASSERT_EQ(c.json["obstacles"].size(), 1u);
+  EXPECT_EQ(c.json["obstacles"][0]["footprint"].size(), 4u);
+  EXPECT_EQ(c.json["obstacles"][0]["z_min_m"], 0.0);
+  EXPECT_EQ(c.json["obstacles"][0]["z_max_m"], 4.0);
+  EXPECT_EQ(c.json["obstacles"][0]["attenuation_db"], 10.0) << "default obstacle attenuation";
+  EXPECT_EQ(c.json["obstacles"][0]["name"], "rack A");
+  Reply g = site_->Admin(V::get, "/v1/sites/" + id);
+  ASSERT_EQ(g.status, 200u);
+  EXPECT_EQ(g.json["walls"], c.json["walls"]) << g.body;
+  EXPECT_EQ(g.json["obstacles"], c.json["obstacles"]) << g.body;
+
+  const std::string head = R"({"name":"walled","scale_px_per_m":50,)";
+  const std::string patch = "/v1/sites/" + id + "?replace_walls=true&replace_obstacles=true";
+  ExpectError(site_->Admin(V::patch, patch, head + R"("walls":[{"from":{"x_m":1,"y_m":1},"to":{"x_m":1,"y_m":1}}]})"),
+              400, "INVALID_ARGUMENT", "site.walls[0]: zero length");
+  ExpectError(site_->Admin(V::patch, patch, head + R"("walls":[{"from":{"x_m":1,"y_m":1}}]})"), 400,
+              "INVALID_ARGUMENT", "site.walls[0].to: required");
+  ExpectError(site_->Admin(V::patch, patch, head + R"("walls":[{"from":{"x_m":0,"y_m":0},"to":{"x_m":1,"y_m":0},"height_m":0}]})"),
+              400, "INVALID_ARGUMENT", "site.walls[0]: height_m must be > 0");
+  ExpectError(site_->Admin(V::patch, patch, head + R"("obstacles":[{"footprint":[{"x_m":0,"y_m":0},{"x_m":1,"y_m":0}]}]})"),
+              400, "INVALID_ARGUMENT", "site.obstacles[0]: footprint needs 3..16 vertices, got 2");
+  ExpectError(site_->Admin(V::patch, patch,
+                           head + R"("obstacles":[{"footprint":[{"x_m":0,"y_m":0},{"x_m":1,"y_m":0},{"x_m":1,"y_m":1e9}]}]})"),
+              400, "INVALID_ARGUMENT", "site.obstacles[0].footprint[2].y_m: beyond 10 km");
+  ExpectError(site_->Admin(V::patch, patch,
+                           head + R"("obstacles":[{"footprint":[{"x_m":0,"y_m":0},{"x_m":1,"y_m":0},{"x_m":1,"y_m":1}],"z_min_m":4,"z_max_m":1}]})"),
+              400, "INVALID_ARGUMENT", "site.obstacles[0]: z_min_m > z_max_m");
+  std::string many = head + R"("walls":[)";
+  for (int i = 0; i < 257; ++i) many += std::string(i ? "," : "") + R"({"from":{"x_m":0,"y_m":0},"to":{"x_m":1,"y_m":0}})";
+  ExpectError(site_->Admin(V::patch, patch, many + "]}"), 400, "INVALID_ARGUMENT", "site.walls: 257 walls, at most 256");
+  // Walls sent without the replace flag would be ignored: refused instead.
+  ExpectError(site_->Admin(V::patch, "/v1/sites/" + id, head + R"("walls":[{"from":{"x_m":0,"y_m":0},"to":{"x_m":1,"y_m":0}}]})"),
+              400, "INVALID_ARGUMENT", "site.walls: given without replace_walls=true");
+  g = site_->Admin(V::get, "/v1/sites/" + id);
+  EXPECT_EQ(g.json["walls"], c.json["walls"]) << g.body;
+  EXPECT_EQ(g.json["obstacles"], c.json["obstacles"]) << g.body;
+
+  // A PATCH without the flags keeps them; with one, that list is replaced; an empty list clears it.
+  Reply renamed = site_->Admin(V::patch, "/v1/sites/" + id, R"({"name":"walled 2","scale_px_per_m":50})");
+  ASSERT_EQ(renamed.status, 200u) << renamed.body;
+  EXPECT_EQ(renamed.json["walls"], c.json["walls"]);
+  EXPECT_EQ(renamed.json["obstacles"], c.json["obstacles"]);
+  Reply one = site_->Admin(V::patch, "/v1/sites/" + id + "?replace_walls=true",
+                           R"({"name":"walled 2","scale_px_per_m":50,"walls":[{"from":{"x_m":0,"y_m":0},"to":{"x_m":1,"y_m":0}}]})");
+  ASSERT_EQ(one.status, 200u) << one.body;
+  EXPECT_EQ(one.json["walls"].size(), 1u);
+  EXPECT_EQ(one.json["obstacles"], c.json["obstacles"]);
+  Reply cleared = site_->Admin(V::patch, patch, R"({"name":"walled 2","scale_px_per_m":50})");
+  ASSERT_EQ(cleared.status, 200u) << cleared.body;
+  EXPECT_FALSE(cleared.json.contains("walls")) << cleared.body;
+  EXPECT_FALSE(cleared.json.contains("obstacles")) << cleared.body;
+  EXPECT_EQ(site_->Admin(V::delete_, "/v1/sites/" + id).status, 200u);
+}
+
 TEST_F(RestApiTest, TokensCreateListRevoke) {
   Reply c = site_->Admin(V::post, "/v1/tokens", R"({"name":"dashboard","role":"TOKEN_ROLE_VIEWER"})");
   ASSERT_EQ(c.status, 200u) << c.body;
@@ -379,6 +451,26 @@ TEST_F(RestApiTest, TokensCreateListRevoke) {
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/tokens/" + id).status, 200u);
   ExpectError(site_->Get("/v1/devices", secret), 401, "UNAUTHENTICATED");
   ExpectError(site_->Admin(V::delete_, "/v1/tokens/" + id), 404, "NOT_FOUND");
+}
+
+// Issue 12: walls and obstacles survive a uwbd restart (same state dir).
+TEST(RestSiteLayout, WallsAndObstaclesSurviveARestart) {
+  UwbdSite site;
+  site.Start();
+  Reply c = site.Admin(V::post, "/v1/sites",
+                       R"({"name":"kept","scale_px_per_m":50,"walls":[{"from":{"x_m":0.1,"y_m":0.2},"to":{"x_m":3,"y_m":0.2},"height_m":2.25}],)"
+                       R"("obstacles":[{"footprint":[{"x_m":1,"y_m":1},{"x_m":2,"y_m":1},{"x_m":2,"y_m":2}],"z_min_m":0.5,"z_max_m":1.5,"attenuation_db":20,"name":"desk"}]})");
+  ASSERT_EQ(c.status, 200u) << c.body;
+  const std::string id = c.json["id"];
+  ASSERT_EQ(site.Stop(), 0) << site.process().output();
+  site.Start();
+  Reply g = site.Admin(V::get, "/v1/sites/" + id);
+  ASSERT_EQ(g.status, 200u) << g.body;
+  EXPECT_EQ(g.json["walls"], c.json["walls"]) << g.body;
+  EXPECT_EQ(g.json["obstacles"], c.json["obstacles"]) << g.body;
+  EXPECT_EQ(g.json["walls"][0]["height_m"], 2.25);
+  EXPECT_EQ(g.json["obstacles"][0]["name"], "desk");
+  EXPECT_EQ(site.Stop(), 0);
 }
 
 // Issue 10: a token's last use reaches the store (batched: at most one write a minute, the rest at

@@ -43,7 +43,7 @@ function update(i: number, t: number): PositionUpdate {
     tag: { valid: true, position: pos(diverged ? 0.9 : 0.05), covariance_m2: [0.01, 0, 0, 0.01, 0, 0.02] },
     discrepancy_m: diverged ? 0.9 : 0.05, discrepancy_normalised: diverged ? 6 : 0.3,
     cross_check: diverged ? 'CROSS_CHECK_DIVERGED' : 'CROSS_CHECK_AGREE', diverged_since_ns: '0',
-    measurements: [], dropped_before: '0',
+    measurements: [], dropped_before: '0', asked_rate_hz: 10, achieved_rate_hz: 9.8,
   };
 }
 

@@ -5,7 +5,7 @@ import type { PositionUpdate } from './api/types';
 const upd = (i: number, valid = true): PositionUpdate => ({
   tag_id: '1', t_ns: String(1e9 + i * 1e8), discrepancy_m: 0, discrepancy_normalised: 0,
   server: { valid, position: { x_m: i, y_m: -i, z_m: 1 }, covariance_m2: [0.01, 0, 0, 0.01, 0, 0.04] },
-  tag: null, cross_check: 'CROSS_CHECK_AGREE', diverged_since_ns: '0', measurements: [], dropped_before: i === 3 ? '2' : '0',
+  tag: null, cross_check: 'CROSS_CHECK_AGREE', diverged_since_ns: '0', measurements: [], dropped_before: i === 3 ? '2' : '0', asked_rate_hz: 0, achieved_rate_hz: 0,
 });
 
 describe('Store', () => {

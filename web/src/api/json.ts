@@ -101,5 +101,7 @@ export function parsePositionUpdate(text: string): PositionUpdate {
       ? (o.measurements as PositionUpdate['measurements']).map((m) => ({ ...m, anchor_device_id: deviceHex(String(m.anchor_device_id)) }))
       : [],
     dropped_before: String(o.dropped_before ?? '0'),
+    asked_rate_hz: num(o.asked_rate_hz),
+    achieved_rate_hz: num(o.achieved_rate_hz),
   };
 }

@@ -38,6 +38,26 @@ export interface Site {
   updated_at_ms: Int64;
   /** Where a tag can be (absent: none). */
   bounds?: SiteBounds | null;
+  /** Radio layout (issue 12): walls and obstacle prisms; absent = none. Output has the defaults filled in. */
+  walls?: SiteWall[];
+  obstacles?: SiteObstacle[];
+}
+
+/** sites.proto SiteWall: a segment on the floor plan spanning z in [0, height_m]; metres, dB. */
+export interface SiteWall {
+  from?: { x_m?: number; y_m?: number };
+  to?: { x_m?: number; y_m?: number };
+  height_m?: number | null;      // default 3
+  attenuation_db?: number | null; // default 6
+}
+
+/** sites.proto SiteObstacle: a floor polygon (3..16 vertices) extruded over [z_min_m, z_max_m]. */
+export interface SiteObstacle {
+  footprint?: Array<{ x_m?: number; y_m?: number }>;
+  z_min_m?: number | null;        // default 0
+  z_max_m?: number | null;        // default 3
+  attenuation_db?: number | null; // default 10
+  name?: string;
 }
 
 /** sites.proto SiteBounds: floor polygon (0 or 3..16 vertices) and height range, metres. */
@@ -161,6 +181,10 @@ export interface PositionUpdate {
   diverged_since_ns: Int64;
   measurements: AnchorMeasurement[];
   dropped_before: Int64;
+  /** Issue 12: the rate the scheduler asks of the tag (Hz, 0 = none set) and the server estimates
+   *  per second it achieved over the last 5 s (Hz). */
+  asked_rate_hz: number;
+  achieved_rate_hz: number;
 }
 
 export interface FilterSettings {

@@ -1,8 +1,11 @@
 // Accuracy heatmap: expected horizontal error HDOP x range sigma (math/dop.ts) over a grid around the
 // survey, drawn into a canvas and shown as an image overlay (`heatmap-layer`, data-ready,
-// data-max-error-m). Recomputed only when the anchors, the filter settings or the tag height change.
+// data-max-error-m). LOS-aware: anchors behind a wall or obstacle of the site do not count for a
+// cell (math/los.ts); `data-under-four-los` counts the cells seeing fewer than 4 anchors in LOS.
+// Recomputed only when the anchors, the layout, the filter settings or the tag height change.
 import * as L from 'leaflet';
 import { errorGrid, gridAround, gridPixels, type DopMode, type ErrorGrid, type Vec3 } from '../math/dop';
+import { EMPTY_LAYOUT, type Layout } from '../math/los';
 
 /** Map pane above the floor plan, under the grid, anchors and tags (the map view creates it). */
 export const HEATMAP_PANE = 'heatmap';
@@ -12,6 +15,8 @@ export interface HeatmapInput {
   tagZ: number;
   sigma: number;
   mode: DopMode;
+  /** The site's walls and obstacles (none: every anchor counts everywhere). */
+  layout?: Layout;
 }
 
 export class HeatmapLayer {
@@ -28,7 +33,7 @@ export class HeatmapLayer {
     this.key = key;
     this.input = input;
     const spec = gridAround(input.anchors, 2, 160);
-    const g = errorGrid(spec, input.anchors, input.tagZ, input.sigma, input.mode);
+    const g = errorGrid(spec, input.anchors, input.tagZ, input.sigma, input.mode, input.layout ?? EMPTY_LAYOUT);
     this.grid = g;
     const canvas = document.createElement('canvas');
     canvas.width = g.cols;
@@ -63,6 +68,8 @@ export class HeatmapLayer {
     el.setAttribute('data-max-error-m', this.grid.maxFinite.toFixed(4));
     el.setAttribute('data-min-error-m', this.grid.minFinite.toFixed(4));
     el.setAttribute('data-degenerate-cells', String(this.grid.degenerate));
+    el.setAttribute('data-under-four-los', String(this.grid.underFourLos));
+    el.setAttribute('data-cells', String(this.grid.cols * this.grid.rows));
     el.setAttribute('alt', `Expected position error, ${this.grid.minFinite.toFixed(2)} to ${this.grid.maxFinite.toFixed(2)} m`);
     if (!el.hasAttribute('data-ready')) el.setAttribute('data-ready', 'false');
   }

@@ -7,6 +7,7 @@ import * as L from 'leaflet';
 import type { Store, TagState } from '../store';
 import { covXY, crossCheckShort, deviceHex, deviceShort, estimateXY } from '../api/json';
 import { covarianceEllipse, ellipsePoints } from '../math/ellipse';
+import { rateText } from '../api/rates';
 
 const TRAIL_SEGMENTS = 4; // opacity steps of the fading trail, oldest first
 const SEGMENT_OPACITY = [0.12, 0.25, 0.45, 0.75];
@@ -109,7 +110,10 @@ export class TagsLayer {
       el.classList.toggle('diverged', cc === 'diverged');
       el.classList.toggle('agree', cc === 'agree');
       el.title = `Tag ${deviceHex(t.id)} at (${p.x.toFixed(2)}, ${p.y.toFixed(2)}) m; cross-check ${cc.replace('_', ' ')}` +
-        (cc === 'diverged' ? `, ${u.discrepancy_m.toFixed(2)} m from its own estimate` : '');
+        (cc === 'diverged' ? `, ${u.discrepancy_m.toFixed(2)} m from its own estimate` : '') +
+        `; rate ${rateText(u.asked_rate_hz, u.achieved_rate_hz).title.replace(/^A/, 'a')}`;
+      el.setAttribute('data-asked-hz', String(u.asked_rate_hz));
+      el.setAttribute('data-achieved-hz', String(u.achieved_rate_hz));
     }
 
     const c = covXY(u.server?.covariance_m2);

@@ -90,11 +90,53 @@ describe('errorGrid', () => {
   });
 
   it('pixels: top canvas row is the northernmost grid row; colours by DOP', () => {
-    const g = { x0: 0, y0: 0, cell: 1, cols: 1, rows: 2, error: new Float64Array([0.1, Infinity]), maxFinite: 0.1, minFinite: 0.1, degenerate: 1 };
+    const g = { x0: 0, y0: 0, cell: 1, cols: 1, rows: 2, error: new Float64Array([0.1, Infinity]), maxFinite: 0.1, minFinite: 0.1, degenerate: 1, losAnchors: new Uint16Array(2), underFourLos: 2 };
     const px = gridPixels(g, 0.1);
     expect(Array.from(px.slice(0, 4))).toEqual(dopColour(Infinity));
     expect(Array.from(px.slice(4, 8))).toEqual(dopColour(1));
     expect(dopColour(1).slice(0, 3)).toEqual([26, 152, 80]);
     expect(dopColour(100).slice(0, 3)).toEqual([215, 48, 39]);
+  });
+
+  it('LOS-aware: anchors behind a wall do not count for the cells behind it', () => {
+    // 4 anchors at the corners of a 10 m square at 2.5 m, the tag plane at 1 m; a 3 m wall along
+    // x = 7 from y = -1 to 11 hides the two anchors at x = 10 from every cell west of it and the
+    // two at x = 0 from every cell east of it.
+    const anchors: Vec3[] = [{ x: 0, y: 0, z: 2.5 }, { x: 10, y: 0, z: 2.5 }, { x: 10, y: 10, z: 2.5 }, { x: 0, y: 10, z: 2.5 }];
+    const spec = { x0: 0, y0: 0, cell: 1, cols: 10, rows: 10 };
+    const open = errorGrid(spec, anchors, 1, 0.1, 'fixed_height');
+    const wall = { a: { x: 7, y: -1 }, b: { x: 7, y: 11 }, height: 3, attenuationDb: 6 };
+    const walled = errorGrid(spec, anchors, 1, 0.1, 'fixed_height', { walls: [wall], obstacles: [] });
+    expect(open.underFourLos).toBe(0);
+    expect(Array.from(open.losAnchors).every((n) => n === 4)).toBe(true);
+    expect(walled.underFourLos).toBe(100);
+    for (let r = 0; r < 10; r++)
+      for (let c = 0; c < 10; c++) {
+        const i = r * 10 + c;
+        expect(walled.losAnchors[i]).toBe(2);
+        // the cell's error is the HDOP of the two anchors on its own side only
+        const p = { x: c + 0.5, y: r + 0.5, z: 1 };
+        const own = c < 7 ? [anchors[0], anchors[3]] : [anchors[1], anchors[2]];
+        expect(walled.error[i]).toBeCloseTo(hdop(p, own, 'fixed_height') * 0.1, 12);
+        expect(walled.error[i]).toBeGreaterThan(open.error[i]);
+      }
+    // a 0.5 m wall is below every link (tag at 1 m, anchors at 2.5 m): nothing changes
+    const low = errorGrid(spec, anchors, 1, 0.1, 'fixed_height', { walls: [{ ...wall, height: 0.5 }], obstacles: [] });
+    expect(low.underFourLos).toBe(0);
+    expect(Array.from(low.error)).toEqual(Array.from(open.error));
+  });
+
+  it('LOS-aware: an obstacle prism between the anchors makes the cells with fewer than 3 LOS anchors degenerate in 3-D', () => {
+    const anchors: Vec3[] = [{ x: 0, y: 0, z: 3 }, { x: 10, y: 0, z: 2 }, { x: 10, y: 10, z: 3 }, { x: 0, y: 10, z: 2 }];
+    const rack = { footprint: [{ x: 4, y: -1 }, { x: 6, y: -1 }, { x: 6, y: 11 }, { x: 4, y: 11 }], zMin: 0, zMax: 4, attenuationDb: 10, name: 'rack' };
+    const g = errorGrid({ x0: 0, y0: 0, cell: 2, cols: 5, rows: 5 }, anchors, 1, 0.1, '3d', { walls: [], obstacles: [rack] });
+    // the centre column (x = 5) is inside the rack: it sees nothing; the others see their side's 2
+    for (let r = 0; r < 5; r++) {
+      expect(g.losAnchors[r * 5 + 2]).toBe(0);
+      expect(g.losAnchors[r * 5 + 0]).toBe(2);
+      expect(g.losAnchors[r * 5 + 4]).toBe(2);
+    }
+    expect(g.degenerate).toBe(25);
+    expect(g.underFourLos).toBe(25);
   });
 });

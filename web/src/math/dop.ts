@@ -8,6 +8,10 @@
 // with the tag in a degenerate way). Mode "fixed_height": z is known, only x, y are estimated (rows
 // are the x, y parts of the 3-D unit vectors, 2x2 inverse, needs >= 2 anchors not in line with p).
 // Degenerate geometry (singular or nearly singular H'H) gives Infinity.
+// LOS-aware (issue 12): with the site's walls and obstacles (math/los.ts, the gateway's own test),
+// an anchor counts for a cell only when the straight link from the cell's centre (at the tag
+// height) to the anchor is in line of sight.
+import { EMPTY_LAYOUT, visibleAnchors, type Layout } from './los';
 
 export interface Vec3 {
   x: number;
@@ -70,6 +74,10 @@ export interface ErrorGrid extends GridSpec {
   minFinite: number;
   /** Cells with Infinity. */
   degenerate: number;
+  /** Anchors in line of sight of each cell centre (same order as `error`). */
+  losAnchors: Uint16Array;
+  /** Cells that see fewer than 4 anchors in line of sight. */
+  underFourLos: number;
 }
 
 /** A grid covering the anchors' bounding box plus `margin`, with at most `maxCells` on the long side. */
@@ -92,23 +100,30 @@ export function gridAround(anchors: readonly Vec3[], margin = 2, maxCells = 160,
   };
 }
 
-/** Expected horizontal error HDOP * sigma at every cell centre, the tag at height `tagZ`. */
-export function errorGrid(spec: GridSpec, anchors: readonly Vec3[], tagZ: number, sigma: number, mode: DopMode): ErrorGrid {
+/** Expected horizontal error HDOP * sigma at every cell centre, the tag at height `tagZ`, from the
+ *  anchors in line of sight of the cell over `layout` (default: no walls, every anchor counts). */
+export function errorGrid(spec: GridSpec, anchors: readonly Vec3[], tagZ: number, sigma: number, mode: DopMode,
+  layout: Layout = EMPTY_LAYOUT): ErrorGrid {
   const error = new Float64Array(spec.cols * spec.rows);
-  let maxFinite = 0, minFinite = Infinity, degenerate = 0;
+  const losAnchors = new Uint16Array(spec.cols * spec.rows);
+  let maxFinite = 0, minFinite = Infinity, degenerate = 0, underFourLos = 0;
   for (let r = 0; r < spec.rows; r++) {
     const y = spec.y0 + (r + 0.5) * spec.cell;
     for (let c = 0; c < spec.cols; c++) {
       const x = spec.x0 + (c + 0.5) * spec.cell;
-      const e = hdop({ x, y, z: tagZ }, anchors, mode) * sigma;
+      const p = { x, y, z: tagZ };
+      const seen = visibleAnchors(p, anchors, layout);
+      const e = hdop(p, seen, mode) * sigma;
       error[r * spec.cols + c] = e;
+      losAnchors[r * spec.cols + c] = seen.length;
+      if (seen.length < 4) underFourLos++;
       if (Number.isFinite(e)) {
         if (e > maxFinite) maxFinite = e;
         if (e < minFinite) minFinite = e;
       } else degenerate++;
     }
   }
-  return { ...spec, error, maxFinite, minFinite: Number.isFinite(minFinite) ? minFinite : 0, degenerate };
+  return { ...spec, error, maxFinite, minFinite: Number.isFinite(minFinite) ? minFinite : 0, degenerate, losAnchors, underFourLos };
 }
 
 /** Colour of a DOP value (error / sigma) as RGBA bytes: green at <= 1, yellow at 3, red at >= 6,

@@ -4,7 +4,7 @@ import type { PositionUpdate } from '../api/types';
 
 const upd = (tag: string, tNs: string, dropped = '0'): PositionUpdate => ({
   tag_id: tag, t_ns: tNs, server: null, tag: null, discrepancy_m: 0, discrepancy_normalised: 0,
-  cross_check: 'CROSS_CHECK_NO_DATA', diverged_since_ns: '0', measurements: [], dropped_before: dropped,
+  cross_check: 'CROSS_CHECK_NO_DATA', diverged_since_ns: '0', measurements: [], dropped_before: dropped, asked_rate_hz: 0, achieved_rate_hz: 0,
 });
 
 describe('FrameBatcher', () => {

@@ -5,7 +5,7 @@ import { parseRoute, routeHash } from '../router';
 
 const upd = (tNs: string, ms: Array<[string, number, number, string]>): PositionUpdate => ({
   tag_id: '1', t_ns: tNs, server: null, tag: null, discrepancy_m: 0, discrepancy_normalised: 0,
-  cross_check: 'CROSS_CHECK_AGREE', diverged_since_ns: '0', dropped_before: '0',
+  cross_check: 'CROSS_CHECK_AGREE', diverged_since_ns: '0', dropped_before: '0', asked_rate_hz: 0, achieved_rate_hz: 0,
   measurements: ms.map(([a, i, r, res]) => ({ anchor_device_id: a, innovation_m: i, test_ratio: r, result: res })),
 });
 

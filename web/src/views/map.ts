@@ -1,7 +1,8 @@
 // The live site map (#/map): floor plan, metre grid, anchors, tags (server and own estimate, 3-sigma
 // ellipse, trail, divergence), the accuracy heatmap, floor-plan upload and calibration, and a side
 // panel listing the tags, and the site bounds (floor polygon and height range: draw, drag a corner,
-// height, clear). Leaflet with L.CRS.Simple: 1 map unit = 1 metre, lat = y (up), lng = x.
+// height, clear), and the site's walls and obstacles (drawn on the map, added and removed here; the
+// heatmap counts only the anchors in line of sight of each cell). Leaflet with L.CRS.Simple: 1 map unit = 1 metre, lat = y (up), lng = x.
 import * as L from 'leaflet';
 import type { App, View } from '../app';
 import type { Anchor, AnchorResponse } from '../api/types';
@@ -15,6 +16,11 @@ import { FLOORPLAN_PANE, FloorPlanLayer } from '../map/floorplan-layer';
 import { CalibrationFlow, ensureSite, uploadFloorPlan } from '../map/floorplan-tools';
 import { GridLayer } from '../map/grid-layer';
 import { HEATMAP_PANE, HeatmapLayer } from '../map/heatmap-layer';
+import { LayoutLayer } from '../map/layout-layer';
+import { drawObstacle, drawWall, layoutSummary, PointsFlow, saveLayout } from '../map/layout-tools';
+import { layoutOf } from '../math/layout';
+import type { Layout } from '../math/los';
+import { rateText } from '../api/rates';
 import { TagsLayer } from '../map/tags-layer';
 import { dopColour } from '../math/dop';
 import { confirmDialog } from '../ui/dialog';
@@ -35,6 +41,10 @@ export class MapView implements View {
   private bounds!: BoundsLayer;
   private boundsDraw: BoundsDrawFlow | null = null;
   private readonly boundsInfo: HTMLElement;
+  private layoutLayer!: LayoutLayer;
+  private layoutDraw: PointsFlow | null = null;
+  private readonly layoutInfo: HTMLElement;
+  private readonly layoutList: HTMLElement;
   private fitted = false;
   private visible = false;
   private readonly heatToggle: HTMLInputElement;
@@ -57,6 +67,10 @@ export class MapView implements View {
     const heightBtn = h('button', { type: 'button', testid: 'bounds-height', class: 'secondary' }, 'Height range');
     const clearBounds = h('button', { type: 'button', testid: 'bounds-clear', class: 'secondary' }, 'Clear bounds');
     this.boundsInfo = h('span', { testid: 'bounds-summary', class: 'muted', 'data-vertices': '0' }, boundsSummary(null));
+    const drawWallBtn = h('button', { type: 'button', testid: 'wall-draw', class: 'secondary' }, 'Add wall');
+    const drawObstacleBtn = h('button', { type: 'button', testid: 'obstacle-draw', class: 'secondary' }, 'Add obstacle');
+    this.layoutInfo = h('span', { testid: 'layout-summary', class: 'muted', 'data-walls': '0', 'data-obstacles': '0' }, layoutSummary(layoutOf(null)));
+    this.layoutList = h('ul', { testid: 'layout-list', class: 'layout-list', 'aria-label': 'Walls and obstacles' });
     this.status = h('p', { class: 'map-status', role: 'status', 'aria-live': 'polite' });
     this.legend = h('div', { class: 'legend', hidden: true });
     this.tagList = h('ul', { class: 'tag-list', 'aria-label': 'Tags' });
@@ -64,8 +78,9 @@ export class MapView implements View {
       h('label', { class: 'check' }, this.heatToggle, ' Accuracy heatmap'),
       h('label', { for: 'heatmap-height' }, 'Tag height (m)'), this.heightInput,
       h('label', { for: 'floorplan-upload', class: 'file-label' }, 'Floor plan'), upload,
-      this.calibrateBtn, fit, drawBounds, heightBtn, clearBounds, this.boundsInfo);
+      this.calibrateBtn, fit, drawBounds, heightBtn, clearBounds, this.boundsInfo, drawWallBtn, drawObstacleBtn, this.layoutInfo);
     const side = h('aside', { class: 'side' }, h('h2', {}, 'Tags'), this.tagList, this.legend,
+      h('h2', {}, 'Walls and obstacles'), this.layoutList,
       h('p', { class: 'hint' }, 'Drag an anchor to move it (asks first). Click a tag for its diagnostics. ',
         'Ellipses: 99.73 % (3-sigma) region of the server estimate; ring: the tag’s own estimate.'));
     this.el = h('section', { class: 'view view-map' }, toolbar, this.status, h('div', { class: 'map-wrap' }, this.mapEl, side));
@@ -105,6 +120,52 @@ export class MapView implements View {
       void heightDialog(boundsOf(this.app.store.site?.bounds)).then((b) => b && this.changeBounds(() => b, 'Height range saved'));
     });
     clearBounds.addEventListener('click', () => void this.changeBounds(() => ({ floor: [] }), 'Site bounds cleared'));
+    drawWallBtn.addEventListener('click', () => {
+      if (!this.layoutDraw || this.layoutDraw.active) return;
+      void drawWall(this.layoutDraw).then((w) => w && this.changeLayout((l) => ({ walls: [...l.walls, w] }), 'Wall added'));
+    });
+    drawObstacleBtn.addEventListener('click', () => {
+      if (!this.layoutDraw || this.layoutDraw.active) return;
+      const name = `obstacle ${layoutOf(this.app.store.site).obstacles.length + 1}`;
+      void drawObstacle(this.layoutDraw, name).then((o) => o && this.changeLayout((l) => ({ obstacles: [...l.obstacles, o] }), 'Obstacle added'));
+    });
+  }
+
+  /** Saves `change(current layout)` (the lists it returns) as the site's; the map shows the stored result. */
+  private async changeLayout(change: (l: Layout) => Partial<Layout>, done: string): Promise<void> {
+    try {
+      const site = await ensureSite(this.app);
+      const saved = await saveLayout(this.app, site, change(layoutOf(site)));
+      this.app.setSite(saved);
+      this.say(`${done}: ${layoutSummary(layoutOf(saved))}.`);
+      toast(done);
+    } catch (e) {
+      toastError(e);
+    }
+  }
+
+  private showLayout(): void {
+    const l = layoutOf(this.app.store.site);
+    this.layoutLayer?.show(l);
+    this.layoutInfo.textContent = layoutSummary(l);
+    this.layoutInfo.dataset.walls = String(l.walls.length);
+    this.layoutInfo.dataset.obstacles = String(l.obstacles.length);
+    clear(this.layoutList);
+    if (l.walls.length + l.obstacles.length === 0) {
+      this.layoutList.append(h('li', { class: 'muted' }, 'none (every anchor counts as line of sight)'));
+      return;
+    }
+    const item = (kind: 'wall' | 'obstacle', i: number, text: string, remove: () => void) => {
+      const btn = h('button', { type: 'button', testid: 'layout-remove', class: 'secondary small', title: `Remove this ${kind}` }, 'Remove');
+      btn.addEventListener('click', remove);
+      return h('li', { testid: 'layout-item', 'data-kind': kind, 'data-index': String(i) }, text, ' ', btn);
+    };
+    l.walls.forEach((w, i) => this.layoutList.append(item('wall', i,
+      `Wall ${i + 1}: (${w.a.x.toFixed(2)}, ${w.a.y.toFixed(2)}) → (${w.b.x.toFixed(2)}, ${w.b.y.toFixed(2)}) m, ${w.height} m, ${w.attenuationDb} dB`,
+      () => void this.changeLayout((c) => ({ walls: c.walls.filter((_, k) => k !== i) }), `Wall ${i + 1} removed`))));
+    l.obstacles.forEach((o, i) => this.layoutList.append(item('obstacle', i,
+      `${o.name || `Obstacle ${i + 1}`}: ${o.footprint.length} corners, z ${o.zMin}…${o.zMax} m, ${o.attenuationDb} dB`,
+      () => void this.changeLayout((c) => ({ obstacles: c.obstacles.filter((_, k) => k !== i) }), `${o.name || `Obstacle ${i + 1}`} removed`))));
   }
 
   /** Saves `change(current bounds)` as the site's bounds; the map shows the stored result. */
@@ -162,14 +223,17 @@ export class MapView implements View {
     this.anchors = new AnchorsLayer(s, (a, x, y, revert) => void this.confirmMove(a, x, y, revert));
     this.tags = new TagsLayer(s, this.renderer, (id) => (location.hash = `#/diagnostics/${encodeURIComponent(id)}`));
     this.bounds = new BoundsLayer((floor) => void this.changeBounds((b) => ({ floor, z: b.z }), 'Site bounds corner moved'));
+    this.layoutLayer = new LayoutLayer();
     this.plan.group.addTo(map);
     this.bounds.group.addTo(map);
+    this.layoutLayer.group.addTo(map);
     this.grid.group.addTo(map);
     this.anchors.group.addTo(map);
     this.tags.group.addTo(map);
     L.control.scale({ imperial: false, metric: true, maxWidth: 150 }).addTo(map);
     this.calib = new CalibrationFlow(this.app, map, (t) => this.say(t));
     this.boundsDraw = new BoundsDrawFlow(map, (t) => this.say(t), (pts) => this.bounds.showDraft(pts));
+    this.layoutDraw = new PointsFlow(map, (t) => this.say(t), (pts) => this.layoutLayer.showDraft(pts));
     map.setView([4, 5], 5);
 
     s.anchorsChanged.on(() => {
@@ -182,6 +246,8 @@ export class MapView implements View {
     s.settingsChanged.on(() => this.syncHeatmap());
     s.siteChanged.on(() => {
       this.showBounds();
+      this.showLayout();
+      this.syncHeatmap();
       this.calibrateBtn.disabled = !s.site?.floor_plan_mime;
       this.plan
         .sync(s.site)
@@ -200,11 +266,12 @@ export class MapView implements View {
     this.tags.update(s.tags.keys());
     void this.plan.sync(s.site).catch(() => undefined);
     this.showBounds();
+    this.showLayout();
     this.syncGrid();
   }
 
   private extent(): L.LatLngBounds | null {
-    const parts = [this.anchors.extent(), this.plan.extent(this.app.store.site), this.tags.extent(), this.bounds.extent()].filter((b): b is L.LatLngBounds => b !== null);
+    const parts = [this.anchors.extent(), this.plan.extent(this.app.store.site), this.tags.extent(), this.bounds.extent(), this.layoutLayer.extent()].filter((b): b is L.LatLngBounds => b !== null);
     if (parts.length === 0) return null;
     const b = L.latLngBounds(parts[0].getSouthWest(), parts[0].getNorthEast());
     for (const p of parts.slice(1)) b.extend(p);
@@ -239,11 +306,12 @@ export class MapView implements View {
       return;
     }
     if (!this.map.hasLayer(this.heat.group)) this.heat.group.addTo(this.map);
-    this.heat.update({ anchors: s.anchors.map((a) => ({ x: a.x_m, y: a.y_m, z: a.z_m })), tagZ, sigma: f.sigma, mode: f.mode });
-    this.renderLegend(f.sigma, f.sigmaFromConfig, f.mode, tagZ);
+    const layout = layoutOf(s.site);
+    this.heat.update({ anchors: s.anchors.map((a) => ({ x: a.x_m, y: a.y_m, z: a.z_m })), tagZ, sigma: f.sigma, mode: f.mode, layout });
+    this.renderLegend(f.sigma, f.sigmaFromConfig, f.mode, tagZ, layout.walls.length + layout.obstacles.length > 0);
   }
 
-  private renderLegend(sigma: number, fromConfig: boolean, mode: string, tagZ: number): void {
+  private renderLegend(sigma: number, fromConfig: boolean, mode: string, tagZ: number, los: boolean): void {
     const g = this.heat.grid;
     clear(this.legend);
     this.legend.hidden = false;
@@ -254,13 +322,15 @@ export class MapView implements View {
     this.legend.append(
       h('h2', {}, 'Expected error'),
       h('p', { class: 'hint' }, `HDOP × σ, σ = ${sigma.toFixed(3)} m ${fromConfig ? '(config filter.range_sigma_m)' : '(default; config has none)'}, `,
-        `${mode === 'fixed_height' ? 'fixed height' : '3-D'} solution, tag at ${tagZ.toFixed(2)} m`),
+        `${mode === 'fixed_height' ? 'fixed height' : '3-D'} solution, tag at ${tagZ.toFixed(2)} m`,
+        los ? '; only anchors in line of sight (walls, obstacles) count' : ''),
       h('ul', { class: 'swatches' },
         swatch(1, `≤ ${sigma.toFixed(2)} m (HDOP 1)`),
         swatch(3, `${(3 * sigma).toFixed(2)} m (HDOP 3)`),
         swatch(6, `≥ ${(6 * sigma).toFixed(2)} m (HDOP 6)`),
         swatch(Infinity, 'no fix (degenerate geometry)')),
       h('p', {}, g ? `On this grid: ${g.minFinite.toFixed(2)} … ${g.maxFinite.toFixed(2)} m` : ''),
+      h('p', {}, g && los ? `${g.underFourLos} of ${g.cols * g.rows} cells see fewer than 4 anchors in line of sight` : ''),
     );
   }
 
@@ -312,8 +382,9 @@ export class MapView implements View {
       let item = this.tagItems.get(id);
       if (!item) {
         const pos = h('span'), badge = h('span', { class: 'badge' });
-        const li = h('li', {}, h('a', { href: `#/diagnostics/${encodeURIComponent(id)}`, title: 'Diagnostics of this tag' }, deviceHex(id)), ' ', pos, ' ', badge);
-        item = { li, pos, badge };
+        const rate = h('span', { testid: 'tag-rate', class: 'rate', 'data-tag-id': id });
+        const li = h('li', {}, h('a', { href: `#/diagnostics/${encodeURIComponent(id)}`, title: 'Diagnostics of this tag' }, deviceHex(id)), ' ', pos, ' ', badge, ' ', rate);
+        item = { li, pos, badge, rate };
         this.tagItems.set(id, item);
         this.tagList.append(li);
       }
@@ -323,9 +394,15 @@ export class MapView implements View {
       item.pos.textContent = p ? `(${p.x.toFixed(2)}, ${p.y.toFixed(2)}) m` : 'no fix';
       item.badge.className = `badge cc-${cc}`;
       item.badge.textContent = cc === 'diverged' ? `diverged ${t.latest.discrepancy_m.toFixed(2)} m` : cc.replace('_', ' ');
+      const r = rateText(t.latest.asked_rate_hz, t.latest.achieved_rate_hz);
+      item.rate.textContent = r.text;
+      item.rate.title = r.title;
+      item.rate.dataset.askedHz = String(t.latest.asked_rate_hz);
+      item.rate.dataset.achievedHz = String(t.latest.achieved_rate_hz);
+      item.rate.classList.toggle('short', r.short);
     }
   }
-  private readonly tagItems = new Map<string, { li: HTMLElement; pos: HTMLElement; badge: HTMLElement }>();
+  private readonly tagItems = new Map<string, { li: HTMLElement; pos: HTMLElement; badge: HTMLElement; rate: HTMLElement }>();
 
   show(): void {
     this.visible = true;
