@@ -38,3 +38,7 @@ uwb_add_test(NAME uwbd_store_test
     store_token_test.cpp
     survey_csv_test.cpp
   LIBS uwbd_store SQLite::SQLite3 nlohmann_json::nlohmann_json)
+if(TARGET uwbd_store_test)
+  # store_site_layout_test reads web/src/math/los-cases.json (shared with the dashboard's LOS test).
+  target_compile_definitions(uwbd_store_test PRIVATE UWB_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+endif()

@@ -4,7 +4,10 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <fstream>
 #include <string>
+
+#include <nlohmann/json.hpp>
 
 #include "daemon/store/schema.h"
 #include "daemon/store/site_layout.h"
@@ -234,6 +237,42 @@ TEST(StoreSiteLayout, SiteRfFromFieldsIsThePlannersView) {
   auto refused = SiteRfFromFields(bad);
   ASSERT_FALSE(refused.ok());
   EXPECT_NE(std::string(refused.status().message()).find("site.walls[1]: height_m must be > 0"), std::string::npos);
+}
+
+// The dashboard's LOS test (web/src/math/los.ts) and the gateway's (SiteRf) on the same cases
+// (web/src/math/los-cases.json, also run by web/src/math/los.test.ts): they must agree.
+TEST(StoreSiteLayout, SharedLineOfSightCasesAgreeWithTheDashboard) {
+  std::ifstream in(std::string(UWB_SOURCE_DIR) + "/web/src/math/los-cases.json");
+  ASSERT_TRUE(in) << "web/src/math/los-cases.json";
+  const nlohmann::json j = nlohmann::json::parse(in);
+  const auto xy = [](const nlohmann::json& p) { return Vector2(p.value("x_m", 0.0), p.value("y_m", 0.0)); };
+  SiteFields f;
+  for (const auto& w : j["layout"]["walls"]) {
+    SiteWall s;
+    s.from = xy(w["from"]);
+    s.to = xy(w["to"]);
+    s.height_m = w.value("height_m", s.height_m);
+    s.attenuation_db = w.value("attenuation_db", s.attenuation_db);
+    f.walls.push_back(s);
+  }
+  for (const auto& o : j["layout"]["obstacles"]) {
+    SiteObstacle s;
+    for (const auto& v : o["footprint"]) s.footprint.push_back(xy(v));
+    s.z_min_m = o.value("z_min_m", s.z_min_m);
+    s.z_max_m = o.value("z_max_m", s.z_max_m);
+    s.attenuation_db = o.value("attenuation_db", s.attenuation_db);
+    s.name = o.value("name", "");
+    f.obstacles.push_back(s);
+  }
+  auto rf = SiteRfFromFields(f);
+  ASSERT_TRUE(rf.ok()) << rf.status().ToString();
+  ASSERT_GE(j["cases"].size(), 10u);
+  for (const auto& c : j["cases"]) {
+    const Eigen::Vector3d p(c["p"][0].get<double>(), c["p"][1].get<double>(), c["p"][2].get<double>());
+    const Eigen::Vector3d q(c["q"][0].get<double>(), c["q"][1].get<double>(), c["q"][2].get<double>());
+    EXPECT_EQ(rf->Blockers(p, q), c["blockers"].get<int>()) << c["why"].get<std::string>();
+    EXPECT_EQ(rf->Blockers(q, p), c["blockers"].get<int>()) << c["why"].get<std::string>() << " (reversed)";
+  }
 }
 
 }  // namespace

@@ -143,6 +143,100 @@ TEST(GrpcApi, HealthReflectionAndRealStatusCodes) {
   EXPECT_EQ(site.Stop(), 0);
 }
 
+// Issue 12: a site's walls and obstacles over gRPC (SitesService through the SDK's stub): stored
+// with defaults filled in, refused naming the field with nothing stored lost, kept by an
+// UpdateSite without replace_walls / replace_obstacles, replaced or cleared with them.
+TEST(GrpcApi, SiteWallsAndObstaclesCreateGetUpdate) {
+  UwbdSite site;
+  site.Start();
+  auto admin = Connect(site, site.admin_token());
+  auto viewer = Connect(site, site.MakeToken("TOKEN_ROLE_VIEWER"));
+  api::CreateSiteRequest create;
+  api::Site* s = create.mutable_site();
+  s->set_name("grpc walls");
+  s->set_scale_px_per_m(50);
+  api::SiteWall* w = s->add_walls();
+  w->mutable_from()->set_x_m(5);
+  w->mutable_to()->set_x_m(5);
+  w->mutable_to()->set_y_m(10);
+  w->mutable_attenuation_db()->set_value(0);  // an explicit 0 is kept
+  api::SiteObstacle* o = s->add_obstacles();
+  for (auto [x, y] : {std::pair{10.0, 2.0}, {14.0, 2.0}, {14.0, 4.0}, {10.0, 4.0}}) {
+    api::SitePoint2* v = o->add_footprint();
+    v->set_x_m(x);
+    v->set_y_m(y);
+  }
+  o->mutable_z_max_m()->set_value(4);
+  o->set_name("rack A");
+  api::Site created;
+  {
+    auto ctx = admin->NewContext();
+    grpc::Status st = admin->sites().CreateSite(ctx.get(), create, &created);
+    ASSERT_TRUE(st.ok()) << st.error_message();
+  }
+  ASSERT_EQ(created.walls_size(), 1);
+  EXPECT_DOUBLE_EQ(created.walls(0).height_m().value(), 3.0) << "default height";
+  EXPECT_TRUE(created.walls(0).has_attenuation_db());
+  EXPECT_DOUBLE_EQ(created.walls(0).attenuation_db().value(), 0.0);
+  ASSERT_EQ(created.obstacles_size(), 1);
+  EXPECT_DOUBLE_EQ(created.obstacles(0).z_min_m().value(), 0.0);
+  EXPECT_DOUBLE_EQ(created.obstacles(0).z_max_m().value(), 4.0);
+  EXPECT_DOUBLE_EQ(created.obstacles(0).attenuation_db().value(), 10.0) << "default attenuation";
+  EXPECT_EQ(created.obstacles(0).name(), "rack A");
+
+  const auto get = [&](api::Site* out) {
+    api::GetSiteRequest g;
+    g.set_id(created.id());
+    auto ctx = viewer->NewContext();
+    return viewer->sites().GetSite(ctx.get(), g, out);
+  };
+  const auto update = [&](const api::UpdateSiteRequest& u, api::Site* out) {
+    auto ctx = admin->NewContext();
+    return admin->sites().UpdateSite(ctx.get(), u, out);
+  };
+  api::Site got;
+  ASSERT_TRUE(get(&got).ok());
+  EXPECT_EQ(got.walls(0).SerializeAsString(), created.walls(0).SerializeAsString());
+  EXPECT_EQ(got.obstacles(0).SerializeAsString(), created.obstacles(0).SerializeAsString());
+
+  // Refused, naming the field; what is stored stays.
+  api::UpdateSiteRequest bad;
+  bad.set_id(created.id());
+  bad.set_replace_walls(true);
+  *bad.mutable_site() = created;
+  bad.mutable_site()->mutable_walls(0)->mutable_height_m()->set_value(-1);
+  api::Site out;
+  grpc::Status st = update(bad, &out);
+  EXPECT_EQ(st.error_code(), grpc::StatusCode::INVALID_ARGUMENT);
+  EXPECT_EQ(st.error_message().rfind("site.walls[0]: height_m must be > 0", 0), 0u) << st.error_message();
+  bad.mutable_site()->mutable_walls(0)->mutable_height_m()->set_value(3);
+  bad.mutable_site()->mutable_walls(0)->clear_to();
+  st = update(bad, &out);
+  EXPECT_EQ(st.error_message().rfind("site.walls[0].to: required", 0), 0u) << st.error_message();
+  bad.set_replace_walls(false);
+  st = update(bad, &out);
+  EXPECT_EQ(st.error_message().rfind("site.walls: given without replace_walls=true", 0), 0u) << st.error_message();
+  ASSERT_TRUE(get(&got).ok());
+  EXPECT_EQ(got.walls(0).SerializeAsString(), created.walls(0).SerializeAsString());
+
+  // Without the flags: kept. With replace_obstacles and none given: cleared, walls kept.
+  api::UpdateSiteRequest rename;
+  rename.set_id(created.id());
+  rename.mutable_site()->set_name("grpc walls 2");
+  rename.mutable_site()->set_scale_px_per_m(50);
+  ASSERT_TRUE(update(rename, &out).ok());
+  EXPECT_EQ(out.walls_size(), 1);
+  EXPECT_EQ(out.obstacles_size(), 1);
+  rename.set_replace_obstacles(true);
+  ASSERT_TRUE(update(rename, &out).ok());
+  EXPECT_EQ(out.walls_size(), 1);
+  EXPECT_EQ(out.obstacles_size(), 0);
+  ASSERT_TRUE(get(&got).ok());
+  EXPECT_EQ(got.obstacles_size(), 0);
+  EXPECT_EQ(got.name(), "grpc walls 2");
+  EXPECT_EQ(site.Stop(), 0);
+}
+
 TEST(GrpcApi, WatchReconnectsAcrossADaemonRestart) {
   UwbdSite site;
   site.Start();

@@ -251,17 +251,10 @@ export class Scenarios {
     Scenarios.assertNoErrors(page, 'the tablet pages');
   }
 
-  /**
-   * Issue 11: the site bounds drawn on the map. Four clicks and Enter draw the floor polygon, which the
-   * API then stores with the site; the height range is set in its dialog; a self-crossing polygon is
-   * refused naming the problem and the stored one stays; Clear removes them again.
-   */
-  async siteBounds() {
-    const page = await this.loggedInPage('#/map');
-    await tid(page, 'map').waitFor({ state: 'visible' });
+  /** Screen <-> site mapping of the map from two anchor markers (CRS.Simple: x right, y up, one
+   *  scale `k` px/m), and the anchors' extent. */
+  async siteScreen(page) {
     const markers = tid(page, 'anchor-marker');
-    await waitFor('5 anchor markers', async () => (await markers.count()) === 5, 15000);
-    // Screen <-> site from two anchors (CRS.Simple: x right, y up, one scale).
     const { anchors = [] } = await this.site.api('GET', '/v1/anchors');
     const byId = new Map(anchors.map((a) => [a.id, a]));
     const seen = [];
@@ -278,6 +271,20 @@ export class Scenarios {
     const screen = (x, y) => ({ x: p.sx + (x - p.a.x_m) * k, y: p.sy - (y - p.a.y_m) * k });
     const xs = anchors.map((a) => a.x_m), ys = anchors.map((a) => a.y_m);
     const [x0, x1, y0, y1] = [Math.min(...xs), Math.max(...xs), Math.min(...ys), Math.max(...ys)];
+    return { k, screen, x0, x1, y0, y1 };
+  }
+
+  /**
+   * Issue 11: the site bounds drawn on the map. Four clicks and Enter draw the floor polygon, which the
+   * API then stores with the site; the height range is set in its dialog; a self-crossing polygon is
+   * refused naming the problem and the stored one stays; Clear removes them again.
+   */
+  async siteBounds() {
+    const page = await this.loggedInPage('#/map');
+    await tid(page, 'map').waitFor({ state: 'visible' });
+    const markers = tid(page, 'anchor-marker');
+    await waitFor('5 anchor markers', async () => (await markers.count()) === 5, 15000);
+    const { k, screen, x0, x1, y0, y1 } = await this.siteScreen(page);
     const inset = (a, b, t) => a + (b - a) * t;
     const corners = [[inset(x0, x1, 0.1), inset(y0, y1, 0.1)], [inset(x0, x1, 0.9), inset(y0, y1, 0.1)],
       [inset(x0, x1, 0.9), inset(y0, y1, 0.9)], [inset(x0, x1, 0.1), inset(y0, y1, 0.9)]];
@@ -336,6 +343,71 @@ export class Scenarios {
     Scenarios.assertNoErrors(page, 'the site bounds tools');
   }
 
+  /**
+   * Issue 12: walls and obstacles in the site settings, drawn on the map and stored with the site; the
+   * heatmap counts only the anchors in line of sight (a wall across the room leaves cells with fewer
+   * than 4); each tag in the list shows its asked and achieved rate; removing them clears the site.
+   */
+  async siteLayout() {
+    const page = await this.loggedInPage('#/map');
+    await tid(page, 'map').waitFor({ state: 'visible' });
+    await waitFor('5 anchor markers', async () => (await tid(page, 'anchor-marker').count()) === 5, 15000);
+    const { screen, x0, x1, y0, y1 } = await this.siteScreen(page);
+    const at = (tx, ty) => screen(x0 + (x1 - x0) * tx, y0 + (y1 - y0) * ty);
+    const storedSite = async () => {
+      const { sites = [] } = await this.site.api('GET', '/v1/sites');
+      return sites[0] ?? null;
+    };
+
+    // The tag list shows a measured rate (the simulated tag ranges at its configured rate).
+    const rate = tid(page, 'tag-rate').first();
+    await waitFor('a tag rate above 1 Hz', async () => Number(await rate.getAttribute('data-achieved-hz')) > 1, 20000);
+    if (!/Hz/.test((await rate.textContent()) ?? '')) throw new Error(`tag rate text "${await rate.textContent()}"`);
+
+    // The heatmap without walls: every cell sees the 5 anchors.
+    await tid(page, 'heatmap-toggle').check();
+    const heat = tid(page, 'heatmap-layer');
+    await waitFor('the heatmap to be drawn', async () => (await heat.getAttribute('data-ready')) === 'true', 15000);
+    const openUnder = Number(await heat.getAttribute('data-under-four-los'));
+
+    // A wall across the middle of the room, from below the anchors to above them.
+    await tid(page, 'wall-draw').click();
+    for (const p of [at(0.5, -0.02), at(0.5, 1.02)]) await page.mouse.click(p.x, p.y);
+    await tid(page, 'wall-dialog-height').fill('4');
+    await tid(page, 'wall-dialog-ok').click();
+    const summary = tid(page, 'layout-summary');
+    await waitFor('the summary to show 1 wall', async () => (await summary.getAttribute('data-walls')) === '1', 10000);
+    const withWall = await waitFor('the API to list the wall', async () => ((await storedSite())?.walls?.length === 1 ? await storedSite() : null), 10000);
+    if (withWall.walls[0].height_m !== 4 || withWall.walls[0].attenuation_db !== 6) throw new Error(`stored wall ${JSON.stringify(withWall.walls[0])}`);
+    await waitFor('the wall on the map', async () => (await tid(page, 'site-wall').count()) === 1, 10000);
+    await waitFor('the heatmap to lose LOS behind the wall', async () =>
+      (await heat.getAttribute('data-ready')) === 'true' && Number(await heat.getAttribute('data-under-four-los')) > openUnder, 15000);
+
+    // An obstacle: four corners and Enter.
+    await tid(page, 'obstacle-draw').click();
+    for (const p of [at(0.2, 0.2), at(0.35, 0.2), at(0.35, 0.4), at(0.2, 0.4)]) await page.mouse.click(p.x, p.y);
+    await page.keyboard.press('Enter');
+    await tid(page, 'obstacle-dialog-ok').click();
+    await waitFor('the summary to show 1 obstacle', async () => (await summary.getAttribute('data-obstacles')) === '1', 10000);
+    const both = await storedSite();
+    if (both.walls?.length !== 1 || both.obstacles?.length !== 1 || both.obstacles[0].footprint.length !== 4) {
+      throw new Error(`stored layout ${JSON.stringify({ walls: both.walls, obstacles: both.obstacles })}`);
+    }
+    await waitFor('the obstacle on the map', async () => (await tid(page, 'site-obstacle').count()) === 1, 10000);
+    await this.screenshot(page, 'site-layout-drawn');
+
+    // Removed again, one by one (later runs start without them).
+    await tid(page, 'layout-remove').first().click();
+    await waitFor('one item left', async () => (await tid(page, 'layout-item').count()) === 1, 10000);
+    await tid(page, 'layout-remove').first().click();
+    await waitFor('the summary to show none', async () =>
+      (await summary.getAttribute('data-walls')) === '0' && (await summary.getAttribute('data-obstacles')) === '0', 10000);
+    const cleared = await storedSite();
+    if (cleared.walls?.length || cleared.obstacles?.length) throw new Error(`removal left ${JSON.stringify({ walls: cleared.walls, obstacles: cleared.obstacles })}`);
+    await tid(page, 'heatmap-toggle').uncheck();
+    Scenarios.assertNoErrors(page, 'the site layout tools');
+  }
+
   async close() {
     for (const p of this.pages) await p.context().close().catch(() => {});
   }
@@ -351,4 +423,5 @@ export const ORDER = [
   ['diagnostics: the tag page has its charts', 'diagnostics'],
   ['tablet, keyboard only: log in and reach the devices page', 'keyboardOnTablet'],
   ['map: site bounds drawn, stored, height set, a crossing polygon refused, cleared', 'siteBounds'],
+  ['map: a wall and an obstacle drawn, stored, LOS-aware heatmap, tag rates shown, removed', 'siteLayout'],
 ];

@@ -11,7 +11,7 @@
 // LOS-aware (issue 12): with the site's walls and obstacles (math/los.ts, the gateway's own test),
 // an anchor counts for a cell only when the straight link from the cell's centre (at the tag
 // height) to the anchor is in line of sight.
-import { EMPTY_LAYOUT, visibleAnchors, type Layout } from './los';
+import { EMPTY_LAYOUT, prepareLayout, visibleAnchors, type Layout } from './los';
 
 export interface Vec3 {
   x: number;
@@ -107,12 +107,13 @@ export function errorGrid(spec: GridSpec, anchors: readonly Vec3[], tagZ: number
   const error = new Float64Array(spec.cols * spec.rows);
   const losAnchors = new Uint16Array(spec.cols * spec.rows);
   let maxFinite = 0, minFinite = Infinity, degenerate = 0, underFourLos = 0;
+  const prepared = prepareLayout(layout);
   for (let r = 0; r < spec.rows; r++) {
     const y = spec.y0 + (r + 0.5) * spec.cell;
     for (let c = 0; c < spec.cols; c++) {
       const x = spec.x0 + (c + 0.5) * spec.cell;
       const p = { x, y, z: tagZ };
-      const seen = visibleAnchors(p, anchors, layout);
+      const seen = visibleAnchors(p, anchors, prepared);
       const e = hdop(p, seen, mode) * sigma;
       error[r * spec.cols + c] = e;
       losAnchors[r * spec.cols + c] = seen.length;

@@ -1,6 +1,6 @@
 import { describe, expect, it } from 'vitest';
 import { readFileSync } from 'node:fs';
-import { blockers, crossesObstacle, crossesWall, lineOfSight, visibleAnchors, type Obstacle, type Wall } from './los';
+import { blockers, crossesObstacle, crossesWall, lineOfSight, lineOfSightPrepared, prepareLayout, visibleAnchors, type Obstacle, type Wall } from './los';
 import { layoutOf } from './layout';
 import type { Site } from '../api/types';
 
@@ -49,5 +49,25 @@ describe('line of sight (the gateway SiteRf test in TS)', () => {
     const seen = visibleAnchors({ x: 2, y: 2, z: 1 }, anchors, { walls: [wall], obstacles: [] });
     expect(seen).toEqual([anchors[1], anchors[2]]);
     expect(visibleAnchors({ x: 2, y: 2, z: 1 }, anchors, { walls: [], obstacles: [] })).toEqual(anchors);
+  });
+});
+
+describe('prepared layout (bounding boxes first)', () => {
+  it('answers exactly as the plain test on a dense grid of links', () => {
+    const l = layoutOf(shared.layout);
+    const prepared = prepareLayout(l);
+    let blocked = 0, n = 0;
+    for (let x = -2; x <= 22; x += 1.5)
+      for (let y = -2; y <= 16; y += 1.5)
+        for (const [qx, qy, qz] of [[5, 5, 2.5], [12, 3, 1], [17.5, 7, 1.5], [3, 13, 2], [20, 12, 0.5]]) {
+          const p = { x, y, z: 1 }, q = { x: qx, y: qy, z: qz };
+          const plain = lineOfSight(p, q, l);
+          expect(lineOfSightPrepared(p, q, prepared)).toBe(plain);
+          n++;
+          if (!plain) blocked++;
+        }
+    expect(n).toBeGreaterThan(500);
+    expect(blocked).toBeGreaterThan(50); // the cases exercise both answers
+    expect(blocked).toBeLessThan(n - 50);
   });
 });

@@ -108,8 +108,53 @@ export function lineOfSight(p: Vec3, q: Vec3, layout: Layout): boolean {
   return true;
 }
 
-/** The anchors in line of sight of p. */
-export function visibleAnchors(p: Vec3, anchors: readonly Vec3[], layout: Layout): Vec3[] {
+interface Box {
+  x0: number;
+  y0: number;
+  x1: number;
+  y1: number;
+}
+
+/** A layout with each wall's and obstacle's bounding box, for many link tests (the heatmap): a link
+ *  whose own box misses a blocker's box cannot cross it, so the exact test runs only when they
+ *  overlap. Same answers as lineOfSight (the boxes are closed, so touching still runs the test). */
+export interface PreparedLayout {
+  walls: Array<{ w: Wall; box: Box }>;
+  obstacles: Array<{ o: Obstacle; box: Box }>;
+}
+
+const boxOf = (pts: readonly XY[]): Box => {
+  let x0 = Infinity, y0 = Infinity, x1 = -Infinity, y1 = -Infinity;
+  for (const p of pts) {
+    x0 = Math.min(x0, p.x); x1 = Math.max(x1, p.x);
+    y0 = Math.min(y0, p.y); y1 = Math.max(y1, p.y);
+  }
+  return { x0, y0, x1, y1 };
+};
+
+export function prepareLayout(layout: Layout): PreparedLayout {
+  return {
+    walls: layout.walls.map((w) => ({ w, box: boxOf([w.a, w.b]) })),
+    obstacles: layout.obstacles.map((o) => ({ o, box: boxOf(o.footprint) })),
+  };
+}
+
+export function lineOfSightPrepared(p: Vec3, q: Vec3, l: PreparedLayout): boolean {
+  const x0 = Math.min(p.x, q.x), x1 = Math.max(p.x, q.x), y0 = Math.min(p.y, q.y), y1 = Math.max(p.y, q.y);
+  const apart = (b: Box) => x1 < b.x0 || x0 > b.x1 || y1 < b.y0 || y0 > b.y1;
+  for (const { w, box } of l.walls) if (!apart(box) && crossesWall(p, q, w)) return false;
+  for (const { o, box } of l.obstacles) if (!apart(box) && crossesObstacle(p, q, o)) return false;
+  return true;
+}
+
+/** The anchors in line of sight of p (`layout` may be prepared once for many calls). */
+export function visibleAnchors(p: Vec3, anchors: readonly Vec3[], layout: Layout | PreparedLayout): Vec3[] {
   if (layout.walls.length === 0 && layout.obstacles.length === 0) return anchors.slice();
-  return anchors.filter((a) => lineOfSight(p, a, layout));
+  const l = isPrepared(layout) ? layout : prepareLayout(layout);
+  return anchors.filter((a) => lineOfSightPrepared(p, a, l));
+}
+
+function isPrepared(l: Layout | PreparedLayout): l is PreparedLayout {
+  const first = l.walls[0] ?? l.obstacles[0];
+  return first !== undefined && 'box' in first;
 }
