@@ -12,6 +12,8 @@
 
 namespace uwb {
 
+namespace api = ::uwb::v1::api;
+
 // site.walls / site.obstacles -> the store's types, defaults filled in and validated
 // (ValidateSiteLayout): kInvalidArgument naming the field, e.g. "site.walls[2].from: required",
 // "site.obstacles[0]: footprint needs 3..16 vertices, got 2". *walls / *obstacles are written only on success.

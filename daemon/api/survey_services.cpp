@@ -209,10 +209,6 @@ grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::U
                                           api::Site* out) {
   UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, nullptr));
   if (!req->has_site()) return InvalidField("site", "required");
-  SiteFields f;
-  UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
-  const int64_t id = req->id();
-  const BoundsUpdate bounds = req->site().has_bounds() ? BoundsUpdate::kReplace : BoundsUpdate::kKeep;
   // Repeated fields have no presence: walls/obstacles sent without their replace flag would be
   // silently ignored, so they are refused.
   if (!req->replace_walls() && req->site().walls_size() > 0) {
@@ -222,6 +218,10 @@ grpc::Status SitesServiceImpl::UpdateSite(grpc::ServerContext* ctx, const api::U
     return InvalidField("site.obstacles",
                         "given without replace_obstacles=true (UpdateSite keeps the stored obstacles unless asked)");
   }
+  SiteFields f;
+  UWB_API_RETURN_IF_ERROR(SiteFieldsOf(req->site(), &f));
+  const int64_t id = req->id();
+  const BoundsUpdate bounds = req->site().has_bounds() ? BoundsUpdate::kReplace : BoundsUpdate::kKeep;
   const LayoutUpdate layout{req->replace_walls(), req->replace_obstacles()};
   std::optional<Result<SiteRecord>> r;
   int64_t revision = 0;

@@ -204,6 +204,7 @@ TEST(GrpcApi, SiteWallsAndObstaclesCreateGetUpdate) {
   bad.set_id(created.id());
   bad.set_replace_walls(true);
   *bad.mutable_site() = created;
+  bad.mutable_site()->clear_obstacles();  // (given without replace_obstacles they would be refused first)
   bad.mutable_site()->mutable_walls(0)->mutable_height_m()->set_value(-1);
   api::Site out;
   grpc::Status st = update(bad, &out);
