@@ -2,6 +2,7 @@
 // ratio over the last 600 updates (uPlot, from PositionUpdate.measurements), update rate, and losses
 // (the stream's dropped_before total, gaps in this tag's updates, reconnects). Redrawn at most 4 times
 // a second while shown.
+import { rateText } from '../api/rates';
 import uPlot from 'uplot';
 import type { App, View } from '../app';
 import type { Route } from '../router';
@@ -19,6 +20,7 @@ export class DiagnosticsView implements View {
   readonly el: HTMLElement;
   private readonly select: HTMLSelectElement;
   private readonly rate: HTMLElement;
+  private readonly serverRate: HTMLElement;
   private readonly losses: HTMLElement;
   private readonly summary: HTMLElement;
   private readonly residualBox: HTMLElement;
@@ -37,6 +39,7 @@ export class DiagnosticsView implements View {
       if (this.select.value) location.hash = `#/diagnostics/${encodeURIComponent(this.select.value)}`;
     });
     this.rate = h('span', { testid: 'diag-update-rate' }, '—');
+    this.serverRate = h('span', { testid: 'diag-server-rate' }, '—');
     this.losses = h('span', { testid: 'diag-losses' }, '—');
     this.summary = h('p', { class: 'muted' });
     this.residualBox = h('div', { testid: 'diag-residuals-chart', class: 'chart', role: 'img', 'aria-label': 'Range residual per anchor over time' });
@@ -46,6 +49,7 @@ export class DiagnosticsView implements View {
       h('div', { class: 'toolbar' }, h('label', { for: 'diag-tag-select' }, 'Tag'), this.select),
       h('dl', { class: 'stats' },
         h('dt', {}, 'Update rate'), h('dd', {}, this.rate),
+        h('dt', {}, 'Server: achieved / asked'), h('dd', {}, this.serverRate),
         h('dt', {}, 'Losses'), h('dd', {}, this.losses)),
       this.summary,
       h('h2', {}, 'Range residual (innovation) per anchor, m'), this.residualBox,
@@ -136,9 +140,15 @@ export class DiagnosticsView implements View {
       (s.stats.lastMalformed ? ` (last: ${s.stats.lastMalformed})` : '');
     if (!this.tagId) {
       this.rate.textContent = '—';
+      this.serverRate.textContent = '—';
       this.summary.textContent = 'Choose a tag.';
       return;
     }
+    if (t) {
+      const r = rateText(t.latest.asked_rate_hz, t.latest.achieved_rate_hz);
+      this.serverRate.textContent = r.text;
+      this.serverRate.title = r.title;
+    } else this.serverRate.textContent = '—';
     if (!t) {
       this.summary.textContent = `No updates for ${deviceHex(this.tagId)} since this page opened.`;
       return;
