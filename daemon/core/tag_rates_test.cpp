@@ -13,7 +13,7 @@ constexpr int64_t kTick = 200 * kMs;  // GatewayCore's slow tick
 
 // Drives `rates` from *t_ns for `ms` milliseconds: one estimate of `tag` every `period_ms`
 // (period_ms 0 = none), a Tick every 200 ms, both on the same millisecond clock.
-void Run(TagRates* rates, uint64_t tag, int64_t* t_ns, int ms, int period_ms) {
+void Drive(TagRates* rates, uint64_t tag, int64_t* t_ns, int ms, int period_ms) {
   for (int i = 0; i < ms; ++i) {
     *t_ns += kMs;
     const int64_t ms_now = *t_ns / kMs;
@@ -26,7 +26,7 @@ TEST(TagRates, SteadyTenHzReadsTenHz) {
   TagRates r;
   int64_t t = 0;
   r.Tick(t);
-  Run(&r, 7, &t, 8000, 100);
+  Drive(&r, 7, &t, 8000, 100);
   EXPECT_DOUBLE_EQ(r.achieved_hz(7), 10.0);
   EXPECT_EQ(r.asked_hz(7), 0.0) << "none asked";
   EXPECT_EQ(r.achieved_hz(8), 0.0) << "unknown tag";
@@ -37,8 +37,8 @@ TEST(TagRates, ANewTagReadsItsRateAtOnce) {
   TagRates r;
   int64_t t = 0;
   r.Tick(t);
-  Run(&r, 1, &t, 3000, 0);  // some ticks with no tag
-  Run(&r, 1, &t, 1000, 50);  // 20 Hz for 1 s
+  Drive(&r, 1, &t, 3000, 0);  // some ticks with no tag
+  Drive(&r, 1, &t, 1000, 50);  // 20 Hz for 1 s
   EXPECT_DOUBLE_EQ(r.achieved_hz(1), 20.0);
 }
 
@@ -47,13 +47,13 @@ TEST(TagRates, ARateChangeIsSeenWithinTheWindow) {
   TagRates r;
   int64_t t = 0;
   r.Tick(t);
-  Run(&r, 1, &t, 6000, 100);
+  Drive(&r, 1, &t, 6000, 100);
   ASSERT_DOUBLE_EQ(r.achieved_hz(1), 10.0);
-  Run(&r, 1, &t, 2000, 500);
+  Drive(&r, 1, &t, 2000, 500);
   // 2 s at 2 Hz + ~3 s at 10 Hz in the window: between the two.
   EXPECT_GT(r.achieved_hz(1), 2.5);
   EXPECT_LT(r.achieved_hz(1), 10.0);
-  Run(&r, 1, &t, 3200, 500);
+  Drive(&r, 1, &t, 3200, 500);
   EXPECT_NEAR(r.achieved_hz(1), 2.0, 0.1);
 }
 
@@ -62,11 +62,11 @@ TEST(TagRates, TheWindowIsFiveSeconds) {
   TagRates r;
   int64_t t = 0;
   r.Tick(t);
-  Run(&r, 1, &t, 10000, 100);  // 100 estimates
+  Drive(&r, 1, &t, 10000, 100);  // 100 estimates
   const double hz = r.achieved_hz(1);
   EXPECT_DOUBLE_EQ(hz, 10.0);
   // Estimates of the last 4.8..5 s only: count them by stopping and watching the rate fall.
-  Run(&r, 1, &t, 2000, 0);
+  Drive(&r, 1, &t, 2000, 0);
   // 3 s of the window still hold estimates (30 of them) over a 4.8..5 s span.
   EXPECT_NEAR(r.achieved_hz(1), 30.0 / 5.0, 0.3);
 }
@@ -75,10 +75,10 @@ TEST(TagRates, AStoppedTagFallsToZeroAndIsDropped) {
   TagRates r;
   int64_t t = 0;
   r.Tick(t);
-  Run(&r, 3, &t, 2000, 100);
+  Drive(&r, 3, &t, 2000, 100);
   EXPECT_GT(r.achieved_hz(3), 0.0);
   EXPECT_EQ(r.size(), 1u);
-  Run(&r, 3, &t, 5400, 0);
+  Drive(&r, 3, &t, 5400, 0);
   EXPECT_EQ(r.achieved_hz(3), 0.0);
   EXPECT_EQ(r.size(), 0u) << "no asked rate, nothing in the window: no state kept";
 }
@@ -93,7 +93,7 @@ TEST(TagRates, AskedRateIsKeptValidatedAndForgotten) {
   EXPECT_EQ(r.asked_hz(5), 10.0) << "a refused value keeps the old one";
   int64_t t = 0;
   r.Tick(t);
-  Run(&r, 5, &t, 6000, 0);
+  Drive(&r, 5, &t, 6000, 0);
   EXPECT_EQ(r.asked_hz(5), 10.0) << "an asked rate survives a tag with no estimates";
   EXPECT_EQ(r.achieved_hz(5), 0.0);
   EXPECT_TRUE(r.SetAsked(5, 1.0));

@@ -89,7 +89,7 @@ TEST(TagTracking, UpdatesCarryTheAskedAndTheAchievedRate) {
 
   // The scheduler lowers the rate: the next update says so; the achieved rate follows the reports.
   f.tracking.SetAskedRate(0xA1, 2.0);
-  f.Run(0xA1, 5200, 500);
+  f.Run(0xA1, 6000, 500);  // the published rate is as of the tick before the last report: 5 s of 2 Hz
   const PositionUpdate v = f.Last();
   EXPECT_EQ(v.asked_rate_hz, 2.0);
   EXPECT_NEAR(v.achieved_rate_hz, 2.0, 0.1);

@@ -432,8 +432,8 @@ TEST_F(RestApiTest, SiteWallsAndObstaclesAreStoredValidatedAndKeptUnlessReplaced
   EXPECT_EQ(one.json["obstacles"], c.json["obstacles"]);
   Reply cleared = site_->Admin(V::patch, patch, R"({"name":"walled 2","scale_px_per_m":50})");
   ASSERT_EQ(cleared.status, 200u) << cleared.body;
-  EXPECT_FALSE(cleared.json.contains("walls")) << cleared.body;
-  EXPECT_FALSE(cleared.json.contains("obstacles")) << cleared.body;
+  EXPECT_EQ(cleared.json["walls"], nlohmann::json::array()) << cleared.body;
+  EXPECT_EQ(cleared.json["obstacles"], nlohmann::json::array()) << cleared.body;
   EXPECT_EQ(site_->Admin(V::delete_, "/v1/sites/" + id).status, 200u);
 }
 
