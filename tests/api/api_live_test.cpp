@@ -116,6 +116,46 @@ TEST(LiveStreams, WebSocketCarriesBoardUpdatesAndSurvivesAClientThatLeaves) {
   EXPECT_EQ(site.Stop(), 0) << site.process().output();
 }
 
+// Issue 12: every streamed update carries the tag's asked and achieved rate; the achieved rate (the
+// gateway's count of valid server estimates over its last 5 s) agrees with what the client itself
+// counts over 6 s of the stream.
+TEST(LiveStreams, UpdatesCarryTheAchievedRateTheClientSees) {
+  LiveSite live;
+  live.Start();
+  UwbdSite& site = live.site();
+  unsigned status = 0;
+  WsClient ws(site.http_port(), "/v1/positions:watch", site.admin_token(), &status);
+  ASSERT_TRUE(ws.ok());
+  ASSERT_FALSE(ws.Read(kFirstUpdate).empty()) << ws.closed_reason() << "\n" << site.process().output();
+  // Past the first window (the gateway's rate is exact from the tag's first estimate on anyway).
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto run = std::chrono::seconds(6);
+  int valid = 0;
+  Json last;
+  while (std::chrono::steady_clock::now() - t0 < run) {
+    const std::string f = ws.Read(std::chrono::seconds(5));
+    ASSERT_FALSE(f.empty()) << ws.closed_reason();
+    const Json j = Json::parse(f, nullptr, false);
+    ASSERT_TRUE(j.is_object()) << f;
+    ASSERT_TRUE(j.contains("achieved_rate_hz") && j.contains("asked_rate_hz")) << f;
+    EXPECT_GE(j["asked_rate_hz"].get<double>(), 0.0) << f;
+    if (j.contains("server") && j["server"].value("valid", false)) {
+      ++valid;
+      last = j;
+    }
+  }
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double client_hz = valid / seconds;
+  ASSERT_TRUE(last.is_object());
+  const double achieved = last["achieved_rate_hz"].get<double>();
+  std::printf("client counted %.2f Hz of valid server estimates over %.1f s; the gateway says %.2f Hz\n", client_hz,
+              seconds, achieved);
+  EXPECT_GT(client_hz, 1.0);
+  EXPECT_NEAR(achieved, client_hz, 0.2 * client_hz + 0.5);
+  ws.Close();
+  EXPECT_EQ(site.Stop(), 0) << site.process().output();
+}
+
 // Issue 9 item 6: with updates flowing, WebSocket sessions stayed registered after their client had
 // closed (with or without a close frame): 400 open/close cycles left 538 hub subscribers, 559 fds
 // and 271 MB RSS. Here: 1 000 cycles over every close path, then subscribers, fds and threads are
