@@ -4,10 +4,12 @@
 // to the HistoryBatcher. Cross-check state changes are logged and counted.
 // Rates (issue 12, daemon/core/tag_rates.h): each tag's asked rate (SetAskedRate, from the
 // scheduler) and achieved rate (valid server estimates per second over the last 5 s, measured at
-// Tick) travel with every update it publishes (PositionUpdate::asked_rate_hz / achieved_rate_hz).
+// Tick, from Now::mono_ns) travel with every update it publishes (PositionUpdate::asked_rate_hz /
+// achieved_rate_hz), as of the last Tick (at most one slow tick, 200 ms, old).
 // Time: rx_ns is the datagram's kernel receive time (wall clock); Tick takes the core's Now.
 // The latency histogram (uwbd_estimator_latency_seconds) measures CPU time with steady_clock: it is
-// a metric, not state. Thread-safety: none; the core thread only. Memory: buffers reused per report.
+// a metric, not state. Thread-safety: none; the core thread only. Memory: buffers reused per report;
+// TagRates holds one entry per tag with an asked rate or estimates in the last 5 s.
 #pragma once
 
 #include <atomic>
