@@ -108,12 +108,12 @@ export class MapView implements View {
         .finally(() => (upload.value = ''));
     });
     this.calibrateBtn.addEventListener('click', () => {
-      if (!this.calib || this.calib.active) return;
+      if (!this.calib || this.drawing()) return;
       this.calib.start().then((site) => site && this.app.setSite(site)).catch(toastError);
     });
     fit.addEventListener('click', () => this.fit());
     drawBounds.addEventListener('click', () => {
-      if (!this.boundsDraw || this.boundsDraw.active) return;
+      if (!this.boundsDraw || this.drawing()) return;
       void this.boundsDraw.start().then((floor) => floor && this.changeBounds((b) => ({ floor, z: b.z }), 'Site bounds saved'));
     });
     heightBtn.addEventListener('click', () => {
@@ -121,14 +121,19 @@ export class MapView implements View {
     });
     clearBounds.addEventListener('click', () => void this.changeBounds(() => ({ floor: [] }), 'Site bounds cleared'));
     drawWallBtn.addEventListener('click', () => {
-      if (!this.layoutDraw || this.layoutDraw.active) return;
+      if (!this.layoutDraw || this.drawing()) return;
       void drawWall(this.layoutDraw).then((w) => w && this.changeLayout((l) => ({ walls: [...l.walls, w] }), 'Wall added'));
     });
     drawObstacleBtn.addEventListener('click', () => {
-      if (!this.layoutDraw || this.layoutDraw.active) return;
+      if (!this.layoutDraw || this.drawing()) return;
       const name = `obstacle ${layoutOf(this.app.store.site).obstacles.length + 1}`;
       void drawObstacle(this.layoutDraw, name).then((o) => o && this.changeLayout((l) => ({ obstacles: [...l.obstacles, o] }), 'Obstacle added'));
     });
+  }
+
+  /** A drawing flow (bounds, wall, obstacle) or the calibration has the map's clicks. */
+  private drawing(): boolean {
+    return !!(this.boundsDraw?.active || this.layoutDraw?.active || this.calib?.active);
   }
 
   /** Saves `change(current layout)` (the lists it returns) as the site's; the map shows the stored result. */
