@@ -54,3 +54,11 @@ endif()
 add_executable(scheduling_bench scheduling_bench.cpp)
 target_link_libraries(scheduling_bench PRIVATE uwb_scheduling)
 uwb_warnings(scheduling_bench)
+# site_scheduling_bench: per-tag scheduling (issue 12) on simulated sites, the firmware and the gateway
+# core in lockstep on simulated time (tests/support/gateway_cosim.h). See bench/README.md.
+if(TARGET uwb_gateway_cosim)
+  add_executable(site_scheduling_bench site_scheduling_bench.cpp)
+  target_link_libraries(site_scheduling_bench PRIVATE uwb_gateway_cosim CLI11::CLI11)
+  target_compile_definitions(site_scheduling_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+  uwb_warnings(site_scheduling_bench)
+endif()

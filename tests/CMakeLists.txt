@@ -1,4 +1,5 @@
 # tests: filled in by its issue.
+add_subdirectory(support)
 add_subdirectory(replay)
 add_subdirectory(plan)
 add_subdirectory(protocol)

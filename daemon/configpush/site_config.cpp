@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
+#include <cmath>
+
 namespace uwb {
 namespace {
 
@@ -38,6 +41,13 @@ std::string SiteSettingsToJson(const SiteSettings& s) {
               {"prf_mhz", s.phy.prf_64 ? 64 : 16},
               {"data_rate", s.phy.data_rate_6m8 ? "6m8" : "850k"},
               {"preamble_code", s.phy.preamble_code}};
+  j["scheduling"] = {{"per_tag", s.scheduling.per_tag},
+                     {"max_anchors", s.scheduling.max_anchors},
+                     {"still_hz", s.scheduling.still_hz},
+                     {"floor_hz", s.scheduling.floor_hz},
+                     {"capture", s.scheduling.capture},
+                     {"motion_margin_m", s.scheduling.motion_margin_m},
+                     {"path_loss_exponent", s.scheduling.path_loss_exponent}};
   j["filter"] = {{"mode", s.filter.mode == FilterMode::kFixedHeight ? "fixed_height" : "3d"},
                  {"fixed_height_m", s.filter.fixed_height_m},
                  {"accel_noise_mps2", s.filter.accel_noise_mps2},
@@ -93,6 +103,28 @@ Status SiteSettingsFromJson(const std::string& json, SiteSettings* out) {
       num("nlos_inflate_db", &s.filter.nlos_inflate_db);
       num("nlos_reject_db", &s.filter.nlos_reject_db);
     }
+    if (j.contains("scheduling")) {
+      const auto& g = j["scheduling"];
+      if (!g.is_object()) return Status(StatusCode::kInvalidArgument, "scheduling: not a JSON object");
+      SchedulingSettings& c = s.scheduling;
+      if (g.contains("per_tag")) c.per_tag = g["per_tag"].get<bool>();
+      if (g.contains("max_anchors")) c.max_anchors = g["max_anchors"].get<uint32_t>();
+      if (g.contains("still_hz")) c.still_hz = g["still_hz"].get<double>();
+      if (g.contains("floor_hz")) c.floor_hz = g["floor_hz"].get<double>();
+      if (g.contains("capture")) c.capture = g["capture"].get<bool>();
+      if (g.contains("motion_margin_m")) c.motion_margin_m = g["motion_margin_m"].get<double>();
+      if (g.contains("path_loss_exponent")) c.path_loss_exponent = g["path_loss_exponent"].get<double>();
+      if (c.max_anchors < 3 || c.max_anchors > 8)
+        return Status(StatusCode::kInvalidArgument, "scheduling.max_anchors: must be 3..8, got " + std::to_string(c.max_anchors));
+      if (!(c.still_hz >= 0.1 && c.still_hz <= s.rate_hz))
+        return Status(StatusCode::kInvalidArgument, "scheduling.still_hz: must be in [0.1, rate_hz]");
+      if (!(c.floor_hz >= 0.1 && c.floor_hz <= c.still_hz))
+        return Status(StatusCode::kInvalidArgument, "scheduling.floor_hz: must be in [0.1, still_hz]");
+      if (!(c.motion_margin_m >= 0 && c.motion_margin_m <= 50))
+        return Status(StatusCode::kInvalidArgument, "scheduling.motion_margin_m: must be in [0, 50]");
+      if (!(c.path_loss_exponent >= 1.0 && c.path_loss_exponent <= 4.0))
+        return Status(StatusCode::kInvalidArgument, "scheduling.path_loss_exponent: must be in [1, 4]");
+    }
   } catch (const nlohmann::json::exception& e) {
     return Status(StatusCode::kInvalidArgument, std::string("site settings: ") + e.what());
   }
@@ -105,7 +137,7 @@ Status SiteSettingsFromJson(const std::string& json, SiteSettings* out) {
 }
 
 v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnchor> anchors, uint32_t tag_count,
-                               const SiteBounds& bounds, TdmaPlan* plan_out) {
+                               const SiteBounds& bounds, TdmaPlan* plan_out, SchedulerFrame* frame_out) {
   v1::ConfigPush push;
   const size_t n = std::min(anchors.size(), kMaxPushAnchors);
   for (size_t i = 0; i < n; ++i) {
@@ -133,6 +165,32 @@ v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnch
   sch->set_slot_count(plan.slot_count);
   sch->set_slot_length_us(plan.slot_length_us);
   sch->set_report_rate_hz(s.report_rate_hz);
+  if (s.scheduling.per_tag) {
+    // Slots for one exchange with a tag's set; the discovery slot for one with the table (<= 12).
+    TdmaInput one = in;
+    one.tag_count = 1;
+    one.anchor_count = s.scheduling.max_anchors;
+    const uint32_t slot = PlanTdma(one).slot_length_us;
+    one.anchor_count = std::clamp<uint32_t>(static_cast<uint32_t>(n), 1, 12);
+    const uint32_t discovery = PlanTdma(one).slot_length_us;
+    SchedulerFrame f;
+    f.method = ProtoMethod(s.method);
+    f.superframe_period_us = static_cast<uint32_t>(std::lround(1e6 / s.rate_hz));
+    f.slot_length_us = slot;
+    f.slot_count = std::max<uint32_t>(1, f.superframe_period_us / slot);
+    f.reserved_slots = std::min(f.slot_count, (discovery + slot - 1) / slot);
+    f.report_rate_hz = s.report_rate_hz;
+    f.max_anchors = s.scheduling.max_anchors;
+    f.moving_hz = s.rate_hz;
+    f.still_hz = s.scheduling.still_hz;
+    f.floor_hz = s.scheduling.floor_hz;
+    f.motion_margin_m = s.scheduling.motion_margin_m;
+    sch->set_superframe_period_us(f.superframe_period_us);
+    sch->set_slot_length_us(f.reserved_slots * slot);
+    sch->set_slot_count(std::max<uint32_t>(1, f.superframe_period_us / (f.reserved_slots * slot)));
+    sch->set_frame_divider(std::clamp<uint32_t>(tag_count, 1, 100));
+    if (frame_out != nullptr) *frame_out = f;
+  }
   v1::PhySettings* phy = push.mutable_phy();
   phy->set_channel(s.phy.channel);
   phy->set_preamble_length(s.phy.preamble_length);
@@ -177,7 +235,13 @@ v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnch
 v1::ConfigPush ForDevice(const v1::ConfigPush& site, uint32_t revision, uint32_t slot_index) {
   v1::ConfigPush p = site;
   p.set_revision(revision);
-  p.mutable_schedule()->set_slot_index(slot_index < p.schedule().slot_count() ? slot_index : 0);
+  v1::RangingSchedule* sch = p.mutable_schedule();
+  if (sch->frame_divider() > 0) {  // discovery layout (per-tag scheduling)
+    sch->set_slot_index(0);
+    sch->set_frame_offset(slot_index % sch->frame_divider());
+    return p;
+  }
+  sch->set_slot_index(slot_index < sch->slot_count() ? slot_index : 0);
   return p;
 }
 

@@ -8,6 +8,7 @@
 #include "core/geometry/anchor_limits.h"
 #include "daemon/configpush/board_acceptance.h"
 #include "daemon/metrics/metrics_registry.h"
+#include "daemon/store/site_layout.h"
 
 namespace uwb {
 namespace {
@@ -32,7 +33,29 @@ Result<SurveySnapshot> LoadSurvey(Store& store) {
   return out;
 }
 
-SiteBounds BoundsOfSurvey(const std::vector<AnchorRecord>& anchors, const std::vector<SiteRecord>& sites) {
+namespace {
+
+bool SameLayout(const std::vector<SiteWall>& a, const std::vector<SiteWall>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].from != b[i].from || a[i].to != b[i].to || a[i].height_m != b[i].height_m ||
+        a[i].attenuation_db != b[i].attenuation_db)
+      return false;
+  }
+  return true;
+}
+
+bool SameLayout(const std::vector<SiteObstacle>& a, const std::vector<SiteObstacle>& b) {
+  if (a.size() != b.size()) return false;
+  for (size_t i = 0; i < a.size(); ++i) {
+    if (a[i].footprint != b[i].footprint || a[i].z_min_m != b[i].z_min_m || a[i].z_max_m != b[i].z_max_m ||
+        a[i].attenuation_db != b[i].attenuation_db)
+      return false;
+  }
+  return true;
+}
+
+const SiteRecord* SiteOfSurvey(const std::vector<AnchorRecord>& anchors, const std::vector<SiteRecord>& sites) {
   std::map<int64_t, size_t> count;  // site id -> anchors
   for (const AnchorRecord& a : anchors) {
     if (a.fields.site_id) ++count[*a.fields.site_id];
@@ -46,9 +69,16 @@ SiteBounds BoundsOfSurvey(const std::vector<AnchorRecord>& anchors, const std::v
     }
   }
   for (const SiteRecord& s : sites) {
-    if (best_count > 0 && s.id == best) return s.fields.bounds;
+    if (best_count > 0 && s.id == best) return &s;
   }
-  return SiteBounds{};
+  return nullptr;
+}
+
+}  // namespace
+
+SiteBounds BoundsOfSurvey(const std::vector<AnchorRecord>& anchors, const std::vector<SiteRecord>& sites) {
+  const SiteRecord* site = SiteOfSurvey(anchors, sites);
+  return site != nullptr ? site->fields.bounds : SiteBounds{};
 }
 
 Status ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
@@ -78,8 +108,14 @@ Status ApplyAnchorEdit(Store& store, const AnchorEdit& e) {
 }
 
 ConfigPublisher::ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registry, TagTracking& tracking,
-                                 StoreExecutor& store, const Clock& clock, MetricsRegistry& m)
-    : backoff_(backoff), registry_(registry), tracking_(tracking), store_(store), clock_(clock) {
+                                 TagScheduler& scheduler, StoreExecutor& store, const Clock& clock,
+                                 MetricsRegistry& m)
+    : backoff_(backoff),
+      registry_(registry),
+      tracking_(tracking),
+      scheduler_(scheduler),
+      store_(store),
+      clock_(clock) {
   pushes_sent_ = &m.AddCounter("uwbd_config_pushes_sent_total", "ConfigPush datagrams sent (retransmissions too).");
   acks_ = &m.AddCounter("uwbd_config_acks_total", "ConfigAcks received.");
   refused_ = &m.AddCounter("uwbd_config_refused_total", "ConfigAcks refusing a revision (invalid, unsupported, stale).");
@@ -190,6 +226,15 @@ const GatewayDevice* ConfigPublisher::AnchorBoard(const AnchorRecord& a) const {
 void ConfigPublisher::ApplySurvey(SurveySnapshot&& survey) {
   anchors_ = std::move(survey.anchors);
   bounds_ = BoundsOfSurvey(anchors_, survey.sites);
+  const SiteRecord* site = SiteOfSurvey(anchors_, survey.sites);
+  std::vector<SiteWall> walls = site != nullptr ? site->fields.walls : std::vector<SiteWall>{};
+  std::vector<SiteObstacle> obstacles = site != nullptr ? site->fields.obstacles : std::vector<SiteObstacle>{};
+  const bool layout_changed = !SameLayout(walls, walls_) || !SameLayout(obstacles, obstacles_);
+  walls_ = std::move(walls);
+  obstacles_ = std::move(obstacles);
+  // Walls and obstacles do not travel to the boards (no revision of their own), but the scheduler
+  // plans with them: it is configured again for the current revision.
+  if (layout_changed && revision_ != 0) ConfigureScheduler(clock_.now());
   // The server estimator uses the bounds the boards get. Ignored: BoundsOfSurvey returns only
   // bounds the store validated (an invalid stored value reads as none).
   tracking_.SetBounds(bounds_).IgnoreError();
@@ -216,7 +261,7 @@ bool ConfigPublisher::BuildConfig(const SiteSettings& site, Candidate* out) cons
                                    a.fields.antenna_delay_ticks, 0});
   }
   const uint32_t tags = registry_.approved_tags();
-  out->config = BuildSiteConfig(site, anchors, tags, bounds_, &out->plan);
+  out->config = BuildSiteConfig(site, anchors, tags, bounds_, &out->plan, &out->frame);
   out->bytes = out->config.SerializeAsString();
   if (revision_ != 0 && out->bytes == site_config_bytes_) return false;
   out->anchors = anchors.size();
@@ -232,7 +277,9 @@ void ConfigPublisher::AdoptRevision(int64_t revision, Candidate&& c, const Now& 
   revision_ = revision;
   site_config_ = std::move(c.config);
   site_config_bytes_ = std::move(c.bytes);
+  frame_ = c.frame;
   revision_metric_->Set(double(revision_));
+  ConfigureScheduler(now);
   spdlog::info("config revision {}: {} anchors, {} tags, slot {} us, superframe {} us", revision_, c.anchors, c.tags,
                c.plan.slot_length_us, c.plan.superframe_period_us);
   EnsurePushes(now);
@@ -249,6 +296,21 @@ void ConfigPublisher::RebuildConfig(Done done) {
         AdoptRevision(*rev, std::move(*c), clock_.now());
         done(ControlReply{});
       });
+}
+
+void ConfigPublisher::ConfigureScheduler(const Now& now) {
+  if (!site_.scheduling.per_tag) {
+    scheduler_.Disable();
+    return;
+  }
+  RfModel model;
+  model.capture = site_.scheduling.capture;
+  model.path_loss_exponent = site_.scheduling.path_loss_exponent;
+  // A tag ranges only with anchors of its ConfigPush table (docs/protocol.md "Per-tag schedule"):
+  // at most kMaxPushAnchors of the survey.
+  std::vector<v1::AnchorConfig> anchors(site_config_.anchors().begin(), site_config_.anchors().end());
+  scheduler_.Configure(static_cast<uint32_t>(revision_), std::move(anchors), SiteRfOf(walls_, obstacles_, model),
+                       frame_, site_.filter.mode == FilterMode::kFixedHeight, now);
 }
 
 // ---- pushes ----
@@ -317,6 +379,7 @@ void ConfigPublisher::OnConfigAck(GatewayDevice& dev, const v1::ConfigAck& ack) 
   acks_->Increment();
   if (ack.result() == v1::CONFIG_RESULT_APPLIED) {
     if (rev == st.pushing_revision) st.backoff.Stop();
+    if (dev.record.role == DeviceRole::kTag) scheduler_.OnConfigApplied(id, static_cast<uint32_t>(rev), clock_.now());
     if (dev.record.acked_revision.value_or(0) >= rev) return;  // repeated ack
     StoreThen(store_, [id, rev](Store& s) { return s.SetAckedRevision(id, rev, ConfigOutcome::kAccepted); },
               [this, id, rev](Result<DeviceRecord> r) {
@@ -355,6 +418,7 @@ void ConfigPublisher::OnConfigAck(GatewayDevice& dev, const v1::ConfigAck& ack) 
 void ConfigPublisher::OnHeartbeat(GatewayDevice& dev, const v1::Heartbeat& hb, const Now& now) {
   PushState& st = StateOf(dev.record.device_id);
   st.reported_revision = hb.config_revision();
+  if (dev.record.role == DeviceRole::kTag) scheduler_.OnConfigApplied(dev.record.device_id, hb.config_revision(), now);
   // A board that rebooted into an older stored config, or lost the push: push again.
   if (revision_ != 0 && hb.config_revision() < revision_ && st.refused_revision != revision_ &&
       !(st.pushing_revision == revision_ && st.backoff.active())) {

@@ -14,8 +14,12 @@
 // most surveyed anchors belong to (BoundsOfSurvey); a change of them is a survey change (sites are
 // created, updated and deleted through ChangeSurvey) and makes a new revision.
 //
+// Per-tag scheduling (SiteSettings::scheduling.per_tag): every adopted revision (re)configures the
+// TagScheduler (the push's anchors, frame, site RF model: the walls and obstacles of the survey's
+// site and the scheduling settings' path loss), as does a change of those walls and obstacles; a
+// tag's ConfigAck / Heartbeat tells it which revision the tag runs.
 // Calls: DeviceRegistry (devices, records, SendDownlink), TagTracking (anchor table, filter
-// settings), StoreExecutor. Time: explicit Now on events, the Clock only in store completions.
+// settings), TagScheduler, StoreExecutor. Time: explicit Now on events, the Clock only in store completions.
 // Thread-safety: none; the core thread only.
 #pragma once
 
@@ -32,6 +36,7 @@
 #include "daemon/core/clock.h"
 #include "daemon/core/device_registry.h"
 #include "daemon/core/store_executor.h"
+#include "daemon/core/tag_scheduler.h"
 #include "daemon/core/tag_tracking.h"
 
 namespace uwb {
@@ -53,8 +58,8 @@ class ConfigPublisher {
   // A survey change run on the store (add, update, delete, import); its output stays with the caller.
   using SurveyChange = std::function<Status(Store&)>;
 
-  ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registry, TagTracking& tracking, StoreExecutor& store,
-                  const Clock& clock, MetricsRegistry& metrics);
+  ConfigPublisher(BackoffOptions backoff, DeviceRegistry& registry, TagTracking& tracking, TagScheduler& scheduler,
+                  StoreExecutor& store, const Clock& clock, MetricsRegistry& metrics);
 
   // Start-up, before any thread runs (after DeviceRegistry::Load): site settings, survey and latest
   // revision from `store`; a new revision there if the site config changed since.
@@ -98,6 +103,7 @@ class ConfigPublisher {
     std::string bytes;
     std::string summary;
     TdmaPlan plan;
+    SchedulerFrame frame;
     size_t anchors = 0;
     uint32_t tags = 0;
   };
@@ -110,10 +116,12 @@ class ConfigPublisher {
   void RebuildConfig(Done done);
   void SendPush(GatewayDevice& dev, const PushState& st);
   void EnsurePushes(const Now& now);
+  void ConfigureScheduler(const Now& now);
 
   BackoffOptions backoff_;
   DeviceRegistry& registry_;
   TagTracking& tracking_;
+  TagScheduler& scheduler_;
   StoreExecutor& store_;
   const Clock& clock_;
 
@@ -121,6 +129,9 @@ class ConfigPublisher {
   std::vector<AnchorRecord> anchors_;  // survey, by id
   SiteBounds bounds_;                  // BoundsOfSurvey of the survey and the sites
   v1::ConfigPush site_config_;
+  SchedulerFrame frame_;
+  std::vector<SiteWall> walls_;          // the survey's site's radio layout (the scheduler's SiteRf)
+  std::vector<SiteObstacle> obstacles_;
   std::string site_config_bytes_;
   int64_t revision_ = 0;
   std::unordered_map<uint64_t, PushState> push_;

@@ -17,7 +17,16 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
       tracking_(metrics, hub, history_),
       registry_(options.registry, gateway_key, transport, store, history_, drops_, hello_limiter_, clock,
                 metrics, *this),
-      publisher_(options.backoff, registry_, tracking_, store, clock, metrics),
+      scheduler_(options.scheduler,
+                 [this](uint64_t tag, const v1::TagSchedule& schedule) {
+                   GatewayDevice* dev = registry_.Find(tag);
+                   if (dev == nullptr) return;
+                   schedule_downlink_.Clear();
+                   *schedule_downlink_.add_items()->mutable_tag_schedule() = schedule;
+                   registry_.SendDownlink(*dev, schedule_downlink_);
+                 },
+                 [this](uint64_t tag, double asked_hz) { tracking_.SetAskedRate(tag, asked_hz); }),
+      publisher_(options.backoff, registry_, tracking_, scheduler_, store, clock, metrics),
       intake_(options.rate_limit, registry_, drops_, hello_limiter_, metrics) {}
 
 GatewayCore::~GatewayCore() = default;
@@ -52,10 +61,21 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
   for (const v1::UplinkMessage& m : up.items()) {
     switch (m.item_case()) {
       case v1::UplinkMessage::kRangeReport:
-        if (tag) tracking_.OnRangeReport(dev.record.device_id, m.range_report(), rx_ns);
+        if (!tag) break;
+        tracking_.OnRangeReport(dev.record.device_id, m.range_report(), rx_ns);
+        if (scheduler_.configured()) {
+          scheduler_.OnRangeReport(dev.record.device_id, m.range_report(), now);
+          const PositionUpdate& u = tracking_.last_update();
+          if (u.tag_device_id == dev.record.device_id) scheduler_.OnServerEstimate(u.tag_device_id, u.server, now);
+        }
         break;
       case v1::UplinkMessage::kPositionReport:
-        if (tag) tracking_.OnPositionReport(dev.record.device_id, m.position_report(), rx_ns);
+        if (!tag) break;
+        tracking_.OnPositionReport(dev.record.device_id, m.position_report(), rx_ns);
+        scheduler_.OnTagFlags(dev.record.device_id, m.position_report().filter_status(), now);
+        break;
+      case v1::UplinkMessage::kTagScheduleAck:
+        if (tag) scheduler_.OnAck(dev.record.device_id, m.tag_schedule_ack(), now);
         break;
       case v1::UplinkMessage::kConfigAck: publisher_.OnConfigAck(dev, m.config_ack()); break;
       case v1::UplinkMessage::kHeartbeat: publisher_.OnHeartbeat(dev, m.heartbeat(), now); break;
@@ -68,13 +88,15 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
 int64_t GatewayCore::OnTick(const Now& now) {
   history_.OnTick(now);
   publisher_.Tick(now);
+  scheduler_.Tick(now);
   if (now.mono_ns - last_slow_tick_ns_ >= kSlowTickNs) {
     last_slow_tick_ns_ = now.mono_ns;
     tracking_.Tick(now);
     registry_.Tick(now);
     RefreshMetrics();
   }
-  return std::min({history_.next_due_ns(), publisher_.next_due_ns(), last_slow_tick_ns_ + kSlowTickNs});
+  return std::min({history_.next_due_ns(), publisher_.next_due_ns(), scheduler_.next_due_ns(),
+                   last_slow_tick_ns_ + kSlowTickNs});
 }
 
 void GatewayCore::Flush(const Now& now) { history_.OnTick(now, true); }
@@ -144,13 +166,17 @@ void GatewayCore::Reject(uint64_t id, Done done) {
     if (!r.ok()) return done(std::move(r));
     publisher_.Forget(id);
     tracking_.Forget(id);
+    scheduler_.Forget(id);
     publisher_.DevicesChanged(done);
   });
 }
 
 // ---- RegistryListener ----
 
-void GatewayCore::OnApprovedSession(GatewayDevice& dev, const Now& now) { publisher_.StartPush(dev, now); }
+void GatewayCore::OnApprovedSession(GatewayDevice& dev, const Now& now) {
+  publisher_.StartPush(dev, now);
+  if (dev.record.role == DeviceRole::kTag) scheduler_.OnSession(dev.record.device_id, now);
+}
 
 void GatewayCore::AutoApprove(uint64_t device_id) {
   Control(

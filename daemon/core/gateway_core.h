@@ -5,6 +5,8 @@
 //   datagram -> FrameIntake -> DeviceRegistry (Hello, handshake proof, session, approval)
 //                           -> TagTracking (RangeReport, PositionReport) -> PositionHub, HistoryBatcher
 //                           -> ConfigPublisher (ConfigAck, Heartbeat) -> DeviceRegistry::SendDownlink
+//                           -> TagScheduler (answers, server estimates, still flags, TagScheduleAck)
+//                              -> DeviceRegistry::SendDownlink (TagSchedule)
 //   operator change -> ControlQueue -> DeviceRegistry / ConfigPublisher -> StoreExecutor -> completion
 //   tick -> HistoryBatcher (store batches), ConfigPublisher (retransmissions), TagTracking
 //           (cross-check ageing), DeviceRegistry (handshake expiry), metrics
@@ -31,6 +33,7 @@
 #include "daemon/core/frame_intake.h"
 #include "daemon/core/history_batcher.h"
 #include "daemon/core/store_executor.h"
+#include "daemon/core/tag_scheduler.h"
 #include "daemon/core/tag_tracking.h"
 #include "daemon/ingest/rate_limiter.h"
 
@@ -45,6 +48,7 @@ struct GatewayCoreOptions {
   RateLimitOptions hello_rate_limit{5, 20, 4096};  // Hellos and answers to unauthenticated frames, per source
   BackoffOptions backoff;                          // ConfigPush retransmission
   HistoryOptions history;
+  TagSchedulerOptions scheduler;                   // per-tag scheduling, when the site settings turn it on
 };
 
 class GatewayCore final : private RegistryListener {
@@ -85,6 +89,7 @@ class GatewayCore final : private RegistryListener {
   const DeviceRegistry& registry() const { return registry_; }
   const ConfigPublisher& publisher() const { return publisher_; }
   const TagTracking& tracking() const { return tracking_; }
+  const TagScheduler& scheduler() const { return scheduler_; }
   const HistoryBatcher& history() const { return history_; }
   void RefreshMetrics();
 
@@ -104,6 +109,8 @@ class GatewayCore final : private RegistryListener {
   HistoryBatcher history_;
   TagTracking tracking_;
   DeviceRegistry registry_;
+  TagScheduler scheduler_;
+  v1::Downlink schedule_downlink_;
   ConfigPublisher publisher_;
   FrameIntake intake_;
   ControlQueue control_;

@@ -55,6 +55,8 @@ class TagTracking {
   double achieved_rate_hz(uint64_t device_id) const { return rates_.achieved_hz(device_id); }
   size_t tag_count() const { return estimator_.tag_count(); }
   const ServerEstimator& estimator() const { return estimator_; }
+  // The update of the last OnRangeReport / OnPositionReport (its server estimate feeds the scheduler).
+  const PositionUpdate& last_update() const { return update_; }
 
  private:
   // Sets the update's rates and publishes it.

@@ -26,3 +26,9 @@ if(TARGET sim_no_heap_test)
   # The test replaces the global operator new/delete with malloc/free on purpose.
   target_compile_options(sim_no_heap_test PRIVATE -Wno-mismatched-new-delete)
 endif()
+if(TARGET uwb_gateway_cosim)
+  uwb_add_test(NAME sim_scheduling_test
+    SOURCES sim_scheduling_test.cpp
+    LIBS uwb_gateway_cosim
+    TIMEOUT 600)
+endif()
