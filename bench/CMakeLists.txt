@@ -1,5 +1,6 @@
 # bench: Google Benchmark programs (built when UWB_BUILD_BENCH is ON).
 find_package(benchmark REQUIRED)
+find_package(spdlog REQUIRED)
 
 # replay_bench: rows/s of parse + estimate + write of `uwbctl replay` on a synthetic log.
 add_executable(replay_bench replay_bench.cpp)
@@ -58,7 +59,7 @@ uwb_warnings(scheduling_bench)
 # core in lockstep on simulated time (tests/support/gateway_cosim.h). See bench/README.md.
 if(TARGET uwb_gateway_cosim)
   add_executable(site_scheduling_bench site_scheduling_bench.cpp)
-  target_link_libraries(site_scheduling_bench PRIVATE uwb_gateway_cosim CLI11::CLI11)
+  target_link_libraries(site_scheduling_bench PRIVATE uwb_gateway_cosim CLI11::CLI11 spdlog::spdlog)
   target_compile_definitions(site_scheduling_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
   uwb_warnings(site_scheduling_bench)
 endif()

@@ -28,6 +28,8 @@
 
 #include <unistd.h>
 
+#include <spdlog/spdlog.h>
+
 #include "firmware/sim/scenario.h"
 #include "firmware/sim/world.h"
 #include "tests/support/gateway_cosim.h"
@@ -222,6 +224,7 @@ int main(int argc, char** argv) {
   app.add_flag("--check", check, "exit 1 when a per-tag run misses the issue's targets");
   app.add_flag("--quiet", quiet, "no progress on stderr");
   CLI11_PARSE(app, argc, argv);
+  spdlog::set_level(spdlog::level::err);  // the gateway's enrolment and revision log of hundreds of boards
   if (warmup >= duration) {
     std::fprintf(stderr, "site_scheduling_bench: --warmup must be shorter than --duration\n");
     return 2;
