@@ -1,0 +1,226 @@
+// TagScheduler on its own, time moved by hand: what it sends a tag, when, and what an ack, a STALE,
+// a still flag, a revision or a forgotten tag change.
+#include "daemon/core/tag_scheduler.h"
+
+#include <gtest/gtest.h>
+
+#include <set>
+#include <vector>
+
+namespace uwb {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+constexpr uint64_t kTag = 0x77;
+constexpr uint32_t kRevision = 5;
+
+// A 30 m x 10 m room, 8 anchors at 3 m along both long walls.
+std::vector<v1::AnchorConfig> Anchors() {
+  std::vector<v1::AnchorConfig> out;
+  for (int i = 0; i < 8; ++i) {
+    v1::AnchorConfig a;
+    a.set_id(uint32_t(10 + i));
+    a.set_x_m(float(2 + (i / 2) * 8.5));
+    a.set_y_m(i % 2 == 0 ? 0.3f : 9.7f);
+    a.set_z_m(3.0f);
+    out.push_back(a);
+  }
+  return out;
+}
+
+SchedulerFrame Frame() {
+  SchedulerFrame f;
+  f.superframe_period_us = 100000;
+  f.slot_length_us = 4000;
+  f.slot_count = 25;
+  f.reserved_slots = 2;
+  f.max_anchors = 4;
+  f.moving_hz = 10;
+  f.still_hz = 1;
+  f.floor_hz = 1;
+  return f;
+}
+
+PositionEstimate At(double x, double y) {
+  PositionEstimate e;
+  e.valid = true;
+  e.position_m = Vector3(Scalar(x), Scalar(y), Scalar(1.0));
+  e.covariance_m2 = Matrix3::Identity() * Scalar(0.01);
+  return e;
+}
+
+class TagSchedulerTest : public ::testing::Test {
+ protected:
+  TagSchedulerTest()
+      : scheduler_(TagSchedulerOptions{},
+                   [this](uint64_t tag, const v1::TagSchedule& s) { sent_.push_back({tag, s}); },
+                   [this](uint64_t tag, double hz) { rates_.push_back({tag, hz}); }) {
+    scheduler_.Configure(kRevision, Anchors(), SiteRf(), Frame(), /*two_d=*/true, now_);
+  }
+  void Advance(int64_t ns) {
+    now_.mono_ns += ns;
+    now_.wall_ns += ns;
+  }
+  v1::TagScheduleAck Ack(uint32_t sequence, v1::ConfigResult result) {
+    v1::TagScheduleAck a;
+    a.set_sequence(sequence);
+    a.set_result(result);
+    return a;
+  }
+
+  Now now_{10'000'000'000, 1'780'000'000'000'000'000};
+  struct Sent {
+    uint64_t tag;
+    v1::TagSchedule schedule;
+  };
+  std::vector<Sent> sent_;
+  std::vector<std::pair<uint64_t, double>> rates_;
+  TagScheduler scheduler_;
+};
+
+TEST_F(TagSchedulerTest, APlacedTagGetsItsSetSlotAndRateForTheCurrentRevision) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  ASSERT_EQ(sent_.size(), 1u);
+  const v1::TagSchedule& s = sent_[0].schedule;
+  EXPECT_EQ(sent_[0].tag, kTag);
+  EXPECT_EQ(s.config_revision(), kRevision);
+  EXPECT_GT(s.sequence(), 0u);
+  ASSERT_GE(s.anchors_size(), 3);
+  ASSERT_LE(s.anchors_size(), 4);
+  // The nearest anchors of the west end, not the far ones.
+  for (const v1::AnchorConfig& a : s.anchors()) EXPECT_LT(a.x_m(), 20.0f) << a.id();
+  EXPECT_GE(s.schedule().slot_index(), Frame().reserved_slots) << "the discovery slots are reserved";
+  EXPECT_LT(s.schedule().slot_index(), Frame().slot_count);
+  EXPECT_EQ(s.schedule().slot_length_us(), Frame().slot_length_us);
+  EXPECT_EQ(s.schedule().frame_divider(), 1u) << "10 Hz moving";
+  ASSERT_EQ(rates_.size(), 1u);
+  EXPECT_DOUBLE_EQ(rates_[0].second, 10.0);
+  const TagScheduler::TagView* v = scheduler_.tag(kTag);
+  ASSERT_NE(v, nullptr);
+  EXPECT_EQ(v->sequence, s.sequence());
+  EXPECT_EQ(v->acked_sequence, 0u);
+}
+
+TEST_F(TagSchedulerTest, RetransmitsUntilAppliedAndRecordsTheLatency) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  ASSERT_EQ(sent_.size(), 1u);
+  const uint32_t seq = sent_[0].schedule.sequence();
+  Advance(100 * kMs);
+  scheduler_.Tick(now_);
+  EXPECT_EQ(sent_.size(), 1u) << "not before the first retry (200 ms)";
+  Advance(200 * kMs);
+  scheduler_.Tick(now_);
+  ASSERT_EQ(sent_.size(), 2u);
+  EXPECT_EQ(sent_[1].schedule.sequence(), seq) << "a retransmission repeats the sequence";
+  EXPECT_EQ(scheduler_.counters().retransmissions, 1u);
+  Advance(20 * kMs);
+  scheduler_.OnAck(kTag, Ack(seq, v1::CONFIG_RESULT_APPLIED), now_);
+  EXPECT_EQ(scheduler_.tag(kTag)->acked_sequence, seq);
+  ASSERT_EQ(scheduler_.ack_latencies_ns().size(), 1u);
+  EXPECT_EQ(scheduler_.ack_latencies_ns()[0], 320 * kMs);
+  for (int i = 0; i < 20; ++i) {
+    Advance(500 * kMs);
+    scheduler_.Tick(now_);
+  }
+  // Nothing more for an acked schedule while the tag stays put (re-plans keep its cell).
+  EXPECT_EQ(sent_.size(), 2u);
+}
+
+TEST_F(TagSchedulerTest, NothingIsSentBeforeTheTagRunsTheRevision) {
+  scheduler_.OnConfigApplied(kTag, kRevision - 1, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Advance(1000 * kMs);
+  scheduler_.Tick(now_);
+  EXPECT_TRUE(sent_.empty()) << "the tag would answer STALE";
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_EQ(sent_[0].schedule.config_revision(), kRevision);
+}
+
+TEST_F(TagSchedulerTest, StaleGetsANewSequenceAndAnOlderAckIsIgnored) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  const uint32_t seq = sent_.at(0).schedule.sequence();
+  scheduler_.OnAck(kTag, Ack(seq - 1, v1::CONFIG_RESULT_APPLIED), now_);
+  EXPECT_EQ(scheduler_.tag(kTag)->acked_sequence, 0u) << "an ack of another sequence";
+  scheduler_.OnAck(kTag, Ack(seq, v1::CONFIG_RESULT_STALE), now_);
+  EXPECT_EQ(scheduler_.counters().stale, 1u);
+  Advance(300 * kMs);
+  scheduler_.Tick(now_);
+  ASSERT_EQ(sent_.size(), 2u);
+  EXPECT_GT(sent_[1].schedule.sequence(), seq);
+}
+
+TEST_F(TagSchedulerTest, StillTagAsksItsStillRateAndMovingAgainItsMovingRate) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  scheduler_.OnAck(kTag, Ack(sent_.at(0).schedule.sequence(), v1::CONFIG_RESULT_APPLIED), now_);
+  Advance(100 * kMs);
+  scheduler_.OnTagFlags(kTag, v1::FILTER_STATUS_STILL, now_);
+  ASSERT_EQ(sent_.size(), 2u);
+  EXPECT_EQ(sent_[1].schedule.schedule().frame_divider(), 10u) << "1 Hz of a 10 Hz superframe";
+  EXPECT_LT(sent_[1].schedule.schedule().frame_offset(), 10u);
+  EXPECT_DOUBLE_EQ(rates_.back().second, 1.0);
+  EXPECT_TRUE(scheduler_.tag(kTag)->still);
+  Advance(100 * kMs);
+  scheduler_.OnTagFlags(kTag, 0, now_);
+  ASSERT_EQ(sent_.size(), 3u);
+  EXPECT_EQ(sent_[2].schedule.schedule().frame_divider(), 1u);
+  EXPECT_DOUBLE_EQ(rates_.back().second, 10.0);
+}
+
+TEST_F(TagSchedulerTest, TheSetFollowsTheTagWithHysteresis) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  auto ids = [](const v1::TagSchedule& s) {
+    std::set<uint32_t> out;
+    for (const auto& a : s.anchors()) out.insert(a.id());
+    return out;
+  };
+  const std::set<uint32_t> west = ids(sent_.at(0).schedule);
+  // Walks east at 1 m/s with an estimate every 100 ms.
+  for (int i = 1; i <= 240; ++i) {
+    Advance(100 * kMs);
+    scheduler_.OnServerEstimate(kTag, At(3 + 0.1 * i, 5), now_);
+    scheduler_.Tick(now_);
+    if (!sent_.empty() && sent_.back().tag == kTag)
+      scheduler_.OnAck(kTag, Ack(sent_.back().schedule.sequence(), v1::CONFIG_RESULT_APPLIED), now_);
+  }
+  const std::set<uint32_t> east = ids(sent_.back().schedule);
+  EXPECT_NE(west, east);
+  EXPECT_GE(scheduler_.tag(kTag)->set_changes, 1u);
+  EXPECT_LE(scheduler_.tag(kTag)->set_changes, 6u) << "no flapping on a 24 m walk past 4 anchor pairs";
+  // Standing on one spot, jittering by 5 cm: no change at all.
+  const uint32_t changes = scheduler_.tag(kTag)->set_changes;
+  for (int i = 0; i < 100; ++i) {
+    Advance(100 * kMs);
+    scheduler_.OnServerEstimate(kTag, At(27 + (i % 2 == 0 ? 0.05 : -0.05), 5), now_);
+  }
+  EXPECT_EQ(scheduler_.tag(kTag)->set_changes, changes);
+}
+
+TEST_F(TagSchedulerTest, ForgetDropsTheTagAndANewRevisionChoosesAgain) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  ASSERT_NE(scheduler_.tag(kTag), nullptr);
+  scheduler_.Forget(kTag);
+  EXPECT_EQ(scheduler_.tag(kTag), nullptr);
+  EXPECT_TRUE(scheduler_.plan().tags.empty());
+
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  sent_.clear();
+  scheduler_.Configure(kRevision + 1, Anchors(), SiteRf(), Frame(), true, now_);
+  EXPECT_TRUE(scheduler_.tag(kTag)->anchors.empty()) << "a set of the old survey is not kept";
+  Advance(300 * kMs);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  EXPECT_TRUE(sent_.empty()) << "still on the old revision";
+  scheduler_.OnConfigApplied(kTag, kRevision + 1, now_);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_EQ(sent_[0].schedule.config_revision(), kRevision + 1);
+}
+
+}  // namespace
+}  // namespace uwb
