@@ -27,7 +27,15 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
                  },
                  [this](uint64_t tag, double asked_hz) { tracking_.SetAskedRate(tag, asked_hz); }),
       publisher_(options.backoff, registry_, tracking_, scheduler_, store, clock, metrics),
-      intake_(options.rate_limit, registry_, drops_, hello_limiter_, metrics) {}
+      intake_(options.rate_limit, registry_, drops_, hello_limiter_, metrics) {
+  schedules_sent_ = &metrics.AddCounter("uwbd_tag_schedules_sent_total",
+                                        "TagSchedules sent to tags (per-tag scheduling; retransmissions too).");
+  schedule_acks_ = &metrics.AddCounter("uwbd_tag_schedule_acks_total", "TagScheduleAcks APPLIED.");
+  schedules_refused_ = &metrics.AddCounter("uwbd_tag_schedules_refused_total",
+                                           "TagScheduleAcks STALE or INVALID.");
+  starved_tags_ = &metrics.AddGauge("uwbd_tag_schedule_starved_tags",
+                                    "Tags the slot plan cannot give their floor rate (the channel is full).");
+}
 
 GatewayCore::~GatewayCore() = default;
 
@@ -104,6 +112,14 @@ void GatewayCore::Flush(const Now& now) { history_.OnTick(now, true); }
 void GatewayCore::RefreshMetrics() {
   registry_.RefreshMetrics();
   publisher_.RefreshMetrics();
+  const TagScheduler::Counters& c = scheduler_.counters();
+  const uint64_t sent = c.schedules_sent, acks = c.acks, refused = c.stale + c.invalid;
+  // The scheduler's counters only grow (Disable keeps them), so the deltas are never negative.
+  schedules_sent_->Increment(sent - reported_.schedules_sent);
+  schedule_acks_->Increment(acks - reported_.acks);
+  schedules_refused_->Increment(refused - (reported_.stale + reported_.invalid));
+  reported_ = c;
+  starved_tags_->Set(double(scheduler_.plan().starved.size()));
 }
 
 // ---- operator changes ----

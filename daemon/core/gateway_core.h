@@ -39,6 +39,8 @@
 
 namespace uwb {
 
+class Counter;
+class Gauge;
 class MetricsRegistry;
 class PositionHub;
 
@@ -115,6 +117,11 @@ class GatewayCore final : private RegistryListener {
   FrameIntake intake_;
   ControlQueue control_;
   int64_t last_slow_tick_ns_ = INT64_MIN / 2;
+  Counter* schedules_sent_ = nullptr;
+  Counter* schedule_acks_ = nullptr;
+  Counter* schedules_refused_ = nullptr;
+  Gauge* starved_tags_ = nullptr;
+  TagScheduler::Counters reported_;  // the scheduler's counters at the last RefreshMetrics
 };
 
 }  // namespace uwb

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <unordered_set>
 
+#include <spdlog/spdlog.h>
+
 namespace uwb {
 namespace {
 
@@ -151,6 +153,8 @@ void TagScheduler::OnAck(uint64_t tag, const v1::TagScheduleAck& ack, const Now&
       break;
     default:
       ++counters_.invalid;
+      spdlog::warn("tag {:#018x} refused TagSchedule {} ({}): {}", tag, ack.sequence(),
+                   v1::ConfigResult_Name(ack.result()), ack.error_detail());
       ++e.view.refused;
       e.pending = false;
       e.backoff.Stop();

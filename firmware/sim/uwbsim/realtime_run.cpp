@@ -7,6 +7,7 @@
 
 #include <atomic>
 #include <cctype>
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstdio>
@@ -118,6 +119,8 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
   const auto wall0 = std::chrono::steady_clock::now();
   auto last_report = wall0;
   std::vector<uint8_t> buf(2048);
+  uint64_t downlinks = 0;
+  double max_behind_ms = 0;
   // What the operator would see on the hardware: commands arriving and the identify LED.
   std::vector<uint32_t> commands_seen(site.size(), 0);
   std::vector<bool> led_on(site.size(), false);
@@ -131,10 +134,16 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
       for (;;) {
         const ssize_t n = recv(fds[i], buf.data(), buf.size(), 0);
         if (n <= 0) break;
+        ++downlinks;
         site.platform(i).udp.Deliver(std::span<const uint8_t>(buf.data(), size_t(n)));
       }
     }
     site.world().RunUntil(int64_t(elapsed * double(kPsPerS)));
+    // How far the simulation fell behind the wall clock (it runs up to `elapsed`, then this much
+    // wall time has passed): above a few ms the site is too big to simulate in real time here.
+    const double behind_ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - now).count();
+    max_behind_ms = std::max(max_behind_ms, behind_ms);
     for (size_t i = 0; i < site.size(); ++i) {
       const unsigned long long id = kDeviceIdBase | site.platform(i).id();
       const uint32_t booted = site.firmware(i).counters().boots;
@@ -168,6 +177,19 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
     std::this_thread::sleep_for(std::chrono::milliseconds(1));
   }
   for (int f : fds) close(f);
+  uint64_t uplinks = 0;
+  size_t configured = 0;
+  for (size_t i = 0; i < site.size(); ++i) {
+    uplinks += site.platform(i).udp.sent();
+    configured += site.firmware(i).has_config() ? 1 : 0;
+  }
+  const auto& c = site.world().counters();
+  std::printf("uwbsim: done: %zu boards (%zu configured), %llu datagrams sent, %llu received, %llu frames, "
+              "%llu collisions, simulation behind the wall clock by at most %.1f ms\n",
+              site.size(), configured, static_cast<unsigned long long>(uplinks),
+              static_cast<unsigned long long>(downlinks), static_cast<unsigned long long>(c.frames_sent),
+              static_cast<unsigned long long>(c.collisions), max_behind_ms);
+  std::fflush(stdout);
   return 0;
 }
 
