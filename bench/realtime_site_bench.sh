@@ -4,9 +4,9 @@
 #   bench/realtime_site_bench.sh [SCENARIO.toml] [SECONDS] [SETTINGS_JSON] [WARMUP_SECONDS]
 #
 # Defaults: firmware/sim/scenarios/hall.toml, 60 s, per-tag scheduling with the scenario's rate, and
-# a warm-up of (boards / 4 + 10) s first: every board of a simulated site sends from 127.0.0.1, so
-# uwbd's per-source Hello limit (5/s) paces their enrolment as it would a site behind one NAT. The
-# numbers of the measured SECONDS are deltas after the warm-up; received/sent are over the whole run.
+# a warm-up of (boards / 20 + 15) s first for enrolment (uwbsim gives every board its own 127/8
+# source address, so uwbd's per-source limits see boards). The numbers of the measured SECONDS are
+# deltas after the warm-up; received/sent are over the whole run.
 # Starts the built uwbd (enroll=auto without caps, the scenario's survey) and `uwbsim --gateway` (every
 # board on its own UDP socket over loopback, the simulation paced by the wall clock), sets the site
 # settings with `uwbctl config set`, runs SECONDS, and prints from uwbd's /metrics what it received,
@@ -58,7 +58,7 @@ dropped() {  # the sum of every uwbd_datagrams_dropped_total series
 
 boards=$(sed -n '2,$p' "$state/survey.csv" | wc -l)
 boards=$((boards + $(grep -c '^\[\[tags\]\]' "$scenario")))
-warmup=${4:-$((boards / 4 + 10))}
+warmup=${4:-$((boards / 20 + 15))}
 echo "realtime_site_bench: $scenario ($boards boards), ${warmup} s warm-up, then $seconds s measured; settings $settings"
 "$bin/uwbsim" --scenario "$scenario" --gateway "127.0.0.1:$udp_port" --gateway-key "$state/gateway.pub" \
   --calibrated --quiet --duration "$((warmup + seconds))" > "$state/uwbsim.log" 2>&1 &

@@ -269,6 +269,18 @@ TEST_F(RestApiTest, ConfigRoutes) {
   EXPECT_EQ(site_->Admin(V::get, "/v1/config/settings").json["settings"]["rate_hz"], 12.5);
   ExpectError(site_->Admin(V::patch, "/v1/config/settings", R"({"method": "smoke-signals"})"), 400,
               "INVALID_ARGUMENT", "method");
+  // Per-tag scheduling (issue 12): set, read back, a bad value refused naming it and nothing changed.
+  Reply p = site_->Admin(V::patch, "/v1/config/settings",
+                         R"({"scheduling": {"per_tag": true, "max_anchors": 5, "still_hz": 2, "path_loss_exponent": 1.8}})");
+  ASSERT_EQ(p.status, 200u) << p.body;
+  EXPECT_EQ(p.json["settings"]["scheduling"]["per_tag"], true) << p.body;
+  EXPECT_EQ(p.json["settings"]["scheduling"]["max_anchors"], 5);
+  EXPECT_DOUBLE_EQ(p.json["settings"]["scheduling"]["still_hz"].get<double>(), 2.0);
+  EXPECT_DOUBLE_EQ(p.json["settings"]["scheduling"]["path_loss_exponent"].get<double>(), 1.8);
+  EXPECT_DOUBLE_EQ(p.json["settings"]["scheduling"]["floor_hz"].get<double>(), 1.0) << "the default kept";
+  ExpectError(site_->Admin(V::patch, "/v1/config/settings", R"({"scheduling": {"max_anchors": 12}})"), 400,
+              "INVALID_ARGUMENT", "scheduling.max_anchors");
+  EXPECT_EQ(site_->Admin(V::get, "/v1/config/settings").json["settings"]["scheduling"]["max_anchors"], 5);
   Reply revs = site_->Admin(V::get, "/v1/config/revisions?limit=5");
   ASSERT_EQ(revs.status, 200u) << revs.body;
   ASSERT_FALSE(revs.json["revisions"].empty()) << revs.body;

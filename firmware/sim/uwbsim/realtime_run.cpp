@@ -2,6 +2,8 @@
 
 #include <fcntl.h>
 #include <netdb.h>
+#include <netinet/in.h>
+#include <arpa/inet.h>
 #include <sys/socket.h>
 #include <unistd.h>
 
@@ -92,8 +94,20 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
   so.gateway = true;
   SimSite site(scenario, so);
   std::vector<int> fds;
+  const bool loopback_v4 =
+      res->ai_family == AF_INET &&
+      (ntohl(reinterpret_cast<const sockaddr_in*>(res->ai_addr)->sin_addr.s_addr) >> 24) == 127;
   for (size_t i = 0; i < site.size(); ++i) {
     const int fd = socket(res->ai_family, SOCK_DGRAM, 0);
+    if (fd >= 0 && loopback_v4) {
+      // Every board from its own address of 127/8 (all of it is the loopback interface on Linux),
+      // like boards on a network: uwbd's per-source limits then see boards, not one host. Best
+      // effort: without it the board sends from 127.0.0.1.
+      sockaddr_in own{};
+      own.sin_family = AF_INET;
+      own.sin_addr.s_addr = htonl(0x7F000000u | uint32_t((i + 2) & 0x00FFFFFFu));  // 127.0.0.2, ...
+      (void)bind(fd, reinterpret_cast<const sockaddr*>(&own), sizeof own);
+    }
     if (fd < 0 || connect(fd, res->ai_addr, res->ai_addrlen) != 0) {
       *error = "cannot open a UDP socket to the gateway";
       if (fd >= 0) close(fd);

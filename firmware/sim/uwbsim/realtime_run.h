@@ -1,6 +1,8 @@
 // Real-time mode of uwbsim: every board runs the firmware against the simulated medium with
 // virtual time paced to the wall clock, and talks real UDP to the gateway: one non-blocking socket
-// per board (its own source port, like a real board), IPv4 or IPv6 from the gateway address.
+// per board (its own source port, like a real board; with a gateway on 127/8 also its own source
+// address 127.0.0.2, 127.0.0.3, ..., so per-source limits see boards), IPv4 or IPv6 from the
+// gateway address.
 // Host-only (POSIX sockets). Runs until `duration_s` (0: until SIGINT/SIGTERM).
 #pragma once
 
