@@ -8,7 +8,7 @@
 // Lines: tags with a fix / all; position updates/s over the site; the moving rate (fixes per second
 // in the seconds a tag moved: min, p10, median over tags); 2-D error p50/p95 over fixes with at
 // least 4 anchors in line of sight (the first 2 s after a tag's first fix left out); the longest
-// time a tag was without a fix after its first; collision loss (frames a receiver locked on and lost
+// time a tag was without a fix after its first (tags never fixed are only in the `fixed` count); collision loss (frames a receiver locked on and lost
 // to an overlap, over those plus the frames received); schedule latency (decision to the tag's
 // APPLIED ack: p50, p95, max); the scheduler's starved tags; wall time.
 // With --check it exits 1 if a number misses the targets for the scenario (warehouse:
@@ -140,11 +140,7 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
     size_t fixes_measured = 0;
     for (const CosimTagTrack& k : sim.tracks()) {
       ++r.tags;
-      if (k.fix_t_ns.empty()) {
-        r.longest_gap_s = duration_s;
-        r.gap_tag = k.tag;
-        continue;
-      }
+      if (k.fix_t_ns.empty()) continue;  // never fixed: counted in `tags fixed`, not as a gap
       ++r.fixed;
       const int64_t first = k.fix_t_ns.front();
       for (size_t i = 0; i < k.fix_t_ns.size(); ++i) {
