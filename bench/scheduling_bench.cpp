@@ -35,6 +35,18 @@ struct Site {
   std::vector<TagDemand> tags;  // positions and rates; anchor sets filled by the selector
 };
 
+// A tag of the benches' mix: 70 % moving at 10 Hz, 30 % still at 1 Hz, floor 1 Hz, located.
+TagDemand MixTag(uint64_t device_id, int t, const Eigen::Vector3d& position, double sigma_m) {
+  TagDemand d;
+  d.device_id = device_id;
+  d.position = position;
+  d.asked_hz = t % 10 < 7 ? 10 : 1;
+  d.floor_hz = 1;
+  d.located = true;
+  d.sigma_m = sigma_m;
+  return d;
+}
+
 RfObstacle Box(double x0, double y0, double x1, double y1, double z1, double att) {
   return RfObstacle{{{x0, y0}, {x1, y0}, {x1, y1}, {x0, y1}}, 0.0, z1, att};
 }
@@ -56,16 +68,9 @@ Site Hall(double rack_h, std::mt19937* rng) {
   }
   std::uniform_real_distribution<double> u(0, 1);
   for (int t = 0; t < 500; ++t) {
-    TagDemand d;
-    d.device_id = 0x1000 + uint64_t(t);
     const int aisle = int(u(*rng) * 10);  // between row k and k + 1
-    d.position = {5 + 90 * u(*rng), 4.0 + 5.0 * aisle + 1.5 + 0.5 + 2.5 * u(*rng), 1.0};
-    const bool moving = t % 10 < 7;
-    d.asked_hz = moving ? 10 : 1;
-    d.floor_hz = 1;
-    d.located = true;
-    d.sigma_m = 0.1 + 0.2 * u(*rng);
-    s.tags.push_back(d);
+    const Eigen::Vector3d p{5 + 90 * u(*rng), 4.0 + 5.0 * aisle + 1.5 + 0.5 + 2.5 * u(*rng), 1.0};
+    s.tags.push_back(MixTag(0x1000 + uint64_t(t), t, p, 0.1 + 0.2 * u(*rng)));
   }
   return s;
 }
@@ -87,15 +92,9 @@ Site Offices(std::mt19937* rng) {
         s.anchors.push_back({id++, {20.0 * c + dx, 20.0 * r + dy, 3.0}});
   std::uniform_real_distribution<double> u(0, 1);
   for (int t = 0; t < 500; ++t) {
-    TagDemand d;
-    d.device_id = 0x2000 + uint64_t(t);
     const int room = t % 15;
-    d.position = {20.0 * (room % 5) + 3 + 14 * u(*rng), 20.0 * (room / 5) + 3 + 14 * u(*rng), 1.0};
-    d.asked_hz = t % 10 < 7 ? 10 : 1;
-    d.floor_hz = 1;
-    d.located = true;
-    d.sigma_m = 0.1 + 0.2 * u(*rng);
-    s.tags.push_back(d);
+    const Eigen::Vector3d p{20.0 * (room % 5) + 3 + 14 * u(*rng), 20.0 * (room / 5) + 3 + 14 * u(*rng), 1.0};
+    s.tags.push_back(MixTag(0x2000 + uint64_t(t), t, p, 0.1 + 0.2 * u(*rng)));
   }
   return s;
 }
@@ -115,15 +114,9 @@ Site Warehouse(std::mt19937* rng) {
   std::uniform_real_distribution<double> u(0, 1);
   const double aisles[5][2] = {{1, 5}, {8.5, 11.5}, {14.5, 17.5}, {20.5, 23.5}, {26.5, 29}};
   for (int t = 0; t < 60; ++t) {
-    TagDemand d;
-    d.device_id = 512 + uint64_t(t);
     const auto& a = aisles[t % 5];
-    d.position = {2 + 36 * u(*rng), a[0] + (a[1] - a[0]) * u(*rng), 1.5};
-    d.asked_hz = t % 10 < 7 ? 10 : 1;
-    d.floor_hz = 1;
-    d.located = true;
-    d.sigma_m = 0.1 + 0.2 * u(*rng);
-    s.tags.push_back(d);
+    const Eigen::Vector3d p{2 + 36 * u(*rng), a[0] + (a[1] - a[0]) * u(*rng), 1.5};
+    s.tags.push_back(MixTag(512 + uint64_t(t), t, p, 0.1 + 0.2 * u(*rng)));
   }
   return s;
 }

@@ -35,26 +35,6 @@ Result<SurveySnapshot> LoadSurvey(Store& store) {
 
 namespace {
 
-bool SameLayout(const std::vector<SiteWall>& a, const std::vector<SiteWall>& b) {
-  if (a.size() != b.size()) return false;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (a[i].from != b[i].from || a[i].to != b[i].to || a[i].height_m != b[i].height_m ||
-        a[i].attenuation_db != b[i].attenuation_db)
-      return false;
-  }
-  return true;
-}
-
-bool SameLayout(const std::vector<SiteObstacle>& a, const std::vector<SiteObstacle>& b) {
-  if (a.size() != b.size()) return false;
-  for (size_t i = 0; i < a.size(); ++i) {
-    if (a[i].footprint != b[i].footprint || a[i].z_min_m != b[i].z_min_m || a[i].z_max_m != b[i].z_max_m ||
-        a[i].attenuation_db != b[i].attenuation_db)
-      return false;
-  }
-  return true;
-}
-
 const SiteRecord* SiteOfSurvey(const std::vector<AnchorRecord>& anchors, const std::vector<SiteRecord>& sites) {
   std::map<int64_t, size_t> count;  // site id -> anchors
   for (const AnchorRecord& a : anchors) {
@@ -229,7 +209,7 @@ void ConfigPublisher::ApplySurvey(SurveySnapshot&& survey) {
   const SiteRecord* site = SiteOfSurvey(anchors_, survey.sites);
   std::vector<SiteWall> walls = site != nullptr ? site->fields.walls : std::vector<SiteWall>{};
   std::vector<SiteObstacle> obstacles = site != nullptr ? site->fields.obstacles : std::vector<SiteObstacle>{};
-  const bool layout_changed = !SameLayout(walls, walls_) || !SameLayout(obstacles, obstacles_);
+  const bool layout_changed = walls != walls_ || obstacles != obstacles_;
   walls_ = std::move(walls);
   obstacles_ = std::move(obstacles);
   // Walls and obstacles do not travel to the boards (no revision of their own), but the scheduler

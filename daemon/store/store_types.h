@@ -162,6 +162,8 @@ struct SiteWall {
   Vector2 from{0, 0}, to{0, 0};
   double height_m = 3.0;
   double attenuation_db = 6.0;
+
+  friend bool operator==(const SiteWall&, const SiteWall&) = default;
 };
 
 // An obstacle prism (rack, machine): a floor polygon of 3..16 vertices extruded over
@@ -172,6 +174,8 @@ struct SiteObstacle {
   double z_max_m = 3.0;
   double attenuation_db = 10.0;
   std::string name;
+
+  friend bool operator==(const SiteObstacle&, const SiteObstacle&) = default;
 };
 
 inline constexpr size_t kMaxSiteWalls = 256;
