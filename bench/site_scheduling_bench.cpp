@@ -55,9 +55,12 @@ std::vector<std::string> Split(const std::string& s) {
   return out;
 }
 
-// The gateway's site settings for a scenario: its rate, and fixed height at the tags' height when
-// the anchors are coplanar (as uwbsim's preconfigured boards do); the scheduler's path loss exponent
-// is the scenario's (what an installer measures on site).
+// The gateway's site settings for a scenario: its rate; 3D, or fixed height at the first tag's
+// height when the anchors are coplanar AND hang lower than 2 m (then the cosim's site bounds give
+// no height range below them, so a 3D fix would have a mirror ambiguity); the scheduler's path loss
+// exponent is the scenario's (what an installer measures on site). Ceiling anchors (all at one
+// height above 2 m, the warehouse and the hall) run 3D: the bounds' height range (floor to 1 m
+// below the anchors, tests/support/gateway_cosim.h) puts the tags below them.
 std::string SettingsFor(const uwb::sim::Scenario& sc, bool per_tag, bool capture, uint32_t max_anchors) {
   double zmin = 1e9, zmax = -1e9;
   for (const auto& a : sc.anchors) {
@@ -65,7 +68,7 @@ std::string SettingsFor(const uwb::sim::Scenario& sc, bool per_tag, bool capture
     zmax = std::max(zmax, a.position.z());
   }
   std::string filter;
-  if (zmax - zmin < 1.0 && !sc.tags.empty()) {
+  if (zmax - zmin < 1.0 && zmin <= 2.0 && !sc.tags.empty()) {
     uwb::sim::World w(sc);
     const auto p = w.TruthAt(sc.tags[0].id, 0);
     char f[96];
@@ -89,12 +92,17 @@ struct Result {
   uint16_t gap_tag = 0;
   double collision_loss = 0;
   double lat_p50_ms = NAN, lat_p95_ms = NAN, lat_max_ms = NAN;
+  double fix_latency_p50_ms = NAN, fix_latency_p95_ms = NAN;
   size_t starved = 0;
+  double planned_hz = 0;      // the slot plan's sum of tag rates at the end
+  uint32_t planned_slots = 0;  // slots per superframe in that plan
+  size_t planned_tags = 0;
   double wall_s = 0, sim_s = 0;
+  std::vector<std::string> tag_lines;  // --tags: one line per tag
 };
 
 Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double duration_s, double warmup_s,
-           bool progress) {
+           bool progress, bool per_tag_lines) {
   const std::string dir = std::filesystem::temp_directory_path() /
                           ("uwb-site-sched-bench-" + std::to_string(::getpid()));
   std::filesystem::remove_all(dir);
@@ -136,25 +144,34 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
                      std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count());
     }
     r.sim_s = duration_s;
-    std::vector<double> errors, rates;
+    std::vector<double> errors, rates, fix_latency_ms;
     size_t fixes_measured = 0;
     for (const CosimTagTrack& k : sim.tracks()) {
       ++r.tags;
       if (k.fix_t_ns.empty()) continue;  // never fixed: counted in `tags fixed`, not as a gap
       ++r.fixed;
       const int64_t first = k.fix_t_ns.front();
+      std::vector<double> tag_errors;
+      double tag_gap = 0;
       for (size_t i = 0; i < k.fix_t_ns.size(); ++i) {
         const double ts = double(k.fix_t_ns[i]) * 1e-9;
-        if (ts > warmup_s) ++fixes_measured;
+        if (ts > warmup_s) {
+          ++fixes_measured;
+          fix_latency_ms.push_back(double(k.fix_latency_ns[i]) * 1e-6);
+        }
         if (i > 0) {
           const double gap = double(k.fix_t_ns[i] - k.fix_t_ns[i - 1]) * 1e-9;
+          tag_gap = std::max(tag_gap, gap);
           if (gap > r.longest_gap_s) {
             r.longest_gap_s = gap;
             r.gap_tag = k.tag;
           }
         }
         if (k.fix_t_ns[i] - first > 2'000'000'000 && ts > warmup_s && k.los_anchors[i] >= 4 && k.error_2d_m[i] >= 0)
+        {
           errors.push_back(k.error_2d_m[i]);
+          tag_errors.push_back(k.error_2d_m[i]);
+        }
       }
       const double tail = duration_s - double(k.fix_t_ns.back()) * 1e-9;
       if (tail > r.longest_gap_s) {
@@ -163,6 +180,17 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
       }
       const auto m = moving.find(k.tag);
       if (m != moving.end() && m->second.second >= 3) rates.push_back(m->second.first / m->second.second);
+      if (per_tag_lines) {
+        char line[256];
+        std::snprintf(line, sizeof line,
+                      "  tag %5u  fixes %5zu  moving Hz %5.2f  2-D err (>=4 LOS, %zu) p50 %.3f p95 %.3f m  "
+                      "longest gap %.2f s  ranges %zu missing %zu",
+                      unsigned(k.tag), k.fix_t_ns.size(),
+                      (m != moving.end() && m->second.second >= 3) ? m->second.first / m->second.second : NAN,
+                      tag_errors.size(), Quantile(tag_errors, 0.5), Quantile(tag_errors, 0.95), tag_gap,
+                      size_t(k.ranges), size_t(k.missing));
+        r.tag_lines.push_back(line);
+      }
     }
     r.updates_per_s = double(fixes_measured) / std::max(1e-9, duration_s - warmup_s);
     if (!rates.empty()) {
@@ -171,6 +199,8 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
       r.moving_p50 = Quantile(rates, 0.5);
     }
     r.error_samples = errors.size();
+    r.fix_latency_p50_ms = Quantile(fix_latency_ms, 0.5);
+    r.fix_latency_p95_ms = Quantile(fix_latency_ms, 0.95);
     r.p50 = Quantile(errors, 0.5);
     r.p95 = Quantile(errors, 0.95);
     const auto& mc = world.counters();
@@ -183,6 +213,9 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
       r.lat_max_ms = *std::max_element(lat.begin(), lat.end());
     }
     r.starved = sim.core().scheduler().plan().starved.size();
+    r.planned_hz = sim.core().scheduler().plan().total_rate_hz;
+    r.planned_slots = sim.core().scheduler().plan().slot_count;
+    r.planned_tags = sim.core().scheduler().plan().tags.size();
   }
   r.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   std::filesystem::remove_all(dir);
@@ -191,12 +224,15 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
 
 void Print(const std::string& scenario, const std::string& mode, const Result& r) {
   std::printf("%-18s %-8s tags %zu/%zu fixed  updates/s %7.1f  moving Hz min %5.2f p10 %5.2f p50 %5.2f  "
-              "2-D err (>=4 LOS, %zu fixes) p50 %.3f p95 %.3f m  longest gap %.2f s (tag %u)  "
+              "2-D err (>=4 LOS, %zu fixes) p50 %.3f p95 %.3f m  fix latency p50 %.0f p95 %.0f ms  "
+              "longest gap %.2f s (tag %u)  "
               "collision loss %.2f %%  schedule latency p50 %.0f p95 %.0f max %.0f ms  starved %zu  "
-              "wall %.1f s for %.0f s\n",
+              "plan %zu tags %.0f Hz in %u slots  wall %.1f s for %.0f s\n",
               scenario.c_str(), mode.c_str(), r.fixed, r.tags, r.updates_per_s, r.moving_min, r.moving_p10,
-              r.moving_p50, r.error_samples, r.p50, r.p95, r.longest_gap_s, unsigned(r.gap_tag),
-              100 * r.collision_loss, r.lat_p50_ms, r.lat_p95_ms, r.lat_max_ms, r.starved, r.wall_s, r.sim_s);
+              r.moving_p50, r.error_samples, r.p50, r.p95, r.fix_latency_p50_ms, r.fix_latency_p95_ms, r.longest_gap_s, unsigned(r.gap_tag),
+              100 * r.collision_loss, r.lat_p50_ms, r.lat_p95_ms, r.lat_max_ms, r.starved, r.planned_tags, r.planned_hz, unsigned(r.planned_slots), r.wall_s,
+              r.sim_s);
+  for (const std::string& line : r.tag_lines) std::printf("%s\n", line.c_str());
   std::fflush(stdout);
 }
 
@@ -208,8 +244,8 @@ int main(int argc, char** argv) {
   std::string modes = "site,per-tag";
   std::string dir = UWB_SCENARIO_DIR;
   double duration = 30, warmup = 10;
-  uint32_t max_anchors = 6;
-  bool capture = false, check = false, quiet = false;
+  uint32_t max_anchors = 5;  // the site setting's default
+  bool capture = false, check = false, quiet = false, tag_lines = false;
   app.add_option("--scenarios", scenarios, "comma-separated scenario names in --scenario-dir (or .toml paths)");
   app.add_option("--scenario-dir", dir, "where scenario names are looked up");
   app.add_option("--modes", modes, "comma-separated: site (site-wide TDMA), per-tag");
@@ -219,6 +255,7 @@ int main(int argc, char** argv) {
   app.add_flag("--capture", capture, "plan shared slots counting on the capture effect (scheduling.capture)");
   app.add_flag("--check", check, "exit 1 when a per-tag run misses the issue's targets");
   app.add_flag("--quiet", quiet, "no progress on stderr");
+  app.add_flag("--tags", tag_lines, "also print one line per tag (fixes, moving rate, error, longest gap)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::err);  // the gateway's enrolment and revision log of hundreds of boards
   if (warmup >= duration) {
@@ -240,7 +277,7 @@ int main(int argc, char** argv) {
       }
       const bool per_tag = mode == "per-tag";
       const Result r = Run(sc.scenario(), SettingsFor(sc.scenario(), per_tag, capture, max_anchors), duration, warmup,
-                           !quiet);
+                           !quiet, tag_lines);
       Print(sc.scenario().name, mode, r);
       if (!check || !per_tag) continue;
       std::vector<std::string> misses;

@@ -14,7 +14,7 @@ struct Sample {
   size_t count = 0;
 };
 
-Result<MultilaterationSolution> Solve(const Sample& s, const FilterSettings& settings) {
+Result<MultilaterationSolution> Solve(const Sample& s, const FilterSettings& settings, const SiteBounds* bounds) {
   MultilaterationInput in;
   in.anchor_positions = s.positions.data();
   in.ranges_m = s.ranges.data();
@@ -24,6 +24,11 @@ Result<MultilaterationSolution> Solve(const Sample& s, const FilterSettings& set
   MultilaterationOptions opt;
   opt.fixed_height_mode = settings.mode == FilterMode::kFixedHeight;
   opt.fixed_height = settings.fixed_height_m;
+  if (bounds != nullptr && bounds->has_height && bounds->Validate().ok()) {
+    opt.has_height_range = true;
+    opt.z_min_m = bounds->z_min_m;
+    opt.z_max_m = bounds->z_max_m;
+  }
   return Multilaterate(in, opt);
 }
 
@@ -35,7 +40,7 @@ Scalar TimeSpan(const Sample& s) {
 }  // namespace
 
 Result<Acquisition> Acquire(const AcquisitionBuffer& buffer, const AnchorTable& anchors, int64_t t_ns,
-                            const FilterSettings& settings) {
+                            const FilterSettings& settings, const SiteBounds* bounds) {
   const size_t min_anchors = settings.mode == FilterMode::kFixedHeight ? 3 : 4;
   const int64_t window_ns = static_cast<int64_t>(static_cast<double>(settings.init_window_s) * 1e9);
   Sample s;
@@ -52,7 +57,7 @@ Result<Acquisition> Acquire(const AcquisitionBuffer& buffer, const AnchorTable& 
     return Status(StatusCode::kUnavailable, "too few anchors heard within init_window_s");
   }
   for (int attempt = 0; attempt < 2; ++attempt) {
-    Result<MultilaterationSolution> sol = Solve(s, settings);
+    Result<MultilaterationSolution> sol = Solve(s, settings, bounds);
     if (sol.ok() && std::isfinite(sol->rms_residual_m) && sol->position.allFinite() &&
         sol->rms_residual_m <= settings.init_max_rms_m) {
       Acquisition a;

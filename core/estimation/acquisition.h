@@ -17,6 +17,7 @@
 #include "core/common/status.h"
 #include "core/estimation/anchor_table.h"
 #include "core/estimation/filter_settings.h"
+#include "core/geometry/site_bounds.h"
 #include "core/geometry/multilateration.h"
 
 namespace uwb {
@@ -48,8 +49,10 @@ struct Acquisition {
 };
 
 // kUnavailable when too few anchors were heard in the window, kOutOfRange when the RMS residual stays
-// above init_max_rms_m, otherwise the status of Multilaterate().
+// above init_max_rms_m, otherwise the status of Multilaterate(). `bounds` (may be null): in 3D its
+// height range, when it has one, tells Multilaterate which side of coplanar (ceiling) anchors the tag
+// is on (MultilaterationOptions::has_height_range); the caller still checks the fix against it.
 Result<Acquisition> Acquire(const AcquisitionBuffer& buffer, const AnchorTable& anchors, int64_t t_ns,
-                            const FilterSettings& settings);
+                            const FilterSettings& settings, const SiteBounds* bounds = nullptr);
 
 }  // namespace uwb

@@ -105,7 +105,7 @@ Result<BoundedAcquisition> TwoAnchorFix(const AcquisitionBuffer& buffer, const A
 
 Result<BoundedAcquisition> AcquireInBounds(const AcquisitionBuffer& buffer, const AnchorTable& anchors, int64_t t_ns,
                                            const FilterSettings& settings, const SiteBounds& bounds) {
-  const Result<Acquisition> acq = Acquire(buffer, anchors, t_ns, settings);
+  const Result<Acquisition> acq = Acquire(buffer, anchors, t_ns, settings, &bounds);
   if (acq.ok()) {
     if (!bounds.Contains(acq->solution.position, settings.bounds_margin_m)) {
       return Status(StatusCode::kOutOfRange, "fix outside the site bounds");

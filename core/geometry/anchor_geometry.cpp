@@ -6,7 +6,7 @@
 namespace uwb {
 
 Result<AnchorFrame> AnalyzeAnchorGeometry(const Vector3* anchors, size_t count, bool fixed_height_mode,
-                                          Scalar min_spread_ratio) {
+                                          Scalar min_spread_ratio, bool allow_coplanar) {
   if (anchors == nullptr) {
     return Status(StatusCode::kInvalidArgument, "multilateration: null anchor array");
   }
@@ -65,6 +65,10 @@ Result<AnchorFrame> AnalyzeAnchorGeometry(const Vector3* anchors, size_t count, 
     return Status(StatusCode::kDegenerate, "multilateration: anchors collinear");
   }
   if (frame.third_axis_ratio < min_spread_ratio) {
+    if (allow_coplanar) {
+      frame.coplanar = true;
+      return frame;
+    }
     return Status(StatusCode::kDegenerate,
                   "multilateration: anchors coplanar, z has a mirror ambiguity (use 2D fixed height)");
   }

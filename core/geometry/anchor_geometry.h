@@ -22,12 +22,17 @@ struct AnchorFrame {
   // horizontal axis over the 1st (fixed height: xy only; third_axis_ratio is then 0).
   Scalar second_axis_ratio = 0;
   Scalar third_axis_ratio = 0;
+  // 3D with allow_coplanar: the anchors lie (nearly) in one plane (third_axis_ratio below the
+  // threshold). z then has a mirror ambiguity across that plane that only outside knowledge (a
+  // height range) resolves.
+  bool coplanar = false;
 };
 
 // kInvalidArgument: null array or a non-finite anchor. kDegenerate: fewer than 4 anchors (3D) or
 // 3 (fixed height), anchors coincident, collinear (in xy when fixed height), or coplanar (3D);
-// a spread ratio below `min_spread_ratio` counts as zero.
+// a spread ratio below `min_spread_ratio` counts as zero. With `allow_coplanar`, coplanar anchors in
+// 3D are no error: the frame comes back with `coplanar` set (collinear ones still fail).
 Result<AnchorFrame> AnalyzeAnchorGeometry(const Vector3* anchors, size_t count, bool fixed_height_mode,
-                                          Scalar min_spread_ratio);
+                                          Scalar min_spread_ratio, bool allow_coplanar = false);
 
 }  // namespace uwb

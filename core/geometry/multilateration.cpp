@@ -144,15 +144,50 @@ bool LinearStart(const Problem& p, Vec<D>* x) {
   return true;
 }
 
+// Which side of the anchors' mean height the height range puts the tag on (3D): -1 below, +1 above,
+// 0 undecided (no range, a plane far from horizontal, or a range reaching within the margin of it).
+int HeightSide(const Problem& p, const MultilaterationOptions& o) {
+  if (!o.has_height_range || std::abs(p.frame.plane_normal.z()) < Scalar(0.9)) return 0;
+  const Scalar plane_z = p.frame.centroid.z();
+  if (o.z_max_m < plane_z - o.height_side_margin_m) return -1;
+  if (o.z_min_m > plane_z + o.height_side_margin_m) return 1;
+  return 0;
+}
+
+bool InHeightRange(const MultilaterationOptions& o, Scalar z_m) {
+  return z_m >= o.z_min_m - o.height_side_margin_m && z_m <= o.z_max_m + o.height_side_margin_m;
+}
+
+// Start for (nearly) coplanar, near-horizontal anchors: x y from the linear system in the plane (the
+// squared height cancels out of the range differences), then the height from the mean of
+// rho_i^2 - |xy - q_i|^2 on the side `side` of the plane (at least half a spread off it).
+Vec<3> CoplanarStart(const Problem& p, int side) {
+  Problem flat = p;
+  flat.fixed_z = 0;
+  Vec<2> xy = Vec<2>::Zero();
+  if (!LinearStart<2>(flat, &xy)) xy.setZero();
+  Scalar h2 = 0;
+  for (size_t i = 0; i < p.count(); ++i) {
+    const Vector3 q = p.Anchor(i);
+    h2 += p.Range(i) * p.Range(i) - (xy - q.head<2>()).squaredNorm();
+  }
+  h2 /= static_cast<Scalar>(p.count());
+  const Scalar h = std::sqrt(std::fmax(h2, Scalar(0.25)));
+  return Vec<3>(xy(0), xy(1), Scalar(side) * h);
+}
+
 template <int D>
-Vec<D> StartPoint(const Problem& p, const MultilaterationOptions& o) {
+Vec<D> StartPoint(const Problem& p, const MultilaterationOptions& o, int side) {
   if (o.has_initial_guess) {
     return ((o.initial_guess - p.frame.centroid) / p.frame.scale).template head<D>();
+  }
+  if constexpr (D == 3) {
+    if (p.frame.coplanar && side != 0) return CoplanarStart(p, side);
   }
   Vec<D> x;
   if (LinearStart<D>(p, &x)) return x;
   x = Vec<D>::Zero();
-  if constexpr (D == 3) x(2) = Scalar(-1);  // one spread below the anchors' mean height
+  if constexpr (D == 3) x(2) = Scalar(side > 0 ? 1 : -1);  // one spread off the anchors' mean height
   return x;
 }
 
@@ -190,17 +225,36 @@ template <int D>
 Result<MultilaterationSolution> Solve(const Problem& p, const MultilaterationOptions& o) {
   const Scalar scale = p.frame.scale;
   const Scalar tolerance = o.step_tolerance / scale;
-  LmOutcome<D> best = RunLm<D>(p, StartPoint<D>(p, o), o.max_iterations, tolerance);
+  const int side = D == 3 ? HeightSide(p, o) : 0;
+  if (p.frame.coplanar && side == 0) {
+    return Status(StatusCode::kDegenerate,
+                  "multilateration: anchors coplanar, z has a mirror ambiguity (use 2D fixed height, or "
+                  "give a height range on one side of the anchors)");
+  }
+  LmOutcome<D> best = RunLm<D>(p, StartPoint<D>(p, o, side), o.max_iterations, tolerance);
   if (!best.converged) {
     return Status(StatusCode::kNotConverged, "multilateration: iteration limit reached");
+  }
+  if constexpr (D == 3) {
+    // The descent may cross the anchors' plane: on the wrong side of a known height range, restart
+    // from the mirror image.
+    const Vector3 n = p.frame.plane_normal;
+    const auto height_m = [&](const Vec<3>& x) { return x(2) * scale + p.frame.centroid.z(); };
+    if (side != 0 && !InHeightRange(o, height_m(best.x))) {
+      const Vec<3> mirror = best.x - Scalar(2) * n.dot(best.x) * n;
+      const LmOutcome<3> alt = RunLm<3>(p, mirror, o.max_iterations, tolerance);
+      if (alt.converged && InHeightRange(o, height_m(alt.x))) best = alt;
+    }
   }
   Result<Uncertainty> unc = UncertaintyAt<D>(p, best.x, o.max_condition_number);
   if (!unc.ok()) return unc.status();
 
   if constexpr (D == 3) {
-    if (o.check_mirror_ambiguity) {
-      const Vector3 n = p.frame.plane_normal;
-      const Vector3 mirror = best.x - Scalar(2) * n.dot(best.x) * n;
+    const Vector3 n = p.frame.plane_normal;
+    const Vector3 mirror = best.x - Scalar(2) * n.dot(best.x) * n;
+    // A mirror the height range excludes is no ambiguity.
+    const bool mirror_excluded = side != 0 && !InHeightRange(o, mirror(2) * scale + p.frame.centroid.z());
+    if (o.check_mirror_ambiguity && !mirror_excluded) {
       const Scalar sigma_pos_m = std::sqrt(unc->covariance.trace());
       const Scalar distinct_m = std::fmax(Scalar(3) * sigma_pos_m, Scalar(10) * o.step_tolerance);
       if ((mirror - best.x).norm() * scale > distinct_m) {
@@ -259,6 +313,10 @@ Status ValidateInput(const MultilaterationInput& in, const MultilaterationOption
   if (o.fixed_height_mode && !std::isfinite(o.fixed_height)) {
     return Status(StatusCode::kInvalidArgument, "multilateration: fixed height not finite");
   }
+  if (o.has_height_range && !(std::isfinite(o.z_min_m) && std::isfinite(o.z_max_m) && o.z_min_m <= o.z_max_m &&
+                               o.height_side_margin_m >= 0)) {
+    return Status(StatusCode::kInvalidArgument, "multilateration: bad height range");
+  }
   if (o.has_initial_guess && !o.initial_guess.allFinite()) {
     return Status(StatusCode::kInvalidArgument, "multilateration: initial guess not finite");
   }
@@ -271,8 +329,9 @@ Result<MultilaterationSolution> Multilaterate(const MultilaterationInput& input,
                                                const MultilaterationOptions& options) {
   const Status valid = ValidateInput(input, options);
   if (!valid.ok()) return valid;
-  const Result<AnchorFrame> frame = AnalyzeAnchorGeometry(
-      input.anchor_positions, input.count, options.fixed_height_mode, options.min_anchor_spread_ratio);
+  const Result<AnchorFrame> frame =
+      AnalyzeAnchorGeometry(input.anchor_positions, input.count, options.fixed_height_mode,
+                            options.min_anchor_spread_ratio, options.has_height_range && !options.fixed_height_mode);
   if (!frame.ok()) return frame.status();
   Problem p{&input, *frame, 0};
   if (options.fixed_height_mode) {

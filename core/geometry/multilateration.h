@@ -9,7 +9,10 @@
 // anchors coplanar when z is solved, or a normal matrix too ill-conditioned to trust) is reported as a
 // non-OK status, never as a confident wrong answer. In 3D the solver also tries the mirror image of
 // its answer across the anchors' best-fit plane; when the ranges cannot tell the two apart (nearly
-// coplanar anchors, the classic ceiling-mounted layout) it reports kDegenerate.
+// coplanar anchors, the classic ceiling-mounted layout) it reports kDegenerate, unless a height range
+// (MultilaterationOptions::has_height_range) says which side of the plane the tag is on: then
+// coplanar anchors give a 3D fix on that side (z is observable from the ranges' elevation as long as
+// the tag is well off the plane; near it the normal matrix is ill-conditioned and that is reported).
 //
 // No heap, no exceptions; inputs are caller-owned arrays read during the call only. Thread-safe.
 #pragma once
@@ -44,6 +47,15 @@ struct MultilaterationOptions {
   // `mirror_chi2_margin` of the best, the answer is ambiguous -> kDegenerate.
   bool check_mirror_ambiguity = true;
   Scalar mirror_chi2_margin = Scalar(9);
+  // 3D only: the height range the tag is known to be in (the site bounds' z range), metres. Anchors
+  // that lie (nearly) in one near-horizontal plane, the ceiling-mounted layout, leave z with a mirror
+  // ambiguity across that plane; when the whole range lies at least `height_side_margin_m` below (or
+  // above) the anchors' mean height, the tag is solved on that side and a mirror outside the range
+  // (by more than the margin) is no ambiguity. A range that reaches the plane resolves nothing.
+  bool has_height_range = false;
+  Scalar z_min_m = 0;
+  Scalar z_max_m = 0;
+  Scalar height_side_margin_m = Scalar(0.3);
 };
 
 struct MultilaterationInput {

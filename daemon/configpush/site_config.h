@@ -35,7 +35,9 @@ struct SitePhy {
 // anchor set in slots planned with spatial reuse, at rate_hz while moving and still_hz while still.
 struct SchedulingSettings {
   bool per_tag = false;
-  uint32_t max_anchors = 6;        // anchors per tag set, 3..8
+  // Anchors per tag set, 3..8. 5: the four a 3D fix needs plus one to outvote an outlier; each
+  // more costs 250 us of channel per round (tdma_plan.h), so fewer tags reach their rate.
+  uint32_t max_anchors = 5;
   double still_hz = 1.0;           // rate of a tag its tracker holds still
   double floor_hz = 1.0;           // no tag below this while the channel allows
   bool capture = false;            // plan shared slots counting on the receivers' capture effect
@@ -57,7 +59,7 @@ struct SchedulerFrame {
   uint32_t reserved_slots = 2;
   float report_rate_hz = 0;
   // The scheduling settings the scheduler applies (SchedulingSettings; moving = rate_hz).
-  uint32_t max_anchors = 6;
+  uint32_t max_anchors = 5;
   double moving_hz = 10, still_hz = 1, floor_hz = 1;
   double motion_margin_m = 2.0;
 };
@@ -76,7 +78,7 @@ struct SiteSettings {
 //  "phy":{"channel":5,"preamble_length":128,"prf_mhz":64,"data_rate":"6m8","preamble_code":9},
 //  "filter":{"mode":"3d"|"fixed_height","fixed_height_m":..,"accel_noise_mps2":..,"range_sigma_m":..,
 //            "gate_sigma":..,"nlos_inflate_db":..,"nlos_reject_db":..},
-//  "scheduling":{"per_tag":false,"max_anchors":6,"still_hz":1,"floor_hz":1,"capture":false,
+//  "scheduling":{"per_tag":false,"max_anchors":5,"still_hz":1,"floor_hz":1,"capture":false,
 //                "motion_margin_m":2,"path_loss_exponent":2}}
 std::string SiteSettingsToJson(const SiteSettings& s);
 // Members absent from `json` keep the value in *s; *s is changed only when OK. kInvalidArgument

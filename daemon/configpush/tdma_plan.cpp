@@ -1,5 +1,7 @@
 #include "daemon/configpush/tdma_plan.h"
 
+#include "firmware/app/tdma.h"
+
 #include <algorithm>
 #include <cmath>
 
@@ -23,7 +25,14 @@ TdmaPlan PlanTdma(const TdmaInput& in) {
     case TdmaMethod::kDsTwr: frames = 3 * n; break;
     case TdmaMethod::kSsTwr: frames = 2 * n; break;
   }
-  const double exchange_us = double(frames) * (FrameAirtimeUs(in.phy) + double(in.turnaround_us)) + in.guard_us;
+  RangingMethod firmware_method = RangingMethod::kOneToManyDsTwr;
+  switch (in.method) {
+    case TdmaMethod::kOneToManyDsTwr: firmware_method = RangingMethod::kOneToManyDsTwr; break;
+    case TdmaMethod::kDsTwr: firmware_method = RangingMethod::kDsTwr; break;
+    case TdmaMethod::kSsTwr: firmware_method = RangingMethod::kSsTwr; break;
+  }
+  const double round_us = double(ExchangeDurationUs(firmware_method, TwrTiming{}, n));
+  const double exchange_us = std::max(round_us, double(frames) * FrameAirtimeUs(in.phy)) + in.guard_us;
   uint32_t slot = static_cast<uint32_t>(std::ceil(exchange_us / 100.0)) * 100;
   slot = std::max(slot, in.min_slot_us);
   TdmaPlan p;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "firmware/app/tdma.h"
+
 namespace uwb {
 namespace {
 
@@ -38,6 +40,18 @@ TEST(TdmaPlan, SlotsGrowWithAnchorsAndMethod) {
   EXPECT_LT(few.slot_length_us, many.slot_length_us);
   EXPECT_LT(many.slot_length_us, ds.slot_length_us);
   EXPECT_EQ(many.slot_length_us % 100, 0u);
+}
+
+TEST(TdmaPlan, OneToManySlotIsTheFirmwaresRoundPlusTheGuard) {
+  // 200 + 400 + 300 + 5 * 250 = 2150 us for six anchors, + 300 us guard -> 2500 us; the board then
+  // fits at least those six anchors in it.
+  const TdmaPlan p = PlanTdma(In(6, 1, 10, 500));
+  EXPECT_EQ(p.slot_length_us, 2500u);
+  EXPECT_GE(MaxAnchorsForSlot(RangingMethod::kOneToManyDsTwr, TwrTiming{}, p.slot_length_us), 6u);
+  // A PHY whose frames outlast the reply delays is planned by its airtime.
+  TdmaInput slow = In(6, 1, 10, 500);
+  slow.phy = TdmaPhy{1024, 64, true, false};
+  EXPECT_GT(PlanTdma(slow).slot_length_us, 8 * 1200u);
 }
 
 TEST(TdmaPlan, ManyTagsStretchTheSuperframeAndSlotsNeverOverlap) {

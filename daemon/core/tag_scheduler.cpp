@@ -96,13 +96,26 @@ void TagScheduler::Forget(uint64_t tag) {
 void TagScheduler::OnRangeReport(uint64_t tag, const v1::RangeReport& report, const Now& now) {
   if (!configured()) return;
   Entry& e = Get(tag);
+  if (e.heard_since_ns == INT64_MIN / 2) e.heard_since_ns = now.mono_ns;
   for (const v1::RangeMeasurement& m : report.measurements()) {
     const bool ok = m.status() == v1::RANGE_STATUS_OK || m.status() == v1::RANGE_STATUS_NLOS_SUSPECTED;
     e.answers.push_back({now.mono_ns, static_cast<uint16_t>(m.anchor_id()), ok});
   }
   while (!e.answers.empty() && now.mono_ns - e.answers.front().t_ns > options_.answer_window_ns) e.answers.pop_front();
-  // A tag still on its discovery round is placed as soon as its answers allow.
-  if (e.view.anchors.empty() && now.mono_ns >= e.next_choose_ns) Evaluate(tag, e, now);
+  // A tag still on its discovery round is placed as soon as its answers allow; one the server
+  // cannot place is re-evaluated from its answers (its set, and its rate after unlocated_probe_ns).
+  if ((e.view.anchors.empty() || !Fresh(e, now)) && now.mono_ns >= e.next_choose_ns) Evaluate(tag, e, now);
+}
+
+bool TagScheduler::Fresh(const Entry& e, const Now& now) const {
+  return e.view.located && now.mono_ns - e.estimate_ns <= options_.estimate_timeout_ns;
+}
+
+double TagScheduler::AskedRate(const Entry& e, bool fresh, const Now& now) const {
+  if (fresh) return e.view.still ? options_.rates.still_hz : options_.rates.moving_hz;
+  const int64_t since = std::max(e.estimate_ns, e.heard_since_ns);
+  const bool probing = now.mono_ns - since > options_.estimate_timeout_ns + options_.unlocated_probe_ns;
+  return probing || e.view.still ? options_.rates.still_hz : options_.rates.moving_hz;
 }
 
 void TagScheduler::OnServerEstimate(uint64_t tag, const PositionEstimate& estimate, const Now& now) {
@@ -195,7 +208,7 @@ void TagScheduler::Evaluate(uint64_t id, Entry& e, const Now& now) {
   e.next_choose_ns = now.mono_ns + options_.choose_interval_ns;
   const double now_s = double(now.mono_ns) * 1e-9;
   const std::vector<AnchorAnswerStats> stats = StatsOf(e);
-  const bool fresh = e.view.located && now.mono_ns - e.estimate_ns <= options_.estimate_timeout_ns;
+  const bool fresh = Fresh(e, now);
   AnchorSetChoice choice;
   if (fresh) {
     choice = selector_->Choose(e.position, e.sigma_m, stats, &e.set_state, now_s);
@@ -205,7 +218,7 @@ void TagScheduler::Evaluate(uint64_t id, Entry& e, const Now& now) {
     choice.anchors = e.view.anchors;  // no fresh estimate: keep the last set
   }
   if (choice.anchors.empty()) return;  // nothing heard yet: stays on the discovery round
-  const double asked = e.view.still ? options_.rates.still_hz : options_.rates.moving_hz;
+  const double asked = AskedRate(e, fresh, now);
   const bool set_changed = choice.anchors != e.view.anchors;
   const bool rate_changed = asked != e.view.asked_hz;
   // The plan proved the tag's cells for its planned position +- (3 sigma + motion margin): moving

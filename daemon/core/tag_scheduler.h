@@ -15,7 +15,8 @@
 //   - the slot: SlotPlanner (daemon/scheduling/slot_plan.h) with spatial reuse; one tag at a time
 //     (Reassign) when its set or rate changes or it moved more than half the planner's motion
 //     margin since it was planned, and the whole site every replan_interval_ns (Plan, stable);
-//   - the rate: RatePolicy moving_hz / still_hz / floor_hz.
+//   - the rate: RatePolicy moving_hz / still_hz / floor_hz: still_hz for a tag whose flags say
+//     STILL, and for one the server has not placed for a while (unlocated_probe_ns).
 // Superframe layout (docs/architecture.md, "Per-tag scheduling"): `reserved_slots` slots at the start
 // of every superframe belong to the discovery round (the ConfigPush schedule of every tag, see
 // SchedulerFrame and ForDevice in daemon/configpush/site_config.h); the planner's slot i is
@@ -53,6 +54,11 @@ struct TagSchedulerOptions {
   uint32_t cycle_frames = 10;
   int64_t answer_window_ns = 3'000'000'000;
   int64_t estimate_timeout_ns = 3'000'000'000;
+  // A tag the server has not placed for estimate_timeout_ns + this (or never, this long after it
+  // was first heard) asks for the still rate: a tag anchors cannot see (a pallet inside a rack)
+  // keeps probing without holding a moving tag's share of the channel. Its next estimate brings
+  // the moving rate back (its ranges are re-evaluated every choose_interval_ns meanwhile).
+  int64_t unlocated_probe_ns = 5'000'000'000;
   int64_t choose_interval_ns = 200'000'000;
   int64_t replan_interval_ns = 10'000'000'000;
   BackoffOptions retry{200'000'000, 5'000'000'000, 0.2};
@@ -130,6 +136,7 @@ class TagScheduler {
     double sigma_m = 0;
     double planned_sigma_m = 0;
     int64_t estimate_ns = INT64_MIN / 2;
+    int64_t heard_since_ns = INT64_MIN / 2;  // its first RangeReport
     int64_t next_choose_ns = 0;
     uint32_t applied_revision = 0;  // the config revision the tag reported running
     RetryBackoff backoff{BackoffOptions{}};
@@ -139,6 +146,8 @@ class TagScheduler {
 
   Entry& Get(uint64_t id);
   void Evaluate(uint64_t id, Entry& e, const Now& now);
+  bool Fresh(const Entry& e, const Now& now) const;
+  double AskedRate(const Entry& e, bool fresh, const Now& now) const;
   std::vector<AnchorAnswerStats> StatsOf(const Entry& e) const;
   TagDemand DemandOf(uint64_t id, const Entry& e) const;
   std::vector<TagDemand> Demands() const;

@@ -229,5 +229,18 @@ TEST(MaxAnchorsForSlot, OneToManyFitsWhatTheHeaderSays) {
   EXPECT_EQ(MaxAnchorsForSlot(RangingMethod::kOneToManyDsTwr, TwrTiming{}, 100000), kMaxPollAnchors);
 }
 
+TEST(ExchangeDurationUs, IsTheInverseOfMaxAnchorsForSlot) {
+  EXPECT_EQ(ExchangeDurationUs(RangingMethod::kOneToManyDsTwr, TwrTiming{}, 6), 200u + 400 + 300 + 5 * 250);
+  for (RangingMethod m : {RangingMethod::kOneToManyDsTwr, RangingMethod::kSsTwr, RangingMethod::kDsTwr}) {
+    for (size_t n = 1; n < kMaxPollAnchors; ++n) {
+      const uint32_t us = ExchangeDurationUs(m, TwrTiming{}, n);
+      EXPECT_GE(MaxAnchorsForSlot(m, TwrTiming{}, us), n) << int(m) << " n " << n;
+      // One microsecond less than a round with one more anchor does not fit that round.
+      EXPECT_EQ(MaxAnchorsForSlot(m, TwrTiming{}, ExchangeDurationUs(m, TwrTiming{}, n + 1) - 1), n)
+          << int(m) << " n " << n;
+    }
+  }
+}
+
 }  // namespace
 }  // namespace uwb

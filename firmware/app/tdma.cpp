@@ -30,9 +30,24 @@ bool InsideOwnSlot(const TdmaSchedule& s, int64_t t_ns, int64_t duration_ns) {
   return in >= 0 && in + duration_ns <= int64_t{s.slot_length_us} * 1000;
 }
 
+// A preamble before the first RMARKER and a tail after the last, us.
+constexpr uint32_t kFrameUs = 200;
+
+uint32_t ExchangeDurationUs(RangingMethod method, const TwrTiming& t, size_t anchors) {
+  const uint32_t n = anchors < 1 ? 1u : static_cast<uint32_t>(anchors);
+  switch (method) {
+    case RangingMethod::kOneToManyDsTwr:
+      return kFrameUs + t.first_reply_us + t.final_gap_us + (n - 1) * t.slot_spacing_us;
+    case RangingMethod::kSsTwr:
+      return n * (kFrameUs + t.first_reply_us + t.rx_tail_us);
+    case RangingMethod::kDsTwr:
+      return n * (kFrameUs + t.first_reply_us + t.ds_final_reply_us + t.report_timeout_us);
+  }
+  return 0;
+}
+
 size_t MaxAnchorsForSlot(RangingMethod method, const TwrTiming& t, uint32_t slot_length_us) {
   const double slot_us = double(slot_length_us);
-  constexpr double kFrameUs = 200;  // a preamble before the first RMARKER and a tail after the last
   double n = 0;
   switch (method) {
     case RangingMethod::kOneToManyDsTwr:

@@ -31,4 +31,10 @@ bool InsideOwnSlot(const TdmaSchedule& schedule, int64_t t_ns, int64_t duration_
 // tail after the last). With the default TwrTiming: one-to-many 2.5 ms -> 7, 3 ms -> 9.
 size_t MaxAnchorsForSlot(RangingMethod method, const TwrTiming& timing, uint32_t slot_length_us);
 
+// The inverse: microseconds of channel one round with `anchors` anchors (>= 1) occupies with `method`
+// and `timing`, from the first preamble symbol to the last frame's end, by the same rule (so
+// MaxAnchorsForSlot(method, timing, ExchangeDurationUs(method, timing, n)) >= n). No guard for clock
+// error between boards is included: the planner adds it.
+uint32_t ExchangeDurationUs(RangingMethod method, const TwrTiming& timing, size_t anchors);
+
 }  // namespace uwb

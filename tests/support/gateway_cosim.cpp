@@ -158,6 +158,20 @@ Status GatewayCosim::Start() {
       so.attenuation_db = b.rf.attenuation_db;
       site.obstacles.push_back(std::move(so));
     }
+    // Where a tag can be, as an installer enters it: the scenario's floor polygon (else its floor
+    // box), from the floor up to the room's height, or to 1 m below the lowest anchor when every
+    // anchor hangs higher than that (ceiling mounts: the tags are below them).
+    if (scenario_.floor.size() >= 3 && scenario_.floor.size() <= kMaxBoundsVertices) {
+      for (const Eigen::Vector2d& v : scenario_.floor)
+        site.bounds.vertices[site.bounds.vertex_count++] = Vector2(Scalar(v.x()), Scalar(v.y()));
+    } else {
+      site.bounds = SiteBounds::Box(0, 0, Scalar(scenario_.size_m.x()), Scalar(scenario_.size_m.y()));
+    }
+    site.bounds.has_height = true;
+    site.bounds.z_min_m = 0;
+    double lowest_anchor = scenario_.size_m.z();
+    for (const auto& a : scenario_.anchors) lowest_anchor = std::min(lowest_anchor, a.position.z());
+    site.bounds.z_max_m = Scalar(lowest_anchor > 2.0 ? lowest_anchor - 1.0 : scenario_.size_m.z());
     auto created = store_->CreateSite(site);
     if (!created.ok()) return created.status();
     for (const SurveyRow& r : rows) {
@@ -260,8 +274,13 @@ void GatewayCosim::OnTrack(uint16_t short_address, const TrackState& state, cons
   if (t == nullptr) return;
   const uint16_t tag = t->tag;
   const int64_t now_ps = site_->world().now_ps();
-  const auto truth = site_->world().TruthAt(tag, now_ps);
-  t->fix_t_ns.push_back(now_ps / (sim::kPsPerS / 1'000'000'000));
+  // A board's clock is the simulated time (SimClock, no boot offset).
+  const int64_t now_ns = now_ps / (sim::kPsPerS / 1'000'000'000);
+  const int64_t state_ns = std::min(state.t_ns, now_ns);
+  const int64_t state_ps = state_ns * (sim::kPsPerS / 1'000'000'000);
+  const auto truth = site_->world().TruthAt(tag, state_ps);
+  t->fix_t_ns.push_back(now_ns);
+  t->fix_latency_ns.push_back(now_ns - state_ns);
   const Eigen::Vector2d p(double(state.position.x()), double(state.position.y()));
   t->error_2d_m.push_back(truth ? (p - truth->head<2>()).norm() : -1.0);
   int los = 0;
@@ -273,8 +292,8 @@ void GatewayCosim::OnTrack(uint16_t short_address, const TrackState& state, cons
       if (site_->world().medium().propagation().Evaluate(pos, *truth, id, tag, channel).obstacles == 0) ++los;
     }
     const int64_t back_ps = sim::kPsPerS / 5;
-    if (now_ps > back_ps) {
-      const auto before = site_->world().TruthAt(tag, now_ps - back_ps);
+    if (state_ps > back_ps) {
+      const auto before = site_->world().TruthAt(tag, state_ps - back_ps);
       moving = before && (*truth - *before).norm() > 0.05 * 0.2;
     }
   }

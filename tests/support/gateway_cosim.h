@@ -52,10 +52,15 @@ struct CosimOptions {
 // One tag's view of the run, filled from the firmware's BoardObserver callbacks.
 struct CosimTagTrack {
   uint16_t tag = 0;  // scenario id (the simulated board's id; not the short address the gateway gave)
-  std::vector<int64_t> fix_t_ns;   // the tag's EKF outputs (its own positions), simulated time
-  std::vector<double> error_2d_m;  // horizontal error of each against the truth at that time
+  std::vector<int64_t> fix_t_ns;   // when the tag's EKF output each position (its own), simulated time
+  // Horizontal error of each against the truth at the time the state refers to (TrackState::t_ns;
+  // a board's clock is the simulated time), and how much later the tag had it (output time minus
+  // state time: the ranges of a one-to-many round are complete only when the next round brings the
+  // anchors' final-RX timestamps).
+  std::vector<double> error_2d_m;
+  std::vector<int64_t> fix_latency_ns;
   std::vector<uint8_t> los_anchors;  // anchors within los_range_m in line of sight (no wall or
-                                     // obstacle on the link) from the true position at that time
+                                     // obstacle on the link) from the true position at the state time
   std::vector<uint8_t> moving;       // 1: the true speed over the last 0.2 s was above 0.05 m/s
   uint64_t rounds = 0, ranges = 0, missing = 0;
 };

@@ -804,7 +804,7 @@ void WindowEstimator<D>::InitialiseAt(int64_t t_ns, const Eigen::Vector3d& posit
 
 template <int D>
 bool WindowEstimator<D>::TryAcquire(int64_t t_ns) {
-  const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
+  const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_, have_bounds_ ? &bounds_ : nullptr);
   if (acq.ok() && InBounds(acq->solution.position.template cast<double>())) {
     const MultilaterationSolution& sol = acq->solution;
     const double motion = settings_.init_velocity_sigma_mps * acq->time_span_s / 2;
@@ -839,7 +839,7 @@ void WindowEstimator<D>::CheckRecovery(int64_t t_ns) {
   // An uncertain track (after an under-determined stretch): a fresh fix is worth more.
   const double sigma = HeadSigma();
   if (sigma > settings_.reacquire_sigma_m) {
-    const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_);
+    const Result<Acquisition> acq = Acquire(buffer_, *anchors_, t_ns, settings_, have_bounds_ ? &bounds_ : nullptr);
     if (acq.ok() && InBounds(acq->solution.position.template cast<double>()) &&
         std::sqrt(double(acq->solution.covariance.trace())) < 0.5 * sigma) {
       TryAcquire(t_ns);
