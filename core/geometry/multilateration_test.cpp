@@ -230,6 +230,49 @@ TEST(MultilaterationTest, CoplanarAnchorsIn3D) {
   EXPECT_TRUE(HasText(r.status(), "coplanar"));
 }
 
+TEST(MultilaterationTest, CoplanarCeilingAnchorsGiveA3DFixWhenTheHeightRangeIsBelowThem) {
+  // Six anchors on a 7.5 m ceiling, a tag at 1.2 m: the height range 0..6.5 m (the site bounds)
+  // puts it below the plane, so the mirror at 13.8 m is excluded and z is solved from the ranges.
+  std::vector<Vector3> ceiling;
+  for (const auto& xy : {Eigen::Vector2d(0, 0), Eigen::Vector2d(9, 1), Eigen::Vector2d(10, 8), Eigen::Vector2d(1, 9),
+                         Eigen::Vector2d(5, -2), Eigen::Vector2d(4, 11)})
+    ceiling.push_back(V(xy.x(), xy.y(), 7.5));
+  MultilaterationOptions o;
+  o.has_height_range = true;
+  o.z_min_m = 0;
+  o.z_max_m = Scalar(6.5);
+  for (const Eigen::Vector3d& tag : {Eigen::Vector3d(3, 4, 1.2), Eigen::Vector3d(8, 2, 0.2), Eigen::Vector3d(-2, 9, 3.0)}) {
+    auto r = Solve(ceiling, ExactRanges(ceiling, tag), o);
+    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    EXPECT_NEAR(r->position.x(), tag.x(), 1e-3);
+    EXPECT_NEAR(r->position.y(), tag.y(), 1e-3);
+    EXPECT_NEAR(r->position.z(), tag.z(), 1e-3);
+    EXPECT_GT(r->dop.vdop, 0);
+  }
+  // Started above the ceiling (a bad guess), it still ends below it.
+  o.has_initial_guess = true;
+  o.initial_guess = Vector3(3, 4, 12);
+  auto r = Solve(ceiling, ExactRanges(ceiling, Eigen::Vector3d(3, 4, 1.2)), o);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_NEAR(r->position.z(), 1.2, 1e-3);
+  o.has_initial_guess = false;
+  // A height range that reaches the ceiling decides nothing: still the mirror ambiguity.
+  o.z_max_m = Scalar(8);
+  r = Solve(ceiling, ExactRanges(ceiling, Eigen::Vector3d(3, 4, 1.2)), o);
+  EXPECT_EQ(r.status().code(), StatusCode::kDegenerate);
+  EXPECT_TRUE(HasText(r.status(), "coplanar"));
+  // A tag on the ceiling's plane has no z information: reported, not answered.
+  o.z_min_m = Scalar(7.5);
+  o.z_max_m = Scalar(9);
+  r = Solve(ceiling, ExactRanges(ceiling, Eigen::Vector3d(3, 4, 7.5)), o);
+  EXPECT_FALSE(r.ok());
+  // A bad range is refused.
+  o.z_min_m = Scalar(2);
+  o.z_max_m = Scalar(1);
+  EXPECT_EQ(Solve(ceiling, ExactRanges(ceiling, Eigen::Vector3d(3, 4, 1.2)), o).status().code(),
+            StatusCode::kInvalidArgument);
+}
+
 TEST(MultilaterationTest, NearlyCoplanarAnchorsReportMirrorAmbiguity) {
   // Heights differ by a few cm: formally 3D, but with 10 cm range noise the mirror position at
   // z ~ 6 m fits as well as the truth at z = 0. Must not return either one as a confident answer.

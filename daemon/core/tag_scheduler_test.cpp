@@ -171,6 +171,40 @@ TEST_F(TagSchedulerTest, StillTagAsksItsStillRateAndMovingAgainItsMovingRate) {
   EXPECT_DOUBLE_EQ(rates_.back().second, 10.0);
 }
 
+TEST_F(TagSchedulerTest, ATagTheServerCannotPlaceProbesAtTheStillRateUntilItsNextEstimate) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_EQ(sent_[0].schedule.schedule().frame_divider(), 1u);
+  scheduler_.OnAck(kTag, Ack(sent_[0].schedule.sequence(), v1::CONFIG_RESULT_APPLIED), now_);
+  // Its ranges keep coming (its anchors answer), but the server places it no more: a tag that
+  // moved where the anchors see it only through a rack.
+  v1::RangeReport report;
+  for (uint32_t id : {10u, 11u, 12u, 13u}) {
+    v1::RangeMeasurement* m = report.add_measurements();
+    m->set_anchor_id(id);
+    m->set_status(v1::RANGE_STATUS_OK);
+  }
+  const TagSchedulerOptions o;
+  const int64_t probe_after_ns = o.estimate_timeout_ns + o.unlocated_probe_ns;
+  for (int64_t t = 0; t < probe_after_ns - 200 * kMs; t += 100 * kMs) {
+    Advance(100 * kMs);
+    scheduler_.OnRangeReport(kTag, report, now_);
+  }
+  EXPECT_DOUBLE_EQ(rates_.back().second, 10.0) << "still probing at the moving rate";
+  for (int i = 0; i < 5; ++i) {
+    Advance(100 * kMs);
+    scheduler_.OnRangeReport(kTag, report, now_);
+  }
+  EXPECT_DOUBLE_EQ(rates_.back().second, 1.0) << "unplaced for longer than the probe: the still rate";
+  EXPECT_EQ(sent_.back().schedule.schedule().frame_divider(), 10u);
+  // The next estimate brings the moving rate back at once.
+  Advance(300 * kMs);
+  scheduler_.OnServerEstimate(kTag, At(3.2, 5), now_);
+  EXPECT_DOUBLE_EQ(rates_.back().second, 10.0);
+  EXPECT_EQ(sent_.back().schedule.schedule().frame_divider(), 1u);
+}
+
 TEST_F(TagSchedulerTest, TheSetFollowsTheTagWithHysteresis) {
   scheduler_.OnConfigApplied(kTag, kRevision, now_);
   scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
