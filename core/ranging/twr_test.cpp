@@ -129,7 +129,7 @@ TEST(TwrTest, AsymmetricDsTwrBelow1mmAcrossGrid) {
   EXPECT_GT(cases, 2000);
   // 30 m, eA = -40 ppm, eB = 0 (or eA = 0, eB = 40 ppm): tau * 20 ppm = 2 ps = 0.6 mm.
   EXPECT_GT(worst_m, 0.4 * kMm);
-  RecordProperty("asymmetric_worst_error_mm", std::to_string(worst_m / kMm));
+  RecordProperty("asymmetric_worst_error_mm", worst_m / kMm);
 }
 
 TEST(TwrTest, TimestampsAcrossWrapGiveTheSameAnswerAsWithoutWrap) {

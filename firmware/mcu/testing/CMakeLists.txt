@@ -1,0 +1,16 @@
+# firmware/mcu/testing: the images run under qemu (firmware/mcu/CMakeLists.txt registers them).
+set(_core ${UWB_ROOT}/core)
+
+# The project's own core unit tests, unchanged, against gtest/gtest.h here (the GoogleTest subset).
+# Chosen: every test file of core/ranging, core/estimation and core/time that needs no heap.
+# Left out (they use std::vector/std::string or the synthetic scenario generator, which allocate):
+# filter_settings_test, tag_tracker_*_test, multilateration_test, site_bounds_test.
+set(UWB_MCU_CORE_TEST_SOURCES
+  ${_core}/ranging/twr_test.cpp ${_core}/ranging/range_bias_test.cpp ${_core}/ranging/rx_power_test.cpp
+  ${_core}/estimation/anchor_table_test.cpp ${_core}/estimation/cv_ekf_test.cpp
+  ${_core}/estimation/epoch_quality_test.cpp ${_core}/estimation/motion_model_test.cpp
+  ${_core}/estimation/nlos_test.cpp ${_core}/estimation/range_gate_test.cpp
+  ${_core}/estimation/range_model_test.cpp
+  ${_core}/time/device_time_test.cpp)
+uwb_mcu_image(mcu_core_tests HEAP_TRAP SOURCES gtest_runner.cpp core_tests_excluded.cpp ${UWB_MCU_CORE_TEST_SOURCES} LIBS ${UWB_MCU_CORE_LIBS})
+target_include_directories(mcu_core_tests BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
