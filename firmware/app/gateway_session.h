@@ -37,6 +37,7 @@
 #include "firmware/app/board_config.h"
 #include "firmware/app/device_identity.h"
 #include "firmware/app/record_store.h"
+#include "firmware/app/uplink_sink.h"
 #include "firmware/hal/storage.h"
 #include "firmware/hal/udp.h"
 #include "uwb/v1/device.npb.h"
@@ -90,7 +91,7 @@ inline constexpr const char* kFirmwareVersion = "0.1.0";
 // Identity records: RecordStore slot size in storage.
 inline constexpr size_t kIdentitySlotBytes = 128;
 
-class GatewaySession {
+class GatewaySession final : public UplinkSink {
  public:
   GatewaySession(hal::Udp* udp, hal::Storage* storage, size_t identity_offset)
       : udp_(udp), identity_store_(storage, identity_offset, kIdentitySlotBytes) {}
@@ -101,6 +102,7 @@ class GatewaySession {
   bool started() const { return started_; }
   // Welcomed (enrolled, persisted across reboots) and in a session now: uplinks can be sent.
   bool welcomed() const { return identity_.welcomed && session_; }
+  bool accepting_reports() const override { return welcomed(); }
   // Enrolled with the gateway at some point (persisted): the short address is meaningful.
   bool enrolled() const { return identity_.welcomed; }
   bool in_session() const { return session_; }
@@ -111,8 +113,8 @@ class GatewaySession {
   // to run.
   int64_t Service(int64_t now_ns);
 
-  Status Queue(const uwb_v1_UplinkMessage& item);
-  Status Flush();
+  Status Queue(const uwb_v1_UplinkMessage& item) override;
+  Status Flush() override;
   size_t queued() const { return uplink_.items_count; }
 
   // Forgets identity (FACTORY_RESET): the next Start() generates a new key pair.

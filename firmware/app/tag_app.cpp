@@ -18,8 +18,8 @@ uwb_v1_RangeStatus RangeStatusOf(SampleStatus status, bool nlos_suspected) {
   return uwb_v1_RangeStatus_RANGE_STATUS_UNSPECIFIED;
 }
 
-TagApp::TagApp(hal::Radio* radio, GatewaySession* session)
-    : ranging_(radio), session_(session), tracker_(&table_, FilterSettings{}) {}
+TagApp::TagApp(hal::Radio* radio, UplinkSink* reports)
+    : ranging_(radio), session_(reports), tracker_(&table_, FilterSettings{}) {}
 
 void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan,
                        uint16_t tx_antenna_delay_ticks) {
@@ -206,7 +206,7 @@ void TagApp::ProcessResult(int64_t now_ns) {
     observer_->OnRound(address_, r, corrected_.data(), ranges_t_ns, current_start_ns_, now_ns);
     if (r.has_ranges && tracker_.has_fix()) observer_->OnTrack(address_, tracker_.state(), q);
   }
-  if (session_ == nullptr || !session_->welcomed() || !r.has_ranges) return;
+  if (session_ == nullptr || !session_->accepting_reports() || !r.has_ranges) return;
 
   uwb_v1_UplinkMessage m = uwb_v1_UplinkMessage_init_zero;
   m.which_item = uwb_v1_UplinkMessage_range_report_tag;

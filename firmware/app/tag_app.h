@@ -4,7 +4,7 @@
 // For every round: each OK range is corrected for the power-dependent bias (core
 // CorrectRangeForPower with the response's RX level) and fed to the tracker at the time of the round
 // it belongs to; a RangeReport (every anchor, with status) and, with a fix, a PositionReport are
-// queued to the GatewaySession, which is flushed every 1/report_rate_hz (every round when 0).
+// queued to the UplinkSink (the GatewaySession in a board), which is flushed every 1/report_rate_hz (every round when 0).
 // Anchors: with a TagSchedule (SetTagSchedule) naming anchors, exactly those, in its order. Else
 // the whole table of the config (no TagSchedule, or one with an empty set: the discovery round);
 // with more anchors (n) than fit in one round (m, MaxAnchorsForSlot in tdma.h), m - 1 places go to
@@ -24,9 +24,9 @@
 #include "core/estimation/tag_tracker.h"
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_observer.h"
-#include "firmware/app/gateway_session.h"
 #include "firmware/app/tag_ranging.h"
 #include "firmware/app/tag_schedule.h"
+#include "firmware/app/uplink_sink.h"
 
 namespace uwb {
 
@@ -36,7 +36,8 @@ uwb_v1_RangeStatus RangeStatusOf(SampleStatus status, bool nlos_suspected);
 
 class TagApp {
  public:
-  TagApp(hal::Radio* radio, GatewaySession* session);
+  // `reports` may be null (no reports are made). Borrowed.
+  TagApp(hal::Radio* radio, UplinkSink* reports);
 
   // New config (between rounds only; REQUIRES !ranging().busy()). Resets the track when the anchors
   // changed. Drops a TagSchedule of another config revision.
@@ -71,7 +72,7 @@ class TagApp {
   void ProcessResult(int64_t now_ns);
 
   TagRanging ranging_;
-  GatewaySession* session_;
+  UplinkSink* session_;
   BoardObserver* observer_ = nullptr;
   BoardConfig config_;
   TagScheduleConfig tag_schedule_;
