@@ -37,6 +37,10 @@ add_compile_options(-Os -ffunction-sections -fdata-sections
 # elements Eigen leaves uninitialised by design (e.g. SiteBounds{} in board_config.cpp); the host
 # builds (-O1/-O2) do not see it. Off here only.
 add_compile_options($<$<COMPILE_LANGUAGE:CXX>:-Wno-maybe-uninitialized>)
+# Eigen puts small temporaries (decompositions' workspaces) on the stack with alloca when it knows
+# one, as on the Linux host; picolibc's <alloca.h> is not seen by Eigen, so without this it would
+# call aligned_malloc for every such temporary.
+add_compile_definitions($<$<COMPILE_LANGUAGE:CXX>:EIGEN_ALLOCA=__builtin_alloca>)
 include_directories(${UWB_ROOT})
 include_directories(SYSTEM /usr/include/eigen3)
 
@@ -66,6 +70,8 @@ foreach(UWB_MCU_MODULE common ranging geometry estimation)
   add_subdirectory(${UWB_ROOT}/core/${UWB_MCU_MODULE} core/${UWB_MCU_MODULE})
   get_property(_srcs GLOBAL PROPERTY UWB_MCU_SOURCES_${UWB_MCU_MODULE})
   add_library(uwb_mcu_core_${UWB_MCU_MODULE} STATIC ${_srcs})
+  # A module may use the ones before it in this list (estimation -> geometry -> common).
+  target_link_libraries(uwb_mcu_core_${UWB_MCU_MODULE} PUBLIC ${UWB_MCU_CORE_LIBS})
   uwb_warnings(uwb_mcu_core_${UWB_MCU_MODULE})
   list(APPEND UWB_MCU_CORE_LIBS uwb_mcu_core_${UWB_MCU_MODULE})
 endforeach()

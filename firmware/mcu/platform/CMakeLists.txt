@@ -10,9 +10,9 @@ set(UWB_MCU_NO_HEAP_WRAPS malloc calloc realloc free sbrk _Znwj _Znaj _ZnwjRKSt9
     _ZnwjSt11align_val_t _ZnajSt11align_val_t aligned_alloc memalign posix_memalign CACHE INTERNAL "")
 
 # uwb_mcu_image(<name> [HEAP_TRAP] SOURCES a.cpp ... LIBS lib ...): <name>.elf, <name>.map beside it.
-# Firmware images: reaching an allocation is a link error. HEAP_TRAP (test images whose test-only
-# code references Eigen's heap path, e.g. SelfAdjointEigenSolver): the wrapped entry points exist
-# and end the run as a failure when called (heap_trap.cpp), so no allocation can happen unnoticed.
+# Without HEAP_TRAP, code that can reach an allocation does not link. HEAP_TRAP (images whose code
+# references Eigen's heap branch, e.g. through SelfAdjointEigenSolver): the wrapped entry points
+# exist and end the run as a failure when called (heap_trap.cpp), so no allocation goes unnoticed.
 function(uwb_mcu_image name)
   cmake_parse_arguments(I "HEAP_TRAP" "" "SOURCES;LIBS" ${ARGN})
   set(_extra "")

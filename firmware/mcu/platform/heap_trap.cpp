@@ -1,6 +1,6 @@
-// Heap trap of the MCU test images (uwb_mcu_image HEAP_TRAP): the allocation entry points that the
-// images wrap (-Wl,--wrap=, platform/CMakeLists.txt) end the run as a failure when called. Firmware
-// images do not link this file: there, reaching an allocation does not link at all.
+// Heap trap of the MCU images (uwb_mcu_image HEAP_TRAP): the allocation entry points that the
+// images wrap (-Wl,--wrap=, platform/CMakeLists.txt) end the run as a failure when called. Images
+// without it do not link at all when their code can reach an allocation.
 #include <cstddef>
 #include <new>
 

@@ -14,3 +14,12 @@ set(UWB_MCU_CORE_TEST_SOURCES
   ${_core}/time/device_time_test.cpp)
 uwb_mcu_image(mcu_core_tests HEAP_TRAP SOURCES gtest_runner.cpp core_tests_excluded.cpp ${UWB_MCU_CORE_TEST_SOURCES} LIBS ${UWB_MCU_CORE_LIBS})
 target_include_directories(mcu_core_tests BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+
+# The tag role (TagApp: TagRanging + EKF) against four scripted AnchorResponders over an in-memory
+# radio; also the size report's image. HEAP_TRAP: core's TagTracker reaches Eigen's aligned_malloc
+# (SelfAdjointEigenSolver in core/estimation/track_filter.h keeps a heap branch for temporaries
+# above EIGEN_STACK_ALLOCATION_LIMIT), so the image cannot be linked without the entry points; the
+# trap ends the run if one is ever called (docs/mcu.md, "Heap").
+uwb_mcu_image(mcu_tag_exchange HEAP_TRAP
+  SOURCES tag_exchange_main.cpp loopback_air.cpp ${UWB_ROOT}/firmware/sim/airtime.cpp
+  LIBS uwb_mcu_app_tag)
