@@ -9,6 +9,9 @@ PACKAGES=(
   build-essential g++ cmake ninja-build pkg-config git clang
   # libFuzzer and the sanitizer runtimes for clang (fuzz/; only recommended by clang, so named here)
   libclang-rt-14-dev
+  # MCU proof (firmware/mcu, docs/mcu.md): Cortex-M4F cross compiler, picolibc and its libstdc++,
+  # qemu for the bare-metal test images
+  gcc-arm-none-eabi picolibc-arm-none-eabi libstdc++-arm-none-eabi-picolibc qemu-system-arm
   # test and benchmark frameworks
   libgtest-dev libgmock-dev libbenchmark-dev
   # core maths, protocol, crypto

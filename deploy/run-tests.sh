@@ -2,7 +2,8 @@
 # README quick-start command (2): set up, build and run every test.
 #   1. install build and test dependencies (deploy/install-deps.sh)
 #   2. configure, build and test the `ci` preset (-O1, no debug info, warnings are errors): everything,
-#      including the process, SDK and browser (web) tests
+#      including the process, SDK and browser (web) tests and the MCU cross build with its qemu
+#      images (label mcu, ~2.5 min on 2 cores; docs/mcu.md)
 #   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
 #      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
 #      site, the protocol golden vectors, CSV/replay, the SQLite store and the gateway's ingest,
@@ -45,8 +46,8 @@ run_preset() {
     echo "==> [$preset] test (targets built above)"
     # Test executables that were not built register as <target>_NOT_BUILT; leave them out, and the
     # script-driven tests labelled `sdk` and `web`, which need the whole tree (uwbd, the installed SDK,
-    # the built dashboard).
-    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web)$'
+    # the built dashboard), and `mcu` (the cross build and qemu images: step 2 ran them; no ASan).
+    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web|mcu)$'
   fi
 }
 

@@ -27,7 +27,8 @@ function(uwb_mcu_image name)
     list(APPEND _wraps -Wl,--wrap=${w})
   endforeach()
   target_link_options(${name} PRIVATE -nostartfiles -T${UWB_MCU_LINKER_SCRIPT}
-    -Wl,--gc-sections -Wl,-Map=$<TARGET_FILE_DIR:${name}>/${name}.map -Wl,--print-memory-usage ${_wraps})
+    -Wl,--gc-sections -Wl,-Map=$<TARGET_FILE_DIR:${name}>/${name}.map -Wl,--cref -Wl,--print-memory-usage
+    ${_wraps})
   set_target_properties(${name} PROPERTIES LINK_DEPENDS ${UWB_MCU_LINKER_SCRIPT})
   uwb_warnings(${name})
 endfunction()

@@ -280,6 +280,13 @@ void MeasureEkfUpdate() {
 
 extern "C" int uwb_mcu_main() {
   using namespace uwb::mcu;
+  char sizes[200];
+  std::snprintf(sizes, sizeof sizes,
+                "static RAM of the parts: TagApp %lu B (of which TagTracker %lu B), AnchorResponder %lu B, "
+                "LoopbackAir %lu B\n",
+                (unsigned long)sizeof(uwb::TagApp), (unsigned long)sizeof(uwb::TagTracker),
+                (unsigned long)sizeof(uwb::AnchorResponder), (unsigned long)sizeof(LoopbackAir));
+  Print(sizes);
   RunExchange();
   MeasureEkfUpdate();
   char buf[120];
