@@ -14,7 +14,7 @@ set_tests_properties(mcu_build PROPERTIES FIXTURES_SETUP mcu_images LABELS mcu T
 
 add_test(NAME mcu_size_report
   COMMAND python3 ${CMAKE_CURRENT_SOURCE_DIR}/size_report.py --elf ${_mcu_build}/testing/mcu_tag_exchange.elf
-          --flash-kib 256 --ram-kib 64)
+          --flash-kib 256 --ram-kib 64 --archive firmware/drivers=${_mcu_build}/libuwb_mcu_drivers.a)
 foreach(_image mcu_core_tests mcu_tag_exchange)
   add_test(NAME ${_image} COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/run-qemu.sh ${_mcu_build}/testing/${_image}.elf)
 endforeach()

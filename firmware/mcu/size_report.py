@@ -4,12 +4,18 @@ linker map, the heap check, and the budget. Exit status 1 when the image is over
 an allocator; 2 for a missing tool or file.
 
   size_report.py --elf build/mcu/testing/mcu_tag_exchange.elf [--flash-kib 256] [--ram-kib 64]
+                 [--archive NAME=lib.a ...]
+
+--archive: a module compiled for the MCU but not linked into the image (the DW3000 driver until a
+board image uses it): its whole text/data/bss, an upper bound of what it adds; "not built" when the
+file does not exist.
 
 Flash = .text + .ARM.exidx + the load images of .data/.tdata; static RAM = .data + .tdata + .tbss +
 .bss (the 16 KiB stack region is separate and reported apart). The map is <elf without .elf>.map.
 """
 import argparse
 import collections
+import os
 import re
 import shutil
 import subprocess
@@ -129,6 +135,7 @@ def main():
     ap.add_argument("--elf", required=True)
     ap.add_argument("--flash-kib", type=int, default=256)
     ap.add_argument("--ram-kib", type=int, default=64)
+    ap.add_argument("--archive", action="append", default=[], metavar="NAME=PATH")
     args = ap.parse_args()
     size_tool = shutil.which("arm-none-eabi-size")
     nm_tool = shutil.which("arm-none-eabi-nm")
@@ -155,6 +162,16 @@ def main():
         print("\nfirmware/app by object, bytes:")
         for obj, (fl, rm) in sorted(app_objects.items(), key=lambda kv: -kv[1][0]):
             print("  %-52s %8d %8d" % (obj, fl, rm))
+
+    for spec in args.archive:
+        name, _, path = spec.partition("=")
+        if not os.path.exists(path):
+            print("\n%s: not built (no sources listed in firmware/mcu/image/CMakeLists.txt)" % name)
+            continue
+        out = subprocess.run([size_tool, "-t", path], check=True, capture_output=True, text=True).stdout
+        total = out.strip().splitlines()[-1].split()
+        print("\n%s: compiled, not linked into this image: text %s, data %s, bss %s bytes (all objects)"
+              % (name, total[0], total[1], total[2]))
 
     print("\nNot linked: core/protocol (frame sealing, handshake, session keys: the libsodium crypto")
     print("seam) and firmware/app/gateway_session.cpp. No crypto backend is in this image.")

@@ -6,7 +6,8 @@ namespace testing::internal {
 
 const Excluded kExcluded[] = {
     {"MotionModel.DecayingVelocityMatchesNumericIntegral",
-     "checks f_vv and f_pv to 1e-12, double precision; the MCU build's Scalar is float (error ~4e-8)"},
+     "checks f_vv and f_pv to 1e-12 and q_pp to 1e-6 relative, double precision; the MCU build's "
+     "Scalar is float (f_vv off by ~3e-8, q_pp by 2.5e-5 at dt = 0.11 s)"},
     {nullptr, nullptr},
 };
 

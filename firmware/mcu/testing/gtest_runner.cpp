@@ -131,8 +131,10 @@ extern "C" int uwb_mcu_main() {
   for (size_t i = 0; i < g_count; ++i) {
     const Entry& e = g_tests[i];
     if (const char* why = internal::ExclusionReason(e.suite, e.name)) {
-      std::snprintf(buf, sizeof buf, "[ EXCLUDED ] %s.%s: %s\n", e.suite, e.name, why);
+      std::snprintf(buf, sizeof buf, "[ EXCLUDED ] %s.%s: ", e.suite, e.name);
       Print(buf);
+      Print(why);
+      Print("\n");
       ++excluded;
       continue;
     }
