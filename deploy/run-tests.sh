@@ -3,7 +3,7 @@
 #   1. install build and test dependencies (deploy/install-deps.sh)
 #   2. configure, build and test the `ci` preset (-O1, no debug info, warnings are errors): everything,
 #      including the process, SDK and browser (web) tests and the MCU cross build with its qemu
-#      images (label mcu, ~2.5 min on 2 cores; docs/mcu.md)
+#      images (label mcu, 2-4 min on 2 cores; docs/mcu.md)
 #   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
 #      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
 #      site, the protocol golden vectors, CSV/replay, the SQLite store and the gateway's ingest,
