@@ -244,11 +244,13 @@ void MeasureEkfUpdate() {
         .IgnoreError();  // four distinct ids: cannot fail
   }
   static TagTracker tracker(&table, FilterSettings{});
+  // The ranges are computed here, outside the timed loop (double arithmetic is soft float here).
+  Scalar ranges[kAnchors];
+  for (size_t i = 0; i < kAnchors; ++i) ranges[i] = Scalar(Distance(kAnchorPos[i], kTag[0], kTag[1], kTag[2]));
   int64_t t_ns = 0;
   int fused = 0;
   auto update = [&](int n) {
-    const MeasurementStatus s = tracker.Update(
-        {t_ns, uint16_t(n % kAnchors), Scalar(Distance(kAnchorPos[n % kAnchors], kTag[0], kTag[1], kTag[2])), Scalar(2)});
+    const MeasurementStatus s = tracker.Update({t_ns, uint16_t(n % kAnchors), ranges[n % kAnchors], Scalar(2)});
     if (n % kAnchors == kAnchors - 1) t_ns += 100'000'000;
     return s.result == MeasurementResult::kFused;
   };
