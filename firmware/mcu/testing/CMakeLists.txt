@@ -12,7 +12,11 @@ set(UWB_MCU_CORE_TEST_SOURCES
   ${_core}/estimation/nlos_test.cpp ${_core}/estimation/range_gate_test.cpp
   ${_core}/estimation/range_model_test.cpp
   ${_core}/time/device_time_test.cpp)
-uwb_mcu_image(mcu_core_tests HEAP_TRAP SOURCES gtest_runner.cpp core_tests_excluded.cpp ${UWB_MCU_CORE_TEST_SOURCES} LIBS ${UWB_MCU_CORE_LIBS})
+# HEAP_TRAP: cv_ekf_test checks with Eigen's SelfAdjointEigenSolver, which keeps a heap branch (see
+# mcu_tag_exchange below); a call would end the run.
+uwb_mcu_image(mcu_core_tests HEAP_TRAP
+  SOURCES gtest_runner.cpp core_tests_excluded.cpp ${UWB_MCU_CORE_TEST_SOURCES}
+  LIBS ${UWB_MCU_CORE_LIBS})
 target_include_directories(mcu_core_tests BEFORE PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 
 # The tag role (TagApp: TagRanging + EKF) against four scripted AnchorResponders over an in-memory

@@ -1,9 +1,11 @@
 // mcu_tag_exchange: the tag role on the MCU. A TagApp (TagRanging + the EKF TagTracker, the
-// firmware's own code) ranges with one-to-many DS-TWR to four AnchorResponders over LoopbackAir for
-// 3 s of simulated time (10 Hz rounds), driven the way Board drives it (round start timer, then
-// OnEvent with the timeouts it returns). Checks, printing every measured number:
-//   * at least 25 rounds produced ranges; the last RangeReport has all four anchors OK, each within
-//     kRangeToleranceM of the true distance (the air is noiseless, clocks do not drift);
+// firmware's own code) ranges to four AnchorResponders over LoopbackAir, driven the way Board drives
+// it (round start timer, then OnEvent with the timeouts it returns), 10 Hz rounds in the default
+// 3 ms slot, 2 s of simulated time with each method in turn (one-to-many DS-TWR, DS-TWR, SS-TWR;
+// switched between rounds). Checks per method, printing every measured number:
+//   * at least 18 rounds produced ranges; the last RangeReport names the anchors of the round (all
+//     four, or as many as the slot fits), each OK and within kRangeToleranceM of the true distance
+//     (the air is noiseless, clocks do not drift);
 //   * the tracker has a fix within kFixToleranceM of the true position, and TagApp's PositionReport
 //     carries it;
 //   * the instruction count of one EKF range update (TagTracker::Update on a static tag with a fix,
@@ -34,8 +36,19 @@ constexpr uint16_t kAnchorIds[kAnchors] = {0x0011, 0x0012, 0x0013, 0x0014};
 constexpr uint16_t kTagAddress = 0x0101;
 constexpr uint16_t kPan = 0xDECA;
 constexpr uint16_t kAntennaDelay = 16385;
-constexpr int64_t kRunPs = 3'000'000'000'000;  // 3 s
-constexpr uint32_t kMinRounds = 25;
+// 2.05 s per method: 20 rounds, and the phase ends between two (rounds start every 100 ms).
+constexpr int64_t kPhasePs = 2'050'000'000'000;
+constexpr uint32_t kMinRoundsPerPhase = 18;
+struct Phase {
+  RangingMethod method;
+  const char* name;
+  uint8_t min_anchors_per_round;  // what the default 3 ms slot fits (MaxAnchorsForSlot, tdma.h)
+};
+constexpr Phase kPhases[] = {
+    {RangingMethod::kOneToManyDsTwr, "one-to-many DS-TWR", 4},
+    {RangingMethod::kDsTwr, "DS-TWR", 1},
+    {RangingMethod::kSsTwr, "SS-TWR", 4},
+};
 constexpr double kRangeToleranceM = 0.02;
 constexpr double kFixToleranceM = 0.10;
 constexpr int kWarmupUpdates = 200;
@@ -163,15 +176,52 @@ BoardConfig MakeConfig() {
 LoopbackAir g_air({});
 ReportRecorder g_reports;
 
+// The last RangeReport of a phase: every measurement OK and within kRangeToleranceM of the truth.
+void CheckLastRangeReport(size_t expected_anchors) {
+  char buf[200];
+  const uwb_v1_RangeReport& r = g_reports.range;
+  std::snprintf(buf, sizeof buf, "last RangeReport has %u of %u anchors", unsigned(r.measurements_count),
+                unsigned(expected_anchors));
+  Check(r.measurements_count == expected_anchors, buf);
+  for (size_t i = 0; i < r.measurements_count && i < kAnchors; ++i) {
+    const uwb_v1_RangeMeasurement& m = r.measurements[i];
+    int k = -1;
+    for (size_t j = 0; j < kAnchors; ++j) {
+      if (kAnchorIds[j] == m.anchor_id) k = int(j);
+    }
+    const double truth = k < 0 ? 0 : Distance(kAnchorPos[k], kTag[0], kTag[1], kTag[2]);
+    const double err = double(m.range_m) - truth;
+    std::snprintf(buf, sizeof buf, "anchor 0x%04lx range %.4f m true %.4f m error %+.4f m status %d\n",
+                  (unsigned long)m.anchor_id, double(m.range_m), truth, err, int(m.status));
+    Print(buf);
+    Check(k >= 0 && m.status == uwb_v1_RangeStatus_RANGE_STATUS_OK && std::fabs(err) < kRangeToleranceM,
+          "range OK and within 2 cm of the true distance");
+  }
+}
+
+void CheckFix(const TagApp& app) {
+  char buf[200];
+  Check(app.tracker().has_fix(), "EKF has a fix");
+  const TrackState st = app.tracker().state();
+  const double fix_err = Distance(kTag, double(st.position.x()), double(st.position.y()), double(st.position.z()));
+  std::snprintf(buf, sizeof buf, "EKF fix (%.4f, %.4f, %.4f) m, true (%.2f, %.2f, %.2f), error %.4f m\n",
+                double(st.position.x()), double(st.position.y()), double(st.position.z()), kTag[0], kTag[1],
+                kTag[2], fix_err);
+  Print(buf);
+  Check(fix_err < kFixToleranceM, "EKF fix within 10 cm of the true position");
+  const uwb_v1_PositionReport& p = g_reports.position;
+  Check(g_reports.positions > 0 && Distance(kTag, p.x_m, p.y_m, p.z_m) < kFixToleranceM,
+        "PositionReport carries the fix");
+}
+
 void RunExchange() {
   char buf[200];
-  const BoardConfig config = MakeConfig();
+  BoardConfig config = MakeConfig();
   LoopbackRadio* tag_radio = g_air.AddRadio(kTag[0], kTag[1], kTag[2], 0x12'3456'7890ull);
   static TagNode tag(tag_radio, g_air.AddClock(), &g_reports);
   Check(tag_radio->Configure(config.phy).ok(), "tag radio configured");
   tag_radio->SetAntennaDelays(kAntennaDelay, kAntennaDelay);
   tag_radio->SetEventSink(&tag);
-  tag.app().Configure(config, kTagAddress, kPan, kAntennaDelay);
 
   static AnchorNode* anchors[kAnchors];
   static LoopbackRadio* anchor_radios[kAnchors];
@@ -192,42 +242,33 @@ void RunExchange() {
     anchor_radios[i]->SetEventSink(anchors[i]);
     anchors[i]->Begin(kAnchorIds[i]);
   }
-  tag.Begin();
-  Check(g_air.Run(kRunPs), "loopback air ran 3 s without overflowing its event table");
 
-  const TagApp& app = tag.app();
-  std::snprintf(buf, sizeof buf, "rounds with ranges %lu, tag frames sent %lu received %lu, reports: %lu range %lu position\n",
-                (unsigned long)app.rounds_with_ranges(), (unsigned long)tag_radio->frames_sent(),
-                (unsigned long)tag_radio->frames_received(), (unsigned long)g_reports.ranges,
-                (unsigned long)g_reports.positions);
-  Print(buf);
-  Check(app.rounds_with_ranges() >= kMinRounds, "at least 25 rounds with ranges in 3 s");
-  Check(g_reports.range.measurements_count == kAnchors, "last RangeReport has every anchor");
-  for (size_t i = 0; i < g_reports.range.measurements_count && i < kAnchors; ++i) {
-    const uwb_v1_RangeMeasurement& m = g_reports.range.measurements[i];
-    int k = -1;
-    for (size_t j = 0; j < kAnchors; ++j) {
-      if (kAnchorIds[j] == m.anchor_id) k = int(j);
-    }
-    const double truth = k < 0 ? 0 : Distance(kAnchorPos[k], kTag[0], kTag[1], kTag[2]);
-    const double err = double(m.range_m) - truth;
-    std::snprintf(buf, sizeof buf, "anchor 0x%04lx range %.4f m true %.4f m error %+.4f m status %d\n",
-                  (unsigned long)m.anchor_id, double(m.range_m), truth, err, int(m.status));
+  // One phase per ranging method, switched between rounds as a ConfigPush would be.
+  TagApp& app = tag.app();
+  for (size_t ph = 0; ph < sizeof kPhases / sizeof kPhases[0]; ++ph) {
+    const Phase& phase = kPhases[ph];
+    for (int i = 0; i < 100 && app.ranging().busy(); ++i) g_air.Run(g_air.now_ps() + 1'000'000'000);
+    Check(!app.ranging().busy(), "tag between rounds at the phase change");
+    config.method = phase.method;
+    app.Configure(config, kTagAddress, kPan, kAntennaDelay);
+    if (ph == 0) tag.Begin();
+    g_reports = ReportRecorder{};
+    const uint32_t rounds_before = app.rounds_with_ranges();
+    const uint32_t sent_before = tag_radio->frames_sent(), received_before = tag_radio->frames_received();
+    Check(g_air.Run(g_air.now_ps() + kPhasePs), "loopback air ran the phase without overflowing its event table");
+    const uint32_t rounds = app.rounds_with_ranges() - rounds_before;
+    std::snprintf(buf, sizeof buf,
+                  "%s, 2 s: %lu rounds with ranges, tag sent %lu frames and received %lu; reports: %lu range, "
+                  "%lu position\n",
+                  phase.name, (unsigned long)rounds, (unsigned long)(tag_radio->frames_sent() - sent_before),
+                  (unsigned long)(tag_radio->frames_received() - received_before), (unsigned long)g_reports.ranges,
+                  (unsigned long)g_reports.positions);
     Print(buf);
-    Check(k >= 0 && m.status == uwb_v1_RangeStatus_RANGE_STATUS_OK && std::fabs(err) < kRangeToleranceM,
-          "range OK and within 2 cm of the true distance");
+    Check(rounds >= kMinRoundsPerPhase, "at least 18 rounds with ranges in 2 s");
+    CheckLastRangeReport(app.ranging().settings().anchor_count);
+    Check(app.ranging().settings().anchor_count >= phase.min_anchors_per_round, "anchors per round as the slot allows");
+    CheckFix(app);
   }
-  Check(app.tracker().has_fix(), "EKF has a fix");
-  const TrackState st = app.tracker().state();
-  const double fix_err = Distance(kTag, double(st.position.x()), double(st.position.y()), double(st.position.z()));
-  std::snprintf(buf, sizeof buf, "EKF fix (%.4f, %.4f, %.4f) m, true (%.2f, %.2f, %.2f), error %.4f m\n",
-                double(st.position.x()), double(st.position.y()), double(st.position.z()), kTag[0], kTag[1],
-                kTag[2], fix_err);
-  Print(buf);
-  Check(fix_err < kFixToleranceM, "EKF fix within 10 cm of the true position");
-  const uwb_v1_PositionReport& p = g_reports.position;
-  Check(g_reports.positions > 0 && Distance(kTag, p.x_m, p.y_m, p.z_m) < kFixToleranceM,
-        "PositionReport carries the fix");
   uint32_t answered = 0;
   for (const AnchorNode* a : anchors) answered += a->responder().counters().polls_answered;
   std::snprintf(buf, sizeof buf, "anchors answered %lu polls\n", (unsigned long)answered);
