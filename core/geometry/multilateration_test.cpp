@@ -243,7 +243,7 @@ TEST(MultilaterationTest, CoplanarCeilingAnchorsGiveA3DFixWhenTheHeightRangeIsBe
   o.z_max_m = Scalar(6.5);
   for (const Eigen::Vector3d& tag : {Eigen::Vector3d(3, 4, 1.2), Eigen::Vector3d(8, 2, 0.2), Eigen::Vector3d(-2, 9, 3.0)}) {
     auto r = Solve(ceiling, ExactRanges(ceiling, tag), o);
-    ASSERT_TRUE(r.ok()) << r.status().ToString();
+    ASSERT_TRUE(r.ok()) << r.status().message();
     EXPECT_NEAR(r->position.x(), tag.x(), 1e-3);
     EXPECT_NEAR(r->position.y(), tag.y(), 1e-3);
     EXPECT_NEAR(r->position.z(), tag.z(), 1e-3);
@@ -253,7 +253,7 @@ TEST(MultilaterationTest, CoplanarCeilingAnchorsGiveA3DFixWhenTheHeightRangeIsBe
   o.has_initial_guess = true;
   o.initial_guess = Vector3(3, 4, 12);
   auto r = Solve(ceiling, ExactRanges(ceiling, Eigen::Vector3d(3, 4, 1.2)), o);
-  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_TRUE(r.ok()) << r.status().message();
   EXPECT_NEAR(r->position.z(), 1.2, 1e-3);
   o.has_initial_guess = false;
   // A height range that reaches the ceiling decides nothing: still the mirror ambiguity.
