@@ -30,3 +30,4 @@ if(TARGET firmware_sim_test)
   target_compile_definitions(firmware_sim_test PRIVATE
     UWB_SIM_SCENARIO_DIR="${CMAKE_CURRENT_SOURCE_DIR}/scenarios")
 endif()
+add_subdirectory(dw3000_model)

@@ -106,6 +106,7 @@ Status Dw3000Radio::BringUp() {
   SetAntennaDelays(tx_antd_, rx_antd_);
   spi_.Write(regs::kSysEnable, regs::kStatusTxFrs | regs::kStatusRxFcg | regs::kStatusAllRxErr |
                                    regs::kStatusAllRxTo);
+  spi_.Write(regs::kSysEnableHi, regs::kStatusHiRxPrej);
   spi_.FastCommand(regs::FastCmd::kClrIrqs);
   return Status::Ok();
 }
@@ -203,6 +204,7 @@ Status Dw3000Radio::Wake() {
     ApplyPhy(phy_);
     spi_.Write(regs::kSysEnable, regs::kStatusTxFrs | regs::kStatusRxFcg |
                                      regs::kStatusAllRxErr | regs::kStatusAllRxTo);
+    spi_.Write(regs::kSysEnableHi, regs::kStatusHiRxPrej);
   }
   s = LockPll();
   if (!s.ok()) return s;

@@ -223,9 +223,11 @@ void Dw3000Radio::Service(bool from_irq) {
   if (in_service_ || !ready_ || asleep_) return;
   in_service_ = true;
   for (uint32_t round = 0; round < kServiceRounds; ++round) {
-    const uint32_t st = static_cast<uint32_t>(spi_.Read(regs::kSysStatus));
+    const uint64_t both = spi_.Read(regs::kSysStatusAll);
+    const uint32_t st = static_cast<uint32_t>(both);
+    const uint32_t st_hi = static_cast<uint32_t>(both >> 32) & regs::kStatusHiRxPrej;
     const uint32_t ev = st & kEnabledEvents;
-    if (ev == 0) {
+    if (ev == 0 && st_hi == 0) {
       if (from_irq && round == 0 && pins_.IrqLevel()) {
         ++counters_.spurious_irqs;
         if (++stuck_count_ >= kStuckIrqLimit && health_.ok()) {
@@ -247,10 +249,11 @@ void Dw3000Radio::Service(bool from_irq) {
       HandleRxGood();
       ClearStatus(st & regs::kStatusAllRxGood);
       Deliver(hal::RadioEvent::kPacketReceived);
-    } else if ((ev & regs::kStatusAllRxErr) != 0) {
+    } else if ((ev & regs::kStatusAllRxErr) != 0 || st_hi != 0) {
       // Error recovery: TRXOFF resets the receiver; the sink re-arms it.
       spi_.FastCommand(regs::FastCmd::kTxRxOff);
       ClearStatus(st & (regs::kStatusAllRxErr | regs::kStatusAllRxGood));
+      if (st_hi != 0) spi_.Write(regs::kSysStatusHi, st_hi);
       ++counters_.rx_errors;
       Deliver(hal::RadioEvent::kReceiveFailed);
     } else {

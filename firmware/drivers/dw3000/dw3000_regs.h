@@ -94,7 +94,7 @@ inline constexpr Reg kRxFwto{0x00, 0x34, 4};  // frame-wait timeout, 20 bits, 1 
 inline constexpr uint32_t kRxFwtoMask = 0xFFFFF;
 
 inline constexpr Reg kSysEnable{0x00, 0x3C, 4};  // SYS_ENABLE_LO: same bit layout as SYS_STATUS
-inline constexpr uint32_t kSysEnableResetValue = 0;
+inline constexpr Reg kSysEnableHi{0x00, 0x40, 4};  // SYS_ENABLE_HI: same layout as SYS_STATUS_HI
 inline constexpr Reg kSysStatus{0x00, 0x44, 4};  // event bits, write 1 to clear
 inline constexpr uint32_t kStatusIrqs = 1u << 0;
 inline constexpr uint32_t kStatusCpLock = 1u << 1;    // clock PLL locked
@@ -124,6 +124,8 @@ inline constexpr uint32_t kStatusCpErr = 1u << 28;    // STS quality error
 inline constexpr uint32_t kStatusArfe = 1u << 29;     // frame filter rejection
 inline constexpr Reg kSysStatusHi{0x00, 0x48, 4};
 inline constexpr uint32_t kStatusHiRxPrej = 1u << 1;  // preamble rejection
+// SYS_STATUS and SYS_STATUS_HI read in one transaction (low word = SYS_STATUS).
+inline constexpr Reg kSysStatusAll{0x00, 0x44, 8};
 
 // The RX error set the driver turns into kReceiveFailed (User Manual 8.2.2.23).
 inline constexpr uint32_t kStatusAllRxErr =
