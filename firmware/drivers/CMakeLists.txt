@@ -17,3 +17,5 @@ target_include_directories(uwb_dw3000_mcu PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwb_dw3000_mcu PUBLIC uwb_core_mcu uwb_hal)
 target_compile_options(uwb_dw3000_mcu PRIVATE ${UWB_MCU_FLAGS})
 uwb_warnings(uwb_dw3000_mcu)
+
+uwb_add_test(NAME dw3000_spi_test SOURCES dw3000/dw3000_spi_test.cpp LIBS uwb_dw3000)

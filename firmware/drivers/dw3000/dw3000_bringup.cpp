@@ -11,10 +11,8 @@
 namespace uwb::drivers::dw3000 {
 namespace {
 
-constexpr size_t kMessageBytes = 112;
-
 Status Formatted(char* buf, StatusCode code, const char* fmt, va_list args) {
-  std::vsnprintf(buf, kMessageBytes, fmt, args);
+  std::vsnprintf(buf, kStatusMessageBytes, fmt, args);
 #if UWB_STATUS_OWNED_MESSAGES
   return Status(code, std::string(buf));
 #else
@@ -58,7 +56,7 @@ Status Dw3000Radio::PollStatus(uint32_t mask, const char* step) {
   }
   const uint32_t dev = static_cast<uint32_t>(spi_.Read(regs::kDevId));
   return Fail(StatusCode::kUnavailable,
-              "%s: not reached after %u polls (SYS_STATUS 0x%08X, DEV_ID 0x%08X)%s", step,
+              "%s not reached after %u polls (SYS_STATUS 0x%08X, DEV_ID 0x%08X)%s", step,
               static_cast<unsigned>(options_.max_polls), static_cast<unsigned>(st),
               static_cast<unsigned>(dev), SpiHint(st));
 }
@@ -82,7 +80,7 @@ Status Dw3000Radio::BringUp() {
   spi_.bus().SetSlowClock(true);
   pins_.SetReset(true);
   pins_.SetReset(false);
-  Status s = PollStatus(regs::kStatusRcInit | regs::kStatusSpiRdy, "bring-up: IDLE_RC wait");
+  Status s = PollStatus(regs::kStatusRcInit | regs::kStatusSpiRdy, "bring-up: IDLE_RC");
   if (!s.ok()) return s;
   // 2. Identify the part.
   const uint32_t dev = static_cast<uint32_t>(spi_.Read(regs::kDevId));
@@ -184,7 +182,7 @@ Status Dw3000Radio::Wake() {
     // Chip select held low for the length of one read wakes the chip (no WAKEUP line).
     spi_.Read(regs::kRxBuffer0File, 0, rx_buf_.data(), rx_buf_.size());
   }
-  Status s = PollStatus(regs::kStatusRcInit | regs::kStatusSpiRdy, "wake-up: IDLE_RC wait");
+  Status s = PollStatus(regs::kStatusRcInit | regs::kStatusSpiRdy, "wake-up: IDLE_RC");
   if (has_wakeup_) pins_.SetWakeup(false);
   if (!s.ok()) return s;
   const uint32_t dev = static_cast<uint32_t>(spi_.Read(regs::kDevId));

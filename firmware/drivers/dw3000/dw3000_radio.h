@@ -53,6 +53,7 @@ struct OtpInfo {
 };
 
 inline constexpr uint32_t kStuckIrqLimit = 8;
+inline constexpr size_t kStatusMessageBytes = 160;  // longest formatted Status message + 1
 
 class Dw3000Radio final : public hal::Radio {
  public:
@@ -135,8 +136,8 @@ class Dw3000Radio final : public hal::Radio {
   uint64_t tx_timestamp_ = 0;
   hal::RxDiagnostics diagnostics_;
   bool has_wakeup_ = false;
-  char message_[112] = {};
-  char health_message_[112] = {};
+  char message_[kStatusMessageBytes] = {};
+  char health_message_[kStatusMessageBytes] = {};
 };
 
 }  // namespace uwb::drivers::dw3000
