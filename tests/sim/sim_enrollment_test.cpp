@@ -154,7 +154,10 @@ class FakeGateway {
   uint32_t tag_slot_ = 0;
 };
 
-TEST(SimEnrollment, FactoryNewBoardsEnrollGetConfiguredAndReport) {
+// Run with the direct SimRadio and with the DW3000 driver over the register-level model.
+class SimEnrollment : public ::testing::TestWithParam<sim::SiteRadio> {};
+
+TEST_P(SimEnrollment, FactoryNewBoardsEnrollGetConfiguredAndReport) {
   ASSERT_TRUE(ProtocolInit().ok());
   const sim::Scenario sc =
       testing::ScenarioFromFile(std::string(UWB_SCENARIO_DIR) + "/paper-room.toml");
@@ -164,6 +167,7 @@ TEST(SimEnrollment, FactoryNewBoardsEnrollGetConfiguredAndReport) {
   o.preconfigured = false;  // factory-new: no address, no config
   o.gateway = true;
   o.gateway_public_key = gateway_keys.public_key;
+  o.radio = GetParam();
   sim::SimSite site(sc, o);
   FakeGateway gateway(&site, gateway_keys);
   for (size_t i = 0; i < site.size(); ++i) {
@@ -189,6 +193,12 @@ TEST(SimEnrollment, FactoryNewBoardsEnrollGetConfiguredAndReport) {
   EXPECT_EQ(gateway.rejected, 0);
   for (size_t i = 0; i < site.size(); ++i) site.platform(i).udp.SetSendHook(nullptr);
 }
+
+INSTANTIATE_TEST_SUITE_P(Radios, SimEnrollment,
+                         ::testing::Values(sim::SiteRadio::kSim, sim::SiteRadio::kDw3000),
+                         [](const ::testing::TestParamInfo<sim::SiteRadio>& i) {
+                           return i.param == sim::SiteRadio::kSim ? "SimRadio" : "Dw3000Driver";
+                         });
 
 }  // namespace
 }  // namespace uwb

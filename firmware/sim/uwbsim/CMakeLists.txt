@@ -8,7 +8,7 @@ add_library(uwb_uwbsim STATIC
   realtime_run.cpp
 )
 target_include_directories(uwb_uwbsim PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwb_uwbsim PUBLIC uwb_sim uwb_firmware_app uwb_replay uwb_csv)
+target_link_libraries(uwb_uwbsim PUBLIC uwb_sim uwb_dw3000_model uwb_firmware_app uwb_replay uwb_csv)
 uwb_warnings(uwb_uwbsim)
 
 add_executable(uwbsim main.cpp)

@@ -2,8 +2,9 @@
 //   uwbsim --scenario FILE --gateway HOST:PORT --gateway-key FILE [--preconfigured] [--calibrated]
 //   uwbsim --scenario FILE --offline --duration SECONDS --out DIR [--calibrated]
 //   uwbsim --scenario FILE --write-survey FILE.csv [--calibrated]
-// Every mode takes [--seed N] (replaces the scenario's [sim] seed) and [--no-diagnostics] (radios
-// report no rx/fp power; ranges.csv gets empty power columns).
+// Every mode takes [--seed N] (replaces the scenario's [sim] seed), [--no-diagnostics] (radios
+// report no rx/fp power; ranges.csv gets empty power columns) and [--radio sim|dw3000] (dw3000:
+// every board runs the real DW3000 driver over the register-level model instead of SimRadio).
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
@@ -67,7 +68,11 @@ int main(int argc, char** argv) {
       app.add_option("--seed", seed, "replace the scenario's [sim] seed (every random draw follows it)");
   app.add_flag("--no-diagnostics", overrides.no_diagnostics,
                "radios report no rx/fp power (as [sim] diagnostics = false)");
+  std::string radio = "sim";
+  app.add_option("--radio", radio, "sim: direct simulated radio; dw3000: DW3000 driver + register model")
+      ->check(CLI::IsMember({"sim", "dw3000"}));
   CLI11_PARSE(app, argc, argv);
+  const SiteRadio site_radio = radio == "dw3000" ? SiteRadio::kDw3000 : SiteRadio::kSim;
   if (seed_option->count() > 0) overrides.seed = seed;
 
   ScenarioOrError loaded = LoadScenario(scenario_path);
@@ -95,6 +100,7 @@ int main(int argc, char** argv) {
     o.out_dir = out_dir;
     o.site.preconfigured = true;
     o.site.calibrated_antenna_delays = calibrated;
+    o.site.radio = site_radio;
     if (!quiet) {
       o.progress = [](double t, double total) {
         std::fprintf(stderr, "uwbsim: %.1f / %.1f s simulated\n", t, total);
@@ -134,6 +140,7 @@ int main(int argc, char** argv) {
   r.duration_s = duration;
   r.site.preconfigured = preconfigured;
   r.site.calibrated_antenna_delays = calibrated;
+  r.site.radio = site_radio;
   r.verbose = !quiet;
   const int rc = RunRealtime(scenario, r, &error);
   if (rc != 0) std::fprintf(stderr, "uwbsim: %s\n", error.c_str());

@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <string>
+
+#include "firmware/sim/dw3000_model/dw3000_sim_board.h"
 
 namespace uwb::sim {
 namespace {
@@ -90,6 +93,14 @@ SimSite::SimSite(const Scenario& scenario, const SiteOptions& options)
     Board& b = world_->board(i);
     BoardPlatform hw;
     hw.radio = &b.radio;
+    if (options_.radio == SiteRadio::kDw3000) {
+      dw3000_.push_back(std::make_unique<Dw3000SimBoard>(b.radio, world_->queue()));
+      const Status s = dw3000_.back()->Init();
+      if (!s.ok() && radio_status_.ok()) {
+        radio_status_ = Status(s.code(), "board " + std::to_string(b.id()) + ": " + s.message());
+      }
+      hw.radio = &dw3000_.back()->driver();
+    }
     hw.clock = &b.clock;
     hw.storage = &b.storage;
     hw.udp = options_.gateway ? &b.udp : nullptr;
@@ -108,9 +119,11 @@ SimSite::~SimSite() {
     world_->board(i).clock.CancelTimer();
   }
   firmware_.clear();
+  dw3000_.clear();
 }
 
 Status SimSite::Boot() {
+  if (!radio_status_.ok()) return radio_status_;
   uint32_t tag_slot = 0;
   for (size_t i = 0; i < firmware_.size(); ++i) {
     Board& b = world_->board(i);

@@ -28,6 +28,12 @@ namespace uwb::sim {
 
 inline constexpr uint64_t kDeviceIdBase = 0xDECA000000000000ull;
 
+// What the firmware's hal::Radio is: the direct SimRadio, or the real DW3000 driver over the
+// register-level model (firmware/sim/dw3000_model), both on the same Medium.
+enum class SiteRadio : uint8_t { kSim, kDw3000 };
+
+class Dw3000SimBoard;
+
 struct SiteOptions {
   bool preconfigured = true;
   bool calibrated_antenna_delays = false;
@@ -35,6 +41,7 @@ struct SiteOptions {
   PublicKey gateway_public_key{};
   // Smallest TDMA slot; the superframe is divided into max(tags, 1) slots of at least this.
   uint32_t min_slot_length_us = 2000;
+  SiteRadio radio = SiteRadio::kSim;
 };
 
 // The config a preconfigured board of `scenario` starts with (`calibrated` as in SiteOptions;
@@ -55,7 +62,8 @@ class SimSite {
   SimSite& operator=(const SimSite&) = delete;
   ~SimSite();
 
-  // Provisions (storage) and boots every board. The first error is returned.
+  // Provisions (storage) and boots every board. The first error is returned (with
+  // SiteRadio::kDw3000 that includes a driver bring-up failure, naming the board).
   Status Boot();
   void SetObserver(BoardObserver* observer);
 
@@ -63,10 +71,14 @@ class SimSite {
   size_t size() const { return firmware_.size(); }
   uwb::Board& firmware(size_t i) { return *firmware_[i]; }
   Board& platform(size_t i) { return world_->board(i); }
+  // Board i's DW3000 driver + model (SiteRadio::kDw3000), else null.
+  Dw3000SimBoard* dw3000(size_t i) { return i < dw3000_.size() ? dw3000_[i].get() : nullptr; }
 
  private:
   SiteOptions options_;
   std::unique_ptr<World> world_;
+  std::vector<std::unique_ptr<Dw3000SimBoard>> dw3000_;  // SiteRadio::kDw3000 only
+  Status radio_status_;
   std::vector<std::unique_ptr<uwb::Board>> firmware_;
 };
 
