@@ -101,6 +101,8 @@ Status Dw3000Radio::BringUp() {
   ApplyPhy(phy_);
   s = LockPll();
   if (!s.ok()) return s;
+  s = CalibratePgf("bring-up");
+  if (!s.ok()) return s;
   SetAntennaDelays(tx_antd_, rx_antd_);
   spi_.Write(regs::kSysEnable, regs::kStatusTxFrs | regs::kStatusRxFcg | regs::kStatusAllRxErr |
                                    regs::kStatusAllRxTo);
@@ -142,6 +144,7 @@ Status Dw3000Radio::ReadOtp() {
 }
 
 Status Dw3000Radio::LockPll() {
+  spi_.AndOr(regs::kPllCal, ~0xFFu, regs::kPllCalLockDelay);
   spi_.AndOr(regs::kSeqCtrl, 0xFFFFFFFFu, regs::kSeqAinit2Idle);
   spi_.AndOr(regs::kPllCal, 0xFFFFFFFFu, regs::kPllCalEn);
   uint32_t st = 0;
@@ -159,6 +162,37 @@ Status Dw3000Radio::LockPll() {
               "PLL_STATUS 0x%08X)",
               static_cast<unsigned>(options_.max_polls), static_cast<unsigned>(st),
               static_cast<unsigned>(pll));
+}
+
+Status Dw3000Radio::CalibratePgf(const char* step) {
+  // The calibration needs the receiver's LDOs on; restore them after.
+  const uint32_t ldo = static_cast<uint32_t>(spi_.Read(regs::kLdoCtrl));
+  spi_.AndOr(regs::kLdoCtrl, 0xFFFFu, regs::kLdoVddms1En | regs::kLdoVddms3En | regs::kLdoVddif2En);
+  spi_.Write(regs::kRxCalCfg, (regs::kRxCalCompDly << regs::kRxCalCompDlyShift) | regs::kRxCalModeCal);
+  spi_.AndOr(regs::kRxCalCfg, 0xFFFFFFFFu, regs::kRxCalEn);
+  uint32_t sts = 0;
+  bool done = false;
+  for (uint32_t i = 0; i < options_.max_polls && !done; ++i) {
+    sts = static_cast<uint32_t>(spi_.Read(regs::kRxCalSts));
+    done = sts == regs::kRxCalStsDone;
+  }
+  spi_.AndOr(regs::kRxCalCfg, ~0xFFu, 0);  // back to normal mode
+  spi_.Write(regs::kRxCalSts, regs::kRxCalStsDone);
+  spi_.AndOr(regs::kRxCalCfg, 0xFFFFFFFFu, regs::kRxCalReadEn);
+  const uint32_t res_i = static_cast<uint32_t>(spi_.Read(regs::kRxCalResI));
+  const uint32_t res_q = static_cast<uint32_t>(spi_.Read(regs::kRxCalResQ));
+  spi_.Write(regs::kLdoCtrl, ldo);
+  if (!done) {
+    return Fail(StatusCode::kUnavailable,
+                "%s: RX PGF calibration not done after %u polls (RX_CAL_STS 0x%02X)", step,
+                static_cast<unsigned>(options_.max_polls), static_cast<unsigned>(sts));
+  }
+  if (res_i == regs::kRxCalResultFail || res_q == regs::kRxCalResultFail) {
+    return Fail(StatusCode::kUnavailable,
+                "%s: RX PGF calibration failed (RX_CAL_RESI 0x%08X, RX_CAL_RESQ 0x%08X)", step,
+                static_cast<unsigned>(res_i), static_cast<unsigned>(res_q));
+  }
+  return Status::Ok();
 }
 
 Status Dw3000Radio::Sleep() {
@@ -205,6 +239,8 @@ Status Dw3000Radio::Wake() {
     spi_.Write(regs::kSysEnableHi, regs::kStatusHiRxPrej);
   }
   s = LockPll();
+  if (!s.ok()) return s;
+  s = CalibratePgf("wake-up");
   if (!s.ok()) return s;
   asleep_ = false;
   SetAntennaDelays(tx_antd_, rx_antd_);  // cheap, and covers a change made while asleep

@@ -66,8 +66,10 @@ Status Dw3000Radio::Configure(const hal::PhyConfig& phy) {
   const bool relock = phy.channel != phy_.channel;
   phy_ = phy;
   ApplyPhy(phy_);
-  if (relock) return LockPll();
-  return Status::Ok();
+  if (!relock) return Status::Ok();
+  const Status s = LockPll();
+  if (!s.ok()) return s;
+  return CalibratePgf("configure");
 }
 
 void Dw3000Radio::ApplyPhy(const hal::PhyConfig& phy) {
@@ -86,8 +88,9 @@ void Dw3000Radio::ApplyPhy(const hal::PhyConfig& phy) {
                  (sts ? (1u << regs::kSysCfgCpSpcShift) | regs::kSysCfgCiaSts : 0));
   if (sts) spi_.Write(regs::kStsCfg, phy.sts_length / regs::kStsLenUnitSymbols - 1);
   spi_.AndOr(regs::kDtune0, ~regs::kDtune0PacMask, regs::PacCode(phy.preamble_length));
-  spi_.AndOr(regs::kTxCtrlHi, ~regs::kTxPgDelayMask,
-             phy.channel == 9 ? regs::kPgDelayCh9 : regs::kPgDelayCh5);
+  spi_.Write(regs::kTxCtrlHi, phy.channel == 9 ? regs::kTxCtrlHiCh9 : regs::kTxCtrlHiCh5);
+  spi_.Write(regs::kLdoRloadB1, regs::kLdoRloadB1Value);
+  spi_.Write(regs::kTxCtrlLoB2, regs::kTxCtrlLoB2Value);
   spi_.Write(regs::kTxPower, phy.channel == 9 ? regs::kTxPowerCh9 : regs::kTxPowerCh5);
   spi_.Write(regs::kPllCfg, phy.channel == 9 ? regs::kPllCfgCh9 : regs::kPllCfgCh5);
 }

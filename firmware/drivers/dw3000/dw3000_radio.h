@@ -1,7 +1,8 @@
 // Dw3000Radio: hal::Radio for a Qorvo DW3000 (DW3110/DW3120, as on the DWM3000 module) over SpiBus
 // and RadioPins. Portable C++ under the MCU rules: no heap, no exceptions, no blocking waits.
 //
-// Life cycle: construct, Init() (bring-up: reset, IDLE_RC, DEV_ID, OTP, PLL lock; every step polls
+// Life cycle: construct, Init() (bring-up: reset, IDLE_RC, DEV_ID, OTP, PLL lock, RX PGF
+// calibration; every step polls
 // at most Dw3000Options::max_polls times and fails with a Status naming the step and the value it
 // read), Configure(), then the hal::Radio calls. Sleep()/Wake() keep the configuration (the chip's
 // AON array restores it; the driver checks CHAN_CTRL after wake and rewrites the configuration if
@@ -106,6 +107,7 @@ class Dw3000Radio final : public hal::Radio {
   Status BringUp();
   Status ReadOtp();
   Status LockPll();
+  Status CalibratePgf(const char* step);
   void ApplyPhy(const hal::PhyConfig& phy);
   Status EncodeRxTimeout(uint32_t timeout_us, uint32_t* pretoc) const;
   void Service(bool from_irq);

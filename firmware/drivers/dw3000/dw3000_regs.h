@@ -173,6 +173,19 @@ inline constexpr Reg kDgcDbg{0x03, 0x60, 4};
 inline constexpr uint32_t kDgcDecisionShift = 28;  // DGC_DECISION, 3 bits (used in power formulas)
 inline constexpr uint32_t kDgcDecisionMask = 0x7u << 28;
 
+// ---- File 0x04: RX calibration (PGF: the receiver's programmable gain filter) -------------------
+inline constexpr Reg kRxCalCfg{0x04, 0x0C, 4};
+inline constexpr uint32_t kRxCalModeCal = 0x1;         // CAL_MODE bits 1:0 = 1: calibration mode
+inline constexpr uint32_t kRxCalEn = 1u << 4;          // CAL_EN: start
+inline constexpr uint32_t kRxCalCompDlyShift = 16;     // COMP_DLY bits 19:16
+inline constexpr uint32_t kRxCalCompDly = 0x2;         // (API) value used for the PGF calibration
+inline constexpr uint32_t kRxCalReadEn = 1u << 16;     // (API) set after calibration to read results
+inline constexpr Reg kRxCalResI{0x04, 0x14, 4};
+inline constexpr Reg kRxCalResQ{0x04, 0x1C, 4};
+inline constexpr uint32_t kRxCalResultFail = 0x1FFFFFFF;  // (API) ERR_RX_CAL_FAIL
+inline constexpr Reg kRxCalSts{0x04, 0x20, 1};            // 1 = calibration done (write 1 to clear)
+inline constexpr uint32_t kRxCalStsDone = 0x1;
+
 // ---- File 0x06: receiver tuning ------------------------------------------------------------------
 inline constexpr Reg kDtune0{0x06, 0x00, 4};
 inline constexpr uint32_t kDtune0PacMask = 0x3;  // PRE_PAC_SYM: 0 = PAC8, 1 = 16, 2 = 32, 3 = 4
@@ -181,8 +194,16 @@ inline constexpr uint32_t kDtune0SfdTocShift = 16;  // RX_SFD_TOC, symbols
 inline constexpr Reg kDtune1PreToc{0x06, 0x04, 2};  // DTUNE1 PRE_TOC: preamble-detect timeout, PACs
 
 // ---- File 0x07: RF ------------------------------------------------------------------------------
+inline constexpr Reg kTxCtrlLoB2{0x07, 0x1A, 1};  // TX_CTRL_LO byte 2: TX analog trim
+inline constexpr uint32_t kTxCtrlLoB2Value = 0x0E;  // (API) RF_TXCTRL_LO_B2
 inline constexpr Reg kTxCtrlHi{0x07, 0x1C, 4};  // TX_PG_DELAY bits 5:0 (pulse-generator delay)
 inline constexpr uint32_t kTxPgDelayMask = 0x3F;
+inline constexpr Reg kLdoCtrl{0x07, 0x48, 2};
+inline constexpr uint32_t kLdoVddms1En = 1u << 0;   // LDOs the PGF calibration needs on
+inline constexpr uint32_t kLdoVddms3En = 1u << 2;
+inline constexpr uint32_t kLdoVddif2En = 1u << 8;
+inline constexpr Reg kLdoRloadB1{0x07, 0x51, 1};     // LDO_RLOAD byte 1
+inline constexpr uint32_t kLdoRloadB1Value = 0x14;  // (API) LDO_RLOAD_VAL_B1
 inline constexpr Reg kLdoTuneLo{0x07, 0x40, 4};
 inline constexpr Reg kLdoTuneHi{0x07, 0x44, 4};
 
@@ -190,6 +211,7 @@ inline constexpr Reg kLdoTuneHi{0x07, 0x44, 4};
 inline constexpr Reg kPllCfg{0x09, 0x00, 2};
 inline constexpr Reg kPllCal{0x09, 0x08, 4};
 inline constexpr uint32_t kPllCalEn = 1u << 8;  // run PLL calibration on the next lock
+inline constexpr uint32_t kPllCalLockDelay = 0x81;  // (API) RF_PLL_CFG_LD: byte 0, longer lock delay
 inline constexpr Reg kPllStatus{0x09, 0x0C, 4};
 inline constexpr uint32_t kPllStatusLock = 1u << 1;
 inline constexpr Reg kXtal{0x09, 0x14, 1};
@@ -303,9 +325,12 @@ constexpr uint32_t PacSymbols(uint32_t pac_code) {
   return pac_code == kPac4 ? 4 : pac_code == kPac8 ? 8 : pac_code == kPac16 ? 16 : 32;
 }
 
-// Per-channel TX settings of Qorvo's examples (API config_options): PG delay and TX power.
+// Per-channel TX settings of Qorvo's examples (API config_options): PG delay and TX power. The
+// whole TX_CTRL_HI word per channel is the API's RF_TXCTRL_CH5 / _CH9 (PG delay in bits 5:0).
 inline constexpr uint32_t kPgDelayCh5 = 0x34;
 inline constexpr uint32_t kPgDelayCh9 = 0x34;
+inline constexpr uint32_t kTxCtrlHiCh5 = 0x1C071100 | kPgDelayCh5;
+inline constexpr uint32_t kTxCtrlHiCh9 = 0x1C010000 | kPgDelayCh9;
 inline constexpr uint32_t kTxPowerCh5 = 0xFDFDFDFD;
 inline constexpr uint32_t kTxPowerCh9 = 0xFEFEFEFE;
 // PLL configuration per channel (API RF_PLL_CFG_CH5 / _CH9).

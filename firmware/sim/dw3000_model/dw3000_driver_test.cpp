@@ -98,6 +98,20 @@ TEST(Dw3000BringUp, PllThatNeverLocks) {
   EXPECT_TRUE(d.driver.Init().ok());
 }
 
+TEST(Dw3000BringUp, FailedPgfCalibrationIsReported) {
+  DwBench b;
+  DwBoard& d = b.Add(1, {0, 0, 0});
+  d.model.faults().pgf_cal_fails = true;
+  const Status s = d.driver.Init();
+  EXPECT_EQ(s.code(), StatusCode::kUnavailable);
+  EXPECT_TRUE(Contains(s, "bring-up: RX PGF calibration failed (RX_CAL_RESI 0x1FFFFFFF")) << s.message();
+  d.model.faults().pgf_cal_fails = false;
+  ASSERT_TRUE(d.driver.Init().ok());
+  EXPECT_EQ(d.model.Peek(regs::kRxCalResI), kPgfCalResultOk);
+  EXPECT_EQ(d.model.Peek(regs::kLdoCtrl), 0u);  // the LDOs it turned on are restored
+  EXPECT_EQ(d.model.Peek(regs::kRxCalSts), 0u);  // status cleared
+}
+
 // Raw field values typed from the User Manual tables, independent of the driver's encoders.
 uint32_t ManualTxpsr(uint16_t plen) {
   switch (plen) {
@@ -143,7 +157,8 @@ TEST(Dw3000Configure, EveryPhyTableEntryRoundTripsIntoTheRegisters) {
                   EXPECT_EQ(d.model.Peek(regs::kStsCfg) & 0xFF, sts / 8u - 1);
                 }
                 EXPECT_EQ(d.model.Peek(regs::kDtune0) & 3u, ManualPac(plen));
-                EXPECT_EQ(d.model.Peek(regs::kTxCtrlHi) & 0x3F, 0x34u);
+                EXPECT_EQ(d.model.Peek(regs::kTxCtrlHi) & 0x3F, 0x34u);  // PG delay
+                EXPECT_EQ(d.model.Peek(regs::kTxCtrlHi), ch == 9 ? 0x1C010034u : 0x1C071134u);
                 EXPECT_EQ(d.model.Peek(regs::kTxPower), ch == 9 ? 0xFEFEFEFEu : 0xFDFDFDFDu);
                 EXPECT_EQ(d.model.Peek(regs::kPllCfg), ch == 9 ? 0x0F3Cu : 0x1F3Cu);
                 EXPECT_EQ(d.model.state(), Dw3000State::kIdlePll);

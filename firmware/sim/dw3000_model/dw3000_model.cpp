@@ -236,6 +236,13 @@ void Dw3000Model::ReadBytes(uint8_t file, uint16_t offset, uint8_t* out, size_t 
       StatusSet(dwregs::kStatusCpLock);
     }
   }
+  if (Overlaps(dwregs::kRxCalSts, file, offset, len) && pgf_polls_left_ > 0 &&
+      --pgf_polls_left_ == 0) {
+    const bool ok = pgf_ldos_on_ && !faults_.pgf_cal_fails;
+    Set(dwregs::kRxCalSts, dwregs::kRxCalStsDone);
+    Set(dwregs::kRxCalResI, ok ? kPgfCalResultOk : dwregs::kRxCalResultFail);
+    Set(dwregs::kRxCalResQ, ok ? kPgfCalResultOk : dwregs::kRxCalResultFail);
+  }
   if (Overlaps(dwregs::kSysState, file, offset, len)) {
     Set(dwregs::kSysState, PmscState(state_) << dwregs::kSysStatePmscShift);
   }
@@ -250,8 +257,9 @@ void Dw3000Model::WriteBytes(uint8_t file, uint16_t offset, const uint8_t* data,
   }
   for (size_t i = 0; i < len && offset + i < 128; ++i) {
     const size_t o = offset + i;
-    const bool w1c = file == dwregs::kSysStatus.file && o >= dwregs::kSysStatus.offset &&
-                     o < dwregs::kSysStatusHi.offset + dwregs::kSysStatusHi.len;
+    const bool w1c = (file == dwregs::kSysStatus.file && o >= dwregs::kSysStatus.offset &&
+                      o < dwregs::kSysStatusHi.offset + dwregs::kSysStatusHi.len) ||
+                     Overlaps(dwregs::kRxCalSts, file, static_cast<uint16_t>(o), 1);
     const bool read_only = (file == dwregs::kDevId.file && o < dwregs::kDevId.len) ||
                            Overlaps(dwregs::kSysTime, file, static_cast<uint16_t>(o), 1) ||
                            Overlaps(dwregs::kRxTime, file, static_cast<uint16_t>(o), 1) ||
@@ -284,6 +292,15 @@ void Dw3000Model::AfterWrite(uint8_t file, uint16_t offset, size_t len) {
       default: break;
     }
     Set(dwregs::kOtpRdata, word);
+  }
+  if (Overlaps(dwregs::kRxCalCfg, file, offset, len)) {
+    const uint32_t cfg = static_cast<uint32_t>(Peek(dwregs::kRxCalCfg));
+    if ((cfg & dwregs::kRxCalEn) != 0 && (cfg & 0x3u) == dwregs::kRxCalModeCal && pgf_polls_left_ == 0 &&
+        state_ == Dw3000State::kIdlePll) {
+      const uint32_t need = dwregs::kLdoVddms1En | dwregs::kLdoVddms3En | dwregs::kLdoVddif2En;
+      pgf_ldos_on_ = (Peek(dwregs::kLdoCtrl) & need) == need;
+      pgf_polls_left_ = kPgfCalPolls;
+    }
   }
   if (Overlaps(dwregs::kPllCal, file, offset, len) &&
       (Peek(dwregs::kPllCal) & dwregs::kPllCalEn) != 0 &&

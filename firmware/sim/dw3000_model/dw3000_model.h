@@ -44,6 +44,8 @@ namespace dwregs = drivers::dw3000::regs;
 
 inline constexpr uint32_t kBootPolls = 3;
 inline constexpr uint32_t kPllLockPolls = 4;
+inline constexpr uint32_t kPgfCalPolls = 2;
+inline constexpr uint32_t kPgfCalResultOk = 0x00012345;  // any value but the failure code
 
 // OTP contents (word address -> value, dw3000_regs.h kOtp*).
 struct Dw3000Otp {
@@ -63,6 +65,7 @@ struct Dw3000Faults {
   bool irq_stuck_high = false;        // the IRQ line reads high whatever SYS_STATUS says
   bool next_delayed_tx_late = false;  // one shot: the next delayed TX raises HPDWARN, nothing sent
   RxFault next_rx = RxFault::kNone;   // one shot: the next good reception ends in this error
+  bool pgf_cal_fails = false;         // RX PGF calibration completes with the failure code
 };
 
 enum class Dw3000State : uint8_t { kOff, kInitRc, kIdleRc, kIdlePll, kTx, kRx, kSleep };
@@ -137,6 +140,8 @@ class Dw3000Model final : public drivers::dw3000::SpiBus,
   uint32_t boot_polls_left_ = 0;
   uint32_t pll_polls_left_ = 0;
   bool pll_locking_ = false;
+  uint32_t pgf_polls_left_ = 0;
+  bool pgf_ldos_on_ = false;
   bool w4r_ = false;
   bool irq_level_ = false;
   bool in_transfer_ = false;
