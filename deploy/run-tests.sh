@@ -24,6 +24,7 @@ ASAN_TARGETS=(
   core_estimation_unit_test core_estimation_tracker_test core_estimation_alloc_test
   core_protocol_test protocol_golden_test
   firmware_app_test firmware_sim_test sim_end_to_end_test sim_enrollment_test
+  dw3000_spi_test dw3000_driver_test sim_dw3000_radio_test
   sdk_csv_test sdk_replay_test
   uwbd_store_test uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
   uwbd_core_test gateway_core_test gateway_security_test

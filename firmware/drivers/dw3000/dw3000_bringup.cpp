@@ -144,9 +144,9 @@ Status Dw3000Radio::ReadOtp() {
 }
 
 Status Dw3000Radio::LockPll() {
-  spi_.AndOr(regs::kPllCal, ~0xFFu, regs::kPllCalLockDelay);
-  spi_.AndOr(regs::kSeqCtrl, 0xFFFFFFFFu, regs::kSeqAinit2Idle);
-  spi_.AndOr(regs::kPllCal, 0xFFFFFFFFu, regs::kPllCalEn);
+  spi_.AndOr(regs::kPllCal, ~regs::kPllCalByte0Mask, regs::kPllCalLockDelay);
+  spi_.Or(regs::kSeqCtrl, regs::kSeqAinit2Idle);
+  spi_.Or(regs::kPllCal, regs::kPllCalEn);
   uint32_t st = 0;
   for (uint32_t i = 0; i < options_.max_polls; ++i) {
     st = static_cast<uint32_t>(spi_.Read(regs::kSysStatus));
@@ -167,18 +167,18 @@ Status Dw3000Radio::LockPll() {
 Status Dw3000Radio::CalibratePgf(const char* step) {
   // The calibration needs the receiver's LDOs on; restore them after.
   const uint32_t ldo = static_cast<uint32_t>(spi_.Read(regs::kLdoCtrl));
-  spi_.AndOr(regs::kLdoCtrl, 0xFFFFu, regs::kLdoVddms1En | regs::kLdoVddms3En | regs::kLdoVddif2En);
+  spi_.Or(regs::kLdoCtrl, regs::kLdoVddms1En | regs::kLdoVddms3En | regs::kLdoVddif2En);
   spi_.Write(regs::kRxCalCfg, (regs::kRxCalCompDly << regs::kRxCalCompDlyShift) | regs::kRxCalModeCal);
-  spi_.AndOr(regs::kRxCalCfg, 0xFFFFFFFFu, regs::kRxCalEn);
+  spi_.Or(regs::kRxCalCfg, regs::kRxCalEn);
   uint32_t sts = 0;
   bool done = false;
   for (uint32_t i = 0; i < options_.max_polls && !done; ++i) {
     sts = static_cast<uint32_t>(spi_.Read(regs::kRxCalSts));
     done = sts == regs::kRxCalStsDone;
   }
-  spi_.AndOr(regs::kRxCalCfg, ~0xFFu, 0);  // back to normal mode
+  spi_.AndOr(regs::kRxCalCfg, ~(regs::kRxCalModeMask | regs::kRxCalEn), 0);  // normal mode
   spi_.Write(regs::kRxCalSts, regs::kRxCalStsDone);
-  spi_.AndOr(regs::kRxCalCfg, 0xFFFFFFFFu, regs::kRxCalReadEn);
+  spi_.Or(regs::kRxCalCfg, regs::kRxCalReadEn);
   const uint32_t res_i = static_cast<uint32_t>(spi_.Read(regs::kRxCalResI));
   const uint32_t res_q = static_cast<uint32_t>(spi_.Read(regs::kRxCalResQ));
   spi_.Write(regs::kLdoCtrl, ldo);

@@ -11,7 +11,7 @@ namespace uwb::drivers::dw3000 {
 namespace {
 
 constexpr uint32_t kFcsBytes = 2;
-constexpr uint32_t kServiceRounds = 4;  // events handled per OnIrq()/Poll() call at most
+constexpr uint32_t kServiceRounds = 8;  // events handled per OnIrq()/Poll() call at most
 constexpr uint32_t kEnabledEvents =
     regs::kStatusTxFrs | regs::kStatusRxFcg | regs::kStatusAllRxErr | regs::kStatusAllRxTo;
 
@@ -104,7 +104,7 @@ void Dw3000Radio::SetAntennaDelays(uint16_t tx_ticks, uint16_t rx_ticks) {
 }
 
 uint64_t Dw3000Radio::DeviceTime() const {
-  return (spi_.Read(regs::kSysTime) & 0xFFFFFFFEu) << regs::kSysTimeShift;
+  return (spi_.Read(regs::kSysTime) & regs::kSysTimeMask) << regs::kSysTimeShift;
 }
 
 void Dw3000Radio::ClearStatus(uint32_t bits) { spi_.Write(regs::kSysStatus, bits); }
@@ -119,7 +119,7 @@ Status Dw3000Radio::EncodeRxTimeout(uint32_t timeout_us, uint32_t* pretoc) const
   const double pac_s = regs::PacSymbols(regs::PacCode(phy_.preamble_length)) *
                        PreambleSymbolSeconds(phy_.prf);
   const double n = std::ceil(static_cast<double>(timeout_us) * 1e-6 / pac_s);
-  if (n > 0xFFFF) {
+  if (n > regs::kPreTocMax) {
     return Status(StatusCode::kInvalidArgument,
                   "RX timeout beyond the preamble-detect timeout range (65535 PACs)");
   }

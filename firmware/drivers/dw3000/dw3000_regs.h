@@ -32,6 +32,7 @@ inline constexpr uint8_t kHdrFileMask = 0x3E;
 inline constexpr uint8_t kHdrOffsetBit6 = 0x01;      // byte 0, full address
 inline constexpr uint8_t kHdrFastCommandBit = 0x01;  // byte 0, short form
 inline constexpr uint8_t kHdrOffsetLowShift = 2;     // byte 1
+inline constexpr uint8_t kHdrOffsetLowMask = 0x3F;   // offset bits 5:0 go to byte 1
 inline constexpr uint8_t kHdrModeMask = 0x03;        // byte 1
 inline constexpr uint8_t kMaxOffset = 0x7F;
 inline constexpr uint8_t kMaxFile = 0x1F;
@@ -78,6 +79,7 @@ inline constexpr uint32_t kSysCfgCpSpcMask = 0x3u << 12;
 
 inline constexpr Reg kSysTime{0x00, 0x1C, 4};  // device time bits [39:8]; bit 0 reads 0
 inline constexpr uint8_t kSysTimeShift = 8;
+inline constexpr uint32_t kSysTimeMask = 0xFFFFFFFE;
 
 inline constexpr Reg kTxFctrl{0x00, 0x24, 4};
 inline constexpr uint32_t kTxFctrlFlenMask = 0x3FF;          // TXFLEN: PSDU bytes incl. FCS
@@ -175,7 +177,8 @@ inline constexpr uint32_t kDgcDecisionMask = 0x7u << 28;
 
 // ---- File 0x04: RX calibration (PGF: the receiver's programmable gain filter) -------------------
 inline constexpr Reg kRxCalCfg{0x04, 0x0C, 4};
-inline constexpr uint32_t kRxCalModeCal = 0x1;         // CAL_MODE bits 1:0 = 1: calibration mode
+inline constexpr uint32_t kRxCalModeMask = 0x3;        // CAL_MODE bits 1:0
+inline constexpr uint32_t kRxCalModeCal = 0x1;         // 1: calibration mode
 inline constexpr uint32_t kRxCalEn = 1u << 4;          // CAL_EN: start
 inline constexpr uint32_t kRxCalCompDlyShift = 16;     // COMP_DLY bits 19:16
 inline constexpr uint32_t kRxCalCompDly = 0x2;         // (API) value used for the PGF calibration
@@ -192,6 +195,7 @@ inline constexpr uint32_t kDtune0PacMask = 0x3;  // PRE_PAC_SYM: 0 = PAC8, 1 = 1
 inline constexpr uint32_t kPac8 = 0, kPac16 = 1, kPac32 = 2, kPac4 = 3;
 inline constexpr uint32_t kDtune0SfdTocShift = 16;  // RX_SFD_TOC, symbols
 inline constexpr Reg kDtune1PreToc{0x06, 0x04, 2};  // DTUNE1 PRE_TOC: preamble-detect timeout, PACs
+inline constexpr uint32_t kPreTocMax = 0xFFFF;       // 0 = no timeout
 
 // ---- File 0x07: RF ------------------------------------------------------------------------------
 inline constexpr Reg kTxCtrlLoB2{0x07, 0x1A, 1};  // TX_CTRL_LO byte 2: TX analog trim
@@ -212,6 +216,7 @@ inline constexpr Reg kPllCfg{0x09, 0x00, 2};
 inline constexpr Reg kPllCal{0x09, 0x08, 4};
 inline constexpr uint32_t kPllCalEn = 1u << 8;  // run PLL calibration on the next lock
 inline constexpr uint32_t kPllCalLockDelay = 0x81;  // (API) RF_PLL_CFG_LD: byte 0, longer lock delay
+inline constexpr uint32_t kPllCalByte0Mask = 0xFF;
 inline constexpr Reg kPllStatus{0x09, 0x0C, 4};
 inline constexpr uint32_t kPllStatusLock = 1u << 1;
 inline constexpr Reg kXtal{0x09, 0x14, 1};

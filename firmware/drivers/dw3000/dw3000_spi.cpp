@@ -14,7 +14,7 @@ size_t Dw3000Spi::Header(uint8_t file, uint16_t offset, bool write, uint8_t mode
   }
   const uint8_t off = static_cast<uint8_t>(offset & regs::kMaxOffset);
   hdr[0] = static_cast<uint8_t>(w | regs::kHdrFullAddress | f | ((off >> 6) & regs::kHdrOffsetBit6));
-  hdr[1] = static_cast<uint8_t>(((off & 0x3F) << regs::kHdrOffsetLowShift) | (mode & regs::kHdrModeMask));
+  hdr[1] = static_cast<uint8_t>(((off & regs::kHdrOffsetLowMask) << regs::kHdrOffsetLowShift) | (mode & regs::kHdrModeMask));
   return 2;
 }
 

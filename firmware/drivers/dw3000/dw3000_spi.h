@@ -27,6 +27,7 @@ class Dw3000Spi {
   void Write(const regs::Reg& r, uint64_t value);
   // (reg & and_mask) | or_mask in the chip, one transaction; width 1, 2 or 4 bytes.
   void AndOr(const regs::Reg& r, uint32_t and_mask, uint32_t or_mask);
+  void Or(const regs::Reg& r, uint32_t bits) { AndOr(r, ~uint32_t{0}, bits); }
   void FastCommand(regs::FastCmd cmd);
 
   // OK, or the first bus error since the last ClearBusStatus().

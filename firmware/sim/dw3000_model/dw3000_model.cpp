@@ -216,7 +216,7 @@ void Dw3000Model::ReadBytes(uint8_t file, uint16_t offset, uint8_t* out, size_t 
   }
   // Dynamic registers.
   if (Overlaps(dwregs::kSysTime, file, offset, len)) {
-    Set(dwregs::kSysTime, (phy_.DeviceTime() >> dwregs::kSysTimeShift) & dwregs::kDxTimeMask);
+    Set(dwregs::kSysTime, (phy_.DeviceTime() >> dwregs::kSysTimeShift) & dwregs::kSysTimeMask);
   }
   if (Overlaps(dwregs::kSysStatus, file, offset, len)) {
     if (state_ == Dw3000State::kInitRc && boot_polls_left_ > 0 && --boot_polls_left_ == 0) {
@@ -295,7 +295,7 @@ void Dw3000Model::AfterWrite(uint8_t file, uint16_t offset, size_t len) {
   }
   if (Overlaps(dwregs::kRxCalCfg, file, offset, len)) {
     const uint32_t cfg = static_cast<uint32_t>(Peek(dwregs::kRxCalCfg));
-    if ((cfg & dwregs::kRxCalEn) != 0 && (cfg & 0x3u) == dwregs::kRxCalModeCal && pgf_polls_left_ == 0 &&
+    if ((cfg & dwregs::kRxCalEn) != 0 && (cfg & dwregs::kRxCalModeMask) == dwregs::kRxCalModeCal && pgf_polls_left_ == 0 &&
         state_ == Dw3000State::kIdlePll) {
       const uint32_t need = dwregs::kLdoVddms1En | dwregs::kLdoVddms3En | dwregs::kLdoVddif2En;
       pgf_ldos_on_ = (Peek(dwregs::kLdoCtrl) & need) == need;
