@@ -219,6 +219,16 @@ void Dw3000Radio::HandleRxGood() {
   diagnostics_.clock_offset_ppm = ClockOffsetPpm(r.coe_ppm);
 }
 
+Status Dw3000Radio::CheckAlive() {
+  if (!ready_ || asleep_) return Status(StatusCode::kFailedPrecondition, "check: radio not up");
+  const uint32_t dev = static_cast<uint32_t>(spi_.Read(regs::kDevId));
+  if (dev == otp_.dev_id) return Status::Ok();
+  health_ = FailInto(health_message_, StatusCode::kUnavailable,
+                     "DEV_ID read 0x%08X, was 0x%08X at bring-up (module lost: reset or unplugged?)",
+                     static_cast<unsigned>(dev), static_cast<unsigned>(otp_.dev_id));
+  return health_;
+}
+
 void Dw3000Radio::OnIrq() { Service(true); }
 void Dw3000Radio::Poll() { Service(false); }
 
@@ -229,6 +239,16 @@ void Dw3000Radio::Service(bool from_irq) {
     const uint64_t both = spi_.Read(regs::kSysStatusAll);
     const uint32_t st = static_cast<uint32_t>(both);
     const uint32_t st_hi = static_cast<uint32_t>(both >> 32) & regs::kStatusHiRxPrej;
+    if ((st & regs::kStatusReservedMask) != 0) {
+      // Not the chip talking (module unplugged, MISO floating): deliver nothing.
+      if (health_.ok()) {
+        health_ = FailInto(health_message_, StatusCode::kUnavailable,
+                           "SYS_STATUS read 0x%08X has reserved bits set (module unplugged or MISO "
+                           "floating?); Init() again once it answers",
+                           static_cast<unsigned>(st));
+      }
+      break;
+    }
     const uint32_t ev = st & kEnabledEvents;
     if (ev == 0 && st_hi == 0) {
       if (from_irq && round == 0 && pins_.IrqLevel()) {

@@ -70,8 +70,12 @@ class Dw3000Radio final : public hal::Radio {
   // Interrupt service (see above).
   void OnIrq();
   void Poll();
-  // OK, or the last persistent fault seen outside a call's return value (stuck IRQ, SPI error).
+  // OK, or the last persistent fault seen outside a call's return value (stuck IRQ, a SYS_STATUS
+  // read with reserved bits set, SPI error, CheckAlive() failure). Init() clears it.
   const Status& health() const { return health_; }
+  // Reads DEV_ID and compares it with bring-up's (for a periodic watchdog); the failure also
+  // goes to health(). Recovery is Init().
+  Status CheckAlive();
 
   // Deep sleep with the configuration saved to the AON array; Wake() brings it back to IDLE_PLL.
   Status Sleep();

@@ -124,6 +124,8 @@ inline constexpr uint32_t kStatusRxSto = 1u << 26;    // SFD timeout
 inline constexpr uint32_t kStatusHpdWarn = 1u << 27;  // delayed TX/RX time already passed (late)
 inline constexpr uint32_t kStatusCpErr = 1u << 28;    // STS quality error
 inline constexpr uint32_t kStatusArfe = 1u << 29;     // frame filter rejection
+// Reserved bits (read 0 on a working chip): set means the read is not the chip's (MISO floating).
+inline constexpr uint32_t kStatusReservedMask = (1u << 22) | (1u << 30) | (1u << 31);
 inline constexpr Reg kSysStatusHi{0x00, 0x48, 4};
 inline constexpr uint32_t kStatusHiRxPrej = 1u << 1;  // preamble rejection
 // SYS_STATUS and SYS_STATUS_HI read in one transaction (low word = SYS_STATUS).

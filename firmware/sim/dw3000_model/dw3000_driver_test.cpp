@@ -334,6 +334,26 @@ TEST_F(Dw3000Pair, StuckIrqLineIsReportedAndPollKeepsWorking) {
   EXPECT_EQ(c->driver.RxTimestamp(), c->phy.RxTimestamp());
 }
 
+TEST_F(Dw3000Pair, ModuleLostMidRunIsReportedNotTurnedIntoEventsAndInitRecovers) {
+  ASSERT_TRUE(c->driver.StartReceive(0).ok());
+  c->model.faults().miso = MisoFault::kAllOnes;
+  c->driver.Poll();  // SYS_STATUS reads 0xFFFFFFFF: every event bit "set"
+  EXPECT_EQ(c->log.events.size(), 0u);
+  EXPECT_TRUE(Contains(c->driver.health(), "SYS_STATUS read 0xFFFFFFFF has reserved bits")) << c->driver.health().message();
+  c->model.faults().miso = MisoFault::kAllZeros;
+  const Status s = c->driver.CheckAlive();
+  EXPECT_TRUE(Contains(s, "DEV_ID read 0x00000000, was 0xDECA0302")) << s.message();
+  c->model.faults().miso = MisoFault::kNone;
+  ASSERT_TRUE(c->driver.Init().ok());
+  EXPECT_TRUE(c->driver.health().ok());
+  EXPECT_TRUE(c->driver.CheckAlive().ok());
+  ASSERT_TRUE(c->driver.StartReceive(0).ok());
+  const uint8_t frame[2] = {5, 5};
+  ASSERT_TRUE(a->driver.Transmit(frame, sizeof frame, {}).ok());
+  bench.RunFor(0.005);
+  EXPECT_EQ(c->log.Count(RadioEvent::kPacketReceived), 1);
+}
+
 TEST_F(Dw3000Pair, SleepAndWakeKeepTheConfiguration) {
   hal::PhyConfig p = a->driver.phy();
   p.channel = 9;
