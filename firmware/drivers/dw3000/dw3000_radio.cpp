@@ -154,14 +154,20 @@ Status Dw3000Radio::Transmit(const uint8_t* payload, size_t len, const hal::TxRe
     spi_.Write(regs::kDxTime, static_cast<uint32_t>(req.tx_time_ticks >> regs::kSysTimeShift) &
                                   regs::kDxTimeMask);
     spi_.FastCommand(req.rx_after_tx ? regs::FastCmd::kDtxW4r : regs::FastCmd::kDtx);
+    // Late: HPDWARN (the time is behind us, more than half the 2^40 period ahead) or the
+    // sequencer stuck in TX with the transmitter idle (too close to start the preamble).
     const uint32_t st = static_cast<uint32_t>(spi_.Read(regs::kSysStatus));
-    if ((st & regs::kStatusHpdWarn) != 0) {
+    const bool hpdwarn = (st & regs::kStatusHpdWarn) != 0;
+    const bool tx_err =
+        !hpdwarn && static_cast<uint32_t>(spi_.Read(regs::kSysState)) == regs::kSysStateTxErr;
+    if (hpdwarn || tx_err) {
       spi_.FastCommand(regs::FastCmd::kTxRxOff);
       ClearStatus(regs::kStatusHpdWarn | regs::kStatusAllTx);
       ++counters_.late_tx;
       const uint64_t now = DeviceTime();
       return Fail(StatusCode::kFailedPrecondition,
-                  "delayed TX is late (HPDWARN): DX_TIME 0x%010llX, SYS_TIME 0x%010llX",
+                  "delayed TX is late (%s): DX_TIME 0x%010llX, SYS_TIME 0x%010llX",
+                  hpdwarn ? "HPDWARN: time passed" : "SYS_STATE TXERR: too close to start",
                   static_cast<unsigned long long>(DelayedTxTime(req.tx_time_ticks)),
                   static_cast<unsigned long long>(now));
     }

@@ -279,6 +279,10 @@ inline constexpr uint32_t kSysStatePmscShift = 16;  // byte 2: TSE/PMSC state
 inline constexpr uint32_t kSysStatePmscMask = 0xFFu << 16;
 inline constexpr uint32_t kPmscIdlePll = 0x03;  // (API) IDLE_PLL; smaller values = INIT_RC/IDLE_RC
 inline constexpr uint32_t kPmscTx = 0x0D;       // (API) transmitter sequencing
+// (API DW_SYS_STATE_TXERR) whole SYS_STATE after a delayed TX whose time came too soon to start
+// the preamble: the sequencer is in TX but the transmitter stayed idle.
+inline constexpr uint32_t kSysStateTxErr = 0x000D0000;
+inline constexpr uint32_t kSysStateTxStateMask = 0xF;  // TX_STATE bits 3:0; 0 = transmitter idle
 
 // ---- File 0x11: PMSC ---------------------------------------------------------------------------
 inline constexpr Reg kSeqCtrl{0x11, 0x08, 4};

@@ -262,7 +262,12 @@ TEST_F(Dw3000Pair, LateDelayedTxIsRefusedAndNothingIsSent) {
   const uint8_t frame[2] = {1, 2};
   const Status s = a->driver.Transmit(frame, sizeof frame, r);
   EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
-  EXPECT_TRUE(Contains(s, "late")) << s.message();
+  EXPECT_TRUE(Contains(s, "late (HPDWARN")) << s.message();
+  // Ahead, but closer than the preamble takes (PLEN128: ~138 us): TXERR.
+  r.tx_time_ticks = WrapDeviceTime(a->driver.DeviceTime() + 20 * 63898);
+  const Status close = a->driver.Transmit(frame, sizeof frame, r);
+  EXPECT_EQ(close.code(), StatusCode::kFailedPrecondition);
+  EXPECT_TRUE(Contains(close, "TXERR")) << close.message();
   // Injected: the chip says HPDWARN although the time was fine.
   a->model.faults().next_delayed_tx_late = true;
   r.tx_time_ticks = WrapDeviceTime(a->driver.DeviceTime() + 100000000);
@@ -270,7 +275,7 @@ TEST_F(Dw3000Pair, LateDelayedTxIsRefusedAndNothingIsSent) {
   bench.RunFor(0.01);
   EXPECT_EQ(bench.medium.counters().frames_sent, 0u);
   EXPECT_EQ(a->log.events.size(), 0u);
-  EXPECT_EQ(a->driver.counters().late_tx, 2u);
+  EXPECT_EQ(a->driver.counters().late_tx, 3u);
   // Recovered: the next transmission goes out.
   r.tx_time_ticks = WrapDeviceTime(a->driver.DeviceTime() + 100000000);
   ASSERT_TRUE(a->driver.Transmit(frame, sizeof frame, r).ok());

@@ -244,7 +244,11 @@ void Dw3000Model::ReadBytes(uint8_t file, uint16_t offset, uint8_t* out, size_t 
     Set(dwregs::kRxCalResQ, ok ? kPgfCalResultOk : dwregs::kRxCalResultFail);
   }
   if (Overlaps(dwregs::kSysState, file, offset, len)) {
-    Set(dwregs::kSysState, PmscState(state_) << dwregs::kSysStatePmscShift);
+    // TX_STATE: the model reports 0x2 (busy) while a transmission is pending; the code is the
+    // model's, the driver only tells 0 (idle) from busy.
+    const uint32_t tx_state = state_ == Dw3000State::kTx && !tx_err_ ? 0x2 : 0;
+    Set(dwregs::kSysState, tx_err_ ? dwregs::kSysStateTxErr
+                                   : (PmscState(state_) << dwregs::kSysStatePmscShift) | tx_state);
   }
   for (size_t i = 0; i < len; ++i) out[i] = offset + i < 128 ? file_[file][offset + i] : 0;
 }
@@ -336,6 +340,7 @@ void Dw3000Model::FastCommand(uint8_t cmd) {
     case dwregs::FastCmd::kTxRxOff:
       phy_.Idle();
       w4r_ = false;
+      tx_err_ = false;
       if (can_run) state_ = Dw3000State::kIdlePll;
       Set(dwregs::kSysStatus, Peek(dwregs::kSysStatus) &
                                   ~static_cast<uint64_t>(dwregs::kStatusAllTx | dwregs::kStatusAllRxGood |
@@ -400,7 +405,13 @@ void Dw3000Model::StartTx(bool delayed, bool w4r) {
   const Status s = phy_.Transmit(tx_buf_.data(), std::min<size_t>(payload, hal::kMaxFramePayloadBytes), req);
   if (!s.ok()) {
     if (delayed) {
-      StatusSet(dwregs::kStatusHpdWarn);
+      // SimRadio refused it as late: behind us -> HPDWARN; ahead but inside the preamble -> TXERR.
+      const int64_t ahead = DeviceTimeDiff(DelayedTxTime(req.tx_time_ticks), phy_.DeviceTime());
+      if (ahead < 0) {
+        StatusSet(dwregs::kStatusHpdWarn);
+      } else {
+        tx_err_ = true;
+      }
       state_ = Dw3000State::kTx;
     } else {
       ++counters_.ignored_commands;

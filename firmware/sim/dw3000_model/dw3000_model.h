@@ -143,6 +143,7 @@ class Dw3000Model final : public drivers::dw3000::SpiBus,
   uint32_t pgf_polls_left_ = 0;
   bool pgf_ldos_on_ = false;
   bool w4r_ = false;
+  bool tx_err_ = false;  // a delayed TX came too close: SYS_STATE reads TXERR until TRXOFF
   bool irq_level_ = false;
   bool in_transfer_ = false;
   bool slow_clock_ = true;
