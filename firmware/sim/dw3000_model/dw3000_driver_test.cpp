@@ -284,6 +284,24 @@ TEST_F(Dw3000Pair, LateDelayedTxIsRefusedAndNothingIsSent) {
   EXPECT_EQ(c->log.Count(RadioEvent::kPacketReceived), 1);
 }
 
+TEST_F(Dw3000Pair, IdleCutsATransmissionAndTooLongFramesAreRefused) {
+  uint8_t big[hal::kMaxFramePayloadBytes + 1] = {};
+  const Status s = a->driver.Transmit(big, sizeof big, {});
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_TRUE(Contains(s, "126 bytes")) << s.message();
+  ASSERT_TRUE(c->driver.StartReceive(0).ok());
+  ASSERT_TRUE(a->driver.Transmit(big, hal::kMaxFramePayloadBytes, {}).ok());
+  EXPECT_EQ(a->driver.Transmit(big, 1, {}).code(), StatusCode::kFailedPrecondition);  // busy
+  EXPECT_EQ(a->driver.StartReceive(0).code(), StatusCode::kFailedPrecondition);
+  bench.RunFor(200e-6);  // preamble on the air
+  a->driver.Idle();
+  bench.RunFor(0.01);
+  EXPECT_EQ(a->log.Count(RadioEvent::kPacketSent), 0);
+  EXPECT_EQ(c->log.Count(RadioEvent::kReceiveFailed), 1);
+  EXPECT_EQ(a->model.state(), Dw3000State::kIdlePll);
+  EXPECT_EQ(bench.medium.counters().aborted_tx, 1u);
+}
+
 TEST_F(Dw3000Pair, ReceiveTimeoutFiresAfterTheRequestedTime) {
   const int64_t t0 = bench.q.now_ps();
   ASSERT_TRUE(c->driver.StartReceive(300).ok());
