@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -110,6 +111,49 @@ TEST(Dw3000BringUp, FailedPgfCalibrationIsReported) {
   EXPECT_EQ(d.model.Peek(regs::kRxCalResI), kPgfCalResultOk);
   EXPECT_EQ(d.model.Peek(regs::kLdoCtrl), 0u);  // the LDOs it turned on are restored
   EXPECT_EQ(d.model.Peek(regs::kRxCalSts), 0u);  // status cleared
+}
+
+// Random SPI traffic at the model: it never reads or writes out of bounds (ASan in CI) and counts
+// exactly the transactions the header format makes malformed.
+TEST(Dw3000Model, RandomTransactionsAreDecodedOrCountedAsMalformed) {
+  DwBench b;
+  DwBoard& d = b.Add(1, {0, 0, 0});
+  ASSERT_TRUE(d.driver.Init().ok());
+  std::mt19937 rng(42);
+  std::vector<uint8_t> tx(1100), rx(1100);
+  uint64_t malformed = 0;
+  const uint64_t before = d.model.counters().bad_transactions;
+  for (int i = 0; i < 20000; ++i) {
+    uint8_t hdr[3] = {static_cast<uint8_t>(rng()), static_cast<uint8_t>(rng()), 0};
+    const size_t hlen = rng() % 4;
+    size_t len = rng() % 3 == 0 ? rng() % 1100 : rng() % 9;
+    for (size_t k = 0; k < len; ++k) tx[k] = static_cast<uint8_t>(rng());
+    const bool write = (hdr[0] & 0x80) != 0;
+    // Keep the chip awake and out of reset-like states: no writes to the AON/sleep file.
+    if (write && ((hdr[0] >> 1) & 0x1F) == 0x0A) hdr[0] &= 0x7F;
+    const bool w = (hdr[0] & 0x80) != 0;
+    const bool full = (hdr[0] & 0x40) != 0;
+    bool bad;
+    if (hlen == 0 || hlen > 2) {
+      bad = true;
+    } else if (!full) {
+      const bool fast = (hdr[0] & 0x01) != 0;
+      bad = fast ? (!w || hlen != 1 || len != 0) : hlen != 1;
+    } else if (hlen != 2) {
+      bad = true;
+    } else {
+      const unsigned mode = hdr[1] & 3;
+      const size_t width = mode == 1 ? 1 : mode == 2 ? 2 : 4;
+      const unsigned offset = ((hdr[0] & 1u) << 6) | (hdr[1] >> 2);
+      bad = mode != 0 && (!w || len != 2 * width || offset + width > 128);
+    }
+    malformed += bad;
+    const Status s = d.model.Transfer(hlen == 0 ? nullptr : hdr, hlen, w ? tx.data() : nullptr,
+                                      w ? nullptr : rx.data(), len);
+    EXPECT_EQ(s.ok(), hlen == 1 || hlen == 2);
+  }
+  EXPECT_EQ(d.model.counters().bad_transactions - before, malformed);
+  EXPECT_GT(malformed, 1000u);
 }
 
 // Raw field values typed from the User Manual tables, independent of the driver's encoders.
