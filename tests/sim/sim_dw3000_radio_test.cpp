@@ -39,8 +39,12 @@ void ExpectSameAccuracy(const std::string& scenario, double seconds) {
   EXPECT_EQ(b.collisions, a.collisions);
 }
 
-TEST(SimDw3000Radio, PaperRoomSameAccuracyAsSimRadio) { ExpectSameAccuracy("paper-room.toml", 20); }
-TEST(SimDw3000Radio, PaperGridSameAccuracyAsSimRadio) { ExpectSameAccuracy("paper-grid.toml", 30); }
+TEST(SimDw3000Radio, PaperRoomSameAccuracyAsSimRadio) {
+  ExpectSameAccuracy("paper-room.toml", 20);
+}
+TEST(SimDw3000Radio, PaperGridSameAccuracyAsSimRadio) {
+  ExpectSameAccuracy("paper-grid.toml", 30);
+}
 
 TEST(SimDw3000Radio, EveryBoardRunsTheDriver) {
   const sim::Scenario sc = testing::ScenarioFromFile(kScenarioDir + "/paper-room.toml");
@@ -55,12 +59,15 @@ TEST(SimDw3000Radio, EveryBoardRunsTheDriver) {
     EXPECT_TRUE(d->driver().ready());
     EXPECT_TRUE(d->driver().health().ok()) << d->driver().health().message();
     EXPECT_EQ(d->driver().phy(), sc.phy) << i;
-    EXPECT_GT(d->model().counters().fast_commands[static_cast<uint8_t>(
-                  drivers::dw3000::regs::FastCmd::kDtx)] +
-                  d->model().counters().fast_commands[static_cast<uint8_t>(
-                      drivers::dw3000::regs::FastCmd::kTxW4r)] +
-                  d->model().counters().fast_commands[static_cast<uint8_t>(
-                      drivers::dw3000::regs::FastCmd::kDtxW4r)],
+    EXPECT_GT(d->model()
+                      .counters()
+                      .fast_commands[static_cast<uint8_t>(drivers::dw3000::regs::FastCmd::kDtx)] +
+                  d->model()
+                      .counters()
+                      .fast_commands[static_cast<uint8_t>(drivers::dw3000::regs::FastCmd::kTxW4r)] +
+                  d->model()
+                      .counters()
+                      .fast_commands[static_cast<uint8_t>(drivers::dw3000::regs::FastCmd::kDtxW4r)],
               10u)
         << i;
     EXPECT_GT(d->model().counters().irq_edges, 10u) << i;
@@ -80,7 +87,8 @@ TEST(SimDw3000Radio, UnpluggedModuleFailsBringUpWithTheValueRead) {
   d->model().faults().miso = sim::MisoFault::kAllOnes;
   const Status s = d->Init();
   EXPECT_EQ(s.code(), StatusCode::kNotFound);
-  EXPECT_NE(std::string(s.message()).find("DEV_ID read 0xFFFFFFFF"), std::string::npos) << s.message();
+  EXPECT_NE(std::string(s.message()).find("DEV_ID read 0xFFFFFFFF"), std::string::npos)
+      << s.message();
 }
 
 }  // namespace

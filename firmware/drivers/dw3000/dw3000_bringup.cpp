@@ -45,7 +45,10 @@ Status Dw3000Radio::FailInto(char* buf, StatusCode code, const char* fmt, ...) {
 }
 
 Dw3000Radio::Dw3000Radio(SpiBus& spi, RadioPins& pins, const Dw3000Options& options)
-    : spi_(spi), pins_(pins), options_(options), tx_antd_(options.tx_antenna_delay),
+    : spi_(spi),
+      pins_(pins),
+      options_(options),
+      tx_antd_(options.tx_antenna_delay),
       rx_antd_(options.rx_antenna_delay) {}
 
 Status Dw3000Radio::PollStatus(uint32_t mask, const char* step) {
@@ -125,7 +128,8 @@ Status Dw3000Radio::ReadOtp() {
   otp_.bias_tune = static_cast<uint8_t>((OtpRead(regs::kOtpBiasTune) >> regs::kOtpBiasTuneShift) &
                                         regs::kOtpBiasTuneMask);
   otp_.part_id = OtpRead(regs::kOtpPartId);
-  otp_.lot_id = (static_cast<uint64_t>(OtpRead(regs::kOtpLotIdHi)) << 32) | OtpRead(regs::kOtpLotIdLo);
+  otp_.lot_id =
+      (static_cast<uint64_t>(OtpRead(regs::kOtpLotIdHi)) << 32) | OtpRead(regs::kOtpLotIdLo);
   const uint32_t xtal = OtpRead(regs::kOtpXtalTrim);
   if (xtal == 0xFFFFFFFFu) {
     return Fail(StatusCode::kDataLoss, "bring-up: XTAL trim OTP read 0x%08X (OTP read failed)",
@@ -168,7 +172,8 @@ Status Dw3000Radio::CalibratePgf(const char* step) {
   // The calibration needs the receiver's LDOs on; restore them after.
   const uint32_t ldo = static_cast<uint32_t>(spi_.Read(regs::kLdoCtrl));
   spi_.Or(regs::kLdoCtrl, regs::kLdoVddms1En | regs::kLdoVddms3En | regs::kLdoVddif2En);
-  spi_.Write(regs::kRxCalCfg, (regs::kRxCalCompDly << regs::kRxCalCompDlyShift) | regs::kRxCalModeCal);
+  spi_.Write(regs::kRxCalCfg,
+             (regs::kRxCalCompDly << regs::kRxCalCompDlyShift) | regs::kRxCalModeCal);
   spi_.Or(regs::kRxCalCfg, regs::kRxCalEn);
   uint32_t sts = 0;
   bool done = false;
@@ -234,8 +239,8 @@ Status Dw3000Radio::Wake() {
   if ((chan & check_mask) != want_chan) {
     spi_.Write(regs::kXtal, otp_.xtal_trim);
     ApplyPhy(phy_);
-    spi_.Write(regs::kSysEnable, regs::kStatusTxFrs | regs::kStatusRxFcg |
-                                     regs::kStatusAllRxErr | regs::kStatusAllRxTo);
+    spi_.Write(regs::kSysEnable, regs::kStatusTxFrs | regs::kStatusRxFcg | regs::kStatusAllRxErr |
+                                     regs::kStatusAllRxTo);
     spi_.Write(regs::kSysEnableHi, regs::kStatusHiRxPrej);
   }
   s = LockPll();

@@ -52,8 +52,8 @@ Status Dw3000Radio::Configure(const hal::PhyConfig& phy) {
                 "configure: preamble code %u does not match PRF%s (1..8 at PRF16, 9..24 at PRF64)",
                 static_cast<unsigned>(phy.preamble_code), prf64 ? "64" : "16");
   }
-  if (phy.sts_length != 0 &&
-      (phy.sts_length < 32 || phy.sts_length > 2048 || phy.sts_length % regs::kStsLenUnitSymbols != 0)) {
+  if (phy.sts_length != 0 && (phy.sts_length < 32 || phy.sts_length > 2048 ||
+                              phy.sts_length % regs::kStsLenUnitSymbols != 0)) {
     return Fail(StatusCode::kInvalidArgument,
                 "configure: STS length %u (0, or 32..2048 in steps of 8)",
                 static_cast<unsigned>(phy.sts_length));
@@ -74,18 +74,19 @@ Status Dw3000Radio::Configure(const hal::PhyConfig& phy) {
 
 void Dw3000Radio::ApplyPhy(const hal::PhyConfig& phy) {
   const uint32_t ch9 = phy.channel == 9 ? regs::kChanCtrlRfChan9 : 0;
-  spi_.Write(regs::kChanCtrl, ch9 | (SfdCode(phy.sfd) << regs::kChanCtrlSfdShift) |
-                                  (static_cast<uint32_t>(phy.preamble_code) << regs::kChanCtrlTxPcodeShift) |
-                                  (static_cast<uint32_t>(phy.preamble_code) << regs::kChanCtrlRxPcodeShift));
+  spi_.Write(regs::kChanCtrl,
+             ch9 | (SfdCode(phy.sfd) << regs::kChanCtrlSfdShift) |
+                 (static_cast<uint32_t>(phy.preamble_code) << regs::kChanCtrlTxPcodeShift) |
+                 (static_cast<uint32_t>(phy.preamble_code) << regs::kChanCtrlRxPcodeShift));
   spi_.AndOr(regs::kTxFctrl, ~(regs::kTxFctrlTxbr | regs::kTxFctrlTxpsrMask),
              (phy.data_rate == hal::DataRate::k6M8bps ? regs::kTxFctrlTxbr : 0) |
                  (regs::TxpsrCode(phy.preamble_length) << regs::kTxFctrlTxpsrShift));
   const bool sts = phy.sts_length != 0;
-  spi_.AndOr(regs::kSysCfg,
-             ~(regs::kSysCfgPhr6M8 | regs::kSysCfgPhrMode | regs::kSysCfgCpSpcMask | regs::kSysCfgCiaSts),
-             regs::kSysCfgCiaIpatov |
-                 (phy.phr_rate == hal::PhrRate::kDataRate ? regs::kSysCfgPhr6M8 : 0) |
-                 (sts ? (1u << regs::kSysCfgCpSpcShift) | regs::kSysCfgCiaSts : 0));
+  spi_.AndOr(
+      regs::kSysCfg,
+      ~(regs::kSysCfgPhr6M8 | regs::kSysCfgPhrMode | regs::kSysCfgCpSpcMask | regs::kSysCfgCiaSts),
+      regs::kSysCfgCiaIpatov | (phy.phr_rate == hal::PhrRate::kDataRate ? regs::kSysCfgPhr6M8 : 0) |
+          (sts ? (1u << regs::kSysCfgCpSpcShift) | regs::kSysCfgCiaSts : 0));
   if (sts) spi_.Write(regs::kStsCfg, phy.sts_length / regs::kStsLenUnitSymbols - 1);
   spi_.AndOr(regs::kDtune0, ~regs::kDtune0PacMask, regs::PacCode(phy.preamble_length));
   spi_.Write(regs::kTxCtrlHi, phy.channel == 9 ? regs::kTxCtrlHiCh9 : regs::kTxCtrlHiCh5);
@@ -107,7 +108,9 @@ uint64_t Dw3000Radio::DeviceTime() const {
   return (spi_.Read(regs::kSysTime) & regs::kSysTimeMask) << regs::kSysTimeShift;
 }
 
-void Dw3000Radio::ClearStatus(uint32_t bits) { spi_.Write(regs::kSysStatus, bits); }
+void Dw3000Radio::ClearStatus(uint32_t bits) {
+  spi_.Write(regs::kSysStatus, bits);
+}
 
 void Dw3000Radio::Deliver(hal::RadioEvent e) {
   if (sink_ != nullptr) sink_->OnRadioEvent(e);
@@ -116,8 +119,8 @@ void Dw3000Radio::Deliver(hal::RadioEvent e) {
 Status Dw3000Radio::EncodeRxTimeout(uint32_t timeout_us, uint32_t* pretoc) const {
   *pretoc = 0;
   if (timeout_us == 0) return Status::Ok();
-  const double pac_s = regs::PacSymbols(regs::PacCode(phy_.preamble_length)) *
-                       PreambleSymbolSeconds(phy_.prf);
+  const double pac_s =
+      regs::PacSymbols(regs::PacCode(phy_.preamble_length)) * PreambleSymbolSeconds(phy_.prf);
   const double n = std::ceil(static_cast<double>(timeout_us) * 1e-6 / pac_s);
   if (n > regs::kPreTocMax) {
     return Status(StatusCode::kInvalidArgument,
@@ -151,8 +154,8 @@ Status Dw3000Radio::Transmit(const uint8_t* payload, size_t len, const hal::TxRe
     spi_.Write(regs::kDtune1PreToc, pretoc);
   }
   if (req.delayed) {
-    spi_.Write(regs::kDxTime, static_cast<uint32_t>(req.tx_time_ticks >> regs::kSysTimeShift) &
-                                  regs::kDxTimeMask);
+    spi_.Write(regs::kDxTime,
+               static_cast<uint32_t>(req.tx_time_ticks >> regs::kSysTimeShift) & regs::kDxTimeMask);
     spi_.FastCommand(req.rx_after_tx ? regs::FastCmd::kDtxW4r : regs::FastCmd::kDtx);
     // Late: HPDWARN (the time is behind us, more than half the 2^40 period ahead) or the
     // sequencer stuck in TX with the transmitter idle (too close to start the preamble).
@@ -229,14 +232,19 @@ Status Dw3000Radio::CheckAlive() {
   if (!ready_ || asleep_) return Status(StatusCode::kFailedPrecondition, "check: radio not up");
   const uint32_t dev = static_cast<uint32_t>(spi_.Read(regs::kDevId));
   if (dev == otp_.dev_id) return Status::Ok();
-  health_ = FailInto(health_message_, StatusCode::kUnavailable,
-                     "DEV_ID read 0x%08X, was 0x%08X at bring-up (module lost: reset or unplugged?)",
-                     static_cast<unsigned>(dev), static_cast<unsigned>(otp_.dev_id));
+  health_ =
+      FailInto(health_message_, StatusCode::kUnavailable,
+               "DEV_ID read 0x%08X, was 0x%08X at bring-up (module lost: reset or unplugged?)",
+               static_cast<unsigned>(dev), static_cast<unsigned>(otp_.dev_id));
   return health_;
 }
 
-void Dw3000Radio::OnIrq() { Service(true); }
-void Dw3000Radio::Poll() { Service(false); }
+void Dw3000Radio::OnIrq() {
+  Service(true);
+}
+void Dw3000Radio::Poll() {
+  Service(false);
+}
 
 void Dw3000Radio::Service(bool from_irq) {
   if (in_service_ || !ready_ || asleep_) return;

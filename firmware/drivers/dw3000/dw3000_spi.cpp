@@ -13,8 +13,10 @@ size_t Dw3000Spi::Header(uint8_t file, uint16_t offset, bool write, uint8_t mode
     return 1;
   }
   const uint8_t off = static_cast<uint8_t>(offset & regs::kMaxOffset);
-  hdr[0] = static_cast<uint8_t>(w | regs::kHdrFullAddress | f | ((off >> 6) & regs::kHdrOffsetBit6));
-  hdr[1] = static_cast<uint8_t>(((off & regs::kHdrOffsetLowMask) << regs::kHdrOffsetLowShift) | (mode & regs::kHdrModeMask));
+  hdr[0] =
+      static_cast<uint8_t>(w | regs::kHdrFullAddress | f | ((off >> 6) & regs::kHdrOffsetBit6));
+  hdr[1] = static_cast<uint8_t>(((off & regs::kHdrOffsetLowMask) << regs::kHdrOffsetLowShift) |
+                                (mode & regs::kHdrModeMask));
   return 2;
 }
 
@@ -52,8 +54,9 @@ void Dw3000Spi::Write(const regs::Reg& r, uint64_t value) {
 
 void Dw3000Spi::AndOr(const regs::Reg& r, uint32_t and_mask, uint32_t or_mask) {
   const uint8_t width = r.len >= 4 ? 4 : r.len >= 2 ? 2 : 1;
-  const uint8_t mode = width == 4 ? regs::kModeAndOr32 : width == 2 ? regs::kModeAndOr16
-                                                                    : regs::kModeAndOr8;
+  const uint8_t mode = width == 4   ? regs::kModeAndOr32
+                       : width == 2 ? regs::kModeAndOr16
+                                    : regs::kModeAndOr8;
   uint8_t hdr[2];
   const size_t h = Header(r.file, r.offset, true, mode, hdr);
   uint8_t b[8];

@@ -1,12 +1,13 @@
 // Dw3000Spi transaction encoding and the diagnostics arithmetic, against values worked out by hand
 // from the User Manual's header format (not from dw3000_regs.h's helpers).
+#include "firmware/drivers/dw3000/dw3000_spi.h"
+
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <vector>
 
 #include "firmware/drivers/dw3000/dw3000_diagnostics.h"
-#include "firmware/drivers/dw3000/dw3000_spi.h"
 
 namespace uwb::drivers::dw3000 {
 namespace {
@@ -15,7 +16,8 @@ struct RecordingBus : SpiBus {
   std::vector<std::vector<uint8_t>> headers;
   std::vector<std::vector<uint8_t>> data;
   uint8_t fill = 0x5A;
-  Status Transfer(const uint8_t* h, size_t hl, const uint8_t* tx, uint8_t* rx, size_t len) override {
+  Status Transfer(const uint8_t* h, size_t hl, const uint8_t* tx, uint8_t* rx,
+                  size_t len) override {
     headers.emplace_back(h, h + hl);
     data.emplace_back(tx != nullptr ? std::vector<uint8_t>(tx, tx + len) : std::vector<uint8_t>{});
     for (size_t i = 0; rx != nullptr && i < len; ++i) rx[i] = static_cast<uint8_t>(fill + i);
@@ -96,7 +98,7 @@ TEST(Dw3000Diagnostics, PowerFormulas) {
 
 TEST(Dw3000Diagnostics, ClockOffsetIsSigned13Bit) {
   EXPECT_FLOAT_EQ(ClockOffsetPpm(0), 0.0f);
-  EXPECT_NEAR(ClockOffsetPpm(671), 671 * 1e6 / 67108864.0, 1e-6);   // +10 ppm
+  EXPECT_NEAR(ClockOffsetPpm(671), 671 * 1e6 / 67108864.0, 1e-6);  // +10 ppm
   EXPECT_NEAR(ClockOffsetPpm(0x2000 - 671), -671 * 1e6 / 67108864.0, 1e-6);
   EXPECT_NEAR(ClockOffsetPpm(0x1000), -4096 * 1e6 / 67108864.0, 1e-6);
 }

@@ -105,11 +105,12 @@ TEST(Dw3000BringUp, FailedPgfCalibrationIsReported) {
   d.model.faults().pgf_cal_fails = true;
   const Status s = d.driver.Init();
   EXPECT_EQ(s.code(), StatusCode::kUnavailable);
-  EXPECT_TRUE(Contains(s, "bring-up: RX PGF calibration failed (RX_CAL_RESI 0x1FFFFFFF")) << s.message();
+  EXPECT_TRUE(Contains(s, "bring-up: RX PGF calibration failed (RX_CAL_RESI 0x1FFFFFFF"))
+      << s.message();
   d.model.faults().pgf_cal_fails = false;
   ASSERT_TRUE(d.driver.Init().ok());
   EXPECT_EQ(d.model.Peek(regs::kRxCalResI), kPgfCalResultOk);
-  EXPECT_EQ(d.model.Peek(regs::kLdoCtrl), 0u);  // the LDOs it turned on are restored
+  EXPECT_EQ(d.model.Peek(regs::kLdoCtrl), 0u);   // the LDOs it turned on are restored
   EXPECT_EQ(d.model.Peek(regs::kRxCalSts), 0u);  // status cleared
 }
 
@@ -159,12 +160,20 @@ TEST(Dw3000Model, RandomTransactionsAreDecodedOrCountedAsMalformed) {
 // Raw field values typed from the User Manual tables, independent of the driver's encoders.
 uint32_t ManualTxpsr(uint16_t plen) {
   switch (plen) {
-    case 32: return 0x4; case 64: return 0x1; case 128: return 0x5; case 256: return 0x9;
-    case 512: return 0xD; case 1024: return 0x2; case 1536: return 0x6; case 2048: return 0xA;
+    case 32: return 0x4;
+    case 64: return 0x1;
+    case 128: return 0x5;
+    case 256: return 0x9;
+    case 512: return 0xD;
+    case 1024: return 0x2;
+    case 1536: return 0x6;
+    case 2048: return 0xA;
     default: return 0x3;  // 4096
   }
 }
-uint32_t ManualPac(uint16_t plen) { return plen <= 64 ? 3 : plen == 128 ? 0 : plen == 256 ? 1 : 2; }
+uint32_t ManualPac(uint16_t plen) {
+  return plen <= 64 ? 3 : plen == 128 ? 0 : plen == 256 ? 1 : 2;
+}
 
 TEST(Dw3000Configure, EveryPhyTableEntryRoundTripsIntoTheRegisters) {
   DwBench b;
@@ -172,18 +181,25 @@ TEST(Dw3000Configure, EveryPhyTableEntryRoundTripsIntoTheRegisters) {
   ASSERT_TRUE(d.driver.Init().ok());
   int checked = 0;
   for (uint8_t ch : {5, 9}) {
-    for (auto [prf, code] : {std::pair{hal::Prf::k16MHz, uint8_t{3}}, std::pair{hal::Prf::k16MHz, uint8_t{8}},
-                             std::pair{hal::Prf::k64MHz, uint8_t{9}}, std::pair{hal::Prf::k64MHz, uint8_t{12}},
-                             std::pair{hal::Prf::k64MHz, uint8_t{24}}}) {
+    for (auto [prf, code] :
+         {std::pair{hal::Prf::k16MHz, uint8_t{3}}, std::pair{hal::Prf::k16MHz, uint8_t{8}},
+          std::pair{hal::Prf::k64MHz, uint8_t{9}}, std::pair{hal::Prf::k64MHz, uint8_t{12}},
+          std::pair{hal::Prf::k64MHz, uint8_t{24}}}) {
       for (uint16_t plen : {32, 64, 128, 256, 512, 1024, 1536, 2048, 4096}) {
         for (auto rate : {hal::DataRate::k850kbps, hal::DataRate::k6M8bps}) {
-          for (auto sfd : {hal::SfdType::kIeee8, hal::SfdType::kDecawave8, hal::SfdType::kDecawave16,
-                           hal::SfdType::kIeee4z8}) {
+          for (auto sfd : {hal::SfdType::kIeee8, hal::SfdType::kDecawave8,
+                           hal::SfdType::kDecawave16, hal::SfdType::kIeee4z8}) {
             for (auto phr : {hal::PhrRate::kStandard, hal::PhrRate::kDataRate}) {
               for (uint16_t sts : {0, 64, 2048}) {
                 hal::PhyConfig p;
-                p.channel = ch; p.prf = prf; p.preamble_code = code; p.preamble_length = plen;
-                p.data_rate = rate; p.sfd = sfd; p.phr_rate = phr; p.sts_length = sts;
+                p.channel = ch;
+                p.prf = prf;
+                p.preamble_code = code;
+                p.preamble_length = plen;
+                p.data_rate = rate;
+                p.sfd = sfd;
+                p.phr_rate = phr;
+                p.sts_length = sts;
                 ASSERT_TRUE(d.driver.Configure(p).ok());
                 ASSERT_EQ(d.model.DecodedPhy(), p) << int(ch) << " " << int(code) << " " << plen;
                 const uint32_t chan = static_cast<uint32_t>(d.model.Peek(regs::kChanCtrl));
@@ -228,11 +244,15 @@ TEST(Dw3000Configure, RejectsWhatTheChipCannotDoAndKeepsTheOldConfig) {
   Status s = d.driver.Configure(p);
   EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
   EXPECT_TRUE(Contains(s, "channel 7")) << s.message();
-  p = good; p.preamble_code = 3;  // a PRF16 code at PRF64
-  EXPECT_TRUE(Contains(d.driver.Configure(p), "preamble code 3")) << d.driver.Configure(p).message();
-  p = good; p.preamble_length = 100;
+  p = good;
+  p.preamble_code = 3;  // a PRF16 code at PRF64
+  EXPECT_TRUE(Contains(d.driver.Configure(p), "preamble code 3"))
+      << d.driver.Configure(p).message();
+  p = good;
+  p.preamble_length = 100;
   EXPECT_EQ(d.driver.Configure(p).code(), StatusCode::kInvalidArgument);
-  p = good; p.sts_length = 20;
+  p = good;
+  p.sts_length = 20;
   EXPECT_EQ(d.driver.Configure(p).code(), StatusCode::kInvalidArgument);
   EXPECT_EQ(d.driver.phy(), good);
   EXPECT_EQ(d.model.DecodedPhy(), good);
@@ -269,7 +289,8 @@ TEST_F(Dw3000Pair, DelayedTxLeavesAtTheTruncatedTimeAndTimestampsAreTrue) {
   // The driver reports exactly what the model's RF side knows.
   EXPECT_EQ(a->driver.TxTimestamp(), a->phy.TxTimestamp());
   EXPECT_EQ(c->driver.RxTimestamp(), c->phy.RxTimestamp());
-  const double tof_ticks = static_cast<double>(DeviceTimeDiff(c->driver.RxTimestamp(), a->driver.TxTimestamp()));
+  const double tof_ticks =
+      static_cast<double>(DeviceTimeDiff(c->driver.RxTimestamp(), a->driver.TxTimestamp()));
   EXPECT_NEAR(tof_ticks, MetresToDeviceTicks(3.0), 1.0);
   uint8_t got[8] = {};
   ASSERT_EQ(c->driver.ReadRxFrame(got, sizeof got), sizeof frame);
@@ -367,7 +388,8 @@ TEST_F(Dw3000Pair, EachRxErrorEndsInReceiveFailedAndRearmsCleanly) {
     bench.RunFor(0.005);
     ++expected_failed;
     EXPECT_EQ(c->log.Count(RadioEvent::kReceiveFailed), expected_failed) << int(f);
-    EXPECT_EQ(c->model.Peek(regs::kSysStatus) & (regs::kStatusAllRxErr | regs::kStatusAllRxGood), 0u);
+    EXPECT_EQ(c->model.Peek(regs::kSysStatus) & (regs::kStatusAllRxErr | regs::kStatusAllRxGood),
+              0u);
     EXPECT_EQ(c->model.Peek(regs::kSysStatusHi), 0u);
     EXPECT_FALSE(c->model.IrqLevel());
   }
@@ -406,7 +428,8 @@ TEST_F(Dw3000Pair, ModuleLostMidRunIsReportedNotTurnedIntoEventsAndInitRecovers)
   c->model.faults().miso = MisoFault::kAllOnes;
   c->driver.Poll();  // SYS_STATUS reads 0xFFFFFFFF: every event bit "set"
   EXPECT_EQ(c->log.events.size(), 0u);
-  EXPECT_TRUE(Contains(c->driver.health(), "SYS_STATUS read 0xFFFFFFFF has reserved bits")) << c->driver.health().message();
+  EXPECT_TRUE(Contains(c->driver.health(), "SYS_STATUS read 0xFFFFFFFF has reserved bits"))
+      << c->driver.health().message();
   c->model.faults().miso = MisoFault::kAllZeros;
   const Status s = c->driver.CheckAlive();
   EXPECT_TRUE(Contains(s, "DEV_ID read 0x00000000, was 0xDECA0302")) << s.message();
@@ -492,7 +515,8 @@ TEST_F(Dw3000Pair, SsTwrWithWaitForResponseGivesTheTrueRange) {
   bench.RunFor(0.01);
   ASSERT_EQ(a->log.Count(RadioEvent::kPacketSent), 1);
   ASSERT_EQ(a->log.Count(RadioEvent::kPacketReceived), 1);  // W4R listened by itself
-  const double ra = static_cast<double>(DeviceTimeDiff(a->driver.RxTimestamp(), a->driver.TxTimestamp()));
+  const double ra =
+      static_cast<double>(DeviceTimeDiff(a->driver.RxTimestamp(), a->driver.TxTimestamp()));
   const double db = static_cast<double>(DeviceTimeDiff(resp_tx, poll_rx));
   const double cofs = a->driver.ReadRxDiagnostics().clock_offset_ppm * 1e-6;
   const double range = DeviceTicksToMetres((ra - db * (1 - cofs)) / 2);

@@ -16,7 +16,8 @@ uint16_t Fcs(const uint8_t* data, size_t len) {
   uint16_t crc = 0;
   for (size_t i = 0; i < len; ++i) {
     crc ^= data[i];
-    for (int b = 0; b < 8; ++b) crc = (crc & 1) ? static_cast<uint16_t>((crc >> 1) ^ 0x8408) : crc >> 1;
+    for (int b = 0; b < 8; ++b)
+      crc = (crc & 1) ? static_cast<uint16_t>((crc >> 1) ^ 0x8408) : crc >> 1;
   }
   return crc;
 }
@@ -36,7 +37,9 @@ uint32_t PmscState(Dw3000State s) {
   }
 }
 
-double PowerA(hal::Prf prf) { return prf == hal::Prf::k64MHz ? dwregs::kPowerAPrf64 : dwregs::kPowerAPrf16; }
+double PowerA(hal::Prf prf) {
+  return prf == hal::Prf::k64MHz ? dwregs::kPowerAPrf64 : dwregs::kPowerAPrf16;
+}
 
 }  // namespace
 
@@ -47,7 +50,9 @@ Dw3000Model::Dw3000Model(SimRadio& phy, EventQueue& queue, uint32_t dev_id, cons
   ResetRegisters();
 }
 
-Dw3000Model::~Dw3000Model() { phy_.SetEventSink(nullptr); }
+Dw3000Model::~Dw3000Model() {
+  phy_.SetEventSink(nullptr);
+}
 
 uint64_t Dw3000Model::Peek(const Reg& r) const {
   uint64_t v = 0;
@@ -56,7 +61,8 @@ uint64_t Dw3000Model::Peek(const Reg& r) const {
 }
 
 void Dw3000Model::Set(const Reg& r, uint64_t v) {
-  for (size_t i = 0; i < r.len; ++i) file_[r.file][r.offset + i] = static_cast<uint8_t>(v >> (8 * i));
+  for (size_t i = 0; i < r.len; ++i)
+    file_[r.file][r.offset + i] = static_cast<uint8_t>(v >> (8 * i));
 }
 
 void Dw3000Model::ResetRegisters() {
@@ -80,21 +86,26 @@ hal::PhyConfig Dw3000Model::DecodedPhy() const {
     case dwregs::kSfdDecawave16: p.sfd = hal::SfdType::kDecawave16; break;
     default: p.sfd = hal::SfdType::kIeee4z8; break;
   }
-  p.preamble_code = static_cast<uint8_t>((chan & dwregs::kChanCtrlTxPcodeMask) >> dwregs::kChanCtrlTxPcodeShift);
+  p.preamble_code =
+      static_cast<uint8_t>((chan & dwregs::kChanCtrlTxPcodeMask) >> dwregs::kChanCtrlTxPcodeShift);
   p.prf = p.preamble_code <= 8 ? hal::Prf::k16MHz : hal::Prf::k64MHz;  // the code implies the PRF
   const uint32_t fctrl = static_cast<uint32_t>(Peek(dwregs::kTxFctrl));
-  p.preamble_length = dwregs::PreambleSymbols((fctrl & dwregs::kTxFctrlTxpsrMask) >> dwregs::kTxFctrlTxpsrShift);
+  p.preamble_length =
+      dwregs::PreambleSymbols((fctrl & dwregs::kTxFctrlTxpsrMask) >> dwregs::kTxFctrlTxpsrShift);
   p.data_rate = (fctrl & dwregs::kTxFctrlTxbr) ? hal::DataRate::k6M8bps : hal::DataRate::k850kbps;
   const uint32_t cfg = static_cast<uint32_t>(Peek(dwregs::kSysCfg));
   p.phr_rate = (cfg & dwregs::kSysCfgPhr6M8) ? hal::PhrRate::kDataRate : hal::PhrRate::kStandard;
-  p.sts_length = (cfg & dwregs::kSysCfgCpSpcMask) != 0
-                     ? static_cast<uint16_t>(((Peek(dwregs::kStsCfg) & dwregs::kStsCfgLenMask) + 1) *
-                                             dwregs::kStsLenUnitSymbols)
-                     : 0;
+  p.sts_length =
+      (cfg & dwregs::kSysCfgCpSpcMask) != 0
+          ? static_cast<uint16_t>(((Peek(dwregs::kStsCfg) & dwregs::kStsCfgLenMask) + 1) *
+                                  dwregs::kStsLenUnitSymbols)
+          : 0;
   return p;
 }
 
-bool Dw3000Model::IrqLevel() const { return faults_.irq_stuck_high || irq_level_; }
+bool Dw3000Model::IrqLevel() const {
+  return faults_.irq_stuck_high || irq_level_;
+}
 
 void Dw3000Model::UpdateIrq(bool defer) {
   const bool level = ((Peek(dwregs::kSysStatus) & Peek(dwregs::kSysEnable)) != 0 ||
@@ -127,8 +138,7 @@ void Dw3000Model::SetReset(bool asserted) {
 
 bool Dw3000Model::SetWakeup(bool high) {
   if (!has_wakeup_line_) return false;
-  if (high && state_ == Dw3000State::kSleep &&
-      (Peek(dwregs::kAnaCfg) & dwregs::kAnaWakeWup) != 0) {
+  if (high && state_ == Dw3000State::kSleep && (Peek(dwregs::kAnaCfg) & dwregs::kAnaWakeWup) != 0) {
     BeginWake();
   }
   return true;
@@ -151,17 +161,19 @@ void Dw3000Model::BeginWake() {
   boot_polls_left_ = kBootPolls;
 }
 
-Status Dw3000Model::Transfer(const uint8_t* header, size_t header_len, const uint8_t* tx, uint8_t* rx,
-                             size_t len) {
+Status Dw3000Model::Transfer(const uint8_t* header, size_t header_len, const uint8_t* tx,
+                             uint8_t* rx, size_t len) {
   ++counters_.transactions;
   if (header == nullptr || header_len == 0 || header_len > 2) {
     ++counters_.bad_transactions;
     return Status(StatusCode::kInvalidArgument, "SPI header must be 1 or 2 bytes");
   }
-  if (faults_.miso != MisoFault::kNone || state_ == Dw3000State::kOff || state_ == Dw3000State::kSleep) {
+  if (faults_.miso != MisoFault::kNone || state_ == Dw3000State::kOff ||
+      state_ == Dw3000State::kSleep) {
     if (rx != nullptr) std::memset(rx, faults_.miso == MisoFault::kAllOnes ? 0xFF : 0x00, len);
     // Chip select low wakes a sleeping chip configured for it.
-    if (state_ == Dw3000State::kSleep && (Peek(dwregs::kAnaCfg) & dwregs::kAnaWakeCsn) != 0) BeginWake();
+    if (state_ == Dw3000State::kSleep && (Peek(dwregs::kAnaCfg) & dwregs::kAnaWakeCsn) != 0)
+      BeginWake();
     return Status::Ok();
   }
   in_transfer_ = true;
@@ -198,7 +210,8 @@ Status Dw3000Model::Transfer(const uint8_t* header, size_t header_len, const uin
       } else {
         uint8_t v[4];
         ReadBytes(file, offset, v, width);
-        for (size_t i = 0; i < width; ++i) v[i] = static_cast<uint8_t>((v[i] & tx[i]) | tx[width + i]);
+        for (size_t i = 0; i < width; ++i)
+          v[i] = static_cast<uint8_t>((v[i] & tx[i]) | tx[width + i]);
         WriteBytes(file, offset, v, width);
       }
     }
@@ -225,11 +238,13 @@ void Dw3000Model::ReadBytes(uint8_t file, uint16_t offset, uint8_t* out, size_t 
         file_ = aon_;  // restore the saved configuration
         aon_ = {};
         Set(dwregs::kSysStatus, 0);
-        phy_.SetAntennaDelays(static_cast<uint16_t>(Peek(dwregs::kTxAntd)),
-                              static_cast<uint16_t>(Peek(dwregs::kCiaConf) & dwregs::kCiaConfRxAntdMask));
+        phy_.SetAntennaDelays(
+            static_cast<uint16_t>(Peek(dwregs::kTxAntd)),
+            static_cast<uint16_t>(Peek(dwregs::kCiaConf) & dwregs::kCiaConfRxAntdMask));
       }
       StatusSet(dwregs::kStatusRcInit | dwregs::kStatusSpiRdy);
-    } else if (pll_locking_ && !faults_.pll_never_locks && pll_polls_left_ > 0 && --pll_polls_left_ == 0) {
+    } else if (pll_locking_ && !faults_.pll_never_locks && pll_polls_left_ > 0 &&
+               --pll_polls_left_ == 0) {
       pll_locking_ = false;
       state_ = Dw3000State::kIdlePll;
       Set(dwregs::kPllStatus, Peek(dwregs::kPllStatus) | dwregs::kPllStatusLock);
@@ -278,9 +293,11 @@ void Dw3000Model::WriteBytes(uint8_t file, uint16_t offset, const uint8_t* data,
 }
 
 void Dw3000Model::AfterWrite(uint8_t file, uint16_t offset, size_t len) {
-  if (Overlaps(dwregs::kTxAntd, file, offset, len) || Overlaps(dwregs::kCiaConf, file, offset, len)) {
-    phy_.SetAntennaDelays(static_cast<uint16_t>(Peek(dwregs::kTxAntd)),
-                          static_cast<uint16_t>(Peek(dwregs::kCiaConf) & dwregs::kCiaConfRxAntdMask));
+  if (Overlaps(dwregs::kTxAntd, file, offset, len) ||
+      Overlaps(dwregs::kCiaConf, file, offset, len)) {
+    phy_.SetAntennaDelays(
+        static_cast<uint16_t>(Peek(dwregs::kTxAntd)),
+        static_cast<uint16_t>(Peek(dwregs::kCiaConf) & dwregs::kCiaConfRxAntdMask));
   }
   if (Overlaps(dwregs::kOtpCfg, file, offset, len) &&
       (Peek(dwregs::kOtpCfg) & dwregs::kOtpCfgRead) != 0) {
@@ -299,8 +316,8 @@ void Dw3000Model::AfterWrite(uint8_t file, uint16_t offset, size_t len) {
   }
   if (Overlaps(dwregs::kRxCalCfg, file, offset, len)) {
     const uint32_t cfg = static_cast<uint32_t>(Peek(dwregs::kRxCalCfg));
-    if ((cfg & dwregs::kRxCalEn) != 0 && (cfg & dwregs::kRxCalModeMask) == dwregs::kRxCalModeCal && pgf_polls_left_ == 0 &&
-        state_ == Dw3000State::kIdlePll) {
+    if ((cfg & dwregs::kRxCalEn) != 0 && (cfg & dwregs::kRxCalModeMask) == dwregs::kRxCalModeCal &&
+        pgf_polls_left_ == 0 && state_ == Dw3000State::kIdlePll) {
       const uint32_t need = dwregs::kLdoVddms1En | dwregs::kLdoVddms3En | dwregs::kLdoVddif2En;
       pgf_ldos_on_ = (Peek(dwregs::kLdoCtrl) & need) == need;
       pgf_polls_left_ = kPgfCalPolls;
@@ -328,30 +345,34 @@ uint32_t Dw3000Model::RxTimeoutUs() const {
   const hal::PhyConfig p = DecodedPhy();
   const double sym = p.prf == hal::Prf::k64MHz ? dwregs::kPreambleSymbolSecondsPrf64
                                                : dwregs::kPreambleSymbolSecondsPrf16;
-  const uint32_t pac = dwregs::PacSymbols(static_cast<uint32_t>(Peek(dwregs::kDtune0)) & dwregs::kDtune0PacMask);
+  const uint32_t pac =
+      dwregs::PacSymbols(static_cast<uint32_t>(Peek(dwregs::kDtune0)) & dwregs::kDtune0PacMask);
   return static_cast<uint32_t>(std::ceil(pretoc * pac * sym * 1e6));
 }
 
 void Dw3000Model::FastCommand(uint8_t cmd) {
   ++counters_.fast_commands[cmd & 0x1F];
-  const bool can_run = state_ == Dw3000State::kIdlePll || state_ == Dw3000State::kRx ||
-                       state_ == Dw3000State::kTx;
+  const bool can_run =
+      state_ == Dw3000State::kIdlePll || state_ == Dw3000State::kRx || state_ == Dw3000State::kTx;
   switch (static_cast<dwregs::FastCmd>(cmd)) {
     case dwregs::FastCmd::kTxRxOff:
       phy_.Idle();
       w4r_ = false;
       tx_err_ = false;
       if (can_run) state_ = Dw3000State::kIdlePll;
-      Set(dwregs::kSysStatus, Peek(dwregs::kSysStatus) &
-                                  ~static_cast<uint64_t>(dwregs::kStatusAllTx | dwregs::kStatusAllRxGood |
-                                                         dwregs::kStatusAllRxErr | dwregs::kStatusAllRxTo));
+      Set(dwregs::kSysStatus,
+          Peek(dwregs::kSysStatus) &
+              ~static_cast<uint64_t>(dwregs::kStatusAllTx | dwregs::kStatusAllRxGood |
+                                     dwregs::kStatusAllRxErr | dwregs::kStatusAllRxTo));
       return;
     case dwregs::FastCmd::kClrIrqs:
       Set(dwregs::kSysStatus, 0);
       Set(dwregs::kSysStatusHi, 0);
       return;
-    case dwregs::FastCmd::kTx: case dwregs::FastCmd::kDtx:
-    case dwregs::FastCmd::kTxW4r: case dwregs::FastCmd::kDtxW4r:
+    case dwregs::FastCmd::kTx:
+    case dwregs::FastCmd::kDtx:
+    case dwregs::FastCmd::kTxW4r:
+    case dwregs::FastCmd::kDtxW4r:
       if (state_ != Dw3000State::kIdlePll && state_ != Dw3000State::kRx) break;
       StartTx(cmd == static_cast<uint8_t>(dwregs::FastCmd::kDtx) ||
                   cmd == static_cast<uint8_t>(dwregs::FastCmd::kDtxW4r),
@@ -369,8 +390,7 @@ void Dw3000Model::FastCommand(uint8_t cmd) {
       state_ = Dw3000State::kRx;
       return;
     }
-    default:
-      break;
+    default: break;
   }
   ++counters_.ignored_commands;
 }
@@ -402,7 +422,8 @@ void Dw3000Model::StartTx(bool delayed, bool w4r) {
     state_ = Dw3000State::kTx;  // the real chip would wait for the counter to wrap
     return;
   }
-  const Status s = phy_.Transmit(tx_buf_.data(), std::min<size_t>(payload, hal::kMaxFramePayloadBytes), req);
+  const Status s =
+      phy_.Transmit(tx_buf_.data(), std::min<size_t>(payload, hal::kMaxFramePayloadBytes), req);
   if (!s.ok()) {
     if (delayed) {
       // SimRadio refused it as late: behind us -> HPDWARN; ahead but inside the preamble -> TXERR.
@@ -426,8 +447,9 @@ void Dw3000Model::FillRxDiagnostics() {
   const hal::RxDiagnostics d = phy_.ReadRxDiagnostics();
   const hal::PhyConfig p = phy_.phy();
   const uint32_t n = std::min<uint32_t>(p.preamble_length, dwregs::kIpNaccMask);
-  Set(dwregs::kRxFinfo, (Peek(dwregs::kRxFinfo) & ~static_cast<uint64_t>(dwregs::kRxFinfoRxpaccMask)) |
-                            (static_cast<uint64_t>(n) << dwregs::kRxFinfoRxpaccShift));
+  Set(dwregs::kRxFinfo,
+      (Peek(dwregs::kRxFinfo) & ~static_cast<uint64_t>(dwregs::kRxFinfoRxpaccMask)) |
+          (static_cast<uint64_t>(n) << dwregs::kRxFinfoRxpaccShift));
   Set(dwregs::kIpDiag12, n);
   // Invert the power formulas of dw3000_regs.h; raise DGC_DECISION until C fits its 17 bits.
   uint32_t dgc = 0;
@@ -443,14 +465,16 @@ void Dw3000Model::FillRxDiagnostics() {
   }
   const double f = std::sqrt(fsum / 3.0) * dwregs::kFpAmpFractionScale;
   const uint32_t fi = static_cast<uint32_t>(std::min<double>(std::lround(f), dwregs::kIpFpAmpMask));
-  Set(dwregs::kIpDiag1, static_cast<uint32_t>(std::min<double>(std::lround(c), dwregs::kIpChannelAreaMask)));
+  Set(dwregs::kIpDiag1,
+      static_cast<uint32_t>(std::min<double>(std::lround(c), dwregs::kIpChannelAreaMask)));
   Set(dwregs::kIpDiag2, fi);
   Set(dwregs::kIpDiag3, fi);
   Set(dwregs::kIpDiag4, fi);
   Set(dwregs::kDgcDbg, static_cast<uint32_t>(dgc) << dwregs::kDgcDecisionShift);
   const long coe = std::lround(static_cast<double>(d.clock_offset_ppm) / dwregs::kCoePpmLsb);
   const long lim = static_cast<long>(dwregs::kCoePpmSignBit);
-  Set(dwregs::kCiaDiag0, static_cast<uint32_t>(std::clamp(coe, -lim, lim - 1)) & dwregs::kCoePpmMask);
+  Set(dwregs::kCiaDiag0,
+      static_cast<uint32_t>(std::clamp(coe, -lim, lim - 1)) & dwregs::kCoePpmMask);
 }
 
 void Dw3000Model::OnRadioEvent(hal::RadioEvent e) {
@@ -502,8 +526,7 @@ void Dw3000Model::OnRadioEvent(hal::RadioEvent e) {
       state_ = Dw3000State::kIdlePll;
       StatusSet(kStatusRxPto);
       break;
-    case hal::RadioEvent::kTimeout:
-      break;
+    case hal::RadioEvent::kTimeout: break;
   }
   UpdateIrq(false);
 }
