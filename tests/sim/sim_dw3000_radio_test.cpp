@@ -3,6 +3,7 @@
 // driver really carried the traffic, and nothing was malformed on the SPI side.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <string>
 
@@ -44,6 +45,37 @@ TEST(SimDw3000Radio, PaperRoomSameAccuracyAsSimRadio) {
 }
 TEST(SimDw3000Radio, PaperGridSameAccuracyAsSimRadio) {
   ExpectSameAccuracy("paper-grid.toml", 30);
+}
+
+// The end-to-end static check of sim_end_to_end_test, through the driver: EKF within 10 cm.
+TEST(SimDw3000Radio, PaperRoomStaticTagEkfWithin10cm) {
+  sim::Scenario sc = testing::ScenarioFromFile(kScenarioDir + "/paper-room.toml");
+  ASSERT_EQ(sc.tags.size(), 1u);
+  sc.tags[0].motion.kind = sim::MotionKind::kStatic;
+  sc.tags[0].motion.points = {Eigen::Vector3d(4.0, 4.5, 1.0)};
+  const Eigen::Vector3d truth(4.0, 4.5, 1.0);
+  sim::SiteOptions o;
+  o.calibrated_antenna_delays = true;
+  o.radio = sim::SiteRadio::kDw3000;
+  sim::SimSite site(sc, o);
+  testing::RecordingObserver rec;
+  site.SetObserver(&rec);
+  ASSERT_TRUE(site.Boot().ok());
+  site.world().RunUntil(30 * sim::kPsPerS);
+  site.SetObserver(nullptr);
+  size_t checked = 0;
+  double worst = 0, sum = 0;
+  for (const auto& t : rec.tracks) {
+    if (t.state.t_ns < 2'000'000'000) continue;
+    const double err = (t.state.position.cast<double>() - truth).norm();
+    worst = std::max(worst, err);
+    sum += err;
+    ++checked;
+  }
+  ASSERT_GT(checked, 250u);
+  EXPECT_LT(worst, 0.10) << "mean " << sum / double(checked);
+  EXPECT_LT(sum / double(checked), 0.05);
+  EXPECT_EQ(rec.missing, 0u);
 }
 
 TEST(SimDw3000Radio, EveryBoardRunsTheDriver) {
