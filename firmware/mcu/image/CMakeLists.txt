@@ -99,9 +99,15 @@ target_link_libraries(uwb_mcu_app_tag PUBLIC ${UWB_MCU_CORE_LIBS} uwb_mcu_nanopb
 uwb_warnings(uwb_mcu_app_tag)
 
 # ---- firmware/drivers: add the DW3000 driver's .cpp files here (one line) ----
-set(UWB_MCU_DRIVER_SOURCES "")
+set(UWB_MCU_DRIVER_SOURCES
+  ${UWB_ROOT}/firmware/drivers/dw3000/dw3000_spi.cpp
+  ${UWB_ROOT}/firmware/drivers/dw3000/dw3000_diagnostics.cpp
+  ${UWB_ROOT}/firmware/drivers/dw3000/dw3000_bringup.cpp
+  ${UWB_ROOT}/firmware/drivers/dw3000/dw3000_radio.cpp
+)
 if(UWB_MCU_DRIVER_SOURCES)
   add_library(uwb_mcu_drivers STATIC ${UWB_MCU_DRIVER_SOURCES})
+  target_link_libraries(uwb_mcu_drivers PUBLIC ${UWB_MCU_CORE_LIBS})
   uwb_warnings(uwb_mcu_drivers)
 endif()
 
