@@ -1,0 +1,112 @@
+// Antenna-delay calibration from inter-anchor ranges and the surveyed positions (issue 13, part 2).
+//
+// MODEL. Board i's radio has true TX and RX antenna delays T_i, R_i (ticks) and is configured with
+// TX_ANTD = t_i and RX delay = r_i. Its combined delay error is
+//   d_i = (T_i - t_i) + (R_i - r_i)                                    [ticks]
+// A DS-TWR (or SS-TWR) exchange between i and j then measures
+//   r_ij = |p_i - p_j| + (d_i + d_j) / 2 * kMetresPerDeviceTick + b(P_ij) + e_ij
+// where kMetresPerDeviceTick = c / (128 x 499.2 MHz) ~= 4.69 mm, b(P) is the power-dependent range
+// bias at received level P (core/ranging/range_bias.h, subtracted per sample by PoolPairs) and e_ij
+// noise. Only the SUM T + R of a board is observable from ranges; the solver estimates d_i per board.
+//
+// REGISTERS. The firmware sets TX_ANTD and the RX delay of an anchor both to the survey's one
+// antenna_delay_ticks value D_i (firmware/app/board.cpp). Zeroing d_i means adding d_i / 2 to each:
+//   proposed D_i = current D_i + d_i / 2   (rounded to a whole tick; the split is equal by
+// convention, the TX/RX split is not observable). Rounding leaves at most 1 tick of combined error.
+//
+// SOLVE. Positions are held at the survey (it is the reference); d is found by robust weighted least
+// squares (range_network.h: Huber, then Tukey) over every pair that heard each other. Per board:
+// d_i, its sigma, residual RMS, flags. Observability: d is determined only when the pair graph is
+// connected and not bipartite (an odd cycle, e.g. any triangle): fewer than 3 boards, a disconnected
+// graph or a bipartite one are reported (kDegenerate), naming the boards.
+//
+// MOVED ANCHOR. A delay error shifts all of a board's pair residuals by the same amount; a position
+// error p_true - p_survey = delta shifts the pair with j by u_ij . delta (u_ij the unit vector from j to
+// i): residuals that vary with direction. After a first (Huber) solve, each board whose pair
+// residuals include at least min_outlier_pairs beyond outlier_z sigmas gets a displacement fit
+// (weighted LS of its residuals on u_ij, plus an offset); the board with the largest chi-square
+// reduction is flagged kFlagSuspectPosition when the reduction is at least suspect_fraction of its
+// chi-square and |delta| >= min_displacement_m. Its position is then freed (re-estimated with its
+// delay; reported as suspected_displacement_m) so it does not bias the others, and the test repeats
+// (at most max_suspects boards). A single bad pair (NLOS) affects one pair per board: it is left to
+// the robust loss, which rejects it and names it (kFlagRejectedPairs on both boards).
+//
+// Thread-safety: pure function.
+#pragma once
+
+#include <Eigen/Core>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "core/common/status.h"
+#include "daemon/calibration/calibration_types.h"
+#include "daemon/calibration/range_network.h"
+#include "daemon/calibration/range_pairs.h"
+
+namespace uwb::calibration {
+
+// A board of the survey: its surveyed antenna position (absent: unknown) and its current delay setting.
+struct SurveyBoard {
+  BoardId id = 0;
+  std::optional<Eigen::Vector3d> position_m;
+  uint16_t antenna_delay_ticks = 16385;  // the one value written to TX_ANTD and the RX delay
+};
+
+struct DelayOptions {
+  PairOptions pairs;
+  NetworkOptions network;
+  // Standard deviation of a surveyed coordinate, m: adds 2 * survey_sigma_m^2 to every pair's variance.
+  double survey_sigma_m = 0.01;
+  // Moved-anchor test (see the top of this file).
+  double outlier_z = 3.0;
+  int min_outlier_pairs = 3;
+  double suspect_fraction = 0.6;
+  double min_displacement_m = 0.05;
+  int max_suspects = 3;
+  bool displacement_horizontal_only = false;  // fit delta in x, y only (heights trusted)
+  double low_confidence_sigma_ticks = 3.0;    // kFlagLowConfidence above this
+};
+
+struct PairResidual {
+  BoardId a = 0;
+  BoardId b = 0;
+  double measured_m = 0;   // pooled, power-corrected
+  double expected_m = 0;   // survey distance + (d_a + d_b) / 2 * kMetresPerDeviceTick
+  double residual_m = 0;   // measured - expected
+  double sigma_m = 0;
+  double weight = 1;       // robust weight; 0 = rejected
+  int samples = 0;
+};
+
+struct BoardDelay {
+  BoardId id = 0;
+  bool estimated = false;
+  double delay_error_ticks = 0;  // d_i (true minus configured, TX + RX)
+  double sigma_ticks = 0;
+  uint16_t current_register_ticks = 0;
+  uint16_t proposed_register_ticks = 0;  // current + round(d_i / 2), clamped to 0..65535
+  int pairs = 0;
+  int rejected_pairs = 0;
+  double residual_rms_m = 0;      // over its accepted pairs
+  double max_abs_residual_m = 0;  // over all its pairs
+  std::optional<Eigen::Vector3d> suspected_displacement_m;  // estimated true minus surveyed position
+  uint32_t flags = 0;
+  std::string note;  // why it is flagged or not estimated; "" when all is well
+};
+
+struct DelayCalibration {
+  std::vector<BoardDelay> boards;  // one per board of the survey or the ranges, in survey order first
+  std::vector<PairResidual> pairs;
+  std::vector<RejectedSample> rejected_samples;
+  std::vector<std::string> problems;  // every exclusion, rejection and flag in words
+  bool complete = false;  // every board estimated and nothing flagged
+  double reduced_chi2 = 0;
+  int iterations = 0;
+};
+
+Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& ranges,
+                                            const std::vector<SurveyBoard>& survey,
+                                            const DelayOptions& options = {});
+
+}  // namespace uwb::calibration
