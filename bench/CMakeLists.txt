@@ -63,3 +63,10 @@ if(TARGET uwb_gateway_cosim)
   target_compile_definitions(site_scheduling_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
   uwb_warnings(site_scheduling_bench)
 endif()
+
+# calibration_bench: antenna-delay calibration and self-survey (issue 13) on the anchors of
+# paper-room.toml and warehouse.toml, 3 seeds: delay error, range bias, position error, solve time.
+add_executable(calibration_bench calibration_bench.cpp)
+target_link_libraries(calibration_bench PRIVATE uwb_calibration_synth uwb_sim)
+target_compile_definitions(calibration_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+uwb_warnings(calibration_bench)

@@ -31,7 +31,7 @@ inline std::vector<SynthBoard> RandomBoards(int n, uint64_t seed, double spread_
 inline SynthOptions ExactSynth(uint64_t seed) {
   SynthOptions o;
   o.seed = seed;
-  o.rounds = 3;
+  o.rounds = 6;  // >= min_samples_for_spread: the pair sigma is the model floor, not the 5 cm default
   o.noise_min_m = o.noise_max_m = 0;
   o.fading_db = 0;
   o.diag_noise_db = 0;

@@ -71,6 +71,49 @@ int TargetRank(const Eigen::MatrixXd& t) {
   return r;
 }
 
+// Chi-square increase when every solved z is held on one plane (pairs the solution accepted only,
+// plain least squares). The plane: through the boards whose z is fixed (the frame anchors, known
+// heights) when at least 3 of them span one, else the solution's best-fit plane. Fails when the test
+// does not apply.
+Result<double> PlanarChi2Increase(const NetworkSolution& s, const std::vector<NetworkPair>& pairs,
+                                  const std::vector<int>& active, const NetworkOptions& options) {
+  std::vector<int> fixed_z;
+  for (int i : active) {
+    if (!s.boards[size_t(i)].position_free[2]) fixed_z.push_back(i);
+  }
+  const std::vector<int>& base = fixed_z.size() >= 3 ? fixed_z : active;
+  const Eigen::Index m = Eigen::Index(base.size());
+  Eigen::MatrixXd pts(m, 3);
+  for (Eigen::Index k = 0; k < m; ++k) pts.row(k) = s.boards[size_t(base[size_t(k)])].position_m.transpose();
+  const Eigen::RowVector3d c = pts.colwise().mean();
+  Eigen::JacobiSVD<Eigen::MatrixXd> svd(pts.rowwise() - c, Eigen::ComputeFullV);
+  if (svd.singularValues()[1] < 1e-3 * svd.singularValues()[0]) {
+    return Status(StatusCode::kFailedPrecondition, "the fixed-height boards are collinear");
+  }
+  const Eigen::Vector3d normal = svd.matrixV().col(2);
+  if (std::fabs(normal.z()) < 0.5) return Status(StatusCode::kFailedPrecondition, "plane not horizontal-ish");
+  std::vector<NetworkBoard> flat = s.boards;
+  for (int i : active) {
+    NetworkBoard& b = flat[size_t(i)];
+    if (!b.position_free[2]) continue;
+    // z on the plane at the board's x, y.
+    b.position_m.z() = c.z() - (normal.x() * (b.position_m.x() - c.x()) + normal.y() * (b.position_m.y() - c.y())) / normal.z();
+    b.position_free[2] = false;
+  }
+  std::vector<NetworkPair> kept;
+  double chi2_3d = 0;
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    if (s.weight[k] <= 0) continue;
+    kept.push_back(pairs[k]);
+    chi2_3d += std::pow(s.residual_m[k] / pairs[k].sigma_m, 2);
+  }
+  NetworkOptions plain = options;
+  plain.loss = RobustLoss::kNone;
+  Result<NetworkSolution> f = AdjustNetwork(flat, kept, plain);
+  if (!f.ok()) return f.status();
+  return f->chi2 - chi2_3d;
+}
+
 std::string Metres(double v) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.3f m", v);
@@ -376,8 +419,30 @@ Result<SelfSurvey> SolveSelfSurvey(const std::vector<RangeSample>& ranges, const
   Result<NetworkSolution> solved = AdjustNetwork(net, pairs, options.network);
   if (!solved.ok()) return solved.status();
   const NetworkSolution& s = *solved;
-  out.iterations = s.iterations;
-  out.reduced_chi2 = s.dof > 0 ? s.chi2 / s.dof : 0;
+  if (!heights_known) {
+    // Heights are observable only if the anchors leave a plane by more than the ranges resolve (the
+    // MDS shape of completed distances can fake a third dimension, so the check above is not enough).
+    // Test: refit with every solved z held on the solution's best plane; if that costs less chi-square
+    // than the quantile_z quantile of chi-square(free heights), the data are as coplanar as not.
+    Result<double> dchi2 = PlanarChi2Increase(s, pairs, active, options.network);
+    if (dchi2.ok()) {
+      int free_z = 0;
+      for (int i : active) free_z += s.position_index[size_t(i)][2] >= 0 ? 1 : 0;
+      const double k = free_z;
+      const double t = 1.0 - 2.0 / (9.0 * k) + options.coplanar_quantile_z * std::sqrt(2.0 / (9.0 * k));
+      const double quantile = k * t * t * t;  // Wilson-Hilferty
+      if (*dchi2 < quantile) {
+        char buf[160];
+        std::snprintf(buf, sizeof buf,
+                      " (holding the %d solved heights on one plane costs chi-square %.1f, below the %.1f an "
+                      "off-plane layout would cost)",
+                      free_z, *dchi2, quantile);
+        return Status(StatusCode::kDegenerate,
+                      std::string("self-survey geometry degenerate: anchors coplanar: 3-D cannot fix the heights; give "
+                                  "them (heights-known mode)") + buf);
+      }
+    }
+  }
   if (plus_x >= 0 && s.boards[size_t(plus_x)].position_m.x() <= 0) {
     return Status(StatusCode::kNotConverged, "solution puts the plus_x board " + BoardName(ids[size_t(plus_x)]) +
                                                  " at x <= 0 (a mirrored local minimum)");

@@ -29,7 +29,8 @@
 //
 // DEGENERATE (kDegenerate, named): fewer than 3 boards (4 in 3-D), a disconnected pair graph, the
 // constraints' boards missing or unheard, anchors collinear in xy, coplanar when 3-D is asked, the
-// mirror not fixed, or any direction the information matrix leaves free.
+// mirror not fixed, or any direction the information matrix leaves free. Coplanar (3-D) is tested twice:
+// on the MDS shape, and on the solution (a refit with the solved heights held on one plane must cost significantly more chi-square).
 // BAD INPUT: rejected samples, unheard boards (kFlagNoData, not positioned) and pairs rejected by the
 // robust loss are all listed in `problems`; a board with fewer pairs than needed for a unique
 // position gets kFlagFewPairs.
@@ -67,6 +68,10 @@ struct SurveyOptions {
   NetworkOptions network;
   double min_spread_ratio = 0.02;       // AnalyzeAnchorGeometry's collinear / coplanar limit
   double low_confidence_sigma_m = 0.10; // kFlagLowConfidence when the largest axis sigma is above
+  // k3D: kDegenerate (coplanar) when holding the solved heights on the solution's best plane raises the
+  // chi-square by less than this upper quantile (in standard normal units; 3.09: 99.9 %) of
+  // chi-square(number of solved heights).
+  double coplanar_quantile_z = 3.09;
 };
 
 struct BoardPosition {

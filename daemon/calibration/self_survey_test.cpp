@@ -81,7 +81,9 @@ TEST(SelfSurvey, ExactDataRecoversExactPositionsHeightsKnown) {
 }
 
 TEST(SelfSurvey, ExactDataRecoversExactPositions3D) {
-  for (int n : {5, 8, 15, 30}) {
+  // 5 boards in 3-D leave 1 redundant pair: random layouts are then often "coplanar within what the
+  // ranges resolve" (the coplanar test), so the exact-recovery layouts start at 6.
+  for (int n : {6, 8, 15, 30}) {
     for (uint64_t seed = 1; seed <= 3; ++seed) {
       auto boards = InFrame(RandomBoards(n, seed * 17 + uint64_t(n), 0, 20, 15, 0.3, 2.2));
       for (int k = 0; k < 3; ++k) boards[size_t(k)].position_m.z() = 2.8;  // frame anchors on the ceiling
@@ -169,6 +171,31 @@ TEST(SelfSurvey, CoplanarAnchorsAreReportedIn3D) {
   // The same layout with its heights known is fine.
   Result<SelfSurvey> h = SolveSelfSurvey(SynthesizeRanges(b, ExactSynth(1)), {}, HeightsConstraints(b));
   EXPECT_TRUE(h.ok()) << h.status().ToString();
+}
+
+TEST(SelfSurvey, NoisyCoplanarAnchorsWithMissingPairsAreReportedIn3D) {
+  // A warehouse-like ceiling grid: every anchor at 7.5 m, long pairs not heard (the MDS shape from
+  // completed distances is not flat, so this exercises the chi-square test on the solution).
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    auto b = InFrame(RandomBoards(20, 300 + seed, 0, 40, 30, 7.5, 7.5, 4.0));
+    SynthOptions syn;
+    syn.seed = seed;
+    syn.noise_min_m = 0.02;
+    syn.noise_max_m = 0.06;
+    syn.min_rx_dbm = -88;
+    SurveyConstraints c;
+    c.mode = SurveyMode::k3D;
+    c.origin = b[0].id;
+    c.plus_x = b[1].id;
+    c.plus_y = b[2].id;
+    c.heights_m = {{b[0].id, 7.5}};
+    Result<SelfSurvey> s = SolveSelfSurvey(SynthesizeRanges(b, syn), {}, c);
+    ASSERT_FALSE(s.ok()) << "seed " << seed;
+    EXPECT_EQ(s.status().code(), StatusCode::kDegenerate);
+    EXPECT_NE(std::string(s.status().message()).find("coplanar"), std::string::npos) << s.status().message();
+    Result<SelfSurvey> h = SolveSelfSurvey(SynthesizeRanges(b, syn), {}, HeightsConstraints(b));
+    ASSERT_TRUE(h.ok()) << h.status().ToString();
+  }
 }
 
 TEST(SelfSurvey, TooFewBoardsAndDisconnectedGraphsAreReported) {
