@@ -40,7 +40,6 @@ namespace cal = uwb::calibration;
 namespace {
 
 constexpr double kSpreadTicks = 30.0;
-constexpr int kRounds = 20;
 
 double Rms(const std::vector<double>& v) {
   double s = 0;
@@ -105,7 +104,7 @@ void SurveyCase(const char* mode_name, const std::vector<cal::SynthBoard>& truth
               mode_name, 100 * Rms(h), 100 * Rms(v), s->problems.size(), ms);
 }
 
-int Case(const std::string& name) {
+int Case(const std::string& name, int kRounds) {
   const uwb::sim::ScenarioOrError sc = uwb::sim::LoadScenario(std::string(UWB_SCENARIO_DIR) + "/" + name + ".toml");
   if (!sc.ok()) {
     std::fprintf(stderr, "calibration_bench: %s\n", sc.error().ToString().c_str());
@@ -174,6 +173,38 @@ int Case(const std::string& name) {
       if (survey_sigma == 0.0) residual_delay = applied;
     }
 
+    {
+      // A moved anchor: the survey puts anchor `mv` (a different one per seed) where it was before it
+      // moved 0.5 m horizontally in a direction that changes with the seed (exact survey otherwise).
+      const size_t mv = size_t(seed) % truth.size();
+      const double angle = 2.1 * double(seed);
+      std::vector<cal::SurveyBoard> survey;
+      for (const auto& t : truth) survey.push_back({t.id, t.position_m, 16385});
+      const Eigen::Vector3d moved(0.5 * std::cos(angle), 0.5 * std::sin(angle), 0.0);
+      survey[mv].position_m = *survey[mv].position_m - moved;
+      uwb::Result<cal::DelayCalibration> d = cal::SolveAntennaDelays(ranges, survey, cal::DelayOptions{});
+      if (!d.ok()) {
+        std::printf("    moved anchor          not solved: %s\n", d.status().ToString().c_str());
+      } else {
+        int others_flagged = 0;
+        std::vector<double> err;
+        for (size_t k = 0; k < truth.size(); ++k) {
+          const bool suspect = (d->boards[k].flags & cal::kFlagSuspectPosition) != 0;
+          if (k != mv) {
+            others_flagged += suspect ? 1 : 0;
+            err.push_back(d->boards[k].delay_error_ticks - truth[k].delay_error_ticks);
+          }
+        }
+        const cal::BoardDelay& m = d->boards[mv];
+        const double disp_err = m.suspected_displacement_m ? (*m.suspected_displacement_m - moved).norm() : -1;
+        char disp[48] = "no displacement estimate";
+        if (disp_err >= 0) std::snprintf(disp, sizeof disp, "displacement error %5.2f cm", 100 * disp_err);
+        std::printf("    moved anchor %-8u flagged %s  %s  other boards flagged %d  their rms delay error %5.2f ticks\n",
+                    unsigned(truth[mv].id), (m.flags & cal::kFlagSuspectPosition) ? "yes" : "NO ", disp, others_flagged,
+                    Rms(err));
+      }
+    }
+
     // Self-survey on calibrated boards (the delay errors left by the exact-survey calibration).
     std::vector<cal::SynthBoard> calibrated = truth;
     for (size_t k = 0; k < truth.size(); ++k) calibrated[k].delay_error_ticks = residual_delay[k];
@@ -201,7 +232,9 @@ int Case(const std::string& name) {
 
 int main() {
   int rc = 0;
-  rc |= Case("paper-room");
-  rc |= Case("warehouse");
+  for (int rounds : {20, 50}) {
+    rc |= Case("paper-room", rounds);
+    rc |= Case("warehouse", rounds);
+  }
   return rc;
 }

@@ -2,6 +2,7 @@
 
 #include <Eigen/Cholesky>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdio>
 #include <map>
@@ -14,51 +15,34 @@ namespace {
 
 constexpr double kK = kMetresPerDeviceTick;
 
-struct Suspect {
-  int board = -1;
-  double reduction = 0;
-  Eigen::Vector3d delta = Eigen::Vector3d::Zero();
-};
-
-// Displacement fit of board `i` over its pairs (see the header): chi-square reduction and delta.
-Suspect DisplacementTest(int i, const std::vector<NetworkBoard>& boards, const std::vector<NetworkPair>& pairs,
-                         const std::vector<double>& residual, const DelayOptions& o) {
-  Suspect s;
-  const int dims = o.displacement_horizontal_only ? 2 : 3;
-  std::vector<size_t> mine;
-  int outliers = 0;
-  double chi2 = 0;
+// Number of a board's pairs whose residual is beyond outlier_z sigmas.
+int OutlierPairs(int i, const std::vector<NetworkPair>& pairs, const std::vector<double>& residual, double outlier_z) {
+  int n = 0;
   for (size_t k = 0; k < pairs.size(); ++k) {
-    if (pairs[k].a != i && pairs[k].b != i) continue;
-    mine.push_back(k);
-    const double z = residual[k] / pairs[k].sigma_m;
-    chi2 += z * z;
-    if (std::fabs(z) > o.outlier_z) ++outliers;
+    if ((pairs[k].a == i || pairs[k].b == i) && std::fabs(residual[k] / pairs[k].sigma_m) > outlier_z) ++n;
   }
-  if (outliers < o.min_outlier_pairs || int(mine.size()) < dims + 2) return s;
-  Eigen::MatrixXd a(mine.size(), dims + 1);
-  Eigen::VectorXd y(mine.size());
-  for (size_t r = 0; r < mine.size(); ++r) {
-    const NetworkPair& p = pairs[mine[r]];
+  return n;
+}
+
+double Chi2(const std::vector<NetworkPair>& pairs, const std::vector<double>& residual) {
+  double c = 0;
+  for (size_t k = 0; k < pairs.size(); ++k) c += std::pow(residual[k] / pairs[k].sigma_m, 2);
+  return c;
+}
+
+// The coordinates of board i its pairs can resolve: x, y always; z only when the pair directions have
+// a vertical component (anchors all at one height resolve no vertical displacement).
+std::array<bool, 3> ResolvableAxes(int i, const std::vector<NetworkBoard>& boards, const std::vector<NetworkPair>& pairs,
+                                   bool horizontal_only) {
+  double zz = 0, all = 0;
+  for (const NetworkPair& p : pairs) {
+    if (p.a != i && p.b != i) continue;
     const int j = p.a == i ? p.b : p.a;
     const Eigen::Vector3d u = (boards[size_t(i)].position_m - boards[size_t(j)].position_m).normalized();
-    const double w = 1.0 / p.sigma_m;
-    for (int c = 0; c < dims; ++c) a(Eigen::Index(r), c) = w * u[c];
-    a(Eigen::Index(r), dims) = w;
-    y[Eigen::Index(r)] = w * residual[mine[r]];
+    zz += u.z() * u.z();
+    all += 1;
   }
-  const Eigen::MatrixXd n = a.transpose() * a;
-  Eigen::LDLT<Eigen::MatrixXd> ldlt(n);
-  if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) return s;
-  const Eigen::VectorXd x = ldlt.solve(a.transpose() * y);
-  const double after = (y - a * x).squaredNorm();
-  Eigen::Vector3d delta = Eigen::Vector3d::Zero();
-  for (int c = 0; c < dims; ++c) delta[c] = x[c];
-  if (chi2 - after < o.suspect_fraction * chi2 || delta.norm() < o.min_displacement_m) return s;
-  s.board = i;
-  s.reduction = chi2 - after;
-  s.delta = delta;
-  return s;
+  return {true, true, !horizontal_only && zz > 0.05 * all};
 }
 
 uint16_t Proposed(uint16_t current, double d_ticks) {
@@ -176,52 +160,183 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
     net[size_t(i)].delay_free = pair_count[size_t(i)] > 0;
   }
 
-  // Moved-anchor search on Huber solves.
+  // Moved-anchor search on Huber solves: while some board has min_outlier_pairs outlying pairs, try
+  // freeing the position of each such board; the one whose release explains most of the chi-square
+  // (at least suspect_fraction of the excess over its dof) by a displacement of at least
+  // min_displacement_m is the suspect. A single bad pair makes one outlier per board: not a suspect.
   NetworkOptions huber = options.network;
   if (huber.loss == RobustLoss::kHuberThenTukey) huber.loss = RobustLoss::kHuber;
-  std::vector<bool> suspect(size_t(n), false);
-  std::map<int, Eigen::Vector3d> suspect_delta;
-  for (int round = 0; round <= options.max_suspects; ++round) {
+  std::vector<bool> suspect(static_cast<size_t>(n), false);
+  for (int round = 0; round < options.max_suspects; ++round) {
     Result<NetworkSolution> s = AdjustNetwork(net, pairs, huber);
     if (!s.ok()) return s.status();
-    if (round == options.max_suspects) break;
-    Suspect best;
+    const double chi2 = Chi2(pairs, s->residual_m);
+    const double excess = chi2 - std::max(0, s->dof);
+    int best = -1;
+    double best_chi2 = chi2;
+    std::vector<NetworkBoard> best_net;
     for (int i : active) {
-      if (suspect[size_t(i)]) continue;
-      const Suspect t = DisplacementTest(i, s->boards, pairs, s->residual_m, options);
-      if (t.board >= 0 && t.reduction > best.reduction) best = t;
+      if (suspect[size_t(i)] || OutlierPairs(i, pairs, s->residual_m, options.outlier_z) < options.min_outlier_pairs) continue;
+      std::vector<NetworkBoard> trial = net;
+      trial[size_t(i)].position_free = ResolvableAxes(i, net, pairs, options.displacement_horizontal_only);
+      Result<NetworkSolution> t = AdjustNetwork(trial, pairs, huber);
+      if (!t.ok()) continue;  // its position is not resolvable with its delay: cannot be tested
+      const double c = Chi2(pairs, t->residual_m);
+      const double moved = (t->boards[size_t(i)].position_m - *all[size_t(i)].position_m).norm();
+      if (c < best_chi2 && moved >= options.min_displacement_m) {
+        best = i;
+        best_chi2 = c;
+        best_net = trial;
+        best_net[size_t(i)].position_m = t->boards[size_t(i)].position_m;
+      }
     }
-    if (best.board < 0) break;
-    suspect[size_t(best.board)] = true;
-    suspect_delta[best.board] = best.delta;
-    const int dims = options.displacement_horizontal_only ? 2 : 3;
-    // Free its position so its error does not leak into the other boards' delays.
-    for (int c = 0; c < dims; ++c) net[size_t(best.board)].position_free[size_t(c)] = true;
-    net[size_t(best.board)].position_m = s->boards[size_t(best.board)].position_m + best.delta;
+    if (best < 0 || chi2 - best_chi2 < options.suspect_fraction * excess) break;
+    suspect[size_t(best)] = true;
+    net = best_net;
   }
 
   Result<NetworkSolution> solved = AdjustNetwork(net, pairs, options.network);
   if (!solved.ok()) {
-    // A freed suspect may make the problem unobservable (too few pairs in spread directions): say so.
-    return Status(solved.status().code(), std::string(solved.status().message()) +
-                                              (suspect_delta.empty() ? "" : " (after freeing suspect positions)"));
+    // A freed suspect can leave the robust solve unobservable (its pairs rejected): solve with every
+    // position at the survey; the suspects stay flagged.
+    bool any = false;
+    for (int i = 0; i < n; ++i) {
+      any = any || suspect[size_t(i)];
+      net[size_t(i)].position_free = {false, false, false};
+      if (all[size_t(i)].position_m) net[size_t(i)].position_m = *all[size_t(i)].position_m;
+    }
+    if (!any) return solved.status();
+    solved = AdjustNetwork(net, pairs, options.network);
+    if (!solved.ok()) return solved.status();
+    out.problems.push_back("suspect positions could not be re-estimated; their delays absorb part of the error");
   }
   const NetworkSolution& s = *solved;
   out.iterations = s.iterations;
   out.reduced_chi2 = s.dof > 0 ? s.chi2 / s.dof : 0;
 
-  std::vector<double> sum_sq(size_t(n), 0.0);
-  std::vector<int> accepted(size_t(n), 0);
+  // Final values per board and per pair (from `s`, or from the isolation re-solve below).
+  std::vector<double> delay(static_cast<size_t>(n), 0.0), sigma(static_cast<size_t>(n), 0.0);
+  std::vector<bool> estimated(static_cast<size_t>(n), false);
+  for (int i = 0; i < n; ++i) {
+    if (s.delay_index[size_t(i)] < 0) continue;
+    estimated[size_t(i)] = true;
+    delay[size_t(i)] = s.boards[size_t(i)].delay_ticks;
+    sigma[size_t(i)] = std::sqrt(s.covariance(s.delay_index[size_t(i)], s.delay_index[size_t(i)]));
+  }
+  std::vector<double> residual = s.residual_m, weight = s.weight;
+  std::vector<Eigen::Vector3d> position;
+  for (const NetworkBoard& b : s.boards) position.push_back(b.position_m);
+
+  // Plausibility: a board whose delay error sits far from the others' (median) has absorbed something
+  // a delay does not explain, typically a displacement along the direction of its neighbours (a corner
+  // anchor of a small network, where the release test cannot separate the two).
+  std::vector<double> sorted;
+  for (int i = 0; i < n; ++i) {
+    if (estimated[size_t(i)]) sorted.push_back(delay[size_t(i)]);
+  }
+  std::sort(sorted.begin(), sorted.end());
+  const size_t ne = sorted.size();
+  const double median_d = ne % 2 ? sorted[ne / 2] : 0.5 * (sorted[ne / 2 - 1] + sorted[ne / 2]);
+  // Rejected pairs gathering on one board: the board, not its links, is likely at fault.
+  std::vector<int> rejected(static_cast<size_t>(n), 0), total(static_cast<size_t>(n), 0);
+  for (size_t k = 0; k < pairs.size(); ++k) {
+    for (int v : {pairs[k].a, pairs[k].b}) {
+      ++total[size_t(v)];
+      if (weight[k] <= 0) ++rejected[size_t(v)];
+    }
+  }
+  int most = 0, second = 0;
+  for (int r : rejected) {
+    if (r > most) {
+      second = most;
+      most = r;
+    } else if (r > second) {
+      second = r;
+    }
+  }
+  std::vector<std::string> isolated_note(static_cast<size_t>(n));
+  bool any_isolated = false;
+  for (int i = 0; i < n; ++i) {
+    if (!estimated[size_t(i)] || suspect[size_t(i)]) continue;
+    if (std::fabs(delay[size_t(i)] - median_d) > options.max_delay_deviation_ticks) {
+      isolated_note[size_t(i)] = "delay error " + Ticks(delay[size_t(i)]) + " ticks is " + Ticks(delay[size_t(i)] - median_d) +
+                                 " from the boards' median, beyond the plausible " +
+                                 Ticks(options.max_delay_deviation_ticks) + ": moved, wrong survey, or a faulty board";
+    } else if (rejected[size_t(i)] >= options.suspect_rejected_pairs && rejected[size_t(i)] == most && most > second) {
+      isolated_note[size_t(i)] = std::to_string(rejected[size_t(i)]) + " of its " + std::to_string(total[size_t(i)]) +
+                                 " pairs rejected, more than any other board's: moved, wrong survey, or obstructed";
+    }
+    any_isolated = any_isolated || !isolated_note[size_t(i)].empty();
+  }
+
+  // Isolation: solve the other boards' delays without the suspects' pairs, so the suspects' errors do
+  // not leak into them. Kept only when the rest stays observable; the suspects keep the first solve's
+  // values (flagged).
+  if (any_isolated) {
+    std::vector<NetworkPair> rest;
+    std::vector<size_t> rest_index;
+    std::vector<int> count(static_cast<size_t>(n), 0);
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      if (!isolated_note[size_t(pairs[k].a)].empty() || !isolated_note[size_t(pairs[k].b)].empty()) continue;
+      rest.push_back(pairs[k]);
+      rest_index.push_back(k);
+      ++count[size_t(pairs[k].a)];
+      ++count[size_t(pairs[k].b)];
+    }
+    std::vector<int> lidx(static_cast<size_t>(n), -1);
+    int m = 0;
+    for (int i = 0; i < n; ++i) {
+      if (count[size_t(i)] > 0) lidx[size_t(i)] = m++;
+    }
+    std::vector<std::pair<int, int>> e;
+    for (const NetworkPair& p : rest) e.push_back({lidx[size_t(p.a)], lidx[size_t(p.b)]});
+    bool observable = m >= 3 && !IsBipartite(m, e);
+    if (observable) {
+      const std::vector<int> c = Components(m, e);
+      observable = *std::max_element(c.begin(), c.end()) == 0;
+    }
+    std::vector<NetworkBoard> net2 = net;
+    for (int i = 0; i < n; ++i) {
+      if (count[size_t(i)] > 0) continue;
+      net2[size_t(i)].delay_free = false;
+      net2[size_t(i)].position_free = {false, false, false};
+    }
+    Result<NetworkSolution> s2 = observable ? AdjustNetwork(net2, rest, options.network) : Result<NetworkSolution>(Status(StatusCode::kDegenerate, "rest not observable"));
+    if (s2.ok()) {
+      for (int i = 0; i < n; ++i) {
+        if (s2->delay_index[size_t(i)] < 0) continue;
+        delay[size_t(i)] = s2->boards[size_t(i)].delay_ticks;
+        sigma[size_t(i)] = std::sqrt(s2->covariance(s2->delay_index[size_t(i)], s2->delay_index[size_t(i)]));
+        position[size_t(i)] = s2->boards[size_t(i)].position_m;
+      }
+      for (size_t r = 0; r < rest.size(); ++r) {
+        residual[rest_index[r]] = s2->residual_m[r];
+        weight[rest_index[r]] = s2->weight[r];
+      }
+      std::string names;
+      for (int i = 0; i < n; ++i) {
+        if (isolated_note[size_t(i)].empty()) continue;
+        names += (names.empty() ? "" : ", ") + BoardName(all[size_t(i)].id);
+      }
+      out.problems.push_back("the other boards' delays were solved without the pairs of " + names);
+    } else {
+      out.problems.push_back("the suspect boards cannot be left out (the rest is not observable): the other delays "
+                             "may absorb part of their error");
+    }
+  }
+
+  std::vector<double> sum_sq(static_cast<size_t>(n), 0.0);
+  std::vector<int> accepted(static_cast<size_t>(n), 0);
   for (size_t k = 0; k < pairs.size(); ++k) {
     const NetworkPair& p = pairs[k];
     PairResidual r;
     r.a = all[size_t(p.a)].id;
     r.b = all[size_t(p.b)].id;
     r.measured_m = p.range_m;
-    r.residual_m = s.residual_m[k];
-    r.expected_m = p.range_m - s.residual_m[k];
+    r.residual_m = residual[k];
+    r.expected_m = p.range_m - residual[k];
     r.sigma_m = p.sigma_m;
-    r.weight = s.weight[k];
+    r.weight = weight[k];
     r.samples = source[k]->samples;
     out.pairs.push_back(r);
     for (int v : {p.a, p.b}) {
@@ -243,16 +358,17 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
       out.problems.push_back("pair " + BoardName(r.a) + " - " + BoardName(r.b) + buf);
     }
   }
+
   bool complete = out.rejected_samples.empty();
   for (int i = 0; i < n; ++i) {
     BoardDelay& b = out.boards[size_t(i)];
-    if (s.delay_index[size_t(i)] < 0) {
+    if (!estimated[size_t(i)]) {
       complete = false;
       continue;
     }
     b.estimated = true;
-    b.delay_error_ticks = s.boards[size_t(i)].delay_ticks;
-    b.sigma_ticks = std::sqrt(s.covariance(s.delay_index[size_t(i)], s.delay_index[size_t(i)]));
+    b.delay_error_ticks = delay[size_t(i)];
+    b.sigma_ticks = sigma[size_t(i)];
     b.proposed_register_ticks = Proposed(b.current_register_ticks, b.delay_error_ticks);
     b.residual_rms_m = accepted[size_t(i)] > 0 ? std::sqrt(sum_sq[size_t(i)] / accepted[size_t(i)]) : 0;
     if (b.sigma_ticks > options.low_confidence_sigma_ticks) {
@@ -261,15 +377,22 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
                              Ticks(options.low_confidence_sigma_ticks));
     }
     if (b.rejected_pairs > 0) complete = false;
+    if (!isolated_note[size_t(i)].empty()) {
+      complete = false;
+      b.flags |= kFlagSuspectPosition;
+      b.note = isolated_note[size_t(i)];
+      out.problems.push_back(BoardName(b.id) + ": " + b.note);
+    }
     if (suspect[size_t(i)]) {
       complete = false;
       b.flags |= kFlagSuspectPosition;
-      b.suspected_displacement_m = s.boards[size_t(i)].position_m - *all[size_t(i)].position_m;
+      b.suspected_displacement_m = position[size_t(i)] - *all[size_t(i)].position_m;
+      if (b.suspected_displacement_m->norm() == 0) b.suspected_displacement_m.reset();
       char buf[160];
+      const Eigen::Vector3d dm = b.suspected_displacement_m.value_or(Eigen::Vector3d::Zero());
       std::snprintf(buf, sizeof buf,
                     "residuals show a position error of %.3f m (%+.3f, %+.3f, %+.3f): moved, or wrong survey",
-                    b.suspected_displacement_m->norm(), (*b.suspected_displacement_m)[0],
-                    (*b.suspected_displacement_m)[1], (*b.suspected_displacement_m)[2]);
+                    dm.norm(), dm[0], dm[1], dm[2]);
       b.note = buf;
       out.problems.push_back(BoardName(b.id) + ": " + buf);
     }

@@ -22,14 +22,25 @@
 //
 // MOVED ANCHOR. A delay error shifts all of a board's pair residuals by the same amount; a position
 // error p_true - p_survey = delta shifts the pair with j by u_ij . delta (u_ij the unit vector from j to
-// i): residuals that vary with direction. After a first (Huber) solve, each board whose pair
-// residuals include at least min_outlier_pairs beyond outlier_z sigmas gets a displacement fit
-// (weighted LS of its residuals on u_ij, plus an offset); the board with the largest chi-square
-// reduction is flagged kFlagSuspectPosition when the reduction is at least suspect_fraction of its
-// chi-square and |delta| >= min_displacement_m. Its position is then freed (re-estimated with its
-// delay; reported as suspected_displacement_m) so it does not bias the others, and the test repeats
-// (at most max_suspects boards). A single bad pair (NLOS) affects one pair per board: it is left to
-// the robust loss, which rejects it and names it (kFlagRejectedPairs on both boards).
+// i): residuals that vary with direction, which no set of delays absorbs. After a Huber solve, every
+// board with at least min_outlier_pairs pairs beyond outlier_z sigmas is a candidate; for each, the
+// solve is repeated with its position free (x, y, and z when its pairs have a vertical component). The
+// candidate whose release lowers the chi-square most, by at least suspect_fraction of the excess over
+// the dof and with a displacement of at least min_displacement_m, is flagged kFlagSuspectPosition;
+// its position stays free (re-estimated with its delay; reported as suspected_displacement_m) so it
+// does not bias the others, and the search repeats (at most max_suspects boards). A single bad pair
+// (NLOS) makes one outlier per board: it is left to the robust loss, which rejects it and names it
+// (kFlagRejectedPairs on both boards). With few boards (5: 4 pairs each) a board's delay and
+// displacement share its few pairs, and a displacement towards or away from all of them looks like a
+// delay: such a board is caught by plausibility instead: an estimated d_i further than
+// max_delay_deviation_ticks from the median of all boards' d is flagged kFlagSuspectPosition too
+// (no displacement estimate). Default 150 ticks: one board alone biasing its pairs by 35 cm, beyond
+// the unit-to-unit spread seen on DW1000/DW3000 boards (about 15 cm, over 30 cm not unusual). And a
+// board holding at least suspect_rejected_pairs of the pairs the robust loss rejected, strictly more
+// than any other board, is flagged too (its pairs, not one link, disagree with the survey). The
+// boards flagged by these two rules are then left out: the other boards' delays are solved again
+// without their pairs (when the rest stays observable), and the flagged boards keep the values of the
+// first solve.
 //
 // Thread-safety: pure function.
 #pragma once
@@ -61,9 +72,11 @@ struct DelayOptions {
   // Moved-anchor test (see the top of this file).
   double outlier_z = 3.0;
   int min_outlier_pairs = 3;
-  double suspect_fraction = 0.6;
+  double suspect_fraction = 0.6;  // of the chi-square excess a release must explain
   double min_displacement_m = 0.05;
   int max_suspects = 3;
+  double max_delay_deviation_ticks = 150.0;
+  int suspect_rejected_pairs = 2;
   bool displacement_horizontal_only = false;  // fit delta in x, y only (heights trusted)
   double low_confidence_sigma_ticks = 3.0;    // kFlagLowConfidence above this
 };

@@ -198,6 +198,48 @@ TEST(AntennaDelaySolver, MovedAnchorIsFlaggedWithItsDisplacement) {
   }
 }
 
+TEST(AntennaDelaySolver, MovedCornerAnchorOfASmallNetworkIsFlaggedAndLeftOut) {
+  // Five boards, the moved one in a corner and moved away from all the others: most of the move
+  // looks like a delay. It must still be flagged, and the others' delays solved without it.
+  const std::vector<SynthBoard> boards = {{101, {0, 0, 2.5}, 12}, {102, {6, 0, 2.0}, -25}, {103, {0, 5, 2.8}, 30},
+                                          {104, {5, 4, 1.0}, -8}, {105, {9, 8, 2.6}, 18}};
+  const Eigen::Vector3d away = Eigen::Vector3d(0.35, 0.35, 0.0);  // 0.49 m, from the others' side
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    SynthOptions s;
+    s.seed = seed;
+    s.rounds = 50;
+    auto survey = SurveyOf(boards);
+    survey[4].position_m = *survey[4].position_m - away;
+    Result<DelayCalibration> c = SolveAntennaDelays(SynthesizeRanges(boards, s), survey);
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    EXPECT_FALSE(c->complete);
+    EXPECT_TRUE(Find(*c, 105).flags & kFlagSuspectPosition) << "seed " << seed << " " << FlagNames(Find(*c, 105).flags);
+    for (size_t i = 0; i < 4; ++i) {
+      const BoardDelay& o = Find(*c, boards[i].id);
+      EXPECT_FALSE(o.flags & kFlagSuspectPosition) << "seed " << seed << " " << BoardName(o.id);
+      EXPECT_LT(std::fabs(o.delay_error_ticks - boards[i].delay_error_ticks), 4 * o.sigma_ticks + 1.0)
+          << "seed " << seed << " " << BoardName(o.id);
+    }
+  }
+}
+
+TEST(AntennaDelaySolver, TwoNlosPairsOnDifferentBoardsFlagNoBoard) {
+  const auto boards = RandomBoards(10, 43);
+  SynthOptions s;
+  s.seed = 9;
+  s.rounds = 20;
+  s.nlos_pairs = {{101, 104}, {106, 109}};
+  Result<DelayCalibration> c = SolveAntennaDelays(SynthesizeRanges(boards, s), SurveyOf(boards));
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  int rejected = 0;
+  for (const PairResidual& p : c->pairs) rejected += p.weight <= 0 ? 1 : 0;
+  EXPECT_EQ(rejected, 2);
+  for (const SynthBoard& b : boards) {
+    EXPECT_FALSE(Find(*c, b.id).flags & kFlagSuspectPosition) << BoardName(b.id);
+    EXPECT_NEAR(Find(*c, b.id).delay_error_ticks, b.delay_error_ticks, 3.0) << BoardName(b.id);
+  }
+}
+
 TEST(AntennaDelaySolver, BoardWithoutSurveyPositionIsNamed) {
   const auto boards = RandomBoards(5, 61);
   auto survey = SurveyOf(boards);
