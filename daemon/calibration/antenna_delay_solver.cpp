@@ -211,6 +211,10 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
     out.problems.push_back("suspect positions could not be re-estimated; their delays absorb part of the error");
   }
   const NetworkSolution& s = *solved;
+  if (s.tukey_fell_back) {
+    out.problems.push_back("rejecting the outlying pairs would leave a board without any: they are down-weighted "
+                           "(Huber) instead; check the pairs with the largest residuals");
+  }
   out.iterations = s.iterations;
   out.reduced_chi2 = s.dof > 0 ? s.chi2 / s.dof : 0;
 

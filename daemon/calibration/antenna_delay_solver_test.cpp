@@ -240,6 +240,26 @@ TEST(AntennaDelaySolver, TwoNlosPairsOnDifferentBoardsFlagNoBoard) {
   }
 }
 
+TEST(AntennaDelaySolver, RejectionThatWouldStrandABoardFallsBackToDownWeighting) {
+  // Board 105 ranged only 101 and 102, and its link to 101 is NLOS: its two residuals split the bias,
+  // Tukey would reject both and leave its delay undetermined.
+  const auto boards = RandomBoards(5, 51);
+  SynthOptions s = ExactSynth(2);
+  s.nlos_pairs = {{101, 105}};
+  s.nlos_bias_m = 0.6;
+  std::vector<RangeSample> ranges;
+  for (const RangeSample& r : SynthesizeRanges(boards, s)) {
+    const bool to105 = r.a == 105 || r.b == 105;
+    if (!to105 || r.a == 101 || r.b == 101 || r.a == 102 || r.b == 102) ranges.push_back(r);
+  }
+  Result<DelayCalibration> c = SolveAntennaDelays(ranges, SurveyOf(boards));
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_TRUE(Find(*c, 105).estimated);
+  bool said = false;
+  for (const std::string& p : c->problems) said = said || p.find("down-weighted") != std::string::npos;
+  EXPECT_TRUE(said);
+}
+
 TEST(AntennaDelaySolver, BoardWithoutSurveyPositionIsNamed) {
   const auto boards = RandomBoards(5, 61);
   auto survey = SurveyOf(boards);

@@ -190,6 +190,7 @@ Result<NetworkSolution> AdjustNetwork(const std::vector<NetworkBoard>& boards,
   if (Status st = CheckRank(n, s.boards, l, options.rank_tolerance); !st.ok()) return st;
 
   bool tukey = false;
+  std::vector<NetworkBoard> huber_boards;
   const bool two_phase = options.loss == RobustLoss::kHuberThenTukey;
   const RobustLoss phase_loss = options.loss == RobustLoss::kNone ? RobustLoss::kNone : RobustLoss::kHuber;
   RobustLoss loss = phase_loss;
@@ -200,7 +201,17 @@ Result<NetworkSolution> AdjustNetwork(const std::vector<NetworkBoard>& boards,
     }
     Normal(s.boards, pairs, l, w, &n, &g);
     Eigen::LDLT<Eigen::MatrixXd> ldlt(n);
-    if (ldlt.info() != Eigen::Success || !ldlt.isPositive()) {
+    const bool singular = ldlt.info() != Eigen::Success || !ldlt.isPositive() ||
+                          !CheckRank(n, s.boards, l, options.rank_tolerance).ok();
+    if (singular && tukey) {
+      // Tukey rejected every pair some parameter had: keep the Huber optimum instead.
+      s.boards = huber_boards;
+      tukey = false;
+      s.tukey_fell_back = true;
+      s.converged = true;
+      break;
+    }
+    if (singular) {
       if (Status st = CheckRank(n, s.boards, l, options.rank_tolerance); !st.ok()) return st;
       return Status(StatusCode::kDegenerate, "normal equations singular after re-weighting");
     }
@@ -219,6 +230,7 @@ Result<NetworkSolution> AdjustNetwork(const std::vector<NetworkBoard>& boards,
     if (moved < options.step_tolerance_m) {
       if (two_phase && !tukey) {
         tukey = true;  // switch to Tukey from the Huber optimum
+        huber_boards = s.boards;
         continue;
       }
       s.converged = true;
@@ -226,19 +238,28 @@ Result<NetworkSolution> AdjustNetwork(const std::vector<NetworkBoard>& boards,
     }
   }
 
-  // Final weights, residuals and covariance at the solution.
+  // Final weights, residuals and covariance at the solution (falling back to the Huber optimum if the
+  // Tukey weights leave a parameter without information).
   int effective = 0;
-  s.chi2 = 0;
-  for (size_t k = 0; k < pairs.size(); ++k) {
-    s.residual_m[k] = pairs[k].range_m - Model(s.boards, pairs[k]);
-    const double z = s.residual_m[k] / pairs[k].sigma_m;
-    w[k] = Weight(loss, tukey, z, options);
-    s.weight[k] = w[k];
-    if (w[k] > 0) ++effective;
-    s.chi2 += w[k] * z * z;
+  for (int attempt = 0; attempt < 2; ++attempt) {
+    effective = 0;
+    s.chi2 = 0;
+    for (size_t k = 0; k < pairs.size(); ++k) {
+      s.residual_m[k] = pairs[k].range_m - Model(s.boards, pairs[k]);
+      const double z = s.residual_m[k] / pairs[k].sigma_m;
+      w[k] = Weight(loss, tukey, z, options);
+      s.weight[k] = w[k];
+      if (w[k] > 0) ++effective;
+      s.chi2 += w[k] * z * z;
+    }
+    Normal(s.boards, pairs, l, w, &n, &g);
+    Status st = CheckRank(n, s.boards, l, options.rank_tolerance);
+    if (st.ok()) break;
+    if (!tukey || attempt == 1) return st;
+    s.boards = huber_boards;
+    tukey = false;
+    s.tukey_fell_back = true;
   }
-  Normal(s.boards, pairs, l, w, &n, &g);
-  if (Status st = CheckRank(n, s.boards, l, options.rank_tolerance); !st.ok()) return st;
   s.dof = effective - l.count;
   s.scale = s.dof > 0 ? std::max(1.0, s.chi2 / s.dof) : 1.0;
   s.covariance = n.ldlt().solve(Eigen::MatrixXd::Identity(l.count, l.count)) * s.scale;

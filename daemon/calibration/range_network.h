@@ -10,6 +10,8 @@
 // Solver: Gauss-Newton with iteratively re-weighted least squares on z = residual / sigma: Huber
 // (k = huber_k) until converged, then Tukey's biweight (c = tukey_c) from there, which gives a pair
 // with |z| > c weight 0 ("rejected"). A step that raises the robust cost is halved (up to 20 times).
+// If the Tukey weights leave some parameter with no accepted pair, the Huber optimum is kept
+// (tukey_fell_back).
 // Covariance of the free parameters: (J^T W J)^-1 with W = robust weight / sigma^2, times
 // max(1, chi2 / dof) (chi2 = sum of w z^2, dof = effective pairs - free parameters).
 //
@@ -69,6 +71,9 @@ struct NetworkSolution {
   double scale = 1;                      // the max(1, chi2 / dof) applied to the covariance
   int iterations = 0;
   bool converged = false;
+  // The Tukey phase would have left a parameter without any accepted pair: the Huber optimum (every
+  // pair kept, outliers down-weighted) is returned instead.
+  bool tukey_fell_back = false;
 };
 
 Result<NetworkSolution> AdjustNetwork(const std::vector<NetworkBoard>& boards,

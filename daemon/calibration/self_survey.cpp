@@ -419,6 +419,10 @@ Result<SelfSurvey> SolveSelfSurvey(const std::vector<RangeSample>& ranges, const
   Result<NetworkSolution> solved = AdjustNetwork(net, pairs, options.network);
   if (!solved.ok()) return solved.status();
   const NetworkSolution& s = *solved;
+  if (s.tukey_fell_back) {
+    out.problems.push_back("rejecting the outlying pairs would leave a board without any: they are down-weighted "
+                           "(Huber) instead; check the pairs with the largest residuals");
+  }
   if (!heights_known) {
     // Heights are observable only if the anchors leave a plane by more than the ranges resolve (the
     // MDS shape of completed distances can fake a third dimension, so the check above is not enough).
