@@ -140,7 +140,7 @@ int Case(const std::string& name, int kRounds) {
       std::vector<cal::SurveyBoard> survey;
       for (const auto& t : truth) {
         const Eigen::Vector3d err(g(rng), g(rng), g(rng));
-        survey.push_back({t.id, t.position_m + survey_sigma * err, 16385});
+        survey.push_back({t.id, t.position_m + survey_sigma * err, 16385, std::nullopt});
       }
       cal::DelayOptions o;
       o.survey_sigma_m = std::max(survey_sigma, 0.002);
@@ -179,7 +179,7 @@ int Case(const std::string& name, int kRounds) {
       const size_t mv = size_t(seed) % truth.size();
       const double angle = 2.1 * double(seed);
       std::vector<cal::SurveyBoard> survey;
-      for (const auto& t : truth) survey.push_back({t.id, t.position_m, 16385});
+      for (const auto& t : truth) survey.push_back({t.id, t.position_m, 16385, std::nullopt});
       const Eigen::Vector3d moved(0.5 * std::cos(angle), 0.5 * std::sin(angle), 0.0);
       survey[mv].position_m = *survey[mv].position_m - moved;
       uwb::Result<cal::DelayCalibration> d = cal::SolveAntennaDelays(ranges, survey, cal::DelayOptions{});

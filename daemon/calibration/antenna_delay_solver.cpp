@@ -82,7 +82,7 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
     for (BoardId id : {p.a, p.b}) {
       if (index.count(id) == 0) {
         index[id] = int(all.size());
-        all.push_back(SurveyBoard{id, std::nullopt, 16385});
+        all.push_back(SurveyBoard{id, std::nullopt, 16385, std::nullopt});
       }
     }
   }
@@ -127,29 +127,60 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
       out.problems.push_back(BoardName(all[size_t(i)].id) + " never answered: no accepted range with any surveyed board");
     }
   }
-  if (active.size() < 3) {
-    return Status(StatusCode::kDegenerate, "delays not observable: " + std::to_string(active.size()) +
-                                               " surveyed board(s) with accepted ranges, at least 3 needed");
-  }
-  // Graph over the active boards.
-  std::vector<int> local(size_t(n), -1);
+  // Observability per connected component of the pair graph: a component is determined when it holds
+  // a board whose delay is given, or has at least 3 boards and an odd cycle (any triangle of boards
+  // that all ranged with each other); without one, d can rise on one side as it falls on the other.
+  std::vector<int> local(static_cast<size_t>(n), -1);
   std::vector<BoardId> active_ids;
   for (size_t k = 0; k < active.size(); ++k) {
     local[size_t(active[k])] = int(k);
     active_ids.push_back(all[size_t(active[k])].id);
   }
+  if (active.empty()) {
+    return Status(StatusCode::kDegenerate, "delays not observable: no surveyed board has an accepted range");
+  }
   std::vector<std::pair<int, int>> edges;
   for (const NetworkPair& p : pairs) edges.push_back({local[size_t(p.a)], local[size_t(p.b)]});
   const std::vector<int> comp = Components(int(active.size()), edges);
-  if (*std::max_element(comp.begin(), comp.end()) > 0) {
-    return Status(StatusCode::kDegenerate, "delays not observable: the pair graph is disconnected: " +
-                                               DescribeComponents(comp, active_ids) +
-                                               " never ranged with each other");
+  const int components = *std::max_element(comp.begin(), comp.end()) + 1;
+  for (int c = 0; c < components; ++c) {
+    std::vector<int> members;
+    bool fixed = false;
+    for (size_t k = 0; k < active.size(); ++k) {
+      if (comp[k] != c) continue;
+      members.push_back(int(k));
+      fixed = fixed || all[size_t(active[k])].known_delay_error_ticks.has_value();
+    }
+    if (fixed) continue;
+    std::vector<int> sub(active.size(), -1);
+    for (size_t k = 0; k < members.size(); ++k) sub[size_t(members[k])] = int(k);
+    std::vector<std::pair<int, int>> sub_edges;
+    for (const auto& [x, y] : edges) {
+      if (comp[size_t(x)] == c) sub_edges.push_back({sub[size_t(x)], sub[size_t(y)]});
+    }
+    std::vector<int> labels(active.size(), -1);
+    for (int k : members) labels[size_t(k)] = 0;
+    std::string names;
+    for (size_t k = 0; k < members.size() && k < 8; ++k) {
+      names += (k ? ", " : "") + BoardName(active_ids[size_t(members[k])]);
+    }
+    if (members.size() > 8) names += ", +" + std::to_string(members.size() - 8) + " more";
+    const std::string where = components > 1 ? " (one of " + std::to_string(components) + " unconnected groups)" : "";
+    if (members.size() < 3) {
+      return Status(StatusCode::kDegenerate, "delays not observable: {" + names + "}" + where + " has " +
+                                                 std::to_string(members.size()) +
+                                                 " board(s) with accepted ranges, at least 3 needed (or a known delay)");
+    }
+    if (IsBipartite(int(members.size()), sub_edges)) {
+      return Status(StatusCode::kDegenerate,
+                    "delays not observable: {" + names + "}" + where +
+                        ": the pair graph has no odd cycle (no triangle of boards that all ranged with each other), "
+                        "so one delay can rise as its neighbours' fall");
+    }
   }
-  if (IsBipartite(int(active.size()), edges)) {
-    return Status(StatusCode::kDegenerate,
-                  "delays not observable: the pair graph has no odd cycle (no triangle of boards that all "
-                  "ranged with each other), so one delay can rise as its neighbours' fall");
+  if (components > 1) {
+    out.problems.push_back("the pair graph is disconnected: " + DescribeComponents(comp, active_ids) +
+                           " never ranged with each other (each group is solved on its own)");
   }
 
   // Network: delays of the active boards free, positions at the survey.
@@ -157,7 +188,8 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
   for (int i = 0; i < n; ++i) {
     net[size_t(i)].id = all[size_t(i)].id;
     if (all[size_t(i)].position_m) net[size_t(i)].position_m = *all[size_t(i)].position_m;
-    net[size_t(i)].delay_free = pair_count[size_t(i)] > 0;
+    net[size_t(i)].delay_free = pair_count[size_t(i)] > 0 && !all[size_t(i)].known_delay_error_ticks;
+    net[size_t(i)].delay_ticks = all[size_t(i)].known_delay_error_ticks.value_or(0.0);
   }
 
   // Moved-anchor search on Huber solves: while some board has min_outlier_pairs outlying pairs, try
@@ -237,6 +269,7 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
   std::vector<double> sorted;
   for (int i = 0; i < n; ++i) {
     if (estimated[size_t(i)]) sorted.push_back(delay[size_t(i)]);
+    if (all[size_t(i)].known_delay_error_ticks && pair_count[size_t(i)] > 0) sorted.push_back(*all[size_t(i)].known_delay_error_ticks);
   }
   std::sort(sorted.begin(), sorted.end());
   const size_t ne = sorted.size();
@@ -366,6 +399,13 @@ Result<DelayCalibration> SolveAntennaDelays(const std::vector<RangeSample>& rang
   bool complete = out.rejected_samples.empty();
   for (int i = 0; i < n; ++i) {
     BoardDelay& b = out.boards[size_t(i)];
+    if (all[size_t(i)].known_delay_error_ticks) {
+      b.flags |= kFlagFixed;
+      b.delay_error_ticks = *all[size_t(i)].known_delay_error_ticks;
+      b.residual_rms_m = accepted[size_t(i)] > 0 ? std::sqrt(sum_sq[size_t(i)] / accepted[size_t(i)]) : 0;
+      if (b.rejected_pairs > 0) complete = false;
+      continue;
+    }
     if (!estimated[size_t(i)]) {
       complete = false;
       continue;

@@ -16,9 +16,11 @@
 //
 // SOLVE. Positions are held at the survey (it is the reference); d is found by robust weighted least
 // squares (range_network.h: Huber, then Tukey) over every pair that heard each other. Per board:
-// d_i, its sigma, residual RMS, flags. Observability: d is determined only when the pair graph is
-// connected and not bipartite (an odd cycle, e.g. any triangle): fewer than 3 boards, a disconnected
-// graph or a bipartite one are reported (kDegenerate), naming the boards.
+// d_i, its sigma, residual RMS, flags. Observability, per connected component of the pair graph: d
+// is determined when the component holds a board of known delay, or has at least 3 boards and an odd
+// cycle (any triangle); a component with fewer than 3 boards or a bipartite one is reported
+// (kDegenerate), naming its boards. Unconnected but observable groups are solved each on its own, and
+// the split is listed in `problems`.
 //
 // MOVED ANCHOR. A delay error shifts all of a board's pair residuals by the same amount; a position
 // error p_true - p_survey = delta shifts the pair with j by u_ij . delta (u_ij the unit vector from j to
@@ -62,6 +64,10 @@ struct SurveyBoard {
   BoardId id = 0;
   std::optional<Eigen::Vector3d> position_m;
   uint16_t antenna_delay_ticks = 16385;  // the one value written to TX_ANTD and the RX delay
+  // Set: this board's combined delay error is known (e.g. 0 for anchors calibrated already) and held,
+  // not solved (reported with kFlagFixed, estimated = false). Tag calibration: the anchors known, the
+  // tag at a surveyed point P as a board with position P; one range to a known board determines it.
+  std::optional<double> known_delay_error_ticks;
 };
 
 struct DelayOptions {
@@ -113,7 +119,7 @@ struct DelayCalibration {
   std::vector<PairResidual> pairs;
   std::vector<RejectedSample> rejected_samples;
   std::vector<std::string> problems;  // every exclusion, rejection and flag in words
-  bool complete = false;  // every board estimated and nothing flagged
+  bool complete = false;  // every board estimated (or known) and nothing rejected or flagged suspect
   double reduced_chi2 = 0;
   int iterations = 0;
 };

@@ -16,7 +16,7 @@ using testing::RandomBoards;
 
 std::vector<SurveyBoard> SurveyOf(const std::vector<SynthBoard>& boards) {
   std::vector<SurveyBoard> s;
-  for (const SynthBoard& b : boards) s.push_back({b.id, b.position_m, 16385});
+  for (const SynthBoard& b : boards) s.push_back({b.id, b.position_m, 16385, std::nullopt});
   return s;
 }
 
@@ -87,9 +87,9 @@ TEST(AntennaDelaySolver, TooFewBoardsAreNotObservable) {
   EXPECT_NE(std::string(c.status().message()).find("at least 3"), std::string::npos);
 }
 
-TEST(AntennaDelaySolver, DisconnectedGraphIsReportedWithTheBoards) {
+TEST(AntennaDelaySolver, UnobservableGroupOfADisconnectedGraphIsReportedWithItsBoards) {
   auto a = RandomBoards(3, 11);
-  auto b = RandomBoards(3, 12);
+  auto b = RandomBoards(2, 12);
   for (auto& x : b) x.id += 100;
   auto ranges = SynthesizeRanges(a, ExactSynth(1));
   const auto rb = SynthesizeRanges(b, ExactSynth(2));
@@ -100,9 +100,52 @@ TEST(AntennaDelaySolver, DisconnectedGraphIsReportedWithTheBoards) {
   ASSERT_FALSE(c.ok());
   EXPECT_EQ(c.status().code(), StatusCode::kDegenerate);
   const std::string m = c.status().message();
-  EXPECT_NE(m.find("disconnected"), std::string::npos) << m;
-  EXPECT_NE(m.find(BoardName(a[0].id)), std::string::npos) << m;
+  EXPECT_NE(m.find("unconnected"), std::string::npos) << m;
   EXPECT_NE(m.find(BoardName(b[0].id)), std::string::npos) << m;
+  EXPECT_NE(m.find(BoardName(b[1].id)), std::string::npos) << m;
+}
+
+TEST(AntennaDelaySolver, ObservableGroupsOfADisconnectedGraphAreSolvedAndTheSplitListed) {
+  auto a = RandomBoards(3, 13);
+  auto b = RandomBoards(4, 14);
+  for (auto& x : b) x.id += 100;
+  auto ranges = SynthesizeRanges(a, ExactSynth(1));
+  const auto rb = SynthesizeRanges(b, ExactSynth(2));
+  ranges.insert(ranges.end(), rb.begin(), rb.end());
+  std::vector<SynthBoard> all = a;
+  all.insert(all.end(), b.begin(), b.end());
+  Result<DelayCalibration> c = SolveAntennaDelays(ranges, SurveyOf(all));
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  bool listed = false;
+  for (const std::string& p : c->problems) listed = listed || p.find("disconnected") != std::string::npos;
+  EXPECT_TRUE(listed);
+  for (const SynthBoard& x : all) EXPECT_NEAR(Find(*c, x.id).delay_error_ticks, x.delay_error_ticks, 1e-6);
+}
+
+TEST(AntennaDelaySolver, TagAtASurveyedPointAgainstCalibratedAnchors) {
+  // Anchors calibrated (known d = 0), a tag held at a surveyed point: only tag-anchor ranges.
+  auto anchors = RandomBoards(5, 15, 0);
+  const SynthBoard tag{900, Eigen::Vector3d(4.0, 3.0, 1.0), 37.0};
+  std::vector<SynthBoard> all = anchors;
+  all.push_back(tag);
+  std::vector<RangeSample> ranges;
+  for (const RangeSample& r : SynthesizeRanges(all, ExactSynth(3))) {
+    if (r.a == 900 || r.b == 900) ranges.push_back(r);
+  }
+  std::vector<SurveyBoard> survey = SurveyOf(all);
+  for (size_t k = 0; k < anchors.size(); ++k) survey[k].known_delay_error_ticks = 0.0;
+  Result<DelayCalibration> c = SolveAntennaDelays(ranges, survey);
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_TRUE(c->complete);
+  const BoardDelay& t = Find(*c, 900);
+  ASSERT_TRUE(t.estimated);
+  EXPECT_NEAR(t.delay_error_ticks, 37.0, 1e-6);
+  EXPECT_EQ(t.proposed_register_ticks, 16385 + 19);  // round(37 / 2)
+  for (const SynthBoard& x : anchors) {
+    EXPECT_FALSE(Find(*c, x.id).estimated);
+    EXPECT_TRUE(Find(*c, x.id).flags & kFlagFixed);
+    EXPECT_EQ(Find(*c, x.id).proposed_register_ticks, 16385);
+  }
 }
 
 TEST(AntennaDelaySolver, BipartiteGraphIsReported) {
@@ -123,7 +166,7 @@ TEST(AntennaDelaySolver, BoardThatNeverAnswersIsNamedAndNotEstimated) {
   auto boards = RandomBoards(6, 21);
   const auto ranges = SynthesizeRanges(boards, ExactSynth(3));
   auto survey = SurveyOf(boards);
-  survey.push_back({999, Eigen::Vector3d(1, 2, 3), 16385});
+  survey.push_back({999, Eigen::Vector3d(1, 2, 3), 16385, std::nullopt});
   Result<DelayCalibration> c = SolveAntennaDelays(ranges, survey);
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_FALSE(c->complete);

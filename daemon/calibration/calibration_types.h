@@ -37,7 +37,7 @@ enum BoardFlag : uint32_t {
   kFlagLowConfidence = 1u << 4,   // sigma above the options' confidence limit
   kFlagFewPairs = 1u << 5,        // self-survey: fewer pairs than needed for a unique position
   kFlagNoPowerCorrection = 1u << 6,  // some of its ranges came without rx power: bias not corrected
-  kFlagFixed = 1u << 7,           // self-survey: every coordinate fixed by the constraints
+  kFlagFixed = 1u << 7,           // self-survey: every coordinate fixed; delay solver: delay given, held
 };
 
 // "board 0x0000000000000002" (the API's BoardIdText spelling).
