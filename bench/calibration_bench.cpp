@@ -15,11 +15,14 @@
 // after the proposed registers are applied, (e_i + e_j)/2 x 4.69 mm with e = d - 2 x (proposed -
 // 16385) (cm; includes the rounding to whole register ticks).
 // Self-survey: the ranges regenerated with the delay errors left after that calibration, solved
-// with no positions, only the frame: origin = first anchor, plus_x = second, plus_y = the anchor
-// farthest from their line; heights-known mode (every anchor's true height given) and 3-D mode (only
-// the three frame anchors' heights; the warehouse's anchors are coplanar, which 3-D mode reports).
-// Errors against the truth expressed in the same frame: horizontal and vertical rms over all
-// anchors (cm). Solve time: wall time of one solve (median of 5).
+// with no positions, only the frame: origin = first anchor, plus_x = the anchor farthest from it,
+// plus_y = the anchor farthest from their line (3-D: among the anchors within 0.5 m of the
+// origin's height). Heights-known mode: every anchor's true height given (its vertical error is 0 by
+// construction). 3-D mode: only the three frame anchors' heights (the warehouse's anchors are all at
+// 7.5 m, coplanar, which 3-D mode reports). Errors against the truth expressed in the same frame:
+// horizontal and vertical rms over all anchors, the frame anchors included (cm). Moved anchor: a
+// different anchor per seed, 0.5 m horizontally, the survey says where it was. Solve time: wall
+// time of one solve (median of 5).
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <chrono>
@@ -118,6 +121,14 @@ int Case(const std::string& name, int kRounds) {
     std::uniform_real_distribution<double> u(-kSpreadTicks, kSpreadTicks);
     std::vector<cal::SynthBoard> truth;
     for (const auto& a : scen.anchors) truth.push_back({a.id, a.position, u(rng) + u(rng)});
+    // plus_x (index 1): the anchor farthest from the origin (index 0), as docs/calibration.md advises: a
+    // short origin - plus_x baseline leaves the frame's rotation uncertain.
+    size_t far_x = 1;
+    for (size_t k = 2; k < truth.size(); ++k) {
+      const double dk = (truth[k].position_m - truth[0].position_m).head<2>().norm();
+      if (dk > (truth[far_x].position_m - truth[0].position_m).head<2>().norm()) far_x = k;
+    }
+    std::swap(truth[1], truth[far_x]);
     cal::SynthOptions syn;
     syn.seed = seed;
     syn.rounds = kRounds;
@@ -212,18 +223,25 @@ int Case(const std::string& name, int kRounds) {
     syn2.seed = seed + 1000;
     const auto ranges2 = cal::SynthesizeRanges(calibrated, syn2);
     const Eigen::Vector2d l = (truth[1].position_m - truth[0].position_m).head<2>().normalized();
-    size_t py = 2;
-    double far = 0;
-    for (size_t k = 2; k < truth.size(); ++k) {
-      const Eigen::Vector2d v = (truth[k].position_m - truth[0].position_m).head<2>();
-      const double dist = std::fabs(v.x() * l.y() - v.y() * l.x());
-      if (dist > far) {
-        far = dist;
-        py = k;
+    // plus_y: the anchor farthest from the origin - plus_x line; for 3-D only among the anchors within
+    // 0.5 m of the origin's height (three ceiling anchors span the frame plane, the others hang below
+    // it, which is what the mirror hint others_below_frame_plane assumes).
+    auto farthest = [&](double max_dz) {
+      size_t best = 2;
+      double far = -1;
+      for (size_t k = 2; k < truth.size(); ++k) {
+        if (std::fabs(truth[k].position_m.z() - truth[0].position_m.z()) > max_dz) continue;
+        const Eigen::Vector2d v = (truth[k].position_m - truth[0].position_m).head<2>();
+        const double dist = std::fabs(v.x() * l.y() - v.y() * l.x());
+        if (dist > far) {
+          far = dist;
+          best = k;
+        }
       }
-    }
-    SurveyCase("heights-known", calibrated, ranges2, cal::SurveyMode::kHeightsKnown, py);
-    SurveyCase("3-D", calibrated, ranges2, cal::SurveyMode::k3D, py);
+      return best;
+    };
+    SurveyCase("heights-known", calibrated, ranges2, cal::SurveyMode::kHeightsKnown, farthest(1e9));
+    SurveyCase("3-D", calibrated, ranges2, cal::SurveyMode::k3D, farthest(0.5));
   }
   return 0;
 }
