@@ -250,7 +250,7 @@ int Case(const std::string& name, int kRounds) {
 
 int main() {
   int rc = 0;
-  for (int rounds : {20, 50}) {
+  for (int rounds : {20, 50, 100}) {
     rc |= Case("paper-room", rounds);
     rc |= Case("warehouse", rounds);
   }
