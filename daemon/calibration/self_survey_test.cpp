@@ -226,6 +226,19 @@ TEST(SelfSurvey, TooFewBoardsAndDisconnectedGraphsAreReported) {
   EXPECT_NE(std::string(d.status().message()).find(BoardName(c[0].id)), std::string::npos);
 }
 
+TEST(SelfSurvey, BoardWithTooFewPairsIsNamed) {
+  const auto b = InFrame(RandomBoards(6, 14));
+  std::vector<RangeSample> ranges;
+  for (const RangeSample& r : SynthesizeRanges(b, ExactSynth(1))) {
+    const bool to106 = r.a == 106 || r.b == 106;
+    if (!to106 || r.a == 101 || r.b == 101) ranges.push_back(r);  // 106 heard only 101: a circle of places
+  }
+  Result<SelfSurvey> s = SolveSelfSurvey(ranges, {}, HeightsConstraints(b));
+  ASSERT_FALSE(s.ok());
+  EXPECT_EQ(s.status().code(), StatusCode::kDegenerate);
+  EXPECT_NE(std::string(s.status().message()).find(BoardName(106)), std::string::npos) << s.status().message();
+}
+
 TEST(SelfSurvey, MirrorMustBeFixed) {
   const auto b = InFrame(RandomBoards(5, 8));
   SurveyConstraints c = HeightsConstraints(b);
