@@ -181,7 +181,13 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
       const auto m = moving.find(k.tag);
       if (m != moving.end() && m->second.second >= 3) rates.push_back(m->second.first / m->second.second);
       if (per_tag_lines) {
-        char line[256];
+        const auto* v = sim.core().scheduler().tag(uwb::sim::kDeviceIdBase | k.tag);
+        char view[128] = "  not scheduled";
+        if (v != nullptr)
+          std::snprintf(view, sizeof view, "  asked %.0f Hz slot %.1f Hz set %zu changes %u%s%s", v->asked_hz,
+                        v->slot ? v->slot->rate_hz : 0.0, v->anchors.size(), v->set_changes, v->still ? " still" : "",
+                        v->located ? "" : " unplaced");
+        char line[400];
         std::snprintf(line, sizeof line,
                       "  tag %5u  fixes %5zu  moving Hz %5.2f  2-D err (>=4 LOS, %zu) p50 %.3f p95 %.3f m  "
                       "longest gap %.2f s  ranges %zu missing %zu",
@@ -189,7 +195,7 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
                       (m != moving.end() && m->second.second >= 3) ? m->second.first / m->second.second : NAN,
                       tag_errors.size(), Quantile(tag_errors, 0.5), Quantile(tag_errors, 0.95), tag_gap,
                       size_t(k.ranges), size_t(k.missing));
-        r.tag_lines.push_back(line);
+        r.tag_lines.push_back(std::string(line) + view);
       }
     }
     r.updates_per_s = double(fixes_measured) / std::max(1e-9, duration_s - warmup_s);
@@ -223,7 +229,7 @@ Result Run(const uwb::sim::Scenario& sc, const std::string& settings, double dur
 }
 
 void Print(const std::string& scenario, const std::string& mode, const Result& r) {
-  std::printf("%-18s %-8s tags %zu/%zu fixed  updates/s %7.1f  moving Hz min %5.2f p10 %5.2f p50 %5.2f  "
+  std::printf("%-22s %-8s tags %zu/%zu fixed  updates/s %7.1f  moving Hz min %5.2f p10 %5.2f p50 %5.2f  "
               "2-D err (>=4 LOS, %zu fixes) p50 %.3f p95 %.3f m  fix latency p50 %.0f p95 %.0f ms  "
               "longest gap %.2f s (tag %u)  "
               "collision loss %.2f %%  schedule latency p50 %.0f p95 %.0f max %.0f ms  starved %zu  "
@@ -246,6 +252,7 @@ int main(int argc, char** argv) {
   double duration = 30, warmup = 10;
   uint32_t max_anchors = 5;  // the site setting's default
   bool capture = false, check = false, quiet = false, tag_lines = false;
+  std::string seeds;
   app.add_option("--scenarios", scenarios, "comma-separated scenario names in --scenario-dir (or .toml paths)");
   app.add_option("--scenario-dir", dir, "where scenario names are looked up");
   app.add_option("--modes", modes, "comma-separated: site (site-wide TDMA), per-tag");
@@ -255,6 +262,7 @@ int main(int argc, char** argv) {
   app.add_flag("--capture", capture, "plan shared slots counting on the capture effect (scheduling.capture)");
   app.add_flag("--check", check, "exit 1 when a per-tag run misses the issue's targets");
   app.add_flag("--quiet", quiet, "no progress on stderr");
+  app.add_option("--seeds", seeds, "comma-separated [sim] seeds to run each scenario with (default: the scenario's)");
   app.add_flag("--tags", tag_lines, "also print one line per tag (fixes, moving rate, error, longest gap)");
   CLI11_PARSE(app, argc, argv);
   spdlog::set_level(spdlog::level::err);  // the gateway's enrolment and revision log of hundreds of boards
@@ -270,15 +278,24 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "site_scheduling_bench: %s\n", sc.error().ToString().c_str());
       return 2;
     }
+    std::vector<std::optional<uint64_t>> seed_list;
+    for (const std::string& k : Split(seeds)) seed_list.push_back(std::stoull(k));
+    if (seed_list.empty()) seed_list.push_back(std::nullopt);
+    for (const std::optional<uint64_t>& seed : seed_list)
     for (const std::string& mode : Split(modes)) {
+      uwb::sim::Scenario scenario = sc.scenario();
+      uwb::sim::ScenarioOverrides overrides;
+      overrides.seed = seed;
+      uwb::sim::ApplyOverrides(overrides, scenario);
+      const std::string label = seed ? scenario.name + " seed " + std::to_string(*seed) : scenario.name;
       if (mode != "site" && mode != "per-tag") {
         std::fprintf(stderr, "site_scheduling_bench: unknown mode '%s' (site, per-tag)\n", mode.c_str());
         return 2;
       }
       const bool per_tag = mode == "per-tag";
-      const Result r = Run(sc.scenario(), SettingsFor(sc.scenario(), per_tag, capture, max_anchors), duration, warmup,
-                           !quiet, tag_lines);
-      Print(sc.scenario().name, mode, r);
+      const Result r = Run(scenario, SettingsFor(scenario, per_tag, capture, max_anchors), duration, warmup, !quiet,
+                           tag_lines);
+      Print(label, mode, r);
       if (!check || !per_tag) continue;
       std::vector<std::string> misses;
       if (!(r.lat_p95_ms <= 300)) misses.push_back("schedule latency p95 > 300 ms");
@@ -292,7 +309,7 @@ int main(int argc, char** argv) {
         if (!(r.collision_loss < 0.01)) misses.push_back("collision loss >= 1 %");
         if (r.starved > 0) misses.push_back("starved tags");
       }
-      for (const std::string& m : misses) std::printf("  MISSED %s: %s\n", sc.scenario().name.c_str(), m.c_str());
+      for (const std::string& m : misses) std::printf("  MISSED %s: %s\n", label.c_str(), m.c_str());
       missed = missed || !misses.empty();
     }
   }

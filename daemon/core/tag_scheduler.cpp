@@ -113,7 +113,7 @@ bool TagScheduler::Fresh(const Entry& e, const Now& now) const {
 
 double TagScheduler::AskedRate(const Entry& e, bool fresh, const Now& now) const {
   if (fresh) return e.view.still ? options_.rates.still_hz : options_.rates.moving_hz;
-  const int64_t since = std::max(e.estimate_ns, e.heard_since_ns);
+  const int64_t since = std::max({e.estimate_ns, e.heard_since_ns, e.tag_report_ns});
   const bool probing = now.mono_ns - since > options_.estimate_timeout_ns + options_.unlocated_probe_ns;
   return probing || e.view.still ? options_.rates.still_hz : options_.rates.moving_hz;
 }
@@ -121,18 +121,34 @@ double TagScheduler::AskedRate(const Entry& e, bool fresh, const Now& now) const
 void TagScheduler::OnServerEstimate(uint64_t tag, const PositionEstimate& estimate, const Now& now) {
   if (!configured() || !estimate.valid) return;
   Entry& e = Get(tag);
+  // The server's still test (see the header): only over estimates without a gap longer than
+  // estimate_timeout_ns (a tag nobody saw for a while may have gone and come back).
+  const bool gap = now.mono_ns - e.estimate_ns > options_.estimate_timeout_ns;
   e.view.located = true;
   e.position = estimate.position_m.cast<double>();
   e.sigma_m = HorizontalSigma(estimate.covariance_m2);
   e.estimate_ns = now.mono_ns;
-  if (now.mono_ns >= e.next_choose_ns) Evaluate(tag, e, now);
+  const bool was_still = Still(e);
+  if (gap || (e.position - e.rest_position).head<2>().norm() > options_.still_radius_m + 2 * e.sigma_m) {
+    e.rest_position = e.position;
+    e.rest_since_ns = now.mono_ns;
+    e.server_still = false;
+    e.tag_still = false;  // it moved: a STILL flag from before is out of date
+  } else if (now.mono_ns - e.rest_since_ns >= options_.still_after_ns) {
+    e.server_still = true;
+  }
+  e.view.still = Still(e);
+  if (e.view.still != was_still || now.mono_ns >= e.next_choose_ns) Evaluate(tag, e, now);
 }
 
 void TagScheduler::OnTagFlags(uint64_t tag, uint32_t filter_status, const Now& now) {
   if (!configured()) return;
   Entry& e = Get(tag);
-  const bool still = (filter_status & v1::FILTER_STATUS_STILL) != 0;
-  if (still == e.view.still) return;
+  const bool was_probing = !Fresh(e, now) && AskedRate(e, false, now) != AskedRate(e, true, now);
+  e.tag_report_ns = now.mono_ns;
+  e.tag_still = (filter_status & v1::FILTER_STATUS_STILL) != 0;
+  const bool still = Still(e);
+  if (still == e.view.still && !was_probing) return;
   e.view.still = still;
   Evaluate(tag, e, now);  // the rate changes now, not at the next choice
 }

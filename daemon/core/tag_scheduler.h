@@ -6,6 +6,10 @@
 //   - RangeReports: which polled anchors answered (AnchorAnswerStats over answer_window_ns);
 //   - server estimates (TagTracking, the window estimator): where the tag is and how sure;
 //   - the tag's own PositionReport flags: FILTER_STATUS_STILL picks the still rate of the policy;
+//     so does the server's own view: a tag whose server estimates stayed within still_radius_m
+//     (+ 2 sigma) for still_after_ns is still (a tag whose tracker never flags it, e.g. one that
+//     hears too few clean ranges for its still test); a server estimate that left that radius makes
+//     the tag moving whatever its flag says, at once;
 //   - TagScheduleAcks, new sessions (a rebooted tag forgot its schedule), config revisions.
 // Decisions:
 //   - the anchor set: AnchorSetSelector (daemon/scheduling/anchor_set.h) from the last estimate,
@@ -54,11 +58,14 @@ struct TagSchedulerOptions {
   uint32_t cycle_frames = 10;
   int64_t answer_window_ns = 3'000'000'000;
   int64_t estimate_timeout_ns = 3'000'000'000;
-  // A tag the server has not placed for estimate_timeout_ns + this (or never, this long after it
-  // was first heard) asks for the still rate: a tag anchors cannot see (a pallet inside a rack)
-  // keeps probing without holding a moving tag's share of the channel. Its next estimate brings
-  // the moving rate back (its ranges are re-evaluated every choose_interval_ns meanwhile).
+  // A tag that has been placed neither by the server nor by itself (no PositionReport) for
+  // estimate_timeout_ns + this (or never, this long after it was first heard) asks for the still
+  // rate: a tag anchors cannot see (a pallet inside a rack) keeps probing without holding a moving
+  // tag's share of the channel. Its next estimate or report brings the moving rate back (its ranges
+  // are re-evaluated every choose_interval_ns meanwhile).
   int64_t unlocated_probe_ns = 5'000'000'000;
+  double still_radius_m = 0.3;
+  int64_t still_after_ns = 3'000'000'000;
   int64_t choose_interval_ns = 200'000'000;
   int64_t replan_interval_ns = 10'000'000'000;
   BackoffOptions retry{200'000'000, 5'000'000'000, 0.2};
@@ -137,6 +144,12 @@ class TagScheduler {
     double planned_sigma_m = 0;
     int64_t estimate_ns = INT64_MIN / 2;
     int64_t heard_since_ns = INT64_MIN / 2;  // its first RangeReport
+    int64_t tag_report_ns = INT64_MIN / 2;   // its last PositionReport (a fix of its own)
+    bool tag_still = false;                   // its last PositionReport's STILL flag
+    // The server's still test: where and when the tag last left still_radius_m.
+    Eigen::Vector3d rest_position{0, 0, 0};
+    int64_t rest_since_ns = INT64_MIN / 2;
+    bool server_still = false;
     int64_t next_choose_ns = 0;
     uint32_t applied_revision = 0;  // the config revision the tag reported running
     RetryBackoff backoff{BackoffOptions{}};
@@ -147,6 +160,7 @@ class TagScheduler {
   Entry& Get(uint64_t id);
   void Evaluate(uint64_t id, Entry& e, const Now& now);
   bool Fresh(const Entry& e, const Now& now) const;
+  static bool Still(const Entry& e) { return e.tag_still || e.server_still; }
   double AskedRate(const Entry& e, bool fresh, const Now& now) const;
   std::vector<AnchorAnswerStats> StatsOf(const Entry& e) const;
   TagDemand DemandOf(uint64_t id, const Entry& e) const;

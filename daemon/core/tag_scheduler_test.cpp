@@ -205,6 +205,30 @@ TEST_F(TagSchedulerTest, ATagTheServerCannotPlaceProbesAtTheStillRateUntilItsNex
   EXPECT_EQ(sent_.back().schedule.schedule().frame_divider(), 1u);
 }
 
+TEST_F(TagSchedulerTest, TheServersOwnEstimatesMakeATagStillAndMovingWithoutItsFlag) {
+  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  const TagSchedulerOptions o;
+  // 10 Hz estimates jittering by a few cm around one place: still after still_after_ns.
+  int64_t waited = 0;
+  for (int i = 0; waited < o.still_after_ns - 100 * kMs; ++i, waited += 100 * kMs) {
+    scheduler_.OnServerEstimate(kTag, At(3 + 0.03 * (i % 3), 5 - 0.02 * (i % 2)), now_);
+    Advance(100 * kMs);
+  }
+  ASSERT_FALSE(rates_.empty());
+  EXPECT_DOUBLE_EQ(rates_.back().second, 10.0) << "not still yet";
+  for (int i = 0; i < 3; ++i) {
+    scheduler_.OnServerEstimate(kTag, At(3.01, 5), now_);
+    Advance(100 * kMs);
+  }
+  EXPECT_DOUBLE_EQ(rates_.back().second, 1.0) << "held within the radius for still_after_ns";
+  EXPECT_TRUE(scheduler_.tag(kTag)->still);
+  // One estimate outside the radius: moving at once, whatever the tag's flag said.
+  scheduler_.OnTagFlags(kTag, v1::FILTER_STATUS_STILL, now_);
+  scheduler_.OnServerEstimate(kTag, At(4.0, 5), now_);
+  EXPECT_DOUBLE_EQ(rates_.back().second, 10.0);
+  EXPECT_FALSE(scheduler_.tag(kTag)->still);
+}
+
 TEST_F(TagSchedulerTest, TheSetFollowsTheTagWithHysteresis) {
   scheduler_.OnConfigApplied(kTag, kRevision, now_);
   scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
