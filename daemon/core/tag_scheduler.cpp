@@ -52,6 +52,7 @@ void TagScheduler::Configure(uint32_t config_revision, std::vector<v1::AnchorCon
   slots.cycle_frames = options_.cycle_frames;
   slots.spatial_reuse = options_.spatial_reuse;
   slots.motion_margin_m = options_.motion_margin_m;
+  BuildProbeGroups(planned, sets.max_anchors);
   planner_ = std::make_unique<SlotPlanner>(std::move(rf), std::move(planned), slots);
   plan_ = SlotPlan{};
   // Sets chosen for the old survey may name anchors that are gone: every tag chooses again.
@@ -62,8 +63,50 @@ void TagScheduler::Configure(uint32_t config_revision, std::vector<v1::AnchorCon
     e.pending = false;
     e.backoff.Stop();
     e.next_choose_ns = now.mono_ns;
+    e.probe_group = -1;
   }
   next_replan_ns_ = now.mono_ns + options_.replan_interval_ns;
+}
+
+void TagScheduler::BuildProbeGroups(const std::vector<PlannedAnchor>& anchors, size_t group_size) {
+  // Greedy from the south-west: the first unassigned anchor (lowest x, then y) and its nearest
+  // unassigned neighbours make a group.
+  probe_groups_.clear();
+  std::vector<const PlannedAnchor*> left;
+  for (const PlannedAnchor& a : anchors) left.push_back(&a);
+  std::sort(left.begin(), left.end(), [](const PlannedAnchor* a, const PlannedAnchor* b) {
+    return a->position.x() != b->position.x() ? a->position.x() < b->position.x() : a->position.y() < b->position.y();
+  });
+  const size_t size = std::max<size_t>(group_size, 1);
+  while (!left.empty()) {
+    const Eigen::Vector3d seed = left.front()->position;
+    std::stable_sort(left.begin(), left.end(), [&](const PlannedAnchor* a, const PlannedAnchor* b) {
+      return (a->position - seed).head<2>().norm() < (b->position - seed).head<2>().norm();
+    });
+    const size_t n = std::min(size, left.size());
+    std::vector<uint16_t> group;
+    for (size_t i = 0; i < n; ++i) group.push_back(left[i]->id);
+    std::sort(group.begin(), group.end());
+    probe_groups_.push_back(std::move(group));
+    left.erase(left.begin(), left.begin() + static_cast<std::ptrdiff_t>(n));
+    std::sort(left.begin(), left.end(), [](const PlannedAnchor* a, const PlannedAnchor* b) {
+      return a->position.x() != b->position.x() ? a->position.x() < b->position.x() : a->position.y() < b->position.y();
+    });
+  }
+}
+
+void TagScheduler::StartProbe(uint64_t id, Entry& e, size_t group, const Now& now) {
+  if (probe_groups_.empty()) return;
+  e.probe_group = static_cast<int>(group % probe_groups_.size());
+  e.probe_since_ns = now.mono_ns;
+  e.next_choose_ns = now.mono_ns + options_.choose_interval_ns;
+  e.view.anchors = probe_groups_[static_cast<size_t>(e.probe_group)];
+  const double asked = options_.rates.still_hz;
+  if (asked != e.view.asked_hz) {
+    e.view.asked_hz = asked;
+    if (rate_changed_) rate_changed_(id, asked);
+  }
+  Reassign(id, now);
 }
 
 void TagScheduler::Disable() {
@@ -138,7 +181,8 @@ void TagScheduler::OnServerEstimate(uint64_t tag, const PositionEstimate& estima
     e.server_still = true;
   }
   e.view.still = Still(e);
-  if (e.view.still != was_still || now.mono_ns >= e.next_choose_ns) Evaluate(tag, e, now);
+  // A probing tag is placed by its first estimate at once.
+  if (e.probe_group >= 0 || e.view.still != was_still || now.mono_ns >= e.next_choose_ns) Evaluate(tag, e, now);
 }
 
 void TagScheduler::OnTagFlags(uint64_t tag, uint32_t filter_status, const Now& now) {
@@ -196,7 +240,12 @@ void TagScheduler::OnConfigApplied(uint64_t tag, uint32_t revision, const Now& n
   Entry& e = Get(tag);
   const bool changed = e.applied_revision != revision;
   e.applied_revision = revision;
-  if (changed && revision == revision_ && !e.view.anchors.empty()) Push(tag, e, now);
+  if (!changed || revision != revision_) return;
+  if (!e.view.anchors.empty()) {
+    Push(tag, e, now);
+  } else if (frame_.discovery_shared) {
+    StartProbe(tag, e, static_cast<size_t>(tag % std::max<size_t>(probe_groups_.size(), 1)), now);
+  }
 }
 
 void TagScheduler::OnSession(uint64_t tag, const Now& now) {
@@ -225,15 +274,28 @@ void TagScheduler::Evaluate(uint64_t id, Entry& e, const Now& now) {
   const double now_s = double(now.mono_ns) * 1e-9;
   const std::vector<AnchorAnswerStats> stats = StatsOf(e);
   const bool fresh = Fresh(e, now);
+  if (!fresh && e.probe_group >= 0) {
+    const bool answered = std::any_of(stats.begin(), stats.end(), [](const AnchorAnswerStats& a) { return a.answered > 0; });
+    if (!answered) {
+      // Nobody in this probe group hears it: the next group, once this one had its dwell.
+      if (now.mono_ns - e.probe_since_ns >= options_.probe_dwell_ns)
+        StartProbe(id, e, static_cast<size_t>(e.probe_group) + 1, now);
+      return;
+    }
+  }
   AnchorSetChoice choice;
   if (fresh) {
     choice = selector_->Choose(e.position, e.sigma_m, stats, &e.set_state, now_s);
-  } else if (e.view.anchors.empty()) {
+  } else if (e.view.anchors.empty() || e.probe_group >= 0) {
     choice = selector_->ChooseDiscovery(stats, &e.set_state, now_s);
   } else {
     choice.anchors = e.view.anchors;  // no fresh estimate: keep the last set
   }
   if (choice.anchors.empty()) return;  // nothing heard yet: stays on the discovery round
+  if (e.probe_group >= 0) {
+    e.probe_group = -1;  // answered: its own set from now on
+    e.view.anchors.clear();  // so the new set counts as the first, not as a change
+  }
   const double asked = AskedRate(e, fresh, now);
   const bool set_changed = choice.anchors != e.view.anchors;
   const bool rate_changed = asked != e.view.asked_hz;
@@ -349,6 +411,10 @@ void TagScheduler::Tick(const Now& now) {
     Replan(now);
   }
   for (auto& [id, e] : tags_) {
+    // A probing tag whose round brings no report still moves on to the next group.
+    if (e.probe_group >= 0 && now.mono_ns - e.probe_since_ns >= options_.probe_dwell_ns &&
+        now.mono_ns >= e.next_choose_ns)
+      Evaluate(id, e, now);
     if (!e.pending || !e.backoff.due(now.mono_ns)) continue;
     if (e.view.sequence == 0) e.view.sequence = NextSequence(now);  // after a STALE
     e.backoff.Retried(now.mono_ns);
@@ -360,8 +426,10 @@ void TagScheduler::Tick(const Now& now) {
 
 int64_t TagScheduler::next_due_ns() const {
   int64_t due = configured() ? next_replan_ns_ : INT64_MAX;
-  for (const auto& [id, e] : tags_)
+  for (const auto& [id, e] : tags_) {
     if (e.pending) due = std::min(due, e.backoff.next_ns());
+    if (e.probe_group >= 0) due = std::min(due, std::max(e.probe_since_ns + options_.probe_dwell_ns, e.next_choose_ns));
+  }
   return due;
 }
 

@@ -15,7 +15,13 @@
 //   - the anchor set: AnchorSetSelector (daemon/scheduling/anchor_set.h) from the last estimate,
 //     re-evaluated every choose_interval_ns per tag, with its hysteresis; a tag without a fresh
 //     estimate (estimate_timeout_ns) keeps its last set, and a tag that never had one gets the
-//     discovery set (the anchors it answered from) or stays on its ConfigPush (discovery round);
+//     discovery set (the anchors it answered from);
+//   - probing: when the ConfigPush discovery slot is shared (SchedulerFrame::discovery_shared:
+//     past 100 tags several tags have each frame offset and collide every time), a tag that runs
+//     the revision but has no set yet is not left to it: it gets a slot of its own at the still rate with a probe group, one of the spatially
+//     compact groups of max_anchors anchors the table is cut into (the first by its id, so tags
+//     spread over the groups), and the next group each probe_dwell_ns that none of them answered.
+//     The first answers give it its discovery set as above;
 //   - the slot: SlotPlanner (daemon/scheduling/slot_plan.h) with spatial reuse; one tag at a time
 //     (Reassign) when its set or rate changes or it moved more than half the planner's motion
 //     margin since it was planned, and the whole site every replan_interval_ns (Plan, stable);
@@ -64,6 +70,7 @@ struct TagSchedulerOptions {
   // tag's share of the channel. Its next estimate or report brings the moving rate back (its ranges
   // are re-evaluated every choose_interval_ns meanwhile).
   int64_t unlocated_probe_ns = 5'000'000'000;
+  int64_t probe_dwell_ns = 3'000'000'000;
   double still_radius_m = 0.3;
   int64_t still_after_ns = 3'000'000'000;
   int64_t choose_interval_ns = 200'000'000;
@@ -150,6 +157,8 @@ class TagScheduler {
     Eigen::Vector3d rest_position{0, 0, 0};
     int64_t rest_since_ns = INT64_MIN / 2;
     bool server_still = false;
+    int probe_group = -1;  // probing: its probe group (index into probe_groups_), else -1
+    int64_t probe_since_ns = 0;
     int64_t next_choose_ns = 0;
     uint32_t applied_revision = 0;  // the config revision the tag reported running
     RetryBackoff backoff{BackoffOptions{}};
@@ -159,6 +168,8 @@ class TagScheduler {
 
   Entry& Get(uint64_t id);
   void Evaluate(uint64_t id, Entry& e, const Now& now);
+  void BuildProbeGroups(const std::vector<PlannedAnchor>& anchors, size_t group_size);
+  void StartProbe(uint64_t id, Entry& e, size_t group, const Now& now);
   bool Fresh(const Entry& e, const Now& now) const;
   static bool Still(const Entry& e) { return e.tag_still || e.server_still; }
   double AskedRate(const Entry& e, bool fresh, const Now& now) const;
@@ -176,6 +187,7 @@ class TagScheduler {
   RateChanged rate_changed_;
   uint32_t revision_ = 0;
   std::unordered_map<uint16_t, v1::AnchorConfig> anchors_;
+  std::vector<std::vector<uint16_t>> probe_groups_;  // spatially compact, max_anchors each
   std::unique_ptr<AnchorSetSelector> selector_;
   std::unique_ptr<SlotPlanner> planner_;
   SchedulerFrame frame_;

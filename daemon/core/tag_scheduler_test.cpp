@@ -38,6 +38,7 @@ SchedulerFrame Frame() {
   f.moving_hz = 10;
   f.still_hz = 1;
   f.floor_hz = 1;
+  f.discovery_shared = true;  // as with more than 100 tags: tags without a set are probed
   return f;
 }
 
@@ -56,6 +57,17 @@ class TagSchedulerTest : public ::testing::Test {
                    [this](uint64_t tag, const v1::TagSchedule& s) { sent_.push_back({tag, s}); },
                    [this](uint64_t tag, double hz) { rates_.push_back({tag, hz}); }) {
     scheduler_.Configure(kRevision, Anchors(), SiteRf(), Frame(), /*two_d=*/true, now_);
+  }
+  // The tag runs the revision (it gets a probe schedule: checked in its own test, forgotten here)
+  // and the server then places it at (x, y).
+  void Place(double x, double y) {
+    sent_.clear();
+    rates_.clear();
+    scheduler_.OnConfigApplied(kTag, kRevision, now_);
+    ASSERT_EQ(sent_.size(), 1u) << "a probe schedule";
+    sent_.clear();
+    rates_.clear();
+    scheduler_.OnServerEstimate(kTag, At(x, y), now_);
   }
   void Advance(int64_t ns) {
     now_.mono_ns += ns;
@@ -79,8 +91,7 @@ class TagSchedulerTest : public ::testing::Test {
 };
 
 TEST_F(TagSchedulerTest, APlacedTagGetsItsSetSlotAndRateForTheCurrentRevision) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   ASSERT_EQ(sent_.size(), 1u);
   const v1::TagSchedule& s = sent_[0].schedule;
   EXPECT_EQ(sent_[0].tag, kTag);
@@ -103,8 +114,7 @@ TEST_F(TagSchedulerTest, APlacedTagGetsItsSetSlotAndRateForTheCurrentRevision) {
 }
 
 TEST_F(TagSchedulerTest, RetransmitsUntilAppliedAndRecordsTheLatency) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   ASSERT_EQ(sent_.size(), 1u);
   const uint32_t seq = sent_[0].schedule.sequence();
   Advance(100 * kMs);
@@ -140,8 +150,7 @@ TEST_F(TagSchedulerTest, NothingIsSentBeforeTheTagRunsTheRevision) {
 }
 
 TEST_F(TagSchedulerTest, StaleGetsANewSequenceAndAnOlderAckIsIgnored) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   const uint32_t seq = sent_.at(0).schedule.sequence();
   scheduler_.OnAck(kTag, Ack(seq - 1, v1::CONFIG_RESULT_APPLIED), now_);
   EXPECT_EQ(scheduler_.tag(kTag)->acked_sequence, 0u) << "an ack of another sequence";
@@ -154,8 +163,7 @@ TEST_F(TagSchedulerTest, StaleGetsANewSequenceAndAnOlderAckIsIgnored) {
 }
 
 TEST_F(TagSchedulerTest, StillTagAsksItsStillRateAndMovingAgainItsMovingRate) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   scheduler_.OnAck(kTag, Ack(sent_.at(0).schedule.sequence(), v1::CONFIG_RESULT_APPLIED), now_);
   Advance(100 * kMs);
   scheduler_.OnTagFlags(kTag, v1::FILTER_STATUS_STILL, now_);
@@ -172,8 +180,7 @@ TEST_F(TagSchedulerTest, StillTagAsksItsStillRateAndMovingAgainItsMovingRate) {
 }
 
 TEST_F(TagSchedulerTest, ATagTheServerCannotPlaceProbesAtTheStillRateUntilItsNextEstimate) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   ASSERT_EQ(sent_.size(), 1u);
   EXPECT_EQ(sent_[0].schedule.schedule().frame_divider(), 1u);
   scheduler_.OnAck(kTag, Ack(sent_[0].schedule.sequence(), v1::CONFIG_RESULT_APPLIED), now_);
@@ -206,7 +213,8 @@ TEST_F(TagSchedulerTest, ATagTheServerCannotPlaceProbesAtTheStillRateUntilItsNex
 }
 
 TEST_F(TagSchedulerTest, TheServersOwnEstimatesMakeATagStillAndMovingWithoutItsFlag) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
+  Place(3, 5);
+  Advance(100 * kMs);
   const TagSchedulerOptions o;
   // 10 Hz estimates jittering by a few cm around one place: still after still_after_ns.
   int64_t waited = 0;
@@ -229,9 +237,57 @@ TEST_F(TagSchedulerTest, TheServersOwnEstimatesMakeATagStillAndMovingWithoutItsF
   EXPECT_FALSE(scheduler_.tag(kTag)->still);
 }
 
-TEST_F(TagSchedulerTest, TheSetFollowsTheTagWithHysteresis) {
+TEST_F(TagSchedulerTest, ATagWithNoSetProbesGroupByGroupInItsOwnSlotUntilAnAnchorAnswers) {
   scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  ASSERT_EQ(sent_.size(), 1u);
+  const v1::TagSchedule first = sent_[0].schedule;
+  EXPECT_EQ(first.anchors_size(), int(Frame().max_anchors)) << "a probe group of max_anchors anchors";
+  EXPECT_GE(first.schedule().slot_index(), Frame().reserved_slots) << "its own slot, not the discovery slot";
+  EXPECT_EQ(first.schedule().frame_divider(), 10u) << "at the still rate";
+  // The group is compact: all its anchors within one end or the other of the 30 m room.
+  float lo = 1e9f, hi = -1e9f;
+  for (const v1::AnchorConfig& a : first.anchors()) {
+    lo = std::min(lo, a.x_m());
+    hi = std::max(hi, a.x_m());
+  }
+  EXPECT_LT(hi - lo, 10.0f);
+  // Reports of rounds nobody answered: after probe_dwell_ns the next group.
+  v1::RangeReport silent;
+  for (const v1::AnchorConfig& a : first.anchors()) {
+    v1::RangeMeasurement* m = silent.add_measurements();
+    m->set_anchor_id(a.id());
+    m->set_status(v1::RANGE_STATUS_TIMEOUT);
+  }
+  const TagSchedulerOptions o;
+  int64_t waited = 0;
+  for (; waited + 1000 * kMs < o.probe_dwell_ns; waited += 1000 * kMs) {
+    Advance(1000 * kMs);
+    scheduler_.OnRangeReport(kTag, silent, now_);
+  }
+  EXPECT_EQ(sent_.size(), 1u) << "the first group keeps its dwell";
+  Advance(o.probe_dwell_ns - waited);
+  scheduler_.Tick(now_);
+  ASSERT_GE(sent_.size(), 2u);
+  const v1::TagSchedule second = sent_.back().schedule;
+  std::set<uint32_t> a1, a2;
+  for (const v1::AnchorConfig& a : first.anchors()) a1.insert(a.id());
+  for (const v1::AnchorConfig& a : second.anchors()) a2.insert(a.id());
+  EXPECT_NE(a1, a2) << "another group";
+  // One anchor of it answers: the tag gets its discovery set around that anchor.
+  v1::RangeReport heard;
+  v1::RangeMeasurement* m = heard.add_measurements();
+  m->set_anchor_id(*a2.begin());
+  m->set_status(v1::RANGE_STATUS_OK);
+  Advance(1000 * kMs);
+  scheduler_.OnRangeReport(kTag, heard, now_);
+  const v1::TagSchedule third = sent_.back().schedule;
+  bool has = false;
+  for (const v1::AnchorConfig& a : third.anchors()) has = has || a.id() == *a2.begin();
+  EXPECT_TRUE(has) << "the answering anchor is in its set";
+}
+
+TEST_F(TagSchedulerTest, TheSetFollowsTheTagWithHysteresis) {
+  Place(3, 5);
   auto ids = [](const v1::TagSchedule& s) {
     std::set<uint32_t> out;
     for (const auto& a : s.anchors()) out.insert(a.id());
@@ -260,15 +316,13 @@ TEST_F(TagSchedulerTest, TheSetFollowsTheTagWithHysteresis) {
 }
 
 TEST_F(TagSchedulerTest, ForgetDropsTheTagAndANewRevisionChoosesAgain) {
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   ASSERT_NE(scheduler_.tag(kTag), nullptr);
   scheduler_.Forget(kTag);
   EXPECT_EQ(scheduler_.tag(kTag), nullptr);
   EXPECT_TRUE(scheduler_.plan().tags.empty());
 
-  scheduler_.OnConfigApplied(kTag, kRevision, now_);
-  scheduler_.OnServerEstimate(kTag, At(3, 5), now_);
+  Place(3, 5);
   sent_.clear();
   scheduler_.Configure(kRevision + 1, Anchors(), SiteRf(), Frame(), true, now_);
   EXPECT_TRUE(scheduler_.tag(kTag)->anchors.empty()) << "a set of the old survey is not kept";
