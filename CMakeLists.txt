@@ -19,6 +19,9 @@ set(CMAKE_LIBRARY_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/lib)
 
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_SOURCE_DIR}/cmake)
+# Installed directories are 0755 whatever the umask (cmake --install and the Debian package alike).
+set(CMAKE_INSTALL_DEFAULT_DIRECTORY_PERMISSIONS OWNER_READ OWNER_WRITE OWNER_EXECUTE GROUP_READ
+    GROUP_EXECUTE WORLD_READ WORLD_EXECUTE)
 include(UwbWarnings)
 include(UwbTesting)
 include(UwbWeb)
@@ -46,3 +49,5 @@ endif()
 if(UWB_BUILD_BENCH)
   add_subdirectory(bench)
 endif()
+# Install rules and the Debian package (`--target package`): cmake/UwbPackage.cmake.
+include(UwbPackage)

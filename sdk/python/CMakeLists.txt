@@ -36,3 +36,11 @@ foreach(f ${_py})
 endforeach()
 add_custom_target(uwb_client_python ALL DEPENDS ${_gen} ${_copied})
 set(UWB_PYTHON_SDK_DIR ${_out} CACHE INTERNAL "PYTHONPATH of the Python SDK")
+# Installed (component python, in the Debian package) as plain modules of Debian's python3:
+# <prefix>/lib/python3/dist-packages/{uwb_client, uwb/v1, google/api}. uwb/ and google/ are namespace
+# packages (no __init__.py; google/ is shared with python3-protobuf's google/protobuf).
+set(UWB_PYTHON_INSTALL_DIR lib/python3/dist-packages)
+install(DIRECTORY ${_out}/uwb_client ${_out}/uwb DESTINATION ${UWB_PYTHON_INSTALL_DIR} COMPONENT python
+  FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)
+install(DIRECTORY ${_out}/google/api DESTINATION ${UWB_PYTHON_INSTALL_DIR}/google COMPONENT python
+  FILES_MATCHING PATTERN "*.py" PATTERN "__pycache__" EXCLUDE)

@@ -115,7 +115,7 @@ TEST(ShippedConfig, ParsesAndMatchesDefaultsExceptBindAndWebRoot) {
   Settings expected;
   expected.bind = "0.0.0.0";                  // a real site must be reachable by its boards
   expected.api_bind = "127.0.0.1";            // the API stays on loopback until TLS is set up
-  expected.web_root = "/usr/share/uwbd/web";  // where `cmake --install --component web` puts it
+  expected.web_root = "/usr/share/uwb-rtls/web";  // where `cmake --install --component web` puts it
   EXPECT_EQ(s, expected) << SettingsToToml(s);
 }
 
