@@ -11,6 +11,7 @@
 #
 # Package contents (prefix /usr; component in brackets):
 #   /usr/bin/uwbd, uwbctl, uwbsim                        [runtime]
+#   /usr/share/man/man1/{uwbd,uwbctl,uwbsim}.1.gz         [runtime] help2man, from --help
 #   /lib/systemd/system/uwbd.service                     [runtime] enabled, not started (postinst)
 #   /etc/uwbd/uwbd.toml                                  [runtime] conffile
 #   /usr/share/doc/uwb-rtls/{copyright,changelog.gz,*.md} [runtime]
@@ -19,6 +20,10 @@
 # The C++ SDK (component uwb_client: static library, headers, CMake config) is not in the package.
 include(GNUInstallDirs)
 
+# Packaged programs resolve every symbol at load (lintian hardening-no-bindnow; link step only).
+foreach(_prog uwbd uwbctl uwbsim)
+  target_link_options(${_prog} PRIVATE LINKER:-z,relro LINKER:-z,now)
+endforeach()
 install(TARGETS uwbd uwbctl uwbsim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR} COMPONENT runtime)
 # Debian's systemd looks in /lib/systemd/system (bookworm); the unit and the config keep absolute
 # paths whatever the prefix, because the unit names /etc/uwbd/uwbd.toml and /usr/bin/uwbd.
@@ -37,6 +42,32 @@ install(FILES ${CMAKE_SOURCE_DIR}/deploy/debian/copyright ${_uwb_changelog_gz}
   DESTINATION ${UWB_DEB_DOC_DIR} COMPONENT runtime)
 install(FILES ${CMAKE_SOURCE_DIR}/README.md ${CMAKE_SOURCE_DIR}/docs/operations.md ${CMAKE_SOURCE_DIR}/docs/api.md
   DESTINATION ${UWB_DEB_DOC_DIR} COMPONENT runtime)
+# Manual pages uwbd(1), uwbctl(1), uwbsim(1), generated from each program's --help by help2man at
+# build time (target uwb_man_pages, part of all).
+find_program(UWB_HELP2MAN help2man)
+if(UWB_HELP2MAN)
+  set(_uwb_man_pages "")
+  set(_uwb_man_see_also ${CMAKE_SOURCE_DIR}/deploy/debian/man-see-also.h2m)
+  set(_uwb_man_name_uwbd "uwb-rtls gateway daemon")
+  set(_uwb_man_name_uwbctl "uwb-rtls command-line client")
+  set(_uwb_man_name_uwbsim "uwb-rtls simulated site")
+  foreach(_prog uwbd uwbctl uwbsim)
+    set(_page ${CMAKE_BINARY_DIR}/deb/man/${_prog}.1.gz)
+    add_custom_command(OUTPUT ${_page}
+      COMMAND ${CMAKE_COMMAND} -E make_directory ${CMAKE_BINARY_DIR}/deb/man
+      COMMAND sh -c [["$0" -N --no-discard-stderr --version-string="$1" --include="$2" --name="$3" "$4" | gzip -9nc > "$5"]]
+              ${UWB_HELP2MAN} ${PROJECT_VERSION} ${_uwb_man_see_also} ${_uwb_man_name_${_prog}}
+              $<TARGET_FILE:${_prog}> ${_page}
+      DEPENDS ${_prog} ${_uwb_man_see_also}
+      COMMENT "help2man: ${_prog}.1" VERBATIM)
+    list(APPEND _uwb_man_pages ${_page})
+  endforeach()
+  add_custom_target(uwb_man_pages ALL DEPENDS ${_uwb_man_pages})
+  install(FILES ${_uwb_man_pages} DESTINATION ${CMAKE_INSTALL_MANDIR}/man1 COMPONENT runtime)
+else()
+  message(STATUS "help2man not found: no manual pages (lintian warns no-manual-page on the package)")
+endif()
+
 install(FILES ${CMAKE_SOURCE_DIR}/deploy/debian/uwb-rtls.lintian-overrides
   DESTINATION ${CMAKE_INSTALL_DATAROOTDIR}/lintian/overrides RENAME uwb-rtls COMPONENT runtime)
 
@@ -49,11 +80,12 @@ set(CPACK_PACKAGE_CONTACT "uwb-rtls maintainers <maintainers@users.noreply.h-see
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "UWB real-time location system: gateway daemon, tools and simulator")
 set(CPACK_PACKAGE_DESCRIPTION
   "uwb-rtls locates UWB tags from ranges measured by fixed anchors.\n"
-  "This package holds the gateway daemon uwbd (device protocol over UDP, gRPC, REST,\n"
-  "WebSocket and the web dashboard), the command-line client uwbctl, the site\n"
-  "simulator uwbsim, the systemd unit and the Python client module uwb_client.\n"
-  "The service is enabled at install but starts only once the site is configured:\n"
-  "edit /etc/uwbd/uwbd.toml, then create /etc/uwbd/configured.")
+  "This package holds the gateway daemon uwbd (device protocol over UDP,\n"
+  "gRPC, REST, WebSocket and the web dashboard), the command-line client\n"
+  "uwbctl, the site simulator uwbsim, the systemd unit and the Python\n"
+  "client module uwb_client. The service is enabled at install but starts\n"
+  "only once the site is configured: edit /etc/uwbd/uwbd.toml, then\n"
+  "create /etc/uwbd/configured.")
 string(REPLACE ";" "" CPACK_PACKAGE_DESCRIPTION "${CPACK_PACKAGE_DESCRIPTION}")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
 set(CPACK_STRIP_FILES ON)
@@ -78,5 +110,4 @@ set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA
   ${CMAKE_SOURCE_DIR}/deploy/debian/conffiles ${CMAKE_SOURCE_DIR}/deploy/debian/postinst
   ${CMAKE_SOURCE_DIR}/deploy/debian/prerm ${CMAKE_SOURCE_DIR}/deploy/debian/postrm)
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
-set(CPACK_OUTPUT_FILE_PREFIX ${CMAKE_BINARY_DIR})
 include(CPack)

@@ -10,6 +10,7 @@ preset=${1:-default}
 cmake --preset "$preset" >/dev/null
 build=$(sed -n 's/^CMAKE_CACHEFILE_DIR:INTERNAL=//p' "build/$preset/CMakeCache.txt")
 targets=(uwbd uwbctl uwbsim uwb_deb_changelog)
+if grep -q '^UWB_HELP2MAN:FILEPATH=/' "$build/CMakeCache.txt"; then targets+=(uwb_man_pages); fi
 if grep -q '^UWB_BUILD_WEB:BOOL=ON$' "$build/CMakeCache.txt"; then targets+=(web); fi
 if grep -q '^UWB_GRPC_PYTHON_PLUGIN:FILEPATH=/' "$build/CMakeCache.txt"; then targets+=(uwb_client_python); fi
 cmake --build --preset "$preset" -j "$(nproc)" --target "${targets[@]}"

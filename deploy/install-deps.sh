@@ -26,6 +26,9 @@ PACKAGES=(
   python3-grpc-tools
   # service checks
   systemd
+  # Debian package (cmake/UwbPackage.cmake, tests/deploy/package_test.sh): dpkg-shlibdeps (dpkg-dev),
+  # the manual pages (help2man), the package checks (lintian)
+  dpkg-dev help2man lintian
   # web dashboard end-to-end tests: Debian's Chromium driven by playwright-core, and a font
   chromium fonts-dejavu-core
 )
