@@ -132,7 +132,7 @@ if dpkg-query -W -f='${Status}' uwb-rtls 2>/dev/null | grep -q 'installed'; then
 fi
 touched=(/etc /lib/systemd /usr/bin /usr/lib/python3/dist-packages /usr/share/doc /usr/share/lintian
   /usr/share/uwb-rtls /var/lib/systemd /var/lib/uwbd /var/lib/private)
-snapshot() { find "${touched[@]}" 2>/dev/null | sort; }
+snapshot() { { find "${touched[@]}" 2>/dev/null || true; } | sort; }
 snapshot >"$scratch/before"
 dpkg -i "$deb" >"$scratch/dpkg.log" 2>&1 || { cat "$scratch/dpkg.log"; dpkg --purge uwb-rtls || true; fail "dpkg -i"; }
 installed_ok=1
@@ -142,7 +142,6 @@ check test -f /usr/share/uwb-rtls/web/index.html
 check systemd-analyze verify /lib/systemd/system/uwbd.service
 check test -L /etc/systemd/system/multi-user.target.wants/uwbd.service
 check test ! -e /etc/uwbd/configured
-check dpkg-query -W -f='${Conffiles}' uwb-rtls
 check sh -c "dpkg-query -W -f='\${Conffiles}' uwb-rtls | grep -q /etc/uwbd/uwbd.toml"
 check env PYTHONDONTWRITEBYTECODE=1 "$py" -I -c 'import uwb_client'
 /usr/bin/uwbd --config /etc/uwbd/uwbd.toml --print-config >"$scratch/print-config" 2>&1 || installed_ok=0
