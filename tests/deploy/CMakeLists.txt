@@ -15,7 +15,7 @@ if(UWB_BUILD_WEB AND TARGET uwb_client_python AND UWB_SYSTEM_PYTHON3)
            COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/package_test.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR}
                    ${UWB_SYSTEM_PYTHON3})
   # RUN_SERIAL: lintian is CPU-heavy and the root variant installs into the live system.
-  set_tests_properties(uwb_package_test PROPERTIES TIMEOUT 300 LABELS "package" RUN_SERIAL ON)
+  set_tests_properties(uwb_package_test PROPERTIES TIMEOUT 480 LABELS "package" RUN_SERIAL ON)
 else()
   message(STATUS "uwb_package_test not registered: it needs UWB_BUILD_WEB, the Python SDK and /usr/bin/python3")
 endif()

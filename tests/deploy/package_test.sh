@@ -8,7 +8,8 @@
 #      is served, and the extracted Python SDK reads the positions over gRPC;
 #   4. lintian: no error and no warning that is not overridden (deploy/debian/uwb-rtls.lintian-overrides);
 #   5. only as root with CI=true: a real `dpkg -i`, `systemd-analyze verify` of the installed unit,
-#      the unit enabled but gated on /etc/uwbd/configured, `dpkg --purge`, and a check that every
+#      the unit enabled but gated on /etc/uwbd/configured, a reinstall (upgrade path: an edited
+#      conffile and a disabled unit are kept), `dpkg --purge`, and a check that every
 #      path under the touched directories is as before.
 # Usage: package_test.sh BUILD_DIR SOURCE_DIR [PYTHON3] (Debian's /usr/bin/python3 by default: the
 # packaged module is for its dist-packages). Takes about 30 s (most of it lintian).
@@ -19,7 +20,9 @@ py=${3:-/usr/bin/python3}
 scenario="$src/firmware/sim/scenarios/paper-room.toml"
 scratch=$(mktemp -d "${TMPDIR:-/tmp}/uwb-package-test.XXXXXX")
 pids=()
+dpkg_installed=0
 cleanup() {
+  if [ "$dpkg_installed" = 1 ]; then dpkg --purge uwb-rtls >/dev/null 2>&1 || true; fi
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
   wait 2>/dev/null || true
   rm -rf "$scratch"
@@ -134,7 +137,8 @@ touched=(/etc /lib/systemd /usr/bin /usr/lib/python3/dist-packages /usr/share/do
   /usr/share/uwb-rtls /var/lib/systemd /var/lib/uwbd /var/lib/private)
 snapshot() { { find "${touched[@]}" 2>/dev/null || true; } | sort; }
 snapshot >"$scratch/before"
-dpkg -i "$deb" >"$scratch/dpkg.log" 2>&1 || { cat "$scratch/dpkg.log"; dpkg --purge uwb-rtls || true; fail "dpkg -i"; }
+dpkg_installed=1   # from here on, cleanup purges whatever happens
+dpkg -i "$deb" >"$scratch/dpkg.log" 2>&1 || { cat "$scratch/dpkg.log"; fail "dpkg -i"; }
 installed_ok=1
 check() { if ! "$@"; then echo "package_test: FAIL (installed): $*" >&2; installed_ok=0; fi; }
 check test -x /usr/bin/uwbd
@@ -146,7 +150,15 @@ check sh -c "dpkg-query -W -f='\${Conffiles}' uwb-rtls | grep -q /etc/uwbd/uwbd.
 check env PYTHONDONTWRITEBYTECODE=1 "$py" -I -c 'import uwb_client'
 /usr/bin/uwbd --config /etc/uwbd/uwbd.toml --print-config >"$scratch/print-config" 2>&1 || installed_ok=0
 check grep -q 'web_root = "/usr/share/uwb-rtls/web"' "$scratch/print-config"
+# Upgrade path (postinst configure with the old version): an operator's edit of the conffile and a
+# disabled unit both survive a reinstall of the package.
+echo '# edited by package_test' >>/etc/uwbd/uwbd.toml
+systemctl disable uwbd.service >/dev/null 2>&1 || installed_ok=0
+dpkg -i --force-confold "$deb" >>"$scratch/dpkg.log" 2>&1 || { cat "$scratch/dpkg.log"; installed_ok=0; }
+check grep -q '^# edited by package_test$' /etc/uwbd/uwbd.toml
+check test ! -e /etc/systemd/system/multi-user.target.wants/uwbd.service
 dpkg --purge uwb-rtls >>"$scratch/dpkg.log" 2>&1 || { cat "$scratch/dpkg.log"; fail "dpkg --purge"; }
+dpkg_installed=0
 snapshot >"$scratch/after"
 if ! diff "$scratch/before" "$scratch/after"; then fail "dpkg --purge left the machine changed (diff above: < before, > after)"; fi
 [ "$installed_ok" = 1 ] || fail "the installed package (above)"
