@@ -2,8 +2,10 @@
 # README quick-start command (2): set up, build and run every test.
 #   1. install build and test dependencies (deploy/install-deps.sh)
 #   2. configure, build and test the `ci` preset (-O1, no debug info, warnings are errors): everything,
-#      including the process, SDK and browser (web) tests and the MCU cross build with its qemu
-#      images (label mcu, 2-4 min on 2 cores; docs/mcu.md)
+#      including the process, SDK and browser (web) tests, the MCU cross build with its qemu
+#      images (label mcu, 2-4 min on 2 cores; docs/mcu.md) and the Debian package of the ci build
+#      (label package, about 20 s; as root with CI=true also a real dpkg -i / --purge, about 40 s;
+#      docs/operations.md "Installing the Debian package")
 #   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
 #      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
 #      site, the protocol golden vectors, CSV/replay, the SQLite store and the gateway's ingest,
@@ -47,8 +49,9 @@ run_preset() {
     echo "==> [$preset] test (targets built above)"
     # Test executables that were not built register as <target>_NOT_BUILT; leave them out, and the
     # script-driven tests labelled `sdk` and `web`, which need the whole tree (uwbd, the installed SDK,
-    # the built dashboard), and `mcu` (the cross build and qemu images: step 2 ran them; no ASan).
-    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web|mcu)$'
+    # the built dashboard), `mcu` (the cross build and qemu images: step 2 ran them; no ASan) and
+    # `package` (the Debian package of the whole tree: step 2 ran it).
+    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web|mcu|package)$'
   fi
 }
 
