@@ -16,6 +16,7 @@ set(UWB_FIRMWARE_APP_SOURCES
   tag_app.cpp
   board.cpp
   ble_config_codec.cpp
+  provisioning.cpp
 )
 
 add_library(uwb_firmware_app STATIC ${UWB_FIRMWARE_APP_SOURCES})
@@ -32,6 +33,6 @@ uwb_warnings(uwb_firmware_mcu)
 
 uwb_add_test(NAME firmware_app_test
   SOURCES fake_radio_testutil.cpp twr_frames_test.cpp tag_ranging_test.cpp anchor_responder_test.cpp
-          record_store_test.cpp board_test.cpp board_config_test.cpp ble_config_codec_test.cpp
+          record_store_test.cpp board_test.cpp board_config_test.cpp ble_config_codec_test.cpp provisioning_test.cpp
           tag_app_test.cpp tag_schedule_test.cpp
   LIBS uwb_firmware_app)
