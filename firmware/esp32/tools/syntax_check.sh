@@ -4,14 +4,35 @@
 # there is no Xtensa toolchain here, so this proves only that the BSP matches ESP-IDF's API
 # (names, signatures, types), not that it links or runs. See docs/hardware.md.
 #
-# usage: firmware/esp32/tools/syntax_check.sh <esp-idf dir> [<nanopb generated dir>]
-#   <esp-idf dir>   an ESP-IDF v5.x tree WITH the submodules lwip/lwip and bt/host/nimble/nimble
-#   <nanopb dir>    where uwb/v1/device.npb.h is (default: build/ci/proto/gen of this checkout)
+# usage: firmware/esp32/tools/syntax_check.sh <esp-idf dir> [--with-portable | <source.cpp> ...]
+#   <esp-idf dir>    an ESP-IDF v5.x tree WITH the submodules lwip/lwip and bt/host/nimble/nimble
+#   --with-portable  also every C++ source components/uwb_portable compiles (its own CMakeLists.txt
+#                    lists them); needs UWB_SODIUM_DIR
+#   <source.cpp>     what to check instead (default: every firmware/esp32/main/*.cpp)
+# Environment: NEWLIB_INCLUDE (below), UWB_NPB_GEN = where uwb/v1/device.npb.h is (default:
+# build/ci/proto/gen of this checkout), CXX (default arm-none-eabi-g++), UWB_SODIUM_DIR = the
+# espressif/libsodium component (its port_include/ and libsodium/ submodule) for core/protocol and
+# other sources that include <sodium.h>.
 # The minimal sdkconfig.h it needs is written to a temporary directory (never into the repo).
 set -euo pipefail
-idf=${1:?usage: syntax_check.sh <esp-idf dir> [<nanopb generated dir>]}
+idf=${1:?usage: syntax_check.sh <esp-idf dir> [<source.cpp> ...]}
+shift
 root=$(cd "$(dirname "$0")/../../.." && pwd)
-gen=${2:-$root/build/ci/proto/gen}
+gen=${UWB_NPB_GEN:-$root/build/ci/proto/gen}
+sources=("$root"/firmware/esp32/main/*.cpp)
+if [[ ${1:-} == --with-portable ]]; then
+  # The component's source list, from its CMakeLists.txt run in script mode with a stub register.
+  probe=$(mktemp /tmp/uwb-esp32-probe.XXXXXX.cmake)
+  printf '%s\n' 'macro(idf_component_register)' \
+    'cmake_parse_arguments(_ "" "" "SRCS;INCLUDE_DIRS;REQUIRES" ${ARGN})' \
+    'foreach(s ${__SRCS})' 'message("${s}")' 'endforeach()' 'return()' 'endmacro()' \
+    "include($root/firmware/esp32/components/uwb_portable/CMakeLists.txt)" > "$probe"
+  mapfile -t portable < <(cmake -P "$probe" 2>&1)
+  rm -f "$probe"
+  sources+=("${portable[@]}")
+elif [[ $# -gt 0 ]]; then
+  sources=("$@")
+fi
 [[ -f $gen/uwb/v1/device.npb.h ]] || { echo "no $gen/uwb/v1/device.npb.h: build the host preset first (cmake --build --preset ci --target uwb_proto_nanopb)" >&2; exit 2; }
 for sub in lwip/lwip/src/include/lwip/sockets.h bt/host/nimble/nimble/nimble/host/include/host/ble_hs.h; do
   [[ -f $idf/components/$sub ]] || { echo "missing $idf/components/$sub (submodule not checked out?)" >&2; exit 2; }
@@ -310,6 +331,11 @@ args=(-std=gnu++20 -fsyntax-only -Wall -Wextra -Werror -Wno-error=cpp
 mkdir -p "$tmp/pb"
 for h in pb.h pb_common.h pb_encode.h pb_decode.h; do ln -s "/usr/include/$h" "$tmp/pb/$h"; done
 args+=(-isystem "$tmp/pb")
+if [[ -n ${UWB_SODIUM_DIR:-} ]]; then
+  # The component's include order with LIBSODIUM_USE_MBEDTLS_SHA=n (upstream headers first): the
+  # default (=y) puts port_include first, whose SHA wrappers need mbedTLS 3.x's headers.
+  incs+=("$UWB_SODIUM_DIR/libsodium/src/libsodium/include" "$UWB_SODIUM_DIR/port_include")
+fi
 for d in "${incs[@]}"; do [[ -d $d ]] && args+=(-I"$d"); done
 # Debian's newlib is 3.3, ESP-IDF v5 expects the 4.x of its toolchain: one declaration differs
 # (_global_impure_ptr lost its const). A shim between ESP-IDF's sys/reent.h and newlib's renames
@@ -320,11 +346,11 @@ printf '%s\n' '#define _global_impure_ptr _newlib33_global_impure_ptr' '#include
 args+=(-isystem "$tmp/shim" -isystem "$newlib")
 
 status=0
-for src in "$root"/firmware/esp32/main/*.cpp; do
+for src in "${sources[@]}"; do
   if "$cxx" "${args[@]}" "$src"; then
-    echo "ok      ${src#$root/}"
+    echo "ok      ${src#"$root"/}"
   else
-    echo "FAILED  ${src#$root/}"
+    echo "FAILED  ${src#"$root"/}"
     status=1
   fi
 done
