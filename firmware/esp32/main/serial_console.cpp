@@ -5,6 +5,7 @@
 #include <cstring>
 
 #include "driver/uart.h"
+#include "driver/uart_vfs.h"
 #include "esp_log.h"
 #include "esp_system.h"
 #include "firmware/app/gateway_session.h"
@@ -112,6 +113,8 @@ void StartSerialConsole(const ProvisioningRecord& record) {
     ESP_LOGE(kTag, "UART0 driver did not install: no provisioning console");
     return;
   }
+  // stdout (ESP_LOG) through the same driver, so log lines and replies do not interleave mid-byte.
+  uart_vfs_dev_use_driver(kUart);
   xTaskCreateStatic(&ConsoleTask, "uwb_console", sizeof g_task_stack / sizeof g_task_stack[0], nullptr, 2,
                     g_task_stack, &g_task_buf);
 }
