@@ -189,7 +189,7 @@ v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnch
     sch->set_slot_length_us(f.reserved_slots * slot);
     sch->set_slot_count(std::max<uint32_t>(1, f.superframe_period_us / (f.reserved_slots * slot)));
     sch->set_frame_divider(std::clamp<uint32_t>(tag_count, 1, 100));
-    f.discovery_shared = tag_count > 100;
+    f.discovery_offsets = sch->frame_divider();
     if (frame_out != nullptr) *frame_out = f;
   }
   v1::PhySettings* phy = push.mutable_phy();

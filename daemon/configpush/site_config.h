@@ -57,10 +57,10 @@ struct SchedulerFrame {
   uint32_t slot_length_us = 5000;
   uint32_t slot_count = 20;
   uint32_t reserved_slots = 2;
-  // More tags than the discovery slot has frame offsets (ConfigPush frame_divider, at most 100):
-  // some tags share an offset and their discovery rounds collide every time. The scheduler then
-  // probes tags without a set in slots of their own (TagScheduler, "probing").
-  bool discovery_shared = false;
+  // Frame offsets of the discovery slot (the ConfigPush frame_divider: min(tags, 100)). With more
+  // tags than this some share an offset and their discovery rounds collide every time; the
+  // scheduler then probes tags without a set in slots of their own (TagScheduler, "probing").
+  uint32_t discovery_offsets = 100;
   float report_rate_hz = 0;
   // The scheduling settings the scheduler applies (SchedulingSettings; moving = rate_hz).
   uint32_t max_anchors = 5;

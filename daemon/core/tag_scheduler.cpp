@@ -243,7 +243,7 @@ void TagScheduler::OnConfigApplied(uint64_t tag, uint32_t revision, const Now& n
   if (!changed || revision != revision_) return;
   if (!e.view.anchors.empty()) {
     Push(tag, e, now);
-  } else if (frame_.discovery_shared) {
+  } else if (DiscoveryShared()) {
     StartProbe(tag, e, static_cast<size_t>(tag % std::max<size_t>(probe_groups_.size(), 1)), now);
   }
 }
@@ -410,7 +410,11 @@ void TagScheduler::Tick(const Now& now) {
     next_replan_ns_ = now.mono_ns + options_.replan_interval_ns;
     Replan(now);
   }
+  const bool shared = DiscoveryShared();
   for (auto& [id, e] : tags_) {
+    // Tags left on a discovery slot that became shared are probed too.
+    if (shared && e.view.anchors.empty() && e.applied_revision == revision_ && e.probe_group < 0)
+      StartProbe(id, e, static_cast<size_t>(id % std::max<size_t>(probe_groups_.size(), 1)), now);
     // A probing tag whose round brings no report still moves on to the next group.
     if (e.probe_group >= 0 && now.mono_ns - e.probe_since_ns >= options_.probe_dwell_ns &&
         now.mono_ns >= e.next_choose_ns)

@@ -16,8 +16,9 @@
 //     re-evaluated every choose_interval_ns per tag, with its hysteresis; a tag without a fresh
 //     estimate (estimate_timeout_ns) keeps its last set, and a tag that never had one gets the
 //     discovery set (the anchors it answered from);
-//   - probing: when the ConfigPush discovery slot is shared (SchedulerFrame::discovery_shared:
-//     past 100 tags several tags have each frame offset and collide every time), a tag that runs
+//   - probing: when the ConfigPush discovery slot is shared (more tags known than its
+//     SchedulerFrame::discovery_offsets: past 100 tags several tags have each frame offset and
+//     collide every time), a tag that runs
 //     the revision but has no set yet is not left to it: it gets a slot of its own at the still rate with a probe group, one of the spatially
 //     compact groups of max_anchors anchors the table is cut into (the first by its id, so tags
 //     spread over the groups), and the next group each probe_dwell_ns that none of them answered.
@@ -171,6 +172,7 @@ class TagScheduler {
   void BuildProbeGroups(const std::vector<PlannedAnchor>& anchors, size_t group_size);
   void StartProbe(uint64_t id, Entry& e, size_t group, const Now& now);
   bool Fresh(const Entry& e, const Now& now) const;
+  bool DiscoveryShared() const { return tags_.size() > frame_.discovery_offsets; }
   static bool Still(const Entry& e) { return e.tag_still || e.server_still; }
   double AskedRate(const Entry& e, bool fresh, const Now& now) const;
   std::vector<AnchorAnswerStats> StatsOf(const Entry& e) const;

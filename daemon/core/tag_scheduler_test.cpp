@@ -38,7 +38,7 @@ SchedulerFrame Frame() {
   f.moving_hz = 10;
   f.still_hz = 1;
   f.floor_hz = 1;
-  f.discovery_shared = true;  // as with more than 100 tags: tags without a set are probed
+  f.discovery_offsets = 0;  // a shared discovery slot, as with more than 100 tags: tags without a set are probed
   return f;
 }
 
