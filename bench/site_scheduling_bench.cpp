@@ -61,14 +61,17 @@ std::vector<std::string> Split(const std::string& s) {
 // exponent is the scenario's (what an installer measures on site). Ceiling anchors (all at one
 // height above 2 m, the warehouse and the hall) run 3D: the bounds' height range (floor to 1 m
 // below the anchors, tests/support/gateway_cosim.h) puts the tags below them.
-std::string SettingsFor(const uwb::sim::Scenario& sc, bool per_tag, bool capture, uint32_t max_anchors) {
+// `filter_mode`: "auto" (the rule above), "3d", or "fixed-height" (at the first tag's height).
+std::string SettingsFor(const uwb::sim::Scenario& sc, bool per_tag, bool capture, uint32_t max_anchors,
+                        const std::string& filter_mode) {
   double zmin = 1e9, zmax = -1e9;
   for (const auto& a : sc.anchors) {
     zmin = std::min(zmin, a.position.z());
     zmax = std::max(zmax, a.position.z());
   }
   std::string filter;
-  if (zmax - zmin < 1.0 && zmin <= 2.0 && !sc.tags.empty()) {
+  const bool fixed = filter_mode == "fixed-height" || (filter_mode == "auto" && zmax - zmin < 1.0 && zmin <= 2.0);
+  if (fixed && !sc.tags.empty()) {
     uwb::sim::World w(sc);
     const auto p = w.TruthAt(sc.tags[0].id, 0);
     char f[96];
@@ -252,7 +255,7 @@ int main(int argc, char** argv) {
   double duration = 30, warmup = 10;
   uint32_t max_anchors = 5;  // the site setting's default
   bool capture = false, check = false, quiet = false, tag_lines = false;
-  std::string seeds;
+  std::string seeds, filter_mode = "auto";
   app.add_option("--scenarios", scenarios, "comma-separated scenario names in --scenario-dir (or .toml paths)");
   app.add_option("--scenario-dir", dir, "where scenario names are looked up");
   app.add_option("--modes", modes, "comma-separated: site (site-wide TDMA), per-tag");
@@ -262,6 +265,8 @@ int main(int argc, char** argv) {
   app.add_flag("--capture", capture, "plan shared slots counting on the capture effect (scheduling.capture)");
   app.add_flag("--check", check, "exit 1 when a per-tag run misses the issue's targets");
   app.add_flag("--quiet", quiet, "no progress on stderr");
+  app.add_option("--filter", filter_mode, "the site's filter mode: auto (3D, or fixed height under low coplanar anchors), 3d, fixed-height (at the first tag's height)")
+      ->check(CLI::IsMember({"auto", "3d", "fixed-height"}));
   app.add_option("--seeds", seeds, "comma-separated [sim] seeds to run each scenario with (default: the scenario's)");
   app.add_flag("--tags", tag_lines, "also print one line per tag (fixes, moving rate, error, longest gap)");
   CLI11_PARSE(app, argc, argv);
@@ -293,7 +298,7 @@ int main(int argc, char** argv) {
         return 2;
       }
       const bool per_tag = mode == "per-tag";
-      const Result r = Run(scenario, SettingsFor(scenario, per_tag, capture, max_anchors), duration, warmup, !quiet,
+      const Result r = Run(scenario, SettingsFor(scenario, per_tag, capture, max_anchors, filter_mode), duration, warmup, !quiet,
                            tag_lines);
       Print(label, mode, r);
       if (!check || !per_tag) continue;
