@@ -78,7 +78,8 @@ class RestAsyncTest : public ::testing::Test {
     settings_.grpc_port = 0;
     store_ = std::make_unique<GatedStore>(dir_ + "/uwbd.db");
     ctx_ = std::make_unique<DaemonContext>(DaemonContext{io_, settings_, metrics_, hub_, routes_, key_,
-                                                         [](std::string, std::function<void()>) {}});
+                                                         [](std::string, std::function<void()>) {},
+                                                         [](std::string, std::function<std::string()>) {}});
     routes_.Add(HttpVerb::get, "/healthz", [](const HttpRequest& req, const RouteParams&) {
       return JsonResponse(req, HttpStatus::ok, "{\"status\":\"ok\"}");
     });

@@ -9,7 +9,8 @@ target_compile_definitions(uwbd_app PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
 uwb_warnings(uwbd_app)
 
 add_executable(uwbd main.cpp)
-target_link_libraries(uwbd PRIVATE uwbd_app uwbd_gateway uwbd_api)
+target_link_libraries(uwbd PRIVATE uwbd_app uwbd_gateway uwbd_api uwbd_mqtt)
+target_compile_definitions(uwbd PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
 uwb_warnings(uwbd)
 
 uwb_add_test(NAME uwbd_app_test

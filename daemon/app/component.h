@@ -42,6 +42,10 @@ struct DaemonContext {
   const KeyPair& gateway_key;        // long-term X25519 pair (crypto_kx server side)
   // Run `hook` at shutdown, after every component's Stop(), in reverse order of registration.
   std::function<void(std::string name, std::function<void()> hook)> add_shutdown_hook;
+  // Adds "key": <json()> to every GET /healthz answer (json() runs on the io thread and returns one
+  // JSON value, e.g. an object naming a connection's state). Informational: it does not change the
+  // status code. Call in Start() only.
+  std::function<void(std::string key, std::function<std::string()> json)> add_health_section;
 };
 
 class Component {

@@ -42,7 +42,10 @@ Daemon::Daemon(CommandLine cli, Settings settings)
                             [this] { return ready_.load() ? 1.0 : 0.0; });
   context_ = std::make_unique<DaemonContext>(DaemonContext{
       io_, settings_, metrics_, hub_, routes_, gateway_key_,
-      [this](std::string name, std::function<void()> hook) { AddShutdownHook(std::move(name), std::move(hook)); }});
+      [this](std::string name, std::function<void()> hook) { AddShutdownHook(std::move(name), std::move(hook)); },
+      [this](std::string key, std::function<std::string()> json) {
+        health_sections_.emplace_back(std::move(key), std::move(json));
+      }});
   AddBuiltinRoutes();
 }
 
@@ -56,13 +59,15 @@ void Daemon::AddShutdownHook(std::string name, std::function<void()> hook) {
 
 void Daemon::AddBuiltinRoutes() {
   routes_.Add(HttpVerb::get, "/healthz", [this](const HttpRequest& req, const RouteParams&) {
+    std::string sections;
+    for (const auto& [key, json] : health_sections_) sections += ",\"" + key + "\":" + json();
     switch (phase_.load()) {
-      case Phase::kRunning: return JsonResponse(req, HttpStatus::ok, "{\"status\":\"ok\"}");
+      case Phase::kRunning: return JsonResponse(req, HttpStatus::ok, "{\"status\":\"ok\"" + sections + "}");
       case Phase::kStarting:
-        return JsonResponse(req, HttpStatus::service_unavailable, "{\"status\":\"starting\"}");
+        return JsonResponse(req, HttpStatus::service_unavailable, "{\"status\":\"starting\"" + sections + "}");
       case Phase::kStopping: break;
     }
-    return JsonResponse(req, HttpStatus::service_unavailable, "{\"status\":\"stopping\"}");
+    return JsonResponse(req, HttpStatus::service_unavailable, "{\"status\":\"stopping\"" + sections + "}");
   });
   routes_.Add(HttpVerb::get, "/metrics", [this](const HttpRequest& req, const RouteParams&) {
     HttpResponse res(HttpStatus::ok, req.version());

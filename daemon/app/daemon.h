@@ -7,7 +7,7 @@
 // SIGTERM/SIGINT stop: HTTP listener closed, components Stop() in reverse, shutdown hooks in
 // reverse, logs flushed; Run() returns 0.
 // Built-in routes: GET /healthz ({"status":"ok"} 200 when ready, 503 "starting"/"stopping"
-// otherwise) and GET /metrics (Prometheus text format). With settings.web_root set, the web UI's
+// otherwise, plus one member per component health section, e.g. "mqtt":{"state":...}) and GET /metrics (Prometheus text format). With settings.web_root set, the web UI's
 // static files are served at `/` for every path no route claims (StaticFiles, the router fallback);
 // a web_root that is not a readable directory fails start-up.
 // Thread-safety: construct, AddComponent and Run from the main thread; RequestStop from any thread.
@@ -87,6 +87,7 @@ class Daemon {
   std::vector<std::unique_ptr<Component>> components_;
   size_t started_ = 0;  // components_[0, started_) are running
   std::vector<std::pair<std::string, std::function<void()>>> shutdown_hooks_;
+  std::vector<std::pair<std::string, std::function<std::string()>>> health_sections_;  // io thread only
   std::atomic<bool> ready_{false};
   std::atomic<Phase> phase_{Phase::kStarting};
   std::chrono::steady_clock::time_point start_time_;

@@ -10,6 +10,11 @@
 #include "daemon/app/settings.h"
 #include "daemon/api/api_component.h"
 #include "daemon/ingest/gateway_component.h"
+#include "daemon/mqtt/mqtt_component.h"
+
+#ifndef UWBD_VERSION
+#define UWBD_VERSION "0.0.0"
+#endif
 
 int main(int argc, char** argv) {
   uwb::CommandLine cli;
@@ -34,6 +39,7 @@ int main(int argc, char** argv) {
   api.post_to_store = [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); };
   api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
+  daemon.AddComponent(std::make_unique<uwb::MqttComponent>(UWBD_VERSION));  // off unless mqtt_url is set
   const int exit_code = daemon.Run();
   spdlog::default_logger()->flush();
   return exit_code;

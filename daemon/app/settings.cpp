@@ -3,6 +3,7 @@
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <boost/asio/ip/address.hpp>
+#include <cctype>
 #include <charconv>
 #include <fstream>
 #include <functional>
@@ -94,6 +95,36 @@ std::string CheckLogLevel(std::string_view text) {
   return "must be one of trace, debug, info, warn, error, critical, off; got '" + std::string(text) + "'";
 }
 
+// One MQTT topic level made of [A-Za-z0-9_.-].
+std::string CheckSiteId(std::string_view text) {
+  if (text.empty()) return "must not be empty";
+  for (char c : text) {
+    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '-' || c == '_' || c == '.')) {
+      return "only letters, digits, '-', '_' and '.' are allowed, got '" + std::string(text) + "'";
+    }
+  }
+  return {};
+}
+
+std::string CheckMqttUrl(std::string_view text) {
+  if (text.empty()) return {};
+  if (text.rfind("mqtt://", 0) != 0 && text.rfind("mqtts://", 0) != 0) {
+    return "must start with mqtt:// or mqtts://, got '" + std::string(text) + "'";
+  }
+  return {};
+}
+
+std::string CheckTopicPrefix(std::string_view text) {
+  if (text.find_first_of("+#") != std::string_view::npos) return "must not contain MQTT wildcards '+' or '#'";
+  if (!text.empty() && (text.front() == '/' || text.back() == '/')) return "must not start or end with '/'";
+  return {};
+}
+
+std::string CheckTopicLayout(std::string_view text) {
+  return text == "native" || text == "pans" ? std::string()
+                                            : "must be 'native' or 'pans', got '" + std::string(text) + "'";
+}
+
 const std::vector<SettingDef>& Table() {
   static const std::vector<SettingDef> table = {
       StringDef("state_dir", "Directory of the database and the gateway key pair (created 0700 if absent).",
@@ -153,6 +184,30 @@ const std::vector<SettingDef>& Table() {
       IntDef("http_header_timeout_ms", "A request's header (and a TLS handshake) must arrive within this many ms "
              "of the connection (or of the request's first byte); slow senders are disconnected.", false,
              &Settings::http_header_timeout_ms, 100, 600000),
+      StringDef("site_id", "This gateway's site name: the default MQTT topic prefix is uwb/<site_id> and every "
+                "MQTT payload carries it (letters, digits, '-', '_', '.').", false, &Settings::site_id, CheckSiteId),
+      StringDef("mqtt_url", "MQTT broker, mqtt://host[:port] (default port 1883) or mqtts://host[:port] (TLS, "
+                "default 8883); empty: no MQTT publisher.", false, &Settings::mqtt_url, CheckMqttUrl),
+      StringDef("mqtt_ca_file", "PEM CA file that signs the broker's certificate (mqtts://); empty: the system's "
+                "CA directory.", false, &Settings::mqtt_ca_file),
+      StringDef("mqtt_cert_file", "PEM client certificate for mqtts:// (optional).", false, &Settings::mqtt_cert_file),
+      StringDef("mqtt_key_file", "PEM private key of mqtt_cert_file.", false, &Settings::mqtt_key_file),
+      StringDef("mqtt_username", "MQTT user name; empty: connect without a login.", false, &Settings::mqtt_username),
+      StringDef("mqtt_password_file", "File whose first line is the MQTT password (keep it 0600).", false,
+                &Settings::mqtt_password_file),
+      StringDef("mqtt_client_id", "MQTT client id; empty: uwbd-<site_id>.", false, &Settings::mqtt_client_id),
+      IntDef("mqtt_qos", "MQTT QoS of every publish: 0, 1 or 2.", false, &Settings::mqtt_qos, 0, 2),
+      StringDef("mqtt_topic_prefix", "Prefix of every native topic; empty: uwb/<site_id>.", false,
+                &Settings::mqtt_topic_prefix, CheckTopicPrefix),
+      StringDef("mqtt_topic_layout", "'native' (<prefix>/tags/<id>/position, ...) or 'pans' "
+                "(dwm/node/<id>/uplink/location, as Qorvo PANS publishes).", false, &Settings::mqtt_topic_layout,
+                CheckTopicLayout),
+      IntDef("mqtt_tag_rate_limit_hz", "At most this many position messages per tag and second on MQTT (the "
+             "others are skipped, not queued); 0: every update.", false, &Settings::mqtt_tag_rate_limit_hz, 0, 1000),
+      IntDef("mqtt_ranges", "1: also publish each update's ranges with diagnostics on <prefix>/tags/<id>/ranges.",
+             false, &Settings::mqtt_ranges, 0, 1),
+      IntDef("mqtt_queue", "Updates waiting between the position hub and the MQTT client; when full the oldest "
+             "is dropped and counted (uwbd_mqtt_dropped_total).", false, &Settings::mqtt_queue, 16, 1000000),
   };
   return table;
 }

@@ -48,6 +48,22 @@ struct Settings {
   uint32_t http_max_connections = 512;     // open HTTP connections in total            [restart]
   uint32_t http_max_connections_per_source = 32;  // ... per client IP address          [restart]
   uint32_t http_header_timeout_ms = 10000; // a request's header must arrive within, ms [restart]
+  // This gateway's site name, in MQTT topics and payloads (one MQTT topic level)   [restart]
+  std::string site_id = "site";
+  // MQTT publisher (daemon/mqtt, docs/mqtt.md). Off while mqtt_url is empty.        [restart, all]
+  std::string mqtt_url;                    // mqtt://host[:1883] or mqtts://host[:8883]
+  std::string mqtt_ca_file;                // PEM CA bundle for mqtts://; "" = system default
+  std::string mqtt_cert_file;              // PEM client certificate (optional, mqtts://)
+  std::string mqtt_key_file;               // PEM private key of mqtt_cert_file
+  std::string mqtt_username;               // "" = no login
+  std::string mqtt_password_file;          // file whose first line is the password
+  std::string mqtt_client_id;              // "" = "uwbd-<site_id>"
+  uint32_t mqtt_qos = 0;                   // 0, 1 or 2
+  std::string mqtt_topic_prefix;           // "" = "uwb/<site_id>"
+  std::string mqtt_topic_layout = "native";// "native" or "pans"
+  uint32_t mqtt_tag_rate_limit_hz = 0;     // max position messages per tag per second; 0 = no limit
+  uint32_t mqtt_ranges = 0;                // 1: also publish <prefix>/tags/<id>/ranges
+  uint32_t mqtt_queue = 4096;              // hub -> MQTT queue, updates; older ones dropped and counted
 
   bool operator==(const Settings&) const = default;
 };

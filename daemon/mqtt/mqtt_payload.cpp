@@ -1,0 +1,158 @@
+#include "daemon/mqtt/mqtt_payload.h"
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <ctime>
+#include <nlohmann/json.hpp>
+
+namespace uwb {
+namespace {
+
+using Json = nlohmann::json;
+
+// Rounded to the millimetre (the estimator is not better; keeps payloads short).
+double Mm(double v) { return std::round(v * 1000.0) / 1000.0; }
+
+Json EstimateJson(const PositionEstimate& e) {
+  const double acc = Accuracy95m(e.covariance_m2);
+  Json cov = Json::array();
+  for (int r = 0; r < 3; ++r) {
+    Json row = Json::array();
+    for (int c = 0; c < 3; ++c) row.push_back(static_cast<double>(e.covariance_m2(r, c)));
+    cov.push_back(std::move(row));
+  }
+  return Json{{"position", {{"x", Mm(e.position_m.x())}, {"y", Mm(e.position_m.y())}, {"z", Mm(e.position_m.z())}}},
+              {"covariance_m2", std::move(cov)},
+              {"accuracy_m", Mm(acc)},
+              {"quality", PositionQuality(acc)}};
+}
+
+const PositionEstimate& Primary(const PositionUpdate& u) { return u.server.valid ? u.server : u.tag; }
+
+}  // namespace
+
+std::string MqttBoardId(uint64_t id) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%016llx", static_cast<unsigned long long>(id));
+  return buf;
+}
+
+std::string IsoUtcMs(int64_t t_ns) {
+  int64_t ms = t_ns / 1000000;
+  if (t_ns < 0 && t_ns % 1000000 != 0) --ms;
+  std::time_t secs = static_cast<std::time_t>(ms / 1000);
+  int64_t rem = ms % 1000;
+  if (rem < 0) {
+    rem += 1000;
+    --secs;
+  }
+  std::tm tm{};
+  gmtime_r(&secs, &tm);
+  char buf[96];
+  std::snprintf(buf, sizeof buf, "%04d-%02d-%02dT%02d:%02d:%02d.%03dZ", tm.tm_year + 1900, tm.tm_mon + 1, tm.tm_mday,
+                tm.tm_hour, tm.tm_min, tm.tm_sec, static_cast<int>(rem));
+  return buf;
+}
+
+double Accuracy95m(const Matrix3& covariance_m2) {
+  Eigen::Matrix2d p;
+  const Eigen::Matrix3d c = covariance_m2.cast<double>();
+  p << c(0, 0), c(0, 1), c(1, 0), c(1, 1);
+  p = 0.5 * (p + p.transpose());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(p, Eigen::EigenvaluesOnly);
+  const double lmax = std::max(0.0, es.eigenvalues().maxCoeff());
+  return std::sqrt(5.991 * lmax);  // chi-square, 2 dof, 95 %
+}
+
+int PositionQuality(double accuracy_m) {
+  if (!std::isfinite(accuracy_m)) return 0;
+  return static_cast<int>(std::lround(std::clamp(100.0 * (1.0 - accuracy_m / 2.0), 0.0, 100.0)));
+}
+
+std::string NativePositionTopic(std::string_view prefix, uint64_t tag) {
+  return std::string(prefix) + "/tags/" + MqttBoardId(tag) + "/position";
+}
+std::string NativeRangesTopic(std::string_view prefix, uint64_t tag) {
+  return std::string(prefix) + "/tags/" + MqttBoardId(tag) + "/ranges";
+}
+std::string EventsTopic(std::string_view prefix) { return std::string(prefix) + "/events"; }
+std::string GatewayStatusTopic(std::string_view prefix) { return std::string(prefix) + "/gateway/status"; }
+std::string PansLocationTopic(uint64_t tag) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(tag));
+  return std::string("dwm/node/") + buf + "/uplink/location";
+}
+
+bool HasPosition(const PositionUpdate& u) { return u.server.valid || u.tag.valid; }
+
+std::string NativePositionJson(const PositionUpdate& u, std::string_view site) {
+  const PositionEstimate& p = Primary(u);
+  Json j = EstimateJson(p);
+  j["site"] = site;
+  j["tag_id"] = MqttBoardId(u.tag_device_id);
+  j["time"] = IsoUtcMs(u.t_ns);
+  j["t_ns"] = std::to_string(u.t_ns);
+  j["source"] = u.server.valid ? "server" : "tag";
+  if (u.server.valid) j["server"] = EstimateJson(u.server);
+  if (u.tag.valid) j["tag"] = EstimateJson(u.tag);
+  j["cross_check"] = CrossCheckStateName(u.cross_check);
+  if (u.server.valid && u.tag.valid) j["discrepancy_m"] = Mm(u.discrepancy_m);
+  j["achieved_rate_hz"] = std::round(u.achieved_rate_hz * 10.0) / 10.0;
+  return j.dump();
+}
+
+std::string NativeRangesJson(const PositionUpdate& u, std::string_view site) {
+  Json ranges = Json::array();
+  for (size_t i = 0; i < u.measurement_count; ++i) {
+    const AnchorMeasurementStatus& m = u.measurements[i];
+    ranges.push_back(Json{{"anchor_id", MqttBoardId(m.anchor_device_id)},
+                          {"t_ns", std::to_string(m.status.t_ns)},
+                          {"result", MeasurementResultName(m.status.result)},
+                          {"range_m", Mm(m.status.observation_m)},
+                          {"predicted_m", Mm(m.status.predicted_m)},
+                          {"innovation_m", Mm(m.status.innovation_m)},
+                          {"sigma_m", Mm(m.status.measurement_sigma_m)},
+                          {"test_ratio", static_cast<double>(m.status.test_ratio)},
+                          {"nlos_suspected", m.status.nlos_suspected},
+                          {"bias_m", Mm(m.status.bias_m)}});
+  }
+  return Json{{"site", site},
+              {"tag_id", MqttBoardId(u.tag_device_id)},
+              {"time", IsoUtcMs(u.t_ns)},
+              {"ranges", std::move(ranges)},
+              {"ranges_dropped", u.measurements_dropped}}
+      .dump();
+}
+
+std::string PansLocationJson(const PositionUpdate& u) {
+  const PositionEstimate& p = Primary(u);
+  const int64_t frame = (u.t_ns / 100000000) % 65536;
+  return Json{{"position",
+               {{"x", Mm(p.position_m.x())},
+                {"y", Mm(p.position_m.y())},
+                {"z", Mm(p.position_m.z())},
+                {"quality", PositionQuality(Accuracy95m(p.covariance_m2))}}},
+              {"superFrameNumber", frame}}
+      .dump();
+}
+
+std::string CrossCheckEventJson(const PositionUpdate& u, CrossCheckState from, std::string_view site) {
+  return Json{{"site", site},
+              {"type", "cross_check"},
+              {"tag_id", MqttBoardId(u.tag_device_id)},
+              {"time", IsoUtcMs(u.t_ns)},
+              {"from", CrossCheckStateName(from)},
+              {"to", CrossCheckStateName(u.cross_check)},
+              {"discrepancy_m", Mm(u.discrepancy_m)}}
+      .dump();
+}
+
+std::string GatewayStatusJson(std::string_view site, bool online, std::string_view version, int64_t t_ns) {
+  Json j{{"site", site}, {"state", online ? "online" : "offline"}, {"version", version}};
+  if (t_ns != 0) j["time"] = IsoUtcMs(t_ns);
+  return j.dump();
+}
+
+}  // namespace uwb

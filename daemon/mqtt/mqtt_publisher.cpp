@@ -1,0 +1,384 @@
+#include "daemon/mqtt/mqtt_publisher.h"
+
+#include <mosquitto.h>
+#include <poll.h>
+#include <spdlog/spdlog.h>
+#include <sys/eventfd.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cstring>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <unordered_map>
+
+#include "daemon/hub/position_hub.h"
+#include "daemon/metrics/metrics_registry.h"
+
+namespace uwb {
+
+using SteadyClock = std::chrono::steady_clock;
+
+struct MqttPublisher::Shared {
+  std::atomic<MqttState> state{MqttState::kStopped};
+  std::atomic<bool> stop{false};
+  mutable std::mutex mu;
+  std::string last_error;  // guarded by mu
+  std::atomic<uint64_t> published{0};
+  std::atomic<uint64_t> outstanding{0};
+  std::atomic<uint64_t> dropped_total{0};
+  // Metrics (null without a registry).
+  Counter* published_metric = nullptr;
+  Counter* drop_queue = nullptr;
+  Counter* drop_disconnected = nullptr;
+  Counter* drop_slow = nullptr;
+  Counter* drop_error = nullptr;
+  Counter* skipped_rate = nullptr;
+  Counter* connects_ok = nullptr;
+  Counter* connects_refused = nullptr;
+  Counter* connects_failed = nullptr;
+  // Loop-thread state.
+  bool connected = false;     // CONNACK accepted, session usable
+  bool have_socket = false;   // a connect is under way or done
+  bool refused = false;       // the last CONNACK refused
+  std::chrono::milliseconds backoff{500};
+  SteadyClock::time_point next_attempt{};
+  std::string status_topic;
+  std::string online_payload;
+  int qos = 0;
+
+  void SetError(std::string e) {
+    std::lock_guard<std::mutex> lock(mu);
+    last_error = std::move(e);
+  }
+  void Drop(Counter* c) {
+    dropped_total.fetch_add(1, std::memory_order_relaxed);
+    if (c != nullptr) c->Increment();
+  }
+  void ScheduleRetry() {
+    next_attempt = SteadyClock::now() + backoff;
+    backoff = std::min<std::chrono::milliseconds>(backoff * 2, std::chrono::seconds(30));
+  }
+};
+
+namespace {
+
+void InitLibOnce() {
+  static std::once_flag once;
+  std::call_once(once, [] { mosquitto_lib_init(); });
+}
+
+MqttPublisher::Shared* SharedOf(void* obj) { return static_cast<MqttPublisher::Shared*>(obj); }
+
+void OnConnect(struct mosquitto* mosq, void* obj, int rc) {
+  MqttPublisher::Shared* s = SharedOf(obj);
+  if (rc != 0) {
+    s->refused = true;
+    s->connected = false;
+    s->state = MqttState::kRefused;
+    s->SetError(std::string("broker refused the connection: ") + mosquitto_connack_string(rc));
+    if (s->connects_refused != nullptr) s->connects_refused->Increment();
+    spdlog::warn("mqtt: {}", mosquitto_connack_string(rc));
+    return;
+  }
+  s->refused = false;
+  s->connected = true;
+  s->backoff = std::chrono::milliseconds(500);
+  s->state = MqttState::kConnected;
+  s->SetError("");
+  if (s->connects_ok != nullptr) s->connects_ok->Increment();
+  int mid = 0;
+  if (mosquitto_publish(mosq, &mid, s->status_topic.c_str(), static_cast<int>(s->online_payload.size()),
+                        s->online_payload.data(), 1, true) == MOSQ_ERR_SUCCESS) {
+    s->outstanding.fetch_add(1);
+  }
+  spdlog::info("mqtt: connected");
+}
+
+void OnDisconnect(struct mosquitto*, void* obj, int rc) {
+  MqttPublisher::Shared* s = SharedOf(obj);
+  const bool was_connected = s->connected;
+  s->connected = false;
+  s->have_socket = false;
+  s->outstanding = 0;  // a clean session: the broker forgets unacknowledged messages too
+  if (s->stop.load()) return;
+  if (!s->refused) {
+    s->state = MqttState::kDisconnected;
+    if (rc != 0) s->SetError(was_connected ? "connection lost" : "connection failed");
+  }
+  s->ScheduleRetry();
+  if (was_connected) spdlog::warn("mqtt: connection lost; reconnecting with backoff");
+}
+
+void OnPublish(struct mosquitto*, void* obj, int) {
+  MqttPublisher::Shared* s = SharedOf(obj);
+  uint64_t o = s->outstanding.load();
+  while (o > 0 && !s->outstanding.compare_exchange_weak(o, o - 1)) {
+  }
+  s->published.fetch_add(1, std::memory_order_relaxed);
+  if (s->published_metric != nullptr) s->published_metric->Increment();
+}
+
+}  // namespace
+
+const char* MqttStateName(MqttState s) {
+  switch (s) {
+    case MqttState::kStopped: return "stopped";
+    case MqttState::kConnecting: return "connecting";
+    case MqttState::kConnected: return "connected";
+    case MqttState::kDisconnected: return "disconnected";
+    case MqttState::kRefused: return "refused";
+  }
+  return "unknown";
+}
+
+MqttPublisher::MqttPublisher(MqttOptions options, PositionHub* hub, MetricsRegistry* metrics)
+    : options_(std::move(options)), hub_(hub), shared_(std::make_shared<Shared>()) {
+  if (metrics == nullptr) return;
+  Shared& s = *shared_;
+  s.published_metric = &metrics->AddCounter("uwbd_mqtt_published_total",
+                                            "MQTT messages written to the broker (QoS 0) or acknowledged by it.");
+  auto& drops = metrics->AddCounterFamily(
+      "uwbd_mqtt_dropped_total",
+      "MQTT messages dropped: queue_full (hub->MQTT queue overflowed), disconnected (no broker session), "
+      "broker_slow (too many unacknowledged), error (rejected by libmosquitto).",
+      {"reason"});
+  s.drop_queue = &drops.WithLabels({"queue_full"});
+  s.drop_disconnected = &drops.WithLabels({"disconnected"});
+  s.drop_slow = &drops.WithLabels({"broker_slow"});
+  s.drop_error = &drops.WithLabels({"error"});
+  s.skipped_rate = &metrics->AddCounter("uwbd_mqtt_rate_limited_total",
+                                        "Position updates not published because of mqtt_tag_rate_limit_hz.");
+  auto& connects = metrics->AddCounterFamily("uwbd_mqtt_connects_total", "MQTT connection attempts by result.",
+                                             {"result"});
+  s.connects_ok = &connects.WithLabels({"ok"});
+  s.connects_refused = &connects.WithLabels({"refused"});
+  s.connects_failed = &connects.WithLabels({"failed"});
+  std::weak_ptr<Shared> weak = shared_;
+  metrics->AddGaugeCallback("uwbd_mqtt_connected", "1 while the MQTT publisher has a broker session, else 0.",
+                            [weak] {
+                              auto p = weak.lock();
+                              return p && p->state.load() == MqttState::kConnected ? 1.0 : 0.0;
+                            });
+}
+
+MqttPublisher::~MqttPublisher() { Stop(); }
+
+MqttState MqttPublisher::state() const { return shared_->state.load(); }
+uint64_t MqttPublisher::published() const { return shared_->published.load(); }
+uint64_t MqttPublisher::dropped() const { return shared_->dropped_total.load(); }
+
+std::string MqttPublisher::HealthJson() const {
+  nlohmann::json j{{"state", MqttStateName(state())}, {"broker", options_.url}};
+  {
+    std::lock_guard<std::mutex> lock(shared_->mu);
+    if (!shared_->last_error.empty()) j["last_error"] = shared_->last_error;
+  }
+  j["published"] = published();
+  j["dropped"] = dropped();
+  return j.dump();
+}
+
+Status MqttPublisher::Start() {
+  if (thread_.joinable()) return Status::Ok();
+  InitLibOnce();
+  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) return Status(StatusCode::kInternal, std::string("mqtt: eventfd: ") + std::strerror(errno));
+  shared_->stop = false;
+  shared_->qos = options_.qos;
+  shared_->status_topic = GatewayStatusTopic(options_.prefix);
+  SubscriptionOptions so;
+  so.capacity = options_.queue;
+  so.name = "mqtt";
+  so.on_ready = [fd = wake_fd_] {
+    const uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(fd, &one, sizeof one);
+  };
+  sub_ = hub_->Subscribe(std::move(so));
+  shared_->state = MqttState::kConnecting;
+  thread_ = std::thread([this] { Run(); });
+  return Status::Ok();
+}
+
+void MqttPublisher::Stop() {
+  if (!thread_.joinable()) return;
+  shared_->stop = true;
+  const uint64_t one = 1;
+  [[maybe_unused]] const ssize_t n = ::write(wake_fd_, &one, sizeof one);
+  thread_.join();
+  hub_->Unsubscribe(sub_);
+  sub_.reset();
+  ::close(wake_fd_);
+  wake_fd_ = -1;
+  shared_->state = MqttState::kStopped;
+}
+
+void MqttPublisher::Run() {
+  Shared& s = *shared_;
+  const MqttOptions& o = options_;
+  struct mosquitto* mosq = mosquitto_new(o.client_id.c_str(), true, &s);
+  if (mosq == nullptr) {
+    s.SetError(std::string("mosquitto_new: ") + std::strerror(errno));
+    s.state = MqttState::kDisconnected;
+    while (!s.stop.load()) {
+      pollfd p{wake_fd_, POLLIN, 0};
+      ::poll(&p, 1, 1000);
+      PositionUpdate u;
+      while (sub_->TryPop(&u)) s.Drop(s.drop_disconnected);
+    }
+    return;
+  }
+  mosquitto_int_option(mosq, MOSQ_OPT_PROTOCOL_VERSION, MQTT_PROTOCOL_V311);
+  mosquitto_connect_callback_set(mosq, OnConnect);
+  mosquitto_disconnect_callback_set(mosq, OnDisconnect);
+  mosquitto_publish_callback_set(mosq, OnPublish);
+  const std::string offline = GatewayStatusJson(o.site, false, o.version, 0);
+  mosquitto_will_set(mosq, s.status_topic.c_str(), static_cast<int>(offline.size()), offline.data(), 1, true);
+  if (!o.username.empty()) {
+    mosquitto_username_pw_set(mosq, o.username.c_str(), o.password.empty() ? nullptr : o.password.c_str());
+  }
+  bool usable = true;
+  if (o.tls) {
+    const int rc = mosquitto_tls_set(mosq, o.ca_file.empty() ? nullptr : o.ca_file.c_str(),
+                                     o.ca_file.empty() ? "/etc/ssl/certs" : nullptr,
+                                     o.cert_file.empty() ? nullptr : o.cert_file.c_str(),
+                                     o.key_file.empty() ? nullptr : o.key_file.c_str(), nullptr);
+    if (rc != MOSQ_ERR_SUCCESS) {
+      s.SetError(std::string("TLS setup failed (mqtt_ca_file / mqtt_cert_file / mqtt_key_file): ") +
+                 mosquitto_strerror(rc));
+      spdlog::error("mqtt: {}", s.last_error);
+      usable = false;
+    }
+  }
+  bool first = true;
+  std::unordered_map<uint64_t, int64_t> last_sent_ns;          // per tag, steady ns (rate limit)
+  std::unordered_map<uint64_t, CrossCheckState> last_cross;    // per tag (events)
+  const int64_t min_interval_ns = o.tag_rate_limit_hz > 0 ? 1000000000LL / o.tag_rate_limit_hz : 0;
+  uint64_t hub_dropped_seen = 0;
+
+  auto publish = [&](const std::string& topic, const std::string& payload, bool retain) {
+    if (!s.connected) return s.Drop(s.drop_disconnected);
+    if (s.outstanding.load() >= kMaxOutstanding) return s.Drop(s.drop_slow);
+    const int rc = mosquitto_publish(mosq, nullptr, topic.c_str(), static_cast<int>(payload.size()), payload.data(),
+                                     o.qos, retain);
+    if (rc != MOSQ_ERR_SUCCESS) return s.Drop(s.drop_error);
+    s.outstanding.fetch_add(1);
+  };
+  auto handle = [&](const PositionUpdate& u) {
+    const auto cross = last_cross.find(u.tag_device_id);
+    if (cross == last_cross.end()) {
+      last_cross.emplace(u.tag_device_id, u.cross_check);
+    } else if (cross->second != u.cross_check) {
+      if (o.layout == MqttTopicLayout::kNative) {
+        publish(EventsTopic(o.prefix), CrossCheckEventJson(u, cross->second, o.site), false);
+      }
+      cross->second = u.cross_check;
+    }
+    if (!HasPosition(u)) return;
+    if (min_interval_ns > 0) {
+      const int64_t now = SteadyClock::now().time_since_epoch().count();
+      auto [it, fresh] = last_sent_ns.try_emplace(u.tag_device_id, now);
+      if (!fresh) {
+        if (now - it->second < min_interval_ns) {
+          if (s.skipped_rate != nullptr) s.skipped_rate->Increment();
+          return;
+        }
+        it->second = now;
+      }
+    }
+    if (o.layout == MqttTopicLayout::kPans) {
+      publish(PansLocationTopic(u.tag_device_id), PansLocationJson(u), false);
+      return;
+    }
+    publish(NativePositionTopic(o.prefix, u.tag_device_id), NativePositionJson(u, o.site), true);
+    if (o.ranges && u.measurement_count > 0) {
+      publish(NativeRangesTopic(o.prefix, u.tag_device_id), NativeRangesJson(u, o.site), false);
+    }
+  };
+
+  auto online = [&] {
+    s.online_payload = GatewayStatusJson(
+        o.site, true, o.version, std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                     std::chrono::system_clock::now().time_since_epoch()).count());
+  };
+
+  while (!s.stop.load()) {
+    const auto now = SteadyClock::now();
+    if (usable && !s.have_socket && now >= s.next_attempt) {
+      online();
+      s.refused = false;
+      const int rc = first ? mosquitto_connect_async(mosq, o.host.c_str(), o.port, 30) : mosquitto_reconnect_async(mosq);
+      if (rc == MOSQ_ERR_SUCCESS) {
+        first = false;
+        s.have_socket = true;
+        if (s.state.load() != MqttState::kRefused) s.state = MqttState::kConnecting;
+      } else {
+        const std::string why = rc == MOSQ_ERR_ERRNO ? std::strerror(errno) : mosquitto_strerror(rc);
+        s.SetError("connect to " + o.host + ":" + std::to_string(o.port) + ": " + why);
+        if (s.connects_failed != nullptr) s.connects_failed->Increment();
+        s.state = MqttState::kDisconnected;
+        s.ScheduleRetry();
+      }
+    }
+    PositionUpdate u;
+    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u);
+    if (const uint64_t d = sub_->dropped(); d != hub_dropped_seen) {
+      for (; hub_dropped_seen < d; ++hub_dropped_seen) s.Drop(s.drop_queue);
+    }
+    pollfd fds[2];
+    fds[0] = pollfd{wake_fd_, POLLIN, 0};
+    const int sock = mosquitto_socket(mosq);
+    nfds_t n = 1;
+    if (s.have_socket && sock >= 0) {
+      fds[1] = pollfd{sock, static_cast<short>(POLLIN | (mosquitto_want_write(mosq) ? POLLOUT : 0)), 0};
+      n = 2;
+    }
+    int timeout_ms = 1000;
+    if (!s.have_socket && usable) {
+      const auto wait = std::chrono::duration_cast<std::chrono::milliseconds>(s.next_attempt - SteadyClock::now());
+      timeout_ms = static_cast<int>(std::clamp<int64_t>(wait.count(), 0, 1000));
+    }
+    if (sub_->size() > 0) timeout_ms = 0;
+    const int ready = ::poll(fds, n, timeout_ms);
+    if (ready > 0 && (fds[0].revents & POLLIN) != 0) {
+      uint64_t v;
+      [[maybe_unused]] const ssize_t r = ::read(wake_fd_, &v, sizeof v);
+    }
+    if (n == 2) {
+      int rc = MOSQ_ERR_SUCCESS;
+      if ((fds[1].revents & (POLLIN | POLLERR | POLLHUP)) != 0) rc = mosquitto_loop_read(mosq, 1);
+      if (rc == MOSQ_ERR_SUCCESS && s.have_socket && mosquitto_want_write(mosq)) rc = mosquitto_loop_write(mosq, 1);
+      if (rc == MOSQ_ERR_SUCCESS && s.have_socket) rc = mosquitto_loop_misc(mosq);
+      if (rc != MOSQ_ERR_SUCCESS || mosquitto_socket(mosq) < 0) {
+        if (s.have_socket) {  // lost without the disconnect callback (e.g. a failed TCP/TLS connect)
+          if (rc == MOSQ_ERR_TLS) s.SetError("TLS handshake with the broker failed");
+          else if (rc == MOSQ_ERR_ERRNO) s.SetError(std::string("connection failed: ") + std::strerror(errno));
+          s.have_socket = false;
+          s.connected = false;
+          s.outstanding = 0;
+          if (s.state.load() != MqttState::kRefused) s.state = MqttState::kDisconnected;
+          if (s.connects_failed != nullptr) s.connects_failed->Increment();
+          if (mosquitto_socket(mosq) >= 0) mosquitto_disconnect(mosq);
+          s.ScheduleRetry();
+        }
+      }
+    }
+  }
+  // Clean stop: say offline (retained), give it up to 500 ms to leave, disconnect (no will then).
+  if (s.connected) {
+    if (mosquitto_publish(mosq, nullptr, s.status_topic.c_str(), static_cast<int>(offline.size()), offline.data(), 1,
+                          true) == MOSQ_ERR_SUCCESS) {
+      s.outstanding.fetch_add(1);
+    }
+    const auto deadline = SteadyClock::now() + std::chrono::milliseconds(500);
+    while (s.connected && s.outstanding.load() > 0 && SteadyClock::now() < deadline) {
+      if (mosquitto_loop(mosq, 20, 1) != MOSQ_ERR_SUCCESS) break;
+    }
+    mosquitto_disconnect(mosq);
+    mosquitto_loop(mosq, 20, 1);
+  }
+  mosquitto_destroy(mosq);
+}
+
+}  // namespace uwb

@@ -1,0 +1,84 @@
+// MqttPublisher: publishes the position hub's updates to an MQTT broker over libmosquitto
+// (topics and payloads in daemon/mqtt/mqtt_payload.h and docs/mqtt.md).
+//
+// Never on the ingest path: the publisher is one hub subscriber with its own bounded ring
+// (MqttOptions::queue updates; when it is full the hub overwrites the oldest, counted as
+// uwbd_mqtt_dropped_total{reason="queue_full"}). One thread of its own does all MQTT work with
+// libmosquitto's non-blocking calls (connect, TLS handshake, reads, writes) and poll(); nothing the
+// broker does (down, slow, refusing the login) reaches the hub's Publish(). Messages that cannot be
+// handed to the broker are dropped and counted by reason: "disconnected" (no session), "broker_slow"
+// (kMaxOutstanding messages not yet written/acknowledged), "error" (libmosquitto refused the publish).
+// Reconnect: exponential backoff from 0.5 s to 30 s, reset by an accepted CONNACK.
+// Retained: <prefix>/tags/<id>/position and <prefix>/gateway/status ("online" after each connect,
+// "offline" as the last will and at a clean Stop()).
+//
+// Ownership: the hub and the metrics registry must outlive the publisher; metrics callbacks hold
+// only shared state, so a scrape after destruction is safe.
+// Thread-safety: Start/Stop from one thread; Health() and the counters from any thread.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <thread>
+
+#include "core/common/status.h"
+#include "daemon/mqtt/mqtt_options.h"
+
+namespace uwb {
+
+class Counter;
+class MetricsRegistry;
+class PositionHub;
+class Subscription;
+
+enum class MqttState : uint8_t {
+  kStopped = 0,
+  kConnecting,    // TCP/TLS connect or CONNECT sent, no CONNACK yet
+  kConnected,     // CONNACK accepted
+  kDisconnected,  // lost or never reached; retrying with backoff
+  kRefused,       // the broker refused the CONNECT (login, client id); retrying with backoff
+};
+const char* MqttStateName(MqttState s);  // "stopped", "connecting", "connected", "disconnected", "refused"
+
+class MqttPublisher {
+ public:
+  // Messages written/unacknowledged at once before further ones are dropped as broker_slow.
+  static constexpr uint64_t kMaxOutstanding = 1000;
+
+  // `metrics` may be null (no metrics). Registers uwbd_mqtt_* in it.
+  MqttPublisher(MqttOptions options, PositionHub* hub, MetricsRegistry* metrics);
+  ~MqttPublisher();
+  MqttPublisher(const MqttPublisher&) = delete;
+  MqttPublisher& operator=(const MqttPublisher&) = delete;
+
+  // Creates the client (kInvalidArgument if libmosquitto rejects the TLS files or the client id),
+  // subscribes to the hub and starts the thread. Does not wait for the broker.
+  Status Start();
+  // Publishes "offline" to the gateway status (waits at most 500 ms for it to go out), disconnects
+  // and joins the thread. Idempotent.
+  void Stop();
+
+  MqttState state() const;
+  // {"state":"connected","broker":"mqtt://...","last_error":"..."} for /healthz.
+  std::string HealthJson() const;
+  uint64_t published() const;                // messages written to the broker (QoS 0) or acknowledged
+  uint64_t dropped() const;                  // all drop reasons together
+  const MqttOptions& options() const { return options_; }
+
+  struct Shared;  // state shared with the metrics callbacks and the libmosquitto callbacks
+
+ private:
+  void Run();
+
+  MqttOptions options_;
+  PositionHub* hub_;
+  std::shared_ptr<Shared> shared_;
+  std::shared_ptr<Subscription> sub_;
+  std::thread thread_;
+  int wake_fd_ = -1;
+};
+
+}  // namespace uwb
