@@ -24,6 +24,9 @@ PACKAGES=(
   # public API tooling (google/api/annotations.proto, protoc-gen-swagger) and Python SDK
   golang-github-grpc-ecosystem-grpc-gateway-dev golang-grpc-gateway python3-grpcio python3-protobuf
   python3-grpc-tools
+  # MQTT publisher (daemon/mqtt) and its tests (tests/mqtt): libmosquitto, a broker the tests start
+  # on free ports (the package's own service is not used), mosquitto_sub / mosquitto_passwd
+  libmosquitto-dev mosquitto mosquitto-clients
   # service checks
   systemd
   # web dashboard end-to-end tests: Debian's Chromium driven by playwright-core, and a font

@@ -8,4 +8,5 @@ add_subdirectory(deploy)
 add_subdirectory(sim)
 add_subdirectory(gateway)
 add_subdirectory(api)
+add_subdirectory(mqtt)   # issue 16: MQTT publisher against a real mosquitto
 add_subdirectory(web)

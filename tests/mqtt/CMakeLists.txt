@@ -1,0 +1,14 @@
+# tests/mqtt: the MQTT publisher of a real uwbd (uwbsim boards in real time) against a real mosquitto
+# the test starts on free ports (issue 16). Needs /usr/sbin/mosquitto, mosquitto_sub, mosquitto_passwd
+# and openssl (deploy/install-deps.sh installs them). About 60-90 s on 2 cores.
+find_package(nlohmann_json 3 REQUIRED)
+find_package(OpenSSL REQUIRED)
+if(TARGET uwbsim)
+  uwb_add_test(NAME mqtt_process_test SOURCES mqtt_process_test.cpp
+    LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 600)
+  if(TARGET mqtt_process_test)
+    target_compile_definitions(mqtt_process_test PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>"
+      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+    add_dependencies(mqtt_process_test uwbd uwbsim)
+  endif()
+endif()
