@@ -20,7 +20,7 @@ Json EstimateJson(const PositionEstimate& e) {
   Json cov = Json::array();
   for (int r = 0; r < 3; ++r) {
     Json row = Json::array();
-    for (int c = 0; c < 3; ++c) row.push_back(static_cast<double>(e.covariance_m2(r, c)));
+    for (int c = 0; c < 3; ++c) row.push_back(std::round(static_cast<double>(e.covariance_m2(r, c)) * 1e8) / 1e8);
     cov.push_back(std::move(row));
   }
   return Json{{"position", {{"x", Mm(e.position_m.x())}, {"y", Mm(e.position_m.y())}, {"z", Mm(e.position_m.z())}}},
@@ -108,7 +108,6 @@ std::string NativeRangesJson(const PositionUpdate& u, std::string_view site) {
   for (size_t i = 0; i < u.measurement_count; ++i) {
     const AnchorMeasurementStatus& m = u.measurements[i];
     ranges.push_back(Json{{"anchor_id", MqttBoardId(m.anchor_device_id)},
-                          {"t_ns", std::to_string(m.status.t_ns)},
                           {"result", MeasurementResultName(m.status.result)},
                           {"range_m", Mm(m.status.observation_m)},
                           {"predicted_m", Mm(m.status.predicted_m)},
