@@ -19,4 +19,5 @@ add_subdirectory(ingest)
 add_subdirectory(core)    # the gateway core: event-driven parts (issue 10)
 add_subdirectory(app)
 add_subdirectory(mqtt)    # MQTT publisher (issue 16)
+add_subdirectory(omlox)   # omlox-compatible location output (issue 16)
 add_subdirectory(api)   # public API (issue 5): gRPC, REST/JSON, WebSocket, tokens

@@ -1,5 +1,7 @@
 #include "daemon/api/api_component.h"
 
+#include "daemon/omlox/omlox_service.h"
+
 #include <fcntl.h>
 #include <grpcpp/ext/proto_server_reflection_plugin.h>
 #include <grpcpp/grpcpp.h>
@@ -181,6 +183,14 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   }
   for (const auto& s : skipped) spdlog::warn("api: route {} already registered by another component; kept theirs", s);
   spdlog::info("api: {} REST routes from the http annotations", rest_->route_count());
+  omlox_ = std::make_unique<OmloxService>(ctx.io, &ctx.hub, settings.site_id, [tokens = tokens_.get()](std::string_view t) {
+    return tokens->Verify(t).has_value();
+  });
+  try {
+    omlox_->Register(&ctx.http_routes);
+  } catch (const std::invalid_argument& e) {
+    return Status(StatusCode::kInternal, std::string("omlox routes: ") + e.what());
+  }
   try {
     // Board ids described as the JSON mapping prints them (board_id.h), not as protoc-gen-swagger's uint64.
     auto openapi = std::make_shared<const std::string>(BoardIdOpenApi(kOpenApiJson));
@@ -204,6 +214,7 @@ void ApiComponent::ArmTokenUseFlush() {
 
 void ApiComponent::Stop() {
   if (token_use_timer_) token_use_timer_->cancel();
+  if (omlox_) omlox_->Stop();
   if (rest_) rest_->CloseStreams();
   if (services_) services_->positions.Shutdown();
   if (server_) {

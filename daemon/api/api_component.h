@@ -7,7 +7,8 @@
 // loaded; with no token at all it creates an admin token, writes it to <state-dir>/admin.token
 // (mode 0600) and logs where it is. Tokens' last use is written at most once a minute
 // (token_use.h): a timer on the daemon's io_context checks every 5 s, Stop() writes what is pending. TLS: with settings api_tls_cert and api_tls_key (PEM files) the
-// gRPC port serves TLS only. /healthz and /metrics stay unauthenticated (daemon.h).
+// gRPC port serves TLS only. /healthz and /metrics stay unauthenticated (daemon.h). The omlox
+// location output (daemon/omlox/omlox_service.h) shares the tokens.
 // Ownership: the backend's pointees must outlive the component. Thread-safety: as Component.
 #pragma once
 
@@ -26,6 +27,7 @@ class Server;
 
 namespace uwb {
 
+class OmloxService;
 class RestGateway;
 class TokenRegistry;
 class TokenUseRecorder;
@@ -63,6 +65,7 @@ class ApiComponent final : public Component {
   std::unique_ptr<ApiServices> services_;
   std::unique_ptr<grpc::Server> server_;
   std::unique_ptr<RestGateway> rest_;
+  std::unique_ptr<OmloxService> omlox_;   // /v2/providers/..., /v2/ws/socket (docs/omlox.md)
   uint16_t grpc_port_ = 0;
 };
 
