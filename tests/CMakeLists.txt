@@ -9,4 +9,5 @@ add_subdirectory(sim)
 add_subdirectory(gateway)
 add_subdirectory(api)
 add_subdirectory(mqtt)   # issue 16: MQTT publisher against a real mosquitto
+add_subdirectory(omlox)  # issue 16: omlox location output
 add_subdirectory(web)
