@@ -3,6 +3,8 @@
 // Topics and payloads, the retained last position, the last will, the TLS listener, a wrong
 // password, a broker killed and restarted (the publisher reconnects; ingest never stalls), the PANS
 // layout.
+#include <set>
+
 #include "tests/mqtt/mqtt_test_util.h"
 
 namespace uwb::testing {
@@ -213,6 +215,40 @@ TEST(MqttPublisher, BrokerKilledAndRestartedReconnectsWhileIngestNeverStalls) {
   ExpectNativePosition(m);
   EXPECT_EQ(live.MqttHealth().value("state", ""), "connected");
   EXPECT_GE(live.Metric("uwbd_mqtt_connects_total", "result=\"ok\""), 2.0);
+}
+
+}  // namespace
+}  // namespace uwb::testing
+
+namespace uwb::testing {
+namespace {
+
+// Issue 16, section 3: three gateways (each uwbd with its own uwbsim site) on one broker. A consumer
+// on uwb/+/tags/+/position sees every tag of every site, each message naming its site.
+TEST(MqttMultiSite, ThreeGatewaysOneBroker) {
+  Broker broker;
+  broker.Start();
+  Consumer all(broker, {"uwb/+/tags/+/position"});
+  const std::vector<std::string> sites{"north", "south", "west"};
+  std::vector<std::unique_ptr<MqttSite>> live;
+  for (const auto& s : sites) {
+    live.push_back(std::make_unique<MqttSite>("site_id = \"" + s + "\"\nmqtt_url = \"" + broker.url() + "\"\n"));
+    live.back()->Start();
+  }
+  for (const auto& s : sites) {
+    MqttMessage m;
+    ASSERT_TRUE(all.WaitFor("uwb/" + s + "/tags/0x[0-9a-f]{16}/position", kMqttFirstMessage, &m)) << all.output();
+    EXPECT_EQ(m.json.value("site", ""), s) << m.payload;
+  }
+  // Every message carries the site of its topic; every site's tag was seen.
+  std::set<std::string> seen;
+  for (const auto& m : all.Messages()) {
+    const std::string site = m.topic.substr(4, m.topic.find('/', 4) - 4);
+    EXPECT_EQ(m.json.value("site", ""), site) << m.topic << " " << m.payload;
+    seen.insert(site + "/" + m.json.value("tag_id", ""));
+  }
+  EXPECT_EQ(seen.size(), 3u);  // the scenario has one tag per site
+  for (auto& l : live) EXPECT_EQ(l->site().Stop(), 0);
 }
 
 }  // namespace
