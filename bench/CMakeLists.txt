@@ -70,3 +70,12 @@ add_executable(calibration_bench calibration_bench.cpp)
 target_link_libraries(calibration_bench PRIVATE uwb_calibration_synth uwb_sim)
 target_compile_definitions(calibration_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 uwb_warnings(calibration_bench)
+
+# mqtt_bench: the MQTT publisher at the full position rate against a real mosquitto (issue 16):
+# keeps up or drops and counts; hub Publish() throughput with MQTT on vs off; Publish -> on_message
+# latency at half load. Needs /usr/sbin/mosquitto at run time.
+if(TARGET uwbd_mqtt)
+  add_executable(mqtt_bench mqtt_bench.cpp)
+  target_link_libraries(mqtt_bench PRIVATE uwbd_mqtt)
+  uwb_warnings(mqtt_bench)
+endif()

@@ -230,6 +230,8 @@ void MqttPublisher::Run() {
     return;
   }
   mosquitto_int_option(mosq, MOSQ_OPT_PROTOCOL_VERSION, MQTT_PROTOCOL_V311);
+  // Small messages at a high rate: without TCP_NODELAY, Nagle + delayed ACK add tens of ms.
+  mosquitto_int_option(mosq, MOSQ_OPT_TCP_NODELAY, 1);
   mosquitto_connect_callback_set(mosq, OnConnect);
   mosquitto_disconnect_callback_set(mosq, OnDisconnect);
   mosquitto_publish_callback_set(mosq, OnPublish);
