@@ -28,7 +28,7 @@ uwb_warnings(plan_bench)
 # and the bare recvmmsg + open + parse loop under the same traffic).
 if(TARGET uwb_gateway_testutil)
   add_executable(gateway_bench gateway_bench.cpp bare_ingest_loop.cpp)
-  target_link_libraries(gateway_bench PRIVATE uwbd_gateway uwb_gateway_testutil)
+  target_link_libraries(gateway_bench PRIVATE uwbd_gateway uwb_gateway_testutil uwbd_mqtt)
   uwb_warnings(gateway_bench)
 endif()
 

@@ -9,7 +9,10 @@
 //   5. the floor: the same flat-out traffic (same boards, sockets, datagrams) into a bare loop that only
 //      receives (recvmmsg batches), opens and parses (bench/bare_ingest_loop.h), and the gateway's
 //      flat-out rate as a fraction of it
-// Usage: gateway_bench [seconds=5]
+//   7. with --mqtt (issue 16): the MQTT publisher (daemon/mqtt) on the same hub against a real mosquitto
+//      (bench/mqtt_bench_util.h): pre-sealed flat-out ingest with MQTT off / on / off in one run, and
+//      datagram -> MQTT consumer on_message latency at half load
+// Usage: gateway_bench [seconds=5] [--mqtt]
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/resource.h>
@@ -30,6 +33,8 @@
 #include <vector>
 
 #include "bench/bare_ingest_loop.h"
+#include "bench/mqtt_bench_util.h"
+#include "daemon/mqtt/mqtt_publisher.h"
 #include "core/protocol/protocol_init.h"
 #include "daemon/estimation/server_estimator.h"
 #include "daemon/hub/position_hub.h"
@@ -440,8 +445,70 @@ void StartupWith10kDevices() {
 
 }  // namespace
 
+// 7.: ingest flat out with MQTT off / on / off; then datagram -> on_message at half load.
+int MqttRuns(Site* s, double seconds) {
+  bench::BenchBroker broker;
+  if (!broker.Start()) {
+    std::fprintf(stderr, "mqtt: cannot start /usr/sbin/mosquitto\n");
+    return 1;
+  }
+  bench::BenchConsumer consumer;
+  if (!consumer.Start(broker.port(), "uwb/bench/tags/+/position")) {
+    std::fprintf(stderr, "mqtt: consumer cannot connect\n");
+    return 1;
+  }
+  MqttOptions o;
+  o.url = "mqtt://127.0.0.1:" + std::to_string(broker.port());
+  o.host = "127.0.0.1";
+  o.port = broker.port();
+  o.client_id = "gateway-bench";
+  o.site = "bench";
+  o.prefix = "uwb/bench";
+  o.version = "bench";
+  const uint64_t pre_count = uint64_t(120000.0 * seconds);
+  auto flat = [&](const char* name) {
+    const PreSealed pre = PreSeal(s, pre_count);
+    const RunResult r = Run(s, 0.0, seconds, &pre);
+    Print(name, r);
+    return r.seconds > 0 ? double(r.published) / r.seconds : 0.0;
+  };
+  const double off1 = flat("mqtt off, flat out");
+  auto publisher = std::make_unique<MqttPublisher>(o, s->hub.get(), nullptr);
+  if (!publisher->Start().ok()) return 1;
+  for (int i = 0; i < 100 && publisher->state() != MqttState::kConnected; ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  const uint64_t rx0 = consumer.received(), pub0 = publisher->published(), drop0 = publisher->dropped();
+  const double on = flat("mqtt on, flat out");
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  std::printf("mqtt on, flat out: published %llu, dropped %llu (queue full / broker slow, counted), consumer got %llu\n",
+              static_cast<unsigned long long>(publisher->published() - pub0),
+              static_cast<unsigned long long>(publisher->dropped() - drop0),
+              static_cast<unsigned long long>(consumer.received() - rx0));
+  consumer.Record(true);
+  const RunResult half = Run(s, 10000.0, seconds);
+  std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  consumer.Record(false);
+  const std::vector<double> lat = consumer.Latencies();
+  std::printf("mqtt on, half load 10k reports/s: %zu messages; datagram -> on_message latency p50 %.3f ms p99 %.3f ms "
+              "max %.3f ms (datagram -> hub subscriber p99 %.3f ms)\n",
+              lat.size(), bench::MqttPct(lat, 0.5), bench::MqttPct(lat, 0.99),
+              lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()), Pct(half.latency_ms, 0.99));
+  publisher->Stop();
+  const double off2 = flat("mqtt off again, flat out");
+  const double off = 0.5 * (off1 + off2);
+  std::printf("ingest flat out with MQTT on / off (mean of the two off runs) = %.3f (%.0f vs %.0f reports/s)\n",
+              off > 0 ? on / off : NAN, on, off);
+  return 0;
+}
+
 int main(int argc, char** argv) {
-  const double seconds = argc > 1 ? std::atof(argv[1]) : 5.0;
+  double seconds = 5.0;
+  bool mqtt = false;
+  for (int i = 1; i < argc; ++i) {
+    if (std::string(argv[i]) == "--mqtt") mqtt = true;
+    else seconds = std::atof(argv[i]);
+  }
   if (!ProtocolInit().ok()) return 1;
   Site site;
   if (!BuildSite(&site, 200)) {
@@ -449,6 +516,11 @@ int main(int argc, char** argv) {
     return 1;
   }
   std::printf("site: 5 anchors, %zu tags, loopback UDP port %u\n", site.tags.size(), site.gateway->udp_port());
+  if (mqtt) {
+    const int rc = MqttRuns(&site, seconds);
+    site.gateway->Stop();
+    return rc;
+  }
   for (auto [name, rate] : {std::pair{"sustained 20k reports/s", 20000.0}, {"half load 10k reports/s", 10000.0},
                              {"flat out", 0.0}}) {
     const RunResult r = Run(&site, rate, seconds);
