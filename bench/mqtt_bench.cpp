@@ -8,27 +8,16 @@
 //  3. latency at half the full rate: hub Publish() -> on_message of a libmosquitto subscriber in this
 //     process (CLOCK_REALTIME stamps in t_ns), p50/p99/max. The datagram -> hub part is measured by
 //     gateway_bench; add the two for datagram -> consumer.
-#include <mosquitto.h>
-#include <signal.h>
-#include <spawn.h>
-#include <sys/wait.h>
-#include <unistd.h>
-#include <netinet/in.h>
-#include <arpa/inet.h>
-
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <cstring>
-#include <fstream>
-#include <mutex>
-#include <nlohmann/json.hpp>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "bench/mqtt_bench_util.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
 #include "daemon/mqtt/mqtt_publisher.h"
@@ -37,58 +26,14 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-int64_t RealtimeNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
-      .count();
-}
-
-uint16_t FreePort() {
-  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-  sockaddr_in a{};
-  a.sin_family = AF_INET;
-  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-  ::bind(fd, reinterpret_cast<sockaddr*>(&a), sizeof a);
-  socklen_t len = sizeof a;
-  ::getsockname(fd, reinterpret_cast<sockaddr*>(&a), &len);
-  ::close(fd);
-  return ntohs(a.sin_port);
-}
-
 uwb::PositionUpdate Update(uint64_t tag) {
   uwb::PositionUpdate u;
   u.tag_device_id = 0xdeca000000000000ULL + tag;
-  u.t_ns = RealtimeNs();
+  u.t_ns = uwb::bench::MqttRealtimeNs();
   u.server.valid = true;
   u.server.position_m = uwb::Vector3(1.0 + 0.001 * static_cast<double>(tag), 2.0, 1.0);
   u.server.covariance_m2 = uwb::Matrix3::Identity() * 0.005;
   return u;
-}
-
-struct Consumer {
-  struct mosquitto* mosq = nullptr;
-  std::atomic<uint64_t> received{0};
-  std::mutex mu;
-  std::vector<double> latencies_ms;
-  bool record = false;
-};
-
-void OnMessage(struct mosquitto*, void* obj, const struct mosquitto_message* m) {
-  auto* c = static_cast<Consumer*>(obj);
-  c->received.fetch_add(1);
-  if (!c->record) return;
-  const int64_t now = RealtimeNs();
-  const nlohmann::json j = nlohmann::json::parse(static_cast<const char*>(m->payload),
-                                                 static_cast<const char*>(m->payload) + m->payloadlen, nullptr, false);
-  if (!j.is_object() || !j.contains("t_ns")) return;
-  const int64_t t = std::stoll(j["t_ns"].get<std::string>());
-  std::lock_guard<std::mutex> lock(c->mu);
-  c->latencies_ms.push_back(static_cast<double>(now - t) / 1e6);
-}
-
-double Pct(std::vector<double> v, double p) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[std::min(v.size() - 1, static_cast<size_t>(p * static_cast<double>(v.size())))];
 }
 
 // Publishes `rate` updates/s over `tags` tags for `seconds` (1 ms batches). Returns the updates offered.
@@ -128,31 +73,17 @@ int main(int argc, char** argv) {
     else if (k == "--seconds") seconds = std::atof(argv[i + 1]);
   }
   const int full = tags * hz;
-  char dir[] = "/tmp/uwb_mqtt_bench_XXXXXX";
-  if (::mkdtemp(dir) == nullptr) return 1;
-  const uint16_t port = FreePort();
-  const std::string conf = std::string(dir) + "/mosquitto.conf";
-  std::ofstream(conf) << "persistence false\nlistener " << port << " 127.0.0.1\nallow_anonymous true\n"
-                      << "max_queued_messages 100000\nset_tcp_nodelay true\n" << (::geteuid() == 0 ? "user root\n" : "");
-  pid_t broker = 0;
-  const char* bargv[] = {"/usr/sbin/mosquitto", "-c", conf.c_str(), nullptr};
-  if (posix_spawn(&broker, bargv[0], nullptr, nullptr, const_cast<char* const*>(bargv), environ) != 0) {
+  uwb::bench::BenchBroker broker;
+  if (!broker.Start()) {
     std::fprintf(stderr, "mqtt_bench: cannot start /usr/sbin/mosquitto\n");
     return 1;
   }
-  std::this_thread::sleep_for(std::chrono::milliseconds(500));
-
-  mosquitto_lib_init();
-  Consumer consumer;
-  consumer.mosq = mosquitto_new("bench-consumer", true, &consumer);
-  mosquitto_message_callback_set(consumer.mosq, OnMessage);
-  mosquitto_int_option(consumer.mosq, MOSQ_OPT_TCP_NODELAY, 1);
-  if (mosquitto_connect(consumer.mosq, "127.0.0.1", port, 30) != MOSQ_ERR_SUCCESS) {
+  const uint16_t port = broker.port();
+  uwb::bench::BenchConsumer consumer;
+  if (!consumer.Start(port, "uwb/bench/tags/+/position")) {
     std::fprintf(stderr, "mqtt_bench: consumer cannot connect\n");
     return 1;
   }
-  mosquitto_subscribe(consumer.mosq, nullptr, "uwb/bench/tags/+/position", 0);
-  mosquitto_loop_start(consumer.mosq);
 
   uwb::MetricsRegistry metrics;
   uwb::PositionHub hub(&metrics);
@@ -173,7 +104,7 @@ int main(int argc, char** argv) {
               port, o.queue, tags, hz, full);
 
   // 1. Full rate.
-  const uint64_t pub0 = publisher->published(), drop0 = publisher->dropped(), rx0 = consumer.received.load();
+  const uint64_t pub0 = publisher->published(), drop0 = publisher->dropped(), rx0 = consumer.received();
   const uint64_t offered = Paced(hub, tags, full, seconds);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));  // drain
   const uint64_t published = publisher->published() - pub0, dropped = publisher->dropped() - drop0;
@@ -181,7 +112,7 @@ int main(int argc, char** argv) {
               seconds, static_cast<unsigned long long>(offered), static_cast<double>(offered) / seconds,
               static_cast<unsigned long long>(published), static_cast<unsigned long long>(dropped),
               offered ? 100.0 * static_cast<double>(dropped) / static_cast<double>(offered) : 0.0,
-              static_cast<unsigned long long>(consumer.received.load() - rx0));
+              static_cast<unsigned long long>(consumer.received() - rx0));
   std::printf("%s", [&] {
     std::string out;
     const std::string text = metrics.RenderPrometheus();
@@ -214,25 +145,16 @@ int main(int argc, char** argv) {
 
   // 3. Latency at half the full rate.
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  consumer.record = true;
+  consumer.Record(true);
   const uint64_t half_offered = Paced(hub, tags, full / 2, seconds);
   std::this_thread::sleep_for(std::chrono::milliseconds(1000));
-  consumer.record = false;
-  std::vector<double> lat;
-  {
-    std::lock_guard<std::mutex> lock(consumer.mu);
-    lat = consumer.latencies_ms;
-  }
+  consumer.Record(false);
+  const std::vector<double> lat = consumer.Latencies();
   std::printf("half rate %d/s for %.1f s: offered %llu, received %zu; hub Publish -> on_message latency ms: "
               "p50 %.3f, p99 %.3f, max %.3f\n",
-              full / 2, seconds, static_cast<unsigned long long>(half_offered), lat.size(), Pct(lat, 0.5),
-              Pct(lat, 0.99), lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()));
+              full / 2, seconds, static_cast<unsigned long long>(half_offered), lat.size(), uwb::bench::MqttPct(lat, 0.5),
+              uwb::bench::MqttPct(lat, 0.99), lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()));
 
   publisher->Stop();
-  mosquitto_loop_stop(consumer.mosq, true);
-  mosquitto_destroy(consumer.mosq);
-  ::kill(broker, SIGTERM);
-  ::waitpid(broker, nullptr, 0);
-  std::string rm = std::string("rm -rf ") + dir;
-  return std::system(rm.c_str()) == 0 ? 0 : 0;
+  return 0;
 }
