@@ -39,7 +39,9 @@ int main(int argc, char** argv) {
   api.post_to_store = [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); };
   api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
-  daemon.AddComponent(std::make_unique<uwb::MqttComponent>(UWBD_VERSION));  // off unless mqtt_url is set
+  // Off unless mqtt_url is set.
+  daemon.AddComponent(std::make_unique<uwb::MqttComponent>(
+      UWBD_VERSION, [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); }));
   const int exit_code = daemon.Run();
   spdlog::default_logger()->flush();
   return exit_code;

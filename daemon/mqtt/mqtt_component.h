@@ -1,8 +1,12 @@
 // MqttComponent: runs the MqttPublisher in uwbd when mqtt_url is set (docs/mqtt.md); otherwise does
 // nothing. Adds "mqtt" to /healthz. Settings are read at Start() (all mqtt_* need a restart).
+// Device status: every 2 s a timer on the io thread posts a Store::ListDevices to the store thread,
+// which hands the snapshot to the publisher (MqttPublisher::OfferDevices, never blocking).
 // Thread-safety: the Component life cycle, on the io thread.
 #pragma once
 
+#include <boost/asio/steady_timer.hpp>
+#include <functional>
 #include <memory>
 #include <string>
 
@@ -11,17 +15,24 @@
 namespace uwb {
 
 class MqttPublisher;
+class Store;
 
 class MqttComponent final : public Component {
  public:
-  explicit MqttComponent(std::string version);
+  // `post_to_store` runs work on the thread owning the Store (as ApiBackend::post_to_store); empty:
+  // no device status topics. Device records are read every 2 s.
+  MqttComponent(std::string version, std::function<void(std::function<void(Store&)>)> post_to_store = {});
   ~MqttComponent() override;
   const char* name() const override { return "mqtt"; }
   Status Start(DaemonContext& ctx) override;
   void Stop() override;
 
  private:
+  void ArmDevicePoll();
+
   std::string version_;
+  std::function<void(std::function<void(Store&)>)> post_to_store_;
+  std::unique_ptr<boost::asio::steady_timer> timer_;
   std::shared_ptr<MqttPublisher> publisher_;
 };
 

@@ -14,6 +14,7 @@
 #include <unordered_map>
 
 #include "daemon/hub/position_hub.h"
+#include "daemon/mqtt/mqtt_devices.h"
 #include "daemon/metrics/metrics_registry.h"
 
 namespace uwb {
@@ -44,6 +45,11 @@ struct MqttPublisher::Shared {
   bool refused = false;       // the last CONNACK refused
   std::chrono::milliseconds backoff{500};
   SteadyClock::time_point next_attempt{};
+  // Device snapshots (OfferDevices -> loop thread), guarded by mu.
+  bool devices_pending = false;
+  std::vector<DeviceRecord> devices;
+  int64_t devices_now_ms = 0;
+  bool republish_devices = false;  // loop thread: after each connect
   std::string status_topic;
   std::string online_payload;
   int qos = 0;
@@ -87,6 +93,7 @@ void OnConnect(struct mosquitto* mosq, void* obj, int rc) {
   s->backoff = std::chrono::milliseconds(500);
   s->state = MqttState::kConnected;
   s->SetError("");
+  s->republish_devices = true;
   if (s->connects_ok != nullptr) s->connects_ok->Increment();
   int mid = 0;
   if (mosquitto_publish(mosq, &mid, s->status_topic.c_str(), static_cast<int>(s->online_payload.size()),
@@ -164,6 +171,19 @@ MqttPublisher::MqttPublisher(MqttOptions options, PositionHub* hub, MetricsRegis
 }
 
 MqttPublisher::~MqttPublisher() { Stop(); }
+
+void MqttPublisher::OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms) {
+  {
+    std::lock_guard<std::mutex> lock(shared_->mu);
+    shared_->devices = std::move(devices);
+    shared_->devices_now_ms = now_ms;
+    shared_->devices_pending = true;
+  }
+  if (wake_fd_ >= 0) {
+    const uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(wake_fd_, &one, sizeof one);
+  }
+}
 
 MqttState MqttPublisher::state() const { return shared_->state.load(); }
 uint64_t MqttPublisher::published() const { return shared_->published.load(); }
@@ -299,6 +319,52 @@ void MqttPublisher::Run() {
     }
   };
 
+  std::unordered_map<uint64_t, DeviceRecord> last_devices;   // previous snapshot (events)
+  std::unordered_map<uint64_t, std::string> device_published;  // status without last_seen, as published
+  bool have_snapshot = false;
+  auto handle_devices = [&] {
+    std::vector<DeviceRecord> snap;
+    int64_t now_ms = 0;
+    {
+      std::lock_guard<std::mutex> lock(s.mu);
+      if (!s.devices_pending && !s.republish_devices) return;
+      if (s.devices_pending) {
+        snap = std::move(s.devices);
+        s.devices.clear();
+        s.devices_pending = false;
+      } else {
+        for (const auto& [id, d] : last_devices) snap.push_back(d);
+      }
+      now_ms = s.devices_now_ms;
+    }
+    if (!s.connected || o.layout != MqttTopicLayout::kNative) return;  // republished after the next connect
+    if (s.republish_devices) {
+      device_published.clear();
+      s.republish_devices = false;
+    }
+    for (const DeviceRecord& d : snap) {
+      const std::string status = DeviceStatusJson(d, now_ms, o.site);
+      nlohmann::json key = nlohmann::json::parse(status);
+      key.erase("last_seen");
+      std::string k = key.dump();
+      auto it = device_published.find(d.device_id);
+      if (it == device_published.end() || it->second != k) {
+        publish(DeviceStatusTopic(o.prefix, d.device_id), status, true);
+        device_published[d.device_id] = std::move(k);
+      }
+      if (have_snapshot) {
+        const auto prev = last_devices.find(d.device_id);
+        DeviceRecord before;
+        before.device_id = d.device_id;
+        for (const std::string& e : DeviceEvents(prev == last_devices.end() ? before : prev->second, d, now_ms, o.site)) {
+          publish(EventsTopic(o.prefix), e, false);
+        }
+      }
+      last_devices[d.device_id] = d;
+    }
+    have_snapshot = true;
+  };
+
   auto online = [&] {
     s.online_payload = GatewayStatusJson(
         o.site, true, o.version, std::chrono::duration_cast<std::chrono::nanoseconds>(
@@ -323,6 +389,7 @@ void MqttPublisher::Run() {
         s.ScheduleRetry();
       }
     }
+    handle_devices();
     PositionUpdate u;
     for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u);
     if (const uint64_t d = sub_->dropped(); d != hub_dropped_seen) {

@@ -24,8 +24,11 @@
 #include <string>
 #include <thread>
 
+#include <vector>
+
 #include "core/common/status.h"
 #include "daemon/mqtt/mqtt_options.h"
+#include "daemon/store/store_types.h"
 
 namespace uwb {
 
@@ -60,6 +63,12 @@ class MqttPublisher {
   // Publishes "offline" to the gateway status (waits at most 500 ms for it to go out), disconnects
   // and joins the thread. Idempotent.
   void Stop();
+
+  // A snapshot of every device record (e.g. from Store::ListDevices), `now_ms` Unix ms. The MQTT
+  // thread publishes <prefix>/devices/<id>/status (retained) for each device whose status changed
+  // (and all of them after each connect) and device events (approval, config ack) between
+  // snapshots. Native layout only. Never blocks: a newer snapshot replaces one not yet handled.
+  void OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms);
 
   MqttState state() const;
   // {"state":"connected","broker":"mqtt://...","last_error":"..."} for /healthz.

@@ -51,6 +51,16 @@ TEST(MqttPublisher, TopicsPayloadsRetainedPositionAndLastWill) {
   EXPECT_EQ(m.json["ranges"][0]["anchor_id"].get<std::string>().rfind("0x", 0), 0u) << m.payload;
   EXPECT_TRUE(m.json["ranges"][0]["range_m"].is_number()) << m.payload;
   EXPECT_TRUE(m.json["ranges"][0]["result"].is_string()) << m.payload;
+  // Device status (retained; from the store every 2 s): the tag and the anchors, approved and online.
+  ASSERT_TRUE(all.WaitFor("uwb/hall-a/devices/" + tag + "/status", std::chrono::seconds(10), &m)) << all.output();
+  EXPECT_EQ(m.json.value("state", ""), "approved") << m.payload;
+  EXPECT_EQ(m.json.value("role", ""), "tag") << m.payload;
+  EXPECT_EQ(m.json.value("online", false), true) << m.payload;
+  EXPECT_FALSE(m.json.value("firmware", "").empty()) << m.payload;
+  ASSERT_TRUE(all.WaitFor(R"(uwb/hall-a/devices/0x[0-9a-f]{16}/status)", std::chrono::seconds(10), &m,
+                          [](const MqttMessage& x) { return x.json.value("role", "") == "anchor"; }))
+      << all.output();
+  EXPECT_TRUE(m.json["config_revision"].is_number_integer()) << m.payload;
   // Gateway status "online".
   ASSERT_TRUE(all.WaitFor("uwb/hall-a/gateway/status", std::chrono::seconds(5), &m)) << all.output();
   EXPECT_EQ(m.json.value("state", ""), "online") << m.payload;
