@@ -170,7 +170,11 @@ MqttPublisher::MqttPublisher(MqttOptions options, PositionHub* hub, MetricsRegis
                             });
 }
 
-MqttPublisher::~MqttPublisher() { Stop(); }
+MqttPublisher::~MqttPublisher() {
+  Stop();
+  // Closed only here: OfferDevices (store thread) may still write to it after Stop().
+  if (wake_fd_ >= 0) ::close(wake_fd_);
+}
 
 void MqttPublisher::OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms) {
   {
@@ -203,7 +207,7 @@ std::string MqttPublisher::HealthJson() const {
 Status MqttPublisher::Start() {
   if (thread_.joinable()) return Status::Ok();
   InitLibOnce();
-  wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
+  if (wake_fd_ < 0) wake_fd_ = ::eventfd(0, EFD_NONBLOCK | EFD_CLOEXEC);
   if (wake_fd_ < 0) return Status(StatusCode::kInternal, std::string("mqtt: eventfd: ") + std::strerror(errno));
   shared_->stop = false;
   shared_->qos = options_.qos;
@@ -229,8 +233,6 @@ void MqttPublisher::Stop() {
   thread_.join();
   hub_->Unsubscribe(sub_);
   sub_.reset();
-  ::close(wake_fd_);
-  wake_fd_ = -1;
   shared_->state = MqttState::kStopped;
 }
 
