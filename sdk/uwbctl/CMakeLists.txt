@@ -43,10 +43,17 @@ if(TARGET sdk_plan_test)
   target_compile_definitions(sdk_plan_test PRIVATE UWB_SIM_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 endif()
 
+# uwb_provision: the serial console conversation of `uwbctl provision` (firmware/app/provisioning.h).
+add_library(uwb_provision STATIC provision/serial_console.cpp provision/provision_flow.cpp)
+target_include_directories(uwb_provision PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwb_provision PUBLIC uwb_core)
+uwb_warnings(uwb_provision)
+uwb_add_test(NAME sdk_provision_test SOURCES provision/provision_flow_test.cpp LIBS uwb_provision uwb_firmware_app)
+
 # uwbctl: one file per subcommand.
 add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp
   api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp
-  plan_command.cpp)
-target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id uwb_plan
+  plan_command.cpp provision_command.cpp)
+target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id uwb_plan uwb_provision
   uwbd_store)
 uwb_warnings(uwbctl)

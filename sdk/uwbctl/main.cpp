@@ -5,6 +5,7 @@
 #include "sdk/uwbctl/accuracy_command.h"
 #include "sdk/uwbctl/api_cli.h"
 #include "sdk/uwbctl/plan_command.h"
+#include "sdk/uwbctl/provision_command.h"
 #include "sdk/uwbctl/replay_command.h"
 
 int main(int argc, char** argv) {
@@ -19,6 +20,7 @@ int main(int argc, char** argv) {
   uwb::AddConfigCommand(app, &exit_code);
   uwb::AddTokensCommand(app, &exit_code);
   uwb::AddPlanCommand(app, &exit_code);
+  uwb::AddProvisionCommand(app, &exit_code);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
