@@ -14,6 +14,7 @@ set(UWB_FIRMWARE_APP_SOURCES
   tdma.cpp
   tag_schedule.cpp
   tag_app.cpp
+  anchor_calibration.cpp
   board.cpp
   ble_config_codec.cpp
 )

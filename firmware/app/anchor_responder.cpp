@@ -13,6 +13,11 @@ uint32_t AnchorResponder::Start(const Settings& settings) {
   return kNoTimeout;
 }
 
+void AnchorResponder::Resume() {
+  running_ = true;
+  Listen();
+}
+
 void AnchorResponder::Stop() {
   running_ = false;
   radio_->Idle();

@@ -53,8 +53,11 @@ class AnchorResponder {
 
   // Applies settings (between events) and (re)starts listening. Returns the next timeout, us.
   uint32_t Start(const Settings& settings);
-  // Stops: the radio goes idle and events are ignored until Start().
+  // Stops: the radio goes idle and events are ignored until Start() or Resume().
   void Stop();
+  // Listens again after Stop() with the same settings and the tag table kept (an anchor that lent
+  // its radio to a calibration slot, anchor_calibration.h).
+  void Resume();
   // Handles one radio or timer event; returns the next timeout in us (kNoTimeout: none).
   uint32_t OnEvent(hal::RadioEvent event);
 

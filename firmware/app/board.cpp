@@ -14,7 +14,8 @@ Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisionin
       config_store_(platform.storage, kConfigStorageOffset, kConfigSlotBytes),
       session_(platform.udp, platform.storage, kIdentityStorageOffset),
       tag_(platform.radio, &session_),
-      anchor_(platform.radio) {}
+      anchor_(platform.radio),
+      calibration_(platform.radio, &session_) {}
 
 Status Board::StoreConfig(const BoardConfig& config) {
   ConfigToPush(config, &push_buf_);
@@ -38,6 +39,7 @@ Status Board::Boot() {
   role_started_ = false;
   tag_.ranging().Abort();
   tag_.ClearTagSchedule();
+  calibration_.Abort();
   anchor_.Stop();
   if (hw_.io != nullptr && hw_.io->LedCount() > 0) hw_.io->SetLed(0, false);
 
@@ -145,8 +147,11 @@ void Board::StartRole() {
   if (!hw_.radio->Configure(config_.phy).ok()) return;
   hw_.radio->SetAntennaDelays(OwnTxDelay(), OwnRxDelay());
   if (prov_.is_anchor) {
+    calibration_.Abort();  // a config applied mid-slot ends the slot (its ranges are not reported)
     anchor_.Start(AnchorResponder::Settings{address_, prov_.pan, OwnTxDelay()});
+    calibration_.Configure(config_, address_, prov_.pan, OwnTxDelay());
     role_started_ = true;
+    ScheduleNextRound(hw_.clock->NowNs());
     return;
   }
   tag_.Configure(config_, address_, prov_.pan, OwnTxDelay());
@@ -193,7 +198,13 @@ bool Board::ApplyPendingBetweenRounds() {
 }
 
 void Board::ScheduleNextRound(int64_t now_ns) {
-  if (prov_.is_anchor || !role_started_) return;
+  if (!role_started_) return;
+  if (prov_.is_anchor) {
+    const int64_t next = calibration_.NextSlotNs(now_ns + 1);
+    ranging_deadline_ns_ = next == INT64_MAX ? kNever : next;
+    round_pending_start_ = next != INT64_MAX;
+    return;
+  }
   if (!ranging_enabled_ || config_.anchor_count == 0) {
     ranging_deadline_ns_ = kNever;
     round_pending_start_ = false;
@@ -211,7 +222,17 @@ void Board::SetRangingTimeout(uint32_t timeout_us, int64_t now_ns) {
 void Board::OnRadioEvent(hal::RadioEvent event) {
   const int64_t now = hw_.clock->NowNs();
   if (prov_.is_anchor) {
-    anchor_.OnEvent(event);
+    if (!calibration_.busy()) {
+      anchor_.OnEvent(event);
+      return;
+    }
+    const uint32_t t = calibration_.OnEvent(event, now);
+    if (calibration_.busy()) {
+      SetRangingTimeout(t, now);
+    } else {
+      EndCalibrationSlot(now);
+    }
+    ArmTimer();
     return;
   }
   if (!tag_.ranging().busy()) return;
@@ -225,7 +246,37 @@ void Board::OnRadioEvent(hal::RadioEvent event) {
   ArmTimer();
 }
 
+void Board::EndCalibrationSlot(int64_t now_ns) {
+  anchor_.Resume();
+  ScheduleNextRound(now_ns);
+}
+
+void Board::HandleCalibrationTimer(int64_t now_ns) {
+  if (round_pending_start_) {
+    round_pending_start_ = false;
+    anchor_.Stop();  // the radio is the initiator's for the slot
+    const uint32_t t = calibration_.StartSlot(now_ns);
+    if (calibration_.busy()) {
+      SetRangingTimeout(t, now_ns);
+    } else {
+      EndCalibrationSlot(now_ns);
+    }
+    return;
+  }
+  if (!calibration_.busy()) {
+    ScheduleNextRound(now_ns);
+    return;
+  }
+  const uint32_t t = calibration_.OnEvent(hal::RadioEvent::kTimeout, now_ns);
+  if (calibration_.busy()) {
+    SetRangingTimeout(t, now_ns);
+  } else {
+    EndCalibrationSlot(now_ns);
+  }
+}
+
 void Board::HandleRangingTimeout(int64_t now_ns) {
+  if (prov_.is_anchor) return HandleCalibrationTimer(now_ns);
   if (round_pending_start_) {
     // Between rounds: where a new config or tag schedule takes effect. Its slot may be another.
     if (ApplyPendingBetweenRounds() && !InsideOwnSlot(tag_.schedule(), now_ns, 0)) {
@@ -305,7 +356,7 @@ void Board::ArmTimer() {
 void Board::OnWelcome(uint16_t short_address) {
   if (short_address == address_ && role_started_) return;
   address_ = short_address;
-  if (!tag_.ranging().busy()) StartRole();
+  if (!tag_.ranging().busy()) StartRole();  // an anchor's calibration slot is aborted
 }
 
 Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {

@@ -20,7 +20,10 @@
 // drop it (the tag ranges as the ConfigPush says again). Its sequence must grow within one config
 // revision and boot: an older one is STALE; the same one again is acked APPLIED without re-applying
 // when it carries the same schedule (the ack was lost), STALE otherwise. An anchor answers every
-// TagSchedule UNSUPPORTED. Commands: REBOOT (re-runs Boot() after
+// TagSchedule UNSUPPORTED. An anchor whose config carries a calibration plan naming it
+// (ConfigPush.calibration) lends its radio to an AnchorCalibration in its calibration slots (DS-TWR
+// initiator towards the other anchors, anchor_calibration.h) and responds the rest of the time.
+// Commands: REBOOT (re-runs Boot() after
 // duration_ms), IDENTIFY (LED 0 for duration_ms), START/STOP_RANGING, SEND_HEARTBEAT,
 // FACTORY_RESET (forget identity and config, reboot).
 //
@@ -32,6 +35,7 @@
 #include <cstdint>
 
 #include "core/protocol/session_keys.h"
+#include "firmware/app/anchor_calibration.h"
 #include "firmware/app/anchor_responder.h"
 #include "firmware/app/ble_config_codec.h"
 #include "firmware/app/board_config.h"
@@ -126,6 +130,7 @@ class Board final : public hal::RadioEventSink,
   uint16_t short_address() const { return address_; }
   const TagApp& tag() const { return tag_; }
   const AnchorResponder& anchor() const { return anchor_; }
+  const AnchorCalibration& calibration() const { return calibration_; }
   const GatewaySession& session() const { return session_; }
   const BoardCounters& counters() const { return counters_; }
   bool ranging_enabled() const { return ranging_enabled_; }
@@ -138,6 +143,8 @@ class Board final : public hal::RadioEventSink,
   bool ApplyPendingBetweenRounds();
   void StartRole();
   void ScheduleNextRound(int64_t now_ns);
+  void HandleCalibrationTimer(int64_t now_ns);
+  void EndCalibrationSlot(int64_t now_ns);
   void HandleRangingTimeout(int64_t now_ns);
   void SetRangingTimeout(uint32_t timeout_us, int64_t now_ns);
   void ArmTimer();
@@ -156,6 +163,7 @@ class Board final : public hal::RadioEventSink,
   GatewaySession session_;
   TagApp tag_;
   AnchorResponder anchor_;
+  AnchorCalibration calibration_;
   BleConfigService ble_service_{this};
   BoardConfig config_;
   BoardConfig pending_;

@@ -181,6 +181,35 @@ Status BoundsFromPush(const uwb_v1_SiteBoundsConfig& in, SiteBounds* out) {
   return Status::Ok();
 }
 
+Status CalibrationFromPush(const uwb_v1_CalibrationPlan& in, const BoardConfig& config, CalibrationConfig* out) {
+  if (in.run_id == 0) return Invalid("calibration.run_id: must be > 0");
+  if (in.rounds < 1 || in.rounds > kMaxCalibrationRounds) return Invalid("calibration.rounds: outside 1 .. 1000");
+  if (in.slot_length_us < kMinCalibrationSlotUs) return Invalid("calibration.slot_length_us: below one DS-TWR exchange");
+  uint32_t initiators = 0;
+  for (size_t j = 0; j < 32; ++j) {
+    if ((in.initiator_mask >> j) & 1u) {
+      if (j >= config.anchor_count) return Invalid("calibration.initiator_mask: names an anchor beyond the table");
+      ++initiators;
+    }
+  }
+  if (initiators == 0) return Invalid("calibration.initiator_mask: names no anchor");
+  const uint64_t end = uint64_t{in.first_slot_start_us} + uint64_t{initiators} * in.slot_length_us;
+  if (end > config.schedule.superframe_period_us) return Invalid("calibration: slots exceed the superframe");
+  *out = CalibrationConfig{in.run_id, in.rounds, in.first_slot_start_us, in.slot_length_us, in.initiator_mask};
+  return Status::Ok();
+}
+
+int CalibrationSlotOf(const BoardConfig& config, uint16_t address) {
+  if (!config.calibration.active()) return -1;
+  int slot = 0;
+  for (size_t j = 0; j < config.anchor_count && j < 32; ++j) {
+    if (((config.calibration.initiator_mask >> j) & 1u) == 0) continue;
+    if (config.anchors[j].id == address) return slot;
+    ++slot;
+  }
+  return -1;
+}
+
 int BoardConfig::FindAnchor(uint16_t id) const {
   for (size_t i = 0; i < anchor_count; ++i) {
     if (anchors[i].id == id) return static_cast<int>(i);
@@ -222,6 +251,11 @@ Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, Bo
   c.bounds = SiteBounds{};
   if (push.has_bounds) {
     const Status v = BoundsFromPush(push.bounds, &c.bounds);
+    if (!v.ok()) return v;
+  }
+  c.calibration = CalibrationConfig{};
+  if (push.has_calibration) {
+    const Status v = CalibrationFromPush(push.calibration, c, &c.calibration);
     if (!v.ok()) return v;
   }
   const Status fs = c.filter.Validate();
@@ -291,6 +325,12 @@ void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {
   out->bounds.has_z_min_m = out->bounds.has_z_max_m = c.bounds.has_height;
   out->bounds.z_min_m = static_cast<float>(c.bounds.z_min_m);
   out->bounds.z_max_m = static_cast<float>(c.bounds.z_max_m);
+  out->has_calibration = c.calibration.active();
+  if (out->has_calibration) {
+    const CalibrationConfig& k = c.calibration;
+    out->calibration = uwb_v1_CalibrationPlan{k.run_id, k.rounds, k.first_slot_start_us, k.slot_length_us,
+                                              k.initiator_mask};
+  }
 }
 
 Result<size_t> EncodeConfigPush(const uwb_v1_ConfigPush& push, std::span<uint8_t> out) {

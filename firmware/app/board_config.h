@@ -56,6 +56,20 @@ struct TdmaSchedule {
   friend bool operator==(const TdmaSchedule&, const TdmaSchedule&) = default;
 };
 
+// A calibration run's anchor-to-anchor ranging (ConfigPush.calibration, issue 13): calibration
+// slot i of every superframe starts first_slot_start_us + i x slot_length_us after its start and
+// belongs to the i-th anchor of the table whose initiator_mask bit is set. run_id 0: no run.
+struct CalibrationConfig {
+  uint32_t run_id = 0;
+  uint32_t rounds = 0;               // passes over every peer, 1..1000
+  uint32_t first_slot_start_us = 0;  // from the superframe start, us
+  uint32_t slot_length_us = 0;
+  uint32_t initiator_mask = 0;       // bit j: anchors[j] initiates
+  bool active() const { return run_id != 0; }
+  friend bool operator==(const CalibrationConfig&, const CalibrationConfig&) = default;
+};
+inline constexpr uint32_t kMaxCalibrationRounds = 1000;
+
 struct BoardConfig {
   uint32_t revision = 0;  // 0: nothing applied yet (factory)
   uint8_t anchor_count = 0;
@@ -67,6 +81,7 @@ struct BoardConfig {
   // Where the tag can be (site frame, metres); empty = no bounds. Valid (SiteBounds::Validate) once
   // ConfigFromPush accepted it. The tag app hands it to its TagTracker.
   SiteBounds bounds;
+  CalibrationConfig calibration;  // inactive unless the push carries a plan
 
   // Index of anchor `id` or -1.
   int FindAnchor(uint16_t id) const;
@@ -95,6 +110,15 @@ Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, Bo
 // coordinate that is not finite or beyond 10 km, a height range with only one end, or a polygon
 // SiteBounds::Validate refuses. `*out` is written only when OK.
 Status BoundsFromPush(const uwb_v1_SiteBoundsConfig& in, SiteBounds* out);
+// ConfigPush.calibration against the rest of the push (`config`: its anchors and schedule already
+// parsed): run_id > 0, rounds 1..1000, slot_length_us >= kMinCalibrationSlotUs, a mask naming at
+// least one anchor and none beyond the table, every slot inside the superframe. kInvalidArgument
+// with a static "calibration..." message; `*out` written only when OK.
+inline constexpr uint32_t kMinCalibrationSlotUs = 1600;  // one DS-TWR exchange (tdma.h, default timing)
+Status CalibrationFromPush(const uwb_v1_CalibrationPlan& in, const BoardConfig& config, CalibrationConfig* out);
+// The calibration slot (0..) of the anchor with short address `address` in `config`'s run, -1 when
+// there is no run or it does not initiate.
+int CalibrationSlotOf(const BoardConfig& config, uint16_t address);
 // The complete ConfigPush describing `config` (every filter field present).
 void ConfigToPush(const BoardConfig& config, uwb_v1_ConfigPush* out);
 

@@ -11,6 +11,8 @@
 
 #include "core/geometry/anchor_limits.h"
 #include "core/protocol/frame_seal.h"
+#include "firmware/app/board.h"
+#include "firmware/app/record_store.h"
 
 namespace uwb {
 namespace {
@@ -214,9 +216,15 @@ TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
   EXPECT_LE(n.value(), kMaxConfigPushBytes);
   EXPECT_GE(n.value(), 1050u) << "the maximal push is not maximal";
   RecordProperty("max_config_push_bytes", int(n.value()));
-  static_assert(kMaxConfigPushBytes == 1181, "update docs/protocol.md (largest ConfigPush) with this test");
-  // One DownlinkMessage (tag + 2-byte length) inside a Downlink (tag + 2-byte length), sealed.
-  static_assert(kMaxConfigPushBytes + 3 + 3 <= kMaxSealedPayloadBytes);
+  static_assert(kMaxConfigPushBytes == 1213, "update docs/protocol.md (largest ConfigPush) with this test");
+  // Without a calibration plan (tag + 1-byte length + the plan) one DownlinkMessage (tag + 2-byte
+  // length) inside a Downlink (tag + 2-byte length) fits a sealed datagram; with one, the largest
+  // does not, and the gateway refuses to start a run whose pushes would not fit (docs/protocol.md).
+  constexpr size_t kWithoutPlan = kMaxConfigPushBytes - (uwb_v1_CalibrationPlan_size + 2);
+  static_assert(kWithoutPlan == 1181);
+  static_assert(kWithoutPlan + 3 + 3 <= kMaxSealedPayloadBytes);
+  static_assert(kMaxConfigPushBytes + 3 + 3 > kMaxSealedPayloadBytes);
+  static_assert(kMaxConfigPushBytes + kRecordHeaderBytes <= kConfigSlotBytes);
 }
 
 // Adaptive rates: frame_divider 0..100 (0 = absent = every superframe, as every push before it had),
@@ -253,6 +261,61 @@ TEST(BoardConfigSchedule, FrameDividerAndOffsetAreCheckedAndSurviveTheStoredForm
   BoardConfig stored;
   ASSERT_TRUE(ConfigFromPush(decoded, BoardConfig{}, &stored).ok());
   EXPECT_EQ(stored.schedule, out.schedule);
+}
+
+}  // namespace
+}  // namespace uwb
+
+namespace uwb {
+namespace {
+
+// Issue 13: a calibration plan is checked against the push's anchors and superframe and survives
+// the stored form; each bad field is refused naming it.
+TEST(BoardConfigCalibration, PlanIsCheckedAgainstTheTableAndSuperframeAndSurvivesTheStoredForm) {
+  uwb_v1_ConfigPush p = uwb_v1_ConfigPush_init_zero;
+  p.revision = 4;
+  p.anchors_count = 3;
+  for (uint32_t i = 0; i < 3; ++i) p.anchors[i] = uwb_v1_AnchorConfig{10 + i, float(i), 1, 2, 16385, 0};
+  p.has_schedule = true;
+  p.schedule = uwb_v1_RangingSchedule{uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR, 100000, 0, 1, 3000, 0, 0, 0};
+  p.has_calibration = true;
+  p.calibration = uwb_v1_CalibrationPlan{7, 5, 3000, 3300, 0b101};
+  BoardConfig c;
+  ASSERT_TRUE(ConfigFromPush(p, BoardConfig{}, &c).ok());
+  EXPECT_EQ(c.calibration, (CalibrationConfig{7, 5, 3000, 3300, 0b101}));
+  EXPECT_EQ(CalibrationSlotOf(c, 10), 0);
+  EXPECT_EQ(CalibrationSlotOf(c, 11), -1) << "not in the mask";
+  EXPECT_EQ(CalibrationSlotOf(c, 12), 1);
+  uwb_v1_ConfigPush back;
+  ConfigToPush(c, &back);
+  std::array<uint8_t, kMaxConfigPushBytes> buf{};
+  const Result<size_t> n = EncodeConfigPush(back, buf);
+  ASSERT_TRUE(n.ok());
+  uwb_v1_ConfigPush decoded;
+  ASSERT_TRUE(DecodeConfigPush(std::span<const uint8_t>(buf.data(), n.value()), &decoded).ok());
+  BoardConfig again;
+  ASSERT_TRUE(ConfigFromPush(decoded, BoardConfig{}, &again).ok());
+  EXPECT_EQ(again.calibration, c.calibration);
+
+  auto refused = [&](uwb_v1_CalibrationPlan plan) {
+    uwb_v1_ConfigPush q = p;
+    q.calibration = plan;
+    BoardConfig out;
+    const Status s = ConfigFromPush(q, BoardConfig{}, &out);
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+    return std::string(s.message());
+  };
+  EXPECT_EQ(refused({0, 5, 3000, 3300, 1}), "calibration.run_id: must be > 0");
+  EXPECT_EQ(refused({7, 0, 3000, 3300, 1}), "calibration.rounds: outside 1 .. 1000");
+  EXPECT_EQ(refused({7, 1001, 3000, 3300, 1}), "calibration.rounds: outside 1 .. 1000");
+  EXPECT_EQ(refused({7, 5, 3000, 1599, 1}), "calibration.slot_length_us: below one DS-TWR exchange");
+  EXPECT_EQ(refused({7, 5, 3000, 3300, 0}), "calibration.initiator_mask: names no anchor");
+  EXPECT_EQ(refused({7, 5, 3000, 3300, 0b1000}), "calibration.initiator_mask: names an anchor beyond the table");
+  EXPECT_EQ(refused({7, 5, 95000, 3300, 0b11}), "calibration: slots exceed the superframe");
+  // Without a plan: no run.
+  p.has_calibration = false;
+  ASSERT_TRUE(ConfigFromPush(p, BoardConfig{}, &c).ok());
+  EXPECT_FALSE(c.calibration.active());
 }
 
 }  // namespace
