@@ -6,6 +6,7 @@
 #include <memory>
 
 #include "core/geometry/anchor_limits.h"
+#include "core/protocol/frame_seal.h"
 #include "daemon/configpush/board_acceptance.h"
 #include "daemon/metrics/metrics_registry.h"
 #include "daemon/store/site_layout.h"
@@ -242,6 +243,16 @@ bool ConfigPublisher::BuildConfig(const SiteSettings& site, Candidate* out) cons
   }
   const uint32_t tags = registry_.approved_tags();
   out->config = BuildSiteConfig(site, anchors, tags, bounds_, &out->plan, &out->frame);
+  if (calibration_) {
+    v1::ConfigPush with = out->config;
+    auto info = AddCalibrationPlan(*calibration_, &with);
+    if (info.ok()) {
+      out->config = std::move(with);
+      out->calibration = *info;
+    } else {
+      out->calibration_problem = info.status().message();
+    }
+  }
   out->bytes = out->config.SerializeAsString();
   if (revision_ != 0 && out->bytes == site_config_bytes_) return false;
   out->anchors = anchors.size();
@@ -249,7 +260,9 @@ bool ConfigPublisher::BuildConfig(const SiteSettings& site, Candidate* out) cons
   out->summary = "{\"anchors\":" + std::to_string(anchors.size()) + ",\"tags\":" + std::to_string(tags) +
                  ",\"bounds_vertices\":" + std::to_string(bounds_.vertex_count) +
                  ",\"slot_length_us\":" + std::to_string(out->plan.slot_length_us) +
-                 ",\"superframe_period_us\":" + std::to_string(out->plan.superframe_period_us) + "}";
+                 ",\"superframe_period_us\":" + std::to_string(out->config.schedule().superframe_period_us()) +
+                 (out->calibration ? ",\"calibration_run\":" + std::to_string(out->config.calibration().run_id()) : "") +
+                 "}";
   return true;
 }
 
@@ -258,6 +271,12 @@ void ConfigPublisher::AdoptRevision(int64_t revision, Candidate&& c, const Now& 
   site_config_ = std::move(c.config);
   site_config_bytes_ = std::move(c.bytes);
   frame_ = c.frame;
+  calibration_info_ = c.calibration;
+  if (calibration_ && !c.calibration) {
+    calibration_problem_ = c.calibration_problem;
+    spdlog::warn("config revision {}: calibration plan dropped: {}", revision, calibration_problem_);
+    calibration_.reset();
+  }
   revision_metric_->Set(double(revision_));
   ConfigureScheduler(now);
   spdlog::info("config revision {}: {} anchors, {} tags, slot {} us, superframe {} us", revision_, c.anchors, c.tags,
@@ -265,12 +284,43 @@ void ConfigPublisher::AdoptRevision(int64_t revision, Candidate&& c, const Now& 
   EnsurePushes(now);
 }
 
-void ConfigPublisher::RebuildConfig(Done done) {
+void ConfigPublisher::SetCalibration(std::optional<CalibrationPlanRequest> plan, PlanDone done) {
+  if (plan) {
+    Candidate c;
+    auto previous = calibration_;
+    calibration_ = plan;
+    BuildConfig(site_, &c);
+    calibration_ = previous;
+    if (!c.calibration) return done(Status(StatusCode::kInvalidArgument, c.calibration_problem));
+    // The board's push: the site's plus revision and slot (at most 10 bytes), in a DownlinkMessage
+    // inside a Downlink (3 + 3 bytes).
+    const size_t bytes = ForDevice(c.config, 0xFFFFFFFFu, 0xFFFFFFFFu).ByteSizeLong() + 6;
+    if (bytes > kMaxSealedPayloadBytes) {
+      return done(Status(StatusCode::kInvalidArgument,
+                         "calibration: the ConfigPush with the plan would be " + std::to_string(bytes) +
+                             " bytes, above the " + std::to_string(kMaxSealedPayloadBytes) +
+                             "-byte datagram (fewer site-bounds vertices or anchors)"));
+    }
+  }
+  const std::string reason = plan ? "calibration run " + std::to_string(plan->run_id) + " starts"
+                                  : "calibration run " + std::to_string(calibration_ ? calibration_->run_id : 0) + " ends";
+  calibration_ = std::move(plan);
+  calibration_problem_.clear();
+  RebuildConfig(
+      [this, done = std::move(done)](Result<ControlReply> r) {
+        if (!r.ok()) return done(r.status());
+        if (calibration_ && !calibration_info_) return done(Status(StatusCode::kInternal, "calibration plan not adopted"));
+        done(calibration_info_.value_or(CalibrationPlanInfo{}));
+      },
+      reason);
+}
+
+void ConfigPublisher::RebuildConfig(Done done, std::string reason) {
   auto c = std::make_shared<Candidate>();
   if (!BuildConfig(site_, c.get())) return done(ControlReply{});
   StoreThen(
       store_,
-      [c](Store& s) { return s.CreateConfigRevision(Bytes(c->bytes), c->summary, "uwbd", "site change"); },
+      [c, reason](Store& s) { return s.CreateConfigRevision(Bytes(c->bytes), c->summary, "uwbd", reason); },
       [this, c, done = std::move(done)](Result<int64_t> rev) {
         if (!rev.ok()) return done(Status(StatusCode::kInternal, "store: " + rev.status().ToString()));
         AdoptRevision(*rev, std::move(*c), clock_.now());

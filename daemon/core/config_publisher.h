@@ -25,11 +25,13 @@
 
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <unordered_map>
 #include <unordered_set>
 #include <vector>
 
+#include "daemon/configpush/calibration_plan.h"
 #include "daemon/configpush/retry_backoff.h"
 #include "daemon/configpush/site_config.h"
 #include "daemon/configpush/tdma_plan.h"
@@ -70,12 +72,26 @@ class ConfigPublisher {
   const SiteBounds& bounds() const { return bounds_; }
   const SiteSettings& site() const { return site_; }
   size_t anchor_rows() const { return anchors_.size(); }
+  const std::vector<AnchorRecord>& survey() const { return anchors_; }
 
   // Operator changes (`done` once durable).
   void ChangeSurvey(SurveyChange change, Done done);
   void SetSiteSettings(const std::string& json, Done done);
   // Devices were approved or rejected: refresh the anchor table; a new revision if the config changed.
   void DevicesChanged(Done done);
+
+  // Calibration run (issue 13; calibration_plan.h): with a plan, this and every later revision
+  // carries ConfigPush.calibration until SetCalibration(nullopt) makes a revision without it.
+  // `done` with the plan's timing once the revision is durable; kInvalidArgument (nothing changed)
+  // when the plan does not fit the config or its largest push would not fit one datagram. A later
+  // revision the plan no longer fits (anchors removed) drops it: calibration_info() turns empty and
+  // calibration_problem() says why.
+  using PlanDone = std::function<void(Result<CalibrationPlanInfo>)>;
+  void SetCalibration(std::optional<CalibrationPlanRequest> plan, PlanDone done);
+  const std::optional<CalibrationPlanInfo>& calibration_info() const { return calibration_info_; }
+  const std::string& calibration_problem() const { return calibration_problem_; }
+  // The current site config (anchors in push order; tests, the calibration run).
+  const v1::ConfigPush& site_config() const { return site_config_; }
 
   // Boards.
   void StartPush(GatewayDevice& dev, const Now& now);
@@ -106,6 +122,8 @@ class ConfigPublisher {
     SchedulerFrame frame;
     size_t anchors = 0;
     uint32_t tags = 0;
+    std::optional<CalibrationPlanInfo> calibration;
+    std::string calibration_problem;
   };
   PushState& StateOf(uint64_t id);
   void ApplyAnchorTable();
@@ -113,7 +131,7 @@ class ConfigPublisher {
   const GatewayDevice* AnchorBoard(const AnchorRecord& a) const;
   bool BuildConfig(const SiteSettings& site, Candidate* out) const;  // false: same as the current revision
   void AdoptRevision(int64_t revision, Candidate&& c, const Now& now);
-  void RebuildConfig(Done done);
+  void RebuildConfig(Done done, std::string reason = "site change");
   void SendPush(GatewayDevice& dev, const PushState& st);
   void EnsurePushes(const Now& now);
   void ConfigureScheduler(const Now& now);
@@ -134,6 +152,9 @@ class ConfigPublisher {
   std::vector<SiteObstacle> obstacles_;
   std::string site_config_bytes_;
   int64_t revision_ = 0;
+  std::optional<CalibrationPlanRequest> calibration_;
+  std::optional<CalibrationPlanInfo> calibration_info_;
+  std::string calibration_problem_;
   std::unordered_map<uint64_t, PushState> push_;
   std::unordered_set<uint64_t> pushing_;
   v1::Downlink downlink_;

@@ -1,8 +1,11 @@
 #include "daemon/core/gateway_core.h"
 
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <memory>
 
+#include "core/geometry/anchor_limits.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
 
@@ -85,6 +88,9 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
       case v1::UplinkMessage::kTagScheduleAck:
         if (tag) scheduler_.OnAck(dev.record.device_id, m.tag_schedule_ack(), now);
         break;
+      case v1::UplinkMessage::kAnchorRangeReport:
+        if (!tag && calibration_) calibration_->OnReport(dev.record.device_id, m.anchor_range_report(), now.mono_ns);
+        break;
       case v1::UplinkMessage::kConfigAck: publisher_.OnConfigAck(dev, m.config_ack()); break;
       case v1::UplinkMessage::kHeartbeat: publisher_.OnHeartbeat(dev, m.heartbeat(), now); break;
       case v1::UplinkMessage::kCommandAck: registry_.OnCommandAck(dev, m.command_ack()); break;
@@ -97,6 +103,7 @@ int64_t GatewayCore::OnTick(const Now& now) {
   history_.OnTick(now);
   publisher_.Tick(now);
   scheduler_.Tick(now);
+  DriveCalibration(now);
   if (now.mono_ns - last_slow_tick_ns_ >= kSlowTickNs) {
     last_slow_tick_ns_ = now.mono_ns;
     tracking_.Tick(now);
@@ -185,6 +192,179 @@ void GatewayCore::Reject(uint64_t id, Done done) {
     scheduler_.Forget(id);
     publisher_.DevicesChanged(done);
   });
+}
+
+// ---- calibration run ----
+
+void GatewayCore::StartCalibration(CalibrationOptions options, Done done) {
+  auto opts = std::make_shared<CalibrationOptions>(std::move(options));
+  Control(
+      [this, opts](Done d) {
+        if (calibration_ && !calibration_->finished()) {
+          return d(Status(StatusCode::kFailedPrecondition,
+                          "calibration run " + std::to_string(calibration_->run_id()) + " is " +
+                              CalibrationStateName(calibration_->state())));
+        }
+        if (opts->rounds < 1 || opts->rounds > 1000) return d(Status(StatusCode::kInvalidArgument, "rounds: outside 1 .. 1000"));
+        if (!opts->delays && !opts->self_survey) {
+          return d(Status(StatusCode::kInvalidArgument, "nothing to solve: ask for delays and/or self_survey"));
+        }
+        for (const std::string& id : opts->anchors) {
+          bool known = false;
+          for (const AnchorRecord& a : publisher_.survey()) known |= a.fields.id == id;
+          if (!known) return d(Status(StatusCode::kInvalidArgument, "anchor " + id + ": not in the survey"));
+        }
+        // The run's anchors: the config's (surveyed, with an approved board), in push order.
+        std::vector<RunAnchor> anchors;
+        CalibrationPlanRequest req;
+        req.rounds = opts->rounds;
+        for (const v1::AnchorConfig& c : publisher_.site_config().anchors()) {
+          for (const AnchorRecord& a : publisher_.survey()) {
+            if (!a.fields.device_id) continue;
+            const GatewayDevice* dev = registry_.Find(*a.fields.device_id);
+            if (dev == nullptr || dev->record.short_address.value_or(0) != c.id()) continue;
+            RunAnchor r;
+            r.anchor_id = a.fields.id;
+            r.device_id = *a.fields.device_id;
+            r.short_address = uint16_t(c.id());
+            r.position_m = Eigen::Vector3d(a.fields.x_m, a.fields.y_m, a.fields.z_m);
+            r.antenna_delay_ticks = a.fields.antenna_delay_ticks;
+            r.initiator = opts->anchors.empty() ||
+                          std::find(opts->anchors.begin(), opts->anchors.end(), a.fields.id) != opts->anchors.end();
+            if (r.initiator && !opts->anchors.empty()) req.initiators.push_back(r.short_address);
+            anchors.push_back(r);
+          }
+        }
+        for (const std::string& id : opts->anchors) {
+          if (std::none_of(anchors.begin(), anchors.end(), [&](const RunAnchor& r) { return r.anchor_id == id; })) {
+            return d(Status(StatusCode::kInvalidArgument,
+                            "anchor " + id + ": no approved board in the config (bind a board to it first)"));
+          }
+        }
+        if (anchors.size() < 3) {
+          return d(Status(StatusCode::kInvalidArgument,
+                          "calibration needs at least 3 surveyed anchors with approved boards, the config has " +
+                              std::to_string(anchors.size())));
+        }
+        if (next_run_id_ == 0) next_run_id_ = uint32_t((clock_.now().wall_ns / 1'000'000'000) & 0x7FFFFFFF) | 1;
+        const uint32_t id = next_run_id_++;
+        req.run_id = id;
+        auto run = std::make_unique<CalibrationRun>(id, *opts, std::move(anchors), clock_.now().mono_ns);
+        CalibrationRun* raw = run.get();
+        calibration_ = std::move(run);
+        publisher_.SetCalibration(req, [this, raw, id, d = std::move(d)](Result<CalibrationPlanInfo> info) {
+          if (calibration_.get() != raw) return d(Status(StatusCode::kFailedPrecondition, "calibration run replaced"));
+          if (!info.ok()) {
+            raw->Fail(info.status().message());
+            return d(info.status());
+          }
+          raw->Pushed(publisher_.revision(), *info, clock_.now().mono_ns);
+          spdlog::info("calibration run {}: revision {}, {} initiators, slot {} us, superframe {} us, {} slots each ({:.1f} s)",
+                       id, publisher_.revision(), info->initiators, info->slot_length_us, info->superframe_period_us,
+                       info->slots_per_initiator, info->ranging_s);
+          ControlReply r;
+          r.calibration_run = id;
+          d(r);
+        });
+      },
+      std::move(done));
+}
+
+void GatewayCore::DriveCalibration(const Now& now) {
+  CalibrationRun* run = calibration_.get();
+  if (run == nullptr) return;
+  const CalibrationState st = run->state();
+  if (st != CalibrationState::kPushing && st != CalibrationState::kCollecting) return;
+  if (!publisher_.calibration_info()) {
+    run->Solving();
+    const std::string why = "the calibration plan was dropped from the config: " + publisher_.calibration_problem();
+    Control([this, run, why](Done d) {
+      publisher_.SetCalibration(std::nullopt, [run, why, d = std::move(d)](Result<CalibrationPlanInfo>) {
+        run->Fail(why);
+        d(ControlReply{});
+      });
+    }, nullptr);
+    return;
+  }
+  if (st == CalibrationState::kPushing) {
+    bool all = true;
+    for (const RunAnchor& a : run->anchors()) {
+      const GatewayDevice* dev = registry_.Find(a.device_id);
+      all &= dev != nullptr && dev->record.acked_revision.value_or(0) >= run->Progress(now.mono_ns).config_revision;
+    }
+    if (all) run->Collecting();
+  }
+  if (run->RangingDone() || run->TimedOut(now.mono_ns)) EndCalibration();
+}
+
+void GatewayCore::EndCalibration() {
+  CalibrationRun* run = calibration_.get();
+  run->Solving();
+  Control([this, run](Done d) {
+    publisher_.SetCalibration(std::nullopt, [this, run, d = std::move(d)](Result<CalibrationPlanInfo> r) {
+      if (calibration_.get() != run) return d(ControlReply{});
+      if (!r.ok()) {
+        run->Fail(std::string("restoring the normal schedule: ") + r.status().message());
+        return d(ControlReply{});
+      }
+      run->Solve();
+      const CalibrationProgress p = run->result().progress;
+      spdlog::info("calibration run {}: {} ({} pairs of {}, {} samples, ranging {:.2f} s): {}", run->run_id(),
+                   CalibrationStateName(run->state()), p.pairs_heard, p.pairs_expected, p.samples, p.ranging_s,
+                   p.message);
+      d(ControlReply{});
+    });
+  }, nullptr);
+}
+
+void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids, std::string who, Done done) {
+  Control(
+      [this, run_id, ids = std::move(anchor_ids), who = std::move(who)](Done d) {
+        CalibrationRun* run = calibration_.get();
+        if (run == nullptr || run->run_id() != run_id) {
+          return d(Status(StatusCode::kNotFound, "calibration run " + std::to_string(run_id) + ": unknown (not the latest run)"));
+        }
+        auto chosen = run->ToAccept(ids);
+        if (!chosen.ok()) return d(chosen.status());
+        struct Edit {
+          std::string id;
+          AnchorPatch patch;
+        };
+        auto edits = std::make_shared<std::vector<Edit>>();
+        std::vector<std::string> names;
+        for (const CalibrationAnchorResult* r : *chosen) {
+          Edit e{r->current.anchor_id, {}};
+          if (run->options().delays) e.patch.antenna_delay_ticks = r->proposed_delay_ticks;
+          if (run->options().self_survey) {
+            e.patch.x_m = r->proposed_position_m.x();
+            e.patch.y_m = r->proposed_position_m.y();
+            e.patch.z_m = r->proposed_position_m.z();
+          }
+          const AnchorVerdict v = CheckAnchorValues(AnchorValues{e.patch.x_m.value_or(r->current.position_m.x()),
+                                                                 e.patch.y_m.value_or(r->current.position_m.y()),
+                                                                 e.patch.z_m.value_or(r->current.position_m.z()),
+                                                                 e.patch.antenna_delay_ticks.value_or(r->current.antenna_delay_ticks), 0});
+          if (!v.ok()) return d(Status(StatusCode::kInvalidArgument, "anchor " + e.id + ": " + v.status.message()));
+          names.push_back(e.id);
+          edits->push_back(std::move(e));
+        }
+        const std::string by = who + " (calibration run " + std::to_string(run_id) + ")";
+        publisher_.ChangeSurvey(
+            [edits, by](Store& s) -> Status {
+              for (const Edit& e : *edits) {
+                auto r = s.UpdateAnchor(e.id, e.patch, by);
+                if (!r.ok()) {
+                  return Status(r.status().code(), "anchor " + e.id + ": " + r.status().message());
+                }
+              }
+              return Status::Ok();
+            },
+            [this, run, names, d = std::move(d)](Result<ControlReply> r) {
+              if (r.ok() && calibration_.get() == run) run->MarkAccepted(names, publisher_.revision());
+              d(std::move(r));
+            });
+      },
+      std::move(done));
 }
 
 // ---- RegistryListener ----

@@ -19,11 +19,14 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
+#include <vector>
 #include <optional>
 #include <string>
 
 #include "core/protocol/session_keys.h"
 #include "daemon/configpush/retry_backoff.h"
+#include "daemon/core/calibration_run.h"
 #include "daemon/core/clock.h"
 #include "daemon/core/config_publisher.h"
 #include "daemon/core/control_queue.h"
@@ -83,6 +86,19 @@ class GatewayCore final : private RegistryListener {
   void DeleteAnchor(const std::string& anchor_id, Done done);
   void SetSiteSettings(const std::string& json, Done done);
   void SendCommand(uint64_t id, BoardCommand command, uint32_t duration_ms, Done done);
+  // Calibration run (issue 13; calibration_run.h, docs/calibration.md "Calibration run"): one at a
+  // time. Start plans it from the survey and the config (kInvalidArgument naming an unknown or
+  // unboarded anchor, fewer than 3 anchors, a plan that does not fit; kFailedPrecondition while
+  // another runs) and makes the calibration revision; `done` has its id in calibration_run. The
+  // core then collects, restores the normal schedule (a revision without the plan) and solves.
+  // Accept (run finished kDone) writes the proposed delays (and positions, self-survey) of
+  // `anchor_ids` (empty: every acceptable anchor) as one survey change by `who` (the store's anchor
+  // history keeps before/after), which becomes a revision the boards ack as usual; an anchor not
+  // acceptable is refused by name and nothing is written.
+  void StartCalibration(CalibrationOptions options, Done done);
+  void AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids, std::string who, Done done);
+  const CalibrationRun* calibration() const { return calibration_.get(); }
+
   void SetEnrollMode(EnrollMode mode) { registry_.set_enroll_mode(mode); }
   void SetHistoryOptions(const HistoryOptions& options) { history_.set_options(options); }
 
@@ -104,6 +120,8 @@ class GatewayCore final : private RegistryListener {
   void Approve(uint64_t id, std::optional<DeviceRole> role, Done done);
   void Reject(uint64_t id, Done done);
   void HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t rx_ns, const Now& now);
+  void DriveCalibration(const Now& now);
+  void EndCalibration();
 
   const Clock& clock_;
   DropCounters drops_;
@@ -121,7 +139,9 @@ class GatewayCore final : private RegistryListener {
   Counter* schedule_acks_ = nullptr;
   Counter* schedules_refused_ = nullptr;
   Gauge* starved_tags_ = nullptr;
-  TagScheduler::Counters reported_;  // the scheduler's counters at the last RefreshMetrics
+  TagScheduler::Counters reported_;
+  std::unique_ptr<CalibrationRun> calibration_;
+  uint32_t next_run_id_ = 0;  // from the wall clock at the first run: ids differ across restarts  // the scheduler's counters at the last RefreshMetrics
 };
 
 }  // namespace uwb

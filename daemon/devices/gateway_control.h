@@ -28,6 +28,7 @@ class Store;
 struct ControlReply {
   int64_t revision = 0;     // latest config revision after the call (0: none yet)
   uint32_t command_id = 0;  // SendCommand: the id the board echoes in its CommandAck
+  uint32_t calibration_run = 0;  // StartCalibration: the run's id
 };
 
 // Add-or-update of one surveyed anchor; unset members keep their value (update) or take the

@@ -35,4 +35,10 @@ if(TARGET uwb_gateway_cosim)
     SOURCES sim_scheduling_test.cpp
     LIBS uwb_gateway_cosim
     TIMEOUT 600)
+  uwb_add_test(NAME sim_calibration_test
+    SOURCES sim_calibration_test.cpp
+    LIBS uwb_gateway_cosim
+    TIMEOUT 300)
+  target_compile_definitions(sim_calibration_test PRIVATE
+    UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 endif()

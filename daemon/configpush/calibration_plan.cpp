@@ -1,0 +1,61 @@
+#include "daemon/configpush/calibration_plan.h"
+
+#include <algorithm>
+#include <string>
+
+#include "firmware/app/board_config.h"
+#include "firmware/app/tdma.h"
+
+namespace uwb {
+namespace {
+
+Status Invalid(std::string m) { return Status(StatusCode::kInvalidArgument, std::move(m)); }
+
+}  // namespace
+
+Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, v1::ConfigPush* push) {
+  const int n = push->anchors_size();
+  if (n < 3) return Invalid("calibration needs at least 3 anchors in the config, it has " + std::to_string(n));
+  if (r.rounds < 1 || r.rounds > kMaxCalibrationRounds) return Invalid("rounds: outside 1 .. 1000");
+  if (push->schedule().frame_divider() > 0) {
+    return Invalid("calibration runs need the site-wide TDMA plan: turn scheduling.per_tag off for the run");
+  }
+  uint32_t mask = 0;
+  for (uint16_t a : r.initiators) {
+    int j = 0;
+    while (j < n && push->anchors(j).id() != a) ++j;
+    if (j == n) return Invalid("anchor " + std::to_string(a) + " is not in the config's anchor table");
+    mask |= 1u << j;
+  }
+  if (r.initiators.empty()) mask = n >= 32 ? 0xFFFFFFFFu : (1u << n) - 1u;
+  CalibrationPlanInfo info;
+  info.initiators = uint32_t(__builtin_popcount(mask));
+  const size_t peers = std::min<size_t>(size_t(n - 1), kMaxPollAnchors);
+  const uint32_t exchange = ExchangeDurationUs(RangingMethod::kDsTwr, TwrTiming{}, peers) + r.guard_us;
+  info.slot_length_us = (exchange + 99) / 100 * 100;
+  info.peers_per_slot = uint32_t(MaxAnchorsForSlot(RangingMethod::kDsTwr, TwrTiming{}, info.slot_length_us));
+  const uint32_t passes = (uint32_t(n - 1) + info.peers_per_slot - 1) / info.peers_per_slot;
+  info.slots_per_initiator = r.rounds * passes;
+  const v1::RangingSchedule& s = push->schedule();
+  info.original_superframe_us = s.superframe_period_us();
+  info.first_slot_start_us = s.slot_count() * s.slot_length_us();
+  const uint64_t need = uint64_t{info.first_slot_start_us} + uint64_t{info.initiators} * info.slot_length_us;
+  uint64_t period = s.superframe_period_us();
+  if (need > period) period = (need + 999) / 1000 * 1000;
+  if (period > 10'000'000) {
+    return Invalid("calibration: " + std::to_string(info.initiators) + " slots of " +
+                   std::to_string(info.slot_length_us) + " us after the tags' slots exceed the 10 s superframe");
+  }
+  info.superframe_period_us = uint32_t(period);
+  info.ranging_s = double(info.slots_per_initiator) * double(period) * 1e-6;
+  push->mutable_schedule()->set_superframe_period_us(info.superframe_period_us);
+  v1::CalibrationPlan* p = push->mutable_calibration();
+  p->set_run_id(r.run_id);
+  p->set_rounds(r.rounds);
+  p->set_first_slot_start_us(info.first_slot_start_us);
+  p->set_slot_length_us(info.slot_length_us);
+  p->set_initiator_mask(mask);
+  return info;
+}
+
+}  // namespace uwb
