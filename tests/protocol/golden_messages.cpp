@@ -104,6 +104,33 @@ void RangeReport(uwb::v1::RangeReport* c, uwb_v1_RangeReport* n) {
   }
 }
 
+// A calibration slot's ranges (issue 13): the same measurements, from an anchor to its peers.
+void AnchorRangeReport(uwb::v1::AnchorRangeReport* c, uwb_v1_AnchorRangeReport* n) {
+  c->set_run_id(1776000001u);
+  c->set_round(17);
+  n->run_id = 1776000001u;
+  n->round = 17;
+  n->measurements_count = 0;
+  for (const Meas& m : kMeas) {
+    uwb::v1::RangeMeasurement* cm = c->add_measurements();
+    cm->set_anchor_id(m.anchor);
+    cm->set_range_m(m.range_m);
+    cm->set_tof_ticks(m.tof_ticks);
+    cm->set_rx_dbm(m.rx_dbm);
+    cm->set_fp_dbm(m.fp_dbm);
+    cm->set_clock_offset_ppm(m.ppm);
+    cm->set_status(m.status);
+    uwb_v1_RangeMeasurement& nm = n->measurements[n->measurements_count++];
+    nm.anchor_id = m.anchor;
+    nm.range_m = m.range_m;
+    nm.tof_ticks = m.tof_ticks;
+    nm.rx_dbm = m.rx_dbm;
+    nm.fp_dbm = m.fp_dbm;
+    nm.clock_offset_ppm = m.ppm;
+    nm.status = static_cast<uwb_v1_RangeStatus>(m.status);
+  }
+}
+
 void PositionReport(uwb::v1::PositionReport* c, uwb_v1_PositionReport* n) {
   c->set_timestamp_ns(123456789999999ull);
   c->set_x_m(12.5f);
@@ -433,6 +460,11 @@ std::vector<UplinkCase> UplinkCases() {
   batch.nano.items[2].which_item = uwb_v1_UplinkMessage_heartbeat_tag;
   Heartbeat(batch.cpp.add_items()->mutable_heartbeat(), &batch.nano.items[2].item.heartbeat);
   cases.push_back(std::move(batch));
+  add("uplink_anchor_range_report", "Uplink { AnchorRangeReport with 4 measurements }",
+      [](uwb::v1::UplinkMessage* c, uwb_v1_UplinkMessage* n) {
+        n->which_item = uwb_v1_UplinkMessage_anchor_range_report_tag;
+        AnchorRangeReport(c->mutable_anchor_range_report(), &n->item.anchor_range_report);
+      });
   return cases;
 }
 
@@ -472,6 +504,19 @@ std::vector<DownlinkCase> DownlinkCases() {
       [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
         n->which_item = uwb_v1_DownlinkMessage_tag_schedule_tag;
         TagSchedule(c->mutable_tag_schedule(), &n->item.tag_schedule);
+      });
+  add("downlink_config_push_calibration", "Downlink { ConfigPush as above with a CalibrationPlan }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_config_push_tag;
+        ConfigPush(c->mutable_config_push(), &n->item.config_push);
+        uwb::v1::CalibrationPlan* p = c->mutable_config_push()->mutable_calibration();
+        p->set_run_id(1776000001u);
+        p->set_rounds(10);
+        p->set_first_slot_start_us(2000);
+        p->set_slot_length_us(4900);
+        p->set_initiator_mask(0b1011);
+        n->item.config_push.has_calibration = true;
+        n->item.config_push.calibration = uwb_v1_CalibrationPlan{1776000001u, 10, 2000, 4900, 0b1011};
       });
   return cases;
 }

@@ -88,13 +88,13 @@ void CheckCase(const Case& c, const pb_msgdesc_t* desc) {
 
 TEST(ProtocolGolden, UplinkMessagesBothWays) {
   const auto cases = UplinkCases();
-  EXPECT_EQ(cases.size(), 9u);
+  EXPECT_EQ(cases.size(), 10u);
   for (const UplinkCase& c : cases) CheckCase<UplinkCase, uwb_v1_Uplink>(c, uwb_v1_Uplink_fields);
 }
 
 TEST(ProtocolGolden, DownlinkMessagesBothWays) {
   const auto cases = DownlinkCases();
-  EXPECT_EQ(cases.size(), 6u);
+  EXPECT_EQ(cases.size(), 7u);
   for (const DownlinkCase& c : cases) {
     CheckCase<DownlinkCase, uwb_v1_Downlink>(c, uwb_v1_Downlink_fields);
   }
@@ -138,7 +138,12 @@ TEST(ProtocolGolden, NanopbStructsAreFixedSize) {
 TEST(ProtocolGolden, EveryItemFitsInOneSealedDatagram) {
   // Largest encoding of one item inside an Uplink/Downlink (tag + length prefix + message).
   static_assert(uwb_v1_UplinkMessage_size + 3 <= kMaxSealedPayloadBytes);
-  static_assert(uwb_v1_DownlinkMessage_size + 3 <= kMaxSealedPayloadBytes);
+  // Except a ConfigPush with a CalibrationPlan (issue 13): at its largest (24 anchors, 16 bounds
+  // vertices) it does not fit, and the gateway refuses to start such a calibration run
+  // (ConfigPublisher::SetCalibration, docs/protocol.md "Calibration run").
+  static_assert(uwb_v1_DownlinkMessage_size == uwb_v1_ConfigPush_size + 3);
+  static_assert(uwb_v1_DownlinkMessage_size - (uwb_v1_CalibrationPlan_size + 2) + 3 <= kMaxSealedPayloadBytes);
+  static_assert(uwb_v1_DownlinkMessage_size + 3 > kMaxSealedPayloadBytes);
   static_assert(uwb_v1_Hello_size + 3 <= kMaxDatagramBytes - kFrameHeaderBytes);
   RecordProperty("uplink_message_max_bytes", uwb_v1_UplinkMessage_size);
   RecordProperty("downlink_message_max_bytes", uwb_v1_DownlinkMessage_size);
