@@ -23,13 +23,14 @@ namespace uwb {
 
 struct ApiServices {
   explicit ApiServices(const ApiDeps& d)
-      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d) {}
+      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d), calibration(d) {}
   SitesServiceImpl sites;
   AnchorsServiceImpl anchors;
   DevicesServiceImpl devices;
   PositionsServiceImpl positions;
   ConfigServiceImpl config;
   TokensServiceImpl tokens;
+  CalibrationServiceImpl calibration;
 };
 
 namespace {
@@ -148,6 +149,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   builder.RegisterService(&services_->positions);
   builder.RegisterService(&services_->config);
   builder.RegisterService(&services_->tokens);
+  builder.RegisterService(&services_->calibration);
   server_ = builder.BuildAndStart();
   if (!server_ || port == 0) {
     server_.reset();
@@ -170,7 +172,8 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   std::vector<const google::protobuf::ServiceDescriptor*> descriptors;
   for (const char* name : {api::SitesService::service_full_name(), api::AnchorsService::service_full_name(),
                            api::DevicesService::service_full_name(), api::PositionsService::service_full_name(),
-                           api::ConfigService::service_full_name(), api::TokensService::service_full_name()}) {
+                           api::ConfigService::service_full_name(), api::TokensService::service_full_name(),
+                           api::CalibrationService::service_full_name()}) {
     const auto* d = google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(name);
     if (d == nullptr) return Status(StatusCode::kInternal, std::string("no descriptor for ") + name);
     descriptors.push_back(d);

@@ -29,6 +29,7 @@
 #include "daemon/devices/gateway_control.h"
 #include "daemon/hub/position_hub.h"
 #include "uwb/v1/anchors.grpc.pb.h"
+#include "uwb/v1/calibration.grpc.pb.h"
 #include "uwb/v1/config.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
 #include "uwb/v1/positions.grpc.pb.h"
@@ -138,6 +139,22 @@ class ConfigServiceImpl final : public api::ConfigService::Service {
 
  private:
   grpc::Status ReadSettings(api::SettingsResponse* out);
+  ApiDeps d_;
+};
+
+// Calibration runs (issue 13): start needs operator, read viewer, accept operator. Without a gateway
+// core: UNAVAILABLE. Errors of the core pass through (INVALID_ARGUMENT naming the anchor,
+// FAILED_PRECONDITION while another run is going, NOT_FOUND for an unknown run).
+class CalibrationServiceImpl final : public api::CalibrationService::Service {
+ public:
+  explicit CalibrationServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status StartCalibration(grpc::ServerContext*, const api::StartCalibrationRequest*, api::CalibrationRun*) override;
+  grpc::Status GetCalibration(grpc::ServerContext*, const api::GetCalibrationRequest*, api::CalibrationRun*) override;
+  grpc::Status AcceptCalibration(grpc::ServerContext*, const api::AcceptCalibrationRequest*,
+                                 api::AcceptCalibrationResponse*) override;
+
+ private:
+  grpc::Status Read(uint32_t run_id, api::CalibrationRun* out);
   ApiDeps d_;
 };
 

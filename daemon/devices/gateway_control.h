@@ -16,6 +16,7 @@
 #include <future>
 #include <optional>
 #include <string>
+#include <vector>
 
 #include "core/common/status.h"
 #include "daemon/store/store_types.h"
@@ -23,6 +24,8 @@
 namespace uwb {
 
 class Store;
+class CalibrationRun;
+struct CalibrationOptions;
 
 // What a successful GatewayControl call answers.
 struct ControlReply {
@@ -75,6 +78,15 @@ class GatewayControl {
   // session yet: not heard from since approval or since uwbd started), kUnavailable (send failed).
   virtual std::future<Result<ControlReply>> SendCommand(uint64_t device_id, BoardCommand command,
                                                  uint32_t duration_ms) = 0;
+  // Calibration runs (issue 13; daemon/core/calibration_run.h, GatewayCore::StartCalibration /
+  // AcceptCalibration): start one (ControlReply::calibration_run is its id), accept its result
+  // (`anchor_ids` empty: every acceptable anchor; `who` recorded in the survey history), and read
+  // the latest run: `read` runs on the gateway thread with the run (null: none) and copies what it
+  // needs; the future is ready after it ran.
+  virtual std::future<Result<ControlReply>> StartCalibration(const CalibrationOptions& options) = 0;
+  virtual std::future<Result<ControlReply>> AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids,
+                                                              std::string who) = 0;
+  virtual std::future<Result<ControlReply>> ReadCalibration(std::function<void(const CalibrationRun*, int64_t now_ns)> read) = 0;
 };
 
 }  // namespace uwb

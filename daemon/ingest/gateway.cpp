@@ -196,6 +196,22 @@ std::future<Result<ControlReply>> Gateway::SendCommand(uint64_t device_id, Board
   });
 }
 
+std::future<Result<ControlReply>> Gateway::StartCalibration(const CalibrationOptions& options) {
+  return Post([options](GatewayCore& c, auto done) { c.StartCalibration(options, std::move(done)); });
+}
+std::future<Result<ControlReply>> Gateway::AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids,
+                                                             std::string who) {
+  return Post([run_id, anchor_ids = std::move(anchor_ids), who = std::move(who)](GatewayCore& c, auto done) {
+    c.AcceptCalibration(run_id, anchor_ids, who, std::move(done));
+  });
+}
+std::future<Result<ControlReply>> Gateway::ReadCalibration(std::function<void(const CalibrationRun*, int64_t)> read) {
+  return Post([this, read = std::move(read)](GatewayCore& c, auto done) {
+    read(c.calibration(), clock_.now().mono_ns);
+    done(ControlReply{});
+  });
+}
+
 void Gateway::RunOnStore(std::function<void(Store&)> work) {
   boost::asio::post(store_io_, [this, work = std::move(work)] { work(*store_); });
 }

@@ -87,6 +87,10 @@ class Gateway final : public GatewayControl {
   std::future<Result<ControlReply>> DeleteAnchor(const std::string& anchor_id) override;
   std::future<Result<ControlReply>> SetSiteSettings(const std::string& json) override;
   std::future<Result<ControlReply>> SendCommand(uint64_t device_id, BoardCommand command, uint32_t duration_ms) override;
+  std::future<Result<ControlReply>> StartCalibration(const CalibrationOptions& options) override;
+  std::future<Result<ControlReply>> AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids,
+                                                      std::string who) override;
+  std::future<Result<ControlReply>> ReadCalibration(std::function<void(const CalibrationRun*, int64_t)> read) override;
 
   // Runs `work` on the store thread with the store (the API's reads and bookkeeping writes that
   // do not affect boards: sites, notes, tokens), after the writes queued before it. Thread-safe;

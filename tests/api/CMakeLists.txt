@@ -30,6 +30,13 @@ if(TARGET uwbsim)
       UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
     add_dependencies(api_live_test uwbd uwbsim)
   endif()
+  uwb_add_test(NAME api_calibration_live_test SOURCES api_calibration_live_test.cpp
+    LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
+  if(TARGET api_calibration_live_test)
+    target_compile_definitions(api_calibration_live_test PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>"
+      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+    add_dependencies(api_calibration_live_test uwbd uwbsim)
+  endif()
 endif()
 
 # find_package(uwb_client) from an install tree: install the component, configure and build a tiny
