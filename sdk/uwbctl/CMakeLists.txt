@@ -46,7 +46,7 @@ endif()
 # uwbctl: one file per subcommand.
 add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp
   api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp
-  plan_command.cpp)
+  calibrate_command.cpp plan_command.cpp)
 target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id uwb_plan
   uwbd_store)
 uwb_warnings(uwbctl)

@@ -63,5 +63,6 @@ void AddDevicesCommand(CLI::App& app, int* exit_code);
 void AddPositionsCommand(CLI::App& app, int* exit_code);
 void AddConfigCommand(CLI::App& app, int* exit_code);
 void AddTokensCommand(CLI::App& app, int* exit_code);
+void AddCalibrateCommand(CLI::App& app, int* exit_code);
 
 }  // namespace uwb

@@ -18,6 +18,7 @@ int main(int argc, char** argv) {
   uwb::AddPositionsCommand(app, &exit_code);
   uwb::AddConfigCommand(app, &exit_code);
   uwb::AddTokensCommand(app, &exit_code);
+  uwb::AddCalibrateCommand(app, &exit_code);
   uwb::AddPlanCommand(app, &exit_code);
   try {
     app.parse(argc, argv);

@@ -34,8 +34,9 @@ if(TARGET uwbsim)
     LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
   if(TARGET api_calibration_live_test)
     target_compile_definitions(api_calibration_live_test PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>"
-      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
-    add_dependencies(api_calibration_live_test uwbd uwbsim)
+      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWBCTL_BINARY="$<TARGET_FILE:uwbctl>"
+      UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+    add_dependencies(api_calibration_live_test uwbd uwbsim uwbctl)
   endif()
 endif()
 

@@ -122,6 +122,19 @@ TEST(CalibrationLive, UncalibratedSiteRunAcceptAndEveryBoardAcks) {
       }
     }
   }
+
+  // The same from a terminal: `uwbctl calibrate --accept` starts a second run, waits, prints the
+  // table and accepts; the boards ack that revision too.
+  ChildProcess ctl(UWBCTL_BINARY, {"calibrate", "--server", "127.0.0.1:" + std::to_string(site.grpc_port()), "--state-dir",
+                                   site.state_dir(), "--rounds", "5", "--accept", "--quiet"});
+  ASSERT_EQ(ctl.WaitExit(std::chrono::seconds(60)), 0) << ctl.output();
+  std::printf("%s", ctl.output().c_str());
+  EXPECT_NE(ctl.output().find("ANCHOR"), std::string::npos) << ctl.output();
+  EXPECT_NE(ctl.output().find("accepted"), std::string::npos) << ctl.output();
+  const auto t2 = std::chrono::steady_clock::now();
+  while (!all_acked() && std::chrono::steady_clock::now() - t2 < std::chrono::seconds(20))
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  EXPECT_TRUE(all_acked()) << "boards did not ack the revision uwbctl accepted";
   sim.Stop(SIGINT);
   EXPECT_EQ(site.Stop(), 0) << site.process().output();
 }

@@ -37,7 +37,8 @@ Client::Client(ConnectOptions options, std::shared_ptr<grpc::Channel> channel)
       devices_(api::DevicesService::NewStub(channel_)),
       positions_(api::PositionsService::NewStub(channel_)),
       config_(api::ConfigService::NewStub(channel_)),
-      tokens_(api::TokensService::NewStub(channel_)) {}
+      tokens_(api::TokensService::NewStub(channel_)),
+      calibration_(api::CalibrationService::NewStub(channel_)) {}
 
 std::unique_ptr<grpc::ClientContext> Client::NewContext(bool streaming) const {
   auto ctx = std::make_unique<grpc::ClientContext>();

@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "uwb/v1/anchors.grpc.pb.h"
+#include "uwb/v1/calibration.grpc.pb.h"
 #include "uwb/v1/config.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
 #include "uwb/v1/positions.grpc.pb.h"
@@ -67,6 +68,7 @@ class Client {
   api::PositionsService::Stub& positions() { return *positions_; }
   api::ConfigService::Stub& config() { return *config_; }
   api::TokensService::Stub& tokens() { return *tokens_; }
+  api::CalibrationService::Stub& calibration() { return *calibration_; }
   const ConnectOptions& options() const { return options_; }
 
  private:
@@ -79,6 +81,7 @@ class Client {
   std::unique_ptr<api::PositionsService::Stub> positions_;
   std::unique_ptr<api::ConfigService::Stub> config_;
   std::unique_ptr<api::TokensService::Stub> tokens_;
+  std::unique_ptr<api::CalibrationService::Stub> calibration_;
 };
 
 struct WatchOptions {
