@@ -62,6 +62,11 @@ if(TARGET uwb_gateway_cosim)
   target_link_libraries(site_scheduling_bench PRIVATE uwb_gateway_cosim CLI11::CLI11 spdlog::spdlog)
   target_compile_definitions(site_scheduling_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
   uwb_warnings(site_scheduling_bench)
+  # calibration_run_bench: the whole calibration run (issue 13), firmware + gateway core in lockstep.
+  add_executable(calibration_run_bench calibration_run_bench.cpp)
+  target_link_libraries(calibration_run_bench PRIVATE uwb_gateway_cosim spdlog::spdlog)
+  target_compile_definitions(calibration_run_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+  uwb_warnings(calibration_run_bench)
 endif()
 
 # calibration_bench: antenna-delay calibration and self-survey (issue 13) on the anchors of
