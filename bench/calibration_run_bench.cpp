@@ -83,10 +83,11 @@ int RunOne(const std::string& name, uint64_t seed) {
         a += e1 * e1;
         ++n;
       }
-      std::printf("%-10s seed %llu: %zu anchors, pairs %u/%u, run %.2f s site time (ranging %.2f s, plan %.2f s), "
+      std::printf("%-10s seed %llu: %zu anchors, pairs %u/%u, run %.2f s site time (ranging %.2f s, plan %.2f s: %u slots of %u us per %u us superframe), "
                   "delay error rms %.1f -> %.1f ticks over %d estimated, %d suspect, %zu problems\n",
                   name.c_str(), (unsigned long long)seed, r.anchors.size(), r.progress.pairs_heard,
                   r.progress.pairs_expected, run_s, r.progress.ranging_s, r.progress.plan.ranging_s,
+                  r.progress.plan.slots_per_initiator, r.progress.plan.slot_length_us, r.progress.plan.superframe_period_us,
                   n ? std::sqrt(b / n) : NAN, n ? std::sqrt(a / n) : NAN, n, flagged, r.problems.size());
     }
   }
