@@ -12,5 +12,5 @@ target_link_libraries(uwbd_gateway_core
 uwb_warnings(uwbd_gateway_core)
 
 uwb_add_test(NAME uwbd_core_test SOURCES control_queue_test.cpp drop_counters_test.cpp tag_rates_test.cpp tag_tracking_test.cpp
-  tag_scheduler_test.cpp
+  tag_scheduler_test.cpp calibration_run_test.cpp
   LIBS uwbd_gateway_core)

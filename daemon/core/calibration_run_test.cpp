@@ -1,0 +1,143 @@
+// CalibrationRun on hand-made reports (issue 13): what counts as a range, progress, completion,
+// an anchor that never reports (named), a run with no range at all (failed, naming the anchors),
+// and what an accept may change.
+#include "daemon/core/calibration_run.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+
+#include "core/ranging/range_bias.h"
+#include "core/time/device_time.h"
+
+namespace uwb {
+namespace {
+
+constexpr int64_t kS = 1'000'000'000;
+
+std::vector<RunAnchor> Square() {
+  std::vector<RunAnchor> a;
+  const double xy[4][2] = {{0, 0}, {6, 0}, {6, 5}, {0, 5}};
+  for (int i = 0; i < 4; ++i) {
+    RunAnchor r;
+    r.anchor_id = "A" + std::to_string(i);
+    r.device_id = 0x100 + uint64_t(i);
+    r.short_address = uint16_t(2 + i);
+    r.position_m = Eigen::Vector3d(xy[i][0], xy[i][1], 2.0 + 0.3 * i);
+    a.push_back(r);
+  }
+  return a;
+}
+
+// The report anchor `from` sends for one slot: exact ranges to every other anchor, plus `extra`.
+v1::AnchorRangeReport Report(const std::vector<RunAnchor>& a, size_t from, uint32_t run, uint32_t round) {
+  v1::AnchorRangeReport r;
+  r.set_run_id(run);
+  r.set_round(round);
+  for (size_t j = 0; j < a.size(); ++j) {
+    if (j == from) continue;
+    v1::RangeMeasurement* m = r.add_measurements();
+    m->set_anchor_id(a[j].short_address);
+    m->set_range_m(float((a[j].position_m - a[from].position_m).norm()));
+    m->set_rx_dbm(-80);
+    m->set_status(v1::RANGE_STATUS_OK);
+  }
+  return r;
+}
+
+CalibrationPlanInfo Plan(uint32_t slots) {
+  CalibrationPlanInfo p;
+  p.slots_per_initiator = slots;
+  p.ranging_s = 0.1 * slots;
+  return p;
+}
+
+TEST(CalibrationRun, CollectsCountsAndSolvesExactRangesToMinusThePowerBias) {
+  const auto anchors = Square();
+  CalibrationRun run(7, CalibrationOptions{}, anchors, 0);
+  run.Pushed(12, Plan(3), 1 * kS);
+  EXPECT_EQ(run.state(), CalibrationState::kPushing);
+  // Another run's report and bad measurements are counted, not used.
+  run.OnReport(0x100, Report(anchors, 0, 6, 1), 1 * kS);
+  EXPECT_EQ(run.Progress(1 * kS).samples, 0u);
+  EXPECT_EQ(run.Progress(1 * kS).ignored_measurements, 3u);
+  v1::AnchorRangeReport bad = Report(anchors, 0, 7, 1);
+  bad.mutable_measurements(0)->set_range_m(NAN);
+  bad.mutable_measurements(1)->set_status(v1::RANGE_STATUS_TIMEOUT);
+  bad.mutable_measurements(2)->set_anchor_id(999);  // not in the run
+  run.OnReport(0x100, bad, 1 * kS);
+  EXPECT_EQ(run.state(), CalibrationState::kCollecting);
+  EXPECT_EQ(run.Progress(1 * kS).samples, 0u);
+  EXPECT_EQ(run.Progress(1 * kS).ignored_measurements, 6u);
+  for (uint32_t round = 1; round <= 3; ++round) {
+    EXPECT_FALSE(run.RangingDone());
+    for (size_t i = 0; i < anchors.size(); ++i) run.OnReport(anchors[i].device_id, Report(anchors, i, 7, round), 2 * kS);
+  }
+  EXPECT_TRUE(run.RangingDone());
+  const CalibrationProgress p = run.Progress(2 * kS);
+  EXPECT_EQ(p.pairs_heard, 6u);
+  EXPECT_EQ(p.pairs_expected, 6u);
+  EXPECT_EQ(p.slots_done_min, 3u);
+  EXPECT_EQ(p.samples, 36u);
+  run.Solving();
+  run.Solve();
+  ASSERT_EQ(run.state(), CalibrationState::kDone) << run.result().progress.message;
+  for (const CalibrationAnchorResult& a : run.result().anchors) {
+    EXPECT_TRUE(a.delay_estimated) << a.current.anchor_id;
+    // -80 dBm carries a power bias the solver removes; the ranges here have none, so every board's
+    // combined error comes out as minus that bias: r = |p_i - p_j| + (d_i + d_j) / 2 x 4.69 mm + b.
+    EXPECT_NEAR(a.delay_error_ticks, -PowerRangeBiasM(-80) / kMetresPerDeviceTick, 0.2) << a.current.anchor_id;
+    EXPECT_TRUE(a.acceptable) << a.flag_names << " " << a.note;
+  }
+}
+
+TEST(CalibrationRun, AnAnchorThatNeverReportsIsNamedAndNoRangeAtAllFailsNamingThem) {
+  const auto anchors = Square();
+  {
+    CalibrationRun run(8, CalibrationOptions{}, anchors, 0);
+    run.Pushed(12, Plan(1), 1 * kS);
+    EXPECT_FALSE(run.TimedOut(2 * kS));
+    EXPECT_TRUE(run.TimedOut(1 * kS + int64_t(15.2 * kS))) << "2 x 0.1 s + 15 s";
+    run.Solve();
+    ASSERT_EQ(run.state(), CalibrationState::kFailed);
+    const std::string m = run.result().progress.message;
+    EXPECT_NE(m.find("no inter-anchor range arrived"), std::string::npos) << m;
+    for (const RunAnchor& a : anchors) EXPECT_NE(m.find(a.anchor_id), std::string::npos) << m;
+    EXPECT_EQ(run.ToAccept({}).status().code(), StatusCode::kFailedPrecondition);
+  }
+  {
+    // A3 never reports (its peers still range to it): the others complete, A3 is named.
+    CalibrationRun run(9, CalibrationOptions{}, anchors, 0);
+    run.Pushed(12, Plan(2), 1 * kS);
+    for (uint32_t round = 1; round <= 2; ++round)
+      for (size_t i = 0; i < 3; ++i) run.OnReport(anchors[i].device_id, Report(anchors, i, 9, round), 2 * kS);
+    EXPECT_FALSE(run.RangingDone());
+    EXPECT_TRUE(run.TimedOut(int64_t(4.5 * kS))) << "planned end + 3 s passed, nothing for 2 s";
+    run.Solve();
+    ASSERT_EQ(run.state(), CalibrationState::kDone) << run.result().progress.message;
+    bool named = false;
+    for (const std::string& p : run.result().problems) named |= p == "anchor A3 sent no range report";
+    EXPECT_TRUE(named) << ::testing::PrintToString(run.result().problems);
+  }
+}
+
+TEST(CalibrationRun, AcceptNamesAnchorsNotInTheRunOrNotAcceptable) {
+  const auto anchors = Square();
+  CalibrationRun run(10, CalibrationOptions{}, anchors, 0);
+  run.Pushed(12, Plan(1), 1 * kS);
+  for (size_t i = 0; i < anchors.size(); ++i) run.OnReport(anchors[i].device_id, Report(anchors, i, 10, 1), 2 * kS);
+  run.Solve();
+  ASSERT_EQ(run.state(), CalibrationState::kDone);
+  const auto unknown = run.ToAccept({"A1", "nope"});
+  EXPECT_EQ(unknown.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(unknown.status().message()).find("anchor nope is not in calibration run 10"), std::string::npos);
+  auto all = run.ToAccept({});
+  ASSERT_TRUE(all.ok());
+  EXPECT_EQ(all->size(), 4u);
+  run.MarkAccepted({"A0", "A1"}, 13);
+  EXPECT_EQ(run.ToAccept({})->size(), 2u) << "accepted ones are not offered again";
+  EXPECT_EQ(run.result().accepted_revision, 13);
+}
+
+}  // namespace
+}  // namespace uwb
