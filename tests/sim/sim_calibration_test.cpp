@@ -100,6 +100,11 @@ TEST(SimCalibration, PaperRoomUncalibratedRunAcceptAckAndTheTagImproves) {
     ASSERT_TRUE(RunUntilFinished(sim, t0 + 60)) << "calibration run did not finish";
     ASSERT_TRUE(started);
     const double run_s = sim.now_s() - t0;
+    // Tags keep ranging during the run: the calibration slots come after the tag's slot.
+    size_t fixes_during = 0;
+    for (int64_t t : sim.tracks()[0].fix_t_ns) fixes_during += double(t) * 1e-9 >= t0 && double(t) * 1e-9 < t0 + run_s;
+    std::printf("calibration: the tag had %zu fixes during the %.2f s run (10 Hz)\n", fixes_during, run_s);
+    EXPECT_GE(double(fixes_during), 0.8 * 10 * run_s);
     const CalibrationRun& run = *sim.core().calibration();
     ASSERT_EQ(run.state(), CalibrationState::kDone) << run.result().progress.message;
     const CalibrationResult& res = run.result();
