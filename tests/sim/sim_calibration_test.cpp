@@ -69,13 +69,16 @@ double TrueDelayError(sim::SimSite& site, uint64_t device_id, uint16_t register_
   return NAN;
 }
 
-TEST(SimCalibration, PaperRoomUncalibratedRunAcceptAckAndTheTagImproves) {
-  const std::string dir = TempDir("uwb-calib-e2e");
+class SimCalibrationSeeds : public ::testing::TestWithParam<uint64_t> {};
+
+TEST_P(SimCalibrationSeeds, PaperRoomUncalibratedRunAcceptAckAndTheTagImproves) {
+  const std::string dir = TempDir("uwb-calib-e2e-" + std::to_string(GetParam()));
   CosimOptions o;
   o.state_dir = dir;
   o.calibrated = false;
   sim::Scenario sc = ScenarioFromFile(std::string(UWB_SCENARIO_DIR) + "/paper-room.toml");
   sc.sim.antenna_delay_spread_ticks = 30;  // the issue's +/-30 ticks
+  sc.sim.seed = GetParam();
   // The tag's own delays are nominal (a calibrated tag: tag calibration is not part of this run),
   // so what changes is the anchors' part of every range.
   sc.tags[0].tx_antenna_delay_ticks = 16385;
@@ -118,7 +121,9 @@ TEST(SimCalibration, PaperRoomUncalibratedRunAcceptAckAndTheTagImproves) {
       EXPECT_TRUE(a.delay_estimated) << a.current.anchor_id << ": " << a.note;
       EXPECT_TRUE(a.acceptable) << a.current.anchor_id << ": " << a.flag_names << " " << a.note;
       const double truth = TrueDelayError(sim.site(), a.current.device_id, a.current.antenna_delay_ticks);
-      EXPECT_NEAR(a.delay_error_ticks, truth, 3.0) << a.current.anchor_id;
+      // Inside the stated uncertainty (10 rounds: sigma about 3-4 ticks combined).
+      EXPECT_LE(std::abs(a.delay_error_ticks - truth), 3 * std::max(a.delay_sigma_ticks, 1.0))
+          << a.current.anchor_id << ": " << a.delay_error_ticks << " +- " << a.delay_sigma_ticks << " vs " << truth;
       before_sq += truth * truth;
       const double left = TrueDelayError(sim.site(), a.current.device_id, a.proposed_delay_ticks);
       after_sq += left * left;
@@ -156,12 +161,15 @@ TEST(SimCalibration, PaperRoomUncalibratedRunAcceptAckAndTheTagImproves) {
     sim.RunUntil(t_after + 10.0);
     const double after_m = MedianError(sim.tracks()[0], t_after, t_after + 10.0);
     std::printf("calibration: tag median horizontal error %.3f m before, %.3f m after\n", before2_m, after_m);
-    // Measured (seed 2024): 0.058 m -> 0.025 m. Bound with margin: at least 30 % better, under 4 cm.
+    // Measured: seed 2024 0.058 m -> 0.025 m (see the printout for the others). Bound with margin:
+    // at least 30 % better, under 4 cm.
     EXPECT_LT(after_m, 0.7 * before2_m) << "the tag's accuracy must improve";
     EXPECT_LT(after_m, 0.04);
   }
   std::filesystem::remove_all(dir);
 }
+
+INSTANTIATE_TEST_SUITE_P(Seeds, SimCalibrationSeeds, ::testing::Values(2024u, 1u, 2u));
 
 // Paper-room with anchor 0x05 mounted 0.5 m from where the survey says (survey_error_m: configured
 // minus true position): the run's result flags it suspect_position and an accept naming it is
