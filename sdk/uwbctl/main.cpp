@@ -19,6 +19,7 @@ int main(int argc, char** argv) {
   uwb::AddPositionsCommand(app, &exit_code);
   uwb::AddConfigCommand(app, &exit_code);
   uwb::AddTokensCommand(app, &exit_code);
+  uwb::AddCalibrateCommand(app, &exit_code);
   uwb::AddPlanCommand(app, &exit_code);
   uwb::AddProvisionCommand(app, &exit_code);
   try {
