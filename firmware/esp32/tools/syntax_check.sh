@@ -21,7 +21,7 @@ root=$(cd "$(dirname "$0")/../../.." && pwd)
 gen=${UWB_NPB_GEN:-$root/build/ci/proto/gen}
 sources=("$root"/firmware/esp32/main/*.cpp)
 if [[ ${1:-} == --with-portable ]]; then
-  # The component's source list, from its CMakeLists.txt run in script mode with a stub register.
+  # The component's source list, from its CMakeLists.txt run in script mode, idf_component_register defined to print the list.
   probe=$(mktemp /tmp/uwb-esp32-probe.XXXXXX.cmake)
   printf '%s\n' 'macro(idf_component_register)' \
     'cmake_parse_arguments(_ "" "" "SRCS;INCLUDE_DIRS;REQUIRES" ${ARGN})' \

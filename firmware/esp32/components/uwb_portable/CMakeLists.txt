@@ -12,7 +12,7 @@
 #     espressif/libsodium (idf_component.yml beside this file; idf.py fetches them).
 get_filename_component(UWB_ROOT "${CMAKE_CURRENT_LIST_DIR}/../../../.." ABSOLUTE)
 
-# core/: each module's sources, from its own CMakeLists.txt (its test commands are stubbed here).
+# core/: each module's sources, from its own CMakeLists.txt (its test commands are defined as no-ops here).
 set(UWB_PORTABLE_SOURCES "")
 macro(uwb_core_sources)
   foreach(_src ${ARGN})
