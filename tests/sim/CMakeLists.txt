@@ -39,6 +39,8 @@ if(TARGET uwb_gateway_cosim)
     SOURCES sim_calibration_test.cpp
     LIBS uwb_gateway_cosim
     TIMEOUT 300)
-  target_compile_definitions(sim_calibration_test PRIVATE
-    UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+  if(TARGET sim_calibration_test)
+    target_compile_definitions(sim_calibration_test PRIVATE
+      UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+  endif()
 endif()
