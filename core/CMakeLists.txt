@@ -23,6 +23,7 @@ add_subdirectory(ranging)
 add_subdirectory(geometry)
 add_subdirectory(estimation)
 add_subdirectory(protocol)
+add_subdirectory(ota)
 
 get_property(_core_sources GLOBAL PROPERTY UWB_CORE_SOURCES)
 
