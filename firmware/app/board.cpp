@@ -61,6 +61,7 @@ Status Board::Boot() {
     if (const Status g = hw_.udp->SetGateway(prov_.gateway); !g.ok()) return g;  // e.g. port 0
     SessionSettings ss;
     ss.device_id = prov_.device_id;
+    ss.hardware_revision = prov_.hardware_revision;
     ss.role = prov_.is_anchor ? uwb_v1_Role_ROLE_ANCHOR : uwb_v1_Role_ROLE_TAG;
     ss.capabilities = uwb_v1_Capability_CAPABILITY_SS_TWR | uwb_v1_Capability_CAPABILITY_DS_TWR |
                       uwb_v1_Capability_CAPABILITY_ONE_TO_MANY_DS_TWR |

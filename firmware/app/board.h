@@ -32,8 +32,11 @@
 // objects are borrowed and must outlive the board.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 
+#include "core/ota/firmware_image.h"
 #include "core/protocol/session_keys.h"
 #include "firmware/app/anchor_calibration.h"
 #include "firmware/app/anchor_responder.h"
@@ -73,6 +76,8 @@ struct BoardPlatform {
 };
 
 // Factory facts of a board (eFuse / OTP / provisioning), not changed by the gateway.
+inline constexpr size_t kMaxReleaseKeys = 2;  // a current and a next release key (rotation)
+
 struct BoardProvisioning {
   uint64_t device_id = 0;
   bool is_anchor = false;
@@ -84,6 +89,11 @@ struct BoardProvisioning {
   PublicKey gateway_public_key{};
   hal::UdpEndpoint gateway;
   int64_t service_interval_ns = 10'000'000;  // UDP polling period
+  uint16_t hardware_revision = 1;             // Hello.hardware_revision; OTA images must match
+  // Release public keys (Ed25519) trusted for firmware images (issue 14), from provisioning;
+  // the first release_key_count entries are used. None: the board refuses every OtaOffer.
+  std::array<ota::ReleasePublicKey, kMaxReleaseKeys> release_keys{};
+  uint8_t release_key_count = 0;
 };
 
 struct BoardCounters {
