@@ -390,6 +390,53 @@ void OtaOffer(uwb::v1::OtaOffer* c, uwb_v1_OtaOffer* n) {
   CopyString(n->source.url, sizeof(n->source.url), "https://gateway.local:7711/ota/uwb-tag-1.5.0.bin");
 }
 
+void OtaOfferFromGateway(uwb::v1::OtaOffer* c, uwb_v1_OtaOffer* n) {
+  std::string header(160, '\0');
+  for (size_t i = 0; i < header.size(); ++i) header[i] = static_cast<char>(i * 13 + 5);
+  c->set_version("2.0.1");
+  c->set_size_bytes(1048736);
+  c->set_sha256(Sha256String());
+  c->set_chunk_size(1024);
+  c->set_from_gateway(true);
+  c->set_image_id(12);
+  c->set_header(header);
+  c->set_window_chunks(8);
+  c->set_window_timeout_ms(1500);
+  CopyString(n->version, sizeof(n->version), "2.0.1");
+  n->size_bytes = 1048736;
+  const std::string sha = Sha256String();
+  std::memcpy(n->sha256, sha.data(), 32);
+  n->chunk_size = 1024;
+  n->which_source = uwb_v1_OtaOffer_from_gateway_tag;
+  n->source.from_gateway = true;
+  n->image_id = 12;
+  n->header.size = 160;
+  std::memcpy(n->header.bytes, header.data(), 160);
+  n->window_chunks = 8;
+  n->window_timeout_ms = 1500;
+}
+
+void OtaChunkRequest(uwb::v1::OtaChunkRequest* c, uwb_v1_OtaChunkRequest* n) {
+  c->set_image_id(12);
+  c->set_offset(524448);
+  c->set_length(8192);
+  n->image_id = 12;
+  n->offset = 524448;
+  n->length = 8192;
+}
+
+void OtaChunk(uwb::v1::OtaChunk* c, uwb_v1_OtaChunk* n) {
+  std::string data(1024, '\0');
+  for (size_t i = 0; i < data.size(); ++i) data[i] = static_cast<char>(i * 31 + 7);
+  c->set_image_id(12);
+  c->set_offset(524448);
+  c->set_data(data);
+  n->image_id = 12;
+  n->offset = 524448;
+  n->data.size = 1024;
+  std::memcpy(n->data.bytes, data.data(), 1024);
+}
+
 void Command(uwb::v1::Command* c, uwb_v1_Command* n) {
   c->set_command_id(77);
   c->set_type(uwb::v1::COMMAND_TYPE_IDENTIFY);
@@ -465,6 +512,11 @@ std::vector<UplinkCase> UplinkCases() {
         n->which_item = uwb_v1_UplinkMessage_anchor_range_report_tag;
         AnchorRangeReport(c->mutable_anchor_range_report(), &n->item.anchor_range_report);
       });
+  add("uplink_ota_chunk_request", "Uplink { OtaChunkRequest 8 KiB at 512 KiB + header }",
+      [](uwb::v1::UplinkMessage* c, uwb_v1_UplinkMessage* n) {
+        n->which_item = uwb_v1_UplinkMessage_ota_chunk_request_tag;
+        OtaChunkRequest(c->mutable_ota_chunk_request(), &n->item.ota_chunk_request);
+      });
   return cases;
 }
 
@@ -517,6 +569,16 @@ std::vector<DownlinkCase> DownlinkCases() {
         p->set_initiator_mask(0b1011);
         n->item.config_push.has_calibration = true;
         n->item.config_push.calibration = uwb_v1_CalibrationPlan{1776000001u, 10, 2000, 4900, 0b1011};
+      });
+  add("downlink_ota_offer_gateway", "Downlink { OtaOffer from the gateway, with its header }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_ota_offer_tag;
+        OtaOfferFromGateway(c->mutable_ota_offer(), &n->item.ota_offer);
+      });
+  add("downlink_ota_chunk", "Downlink { OtaChunk of 1024 bytes }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_ota_chunk_tag;
+        OtaChunk(c->mutable_ota_chunk(), &n->item.ota_chunk);
       });
   return cases;
 }
