@@ -1,6 +1,7 @@
 #include "tests/protocol/golden_messages.h"
 
 #include <cstring>
+#include <iterator>
 
 #include "core/protocol/handshake.h"
 
@@ -78,14 +79,14 @@ constexpr Meas kMeas[] = {
     {0x0104, 0.125f, -21, -61.0f, -62.5f, 39.75f, uwb::v1::RANGE_STATUS_OK},  // negative raw ToF
 };
 
-void RangeReport(uwb::v1::RangeReport* c, uwb_v1_RangeReport* n) {
-  c->set_round_id(4000000000u);
-  c->set_board_timestamp_ns(123456789012345ull);
-  n->round_id = 4000000000u;
-  n->board_timestamp_ns = 123456789012345ull;
-  n->measurements_count = 0;
+// Both sides of kMeas: protoc C++ into `c`, nanopb into `n` (count in `n_count`).
+template <size_t N>
+void FillMeasurements(google::protobuf::RepeatedPtrField<uwb::v1::RangeMeasurement>* c,
+                      uwb_v1_RangeMeasurement (&n)[N], pb_size_t* n_count) {
+  static_assert(std::size(kMeas) <= N);
+  *n_count = 0;
   for (const Meas& m : kMeas) {
-    uwb::v1::RangeMeasurement* cm = c->add_measurements();
+    uwb::v1::RangeMeasurement* cm = c->Add();
     cm->set_anchor_id(m.anchor);
     cm->set_range_m(m.range_m);
     cm->set_tof_ticks(m.tof_ticks);
@@ -93,7 +94,7 @@ void RangeReport(uwb::v1::RangeReport* c, uwb_v1_RangeReport* n) {
     cm->set_fp_dbm(m.fp_dbm);
     cm->set_clock_offset_ppm(m.ppm);
     cm->set_status(m.status);
-    uwb_v1_RangeMeasurement& nm = n->measurements[n->measurements_count++];
+    uwb_v1_RangeMeasurement& nm = n[(*n_count)++];
     nm.anchor_id = m.anchor;
     nm.range_m = m.range_m;
     nm.tof_ticks = m.tof_ticks;
@@ -104,31 +105,21 @@ void RangeReport(uwb::v1::RangeReport* c, uwb_v1_RangeReport* n) {
   }
 }
 
+void RangeReport(uwb::v1::RangeReport* c, uwb_v1_RangeReport* n) {
+  c->set_round_id(4000000000u);
+  c->set_board_timestamp_ns(123456789012345ull);
+  n->round_id = 4000000000u;
+  n->board_timestamp_ns = 123456789012345ull;
+  FillMeasurements(c->mutable_measurements(), n->measurements, &n->measurements_count);
+}
+
 // A calibration slot's ranges (issue 13): the same measurements, from an anchor to its peers.
 void AnchorRangeReport(uwb::v1::AnchorRangeReport* c, uwb_v1_AnchorRangeReport* n) {
   c->set_run_id(1776000001u);
   c->set_round(17);
   n->run_id = 1776000001u;
   n->round = 17;
-  n->measurements_count = 0;
-  for (const Meas& m : kMeas) {
-    uwb::v1::RangeMeasurement* cm = c->add_measurements();
-    cm->set_anchor_id(m.anchor);
-    cm->set_range_m(m.range_m);
-    cm->set_tof_ticks(m.tof_ticks);
-    cm->set_rx_dbm(m.rx_dbm);
-    cm->set_fp_dbm(m.fp_dbm);
-    cm->set_clock_offset_ppm(m.ppm);
-    cm->set_status(m.status);
-    uwb_v1_RangeMeasurement& nm = n->measurements[n->measurements_count++];
-    nm.anchor_id = m.anchor;
-    nm.range_m = m.range_m;
-    nm.tof_ticks = m.tof_ticks;
-    nm.rx_dbm = m.rx_dbm;
-    nm.fp_dbm = m.fp_dbm;
-    nm.clock_offset_ppm = m.ppm;
-    nm.status = static_cast<uwb_v1_RangeStatus>(m.status);
-  }
+  FillMeasurements(c->mutable_measurements(), n->measurements, &n->measurements_count);
 }
 
 void PositionReport(uwb::v1::PositionReport* c, uwb_v1_PositionReport* n) {
