@@ -70,7 +70,8 @@ std::string SettingsFor(const uwb::sim::Scenario& sc, bool per_tag, bool capture
     zmax = std::max(zmax, a.position.z());
   }
   std::string filter;
-  const bool fixed = filter_mode == "fixed-height" || (filter_mode == "auto" && zmax - zmin < 1.0 && zmin <= 2.0);
+  const bool fixed = filter_mode == "fixed-height" ||
+                     (filter_mode == "auto" && zmax - zmin < 1.0 && !uwb::testing::TagHeightRangeOf(sc).ceiling);
   if (fixed && !sc.tags.empty()) {
     uwb::sim::World w(sc);
     const auto p = w.TruthAt(sc.tags[0].id, 0);

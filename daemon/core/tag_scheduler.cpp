@@ -68,15 +68,23 @@ void TagScheduler::Configure(uint32_t config_revision, std::vector<v1::AnchorCon
   next_replan_ns_ = now.mono_ns + options_.replan_interval_ns;
 }
 
+namespace {
+
+// Lowest x first, then lowest y: the order BuildProbeGroups seeds its groups in.
+bool WestThenSouth(const PlannedAnchor* a, const PlannedAnchor* b) {
+  return a->position.x() != b->position.x() ? a->position.x() < b->position.x()
+                                            : a->position.y() < b->position.y();
+}
+
+}  // namespace
+
 void TagScheduler::BuildProbeGroups(const std::vector<PlannedAnchor>& anchors, size_t group_size) {
   // Greedy from the south-west: the first unassigned anchor (lowest x, then y) and its nearest
   // unassigned neighbours make a group.
   probe_groups_.clear();
   std::vector<const PlannedAnchor*> left;
   for (const PlannedAnchor& a : anchors) left.push_back(&a);
-  std::sort(left.begin(), left.end(), [](const PlannedAnchor* a, const PlannedAnchor* b) {
-    return a->position.x() != b->position.x() ? a->position.x() < b->position.x() : a->position.y() < b->position.y();
-  });
+  std::sort(left.begin(), left.end(), WestThenSouth);
   const size_t size = std::max<size_t>(group_size, 1);
   while (!left.empty()) {
     const Eigen::Vector3d seed = left.front()->position;
@@ -89,10 +97,18 @@ void TagScheduler::BuildProbeGroups(const std::vector<PlannedAnchor>& anchors, s
     std::sort(group.begin(), group.end());
     probe_groups_.push_back(std::move(group));
     left.erase(left.begin(), left.begin() + static_cast<std::ptrdiff_t>(n));
-    std::sort(left.begin(), left.end(), [](const PlannedAnchor* a, const PlannedAnchor* b) {
-      return a->position.x() != b->position.x() ? a->position.x() < b->position.x() : a->position.y() < b->position.y();
-    });
+    std::sort(left.begin(), left.end(), WestThenSouth);
   }
+}
+
+void TagScheduler::SetAsked(uint64_t id, Entry& e, double asked_hz) {
+  if (asked_hz == e.view.asked_hz) return;
+  e.view.asked_hz = asked_hz;
+  if (rate_changed_) rate_changed_(id, asked_hz);
+}
+
+size_t TagScheduler::FirstProbeGroup(uint64_t id) const {
+  return static_cast<size_t>(id % std::max<size_t>(probe_groups_.size(), 1));
 }
 
 void TagScheduler::StartProbe(uint64_t id, Entry& e, size_t group, const Now& now) {
@@ -101,11 +117,7 @@ void TagScheduler::StartProbe(uint64_t id, Entry& e, size_t group, const Now& no
   e.probe_since_ns = now.mono_ns;
   e.next_choose_ns = now.mono_ns + options_.choose_interval_ns;
   e.view.anchors = probe_groups_[static_cast<size_t>(e.probe_group)];
-  const double asked = options_.rates.still_hz;
-  if (asked != e.view.asked_hz) {
-    e.view.asked_hz = asked;
-    if (rate_changed_) rate_changed_(id, asked);
-  }
+  SetAsked(id, e, options_.rates.still_hz);
   Reassign(id, now);
 }
 
@@ -244,7 +256,7 @@ void TagScheduler::OnConfigApplied(uint64_t tag, uint32_t revision, const Now& n
   if (!e.view.anchors.empty()) {
     Push(tag, e, now);
   } else if (DiscoveryShared()) {
-    StartProbe(tag, e, static_cast<size_t>(tag % std::max<size_t>(probe_groups_.size(), 1)), now);
+    StartProbe(tag, e, FirstProbeGroup(tag), now);
   }
 }
 
@@ -309,10 +321,7 @@ void TagScheduler::Evaluate(uint64_t id, Entry& e, const Now& now) {
     if (!e.view.anchors.empty()) ++e.view.set_changes;
     e.view.anchors = choice.anchors;
   }
-  if (rate_changed) {
-    e.view.asked_hz = asked;
-    if (rate_changed_) rate_changed_(id, asked);
-  }
+  if (rate_changed) SetAsked(id, e, asked);
   e.planned_position = e.position;
   e.planned_sigma_m = e.sigma_m;
   Reassign(id, now);
@@ -414,7 +423,7 @@ void TagScheduler::Tick(const Now& now) {
   for (auto& [id, e] : tags_) {
     // Tags left on a discovery slot that became shared are probed too.
     if (shared && e.view.anchors.empty() && e.applied_revision == revision_ && e.probe_group < 0)
-      StartProbe(id, e, static_cast<size_t>(id % std::max<size_t>(probe_groups_.size(), 1)), now);
+      StartProbe(id, e, FirstProbeGroup(id), now);
     // A probing tag whose round brings no report still moves on to the next group.
     if (e.probe_group >= 0 && now.mono_ns - e.probe_since_ns >= options_.probe_dwell_ns &&
         now.mono_ns >= e.next_choose_ns)

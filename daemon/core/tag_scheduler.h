@@ -171,6 +171,10 @@ class TagScheduler {
   void Evaluate(uint64_t id, Entry& e, const Now& now);
   void BuildProbeGroups(const std::vector<PlannedAnchor>& anchors, size_t group_size);
   void StartProbe(uint64_t id, Entry& e, size_t group, const Now& now);
+  // The asked rate becomes `asked_hz`; tells RateChanged when it differs from the current one.
+  void SetAsked(uint64_t id, Entry& e, double asked_hz);
+  // The probe group a tag starts probing with: spreads tags over the groups by id.
+  size_t FirstProbeGroup(uint64_t id) const;
   bool Fresh(const Entry& e, const Now& now) const;
   bool DiscoveryShared() const { return tags_.size() > frame_.discovery_offsets; }
   static bool Still(const Entry& e) { return e.tag_still || e.server_still; }

@@ -82,6 +82,15 @@ class GatewayCosim::Executor final : public StoreExecutor {
   std::deque<std::unique_ptr<StoreJob>> queue_;
 };
 
+TagHeightRange TagHeightRangeOf(const sim::Scenario& scenario) {
+  double lowest_anchor = scenario.size_m.z();
+  for (const auto& a : scenario.anchors) lowest_anchor = std::min(lowest_anchor, a.position.z());
+  TagHeightRange r;
+  r.ceiling = !scenario.anchors.empty() && lowest_anchor > 2.0;
+  r.z_max_m = r.ceiling ? lowest_anchor - 1.0 : scenario.size_m.z();
+  return r;
+}
+
 GatewayCosim::GatewayCosim(const sim::Scenario& scenario, CosimOptions options)
     : scenario_(scenario), options_(std::move(options)), clock_(std::make_unique<SimClock>(&sim_ns_)) {}
 
@@ -159,19 +168,17 @@ Status GatewayCosim::Start() {
       site.obstacles.push_back(std::move(so));
     }
     // Where a tag can be, as an installer enters it: the scenario's floor polygon (else its floor
-    // box), from the floor up to the room's height, or to 1 m below the lowest anchor when every
-    // anchor hangs higher than that (ceiling mounts: the tags are below them).
+    // box), at the heights of TagHeightRangeOf.
     if (scenario_.floor.size() >= 3 && scenario_.floor.size() <= kMaxBoundsVertices) {
       for (const Eigen::Vector2d& v : scenario_.floor)
         site.bounds.vertices[site.bounds.vertex_count++] = Vector2(Scalar(v.x()), Scalar(v.y()));
     } else {
       site.bounds = SiteBounds::Box(0, 0, Scalar(scenario_.size_m.x()), Scalar(scenario_.size_m.y()));
     }
+    const TagHeightRange heights = TagHeightRangeOf(scenario_);
     site.bounds.has_height = true;
-    site.bounds.z_min_m = 0;
-    double lowest_anchor = scenario_.size_m.z();
-    for (const auto& a : scenario_.anchors) lowest_anchor = std::min(lowest_anchor, a.position.z());
-    site.bounds.z_max_m = Scalar(lowest_anchor > 2.0 ? lowest_anchor - 1.0 : scenario_.size_m.z());
+    site.bounds.z_min_m = Scalar(heights.z_min_m);
+    site.bounds.z_max_m = Scalar(heights.z_max_m);
     auto created = store_->CreateSite(site);
     if (!created.ok()) return created.status();
     for (const SurveyRow& r : rows) {

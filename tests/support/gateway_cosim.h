@@ -38,6 +38,16 @@
 
 namespace uwb::testing {
 
+// Where a scenario's tags can be, as an installer enters it in the site bounds: from the floor
+// (0 m) to the room's height, or to 1 m below the lowest anchor when every anchor hangs above 2 m
+// (ceiling mounts: the tags are below them). `ceiling` says which.
+struct TagHeightRange {
+  double z_min_m = 0;
+  double z_max_m = 0;
+  bool ceiling = false;
+};
+TagHeightRange TagHeightRangeOf(const sim::Scenario& scenario);
+
 struct CosimOptions {
   std::string state_dir;            // must exist; uwbd.db is created in it
   std::string site_settings_json;   // the "site" setting (site_config.h); empty: the defaults
