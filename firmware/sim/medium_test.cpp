@@ -11,35 +11,11 @@
 #include "core/time/device_time.h"
 #include "firmware/sim/airtime.h"
 #include "firmware/sim/medium.h"
+#include "firmware/sim/radio_event_log_testutil.h"
 #include "firmware/sim/sim_radio.h"
 
 namespace uwb::sim {
 namespace {
-
-struct Recorder : hal::RadioEventSink {
-  EventQueue* q = nullptr;
-  std::vector<std::pair<int64_t, hal::RadioEvent>> events;
-  std::function<void(hal::RadioEvent)> on;
-  void OnRadioEvent(hal::RadioEvent e) override {
-    events.emplace_back(q->now_ps(), e);
-    if (on) on(e);
-  }
-  int Count(hal::RadioEvent e) const {
-    int n = 0;
-    for (const auto& x : events) n += x.second == e;
-    return n;
-  }
-};
-
-ChannelParams Quiet() {  // no randomness: exact timestamps
-  ChannelParams p;
-  p.range_noise_m = 0;
-  p.power_bias = false;
-  p.fading_db = 0;
-  p.diag_noise_db = 0;
-  p.clock_offset_noise_ppm = 0;
-  return p;
-}
 
 class MediumTest : public ::testing::Test {
  protected:
@@ -56,7 +32,7 @@ class MediumTest : public ::testing::Test {
     rp.position = [pos](int64_t) { return pos; };
     if (tweak) tweak(rp);
     radios.push_back(std::make_unique<SimRadio>(*medium, rp));
-    recs.push_back(std::make_unique<Recorder>());
+    recs.push_back(std::make_unique<RadioEventLog>());
     recs.back()->q = &q;
     radios.back()->SetEventSink(recs.back().get());
     return *radios.back();
@@ -99,7 +75,7 @@ class MediumTest : public ::testing::Test {
   EventQueue q;
   std::unique_ptr<Medium> medium;
   std::vector<std::unique_ptr<SimRadio>> radios;
-  std::vector<std::unique_ptr<Recorder>> recs;
+  std::vector<std::unique_ptr<RadioEventLog>> recs;
 };
 
 const uint8_t kPayload[10] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
@@ -107,7 +83,7 @@ const uint8_t kPayload[10] = {1, 2, 3, 4, 5, 6, 7, 8, 9, 10};
 TEST_F(MediumTest, DelayedTxTruncatesAndTimestampsApplyAntennaDelays) {
   // True delays differ from the configured ones: the reported stamps use the configured values,
   // the physics the true ones.
-  Make(Quiet());
+  Make(QuietChannel());
   const uint64_t start_b = 777777;
   SimRadioParams p1;
   p1.id = 1;
@@ -121,7 +97,7 @@ TEST_F(MediumTest, DelayedTxTruncatesAndTimestampsApplyAntennaDelays) {
   p2.position = [](int64_t) { return Eigen::Vector3d(9, 0, 0); };
   SimRadio tx(*medium, p1);
   SimRadio rx(*medium, p2);
-  Recorder rec_tx, rec_rx;
+  RadioEventLog rec_tx, rec_rx;
   rec_tx.q = rec_rx.q = &q;
   tx.SetEventSink(&rec_tx);
   rx.SetEventSink(&rec_rx);
@@ -150,7 +126,7 @@ TEST_F(MediumTest, DelayedTxTruncatesAndTimestampsApplyAntennaDelays) {
 }
 
 TEST_F(MediumTest, LateDelayedTxIsRefused) {
-  Make(Quiet());
+  Make(QuietChannel());
   SimRadio& a = Add(1, {0, 0, 0});
   q.RunUntil(kPsPerMs);
   hal::TxRequest r;
@@ -166,7 +142,7 @@ TEST_F(MediumTest, LateDelayedTxIsRefused) {
 }
 
 TEST_F(MediumTest, FrameNotReceivedUnlessListeningForTheWholeFrame) {
-  Make(Quiet());
+  Make(QuietChannel());
   SimRadio& a = Add(1, {0, 0, 0});
   SimRadio& b = Add(2, {5, 0, 0});
   // Not listening at all.
@@ -197,7 +173,7 @@ TEST_F(MediumTest, FrameNotReceivedUnlessListeningForTheWholeFrame) {
 }
 
 TEST_F(MediumTest, OtherChannelOrCodeIsNotHeard) {
-  Make(Quiet());
+  Make(QuietChannel());
   SimRadio& a = Add(1, {0, 0, 0});
   SimRadio& b = Add(2, {5, 0, 0});
   hal::PhyConfig other;
@@ -210,7 +186,7 @@ TEST_F(MediumTest, OtherChannelOrCodeIsNotHeard) {
 }
 
 TEST_F(MediumTest, ReceiveTimeoutFiresWhenNothingArrives) {
-  Make(Quiet());
+  Make(QuietChannel());
   SimRadio& b = Add(2, {5, 0, 0}, 10.0);
   ASSERT_TRUE(b.StartReceive(200).ok());
   q.RunUntil(kPsPerMs);
@@ -221,7 +197,7 @@ TEST_F(MediumTest, ReceiveTimeoutFiresWhenNothingArrives) {
 }
 
 TEST_F(MediumTest, TransmittingBoardDoesNotReceive) {
-  Make(Quiet());
+  Make(QuietChannel());
   SimRadio& a = Add(1, {0, 0, 0});
   SimRadio& c = Add(3, {0, 4, 0});
   ASSERT_TRUE(a.Transmit(kPayload, sizeof kPayload, {}).ok());
@@ -233,7 +209,7 @@ TEST_F(MediumTest, TransmittingBoardDoesNotReceive) {
 }
 
 TEST_F(MediumTest, OverlappingFramesCollide) {
-  Make(Quiet());
+  Make(QuietChannel());
   SimRadio& a = Add(1, {0, 0, 0});
   SimRadio& b = Add(2, {5, 0, 0});
   SimRadio& c = Add(3, {10, 0, 0});
@@ -260,7 +236,7 @@ TEST_F(MediumTest, CaptureKeepsAMuchStrongerFrame) {
   for (bool capture : {false, true}) {
     radios.clear();
     recs.clear();
-    ChannelParams p = Quiet();
+    ChannelParams p = QuietChannel();
     p.capture = capture;
     Make(p);
     SimRadio& a = Add(1, {1, 0, 0});   // 1 m from b: strong
@@ -276,7 +252,7 @@ TEST_F(MediumTest, CaptureKeepsAMuchStrongerFrame) {
 }
 
 TEST_F(MediumTest, ClockOffsetReadoutSignAndSsTwrCorrection) {
-  Make(Quiet());
+  Make(QuietChannel());
   Add(1, {0, 0, 0}, +10.0, 5);
   Add(2, {6, 0, 0}, -8.0, 1ull << 39);
   const double corrected = SsTwr(0, 1, 800, true);
@@ -290,7 +266,7 @@ TEST_F(MediumTest, ClockOffsetReadoutSignAndSsTwrCorrection) {
 }
 
 TEST_F(MediumTest, LosRangeNoiseStatistics) {
-  ChannelParams p = Quiet();
+  ChannelParams p = QuietChannel();
   p.range_noise_m = 0.04;
   Make(p);
   Add(1, {0, 0, 1}, 3.0, 100);
@@ -313,7 +289,7 @@ TEST_F(MediumTest, LosRangeNoiseStatistics) {
 }
 
 TEST_F(MediumTest, PowerBiasFollowsCoreTable) {
-  ChannelParams p = Quiet();
+  ChannelParams p = QuietChannel();
   p.power_bias = true;
   Make(p);
   Add(1, {0, 0, 0});
@@ -333,7 +309,7 @@ TEST_F(MediumTest, WallAddsNlosBiasAndRaisesRxMinusFp) {
   w.height_m = 3;
   w.rf.bias_min_m = 0.2;
   w.rf.bias_max_m = 0.4;
-  Make(Quiet(), {w});
+  Make(QuietChannel(), {w});
   Add(1, {0, 0, 1});
   Add(2, {6, 0, 1});   // behind the wall
   Add(3, {0, 6, 1});   // same side, LOS
@@ -353,12 +329,12 @@ TEST_F(MediumTest, WallAddsNlosBiasAndRaisesRxMinusFp) {
   // A wall lower than the link does not count.
   Wall low = w;
   low.height_m = 0.5;
-  const Propagation prop(Quiet(), {low}, {}, 1);
+  const Propagation prop(QuietChannel(), {low}, {}, 1);
   EXPECT_EQ(prop.Evaluate({0, 0, 1}, {6, 0, 1}, 1, 2, 5).obstacles, 0);
 }
 
 TEST_F(MediumTest, PacketErrorRateGrowsWithDistance) {
-  ChannelParams p = Quiet();
+  ChannelParams p = QuietChannel();
   p.fading_db = 1.0;
   Make(p);
   SimRadio& a = Add(1, {0, 0, 0});
@@ -384,7 +360,7 @@ TEST_F(MediumTest, PacketErrorRateGrowsWithDistance) {
 }
 
 TEST_F(MediumTest, RangeBiasOfBothBoardsAddsToEveryRange) {
-  Make(Quiet());
+  Make(QuietChannel());
   Add(1, {0, 0, 1}, 0, 0, [](SimRadioParams& p) { p.range_bias_m = 0.05; });
   Add(2, {6, 0, 1}, 0, 0, [](SimRadioParams& p) { p.range_bias_m = 0.2; });
   Add(3, {0, 5, 1});
@@ -393,11 +369,11 @@ TEST_F(MediumTest, RangeBiasOfBothBoardsAddsToEveryRange) {
   EXPECT_NEAR(SsTwr(0, 2), 5.0 + 0.05, 0.01);
   // A LOS bias, not NLOS: the power gap is the LOS one.
   const hal::RxDiagnostics d = radios[0]->ReadRxDiagnostics();
-  EXPECT_NEAR(d.rx_dbm - d.fp_dbm, Quiet().los_fp_gap_db, 1e-3);
+  EXPECT_NEAR(d.rx_dbm - d.fp_dbm, QuietChannel().los_fp_gap_db, 1e-3);
 }
 
 TEST_F(MediumTest, GrossOutliersAtTheConfiguredRateBothWaysWithLosPowers) {
-  ChannelParams p = Quiet();
+  ChannelParams p = QuietChannel();
   p.outlier_rate = 0.05;
   p.outlier_min_m = 0.5;
   p.outlier_max_m = 2.0;
@@ -428,7 +404,7 @@ TEST_F(MediumTest, GrossOutliersAtTheConfiguredRateBothWaysWithLosPowers) {
 }
 
 TEST_F(MediumTest, ShortOutlierNeverGivesANegativeRange) {
-  ChannelParams p = Quiet();
+  ChannelParams p = QuietChannel();
   p.outlier_rate = 1.0;
   p.outlier_min_m = 3.0;
   p.outlier_max_m = 3.0;
@@ -450,7 +426,7 @@ TEST_F(MediumTest, ShortOutlierNeverGivesANegativeRange) {
 }
 
 TEST_F(MediumTest, NoOutliersWhereNoInitiatorReceives) {
-  ChannelParams p = Quiet();
+  ChannelParams p = QuietChannel();
   p.outlier_rate = 0.5;
   Make(p);
   Add(1, {0, 0, 1});
@@ -459,7 +435,7 @@ TEST_F(MediumTest, NoOutliersWhereNoInitiatorReceives) {
 }
 
 TEST_F(MediumTest, WithoutDiagnosticsPowersAreUnknownButRangingWorks) {
-  Make(Quiet());
+  Make(QuietChannel());
   Add(1, {0, 0, 1}, 5.0, 0, [](SimRadioParams& r) { r.diagnostics = false; });
   Add(2, {6, 0, 1}, -3.0);
   const double r = SsTwr(0, 1);

@@ -9,24 +9,10 @@
 #include "firmware/drivers/dw3000/dw3000_radio.h"
 #include "firmware/sim/dw3000_model/dw3000_model.h"
 #include "firmware/sim/medium.h"
+#include "firmware/sim/radio_event_log_testutil.h"
 #include "firmware/sim/sim_radio.h"
 
 namespace uwb::sim {
-
-struct EventLog : hal::RadioEventSink {
-  EventQueue* q = nullptr;
-  std::vector<std::pair<int64_t, hal::RadioEvent>> events;
-  std::function<void(hal::RadioEvent)> on;
-  void OnRadioEvent(hal::RadioEvent e) override {
-    events.emplace_back(q->now_ps(), e);
-    if (on) on(e);
-  }
-  int Count(hal::RadioEvent e) const {
-    int n = 0;
-    for (const auto& x : events) n += x.second == e;
-    return n;
-  }
-};
 
 struct DwBoard {
   DwBoard(Medium& medium, EventQueue& q, const SimRadioParams& params, uint32_t dev_id,
@@ -39,18 +25,8 @@ struct DwBoard {
   SimRadio phy;
   Dw3000Model model;
   drivers::dw3000::Dw3000Radio driver;
-  EventLog log;
+  RadioEventLog log;
 };
-
-inline ChannelParams QuietChannel() {
-  ChannelParams p;
-  p.range_noise_m = 0;
-  p.power_bias = false;
-  p.fading_db = 0;
-  p.diag_noise_db = 0;
-  p.clock_offset_noise_ppm = 0;
-  return p;
-}
 
 class DwBench {
  public:
