@@ -64,6 +64,7 @@ struct Settings {
   uint32_t mqtt_tag_rate_limit_hz = 0;     // max position messages per tag per second; 0 = no limit
   uint32_t mqtt_ranges = 0;                // 1: also publish <prefix>/tags/<id>/ranges
   uint32_t mqtt_queue = 4096;              // hub -> MQTT queue, updates; older ones dropped and counted
+  uint32_t mqtt_thread_nice = 10;          // nice value of the MQTT thread, 0..19: ingest wins the CPU
 
   bool operator==(const Settings&) const = default;
 };

@@ -74,6 +74,7 @@ Status MqttOptionsFromSettings(const Settings& s, const std::string& version, Mq
   o.tag_rate_limit_hz = s.mqtt_tag_rate_limit_hz;
   o.ranges = s.mqtt_ranges != 0;
   o.queue = s.mqtt_queue;
+  o.thread_nice = static_cast<int>(s.mqtt_thread_nice);
   o.version = version;
   *out = std::move(o);
   return Status::Ok();

@@ -2,8 +2,11 @@
 
 #include <mosquitto.h>
 #include <poll.h>
+#include <pthread.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
+#include <sys/resource.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -239,6 +242,13 @@ void MqttPublisher::Stop() {
 void MqttPublisher::Run() {
   Shared& s = *shared_;
   const MqttOptions& o = options_;
+  // Never on the ingest path, for the CPU too: a lower priority than the ingest and estimator
+  // threads, so that when the cores are short MQTT falls behind (drops, counted), not positioning.
+  pthread_setname_np(pthread_self(), "uwbd-mqtt");
+  if (o.thread_nice != 0 &&
+      ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), o.thread_nice) != 0) {
+    spdlog::warn("mqtt: cannot set the publisher thread's nice value to {}: {}", o.thread_nice, std::strerror(errno));
+  }
   struct mosquitto* mosq = mosquitto_new(o.client_id.c_str(), true, &s);
   if (mosq == nullptr) {
     s.SetError(std::string("mosquitto_new: ") + std::strerror(errno));

@@ -3,7 +3,12 @@
 // Topics and payloads, the retained last position, the last will, the TLS listener, a wrong
 // password, a broker killed and restarted (the publisher reconnects; ingest never stalls), the PANS
 // layout.
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <set>
+#include <sstream>
+#include <string>
 
 #include "tests/mqtt/mqtt_test_util.h"
 
@@ -15,6 +20,27 @@ const char* kPosition = R"(uwb/hall-a/tags/0x[0-9a-f]{16}/position)";
 
 std::string NativeConfig(const Broker& b, const std::string& more = "") {
   return "site_id = \"hall-a\"\nmqtt_url = \"" + b.url() + "\"\n" + more;
+}
+
+// The nice value of the thread of process `pid` named `name` (/proc/<pid>/task/*/comm), or -100
+// when there is no such thread.
+int ThreadNice(pid_t pid, const std::string& name) {
+  namespace fs = std::filesystem;
+  for (const fs::directory_entry& task : fs::directory_iterator("/proc/" + std::to_string(pid) + "/task")) {
+    std::ifstream comm(task.path() / "comm");
+    std::string n;
+    std::getline(comm, n);
+    if (n != name) continue;
+    std::ifstream stat(task.path() / "stat");
+    std::string text((std::istreambuf_iterator<char>(stat)), std::istreambuf_iterator<char>());
+    // Fields after the ")" that ends comm: state is field 3, nice is field 19.
+    std::istringstream rest(text.substr(text.rfind(')') + 2));
+    std::string field;
+    for (int i = 3; i <= 19 && rest >> field; ++i) {
+      if (i == 19) return std::stoi(field);
+    }
+  }
+  return -100;
 }
 
 void ExpectNativePosition(const MqttMessage& m) {
@@ -70,6 +96,8 @@ TEST(MqttPublisher, TopicsPayloadsRetainedPositionAndLastWill) {
   EXPECT_EQ(health.value("state", ""), "connected") << health.dump();
   EXPECT_GT(live.Metric("uwbd_mqtt_published_total"), 0.0);
   EXPECT_EQ(live.Metric("uwbd_mqtt_connected"), 1.0);
+  // The publisher's thread runs below the ingest threads (mqtt_thread_nice, default 10).
+  EXPECT_EQ(ThreadNice(live.site().process().pid(), "uwbd-mqtt"), 10);
   // A consumer that connects later gets the last position and the gateway status as retained messages.
   Consumer late(broker, {"uwb/hall-a/tags/+/position", "uwb/hall-a/gateway/status"}, {"--retained-only", "-C", "2"});
   ASSERT_TRUE(late.WaitFor(kPosition, std::chrono::seconds(5), &m)) << late.output();
