@@ -71,6 +71,10 @@ Status Board::Boot() {
     const Status s = session_.Start(ss, this, now);
     if (!s.ok()) return s;
     service_deadline_ns_ = now;
+  } else if (hw_.storage != nullptr) {
+    // Not provisioned with a gateway (factory-new): the identity key is still made at first boot,
+    // so the console can show its fingerprint before the board is provisioned.
+    if (const Status s = session_.LoadIdentity(); !s.ok()) return s;
   }
   address_ = prov_.short_address;
   if (session_.started() && session_.enrolled()) address_ = session_.short_address();

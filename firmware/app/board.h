@@ -123,6 +123,10 @@ class Board final : public hal::RadioEventSink,
   Status Boot();
 
   void SetObserver(BoardObserver* observer) { tag_.SetObserver(observer); }
+  // A new provisioning record (the platform's console saved one): takes effect at the next
+  // Boot(), as after a restart. The identity key and the stored config are kept.
+  void Reprovision(const BoardProvisioning& provisioning) { prov_ = provisioning; }
+  const BoardProvisioning& provisioning() const { return prov_; }
 
   // hal sinks
   void OnRadioEvent(hal::RadioEvent event) override;

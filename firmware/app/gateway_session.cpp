@@ -29,15 +29,9 @@ Status GatewaySession::Start(const SessionSettings& settings, SessionHandler* ha
   settings_ = settings;
   handler_ = handler;
   started_ = false;
-  Status s = ProtocolInit();
+  Status s = LoadIdentity();
   if (!s.ok()) return s;
   std::array<uint8_t, kDeviceIdentityBytes> rec{};
-  const Result<size_t> n = identity_store_.Load(rec);
-  if (!n.ok() || !DecodeDeviceIdentity(std::span<const uint8_t>(rec.data(), n.value()), &identity_).ok()) {
-    identity_ = DeviceIdentity{};
-    s = GenerateKeyPair(&identity_.keys);
-    if (!s.ok()) return s;
-  }
   ++identity_.counter_epoch;
   const Result<size_t> len = EncodeDeviceIdentity(identity_, rec);
   s = identity_store_.Save(std::span<const uint8_t>(rec.data(), len.value()));
@@ -60,9 +54,28 @@ Status GatewaySession::Start(const SessionSettings& settings, SessionHandler* ha
   return Status::Ok();
 }
 
+Status GatewaySession::LoadIdentity() {
+  has_identity_ = false;
+  Status s = ProtocolInit();
+  if (!s.ok()) return s;
+  std::array<uint8_t, kDeviceIdentityBytes> rec{};
+  const Result<size_t> n = identity_store_.Load(rec);
+  if (!n.ok() || !DecodeDeviceIdentity(std::span<const uint8_t>(rec.data(), n.value()), &identity_).ok()) {
+    identity_ = DeviceIdentity{};
+    s = GenerateKeyPair(&identity_.keys);
+    if (!s.ok()) return s;
+    const Result<size_t> len = EncodeDeviceIdentity(identity_, rec);
+    s = identity_store_.Save(std::span<const uint8_t>(rec.data(), len.value()));
+    if (!s.ok()) return s;
+  }
+  has_identity_ = true;
+  return Status::Ok();
+}
+
 Status GatewaySession::EraseIdentity() {
   identity_ = DeviceIdentity{};
   started_ = false;
+  has_identity_ = false;
   // A record that does not decode forces a new key pair at the next Start(); written twice so that
   // neither slot keeps the old keys.
   const std::array<uint8_t, 1> bad{0xFF};

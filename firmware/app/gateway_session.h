@@ -100,6 +100,11 @@ class GatewaySession final : public UplinkSink {
   // if the identity cannot be persisted.
   Status Start(const SessionSettings& settings, SessionHandler* handler, int64_t now_ns);
   bool started() const { return started_; }
+  // Loads the stored identity, or generates and persists a new key pair if there is none (a
+  // factory-new board's first boot), without starting a session: the board's public key is then
+  // known to its console before it is provisioned. Start() does the same first. Errors as Start().
+  Status LoadIdentity();
+  bool has_identity() const { return has_identity_; }
   // Welcomed (enrolled, persisted across reboots) and in a session now: uplinks can be sent.
   bool welcomed() const { return identity_.welcomed && session_; }
   bool accepting_reports() const override { return welcomed(); }
@@ -107,7 +112,7 @@ class GatewaySession final : public UplinkSink {
   bool enrolled() const { return identity_.welcomed; }
   bool in_session() const { return session_; }
   uint16_t short_address() const { return identity_.short_address; }
-  const PublicKey& public_key() const { return identity_.keys.public_key; }
+  const PublicKey& public_key() const { return identity_.keys.public_key; }  // has_identity() first
 
   // Receives and handles datagrams, sends due Hello/Heartbeat. Returns the next time (ns) it wants
   // to run.
@@ -150,6 +155,7 @@ class GatewaySession final : public UplinkSink {
   SessionSettings settings_;
   SessionHandler* handler_ = nullptr;
   bool started_ = false;
+  bool has_identity_ = false;
   DeviceIdentity identity_;
   FrameOpener opener_{Direction::kDownlink, kMaxDatagramBytes};
   FrameSealer sealer_{Direction::kUplink, 0, SessionKey{}, 1};

@@ -135,7 +135,7 @@ void FirmwareTask(void*) {
   OtaHealthCheckHook(true, "interim check: radio up and Board::Boot() ok");
   ESP_LOGI(kTag, "board %016" PRIx64 " running as %s, image slot %d", g_prov.board.device_id,
            g_prov.board.is_anchor ? "anchor" : "tag", board.image_slot());
-  PublishConsoleStatus("ok", board.session().started() ? &board.session().public_key() : nullptr,
+  PublishConsoleStatus("ok", board.session().has_identity() ? &board.session().public_key() : nullptr,
                        board.image_slot(), has_wifi ? &udp : nullptr);
   pins.RearmIrq();
 

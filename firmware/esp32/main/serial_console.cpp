@@ -21,7 +21,8 @@ namespace {
 constexpr uart_port_t kUart = UART_NUM_0;
 constexpr const char* kTag = "uwb_console";
 
-ProvisioningRecord g_record;
+ProvisioningConsole g_console;
+PublicKey g_board_key{};  // the console task's copy of g_status.key
 StaticSemaphore_t g_lock_buf;
 SemaphoreHandle_t g_lock = nullptr;
 struct ConsoleStatus {
@@ -41,33 +42,42 @@ void WriteLine(const char* text) {
   uart_write_bytes(kUart, "\r\n", 2);
 }
 
-void Info() {
+void Info(bool framed) {
   ConsoleStatus st;
   xSemaphoreTake(g_lock, portMAX_DELAY);
   st = g_status;
   xSemaphoreGive(g_lock);
-  char line[kConsoleReplyBytes];
+  ConsoleReply r;
   const KeyFingerprint fp = FingerprintOf(st.key);
-  std::snprintf(line, sizeof line, "ok firmware=%s slot=%d radio=%s board_key=%s wifi=%s", kFirmwareVersion,
-                st.slot, st.radio[0] != '\0' ? st.radio.data() : "starting", st.has_key ? fp.data() : "none",
-                st.udp != nullptr && st.udp->link_up() ? "up" : "down");
-  WriteLine(line);
+  std::snprintf(r.text.data(), r.text.size(), "ok firmware=%s slot=%d radio=%s board_key=%s wifi=%s",
+                kFirmwareVersion, st.slot, st.radio[0] != '\0' ? st.radio.data() : "starting",
+                st.has_key ? fp.data() : "none", st.udp != nullptr && st.udp->link_up() ? "up" : "down");
+  SealConsoleReply(&r, framed);
+  WriteLine(r.text.data());
 }
 
 void HandleLine(const char* line, size_t len) {
-  if (len == 4 && std::memcmp(line, "info", 4) == 0) {
-    Info();
+  const ConsoleFrame f = ParseConsoleFrame(line, len);
+  if (f.crc_ok && f.body_len == 4 && std::memcmp(f.body, "info", 4) == 0) {
+    Info(f.framed);
     return;
   }
-  const ConsoleReply r = HandleProvisioningLine(line, len, &g_record);
+  // show's board_key= from what the firmware task published.
+  xSemaphoreTake(g_lock, portMAX_DELAY);
+  g_board_key = g_status.key;
+  g_console.board_key = g_status.has_key ? &g_board_key : nullptr;
+  xSemaphoreGive(g_lock);
+  const ConsoleReply r = HandleProvisioningLine(line, len, &g_console);
   if (r.action == ConsoleAction::kSave) {
-    const esp_err_t err = SaveProvisioning(g_record);
+    const esp_err_t err = SaveProvisioning(g_console.staged);
     if (err != ESP_OK) {
-      char msg[96];
-      std::snprintf(msg, sizeof msg, "error save: NVS write failed (%s)", esp_err_to_name(err));
-      WriteLine(msg);
+      ConsoleReply e;
+      std::snprintf(e.text.data(), e.text.size(), "error save: NVS write failed (%s)", esp_err_to_name(err));
+      SealConsoleReply(&e, f.framed);
+      WriteLine(e.text.data());
       return;
     }
+    CommitSaved(&g_console);
   }
   WriteLine(r.text.data());
   if (r.action == ConsoleAction::kReboot) {
@@ -106,7 +116,7 @@ void ConsoleTask(void*) {
 }  // namespace
 
 void StartSerialConsole(const ProvisioningRecord& record) {
-  g_record = record;
+  g_console = MakeProvisioningConsole(record);
   g_lock = xSemaphoreCreateMutexStatic(&g_lock_buf);
   // The ROM console already runs UART0 at the console baud rate; the driver adds the RX buffer.
   if (!uart_is_driver_installed(kUart) && uart_driver_install(kUart, 512, 0, 0, nullptr, 0) != ESP_OK) {

@@ -3,7 +3,9 @@
 // platform command:
 //   info   "ok firmware=<version> slot=<n> radio=<ok|message> board_key=<fingerprint|none>
 //           wifi=<up|down>"
-// `save` writes the record to NVS (provisioning_store.h); it takes effect at the next boot
+// Lines may carry the console's frame check (" *XXXX", provisioning.h), info's included; `show`
+// reports the board's key fingerprint (board_key=) once the firmware task has published it.
+// `save` writes the staged record to NVS (provisioning_store.h); it takes effect at the next boot
 // (`reboot`). The console edits its own copy of the record, never the running Board's.
 // ESP_LOG output shares the UART: replies are whole lines starting "ok" or "error", log lines start
 // with a level letter and a timestamp ("I (1234) uwb: ...").
