@@ -6,6 +6,7 @@
 
 #include <sodium.h>
 
+#include "core/common/crc16.h"
 #include "core/ota/firmware_image.h"
 
 namespace uwb {
@@ -409,14 +410,7 @@ Status DecodeProvisioningRecord(std::span<const uint8_t> in, ProvisioningRecord*
 }
 
 uint16_t ConsoleCrc16(const char* bytes, size_t len) {
-  uint16_t crc = 0xFFFF;
-  for (size_t i = 0; i < len; ++i) {
-    crc = static_cast<uint16_t>(crc ^ (static_cast<uint8_t>(bytes[i]) << 8));
-    for (int bit = 0; bit < 8; ++bit) {
-      crc = static_cast<uint16_t>((crc & 0x8000) != 0 ? (crc << 1) ^ 0x1021 : crc << 1);
-    }
-  }
-  return crc;
+  return Crc16CcittFalse(reinterpret_cast<const uint8_t*>(bytes), len);
 }
 
 ConsoleFrame ParseConsoleFrame(const char* line, size_t len) {

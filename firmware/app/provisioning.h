@@ -76,7 +76,7 @@ Result<size_t> EncodeProvisioningRecord(const ProvisioningRecord& record, std::s
 // revision 1, no release keys). kDataLoss naming the field for a wrong size, version or field.
 Status DecodeProvisioningRecord(std::span<const uint8_t> in, ProvisioningRecord* out);
 
-// CRC-16/CCITT-FALSE (poly 0x1021, init 0xFFFF, not reflected, xorout 0); "123456789" -> 0x29B1.
+// The frame check: core/common/crc16.h (CRC-16/CCITT-FALSE) over the line's bytes.
 uint16_t ConsoleCrc16(const char* bytes, size_t len);
 
 // One received line split into its command and its optional frame check.

@@ -1,9 +1,12 @@
 // The provisioning conversation `uwbctl provision` has with a board's console
-// (firmware/app/provisioning.h): check the board answers ("show"), send one "set" per given field,
-// "save", read the record back ("show"), and "reboot" unless told not to.
+// (firmware/app/provisioning.h, docs/protocol.md "Provisioning console"), every line framed with
+// its CRC and every reply's CRC checked: check the board answers ("show"), drop any unsaved edits
+// ("discard"), send one "set" per given field (release keys: "clear release_keys" then one
+// "set release_key N" each), "save", read the record back ("show": the board's device id and
+// identity key fingerprint), and "reboot" unless told not to.
 //
 // Stops at the first refused command and names it with the board's reason; nothing is saved then
-// (the board keeps its stored record; the RAM copy it edited is dropped at its next reboot).
+// (the board drops its staged edits at a refusal and keeps its stored record).
 // Not thread-safe.
 #pragma once
 
@@ -27,6 +30,9 @@ struct ProvisionRequest {
   std::optional<std::string> gateway_key_hex; // 64 hex digits (uwbd's gateway.pub)
   std::optional<std::string> wifi_ssid;
   std::optional<std::string> wifi_password;   // empty: clear
+  std::optional<uint32_t> hardware_revision;  // 1..65535
+  std::vector<std::string> release_keys_hex;  // 0..2 Ed25519 public keys, 64 hex digits each;
+                                              // non-empty replaces the board's release keys
   bool reboot = true;
   std::chrono::milliseconds timeout{3000};     // per command
 };
@@ -35,7 +41,12 @@ struct ProvisionOutcome {
   std::string before;              // the board's "show" reply before any change
   std::string after;               // and after "save"
   std::vector<std::string> sent;   // the commands, in order (wifi password masked)
+  std::string device_id;           // from `after`: 16 hex digits
+  std::string board_key;           // from `after`: the identity key's fingerprint, or "none"
 };
+
+// The value of `key=` in a "show" reply, or "" if absent.
+std::string ShowField(const std::string& show, const std::string& key);
 
 // The set commands the request makes, in the order they are sent.
 std::vector<std::string> ProvisionCommands(const ProvisionRequest& request);
@@ -44,5 +55,8 @@ Result<ProvisionOutcome> RunProvisioning(SerialConsole& console, const Provision
 
 // Reads a gateway.pub (64 hex digits, whitespace around allowed); kInvalidArgument naming the file.
 Result<std::string> ReadGatewayKeyFile(const std::string& path);
+// Reads a release key's KEY.pub (`uwbctl firmware keygen`: the Ed25519 public key as 64 hex digits
+// and a newline); kInvalidArgument naming the file. Lower-case hex.
+Result<std::string> ReadReleaseKeyFile(const std::string& path);
 
 }  // namespace uwb

@@ -1,5 +1,10 @@
 #include "sdk/uwbctl/provision/serial_console.h"
 
+#include <cctype>
+#include <cstdio>
+
+#include "core/common/crc16.h"
+
 #include <fcntl.h>
 #include <poll.h>
 #include <termios.h>
@@ -103,7 +108,7 @@ Result<std::string> SerialConsole::ReadLine(std::chrono::steady_clock::time_poin
 Result<std::string> SerialConsole::Command(const std::string& line, std::chrono::milliseconds timeout) {
   if (line.find_first_of("\r\n") != std::string::npos)
     return Status(StatusCode::kInvalidArgument, "a console command is one line");
-  const std::string out = line + "\n";
+  const std::string out = Framed(line) + "\n";
   size_t sent = 0;
   while (sent < out.size()) {
     const ssize_t n = ::write(fd_, out.data() + sent, out.size() - sent);
@@ -117,10 +122,40 @@ Result<std::string> SerialConsole::Command(const std::string& line, std::chrono:
   for (;;) {
     Result<std::string> got = ReadLine(deadline);
     if (!got.ok()) return got.status();
-    if (StartsWith(*got, "ok")) return got;
-    if (StartsWith(*got, "error")) return Status(StatusCode::kInvalidArgument, "board: " + *got);
-    skipped_.push_back(*got);
+    if (!StartsWith(*got, "ok") && !StartsWith(*got, "error")) {
+      skipped_.push_back(*got);
+      continue;
+    }
+    Result<std::string> body = Unframe(*got);
+    if (!body.ok()) return Status(body.status().code(), path_ + ": " + std::string(body.status().message()));
+    if (StartsWith(*body, "error")) return Status(StatusCode::kInvalidArgument, "board: " + *body);
+    return body;
   }
+}
+
+std::string SerialConsole::Framed(const std::string& line) {
+  char check[8];
+  std::snprintf(check, sizeof check, " *%04X",
+                Crc16CcittFalse(reinterpret_cast<const uint8_t*>(line.data()), line.size()));
+  return line + check;
+}
+
+Result<std::string> SerialConsole::Unframe(const std::string& reply) {
+  const size_t n = reply.size();
+  if (n < 6 || reply[n - 6] != ' ' || reply[n - 5] != '*') {
+    return Status(StatusCode::kDataLoss, "reply without a frame check (a board without the framed console?): " + reply);
+  }
+  const std::string body = reply.substr(0, n - 6);
+  char expect[5];
+  std::snprintf(expect, sizeof expect, "%04X",
+                Crc16CcittFalse(reinterpret_cast<const uint8_t*>(body.data()), body.size()));
+  std::string got = reply.substr(n - 4);
+  for (char& c : got) c = static_cast<char>(std::toupper(static_cast<unsigned char>(c)));
+  if (got != expect) {
+    return Status(StatusCode::kDataLoss, "reply failed its CRC check (" + got + ", computed " + expect +
+                                             "): " + reply);
+  }
+  return body;
 }
 
 }  // namespace uwb

@@ -2,10 +2,12 @@
 // a serial device (USB-UART, or any tty / pty) opened raw at 115200 8N1, one command line out, the
 // board's one-line reply back.
 //
-// Command() writes `line` + "\n" and reads lines until one starts with "ok" or "error" (boot logs
-// and other platform chatter in between are skipped and kept in skipped()); the reply must come
-// within the timeout. A reply "error <what>: <why>" is returned as kInvalidArgument with the board's
-// text; no reply in time, or an I/O failure, is kUnavailable naming the device.
+// Command() writes `line` framed (" *XXXX", the console's CRC-16/CCITT-FALSE check,
+// firmware/app/provisioning.h) + "\n" and reads lines until one starts with "ok" or "error" (boot
+// logs and other platform chatter in between are skipped and kept in skipped()); the reply must
+// come within the timeout and carry a correct check, which is removed. A reply "error <what>:
+// <why>" is returned as kInvalidArgument with the board's text; a reply without a check or with a
+// wrong one is kDataLoss; no reply in time, or an I/O failure, is kUnavailable naming the device.
 // Owns its file descriptor. Not thread-safe.
 #pragma once
 
@@ -31,6 +33,11 @@ class SerialConsole {
   // The reply line ("ok ...") of one command, without its line terminator.
   Result<std::string> Command(const std::string& line, std::chrono::milliseconds timeout);
   const std::vector<std::string>& skipped() const { return skipped_; }
+
+  // `line` + " *XXXX" (its check); and a reply's body after checking its frame (kDataLoss if it
+  // has none or a wrong one).
+  static std::string Framed(const std::string& line);
+  static Result<std::string> Unframe(const std::string& reply);
 
  private:
   SerialConsole(int fd, std::string path) : fd_(fd), path_(std::move(path)) {}
