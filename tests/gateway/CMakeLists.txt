@@ -34,3 +34,16 @@ if(TARGET uwbd AND TARGET uwbsim)
       UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   endif()
 endif()
+
+# Provisioning of a factory-new uwbsim board over its pty by the real uwbctl, then enrolment in a
+# real uwbd (about 1.5 s).
+if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
+  uwb_add_test(NAME provision_e2e_test SOURCES provision_e2e_test.cpp
+               LIBS uwb_provision uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 60)
+  if(TARGET provision_e2e_test)
+    add_dependencies(provision_e2e_test uwbd uwbsim uwbctl)
+    target_compile_definitions(provision_e2e_test PRIVATE
+      UWBD_BIN="$<TARGET_FILE:uwbd>" UWBSIM_BIN="$<TARGET_FILE:uwbsim>" UWBCTL_BIN="$<TARGET_FILE:uwbctl>"
+      UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  endif()
+endif()

@@ -6,6 +6,7 @@ add_library(uwb_uwbsim STATIC
   sim_site.cpp
   offline_run.cpp
   realtime_run.cpp
+  pty_console.cpp
 )
 target_include_directories(uwb_uwbsim PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwb_uwbsim PUBLIC uwb_sim uwb_dw3000_model uwb_firmware_app uwb_replay uwb_csv)

@@ -2,6 +2,9 @@
 //   uwbsim --scenario FILE --gateway HOST:PORT --gateway-key FILE [--preconfigured] [--calibrated]
 //   uwbsim --scenario FILE --offline --duration SECONDS --out DIR [--calibrated]
 //   uwbsim --scenario FILE --write-survey FILE.csv [--calibrated]
+// Real time also takes [--console-pty] (every board's provisioning console on a pseudo-terminal,
+// its path printed) and [--factory-new ID]... (those boards start unprovisioned: no gateway, no
+// keys, no config; provision them over their console with `uwbctl provision --serial PATH`).
 // Every mode takes [--seed N] (replaces the scenario's [sim] seed), [--no-diagnostics] (radios
 // report no rx/fp power; ranges.csv gets empty power columns) and [--radio sim|dw3000] (dw3000:
 // every board runs the real DW3000 driver over the register-level model instead of SimRadio).
@@ -64,6 +67,10 @@ int main(int argc, char** argv) {
   app.add_flag("--calibrated", calibrated, "boards know their true antenna delays");
   app.add_option("--write-survey", survey_path, "write the anchors as a survey CSV for uwbd --survey");
   app.add_flag("--quiet", quiet, "no progress on stderr");
+  bool console_pty = false;
+  std::vector<uint32_t> factory_new;
+  app.add_flag("--console-pty", console_pty, "real time: every board's serial console on a pseudo-terminal");
+  app.add_option("--factory-new", factory_new, "real time: scenario board ids that start unprovisioned (repeatable)");
   CLI::Option* seed_option =
       app.add_option("--seed", seed, "replace the scenario's [sim] seed (every random draw follows it)");
   app.add_flag("--no-diagnostics", overrides.no_diagnostics,
@@ -137,7 +144,22 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "uwbsim: --gateway-key: %s\n", error.c_str());
     return 2;
   }
+  if (!factory_new.empty() && !console_pty) {
+    std::fprintf(stderr, "uwbsim: --factory-new boards can only be provisioned over --console-pty\n");
+    return 2;
+  }
+  for (uint32_t id : factory_new) {
+    bool found = false;
+    for (const auto& a : scenario.anchors) found = found || a.id == id;
+    for (const auto& t : scenario.tags) found = found || t.id == id;
+    if (!found) {
+      std::fprintf(stderr, "uwbsim: --factory-new %u: no board with that id in the scenario\n", id);
+      return 2;
+    }
+  }
   r.duration_s = duration;
+  r.console_ptys = console_pty;
+  r.site.factory_new = factory_new;
   r.site.preconfigured = preconfigured;
   r.site.calibrated_antenna_delays = calibrated;
   r.site.radio = site_radio;

@@ -16,7 +16,10 @@
 #include <fstream>
 #include <iterator>
 #include <thread>
+#include <memory>
 #include <vector>
+
+#include "firmware/sim/uwbsim/pty_console.h"
 
 namespace uwb::sim {
 namespace {
@@ -128,6 +131,24 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
     for (int f : fds) close(f);
     return 2;
   }
+  std::vector<std::unique_ptr<PtyConsole>> consoles;
+  if (options.console_ptys) {
+    for (size_t i = 0; i < site.size(); ++i) {
+      ProvisioningRecord rec;
+      rec.board = site.firmware(i).provisioning();
+      Result<std::unique_ptr<PtyConsole>> c = PtyConsole::Open(rec);
+      if (!c.ok()) {
+        *error = std::string("console pty: ") + c.status().message();
+        for (int f : fds) close(f);
+        return 2;
+      }
+      std::printf("uwbsim: board %#018llx: console %s%s\n",
+                  static_cast<unsigned long long>(kDeviceIdBase | site.platform(i).id()), (*c)->slave_path().c_str(),
+                  IsFactoryNew(so, site.platform(i).id()) ? " (factory-new)" : "");
+      consoles.push_back(std::move(*c));
+    }
+    std::fflush(stdout);
+  }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   const auto wall0 = std::chrono::steady_clock::now();
@@ -151,6 +172,19 @@ int RunRealtime(const Scenario& scenario, const RealtimeOptions& options, std::s
         ++downlinks;
         site.platform(i).udp.Deliver(std::span<const uint8_t>(buf.data(), size_t(n)));
       }
+    }
+    for (size_t i = 0; i < consoles.size(); ++i) {
+      const GatewaySession& session = site.firmware(i).session();
+      if (consoles[i]->Poll(session.has_identity() ? &session.public_key() : nullptr) != PtyConsole::Event::kReboot) {
+        continue;
+      }
+      // The console's "reboot": the board restarts with the record its console saved.
+      site.firmware(i).Reprovision(consoles[i]->stored().board);
+      const Status s = site.firmware(i).Boot();
+      const BoardProvisioning& p = site.firmware(i).provisioning();
+      std::printf("uwbsim: board %#018llx: rebooted from its console (%s, hardware revision %u, %u release keys)\n",
+                  static_cast<unsigned long long>(kDeviceIdBase | site.platform(i).id()),
+                  s.ok() ? "ok" : s.message(), unsigned(p.hardware_revision), unsigned(p.release_key_count));
     }
     site.world().RunUntil(int64_t(elapsed * double(kPsPerS)));
     // How far the simulation fell behind the wall clock (it runs up to `elapsed`, then this much

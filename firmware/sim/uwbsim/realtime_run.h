@@ -21,6 +21,11 @@ struct RealtimeOptions {
   double duration_s = 0;
   SiteOptions site;  // gateway = true and gateway_public_key are set by the caller
   bool verbose = true;
+  // Every board's console on a pseudo-terminal (PtyConsole); uwbsim prints
+  // "uwbsim: board 0x... console PATH" for each. A "reboot" there restarts the board with the
+  // record saved on its console (the record's gateway address is kept, but datagrams still go
+  // to --gateway).
+  bool console_ptys = false;
 };
 
 // Splits "host:port" / "[v6addr]:port" / "host" (port stays default). False for a malformed one.

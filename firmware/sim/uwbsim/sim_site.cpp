@@ -70,7 +70,18 @@ BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
   return c;
 }
 
+BoardProvisioning FactoryNewProvisioning(Board& b) {
+  BoardProvisioning p;
+  p.device_id = kDeviceIdBase | b.id();
+  return p;
+}
+
+bool IsFactoryNew(const SiteOptions& o, uint32_t board_id) {
+  return std::find(o.factory_new.begin(), o.factory_new.end(), board_id) != o.factory_new.end();
+}
+
 BoardProvisioning ScenarioProvisioning(Board& b, const SiteOptions& o) {
+  if (IsFactoryNew(o, b.id())) return FactoryNewProvisioning(b);
   BoardProvisioning p;
   p.device_id = kDeviceIdBase | b.id();
   p.is_anchor = b.role == BoardRole::kAnchor;
@@ -127,7 +138,7 @@ Status SimSite::Boot() {
   uint32_t tag_slot = 0;
   for (size_t i = 0; i < firmware_.size(); ++i) {
     Board& b = world_->board(i);
-    if (options_.preconfigured) {
+    if (options_.preconfigured && !IsFactoryNew(options_, b.id())) {
       const uint32_t slot = b.role == BoardRole::kTag ? tag_slot++ : 0;
       std::optional<double> height;
       if (b.role == BoardRole::kTag) height = b.configured_position.z();

@@ -42,7 +42,15 @@ struct SiteOptions {
   // Smallest TDMA slot; the superframe is divided into max(tags, 1) slots of at least this.
   uint32_t min_slot_length_us = 2000;
   SiteRadio radio = SiteRadio::kSim;
+  // Scenario ids of boards that start factory-new: FactoryNewProvisioning (no gateway, no keys,
+  // the default role), no stored config; they are provisioned over their console (PtyConsole).
+  std::vector<uint32_t> factory_new;
 };
+
+// What a factory-new board starts with: the record's defaults (provisioning.h) and its device id
+// kDeviceIdBase | board id (on the ESP32 port: the eFuse MAC).
+BoardProvisioning FactoryNewProvisioning(Board& board);
+bool IsFactoryNew(const SiteOptions& options, uint32_t board_id);
 
 // The config a preconfigured board of `scenario` starts with (`calibrated` as in SiteOptions;
 // `tag_slot` = the tag's index among the scenario's tags, 0 for anchors). When the anchors are

@@ -105,10 +105,10 @@ Result<std::string> SerialConsole::ReadLine(std::chrono::steady_clock::time_poin
   }
 }
 
-Result<std::string> SerialConsole::Command(const std::string& line, std::chrono::milliseconds timeout) {
+Result<std::string> SerialConsole::SendLine(const std::string& line, std::chrono::milliseconds timeout) {
   if (line.find_first_of("\r\n") != std::string::npos)
     return Status(StatusCode::kInvalidArgument, "a console command is one line");
-  const std::string out = Framed(line) + "\n";
+  const std::string out = line + "\n";
   size_t sent = 0;
   while (sent < out.size()) {
     const ssize_t n = ::write(fd_, out.data() + sent, out.size() - sent);
@@ -122,15 +122,18 @@ Result<std::string> SerialConsole::Command(const std::string& line, std::chrono:
   for (;;) {
     Result<std::string> got = ReadLine(deadline);
     if (!got.ok()) return got.status();
-    if (!StartsWith(*got, "ok") && !StartsWith(*got, "error")) {
-      skipped_.push_back(*got);
-      continue;
-    }
-    Result<std::string> body = Unframe(*got);
-    if (!body.ok()) return Status(body.status().code(), path_ + ": " + std::string(body.status().message()));
-    if (StartsWith(*body, "error")) return Status(StatusCode::kInvalidArgument, "board: " + *body);
-    return body;
+    if (StartsWith(*got, "ok") || StartsWith(*got, "error")) return got;
+    skipped_.push_back(*got);
   }
+}
+
+Result<std::string> SerialConsole::Command(const std::string& line, std::chrono::milliseconds timeout) {
+  Result<std::string> got = SendLine(Framed(line), timeout);
+  if (!got.ok()) return got.status();
+  Result<std::string> body = Unframe(*got);
+  if (!body.ok()) return Status(body.status().code(), path_ + ": " + std::string(body.status().message()));
+  if (StartsWith(*body, "error")) return Status(StatusCode::kInvalidArgument, "board: " + *body);
+  return body;
 }
 
 std::string SerialConsole::Framed(const std::string& line) {

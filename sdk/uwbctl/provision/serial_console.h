@@ -33,6 +33,9 @@ class SerialConsole {
   // The reply line ("ok ...") of one command, without its line terminator.
   Result<std::string> Command(const std::string& line, std::chrono::milliseconds timeout);
   const std::vector<std::string>& skipped() const { return skipped_; }
+  // Writes `line` exactly as given (no check added: a person's line, or one framed already) and
+  // returns the next "ok"/"error" line as received, its frame not checked (diagnostics, tests).
+  Result<std::string> SendLine(const std::string& line, std::chrono::milliseconds timeout);
 
   // `line` + " *XXXX" (its check); and a reply's body after checking its frame (kDataLoss if it
   // has none or a wrong one).
