@@ -2,8 +2,8 @@
 // GATT handler BleConfigService, as a phone or the desktop tool writes characteristic values.
 //
 // Input: byte 0 chooses the characteristic (kBleAnchorTable, kBleGateway, or another id), the rest
-// is the written value. A write that decodes is stored by a test target and read back through
-// OnRead. Invariants: a value that was accepted reads back with the same length, anchor ids and
+// is the written value. A write that decodes is stored by a test target (the gateway: staged by the
+// service for a commit) and read back through OnRead. Invariants: a value that was accepted reads back with the same length, anchor ids and
 // antenna delays, coordinates within 1 mm (metres are floats on the board), and the same gateway
 // endpoint and key; an unknown characteristic is kNotFound.
 #include <cmath>
@@ -24,8 +24,13 @@ class Target final : public BleConfigTarget {
     return Status::Ok();
   }
   BleGatewayInfo ReadGateway() override { return gateway; }
-  Status WriteGateway(const BleGatewayInfo& g) override {
-    gateway = g;
+  BleProvisioningState ReadProvisioning() override {
+    BleProvisioningState st;
+    st.identity.window_open = true;  // factory-new: provisioning writes are staged
+    return st;
+  }
+  Status CommitProvisioning(const BleProvisioningEdit& e) override {
+    if (e.has_gateway) gateway = e.gateway;
     return Status::Ok();
   }
   BleAnchorTable anchors;

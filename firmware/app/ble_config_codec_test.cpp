@@ -4,6 +4,9 @@
 
 #include <vector>
 
+#include "core/ota/firmware_image.h"
+#include "core/protocol/protocol_init.h"
+
 namespace uwb {
 namespace {
 
@@ -75,14 +78,19 @@ class Target final : public BleConfigTarget {
     return Status::Ok();
   }
   BleGatewayInfo ReadGateway() override { return gateway; }
-  Status WriteGateway(const BleGatewayInfo& g) override {
-    gateway = g;
-    ++writes;
+  BleProvisioningState ReadProvisioning() override { return state; }
+  Status CommitProvisioning(const BleProvisioningEdit& e) override {
+    ++commits;
+    if (fail_commit) return Status(StatusCode::kUnavailable, "flash busy");
+    committed = e;
     return Status::Ok();
   }
   BleAnchorTable anchors;
   BleGatewayInfo gateway;
-  int writes = 0;
+  BleProvisioningState state;
+  BleProvisioningEdit committed;
+  bool fail_commit = false;
+  int writes = 0, commits = 0;
 };
 
 TEST(BleConfigService, DispatchesReadsAndValidatedWrites) {
@@ -101,6 +109,145 @@ TEST(BleConfigService, DispatchesReadsAndValidatedWrites) {
             std::vector<uint8_t>(buf.begin(), buf.begin() + long(n)));
   EXPECT_EQ(svc.OnRead(99, rd.data(), rd.size()).status().code(), StatusCode::kNotFound);
   EXPECT_EQ(svc.OnRead(kBleGateway, rd.data(), 10).status().code(), StatusCode::kResourceExhausted);
+}
+
+std::vector<uint8_t> WifiValue(const std::string& ssid, const std::string& pw) {
+  std::vector<uint8_t> v{uint8_t(ssid.size())};
+  v.insert(v.end(), ssid.begin(), ssid.end());
+  v.push_back(uint8_t(pw.size()));
+  v.insert(v.end(), pw.begin(), pw.end());
+  return v;
+}
+
+TEST(BleProvisioningCodec, WifiReleaseKeysAndIdentityValues) {
+  ASSERT_TRUE(ProtocolInit().ok());
+  BleWifi w;
+  const std::vector<uint8_t> v = WifiValue("site net", "hunter22");
+  ASSERT_TRUE(DecodeBleWifiWrite(v, &w).ok());
+  EXPECT_EQ(std::string(w.ssid.data(), w.ssid_len), "site net");
+  EXPECT_EQ(std::string(w.password.data(), w.password_len), "hunter22");
+  std::array<uint8_t, 64> buf{};
+  const size_t n = EncodeBleWifiRead(w, buf).value();
+  EXPECT_EQ(n, 10u);  // length, 8 ssid bytes, password_set: the password is never read back
+  EXPECT_EQ(buf[9], 1);
+  for (const std::vector<uint8_t>& bad :
+       {WifiValue("", "x"), WifiValue(std::string(33, 's'), ""), WifiValue("net", std::string(65, 'p')),
+        std::vector<uint8_t>{3, 'a', 'b'}, WifiValue(std::string("a\0b", 3), "")}) {
+    EXPECT_EQ(DecodeBleWifiWrite(bad, &w).code(), StatusCode::kInvalidArgument);
+  }
+  std::vector<uint8_t> extra = WifiValue("net", "pw");
+  extra.push_back(0);
+  EXPECT_FALSE(DecodeBleWifiWrite(extra, &w).ok());
+
+  ota::ReleasePublicKey k0{}, k1{};
+  ota::ReleaseSecretKey sk{};
+  ASSERT_TRUE(ota::GenerateReleaseKey(&k0, &sk).ok());
+  ASSERT_TRUE(ota::GenerateReleaseKey(&k1, &sk).ok());
+  BleReleaseKeys keys;
+  keys.count = 2;
+  keys.keys[0] = k0;
+  keys.keys[1] = k1;
+  std::array<uint8_t, 65> kb{};
+  ASSERT_EQ(EncodeBleReleaseKeys(keys, kb).value(), 65u);
+  BleReleaseKeys back;
+  ASSERT_TRUE(DecodeBleReleaseKeys(kb, &back).ok());
+  EXPECT_EQ(back.count, 2);
+  EXPECT_EQ(back.keys[1], k1);
+  EXPECT_FALSE(DecodeBleReleaseKeys(std::span<const uint8_t>(kb.data(), 64), &back).ok());
+  auto small = kb;
+  std::fill(small.begin() + 1, small.begin() + 33, 0);
+  small[1] = 1;  // the identity point: small order
+  const Status so = DecodeBleReleaseKeys(small, &back);
+  EXPECT_NE(std::string(so.message()).find("small order"), std::string::npos) << so.message();
+  auto dup = kb;
+  std::copy(kb.begin() + 1, kb.begin() + 33, dup.begin() + 33);
+  EXPECT_FALSE(DecodeBleReleaseKeys(dup, &back).ok());
+  const uint8_t three[1] = {3};
+  EXPECT_FALSE(DecodeBleReleaseKeys(three, &back).ok());
+  const uint8_t none[1] = {0};
+  ASSERT_TRUE(DecodeBleReleaseKeys(none, &back).ok());
+  EXPECT_EQ(back.count, 0);
+
+  BleIdentity id;
+  id.device_id = 0xDECA000000000001ull;
+  id.hardware_revision = 3;
+  id.has_key = true;
+  id.window_open = true;
+  id.key.fill(0x42);
+  std::array<uint8_t, kBleIdentityBytes> ib{};
+  ASSERT_EQ(EncodeBleIdentity(id, ib).value(), 43u);
+  EXPECT_EQ(ib[0], 0x01);
+  EXPECT_EQ(ib[7], 0xDE);
+  EXPECT_EQ(ib[10], 3);
+  BleIdentity idb;
+  ASSERT_TRUE(DecodeBleIdentity(ib, &idb).ok());
+  EXPECT_EQ(idb.device_id, id.device_id);
+  EXPECT_EQ(idb.hardware_revision, 3);
+  EXPECT_TRUE(idb.has_key && idb.window_open && !idb.staged);
+  EXPECT_EQ(idb.key, id.key);
+}
+
+TEST(BleConfigService, ProvisioningIsStagedThenCommittedTogetherAndOnlyWhileTheWindowIsOpen) {
+  ASSERT_TRUE(ProtocolInit().ok());
+  Target target;
+  BleConfigService svc(&target);
+  svc.OnConnectionChanged(true);
+  BleGatewayInfo g;
+  g.endpoint = hal::UdpEndpoint{{10, 0, 0, 2}, 7710};
+  g.public_key.fill(0x11);
+  std::array<uint8_t, kBleGatewayBytes> gb{};
+  ASSERT_TRUE(EncodeBleGateway(g, gb).ok());
+  const std::vector<uint8_t> wifi = WifiValue("site", "pw");
+  // Window closed (a provisioned board): refused, nothing staged.
+  Status s = svc.OnWrite(kBleGateway, gb.data(), gb.size());
+  EXPECT_EQ(s.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(s.message()).find("window closed"), std::string::npos);
+  EXPECT_FALSE(svc.staged().has_gateway);
+  target.state.identity.window_open = true;
+  ASSERT_TRUE(svc.OnWrite(kBleGateway, gb.data(), gb.size()).ok());
+  ASSERT_TRUE(svc.OnWrite(kBleWifi, wifi.data(), wifi.size()).ok());
+  EXPECT_EQ(target.commits, 0) << "nothing is committed before kBleCommit";
+  // Reads show the staged values; the identity and commit characteristics say changes are staged.
+  std::array<uint8_t, hal::kMaxGattValueBytes> rd{};
+  Result<size_t> r = svc.OnRead(kBleGateway, rd.data(), rd.size());
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(std::vector<uint8_t>(rd.begin(), rd.begin() + long(r.value())), std::vector<uint8_t>(gb.begin(), gb.end()));
+  r = svc.OnRead(kBleCommit, rd.data(), rd.size());
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(rd[0], 3);
+  r = svc.OnRead(kBleIdentity, rd.data(), rd.size());
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(rd[10] & 4, 4);
+  // A bad value is refused and leaves the staged ones.
+  const uint8_t bad_keys[2] = {1, 0};
+  EXPECT_FALSE(svc.OnWrite(kBleReleaseKeys, bad_keys, 2).ok());
+  EXPECT_FALSE(svc.staged().has_release_keys);
+  EXPECT_TRUE(svc.staged().has_gateway);
+  const uint8_t identity_write[1] = {0};
+  EXPECT_FALSE(svc.OnWrite(kBleIdentity, identity_write, 1).ok());
+  const uint8_t bad_commit[1] = {7};
+  EXPECT_FALSE(svc.OnWrite(kBleCommit, bad_commit, 1).ok());
+  // A commit that fails keeps the staged values; one that works hands them over together.
+  target.fail_commit = true;
+  const uint8_t commit[1] = {1};
+  EXPECT_EQ(svc.OnWrite(kBleCommit, commit, 1).code(), StatusCode::kUnavailable);
+  EXPECT_TRUE(svc.staged().has_gateway);
+  target.fail_commit = false;
+  ASSERT_TRUE(svc.OnWrite(kBleCommit, commit, 1).ok());
+  EXPECT_TRUE(target.committed.has_gateway && target.committed.has_wifi && !target.committed.has_release_keys);
+  EXPECT_EQ(target.committed.gateway.endpoint, g.endpoint);
+  EXPECT_EQ(std::string(target.committed.wifi.password.data(), target.committed.wifi.password_len), "pw");
+  EXPECT_FALSE(svc.staged().has_gateway);
+  EXPECT_EQ(svc.OnWrite(kBleCommit, commit, 1).code(), StatusCode::kFailedPrecondition) << "nothing staged";
+  // Discard and disconnect drop staged values.
+  ASSERT_TRUE(svc.OnWrite(kBleWifi, wifi.data(), wifi.size()).ok());
+  const uint8_t discard[1] = {0};
+  ASSERT_TRUE(svc.OnWrite(kBleCommit, discard, 1).ok());
+  EXPECT_FALSE(svc.staged().has_wifi);
+  ASSERT_TRUE(svc.OnWrite(kBleWifi, wifi.data(), wifi.size()).ok());
+  svc.OnConnectionChanged(false);
+  EXPECT_FALSE(svc.staged().has_wifi);
+  EXPECT_EQ(target.commits, 2);
 }
 
 }  // namespace

@@ -124,8 +124,29 @@ Status Board::WriteAnchors(const BleAnchorTable&) {
   return Status(StatusCode::kFailedPrecondition, "BLE config writes are not supported yet (config comes from the gateway)");
 }
 
-Status Board::WriteGateway(const BleGatewayInfo&) {
-  return Status(StatusCode::kFailedPrecondition, "BLE provisioning writes are not supported yet");
+BleProvisioningState Board::ReadProvisioning() {
+  BleProvisioningState st;
+  if (hw_.provisioning_store != nullptr) st.wifi = hw_.provisioning_store->ReadWifi();
+  st.release_keys.count = prov_.release_key_count;
+  for (size_t i = 0; i < prov_.release_key_count && i < kBleMaxReleaseKeys; ++i) {
+    st.release_keys.keys[i] = prov_.release_keys[i];
+  }
+  st.identity.device_id = prov_.device_id;
+  st.identity.hardware_revision = prov_.hardware_revision;
+  st.identity.has_key = session_.has_identity();
+  if (st.identity.has_key) st.identity.key = session_.public_key();
+  // Open while factory-new (no gateway key pinned yet) and there is a record to commit to.
+  bool pinned = false;
+  for (uint8_t b : prov_.gateway_public_key) pinned = pinned || b != 0;
+  st.identity.window_open = !pinned && hw_.provisioning_store != nullptr;
+  return st;
+}
+
+Status Board::CommitProvisioning(const BleProvisioningEdit& edit) {
+  if (hw_.provisioning_store == nullptr) {
+    return Status(StatusCode::kFailedPrecondition, "this platform keeps no provisioning record for BLE");
+  }
+  return hw_.provisioning_store->Commit(edit);
 }
 
 uint16_t Board::OwnTxDelay() const {

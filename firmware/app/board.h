@@ -73,6 +73,8 @@ struct BoardPlatform {
   hal::Io* io = nullptr;            // optional
   hal::Flash* flash = nullptr;      // optional: firmware image slots (OTA), >= 2 slots; null: no OTA
   hal::BleTransport* ble = nullptr; // optional: the BLE config service (provisioning); null: no BLE
+  // optional: the record BLE provisioning commits to; null: BLE provisioning writes are refused
+  BleProvisioningStore* provisioning_store = nullptr;
 };
 
 // Factory facts of a board (eFuse / OTP / provisioning), not changed by the gateway.
@@ -169,7 +171,8 @@ class Board final : public hal::RadioEventSink,
   BleAnchorTable ReadAnchors() override;
   Status WriteAnchors(const BleAnchorTable& table) override;
   BleGatewayInfo ReadGateway() override;
-  Status WriteGateway(const BleGatewayInfo& info) override;
+  BleProvisioningState ReadProvisioning() override;
+  Status CommitProvisioning(const BleProvisioningEdit& edit) override;
 
   BoardPlatform hw_;
   BoardProvisioning prov_;

@@ -443,6 +443,49 @@ void SealConsoleReply(ConsoleReply* reply, bool framed) {
   std::snprintf(text + n, kConsoleFrameBytes + 1, " *%04X", ConsoleCrc16(text, n));
 }
 
+Status ApplyBleProvisioningEdit(const BleProvisioningEdit& edit, ProvisioningRecord* record) {
+  ProvisioningRecord r = *record;
+  if (edit.has_gateway) {
+    if (edit.gateway.endpoint.port == 0) return Status(StatusCode::kInvalidArgument, "gateway: port 0");
+    r.board.gateway = edit.gateway.endpoint;
+    r.board.gateway_public_key = edit.gateway.public_key;
+    r.board.has_gateway = true;
+  }
+  if (edit.has_wifi) {
+    if (edit.wifi.ssid_len == 0 || edit.wifi.ssid_len > kMaxWifiSsidBytes ||
+        edit.wifi.password_len > kMaxWifiPasswordBytes) {
+      return Status(StatusCode::kInvalidArgument, "wifi: ssid 1..32 bytes, password 0..64 bytes");
+    }
+    r.wifi_ssid.fill('\0');
+    r.wifi_password.fill('\0');
+    std::memcpy(r.wifi_ssid.data(), edit.wifi.ssid.data(), edit.wifi.ssid_len);
+    std::memcpy(r.wifi_password.data(), edit.wifi.password.data(), edit.wifi.password_len);
+  }
+  if (edit.has_release_keys) {
+    if (edit.release_keys.count > kMaxReleaseKeys) {
+      return Status(StatusCode::kInvalidArgument, "release keys: more than 2");
+    }
+    r.board.release_keys = {};
+    for (size_t i = 0; i < edit.release_keys.count; ++i) {
+      std::memcpy(r.board.release_keys[i].data(), edit.release_keys.keys[i].data(), ota::kReleasePublicKeyBytes);
+      if (!ValidEd25519PublicKey(r.board.release_keys[i])) {
+        return Status(StatusCode::kInvalidArgument, "release keys: not a valid Ed25519 public key");
+      }
+    }
+    r.board.release_key_count = edit.release_keys.count;
+  }
+  *record = r;
+  return Status::Ok();
+}
+
+BleWifi BleWifiOf(const ProvisioningRecord& record) {
+  BleWifi w;
+  w.ssid_len = static_cast<uint8_t>(strnlen(record.wifi_ssid.data(), kMaxWifiSsidBytes));
+  std::memcpy(w.ssid.data(), record.wifi_ssid.data(), w.ssid_len);
+  w.password_set = record.wifi_password[0] != '\0';
+  return w;
+}
+
 ProvisioningConsole MakeProvisioningConsole(const ProvisioningRecord& record) {
   ProvisioningConsole c;
   c.stored = record;

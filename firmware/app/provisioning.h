@@ -112,6 +112,13 @@ struct ProvisioningConsole {
   const PublicKey* board_key = nullptr;
 };
 
+// Applies a BLE provisioning commit (ble_config_codec.h) to `record`: the gateway (address and
+// pinned key, has_gateway set), the Wi-Fi credentials, the release keys, whichever it carries.
+// kInvalidArgument (and `record` unchanged) for a value the console would refuse too.
+Status ApplyBleProvisioningEdit(const BleProvisioningEdit& edit, ProvisioningRecord* record);
+// The record's Wi-Fi as the BLE characteristic reads it (ssid, password_set).
+BleWifi BleWifiOf(const ProvisioningRecord& record);
+
 // A console starting from `record` (stored = staged = record).
 ProvisioningConsole MakeProvisioningConsole(const ProvisioningRecord& record);
 // The platform persisted `staged`: it becomes `stored`.

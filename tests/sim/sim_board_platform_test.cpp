@@ -5,7 +5,10 @@
 #include <array>
 #include <string>
 
+#include "core/ota/firmware_image.h"
+#include "core/protocol/protocol_init.h"
 #include "firmware/app/ble_config_codec.h"
+#include "firmware/app/provisioning.h"
 #include "firmware/sim/uwbsim/sim_site.h"
 #include "tests/sim/sim_test_util.h"
 
@@ -57,10 +60,10 @@ TEST(SimBoardPlatform, BleConfigServiceServesTheRunningConfigAndTheProvisionedGa
   EXPECT_EQ(info.endpoint, prov.gateway);
   EXPECT_EQ(info.public_key, o.gateway_public_key);
 
-  // Writes are refused with a reason, and change nothing.
+  // A provisioned board (gateway key pinned) refuses provisioning writes with a reason.
   const Status w = ble.Write(kBleGateway, buf.data(), g.value());
   EXPECT_EQ(w.code(), StatusCode::kFailedPrecondition);
-  EXPECT_NE(std::string(w.message()).find("not supported"), std::string::npos) << w.message();
+  EXPECT_NE(std::string(w.message()).find("provisioning window closed"), std::string::npos) << w.message();
 
   // A reboot restarts the service: the central is dropped, the board advertises again.
   ASSERT_TRUE(site.firmware(t).Boot().ok());
@@ -96,6 +99,107 @@ TEST(SimBoardPlatform, BoardRunsOnThePlatformFlashAndRefusesOneItCannotRunFrom) 
   EXPECT_NE(std::string(st.message()).find("platform flash: running slot"), std::string::npos) << st.message();
   // Give the platform back to the site's firmware before `board` goes away.
   ASSERT_TRUE(site.firmware(t).Boot().ok());
+}
+
+// The platform's record (the simulated NVS) behind BLE provisioning, as the ESP32 port keeps it.
+class RecordStore final : public BleProvisioningStore {
+ public:
+  BleWifi ReadWifi() override { return BleWifiOf(record); }
+  Status Commit(const BleProvisioningEdit& edit) override {
+    ++commits;
+    return ApplyBleProvisioningEdit(edit, &record);
+  }
+  ProvisioningRecord record;
+  int commits = 0;
+};
+
+// A factory-new board provisioned over BLE like a phone would: read its identity, write the
+// gateway, Wi-Fi and release keys, commit; after the restart it runs with them and the window is shut.
+TEST(SimBoardPlatform, FactoryNewBoardIsProvisionedOverBleWriteThenCommit) {
+  ASSERT_TRUE(ProtocolInit().ok());
+  sim::World world(ScenarioFromFile(kScenarioDir + "/paper-room.toml"));
+  size_t t = 0;
+  while (t < world.board_count() && world.board(t).role != sim::BoardRole::kTag) ++t;
+  ASSERT_LT(t, world.board_count());
+  sim::Board& b = world.board(t);
+  RecordStore store;
+  store.record.board = sim::FactoryNewProvisioning(b);
+  BoardPlatform hw;
+  hw.radio = &b.radio;
+  hw.clock = &b.clock;
+  hw.storage = &b.storage;
+  hw.udp = &b.udp;
+  hw.io = &b.io;
+  hw.flash = &b.flash;
+  hw.ble = &b.ble;
+  hw.provisioning_store = &store;
+  uwb::Board board(hw, store.record.board);
+  ASSERT_TRUE(board.Boot().ok());
+  ASSERT_TRUE(b.ble.Connect().ok());
+
+  std::array<uint8_t, hal::kMaxGattValueBytes> buf{};
+  Result<size_t> n = b.ble.Read(kBleIdentity, buf.data(), buf.size());
+  ASSERT_TRUE(n.ok()) << n.status().message();
+  BleIdentity id;
+  ASSERT_TRUE(DecodeBleIdentity(std::span<const uint8_t>(buf.data(), n.value()), &id).ok());
+  EXPECT_EQ(id.device_id, sim::kDeviceIdBase | b.id());
+  EXPECT_TRUE(id.has_key) << "the identity key exists from the first boot";
+  EXPECT_EQ(id.key, board.session().public_key());
+  EXPECT_TRUE(id.window_open);
+  EXPECT_FALSE(id.staged);
+
+  BleGatewayInfo gw;
+  gw.endpoint = hal::UdpEndpoint{{192, 168, 4, 1}, 7710};
+  gw.public_key.fill(0x5A);
+  std::array<uint8_t, kBleGatewayBytes> gb{};
+  ASSERT_TRUE(EncodeBleGateway(gw, gb).ok());
+  ASSERT_TRUE(b.ble.Write(kBleGateway, gb.data(), gb.size()).ok());
+  const uint8_t wifi[] = {4, 's', 'i', 't', 'e', 2, 'p', 'w'};
+  ASSERT_TRUE(b.ble.Write(kBleWifi, wifi, sizeof wifi).ok());
+  ota::ReleasePublicKey rk{};
+  ota::ReleaseSecretKey sk{};
+  ASSERT_TRUE(ota::GenerateReleaseKey(&rk, &sk).ok());
+  std::array<uint8_t, 33> kb{};
+  kb[0] = 1;
+  std::copy(rk.begin(), rk.end(), kb.begin() + 1);
+  std::array<uint8_t, 33> bad{};
+  bad[0] = 1;
+  bad[1] = 1;  // the identity point: of small order, refused, nothing staged
+  const Status refused = b.ble.Write(kBleReleaseKeys, bad.data(), bad.size());
+  EXPECT_EQ(refused.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(refused.message()).find("release keys"), std::string::npos) << refused.message();
+  ASSERT_TRUE(b.ble.Write(kBleReleaseKeys, kb.data(), kb.size()).ok());
+  EXPECT_EQ(store.commits, 0) << "write-then-commit: nothing stored yet";
+  n = b.ble.Read(kBleWifi, buf.data(), buf.size());
+  ASSERT_TRUE(n.ok());
+  EXPECT_EQ(n.value(), 6u);  // the staged ssid and password_set, never the password
+  const uint8_t commit[1] = {1};
+  ASSERT_TRUE(b.ble.Write(kBleCommit, commit, 1).ok());
+  EXPECT_EQ(store.commits, 1);
+  EXPECT_TRUE(store.record.board.has_gateway);
+  EXPECT_EQ(store.record.board.gateway, gw.endpoint);
+  EXPECT_EQ(store.record.board.gateway_public_key, gw.public_key);
+  EXPECT_STREQ(store.record.wifi_ssid.data(), "site");
+  EXPECT_STREQ(store.record.wifi_password.data(), "pw");
+  ASSERT_EQ(store.record.board.release_key_count, 1);
+  EXPECT_EQ(store.record.board.release_keys[0], rk);
+
+  // The platform restarts the board with the committed record: it keeps its identity key, and the
+  // window is shut now that a gateway key is pinned.
+  const PublicKey key_before = board.session().public_key();
+  board.Reprovision(store.record.board);
+  ASSERT_TRUE(board.Boot().ok());
+  EXPECT_EQ(board.session().public_key(), key_before);
+  EXPECT_EQ(board.provisioning().release_key_count, 1);
+  ASSERT_TRUE(b.ble.Connect().ok());
+  n = b.ble.Read(kBleIdentity, buf.data(), buf.size());
+  ASSERT_TRUE(n.ok());
+  ASSERT_TRUE(DecodeBleIdentity(std::span<const uint8_t>(buf.data(), n.value()), &id).ok());
+  EXPECT_FALSE(id.window_open);
+  EXPECT_EQ(b.ble.Write(kBleWifi, wifi, sizeof wifi).code(), StatusCode::kFailedPrecondition);
+  b.clock.SetTimerSink(nullptr);
+  b.radio.SetEventSink(nullptr);
+  b.clock.CancelTimer();
 }
 
 }  // namespace
