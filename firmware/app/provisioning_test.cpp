@@ -243,6 +243,16 @@ TEST(ProvisioningConsoleCrc, CrcParametersAndFraming) {
     std::snprintf(b, sizeof b, "%04X", ConsoleCrc16("show", 4));
     return std::string(b);
   }());
+  // docs/protocol.md's worked example, line by line.
+  ASSERT_TRUE(ProtocolInit().ok());
+  ProvisioningConsole c = MakeProvisioningConsole(ProvisioningRecord{});
+  EXPECT_EQ(Framed("show"), "show *7AC7");
+  EXPECT_EQ(Framed("set pan 4660"), "set pan 4660 *D33A");
+  EXPECT_EQ(Text(Line(std::string("set pan 4660 *D33A"), &c)), "ok *DBD6");
+  const std::string r = Text(Line(std::string("set pan 4660 *D33B"), &c));
+  EXPECT_EQ(r.substr(0, r.size() - 6),
+            "error crc: the line's check D33B is not D33A (CRC-16/CCITT-FALSE of the bytes before \" *\"); "
+            "nothing changed; unsaved changes discarded");
   const ConsoleFrame f = ParseConsoleFrame("show *ABCD", 10);
   EXPECT_TRUE(f.framed);
   EXPECT_EQ(f.body_len, 4u);
