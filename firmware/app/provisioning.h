@@ -60,7 +60,7 @@ inline constexpr size_t kProvisioningRecordV1Bytes = 156;  // version 1 (still r
 inline constexpr size_t kMaxWifiSsidBytes = 32;
 inline constexpr size_t kMaxWifiPasswordBytes = 64;
 inline constexpr size_t kMaxConsoleLineBytes = 160;  // longest command line without the newline
-inline constexpr size_t kConsoleReplyBytes = 320;    // longest reply + frame check + NUL
+inline constexpr size_t kConsoleReplyBytes = 384;    // longest reply (show: ~330) + frame check + NUL
 inline constexpr size_t kConsoleFrameBytes = 6;      // " *XXXX"
 
 struct ProvisioningRecord {

@@ -371,6 +371,27 @@ TEST(ProvisioningConsoleShow, BoardKeyFingerprint) {
   EXPECT_NE(show.find(std::string("board_key=") + FingerprintOf(kp.public_key).data() + " "), std::string::npos)
       << show;
   EXPECT_LE(show.size(), kConsoleReplyBytes - 1);
+  // The longest show (every field at its widest, framed) is not cut.
+  ProvisioningRecord wide;
+  wide.board.device_id = ~0ull;
+  wide.board.is_anchor = true;
+  wide.board.short_address = wide.board.pan = 65535;
+  wide.board.tx_antenna_delay_ticks = wide.board.rx_antenna_delay_ticks = 65535;
+  wide.board.has_gateway = true;
+  wide.board.gateway = hal::UdpEndpoint{{255, 255, 255, 255}, 65535};
+  wide.board.gateway_public_key.fill(1);
+  wide.board.hardware_revision = 65535;
+  wide.board.release_keys[0] = NewReleaseKey();
+  wide.board.release_keys[1] = NewReleaseKey();
+  wide.board.release_key_count = 2;
+  wide.wifi_ssid.fill('s');
+  wide.wifi_ssid[kMaxWifiSsidBytes] = '\0';
+  wide.wifi_password[0] = 'p';
+  ProvisioningConsole w = MakeProvisioningConsole(wide);
+  w.board_key = &kp.public_key;
+  const std::string longest = Text(Line(Framed("show"), &w));
+  EXPECT_NE(longest.find(" unsaved=no *"), std::string::npos) << longest;
+  EXPECT_TRUE(ParseConsoleFrame(longest.data(), longest.size()).crc_ok);
 }
 
 }  // namespace

@@ -60,8 +60,9 @@ Result<ProvisionOutcome> RunProvisioning(SerialConsole& console, const Provision
   show = console.Command("show", request.timeout);
   if (!show.ok()) return Status(show.status().code(), "show after save: " + std::string(show.status().message()));
   out.after = *show;
-  out.device_id = ShowField(out.after, "device_id");
-  out.board_key = ShowField(out.after, "board_key");
+  // device_id comes before the (free-text) Wi-Fi SSID, board_key after it.
+  out.device_id = ShowField(out.after, "device_id", false);
+  out.board_key = ShowField(out.after, "board_key", true);
   if (request.reboot) {
     out.sent.push_back("reboot");
     if (const Result<std::string> r = console.Command("reboot", request.timeout); !r.ok())
@@ -70,9 +71,9 @@ Result<ProvisionOutcome> RunProvisioning(SerialConsole& console, const Provision
   return out;
 }
 
-std::string ShowField(const std::string& show, const std::string& key) {
+std::string ShowField(const std::string& show, const std::string& key, bool last) {
   const std::string needle = " " + key + "=";
-  const size_t at = show.find(needle);
+  const size_t at = last ? show.rfind(needle) : show.find(needle);
   if (at == std::string::npos) return "";
   const size_t start = at + needle.size();
   return show.substr(start, show.find(' ', start) - start);

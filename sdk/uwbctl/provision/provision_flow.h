@@ -45,8 +45,9 @@ struct ProvisionOutcome {
   std::string board_key;           // from `after`: the identity key's fingerprint, or "none"
 };
 
-// The value of `key=` in a "show" reply, or "" if absent.
-std::string ShowField(const std::string& show, const std::string& key);
+// The value of `key=` in a "show" reply, or "" if absent: the first occurrence, or with `last` the
+// last one (for fields after the Wi-Fi SSID, which is free text).
+std::string ShowField(const std::string& show, const std::string& key, bool last = false);
 
 // The set commands the request makes, in the order they are sent.
 std::vector<std::string> ProvisionCommands(const ProvisionRequest& request);
