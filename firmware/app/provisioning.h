@@ -59,7 +59,7 @@ inline constexpr size_t kProvisioningRecordBytes = 224;    // version 2 (written
 inline constexpr size_t kProvisioningRecordV1Bytes = 156;  // version 1 (still read)
 inline constexpr size_t kMaxWifiSsidBytes = 32;
 inline constexpr size_t kMaxWifiPasswordBytes = 64;
-inline constexpr size_t kMaxConsoleLineBytes = 160;  // longest command line without the newline
+inline constexpr size_t kMaxConsoleLineBytes = 160;  // longest line (frame check included), no newline
 inline constexpr size_t kConsoleReplyBytes = 384;    // longest reply (show: ~330) + frame check + NUL
 inline constexpr size_t kConsoleFrameBytes = 6;      // " *XXXX"
 

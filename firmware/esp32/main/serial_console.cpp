@@ -35,7 +35,9 @@ struct ConsoleStatus {
 ConsoleStatus g_status;
 
 StaticTask_t g_task_buf;
-StackType_t g_task_stack[4096];
+// Bytes (ESP-IDF). Was 4096; raised (not measured on hardware) because handling a line now copies a
+// ProvisioningRecord and builds 384-byte replies on this stack, below newlib's vsnprintf.
+StackType_t g_task_stack[6144];
 
 void WriteLine(const char* text) {
   uart_write_bytes(kUart, text, std::strlen(text));
