@@ -5,6 +5,7 @@ find_package(spdlog REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 
 add_library(uwbd_store STATIC
+  rollout_records.cpp
   schema.cpp
   site_layout.cpp
   sqlite_db.cpp
@@ -13,6 +14,7 @@ add_library(uwbd_store STATIC
   store_devices.cpp
   store_open.cpp
   store_positions.cpp
+  store_rollouts.cpp
   store_sites.cpp
   store_tokens.cpp
   survey_csv.cpp

@@ -133,7 +133,56 @@ ALTER TABLE sites ADD COLUMN walls_json TEXT CHECK(walls_json IS NULL OR json_va
 ALTER TABLE sites ADD COLUMN obstacles_json TEXT CHECK(obstacles_json IS NULL OR json_valid(obstacles_json));
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}};
+// v7: firmware rollouts (issue 14; daemon/store/rollout_records.h): the rollout, every board's state
+// in it, and every state change as an event.
+constexpr const char* kV7 = R"sql(
+CREATE TABLE rollouts(
+  id                  INTEGER PRIMARY KEY AUTOINCREMENT,
+  image_id            INTEGER NOT NULL CHECK(image_id > 0),
+  image_version       TEXT NOT NULL,
+  target_kind         TEXT NOT NULL CHECK(target_kind IN ('role', 'hardware_revision', 'boards')),
+  target_value        TEXT NOT NULL,
+  waves               TEXT NOT NULL,
+  max_failure_ratio   REAL NOT NULL CHECK(max_failure_ratio BETWEEN 0 AND 1),
+  max_anchors_down    INTEGER NOT NULL CHECK(max_anchors_down >= 1),
+  download_timeout_ms INTEGER NOT NULL,
+  apply_timeout_ms    INTEGER NOT NULL,
+  apply_delay_ms      INTEGER NOT NULL,
+  state               TEXT NOT NULL CHECK(state IN ('pending', 'running', 'paused', 'halted', 'aborted', 'completed')),
+  current_wave        INTEGER NOT NULL,
+  wave_count          INTEGER NOT NULL,
+  reason              TEXT NOT NULL DEFAULT '',
+  created_by          TEXT NOT NULL,
+  created_at_ms       INTEGER NOT NULL,
+  updated_at_ms       INTEGER NOT NULL
+);
+CREATE INDEX rollouts_by_image ON rollouts(image_id, state);
+CREATE TABLE rollout_boards(
+  rollout_id     INTEGER NOT NULL REFERENCES rollouts(id) ON DELETE CASCADE,
+  device_id      INTEGER NOT NULL,
+  wave           INTEGER NOT NULL,
+  anchor         INTEGER NOT NULL CHECK(anchor IN (0, 1)),
+  site_id        INTEGER NOT NULL,
+  state          TEXT NOT NULL CHECK(state IN ('queued', 'offered', 'downloading', 'ready', 'applying', 'trial',
+                                               'succeeded', 'failed', 'rolled_back', 'skipped')),
+  reason         TEXT NOT NULL DEFAULT '',
+  from_version   TEXT NOT NULL DEFAULT '',
+  bytes_received INTEGER NOT NULL DEFAULT 0,
+  updated_at_ms  INTEGER NOT NULL,
+  PRIMARY KEY(rollout_id, device_id)
+) WITHOUT ROWID;
+CREATE TABLE rollout_events(
+  seq        INTEGER PRIMARY KEY AUTOINCREMENT,
+  rollout_id INTEGER NOT NULL,
+  device_id  INTEGER NOT NULL,
+  at_ms      INTEGER NOT NULL,
+  state      TEXT NOT NULL,
+  detail     TEXT NOT NULL
+);
+CREATE INDEX rollout_events_by_rollout ON rollout_events(rollout_id, seq);
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
 
 }  // namespace

@@ -49,6 +49,7 @@
 #include <vector>
 
 #include "core/common/status.h"
+#include "daemon/store/rollout_records.h"
 #include "daemon/store/store_types.h"
 
 namespace uwb {
@@ -184,6 +185,20 @@ class Store {
   Status TouchApiToken(const std::string& id, int64_t used_at_ms);
   // The same for many tokens in one transaction (the API's batched write, once a minute at most).
   Status TouchApiTokens(const std::vector<ApiTokenUse>& uses);
+
+  // ---- firmware rollouts (durable; store_rollouts.cpp, issue 14) ----
+  // Inserts the rollout (its id is given here: the returned record's), its boards and `event` (its
+  // rollout_id set to the new id) in one transaction.
+  Result<RolloutRecord> CreateRollout(const RolloutRecord& rollout, std::span<const RolloutBoardRecord> boards,
+                                      RolloutEventRecord event);
+  // One transaction: the rollout row when `rollout` is given, the board rows given, and the events.
+  // kNotFound when a rollout or board row does not exist.
+  Status RecordRolloutChange(const RolloutRecord* rollout, std::span<const RolloutBoardRecord> boards,
+                             uint32_t rollout_id, std::span<const RolloutEventRecord> events);
+  // Every rollout with its boards, oldest first.
+  Result<std::vector<StoredRollout>> ListRollouts();
+  // The events of `rollout_id` (0: of every rollout) with seq > after_seq, oldest first, at most limit.
+  Result<std::vector<RolloutEventRecord>> RolloutEvents(uint32_t rollout_id, int64_t after_seq, size_t limit);
 
   // ---- position history (batched, see Durability above) ----
   // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is

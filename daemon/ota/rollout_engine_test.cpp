@@ -1,0 +1,300 @@
+// RolloutEngine over a real store, a clock moved by hand and boards that record commands.
+#include "daemon/ota/rollout_engine.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+
+#include "daemon/ota/rollout_test_util.h"
+
+namespace uwb {
+namespace {
+
+using ota_test::Command;
+using ota_test::Harness;
+using ota_test::OtaStat;
+using BS = BoardOtaState;
+
+bool HasEvent(const Harness& h, uint64_t device, const std::string& state, const std::string& detail_part = "") {
+  return std::any_of(h.events.begin(), h.events.end(), [&](const RolloutEventRecord& e) {
+    return e.device_id == device && e.state == state && e.detail.find(detail_part) != std::string::npos;
+  });
+}
+
+TEST(RolloutEngine, WavesStartOnlyWhenThePreviousIsHealthy) {
+  Harness h;
+  h.AddBoards(20, "tag");
+  auto r = h.engine->Create(h.Request("tag", "1,10%,100%"));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_EQ(r->rollout.wave_count, 3u);
+  const uint32_t id = r->rollout.id;
+  // Wave 1: the first board only.
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 0u);
+  h.Download(0x100);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kApplying);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 0u) << "wave 2 started before wave 1 was confirmed";
+  h.Confirm(0x100);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kSucceeded);
+  // Wave 2: up to 10 % of 20 = 2 boards in all, so one more.
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x102), 0u);
+  h.Download(0x101);
+  h.Confirm(0x101);
+  // Wave 3: the other 18 at once.
+  for (uint64_t d = 0x102; d < 0x100 + 20; ++d) EXPECT_EQ(h.boards.Count(Command::kOffer, d), 1u) << d;
+  for (uint64_t d = 0x102; d < 0x100 + 20; ++d) {
+    h.Download(d);
+    h.Confirm(d);
+  }
+  auto done = h.engine->Get(id);
+  EXPECT_EQ(done->rollout.state, RolloutState::kCompleted);
+  EXPECT_TRUE(HasEvent(h, 0, "completed"));
+  const auto waves = WavesOf(*done);
+  ASSERT_EQ(waves.size(), 3u);
+  EXPECT_EQ(waves[0].succeeded, 1u);
+  EXPECT_EQ(waves[1].succeeded, 1u);
+  EXPECT_EQ(waves[2].succeeded, 18u);
+}
+
+TEST(RolloutEngine, AWaveAboveTheFailureRatioHaltsTheRollout) {
+  Harness h;
+  h.AddBoards(12, "tag");
+  RolloutRequest q = h.Request("tag", "2,100%");
+  q.max_failure_ratio = 0.5;  // one failure of two is fine, the wave of 10 may lose 5
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok());
+  const uint32_t id = r->rollout.id;
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_SIGNATURE, "untrusted signer"));
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kFailed);
+  EXPECT_TRUE(HasEvent(h, 0x100, "failed", "signature: untrusted signer"));
+  h.Download(0x101);
+  h.Confirm(0x101);
+  ASSERT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kRunning);
+  ASSERT_EQ(h.engine->Get(id)->rollout.current_wave, 1u);
+  // Wave 2 (0x102..0x10b): 5 roll back (health check): still within 0.5.
+  for (uint64_t d = 0x102; d < 0x102 + 5; ++d) {
+    h.Download(d);
+    h.engine->OnOtaStatus(d, OtaStat(v1::OTA_STATE_ROLLED_BACK, 7, "1.0.0", v1::OTA_ERROR_HEALTH_CHECK, "no ranging"));
+  }
+  h.Download(0x107);  // ready, and as a tag applied at once
+  h.engine->OnOtaStatus(0x108, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  EXPECT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kRunning) << "5 of 10 is within 0.5";
+  h.Download(0x109);
+  h.engine->OnOtaStatus(0x109, OtaStat(v1::OTA_STATE_ROLLED_BACK, 7, "1.0.0", v1::OTA_ERROR_HEALTH_CHECK, "no ranging"));
+  auto halted = h.engine->Get(id);
+  EXPECT_EQ(halted->rollout.state, RolloutState::kHalted);
+  EXPECT_NE(halted->rollout.reason.find("6 of 10"), std::string::npos) << halted->rollout.reason;
+  EXPECT_TRUE(HasEvent(h, 0, "halted", "maximum failure ratio"));
+  EXPECT_EQ(h.StateOf(id, 0x109), BS::kRolledBack);
+  // 0x107 is applying and finishes its check; the downloads still going are aborted and queued
+  // again; nothing new is offered or applied.
+  EXPECT_EQ(h.StateOf(id, 0x107), BS::kApplying);
+  EXPECT_EQ(h.StateOf(id, 0x108), BS::kQueued);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x108), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x10b), 1u);
+  const size_t commands = h.boards.log.size();
+  h.engine->Tick();
+  h.Download(0x10a);
+  EXPECT_EQ(h.boards.log.size(), commands);
+  h.Confirm(0x107);
+  EXPECT_EQ(h.StateOf(id, 0x107), BS::kSucceeded);
+  EXPECT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kHalted);
+  EXPECT_FALSE(h.engine->Resume(id, "op").ok());
+}
+
+TEST(RolloutEngine, AtMostKAnchorsOfOneSiteDownAtOnce) {
+  Harness h;
+  h.AddBoards(4, "anchor", /*site=*/1);  // 0x100..0x103
+  h.AddBoards(2, "anchor", /*site=*/2);  // 0x104..0x105
+  RolloutRequest q = h.Request("anchor", "100%");
+  q.max_anchors_down = 1;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const uint32_t id = r->rollout.id;
+  for (uint64_t d = 0x100; d <= 0x105; ++d) h.Download(d);
+  const auto applying = [&](int64_t site) {
+    int n = 0;
+    for (const auto& b : h.Snap(id).boards) n += b.site_id == site && (b.state == BS::kApplying || b.state == BS::kTrial);
+    return n;
+  };
+  EXPECT_EQ(applying(1), 1);
+  EXPECT_EQ(applying(2), 1);
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kReady);
+  // Each confirmation lets the next anchor of that site go; never two at once.
+  for (int step = 0; step < 3; ++step) {
+    uint64_t down = 0;
+    for (const auto& b : h.Snap(id).boards) {
+      if (b.site_id == 1 && (b.state == BS::kApplying || b.state == BS::kTrial)) down = b.device_id;
+    }
+    ASSERT_NE(down, 0u);
+    h.engine->OnBoardOnline(down, "2.0.0");  // rebooted into the trial image
+    EXPECT_EQ(h.StateOf(id, down), BS::kTrial);
+    EXPECT_EQ(applying(1), 1);
+    h.engine->OnOtaStatus(down, OtaStat(v1::OTA_STATE_APPLIED, 7, "2.0.0"));
+    EXPECT_EQ(applying(1), 1) << "step " << step;
+  }
+  // A failing anchor frees its slot too.
+  for (const auto& b : h.Snap(id).boards) {
+    if (b.site_id == 1 && b.state == BS::kApplying) {
+      h.engine->OnOtaStatus(b.device_id, OtaStat(v1::OTA_STATE_ROLLED_BACK, 7, "1.0.0", v1::OTA_ERROR_RESET_IN_TRIAL));
+    }
+  }
+  EXPECT_EQ(applying(1), 0);
+}
+
+TEST(RolloutEngine, PauseStopsNewOffersAndAppliesResumeContinues) {
+  Harness h;
+  h.AddBoards(3, "tag");
+  auto r = h.engine->Create(h.Request("tag", "1,100%"));
+  const uint32_t id = r->rollout.id;
+  ASSERT_TRUE(h.engine->Pause(id, "op").ok());
+  EXPECT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kPaused);
+  h.Download(0x100);  // the download going on continues, but no apply while paused
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kReady);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 0u);
+  ASSERT_TRUE(h.engine->Resume(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  h.Confirm(0x100);
+  ASSERT_TRUE(h.engine->Pause(id, "op").ok());
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 1u) << "wave 2 began with the confirmation before the pause";
+  EXPECT_TRUE(HasEvent(h, 0, "paused", "paused by op"));
+  EXPECT_TRUE(HasEvent(h, 0, "running", "resumed by op"));
+}
+
+TEST(RolloutEngine, PendingRolloutWaitsForResume) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  RolloutRequest q = h.Request("tag", "100%");
+  q.start = false;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->rollout.state, RolloutState::kPending);
+  EXPECT_TRUE(h.boards.log.empty());
+  ASSERT_TRUE(h.engine->Resume(r->rollout.id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 1u);
+}
+
+TEST(RolloutEngine, AbortRollsBackUnconfirmedBoards) {
+  Harness h;
+  h.AddBoards(4, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  const uint32_t id = r->rollout.id;
+  h.Download(0x100);
+  h.Confirm(0x100);                          // confirmed: keeps the new image
+  h.Download(0x101);
+  h.engine->OnBoardOnline(0x101, "2.0.0");   // on trial
+  h.Download(0x102);                         // applying, not rebooted yet
+  h.engine->OnOtaStatus(0x103, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  h.boards.log.clear();
+  auto a = h.engine->Abort(id, "op");
+  ASSERT_TRUE(a.ok());
+  EXPECT_EQ(a->rollout.state, RolloutState::kAborted);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 0u);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x102), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x103), 1u);
+  EXPECT_EQ(h.StateOf(id, 0x103), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kTrial) << "waits for the board's report";
+  h.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_ROLLED_BACK, 7, "1.0.0", v1::OTA_ERROR_ABORTED));
+  h.engine->OnOtaStatus(0x102, OtaStat(v1::OTA_STATE_IDLE, 0, "1.0.0"));
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kRolledBack);
+  EXPECT_EQ(h.StateOf(id, 0x102), BS::kRolledBack);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kSucceeded);
+  EXPECT_TRUE(HasEvent(h, 0, "aborted", "aborted by op"));
+  EXPECT_FALSE(h.engine->ImageInUse(7));
+  EXPECT_FALSE(h.engine->Abort(id, "op").ok());
+}
+
+TEST(RolloutEngine, BoardAlreadyOnTheVersionIsSkipped) {
+  Harness h;
+  h.AddBoards(2, "tag", 0, "2.0.0");  // 0x100, 0x101 already there
+  h.AddBoards(1, "tag");              // 0x102
+  auto r = h.engine->Create(h.Request("tag", "1,100%"));
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(h.StateOf(r->rollout.id, 0x100), BS::kSkipped);
+  EXPECT_EQ(h.StateOf(r->rollout.id, 0x101), BS::kSkipped);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 0u);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x102), 1u);
+  EXPECT_EQ(r->rollout.wave_count, 1u) << "only one board to update";
+  // A board that says (Hello) it is on the version before its turn is skipped too.
+  Harness g;
+  g.AddBoards(3, "tag");
+  auto r2 = g.engine->Create(g.Request("tag", "1,100%"));
+  g.engine->OnBoardOnline(0x102, "2.0.0");
+  g.Download(0x100);
+  g.Confirm(0x100);
+  EXPECT_EQ(g.StateOf(r2->rollout.id, 0x102), BS::kSkipped);
+  EXPECT_EQ(g.boards.Count(Command::kOffer, 0x102), 0u);
+}
+
+TEST(RolloutEngine, TimeoutsFailABoard) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  RolloutRequest q = h.Request("tag", "100%");
+  q.download_timeout_ms = 60'000;
+  q.apply_timeout_ms = 30'000;
+  q.max_failure_ratio = 1.0;
+  auto r = h.engine->Create(q);
+  const uint32_t id = r->rollout.id;
+  h.Download(0x101);  // applying at t=0
+  h.clock.Advance(29'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kApplying);
+  h.clock.Advance(2'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kFailed);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  EXPECT_TRUE(HasEvent(h, 0x101, "failed", "not confirmed 30 s after the apply"));
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kOffered);
+  h.clock.Advance(30'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kFailed);
+  EXPECT_TRUE(HasEvent(h, 0x100, "failed", "no verified image 60 s after the offer"));
+  EXPECT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kCompleted) << "ratio 1.0 tolerates every failure";
+}
+
+TEST(RolloutEngine, RebootedMidDownloadIsOfferedAgain) {
+  Harness h;
+  h.AddBoards(1, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 1u);
+  h.engine->OnBoardOnline(0x100, "1.0.0");  // new session after a reset
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 2u);
+  EXPECT_EQ(h.StateOf(r->rollout.id, 0x100), BS::kDownloading);
+  h.Download(0x100);
+  h.Confirm(0x100);
+  EXPECT_EQ(h.engine->Get(r->rollout.id)->rollout.state, RolloutState::kCompleted);
+}
+
+TEST(RolloutEngine, StatusOfAnotherImageIsIgnoredAndBadRequestsNameTheField) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_FAILED, 9, "1.0.0", v1::OTA_ERROR_HASH_MISMATCH));
+  EXPECT_EQ(h.StateOf(r->rollout.id, 0x100), BS::kOffered);
+  EXPECT_TRUE(h.engine->ImageInUse(7));
+  EXPECT_FALSE(h.engine->ImageInUse(9));
+
+  RolloutRequest bad = h.Request("tag", "0,100%");
+  auto e = h.engine->Create(bad);
+  EXPECT_EQ(e.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(e.status().message()).find("waves[0]"), std::string::npos) << e.status().message();
+  bad = h.Request("tag");
+  bad.image_id = 8;
+  EXPECT_EQ(h.engine->Create(bad).status().code(), StatusCode::kNotFound);
+  bad = h.Request("tag");
+  auto busy = h.engine->Create(bad);
+  EXPECT_EQ(busy.status().code(), StatusCode::kFailedPrecondition) << "boards are in rollout 1";
+  bad.target.kind = RolloutTargetKind::kBoards;
+  bad.target.boards = {0x999};
+  EXPECT_EQ(h.engine->Create(bad).status().code(), StatusCode::kNotFound);
+}
+
+}  // namespace
+}  // namespace uwb
