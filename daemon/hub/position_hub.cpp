@@ -92,6 +92,12 @@ PositionHub::~PositionHub() {
     subscribers_ = std::make_shared<const List>();
   }
   for (const auto& s : *list) s->Close();
+  std::vector<std::shared_ptr<EventSubscription>> events;
+  {
+    std::lock_guard lock(mu_);
+    events.swap(event_subscribers_);
+  }
+  for (const auto& s : events) s->Close();
 }
 
 std::shared_ptr<const PositionHub::List> PositionHub::Snapshot() const {
@@ -145,6 +151,71 @@ void PositionHub::Publish(const PositionUpdate& u) {
     dropped_.fetch_add(drops, std::memory_order_relaxed);
     if (dropped_metric_ != nullptr) dropped_metric_->Increment(drops);
   }
+}
+
+void EventSubscription::Push(const HubEvent& e) {
+  {
+    std::lock_guard lock(mu_);
+    if (closed_.load(std::memory_order_relaxed)) return;
+    if (queue_.size() == capacity_) {
+      queue_.erase(queue_.begin());
+      dropped_.fetch_add(1, std::memory_order_relaxed);
+    }
+    queue_.push_back(e);
+  }
+  cv_.notify_one();
+}
+
+bool EventSubscription::TryPop(HubEvent* out) {
+  std::lock_guard lock(mu_);
+  if (queue_.empty()) return false;
+  *out = std::move(queue_.front());
+  queue_.erase(queue_.begin());
+  return true;
+}
+
+bool EventSubscription::Pop(HubEvent* out, std::chrono::nanoseconds timeout) {
+  std::unique_lock lock(mu_);
+  if (!cv_.wait_for(lock, timeout, [this] { return !queue_.empty() || closed_.load(std::memory_order_relaxed); })) {
+    return false;
+  }
+  if (queue_.empty()) return false;
+  *out = std::move(queue_.front());
+  queue_.erase(queue_.begin());
+  return true;
+}
+
+void EventSubscription::Close() {
+  {
+    std::lock_guard lock(mu_);
+    closed_.store(true, std::memory_order_release);
+  }
+  cv_.notify_all();
+}
+
+std::shared_ptr<EventSubscription> PositionHub::SubscribeEvents(size_t capacity) {
+  auto s = std::make_shared<EventSubscription>(capacity);
+  std::lock_guard lock(mu_);
+  event_subscribers_.push_back(s);
+  return s;
+}
+
+void PositionHub::UnsubscribeEvents(const std::shared_ptr<EventSubscription>& s) {
+  if (!s) return;
+  {
+    std::lock_guard lock(mu_);
+    std::erase(event_subscribers_, s);
+  }
+  s->Close();
+}
+
+void PositionHub::PublishEvent(const HubEvent& e) {
+  std::vector<std::shared_ptr<EventSubscription>> list;
+  {
+    std::lock_guard lock(mu_);
+    list = event_subscribers_;
+  }
+  for (const auto& s : list) s->Push(e);
 }
 
 size_t PositionHub::subscriber_count() const { return Snapshot()->size(); }

@@ -15,6 +15,12 @@
 // left). A Subscription may outlive the hub.
 // Thread-safety: every method of both classes is safe from any thread. Publish may be called from
 // several threads; updates from one publisher thread reach each subscriber in order.
+//
+// Events (issue 14): state changes that are not positions (firmware rollouts: topic "rollout") go
+// through the same hub as HubEvents: PublishEvent() offers one to every EventSubscription
+// (SubscribeEvents), each with its own bounded queue, the oldest overwritten and counted when full,
+// like positions but on separate queues, so a burst of events never pushes positions out and a
+// stream of positions never hides an event. Events are rare; publishing one copies its strings.
 #pragma once
 
 #include <atomic>
@@ -84,6 +90,35 @@ class Subscription {
   std::atomic<uint64_t> offered_{0};
 };
 
+// One event: `topic` names the kind ("rollout"), `json` is its payload (the JSON mapping of the
+// topic's API message, e.g. uwb.v1.api.RolloutEvent).
+struct HubEvent {
+  std::string topic;
+  std::string json;
+};
+
+class EventSubscription {
+ public:
+  explicit EventSubscription(size_t capacity) : capacity_(capacity < 1 ? 1 : capacity) {}
+  // Waits up to `timeout` for an event; false on timeout or when closed and empty.
+  bool Pop(HubEvent* out, std::chrono::nanoseconds timeout);
+  bool TryPop(HubEvent* out);
+  uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
+  bool closed() const { return closed_.load(std::memory_order_acquire); }
+
+ private:
+  friend class PositionHub;
+  void Push(const HubEvent& e);
+  void Close();
+
+  const size_t capacity_;
+  std::mutex mu_;
+  std::condition_variable cv_;
+  std::vector<HubEvent> queue_;  // oldest first
+  std::atomic<bool> closed_{false};
+  std::atomic<uint64_t> dropped_{0};
+};
+
 class PositionHub {
  public:
   // `metrics` may be null; otherwise the hub registers uwbd_hub_published_total,
@@ -100,6 +135,11 @@ class PositionHub {
   // Offers `u` to every current subscriber. Never blocks on a consumer, never allocates.
   void Publish(const PositionUpdate& u);
 
+  // Events: as above, on their own queues (`capacity` events each).
+  std::shared_ptr<EventSubscription> SubscribeEvents(size_t capacity = 256);
+  void UnsubscribeEvents(const std::shared_ptr<EventSubscription>& s);
+  void PublishEvent(const HubEvent& e);
+
   uint64_t published() const { return published_.load(std::memory_order_relaxed); }
   uint64_t dropped() const { return dropped_.load(std::memory_order_relaxed); }
   size_t subscriber_count() const;
@@ -110,6 +150,7 @@ class PositionHub {
 
   mutable std::mutex mu_;  // guards subscribers_ (the pointer, not the list: lists are immutable)
   std::shared_ptr<const List> subscribers_;
+  std::vector<std::shared_ptr<EventSubscription>> event_subscribers_;  // guarded by mu_
   std::atomic<uint64_t> published_{0};
   std::atomic<uint64_t> dropped_{0};
   Counter* published_metric_ = nullptr;

@@ -195,6 +195,30 @@ TEST(PositionHub, ConcurrentSubscribeUnsubscribeWhilePublishing) {
   EXPECT_GT(hub.published(), 0u);
 }
 
+TEST(PositionHubEvents, EventsReachEverySubscriberOnTheirOwnQueues) {
+  PositionHub hub;
+  auto a = hub.SubscribeEvents(2);
+  auto b = hub.SubscribeEvents(8);
+  SubscriptionOptions po;
+  po.capacity = 4;
+  auto positions = hub.Subscribe(po);
+  for (int i = 0; i < 3; ++i) hub.PublishEvent(HubEvent{"rollout", "{\"n\":" + std::to_string(i) + "}"});
+  HubEvent e;
+  ASSERT_TRUE(a->TryPop(&e));
+  EXPECT_EQ(e.json, "{\"n\":1}") << "the oldest was overwritten";
+  EXPECT_EQ(a->dropped(), 1u);
+  ASSERT_TRUE(b->Pop(&e, std::chrono::milliseconds(10)));
+  EXPECT_EQ(e.topic, "rollout");
+  EXPECT_EQ(e.json, "{\"n\":0}");
+  EXPECT_EQ(positions->size(), 0u) << "events do not go to position subscribers";
+  hub.UnsubscribeEvents(a);
+  EXPECT_TRUE(a->closed());
+  hub.PublishEvent(HubEvent{"rollout", "{}"});
+  ASSERT_TRUE(a->TryPop(&e));  // what was queued before the unsubscribe
+  EXPECT_FALSE(a->TryPop(&e));
+  EXPECT_FALSE(a->Pop(&e, std::chrono::milliseconds(1)));
+}
+
 TEST(PositionUpdate, AddMeasurementCountsOverflow) {
   PositionUpdate u;
   AnchorMeasurementStatus m;
