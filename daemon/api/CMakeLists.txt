@@ -28,10 +28,10 @@ uwb_warnings(uwbd_api_core)
 
 add_library(uwbd_api STATIC
   api_status.cpp authorize.cpp survey_services.cpp fleet_services.cpp positions_service.cpp
-  tokens_service.cpp calibration_service.cpp rest_gateway.cpp ws_stream.cpp api_component.cpp ${_openapi_cpp})
+  tokens_service.cpp calibration_service.cpp rollout_service.cpp rollout_convert.cpp rest_gateway.cpp ws_stream.cpp api_component.cpp ${_openapi_cpp})
 target_include_directories(uwbd_api PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_api
-  PUBLIC uwbd_api_core uwbd_hub uwbd_devices uwbd_configpush uwbd_gateway_core uwbd_app uwbd_omlox gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC uwbd_api_core uwbd_hub uwbd_ota uwbd_devices uwbd_configpush uwbd_gateway_core uwbd_app uwbd_omlox gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_api)
 
@@ -39,3 +39,5 @@ uwb_add_test(NAME uwbd_api_test SOURCES token_auth_test.cpp rest_binding_test.cp
 # Issue 10: tokens' last use, batched; real services on an in-process gRPC channel, real SQLite.
 uwb_add_test(NAME uwbd_api_token_use_test SOURCES token_use_test.cpp LIBS uwbd_api)
 uwb_add_test(NAME uwbd_api_rest_async_test SOURCES rest_async_test.cpp LIBS uwbd_api)
+# Issue 14: the rollout service over gRPC and REST, a real engine and SQLite store on its thread.
+uwb_add_test(NAME uwbd_api_rollout_test SOURCES rollout_service_test.cpp LIBS uwbd_api)

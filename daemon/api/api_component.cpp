@@ -25,7 +25,7 @@ namespace uwb {
 
 struct ApiServices {
   explicit ApiServices(const ApiDeps& d)
-      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d), calibration(d) {}
+      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d), calibration(d), rollouts(d) {}
   SitesServiceImpl sites;
   AnchorsServiceImpl anchors;
   DevicesServiceImpl devices;
@@ -33,6 +33,7 @@ struct ApiServices {
   ConfigServiceImpl config;
   TokensServiceImpl tokens;
   CalibrationServiceImpl calibration;
+  RolloutServiceImpl rollouts;
 };
 
 namespace {
@@ -124,6 +125,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   deps.tokens = tokens_.get();
   deps.token_uses = token_uses_.get();
   deps.hub = &ctx.hub;
+  deps.rollouts = backend_.rollouts ? backend_.rollouts() : nullptr;
   services_ = std::make_unique<ApiServices>(deps);
 
   grpc::EnableDefaultHealthCheckService(true);
@@ -152,6 +154,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   builder.RegisterService(&services_->config);
   builder.RegisterService(&services_->tokens);
   builder.RegisterService(&services_->calibration);
+  builder.RegisterService(&services_->rollouts);
   server_ = builder.BuildAndStart();
   if (!server_ || port == 0) {
     server_.reset();
@@ -175,7 +178,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   for (const char* name : {api::SitesService::service_full_name(), api::AnchorsService::service_full_name(),
                            api::DevicesService::service_full_name(), api::PositionsService::service_full_name(),
                            api::ConfigService::service_full_name(), api::TokensService::service_full_name(),
-                           api::CalibrationService::service_full_name()}) {
+                           api::CalibrationService::service_full_name(), api::RolloutService::service_full_name()}) {
     const auto* d = google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(name);
     if (d == nullptr) return Status(StatusCode::kInternal, std::string("no descriptor for ") + name);
     descriptors.push_back(d);
@@ -219,7 +222,10 @@ void ApiComponent::Stop() {
   if (token_use_timer_) token_use_timer_->cancel();
   if (omlox_) omlox_->Stop();
   if (rest_) rest_->CloseStreams();
-  if (services_) services_->positions.Shutdown();
+  if (services_) {
+    services_->positions.Shutdown();
+    services_->rollouts.Shutdown();
+  }
   if (server_) {
     server_->Shutdown(std::chrono::system_clock::now() + std::chrono::milliseconds(500));
     server_->Wait();

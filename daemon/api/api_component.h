@@ -33,6 +33,7 @@ class TokenRegistry;
 class TokenUseRecorder;
 class PositionsServiceImpl;
 struct ApiServices;
+class RolloutEngine;
 
 // Where the API reaches the gateway core; evaluated at Start() (after the gateway started).
 struct ApiBackend {
@@ -40,6 +41,9 @@ struct ApiBackend {
   std::function<void(std::function<void(Store&)>)> post_to_store;
   // The gateway's control API; empty or null: board-affecting edits go to the store only.
   std::function<GatewayControl*()> gateway;
+  // The rollout engine (issue 14), running on the store thread above; empty or null: the
+  // RolloutService answers UNAVAILABLE.
+  std::function<RolloutEngine*()> rollouts;
 };
 
 class ApiComponent final : public Component {

@@ -33,17 +33,23 @@
 #include "uwb/v1/config.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
 #include "uwb/v1/positions.grpc.pb.h"
+#include "uwb/v1/rollouts.grpc.pb.h"
 #include "uwb/v1/sites.grpc.pb.h"
 #include "uwb/v1/tokens.grpc.pb.h"
 
 namespace uwb {
+
+class RolloutEngine;
 
 struct ApiDeps {
   StoreRunner* store = nullptr;       // required
   GatewayControl* gateway = nullptr;  // optional, see above
   TokenRegistry* tokens = nullptr;    // required
   TokenUseRecorder* token_uses = nullptr;  // optional: Authorize() notes each verified token's use
-  PositionHub* hub = nullptr;         // required by WatchPositions
+  PositionHub* hub = nullptr;         // required by WatchPositions, WatchRolloutEvents
+  // Optional (issue 14): the rollout engine, called on the store thread (it runs there; see
+  // daemon/ota/rollout_engine.h). Null: the RolloutService answers UNAVAILABLE.
+  RolloutEngine* rollouts = nullptr;
   std::chrono::milliseconds timeout{5000};  // per store / gateway call
   size_t watch_queue = 256;           // hub ring per WatchPositions stream
 };
@@ -156,6 +162,33 @@ class CalibrationServiceImpl final : public api::CalibrationService::Service {
  private:
   grpc::Status Read(uint32_t run_id, api::CalibrationRun* out);
   ApiDeps d_;
+};
+
+// Firmware rollouts (issue 14; daemon/ota/rollout_engine.h): reads need viewer, create / pause /
+// resume / abort operator. The engine's errors pass through (INVALID_ARGUMENT naming the field,
+// NOT_FOUND for an unknown image / board / rollout, FAILED_PRECONDITION for a state that does not
+// allow the action or a board busy in another rollout). WatchRolloutEvents streams the hub's
+// "rollout" events until the client cancels or Shutdown().
+class RolloutServiceImpl final : public api::RolloutService::Service {
+ public:
+  explicit RolloutServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status CreateRollout(grpc::ServerContext*, const api::CreateRolloutRequest*, api::Rollout*) override;
+  grpc::Status ListRollouts(grpc::ServerContext*, const api::ListRolloutsRequest*, api::ListRolloutsResponse*) override;
+  grpc::Status GetRollout(grpc::ServerContext*, const api::GetRolloutRequest*, api::Rollout*) override;
+  grpc::Status PauseRollout(grpc::ServerContext*, const api::RolloutActionRequest*, api::Rollout*) override;
+  grpc::Status ResumeRollout(grpc::ServerContext*, const api::RolloutActionRequest*, api::Rollout*) override;
+  grpc::Status AbortRollout(grpc::ServerContext*, const api::RolloutActionRequest*, api::Rollout*) override;
+  grpc::Status ListRolloutEvents(grpc::ServerContext*, const api::ListRolloutEventsRequest*,
+                                 api::ListRolloutEventsResponse*) override;
+  grpc::Status WatchRolloutEvents(grpc::ServerContext*, const api::WatchRolloutEventsRequest*,
+                                  grpc::ServerWriter<api::RolloutEvent>*) override;
+  void Shutdown() { stopping_.store(true); }
+
+ private:
+  enum class Action { kPause, kResume, kAbort };
+  grpc::Status Act(grpc::ServerContext* ctx, uint32_t id, Action action, api::Rollout* out);
+  ApiDeps d_;
+  std::atomic<bool> stopping_{false};
 };
 
 class TokensServiceImpl final : public api::TokensService::Service {

@@ -23,6 +23,7 @@ bool Down(BS s) { return s == BS::kApplying || s == BS::kTrial; }
 bool Failed(BS s) { return s == BS::kFailed || s == BS::kRolledBack; }
 
 std::string ErrorText(const v1::OtaStatus& st) {
+  if (st.error() == v1::OTA_ERROR_NONE) return st.error_detail().empty() ? "the board gave no reason" : st.error_detail();
   std::string e = v1::OtaError_Name(st.error());
   if (e.rfind("OTA_ERROR_", 0) == 0) e = e.substr(10);
   for (char& c : e) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
