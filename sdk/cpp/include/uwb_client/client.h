@@ -28,6 +28,7 @@
 #include "uwb/v1/anchors.grpc.pb.h"
 #include "uwb/v1/calibration.grpc.pb.h"
 #include "uwb/v1/config.grpc.pb.h"
+#include "uwb/v1/rollouts.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
 #include "uwb/v1/positions.grpc.pb.h"
 #include "uwb/v1/sites.grpc.pb.h"
@@ -69,6 +70,7 @@ class Client {
   api::ConfigService::Stub& config() { return *config_; }
   api::TokensService::Stub& tokens() { return *tokens_; }
   api::CalibrationService::Stub& calibration() { return *calibration_; }
+  api::RolloutService::Stub& rollouts() { return *rollouts_; }
   const ConnectOptions& options() const { return options_; }
 
  private:
@@ -82,6 +84,7 @@ class Client {
   std::unique_ptr<api::ConfigService::Stub> config_;
   std::unique_ptr<api::TokensService::Stub> tokens_;
   std::unique_ptr<api::CalibrationService::Stub> calibration_;
+  std::unique_ptr<api::RolloutService::Stub> rollouts_;
 };
 
 struct WatchOptions {
