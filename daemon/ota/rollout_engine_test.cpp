@@ -145,6 +145,39 @@ TEST(RolloutEngine, AtMostKAnchorsOfOneSiteDownAtOnce) {
   EXPECT_EQ(applying(1), 0);
 }
 
+TEST(RolloutEngine, KAnchorsAcrossRolloutsAndTagsUnlimited) {
+  Harness h;
+  h.AddBoards(5, "anchor", /*site=*/4);  // 0x100..0x104
+  h.AddBoards(3, "tag");                 // 0x105..0x107
+  RolloutRequest q = h.Request("anchor", "100%");
+  q.target.kind = RolloutTargetKind::kBoards;
+  q.target.boards = {0x100, 0x101, 0x102, 0x105, 0x106, 0x107};
+  q.max_anchors_down = 2;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  RolloutRequest q2 = h.Request("anchor", "100%");
+  q2.target.kind = RolloutTargetKind::kBoards;
+  q2.target.boards = {0x103, 0x104};
+  q2.max_anchors_down = 2;
+  auto r2 = h.engine->Create(q2);
+  ASSERT_TRUE(r2.ok()) << r2.status().ToString();
+  for (uint64_t d = 0x100; d <= 0x107; ++d) h.Download(d);
+  int anchors_down = 0, tags_applying = 0;
+  for (uint32_t id : {r->rollout.id, r2->rollout.id}) {
+    for (const auto& b : h.Snap(id).boards) {
+      const bool down = b.state == BS::kApplying || b.state == BS::kTrial;
+      anchors_down += b.anchor && down;
+      tags_applying += !b.anchor && down;
+    }
+  }
+  EXPECT_EQ(anchors_down, 2) << "two rollouts share the site's K = 2";
+  EXPECT_EQ(tags_applying, 3);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x102), 0u);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x103), 0u);
+  h.Confirm(0x100);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x102), 1u) << "the freed slot goes to the first rollout's next anchor";
+}
+
 TEST(RolloutEngine, PauseStopsNewOffersAndAppliesResumeContinues) {
   Harness h;
   h.AddBoards(3, "tag");
