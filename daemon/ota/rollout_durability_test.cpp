@@ -66,6 +66,8 @@ TEST(RolloutDurability, KillNineMidRolloutResumesAfterRestart) {
   EXPECT_EQ(h.boards.Count(Command::kOffer, 0x102), 0u);
   EXPECT_EQ(h.boards.log.size(), 2u);
   EXPECT_TRUE(h.engine->ImageInUse(7));
+  EXPECT_TRUE(*h.store->RolloutUsesImage(7));
+  EXPECT_FALSE(*h.store->RolloutUsesImage(8));
   // The events from before the kill are in SQLite.
   auto events = h.store->RolloutEvents(1, 0, 1000);
   ASSERT_TRUE(events.ok());
@@ -81,6 +83,8 @@ TEST(RolloutDurability, KillNineMidRolloutResumesAfterRestart) {
   for (uint64_t d : {0x101, 0x105}) h.Download(d);
   for (uint64_t d : {0x101, 0x102, 0x103, 0x105}) h.Confirm(d);
   EXPECT_EQ(h.engine->Get(1)->rollout.state, RolloutState::kCompleted);  // 1 of 5 failed <= 0.25
+  EXPECT_FALSE(h.engine->ImageInUse(7));
+  EXPECT_FALSE(*h.store->RolloutUsesImage(7));
 }
 
 TEST(RolloutDurability, ReopenWithoutShutdownKeepsPausedAndHaltedStates) {

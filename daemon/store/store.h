@@ -197,6 +197,10 @@ class Store {
                              uint32_t rollout_id, std::span<const RolloutEventRecord> events);
   // Every rollout with its boards, oldest first.
   Result<std::vector<StoredRollout>> ListRollouts();
+  // Whether a rollout uses the image: one pending, running or paused, or one with a board still
+  // offered or downloading it (RolloutEngine::ImageInUse from the stored state; the firmware
+  // repository refuses to delete such an image).
+  Result<bool> RolloutUsesImage(uint32_t image_id);
   // The events of `rollout_id` (0: of every rollout) with seq > after_seq, oldest first, at most limit.
   Result<std::vector<RolloutEventRecord>> RolloutEvents(uint32_t rollout_id, int64_t after_seq, size_t limit);
 

@@ -194,6 +194,16 @@ Result<std::vector<StoredRollout>> Store::ListRollouts() {
   });
 }
 
+Result<bool> Store::RolloutUsesImage(uint32_t image_id) {
+  return Guard("rollouts of image " + std::to_string(image_id), [&]() -> Result<bool> {
+    auto s = db_->Prepare(
+        "SELECT 1 FROM rollouts r WHERE r.image_id = ?1 AND (r.state IN ('pending', 'running', 'paused') OR EXISTS("
+        "SELECT 1 FROM rollout_boards b WHERE b.rollout_id = r.id AND b.state IN ('offered', 'downloading'))) LIMIT 1");
+    s->Bind(1, static_cast<int64_t>(image_id));
+    return s->Step();
+  });
+}
+
 Result<std::vector<RolloutEventRecord>> Store::RolloutEvents(uint32_t rollout_id, int64_t after_seq, size_t limit) {
   return Guard("list events of rollout " + std::to_string(rollout_id), [&]() -> Result<std::vector<RolloutEventRecord>> {
     auto s = db_->Prepare(
