@@ -2,7 +2,7 @@
 # its glue to the store's fleet view.
 find_package(spdlog REQUIRED)
 
-add_library(uwbd_ota STATIC rollout_plan.cpp rollout_engine.cpp store_fleet.cpp)
+add_library(uwbd_ota STATIC rollout_plan.cpp rollout_engine.cpp rollout_feed.cpp store_fleet.cpp)
 target_include_directories(uwbd_ota PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_ota PUBLIC uwbd_store uwb_proto_cpp uwb_core PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_ota)

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 
+#include "daemon/ota/rollout_feed.h"
 #include "daemon/ota/rollout_test_util.h"
 
 namespace uwb {
@@ -303,6 +304,21 @@ TEST(RolloutEngine, RebootedMidDownloadIsOfferedAgain) {
   h.Download(0x100);
   h.Confirm(0x100);
   EXPECT_EQ(h.engine->Get(r->rollout.id)->rollout.state, RolloutState::kCompleted);
+}
+
+TEST(RolloutEngine, UplinksFeedTheEngine) {
+  Harness h;
+  h.AddBoards(1, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  v1::UplinkMessage up;
+  *up.mutable_ota_status() = OtaStat(v1::OTA_STATE_READY, 7, "1.0.0");
+  EXPECT_TRUE(FeedRolloutEngine(*h.engine, 0x100, up));
+  EXPECT_EQ(h.StateOf(r->rollout.id, 0x100), BS::kApplying);
+  up.mutable_hello()->set_firmware_version("2.0.0");
+  EXPECT_TRUE(FeedRolloutEngine(*h.engine, 0x100, up));
+  EXPECT_EQ(h.StateOf(r->rollout.id, 0x100), BS::kTrial);
+  up.mutable_heartbeat();
+  EXPECT_FALSE(FeedRolloutEngine(*h.engine, 0x100, up));
 }
 
 TEST(RolloutEngine, StatusOfAnotherImageIsIgnoredAndBadRequestsNameTheField) {
