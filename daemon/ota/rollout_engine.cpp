@@ -272,12 +272,18 @@ Result<StoredRollout> RolloutEngine::Create(const RolloutRequest& q) {
   }
   Result<RolloutPlan> plan = PlanRollout(q, *image, *fleet);
   if (!plan.ok()) return plan.status();
+  // A board belongs to at most one rollout that may still touch it: one where it is offered ..
+  // trial, or queued in a rollout that is not finished.
   for (const RolloutBoardRecord& nb : plan->boards) {
     if (nb.state == BS::kSkipped) continue;
-    if (auto f = Find(nb.device_id)) {
-      return Status(StatusCode::kFailedPrecondition, "board " + Hex(nb.device_id) + " is " +
-                                                         BoardOtaStateName(f->first->s.boards[f->second].state) +
-                                                         " in rollout " + std::to_string(f->first->s.rollout.id));
+    for (const auto& [id, other] : rollouts_) {
+      for (const RolloutBoardRecord& ob : other.s.boards) {
+        if (ob.device_id != nb.device_id) continue;
+        const bool busy = Active(ob.state) || (ob.state == BS::kQueued && !RolloutFinished(other.s.rollout.state));
+        if (!busy) continue;
+        return Status(StatusCode::kFailedPrecondition, "board " + Hex(nb.device_id) + " is " + BoardOtaStateName(ob.state) +
+                                                           " in rollout " + std::to_string(id));
+      }
     }
   }
   const Now n = now();

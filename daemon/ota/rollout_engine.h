@@ -81,7 +81,8 @@ class RolloutEngine {
   static Result<std::unique_ptr<RolloutEngine>> Open(RolloutEngineDeps deps);
 
   // Plans (rollout_plan.h), stores and starts a rollout. kNotFound for an unknown image, the plan's
-  // errors, kFailedPrecondition naming a board that is in another rollout's download or apply.
+  // errors, kFailedPrecondition naming a board that another rollout may still touch (offered ..
+  // trial, or queued in a rollout not halted, aborted or completed).
   Result<StoredRollout> Create(const RolloutRequest& request);
   Result<StoredRollout> Get(uint32_t id) const;  // kNotFound
   std::vector<StoredRollout> List() const;       // oldest first

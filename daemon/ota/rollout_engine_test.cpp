@@ -340,6 +340,18 @@ TEST(RolloutEngine, StatusOfAnotherImageIsIgnoredAndBadRequestsNameTheField) {
   bad = h.Request("tag");
   auto busy = h.engine->Create(bad);
   EXPECT_EQ(busy.status().code(), StatusCode::kFailedPrecondition) << "boards are in rollout 1";
+  // Also a board only queued in a later wave of a running rollout is taken.
+  Harness w;
+  w.AddBoards(3, "tag");
+  ASSERT_TRUE(w.engine->Create(w.Request("tag", "1,100%")).ok());
+  RolloutRequest one = w.Request("tag");
+  one.target.kind = RolloutTargetKind::kBoards;
+  one.target.boards = {0x102};
+  auto taken = w.engine->Create(one);
+  EXPECT_EQ(taken.status().code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(std::string(taken.status().message()).find("queued in rollout 1"), std::string::npos) << taken.status().message();
+  ASSERT_TRUE(w.engine->Abort(1, "op").ok());
+  EXPECT_TRUE(w.engine->Create(one).ok()) << "free once the first rollout is aborted";
   bad.target.kind = RolloutTargetKind::kBoards;
   bad.target.boards = {0x999};
   EXPECT_EQ(h.engine->Create(bad).status().code(), StatusCode::kNotFound);
