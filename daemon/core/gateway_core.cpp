@@ -326,14 +326,10 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
         }
         auto chosen = run->ToAccept(ids);
         if (!chosen.ok()) return d(chosen.status());
-        struct Edit {
-          std::string id;
-          AnchorPatch patch;
-        };
-        auto edits = std::make_shared<std::vector<Edit>>();
+        auto edits = std::make_shared<std::vector<AnchorUpdate>>();
         std::vector<std::string> names;
         for (const CalibrationAnchorResult* r : *chosen) {
-          Edit e{r->current.anchor_id, {}};
+          AnchorUpdate e{r->current.anchor_id, {}, std::nullopt};
           if (run->options().delays) e.patch.antenna_delay_ticks = r->proposed_delay_ticks;
           if (run->options().self_survey) {
             e.patch.x_m = r->proposed_position_m.x();
@@ -349,15 +345,12 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
           edits->push_back(std::move(e));
         }
         const std::string by = who + " (calibration run " + std::to_string(run_id) + ")";
+        // One store transaction for every chosen anchor: a failure part way changes nothing, and
+        // one config revision carries the accept.
         publisher_.ChangeSurvey(
             [edits, by](Store& s) -> Status {
-              for (const Edit& e : *edits) {
-                auto r = s.UpdateAnchor(e.id, e.patch, by);
-                if (!r.ok()) {
-                  return Status(r.status().code(), "anchor " + e.id + ": " + r.status().message());
-                }
-              }
-              return Status::Ok();
+              auto r = s.UpdateAnchors(*edits, by);
+              return r.ok() ? Status::Ok() : r.status();
             },
             [this, run, names, d = std::move(d)](Result<ControlReply> r) {
               if (r.ok() && calibration_.get() == run) run->MarkAccepted(names, publisher_.revision());

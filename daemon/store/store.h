@@ -101,6 +101,13 @@ class Store {
   Result<AnchorRecord> UpdateAnchor(const std::string& id, const AnchorPatch& patch,
                                          const std::string& who,
                                          std::optional<int64_t> expected_version = std::nullopt);
+  // Several patches in one transaction (a calibration accept, issue 13): each as UpdateAnchor (its
+  // own history row, version bump, optional expected_version), all or nothing. Every patch is
+  // checked first; an anchor that fails inside the transaction (unknown id, version mismatch, a
+  // device held elsewhere, a database error) rolls back every update and its status names it.
+  // kInvalidArgument for an id given twice. Returns the records in the order of `updates`.
+  Result<std::vector<AnchorRecord>> UpdateAnchors(std::span<const AnchorUpdate> updates,
+                                                  const std::string& who);
   Status DeleteAnchor(const std::string& id, const std::string& who,
                            std::optional<int64_t> expected_version = std::nullopt);
   Result<AnchorRecord> GetAnchor(const std::string& id);
@@ -222,6 +229,10 @@ class Store {
   Result<DeviceUpsert> UpsertLocked(const DeviceHello& hello);  // in a transaction; throws
   std::optional<AnchorRecord> LoadAnchor(const std::string& id);  // throws
   void InsertAnchor(const AnchorFields& fields, const std::string& who, int64_t now);  // throws
+  // UpdateAnchor's work inside the caller's transaction (values already validated); throws.
+  Result<AnchorRecord> ApplyAnchorPatch(const std::string& id, const AnchorPatch& patch,
+                                        const std::string& who,
+                                        std::optional<int64_t> expected_version, int64_t now);
   std::optional<SiteRecord> LoadSite(int64_t site_id);  // throws
 
   std::string path_;

@@ -179,6 +179,109 @@ TEST(StoreAnchors, CoordinatesBeyond10KmAreRefusedAndNothingChanges) {
   EXPECT_EQ(store->GetAnchor("B1").status().code(), StatusCode::kNotFound);
 }
 
+// Three anchors A1..A3 at version 1 with one history row each; A3 holds device 0x...03.
+std::unique_ptr<Store> ThreeAnchors(TempDir& dir) {
+  auto store = MustOpen(dir.File("s.db"));
+  if (!store) return store;
+  for (int i = 1; i <= 3; ++i) {
+    AnchorFields f = MakeAnchor("A" + std::to_string(i), i, 2 * i, 2.5);
+    f.device_id = 0xDEADBEEF00000000ull + uint64_t(i);
+    EXPECT_TRUE(store->AddAnchor(f, "t").ok());
+  }
+  return store;
+}
+
+void ExpectUntouched(Store& store) {
+  for (int i = 1; i <= 3; ++i) {
+    const std::string id = "A" + std::to_string(i);
+    auto a = store.GetAnchor(id);
+    ASSERT_TRUE(a.ok()) << id;
+    EXPECT_EQ(a->version, 1) << id;
+    EXPECT_DOUBLE_EQ(a->fields.x_m, i) << id;
+    EXPECT_EQ(a->fields.antenna_delay_ticks, kDefaultAntennaDelayTicks) << id;
+    EXPECT_EQ(store.AnchorHistory(id)->size(), 1u) << id;
+  }
+}
+
+TEST(StoreAnchors, UpdateAnchorsIsOneTransactionWithHistoryPerAnchor) {
+  TempDir dir;
+  auto store = ThreeAnchors(dir);
+  ASSERT_TRUE(store);
+  std::vector<AnchorUpdate> u(2);
+  u[0].id = "A1";
+  u[0].patch.antenna_delay_ticks = 16400;
+  u[1].id = "A3";
+  u[1].patch.x_m = 3.25;
+  u[1].patch.antenna_delay_ticks = 16370;
+  u[1].expected_version = 1;
+  auto r = store->UpdateAnchors(u, "op (calibration run 1)");
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  ASSERT_EQ(r->size(), 2u);
+  EXPECT_EQ((*r)[0].fields.id, "A1");
+  EXPECT_EQ((*r)[0].version, 2);
+  EXPECT_EQ((*r)[1].fields.antenna_delay_ticks, 16370);
+  EXPECT_DOUBLE_EQ(store->GetAnchor("A3")->fields.x_m, 3.25);
+  EXPECT_EQ(store->GetAnchor("A2")->version, 1);  // not in the update
+  auto h = store->AnchorHistory("A3");
+  ASSERT_EQ(h->size(), 2u);
+  EXPECT_EQ((*h)[1].who, "op (calibration run 1)");
+  const Json changes = Json::parse((*h)[1].changes_json);
+  EXPECT_DOUBLE_EQ(changes["x_m"]["old"].get<double>(), 3);
+  EXPECT_DOUBLE_EQ(changes["x_m"]["new"].get<double>(), 3.25);
+  EXPECT_EQ(changes["antenna_delay_ticks"]["new"].get<int>(), 16370);
+  EXPECT_EQ(store->AnchorHistory("A1")->size(), 2u);
+}
+
+TEST(StoreAnchors, UpdateAnchorsWithABadAnchorInTheMiddleChangesNothing) {
+  TempDir dir;
+  auto store = ThreeAnchors(dir);
+  ASSERT_TRUE(store);
+  std::vector<AnchorUpdate> u(3);
+  for (int i = 0; i < 3; ++i) {
+    u[i].id = "A" + std::to_string(i + 1);
+    u[i].patch.x_m = 5.0 + i;
+    u[i].patch.antenna_delay_ticks = uint16_t(16390 + i);
+  }
+
+  // A value outside core/geometry/anchor_limits (|x| <= 10 km) in the middle.
+  u[1].patch.x_m = 10000.5;
+  auto far = store->UpdateAnchors(u, "t");
+  EXPECT_EQ(far.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(far.status().message()).find("anchor A2: x_m: beyond 10 km"), std::string::npos)
+      << far.status().message();
+  ExpectUntouched(*store);
+
+  // A failure only the database sees, after A1 was written inside the transaction: A2 takes the
+  // device A3 holds.
+  u[1].patch.x_m = 6.0;
+  u[1].patch.device_id = std::optional<uint64_t>(0xDEADBEEF00000003ull);
+  auto taken = store->UpdateAnchors(u, "t");
+  EXPECT_EQ(taken.status().code(), StatusCode::kAlreadyExists);
+  EXPECT_NE(std::string(taken.status().message()).find("anchor A2: device_id"), std::string::npos)
+      << taken.status().message();
+  ExpectUntouched(*store);
+
+  // An unknown anchor and a stale version in the middle: the same.
+  u[1].patch.device_id.reset();
+  u[1].id = "NOPE";
+  EXPECT_EQ(store->UpdateAnchors(u, "t").status().code(), StatusCode::kNotFound);
+  ExpectUntouched(*store);
+  u[1].id = "A2";
+  u[1].expected_version = 7;
+  EXPECT_EQ(store->UpdateAnchors(u, "t").status().code(), StatusCode::kFailedPrecondition);
+  ExpectUntouched(*store);
+  u[1].expected_version.reset();
+  u[2].id = "A1";
+  EXPECT_EQ(store->UpdateAnchors(u, "t").status().code(), StatusCode::kInvalidArgument);  // twice
+  ExpectUntouched(*store);
+
+  // The same updates, all good, then go through.
+  u[2].id = "A3";
+  auto ok = store->UpdateAnchors(u, "t");
+  ASSERT_TRUE(ok.ok()) << ok.status().ToString();
+  for (int i = 1; i <= 3; ++i) EXPECT_EQ(store->GetAnchor("A" + std::to_string(i))->version, 2);
+}
+
 TEST(StoreAnchors, ExpectedVersionGuardsConcurrentEdits) {
   TempDir dir;
   auto store = MustOpen(dir.File("s.db"));

@@ -171,9 +171,10 @@ Result<AnchorRecord> Store::AddAnchor(const AnchorFields& fields, const std::str
   });
 }
 
-Result<AnchorRecord> Store::UpdateAnchor(const std::string& id, const AnchorPatch& patch,
-                                              const std::string& who,
-                                              std::optional<int64_t> expected_version) {
+namespace {
+
+// The values of `patch` the boards enforce (core/geometry/anchor_limits.h), named for anchor `id`.
+Status ValidatePatch(const std::string& id, const AnchorPatch& patch) {
   for (auto [name, v] : {std::pair{"x_m", patch.x_m}, std::pair{"y_m", patch.y_m},
                          std::pair{"z_m", patch.z_m}}) {
     if (!v) continue;
@@ -186,47 +187,86 @@ Result<AnchorRecord> Store::UpdateAnchor(const std::string& id, const AnchorPatc
       return Status(s.code(), "anchor " + id + ": " + s.message());
     }
   }
+  return Status::Ok();
+}
+
+}  // namespace
+
+Result<AnchorRecord> Store::ApplyAnchorPatch(const std::string& id, const AnchorPatch& patch,
+                                             const std::string& who,
+                                             std::optional<int64_t> expected_version,
+                                             int64_t now) {
+  std::optional<AnchorRecord> current = LoadAnchor(id);
+  if (!current) return NoAnchor(id);
+  if (Status s = CheckVersion(*current, expected_version); !s.ok()) return s;
+  AnchorFields f = current->fields;
+  if (patch.site_id) f.site_id = *patch.site_id;
+  if (patch.x_m) f.x_m = *patch.x_m;
+  if (patch.y_m) f.y_m = *patch.y_m;
+  if (patch.z_m) f.z_m = *patch.z_m;
+  if (patch.antenna_delay_ticks) f.antenna_delay_ticks = *patch.antenna_delay_ticks;
+  if (patch.device_id) f.device_id = *patch.device_id;
+  if (patch.surveyed_at_ms) f.surveyed_at_ms = *patch.surveyed_at_ms;
+  if (patch.method) f.method = *patch.method;
+  if (patch.notes) f.notes = *patch.notes;
+  const Json changes = Changes(FieldsJson(current->fields), FieldsJson(f));
+  if (changes.empty()) return std::move(*current);
+  if (Status s = CheckReferences(*db_, f); !s.ok()) return s;
+  {
+    auto s = db_->Prepare(
+        "UPDATE anchors SET site_id = ?2, x_m = ?3, y_m = ?4, z_m = ?5,"
+        " antenna_delay_ticks = ?6, device_id = ?7, surveyed_at_ms = ?8, method = ?9,"
+        " notes = ?10, version = version + 1, updated_at_ms = ?11 WHERE id = ?1");
+    s->Bind(1, id);
+    s->Bind(2, f.site_id);
+    s->Bind(3, f.x_m);
+    s->Bind(4, f.y_m);
+    s->Bind(5, f.z_m);
+    s->Bind(6, static_cast<int64_t>(f.antenna_delay_ticks));
+    if (f.device_id) s->Bind(7, ToDb(*f.device_id)); else s->BindNull(7);
+    s->Bind(8, f.surveyed_at_ms);
+    s->Bind(9, f.method);
+    s->Bind(10, f.notes);
+    s->Bind(11, now);
+    s->Run();
+  }
+  InsertHistory(*db_, id, HistoryAction::kUpdate, who, now, changes);
+  return std::move(*LoadAnchor(id));
+}
+
+Result<AnchorRecord> Store::UpdateAnchor(const std::string& id, const AnchorPatch& patch,
+                                              const std::string& who,
+                                              std::optional<int64_t> expected_version) {
+  if (Status s = ValidatePatch(id, patch); !s.ok()) return s;
   return Guard("update anchor " + id, [&]() -> Result<AnchorRecord> {
     Transaction txn(*db_, Durability::kFull);
-    std::optional<AnchorRecord> current = LoadAnchor(id);
-    if (!current) return NoAnchor(id);
-    if (Status s = CheckVersion(*current, expected_version); !s.ok()) return s;
-    AnchorFields f = current->fields;
-    if (patch.site_id) f.site_id = *patch.site_id;
-    if (patch.x_m) f.x_m = *patch.x_m;
-    if (patch.y_m) f.y_m = *patch.y_m;
-    if (patch.z_m) f.z_m = *patch.z_m;
-    if (patch.antenna_delay_ticks) f.antenna_delay_ticks = *patch.antenna_delay_ticks;
-    if (patch.device_id) f.device_id = *patch.device_id;
-    if (patch.surveyed_at_ms) f.surveyed_at_ms = *patch.surveyed_at_ms;
-    if (patch.method) f.method = *patch.method;
-    if (patch.notes) f.notes = *patch.notes;
-    const Json changes = Changes(FieldsJson(current->fields), FieldsJson(f));
-    if (changes.empty()) return std::move(*current);
-    if (Status s = CheckReferences(*db_, f); !s.ok()) return s;
-    const int64_t now = Now();
-    {
-      auto s = db_->Prepare(
-          "UPDATE anchors SET site_id = ?2, x_m = ?3, y_m = ?4, z_m = ?5,"
-          " antenna_delay_ticks = ?6, device_id = ?7, surveyed_at_ms = ?8, method = ?9,"
-          " notes = ?10, version = version + 1, updated_at_ms = ?11 WHERE id = ?1");
-      s->Bind(1, id);
-      s->Bind(2, f.site_id);
-      s->Bind(3, f.x_m);
-      s->Bind(4, f.y_m);
-      s->Bind(5, f.z_m);
-      s->Bind(6, static_cast<int64_t>(f.antenna_delay_ticks));
-      if (f.device_id) s->Bind(7, ToDb(*f.device_id)); else s->BindNull(7);
-      s->Bind(8, f.surveyed_at_ms);
-      s->Bind(9, f.method);
-      s->Bind(10, f.notes);
-      s->Bind(11, now);
-      s->Run();
+    auto r = ApplyAnchorPatch(id, patch, who, expected_version, Now());
+    if (r.ok()) txn.Commit();
+    return r;
+  });
+}
+
+Result<std::vector<AnchorRecord>> Store::UpdateAnchors(std::span<const AnchorUpdate> updates,
+                                                       const std::string& who) {
+  std::set<std::string> seen;
+  for (const AnchorUpdate& u : updates) {
+    if (!seen.insert(u.id).second) {
+      return Status(StatusCode::kInvalidArgument, "anchor " + u.id + " appears twice in one update");
     }
-    InsertHistory(*db_, id, HistoryAction::kUpdate, who, now, changes);
-    std::optional<AnchorRecord> record = LoadAnchor(id);
+    if (Status s = ValidatePatch(u.id, u.patch); !s.ok()) return s;
+  }
+  return Guard("update anchors", [&]() -> Result<std::vector<AnchorRecord>> {
+    Transaction txn(*db_, Durability::kFull);
+    const int64_t now = Now();
+    std::vector<AnchorRecord> out;
+    out.reserve(updates.size());
+    for (const AnchorUpdate& u : updates) {
+      auto r = ApplyAnchorPatch(u.id, u.patch, who, u.expected_version, now);
+      if (!r.ok()) return r.status();  // the transaction rolls back: nothing of `updates` is kept
+      out.push_back(std::move(r).value());
+    }
     txn.Commit();
-    return std::move(*record);
+    return out;
   });
 }
 

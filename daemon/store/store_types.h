@@ -59,6 +59,13 @@ struct AnchorPatch {
   std::optional<std::string> notes;
 };
 
+// One anchor's patch of Store::UpdateAnchors.
+struct AnchorUpdate {
+  std::string id;
+  AnchorPatch patch;
+  std::optional<int64_t> expected_version;
+};
+
 enum class HistoryAction { kCreate, kUpdate, kDelete };
 const char* HistoryActionName(HistoryAction action);  // "create" | "update" | "delete"
 
