@@ -68,6 +68,7 @@ void Fill(const CalibrationRun& run, int64_t now_ns, api::CalibrationRun* out) {
     o->set_sigma_x_m(a.position_sigma_m.x());
     o->set_sigma_y_m(a.position_sigma_m.y());
     o->set_sigma_z_m(a.position_sigma_m.z());
+    o->set_cov_xy_m2(a.position_cov_xy_m2);
     if (a.suspected_displacement_m) {
       o->set_has_suspected_displacement(true);
       o->set_displacement_x_m(a.suspected_displacement_m->x());

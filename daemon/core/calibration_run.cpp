@@ -216,6 +216,7 @@ void CalibrationRun::Solve() {
       if (b.estimated) {
         r.proposed_position_m = b.position_m;
         r.position_sigma_m = SigmaOf(b.covariance_m2);
+        r.position_cov_xy_m2 = b.covariance_m2(0, 1);
       }
       if (!options_.delays) {
         r.pairs = b.pairs;

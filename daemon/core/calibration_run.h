@@ -66,6 +66,7 @@ struct CalibrationAnchorResult {
   bool position_estimated = false;
   Eigen::Vector3d proposed_position_m = Eigen::Vector3d::Zero();
   Eigen::Vector3d position_sigma_m = Eigen::Vector3d::Zero();
+  double position_cov_xy_m2 = 0;       // x-y covariance of the proposed position (the ellipse's tilt)
   std::optional<Eigen::Vector3d> suspected_displacement_m;
   int pairs = 0, rejected_pairs = 0;
   double residual_rms_m = 0, max_abs_residual_m = 0;

@@ -14,6 +14,7 @@ import { mountToasts, toast } from './ui/toast';
 import { LoginView } from './views/login';
 import { MapView } from './views/map';
 import { SurveyView } from './views/survey';
+import { CalibrateView } from './views/calibrate';
 import { DevicesView } from './views/devices';
 import { DiagnosticsView } from './views/diagnostics';
 
@@ -31,7 +32,7 @@ export class App {
   readonly ack: AckPanel;
   private stream: PositionStream;
   private batcher: FrameBatcher<PositionUpdate>;
-  private views: Record<'login' | 'map' | 'survey' | 'devices' | 'diagnostics', View>;
+  private views: Record<'login' | 'map' | 'survey' | 'calibrate' | 'devices' | 'diagnostics', View>;
   private current: View | null = null;
   private polls: Array<ReturnType<typeof setInterval>> = [];
   private readonly header: HTMLElement;
@@ -72,6 +73,7 @@ export class App {
       h('nav', { 'aria-label': 'Main' },
         nav('nav-map', '#/map', 'Map'),
         nav('nav-survey', '#/survey', 'Survey'),
+        nav('nav-calibrate', '#/calibrate', 'Calibrate'),
         nav('nav-devices', '#/devices', 'Devices'),
         nav('nav-diagnostics', '#/diagnostics', 'Diagnostics')),
       h('span', { class: 'spacer' }),
@@ -83,6 +85,7 @@ export class App {
       login: new LoginView(this),
       map: new MapView(this),
       survey: new SurveyView(this),
+      calibrate: new CalibrateView(this),
       devices: new DevicesView(this),
       diagnostics: new DiagnosticsView(this),
     };

@@ -1,8 +1,9 @@
-// Hash routes: #/map (default), #/survey, #/devices, #/diagnostics/<tag_id>, #/login. Pure parsing.
+// Hash routes: #/map (default), #/survey, #/calibrate, #/devices, #/diagnostics/<tag_id>, #/login. Pure parsing.
 
 export type Route =
   | { name: 'map' }
   | { name: 'survey' }
+  | { name: 'calibrate' }
   | { name: 'devices' }
   | { name: 'diagnostics'; tagId: string | null }
   | { name: 'login' };
@@ -12,6 +13,8 @@ export function parseRoute(hash: string): Route {
   switch (parts[0]) {
     case 'survey':
       return { name: 'survey' };
+    case 'calibrate':
+      return { name: 'calibrate' };
     case 'devices':
       return { name: 'devices' };
     case 'login':

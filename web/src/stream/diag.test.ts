@@ -38,6 +38,8 @@ describe('routes', () => {
     expect(parseRoute('#/nowhere')).toEqual({ name: 'map' });
     expect(parseRoute('#/survey')).toEqual({ name: 'survey' });
     expect(parseRoute('#/devices')).toEqual({ name: 'devices' });
+    expect(parseRoute('#/calibrate')).toEqual({ name: 'calibrate' });
+    expect(routeHash({ name: 'calibrate' })).toBe('#/calibrate');
     expect(parseRoute('#/login')).toEqual({ name: 'login' });
     expect(parseRoute('#/diagnostics')).toEqual({ name: 'diagnostics', tagId: null });
     expect(parseRoute('#/diagnostics/18446744073709551615')).toEqual({ name: 'diagnostics', tagId: '18446744073709551615' });
