@@ -2,7 +2,8 @@
 // dashboard, and Debian's Chromium driven by playwright-core.
 //
 // Site.start(): free loopback ports; `uwbsim --write-survey --calibrated` writes the paper room's
-// survey; uwbd starts with a temporary state dir, `--enroll manual`, that survey and
+// survey (options.calibrated = false: the survey holds the nominal 16385-tick delays and the boards
+// run their true, spread delays, as the calibration test needs); uwbd starts with a temporary state dir, `--enroll manual`, that survey and
 // `--web-root` the built dashboard; the admin token is read from <state-dir>/admin.token; `uwbsim`
 // runs the scenario's boards in real time against it; the harness approves the scenario's boards
 // through the REST API (so that a later board stays pending for the devices test) and waits for the
@@ -111,9 +112,12 @@ class Child {
 }
 
 export class Site {
-  /** paths: { uwbd, uwbsim, web, scenario, artifacts } */
-  constructor(paths) {
+  /** paths: { uwbd, uwbsim, web, scenario, artifacts }; options: { calibrated = true, name = '' }
+   *  (`name` prefixes the log files, for a second site in one run). */
+  constructor(paths, { calibrated = true, name = '' } = {}) {
     this.paths = paths;
+    this.calibrated = calibrated;
+    this.name = name;
     this.children = [];
     this.dir = mkdtempSync(join(tmpdir(), 'uwb-e2e-'));
     this.stateDir = join(this.dir, 'state');
@@ -124,7 +128,7 @@ export class Site {
   }
 
   spawn(name, cmd, args) {
-    const c = new Child(name, cmd, args, this.paths.artifacts);
+    const c = new Child(this.name + name, cmd, args, this.paths.artifacts);
     this.children.push(c);
     return c;
   }
@@ -135,7 +139,8 @@ export class Site {
     this.grpcPort = await freeTcpPort();
     this.udpPort = await freeUdpPort();
     const survey = join(this.dir, 'survey.csv');
-    const w = spawnSync(uwbsim, ['--scenario', scenario, '--write-survey', survey, '--calibrated'], { encoding: 'utf8' });
+    const cal = this.calibrated ? ['--calibrated'] : [];
+    const w = spawnSync(uwbsim, ['--scenario', scenario, '--write-survey', survey, ...cal], { encoding: 'utf8' });
     if (w.status !== 0) throw new Error(`uwbsim --write-survey failed (${w.status}): ${w.stderr}`);
     this.survey = readFileSync(survey, 'utf8');
 
@@ -155,7 +160,7 @@ export class Site {
     // The boards of the scenario, in real time; they appear as pending and the harness approves them.
     this.boards = this.spawn('uwbsim', uwbsim, [
       '--scenario', scenario, '--gateway', `127.0.0.1:${this.udpPort}`,
-      '--gateway-key', join(this.stateDir, 'gateway.pub'), '--calibrated', '--quiet',
+      '--gateway-key', join(this.stateDir, 'gateway.pub'), ...cal, '--quiet',
     ]);
     const expected = this.survey.trim().split('\n').length - 1 + this.scenarioTagCount(); // anchors + tags
     const approved = new Set();

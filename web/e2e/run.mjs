@@ -58,13 +58,16 @@ const site = new Site(paths);
 let browser;
 let scenarios;
 try {
-  const t0 = Date.now();
-  await site.start();
-  console.log(`site up in ${((Date.now() - t0) / 1000).toFixed(1)} s: ${site.baseUrl} (${site.siteDevices.length} boards approved)`);
+  const chosen = ORDER.filter(([, method]) => !opt.only || method.includes(opt.only));
+  // Scenarios marked ownSite start (and stop) a site of their own; the shared one only when needed.
+  if (chosen.some(([, , o]) => !o?.ownSite)) {
+    const t0 = Date.now();
+    await site.start();
+    console.log(`site up in ${((Date.now() - t0) / 1000).toFixed(1)} s: ${site.baseUrl} (${site.siteDevices.length} boards approved)`);
+  }
   browser = await launchBrowser();
   scenarios = new Scenarios(site, browser, paths.artifacts);
-  for (const [name, method] of ORDER) {
-    if (opt.only && !method.includes(opt.only)) continue;
+  for (const [name, method] of chosen) {
     const t = Date.now();
     try {
       await scenarios[method]();

@@ -4,7 +4,7 @@
 // anchor-marker, tag-marker, heatmap-*, survey-table, anchor-row, anchor-*, ack-status, ack-board,
 // devices-table, device-row, device-approve, diag-*), which the dashboard keeps stable for these tests.
 import { join } from 'node:path';
-import { waitFor, newPage } from './harness.mjs';
+import { waitFor, newPage, Site } from './harness.mjs';
 
 const tid = (page, id) => page.getByTestId(id);
 
@@ -24,11 +24,11 @@ export class Scenarios {
   }
 
   /** A page already logged in (token in localStorage before any script runs). */
-  async loggedInPage(hash = '#/map') {
+  async loggedInPage(hash = '#/map', site = this.site) {
     const page = await newPage(this.browser);
     this.pages.push(page);
-    await page.context().addInitScript((token) => localStorage.setItem('uwb.token', token), this.site.token);
-    await page.goto(this.site.baseUrl + hash);
+    await page.context().addInitScript((token) => localStorage.setItem('uwb.token', token), site.token);
+    await page.goto(site.baseUrl + hash);
     await waitFor('the live stream to open', async () => (await tid(page, 'conn-state').getAttribute('data-state')) === 'open', 20000);
     return page;
   }
@@ -408,12 +408,178 @@ export class Scenarios {
     Scenarios.assertNoErrors(page, 'the site layout tools');
   }
 
+  /**
+   * Calibrate page (issue 13) on a site of its own: the paper room WITHOUT --calibrated (survey at the
+   * nominal 16385 ticks, boards with their true delays spread around it). A run started elsewhere
+   * makes the page's start fail with the server's message shown; then the page starts a delays +
+   * self-survey run, follows its progress, shows every anchor's proposed values against the survey
+   * and the ellipses; the test accepts two anchors by their checkboxes and checks through the REST
+   * API that exactly those changed (with history rows naming the run) in one new config revision
+   * that every board acks.
+   */
+  async calibrateFromThePage() {
+    const own = new Site(this.site.paths, { calibrated: false, name: 'calib-' });
+    try {
+      const t0 = Date.now();
+      await own.start();
+      console.log(`  calibration site up in ${((Date.now() - t0) / 1000).toFixed(1)} s (uncalibrated boards)`);
+      await this.calibrateOn(own);
+    } finally {
+      const stopped = await own.stop();
+      for (const [name, r] of stopped) if (r && r.signal === 'SIGKILL') console.log(`  note: ${name} did not stop on SIGTERM`);
+    }
+  }
+
+  async calibrateOn(site) {
+    const page = await this.loggedInPage('#/calibrate', site);
+    page.allowed.push(/status of 404/); // the page asks for the latest run; there is none yet
+    page.allowed.push(/status of 412/); // the start refused below
+    const { anchors: before } = await site.api('GET', '/v1/anchors');
+    if (before.length !== 5) throw new Error(`expected 5 anchors, the API has ${before.length}`);
+    await waitFor('5 initiator checkboxes', async () => (await tid(page, 'calib-initiator').count()) === 5, 15000);
+    const cfg0 = await site.api('GET', '/v1/config/status');
+
+    // A run started elsewhere (as uwbctl would): the page's start is refused and shows the server's words.
+    const other = await site.api('POST', '/v1/calibration/runs', { rounds: 2, delays: true });
+    await tid(page, 'calib-start').click();
+    const err = tid(page, 'calib-error');
+    await err.waitFor({ state: 'visible', timeout: 10000 });
+    const errText = (await err.textContent()).trim();
+    if (!/calibration run \d+ is \w+/.test(errText) || !/HTTP 412/.test(errText)) throw new Error(`calib-error says "${errText}"`);
+    await this.screenshot(page, 'calibrate-refused');
+    await waitFor(`the other run ${other.run_id} to finish`, async () => {
+      const r = await site.api('GET', `/v1/calibration/runs/${other.run_id}`);
+      return /DONE|FAILED/.test(r.state);
+    }, 40000, 300);
+    await waitFor('the config back to the normal schedule, acked', async () => {
+      const st = await site.api('GET', '/v1/config/status');
+      return (st.boards ?? []).every((b) => b.up_to_date);
+    }, 30000, 300);
+    const versions0 = new Map((await site.api('GET', '/v1/anchors')).anchors.map((a) => [a.id, a.version]));
+
+    // The page's own run: delays and a self-survey in the frame 0x02 (origin), 0x05 (+x), 0x03 (+y).
+    await tid(page, 'calib-rounds').fill('10');
+    await tid(page, 'calib-self-survey').check();
+    await tid(page, 'calib-origin').selectOption('0x02');
+    await tid(page, 'calib-plus-x').selectOption('0x05');
+    await tid(page, 'calib-plus-y').selectOption('0x03');
+    const tRun = Date.now();
+    await tid(page, 'calib-start').click();
+    const progress = tid(page, 'calib-progress');
+    const seen = new Set();
+    await waitFor('the run to finish on the page', async () => {
+      const st = await progress.getAttribute('data-state');
+      const runId = await progress.getAttribute('data-run-id');
+      if (runId && runId !== String(other.run_id)) seen.add(st);
+      return runId !== String(other.run_id) && (st === 'done' || st === 'failed');
+    }, 60000, 100);
+    const runId = Number(await progress.getAttribute('data-run-id'));
+    if (!(await err.isHidden())) throw new Error(`calib-error still shows "${await err.textContent()}"`);
+    if (seen.has('failed')) throw new Error(`the run failed: ${await progress.textContent()}`);
+    if (![...seen].some((s) => ['pushing', 'collecting', 'solving'].includes(s))) {
+      throw new Error(`the page showed no progress before the result (states seen: ${[...seen].join(', ')})`);
+    }
+    console.log(`  run ${runId}: result on the page ${((Date.now() - tRun) / 1000).toFixed(1)} s after Start (states: ${[...seen].join(' > ')})`);
+    const run = await site.api('GET', `/v1/calibration/runs/${runId}`);
+    if (run.state !== 'CALIBRATION_STATE_DONE') throw new Error(`run ${runId}: ${run.state} ${run.message}`);
+
+    // Every anchor in the table with today's and the proposed values, as the API has them.
+    await tid(page, 'calib-table').waitFor({ state: 'visible', timeout: 10000 });
+    const rows = await tid(page, 'calib-row').evaluateAll((els) => els.map((e) => ({
+      id: e.getAttribute('data-anchor-id'),
+      acceptable: e.getAttribute('data-acceptable') === 'true',
+      delayNow: e.querySelector('[data-testid="calib-delay-current"]').textContent.trim(),
+      delayProposed: e.querySelector('[data-testid="calib-delay-proposed"]').textContent.trim(),
+      posNow: e.querySelector('[data-testid="calib-pos-current"]').textContent.trim(),
+      posProposed: e.querySelector('[data-testid="calib-pos-proposed"]').textContent.trim(),
+    })));
+    if (rows.length !== 5 || run.anchors.length !== 5) throw new Error(`${rows.length} rows, ${run.anchors.length} anchors in the result`);
+    let moved = 0;
+    for (const a of run.anchors) {
+      const r = rows.find((x) => x.id === a.anchor_id);
+      if (!r) throw new Error(`anchor ${a.anchor_id} has no row`);
+      const p3 = (x, y, z) => `${x.toFixed(3)}, ${y.toFixed(3)}, ${z.toFixed(3)}`;
+      if (r.delayNow !== String(a.antenna_delay_ticks) || r.delayNow !== '16385') throw new Error(`row ${a.anchor_id} delay now "${r.delayNow}", API ${a.antenna_delay_ticks}`);
+      if (a.delay_estimated && r.delayProposed !== String(a.proposed_delay_ticks)) throw new Error(`row ${a.anchor_id} proposed "${r.delayProposed}", API ${a.proposed_delay_ticks}`);
+      if (r.posNow !== p3(a.x_m, a.y_m, a.z_m)) throw new Error(`row ${a.anchor_id} position now "${r.posNow}"`);
+      if (a.position_estimated && r.posProposed !== p3(a.proposed_x_m, a.proposed_y_m, a.proposed_z_m)) throw new Error(`row ${a.anchor_id} proposed position "${r.posProposed}"`);
+      if (Math.abs(a.proposed_delay_ticks - a.antenna_delay_ticks) >= 2) moved++;
+      if (r.acceptable !== a.acceptable) throw new Error(`row ${a.anchor_id} acceptable ${r.acceptable}, API ${a.acceptable}`);
+    }
+    if (moved < 3) throw new Error(`only ${moved} of 5 anchors have a proposed delay 2+ ticks from the nominal: no spread calibrated?`);
+
+    // Ellipses: one per anchor whose proposed position has a horizontal variance, drawn with a size.
+    const withSigma = run.anchors.filter((a) => a.position_estimated && (a.sigma_x_m > 0 || a.sigma_y_m > 0)).map((a) => a.anchor_id).sort();
+    const ellipses = await tid(page, 'calib-ellipse').evaluateAll((els) => els.map((e) => {
+      const b = e.getBoundingClientRect();
+      return { id: e.getAttribute('data-anchor-id'), d: e.getAttribute('d') ?? '', w: b.width, h: b.height };
+    }));
+    const drawn = ellipses.filter((e) => e.d.length > 10 && Math.max(e.w, e.h) > 1).map((e) => e.id).sort();
+    if (withSigma.length < 3 || JSON.stringify(drawn) !== JSON.stringify(withSigma)) {
+      throw new Error(`ellipses drawn for [${drawn}], anchors with a position sigma [${withSigma}]`);
+    }
+    await this.screenshot(page, 'calibrate-result');
+
+    // Nothing changed before the accept.
+    for (const a of (await site.api('GET', '/v1/anchors')).anchors) {
+      if (a.version !== versions0.get(a.id)) throw new Error(`anchor ${a.id} changed before the accept (${versions0.get(a.id)} -> ${a.version})`);
+    }
+
+    // Accept two anchors by their checkboxes.
+    const pick = run.anchors.filter((a) => a.acceptable).map((a) => a.anchor_id).slice(0, 2);
+    if (pick.length !== 2) throw new Error(`fewer than 2 acceptable anchors: ${JSON.stringify(run.anchors.map((a) => [a.anchor_id, a.flags]))}`);
+    for (const id of pick) await page.locator(`[data-testid="calib-accept-check"][data-anchor-id="${id}"]`).check();
+    await tid(page, 'calib-accept').click();
+    await tid(page, 'calib-accept-confirm').waitFor({ state: 'visible', timeout: 5000 });
+    await tid(page, 'calib-accept-yes').click();
+    const acceptedEl = tid(page, 'calib-accepted');
+    await acceptedEl.waitFor({ state: 'visible', timeout: 15000 });
+    const revision = BigInt(await acceptedEl.getAttribute('data-revision'));
+    if ((await acceptedEl.getAttribute('data-anchors')) !== pick.join(',')) throw new Error(`the page says accepted ${await acceptedEl.getAttribute('data-anchors')}, asked ${pick}`);
+
+    // Exactly those anchors changed, to the proposed values, with a history row naming the run.
+    const after = (await site.api('GET', '/v1/anchors')).anchors;
+    for (const a of after) {
+      const r = run.anchors.find((x) => x.anchor_id === a.id);
+      const v0 = BigInt(versions0.get(a.id));
+      if (pick.includes(a.id)) {
+        if (BigInt(a.version) !== v0 + 1n) throw new Error(`accepted anchor ${a.id}: version ${v0} -> ${a.version}`);
+        if (a.antenna_delay_ticks !== r.proposed_delay_ticks) throw new Error(`anchor ${a.id}: delay ${a.antenna_delay_ticks}, proposed ${r.proposed_delay_ticks}`);
+        if (Math.abs(a.x_m - r.proposed_x_m) > 1e-9 || Math.abs(a.y_m - r.proposed_y_m) > 1e-9) throw new Error(`anchor ${a.id}: position not the proposed one`);
+        const { entries = [] } = await site.api('GET', `/v1/anchors/${encodeURIComponent(a.id)}/history`);
+        const last = entries[entries.length - 1];
+        if (!last || !last.who.includes(`(calibration run ${runId})`)) throw new Error(`anchor ${a.id}: last history entry ${JSON.stringify(last)}`);
+        const ch = JSON.parse(last.changes_json);
+        if (ch.antenna_delay_ticks?.old !== 16385 || ch.antenna_delay_ticks?.new !== r.proposed_delay_ticks) throw new Error(`anchor ${a.id}: history changes ${last.changes_json}`);
+      } else if (BigInt(a.version) !== v0 || a.antenna_delay_ticks !== 16385) {
+        throw new Error(`anchor ${a.id} was not accepted but changed (version ${v0} -> ${a.version}, delay ${a.antenna_delay_ticks})`);
+      }
+    }
+
+    // One new config revision, and every board acks it (the ack panel and the API agree).
+    const cfg = await site.api('GET', '/v1/config/status');
+    if (!(revision > BigInt(cfg0.latest_revision)) || BigInt(cfg.latest_revision) !== revision) {
+      throw new Error(`accepted revision ${revision}, before ${cfg0.latest_revision}, latest now ${cfg.latest_revision}`);
+    }
+    const status = tid(page, 'ack-status');
+    await waitFor(`ack-status for revision ${revision}`, async () => (await status.getAttribute('data-revision')) === String(revision), 10000);
+    await waitFor(`every board to ack revision ${revision}`, async () => {
+      const acks = await tid(page, 'ack-board').evaluateAll((els) => els.map((e) => [e.getAttribute('data-device-id'), e.getAttribute('data-acked')]));
+      const acked = new Set(acks.filter(([, v]) => v === 'true').map(([id]) => id));
+      return site.siteDevices.every((b) => acked.has(b));
+    }, 30000, 300);
+    const rowStates = await tid(page, 'calib-row').evaluateAll((els) => els.filter((e) => e.getAttribute('data-accepted') === 'true').map((e) => e.getAttribute('data-anchor-id')));
+    if (rowStates.sort().join(',') !== [...pick].sort().join(',')) throw new Error(`rows marked accepted: ${rowStates}`);
+    await this.screenshot(page, 'calibrate-accepted');
+    Scenarios.assertNoErrors(page, 'the calibrate page');
+  }
+
   async close() {
     for (const p of this.pages) await p.context().close().catch(() => {});
   }
 }
 
-/** The scenarios in order: [name, method]. */
+/** The scenarios in order: [name, method, options]; ownSite: the scenario starts a site of its own. */
 export const ORDER = [
   ['login (wrong token shows the server message, right token opens the map)', 'login'],
   ['map: the five anchors and a moving tag', 'mapShowsAnchorsAndMovingTag'],
@@ -424,4 +590,5 @@ export const ORDER = [
   ['tablet, keyboard only: log in and reach the devices page', 'keyboardOnTablet'],
   ['map: site bounds drawn, stored, height set, a crossing polygon refused, cleared', 'siteBounds'],
   ['map: a wall and an obstacle drawn, stored, LOS-aware heatmap, tag rates shown, removed', 'siteLayout'],
+  ['calibrate: a run from the page on uncalibrated boards, two anchors accepted, acked', 'calibrateFromThePage', { ownSite: true }],
 ];
