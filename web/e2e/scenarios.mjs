@@ -24,9 +24,10 @@ export class Scenarios {
   }
 
   /** A page already logged in (token in localStorage before any script runs). */
-  async loggedInPage(hash = '#/map', site = this.site) {
+  async loggedInPage(hash = '#/map', site = this.site, allowed = []) {
     const page = await newPage(this.browser);
     this.pages.push(page);
+    page.allowed.push(...allowed);
     await page.context().addInitScript((token) => localStorage.setItem('uwb.token', token), site.token);
     await page.goto(site.baseUrl + hash);
     await waitFor('the live stream to open', async () => (await tid(page, 'conn-state').getAttribute('data-state')) === 'open', 20000);
@@ -431,16 +432,16 @@ export class Scenarios {
   }
 
   async calibrateOn(site) {
-    const page = await this.loggedInPage('#/calibrate', site);
-    page.allowed.push(/status of 404/); // the page asks for the latest run; there is none yet
-    page.allowed.push(/status of 412/); // the start refused below
+    // The page asks for the latest run on opening (there is none yet: 404), and its start is refused
+    // below (412); the browser logs both.
+    const page = await this.loggedInPage('#/calibrate', site, [/status of 404 .*\/v1\/calibration\/runs\/0\b/, /status of 412/]);
     const { anchors: before } = await site.api('GET', '/v1/anchors');
     if (before.length !== 5) throw new Error(`expected 5 anchors, the API has ${before.length}`);
     await waitFor('5 initiator checkboxes', async () => (await tid(page, 'calib-initiator').count()) === 5, 15000);
     const cfg0 = await site.api('GET', '/v1/config/status');
 
     // A run started elsewhere (as uwbctl would): the page's start is refused and shows the server's words.
-    const other = await site.api('POST', '/v1/calibration/runs', { rounds: 2, delays: true });
+    const other = await site.api('POST', '/v1/calibration/runs', { rounds: 30, delays: true }); // ~3 s of ranging
     await tid(page, 'calib-start').click();
     const err = tid(page, 'calib-error');
     await err.waitFor({ state: 'visible', timeout: 10000 });
@@ -519,6 +520,7 @@ export class Scenarios {
       throw new Error(`ellipses drawn for [${drawn}], anchors with a position sigma [${withSigma}]`);
     }
     await this.screenshot(page, 'calibrate-result');
+    await tid(page, 'calib-map').screenshot({ path: join(this.artifacts, `${String(++this.shot).padStart(2, '0')}-calibrate-map.png`) });
 
     // Nothing changed before the accept.
     for (const a of (await site.api('GET', '/v1/anchors')).anchors) {

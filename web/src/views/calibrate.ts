@@ -134,7 +134,7 @@ export class CalibrateView implements View {
     this.visible = true;
     if (!this.map) this.initMap();
     requestAnimationFrame(() => this.map?.invalidateSize());
-    void this.refresh(this.run?.run_id ?? 0, true);
+    void this.refresh(0, true);  // the latest run, also one started elsewhere (uwbctl calibrate)
   }
 
   hide(): void {
@@ -204,8 +204,9 @@ export class CalibrateView implements View {
       toast(`Calibration run ${run.run_id} started`);
     } catch (e) {
       this.showError(e);
-    } finally {
       this.startBtn.disabled = false;
+      // Refused because another run is not finished: show and follow that one.
+      if (e instanceof ApiError && e.status === 412) void this.refresh(0, true);
     }
   }
 
@@ -257,7 +258,7 @@ export class CalibrateView implements View {
     this.progressBar.value = progressFraction(run);
     this.progressText.textContent = progressText(run);
     this.startBtn.disabled = !finished;
-    if (run.state === 'CALIBRATION_STATE_FAILED') this.showError(new Error(`calibration run ${run.run_id} failed: ${run.message}`));
+    if (run.state === 'CALIBRATION_STATE_FAILED') this.showError(`calibration run ${run.run_id} failed: ${run.message}`);
     this.renderResult();
     this.drawMap();
     if (!finished) this.schedule(run.run_id);
@@ -270,7 +271,8 @@ export class CalibrateView implements View {
     const anchors = run.anchors ?? [];
     const positions = anchors.some((a) => a.position_estimated);
     const summary = h('p', { testid: 'calib-summary', 'data-complete': String(run.complete) },
-      run.complete ? 'Complete: every anchor estimated, nothing rejected or suspect.' : `${(run.problems ?? []).length} problem(s):`);
+      (run.complete ? 'Complete: every anchor estimated, nothing rejected or suspect.' : 'Not complete: see the flags.') +
+        ((run.problems ?? []).length ? ` The solver's ${(run.problems ?? []).length} remark(s):` : ''));
     this.resultEl.append(h('h2', {}, `Result of run ${run.run_id}`), summary);
     if ((run.problems ?? []).length) {
       this.resultEl.append(h('ul', { testid: 'calib-problems', class: 'problems' }, ...(run.problems ?? []).map((p) => h('li', {}, p))));
@@ -407,6 +409,7 @@ export class CalibrateView implements View {
     const ext = this.layer.extent(anchors);
     if (ext && this.run && this.fittedRun !== this.run.run_id) {
       this.fittedRun = this.run.run_id;
+      this.map.invalidateSize();  // the result table above may have moved or resized the map
       this.map.fitBounds(ext.pad(0.15), { animate: false });
     }
   }
