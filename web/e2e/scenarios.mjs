@@ -464,16 +464,25 @@ export class Scenarios {
     await tid(page, 'calib-origin').selectOption('0x02');
     await tid(page, 'calib-plus-x').selectOption('0x05');
     await tid(page, 'calib-plus-y').selectOption('0x03');
+    // Every state the progress element shows for the new run, recorded in the page (polling from
+    // here can miss a 1 s run on a loaded machine).
+    await page.evaluate((otherId) => {
+      const el = document.querySelector('[data-testid="calib-progress"]');
+      window.__calibStates = [];
+      new MutationObserver(() => {
+        const st = el.getAttribute('data-state');
+        if (el.getAttribute('data-run-id') !== String(otherId) && window.__calibStates.at(-1) !== st) window.__calibStates.push(st);
+      }).observe(el, { attributes: true });
+    }, other.run_id);
     const tRun = Date.now();
     await tid(page, 'calib-start').click();
     const progress = tid(page, 'calib-progress');
-    const seen = new Set();
     await waitFor('the run to finish on the page', async () => {
       const st = await progress.getAttribute('data-state');
       const runId = await progress.getAttribute('data-run-id');
-      if (runId && runId !== String(other.run_id)) seen.add(st);
       return runId !== String(other.run_id) && (st === 'done' || st === 'failed');
     }, 60000, 100);
+    const seen = new Set(await page.evaluate(() => window.__calibStates));
     const runId = Number(await progress.getAttribute('data-run-id'));
     if (!(await err.isHidden())) throw new Error(`calib-error still shows "${await err.textContent()}"`);
     if (seen.has('failed')) throw new Error(`the run failed: ${await progress.textContent()}`);
