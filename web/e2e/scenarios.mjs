@@ -419,6 +419,10 @@ export class Scenarios {
    * that every board acks.
    */
   async calibrateFromThePage() {
+    // The earlier scenarios are done: close their pages (live streams, polls) so that a loaded
+    // machine's browser and the shared uwbd's per-address connection limit do not starve this one.
+    await this.close();
+    this.pages = [];
     const own = new Site(this.site.paths, { calibrated: false, name: 'calib-' });
     try {
       const t0 = Date.now();
