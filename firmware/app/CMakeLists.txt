@@ -15,6 +15,8 @@ set(UWB_FIRMWARE_APP_SOURCES
   tag_schedule.cpp
   tag_app.cpp
   anchor_calibration.cpp
+  boot_control.cpp
+  ota_agent.cpp
   board.cpp
   ble_config_codec.cpp
   provisioning.cpp

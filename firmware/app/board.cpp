@@ -1,5 +1,7 @@
 #include "firmware/app/board.h"
 
+#include <cstring>
+
 #include "firmware/app/npb_enum.h"
 #include "firmware/app/tdma.h"
 
@@ -13,6 +15,7 @@ Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisionin
       prov_(provisioning),
       config_store_(platform.storage, kConfigStorageOffset, kConfigSlotBytes),
       session_(platform.udp, platform.storage, kIdentityStorageOffset),
+      ota_(platform.flash, platform.storage, kBootControlStorageOffset, kOtaProgressStorageOffset),
       tag_(platform.radio, &session_),
       anchor_(platform.radio),
       calibration_(platform.radio, &session_) {}
@@ -32,6 +35,19 @@ Status Board::Boot() {
   hw_.clock->SetTimerSink(this);
   hw_.clock->CancelTimer();
   ranging_deadline_ns_ = service_deadline_ns_ = identify_end_ns_ = reboot_at_ns_ = kNever;
+  ota_deadline_ns_ = kNever;
+  platform_reset_ = false;
+  config_acked_ = false;
+  polls_at_boot_ = anchor_.counters().polls_answered;
+  ranged_at_boot_ = tag_.rounds_with_ranges();
+  // The running image's version (its header; the factory version without one).
+  ota::FirmwareVersion factory;
+  if (const Result<ota::FirmwareVersion> f = ota::ParseVersion(kFirmwareVersion, std::strlen(kFirmwareVersion)); f.ok()) {
+    factory = f.value();
+  }
+  const ota::FirmwareVersion running =
+      hw_.flash != nullptr ? SlotVersion(*hw_.flash, hw_.flash->RunningSlot(), factory) : factory;
+  if (!ota::FormatVersion(running, firmware_version_).ok()) firmware_version_[0] = '\0';
   round_pending_start_ = false;
   has_pending_ = false;
   has_tag_schedule_ = tag_schedule_pending_ = false;  // RAM only: a boot runs the stored config's
@@ -66,12 +82,22 @@ Status Board::Boot() {
     ss.capabilities = uwb_v1_Capability_CAPABILITY_SS_TWR | uwb_v1_Capability_CAPABILITY_DS_TWR |
                       uwb_v1_Capability_CAPABILITY_ONE_TO_MANY_DS_TWR |
                       uwb_v1_Capability_CAPABILITY_CHANNEL_9 |
-                      (prov_.is_anchor ? 0u : uint32_t{uwb_v1_Capability_CAPABILITY_ONBOARD_FILTER});
+                      (prov_.is_anchor ? 0u : uint32_t{uwb_v1_Capability_CAPABILITY_ONBOARD_FILTER}) |
+                      (hw_.flash != nullptr && hw_.reset != nullptr ? uint32_t{uwb_v1_Capability_CAPABILITY_OTA} : 0u);
+    ss.firmware_version = firmware_version_.data();
     ss.gateway_public_key = prov_.gateway_public_key;
     const Status s = session_.Start(ss, this, now);
     if (!s.ok()) return s;
     service_deadline_ns_ = now;
   }
+  OtaAgentSettings os;
+  os.hardware_revision = prov_.hardware_revision;
+  os.release_keys = prov_.release_keys.data();
+  os.release_key_count = prov_.release_key_count <= kMaxReleaseKeys ? prov_.release_key_count : kMaxReleaseKeys;
+  os.health_check_ns = int64_t{prov_.ota_health_check_ms} * 1'000'000;
+  os.factory_version = factory;
+  ota_.Start(os, &session_, now);
+  if (ota_.state() == uwb_v1_OtaState_OTA_STATE_TRIAL) ota_deadline_ns_ = now;
   address_ = prov_.short_address;
   if (session_.started() && session_.enrolled()) address_ = session_.short_address();
   // 4. Radio and role.
@@ -313,6 +339,12 @@ void Board::OnTimer() {
   const int64_t now = hw_.clock->NowNs();
   if (reboot_at_ns_ <= now) {
     reboot_at_ns_ = kNever;
+    if (platform_reset_ && hw_.reset != nullptr) {
+      platform_reset_ = false;
+      hw_.clock->CancelTimer();
+      hw_.reset->RequestReset();  // the boot loader starts the trial image
+      return;
+    }
     if (factory_reset_) {
       factory_reset_ = false;
       // Ignored: a factory reset is best effort; what could not be erased is still checked (and
@@ -339,14 +371,37 @@ void Board::OnTimer() {
     const int64_t poll = now + prov_.service_interval_ns;
     service_deadline_ns_ = next < poll ? next : poll;
   }
+  if (ota_deadline_ns_ <= now || service_deadline_ns_ != kNever) {
+    // After the session: the offers, chunks and commands it dispatched are in the agent now.
+    ota_deadline_ns_ = ota_.Service(now, Health());
+    if (ota_.reset_requested() && hw_.reset != nullptr) {
+      hw_.clock->CancelTimer();
+      hw_.reset->RequestReset();  // the boot loader boots the previous image
+      return;
+    }
+  }
   ArmTimer();
 }
+
+OtaHealth Board::Health() const {
+  OtaHealth h;
+  h.session_up = session_.welcomed();
+  h.config_acked = config_acked_;
+  h.ranged = prov_.is_anchor ? anchor_.counters().polls_answered > polls_at_boot_
+                             : tag_.rounds_with_ranges() > ranged_at_boot_;
+  return h;
+}
+
+void Board::OnOtaOffer(const uwb_v1_OtaOffer& offer) { ota_.OnOffer(offer, hw_.clock->NowNs()); }
+
+void Board::OnOtaChunk(const uwb_v1_OtaChunk& chunk) { ota_.OnChunk(chunk, hw_.clock->NowNs()); }
 
 void Board::ArmTimer() {
   int64_t d = ranging_deadline_ns_;
   if (service_deadline_ns_ < d) d = service_deadline_ns_;
   if (identify_end_ns_ < d) d = identify_end_ns_;
   if (reboot_at_ns_ < d) d = reboot_at_ns_;
+  if (ota_deadline_ns_ < d) d = ota_deadline_ns_;
   if (d == kNever) {
     hw_.clock->CancelTimer();
   } else {
@@ -366,7 +421,10 @@ Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     ++counters_.configs_refused;
     return Status(StatusCode::kFailedPrecondition, "revision: older than applied");  // STALE
   }
-  if (push.revision != 0 && push.revision == newest.revision) return Status::Ok();  // retransmission
+  if (push.revision != 0 && push.revision == newest.revision) {
+    config_acked_ = true;
+    return Status::Ok();  // retransmission
+  }
   BoardConfig next;
   const Status v = ConfigFromPush(push, BoardConfig{}, &next);
   if (!v.ok()) {
@@ -385,6 +443,7 @@ Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     pending_ = next;
     has_pending_ = true;
   }
+  config_acked_ = true;
   return Status::Ok();
 }
 
@@ -444,6 +503,22 @@ uwb_v1_CommandResult Board::OnCommand(const uwb_v1_Command& command) {
       return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
     case uwb_v1_CommandType_COMMAND_TYPE_SEND_HEARTBEAT:
       return uwb_v1_CommandResult_COMMAND_RESULT_DONE;  // the session sends it after the ack
+    case uwb_v1_CommandType_COMMAND_TYPE_OTA_APPLY: {
+      if (hw_.flash == nullptr || hw_.reset == nullptr) return uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
+      const uwb_v1_CommandResult r = ota_.Apply();
+      if (r == uwb_v1_CommandResult_COMMAND_RESULT_DONE) {
+        reboot_at_ns_ = now + int64_t{command.duration_ms} * 1'000'000 + 1;
+        platform_reset_ = true;
+      }
+      return r;
+    }
+    case uwb_v1_CommandType_COMMAND_TYPE_OTA_ABORT:
+      if (hw_.flash == nullptr) return uwb_v1_CommandResult_COMMAND_RESULT_UNSUPPORTED;
+      if (platform_reset_) {  // an OTA_APPLY not carried out yet
+        platform_reset_ = false;
+        reboot_at_ns_ = kNever;
+      }
+      return ota_.Abort();  // a trial rolled back: the reset follows in OnTimer
     case uwb_v1_CommandType_COMMAND_TYPE_FACTORY_RESET:
       factory_reset_ = true;
       reboot_at_ns_ = now + 1;

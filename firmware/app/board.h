@@ -25,9 +25,18 @@
 // initiator towards the other anchors, anchor_calibration.h) and responds the rest of the time.
 // Commands: REBOOT (re-runs Boot() after
 // duration_ms), IDENTIFY (LED 0 for duration_ms), START/STOP_RANGING, SEND_HEARTBEAT,
-// FACTORY_RESET (forget identity and config, reboot).
+// FACTORY_RESET (forget identity and config, reboot), OTA_APPLY (READY image: platform reset into
+// it on trial after duration_ms; UNSUPPORTED without flash and reset, REJECTED when not READY),
+// OTA_ABORT (drops the download, or rolls a trial back now).
+// Firmware updates (with platform flash and reset): OtaOffer / OtaChunk go to the OtaAgent
+// (ota_agent.h); the Hello's firmware_version is the running slot's image header's (the factory
+// kFirmwareVersion without one). On trial the health check passes when the session is up, a
+// ConfigPush was acked APPLIED since boot (the gateway re-pushes its config to a board reporting
+// TRIAL), and the anchor answered a poll / the tag had a round with ranges, within
+// ota_health_check_ms; otherwise the board resets and the boot loader boots the previous image.
 //
-// Storage layout: identity records at 0 (2 x 128 bytes), config records at 256 (2 x 1024 bytes).
+// Storage layout: identity records at 0 (2 x 128 bytes), config records at 256 (2 x 1280 bytes),
+// boot control at 2816 (2 x 64), OTA download progress at 2944 (2 x 192); 3328 bytes in all.
 // Memory: fixed size, no heap after construction. Threading: one execution context; all hal
 // objects are borrowed and must outlive the board.
 #pragma once
@@ -44,6 +53,7 @@
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_observer.h"
 #include "firmware/app/gateway_session.h"
+#include "firmware/app/ota_agent.h"
 #include "firmware/app/record_store.h"
 #include "firmware/app/tag_app.h"
 #include "firmware/app/tag_schedule.h"
@@ -52,6 +62,7 @@
 #include "firmware/hal/flash.h"
 #include "firmware/hal/io.h"
 #include "firmware/hal/radio.h"
+#include "firmware/hal/reset.h"
 #include "firmware/hal/storage.h"
 #include "firmware/hal/udp.h"
 
@@ -63,7 +74,11 @@ inline constexpr size_t kConfigStorageOffset = 256;
 // Was 1024 before site bounds: a board upgraded from then keeps slot A (offset 256) and may lose
 // the newer copy in slot B; the gateway pushes again on the Heartbeat's older revision.
 inline constexpr size_t kConfigSlotBytes = 1280;
-inline constexpr size_t kBoardStorageBytes = kConfigStorageOffset + 2 * kConfigSlotBytes;
+// Firmware updates (issue 14): the boot control record (boot_control.h), then the download progress
+// record (ota_agent.h).
+inline constexpr size_t kBootControlStorageOffset = kConfigStorageOffset + 2 * kConfigSlotBytes;
+inline constexpr size_t kOtaProgressStorageOffset = kBootControlStorageOffset + 2 * kBootControlSlotBytes;
+inline constexpr size_t kBoardStorageBytes = kOtaProgressStorageOffset + 2 * kOtaProgressSlotBytes;
 
 struct BoardPlatform {
   hal::Radio* radio = nullptr;      // required
@@ -73,6 +88,7 @@ struct BoardPlatform {
   hal::Io* io = nullptr;            // optional
   hal::Flash* flash = nullptr;      // optional: firmware image slots (OTA), >= 2 slots; null: no OTA
   hal::BleTransport* ble = nullptr; // optional: the BLE config service (provisioning); null: no BLE
+  hal::Reset* reset = nullptr;      // optional: the board reset (boot loader); OTA needs it and flash
 };
 
 // Factory facts of a board (eFuse / OTP / provisioning), not changed by the gateway.
@@ -94,6 +110,8 @@ struct BoardProvisioning {
   // the first release_key_count entries are used. None: the board refuses every OtaOffer.
   std::array<ota::ReleasePublicKey, kMaxReleaseKeys> release_keys{};
   uint8_t release_key_count = 0;
+  // A trial image must pass its health check within this long after booting (ota_agent.h).
+  uint32_t ota_health_check_ms = 30'000;
 };
 
 struct BoardCounters {
@@ -134,6 +152,8 @@ class Board final : public hal::RadioEventSink,
   uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) override;
   Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) override;
   void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) override;
+  void OnOtaOffer(const uwb_v1_OtaOffer& offer) override;
+  void OnOtaChunk(const uwb_v1_OtaChunk& chunk) override;
 
   const BoardConfig& config() const { return config_; }
   bool has_config() const { return config_.revision != 0; }
@@ -142,6 +162,9 @@ class Board final : public hal::RadioEventSink,
   const AnchorResponder& anchor() const { return anchor_; }
   const AnchorCalibration& calibration() const { return calibration_; }
   const GatewaySession& session() const { return session_; }
+  const OtaAgent& ota() const { return ota_; }
+  // The trial health check's inputs now (ota_agent.h).
+  OtaHealth Health() const;
   const BoardCounters& counters() const { return counters_; }
   bool ranging_enabled() const { return ranging_enabled_; }
   // The image slot running now (platform flash), -1 without flash.
@@ -171,6 +194,13 @@ class Board final : public hal::RadioEventSink,
   BoardProvisioning prov_;
   RecordStore config_store_;
   GatewaySession session_;
+  OtaAgent ota_;
+  std::array<char, 24> firmware_version_{};  // of the running image
+  bool config_acked_ = false;    // a ConfigPush acked APPLIED since this boot
+  uint32_t polls_at_boot_ = 0;   // anchor: AnchorCounters::polls_answered at Boot()
+  uint32_t ranged_at_boot_ = 0;  // tag: TagApp::rounds_with_ranges() at Boot()
+  int64_t ota_deadline_ns_ = INT64_MAX;
+  bool platform_reset_ = false;  // the pending reboot is a platform reset (OTA_APPLY)
   TagApp tag_;
   AnchorResponder anchor_;
   AnchorCalibration calibration_;

@@ -27,6 +27,8 @@ void CopyString(char* dst, size_t cap, const char* src) {
 Status GatewaySession::Start(const SessionSettings& settings, SessionHandler* handler,
                              int64_t now_ns) {
   settings_ = settings;
+  CopyString(firmware_version_.data(), firmware_version_.size(),
+             settings.firmware_version != nullptr ? settings.firmware_version : kFirmwareVersion);
   handler_ = handler;
   started_ = false;
   Status s = ProtocolInit();
@@ -260,8 +262,16 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
         Ack(ack);
         break;
       }
+      case uwb_v1_DownlinkMessage_ota_offer_tag:
+        ++counters_.ota_messages;
+        if (handler_ != nullptr) handler_->OnOtaOffer(m.item.ota_offer);
+        break;
+      case uwb_v1_DownlinkMessage_ota_chunk_tag:
+        ++counters_.ota_messages;
+        if (handler_ != nullptr) handler_->OnOtaChunk(m.item.ota_chunk);
+        break;
       default:
-        break;  // OtaOffer: later issue
+        break;
     }
   }
 }
@@ -280,7 +290,7 @@ bool GatewaySession::EncodeHello(size_t* size) {
   uwb_v1_Hello& h = hello.items[0].item.hello;
   h.device_id = settings_.device_id;
   h.hardware_revision = settings_.hardware_revision;
-  CopyString(h.firmware_version, sizeof(h.firmware_version), kFirmwareVersion);
+  CopyString(h.firmware_version, sizeof(h.firmware_version), firmware_version_.data());
   h.role = settings_.role;
   std::memcpy(h.public_key, identity_.keys.public_key.data(), 32);
   h.capabilities = settings_.capabilities;

@@ -56,6 +56,10 @@ class SessionHandler {
   // TagScheduleAck (TagScheduleAckOf, tag_schedule.h), with the TagSchedule's sequence.
   virtual Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) = 0;
   virtual void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) = 0;
+  // Firmware updates (ota_agent.h): the board answers with OtaStatus / OtaChunkRequest uplinks of
+  // its own (no ack from the session).
+  virtual void OnOtaOffer(const uwb_v1_OtaOffer& offer) = 0;
+  virtual void OnOtaChunk(const uwb_v1_OtaChunk& chunk) = 0;
 
  protected:
   ~SessionHandler() = default;
@@ -66,6 +70,7 @@ struct SessionSettings {
   uwb_v1_Role role = uwb_v1_Role_ROLE_TAG;
   uint32_t hardware_revision = 1;
   uint32_t capabilities = 0;
+  const char* firmware_version = nullptr;  // Hello.firmware_version; null: kFirmwareVersion
   PublicKey gateway_public_key{};
   int64_t hello_interval_ns = 1'000'000'000;
   int64_t hello_max_interval_ns = 30'000'000'000;
@@ -82,11 +87,14 @@ struct SessionCounters {
   uint32_t config_pushes = 0;
   uint32_t commands = 0;
   uint32_t tag_schedules = 0;      // TagSchedules received (each answered with a TagScheduleAck)
+  uint32_t ota_messages = 0;       // OtaOffers and OtaChunks received
   uint32_t challenges = 0;         // Challenges that matched the current Hello (candidates made)
   uint32_t sessions = 0;           // sessions established (a candidate opened a downlink frame)
   uint32_t hello_requests = 0;     // Challenges with empty nonces (the gateway asked for a Hello)
 };
 
+// The factory image's version (slot 0 carries no image header; an updated board reports its
+// image header's version, ota_agent.h).
 inline constexpr const char* kFirmwareVersion = "0.1.0";
 // Identity records: RecordStore slot size in storage.
 inline constexpr size_t kIdentitySlotBytes = 128;
@@ -148,6 +156,7 @@ class GatewaySession final : public UplinkSink {
   hal::Udp* udp_;
   RecordStore identity_store_;
   SessionSettings settings_;
+  std::array<char, 24> firmware_version_{};
   SessionHandler* handler_ = nullptr;
   bool started_ = false;
   DeviceIdentity identity_;

@@ -5,6 +5,7 @@
 #include "firmware/hal/flash.h"
 #include "firmware/hal/io.h"
 #include "firmware/hal/radio.h"
+#include "firmware/hal/reset.h"
 #include "firmware/hal/storage.h"
 #include "firmware/hal/udp.h"
 
