@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "firmware/hal/clock.h"
+#include "firmware/hal/flash.h"
 #include "firmware/hal/storage.h"
 #include "firmware/hal/udp.h"
 
@@ -64,11 +65,33 @@ class FakeUdp final : public hal::Udp {
   std::deque<std::vector<uint8_t>> inbound;
 };
 
+// A power budget shared by storage and flash: after `bytes_left` more bytes written (a flash erase
+// counts as one), power is gone and every write fails until Repower(). Unset: unlimited.
+struct PowerRail {
+  std::optional<size_t> bytes_left;
+  size_t spent = 0;  // bytes (and erases) written since construction
+  bool cut = false;  // a write failed for lack of power since the last Repower()
+  bool Spend() {
+    if (bytes_left && *bytes_left == 0) {
+      cut = true;
+      return false;
+    }
+    if (bytes_left) --*bytes_left;
+    ++spent;
+    return true;
+  }
+  void Repower() {
+    bytes_left.reset();
+    cut = false;
+  }
+};
+
 // In-memory storage (fresh = 0xFF) whose power fails after `tear_after_bytes` more bytes written
-// in total, across Write() calls (then every Write fails with kUnavailable until Repower()).
+// in total, across Write() calls (then every Write fails with kUnavailable until Repower()); or,
+// with `rail` set, when the shared PowerRail runs out.
 class TearingStorage final : public hal::Storage {
  public:
-  explicit TearingStorage(size_t size = 4096) : bytes(size, 0xFF) {}
+  explicit TearingStorage(size_t size = 4096, PowerRail* power = nullptr) : bytes(size, 0xFF), rail(power) {}
   size_t Size() const override { return bytes.size(); }
   Status Read(size_t offset, uint8_t* out, size_t len) const override {
     if (offset > bytes.size() || len > bytes.size() - offset) return Status(StatusCode::kOutOfRange, "range");
@@ -78,6 +101,7 @@ class TearingStorage final : public hal::Storage {
   Status Write(size_t offset, const uint8_t* data, size_t len) override {
     if (offset > bytes.size() || len > bytes.size() - offset) return Status(StatusCode::kOutOfRange, "range");
     for (size_t i = 0; i < len; ++i) {
+      if (rail != nullptr && !rail->Spend()) return Status(StatusCode::kUnavailable, "power lost");
       if (tear_after_bytes && *tear_after_bytes == 0) return Status(StatusCode::kUnavailable, "power lost");
       if (tear_after_bytes) --*tear_after_bytes;
       bytes[offset + i] = data[i];
@@ -87,6 +111,61 @@ class TearingStorage final : public hal::Storage {
   void Repower() { tear_after_bytes.reset(); }
   std::vector<uint8_t> bytes;
   std::optional<size_t> tear_after_bytes;
+  PowerRail* rail = nullptr;
+};
+
+// In-memory A/B flash with NOR semantics (as sim::SimFlash) on a PowerRail: a write stops at the
+// byte where power runs out; an erase without power erases the first half of the slot and fails.
+// Reboot() models the reset (the running slot becomes the boot slot).
+class TearingFlash final : public hal::Flash {
+ public:
+  TearingFlash(size_t slot_size, PowerRail* power) : slots(2, std::vector<uint8_t>(slot_size, 0xFF)), rail(power) {}
+  int SlotCount() const override { return int(slots.size()); }
+  size_t SlotSize() const override { return slots[0].size(); }
+  int RunningSlot() const override { return running; }
+  int BootSlot() const override { return boot; }
+  Status Erase(int slot) override {
+    if (Status s = Check(slot, 0, 0, true); !s.ok()) return s;
+    auto& b = slots[size_t(slot)];
+    if (!rail->Spend()) {
+      std::fill(b.begin(), b.begin() + std::ptrdiff_t(b.size() / 2), uint8_t{0xFF});
+      return Status(StatusCode::kUnavailable, "power lost");
+    }
+    std::fill(b.begin(), b.end(), uint8_t{0xFF});
+    return Status::Ok();
+  }
+  Status Write(int slot, size_t offset, const uint8_t* data, size_t len) override {
+    if (Status s = Check(slot, offset, len, true); !s.ok()) return s;
+    for (size_t i = 0; i < len; ++i) {
+      if (!rail->Spend()) return Status(StatusCode::kUnavailable, "power lost");
+      slots[size_t(slot)][offset + i] &= data[i];
+    }
+    return Status::Ok();
+  }
+  Status Read(int slot, size_t offset, uint8_t* out, size_t len) const override {
+    if (Status s = Check(slot, offset, len, false); !s.ok()) return s;
+    if (len != 0) std::memcpy(out, slots[size_t(slot)].data() + offset, len);
+    return Status::Ok();
+  }
+  Status MarkBoot(int slot) override {
+    if (Status s = Check(slot, 0, 0, false); !s.ok()) return s;
+    boot = slot;
+    return Status::Ok();
+  }
+  void Reboot() { running = boot; }
+
+  std::vector<std::vector<uint8_t>> slots;
+  PowerRail* rail;
+  int running = 0;
+  int boot = 0;
+
+ private:
+  Status Check(int slot, size_t offset, size_t len, bool writing) const {
+    if (slot < 0 || slot >= SlotCount()) return Status(StatusCode::kInvalidArgument, "no such slot");
+    if (offset > SlotSize() || len > SlotSize() - offset) return Status(StatusCode::kOutOfRange, "outside the slot");
+    if (writing && slot == running) return Status(StatusCode::kFailedPrecondition, "slot is running");
+    return Status::Ok();
+  }
 };
 
 }  // namespace uwb::testing

@@ -1,0 +1,601 @@
+// OtaAgent + boot control + the boot loader's decision (BootLoaderSelect) against fake flash and
+// storage on one power rail, and a scripted gateway that serves OtaChunkRequests from a real signed
+// image (core/ota). Every reset is a real one: the agent is destroyed, the boot loader runs, a new
+// agent starts from what storage and flash hold.
+#include "firmware/app/ota_agent.h"
+
+#include <gtest/gtest.h>
+
+#include <cstring>
+#include <functional>
+#include <map>
+#include <optional>
+#include <random>
+#include <set>
+#include <string>
+#include <vector>
+
+#include "core/protocol/protocol_init.h"
+#include "firmware/app/fake_platform_testutil.h"
+
+namespace uwb {
+namespace {
+
+using testing::PowerRail;
+using testing::TearingFlash;
+using testing::TearingStorage;
+
+constexpr size_t kBootOffset = 0;
+constexpr size_t kProgressOffset = 2 * kBootControlSlotBytes;
+constexpr int64_t kMs = 1'000'000;
+
+class CaptureSink final : public UplinkSink {
+ public:
+  bool accepting_reports() const override { return accepting; }
+  Status Queue(const uwb_v1_UplinkMessage& item) override {
+    if (!accepting) return Status(StatusCode::kFailedPrecondition, "not enrolled");
+    out.push_back(item);
+    return Status::Ok();
+  }
+  Status Flush() override { return Status::Ok(); }
+  bool accepting = true;
+  std::vector<uwb_v1_UplinkMessage> out;
+};
+
+struct Image {
+  ota::ImageHeader header;
+  ota::HeaderBytes header_bytes{};
+  std::vector<uint8_t> payload;
+  std::vector<uint8_t> file;  // header + payload
+};
+
+Image MakeImage(const ota::ReleaseSecretKey& key, ota::FirmwareVersion version, uint32_t security_version,
+                size_t payload_bytes, uint16_t hw = 1, uint32_t seed = 1) {
+  Image im;
+  std::mt19937 rng(seed);
+  im.payload.resize(payload_bytes);
+  for (uint8_t& b : im.payload) b = uint8_t(rng());
+  im.header.hardware_revision = hw;
+  im.header.security_version = security_version;
+  im.header.version = version;
+  im.header.payload_size = uint32_t(payload_bytes);
+  ota::ImagePayloadHasher hasher;
+  hasher.Update(im.payload);
+  im.header.payload_sha256 = hasher.Finish();
+  EXPECT_TRUE(ota::SignImageHeader(&im.header, key).ok());
+  im.header_bytes = ota::EncodeImageHeader(im.header);
+  im.file.assign(im.header_bytes.begin(), im.header_bytes.end());
+  im.file.insert(im.file.end(), im.payload.begin(), im.payload.end());
+  return im;
+}
+
+uwb_v1_OtaOffer OfferOf(const Image& im, uint32_t image_id, uint32_t chunk = 256, uint32_t window = 4) {
+  uwb_v1_OtaOffer o = uwb_v1_OtaOffer_init_zero;
+  char v[24];
+  EXPECT_TRUE(ota::FormatVersion(im.header.version, v).ok());
+  std::strncpy(o.version, v, sizeof o.version - 1);
+  o.size_bytes = uint32_t(im.file.size());
+  std::memcpy(o.sha256, im.header.payload_sha256.data(), 32);
+  o.chunk_size = chunk;
+  o.which_source = uwb_v1_OtaOffer_from_gateway_tag;
+  o.source.from_gateway = true;
+  o.image_id = image_id;
+  o.header.size = uint16_t(ota::kImageHeaderBytes);
+  std::memcpy(o.header.bytes, im.header_bytes.data(), ota::kImageHeaderBytes);
+  o.window_chunks = window;
+  o.window_timeout_ms = 500;
+  return o;
+}
+
+// One board: storage + flash on a power rail, the boot loader, the agent.
+class Rig {
+ public:
+  explicit Rig(std::vector<ota::ReleasePublicKey> keys, uint16_t hw = 1)
+      : storage(1024, &rail), flash(16 * 1024, &rail), keys_(std::move(keys)), hw_(hw) {
+    // The factory image in slot 0 (no header), written before the rail counts.
+    for (size_t i = 0; i < 1024; ++i) flash.slots[0][i] = uint8_t(i * 7);
+    factory_ = flash.slots[0];
+    rail.spent = 0;
+    Reset();
+  }
+
+  // A reset: the agent's RAM is gone, the boot loader decides, a new agent starts.
+  void Reset() {
+    agent.reset();
+    BootLoaderSelect(&storage, kBootOffset, &flash);
+    flash.Reboot();
+    agent.emplace(&flash, &storage, kBootOffset, kProgressOffset);
+    OtaAgentSettings s;
+    s.hardware_revision = hw_;
+    s.release_keys = keys_.data();
+    s.release_key_count = keys_.size();
+    s.health_check_ns = 30'000 * kMs;
+    s.factory_version = {0, 1, 0};
+    agent->Start(s, &sink, now);
+    Service();
+  }
+  void Service(const OtaHealth& h = {}) {
+    agent->Service(now, h);
+    if (agent->reset_requested()) Reset();
+  }
+  void Advance(int64_t ns, const OtaHealth& h = {}) {
+    now += ns;
+    Service(h);
+  }
+  bool FactoryIntact() const { return flash.slots[0] == factory_; }
+
+  std::vector<uwb_v1_OtaStatus> Statuses() const {
+    std::vector<uwb_v1_OtaStatus> s;
+    for (const auto& m : sink.out) {
+      if (m.which_item == uwb_v1_UplinkMessage_ota_status_tag) s.push_back(m.item.ota_status);
+    }
+    return s;
+  }
+  std::vector<uwb_v1_OtaChunkRequest> Requests() const {
+    std::vector<uwb_v1_OtaChunkRequest> r;
+    for (const auto& m : sink.out) {
+      if (m.which_item == uwb_v1_UplinkMessage_ota_chunk_request_tag) r.push_back(m.item.ota_chunk_request);
+    }
+    return r;
+  }
+  uwb_v1_OtaStatus LastStatus() const {
+    const auto s = Statuses();
+    return s.empty() ? uwb_v1_OtaStatus(uwb_v1_OtaStatus_init_zero) : s.back();
+  }
+
+  PowerRail rail;
+  TearingStorage storage;
+  TearingFlash flash;
+  CaptureSink sink;
+  std::optional<OtaAgent> agent;
+  int64_t now = 0;
+
+ private:
+  std::vector<ota::ReleasePublicKey> keys_;
+  uint16_t hw_;
+  std::vector<uint8_t> factory_;
+};
+
+// The gateway's side: answers each new OtaChunkRequest with the chunks of its window. `drop` may
+// discard (true) or alter a chunk before it reaches the board.
+class Gateway {
+ public:
+  Gateway(Rig* rig, const Image* image, uint32_t image_id, uint32_t chunk = 256)
+      : rig_(rig), image_(image), id_(image_id), chunk_(chunk) {}
+  std::function<bool(uwb_v1_OtaChunk*)> drop;
+
+  void Offer(uint32_t window = 4) { rig_->agent->OnOffer(OfferOf(*image_, id_, chunk_, window), rig_->now); }
+  // Serves requests until the board stops asking (windows, timeouts) or `stop` says so; time
+  // moves 1 ms per chunk and by the window timeout when nothing is asked.
+  void Serve(const std::function<bool()>& stop = nullptr, int max_idle = 20) {
+    int idle = 0;
+    while (idle < max_idle) {
+      if (stop && stop()) return;
+      const auto reqs = rig_->Requests();
+      if (served_ >= reqs.size()) {
+        ++idle;
+        rig_->Advance(600 * kMs);
+        continue;
+      }
+      idle = 0;
+      const uwb_v1_OtaChunkRequest r = reqs[served_++];
+      EXPECT_EQ(r.image_id, id_);
+      EXPECT_LE(r.length, 4u * chunk_ * 4);
+      for (uint32_t off = r.offset; off < r.offset + r.length && off < image_->file.size(); off += chunk_) {
+        uwb_v1_OtaChunk c = uwb_v1_OtaChunk_init_zero;
+        c.image_id = id_;
+        c.offset = off;
+        const size_t n = std::min<size_t>(chunk_, std::min<size_t>(r.offset + r.length, image_->file.size()) - off);
+        c.data.size = uint16_t(n);
+        std::memcpy(c.data.bytes, image_->file.data() + off, n);
+        ++chunks_sent;
+        if (drop && drop(&c)) continue;
+        rig_->now += kMs;
+        rig_->agent->OnChunk(c, rig_->now);
+        if (stop && stop()) return;
+      }
+    }
+  }
+  void Rewind() { served_ = rig_->Requests().size(); }
+  size_t chunks_sent = 0;
+
+ private:
+  Rig* rig_;
+  const Image* image_;
+  uint32_t id_;
+  uint32_t chunk_;
+  size_t served_ = 0;
+};
+
+constexpr OtaHealth kHealthy{true, true, true};
+
+class OtaAgentTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(ProtocolInit().ok());
+    ASSERT_TRUE(ota::GenerateReleaseKey(&pub_, &sec_).ok());
+  }
+  ota::ReleasePublicKey pub_{};
+  ota::ReleaseSecretKey sec_{};
+};
+
+TEST_F(OtaAgentTest, HappyPathDownloadsVerifiesAppliesAndConfirms) {
+  Rig rig({pub_});
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_IDLE);
+  const Image im = MakeImage(sec_, {1, 2, 3}, 4, 3000);
+  Gateway gw(&rig, &im, 7);
+  gw.Offer();
+  ASSERT_FALSE(rig.Requests().empty());
+  EXPECT_EQ(rig.Requests()[0].offset, 160u);  // the board wrote the header itself
+  EXPECT_EQ(rig.Requests()[0].length, 4u * 256);
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+  std::set<int> states;
+  for (const auto& s : rig.Statuses()) states.insert(int(s.state));
+  EXPECT_TRUE(states.count(uwb_v1_OtaState_OTA_STATE_DOWNLOADING));
+  EXPECT_TRUE(states.count(uwb_v1_OtaState_OTA_STATE_VERIFYING));
+  EXPECT_EQ(rig.LastStatus().bytes_received, im.file.size());
+  EXPECT_STREQ(rig.LastStatus().image_version, "1.2.3");
+  EXPECT_STREQ(rig.LastStatus().running_version, "0.1.0");
+
+  EXPECT_EQ(rig.agent->Apply(), uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  rig.Reset();
+  EXPECT_EQ(rig.flash.RunningSlot(), 1);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+  EXPECT_STREQ(rig.LastStatus().running_version, "1.2.3");
+  EXPECT_EQ(rig.LastStatus().image_id, 7u);
+  rig.Advance(5000 * kMs, kHealthy);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_STREQ(rig.LastStatus().running_version, "1.2.3");
+  EXPECT_EQ(rig.agent->boot_record().min_security_version, 4u);
+  rig.Reset();  // confirmed: stays on the new image
+  EXPECT_EQ(rig.flash.RunningSlot(), 1);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_TRUE(rig.FactoryIntact());
+}
+
+void ExpectRefused(Rig& rig, uwb_v1_OtaError error, const char* detail_part) {
+  EXPECT_TRUE(rig.Requests().empty());
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_FAILED);
+  EXPECT_EQ(rig.LastStatus().error, error);
+  EXPECT_NE(std::string(rig.LastStatus().error_detail).find(detail_part), std::string::npos)
+      << rig.LastStatus().error_detail;
+  EXPECT_EQ(rig.flash.slots[1], std::vector<uint8_t>(rig.flash.SlotSize(), 0xFF)) << "the inactive slot is untouched";
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_IDLE);
+}
+
+TEST_F(OtaAgentTest, WrongSignatureIsRefusedBeforeAnyByte) {
+  Rig rig({pub_});
+  Image im = MakeImage(sec_, {1, 0, 0}, 1, 1000);
+  im.header_bytes[100] ^= 1;  // the signature
+  Gateway(&rig, &im, 1).Offer();
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_SIGNATURE, "signature");
+}
+
+TEST_F(OtaAgentTest, UntrustedSignerIsRefused) {
+  ota::ReleasePublicKey other_pub{};
+  ota::ReleaseSecretKey other_sec{};
+  ASSERT_TRUE(ota::GenerateReleaseKey(&other_pub, &other_sec).ok());
+  Rig rig({pub_});
+  const Image im = MakeImage(other_sec, {1, 0, 0}, 1, 1000);
+  Gateway(&rig, &im, 1).Offer();
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_SIGNATURE, "trusted");
+}
+
+TEST_F(OtaAgentTest, WrongHardwareRevisionIsRefused) {
+  Rig rig({pub_}, /*hw=*/2);
+  const Image im = MakeImage(sec_, {1, 0, 0}, 1, 1000, /*hw=*/3);
+  Gateway(&rig, &im, 1).Offer();
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_INCOMPATIBLE, "hardware revision");
+}
+
+TEST_F(OtaAgentTest, MalformedOffersAreRefusedWithTheField) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 0, 0}, 1, 1000);
+  uwb_v1_OtaOffer o = OfferOf(im, 1);
+  o.size_bytes += 1;
+  rig.agent->OnOffer(o, 0);
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_SIZE_MISMATCH, "size_bytes");
+  o = OfferOf(im, 1, 32);
+  rig.agent->OnOffer(o, 0);
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_DOWNLOAD, "chunk_size");
+  o = OfferOf(im, 1);
+  o.header.size = 96;
+  rig.agent->OnOffer(o, 0);
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_INCOMPATIBLE, "header");
+  o = OfferOf(im, 1);
+  o.sha256[0] ^= 1;
+  rig.agent->OnOffer(o, 0);
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_HASH_MISMATCH, "sha256");
+}
+
+TEST_F(OtaAgentTest, AntiRollbackRefusesAnOlderSecurityVersion) {
+  Rig rig({pub_});
+  BootRecord r = rig.agent->boot_record();
+  r.min_security_version = 5;
+  ASSERT_TRUE(BootControl(&rig.storage, kBootOffset).Save(r).ok());
+  rig.Reset();
+  const Image old = MakeImage(sec_, {2, 0, 0}, 4, 1000);
+  Gateway(&rig, &old, 1).Offer();
+  ExpectRefused(rig, uwb_v1_OtaError_OTA_ERROR_ANTI_ROLLBACK, "anti-rollback");
+  const Image same = MakeImage(sec_, {2, 0, 1}, 5, 1000);
+  Gateway(&rig, &same, 2).Offer();
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_DOWNLOADING);
+}
+
+TEST_F(OtaAgentTest, HashMismatchAfterTransferFailsAndDropsTheDownload) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 1, 0}, 1, 3000);
+  Gateway gw(&rig, &im, 3);
+  gw.drop = [](uwb_v1_OtaChunk* c) {
+    if (c->offset == 160 + 256 * 3) c->data.bytes[10] ^= 0x5A;  // corrupted in transit
+    return false;
+  };
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_FAILED; });
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_FAILED);
+  EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_HASH_MISMATCH);
+  EXPECT_EQ(rig.LastStatus().error, uwb_v1_OtaError_OTA_ERROR_HASH_MISMATCH);
+  EXPECT_EQ(rig.agent->Apply(), uwb_v1_CommandResult_COMMAND_RESULT_REJECTED);
+  rig.Reset();
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_IDLE);  // dropped: the next offer starts over
+  EXPECT_EQ(rig.flash.RunningSlot(), 0);
+  Gateway again(&rig, &im, 3);
+  again.Rewind();
+  again.Offer();
+  EXPECT_EQ(rig.Requests().back().offset, 160u);
+}
+
+TEST_F(OtaAgentTest, LostChunksAreAskedForAgainFromTheGap) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 1, 0}, 1, 5000);
+  Gateway gw(&rig, &im, 4);
+  std::set<uint32_t> lost;
+  gw.drop = [&](uwb_v1_OtaChunk* c) {
+    // Every chunk at these offsets is lost the first time.
+    if ((c->offset == 160 + 256 || c->offset == 160 + 256 * 10) && !lost.count(c->offset)) {
+      lost.insert(c->offset);
+      return true;
+    }
+    return false;
+  };
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_EQ(lost.size(), 2u);
+  int re_requests = 0;
+  for (const auto& r : rig.Requests()) re_requests += r.offset == 160 + 256 || r.offset == 160 + 256 * 10;
+  EXPECT_EQ(re_requests, 2);  // each gap asked for again once, after the window timeout
+  EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+}
+
+TEST_F(OtaAgentTest, SilentGatewayFailsTheDownloadButAnOfferResumesIt) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 1, 0}, 1, 3000);
+  Gateway gw(&rig, &im, 4);
+  gw.Offer();
+  for (int i = 0; i < 12; ++i) rig.Advance(600 * kMs);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_FAILED);
+  EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_DOWNLOAD);
+  EXPECT_EQ(rig.Requests().size(), 1u + kMaxWindowRetries);
+  gw.Rewind();
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+}
+
+TEST_F(OtaAgentTest, RebootMidDownloadResumesTheSameImageAndRestartsAnother) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 3, 0}, 1, 6000);
+  Gateway gw(&rig, &im, 9);
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->bytes_stored() >= 3000; });
+  rig.Reset();
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_DOWNLOADING);
+  const uint32_t resumed = rig.agent->bytes_stored();
+  EXPECT_GT(resumed, 160u);
+  EXPECT_EQ(resumed % 1024, 160u % 1024) << "persisted at a window boundary";
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_DOWNLOADING);  // reported after boot
+  EXPECT_EQ(rig.LastStatus().bytes_received, resumed);
+  Gateway gw2(&rig, &im, 9);
+  gw2.Rewind();
+  gw2.Offer();
+  EXPECT_EQ(rig.Requests().back().offset, resumed);
+  gw2.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_LT(gw2.chunks_sent, (im.file.size() - 160) / 256);  // the first half was not sent again
+
+  // Another image after a reboot mid-download starts over.
+  const Image other = MakeImage(sec_, {1, 4, 0}, 1, 6000, 1, 2);
+  Gateway gw3(&rig, &other, 10);
+  gw3.Rewind();
+  gw3.Offer();
+  gw3.Serve([&] { return rig.agent->bytes_stored() >= 3000; });
+  rig.Reset();
+  const Image third = MakeImage(sec_, {1, 5, 0}, 1, 2000, 1, 3);
+  Gateway gw4(&rig, &third, 11);
+  gw4.Rewind();
+  gw4.Offer();
+  EXPECT_EQ(rig.Requests().back().offset, 160u);
+  gw4.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+}
+
+// Downloads `im` and applies it; returns with the board booted on trial.
+void DownloadAndBootTrial(Rig& rig, const Image& im, uint32_t id) {
+  Gateway gw(&rig, &im, id);
+  gw.Rewind();
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->Apply(), uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  rig.Reset();
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+}
+
+TEST_F(OtaAgentTest, FailedHealthCheckRollsBackAutomatically) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {2, 0, 0}, 3, 2000);
+  DownloadAndBootTrial(rig, im, 5);
+  EXPECT_EQ(rig.flash.RunningSlot(), 1);
+  // Session up and config acked, but never ranged: no confirmation within 30 s.
+  const OtaHealth no_radio{true, true, false};
+  rig.Advance(29'000 * kMs, no_radio);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+  rig.Advance(1'001 * kMs, no_radio);  // the agent asks for the reset; the rig carries it out
+  EXPECT_EQ(rig.flash.RunningSlot(), 0);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_ROLLED_BACK);
+  EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_HEALTH_CHECK);
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_ROLLED_BACK);
+  EXPECT_EQ(rig.LastStatus().image_id, 5u);
+  EXPECT_STREQ(rig.LastStatus().image_version, "2.0.0");
+  EXPECT_STREQ(rig.LastStatus().running_version, "0.1.0");
+  EXPECT_EQ(rig.agent->boot_record().min_security_version, 0u) << "not raised by a failed trial";
+  rig.Reset();
+  EXPECT_EQ(rig.flash.RunningSlot(), 0) << "a rolled-back image is never booted again";
+  EXPECT_TRUE(rig.FactoryIntact());
+}
+
+TEST_F(OtaAgentTest, ResetWhileOnTrialRollsBack) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {2, 0, 0}, 3, 2000);
+  DownloadAndBootTrial(rig, im, 6);
+  rig.Advance(1000 * kMs, OtaHealth{true, false, false});
+  rig.Reset();  // watchdog / power before the health check passed
+  EXPECT_EQ(rig.flash.RunningSlot(), 0);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_ROLLED_BACK);
+  EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_RESET_IN_TRIAL);
+  EXPECT_EQ(rig.LastStatus().error, uwb_v1_OtaError_OTA_ERROR_RESET_IN_TRIAL);
+}
+
+TEST_F(OtaAgentTest, AbortDropsADownloadAndRollsBackATrial) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {2, 0, 0}, 3, 4000);
+  Gateway gw(&rig, &im, 8);
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->bytes_stored() >= 2000; });
+  EXPECT_EQ(rig.agent->Abort(), uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_FAILED);
+  EXPECT_EQ(rig.LastStatus().error, uwb_v1_OtaError_OTA_ERROR_ABORTED);
+  rig.Reset();
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_IDLE);
+
+  DownloadAndBootTrial(rig, im, 8);
+  // An offer while on trial would erase the fallback slot: refused.
+  Gateway(&rig, &im, 12).Offer();
+  EXPECT_EQ(rig.LastStatus().error, uwb_v1_OtaError_OTA_ERROR_BUSY);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+  EXPECT_EQ(rig.agent->Abort(), uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  ASSERT_TRUE(rig.agent->reset_requested());
+  rig.Reset();
+  EXPECT_EQ(rig.flash.RunningSlot(), 0);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_ROLLED_BACK);
+  EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_ABORTED);
+}
+
+// The whole update (offer, download with a lost chunk, verify, apply, trial boot, confirm) with
+// the power cut after every possible number of bytes written to storage and flash. After the cut
+// the board is repowered and boots: it must run an intact image, report a state that matches what
+// storage and flash hold, and still be able to finish the update.
+TEST_F(OtaAgentTest, PowerCutAtEveryStepBootsAValidImageAndReportsTheTruth) {
+  const Image im = MakeImage(sec_, {3, 0, 0}, 2, 1400);
+  auto run_update = [&](Rig& rig, int64_t start_ms) {
+    rig.now = start_ms * kMs;
+    Gateway gw(&rig, &im, 21, 128);
+    gw.Rewind();
+    bool lost_once = false;
+    gw.drop = [&](uwb_v1_OtaChunk* c) {
+      if (c->offset == 160 + 128 * 5 && !lost_once) return lost_once = true;
+      return false;
+    };
+    auto off = [&] { return rig.rail.cut; };
+    if (rig.agent->state() == uwb_v1_OtaState_OTA_STATE_TRIAL) {
+      rig.Advance(1000 * kMs, kHealthy);
+      return;
+    }
+    if (rig.agent->state() == uwb_v1_OtaState_OTA_STATE_APPLIED) return;
+    if (rig.agent->state() != uwb_v1_OtaState_OTA_STATE_READY) {
+      gw.Offer(2);
+      if (off()) return;
+      gw.Serve([&] { return off() || rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY ||
+                            rig.agent->state() == uwb_v1_OtaState_OTA_STATE_FAILED; });
+      if (off() || rig.agent->state() != uwb_v1_OtaState_OTA_STATE_READY) return;
+    }
+    if (rig.agent->Apply() != uwb_v1_CommandResult_COMMAND_RESULT_DONE || off()) return;
+    rig.Reset();
+    if (off()) return;
+    rig.Advance(1000 * kMs, kHealthy);
+  };
+
+  size_t total = 0;
+  {
+    Rig rig({pub_});
+    run_update(rig, 0);
+    ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
+    total = rig.rail.spent;
+  }
+  ASSERT_GT(total, im.file.size());
+  std::map<int, int> outcomes;  // state after the repowered boot -> count
+  for (size_t cut = 0; cut <= total; ++cut) {
+    SCOPED_TRACE("power cut after " + std::to_string(cut) + " of " + std::to_string(total) + " bytes");
+    Rig rig({pub_});
+    rig.rail.bytes_left = cut;
+    run_update(rig, 0);
+    rig.rail.Repower();
+    rig.sink.out.clear();
+    rig.Reset();
+    const int slot = rig.flash.RunningSlot();
+    ASSERT_TRUE(rig.FactoryIntact());
+    if (slot == 1) {
+      ASSERT_TRUE(VerifySlotImage(rig.flash, 1).ok()) << "booted a damaged image";
+    }
+    const uwb_v1_OtaState st = rig.agent->state();
+    ++outcomes[int(st)];
+    switch (st) {
+      case uwb_v1_OtaState_OTA_STATE_TRIAL:
+      case uwb_v1_OtaState_OTA_STATE_APPLIED:
+        ASSERT_EQ(slot, 1);
+        EXPECT_STREQ(rig.LastStatus().running_version, "3.0.0");
+        break;
+      case uwb_v1_OtaState_OTA_STATE_READY:
+        ASSERT_EQ(slot, 0);
+        EXPECT_TRUE(VerifySlotImage(rig.flash, 1).ok());
+        break;
+      case uwb_v1_OtaState_OTA_STATE_DOWNLOADING:
+        ASSERT_EQ(slot, 0);
+        EXPECT_EQ(rig.LastStatus().bytes_received, rig.agent->bytes_stored());
+        EXPECT_TRUE(std::equal(im.file.begin(), im.file.begin() + rig.agent->bytes_stored(),
+                               rig.flash.slots[1].begin()))
+            << "claims " << rig.agent->bytes_stored() << " bytes that flash does not hold";
+        break;
+      case uwb_v1_OtaState_OTA_STATE_ROLLED_BACK:
+        ASSERT_EQ(slot, 0);
+        EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_RESET_IN_TRIAL);
+        EXPECT_STREQ(rig.LastStatus().running_version, "0.1.0");
+        break;
+      case uwb_v1_OtaState_OTA_STATE_IDLE:
+      case uwb_v1_OtaState_OTA_STATE_FAILED:
+        ASSERT_EQ(slot, 0);
+        break;
+      default:
+        FAIL() << "unexpected state " << int(st);
+    }
+    if (st != uwb_v1_OtaState_OTA_STATE_IDLE) {
+      EXPECT_EQ(rig.LastStatus().state, st) << "the state is reported after boot";
+    }
+    // Power is back: the gateway carries on and the update completes (a rolled-back image is
+    // offered again).
+    run_update(rig, 100'000);
+    if (rig.agent->state() == uwb_v1_OtaState_OTA_STATE_ROLLED_BACK) run_update(rig, 200'000);
+    ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
+    ASSERT_EQ(rig.flash.RunningSlot(), 1);
+  }
+  // Every kind of interruption was met.
+  EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_DOWNLOADING], 0);
+  EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_READY], 0);
+  EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_APPLIED], 0);
+}
+
+}  // namespace
+}  // namespace uwb
