@@ -820,3 +820,212 @@ TEST(Tdma, SlotsRepeatEverySuperframe) {
 
 }  // namespace
 }  // namespace uwb
+
+namespace uwb {
+namespace {
+
+// The board's side of a firmware update end to end: OtaOffer / OtaChunk / OTA_APPLY over the real
+// session, a platform reset that runs the boot loader (BootLoaderSelect) and a new Board, the
+// trial's health check from the board's own signals.
+class TestReset final : public hal::Reset {
+ public:
+  void RequestReset() override { ++requests; }
+  int requests = 0;
+};
+
+class BoardOtaTest : public BoardTest {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(ProtocolInit().ok());
+    ASSERT_TRUE(GenerateKeyPair(&gateway_).ok());
+    ASSERT_TRUE(ota::GenerateReleaseKey(&release_pub_, &release_sec_).ok());
+    prov_.device_id = kDevice;
+    prov_.is_anchor = true;
+    prov_.has_gateway = true;
+    prov_.gateway_public_key = gateway_.public_key;
+    prov_.gateway.port = 7710;
+    prov_.release_keys[0] = release_pub_;
+    prov_.release_key_count = 1;
+    // The image: a signed header and a 4000-byte payload.
+    payload_.resize(4000);
+    for (size_t i = 0; i < payload_.size(); ++i) payload_[i] = uint8_t(i * 31 + 7);
+    header_.hardware_revision = 1;
+    header_.security_version = 2;
+    header_.version = {1, 2, 3};
+    header_.payload_size = uint32_t(payload_.size());
+    ota::ImagePayloadHasher hasher;
+    hasher.Update(payload_);
+    header_.payload_sha256 = hasher.Finish();
+    ASSERT_TRUE(ota::SignImageHeader(&header_, release_sec_).ok());
+    const ota::HeaderBytes hb = ota::EncodeImageHeader(header_);
+    file_.assign(hb.begin(), hb.end());
+    file_.insert(file_.end(), payload_.begin(), payload_.end());
+    platform_ = BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr, &flash_, nullptr, &reset_};
+    board_ = std::make_unique<Board>(platform_, prov_);
+    ASSERT_TRUE(board_->Boot().ok());
+  }
+
+  // What a reset does: the boot loader picks the slot, the firmware starts again from scratch.
+  void DoReset() {
+    ASSERT_EQ(reset_.requests, 1);
+    reset_.requests = 0;
+    BootLoaderSelect(&storage_, kBootControlStorageOffset, &flash_);
+    flash_.Reboot();
+    board_ = std::make_unique<Board>(platform_, prov_);
+    ASSERT_TRUE(board_->Boot().ok());
+  }
+
+  std::vector<uwb_v1_UplinkMessage> Collect(std::vector<uwb_v1_UplinkMessage>* all, std::string* hello_version) {
+    auto up = Uplinks();
+    for (const auto& u : up) {
+      if (u.which_item == uwb_v1_UplinkMessage_hello_tag && hello_version) *hello_version = u.item.hello.firmware_version;
+      all->push_back(u);
+    }
+    return up;
+  }
+
+  static std::vector<uwb_v1_OtaStatus> Statuses(const std::vector<uwb_v1_UplinkMessage>& all) {
+    std::vector<uwb_v1_OtaStatus> s;
+    for (const auto& u : all) {
+      if (u.which_item == uwb_v1_UplinkMessage_ota_status_tag) s.push_back(u.item.ota_status);
+    }
+    return s;
+  }
+
+  // Enrolled as anchor 2 with GoodPush(5); returns the Hello's firmware version.
+  std::string Enroll(std::vector<uwb_v1_UplinkMessage>* all) {
+    std::string version;
+    Advance(10 * kMs);
+    Collect(all, &version);
+    Welcome(2);
+    Advance(20 * kMs);
+    Collect(all, nullptr);
+    return version;
+  }
+
+  // Offers the image and serves every OtaChunkRequest (one chunk per datagram) until READY.
+  void Download(std::vector<uwb_v1_UplinkMessage>* all) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_ota_offer_tag;
+    uwb_v1_OtaOffer& o = m.item.ota_offer;
+    std::strcpy(o.version, "1.2.3");
+    o.size_bytes = uint32_t(file_.size());
+    std::memcpy(o.sha256, header_.payload_sha256.data(), 32);
+    o.chunk_size = 512;
+    o.which_source = uwb_v1_OtaOffer_from_gateway_tag;
+    o.source.from_gateway = true;
+    o.image_id = 42;
+    o.header.size = 160;
+    std::memcpy(o.header.bytes, file_.data(), 160);
+    o.window_chunks = 4;
+    o.window_timeout_ms = 1000;
+    SendDownlink(m);
+    for (int step = 0; step < 50 && board_->ota().state() != uwb_v1_OtaState_OTA_STATE_READY; ++step) {
+      Advance(20 * kMs);
+      for (const auto& u : Collect(all, nullptr)) {
+        if (u.which_item != uwb_v1_UplinkMessage_ota_chunk_request_tag) continue;
+        const uwb_v1_OtaChunkRequest& r = u.item.ota_chunk_request;
+        EXPECT_EQ(r.image_id, 42u);
+        for (uint32_t off = r.offset; off < r.offset + r.length; off += 512) {
+          uwb_v1_DownlinkMessage c = uwb_v1_DownlinkMessage_init_zero;
+          c.which_item = uwb_v1_DownlinkMessage_ota_chunk_tag;
+          c.item.ota_chunk.image_id = 42;
+          c.item.ota_chunk.offset = off;
+          const uint32_t n = std::min<uint32_t>(512, r.offset + r.length - off);
+          c.item.ota_chunk.data.size = uint16_t(n);
+          std::memcpy(c.item.ota_chunk.data.bytes, file_.data() + off, n);
+          SendDownlink(c);
+        }
+      }
+    }
+    Advance(20 * kMs);
+    Collect(all, nullptr);
+  }
+
+  // Applied and rebooted onto the trial image, enrolled again.
+  void ApplyAndBootTrial(std::vector<uwb_v1_UplinkMessage>* all) {
+    EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_OTA_APPLY, 100).result, uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+    Advance(200 * kMs);
+    DoReset();
+    EXPECT_EQ(flash_.RunningSlot(), 1);
+    EXPECT_EQ(Enroll(all), "1.2.3");  // the Hello names the booted image's version
+    EXPECT_EQ(board_->ota().state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+    ASSERT_FALSE(Statuses(*all).empty());
+    EXPECT_EQ(Statuses(*all).back().state, uwb_v1_OtaState_OTA_STATE_TRIAL);
+    EXPECT_STREQ(Statuses(*all).back().running_version, "1.2.3");
+  }
+
+  void ReceivePoll() {
+    PollPayload p;
+    p.round = 1;
+    p.flags = kPollFlagDoubleSided;
+    p.first_reply_us = 400;
+    std::array<uint8_t, 128> buf{};
+    const size_t n = EncodePoll(MacHeader{1, 0xDECA, 2, 0x0101}, p, buf).value();
+    radio_.SetRxFrame({buf.begin(), buf.begin() + long(n)}, 50'000'000);
+    radio_.now_ticks = 50'000'000 + UsToDeviceTicks(60);
+    radio_.Deliver(hal::RadioEvent::kPacketReceived);
+  }
+
+  testing::PowerRail rail_;
+  testing::TearingFlash flash_{16 * 1024, &rail_};
+  TestReset reset_;
+  BoardPlatform platform_;
+  ota::ReleasePublicKey release_pub_{};
+  ota::ReleaseSecretKey release_sec_{};
+  ota::ImageHeader header_;
+  std::vector<uint8_t> payload_, file_;
+};
+
+TEST_F(BoardOtaTest, UpdateOverTheSessionPassesTheHealthCheckAndIsConfirmed) {
+  std::vector<uwb_v1_UplinkMessage> all;
+  EXPECT_EQ(Enroll(&all), "0.1.0");  // the factory image
+  Download(&all);
+  ASSERT_EQ(board_->ota().state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_EQ(Statuses(all).back().state, uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_TRUE(std::equal(file_.begin(), file_.end(), flash_.slots[1].begin()));
+  ApplyAndBootTrial(&all);
+  // Session up; the config acked (the gateway re-pushes it to a board on TRIAL); a poll answered.
+  EXPECT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  Advance(20 * kMs);
+  EXPECT_EQ(board_->ota().state(), uwb_v1_OtaState_OTA_STATE_TRIAL) << "not yet: no poll answered";
+  ReceivePoll();
+  Advance(20 * kMs);
+  Collect(&all, nullptr);
+  EXPECT_EQ(board_->ota().state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_EQ(Statuses(all).back().state, uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_EQ(Statuses(all).back().image_id, 42u);
+  EXPECT_EQ(board_->ota().boot_record().min_security_version, 2u);
+  EXPECT_EQ(board_->ota().boot_record().confirmed_slot, 1);
+}
+
+TEST_F(BoardOtaTest, TrialWithoutRangingRollsBackAfterTheHealthCheckTime) {
+  std::vector<uwb_v1_UplinkMessage> all;
+  Enroll(&all);
+  Download(&all);
+  ApplyAndBootTrial(&all);
+  EXPECT_EQ(PushConfig(GoodPush(5)).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  Advance(29'000 * kMs);
+  EXPECT_EQ(reset_.requests, 0);
+  Advance(1'500 * kMs);  // 30 s after boot, never a poll answered
+  DoReset();
+  EXPECT_EQ(flash_.RunningSlot(), 0);
+  all.clear();
+  EXPECT_EQ(Enroll(&all), "0.1.0");
+  ASSERT_FALSE(Statuses(all).empty());
+  EXPECT_EQ(Statuses(all).back().state, uwb_v1_OtaState_OTA_STATE_ROLLED_BACK);
+  EXPECT_EQ(Statuses(all).back().error, uwb_v1_OtaError_OTA_ERROR_HEALTH_CHECK);
+  EXPECT_STREQ(Statuses(all).back().image_version, "1.2.3");
+  EXPECT_STREQ(Statuses(all).back().running_version, "0.1.0");
+}
+
+TEST_F(BoardOtaTest, ApplyWithoutAReadyImageIsRejected) {
+  std::vector<uwb_v1_UplinkMessage> all;
+  Enroll(&all);
+  EXPECT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_OTA_APPLY, 0).result, uwb_v1_CommandResult_COMMAND_RESULT_REJECTED);
+  Advance(100 * kMs);
+  EXPECT_EQ(reset_.requests, 0);
+}
+
+}  // namespace
+}  // namespace uwb
