@@ -11,6 +11,12 @@ SimFlash::SimFlash(int slots, size_t slot_size, int running_slot)
       running_(running_slot),
       boot_(running_slot) {}
 
+void SimFlash::Format(size_t slot_size) {
+  slot_size_ = slot_size;
+  for (auto& s : slots_) s.assign(slot_size, 0xFF);
+  running_ = boot_ = 0;
+}
+
 Status SimFlash::Check(int slot, size_t offset, size_t len) const {
   if (slot < 0 || slot >= SlotCount()) return Status(StatusCode::kInvalidArgument, "no such slot");
   if (offset > slot_size_ || len > slot_size_ - offset) {

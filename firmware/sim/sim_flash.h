@@ -25,6 +25,9 @@ class SimFlash final : public hal::Flash {
   Status MarkBoot(int slot) override;
 
   void Reboot() { running_ = boot_; }
+  // Re-manufactures the flash: every slot erased to `slot_size` bytes, slot 0 running and booting
+  // (the factory image, which carries no image header). For uwbsim --flash-slot-kib.
+  void Format(size_t slot_size);
 
  private:
   Status Check(int slot, size_t offset, size_t len) const;

@@ -30,6 +30,7 @@ Eigen::Vector3d SimRadio::PositionAt(int64_t t_ps) const {
 }
 
 Status SimRadio::Configure(const hal::PhyConfig& phy) {
+  if (down_) return Status(StatusCode::kUnavailable, "radio: did not come up");
   const Status s = ValidatePhy(phy);
   if (!s.ok()) return s;
   Idle();
@@ -49,6 +50,7 @@ void SimRadio::Deliver(hal::RadioEvent e) {
 }
 
 Status SimRadio::Transmit(const uint8_t* payload, size_t len, const hal::TxRequest& req) {
+  if (down_) return Status(StatusCode::kUnavailable, "radio: did not come up");
   if (len > hal::kMaxFramePayloadBytes || (len > 0 && payload == nullptr)) {
     return Status(StatusCode::kInvalidArgument, "frame too long");
   }
@@ -122,6 +124,7 @@ Status SimRadio::Transmit(const uint8_t* payload, size_t len, const hal::TxReque
 }
 
 Status SimRadio::StartReceive(uint32_t timeout_us) {
+  if (down_) return Status(StatusCode::kUnavailable, "radio: did not come up");
   if (state_ == State::kTxPending || state_ == State::kTransmitting) {
     return Status(StatusCode::kFailedPrecondition, "transmitter busy");
   }

@@ -75,6 +75,13 @@ class SimRadio final : public hal::Radio {
   hal::RxDiagnostics ReadRxDiagnostics() const override { return diagnostics_; }
 
   // Simulator side.
+  // A radio that does not come up (the simulator's "UWBSIM:NO-RADIO" image, sim_boot_loader.h):
+  // Configure, Transmit and StartReceive fail with kUnavailable until it is up again.
+  void SetDown(bool down) {
+    if (down) Idle();
+    down_ = down;
+  }
+  bool down() const { return down_; }
   uint32_t id() const { return params_.id; }
   Eigen::Vector3d PositionAt(int64_t t_ps) const;
   DeviceClock& device_clock() const { return clock_; }
@@ -104,6 +111,7 @@ class SimRadio final : public hal::Radio {
   uint16_t rx_antd_ = kNominalAntennaDelayTicks;
 
   State state_ = State::kIdle;
+  bool down_ = false;
   uint64_t generation_ = 0;  // bumped whenever scheduled TX/RX events become stale
   std::shared_ptr<AirFrame> tx_frame_;
   std::shared_ptr<Arrival> locked_;
