@@ -5,11 +5,14 @@
 // Every mode takes [--seed N] (replaces the scenario's [sim] seed), [--no-diagnostics] (radios
 // report no rx/fp power; ranges.csv gets empty power columns) and [--radio sim|dw3000] (dw3000:
 // every board runs the real DW3000 driver over the register-level model instead of SimRadio).
+// Firmware updates (issue 14; docs/simulator.md): [--release-key FILE]... (trusted release public
+// keys, hex), [--hardware-revision N], [--flash-slot-kib N], [--ota-health-check-s S].
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <fstream>
 #include <string>
+#include <vector>
 
 #include "firmware/sim/scenario.h"
 #include "firmware/sim/uwbsim/offline_run.h"
@@ -71,7 +74,44 @@ int main(int argc, char** argv) {
   std::string radio = "sim";
   app.add_option("--radio", radio, "sim: direct simulated radio; dw3000: DW3000 driver + register model")
       ->check(CLI::IsMember({"sim", "dw3000"}));
+  std::vector<std::string> release_key_files;
+  app.add_option("--release-key", release_key_files,
+                 "trusted firmware release public key file (64 hex digits; up to 2; none: every OTA offer is refused)");
+  unsigned hardware_revision = 1;
+  app.add_option("--hardware-revision", hardware_revision, "every board's hardware revision (Hello, OTA image check)")
+      ->check(CLI::Range(0u, 65535u));
+  size_t flash_slot_kib = 0;
+  app.add_option("--flash-slot-kib", flash_slot_kib,
+                 "size of each of a board's two firmware image slots in KiB (default 64; a 1 MiB image needs >= 1025)")
+      ->check(CLI::Range(size_t{1}, size_t{16 * 1024 + 1}));
+  double health_check_s = 30;
+  app.add_option("--ota-health-check-s", health_check_s,
+                 "seconds a trial image has to pass its health check before it is rolled back")
+      ->check(CLI::Range(1.0, 3600.0));
   CLI11_PARSE(app, argc, argv);
+  SiteOptions ota_site;
+  if (release_key_files.size() > uwb::kMaxReleaseKeys) {
+    std::fprintf(stderr, "uwbsim: --release-key: at most %zu keys\n", uwb::kMaxReleaseKeys);
+    return 2;
+  }
+  for (const std::string& f : release_key_files) {
+    uwb::PublicKey k{};
+    std::string key_error;
+    if (!LoadPublicKeyHex(f, &k, &key_error)) {
+      std::fprintf(stderr, "uwbsim: --release-key: %s\n", key_error.c_str());
+      return 2;
+    }
+    ota_site.release_keys.push_back(k);
+  }
+  ota_site.hardware_revision = static_cast<uint16_t>(hardware_revision);
+  ota_site.flash_slot_bytes = flash_slot_kib * 1024;
+  ota_site.ota_health_check_ms = static_cast<uint32_t>(health_check_s * 1000);
+  auto with_ota = [&ota_site](SiteOptions* o) {
+    o->release_keys = ota_site.release_keys;
+    o->hardware_revision = ota_site.hardware_revision;
+    o->flash_slot_bytes = ota_site.flash_slot_bytes;
+    o->ota_health_check_ms = ota_site.ota_health_check_ms;
+  };
   const SiteRadio site_radio = radio == "dw3000" ? SiteRadio::kDw3000 : SiteRadio::kSim;
   if (seed_option->count() > 0) overrides.seed = seed;
 
@@ -101,6 +141,7 @@ int main(int argc, char** argv) {
     o.site.preconfigured = true;
     o.site.calibrated_antenna_delays = calibrated;
     o.site.radio = site_radio;
+    with_ota(&o.site);
     if (!quiet) {
       o.progress = [](double t, double total) {
         std::fprintf(stderr, "uwbsim: %.1f / %.1f s simulated\n", t, total);
@@ -141,6 +182,7 @@ int main(int argc, char** argv) {
   r.site.preconfigured = preconfigured;
   r.site.calibrated_antenna_delays = calibrated;
   r.site.radio = site_radio;
+  with_ota(&r.site);
   r.verbose = !quiet;
   const int rc = RunRealtime(scenario, r, &error);
   if (rc != 0) std::fprintf(stderr, "uwbsim: %s\n", error.c_str());

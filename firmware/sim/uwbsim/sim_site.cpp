@@ -84,13 +84,33 @@ BoardProvisioning ScenarioProvisioning(Board& b, const SiteOptions& o) {
   p.gateway.ipv4[0] = 127;
   p.gateway.ipv4[3] = 1;
   p.gateway.port = 7710;  // the SimUdp hook decides where datagrams really go
+  p.hardware_revision = o.hardware_revision;
+  p.release_key_count = 0;
+  for (const ota::ReleasePublicKey& k : o.release_keys) {
+    if (p.release_key_count == kMaxReleaseKeys) break;
+    p.release_keys[p.release_key_count++] = k;
+  }
+  p.ota_health_check_ms = o.ota_health_check_ms;
   return p;
 }
+
+class SimSite::BoardReset final : public hal::Reset {
+ public:
+  BoardReset(SimSite* site, size_t index) : site_(site), index_(index) {}
+  void RequestReset() override { site_->ScheduleReset(index_); }
+
+ private:
+  SimSite* site_;
+  size_t index_;
+};
 
 SimSite::SimSite(const Scenario& scenario, const SiteOptions& options)
     : options_(options), world_(std::make_unique<World>(scenario)) {
   for (size_t i = 0; i < world_->board_count(); ++i) {
     Board& b = world_->board(i);
+    if (options_.flash_slot_bytes != 0) b.flash.Format(options_.flash_slot_bytes);
+    boot_loaders_.push_back(std::make_unique<SimBootLoader>(&b.flash, &b.storage, kBootControlStorageOffset, &b.radio));
+    resets_.push_back(std::make_unique<BoardReset>(this, i));
     BoardPlatform hw;
     hw.radio = &b.radio;
     if (options_.radio == SiteRadio::kDw3000) {
@@ -107,8 +127,28 @@ SimSite::SimSite(const Scenario& scenario, const SiteOptions& options)
     hw.io = &b.io;
     hw.flash = &b.flash;
     hw.ble = &b.ble;
-    firmware_.push_back(std::make_unique<uwb::Board>(hw, ScenarioProvisioning(b, options_)));
+    hw.reset = resets_.back().get();
+    platforms_.push_back(hw);
+    provisioning_.push_back(ScenarioProvisioning(b, options_));
+    firmware_.push_back(std::make_unique<uwb::Board>(hw, provisioning_.back()));
   }
+}
+
+void SimSite::ScheduleReset(size_t i) {
+  // After the firmware's current call returns: the Board that asked is destroyed by the reset.
+  world_->queue().Schedule(world_->now_ps(), [this, i] { ResetBoard(i).IgnoreError(); });
+}
+
+Status SimSite::ResetBoard(size_t i) {
+  Board& b = world_->board(i);
+  b.radio.SetEventSink(nullptr);
+  b.clock.SetTimerSink(nullptr);
+  b.clock.CancelTimer();
+  b.radio.Idle();
+  boot_loaders_[i]->Reset();
+  firmware_[i] = std::make_unique<uwb::Board>(platforms_[i], provisioning_[i]);
+  if (observer_ != nullptr) firmware_[i]->SetObserver(observer_);
+  return firmware_[i]->Boot();
 }
 
 SimSite::~SimSite() {
@@ -135,6 +175,7 @@ Status SimSite::Boot() {
           *world_, options_.calibrated_antenna_delays, slot, options_.min_slot_length_us, height));
       if (!s.ok()) return s;
     }
+    boot_loaders_[i]->Reset();
     const Status s = firmware_[i]->Boot();
     if (!s.ok()) return s;
   }
@@ -142,6 +183,7 @@ Status SimSite::Boot() {
 }
 
 void SimSite::SetObserver(BoardObserver* observer) {
+  observer_ = observer;
   for (auto& f : firmware_) f->SetObserver(observer);
 }
 

@@ -22,6 +22,7 @@
 #include "firmware/app/board.h"
 #include "firmware/app/board_config.h"
 #include "firmware/sim/scenario.h"
+#include "firmware/sim/sim_boot_loader.h"
 #include "firmware/sim/world.h"
 
 namespace uwb::sim {
@@ -42,6 +43,13 @@ struct SiteOptions {
   // Smallest TDMA slot; the superframe is divided into max(tags, 1) slots of at least this.
   uint32_t min_slot_length_us = 2000;
   SiteRadio radio = SiteRadio::kSim;
+  // Firmware updates (issue 14): every board gets its SimFlash (slots of flash_slot_bytes; 0 keeps
+  // SimFlash's 64 KiB), a SimBootLoader and a platform reset, and trusts these release keys (at
+  // most kMaxReleaseKeys; none: every OtaOffer is refused SIGNATURE).
+  std::vector<ota::ReleasePublicKey> release_keys;
+  uint16_t hardware_revision = 1;
+  size_t flash_slot_bytes = 0;
+  uint32_t ota_health_check_ms = 30'000;
 };
 
 // The config a preconfigured board of `scenario` starts with (`calibrated` as in SiteOptions;
@@ -62,9 +70,16 @@ class SimSite {
   SimSite& operator=(const SimSite&) = delete;
   ~SimSite();
 
-  // Provisions (storage) and boots every board. The first error is returned (with
-  // SiteRadio::kDw3000 that includes a driver bring-up failure, naming the board).
+  // Provisions (storage) and boots every board: the boot loader runs first (SimBootLoader), then
+  // the firmware. The first error is returned (with SiteRadio::kDw3000 that includes a driver
+  // bring-up failure, naming the board).
   Status Boot();
+  // Resets board i now, as the watchdog or a power cycle would: the firmware's RAM is gone, the
+  // boot loader picks the slot (a trial image not yet confirmed -> the previous one), and a new
+  // firmware Board boots from storage. The firmware's own resets (hal::Reset: OTA_APPLY, a failed
+  // trial) come here too, as an event at the time they were requested. Returns Boot()'s status.
+  Status ResetBoard(size_t i);
+  uint32_t resets(size_t i) const { return boot_loaders_[i]->resets(); }
   void SetObserver(BoardObserver* observer);
 
   World& world() { return *world_; }
@@ -75,8 +90,16 @@ class SimSite {
   Dw3000SimBoard* dw3000(size_t i) { return i < dw3000_.size() ? dw3000_[i].get() : nullptr; }
 
  private:
+  class BoardReset;
+  void ScheduleReset(size_t i);
+
   SiteOptions options_;
   std::unique_ptr<World> world_;
+  BoardObserver* observer_ = nullptr;
+  std::vector<BoardPlatform> platforms_;
+  std::vector<BoardProvisioning> provisioning_;
+  std::vector<std::unique_ptr<SimBootLoader>> boot_loaders_;
+  std::vector<std::unique_ptr<BoardReset>> resets_;
   std::vector<std::unique_ptr<Dw3000SimBoard>> dw3000_;  // SiteRadio::kDw3000 only
   Status radio_status_;
   std::vector<std::unique_ptr<uwb::Board>> firmware_;
