@@ -13,6 +13,9 @@ uwb_add_test(NAME sim_dw3000_radio_test
 uwb_add_test(NAME sim_tag_schedule_test
   SOURCES sim_tag_schedule_test.cpp
   LIBS uwb_uwbsim)
+uwb_add_test(NAME sim_ota_test
+  SOURCES sim_ota_test.cpp
+  LIBS uwb_uwbsim)
 uwb_add_test(NAME sim_board_platform_test
   SOURCES sim_board_platform_test.cpp
   LIBS uwb_uwbsim)
@@ -20,7 +23,7 @@ uwb_add_test(NAME sim_no_heap_test
   SOURCES sim_no_heap_test.cpp
   LIBS uwb_uwbsim
   TIMEOUT 600)
-foreach(t sim_end_to_end_test sim_enrollment_test sim_dw3000_radio_test sim_tag_schedule_test sim_board_platform_test sim_no_heap_test)
+foreach(t sim_end_to_end_test sim_enrollment_test sim_ota_test sim_dw3000_radio_test sim_tag_schedule_test sim_board_platform_test sim_no_heap_test)
   if(TARGET ${t})
     target_compile_definitions(${t} PRIVATE
       UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
