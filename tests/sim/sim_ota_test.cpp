@@ -5,6 +5,7 @@
 // while on trial) comes back on the previous image and reports the rollback.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 #include <map>
 #include <string>
@@ -20,7 +21,6 @@ namespace uwb {
 namespace {
 
 constexpr uint32_t kImageId = 77;
-constexpr uint32_t kChunk = 512;
 
 class SimOta : public ::testing::Test {
  protected:
@@ -69,7 +69,7 @@ class SimOta : public ::testing::Test {
     file_.insert(file_.end(), payload.begin(), payload.end());
   }
 
-  void Offer(size_t board) {
+  void Offer(size_t board, uint32_t window_chunks = 4) {
     uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
     m.which_item = uwb_v1_DownlinkMessage_ota_offer_tag;
     uwb_v1_OtaOffer& o = m.item.ota_offer;
@@ -78,13 +78,13 @@ class SimOta : public ::testing::Test {
     std::strcpy(o.version, v);
     o.size_bytes = uint32_t(file_.size());
     std::memcpy(o.sha256, header_.payload_sha256.data(), 32);
-    o.chunk_size = kChunk;
+    o.chunk_size = chunk_;
     o.which_source = uwb_v1_OtaOffer_from_gateway_tag;
     o.source.from_gateway = true;
     o.image_id = kImageId;
     o.header.size = 160;
     std::memcpy(o.header.bytes, file_.data(), 160);
-    o.window_chunks = 4;
+    o.window_chunks = window_chunks;
     o.window_timeout_ms = 1000;
     gateway_->SendTo(board, {m});
   }
@@ -102,15 +102,21 @@ class SimOta : public ::testing::Test {
     if (m.which_item != uwb_v1_UplinkMessage_ota_chunk_request_tag) return;
     const uwb_v1_OtaChunkRequest& r = m.item.ota_chunk_request;
     EXPECT_EQ(r.image_id, kImageId);
-    for (uint32_t off = r.offset; off < r.offset + r.length && off < file_.size(); off += kChunk) {
+    for (uint32_t off = r.offset; off < r.offset + r.length && off < file_.size(); off += chunk_) {
       uwb_v1_DownlinkMessage c = uwb_v1_DownlinkMessage_init_zero;
       c.which_item = uwb_v1_DownlinkMessage_ota_chunk_tag;
       c.item.ota_chunk.image_id = kImageId;
       c.item.ota_chunk.offset = off;
-      const uint32_t n = std::min<uint32_t>(kChunk, std::min<uint32_t>(r.offset + r.length, uint32_t(file_.size())) - off);
+      const uint32_t n = std::min<uint32_t>(chunk_, std::min<uint32_t>(r.offset + r.length, uint32_t(file_.size())) - off);
       c.item.ota_chunk.data.size = uint16_t(n);
       std::memcpy(c.item.ota_chunk.data.bytes, file_.data() + off, n);
-      gateway_->SendTo(board, {c});
+      if (pace_ps_ == 0) {
+        gateway_->SendTo(board, {c});
+        continue;
+      }
+      // Paced like a rate-limited gateway: one chunk every pace_ps_.
+      paced_until_ps_ = std::max(paced_until_ps_, site_->world().now_ps()) + pace_ps_;
+      site_->world().queue().Schedule(paced_until_ps_, [this, board, c] { gateway_->SendTo(board, {c}); });
     }
   }
 
@@ -143,6 +149,9 @@ class SimOta : public ::testing::Test {
   std::map<size_t, std::vector<uwb_v1_OtaStatus>> statuses_;
   std::vector<uwb_v1_CommandResult> acks_;
   uint32_t command_id_ = 0;
+  uint32_t chunk_ = 512;
+  int64_t pace_ps_ = 0;
+  int64_t paced_until_ps_ = 0;
 };
 
 TEST_F(SimOta, AnchorIsUpdatedAndConfirmsTheImageByRanging) {
@@ -196,6 +205,33 @@ TEST_F(SimOta, ResetWhileOnTrialRollsBack) {
   ASSERT_FALSE(statuses_[tag].empty());
   EXPECT_EQ(statuses_[tag].back().state, uwb_v1_OtaState_OTA_STATE_ROLLED_BACK);
   EXPECT_EQ(statuses_[tag].back().error, uwb_v1_OtaError_OTA_ERROR_RESET_IN_TRIAL);
+}
+
+// The download must not cost the tag its ranging: the firmware handles chunks between rounds.
+// The gateway paces 256-byte chunks at one per 10 ms (25.6 KB/s), so the 40 KiB download spans
+// most of the measured 2 s.
+TEST_F(SimOta, TagKeepsItsUpdateRateWhileDownloading) {
+  const size_t tag = site_->size() - 1;
+  ASSERT_EQ(site_->platform(tag).role, sim::BoardRole::kTag);
+  MakeImage(std::string(40 * 1024, 'w'), {1, 6, 0});
+  chunk_ = 256;
+  pace_ps_ = 10 * sim::kPsPerS / 1000;
+  const auto rounds = [&] { return site_->firmware(tag).tag().rounds_with_ranges(); };
+  const uint32_t r0 = rounds();
+  RunFor(2);
+  const uint32_t baseline = rounds() - r0;
+  ASSERT_GT(baseline, 15u);
+  Offer(tag, 4);
+  const uint32_t r1 = rounds();
+  RunFor(1);
+  EXPECT_EQ(site_->firmware(tag).ota().state(), uwb_v1_OtaState_OTA_STATE_DOWNLOADING) << "still downloading";
+  RunFor(1);
+  const uint32_t during = rounds() - r1;
+  std::printf("tag rounds with ranges in 2 s: %u without, %u while downloading 40 KiB (%s)\n", baseline, during,
+              site_->firmware(tag).ota().state() == uwb_v1_OtaState_OTA_STATE_READY ? "READY" : "not finished");
+  EXPECT_GE(double(during), 0.95 * double(baseline));
+  RunFor(3);
+  EXPECT_EQ(site_->firmware(tag).ota().state(), uwb_v1_OtaState_OTA_STATE_READY);
 }
 
 }  // namespace
