@@ -46,6 +46,11 @@ BootRecord BootControl::Load(int booted_slot) const {
   r.last_error = b[23];
   r.last_image_id = Get32(&b[24]);
   r.last_version = GetVersion(&b[28]);
+  // Values the firmware never writes are read as "none" (they are later cast to the proto enums).
+  if (r.last_state != uwb_v1_OtaState_OTA_STATE_APPLIED && r.last_state != uwb_v1_OtaState_OTA_STATE_ROLLED_BACK) {
+    r.last_state = 0;
+  }
+  if (r.last_error > uwb_v1_OtaError_OTA_ERROR_RESET_IN_TRIAL) r.last_error = uwb_v1_OtaError_OTA_ERROR_NONE;
   return r;
 }
 

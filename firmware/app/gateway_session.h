@@ -12,8 +12,9 @@
 // has no session for the board, e.g. after a restart) makes the board say Hello again, at most once
 // per hello_interval.
 // Service(now): drains every pending datagram (each is opened and classified; rejects are counted,
-// never fatal), dispatches Welcome / ConfigPush / Command / TagSchedule to the SessionHandler and acknowledges
-// them (ConfigAck, CommandAck, TagScheduleAck), sends the Hello every hello_interval until it has a session and a
+// never fatal), dispatches Welcome / ConfigPush / Command / TagSchedule / OtaOffer / OtaChunk to the
+// SessionHandler and acknowledges ConfigPush, Command and TagSchedule (ConfigAck, CommandAck, TagScheduleAck; the OTA
+// messages are answered by the board's OtaAgent), sends the Hello every hello_interval until it has a session and a
 // Welcome ACCEPTED (backing off while PENDING/REJECTED), and a Heartbeat every heartbeat_interval
 // once welcomed.
 // Counters: every sealed frame of a boot, under any session's key, takes the next value of one
