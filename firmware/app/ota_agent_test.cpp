@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstring>
 #include <functional>
 #include <map>
@@ -591,10 +592,16 @@ TEST_F(OtaAgentTest, PowerCutAtEveryStepBootsAValidImageAndReportsTheTruth) {
     ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
     ASSERT_EQ(rig.flash.RunningSlot(), 1);
   }
+  std::printf("power cut after each of %zu bytes/erases of an update:", total);
+  for (const auto& [state, n] : outcomes) std::printf(" state %d x%d", state, n);
+  std::printf("\n");
   // Every kind of interruption was met.
   EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_DOWNLOADING], 0);
   EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_READY], 0);
   EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_APPLIED], 0);
+  EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_TRIAL], 0);
+  EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_ROLLED_BACK], 0);
+  EXPECT_GT(outcomes[uwb_v1_OtaState_OTA_STATE_IDLE], 0);
 }
 
 }  // namespace
