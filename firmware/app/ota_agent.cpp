@@ -65,12 +65,17 @@ void OtaAgent::Start(const OtaAgentSettings& settings, UplinkSink* sink, int64_t
     SetState(static_cast<uwb_v1_OtaState>(record_.last_state), static_cast<uwb_v1_OtaError>(record_.last_error),
              record_.last_state == uwb_v1_OtaState_OTA_STATE_ROLLED_BACK ? "rolled back to the previous image" : "");
   }
+  const uint32_t reported_id = image_id_;
+  const ota::FirmwareVersion reported_version = image_version_;
   if (!LoadProgress()) return;
   // A download into the slot that runs now, or into the confirmed fallback, is over or stale.
   if (slot_ == running_slot_ || slot_ == record_.confirmed_slot || slot_ >= flash_->SlotCount() ||
       state_ == uwb_v1_OtaState_OTA_STATE_TRIAL) {
     // Ignored: a stale record that cannot be cleared is recognised again at the next boot.
     ClearProgress().IgnoreError();
+    image_id_ = reported_id;  // the status stays about the trial / the last outcome
+    image_version_ = reported_version;
+    bytes_ = size_ = 0;
     return;
   }
   image_version_ = header_.version;
@@ -159,6 +164,9 @@ void OtaAgent::OnOffer(const uwb_v1_OtaOffer& offer, int64_t now_ns) {
   if (flash_ == nullptr) return Refuse(offer, uwb_v1_OtaError_OTA_ERROR_INCOMPATIBLE, "board: no image flash");
   if (state_ == uwb_v1_OtaState_OTA_STATE_TRIAL) {
     return Refuse(offer, uwb_v1_OtaError_OTA_ERROR_BUSY, "board: an image is on trial");
+  }
+  if (record_.trial_slot != kNoSlot) {
+    return Refuse(offer, uwb_v1_OtaError_OTA_ERROR_BUSY, "board: an applied image waits for its reset");
   }
   if (offer.which_source != uwb_v1_OtaOffer_from_gateway_tag || !offer.source.from_gateway) {
     return Refuse(offer, uwb_v1_OtaError_OTA_ERROR_DOWNLOAD, "source: only from_gateway is supported");

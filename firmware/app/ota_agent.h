@@ -26,7 +26,8 @@
 // (HEALTH_CHECK) recorded, reset_requested() (the boot loader then boots the previous slot). Abort()
 // (OTA_ABORT) drops a download (FAILED ABORTED) or rolls a trial back now (ABORTED).
 // Status: OtaStatus on every state change, after each window, and after boot when not IDLE (held
-// until the sink accepts uplinks). Offers and commands while on trial are refused BUSY.
+// until the sink accepts uplinks). Offers while on trial, or between OTA_APPLY and its reset, are
+// refused BUSY.
 //
 // Storage: the boot control record (boot_control.h) and the progress record (RecordStore, 2 x
 // kOtaProgressSlotBytes). Memory: fixed buffers, no heap. Threading: one execution context.

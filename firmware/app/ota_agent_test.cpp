@@ -435,6 +435,34 @@ void DownloadAndBootTrial(Rig& rig, const Image& im, uint32_t id) {
   ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
 }
 
+TEST_F(OtaAgentTest, StatusAfterATrialBootIsAboutTheTrialImage) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {2, 1, 0}, 1, 2000);
+  DownloadAndBootTrial(rig, im, 31);
+  rig.Advance(1000 * kMs, kHealthy);
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_EQ(rig.LastStatus().image_id, 31u);
+  EXPECT_EQ(rig.LastStatus().bytes_received, 0u);
+  EXPECT_STREQ(rig.LastStatus().image_version, "2.1.0");
+}
+
+TEST_F(OtaAgentTest, OfferBetweenApplyAndResetIsBusyAndKeepsTheAppliedImage) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {2, 1, 0}, 1, 2000);
+  Gateway gw(&rig, &im, 32);
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->Apply(), uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  const Image other = MakeImage(sec_, {2, 2, 0}, 1, 2000, 1, 5);
+  Gateway(&rig, &other, 33).Offer();
+  EXPECT_EQ(rig.LastStatus().image_id, 33u);
+  EXPECT_EQ(rig.LastStatus().error, uwb_v1_OtaError_OTA_ERROR_BUSY);
+  EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+  rig.Reset();
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+  EXPECT_EQ(rig.flash.RunningSlot(), 1);
+}
+
 TEST_F(OtaAgentTest, FailedHealthCheckRollsBackAutomatically) {
   Rig rig({pub_});
   const Image im = MakeImage(sec_, {2, 0, 0}, 3, 2000);
