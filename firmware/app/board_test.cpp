@@ -860,7 +860,7 @@ class BoardOtaTest : public BoardTest {
     const ota::HeaderBytes hb = ota::EncodeImageHeader(header_);
     file_.assign(hb.begin(), hb.end());
     file_.insert(file_.end(), payload_.begin(), payload_.end());
-    platform_ = BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr, &flash_, nullptr, &reset_};
+    platform_ = BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr, &flash_, nullptr, nullptr, &reset_};
     board_ = std::make_unique<Board>(platform_, prov_);
     ASSERT_TRUE(board_->Boot().ok());
   }
