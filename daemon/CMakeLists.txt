@@ -16,6 +16,7 @@ add_subdirectory(scheduling)  # site RF model, anchor sets, slot plan, anchor pl
 add_subdirectory(calibration) # antenna-delay and self-survey solvers (issue 13)
 add_subdirectory(configpush)
 add_subdirectory(ingest)
+add_subdirectory(firmware) # firmware repository, release keys, chunk serving (issue 14)
 add_subdirectory(core)    # the gateway core: event-driven parts (issue 10)
 add_subdirectory(app)
 add_subdirectory(mqtt)    # MQTT publisher (issue 16)

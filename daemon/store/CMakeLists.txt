@@ -11,6 +11,7 @@ add_library(uwbd_store STATIC
   store_anchors.cpp
   store_config.cpp
   store_devices.cpp
+  store_firmware.cpp
   store_open.cpp
   store_positions.cpp
   store_sites.cpp

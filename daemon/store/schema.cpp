@@ -133,7 +133,24 @@ ALTER TABLE sites ADD COLUMN walls_json TEXT CHECK(walls_json IS NULL OR json_va
 ALTER TABLE sites ADD COLUMN obstacles_json TEXT CHECK(obstacles_json IS NULL OR json_valid(obstacles_json));
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}};
+// v7: the firmware repository (issue 14; daemon/firmware/firmware_repository.h): one row per
+// uploaded image, its blob in <state_dir>/firmware/<file_name>. Deleting an image deletes the row.
+constexpr const char* kV7 = R"sql(
+CREATE TABLE firmware_images(
+  id                INTEGER PRIMARY KEY AUTOINCREMENT,
+  version           TEXT NOT NULL,
+  hardware_revision INTEGER NOT NULL CHECK(hardware_revision BETWEEN 0 AND 65535),
+  security_version  INTEGER NOT NULL CHECK(security_version >= 0),
+  payload_size      INTEGER NOT NULL CHECK(payload_size > 0),
+  sha256            BLOB NOT NULL CHECK(length(sha256) = 32),
+  signer_key_id     BLOB NOT NULL CHECK(length(signer_key_id) = 8),
+  file_name         TEXT NOT NULL UNIQUE,
+  uploaded_at_ms    INTEGER NOT NULL,
+  uploaded_by       TEXT NOT NULL
+);
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
 
 }  // namespace

@@ -185,6 +185,15 @@ class Store {
   // The same for many tokens in one transaction (the API's batched write, once a minute at most).
   Status TouchApiTokens(const std::vector<ApiTokenUse>& uses);
 
+  // ---- firmware images (durable; store_firmware.cpp) ----
+  // Metadata only: the blob is the firmware repository's (daemon/firmware). Returns the record with
+  // its new id (id and, if 0, uploaded_at_ms are assigned). kAlreadyExists for a used file_name;
+  // kInvalidArgument for an empty version or file name.
+  Result<FirmwareImageRecord> AddFirmwareImage(const FirmwareImageRecord& image);
+  Result<std::vector<FirmwareImageRecord>> ListFirmwareImages();  // ordered by id
+  Result<FirmwareImageRecord> GetFirmwareImage(int64_t id);       // kNotFound when absent
+  Status DeleteFirmwareImage(int64_t id);                         // kNotFound when absent
+
   // ---- position history (batched, see Durability above) ----
   // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is
   // returned; the samples stay buffered for the next attempt).

@@ -239,6 +239,22 @@ struct ApiTokenRecord {
   std::optional<int64_t> last_used_ms;
 };
 
+// ---- firmware images (issue 14; table firmware_images, migration 7) ----
+
+// One image of the firmware repository: the decoded header's fields and where the blob is.
+struct FirmwareImageRecord {
+  int64_t id = 0;                     // 1.., assigned by the store, never reused
+  std::string version;                // "MAJOR.MINOR.PATCH"
+  uint16_t hardware_revision = 0;
+  uint32_t security_version = 0;
+  uint32_t payload_size = 0;          // bytes after the 160-byte header
+  std::array<uint8_t, 32> sha256{};   // of the payload
+  std::array<uint8_t, 8> signer_key_id{};
+  std::string file_name;              // in <state_dir>/firmware/
+  int64_t uploaded_at_ms = 0;
+  std::string uploaded_by;
+};
+
 // A token's last use, as the API records it (daemon/api/token_use.h): id and ms since the Unix epoch.
 struct ApiTokenUse {
   std::string id;
