@@ -7,7 +7,7 @@ add_library(uwbd_gateway_core STATIC
   frame_intake.cpp control_queue.cpp tag_scheduler.cpp calibration_run.cpp gateway_core.cpp)
 target_include_directories(uwbd_gateway_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_gateway_core
-  PUBLIC uwb_calibration uwb_scheduling uwbd_ingest uwbd_devices uwbd_estimation uwbd_configpush uwbd_store uwbd_hub uwbd_metrics uwb_core uwb_proto_cpp
+  PUBLIC uwb_calibration uwb_scheduling uwbd_firmware uwbd_ingest uwbd_devices uwbd_estimation uwbd_configpush uwbd_store uwbd_hub uwbd_metrics uwb_core uwb_proto_cpp
   PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_gateway_core)
 

@@ -30,7 +30,16 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
                  },
                  [this](uint64_t tag, double asked_hz) { tracking_.SetAskedRate(tag, asked_hz); }),
       publisher_(options.backoff, registry_, tracking_, scheduler_, store, clock, metrics),
-      intake_(options.rate_limit, registry_, drops_, hello_limiter_, metrics) {
+      intake_(options.rate_limit, registry_, drops_, hello_limiter_, metrics),
+      chunks_(options.ota, no_images_,
+               [this](uint64_t device_id, const v1::OtaChunk& chunk) {
+                 GatewayDevice* dev = registry_.Find(device_id);
+                 if (dev == nullptr) return false;
+                 ota_downlink_.Clear();
+                 *ota_downlink_.add_items()->mutable_ota_chunk() = chunk;
+                 return registry_.SendDownlink(*dev, ota_downlink_);
+               },
+               metrics) {
   schedules_sent_ = &metrics.AddCounter("uwbd_tag_schedules_sent_total",
                                         "TagSchedules sent to tags (per-tag scheduling; retransmissions too).");
   schedule_acks_ = &metrics.AddCounter("uwbd_tag_schedule_acks_total", "TagScheduleAcks APPLIED.");
@@ -69,6 +78,7 @@ void GatewayCore::OnDatagram(const ReceivedDatagram& d, const Now& now) {
 
 void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t rx_ns, const Now& now) {
   const bool tag = dev.record.role == DeviceRole::kTag;
+  bool chunk_request = false;
   for (const v1::UplinkMessage& m : up.items()) {
     switch (m.item_case()) {
       case v1::UplinkMessage::kRangeReport:
@@ -94,13 +104,38 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
       case v1::UplinkMessage::kConfigAck: publisher_.OnConfigAck(dev, m.config_ack()); break;
       case v1::UplinkMessage::kHeartbeat: publisher_.OnHeartbeat(dev, m.heartbeat(), now); break;
       case v1::UplinkMessage::kCommandAck: registry_.OnCommandAck(dev, m.command_ack()); break;
-      default: break;  // Hello inside a sealed frame, OTA status: nothing to do yet
+      case v1::UplinkMessage::kOtaChunkRequest:
+        chunks_.OnChunkRequest(dev.record.device_id, m.ota_chunk_request(), now.mono_ns);
+        chunk_request = true;
+        break;
+      case v1::UplinkMessage::kOtaStatus:
+        if (ota_status_) ota_status_(dev.record.device_id, m.ota_status(), now);
+        break;
+      default: break;  // Hello inside a sealed frame: nothing to do
     }
   }
+  if (chunk_request) ota_due_ns_ = chunks_.Pump(now.mono_ns);  // the first chunks at once, the rest paced
+}
+
+Status GatewayCore::OfferImage(uint64_t device_id, uint32_t image_id) {
+  GatewayDevice* dev = registry_.Find(device_id);
+  if (dev == nullptr) return Status(StatusCode::kNotFound, "device " + std::to_string(device_id) + ": unknown");
+  if (dev->record.state != DeviceState::kApproved) {
+    return Status(StatusCode::kFailedPrecondition, "device " + std::to_string(device_id) + ": not approved");
+  }
+  Result<v1::OtaOffer> offer = chunks_.MakeOffer(image_id);
+  if (!offer.ok()) return offer.status();
+  ota_downlink_.Clear();
+  *ota_downlink_.add_items()->mutable_ota_offer() = std::move(offer).value();
+  if (!registry_.SendDownlink(*dev, ota_downlink_)) {
+    return Status(StatusCode::kFailedPrecondition, "device " + std::to_string(device_id) + ": no session now");
+  }
+  return Status::Ok();
 }
 
 int64_t GatewayCore::OnTick(const Now& now) {
   history_.OnTick(now);
+  ota_due_ns_ = chunks_.Pump(now.mono_ns);
   publisher_.Tick(now);
   scheduler_.Tick(now);
   DriveCalibration(now);
@@ -111,7 +146,7 @@ int64_t GatewayCore::OnTick(const Now& now) {
     RefreshMetrics();
   }
   return std::min({history_.next_due_ns(), publisher_.next_due_ns(), scheduler_.next_due_ns(),
-                   last_slow_tick_ns_ + kSlowTickNs});
+                   last_slow_tick_ns_ + kSlowTickNs, ota_due_ns_});
 }
 
 void GatewayCore::Flush(const Now& now) { history_.OnTick(now, true); }
@@ -189,6 +224,7 @@ void GatewayCore::Reject(uint64_t id, Done done) {
     if (!r.ok()) return done(std::move(r));
     publisher_.Forget(id);
     tracking_.Forget(id);
+    chunks_.Forget(id);
     scheduler_.Forget(id);
     publisher_.DevicesChanged(done);
   });

@@ -8,7 +8,9 @@
 //                           -> TagScheduler (answers, server estimates, still flags, TagScheduleAck)
 //                              -> DeviceRegistry::SendDownlink (TagSchedule)
 //   operator change -> ControlQueue -> DeviceRegistry / ConfigPublisher -> StoreExecutor -> completion
-//   tick -> HistoryBatcher (store batches), ConfigPublisher (retransmissions), TagTracking
+//   OtaChunkRequest -> ChunkServer (paced) -> DeviceRegistry::SendDownlink (OtaChunk, one per datagram)
+//   OtaStatus -> the OTA status handler (the rollout engine's)
+//   tick -> ChunkServer (paced chunks), HistoryBatcher (store batches), ConfigPublisher (retransmissions), TagTracking
 //           (cross-check ageing), DeviceRegistry (handshake expiry), metrics
 //
 // The same object runs in uwbd (daemon/ingest/gateway.h wires it to asio sockets, timers and the
@@ -38,6 +40,7 @@
 #include "daemon/core/store_executor.h"
 #include "daemon/core/tag_scheduler.h"
 #include "daemon/core/tag_tracking.h"
+#include "daemon/firmware/chunk_server.h"
 #include "daemon/ingest/rate_limiter.h"
 
 namespace uwb {
@@ -54,6 +57,16 @@ struct GatewayCoreOptions {
   BackoffOptions backoff;                          // ConfigPush retransmission
   HistoryOptions history;
   TagSchedulerOptions scheduler;                   // per-tag scheduling, when the site settings turn it on
+  ChunkServerOptions ota;                          // firmware chunk serving: rates, chunk size, window
+};
+
+// The image source before SetFirmwareImages: serves nothing.
+class NoFirmwareImages final : public FirmwareImageSource {
+ public:
+  std::optional<StoredImage> FindImage(uint32_t) const override { return std::nullopt; }
+  Result<size_t> ReadImage(uint32_t, uint32_t, std::span<uint8_t>) const override {
+    return Status(StatusCode::kNotFound, "no firmware repository");
+  }
 };
 
 class GatewayCore final : private RegistryListener {
@@ -99,6 +112,23 @@ class GatewayCore final : private RegistryListener {
   void AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids, std::string who, Done done);
   const CalibrationRun* calibration() const { return calibration_.get(); }
 
+  // ---- firmware updates (issue 14; daemon/firmware/chunk_server.h) ----
+  // The images served to boards (uwbd: the FirmwareRepository). Until set, none: every
+  // OtaChunkRequest is dropped as unknown_image. `images` must outlive the core.
+  void SetFirmwareImages(const FirmwareImageSource& images) { chunks_.set_images(images); }
+  void ClearFirmwareImages() { chunks_.set_images(no_images_); }
+  // Sends the board the OtaOffer of `image_id` (ChunkServer::MakeOffer), alone in a Downlink; the
+  // board then asks for chunks, which the core serves. Offering the same image again makes the board
+  // resume. kNotFound (unknown image or device), kFailedPrecondition (the device is not approved or
+  // has no session now: offer again when it has, e.g. from the OTA status handler or a tick).
+  // The rollout engine calls it on the core thread.
+  Status OfferImage(uint64_t device_id, uint32_t image_id);
+  // Called with every OtaStatus an approved board sends (its device id, the status, the time). One
+  // handler; an empty function removes it. The rollout engine sets it.
+  using OtaStatusHandler = std::function<void(uint64_t device_id, const v1::OtaStatus& status, const Now& now)>;
+  void SetOtaStatusHandler(OtaStatusHandler handler) { ota_status_ = std::move(handler); }
+  const ChunkServer& chunks() const { return chunks_; }
+
   void SetEnrollMode(EnrollMode mode) { registry_.set_enroll_mode(mode); }
   void SetHistoryOptions(const HistoryOptions& options) { history_.set_options(options); }
 
@@ -134,6 +164,11 @@ class GatewayCore final : private RegistryListener {
   ConfigPublisher publisher_;
   FrameIntake intake_;
   ControlQueue control_;
+  NoFirmwareImages no_images_;
+  ChunkServer chunks_;
+  v1::Downlink ota_downlink_;
+  OtaStatusHandler ota_status_;
+  int64_t ota_due_ns_ = INT64_MAX;
   int64_t last_slow_tick_ns_ = INT64_MIN / 2;
   Counter* schedules_sent_ = nullptr;
   Counter* schedule_acks_ = nullptr;

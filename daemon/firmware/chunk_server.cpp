@@ -21,7 +21,7 @@ Status ChunkServer::Validate(const ChunkServerOptions& o) {
 
 ChunkServer::ChunkServer(ChunkServerOptions options, const FirmwareImageSource& images, SendChunk send,
                          MetricsRegistry& metrics)
-    : options_(options), images_(images), send_(std::move(send)), buf_(options.chunk_size) {
+    : options_(options), images_(&images), send_(std::move(send)), buf_(options.chunk_size) {
   sent_chunks_ = &metrics.AddCounter("uwbd_ota_chunks_sent_total", "OtaChunk messages sent to boards.");
   sent_bytes_ = &metrics.AddCounter("uwbd_ota_chunk_bytes_sent_total", "Image bytes sent to boards in OtaChunks.");
   CounterFamily& dropped = metrics.AddCounterFamily(
@@ -36,7 +36,7 @@ double ChunkServer::Capacity(uint32_t rate) const {
 }
 
 Result<v1::OtaOffer> ChunkServer::MakeOffer(uint32_t image_id) const {
-  std::optional<StoredImage> img = images_.FindImage(image_id);
+  std::optional<StoredImage> img = images_->FindImage(image_id);
   if (!img) return Status(StatusCode::kNotFound, "firmware image " + std::to_string(image_id) + " is not served");
   v1::OtaOffer offer;
   offer.set_version(img->version);
@@ -52,7 +52,7 @@ Result<v1::OtaOffer> ChunkServer::MakeOffer(uint32_t image_id) const {
 }
 
 void ChunkServer::OnChunkRequest(uint64_t device_id, const v1::OtaChunkRequest& r, int64_t now_ns) {
-  std::optional<StoredImage> img = images_.FindImage(r.image_id());
+  std::optional<StoredImage> img = images_->FindImage(r.image_id());
   if (!img) {
     ++counters_.dropped_unknown_image;
     dropped_unknown_->Increment();
@@ -108,7 +108,7 @@ int64_t ChunkServer::Pump(int64_t now_ns) {
         next = std::min(next, site_.ReadyAt(n, now_ns));
         return next;
       }
-      Result<size_t> got = images_.ReadImage(p.image_id, p.next, std::span<uint8_t>(buf_.data(), n));
+      Result<size_t> got = images_->ReadImage(p.image_id, p.next, std::span<uint8_t>(buf_.data(), n));
       if (!got.ok() || *got == 0) {  // deleted meanwhile, or a read error: the board asks again
         queue_.erase(it);
         continue;

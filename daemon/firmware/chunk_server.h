@@ -53,8 +53,10 @@ class ChunkServer {
   // kInvalidArgument naming the option for a chunk size outside 64..1024, window outside 1..16 or a
   // zero rate.
   static Status Validate(const ChunkServerOptions& options);
-  // REQUIRES Validate(options).ok().
+  // REQUIRES Validate(options).ok(). `images` must outlive the server (or be replaced first).
   ChunkServer(ChunkServerOptions options, const FirmwareImageSource& images, SendChunk send, MetricsRegistry& metrics);
+  // Serves from `images` from now on (uwbd attaches the repository once it is open).
+  void set_images(const FirmwareImageSource& images) { images_ = &images; }
 
   // The offer that makes a board download image `image_id` from this gateway: version, size_bytes,
   // sha256, the 160-byte header, from_gateway, chunk_size, window_chunks, window_timeout_ms.
@@ -90,7 +92,7 @@ class ChunkServer {
   double Capacity(uint32_t rate) const;
 
   ChunkServerOptions options_;
-  const FirmwareImageSource& images_;
+  const FirmwareImageSource* images_;
   SendChunk send_;
   TokenBucket site_;
   bool site_started_ = false;
