@@ -104,7 +104,7 @@ if(NOT UWB_GOOGLEAPIS_DIR)
   message(FATAL_ERROR "google/api/annotations.proto not found (install golang-github-grpc-ecosystem-grpc-gateway-dev)")
 endif()
 set(UWB_API_PROTOS uwb/v1/common.proto uwb/v1/sites.proto uwb/v1/anchors.proto uwb/v1/devices.proto
-    uwb/v1/positions.proto uwb/v1/config.proto uwb/v1/tokens.proto uwb/v1/calibration.proto CACHE INTERNAL "API protos")
+    uwb/v1/positions.proto uwb/v1/config.proto uwb/v1/tokens.proto uwb/v1/calibration.proto uwb/v1/firmware.proto CACHE INTERNAL "API protos")
 set(UWB_OPENAPI_JSON ${UWB_PROTO_GEN_DIR}/uwb_api.swagger.json CACHE INTERNAL "Generated OpenAPI description")
 set(_api_srcs "")
 set(_api_deps "")

@@ -28,10 +28,10 @@ uwb_warnings(uwbd_api_core)
 
 add_library(uwbd_api STATIC
   api_status.cpp authorize.cpp survey_services.cpp fleet_services.cpp positions_service.cpp
-  tokens_service.cpp calibration_service.cpp rest_gateway.cpp ws_stream.cpp api_component.cpp ${_openapi_cpp})
+  tokens_service.cpp calibration_service.cpp firmware_service.cpp firmware_upload_route.cpp rest_gateway.cpp ws_stream.cpp api_component.cpp ${_openapi_cpp})
 target_include_directories(uwbd_api PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_api
-  PUBLIC uwbd_api_core uwbd_hub uwbd_devices uwbd_configpush uwbd_gateway_core uwbd_app uwbd_omlox gRPC::grpc++ gRPC::grpc++_reflection
+  PUBLIC uwbd_api_core uwbd_firmware uwbd_hub uwbd_devices uwbd_configpush uwbd_gateway_core uwbd_app uwbd_omlox gRPC::grpc++ gRPC::grpc++_reflection
   PRIVATE spdlog::spdlog)
 uwb_warnings(uwbd_api)
 

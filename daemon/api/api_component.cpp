@@ -16,6 +16,7 @@
 
 #include "daemon/api/api_services.h"
 #include "daemon/api/board_id.h"
+#include "daemon/api/firmware_upload_route.h"
 #include "daemon/api/rest_gateway.h"
 #include "daemon/api/token_auth.h"
 #include "daemon/api/token_use.h"
@@ -25,7 +26,7 @@ namespace uwb {
 
 struct ApiServices {
   explicit ApiServices(const ApiDeps& d)
-      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d), calibration(d) {}
+      : sites(d), anchors(d), devices(d), positions(d), config(d), tokens(d), calibration(d), firmware(d) {}
   SitesServiceImpl sites;
   AnchorsServiceImpl anchors;
   DevicesServiceImpl devices;
@@ -33,6 +34,7 @@ struct ApiServices {
   ConfigServiceImpl config;
   TokensServiceImpl tokens;
   CalibrationServiceImpl calibration;
+  FirmwareServiceImpl firmware;
 };
 
 namespace {
@@ -124,6 +126,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   deps.tokens = tokens_.get();
   deps.token_uses = token_uses_.get();
   deps.hub = &ctx.hub;
+  deps.firmware = backend_.firmware ? backend_.firmware() : nullptr;
   services_ = std::make_unique<ApiServices>(deps);
 
   grpc::EnableDefaultHealthCheckService(true);
@@ -152,6 +155,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   builder.RegisterService(&services_->config);
   builder.RegisterService(&services_->tokens);
   builder.RegisterService(&services_->calibration);
+  builder.RegisterService(&services_->firmware);
   server_ = builder.BuildAndStart();
   if (!server_ || port == 0) {
     server_.reset();
@@ -175,7 +179,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   for (const char* name : {api::SitesService::service_full_name(), api::AnchorsService::service_full_name(),
                            api::DevicesService::service_full_name(), api::PositionsService::service_full_name(),
                            api::ConfigService::service_full_name(), api::TokensService::service_full_name(),
-                           api::CalibrationService::service_full_name()}) {
+                           api::CalibrationService::service_full_name(), api::FirmwareService::service_full_name()}) {
     const auto* d = google::protobuf::DescriptorPool::generated_pool()->FindServiceByName(name);
     if (d == nullptr) return Status(StatusCode::kInternal, std::string("no descriptor for ") + name);
     descriptors.push_back(d);
@@ -183,6 +187,11 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   std::vector<std::string> skipped;
   if (Status st = rest_->Register(descriptors, &ctx.http_routes, &skipped); !st.ok()) {
     return Status(st.code(), std::string("rest mapping: ") + st.message());
+  }
+  try {
+    AddFirmwareUploadRoute(deps, &ctx.http_routes);  // POST /v1/firmware, streamed (not an annotation)
+  } catch (const std::invalid_argument& e) {
+    return Status(StatusCode::kInternal, std::string("firmware upload route: ") + e.what());
   }
   for (const auto& s : skipped) spdlog::warn("api: route {} already registered by another component; kept theirs", s);
   spdlog::info("api: {} REST routes from the http annotations", rest_->route_count());

@@ -27,6 +27,7 @@ class Server;
 
 namespace uwb {
 
+class FirmwareRepository;
 class OmloxService;
 class RestGateway;
 class TokenRegistry;
@@ -40,6 +41,8 @@ struct ApiBackend {
   std::function<void(std::function<void(Store&)>)> post_to_store;
   // The gateway's control API; empty or null: board-affecting edits go to the store only.
   std::function<GatewayControl*()> gateway;
+  // The gateway's firmware repository (issue 14); empty or null: FirmwareService is UNAVAILABLE.
+  std::function<FirmwareRepository*()> firmware;
 };
 
 class ApiComponent final : public Component {

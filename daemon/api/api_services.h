@@ -27,11 +27,13 @@
 #include "daemon/api/token_auth.h"
 #include "daemon/api/token_use.h"
 #include "daemon/devices/gateway_control.h"
+#include "daemon/firmware/firmware_repository.h"
 #include "daemon/hub/position_hub.h"
 #include "uwb/v1/anchors.grpc.pb.h"
 #include "uwb/v1/calibration.grpc.pb.h"
 #include "uwb/v1/config.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
+#include "uwb/v1/firmware.grpc.pb.h"
 #include "uwb/v1/positions.grpc.pb.h"
 #include "uwb/v1/sites.grpc.pb.h"
 #include "uwb/v1/tokens.grpc.pb.h"
@@ -44,6 +46,7 @@ struct ApiDeps {
   TokenRegistry* tokens = nullptr;    // required
   TokenUseRecorder* token_uses = nullptr;  // optional: Authorize() notes each verified token's use
   PositionHub* hub = nullptr;         // required by WatchPositions
+  FirmwareRepository* firmware = nullptr;  // FirmwareService; null: UNAVAILABLE (no gateway running)
   std::chrono::milliseconds timeout{5000};  // per store / gateway call
   size_t watch_queue = 256;           // hub ring per WatchPositions stream
 };
@@ -51,6 +54,9 @@ struct ApiDeps {
 // OK with *who = "token:<id>(<name>)" when the call's bearer token has at least `need`. A token that
 // verifies counts as used (ApiDeps::token_uses), whatever the outcome of the role check.
 grpc::Status Authorize(const ApiDeps& deps, const grpc::ServerContext* ctx, ApiRole need, std::string* who);
+// The same check for an "authorization" value that did not come through gRPC (uwbd's own HTTP
+// routes, e.g. the streamed firmware upload).
+grpc::Status AuthorizeBearer(const ApiDeps& deps, std::string_view authorization, ApiRole need, std::string* who);
 
 namespace api = ::uwb::v1::api;
 
@@ -157,6 +163,28 @@ class CalibrationServiceImpl final : public api::CalibrationService::Service {
   grpc::Status Read(uint32_t run_id, api::CalibrationRun* out);
   ApiDeps d_;
 };
+
+// The firmware repository (issue 14; daemon/firmware/firmware_repository.h): list and get need
+// viewer, upload and delete operator. Upload refusals are INVALID_ARGUMENT naming the reason,
+// RESOURCE_EXHAUSTED beyond the size limit; delete of an image a rollout uses FAILED_PRECONDITION.
+class FirmwareServiceImpl final : public api::FirmwareService::Service {
+ public:
+  explicit FirmwareServiceImpl(ApiDeps deps) : d_(deps) {}
+  grpc::Status ListFirmware(grpc::ServerContext*, const api::ListFirmwareRequest*, api::ListFirmwareResponse*) override;
+  grpc::Status GetFirmware(grpc::ServerContext*, const api::GetFirmwareRequest*, api::FirmwareImage*) override;
+  grpc::Status DeleteFirmware(grpc::ServerContext*, const api::DeleteFirmwareRequest*, google::protobuf::Empty*) override;
+  grpc::Status UploadFirmware(grpc::ServerContext*, grpc::ServerReader<api::UploadFirmwareChunk>*,
+                              api::FirmwareImage*) override;
+  // Verifies and keeps a finished upload (the gRPC stream's and POST /v1/firmware's), by `who`.
+  // Blocks the caller (not the store thread's other work for longer than the checks take).
+  grpc::Status AddUpload(ImageUpload upload, const std::string& who, api::FirmwareImage* out);
+
+ private:
+  ApiDeps d_;
+};
+
+// The FirmwareImage message of a stored image.
+void FirmwareImageToProto(const FirmwareImageRecord& r, api::FirmwareImage* out);
 
 class TokensServiceImpl final : public api::TokensService::Service {
  public:

@@ -13,7 +13,10 @@ grpc::Status Authorize(const ApiDeps& deps, const grpc::ServerContext* ctx, ApiR
     return grpc::Status(grpc::StatusCode::UNAUTHENTICATED,
                         "missing bearer token (metadata \"authorization: Bearer <token>\")");
   }
-  const std::string_view value(it->second.data(), it->second.size());
+  return AuthorizeBearer(deps, std::string_view(it->second.data(), it->second.size()), need, who);
+}
+
+grpc::Status AuthorizeBearer(const ApiDeps& deps, std::string_view value, ApiRole need, std::string* who) {
   const std::string_view token = BearerToken(value);
   if (token.empty()) return grpc::Status(grpc::StatusCode::UNAUTHENTICATED, "authorization is not \"Bearer <token>\"");
   const std::optional<TokenIdentity> id = deps.tokens->Verify(token);

@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   uwb::ApiBackend api;
   api.post_to_store = [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); };
   api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
+  api.firmware = [gw]() -> uwb::FirmwareRepository* { return gw->gateway() ? gw->gateway()->firmware() : nullptr; };
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
   // Off unless mqtt_url is set.
   daemon.AddComponent(std::make_unique<uwb::MqttComponent>(

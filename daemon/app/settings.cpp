@@ -5,6 +5,7 @@
 #include <boost/asio/ip/address.hpp>
 #include <cctype>
 #include <charconv>
+#include <cstdlib>
 #include <fstream>
 #include <functional>
 #include <sstream>
@@ -208,9 +209,56 @@ const std::vector<SettingDef>& Table() {
              false, &Settings::mqtt_ranges, 0, 1),
       IntDef("mqtt_queue", "Updates waiting between the position hub and the MQTT client; when full the oldest "
              "is dropped and counted (uwbd_mqtt_dropped_total).", false, &Settings::mqtt_queue, 16, 1000000),
+      StringDef("ota_release_keys", "Release public key files (KEY.pub of `uwbctl firmware keygen`), "
+                "comma-separated: uploaded firmware images must be signed by one of them; empty: every upload is "
+                "refused.", false, &Settings::ota_release_keys),
+      StringDef("ota_hardware_revisions", "Hardware revisions of this site's boards, comma-separated: an image "
+                "for another revision is refused at upload.", false, &Settings::ota_hardware_revisions,
+                [](std::string_view text) {
+                  Result<std::vector<uint16_t>> r = ParseHardwareRevisions(text);
+                  return r.ok() ? std::string() : std::string(r.status().message());
+                }),
+      IntDef("ota_board_rate_bytes_per_s", "Firmware image bytes per second sent to one board.", false,
+             &Settings::ota_board_rate_bytes_per_s, 1024, 10000000),
+      IntDef("ota_site_rate_bytes_per_s", "Firmware image bytes per second sent to all boards together (keeps "
+             "ranging and position traffic its budget).", false, &Settings::ota_site_rate_bytes_per_s, 1024,
+             100000000),
   };
   return table;
 }
+
+}  // namespace
+
+std::vector<std::string> SplitList(std::string_view text) {
+  std::vector<std::string> out;
+  size_t start = 0;
+  while (start <= text.size()) {
+    size_t end = text.find(',', start);
+    if (end == std::string_view::npos) end = text.size();
+    std::string_view item = text.substr(start, end - start);
+    while (!item.empty() && (item.front() == ' ' || item.front() == '\t')) item.remove_prefix(1);
+    while (!item.empty() && (item.back() == ' ' || item.back() == '\t')) item.remove_suffix(1);
+    if (!item.empty()) out.emplace_back(item);
+    start = end + 1;
+  }
+  return out;
+}
+
+Result<std::vector<uint16_t>> ParseHardwareRevisions(std::string_view text) {
+  std::vector<uint16_t> out;
+  for (const std::string& item : SplitList(text)) {
+    char* end = nullptr;
+    const unsigned long v = std::strtoul(item.c_str(), &end, 10);
+    if (end == item.c_str() || *end != '\0' || v > 65535 || item[0] == '-') {
+      return Status(StatusCode::kInvalidArgument, "hardware revision '" + item + "' is not a number 0..65535");
+    }
+    out.push_back(uint16_t(v));
+  }
+  if (out.empty()) return Status(StatusCode::kInvalidArgument, "needs at least one hardware revision");
+  return out;
+}
+
+namespace {
 
 const SettingDef* FindDef(std::string_view key) {
   for (const auto& d : Table()) {

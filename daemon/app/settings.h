@@ -64,6 +64,11 @@ struct Settings {
   uint32_t mqtt_tag_rate_limit_hz = 0;     // max position messages per tag per second; 0 = no limit
   uint32_t mqtt_ranges = 0;                // 1: also publish <prefix>/tags/<id>/ranges
   uint32_t mqtt_queue = 4096;              // hub -> MQTT queue, updates; older ones dropped and counted
+  // Firmware updates (issue 14; daemon/firmware, docs/operations.md "Firmware images").  [restart, all]
+  std::string ota_release_keys;            // comma-separated release public key files (KEY.pub); "" = none
+  std::string ota_hardware_revisions = "1";// comma-separated hardware revisions of this site's boards
+  uint32_t ota_board_rate_bytes_per_s = 32 * 1024;  // image bytes per second to one board
+  uint32_t ota_site_rate_bytes_per_s = 256 * 1024;  // image bytes per second to all boards together
 
   bool operator==(const Settings&) const = default;
 };
@@ -109,6 +114,11 @@ struct SettingChange {
   std::string new_value;
   bool live;              // applied at reload; false: needs a restart
 };
+// "a, b,c" -> {"a", "b", "c"} (white space trimmed, empty items skipped).
+std::vector<std::string> SplitList(std::string_view text);
+// ota_hardware_revisions as numbers; kInvalidArgument naming the item outside 0..65535.
+Result<std::vector<uint16_t>> ParseHardwareRevisions(std::string_view text);
+
 std::vector<SettingChange> DiffSettings(const Settings& before, const Settings& after);
 // `current` with the live settings of `loaded` applied (what a reload switches to).
 Settings ApplyLiveSettings(const Settings& current, const Settings& loaded);

@@ -68,6 +68,13 @@ void HttpRouter::AddAsync(HttpVerb method, std::string pattern, HttpAsyncHandler
   Insert(Route{method, SplitPath(pattern), {}, {}, std::move(handler)}, pattern);
 }
 
+void HttpRouter::AddStreamed(HttpVerb method, std::string pattern, uint64_t max_body_bytes, HttpStreamHandler handler) {
+  Route r{method, SplitPath(pattern), {}, {}, {}};
+  r.stream = std::move(handler);
+  r.stream_max_body = max_body_bytes;
+  Insert(std::move(r), pattern);
+}
+
 void HttpRouter::AddUpgrade(std::string pattern, HttpUpgradeHandler handler) {
   Insert(Route{HttpVerb::get, SplitPath(pattern), {}, std::move(handler), {}}, pattern);
 }
@@ -84,6 +91,8 @@ HttpRouter::Match HttpRouter::Find(HttpVerb method, std::string_view target) con
       m.handler = r.handler ? &r.handler : nullptr;
       m.upgrade = r.upgrade ? &r.upgrade : nullptr;
       m.async = r.async ? &r.async : nullptr;
+      m.stream = r.stream ? &r.stream : nullptr;
+      m.stream_max_body = r.stream_max_body;
       m.params = RouteParams();
       Matches(r.segments, segments, &m.params);
       m.allow.clear();

@@ -17,6 +17,8 @@
 #include <boost/beast/http.hpp>
 #include <boost/beast/ssl/ssl_stream.hpp>
 #include <functional>
+#include <memory>
+#include <span>
 #include <string>
 #include <string_view>
 #include <utility>
@@ -53,12 +55,40 @@ using HttpTlsStream = boost::beast::ssl_stream<boost::beast::tcp_stream>;  // ha
 using HttpUpgradeStream = std::variant<HttpPlainStream, HttpTlsStream>;
 using HttpUpgradeHandler = std::function<void(HttpUpgradeStream stream, HttpRequest request, const RouteParams&)>;
 
+// The receiver of a streamed request body (HttpRouter::AddStreamed): the server reads the body in
+// pieces of at most 64 KiB and hands each to Write, in order, on the connection's strand (keep
+// Write short: it delays that connection only). Destroyed without Finish when the client goes
+// away, the body exceeds the route's limit (the server answers 413) or Write refuses.
+class HttpBodySink {
+ public:
+  virtual ~HttpBodySink() = default;
+  // False stops reading: the server sends Refusal() and closes the connection.
+  virtual bool Write(std::span<const uint8_t> bytes) = 0;
+  virtual HttpResponse Refusal() = 0;
+  // The whole body arrived. Answer through `respond` exactly once, from any thread; do slow work
+  // elsewhere (the sink may move itself there: it is handed over as a unique_ptr).
+  static void Finish(std::unique_ptr<HttpBodySink> sink, HttpResponder respond) {
+    HttpBodySink* raw = sink.get();
+    raw->Complete(std::move(sink), std::move(respond));
+  }
+
+ private:
+  virtual void Complete(std::unique_ptr<HttpBodySink> self, HttpResponder respond) = 0;
+};
+// Sees the request header (empty body) before the body is read; returns a sink for the body, or
+// null with *refusal set (e.g. 401, 415): then the body is not read and the connection closes.
+using HttpStreamHandler =
+    std::function<std::unique_ptr<HttpBodySink>(const HttpRequest& header, const RouteParams&, HttpResponse* refusal)>;
+
 class HttpRouter {
  public:
   // Throws std::invalid_argument for a pattern that does not start with '/' or an exact duplicate.
   void Add(HttpVerb method, std::string pattern, HttpHandler handler);
   // A route answered through an HttpResponder (for handlers that wait on other threads).
   void AddAsync(HttpVerb method, std::string pattern, HttpAsyncHandler handler);
+  // A route whose body is streamed to a sink instead of buffered (large uploads), with its own body
+  // limit (beyond it: 413).
+  void AddStreamed(HttpVerb method, std::string pattern, uint64_t max_body_bytes, HttpStreamHandler handler);
   // A GET route whose handler takes over the connection (e.g. for a WebSocket upgrade).
   void AddUpgrade(std::string pattern, HttpUpgradeHandler handler);
   // The handler for requests whose path matches no route (instead of the 404). Replaces any earlier one.
@@ -70,6 +100,8 @@ class HttpRouter {
     const HttpHandler* handler = nullptr;          // set for a normal route
     const HttpAsyncHandler* async = nullptr;       // set for an async route
     const HttpUpgradeHandler* upgrade = nullptr;   // set for an upgrade route
+    const HttpStreamHandler* stream = nullptr;     // set for a streamed-body route
+    uint64_t stream_max_body = 0;
     RouteParams params;
     std::string allow;                             // for kMethodNotAllowed: "GET, POST"
   };
@@ -83,6 +115,8 @@ class HttpRouter {
     HttpHandler handler;
     HttpUpgradeHandler upgrade;
     HttpAsyncHandler async;
+    HttpStreamHandler stream = {};
+    uint64_t stream_max_body = 0;
   };
   void Insert(Route route, const std::string& pattern);
   std::vector<Route> routes_;

@@ -13,6 +13,7 @@
 #include <mutex>
 #include <optional>
 #include <type_traits>
+#include <vector>
 
 #include <spdlog/spdlog.h>
 
@@ -179,6 +180,11 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
   void OnHeader(beast::error_code ec) {
     if (ec) return OnRead(ec);
     evictable = false;
+    {
+      const auto& h = parser_->get();
+      HttpRouter::Match m = state_->router->Find(h.method(), std::string_view(h.target().data(), h.target().size()));
+      if (m.kind == HttpRouter::MatchKind::kFound && m.stream != nullptr) return StartStream(m);
+    }
     if (parser_->is_done()) return OnRead(ec);
     lowest().expires_after(state_->options.idle_timeout);
     http::async_read(stream_, buffer_, *parser_,
@@ -257,6 +263,70 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
     Respond(std::move(res));
   }
 
+  // ---- streamed-body routes (HttpRouter::AddStreamed) ----
+  void StartStream(const HttpRouter::Match& m) {
+    req_ = parser_->get();  // the header; the body stays empty
+    awaiting_ = true;
+    HttpResponse refusal;
+    std::unique_ptr<HttpBodySink> sink;
+    try {
+      sink = (*m.stream)(req_, m.params, &refusal);
+    } catch (const std::exception& e) {
+      refusal = JsonError(req_, HttpStatus::internal_server_error, e.what());
+    }
+    if (!sink) {
+      refusal.keep_alive(false);  // the body was not read
+      return Respond(std::move(refusal));
+    }
+    sink_ = std::move(sink);
+    stream_parser_.emplace(std::move(*parser_));
+    parser_.reset();
+    stream_parser_->body_limit(m.stream_max_body);
+    piece_.resize(64 * 1024);
+    ReadBodyPiece();
+  }
+
+  void ReadBodyPiece() {
+    if (stream_parser_->is_done()) return FinishStream();
+    auto& body = stream_parser_->get().body();
+    body.data = piece_.data();
+    body.size = piece_.size();
+    lowest().expires_after(state_->options.idle_timeout);
+    http::async_read(stream_, buffer_, *stream_parser_,
+                     [self = this->shared_from_this()](beast::error_code ec, std::size_t) { self->OnBodyPiece(ec); });
+  }
+
+  void OnBodyPiece(beast::error_code ec) {
+    if (ec == http::error::need_buffer) ec = {};
+    if (ec) {
+      sink_.reset();
+      stream_parser_.reset();
+      awaiting_ = false;
+      return OnRead(ec);  // 413 beyond the limit, 400 malformed, or a quiet close
+    }
+    const size_t n = piece_.size() - stream_parser_->get().body().size;
+    if (n > 0 && !sink_->Write(std::span<const uint8_t>(piece_.data(), n))) {
+      HttpResponse refusal = sink_->Refusal();
+      sink_.reset();
+      stream_parser_.reset();
+      refusal.keep_alive(false);
+      return Respond(std::move(refusal));
+    }
+    ReadBodyPiece();
+  }
+
+  void FinishStream() {
+    lowest().expires_never();  // as for async routes: the responder has its own deadline
+    stream_parser_.reset();
+    std::vector<uint8_t>().swap(piece_);
+    auto self = this->shared_from_this();
+    HttpResponder respond = [self](HttpResponse res) {
+      auto shared = std::make_shared<HttpResponse>(std::move(res));
+      net::post(self->ex_, [self, shared] { self->Respond(std::move(*shared)); });
+    };
+    HttpBodySink::Finish(std::move(sink_), std::move(respond));
+  }
+
   // The answer to req_; only the first per request counts.
   void Respond(HttpResponse res) {
     if (!awaiting_) return;
@@ -316,6 +386,9 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
   bool first_request_ = true;
   beast::flat_buffer buffer_;
   std::optional<http::request_parser<http::string_body>> parser_;
+  std::optional<http::request_parser<http::buffer_body>> stream_parser_;  // a streamed-body route's
+  std::unique_ptr<HttpBodySink> sink_;
+  std::vector<uint8_t> piece_;  // 64 KiB while a streamed body is read
   HttpRequest req_;  // the request being answered (valid until its response is sent)
   bool awaiting_ = false;  // req_ has no answer yet
   bool upgraded_ = false;  // stream_ was handed to an upgrade handler

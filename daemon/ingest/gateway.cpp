@@ -24,6 +24,7 @@ GatewayCoreOptions CoreOptionsOf(const GatewayOptions& o) {
   c.backoff = o.backoff;
   c.history = HistoryOptions{o.history_retention_days, o.history_batch_ms, o.history_downsample_ms,
                              o.history_downsample_after_hours};
+  c.ota = o.ota;
   return c;
 }
 
@@ -79,6 +80,11 @@ Status Gateway::Start() {
   if (Status st = core_->Load(*store_, clock_.now()); !st.ok()) {
     return Status(st.code(), "store: " + st.ToString());
   }
+  if (Status st = ChunkServer::Validate(options_.ota); !st.ok()) return st;
+  auto firmware = FirmwareRepository::Open(options_.state_dir, options_.firmware, *store_);
+  if (!firmware.ok()) return Status(firmware.status().code(), "firmware: " + firmware.status().ToString());
+  firmware_ = std::move(firmware).value();
+  core_->SetFirmwareImages(*firmware_);
   if (const Status st = udp_.Open(options_.bind, options_.udp_port); !st.ok()) {
     return Status(st.code(), "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + st.message());
   }

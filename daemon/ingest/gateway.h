@@ -33,6 +33,8 @@
 #include "daemon/core/drop_counters.h"
 #include "daemon/core/store_executor.h"
 #include "daemon/devices/gateway_control.h"
+#include "daemon/firmware/chunk_server.h"
+#include "daemon/firmware/firmware_repository.h"
 #include "daemon/ingest/rate_limiter.h"
 #include "daemon/ingest/udp_socket.h"
 #include "daemon/store/store.h"
@@ -59,6 +61,8 @@ struct GatewayOptions {
   uint32_t history_batch_ms = 250;          // position history batch period (a crash loses at most one)
   uint32_t history_downsample_ms = 1000;    // older history: one sample per tag, source and interval; 0 = off
   uint32_t history_downsample_after_hours = 24;  // age from which history is downsampled
+  FirmwareRepositoryOptions firmware;       // trusted release keys, hardware revisions (issue 14)
+  ChunkServerOptions ota;                   // chunk serving rates
 };
 
 class Gateway final : public GatewayControl {
@@ -97,6 +101,10 @@ class Gateway final : public GatewayControl {
   // `work` must own what it captures. Never runs on the gateway thread.
   void RunOnStore(std::function<void(Store&)> work);
 
+  // The firmware repository (after Start; null before). Its Add/List/Get/Delete need the store:
+  // call them inside RunOnStore. The core serves its images to boards.
+  FirmwareRepository* firmware() { return firmware_.get(); }
+
   // Datagrams dropped for `r` so far. Thread-safe.
   uint64_t dropped(DropReason r) const;
 
@@ -130,6 +138,7 @@ class Gateway final : public GatewayControl {
   UdpEndpoints udp_;
   UdpTransport transport_{udp_};
   ThreadStoreExecutor executor_{*this};
+  std::unique_ptr<FirmwareRepository> firmware_;  // declared before core_: outlives it
   std::unique_ptr<GatewayCore> core_;  // gateway thread only (after Start)
 
   boost::asio::io_context io_;

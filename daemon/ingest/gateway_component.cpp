@@ -1,5 +1,7 @@
 #include "daemon/ingest/gateway_component.h"
 
+#include "daemon/firmware/release_key_file.h"
+
 namespace uwb {
 
 Status GatewayComponent::Start(DaemonContext& ctx) {
@@ -15,6 +17,18 @@ Status GatewayComponent::Start(DaemonContext& ctx) {
   o.history_batch_ms = ctx.settings.position_batch_ms;
   o.history_downsample_ms = ctx.settings.position_downsample_ms;
   o.history_downsample_after_hours = ctx.settings.position_downsample_after_hours;
+  for (const std::string& path : SplitList(ctx.settings.ota_release_keys)) {
+    Result<ota::ReleasePublicKey> key = ReadReleasePublicKey(path);
+    if (!key.ok()) return Status(key.status().code(), "ota_release_keys: " + std::string(key.status().message()));
+    o.firmware.trusted_keys.push_back(*key);
+  }
+  Result<std::vector<uint16_t>> revisions = ParseHardwareRevisions(ctx.settings.ota_hardware_revisions);
+  if (!revisions.ok()) {
+    return Status(revisions.status().code(), "ota_hardware_revisions: " + std::string(revisions.status().message()));
+  }
+  o.firmware.hardware_revisions = *revisions;
+  o.ota.board_rate_bytes_per_s = ctx.settings.ota_board_rate_bytes_per_s;
+  o.ota.site_rate_bytes_per_s = ctx.settings.ota_site_rate_bytes_per_s;
   gateway_ = std::make_unique<Gateway>(o, ctx.gateway_key, &ctx.metrics, &ctx.hub);
   if (Status st = gateway_->Start(); !st.ok()) {
     gateway_.reset();

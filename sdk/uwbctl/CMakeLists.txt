@@ -53,7 +53,7 @@ uwb_add_test(NAME sdk_provision_test SOURCES provision/provision_flow_test.cpp L
 # uwbctl: one file per subcommand.
 add_executable(uwbctl main.cpp replay_command.cpp accuracy_command.cpp
   api_cli.cpp anchors_command.cpp devices_command.cpp positions_command.cpp config_command.cpp tokens_command.cpp
-  calibrate_command.cpp plan_command.cpp provision_command.cpp)
+  calibrate_command.cpp firmware_command.cpp plan_command.cpp provision_command.cpp)
 target_link_libraries(uwbctl PRIVATE uwb_replay uwb_accuracy_report CLI11::CLI11 uwb_client uwb_board_id uwb_plan uwb_provision
-  uwbd_store)
+  uwbd_store uwb_release_key_file)
 uwb_warnings(uwbctl)

@@ -64,5 +64,6 @@ void AddPositionsCommand(CLI::App& app, int* exit_code);
 void AddConfigCommand(CLI::App& app, int* exit_code);
 void AddTokensCommand(CLI::App& app, int* exit_code);
 void AddCalibrateCommand(CLI::App& app, int* exit_code);
+void AddFirmwareCommand(CLI::App& app, int* exit_code);
 
 }  // namespace uwb

@@ -20,6 +20,7 @@ int main(int argc, char** argv) {
   uwb::AddConfigCommand(app, &exit_code);
   uwb::AddTokensCommand(app, &exit_code);
   uwb::AddCalibrateCommand(app, &exit_code);
+  uwb::AddFirmwareCommand(app, &exit_code);
   uwb::AddPlanCommand(app, &exit_code);
   uwb::AddProvisionCommand(app, &exit_code);
   try {

@@ -14,7 +14,10 @@ uwb_add_test(NAME api_tls_test SOURCES api_tls_test.cpp
 # Issue 9: the outside probe's attacks (query overrides, bad UTF-8, WebSocket leaks, slow clients).
 uwb_add_test(NAME api_robustness_test SOURCES api_robustness_test.cpp
   LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 300)
-foreach(t api_rest_test api_grpc_test api_tls_test api_robustness_test)
+# Issue 14: firmware keygen/sign (uwbctl), streamed REST upload and gRPC upload to a real uwbd.
+uwb_add_test(NAME api_firmware_test SOURCES api_firmware_test.cpp
+  LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 120)
+foreach(t api_rest_test api_grpc_test api_tls_test api_robustness_test api_firmware_test)
   if(TARGET ${t})
     target_compile_definitions(${t} PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>" UWBCTL_BINARY="$<TARGET_FILE:uwbctl>")
     add_dependencies(${t} uwbd uwbctl)

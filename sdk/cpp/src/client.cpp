@@ -38,7 +38,8 @@ Client::Client(ConnectOptions options, std::shared_ptr<grpc::Channel> channel)
       positions_(api::PositionsService::NewStub(channel_)),
       config_(api::ConfigService::NewStub(channel_)),
       tokens_(api::TokensService::NewStub(channel_)),
-      calibration_(api::CalibrationService::NewStub(channel_)) {}
+      calibration_(api::CalibrationService::NewStub(channel_)),
+      firmware_(api::FirmwareService::NewStub(channel_)) {}
 
 std::unique_ptr<grpc::ClientContext> Client::NewContext(bool streaming) const {
   auto ctx = std::make_unique<grpc::ClientContext>();

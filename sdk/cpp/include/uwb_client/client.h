@@ -27,6 +27,7 @@
 
 #include "uwb/v1/anchors.grpc.pb.h"
 #include "uwb/v1/calibration.grpc.pb.h"
+#include "uwb/v1/firmware.grpc.pb.h"
 #include "uwb/v1/config.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
 #include "uwb/v1/positions.grpc.pb.h"
@@ -69,6 +70,7 @@ class Client {
   api::ConfigService::Stub& config() { return *config_; }
   api::TokensService::Stub& tokens() { return *tokens_; }
   api::CalibrationService::Stub& calibration() { return *calibration_; }
+  api::FirmwareService::Stub& firmware() { return *firmware_; }
   const ConnectOptions& options() const { return options_; }
 
  private:
@@ -82,6 +84,7 @@ class Client {
   std::unique_ptr<api::ConfigService::Stub> config_;
   std::unique_ptr<api::TokensService::Stub> tokens_;
   std::unique_ptr<api::CalibrationService::Stub> calibration_;
+  std::unique_ptr<api::FirmwareService::Stub> firmware_;
 };
 
 struct WatchOptions {
