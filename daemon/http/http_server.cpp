@@ -8,6 +8,7 @@
 #include <boost/beast/ssl.hpp>
 #include <atomic>
 #include <exception>
+#include <limits>
 #include <list>
 #include <map>
 #include <mutex>
@@ -150,7 +151,10 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
     evictable = true;
     parser_.emplace();
     parser_->header_limit(static_cast<std::uint32_t>(state_->options.max_header_bytes));
-    parser_->body_limit(state_->options.max_body_bytes);
+    // No limit while the header is parsed (Beast would refuse a Content-Length above it there): the
+    // route decides in OnHeader (max_body_bytes, or a streamed route's own limit). (Not boost::none:
+    // Beast 1.74 compares a Content-Length with the optional, and anything is above none.)
+    parser_->body_limit(std::numeric_limits<std::uint64_t>::max());
     if (!first_request_ && buffer_.size() == 0) {
       lowest().expires_after(state_->options.idle_timeout);
       stream_.async_read_some(buffer_.prepare(4096),
@@ -185,6 +189,10 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
       HttpRouter::Match m = state_->router->Find(h.method(), std::string_view(h.target().data(), h.target().size()));
       if (m.kind == HttpRouter::MatchKind::kFound && m.stream != nullptr) return StartStream(m);
     }
+    if (const auto length = parser_->content_length(); length && *length > state_->options.max_body_bytes) {
+      return OnRead(http::error::body_limit);
+    }
+    parser_->body_limit(state_->options.max_body_bytes);  // also bounds a chunked body
     if (parser_->is_done()) return OnRead(ec);
     lowest().expires_after(state_->options.idle_timeout);
     http::async_read(stream_, buffer_, *parser_,
@@ -265,6 +273,9 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
 
   // ---- streamed-body routes (HttpRouter::AddStreamed) ----
   void StartStream(const HttpRouter::Match& m) {
+    if (const auto length = parser_->content_length(); length && *length > m.stream_max_body) {
+      return OnRead(http::error::body_limit);
+    }
     req_ = parser_->get();  // the header; the body stays empty
     awaiting_ = true;
     HttpResponse refusal;

@@ -10,6 +10,8 @@
 #include <future>
 #include <poll.h>
 #include <mutex>
+#include <numeric>
+#include <sstream>
 #include <stdexcept>
 #include <thread>
 
@@ -427,6 +429,123 @@ TEST(HttpRouter, RejectsBadPatterns) {
   EXPECT_EQ(r.Find(HttpVerb::get, "/a").kind, HttpRouter::MatchKind::kFound);
   EXPECT_EQ(r.Find(HttpVerb::get, "*").kind, HttpRouter::MatchKind::kNotFound);
   EXPECT_EQ(JsonQuote("a\x01\tb"), "\"a\\u0001\\tb\"");
+}
+
+}  // namespace
+}  // namespace uwb
+
+namespace uwb {
+namespace {
+
+namespace http = boost::beast::http;
+using testing::TestHttpConnection;
+
+// Streamed-body routes (HttpRouter::AddStreamed): the body reaches the sink in pieces, beyond the
+// route's own limit (not max_body_bytes) it is 413, a refusal at the header closes the connection.
+class CountingSink final : public HttpBodySink {
+ public:
+  CountingSink(std::shared_ptr<std::atomic<size_t>> destroyed, size_t refuse_after)
+      : destroyed_(std::move(destroyed)), refuse_after_(refuse_after) {}
+  ~CountingSink() override { ++*destroyed_; }
+  bool Write(std::span<const uint8_t> bytes) override {
+    ++pieces_;
+    body_.append(reinterpret_cast<const char*>(bytes.data()), bytes.size());
+    return body_.size() <= refuse_after_;
+  }
+  HttpResponse Refusal() override {
+    HttpResponse r(HttpStatus::bad_request, 11);
+    r.body() = "refused at " + std::to_string(body_.size());
+    return r;
+  }
+
+ private:
+  void Complete(std::unique_ptr<HttpBodySink> self, HttpResponder respond) override {
+    // Answer from another thread, as a handler that does slow work elsewhere.
+    std::thread([self = std::move(self), respond = std::move(respond), this] {
+      HttpResponse r(HttpStatus::created, 11);
+      r.body() = std::to_string(body_.size()) + " bytes, " + std::to_string(pieces_ > 1 ? 2 : pieces_) + "+ pieces, sum " +
+                 std::to_string(std::accumulate(body_.begin(), body_.end(), 0u,
+                                                [](unsigned a, char c) { return a + uint8_t(c); }));
+      respond(std::move(r));
+    }).detach();
+  }
+  std::shared_ptr<std::atomic<size_t>> destroyed_;
+  size_t refuse_after_;
+  size_t pieces_ = 0;
+  std::string body_;
+};
+
+TEST_F(HttpServerTest, StreamedRouteTakesBodiesBeyondTheBufferedLimitInPieces) {
+  auto destroyed = std::make_shared<std::atomic<size_t>>(0);
+  router_.AddStreamed(HttpVerb::post, "/upload", 600 * 1024,
+                      [destroyed](const HttpRequest& req, const RouteParams&, HttpResponse* refusal)
+                          -> std::unique_ptr<HttpBodySink> {
+                        if (req[http::field::authorization] != "Bearer ok") {
+                          *refusal = JsonError(req, HttpStatus::unauthorized, "no");
+                          return nullptr;
+                        }
+                        const bool all = req.count("X-Take-All") != 0;
+                        return std::make_unique<CountingSink>(destroyed, all ? SIZE_MAX : 250 * 1024);
+                      });
+  HttpServerOptions o;
+  o.max_body_bytes = 1000;  // buffered routes: 1000 bytes; the streamed route has its own limit
+  StartServer(o);
+
+  std::string body(200 * 1024, '\0');
+  unsigned sum = 0;
+  for (size_t i = 0; i < body.size(); ++i) {
+    body[i] = char(i * 13);
+    sum += uint8_t(body[i]);
+  }
+  TestHttpConnection c("127.0.0.1", port());
+  c.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer ok\r\nContent-Length: " +
+             std::to_string(body.size()) + "\r\n\r\n" + body);
+  auto res = c.Read();
+  EXPECT_EQ(res.result(), HttpStatus::created);
+  EXPECT_EQ(res.body(), "204800 bytes, 2+ pieces, sum " + std::to_string(sum));
+  // Kept alive: the next request on the same connection is served.
+  EXPECT_EQ(c.Request(http::verb::get, "/healthz").result(), HttpStatus::ok);
+
+  // Chunked, growing past the route's limit: 413, closed, the sink dropped.
+  const size_t before = destroyed->load();
+  TestHttpConnection big("127.0.0.1", port());
+  big.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer ok\r\nTransfer-Encoding: chunked\r\n\r\n");
+  const std::string piece(64 * 1024, 'z');
+  std::ostringstream hex;
+  hex << std::hex << piece.size();
+  boost::beast::error_code ec;
+  for (int i = 0; i < 5 && !ec; ++i) {
+    boost::asio::write(big.socket(), boost::asio::buffer(hex.str() + "\r\n" + piece + "\r\n"), ec);
+  }
+  // The sink refuses past 250 KiB (its Refusal), before the route's 600 KiB limit.
+  auto refused = big.Read();
+  EXPECT_EQ(refused.result(), HttpStatus::bad_request);
+  EXPECT_NE(refused.body().find("refused at"), std::string::npos) << refused.body();
+  EXPECT_TRUE(big.ServerClosed());
+
+  TestHttpConnection over("127.0.0.1", port());
+  over.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer ok\r\nContent-Length: 700000\r\n\r\n");
+  auto too_large = over.Read();
+  EXPECT_EQ(too_large.result(), HttpStatus::payload_too_large);
+  EXPECT_TRUE(over.ServerClosed());
+
+  TestHttpConnection denied("127.0.0.1", port());
+  denied.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nContent-Length: 10\r\n\r\n");
+  EXPECT_EQ(denied.Read().result(), HttpStatus::unauthorized);
+  EXPECT_TRUE(denied.ServerClosed());
+  for (int i = 0; i < 100 && destroyed->load() < before + 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(destroyed->load(), before + 1);  // the refused sink (the oversize one never had one)
+
+  // A chunked body past the route's limit with a sink that takes everything: 413.
+  TestHttpConnection chunked("127.0.0.1", port());
+  chunked.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer ok\r\nX-Take-All: 1\r\n"
+                   "Transfer-Encoding: chunked\r\n\r\n");
+  for (int i = 0; i < 10 && !ec; ++i) {
+    boost::asio::write(chunked.socket(), boost::asio::buffer(hex.str() + "\r\n" + piece + "\r\n"), ec);
+  }
+  EXPECT_EQ(chunked.Read().result(), HttpStatus::payload_too_large);
+  for (int i = 0; i < 100 && destroyed->load() < before + 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  EXPECT_EQ(destroyed->load(), before + 2);
 }
 
 }  // namespace

@@ -96,7 +96,7 @@ TEST(FirmwareApi, KeygenSignUploadListDeleteOverRestAndUwbctl) {
   EXPECT_NE(RunUwbctl("firmware keygen --out " + d + "/release", &out), 0) << "a release key is never overwritten";
   out.clear();
   ASSERT_EQ(RunUwbctl("firmware keygen --out " + d + "/other", &out), 0) << out;
-  std::string payload(300 * 1024, '\0');
+  std::string payload(1536 * 1024, '\0');  // above the buffered routes' 1 MiB body limit
   for (size_t i = 0; i < payload.size(); ++i) payload[i] = char((i * 7919) >> 3);
   WriteFile(d + "/app.bin", payload);
   out.clear();
@@ -125,9 +125,12 @@ TEST(FirmwareApi, KeygenSignUploadListDeleteOverRestAndUwbctl) {
   const std::string fw = site.state_dir() + "/firmware";
 
   // Refusals over REST: each names its reason; nothing is kept.
-  EXPECT_EQ(Post(site, good, "").status, 401u);
-  EXPECT_EQ(Post(site, good, viewer).status, 403u);
-  EXPECT_EQ(Post(site, good, op, "application/json").status, 415u);
+  // (Refused from the header, before the body is read, and the connection closed: a small body, so
+  // the client has written it all before the answer.)
+  const std::string small = good.substr(0, 2000);
+  EXPECT_EQ(Post(site, small, "").status, 401u);
+  EXPECT_EQ(Post(site, small, viewer).status, 403u);
+  EXPECT_EQ(Post(site, small, op, "application/json").status, 415u);
   Reply r = Post(site, ReadFile(d + "/untrusted.uwbi"), op);
   EXPECT_EQ(r.status, 400u) << r.body;
   EXPECT_NE(r.body.find("image signer is not a trusted release key"), std::string::npos) << r.body;
