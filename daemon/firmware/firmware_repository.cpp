@@ -247,7 +247,12 @@ Result<FirmwareImageRecord> FirmwareRepository::Get(Store& store, int64_t id) co
 Status FirmwareRepository::Delete(Store& store, int64_t id) {
   Result<FirmwareImageRecord> rec = store.GetFirmwareImage(id);
   if (!rec.ok()) return rec.status();
-  if (options_.in_use && options_.in_use(uint32_t(id))) {
+  std::function<bool(uint32_t)> in_use;
+  {
+    std::lock_guard lock(mu_);
+    in_use = options_.in_use;
+  }
+  if (in_use && in_use(uint32_t(id))) {
     return Status(StatusCode::kFailedPrecondition,
                   "firmware image " + std::to_string(id) + " (" + rec->version + ") is used by a rollout");
   }

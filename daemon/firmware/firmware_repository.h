@@ -64,7 +64,8 @@ struct FirmwareRepositoryOptions {
   std::vector<ota::ReleasePublicKey> trusted_keys;
   // Hardware revisions this site's boards have (setting ota_hardware_revisions).
   std::vector<uint16_t> hardware_revisions{1};
-  // True while a rollout uses the image (the rollout engine's). Unset: never in use.
+  // True while a rollout uses the image (the rollout engine's). Unset: never in use. Called on the
+  // store thread (inside Delete): it must be thread-safe.
   std::function<bool(uint32_t image_id)> in_use;
   // Largest accepted file (header + payload).
   uint64_t max_file_bytes = kMaxImageFileBytes;
@@ -87,8 +88,11 @@ class FirmwareRepository final : public FirmwareImageSource {
   Result<std::vector<FirmwareImageRecord>> List(Store& store) const;
   Result<FirmwareImageRecord> Get(Store& store, int64_t id) const;
   Status Delete(Store& store, int64_t id);
-  // Replaces the in-use predicate (the rollout engine sets it when it starts). Not concurrently with Delete.
-  void set_in_use(std::function<bool(uint32_t image_id)> in_use) { options_.in_use = std::move(in_use); }
+  // Replaces the in-use predicate (the rollout engine sets it when it starts). Any thread.
+  void set_in_use(std::function<bool(uint32_t image_id)> in_use) {
+    std::lock_guard lock(mu_);
+    options_.in_use = std::move(in_use);
+  }
 
   // FirmwareImageSource
   std::optional<StoredImage> FindImage(uint32_t id) const override;
@@ -109,7 +113,7 @@ class FirmwareRepository final : public FirmwareImageSource {
   std::string incoming_;  // <state_dir>/firmware/incoming
   FirmwareRepositoryOptions options_;
   mutable std::mutex mu_;
-  std::map<uint32_t, Entry> index_;  // guarded by mu_
+  std::map<uint32_t, Entry> index_;  // guarded by mu_ (as is options_.in_use)
 };
 
 }  // namespace uwb

@@ -170,6 +170,10 @@ TEST_F(FirmwareRepositoryTest, DeletesAndRefusesWhileInUse) {
   EXPECT_TRUE(repo_->FindImage(2));
   EXPECT_EQ(Blobs(), 2u);
 
+  // The rollout engine replaces the predicate later (set_in_use).
+  repo_->set_in_use([](uint32_t id) { return id == 1; });
+  EXPECT_EQ(repo_->Delete(*store_, 1).code(), StatusCode::kFailedPrecondition);
+  repo_->set_in_use({});
   ASSERT_TRUE(repo_->Delete(*store_, 1).ok());
   EXPECT_FALSE(repo_->FindImage(1));
   EXPECT_EQ(Blobs(), 1u);
