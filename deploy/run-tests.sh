@@ -30,7 +30,7 @@ ASAN_TARGETS=(
   dw3000_spi_test dw3000_driver_test sim_dw3000_radio_test
   sdk_csv_test sdk_replay_test
   uwbd_store_test uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
-  uwbd_core_test gateway_core_test gateway_security_test
+  uwbd_core_test gateway_core_test gateway_security_test uwbd_firmware_test gateway_ota_test
 )
 
 # run_preset PRESET [TARGET...]: configure, build (all, or only the targets), test what was built.

@@ -1,8 +1,14 @@
 # daemon/app: the process shell of uwbd (settings, logging, state dir and key, systemd, Daemon) and
 # the `uwbd` executable.
-add_library(uwbd_app STATIC settings.cpp logging.cpp state_dir.cpp systemd_notify.cpp daemon.cpp)
+# The state directory and gateway key alone (daemon/firmware uses it without the process shell).
+add_library(uwbd_state_dir STATIC state_dir.cpp)
+target_include_directories(uwbd_state_dir PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(uwbd_state_dir PUBLIC uwb_core PkgConfig::SODIUM)
+uwb_warnings(uwbd_state_dir)
+
+add_library(uwbd_app STATIC settings.cpp logging.cpp systemd_notify.cpp daemon.cpp)
 target_include_directories(uwbd_app PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(uwbd_app PUBLIC uwbd_http uwbd_hub uwbd_metrics uwbd_store uwb_core spdlog::spdlog protobuf::libprotobuf
+target_link_libraries(uwbd_app PUBLIC uwbd_state_dir uwbd_http uwbd_hub uwbd_metrics uwbd_store uwb_core spdlog::spdlog protobuf::libprotobuf
                       tomlplusplus::tomlplusplus CLI11::CLI11 Boost::headers PkgConfig::SYSTEMD
                       PkgConfig::SODIUM Threads::Threads)
 target_compile_definitions(uwbd_app PRIVATE UWBD_VERSION="${PROJECT_VERSION}")

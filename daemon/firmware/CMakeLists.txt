@@ -12,9 +12,9 @@ add_library(uwbd_firmware STATIC image_upload.cpp firmware_repository.cpp chunk_
 target_include_directories(uwbd_firmware PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_firmware
   PUBLIC uwb_release_key_file uwbd_store uwbd_metrics uwb_core uwb_proto_cpp
-  PRIVATE uwbd_app spdlog::spdlog)
+  PRIVATE uwbd_state_dir spdlog::spdlog)
 uwb_warnings(uwbd_firmware)
 
 uwb_add_test(NAME uwbd_firmware_test
   SOURCES firmware_repository_test.cpp chunk_server_test.cpp release_key_file_test.cpp
-  LIBS uwbd_firmware uwbd_app)
+  LIBS uwbd_firmware uwbd_state_dir)
