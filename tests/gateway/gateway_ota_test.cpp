@@ -5,6 +5,7 @@
 // keeps being handled meanwhile; requests for unknown images or past the end are dropped and counted.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <memory>
 #include <vector>
 
@@ -116,6 +117,9 @@ TEST(GatewayOta, ABoardDownloadsTheOfferedImageWithinItsRateWhileRanging) {
     }
   }
   const double seconds = double(g.clock().now().mono_ns - start) / kS;
+  std::printf("image %zu bytes in %.2f s of fake time: %.0f bytes/s (board budget %u), %u range reports sent, %llu published\n",
+              got.size(), seconds, double(got.size()) / seconds, site.Options().ota.board_rate_bytes_per_s, round,
+              static_cast<unsigned long long>(g.hub.published() - published_before));
   ASSERT_EQ(got.size(), file->size());
   EXPECT_EQ(got, *file);
   // 40 KiB + 160 at 16 KiB/s: about 2.5 s; never faster than the rate allows (plus one burst).
