@@ -294,6 +294,22 @@ class Session : public SessionBase, public std::enable_shared_from_this<Session<
     parser_.reset();
     stream_parser_->body_limit(m.stream_max_body);
     piece_.resize(64 * 1024);
+    // A client that waits for "100 Continue" (curl does for large bodies) gets it only now, after
+    // the header passed the route's checks; a refused one got its answer without sending the body.
+    if (beast::iequals(req_[http::field::expect], "100-continue")) {
+      static const std::string kContinue = "HTTP/1.1 100 Continue\r\n\r\n";
+      lowest().expires_after(state_->options.idle_timeout);
+      return net::async_write(stream_, net::buffer(kContinue),
+                              [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+                                if (ec) {
+                                  self->sink_.reset();
+                                  self->stream_parser_.reset();
+                                  self->awaiting_ = false;
+                                  return self->DoClose();
+                                }
+                                self->ReadBodyPiece();
+                              });
+    }
     ReadBodyPiece();
   }
 

@@ -4,6 +4,7 @@
 
 #include <boost/asio/executor_work_guard.hpp>
 #include <boost/asio/post.hpp>
+#include <boost/asio/read.hpp>
 #include <boost/asio/ssl.hpp>
 #include <boost/beast/core/tcp_stream.hpp>
 #include <boost/beast/ssl.hpp>
@@ -505,6 +506,17 @@ TEST_F(HttpServerTest, StreamedRouteTakesBodiesBeyondTheBufferedLimitInPieces) {
   EXPECT_EQ(res.body(), "204800 bytes, 2+ pieces, sum " + std::to_string(sum));
   // Kept alive: the next request on the same connection is served.
   EXPECT_EQ(c.Request(http::verb::get, "/healthz").result(), HttpStatus::ok);
+
+  // Expect: 100-continue: the interim answer comes once the header is accepted, then the body.
+  c.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer ok\r\nExpect: 100-continue\r\n"
+             "Content-Length: 5\r\n\r\n");
+  std::string interim(25, '\0');
+  boost::asio::read(c.socket(), boost::asio::buffer(interim));
+  EXPECT_EQ(interim, "HTTP/1.1 100 Continue\r\n\r\n");
+  c.WriteRaw("abcde");
+  auto after_continue = c.Read();
+  EXPECT_EQ(after_continue.result(), HttpStatus::created);
+  EXPECT_EQ(after_continue.body().substr(0, 7), "5 bytes");
 
   // Chunked, growing past the route's limit: 413, closed, the sink dropped.
   const size_t before = destroyed->load();
