@@ -518,8 +518,12 @@ TEST_F(HttpServerTest, StreamedRouteTakesBodiesBeyondTheBufferedLimitInPieces) {
   EXPECT_EQ(after_continue.result(), HttpStatus::created);
   EXPECT_EQ(after_continue.body().substr(0, 7), "5 bytes");
 
-  // Chunked, growing past the route's limit: 413, closed, the sink dropped.
-  const size_t before = destroyed->load();
+  // The two finished sinks go when their answering threads end.
+  for (int i = 0; i < 200 && destroyed->load() < 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(5));
+  ASSERT_EQ(destroyed->load(), 2u);
+  const size_t before = 2;
+
+  // Chunked, growing past the sink's own cap: its refusal, closed, the sink dropped.
   TestHttpConnection big("127.0.0.1", port());
   big.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nAuthorization: Bearer ok\r\nTransfer-Encoding: chunked\r\n\r\n");
   const std::string piece(64 * 1024, 'z');
@@ -545,7 +549,6 @@ TEST_F(HttpServerTest, StreamedRouteTakesBodiesBeyondTheBufferedLimitInPieces) {
   denied.WriteRaw("POST /upload HTTP/1.1\r\nHost: x\r\nContent-Length: 10\r\n\r\n");
   EXPECT_EQ(denied.Read().result(), HttpStatus::unauthorized);
   EXPECT_TRUE(denied.ServerClosed());
-  for (int i = 0; i < 100 && destroyed->load() < before + 2; ++i) std::this_thread::sleep_for(std::chrono::milliseconds(10));
   EXPECT_EQ(destroyed->load(), before + 1);  // the refused sink (the oversize one never had one)
 
   // A chunked body past the route's limit with a sink that takes everything: 413.
