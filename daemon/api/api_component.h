@@ -27,6 +27,7 @@ class Server;
 
 namespace uwb {
 
+class FirmwareRepository;
 class OmloxService;
 class RestGateway;
 class TokenRegistry;
@@ -44,6 +45,8 @@ struct ApiBackend {
   // The rollout engine (issue 14), running on the store thread above; empty or null: the
   // RolloutService answers UNAVAILABLE.
   std::function<RolloutEngine*()> rollouts;
+  // The gateway's firmware repository (issue 14); empty or null: FirmwareService is UNAVAILABLE.
+  std::function<FirmwareRepository*()> firmware;
 };
 
 class ApiComponent final : public Component {

@@ -210,6 +210,14 @@ class Store {
   Result<bool> RolloutUsesImage(uint32_t image_id);
   // The events of `rollout_id` (0: of every rollout) with seq > after_seq, oldest first, at most limit.
   Result<std::vector<RolloutEventRecord>> RolloutEvents(uint32_t rollout_id, int64_t after_seq, size_t limit);
+  // ---- firmware images (durable; store_firmware.cpp) ----
+  // Metadata only: the blob is the firmware repository's (daemon/firmware). Returns the record with
+  // its new id (id and, if 0, uploaded_at_ms are assigned). kAlreadyExists for a used file_name;
+  // kInvalidArgument for an empty version or file name.
+  Result<FirmwareImageRecord> AddFirmwareImage(const FirmwareImageRecord& image);
+  Result<std::vector<FirmwareImageRecord>> ListFirmwareImages();  // ordered by id
+  Result<FirmwareImageRecord> GetFirmwareImage(int64_t id);       // kNotFound when absent
+  Status DeleteFirmwareImage(int64_t id);                         // kNotFound when absent
 
   // ---- position history (batched, see Durability above) ----
   // Validates (finite numbers) and buffers; flushes when the batch is full (that flush's error is

@@ -65,5 +65,6 @@ void AddConfigCommand(CLI::App& app, int* exit_code);
 void AddTokensCommand(CLI::App& app, int* exit_code);
 void AddCalibrateCommand(CLI::App& app, int* exit_code);
 void AddRolloutCommand(CLI::App& app, int* exit_code);
+void AddFirmwareCommand(CLI::App& app, int* exit_code);
 
 }  // namespace uwb

@@ -21,6 +21,7 @@ int main(int argc, char** argv) {
   uwb::AddTokensCommand(app, &exit_code);
   uwb::AddCalibrateCommand(app, &exit_code);
   uwb::AddRolloutCommand(app, &exit_code);
+  uwb::AddFirmwareCommand(app, &exit_code);
   uwb::AddPlanCommand(app, &exit_code);
   uwb::AddProvisionCommand(app, &exit_code);
   try {

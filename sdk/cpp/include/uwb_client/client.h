@@ -27,6 +27,7 @@
 
 #include "uwb/v1/anchors.grpc.pb.h"
 #include "uwb/v1/calibration.grpc.pb.h"
+#include "uwb/v1/firmware.grpc.pb.h"
 #include "uwb/v1/config.grpc.pb.h"
 #include "uwb/v1/rollouts.grpc.pb.h"
 #include "uwb/v1/devices.grpc.pb.h"
@@ -71,6 +72,7 @@ class Client {
   api::TokensService::Stub& tokens() { return *tokens_; }
   api::CalibrationService::Stub& calibration() { return *calibration_; }
   api::RolloutService::Stub& rollouts() { return *rollouts_; }
+  api::FirmwareService::Stub& firmware() { return *firmware_; }
   const ConnectOptions& options() const { return options_; }
 
  private:
@@ -85,6 +87,7 @@ class Client {
   std::unique_ptr<api::TokensService::Stub> tokens_;
   std::unique_ptr<api::CalibrationService::Stub> calibration_;
   std::unique_ptr<api::RolloutService::Stub> rollouts_;
+  std::unique_ptr<api::FirmwareService::Stub> firmware_;
 };
 
 struct WatchOptions {
