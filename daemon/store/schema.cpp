@@ -180,6 +180,8 @@ CREATE TABLE rollout_events(
   detail     TEXT NOT NULL
 );
 CREATE INDEX rollout_events_by_rollout ON rollout_events(rollout_id, seq);
+)sql";
+
 // v8: the firmware repository (issue 14; daemon/firmware/firmware_repository.h): one row per
 // uploaded image, its blob in <state_dir>/firmware/<file_name>. Deleting an image deletes the row.
 constexpr const char* kV8 = R"sql(
