@@ -39,7 +39,8 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
                  *ota_downlink_.add_items()->mutable_ota_chunk() = chunk;
                  return registry_.SendDownlink(*dev, ota_downlink_);
                },
-               metrics) {
+               metrics),
+      calibration_events_(hub) {
   schedules_sent_ = &metrics.AddCounter("uwbd_tag_schedules_sent_total",
                                         "TagSchedules sent to tags (per-tag scheduling; retransmissions too).");
   schedule_acks_ = &metrics.AddCounter("uwbd_tag_schedule_acks_total", "TagScheduleAcks APPLIED.");
@@ -139,6 +140,7 @@ int64_t GatewayCore::OnTick(const Now& now) {
   publisher_.Tick(now);
   scheduler_.Tick(now);
   DriveCalibration(now);
+  calibration_events_.Observe(calibration_.get(), now.mono_ns);
   if (now.mono_ns - last_slow_tick_ns_ >= kSlowTickNs) {
     last_slow_tick_ns_ = now.mono_ns;
     tracking_.Tick(now);

@@ -28,6 +28,7 @@
 
 #include "core/protocol/session_keys.h"
 #include "daemon/configpush/retry_backoff.h"
+#include "daemon/core/calibration_events.h"
 #include "daemon/core/calibration_run.h"
 #include "daemon/core/clock.h"
 #include "daemon/core/config_publisher.h"
@@ -176,6 +177,7 @@ class GatewayCore final : private RegistryListener {
   Gauge* starved_tags_ = nullptr;
   TagScheduler::Counters reported_;
   std::unique_ptr<CalibrationRun> calibration_;
+  CalibrationEvents calibration_events_;  // publishes the run's changes on the hub
   uint32_t next_run_id_ = 0;  // from the wall clock at the first run: ids differ across restarts  // the scheduler's counters at the last RefreshMetrics
 };
 

@@ -2,6 +2,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <ctime>
@@ -146,6 +147,21 @@ std::string CrossCheckEventJson(const PositionUpdate& u, CrossCheckState from, s
               {"to", CrossCheckStateName(u.cross_check)},
               {"discrepancy_m", Mm(u.discrepancy_m)}}
       .dump();
+}
+
+std::string HubEventJson(const HubEvent& event, std::string_view site, int64_t t_ns) {
+  Json fields = Json::parse(event.json, nullptr, /*allow_exceptions=*/false);
+  if (!fields.is_object()) return "";
+  Json j{{"site", site}, {"type", event.topic}, {"time", IsoUtcMs(t_ns)}};
+  for (auto& [k, v] : fields.items()) {
+    if (!j.contains(k)) j[k] = v;
+  }
+  return j.dump();
+}
+
+int64_t SystemNowNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::system_clock::now().time_since_epoch())
+      .count();
 }
 
 std::string GatewayStatusJson(std::string_view site, bool online, std::string_view version, int64_t t_ns) {

@@ -8,6 +8,7 @@
 #include <string>
 #include <string_view>
 
+#include "daemon/hub/position_hub.h"
 #include "daemon/hub/position_update.h"
 
 namespace uwb {
@@ -47,6 +48,11 @@ std::string NativeRangesJson(const PositionUpdate& u, std::string_view site);
 std::string PansLocationJson(const PositionUpdate& u);
 // An <prefix>/events message for a cross-check state change of `u`'s tag.
 std::string CrossCheckEventJson(const PositionUpdate& u, CrossCheckState from, std::string_view site);
+// A hub event (rollout, calibration run) for <prefix>/events: {"site","type":<topic>,"time",...} with
+// the event's own JSON fields after those three; "" when the event's JSON is not an object.
+std::string HubEventJson(const HubEvent& event, std::string_view site, int64_t t_ns);
+// CLOCK_REALTIME now, ns.
+int64_t SystemNowNs();
 // Retained gateway status: {"site","state":"online"|"offline","version","t"}.
 std::string GatewayStatusJson(std::string_view site, bool online, std::string_view version, int64_t t_ns);
 

@@ -124,6 +124,16 @@ TEST(MqttPayload, GatewayStatusAndEvents) {
   EXPECT_EQ(j["type"], "cross_check");
   EXPECT_EQ(j["from"], "agree");
   EXPECT_EQ(j["to"], "diverged");
+  // A hub event keeps its own fields under the common three; a non-object is not published.
+  j = Json::parse(HubEventJson(HubEvent{"rollout", R"({"rollout_id":4,"state":"halted","site":"x"})"}, "a",
+                               1000000));
+  EXPECT_EQ(j["type"], "rollout");
+  EXPECT_EQ(j["site"], "a");  // the gateway's site, not the event's field
+  EXPECT_EQ(j["rollout_id"], 4);
+  EXPECT_EQ(j["state"], "halted");
+  EXPECT_EQ(j["time"], "1970-01-01T00:00:00.001Z");
+  EXPECT_EQ(HubEventJson(HubEvent{"rollout", "[1]"}, "a", 0), "");
+  EXPECT_EQ(HubEventJson(HubEvent{"rollout", "not json"}, "a", 0), "");
 }
 
 }  // namespace

@@ -223,6 +223,7 @@ Status MqttPublisher::Start() {
     [[maybe_unused]] const ssize_t n = ::write(fd, &one, sizeof one);
   };
   sub_ = hub_->Subscribe(std::move(so));
+  events_ = hub_->SubscribeEvents(256);
   shared_->state = MqttState::kConnecting;
   thread_ = std::thread([this] { Run(); });
   return Status::Ok();
@@ -236,6 +237,8 @@ void MqttPublisher::Stop() {
   thread_.join();
   hub_->Unsubscribe(sub_);
   sub_.reset();
+  hub_->UnsubscribeEvents(events_);
+  events_.reset();
   shared_->state = MqttState::kStopped;
 }
 
@@ -404,6 +407,12 @@ void MqttPublisher::Run() {
     handle_devices();
     PositionUpdate u;
     for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u);
+    HubEvent event;
+    for (int i = 0; i < 64 && events_->TryPop(&event); ++i) {
+      if (o.layout != MqttTopicLayout::kNative) continue;
+      const std::string json = HubEventJson(event, o.site, SystemNowNs());
+      if (!json.empty()) publish(EventsTopic(o.prefix), json, false);
+    }
     if (const uint64_t d = sub_->dropped(); d != hub_dropped_seen) {
       for (; hub_dropped_seen < d; ++hub_dropped_seen) s.Drop(s.drop_queue);
     }

@@ -9,6 +9,9 @@
 // handed to the broker are dropped and counted by reason: "disconnected" (no session), "broker_slow"
 // (kMaxOutstanding messages not yet written/acknowledged), "error" (libmosquitto refused the publish).
 // Reconnect: exponential backoff from 0.5 s to 30 s, reset by an accepted CONNACK.
+// Events: the hub's events (firmware rollouts, calibration runs; PositionHub::SubscribeEvents) go to
+// <prefix>/events as {"site","type":<topic>,"time",...the event's fields} (native layout only);
+// picked up within the thread's poll period (at most 1 s).
 // Retained: <prefix>/tags/<id>/position and <prefix>/gateway/status ("online" after each connect,
 // "offline" as the last will and at a clean Stop()).
 //
@@ -36,6 +39,7 @@ class Counter;
 class MetricsRegistry;
 class PositionHub;
 class Subscription;
+class EventSubscription;
 
 enum class MqttState : uint8_t {
   kStopped = 0,
@@ -86,6 +90,7 @@ class MqttPublisher {
   PositionHub* hub_;
   std::shared_ptr<Shared> shared_;
   std::shared_ptr<Subscription> sub_;
+  std::shared_ptr<EventSubscription> events_;  // the hub's events (rollouts, calibration runs)
   std::thread thread_;
   int wake_fd_ = -1;
 };

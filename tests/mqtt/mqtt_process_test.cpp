@@ -221,6 +221,43 @@ TEST(MqttPublisher, WrongPasswordIsRefusedAndPositioningGoesOn) {
   ExpectNativePosition(m);
 }
 
+// Hub events reach <prefix>/events: a calibration run started over REST is seen going through its
+// states to done, each message naming the site, the type and the run.
+TEST(MqttPublisher, CalibrationRunStatesArePublishedAsEvents) {
+  Broker broker;
+  broker.Start();
+  Consumer events(broker, {"uwb/hall-a/events"});
+  MqttSite live(NativeConfig(broker));
+  live.Start();
+  // The run needs enrolled, configured anchors: retry the start while it is refused for that.
+  uint32_t run_id = 0;
+  std::string last;
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        const Reply r = live.site().Admin(http::verb::post, "/v1/calibration/runs", R"({"rounds":3,"delays":true})");
+        last = r.body;
+        if (r.status == 200u) run_id = r.json.value("run_id", 0u);
+        return run_id != 0;
+      },
+      std::chrono::seconds(60)))
+      << last << live.site().process().output();
+  auto calibration = [&](const char* state) {
+    return [run_id, state](const MqttMessage& m) {
+      return m.json.value("type", "") == "calibration" && m.json.value("run_id", 0u) == run_id &&
+             m.json.value("state", "") == state;
+    };
+  };
+  MqttMessage m;
+  ASSERT_TRUE(events.WaitFor("uwb/hall-a/events", std::chrono::seconds(30), &m, calibration("collecting")))
+      << events.output();
+  EXPECT_EQ(m.json.value("site", ""), "hall-a") << m.payload;
+  EXPECT_GT(m.json.value("config_revision", 0), 0) << m.payload;
+  EXPECT_TRUE(std::regex_match(m.json.value("time", ""), std::regex(R"(\d{4}-\d\d-\d\dT.*Z)"))) << m.payload;
+  ASSERT_TRUE(events.WaitFor("uwb/hall-a/events", std::chrono::seconds(30), &m, calibration("done")))
+      << events.output() << live.site().process().output();
+  EXPECT_TRUE(m.json.contains("complete")) << m.payload;
+}
+
 TEST(MqttPublisher, BrokerKilledAndRestartedReconnectsWhileIngestNeverStalls) {
   auto broker = std::make_unique<Broker>();
   broker->Start();
