@@ -48,6 +48,7 @@ void Fill(const CalibrationRun& run, int64_t now_ns, api::CalibrationRun* out) {
   const CalibrationResult& r = run.result();
   out->set_complete(r.complete);
   out->set_accepted_revision(r.accepted_revision);
+  out->set_frame(r.frame);
   for (const std::string& s : r.problems) out->add_problems(s);
   for (const CalibrationAnchorResult& a : r.anchors) {
     api::CalibrationAnchor* o = out->add_anchors();
@@ -132,6 +133,7 @@ grpc::Status CalibrationServiceImpl::StartCalibration(grpc::ServerContext* ctx, 
   o.plus_x = req->plus_x();
   o.plus_y = req->plus_y();
   o.three_d = req->three_d();
+  o.align_to_survey = req->align_to_survey();
   if (!(req->timeout_s() >= 0)) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "timeout_s: must be >= 0");
   o.timeout_s = req->timeout_s();
   o.who = who;

@@ -1,6 +1,9 @@
 #include "daemon/core/calibration_run.h"
 
+#include "daemon/calibration/survey_alignment.h"
+
 #include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <utility>
 
@@ -12,6 +15,27 @@ using calibration::BoardId;
 Eigen::Vector3d SigmaOf(const Eigen::Matrix3d& cov) {
   return Eigen::Vector3d(std::sqrt(std::max(0.0, cov(0, 0))), std::sqrt(std::max(0.0, cov(1, 1))),
                          std::sqrt(std::max(0.0, cov(2, 2))));
+}
+
+// Moves the estimated boards of `s` (positions and covariances) onto the anchors' surveyed positions
+// (survey_alignment.h); returns the fit.
+Result<calibration::SurveyAlignment> AlignSelfSurvey(calibration::SelfSurvey* s, const std::vector<RunAnchor>& anchors,
+                                                     bool three_d) {
+  std::vector<std::pair<BoardId, std::pair<Eigen::Vector3d, Eigen::Vector3d>>> pairs;
+  for (const calibration::BoardPosition& b : s->boards) {
+    if (!b.estimated) continue;
+    for (const RunAnchor& a : anchors)
+      if (a.device_id == b.id) pairs.push_back({b.id, {b.position_m, a.position_m}});
+  }
+  auto fit = calibration::AlignToSurvey(pairs, three_d ? calibration::AlignmentMode::kFull
+                                                       : calibration::AlignmentMode::kYawOnly);
+  if (!fit.ok()) return fit.status();
+  for (calibration::BoardPosition& b : s->boards) {
+    if (!b.estimated) continue;
+    b.position_m = fit->Apply(b.position_m);
+    b.covariance_m2 = fit->ApplyCovariance(b.covariance_m2);
+  }
+  return fit;
 }
 
 }  // namespace
@@ -206,6 +230,22 @@ void CalibrationRun::Solve() {
     for (const RunAnchor& a : anchors_) ids.push_back(a.device_id);
     auto s = calibration::SolveSelfSurvey(samples_, ids, c, delay_errors);
     if (!s.ok()) return Fail(rename(std::string("self-survey: ") + s.status().message()));
+    std::vector<BoardId> moved;  // left out of the alignment
+    result_.frame = "the run's constraints (origin " + options_.origin + ", +x " + options_.plus_x +
+                    (options_.plus_y.empty() ? "" : ", +y " + options_.plus_y) + ")";
+    if (options_.align_to_survey) {
+      auto aligned = AlignSelfSurvey(&*s, anchors_, options_.three_d);
+      if (aligned.ok()) {
+        moved = aligned->outliers;
+        char text[160];
+        std::snprintf(text, sizeof text, "the survey's (aligned on %zu anchors, rms %.3f m)", aligned->used.size(),
+                      aligned->rms_m);
+        result_.frame = text;
+      } else {
+        result_.problems.push_back(std::string("self-survey not aligned to the survey (proposals in the run's frame): ") +
+                                   aligned.status().message());
+      }
+    }
     result_.complete = (options_.delays ? result_.complete : true) && s->complete;
     for (const std::string& p : s->problems) result_.problems.push_back(rename(p));
     for (const calibration::BoardPosition& b : s->boards) {
@@ -217,6 +257,13 @@ void CalibrationRun::Solve() {
         r.proposed_position_m = b.position_m;
         r.position_sigma_m = SigmaOf(b.covariance_m2);
         r.position_cov_xy_m2 = b.covariance_m2(0, 1);
+        if (std::find(moved.begin(), moved.end(), b.id) != moved.end()) {
+          r.suspected_displacement_m = b.position_m - a->position_m;
+          char text[96];
+          std::snprintf(text, sizeof text, "%.2f m from its survey position (moved, or a wrong survey)",
+                        r.suspected_displacement_m->norm());
+          r.note += (r.note.empty() ? "" : "; ") + std::string(text);
+        }
       }
       if (!options_.delays) {
         r.pairs = b.pairs;

@@ -43,6 +43,7 @@ struct CalibrationOptions {
   // Self-survey frame (anchor ids; heights: the survey's, mode heights-known unless `three_d`).
   std::string origin, plus_x, plus_y;
   bool three_d = false;
+  bool align_to_survey = false;       // move the self-survey onto the survey (survey_alignment.h)
   double timeout_s = 0;               // 0: 2 x the planned ranging time + 15 s
   std::string who = "api";
 };
@@ -96,6 +97,7 @@ struct CalibrationResult {
   std::vector<std::string> problems;
   double reduced_chi2 = 0;
   int64_t accepted_revision = 0;       // the revision that carried an accepted edit, 0: none
+  std::string frame;                   // self-survey: the frame of the proposed positions, in words
 };
 
 class CalibrationRun {

@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
 #include <cmath>
 
 #include "core/ranging/range_bias.h"
@@ -137,6 +138,67 @@ TEST(CalibrationRun, AcceptNamesAnchorsNotInTheRunOrNotAcceptable) {
   run.MarkAccepted({"A0", "A1"}, 13);
   EXPECT_EQ(run.ToAccept({})->size(), 2u) << "accepted ones are not offered again";
   EXPECT_EQ(run.result().accepted_revision, 13);
+}
+
+// Self-survey with align_to_survey: the site's survey is in another frame (rotated 0.6 rad, moved
+// by (20, -4) m) than the run's constraints (origin A0, +x A1, +y A3), and A2's survey is 0.5 m off
+// where it hangs. The proposals come out in the survey's frame, A2 with its displacement.
+TEST(CalibrationRun, SelfSurveyAlignedToTheSurveyProposesInTheSitesFrameAndFlagsTheMovedAnchor) {
+  std::vector<RunAnchor> truth = Square();
+  RunAnchor centre = truth[0];
+  centre.anchor_id = "A4";
+  centre.device_id = 0x104;
+  centre.short_address = 6;
+  centre.position_m = Eigen::Vector3d(3.2, 2.4, 2.7);
+  truth.push_back(centre);
+  const Eigen::Matrix3d r = Eigen::AngleAxisd(0.6, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  const Eigen::Vector3d t(20, -4, 0);
+  std::vector<RunAnchor> survey = truth;
+  for (RunAnchor& a : survey) a.position_m = r * a.position_m + t;
+  const Eigen::Vector3d off = r * Eigen::Vector3d(0.3, -0.4, 0);  // 0.5 m
+  survey[2].position_m += off;
+  for (bool align : {false, true}) {
+    SCOPED_TRACE(align ? "aligned" : "constraints frame");
+    CalibrationOptions o;
+    o.delays = false;
+    o.self_survey = true;
+    o.origin = "A0";
+    o.plus_x = "A1";
+    o.plus_y = "A3";
+    o.align_to_survey = align;
+    CalibrationRun run(9, o, survey, 0);
+    run.Pushed(12, Plan(2), 1 * kS);
+    for (uint32_t round = 1; round <= 2; ++round) {
+      for (size_t i = 0; i < truth.size(); ++i) {
+        v1::AnchorRangeReport rep = Report(truth, i, 9, round);
+        // The reports' ranges carry the power bias the solver removes.
+        for (auto& m : *rep.mutable_measurements()) m.set_range_m(m.range_m() + float(PowerRangeBiasM(-80)));
+        run.OnReport(truth[i].device_id, rep, 2 * kS);
+      }
+    }
+    run.Solving();
+    run.Solve();
+    ASSERT_EQ(run.state(), CalibrationState::kDone) << run.result().progress.message;
+    const auto& res = run.result().anchors;
+    ASSERT_EQ(res.size(), 5u);
+    if (!align) {
+      EXPECT_NEAR(res[0].proposed_position_m.head<2>().norm(), 0.0, 0.01);  // A0 at the origin
+      EXPECT_EQ(run.result().frame.rfind("the run's constraints", 0), 0u) << run.result().frame;
+      continue;
+    }
+    EXPECT_EQ(run.result().frame.rfind("the survey's (aligned on 4 anchors", 0), 0u) << run.result().frame;
+    for (size_t i = 0; i < res.size(); ++i) {
+      SCOPED_TRACE(res[i].current.anchor_id);
+      ASSERT_TRUE(res[i].position_estimated);
+      const Eigen::Vector3d hangs = r * truth[i].position_m + t;  // where it is, in the site's frame
+      EXPECT_LT((res[i].proposed_position_m - hangs).head<2>().norm(), 0.01);
+      EXPECT_EQ(res[i].suspected_displacement_m.has_value(), i == 2);
+    }
+    ASSERT_TRUE(res[2].suspected_displacement_m.has_value());
+    EXPECT_NEAR((*res[2].suspected_displacement_m + off).norm(), 0.0, 0.01);
+    EXPECT_NE(res[2].note.find("from its survey position"), std::string::npos) << res[2].note;
+    EXPECT_TRUE(res[2].acceptable) << res[2].flag_names;  // accepting it moves it to where it hangs
+  }
 }
 
 }  // namespace

@@ -19,7 +19,7 @@ struct CalibrateArgs {
   uint32_t run = 0;
   uint32_t rounds = 10;
   std::vector<std::string> anchors;
-  bool delays = false, self_survey = false, three_d = false;
+  bool delays = false, self_survey = false, three_d = false, align = false;
   std::string origin, plus_x, plus_y;
   double timeout_s = 0;
   bool accept = false;
@@ -65,6 +65,7 @@ void PrintResult(const api::CalibrationRun& r) {
              rows);
   for (const api::CalibrationAnchor& a : r.anchors())
     if (!a.note().empty()) std::cout << "  " << a.anchor_id() << ": " << a.note() << "\n";
+  if (!r.frame().empty()) std::cout << "  positions in " << r.frame() << " frame\n";
   for (const std::string& p : r.problems()) std::cout << "  problem: " << p << "\n";
 }
 
@@ -83,6 +84,9 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--plus-x", args->plus_x, "self-survey: anchor on +x");
   cmd->add_option("--plus-y", args->plus_y, "self-survey: anchor on the +y side");
   cmd->add_flag("--3d", args->three_d, "self-survey in 3-D (else the survey's heights)");
+  cmd->add_flag("--align-to-survey", args->align,
+                "self-survey: move the solution rigidly onto today's survey (proposals in the site's frame; "
+                "anchors that do not fit get a displacement)");
   cmd->add_option("--run-timeout", args->timeout_s, "seconds before the run gives up (0: automatic)");
   cmd->add_flag("--accept", args->accept, "accept the result (every acceptable anchor)");
   cmd->add_option("--accept-anchor", args->accept_anchors, "accept only this anchor (repeat; implies --accept)");
@@ -101,6 +105,7 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
       req.set_plus_x(args->plus_x);
       req.set_plus_y(args->plus_y);
       req.set_three_d(args->three_d);
+      req.set_align_to_survey(args->align);
       req.set_timeout_s(args->timeout_s);
       auto ctx = c->NewContext();
       if ((*exit_code = ReportStatus("calibrate", c->calibration().StartCalibration(ctx.get(), req, &run))) != 0) return;

@@ -22,6 +22,7 @@ const form = (o: Partial<StartForm> = {}): StartForm => ({
   plusX: '',
   plusY: '',
   threeD: false,
+  alignToSurvey: true,
   timeoutS: '',
   ...o,
 });
@@ -38,11 +39,12 @@ const anchor = (o: Partial<CalibrationAnchor> = {}): CalibrationAnchor => ({
 describe('startRequest', () => {
   it('every anchor ticked sends the empty list (the server: every anchor of the config)', () => {
     const r = startRequest(form());
-    expect(r).toEqual({ rounds: 10, anchors: [], delays: true, self_survey: false, origin: '', plus_x: '', plus_y: '', three_d: false, timeout_s: 0 });
+    expect(r).toEqual({ rounds: 10, anchors: [], delays: true, self_survey: false, origin: '', plus_x: '', plus_y: '', three_d: false, timeout_s: 0, align_to_survey: false });
   });
   it('a subset of initiators and the self-survey frame', () => {
     const r = startRequest(form({ initiators: ['A', 'C'], selfSurvey: true, origin: 'A', plusX: 'B', plusY: 'C', threeD: true, timeoutS: '30', rounds: '20' }));
-    expect(r).toMatchObject({ rounds: 20, anchors: ['A', 'C'], self_survey: true, origin: 'A', plus_x: 'B', plus_y: 'C', three_d: true, timeout_s: 30 });
+    expect(r).toMatchObject({ rounds: 20, anchors: ['A', 'C'], self_survey: true, origin: 'A', plus_x: 'B', plus_y: 'C', three_d: true, timeout_s: 30, align_to_survey: true });
+    expect(startRequest(form({ selfSurvey: true, origin: 'A', plusX: 'B', alignToSurvey: false }))).toMatchObject({ align_to_survey: false });
   });
   it('names the bad field', () => {
     expect(startRequest(form({ rounds: '0' }))).toMatch(/^rounds: a whole number 1..1000, got "0"/);

@@ -74,6 +74,8 @@ export interface CalibrationRun {
   anchors?: CalibrationAnchor[];
   problems?: string[];
   accepted_revision: string;
+  /** Self-survey: the proposals' frame in words (the survey's after alignment, or the constraints'). */
+  frame?: string;
 }
 
 export interface AcceptCalibrationResponse {
@@ -92,6 +94,7 @@ export interface StartCalibrationRequest {
   plus_y: string;
   three_d: boolean;
   timeout_s: number;
+  align_to_survey: boolean;
 }
 
 /** What the page's start form holds (text as typed). */
@@ -106,6 +109,8 @@ export interface StartForm {
   plusX: string;
   plusY: string;
   threeD: boolean;
+  /** Self-survey: move the solution onto today's survey (proposals in the site's frame). */
+  alignToSurvey: boolean;
   timeoutS: string;
 }
 
@@ -134,6 +139,7 @@ export function startRequest(f: StartForm): StartCalibrationRequest | string {
     plus_y: f.selfSurvey ? f.plusY : '',
     three_d: f.selfSurvey && f.threeD,
     timeout_s: timeout,
+    align_to_survey: f.selfSurvey && f.alignToSurvey,
   };
 }
 

@@ -47,6 +47,7 @@ export class CalibrateView implements View {
   private readonly plusX: HTMLSelectElement;
   private readonly plusY: HTMLSelectElement;
   private readonly threeD: HTMLInputElement;
+  private readonly alignToSurvey: HTMLInputElement;
   private readonly timeout: HTMLInputElement;
   private readonly initiators: HTMLElement;
   private readonly startBtn: HTMLButtonElement;
@@ -79,6 +80,7 @@ export class CalibrateView implements View {
     this.plusX = h('select', { id: 'calib-plus-x', testid: 'calib-plus-x' });
     this.plusY = h('select', { id: 'calib-plus-y', testid: 'calib-plus-y' });
     this.threeD = h('input', { type: 'checkbox', id: 'calib-three-d', testid: 'calib-three-d' });
+    this.alignToSurvey = h('input', { type: 'checkbox', id: 'calib-align', testid: 'calib-align', checked: true });
     this.timeout = h('input', { type: 'number', id: 'calib-timeout', testid: 'calib-timeout', min: '0', step: '1', placeholder: 'auto', class: 'short' });
     this.initiators = h('span', { class: 'calib-initiators', role: 'group', 'aria-label': 'Initiating anchors' });
     this.startBtn = h('button', { type: 'button', testid: 'calib-start' }, 'Start calibration run');
@@ -97,7 +99,8 @@ export class CalibrateView implements View {
       h('label', { for: 'calib-origin' }, 'Origin'), this.origin,
       h('label', { for: 'calib-plus-x' }, '+x'), this.plusX,
       h('label', { for: 'calib-plus-y' }, '+y side'), this.plusY,
-      h('label', { class: 'check' }, this.threeD, ' 3-D (solve heights)'));
+      h('label', { class: 'check' }, this.threeD, ' 3-D (solve heights)'),
+      h('label', { class: 'check' }, this.alignToSurvey, ' Align to today’s survey'));
     const form = h('div', { class: 'toolbar calib-form' },
       h('label', { class: 'check' }, this.delays, ' Antenna delays'),
       h('label', { class: 'check' }, this.selfSurvey, ' Self-survey (positions)'),
@@ -172,7 +175,7 @@ export class CalibrateView implements View {
 
   private syncForm(): void {
     const on = this.selfSurvey.checked;
-    for (const el of [this.origin, this.plusX, this.plusY, this.threeD]) el.disabled = !on;
+    for (const el of [this.origin, this.plusX, this.plusY, this.threeD, this.alignToSurvey]) el.disabled = !on;
   }
 
   private formRequest(): StartCalibrationRequest | string {
@@ -187,6 +190,7 @@ export class CalibrateView implements View {
       plusX: this.plusX.value,
       plusY: this.plusY.value,
       threeD: this.threeD.checked,
+      alignToSurvey: this.alignToSurvey.checked,
       timeoutS: this.timeout.value,
     });
   }
@@ -278,10 +282,15 @@ export class CalibrateView implements View {
       this.resultEl.append(h('ul', { testid: 'calib-problems', class: 'problems' }, ...(run.problems ?? []).map((p) => h('li', {}, p))));
     }
     if (positions) {
-      const frame = this.request && this.request.self_survey ? frameText(this.request) : 'the frame the run was started with';
-      this.resultEl.append(h('p', { testid: 'calib-frame-note', class: 'hint' },
-        `Proposed positions are in the self-survey frame (${frame}), not necessarily today's survey frame; `,
-        'accepting some anchors only mixes the two frames.'));
+      if (run.frame && run.frame.startsWith("the survey's")) {
+        this.resultEl.append(h('p', { testid: 'calib-frame-note', class: 'hint' },
+          `Proposed positions are in ${run.frame} frame: an anchor that does not fit shows its displacement.`));
+      } else {
+        const frame = this.request && this.request.self_survey ? frameText(this.request) : 'the frame the run was started with';
+        this.resultEl.append(h('p', { testid: 'calib-frame-note', class: 'hint' },
+          `Proposed positions are in the self-survey frame (${frame}), not necessarily today's survey frame; `,
+          'accepting some anchors only mixes the two frames.'));
+      }
     }
     const head = ['Accept', 'Anchor', 'Board', 'Delay now', 'Proposed', 'Δ (ticks)', '± σ', 'Position now (m)', 'Proposed (m)', 'Δ (cm)', 'σ x, y (cm)', 'Pairs', 'Residual rms / max (cm)', 'Flags', 'State'];
     const tbody = h('tbody');
