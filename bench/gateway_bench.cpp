@@ -12,7 +12,7 @@
 //   7. with --mqtt (issue 16): the MQTT publisher (daemon/mqtt) on the same hub against a real mosquitto
 //      (bench/mqtt_bench_util.h): pre-sealed flat-out ingest with MQTT off / on / off in one run, and
 //      datagram -> MQTT consumer on_message latency at half load
-// Usage: gateway_bench [seconds=5] [--mqtt]
+// Usage: gateway_bench [seconds=5] [--mqtt [--mqtt-nice N]]   (N: the publisher thread's nice, default 10)
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/resource.h>
@@ -446,7 +446,7 @@ void StartupWith10kDevices() {
 }  // namespace
 
 // 7.: ingest flat out with MQTT off / on / off; then datagram -> on_message at half load.
-int MqttRuns(Site* s, double seconds) {
+int MqttRuns(Site* s, double seconds, int thread_nice) {
   bench::BenchBroker broker;
   if (!broker.Start()) {
     std::fprintf(stderr, "mqtt: cannot start /usr/sbin/mosquitto\n");
@@ -465,6 +465,8 @@ int MqttRuns(Site* s, double seconds) {
   o.site = "bench";
   o.prefix = "uwb/bench";
   o.version = "bench";
+  o.thread_nice = thread_nice;
+  std::printf("mqtt: publisher thread nice %d (mqtt_thread_nice)\n", thread_nice);
   const uint64_t pre_count = uint64_t(120000.0 * seconds);
   auto flat = [&](const char* name) {
     const PreSealed pre = PreSeal(s, pre_count);
@@ -505,8 +507,10 @@ int MqttRuns(Site* s, double seconds) {
 int main(int argc, char** argv) {
   double seconds = 5.0;
   bool mqtt = false;
+  int mqtt_nice = MqttOptions{}.thread_nice;
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--mqtt") mqtt = true;
+    else if (std::string(argv[i]) == "--mqtt-nice" && i + 1 < argc) mqtt_nice = std::atoi(argv[++i]);
     else seconds = std::atof(argv[i]);
   }
   if (!ProtocolInit().ok()) return 1;
@@ -517,7 +521,7 @@ int main(int argc, char** argv) {
   }
   std::printf("site: 5 anchors, %zu tags, loopback UDP port %u\n", site.tags.size(), site.gateway->udp_port());
   if (mqtt) {
-    const int rc = MqttRuns(&site, seconds);
+    const int rc = MqttRuns(&site, seconds, mqtt_nice);
     site.gateway->Stop();
     return rc;
   }
