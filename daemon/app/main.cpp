@@ -9,6 +9,7 @@
 #include "daemon/app/logging.h"
 #include "daemon/app/settings.h"
 #include "daemon/api/api_component.h"
+#include "daemon/api/rollout_convert.h"
 #include "daemon/ingest/gateway_component.h"
 #include "daemon/mqtt/mqtt_component.h"
 
@@ -34,10 +35,12 @@ int main(int argc, char** argv) {
   // Components, in start order.
   auto gateway = std::make_unique<uwb::GatewayComponent>();
   uwb::GatewayComponent* gw = gateway.get();
+  gw->SetRolloutEventSink([](uwb::PositionHub& hub, const uwb::RolloutEventRecord& e) { uwb::PublishRolloutEvent(hub, e); });
   daemon.AddComponent(std::move(gateway));
   uwb::ApiBackend api;
   api.post_to_store = [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); };
   api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
+  api.rollouts = [gw]() -> uwb::RolloutEngine* { return gw->gateway() ? gw->gateway()->rollouts() : nullptr; };
   api.firmware = [gw]() -> uwb::FirmwareRepository* { return gw->gateway() ? gw->gateway()->firmware() : nullptr; };
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
   // Off unless mqtt_url is set.

@@ -394,6 +394,30 @@ void DeviceRegistry::UpdateRecord(const DeviceRecord& r) {
   if (GatewayDevice* d = Find(r.device_id)) d->record = r;
 }
 
+namespace {
+
+v1::CommandType CommandTypeOf(BoardCommand c) {
+  switch (c) {
+    case BoardCommand::kIdentify: return v1::COMMAND_TYPE_IDENTIFY;
+    case BoardCommand::kReboot: return v1::COMMAND_TYPE_REBOOT;
+    case BoardCommand::kOtaApply: return v1::COMMAND_TYPE_OTA_APPLY;
+    case BoardCommand::kOtaAbort: return v1::COMMAND_TYPE_OTA_ABORT;
+  }
+  return v1::COMMAND_TYPE_UNSPECIFIED;
+}
+
+const char* CommandNameOf(BoardCommand c) {
+  switch (c) {
+    case BoardCommand::kIdentify: return "identify";
+    case BoardCommand::kReboot: return "reboot";
+    case BoardCommand::kOtaApply: return "ota_apply";
+    case BoardCommand::kOtaAbort: return "ota_abort";
+  }
+  return "?";
+}
+
+}  // namespace
+
 Result<ControlReply> DeviceRegistry::Command(uint64_t id, BoardCommand command, uint32_t duration_ms) {
   GatewayDevice* found = Find(id);
   if (found == nullptr) return NoSuchDevice(id);
@@ -408,12 +432,12 @@ Result<ControlReply> DeviceRegistry::Command(uint64_t id, BoardCommand command, 
   downlink_.Clear();
   v1::Command* c = downlink_.add_items()->mutable_command();
   c->set_command_id(last_command_id_);
-  c->set_type(command == BoardCommand::kIdentify ? v1::COMMAND_TYPE_IDENTIFY : v1::COMMAND_TYPE_REBOOT);
+  c->set_type(CommandTypeOf(command));
   c->set_duration_ms(duration_ms);
   if (!SendDownlink(dev, downlink_)) return Status(StatusCode::kUnavailable, "sending the command failed");
   commands_sent_->Increment();
   spdlog::info("device {:#018x}: command {} {} ({} ms) sent", id, last_command_id_,
-               command == BoardCommand::kIdentify ? "identify" : "reboot", duration_ms);
+               CommandNameOf(command), duration_ms);
   ControlReply r;
   r.command_id = last_command_id_;
   return r;

@@ -109,6 +109,8 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
         chunk_request = true;
         break;
       case v1::UplinkMessage::kOtaStatus:
+        // A board on trial must ack a ConfigPush since its boot to pass its health check.
+        if (m.ota_status().state() == v1::OTA_STATE_TRIAL) publisher_.StartPush(dev, now);
         if (ota_status_) ota_status_(dev.record.device_id, m.ota_status(), now);
         break;
       default: break;  // Hello inside a sealed frame: nothing to do
@@ -401,6 +403,7 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
 void GatewayCore::OnApprovedSession(GatewayDevice& dev, const Now& now) {
   publisher_.StartPush(dev, now);
   if (dev.record.role == DeviceRole::kTag) scheduler_.OnSession(dev.record.device_id, now);
+  if (board_online_) board_online_(dev.record.device_id, dev.record.firmware_version);
 }
 
 void GatewayCore::AutoApprove(uint64_t device_id) {

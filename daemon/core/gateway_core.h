@@ -9,7 +9,9 @@
 //                              -> DeviceRegistry::SendDownlink (TagSchedule)
 //   operator change -> ControlQueue -> DeviceRegistry / ConfigPublisher -> StoreExecutor -> completion
 //   OtaChunkRequest -> ChunkServer (paced) -> DeviceRegistry::SendDownlink (OtaChunk, one per datagram)
-//   OtaStatus -> the OTA status handler (the rollout engine's)
+//   OtaStatus -> the OTA status handler (the rollout engine's); TRIAL also re-pushes the config (the
+//                board's health check needs a ConfigPush acked since its boot)
+//   new session of an approved board -> the board-online handler (the rollout engine's)
 //   tick -> ChunkServer (paced chunks), HistoryBatcher (store batches), ConfigPublisher (retransmissions), TagTracking
 //           (cross-check ageing), DeviceRegistry (handshake expiry), metrics
 //
@@ -127,6 +129,10 @@ class GatewayCore final : private RegistryListener {
   // handler; an empty function removes it. The rollout engine sets it.
   using OtaStatusHandler = std::function<void(uint64_t device_id, const v1::OtaStatus& status, const Now& now)>;
   void SetOtaStatusHandler(OtaStatusHandler handler) { ota_status_ = std::move(handler); }
+  // Called when an approved board proves a new session (its Hello), with the firmware version that
+  // Hello names. One handler; empty removes it. The rollout engine's OnBoardOnline.
+  using BoardOnlineHandler = std::function<void(uint64_t device_id, const std::string& firmware_version)>;
+  void SetBoardOnlineHandler(BoardOnlineHandler handler) { board_online_ = std::move(handler); }
   const ChunkServer& chunks() const { return chunks_; }
 
   void SetEnrollMode(EnrollMode mode) { registry_.set_enroll_mode(mode); }
@@ -168,6 +174,7 @@ class GatewayCore final : private RegistryListener {
   ChunkServer chunks_;
   v1::Downlink ota_downlink_;
   OtaStatusHandler ota_status_;
+  BoardOnlineHandler board_online_;
   int64_t ota_due_ns_ = INT64_MAX;
   int64_t last_slow_tick_ns_ = INT64_MIN / 2;
   Counter* schedules_sent_ = nullptr;

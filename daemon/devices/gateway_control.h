@@ -48,6 +48,8 @@ struct AnchorEdit {
 enum class BoardCommand : uint8_t {
   kIdentify,  // blink LED 0 for duration_ms (0: the board's default, 5 s)
   kReboot,    // reboot after duration_ms
+  kOtaApply,  // reboot into the verified (READY) OTA image after duration_ms, on trial (issue 14)
+  kOtaAbort,  // drop the OTA download, or roll a TRIAL image back now (issue 14)
 };
 
 class GatewayControl {

@@ -7,10 +7,10 @@ target_include_directories(uwbd_ingest PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_ingest PUBLIC uwb_core)  # Status / Result in the public API
 uwb_warnings(uwbd_ingest)
 
-add_library(uwbd_gateway STATIC gateway.cpp gateway_component.cpp)
+add_library(uwbd_gateway STATIC gateway.cpp gateway_component.cpp gateway_ota_control.cpp)
 target_include_directories(uwbd_gateway PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_gateway
-  PUBLIC uwbd_gateway_core uwbd_firmware uwbd_ingest uwbd_devices uwbd_estimation uwbd_configpush uwbd_store uwbd_hub uwbd_metrics uwbd_http
+  PUBLIC uwbd_gateway_core uwbd_firmware uwbd_ota uwbd_ingest uwbd_devices uwbd_estimation uwbd_configpush uwbd_store uwbd_hub uwbd_metrics uwbd_http
          uwb_core uwb_proto_cpp Boost::headers Threads::Threads
   PRIVATE spdlog::spdlog nlohmann_json::nlohmann_json)
 uwb_warnings(uwbd_gateway)

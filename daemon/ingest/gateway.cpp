@@ -11,6 +11,8 @@
 #include "daemon/core/gateway_core.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
+#include "daemon/ota/rollout_feed.h"
+#include "daemon/ota/store_fleet.h"
 #include "daemon/store/survey_csv.h"
 
 namespace uwb {
@@ -29,11 +31,17 @@ GatewayCoreOptions CoreOptionsOf(const GatewayOptions& o) {
 }
 
 constexpr int64_t kMaxTickNs = 50'000'000;  // the timer fires at least this often
+constexpr int64_t kRolloutTickNs = 1'000'000'000;  // RolloutEngine::Tick
 
 }  // namespace
 
 Gateway::Gateway(GatewayOptions options, const KeyPair& gateway_key, MetricsRegistry* metrics, PositionHub* hub)
-    : options_(std::move(options)), metrics_(metrics), tick_timer_(io_) {
+    : options_(std::move(options)),
+      metrics_(metrics),
+      ota_control_([this](std::function<void(GatewayCore&)> work) {
+        boost::asio::post(io_, [this, work = std::move(work)] { work(*core_); });
+      }),
+      tick_timer_(io_) {
   core_ = std::make_unique<GatewayCore>(CoreOptionsOf(options_), gateway_key, clock_, transport_, executor_,
                                         *metrics_, *hub);
   udp_.set_kernel_drop_counter(&metrics_->AddCounter(
@@ -85,6 +93,7 @@ Status Gateway::Start() {
   if (!firmware.ok()) return Status(firmware.status().code(), "firmware: " + firmware.status().ToString());
   firmware_ = std::move(firmware).value();
   core_->SetFirmwareImages(*firmware_);
+  if (Status st = OpenRollouts(); !st.ok()) return Status(st.code(), "rollouts: " + st.ToString());
   if (const Status st = udp_.Open(options_.bind, options_.udp_port); !st.ok()) {
     return Status(st.code(), "udp " + options_.bind + ":" + std::to_string(options_.udp_port) + ": " + st.message());
   }
@@ -129,10 +138,48 @@ void Gateway::Stop() {
     store_work_.reset();
     if (store_thread_.joinable()) store_thread_.join();
   }
+  // Nothing posts to the store thread any more: the engine can go (before the store it uses).
+  if (firmware_) firmware_->set_in_use(nullptr);
+  rollouts_.reset();
   if (store_) {
     if (auto st = store_->FlushPositions(); !st.ok()) spdlog::warn("store flush: {}", st.ToString());
     store_.reset();
   }
+}
+
+Status Gateway::OpenRollouts() {
+  RolloutEngineDeps deps;
+  Store* store = store_.get();
+  FirmwareRepository* repo = firmware_.get();
+  deps.store = store;
+  deps.control = &ota_control_;
+  deps.clock = &clock_;
+  deps.fleet = [store] { return FleetFromStore(*store); };
+  deps.image = [store, repo](uint32_t image_id) -> std::optional<ImageInfo> {
+    Result<FirmwareImageRecord> r = repo->Get(*store, image_id);
+    if (!r.ok()) return std::nullopt;
+    return ImageInfo{image_id, r->version, std::to_string(r->hardware_revision)};
+  };
+  deps.on_event = rollout_events_;
+  // Start() runs before the store thread: the store is used directly here, as by core_->Load.
+  auto engine = RolloutEngine::Open(std::move(deps));
+  if (!engine.ok()) return engine.status();
+  rollouts_ = std::move(engine).value();
+  // Delete runs on the store thread, where the engine lives.
+  firmware_->set_in_use([engine = rollouts_.get()](uint32_t image_id) { return engine->ImageInUse(image_id); });
+  // Every OtaStatus and every new session of an approved board goes to the engine, on the store thread.
+  core_->SetOtaStatusHandler([this](uint64_t device_id, const v1::OtaStatus& status, const Now&) {
+    auto msg = std::make_shared<v1::UplinkMessage>();
+    *msg->mutable_ota_status() = status;
+    boost::asio::post(store_io_, [this, device_id, msg] { FeedRolloutEngine(*rollouts_, device_id, *msg); });
+  });
+  core_->SetBoardOnlineHandler([this](uint64_t device_id, const std::string& firmware_version) {
+    auto msg = std::make_shared<v1::UplinkMessage>();
+    msg->mutable_hello()->set_device_id(device_id);
+    msg->mutable_hello()->set_firmware_version(firmware_version);
+    boost::asio::post(store_io_, [this, device_id, msg] { FeedRolloutEngine(*rollouts_, device_id, *msg); });
+  });
+  return Status::Ok();
 }
 
 // ---- events ----
@@ -163,7 +210,12 @@ void Gateway::ArmTick(int64_t due_mono_ns) {
   tick_timer_.expires_after(std::chrono::nanoseconds(wait));
   tick_timer_.async_wait([this](const boost::system::error_code& ec) {
     if (ec) return;
-    ArmTick(core_->OnTick(clock_.now()));
+    const Now now = clock_.now();
+    if (rollouts_ && now.mono_ns - last_rollout_tick_ns_ >= kRolloutTickNs) {
+      last_rollout_tick_ns_ = now.mono_ns;  // the engine's timeouts and wave advances
+      boost::asio::post(store_io_, [this] { rollouts_->Tick(); });
+    }
+    ArmTick(core_->OnTick(now));
   });
 }
 

@@ -35,8 +35,10 @@
 #include "daemon/devices/gateway_control.h"
 #include "daemon/firmware/chunk_server.h"
 #include "daemon/firmware/firmware_repository.h"
+#include "daemon/ingest/gateway_ota_control.h"
 #include "daemon/ingest/rate_limiter.h"
 #include "daemon/ingest/udp_socket.h"
+#include "daemon/ota/rollout_engine.h"
 #include "daemon/store/store.h"
 
 namespace uwb {
@@ -105,6 +107,14 @@ class Gateway final : public GatewayControl {
   // call them inside RunOnStore. The core serves its images to boards.
   FirmwareRepository* firmware() { return firmware_.get(); }
 
+  // The rollout engine (issue 14; after Start, null before). It lives on the store thread: call it
+  // inside RunOnStore only. Start opens it from the store (continuing unfinished rollouts), feeds it
+  // every approved board's new session (Hello) and OtaStatus, ticks it once a second, commands the
+  // boards through GatewayOtaControl and makes it the repository's in-use check.
+  RolloutEngine* rollouts() { return rollouts_.get(); }
+  // Before Start: every rollout event, on the store thread after it is stored (uwbd: the hub).
+  void SetRolloutEventSink(std::function<void(const RolloutEventRecord&)> sink) { rollout_events_ = std::move(sink); }
+
   // Datagrams dropped for `r` so far. Thread-safe.
   uint64_t dropped(DropReason r) const;
 
@@ -131,6 +141,7 @@ class Gateway final : public GatewayControl {
   void WaitRead(size_t index);
   void Drain(size_t index);
   void ArmTick(int64_t due_mono_ns);
+  Status OpenRollouts();  // in Start, before the threads run
 
   GatewayOptions options_;
   MetricsRegistry* metrics_;
@@ -140,6 +151,10 @@ class Gateway final : public GatewayControl {
   ThreadStoreExecutor executor_{*this};
   std::unique_ptr<FirmwareRepository> firmware_;  // declared before core_: outlives it
   std::unique_ptr<GatewayCore> core_;  // gateway thread only (after Start)
+  GatewayOtaControl ota_control_;      // posts to the gateway thread
+  std::function<void(const RolloutEventRecord&)> rollout_events_;
+  std::unique_ptr<RolloutEngine> rollouts_;  // store thread only (after Start)
+  int64_t last_rollout_tick_ns_ = INT64_MIN / 2;  // gateway thread
 
   boost::asio::io_context io_;
   std::unique_ptr<boost::asio::executor_work_guard<boost::asio::io_context::executor_type>> work_;

@@ -30,6 +30,10 @@ Status GatewayComponent::Start(DaemonContext& ctx) {
   o.ota.board_rate_bytes_per_s = ctx.settings.ota_board_rate_bytes_per_s;
   o.ota.site_rate_bytes_per_s = ctx.settings.ota_site_rate_bytes_per_s;
   gateway_ = std::make_unique<Gateway>(o, ctx.gateway_key, &ctx.metrics, &ctx.hub);
+  if (rollout_events_) {
+    gateway_->SetRolloutEventSink(
+        [sink = rollout_events_, hub = &ctx.hub](const RolloutEventRecord& e) { sink(*hub, e); });
+  }
   if (Status st = gateway_->Start(); !st.ok()) {
     gateway_.reset();
     return st;

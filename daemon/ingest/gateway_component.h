@@ -2,6 +2,7 @@
 // through the public API (daemon/api), which calls its GatewayControl and RunOnStore.
 #pragma once
 
+#include <functional>
 #include <memory>
 
 #include "daemon/app/component.h"
@@ -19,9 +20,13 @@ class GatewayComponent final : public Component {
   void Stop() override;
   // The running gateway (after Start), e.g. for the API component.
   Gateway* gateway() { return gateway_.get(); }
+  // Before Start: where rollout events go (uwbd: PublishRolloutEvent on the hub). Store thread.
+  using RolloutEventSink = std::function<void(PositionHub&, const RolloutEventRecord&)>;
+  void SetRolloutEventSink(RolloutEventSink sink) { rollout_events_ = std::move(sink); }
 
  private:
   std::unique_ptr<Gateway> gateway_;
+  RolloutEventSink rollout_events_;
 };
 
 }  // namespace uwb
