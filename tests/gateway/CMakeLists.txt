@@ -49,3 +49,16 @@ if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
       UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   endif()
 endif()
+
+# Issue 14: a firmware rollout end to end: real uwbd + uwbsim site + uwbctl keygen/sign, REST upload
+# and rollout; every board updated, then a failing health check that halts (about 30-50 s).
+if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
+  uwb_add_test(NAME ota_rollout_e2e_test SOURCES ota_rollout_e2e_test.cpp
+               LIBS uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 150)
+  if(TARGET ota_rollout_e2e_test)
+    add_dependencies(ota_rollout_e2e_test uwbd uwbsim uwbctl)
+    target_compile_definitions(ota_rollout_e2e_test PRIVATE
+      UWBD_BIN="$<TARGET_FILE:uwbd>" UWBSIM_BIN="$<TARGET_FILE:uwbsim>" UWBCTL_BIN="$<TARGET_FILE:uwbctl>"
+      UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+  endif()
+endif()
