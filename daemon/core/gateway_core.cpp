@@ -214,7 +214,11 @@ void GatewayCore::Approve(uint64_t id, std::optional<DeviceRole> role, Done done
     // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
     publisher_.DevicesChanged([this, id, done](Result<ControlReply> rr) {
       if (rr.ok()) {
-        if (GatewayDevice* dev = registry_.Find(id)) publisher_.StartPush(*dev, clock_.now());
+        if (GatewayDevice* dev = registry_.Find(id)) {
+          publisher_.StartPush(*dev, clock_.now());
+          // Approved with the session it opened while pending: online as an approved board now.
+          if (dev->session && board_online_) board_online_(id, dev->record.firmware_version);
+        }
       }
       done(std::move(rr));
     });

@@ -11,7 +11,8 @@
 //   OtaChunkRequest -> ChunkServer (paced) -> DeviceRegistry::SendDownlink (OtaChunk, one per datagram)
 //   OtaStatus -> the OTA status handler (the rollout engine's); TRIAL also re-pushes the config (the
 //                board's health check needs a ConfigPush acked since its boot)
-//   new session of an approved board -> the board-online handler (the rollout engine's)
+//   new session of an approved board, approval of a board in session -> the board-online handler
+//                (the rollout engine's)
 //   tick -> ChunkServer (paced chunks), HistoryBatcher (store batches), ConfigPublisher (retransmissions), TagTracking
 //           (cross-check ageing), DeviceRegistry (handshake expiry), metrics
 //
@@ -129,8 +130,8 @@ class GatewayCore final : private RegistryListener {
   // handler; an empty function removes it. The rollout engine sets it.
   using OtaStatusHandler = std::function<void(uint64_t device_id, const v1::OtaStatus& status, const Now& now)>;
   void SetOtaStatusHandler(OtaStatusHandler handler) { ota_status_ = std::move(handler); }
-  // Called when an approved board proves a new session (its Hello), with the firmware version that
-  // Hello names. One handler; empty removes it. The rollout engine's OnBoardOnline.
+  // Called when an approved board proves a new session (its Hello), or a pending board with a
+  // session is approved, with the firmware version its Hello named. One handler; empty removes it. The rollout engine's OnBoardOnline.
   using BoardOnlineHandler = std::function<void(uint64_t device_id, const std::string& firmware_version)>;
   void SetBoardOnlineHandler(BoardOnlineHandler handler) { board_online_ = std::move(handler); }
   const ChunkServer& chunks() const { return chunks_; }

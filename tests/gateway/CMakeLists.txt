@@ -51,7 +51,7 @@ if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
 endif()
 
 # Issue 14: a firmware rollout end to end: real uwbd + uwbsim site + uwbctl keygen/sign, REST upload
-# and rollout; every board updated, then a failing health check that halts (about 30-50 s).
+# and rollout; every board updated, then a failing health check that halts (about 5 s, at most ~100 s).
 if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
   uwb_add_test(NAME ota_rollout_e2e_test SOURCES ota_rollout_e2e_test.cpp
                LIBS uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 150)

@@ -153,5 +153,54 @@ TEST(GatewayOta, ABoardDownloadsTheOfferedImageWithinItsRateWhileRanging) {
   g.core->ClearFirmwareImages();  // the repository goes before the core
 }
 
+// What uwbd's rollout wiring (daemon/ingest/gateway.cpp) relies on in the core: a new session of an
+// approved board reaches the board-online handler with its Hello's version; OtaStatus TRIAL makes the
+// core push the config again (the board's health check needs a ConfigPush acked since its boot);
+// OTA_APPLY and OTA_ABORT go out as Commands with the delay.
+TEST(GatewayOta, SessionsReachTheRolloutHooksTrialRepushesTheConfigAndOtaCommandsGoOut) {
+  OtaSite site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options());
+  std::vector<std::pair<uint64_t, std::string>> online;
+  g.core->SetBoardOnlineHandler([&](uint64_t id, const std::string& v) { online.emplace_back(id, v); });
+  TestBoard tag(kTag, 5, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  g.Run(100 * kMs, 10 * kMs);
+  ASSERT_FALSE(g.Take(kTag, Item::kWelcome).empty());
+  ASSERT_FALSE(g.Take(kTag, Item::kConfigPush).empty()) << "a configured tag after its approval";
+  ASSERT_EQ(online.size(), 1u);
+  EXPECT_EQ(online[0], std::make_pair(kTag, std::string("test-1.0")));
+  g.received[kTag].clear();
+
+  v1::Uplink st;
+  st.add_items()->mutable_ota_status()->set_state(v1::OTA_STATE_DOWNLOADING);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(st)));
+  g.Pump();
+  EXPECT_TRUE(g.Take(kTag, Item::kConfigPush).empty()) << "only a trial needs the config again";
+  st.mutable_items(0)->mutable_ota_status()->set_state(v1::OTA_STATE_TRIAL);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(st)));
+  g.Pump();
+  EXPECT_EQ(g.Take(kTag, Item::kConfigPush).size(), 1u);
+
+  std::vector<Result<ControlReply>> replies;
+  g.core->SendCommand(kTag, BoardCommand::kOtaApply, 1500, [&](Result<ControlReply> r) { replies.push_back(r); });
+  g.core->SendCommand(kTag, BoardCommand::kOtaAbort, 0, [&](Result<ControlReply> r) { replies.push_back(r); });
+  g.Pump();
+  ASSERT_EQ(replies.size(), 2u);
+  EXPECT_TRUE(replies[0].ok() && replies[1].ok());
+  auto commands = g.Take(kTag, Item::kCommand);
+  ASSERT_EQ(commands.size(), 2u);
+  EXPECT_EQ(commands[0].command().type(), v1::COMMAND_TYPE_OTA_APPLY);
+  EXPECT_EQ(commands[0].command().duration_ms(), 1500u);
+  EXPECT_EQ(commands[1].command().type(), v1::COMMAND_TYPE_OTA_ABORT);
+
+  // The board reboots (a new session of an approved board): online again.
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  ASSERT_EQ(online.size(), 2u);
+  EXPECT_EQ(online[1].first, kTag);
+}
+
 }  // namespace
 }  // namespace uwb::testing
