@@ -154,6 +154,14 @@ class Site {
     return j.is_object() && j.contains("id") ? Int(j["id"]) : 0;
   }
 
+  // Stops uwbd (SIGTERM) and starts it again on the same state directory and ports.
+  void RestartUwbd() {
+    const uint16_t udp = uwbd_.udp;
+    Terminate(&uwbd_.proc);
+    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--ota-release-keys", dir_ + "/release.pub"}, udp);
+    ASSERT_NE(uwbd_.http, 0) << ReadFile(dir_ + "/uwbd.log");
+  }
+
   json Rollout(int64_t id) { return GetJson(uwbd_.http, "/v1/rollouts/" + std::to_string(id), token_); }
   json Devices() { return GetJson(uwbd_.http, "/v1/devices", token_); }
   std::string Logs() { return "uwbd:\n" + ReadFile(dir_ + "/uwbd.log").substr(0, 20000) + "\nsim:\n" + ReadFile(dir_ + "/sim.log"); }
@@ -202,7 +210,12 @@ TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
     }
     return true;
   }, 5000)) << site.Devices().dump(1);
-  // Positions go on after the rollout.
+  // The rollout is durable: a restarted uwbd has it as it was.
+  ASSERT_NO_FATAL_FAILURE(site.RestartUwbd());
+  const json again = site.Rollout(id);
+  EXPECT_EQ(again["state"], "ROLLOUT_STATE_COMPLETED") << again.dump(1);
+  EXPECT_EQ(again["boards"], r["boards"]);
+  // Positions go on after the rollout (and the restart).
   const int64_t after = LatestPositionNs(site.http_port(), site.token());
   EXPECT_TRUE(WaitFor([&] { return LatestPositionNs(site.http_port(), site.token()) > after; }, 5000))
       << GetJson(site.http_port(), "/v1/positions/latest", site.token()).dump();
