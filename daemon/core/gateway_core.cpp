@@ -110,6 +110,8 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
         chunk_request = true;
         break;
       case v1::UplinkMessage::kOtaStatus:
+        // A board on trial must ack a ConfigPush since its boot to pass its health check.
+        if (m.ota_status().state() == v1::OTA_STATE_TRIAL) publisher_.StartPush(dev, now);
         if (ota_status_) ota_status_(dev.record.device_id, m.ota_status(), now);
         break;
       default: break;  // Hello inside a sealed frame: nothing to do
@@ -214,7 +216,11 @@ void GatewayCore::Approve(uint64_t id, std::optional<DeviceRole> role, Done done
     // A new tag changes the TDMA plan, a new anchor board the anchor list: maybe a new revision.
     publisher_.DevicesChanged([this, id, done](Result<ControlReply> rr) {
       if (rr.ok()) {
-        if (GatewayDevice* dev = registry_.Find(id)) publisher_.StartPush(*dev, clock_.now());
+        if (GatewayDevice* dev = registry_.Find(id)) {
+          publisher_.StartPush(*dev, clock_.now());
+          // Approved with the session it opened while pending: online as an approved board now.
+          if (dev->session && board_online_) board_online_(id, dev->record.firmware_version);
+        }
       }
       done(std::move(rr));
     });
@@ -403,6 +409,7 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
 void GatewayCore::OnApprovedSession(GatewayDevice& dev, const Now& now) {
   publisher_.StartPush(dev, now);
   if (dev.record.role == DeviceRole::kTag) scheduler_.OnSession(dev.record.device_id, now);
+  if (board_online_) board_online_(dev.record.device_id, dev.record.firmware_version);
 }
 
 void GatewayCore::AutoApprove(uint64_t device_id) {
