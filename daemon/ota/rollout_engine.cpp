@@ -435,6 +435,13 @@ void RolloutEngine::OnOtaStatus(uint64_t device_id, const v1::OtaStatus& st) {
       SetBoard(l, i, BS::kSucceeded, "", b);
       break;
     case v1::OTA_STATE_FAILED:
+      if (st.error() == v1::OTA_ERROR_DOWNLOAD && Downloading(x.state) && !aborted) {
+        // The transfer stalled (the board keeps what it has): offer again, it resumes; the
+        // rollout's download timeout still bounds the board.
+        x.bytes_received = st.bytes_received();
+        Offer(l, i, b);
+        break;
+      }
       SetBoard(l, i, BS::kFailed, ErrorText(st), b);
       break;
     case v1::OTA_STATE_ROLLED_BACK:

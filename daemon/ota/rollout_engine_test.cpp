@@ -357,5 +357,25 @@ TEST(RolloutEngine, StatusOfAnotherImageIsIgnoredAndBadRequestsNameTheField) {
   EXPECT_EQ(h.engine->Create(bad).status().code(), StatusCode::kNotFound);
 }
 
+TEST(RolloutEngine, AStalledDownloadIsOfferedAgainAndOnlyOtherFailuresAreFinal) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  ASSERT_TRUE(r.ok());
+  const uint32_t id = r->rollout.id;
+  ASSERT_EQ(h.boards.Count(Command::kOffer, 0x100), 1u);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  // No chunk for 8 windows: the board gives up for now, keeping what it has.
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_DOWNLOAD, "no chunk for 8 windows"));
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 2u);
+  EXPECT_NE(h.StateOf(id, 0x100), BS::kFailed);
+  h.Download(0x100);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kApplying);  // ready, and the apply went out
+  // A hash mismatch is final.
+  h.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_HASH_MISMATCH, "read back"));
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kFailed);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 1u);
+}
+
 }  // namespace
 }  // namespace uwb
