@@ -1,11 +1,12 @@
 // Fuzz target: the BLE configuration codec of the boards (firmware/app/ble_config_codec.*) behind the
 // GATT handler BleConfigService, as a phone or the desktop tool writes characteristic values.
 //
-// Input: byte 0 chooses the characteristic (kBleAnchorTable, kBleGateway, or another id), the rest
-// is the written value. A write that decodes is stored by a test target (the gateway: staged by the
+// Input: byte 0 chooses the characteristic (kBleAnchorTable, kBleGateway, or byte 0 itself as the
+// id: the provisioning characteristics 3..6 or an unknown one), the rest is the written value. A write that decodes is stored by a test target (the gateway: staged by the
 // service for a commit) and read back through OnRead. Invariants: a value that was accepted reads back with the same length, anchor ids and
 // antenna delays, coordinates within 1 mm (metres are floats on the board), and the same gateway
-// endpoint and key; an unknown characteristic is kNotFound.
+// endpoint and key; an unknown characteristic is kNotFound; the provisioning characteristics
+// (Wi-Fi, release keys, identity, commit) decode or refuse without crashing.
 #include <cmath>
 #include <cstring>
 
@@ -52,8 +53,17 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   Target target;
   BleConfigService service(&target);
   const Status w = service.OnWrite(id, value, len);
-  if (id != kBleAnchorTable && id != kBleGateway) {
+  const bool known = id == kBleAnchorTable || id == kBleGateway || id == kBleWifi || id == kBleReleaseKeys ||
+                     id == kBleIdentity || id == kBleCommit;
+  if (!known) {
     FUZZ_CHECK(w.code() == StatusCode::kNotFound, "unknown characteristic");
+    return 0;
+  }
+  if (id != kBleAnchorTable && id != kBleGateway) {
+    // The provisioning characteristics (staged until a commit): a write may be refused or staged;
+    // either way a read of the same characteristic must not misbehave (it may be write-only).
+    uint8_t any[256];
+    (void)service.OnRead(id, any, sizeof(any));
     return 0;
   }
   if (!w.ok()) return 0;
