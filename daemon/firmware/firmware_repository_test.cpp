@@ -128,7 +128,8 @@ TEST_F(FirmwareRepositoryTest, RefusesAnotherHardwareRevision) {
 
 TEST_F(FirmwareRepositoryTest, RefusesATruncatedUpload) {
   std::vector<uint8_t> file = Image(key_, Payload(3000));
-  file.resize(file.size() - 1);
+  ASSERT_FALSE(file.empty());
+  file.pop_back();  // (not resize(size - 1): GCC 12 under ASan warns about a huge memset)
   ExpectRefused(file, "truncated: the header says 3000 payload bytes, the upload has 2999");
   ExpectRefused(std::vector<uint8_t>(file.begin(), file.begin() + 100), "shorter than the 160-byte header");
 }
