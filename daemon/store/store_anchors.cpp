@@ -22,6 +22,22 @@ constexpr const char* kSelectAnchor =
     "SELECT id, site_id, x_m, y_m, z_m, antenna_delay_ticks, device_id, surveyed_at_ms, method,"
     " notes, version, created_at_ms, updated_at_ms FROM anchors";
 
+// ?1 id, ?2..?10 the fields (site, position, delay, device, survey date, method, notes), ?11 now:
+// the parameters of both the INSERT and the UPDATE of an anchor row.
+void BindAnchorRow(Statement& s, const std::string& id, const AnchorFields& f, int64_t now) {
+  s.Bind(1, id);
+  s.Bind(2, f.site_id);
+  s.Bind(3, f.x_m);
+  s.Bind(4, f.y_m);
+  s.Bind(5, f.z_m);
+  s.Bind(6, static_cast<int64_t>(f.antenna_delay_ticks));
+  if (f.device_id) s.Bind(7, ToDb(*f.device_id)); else s.BindNull(7);
+  s.Bind(8, f.surveyed_at_ms);
+  s.Bind(9, f.method);
+  s.Bind(10, f.notes);
+  s.Bind(11, now);
+}
+
 AnchorRecord ReadAnchor(const Statement& s) {
   AnchorRecord r;
   r.fields.id = s.Text(0);
@@ -141,17 +157,7 @@ void Store::InsertAnchor(const AnchorFields& f, const std::string& who, int64_t 
       "INSERT INTO anchors(id, site_id, x_m, y_m, z_m, antenna_delay_ticks, device_id,"
       " surveyed_at_ms, method, notes, version, created_at_ms, updated_at_ms)"
       " VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, 1, ?11, ?11)");
-  s->Bind(1, f.id);
-  s->Bind(2, f.site_id);
-  s->Bind(3, f.x_m);
-  s->Bind(4, f.y_m);
-  s->Bind(5, f.z_m);
-  s->Bind(6, static_cast<int64_t>(f.antenna_delay_ticks));
-  if (f.device_id) s->Bind(7, ToDb(*f.device_id)); else s->BindNull(7);
-  s->Bind(8, f.surveyed_at_ms);
-  s->Bind(9, f.method);
-  s->Bind(10, f.notes);
-  s->Bind(11, now);
+  BindAnchorRow(*s, f.id, f, now);
   s->Run();
   InsertHistory(*db_, f.id, HistoryAction::kCreate, who, now, Changes(nullptr, FieldsJson(f)));
 }
@@ -217,17 +223,7 @@ Result<AnchorRecord> Store::ApplyAnchorPatch(const std::string& id, const Anchor
         "UPDATE anchors SET site_id = ?2, x_m = ?3, y_m = ?4, z_m = ?5,"
         " antenna_delay_ticks = ?6, device_id = ?7, surveyed_at_ms = ?8, method = ?9,"
         " notes = ?10, version = version + 1, updated_at_ms = ?11 WHERE id = ?1");
-    s->Bind(1, id);
-    s->Bind(2, f.site_id);
-    s->Bind(3, f.x_m);
-    s->Bind(4, f.y_m);
-    s->Bind(5, f.z_m);
-    s->Bind(6, static_cast<int64_t>(f.antenna_delay_ticks));
-    if (f.device_id) s->Bind(7, ToDb(*f.device_id)); else s->BindNull(7);
-    s->Bind(8, f.surveyed_at_ms);
-    s->Bind(9, f.method);
-    s->Bind(10, f.notes);
-    s->Bind(11, now);
+    BindAnchorRow(*s, id, f, now);
     s->Run();
   }
   InsertHistory(*db_, id, HistoryAction::kUpdate, who, now, changes);
