@@ -17,15 +17,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-int RunUwbctl(const std::string& args, std::string* out) {
-  const std::string cmd = std::string(UWBCTL_BINARY) + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
-  const int st = ::pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+int RunUwbctl(const std::string& args, std::string* out) { return RunCapture(UWBCTL_BINARY, args, out); }
 
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

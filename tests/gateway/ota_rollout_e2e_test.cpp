@@ -36,15 +36,7 @@ using nlohmann::json;
 const std::string kScenario = std::string(UWB_GATEWAY_TEST_DIR) + "/paper-room-static.toml";
 constexpr int kBoards = 6;  // paper-room-static: five anchors and a tag
 
-int RunUwbctl(const std::string& args, std::string* out) {
-  const std::string cmd = std::string(UWBCTL_BIN) + " " + args + " 2>&1";
-  FILE* p = ::popen(cmd.c_str(), "r");
-  char buf[4096];
-  size_t n;
-  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
-  const int st = ::pclose(p);
-  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
-}
+int RunUwbctl(const std::string& args, std::string* out) { return RunCapture(UWBCTL_BIN, args, out); }
 
 std::string ReadBinary(const std::string& path) {
   std::ifstream in(path, std::ios::binary);

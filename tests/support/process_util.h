@@ -14,6 +14,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <map>
@@ -24,6 +25,19 @@
 namespace uwb::testing {
 
 using Clock = std::chrono::steady_clock;
+
+// Runs `binary args` through the shell with stderr joined to stdout, appends what it printed to
+// `*out` and returns its exit code (-1 if it did not exit normally).
+inline int RunCapture(const std::string& binary, const std::string& args, std::string* out) {
+  const std::string cmd = binary + " " + args + " 2>&1";
+  FILE* p = ::popen(cmd.c_str(), "r");
+  if (p == nullptr) return -1;
+  char buf[4096];
+  size_t n;
+  while ((n = std::fread(buf, 1, sizeof buf, p)) > 0) out->append(buf, n);
+  const int st = ::pclose(p);
+  return WIFEXITED(st) ? WEXITSTATUS(st) : -1;
+}
 
 // A port that was free on 127.0.0.1 a moment ago (SOCK_STREAM or SOCK_DGRAM).
 inline uint16_t FreePort(int type) {
