@@ -209,8 +209,8 @@ const std::vector<SettingDef>& Table() {
              false, &Settings::mqtt_ranges, 0, 1),
       IntDef("mqtt_queue", "Updates waiting between the position hub and the MQTT client; when full the oldest "
              "is dropped and counted (uwbd_mqtt_dropped_total).", false, &Settings::mqtt_queue, 16, 1000000),
-      IntDef("mqtt_thread_nice", "Nice value (0..19) of the MQTT publisher's thread: when the CPU is short, "
-             "ingest and positioning get it first and MQTT drops and counts.", false, &Settings::mqtt_thread_nice,
+      IntDef("mqtt_thread_nice", "Nice value (0..19) of the MQTT publisher's thread, added to uwbd's own "
+             "(at most 19): when the CPU is short, ingest and positioning get it first and MQTT drops and counts.", false, &Settings::mqtt_thread_nice,
              0, 19),
       StringDef("ota_release_keys", "Release public key files (KEY.pub of `uwbctl firmware keygen`), "
                 "comma-separated: uploaded firmware images must be signed by one of them; empty: every upload is "

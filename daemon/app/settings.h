@@ -64,7 +64,7 @@ struct Settings {
   uint32_t mqtt_tag_rate_limit_hz = 0;     // max position messages per tag per second; 0 = no limit
   uint32_t mqtt_ranges = 0;                // 1: also publish <prefix>/tags/<id>/ranges
   uint32_t mqtt_queue = 4096;              // hub -> MQTT queue, updates; older ones dropped and counted
-  uint32_t mqtt_thread_nice = 10;          // nice value of the MQTT thread, 0..19: ingest wins the CPU
+  uint32_t mqtt_thread_nice = 10;          // MQTT thread: uwbd's nice + this, 0..19: ingest wins the CPU
   // Firmware updates (issue 14; daemon/firmware, docs/operations.md "Firmware images").  [restart, all]
   std::string ota_release_keys;            // comma-separated release public key files (KEY.pub); "" = none
   std::string ota_hardware_revisions = "1";// comma-separated hardware revisions of this site's boards

@@ -26,7 +26,7 @@ struct MqttOptions {
   uint32_t tag_rate_limit_hz = 0;  // 0 = none
   bool ranges = false;
   size_t queue = 4096;
-  int thread_nice = 10;       // the publisher thread's nice value (mqtt_thread_nice)
+  int thread_nice = 10;       // added to uwbd's nice value for the publisher thread (mqtt_thread_nice)
   std::string version;        // uwbd version in the gateway status
 };
 

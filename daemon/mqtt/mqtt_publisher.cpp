@@ -248,9 +248,14 @@ void MqttPublisher::Run() {
   // Never on the ingest path, for the CPU too: a lower priority than the ingest and estimator
   // threads, so that when the cores are short MQTT falls behind (drops, counted), not positioning.
   pthread_setname_np(pthread_self(), "uwbd-mqtt");
-  if (o.thread_nice != 0 &&
-      ::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), o.thread_nice) != 0) {
-    spdlog::warn("mqtt: cannot set the publisher thread's nice value to {}: {}", o.thread_nice, std::strerror(errno));
+  // Relative to the daemon's own nice value (a uwbd started with Nice=-5 keeps the gap), at most 19.
+  if (o.thread_nice != 0) {
+    errno = 0;
+    const int base = ::getpriority(PRIO_PROCESS, 0);
+    const int nice = std::min(19, (errno == 0 ? base : 0) + o.thread_nice);
+    if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), nice) != 0) {
+      spdlog::warn("mqtt: cannot set the publisher thread's nice value to {}: {}", nice, std::strerror(errno));
+    }
   }
   struct mosquitto* mosq = mosquitto_new(o.client_id.c_str(), true, &s);
   if (mosq == nullptr) {

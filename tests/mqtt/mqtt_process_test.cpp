@@ -3,6 +3,10 @@
 // Topics and payloads, the retained last position, the last will, the TLS listener, a wrong
 // password, a broker killed and restarted (the publisher reconnects; ingest never stalls), the PANS
 // layout.
+#include <sys/resource.h>
+
+#include <algorithm>
+#include <cerrno>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
@@ -96,8 +100,12 @@ TEST(MqttPublisher, TopicsPayloadsRetainedPositionAndLastWill) {
   EXPECT_EQ(health.value("state", ""), "connected") << health.dump();
   EXPECT_GT(live.Metric("uwbd_mqtt_published_total"), 0.0);
   EXPECT_EQ(live.Metric("uwbd_mqtt_connected"), 1.0);
-  // The publisher's thread runs below the ingest threads (mqtt_thread_nice, default 10).
-  EXPECT_EQ(ThreadNice(live.site().process().pid(), "uwbd-mqtt"), 10);
+  // The publisher's thread runs below the ingest threads: mqtt_thread_nice (default 10) above the
+  // daemon's own nice value (the test may itself run niced), at most 19.
+  errno = 0;
+  const int daemon_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(live.site().process().pid()));
+  ASSERT_EQ(errno, 0);
+  EXPECT_EQ(ThreadNice(live.site().process().pid(), "uwbd-mqtt"), std::min(19, daemon_nice + 10));
   // A consumer that connects later gets the last position and the gateway status as retained messages.
   Consumer late(broker, {"uwb/hall-a/tags/+/position", "uwb/hall-a/gateway/status"}, {"--retained-only", "-C", "2"});
   ASSERT_TRUE(late.WaitFor(kPosition, std::chrono::seconds(5), &m)) << late.output();
