@@ -15,7 +15,7 @@ target_compile_definitions(uwbd_app PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
 uwb_warnings(uwbd_app)
 
 add_executable(uwbd main.cpp)
-target_link_libraries(uwbd PRIVATE uwbd_app uwbd_gateway uwbd_api uwbd_mqtt)
+target_link_libraries(uwbd PRIVATE uwbd_app uwbd_gateway uwbd_api uwbd_mqtt uwbd_omlox)
 target_compile_definitions(uwbd PRIVATE UWBD_VERSION="${PROJECT_VERSION}")
 uwb_warnings(uwbd)
 

@@ -12,6 +12,7 @@
 #include "daemon/api/rollout_convert.h"
 #include "daemon/ingest/gateway_component.h"
 #include "daemon/mqtt/mqtt_component.h"
+#include "daemon/omlox/omlox_hub_component.h"
 
 #ifndef UWBD_VERSION
 #define UWBD_VERSION "0.0.0"
@@ -46,6 +47,8 @@ int main(int argc, char** argv) {
   // Off unless mqtt_url is set.
   daemon.AddComponent(std::make_unique<uwb::MqttComponent>(
       UWBD_VERSION, [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); }));
+  // Off unless omlox_hub_url is set.
+  daemon.AddComponent(std::make_unique<uwb::OmloxHubComponent>());
   const int exit_code = daemon.Run();
   spdlog::default_logger()->flush();
   return exit_code;

@@ -115,6 +115,14 @@ std::string CheckMqttUrl(std::string_view text) {
   return {};
 }
 
+std::string CheckOmloxHubUrl(std::string_view text) {
+  if (text.empty()) return {};
+  if (text.rfind("http://", 0) != 0 && text.rfind("https://", 0) != 0) {
+    return "must start with http:// or https://, got '" + std::string(text) + "'";
+  }
+  return {};
+}
+
 std::string CheckTopicPrefix(std::string_view text) {
   if (text.find_first_of("+#") != std::string_view::npos) return "must not contain MQTT wildcards '+' or '#'";
   if (!text.empty() && (text.front() == '/' || text.back() == '/')) return "must not start or end with '/'";
@@ -212,6 +220,15 @@ const std::vector<SettingDef>& Table() {
       IntDef("mqtt_thread_nice", "Nice value (0..19) of the MQTT publisher's thread, added to uwbd's own "
              "(at most 19): when the CPU is short, ingest and positioning get it first and MQTT drops and counts.", false, &Settings::mqtt_thread_nice,
              0, 19),
+      StringDef("omlox_hub_url", "External omlox hub to push tag locations to, http(s)://host[:port][/base] "
+                "(PUT <url>/v2/providers/locations); empty: no push.", false, &Settings::omlox_hub_url,
+                CheckOmloxHubUrl),
+      StringDef("omlox_hub_token_file", "File whose first line is the omlox hub's bearer token (keep it 0600); "
+                "empty: no Authorization header.", false, &Settings::omlox_hub_token_file),
+      StringDef("omlox_hub_ca_file", "PEM CA file that signs the omlox hub's certificate (https://); empty: the "
+                "system's CA directory.", false, &Settings::omlox_hub_ca_file),
+      IntDef("omlox_hub_interval_ms", "At most one push to the omlox hub per this many ms, with the latest "
+             "location of every tag that moved.", false, &Settings::omlox_hub_interval_ms, 20, 60000),
       StringDef("ota_release_keys", "Release public key files (KEY.pub of `uwbctl firmware keygen`), "
                 "comma-separated: uploaded firmware images must be signed by one of them; empty: every upload is "
                 "refused.", false, &Settings::ota_release_keys),

@@ -65,6 +65,11 @@ struct Settings {
   uint32_t mqtt_ranges = 0;                // 1: also publish <prefix>/tags/<id>/ranges
   uint32_t mqtt_queue = 4096;              // hub -> MQTT queue, updates; older ones dropped and counted
   uint32_t mqtt_thread_nice = 10;          // MQTT thread: uwbd's nice + this, 0..19: ingest wins the CPU
+  // Push to an external omlox hub (daemon/omlox, docs/omlox.md). Off while omlox_hub_url is empty. [restart, all]
+  std::string omlox_hub_url;               // http(s)://host[:port][/base]; PUT <url>/v2/providers/locations
+  std::string omlox_hub_token_file;        // file whose first line is the hub's bearer token; "" = none
+  std::string omlox_hub_ca_file;           // PEM CA bundle for https://; "" = system default
+  uint32_t omlox_hub_interval_ms = 200;    // at most one push per interval (latest location per tag)
   // Firmware updates (issue 14; daemon/firmware, docs/operations.md "Firmware images").  [restart, all]
   std::string ota_release_keys;            // comma-separated release public key files (KEY.pub); "" = none
   std::string ota_hardware_revisions = "1";// comma-separated hardware revisions of this site's boards

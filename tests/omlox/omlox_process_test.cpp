@@ -9,14 +9,20 @@
 //   Location position (GeoJSON Point), source, provider_type, provider_id, timestamp_generated (ISO
 //            8601 UTC), crs, accuracy (m)
 // Real uwbd + uwbsim processes; nothing from daemon/omlox is used here.
+#include <cstdio>
+#include <fstream>
 #include <regex>
+#include <set>
 
 #include "tests/mqtt/mqtt_test_util.h"
+#include "tests/support/fake_omlox_hub.h"
 
 namespace uwb::testing {
 namespace {
 
 using Json = nlohmann::json;
+using ::uwb::testing::FakeOmloxHub;
+using ::uwb::testing::HubRequest;
 namespace websocket = boost::beast::websocket;
 
 // A minimal omlox WebSocket client: send a wrapper object, read the next one.
@@ -190,6 +196,54 @@ TEST_F(OmloxTest, ErrorsUseTheStandardCodes) {
   // The connection still works after errors.
   c.Send({{"event", "subscribe"}, {"topic", "location_updates"}, {"params", {{"token", viewer_}}}});
   EXPECT_EQ(c.Read().value("event", ""), "subscribed");
+}
+
+// "Optionally, push to an external omlox hub (PUT /v2/providers/locations) when one is configured":
+// a real uwbd pushes to a hub written from the spec (tests/support/fake_omlox_hub.h).
+TEST(OmloxHubPushProcess, UwbdPutsEveryTagsLocationsToTheConfiguredHub) {
+  FakeOmloxHub hub;
+  const std::string token_file = ::testing::TempDir() + "/omlox-hub-token-" + std::to_string(::getpid());
+  std::ofstream(token_file) << "hub-secret\n";
+  MqttSite live("site_id = \"zone-8\"\nomlox_hub_url = \"http://127.0.0.1:" + std::to_string(hub.port()) +
+                "/deephub\"\nomlox_hub_token_file = \"" + token_file + "\"\nomlox_hub_interval_ms = 100\n");
+  live.Start();
+  ASSERT_TRUE(WaitUntil(
+      [&] {
+        for (const HubRequest& r : hub.requests()) {
+          const Json body = Json::parse(r.body, nullptr, false);
+          if (body.is_array() && !body.empty()) return true;
+        }
+        return false;
+      },
+      kMqttFirstMessage))
+      << live.site().process().output();
+  // Let a few pushes happen, then check every one.
+  const size_t first = hub.request_count();
+  ASSERT_TRUE(WaitUntil([&] { return hub.request_count() >= first + 3; }, std::chrono::seconds(20)));
+  std::set<std::string> providers;
+  for (const HubRequest& r : hub.requests()) {
+    EXPECT_EQ(r.method, "PUT");
+    EXPECT_EQ(r.target, "/deephub/v2/providers/locations");
+    EXPECT_EQ(r.authorization, "Bearer hub-secret");
+    const Json body = Json::parse(r.body, nullptr, false);
+    ASSERT_TRUE(body.is_array()) << r.body;
+    for (const Json& loc : body) {
+      ExpectLocation(loc, "zone-8");
+      providers.insert(loc.value("provider_id", ""));
+    }
+  }
+  // The same tags as uwbd's own omlox REST output.
+  const std::string viewer = live.site().MakeToken("TOKEN_ROLE_VIEWER");
+  const Reply all = live.site().Get("/v2/providers/locations", viewer);
+  ASSERT_EQ(all.status, 200u);
+  std::set<std::string> served;
+  for (const Json& loc : all.json) served.insert(loc.value("provider_id", ""));
+  EXPECT_EQ(providers, served);
+  const Reply health = live.site().Get("/healthz", "");
+  ASSERT_TRUE(health.json.contains("omlox_hub")) << health.body;
+  EXPECT_EQ(health.json["omlox_hub"].value("state", ""), "ok") << health.body;
+  EXPECT_GT(live.Metric("uwbd_omlox_hub_locations_total"), 0.0);
+  std::remove(token_file.c_str());
 }
 
 }  // namespace
