@@ -28,7 +28,7 @@ uwb_warnings(uwbd_api_core)
 
 add_library(uwbd_api STATIC
   api_status.cpp authorize.cpp survey_services.cpp fleet_services.cpp positions_service.cpp
-  tokens_service.cpp calibration_service.cpp rollout_service.cpp rollout_convert.cpp firmware_service.cpp
+  tokens_service.cpp calibration_service.cpp rollout_service.cpp rollout_convert.cpp device_ota_convert.cpp firmware_service.cpp
   firmware_upload_route.cpp rest_gateway.cpp ws_stream.cpp api_component.cpp ${_openapi_cpp})
 target_include_directories(uwbd_api PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwbd_api

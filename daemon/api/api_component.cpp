@@ -130,6 +130,7 @@ Status ApiComponent::Start(DaemonContext& ctx) {
   deps.hub = &ctx.hub;
   deps.rollouts = backend_.rollouts ? backend_.rollouts() : nullptr;
   deps.firmware = backend_.firmware ? backend_.firmware() : nullptr;
+  deps.device_ota = backend_.device_ota ? backend_.device_ota() : nullptr;
   services_ = std::make_unique<ApiServices>(deps);
 
   grpc::EnableDefaultHealthCheckService(true);

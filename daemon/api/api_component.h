@@ -27,6 +27,7 @@ class Server;
 
 namespace uwb {
 
+class DeviceOtaTable;
 class FirmwareRepository;
 class OmloxService;
 class RestGateway;
@@ -47,6 +48,9 @@ struct ApiBackend {
   std::function<RolloutEngine*()> rollouts;
   // The gateway's firmware repository (issue 14); empty or null: FirmwareService is UNAVAILABLE.
   std::function<FirmwareRepository*()> firmware;
+  // Each board's latest OtaStatus (issues 14, 16), kept on the store thread above; empty or null:
+  // devices are listed without ota.
+  std::function<const DeviceOtaTable*()> device_ota;
 };
 
 class ApiComponent final : public Component {

@@ -41,6 +41,7 @@
 
 namespace uwb {
 
+class DeviceOtaTable;
 class RolloutEngine;
 
 struct ApiDeps {
@@ -53,6 +54,9 @@ struct ApiDeps {
   // daemon/ota/rollout_engine.h). Null: the RolloutService answers UNAVAILABLE.
   RolloutEngine* rollouts = nullptr;
   FirmwareRepository* firmware = nullptr;  // FirmwareService; null: UNAVAILABLE (no gateway running)
+  // Optional (issues 14, 16): each board's latest OtaStatus (Device.ota), read on the store thread
+  // (where the gateway keeps it). Null: devices have no ota.
+  const DeviceOtaTable* device_ota = nullptr;
   std::chrono::milliseconds timeout{5000};  // per store / gateway call
   size_t watch_queue = 256;           // hub ring per WatchPositions stream
 };

@@ -5,8 +5,10 @@
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
 #include "daemon/api/board_id.h"
+#include "daemon/api/device_ota_convert.h"
 #include "daemon/configpush/site_config.h"
 #include "daemon/devices/short_address.h"
+#include "daemon/ota/device_ota_table.h"
 
 namespace uwb {
 
@@ -51,6 +53,24 @@ void ToProto(const DeviceRecord& d, api::Device* out) {
   out->set_created_at_ms(d.created_at_ms);
 }
 
+// A device record with the board's latest OTA status (none when it sent none since start).
+struct DeviceView {
+  DeviceRecord record;
+  std::optional<DeviceOtaStatus> ota;
+};
+
+// On the store thread: the OTA status of `id` in `table` (may be null).
+std::optional<DeviceOtaStatus> OtaOf(const DeviceOtaTable* table, uint64_t id) {
+  if (table == nullptr) return std::nullopt;
+  const DeviceOtaStatus* s = table->Find(id);
+  return s == nullptr ? std::nullopt : std::optional<DeviceOtaStatus>(*s);
+}
+
+void ToProto(const DeviceView& v, api::Device* out) {
+  ToProto(v.record, out);
+  if (v.ota) DeviceOtaToProto(*v.ota, out->mutable_ota());
+}
+
 grpc::Status CheckDeviceId(uint64_t id) { return id == 0 ? InvalidField("id", "required (non-zero)") : grpc::Status::OK; }
 
 void ToProto(const ConfigRevision& r, api::ConfigRevision* out) {
@@ -63,9 +83,16 @@ void ToProto(const ConfigRevision& r, api::ConfigRevision* out) {
 }
 
 // Runs `change` (Store& -> Result<DeviceRecord>) on the store thread; *out = the device it returned.
+// With the board's OTA status read on the same thread (ApiDeps::device_ota).
 template <typename F>
 grpc::Status DeviceFromStore(const ApiDeps& d, const std::string& what, F change, api::Device* out) {
-  auto [st, r] = Call<Result<DeviceRecord>>(d, what, std::move(change));
+  const DeviceOtaTable* table = d.device_ota;
+  auto [st, r] = Call<Result<DeviceView>>(d, what, [table, change = std::move(change)](Store& s) -> Result<DeviceView> {
+    Result<DeviceRecord> rec = change(s);
+    if (!rec.ok()) return rec.status();
+    const uint64_t id = rec->device_id;
+    return DeviceView{std::move(rec).value(), OtaOf(table, id)};
+  });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   ToProto(r->value(), out);
@@ -99,8 +126,19 @@ grpc::Status DevicesServiceImpl::ListDevices(grpc::ServerContext* ctx, const api
     case api::DEVICE_STATE_UNSPECIFIED: break;
     default: return InvalidField("state", "unknown value " + std::to_string(req->state()));
   }
-  auto [st, r] = Call<Result<std::vector<DeviceRecord>>>(d_, "list devices",
-                                                              [state](Store& s) { return s.ListDevices(state); });
+  const DeviceOtaTable* table = d_.device_ota;
+  auto [st, r] = Call<Result<std::vector<DeviceView>>>(
+      d_, "list devices", [state, table](Store& s) -> Result<std::vector<DeviceView>> {
+        Result<std::vector<DeviceRecord>> records = s.ListDevices(state);
+        if (!records.ok()) return records.status();
+        std::vector<DeviceView> views;
+        views.reserve(records->size());
+        for (DeviceRecord& rec : records.value()) {
+          const uint64_t id = rec.device_id;
+          views.push_back(DeviceView{std::move(rec), OtaOf(table, id)});
+        }
+        return views;
+      });
   UWB_API_RETURN_IF_ERROR(st);
   if (!r->ok()) return ToGrpc(r->status());
   for (const auto& dev : r->value()) ToProto(dev, out->add_devices());

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
   api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
   api.rollouts = [gw]() -> uwb::RolloutEngine* { return gw->gateway() ? gw->gateway()->rollouts() : nullptr; };
   api.firmware = [gw]() -> uwb::FirmwareRepository* { return gw->gateway() ? gw->gateway()->firmware() : nullptr; };
+  api.device_ota = [gw]() -> const uwb::DeviceOtaTable* { return gw->gateway() ? gw->gateway()->device_ota() : nullptr; };
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
   // Off unless mqtt_url is set.
   daemon.AddComponent(std::make_unique<uwb::MqttComponent>(

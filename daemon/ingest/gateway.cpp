@@ -167,11 +167,21 @@ Status Gateway::OpenRollouts() {
   rollouts_ = std::move(engine).value();
   // Delete runs on the store thread, where the engine lives.
   firmware_->set_in_use([engine = rollouts_.get()](uint32_t image_id) { return engine->ImageInUse(image_id); });
-  // Every OtaStatus and every new session of an approved board goes to the engine, on the store thread.
-  core_->SetOtaStatusHandler([this](uint64_t device_id, const v1::OtaStatus& status, const Now&) {
+  // Every OtaStatus and every new session of an approved board goes to the engine, on the store
+  // thread; every OtaStatus also to the device OTA table, with its image's size (FindImage is
+  // thread-safe and in memory).
+  core_->SetOtaStatusHandler([this, repo](uint64_t device_id, const v1::OtaStatus& status, const Now& now) {
     auto msg = std::make_shared<v1::UplinkMessage>();
     *msg->mutable_ota_status() = status;
-    boost::asio::post(store_io_, [this, device_id, msg] { FeedRolloutEngine(*rollouts_, device_id, *msg); });
+    uint32_t size = 0;
+    if (status.image_id() != 0) {
+      if (const std::optional<StoredImage> image = repo->FindImage(status.image_id())) size = image->size_bytes;
+    }
+    const int64_t wall_ms = now.wall_ms();
+    boost::asio::post(store_io_, [this, device_id, msg, size, wall_ms] {
+      device_ota_.Apply(device_id, msg->ota_status(), size, wall_ms);
+      FeedRolloutEngine(*rollouts_, device_id, *msg);
+    });
   });
   core_->SetBoardOnlineHandler([this](uint64_t device_id, const std::string& firmware_version) {
     auto msg = std::make_shared<v1::UplinkMessage>();

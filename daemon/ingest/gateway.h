@@ -38,6 +38,7 @@
 #include "daemon/ingest/gateway_ota_control.h"
 #include "daemon/ingest/rate_limiter.h"
 #include "daemon/ingest/udp_socket.h"
+#include "daemon/ota/device_ota_table.h"
 #include "daemon/ota/rollout_engine.h"
 #include "daemon/store/store.h"
 
@@ -112,6 +113,10 @@ class Gateway final : public GatewayControl {
   // every approved board's new session (Hello) and OtaStatus, ticks it once a second, commands the
   // boards through GatewayOtaControl and makes it the repository's in-use check.
   RolloutEngine* rollouts() { return rollouts_.get(); }
+  // Each board's latest OtaStatus since start (issues 14, 16; device_ota_table.h), with the size of
+  // its image from the repository. Lives on the store thread like the engine: call it inside
+  // RunOnStore only. Fed with every OtaStatus of an approved board, before the rollout engine.
+  DeviceOtaTable* device_ota() { return &device_ota_; }
   // Before Start: every rollout event, on the store thread after it is stored (uwbd: the hub).
   void SetRolloutEventSink(std::function<void(const RolloutEventRecord&)> sink) { rollout_events_ = std::move(sink); }
 
@@ -154,6 +159,7 @@ class Gateway final : public GatewayControl {
   GatewayOtaControl ota_control_;      // posts to the gateway thread
   std::function<void(const RolloutEventRecord&)> rollout_events_;
   std::unique_ptr<RolloutEngine> rollouts_;  // store thread only (after Start)
+  DeviceOtaTable device_ota_;                // store thread only (after Start)
   int64_t last_rollout_tick_ns_ = INT64_MIN / 2;  // gateway thread
 
   boost::asio::io_context io_;

@@ -16,6 +16,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <regex>
 #include <string>
 #include <thread>
 
@@ -98,7 +99,7 @@ class Site {
     ::waitpid(survey.pid, &status, 0);
     ASSERT_TRUE(fs::exists(dir_ + "/survey.csv"));
     uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--survey", dir_ + "/survey.csv", "--ota-release-keys",
-                             dir_ + "/release.pub"});
+                             dir_ + "/release.pub", "--grpc-port", "0"});
     ASSERT_NE(uwbd_.udp, 0) << ReadFile(dir_ + "/uwbd.log");
     token_ = AdminToken(dir_);
     // Short health check and small slots: a trial is decided within 3 s of the reboot.
@@ -150,7 +151,7 @@ class Site {
   void RestartUwbd() {
     const uint16_t udp = uwbd_.udp;
     Terminate(&uwbd_.proc);
-    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--ota-release-keys", dir_ + "/release.pub"}, udp);
+    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--ota-release-keys", dir_ + "/release.pub", "--grpc-port", "0"}, udp);
     ASSERT_NE(uwbd_.http, 0) << ReadFile(dir_ + "/uwbd.log");
   }
 
@@ -158,6 +159,16 @@ class Site {
   json Devices() { return GetJson(uwbd_.http, "/v1/devices", token_); }
   std::string Logs() { return "uwbd:\n" + ReadFile(dir_ + "/uwbd.log").substr(0, 20000) + "\nsim:\n" + ReadFile(dir_ + "/sim.log"); }
   uint16_t http_port() const { return uwbd_.http; }
+  // The gRPC port of the running uwbd (--grpc-port 0), from its log.
+  uint16_t grpc_port() const {
+    const std::string text = ReadFile(dir_ + "/uwbd.log");
+    uint16_t port = 0;
+    const std::regex re("grpc listening on [^\\s]*:(\\d+)");
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it) {
+      port = uint16_t(std::stoi((*it)[1]));  // the last start's
+    }
+    return port;
+  }
   const std::string& token() const { return token_; }
 
  private:
@@ -202,6 +213,33 @@ TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
     }
     return true;
   }, 5000)) << site.Devices().dump(1);
+  // Each board's last OtaStatus (Device.ota, in memory): APPLIED 0.2.0 (a board that applied holds
+  // no download any more: bytes_received 0), with the image's size from the repository.
+  const json devices = site.Devices();
+  ASSERT_EQ(devices["devices"].size(), size_t(kBoards)) << devices.dump(1);
+  if (std::getenv("OTA_E2E_DUMP")) std::fprintf(stderr, "%s\n", devices["devices"][0].dump(1).c_str());
+  for (const auto& dv : devices["devices"]) {
+    ASSERT_TRUE(dv.contains("ota")) << dv.dump(1);
+    const json& o = dv["ota"];
+    EXPECT_EQ(o["state"], "DEVICE_OTA_STATE_APPLIED") << dv.dump(1);
+    EXPECT_EQ(Int(o["image_id"]), image) << dv.dump(1);
+    EXPECT_EQ(o["image_version"], "0.2.0") << dv.dump(1);
+    EXPECT_EQ(o["running_version"], "0.2.0") << dv.dump(1);
+    EXPECT_EQ(o["error"], "") << dv.dump(1);
+    EXPECT_GT(Int(o["image_size_bytes"]), 4096) << dv.dump(1);  // header + payload
+    EXPECT_EQ(Int(o["bytes_received"]), 0) << dv.dump(1);
+    EXPECT_GT(Int(o["updated_ms"]), 0) << dv.dump(1);
+  }
+  // uwbctl shows the version and the OTA state of each board.
+  std::string listed;
+  ASSERT_EQ(RunUwbctl("devices list --server 127.0.0.1:" + std::to_string(site.grpc_port()) + " --token " + site.token(),
+                      &listed),
+            0)
+      << listed;
+  EXPECT_NE(listed.find("OTA"), std::string::npos) << listed;
+  size_t applied = 0;
+  for (size_t at = listed.find("applied"); at != std::string::npos; at = listed.find("applied", at + 1)) ++applied;
+  EXPECT_EQ(applied, size_t(kBoards)) << listed;
   // The rollout is durable: a restarted uwbd has it as it was.
   ASSERT_NO_FATAL_FAILURE(site.RestartUwbd());
   const json again = site.Rollout(id);
@@ -239,6 +277,22 @@ TEST(OtaRolloutE2e, AFailedHealthCheckRollsBackAndHaltsTheRollout) {
   EXPECT_EQ(rolled_back, 1) << r.dump(1);
   EXPECT_EQ(untouched, kBoards - 1) << r.dump(1);
   EXPECT_NE(r["reason"].get<std::string>().find("maximum failure ratio"), std::string::npos) << r.dump(1);
+  // The rolled-back board's OTA status names the reason; the untouched ones sent none.
+  const json devices = site.Devices();
+  int ota_rolled_back = 0, without_ota = 0;
+  for (const auto& dv : devices["devices"]) {
+    if (!dv.contains("ota")) {
+      ++without_ota;
+      continue;
+    }
+    if (dv["ota"]["state"] == "DEVICE_OTA_STATE_ROLLED_BACK") {
+      ++ota_rolled_back;
+      EXPECT_EQ(dv["ota"]["error"], "HEALTH_CHECK") << dv.dump(1);
+      EXPECT_EQ(dv["ota"]["running_version"], "0.1.0") << dv.dump(1);
+    }
+  }
+  EXPECT_EQ(ota_rolled_back, 1) << devices.dump(1);
+  EXPECT_EQ(without_ota, kBoards - 1) << devices.dump(1);
   // The rolled-back board is back on the factory image.
   EXPECT_TRUE(WaitFor([&] {
     const json j = site.Devices();
