@@ -46,7 +46,8 @@ int main(int argc, char** argv) {
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
   // Off unless mqtt_url is set.
   daemon.AddComponent(std::make_unique<uwb::MqttComponent>(
-      UWBD_VERSION, [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); }));
+      UWBD_VERSION, [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); },
+      [gw]() -> uwb::DeviceOtaTable* { return gw->gateway() ? gw->gateway()->device_ota() : nullptr; }));
   const int exit_code = daemon.Run();
   spdlog::default_logger()->flush();
   return exit_code;

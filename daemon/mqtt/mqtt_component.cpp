@@ -5,12 +5,14 @@
 #include <chrono>
 
 #include "daemon/mqtt/mqtt_publisher.h"
+#include "daemon/ota/device_ota_table.h"
 #include "daemon/store/store.h"
 
 namespace uwb {
 
-MqttComponent::MqttComponent(std::string version, std::function<void(std::function<void(Store&)>)> post_to_store)
-    : version_(std::move(version)), post_to_store_(std::move(post_to_store)) {}
+MqttComponent::MqttComponent(std::string version, std::function<void(std::function<void(Store&)>)> post_to_store,
+                             std::function<DeviceOtaTable*()> device_ota)
+    : version_(std::move(version)), post_to_store_(std::move(post_to_store)), device_ota_fn_(std::move(device_ota)) {}
 MqttComponent::~MqttComponent() = default;
 
 Status MqttComponent::Start(DaemonContext& ctx) {
@@ -25,6 +27,15 @@ Status MqttComponent::Start(DaemonContext& ctx) {
     return p ? p->HealthJson() : std::string("{\"state\":\"stopped\"}");
   });
   if (post_to_store_) {
+    device_ota_ = device_ota_fn_ ? device_ota_fn_() : nullptr;
+    if (device_ota_ != nullptr) {
+      std::weak_ptr<MqttPublisher> weak = publisher_;
+      post_to_store_([table = device_ota_, weak](Store&) {
+        table->set_listener([weak](uint64_t id, const DeviceOtaStatus& status) {
+          if (auto p = weak.lock()) p->OfferDeviceOta(id, status);
+        });
+      });
+    }
     timer_ = std::make_unique<boost::asio::steady_timer>(ctx.io);
     ArmDevicePoll();
   }
@@ -39,14 +50,15 @@ void MqttComponent::ArmDevicePoll() {
   timer_->async_wait([this](const boost::system::error_code& ec) {
     if (ec) return;  // cancelled: Stop()
     std::weak_ptr<MqttPublisher> weak = publisher_;
-    post_to_store_([weak](Store& store) {
+    post_to_store_([weak, table = device_ota_](Store& store) {
       auto p = weak.lock();
       if (!p) return;
       Result<std::vector<DeviceRecord>> devices = store.ListDevices();
       if (!devices.ok()) return;  // the next poll tries again
       const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
                                  std::chrono::system_clock::now().time_since_epoch()).count();
-      p->OfferDevices(std::move(devices).value(), now_ms);
+      p->OfferDevices(std::move(devices).value(), now_ms,
+                      table != nullptr ? table->all() : std::unordered_map<uint64_t, DeviceOtaStatus>{});
     });
     ArmDevicePoll();
   });
@@ -54,6 +66,11 @@ void MqttComponent::ArmDevicePoll() {
 
 void MqttComponent::Stop() {
   if (timer_) timer_->cancel();
+  if (device_ota_ != nullptr) {
+    // The listener holds the publisher weakly: one that runs before this does nothing.
+    post_to_store_([table = device_ota_](Store&) { table->set_listener({}); });
+    device_ota_ = nullptr;
+  }
   if (publisher_) publisher_->Stop();
 }
 

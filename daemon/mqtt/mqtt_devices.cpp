@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "daemon/mqtt/mqtt_device_ota.h"
 #include "daemon/mqtt/mqtt_payload.h"
 
 namespace uwb {
@@ -10,7 +11,8 @@ std::string DeviceStatusTopic(std::string_view prefix, uint64_t device_id) {
   return std::string(prefix) + "/devices/" + MqttBoardId(device_id) + "/status";
 }
 
-std::string DeviceStatusJson(const DeviceRecord& d, int64_t now_ms, std::string_view site) {
+std::string DeviceStatusJson(const DeviceRecord& d, int64_t now_ms, std::string_view site,
+                             const DeviceOtaStatus* ota) {
   nlohmann::json j{{"site", site}, {"device_id", MqttBoardId(d.device_id)}, {"state", DeviceStateName(d.state)}};
   j["online"] = d.last_seen_ms.has_value() && now_ms - *d.last_seen_ms <= kMqttOnlineWindowMs;
   if (d.last_seen_ms) j["last_seen"] = IsoUtcMs(*d.last_seen_ms * 1000000);
@@ -20,6 +22,7 @@ std::string DeviceStatusJson(const DeviceRecord& d, int64_t now_ms, std::string_
   if (d.acked_revision) j["config_revision"] = *d.acked_revision;
   if (d.last_config_result) j["config_result"] = *d.last_config_result == ConfigOutcome::kAccepted ? "accepted" : "refused";
   if (d.last_config_error && !d.last_config_error->empty()) j["config_error"] = *d.last_config_error;
+  if (ota != nullptr) j["ota"] = DeviceOtaJson(*ota);
   return j.dump();
 }
 

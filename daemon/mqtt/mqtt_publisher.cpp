@@ -17,6 +17,7 @@
 #include <unordered_map>
 
 #include "daemon/hub/position_hub.h"
+#include "daemon/mqtt/mqtt_device_ota.h"
 #include "daemon/mqtt/mqtt_devices.h"
 #include "daemon/metrics/metrics_registry.h"
 
@@ -52,6 +53,9 @@ struct MqttPublisher::Shared {
   bool devices_pending = false;
   std::vector<DeviceRecord> devices;
   int64_t devices_now_ms = 0;
+  std::unordered_map<uint64_t, DeviceOtaStatus> devices_ota;
+  // OTA statuses (OfferDeviceOta -> loop thread) in arrival order per board, guarded by mu.
+  std::unordered_map<uint64_t, std::vector<DeviceOtaStatus>> ota_updates;
   bool republish_devices = false;  // loop thread: after each connect
   std::string status_topic;
   std::string online_payload;
@@ -179,12 +183,34 @@ MqttPublisher::~MqttPublisher() {
   if (wake_fd_ >= 0) ::close(wake_fd_);
 }
 
-void MqttPublisher::OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms) {
+void MqttPublisher::OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms,
+                                 std::unordered_map<uint64_t, DeviceOtaStatus> ota) {
   {
     std::lock_guard<std::mutex> lock(shared_->mu);
     shared_->devices = std::move(devices);
     shared_->devices_now_ms = now_ms;
+    shared_->devices_ota = std::move(ota);
     shared_->devices_pending = true;
+  }
+  if (wake_fd_ >= 0) {
+    const uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(wake_fd_, &one, sizeof one);
+  }
+}
+
+void MqttPublisher::OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& status) {
+  // At most this many statuses wait per board; more than that (the MQTT thread stalled) drops the
+  // oldest.
+  constexpr size_t kMaxPerBoard = 32;
+  {
+    std::lock_guard<std::mutex> lock(shared_->mu);
+    std::vector<DeviceOtaStatus>& q = shared_->ota_updates[device_id];
+    if (!q.empty() && !MqttOtaPublishDue(&q.back(), INT64_MIN / 2, status, 0)) {
+      q.back() = status;  // progress only (or nothing new): the newer one replaces it
+    } else {
+      if (q.size() >= kMaxPerBoard) q.erase(q.begin());
+      q.push_back(status);
+    }
   }
   if (wake_fd_ >= 0) {
     const uint64_t one = 1;
@@ -336,37 +362,80 @@ void MqttPublisher::Run() {
 
   std::unordered_map<uint64_t, DeviceRecord> last_devices;   // previous snapshot (events)
   std::unordered_map<uint64_t, std::string> device_published;  // status without last_seen, as published
+  MqttOtaThrottle ota;                                         // the boards' OTA statuses, throttled
   bool have_snapshot = false;
+  const auto wall_ms = [] {
+    return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
+        .count();
+  };
+  // Publishes the board's status if it differs from what was published (last_seen aside).
+  auto publish_status = [&](const DeviceRecord& d, int64_t now_ms) {
+    const int64_t t = wall_ms();
+    const DeviceOtaStatus* chosen = ota.Choose(d.device_id, t);
+    const std::string status = DeviceStatusJson(d, now_ms, o.site, chosen);
+    nlohmann::json key = nlohmann::json::parse(status);
+    key.erase("last_seen");
+    std::string k = key.dump();
+    auto it = device_published.find(d.device_id);
+    if (it == device_published.end() || it->second != k) {
+      publish(DeviceStatusTopic(o.prefix, d.device_id), status, true);
+      device_published[d.device_id] = std::move(k);
+    }
+    ota.Published(d.device_id, chosen, t);
+  };
   auto handle_devices = [&] {
     std::vector<DeviceRecord> snap;
+    std::unordered_map<uint64_t, DeviceOtaStatus> snap_ota;
+    std::unordered_map<uint64_t, std::vector<DeviceOtaStatus>> updates;
     int64_t now_ms = 0;
+    bool have_snap = false;
     {
       std::lock_guard<std::mutex> lock(s.mu);
-      if (!s.devices_pending && !s.republish_devices) return;
-      if (s.devices_pending) {
-        snap = std::move(s.devices);
-        s.devices.clear();
-        s.devices_pending = false;
-      } else {
-        for (const auto& [id, d] : last_devices) snap.push_back(d);
+      updates.swap(s.ota_updates);
+      if (s.devices_pending || s.republish_devices) {
+        have_snap = true;
+        if (s.devices_pending) {
+          snap = std::move(s.devices);
+          snap_ota = std::move(s.devices_ota);
+          s.devices.clear();
+          s.devices_ota.clear();
+          s.devices_pending = false;
+        } else {
+          for (const auto& [id, d] : last_devices) snap.push_back(d);
+        }
       }
       now_ms = s.devices_now_ms;
     }
-    if (!s.connected || o.layout != MqttTopicLayout::kNative) return;  // republished after the next connect
-    if (s.republish_devices) {
+    const bool live = s.connected && o.layout == MqttTopicLayout::kNative;
+    if (live && s.republish_devices) {
       device_published.clear();
+      ota.ClearPublished();
       s.republish_devices = false;
     }
-    for (const DeviceRecord& d : snap) {
-      const std::string status = DeviceStatusJson(d, now_ms, o.site);
-      nlohmann::json key = nlohmann::json::parse(status);
-      key.erase("last_seen");
-      std::string k = key.dump();
-      auto it = device_published.find(d.device_id);
-      if (it == device_published.end() || it->second != k) {
-        publish(DeviceStatusTopic(o.prefix, d.device_id), status, true);
-        device_published[d.device_id] = std::move(k);
+    // OTA statuses first, in order: every state change is published (when the board is known).
+    for (const auto& [id, list] : updates) {
+      const auto rec = last_devices.find(id);
+      for (const DeviceOtaStatus& u : list) {
+        ota.Offer(id, u);
+        if (live && rec != last_devices.end()) publish_status(rec->second, now_ms);
       }
+    }
+    // Progress held back by the throttle whose second has passed.
+    if (live) {
+      for (uint64_t id : ota.Due(wall_ms())) {
+        if (const auto rec = last_devices.find(id); rec != last_devices.end()) publish_status(rec->second, now_ms);
+      }
+    }
+    if (!have_snap) return;
+    // The listener offers every status, so the snapshot's only fill in what came before it was set
+    // (or a newer one); never an older one than an update already handled.
+    for (const auto& [id, st] : snap_ota) {
+      const DeviceOtaStatus* known = ota.latest(id);
+      if (known == nullptr || st.updated_ms > known->updated_ms) ota.Offer(id, st);
+    }
+    if (!live) return;  // republished after the next connect
+    for (const DeviceRecord& d : snap) {
+      publish_status(d, now_ms);
       if (have_snapshot) {
         const auto prev = last_devices.find(d.device_id);
         DeviceRecord before;

@@ -26,11 +26,12 @@
 #include <memory>
 #include <string>
 #include <thread>
-
+#include <unordered_map>
 #include <vector>
 
 #include "core/common/status.h"
 #include "daemon/mqtt/mqtt_options.h"
+#include "daemon/ota/device_ota_table.h"
 #include "daemon/store/store_types.h"
 
 namespace uwb {
@@ -72,7 +73,16 @@ class MqttPublisher {
   // thread publishes <prefix>/devices/<id>/status (retained) for each device whose status changed
   // (and all of them after each connect) and device events (approval, config ack) between
   // snapshots. Native layout only. Never blocks: a newer snapshot replaces one not yet handled.
-  void OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms);
+  // `ota`: the boards' latest OTA statuses at the time of the snapshot (DeviceOtaTable::all()); a
+  // board's status carries its "ota" object (docs/mqtt.md).
+  void OfferDevices(std::vector<DeviceRecord> devices, int64_t now_ms,
+                    std::unordered_map<uint64_t, DeviceOtaStatus> ota = {});
+  // A board's new OTA status (the DeviceOtaTable listener, on the store thread). The MQTT thread
+  // republishes the board's status for every OTA state change, in order, and for progress at most
+  // once a second (kMqttOtaProgressPeriodMs; the last progress goes out once the second has passed).
+  // Consecutive progress-only statuses not yet handled are merged. Never blocks for long (a mutex);
+  // needs a device snapshot of the board first (OfferDevices) to publish. Native layout only.
+  void OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& status);
 
   MqttState state() const;
   // {"state":"connected","broker":"mqtt://...","last_error":"..."} for /healthz.
