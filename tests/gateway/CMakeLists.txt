@@ -62,3 +62,8 @@ if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
       UWB_GATEWAY_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
   endif()
 endif()
+
+# Issues 14, 16: each board's OtaStatus through an in-process Gateway (real UDP, SQLite, firmware
+# repository) and uwbd's ApiComponent: Device.ota over REST (about 1 s).
+uwb_add_test(NAME gateway_device_ota_test SOURCES gateway_device_ota_test.cpp
+             LIBS uwbd_gateway uwbd_api uwb_gateway_testutil nlohmann_json::nlohmann_json LABELS integration)
