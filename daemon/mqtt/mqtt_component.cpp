@@ -30,9 +30,17 @@ Status MqttComponent::Start(DaemonContext& ctx) {
     device_ota_ = device_ota_fn_ ? device_ota_fn_() : nullptr;
     if (device_ota_ != nullptr) {
       std::weak_ptr<MqttPublisher> weak = publisher_;
-      post_to_store_([table = device_ota_, weak](Store&) {
-        table->set_listener([weak](uint64_t id, const DeviceOtaStatus& status) {
-          if (auto p = weak.lock()) p->OfferDeviceOta(id, status);
+      // The listener runs on the store thread, inside DeviceOtaTable::Apply: the Store is at hand
+      // there for the record of a board no snapshot has had yet.
+      post_to_store_([table = device_ota_, weak](Store& store) {
+        table->set_listener([weak, &store](uint64_t id, const DeviceOtaStatus& status) {
+          auto p = weak.lock();
+          if (!p) return;
+          std::optional<DeviceRecord> record;
+          if (!p->KnowsDevice(id)) {
+            if (Result<DeviceRecord> r = store.GetDevice(id); r.ok()) record = std::move(r).value();
+          }
+          p->OfferDeviceOta(id, status, std::move(record));
         });
       });
     }

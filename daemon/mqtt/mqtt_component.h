@@ -4,7 +4,8 @@
 // which hands the snapshot, with the boards' OTA statuses, to the publisher
 // (MqttPublisher::OfferDevices, never blocking). Every new OTA status also goes to the publisher
 // as it arrives (MqttPublisher::OfferDeviceOta, from the DeviceOtaTable's listener on the store
-// thread), so each OTA state change is published.
+// thread; with the board's record from the Store when no snapshot had the board yet), so each OTA
+// state change is published.
 // Thread-safety: the Component life cycle, on the io thread.
 #pragma once
 

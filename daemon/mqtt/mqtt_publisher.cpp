@@ -56,6 +56,8 @@ struct MqttPublisher::Shared {
   std::unordered_map<uint64_t, DeviceOtaStatus> devices_ota;
   // OTA statuses (OfferDeviceOta -> loop thread) in arrival order per board, guarded by mu.
   std::unordered_map<uint64_t, std::vector<DeviceOtaStatus>> ota_updates;
+  std::unordered_map<uint64_t, DeviceRecord> ota_records;  // records that came with OTA statuses
+  std::unordered_set<uint64_t> known_devices;              // KnowsDevice
   bool republish_devices = false;  // loop thread: after each connect
   std::string status_topic;
   std::string online_payload;
@@ -187,6 +189,7 @@ void MqttPublisher::OfferDevices(std::vector<DeviceRecord> devices, int64_t now_
                                  std::unordered_map<uint64_t, DeviceOtaStatus> ota) {
   {
     std::lock_guard<std::mutex> lock(shared_->mu);
+    for (const DeviceRecord& d : devices) shared_->known_devices.insert(d.device_id);
     shared_->devices = std::move(devices);
     shared_->devices_now_ms = now_ms;
     shared_->devices_ota = std::move(ota);
@@ -198,12 +201,22 @@ void MqttPublisher::OfferDevices(std::vector<DeviceRecord> devices, int64_t now_
   }
 }
 
-void MqttPublisher::OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& status) {
+bool MqttPublisher::KnowsDevice(uint64_t device_id) const {
+  std::lock_guard<std::mutex> lock(shared_->mu);
+  return shared_->known_devices.count(device_id) != 0;
+}
+
+void MqttPublisher::OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& status,
+                                   std::optional<DeviceRecord> record) {
   // At most this many statuses wait per board; more than that (the MQTT thread stalled) drops the
   // oldest.
   constexpr size_t kMaxPerBoard = 32;
   {
     std::lock_guard<std::mutex> lock(shared_->mu);
+    if (record) {
+      shared_->known_devices.insert(device_id);
+      shared_->ota_records[device_id] = std::move(*record);
+    }
     std::vector<DeviceOtaStatus>& q = shared_->ota_updates[device_id];
     if (!q.empty() && !MqttOtaPublishDue(&q.back(), INT64_MIN / 2, status, 0)) {
       q.back() = status;  // progress only (or nothing new): the newer one replaces it
@@ -363,6 +376,7 @@ void MqttPublisher::Run() {
   std::unordered_map<uint64_t, DeviceRecord> last_devices;   // previous snapshot (events)
   std::unordered_map<uint64_t, std::string> device_published;  // status without last_seen, as published
   MqttOtaThrottle ota;                                         // the boards' OTA statuses, throttled
+  std::unordered_map<uint64_t, DeviceRecord> ota_only_devices; // boards known from OTA statuses only
   bool have_snapshot = false;
   const auto wall_ms = [] {
     return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch())
@@ -387,11 +401,13 @@ void MqttPublisher::Run() {
     std::vector<DeviceRecord> snap;
     std::unordered_map<uint64_t, DeviceOtaStatus> snap_ota;
     std::unordered_map<uint64_t, std::vector<DeviceOtaStatus>> updates;
+    std::unordered_map<uint64_t, DeviceRecord> records;
     int64_t now_ms = 0;
     bool have_snap = false;
     {
       std::lock_guard<std::mutex> lock(s.mu);
       updates.swap(s.ota_updates);
+      records.swap(s.ota_records);
       if (s.devices_pending || s.republish_devices) {
         have_snap = true;
         if (s.devices_pending) {
@@ -412,18 +428,28 @@ void MqttPublisher::Run() {
       ota.ClearPublished();
       s.republish_devices = false;
     }
+    // Boards no snapshot had yet: their records as the OTA statuses brought them (until a snapshot).
+    for (auto& [id, r] : records) {
+      if (last_devices.count(id) == 0) ota_only_devices[id] = std::move(r);
+    }
+    const auto record_of = [&](uint64_t id) -> const DeviceRecord* {
+      if (const auto r = last_devices.find(id); r != last_devices.end()) return &r->second;
+      if (const auto r = ota_only_devices.find(id); r != ota_only_devices.end()) return &r->second;
+      return nullptr;
+    };
+    const int64_t status_now_ms = now_ms != 0 ? now_ms : wall_ms();
     // OTA statuses first, in order: every state change is published (when the board is known).
     for (const auto& [id, list] : updates) {
-      const auto rec = last_devices.find(id);
+      const DeviceRecord* rec = record_of(id);
       for (const DeviceOtaStatus& u : list) {
         ota.Offer(id, u);
-        if (live && rec != last_devices.end()) publish_status(rec->second, now_ms);
+        if (live && rec != nullptr) publish_status(*rec, status_now_ms);
       }
     }
     // Progress held back by the throttle whose second has passed.
     if (live) {
       for (uint64_t id : ota.Due(wall_ms())) {
-        if (const auto rec = last_devices.find(id); rec != last_devices.end()) publish_status(rec->second, now_ms);
+        if (const DeviceRecord* rec = record_of(id)) publish_status(*rec, status_now_ms);
       }
     }
     if (!have_snap) return;
@@ -435,6 +461,7 @@ void MqttPublisher::Run() {
     }
     if (!live) return;  // republished after the next connect
     for (const DeviceRecord& d : snap) {
+      ota_only_devices.erase(d.device_id);
       publish_status(d, now_ms);
       if (have_snapshot) {
         const auto prev = last_devices.find(d.device_id);

@@ -24,9 +24,11 @@
 #include <chrono>
 #include <cstdint>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <unordered_map>
+#include <unordered_set>
 #include <vector>
 
 #include "core/common/status.h"
@@ -80,9 +82,14 @@ class MqttPublisher {
   // A board's new OTA status (the DeviceOtaTable listener, on the store thread). The MQTT thread
   // republishes the board's status for every OTA state change, in order, and for progress at most
   // once a second (kMqttOtaProgressPeriodMs; the last progress goes out once the second has passed).
-  // Consecutive progress-only statuses not yet handled are merged. Never blocks for long (a mutex);
-  // needs a device snapshot of the board first (OfferDevices) to publish. Native layout only.
-  void OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& status);
+  // Consecutive progress-only statuses not yet handled are merged. Never blocks for long (a mutex).
+  // The board's record comes from the snapshots (OfferDevices); for a board no snapshot had yet
+  // (KnowsDevice false) pass `record` (e.g. Store::GetDevice), else the status waits for the next
+  // snapshot. Native layout only.
+  void OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& status,
+                      std::optional<DeviceRecord> record = std::nullopt);
+  // Whether a snapshot or an OfferDeviceOta record had board `device_id`. Any thread.
+  bool KnowsDevice(uint64_t device_id) const;
 
   MqttState state() const;
   // {"state":"connected","broker":"mqtt://...","last_error":"..."} for /healthz.

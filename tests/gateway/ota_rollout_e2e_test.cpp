@@ -6,7 +6,9 @@
 // check and report; the test reads the outcome back from GET /v1/rollouts/{id} and /v1/devices.
 // Bounded: each case waits at most 45 s for its rollout; measured 1.4 s and 3.8 s on 2 cores
 // (uwbsim health check 3 s, 4 KiB payloads).
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -15,7 +17,11 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
 #include <regex>
 #include <string>
 #include <thread>
@@ -88,6 +94,37 @@ class Site {
   ~Site() {
     Terminate(&sim_);
     Terminate(&uwbd_.proc);
+    Terminate(&sub_);
+    Terminate(&broker_);
+  }
+
+  // A real mosquitto on a free port and a mosquitto_sub on every device status topic, for uwbd to
+  // publish to (call before Start).
+  void WithMqtt() {
+    mqtt_port_ = FreePort(SOCK_STREAM);
+    std::ofstream conf(dir_ + "/mosquitto.conf");
+    conf << "persistence false\nlog_dest stderr\nallow_anonymous true\nlistener " << mqtt_port_ << " 127.0.0.1\n";
+    if (::geteuid() == 0) conf << "user root\n";
+    conf.close();
+    broker_ = Spawn({"/usr/sbin/mosquitto", "-c", dir_ + "/mosquitto.conf"}, dir_ + "/mosquitto.log");
+    ASSERT_TRUE(WaitFor([&] { return ReadFile(dir_ + "/mosquitto.log").find("running") != std::string::npos; }, 10000))
+        << ReadFile(dir_ + "/mosquitto.log");
+    sub_ = Spawn({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(mqtt_port_), "-t",
+                  "uwb/+/devices/+/status", "-F", "%t|%p"},
+                 dir_ + "/status.txt");
+  }
+  // Every device status message received so far, in order: (topic, payload JSON).
+  std::vector<std::pair<std::string, json>> StatusMessages() {
+    std::vector<std::pair<std::string, json>> out;
+    std::istringstream in(ReadFile(dir_ + "/status.txt"));
+    std::string line;
+    while (std::getline(in, line)) {
+      const size_t bar = line.find('|');
+      if (bar == std::string::npos) continue;
+      json j = json::parse(line.substr(bar + 1), nullptr, false);
+      if (j.is_object()) out.emplace_back(line.substr(0, bar), std::move(j));
+    }
+    return out;
   }
 
   void Start() {
@@ -98,8 +135,10 @@ class Site {
     int status = 0;
     ::waitpid(survey.pid, &status, 0);
     ASSERT_TRUE(fs::exists(dir_ + "/survey.csv"));
-    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--survey", dir_ + "/survey.csv", "--ota-release-keys",
-                             dir_ + "/release.pub", "--grpc-port", "0"});
+    std::vector<std::string> flags{"--enroll", "auto", "--survey", dir_ + "/survey.csv", "--ota-release-keys",
+                                   dir_ + "/release.pub", "--grpc-port", "0"};
+    if (mqtt_port_ != 0) flags.insert(flags.end(), {"--mqtt-url", "mqtt://127.0.0.1:" + std::to_string(mqtt_port_)});
+    uwbd_ = StartUwbd(dir_, flags);
     ASSERT_NE(uwbd_.udp, 0) << ReadFile(dir_ + "/uwbd.log");
     token_ = AdminToken(dir_);
     // Short health check and small slots: a trial is decided within 3 s of the reboot.
@@ -159,6 +198,15 @@ class Site {
   json Devices() { return GetJson(uwbd_.http, "/v1/devices", token_); }
   std::string Logs() { return "uwbd:\n" + ReadFile(dir_ + "/uwbd.log").substr(0, 20000) + "\nsim:\n" + ReadFile(dir_ + "/sim.log"); }
   uint16_t http_port() const { return uwbd_.http; }
+  std::string MqttLogs() {
+    std::string out, line;
+    std::istringstream in(ReadFile(dir_ + "/uwbd.log"));
+    while (std::getline(in, line)) {
+      if (line.find("mqtt") != std::string::npos) out += line + "\n";
+    }
+    return "uwbd mqtt:\n" + out + "status.txt:\n" + ReadFile(dir_ + "/status.txt").substr(0, 3000) +
+           "\nmosquitto:\n" + ReadFile(dir_ + "/mosquitto.log").substr(0, 3000);
+  }
   // The gRPC port of the running uwbd (--grpc-port 0), from its log.
   uint16_t grpc_port() const {
     const std::string text = ReadFile(dir_ + "/uwbd.log");
@@ -175,6 +223,9 @@ class Site {
   std::string dir_;
   Uwbd uwbd_;
   Proc sim_;
+  Proc broker_;
+  Proc sub_;
+  uint16_t mqtt_port_ = 0;
   std::string token_;
 };
 
@@ -189,6 +240,7 @@ std::string Payload(const std::string& prefix, size_t size) {
 TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
   const TempDir temp("uwbd-ota-e2e");
   Site site(temp.path());
+  ASSERT_NO_FATAL_FAILURE(site.WithMqtt());
   ASSERT_NO_FATAL_FAILURE(site.Start());
   const int64_t image = site.AddImage("v020", Payload("uwb-rtls 0.2.0 ", 4096), "0.2.0");
   ASSERT_GT(image, 0);
@@ -240,6 +292,40 @@ TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
   size_t applied = 0;
   for (size_t at = listed.find("applied"); at != std::string::npos; at = listed.find("applied", at + 1)) ++applied;
   EXPECT_EQ(applied, size_t(kBoards)) << listed;
+  // MQTT: every board's status went through each OTA state in order (each state change is
+  // published), ending applied on 0.2.0.
+  std::map<std::string, std::vector<std::string>> states;  // per topic, consecutive duplicates merged
+  const bool all_applied = WaitFor([&] {
+    states.clear();
+    for (const auto& [topic, j] : site.StatusMessages()) {
+      if (!j.contains("ota")) continue;
+      auto& v = states[topic];
+      const std::string st = j["ota"]["state"];
+      if (v.empty() || v.back() != st) v.push_back(st);
+    }
+    if (states.size() != size_t(kBoards)) return false;
+    for (const auto& [topic, v] : states) {
+      if (v.back() != "applied") return false;
+    }
+    return true;
+  }, 10000);
+  std::string seen;
+  for (const auto& [topic, v] : states) {
+    seen += topic + ":";
+    for (const auto& st : v) seen += " " + st;
+    seen += "\n";
+  }
+  ASSERT_TRUE(all_applied) << seen << site.MqttLogs();
+  const std::vector<std::string> expected{"downloading", "verifying", "ready", "trial", "applied"};
+  for (const auto& [topic, v] : states) {
+    // The first status may come from a snapshot taken after the download started: a suffix.
+    ASSERT_LE(v.size(), expected.size()) << seen;
+    EXPECT_TRUE(std::equal(v.begin(), v.end(), expected.end() - std::ptrdiff_t(v.size()))) << seen;
+    EXPECT_GE(v.size(), 4u) << seen << site.MqttLogs();  // at least verifying, ready, trial, applied
+  }
+  if (std::getenv("OTA_E2E_DUMP")) {
+    for (const auto& [topic, j] : site.StatusMessages()) std::fprintf(stderr, "MSG %s %s\n", topic.c_str(), j.dump().c_str());
+  }
   // The rollout is durable: a restarted uwbd has it as it was.
   ASSERT_NO_FATAL_FAILURE(site.RestartUwbd());
   const json again = site.Rollout(id);
