@@ -15,16 +15,17 @@ nlohmann::json DeviceOtaJson(const DeviceOtaStatus& s) {
                         {"updated_ms", s.updated_ms}};
 }
 
+bool MqttOtaProgressOnly(const DeviceOtaStatus& a, const DeviceOtaStatus& b) {
+  return a.state == b.state && a.image_id == b.image_id && a.image_version == b.image_version &&
+         a.image_size_bytes == b.image_size_bytes && a.error == b.error && a.error_detail == b.error_detail &&
+         a.running_version == b.running_version;
+}
+
 bool MqttOtaPublishDue(const DeviceOtaStatus* published, int64_t published_at_ms, const DeviceOtaStatus& latest,
                        int64_t now_ms) {
   if (published == nullptr) return true;
   if (*published == latest) return false;
-  const bool progress_only = published->state == latest.state && published->image_id == latest.image_id &&
-                             published->image_version == latest.image_version &&
-                             published->image_size_bytes == latest.image_size_bytes &&
-                             published->error == latest.error && published->error_detail == latest.error_detail &&
-                             published->running_version == latest.running_version;
-  if (!progress_only) return true;
+  if (!MqttOtaProgressOnly(*published, latest)) return true;
   if (published->bytes_received == latest.bytes_received) return false;  // only the time moved
   return now_ms - published_at_ms >= kMqttOtaProgressPeriodMs;
 }

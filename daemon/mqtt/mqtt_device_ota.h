@@ -22,6 +22,9 @@ inline constexpr int64_t kMqttOtaProgressPeriodMs = 1000;
 // state as OtaStateShortName, error as OtaErrorShortName ("" for none), updated_ms a number.
 nlohmann::json DeviceOtaJson(const DeviceOtaStatus& s);
 
+// Whether `a` and `b` differ at most in bytes_received and updated_ms (download progress).
+bool MqttOtaProgressOnly(const DeviceOtaStatus& a, const DeviceOtaStatus& b);
+
 // Whether `latest` must be published now when `published` went out at `published_at_ms` (null:
 // nothing published yet): yes for anything but a change of bytes_received / updated_ms alone (a
 // state, image, error or version change); a progress-only change once kMqttOtaProgressPeriodMs has

@@ -79,6 +79,10 @@ TEST(MqttDeviceOta, ProgressAtMostOnceASecondStateChangesAlways) {
   EXPECT_FALSE(MqttOtaPublishDue(&a, 100, same_bytes_later, 100000));  // only the time moved
   const DeviceOtaStatus error = Entry(v1::OTA_STATE_DOWNLOADING, 1000, 200, v1::OTA_ERROR_FLASH);
   EXPECT_TRUE(MqttOtaPublishDue(&a, 100, error, 200));
+  // What the publisher's queue merges: progress only, never a state or error change.
+  EXPECT_TRUE(MqttOtaProgressOnly(a, b));
+  EXPECT_FALSE(MqttOtaProgressOnly(a, verifying));
+  EXPECT_FALSE(MqttOtaProgressOnly(a, error));
 }
 
 TEST(MqttDeviceOta, ThrottleHoldsProgressBackAndReleasesItOnceDue) {

@@ -218,7 +218,7 @@ void MqttPublisher::OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& st
       shared_->ota_records[device_id] = std::move(*record);
     }
     std::vector<DeviceOtaStatus>& q = shared_->ota_updates[device_id];
-    if (!q.empty() && !MqttOtaPublishDue(&q.back(), INT64_MIN / 2, status, 0)) {
+    if (!q.empty() && MqttOtaProgressOnly(q.back(), status)) {
       q.back() = status;  // progress only (or nothing new): the newer one replaces it
     } else {
       if (q.size() >= kMaxPerBoard) q.erase(q.begin());

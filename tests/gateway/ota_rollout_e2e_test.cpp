@@ -288,6 +288,7 @@ TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
                       &listed),
             0)
       << listed;
+  if (std::getenv("OTA_E2E_DUMP")) std::fprintf(stderr, "%s\n", listed.c_str());
   EXPECT_NE(listed.find("OTA"), std::string::npos) << listed;
   size_t applied = 0;
   for (size_t at = listed.find("applied"); at != std::string::npos; at = listed.find("applied", at + 1)) ++applied;
