@@ -12,3 +12,14 @@ if(TARGET uwbsim)
     add_dependencies(mqtt_process_test uwbd uwbsim)
   endif()
 endif()
+
+# Issues 14, 16: the publisher's OTA device status throttle against a real mosquitto, in process
+# (about 4 s). The helpers (mqtt_test_util.h) name the uwbd/uwbsim binaries; this test runs neither.
+if(TARGET uwbsim)
+  uwb_add_test(NAME mqtt_device_ota_test SOURCES mqtt_device_ota_test.cpp
+    LIBS uwbd_mqtt nlohmann_json::nlohmann_json Boost::headers Threads::Threads LABELS process TIMEOUT 60)
+  if(TARGET mqtt_device_ota_test)
+    target_compile_definitions(mqtt_device_ota_test PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>"
+      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+  endif()
+endif()
