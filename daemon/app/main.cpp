@@ -43,10 +43,12 @@ int main(int argc, char** argv) {
   api.gateway = [gw]() -> uwb::GatewayControl* { return gw->gateway(); };
   api.rollouts = [gw]() -> uwb::RolloutEngine* { return gw->gateway() ? gw->gateway()->rollouts() : nullptr; };
   api.firmware = [gw]() -> uwb::FirmwareRepository* { return gw->gateway() ? gw->gateway()->firmware() : nullptr; };
+  api.device_ota = [gw]() -> const uwb::DeviceOtaTable* { return gw->gateway() ? gw->gateway()->device_ota() : nullptr; };
   daemon.AddComponent(std::make_unique<uwb::ApiComponent>(std::move(api)));
   // Off unless mqtt_url is set.
   daemon.AddComponent(std::make_unique<uwb::MqttComponent>(
-      UWBD_VERSION, [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); }));
+      UWBD_VERSION, [gw](std::function<void(uwb::Store&)> work) { gw->gateway()->RunOnStore(std::move(work)); },
+      [gw]() -> uwb::DeviceOtaTable* { return gw->gateway() ? gw->gateway()->device_ota() : nullptr; }));
   // Off unless omlox_hub_url is set.
   daemon.AddComponent(std::make_unique<uwb::OmloxHubComponent>());
   const int exit_code = daemon.Run();

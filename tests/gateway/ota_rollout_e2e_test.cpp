@@ -6,7 +6,9 @@
 // check and report; the test reads the outcome back from GET /v1/rollouts/{id} and /v1/devices.
 // Bounded: each case waits at most 45 s for its rollout; measured 1.4 s and 3.8 s on 2 cores
 // (uwbsim health check 3 s, 4 KiB payloads).
+#include <sys/socket.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -15,7 +17,12 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <algorithm>
 #include <fstream>
+#include <map>
+#include <sstream>
+#include <vector>
+#include <regex>
 #include <string>
 #include <thread>
 
@@ -87,6 +94,37 @@ class Site {
   ~Site() {
     Terminate(&sim_);
     Terminate(&uwbd_.proc);
+    Terminate(&sub_);
+    Terminate(&broker_);
+  }
+
+  // A real mosquitto on a free port and a mosquitto_sub on every device status topic, for uwbd to
+  // publish to (call before Start).
+  void WithMqtt() {
+    mqtt_port_ = FreePort(SOCK_STREAM);
+    std::ofstream conf(dir_ + "/mosquitto.conf");
+    conf << "persistence false\nlog_dest stderr\nallow_anonymous true\nlistener " << mqtt_port_ << " 127.0.0.1\n";
+    if (::geteuid() == 0) conf << "user root\n";
+    conf.close();
+    broker_ = Spawn({"/usr/sbin/mosquitto", "-c", dir_ + "/mosquitto.conf"}, dir_ + "/mosquitto.log");
+    ASSERT_TRUE(WaitFor([&] { return ReadFile(dir_ + "/mosquitto.log").find("running") != std::string::npos; }, 10000))
+        << ReadFile(dir_ + "/mosquitto.log");
+    sub_ = Spawn({"/usr/bin/mosquitto_sub", "-h", "127.0.0.1", "-p", std::to_string(mqtt_port_), "-t",
+                  "uwb/+/devices/+/status", "-F", "%t|%p"},
+                 dir_ + "/status.txt");
+  }
+  // Every device status message received so far, in order: (topic, payload JSON).
+  std::vector<std::pair<std::string, json>> StatusMessages() {
+    std::vector<std::pair<std::string, json>> out;
+    std::istringstream in(ReadFile(dir_ + "/status.txt"));
+    std::string line;
+    while (std::getline(in, line)) {
+      const size_t bar = line.find('|');
+      if (bar == std::string::npos) continue;
+      json j = json::parse(line.substr(bar + 1), nullptr, false);
+      if (j.is_object()) out.emplace_back(line.substr(0, bar), std::move(j));
+    }
+    return out;
   }
 
   void Start() {
@@ -97,8 +135,10 @@ class Site {
     int status = 0;
     ::waitpid(survey.pid, &status, 0);
     ASSERT_TRUE(fs::exists(dir_ + "/survey.csv"));
-    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--survey", dir_ + "/survey.csv", "--ota-release-keys",
-                             dir_ + "/release.pub"});
+    std::vector<std::string> flags{"--enroll", "auto", "--survey", dir_ + "/survey.csv", "--ota-release-keys",
+                                   dir_ + "/release.pub", "--grpc-port", "0"};
+    if (mqtt_port_ != 0) flags.insert(flags.end(), {"--mqtt-url", "mqtt://127.0.0.1:" + std::to_string(mqtt_port_)});
+    uwbd_ = StartUwbd(dir_, flags);
     ASSERT_NE(uwbd_.udp, 0) << ReadFile(dir_ + "/uwbd.log");
     token_ = AdminToken(dir_);
     // Short health check and small slots: a trial is decided within 3 s of the reboot.
@@ -150,7 +190,7 @@ class Site {
   void RestartUwbd() {
     const uint16_t udp = uwbd_.udp;
     Terminate(&uwbd_.proc);
-    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--ota-release-keys", dir_ + "/release.pub"}, udp);
+    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--ota-release-keys", dir_ + "/release.pub", "--grpc-port", "0"}, udp);
     ASSERT_NE(uwbd_.http, 0) << ReadFile(dir_ + "/uwbd.log");
   }
 
@@ -158,12 +198,34 @@ class Site {
   json Devices() { return GetJson(uwbd_.http, "/v1/devices", token_); }
   std::string Logs() { return "uwbd:\n" + ReadFile(dir_ + "/uwbd.log").substr(0, 20000) + "\nsim:\n" + ReadFile(dir_ + "/sim.log"); }
   uint16_t http_port() const { return uwbd_.http; }
+  std::string MqttLogs() {
+    std::string out, line;
+    std::istringstream in(ReadFile(dir_ + "/uwbd.log"));
+    while (std::getline(in, line)) {
+      if (line.find("mqtt") != std::string::npos) out += line + "\n";
+    }
+    return "uwbd mqtt:\n" + out + "status.txt:\n" + ReadFile(dir_ + "/status.txt").substr(0, 3000) +
+           "\nmosquitto:\n" + ReadFile(dir_ + "/mosquitto.log").substr(0, 3000);
+  }
+  // The gRPC port of the running uwbd (--grpc-port 0), from its log.
+  uint16_t grpc_port() const {
+    const std::string text = ReadFile(dir_ + "/uwbd.log");
+    uint16_t port = 0;
+    const std::regex re("grpc listening on [^\\s]*:(\\d+)");
+    for (auto it = std::sregex_iterator(text.begin(), text.end(), re); it != std::sregex_iterator(); ++it) {
+      port = uint16_t(std::stoi((*it)[1]));  // the last start's
+    }
+    return port;
+  }
   const std::string& token() const { return token_; }
 
  private:
   std::string dir_;
   Uwbd uwbd_;
   Proc sim_;
+  Proc broker_;
+  Proc sub_;
+  uint16_t mqtt_port_ = 0;
   std::string token_;
 };
 
@@ -178,6 +240,7 @@ std::string Payload(const std::string& prefix, size_t size) {
 TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
   const TempDir temp("uwbd-ota-e2e");
   Site site(temp.path());
+  ASSERT_NO_FATAL_FAILURE(site.WithMqtt());
   ASSERT_NO_FATAL_FAILURE(site.Start());
   const int64_t image = site.AddImage("v020", Payload("uwb-rtls 0.2.0 ", 4096), "0.2.0");
   ASSERT_GT(image, 0);
@@ -202,6 +265,68 @@ TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
     }
     return true;
   }, 5000)) << site.Devices().dump(1);
+  // Each board's last OtaStatus (Device.ota, in memory): APPLIED 0.2.0 (a board that applied holds
+  // no download any more: bytes_received 0), with the image's size from the repository.
+  const json devices = site.Devices();
+  ASSERT_EQ(devices["devices"].size(), size_t(kBoards)) << devices.dump(1);
+  if (std::getenv("OTA_E2E_DUMP")) std::fprintf(stderr, "%s\n", devices["devices"][0].dump(1).c_str());
+  for (const auto& dv : devices["devices"]) {
+    ASSERT_TRUE(dv.contains("ota")) << dv.dump(1);
+    const json& o = dv["ota"];
+    EXPECT_EQ(o["state"], "DEVICE_OTA_STATE_APPLIED") << dv.dump(1);
+    EXPECT_EQ(Int(o["image_id"]), image) << dv.dump(1);
+    EXPECT_EQ(o["image_version"], "0.2.0") << dv.dump(1);
+    EXPECT_EQ(o["running_version"], "0.2.0") << dv.dump(1);
+    EXPECT_EQ(o["error"], "") << dv.dump(1);
+    EXPECT_GT(Int(o["image_size_bytes"]), 4096) << dv.dump(1);  // header + payload
+    EXPECT_EQ(Int(o["bytes_received"]), 0) << dv.dump(1);
+    EXPECT_GT(Int(o["updated_ms"]), 0) << dv.dump(1);
+  }
+  // uwbctl shows the version and the OTA state of each board.
+  std::string listed;
+  ASSERT_EQ(RunUwbctl("devices list --server 127.0.0.1:" + std::to_string(site.grpc_port()) + " --token " + site.token(),
+                      &listed),
+            0)
+      << listed;
+  if (std::getenv("OTA_E2E_DUMP")) std::fprintf(stderr, "%s\n", listed.c_str());
+  EXPECT_NE(listed.find("OTA"), std::string::npos) << listed;
+  size_t applied = 0;
+  for (size_t at = listed.find("applied"); at != std::string::npos; at = listed.find("applied", at + 1)) ++applied;
+  EXPECT_EQ(applied, size_t(kBoards)) << listed;
+  // MQTT: every board's status went through each OTA state in order (each state change is
+  // published), ending applied on 0.2.0.
+  std::map<std::string, std::vector<std::string>> states;  // per topic, consecutive duplicates merged
+  const bool all_applied = WaitFor([&] {
+    states.clear();
+    for (const auto& [topic, j] : site.StatusMessages()) {
+      if (!j.contains("ota")) continue;
+      auto& v = states[topic];
+      const std::string st = j["ota"]["state"];
+      if (v.empty() || v.back() != st) v.push_back(st);
+    }
+    if (states.size() != size_t(kBoards)) return false;
+    for (const auto& [topic, v] : states) {
+      if (v.back() != "applied") return false;
+    }
+    return true;
+  }, 10000);
+  std::string seen;
+  for (const auto& [topic, v] : states) {
+    seen += topic + ":";
+    for (const auto& st : v) seen += " " + st;
+    seen += "\n";
+  }
+  ASSERT_TRUE(all_applied) << seen << site.MqttLogs();
+  const std::vector<std::string> expected{"downloading", "verifying", "ready", "trial", "applied"};
+  for (const auto& [topic, v] : states) {
+    // The first status may come from a snapshot taken after the download started: a suffix.
+    ASSERT_LE(v.size(), expected.size()) << seen;
+    EXPECT_TRUE(std::equal(v.begin(), v.end(), expected.end() - std::ptrdiff_t(v.size()))) << seen;
+    EXPECT_GE(v.size(), 4u) << seen << site.MqttLogs();  // at least verifying, ready, trial, applied
+  }
+  if (std::getenv("OTA_E2E_DUMP")) {
+    for (const auto& [topic, j] : site.StatusMessages()) std::fprintf(stderr, "MSG %s %s\n", topic.c_str(), j.dump().c_str());
+  }
   // The rollout is durable: a restarted uwbd has it as it was.
   ASSERT_NO_FATAL_FAILURE(site.RestartUwbd());
   const json again = site.Rollout(id);
@@ -239,6 +364,22 @@ TEST(OtaRolloutE2e, AFailedHealthCheckRollsBackAndHaltsTheRollout) {
   EXPECT_EQ(rolled_back, 1) << r.dump(1);
   EXPECT_EQ(untouched, kBoards - 1) << r.dump(1);
   EXPECT_NE(r["reason"].get<std::string>().find("maximum failure ratio"), std::string::npos) << r.dump(1);
+  // The rolled-back board's OTA status names the reason; the untouched ones sent none.
+  const json devices = site.Devices();
+  int ota_rolled_back = 0, without_ota = 0;
+  for (const auto& dv : devices["devices"]) {
+    if (!dv.contains("ota")) {
+      ++without_ota;
+      continue;
+    }
+    if (dv["ota"]["state"] == "DEVICE_OTA_STATE_ROLLED_BACK") {
+      ++ota_rolled_back;
+      EXPECT_EQ(dv["ota"]["error"], "HEALTH_CHECK") << dv.dump(1);
+      EXPECT_EQ(dv["ota"]["running_version"], "0.1.0") << dv.dump(1);
+    }
+  }
+  EXPECT_EQ(ota_rolled_back, 1) << devices.dump(1);
+  EXPECT_EQ(without_ota, kBoards - 1) << devices.dump(1);
   // The rolled-back board is back on the factory image.
   EXPECT_TRUE(WaitFor([&] {
     const json j = site.Devices();
