@@ -16,6 +16,7 @@ import { MapView } from './views/map';
 import { SurveyView } from './views/survey';
 import { CalibrateView } from './views/calibrate';
 import { DevicesView } from './views/devices';
+import { FirmwareView } from './views/firmware';
 import { DiagnosticsView } from './views/diagnostics';
 
 export const TOKEN_KEY = 'uwb.token';
@@ -32,7 +33,7 @@ export class App {
   readonly ack: AckPanel;
   private stream: PositionStream;
   private batcher: FrameBatcher<PositionUpdate>;
-  private views: Record<'login' | 'map' | 'survey' | 'calibrate' | 'devices' | 'diagnostics', View>;
+  private views: Record<'login' | 'map' | 'survey' | 'calibrate' | 'devices' | 'firmware' | 'diagnostics', View>;
   private current: View | null = null;
   private polls: Array<ReturnType<typeof setInterval>> = [];
   private readonly header: HTMLElement;
@@ -75,6 +76,7 @@ export class App {
         nav('nav-survey', '#/survey', 'Survey'),
         nav('nav-calibrate', '#/calibrate', 'Calibrate'),
         nav('nav-devices', '#/devices', 'Devices'),
+        nav('nav-firmware', '#/firmware', 'Firmware'),
         nav('nav-diagnostics', '#/diagnostics', 'Diagnostics')),
       h('span', { class: 'spacer' }),
       this.connEl,
@@ -87,6 +89,7 @@ export class App {
       survey: new SurveyView(this),
       calibrate: new CalibrateView(this),
       devices: new DevicesView(this),
+      firmware: new FirmwareView(this),
       diagnostics: new DiagnosticsView(this),
     };
     for (const v of Object.values(this.views)) {

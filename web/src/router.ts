@@ -1,10 +1,11 @@
-// Hash routes: #/map (default), #/survey, #/calibrate, #/devices, #/diagnostics/<tag_id>, #/login. Pure parsing.
+// Hash routes: #/map (default), #/survey, #/calibrate, #/devices, #/firmware, #/diagnostics/<tag_id>, #/login. Pure parsing.
 
 export type Route =
   | { name: 'map' }
   | { name: 'survey' }
   | { name: 'calibrate' }
   | { name: 'devices' }
+  | { name: 'firmware' }
   | { name: 'diagnostics'; tagId: string | null }
   | { name: 'login' };
 
@@ -17,6 +18,8 @@ export function parseRoute(hash: string): Route {
       return { name: 'calibrate' };
     case 'devices':
       return { name: 'devices' };
+    case 'firmware':
+      return { name: 'firmware' };
     case 'login':
       return { name: 'login' };
     case 'diagnostics':

@@ -38,18 +38,23 @@ export class ApiClient {
     private readonly fetchFn: FetchFn = (i, init) => fetch(i, init),
   ) {}
 
-  async request<T>(method: string, path: string, body?: unknown): Promise<T> {
+  request<T>(method: string, path: string, body?: unknown): Promise<T> {
+    return this.send<T>(method, path, body === undefined ? undefined : JSON.stringify(body), body === undefined ? undefined : 'application/json');
+  }
+
+  /** A raw body (e.g. a firmware image file, `application/octet-stream`): fetch streams a Blob as is. */
+  upload<T>(path: string, body: Blob, contentType = 'application/octet-stream'): Promise<T> {
+    return this.send<T>('POST', path, body, contentType);
+  }
+
+  private async send<T>(method: string, path: string, body: BodyInit | undefined, contentType: string | undefined): Promise<T> {
     const headers: Record<string, string> = { Accept: 'application/json' };
     const token = this.getToken();
     if (token) headers.Authorization = `Bearer ${token}`;
-    if (body !== undefined) headers['Content-Type'] = 'application/json';
+    if (contentType) headers['Content-Type'] = contentType;
     let res: Response;
     try {
-      res = await this.fetchFn(path, {
-        method,
-        headers,
-        body: body === undefined ? undefined : JSON.stringify(body),
-      });
+      res = await this.fetchFn(path, { method, headers, body });
     } catch (e) {
       throw new ApiError(`uwbd unreachable (${method} ${path.split('?')[0]}: ${(e as Error).message})`, 0, 'UNAVAILABLE');
     }

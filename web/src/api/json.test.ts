@@ -69,6 +69,21 @@ describe('ApiClient', () => {
     expect(calls[0].init.body).toBe('{"x_m":1}');
   });
 
+  it('uploads a raw body as application/octet-stream and keeps the refusal message verbatim', async () => {
+    const calls: Array<{ url: string; init: RequestInit }> = [];
+    const refusal = 'firmware image refused: image signer is not a trusted release key (signer key id 02d9f92d9a199cda)';
+    const c = new ApiClient(() => 'uwb_t', async (url, init) => {
+      calls.push({ url, init: init! });
+      return new Response(JSON.stringify({ code: 400, message: refusal, grpc_code: 'INVALID_ARGUMENT' }), { status: 400 });
+    });
+    const file = new Blob([new Uint8Array([1, 2, 3])]);
+    const err = await c.upload('/v1/firmware', file).catch((e: unknown) => e);
+    expect(calls[0].init.body).toBe(file);
+    expect(calls[0].init.method).toBe('POST');
+    expect((calls[0].init.headers as Record<string, string>)['Content-Type']).toBe('application/octet-stream');
+    expect((err as ApiError).message).toBe(`${refusal} (POST /v1/firmware: HTTP 400 INVALID_ARGUMENT)`);
+  });
+
   it('reports an unreachable server and a 401 as ApiError', async () => {
     const down = new ApiClient(() => null, async () => { throw new TypeError('Failed to fetch'); });
     await expect(down.get('/v1/sites')).rejects.toThrow(/uwbd unreachable/);

@@ -3,6 +3,8 @@
 // Units: metres in the site frame (z up), times in ms (`_ms`) or ns (`_ns`) since the Unix epoch,
 // antenna delays in DW3000 ticks.
 
+import type { DeviceOta } from './firmware';
+
 export type Int64 = string;
 
 export interface Point {
@@ -146,6 +148,8 @@ export interface Device {
   last_config_refused: boolean;
   last_config_error: string;
   created_at_ms: Int64;
+  /** devices.proto DeviceOta (issue 14): the board's latest OtaStatus since uwbd started; absent = none. */
+  ota?: DeviceOta | null;
 }
 
 export interface DeviceResponse {

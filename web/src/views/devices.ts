@@ -1,15 +1,16 @@
-// Devices (#/devices): every board with role, state, firmware, last seen, acked config revision and
+// Devices (#/devices): every board with role, state, firmware version and OTA state, last seen, acked config revision and
 // (tags) the live cross-check state; approve or reject pending boards, identify a board. Rows are
 // kept by device id and updated in place so that focus survives the 3 s refresh.
 import type { App, View } from '../app';
 import type { CommandResponse, Device, DeviceResponse, Role } from '../api/types';
 import { crossCheckShort, deviceHex, num } from '../api/json';
+import { otaCell } from '../api/firmware';
 import { fmtAge, h } from '../ui/dom';
 import { toast, toastError } from '../ui/toast';
 
 interface Row {
   tr: HTMLTableRowElement;
-  cells: Record<'role' | 'state' | 'fw' | 'hw' | 'seen' | 'addr' | 'acked' | 'cc', HTMLElement>;
+  cells: Record<'role' | 'state' | 'fw' | 'ota' | 'hw' | 'seen' | 'addr' | 'acked' | 'cc', HTMLElement>;
   approve: HTMLButtonElement;
   reject: HTMLButtonElement;
   roleSelect: HTMLSelectElement;
@@ -29,7 +30,7 @@ export class DevicesView implements View {
   constructor(private readonly app: App) {
     const table = h('table', { testid: 'devices-table', class: 'grid-table' },
       h('caption', {}, 'Boards. Pending boards wait for approval (uwbd --enroll manual).'),
-      h('thead', {}, h('tr', {}, ...['Board', 'Role', 'State', 'Firmware', 'Hardware', 'Last seen', 'Short address', 'Acked config', 'Cross-check', 'Actions'].map((t) => h('th', { scope: 'col', class: t === 'Hardware' || t === 'Short address' ? 'wide-only' : undefined }, t)))),
+      h('thead', {}, h('tr', {}, ...['Board', 'Role', 'State', 'Firmware', 'OTA', 'Hardware', 'Last seen', 'Short address', 'Acked config', 'Cross-check', 'Actions'].map((t) => h('th', { scope: 'col', class: t === 'Hardware' || t === 'Short address' ? 'wide-only' : undefined }, t)))),
       this.tbody);
     this.el = h('section', { class: 'view view-devices' }, h('div', { class: 'table-wrap' }, table), this.empty);
     app.store.devicesChanged.on(() => this.sync());
@@ -40,7 +41,7 @@ export class DevicesView implements View {
 
   private makeRow(d: Device): Row {
     const td = () => h('td');
-    const cells = { role: td(), state: td(), fw: td(), hw: h('td', { class: 'wide-only' }), seen: td(), addr: h('td', { class: 'wide-only' }), acked: td(), cc: td() };
+    const cells = { role: td(), state: td(), fw: td(), ota: h('td', { testid: 'device-ota' }), hw: h('td', { class: 'wide-only' }), seen: td(), addr: h('td', { class: 'wide-only' }), acked: td(), cc: td() };
     const roleSelect = h('select', { testid: 'device-approve-role', 'aria-label': `Role for board ${deviceHex(d.id)}` },
       h('option', { value: 'ROLE_UNSPECIFIED' }, 'as requested'), h('option', { value: 'ROLE_TAG' }, 'tag'), h('option', { value: 'ROLE_ANCHOR' }, 'anchor'));
     const approve = h('button', { type: 'button', testid: 'device-approve', 'aria-label': `Approve board ${deviceHex(d.id)}` }, 'Approve');
@@ -51,7 +52,7 @@ export class DevicesView implements View {
     identify.addEventListener('click', () => void this.identify(d.id));
     const tr = h('tr', { testid: 'device-row', 'data-device-id': d.id },
       h('th', { scope: 'row', title: `id ${d.id}` }, deviceHex(d.id)),
-      cells.role, cells.state, cells.fw, cells.hw, cells.seen, cells.addr, cells.acked, cells.cc,
+      cells.role, cells.state, cells.fw, cells.ota, cells.hw, cells.seen, cells.addr, cells.acked, cells.cc,
       h('td', {}, h('div', { class: 'actions' }, roleSelect, approve, reject, identify)));
     const row: Row = { tr, cells, approve, reject, roleSelect, device: d };
     this.rows.set(d.id, row);
@@ -71,6 +72,12 @@ export class DevicesView implements View {
       r.cells.state.textContent = short(d.state, 'DEVICE_STATE_');
       r.cells.state.className = `state-${short(d.state, 'DEVICE_STATE_')}`;
       r.cells.fw.textContent = d.firmware_version || '—';
+      r.cells.fw.dataset.version = d.firmware_version ?? '';
+      const ota = otaCell(d.ota);
+      r.cells.ota.textContent = ota.text;
+      r.cells.ota.title = ota.title;
+      r.cells.ota.className = ota.state === 'failed' || ota.state === 'rolled_back' ? 'bad' : ota.state === 'downloading' || ota.state === 'verifying' || ota.state === 'ready' || ota.state === 'trial' ? 'wait' : '';
+      r.tr.dataset.ota = ota.state;
       r.cells.hw.textContent = d.hardware_revision || '—';
       r.cells.seen.textContent = fmtAge(d.last_seen_ms);
       r.cells.seen.title = Number(d.last_seen_ms) ? new Date(Number(d.last_seen_ms)).toLocaleString() : '';
