@@ -14,7 +14,7 @@ set_tests_properties(web_unit_test web_typecheck_test PROPERTIES LABELS web TIME
 
 add_test(NAME web_e2e_test
   COMMAND "${UWB_NODE}" "${CMAKE_SOURCE_DIR}/web/e2e/run.mjs"
-    --uwbd "$<TARGET_FILE:uwbd>" --uwbsim "$<TARGET_FILE:uwbsim>" --web "${UWB_WEB_DIR}"
+    --uwbd "$<TARGET_FILE:uwbd>" --uwbsim "$<TARGET_FILE:uwbsim>" --uwbctl "$<TARGET_FILE:uwbctl>" --web "${UWB_WEB_DIR}"
     --scenario "${CMAKE_SOURCE_DIR}/firmware/sim/scenarios/paper-room.toml"
     --artifacts "${CMAKE_BINARY_DIR}/web-e2e-artifacts"
   WORKING_DIRECTORY "${CMAKE_SOURCE_DIR}/web/e2e")

@@ -112,12 +112,15 @@ class Child {
 }
 
 export class Site {
-  /** paths: { uwbd, uwbsim, web, scenario, artifacts }; options: { calibrated = true, name = '' }
-   *  (`name` prefixes the log files, for a second site in one run). */
-  constructor(paths, { calibrated = true, name = '' } = {}) {
+  /** paths: { uwbd, uwbsim, uwbctl, web, scenario, artifacts }; options: { calibrated = true, name = '',
+   *  uwbdArgs = [], simArgs = [] } (`name` prefixes the log files, for a second site in one run;
+   *  uwbdArgs / simArgs are added to uwbd's and the boards' uwbsim command lines, e.g. release keys). */
+  constructor(paths, { calibrated = true, name = '', uwbdArgs = [], simArgs = [] } = {}) {
     this.paths = paths;
     this.calibrated = calibrated;
     this.name = name;
+    this.uwbdArgs = uwbdArgs;
+    this.simArgs = simArgs;
     this.children = [];
     this.dir = mkdtempSync(join(tmpdir(), 'uwb-e2e-'));
     this.stateDir = join(this.dir, 'state');
@@ -147,7 +150,7 @@ export class Site {
     this.uwbd = this.spawn('uwbd', uwbd, [
       '--state-dir', this.stateDir, '--bind', '127.0.0.1', '--enroll', 'manual', '--survey', survey,
       '--http-port', String(this.httpPort), '--udp-port', String(this.udpPort), '--grpc-port', String(this.grpcPort),
-      '--web-root', web, '--log-level', 'info',
+      '--web-root', web, '--log-level', 'info', ...this.uwbdArgs,
     ]);
     await waitFor('uwbd /healthz', async () => {
       if (!this.uwbd.running) throw new Error(`uwbd exited ${JSON.stringify(this.uwbd.exit)}; see ${this.uwbd.log}`);
@@ -160,7 +163,7 @@ export class Site {
     // The boards of the scenario, in real time; they appear as pending and the harness approves them.
     this.boards = this.spawn('uwbsim', uwbsim, [
       '--scenario', scenario, '--gateway', `127.0.0.1:${this.udpPort}`,
-      '--gateway-key', join(this.stateDir, 'gateway.pub'), ...cal, '--quiet',
+      '--gateway-key', join(this.stateDir, 'gateway.pub'), ...cal, '--quiet', ...this.simArgs,
     ]);
     const expected = this.survey.trim().split('\n').length - 1 + this.scenarioTagCount(); // anchors + tags
     const approved = new Set();

@@ -2,7 +2,9 @@
 // End-to-end tests of the dashboard (ctest web_e2e_test): real uwbd and uwbsim processes serving the
 // built dashboard, driven by Debian's Chromium through playwright-core.
 //
-//   node web/e2e/run.mjs --uwbd BIN --uwbsim BIN --web DIR [--scenario TOML] [--artifacts DIR] [--only NAME]
+//   node web/e2e/run.mjs --uwbd BIN --uwbsim BIN --web DIR [--uwbctl BIN] [--scenario TOML] [--artifacts DIR] [--only NAME]
+//
+// --uwbctl (firmware keygen / sign for the firmware scenario) defaults to the uwbctl next to --uwbd.
 //
 // Screenshots of each step, and the processes' logs, are written to --artifacts (default
 // ./web-e2e-artifacts). Prints one line per scenario and "N passed, N failed"; exit code 1 when any
@@ -19,6 +21,7 @@ const { values: opt } = parseArgs({
   options: {
     uwbd: { type: 'string' },
     uwbsim: { type: 'string' },
+    uwbctl: { type: 'string' },
     web: { type: 'string' },
     scenario: { type: 'string', default: join(here, '../../firmware/sim/scenarios/paper-room.toml') },
     artifacts: { type: 'string', default: 'web-e2e-artifacts' },
@@ -34,12 +37,13 @@ for (const k of ['uwbd', 'uwbsim', 'web']) {
 const paths = {
   uwbd: resolve(opt.uwbd),
   uwbsim: resolve(opt.uwbsim),
+  uwbctl: resolve(opt.uwbctl ?? join(dirname(resolve(opt.uwbd)), 'uwbctl')),
   web: resolve(opt.web),
   scenario: resolve(opt.scenario),
   artifacts: resolve(opt.artifacts),
 };
 for (const [k, p] of Object.entries(paths)) {
-  if (k !== 'artifacts' && !existsSync(p)) {
+  if (k !== 'artifacts' && k !== 'uwbctl' && !existsSync(p)) { // uwbctl: checked by the scenario that needs it
     console.error(`run.mjs: --${k} ${p} does not exist${k === 'web' ? ' (build the `web` target)' : ''}`);
     process.exit(2);
   }

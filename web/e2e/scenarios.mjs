@@ -2,9 +2,12 @@
 // running Site. A scenario throws on failure; every page must end without console errors.
 // Selectors are the dashboard's data-testid attributes (login-*, nav-*, conn-state, map,
 // anchor-marker, tag-marker, heatmap-*, survey-table, anchor-row, anchor-*, ack-status, ack-board,
-// devices-table, device-row, device-approve, diag-*), which the dashboard keeps stable for these tests.
+// devices-table, device-row, device-approve, diag-*, fw-*, ro-*, rollout-*), which the dashboard keeps stable for these tests.
+import { spawnSync } from 'node:child_process';
+import { existsSync, mkdtempSync, readFileSync, rmSync, writeFileSync } from 'node:fs';
+import { tmpdir } from 'node:os';
 import { join } from 'node:path';
-import { waitFor, newPage, Site } from './harness.mjs';
+import { waitFor, newPage, sleep, Site } from './harness.mjs';
 
 const tid = (page, id) => page.getByTestId(id);
 
@@ -589,6 +592,203 @@ export class Scenarios {
     Scenarios.assertNoErrors(page, 'the calibrate page');
   }
 
+  /**
+   * Firmware (issue 14) on a site of its own whose uwbd and boards trust a release key made here
+   * with `uwbctl firmware keygen`: the page uploads an image signed by another key (refused, the
+   * server's reason shown as it is) and a good one (in the table as the API lists it), refuses a
+   * rollout form with bad waves before asking the server, makes a rollout of every hardware-1 board
+   * in waves "1, 100%", pauses it while the first board downloads (the board gets to ready and is
+   * not applied while paused), resumes it, and follows it over the event stream to completed with
+   * every board on 0.2.0; the buttons follow the state (abort disabled at the end). The Devices
+   * page shows the new version and the OTA state.
+   */
+  async firmwareFromThePage() {
+    await this.close();
+    this.pages = [];
+    const { uwbctl } = this.site.paths;
+    if (!uwbctl || !existsSync(uwbctl)) throw new Error(`uwbctl not found at ${uwbctl} (--uwbctl; build the uwbctl target)`);
+    const dir = mkdtempSync(join(tmpdir(), 'uwb-e2e-fw-'));
+    const ctl = (...args) => {
+      const r = spawnSync(uwbctl, args, { encoding: 'utf8' });
+      if (r.status !== 0) throw new Error(`uwbctl ${args.join(' ')} failed (${r.status}): ${r.stderr}${r.stdout}`);
+      return r.stdout;
+    };
+    let own = null;
+    try {
+      const key = join(dir, 'release');
+      const stranger = join(dir, 'stranger');
+      ctl('firmware', 'keygen', '--out', key);
+      ctl('firmware', 'keygen', '--out', stranger);
+      // 24 KiB: at 4 KiB/s per board a download takes ~6 s, time enough to pause in.
+      const payload = Buffer.alloc(24 * 1024, 0);
+      for (let i = 0; i < payload.length; i++) payload[i] = 97 + (i % 26);
+      payload.write('uwb-rtls 0.2.0 e2e ');
+      writeFileSync(join(dir, 'app.bin'), payload);
+      const good = join(dir, 'app-0.2.0.uwbi');
+      const bad = join(dir, 'app-stranger.uwbi');
+      ctl('firmware', 'sign', '--key', key, '--version', '0.2.0', '--hardware-revision', '1', join(dir, 'app.bin'), good);
+      ctl('firmware', 'sign', '--key', stranger, '--version', '0.2.0', '--hardware-revision', '1', join(dir, 'app.bin'), bad);
+      own = new Site(this.site.paths, {
+        name: 'fw-',
+        uwbdArgs: ['--ota-release-keys', `${key}.pub`, '--ota-board-rate-bytes-per-s', '4096'],
+        simArgs: ['--release-key', `${key}.pub`, '--ota-health-check-s', '3'],
+      });
+      const t0 = Date.now();
+      await own.start();
+      console.log(`  firmware site up in ${((Date.now() - t0) / 1000).toFixed(1)} s`);
+      await this.firmwareOn(own, { good, bad });
+    } finally {
+      if (own) {
+        const stopped = await own.stop();
+        for (const [name, r] of stopped) if (r && r.signal === 'SIGKILL') console.log(`  note: ${name} did not stop on SIGTERM`);
+      }
+      rmSync(dir, { recursive: true, force: true });
+    }
+  }
+
+  async firmwareOn(site, { good, bad }) {
+    const page = await this.loggedInPage('#/firmware', site, [/status of 400/]);
+    const { devices: before = [] } = await site.api('GET', '/v1/devices');
+    const boards = before.filter((d) => site.siteDevices.includes(d.id));
+    if (boards.some((d) => d.firmware_version !== '0.1.0')) throw new Error(`boards not on 0.1.0: ${boards.map((d) => d.firmware_version)}`);
+
+    // An image by an untrusted key: the server's refusal, word for word (the same upload over the API).
+    const refusal = await fetch(`${site.baseUrl}v1/firmware`, {
+      method: 'POST', headers: { Authorization: `Bearer ${site.token}`, 'Content-Type': 'application/octet-stream' }, body: readFileSync(bad),
+    });
+    const refusalMessage = (await refusal.json()).message;
+    if (refusal.status !== 400 || !/^firmware image refused: .*trusted release key/.test(refusalMessage)) throw new Error(`API refusal ${refusal.status} "${refusalMessage}"`);
+    await tid(page, 'fw-upload').setInputFiles(bad);
+    const upErr = tid(page, 'fw-upload-error');
+    await upErr.waitFor({ state: 'visible', timeout: 10000 });
+    const shown = (await upErr.textContent()).trim();
+    if (!shown.startsWith(refusalMessage + ' (POST /v1/firmware: HTTP 400')) throw new Error(`upload error shows "${shown}", the server said "${refusalMessage}"`);
+
+    // The good image: one row, as the API lists it; the refused one was not kept.
+    await tid(page, 'fw-upload').setInputFiles(good);
+    await waitFor('the image row', async () => (await tid(page, 'fw-image-row').count()) === 1, 10000);
+    if (!(await upErr.isHidden())) throw new Error(`upload error still shows "${await upErr.textContent()}"`);
+    const { images = [] } = await site.api('GET', '/v1/firmware');
+    if (images.length !== 1) throw new Error(`${images.length} images in the repository`);
+    const image = images[0];
+    const rowText = (await tid(page, 'fw-image-row').textContent()) ?? '';
+    const row = tid(page, 'fw-image-row');
+    if ((await row.getAttribute('data-image-id')) !== String(image.id) || (await row.getAttribute('data-version')) !== '0.2.0' ||
+        !rowText.includes(image.signer_key_id) || image.signer_key_id.length !== 16) {
+      throw new Error(`image row "${rowText}" vs ${JSON.stringify(image)}`);
+    }
+    if ((await tid(page, 'ro-image').inputValue()) !== String(image.id)) throw new Error('the new image is not chosen in the rollout form');
+    await this.screenshot(page, 'firmware-uploaded');
+
+    // The form: bad waves are refused on the page, nothing is made.
+    await tid(page, 'ro-target-kind').selectOption('hardware_revision');
+    await tid(page, 'ro-hw').fill('1');
+    await tid(page, 'ro-waves').fill('10%, 5%');
+    await tid(page, 'ro-create').click();
+    const roErr = tid(page, 'ro-error');
+    await roErr.waitFor({ state: 'visible', timeout: 5000 });
+    const roText = (await roErr.textContent()).trim();
+    if (roText !== 'Waves: waves[1] "5%": percentages are cumulative and must grow') throw new Error(`ro-error says "${roText}"`);
+    if (((await site.api('GET', '/v1/rollouts')).rollouts ?? []).length !== 0) throw new Error('a rollout was made from a refused form');
+
+    // Every state the card shows, recorded in the page.
+    await page.evaluate(() => {
+      window.__rolloutStates = [];
+      const note = () => {
+        const el = document.querySelector('[data-testid="rollout"]');
+        const st = el?.getAttribute('data-state');
+        if (st && window.__rolloutStates.at(-1) !== st) window.__rolloutStates.push(st);
+      };
+      new MutationObserver(note).observe(document.querySelector('[data-testid="fw-rollouts"]'), { attributes: true, childList: true, subtree: true });
+    });
+    await tid(page, 'ro-waves').fill('1, 100%');
+    await tid(page, 'ro-max-failure').fill('0');
+    await tid(page, 'ro-max-anchors-down').fill('2');
+    const tCreate = Date.now();
+    await tid(page, 'ro-create').click();
+    const card = tid(page, 'rollout');
+    await waitFor('the rollout card', async () => (await card.count()) === 1, 10000, 50);
+    if (!(await roErr.isHidden())) throw new Error(`ro-error shows "${await roErr.textContent()}"`);
+    const id = Number(await card.getAttribute('data-rollout-id'));
+    const buttons = async () => ({
+      pause: await card.getByTestId('rollout-pause').isEnabled(),
+      resume: await card.getByTestId('rollout-resume').isEnabled(),
+      abort: await card.getByTestId('rollout-abort').isEnabled(),
+    });
+    const expectButtons = async (want, when) => {
+      const got = await buttons();
+      if (JSON.stringify(got) !== JSON.stringify(want)) throw new Error(`${when}: buttons ${JSON.stringify(got)}, expected ${JSON.stringify(want)}`);
+    };
+    await waitFor('the rollout running on the page', async () => (await card.getAttribute('data-state')) === 'running', 5000, 50);
+    await expectButtons({ pause: true, resume: false, abort: true }, 'running');
+    const made = await site.api('GET', `/v1/rollouts/${id}`);
+    if (made.boards.length !== boards.length || made.target.hardware_revision !== '1' || made.waves !== '1,100%' || made.max_failure_ratio !== 0) {
+      throw new Error(`rollout ${id} as made: ${JSON.stringify({ ...made, boards: made.boards.length })}`);
+    }
+
+    // Pause while the first wave's board downloads.
+    await card.getByTestId('rollout-pause').click();
+    await waitFor('the rollout paused on the page', async () => (await card.getAttribute('data-state')) === 'paused', 5000, 50);
+    await expectButtons({ pause: false, resume: true, abort: true }, 'paused');
+    const paused = await site.api('GET', `/v1/rollouts/${id}`);
+    if (paused.state !== 'ROLLOUT_STATE_PAUSED') throw new Error(`API state ${paused.state} after the page's pause`);
+    const pastReady = (l) => l.filter((b) => /APPLYING|TRIAL|SUCCEEDED/.test(b.state));
+    if (pastReady(paused.boards).length) throw new Error(`paused ${((Date.now() - tCreate) / 1000).toFixed(1)} s after create, too late: ${JSON.stringify(pastReady(paused.boards))}`);
+    // The download goes on to ready (the page shows it live), and nothing is applied while paused.
+    const boardRows = card.getByTestId('rollout-board');
+    await waitFor('a board ready on the page while paused', async () =>
+      (await boardRows.evaluateAll((els) => els.map((e) => e.getAttribute('data-state')))).includes('ready'), 30000, 100);
+    await sleep(1500);
+    const held = await site.api('GET', `/v1/rollouts/${id}`);
+    if (held.state !== 'ROLLOUT_STATE_PAUSED' || pastReady(held.boards).length) throw new Error(`while paused: ${held.state}, ${JSON.stringify(pastReady(held.boards))}`);
+    if ((await tid(page, 'rollouts-live').getAttribute('data-state')) !== 'open') throw new Error('the rollout event stream is not open');
+    await this.screenshot(page, 'firmware-paused');
+
+    // Resume: the rollout goes on to completed, every board on 0.2.0.
+    await card.getByTestId('rollout-resume').click();
+    await waitFor('the rollout running again', async () => /running|completed/.test(await card.getAttribute('data-state')), 5000, 50);
+    await waitFor('the rollout completed on the page', async () => (await card.getAttribute('data-state')) === 'completed', 60000, 200);
+    console.log(`  rollout ${id}: completed on the page ${((Date.now() - tCreate) / 1000).toFixed(1)} s after create (states: ${(await page.evaluate(() => window.__rolloutStates)).join(' > ')})`);
+    await expectButtons({ pause: false, resume: false, abort: false }, 'completed');
+    const states = await page.evaluate(() => window.__rolloutStates);
+    if (states.join(',') !== 'running,paused,running,completed') throw new Error(`the card went through ${states.join(' > ')}`);
+    const done = await site.api('GET', `/v1/rollouts/${id}`);
+    if (done.state !== 'ROLLOUT_STATE_COMPLETED') throw new Error(`API state ${done.state}`);
+    await waitFor('every board succeeded on the page', async () => {
+      const rows = await boardRows.evaluateAll((els) => els.map((e) => [e.getAttribute('data-board-id'), e.getAttribute('data-state')]));
+      return rows.length === done.boards.length && rows.every(([, st]) => st === 'succeeded');
+    }, 5000, 100);
+    const waves = await card.getByTestId('rollout-wave').evaluateAll((els) => els.map((e) => ({ ...e.dataset })));
+    if (waves.length !== 2 || waves[0].boards !== '1' || waves.some((w) => w.finished !== 'true' || w.succeeded !== w.boards) ||
+        waves.reduce((n, w) => n + Number(w.boards), 0) !== boards.length) {
+      throw new Error(`wave progress on the page: ${JSON.stringify(waves)}`);
+    }
+    await this.screenshot(page, 'firmware-completed');
+
+    // The Devices page: every board on 0.2.0, and its OTA state as the API has it ("—" without one).
+    await tid(page, 'nav-devices').click();
+    await waitFor('every board on 0.2.0 on the Devices page', async () => {
+      const v = await tid(page, 'device-row').evaluateAll((els) => els.map((e) => e.querySelector('[data-version]')?.getAttribute('data-version')));
+      return v.length === boards.length && v.every((x) => x === '0.2.0');
+    }, 20000, 300);
+    const { devices: after = [] } = await site.api('GET', '/v1/devices');
+    await sleep(3500); // one devices refresh after the API read
+    for (const d of after) {
+      const cell = page.locator(`[data-testid="device-row"][data-device-id="${d.id}"] [data-testid="device-ota"]`);
+      const text = (await cell.textContent()).trim();
+      if (!d.ota) {
+        if (text !== '—') throw new Error(`board ${d.id} has no OTA state in the API but the page shows "${text}"`);
+      } else if (d.ota.state === 'DEVICE_OTA_STATE_APPLIED' && !text.startsWith('applied')) {
+        throw new Error(`board ${d.id}: OTA ${JSON.stringify(d.ota)}, the page shows "${text}"`);
+      }
+    }
+    console.log(`  devices page OTA column: ${after.filter((d) => d.ota).length} of ${after.length} boards report an OTA state`);
+    await this.screenshot(page, 'firmware-devices');
+    Scenarios.assertNoErrors(page, 'the firmware page');
+    await page.context().close();
+    this.pages = this.pages.filter((p) => p !== page);
+  }
+
   async close() {
     for (const p of this.pages) await p.context().close().catch(() => {});
   }
@@ -606,4 +806,5 @@ export const ORDER = [
   ['map: site bounds drawn, stored, height set, a crossing polygon refused, cleared', 'siteBounds'],
   ['map: a wall and an obstacle drawn, stored, LOS-aware heatmap, tag rates shown, removed', 'siteLayout'],
   ['calibrate: a run from the page on uncalibrated boards, two anchors accepted, acked', 'calibrateFromThePage', { ownSite: true }],
+  ['firmware: images uploaded from the page, a rollout made, paused, resumed, completed; versions on the devices page', 'firmwareFromThePage', { ownSite: true }],
 ];

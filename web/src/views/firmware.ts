@@ -53,7 +53,7 @@ class RolloutCard {
   private readonly title = h('span', { class: 'rollout-title' });
   private readonly stateEl = h('span', { testid: 'rollout-state', class: 'badge' });
   private readonly meta = h('p', { class: 'muted rollout-meta' });
-  private readonly reason = h('p', { testid: 'rollout-reason', class: 'problems', hidden: true });
+  private readonly reason = h('p', { testid: 'rollout-reason', class: 'muted', hidden: true });
   private readonly waves = h('ol', { class: 'rollout-waves' });
   private readonly boardsBody = h('tbody');
   private readonly boardsTable: HTMLTableElement;
@@ -89,6 +89,7 @@ class RolloutCard {
       `current wave ${num(r.current_wave)} · by ${r.created_by || '?'} at ${fmtTime(r.created_at_ms)}`;
     this.reason.textContent = r.reason ?? '';
     this.reason.hidden = !r.reason;
+    this.reason.className = r.state === 'ROLLOUT_STATE_HALTED' || r.state === 'ROLLOUT_STATE_ABORTED' ? 'problems' : 'muted';
     const can = rolloutActions(r.state);
     this.pause.disabled = !can.pause;
     this.resume.disabled = !can.resume;
