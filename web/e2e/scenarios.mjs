@@ -691,6 +691,23 @@ export class Scenarios {
     if (roText !== 'Waves: waves[1] "5%": percentages are cumulative and must grow') throw new Error(`ro-error says "${roText}"`);
     if (((await site.api('GET', '/v1/rollouts')).rollouts ?? []).length !== 0) throw new Error('a rollout was made from a refused form');
 
+    // A second page whose rollout event stream is refused (its WebSocket to /v1/rollouts:watch closes
+    // at once, the position stream is left alone): it follows the same rollout by polling.
+    const poller = await newPage(this.browser);
+    this.pages.push(poller);
+    await poller.context().addInitScript((token) => {
+      localStorage.setItem('uwb.token', token);
+      const Real = window.WebSocket;
+      window.WebSocket = class extends Real {
+        constructor(url, protocols) {
+          super(String(url).includes('/v1/rollouts:watch') ? String(url).replace('/v1/rollouts:watch', '/v1/no-such-stream') : url, protocols);
+        }
+      };
+    }, site.token);
+    poller.allowed.push(/no-such-stream/, /status of 404/);
+    await poller.goto(site.baseUrl + '#/firmware');
+    await waitFor('the second page polling', async () => (await tid(poller, 'rollouts-live').getAttribute('data-state')) === 'connecting', 10000);
+
     // Every state the card shows, recorded in the page.
     await page.evaluate(() => {
       window.__rolloutStates = [];
@@ -725,6 +742,13 @@ export class Scenarios {
     if (made.boards.length !== boards.length || made.target.hardware_revision !== '1' || made.waves !== '1,100%' || made.max_failure_ratio !== 0) {
       throw new Error(`rollout ${id} as made: ${JSON.stringify({ ...made, boards: made.boards.length })}`);
     }
+
+    // Updates are made in place: the card and a board row stay the same elements to the end.
+    await waitFor('the board rows', async () => (await card.getByTestId('rollout-board').count()) === boards.length, 5000, 50);
+    await page.evaluate(() => {
+      document.querySelector('[data-testid="rollout"]').__kept = true;
+      document.querySelector('[data-testid="rollout-board"]').__kept = true;
+    });
 
     // Pause while the first wave's board downloads.
     await card.getByTestId('rollout-pause').click();
@@ -763,7 +787,18 @@ export class Scenarios {
         waves.reduce((n, w) => n + Number(w.boards), 0) !== boards.length) {
       throw new Error(`wave progress on the page: ${JSON.stringify(waves)}`);
     }
+    const kept = await page.evaluate(() => [document.querySelector('[data-testid="rollout"]').__kept, document.querySelector('[data-testid="rollout-board"]').__kept]);
+    if (!kept[0] || !kept[1]) throw new Error(`the rollout card or board row was re-made during the rollout (kept: ${kept})`);
     await this.screenshot(page, 'firmware-completed');
+    // The polling page got there too, without its event stream.
+    const pollCard = tid(poller, 'rollout');
+    await waitFor('the polling page to show the rollout completed', async () => (await pollCard.getAttribute('data-state')) === 'completed', 5000, 100);
+    const polled = await pollCard.getByTestId('rollout-board').evaluateAll((els) => els.map((e) => e.getAttribute('data-state')));
+    if (polled.length !== boards.length || polled.some((st) => st !== 'succeeded')) throw new Error(`the polling page shows boards ${polled}`);
+    if ((await tid(poller, 'rollouts-live').getAttribute('data-state')) !== 'connecting') throw new Error('the polling page has an open event stream');
+    Scenarios.assertNoErrors(poller, 'the polling firmware page');
+    await poller.context().close();
+    this.pages = this.pages.filter((p) => p !== poller);
 
     // The Devices page: every board on 0.2.0, and its OTA state as the API has it ("—" without one).
     await tid(page, 'nav-devices').click();
