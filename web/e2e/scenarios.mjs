@@ -647,7 +647,7 @@ export class Scenarios {
   }
 
   async firmwareOn(site, { good, bad }) {
-    const page = await this.loggedInPage('#/firmware', site, [/status of 400/]);
+    const page = await this.loggedInPage('#/firmware', site, [/status of 400/, /status of 412/]);
     const { devices: before = [] } = await site.api('GET', '/v1/devices');
     const boards = before.filter((d) => site.siteDevices.includes(d.id));
     if (boards.some((d) => d.firmware_version !== '0.1.0')) throw new Error(`boards not on 0.1.0: ${boards.map((d) => d.firmware_version)}`);
@@ -659,7 +659,7 @@ export class Scenarios {
     const refusalMessage = (await refusal.json()).message;
     if (refusal.status !== 400 || !/^firmware image refused: .*trusted release key/.test(refusalMessage)) throw new Error(`API refusal ${refusal.status} "${refusalMessage}"`);
     await tid(page, 'fw-upload').setInputFiles(bad);
-    const upErr = tid(page, 'fw-upload-error');
+    const upErr = tid(page, 'fw-error');
     await upErr.waitFor({ state: 'visible', timeout: 10000 });
     const shown = (await upErr.textContent()).trim();
     if (!shown.startsWith(refusalMessage + ' (POST /v1/firmware: HTTP 400')) throw new Error(`upload error shows "${shown}", the server said "${refusalMessage}"`);
@@ -766,6 +766,14 @@ export class Scenarios {
     const held = await site.api('GET', `/v1/rollouts/${id}`);
     if (held.state !== 'ROLLOUT_STATE_PAUSED' || pastReady(held.boards).length) throw new Error(`while paused: ${held.state}, ${JSON.stringify(pastReady(held.boards))}`);
     if ((await tid(page, 'rollouts-live').getAttribute('data-state')) !== 'open') throw new Error('the rollout event stream is not open');
+    // The image is in use: its delete is refused with the server's reason, and it stays.
+    await tid(page, 'fw-image-delete').click();
+    await tid(page, 'fw-delete-confirm').waitFor({ state: 'visible', timeout: 5000 });
+    await tid(page, 'fw-delete-yes').click();
+    await upErr.waitFor({ state: 'visible', timeout: 10000 });
+    const delText = (await upErr.textContent()).trim();
+    if (!delText.includes(`(DELETE /v1/firmware/${image.id}: HTTP 412 FAILED_PRECONDITION)`) || !/rollout/.test(delText)) throw new Error(`delete refusal shows "${delText}"`);
+    if ((await tid(page, 'fw-image-row').count()) !== 1 || ((await site.api('GET', '/v1/firmware')).images ?? []).length !== 1) throw new Error('the image in use was deleted');
     await this.screenshot(page, 'firmware-paused');
 
     // Resume: the rollout goes on to completed, every board on 0.2.0.

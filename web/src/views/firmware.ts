@@ -153,7 +153,7 @@ class RolloutCard {
 export class FirmwareView implements View {
   readonly el: HTMLElement;
   private readonly upload: HTMLInputElement;
-  private readonly uploadError = h('div', { testid: 'fw-upload-error', class: 'problems', role: 'alert', hidden: true });
+  private readonly imagesError = h('div', { testid: 'fw-error', class: 'problems', role: 'alert', hidden: true });
   private readonly imagesBody = h('tbody');
   private readonly imagesEmpty = h('p', { class: 'muted' }, 'No firmware images yet: upload one signed with `uwbctl firmware sign`.');
   private readonly imageRows = new Map<number, ImageRow>();
@@ -202,7 +202,7 @@ export class FirmwareView implements View {
     this.el = h('section', { class: 'view view-firmware' },
       h('h2', {}, 'Images'),
       h('div', { class: 'toolbar' }, h('label', { for: 'fw-upload', class: 'file-label' }, 'Upload signed image (.uwbi)'), this.upload),
-      this.uploadError,
+      this.imagesError,
       h('div', { class: 'table-wrap' }, imagesTable), this.imagesEmpty,
       h('h2', {}, 'New rollout'), form, this.roError,
       h('h2', {}, 'Rollouts ', this.liveEl), this.rolloutsEmpty, this.rolloutsEl);
@@ -285,21 +285,21 @@ export class FirmwareView implements View {
   private async uploadFile(): Promise<void> {
     const file = this.upload.files?.[0];
     if (!file) return;
-    this.showProblem(this.uploadError, '');
+    this.showProblem(this.imagesError, '');
     try {
       const im = await this.app.api.upload<FirmwareImage>('/v1/firmware', file);
       toast(`Image ${im.id} (${im.version}, hardware ${im.hardware_revision}) uploaded`);
       await this.loadImages();
       this.roImage.value = String(im.id);
     } catch (e) {
-      this.showProblem(this.uploadError, e);
+      this.showProblem(this.imagesError, e);
     } finally {
       this.upload.value = '';
     }
   }
 
   private async deleteImage(id: number): Promise<void> {
-    this.showProblem(this.uploadError, '');
+    this.showProblem(this.imagesError, '');
     const ok = await confirmDialog({ testid: 'fw-delete-confirm', title: `Delete image ${id}?`, body: 'The image file and its record are removed from the gateway.',
       yesId: 'fw-delete-yes', noId: 'fw-delete-no', yesLabel: 'Delete' });
     if (!ok) return;
@@ -307,7 +307,7 @@ export class FirmwareView implements View {
       await this.app.api.del(`/v1/firmware/${id}`);
       toast(`Image ${id} deleted`);
     } catch (e) {
-      this.showProblem(this.uploadError, e);
+      this.showProblem(this.imagesError, e);
     }
     await this.loadImages();
   }
