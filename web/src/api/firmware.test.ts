@@ -10,6 +10,8 @@ import {
   rolloutRequest,
   rolloutWatchUrl,
   targetText,
+  uploadProblem,
+  MAX_IMAGE_BYTES,
   waveFraction,
   waveText,
   wavesProblem,
@@ -47,6 +49,15 @@ describe('fmtBytes', () => {
     expect(fmtBytes(4096)).toBe('4.0 KiB');
     expect(fmtBytes(1.5 * 1024 * 1024)).toBe('1.50 MiB');
     expect(fmtBytes(NaN)).toBe('0 B');
+  });
+});
+
+describe('uploadProblem', () => {
+  it('refuses files that cannot be an image before sending them', () => {
+    expect(uploadProblem('a.uwbi', 4256)).toBeNull();
+    expect(uploadProblem('a.uwbi', MAX_IMAGE_BYTES)).toBeNull();
+    expect(uploadProblem('big.bin', MAX_IMAGE_BYTES + 1)).toBe('big.bin: 16777377 bytes, above the gateway\'s limit of 16777376 bytes (160 + 16 MiB)');
+    expect(uploadProblem('empty', 0)).toMatch(/^empty: 0 bytes is not a firmware image/);
   });
 });
 

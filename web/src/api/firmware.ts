@@ -123,6 +123,16 @@ export function fmtBytes(n: number): string {
   return `${(n / (1024 * 1024)).toFixed(2)} MiB`;
 }
 
+/** The largest upload the server takes (docs/api.md "Firmware": 160-byte header + 16 MiB). */
+export const MAX_IMAGE_BYTES = 160 + 16 * 1024 * 1024;
+
+/** Why a file cannot be an image before it is sent (null: send it; the server checks the rest). */
+export function uploadProblem(name: string, size: number): string | null {
+  if (size <= 160) return `${name}: ${size} bytes is not a firmware image (the header alone is 160 bytes)`;
+  if (size > MAX_IMAGE_BYTES) return `${name}: ${size} bytes, above the gateway's limit of ${MAX_IMAGE_BYTES} bytes (160 + 16 MiB)`;
+  return null;
+}
+
 // ---- the create form ----
 
 export const DEFAULT_WAVES = '1,10%,100%';

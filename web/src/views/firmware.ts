@@ -18,6 +18,7 @@ import {
   rolloutStateShort,
   rolloutWatchUrl,
   targetText,
+  uploadProblem,
   waveFraction,
   waveText,
   DEFAULT_WAVES,
@@ -285,7 +286,12 @@ export class FirmwareView implements View {
   private async uploadFile(): Promise<void> {
     const file = this.upload.files?.[0];
     if (!file) return;
-    this.showProblem(this.imagesError, '');
+    const problem = uploadProblem(file.name, file.size);
+    this.showProblem(this.imagesError, problem ?? '');
+    if (problem) {
+      this.upload.value = '';
+      return;
+    }
     try {
       const im = await this.app.api.upload<FirmwareImage>('/v1/firmware', file);
       toast(`Image ${im.id} (${im.version}, hardware ${im.hardware_revision}) uploaded`);
