@@ -599,7 +599,8 @@ export class Scenarios {
    * rollout form with bad waves before asking the server, makes a rollout of every hardware-1 board
    * in waves "1, 100%", pauses it while the first board downloads (the board gets to ready and is
    * not applied while paused), resumes it, and follows it over the event stream to completed with
-   * every board on 0.2.0; the buttons follow the state (abort disabled at the end). The Devices
+   * every board on 0.2.0; the buttons follow the state (abort disabled at the end); a second rollout
+   * made paused is aborted from the page. The Devices
    * page shows the new version and the OTA state.
    */
   async firmwareFromThePage() {
@@ -807,6 +808,23 @@ export class Scenarios {
     Scenarios.assertNoErrors(poller, 'the polling firmware page');
     await poller.context().close();
     this.pages = this.pages.filter((p) => p !== poller);
+
+    // A second rollout made paused (pending: every button enabled), then aborted after the confirmation.
+    await tid(page, 'ro-paused').check();
+    await tid(page, 'ro-create').click();
+    const second = page.locator(`[data-testid="rollout"][data-rollout-id="${id + 1}"]`);
+    await waitFor(`rollout ${id + 1} pending on the page`, async () => (await second.count()) === 1 && (await second.getAttribute('data-state')) === 'pending', 10000, 50);
+    if ((await tid(page, 'rollout').first().getAttribute('data-rollout-id')) !== String(id + 1)) throw new Error('the newest rollout is not on top');
+    const secondButtons = async () => Promise.all(['rollout-pause', 'rollout-resume', 'rollout-abort'].map((b) => second.getByTestId(b).isEnabled()));
+    if ((await secondButtons()).join() !== 'true,true,true') throw new Error(`pending: buttons ${await secondButtons()}`);
+    await second.getByTestId('rollout-abort').click();
+    await tid(page, 'rollout-abort-confirm').waitFor({ state: 'visible', timeout: 5000 });
+    await tid(page, 'rollout-abort-yes').click();
+    await waitFor(`rollout ${id + 1} aborted on the page`, async () => (await second.getAttribute('data-state')) === 'aborted', 10000, 50);
+    if ((await secondButtons()).join() !== 'false,false,false') throw new Error(`aborted: buttons ${await secondButtons()}`);
+    const aborted = await site.api('GET', `/v1/rollouts/${id + 1}`);
+    if (aborted.state !== 'ROLLOUT_STATE_ABORTED' || !/aborted by/.test(aborted.reason)) throw new Error(`rollout ${id + 1}: ${aborted.state} "${aborted.reason}"`);
+    if (!(await second.getByTestId('rollout-reason').textContent()).includes(aborted.reason)) throw new Error('the abort reason is not shown');
 
     // The Devices page: every board on 0.2.0, and its OTA state as the API has it ("—" without one).
     await tid(page, 'nav-devices').click();
