@@ -708,6 +708,22 @@ export class Scenarios {
     poller.allowed.push(/no-such-stream/, /status of 404/);
     await poller.goto(site.baseUrl + '#/firmware');
     await waitFor('the second page polling', async () => (await tid(poller, 'rollouts-live').getAttribute('data-state')) === 'connecting', 10000);
+    // It watches the Devices page first: every OTA text each board shows, recorded in the page.
+    await tid(poller, 'nav-devices').click();
+    await waitFor('the device rows', async () => (await tid(poller, 'device-row').count()) === boards.length, 10000);
+    await poller.evaluate(() => {
+      window.__otaTexts = {};
+      const note = () => {
+        for (const row of document.querySelectorAll('[data-testid="device-row"]')) {
+          const id = row.getAttribute('data-device-id');
+          const t = row.querySelector('[data-testid="device-ota"]').textContent.trim();
+          const l = (window.__otaTexts[id] ??= []);
+          if (l.at(-1) !== t) l.push(t);
+        }
+      };
+      note();
+      new MutationObserver(note).observe(document.querySelector('[data-testid="devices-table"]'), { childList: true, subtree: true, characterData: true });
+    });
 
     // Every state the card shows, recorded in the page.
     await page.evaluate(() => {
@@ -776,6 +792,17 @@ export class Scenarios {
     if (!delText.includes(`(DELETE /v1/firmware/${image.id}: HTTP 412 FAILED_PRECONDITION)`) || !/rollout/.test(delText)) throw new Error(`delete refusal shows "${delText}"`);
     if ((await tid(page, 'fw-image-row').count()) !== 1 || ((await site.api('GET', '/v1/firmware')).images ?? []).length !== 1) throw new Error('the image in use was deleted');
     await this.screenshot(page, 'firmware-paused');
+    // The board that is ready, on the polling page's Devices page: its OTA state as the API reports it.
+    const readyBoard = held.boards.find((b) => b.state === 'BOARD_ROLLOUT_STATE_READY').board_id;
+    const readyOta = (await site.api('GET', `/v1/devices/${readyBoard}`)).ota;
+    const readyCell = poller.locator(`[data-testid="device-row"][data-device-id="${readyBoard}"] [data-testid="device-ota"]`);
+    const wantReady = readyOta ? `ready ${readyOta.image_version}` : '—';
+    if (readyOta && readyOta.state !== 'DEVICE_OTA_STATE_READY') throw new Error(`board ${readyBoard} is ready in the rollout, its OTA state ${JSON.stringify(readyOta)}`);
+    await waitFor(`the Devices page to show "${wantReady}" for ${readyBoard}`, async () => (await readyCell.textContent()).trim() === wantReady, 10000, 200);
+    const seenOta = (await poller.evaluate(() => window.__otaTexts))[readyBoard] ?? [];
+    console.log(`  devices page up to the pause: ${readyBoard} OTA ${seenOta.map((t) => `"${t}"`).join(' > ')}`);
+    if (readyOta && !seenOta.some((t) => /^downloading \d+ %$/.test(t))) throw new Error(`the Devices page never showed ${readyBoard} downloading in percent: ${seenOta}`);
+    await tid(poller, 'nav-firmware').click();
 
     // Resume: the rollout goes on to completed, every board on 0.2.0.
     await card.getByTestId('rollout-resume').click();
@@ -839,7 +866,7 @@ export class Scenarios {
       const text = (await cell.textContent()).trim();
       if (!d.ota) {
         if (text !== '—') throw new Error(`board ${d.id} has no OTA state in the API but the page shows "${text}"`);
-      } else if (d.ota.state === 'DEVICE_OTA_STATE_APPLIED' && !text.startsWith('applied')) {
+      } else if (d.ota.state !== 'DEVICE_OTA_STATE_APPLIED' || text !== `applied ${d.ota.image_version}` || d.ota.running_version !== '0.2.0') {
         throw new Error(`board ${d.id}: OTA ${JSON.stringify(d.ota)}, the page shows "${text}"`);
       }
     }
