@@ -84,3 +84,19 @@ if(TARGET uwbd_mqtt)
   target_link_libraries(mqtt_bench PRIVATE uwbd_mqtt)
   uwb_warnings(mqtt_bench)
 endif()
+
+# ota_rollout_bench.py (issue 14): a firmware rollout over real uwbd + uwbsim + uwbctl processes in
+# real time (a script; see bench/README.md). Smoke run: 6 boards, 64 KiB, no loss; the rollout must
+# complete with no board bricked. The rate tolerance is wide (0.5): on a loaded 2-core CI machine a
+# 2 s download window is too short to hold tag rates to 5 %; the full run checks that.
+if(UWB_BUILD_TESTS AND TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
+  find_package(Python3 COMPONENTS Interpreter)
+  if(Python3_Interpreter_FOUND)
+    add_test(NAME ota_rollout_bench_smoke
+      COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/ota_rollout_bench.py --bin $<TARGET_FILE_DIR:uwbd>
+              --boards 6 --anchors 4 --image-kib 64 --loss 0 --settle-s 1 --baseline-s 5 --rate-tolerance 0.5
+              --timeout-s 60 --enrol-timeout-s 30)
+    set_tests_properties(ota_rollout_bench_smoke PROPERTIES LABELS "bench" TIMEOUT 120
+      PASS_REGULAR_EXPRESSION "rollout +COMPLETED.*boards bricked +0.*result: PASS")
+  endif()
+endif()

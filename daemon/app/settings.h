@@ -68,8 +68,9 @@ struct Settings {
   // Firmware updates (issue 14; daemon/firmware, docs/operations.md "Firmware images").  [restart, all]
   std::string ota_release_keys;            // comma-separated release public key files (KEY.pub); "" = none
   std::string ota_hardware_revisions = "1";// comma-separated hardware revisions of this site's boards
-  uint32_t ota_board_rate_bytes_per_s = 32 * 1024;  // image bytes per second to one board
-  uint32_t ota_site_rate_bytes_per_s = 256 * 1024;  // image bytes per second to all boards together
+  uint32_t ota_board_rate_bytes_per_s = 64 * 1024;    // image bytes per second to one board
+  uint32_t ota_site_rate_bytes_per_s = 1024 * 1024;   // image bytes per second to all boards together
+  // (1 MiB to 50 boards in waves 1, 10 %, 100 %: 16 + 16 + 45 s of transfer; bench/README.md)
 
   bool operator==(const Settings&) const = default;
 };

@@ -36,8 +36,8 @@ class Counter;
 class MetricsRegistry;
 
 struct ChunkServerOptions {
-  uint32_t board_rate_bytes_per_s = 32 * 1024;   // per board (setting ota_board_rate_bytes_per_s)
-  uint32_t site_rate_bytes_per_s = 256 * 1024;   // all boards together (setting ota_site_rate_bytes_per_s)
+  uint32_t board_rate_bytes_per_s = 64 * 1024;    // per board (setting ota_board_rate_bytes_per_s)
+  uint32_t site_rate_bytes_per_s = 1024 * 1024;   // all boards together (setting ota_site_rate_bytes_per_s)
   uint32_t chunk_size = 1024;                    // bytes per OtaChunk, 64..1024 (OtaOffer.chunk_size)
   uint32_t window_chunks = 8;                    // OtaOffer.window_chunks, 1..16
   uint32_t window_timeout_ms = 2000;             // OtaOffer.window_timeout_ms

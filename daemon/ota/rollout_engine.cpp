@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
 
 #include "daemon/store/store.h"
@@ -248,6 +249,18 @@ void RolloutEngine::CheckTimeouts(Live& l, Batch& b) {
   const RolloutRecord& r = l.s.rollout;
   for (size_t i = 0; i < l.s.boards.size(); ++i) {
     const BS s = l.s.boards[i].state;
+    Timers& tm = l.timers[i];
+    // An offer or OTA_APPLY the board has not answered may have been lost: send it again.
+    if ((s == BS::kOffered || (s == BS::kApplying && tm.apply_sent)) && r.state != RolloutState::kAborted &&
+        t - std::max(tm.resent_ns, s == BS::kOffered ? tm.offered_ns : tm.applied_ns) > kResendNs) {
+      tm.resent_ns = t;  // not offered_ns / applied_ns: the timeouts still count from the first
+      const uint64_t dev = l.s.boards[i].device_id;
+      if (s == BS::kOffered) {
+        b.commands.push_back([c = d_.control, dev, image = r.image_id] { c->Offer(dev, image); });
+      } else {
+        b.commands.push_back([c = d_.control, dev, delay = r.apply_delay_ms] { c->Apply(dev, delay); });
+      }
+    }
     std::string why;
     if (Downloading(s) && t - l.timers[i].offered_ns > r.download_timeout_ms * 1'000'000) {
       why = "timeout: no verified image " + Seconds(r.download_timeout_ms) + " after the offer";

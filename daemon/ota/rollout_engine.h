@@ -19,6 +19,9 @@
 // Timeouts (per rollout): download_timeout_ms from the offer to ready, apply_timeout_ms from the
 // apply to the board's confirmation; past them the board gets OTA_ABORT and is failed(timeout).
 // Timers are monotonic (Clock::now().mono_ns) and restart when the engine is reopened.
+// Lost datagrams: a board still OFFERED (no DOWNLOADING report) is offered again, and one still
+// APPLYING (no trial boot) is sent OTA_APPLY again, every kResendNs from Tick(); a board that has the
+// offer resumes, one that has applied refuses the repeat (busy, or not READY).
 //
 // Durability: every change (rollout and boards) and its event are committed to the store
 // (synchronous=FULL) before the commands it leads to are sent, so a kill -9 at any point leaves a
@@ -77,6 +80,7 @@ std::vector<WaveProgress> WavesOf(const StoredRollout& r);
 
 class RolloutEngine {
  public:
+  static constexpr int64_t kResendNs = 5'000'000'000;
   // Loads every rollout of the store and continues the unfinished ones (see Durability).
   static Result<std::unique_ptr<RolloutEngine>> Open(RolloutEngineDeps deps);
 
@@ -103,6 +107,7 @@ class RolloutEngine {
  private:
   struct Timers {
     int64_t offered_ns = 0, applied_ns = 0;
+    int64_t resent_ns = 0;    // the offer or OTA_APPLY last sent again (kResendNs)
     bool apply_sent = false;  // by this engine instance
   };
   struct Live {

@@ -292,6 +292,47 @@ TEST(RolloutEngine, TimeoutsFailABoard) {
   EXPECT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kCompleted) << "ratio 1.0 tolerates every failure";
 }
 
+// A lost offer or OTA_APPLY (lossy link): a board still OFFERED or APPLYING gets it again every
+// kResendNs, and the timeouts still count from the first one.
+TEST(RolloutEngine, AnUnansweredOfferOrApplyIsSentAgain) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  RolloutRequest q = h.Request("tag", "100%");
+  q.download_timeout_ms = 60'000;
+  q.apply_timeout_ms = 30'000;
+  q.max_failure_ratio = 1.0;
+  auto r = h.engine->Create(q);
+  const uint32_t id = r->rollout.id;
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 1u);
+  h.Download(0x101);  // applying at t=0
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x101), 1u);
+  h.clock.Advance(4'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 1u) << "not before kResendNs";
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x101), 1u);
+  h.clock.Advance(2'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 2u);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x101), 2u);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 2u) << "one resend per kResendNs";
+  // Answered: no more resends.
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  h.engine->OnBoardOnline(0x101, "2.0.0");  // booted the image: on trial
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kTrial);
+  h.clock.Advance(10'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x100), 2u);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x101), 2u);
+  // The timeouts count from the first apply / offer: 31 s and 61 s after them.
+  h.clock.Advance(15'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kFailed);
+  h.clock.Advance(30'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kFailed);
+}
+
 TEST(RolloutEngine, RebootedMidDownloadIsOfferedAgain) {
   Harness h;
   h.AddBoards(1, "tag");

@@ -49,6 +49,9 @@ void OtaAgent::Start(const OtaAgentSettings& settings, UplinkSink* sink, int64_t
   image_id_ = 0;
   bytes_ = size_ = 0;
   window_deadline_ns_ = trial_deadline_ns_ = INT64_MAX;
+  repeats_left_ = 0;
+  repeat_due_ns_ = kRepeatUnscheduled;
+  gap_requested_at_ = UINT32_MAX;
   running_version_ = settings.factory_version;
   if (flash_ == nullptr) return;
   running_slot_ = flash_->RunningSlot();
@@ -127,6 +130,12 @@ void OtaAgent::SetState(uwb_v1_OtaState state, uwb_v1_OtaError error, const char
   error_ = error;
   detail_ = detail;
   SendStatus();
+  // A state the gateway waits for (no other report follows it by itself) is repeated: a lost
+  // datagram would leave the gateway's view wrong until its timeout.
+  const bool waited_for = state == uwb_v1_OtaState_OTA_STATE_READY || state == uwb_v1_OtaState_OTA_STATE_APPLIED ||
+                          state == uwb_v1_OtaState_OTA_STATE_ROLLED_BACK || state == uwb_v1_OtaState_OTA_STATE_FAILED;
+  repeats_left_ = waited_for ? kStatusRepeats : 0;
+  repeat_due_ns_ = kRepeatUnscheduled;
 }
 
 void OtaAgent::SendStatus() {
@@ -277,8 +286,14 @@ void OtaAgent::RequestWindow(int64_t now_ns) {
 void OtaAgent::OnChunk(const uwb_v1_OtaChunk& chunk, int64_t now_ns) {
   if (state_ != uwb_v1_OtaState_OTA_STATE_DOWNLOADING || !offered_ || chunk.image_id != image_id_) return;
   const uint32_t len = uint32_t(chunk.data.size);
-  // Only the next byte is accepted: duplicates and chunks beyond a lost one are ignored (the
-  // window is asked for again from the gap at its deadline).
+  // Only the next byte is accepted: duplicates and chunks beyond a lost one are ignored. A chunk
+  // beyond the next byte means one was lost: the window is asked for again from the gap at once,
+  // once per gap (the chunks of the old window still arriving do not ask again); a request that is
+  // lost too, or a lost last chunk, is asked for again at the deadline.
+  if (chunk.offset > bytes_ && chunk.offset < size_ && len > 0 && gap_requested_at_ != bytes_) {
+    gap_requested_at_ = bytes_;
+    return RequestWindow(now_ns);
+  }
   if (chunk.offset != bytes_ || len == 0 || len > size_ - bytes_) return;
   if (!flash_->Write(slot_, bytes_, chunk.data.bytes, len).ok()) {
     window_deadline_ns_ = INT64_MAX;
@@ -379,6 +394,15 @@ void OtaAgent::EndTrial(uwb_v1_OtaError error) {
 int64_t OtaAgent::Service(int64_t now_ns, const OtaHealth& health) {
   if (reset_requested_) return INT64_MAX;
   if (status_pending_) SendStatus();
+  if (repeats_left_ > 0) {
+    if (repeat_due_ns_ == kRepeatUnscheduled) {
+      repeat_due_ns_ = now_ns + kStatusRepeatNs;
+    } else if (now_ns >= repeat_due_ns_) {
+      SendStatus();
+      --repeats_left_;
+      repeat_due_ns_ = repeats_left_ > 0 ? now_ns + kStatusRepeatNs : kRepeatUnscheduled;
+    }
+  }
   if (state_ == uwb_v1_OtaState_OTA_STATE_TRIAL) {
     if (health.session_up && health.config_acked && health.ranged) {
       BootRecord next = record_;
@@ -410,12 +434,17 @@ int64_t OtaAgent::Service(int64_t now_ns, const OtaHealth& health) {
       SetState(uwb_v1_OtaState_OTA_STATE_FAILED, uwb_v1_OtaError_OTA_ERROR_DOWNLOAD, "no chunks: offer again to resume");
     } else {
       SaveProgress().IgnoreError();  // Ignored: as above
+      gap_requested_at_ = UINT32_MAX;  // a gap in the window asked for now may ask again
       RequestWindow(now_ns);  // from the first missing byte
     }
   }
   int64_t next = INT64_MAX;
   if (state_ == uwb_v1_OtaState_OTA_STATE_DOWNLOADING && offered_) next = window_deadline_ns_;
   if (state_ == uwb_v1_OtaState_OTA_STATE_TRIAL && trial_deadline_ns_ < next) next = trial_deadline_ns_;
+  if (repeats_left_ > 0) {
+    const int64_t due = repeat_due_ns_ == kRepeatUnscheduled ? now_ns + kStatusRepeatNs : repeat_due_ns_;
+    if (due < next) next = due;
+  }
   return next;
 }
 

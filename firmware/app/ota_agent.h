@@ -10,7 +10,8 @@
 //   erased, the header written (bytes 0..159), then OtaChunkRequests ask for windows of
 //   window_chunks x chunk_size bytes from the first missing byte. Chunks are written at their
 //   offset when it is exactly the next byte (contiguous); others are ignored (duplicates, or beyond a
-//   lost one). A completed window persists the byte count, sends OtaStatus DOWNLOADING and asks for
+//   lost one: the first chunk past a gap asks for the window again from the gap at once, once per
+//   gap). A completed window persists the byte count, sends OtaStatus DOWNLOADING and asks for
 //   the next. No chunk for window_timeout_ms (0: kDefaultWindowTimeoutMs): the window is asked for
 //   again from the first missing byte; after kMaxWindowRetries silent windows in a row the download
 //   is FAILED (DOWNLOAD) but kept, so the same offer resumes it.
@@ -26,8 +27,9 @@
 // (HEALTH_CHECK) recorded, reset_requested() (the boot loader then boots the previous slot). Abort()
 // (OTA_ABORT) drops a download (FAILED ABORTED) or rolls a trial back now (ABORTED).
 // Status: OtaStatus on every state change, after each window, and after boot when not IDLE (held
-// until the sink accepts uplinks). Offers while on trial, or between OTA_APPLY and its reset, are
-// refused BUSY.
+// until the sink accepts uplinks); READY, APPLIED, ROLLED_BACK and FAILED again kStatusRepeats
+// times, kStatusRepeatNs apart (the gateway ignores a repeat of what it knows). Offers while on
+// trial, or between OTA_APPLY and its reset, are refused BUSY.
 //
 // Storage: the boot control record (boot_control.h) and the progress record (RecordStore, 2 x
 // kOtaProgressSlotBytes). Memory: fixed buffers, no heap. Threading: one execution context.
@@ -56,6 +58,10 @@ inline constexpr int64_t kDefaultHealthCheckNs = 30'000'000'000;
 inline constexpr uint32_t kMinChunkBytes = 64;
 inline constexpr uint32_t kMaxChunkBytes = 1024;
 inline constexpr uint32_t kMaxWindowChunks = 16;
+// READY, APPLIED, ROLLED_BACK and FAILED (states the gateway waits for) are reported again this
+// many times, this far apart, after the report of the change (a lost datagram is not final).
+inline constexpr uint32_t kStatusRepeats = 5;
+inline constexpr int64_t kStatusRepeatNs = 3'000'000'000;
 
 struct OtaAgentSettings {
   uint16_t hardware_revision = 1;
@@ -149,6 +155,10 @@ class OtaAgent {
   uint32_t window_end_ = 0;
   int64_t window_deadline_ns_ = INT64_MAX;
   uint32_t silent_windows_ = 0;
+  uint32_t gap_requested_at_ = UINT32_MAX;  // bytes_ when a gap last made OnChunk ask again
+  static constexpr int64_t kRepeatUnscheduled = INT64_MIN;
+  uint32_t repeats_left_ = 0;                  // repeats of the current state's report still due
+  int64_t repeat_due_ns_ = kRepeatUnscheduled; // the next one; unscheduled: set by the next Service
   int64_t trial_deadline_ns_ = INT64_MAX;
   uint32_t offers_refused_ = 0;
 };

@@ -363,13 +363,77 @@ TEST_F(OtaAgentTest, LostChunksAreAskedForAgainFromTheGap) {
     return false;
   };
   gw.Offer();
+  const int64_t start = rig.now;
   gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
   ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
   EXPECT_EQ(lost.size(), 2u);
   int re_requests = 0;
   for (const auto& r : rig.Requests()) re_requests += r.offset == 160 + 256 || r.offset == 160 + 256 * 10;
-  EXPECT_EQ(re_requests, 2);  // each gap asked for again once, after the window timeout
+  // Each gap asked for again once, by the chunk after it (the rest of the old window does not ask
+  // again), without waiting for the 500 ms window timeout: the whole transfer takes 1 ms a chunk.
+  EXPECT_EQ(re_requests, 2);
+  EXPECT_LT(rig.now - start, 100 * kMs);
   EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+}
+
+// A lost last chunk of a window has no chunk after it to reveal the gap: asked for again at the
+// window deadline; and a gap whose fast re-request is lost too is asked for again at the deadline.
+TEST_F(OtaAgentTest, ALostLastChunkOrALostReRequestWaitsForTheDeadline) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 1, 0}, 1, 5000);
+  Gateway gw(&rig, &im, 4);
+  int first_tail = 0;  // the window's last chunk (160 + 3 x 256) lost once
+  int gap = 0;         // 160 + 256 x 5 lost twice: the fast re-request's window loses it again
+  gw.drop = [&](uwb_v1_OtaChunk* c) {
+    if (c->offset == 160 + 256 * 3 && first_tail++ == 0) return true;
+    if (c->offset == 160 + 256 * 5 && gap++ < 2) return true;
+    return false;
+  };
+  gw.Offer();
+  const int64_t start = rig.now;
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+  int tail_asks = 0, gap_asks = 0;
+  for (const auto& r : rig.Requests()) {
+    tail_asks += r.offset == 160 + 256 * 3;
+    gap_asks += r.offset == 160 + 256 * 5;
+  }
+  EXPECT_EQ(tail_asks, 1);  // at the deadline
+  EXPECT_EQ(gap_asks, 2);   // once by the chunk after the gap, once at the deadline
+  EXPECT_GE(rig.now - start, 2 * 500 * kMs);  // two deadlines passed
+}
+
+// READY and APPLIED (states the gateway waits for) are reported again kStatusRepeats times,
+// kStatusRepeatNs apart; DOWNLOADING and TRIAL are not.
+TEST_F(OtaAgentTest, StatesTheGatewayWaitsForAreReportedAgain) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 2, 0}, 1, 3000);
+  Gateway gw(&rig, &im, 7);
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  auto count = [&](uwb_v1_OtaState st) {
+    int n = 0;
+    for (const auto& s : rig.Statuses()) n += s.state == st;
+    return n;
+  };
+  EXPECT_EQ(count(uwb_v1_OtaState_OTA_STATE_READY), 1);
+  const int downloading = count(uwb_v1_OtaState_OTA_STATE_DOWNLOADING);
+  for (int i = 0; i < 40; ++i) rig.Advance(kStatusRepeatNs / 2);  // 20 repeat periods
+  EXPECT_EQ(count(uwb_v1_OtaState_OTA_STATE_READY), 1 + int(kStatusRepeats));
+  EXPECT_EQ(count(uwb_v1_OtaState_OTA_STATE_DOWNLOADING), downloading);
+  ASSERT_EQ(rig.agent->Apply(), uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  rig.Reset();
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_TRIAL);
+  const int trial = count(uwb_v1_OtaState_OTA_STATE_TRIAL);
+  for (int i = 0; i < 4; ++i) rig.Advance(kStatusRepeatNs / 2);  // unhealthy: stays on trial
+  EXPECT_EQ(count(uwb_v1_OtaState_OTA_STATE_TRIAL), trial);
+  rig.Advance(kMs, kHealthy);
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_APPLIED);
+  for (int i = 0; i < 40; ++i) rig.Advance(kStatusRepeatNs / 2, kHealthy);
+  EXPECT_EQ(count(uwb_v1_OtaState_OTA_STATE_APPLIED), 1 + int(kStatusRepeats));
+  EXPECT_EQ(count(uwb_v1_OtaState_OTA_STATE_READY), 1 + int(kStatusRepeats)) << "a reset ends the repeats";
 }
 
 TEST_F(OtaAgentTest, SilentGatewayFailsTheDownloadButAnOfferResumesIt) {
