@@ -582,7 +582,8 @@ def main():
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--boards", type=int, default=50, help="boards on the site, anchors included (default 50)")
     ap.add_argument("--anchors", type=int, default=8, help="anchors among them (default 8)")
-    ap.add_argument("--tag-rate-hz", type=float, default=4.0, help="the scenario's ranging rate (default 4)")
+    ap.add_argument("--tag-rate-hz", type=float, default=4.0, help="the scenario's [ranging] rate_hz (default 4; the boards run at the rate of uwbd's config push, "
+                         "the baseline line prints what they achieved)")
     ap.add_argument("--image-kib", type=int, default=1024, help="payload KiB of the image (default 1024 = 1 MiB)")
     ap.add_argument("--loss", default="0,0.2", help="comma-separated link loss probabilities, one run each (default 0,0.2)")
     ap.add_argument("--seed", type=int, default=1, help="seed of the payload, the scenario and the relay (default 1)")
