@@ -87,6 +87,37 @@ TEST(RolloutDurability, KillNineMidRolloutResumesAfterRestart) {
   EXPECT_FALSE(*h.store->RolloutUsesImage(7));
 }
 
+// The engine's timers are not stored: a reopened engine starts the download and apply timeouts
+// again from the reopen (a board is never failed for the time uwbd was down), and they still fire.
+TEST(RolloutDurability, TimeoutsRestartFromTheReopenAndStillFire) {
+  Harness h;
+  h.AddBoards(3, "tag");  // 0x100..0x102
+  RolloutRequest q = h.Request("tag", "100%");
+  q.download_timeout_ms = 60'000;
+  q.apply_timeout_ms = 30'000;
+  q.max_failure_ratio = 1.0;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok());
+  const uint32_t id = r->rollout.id;
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  h.Download(0x101);  // applying
+  h.clock.Advance(25'000);
+  h.Reopen();  // no shutdown of the old engine
+  h.clock.Advance(20'000);  // 45 s after the apply, 20 s after the reopen
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kApplying);
+  h.clock.Advance(11'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kFailed);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kDownloading);  // 86 s after the offer, 31 s after the reopen
+  h.clock.Advance(30'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x102), BS::kFailed);
+  EXPECT_EQ(h.engine->Get(id)->rollout.state, RolloutState::kCompleted);
+}
+
 TEST(RolloutDurability, ReopenWithoutShutdownKeepsPausedAndHaltedStates) {
   Harness h;
   h.AddBoards(3, "tag");

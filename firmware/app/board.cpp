@@ -435,6 +435,7 @@ void Board::ArmTimer() {
 }
 
 void Board::OnWelcome(uint16_t short_address) {
+  ota_.OnWelcome();  // a gateway that restarted learns the OTA state (before the first window)
   if (short_address == address_ && role_started_) return;
   address_ = short_address;
   if (!tag_.ranging().busy()) StartRole();  // an anchor's calibration slot is aborted

@@ -338,6 +338,10 @@ uwb_v1_CommandResult OtaAgent::Apply() {
   return uwb_v1_CommandResult_COMMAND_RESULT_DONE;
 }
 
+void OtaAgent::OnWelcome() {
+  if (state_ != uwb_v1_OtaState_OTA_STATE_IDLE && !reset_requested_) SendStatus();
+}
+
 uwb_v1_CommandResult OtaAgent::Abort() {
   if (state_ == uwb_v1_OtaState_OTA_STATE_TRIAL) {
     EndTrial(uwb_v1_OtaError_OTA_ERROR_ABORTED);

@@ -25,9 +25,10 @@
 // (OtaHealth all true) -> confirmed, APPLIED; or the health_check_ns deadline pass -> ROLLED_BACK
 // (HEALTH_CHECK) recorded, reset_requested() (the boot loader then boots the previous slot). Abort()
 // (OTA_ABORT) drops a download (FAILED ABORTED) or rolls a trial back now (ABORTED).
-// Status: OtaStatus on every state change, after each window, and after boot when not IDLE (held
-// until the sink accepts uplinks). Offers while on trial, or between OTA_APPLY and its reset, are
-// refused BUSY.
+// Status: OtaStatus on every state change, after each window, after boot when not IDLE (held
+// until the sink accepts uplinks), and again at every Welcome (OnWelcome: a new session) when not
+// IDLE, so a gateway that restarted, or lost the last report with its session, learns the state.
+// Offers while on trial, or between OTA_APPLY and its reset, are refused BUSY.
 //
 // Storage: the boot control record (boot_control.h) and the progress record (RecordStore, 2 x
 // kOtaProgressSlotBytes). Memory: fixed buffers, no heap. Threading: one execution context.
@@ -89,6 +90,8 @@ class OtaAgent {
   uwb_v1_CommandResult Apply();
   // OTA_ABORT (see the top). DONE.
   uwb_v1_CommandResult Abort();
+  // The gateway welcomed the board in a new session: the state is reported again (not IDLE).
+  void OnWelcome();
   // Window timeouts, the trial's verdict, held status. Returns the next time (ns) it wants to run
   // (INT64_MAX for none).
   int64_t Service(int64_t now_ns, const OtaHealth& health);

@@ -446,6 +446,35 @@ TEST_F(OtaAgentTest, StatusAfterATrialBootIsAboutTheTrialImage) {
   EXPECT_STREQ(rig.LastStatus().image_version, "2.1.0");
 }
 
+// A gateway that restarted (a new session, Welcome) is told the state again: it may have missed
+// the last report (here APPLIED, sent while it was down).
+TEST_F(OtaAgentTest, ANewSessionReportsTheStateAgain) {
+  Rig rig({pub_});
+  rig.agent->OnWelcome();
+  EXPECT_TRUE(rig.Statuses().empty()) << "IDLE is not reported";
+  const Image im = MakeImage(sec_, {2, 1, 0}, 1, 2000);
+  DownloadAndBootTrial(rig, im, 34);
+  rig.Advance(1000 * kMs, kHealthy);
+  ASSERT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_APPLIED);
+  rig.sink.out.clear();
+  rig.agent->OnWelcome();
+  ASSERT_EQ(rig.Statuses().size(), 1u);
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_APPLIED);
+  EXPECT_EQ(rig.LastStatus().image_id, 34u);
+  EXPECT_STREQ(rig.LastStatus().running_version, "2.1.0");
+  // Mid-download: DOWNLOADING with the bytes it has (the gateway offers again to resume).
+  const Image next = MakeImage(sec_, {2, 2, 0}, 1, 3000, 1, 9);
+  Gateway gw(&rig, &next, 35);
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->bytes_stored() > 1000; });
+  const uint32_t have = rig.agent->bytes_stored();
+  rig.sink.out.clear();
+  rig.agent->OnWelcome();
+  ASSERT_EQ(rig.Statuses().size(), 1u);
+  EXPECT_EQ(rig.LastStatus().state, uwb_v1_OtaState_OTA_STATE_DOWNLOADING);
+  EXPECT_EQ(rig.LastStatus().bytes_received, have);
+}
+
 TEST_F(OtaAgentTest, OfferBetweenApplyAndResetIsBusyAndKeepsTheAppliedImage) {
   Rig rig({pub_});
   const Image im = MakeImage(sec_, {2, 1, 0}, 1, 2000);

@@ -50,10 +50,11 @@ if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
   endif()
 endif()
 
-# Issue 14: a firmware rollout end to end: real uwbd + uwbsim site + uwbctl keygen/sign, REST upload
-# and rollout; every board updated, then a failing health check that halts (about 5 s, at most ~100 s).
+# Issue 14: a firmware rollout end to end: real uwbd + uwbsim site (ota_site.h) + uwbctl keygen/sign,
+# REST upload and rollout; every board updated, a failing health check that halts, uwbd killed -9
+# mid-download and mid-trial (ota_rollout_restart_test.cpp). Each case < 30 s.
 if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
-  uwb_add_test(NAME ota_rollout_e2e_test SOURCES ota_rollout_e2e_test.cpp
+  uwb_add_test(NAME ota_rollout_e2e_test SOURCES ota_rollout_e2e_test.cpp ota_rollout_restart_test.cpp
                LIBS uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 150)
   if(TARGET ota_rollout_e2e_test)
     add_dependencies(ota_rollout_e2e_test uwbd uwbsim uwbctl)

@@ -6,180 +6,28 @@
 // check and report; the test reads the outcome back from GET /v1/rollouts/{id} and /v1/devices.
 // Bounded: each case waits at most 45 s for its rollout; measured 1.4 s and 3.8 s on 2 cores
 // (uwbsim health check 3 s, 4 KiB payloads).
-#include <sys/wait.h>
-
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
-#include <filesystem>
-#include <fstream>
 #include <string>
-#include <thread>
 
-#include <boost/asio/ip/tcp.hpp>
-#include <boost/beast/core.hpp>
-#include <boost/beast/http.hpp>
-
-#include "tests/gateway/uwbd_live.h"
-#include "tests/support/process_util.h"
+#include "tests/gateway/ota_site.h"
 
 namespace uwb::testing {
 namespace {
 
-namespace fs = std::filesystem;
-namespace http = boost::beast::http;
 using nlohmann::json;
-
-const std::string kScenario = std::string(UWB_GATEWAY_TEST_DIR) + "/paper-room-static.toml";
-constexpr int kBoards = 6;  // paper-room-static: five anchors and a tag
-
-int RunUwbctl(const std::string& args, std::string* out) { return RunCapture(UWBCTL_BIN, args, out); }
-
-std::string ReadBinary(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-}
-
-// POST /v1/firmware with the file as application/octet-stream.
-std::pair<int, json> Upload(uint16_t port, const std::string& bytes, const std::string& token) {
-  boost::asio::io_context io;
-  boost::asio::ip::tcp::socket s(io);
-  s.connect({boost::asio::ip::make_address("127.0.0.1"), port});
-  http::request<http::string_body> req(http::verb::post, "/v1/firmware", 11);
-  req.set(http::field::host, "localhost");
-  req.set(http::field::authorization, "Bearer " + token);
-  req.set(http::field::content_type, "application/octet-stream");
-  req.body() = bytes;
-  req.prepare_payload();
-  http::write(s, req);
-  boost::beast::flat_buffer buf;
-  http::response<http::string_body> res;
-  http::read(s, buf, res);
-  return {int(res.result_int()), json::parse(res.body(), nullptr, false)};
-}
-
-int64_t MinAcked(const json& devices) {
-  if (!devices.is_object() || !devices.contains("devices") || devices["devices"].empty()) return 0;
-  int64_t m = INT64_MAX;
-  for (const auto& d : devices["devices"]) m = std::min<int64_t>(m, d.contains("acked_revision") ? Int(d["acked_revision"]) : 0);
-  return m;
-}
-
-// The newest position time (t_ns) of any source in /v1/positions/latest, 0 when none.
-int64_t LatestPositionNs(uint16_t port, const std::string& token) {
-  const json j = GetJson(port, "/v1/positions/latest", token);
-  int64_t t = 0;
-  if (!j.is_object() || !j.contains("positions")) return 0;
-  for (const auto& p : j["positions"]) {
-    if (p.contains("t_ns")) t = std::max(t, Int(p["t_ns"]));
-  }
-  return t;
-}
-
-// One site: release key, uwbd with the survey, uwbsim trusting the key, every board approved and
-// configured.
-class Site {
- public:
-  explicit Site(const std::string& dir) : dir_(dir) {}
-  ~Site() {
-    Terminate(&sim_);
-    Terminate(&uwbd_.proc);
-  }
-
-  void Start() {
-    std::string out;
-    ASSERT_EQ(RunUwbctl("firmware keygen --out " + dir_ + "/release", &out), 0) << out;
-    Proc survey = Spawn({UWBSIM_BIN, "--scenario", kScenario, "--write-survey", dir_ + "/survey.csv", "--calibrated"},
-                        dir_ + "/sim-survey.log");
-    int status = 0;
-    ::waitpid(survey.pid, &status, 0);
-    ASSERT_TRUE(fs::exists(dir_ + "/survey.csv"));
-    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--survey", dir_ + "/survey.csv", "--ota-release-keys",
-                             dir_ + "/release.pub"});
-    ASSERT_NE(uwbd_.udp, 0) << ReadFile(dir_ + "/uwbd.log");
-    token_ = AdminToken(dir_);
-    // Short health check and small slots: a trial is decided within 3 s of the reboot.
-    sim_ = Spawn({UWBSIM_BIN, "--scenario", kScenario, "--gateway", "127.0.0.1:" + std::to_string(uwbd_.udp),
-                  "--gateway-key", dir_ + "/state/gateway.pub", "--calibrated", "--quiet", "--release-key",
-                  dir_ + "/release.pub", "--flash-slot-kib", "16", "--ota-health-check-s", "3"},
-                 dir_ + "/sim.log");
-    ASSERT_TRUE(WaitFor([&] {
-      const json j = GetJson(uwbd_.http, "/v1/devices", token_);
-      if (!j.is_object() || j["devices"].size() != size_t(kBoards)) return false;
-      for (const auto& dv : j["devices"]) {
-        if (dv["state"] != "DEVICE_STATE_APPROVED" || dv["firmware_version"] != "0.1.0") return false;
-      }
-      const json c = GetJson(uwbd_.http, "/v1/config/status", token_);
-      return c.is_object() && Int(c["latest_revision"]) > 0 && MinAcked(j) == Int(c["latest_revision"]);
-    }, 15000)) << GetJson(uwbd_.http, "/v1/devices", token_).dump() << ReadFile(dir_ + "/sim.log");
-  }
-
-  // Signs `payload` as `version` and uploads it; returns the image id.
-  int64_t AddImage(const std::string& name, const std::string& payload, const std::string& version) {
-    std::ofstream(dir_ + "/" + name + ".bin", std::ios::binary) << payload;
-    std::string out;
-    EXPECT_EQ(RunUwbctl("firmware sign --key " + dir_ + "/release --version " + version + " --hardware-revision 1 " +
-                            dir_ + "/" + name + ".bin " + dir_ + "/" + name + ".uwbi",
-                        &out),
-              0)
-        << out;
-    auto [code, j] = Upload(uwbd_.http, ReadBinary(dir_ + "/" + name + ".uwbi"), token_);
-    EXPECT_EQ(code, 201) << j.dump();
-    return j.is_object() && j.contains("id") ? Int(j["id"]) : 0;
-  }
-
-  // POST /v1/rollouts for every board (hardware revision 1); returns the rollout id.
-  int64_t CreateRollout(int64_t image_id, double max_failure_ratio) {
-    const json body = {{"image_id", image_id},
-                       {"target", {{"hardware_revision", "1"}}},
-                       {"waves", "1,100%"},
-                       {"max_failure_ratio", max_failure_ratio},
-                       {"max_anchors_down", 2},
-                       {"download_timeout_s", 30},
-                       {"apply_timeout_s", 20}};
-    auto [code, text] = Http(uwbd_.http, http::verb::post, "/v1/rollouts", body.dump(), token_);
-    EXPECT_EQ(code, 200) << text;
-    const json j = json::parse(text, nullptr, false);
-    return j.is_object() && j.contains("id") ? Int(j["id"]) : 0;
-  }
-
-  // Stops uwbd (SIGTERM) and starts it again on the same state directory and ports.
-  void RestartUwbd() {
-    const uint16_t udp = uwbd_.udp;
-    Terminate(&uwbd_.proc);
-    uwbd_ = StartUwbd(dir_, {"--enroll", "auto", "--ota-release-keys", dir_ + "/release.pub"}, udp);
-    ASSERT_NE(uwbd_.http, 0) << ReadFile(dir_ + "/uwbd.log");
-  }
-
-  json Rollout(int64_t id) { return GetJson(uwbd_.http, "/v1/rollouts/" + std::to_string(id), token_); }
-  json Devices() { return GetJson(uwbd_.http, "/v1/devices", token_); }
-  std::string Logs() { return "uwbd:\n" + ReadFile(dir_ + "/uwbd.log").substr(0, 20000) + "\nsim:\n" + ReadFile(dir_ + "/sim.log"); }
-  uint16_t http_port() const { return uwbd_.http; }
-  const std::string& token() const { return token_; }
-
- private:
-  std::string dir_;
-  Uwbd uwbd_;
-  Proc sim_;
-  std::string token_;
-};
-
-std::string Payload(const std::string& prefix, size_t size) {
-  std::string p = prefix;
-  for (size_t i = p.size(); i < size; ++i) p.push_back(char('a' + i % 26));
-  return p;
-}
+constexpr int kBoards = kOtaBoards;
 
 // Every board downloads, reboots into 0.2.0, passes its health check; the rollout completes and
 // the tag goes on producing positions.
 TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
   const TempDir temp("uwbd-ota-e2e");
-  Site site(temp.path());
+  OtaSite site(temp.path());
   ASSERT_NO_FATAL_FAILURE(site.Start());
-  const int64_t image = site.AddImage("v020", Payload("uwb-rtls 0.2.0 ", 4096), "0.2.0");
+  const int64_t image = site.AddImage("v020", OtaPayload("uwb-rtls 0.2.0 ", 4096), "0.2.0");
   ASSERT_GT(image, 0);
   const int64_t id = site.CreateRollout(image, 0.0);
   ASSERT_GT(id, 0);
@@ -218,9 +66,9 @@ TEST(OtaRolloutE2e, EveryBoardUpdatesAndTheSiteKeepsPositioning) {
 // and no other board is touched.
 TEST(OtaRolloutE2e, AFailedHealthCheckRollsBackAndHaltsTheRollout) {
   const TempDir temp("uwbd-ota-e2e");
-  Site site(temp.path());
+  OtaSite site(temp.path());
   ASSERT_NO_FATAL_FAILURE(site.Start());
-  const int64_t image = site.AddImage("bad", Payload("UWBSIM:NO-RADIO ", 4096), "0.3.0");
+  const int64_t image = site.AddImage("bad", OtaPayload("UWBSIM:NO-RADIO ", 4096), "0.3.0");
   ASSERT_GT(image, 0);
   const int64_t id = site.CreateRollout(image, 0.0);
   ASSERT_GT(id, 0);
