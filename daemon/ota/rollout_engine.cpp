@@ -174,6 +174,12 @@ void RolloutEngine::Offer(Live& l, size_t i, Batch& b) {
   b.commands.push_back([c = d_.control, dev, image] { c->Offer(dev, image); });
 }
 
+void RolloutEngine::AbortAgain(Live& l, size_t i, Batch& b) {
+  const uint64_t dev = l.s.boards[i].device_id;
+  spdlog::info("rollout {}: board {} is on trial after the abort: OTA_ABORT again", l.s.rollout.id, Hex(dev));
+  b.commands.push_back([c = d_.control, dev] { c->Abort(dev); });
+}
+
 void RolloutEngine::Halt(Live& l, std::string reason, Batch& b) {
   for (size_t i = 0; i < l.s.boards.size(); ++i) {
     const BS s = l.s.boards[i].state;
@@ -430,6 +436,7 @@ void RolloutEngine::OnOtaStatus(uint64_t device_id, const v1::OtaStatus& st) {
       break;
     case v1::OTA_STATE_TRIAL:
       if (x.state == BS::kApplying || x.state == BS::kReady) SetBoard(l, i, BS::kTrial, "", b);
+      if (aborted) AbortAgain(l, i, b);  // the abort was lost (sent while the board rebooted)
       break;
     case v1::OTA_STATE_APPLIED:
       SetBoard(l, i, BS::kSucceeded, "", b);
@@ -464,8 +471,9 @@ void RolloutEngine::OnBoardOnline(uint64_t device_id, const std::string& firmwar
   Batch b;
   if (Downloading(x.state) && l.s.rollout.state != RolloutState::kAborted) {
     Offer(l, i, b);  // a new session: offer again, the board resumes the same image id
-  } else if (x.state == BS::kApplying && firmware_version == l.s.rollout.image_version) {
-    SetBoard(l, i, BS::kTrial, "booted " + firmware_version, b);
+  } else if (Down(x.state) && firmware_version == l.s.rollout.image_version) {
+    if (x.state == BS::kApplying) SetBoard(l, i, BS::kTrial, "booted " + firmware_version, b);
+    if (l.s.rollout.state == RolloutState::kAborted) AbortAgain(l, i, b);  // booted the trial after the abort
   }
   Advance(l, b);
   Commit(l, b);

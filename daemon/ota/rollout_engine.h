@@ -12,10 +12,14 @@
 // All boards of the running wave are offered at once (the chunk server paces the transfer). A
 // ready tag is applied at once; a ready anchor only while fewer than max_anchors_down anchors of
 // its site (any rollout) are applying or on trial, so positioning continues.
-// Pause: no new offers or applies (downloads going on continue to ready). Resume: continues (also
-// starts a pending rollout). Abort: OTA_ABORT to every board not yet confirmed; boards downloading
-// or ready are failed("aborted ..."), boards applying or on trial stay until they report (rolled_back,
-// or succeeded if they had already confirmed), and the rollout is aborted.
+// Pause: no new offers or applies: queued boards stay queued, boards downloading finish their
+// download and wait ready (an anchor or tag already applying or on trial finishes its health
+// check). Resume: continues (also starts a pending rollout): the ready boards are applied, the
+// queued offered. Abort: OTA_ABORT to every board not yet confirmed; boards downloading or ready
+// are failed("aborted ... before the apply") (the board drops its download and keeps running its
+// version), boards applying or on trial stay until they report (rolled_back, or succeeded if they
+// had already confirmed), and the rollout is aborted. An abort lost while the board rebooted into
+// its trial is sent again when the board says it is on trial (Hello with the new version, TRIAL).
 // Timeouts (per rollout): download_timeout_ms from the offer to ready, apply_timeout_ms from the
 // apply to the board's confirmation; past them the board gets OTA_ABORT and is failed(timeout).
 // Timers are monotonic (Clock::now().mono_ns) and restart when the engine is reopened.
@@ -124,6 +128,8 @@ class RolloutEngine {
   void Commit(Live& l, Batch& b);
   void Advance(Live& l, Batch& b);
   void Halt(Live& l, std::string reason, Batch& b);
+  // An aborted rollout's board that says it is on trial: OTA_ABORT once more.
+  void AbortAgain(Live& l, size_t i, Batch& b);
   bool CanApply(const Live& l, size_t i) const;
   void Offer(Live& l, size_t i, Batch& b);
   void CheckTimeouts(Live& l, Batch& b);

@@ -244,6 +244,83 @@ TEST(RolloutEngine, AbortRollsBackUnconfirmedBoards) {
   EXPECT_FALSE(h.engine->Abort(id, "op").ok());
 }
 
+// The abort reached a board while it rebooted into its trial (no session: the command is dropped):
+// when the board says it is on trial, it gets OTA_ABORT again and ends rolled back.
+TEST(RolloutEngine, AnAbortLostInTheRebootIsSentAgainWhenTheBoardIsOnTrial) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  const uint32_t id = r->rollout.id;
+  h.Download(0x100);  // applying: rebooting
+  h.Download(0x101);
+  h.engine->OnBoardOnline(0x101, "2.0.0");
+  h.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));
+  ASSERT_TRUE(h.engine->Abort(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  h.engine->OnBoardOnline(0x100, "2.0.0");  // booted the trial image: the first abort was lost
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kTrial);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 2u);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 3u);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_ROLLED_BACK, 7, "1.0.0", v1::OTA_ERROR_ABORTED));
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kRolledBack);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));  // stale: the board is done
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 3u);
+  // A board of a rollout that is not aborted is never aborted for being on trial.
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  Harness g;
+  g.AddBoards(1, "tag");
+  ASSERT_TRUE(g.engine->Create(g.Request("tag", "100%")).ok());
+  g.Download(0x100);
+  g.engine->OnBoardOnline(0x100, "2.0.0");
+  g.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));
+  EXPECT_EQ(g.boards.Count(Command::kAbort, 0x100), 0u);
+}
+
+// Paused with a board mid-download: it finishes (ready) but is not applied, the next wave is not
+// offered; resume applies it; an abort then fails the downloads of the next wave (OTA_ABORT) and
+// leaves the confirmed board alone.
+TEST(RolloutEngine, PauseLetsADownloadFinishWithoutApplyingThenAbortStopsTheNextWave) {
+  Harness h;
+  h.AddBoards(4, "tag");
+  auto r = h.engine->Create(h.Request("tag", "1,100%"));
+  const uint32_t id = r->rollout.id;
+  ASSERT_TRUE(h.engine->Pause(id, "op").ok());
+  h.Download(0x100);
+  h.clock.Advance(5'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kReady);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 0u);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 0u);
+  ASSERT_TRUE(h.engine->Resume(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  h.Confirm(0x100);
+  for (uint64_t d = 0x101; d <= 0x103; ++d) EXPECT_EQ(h.boards.Count(Command::kOffer, d), 1u);
+  h.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  h.engine->OnOtaStatus(0x102, OtaStat(v1::OTA_STATE_READY, 7, "1.0.0"));  // applied at once (a tag)
+  ASSERT_TRUE(h.engine->Abort(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 0u);
+  for (uint64_t d = 0x101; d <= 0x103; ++d) EXPECT_EQ(h.boards.Count(Command::kAbort, d), 1u) << d;
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x103), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x102), BS::kApplying) << "waits for the board's report";
+  // The apply was cancelled before the reset: the board dropped the image and runs 1.0.0.
+  h.engine->OnOtaStatus(0x102, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_ABORTED, "aborted by the gateway"));
+  EXPECT_EQ(h.StateOf(id, 0x102), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kSucceeded);
+  EXPECT_TRUE(HasEvent(h, 0x101, "failed", "aborted by op before the apply"));
+  EXPECT_TRUE(HasEvent(h, 0x102, "failed", "aborted"));
+  EXPECT_TRUE(HasEvent(h, 0, "aborted", "aborted by op"));
+  // Nothing more is sent for the aborted rollout.
+  const size_t commands = h.boards.log.size();
+  h.engine->OnBoardOnline(0x101, "1.0.0");
+  h.engine->OnOtaStatus(0x103, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_DOWNLOAD));
+  h.clock.Advance(60 * 60 * 1000);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.log.size(), commands);
+}
+
 TEST(RolloutEngine, BoardAlreadyOnTheVersionIsSkipped) {
   Harness h;
   h.AddBoards(2, "tag", 0, "2.0.0");  // 0x100, 0x101 already there

@@ -54,7 +54,7 @@ endif()
 # REST upload and rollout; every board updated, a failing health check that halts, uwbd killed -9
 # mid-download and mid-trial (ota_rollout_restart_test.cpp). Each case < 30 s.
 if(TARGET uwbd AND TARGET uwbsim AND TARGET uwbctl)
-  uwb_add_test(NAME ota_rollout_e2e_test SOURCES ota_rollout_e2e_test.cpp ota_rollout_restart_test.cpp
+  uwb_add_test(NAME ota_rollout_e2e_test SOURCES ota_rollout_e2e_test.cpp ota_rollout_restart_test.cpp ota_rollout_control_test.cpp
                LIBS uwbd_http nlohmann_json::nlohmann_json LABELS integration TIMEOUT 150)
   if(TARGET ota_rollout_e2e_test)
     add_dependencies(ota_rollout_e2e_test uwbd uwbsim uwbctl)
