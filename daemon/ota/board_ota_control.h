@@ -32,6 +32,7 @@ struct FleetBoard {
   std::string hardware_revision;  // the board's Hello
   std::string firmware_version;   // the version it runs, "MAJOR.MINOR.PATCH"
   int64_t site_id = 0;            // an anchor's site (survey), 0: none
+  int64_t last_seen_ms = 0;       // when the gateway last heard it (Unix ms), 0: never
 };
 
 struct ImageInfo {

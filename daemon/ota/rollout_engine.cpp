@@ -2,7 +2,9 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <cstdio>
+#include <set>
 
 #include "daemon/store/store.h"
 
@@ -70,6 +72,7 @@ Result<std::unique_ptr<RolloutEngine>> RolloutEngine::Open(RolloutEngineDeps dep
     l.s = std::move(s);
     l.timers.assign(l.s.boards.size(), Timers{t, t, false});
   }
+  e->RefreshSilentAnchors();
   for (auto& [id, l] : e->rollouts_) {
     Batch b;
     for (size_t i = 0; i < l.s.boards.size(); ++i) {
@@ -158,13 +161,42 @@ void RolloutEngine::Commit(Live& l, Batch& b) {
 bool RolloutEngine::CanApply(const Live& l, size_t i) const {
   const RolloutBoardRecord& me = l.s.boards[i];
   if (!me.anchor) return true;
-  uint32_t down = 0;
+  std::set<uint64_t> down;
   for (const auto& [id, other] : rollouts_) {
     for (const RolloutBoardRecord& o : other.s.boards) {
-      if (o.anchor && o.site_id == me.site_id && Down(o.state)) ++down;
+      if (o.anchor && o.site_id == me.site_id && Down(o.state)) down.insert(o.device_id);
     }
   }
-  return down < l.s.rollout.max_anchors_down;
+  for (const auto& [dev, site] : silent_anchors_) {
+    if (site == me.site_id && dev != me.device_id) down.insert(dev);
+  }
+  return down.size() < l.s.rollout.max_anchors_down;
+}
+
+void RolloutEngine::RefreshSilentAnchors() {
+  const bool any = std::any_of(rollouts_.begin(), rollouts_.end(),
+                               [](const auto& r) { return !RolloutFinished(r.second.s.rollout.state); });
+  if (!any) {
+    silent_anchors_.clear();
+    return;
+  }
+  Result<std::vector<FleetBoard>> fleet = d_.fleet();
+  if (!fleet.ok()) {
+    spdlog::warn("rollouts: the fleet could not be read ({}); anchors down are the rollouts' own only",
+                 fleet.status().ToString());
+    silent_anchors_.clear();
+    return;
+  }
+  const int64_t now_ms = now().wall_ms();
+  std::map<uint64_t, int64_t> silent;
+  for (const FleetBoard& f : *fleet) {
+    if (f.role != "anchor") continue;
+    if (f.last_seen_ms == 0 || now_ms - f.last_seen_ms > d_.anchor_silent_ms) silent[f.device_id] = f.site_id;
+  }
+  for (const auto& [dev, site] : silent) {
+    if (!silent_anchors_.count(dev)) spdlog::info("rollouts: anchor {} of site {} is silent: it counts as down", Hex(dev), site);
+  }
+  silent_anchors_ = std::move(silent);
 }
 
 void RolloutEngine::Offer(Live& l, size_t i, Batch& b) {
@@ -310,6 +342,7 @@ Result<StoredRollout> RolloutEngine::Create(const RolloutRequest& q) {
   l.s.boards = std::move(plan->boards);
   l.timers.assign(l.s.boards.size(), Timers{n.mono_ns, n.mono_ns, false});
   if (d_.on_event) d_.on_event(e);
+  RefreshSilentAnchors();
   Batch b;
   Advance(l, b);
   Commit(l, b);
@@ -354,6 +387,7 @@ Result<StoredRollout> RolloutEngine::Resume(uint32_t id, const std::string& who)
   }
   Batch b;
   SetRollout(l, RolloutState::kRunning, "resumed by " + who, b);
+  RefreshSilentAnchors();
   Advance(l, b);
   Commit(l, b);
   return l.s;
@@ -403,6 +437,7 @@ std::optional<std::pair<RolloutEngine::Live*, size_t>> RolloutEngine::Find(uint6
 
 void RolloutEngine::OnOtaStatus(uint64_t device_id, const v1::OtaStatus& st) {
   if (!st.running_version().empty()) versions_[device_id] = st.running_version();
+  if (Heard(device_id)) AdvanceAll();  // an anchor back: its site may have a slot free
   auto found = Find(device_id);
   if (!found) return;
   Live& l = *found->first;
@@ -463,6 +498,7 @@ void RolloutEngine::OnOtaStatus(uint64_t device_id, const v1::OtaStatus& st) {
 
 void RolloutEngine::OnBoardOnline(uint64_t device_id, const std::string& firmware_version) {
   if (!firmware_version.empty()) versions_[device_id] = firmware_version;
+  if (Heard(device_id)) AdvanceAll();  // an anchor back: its site may have a slot free
   auto found = Find(device_id);
   if (!found) return;
   Live& l = *found->first;
@@ -480,11 +516,18 @@ void RolloutEngine::OnBoardOnline(uint64_t device_id, const std::string& firmwar
 }
 
 void RolloutEngine::Tick() {
+  RefreshSilentAnchors();
+  AdvanceAll();
+}
+
+void RolloutEngine::AdvanceAll() {
   for (auto& [id, l] : rollouts_) {
     Batch b;
     Advance(l, b);
     Commit(l, b);
   }
 }
+
+bool RolloutEngine::Heard(uint64_t device_id) { return silent_anchors_.erase(device_id) > 0; }
 
 }  // namespace uwb

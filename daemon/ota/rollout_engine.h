@@ -11,7 +11,10 @@
 // -> succeeded; or failed(reason) / rolled_back(reason) / skipped (already on the version).
 // All boards of the running wave are offered at once (the chunk server paces the transfer). A
 // ready tag is applied at once; a ready anchor only while fewer than max_anchors_down anchors of
-// its site (any rollout) are applying or on trial, so positioning continues.
+// its site are down, so positioning continues. Down: applying or on trial in any rollout, or
+// silent for any reason: an approved anchor of the site (in a rollout or not) the gateway has not
+// heard for anchor_silent_ms (or never), as the fleet says (refreshed at Open and every Tick; a
+// board's own OtaStatus or Hello marks it heard at once).
 // Pause: no new offers or applies: queued boards stay queued, boards downloading finish their
 // download and wait ready (an anchor or tag already applying or on trial finishes its health
 // check). Resume: continues (also starts a pending rollout): the ready boards are applied, the
@@ -68,6 +71,9 @@ struct RolloutEngineDeps {
   std::function<std::optional<ImageInfo>(uint32_t image_id)> image;
   // Optional: every event after it is stored (the hub).
   std::function<void(const RolloutEventRecord&)> on_event;
+  // An anchor not heard for longer than this (FleetBoard::last_seen_ms) is down (see the top). The
+  // boards' heartbeat is every second.
+  int64_t anchor_silent_ms = 10'000;
 };
 
 struct WaveProgress {
@@ -136,10 +142,16 @@ class RolloutEngine {
   // The rollout and board index an OtaStatus / Hello of `device_id` is about: the newest rollout in
   // which the board is offered..trial; nullopt when none.
   std::optional<std::pair<Live*, size_t>> Find(uint64_t device_id);
+  // Reloads silent_anchors_ from the fleet (only while a rollout is unfinished).
+  void RefreshSilentAnchors();
+  // The board was heard just now: true if it was a silent anchor (no longer).
+  bool Heard(uint64_t device_id);
+  void AdvanceAll();
 
   RolloutEngineDeps d_;
   std::map<uint32_t, Live> rollouts_;
   std::map<uint64_t, std::string> versions_;  // the version of each board's last Hello
+  std::map<uint64_t, int64_t> silent_anchors_;  // approved anchors not heard lately -> their site
 };
 
 }  // namespace uwb

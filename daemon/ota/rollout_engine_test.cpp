@@ -179,6 +179,61 @@ TEST(RolloutEngine, KAnchorsAcrossRolloutsAndTagsUnlimited) {
   EXPECT_EQ(h.boards.Count(Command::kApply, 0x102), 1u) << "the freed slot goes to the first rollout's next anchor";
 }
 
+// Anchors already down for reasons of their own (not heard for anchor_silent_ms, in a rollout or
+// not) count against K: the engine does not reboot more anchors of that site while they are down.
+TEST(RolloutEngine, AnchorsAlreadyDownCountAgainstK) {
+  Harness h;
+  h.AddBoards(4, "anchor", /*site=*/1);  // 0x100..0x103: the rollout's
+  h.AddBoards(2, "anchor", /*site=*/1);  // 0x104, 0x105: not in it
+  h.AddBoards(2, "anchor", /*site=*/2);  // 0x106, 0x107: another site, not in it
+  h.silent = {0x104, 0x106, 0x107};      // off for reasons of their own
+  RolloutRequest q = h.Request("anchor", "100%");
+  q.target.kind = RolloutTargetKind::kBoards;
+  q.target.boards = {0x100, 0x101, 0x102, 0x103};
+  q.max_anchors_down = 2;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const uint32_t id = r->rollout.id;
+  const auto rebooting = [&] {
+    int n = 0;
+    for (const auto& b : h.Snap(id).boards) n += b.state == BS::kApplying || b.state == BS::kTrial;
+    return n;
+  };
+  for (uint64_t d = 0x100; d <= 0x103; ++d) h.Download(d);
+  EXPECT_EQ(rebooting(), 1) << "K = 2 and 0x104 is already down";
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  // A second anchor of the site goes silent: nothing more goes down, not even when 0x100 confirms.
+  h.silent.insert(0x105);
+  h.clock.Advance(1000);
+  h.engine->Tick();
+  h.Confirm(0x100);
+  EXPECT_EQ(rebooting(), 0) << "two anchors of site 1 are down already";
+  h.clock.Advance(1000);
+  h.engine->Tick();
+  EXPECT_EQ(rebooting(), 0);
+  // One comes back (heard again at the refresh): one slot. The other is heard through its own
+  // Hello before the next refresh: two.
+  h.silent.erase(0x104);
+  h.engine->Tick();
+  EXPECT_EQ(rebooting(), 1) << "0x105 is still down";
+  h.silent.erase(0x105);
+  h.engine->OnBoardOnline(0x105, "1.0.0");
+  EXPECT_EQ(rebooting(), 2) << "nothing of site 1 down but the rollout's own";
+  // A silent anchor counts for the others, never for itself, and its own report is news from it:
+  // not down any more.
+  Harness g;
+  g.AddBoards(2, "anchor", 1);  // 0x100, 0x101
+  g.silent = {0x100, 0x101};
+  RolloutRequest one = g.Request("anchor", "100%");
+  one.max_anchors_down = 1;
+  auto r2 = g.engine->Create(one);
+  ASSERT_TRUE(r2.ok());
+  g.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_READY, 7, "1.0.0"));
+  EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 0u) << "0x101 is silent: 1 of 1 down";
+  g.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 1u) << "0x101 is heard again";
+}
+
 TEST(RolloutEngine, PauseStopsNewOffersAndAppliesResumeContinues) {
   Harness h;
   h.AddBoards(3, "tag");

@@ -6,6 +6,7 @@
 
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -72,7 +73,11 @@ class Harness {
     d.store = store.get();
     d.control = &boards;
     d.clock = &clock;
-    d.fleet = [this]() -> Result<std::vector<FleetBoard>> { return fleet; };
+    d.fleet = [this]() -> Result<std::vector<FleetBoard>> {
+      std::vector<FleetBoard> out = fleet;
+      for (FleetBoard& f : out) f.last_seen_ms = silent.count(f.device_id) ? 1 : clock.now().wall_ms();
+      return out;
+    };
     d.image = [this](uint32_t id) -> std::optional<ImageInfo> {
       auto it = images.find(id);
       if (it == images.end()) return std::nullopt;
@@ -123,7 +128,8 @@ class Harness {
   testing_util::TempDir dir;
   ManualClock clock;
   FakeBoards boards;
-  std::vector<FleetBoard> fleet;
+  std::vector<FleetBoard> fleet;   // every board heard just now, but those in `silent` (heard at 1 ms)
+  std::set<uint64_t> silent;
   std::map<uint32_t, ImageInfo> images{{7, ImageInfo{7, "2.0.0", "B1"}}};
   std::vector<RolloutEventRecord> events;
   std::unique_ptr<Store> store;

@@ -22,6 +22,7 @@ Result<std::vector<FleetBoard>> FleetFromStore(Store& store) {
     b.role = d.role ? DeviceRoleName(*d.role) : "";
     b.hardware_revision = d.hardware_revision;
     b.firmware_version = d.firmware_version;
+    b.last_seen_ms = d.last_seen_ms.value_or(0);
     auto s = site_of.find(d.device_id);
     b.site_id = s == site_of.end() ? 0 : s->second;
     out.push_back(std::move(b));
