@@ -26,6 +26,7 @@ void RolloutToProto(const StoredRollout& s, bool with_boards, api::Rollout* out)
   out->set_download_timeout_s(static_cast<uint32_t>(r.download_timeout_ms / 1000));
   out->set_apply_timeout_s(static_cast<uint32_t>(r.apply_timeout_ms / 1000));
   out->set_apply_delay_ms(r.apply_delay_ms);
+  out->set_apply_not_before_ms(r.apply_not_before_ms);
   out->set_state(static_cast<api::RolloutState>(static_cast<int>(r.state) + 1));
   out->set_current_wave(r.current_wave + 1);
   out->set_reason(r.reason);

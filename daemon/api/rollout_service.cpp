@@ -42,6 +42,7 @@ Result<RolloutRequest> FromProto(const api::CreateRolloutRequest& in, const std:
   if (in.download_timeout_s() != 0) q.download_timeout_ms = int64_t{in.download_timeout_s()} * 1000;
   if (in.apply_timeout_s() != 0) q.apply_timeout_ms = int64_t{in.apply_timeout_s()} * 1000;
   q.apply_delay_ms = in.apply_delay_ms();
+  q.apply_not_before_ms = in.apply_not_before_ms();
   q.start = !in.start_paused();
   q.who = who;
   return q;

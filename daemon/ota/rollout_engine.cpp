@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <ctime>
 #include <set>
 
 #include "daemon/store/store.h"
@@ -34,6 +35,17 @@ std::string ErrorText(const v1::OtaStatus& st) {
 }
 
 std::string Seconds(int64_t ms) { return std::to_string(ms / 1000) + " s"; }
+
+// "2026-12-22T10:00:00.000Z"
+std::string UtcText(int64_t wall_ms) {
+  const std::time_t s = static_cast<std::time_t>(wall_ms / 1000);
+  std::tm tm{};
+  gmtime_r(&s, &tm);
+  char buf[40];
+  const size_t n = std::strftime(buf, sizeof buf, "%Y-%m-%dT%H:%M:%S", &tm);
+  std::snprintf(buf + n, sizeof buf - n, ".%03dZ", static_cast<int>(wall_ms % 1000));
+  return buf;
+}
 
 }  // namespace
 
@@ -70,7 +82,7 @@ Result<std::unique_ptr<RolloutEngine>> RolloutEngine::Open(RolloutEngineDeps dep
   for (StoredRollout& s : *stored) {
     Live& l = e->rollouts_[s.rollout.id];
     l.s = std::move(s);
-    l.timers.assign(l.s.boards.size(), Timers{t, t, false});
+    l.timers.assign(l.s.boards.size(), Timers{t, t, 0, false});
   }
   e->RefreshSilentAnchors();
   for (auto& [id, l] : e->rollouts_) {
@@ -206,6 +218,28 @@ void RolloutEngine::Offer(Live& l, size_t i, Batch& b) {
   b.commands.push_back([c = d_.control, dev, image] { c->Offer(dev, image); });
 }
 
+bool ApplyTimeNear(const RolloutRecord& r, int64_t now_wall_ms) {
+  return r.apply_not_before_ms == 0 || r.apply_not_before_ms - now_wall_ms <= kApplyLeadMs;
+}
+
+uint32_t ApplyDelayMs(const RolloutRecord& r, int64_t now_wall_ms) {
+  if (r.apply_not_before_ms == 0) return r.apply_delay_ms;
+  return static_cast<uint32_t>(std::clamp<int64_t>(r.apply_not_before_ms - now_wall_ms, 0, kApplyLeadMs));
+}
+
+void RolloutEngine::SendApply(Live& l, size_t i, Batch& b) {
+  const Now n = now();
+  const uint32_t delay = ApplyDelayMs(l.s.rollout, n.wall_ms());
+  l.timers[i].apply_sent = true;
+  l.timers[i].apply_delay_ns = int64_t{delay} * 1'000'000;  // the apply timeout counts from the reboot
+  const uint64_t dev = l.s.boards[i].device_id;
+  if (l.s.rollout.apply_not_before_ms != 0) {
+    spdlog::info("rollout {}: board {} reboots into {} in {} ms (at {})", l.s.rollout.id, Hex(dev),
+                 l.s.rollout.image_version, delay, UtcText(l.s.rollout.apply_not_before_ms));
+  }
+  b.commands.push_back([c = d_.control, dev, delay] { c->Apply(dev, delay); });
+}
+
 void RolloutEngine::AbortAgain(Live& l, size_t i, Batch& b) {
   const uint64_t dev = l.s.boards[i].device_id;
   spdlog::info("rollout {}: board {} is on trial after the abort: OTA_ABORT again", l.s.rollout.id, Hex(dev));
@@ -213,12 +247,16 @@ void RolloutEngine::AbortAgain(Live& l, size_t i, Batch& b) {
 }
 
 void RolloutEngine::Halt(Live& l, std::string reason, Batch& b) {
+  const int64_t t = now().mono_ns;
   for (size_t i = 0; i < l.s.boards.size(); ++i) {
     const BS s = l.s.boards[i].state;
-    if (Downloading(s) || s == BS::kReady) {
+    const Timers& tm = l.timers[i];
+    const bool reboot_ahead = s == BS::kApplying && tm.apply_sent && t < tm.applied_ns + tm.apply_delay_ns;
+    if (Downloading(s) || s == BS::kReady || reboot_ahead) {
       const uint64_t dev = l.s.boards[i].device_id;
       b.commands.push_back([c = d_.control, dev] { c->Abort(dev); });
-      SetBoard(l, i, BS::kQueued, "rollout halted before this board was applied", b);
+      SetBoard(l, i, BS::kQueued,
+               reboot_ahead ? "rollout halted before this board rebooted" : "rollout halted before this board was applied", b);
     }
   }
   SetRollout(l, RolloutState::kHalted, std::move(reason), b);
@@ -240,14 +278,12 @@ void RolloutEngine::Advance(Live& l, Batch& b) {
       SetBoard(l, i, BS::kOffered, "", b);
       Offer(l, i, b);
     }
+    const bool apply_time = ApplyTimeNear(r, now().wall_ms());
     for (size_t i = 0; i < l.s.boards.size(); ++i) {
       RolloutBoardRecord& x = l.s.boards[i];
-      if (x.wave != w || x.state != BS::kReady || !CanApply(l, i)) continue;
+      if (x.wave != w || x.state != BS::kReady || !apply_time || !CanApply(l, i)) continue;
       SetBoard(l, i, BS::kApplying, "", b);
-      l.timers[i].apply_sent = true;
-      const uint64_t dev = x.device_id;
-      const uint32_t delay = r.apply_delay_ms;
-      b.commands.push_back([c = d_.control, dev, delay] { c->Apply(dev, delay); });
+      SendApply(l, i, b);
     }
     uint32_t total = 0, failed = 0, open = 0;
     for (const RolloutBoardRecord& x : l.s.boards) {
@@ -289,7 +325,7 @@ void RolloutEngine::CheckTimeouts(Live& l, Batch& b) {
     std::string why;
     if (Downloading(s) && t - l.timers[i].offered_ns > r.download_timeout_ms * 1'000'000) {
       why = "timeout: no verified image " + Seconds(r.download_timeout_ms) + " after the offer";
-    } else if (Down(s) && t - l.timers[i].applied_ns > r.apply_timeout_ms * 1'000'000) {
+    } else if (Down(s) && t - (l.timers[i].applied_ns + l.timers[i].apply_delay_ns) > r.apply_timeout_ms * 1'000'000) {
       why = "timeout: not confirmed " + Seconds(r.apply_timeout_ms) + " after the apply";
     }
     if (why.empty()) continue;
@@ -340,7 +376,7 @@ Result<StoredRollout> RolloutEngine::Create(const RolloutRequest& q) {
   Live& l = rollouts_[stored->id];
   l.s.rollout = *stored;
   l.s.boards = std::move(plan->boards);
-  l.timers.assign(l.s.boards.size(), Timers{n.mono_ns, n.mono_ns, false});
+  l.timers.assign(l.s.boards.size(), Timers{n.mono_ns, n.mono_ns, 0, false});
   if (d_.on_event) d_.on_event(e);
   RefreshSilentAnchors();
   Batch b;
@@ -462,11 +498,10 @@ void RolloutEngine::OnOtaStatus(uint64_t device_id, const v1::OtaStatus& st) {
     case v1::OTA_STATE_READY:
       x.bytes_received = st.bytes_received();
       if (Downloading(x.state)) {
-        SetBoard(l, i, BS::kReady, "", b);
+        const int64_t at = l.s.rollout.apply_not_before_ms;
+        SetBoard(l, i, BS::kReady, at > now().wall_ms() ? "waits for the apply time " + UtcText(at) : "", b);
       } else if (x.state == BS::kApplying && !l.timers[i].apply_sent && !aborted) {
-        l.timers[i].apply_sent = true;  // the apply of an engine before a restart: send it again
-        const uint32_t delay = l.s.rollout.apply_delay_ms;
-        b.commands.push_back([c = d_.control, device_id, delay] { c->Apply(device_id, delay); });
+        SendApply(l, i, b);  // the apply of an engine before a restart: send it again (same reboot time)
       }
       break;
     case v1::OTA_STATE_TRIAL:

@@ -15,6 +15,11 @@
 // silent for any reason: an approved anchor of the site (in a rollout or not) the gateway has not
 // heard for anchor_silent_ms (or never), as the fleet says (refreshed at Open and every Tick; a
 // board's own OtaStatus or Hello marks it heard at once).
+// Apply time: with apply_not_before_ms set, ready boards wait (READY, "waits for the apply time")
+// and are applied from kApplyLeadMs before it with the time left as OTA_APPLY's delay, so they
+// reboot at that time (the K limit still holds: anchors beyond it go later). The apply timeout
+// counts from the reboot. A halt cancels (OTA_ABORT, back to queued) the applies whose reboot is
+// still ahead; a pause does not (they were sent at most kApplyLeadMs before the time).
 // Pause: no new offers or applies: queued boards stay queued, boards downloading finish their
 // download and wait ready (an anchor or tag already applying or on trial finishes its health
 // check). Resume: continues (also starts a pending rollout): the ready boards are applied, the
@@ -85,6 +90,17 @@ struct WaveProgress {
 // Per-wave counts of a rollout (failed includes rolled back).
 std::vector<WaveProgress> WavesOf(const StoredRollout& r);
 
+// Apply time (RolloutRecord::apply_not_before_ms, T): ready boards wait until T - kApplyLeadMs,
+// then get OTA_APPLY with duration_ms = T - now (0 once T has passed), so every board applied
+// ahead reboots at T by its own clock. Not earlier than that: OTA_APPLY already marks the image
+// for a trial boot, so a board that resets for any reason between the apply and T boots it early.
+inline constexpr int64_t kApplyLeadMs = 10'000;
+// Whether ready boards may be applied now (no apply time, or T - now <= kApplyLeadMs).
+bool ApplyTimeNear(const RolloutRecord& r, int64_t now_wall_ms);
+// OTA_APPLY's duration_ms now: apply_delay_ms without an apply time, else T - now clamped to
+// 0..kApplyLeadMs.
+uint32_t ApplyDelayMs(const RolloutRecord& r, int64_t now_wall_ms);
+
 class RolloutEngine {
  public:
   // Loads every rollout of the store and continues the unfinished ones (see Durability).
@@ -113,7 +129,8 @@ class RolloutEngine {
  private:
   struct Timers {
     int64_t offered_ns = 0, applied_ns = 0;
-    bool apply_sent = false;  // by this engine instance
+    int64_t apply_delay_ns = 0;  // the reboot delay of the OTA_APPLY sent
+    bool apply_sent = false;     // by this engine instance
   };
   struct Live {
     StoredRollout s;
@@ -134,6 +151,8 @@ class RolloutEngine {
   void Commit(Live& l, Batch& b);
   void Advance(Live& l, Batch& b);
   void Halt(Live& l, std::string reason, Batch& b);
+  // OTA_APPLY to board i, with the reboot delay of the rollout's apply time (ApplyDelayMs).
+  void SendApply(Live& l, size_t i, Batch& b);
   // An aborted rollout's board that says it is on trial: OTA_ABORT once more.
   void AbortAgain(Live& l, size_t i, Batch& b);
   bool CanApply(const Live& l, size_t i) const;

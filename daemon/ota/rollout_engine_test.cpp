@@ -234,6 +234,81 @@ TEST(RolloutEngine, AnchorsAlreadyDownCountAgainstK) {
   EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 1u) << "0x101 is heard again";
 }
 
+// apply_not_before_ms = T: boards download and wait ready; from kApplyLeadMs before T they get
+// OTA_APPLY with the time left as the reboot delay (all reboot at T); the anchors' K still holds,
+// the next anchor goes (delay 0) when the first confirms; the apply timeout counts from the reboot.
+TEST(RolloutEngine, ApplyTimeHoldsReadyBoardsAndRebootsThemAtThatTime) {
+  Harness h;
+  h.AddBoards(2, "tag");                 // 0x100, 0x101
+  h.AddBoards(2, "anchor", /*site=*/1);  // 0x102, 0x103
+  RolloutRequest q = h.Request("tag", "100%");
+  q.target.kind = RolloutTargetKind::kBoards;
+  q.target.boards = {0x100, 0x101, 0x102, 0x103};
+  q.max_anchors_down = 1;
+  q.apply_timeout_ms = 30'000;
+  const int64_t t = h.clock.now().wall_ms() + 60'000;
+  q.apply_not_before_ms = t;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const uint32_t id = r->rollout.id;
+  EXPECT_EQ(r->rollout.apply_not_before_ms, t);
+  for (uint64_t d = 0x100; d <= 0x103; ++d) h.Download(d);
+  for (uint64_t d = 0x100; d <= 0x103; ++d) EXPECT_EQ(h.StateOf(id, d), BS::kReady) << d;
+  EXPECT_TRUE(HasEvent(h, 0x100, "ready", "waits for the apply time"));
+  h.clock.Advance(49'000);  // T - 11 s
+  h.engine->Tick();
+  for (uint64_t d = 0x100; d <= 0x103; ++d) EXPECT_EQ(h.boards.Count(Command::kApply, d), 0u) << d;
+  h.clock.Advance(2'000);  // T - 9 s: within kApplyLeadMs
+  h.engine->Tick();
+  std::map<uint64_t, uint32_t> delay;
+  for (const Command& c : h.boards.log) {
+    if (c.kind == Command::kApply) delay[c.device_id] = c.arg;
+  }
+  ASSERT_EQ(delay.size(), 3u) << "the tags and one anchor (K = 1)";
+  EXPECT_EQ(delay[0x100], 9'000u);
+  EXPECT_EQ(delay[0x101], 9'000u);
+  EXPECT_EQ(delay[0x102], 9'000u);
+  EXPECT_EQ(h.StateOf(id, 0x103), BS::kReady);
+  // 35 s after the apply is 26 s after the reboot at T: within the 30 s apply timeout.
+  h.clock.Advance(35'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kApplying);
+  h.Confirm(0x100);
+  h.Confirm(0x101);
+  h.Confirm(0x102);
+  ASSERT_EQ(h.boards.Count(Command::kApply, 0x103), 1u);
+  EXPECT_EQ(h.boards.log.back().kind, Command::kApply);
+  EXPECT_EQ(h.boards.log.back().arg, 0u) << "T has passed: at once";
+  // Durable: the time survives a reopen.
+  h.Reopen();
+  EXPECT_EQ(h.engine->Get(id)->rollout.apply_not_before_ms, t);
+  // A halt cancels an apply whose reboot is still ahead (back to queued); without an apply time
+  // the fixed apply_delay_ms is sent as before.
+  Harness g;
+  g.AddBoards(2, "tag");
+  RolloutRequest hq = g.Request("tag", "100%");
+  hq.max_failure_ratio = 0;
+  hq.apply_not_before_ms = g.clock.now().wall_ms() + 5'000;
+  auto r2 = g.engine->Create(hq);
+  ASSERT_TRUE(r2.ok());
+  g.Download(0x100);
+  EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 1u);
+  EXPECT_EQ(g.boards.log.back().arg, 5'000u);
+  g.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_SIGNATURE));
+  EXPECT_EQ(g.engine->Get(r2->rollout.id)->rollout.state, RolloutState::kHalted);
+  EXPECT_EQ(g.StateOf(r2->rollout.id, 0x100), BS::kQueued);
+  EXPECT_EQ(g.boards.Count(Command::kAbort, 0x100), 1u);
+  EXPECT_TRUE(HasEvent(g, 0x100, "queued", "before this board rebooted"));
+  Harness f;
+  f.AddBoards(1, "tag");
+  RolloutRequest fq = f.Request("tag", "100%");
+  fq.apply_delay_ms = 1'500;
+  ASSERT_TRUE(f.engine->Create(fq).ok());
+  f.Download(0x100);
+  ASSERT_EQ(f.boards.Count(Command::kApply, 0x100), 1u);
+  EXPECT_EQ(f.boards.log.back().arg, 1'500u);
+}
+
 TEST(RolloutEngine, PauseStopsNewOffersAndAppliesResumeContinues) {
   Harness h;
   h.AddBoards(3, "tag");

@@ -46,6 +46,10 @@ Result<RolloutPlan> PlanRollout(const RolloutRequest& q, const ImageInfo& image,
   if (q.max_anchors_down < 1) return Invalid("max_anchors_down: at least 1 (anchors rebooting at once per site)");
   if (q.download_timeout_ms <= 0) return Invalid("download_timeout_ms: must be > 0");
   if (q.apply_timeout_ms <= 0) return Invalid("apply_timeout_ms: must be > 0");
+  if (q.apply_not_before_ms < 0) return Invalid("apply_not_before_ms: must be >= 0 (ms since the Unix epoch; 0: when ready)");
+  if (q.apply_not_before_ms != 0 && q.apply_delay_ms != 0) {
+    return Invalid("apply_not_before_ms: set it or apply_delay_ms, not both");
+  }
   Result<std::vector<WaveSize>> waves = ParseWaves(q.waves);
   if (!waves.ok()) return waves.status();
 
@@ -110,6 +114,7 @@ Result<RolloutPlan> PlanRollout(const RolloutRequest& q, const ImageInfo& image,
   r.download_timeout_ms = q.download_timeout_ms;
   r.apply_timeout_ms = q.apply_timeout_ms;
   r.apply_delay_ms = q.apply_delay_ms;
+  r.apply_not_before_ms = q.apply_not_before_ms;
   r.state = q.start ? RolloutState::kRunning : RolloutState::kPending;
   r.created_by = q.who;
 

@@ -22,6 +22,10 @@ struct RolloutRequest {
   int64_t download_timeout_ms = 15 * 60 * 1000;  // offer -> verified image, > 0
   int64_t apply_timeout_ms = 5 * 60 * 1000;      // OTA_APPLY -> health check passed, > 0
   uint32_t apply_delay_ms = 0;             // OTA_APPLY's reboot delay
+  // Wall-clock ms since the Unix epoch: the boards reboot into the image at this time (not before;
+  // later if they are ready later, or the anchors' K limit holds them); 0: as soon as ready.
+  // Excludes apply_delay_ms.
+  int64_t apply_not_before_ms = 0;
   bool start = true;                       // false: stays pending until resumed
   std::string who = "api";
 };

@@ -55,6 +55,17 @@ TEST(RolloutPlan, TargetsResolveAgainstTheFleet) {
   q.target = {RolloutTargetKind::kRole, "tag", {}};
   q.max_failure_ratio = 1.5;
   EXPECT_NE(std::string(PlanRollout(q, image, fleet).status().message()).find("max_failure_ratio"), std::string::npos);
+  q.max_failure_ratio = 0.1;
+  q.apply_not_before_ms = -1;
+  EXPECT_NE(std::string(PlanRollout(q, image, fleet).status().message()).find("apply_not_before_ms: must be >= 0"),
+            std::string::npos);
+  q.apply_not_before_ms = 1'800'000'000'000;
+  q.apply_delay_ms = 500;
+  EXPECT_NE(std::string(PlanRollout(q, image, fleet).status().message()).find("not both"), std::string::npos);
+  q.apply_delay_ms = 0;
+  auto timed = PlanRollout(q, image, fleet);
+  ASSERT_TRUE(timed.ok()) << timed.status().ToString();
+  EXPECT_EQ(timed->rollout.apply_not_before_ms, 1'800'000'000'000);
 }
 
 }  // namespace

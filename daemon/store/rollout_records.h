@@ -1,6 +1,6 @@
 // Rollout records (issue 14): one firmware rollout, its boards and its events, as the rollout engine
 // (daemon/ota/rollout_engine.h) keeps them in memory and the store keeps them in SQLite (tables
-// rollouts, rollout_boards, rollout_events; migration 7, store_rollouts.cpp).
+// rollouts, rollout_boards, rollout_events; migrations 7 and 10, store_rollouts.cpp).
 //
 // Times: *_ms are wall-clock ms since the Unix epoch (shown, stored). Timers of the engine are not
 // stored: they restart when uwbd restarts.
@@ -70,6 +70,7 @@ struct RolloutRecord {
   int64_t download_timeout_ms = 0;  // offer -> ready
   int64_t apply_timeout_ms = 0;     // apply -> confirmed (health check)
   uint32_t apply_delay_ms = 0;      // OTA_APPLY's reboot delay
+  int64_t apply_not_before_ms = 0;  // the boards reboot into the image at this wall-clock time, 0: when ready
   RolloutState state = RolloutState::kPending;
   uint32_t current_wave = 0;        // 0-based index of the wave running (or the last one)
   uint32_t wave_count = 0;          // waves after resolution (empty waves dropped)

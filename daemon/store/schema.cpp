@@ -199,8 +199,22 @@ CREATE TABLE firmware_images(
 );
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}};
-static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
+// v10: a rollout's apply time (issue 14; RolloutRecord::apply_not_before_ms): the boards reboot into
+// the image at this wall-clock ms since the Unix epoch; 0 = as soon as they are ready.
+// (Version 9 is another branch's; the two are merged in order.)
+constexpr const char* kV10 = R"sql(
+ALTER TABLE rollouts ADD COLUMN apply_not_before_ms INTEGER NOT NULL DEFAULT 0 CHECK(apply_not_before_ms >= 0);
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8},
+                                     {10, kV10}};
+constexpr bool Increasing() {
+  for (size_t i = 1; i < sizeof(kMigrations) / sizeof(kMigrations[0]); ++i) {
+    if (kMigrations[i].version <= kMigrations[i - 1].version) return false;
+  }
+  return true;
+}
+static_assert(Increasing() && kMigrations[sizeof(kMigrations) / sizeof(kMigrations[0]) - 1].version == kSchemaVersion);
 
 }  // namespace
 

@@ -1,6 +1,7 @@
 // The store's schema as an ordered list of migrations, applied by PRAGMA user_version.
 //
-// Migration i (1-based) takes a database at user_version i-1 to user_version i. Each runs in its own
+// Each migration takes a database at the previous one's user_version to its own (strictly
+// increasing; 9 is missing on this branch, another branch adds it). Each runs in its own
 // transaction (synchronous=FULL) together with the user_version update, so a crash leaves the file
 // at a whole version. Append new migrations at the end; never edit a released one.
 // Thread-safety: functions operate on the Database they are given (see sqlite_db.h).
@@ -21,7 +22,7 @@ struct Migration {
 
 // Every migration, in order; Migrations().back().version == kSchemaVersion.
 std::span<const Migration> Migrations();
-inline constexpr int kSchemaVersion = 8;
+inline constexpr int kSchemaVersion = 10;
 
 // Applies the migrations above `from` up to `to` (REQUIRES from <= to <= kSchemaVersion).
 // Returns the number applied. Throws SqliteError.

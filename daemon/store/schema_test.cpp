@@ -17,9 +17,15 @@ using testing_util::MustOpen;
 using testing_util::TempDir;
 
 TEST(StoreSchema, MigrationListIsConsistent) {
-  ASSERT_EQ(Migrations().size(), static_cast<size_t>(kSchemaVersion));
-  for (size_t i = 0; i < Migrations().size(); ++i) {
-    EXPECT_EQ(Migrations()[i].version, static_cast<int>(i + 1));
+  // 1..8, then 10 (9 is another branch's until the two are merged).
+  ASSERT_FALSE(Migrations().empty());
+  EXPECT_EQ(Migrations().front().version, 1);
+  EXPECT_EQ(Migrations().back().version, kSchemaVersion);
+  for (size_t i = 1; i < Migrations().size(); ++i) {
+    EXPECT_GT(Migrations()[i].version, Migrations()[i - 1].version);
+    if (Migrations()[i].version != 10) {
+      EXPECT_EQ(Migrations()[i].version, Migrations()[i - 1].version + 1);
+    }
   }
 }
 

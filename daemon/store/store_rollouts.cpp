@@ -1,4 +1,4 @@
-// Store: firmware rollouts (tables rollouts, rollout_boards, rollout_events; migration 7).
+// Store: firmware rollouts (tables rollouts, rollout_boards, rollout_events; migrations 7 and 10).
 #include <cstdlib>
 
 #include "daemon/store/sqlite_db.h"
@@ -79,8 +79,8 @@ Result<RolloutRecord> Store::CreateRollout(const RolloutRecord& rollout, std::sp
     auto s = db_->Prepare(
         "INSERT INTO rollouts(image_id, image_version, target_kind, target_value, waves, max_failure_ratio,"
         " max_anchors_down, download_timeout_ms, apply_timeout_ms, apply_delay_ms, state, current_wave, wave_count,"
-        " reason, created_by, created_at_ms, updated_at_ms)"
-        " VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17)");
+        " reason, created_by, created_at_ms, updated_at_ms, apply_not_before_ms)"
+        " VALUES(?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18)");
     s->Bind(1, static_cast<int64_t>(rollout.image_id));
     s->Bind(2, rollout.image_version);
     s->Bind(3, RolloutTargetKindName(rollout.target.kind));
@@ -98,6 +98,7 @@ Result<RolloutRecord> Store::CreateRollout(const RolloutRecord& rollout, std::sp
     s->Bind(15, rollout.created_by);
     s->Bind(16, rollout.created_at_ms != 0 ? rollout.created_at_ms : Now());
     s->Bind(17, rollout.updated_at_ms != 0 ? rollout.updated_at_ms : Now());
+    s->Bind(18, rollout.apply_not_before_ms);
     s->Run();
     RolloutRecord out = rollout;
     out.id = static_cast<uint32_t>(db_->LastInsertRowid());
@@ -145,7 +146,7 @@ Result<std::vector<StoredRollout>> Store::ListRollouts() {
       auto s = db_->Prepare(
           "SELECT id, image_id, image_version, target_kind, target_value, waves, max_failure_ratio, max_anchors_down,"
           " download_timeout_ms, apply_timeout_ms, apply_delay_ms, state, current_wave, wave_count, reason, created_by,"
-          " created_at_ms, updated_at_ms FROM rollouts ORDER BY id");
+          " created_at_ms, updated_at_ms, apply_not_before_ms FROM rollouts ORDER BY id");
       while (s->Step()) {
         StoredRollout r;
         RolloutRecord& o = r.rollout;
@@ -167,6 +168,7 @@ Result<std::vector<StoredRollout>> Store::ListRollouts() {
         o.created_by = s->Text(15);
         o.created_at_ms = s->Int(16);
         o.updated_at_ms = s->Int(17);
+        o.apply_not_before_ms = s->Int(18);
         out.push_back(std::move(r));
       }
     }

@@ -1,6 +1,12 @@
 // `uwbctl rollout create|list|show|pause|resume|abort`: firmware rollouts (issue 14).
+#include <chrono>
+#include <cstdlib>
+#include <ctime>
+#include <iomanip>
 #include <iostream>
+#include <sstream>
 
+#include "core/common/status.h"
 #include "sdk/uwbctl/api_cli.h"
 
 namespace uwb {
@@ -18,7 +24,40 @@ struct RolloutArgs {
   double max_failure_ratio = -1;
   uint32_t max_anchors_down = 0, download_timeout_s = 0, apply_timeout_s = 0, apply_delay_ms = 0;
   bool paused = false;
+  std::string apply_at;
 };
+
+// --apply-at: ms since the Unix epoch ("1798000000000"), seconds from now ("+300"), or a UTC time
+// ("2026-12-22T10:00:00Z", the Z optional). The wall-clock ms, or an error naming the form.
+Result<int64_t> ParseApplyAt(const std::string& text) {
+  const auto bad = [&] {
+    return Status(StatusCode::kInvalidArgument, "--apply-at \"" + text +
+                                                    "\": use ms since the Unix epoch, +SECONDS from now, or "
+                                                    "YYYY-MM-DDTHH:MM:SSZ (UTC)");
+  };
+  if (text.empty()) return bad();
+  char* end = nullptr;
+  if (text[0] == '+') {
+    const long long s = std::strtoll(text.c_str() + 1, &end, 10);
+    if (text.size() == 1 || *end != '\0' || s < 0 || s > 366LL * 24 * 3600) return bad();
+    const int64_t now_ms = std::chrono::duration_cast<std::chrono::milliseconds>(
+                               std::chrono::system_clock::now().time_since_epoch()).count();
+    return now_ms + s * 1000;
+  }
+  if (text.find('-') == std::string::npos) {
+    const long long ms = std::strtoll(text.c_str(), &end, 10);
+    if (*end != '\0' || ms <= 0) return bad();
+    return int64_t{ms};
+  }
+  std::tm tm{};
+  std::istringstream in(text);
+  in >> std::get_time(&tm, "%Y-%m-%dT%H:%M:%S");
+  if (in.fail()) return bad();
+  std::string rest;
+  in >> rest;
+  if (!rest.empty() && rest != "Z") return bad();
+  return int64_t{timegm(&tm)} * 1000;
+}
 
 std::string Lower(std::string s, const std::string& prefix) {
   if (s.rfind(prefix, 0) == 0) s = s.substr(prefix.size());
@@ -48,6 +87,12 @@ const std::vector<std::string> kHeader = {"ID", "STATE", "IMAGE", "TARGET", "WAV
 
 void Show(const api::Rollout& r) {
   PrintTable(kHeader, {Row(r)});
+  if (r.apply_not_before_ms() != 0) {
+    const std::time_t s = static_cast<std::time_t>(r.apply_not_before_ms() / 1000);
+    std::tm tm{};
+    gmtime_r(&s, &tm);
+    std::cout << "apply at " << std::put_time(&tm, "%Y-%m-%dT%H:%M:%SZ") << " (" << r.apply_not_before_ms() << " ms)\n";
+  }
   std::cout << "\n";
   std::vector<std::vector<std::string>> rows;
   for (const auto& b : r.boards()) {
@@ -104,15 +149,29 @@ void AddRolloutCommand(CLI::App& app, int* exit_code) {
   create->add_option("--apply-timeout-s", args->apply_timeout_s, "apply -> health check passed (default 300)");
   create->add_option("--apply-delay-ms", args->apply_delay_ms, "the boards' reboot delay after the apply");
   create->add_flag("--paused", args->paused, "create it pending; `uwbctl rollout resume ID` starts it");
+  create->add_option("--apply-at", args->apply_at,
+                     "the boards reboot into the image at this time, not before (they download and wait ready): "
+                     "ms since the Unix epoch, +SECONDS from now, or YYYY-MM-DDTHH:MM:SSZ; excludes --apply-delay-ms");
   create->callback([args, exit_code] {
     if (args->role.empty() && args->hardware.empty() && args->boards.empty()) {
       std::cerr << "uwbctl: rollout create: one of --role, --hardware or --boards is required\n";
       *exit_code = kExitUsage;
       return;
     }
+    int64_t apply_at = 0;
+    if (!args->apply_at.empty()) {
+      Result<int64_t> t = ParseApplyAt(args->apply_at);
+      if (!t.ok()) {
+        std::cerr << "uwbctl: rollout create: " << t.status().message() << "\n";
+        *exit_code = kExitUsage;
+        return;
+      }
+      apply_at = *t;
+    }
     auto c = ConnectClient(args->api, exit_code);
     if (!c) return;
     api::CreateRolloutRequest req;
+    req.set_apply_not_before_ms(apply_at);
     req.set_image_id(args->image_id);
     if (!args->role.empty()) req.mutable_target()->set_role(args->role);
     if (!args->hardware.empty()) req.mutable_target()->set_hardware_revision(args->hardware);

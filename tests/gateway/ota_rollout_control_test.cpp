@@ -5,13 +5,17 @@
 // the next ones; abort sends OTA_ABORT to every board not confirmed: a download or a ready image is
 // dropped (the board stays on its version, rollout state failed "aborted ..."), a trial is rolled
 // back at once (rolled_back), a confirmed board keeps the new version; the rollout ends aborted.
-// Bounded: each case waits at most 20 s for any one step.
+// Also the apply time the gateway sets (uwbctl rollout create --apply-at).
+// Bounded: each case waits at most 30 s for any one step; measured 6.6 s, 1.0 s and 6.9 s.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
+#include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "tests/gateway/ota_site.h"
 
@@ -144,6 +148,69 @@ TEST(OtaRolloutControl, AbortRollsBackTheBoardsOnTrial) {
   const json ev = site.Events(id);
   EXPECT_EQ(CountEvents(ev, "aborted", "aborted by"), 1) << ev.dump(1);
   EXPECT_EQ(CountEvents(ev, "rolled_back", "aborted"), 3) << ev.dump(1);
+}
+
+int64_t WallMs() {
+  return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
+}
+
+// `uwbctl rollout create --apply-at +6`: the boards download and wait; the gateway sends OTA_APPLY
+// with the time left as the reboot delay, and they reboot into 0.2.0 at that time, not before
+// (K = 2: the tag and two anchors at the time, the other three anchors after them).
+TEST(OtaRolloutControl, BoardsRebootAtTheApplyTimeTheGatewaySets) {
+  const TempDir temp("uwbd-ota-ctl");
+  OtaSite site(temp.path());
+  ASSERT_NO_FATAL_FAILURE(site.Start());
+  const int64_t image = site.AddImage("v020", OtaPayload("uwb-rtls 0.2.0 ", 4096), "0.2.0");
+  ASSERT_GT(image, 0);
+  std::string out;
+  const int64_t asked = WallMs() + 6000;
+  ASSERT_EQ(RunUwbctl("rollout create --image " + std::to_string(image) +
+                          " --hardware 1 --waves 100% --max-failure-ratio 0 --max-anchors-down 2 --apply-at +6 --json " +
+                          site.UwbctlServer(),
+                      &out),
+            0)
+      << out;
+  const json created = json::parse(out, nullptr, false);
+  ASSERT_TRUE(created.is_object() && created.contains("id")) << out;
+  const int64_t id = Int(created["id"]);
+  const int64_t t = Int(created["apply_not_before_ms"]);
+  EXPECT_NEAR(double(t), double(asked), 1000.0) << out;
+
+  // Downloaded and waiting (or applied ahead, rebooting at t): nobody runs 0.2.0 before t.
+  ASSERT_TRUE(WaitFor([&] {
+    const json r = site.Rollout(id);
+    return site.CountBoards(r, "BOARD_ROLLOUT_STATE_READY") + site.CountBoards(r, "BOARD_ROLLOUT_STATE_APPLYING") ==
+           kOtaBoards;
+  }, 5000)) << site.Rollout(id).dump(1) << site.Logs();
+  ASSERT_LT(WallMs(), t - 1000) << "the downloads took too long for the check below";
+  int checks = 0;
+  while (WallMs() < t - 300) {
+    const json r = site.Rollout(id);
+    EXPECT_EQ(site.CountBoards(r, "BOARD_ROLLOUT_STATE_TRIAL") + site.CountBoards(r, "BOARD_ROLLOUT_STATE_SUCCEEDED"), 0)
+        << r.dump(1);
+    EXPECT_TRUE(site.AllOnVersion("0.1.0")) << site.Devices().dump(1);
+    ++checks;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  EXPECT_GT(checks, 3);
+  EXPECT_EQ(site.CountBoards(site.Rollout(id), "BOARD_ROLLOUT_STATE_APPLYING"), 3) << "the tag and K = 2 anchors";
+
+  ASSERT_TRUE(WaitFor([&] { return site.Rollout(id)["state"] == "ROLLOUT_STATE_COMPLETED"; }, 30000))
+      << site.Rollout(id).dump(1) << site.Logs();
+  EXPECT_TRUE(WaitFor([&] { return site.AllOnVersion("0.2.0"); }, 5000)) << site.Devices().dump(1);
+  // Every board booted the new image at t or later; the first three within 2 s of it.
+  const json ev = site.Events(id);
+  std::vector<int64_t> trial_at;
+  for (const auto& e : ev["events"]) {
+    if (e["state"] == "trial") trial_at.push_back(Int(e["at_ms"]));
+  }
+  ASSERT_EQ(trial_at.size(), size_t(kOtaBoards)) << ev.dump(1);
+  std::sort(trial_at.begin(), trial_at.end());
+  EXPECT_GE(trial_at.front(), t) << "rebooted before the apply time";
+  EXPECT_LE(trial_at[2], t + 2000) << ev.dump(1);
+  std::fprintf(stderr, "apply time %lld; trial boots at +%lld .. +%lld ms\n", static_cast<long long>(t),
+               static_cast<long long>(trial_at.front() - t), static_cast<long long>(trial_at.back() - t));
 }
 
 }  // namespace

@@ -204,11 +204,16 @@ class OtaSite {
     return "uwbd:\n" + (u.size() > 30000 ? u.substr(u.size() - 30000) : u) + "\nsim:\n" + ReadFile(dir_ + "/sim.log");
   }
   uint16_t http_port() const { return uwbd_.http; }
+  // uwbctl's --server and --token for this uwbd.
+  std::string UwbctlServer() const { return "--server 127.0.0.1:" + std::to_string(grpc_) + " --token " + token_; }
   const std::string& token() const { return token_; }
   const std::string& dir() const { return dir_; }
 
  private:
-  std::vector<std::string> UwbdArgs(std::vector<std::string> args) const {
+  std::vector<std::string> UwbdArgs(std::vector<std::string> args) {
+    if (grpc_ == 0) grpc_ = FreePort(SOCK_STREAM);
+    args.push_back("--grpc-port");
+    args.push_back(std::to_string(grpc_));
     args.push_back("--ota-release-keys");
     args.push_back(dir_ + "/release.pub");
     args.insert(args.end(), options_.uwbd_args.begin(), options_.uwbd_args.end());
@@ -218,6 +223,7 @@ class OtaSite {
   std::string dir_;
   OtaSiteOptions options_;
   Uwbd uwbd_;
+  uint16_t grpc_ = 0;  // kept across restarts
   Proc sim_;
   std::string token_;
 };
