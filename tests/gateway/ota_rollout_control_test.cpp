@@ -6,7 +6,7 @@
 // dropped (the board stays on its version, rollout state failed "aborted ..."), a trial is rolled
 // back at once (rolled_back), a confirmed board keeps the new version; the rollout ends aborted.
 // Also the apply time the gateway sets (uwbctl rollout create --apply-at).
-// Bounded: each case waits at most 30 s for any one step; measured 6.6 s, 1.0 s and 6.9 s.
+// Bounded: each case waits at most 30 s for any one step; measured 6.3 s, 0.8 s and 8.9 s on 2 cores.
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -154,7 +154,7 @@ int64_t WallMs() {
   return std::chrono::duration_cast<std::chrono::milliseconds>(std::chrono::system_clock::now().time_since_epoch()).count();
 }
 
-// `uwbctl rollout create --apply-at +6`: the boards download and wait; the gateway sends OTA_APPLY
+// `uwbctl rollout create --apply-at +8`: the boards download and wait; the gateway sends OTA_APPLY
 // with the time left as the reboot delay, and they reboot into 0.2.0 at that time, not before
 // (K = 2: the tag and two anchors at the time, the other three anchors after them).
 TEST(OtaRolloutControl, BoardsRebootAtTheApplyTimeTheGatewaySets) {
@@ -164,9 +164,9 @@ TEST(OtaRolloutControl, BoardsRebootAtTheApplyTimeTheGatewaySets) {
   const int64_t image = site.AddImage("v020", OtaPayload("uwb-rtls 0.2.0 ", 4096), "0.2.0");
   ASSERT_GT(image, 0);
   std::string out;
-  const int64_t asked = WallMs() + 6000;
+  const int64_t asked = WallMs() + 8000;
   ASSERT_EQ(RunUwbctl("rollout create --image " + std::to_string(image) +
-                          " --hardware 1 --waves 100% --max-failure-ratio 0 --max-anchors-down 2 --apply-at +6 --json " +
+                          " --hardware 1 --waves 100% --max-failure-ratio 0 --max-anchors-down 2 --apply-at +8 --json " +
                           site.UwbctlServer(),
                       &out),
             0)

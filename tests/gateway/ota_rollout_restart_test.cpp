@@ -4,7 +4,7 @@
 // the same state directory and UDP port. The reloaded engine continues the rollout from SQLite (its
 // timers restart), the boards come back into sessions with the new uwbd, resume their downloads
 // from the bytes they have stored, and the rollout completes with every board on the new version.
-// Bounded: each case waits at most 40 s for its rollout.
+// Bounded: each case waits at most 40 s for its rollout; measured 7.8 s and 2.0 s on 2 cores.
 #include <signal.h>
 
 #include <gtest/gtest.h>
