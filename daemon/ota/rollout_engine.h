@@ -11,11 +11,23 @@
 // -> succeeded; or failed(reason) / rolled_back(reason) / skipped (already on the version).
 // All boards of the running wave are offered at once (the chunk server paces the transfer). A
 // ready tag is applied at once; a ready anchor only while fewer than max_anchors_down anchors of
-// its site (any rollout) are applying or on trial, so positioning continues.
-// Pause: no new offers or applies (downloads going on continue to ready). Resume: continues (also
-// starts a pending rollout). Abort: OTA_ABORT to every board not yet confirmed; boards downloading
-// or ready are failed("aborted ..."), boards applying or on trial stay until they report (rolled_back,
-// or succeeded if they had already confirmed), and the rollout is aborted.
+// its site are down, so positioning continues. Down: applying or on trial in any rollout, or
+// silent for any reason: an approved anchor of the site (in a rollout or not) the gateway has not
+// heard for anchor_silent_ms (or never), as the fleet says (refreshed at Open and every Tick; a
+// board's own OtaStatus or Hello marks it heard at once).
+// Apply time: with apply_not_before_ms set, ready boards wait (READY, "waits for the apply time")
+// and are applied from kApplyLeadMs before it with the time left as OTA_APPLY's delay, so they
+// reboot at that time (the K limit still holds: anchors beyond it go later). The apply timeout
+// counts from the reboot. A halt cancels (OTA_ABORT, back to queued) the applies whose reboot is
+// still ahead; a pause does not (they were sent at most kApplyLeadMs before the time).
+// Pause: no new offers or applies: queued boards stay queued, boards downloading finish their
+// download and wait ready (an anchor or tag already applying or on trial finishes its health
+// check). Resume: continues (also starts a pending rollout): the ready boards are applied, the
+// queued offered. Abort: OTA_ABORT to every board not yet confirmed; boards downloading or ready
+// are failed("aborted ... before the apply") (the board drops its download and keeps running its
+// version), boards applying or on trial stay until they report (rolled_back, or succeeded if they
+// had already confirmed), and the rollout is aborted. An abort lost while the board rebooted into
+// its trial is sent again when the board says it is on trial (Hello with the new version, TRIAL).
 // Timeouts (per rollout): download_timeout_ms from the offer to ready, apply_timeout_ms from the
 // apply to the board's confirmation; past them the board gets OTA_ABORT and is failed(timeout).
 // Timers are monotonic (Clock::now().mono_ns) and restart when the engine is reopened.
@@ -67,6 +79,9 @@ struct RolloutEngineDeps {
   std::function<std::optional<ImageInfo>(uint32_t image_id)> image;
   // Optional: every event after it is stored (the hub).
   std::function<void(const RolloutEventRecord&)> on_event;
+  // An anchor not heard for longer than this (FleetBoard::last_seen_ms) is down (see the top). The
+  // boards' heartbeat is every second.
+  int64_t anchor_silent_ms = 10'000;
 };
 
 struct WaveProgress {
@@ -77,6 +92,17 @@ struct WaveProgress {
 
 // Per-wave counts of a rollout (failed includes rolled back).
 std::vector<WaveProgress> WavesOf(const StoredRollout& r);
+
+// Apply time (RolloutRecord::apply_not_before_ms, T): ready boards wait until T - kApplyLeadMs,
+// then get OTA_APPLY with duration_ms = T - now (0 once T has passed), so every board applied
+// ahead reboots at T by its own clock. Not earlier than that: OTA_APPLY already marks the image
+// for a trial boot, so a board that resets for any reason between the apply and T boots it early.
+inline constexpr int64_t kApplyLeadMs = 10'000;
+// Whether ready boards may be applied now (no apply time, or T - now <= kApplyLeadMs).
+bool ApplyTimeNear(const RolloutRecord& r, int64_t now_wall_ms);
+// OTA_APPLY's duration_ms now: apply_delay_ms without an apply time, else T - now clamped to
+// 0..kApplyLeadMs.
+uint32_t ApplyDelayMs(const RolloutRecord& r, int64_t now_wall_ms);
 
 class RolloutEngine {
  public:
@@ -107,8 +133,9 @@ class RolloutEngine {
  private:
   struct Timers {
     int64_t offered_ns = 0, applied_ns = 0;
-    int64_t resent_ns = 0;    // the offer or OTA_APPLY last sent again (kResendNs)
-    bool apply_sent = false;  // by this engine instance
+    int64_t resent_ns = 0;       // the offer or OTA_APPLY last sent again (kResendNs)
+    int64_t apply_delay_ns = 0;  // the reboot delay of the OTA_APPLY sent
+    bool apply_sent = false;     // by this engine instance
   };
   struct Live {
     StoredRollout s;
@@ -129,16 +156,26 @@ class RolloutEngine {
   void Commit(Live& l, Batch& b);
   void Advance(Live& l, Batch& b);
   void Halt(Live& l, std::string reason, Batch& b);
+  // OTA_APPLY to board i, with the reboot delay of the rollout's apply time (ApplyDelayMs).
+  void SendApply(Live& l, size_t i, Batch& b);
+  // An aborted rollout's board that says it is on trial: OTA_ABORT once more.
+  void AbortAgain(Live& l, size_t i, Batch& b);
   bool CanApply(const Live& l, size_t i) const;
   void Offer(Live& l, size_t i, Batch& b);
   void CheckTimeouts(Live& l, Batch& b);
   // The rollout and board index an OtaStatus / Hello of `device_id` is about: the newest rollout in
   // which the board is offered..trial; nullopt when none.
   std::optional<std::pair<Live*, size_t>> Find(uint64_t device_id);
+  // Reloads silent_anchors_ from the fleet (only while a rollout is unfinished).
+  void RefreshSilentAnchors();
+  // The board was heard just now: true if it was a silent anchor (no longer).
+  bool Heard(uint64_t device_id);
+  void AdvanceAll();
 
   RolloutEngineDeps d_;
   std::map<uint32_t, Live> rollouts_;
   std::map<uint64_t, std::string> versions_;  // the version of each board's last Hello
+  std::map<uint64_t, int64_t> silent_anchors_;  // approved anchors not heard lately -> their site
 };
 
 }  // namespace uwb

@@ -179,6 +179,136 @@ TEST(RolloutEngine, KAnchorsAcrossRolloutsAndTagsUnlimited) {
   EXPECT_EQ(h.boards.Count(Command::kApply, 0x102), 1u) << "the freed slot goes to the first rollout's next anchor";
 }
 
+// Anchors already down for reasons of their own (not heard for anchor_silent_ms, in a rollout or
+// not) count against K: the engine does not reboot more anchors of that site while they are down.
+TEST(RolloutEngine, AnchorsAlreadyDownCountAgainstK) {
+  Harness h;
+  h.AddBoards(4, "anchor", /*site=*/1);  // 0x100..0x103: the rollout's
+  h.AddBoards(2, "anchor", /*site=*/1);  // 0x104, 0x105: not in it
+  h.AddBoards(2, "anchor", /*site=*/2);  // 0x106, 0x107: another site, not in it
+  h.silent = {0x104, 0x106, 0x107};      // off for reasons of their own
+  RolloutRequest q = h.Request("anchor", "100%");
+  q.target.kind = RolloutTargetKind::kBoards;
+  q.target.boards = {0x100, 0x101, 0x102, 0x103};
+  q.max_anchors_down = 2;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const uint32_t id = r->rollout.id;
+  const auto rebooting = [&] {
+    int n = 0;
+    for (const auto& b : h.Snap(id).boards) n += b.state == BS::kApplying || b.state == BS::kTrial;
+    return n;
+  };
+  for (uint64_t d = 0x100; d <= 0x103; ++d) h.Download(d);
+  EXPECT_EQ(rebooting(), 1) << "K = 2 and 0x104 is already down";
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  // A second anchor of the site goes silent: nothing more goes down, not even when 0x100 confirms.
+  h.silent.insert(0x105);
+  h.clock.Advance(1000);
+  h.engine->Tick();
+  h.Confirm(0x100);
+  EXPECT_EQ(rebooting(), 0) << "two anchors of site 1 are down already";
+  h.clock.Advance(1000);
+  h.engine->Tick();
+  EXPECT_EQ(rebooting(), 0);
+  // One comes back (heard again at the refresh): one slot. The other is heard through its own
+  // Hello before the next refresh: two.
+  h.silent.erase(0x104);
+  h.engine->Tick();
+  EXPECT_EQ(rebooting(), 1) << "0x105 is still down";
+  h.silent.erase(0x105);
+  h.engine->OnBoardOnline(0x105, "1.0.0");
+  EXPECT_EQ(rebooting(), 2) << "nothing of site 1 down but the rollout's own";
+  // A silent anchor counts for the others, never for itself, and its own report is news from it:
+  // not down any more.
+  Harness g;
+  g.AddBoards(2, "anchor", 1);  // 0x100, 0x101
+  g.silent = {0x100, 0x101};
+  RolloutRequest one = g.Request("anchor", "100%");
+  one.max_anchors_down = 1;
+  auto r2 = g.engine->Create(one);
+  ASSERT_TRUE(r2.ok());
+  g.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_READY, 7, "1.0.0"));
+  EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 0u) << "0x101 is silent: 1 of 1 down";
+  g.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 1u) << "0x101 is heard again";
+}
+
+// apply_not_before_ms = T: boards download and wait ready; from kApplyLeadMs before T they get
+// OTA_APPLY with the time left as the reboot delay (all reboot at T); the anchors' K still holds,
+// the next anchor goes (delay 0) when the first confirms; the apply timeout counts from the reboot.
+TEST(RolloutEngine, ApplyTimeHoldsReadyBoardsAndRebootsThemAtThatTime) {
+  Harness h;
+  h.AddBoards(2, "tag");                 // 0x100, 0x101
+  h.AddBoards(2, "anchor", /*site=*/1);  // 0x102, 0x103
+  RolloutRequest q = h.Request("tag", "100%");
+  q.target.kind = RolloutTargetKind::kBoards;
+  q.target.boards = {0x100, 0x101, 0x102, 0x103};
+  q.max_anchors_down = 1;
+  q.apply_timeout_ms = 30'000;
+  const int64_t t = h.clock.now().wall_ms() + 60'000;
+  q.apply_not_before_ms = t;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  const uint32_t id = r->rollout.id;
+  EXPECT_EQ(r->rollout.apply_not_before_ms, t);
+  for (uint64_t d = 0x100; d <= 0x103; ++d) h.Download(d);
+  for (uint64_t d = 0x100; d <= 0x103; ++d) EXPECT_EQ(h.StateOf(id, d), BS::kReady) << d;
+  EXPECT_TRUE(HasEvent(h, 0x100, "ready", "waits for the apply time"));
+  h.clock.Advance(49'000);  // T - 11 s
+  h.engine->Tick();
+  for (uint64_t d = 0x100; d <= 0x103; ++d) EXPECT_EQ(h.boards.Count(Command::kApply, d), 0u) << d;
+  h.clock.Advance(2'000);  // T - 9 s: within kApplyLeadMs
+  h.engine->Tick();
+  std::map<uint64_t, uint32_t> delay;
+  for (const Command& c : h.boards.log) {
+    if (c.kind == Command::kApply) delay[c.device_id] = c.arg;
+  }
+  ASSERT_EQ(delay.size(), 3u) << "the tags and one anchor (K = 1)";
+  EXPECT_EQ(delay[0x100], 9'000u);
+  EXPECT_EQ(delay[0x101], 9'000u);
+  EXPECT_EQ(delay[0x102], 9'000u);
+  EXPECT_EQ(h.StateOf(id, 0x103), BS::kReady);
+  // 35 s after the apply is 26 s after the reboot at T: within the 30 s apply timeout.
+  h.clock.Advance(35'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kApplying);
+  h.Confirm(0x100);
+  h.Confirm(0x101);
+  h.Confirm(0x102);
+  ASSERT_EQ(h.boards.Count(Command::kApply, 0x103), 1u);
+  EXPECT_EQ(h.boards.log.back().kind, Command::kApply);
+  EXPECT_EQ(h.boards.log.back().arg, 0u) << "T has passed: at once";
+  // Durable: the time survives a reopen.
+  h.Reopen();
+  EXPECT_EQ(h.engine->Get(id)->rollout.apply_not_before_ms, t);
+  // A halt cancels an apply whose reboot is still ahead (back to queued); without an apply time
+  // the fixed apply_delay_ms is sent as before.
+  Harness g;
+  g.AddBoards(2, "tag");
+  RolloutRequest hq = g.Request("tag", "100%");
+  hq.max_failure_ratio = 0;
+  hq.apply_not_before_ms = g.clock.now().wall_ms() + 5'000;
+  auto r2 = g.engine->Create(hq);
+  ASSERT_TRUE(r2.ok());
+  g.Download(0x100);
+  EXPECT_EQ(g.boards.Count(Command::kApply, 0x100), 1u);
+  EXPECT_EQ(g.boards.log.back().arg, 5'000u);
+  g.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_SIGNATURE));
+  EXPECT_EQ(g.engine->Get(r2->rollout.id)->rollout.state, RolloutState::kHalted);
+  EXPECT_EQ(g.StateOf(r2->rollout.id, 0x100), BS::kQueued);
+  EXPECT_EQ(g.boards.Count(Command::kAbort, 0x100), 1u);
+  EXPECT_TRUE(HasEvent(g, 0x100, "queued", "before this board rebooted"));
+  Harness f;
+  f.AddBoards(1, "tag");
+  RolloutRequest fq = f.Request("tag", "100%");
+  fq.apply_delay_ms = 1'500;
+  ASSERT_TRUE(f.engine->Create(fq).ok());
+  f.Download(0x100);
+  ASSERT_EQ(f.boards.Count(Command::kApply, 0x100), 1u);
+  EXPECT_EQ(f.boards.log.back().arg, 1'500u);
+}
+
 TEST(RolloutEngine, PauseStopsNewOffersAndAppliesResumeContinues) {
   Harness h;
   h.AddBoards(3, "tag");
@@ -242,6 +372,83 @@ TEST(RolloutEngine, AbortRollsBackUnconfirmedBoards) {
   EXPECT_TRUE(HasEvent(h, 0, "aborted", "aborted by op"));
   EXPECT_FALSE(h.engine->ImageInUse(7));
   EXPECT_FALSE(h.engine->Abort(id, "op").ok());
+}
+
+// The abort reached a board while it rebooted into its trial (no session: the command is dropped):
+// when the board says it is on trial, it gets OTA_ABORT again and ends rolled back.
+TEST(RolloutEngine, AnAbortLostInTheRebootIsSentAgainWhenTheBoardIsOnTrial) {
+  Harness h;
+  h.AddBoards(2, "tag");
+  auto r = h.engine->Create(h.Request("tag", "100%"));
+  const uint32_t id = r->rollout.id;
+  h.Download(0x100);  // applying: rebooting
+  h.Download(0x101);
+  h.engine->OnBoardOnline(0x101, "2.0.0");
+  h.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));
+  ASSERT_TRUE(h.engine->Abort(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 1u);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  h.engine->OnBoardOnline(0x100, "2.0.0");  // booted the trial image: the first abort was lost
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kTrial);
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 2u);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 3u);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_ROLLED_BACK, 7, "1.0.0", v1::OTA_ERROR_ABORTED));
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kRolledBack);
+  h.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));  // stale: the board is done
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 3u);
+  // A board of a rollout that is not aborted is never aborted for being on trial.
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x101), 1u);
+  Harness g;
+  g.AddBoards(1, "tag");
+  ASSERT_TRUE(g.engine->Create(g.Request("tag", "100%")).ok());
+  g.Download(0x100);
+  g.engine->OnBoardOnline(0x100, "2.0.0");
+  g.engine->OnOtaStatus(0x100, OtaStat(v1::OTA_STATE_TRIAL, 7, "2.0.0"));
+  EXPECT_EQ(g.boards.Count(Command::kAbort, 0x100), 0u);
+}
+
+// Paused with a board mid-download: it finishes (ready) but is not applied, the next wave is not
+// offered; resume applies it; an abort then fails the downloads of the next wave (OTA_ABORT) and
+// leaves the confirmed board alone.
+TEST(RolloutEngine, PauseLetsADownloadFinishWithoutApplyingThenAbortStopsTheNextWave) {
+  Harness h;
+  h.AddBoards(4, "tag");
+  auto r = h.engine->Create(h.Request("tag", "1,100%"));
+  const uint32_t id = r->rollout.id;
+  ASSERT_TRUE(h.engine->Pause(id, "op").ok());
+  h.Download(0x100);
+  h.clock.Advance(5'000);
+  h.engine->Tick();
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kReady);
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 0u);
+  EXPECT_EQ(h.boards.Count(Command::kOffer, 0x101), 0u);
+  ASSERT_TRUE(h.engine->Resume(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  h.Confirm(0x100);
+  for (uint64_t d = 0x101; d <= 0x103; ++d) EXPECT_EQ(h.boards.Count(Command::kOffer, d), 1u);
+  h.engine->OnOtaStatus(0x101, OtaStat(v1::OTA_STATE_DOWNLOADING, 7, "1.0.0"));
+  h.engine->OnOtaStatus(0x102, OtaStat(v1::OTA_STATE_READY, 7, "1.0.0"));  // applied at once (a tag)
+  ASSERT_TRUE(h.engine->Abort(id, "op").ok());
+  EXPECT_EQ(h.boards.Count(Command::kAbort, 0x100), 0u);
+  for (uint64_t d = 0x101; d <= 0x103; ++d) EXPECT_EQ(h.boards.Count(Command::kAbort, d), 1u) << d;
+  EXPECT_EQ(h.StateOf(id, 0x101), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x103), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x102), BS::kApplying) << "waits for the board's report";
+  // The apply was cancelled before the reset: the board dropped the image and runs 1.0.0.
+  h.engine->OnOtaStatus(0x102, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_ABORTED, "aborted by the gateway"));
+  EXPECT_EQ(h.StateOf(id, 0x102), BS::kFailed);
+  EXPECT_EQ(h.StateOf(id, 0x100), BS::kSucceeded);
+  EXPECT_TRUE(HasEvent(h, 0x101, "failed", "aborted by op before the apply"));
+  EXPECT_TRUE(HasEvent(h, 0x102, "failed", "aborted"));
+  EXPECT_TRUE(HasEvent(h, 0, "aborted", "aborted by op"));
+  // Nothing more is sent for the aborted rollout.
+  const size_t commands = h.boards.log.size();
+  h.engine->OnBoardOnline(0x101, "1.0.0");
+  h.engine->OnOtaStatus(0x103, OtaStat(v1::OTA_STATE_FAILED, 7, "1.0.0", v1::OTA_ERROR_DOWNLOAD));
+  h.clock.Advance(60 * 60 * 1000);
+  h.engine->Tick();
+  EXPECT_EQ(h.boards.log.size(), commands);
 }
 
 TEST(RolloutEngine, BoardAlreadyOnTheVersionIsSkipped) {
