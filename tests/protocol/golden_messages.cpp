@@ -366,6 +366,15 @@ void TagScheduleAck(uwb::v1::TagScheduleAck* c, uwb_v1_TagScheduleAck* n) {
   CopyString(n->error_detail, sizeof(n->error_detail), "config_revision: not the running config");
 }
 
+void BoardSettingsAck(uwb::v1::BoardSettingsAck* c, uwb_v1_BoardSettingsAck* n) {
+  c->set_sequence(4000000007u);
+  c->set_result(uwb::v1::CONFIG_RESULT_INVALID);
+  c->set_error_detail("antenna_delay_ticks: 70000 is above 65535");
+  n->sequence = 4000000007u;
+  n->result = uwb_v1_ConfigResult_CONFIG_RESULT_INVALID;
+  CopyString(n->error_detail, sizeof(n->error_detail), "antenna_delay_ticks: 70000 is above 65535");
+}
+
 void OtaOffer(uwb::v1::OtaOffer* c, uwb_v1_OtaOffer* n) {
   c->set_version("1.5.0");
   c->set_size_bytes(1048576);
@@ -508,6 +517,11 @@ std::vector<UplinkCase> UplinkCases() {
         n->which_item = uwb_v1_UplinkMessage_ota_chunk_request_tag;
         OtaChunkRequest(c->mutable_ota_chunk_request(), &n->item.ota_chunk_request);
       });
+  add("uplink_board_settings_ack", "Uplink { BoardSettingsAck INVALID }",
+      [](uwb::v1::UplinkMessage* c, uwb_v1_UplinkMessage* n) {
+        n->which_item = uwb_v1_UplinkMessage_board_settings_ack_tag;
+        BoardSettingsAck(c->mutable_board_settings_ack(), &n->item.board_settings_ack);
+      });
   return cases;
 }
 
@@ -570,6 +584,13 @@ std::vector<DownlinkCase> DownlinkCases() {
       [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
         n->which_item = uwb_v1_DownlinkMessage_ota_chunk_tag;
         OtaChunk(c->mutable_ota_chunk(), &n->item.ota_chunk);
+      });
+  add("downlink_board_settings", "Downlink { BoardSettings: sequence 3000000002, delay 16412 ticks }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_board_settings_tag;
+        c->mutable_board_settings()->set_sequence(3000000002u);
+        c->mutable_board_settings()->set_antenna_delay_ticks(16412);
+        n->item.board_settings = uwb_v1_BoardSettings{3000000002u, 16412};
       });
   return cases;
 }

@@ -88,13 +88,13 @@ void CheckCase(const Case& c, const pb_msgdesc_t* desc) {
 
 TEST(ProtocolGolden, UplinkMessagesBothWays) {
   const auto cases = UplinkCases();
-  EXPECT_EQ(cases.size(), 11u);
+  EXPECT_EQ(cases.size(), 12u);
   for (const UplinkCase& c : cases) CheckCase<UplinkCase, uwb_v1_Uplink>(c, uwb_v1_Uplink_fields);
 }
 
 TEST(ProtocolGolden, DownlinkMessagesBothWays) {
   const auto cases = DownlinkCases();
-  EXPECT_EQ(cases.size(), 9u);
+  EXPECT_EQ(cases.size(), 10u);
   for (const DownlinkCase& c : cases) {
     CheckCase<DownlinkCase, uwb_v1_Downlink>(c, uwb_v1_Downlink_fields);
   }
