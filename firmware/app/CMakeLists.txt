@@ -13,6 +13,7 @@ set(UWB_FIRMWARE_APP_SOURCES
   gateway_session.cpp
   tdma.cpp
   tag_schedule.cpp
+  board_settings.cpp
   tag_app.cpp
   anchor_calibration.cpp
   boot_control.cpp

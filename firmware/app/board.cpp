@@ -14,6 +14,7 @@ Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisionin
     : hw_(platform),
       prov_(provisioning),
       config_store_(platform.storage, kConfigStorageOffset, kConfigSlotBytes),
+      settings_store_(platform.storage, kBoardSettingsStorageOffset, kBoardSettingsSlotBytes),
       session_(platform.udp, platform.storage, kIdentityStorageOffset),
       ota_(platform.flash, platform.storage, kBootControlStorageOffset, kOtaProgressStorageOffset),
       tag_(platform.radio, &session_),
@@ -69,6 +70,21 @@ Status Board::Boot() {
       config_ = loaded;
     } else {
       ++counters_.config_store_errors;
+    }
+  }
+  // The board's own settings (none stored: the provisioned delays).
+  settings_ = BoardSettingsState{};
+  settings_pending_ = false;
+  {
+    std::array<uint8_t, kBoardSettingsSlotBytes> rec{};
+    const Result<size_t> s = settings_store_.Load(rec);
+    if (s.ok()) {
+      BoardSettingsState loaded;
+      if (DecodeBoardSettings(std::span<const uint8_t>(rec.data(), s.value()), &loaded).ok()) {
+        settings_ = loaded;
+      } else {
+        ++counters_.board_settings_store_errors;
+      }
     }
   }
   // 3. Gateway session.
@@ -179,6 +195,8 @@ uint16_t Board::OwnTxDelay() const {
   if (prov_.is_anchor) {
     const int i = config_.FindAnchor(address_);
     if (i >= 0) return config_.anchors[size_t(i)].antenna_delay_ticks;
+  } else if (settings_.sequence != 0) {
+    return settings_.antenna_delay_ticks;
   }
   return prov_.tx_antenna_delay_ticks;
 }
@@ -187,8 +205,42 @@ uint16_t Board::OwnRxDelay() const {
   if (prov_.is_anchor) {
     const int i = config_.FindAnchor(address_);
     if (i >= 0) return config_.anchors[size_t(i)].antenna_delay_ticks;
+  } else if (settings_.sequence != 0) {
+    return settings_.antenna_delay_ticks;
   }
   return prov_.rx_antenna_delay_ticks;
+}
+
+void Board::ApplyOwnDelays() {
+  settings_pending_ = false;
+  if (!role_started_) return;  // StartRole() applies them
+  hw_.radio->SetAntennaDelays(OwnTxDelay(), OwnRxDelay());
+  tag_.Configure(config_, address_, prov_.pan, OwnTxDelay());
+}
+
+Status Board::OnBoardSettings(const uwb_v1_BoardSettings& in) {
+  BoardSettingsState next = settings_;
+  bool changed = false;
+  const Status v = CheckBoardSettings(in, settings_, prov_.is_anchor, &next, &changed);
+  if (!v.ok()) {
+    ++counters_.board_settings_refused;
+    return v;
+  }
+  if (!changed) return Status::Ok();  // a retransmission: acked again
+  std::array<uint8_t, kBoardSettingsRecordBytes> rec{};
+  const Result<size_t> n = EncodeBoardSettings(next, rec);
+  if (!n.ok() || !settings_store_.Save(std::span<const uint8_t>(rec.data(), n.value())).ok()) {
+    ++counters_.board_settings_refused;
+    return Status(StatusCode::kUnavailable, "storage: the settings could not be saved");  // UNSUPPORTED
+  }
+  settings_ = next;
+  ++counters_.board_settings_applied;
+  if (tag_.ranging().busy()) {
+    settings_pending_ = true;  // after the round in flight
+    return Status::Ok();
+  }
+  ApplyOwnDelays();
+  return Status::Ok();
 }
 
 void Board::StartRole() {
@@ -237,6 +289,10 @@ bool Board::ApplyPendingBetweenRounds() {
   if (has_pending_) {
     has_pending_ = false;
     ApplyConfig(pending_);  // with a tag schedule accepted for it
+    applied = true;
+  }
+  if (settings_pending_) {
+    ApplyOwnDelays();
     applied = true;
   }
   if (tag_schedule_pending_) {
@@ -378,6 +434,8 @@ void Board::OnTimer() {
       const std::array<uint8_t, 1> bad{0};
       config_store_.Save(bad).IgnoreError();
       config_store_.Save(bad).IgnoreError();
+      settings_store_.Save(bad).IgnoreError();
+      settings_store_.Save(bad).IgnoreError();
     }
     // Ignored: Boot() fails only for provisioning the first Boot() accepted; nothing to report to.
     Boot().IgnoreError();

@@ -35,8 +35,13 @@
 // TRIAL), and the anchor answered a poll / the tag had a round with ranges, within
 // ota_health_check_ms; otherwise the board resets and the boot loader boots the previous image.
 //
+// BoardSettings (board_settings.h; a tag's own antenna delay) are validated, persisted, acked, and
+// applied to the radio (TX and RX delay) at once, or after the round in flight; they survive a
+// reboot (a tag with none runs its provisioned delays). An anchor answers them UNSUPPORTED (its delay
+// is its ConfigPush anchor table entry). FACTORY_RESET forgets them too.
 // Storage layout: identity records at 0 (2 x 128 bytes), config records at 256 (2 x 1280 bytes),
-// boot control at 2816 (2 x 64), OTA download progress at 2944 (2 x 192); 3328 bytes in all.
+// boot control at 2816 (2 x 64), OTA download progress at 2944 (2 x 192), board settings at 3328
+// (2 x 32); 3392 bytes in all.
 // Memory: fixed size, no heap after construction. Threading: one execution context; all hal
 // objects are borrowed and must outlive the board.
 #pragma once
@@ -52,6 +57,7 @@
 #include "firmware/app/ble_config_codec.h"
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_observer.h"
+#include "firmware/app/board_settings.h"
 #include "firmware/app/gateway_session.h"
 #include "firmware/app/ota_agent.h"
 #include "firmware/app/record_store.h"
@@ -78,7 +84,9 @@ inline constexpr size_t kConfigSlotBytes = 1280;
 // record (ota_agent.h).
 inline constexpr size_t kBootControlStorageOffset = kConfigStorageOffset + 2 * kConfigSlotBytes;
 inline constexpr size_t kOtaProgressStorageOffset = kBootControlStorageOffset + 2 * kBootControlSlotBytes;
-inline constexpr size_t kBoardStorageBytes = kOtaProgressStorageOffset + 2 * kOtaProgressSlotBytes;
+// The board's own settings (BoardSettings, board_settings.h; issue 13).
+inline constexpr size_t kBoardSettingsStorageOffset = kOtaProgressStorageOffset + 2 * kOtaProgressSlotBytes;
+inline constexpr size_t kBoardStorageBytes = kBoardSettingsStorageOffset + 2 * kBoardSettingsSlotBytes;
 
 struct BoardPlatform {
   hal::Radio* radio = nullptr;      // required
@@ -123,6 +131,9 @@ struct BoardCounters {
   uint32_t config_store_errors = 0;
   uint32_t tag_schedules_applied = 0;  // accepted (acked APPLIED; retransmissions not counted)
   uint32_t tag_schedules_refused = 0;  // STALE, INVALID or UNSUPPORTED
+  uint32_t board_settings_applied = 0; // changed and persisted (retransmissions not counted)
+  uint32_t board_settings_refused = 0; // STALE, INVALID or UNSUPPORTED (storage failures included)
+  uint32_t board_settings_store_errors = 0;  // a stored record that did not decode at boot
 };
 
 class Board final : public hal::RadioEventSink,
@@ -157,6 +168,7 @@ class Board final : public hal::RadioEventSink,
   Status OnConfigPush(const uwb_v1_ConfigPush& push) override;
   uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) override;
   Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) override;
+  Status OnBoardSettings(const uwb_v1_BoardSettings& settings) override;
   void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) override;
   void OnOtaOffer(const uwb_v1_OtaOffer& offer) override;
   void OnOtaChunk(const uwb_v1_OtaChunk& chunk) override;
@@ -172,12 +184,15 @@ class Board final : public hal::RadioEventSink,
   // The trial health check's inputs now (ota_agent.h).
   OtaHealth Health() const;
   const BoardCounters& counters() const { return counters_; }
+  // The board settings it runs (sequence 0: none; the provisioned delays).
+  const BoardSettingsState& board_settings() const { return settings_; }
   bool ranging_enabled() const { return ranging_enabled_; }
   // The image slot running now (platform flash), -1 without flash.
   int image_slot() const { return hw_.flash != nullptr ? hw_.flash->RunningSlot() : -1; }
 
  private:
   void ApplyConfig(const BoardConfig& config);
+  void ApplyOwnDelays();  // the radio's and the tag's delays from settings_ (between rounds)
   // Applies what was accepted while a round ran (config, then tag schedule); true if anything was.
   bool ApplyPendingBetweenRounds();
   void StartRole();
@@ -200,6 +215,9 @@ class Board final : public hal::RadioEventSink,
   BoardPlatform hw_;
   BoardProvisioning prov_;
   RecordStore config_store_;
+  RecordStore settings_store_;
+  BoardSettingsState settings_;
+  bool settings_pending_ = false;  // accepted while a round ran: not on the radio yet
   GatewaySession session_;
   OtaAgent ota_;
   std::array<char, 24> firmware_version_{};  // of the running image

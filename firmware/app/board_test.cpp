@@ -225,6 +225,24 @@ class BoardTest : public ::testing::Test {
     return ack;
   }
 
+  uwb_v1_BoardSettingsAck SendBoardSettings(uint32_t sequence, uint32_t delay) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_board_settings_tag;
+    m.item.board_settings = uwb_v1_BoardSettings{sequence, delay};
+    SendDownlink(m);
+    Advance(20 * kMs);
+    uwb_v1_BoardSettingsAck ack{};
+    int acks = 0;
+    for (const auto& u : Uplinks()) {
+      if (u.which_item == uwb_v1_UplinkMessage_board_settings_ack_tag) {
+        ack = u.item.board_settings_ack;
+        ++acks;
+      }
+    }
+    EXPECT_EQ(acks, 1) << "one BoardSettingsAck per BoardSettings";
+    return ack;
+  }
+
   struct Poll {
     int64_t t_ns;  // when it went out (the clock steps 1 ms; slots start on whole ms)
     std::vector<uint16_t> anchors;
@@ -802,6 +820,104 @@ TEST_F(BoardTest, AnAnchorAnswersATagScheduleUnsupported) {
   EXPECT_EQ(ack.sequence, 1u);
   EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED);
   EXPECT_STREQ(ack.error_detail, "role: an anchor has no tag schedule");
+}
+
+// BoardSettings (issue 13): a tag's own antenna delay reaches its radio (TX and RX) and its TWR
+// timestamps, is acked with the sequence, and is read back from storage after a reboot.
+TEST_F(BoardTest, BoardSettingsSetTheTagsDelayAreAckedAndSurviveAReboot) {
+  EnrollAndConfigure();
+  ASSERT_EQ(radio_.tx_antd, 16385);  // provisioned
+  ASSERT_EQ(board_->tag().ranging().settings().tx_antenna_delay_ticks, 16385);
+  uwb_v1_BoardSettingsAck ack = SendBoardSettings(3, 16421);
+  EXPECT_EQ(ack.sequence, 3u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_STREQ(ack.error_detail, "");
+  EXPECT_EQ(radio_.tx_antd, 16421);
+  EXPECT_EQ(radio_.rx_antd, 16421);
+  EXPECT_EQ(board_->tag().ranging().settings().tx_antenna_delay_ticks, 16421);
+  EXPECT_EQ(board_->board_settings().sequence, 3u);
+  EXPECT_EQ(board_->counters().board_settings_applied, 1u);
+  // The tag keeps ranging with its config after the change.
+  EXPECT_GE(PollsFor(300 * kMs).size(), 2u);
+
+  radio_.tx_antd = radio_.rx_antd = 0;  // the reboot must set them again
+  ASSERT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT).result, uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  Advance(20 * kMs);
+  EXPECT_EQ(board_->counters().boots, 2u);
+  EXPECT_EQ(board_->board_settings().sequence, 3u);
+  EXPECT_EQ(board_->board_settings().antenna_delay_ticks, 16421);
+  EXPECT_EQ(radio_.tx_antd, 16421) << "the stored delay is on the radio after the reboot";
+  EXPECT_EQ(radio_.rx_antd, 16421);
+  // A fresh board on the same storage ("power comes back") reads it too.
+  board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
+  ASSERT_TRUE(board_->Boot().ok());
+  EXPECT_EQ(board_->board_settings().antenna_delay_ticks, 16421);
+}
+
+TEST_F(BoardTest, BadStaleAndRetransmittedBoardSettings) {
+  EnrollAndConfigure();
+  ASSERT_EQ(SendBoardSettings(5, 16400).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  uwb_v1_BoardSettingsAck ack = SendBoardSettings(6, 70000);
+  EXPECT_EQ(ack.sequence, 6u);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+  EXPECT_STREQ(ack.error_detail, "antenna_delay_ticks: above 65535");
+  ack = SendBoardSettings(0, 16390);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_INVALID);
+  EXPECT_STREQ(ack.error_detail, "sequence: must be >= 1");
+  ack = SendBoardSettings(4, 16390);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_STREQ(ack.error_detail, "sequence: older than the stored one");
+  ack = SendBoardSettings(5, 16390);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_STALE);
+  EXPECT_STREQ(ack.error_detail, "sequence: reused for another delay");
+  EXPECT_EQ(radio_.tx_antd, 16400) << "a refused BoardSettings changes nothing";
+  EXPECT_EQ(board_->counters().board_settings_refused, 4u);
+  // Its ack lost: the same one again is acked APPLIED, not counted again.
+  EXPECT_EQ(SendBoardSettings(5, 16400).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_EQ(board_->counters().board_settings_applied, 1u);
+  // 0 means the board default.
+  EXPECT_EQ(SendBoardSettings(7, 0).result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED);
+  EXPECT_EQ(radio_.tx_antd, kDefaultAntennaDelayTicks);
+  // A write that fails (power lost) is refused and the previous settings stay.
+  storage_.tear_after_bytes = 0;
+  ack = SendBoardSettings(8, 16500);
+  storage_.Repower();
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED);
+  EXPECT_STREQ(ack.error_detail, "storage: the settings could not be saved");
+  EXPECT_EQ(board_->board_settings().sequence, 7u);
+  EXPECT_EQ(radio_.tx_antd, kDefaultAntennaDelayTicks);
+}
+
+// Arriving while a round runs, the delay reaches the radio after the round, never mid-exchange.
+TEST_F(BoardTest, BoardSettingsDuringARoundApplyAfterIt) {
+  EnrollAndConfigure();
+  const int64_t slot = NextSlotStartNs(board_->config().schedule, clock_.now_ns + 1);
+  clock_.AdvanceTo(slot - kMs);
+  ASSERT_FALSE(board_->tag().ranging().busy());
+  uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+  m.which_item = uwb_v1_DownlinkMessage_board_settings_tag;
+  m.item.board_settings = uwb_v1_BoardSettings{1, 16450};
+  SendDownlink(m);
+  // At the slot start the round begins, then the service poll (every 10 ms, in phase with the
+  // slots here) reads the downlink while the round waits for its responses.
+  clock_.AdvanceTo(slot);
+  ASSERT_TRUE(board_->tag().ranging().busy());
+  ASSERT_EQ(board_->board_settings().sequence, 1u) << "persisted and acked at once";
+  EXPECT_EQ(radio_.tx_antd, 16385) << "applied mid-round";
+  EXPECT_EQ(board_->tag().ranging().settings().tx_antenna_delay_ticks, 16385);
+  PollsFor(200 * kMs);
+  EXPECT_EQ(radio_.tx_antd, 16450);
+  EXPECT_EQ(board_->tag().ranging().settings().tx_antenna_delay_ticks, 16450);
+}
+
+TEST_F(BoardTest, AnAnchorAnswersBoardSettingsUnsupported) {
+  prov_.is_anchor = true;
+  board_ = std::make_unique<Board>(BoardPlatform{&radio_, &clock_, &storage_, &udp_, nullptr}, prov_);
+  ASSERT_TRUE(board_->Boot().ok());
+  EnrollAndConfigure();
+  const uwb_v1_BoardSettingsAck ack = SendBoardSettings(1, 16400);
+  EXPECT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_UNSUPPORTED);
+  EXPECT_STREQ(ack.error_detail, "role: an anchor takes its delay from its anchor table entry");
 }
 
 TEST(Tdma, SlotsRepeatEverySuperframe) {

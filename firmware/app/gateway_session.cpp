@@ -7,6 +7,7 @@
 
 #include "core/protocol/frame_header.h"
 #include "core/protocol/protocol_init.h"
+#include "firmware/app/board_settings.h"
 #include "firmware/app/npb_enum.h"
 #include "firmware/app/tag_schedule.h"
 
@@ -272,6 +273,15 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
                                              : Status(StatusCode::kUnavailable, "no handler");
         ack.which_item = uwb_v1_UplinkMessage_tag_schedule_ack_tag;
         ack.item.tag_schedule_ack = TagScheduleAckOf(m.item.tag_schedule.sequence, v);
+        Ack(ack);
+        break;
+      }
+      case uwb_v1_DownlinkMessage_board_settings_tag: {
+        ++counters_.board_settings;
+        const Status v = handler_ != nullptr ? handler_->OnBoardSettings(m.item.board_settings)
+                                             : Status(StatusCode::kUnavailable, "no handler");
+        ack.which_item = uwb_v1_UplinkMessage_board_settings_ack_tag;
+        ack.item.board_settings_ack = BoardSettingsAckOf(m.item.board_settings.sequence, v);
         Ack(ack);
         break;
       }

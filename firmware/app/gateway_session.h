@@ -12,8 +12,9 @@
 // has no session for the board, e.g. after a restart) makes the board say Hello again, at most once
 // per hello_interval.
 // Service(now): drains every pending datagram (each is opened and classified; rejects are counted,
-// never fatal), dispatches Welcome / ConfigPush / Command / TagSchedule / OtaOffer / OtaChunk to the
-// SessionHandler and acknowledges ConfigPush, Command and TagSchedule (ConfigAck, CommandAck, TagScheduleAck; the OTA
+// never fatal), dispatches Welcome / ConfigPush / Command / TagSchedule / BoardSettings / OtaOffer / OtaChunk to the
+// SessionHandler and acknowledges ConfigPush, Command, TagSchedule and BoardSettings (ConfigAck, CommandAck,
+// TagScheduleAck, BoardSettingsAck; the OTA
 // messages are answered by the board's OtaAgent), sends the Hello every hello_interval until it has a session and a
 // Welcome ACCEPTED (backing off while PENDING/REJECTED), and a Heartbeat every heartbeat_interval
 // once welcomed.
@@ -56,6 +57,9 @@ class SessionHandler {
   // Validate and (between rounds) apply a per-tag schedule; the verdict goes back in the
   // TagScheduleAck (TagScheduleAckOf, tag_schedule.h), with the TagSchedule's sequence.
   virtual Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) = 0;
+  // Validate, persist and apply the board's own settings (board_settings.h); the verdict goes back
+  // in the BoardSettingsAck (BoardSettingsAckOf), with the BoardSettings' sequence.
+  virtual Status OnBoardSettings(const uwb_v1_BoardSettings& settings) = 0;
   virtual void FillHeartbeat(uwb_v1_Heartbeat* heartbeat) = 0;
   // Firmware updates (ota_agent.h): the board answers with OtaStatus / OtaChunkRequest uplinks of
   // its own (no ack from the session).
@@ -88,6 +92,7 @@ struct SessionCounters {
   uint32_t config_pushes = 0;
   uint32_t commands = 0;
   uint32_t tag_schedules = 0;      // TagSchedules received (each answered with a TagScheduleAck)
+  uint32_t board_settings = 0;     // BoardSettings received (each answered with a BoardSettingsAck)
   uint32_t ota_messages = 0;       // OtaOffers and OtaChunks received
   uint32_t challenges = 0;         // Challenges that matched the current Hello (candidates made)
   uint32_t sessions = 0;           // sessions established (a candidate opened a downlink frame)
