@@ -2,7 +2,8 @@
 # ranges and the survey, and anchor self-survey from inter-anchor ranges. Plain C++ over Eigen (no
 # protobuf, no I/O); the calibration run (schedule, uplink, API) builds on it.
 add_library(uwb_calibration STATIC
-  range_pairs.cpp pair_graph.cpp range_network.cpp antenna_delay_solver.cpp self_survey.cpp survey_alignment.cpp)
+  range_pairs.cpp pair_graph.cpp range_network.cpp antenna_delay_solver.cpp self_survey.cpp survey_alignment.cpp
+  tag_delay_solver.cpp)
 target_include_directories(uwb_calibration PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(uwb_calibration PUBLIC uwb_core Eigen3::Eigen)
 uwb_warnings(uwb_calibration)
@@ -15,4 +16,5 @@ uwb_warnings(uwb_calibration_synth)
 
 uwb_add_test(NAME uwb_calibration_test
   SOURCES range_pairs_test.cpp antenna_delay_solver_test.cpp self_survey_test.cpp survey_alignment_test.cpp
+          tag_delay_solver_test.cpp
   LIBS uwb_calibration_synth LABELS fast)
