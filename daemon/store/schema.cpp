@@ -199,7 +199,27 @@ CREATE TABLE firmware_images(
 );
 )sql";
 
-constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8}};
+// v9: a board's own settings (issue 13, tag calibration; docs/protocol.md "Board settings"): its
+// antenna delay (NULL: never set, the board's provisioned one), the BoardSettings sequence of the
+// stored value and the one the board acked last; and the audit history of every change, shaped as
+// anchor_history's ({"field": {"old": a, "new": b}}, plus "method").
+constexpr const char* kV9 = R"sql(
+ALTER TABLE devices ADD COLUMN antenna_delay_ticks INTEGER
+  CHECK(antenna_delay_ticks IS NULL OR antenna_delay_ticks BETWEEN 0 AND 65535);
+ALTER TABLE devices ADD COLUMN settings_sequence INTEGER NOT NULL DEFAULT 0 CHECK(settings_sequence >= 0);
+ALTER TABLE devices ADD COLUMN settings_acked_sequence INTEGER NOT NULL DEFAULT 0;
+CREATE TABLE device_history(
+  seq          INTEGER PRIMARY KEY AUTOINCREMENT,
+  device_id    INTEGER NOT NULL,
+  who          TEXT NOT NULL,
+  at_ms        INTEGER NOT NULL,
+  changes_json TEXT NOT NULL
+);
+CREATE INDEX device_history_by_device ON device_history(device_id, seq);
+)sql";
+
+constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5},
+                                     {6, kV6}, {7, kV7}, {8, kV8}, {9, kV9}};
 static_assert(sizeof(kMigrations) / sizeof(kMigrations[0]) == kSchemaVersion);
 
 }  // namespace

@@ -147,6 +147,16 @@ class Store {
   // and stores `error`. Durable.
   Result<DeviceRecord> SetAckedRevision(uint64_t device_id, int64_t revision,
                                              ConfigOutcome outcome, const std::string& error = {});
+  // A board's own antenna delay (issue 13: tag calibration): stores `ticks`, bumps settings_sequence
+  // (the BoardSettings sequence to send) and appends a device_history row by `who` with old and new
+  // value and `method` (e.g. "tag calibration 7 at (1.000, 2.000, 1.000) m"), in one transaction.
+  // kNotFound for an unknown device. The same value again still makes a new sequence (a re-send).
+  Result<DeviceRecord> SetDeviceAntennaDelay(uint64_t device_id, uint16_t ticks, const std::string& who,
+                                             const std::string& method);
+  // Records the BoardSettingsAck APPLIED of `sequence` (settings_acked_sequence). Durable.
+  Result<DeviceRecord> SetSettingsAcked(uint64_t device_id, uint32_t sequence);
+  // Every audited settings change of `device_id`, oldest first.
+  Result<std::vector<DeviceHistoryEntry>> DeviceHistory(uint64_t device_id);
   // Both include not-yet-flushed touches.
   Result<DeviceRecord> GetDevice(uint64_t device_id);
   Result<std::vector<DeviceRecord>> ListDevices(

@@ -212,3 +212,56 @@ TEST(StoreDevices, CountApprovedDevicesReadsWithoutWritingOrCreatingFiles) {
 
 }  // namespace
 }  // namespace uwb
+
+namespace uwb {
+namespace {
+
+// Issue 13 (tag calibration): a board's own antenna delay, its BoardSettings sequences and the
+// audit history (who, when, before, after), surviving a reopen.
+TEST(StoreDevices, AntennaDelayWithSequenceAckAndHistory) {
+  TempDir dir;
+  FakeClock clock;
+  const std::string path = dir.File("s.db");
+  const uint64_t id = 0xFFFFFFFF00000007ull;
+  {
+    auto store = MustOpen(path, clock.Options());
+    ASSERT_TRUE(store);
+    ASSERT_TRUE(store->UpsertDevicePending(Hello(id, 0x11, 100)).ok());
+    Result<DeviceRecord> d = store->GetDevice(id);
+    ASSERT_TRUE(d.ok());
+    EXPECT_FALSE(d->antenna_delay_ticks);
+    EXPECT_EQ(d->settings_sequence, 0u);
+    d = store->SetDeviceAntennaDelay(id, 16402, "ops", "tag calibration 5 at (1.000, 2.000, 1.000) m");
+    ASSERT_TRUE(d.ok()) << d.status().ToString();
+    EXPECT_EQ(d->antenna_delay_ticks, uint16_t{16402});
+    EXPECT_EQ(d->settings_sequence, 1u);
+    EXPECT_EQ(d->settings_acked_sequence, 0u);
+    d = store->SetDeviceAntennaDelay(id, 16399, "ops2", "tag calibration 6");
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d->settings_sequence, 2u);
+    d = store->SetSettingsAcked(id, 2);
+    ASSERT_TRUE(d.ok());
+    EXPECT_EQ(d->settings_acked_sequence, 2u);
+    EXPECT_EQ(store->SetDeviceAntennaDelay(42, 1, "x", "y").status().code(), StatusCode::kNotFound);
+    EXPECT_EQ(store->SetSettingsAcked(42, 1).status().code(), StatusCode::kNotFound);
+  }
+  auto store = MustOpen(path, clock.Options());
+  ASSERT_TRUE(store);
+  Result<DeviceRecord> d = store->GetDevice(id);
+  ASSERT_TRUE(d.ok());
+  EXPECT_EQ(d->antenna_delay_ticks, uint16_t{16399});
+  EXPECT_EQ(d->settings_sequence, 2u);
+  EXPECT_EQ(d->settings_acked_sequence, 2u);
+  Result<std::vector<DeviceHistoryEntry>> h = store->DeviceHistory(id);
+  ASSERT_TRUE(h.ok());
+  ASSERT_EQ(h->size(), 2u);
+  EXPECT_EQ((*h)[0].who, "ops");
+  EXPECT_EQ((*h)[0].changes_json,
+            R"({"antenna_delay_ticks":{"new":16402,"old":null},"method":"tag calibration 5 at (1.000, 2.000, 1.000) m"})");
+  EXPECT_EQ((*h)[1].changes_json, R"({"antenna_delay_ticks":{"new":16399,"old":16402},"method":"tag calibration 6"})");
+  EXPECT_LT((*h)[0].seq, (*h)[1].seq);
+  EXPECT_GT((*h)[1].at_ms, 0);
+}
+
+}  // namespace
+}  // namespace uwb

@@ -1,6 +1,7 @@
 // Store: device enrollment, roles, short addresses, config acks and batched last-seen updates.
 #include <algorithm>
 #include <cstdio>
+#include <nlohmann/json.hpp>
 
 #include "core/geometry/anchor_limits.h"
 #include "daemon/store/sqlite_db.h"
@@ -19,7 +20,7 @@ namespace {
 constexpr const char* kSelectDevice =
     "SELECT device_id, role, public_key, state, firmware_version, hardware_revision, last_seen_ms,"
     " short_address, acked_revision, last_result_revision, last_config_result, last_config_error,"
-    " created_at_ms FROM devices";
+    " created_at_ms, antenna_delay_ticks, settings_sequence, settings_acked_sequence FROM devices";
 
 DeviceRecord ReadDevice(const Statement& s) {
   DeviceRecord d;
@@ -43,6 +44,9 @@ DeviceRecord ReadDevice(const Statement& s) {
   }
   d.last_config_error = s.OptText(11);
   d.created_at_ms = s.Int(12);
+  if (!s.IsNull(13)) d.antenna_delay_ticks = static_cast<uint16_t>(s.Int(13));
+  d.settings_sequence = static_cast<uint32_t>(s.Int(14));
+  d.settings_acked_sequence = static_cast<uint32_t>(s.Int(15));
   return d;
 }
 
@@ -225,6 +229,67 @@ Result<DeviceRecord> Store::SetAckedRevision(uint64_t device_id, int64_t revisio
     std::optional<DeviceRecord> record = LoadDevice(device_id);
     txn.Commit();
     return std::move(*record);
+  });
+}
+
+Result<DeviceRecord> Store::SetDeviceAntennaDelay(uint64_t device_id, uint16_t ticks, const std::string& who,
+                                                 const std::string& method) {
+  return Guard("antenna delay of device " + DeviceIdText(device_id), [&]() -> Result<DeviceRecord> {
+    Transaction txn(*db_, Durability::kFull);
+    std::optional<DeviceRecord> before = LoadDevice(device_id);
+    if (!before) return NoDevice(device_id);
+    auto s = db_->Prepare(
+        "UPDATE devices SET antenna_delay_ticks = ?2, settings_sequence = settings_sequence + 1 WHERE device_id = ?1");
+    s->Bind(1, ToDb(device_id));
+    s->Bind(2, static_cast<int64_t>(ticks));
+    s->Run();
+    nlohmann::json changes = nlohmann::json::object();
+    changes["antenna_delay_ticks"] = {
+        {"old", before->antenna_delay_ticks ? nlohmann::json(*before->antenna_delay_ticks) : nlohmann::json(nullptr)},
+        {"new", ticks}};
+    changes["method"] = method;
+    auto h = db_->Prepare("INSERT INTO device_history(device_id, who, at_ms, changes_json) VALUES(?1, ?2, ?3, ?4)");
+    h->Bind(1, ToDb(device_id));
+    h->Bind(2, who);
+    h->Bind(3, Now());
+    h->Bind(4, changes.dump());
+    h->Run();
+    std::optional<DeviceRecord> record = LoadDevice(device_id);
+    txn.Commit();
+    return std::move(*record);
+  });
+}
+
+Result<DeviceRecord> Store::SetSettingsAcked(uint64_t device_id, uint32_t sequence) {
+  return Guard("settings ack of device " + DeviceIdText(device_id), [&]() -> Result<DeviceRecord> {
+    Transaction txn(*db_, Durability::kFull);
+    auto s = db_->Prepare("UPDATE devices SET settings_acked_sequence = ?2 WHERE device_id = ?1");
+    s->Bind(1, ToDb(device_id));
+    s->Bind(2, static_cast<int64_t>(sequence));
+    s->Run();
+    if (db_->Changes() == 0) return NoDevice(device_id);
+    std::optional<DeviceRecord> record = LoadDevice(device_id);
+    txn.Commit();
+    return std::move(*record);
+  });
+}
+
+Result<std::vector<DeviceHistoryEntry>> Store::DeviceHistory(uint64_t device_id) {
+  return Guard("history of device " + DeviceIdText(device_id), [&]() -> Result<std::vector<DeviceHistoryEntry>> {
+    std::vector<DeviceHistoryEntry> out;
+    auto s = db_->Prepare(
+        "SELECT seq, device_id, who, at_ms, changes_json FROM device_history WHERE device_id = ?1 ORDER BY seq");
+    s->Bind(1, ToDb(device_id));
+    while (s->Step()) {
+      DeviceHistoryEntry e;
+      e.seq = s->Int(0);
+      e.device_id = FromDb(s->Int(1));
+      e.who = s->Text(2);
+      e.at_ms = s->Int(3);
+      e.changes_json = s->Text(4);
+      out.push_back(std::move(e));
+    }
+    return out;
   });
 }
 

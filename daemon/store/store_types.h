@@ -136,6 +136,21 @@ struct DeviceRecord {
   std::optional<ConfigOutcome> last_config_result;
   std::optional<std::string> last_config_error;  // the board's reason when refused
   int64_t created_at_ms = 0;
+  // The board's own settings (BoardSettings, issue 13): its antenna delay, ticks (none: never set,
+  // the board runs its provisioned one), the sequence of that value (0: none) and the sequence the
+  // board acked last (equal: the board runs it).
+  std::optional<uint16_t> antenna_delay_ticks;
+  uint32_t settings_sequence = 0;
+  uint32_t settings_acked_sequence = 0;
+};
+
+// One audited change of a device's own settings (device_history), oldest first.
+struct DeviceHistoryEntry {
+  int64_t seq = 0;
+  uint64_t device_id = 0;
+  std::string who;
+  int64_t at_ms = 0;
+  std::string changes_json;  // {"antenna_delay_ticks": {"old": 16385, "new": 16402}, "method": "..."}
 };
 
 struct DeviceUpsert {
