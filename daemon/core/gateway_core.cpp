@@ -3,6 +3,8 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <memory>
 
 #include "core/geometry/anchor_limits.h"
@@ -14,6 +16,7 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
                          DatagramTransport& transport, StoreExecutor& store, MetricsRegistry& metrics,
                          PositionHub& hub)
     : clock_(clock),
+      store_(store),
       drops_(metrics),
       hello_limiter_(options.hello_rate_limit),
       history_(options.history, store),
@@ -40,6 +43,15 @@ GatewayCore::GatewayCore(GatewayCoreOptions options, const KeyPair& gateway_key,
                  return registry_.SendDownlink(*dev, ota_downlink_);
                },
                metrics),
+      settings_push_(options.backoff,
+                     [this](uint64_t device_id, const v1::BoardSettings& settings) {
+                       GatewayDevice* dev = registry_.Find(device_id);
+                       if (dev == nullptr || !dev->session) return false;
+                       settings_downlink_.Clear();
+                       *settings_downlink_.add_items()->mutable_board_settings() = settings;
+                       return registry_.SendDownlink(*dev, settings_downlink_);
+                     },
+                     store),
       calibration_events_(hub) {
   schedules_sent_ = &metrics.AddCounter("uwbd_tag_schedules_sent_total",
                                         "TagSchedules sent to tags (per-tag scheduling; retransmissions too).");
@@ -85,6 +97,9 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
       case v1::UplinkMessage::kRangeReport:
         if (!tag) break;
         tracking_.OnRangeReport(dev.record.device_id, m.range_report(), rx_ns);
+        if (tag_calibration_ && tag_calibration_->request().tag == dev.record.device_id) {
+          tag_calibration_->OnRangeReport(m.range_report(), now.mono_ns);
+        }
         if (scheduler_.configured()) {
           scheduler_.OnRangeReport(dev.record.device_id, m.range_report(), now);
           const PositionUpdate& u = tracking_.last_update();
@@ -98,6 +113,9 @@ void GatewayCore::HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t
         break;
       case v1::UplinkMessage::kTagScheduleAck:
         if (tag) scheduler_.OnAck(dev.record.device_id, m.tag_schedule_ack(), now);
+        break;
+      case v1::UplinkMessage::kBoardSettingsAck:
+        settings_push_.OnAck(dev, m.board_settings_ack(), now.mono_ns);
         break;
       case v1::UplinkMessage::kAnchorRangeReport:
         if (!tag && calibration_) calibration_->OnReport(dev.record.device_id, m.anchor_range_report(), now.mono_ns);
@@ -142,6 +160,8 @@ int64_t GatewayCore::OnTick(const Now& now) {
   publisher_.Tick(now);
   scheduler_.Tick(now);
   DriveCalibration(now);
+  settings_push_.Tick(now.mono_ns);
+  DriveTagCalibration(now);
   calibration_events_.Observe(calibration_.get(), now.mono_ns);
   if (now.mono_ns - last_slow_tick_ns_ >= kSlowTickNs) {
     last_slow_tick_ns_ = now.mono_ns;
@@ -150,7 +170,8 @@ int64_t GatewayCore::OnTick(const Now& now) {
     RefreshMetrics();
   }
   return std::min({history_.next_due_ns(), publisher_.next_due_ns(), scheduler_.next_due_ns(),
-                   last_slow_tick_ns_ + kSlowTickNs, ota_due_ns_});
+                   last_slow_tick_ns_ + kSlowTickNs, ota_due_ns_, settings_push_.next_due_ns(),
+                   tag_calibration_ && !tag_calibration_->finished() ? tag_calibration_->end_ns() : INT64_MAX});
 }
 
 void GatewayCore::Flush(const Now& now) { history_.OnTick(now, true); }
@@ -234,6 +255,7 @@ void GatewayCore::Reject(uint64_t id, Done done) {
     tracking_.Forget(id);
     chunks_.Forget(id);
     scheduler_.Forget(id);
+    settings_push_.Forget(id);
     publisher_.DevicesChanged(done);
   });
 }
@@ -404,11 +426,122 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
       std::move(done));
 }
 
+// ---- tag calibration ----
+
+void GatewayCore::StartTagCalibration(TagCalibrationRequest request, Done done) {
+  auto req = std::make_shared<TagCalibrationRequest>(std::move(request));
+  Control(
+      [this, req](Done d) {
+        if (tag_calibration_ && !tag_calibration_->finished()) {
+          return d(Status(StatusCode::kFailedPrecondition,
+                          "tag calibration " + std::to_string(tag_calibration_->id()) + " is still collecting"));
+        }
+        const std::string tag = "device " + calibration::BoardName(req->tag).substr(6);
+        const GatewayDevice* dev = registry_.Find(req->tag);
+        if (dev == nullptr) return d(Status(StatusCode::kNotFound, tag + ": unknown"));
+        if (dev->record.state != DeviceState::kApproved) return d(Status(StatusCode::kFailedPrecondition, tag + ": not approved"));
+        if (dev->record.role != DeviceRole::kTag) {
+          return d(Status(StatusCode::kInvalidArgument, tag + ": not a tag (anchors are calibrated by a calibration run)"));
+        }
+        for (int k = 0; k < 3; ++k) {
+          if (!std::isfinite(req->point_m[k]) || std::fabs(req->point_m[k]) > 10000) {
+            return d(Status(StatusCode::kInvalidArgument, std::string("point.") + "xyz"[k] + "_m: must be finite, |value| <= 10000 m"));
+          }
+        }
+        if (!(req->duration_s > 0 && req->duration_s <= 300)) {
+          return d(Status(StatusCode::kInvalidArgument, "duration_s: outside (0, 300]"));
+        }
+        std::vector<TagCalibrationAnchor> anchors;
+        for (const v1::AnchorConfig& c : publisher_.site_config().anchors()) {
+          for (const AnchorRecord& a : publisher_.survey()) {
+            if (!a.fields.device_id) continue;
+            const GatewayDevice* ad = registry_.Find(*a.fields.device_id);
+            if (ad == nullptr || ad->record.short_address.value_or(0) != c.id()) continue;
+            anchors.push_back({a.fields.id, *a.fields.device_id, uint16_t(c.id()),
+                               Eigen::Vector3d(a.fields.x_m, a.fields.y_m, a.fields.z_m)});
+          }
+        }
+        if (anchors.size() < 3) {
+          return d(Status(StatusCode::kFailedPrecondition,
+                          "tag calibration needs at least 3 surveyed anchors with approved boards in the config, it has " +
+                              std::to_string(anchors.size())));
+        }
+        if (next_tag_calibration_id_ == 0) {
+          next_tag_calibration_id_ = uint32_t((clock_.now().wall_ns / 1'000'000'000) & 0x7FFFFFFF) | 1;
+        }
+        const uint32_t id = next_tag_calibration_id_++;
+        const uint16_t current = dev->record.antenna_delay_ticks.value_or(0) == 0 ? 16385 : *dev->record.antenna_delay_ticks;
+        tag_calibration_ = std::make_unique<TagCalibration>(id, *req, current, std::move(anchors), clock_.now().mono_ns);
+        spdlog::info("tag calibration {}: {} at ({:.3f}, {:.3f}, {:.3f}) m for {:.1f} s, {} anchors, register {}", id, tag,
+                     req->point_m.x(), req->point_m.y(), req->point_m.z(), req->duration_s,
+                     tag_calibration_->anchors().size(), current);
+        ControlReply r;
+        r.tag_calibration = id;
+        d(r);
+      },
+      std::move(done));
+}
+
+void GatewayCore::DriveTagCalibration(const Now& now) {
+  TagCalibration* t = tag_calibration_.get();
+  if (t == nullptr || !t->Due(now.mono_ns)) return;
+  t->Solve();
+  spdlog::info("tag calibration {}: {}: {}", t->id(), TagCalibrationStateName(t->state()), t->message());
+}
+
+void GatewayCore::AcceptTagCalibration(uint32_t id, bool force, std::string who, Done done) {
+  Control(
+      [this, id, force, who = std::move(who)](Done d) {
+        TagCalibration* t = tag_calibration_.get();
+        if (t == nullptr || t->id() != id) {
+          return d(Status(StatusCode::kNotFound, "tag calibration " + std::to_string(id) + ": unknown (not the latest)"));
+        }
+        if (t->state() != TagCalibrationState::kDone) {
+          return d(Status(StatusCode::kFailedPrecondition, "tag calibration " + std::to_string(id) + " is " +
+                                                               TagCalibrationStateName(t->state()) +
+                                                               (t->message().empty() ? "" : ": " + t->message())));
+        }
+        const calibration::TagDelayResult& r = *t->result();
+        if (r.inconsistent && !force) {
+          return d(Status(StatusCode::kFailedPrecondition,
+                          "tag calibration " + std::to_string(id) + " is flagged (" + r.note +
+                              "): check the tag and the point and calibrate again, or accept with force"));
+        }
+        const uint64_t tag = t->request().tag;
+        const uint16_t ticks = r.proposed_register_ticks;
+        char method[128];
+        std::snprintf(method, sizeof method, "tag calibration %u at (%.3f, %.3f, %.3f) m%s", id, t->request().point_m.x(),
+                      t->request().point_m.y(), t->request().point_m.z(), r.inconsistent ? ", forced" : "");
+        StoreThen(
+            store_,
+            [tag, ticks, who, m = std::string(method)](Store& s) { return s.SetDeviceAntennaDelay(tag, ticks, who, m); },
+            [this, t, id, d = std::move(d)](Result<DeviceRecord> rec) {
+              if (!rec.ok()) return d(rec.status());
+              GatewayDevice* dev = registry_.Find(rec->device_id);
+              if (dev != nullptr) {
+                dev->record.antenna_delay_ticks = rec->antenna_delay_ticks;
+                dev->record.settings_sequence = rec->settings_sequence;
+                dev->record.settings_acked_sequence = rec->settings_acked_sequence;
+                settings_push_.Sync(dev->record, clock_.now().mono_ns);
+              }
+              if (tag_calibration_.get() == t) t->MarkAccepted(rec->settings_sequence);
+              spdlog::info("tag calibration {} accepted: register {}, BoardSettings {}", id,
+                           rec->antenna_delay_ticks.value_or(0), rec->settings_sequence);
+              ControlReply reply;
+              reply.tag_calibration = id;
+              reply.settings_sequence = rec->settings_sequence;
+              d(reply);
+            });
+      },
+      std::move(done));
+}
+
 // ---- RegistryListener ----
 
 void GatewayCore::OnApprovedSession(GatewayDevice& dev, const Now& now) {
   publisher_.StartPush(dev, now);
   if (dev.record.role == DeviceRole::kTag) scheduler_.OnSession(dev.record.device_id, now);
+  settings_push_.Sync(dev.record, now.mono_ns);  // a tag that has not acked its stored settings
   if (board_online_) board_online_(dev.record.device_id, dev.record.firmware_version);
 }
 

@@ -32,6 +32,7 @@
 #include "core/protocol/session_keys.h"
 #include "daemon/configpush/retry_backoff.h"
 #include "daemon/core/calibration_events.h"
+#include "daemon/core/board_settings_push.h"
 #include "daemon/core/calibration_run.h"
 #include "daemon/core/clock.h"
 #include "daemon/core/config_publisher.h"
@@ -42,6 +43,7 @@
 #include "daemon/core/frame_intake.h"
 #include "daemon/core/history_batcher.h"
 #include "daemon/core/store_executor.h"
+#include "daemon/core/tag_calibration.h"
 #include "daemon/core/tag_scheduler.h"
 #include "daemon/core/tag_tracking.h"
 #include "daemon/firmware/chunk_server.h"
@@ -115,6 +117,18 @@ class GatewayCore final : private RegistryListener {
   void StartCalibration(CalibrationOptions options, Done done);
   void AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids, std::string who, Done done);
   const CalibrationRun* calibration() const { return calibration_.get(); }
+  // Tag calibration at a surveyed point (issue 13; tag_calibration.h, docs/calibration.md "Tag
+  // calibration"): one at a time. Start checks the tag (known, approved, a tag), the point (finite,
+  // within 10 km) and the duration ((0, 300] s), snapshots the survey's anchors with approved boards
+  // of the config (at least 3, else kFailedPrecondition) and collects the tag's RangeReports for the
+  // duration, then solves (kDone or kFailed). Accept (kDone; a result flagged inconsistent only with
+  // `force`, else kFailedPrecondition quoting the flag) stores the proposed delay as the tag's own
+  // (Store::SetDeviceAntennaDelay: history by `who`) and sends the tag its BoardSettings
+  // (BoardSettingsPush: retransmitted until acked; sent again when its session starts unacked).
+  void StartTagCalibration(TagCalibrationRequest request, Done done);
+  void AcceptTagCalibration(uint32_t id, bool force, std::string who, Done done);
+  const TagCalibration* tag_calibration() const { return tag_calibration_.get(); }
+  const BoardSettingsPush& board_settings() const { return settings_push_; }
 
   // ---- firmware updates (issue 14; daemon/firmware/chunk_server.h) ----
   // The images served to boards (uwbd: the FirmwareRepository). Until set, none: every
@@ -160,8 +174,10 @@ class GatewayCore final : private RegistryListener {
   void HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t rx_ns, const Now& now);
   void DriveCalibration(const Now& now);
   void EndCalibration();
+  void DriveTagCalibration(const Now& now);
 
   const Clock& clock_;
+  StoreExecutor& store_;
   DropCounters drops_;
   SourceRateLimiter hello_limiter_;
   HistoryBatcher history_;
@@ -185,6 +201,10 @@ class GatewayCore final : private RegistryListener {
   Gauge* starved_tags_ = nullptr;
   TagScheduler::Counters reported_;
   std::unique_ptr<CalibrationRun> calibration_;
+  BoardSettingsPush settings_push_;
+  v1::Downlink settings_downlink_;
+  std::unique_ptr<TagCalibration> tag_calibration_;
+  uint32_t next_tag_calibration_id_ = 0;
   CalibrationEvents calibration_events_;  // publishes the run's changes on the hub
   uint32_t next_run_id_ = 0;  // from the wall clock at the first run: ids differ across restarts  // the scheduler's counters at the last RefreshMetrics
 };

@@ -26,12 +26,16 @@ namespace uwb {
 class Store;
 class CalibrationRun;
 struct CalibrationOptions;
+class TagCalibration;
+struct TagCalibrationRequest;
 
 // What a successful GatewayControl call answers.
 struct ControlReply {
   int64_t revision = 0;     // latest config revision after the call (0: none yet)
   uint32_t command_id = 0;  // SendCommand: the id the board echoes in its CommandAck
   uint32_t calibration_run = 0;  // StartCalibration: the run's id
+  uint32_t tag_calibration = 0;  // StartTagCalibration: the calibration's id
+  uint32_t settings_sequence = 0;  // AcceptTagCalibration: the BoardSettings sequence sent
 };
 
 // Add-or-update of one surveyed anchor; unset members keep their value (update) or take the
@@ -89,6 +93,14 @@ class GatewayControl {
   virtual std::future<Result<ControlReply>> AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids,
                                                               std::string who) = 0;
   virtual std::future<Result<ControlReply>> ReadCalibration(std::function<void(const CalibrationRun*, int64_t now_ns)> read) = 0;
+  // Tag calibration at a surveyed point (issue 13; daemon/core/tag_calibration.h,
+  // GatewayCore::StartTagCalibration / AcceptTagCalibration): start (ControlReply::tag_calibration is
+  // its id), accept (`force`: also a result flagged inconsistent; ControlReply::settings_sequence is
+  // the BoardSettings sent), and read the latest one with the tag's record (null: none).
+  virtual std::future<Result<ControlReply>> StartTagCalibration(const TagCalibrationRequest& request) = 0;
+  virtual std::future<Result<ControlReply>> AcceptTagCalibration(uint32_t id, bool force, std::string who) = 0;
+  virtual std::future<Result<ControlReply>> ReadTagCalibration(
+      std::function<void(const TagCalibration*, const DeviceRecord* tag, int64_t now_ns)> read) = 0;
 };
 
 }  // namespace uwb

@@ -270,6 +270,24 @@ std::future<Result<ControlReply>> Gateway::ReadCalibration(std::function<void(co
   });
 }
 
+std::future<Result<ControlReply>> Gateway::StartTagCalibration(const TagCalibrationRequest& request) {
+  return Post([request](GatewayCore& c, auto done) { c.StartTagCalibration(request, std::move(done)); });
+}
+std::future<Result<ControlReply>> Gateway::AcceptTagCalibration(uint32_t id, bool force, std::string who) {
+  return Post([id, force, who = std::move(who)](GatewayCore& c, auto done) {
+    c.AcceptTagCalibration(id, force, who, std::move(done));
+  });
+}
+std::future<Result<ControlReply>> Gateway::ReadTagCalibration(
+    std::function<void(const TagCalibration*, const DeviceRecord*, int64_t)> read) {
+  return Post([this, read = std::move(read)](GatewayCore& c, auto done) {
+    const TagCalibration* t = c.tag_calibration();
+    const GatewayDevice* dev = t != nullptr ? c.registry().Find(t->request().tag) : nullptr;
+    read(t, dev != nullptr ? &dev->record : nullptr, clock_.now().mono_ns);
+    done(ControlReply{});
+  });
+}
+
 void Gateway::RunOnStore(std::function<void(Store&)> work) {
   boost::asio::post(store_io_, [this, work = std::move(work)] { work(*store_); });
 }

@@ -97,6 +97,10 @@ class Gateway final : public GatewayControl {
   std::future<Result<ControlReply>> AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids,
                                                       std::string who) override;
   std::future<Result<ControlReply>> ReadCalibration(std::function<void(const CalibrationRun*, int64_t)> read) override;
+  std::future<Result<ControlReply>> StartTagCalibration(const TagCalibrationRequest& request) override;
+  std::future<Result<ControlReply>> AcceptTagCalibration(uint32_t id, bool force, std::string who) override;
+  std::future<Result<ControlReply>> ReadTagCalibration(
+      std::function<void(const TagCalibration*, const DeviceRecord*, int64_t)> read) override;
 
   // Runs `work` on the store thread with the store (the API's reads and bookkeeping writes that
   // do not affect boards: sites, notes, tokens), after the writes queued before it. Thread-safe;
