@@ -15,6 +15,7 @@
 #include <array>
 
 #include "firmware/app/board_config.h"
+#include "firmware/app/board_settings.h"
 #include "fuzz/fuzz_util.h"
 #include "uwb/v1/device.npb.h"
 
@@ -47,6 +48,32 @@ void CheckPush(const uwb_v1_ConfigPush& push) {
   }
 }
 
+// A BoardSettings (issue 13) through the board's check, against no stored settings and against
+// stored ones: a verdict always has a detail; an accepted change is a delay the radio takes and a
+// record that round-trips.
+void CheckBoardSettings(const uwb_v1_BoardSettings& m) {
+  for (const BoardSettingsState& current : {BoardSettingsState{}, BoardSettingsState{7, 16400}}) {
+    BoardSettingsState next = current;
+    bool changed = false;
+    const Status v = uwb::CheckBoardSettings(m, current, false, &next, &changed);
+    FUZZ_CHECK(v.message() != nullptr, "board settings verdict detail");
+    FUZZ_CHECK(v.ok() || !changed, "a refused BoardSettings changes nothing");
+    if (!changed) continue;
+    FUZZ_CHECK(next.sequence == m.sequence && next.sequence > current.sequence, "sequence grows");
+    FUZZ_CHECK(m.antenna_delay_ticks == 0 ? next.antenna_delay_ticks == kDefaultAntennaDelayTicks
+                                          : next.antenna_delay_ticks == m.antenna_delay_ticks,
+               "delay applied as sent");
+    std::array<uint8_t, kBoardSettingsRecordBytes> rec{};
+    const Result<size_t> n = EncodeBoardSettings(next, rec);
+    FUZZ_CHECK(n.ok(), "record encodes");
+    BoardSettingsState back;
+    FUZZ_CHECK(DecodeBoardSettings(std::span<const uint8_t>(rec.data(), n.value()), &back).ok(), "record decodes");
+    FUZZ_CHECK(back.sequence == next.sequence && back.antenna_delay_ticks == next.antenna_delay_ticks, "record round-trips");
+  }
+  const uwb_v1_BoardSettingsAck ack = BoardSettingsAckOf(m.sequence, Status::Ok());
+  FUZZ_CHECK(ack.error_detail[sizeof(ack.error_detail) - 1] == '\0' || ack.error_detail[0] == '\0', "ack detail terminated");
+}
+
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
@@ -61,6 +88,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (size_t i = 0; i < downlink.items_count; ++i) {
     if (downlink.items[i].which_item == uwb_v1_DownlinkMessage_config_push_tag) {
       CheckPush(downlink.items[i].item.config_push);
+    } else if (downlink.items[i].which_item == uwb_v1_DownlinkMessage_board_settings_tag) {
+      CheckBoardSettings(downlink.items[i].item.board_settings);
     }
   }
   return 0;

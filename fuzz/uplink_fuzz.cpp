@@ -120,6 +120,12 @@ void HandleItems(State& s, ServerEstimator& est) {
         FUZZ_CHECK(!detail.empty(), "ack detail");
         break;
       }
+      case v1::UplinkMessage::kBoardSettingsAck: {
+        const v1::BoardSettingsAck& a = m.board_settings_ack();
+        const std::string detail = std::string(v1::ConfigResult_Name(a.result())) + ": " + a.error_detail();
+        FUZZ_CHECK(!detail.empty(), "board settings ack detail");
+        break;
+      }
       case v1::UplinkMessage::kHeartbeat: (void)m.heartbeat().config_revision(); break;
       case v1::UplinkMessage::kCommandAck: (void)m.command_ack().ByteSizeLong(); break;
       case v1::UplinkMessage::kOtaStatus: (void)m.ota_status().ByteSizeLong(); break;

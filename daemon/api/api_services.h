@@ -156,7 +156,8 @@ class ConfigServiceImpl final : public api::ConfigService::Service {
 
 // Calibration runs (issue 13): start needs operator, read viewer, accept operator. Without a gateway
 // core: UNAVAILABLE. Errors of the core pass through (INVALID_ARGUMENT naming the anchor,
-// FAILED_PRECONDITION while another run is going, NOT_FOUND for an unknown run).
+// FAILED_PRECONDITION while another run is going, NOT_FOUND for an unknown run). Tag calibration
+// likewise (FAILED_PRECONDITION: too few anchors, still collecting, a flagged result without force).
 class CalibrationServiceImpl final : public api::CalibrationService::Service {
  public:
   explicit CalibrationServiceImpl(ApiDeps deps) : d_(deps) {}
@@ -164,9 +165,15 @@ class CalibrationServiceImpl final : public api::CalibrationService::Service {
   grpc::Status GetCalibration(grpc::ServerContext*, const api::GetCalibrationRequest*, api::CalibrationRun*) override;
   grpc::Status AcceptCalibration(grpc::ServerContext*, const api::AcceptCalibrationRequest*,
                                  api::AcceptCalibrationResponse*) override;
+  // Tag calibration at a surveyed point: start and accept need operator, read viewer.
+  grpc::Status CalibrateTag(grpc::ServerContext*, const api::CalibrateTagRequest*, api::TagCalibration*) override;
+  grpc::Status GetTagCalibration(grpc::ServerContext*, const api::GetTagCalibrationRequest*, api::TagCalibration*) override;
+  grpc::Status AcceptTagCalibration(grpc::ServerContext*, const api::AcceptTagCalibrationRequest*,
+                                    api::TagCalibration*) override;
 
  private:
   grpc::Status Read(uint32_t run_id, api::CalibrationRun* out);
+  grpc::Status ReadTag(uint32_t id, api::TagCalibration* out);
   ApiDeps d_;
 };
 

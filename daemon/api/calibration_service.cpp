@@ -4,6 +4,7 @@
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
 #include "daemon/core/calibration_run.h"
+#include "daemon/core/tag_calibration.h"
 
 namespace uwb {
 
@@ -92,6 +93,47 @@ void Fill(const CalibrationRun& run, int64_t now_ns, api::CalibrationRun* out) {
   }
 }
 
+void FillTag(const TagCalibration& t, const DeviceRecord* tag, int64_t now_ns, api::TagCalibration* out) {
+  out->set_calibration_id(t.id());
+  out->set_device_id(t.request().tag);
+  out->set_state(t.state() == TagCalibrationState::kCollecting ? api::TAG_CALIBRATION_STATE_COLLECTING
+                 : t.state() == TagCalibrationState::kDone     ? api::TAG_CALIBRATION_STATE_DONE
+                                                               : api::TAG_CALIBRATION_STATE_FAILED);
+  out->set_x_m(t.request().point_m.x());
+  out->set_y_m(t.request().point_m.y());
+  out->set_z_m(t.request().point_m.z());
+  out->set_duration_s(t.request().duration_s);
+  out->set_elapsed_s(t.elapsed_s(now_ns));
+  out->set_ranges(uint32_t(t.ranges()));
+  out->set_anchors_heard(uint32_t(t.anchors_heard()));
+  out->set_current_delay_ticks(t.current_register_ticks());
+  out->set_message(t.message());
+  out->set_accepted(t.accepted());
+  out->set_settings_sequence(t.settings_sequence());
+  out->set_acked(t.accepted() && tag != nullptr && tag->settings_acked_sequence >= t.settings_sequence());
+  const calibration::TagDelayResult* r = t.result();
+  if (r == nullptr) return;
+  out->set_delay_error_ticks(r->delay_error_ticks);
+  out->set_delay_sigma_ticks(r->sigma_ticks);
+  out->set_proposed_delay_ticks(r->proposed_register_ticks);
+  out->set_inconsistent(r->inconsistent);
+  out->set_chi2(r->chi2);
+  out->set_chi2_limit(r->chi2_limit);
+  for (const std::string& p : r->problems) out->add_problems(p);
+  for (const calibration::TagAnchorResidual& a : r->anchors) {
+    api::TagCalibrationAnchor* o = out->add_anchors();
+    const TagCalibrationAnchor* known = t.AnchorByDevice(a.anchor);
+    if (known != nullptr) o->set_anchor_id(known->anchor_id);
+    o->set_device_id(a.anchor);
+    o->set_ranges(a.samples);
+    o->set_distance_m(a.distance_m);
+    o->set_measured_m(a.measured_m);
+    o->set_residual_m(a.residual_m);
+    o->set_sigma_m(a.sigma_m);
+    o->set_rejected(a.weight <= 0);
+  }
+}
+
 grpc::Status NoGateway(const char* what) {
   return grpc::Status(grpc::StatusCode::UNAVAILABLE, std::string(what) + ": no gateway core runs in this process");
 }
@@ -168,6 +210,66 @@ grpc::Status CalibrationServiceImpl::AcceptCalibration(grpc::ServerContext* ctx,
       if (a.accepted()) out->add_accepted(a.anchor_id());
   }
   return grpc::Status::OK;
+}
+
+grpc::Status CalibrationServiceImpl::ReadTag(uint32_t id, api::TagCalibration* out) {
+  auto found = std::make_shared<bool>(false);
+  auto msg = std::make_shared<api::TagCalibration>();
+  UWB_API_RETURN_IF_ERROR(WaitGateway(
+      d_,
+      d_.gateway->ReadTagCalibration([id, found, msg](const TagCalibration* t, const DeviceRecord* tag, int64_t now_ns) {
+        if (t == nullptr || (id != 0 && t->id() != id)) return;
+        *found = true;
+        FillTag(*t, tag, now_ns, msg.get());
+      }),
+      "read tag calibration", nullptr));
+  if (!*found) {
+    return grpc::Status(grpc::StatusCode::NOT_FOUND,
+                        id == 0 ? std::string("no tag calibration yet")
+                                : "tag calibration " + std::to_string(id) + ": unknown (not the latest)");
+  }
+  *out = *msg;
+  return grpc::Status::OK;
+}
+
+grpc::Status CalibrationServiceImpl::CalibrateTag(grpc::ServerContext* ctx, const api::CalibrateTagRequest* req,
+                                                  api::TagCalibration* out) {
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, &who));
+  if (d_.gateway == nullptr) return NoGateway("calibrate tag");
+  if (req->device_id() == 0) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "device_id: required");
+  if (!(req->duration_s() >= 0)) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "duration_s: must be >= 0");
+  TagCalibrationRequest r;
+  r.tag = req->device_id();
+  r.point_m = Eigen::Vector3d(req->x_m(), req->y_m(), req->z_m());
+  r.duration_s = req->duration_s() == 0 ? 10.0 : req->duration_s();
+  r.who = who;
+  std::future<Result<ControlReply>> f = d_.gateway->StartTagCalibration(r);
+  if (f.wait_for(d_.timeout) != std::future_status::ready) return BackendTimeout("calibrate tag");
+  Result<ControlReply> reply = f.get();
+  if (!reply.ok()) return ToGrpc(reply.status());
+  return ReadTag(reply->tag_calibration, out);
+}
+
+grpc::Status CalibrationServiceImpl::GetTagCalibration(grpc::ServerContext* ctx, const api::GetTagCalibrationRequest* req,
+                                                       api::TagCalibration* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  if (d_.gateway == nullptr) return NoGateway("get tag calibration");
+  return ReadTag(req->calibration_id(), out);
+}
+
+grpc::Status CalibrationServiceImpl::AcceptTagCalibration(grpc::ServerContext* ctx,
+                                                          const api::AcceptTagCalibrationRequest* req,
+                                                          api::TagCalibration* out) {
+  std::string who;
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kOperator, &who));
+  if (d_.gateway == nullptr) return NoGateway("accept tag calibration");
+  if (req->calibration_id() == 0) return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT, "calibration_id: required");
+  std::future<Result<ControlReply>> f = d_.gateway->AcceptTagCalibration(req->calibration_id(), req->force(), who);
+  if (f.wait_for(d_.timeout) != std::future_status::ready) return BackendTimeout("accept tag calibration");
+  Result<ControlReply> reply = f.get();
+  if (!reply.ok()) return ToGrpc(reply.status());
+  return ReadTag(req->calibration_id(), out);
 }
 
 }  // namespace uwb

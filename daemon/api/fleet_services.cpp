@@ -40,6 +40,7 @@ void ToProto(const DeviceRecord& d, api::Device* out) {
   }
   out->set_key_fingerprint(FingerprintOf(d.public_key).data());
   out->set_firmware_version(d.firmware_version);
+  out->set_antenna_delay_ticks(d.antenna_delay_ticks.value_or(0));
   out->set_hardware_revision(d.hardware_revision);
   out->set_last_seen_ms(d.last_seen_ms.value_or(0));
   out->set_has_short_address(d.short_address.has_value());

@@ -49,8 +49,17 @@ struct TagAnchor {
   Eigen::Vector3d position_m = Eigen::Vector3d::Zero();  // surveyed, site frame
 };
 
+// The anchor solver's options for a tag: its plausibility rule (a delay far from the boards'
+// median) is off, since the median here is the anchors' known 0 and a tag's own spread is what is
+// measured; the chi-square test below takes its place.
+inline DelayOptions TagSolverDelayOptions() {
+  DelayOptions o;
+  o.max_delay_deviation_ticks = 1e9;
+  return o;
+}
+
 struct TagDelayOptions {
-  DelayOptions delay;        // the anchor solver's options (pooling, robust loss, survey sigma)
+  DelayOptions delay = TagSolverDelayOptions();  // pooling, robust loss, survey sigma
   int min_anchors = 3;
   int min_ranges = 20;
   double consistency_p = 1e-3;  // false-alarm probability of the chi-square test

@@ -1,7 +1,10 @@
 // `uwbctl calibrate`: start a calibration run (issue 13), watch its progress, print the result
 // table, and with --accept accept it (all acceptable anchors, or --accept-anchor ID ...).
 // `uwbctl calibrate --run N` shows (and with --accept accepts) an existing run instead of starting
-// one. Exit codes as every API subcommand (api_cli.h); a run that FAILED exits kExitConflict (7)
+// one. `uwbctl calibrate tag --tag ID --at X,Y,Z [--duration 10] [--accept [--force]]`: calibrate a
+// tag's antenna delay at a surveyed point (progress lines, the per-anchor residuals, the proposal),
+// and with --accept send it to the tag and wait for its ack (--ack-timeout s). A flagged result
+// ("tag moved or wrong point") is not accepted without --force (exit 7). Exit codes as every API subcommand (api_cli.h); a run that FAILED exits kExitConflict (7)
 // with its message; --accept with anchors that are not acceptable exits 2 naming them.
 #include <chrono>
 #include <iostream>
@@ -69,6 +72,129 @@ void PrintResult(const api::CalibrationRun& r) {
   for (const std::string& p : r.problems()) std::cout << "  problem: " << p << "\n";
 }
 
+struct TagArgs {
+  ApiCliOptions api;
+  uint64_t tag = 0;
+  std::vector<double> at;
+  double duration_s = 10;
+  uint32_t calibration = 0;
+  bool accept = false, force = false, quiet = false;
+  double ack_timeout_s = 10;
+};
+
+const char* TagStateText(api::TagCalibrationState s) {
+  switch (s) {
+    case api::TAG_CALIBRATION_STATE_COLLECTING: return "collecting";
+    case api::TAG_CALIBRATION_STATE_DONE: return "done";
+    case api::TAG_CALIBRATION_STATE_FAILED: return "failed";
+    default: return "unknown";
+  }
+}
+
+void PrintTagResult(const api::TagCalibration& t) {
+  std::cout << "tag calibration " << t.calibration_id() << ": " << TagStateText(t.state()) << ", " << t.ranges()
+            << " ranges from " << t.anchors_heard() << " anchors in " << FormatNumber(t.elapsed_s(), 1) << " s: " << t.message()
+            << "\n";
+  if (t.state() != api::TAG_CALIBRATION_STATE_DONE) return;
+  std::vector<std::vector<std::string>> rows;
+  for (const api::TagCalibrationAnchor& a : t.anchors()) {
+    rows.push_back({a.anchor_id().empty() ? BoardIdText(a.device_id()) : a.anchor_id(), std::to_string(a.ranges()),
+                    FormatNumber(a.distance_m(), 3), FormatNumber(a.residual_m() * 100, 1), FormatNumber(a.sigma_m() * 100, 1),
+                    a.rejected() ? "rejected" : "-"});
+  }
+  PrintTable({"ANCHOR", "RANGES", "DISTANCE_M", "RESID_CM", "SIGMA_CM", "FLAGS"}, rows);
+  std::cout << "  delay " << t.current_delay_ticks() << " -> " << t.proposed_delay_ticks() << " ticks (error "
+            << FormatNumber(t.delay_error_ticks(), 1) << " +- " << FormatNumber(t.delay_sigma_ticks(), 1)
+            << " ticks), chi-square " << FormatNumber(t.chi2(), 1) << " (limit " << FormatNumber(t.chi2_limit(), 1) << ")"
+            << (t.inconsistent() ? ": FLAGGED, tag moved or wrong point" : "") << "\n";
+  for (const std::string& p : t.problems()) std::cout << "  problem: " << p << "\n";
+}
+
+void AddCalibrateTagCommand(CLI::App* parent, int* exit_code) {
+  auto args = std::make_shared<TagArgs>();
+  CLI::App* cmd = parent->add_subcommand("tag", "Calibrate a tag's antenna delay at a surveyed point and accept it");
+  AddApiFlags(cmd, &args->api);
+  cmd->add_option("--tag", args->tag, "the tag's device id (0x hex or decimal)")->transform(BoardIdArg());
+  cmd->add_option("--at", args->at, "the surveyed point X,Y,Z (m, site frame)")->delimiter(',')->expected(3);
+  cmd->add_option("--duration", args->duration_s, "seconds of ranging to collect (default 10, at most 300)")
+      ->check(CLI::Range(0.1, 300.0));
+  cmd->add_option("--calibration", args->calibration, "show (and --accept) this calibration instead of starting one");
+  cmd->add_flag("--accept", args->accept, "accept the result: store the delay and send it to the tag");
+  cmd->add_flag("--force", args->force, "with --accept: also a result flagged inconsistent");
+  cmd->add_option("--ack-timeout", args->ack_timeout_s, "seconds to wait for the tag's ack after --accept (0: no wait)");
+  cmd->add_flag("--quiet", args->quiet, "no progress lines");
+  cmd->callback([args, exit_code] {
+    if (args->calibration == 0 && (args->tag == 0 || args->at.size() != 3)) {
+      std::cerr << "uwbctl: calibrate tag: --tag and --at X,Y,Z are required (or --calibration N)\n";
+      *exit_code = 2;
+      return;
+    }
+    auto c = ConnectClient(args->api, exit_code);
+    if (!c) return;
+    api::TagCalibration t;
+    if (args->calibration == 0) {
+      api::CalibrateTagRequest req;
+      req.set_device_id(args->tag);
+      req.set_x_m(args->at[0]);
+      req.set_y_m(args->at[1]);
+      req.set_z_m(args->at[2]);
+      req.set_duration_s(args->duration_s);
+      auto ctx = c->NewContext();
+      if ((*exit_code = ReportStatus("calibrate tag", c->calibration().CalibrateTag(ctx.get(), req, &t))) != 0) return;
+    }
+    const uint32_t id = args->calibration != 0 ? args->calibration : t.calibration_id();
+    for (;;) {
+      api::GetTagCalibrationRequest g;
+      g.set_calibration_id(id);
+      auto ctx = c->NewContext();
+      if ((*exit_code = ReportStatus("calibrate tag", c->calibration().GetTagCalibration(ctx.get(), g, &t))) != 0) return;
+      if (t.state() != api::TAG_CALIBRATION_STATE_COLLECTING) break;
+      if (!args->quiet && !args->api.json) {
+        std::cerr << "tag calibration " << id << ": collecting, " << t.ranges() << " ranges from " << t.anchors_heard()
+                  << " anchors, " << FormatNumber(t.elapsed_s(), 1) << " / " << FormatNumber(t.duration_s(), 1) << " s\n";
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(500));
+    }
+    if (args->api.json && !args->accept) return PrintJson(t);
+    if (!args->api.json) PrintTagResult(t);
+    if (t.state() == api::TAG_CALIBRATION_STATE_FAILED) {
+      std::cerr << "uwbctl: calibrate tag: calibration " << id << " failed: " << t.message() << "\n";
+      *exit_code = kExitConflict;
+      return;
+    }
+    if (!args->accept) return;
+    api::AcceptTagCalibrationRequest a;
+    a.set_calibration_id(id);
+    a.set_force(args->force);
+    {
+      auto ctx = c->NewContext();
+      if ((*exit_code = ReportStatus("calibrate tag --accept", c->calibration().AcceptTagCalibration(ctx.get(), a, &t))) != 0)
+        return;
+    }
+    if (!args->api.json) {
+      std::cout << "accepted: delay " << t.proposed_delay_ticks() << " ticks sent to the tag (BoardSettings "
+                << t.settings_sequence() << ")\n";
+    }
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::milliseconds(int64_t(args->ack_timeout_s * 1000));
+    while (!t.acked() && std::chrono::steady_clock::now() < deadline) {
+      std::this_thread::sleep_for(std::chrono::milliseconds(200));
+      api::GetTagCalibrationRequest g;
+      g.set_calibration_id(id);
+      auto ctx = c->NewContext();
+      if ((*exit_code = ReportStatus("calibrate tag", c->calibration().GetTagCalibration(ctx.get(), g, &t))) != 0) return;
+    }
+    if (args->api.json) return PrintJson(t);
+    if (t.acked()) {
+      std::cout << "the tag acked BoardSettings " << t.settings_sequence() << ": it runs " << t.proposed_delay_ticks()
+                << " ticks\n";
+    } else if (args->ack_timeout_s > 0) {
+      std::cerr << "uwbctl: calibrate tag: no ack from the tag within " << FormatNumber(args->ack_timeout_s, 1)
+                << " s (it gets the settings again when its session starts)\n";
+      *exit_code = kExitConflict;
+    }
+  });
+}
+
 }  // namespace
 
 void AddCalibrateCommand(CLI::App& app, int* exit_code) {
@@ -91,7 +217,9 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   cmd->add_flag("--accept", args->accept, "accept the result (every acceptable anchor)");
   cmd->add_option("--accept-anchor", args->accept_anchors, "accept only this anchor (repeat; implies --accept)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
-  cmd->callback([args, exit_code] {
+  AddCalibrateTagCommand(cmd, exit_code);
+  cmd->callback([args, exit_code, cmd] {
+    if (cmd->got_subcommand("tag")) return;  // `calibrate tag` ran its own
     auto c = ConnectClient(args->api, exit_code);
     if (!c) return;
     api::CalibrationRun run;

@@ -41,6 +41,14 @@ if(TARGET uwbsim)
       UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
     add_dependencies(api_calibration_live_test uwbd uwbsim uwbctl)
   endif()
+  uwb_add_test(NAME api_tag_calibration_live_test SOURCES api_tag_calibration_live_test.cpp
+    LIBS nlohmann_json::nlohmann_json Boost::headers OpenSSL::SSL Threads::Threads LABELS process TIMEOUT 120)
+  if(TARGET api_tag_calibration_live_test)
+    target_compile_definitions(api_tag_calibration_live_test PRIVATE UWBD_BINARY="$<TARGET_FILE:uwbd>"
+      UWBSIM_BINARY="$<TARGET_FILE:uwbsim>" UWBCTL_BINARY="$<TARGET_FILE:uwbctl>"
+      UWB_TEST_DIR="${CMAKE_CURRENT_SOURCE_DIR}")
+    add_dependencies(api_tag_calibration_live_test uwbd uwbsim uwbctl)
+  endif()
 endif()
 
 # find_package(uwb_client) from an install tree: install the component, configure and build a tiny

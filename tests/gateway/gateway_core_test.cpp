@@ -627,3 +627,48 @@ TEST(GatewayCore, TheAnchorsSiteBoundsArePushedAndTheirChangeIsANewRevision) {
 
 }  // namespace
 }  // namespace uwb::testing
+
+namespace uwb::testing {
+namespace {
+
+// Issue 13: a tag's stored antenna delay reaches it as a BoardSettings when its session starts and
+// it has not acked the stored sequence; retransmitted until acked; not sent again once acked.
+TEST(GatewayCore, BoardSettingsAreSentAtSessionStartUntilAckedAndNotAfter) {
+  Site site;
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+  TestBoard tag(kTag, 3, site.key.public_key, 0);
+  g.Attach(tag, 1);
+  EnrolAndAck(g, tag);
+  EXPECT_TRUE(g.Take(kTag, Item::kBoardSettings).empty()) << "nothing stored: nothing sent";
+  ASSERT_TRUE(g.store->SetDeviceAntennaDelay(kTag, 16444, "test", "tag calibration").ok());
+
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));  // a new session (e.g. the tag rebooted)
+  g.Pump();
+  auto sent = g.Take(kTag, Item::kBoardSettings);
+  ASSERT_EQ(sent.size(), 1u);
+  EXPECT_EQ(sent[0].board_settings().sequence(), 1u);
+  EXPECT_EQ(sent[0].board_settings().antenna_delay_ticks(), 16444u);
+  g.Run(2 * kS, 10 * kMs);  // no ack: retransmitted after ~0.5 and ~1.5 s
+  sent = g.Take(kTag, Item::kBoardSettings);
+  EXPECT_GE(sent.size(), 2u);
+  EXPECT_LE(sent.size(), 3u);
+
+  v1::Uplink ack;
+  v1::BoardSettingsAck* a = ack.add_items()->mutable_board_settings_ack();
+  a->set_sequence(1);
+  a->set_result(v1::CONFIG_RESULT_APPLIED);
+  ASSERT_TRUE(tag.Send(tag.SealedFrame(ack)));
+  g.Pump();
+  g.Run(30 * kS, 100 * kMs);
+  EXPECT_TRUE(g.Take(kTag, Item::kBoardSettings).empty()) << "retransmitted after the ack";
+  auto stored = g.store->GetDevice(kTag);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->settings_acked_sequence, 1u);
+
+  ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  EXPECT_TRUE(g.Take(kTag, Item::kBoardSettings).empty()) << "acked: not sent at the next session";
+}
+
+}  // namespace
+}  // namespace uwb::testing
