@@ -632,15 +632,20 @@ namespace uwb::testing {
 namespace {
 
 // Issue 13: a tag's stored antenna delay reaches it as a BoardSettings when its session starts and
-// it has not acked the stored sequence; retransmitted until acked; not sent again once acked.
+// it has not acked the stored sequence (here: stored, then the gateway restarted before the tag
+// acked); retransmitted until acked; not sent again once acked.
 TEST(GatewayCore, BoardSettingsAreSentAtSessionStartUntilAckedAndNotAfter) {
   Site site;
-  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
   TestBoard tag(kTag, 3, site.key.public_key, 0);
+  {
+    GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
+    g.Attach(tag, 1);
+    EnrolAndAck(g, tag);
+    EXPECT_TRUE(g.Take(kTag, Item::kBoardSettings).empty()) << "nothing stored: nothing sent";
+    ASSERT_TRUE(g.store->SetDeviceAntennaDelay(kTag, 16444, "test", "tag calibration").ok());
+  }
+  GatewayHarness g(site.dir.path(), site.key, site.Options(EnrollMode::kAuto));
   g.Attach(tag, 1);
-  EnrolAndAck(g, tag);
-  EXPECT_TRUE(g.Take(kTag, Item::kBoardSettings).empty()) << "nothing stored: nothing sent";
-  ASSERT_TRUE(g.store->SetDeviceAntennaDelay(kTag, 16444, "test", "tag calibration").ok());
 
   ASSERT_TRUE(tag.Send(tag.HelloFrame(v1::ROLE_TAG)));  // a new session (e.g. the tag rebooted)
   g.Pump();
