@@ -5,7 +5,8 @@
 // measured from /v1/positions/latest; POST /v1/calibration/tags says "the tag is at (3, 4, 1)",
 // GET it until DONE (the proposal within 3 ticks of the truth, not flagged), POST .../accept, the
 // tag acks the BoardSettings, and its position error drops (server estimate 0.59 -> 0.03 m,
-// onboard 0.56 -> 0.10 m). A wrong point is flagged and refused without force. About 23 s.
+// onboard 0.56 -> 0.10 m). A wrong point is flagged and refused without force; `uwbctl calibrate
+// tag` runs once more. About 27 s.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -159,6 +160,15 @@ TEST(TagCalibrationLive, UncalibratedTagAtAKnownPointAcceptAckAndItsErrorDrops) 
   if (before.tag_n > 0 && after.tag_n > 0) {
     EXPECT_LT(after.tag_m, 0.5 * before.tag_m);
   }
+
+  // The same from a terminal: `uwbctl calibrate tag` now finds the tag calibrated (nothing to change).
+  ChildProcess ctl(UWBCTL_BINARY, {"calibrate", "tag", "--server", "127.0.0.1:" + std::to_string(site.grpc_port()),
+                                   "--state-dir", site.state_dir(), "--tag", kTag, "--at", "3,4,1", "--duration", "2"});
+  ASSERT_EQ(ctl.WaitExit(std::chrono::seconds(30)), 0) << ctl.output();
+  std::printf("%s", ctl.output().c_str());
+  EXPECT_NE(ctl.output().find("collecting"), std::string::npos) << ctl.output();  // progress lines
+  EXPECT_NE(ctl.output().find("RESID_CM"), std::string::npos) << ctl.output();
+  EXPECT_NE(ctl.output().find("delay " + std::to_string(proposed) + " -> "), std::string::npos) << ctl.output();
   sim.Stop(SIGINT);
   EXPECT_EQ(site.Stop(), 0) << site.process().output();
 }
