@@ -17,15 +17,12 @@ using testing_util::MustOpen;
 using testing_util::TempDir;
 
 TEST(StoreSchema, MigrationListIsConsistent) {
-  // 1..8, then 10 (9 is another branch's until the two are merged).
+  // 1..kSchemaVersion, each once, in order.
   ASSERT_FALSE(Migrations().empty());
   EXPECT_EQ(Migrations().front().version, 1);
   EXPECT_EQ(Migrations().back().version, kSchemaVersion);
   for (size_t i = 1; i < Migrations().size(); ++i) {
-    EXPECT_GT(Migrations()[i].version, Migrations()[i - 1].version);
-    if (Migrations()[i].version != 10) {
-      EXPECT_EQ(Migrations()[i].version, Migrations()[i - 1].version + 1);
-    }
+    EXPECT_EQ(Migrations()[i].version, Migrations()[i - 1].version + 1);
   }
 }
 
