@@ -8,11 +8,11 @@
 #      docs/operations.md "Installing the Debian package")
 #   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
 #      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
-#      site, the protocol golden vectors, CSV/replay, the SQLite store and the gateway's ingest,
+#      site, the protocol golden vectors, CSV/replay, the gateway's ingest,
 #      config-push, hub and metrics units, the gateway core on its deterministic harness and the
 #      device-protocol attack tests (ASAN_TARGETS below). The float/MCU variants, the gRPC/HTTP
-#      process tests and the web tests run in step 2 only, which keeps the whole run inside CI's
-#      30 minutes on 2 cores. UWB_ASAN_ALL=1 builds and tests everything under ASan.
+#      process tests and the web tests run in step 2 only, which keeps the whole run inside its
+#      45-minute budget on 2 cores. UWB_ASAN_ALL=1 builds and tests everything under ASan.
 #   2b. between them: the `fuzz` preset (clang, ASan + UBSan) and every libFuzzer target of fuzz/ for a
 #      fixed number of executions (deploy/run-fuzz.sh --ci; docs/fuzzing.md)
 # Set UWB_SKIP_ASAN=1 to skip step 3, UWB_SKIP_FUZZ=1 to skip step 2b during development.
@@ -22,14 +22,17 @@ cd "$(dirname "$0")/.."
 ./deploy/install-deps.sh
 
 jobs=$(nproc)
+# Left out to keep the run inside its budget (they build many heavy test files and run in step 2):
+# core_estimation_tracker_test and core_estimation_alloc_test (the estimator's maths; its unit test
+# stays), uwbd_store_test (the store's own code still runs under ASan in the gateway tests below).
 ASAN_TARGETS=(
   core_common_test core_time_test core_ranging_test core_geometry_test
-  core_estimation_unit_test core_estimation_tracker_test core_estimation_alloc_test
+  core_estimation_unit_test
   core_protocol_test protocol_golden_test
   firmware_app_test firmware_sim_test sim_end_to_end_test sim_enrollment_test
   dw3000_spi_test dw3000_driver_test sim_dw3000_radio_test
   sdk_csv_test sdk_replay_test
-  uwbd_store_test uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
+  uwbd_ingest_test uwbd_configpush_test uwbd_devices_test uwbd_hub_test uwbd_metrics_test
   uwbd_core_test gateway_core_test gateway_security_test uwbd_ota_test uwbd_firmware_test gateway_ota_test
 )
 

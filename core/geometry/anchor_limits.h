@@ -21,6 +21,8 @@ namespace uwb {
 
 inline constexpr double kMaxAnchorCoordinateM = 10000.0;
 inline constexpr uint32_t kMaxAntennaDelayTicks = 0xFFFF;
+// The delay a board uses until it is given one (TX_ANTD and RX delay, ticks): 16385.
+inline constexpr uint16_t kDefaultAntennaDelayTicks = 16385;
 inline constexpr double kMaxAnchorRangeBiasM = 10.0;
 
 // One value, without naming the field (the caller does, in its own terms: "x", "anchor.x_m").

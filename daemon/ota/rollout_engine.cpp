@@ -331,7 +331,11 @@ void RolloutEngine::CheckTimeouts(Live& l, Batch& b) {
       if (s == BS::kOffered) {
         b.commands.push_back([c = d_.control, dev, image = r.image_id] { c->Offer(dev, image); });
       } else {
-        b.commands.push_back([c = d_.control, dev, delay = r.apply_delay_ms] { c->Apply(dev, delay); });
+        // The same reboot time as the first OTA_APPLY: the delay left of it (an apply time or
+        // apply_delay_ms must not restart from zero, nor drop to zero, with every resend).
+        const int64_t left_ns = std::max<int64_t>(0, tm.applied_ns + tm.apply_delay_ns - t);
+        const uint32_t delay = static_cast<uint32_t>(left_ns / 1'000'000);
+        b.commands.push_back([c = d_.control, dev, delay] { c->Apply(dev, delay); });
       }
     }
     std::string why;

@@ -501,6 +501,30 @@ TEST(RolloutEngine, TimeoutsFailABoard) {
 
 // A lost offer or OTA_APPLY (lossy link): a board still OFFERED or APPLYING gets it again every
 // kResendNs, and the timeouts still count from the first one.
+// A resent OTA_APPLY keeps the first one's reboot time: it carries the delay left of it, for
+// apply_delay_ms and for an apply time alike (a resend with the full delay would move the reboot
+// later; one with apply_delay_ms = 0 under an apply time would reboot the board at once).
+TEST(RolloutEngine, AResentApplyCarriesTheDelayLeftOfTheFirst) {
+  Harness h;
+  h.AddBoards(1, "tag");
+  RolloutRequest q = h.Request("tag", "100%");
+  q.apply_delay_ms = 9'000;
+  q.apply_timeout_ms = 60'000;
+  auto r = h.engine->Create(q);
+  ASSERT_TRUE(r.ok());
+  h.Download(0x100);
+  ASSERT_EQ(h.boards.Count(Command::kApply, 0x100), 1u);
+  EXPECT_EQ(h.boards.log.back().arg, 9'000u);
+  h.clock.Advance(6'000);
+  h.engine->Tick();
+  ASSERT_EQ(h.boards.Count(Command::kApply, 0x100), 2u);
+  EXPECT_EQ(h.boards.log.back().arg, 3'000u) << "the reboot stays 9 s after the first OTA_APPLY";
+  h.clock.Advance(6'000);
+  h.engine->Tick();
+  ASSERT_EQ(h.boards.Count(Command::kApply, 0x100), 3u);
+  EXPECT_EQ(h.boards.log.back().arg, 0u) << "past the reboot time: now";
+}
+
 TEST(RolloutEngine, AnUnansweredOfferOrApplyIsSentAgain) {
   Harness h;
   h.AddBoards(2, "tag");
