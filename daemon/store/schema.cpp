@@ -225,8 +225,28 @@ constexpr const char* kV10 = R"sql(
 ALTER TABLE rollouts ADD COLUMN apply_not_before_ms INTEGER NOT NULL DEFAULT 0 CHECK(apply_not_before_ms >= 0);
 )sql";
 
+// v11: calibration runs (issue 13; Store::SaveCalibrationRun): every run the gateway core started,
+// written when it starts, when it finishes and on every accept, so a restart keeps the result and
+// an operator can accept after it. Bounded by the store (kMaxCalibrationRuns, the newest kept).
+constexpr const char* kV11 = R"sql(
+CREATE TABLE calibration_runs(
+  run_id            INTEGER PRIMARY KEY CHECK(run_id > 0),
+  who               TEXT NOT NULL,
+  options_json      TEXT NOT NULL,
+  started_at_ms     INTEGER NOT NULL,
+  finished_at_ms    INTEGER,
+  state             TEXT NOT NULL CHECK(state IN ('planned', 'pushing', 'collecting', 'solving', 'done', 'failed')),
+  message           TEXT NOT NULL DEFAULT '',
+  result_json       TEXT NOT NULL,
+  accepted_json     TEXT NOT NULL DEFAULT '[]',
+  accepted_revision INTEGER NOT NULL DEFAULT 0,
+  updated_at_ms     INTEGER NOT NULL
+);
+CREATE INDEX calibration_runs_by_start ON calibration_runs(started_at_ms, run_id);
+)sql";
+
 constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8},
-                                     {9, kV9}, {10, kV10}};
+                                     {9, kV9}, {10, kV10}, {11, kV11}};
 // Versions 1..kSchemaVersion, each once, in order.
 constexpr bool Contiguous() {
   for (size_t i = 0; i < sizeof(kMigrations) / sizeof(kMigrations[0]); ++i) {

@@ -1,7 +1,7 @@
 // The store's schema as an ordered list of migrations, applied by PRAGMA user_version.
 //
 // Each migration takes a database at the previous one's user_version to its own (strictly
-// increasing; 9 is missing on this branch, another branch adds it). Each runs in its own
+// increasing, contiguous 1..kSchemaVersion). Each runs in its own
 // transaction (synchronous=FULL) together with the user_version update, so a crash leaves the file
 // at a whole version. Append new migrations at the end; never edit a released one.
 // Thread-safety: functions operate on the Database they are given (see sqlite_db.h).
@@ -22,7 +22,7 @@ struct Migration {
 
 // Every migration, in order; Migrations().back().version == kSchemaVersion.
 std::span<const Migration> Migrations();
-inline constexpr int kSchemaVersion = 10;
+inline constexpr int kSchemaVersion = 11;
 
 // Applies the migrations above `from` up to `to` (REQUIRES from <= to <= kSchemaVersion).
 // Returns the number applied. Throws SqliteError.

@@ -220,6 +220,16 @@ class Store {
   Result<bool> RolloutUsesImage(uint32_t image_id);
   // The events of `rollout_id` (0: of every rollout) with seq > after_seq, oldest first, at most limit.
   Result<std::vector<RolloutEventRecord>> RolloutEvents(uint32_t rollout_id, int64_t after_seq, size_t limit);
+  // ---- calibration runs (durable; store_calibration_runs.cpp, issue 13) ----
+  // Inserts or replaces the run `record.run_id` (updated_at_ms set here), then deletes the oldest
+  // runs (by started_at_ms, then run_id) beyond kMaxCalibrationRuns, in one transaction.
+  // kInvalidArgument for run_id 0, an unknown state or options/result that are not valid JSON.
+  Status SaveCalibrationRun(const CalibrationRunRecord& record);
+  Result<CalibrationRunRecord> GetCalibrationRun(uint32_t run_id);  // kNotFound when absent (or pruned)
+  // Newest first (started_at_ms, then run_id), at most `limit` (0: every kept run).
+  Result<std::vector<CalibrationRunRecord>> ListCalibrationRuns(size_t limit = 0);
+  static constexpr size_t kMaxCalibrationRuns = 50;
+
   // ---- firmware images (durable; store_firmware.cpp) ----
   // Metadata only: the blob is the firmware repository's (daemon/firmware). Returns the record with
   // its new id (id and, if 0, uploaded_at_ms are assigned). kAlreadyExists for a used file_name;

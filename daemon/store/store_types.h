@@ -261,6 +261,24 @@ struct ApiTokenRecord {
   std::optional<int64_t> last_used_ms;
 };
 
+// ---- calibration runs (issue 13; table calibration_runs, migration 11) ----
+
+// One anchor calibration run as the gateway core persists it (daemon/core/calibration_record.h
+// makes and reads these). The store keeps the JSON texts opaque (checked to be valid JSON only).
+struct CalibrationRunRecord {
+  uint32_t run_id = 0;                 // the core's run id (unique)
+  std::string who;                     // who started it
+  std::string options_json;            // CalibrationOptions
+  int64_t started_at_ms = 0;           // wall clock, ms since the Unix epoch
+  std::optional<int64_t> finished_at_ms;  // set once done / failed
+  std::string state;                   // "planned", "pushing", "collecting", "solving", "done", "failed"
+  std::string message;                 // failure or the solver's summary
+  std::string result_json;             // the run's anchors, progress and result (calibration_record.h)
+  std::vector<std::string> accepted;   // anchors accepted so far
+  int64_t accepted_revision = 0;       // the revision of the latest accept, 0: none
+  int64_t updated_at_ms = 0;           // set by the store on every save
+};
+
 // ---- firmware images (issue 14; table firmware_images, migration 8) ----
 
 // One image of the firmware repository: the decoded header's fields and where the blob is.
