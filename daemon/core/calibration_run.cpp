@@ -316,6 +316,12 @@ Result<std::vector<const CalibrationAnchorResult*>> CalibrationRun::ToAccept(con
   return out;
 }
 
+void CalibrationRun::Restore(CalibrationState state, CalibrationResult result) {
+  result_ = std::move(result);
+  result_.progress.state = state;
+  progress_ = result_.progress;
+}
+
 void CalibrationRun::MarkAccepted(const std::vector<std::string>& ids, int64_t revision) {
   for (CalibrationAnchorResult& r : result_.anchors)
     if (std::find(ids.begin(), ids.end(), r.current.anchor_id) != ids.end()) r.accepted = true;

@@ -125,6 +125,14 @@ class CalibrationRun {
   Result<std::vector<const CalibrationAnchorResult*>> ToAccept(const std::vector<std::string>& ids) const;
   void MarkAccepted(const std::vector<std::string>& ids, int64_t revision);
 
+  // A run read back from the store (calibration_record.h): its state and result as stored.
+  void Restore(CalibrationState state, CalibrationResult result);
+  // Wall-clock times (ms since the Unix epoch) of the start and the finish, for the store; 0: unset.
+  int64_t started_wall_ms() const { return started_wall_ms_; }
+  int64_t finished_wall_ms() const { return finished_wall_ms_; }
+  void set_started_wall_ms(int64_t ms) { started_wall_ms_ = ms; }
+  void set_finished_wall_ms(int64_t ms) { finished_wall_ms_ = ms; }
+
   CalibrationProgress Progress(int64_t now_ns) const;
   const CalibrationResult& result() const { return result_; }
   const std::vector<calibration::RangeSample>& samples() const { return samples_; }
@@ -137,6 +145,7 @@ class CalibrationRun {
   std::vector<RunAnchor> anchors_;
   CalibrationProgress progress_;
   int64_t start_ns_ = 0, pushed_ns_ = 0, last_range_ns_ = 0;
+  int64_t started_wall_ms_ = 0, finished_wall_ms_ = 0;
   std::vector<calibration::RangeSample> samples_;
   std::set<std::pair<uint64_t, uint64_t>> pairs_;
   std::map<uint64_t, uint32_t> slots_;  // initiator device -> highest slot reported

@@ -2,6 +2,7 @@
 // an anchor that never reports (named), a run with no range at all (failed, naming the anchors),
 // and what an accept may change.
 #include "daemon/core/calibration_run.h"
+#include "daemon/core/calibration_record.h"
 
 #include <gtest/gtest.h>
 
@@ -199,6 +200,78 @@ TEST(CalibrationRun, SelfSurveyAlignedToTheSurveyProposesInTheSitesFrameAndFlags
     EXPECT_NE(res[2].note.find("from its survey position"), std::string::npos) << res[2].note;
     EXPECT_TRUE(res[2].acceptable) << res[2].flag_names;  // accepting it moves it to where it hangs
   }
+}
+
+
+// The stored form (calibration_record.h): a done run read back is the same run (what the API
+// serves and what an accept needs), accepted anchors included; a run stored while it was going
+// reads back failed, saying uwbd restarted; a corrupt record is refused by name.
+TEST(CalibrationRecord, DoneRunRoundTripsAndAnUnfinishedOneReadsBackFailed) {
+  const auto anchors = Square();
+  CalibrationOptions o;
+  o.who = "alice";
+  o.rounds = 4;
+  o.anchors = {"A0", "A2"};
+  CalibrationRun run(21, o, anchors, 0);
+  run.set_started_wall_ms(1'700'000'000'000);
+  run.Pushed(12, Plan(1), 1 * kS);
+  const CalibrationRunRecord going = ToRecord(run, 1 * kS, 1'700'000'000'500);
+  EXPECT_EQ(going.state, "pushing");
+  EXPECT_FALSE(going.finished_at_ms.has_value());
+  EXPECT_EQ(going.who, "alice");
+  for (size_t i = 0; i < anchors.size(); ++i) run.OnReport(anchors[i].device_id, Report(anchors, i, 21, 1), 2 * kS);
+  run.Solve();
+  ASSERT_EQ(run.state(), CalibrationState::kDone);
+  run.MarkAccepted({"A1"}, 14);
+  const CalibrationRunRecord done = ToRecord(run, 2 * kS, 1'700'000'001'000);
+  EXPECT_EQ(done.state, "done");
+  EXPECT_EQ(done.finished_at_ms, 1'700'000'001'000);
+  EXPECT_EQ(done.accepted, (std::vector<std::string>{"A1"}));
+  EXPECT_EQ(done.accepted_revision, 14);
+
+  auto back = FromRecord(done);
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  const CalibrationRun& b = **back;
+  EXPECT_EQ(b.run_id(), 21u);
+  EXPECT_EQ(b.state(), CalibrationState::kDone);
+  EXPECT_EQ(b.options().who, "alice");
+  EXPECT_EQ(b.options().rounds, 4u);
+  EXPECT_EQ(b.options().anchors, o.anchors);
+  ASSERT_EQ(b.anchors().size(), anchors.size());
+  EXPECT_EQ(b.anchors()[2].device_id, anchors[2].device_id);
+  EXPECT_EQ(b.anchors()[2].position_m, anchors[2].position_m);
+  EXPECT_EQ(b.result().progress.config_revision, 12);
+  EXPECT_EQ(b.result().progress.pairs_heard, run.result().progress.pairs_heard);
+  EXPECT_EQ(b.result().progress.message, run.result().progress.message);
+  EXPECT_EQ(b.result().accepted_revision, 14);
+  ASSERT_EQ(b.result().anchors.size(), run.result().anchors.size());
+  for (size_t i = 0; i < b.result().anchors.size(); ++i) {
+    const CalibrationAnchorResult& x = run.result().anchors[i];
+    const CalibrationAnchorResult& y = b.result().anchors[i];
+    EXPECT_EQ(y.current.anchor_id, x.current.anchor_id);
+    EXPECT_EQ(y.proposed_delay_ticks, x.proposed_delay_ticks);
+    EXPECT_DOUBLE_EQ(y.delay_error_ticks, x.delay_error_ticks);
+    EXPECT_DOUBLE_EQ(y.delay_sigma_ticks, x.delay_sigma_ticks);
+    EXPECT_EQ(y.acceptable, x.acceptable);
+    EXPECT_EQ(y.accepted, x.accepted);
+    EXPECT_EQ(y.flag_names, x.flag_names);
+  }
+  // What an accept after a restart offers: the acceptable ones not accepted yet.
+  auto offer = b.ToAccept({});
+  ASSERT_TRUE(offer.ok());
+  EXPECT_EQ(offer->size(), 3u);
+
+  auto restarted = FromRecord(going);
+  ASSERT_TRUE(restarted.ok());
+  EXPECT_EQ((*restarted)->state(), CalibrationState::kFailed);
+  EXPECT_EQ((*restarted)->result().progress.message, kRestartedDuringRunMessage);
+  EXPECT_EQ((*restarted)->ToAccept({}).status().code(), StatusCode::kFailedPrecondition);
+
+  CalibrationRunRecord bad = done;
+  bad.result_json = R"({"anchors": []})";
+  auto refused = FromRecord(bad);
+  EXPECT_EQ(refused.status().code(), StatusCode::kDataLoss);
+  EXPECT_NE(std::string(refused.status().message()).find("stored calibration run 21"), std::string::npos);
 }
 
 }  // namespace

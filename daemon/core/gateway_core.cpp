@@ -8,6 +8,7 @@
 #include <memory>
 
 #include "core/geometry/anchor_limits.h"
+#include "daemon/core/calibration_record.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
 
@@ -69,6 +70,7 @@ Status GatewayCore::Load(Store& store, const Now& now) {
   if (!devices.ok()) return devices.status();
   registry_.Load(std::move(devices).value());
   if (Status st = publisher_.Load(store, now); !st.ok()) return st;
+  LoadCalibration(store, now);
   RefreshMetrics();
   return Status::Ok();
 }
@@ -262,6 +264,37 @@ void GatewayCore::Reject(uint64_t id, Done done) {
 
 // ---- calibration run ----
 
+void GatewayCore::LoadCalibration(Store& store, const Now& now) {
+  // The latest run is served again and can still be accepted. One stored unfinished was cut by
+  // the restart: its plan is gone (publisher_.Load rebuilt the config without it), so it failed.
+  auto runs = store.ListCalibrationRuns(1);
+  if (!runs.ok()) {
+    spdlog::warn("calibration runs not loaded: {}", runs.status().message());
+    return;
+  }
+  if (runs->empty()) return;
+  const CalibrationRunRecord& rec = runs->front();
+  auto run = FromRecord(rec);
+  if (!run.ok()) {
+    spdlog::warn("{}", run.status().message());
+    return;
+  }
+  calibration_ = std::move(run).value();
+  if (rec.state != "done" && rec.state != "failed") {
+    spdlog::warn("calibration run {} was {} when uwbd stopped: {}", rec.run_id, rec.state, kRestartedDuringRunMessage);
+    if (Status st = store.SaveCalibrationRun(ToRecord(*calibration_, now.mono_ns, now.wall_ms())); !st.ok()) {
+      spdlog::warn("calibration run {}: {}", rec.run_id, st.message());
+    }
+  }
+}
+
+void GatewayCore::PersistCalibration(CalibrationRun& run) {
+  const Now now = clock_.now();
+  OnStore(store_, [rec = ToRecord(run, now.mono_ns, now.wall_ms())](Store& s) {
+    if (Status st = s.SaveCalibrationRun(rec); !st.ok()) spdlog::warn("calibration run {}: not stored: {}", rec.run_id, st.message());
+  });
+}
+
 void GatewayCore::StartCalibration(CalibrationOptions options, Done done) {
   auto opts = std::make_shared<CalibrationOptions>(std::move(options));
   Control(
@@ -312,19 +345,26 @@ void GatewayCore::StartCalibration(CalibrationOptions options, Done done) {
                           "calibration needs at least 3 surveyed anchors with approved boards, the config has " +
                               std::to_string(anchors.size())));
         }
-        if (next_run_id_ == 0) next_run_id_ = uint32_t((clock_.now().wall_ns / 1'000'000'000) & 0x7FFFFFFF) | 1;
+        if (next_run_id_ == 0) {
+          next_run_id_ = uint32_t((clock_.now().wall_ns / 1'000'000'000) & 0x7FFFFFFF) | 1;
+          // Ids stay unique across restarts (the store keys runs by id) even if the clock went back.
+          if (calibration_ && next_run_id_ <= calibration_->run_id()) next_run_id_ = calibration_->run_id() + 1;
+        }
         const uint32_t id = next_run_id_++;
         req.run_id = id;
         auto run = std::make_unique<CalibrationRun>(id, *opts, std::move(anchors), clock_.now().mono_ns);
         CalibrationRun* raw = run.get();
+        raw->set_started_wall_ms(clock_.now().wall_ms());
         calibration_ = std::move(run);
         publisher_.SetCalibration(req, [this, raw, id, d = std::move(d)](Result<CalibrationPlanInfo> info) {
           if (calibration_.get() != raw) return d(Status(StatusCode::kFailedPrecondition, "calibration run replaced"));
           if (!info.ok()) {
             raw->Fail(info.status().message());
+            PersistCalibration(*raw);
             return d(info.status());
           }
           raw->Pushed(publisher_.revision(), *info, clock_.now().mono_ns);
+          PersistCalibration(*raw);
           spdlog::info("calibration run {}: revision {}, {} initiators, slot {} us, superframe {} us, {} slots each ({:.1f} s)",
                        id, publisher_.revision(), info->initiators, info->slot_length_us, info->superframe_period_us,
                        info->slots_per_initiator, info->ranging_s);
@@ -345,8 +385,9 @@ void GatewayCore::DriveCalibration(const Now& now) {
     run->Solving();
     const std::string why = "the calibration plan was dropped from the config: " + publisher_.calibration_problem();
     Control([this, run, why](Done d) {
-      publisher_.SetCalibration(std::nullopt, [run, why, d = std::move(d)](Result<CalibrationPlanInfo>) {
+      publisher_.SetCalibration(std::nullopt, [this, run, why, d = std::move(d)](Result<CalibrationPlanInfo>) {
         run->Fail(why);
+        if (calibration_.get() == run) PersistCalibration(*run);
         d(ControlReply{});
       });
     }, nullptr);
@@ -371,9 +412,11 @@ void GatewayCore::EndCalibration() {
       if (calibration_.get() != run) return d(ControlReply{});
       if (!r.ok()) {
         run->Fail(std::string("restoring the normal schedule: ") + r.status().message());
+        PersistCalibration(*run);
         return d(ControlReply{});
       }
       run->Solve();
+      PersistCalibration(*run);
       const CalibrationProgress p = run->result().progress;
       spdlog::info("calibration run {}: {} ({} pairs of {}, {} samples, ranging {:.2f} s): {}", run->run_id(),
                    CalibrationStateName(run->state()), p.pairs_heard, p.pairs_expected, p.samples, p.ranging_s,
@@ -381,6 +424,45 @@ void GatewayCore::EndCalibration() {
       d(ControlReply{});
     });
   }, nullptr);
+}
+
+Status GatewayCore::CheckSurveyUnchanged(const CalibrationRun& run,
+                                         const std::vector<const CalibrationAnchorResult*>& chosen) const {
+  // The proposals are relative to the survey the run started from (delay: that register + d / 2;
+  // positions: aligned on those positions), and bound to the board that ranged. An anchor whose
+  // board or values changed since (an edit, an import, an earlier accept of another run) is refused:
+  // accepting would write a value computed for another survey. Its own proposal already written
+  // (this run accepted it before) counts as unchanged.
+  const std::string run_name = "calibration run " + std::to_string(run.run_id());
+  for (const CalibrationAnchorResult* r : chosen) {
+    const RunAnchor& was = r->current;
+    const AnchorRecord* now = nullptr;
+    for (const AnchorRecord& a : publisher_.survey())
+      if (a.fields.id == was.anchor_id) now = &a;
+    const std::string name = "anchor " + was.anchor_id;
+    if (now == nullptr) {
+      return Status(StatusCode::kFailedPrecondition, name + ": removed from the survey since " + run_name +
+                                                         "; nothing accepted (start a new run)");
+    }
+    if (now->fields.device_id.value_or(0) != was.device_id) {
+      return Status(StatusCode::kFailedPrecondition,
+                    name + ": its board changed since " + run_name + " (was " + calibration::BoardName(was.device_id) +
+                        ", now " + (now->fields.device_id ? calibration::BoardName(*now->fields.device_id) : std::string("none")) +
+                        "); nothing accepted (start a new run)");
+    }
+    const bool delays = run.options().delays, positions = run.options().self_survey;
+    const uint16_t delay = now->fields.antenna_delay_ticks;
+    const Eigen::Vector3d p(now->fields.x_m, now->fields.y_m, now->fields.z_m);
+    const bool delay_same = delay == was.antenna_delay_ticks || (delays && delay == r->proposed_delay_ticks);
+    const bool position_same = (p - was.position_m).norm() < 1e-6 || (positions && (p - r->proposed_position_m).norm() < 1e-6);
+    if (!delay_same || !position_same) {
+      char buf[256];
+      std::snprintf(buf, sizeof buf, "survey changed since %s (delay %u -> %u ticks, position moved %.3f m)",
+                    run_name.c_str(), unsigned(was.antenna_delay_ticks), unsigned(delay), (p - was.position_m).norm());
+      return Status(StatusCode::kFailedPrecondition, name + ": " + buf + "; nothing accepted (start a new run)");
+    }
+  }
+  return Status::Ok();
 }
 
 void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids, std::string who, Done done) {
@@ -392,6 +474,7 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
         }
         auto chosen = run->ToAccept(ids);
         if (!chosen.ok()) return d(chosen.status());
+        if (Status st = CheckSurveyUnchanged(*run, *chosen); !st.ok()) return d(st);
         auto edits = std::make_shared<std::vector<AnchorUpdate>>();
         std::vector<std::string> names;
         for (const CalibrationAnchorResult* r : *chosen) {
@@ -419,7 +502,10 @@ void GatewayCore::AcceptCalibration(uint32_t run_id, std::vector<std::string> an
               return r.ok() ? Status::Ok() : r.status();
             },
             [this, run, names, d = std::move(d)](Result<ControlReply> r) {
-              if (r.ok() && calibration_.get() == run) run->MarkAccepted(names, publisher_.revision());
+              if (r.ok() && calibration_.get() == run) {
+                run->MarkAccepted(names, publisher_.revision());
+                PersistCalibration(*run);
+              }
               d(std::move(r));
             });
       },

@@ -116,6 +116,11 @@ class GatewayCore final : private RegistryListener {
   // acceptable is refused by name and nothing is written.
   void StartCalibration(CalibrationOptions options, Done done);
   void AcceptCalibration(uint32_t run_id, std::vector<std::string> anchor_ids, std::string who, Done done);
+  // Every run is stored (Store::SaveCalibrationRun) when it starts, when it finishes and on every
+  // accept; Load serves the latest one again, and an accept of a kDone run works after a restart
+  // (refused, naming the anchor, when the survey changed since the run: CheckSurveyUnchanged). A
+  // run that was going when uwbd stopped is loaded kFailed, kRestartedDuringRunMessage (the
+  // first revision after the restart is built without the plan: ConfigPublisher::Load).
   const CalibrationRun* calibration() const { return calibration_.get(); }
   // Tag calibration at a surveyed point (issue 13; tag_calibration.h, docs/calibration.md "Tag
   // calibration"): one at a time. Start checks the tag (known, approved, a tag), the point (finite,
@@ -173,6 +178,13 @@ class GatewayCore final : private RegistryListener {
   void Reject(uint64_t id, Done done);
   void HandleUplink(GatewayDevice& dev, const v1::Uplink& up, int64_t rx_ns, const Now& now);
   void DriveCalibration(const Now& now);
+  // The latest stored run back as calibration_ (an unfinished one marked failed and stored again).
+  void LoadCalibration(Store& store, const Now& now);
+  // Writes the run's record (store table calibration_runs), fire and forget, in submission order.
+  void PersistCalibration(CalibrationRun& run);
+  // kFailedPrecondition naming the anchor when the survey changed since the run in a way that makes
+  // accepting it unsafe: removed, another board, another delay or position than the run started from.
+  Status CheckSurveyUnchanged(const CalibrationRun& run, const std::vector<const CalibrationAnchorResult*>& chosen) const;
   void EndCalibration();
   void DriveTagCalibration(const Now& now);
 
