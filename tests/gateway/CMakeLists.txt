@@ -9,6 +9,9 @@ target_link_libraries(uwb_gateway_testutil PUBLIC uwb_core uwb_proto_cpp)
 uwb_warnings(uwb_gateway_testutil)
 
 uwb_add_test(NAME gateway_core_test SOURCES gateway_core_test.cpp LIBS uwbd_gateway_core uwb_gateway_testutil)
+# Issue 13: calibration runs kept across a restart (fake clock, real SQLite; well under 1 s).
+uwb_add_test(NAME gateway_calibration_restart_test SOURCES gateway_calibration_restart_test.cpp
+             LIBS uwbd_gateway_core uwb_gateway_testutil)
 # Issue 14: chunk serving through the core, real repository and SQLite, fake clock (about 1 s).
 uwb_add_test(NAME gateway_ota_test SOURCES gateway_ota_test.cpp LIBS uwbd_gateway_core uwbd_firmware uwb_gateway_testutil)
 uwb_add_test(NAME gateway_stall_test SOURCES gateway_stall_test.cpp LIBS uwbd_gateway uwb_gateway_testutil
