@@ -167,6 +167,8 @@ class CalibrationServiceImpl final : public api::CalibrationService::Service {
   explicit CalibrationServiceImpl(ApiDeps deps) : d_(deps) {}
   grpc::Status StartCalibration(grpc::ServerContext*, const api::StartCalibrationRequest*, api::CalibrationRun*) override;
   grpc::Status GetCalibration(grpc::ServerContext*, const api::GetCalibrationRequest*, api::CalibrationRun*) override;
+  grpc::Status ListCalibrationRuns(grpc::ServerContext*, const api::ListCalibrationRunsRequest*,
+                                   api::ListCalibrationRunsResponse*) override;
   grpc::Status AcceptCalibration(grpc::ServerContext*, const api::AcceptCalibrationRequest*,
                                  api::AcceptCalibrationResponse*) override;
   // Tag calibration at a surveyed point: start and accept need operator, read viewer.

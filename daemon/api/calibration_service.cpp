@@ -1,13 +1,18 @@
 // CalibrationService: the calibration run of GatewayCore (issue 13) over gRPC / REST.
+#include <algorithm>
 #include <memory>
+#include <optional>
+#include <vector>
 
 #include "daemon/api/api_services.h"
 #include "daemon/api/api_util.h"
+#include "daemon/core/calibration_record.h"
 #include "daemon/core/calibration_run.h"
 #include "daemon/core/tag_calibration.h"
 
 namespace uwb {
 
+using api_util::Call;
 using api_util::WaitGateway;
 
 namespace {
@@ -38,6 +43,9 @@ void Fill(const CalibrationRun& run, int64_t now_ns, api::CalibrationRun* out) {
   out->set_elapsed_s(p.elapsed_s);
   out->set_ranging_s(p.ranging_s);
   out->set_message(finished ? run.result().progress.message : p.message);
+  out->set_who(run.options().who);
+  out->set_started_at_ms(run.started_wall_ms());
+  out->set_finished_at_ms(finished ? run.finished_wall_ms() : 0);
   api::CalibrationPlan* plan = out->mutable_plan();
   plan->set_superframe_period_us(p.plan.superframe_period_us);
   plan->set_slot_length_us(p.plan.slot_length_us);
@@ -141,6 +149,7 @@ grpc::Status NoGateway(const char* what) {
 }  // namespace
 
 grpc::Status CalibrationServiceImpl::Read(uint32_t run_id, api::CalibrationRun* out) {
+  // The gateway's run (the latest, live) first; an older one from the store.
   auto found = std::make_shared<bool>(false);
   auto msg = std::make_shared<api::CalibrationRun>();
   UWB_API_RETURN_IF_ERROR(WaitGateway(
@@ -151,12 +160,62 @@ grpc::Status CalibrationServiceImpl::Read(uint32_t run_id, api::CalibrationRun* 
         Fill(*run, now_ns, msg.get());
       }),
       "read calibration run", nullptr));
-  if (!*found) {
-    return grpc::Status(grpc::StatusCode::NOT_FOUND,
-                        run_id == 0 ? std::string("no calibration run yet")
-                                    : "calibration run " + std::to_string(run_id) + ": unknown (not the latest run)");
+  if (*found) {
+    *out = *msg;
+    return grpc::Status::OK;
   }
-  *out = *msg;
+  if (run_id == 0) return grpc::Status(grpc::StatusCode::NOT_FOUND, "no calibration run yet");
+  auto [st, rec] = Call<Result<CalibrationRunRecord>>(d_, "read calibration run",
+                                                      [run_id](Store& s) { return s.GetCalibrationRun(run_id); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!rec->ok()) return ToGrpc(rec->status());
+  auto run = FromRecord(**rec);
+  if (!run.ok()) return ToGrpc(run.status());
+  Fill(**run, 0, out);
+  return grpc::Status::OK;
+}
+
+grpc::Status CalibrationServiceImpl::ListCalibrationRuns(grpc::ServerContext* ctx,
+                                                         const api::ListCalibrationRunsRequest* req,
+                                                         api::ListCalibrationRunsResponse* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  if (req->limit() > Store::kMaxCalibrationRuns) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "limit: at most " + std::to_string(Store::kMaxCalibrationRuns) + " (the runs kept)");
+  }
+  const size_t limit = req->limit() == 0 ? 20 : req->limit();
+  auto [st, recs] = Call<Result<std::vector<CalibrationRunRecord>>>(
+      d_, "list calibration runs", [limit](Store& s) { return s.ListCalibrationRuns(limit); });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!recs->ok()) return ToGrpc(recs->status());
+  // The gateway's run with its live progress in place of its stored copy (or first, not stored yet).
+  auto live = std::make_shared<std::optional<api::CalibrationRun>>();
+  if (d_.gateway != nullptr) {
+    UWB_API_RETURN_IF_ERROR(WaitGateway(
+        d_,
+        d_.gateway->ReadCalibration([live](const CalibrationRun* run, int64_t now_ns) {
+          if (run == nullptr) return;
+          live->emplace();
+          Fill(*run, now_ns, &**live);
+        }),
+        "read calibration run", nullptr));
+  }
+  bool live_used = false;
+  for (const CalibrationRunRecord& r : **recs) {
+    if (*live && (*live)->run_id() == r.run_id) {
+      *out->add_runs() = **live;
+      live_used = true;
+      continue;
+    }
+    auto run = FromRecord(r);
+    if (!run.ok()) return ToGrpc(run.status());
+    Fill(**run, 0, out->add_runs());
+  }
+  if (*live && !live_used && (out->runs().empty() || out->runs(0).started_at_ms() <= (*live)->started_at_ms())) {
+    *out->mutable_runs()->Add() = **live;
+    std::rotate(out->mutable_runs()->begin(), out->mutable_runs()->end() - 1, out->mutable_runs()->end());
+    if (size_t(out->runs_size()) > limit) out->mutable_runs()->RemoveLast();
+  }
   return grpc::Status::OK;
 }
 
