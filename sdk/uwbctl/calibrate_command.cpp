@@ -1,12 +1,14 @@
 // `uwbctl calibrate`: start a calibration run (issue 13), watch its progress, print the result
 // table, and with --accept accept it (all acceptable anchors, or --accept-anchor ID ...).
 // `uwbctl calibrate --run N` shows (and with --accept accepts) an existing run instead of starting
-// one. `uwbctl calibrate tag --tag ID --at X,Y,Z [--duration 10] [--accept [--force]]`: calibrate a
+// one. `uwbctl calibrate list [--limit N]` lists the runs uwbd keeps (newest first, across
+// restarts); `uwbctl calibrate show ID` prints one of them. `uwbctl calibrate tag --tag ID --at X,Y,Z [--duration 10] [--accept [--force]]`: calibrate a
 // tag's antenna delay at a surveyed point (progress lines, the per-anchor residuals, the proposal),
 // and with --accept send it to the tag and wait for its ack (--ack-timeout s). A flagged result
 // ("tag moved or wrong point") is not accepted without --force (exit 7). Exit codes as every API subcommand (api_cli.h); a run that FAILED exits kExitConflict (7)
 // with its message; --accept with anchors that are not acceptable exits 2 naming them.
 #include <chrono>
+#include <ctime>
 #include <iostream>
 #include <thread>
 
@@ -195,6 +197,70 @@ void AddCalibrateTagCommand(CLI::App* parent, int* exit_code) {
   });
 }
 
+// "2026-12-22 09:41:07" (UTC) of a wall-clock ms, "-" for 0.
+std::string WallText(int64_t ms) {
+  if (ms <= 0) return "-";
+  const std::time_t t = std::time_t(ms / 1000);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
+  return buf;
+}
+
+// `calibrate list [--limit N]`: the kept runs, newest first; `calibrate show ID`: one run's table.
+void AddCalibrateListCommands(CLI::App* parent, int* exit_code) {
+  struct ListArgs {
+    ApiCliOptions api;
+    uint32_t limit = 20;
+    uint32_t run = 0;
+  };
+  auto args = std::make_shared<ListArgs>();
+  CLI::App* list = parent->add_subcommand("list", "List the calibration runs kept by uwbd (newest first, across restarts)");
+  AddApiFlags(list, &args->api);
+  list->add_option("--limit", args->limit, "at most this many runs (1..50)")->check(CLI::Range(1, 50));
+  list->callback([args, exit_code] {
+    auto c = ConnectClient(args->api, exit_code);
+    if (!c) return;
+    api::ListCalibrationRunsRequest req;
+    req.set_limit(args->limit);
+    api::ListCalibrationRunsResponse res;
+    auto ctx = c->NewContext();
+    if ((*exit_code = ReportStatus("calibrate list", c->calibration().ListCalibrationRuns(ctx.get(), req, &res))) != 0) return;
+    if (args->api.json) return PrintJson(res);
+    std::vector<std::vector<std::string>> rows;
+    for (const api::CalibrationRun& r : res.runs()) {
+      int acceptable = 0, accepted = 0;
+      for (const api::CalibrationAnchor& a : r.anchors()) {
+        acceptable += a.acceptable();
+        accepted += a.accepted();
+      }
+      rows.push_back({std::to_string(r.run_id()), StateText(r.state()), WallText(r.started_at_ms()), r.who(),
+                      std::to_string(r.anchors_size()), std::to_string(acceptable), std::to_string(accepted),
+                      r.accepted_revision() != 0 ? std::to_string(r.accepted_revision()) : "-", r.message()});
+    }
+    PrintTable({"RUN", "STATE", "STARTED_UTC", "WHO", "ANCHORS", "ACCEPTABLE", "ACCEPTED", "ACCEPTED_REV", "MESSAGE"}, rows);
+  });
+  auto show_args = std::make_shared<ListArgs>();
+  CLI::App* show = parent->add_subcommand("show", "Show one calibration run (kept across restarts) by id");
+  AddApiFlags(show, &show_args->api);
+  show->add_option("run", show_args->run, "the run id")->required();
+  show->callback([show_args, exit_code] {
+    auto c = ConnectClient(show_args->api, exit_code);
+    if (!c) return;
+    api::GetCalibrationRequest g;
+    g.set_run_id(show_args->run);
+    api::CalibrationRun run;
+    auto ctx = c->NewContext();
+    if ((*exit_code = ReportStatus("calibrate show", c->calibration().GetCalibration(ctx.get(), g, &run))) != 0) return;
+    if (show_args->api.json) return PrintJson(run);
+    PrintResult(run);
+    std::cout << "  started " << WallText(run.started_at_ms()) << " UTC by " << run.who() << ", finished "
+              << WallText(run.finished_at_ms()) << (run.accepted_revision() != 0 ? ", accepted in revision " + std::to_string(run.accepted_revision()) : "")
+              << "\n";
+  });
+}
+
 }  // namespace
 
 void AddCalibrateCommand(CLI::App& app, int* exit_code) {
@@ -218,8 +284,9 @@ void AddCalibrateCommand(CLI::App& app, int* exit_code) {
   cmd->add_option("--accept-anchor", args->accept_anchors, "accept only this anchor (repeat; implies --accept)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
   AddCalibrateTagCommand(cmd, exit_code);
+  AddCalibrateListCommands(cmd, exit_code);
   cmd->callback([args, exit_code, cmd] {
-    if (cmd->got_subcommand("tag")) return;  // `calibrate tag` ran its own
+    if (cmd->got_subcommand("tag") || cmd->got_subcommand("list") || cmd->got_subcommand("show")) return;  // ran their own
     auto c = ConnectClient(args->api, exit_code);
     if (!c) return;
     api::CalibrationRun run;
