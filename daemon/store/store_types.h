@@ -14,13 +14,13 @@
 #include <string_view>
 #include <vector>
 
+#include "core/common/antenna_delay.h"
 #include "core/geometry/site_bounds.h"
 
 namespace uwb {
 
 inline constexpr size_t kMaxAnchorIdLength = 32;
-// Qorvo's example value, used when a survey row or AnchorFields gives no antenna delay.
-inline constexpr uint16_t kDefaultAntennaDelayTicks = 16385;
+// kDefaultAntennaDelayTicks (core/common/antenna_delay.h): used when nothing else gives a delay.
 
 // ---- anchors and their survey ----
 

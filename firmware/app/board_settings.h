@@ -11,12 +11,12 @@
 #include <cstdint>
 #include <span>
 
+#include "core/common/antenna_delay.h"
 #include "core/common/status.h"
 #include "uwb/v1/device.npb.h"
 
 namespace uwb {
 
-inline constexpr uint16_t kDefaultAntennaDelayTicks = 16385;
 inline constexpr size_t kBoardSettingsRecordBytes = 8;
 inline constexpr size_t kBoardSettingsSlotBytes = 32;  // RecordStore slot (2 of them)
 
