@@ -201,6 +201,10 @@ TEST(CalibrationLive, ADoneRunSurvivesARestartAndIsAcceptedAfterIt) {
   ASSERT_EQ(list.status, 200u) << list.body;
   ASSERT_GE(list.json["runs"].size(), 1u) << list.body;
   EXPECT_EQ(list.json["runs"][0].value("run_id", 0u), run_id) << list.body;
+  EXPECT_EQ(site.Admin(http::verb::get, "/v1/calibration/runs?limit=51").status, 400u);
+  const Reply unknown = site.Admin(http::verb::get, "/v1/calibration/runs/12345");
+  EXPECT_EQ(unknown.status, 404u) << unknown.body;
+  EXPECT_NE(unknown.body.find("calibration run 12345"), std::string::npos) << unknown.body;
   // The boards reconnect to the new process; then the accept after the restart.
   ASSERT_TRUE(WaitAllAcked(site, std::chrono::seconds(20))) << "boards did not reconnect after the restart";
   Reply acc = site.Admin(http::verb::post, "/v1/calibration/runs/" + std::to_string(run_id) + "/accept", "{}");
