@@ -2,7 +2,7 @@
 //
 // What it holds: sites and floor plans, anchors with their survey and an audit history of every
 // change, devices (enrollment, keys, roles, short addresses, config acks), config revisions,
-// settings, and the position history of every tag.
+// settings, calibration runs (the newest 50), and the position history of every tag.
 //
 // Opening: Store::Open(path) creates the file if absent and migrates it to kSchemaVersion (schema.h).
 // A file that is not a database or is corrupt gives kDataLoss and is left untouched; a file written
@@ -12,7 +12,7 @@
 // database for writing: the second Open gives kUnavailable.
 //
 // Durability (see also docs/operations.md, "Durability"):
-//  * Every call that changes sites, anchors, devices (except TouchDevice), config revisions or
+//  * Every call that changes sites, anchors, devices (except TouchDevice), config revisions, calibration runs or
 //    settings commits its own transaction with synchronous=FULL before returning OK: once it
 //    returns, the change survives kill -9 and power loss.
 //  * AppendPositions and TouchDevice only buffer in memory. The buffer is written in one transaction
