@@ -15,14 +15,13 @@
 
 #include <cstdint>
 
+#include "core/common/antenna_delay.h"  // kDefaultAntennaDelayTicks (0 in a ConfigPush)
 #include "core/common/status.h"
 
 namespace uwb {
 
 inline constexpr double kMaxAnchorCoordinateM = 10000.0;
 inline constexpr uint32_t kMaxAntennaDelayTicks = 0xFFFF;
-// The delay a board uses until it is given one (TX_ANTD and RX delay, ticks): 16385.
-inline constexpr uint16_t kDefaultAntennaDelayTicks = 16385;
 inline constexpr double kMaxAnchorRangeBiasM = 10.0;
 
 // One value, without naming the field (the caller does, in its own terms: "x", "anchor.x_m").

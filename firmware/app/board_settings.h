@@ -11,8 +11,8 @@
 #include <cstdint>
 #include <span>
 
+#include "core/common/antenna_delay.h"
 #include "core/common/status.h"
-#include "core/geometry/anchor_limits.h"  // kDefaultAntennaDelayTicks
 #include "uwb/v1/device.npb.h"
 
 namespace uwb {
