@@ -31,6 +31,13 @@ ChunkServer::ChunkServer(ChunkServerOptions options, const FirmwareImageSource& 
   dropped_empty_ = &dropped.WithLabels({"empty"});
 }
 
+uint32_t ChunkServer::DerivedWindowTimeoutMs(const ChunkServerOptions& o) {
+  const uint64_t window_bytes = uint64_t(o.window_chunks) * o.chunk_size;
+  const uint64_t rate = std::max<uint64_t>(1, std::min(o.board_rate_bytes_per_s, o.site_rate_bytes_per_s));
+  const uint64_t ms = (window_bytes * 1000 + rate - 1) / rate + kWindowTimeoutMarginMs;
+  return uint32_t(std::clamp<uint64_t>(ms, kMinWindowTimeoutMs, kMaxWindowTimeoutMs));
+}
+
 double ChunkServer::Capacity(uint32_t rate) const {
   return std::max<double>(options_.chunk_size, double(rate) * options_.burst_ms / 1000.0);
 }
@@ -47,7 +54,8 @@ Result<v1::OtaOffer> ChunkServer::MakeOffer(uint32_t image_id) const {
   offer.set_image_id(image_id);
   offer.set_header(img->header.data(), img->header.size());
   offer.set_window_chunks(options_.window_chunks);
-  offer.set_window_timeout_ms(options_.window_timeout_ms);
+  offer.set_window_timeout_ms(options_.window_timeout_ms != 0 ? options_.window_timeout_ms
+                                                               : DerivedWindowTimeoutMs(options_));
   return offer;
 }
 
@@ -71,7 +79,7 @@ void ChunkServer::OnChunkRequest(uint64_t device_id, const v1::OtaChunkRequest& 
   ++counters_.requests;
   const uint64_t window = uint64_t(options_.window_chunks) * options_.chunk_size;
   const uint64_t end = std::min<uint64_t>({uint64_t(r.offset()) + std::min<uint64_t>(r.length(), window), img->size_bytes});
-  queue_[device_id] = Pending{r.image_id(), r.offset(), uint32_t(end)};
+  queue_[device_id] = Pending{r.image_id(), r.offset(), uint32_t(end), r.offset(), r.have_mask()};
   if (!buckets_.contains(device_id)) {
     buckets_[device_id] = TokenBucket(options_.board_rate_bytes_per_s, Capacity(options_.board_rate_bytes_per_s), now_ns);
   }
@@ -97,6 +105,16 @@ int64_t ChunkServer::Pump(int64_t now_ns) {
     for (uint64_t id : order) {
       auto it = queue_.find(id);
       Pending& p = it->second;
+      // Chunks the board said it holds are not sent again.
+      while (p.next < p.end && p.held != 0 && (p.next - p.base) % options_.chunk_size == 0 &&
+             (p.next - p.base) / options_.chunk_size < 32 && ((p.held >> ((p.next - p.base) / options_.chunk_size)) & 1u)) {
+        p.next += std::min(options_.chunk_size, p.end - p.next);
+        ++counters_.chunks_skipped;
+      }
+      if (p.next >= p.end) {
+        queue_.erase(it);
+        continue;
+      }
       TokenBucket& board = buckets_[id];
       board.Refill(now_ns);
       const uint32_t n = std::min(options_.chunk_size, p.end - p.next);

@@ -5,7 +5,8 @@
 // A board that accepted an OtaOffer (from_gateway) asks for [offset, offset + length) of the image
 // file with OtaChunkRequest; the server answers with OtaChunk messages of at most chunk_size bytes,
 // one per datagram, from `offset` on. A new request of the same board replaces what is still queued
-// for it (its offset is the first byte the board lacks, so it also acknowledges the rest). Requests
+// for it (its offset is the first byte the board lacks, so it also acknowledges the rest; chunks its
+// have_mask marks as held, beyond a lost one, are skipped and never sent again). Requests
 // for an unknown image, an offset at or past the end of the file, or a length of 0 are dropped and
 // counted in uwbd_ota_chunk_requests_dropped_total{reason}.
 //
@@ -40,7 +41,8 @@ struct ChunkServerOptions {
   uint32_t site_rate_bytes_per_s = 1024 * 1024;   // all boards together (setting ota_site_rate_bytes_per_s)
   uint32_t chunk_size = 1024;                    // bytes per OtaChunk, 64..1024 (OtaOffer.chunk_size)
   uint32_t window_chunks = 8;                    // OtaOffer.window_chunks, 1..16
-  uint32_t window_timeout_ms = 2000;             // OtaOffer.window_timeout_ms
+  // OtaOffer.window_timeout_ms; 0: derived from the rates (DerivedWindowTimeoutMs).
+  uint32_t window_timeout_ms = 0;
   uint32_t burst_ms = 100;                       // bucket depth, in ms of its rate
 };
 
@@ -53,13 +55,24 @@ class ChunkServer {
   // kInvalidArgument naming the option for a chunk size outside 64..1024, window outside 1..16 or a
   // zero rate.
   static Status Validate(const ChunkServerOptions& options);
+  // The window timeout a board gets when options.window_timeout_ms is 0, in ms: one window
+  // (window_chunks x chunk_size) at min(board rate, site rate), plus kWindowTimeoutMarginMs for the
+  // round trip, the queue behind other boards' chunks at the site rate and a loaded host's
+  // scheduling; clamped to kMinWindowTimeoutMs..kMaxWindowTimeoutMs. The board restarts its deadline
+  // at every chunk it stores, so in a loss-free transfer it fires only when the board's chunks come
+  // further apart than that (docs/protocol.md "Firmware updates" has the arithmetic).
+  static uint32_t DerivedWindowTimeoutMs(const ChunkServerOptions& options);
+  static constexpr uint32_t kWindowTimeoutMarginMs = 150;
+  static constexpr uint32_t kMinWindowTimeoutMs = 200;
+  static constexpr uint32_t kMaxWindowTimeoutMs = 2000;
   // REQUIRES Validate(options).ok(). `images` must outlive the server (or be replaced first).
   ChunkServer(ChunkServerOptions options, const FirmwareImageSource& images, SendChunk send, MetricsRegistry& metrics);
   // Serves from `images` from now on (uwbd attaches the repository once it is open).
   void set_images(const FirmwareImageSource& images) { images_ = &images; }
 
   // The offer that makes a board download image `image_id` from this gateway: version, size_bytes,
-  // sha256, the 160-byte header, from_gateway, chunk_size, window_chunks, window_timeout_ms.
+  // sha256, the 160-byte header, from_gateway, chunk_size, window_chunks, window_timeout_ms (the
+  // option, or DerivedWindowTimeoutMs when it is 0).
   // kNotFound when the repository does not serve that image.
   Result<v1::OtaOffer> MakeOffer(uint32_t image_id) const;
 
@@ -78,6 +91,7 @@ class ChunkServer {
     uint64_t dropped_past_end = 0;
     uint64_t dropped_empty = 0;
     uint64_t send_failed = 0;
+    uint64_t chunks_skipped = 0;  // held by the board (have_mask): not sent
   };
   const Counters& counters() const { return counters_; }
   size_t queued_boards() const { return queue_.size(); }
@@ -88,6 +102,8 @@ class ChunkServer {
     uint32_t image_id = 0;
     uint32_t next = 0;  // next byte to send
     uint32_t end = 0;   // one past the last byte asked for
+    uint32_t base = 0;  // the request's offset: bit i of `held` is the chunk at base + i x chunk_size
+    uint32_t held = 0;  // the request's have_mask
   };
   double Capacity(uint32_t rate) const;
 

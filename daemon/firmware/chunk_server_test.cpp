@@ -103,8 +103,57 @@ TEST_F(ChunkServerTest, OfferCarriesTheHeaderAndTransferParameters) {
   EXPECT_EQ(offer->version(), "1.2.3");
   EXPECT_EQ(offer->chunk_size(), 1024u);
   EXPECT_EQ(offer->window_chunks(), 8u);
-  EXPECT_EQ(offer->window_timeout_ms(), 2000u);
+  // Derived from the rates: one 8 KiB window at 64 KiB/s (125 ms) + the 150 ms margin, not the
+  // old fixed 2000 ms that made every lost request or last chunk cost 2 s.
+  EXPECT_EQ(offer->window_timeout_ms(), 275u);
   EXPECT_EQ(server_->MakeOffer(9).status().code(), StatusCode::kNotFound);
+}
+
+TEST_F(ChunkServerTest, WindowTimeoutIsTheWindowAtTheSlowerRatePlusAMargin) {
+  ChunkServerOptions o;
+  EXPECT_EQ(ChunkServer::DerivedWindowTimeoutMs(o), 125u + ChunkServer::kWindowTimeoutMarginMs);
+  o.board_rate_bytes_per_s = 32 * 1024;  // 8 KiB at 32 KiB/s: 250 ms
+  EXPECT_EQ(ChunkServer::DerivedWindowTimeoutMs(o), 400u);
+  o.site_rate_bytes_per_s = 16 * 1024;  // the site is the slower one: 500 ms
+  EXPECT_EQ(ChunkServer::DerivedWindowTimeoutMs(o), 650u);
+  o.chunk_size = 1000;  // 8000 B at 16384 B/s = 488.3 ms, rounded up
+  EXPECT_EQ(ChunkServer::DerivedWindowTimeoutMs(o), 489u + 150u);
+  o.board_rate_bytes_per_s = o.site_rate_bytes_per_s = 1024;  // 7.8 s: clamped
+  EXPECT_EQ(ChunkServer::DerivedWindowTimeoutMs(o), ChunkServer::kMaxWindowTimeoutMs);
+  o.board_rate_bytes_per_s = o.site_rate_bytes_per_s = 64u << 20;  // ~0 ms: the floor
+  EXPECT_EQ(ChunkServer::DerivedWindowTimeoutMs(o), ChunkServer::kMinWindowTimeoutMs);
+  // A set option is sent as it is.
+  ChunkServerOptions fixed;
+  fixed.window_timeout_ms = 1234;
+  Make(fixed);
+  EXPECT_EQ(server_->MakeOffer(1)->window_timeout_ms(), 1234u);
+}
+
+// A request's have_mask names chunks the board holds beyond its gap: they are not sent again; a
+// request without one (an older board) gets the whole window.
+TEST_F(ChunkServerTest, ChunksTheBoardHoldsAreNotSentAgain) {
+  Make({});
+  v1::OtaChunkRequest r = Req(1, 1000, 8 * 1024);
+  r.set_have_mask(0b10110);  // chunks 1, 2 and 4 of the window held
+  server_->OnChunkRequest(42, r, now_);
+  RunUntil(now_ + 2 * kS);
+  std::vector<uint32_t> offsets;
+  for (const Sent& s : sent_) offsets.push_back(s.offset);
+  EXPECT_EQ(offsets, (std::vector<uint32_t>{1000, 1000 + 3 * 1024, 1000 + 5 * 1024, 1000 + 6 * 1024, 1000 + 7 * 1024}));
+  EXPECT_EQ(server_->counters().chunks_skipped, 3u);
+  EXPECT_EQ(server_->counters().bytes_sent, 5u * 1024);
+  // Everything but the first held: one chunk, and the queue empties.
+  sent_.clear();
+  r.set_have_mask(0xfe);
+  server_->OnChunkRequest(42, r, now_);
+  RunUntil(now_ + 2 * kS);
+  ASSERT_EQ(sent_.size(), 1u);
+  EXPECT_EQ(sent_[0].offset, 1000u);
+  EXPECT_EQ(server_->queued_boards(), 0u);
+  sent_.clear();
+  server_->OnChunkRequest(42, Req(1, 1000, 8 * 1024), now_);
+  RunUntil(now_ + 2 * kS);
+  EXPECT_EQ(sent_.size(), 8u);
 }
 
 TEST_F(ChunkServerTest, AnswersAWindowWithTheFilesBytes) {

@@ -52,6 +52,7 @@ void OtaAgent::Start(const OtaAgentSettings& settings, UplinkSink* sink, int64_t
   repeats_left_ = 0;
   repeat_due_ns_ = kRepeatUnscheduled;
   gap_requested_at_ = UINT32_MAX;
+  held_ = held_base_ = 0;
   running_version_ = settings.factory_version;
   if (flash_ == nullptr) return;
   running_slot_ = flash_->RunningSlot();
@@ -224,6 +225,8 @@ void OtaAgent::OnOffer(const uwb_v1_OtaOffer& offer, int64_t now_ns) {
   window_chunks_ = offer.window_chunks;
   window_timeout_ns_ = int64_t{offer.window_timeout_ms == 0 ? kDefaultWindowTimeoutMs : offer.window_timeout_ms} * 1'000'000;
   silent_windows_ = 0;
+  last_chunk_ns_ = now_ns;
+  held_ = 0;
   const bool same = has_download_ && id == image_id_ &&
                     std::memcmp(header_bytes_.data(), offer.header.bytes, ota::kImageHeaderBytes) == 0;
   if (same && state_ == uwb_v1_OtaState_OTA_STATE_READY) {
@@ -249,6 +252,7 @@ void OtaAgent::OnOffer(const uwb_v1_OtaOffer& offer, int64_t now_ns) {
   }
   offered_ = true;
   if (bytes_ < ota::kImageHeaderBytes && !PrepareSlot()) return;
+  held_base_ = bytes_;
   SetState(uwb_v1_OtaState_OTA_STATE_DOWNLOADING);
   if (bytes_ >= size_) return Verify();
   RequestWindow(now_ns);
@@ -273,36 +277,68 @@ void OtaAgent::RequestWindow(int64_t now_ns) {
   const uint32_t left = size_ - bytes_;
   window_end_ = bytes_ + (left < window ? left : window);
   window_deadline_ns_ = now_ns + window_timeout_ns_;
+  // The chunks held beyond the first missing byte, counted from it now.
+  const uint32_t shift = bytes_ >= held_base_ ? (bytes_ - held_base_) / chunk_size_ : 32;
+  held_ = bytes_ < held_base_ || (bytes_ - held_base_) % chunk_size_ != 0 || shift >= 32 ? 0 : held_ >> shift;
+  held_base_ = bytes_;
   if (sink_ == nullptr || !sink_->accepting_reports()) return;  // asked again at the deadline
   uwb_v1_UplinkMessage m = uwb_v1_UplinkMessage_init_zero;
   m.which_item = uwb_v1_UplinkMessage_ota_chunk_request_tag;
   m.item.ota_chunk_request.image_id = image_id_;
   m.item.ota_chunk_request.offset = bytes_;
   m.item.ota_chunk_request.length = window_end_ - bytes_;
+  const uint32_t in_window = window_chunks_ >= 32 ? ~0u : (1u << window_chunks_) - 1;
+  m.item.ota_chunk_request.have_mask = held_ & in_window;
   // Ignored: a lost request is a silent window; it is asked for again at the deadline.
   if (sink_->Queue(m).ok()) sink_->Flush().IgnoreError();
+}
+
+bool OtaAgent::WriteChunk(uint32_t offset, const uwb_v1_OtaChunk& chunk) {
+  if (flash_->Write(slot_, offset, chunk.data.bytes, chunk.data.size).ok()) return true;
+  window_deadline_ns_ = INT64_MAX;
+  // Ignored: the record keeps the bytes stored so far; a failed save keeps the older count.
+  SaveProgress().IgnoreError();
+  SetState(uwb_v1_OtaState_OTA_STATE_FAILED, uwb_v1_OtaError_OTA_ERROR_FLASH, "flash: write failed");
+  return false;
 }
 
 void OtaAgent::OnChunk(const uwb_v1_OtaChunk& chunk, int64_t now_ns) {
   if (state_ != uwb_v1_OtaState_OTA_STATE_DOWNLOADING || !offered_ || chunk.image_id != image_id_) return;
   const uint32_t len = uint32_t(chunk.data.size);
-  // Only the next byte is accepted: duplicates and chunks beyond a lost one are ignored. A chunk
-  // beyond the next byte means one was lost: the window is asked for again from the gap at once,
-  // once per gap (the chunks of the old window still arriving do not ask again); a request that is
-  // lost too, or a lost last chunk, is asked for again at the deadline.
-  if (chunk.offset > bytes_ && chunk.offset < size_ && len > 0 && gap_requested_at_ != bytes_) {
-    gap_requested_at_ = bytes_;
-    return RequestWindow(now_ns);
+  if (len == 0 || chunk.offset < bytes_ || chunk.offset >= size_ || len > size_ - chunk.offset) return;  // a duplicate
+  if (chunk.offset > bytes_) {
+    // Beyond a lost chunk. A whole chunk on the window's grid is held: written at its offset now
+    // (the slot is erased; a reset rewrites the same bytes) and marked in held_, so the next
+    // request's have_mask spares the gateway sending it again. The window is asked for again from
+    // the gap at once, once per gap (the old window's chunks still arriving do not ask again); a
+    // request that is lost too, or a lost last chunk, is asked for again at the deadline.
+    const uint32_t rel = chunk.offset - held_base_;
+    const uint32_t index = rel / chunk_size_;
+    const bool on_grid = chunk.offset >= held_base_ && rel % chunk_size_ == 0 && index < 32 &&
+                         (len == chunk_size_ || chunk.offset + len == size_);
+    if (on_grid && ((held_ >> index) & 1u) == 0) {
+      if (!WriteChunk(chunk.offset, chunk)) return;
+      held_ |= 1u << index;
+      silent_windows_ = 0;
+      last_chunk_ns_ = now_ns;
+      window_deadline_ns_ = now_ns + window_timeout_ns_;
+    }
+    if (gap_requested_at_ != bytes_) {
+      gap_requested_at_ = bytes_;
+      RequestWindow(now_ns);
+    }
+    return;
   }
-  if (chunk.offset != bytes_ || len == 0 || len > size_ - bytes_) return;
-  if (!flash_->Write(slot_, bytes_, chunk.data.bytes, len).ok()) {
-    window_deadline_ns_ = INT64_MAX;
-    // Ignored: the record keeps the bytes stored so far; a failed save keeps the older count.
-    SaveProgress().IgnoreError();
-    return SetState(uwb_v1_OtaState_OTA_STATE_FAILED, uwb_v1_OtaError_OTA_ERROR_FLASH, "flash: write failed");
-  }
+  if (!WriteChunk(bytes_, chunk)) return;
   bytes_ += len;
+  // Chunks held beyond it now follow on without a gap.
+  while (bytes_ < size_ && bytes_ >= held_base_ && (bytes_ - held_base_) % chunk_size_ == 0 &&
+         (bytes_ - held_base_) / chunk_size_ < 32 && ((held_ >> ((bytes_ - held_base_) / chunk_size_)) & 1u)) {
+    const uint32_t left = size_ - bytes_;
+    bytes_ += left < chunk_size_ ? left : chunk_size_;
+  }
   silent_windows_ = 0;
+  last_chunk_ns_ = now_ns;
   window_deadline_ns_ = now_ns + window_timeout_ns_;
   if (bytes_ == size_) {
     window_deadline_ns_ = INT64_MAX;
@@ -431,7 +467,9 @@ int64_t OtaAgent::Service(int64_t now_ns, const OtaHealth& health) {
     }
   }
   if (state_ == uwb_v1_OtaState_OTA_STATE_DOWNLOADING && offered_ && now_ns >= window_deadline_ns_) {
-    if (++silent_windows_ > kMaxWindowRetries) {
+    // Short derived timeouts ask again often; the download fails only after kMaxWindowRetries
+    // silent windows that also span kDownloadSilenceNs (8 x the old fixed 2 s).
+    if (++silent_windows_ > kMaxWindowRetries && now_ns - last_chunk_ns_ >= kDownloadSilenceNs) {
       window_deadline_ns_ = INT64_MAX;
       offered_ = false;
       SaveProgress().IgnoreError();  // Ignored: the older count is as good for a resume

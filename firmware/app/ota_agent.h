@@ -9,12 +9,15 @@
 //   An accepted new image: the progress record is written (image id, header, 0 bytes), the slot
 //   erased, the header written (bytes 0..159), then OtaChunkRequests ask for windows of
 //   window_chunks x chunk_size bytes from the first missing byte. Chunks are written at their
-//   offset when it is exactly the next byte (contiguous); others are ignored (duplicates, or beyond a
-//   lost one: the first chunk past a gap asks for the window again from the gap at once, once per
-//   gap). A completed window persists the byte count, sends OtaStatus DOWNLOADING and asks for
-//   the next. No chunk for window_timeout_ms (0: kDefaultWindowTimeoutMs): the window is asked for
-//   again from the first missing byte; after kMaxWindowRetries silent windows in a row the download
-//   is FAILED (DOWNLOAD) but kept, so the same offer resumes it.
+//   offset; the next byte extends the contiguous count; a whole chunk beyond a lost one (on the
+//   window's chunk grid, at most 32 chunks past the gap) is held: written too and marked, so the
+//   request for the gap, which the first chunk past a gap sends at once (once per gap), carries
+//   them in have_mask and the gateway skips them; when the gap fills, the count moves over them.
+//   Duplicates are ignored. A completed window persists the byte count, sends OtaStatus
+//   DOWNLOADING and asks for the next. No chunk for window_timeout_ms (0: kDefaultWindowTimeoutMs;
+//   the deadline restarts at every chunk stored): the window is asked for again from the first
+//   missing byte; after kMaxWindowRetries silent windows in a row that also span
+//   kDownloadSilenceNs the download is FAILED (DOWNLOAD) but kept, so the same offer resumes it.
 //   The last byte: VERIFYING, the slot is read back and hashed; a match is READY, a mismatch is
 //   FAILED HASH_MISMATCH (the progress is dropped).
 //   Resume: the progress record survives resets and power cuts; after a boot the state is
@@ -56,6 +59,9 @@ namespace uwb {
 inline constexpr size_t kOtaProgressSlotBytes = 192;
 inline constexpr uint32_t kDefaultWindowTimeoutMs = 2000;
 inline constexpr uint32_t kMaxWindowRetries = 8;
+// No chunk at all for this long (and kMaxWindowRetries windows asked again) fails a download: the
+// budget of 8 windows of the old fixed 2 s, whatever window_timeout_ms the offer sets.
+inline constexpr int64_t kDownloadSilenceNs = 16'000'000'000;
 inline constexpr int64_t kDefaultHealthCheckNs = 30'000'000'000;
 inline constexpr uint32_t kMinChunkBytes = 64;
 inline constexpr uint32_t kMaxChunkBytes = 1024;
@@ -125,6 +131,7 @@ class OtaAgent {
                 const char* detail = "");
   void SendStatus();
   void RequestWindow(int64_t now_ns);
+  bool WriteChunk(uint32_t offset, const uwb_v1_OtaChunk& chunk);  // false: FAILED FLASH
   bool PrepareSlot();  // erase + header; false (FAILED FLASH) on a flash error
   void Verify();
   void EndTrial(uwb_v1_OtaError error);
@@ -160,6 +167,9 @@ class OtaAgent {
   int64_t window_deadline_ns_ = INT64_MAX;
   uint32_t silent_windows_ = 0;
   uint32_t gap_requested_at_ = UINT32_MAX;  // bytes_ when a gap last made OnChunk ask again
+  uint32_t held_base_ = 0;  // bit i of held_: the chunk at held_base_ + i x chunk_size_ is stored
+  uint32_t held_ = 0;       // chunks stored beyond a gap (bytes_ <= their offsets)
+  int64_t last_chunk_ns_ = 0;  // the last chunk stored (or the offer)
   static constexpr int64_t kRepeatUnscheduled = INT64_MIN;
   uint32_t repeats_left_ = 0;                  // repeats of the current state's report still due
   int64_t repeat_due_ns_ = kRepeatUnscheduled; // the next one; unscheduled: set by the next Service

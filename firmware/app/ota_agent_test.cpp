@@ -164,6 +164,7 @@ class Gateway {
   Gateway(Rig* rig, const Image* image, uint32_t image_id, uint32_t chunk = 256)
       : rig_(rig), image_(image), id_(image_id), chunk_(chunk) {}
   std::function<bool(uwb_v1_OtaChunk*)> drop;
+  bool honour_have_mask = false;  // skip the chunks a request says the board holds (uwbd does)
 
   void Offer(uint32_t window = 4) { rig_->agent->OnOffer(OfferOf(*image_, id_, chunk_, window), rig_->now); }
   // Serves requests until the board stops asking (windows, timeouts) or `stop` says so; time
@@ -183,6 +184,7 @@ class Gateway {
       EXPECT_EQ(r.image_id, id_);
       EXPECT_LE(r.length, 4u * chunk_ * 4);
       for (uint32_t off = r.offset; off < r.offset + r.length && off < image_->file.size(); off += chunk_) {
+        if (honour_have_mask && ((r.have_mask >> ((off - r.offset) / chunk_)) & 1u)) continue;
         uwb_v1_OtaChunk c = uwb_v1_OtaChunk_init_zero;
         c.image_id = id_;
         c.offset = off;
@@ -404,6 +406,53 @@ TEST_F(OtaAgentTest, ALostLastChunkOrALostReRequestWaitsForTheDeadline) {
   EXPECT_GE(rig.now - start, 2 * 500 * kMs);  // two deadlines passed
 }
 
+// Chunks beyond a lost one are kept (written at their offsets) and named in the gap request's
+// have_mask: a gateway that honours it sends the lost chunk and only what the board does not have.
+TEST_F(OtaAgentTest, ChunksBeyondAGapAreKeptAndNamedInTheRequest) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 1, 0}, 1, 5000);  // 160 + 5000 bytes: 20 chunks of 256 after the header
+  Gateway gw(&rig, &im, 4);
+  gw.honour_have_mask = true;
+  int lost = 0;
+  gw.drop = [&](uwb_v1_OtaChunk* c) { return c->offset == 160 + 256 && lost++ == 0; };  // chunk 1, once
+  gw.Offer();
+  gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
+  ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+  const auto reqs = rig.Requests();
+  ASSERT_GE(reqs.size(), 2u);
+  // Chunk 2 revealed the gap and was kept: the request from chunk 1 says so (bit 1: offset + 256).
+  EXPECT_EQ(reqs[1].offset, 160u + 256);
+  EXPECT_EQ(reqs[1].have_mask, 0b10u);
+  // Chunk 3 was already on its way (the old window) and is sent again; chunk 2 is not: 20 chunks,
+  // + the lost one, + chunk 3. Without the kept chunks it is 20 + 1 + 2.
+  EXPECT_EQ(gw.chunks_sent, 22u);
+  // The next window starts after chunk 4 (1..4), with nothing held.
+  EXPECT_EQ(reqs[2].offset, 160u + 5 * 256);
+  EXPECT_EQ(reqs[2].have_mask, 0u);
+}
+
+// 20 % of the chunks lost, served by a gateway that ignores have_mask (an older uwbd: the kept
+// chunks come again as duplicates) and by one that honours it: the image is exact either way, and
+// honouring it sends fewer chunks.
+TEST_F(OtaAgentTest, KeptChunksWorkWithAndWithoutHaveMask) {
+  size_t sent[2] = {0, 0};
+  for (int honour = 0; honour < 2; ++honour) {
+    Rig rig({pub_});
+    const Image im = MakeImage(sec_, {1, 1, 0}, 1, 5000);
+    Gateway gw(&rig, &im, 4);
+    gw.honour_have_mask = honour == 1;
+    std::mt19937 rng(7);
+    gw.drop = [&](uwb_v1_OtaChunk*) { return rng() % 5 == 0; };
+    gw.Offer();
+    gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; }, 200);
+    ASSERT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY) << "honour " << honour;
+    EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+    sent[honour] = gw.chunks_sent;
+  }
+  EXPECT_LT(sent[1], sent[0]);
+}
+
 // READY and APPLIED (states the gateway waits for) are reported again kStatusRepeats times,
 // kStatusRepeatNs apart; DOWNLOADING and TRIAL are not.
 TEST_F(OtaAgentTest, StatesTheGatewayWaitsForAreReportedAgain) {
@@ -441,10 +490,15 @@ TEST_F(OtaAgentTest, SilentGatewayFailsTheDownloadButAnOfferResumesIt) {
   const Image im = MakeImage(sec_, {1, 1, 0}, 1, 3000);
   Gateway gw(&rig, &im, 4);
   gw.Offer();
-  for (int i = 0; i < 12; ++i) rig.Advance(600 * kMs);
+  // The offer's 500 ms timeout asks again every 600 ms step, but 8 silent windows (4.8 s) do not
+  // fail the download: only kDownloadSilenceNs (16 s) without a chunk does.
+  for (int i = 0; i < 26; ++i) rig.Advance(600 * kMs);  // 15.6 s
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_DOWNLOADING);
+  EXPECT_EQ(rig.Requests().size(), 1u + 26u);
+  rig.Advance(600 * kMs);  // 16.2 s
   EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_FAILED);
   EXPECT_EQ(rig.agent->error(), uwb_v1_OtaError_OTA_ERROR_DOWNLOAD);
-  EXPECT_EQ(rig.Requests().size(), 1u + kMaxWindowRetries);
+  EXPECT_EQ(rig.Requests().size(), 1u + 26u);
   gw.Rewind();
   gw.Offer();
   gw.Serve([&] { return rig.agent->state() == uwb_v1_OtaState_OTA_STATE_READY; });
