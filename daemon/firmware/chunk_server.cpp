@@ -24,6 +24,8 @@ ChunkServer::ChunkServer(ChunkServerOptions options, const FirmwareImageSource& 
     : options_(options), images_(&images), send_(std::move(send)), buf_(options.chunk_size) {
   sent_chunks_ = &metrics.AddCounter("uwbd_ota_chunks_sent_total", "OtaChunk messages sent to boards.");
   sent_bytes_ = &metrics.AddCounter("uwbd_ota_chunk_bytes_sent_total", "Image bytes sent to boards in OtaChunks.");
+  skipped_chunks_ = &metrics.AddCounter("uwbd_ota_chunks_skipped_total",
+                                       "OtaChunks not sent because the board's request said it holds them (have_mask).");
   CounterFamily& dropped = metrics.AddCounterFamily(
       "uwbd_ota_chunk_requests_dropped_total", "OtaChunkRequests dropped, by reason.", {"reason"});
   dropped_unknown_ = &dropped.WithLabels({"unknown_image"});
@@ -110,6 +112,7 @@ int64_t ChunkServer::Pump(int64_t now_ns) {
              (p.next - p.base) / options_.chunk_size < 32 && ((p.held >> ((p.next - p.base) / options_.chunk_size)) & 1u)) {
         p.next += std::min(options_.chunk_size, p.end - p.next);
         ++counters_.chunks_skipped;
+        skipped_chunks_->Increment();
       }
       if (p.next >= p.end) {
         queue_.erase(it);

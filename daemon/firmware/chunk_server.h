@@ -120,6 +120,7 @@ class ChunkServer {
   Counters counters_;
   Counter* sent_chunks_ = nullptr;
   Counter* sent_bytes_ = nullptr;
+  Counter* skipped_chunks_ = nullptr;
   Counter* dropped_unknown_ = nullptr;
   Counter* dropped_past_end_ = nullptr;
   Counter* dropped_empty_ = nullptr;

@@ -142,6 +142,7 @@ TEST_F(ChunkServerTest, ChunksTheBoardHoldsAreNotSentAgain) {
   EXPECT_EQ(offsets, (std::vector<uint32_t>{1000, 1000 + 3 * 1024, 1000 + 5 * 1024, 1000 + 6 * 1024, 1000 + 7 * 1024}));
   EXPECT_EQ(server_->counters().chunks_skipped, 3u);
   EXPECT_EQ(server_->counters().bytes_sent, 5u * 1024);
+  EXPECT_NE(metrics_.RenderPrometheus().find("uwbd_ota_chunks_skipped_total 3"), std::string::npos);
   // Everything but the first held: one chunk, and the queue empties.
   sent_.clear();
   r.set_have_mask(0xfe);

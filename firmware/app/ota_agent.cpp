@@ -227,6 +227,9 @@ void OtaAgent::OnOffer(const uwb_v1_OtaOffer& offer, int64_t now_ns) {
   silent_windows_ = 0;
   last_chunk_ns_ = now_ns;
   held_ = 0;
+  srtt_ns_ = rttvar_ns_ = retry_ns_ = 0;  // the offer's timeout until the first chunk is timed
+  last_event_ns_ = now_ns;
+  backed_off_ = false;
   const bool same = has_download_ && id == image_id_ &&
                     std::memcmp(header_bytes_.data(), offer.header.bytes, ota::kImageHeaderBytes) == 0;
   if (same && state_ == uwb_v1_OtaState_OTA_STATE_READY) {
@@ -276,7 +279,7 @@ void OtaAgent::RequestWindow(int64_t now_ns) {
   const uint32_t window = chunk_size_ * window_chunks_;
   const uint32_t left = size_ - bytes_;
   window_end_ = bytes_ + (left < window ? left : window);
-  window_deadline_ns_ = now_ns + window_timeout_ns_;
+  window_deadline_ns_ = now_ns + RetryNs();
   // The chunks held beyond the first missing byte, counted from it now.
   const uint32_t shift = bytes_ >= held_base_ ? (bytes_ - held_base_) / chunk_size_ : 32;
   held_ = bytes_ < held_base_ || (bytes_ - held_base_) % chunk_size_ != 0 || shift >= 32 ? 0 : held_ >> shift;
@@ -291,6 +294,34 @@ void OtaAgent::RequestWindow(int64_t now_ns) {
   m.item.ota_chunk_request.have_mask = held_ & in_window;
   // Ignored: a lost request is a silent window; it is asked for again at the deadline.
   if (sink_->Queue(m).ok()) sink_->Flush().IgnoreError();
+}
+
+int64_t OtaAgent::RetryNs() const { return retry_ns_ > 0 ? retry_ns_ : window_timeout_ns_; }
+
+void OtaAgent::ChunkStored(int64_t now_ns) {
+  // The time since the last chunk (or the request / offer before it) is a sample of how far apart
+  // this board's chunks come (the round trip, the gateway's pacing and its queue); a sample that
+  // spans a timed-out window is not taken (it may be the old request's late chunk), and the
+  // backed-off retry time stays until a clean sample. RFC 6298's estimator, in ns.
+  const int64_t sample = now_ns - last_event_ns_;
+  if (!backed_off_) {
+    if (srtt_ns_ == 0) {
+      srtt_ns_ = sample > 0 ? sample : 1;
+      rttvar_ns_ = srtt_ns_ / 2;
+    } else {
+      const int64_t err = sample - srtt_ns_;
+      srtt_ns_ += err / 8;
+      rttvar_ns_ += ((err < 0 ? -err : err) - rttvar_ns_) / 4;
+    }
+    int64_t rto = srtt_ns_ + 4 * rttvar_ns_;
+    if (rto < kMinRetryNs) rto = kMinRetryNs;
+    retry_ns_ = rto < window_timeout_ns_ ? rto : window_timeout_ns_;
+  }
+  backed_off_ = false;
+  last_event_ns_ = now_ns;
+  last_chunk_ns_ = now_ns;
+  silent_windows_ = 0;
+  window_deadline_ns_ = now_ns + RetryNs();
 }
 
 bool OtaAgent::WriteChunk(uint32_t offset, const uwb_v1_OtaChunk& chunk) {
@@ -319,9 +350,7 @@ void OtaAgent::OnChunk(const uwb_v1_OtaChunk& chunk, int64_t now_ns) {
     if (on_grid && ((held_ >> index) & 1u) == 0) {
       if (!WriteChunk(chunk.offset, chunk)) return;
       held_ |= 1u << index;
-      silent_windows_ = 0;
-      last_chunk_ns_ = now_ns;
-      window_deadline_ns_ = now_ns + window_timeout_ns_;
+      ChunkStored(now_ns);
     }
     if (gap_requested_at_ != bytes_) {
       gap_requested_at_ = bytes_;
@@ -337,9 +366,7 @@ void OtaAgent::OnChunk(const uwb_v1_OtaChunk& chunk, int64_t now_ns) {
     const uint32_t left = size_ - bytes_;
     bytes_ += left < chunk_size_ ? left : chunk_size_;
   }
-  silent_windows_ = 0;
-  last_chunk_ns_ = now_ns;
-  window_deadline_ns_ = now_ns + window_timeout_ns_;
+  ChunkStored(now_ns);
   if (bytes_ == size_) {
     window_deadline_ns_ = INT64_MAX;
     if (!SaveProgress().ok()) {
@@ -477,6 +504,11 @@ int64_t OtaAgent::Service(int64_t now_ns, const OtaHealth& health) {
     } else {
       SaveProgress().IgnoreError();  // Ignored: as above
       gap_requested_at_ = UINT32_MAX;  // a gap in the window asked for now may ask again
+      // Backed off: twice the retry time (at most window_timeout_ms) until a chunk comes.
+      const int64_t doubled = RetryNs() * 2;
+      retry_ns_ = doubled < window_timeout_ns_ ? doubled : window_timeout_ns_;
+      backed_off_ = true;
+      last_event_ns_ = now_ns;
       RequestWindow(now_ns);  // from the first missing byte
     }
   }

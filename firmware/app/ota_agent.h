@@ -14,9 +14,12 @@
 //   request for the gap, which the first chunk past a gap sends at once (once per gap), carries
 //   them in have_mask and the gateway skips them; when the gap fills, the count moves over them.
 //   Duplicates are ignored. A completed window persists the byte count, sends OtaStatus
-//   DOWNLOADING and asks for the next. No chunk for window_timeout_ms (0: kDefaultWindowTimeoutMs;
-//   the deadline restarts at every chunk stored): the window is asked for again from the first
-//   missing byte; after kMaxWindowRetries silent windows in a row that also span
+//   DOWNLOADING and asks for the next. No chunk for the retry time (the deadline restarts at every
+//   chunk stored): the window is asked for again from the first missing byte. The retry time is
+//   window_timeout_ms (0: kDefaultWindowTimeoutMs) until the first chunk, then the board's own
+//   estimate of how far apart its chunks come (smoothed time between chunks + 4 x its deviation,
+//   RFC 6298), at least kMinRetryNs and at most window_timeout_ms; a timeout doubles it (up to
+//   window_timeout_ms) until a chunk comes. After kMaxWindowRetries silent windows in a row that also span
 //   kDownloadSilenceNs the download is FAILED (DOWNLOAD) but kept, so the same offer resumes it.
 //   The last byte: VERIFYING, the slot is read back and hashed; a match is READY, a mismatch is
 //   FAILED HASH_MISMATCH (the progress is dropped).
@@ -62,6 +65,8 @@ inline constexpr uint32_t kMaxWindowRetries = 8;
 // No chunk at all for this long (and kMaxWindowRetries windows asked again) fails a download: the
 // budget of 8 windows of the old fixed 2 s, whatever window_timeout_ms the offer sets.
 inline constexpr int64_t kDownloadSilenceNs = 16'000'000'000;
+// The shortest retry time the board's estimate may give (a loaded host or radio link jitters).
+inline constexpr int64_t kMinRetryNs = 100'000'000;
 inline constexpr int64_t kDefaultHealthCheckNs = 30'000'000'000;
 inline constexpr uint32_t kMinChunkBytes = 64;
 inline constexpr uint32_t kMaxChunkBytes = 1024;
@@ -132,6 +137,8 @@ class OtaAgent {
   void SendStatus();
   void RequestWindow(int64_t now_ns);
   bool WriteChunk(uint32_t offset, const uwb_v1_OtaChunk& chunk);  // false: FAILED FLASH
+  void ChunkStored(int64_t now_ns);  // times it, restarts the deadline
+  int64_t RetryNs() const;
   bool PrepareSlot();  // erase + header; false (FAILED FLASH) on a flash error
   void Verify();
   void EndTrial(uwb_v1_OtaError error);
@@ -170,6 +177,11 @@ class OtaAgent {
   uint32_t held_base_ = 0;  // bit i of held_: the chunk at held_base_ + i x chunk_size_ is stored
   uint32_t held_ = 0;       // chunks stored beyond a gap (bytes_ <= their offsets)
   int64_t last_chunk_ns_ = 0;  // the last chunk stored (or the offer)
+  int64_t last_event_ns_ = 0;  // the last chunk stored, offer or timed-out request: the sample's start
+  int64_t srtt_ns_ = 0;        // smoothed time between chunks; 0: no sample yet
+  int64_t rttvar_ns_ = 0;      // its mean deviation
+  int64_t retry_ns_ = 0;       // the retry time; 0: window_timeout_ns_
+  bool backed_off_ = false;    // a window timed out since the last chunk
   static constexpr int64_t kRepeatUnscheduled = INT64_MIN;
   uint32_t repeats_left_ = 0;                  // repeats of the current state's report still due
   int64_t repeat_due_ns_ = kRepeatUnscheduled; // the next one; unscheduled: set by the next Service

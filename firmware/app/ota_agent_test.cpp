@@ -432,6 +432,58 @@ TEST_F(OtaAgentTest, ChunksBeyondAGapAreKeptAndNamedInTheRequest) {
   EXPECT_EQ(reqs[2].have_mask, 0u);
 }
 
+// The retry time follows how far apart the board's chunks come, not the offer's 2000 ms: with
+// chunks 5 ms apart, a lost last chunk is asked for again after kMinRetryNs (100 ms); a re-request
+// that goes unanswered too doubles it; a chunk after that does not shorten it until one is timed.
+TEST_F(OtaAgentTest, RetryTimeFollowsHowFarApartChunksCome) {
+  Rig rig({pub_});
+  const Image im = MakeImage(sec_, {1, 1, 0}, 1, 5000);
+  uwb_v1_OtaOffer o = OfferOf(im, 4);  // 256-byte chunks, 4 a window
+  o.window_timeout_ms = 2000;
+  rig.agent->OnOffer(o, rig.now);
+  size_t served = 0;
+  // Answers the newest request, a chunk every 5 ms, without the chunk at `lose`.
+  auto serve = [&](uint32_t lose) {
+    const auto reqs = rig.Requests();
+    ASSERT_GT(reqs.size(), served);
+    const uwb_v1_OtaChunkRequest r = reqs.back();
+    served = reqs.size();
+    for (uint32_t off = r.offset; off < r.offset + r.length; off += 256) {
+      rig.Advance(5 * kMs);
+      if (off == lose) continue;
+      uwb_v1_OtaChunk c = uwb_v1_OtaChunk_init_zero;
+      c.image_id = 4;
+      c.offset = off;
+      c.data.size = uint16_t(std::min<size_t>(256, im.file.size() - off));
+      std::memcpy(c.data.bytes, im.file.data() + off, c.data.size);
+      rig.agent->OnChunk(c, rig.now);
+    }
+  };
+  // Steps 10 ms at a time until the board asks again; returns how long that took.
+  auto wait_for_request = [&]() -> int64_t {
+    const size_t before = rig.Requests().size();
+    const int64_t start = rig.now;
+    while (rig.Requests().size() == before && rig.now - start < 5000 * kMs) rig.Advance(10 * kMs);
+    return rig.now - start;
+  };
+  serve(UINT32_MAX);                // window 1, all 4 chunks: timed
+  const uint32_t tail = 160 + 7 * 256;
+  serve(tail);                      // window 2 without its last chunk
+  const int64_t first = wait_for_request();
+  EXPECT_GE(first, kMinRetryNs);
+  EXPECT_LE(first, kMinRetryNs + 10 * kMs) << "the offer's 2000 ms would be " << 2000 * kMs;
+  EXPECT_EQ(rig.Requests().back().offset, tail);
+  served = rig.Requests().size();   // this re-request is lost as well
+  const int64_t second = wait_for_request();
+  EXPECT_GE(second, 2 * kMinRetryNs);
+  EXPECT_LE(second, 2 * kMinRetryNs + 10 * kMs);
+  serve(UINT32_MAX);                // answered: the download goes on
+  EXPECT_GT(rig.agent->bytes_stored(), tail);
+  while (rig.agent->state() == uwb_v1_OtaState_OTA_STATE_DOWNLOADING) serve(UINT32_MAX);
+  EXPECT_EQ(rig.agent->state(), uwb_v1_OtaState_OTA_STATE_READY);
+  EXPECT_TRUE(std::equal(im.file.begin(), im.file.end(), rig.flash.slots[1].begin()));
+}
+
 // 20 % of the chunks lost, served by a gateway that ignores have_mask (an older uwbd: the kept
 // chunks come again as duplicates) and by one that honours it: the image is exact either way, and
 // honouring it sends fewer chunks.
