@@ -336,7 +336,8 @@ bool OtaAgent::WriteChunk(uint32_t offset, const uwb_v1_OtaChunk& chunk) {
 void OtaAgent::OnChunk(const uwb_v1_OtaChunk& chunk, int64_t now_ns) {
   if (state_ != uwb_v1_OtaState_OTA_STATE_DOWNLOADING || !offered_ || chunk.image_id != image_id_) return;
   const uint32_t len = uint32_t(chunk.data.size);
-  if (len == 0 || chunk.offset < bytes_ || chunk.offset >= size_ || len > size_ - chunk.offset) return;  // a duplicate
+  // A duplicate, or outside the image.
+  if (len == 0 || chunk.offset < bytes_ || chunk.offset >= size_ || len > size_ - chunk.offset) return;
   if (chunk.offset > bytes_) {
     // Beyond a lost chunk. A whole chunk on the window's grid is held: written at its offset now
     // (the slot is erased; a reset rewrites the same bytes) and marked in held_, so the next
