@@ -331,7 +331,8 @@ void RolloutEngine::CheckTimeouts(Live& l, Batch& b) {
       if (s == BS::kOffered) {
         b.commands.push_back([c = d_.control, dev, image = r.image_id] { c->Offer(dev, image); });
       } else {
-        b.commands.push_back([c = d_.control, dev, delay = r.apply_delay_ms] { c->Apply(dev, delay); });
+        // The time left to the apply time, as the first one (not apply_delay_ms: 0 with --apply-at).
+        b.commands.push_back([c = d_.control, dev, delay = ApplyDelayMs(r, now().wall_ms())] { c->Apply(dev, delay); });
       }
     }
     std::string why;
