@@ -32,8 +32,8 @@
 // apply to the board's confirmation; past them the board gets OTA_ABORT and is failed(timeout).
 // Timers are monotonic (Clock::now().mono_ns) and restart when the engine is reopened.
 // Lost datagrams: a board still OFFERED (no DOWNLOADING report) is offered again, and one still
-// APPLYING (no trial boot) is sent OTA_APPLY again, every kResendNs from Tick(); a board that has the
-// offer resumes, one that has applied refuses the repeat (busy, or not READY).
+// APPLYING (no trial boot) is sent OTA_APPLY again (with the reboot delay left to the apply time),
+// every kResendNs from Tick(); a board that has the offer resumes, one that has applied refuses the repeat (busy, or not READY).
 //
 // Durability: every change (rollout and boards) and its event are committed to the store
 // (synchronous=FULL) before the commands it leads to are sent, so a kill -9 at any point leaves a

@@ -269,8 +269,18 @@ TEST(RolloutEngine, ApplyTimeHoldsReadyBoardsAndRebootsThemAtThatTime) {
   EXPECT_EQ(delay[0x101], 9'000u);
   EXPECT_EQ(delay[0x102], 9'000u);
   EXPECT_EQ(h.StateOf(id, 0x103), BS::kReady);
+  // Not answered by a trial boot within kResendNs: sent again with the time left to T (3 s), not
+  // the rollout's apply_delay_ms (0), which rebooted the boards 3 s early.
+  h.clock.Advance(6'000);
+  h.engine->Tick();
+  ASSERT_EQ(h.boards.Count(Command::kApply, 0x100), 2u);
+  for (const Command& c : h.boards.log) {
+    if (c.kind == Command::kApply) delay[c.device_id] = c.arg;
+  }
+  EXPECT_EQ(delay[0x100], 3'000u);
+  EXPECT_EQ(delay[0x102], 3'000u);
   // 35 s after the apply is 26 s after the reboot at T: within the 30 s apply timeout.
-  h.clock.Advance(35'000);
+  h.clock.Advance(29'000);
   h.engine->Tick();
   EXPECT_EQ(h.StateOf(id, 0x100), BS::kApplying);
   h.Confirm(0x100);
