@@ -1,9 +1,9 @@
 // The live position stream: WebSocket /v1/positions:watch?access_token=<token> on the page's origin
 // (ws: or wss: following the page), one JSON PositionUpdate per text frame. Reconnects with
-// exponential backoff (backoffMs) until stop(). Main thread only; callbacks run on it.
+// backoff (ReconnectingSocket) until stop(), or until onRefused says the token is bad. Main thread only; callbacks run on it.
 import type { PositionUpdate } from '../api/types';
 import { parsePositionUpdate } from '../api/json';
-import { backoffMs } from './batch';
+import { ReconnectingSocket } from './reconnecting-socket';
 
 export type ConnState = 'open' | 'connecting' | 'closed';
 
@@ -22,78 +22,39 @@ export function watchUrl(loc: { protocol: string; host: string }, token: string)
 }
 
 export class PositionStream {
-  private ws: WebSocket | null = null;
-  private attempt = 0;
-  private timer: ReturnType<typeof setTimeout> | null = null;
-  private stopped = true;
-  reconnects = 0;
+  private readonly socket: ReconnectingSocket;
 
-  constructor(
-    private readonly url: () => string,
-    private readonly cb: StreamCallbacks,
-  ) {}
+  constructor(url: () => string, cb: StreamCallbacks) {
+    this.socket = new ReconnectingSocket(
+      url,
+      {
+        onConnecting: (attempt) => cb.onState('connecting', attempt ? `retry ${attempt}` : ''),
+        onOpen: () => cb.onState('open', ''),
+        onText: (data) => {
+          try {
+            cb.onUpdate(parsePositionUpdate(data));
+          } catch (e) {
+            cb.onMalformed((e as Error).message);
+          }
+        },
+        onClose: (opened, why) => {
+          cb.onState('closed', opened ? `stream ended: ${why}` : 'could not connect');
+          return opened ? true : cb.onRefused();
+        },
+      },
+      () => cb.onState('closed', 'stopped'),
+    );
+  }
+
+  get reconnects(): number {
+    return this.socket.reconnects;
+  }
 
   start(): void {
-    if (!this.stopped) return;
-    this.stopped = false;
-    this.attempt = 0;
-    this.connect();
+    this.socket.start();
   }
 
   stop(): void {
-    this.stopped = true;
-    if (this.timer) clearTimeout(this.timer);
-    this.timer = null;
-    if (this.ws) {
-      const ws = this.ws;
-      this.ws = null;
-      ws.onopen = ws.onclose = ws.onerror = ws.onmessage = null;
-      ws.close(1000, 'page closed the stream');
-    }
-    this.cb.onState('closed', 'stopped');
-  }
-
-  private connect(): void {
-    this.cb.onState('connecting', this.attempt ? `retry ${this.attempt}` : '');
-    let opened = false;
-    const ws = new WebSocket(this.url());
-    this.ws = ws;
-    ws.onopen = () => {
-      opened = true;
-      this.attempt = 0;
-      this.cb.onState('open', '');
-    };
-    ws.onmessage = (ev: MessageEvent) => {
-      if (typeof ev.data !== 'string') return;
-      try {
-        this.cb.onUpdate(parsePositionUpdate(ev.data));
-      } catch (e) {
-        this.cb.onMalformed((e as Error).message);
-      }
-    };
-    ws.onerror = () => {
-      // followed by onclose, which decides
-    };
-    ws.onclose = (ev: CloseEvent) => {
-      if (this.ws !== ws || this.stopped) return;
-      this.ws = null;
-      const why = ev.reason || `code ${ev.code}`;
-      this.cb.onState('closed', opened ? `stream ended: ${why}` : 'could not connect');
-      const retry = () => {
-        if (this.stopped) return;
-        const delay = backoffMs(this.attempt++);
-        this.reconnects++;
-        this.timer = setTimeout(() => {
-          this.timer = null;
-          if (!this.stopped) this.connect();
-        }, delay);
-      };
-      if (opened) retry();
-      else
-        void this.cb.onRefused().then((again) => {
-          if (again) retry();
-          else this.stop();
-        });
-    };
+    this.socket.stop();
   }
 }
