@@ -14,6 +14,7 @@
 #include <thread>
 
 #include "daemon/api/api_component.h"
+#include "daemon/api/api_test_server.h"
 #include "daemon/app/component.h"
 #include "daemon/http/http_server.h"
 #include "daemon/http/http_test_client.h"
@@ -74,51 +75,26 @@ class RestAsyncTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = tmp_.path();
-    settings_.state_dir = dir_;
-    settings_.grpc_port = 0;
     store_ = std::make_unique<GatedStore>(dir_ + "/uwbd.db");
-    ctx_ = std::make_unique<DaemonContext>(DaemonContext{io_, settings_, metrics_, hub_, routes_, key_,
-                                                         [](std::string, std::function<void()>) {},
-                                                         [](std::string, std::function<std::string()>) {}});
-    routes_.Add(HttpVerb::get, "/healthz", [](const HttpRequest& req, const RouteParams&) {
+    server_ = std::make_unique<testing::ApiTestServer>(dir_, metrics_, hub_, key_);
+    server_->routes().Add(HttpVerb::get, "/healthz", [](const HttpRequest& req, const RouteParams&) {
       return JsonResponse(req, HttpStatus::ok, "{\"status\":\"ok\"}");
     });
     ApiBackend backend;
     backend.post_to_store = [this](std::function<void(Store&)> work) { store_->Post(std::move(work)); };
-    api_ = std::make_unique<ApiComponent>(std::move(backend));
-    const Status api_started = api_->Start(*ctx_);
-    ASSERT_TRUE(api_started.ok()) << api_started.ToString();
-    std::ifstream in(dir_ + "/admin.token");
-    std::getline(in, token_);
-    ASSERT_FALSE(token_.empty());
-    HttpServerOptions o;
-    o.port = 0;
-    http_ = std::make_unique<HttpServer>(io_, &routes_, o);
-    const Status http_started = http_->Start();
-    ASSERT_TRUE(http_started.ok()) << http_started.ToString();
-    io_thread_ = std::thread([this] { io_.run(); });  // the only thread serving HTTP
+    const Status started = server_->Start(std::move(backend));  // one io thread serves all HTTP
+    ASSERT_TRUE(started.ok()) << started.ToString();
   }
   void TearDown() override {
     store_->Open();
-    std::promise<void> stopped;
-    boost::asio::post(io_, [&] {
-      if (http_) http_->Stop();
-      stopped.set_value();
-    });
-    stopped.get_future().wait();
-    if (api_) api_->Stop();
-    work_.reset();
-    io_.stop();
-    if (io_thread_.joinable()) io_thread_.join();
-    http_.reset();
-    api_.reset();
+    server_.reset();
     store_.reset();
   }
 
   // Sends a request on its own connection and returns a future of the response.
   std::future<testing::TestResponse> Send(http::verb verb, const std::string& target, std::string body = "") {
-    auto conn = std::make_shared<testing::TestHttpConnection>("127.0.0.1", http_->port());
-    return std::async(std::launch::async, [conn, verb, target, body, token = token_] {
+    auto conn = std::make_shared<testing::TestHttpConnection>("127.0.0.1", server_->port());
+    return std::async(std::launch::async, [conn, verb, target, body, token = server_->token()] {
       http::request<http::string_body> req(verb, target, 11);
       req.set(http::field::host, "localhost");
       req.set(http::field::authorization, "Bearer " + token);
@@ -131,19 +107,11 @@ class RestAsyncTest : public ::testing::Test {
 
   testing::TempDir tmp_{"uwb_rest_async"};
   std::string dir_;
-  Settings settings_;
-  boost::asio::io_context io_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_ = boost::asio::make_work_guard(io_);
   MetricsRegistry metrics_;
   PositionHub hub_{&metrics_};
-  HttpRouter routes_;
   KeyPair key_;
-  std::unique_ptr<DaemonContext> ctx_;
   std::unique_ptr<GatedStore> store_;
-  std::unique_ptr<ApiComponent> api_;
-  std::unique_ptr<HttpServer> http_;
-  std::thread io_thread_;
-  std::string token_;
+  std::unique_ptr<testing::ApiTestServer> server_;
 };
 
 TEST_F(RestAsyncTest, ParkedStoreCallDoesNotHoldUpOtherRequests) {
@@ -184,10 +152,10 @@ TEST_F(RestAsyncTest, ParkedStoreCallDoesNotHoldUpOtherRequests) {
 
 TEST_F(RestAsyncTest, StoreThatNeverAnswersGives503AndKeepsTheConnectionUsable) {
   store_->Close();
-  testing::TestHttpConnection conn("127.0.0.1", http_->port());
+  testing::TestHttpConnection conn("127.0.0.1", server_->port());
   http::request<http::string_body> req(http::verb::get, "/v1/anchors", 11);
   req.set(http::field::host, "localhost");
-  req.set(http::field::authorization, "Bearer " + token_);
+  req.set(http::field::authorization, "Bearer " + server_->token());
   req.prepare_payload();
   http::write(conn.socket(), req);
   const auto res = conn.Read();  // the store deadline (5 s) passes

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "daemon/api/api_component.h"
+#include "daemon/api/api_test_server.h"
 #include "daemon/api/api_services.h"
 #include "daemon/api/rollout_convert.h"
 #include "daemon/app/component.h"
@@ -32,8 +33,6 @@ class RolloutServiceTest : public ::testing::Test {
  protected:
   void SetUp() override {
     dir_ = tmp_.path();
-    settings_.state_dir = dir_;
-    settings_.grpc_port = 0;
     auto opened = OwnedStoreRunner::Open(dir_ + "/uwbd.db");
     ASSERT_TRUE(opened.ok()) << opened.status().ToString();
     store_ = std::move(opened).value();
@@ -64,37 +63,15 @@ class RolloutServiceTest : public ::testing::Test {
       return Status::Ok();
     });
     ASSERT_TRUE(made.ok()) << made.ToString();
-    ctx_ = std::make_unique<DaemonContext>(DaemonContext{io_, settings_, metrics_, hub_, routes_, key_,
-                                                         [](std::string, std::function<void()>) {},
-                                                         [](std::string, std::function<std::string()>) {}});
     ApiBackend backend;
     backend.post_to_store = [this](std::function<void(Store&)> work) { store_->Post(std::move(work)); };
     backend.rollouts = [this] { return engine_.get(); };
-    api_ = std::make_unique<ApiComponent>(std::move(backend));
-    const Status api_started = api_->Start(*ctx_);
+    server_ = std::make_unique<testing::ApiTestServer>(dir_, metrics_, hub_, key_);
+    const Status api_started = server_->Start(std::move(backend));
     ASSERT_TRUE(api_started.ok()) << api_started.ToString();
-    std::ifstream in(dir_ + "/admin.token");
-    std::getline(in, token_);
-    ASSERT_FALSE(token_.empty());
-    HttpServerOptions o;
-    o.port = 0;
-    http_ = std::make_unique<HttpServer>(io_, &routes_, o);
-    ASSERT_TRUE(http_->Start().ok());
-    io_thread_ = std::thread([this] { io_.run(); });
   }
   void TearDown() override {
-    std::promise<void> stopped;
-    boost::asio::post(io_, [&] {
-      if (http_) http_->Stop();
-      stopped.set_value();
-    });
-    stopped.get_future().wait();
-    if (api_) api_->Stop();
-    work_.reset();
-    io_.stop();
-    if (io_thread_.joinable()) io_thread_.join();
-    http_.reset();
-    api_.reset();
+    server_.reset();
     OnStore<int>([this](Store&) {
       engine_.reset();
       return 0;
@@ -119,34 +96,19 @@ class RolloutServiceTest : public ::testing::Test {
   }
   testing::TestResponse Rest(http::verb verb, const std::string& target, const std::string& body = "",
                              bool auth = true) {
-    testing::TestHttpConnection conn("127.0.0.1", http_->port());
-    http::request<http::string_body> req(verb, target, 11);
-    req.set(http::field::host, "localhost");
-    if (auth) req.set(http::field::authorization, "Bearer " + token_);
-    req.body() = body;
-    req.prepare_payload();
-    http::write(conn.socket(), req);
-    return conn.Read();
+    return server_->Rest(verb, target, body, auth);
   }
 
   testing::TempDir tmp_{"uwb_rollout_api"};
   std::string dir_;
-  Settings settings_;
-  boost::asio::io_context io_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_ = boost::asio::make_work_guard(io_);
   MetricsRegistry metrics_;
   PositionHub hub_{&metrics_};
-  HttpRouter routes_;
   KeyPair key_;
   ota_test::ManualClock clock_;
   ota_test::FakeBoards boards_;
   std::unique_ptr<OwnedStoreRunner> store_;
   std::unique_ptr<RolloutEngine> engine_;
-  std::unique_ptr<DaemonContext> ctx_;
-  std::unique_ptr<ApiComponent> api_;
-  std::unique_ptr<HttpServer> http_;
-  std::thread io_thread_;
-  std::string token_;
+  std::unique_ptr<testing::ApiTestServer> server_;
 };
 
 TEST_F(RolloutServiceTest, RestCreateShowPauseResumeAndErrors) {
@@ -199,16 +161,16 @@ TEST_F(RolloutServiceTest, RestCreateShowPauseResumeAndErrors) {
 }
 
 TEST_F(RolloutServiceTest, GrpcWatchSeesEventsAndAbortRollsBack) {
-  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(api_->grpc_port()), grpc::InsecureChannelCredentials());
+  auto channel = grpc::CreateChannel("127.0.0.1:" + std::to_string(server_->grpc_port()), grpc::InsecureChannelCredentials());
   auto stub = api::RolloutService::NewStub(channel);
   grpc::ClientContext wctx;
-  wctx.AddMetadata("authorization", "Bearer " + token_);
+  wctx.AddMetadata("authorization", "Bearer " + server_->token());
   api::WatchRolloutEventsRequest wreq;
   auto reader = stub->WatchRolloutEvents(&wctx, wreq);
   reader->WaitForInitialMetadata();  // the stream is subscribed to the hub from here on
 
   grpc::ClientContext cctx;
-  cctx.AddMetadata("authorization", "Bearer " + token_);
+  cctx.AddMetadata("authorization", "Bearer " + server_->token());
   api::CreateRolloutRequest creq;
   creq.set_image_id(7);
   creq.mutable_target()->mutable_boards()->add_board_ids(2);
@@ -221,7 +183,7 @@ TEST_F(RolloutServiceTest, GrpcWatchSeesEventsAndAbortRollsBack) {
   Report(2, v1::OTA_STATE_TRIAL, "2.0.0");
 
   grpc::ClientContext actx;
-  actx.AddMetadata("authorization", "Bearer " + token_);
+  actx.AddMetadata("authorization", "Bearer " + server_->token());
   api::RolloutActionRequest areq;
   areq.set_id(created.id());
   api::Rollout aborted;
@@ -244,7 +206,7 @@ TEST_F(RolloutServiceTest, GrpcWatchSeesEventsAndAbortRollsBack) {
   EXPECT_EQ(seen, want);
 
   grpc::ClientContext gctx;
-  gctx.AddMetadata("authorization", "Bearer " + token_);
+  gctx.AddMetadata("authorization", "Bearer " + server_->token());
   api::GetRolloutRequest greq;
   greq.set_id(created.id());
   api::Rollout got;

@@ -17,6 +17,7 @@
 
 #include "core/ota/firmware_image.h"
 #include "daemon/api/api_component.h"
+#include "daemon/api/api_test_server.h"
 #include "daemon/api/board_id.h"
 #include "daemon/app/component.h"
 #include "daemon/firmware/image_signing.h"
@@ -95,54 +96,24 @@ class GatewayDeviceOtaTest : public ::testing::Test {
     });
 
     // uwbd's API on the gateway, as main.cpp wires it.
-    settings_.state_dir = rig_.dir.path();
-    settings_.grpc_port = 0;
-    ctx_ = std::make_unique<DaemonContext>(DaemonContext{io_, settings_, rig_.metrics, rig_.hub, routes_, rig_.key,
-                                                         [](std::string, std::function<void()>) {},
-                                                         [](std::string, std::function<std::string()>) {}});
     ApiBackend backend;
     Gateway* g = gateway_.get();
     backend.post_to_store = [g](std::function<void(Store&)> work) { g->RunOnStore(std::move(work)); };
     backend.gateway = [g]() -> GatewayControl* { return g; };
     backend.device_ota = [g]() -> const DeviceOtaTable* { return g->device_ota(); };
-    api_ = std::make_unique<ApiComponent>(std::move(backend));
-    const Status api_started = api_->Start(*ctx_);
+    server_ = std::make_unique<ApiTestServer>(rig_.dir.path(), rig_.metrics, rig_.hub, rig_.key);
+    const Status api_started = server_->Start(std::move(backend));
     ASSERT_TRUE(api_started.ok()) << api_started.ToString();
-    std::ifstream in(rig_.dir.path() + "/admin.token");
-    std::getline(in, token_);
-    ASSERT_FALSE(token_.empty());
-    HttpServerOptions o;
-    o.port = 0;
-    http_ = std::make_unique<HttpServer>(io_, &routes_, o);
-    ASSERT_TRUE(http_->Start().ok());
-    io_thread_ = std::thread([this] { io_.run(); });
   }
 
   void TearDown() override {
-    std::promise<void> stopped;
-    boost::asio::post(io_, [&] {
-      if (http_) http_->Stop();
-      stopped.set_value();
-    });
-    stopped.get_future().wait();
-    if (api_) api_->Stop();
-    work_.reset();
-    io_.stop();
-    if (io_thread_.joinable()) io_thread_.join();
-    http_.reset();
-    api_.reset();
+    server_.reset();
     if (gateway_) gateway_->Stop();
     gateway_.reset();
   }
 
   json Get(const std::string& target) {
-    TestHttpConnection conn("127.0.0.1", http_->port());
-    http::request<http::string_body> req(http::verb::get, target, 11);
-    req.set(http::field::host, "localhost");
-    req.set(http::field::authorization, "Bearer " + token_);
-    req.prepare_payload();
-    http::write(conn.socket(), req);
-    const TestResponse res = conn.Read();
+    const TestResponse res = server_->Rest(http::verb::get, target);
     EXPECT_EQ(res.result_int(), 200u) << target << ": " << res.body();
     return json::parse(res.body(), nullptr, false);
   }
@@ -182,15 +153,7 @@ class GatewayDeviceOtaTest : public ::testing::Test {
   uint32_t image_size_ = 0;
   std::mutex mu_;
   std::vector<std::pair<uint64_t, DeviceOtaStatus>> heard_;
-  Settings settings_;
-  boost::asio::io_context io_;
-  boost::asio::executor_work_guard<boost::asio::io_context::executor_type> work_ = boost::asio::make_work_guard(io_);
-  HttpRouter routes_;
-  std::unique_ptr<DaemonContext> ctx_;
-  std::unique_ptr<ApiComponent> api_;
-  std::unique_ptr<HttpServer> http_;
-  std::thread io_thread_;
-  std::string token_;
+  std::unique_ptr<ApiTestServer> server_;
 };
 
 TEST_F(GatewayDeviceOtaTest, OtaStatusUplinksShowInTheDevicesApi) {
