@@ -8,6 +8,7 @@
 namespace uwb {
 
 using api_util::Call;
+using api_util::RunWatchLoop;
 
 namespace {
 
@@ -116,39 +117,20 @@ grpc::Status PositionsServiceImpl::WatchPositions(grpc::ServerContext* ctx, cons
   ctx->AddInitialMetadata("uwb-stream", "open");  // ws_stream.h: the REST side upgrades on this
   writer->SendInitialMetadata();
   uint64_t reported_drops = 0;
-  uint64_t token_generation = d_.tokens->generation();
   PositionUpdate u;
   api::PositionUpdate msg;
-  grpc::Status result = grpc::Status::OK;
-  while (!ctx->IsCancelled()) {
-    if (stopping_.load()) {
-      result = grpc::Status(grpc::StatusCode::UNAVAILABLE, "uwbd is shutting down");
-      break;
-    }
-    // A revoked token ends its streams: checked again whenever the token set changed (at most
-    // 200 ms late, the Pop timeout).
-    if (const uint64_t g = d_.tokens->generation(); g != token_generation) {
-      token_generation = g;
-      if (grpc::Status st = Authorize(d_, ctx, ApiRole::kViewer, nullptr); !st.ok()) {
-        result = st;
-        break;
-      }
-    }
-    if (!sub->Pop(&u, std::chrono::milliseconds(200))) {
-      if (sub->closed()) {
-        result = grpc::Status(grpc::StatusCode::UNAVAILABLE, "position hub closed");
-        break;
-      }
-      continue;
-    }
-    if (!tags.empty() && tags.count(u.tag_device_id) == 0) continue;
-    msg.Clear();
-    ToProto(u, &msg);
-    const uint64_t drops = sub->dropped();
-    msg.set_dropped_before(drops - reported_drops);
-    reported_drops = drops;
-    if (!writer->Write(msg)) break;  // client gone
-  }
+  const grpc::Status result = RunWatchLoop(
+      d_, ctx, stopping_, "position hub closed", [&](auto timeout) { return sub->Pop(&u, timeout); },
+      [&] { return sub->closed(); },
+      [&] {
+        if (!tags.empty() && tags.count(u.tag_device_id) == 0) return true;
+        msg.Clear();
+        ToProto(u, &msg);
+        const uint64_t drops = sub->dropped();
+        msg.set_dropped_before(drops - reported_drops);
+        reported_drops = drops;
+        return writer->Write(msg);
+      });
   d_.hub->Unsubscribe(sub);
   return result;
 }

@@ -10,6 +10,7 @@
 namespace uwb {
 
 using api_util::Call;
+using api_util::RunWatchLoop;
 
 namespace {
 
@@ -143,35 +144,18 @@ grpc::Status RolloutServiceImpl::WatchRolloutEvents(grpc::ServerContext* ctx, co
   std::shared_ptr<EventSubscription> sub = d_.hub->SubscribeEvents(d_.watch_queue);
   ctx->AddInitialMetadata("uwb-stream", "open");  // ws_stream.h: the REST side upgrades on this
   writer->SendInitialMetadata();
-  uint64_t token_generation = d_.tokens->generation();
-  grpc::Status result = grpc::Status::OK;
   HubEvent h;
   api::RolloutEvent msg;
-  while (!ctx->IsCancelled()) {
-    if (stopping_.load()) {
-      result = grpc::Status(grpc::StatusCode::UNAVAILABLE, "uwbd is shutting down");
-      break;
-    }
-    if (const uint64_t g = d_.tokens->generation(); g != token_generation) {
-      token_generation = g;
-      if (grpc::Status st = Authorize(d_, ctx, ApiRole::kViewer, nullptr); !st.ok()) {
-        result = st;
-        break;
-      }
-    }
-    if (!sub->Pop(&h, std::chrono::milliseconds(200))) {
-      if (sub->closed()) {
-        result = grpc::Status(grpc::StatusCode::UNAVAILABLE, "hub closed");
-        break;
-      }
-      continue;
-    }
-    if (h.topic != kRolloutTopic) continue;
-    msg.Clear();
-    if (!google::protobuf::util::JsonStringToMessage(h.json, &msg).ok()) continue;
-    if (req->id() != 0 && msg.rollout_id() != req->id()) continue;
-    if (!writer->Write(msg)) break;
-  }
+  const grpc::Status result = RunWatchLoop(
+      d_, ctx, stopping_, "hub closed", [&](auto timeout) { return sub->Pop(&h, timeout); },
+      [&] { return sub->closed(); },
+      [&] {
+        if (h.topic != kRolloutTopic) return true;
+        msg.Clear();
+        if (!google::protobuf::util::JsonStringToMessage(h.json, &msg).ok()) return true;
+        if (req->id() != 0 && msg.rollout_id() != req->id()) return true;
+        return writer->Write(msg);
+      });
   d_.hub->UnsubscribeEvents(sub);
   return result;
 }
