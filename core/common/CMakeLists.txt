@@ -1,5 +1,5 @@
 uwb_core_sources(status.cpp crc16.cpp)
-uwb_core_test(core_common_test status_test.cpp crc16_test.cpp)
+uwb_core_test(core_common_test status_test.cpp crc16_test.cpp c_string_test.cpp)
 
 # Status and Result are [[nodiscard]]: a dropped one must be a compile error under -Werror, on the
 # host build and on the MCU build. Each check compiles compile_checks/status_nodiscard.cpp alone.

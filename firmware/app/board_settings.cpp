@@ -1,5 +1,6 @@
 #include "firmware/app/board_settings.h"
 
+#include "core/common/c_string.h"
 #include "firmware/app/board_config.h"
 
 namespace uwb {
@@ -32,10 +33,7 @@ uwb_v1_BoardSettingsAck BoardSettingsAckOf(uint32_t sequence, const Status& verd
   uwb_v1_BoardSettingsAck a = uwb_v1_BoardSettingsAck_init_zero;
   a.sequence = sequence;
   a.result = ConfigResultOf(verdict);
-  const char* msg = verdict.message();
-  size_t i = 0;
-  for (; msg != nullptr && msg[i] != '\0' && i + 1 < sizeof(a.error_detail); ++i) a.error_detail[i] = msg[i];
-  a.error_detail[i] = '\0';
+  CopyCString(a.error_detail, verdict.message());
   return a;
 }
 

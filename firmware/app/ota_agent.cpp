@@ -2,6 +2,7 @@
 
 #include <cstring>
 
+#include "core/common/c_string.h"
 #include "firmware/app/npb_enum.h"
 
 namespace uwb {
@@ -18,16 +19,10 @@ uint32_t Get32(const uint8_t* p) {
   return uint32_t(p[0]) | (uint32_t(p[1]) << 8) | (uint32_t(p[2]) << 16) | (uint32_t(p[3]) << 24);
 }
 
-void CopyText(char* dst, size_t cap, const char* src) {
-  size_t i = 0;
-  for (; src != nullptr && src[i] != '\0' && i + 1 < cap; ++i) dst[i] = src[i];
-  dst[i] = '\0';
-}
-
 void WriteVersion(char* dst, size_t cap, const ota::FirmwareVersion& v) {
   char text[24];
   const Result<size_t> n = ota::FormatVersion(v, text);
-  CopyText(dst, cap, n.ok() ? text : "");
+  CopyCString(dst, cap, n.ok() ? text : "");
 }
 
 bool SameVersion(const ota::FirmwareVersion& a, const ota::FirmwareVersion& b) {
@@ -155,7 +150,7 @@ bool OtaAgent::SendOtaStatus(uwb_v1_OtaState state, uwb_v1_OtaError error, uint3
   s.bytes_received = bytes;
   if (image_id != 0) WriteVersion(s.image_version, sizeof s.image_version, version);
   WriteVersion(s.running_version, sizeof s.running_version, running_version_);
-  CopyText(s.error_detail, sizeof s.error_detail, detail);
+  CopyCString(s.error_detail, sizeof s.error_detail, detail);
   return sink_->Queue(m).ok() && sink_->Flush().ok();
 }
 

@@ -3,6 +3,7 @@
 #include <pb_decode.h>
 #include <pb_encode.h>
 
+#include "core/common/c_string.h"
 #include "firmware/app/npb_enum.h"
 #include "firmware/app/tdma.h"
 
@@ -56,10 +57,7 @@ uwb_v1_TagScheduleAck TagScheduleAckOf(uint32_t sequence, const Status& verdict)
   uwb_v1_TagScheduleAck a = uwb_v1_TagScheduleAck_init_zero;
   a.sequence = sequence;
   a.result = ConfigResultOf(verdict);
-  const char* m = verdict.message();
-  size_t i = 0;
-  for (; m != nullptr && m[i] != '\0' && i + 1 < sizeof(a.error_detail); ++i) a.error_detail[i] = m[i];
-  a.error_detail[i] = '\0';
+  CopyCString(a.error_detail, verdict.message());
   return a;
 }
 
