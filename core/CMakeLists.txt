@@ -24,6 +24,7 @@ add_subdirectory(geometry)
 add_subdirectory(estimation)
 add_subdirectory(protocol)
 add_subdirectory(ota)
+add_subdirectory(tdoa)
 
 get_property(_core_sources GLOBAL PROPERTY UWB_CORE_SOURCES)
 
