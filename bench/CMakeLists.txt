@@ -76,6 +76,13 @@ target_link_libraries(calibration_bench PRIVATE uwb_calibration_synth uwb_sim)
 target_compile_definitions(calibration_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 uwb_warnings(calibration_bench)
 
+# tdoa_bench: core/tdoa clock sync + TDoA solver on the anchors of hall.toml and paper-room.toml with
+# the simulator's clock and propagation models, 3 seeds: sync residual, position RMSE/p95, solve time.
+add_executable(tdoa_bench tdoa_bench.cpp)
+target_link_libraries(tdoa_bench PRIVATE uwb_sim uwb_core)
+target_compile_definitions(tdoa_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
+uwb_warnings(tdoa_bench)
+
 # mqtt_bench: the MQTT publisher at the full position rate against a real mosquitto (issue 16):
 # keeps up or drops and counts; hub Publish() throughput with MQTT on vs off; Publish -> on_message
 # latency at half load. Needs /usr/sbin/mosquitto at run time.

@@ -215,6 +215,13 @@ Status ClockSync::AddSync(const SyncObservation& sync) {
     if (++consecutive_rejects_ >= options_.max_consecutive_rejects) {
       state_ = ClockSyncState::kLost;
       syncs_in_acquisition_ = 0;
+    } else {
+      // Not used, but it may be a real rate step (crystals change rate in steps, e.g. with
+      // temperature): widen the rate uncertainty by the rate this innovation implies, so that the
+      // next sync, if it agrees, is accepted and corrects the rate (an isolated bad stamp is
+      // rejected and the model recovers on the next good sync).
+      const Scalar rate_step = y / dt;
+      p_[1][1] += rate_step * rate_step;
     }
     return Status(StatusCode::kOutOfRange, "clock sync: sync innovation beyond the gate");
   }

@@ -54,7 +54,9 @@ struct ClockSyncOptions {
   Scalar drift_walk_ppm_per_s_sqrt_s = Scalar(0.0001);
   // A sync whose innovation exceeds this many sigma is rejected...
   Scalar innovation_gate_sigma = Scalar(6);
-  // ...and this many rejected in a row mean the clock jumped: kLost, re-acquire on the next sync.
+  // ...and widens the rate uncertainty by the rate it implies (a rate step is accepted on the next
+  // sync that agrees); this many rejected in a row mean the clock jumped: kLost, re-acquire on the
+  // next sync.
   int max_consecutive_rejects = 3;
   // Two syncs whose local and reference intervals differ by more than this are inconsistent
   // (two crystals of +/-20 ppm differ by at most 40 ppm; the rest is margin), ppm.

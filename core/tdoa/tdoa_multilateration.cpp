@@ -290,17 +290,34 @@ Result<TdoaSolution> Solve(const Problem& p, const TdoaOptions& o) {
                   "range on one side of the anchors)");
   }
   LmOutcome<D> best = RunLm<D>(p, StartPoint<D>(p, o, side), o.max_iterations, tolerance);
-  if (!best.converged) return Status(StatusCode::kNotConverged, "tdoa: iteration limit reached");
   if constexpr (D == 3) {
     const auto height_m = [&](const State<3>& v) { return v(2) * scale + p.frame.centroid.z(); };
-    if (side != 0 && !InHeightRange(o, height_m(best.v))) {
+    const auto usable = [&](const LmOutcome<3>& r) { return r.converged && InHeightRange(o, height_m(r.v)); };
+    if (side != 0 && best.converged && !InHeightRange(o, height_m(best.v))) {
       const Vector3 n = p.frame.plane_normal;
       State<3> mirror = best.v;
       mirror.template head<3>() = best.v.template head<3>() - Scalar(2) * n.dot(best.v.template head<3>()) * n;
       const LmOutcome<3> alt = RunLm<3>(p, mirror, o.max_iterations, tolerance);
-      if (alt.converged && InHeightRange(o, height_m(alt.v))) best = alt;
+      if (usable(alt)) best = alt;
+    }
+    // With few arrivals the closed form can land in a far minimum; with a height range, retry from
+    // the 2D closed form at the middle of the range and keep the better usable answer.
+    if (o.has_height_range && !o.has_initial_guess && !usable(best)) {
+      Problem flat = p;
+      flat.fixed_z = ((o.z_min_m + o.z_max_m) / Scalar(2) - p.frame.centroid.z()) / scale;
+      Vec<2> xy;
+      Scalar b = 0, w = 0;
+      if (LinearStart<2>(flat, true, &xy, &b, &w)) {
+        State<3> v;
+        v.template head<2>() = xy;
+        v(2) = flat.fixed_z;
+        v(3) = EmissionFor<3>(p, v.template head<3>());
+        const LmOutcome<3> alt = RunLm<3>(p, v, o.max_iterations, tolerance);
+        if (usable(alt) || (!best.converged && alt.converged)) best = alt;
+      }
     }
   }
+  if (!best.converged) return Status(StatusCode::kNotConverged, "tdoa: iteration limit reached");
   const Result<Uncertainty> unc = UncertaintyAt<D>(p, best.v, o.max_condition_number);
   if (!unc.ok()) return unc.status();
 
