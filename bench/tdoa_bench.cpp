@@ -13,10 +13,10 @@
 //                no power-dependent bias (the gateway would remove it with core/ranging's
 //                PowerRangeBiasM, as for TWR) and no NLOS bias;
 //   sync         the reference anchor (the one nearest the layout's centre) sends a sync frame every
-//                100 ms carrying its exact TX stamp; every anchor hears it (the bench prints how
+//                100 ms (--sync-ms) carrying its exact TX stamp; every anchor hears it (the bench prints how
 //                many links to the reference are weaker than the sensitivity + 6 dB: on a real site
 //                those need a second reference or a relay, docs/tdoa.md);
-//   tags         `--tags` blinks per seed at random positions at tag height (plan tag_height_m, or
+//   tags         `--tags` (2000) blinks per seed at random positions at tag height (plan tag_height_m, or
 //                1 m), at random times in the run; each blink is received by the nearest 8 LOS
 //                anchors (paper-room: its 5); a position with fewer than 6 (paper-room 5) is drawn
 //                again.
@@ -47,7 +47,7 @@
 namespace {
 
 constexpr int64_t kPsPerS = 1'000'000'000'000;
-constexpr double kSyncPeriodS = 0.1;
+double g_sync_period_s = 0.1;  // --sync-ms
 constexpr double kDurationS = 30.0;
 
 double Rms(const std::vector<double>& v) {
@@ -145,11 +145,11 @@ SeedResult RunSeed(const uwb::sim::Scenario& sc, uint64_t seed, int tags, size_t
 
   // Sync frames: reference TX stamp exact (a whole tick), anchors stamp the RX with noise.
   uwb::ClockSyncOptions opt;
-  opt.sync_period_s = kSyncPeriodS;
-  opt.max_gap_s = 3.5 * kSyncPeriodS;
+  opt.sync_period_s = g_sync_period_s;
+  opt.max_gap_s = 3.5 * g_sync_period_s;
   opt.timestamp_sigma_ticks = ts_sigma_m / uwb::kMetresPerDeviceTick;
   opt.rate_walk_ppm_per_sqrt_s = sc.sim.clock_drift_ppm_per_sqrt_s * std::sqrt(2.0);
-  const int syncs = static_cast<int>(kDurationS / kSyncPeriodS);
+  const int syncs = static_cast<int>(kDurationS / g_sync_period_s);
   for (size_t a = 0; a < n; ++a) {
     // This anchor's receptions, in time order.
     std::vector<Reception*> mine;
@@ -173,7 +173,7 @@ SeedResult RunSeed(const uwb::sim::Scenario& sc, uint64_t seed, int tags, size_t
     size_t next = 0;     // first reception not yet extrapolated
     size_t pending = 0;  // first reception not yet interpolated (a rejected sync leaves them pending)
     for (int k = 0; k < syncs; ++k) {
-      const int64_t t_k = static_cast<int64_t>(k * kSyncPeriodS * double(kPsPerS)) + 1000;
+      const int64_t t_k = static_cast<int64_t>(k * g_sync_period_s * double(kPsPerS)) + 1000;
       const long double tx_ticks = std::ceil(clocks[ref].TicksAt(t_k));
       const int64_t t_tx = clocks[ref].TimeAtTicks(tx_ticks);
       const double path_m = dist + ts_sigma_m * unit(rng);
@@ -288,7 +288,7 @@ void RunLayout(const char* name, int tags, size_t want, size_t min_anchors) {
   std::printf("%s: %zu anchors, clocks +/-%.0f ppm, walk %.3f ppm/sqrt(s), RX stamp noise %.1f cm (1 sigma), "
               "sync every %.0f ms, %d blinks per seed at the nearest %zu LOS anchors (>= %zu)\n",
               name, s.anchors.size(), s.sim.clock_ppm_spread, s.sim.clock_drift_ppm_per_sqrt_s,
-              100 * s.channel.range_noise_m * std::sqrt(2.0), 1000 * kSyncPeriodS, tags, want, min_anchors);
+              100 * s.channel.range_noise_m * std::sqrt(2.0), 1000 * g_sync_period_s, tags, want, min_anchors);
   for (uint64_t seed = 1; seed <= 3; ++seed) {
     const SeedResult r = RunSeed(s, seed, tags, want, min_anchors);
     std::printf("  seed %llu  sync residual interp %6.1f ps rms (%zu stamps)  extrap %6.1f ps rms  syncs rejected %u "
@@ -310,7 +310,7 @@ void PrintAirtime() {
   const double guard_s = 20e-6;
   std::printf("airtime (firmware/sim/airtime.h, ch 5 PRF64 128-symbol preamble 6.8 Mb/s): blink 12 B PSDU %.0f us, "
               "sync 20 B PSDU %.0f us\n", 1e6 * blink.total_s, 1e6 * sync.total_s);
-  const double sync_share = sync.total_s / kSyncPeriodS;
+  const double sync_share = sync.total_s / g_sync_period_s;
   std::printf("  one channel: TDMA blinks (+%.0f us guard) %.0f /s, pure ALOHA at its optimum (18.4 %%) %.0f /s, "
               "sync frames take %.2f %% of the air per reference\n",
               1e6 * guard_s, (1 - sync_share) / (blink.total_s + guard_s), 0.184 / blink.total_s, 100 * sync_share);
@@ -322,6 +322,7 @@ int main(int argc, char** argv) {
   int tags = 2000;
   for (int i = 1; i + 1 < argc; ++i)
     if (std::strcmp(argv[i], "--tags") == 0) tags = std::max(10, std::atoi(argv[i + 1]));
+    else if (std::strcmp(argv[i], "--sync-ms") == 0) g_sync_period_s = std::clamp(std::atof(argv[i + 1]), 10.0, 2000.0) / 1000;
   std::printf("tdoa_bench: core/tdoa clock sync + TDoA solver on simulated clocks and LOS propagation "
               "(not the radio simulation; see the header of bench/tdoa_bench.cpp)\n");
   PrintAirtime();

@@ -226,7 +226,11 @@ Status ClockSync::AddSync(const SyncObservation& sync) {
     return Status(StatusCode::kOutOfRange, "clock sync: sync innovation beyond the gate");
   }
   consecutive_rejects_ = 0;
-  prev_ = Point{base_local_, base_ref_, x_[0], p_[0][0]};
+  // The previous sync's offset smoothed by this measurement (a fixed-lag-1 Rauch-Tung-Striebel step:
+  // with h = [1, dt, dt^2/2], o_s = o + (P h)_0 y / S, var_s = P_00 - (P h)_0^2 / S). Interpolation
+  // between the two syncs then uses the best estimate of both ends.
+  const Scalar ph0 = p_[0][0] + dt * p_[0][1] + dt * dt / 2 * p_[0][2];
+  prev_ = Point{base_local_, base_ref_, x_[0] + ph0 * y / s, std::fmax(p_[0][0] - ph0 * ph0 / s, Scalar(0))};
   has_prev_ = true;
   Scalar k[3];
   for (int i = 0; i < 3; ++i) k[i] = p[i][0] / s;

@@ -23,7 +23,7 @@
 //              reference change); ToReference fails; the next sync restarts acquisition.
 // ToReference converts a local RX timestamp of a blink to reference time: by interpolation when it
 // lies between the previous and the last sync (the gateway's normal path: it waits for the next
-// sync), by extrapolation from the last sync otherwise (at most max_gap_s ahead), with the
+// sync; the previous sync's offset is smoothed with the last one's measurement), by extrapolation from the last sync otherwise (at most max_gap_s ahead), with the
 // variance of that conversion.
 //
 // Units: ticks of the DW3000 (15.65 ps), seconds. No heap, no exceptions, fixed size. Not

@@ -226,6 +226,33 @@ TEST(ClockSyncTest, OneBadSyncRejectedAJumpReportsLost) {
   EXPECT_EQ(rig.sync.stats().rejected, 4u);
 }
 
+TEST(ClockSyncTest, RateStepIsFollowedNotLost) {
+  // A crystal that changes rate by 0.3 ppm at once (a temperature step): the first sync after it
+  // may fail the gate, the model widens its rate and follows; it never turns lost.
+  Rig rig;
+  rig.reference = {1e9L, 2, 0};
+  rig.anchor = {7e11L, -6, 0};
+  rig.noise_ticks = 3;
+  ClockSyncOptions o = Options(3);
+  o.rate_walk_ppm_per_sqrt_s = Scalar(0.001);  // a stable crystal: the step is a surprise
+  ASSERT_TRUE(rig.sync.Configure(o, kDistanceM).ok());
+  for (int k = 0; k < 30; ++k) ASSERT_TRUE(rig.SyncAt(0.1L * k).ok());
+  // From t = 3 s the anchor runs 0.3 ppm faster: ticks continue continuously.
+  const TestClock before = rig.anchor;
+  rig.anchor.ppm = before.ppm + 0.3L;
+  rig.anchor.start = before.Ticks(3.0L) - (rig.anchor.Ticks(3.0L) - rig.anchor.start);
+  int rejected = 0;
+  for (int k = 30; k < 60; ++k) {
+    if (!rig.SyncAt(0.1L * k).ok()) ++rejected;
+    ASSERT_NE(rig.sync.state(), ClockSyncState::kLost) << k;
+  }
+  EXPECT_LE(rejected, 2);
+  const Result<double> e = rig.ErrorAt(5.85L);
+  ASSERT_TRUE(e.ok());
+  EXPECT_LT(std::fabs(*e), 8.0);
+  EXPECT_NEAR(rig.sync.rate_ppm(), (1 + 2e-6) / (1 + (-6 + 0.3) * 1e-6) * 1e6 - 1e6, 0.05);
+}
+
 TEST(ClockSyncTest, RejectsBadOptionsAndUnconfiguredUse) {
   ClockSync s;
   EXPECT_EQ(s.AddSync(SyncObservation{}).code(), StatusCode::kFailedPrecondition);
