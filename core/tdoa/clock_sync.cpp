@@ -8,9 +8,10 @@ namespace uwb {
 namespace {
 
 // Reference ticks per local second per ppm of rate difference.
-constexpr double kTicksPerSecondPerPpm = 1e-6 * kDeviceTicksPerSecond;
+constexpr Scalar kTicksPerSecondPerPpm = static_cast<Scalar>(1e-6 * kDeviceTicksPerSecond);
 
-Scalar TicksToSeconds(int64_t ticks) { return static_cast<Scalar>(static_cast<double>(ticks) * kDeviceTickSeconds); }
+// Intervals here are < 8 s (< 2^39 ticks): in float, 6e-8 relative, enough for a rate term.
+Scalar TicksToSeconds(int64_t ticks) { return static_cast<Scalar>(ticks) * static_cast<Scalar>(kDeviceTickSeconds); }
 
 bool FinitePositive(Scalar v) { return std::isfinite(v) && v > 0; }
 
@@ -66,8 +67,8 @@ Status ClockSync::Configure(const ClockSyncOptions& o, double reference_distance
   const double tof_ticks = MetresToDeviceTicks(reference_distance_m);
   tof_int_ = static_cast<int64_t>(std::floor(tof_ticks));
   tof_frac_ = static_cast<Scalar>(tof_ticks - static_cast<double>(tof_int_));
-  const Scalar rate_walk = static_cast<Scalar>(o.rate_walk_ppm_per_sqrt_s * kTicksPerSecondPerPpm);
-  const Scalar drift_walk = static_cast<Scalar>(o.drift_walk_ppm_per_s_sqrt_s * kTicksPerSecondPerPpm);
+  const Scalar rate_walk = o.rate_walk_ppm_per_sqrt_s * kTicksPerSecondPerPpm;
+  const Scalar drift_walk = o.drift_walk_ppm_per_s_sqrt_s * kTicksPerSecondPerPpm;
   q_rate_ = rate_walk * rate_walk;
   q_drift_ = o.estimate_drift ? drift_walk * drift_walk : Scalar(0);
   configured_ = true;
@@ -165,7 +166,7 @@ Status ClockSync::AddSync(const SyncObservation& sync) {
   }
   // Measured offset at rx relative to R + dt_ticks, ticks.
   const Scalar z = static_cast<Scalar>(DeviceTimeDiff(arrival_ref, DeviceTimeAdd(base_ref_, dt_ticks))) + tof_frac_;
-  const Scalar max_rate = static_cast<Scalar>(options_.max_abs_rate_ppm * kTicksPerSecondPerPpm);
+  const Scalar max_rate = options_.max_abs_rate_ppm * kTicksPerSecondPerPpm;
   if (std::fabs(z - x_[0]) > max_rate * dt) {
     ++stats_.rejected;
     if (++consecutive_rejects_ >= options_.max_consecutive_rejects) {
@@ -188,7 +189,7 @@ Status ClockSync::AddSync(const SyncObservation& sync) {
     p_[0][1] = p_[1][0] = var_meas / dt;
     p_[1][1] = Scalar(2) * var_meas / (dt * dt);
     if (options_.estimate_drift) {
-      const Scalar prior = static_cast<Scalar>(0.1 * kTicksPerSecondPerPpm);  // 0.1 ppm/s
+      const Scalar prior = Scalar(0.1) * kTicksPerSecondPerPpm;  // 0.1 ppm/s
       p_[2][2] = prior * prior;
     }
     base_local_ = rx;
@@ -289,7 +290,7 @@ Result<ReferenceTime> ClockSync::ToReference(uint64_t local_rx_ticks) const {
     const int64_t span_ticks = DeviceTimeDiff(base_local_, prev_.local);
     // Reference interval minus local interval between the two syncs: small (rate * span).
     const Scalar excess = static_cast<Scalar>(DeviceTimeDiff(base_ref_, prev_.ref) - span_ticks) + (x_[0] - prev_.o);
-    const Scalar a = static_cast<Scalar>(static_cast<double>(t1_ticks) / static_cast<double>(span_ticks));
+    const Scalar a = static_cast<Scalar>(t1_ticks) / static_cast<Scalar>(span_ticks);  // in [0, 1]
     o = prev_.o + a * excess;
     var = (1 - a) * (1 - a) * prev_.var + a * a * p_[0][0] +
           q_rate_ * BridgeVariance(TicksToSeconds(t1_ticks), TicksToSeconds(span_ticks));
@@ -303,7 +304,7 @@ Result<ReferenceTime> ClockSync::ToReference(uint64_t local_rx_ticks) const {
   return out;
 }
 
-Scalar ClockSync::rate_ppm() const { return static_cast<Scalar>(x_[1] / kTicksPerSecondPerPpm); }
+Scalar ClockSync::rate_ppm() const { return x_[1] / kTicksPerSecondPerPpm; }
 
 Scalar ClockSync::offset_sigma_ticks() const { return std::sqrt(std::fmax(p_[0][0], Scalar(0))); }
 
