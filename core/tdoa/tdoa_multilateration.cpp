@@ -317,6 +317,40 @@ Result<TdoaSolution> Solve(const Problem& p, const TdoaOptions& o) {
       }
     }
   }
+  // Few arrivals and a tag near one anchor can send the descent from the closed form down a
+  // hyperbola's asymptote (no convergence) or into a poor minimum. Then retry from the anchor that
+  // heard the blink first (the tag is most likely nearest to it), pulled a tenth towards the centroid,
+  // and from the centroid; keep the converged answer of least cost (in the height range, if any).
+  const Scalar dof = static_cast<Scalar>(p.count()) - Scalar(D + 1);
+  const auto acceptable = [&](const LmOutcome<D>& r) {
+    if (!r.converged) return false;
+    if constexpr (D == 3) {
+      if (o.has_height_range && !InHeightRange(o, r.v(2) * scale + p.frame.centroid.z())) return false;
+    }
+    return true;
+  };
+  if (!o.has_initial_guess && (!acceptable(best) || best.cost > Scalar(3) * dof + Scalar(9))) {
+    size_t first = 0;
+    for (size_t i = 1; i < p.count(); ++i)
+      if (p.Rho(i) < p.Rho(first)) first = i;
+    Vec<D> starts[2];
+    starts[0] = Scalar(0.9) * p.Anchor(first).template head<D>();
+    starts[1] = Vec<D>::Zero();
+    if constexpr (D == 3) {
+      const Scalar z_start = o.has_height_range
+                                 ? ((o.z_min_m + o.z_max_m) / Scalar(2) - p.frame.centroid.z()) / scale
+                                 : Scalar(side > 0 ? 1 : -1);
+      if (o.has_height_range || p.frame.coplanar) starts[0](2) = starts[1](2) = z_start;
+    }
+    for (const Vec<D>& x : starts) {
+      State<D> v;
+      v.template head<D>() = x;
+      v(D) = EmissionFor<D>(p, x);
+      const LmOutcome<D> alt = RunLm<D>(p, v, o.max_iterations, tolerance);
+      if (acceptable(alt) && (!acceptable(best) || alt.cost < best.cost)) best = alt;
+      else if (!best.converged && alt.converged) best = alt;
+    }
+  }
   if (!best.converged) return Status(StatusCode::kNotConverged, "tdoa: iteration limit reached");
   const Result<Uncertainty> unc = UncertaintyAt<D>(p, best.v, o.max_condition_number);
   if (!unc.ok()) return unc.status();

@@ -162,6 +162,35 @@ TEST(TdoaMultilaterationTest, NoisyFixesMatchTheirCovariance) {
   EXPECT_NEAR(nees2 / n2, 2.0, 0.4);
 }
 
+TEST(TdoaMultilaterationTest, CeilingAnchorsNoisyFixesMatchTheirCovarianceOverSeeds) {
+  // The hall's case: 8 ceiling anchors at 9 m, tags at 0.5-2 m; 2-D fixed height and 3-D with the
+  // height range. 5 seeds x 100 fixes.
+  const auto anchors = CeilingAnchors();
+  double nees3 = 0, nees2 = 0;
+  int n = 0;
+  for (uint64_t seed = 1; seed <= 5; ++seed) {
+    std::mt19937_64 rng(seed);
+    std::normal_distribution<double> noise(0, 0.06);
+    std::uniform_real_distribution<double> ux(125, 175), uy(343, 360), uz(0.5, 2.0);
+    for (int trial = 0; trial < 100; ++trial) {
+      const Eigen::Vector3d tag(ux(rng), uy(rng), uz(rng));
+      auto arrivals = Arrivals(anchors, tag, -20.0);
+      for (Scalar& a : arrivals) a += static_cast<Scalar>(noise(rng));
+      const auto r3 = Solve(anchors, arrivals, HeightRange(0, 3), Scalar(0.06));
+      ASSERT_TRUE(r3.ok()) << r3.status().message();
+      const Eigen::Vector3d e3 = r3->position.cast<double>() - tag;
+      nees3 += e3.dot(r3->covariance.cast<double>().inverse() * e3);
+      const auto r2 = Solve(anchors, arrivals, FixedHeight(tag.z()), Scalar(0.06));
+      ASSERT_TRUE(r2.ok()) << r2.status().message();
+      const Eigen::Vector2d e2 = (r2->position.cast<double>() - tag).head<2>();
+      nees2 += e2.dot(r2->covariance.topLeftCorner<2, 2>().cast<double>().inverse() * e2);
+      ++n;
+    }
+  }
+  EXPECT_NEAR(nees3 / n, 3.0, 0.6);
+  EXPECT_NEAR(nees2 / n, 2.0, 0.4);
+}
+
 TEST(TdoaMultilaterationTest, HuberResistsOneNlosArrival) {
   std::vector<Vector3> anchors = RoomAnchors();
   anchors.push_back(V(2, 4, 2.6));
@@ -179,6 +208,19 @@ TEST(TdoaMultilaterationTest, HuberResistsOneNlosArrival) {
   EXPECT_GT(plain_err, 0.2);
   EXPECT_LT(huber_err, plain_err / 3);
   EXPECT_GE(huber->downweighted, 1);
+}
+
+TEST(TdoaMultilaterationTest, TagNearAnAnchorWithFewArrivalsStillSolves) {
+  // A blink from tdoa_bench (paper-room's five anchors, tag 1.3 m from the first, 4-5 cm noise): the
+  // descent from the closed form runs off along a hyperbola; the retry from the first-heard anchor
+  // finds the fix.
+  const std::vector<Vector3> anchors = {V(2.77, 0.07, 0.91), V(0.81, 3.63, 3.01), V(6.72, 3.65, 2.64),
+                                        V(0.81, 6.38, 3.01), V(6.31, 7.66, 2.83)};
+  const std::vector<Scalar> arrivals = {0, Scalar(2.4941), Scalar(3.2338), Scalar(4.4759), Scalar(6.0727)};
+  const std::vector<Scalar> sigmas = {Scalar(0.0519), Scalar(0.0424), Scalar(0.0519), Scalar(0.0519), Scalar(0.0519)};
+  const auto r = Solve(anchors, arrivals, FixedHeight(1.0), Scalar(0.05), sigmas.data());
+  ASSERT_TRUE(r.ok()) << r.status().message();
+  EXPECT_LT((r->position.cast<double>() - Eigen::Vector3d(3.102, 1.323, 1.0)).norm(), 0.1);
 }
 
 TEST(TdoaMultilaterationTest, DegenerateGeometryReported) {
