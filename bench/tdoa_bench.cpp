@@ -77,6 +77,7 @@ struct Blink {
 
 struct SeedResult {
   std::vector<double> sync_interp_ps, sync_extrap_ps;
+  std::vector<double> sync_interp_sigma_ps;  // the conversion sigma ClockSync states
   std::vector<double> err2d, err3d;
   int fail2d = 0, fail3d = 0, unconverted = 0;
   double us2d = 0, us3d = 0;
@@ -220,7 +221,10 @@ SeedResult RunSeed(const uwb::sim::Scenario& sc, uint64_t seed, int tags, size_t
         if (d < -wrap / 2) d += wrap;
         return static_cast<double>(d) * uwb::kDeviceTickSeconds * 1e12;
       };
-      if (r->interp_ok) res.sync_interp_ps.push_back(resid_ps(r->interp));
+      if (r->interp_ok) {
+        res.sync_interp_ps.push_back(resid_ps(r->interp));
+        res.sync_interp_sigma_ps.push_back(r->interp.sigma_ticks * uwb::kDeviceTickSeconds * 1e12);
+      }
       if (r->extrap_ok) res.sync_extrap_ps.push_back(resid_ps(r->extrap));
     }
   }
@@ -291,10 +295,10 @@ void RunLayout(const char* name, int tags, size_t want, size_t min_anchors) {
               100 * s.channel.range_noise_m * std::sqrt(2.0), 1000 * g_sync_period_s, tags, want, min_anchors);
   for (uint64_t seed = 1; seed <= 3; ++seed) {
     const SeedResult r = RunSeed(s, seed, tags, want, min_anchors);
-    std::printf("  seed %llu  sync residual interp %6.1f ps rms (%zu stamps)  extrap %6.1f ps rms  syncs rejected %u "
-                "resets %u  weak sync links %d\n",
-                static_cast<unsigned long long>(seed), Rms(r.sync_interp_ps), r.sync_interp_ps.size(),
-                Rms(r.sync_extrap_ps), r.sync_rejected, r.sync_resets, r.weak_sync_links);
+    std::printf("  seed %llu  sync residual interp %6.1f ps rms (stated sigma %5.1f ps rms, %zu stamps)  extrap %6.1f ps rms  "
+                "syncs rejected %u resets %u  weak sync links %d\n",
+                static_cast<unsigned long long>(seed), Rms(r.sync_interp_ps), Rms(r.sync_interp_sigma_ps),
+                r.sync_interp_ps.size(), Rms(r.sync_extrap_ps), r.sync_rejected, r.sync_resets, r.weak_sync_links);
     std::printf("    2-D fixed height  RMSE %5.1f cm  p95 %5.1f cm  failed %d  %5.1f us/fix  %s\n", 100 * Rms(r.err2d),
                 100 * P95(r.err2d), r.fail2d, r.us2d, r.first_fail2d.c_str());
     std::printf("    3-D z in [0,3]    RMSE %5.1f cm  p95 %5.1f cm  (horizontal RMSE %5.1f cm)  failed %d  %5.1f us/fix  %s\n",
