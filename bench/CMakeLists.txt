@@ -82,6 +82,12 @@ add_executable(tdoa_bench tdoa_bench.cpp)
 target_link_libraries(tdoa_bench PRIVATE uwb_sim uwb_core)
 target_compile_definitions(tdoa_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 uwb_warnings(tdoa_bench)
+if(UWB_BUILD_TESTS)
+  # Smoke run (< 1 s): both layouts, all three seeds, every row printed.
+  add_test(NAME tdoa_bench_smoke COMMAND tdoa_bench --tags 200)
+  set_tests_properties(tdoa_bench_smoke PROPERTIES LABELS "fast;bench" TIMEOUT 20
+    PASS_REGULAR_EXPRESSION "blink 12 B PSDU.*hall: 40 anchors.*seed 3 +sync residual interp.*2-D fixed height +RMSE.*paper-room: 5 anchors.*seed 3 .*3-D z in")
+endif()
 
 # mqtt_bench: the MQTT publisher at the full position rate against a real mosquitto (issue 16):
 # keeps up or drops and counts; hub Publish() throughput with MQTT on vs off; Publish -> on_message

@@ -18,7 +18,9 @@
 // instead of pulling the fix). Covariance of p from the Schur complement of the (p, b) information
 // matrix; DOP from the same at unit sigma. 3D: coplanar anchors (ceiling mounted) need a height range
 // on one side of their plane (else kDegenerate, as multilateration); a solution outside the height
-// range restarts from its mirror image.
+// range restarts from its mirror image. A descent that does not converge, or ends with a chi-square
+// far above its degrees of freedom, is retried from the first-heard anchor (pulled a tenth towards
+// the centroid) and from the centroid; the best converged answer is kept.
 //
 // No heap, no exceptions; input arrays are caller-owned, read during the call only. Thread-safe.
 #pragma once
