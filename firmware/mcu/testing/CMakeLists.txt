@@ -4,7 +4,9 @@ set(_core ${UWB_ROOT}/core)
 # The project's own core unit tests, unchanged, against gtest/gtest.h here (the GoogleTest subset).
 # Chosen: every test file of core/ranging, core/estimation and core/time that needs no heap.
 # Left out (they use std::vector/std::string or the synthetic scenario generator, which allocate):
-# filter_settings_test, tag_tracker_*_test, multilateration_test, site_bounds_test.
+# filter_settings_test, tag_tracker_*_test, multilateration_test, site_bounds_test; core/tdoa's tests
+# use <random>'s long double maths, which picolibc and libstdc++ both define (a link clash): the
+# float build on the host runs them (core_tdoa_mcu_test) and the image build compiles core/tdoa.
 set(UWB_MCU_CORE_TEST_SOURCES
   ${_core}/ranging/twr_test.cpp ${_core}/ranging/range_bias_test.cpp ${_core}/ranging/rx_power_test.cpp
   ${_core}/estimation/anchor_table_test.cpp ${_core}/estimation/cv_ekf_test.cpp
