@@ -27,13 +27,16 @@
 #include <filesystem>
 #include <fstream>
 #include <future>
+#include <sstream>
 #include <memory>
 #include <string>
 #include <thread>
+#include <unordered_map>
 #include <vector>
 
 #include "bench/bare_ingest_loop.h"
 #include "bench/mqtt_bench_util.h"
+#include "daemon/mqtt/mqtt_payload.h"
 #include "daemon/mqtt/mqtt_publisher.h"
 #include "core/protocol/protocol_init.h"
 #include "daemon/estimation/server_estimator.h"
@@ -445,6 +448,77 @@ void StartupWith10kDevices() {
 
 }  // namespace
 
+// CPU seconds (user + system) of /proc/<path>/stat; NAN if unreadable.
+double StatCpuS(const std::string& path) {
+  std::ifstream in(path);
+  std::string line;
+  if (!std::getline(in, line)) return NAN;
+  const size_t close = line.rfind(')');  // comm may hold spaces
+  if (close == std::string::npos) return NAN;
+  std::istringstream rest(line.substr(close + 2));
+  std::string field;
+  unsigned long long utime = 0, stime = 0;
+  for (int i = 3; i <= 15 && rest >> field; ++i) {
+    if (i == 14) utime = std::stoull(field);
+    if (i == 15) stime = std::stoull(field);
+  }
+  return double(utime + stime) / double(sysconf(_SC_CLK_TCK));
+}
+
+// /proc/self/task/<tid>/stat of this process's thread named `name` ("" if none).
+std::string ThreadStatPath(const std::string& name) {
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(e.path() / "comm");
+    std::string c;
+    if (std::getline(comm, c) && c == name) return (e.path() / "stat").string();
+  }
+  return "";
+}
+
+// One position update as the MQTT thread handed it on (MqttPublisher::SetPublishTrace).
+struct MqttTrace {
+  uint64_t tag = 0;
+  int64_t t_ns = 0;       // the datagram's kernel receive time
+  int64_t popped_ns = 0;  // taken from the publisher's hub ring
+  int64_t handed_ns = 0;  // mosquitto_publish returned (written to the socket)
+};
+
+void PrintLeg(const char* name, std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  std::printf("  %-44s p50 %8.3f  p95 %8.3f  p99 %8.3f  max %8.3f ms  (n %zu)\n", name, Pct(v, 0.5), Pct(v, 0.95),
+              Pct(v, 0.99), v.empty() ? NAN : v.back(), v.size());
+}
+
+// The half-load run leg by leg: datagram -> hub subscriber (the bench's own subscriber), and for each
+// message the consumer got, joined with the publisher's stamps by (topic, t_ns): datagram -> MQTT
+// thread dequeue -> mosquitto_publish returned -> consumer on_message (loopback TCP, broker, consumer).
+void PrintMqttLegs(const RunResult& half, const std::vector<MqttTrace>& traces,
+                   const std::vector<bench::BenchConsumer::Seen>& seen, const std::string& prefix) {
+  std::unordered_map<int64_t, const MqttTrace*> by_t;
+  by_t.reserve(traces.size());
+  for (const MqttTrace& t : traces) by_t[t.t_ns] = &t;
+  std::vector<double> to_pop, pop_to_handed, handed_to_msg, total;
+  size_t unmatched = 0;
+  for (const auto& m : seen) {
+    const auto it = by_t.find(m.t_ns);
+    if (it == by_t.end() || NativePositionTopic(prefix, it->second->tag) != m.topic) {
+      ++unmatched;
+      continue;
+    }
+    const MqttTrace& t = *it->second;
+    to_pop.push_back(double(t.popped_ns - t.t_ns) * 1e-6);
+    pop_to_handed.push_back(double(t.handed_ns - t.popped_ns) * 1e-6);
+    handed_to_msg.push_back(double(m.at_ns - t.handed_ns) * 1e-6);
+    total.push_back(double(m.at_ns - t.t_ns) * 1e-6);
+  }
+  std::printf("mqtt half load, per leg (%zu messages joined, %zu not):\n", total.size(), unmatched);
+  PrintLeg("datagram -> hub subscriber (bench's own)", half.latency_ms);
+  PrintLeg("datagram -> MQTT thread dequeue", to_pop);
+  PrintLeg("dequeue -> mosquitto_publish returned", pop_to_handed);
+  PrintLeg("mosquitto_publish -> consumer on_message", handed_to_msg);
+  PrintLeg("datagram -> consumer on_message", total);
+}
+
 // 7.: ingest flat out with MQTT off / on / off; then datagram -> on_message at half load.
 int MqttRuns(Site* s, double seconds, int thread_nice) {
   bench::BenchBroker broker;
@@ -476,6 +550,15 @@ int MqttRuns(Site* s, double seconds, int thread_nice) {
   };
   const double off1 = flat("mqtt off, flat out");
   auto publisher = std::make_unique<MqttPublisher>(o, s->hub.get(), nullptr);
+  // Per-leg stamps of the half-load run (the MQTT thread writes, read after it).
+  std::atomic<bool> tracing{false};
+  std::vector<MqttTrace> traces;
+  traces.reserve(size_t(20000.0 * seconds));
+  publisher->SetPublishTrace([&](const PositionUpdate& u, int64_t popped_ns, int64_t handed_ns) {
+    if (tracing.load(std::memory_order_relaxed) && traces.size() < traces.capacity()) {
+      traces.push_back({u.tag_device_id, u.t_ns, popped_ns, handed_ns});
+    }
+  });
   if (!publisher->Start().ok()) return 1;
   for (int i = 0; i < 100 && publisher->state() != MqttState::kConnected; ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
@@ -487,15 +570,28 @@ int MqttRuns(Site* s, double seconds, int thread_nice) {
               static_cast<unsigned long long>(publisher->published() - pub0),
               static_cast<unsigned long long>(publisher->dropped() - drop0),
               static_cast<unsigned long long>(consumer.received() - rx0));
+  const uint64_t half_pub0 = publisher->published(), half_drop0 = publisher->dropped();
+  const std::string mqtt_stat = ThreadStatPath("uwbd-mqtt");
+  const std::string broker_stat = "/proc/" + std::to_string(broker.pid()) + "/stat";
+  const double mqtt_cpu0 = StatCpuS(mqtt_stat), broker_cpu0 = StatCpuS(broker_stat);
+  tracing = true;
   consumer.Record(true);
   const RunResult half = Run(s, 10000.0, seconds);
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   consumer.Record(false);
+  tracing = false;
+  const double mqtt_cpu = StatCpuS(mqtt_stat) - mqtt_cpu0, broker_cpu = StatCpuS(broker_stat) - broker_cpu0;
   const std::vector<double> lat = consumer.Latencies();
-  std::printf("mqtt on, half load 10k reports/s: %zu messages; datagram -> on_message latency p50 %.3f ms p99 %.3f ms "
-              "max %.3f ms (datagram -> hub subscriber p99 %.3f ms)\n",
-              lat.size(), bench::MqttPct(lat, 0.5), bench::MqttPct(lat, 0.99),
-              lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()), Pct(half.latency_ms, 0.99));
+  std::printf("mqtt on, half load 10k reports/s: %zu messages (published %llu, dropped %llu); datagram -> on_message "
+              "latency p50 %.3f ms p99 %.3f ms max %.3f ms (datagram -> hub subscriber p99 %.3f ms)\n",
+              lat.size(), static_cast<unsigned long long>(publisher->published() - half_pub0),
+              static_cast<unsigned long long>(publisher->dropped() - half_drop0), bench::MqttPct(lat, 0.5),
+              bench::MqttPct(lat, 0.99), lat.empty() ? 0.0 : *std::max_element(lat.begin(), lat.end()),
+              Pct(half.latency_ms, 0.99));
+  PrintMqttLegs(half, traces, consumer.SeenMessages(), o.prefix);
+  const double half_published = double(std::max<uint64_t>(publisher->published() - half_pub0, 1));
+  std::printf("mqtt half load CPU: publisher thread %.2f s (%.1f us per message), broker %.2f s (%.1f us per message)\n",
+              mqtt_cpu, 1e6 * mqtt_cpu / half_published, broker_cpu, 1e6 * broker_cpu / half_published);
   publisher->Stop();
   const double off2 = flat("mqtt off again, flat out");
   const double off = 0.5 * (off1 + off2);

@@ -1,6 +1,7 @@
 // Bench support for the MQTT numbers (issue 16): a mosquitto broker on a free loopback port
 // (/usr/sbin/mosquitto, config in a temp dir), and a libmosquitto consumer that records
-// now - t_ns of each native position message (CLOCK_REALTIME, ms). Bench-only; not thread-safe
+// now - t_ns of each native position message (CLOCK_REALTIME, ms) and, per message, topic, t_ns and
+// arrival time (for per-leg latency). Bench-only; not thread-safe
 // except the consumer's counters.
 #pragma once
 
@@ -70,6 +71,7 @@ class BenchBroker {
     }
   }
   uint16_t port() const { return port_; }
+  pid_t pid() const { return pid_; }
 
  private:
   std::string dir_;
@@ -104,9 +106,20 @@ class BenchConsumer {
     std::lock_guard<std::mutex> lock(mu_);
     return latencies_ms_;
   }
+  // While recording: each message's topic, t_ns and CLOCK_REALTIME ns of its on_message.
+  struct Seen {
+    std::string topic;
+    int64_t t_ns = 0;
+    int64_t at_ns = 0;
+  };
+  std::vector<Seen> SeenMessages() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return seen_;
+  }
   void ClearLatencies() {
     std::lock_guard<std::mutex> lock(mu_);
     latencies_ms_.clear();
+    seen_.clear();
   }
 
  private:
@@ -120,6 +133,7 @@ class BenchConsumer {
     const int64_t t = std::stoll(j["t_ns"].get<std::string>());
     std::lock_guard<std::mutex> lock(mu_);
     latencies_ms_.push_back(static_cast<double>(now - t) / 1e6);
+    seen_.push_back({m->topic, t, now});
   }
 
   struct mosquitto* mosq_ = nullptr;
@@ -127,6 +141,7 @@ class BenchConsumer {
   std::atomic<bool> record_{false};
   std::mutex mu_;
   std::vector<double> latencies_ms_;
+  std::vector<Seen> seen_;
 };
 
 inline double MqttPct(std::vector<double> v, double p) {

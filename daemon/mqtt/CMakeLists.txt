@@ -9,3 +9,6 @@ target_link_libraries(uwbd_mqtt PUBLIC uwbd_app uwbd_store uwbd_ota uwbd_hub uwb
 uwb_warnings(uwbd_mqtt)
 
 uwb_add_test(NAME uwbd_mqtt_test SOURCES mqtt_payload_test.cpp mqtt_options_test.cpp mqtt_devices_test.cpp mqtt_device_ota_test.cpp LIBS uwbd_mqtt)
+# The publisher's socket behaviour (batched writes, the publish trace) against a fake MQTT listener
+# in the test itself, no broker process (about 1 s).
+uwb_add_test(NAME uwbd_mqtt_publisher_test SOURCES mqtt_publisher_test.cpp LIBS uwbd_mqtt)

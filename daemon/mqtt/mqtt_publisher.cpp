@@ -1,11 +1,14 @@
 #include "daemon/mqtt/mqtt_publisher.h"
 
 #include <mosquitto.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <poll.h>
 #include <pthread.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
@@ -134,6 +137,12 @@ void OnPublish(struct mosquitto*, void* obj, int) {
   }
   s->published.fetch_add(1, std::memory_order_relaxed);
   if (s->published_metric != nullptr) s->published_metric->Increment();
+}
+
+// TCP_CORK on the client socket (false if the socket is not TCP or refuses it).
+bool SetCork(int fd, bool on) {
+  const int v = on ? 1 : 0;
+  return ::setsockopt(fd, IPPROTO_TCP, TCP_CORK, &v, sizeof v) == 0;
 }
 
 }  // namespace
@@ -338,15 +347,18 @@ void MqttPublisher::Run() {
   const int64_t min_interval_ns = o.tag_rate_limit_hz > 0 ? 1000000000LL / o.tag_rate_limit_hz : 0;
   uint64_t hub_dropped_seen = 0;
 
+  // True when libmosquitto took the message.
   auto publish = [&](const std::string& topic, const std::string& payload, bool retain) {
-    if (!s.connected) return s.Drop(s.drop_disconnected);
-    if (s.outstanding.load() >= kMaxOutstanding) return s.Drop(s.drop_slow);
+    if (!s.connected) return s.Drop(s.drop_disconnected), false;
+    if (s.outstanding.load() >= kMaxOutstanding) return s.Drop(s.drop_slow), false;
     const int rc = mosquitto_publish(mosq, nullptr, topic.c_str(), static_cast<int>(payload.size()), payload.data(),
                                      o.qos, retain);
-    if (rc != MOSQ_ERR_SUCCESS) return s.Drop(s.drop_error);
+    if (rc != MOSQ_ERR_SUCCESS) return s.Drop(s.drop_error), false;
     s.outstanding.fetch_add(1);
+    return true;
   };
-  auto handle = [&](const PositionUpdate& u) {
+  // `popped_ns`: when it left the hub ring (CLOCK_REALTIME; only with a trace).
+  auto handle = [&](const PositionUpdate& u, int64_t popped_ns) {
     const auto cross = last_cross.find(u.tag_device_id);
     if (cross == last_cross.end()) {
       last_cross.emplace(u.tag_device_id, u.cross_check);
@@ -368,11 +380,11 @@ void MqttPublisher::Run() {
         it->second = now;
       }
     }
-    if (o.layout == MqttTopicLayout::kPans) {
-      publish(PansLocationTopic(u.tag_device_id), PansLocationJson(u), false);
-      return;
-    }
-    publish(NativePositionTopic(o.prefix, u.tag_device_id), NativePositionJson(u, o.site), true);
+    const bool handed = o.layout == MqttTopicLayout::kPans
+                            ? publish(PansLocationTopic(u.tag_device_id), PansLocationJson(u), false)
+                            : publish(NativePositionTopic(o.prefix, u.tag_device_id), NativePositionJson(u, o.site), true);
+    if (handed && trace_) trace_(u, popped_ns, SystemNowNs());
+    if (o.layout == MqttTopicLayout::kPans) return;
     if (o.ranges && u.measurement_count > 0) {
       publish(NativeRangesTopic(o.prefix, u.tag_device_id), NativeRangesJson(u, o.site), false);
     }
@@ -505,15 +517,21 @@ void MqttPublisher::Run() {
         s.ScheduleRetry();
       }
     }
+    // Several updates waiting (the thread fell behind): one TCP segment for the batch instead of one
+    // per message (TCP_CORK until the batch is written), so the broker and the loopback stack handle
+    // them in one go and the thread catches up; a lone update still leaves at once (TCP_NODELAY).
+    const int batch_fd = s.connected ? mosquitto_socket(mosq) : -1;
+    const bool corked = batch_fd >= 0 && sub_->size() > 1 && SetCork(batch_fd, true);
     handle_devices();
     PositionUpdate u;
-    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u);
+    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u, trace_ ? SystemNowNs() : 0);
     HubEvent event;
     for (int i = 0; i < 64 && events_->TryPop(&event); ++i) {
       if (o.layout != MqttTopicLayout::kNative) continue;
       const std::string json = HubEventJson(event, o.site, SystemNowNs());
       if (!json.empty()) publish(EventsTopic(o.prefix), json, false);
     }
+    if (corked && mosquitto_socket(mosq) == batch_fd) SetCork(batch_fd, false);  // flushes the batch
     if (const uint64_t d = sub_->dropped(); d != hub_dropped_seen) {
       for (; hub_dropped_seen < d; ++hub_dropped_seen) s.Drop(s.drop_queue);
     }

@@ -23,6 +23,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <optional>
 #include <string>
@@ -43,6 +44,7 @@ class MetricsRegistry;
 class PositionHub;
 class Subscription;
 class EventSubscription;
+struct PositionUpdate;
 
 enum class MqttState : uint8_t {
   kStopped = 0,
@@ -98,6 +100,13 @@ class MqttPublisher {
   uint64_t dropped() const;                  // all drop reasons together
   const MqttOptions& options() const { return options_; }
 
+  // Measurement seam (bench/gateway_bench.cpp's per-leg latency): called on the MQTT thread for each
+  // position update handed to libmosquitto (<prefix>/tags/<id>/position or the PANS location), with
+  // CLOCK_REALTIME ns of when the thread took it from the hub ring and when mosquitto_publish
+  // returned (QoS 0 without a backlog: written to the socket). Set before Start(); empty = none.
+  using PublishTrace = std::function<void(const PositionUpdate& u, int64_t popped_ns, int64_t handed_ns)>;
+  void SetPublishTrace(PublishTrace trace) { trace_ = std::move(trace); }
+
   struct Shared;  // state shared with the metrics callbacks and the libmosquitto callbacks
 
  private:
@@ -110,6 +119,7 @@ class MqttPublisher {
   std::shared_ptr<EventSubscription> events_;  // the hub's events (rollouts, calibration runs)
   std::thread thread_;
   int wake_fd_ = -1;
+  PublishTrace trace_;
 };
 
 }  // namespace uwb
