@@ -570,6 +570,21 @@ int MqttRuns(Site* s, double seconds, int thread_nice) {
               static_cast<unsigned long long>(publisher->published() - pub0),
               static_cast<unsigned long long>(publisher->dropped() - drop0),
               static_cast<unsigned long long>(consumer.received() - rx0));
+  // The flat-out run leaves messages in the broker and the consumer's socket: let them arrive before
+  // the half-load run, or their delivery would be counted as half-load latency.
+  const auto drain0 = std::chrono::steady_clock::now();
+  for (uint64_t last = consumer.received();;) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    const uint64_t now_rx = consumer.received();
+    if ((now_rx == last && now_rx - rx0 >= publisher->published() - pub0) ||
+        std::chrono::steady_clock::now() - drain0 > std::chrono::seconds(30)) break;
+    last = now_rx;
+  }
+  std::printf("mqtt: flat-out backlog delivered %.1f s after the run (consumer got %llu of %llu published)\n",
+              0.5 + std::chrono::duration<double>(std::chrono::steady_clock::now() - drain0).count(),
+              static_cast<unsigned long long>(consumer.received() - rx0),
+              static_cast<unsigned long long>(publisher->published() - pub0));
+  consumer.ClearLatencies();
   const uint64_t half_pub0 = publisher->published(), half_drop0 = publisher->dropped();
   const std::string mqtt_stat = ThreadStatPath("uwbd-mqtt");
   const std::string broker_stat = "/proc/" + std::to_string(broker.pid()) + "/stat";

@@ -1,5 +1,6 @@
 // mqtt_bench: the MQTT publisher (daemon/mqtt) against a real mosquitto that the bench starts on a
 // free loopback port (needs /usr/sbin/mosquitto). Prints, does not assert:
+//  0. the CPU time of a position message's topic + payload (NativePositionJson) on this thread;
 //  1. full rate: `--tags` x `--hz` synthetic position updates/s into the PositionHub for `--seconds`
 //     with the publisher attached: updates offered, messages published, dropped (by reason), and
 //     what a subscriber received;
@@ -8,6 +9,8 @@
 //  3. latency at half the full rate: hub Publish() -> on_message of a libmosquitto subscriber in this
 //     process (CLOCK_REALTIME stamps in t_ns), p50/p99/max. The datagram -> hub part is measured by
 //     gateway_bench; add the two for datagram -> consumer.
+#include <time.h>
+
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -20,6 +23,7 @@
 #include "bench/mqtt_bench_util.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
+#include "daemon/mqtt/mqtt_payload.h"
 #include "daemon/mqtt/mqtt_publisher.h"
 
 namespace {
@@ -61,6 +65,25 @@ double Flat(uwb::PositionHub& hub, int tags, double seconds) {
   return static_cast<double>(n) / std::chrono::duration<double>(Clock::now() - t0).count();
 }
 
+double ThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
+
+// The publisher's formatting work per position message: topic + payload, CPU time on this thread.
+void PayloadCost() {
+  constexpr int kN = 20000;
+  size_t bytes = 0;
+  const double c0 = ThreadCpuUs();
+  for (int i = 0; i < kN; ++i) {
+    const uwb::PositionUpdate u = Update(static_cast<uint64_t>(i % 2000));
+    bytes += uwb::NativePositionTopic("uwb/bench", u.tag_device_id).size() + uwb::NativePositionJson(u, "bench").size();
+  }
+  std::printf("position topic + payload: %.2f us CPU per message (%d messages, %zu bytes each on average)\n",
+              (ThreadCpuUs() - c0) / kN, kN, bytes / kN);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -73,6 +96,7 @@ int main(int argc, char** argv) {
     else if (k == "--seconds") seconds = std::atof(argv[i + 1]);
   }
   const int full = tags * hz;
+  PayloadCost();
   uwb::bench::BenchBroker broker;
   if (!broker.Start()) {
     std::fprintf(stderr, "mqtt_bench: cannot start /usr/sbin/mosquitto\n");

@@ -23,6 +23,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -127,10 +128,16 @@ class BenchConsumer {
     received_.fetch_add(1);
     if (!record_.load()) return;
     const int64_t now = MqttRealtimeNs();
-    const char* p = static_cast<const char*>(m->payload);
-    const nlohmann::json j = nlohmann::json::parse(p, p + m->payloadlen, nullptr, false);
-    if (!j.is_object() || !j.contains("t_ns")) return;
-    const int64_t t = std::stoll(j["t_ns"].get<std::string>());
+    // Only "t_ns":"<digits>" is read (no full JSON parse): the consumer's own cost per message would
+    // otherwise queue the messages behind it and count as delivery latency.
+    const std::string_view payload(static_cast<const char*>(m->payload), static_cast<size_t>(m->payloadlen));
+    constexpr std::string_view kKey = "\"t_ns\":\"";
+    const size_t at = payload.find(kKey);
+    if (at == std::string_view::npos) return;
+    int64_t t = 0;
+    for (size_t i = at + kKey.size(); i < payload.size() && payload[i] >= '0' && payload[i] <= '9'; ++i) {
+      t = t * 10 + (payload[i] - '0');
+    }
     std::lock_guard<std::mutex> lock(mu_);
     latencies_ms_.push_back(static_cast<double>(now - t) / 1e6);
     seen_.push_back({m->topic, t, now});

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <cstdio>
 #include <ctime>
+#include <string_view>
+#include <utility>
+#include <vector>
 #include <nlohmann/json.hpp>
 
 namespace uwb {
@@ -16,21 +19,63 @@ using Json = nlohmann::json;
 // Rounded to the millimetre (the estimator is not better; keeps payloads short).
 double Mm(double v) { return std::round(v * 1000.0) / 1000.0; }
 
-Json EstimateJson(const PositionEstimate& e) {
-  const double acc = Accuracy95m(e.covariance_m2);
-  Json cov = Json::array();
-  for (int r = 0; r < 3; ++r) {
-    Json row = Json::array();
-    for (int c = 0; c < 3; ++c) row.push_back(std::round(static_cast<double>(e.covariance_m2(r, c)) * 1e8) / 1e8);
-    cov.push_back(std::move(row));
+const PositionEstimate& Primary(const PositionUpdate& u) { return u.server.valid ? u.server : u.tag; }
+
+// The position payload is written member by member rather than through a Json object (one map node
+// and string per member, the publisher's main cost per message: ~19 us vs ~4 us on the -O1 build),
+// with the same bytes as Json::dump(): members in std::map key order, numbers and strings formatted
+// as nlohmann's serializer does (shortest round trip, "2.0", NaN as null; mqtt_payload_test checks
+// the bytes against a Json object's dump()).
+using Members = std::vector<std::pair<std::string_view, std::string>>;
+
+// nlohmann's own float formatting (what its serializer calls), without a serializer per number.
+std::string Num(double v) {
+  if (!std::isfinite(v)) return "null";
+  char buf[64];
+  const char* end = nlohmann::detail::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, static_cast<size_t>(end - buf));
+}
+std::string Str(std::string_view v) { return Json(v).dump(); }
+
+std::string ObjectOf(Members members) {
+  std::sort(members.begin(), members.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+  std::string out = "{";
+  for (size_t i = 0; i < members.size(); ++i) {
+    if (i > 0) out += ',';
+    out += '"';
+    out += members[i].first;  // literal keys: nothing to escape
+    out += "\":";
+    out += members[i].second;
   }
-  return Json{{"position", {{"x", Mm(e.position_m.x())}, {"y", Mm(e.position_m.y())}, {"z", Mm(e.position_m.z())}}},
-              {"covariance_m2", std::move(cov)},
-              {"accuracy_m", Mm(acc)},
-              {"quality", PositionQuality(acc)}};
+  out += '}';
+  return out;
 }
 
-const PositionEstimate& Primary(const PositionUpdate& u) { return u.server.valid ? u.server : u.tag; }
+// An estimate's members: accuracy_m (95 %, m), covariance_m2, position, quality.
+void AddEstimate(const PositionEstimate& e, Members* m) {
+  const double acc = Accuracy95m(e.covariance_m2);
+  std::string cov = "[";
+  for (int r = 0; r < 3; ++r) {
+    cov += r > 0 ? ",[" : "[";
+    for (int c = 0; c < 3; ++c) {
+      if (c > 0) cov += ',';
+      cov += Num(std::round(static_cast<double>(e.covariance_m2(r, c)) * 1e8) / 1e8);
+    }
+    cov += ']';
+  }
+  cov += ']';
+  m->emplace_back("accuracy_m", Num(Mm(acc)));
+  m->emplace_back("covariance_m2", std::move(cov));
+  m->emplace_back("position", "{\"x\":" + Num(Mm(e.position_m.x())) + ",\"y\":" + Num(Mm(e.position_m.y())) +
+                                  ",\"z\":" + Num(Mm(e.position_m.z())) + "}");
+  m->emplace_back("quality", std::to_string(PositionQuality(acc)));
+}
+
+std::string EstimateObject(const PositionEstimate& e) {
+  Members m;
+  AddEstimate(e, &m);
+  return ObjectOf(std::move(m));
+}
 
 }  // namespace
 
@@ -89,19 +134,21 @@ std::string PansLocationTopic(uint64_t tag) {
 bool HasPosition(const PositionUpdate& u) { return u.server.valid || u.tag.valid; }
 
 std::string NativePositionJson(const PositionUpdate& u, std::string_view site) {
-  const PositionEstimate& p = Primary(u);
-  Json j = EstimateJson(p);
-  j["site"] = site;
-  j["tag_id"] = MqttBoardId(u.tag_device_id);
-  j["time"] = IsoUtcMs(u.t_ns);
-  j["t_ns"] = std::to_string(u.t_ns);
-  j["source"] = u.server.valid ? "server" : "tag";
-  if (u.server.valid) j["server"] = EstimateJson(u.server);
-  if (u.tag.valid) j["tag"] = EstimateJson(u.tag);
-  j["cross_check"] = CrossCheckStateName(u.cross_check);
-  if (u.server.valid && u.tag.valid) j["discrepancy_m"] = Mm(u.discrepancy_m);
-  j["achieved_rate_hz"] = std::round(u.achieved_rate_hz * 10.0) / 10.0;
-  return j.dump();
+  Members primary;  // the top level repeats the primary estimate's members
+  AddEstimate(Primary(u), &primary);
+  Members m = primary;
+  m.reserve(16);
+  m.emplace_back("site", Str(site));
+  m.emplace_back("tag_id", Str(MqttBoardId(u.tag_device_id)));
+  m.emplace_back("time", Str(IsoUtcMs(u.t_ns)));
+  m.emplace_back("t_ns", Str(std::to_string(u.t_ns)));
+  m.emplace_back("source", Str(u.server.valid ? "server" : "tag"));
+  if (u.server.valid) m.emplace_back("server", ObjectOf(primary));
+  if (u.tag.valid) m.emplace_back("tag", u.server.valid ? EstimateObject(u.tag) : ObjectOf(primary));
+  m.emplace_back("cross_check", Str(CrossCheckStateName(u.cross_check)));
+  if (u.server.valid && u.tag.valid) m.emplace_back("discrepancy_m", Num(Mm(u.discrepancy_m)));
+  m.emplace_back("achieved_rate_hz", Num(std::round(u.achieved_rate_hz * 10.0) / 10.0));
+  return ObjectOf(std::move(m));
 }
 
 std::string NativeRangesJson(const PositionUpdate& u, std::string_view site) {

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <nlohmann/json.hpp>
 
 namespace uwb {
@@ -81,6 +83,58 @@ TEST(MqttPayload, NativePositionCarriesServerEstimateAndTagEstimateWhenPresent) 
   EXPECT_FALSE(j.contains("server"));
   u.tag.valid = false;
   EXPECT_FALSE(HasPosition(u));
+}
+
+// The documented position payload built as a Json object (what NativePositionJson produced before
+// it wrote the members itself): the reference for byte equality.
+double Mm(double v) { return std::round(v * 1000.0) / 1000.0; }
+Json ReferenceEstimate(const PositionEstimate& e) {
+  const double acc = Accuracy95m(e.covariance_m2);
+  Json cov = Json::array();
+  for (int r = 0; r < 3; ++r) {
+    Json row = Json::array();
+    for (int c = 0; c < 3; ++c) row.push_back(std::round(static_cast<double>(e.covariance_m2(r, c)) * 1e8) / 1e8);
+    cov.push_back(std::move(row));
+  }
+  return Json{{"position", {{"x", Mm(e.position_m.x())}, {"y", Mm(e.position_m.y())}, {"z", Mm(e.position_m.z())}}},
+              {"covariance_m2", std::move(cov)},
+              {"accuracy_m", Mm(acc)},
+              {"quality", PositionQuality(acc)}};
+}
+std::string ReferencePositionJson(const PositionUpdate& u, const std::string& site) {
+  Json j = ReferenceEstimate(u.server.valid ? u.server : u.tag);
+  j["site"] = site;
+  j["tag_id"] = MqttBoardId(u.tag_device_id);
+  j["time"] = IsoUtcMs(u.t_ns);
+  j["t_ns"] = std::to_string(u.t_ns);
+  j["source"] = u.server.valid ? "server" : "tag";
+  if (u.server.valid) j["server"] = ReferenceEstimate(u.server);
+  if (u.tag.valid) j["tag"] = ReferenceEstimate(u.tag);
+  j["cross_check"] = CrossCheckStateName(u.cross_check);
+  if (u.server.valid && u.tag.valid) j["discrepancy_m"] = Mm(u.discrepancy_m);
+  j["achieved_rate_hz"] = std::round(u.achieved_rate_hz * 10.0) / 10.0;
+  return j.dump();
+}
+
+TEST(MqttPayload, NativePositionHasTheBytesOfTheJsonObjectDump) {
+  PositionUpdate u = SampleUpdate();
+  EXPECT_EQ(NativePositionJson(u, "hall-1"), ReferencePositionJson(u, "hall-1"));
+  // Both estimates, awkward numbers (exponents, negatives, whole numbers), rate and discrepancy.
+  u.tag.valid = true;
+  u.tag.position_m = Vector3(-0.0004, 12345.678, 3.0);
+  u.tag.covariance_m2 << 2.5e-7, -1e-5, 0, -1e-5, 0.123456789, 1e-9, 0, 1e-9, 7.0;
+  u.discrepancy_m = 0.0001;
+  u.achieved_rate_hz = 9.96;
+  u.cross_check = CrossCheckState::kDiverged;
+  u.t_ns = -1;
+  EXPECT_EQ(NativePositionJson(u, "a.b_c-d"), ReferencePositionJson(u, "a.b_c-d"));
+  // Only the tag's; then a covariance that is not a number (null in JSON).
+  u.server.valid = false;
+  EXPECT_EQ(NativePositionJson(u, "s"), ReferencePositionJson(u, "s"));
+  u.tag.covariance_m2(0, 0) = std::nan("");
+  EXPECT_EQ(NativePositionJson(u, "s"), ReferencePositionJson(u, "s"));
+  // A site name that needs escaping (settings forbid it; the payload stays valid JSON anyway).
+  EXPECT_EQ(NativePositionJson(u, "q\"\\"), ReferencePositionJson(u, "q\"\\"));
 }
 
 TEST(MqttPayload, PansLocationHasExactlyThePansFields) {
