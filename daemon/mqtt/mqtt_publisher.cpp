@@ -36,6 +36,7 @@ struct MqttPublisher::Shared {
   std::atomic<uint64_t> published{0};
   std::atomic<uint64_t> outstanding{0};
   std::atomic<uint64_t> dropped_total{0};
+  std::atomic<uint64_t> thread_slice_ns{0};
   // Metrics (null without a registry).
   Counter* published_metric = nullptr;
   Counter* drop_queue = nullptr;
@@ -137,6 +138,33 @@ void OnPublish(struct mosquitto*, void* obj, int) {
   }
   s->published.fetch_add(1, std::memory_order_relaxed);
   if (s->published_metric != nullptr) s->published_metric->Increment();
+}
+
+// Linux's struct sched_attr (SCHED_ATTR_SIZE_VER0; glibc 2.36 has no wrapper).
+struct SchedAttr {
+  uint32_t size = sizeof(SchedAttr);
+  uint32_t policy = 0;  // SCHED_OTHER
+  uint64_t flags = 0;
+  int32_t nice = 0;
+  uint32_t priority = 0;
+  uint64_t runtime = 0;  // SCHED_OTHER since Linux 6.12: the EEVDF time slice (ns, 0.1..100 ms)
+  uint64_t deadline = 0;
+  uint64_t period = 0;
+};
+static_assert(sizeof(SchedAttr) == 48);
+
+// Asks for an EEVDF time slice of `slice_ns` for the calling thread at nice `nice` (unprivileged:
+// same policy, same nice). Returns the slice the kernel reports back, 0 where it has none (before
+// Linux 6.12 the field is ignored for SCHED_OTHER, or the call is refused).
+uint64_t SetThreadSlice(uint64_t slice_ns, int nice) {
+  const auto tid = static_cast<pid_t>(::syscall(SYS_gettid));
+  SchedAttr a;
+  a.nice = nice;
+  a.runtime = slice_ns;
+  if (::syscall(SYS_sched_setattr, tid, &a, 0) != 0) return 0;
+  SchedAttr back;
+  if (::syscall(SYS_sched_getattr, tid, &back, sizeof back, 0) != 0 || back.policy != 0) return 0;
+  return back.runtime;
 }
 
 // TCP_CORK on the client socket (false if the socket is not TCP or refuses it).
@@ -243,6 +271,7 @@ void MqttPublisher::OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& st
 MqttState MqttPublisher::state() const { return shared_->state.load(); }
 uint64_t MqttPublisher::published() const { return shared_->published.load(); }
 uint64_t MqttPublisher::dropped() const { return shared_->dropped_total.load(); }
+uint64_t MqttPublisher::thread_slice_ns() const { return shared_->thread_slice_ns.load(); }
 
 std::string MqttPublisher::HealthJson() const {
   nlohmann::json j{{"state", MqttStateName(state())}, {"broker", options_.url}};
@@ -304,6 +333,16 @@ void MqttPublisher::Run() {
     if (::setpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)), nice) != 0) {
       spdlog::warn("mqtt: cannot set the publisher thread's nice value to {}: {}", nice, std::strerror(errno));
     }
+  }
+  // The nice value sets the thread's CPU share when the cores are short; the slice when it runs
+  // after a wake-up. A short slice (kThreadSliceNs) gives it an early EEVDF deadline: woken for an
+  // update it runs within about one slice of the busy threads instead of waiting out several of
+  // their default (0.7 ms x (1 + log2 cores)) slices, with the same share (docs/mqtt.md, latency).
+  {
+    errno = 0;
+    const int now_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)));
+    if (errno == 0) s.thread_slice_ns = SetThreadSlice(kThreadSliceNs, now_nice);
+    if (s.thread_slice_ns == 0) spdlog::debug("mqtt: no custom scheduler slice for the publisher thread (kernel < 6.12?)");
   }
   struct mosquitto* mosq = mosquitto_new(o.client_id.c_str(), true, &s);
   if (mosq == nullptr) {
@@ -521,10 +560,17 @@ void MqttPublisher::Run() {
     // per message (TCP_CORK until the batch is written), so the broker and the loopback stack handle
     // them in one go and the thread catches up; a lone update still leaves at once (TCP_NODELAY).
     const int batch_fd = s.connected ? mosquitto_socket(mosq) : -1;
-    const bool corked = batch_fd >= 0 && sub_->size() > 1 && SetCork(batch_fd, true);
+    bool corked = false;
+    const auto cork = [&] {
+      if (!corked && batch_fd >= 0) corked = SetCork(batch_fd, true);
+    };
+    if (sub_->size() > 1) cork();
     handle_devices();
     PositionUpdate u;
-    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u, trace_ ? SystemNowNs() : 0);
+    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) {
+      if (i == 1) cork();  // a second one was waiting behind the first
+      handle(u, trace_ ? SystemNowNs() : 0);
+    }
     HubEvent event;
     for (int i = 0; i < 64 && events_->TryPop(&event); ++i) {
       if (o.layout != MqttTopicLayout::kNative) continue;

@@ -8,6 +8,11 @@
 // broker does (down, slow, refusing the login) reaches the hub's Publish(). Messages that cannot be
 // handed to the broker are dropped and counted by reason: "disconnected" (no session), "broker_slow"
 // (kMaxOutstanding messages not yet written/acknowledged), "error" (libmosquitto refused the publish).
+// Latency: the thread sleeps in poll() and is woken by the hub when its ring goes from empty to
+// non-empty (and by OfferDevices/OfferDeviceOta/Stop); when several updates wait it writes them as one
+// batch (TCP_CORK, one flush), a lone one at once (TCP_NODELAY). It runs at uwbd's nice +
+// MqttOptions::thread_nice (a small CPU share when the cores are short) with a short EEVDF slice
+// (kThreadSliceNs: picked soon after a wake-up). docs/mqtt.md "Latency".
 // Reconnect: exponential backoff from 0.5 s to 30 s, reset by an accepted CONNACK.
 // Events: the hub's events (firmware rollouts, calibration runs; PositionHub::SubscribeEvents) go to
 // <prefix>/events as {"site","type":<topic>,"time",...the event's fields} (native layout only);
@@ -59,6 +64,8 @@ class MqttPublisher {
  public:
   // Messages written/unacknowledged at once before further ones are dropped as broker_slow.
   static constexpr uint64_t kMaxOutstanding = 1000;
+  // The EEVDF time slice the publisher thread asks for (ns; Linux >= 6.12, the shortest allowed).
+  static constexpr uint64_t kThreadSliceNs = 100'000;
 
   // `metrics` may be null (no metrics). Registers uwbd_mqtt_* in it.
   MqttPublisher(MqttOptions options, PositionHub* hub, MetricsRegistry* metrics);
@@ -98,6 +105,9 @@ class MqttPublisher {
   std::string HealthJson() const;
   uint64_t published() const;                // messages written to the broker (QoS 0) or acknowledged
   uint64_t dropped() const;                  // all drop reasons together
+  // The publisher thread's scheduler slice as the kernel reported it back once the thread set it
+  // (kThreadSliceNs), in ns; 0 before that or where the kernel has no custom slices (< 6.12).
+  uint64_t thread_slice_ns() const;
   const MqttOptions& options() const { return options_; }
 
   // Measurement seam (bench/gateway_bench.cpp's per-leg latency): called on the MQTT thread for each

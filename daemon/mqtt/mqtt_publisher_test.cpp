@@ -1,11 +1,12 @@
 // MqttPublisher's socket behaviour against a minimal MQTT 3.1.1 listener in the test (no mosquitto):
 // it accepts one client, answers CONNECT with CONNACK and PUBLISH QoS 1 with PUBACK, parses every
 // packet, and reads the kernel's count of TCP segments it received (TCP_INFO tcpi_segs_in).
-//   - A burst of position updates queued at once leaves in far fewer TCP segments than messages
+//   - A burst of position updates queued behind a busy thread leaves in far fewer TCP segments than messages
 //     (one corked batch per wake-up, not one segment per message: the datagram -> on_message latency
 //     under load, docs/mqtt.md). Fails on a publisher that writes each message in its own segment.
 //   - The publish trace (the bench's per-leg seam) sees each handed position once, in order, with
 //     popped <= handed.
+//   - The publisher thread runs with the short EEVDF slice (Linux >= 6.12; skipped before).
 #include "daemon/mqtt/mqtt_publisher.h"
 
 #include <arpa/inet.h>
@@ -13,11 +14,17 @@
 #include <netinet/in.h>
 #include <linux/tcp.h>  // tcp_info with tcpi_segs_in (glibc's netinet/tcp.h has an older one)
 #include <poll.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
+#include <sys/syscall.h>
 #include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
 #include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 #include <string>
 #include <thread>
@@ -174,28 +181,41 @@ TEST(MqttPublisher, ABurstLeavesInFewSegmentsAndEveryPositionIsTraced) {
   std::mutex mu;
   std::vector<int64_t> traced;  // t_ns in the order handed
   bool ordered = true;
+  // The first position holds the MQTT thread in the trace until the rest of the burst is queued:
+  // then the burst waits in the ring at once, whatever the scheduler does.
+  std::atomic<bool> holding{false}, release{false};
   publisher.SetPublishTrace([&](const PositionUpdate& u, int64_t popped_ns, int64_t handed_ns) {
-    std::lock_guard<std::mutex> lock(mu);
-    if (popped_ns <= 0 || handed_ns < popped_ns) ordered = false;
-    traced.push_back(u.t_ns);
+    {
+      std::lock_guard<std::mutex> lock(mu);
+      if (popped_ns <= 0 || handed_ns < popped_ns) ordered = false;
+      traced.push_back(u.t_ns);
+    }
+    if (u.t_ns == 1000) {
+      holding = true;
+      while (!release.load()) std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   });
   ASSERT_TRUE(publisher.Start().ok());
   ASSERT_TRUE(WaitUntil([&] { return publisher.state() == MqttState::kConnected && broker.connected(); },
                         std::chrono::seconds(10)));
   std::this_thread::sleep_for(std::chrono::milliseconds(100));  // the retained "online" status has gone out
 
-  // A burst far faster than one message per wake-up: the hub's Publish() copies a struct, the
-  // publisher formats JSON and writes for each message, so several are queued at each wake-up.
+  // A burst of kBurst updates queued while the thread is busy with the first (the case of a
+  // publisher that fell behind).
   constexpr size_t kBurst = 2000;
   const uint64_t segs0 = broker.segments_in();
-  for (size_t i = 0; i < kBurst; ++i) hub.Publish(Update(i % 50, int64_t(1000 + i)));
+  hub.Publish(Update(0, 1000));
+  ASSERT_TRUE(WaitUntil([&] { return holding.load(); }, std::chrono::seconds(10)));
+  for (size_t i = 1; i < kBurst; ++i) hub.Publish(Update(i % 50, int64_t(1000 + i)));
+  release = true;
   ASSERT_TRUE(WaitUntil([&] { return broker.positions() >= kBurst; }, std::chrono::seconds(20)))
       << broker.positions() << " of " << kBurst << " positions arrived; dropped " << publisher.dropped();
   const uint64_t segs = broker.segments_in() - segs0;
   std::fprintf(stderr, "%zu position messages in %llu TCP segments\n", kBurst, static_cast<unsigned long long>(segs));
-  // One segment per message (or nearly) is the behaviour this guards against; batches make it a
-  // small fraction. A generous bound: a quarter.
-  EXPECT_LT(segs, kBurst / 4) << "the burst was written one segment per message";
+  // One segment per message (or nearly: ~1200 of 2000 without the cork, the kernel's autocorking
+  // merges some) is the behaviour this guards against; corked batches of up to 512 fill segments
+  // of up to 64 KiB (about 20 in all). A generous bound: a tenth.
+  EXPECT_LT(segs, kBurst / 10) << "the burst was written one segment per message";
   EXPECT_EQ(publisher.dropped(), 0u);
 
   {
@@ -208,6 +228,63 @@ TEST(MqttPublisher, ABurstLeavesInFewSegmentsAndEveryPositionIsTraced) {
   // A lone update after the burst still arrives (nothing is left corked).
   hub.Publish(Update(7, 5000));
   EXPECT_TRUE(WaitUntil([&] { return broker.positions() >= kBurst + 1; }, std::chrono::seconds(10)));
+  publisher.Stop();
+}
+
+// Whether a thread can set its own EEVDF slice here (sched_setattr's sched_runtime for SCHED_OTHER
+// read back by sched_getattr), probed on a thread of the test's own.
+bool KernelHasCustomSlices() {
+  struct Attr {
+    uint32_t size = sizeof(Attr), policy = 0;
+    uint64_t flags = 0;
+    int32_t nice = 0;
+    uint32_t priority = 0;
+    uint64_t runtime = 0, deadline = 0, period = 0;
+  };
+  bool yes = false;
+  std::thread([&yes] {
+    const auto tid = static_cast<pid_t>(::syscall(SYS_gettid));
+    errno = 0;
+    Attr a;
+    a.nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(tid));
+    a.runtime = 300'000;
+    Attr back;
+    yes = errno == 0 && ::syscall(SYS_sched_setattr, tid, &a, 0) == 0 &&
+          ::syscall(SYS_sched_getattr, tid, &back, sizeof back, 0) == 0 && back.runtime == 300'000;
+  }).join();
+  return yes;
+}
+
+// The publisher thread asks for the short scheduler slice (kThreadSliceNs) and the kernel applies
+// it: /proc/self/task/<tid>/sched of the thread named uwbd-mqtt shows se.slice.
+TEST(MqttPublisher, ThreadRunsWithTheShortSchedulerSlice) {
+  FakeBroker broker;
+  MetricsRegistry metrics;
+  PositionHub hub(&metrics);
+  MqttOptions o = Options(broker.port());
+  o.thread_nice = 5;  // the slice comes with any nice value
+  MqttPublisher publisher(o, &hub, &metrics);
+  ASSERT_TRUE(publisher.Start().ok());
+  ASSERT_TRUE(WaitUntil([&] { return publisher.state() == MqttState::kConnected; }, std::chrono::seconds(10)));
+  std::string sched;
+  for (const auto& e : std::filesystem::directory_iterator("/proc/self/task")) {
+    std::ifstream comm(e.path() / "comm");
+    std::string name;
+    if (std::getline(comm, name) && name == "uwbd-mqtt") {
+      std::ifstream in(e.path() / "sched");
+      sched.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+    }
+  }
+  ASSERT_FALSE(sched.empty()) << "no thread named uwbd-mqtt";
+  const size_t at = sched.find("se.slice");
+  if (!KernelHasCustomSlices() || at == std::string::npos) {
+    publisher.Stop();
+    GTEST_SKIP() << "this kernel has no custom EEVDF slices (Linux < 6.12)";
+  }
+  const size_t colon = sched.find(':', at);
+  const uint64_t slice = std::stoull(sched.substr(colon + 1));
+  EXPECT_EQ(publisher.thread_slice_ns(), MqttPublisher::kThreadSliceNs);
+  EXPECT_EQ(slice, MqttPublisher::kThreadSliceNs) << sched.substr(at, 80);
   publisher.Stop();
 }
 
