@@ -12,7 +12,8 @@
 //   7. with --mqtt (issue 16): the MQTT publisher (daemon/mqtt) on the same hub against a real mosquitto
 //      (bench/mqtt_bench_util.h): pre-sealed flat-out ingest with MQTT off / on / off in one run, and
 //      datagram -> MQTT consumer on_message latency at half load
-// Usage: gateway_bench [seconds=5] [--mqtt [--mqtt-nice N]]   (N: the publisher thread's nice, default 10)
+// Usage: gateway_bench [seconds=5] [--mqtt [--mqtt-nice N]] [--sleep-pacing]
+//   N: the publisher thread's nice, default 10; --sleep-pacing: the paced sender sleeps, not spins
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/resource.h>
@@ -150,6 +151,10 @@ TestBoard& NextReport(Site* s, uint64_t i, std::vector<uint64_t>& t_board, std::
   return tag;
 }
 
+// --sleep-pacing: paced sending sleeps until each datagram is due instead of spinning (the spinning
+// sender keeps one of the cores busy at the bench's priority, competing with the threads measured).
+bool g_sleep_pacing = false;
+
 // Datagrams sealed before the clock starts, so that flat-out sending is only sendto() and the
 // receiver, not the sealing, sets the pace: the reports NextReport() makes, in order.
 struct PreSealed {
@@ -191,6 +196,7 @@ uint64_t SendReports(Site* s, double rate, double seconds, const PreSealed* pre,
   while (Clock::now() < end && (pre == nullptr || i < pre->end.size())) {
     if (rate > 0) {
       const auto due = t0 + std::chrono::duration<double>(double(i) / rate);
+      if (g_sleep_pacing) std::this_thread::sleep_until(due);
       while (Clock::now() < due) {}
     } else if (i % 64 == 0 && i - processed() > 4096) {
       ++*held_back;
@@ -622,6 +628,7 @@ int main(int argc, char** argv) {
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--mqtt") mqtt = true;
     else if (std::string(argv[i]) == "--mqtt-nice" && i + 1 < argc) mqtt_nice = std::atoi(argv[++i]);
+    else if (std::string(argv[i]) == "--sleep-pacing") g_sleep_pacing = true;
     else seconds = std::atof(argv[i]);
   }
   if (!ProtocolInit().ok()) return 1;
@@ -630,7 +637,8 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "site setup failed\n");
     return 1;
   }
-  std::printf("site: 5 anchors, %zu tags, loopback UDP port %u\n", site.tags.size(), site.gateway->udp_port());
+  std::printf("site: 5 anchors, %zu tags, loopback UDP port %u; paced sending %s\n", site.tags.size(),
+              site.gateway->udp_port(), g_sleep_pacing ? "sleeps (--sleep-pacing)" : "spins");
   if (mqtt) {
     const int rc = MqttRuns(&site, seconds, mqtt_nice);
     site.gateway->Stop();
