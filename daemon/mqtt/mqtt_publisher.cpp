@@ -153,17 +153,21 @@ struct SchedAttr {
 };
 static_assert(sizeof(SchedAttr) == 48);
 
-// Asks for an EEVDF time slice of `slice_ns` for the calling thread at nice `nice` (unprivileged:
-// same policy, same nice). Returns the slice the kernel reports back, 0 where it has none (before
-// Linux 6.12 the field is ignored for SCHED_OTHER, or the call is refused).
-uint64_t SetThreadSlice(uint64_t slice_ns, int nice) {
+// Asks for an EEVDF time slice of `slice_ns` for the calling thread, keeping its policy and nice
+// (unprivileged). Only for the fair policies (SCHED_OTHER, SCHED_BATCH); an RT or idle thread is
+// left alone. Returns the slice the kernel reports back, 0 where it has none (before Linux 6.12 the
+// field is ignored for fair threads, or the call is refused).
+uint64_t SetThreadSlice(uint64_t slice_ns) {
+  constexpr uint32_t kSchedOther = 0, kSchedBatch = 3;
   const auto tid = static_cast<pid_t>(::syscall(SYS_gettid));
   SchedAttr a;
-  a.nice = nice;
+  if (::syscall(SYS_sched_getattr, tid, &a, sizeof a, 0) != 0) return 0;
+  if (a.policy != kSchedOther && a.policy != kSchedBatch) return 0;
+  a.size = sizeof a;
   a.runtime = slice_ns;
   if (::syscall(SYS_sched_setattr, tid, &a, 0) != 0) return 0;
   SchedAttr back;
-  if (::syscall(SYS_sched_getattr, tid, &back, sizeof back, 0) != 0 || back.policy != 0) return 0;
+  if (::syscall(SYS_sched_getattr, tid, &back, sizeof back, 0) != 0) return 0;
   return back.runtime;
 }
 
@@ -338,12 +342,8 @@ void MqttPublisher::Run() {
   // after a wake-up. A short slice (kThreadSliceNs) gives it an early EEVDF deadline: woken for an
   // update it runs within about one slice of the busy threads instead of waiting out several of
   // their default (0.7 ms x (1 + log2 cores)) slices, with the same share (docs/mqtt.md, latency).
-  {
-    errno = 0;
-    const int now_nice = ::getpriority(PRIO_PROCESS, static_cast<id_t>(::syscall(SYS_gettid)));
-    if (errno == 0) s.thread_slice_ns = SetThreadSlice(kThreadSliceNs, now_nice);
-    if (s.thread_slice_ns == 0) spdlog::debug("mqtt: no custom scheduler slice for the publisher thread (kernel < 6.12?)");
-  }
+  s.thread_slice_ns = SetThreadSlice(kThreadSliceNs);
+  if (s.thread_slice_ns == 0) spdlog::debug("mqtt: no custom scheduler slice for the publisher thread (kernel < 6.12?)");
   struct mosquitto* mosq = mosquitto_new(o.client_id.c_str(), true, &s);
   if (mosq == nullptr) {
     s.SetError(std::string("mosquitto_new: ") + std::strerror(errno));

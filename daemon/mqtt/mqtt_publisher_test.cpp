@@ -19,6 +19,7 @@
 #include <sys/syscall.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <cerrno>
 #include <chrono>
@@ -267,15 +268,24 @@ TEST(MqttPublisher, ThreadRunsWithTheShortSchedulerSlice) {
   ASSERT_TRUE(publisher.Start().ok());
   ASSERT_TRUE(WaitUntil([&] { return publisher.state() == MqttState::kConnected; }, std::chrono::seconds(10)));
   std::string sched;
+  int thread_nice = 100;
   for (const auto& e : std::filesystem::directory_iterator("/proc/self/task")) {
     std::ifstream comm(e.path() / "comm");
     std::string name;
     if (std::getline(comm, name) && name == "uwbd-mqtt") {
       std::ifstream in(e.path() / "sched");
       sched.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+      errno = 0;
+      const int n = ::getpriority(PRIO_PROCESS, static_cast<id_t>(std::stoi(e.path().filename().string())));
+      if (errno == 0) thread_nice = n;
     }
   }
   ASSERT_FALSE(sched.empty()) << "no thread named uwbd-mqtt";
+  // The slice request keeps the nice value the thread set (the test process's + 5, at most 19).
+  errno = 0;
+  const int base = ::getpriority(PRIO_PROCESS, 0);
+  ASSERT_EQ(errno, 0);
+  EXPECT_EQ(thread_nice, std::min(19, base + 5));
   const size_t at = sched.find("se.slice");
   if (!KernelHasCustomSlices() || at == std::string::npos) {
     publisher.Stop();
