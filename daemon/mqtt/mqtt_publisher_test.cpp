@@ -203,7 +203,10 @@ TEST(MqttPublisher, ABurstLeavesInFewSegmentsAndEveryPositionIsTraced) {
 
   // A burst of kBurst updates queued while the thread is busy with the first (the case of a
   // publisher that fell behind).
-  constexpr size_t kBurst = 2000;
+  // 600 (~330 KB): fewer than kMaxOutstanding, so a listener thread that is slow to read on a busy
+  // machine cannot turn any of them into broker_slow drops.
+  constexpr size_t kBurst = 600;
+  static_assert(kBurst < MqttPublisher::kMaxOutstanding);
   const uint64_t segs0 = broker.segments_in();
   hub.Publish(Update(0, 1000));
   ASSERT_TRUE(WaitUntil([&] { return holding.load(); }, std::chrono::seconds(10)));
@@ -213,9 +216,9 @@ TEST(MqttPublisher, ABurstLeavesInFewSegmentsAndEveryPositionIsTraced) {
       << broker.positions() << " of " << kBurst << " positions arrived; dropped " << publisher.dropped();
   const uint64_t segs = broker.segments_in() - segs0;
   std::fprintf(stderr, "%zu position messages in %llu TCP segments\n", kBurst, static_cast<unsigned long long>(segs));
-  // One segment per message (or nearly: ~1200 of 2000 without the cork, the kernel's autocorking
-  // merges some) is the behaviour this guards against; corked batches of up to 512 fill segments
-  // of up to 64 KiB (about 20 in all). A generous bound: a tenth.
+  // One segment per message (or nearly: the kernel's autocorking merges some; 1113 of 2000 without
+  // the cork) is the behaviour this guards against; corked batches of up to 512 fill segments of
+  // up to 64 KiB (a handful in all). A generous bound: a tenth.
   EXPECT_LT(segs, kBurst / 10) << "the burst was written one segment per message";
   EXPECT_EQ(publisher.dropped(), 0u);
 
