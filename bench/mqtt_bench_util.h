@@ -1,6 +1,7 @@
 // Bench support for the MQTT numbers (issue 16): a mosquitto broker on a free loopback port
 // (/usr/sbin/mosquitto, config in a temp dir), and a libmosquitto consumer that records
-// now - t_ns of each native position message (CLOCK_REALTIME, ms). Bench-only; not thread-safe
+// now - t_ns of each native position message (CLOCK_REALTIME, ms) and, per message, topic, t_ns and
+// arrival time (for per-leg latency). Bench-only; not thread-safe
 // except the consumer's counters.
 #pragma once
 
@@ -22,6 +23,7 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <thread>
 #include <vector>
 
@@ -70,6 +72,7 @@ class BenchBroker {
     }
   }
   uint16_t port() const { return port_; }
+  pid_t pid() const { return pid_; }
 
  private:
   std::string dir_;
@@ -104,9 +107,20 @@ class BenchConsumer {
     std::lock_guard<std::mutex> lock(mu_);
     return latencies_ms_;
   }
+  // While recording: each message's topic, t_ns and CLOCK_REALTIME ns of its on_message.
+  struct Seen {
+    std::string topic;
+    int64_t t_ns = 0;
+    int64_t at_ns = 0;
+  };
+  std::vector<Seen> SeenMessages() {
+    std::lock_guard<std::mutex> lock(mu_);
+    return seen_;
+  }
   void ClearLatencies() {
     std::lock_guard<std::mutex> lock(mu_);
     latencies_ms_.clear();
+    seen_.clear();
   }
 
  private:
@@ -114,12 +128,19 @@ class BenchConsumer {
     received_.fetch_add(1);
     if (!record_.load()) return;
     const int64_t now = MqttRealtimeNs();
-    const char* p = static_cast<const char*>(m->payload);
-    const nlohmann::json j = nlohmann::json::parse(p, p + m->payloadlen, nullptr, false);
-    if (!j.is_object() || !j.contains("t_ns")) return;
-    const int64_t t = std::stoll(j["t_ns"].get<std::string>());
+    // Only "t_ns":"<digits>" is read (no full JSON parse): the consumer's own cost per message would
+    // otherwise queue the messages behind it and count as delivery latency.
+    const std::string_view payload(static_cast<const char*>(m->payload), static_cast<size_t>(m->payloadlen));
+    constexpr std::string_view kKey = "\"t_ns\":\"";
+    const size_t at = payload.find(kKey);
+    if (at == std::string_view::npos) return;
+    int64_t t = 0;
+    for (size_t i = at + kKey.size(); i < payload.size() && payload[i] >= '0' && payload[i] <= '9'; ++i) {
+      t = t * 10 + (payload[i] - '0');
+    }
     std::lock_guard<std::mutex> lock(mu_);
     latencies_ms_.push_back(static_cast<double>(now - t) / 1e6);
+    seen_.push_back({m->topic, t, now});
   }
 
   struct mosquitto* mosq_ = nullptr;
@@ -127,6 +148,7 @@ class BenchConsumer {
   std::atomic<bool> record_{false};
   std::mutex mu_;
   std::vector<double> latencies_ms_;
+  std::vector<Seen> seen_;
 };
 
 inline double MqttPct(std::vector<double> v, double p) {

@@ -1,11 +1,14 @@
 #include "daemon/mqtt/mqtt_publisher.h"
 
 #include <mosquitto.h>
+#include <netinet/in.h>
+#include <netinet/tcp.h>
 #include <poll.h>
 #include <pthread.h>
 #include <spdlog/spdlog.h>
 #include <sys/eventfd.h>
 #include <sys/resource.h>
+#include <sys/socket.h>
 #include <sys/syscall.h>
 #include <unistd.h>
 
@@ -33,6 +36,7 @@ struct MqttPublisher::Shared {
   std::atomic<uint64_t> published{0};
   std::atomic<uint64_t> outstanding{0};
   std::atomic<uint64_t> dropped_total{0};
+  std::atomic<uint64_t> thread_slice_ns{0};
   // Metrics (null without a registry).
   Counter* published_metric = nullptr;
   Counter* drop_queue = nullptr;
@@ -136,6 +140,43 @@ void OnPublish(struct mosquitto*, void* obj, int) {
   if (s->published_metric != nullptr) s->published_metric->Increment();
 }
 
+// Linux's struct sched_attr (SCHED_ATTR_SIZE_VER0; glibc 2.36 has no wrapper).
+struct SchedAttr {
+  uint32_t size = sizeof(SchedAttr);
+  uint32_t policy = 0;  // SCHED_OTHER
+  uint64_t flags = 0;
+  int32_t nice = 0;
+  uint32_t priority = 0;
+  uint64_t runtime = 0;  // SCHED_OTHER since Linux 6.12: the EEVDF time slice (ns, 0.1..100 ms)
+  uint64_t deadline = 0;
+  uint64_t period = 0;
+};
+static_assert(sizeof(SchedAttr) == 48);
+
+// Asks for an EEVDF time slice of `slice_ns` for the calling thread, keeping its policy and nice
+// (unprivileged). Only for the fair policies (SCHED_OTHER, SCHED_BATCH); an RT or idle thread is
+// left alone. Returns the slice the kernel reports back, 0 where it has none (before Linux 6.12 the
+// field is ignored for fair threads, or the call is refused).
+uint64_t SetThreadSlice(uint64_t slice_ns) {
+  constexpr uint32_t kSchedOther = 0, kSchedBatch = 3;
+  const auto tid = static_cast<pid_t>(::syscall(SYS_gettid));
+  SchedAttr a;
+  if (::syscall(SYS_sched_getattr, tid, &a, sizeof a, 0) != 0) return 0;
+  if (a.policy != kSchedOther && a.policy != kSchedBatch) return 0;
+  a.size = sizeof a;
+  a.runtime = slice_ns;
+  if (::syscall(SYS_sched_setattr, tid, &a, 0) != 0) return 0;
+  SchedAttr back;
+  if (::syscall(SYS_sched_getattr, tid, &back, sizeof back, 0) != 0) return 0;
+  return back.runtime;
+}
+
+// TCP_CORK on the client socket (false if the socket is not TCP or refuses it).
+bool SetCork(int fd, bool on) {
+  const int v = on ? 1 : 0;
+  return ::setsockopt(fd, IPPROTO_TCP, TCP_CORK, &v, sizeof v) == 0;
+}
+
 }  // namespace
 
 const char* MqttStateName(MqttState s) {
@@ -234,6 +275,7 @@ void MqttPublisher::OfferDeviceOta(uint64_t device_id, const DeviceOtaStatus& st
 MqttState MqttPublisher::state() const { return shared_->state.load(); }
 uint64_t MqttPublisher::published() const { return shared_->published.load(); }
 uint64_t MqttPublisher::dropped() const { return shared_->dropped_total.load(); }
+uint64_t MqttPublisher::thread_slice_ns() const { return shared_->thread_slice_ns.load(); }
 
 std::string MqttPublisher::HealthJson() const {
   nlohmann::json j{{"state", MqttStateName(state())}, {"broker", options_.url}};
@@ -296,6 +338,12 @@ void MqttPublisher::Run() {
       spdlog::warn("mqtt: cannot set the publisher thread's nice value to {}: {}", nice, std::strerror(errno));
     }
   }
+  // The nice value sets the thread's CPU share when the cores are short; the slice when it runs
+  // after a wake-up. A short slice (kThreadSliceNs) gives it an early EEVDF deadline: woken for an
+  // update it runs within about one slice of the busy threads instead of waiting out several of
+  // their default (0.7 ms x (1 + log2 cores)) slices, with the same share (docs/mqtt.md, latency).
+  s.thread_slice_ns = SetThreadSlice(kThreadSliceNs);
+  if (s.thread_slice_ns == 0) spdlog::debug("mqtt: no custom scheduler slice for the publisher thread (kernel < 6.12?)");
   struct mosquitto* mosq = mosquitto_new(o.client_id.c_str(), true, &s);
   if (mosq == nullptr) {
     s.SetError(std::string("mosquitto_new: ") + std::strerror(errno));
@@ -338,15 +386,18 @@ void MqttPublisher::Run() {
   const int64_t min_interval_ns = o.tag_rate_limit_hz > 0 ? 1000000000LL / o.tag_rate_limit_hz : 0;
   uint64_t hub_dropped_seen = 0;
 
+  // True when libmosquitto took the message.
   auto publish = [&](const std::string& topic, const std::string& payload, bool retain) {
-    if (!s.connected) return s.Drop(s.drop_disconnected);
-    if (s.outstanding.load() >= kMaxOutstanding) return s.Drop(s.drop_slow);
+    if (!s.connected) return s.Drop(s.drop_disconnected), false;
+    if (s.outstanding.load() >= kMaxOutstanding) return s.Drop(s.drop_slow), false;
     const int rc = mosquitto_publish(mosq, nullptr, topic.c_str(), static_cast<int>(payload.size()), payload.data(),
                                      o.qos, retain);
-    if (rc != MOSQ_ERR_SUCCESS) return s.Drop(s.drop_error);
+    if (rc != MOSQ_ERR_SUCCESS) return s.Drop(s.drop_error), false;
     s.outstanding.fetch_add(1);
+    return true;
   };
-  auto handle = [&](const PositionUpdate& u) {
+  // `popped_ns`: when it left the hub ring (CLOCK_REALTIME; only with a trace).
+  auto handle = [&](const PositionUpdate& u, int64_t popped_ns) {
     const auto cross = last_cross.find(u.tag_device_id);
     if (cross == last_cross.end()) {
       last_cross.emplace(u.tag_device_id, u.cross_check);
@@ -368,11 +419,11 @@ void MqttPublisher::Run() {
         it->second = now;
       }
     }
-    if (o.layout == MqttTopicLayout::kPans) {
-      publish(PansLocationTopic(u.tag_device_id), PansLocationJson(u), false);
-      return;
-    }
-    publish(NativePositionTopic(o.prefix, u.tag_device_id), NativePositionJson(u, o.site), true);
+    const bool handed = o.layout == MqttTopicLayout::kPans
+                            ? publish(PansLocationTopic(u.tag_device_id), PansLocationJson(u), false)
+                            : publish(NativePositionTopic(o.prefix, u.tag_device_id), NativePositionJson(u, o.site), true);
+    if (handed && trace_) trace_(u, popped_ns, SystemNowNs());
+    if (o.layout == MqttTopicLayout::kPans) return;
     if (o.ranges && u.measurement_count > 0) {
       publish(NativeRangesTopic(o.prefix, u.tag_device_id), NativeRangesJson(u, o.site), false);
     }
@@ -505,15 +556,28 @@ void MqttPublisher::Run() {
         s.ScheduleRetry();
       }
     }
+    // Several updates waiting (the thread fell behind): one TCP segment for the batch instead of one
+    // per message (TCP_CORK until the batch is written), so the broker and the loopback stack handle
+    // them in one go and the thread catches up; a lone update still leaves at once (TCP_NODELAY).
+    const int batch_fd = s.connected ? mosquitto_socket(mosq) : -1;
+    bool corked = false;
+    const auto cork = [&] {
+      if (!corked && batch_fd >= 0) corked = SetCork(batch_fd, true);
+    };
+    if (sub_->size() > 1) cork();
     handle_devices();
     PositionUpdate u;
-    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) handle(u);
+    for (int i = 0; i < 512 && sub_->TryPop(&u); ++i) {
+      if (i == 1) cork();  // a second one was waiting behind the first
+      handle(u, trace_ ? SystemNowNs() : 0);
+    }
     HubEvent event;
     for (int i = 0; i < 64 && events_->TryPop(&event); ++i) {
       if (o.layout != MqttTopicLayout::kNative) continue;
       const std::string json = HubEventJson(event, o.site, SystemNowNs());
       if (!json.empty()) publish(EventsTopic(o.prefix), json, false);
     }
+    if (corked && mosquitto_socket(mosq) == batch_fd) SetCork(batch_fd, false);  // flushes the batch
     if (const uint64_t d = sub_->dropped(); d != hub_dropped_seen) {
       for (; hub_dropped_seen < d; ++hub_dropped_seen) s.Drop(s.drop_queue);
     }
