@@ -8,4 +8,4 @@ endfunction()
 
 # Flags of the firmware-style build: what a microcontroller toolchain would accept.
 # UWB_MCU_BUILD=1 also drops the host-only parts of core/common/status.h (owned messages, ToString).
-set(UWB_MCU_FLAGS -fno-exceptions -fno-rtti -DUWB_MCU_BUILD=1 -DUWB_MAX_ANCHORS=32 -DUWB_SCALAR_FLOAT=1 -DEIGEN_NO_MALLOC -DEIGEN_NO_IO)
+set(UWB_MCU_FLAGS -fno-exceptions -fno-rtti -DUWB_MCU_BUILD=1 -DUWB_MAX_ANCHORS=64 -DUWB_SCALAR_FLOAT=1 -DEIGEN_NO_MALLOC -DEIGEN_NO_IO)

@@ -3,9 +3,9 @@
 // Frame: site frame, metres, z up. Anchors are addressed by a dense index [0, size()) assigned in
 // insertion order; `id` is the caller's identifier (UWB short address on boards, a database id on the
 // gateway, a row number for string ids in replay). Capacity is kMaxAnchors (compile-time; override
-// with -DUWB_MAX_ANCHORS=N): 48 on the host (the gateway's server estimator holds a whole site, e.g.
-// the 40 anchors of a hall), 32 in firmware builds (UWB_MCU_FLAGS: a tag holds its ConfigPush table
-// of at most 24 and the up to 8 of its TagSchedule). No heap. Not thread-safe: a tracker reads it during Update(), so do not
+// with -DUWB_MAX_ANCHORS=N): 64 on the host and in firmware builds (UWB_MCU_FLAGS): the gateway's
+// server estimator holds a whole site (e.g. the 40 anchors of a hall) and a tag its whole ConfigPush
+// table (firmware/app/board_config.h kMaxSiteAnchors). No heap. Not thread-safe: a tracker reads it during Update(), so do not
 // modify a table while a tracker that uses it is running on another thread.
 #pragma once
 
@@ -17,7 +17,7 @@
 #include "core/common/status.h"
 
 #ifndef UWB_MAX_ANCHORS
-#define UWB_MAX_ANCHORS 48
+#define UWB_MAX_ANCHORS 64
 #endif
 
 namespace uwb {

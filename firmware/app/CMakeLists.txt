@@ -8,6 +8,7 @@ set(UWB_FIRMWARE_APP_SOURCES
   anchor_responder.cpp
   tag_ranging.cpp
   board_config.cpp
+  config_assembly.cpp
   record_store.cpp
   device_identity.cpp
   gateway_session.cpp
@@ -37,6 +38,6 @@ uwb_warnings(uwb_firmware_mcu)
 
 uwb_add_test(NAME firmware_app_test
   SOURCES fake_radio_testutil.cpp twr_frames_test.cpp tag_ranging_test.cpp anchor_responder_test.cpp
-          record_store_test.cpp board_test.cpp board_config_test.cpp ble_config_codec_test.cpp provisioning_test.cpp
+          record_store_test.cpp board_test.cpp board_config_test.cpp config_assembly_test.cpp ble_config_codec_test.cpp provisioning_test.cpp
           tag_app_test.cpp tag_schedule_test.cpp ota_agent_test.cpp board_settings_test.cpp
   LIBS uwb_firmware_app)

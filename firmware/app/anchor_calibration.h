@@ -54,7 +54,7 @@ class AnchorCalibration {
   uint32_t superframe_us_ = 0;
   int slot_ = -1;                 // this anchor's calibration slot, -1: none
   uint8_t peer_count_ = 0;
-  std::array<uint16_t, kMaxConfigAnchors> peers_{};
+  std::array<uint16_t, kMaxSiteAnchors> peers_{};
   uint8_t per_slot_ = 1;          // peers polled per slot
   uint32_t total_slots_ = 0;
   CalibrationCounters counters_;

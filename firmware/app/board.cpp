@@ -8,12 +8,14 @@
 namespace uwb {
 
 static_assert(kMaxConfigPushBytes + kRecordHeaderBytes <= kConfigSlotBytes,
-              "a config slot must hold the largest ConfigPush");
+              "a legacy config slot holds the largest single ConfigPush");
+static_assert(kStoredConfigParts <= kMaxConfigParts);
 
 Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisioning)
     : hw_(platform),
       prov_(provisioning),
-      config_store_(platform.storage, kConfigStorageOffset, kConfigSlotBytes),
+      config_store_(platform.storage, kConfigRecordsOffset, kConfigRecordSlotBytes),
+      legacy_config_store_(platform.storage, kConfigStorageOffset, kConfigSlotBytes),
       settings_store_(platform.storage, kBoardSettingsStorageOffset, kBoardSettingsSlotBytes),
       session_(platform.udp, platform.storage, kIdentityStorageOffset),
       ota_(platform.flash, platform.storage, kBootControlStorageOffset, kOtaProgressStorageOffset),
@@ -22,10 +24,43 @@ Board::Board(const BoardPlatform& platform, const BoardProvisioning& provisionin
       calibration_(platform.radio, &session_) {}
 
 Status Board::StoreConfig(const BoardConfig& config) {
-  ConfigToPush(config, &push_buf_);
-  const Result<size_t> n = EncodeConfigPush(push_buf_, record_buf_);
+  size_t at = 0;
+  for (size_t p = 0; p < ConfigPartCount(config); ++p) {
+    ConfigToPart(config, p, &push_buf_);
+    if (at + 2 > record_buf_.size()) return Status(StatusCode::kResourceExhausted, "config record: too large");
+    const Result<size_t> n = EncodeConfigPush(push_buf_, std::span<uint8_t>(record_buf_).subspan(at + 2));
+    if (!n.ok()) return n.status();
+    record_buf_[at] = static_cast<uint8_t>(n.value());
+    record_buf_[at + 1] = static_cast<uint8_t>(n.value() >> 8);
+    at += 2 + n.value();
+  }
+  return config_store_.Save(std::span<const uint8_t>(record_buf_.data(), at));
+}
+
+Status Board::LoadConfig(BoardConfig* out) {
+  const Status corrupt(StatusCode::kDataLoss, "config record: does not decode");
+  Result<size_t> n = config_store_.Load(record_buf_);
+  if (!n.ok() && n.status().code() == StatusCode::kNotFound) {
+    n = legacy_config_store_.Load(record_buf_);  // upgraded from single-part records
+    if (!n.ok()) return n.status();
+    if (!DecodeConfigPush(std::span<const uint8_t>(record_buf_.data(), n.value()), &push_buf_).ok()) return corrupt;
+    return ConfigFromPush(push_buf_, BoardConfig{}, out);
+  }
   if (!n.ok()) return n.status();
-  return config_store_.Save(std::span<const uint8_t>(record_buf_.data(), n.value()));
+  assembly_.Reset();
+  bool complete = false;
+  for (size_t at = 0; at < n.value() && !complete;) {
+    if (at + 2 > n.value()) return corrupt;
+    const size_t len = size_t{record_buf_[at]} | size_t{record_buf_[at + 1]} << 8;
+    if (at + 2 + len > n.value()) return corrupt;
+    if (!DecodeConfigPush(std::span<const uint8_t>(record_buf_.data() + at + 2, len), &push_buf_).ok()) return corrupt;
+    if (const Status v = assembly_.Add(push_buf_, &complete); !v.ok()) return v;
+    at += 2 + len;
+  }
+  if (!complete) return corrupt;
+  const Status v = ConfigFromParts(assembly_.head(), assembly_.anchors(), BoardConfig{}, out);
+  assembly_.Reset();
+  return v;
 }
 
 Status Board::Boot() {
@@ -62,13 +97,13 @@ Status Board::Boot() {
 
   // 2. Last good config.
   config_ = BoardConfig{};
-  const Result<size_t> n = config_store_.Load(record_buf_);
-  if (n.ok()) {
+  assembly_.Reset();
+  {
     BoardConfig loaded;
-    if (DecodeConfigPush(std::span<const uint8_t>(record_buf_.data(), n.value()), &push_buf_).ok() &&
-        ConfigFromPush(push_buf_, BoardConfig{}, &loaded).ok()) {
+    const Status v = LoadConfig(&loaded);
+    if (v.ok()) {
       config_ = loaded;
-    } else {
+    } else if (v.code() != StatusCode::kNotFound) {
       ++counters_.config_store_errors;
     }
   }
@@ -434,6 +469,8 @@ void Board::OnTimer() {
       const std::array<uint8_t, 1> bad{0};
       config_store_.Save(bad).IgnoreError();
       config_store_.Save(bad).IgnoreError();
+      legacy_config_store_.Save(bad).IgnoreError();
+      legacy_config_store_.Save(bad).IgnoreError();
       settings_store_.Save(bad).IgnoreError();
       settings_store_.Save(bad).IgnoreError();
     }
@@ -499,7 +536,8 @@ void Board::OnWelcome(uint16_t short_address) {
   if (!tag_.ranging().busy()) StartRole();  // an anchor's calibration slot is aborted
 }
 
-Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
+Status Board::OnConfigPush(const uwb_v1_ConfigPush& push, bool* ack) {
+  *ack = true;
   const BoardConfig& newest = has_pending_ ? pending_ : config_;
   if (push.revision != 0 && push.revision < newest.revision) {
     ++counters_.configs_refused;
@@ -509,8 +547,18 @@ Status Board::OnConfigPush(const uwb_v1_ConfigPush& push) {
     config_acked_ = true;
     return Status::Ok();  // retransmission
   }
+  bool complete = false;
+  if (const Status a = assembly_.Add(push, &complete); !a.ok()) {
+    ++counters_.configs_refused;
+    return a;
+  }
+  if (!complete) {
+    *ack = false;  // the revision's other parts are missing (or the part is of an older one)
+    return Status::Ok();
+  }
   BoardConfig next;
-  const Status v = ConfigFromPush(push, BoardConfig{}, &next);
+  const Status v = ConfigFromParts(assembly_.head(), assembly_.anchors(), BoardConfig{}, &next);
+  assembly_.Reset();  // a retransmission of a refused revision is assembled and answered again
   if (!v.ok()) {
     ++counters_.configs_refused;
     return v;

@@ -39,9 +39,11 @@
 // applied to the radio (TX and RX delay) at once, or after the round in flight; they survive a
 // reboot (a tag with none runs its provisioned delays). An anchor answers them UNSUPPORTED (its delay
 // is its ConfigPush anchor table entry). FACTORY_RESET forgets them too.
-// Storage layout: identity records at 0 (2 x 128 bytes), config records at 256 (2 x 1280 bytes),
-// boot control at 2816 (2 x 64), OTA download progress at 2944 (2 x 192), board settings at 3328
-// (2 x 32); 3392 bytes in all.
+// Storage layout: identity records at 0 (2 x 128 bytes), legacy config records at 256 (2 x 1280
+// bytes), boot control at 2816 (2 x 64), OTA download progress at 2944 (2 x 192), board settings at
+// 3328 (2 x 32), config records at 3392 (2 x kConfigRecordSlotBytes); kBoardStorageBytes in all.
+// A ConfigPush is a part of a revision (config_assembly.h): the revision is validated, persisted,
+// acked and applied once every part has arrived; until then no ConfigAck.
 // Memory: fixed size, no heap after construction. Threading: one execution context; all hal
 // objects are borrowed and must outlive the board.
 #pragma once
@@ -58,6 +60,7 @@
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_observer.h"
 #include "firmware/app/board_settings.h"
+#include "firmware/app/config_assembly.h"
 #include "firmware/app/gateway_session.h"
 #include "firmware/app/ota_agent.h"
 #include "firmware/app/record_store.h"
@@ -75,6 +78,9 @@
 namespace uwb {
 
 inline constexpr size_t kIdentityStorageOffset = 0;
+// The legacy config records (one ConfigPush of at most 24 anchors): read at Boot() only when the
+// config records below hold none (a board upgraded from before 64-anchor tables), erased by
+// FACTORY_RESET, never written.
 inline constexpr size_t kConfigStorageOffset = 256;
 // Holds the largest ConfigPush (24 anchors, 16 bounds vertices: 1171 bytes) + the record header.
 // Was 1024 before site bounds: a board upgraded from then keeps slot A (offset 256) and may lose
@@ -86,7 +92,12 @@ inline constexpr size_t kBootControlStorageOffset = kConfigStorageOffset + 2 * k
 inline constexpr size_t kOtaProgressStorageOffset = kBootControlStorageOffset + 2 * kBootControlSlotBytes;
 // The board's own settings (BoardSettings, board_settings.h; issue 13).
 inline constexpr size_t kBoardSettingsStorageOffset = kOtaProgressStorageOffset + 2 * kOtaProgressSlotBytes;
-inline constexpr size_t kBoardStorageBytes = kBoardSettingsStorageOffset + 2 * kBoardSettingsSlotBytes;
+// The config records (64-anchor tables): the config's parts (ConfigToPart, kAnchorsPerPart anchors
+// each), each as u16 little-endian length + its ConfigPush encoding, in one record.
+inline constexpr size_t kStoredConfigParts = (kMaxSiteAnchors + kAnchorsPerPart - 1) / kAnchorsPerPart;
+inline constexpr size_t kConfigRecordsOffset = kBoardSettingsStorageOffset + 2 * kBoardSettingsSlotBytes;
+inline constexpr size_t kConfigRecordSlotBytes = kRecordHeaderBytes + kStoredConfigParts * (2 + kMaxConfigPushBytes);
+inline constexpr size_t kBoardStorageBytes = kConfigRecordsOffset + 2 * kConfigRecordSlotBytes;
 
 struct BoardPlatform {
   hal::Radio* radio = nullptr;      // required
@@ -165,7 +176,7 @@ class Board final : public hal::RadioEventSink,
 
   // SessionHandler
   void OnWelcome(uint16_t short_address) override;
-  Status OnConfigPush(const uwb_v1_ConfigPush& push) override;
+  Status OnConfigPush(const uwb_v1_ConfigPush& push, bool* ack) override;
   uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) override;
   Status OnTagSchedule(const uwb_v1_TagSchedule& schedule) override;
   Status OnBoardSettings(const uwb_v1_BoardSettings& settings) override;
@@ -205,6 +216,7 @@ class Board final : public hal::RadioEventSink,
   uint16_t OwnTxDelay() const;
   uint16_t OwnRxDelay() const;
   Status CheckFlash() const;
+  Status LoadConfig(BoardConfig* out);  // the stored config (config records, else legacy ones)
   // BleConfigTarget (the BLE config service)
   BleAnchorTable ReadAnchors() override;
   Status WriteAnchors(const BleAnchorTable& table) override;
@@ -214,7 +226,8 @@ class Board final : public hal::RadioEventSink,
 
   BoardPlatform hw_;
   BoardProvisioning prov_;
-  RecordStore config_store_;
+  RecordStore config_store_;         // the config records
+  RecordStore legacy_config_store_;  // read when config_store_ holds none
   RecordStore settings_store_;
   BoardSettingsState settings_;
   bool settings_pending_ = false;  // accepted while a round ran: not on the radio yet
@@ -246,8 +259,9 @@ class Board final : public hal::RadioEventSink,
   int64_t identify_end_ns_ = kNever;
   int64_t reboot_at_ns_ = kNever;
   bool factory_reset_ = false;
-  std::array<uint8_t, kConfigSlotBytes> record_buf_{};
+  std::array<uint8_t, kConfigRecordSlotBytes> record_buf_{};
   uwb_v1_ConfigPush push_buf_ = uwb_v1_ConfigPush_init_zero;
+  ConfigAssembly assembly_;  // ConfigPush parts of the revision in transit (and of the stored record at Boot())
   BoardCounters counters_;
 };
 

@@ -185,25 +185,37 @@ Status CalibrationFromPush(const uwb_v1_CalibrationPlan& in, const BoardConfig& 
   if (in.run_id == 0) return Invalid("calibration.run_id: must be > 0");
   if (in.rounds < 1 || in.rounds > kMaxCalibrationRounds) return Invalid("calibration.rounds: outside 1 .. 1000");
   if (in.slot_length_us < kMinCalibrationSlotUs) return Invalid("calibration.slot_length_us: below one DS-TWR exchange");
+  uint64_t bits = in.initiator_mask;
+  if (in.initiator_bits.size > 0) {  // wins over initiator_mask
+    if (in.initiator_bits.size > kMaxInitiatorBytes) return Invalid("calibration.initiator_bits: more than 8 bytes");
+    bits = 0;
+    for (size_t b = 0; b < in.initiator_bits.size; ++b) bits |= uint64_t{in.initiator_bits.bytes[b]} << (8 * b);
+  }
+  const bool by_bits = in.initiator_bits.size > 0;
   uint32_t initiators = 0;
-  for (size_t j = 0; j < 32; ++j) {
-    if ((in.initiator_mask >> j) & 1u) {
-      if (j >= config.anchor_count) return Invalid("calibration.initiator_mask: names an anchor beyond the table");
+  for (size_t j = 0; j < 64; ++j) {
+    if ((bits >> j) & 1u) {
+      if (j >= config.anchor_count) {
+        return Invalid(by_bits ? "calibration.initiator_bits: names an anchor beyond the table"
+                               : "calibration.initiator_mask: names an anchor beyond the table");
+      }
       ++initiators;
     }
   }
-  if (initiators == 0) return Invalid("calibration.initiator_mask: names no anchor");
+  if (initiators == 0) {
+    return Invalid(by_bits ? "calibration.initiator_bits: names no anchor" : "calibration.initiator_mask: names no anchor");
+  }
   const uint64_t end = uint64_t{in.first_slot_start_us} + uint64_t{initiators} * in.slot_length_us;
   if (end > config.schedule.superframe_period_us) return Invalid("calibration: slots exceed the superframe");
-  *out = CalibrationConfig{in.run_id, in.rounds, in.first_slot_start_us, in.slot_length_us, in.initiator_mask};
+  *out = CalibrationConfig{in.run_id, in.rounds, in.first_slot_start_us, in.slot_length_us, bits};
   return Status::Ok();
 }
 
 int CalibrationSlotOf(const BoardConfig& config, uint16_t address) {
   if (!config.calibration.active()) return -1;
   int slot = 0;
-  for (size_t j = 0; j < config.anchor_count && j < 32; ++j) {
-    if (((config.calibration.initiator_mask >> j) & 1u) == 0) continue;
+  for (size_t j = 0; j < config.anchor_count && j < 64; ++j) {
+    if (((config.calibration.initiators >> j) & 1u) == 0) continue;
     if (config.anchors[j].id == address) return slot;
     ++slot;
   }
@@ -226,17 +238,40 @@ uwb_v1_ConfigResult ConfigResultOf(const Status& verdict) {
   }
 }
 
+Status CheckConfigPart(const uwb_v1_ConfigPush& part) {
+  if (part.revision == 0) return Invalid("revision: must be > 0");
+  if (part.part_count > kMaxConfigParts) return Invalid("part_count: more than 8");
+  const uint32_t count = part.part_count == 0 ? 1 : part.part_count;
+  if (part.part >= count) return Invalid("part: must be < part_count");
+  if (part.anchors_count > kMaxPartAnchors) return Invalid("anchors: too many");
+  if (uint64_t{part.anchors_offset} + part.anchors_count > kMaxSiteAnchors) {
+    return Invalid("anchors_offset: anchors beyond the 64 of a table");
+  }
+  if (part.part == 0 && part.anchors_offset != 0) return Invalid("anchors_offset: must be 0 in part 0");
+  if (part.part != 0 && (part.has_schedule || part.has_phy || part.has_filter || part.has_bounds || part.has_calibration)) {
+    return Invalid("part: only part 0 carries schedule, phy, filter, bounds and calibration");
+  }
+  return Status::Ok();
+}
+
 Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, BoardConfig* out) {
+  if (const Status v = CheckConfigPart(push); !v.ok()) return v;
+  if (push.part_count > 1) return Invalid("part_count: a part of a multi-part revision");
+  return ConfigFromParts(push, std::span<const uwb_v1_AnchorConfig>(push.anchors, push.anchors_count), base, out);
+}
+
+Status ConfigFromParts(const uwb_v1_ConfigPush& push, std::span<const uwb_v1_AnchorConfig> anchors,
+                       const BoardConfig& base, BoardConfig* out) {
   if (push.revision == 0) return Invalid("revision: must be > 0");
-  if (push.anchors_count > kMaxConfigAnchors) return Invalid("anchors: too many");
+  if (anchors.size() > kMaxSiteAnchors) return Invalid("anchors: more than 64 in the table");
   BoardConfig c = base;
   c.revision = push.revision;
-  c.anchor_count = static_cast<uint8_t>(push.anchors_count);
-  for (size_t i = 0; i < push.anchors_count; ++i) {
-    const uwb_v1_AnchorConfig& a = push.anchors[i];
+  c.anchor_count = static_cast<uint8_t>(anchors.size());
+  for (size_t i = 0; i < anchors.size(); ++i) {
+    const uwb_v1_AnchorConfig& a = anchors[i];
     if (const Status v = AnchorFromProto(a, &c.anchors[i]); !v.ok()) return v;
     for (size_t j = 0; j < i; ++j) {
-      if (push.anchors[j].id == a.id) return Invalid("anchors.id: duplicate");
+      if (anchors[j].id == a.id) return Invalid("anchors.id: duplicate");
     }
   }
   if (push.has_schedule) {
@@ -266,15 +301,27 @@ Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, Bo
   return Status::Ok();
 }
 
-void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {
+size_t ConfigPartCount(const BoardConfig& c) {
+  return c.anchor_count <= kAnchorsPerPart ? 1 : (c.anchor_count + kAnchorsPerPart - 1) / kAnchorsPerPart;
+}
+
+void ConfigToPart(const BoardConfig& c, size_t part, uwb_v1_ConfigPush* out) {
   *out = uwb_v1_ConfigPush_init_zero;
   out->revision = c.revision;
-  out->anchors_count = c.anchor_count;
-  for (size_t i = 0; i < c.anchor_count; ++i) {
-    const AnchorEntry& e = c.anchors[i];
-    out->anchors[i] = uwb_v1_AnchorConfig{e.id, e.x_m, e.y_m, e.z_m, e.antenna_delay_ticks,
-                                          e.range_bias_m};
+  const size_t parts = ConfigPartCount(c);
+  if (parts > 1) {
+    out->part = static_cast<uint32_t>(part);
+    out->part_count = static_cast<uint32_t>(parts);
   }
+  const size_t first = part * kAnchorsPerPart;
+  const size_t end = first + kAnchorsPerPart < c.anchor_count ? first + kAnchorsPerPart : c.anchor_count;
+  out->anchors_offset = static_cast<uint32_t>(first);
+  out->anchors_count = static_cast<pb_size_t>(end > first ? end - first : 0);
+  for (size_t i = first; i < end; ++i) {
+    const AnchorEntry& e = c.anchors[i];
+    out->anchors[i - first] = uwb_v1_AnchorConfig{e.id, e.x_m, e.y_m, e.z_m, e.antenna_delay_ticks, e.range_bias_m};
+  }
+  if (part != 0) return;
   out->has_schedule = true;
   ScheduleToProto(c.method, c.schedule, &out->schedule);
   out->has_phy = true;
@@ -328,8 +375,18 @@ void ConfigToPush(const BoardConfig& c, uwb_v1_ConfigPush* out) {
   out->has_calibration = c.calibration.active();
   if (out->has_calibration) {
     const CalibrationConfig& k = c.calibration;
-    out->calibration = uwb_v1_CalibrationPlan{k.run_id, k.rounds, k.first_slot_start_us, k.slot_length_us,
-                                              k.initiator_mask};
+    out->calibration = uwb_v1_CalibrationPlan_init_zero;
+    out->calibration.run_id = k.run_id;
+    out->calibration.rounds = k.rounds;
+    out->calibration.first_slot_start_us = k.first_slot_start_us;
+    out->calibration.slot_length_us = k.slot_length_us;
+    if (c.anchor_count <= kMaxMaskAnchors) {
+      out->calibration.initiator_mask = static_cast<uint32_t>(k.initiators);
+    } else {
+      const size_t bytes = (c.anchor_count + 7) / 8;
+      out->calibration.initiator_bits.size = static_cast<pb_size_t>(bytes);
+      for (size_t b = 0; b < bytes; ++b) out->calibration.initiator_bits.bytes[b] = static_cast<uint8_t>(k.initiators >> (8 * b));
+    }
   }
 }
 

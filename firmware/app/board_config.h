@@ -5,7 +5,7 @@
 // returns kInvalidArgument with a static message naming the field, and the caller keeps its old
 // config. ConfigResultOf() turns any config verdict into the ConfigAck result. Absent FilterSettings fields keep `base.filter`'s
 // value; an absent schedule or PHY keeps `base`'s. The persistent form of a config is its ConfigPush
-// encoding (ConfigToPush + EncodeConfigPush), so stored records are the protocol's bytes.
+// parts' encodings (ConfigToPart + EncodeConfigPush; board.h), so stored records are the protocol's bytes.
 // Anchor values are checked with the gateway's own check (core/geometry/anchor_limits.h: |x|, |y|,
 // |z| <= 10 km, antenna delay <= 65535, |range bias| <= 10 m, all finite), so a board never refuses
 // an anchor the gateway accepted; the detail is then that check's message ("x_m: beyond 10 km ...").
@@ -29,10 +29,27 @@
 
 namespace uwb {
 
-inline constexpr size_t kMaxConfigAnchors = 24;  // = ConfigPush.anchors max_count
+// A board's anchor table: the whole table of one config revision, on every board (tag or anchor).
+inline constexpr size_t kMaxSiteAnchors = 64;
+// One ConfigPush (one part of a revision) carries at most this many (= ConfigPush.anchors
+// max_count, device.options); a revision's table travels in up to kMaxConfigParts parts.
+inline constexpr size_t kMaxPartAnchors = 24;
+inline constexpr size_t kMaxConfigParts = 8;  // ConfigPush.part_count limit
+// The anchors per part the gateway sends and the stored record uses (ConfigPartCount): all a part
+// can hold. The largest part 0 (24 anchors of the widest values, 16 bounds vertices, a
+// calibration plan with 8 initiator bytes, every filter field) is 1 100 bytes, 1 106 as one
+// DownlinkMessage in a Downlink: within the 1 196-byte sealed payload (board_config_test states it;
+// nanopb's bound, 1 241, counts every varint at 5 bytes).
+inline constexpr size_t kAnchorsPerPart = kMaxPartAnchors;
+static_assert(kAnchorsPerPart <= kMaxPartAnchors && kAnchorsPerPart * kMaxConfigParts >= kMaxSiteAnchors);
+// CalibrationPlan.initiator_bits: one bit per anchor of the table.
+inline constexpr size_t kMaxInitiatorBytes = kMaxSiteAnchors / 8;
+// Tables of up to this many anchors name initiators in CalibrationPlan.initiator_mask, larger ones
+// in initiator_bits (the gateway's and ConfigToPart's choice; a board reads either).
+inline constexpr size_t kMaxMaskAnchors = 24;
 // Largest RangingSchedule.frame_divider: a slot used once every 100 superframes.
 inline constexpr uint32_t kMaxFrameDivider = 100;
-// The largest encoded ConfigPush (nanopb's bound).
+// The largest encoded ConfigPush (one part; nanopb's bound).
 inline constexpr size_t kMaxConfigPushBytes = uwb_v1_ConfigPush_size;
 
 struct AnchorEntry {
@@ -58,13 +75,14 @@ struct TdmaSchedule {
 
 // A calibration run's anchor-to-anchor ranging (ConfigPush.calibration, issue 13): calibration
 // slot i of every superframe starts first_slot_start_us + i x slot_length_us after its start and
-// belongs to the i-th anchor of the table whose initiator_mask bit is set. run_id 0: no run.
+// belongs to the i-th anchor of the table whose `initiators` bit is set (CalibrationPlan's
+// initiator_bits, or its initiator_mask when that is empty). run_id 0: no run.
 struct CalibrationConfig {
   uint32_t run_id = 0;
   uint32_t rounds = 0;               // passes over every peer, 1..1000
   uint32_t first_slot_start_us = 0;  // from the superframe start, us
   uint32_t slot_length_us = 0;
-  uint32_t initiator_mask = 0;       // bit j: anchors[j] initiates
+  uint64_t initiators = 0;           // bit j: anchors[j] initiates
   bool active() const { return run_id != 0; }
   friend bool operator==(const CalibrationConfig&, const CalibrationConfig&) = default;
 };
@@ -73,7 +91,7 @@ inline constexpr uint32_t kMaxCalibrationRounds = 1000;
 struct BoardConfig {
   uint32_t revision = 0;  // 0: nothing applied yet (factory)
   uint8_t anchor_count = 0;
-  std::array<AnchorEntry, kMaxConfigAnchors> anchors{};
+  std::array<AnchorEntry, kMaxSiteAnchors> anchors{};
   RangingMethod method = RangingMethod::kOneToManyDsTwr;
   TdmaSchedule schedule;
   hal::PhyConfig phy;
@@ -103,24 +121,39 @@ uwb_v1_ConfigResult ConfigResultOf(const Status& verdict);
 Status ScheduleFromProto(const uwb_v1_RangingSchedule& in, RangingMethod* method, TdmaSchedule* out);
 void ScheduleToProto(RangingMethod method, const TdmaSchedule& in, uwb_v1_RangingSchedule* out);
 
-// Validates `push` against the rules in board_config.cpp and, when valid, writes the new config.
-// kInvalidArgument with a static message naming the field otherwise.
+// Validates a whole revision against the rules in board_config.cpp and, when valid, writes the
+// new config: `head` is its part 0 (revision, schedule, phy, filter, bounds, calibration; its own
+// anchors are not read) and `anchors` the whole table, assembled from every part
+// (config_assembly.h). kInvalidArgument with a static message naming the field otherwise.
+Status ConfigFromParts(const uwb_v1_ConfigPush& head, std::span<const uwb_v1_AnchorConfig> anchors,
+                       const BoardConfig& base, BoardConfig* out);
+// A single-datagram ConfigPush (part_count 0 or 1): CheckConfigPart, then ConfigFromParts with its
+// own anchors. A part of a multi-part revision is kInvalidArgument here.
 Status ConfigFromPush(const uwb_v1_ConfigPush& push, const BoardConfig& base, BoardConfig* out);
+// The rules on one part taken alone: revision > 0, part_count <= kMaxConfigParts, part <
+// part_count (0 = 1), anchors_offset + anchors <= kMaxSiteAnchors, part 0 at offset 0, no
+// schedule/phy/filter/bounds/calibration outside part 0. kInvalidArgument with a static message.
+Status CheckConfigPart(const uwb_v1_ConfigPush& part);
 // ConfigPush.bounds -> SiteBounds: kInvalidArgument with a static "bounds..." message for a
 // coordinate that is not finite or beyond 10 km, a height range with only one end, or a polygon
 // SiteBounds::Validate refuses. `*out` is written only when OK.
 Status BoundsFromPush(const uwb_v1_SiteBoundsConfig& in, SiteBounds* out);
 // ConfigPush.calibration against the rest of the push (`config`: its anchors and schedule already
-// parsed): run_id > 0, rounds 1..1000, slot_length_us >= kMinCalibrationSlotUs, a mask naming at
-// least one anchor and none beyond the table, every slot inside the superframe. kInvalidArgument
-// with a static "calibration..." message; `*out` written only when OK.
+// parsed): run_id > 0, rounds 1..1000, slot_length_us >= kMinCalibrationSlotUs, initiators
+// (initiator_bits when non-empty, at most 8 bytes; initiator_mask otherwise) naming at least one
+// anchor and none beyond the table, every slot inside the superframe. kInvalidArgument with a
+// static "calibration..." message; `*out` written only when OK.
 inline constexpr uint32_t kMinCalibrationSlotUs = 1600;  // one DS-TWR exchange (tdma.h, default timing)
 Status CalibrationFromPush(const uwb_v1_CalibrationPlan& in, const BoardConfig& config, CalibrationConfig* out);
 // The calibration slot (0..) of the anchor with short address `address` in `config`'s run, -1 when
 // there is no run or it does not initiate.
 int CalibrationSlotOf(const BoardConfig& config, uint16_t address);
-// The complete ConfigPush describing `config` (every filter field present).
-void ConfigToPush(const BoardConfig& config, uwb_v1_ConfigPush* out);
+// The parts `config` travels and is stored in: ceil(anchor_count / kAnchorsPerPart), at least 1.
+size_t ConfigPartCount(const BoardConfig& config);
+// Part `part` (< ConfigPartCount) of the ConfigPush describing `config`: anchors [part x
+// kAnchorsPerPart, ...) and, in part 0, every setting (every filter field present). part and
+// part_count are left 0 for a single part (the encoding of a pre-multi-part push).
+void ConfigToPart(const BoardConfig& config, size_t part, uwb_v1_ConfigPush* out);
 
 // nanopb encode/decode of a ConfigPush into caller buffers.
 Result<size_t> EncodeConfigPush(const uwb_v1_ConfigPush& push, std::span<uint8_t> out);

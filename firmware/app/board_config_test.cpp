@@ -4,6 +4,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <limits>
@@ -122,9 +123,9 @@ TEST(BoardConfigBounds, SixteenVerticesAndHeightAreAppliedAndSurviveTheStoredFor
   EXPECT_FALSE(c.bounds.Contains(Vector3(3, 9.5, 1)));   // beyond the floor
   EXPECT_FALSE(c.bounds.Contains(Vector3(3, 4, 3)));     // above the height range
 
-  // The stored record (ConfigToPush + encode) decodes back to the same bounds.
+  // The stored record (ConfigToPart + encode) decodes back to the same bounds.
   uwb_v1_ConfigPush stored;
-  ConfigToPush(c, &stored);
+  ConfigToPart(c, 0, &stored);
   std::array<uint8_t, kMaxConfigPushBytes> buf{};
   const Result<size_t> n = EncodeConfigPush(stored, buf);
   ASSERT_TRUE(n.ok());
@@ -193,13 +194,16 @@ TEST(BoardConfigBounds, BadBoundsAreRefusedNamingTheFieldAndTheOldConfigStays) {
   }
 }
 
-// The largest ConfigPush a gateway sends (24 anchors, 16 bounds vertices, every field at its widest)
-// fits nanopb's bound, the board's config slot and one sealed downlink datagram.
-TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
+// The largest ConfigPush a gateway sends: part 0 of a 64-anchor table (kAnchorsPerPart anchors, 16
+// bounds vertices, a calibration plan naming all 64 in initiator_bits, every field at its widest)
+// fits nanopb's bound and, as one DownlinkMessage (tag + 2-byte length) in a Downlink (tag + 2-byte
+// length), one sealed datagram; so does every other part (measured: nanopb's bound, which counts
+// every varint at 5 bytes, would not).
+TEST(BoardConfigBounds, TheLargestConfigPushPartFitsOneDatagram) {
   BoardConfig c;
   c.revision = 0xFFFFFFFFu;
-  c.anchor_count = kMaxConfigAnchors;
-  for (size_t i = 0; i < kMaxConfigAnchors; ++i) {
+  c.anchor_count = kMaxSiteAnchors;
+  for (size_t i = 0; i < kMaxSiteAnchors; ++i) {
     c.anchors[i] = AnchorEntry{uint16_t(0xFFF0 - i), -9999.5f, -9999.25f, -9999.125f, 65535, -9.5f};
   }
   c.schedule = TdmaSchedule{10'000'000, 0xFFFFFFFFu, 0xFFFFFFFFu, 0xFFFFFFFFu, 999.5f, 100, 99};
@@ -208,22 +212,30 @@ TEST(BoardConfigBounds, TheLargestConfigPushFitsTheStoredSlotAndOneDatagram) {
   c.bounds.has_height = true;
   c.bounds.z_min_m = -9999.5;
   c.bounds.z_max_m = 9999.5;
-  uwb_v1_ConfigPush p;
-  ConfigToPush(c, &p);
-  std::array<uint8_t, kMaxConfigPushBytes + 1> buf{};
-  const Result<size_t> n = EncodeConfigPush(p, buf);
-  ASSERT_TRUE(n.ok());
-  EXPECT_LE(n.value(), kMaxConfigPushBytes);
-  EXPECT_GE(n.value(), 1050u) << "the maximal push is not maximal";
-  RecordProperty("max_config_push_bytes", int(n.value()));
-  static_assert(kMaxConfigPushBytes == 1213, "update docs/protocol.md (largest ConfigPush) with this test");
-  // Without a calibration plan (tag + 1-byte length + the plan) one DownlinkMessage (tag + 2-byte
-  // length) inside a Downlink (tag + 2-byte length) fits a sealed datagram; with one, the largest
-  // does not, and the gateway refuses to start a run whose pushes would not fit (docs/protocol.md).
-  constexpr size_t kWithoutPlan = kMaxConfigPushBytes - (uwb_v1_CalibrationPlan_size + 2);
-  static_assert(kWithoutPlan == 1181);
-  static_assert(kWithoutPlan + 3 + 3 <= kMaxSealedPayloadBytes);
-  static_assert(kMaxConfigPushBytes + 3 + 3 > kMaxSealedPayloadBytes);
+  c.calibration = CalibrationConfig{0xFFFFFFFFu, kMaxCalibrationRounds, 0xFFFFFFFFu, 0xFFFFFFFFu, ~uint64_t{0}};
+  ASSERT_EQ(ConfigPartCount(c), 3u);
+  constexpr size_t kEnvelope = 3 + 3;  // DownlinkMessage + Downlink headers
+  std::array<uint8_t, kMaxConfigPushBytes> buf{};
+  size_t largest = 0;
+  for (size_t part = 0; part < ConfigPartCount(c); ++part) {
+    uwb_v1_ConfigPush p;
+    ConfigToPart(c, part, &p);
+    EXPECT_EQ(p.part, part);
+    EXPECT_EQ(p.part_count, 3u);
+    EXPECT_EQ(p.anchors_offset, part * kAnchorsPerPart);
+    const Result<size_t> n = EncodeConfigPush(p, buf);
+    ASSERT_TRUE(n.ok()) << part;
+    EXPECT_LE(n.value() + kEnvelope, kMaxSealedPayloadBytes) << "part " << part;
+    largest = std::max(largest, n.value());
+    if (part == 0) {
+      EXPECT_EQ(p.calibration.initiator_bits.size, 8u);
+      EXPECT_EQ(p.anchors_count, kAnchorsPerPart);
+      EXPECT_EQ(n.value(), 1100u) << "update kAnchorsPerPart's comment and docs/protocol.md";
+    }
+  }
+  RecordProperty("max_config_push_part_bytes", int(largest));
+  // A single-part push of 24 anchors (an older gateway's) still decodes: nanopb's bound holds it.
+  static_assert(kMaxPartAnchors == sizeof(uwb_v1_ConfigPush{}.anchors) / sizeof(uwb_v1_AnchorConfig));
   static_assert(kMaxConfigPushBytes + kRecordHeaderBytes <= kConfigSlotBytes);
 }
 
@@ -252,7 +264,7 @@ TEST(BoardConfigSchedule, FrameDividerAndOffsetAreCheckedAndSurviveTheStoredForm
   EXPECT_EQ(out.schedule.frame_divider, 100u);
   EXPECT_EQ(out.schedule.frame_offset, 99u);
   uwb_v1_ConfigPush back;
-  ConfigToPush(out, &back);
+  ConfigToPart(out, 0, &back);
   std::array<uint8_t, kMaxConfigPushBytes> buf{};
   const Result<size_t> n = EncodeConfigPush(back, buf);
   ASSERT_TRUE(n.ok());
@@ -279,7 +291,7 @@ TEST(BoardConfigCalibration, PlanIsCheckedAgainstTheTableAndSuperframeAndSurvive
   p.has_schedule = true;
   p.schedule = uwb_v1_RangingSchedule{uwb_v1_RangingMethod_RANGING_METHOD_ONE_TO_MANY_DS_TWR, 100000, 0, 1, 3000, 0, 0, 0};
   p.has_calibration = true;
-  p.calibration = uwb_v1_CalibrationPlan{7, 5, 3000, 3300, 0b101};
+  p.calibration = uwb_v1_CalibrationPlan{7, 5, 3000, 3300, 0b101, {}};
   BoardConfig c;
   ASSERT_TRUE(ConfigFromPush(p, BoardConfig{}, &c).ok());
   EXPECT_EQ(c.calibration, (CalibrationConfig{7, 5, 3000, 3300, 0b101}));
@@ -287,7 +299,7 @@ TEST(BoardConfigCalibration, PlanIsCheckedAgainstTheTableAndSuperframeAndSurvive
   EXPECT_EQ(CalibrationSlotOf(c, 11), -1) << "not in the mask";
   EXPECT_EQ(CalibrationSlotOf(c, 12), 1);
   uwb_v1_ConfigPush back;
-  ConfigToPush(c, &back);
+  ConfigToPart(c, 0, &back);
   std::array<uint8_t, kMaxConfigPushBytes> buf{};
   const Result<size_t> n = EncodeConfigPush(back, buf);
   ASSERT_TRUE(n.ok());
@@ -305,13 +317,36 @@ TEST(BoardConfigCalibration, PlanIsCheckedAgainstTheTableAndSuperframeAndSurvive
     EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
     return std::string(s.message());
   };
-  EXPECT_EQ(refused({0, 5, 3000, 3300, 1}), "calibration.run_id: must be > 0");
-  EXPECT_EQ(refused({7, 0, 3000, 3300, 1}), "calibration.rounds: outside 1 .. 1000");
-  EXPECT_EQ(refused({7, 1001, 3000, 3300, 1}), "calibration.rounds: outside 1 .. 1000");
-  EXPECT_EQ(refused({7, 5, 3000, 1599, 1}), "calibration.slot_length_us: below one DS-TWR exchange");
-  EXPECT_EQ(refused({7, 5, 3000, 3300, 0}), "calibration.initiator_mask: names no anchor");
-  EXPECT_EQ(refused({7, 5, 3000, 3300, 0b1000}), "calibration.initiator_mask: names an anchor beyond the table");
-  EXPECT_EQ(refused({7, 5, 95000, 3300, 0b11}), "calibration: slots exceed the superframe");
+  EXPECT_EQ(refused({0, 5, 3000, 3300, 1, {}}), "calibration.run_id: must be > 0");
+  EXPECT_EQ(refused({7, 0, 3000, 3300, 1, {}}), "calibration.rounds: outside 1 .. 1000");
+  EXPECT_EQ(refused({7, 1001, 3000, 3300, 1, {}}), "calibration.rounds: outside 1 .. 1000");
+  EXPECT_EQ(refused({7, 5, 3000, 1599, 1, {}}), "calibration.slot_length_us: below one DS-TWR exchange");
+  EXPECT_EQ(refused({7, 5, 3000, 3300, 0, {}}), "calibration.initiator_mask: names no anchor");
+  EXPECT_EQ(refused({7, 5, 3000, 3300, 0b1000, {}}), "calibration.initiator_mask: names an anchor beyond the table");
+  EXPECT_EQ(refused({7, 5, 95000, 3300, 0b11, {}}), "calibration: slots exceed the superframe");
+  // initiator_bits (tables of more than 24 anchors) wins over initiator_mask.
+  uwb_v1_CalibrationPlan bits = uwb_v1_CalibrationPlan_init_zero;
+  bits.run_id = 7;
+  bits.rounds = 5;
+  bits.first_slot_start_us = 3000;
+  bits.slot_length_us = 3300;
+  bits.initiator_mask = 0b111;
+  bits.initiator_bits.size = 1;
+  bits.initiator_bits.bytes[0] = 0b010;
+  {
+    uwb_v1_ConfigPush q = p;
+    q.calibration = bits;
+    BoardConfig out;
+    ASSERT_TRUE(ConfigFromPush(q, BoardConfig{}, &out).ok());
+    EXPECT_EQ(out.calibration.initiators, 0b010u);
+    EXPECT_EQ(CalibrationSlotOf(out, 11), 0);
+    EXPECT_EQ(CalibrationSlotOf(out, 10), -1);
+  }
+  bits.initiator_bits.bytes[0] = 0;
+  EXPECT_EQ(refused(bits), "calibration.initiator_bits: names no anchor");
+  bits.initiator_bits.size = 2;
+  bits.initiator_bits.bytes[1] = 0x01;  // anchors[8]
+  EXPECT_EQ(refused(bits), "calibration.initiator_bits: names an anchor beyond the table");
   // Without a plan: no run.
   p.has_calibration = false;
   ASSERT_TRUE(ConfigFromPush(p, BoardConfig{}, &c).ok());

@@ -360,30 +360,59 @@ TEST_F(BoardTest, ConfigPushIsValidatedAppliedPersistedAndSurvivesReboot) {
   EXPECT_EQ(hellos, 0);
 }
 
-// Site bounds travel in the push and in the stored record: a push with every anchor and every
-// bounds vertex (the largest the gateway sends) is applied, stored and read back after a reboot.
-TEST_F(BoardTest, LargestConfigPushWithSiteBoundsIsAppliedAndSurvivesReboot) {
+// Site bounds travel in the push and in the stored record: a 64-anchor table with every bounds
+// vertex (the largest the gateway sends) travels in 3 parts; with part 1 lost the board holds the
+// others and acks nothing; the gateway's resend of every part completes it: applied, acked once
+// per part resent after that, stored (all 64) and read back after a reboot.
+TEST_F(BoardTest, LargestMultiPartConfigPushWithSiteBoundsIsAppliedAndSurvivesReboot) {
   Advance(10 * kMs);
   Uplinks();
   Welcome(0x0101);
-  uwb_v1_ConfigPush p = GoodPush(5);
-  p.anchors_count = kMaxConfigAnchors;
-  for (uint32_t i = 0; i < kMaxConfigAnchors; ++i) {
-    p.anchors[i] = uwb_v1_AnchorConfig{2 + i, -9999.5f + float(i), 9999.25f, -9999.125f, 65535, -9.5f};
-  }
-  p.has_bounds = true;
-  p.bounds.floor_count = 16;
+  BoardConfig big;
+  uwb_v1_ConfigPush head = GoodPush(5);
+  head.anchors_count = 0;
+  head.has_bounds = true;
+  head.bounds.floor_count = 16;
   for (int i = 0; i < 16; ++i) {
     const double a = 2 * 3.14159265358979 * i / 16;
-    p.bounds.floor[i] = uwb_v1_FloorVertex{float(-9000 + 500 * std::cos(a)), float(9000 + 500 * std::sin(a))};
+    head.bounds.floor[i] = uwb_v1_FloorVertex{float(-9000 + 500 * std::cos(a)), float(9000 + 500 * std::sin(a))};
   }
-  p.bounds.has_z_min_m = p.bounds.has_z_max_m = true;
-  p.bounds.z_min_m = -9999.5f;
-  p.bounds.z_max_m = 9999.5f;
-  const uwb_v1_ConfigAck ack = PushConfig(p);
-  ASSERT_EQ(ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED) << ack.error_detail;
+  head.bounds.has_z_min_m = head.bounds.has_z_max_m = true;
+  head.bounds.z_min_m = -9999.5f;
+  head.bounds.z_max_m = 9999.5f;
+  ASSERT_TRUE(ConfigFromPush(head, BoardConfig{}, &big).ok());
+  big.anchor_count = kMaxSiteAnchors;
+  for (uint32_t i = 0; i < kMaxSiteAnchors; ++i) {
+    big.anchors[i] = AnchorEntry{uint16_t(2 + i), -9999.5f + float(i), 9999.25f, -9999.125f, 65535, -9.5f};
+  }
+  ASSERT_EQ(ConfigPartCount(big), 3u);
+  uwb_v1_ConfigPush parts[3];
+  for (size_t i = 0; i < 3; ++i) ConfigToPart(big, i, &parts[i]);
+  auto send = [&](const uwb_v1_ConfigPush& p) {
+    uwb_v1_DownlinkMessage m = uwb_v1_DownlinkMessage_init_zero;
+    m.which_item = uwb_v1_DownlinkMessage_config_push_tag;
+    m.item.config_push = p;
+    SendDownlink(m);
+    Advance(20 * kMs);
+    int acks = 0;
+    for (const auto& u : Uplinks()) {
+      if (u.which_item != uwb_v1_UplinkMessage_config_ack_tag) continue;
+      EXPECT_EQ(u.item.config_ack.revision, 5u);
+      EXPECT_EQ(u.item.config_ack.result, uwb_v1_ConfigResult_CONFIG_RESULT_APPLIED) << u.item.config_ack.error_detail;
+      ++acks;
+    }
+    return acks;
+  };
+  EXPECT_EQ(send(parts[2]), 0);
+  EXPECT_EQ(send(parts[0]), 0);  // part 1 lost
+  EXPECT_EQ(board_->config().revision, 0u);
+  EXPECT_EQ(send(parts[0]), 0) << "held already";
+  EXPECT_EQ(send(parts[1]), 1) << "the last part completes the revision";
+  EXPECT_EQ(send(parts[2]), 1) << "a part of the applied revision: acked again";
+  EXPECT_EQ(board_->config().anchor_count, kMaxSiteAnchors);
   EXPECT_EQ(board_->config().bounds.vertex_count, 16u);
   EXPECT_EQ(board_->counters().config_store_errors, 0u);
+  EXPECT_EQ(board_->counters().configs_applied, 1u);
 
   ASSERT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT).result,
             uwb_v1_CommandResult_COMMAND_RESULT_DONE);
@@ -392,9 +421,32 @@ TEST_F(BoardTest, LargestConfigPushWithSiteBoundsIsAppliedAndSurvivesReboot) {
   EXPECT_EQ(board_->counters().config_store_errors, 0u);
   EXPECT_EQ(board_->config().revision, 5u);  // booted from storage, bounds included
   ASSERT_EQ(board_->config().bounds.vertex_count, 16u);
-  EXPECT_EQ(board_->config().bounds.vertices[3].x(), Scalar(p.bounds.floor[3].x_m));
+  EXPECT_EQ(board_->config().bounds.vertices[3].x(), Scalar(head.bounds.floor[3].x_m));
   EXPECT_TRUE(board_->config().bounds.has_height);
-  EXPECT_EQ(board_->config().anchor_count, kMaxConfigAnchors);
+  ASSERT_EQ(board_->config().anchor_count, kMaxSiteAnchors);
+  EXPECT_EQ(board_->config().anchors[63].id, 65u);
+  EXPECT_EQ(board_->config().anchors[63].x_m, -9999.5f + 63);
+}
+
+// A board upgraded from single-part config records boots its old config from the legacy slots.
+TEST_F(BoardTest, ALegacyConfigRecordIsReadWhenTheNewRecordsHoldNone) {
+  Advance(10 * kMs);
+  Uplinks();
+  Welcome(0x0101);
+  BoardConfig c;
+  ASSERT_TRUE(ConfigFromPush(GoodPush(3), BoardConfig{}, &c).ok());
+  uwb_v1_ConfigPush p;
+  ConfigToPart(c, 0, &p);
+  std::array<uint8_t, kConfigSlotBytes> buf{};
+  const Result<size_t> n = EncodeConfigPush(p, buf);
+  ASSERT_TRUE(n.ok());
+  RecordStore legacy(&storage_, kConfigStorageOffset, kConfigSlotBytes);
+  ASSERT_TRUE(legacy.Save(std::span<const uint8_t>(buf.data(), n.value())).ok());
+  ASSERT_EQ(SendCommand(uwb_v1_CommandType_COMMAND_TYPE_REBOOT).result, uwb_v1_CommandResult_COMMAND_RESULT_DONE);
+  Advance(50 * kMs);
+  EXPECT_EQ(board_->counters().config_store_errors, 0u);
+  EXPECT_EQ(board_->config().revision, 3u);
+  EXPECT_EQ(board_->config().anchor_count, 3u);
 }
 
 TEST_F(BoardTest, BadOrStaleConfigPushIsRefusedAndTheOldConfigStays) {

@@ -91,7 +91,7 @@ struct PowerRail {
 // with `rail` set, when the shared PowerRail runs out.
 class TearingStorage final : public hal::Storage {
  public:
-  explicit TearingStorage(size_t size = 4096, PowerRail* power = nullptr) : bytes(size, 0xFF), rail(power) {}
+  explicit TearingStorage(size_t size = 16 * 1024, PowerRail* power = nullptr) : bytes(size, 0xFF), rail(power) {}
   size_t Size() const override { return bytes.size(); }
   Status Read(size_t offset, uint8_t* out, size_t len) const override {
     if (offset > bytes.size() || len > bytes.size() - offset) return Status(StatusCode::kOutOfRange, "range");

@@ -246,8 +246,10 @@ void GatewaySession::HandleDownlink(size_t payload_size) {
       }
       case uwb_v1_DownlinkMessage_config_push_tag: {
         ++counters_.config_pushes;
-        const Status v = handler_ != nullptr ? handler_->OnConfigPush(m.item.config_push)
+        bool send_ack = true;
+        const Status v = handler_ != nullptr ? handler_->OnConfigPush(m.item.config_push, &send_ack)
                                              : Status(StatusCode::kUnavailable, "no handler");
+        if (!send_ack) break;
         ack.which_item = uwb_v1_UplinkMessage_config_ack_tag;
         ack.item.config_ack.revision = m.item.config_push.revision;
         ack.item.config_ack.result = ConfigResultOf(v);

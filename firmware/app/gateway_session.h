@@ -51,8 +51,10 @@ class SessionHandler {
   // Enrollment accepted: the gateway assigned `short_address`.
   virtual void OnWelcome(uint16_t short_address) = 0;
   // Validate and (atomically, between rounds) apply; the verdict goes back in the ConfigAck
-  // (ConfigResultOf, board_config.h; the message, static, as its error_detail).
-  virtual Status OnConfigPush(const uwb_v1_ConfigPush& push) = 0;
+  // (ConfigResultOf, board_config.h; the message, static, as its error_detail). `*ack` (true on
+  // entry) set false: no ConfigAck for this push (a part of a multi-part revision whose other
+  // parts are still missing, or of an older revision).
+  virtual Status OnConfigPush(const uwb_v1_ConfigPush& push, bool* ack) = 0;
   virtual uwb_v1_CommandResult OnCommand(const uwb_v1_Command& command) = 0;
   // Validate and (between rounds) apply a per-tag schedule; the verdict goes back in the
   // TagScheduleAck (TagScheduleAckOf, tag_schedule.h), with the TagSchedule's sequence.

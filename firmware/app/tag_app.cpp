@@ -7,6 +7,8 @@
 
 namespace uwb {
 
+static_assert(kMaxSiteAnchors <= kMaxAnchors, "a tag's tracker holds its whole config table");
+
 uwb_v1_RangeStatus RangeStatusOf(SampleStatus status, bool nlos_suspected) {
   switch (status) {
     case SampleStatus::kOk:
@@ -41,7 +43,7 @@ void TagApp::Configure(const BoardConfig& config, uint16_t address, uint16_t pan
     for (size_t i = 0; i < config.anchor_count; ++i) {
       const AnchorEntry& e = config.anchors[i];
       // Ignored: ConfigFromPush accepted these (unique ids, finite values, at most
-      // kMaxConfigAnchors <= kMaxAnchors), so Add cannot fail.
+      // kMaxSiteAnchors <= kMaxAnchors, asserted above), so Add cannot fail.
       table_.Add(e.id, Vector3(Scalar(e.x_m), Scalar(e.y_m), Scalar(e.z_m)), Scalar(e.range_bias_m))
           .IgnoreError();
     }
@@ -78,7 +80,7 @@ void TagApp::SelectAnchors() {
   const size_t n = own_set ? tag_schedule_.anchor_count : config_.anchor_count;
   const size_t max = MaxAnchorsForSlot(config_.method, s.timing, schedule().slot_length_us);
   const size_t m = n < max ? n : max;
-  std::array<uint8_t, kMaxConfigAnchors> order{};
+  std::array<uint8_t, kMaxSiteAnchors> order{};
   for (size_t i = 0; i < n; ++i) order[i] = own_set ? tag_schedule_.anchors[i] : uint8_t(i);
   if (!own_set && n > m) {
     // The whole table and not all of it fits: all places but one go to the anchors the tag knows
@@ -90,7 +92,7 @@ void TagApp::SelectAnchors() {
     if (round % 2 != 0 && selected_count_ == m) {
       for (size_t i = 0; i < m; ++i) order[i] = selected_[i];
     } else {
-      std::array<bool, kMaxConfigAnchors> taken{};
+      std::array<bool, kMaxSiteAnchors> taken{};
       size_t k = 0;
       if (tracker_.has_fix()) {
         const Vector3 p = tracker_.state().position;

@@ -90,7 +90,7 @@ class TagApp {
     uint32_t last_ok_round = 0;  // 0: never
     float rx_dbm = 0;
   };
-  std::array<Heard, kMaxConfigAnchors> heard_{};  // by config index
+  std::array<Heard, kMaxSiteAnchors> heard_{};  // by config index
   std::array<uint8_t, kMaxPollAnchors> selected_{};
   size_t selected_count_ = 0;
   size_t explore_ = 0;

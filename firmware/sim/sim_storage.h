@@ -16,7 +16,7 @@ namespace uwb::sim {
 
 class SimStorage final : public hal::Storage {
  public:
-  explicit SimStorage(size_t size_bytes = 4096) : bytes_(size_bytes, 0xFF) {}
+  explicit SimStorage(size_t size_bytes = 16 * 1024) : bytes_(size_bytes, 0xFF) {}
 
   size_t Size() const override { return bytes_.size(); }
   Status Read(size_t offset, uint8_t* out, size_t len) const override;

@@ -27,7 +27,7 @@ BoardConfig ScenarioConfig(World& world, bool calibrated, uint32_t tag_slot,
   const Scenario& sc = world.scenario();
   BoardConfig c;
   c.revision = 1;
-  for (size_t i = 0; i < world.board_count() && c.anchor_count < kMaxConfigAnchors; ++i) {
+  for (size_t i = 0; i < world.board_count() && c.anchor_count < kMaxSiteAnchors; ++i) {
     Board& b = world.board(i);
     if (b.role != BoardRole::kAnchor) continue;
     AnchorEntry& e = c.anchors[c.anchor_count++];
