@@ -5,8 +5,10 @@
 //   back from flash at start;
 // - as the payload of an opened Downlink: pb_decode(uwb_v1_Downlink_fields) as GatewaySession does.
 // Each decoded ConfigPush goes through ConfigFromPush (the validation that decides whether it may
-// replace the running config). Invariant: an accepted config re-encodes (ConfigToPush +
-// EncodeConfigPush), decodes and is accepted again with the same anchors and revision.
+// replace the running config), and through a ConfigAssembly (the multi-part path, part fields
+// checked, docs/protocol.md "Multi-part ConfigPush"). Invariant: an accepted config re-encodes
+// (ConfigToPart + EncodeConfigPush), decodes and is accepted again with the same anchors and
+// revision; a part the assembly completes is a valid table the same way.
 // Note: nanopb's own decoder is Debian's prebuilt libprotobuf-nanopb.a (no sources are packaged), so
 // libFuzzer gets no coverage from inside pb_decode; the generated field tables and the board code are
 // instrumented.
@@ -16,6 +18,7 @@
 
 #include "firmware/app/board_config.h"
 #include "firmware/app/board_settings.h"
+#include "firmware/app/config_assembly.h"
 #include "fuzz/fuzz_util.h"
 #include "uwb/v1/device.npb.h"
 
@@ -34,7 +37,7 @@ void CheckPush(const uwb_v1_ConfigPush& push) {
     FUZZ_CHECK(ConfigResultOf(v) == uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, "a refusal is INVALID");
     return;
   }
-  ConfigToPush(config, &re);
+  ConfigToPart(config, 0, &re);  // a single push: at most 24 anchors, one part
   const Result<size_t> n = EncodeConfigPush(re, buf);
   FUZZ_CHECK(n.ok(), "an accepted config encodes");
   FUZZ_CHECK(DecodeConfigPush(std::span<const uint8_t>(buf.data(), n.value()), &decoded).ok(),
@@ -46,6 +49,35 @@ void CheckPush(const uwb_v1_ConfigPush& push) {
   for (size_t i = 0; i < config.anchor_count; ++i) {
     FUZZ_CHECK(again.anchors[i].id == config.anchors[i].id, "round trip keeps anchor ids");
   }
+}
+
+// One part of a multi-part revision through the board's assembly: a refusal is INVALID and named;
+// a completed revision that ConfigFromParts accepts re-splits (ConfigToPart) into parts that
+// assemble again to the same table.
+void CheckPart(ConfigAssembly& assembly, const uwb_v1_ConfigPush& part) {
+  static BoardConfig config, again;
+  static ConfigAssembly re;
+  static uwb_v1_ConfigPush out;
+  bool complete = false;
+  const Status v = assembly.Add(part, &complete);
+  if (!v.ok()) {
+    FUZZ_CHECK(v.message()[0] != '\0', "a refused part names the field");
+    FUZZ_CHECK(ConfigResultOf(v) == uwb_v1_ConfigResult_CONFIG_RESULT_INVALID, "a refused part is INVALID");
+    return;
+  }
+  if (!complete) return;
+  FUZZ_CHECK(assembly.anchors().size() <= kMaxSiteAnchors, "a table holds at most 64");
+  if (!ConfigFromParts(assembly.head(), assembly.anchors(), BoardConfig{}, &config).ok()) return;
+  re.Reset();
+  bool done = false;
+  for (size_t p = ConfigPartCount(config); p-- > 0;) {
+    ConfigToPart(config, p, &out);
+    FUZZ_CHECK(re.Add(out, &done).ok(), "a re-split part is accepted");
+  }
+  FUZZ_CHECK(done, "the re-split parts complete");
+  FUZZ_CHECK(ConfigFromParts(re.head(), re.anchors(), BoardConfig{}, &again).ok(), "the re-split revision is accepted");
+  FUZZ_CHECK(again.anchor_count == config.anchor_count && again.revision == config.revision, "re-split keeps the table");
+  for (size_t i = 0; i < config.anchor_count; ++i) FUZZ_CHECK(again.anchors[i].id == config.anchors[i].id, "re-split keeps ids");
 }
 
 // A BoardSettings (issue 13) through the board's check, against no stored settings and against
@@ -79,7 +111,13 @@ void CheckBoardSettings(const uwb_v1_BoardSettings& m) {
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   static uwb_v1_ConfigPush push;
   static uwb_v1_Downlink downlink;
-  if (DecodeConfigPush(std::span<const uint8_t>(data, size), &push).ok()) CheckPush(push);
+  static ConfigAssembly assembly;
+  assembly.Reset();
+  if (DecodeConfigPush(std::span<const uint8_t>(data, size), &push).ok()) {
+    CheckPush(push);
+    CheckPart(assembly, push);
+  }
+  assembly.Reset();
 
   downlink = uwb_v1_Downlink_init_zero;
   pb_istream_t is = pb_istream_from_buffer(data, size);
@@ -88,6 +126,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (size_t i = 0; i < downlink.items_count; ++i) {
     if (downlink.items[i].which_item == uwb_v1_DownlinkMessage_config_push_tag) {
       CheckPush(downlink.items[i].item.config_push);
+      CheckPart(assembly, downlink.items[i].item.config_push);  // the items: parts of one revision
     } else if (downlink.items[i].which_item == uwb_v1_DownlinkMessage_board_settings_tag) {
       CheckBoardSettings(downlink.items[i].item.board_settings);
     }

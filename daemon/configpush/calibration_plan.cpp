@@ -11,6 +11,18 @@ namespace {
 
 Status Invalid(std::string m) { return Status(StatusCode::kInvalidArgument, std::move(m)); }
 
+// Tables of more than 24 anchors (multi-part pushes) name the initiators in initiator_bits (bit j
+// % 8 of byte j / 8 = anchors[j], ceil(n / 8) bytes), smaller ones in initiator_mask.
+void SetInitiators(uint64_t bits, int n, v1::CalibrationPlan* p) {
+  if (size_t(n) <= kMaxMaskAnchors) {
+    p->set_initiator_mask(uint32_t(bits));
+    return;
+  }
+  std::string bytes(size_t(n + 7) / 8, '\0');
+  for (size_t b = 0; b < bytes.size(); ++b) bytes[b] = char(uint8_t(bits >> (8 * b)));
+  p->set_initiator_bits(std::move(bytes));
+}
+
 }  // namespace
 
 Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, v1::ConfigPush* push) {
@@ -20,16 +32,16 @@ Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, 
   if (push->schedule().frame_divider() > 0) {
     return Invalid("calibration runs need the site-wide TDMA plan: turn scheduling.per_tag off for the run");
   }
-  uint32_t mask = 0;
+  uint64_t mask = 0;
   for (uint16_t a : r.initiators) {
     int j = 0;
     while (j < n && push->anchors(j).id() != a) ++j;
     if (j == n) return Invalid("anchor " + std::to_string(a) + " is not in the config's anchor table");
-    mask |= 1u << j;
+    mask |= uint64_t{1} << j;
   }
-  if (r.initiators.empty()) mask = n >= 32 ? 0xFFFFFFFFu : (1u << n) - 1u;
+  if (r.initiators.empty()) mask = n >= 64 ? ~uint64_t{0} : (uint64_t{1} << n) - 1u;
   CalibrationPlanInfo info;
-  info.initiators = uint32_t(__builtin_popcount(mask));
+  info.initiators = uint32_t(__builtin_popcountll(mask));
   const size_t peers = std::min<size_t>(size_t(n - 1), kMaxPollAnchors);
   const uint32_t exchange = ExchangeDurationUs(RangingMethod::kDsTwr, TwrTiming{}, peers) + r.guard_us;
   info.slot_length_us = (exchange + 99) / 100 * 100;
@@ -54,7 +66,7 @@ Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, 
   p->set_rounds(r.rounds);
   p->set_first_slot_start_us(info.first_slot_start_us);
   p->set_slot_length_us(info.slot_length_us);
-  p->set_initiator_mask(mask);
+  SetInitiators(mask, n, p);
   return info;
 }
 

@@ -96,7 +96,8 @@ struct ConfigAnchor {
   float range_bias_m = 0;
 };
 
-// At most 24 anchors travel (the firmware limit); `anchors` beyond that are left out. `bounds` (the
+// At most kMaxPushAnchors (64, a board's table) travel; `anchors` beyond that are left out. A push
+// of more than 24 anchors travels in parts (config_parts.h). `bounds` (the
 // site's, SiteBounds::Validate()d by the store) travel as ConfigPush.bounds, rounded to float; empty
 // bounds leave the field absent (no bounds).
 // With per-tag scheduling the push's schedule is the discovery slot (SchedulerFrame): slot_length =
@@ -111,6 +112,6 @@ v1::ConfigPush BuildSiteConfig(const SiteSettings& s, std::span<const ConfigAnch
 // in discovery never share a cell.
 v1::ConfigPush ForDevice(const v1::ConfigPush& site, uint32_t revision, uint32_t slot_index);
 
-inline constexpr size_t kMaxPushAnchors = 24;
+inline constexpr size_t kMaxPushAnchors = 64;  // = firmware/app/board_config.h kMaxSiteAnchors
 
 }  // namespace uwb

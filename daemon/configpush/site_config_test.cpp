@@ -60,9 +60,9 @@ TEST(SiteConfig, BuildsPushWithPlanAndPerDeviceSlot) {
   // Deterministic bytes: the same inputs give the same revision content.
   EXPECT_EQ(site.SerializeAsString(), BuildSiteConfig(s, anchors, 3, {}).SerializeAsString());
   EXPECT_NE(site.SerializeAsString(), BuildSiteConfig(s, anchors, 4, {}).SerializeAsString());
-  std::vector<ConfigAnchor> many(30, ConfigAnchor{});
+  std::vector<ConfigAnchor> many(70, ConfigAnchor{});
   for (size_t i = 0; i < many.size(); ++i) many[i].short_address = uint16_t(i + 1);
-  EXPECT_EQ(BuildSiteConfig(s, many, 1, {}).anchors_size(), 24);
+  EXPECT_EQ(BuildSiteConfig(s, many, 1, {}).anchors_size(), 64) << "a board's table: kMaxSiteAnchors";
 }
 
 }  // namespace

@@ -6,7 +6,7 @@
 #include <memory>
 
 #include "core/geometry/anchor_limits.h"
-#include "core/protocol/frame_seal.h"
+#include "daemon/configpush/config_parts.h"
 #include "daemon/configpush/board_acceptance.h"
 #include "daemon/metrics/metrics_registry.h"
 #include "daemon/store/site_layout.h"
@@ -292,14 +292,10 @@ void ConfigPublisher::SetCalibration(std::optional<CalibrationPlanRequest> plan,
     BuildConfig(site_, &c);
     calibration_ = previous;
     if (!c.calibration) return done(Status(StatusCode::kInvalidArgument, c.calibration_problem));
-    // The board's push: the site's plus revision and slot (at most 10 bytes), in a DownlinkMessage
-    // inside a Downlink (3 + 3 bytes).
-    const size_t bytes = ForDevice(c.config, 0xFFFFFFFFu, 0xFFFFFFFFu).ByteSizeLong() + 6;
-    if (bytes > kMaxSealedPayloadBytes) {
-      return done(Status(StatusCode::kInvalidArgument,
-                         "calibration: the ConfigPush with the plan would be " + std::to_string(bytes) +
-                             " bytes, above the " + std::to_string(kMaxSealedPayloadBytes) +
-                             "-byte datagram (fewer site-bounds vertices or anchors)"));
+    // The board's push (the site's plus the widest revision and slot) must split into parts that
+    // each fit one datagram (config_parts.h).
+    if (const auto parts = SplitConfigPush(ForDevice(c.config, 0xFFFFFFFFu, 0xFFFFFFFFu)); !parts.ok()) {
+      return done(Status(StatusCode::kInvalidArgument, std::string("calibration: ") + parts.status().message()));
     }
   }
   const std::string reason = plan ? "calibration run " + std::to_string(plan->run_id) + " starts"
@@ -337,7 +333,7 @@ void ConfigPublisher::ConfigureScheduler(const Now& now) {
   model.capture = site_.scheduling.capture;
   model.path_loss_exponent = site_.scheduling.path_loss_exponent;
   // A tag ranges only with anchors of its ConfigPush table (docs/protocol.md "Per-tag schedule"):
-  // at most kMaxPushAnchors of the survey.
+  // at most kMaxPushAnchors (64) of the survey.
   std::vector<v1::AnchorConfig> anchors(site_config_.anchors().begin(), site_config_.anchors().end());
   scheduler_.Configure(static_cast<uint32_t>(revision_), std::move(anchors), SiteRfOf(walls_, obstacles_, model),
                        frame_, site_.filter.mode == FilterMode::kFixedHeight, now);
@@ -355,11 +351,21 @@ void ConfigPublisher::StartPush(GatewayDevice& dev, const Now& now) {
   pushing_.insert(dev.record.device_id);
 }
 
+// Every part of the revision, one datagram each (config_parts.h): a retransmission resends them
+// all, the board keeps the parts it holds and acks once it has every one.
 void ConfigPublisher::SendPush(GatewayDevice& dev, const PushState& st) {
-  downlink_.Clear();
-  *downlink_.add_items()->mutable_config_push() =
-      ForDevice(site_config_, static_cast<uint32_t>(st.pushing_revision), registry_.SlotOf(dev));
-  if (registry_.SendDownlink(dev, downlink_)) pushes_sent_->Increment();
+  const Result<std::vector<v1::ConfigPush>> parts =
+      SplitConfigPush(ForDevice(site_config_, static_cast<uint32_t>(st.pushing_revision), registry_.SlotOf(dev)));
+  if (!parts.ok()) {  // BuildSiteConfig keeps at most 64 anchors and a part 0 always fits some: not reached
+    spdlog::error("device {:#018x}: config revision {}: {}", dev.record.device_id, st.pushing_revision,
+                  parts.status().ToString());
+    return;
+  }
+  for (const v1::ConfigPush& part : *parts) {
+    downlink_.Clear();
+    *downlink_.add_items()->mutable_config_push() = part;
+    if (registry_.SendDownlink(dev, downlink_)) pushes_sent_->Increment();
+  }
 }
 
 void ConfigPublisher::EnsurePushes(const Now& now) {

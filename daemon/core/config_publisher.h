@@ -1,6 +1,7 @@
 // ConfigPublisher: what the boards are configured with, and getting it to them — the site settings
 // (schedule, PHY, filter), the survey cache, the TDMA plan, config revisions, and every board's push
-// with retransmission (RetryBackoff) until its ConfigAck.
+// with retransmission (RetryBackoff) until its ConfigAck. A push that does not fit one datagram goes
+// as its parts (SplitConfigPush); a retransmission resends every part.
 //
 // A revision is made (durably, through the StoreExecutor) whenever the site config a board would
 // get changes: survey edits, approvals and rejections (the anchor list and the tag count), site
@@ -83,7 +84,8 @@ class ConfigPublisher {
   // Calibration run (issue 13; calibration_plan.h): with a plan, this and every later revision
   // carries ConfigPush.calibration until SetCalibration(nullopt) makes a revision without it.
   // `done` with the plan's timing once the revision is durable; kInvalidArgument (nothing changed)
-  // when the plan does not fit the config or its largest push would not fit one datagram. A later
+  // when the plan does not fit the config or its largest push would not split into datagrams
+  // (config_parts.h; a push of more than 24 anchors travels in parts). A later
   // revision the plan no longer fits (anchors removed) drops it: calibration_info() turns empty and
   // calibration_problem() says why.
   using PlanDone = std::function<void(Result<CalibrationPlanInfo>)>;

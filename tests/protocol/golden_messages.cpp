@@ -573,7 +573,40 @@ std::vector<DownlinkCase> DownlinkCases() {
         p->set_slot_length_us(4900);
         p->set_initiator_mask(0b1011);
         n->item.config_push.has_calibration = true;
-        n->item.config_push.calibration = uwb_v1_CalibrationPlan{1776000001u, 10, 2000, 4900, 0b1011};
+        n->item.config_push.calibration = uwb_v1_CalibrationPlan{1776000001u, 10, 2000, 4900, 0b1011, {}};
+      });
+  add("downlink_config_push_part", "Downlink { ConfigPush part 2 of 3: revision 42, anchors_offset 48, the 4 anchors only }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_config_push_tag;
+        ConfigPush(c->mutable_config_push(), &n->item.config_push);
+        uwb::v1::ConfigPush* p = c->mutable_config_push();
+        uwb_v1_ConfigPush& q = n->item.config_push;
+        p->clear_schedule();
+        p->clear_phy();
+        p->clear_filter();
+        q.has_schedule = q.has_phy = q.has_filter = false;
+        p->set_part(2);
+        p->set_part_count(3);
+        p->set_anchors_offset(48);
+        q.part = 2;
+        q.part_count = 3;
+        q.anchors_offset = 48;
+      });
+  add("downlink_config_push_calibration_bits",
+      "Downlink { ConfigPush part 0 of 2 with a CalibrationPlan naming initiators in initiator_bits (2 bytes) }",
+      [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {
+        n->which_item = uwb_v1_DownlinkMessage_config_push_tag;
+        ConfigPush(c->mutable_config_push(), &n->item.config_push);
+        c->mutable_config_push()->set_part_count(2);
+        n->item.config_push.part_count = 2;
+        uwb::v1::CalibrationPlan* p = c->mutable_config_push()->mutable_calibration();
+        p->set_run_id(1776000002u);
+        p->set_rounds(10);
+        p->set_first_slot_start_us(2000);
+        p->set_slot_length_us(4900);
+        p->set_initiator_bits(std::string("\x0b\x81", 2));
+        n->item.config_push.has_calibration = true;
+        n->item.config_push.calibration = uwb_v1_CalibrationPlan{1776000002u, 10, 2000, 4900, 0, {2, {0x0b, 0x81}}};
       });
   add("downlink_ota_offer_gateway", "Downlink { OtaOffer from the gateway, with its header }",
       [](uwb::v1::DownlinkMessage* c, uwb_v1_DownlinkMessage* n) {

@@ -94,7 +94,7 @@ TEST(ProtocolGolden, UplinkMessagesBothWays) {
 
 TEST(ProtocolGolden, DownlinkMessagesBothWays) {
   const auto cases = DownlinkCases();
-  EXPECT_EQ(cases.size(), 10u);
+  EXPECT_EQ(cases.size(), 12u);
   for (const DownlinkCase& c : cases) {
     CheckCase<DownlinkCase, uwb_v1_Downlink>(c, uwb_v1_Downlink_fields);
   }
@@ -138,11 +138,11 @@ TEST(ProtocolGolden, NanopbStructsAreFixedSize) {
 TEST(ProtocolGolden, EveryItemFitsInOneSealedDatagram) {
   // Largest encoding of one item inside an Uplink/Downlink (tag + length prefix + message).
   static_assert(uwb_v1_UplinkMessage_size + 3 <= kMaxSealedPayloadBytes);
-  // Except a ConfigPush with a CalibrationPlan (issue 13): at its largest (24 anchors, 16 bounds
-  // vertices) it does not fit, and the gateway refuses to start such a calibration run
-  // (ConfigPublisher::SetCalibration, docs/protocol.md "Calibration run").
+  // Except a ConfigPush at nanopb's bound (every varint counted at 5 bytes; docs/protocol.md
+  // "Multi-part ConfigPush"): what is really sent, the largest part of a 64-anchor table with 16
+  // bounds vertices and a plan, fits, measured (board_config_test
+  // TheLargestConfigPushPartFitsOneDatagram, config_parts_test).
   static_assert(uwb_v1_DownlinkMessage_size == uwb_v1_ConfigPush_size + 3);
-  static_assert(uwb_v1_DownlinkMessage_size - (uwb_v1_CalibrationPlan_size + 2) + 3 <= kMaxSealedPayloadBytes);
   static_assert(uwb_v1_DownlinkMessage_size + 3 > kMaxSealedPayloadBytes);
   static_assert(uwb_v1_Hello_size + 3 <= kMaxDatagramBytes - kFrameHeaderBytes);
   RecordProperty("uplink_message_max_bytes", uwb_v1_UplinkMessage_size);

@@ -124,9 +124,14 @@ class FakeGateway {
         uwb_v1_DownlinkMessage c = uwb_v1_DownlinkMessage_init_zero;
         c.which_item = uwb_v1_DownlinkMessage_config_push_tag;
         const bool tag = b.role == sim::BoardRole::kTag;
-        ConfigToPush(sim::ScenarioConfig(site_->world(), true, tag ? tag_slot_++ : 0), &c.item.config_push);
-        c.item.config_push.revision = 3;
+        BoardConfig config = sim::ScenarioConfig(site_->world(), true, tag ? tag_slot_++ : 0);
+        config.revision = 3;
+        ConfigToPart(config, 0, &c.item.config_push);
         Send(p, {w, c});
+        for (size_t part = 1; part < ConfigPartCount(config); ++part) {  // tables of more than 24
+          ConfigToPart(config, part, &c.item.config_push);
+          Send(p, {c});
+        }
         break;
       }
       case uwb_v1_UplinkMessage_config_ack_tag:
