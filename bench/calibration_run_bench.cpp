@@ -4,7 +4,11 @@
 // Prints per scenario and seed: anchors in the run, pairs heard / expected, the run's duration in
 // site time (request to result), its ranging time, the combined (TX + RX) delay error rms before
 // and after (the proposed registers against the boards' true delays, estimated anchors only) and
-// the flags raised. warehouse.toml has 28 anchors; a ConfigPush carries 24, so its run has 24.
+// the flags raised. Sites: paper-room (5 anchors), warehouse (all 28 anchors: the push travels in
+// 2 parts, docs/protocol.md "Multi-part ConfigPush") and warehouse-30 (warehouse with 2 more
+// anchors, in the north-west and south-east corners at 7.5 m: a 30-anchor run). Targets (issue
+// 13): a 5-anchor run <= 20 s and a 30-anchor run <= 60 s of site time, delay rms error <= 2 ticks
+// per register (<= 4 ticks combined TX + RX, the figure printed).
 // Usage: calibration_run_bench [--seeds N]
 #include <cmath>
 #include <cstdio>
@@ -12,6 +16,7 @@
 #include <cstring>
 #include <filesystem>
 #include <string>
+#include <tuple>
 #include <unistd.h>
 
 #include <spdlog/spdlog.h>
@@ -33,13 +38,23 @@ double TrueError(sim::SimSite& site, uint64_t device, uint16_t reg) {
   return NAN;
 }
 
+// `name`.toml, or for "warehouse-30" warehouse.toml with two more anchors.
 int RunOne(const std::string& name, uint64_t seed) {
-  auto loaded = sim::LoadScenario(std::string(UWB_SCENARIO_DIR) + "/" + name + ".toml");
+  const bool thirty = name == "warehouse-30";
+  auto loaded = sim::LoadScenario(std::string(UWB_SCENARIO_DIR) + "/" + (thirty ? "warehouse" : name) + ".toml");
   if (!loaded.ok()) {
     std::fprintf(stderr, "%s\n", loaded.error().ToString().c_str());
     return 1;
   }
   sim::Scenario sc = loaded.scenario();
+  if (thirty) {
+    for (const auto& [id, x, y] : {std::tuple{300u, 1.5, 28.5}, std::tuple{301u, 38.5, 1.5}}) {
+      sim::ScenarioAnchor a;
+      a.id = id;
+      a.position = Eigen::Vector3d(x, y, 7.5);
+      sc.anchors.push_back(a);
+    }
+  }
   sc.sim.seed = seed;
   sc.sim.antenna_delay_spread_ticks = 30;
   const std::string dir = std::filesystem::temp_directory_path() /
@@ -84,11 +99,12 @@ int RunOne(const std::string& name, uint64_t seed) {
         ++n;
       }
       std::printf("%-10s seed %llu: %zu anchors, pairs %u/%u, run %.2f s site time (ranging %.2f s, plan %.2f s: %u slots of %u us per %u us superframe), "
-                  "delay error rms %.1f -> %.1f ticks over %d estimated, %d suspect, %zu problems\n",
+                  "delay error rms %.1f -> %.1f ticks combined (%.1f per register) over %d estimated, %d suspect, %zu problems\n",
                   name.c_str(), (unsigned long long)seed, r.anchors.size(), r.progress.pairs_heard,
                   r.progress.pairs_expected, run_s, r.progress.ranging_s, r.progress.plan.ranging_s,
                   r.progress.plan.slots_per_initiator, r.progress.plan.slot_length_us, r.progress.plan.superframe_period_us,
-                  n ? std::sqrt(b / n) : NAN, n ? std::sqrt(a / n) : NAN, n, flagged, r.problems.size());
+                  n ? std::sqrt(b / n) : NAN, n ? std::sqrt(a / n) : NAN, n ? 0.5 * std::sqrt(a / n) : NAN, n, flagged,
+                  r.problems.size());
     }
   }
   std::filesystem::remove_all(dir);
@@ -103,7 +119,7 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--seeds") == 0) seeds = std::atoi(argv[i + 1]);
   spdlog::set_level(spdlog::level::err);
   int rc = 0;
-  for (const char* s : {"paper-room", "warehouse"})
+  for (const char* s : {"paper-room", "warehouse", "warehouse-30"})
     for (int k = 1; k <= seeds; ++k) rc |= RunOne(s, uint64_t(k));
   return rc;
 }

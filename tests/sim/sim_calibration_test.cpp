@@ -171,6 +171,58 @@ TEST_P(SimCalibrationSeeds, PaperRoomUncalibratedRunAcceptAckAndTheTagImproves) 
 
 INSTANTIATE_TEST_SUITE_P(Seeds, SimCalibrationSeeds, ::testing::Values(2024u, 1u, 2u));
 
+// More than 24 anchors (multi-part ConfigPush, docs/protocol.md): the warehouse's 28 anchors (2
+// tags kept, for speed), uncalibrated. Every board holds the whole table (the push travelled in 2
+// parts, initiators in initiator_bits); the run covers all 28 and its proposals bring the delays
+// within 2 ticks per register, within 60 s of site time.
+TEST(SimCalibration, WarehouseRunOverAll28AnchorsInTwoPartPushes) {
+  const std::string dir = TempDir("uwb-calib-28");
+  CosimOptions o;
+  o.state_dir = dir;
+  o.calibrated = false;
+  sim::Scenario sc = ScenarioFromFile(std::string(UWB_SCENARIO_DIR) + "/warehouse.toml");
+  ASSERT_EQ(sc.anchors.size(), 28u);
+  sc.tags.resize(2);
+  sc.sim.antenna_delay_spread_ticks = 30;
+  sc.sim.seed = 3;
+  {
+    GatewayCosim sim(sc, o);
+    ASSERT_TRUE(sim.Start().ok());
+    sim.RunUntil(5.0);
+    ASSERT_TRUE(AllAcked(sim)) << "boards not enrolled and configured by 5 s";
+    for (size_t i = 0; i < sim.site().size(); ++i) {
+      EXPECT_EQ(sim.site().firmware(i).config().anchor_count, 28u) << "board " << i << ": the whole table";
+    }
+    sim.core().StartCalibration(CalibrationOptions{}, [&](Result<ControlReply> r) { ASSERT_TRUE(r.ok()) << r.status().ToString(); });
+    sim.RunUntil(sim.now_s() + 0.2);
+    ASSERT_TRUE(sim.core().publisher().site_config().has_calibration());
+    EXPECT_EQ(sim.core().publisher().site_config().calibration().initiator_bits().size(), 4u);
+    const double t0 = sim.now_s();
+    ASSERT_TRUE(RunUntilFinished(sim, t0 + 90));
+    const double run_s = sim.now_s() - t0;
+    const CalibrationRun& run = *sim.core().calibration();
+    ASSERT_EQ(run.state(), CalibrationState::kDone) << run.result().progress.message;
+    const CalibrationResult& res = run.result();
+    ASSERT_EQ(res.anchors.size(), 28u);
+    double after_sq = 0;
+    int n = 0;
+    for (const CalibrationAnchorResult& a : res.anchors) {
+      if (!a.delay_estimated) continue;
+      const double left = TrueDelayError(sim.site(), a.current.device_id, a.proposed_delay_ticks);
+      after_sq += left * left;
+      ++n;
+    }
+    const double after_rms = n ? std::sqrt(after_sq / n) : NAN;
+    std::printf("calibration 28 anchors: run %.2f s site time, pairs %u/%u, %d estimated, combined delay error rms %.1f ticks\n",
+                run_s, res.progress.pairs_heard, res.progress.pairs_expected, n, after_rms);
+    EXPECT_EQ(n, 28) << "every anchor's delay estimated";
+    EXPECT_LE(after_rms, 2.0 * 2) << "combined (TX + RX) error: 2 ticks per register";
+    EXPECT_LE(run_s, 60.0);
+    EXPECT_FALSE(sim.core().publisher().site_config().has_calibration()) << "normal schedule not restored";
+  }
+  std::filesystem::remove_all(dir);
+}
+
 // Paper-room with anchor 0x05 mounted 0.5 m from where the survey says (survey_error_m: configured
 // minus true position): the run's result flags it suspect_position and an accept naming it is
 // refused by name, with nothing written; the others' delays are still found.
