@@ -9,7 +9,7 @@ target_link_libraries(uwb_gateway_testutil PUBLIC uwb_core uwb_proto_cpp)
 uwb_warnings(uwb_gateway_testutil)
 
 uwb_add_test(NAME gateway_core_test SOURCES gateway_core_test.cpp LIBS uwbd_gateway_core uwb_gateway_testutil)
-# Multi-part ConfigPush: 30 anchors in 2 parts, a lost part resent until the ack (fake clock).
+# Multi-part ConfigPush: 30 anchors in 2 parts, a lost part resent until the ack (fake clock, 1.2 s).
 uwb_add_test(NAME gateway_config_parts_test SOURCES gateway_config_parts_test.cpp
              LIBS uwbd_gateway_core uwb_gateway_testutil uwb_firmware_app)
 # Issue 13: calibration runs kept across a restart (fake clock, real SQLite; well under 1 s).

@@ -37,7 +37,7 @@ struct Boards {
   std::map<uint64_t, std::unique_ptr<ConfigAssembly>> assembly;
   std::map<uint64_t, uint32_t> applied;       // revision acked, per board
   std::map<uint64_t, size_t> anchors;         // its table size
-  std::map<uint64_t, size_t> parts_received;  // ConfigPush items received, all revisions
+  std::map<uint64_t, std::vector<v1::ConfigPush>> got;  // ConfigPush items of the last Receive()
 
   // Every board feeds the ConfigPushes it received to its assembly (nanopb decode, as a board
   // does) and acks a completed revision.
@@ -45,8 +45,9 @@ struct Boards {
     auto decoded = std::make_unique<uwb_v1_ConfigPush>();
     for (auto& b : boards) {
       const uint64_t id = b->device_id();
+      got[id].clear();
       for (const Item& m : g.Take(id, Item::kConfigPush)) {
-        ++parts_received[id];
+        got[id].push_back(m.config_push());
         const std::string bytes = m.config_push().SerializeAsString();
         ASSERT_TRUE(DecodeConfigPush(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()),
                                      decoded.get())
@@ -74,6 +75,7 @@ TEST(GatewayConfigParts, ThirtyAnchorsTravelInTwoPartsAndALostPartIsResentUntilT
   TempDir dir{"uwbd-config-parts"};
   GatewayCoreOptions o;
   o.registry.enroll = EnrollMode::kAuto;
+  o.registry.auto_approve_per_minute = 100;
   o.rate_limit = RateLimitOptions{1e6, 1e6, 1024};
   GatewayHarness g(dir.path(), key, o);
   Boards b;
@@ -85,6 +87,14 @@ TEST(GatewayConfigParts, ThirtyAnchorsTravelInTwoPartsAndALostPartIsResentUntilT
     g.Pump();
   }
   b.Receive(g);
+  // The datagrams of the revision: sizes, and the second one (the first board's part 1) lost.
+  size_t sealed = 0, largest = 0;
+  g.net.lose_down = [&](const Datagram& d) {
+    FrameHeader h;
+    if (ParseFrameHeader(d.bytes, &h) != HeaderError::kNone || !h.sealed()) return false;
+    largest = std::max(largest, d.bytes.size());
+    return sealed++ == 1;
+  };
   // One survey change binds the 30 anchors to their boards: one revision of 30 anchors.
   auto r = g.Control([](GatewayCore& c, auto done) {
     c.ChangeSurvey(
@@ -102,45 +112,36 @@ TEST(GatewayConfigParts, ThirtyAnchorsTravelInTwoPartsAndALostPartIsResentUntilT
         },
         done);
   });
-  // The datagrams of the revision: sizes, and the second one (the first board's part 1) lost.
-  size_t sealed = 0, largest = 0;
-  g.net.lose_down = [&](const Datagram& d) {
-    FrameHeader h;
-    if (ParseFrameHeader(d.bytes, &h) != HeaderError::kNone || !h.sealed()) return false;
-    largest = std::max(largest, d.bytes.size());
-    return sealed++ == 1;
-  };
   ASSERT_TRUE(r.has_value() && r->ok()) << (r ? r->status().ToString() : "pending");
   const uint32_t rev = uint32_t(g.core->revision());
   ASSERT_EQ(g.core->publisher().site_config().anchors_size(), kAnchors);
   EXPECT_EQ(sealed, size_t(2 * kAnchors)) << "2 datagrams per board";
   EXPECT_LE(largest, kMaxDatagramBytes);
-  // What the first board got: part 0 only.
-  const uint64_t first = AnchorDevice(0);
-  {
-    const auto pushes = g.Take(first, Item::kConfigPush);
-    ASSERT_EQ(pushes.size(), 1u);
-    const v1::ConfigPush& p0 = pushes[0].config_push();
-    EXPECT_EQ(p0.revision(), rev);
-    EXPECT_EQ(p0.part(), 0u);
-    EXPECT_EQ(p0.part_count(), 2u);
-    EXPECT_EQ(p0.anchors_size(), 24);
-    EXPECT_TRUE(p0.has_schedule());
-    bool complete = true;
-    auto decoded = std::make_unique<uwb_v1_ConfigPush>();
-    const std::string bytes = p0.SerializeAsString();
-    ASSERT_TRUE(DecodeConfigPush(std::span<const uint8_t>(reinterpret_cast<const uint8_t*>(bytes.data()), bytes.size()),
-                                 decoded.get())
-                    .ok());
-    ASSERT_TRUE(b.assembly[first]->Add(*decoded, &complete).ok());
-    EXPECT_FALSE(complete);
-  }
   b.Receive(g);
-  for (int i = 1; i < kAnchors; ++i) {
-    EXPECT_EQ(b.applied[AnchorDevice(i)], rev) << i;
-    EXPECT_EQ(b.anchors[AnchorDevice(i)], size_t(kAnchors)) << i;
+  // Every board but one got part 0 (24 anchors and the settings) and part 1 (6 anchors), and acked.
+  uint64_t first = 0;
+  for (int i = 0; i < kAnchors; ++i) {
+    const uint64_t id = AnchorDevice(i);
+    if (b.applied[id] != rev) {
+      EXPECT_EQ(first, 0u) << "one board lost a part";
+      first = id;
+      continue;
+    }
+    EXPECT_EQ(b.anchors[id], size_t(kAnchors)) << i;
+    const auto& parts = b.got[id];
+    ASSERT_EQ(parts.size(), 2u) << i;
+    EXPECT_EQ(parts[0].part(), 0u);
+    EXPECT_EQ(parts[0].part_count(), 2u);
+    EXPECT_EQ(parts[0].anchors_size(), 24);
+    EXPECT_TRUE(parts[0].has_schedule());
+    EXPECT_EQ(parts[1].part(), 1u);
+    EXPECT_EQ(parts[1].anchors_offset(), 24u);
+    EXPECT_EQ(parts[1].anchors_size(), 6);
+    EXPECT_FALSE(parts[1].has_schedule());
   }
-  EXPECT_NE(b.applied[first], rev) << "part 1 lost: not complete, not acked";
+  ASSERT_NE(first, 0u);
+  EXPECT_EQ(b.got[first].size(), 1u) << "its part 1 was lost";
+  EXPECT_EQ(b.assembly[first]->parts_held(), 1u) << "part 0 held, not acked";
   // The retransmission (after ~0.5 s) resends both parts; the held part 0 is ignored, part 1
   // completes the revision, the ack stops the retries.
   g.net.lose_down = nullptr;

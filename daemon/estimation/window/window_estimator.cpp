@@ -1001,7 +1001,7 @@ TrackState WindowEstimator<D>::PredictTo(int64_t t_ns) const {
 template class WindowEstimator<2>;
 template class WindowEstimator<3>;
 
-static_assert(sizeof(WindowEstimator<3>) <= kWindowBytesLimit, "a tag's window state must fit 16 KiB");
-static_assert(sizeof(WindowEstimator<2>) <= kWindowBytesLimit, "a tag's window state must fit 16 KiB");
+static_assert(sizeof(WindowEstimator<3>) <= kWindowBytesLimit, "a tag's window state must fit kWindowBytesLimit");
+static_assert(sizeof(WindowEstimator<2>) <= kWindowBytesLimit, "a tag's window state must fit kWindowBytesLimit");
 
 }  // namespace uwb

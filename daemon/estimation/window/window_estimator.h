@@ -74,7 +74,8 @@ namespace uwb {
 
 inline constexpr int kMaxWindowNodes = 32;
 inline constexpr int kMaxWindowRanges = 560;
-inline constexpr size_t kWindowBytesLimit = 16 * 1024;
+// 17 KiB: 16 KiB until anchor tables grew to 64 (kMaxAnchors; 12 bytes of bias state per anchor).
+inline constexpr size_t kWindowBytesLimit = 17 * 1024;
 
 // Counters beyond TrackerCounters (which count one result per range as the EKF does; a range whose
 // robust weight ends below reject_weight counts as rejected_gate).
