@@ -4,7 +4,8 @@
 // between the ranging state machine, the gateway session (UDP polling, Hello, Heartbeat), identify
 // and reboot deadlines. Boot():
 //   1. with platform flash: checks its image slots (>= 2, the running one valid);
-//   2. loads the last good config from storage (RecordStore of ConfigPush bytes; none = factory);
+//   2. loads the last good config from storage (RecordStore of its ConfigPush parts' bytes, else the
+//      legacy single-ConfigPush record; none = factory);
 //   3. starts the GatewaySession if a gateway is provisioned (Hello until Welcome);
 //   4. configures the radio (PHY, antenna delays) and starts the role: an anchor answers polls as
 //      soon as it has a short address; a tag ranges in its TDMA slot once it has a config with
