@@ -10,6 +10,7 @@
 #pragma once
 
 #include <array>
+#include <bitset>
 #include <cstddef>
 #include <cstdint>
 
@@ -33,13 +34,29 @@ class AcquisitionBuffer {
 
   // REQUIRES: anchor_index < kMaxAnchors.
   void Record(uint16_t anchor_index, int64_t t_ns, Scalar range_m, Scalar sigma_m) {
-    entries_[anchor_index] = Entry{t_ns, range_m, sigma_m, true};
+    entries_[anchor_index] = Stored{t_ns, range_m, sigma_m};
+    valid_[anchor_index] = true;
   }
-  void Clear() { entries_ = {}; }
-  const Entry& at(uint16_t anchor_index) const { return entries_[anchor_index]; }
+  void Clear() {
+    entries_ = {};
+    valid_.reset();
+  }
+  // The anchor's latest entry (valid false: none since Clear()).
+  Entry at(uint16_t anchor_index) const {
+    const Stored& e = entries_[anchor_index];
+    return Entry{e.t_ns, e.range_m, e.sigma_m, valid_[anchor_index]};
+  }
 
  private:
-  std::array<Entry, kMaxAnchors> entries_{};
+  // The validity bits live apart so an entry packs into 24 bytes (16 in the float build): the
+  // gateway keeps one buffer per tag in its 16 KiB window state.
+  struct Stored {
+    int64_t t_ns;
+    Scalar range_m;
+    Scalar sigma_m;
+  };
+  std::array<Stored, kMaxAnchors> entries_{};
+  std::bitset<kMaxAnchors> valid_;
 };
 
 struct Acquisition {

@@ -121,7 +121,8 @@ void WindowEstimator<D>::Reset() {
   have_range_time_ = false;
   sigma_m_ = settings_.range_sigma_m;
   bias_m_.fill(0);
-  bias_t_ns_.fill(0);
+  bias_t_100us_.fill(0);
+  bias_seen_.reset();
 }
 
 template <int D>
@@ -599,10 +600,13 @@ void WindowEstimator<D>::LearnBiases(int first_range, const Node& node) {
     const StoredRange& r = ranges_[size_t(first_range + i)];
     const int64_t t = node.t_ns + ToNs(double(r.dt_s));
     const double post = double(r.range_m) - (Position3(node.x, r.dt_s) - anchors_->at(r.anchor).position).norm();
-    int64_t& last = bias_t_ns_[r.anchor];
     // An anchor heard again after a gap learns at its usual pace, not in one step.
-    const double dt = last == 0 || t <= last ? kBiasLearnMaxStepS : std::min(kBiasLearnMaxStepS, double(t - last) * kNs);
-    last = t;
+    const uint32_t now = uint32_t(uint64_t(t) / 100'000);
+    const uint32_t since = now - bias_t_100us_[r.anchor];  // modulo 2^32
+    const bool later = bias_seen_[r.anchor] && since != 0 && since < 0x8000'0000u;
+    const double dt = later ? std::min(kBiasLearnMaxStepS, double(since) * 1e-4) : kBiasLearnMaxStepS;
+    bias_t_100us_[r.anchor] = now;
+    bias_seen_[r.anchor] = true;
     const double a = dt / (double(settings_.bias_learn_s) + dt);
     const double pull = dt / (double(settings_.bias_prior_s) + dt);
     double b = double(bias_m_[r.anchor]);

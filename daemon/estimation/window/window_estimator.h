@@ -56,6 +56,7 @@
 #pragma once
 
 #include <array>
+#include <bitset>
 #include <cstddef>
 #include <cstdint>
 #include <variant>
@@ -74,8 +75,8 @@ namespace uwb {
 
 inline constexpr int kMaxWindowNodes = 32;
 inline constexpr int kMaxWindowRanges = 560;
-// 17 KiB: 16 KiB until anchor tables grew to 64 (kMaxAnchors; 12 bytes of bias state per anchor).
-inline constexpr size_t kWindowBytesLimit = 17 * 1024;
+// Issue 11's per-tag budget; with 64 anchors (kMaxAnchors) the bias state is 8 bytes per anchor.
+inline constexpr size_t kWindowBytesLimit = 16 * 1024;
 
 // Counters beyond TrackerCounters (which count one result per range as the EKF does; a range whose
 // robust weight ends below reject_weight counts as rejected_gate).
@@ -253,7 +254,11 @@ class WindowEstimator {
   double last_speed_mps_ = 0;         // head speed of the last over-determined solve
   double bounds_cap_m2_ = 1e30;       // no doubt exceeds the floor's extent
   std::array<float, kMaxAnchors> bias_m_{};        // learnt per-anchor range bias, metres
-  std::array<int64_t, kMaxAnchors> bias_t_ns_{};   // time of the anchor's last bias sample (0: none)
+  // Time of each anchor's last bias sample in 100 us units, modulo 2^32 (about 5 days: the step is
+  // capped at kBiasLearnMaxStepS, so only the difference to the next sample matters), and whether
+  // the anchor has one.
+  std::array<uint32_t, kMaxAnchors> bias_t_100us_{};
+  std::bitset<kMaxAnchors> bias_seen_;
   AcquisitionBuffer buffer_;
   SmoothSink sink_ = nullptr;
   void* sink_context_ = nullptr;
