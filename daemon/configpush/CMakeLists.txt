@@ -7,4 +7,5 @@ target_link_libraries(uwbd_configpush PUBLIC uwb_core uwb_proto_cpp PRIVATE uwb_
 uwb_warnings(uwbd_configpush)
 
 uwb_add_test(NAME uwbd_configpush_test SOURCES tdma_plan_test.cpp site_config_test.cpp retry_backoff_test.cpp
+             calibration_plan_test.cpp
              LIBS uwbd_configpush uwb_firmware_app)

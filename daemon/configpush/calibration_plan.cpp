@@ -11,14 +11,20 @@ namespace {
 
 Status Invalid(std::string m) { return Status(StatusCode::kInvalidArgument, std::move(m)); }
 
+constexpr uint64_t kMaxSuperframeUs = 10'000'000;
+
+uint64_t RoundUpMs(uint64_t us) { return (us + 999) / 1000 * 1000; }
+
 }  // namespace
 
-Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, v1::ConfigPush* push) {
+Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, v1::ConfigPush* push,
+                                               SchedulerFrame* frame) {
   const int n = push->anchors_size();
   if (n < 3) return Invalid("calibration needs at least 3 anchors in the config, it has " + std::to_string(n));
   if (r.rounds < 1 || r.rounds > kMaxCalibrationRounds) return Invalid("rounds: outside 1 .. 1000");
-  if (push->schedule().frame_divider() > 0) {
-    return Invalid("calibration runs need the site-wide TDMA plan: turn scheduling.per_tag off for the run");
+  const bool per_tag = push->schedule().frame_divider() > 0;
+  if (per_tag && frame == nullptr) {
+    return Invalid("calibration under per-tag scheduling needs the scheduler frame (BuildSiteConfig frame_out)");
   }
   uint32_t mask = 0;
   for (uint16_t a : r.initiators) {
@@ -38,17 +44,55 @@ Result<CalibrationPlanInfo> AddCalibrationPlan(const CalibrationPlanRequest& r, 
   info.slots_per_initiator = r.rounds * passes;
   const v1::RangingSchedule& s = push->schedule();
   info.original_superframe_us = s.superframe_period_us();
-  info.first_slot_start_us = s.slot_count() * s.slot_length_us();
-  const uint64_t need = uint64_t{info.first_slot_start_us} + uint64_t{info.initiators} * info.slot_length_us;
+  const uint64_t window = uint64_t{info.initiators} * info.slot_length_us;
   uint64_t period = s.superframe_period_us();
-  if (need > period) period = (need + 999) / 1000 * 1000;
-  if (period > 10'000'000) {
+  SchedulerFrame f;
+  if (!per_tag) {
+    info.first_slot_start_us = s.slot_count() * s.slot_length_us();
+    const uint64_t need = uint64_t{info.first_slot_start_us} + window;
+    if (need > period) period = RoundUpMs(need);
+  } else {
+    // Per-tag: the frame's slots are [discovery (reserved_slots) | the planner's tag slots]. Either
+    // the calibration window takes the end of the superframe (the tag slots that overlap it are
+    // taken from the planner for the run), or the superframe is stretched by the window (every tag
+    // slot kept, each tag's rate at most 1 / superframe): whichever serves the tags' demand more
+    // (see the header).
+    f = *frame;
+    const uint32_t slot = std::max<uint32_t>(f.slot_length_us, 1);
+    info.tag_slots_normal = f.slot_count > f.reserved_slots ? f.slot_count - f.reserved_slots : 0;
+    const uint64_t before = window < period ? (period - window) / slot : 0;
+    const uint32_t cut = uint32_t(std::min<uint64_t>(f.slot_count, before));
+    const uint64_t stretched = RoundUpMs(uint64_t{f.slot_count} * slot + window);
+    const auto served = [&](uint32_t slots, uint64_t superframe_us) {
+      if (slots <= f.reserved_slots) return 0.0;
+      const double capacity = double(slots - f.reserved_slots) * 1e6 / double(superframe_us);
+      const double per_tag = std::min(f.moving_hz, 1e6 / double(superframe_us));
+      return std::min(capacity, double(std::max<uint32_t>(r.tags, 1)) * per_tag);
+    };
+    uint32_t kept = cut;
+    if (served(f.slot_count, stretched) > served(cut, period)) {
+      kept = f.slot_count;
+      period = stretched;
+    }
+    info.first_slot_start_us = kept * slot;
+    f.slot_count = kept;
+    info.tag_slots = kept > f.reserved_slots ? kept - f.reserved_slots : 0;
+  }
+  if (period > kMaxSuperframeUs) {
     return Invalid("calibration: " + std::to_string(info.initiators) + " slots of " +
                    std::to_string(info.slot_length_us) + " us after the tags' slots exceed the 10 s superframe");
   }
   info.superframe_period_us = uint32_t(period);
   info.ranging_s = double(info.slots_per_initiator) * double(period) * 1e-6;
-  push->mutable_schedule()->set_superframe_period_us(info.superframe_period_us);
+  v1::RangingSchedule* sch = push->mutable_schedule();
+  sch->set_superframe_period_us(info.superframe_period_us);
+  if (per_tag) {
+    // The discovery layout's slots end where the calibration window starts.
+    const uint32_t d = std::max<uint32_t>(sch->slot_length_us(), 1);
+    sch->set_slot_count(std::max<uint32_t>(1, info.first_slot_start_us / d));
+    f.superframe_period_us = info.superframe_period_us;
+    *frame = f;
+  }
   v1::CalibrationPlan* p = push->mutable_calibration();
   p->set_run_id(r.run_id);
   p->set_rounds(r.rounds);

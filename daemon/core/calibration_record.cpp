@@ -102,7 +102,9 @@ Json ProgressJson(const CalibrationProgress& p) {
                 {"initiators", i.initiators},
                 {"peers_per_slot", i.peers_per_slot},
                 {"slots_per_initiator", i.slots_per_initiator},
-                {"ranging_s", i.ranging_s}}}};
+                {"ranging_s", i.ranging_s},
+                {"tag_slots", i.tag_slots},
+                {"tag_slots_normal", i.tag_slots_normal}}}};
 }
 
 CalibrationProgress ReadProgress(const Json& j) {
@@ -127,6 +129,8 @@ CalibrationProgress ReadProgress(const Json& j) {
     p.plan.peers_per_slot = Int<uint32_t>(q, "peers_per_slot");
     p.plan.slots_per_initiator = Int<uint32_t>(q, "slots_per_initiator");
     p.plan.ranging_s = Num(q, "ranging_s");
+    p.plan.tag_slots = Int<uint32_t>(q, "tag_slots");
+    p.plan.tag_slots_normal = Int<uint32_t>(q, "tag_slots_normal");
   }
   return p;
 }

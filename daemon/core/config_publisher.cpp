@@ -245,9 +245,13 @@ bool ConfigPublisher::BuildConfig(const SiteSettings& site, Candidate* out) cons
   out->config = BuildSiteConfig(site, anchors, tags, bounds_, &out->plan, &out->frame);
   if (calibration_) {
     v1::ConfigPush with = out->config;
-    auto info = AddCalibrationPlan(*calibration_, &with);
+    SchedulerFrame frame = out->frame;
+    CalibrationPlanRequest request = *calibration_;
+    request.tags = tags;
+    auto info = AddCalibrationPlan(request, &with, &frame);
     if (info.ok()) {
       out->config = std::move(with);
+      out->frame = frame;
       out->calibration = *info;
     } else {
       out->calibration_problem = info.status().message();
@@ -279,6 +283,13 @@ void ConfigPublisher::AdoptRevision(int64_t revision, Candidate&& c, const Now& 
   }
   revision_metric_->Set(double(revision_));
   ConfigureScheduler(now);
+  if (calibration_info_ && site_.scheduling.per_tag) {
+    spdlog::info("config revision {}: calibration run {} under per-tag scheduling: tags keep {} of {} slots per "
+                 "superframe of {} us (was {} us), calibration slots from {} us",
+                 revision, site_config_.calibration().run_id(), calibration_info_->tag_slots,
+                 calibration_info_->tag_slots_normal, calibration_info_->superframe_period_us,
+                 calibration_info_->original_superframe_us, calibration_info_->first_slot_start_us);
+  }
   spdlog::info("config revision {}: {} anchors, {} tags, slot {} us, superframe {} us", revision_, c.anchors, c.tags,
                c.plan.slot_length_us, c.plan.superframe_period_us);
   EnsurePushes(now);

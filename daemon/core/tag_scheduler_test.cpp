@@ -2,8 +2,12 @@
 // a still flag, a revision or a forgotten tag change.
 #include "daemon/core/tag_scheduler.h"
 
+#include "daemon/configpush/calibration_plan.h"
+
 #include <gtest/gtest.h>
 
+#include <cstdio>
+#include <map>
 #include <set>
 #include <vector>
 
@@ -333,6 +337,89 @@ TEST_F(TagSchedulerTest, ForgetDropsTheTagAndANewRevisionChoosesAgain) {
   ASSERT_EQ(sent_.size(), 1u);
   EXPECT_EQ(sent_[0].schedule.config_revision(), kRevision + 1);
 }
+
+// Issue 13 under per-tag scheduling: the calibration revision's frame (AddCalibrationPlan) keeps
+// every tag slot out of the calibration window while the run lasts, and the revision after it gives
+// the time back. Spatial reuse off: every tag needs a cell of its own, so a full channel uses every
+// slot the planner may. Two sites: 5 anchors and 20 tags (the window cuts the superframe's end),
+// 8 anchors and 60 tags (the superframe is stretched: cutting would leave 2 slots).
+struct CalibrationCase {
+  size_t anchors;
+  int tags;
+  bool stretched;
+};
+class TagSchedulerCalibration : public ::testing::TestWithParam<CalibrationCase> {};
+
+TEST_P(TagSchedulerCalibration, NoTagSlotOverlapsTheCalibrationWindowAndTheTimeComesBack) {
+  const CalibrationCase c = GetParam();
+  SiteSettings site;
+  site.rate_hz = 10;
+  site.scheduling.per_tag = true;
+  site.scheduling.max_anchors = 4;
+  std::vector<ConfigAnchor> table;
+  for (const v1::AnchorConfig& a : Anchors()) table.push_back(ConfigAnchor{uint16_t(a.id()), a.x_m(), a.y_m(), a.z_m(), 16385, 0});
+  table.resize(c.anchors);
+  SchedulerFrame normal;
+  const v1::ConfigPush normal_push = BuildSiteConfig(site, table, uint32_t(c.tags), SiteBounds{}, nullptr, &normal);
+  v1::ConfigPush push = normal_push;
+  SchedulerFrame frame = normal;
+  CalibrationPlanRequest request;
+  request.tags = uint32_t(c.tags);
+  auto info = AddCalibrationPlan(request, &push, &frame);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_EQ(info->superframe_period_us > normal.superframe_period_us, c.stretched);
+  const uint32_t cal_start = push.calibration().first_slot_start_us();
+  const uint32_t cal_end = cal_start + info->initiators * info->slot_length_us;
+  ASSERT_LE(cal_end, push.schedule().superframe_period_us());
+
+  std::map<uint64_t, v1::TagSchedule> last;
+  TagSchedulerOptions options;
+  options.spatial_reuse = false;
+  TagScheduler scheduler(options, [&](uint64_t tag, const v1::TagSchedule& s) { last[tag] = s; });
+  Now now{10'000'000'000, 1'780'000'000'000'000'000};
+  // Tags spread over the room, placed by the server: every one asks 10 Hz (moving).
+  auto run_revision = [&](uint32_t revision, const v1::ConfigPush& p, const SchedulerFrame& f) {
+    last.clear();
+    scheduler.Configure(revision, std::vector<v1::AnchorConfig>(p.anchors().begin(), p.anchors().end()), SiteRf(), f,
+                        true, now);
+    for (int i = 0; i < c.tags; ++i) {
+      scheduler.OnConfigApplied(100 + uint64_t(i), revision, now);
+      scheduler.OnServerEstimate(100 + uint64_t(i), At(0.5 + 0.3 * i, 2.0 + (i % 7)), now);
+    }
+    now.mono_ns += 11'000'000'000;  // past replan_interval_ns: one whole-site Plan()
+    now.wall_ns += 11'000'000'000;
+    scheduler.Tick(now);
+    double hz = 0;
+    for (const auto& [tag, s] : last) hz += 1e6 / (double(s.schedule().frame_divider()) * s.schedule().superframe_period_us());
+    return hz;
+  };
+  const double during_hz = run_revision(kRevision, push, frame);
+  ASSERT_EQ(last.size(), size_t(c.tags)) << "every tag keeps a schedule during the run";
+  EXPECT_EQ(scheduler.plan().slot_count, info->tag_slots);
+  uint32_t latest_end = 0;
+  for (const auto& [tag, s] : last) {
+    const v1::RangingSchedule& r = s.schedule();
+    EXPECT_EQ(r.superframe_period_us(), push.schedule().superframe_period_us()) << "the ConfigPush's superframe";
+    const uint32_t start = r.slot_index() * r.slot_length_us(), end = start + r.slot_length_us();
+    EXPECT_TRUE(end <= cal_start || start >= cal_end)
+        << "tag " << tag << " slot " << r.slot_index() << " [" << start << ", " << end << ") us overlaps the calibration slots ["
+        << cal_start << ", " << cal_end << ")";
+    latest_end = std::max(latest_end, end);
+  }
+  EXPECT_EQ(latest_end, cal_start) << "the planner used the slots up to the window (a full channel)";
+
+  const double after_hz = run_revision(kRevision + 1, normal_push, normal);  // the run ended
+  ASSERT_EQ(last.size(), size_t(c.tags));
+  EXPECT_EQ(scheduler.plan().slot_count, info->tag_slots_normal) << "every slot back";
+  EXPECT_EQ(last.begin()->second.schedule().superframe_period_us(), normal.superframe_period_us);
+  EXPECT_GT(after_hz, during_hz);
+  std::printf("calibration under per-tag scheduling, %zu anchors: %d tags got %.1f Hz in all during the run (%u of %u "
+              "tag slots, superframe %u us), %.1f Hz after it\n",
+              c.anchors, c.tags, during_hz, info->tag_slots, info->tag_slots_normal, info->superframe_period_us, after_hz);
+}
+
+INSTANTIATE_TEST_SUITE_P(Sites, TagSchedulerCalibration,
+                         ::testing::Values(CalibrationCase{5, 40, false}, CalibrationCase{8, 60, true}));
 
 }  // namespace
 }  // namespace uwb
