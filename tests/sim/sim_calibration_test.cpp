@@ -11,6 +11,8 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
+#include <sstream>
 #include <string>
 #include <unistd.h>
 
@@ -212,6 +214,101 @@ TEST(SimCalibration, AMovedAnchorIsFlaggedAndItsAcceptIsRefused) {
     EXPECT_NE(std::string(refused.message()).find("anchor " + moved_id), std::string::npos) << refused.message();
     EXPECT_EQ(sim.core().revision(), revision) << "a refused accept changed the config";
     for (const AnchorRecord& a : sim.core().publisher().survey()) EXPECT_EQ(a.fields.antenna_delay_ticks, 16385);
+  }
+  std::filesystem::remove_all(dir);
+}
+
+// Issue 13 under per-tag scheduling (scheduling.per_tag): paper-room with a second, static tag.
+// The run's calibration window is kept out of every tag's planned slot (checked on every TagSchedule
+// the scheduler holds while the calibration revision runs), the delays come out as in the site-wide
+// test, and both tags keep getting positions during the run at the rates the remaining slots give.
+TEST(SimCalibration, PerTagSchedulingRunKeepsTagsRangingOutsideTheCalibrationSlots) {
+  const std::string dir = TempDir("uwb-calib-pertag");
+  CosimOptions o;
+  o.state_dir = dir;
+  o.calibrated = false;
+  o.site_settings_json = R"({"rate_hz":10,"scheduling":{"per_tag":true,"max_anchors":4}})";
+  std::ifstream in(std::string(UWB_SCENARIO_DIR) + "/paper-room.toml");
+  std::stringstream text;
+  text << in.rdbuf();
+  sim::Scenario sc = ScenarioFromText(text.str() + "\n[[tags]]\nid = 0x07\nmotion = \"static\"\nposition = [4.0, 4.5, 1.0]\n");
+  sc.sim.antenna_delay_spread_ticks = 30;
+  sc.sim.seed = 2024;
+  ASSERT_EQ(sc.tags.size(), 2u);
+  for (auto& t : sc.tags) t.tx_antenna_delay_ticks = t.rx_antenna_delay_ticks = 16385;
+  {
+    GatewayCosim sim(sc, o);
+    ASSERT_TRUE(sim.Start().ok());
+    sim.RunUntil(10.0);
+    ASSERT_TRUE(AllAcked(sim)) << "boards not enrolled and configured by 10 s";
+    ASSERT_TRUE(sim.core().scheduler().configured()) << "per-tag scheduling is off";
+    for (const CosimTagTrack& t : sim.tracks()) ASSERT_FALSE(t.fix_t_ns.empty()) << "tag " << t.tag << " has no fix";
+
+    CalibrationOptions co;
+    co.rounds = 10;
+    Status started(StatusCode::kInternal, "no answer");
+    sim.core().StartCalibration(co, [&](Result<ControlReply> r) { started = r.status(); });
+    const double t0 = sim.now_s();
+    // Every 10 ms while the calibration revision runs: each tag's planned slot ends before the
+    // calibration window.
+    size_t checked = 0;
+    uint32_t tag_slots = 0, tag_slots_normal = 0, superframe_us = 0;
+    while (sim.now_s() < t0 + 60 && !(sim.core().calibration() != nullptr && sim.core().calibration()->finished())) {
+      sim.RunUntil(sim.now_s() + 0.01);
+      const auto& info = sim.core().publisher().calibration_info();
+      const TagScheduler& sched = sim.core().scheduler();
+      if (!info || !sim.core().publisher().site_config().has_calibration()) continue;
+      tag_slots = info->tag_slots;
+      tag_slots_normal = info->tag_slots_normal;
+      superframe_us = info->superframe_period_us;
+      ASSERT_EQ(sched.frame().superframe_period_us, info->superframe_period_us);
+      for (const CosimTagTrack& t : sim.tracks()) {
+        const TagScheduler::TagView* v = sched.tag(sim::kDeviceIdBase | t.tag);
+        if (v == nullptr || !v->slot) continue;
+        const uint32_t end = (sched.frame().reserved_slots + v->slot->slot_index + 1) * sched.frame().slot_length_us;
+        EXPECT_LE(end, info->first_slot_start_us) << "tag " << t.tag << " slot " << v->slot->slot_index
+                                                   << " overlaps the calibration slots at " << sim.now_s() << " s";
+        ++checked;
+      }
+    }
+    ASSERT_TRUE(started.ok()) << started.ToString();
+    ASSERT_NE(sim.core().calibration(), nullptr);
+    ASSERT_TRUE(sim.core().calibration()->finished()) << "calibration run did not finish";
+    const double run_s = sim.now_s() - t0;
+    EXPECT_GT(checked, 50u) << "the tags had no planned slot during the run";
+    EXPECT_GT(tag_slots, 0u);
+    EXPECT_EQ(superframe_us, 100000u) << "5 anchors, 2 tags: the window cuts the superframe's end, no stretch";
+    const CalibrationRun& run = *sim.core().calibration();
+    ASSERT_EQ(run.state(), CalibrationState::kDone) << run.result().progress.message;
+    const CalibrationResult& res = run.result();
+    EXPECT_EQ(res.progress.pairs_heard, 10u);
+    double after_sq = 0, before_sq = 0;
+    for (const CalibrationAnchorResult& a : res.anchors) {
+      EXPECT_TRUE(a.acceptable) << a.current.anchor_id << ": " << a.flag_names << " " << a.note;
+      const double truth = TrueDelayError(sim.site(), a.current.device_id, a.current.antenna_delay_ticks);
+      EXPECT_LE(std::abs(a.delay_error_ticks - truth), 3 * std::max(a.delay_sigma_ticks, 1.0)) << a.current.anchor_id;
+      before_sq += truth * truth;
+      const double left = TrueDelayError(sim.site(), a.current.device_id, a.proposed_delay_ticks);
+      after_sq += left * left;
+    }
+    const double n = double(res.anchors.size());
+    std::printf("calibration (per-tag): run %.2f s, tags kept %u of %u slots per %u us superframe; combined delay "
+                "error rms %.1f -> %.1f ticks\n",
+                run_s, tag_slots, tag_slots_normal, superframe_us, std::sqrt(before_sq / n), std::sqrt(after_sq / n));
+    EXPECT_LE(std::sqrt(after_sq / n), 2.0 * 2);
+    EXPECT_FALSE(sim.core().publisher().site_config().has_calibration()) << "normal schedule not restored";
+    EXPECT_EQ(sim.core().scheduler().frame().slot_count - sim.core().scheduler().frame().reserved_slots,
+              tag_slots_normal) << "the time is given back";
+    // Positions during the run: the walker at its moving rate (10 Hz asked), the static tag at
+    // its still rate (1 Hz), minus the re-scheduling at the two revisions.
+    for (const CosimTagTrack& t : sim.tracks()) {
+      size_t during = 0;
+      for (int64_t f : t.fix_t_ns) during += double(f) * 1e-9 >= t0 && double(f) * 1e-9 < t0 + run_s;
+      std::printf("calibration (per-tag): tag %u had %zu fixes during the %.2f s run (%.1f Hz)\n", t.tag, during, run_s,
+                  double(during) / run_s);
+      const double asked = t.tag == 0x01 ? 10.0 : 1.0;
+      EXPECT_GE(double(during), 0.6 * asked * run_s - 1) << "tag " << t.tag;
+    }
   }
   std::filesystem::remove_all(dir);
 }
