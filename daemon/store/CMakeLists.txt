@@ -11,6 +11,7 @@ add_library(uwbd_store STATIC
   sqlite_db.cpp
   store_anchors.cpp
   store_calibration_runs.cpp
+  store_tag_calibrations.cpp
   store_config.cpp
   store_devices.cpp
   store_firmware.cpp
@@ -32,7 +33,7 @@ uwb_add_test(NAME uwbd_store_test
   SOURCES
     schema_test.cpp
     store_anchor_test.cpp
-    store_calibration_run_test.cpp
+    store_calibration_run_test.cpp store_tag_calibration_test.cpp
     store_config_test.cpp
     store_device_test.cpp
     store_durability_test.cpp

@@ -245,8 +245,34 @@ CREATE TABLE calibration_runs(
 CREATE INDEX calibration_runs_by_start ON calibration_runs(started_at_ms, run_id);
 )sql";
 
+// v12: tag calibrations (issue 13; Store::SaveTagCalibration): every "tag T is at point P"
+// calibration, written when it starts, when it finishes and when it is accepted, so a restart keeps
+// the result (a DONE one can still be accepted) and the API lists them. Bounded by the store
+// (kMaxTagCalibrations, the newest kept).
+constexpr const char* kV12 = R"sql(
+CREATE TABLE tag_calibrations(
+  calibration_id      INTEGER PRIMARY KEY CHECK(calibration_id > 0),
+  device_id           INTEGER NOT NULL,
+  who                 TEXT NOT NULL,
+  x_m                 REAL NOT NULL,
+  y_m                 REAL NOT NULL,
+  z_m                 REAL NOT NULL,
+  duration_s          REAL NOT NULL CHECK(duration_s > 0),
+  started_at_ms       INTEGER NOT NULL,
+  finished_at_ms      INTEGER,
+  state               TEXT NOT NULL CHECK(state IN ('collecting', 'done', 'failed')),
+  message             TEXT NOT NULL DEFAULT '',
+  current_delay_ticks INTEGER NOT NULL CHECK(current_delay_ticks BETWEEN 0 AND 65535),
+  result_json         TEXT NOT NULL,
+  accepted            INTEGER NOT NULL DEFAULT 0 CHECK(accepted IN (0, 1)),
+  settings_sequence   INTEGER NOT NULL DEFAULT 0,
+  updated_at_ms       INTEGER NOT NULL
+);
+CREATE INDEX tag_calibrations_by_start ON tag_calibrations(started_at_ms, calibration_id);
+)sql";
+
 constexpr Migration kMigrations[] = {{1, kV1}, {2, kV2}, {3, kV3}, {4, kV4}, {5, kV5}, {6, kV6}, {7, kV7}, {8, kV8},
-                                     {9, kV9}, {10, kV10}, {11, kV11}};
+                                     {9, kV9}, {10, kV10}, {11, kV11}, {12, kV12}};
 // Versions 1..kSchemaVersion, each once, in order.
 constexpr bool Contiguous() {
   for (size_t i = 0; i < sizeof(kMigrations) / sizeof(kMigrations[0]); ++i) {

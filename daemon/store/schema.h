@@ -22,7 +22,7 @@ struct Migration {
 
 // Every migration, in order; Migrations().back().version == kSchemaVersion.
 std::span<const Migration> Migrations();
-inline constexpr int kSchemaVersion = 11;
+inline constexpr int kSchemaVersion = 12;
 
 // Applies the migrations above `from` up to `to` (REQUIRES from <= to <= kSchemaVersion).
 // Returns the number applied. Throws SqliteError.

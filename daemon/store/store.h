@@ -229,6 +229,15 @@ class Store {
   // Newest first (started_at_ms, then run_id), at most `limit` (0: every kept run).
   Result<std::vector<CalibrationRunRecord>> ListCalibrationRuns(size_t limit = 0);
   static constexpr size_t kMaxCalibrationRuns = 50;
+  // ---- tag calibrations (durable; store_tag_calibrations.cpp, issue 13) ----
+  // As the calibration runs: inserts or replaces `record.calibration_id` (updated_at_ms set here),
+  // then deletes the oldest beyond kMaxTagCalibrations, in one transaction. kInvalidArgument for
+  // calibration_id 0, device_id 0, an unknown state, a duration <= 0 or a result that is not JSON.
+  Status SaveTagCalibration(const TagCalibrationRecord& record);
+  Result<TagCalibrationRecord> GetTagCalibration(uint32_t calibration_id);  // kNotFound when absent (or pruned)
+  // Newest first (started_at_ms, then calibration_id), at most `limit` (0: every kept one).
+  Result<std::vector<TagCalibrationRecord>> ListTagCalibrations(size_t limit = 0);
+  static constexpr size_t kMaxTagCalibrations = 50;
 
   // ---- firmware images (durable; store_firmware.cpp) ----
   // Metadata only: the blob is the firmware repository's (daemon/firmware). Returns the record with

@@ -124,7 +124,7 @@ TEST(StoreCalibrationRuns, MigratesAVersion10Database) {
   uwb::testing::RawSql(path, sql);
   auto store = MustOpen(path);
   ASSERT_TRUE(store);
-  EXPECT_EQ(store->schema_version(), 11);
+  EXPECT_EQ(store->schema_version(), kSchemaVersion);
   EXPECT_EQ(store->GetAnchor("A1")->fields.antenna_delay_ticks, 16400);
   EXPECT_TRUE(store->ListCalibrationRuns()->empty());
   ASSERT_TRUE(store->SaveCalibrationRun(MakeRun(3, 5)).ok());

@@ -279,6 +279,28 @@ struct CalibrationRunRecord {
   int64_t updated_at_ms = 0;           // set by the store on every save
 };
 
+// ---- tag calibrations (issue 13; table tag_calibrations, migration 12) ----
+
+// One "tag T is at point P" calibration as the gateway core persists it
+// (daemon/core/tag_calibration_record.h makes and reads these). result_json is opaque to the store
+// (checked to be valid JSON only).
+struct TagCalibrationRecord {
+  uint32_t calibration_id = 0;         // the core's id (unique)
+  uint64_t device_id = 0;              // the tag
+  std::string who;                     // who started it
+  double x_m = 0, y_m = 0, z_m = 0;    // the surveyed point, site frame
+  double duration_s = 10;              // collection time asked
+  int64_t started_at_ms = 0;           // wall clock, ms since the Unix epoch
+  std::optional<int64_t> finished_at_ms;  // set once done / failed
+  std::string state;                   // "collecting", "done", "failed"
+  std::string message;                 // failure or the solver's summary
+  uint16_t current_delay_ticks = 0;    // the tag's register the calibration started from
+  std::string result_json;             // anchors, progress counts and result (tag_calibration_record.h)
+  bool accepted = false;
+  uint32_t settings_sequence = 0;      // the BoardSettings sent on accept
+  int64_t updated_at_ms = 0;           // set by the store on every save
+};
+
 // ---- firmware images (issue 14; table firmware_images, migration 8) ----
 
 // One image of the firmware repository: the decoded header's fields and where the blob is.
