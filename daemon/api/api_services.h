@@ -174,6 +174,9 @@ class CalibrationServiceImpl final : public api::CalibrationService::Service {
   // Tag calibration at a surveyed point: start and accept need operator, read viewer.
   grpc::Status CalibrateTag(grpc::ServerContext*, const api::CalibrateTagRequest*, api::TagCalibration*) override;
   grpc::Status GetTagCalibration(grpc::ServerContext*, const api::GetTagCalibrationRequest*, api::TagCalibration*) override;
+  // Kept tag calibrations, newest first (the store's, the gateway's latest with its live state).
+  grpc::Status ListTagCalibrations(grpc::ServerContext*, const api::ListTagCalibrationsRequest*,
+                                   api::ListTagCalibrationsResponse*) override;
   grpc::Status AcceptTagCalibration(grpc::ServerContext*, const api::AcceptTagCalibrationRequest*,
                                     api::TagCalibration*) override;
 

@@ -9,6 +9,7 @@
 #include "daemon/core/calibration_record.h"
 #include "daemon/core/calibration_run.h"
 #include "daemon/core/tag_calibration.h"
+#include "daemon/core/tag_calibration_record.h"
 
 namespace uwb {
 
@@ -119,6 +120,9 @@ void FillTag(const TagCalibration& t, const DeviceRecord* tag, int64_t now_ns, a
   out->set_accepted(t.accepted());
   out->set_settings_sequence(t.settings_sequence());
   out->set_acked(t.accepted() && tag != nullptr && tag->settings_acked_sequence >= t.settings_sequence());
+  out->set_who(t.request().who);
+  out->set_started_at_ms(t.started_at_ms());
+  out->set_finished_at_ms(t.finished() ? t.finished_at_ms() : 0);
   const calibration::TagDelayResult* r = t.result();
   if (r == nullptr) return;
   out->set_delay_error_ticks(r->delay_error_ticks);
@@ -282,12 +286,90 @@ grpc::Status CalibrationServiceImpl::ReadTag(uint32_t id, api::TagCalibration* o
         FillTag(*t, tag, now_ns, msg.get());
       }),
       "read tag calibration", nullptr));
-  if (!*found) {
-    return grpc::Status(grpc::StatusCode::NOT_FOUND,
-                        id == 0 ? std::string("no tag calibration yet")
-                                : "tag calibration " + std::to_string(id) + ": unknown (not the latest)");
+  if (*found) {
+    *out = *msg;
+    return grpc::Status::OK;
   }
-  *out = *msg;
+  if (id == 0) return grpc::Status(grpc::StatusCode::NOT_FOUND, "no tag calibration yet");
+  // An older one from the store (with its tag's record: whether the tag acked the accept).
+  auto [st, rec] = Call<std::pair<Result<TagCalibrationRecord>, std::optional<DeviceRecord>>>(
+      d_, "read tag calibration", [id](Store& s) {
+        auto r = s.GetTagCalibration(id);
+        std::optional<DeviceRecord> dev;
+        if (r.ok()) {
+          auto d = s.GetDevice(r->device_id);
+          if (d.ok()) dev = std::move(d).value();
+        }
+        return std::make_pair(std::move(r), std::move(dev));
+      });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!rec->first.ok()) return ToGrpc(rec->first.status());
+  auto t = FromRecord(*rec->first);
+  if (!t.ok()) return ToGrpc(t.status());
+  FillTag(**t, rec->second ? &*rec->second : nullptr, 0, out);
+  return grpc::Status::OK;
+}
+
+grpc::Status CalibrationServiceImpl::ListTagCalibrations(grpc::ServerContext* ctx,
+                                                         const api::ListTagCalibrationsRequest* req,
+                                                         api::ListTagCalibrationsResponse* out) {
+  UWB_API_RETURN_IF_ERROR(Authorize(d_, ctx, ApiRole::kViewer, nullptr));
+  if (req->limit() > Store::kMaxTagCalibrations) {
+    return grpc::Status(grpc::StatusCode::INVALID_ARGUMENT,
+                        "limit: at most " + std::to_string(Store::kMaxTagCalibrations) + " (the calibrations kept)");
+  }
+  const size_t limit = req->limit() == 0 ? 20 : req->limit();
+  const uint64_t only = req->device_id();
+  using Listed = std::pair<Result<std::vector<TagCalibrationRecord>>, std::vector<DeviceRecord>>;
+  auto [st, got] = Call<Listed>(d_, "list tag calibrations", [](Store& s) {
+    auto recs = s.ListTagCalibrations();
+    std::vector<DeviceRecord> devices;
+    if (recs.ok()) {
+      for (const TagCalibrationRecord& r : *recs) {
+        if (std::none_of(devices.begin(), devices.end(), [&](const DeviceRecord& d) { return d.device_id == r.device_id; })) {
+          if (auto d = s.GetDevice(r.device_id); d.ok()) devices.push_back(std::move(d).value());
+        }
+      }
+    }
+    return Listed(std::move(recs), std::move(devices));
+  });
+  UWB_API_RETURN_IF_ERROR(st);
+  if (!got->first.ok()) return ToGrpc(got->first.status());
+  const std::vector<DeviceRecord>& devices = got->second;
+  // The gateway's latest with its live state in place of its stored copy (or first, not stored yet).
+  auto live = std::make_shared<std::optional<api::TagCalibration>>();
+  if (d_.gateway != nullptr) {
+    UWB_API_RETURN_IF_ERROR(WaitGateway(
+        d_,
+        d_.gateway->ReadTagCalibration([live](const TagCalibration* t, const DeviceRecord* tag, int64_t now_ns) {
+          if (t == nullptr) return;
+          live->emplace();
+          FillTag(*t, tag, now_ns, &**live);
+        }),
+        "read tag calibration", nullptr));
+  }
+  if (*live && only != 0 && (*live)->device_id() != only) live->reset();
+  bool live_used = false;
+  for (const TagCalibrationRecord& r : got->first.value()) {
+    if (only != 0 && r.device_id != only) continue;
+    if (size_t(out->calibrations_size()) >= limit) break;
+    if (*live && (*live)->calibration_id() == r.calibration_id) {
+      *out->add_calibrations() = **live;
+      live_used = true;
+      continue;
+    }
+    auto t = FromRecord(r);
+    if (!t.ok()) return ToGrpc(t.status());
+    const auto dev = std::find_if(devices.begin(), devices.end(), [&](const DeviceRecord& d) { return d.device_id == r.device_id; });
+    FillTag(**t, dev == devices.end() ? nullptr : &*dev, 0, out->add_calibrations());
+  }
+  if (*live && !live_used &&
+      (out->calibrations().empty() || out->calibrations(0).started_at_ms() <= (*live)->started_at_ms())) {
+    *out->mutable_calibrations()->Add() = **live;
+    std::rotate(out->mutable_calibrations()->begin(), out->mutable_calibrations()->end() - 1,
+                out->mutable_calibrations()->end());
+    if (size_t(out->calibrations_size()) > limit) out->mutable_calibrations()->RemoveLast();
+  }
   return grpc::Status::OK;
 }
 

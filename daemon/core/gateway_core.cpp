@@ -7,8 +7,10 @@
 #include <cstdio>
 #include <memory>
 
+#include "core/common/antenna_delay.h"
 #include "core/geometry/anchor_limits.h"
 #include "daemon/core/calibration_record.h"
+#include "daemon/core/tag_calibration_record.h"
 #include "daemon/hub/position_hub.h"
 #include "daemon/metrics/metrics_registry.h"
 
@@ -71,6 +73,7 @@ Status GatewayCore::Load(Store& store, const Now& now) {
   registry_.Load(std::move(devices).value());
   if (Status st = publisher_.Load(store, now); !st.ok()) return st;
   LoadCalibration(store, now);
+  LoadTagCalibration(store, now);
   RefreshMetrics();
   return Status::Ok();
 }
@@ -556,8 +559,10 @@ void GatewayCore::StartTagCalibration(TagCalibrationRequest request, Done done) 
           next_tag_calibration_id_ = uint32_t((clock_.now().wall_ns / 1'000'000'000) & 0x7FFFFFFF) | 1;
         }
         const uint32_t id = next_tag_calibration_id_++;
-        const uint16_t current = dev->record.antenna_delay_ticks.value_or(0) == 0 ? 16385 : *dev->record.antenna_delay_ticks;
+        const uint16_t current = dev->record.antenna_delay_ticks.value_or(0) == 0 ? kDefaultAntennaDelayTicks : *dev->record.antenna_delay_ticks;
         tag_calibration_ = std::make_unique<TagCalibration>(id, *req, current, std::move(anchors), clock_.now().mono_ns);
+        tag_calibration_->set_started_at_ms(clock_.now().wall_ms());
+        PersistTagCalibration(*tag_calibration_);
         spdlog::info("tag calibration {}: {} at ({:.3f}, {:.3f}, {:.3f}) m for {:.1f} s, {} anchors, register {}", id, tag,
                      req->point_m.x(), req->point_m.y(), req->point_m.z(), req->duration_s,
                      tag_calibration_->anchors().size(), current);
@@ -572,7 +577,43 @@ void GatewayCore::DriveTagCalibration(const Now& now) {
   TagCalibration* t = tag_calibration_.get();
   if (t == nullptr || !t->Due(now.mono_ns)) return;
   t->Solve();
+  t->set_finished_at_ms(now.wall_ms());
   spdlog::info("tag calibration {}: {}: {}", t->id(), TagCalibrationStateName(t->state()), t->message());
+  PersistTagCalibration(*t);
+}
+
+void GatewayCore::LoadTagCalibration(Store& store, const Now& now) {
+  auto recs = store.ListTagCalibrations(1);
+  if (!recs.ok()) {
+    spdlog::warn("tag calibrations not loaded: {}", recs.status().message());
+    return;
+  }
+  if (recs->empty()) return;
+  const TagCalibrationRecord& rec = recs->front();
+  auto t = FromRecord(rec);
+  if (!t.ok()) {
+    spdlog::warn("{}", t.status().message());
+    return;
+  }
+  tag_calibration_ = std::move(t).value();
+  // New ids after the loaded one (they start from the wall clock, which may not have moved on).
+  next_tag_calibration_id_ = std::max(next_tag_calibration_id_, rec.calibration_id + 1);
+  if (rec.state == "collecting") {
+    spdlog::warn("tag calibration {} was collecting when uwbd stopped: {}", rec.calibration_id,
+                 kRestartedDuringTagCalibration);
+    tag_calibration_->set_finished_at_ms(now.wall_ms());
+    if (Status st = store.SaveTagCalibration(ToRecord(*tag_calibration_, now.mono_ns)); !st.ok()) {
+      spdlog::warn("tag calibration {}: {}", rec.calibration_id, st.message());
+    }
+  }
+}
+
+void GatewayCore::PersistTagCalibration(const TagCalibration& t) {
+  OnStore(store_, [rec = ToRecord(t, clock_.now().mono_ns)](Store& s) {
+    if (Status st = s.SaveTagCalibration(rec); !st.ok()) {
+      spdlog::warn("tag calibration {}: not stored: {}", rec.calibration_id, st.message());
+    }
+  });
 }
 
 void GatewayCore::AcceptTagCalibration(uint32_t id, bool force, std::string who, Done done) {
@@ -595,6 +636,22 @@ void GatewayCore::AcceptTagCalibration(uint32_t id, bool force, std::string who,
         }
         const uint64_t tag = t->request().tag;
         const uint16_t ticks = r.proposed_register_ticks;
+        // The proposal is the register the calibration started from plus its error: refused when
+        // the tag's delay changed since (another calibration accepted, an edit), unless it is this
+        // proposal already (an accept again).
+        const GatewayDevice* dev = registry_.Find(tag);
+        if (dev == nullptr) {
+          return d(Status(StatusCode::kFailedPrecondition, "tag calibration " + std::to_string(id) + ": the tag " +
+                                                               calibration::BoardName(tag) + " is no longer known"));
+        }
+        const uint16_t now_ticks = dev->record.antenna_delay_ticks.value_or(0) == 0 ? kDefaultAntennaDelayTicks
+                                                                                    : *dev->record.antenna_delay_ticks;
+        if (now_ticks != t->current_register_ticks() && !(t->accepted() && now_ticks == ticks)) {
+          return d(Status(StatusCode::kFailedPrecondition,
+                          "tag calibration " + std::to_string(id) + ": the tag's delay changed since it started (" +
+                              std::to_string(t->current_register_ticks()) + " -> " + std::to_string(now_ticks) +
+                              " ticks); nothing accepted (calibrate again)"));
+        }
         char method[128];
         std::snprintf(method, sizeof method, "tag calibration %u at (%.3f, %.3f, %.3f) m%s", id, t->request().point_m.x(),
                       t->request().point_m.y(), t->request().point_m.z(), r.inconsistent ? ", forced" : "");
@@ -610,7 +667,10 @@ void GatewayCore::AcceptTagCalibration(uint32_t id, bool force, std::string who,
                 dev->record.settings_acked_sequence = rec->settings_acked_sequence;
                 settings_push_.Sync(dev->record, clock_.now().mono_ns);
               }
-              if (tag_calibration_.get() == t) t->MarkAccepted(rec->settings_sequence);
+              if (tag_calibration_.get() == t) {
+                t->MarkAccepted(rec->settings_sequence);
+                PersistTagCalibration(*t);
+              }
               spdlog::info("tag calibration {} accepted: register {}, BoardSettings {}", id,
                            rec->antenna_delay_ticks.value_or(0), rec->settings_sequence);
               ControlReply reply;

@@ -130,6 +130,11 @@ class GatewayCore final : private RegistryListener {
   // `force`, else kFailedPrecondition quoting the flag) stores the proposed delay as the tag's own
   // (Store::SetDeviceAntennaDelay: history by `who`) and sends the tag its BoardSettings
   // (BoardSettingsPush: retransmitted until acked; sent again when its session starts unacked).
+  // Every calibration is kept in the store (table tag_calibrations: written when it starts, when it
+  // finishes and on accept); Load serves the latest again, so a kDone one can be accepted after a
+  // restart; one collecting when uwbd stopped is loaded kFailed, kRestartedDuringTagCalibration.
+  // An accept is refused (kFailedPrecondition, nothing written) when the tag's stored delay is no
+  // longer the one the calibration started from (another accept or an edit since).
   void StartTagCalibration(TagCalibrationRequest request, Done done);
   void AcceptTagCalibration(uint32_t id, bool force, std::string who, Done done);
   const TagCalibration* tag_calibration() const { return tag_calibration_.get(); }
@@ -187,6 +192,10 @@ class GatewayCore final : private RegistryListener {
   Status CheckSurveyUnchanged(const CalibrationRun& run, const std::vector<const CalibrationAnchorResult*>& chosen) const;
   void EndCalibration();
   void DriveTagCalibration(const Now& now);
+  // The latest stored tag calibration back as tag_calibration_ (a collecting one failed, stored again).
+  void LoadTagCalibration(Store& store, const Now& now);
+  // Writes the calibration's record (store table tag_calibrations), fire and forget, in order.
+  void PersistTagCalibration(const TagCalibration& t);
 
   const Clock& clock_;
   StoreExecutor& store_;

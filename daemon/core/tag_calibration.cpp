@@ -46,6 +46,23 @@ void TagCalibration::OnRangeReport(const v1::RangeReport& report, int64_t now_ns
   }
 }
 
+void TagCalibration::Restore(Stored stored) {
+  state_ = stored.state;
+  message_ = std::move(stored.message);
+  ignored_ = stored.ignored;
+  result_ = std::move(stored.result);
+  if (state_ != TagCalibrationState::kDone) result_.reset();
+  accepted_ = stored.accepted;
+  settings_sequence_ = stored.settings_sequence;
+  // elapsed_s() of a finished calibration is end - start: keep the stored one.
+  end_ns_ = start_ns_ + int64_t(stored.elapsed_s * 1e9);
+  ranges_.clear();
+  heard_.clear();
+  restored_ = Stored{};
+  restored_->ranges = stored.ranges;
+  restored_->anchors_heard = stored.anchors_heard;
+}
+
 double TagCalibration::elapsed_s(int64_t now_ns) const {
   const int64_t t = finished() ? end_ns_ : now_ns;
   return double(std::max<int64_t>(0, std::min(t, end_ns_) - start_ns_)) * 1e-9;

@@ -8,6 +8,8 @@
 // "tag moved or wrong point" flag) or kFailed naming why (too few anchors or ranges). Nothing changes
 // on the tag until Accept (GatewayCore::AcceptTagCalibration): the store's device delay (history:
 // who, when, before, after) and a BoardSettings the tag acks.
+// Kept across restarts (store table tag_calibrations, tag_calibration_record.h): Restore() gives a
+// calibration read back its stored state, counts and result (no ranges: they are not stored).
 // No I/O; times are the gateway's monotonic ns. Thread-safety: none (the core thread).
 #pragma once
 
@@ -52,6 +54,26 @@ class TagCalibration {
   const std::vector<TagCalibrationAnchor>& anchors() const { return anchors_; }
   uint16_t current_register_ticks() const { return current_; }
 
+  // Wall-clock times (ms since the Unix epoch) the core sets: when it started and finished.
+  int64_t started_at_ms() const { return started_at_ms_; }
+  int64_t finished_at_ms() const { return finished_at_ms_; }
+  void set_started_at_ms(int64_t ms) { started_at_ms_ = ms; }
+  void set_finished_at_ms(int64_t ms) { finished_at_ms_ = ms; }
+
+  // A calibration read back from the store: its state, message, progress counts, result and
+  // acceptance as stored; no further range is taken.
+  struct Stored {
+    TagCalibrationState state = TagCalibrationState::kFailed;
+    std::string message;
+    size_t ranges = 0, anchors_heard = 0;
+    uint64_t ignored = 0;
+    double elapsed_s = 0;
+    std::optional<calibration::TagDelayResult> result;
+    bool accepted = false;
+    uint32_t settings_sequence = 0;
+  };
+  void Restore(Stored stored);
+
   void OnRangeReport(const v1::RangeReport& report, int64_t now_ns);
   bool Due(int64_t now_ns) const { return state_ == TagCalibrationState::kCollecting && now_ns >= end_ns_; }
   int64_t end_ns() const { return end_ns_; }
@@ -59,8 +81,8 @@ class TagCalibration {
   void Fail(std::string why);
 
   // Progress.
-  size_t ranges() const { return ranges_.size(); }
-  size_t anchors_heard() const { return heard_.size(); }
+  size_t ranges() const { return restored_ ? restored_->ranges : ranges_.size(); }
+  size_t anchors_heard() const { return restored_ ? restored_->anchors_heard : heard_.size(); }
   uint64_t ignored_measurements() const { return ignored_; }  // not OK, or to an unknown anchor
   double elapsed_s(int64_t now_ns) const;
   const std::string& message() const { return message_; }
@@ -92,6 +114,8 @@ class TagCalibration {
   std::optional<calibration::TagDelayResult> result_;
   bool accepted_ = false;
   uint32_t settings_sequence_ = 0;
+  int64_t started_at_ms_ = 0, finished_at_ms_ = 0;
+  std::optional<Stored> restored_;  // counts of a calibration read back (result etc. moved out)
 };
 
 }  // namespace uwb

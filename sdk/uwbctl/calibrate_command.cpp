@@ -5,9 +5,11 @@
 // restarts); `uwbctl calibrate show ID` prints one of them. `uwbctl calibrate tag --tag ID --at X,Y,Z [--duration 10] [--accept [--force]]`: calibrate a
 // tag's antenna delay at a surveyed point (progress lines, the per-anchor residuals, the proposal),
 // and with --accept send it to the tag and wait for its ack (--ack-timeout s). A flagged result
-// ("tag moved or wrong point") is not accepted without --force (exit 7). Exit codes as every API subcommand (api_cli.h); a run that FAILED exits kExitConflict (7)
+// ("tag moved or wrong point") is not accepted without --force (exit 7). `uwbctl calibrate tag
+// --list [--tag ID] [--limit N]` lists the kept tag calibrations (newest first, across restarts). Exit codes as every API subcommand (api_cli.h); a run that FAILED exits kExitConflict (7)
 // with its message; --accept with anchors that are not acceptable exits 2 naming them.
 #include <chrono>
+#include <cstdio>
 #include <ctime>
 #include <iostream>
 #include <thread>
@@ -80,9 +82,21 @@ struct TagArgs {
   std::vector<double> at;
   double duration_s = 10;
   uint32_t calibration = 0;
-  bool accept = false, force = false, quiet = false;
+  bool accept = false, force = false, quiet = false, list = false;
   double ack_timeout_s = 10;
+  uint32_t limit = 20;
 };
+
+// "2026-12-22 09:41:07" (UTC) of a wall-clock ms, "-" for 0.
+std::string WallText(int64_t ms) {
+  if (ms <= 0) return "-";
+  const std::time_t t = std::time_t(ms / 1000);
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  char buf[32];
+  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
+  return buf;
+}
 
 const char* TagStateText(api::TagCalibrationState s) {
   switch (s) {
@@ -125,7 +139,34 @@ void AddCalibrateTagCommand(CLI::App* parent, int* exit_code) {
   cmd->add_flag("--force", args->force, "with --accept: also a result flagged inconsistent");
   cmd->add_option("--ack-timeout", args->ack_timeout_s, "seconds to wait for the tag's ack after --accept (0: no wait)");
   cmd->add_flag("--quiet", args->quiet, "no progress lines");
+  cmd->add_flag("--list", args->list, "list the kept tag calibrations, newest first (with --tag: of that tag only)");
+  cmd->add_option("--limit", args->limit, "with --list: at most this many (1..50)")->check(CLI::Range(1, 50));
   cmd->callback([args, exit_code] {
+    if (args->list) {
+      auto c = ConnectClient(args->api, exit_code);
+      if (!c) return;
+      api::ListTagCalibrationsRequest req;
+      req.set_limit(args->limit);
+      req.set_device_id(args->tag);
+      api::ListTagCalibrationsResponse res;
+      auto ctx = c->NewContext();
+      if ((*exit_code = ReportStatus("calibrate tag --list", c->calibration().ListTagCalibrations(ctx.get(), req, &res))) != 0)
+        return;
+      if (args->api.json) return PrintJson(res);
+      std::vector<std::vector<std::string>> rows;
+      for (const api::TagCalibration& t : res.calibrations()) {
+        char point[96];
+        std::snprintf(point, sizeof point, "%.3f,%.3f,%.3f", t.x_m(), t.y_m(), t.z_m());
+        const bool done = t.state() == api::TAG_CALIBRATION_STATE_DONE;
+        rows.push_back({std::to_string(t.calibration_id()), BoardIdText(t.device_id()), TagStateText(t.state()),
+                        WallText(t.started_at_ms()), t.who(), point, std::to_string(t.current_delay_ticks()),
+                        done ? std::to_string(t.proposed_delay_ticks()) : "-",
+                        t.accepted() ? (t.acked() ? "acked" : "sent") : (done && t.inconsistent() ? "flagged" : "-"),
+                        t.message()});
+      }
+      PrintTable({"ID", "TAG", "STATE", "STARTED_UTC", "WHO", "POINT_M", "DELAY", "PROPOSED", "ACCEPTED", "MESSAGE"}, rows);
+      return;
+    }
     if (args->calibration == 0 && (args->tag == 0 || args->at.size() != 3)) {
       std::cerr << "uwbctl: calibrate tag: --tag and --at X,Y,Z are required (or --calibration N)\n";
       *exit_code = 2;
@@ -195,17 +236,6 @@ void AddCalibrateTagCommand(CLI::App* parent, int* exit_code) {
       *exit_code = kExitConflict;
     }
   });
-}
-
-// "2026-12-22 09:41:07" (UTC) of a wall-clock ms, "-" for 0.
-std::string WallText(int64_t ms) {
-  if (ms <= 0) return "-";
-  const std::time_t t = std::time_t(ms / 1000);
-  std::tm tm{};
-  gmtime_r(&t, &tm);
-  char buf[32];
-  std::strftime(buf, sizeof buf, "%Y-%m-%d %H:%M:%S", &tm);
-  return buf;
 }
 
 // `calibrate list [--limit N]`: the kept runs, newest first; `calibrate show ID`: one run's table.

@@ -4,7 +4,9 @@
 // they answer the calibration revision with AnchorRangeReports of exact ranges. A run cut by a
 // restart comes back FAILED, saying so, and the first revision after the restart has no plan; a
 // DONE run comes back DONE and is accepted after the restart (boards ack the new revision); an
-// accept is refused, naming the anchor, when the survey changed since the run.
+// accept is refused, naming the anchor, when the survey changed since the run. Tag calibrations
+// likewise: one cut by a restart comes back FAILED; a DONE one is accepted after a restart, and
+// refused when the tag's stored delay changed since it started.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -14,6 +16,7 @@
 #include "core/ranging/range_bias.h"
 #include "core/time/device_time.h"
 #include "daemon/core/calibration_record.h"
+#include "daemon/core/tag_calibration_record.h"
 #include "tests/gateway/gateway_harness.h"
 
 namespace uwb::testing {
@@ -258,6 +261,148 @@ TEST(GatewayCalibrationRestart, ADoneRunIsServedAndAcceptedAfterARestartAndRefus
   ASSERT_TRUE(stored.ok());
   EXPECT_EQ(stored->accepted, (std::vector<std::string>{"A0", "A1", "A2"}));
   EXPECT_EQ(stored->accepted_revision, g.core->revision());
+}
+
+// ---- tag calibrations (store table tag_calibrations, schema v12) ----
+
+constexpr uint64_t kTagDevice = 0xDECA000000000C01ull;
+const Eigen::Vector3d kPoint(3.0, 2.5, 1.0);
+
+// Enrols the tag (auto-approved as a tag) at fake host 9.
+TestBoard& AddTag(GatewayHarness& g, std::vector<std::unique_ptr<TestBoard>>& boards, const KeyPair& key) {
+  boards.push_back(std::make_unique<TestBoard>(kTagDevice, uint8_t(40), key.public_key, 0));
+  g.Attach(*boards.back(), 9);
+  EXPECT_TRUE(boards.back()->Send(boards.back()->HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  EXPECT_TRUE(boards.back()->Send(boards.back()->HelloFrame(v1::ROLE_TAG)));
+  g.Pump();
+  const GatewayDevice* d = g.core->registry().Find(kTagDevice);
+  EXPECT_TRUE(d != nullptr && d->record.state == DeviceState::kApproved && d->record.role == DeviceRole::kTag);
+  return *boards.back();
+}
+
+uint32_t StartTag(GatewayHarness& g) {
+  TagCalibrationRequest req;
+  req.tag = kTagDevice;
+  req.point_m = kPoint;
+  req.duration_s = 2;
+  req.who = "carol";
+  auto r = g.Control([&](GatewayCore& c, auto done) { c.StartTagCalibration(req, done); });
+  EXPECT_TRUE(r.has_value() && r->ok()) << (r ? r->status().ToString() : "pending");
+  return r && r->ok() ? (*r)->tag_calibration : 0;
+}
+
+// The tag's RangeReports at kPoint for `seconds`, 10 a second: every range 4.7 cm long (its delay
+// about 20 ticks late, TX + RX), minus the power bias the tag subtracts.
+void TagRanges(GatewayHarness& g, TestBoard& tag, double seconds) {
+  for (int k = 0; k < int(seconds * 10); ++k) {
+    std::vector<std::pair<uint32_t, float>> ranges;
+    for (int i = 0; i < 4; ++i) {
+      const double d = (Eigen::Vector3d(kXyz[i][0], kXyz[i][1], kXyz[i][2]) - kPoint).norm();
+      ranges.push_back({g.core->registry().Find(AnchorDevice(i))->record.short_address.value_or(0),
+                        float(d + 0.047 - PowerRangeBiasM(-80))});
+    }
+    ASSERT_TRUE(tag.Send(tag.SealedFrame(TestBoard::RangeUplink(uint32_t(k + 1), uint64_t(k) * 100'000'000, ranges))));
+    g.Run(100 * kMs, 100 * kMs);
+  }
+}
+
+TEST(GatewayCalibrationRestart, ATagCalibrationCutByARestartComesBackFailed) {
+  Site site;
+  std::vector<std::unique_ptr<TestBoard>> boards;
+  uint32_t id = 0;
+  {
+    GatewayHarness g(site.dir.path(), site.key, site.Options());
+    ASSERT_NO_FATAL_FAILURE(SetUpSite(g, boards, site.key));
+    TestBoard& tag = AddTag(g, boards, site.key);
+    id = StartTag(g);
+    ASSERT_NE(id, 0u);
+    ASSERT_NO_FATAL_FAILURE(TagRanges(g, tag, 0.5));
+    auto stored = g.store->GetTagCalibration(id);
+    ASSERT_TRUE(stored.ok()) << stored.status().ToString();
+    EXPECT_EQ(stored->state, "collecting");
+    EXPECT_EQ(stored->who, "carol");
+  }  // uwbd stops while the tag's ranges are collected
+  GatewayHarness g(site.dir.path(), site.key, site.Options());
+  const TagCalibration* t = g.core->tag_calibration();
+  ASSERT_NE(t, nullptr);
+  EXPECT_EQ(t->id(), id);
+  EXPECT_EQ(t->state(), TagCalibrationState::kFailed);
+  EXPECT_EQ(t->message(), kRestartedDuringTagCalibration);
+  auto stored = g.store->GetTagCalibration(id);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_EQ(stored->state, "failed");
+  EXPECT_TRUE(stored->finished_at_ms.has_value());
+  auto acc = g.Control([&](GatewayCore& c, auto done) { c.AcceptTagCalibration(id, false, "op", done); });
+  ASSERT_TRUE(acc.has_value());
+  EXPECT_EQ(acc->status().code(), StatusCode::kFailedPrecondition);
+}
+
+TEST(GatewayCalibrationRestart, ADoneTagCalibrationIsAcceptedAfterARestartUnlessTheTagsDelayChanged) {
+  Site site;
+  std::vector<std::unique_ptr<TestBoard>> boards;
+  uint32_t id = 0;
+  uint16_t proposed = 0;
+  {
+    GatewayHarness g(site.dir.path(), site.key, site.Options());
+    ASSERT_NO_FATAL_FAILURE(SetUpSite(g, boards, site.key));
+    TestBoard& tag = AddTag(g, boards, site.key);
+    id = StartTag(g);
+    ASSERT_NE(id, 0u);
+    ASSERT_NO_FATAL_FAILURE(TagRanges(g, tag, 2.5));
+    const TagCalibration* t = g.core->tag_calibration();
+    ASSERT_EQ(t->state(), TagCalibrationState::kDone) << t->message();
+    proposed = t->result()->proposed_register_ticks;
+    // 4.7 cm = a combined error of 2 x 0.047 / 4.69 mm = 20 ticks, within the solver's stated 3 sigma.
+    EXPECT_NEAR(t->result()->delay_error_ticks, 2 * 0.047 / kMetresPerDeviceTick, 3 * t->result()->sigma_ticks);
+    EXPECT_GT(proposed, 16385);
+    auto stored = g.store->GetTagCalibration(id);
+    ASSERT_TRUE(stored.ok());
+    EXPECT_EQ(stored->state, "done");
+    EXPECT_EQ(stored->current_delay_ticks, 16385);
+  }
+  // Meanwhile the tag's stored delay changed (another edit of the same database).
+  {
+    auto store = Store::Open(site.dir.path() + "/uwbd.db");
+    ASSERT_TRUE(store.ok());
+    ASSERT_TRUE((*store)->SetDeviceAntennaDelay(kTagDevice, 16400, "dave", "by hand").ok());
+  }
+  {
+    GatewayHarness g(site.dir.path(), site.key, site.Options());
+    const TagCalibration* t = g.core->tag_calibration();
+    ASSERT_NE(t, nullptr);
+    ASSERT_EQ(t->state(), TagCalibrationState::kDone) << "served again after the restart";
+    ASSERT_NE(t->result(), nullptr);
+    EXPECT_EQ(t->result()->proposed_register_ticks, proposed);
+    EXPECT_EQ(t->anchors().size(), 4u);
+    EXPECT_EQ(t->request().who, "carol");
+    auto acc = g.Control([&](GatewayCore& c, auto done) { c.AcceptTagCalibration(id, false, "erin", done); });
+    ASSERT_TRUE(acc.has_value());
+    EXPECT_EQ(acc->status().code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(std::string(acc->status().message()).find("the tag's delay changed since it started (16385 -> 16400"),
+              std::string::npos)
+        << acc->status().message();
+    EXPECT_EQ(g.store->GetDevice(kTagDevice)->antenna_delay_ticks.value_or(0), 16400) << "nothing written";
+    // Set back to where the calibration started: it is accepted after the restart.
+    ASSERT_TRUE(g.store->SetDeviceAntennaDelay(kTagDevice, 16385, "dave", "by hand").ok());
+  }
+  GatewayHarness g(site.dir.path(), site.key, site.Options());
+  auto acc = g.Control([&](GatewayCore& c, auto done) { c.AcceptTagCalibration(id, false, "erin", done); });
+  ASSERT_TRUE(acc.has_value());
+  ASSERT_TRUE(acc->ok()) << acc->status().ToString();
+  EXPECT_EQ(g.store->GetDevice(kTagDevice)->antenna_delay_ticks.value_or(0), proposed);
+  auto stored = g.store->GetTagCalibration(id);
+  ASSERT_TRUE(stored.ok());
+  EXPECT_TRUE(stored->accepted);
+  EXPECT_GT(stored->settings_sequence, 0u);
+  auto listed = g.store->ListTagCalibrations();
+  ASSERT_TRUE(listed.ok());
+  ASSERT_EQ(listed->size(), 1u);
+  // A record read back is the calibration as stored.
+  auto back = FromRecord(listed->front());
+  ASSERT_TRUE(back.ok());
+  EXPECT_TRUE((*back)->accepted());
+  EXPECT_EQ((*back)->result()->proposed_register_ticks, proposed);
 }
 
 }  // namespace
