@@ -6,7 +6,8 @@
 // GET it until DONE (the proposal within 3 ticks of the truth, not flagged), POST .../accept, the
 // tag acks the BoardSettings, and its position error drops (server estimate 0.59 -> 0.03 m,
 // onboard 0.56 -> 0.10 m). A wrong point is flagged and refused without force; `uwbctl calibrate
-// tag` runs once more. About 27 s.
+// tag` runs once more; GET /v1/calibration/tags and `uwbctl calibrate tag --list` list all three
+// kept calibrations newest first. About 27 s.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -169,6 +170,29 @@ TEST(TagCalibrationLive, UncalibratedTagAtAKnownPointAcceptAckAndItsErrorDrops) 
   EXPECT_NE(ctl.output().find("collecting"), std::string::npos) << ctl.output();  // progress lines
   EXPECT_NE(ctl.output().find("RESID_CM"), std::string::npos) << ctl.output();
   EXPECT_NE(ctl.output().find("delay " + std::to_string(proposed) + " -> "), std::string::npos) << ctl.output();
+
+  // Every calibration is kept (store table tag_calibrations): listed newest first, and an older one
+  // read by id with its result and acceptance.
+  const uint32_t wrong_id = w.json.value("calibration_id", 0u);
+  Reply list = site.Admin(http::verb::get, "/v1/calibration/tags");
+  ASSERT_EQ(list.status, 200u) << list.body;
+  ASSERT_TRUE(list.json.contains("calibrations")) << list.body;
+  ASSERT_EQ(list.json["calibrations"].size(), 3u) << list.body;
+  EXPECT_EQ(list.json["calibrations"][1].value("calibration_id", 0u), id) << list.body;
+  EXPECT_EQ(list.json["calibrations"][2].value("calibration_id", 0u), wrong_id) << list.body;
+  EXPECT_TRUE(list.json["calibrations"][1].value("accepted", false)) << list.body;
+  EXPECT_GT(list.json["calibrations"][0].value("started_at_ms", std::string("0")),
+            list.json["calibrations"][2].value("started_at_ms", std::string("0"))) << list.body;
+  Reply old = site.Admin(http::verb::get, "/v1/calibration/tags/" + std::to_string(id));
+  ASSERT_EQ(old.status, 200u) << old.body;
+  EXPECT_EQ(int(old.json.value("proposed_delay_ticks", 0u)), proposed) << old.body;
+  EXPECT_TRUE(old.json.value("acked", false)) << old.body;
+  ChildProcess ls(UWBCTL_BINARY, {"calibrate", "tag", "--list", "--server", "127.0.0.1:" + std::to_string(site.grpc_port()),
+                                  "--state-dir", site.state_dir()});
+  ASSERT_EQ(ls.WaitExit(std::chrono::seconds(30)), 0) << ls.output();
+  std::printf("%s", ls.output().c_str());
+  EXPECT_NE(ls.output().find(std::to_string(wrong_id)), std::string::npos) << ls.output();
+  EXPECT_NE(ls.output().find("acked"), std::string::npos) << ls.output();
   sim.Stop(SIGINT);
   EXPECT_EQ(site.Stop(), 0) << site.process().output();
 }

@@ -589,6 +589,23 @@ export class Scenarios {
     const rowStates = await tid(page, 'calib-row').evaluateAll((els) => els.filter((e) => e.getAttribute('data-accepted') === 'true').map((e) => e.getAttribute('data-anchor-id')));
     if (rowStates.sort().join(',') !== [...pick].sort().join(',')) throw new Error(`rows marked accepted: ${rowStates}`);
     await this.screenshot(page, 'calibrate-accepted');
+
+    // The kept runs: this one first (2 accepted), the one started through the API before it; opening
+    // the older one shows its result, read-only (uwbd accepts only the latest run).
+    const otherId = other.run_id;
+    await waitFor('the runs list with both runs, this one accepted', async () => {
+      const listed = await tid(page, 'calib-run-row').evaluateAll((els) => els.map((e) => e.getAttribute('data-run-id')));
+      const firstAccepted = await page.locator(`[data-testid="calib-run-row"][data-run-id="${runId}"] td:nth-of-type(6)`).textContent().catch(() => '');
+      return listed[0] === String(runId) && listed.includes(String(otherId)) && firstAccepted.trim() === '2';
+    }, 10000, 300);
+    await page.locator(`[data-testid="calib-run-open"][data-run-id="${otherId}"]`).click();
+    await waitFor(`the page to show run ${otherId}`, async () => (await progress.getAttribute('data-run-id')) === String(otherId), 10000);
+    if ((await site.api('GET', `/v1/calibration/runs/${otherId}`)).state === 'CALIBRATION_STATE_DONE') {
+      await waitFor(`run ${otherId}'s table`, async () => (await tid(page, 'calib-table').getAttribute('data-run-id').catch(() => '')) === String(otherId), 10000);
+      if (!(await tid(page, 'calib-accept-all').isDisabled())) throw new Error(`older run ${otherId}: accept-all is enabled`);
+      await tid(page, 'calib-older').waitFor({ state: 'visible', timeout: 5000 });
+    }
+    await this.screenshot(page, 'calibrate-older-run');
     Scenarios.assertNoErrors(page, 'the calibrate page');
   }
 

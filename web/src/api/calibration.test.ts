@@ -5,6 +5,7 @@ import {
   flagText,
   progressFraction,
   progressText,
+  runListRows,
   startRequest,
   type CalibrationAnchor,
   type CalibrationRun,
@@ -112,5 +113,34 @@ describe('acceptBody', () => {
     expect(acceptBody(r, ['B', 'A'])).toEqual({ anchors: [] });
     expect(acceptBody(r, ['B'])).toEqual({ anchors: ['B'] });
     expect(acceptBody(r, [])).toBeNull();
+  });
+});
+
+describe('runListRows', () => {
+  const run = (o: Partial<CalibrationRun>): CalibrationRun => ({
+    run_id: 1, state: 'CALIBRATION_STATE_DONE', config_revision: '3', pairs_heard: 10, pairs_expected: 10, slots_done: 10,
+    slots_per_initiator: 10, samples: '200', elapsed_s: 1.3, ranging_s: 1, message: '', complete: true, accepted_revision: '0',
+    ...o,
+  });
+
+  it('one row per kept run, newest first as listed, with counts, who and the UTC start', () => {
+    const rows = runListRows([
+      run({ run_id: 9, who: 'alice', started_at_ms: '1766396467000', anchors: [anchor({ anchor_id: 'A' }), anchor({ anchor_id: 'B', acceptable: false })] }),
+      run({ run_id: 7, state: 'CALIBRATION_STATE_FAILED', message: 'uwbd restarted during the run', anchors: [] }),
+    ]);
+    expect(rows.map((r) => r.runId)).toEqual([9, 7]);
+    expect(rows[0]).toMatchObject({ state: 'done', who: 'alice', anchors: 2, acceptable: 1, accepted: 0, canAccept: true });
+    expect(rows[0].started).toBe('2025-12-22 09:41:07 UTC');
+    expect(rows[1]).toMatchObject({ state: 'failed', started: '—', canAccept: false, message: 'uwbd restarted during the run' });
+  });
+
+  it('only the newest DONE run with an open acceptable anchor can be accepted', () => {
+    const rows = runListRows([
+      run({ run_id: 5, anchors: [anchor({ accepted: true })] }),
+      run({ run_id: 4, anchors: [anchor()] }),
+    ]);
+    expect(rows.map((r) => r.canAccept)).toEqual([false, false]);
+    expect(runListRows([run({ run_id: 4, anchors: [anchor()] })])[0].canAccept).toBe(true);
+    expect(runListRows([run({ state: 'CALIBRATION_STATE_COLLECTING', anchors: [anchor()] })])[0].canAccept).toBe(false);
   });
 });

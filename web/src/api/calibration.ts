@@ -1,6 +1,7 @@
 // Calibration runs (issue 13; proto/uwb/v1/calibration.proto, REST /v1/calibration/runs): the JSON
-// shapes, the start request from the page's form, progress text, and per anchor what the result
-// proposes against today's survey (deltas, the horizontal uncertainty ellipse, flags in words).
+// shapes, the start request from the page's form, progress text, the list of kept runs, and per
+// anchor what the result proposes against today's survey (deltas, the horizontal uncertainty
+// ellipse, flags in words).
 // Units: metres, DW3000 ticks (15.65 ps, 4.69 mm of light), seconds. Pure functions, no DOM.
 import { num } from './json';
 import { covarianceEllipse, K_3SIGMA_2D, type Ellipse } from '../math/ellipse';
@@ -76,6 +77,57 @@ export interface CalibrationRun {
   accepted_revision: string;
   /** Self-survey: the proposals' frame in words (the survey's after alignment, or the constraints'). */
   frame?: string;
+  who?: string;
+  /** Wall clock, ms since the Unix epoch (int64: a string in the JSON mapping); 0 / absent: not yet. */
+  started_at_ms?: string | number;
+  finished_at_ms?: string | number;
+}
+
+/** GET /v1/calibration/runs: the runs uwbd keeps (the newest 50), newest first. */
+export interface ListCalibrationRunsResponse {
+  runs?: CalibrationRun[];
+}
+
+/** One line of the page's list of kept runs. */
+export interface RunListRow {
+  runId: number;
+  state: string;
+  /** "2026-12-22 09:41:07 UTC", or "—". */
+  started: string;
+  who: string;
+  anchors: number;
+  acceptable: number;
+  accepted: number;
+  /** The newest run (uwbd accepts only that one), DONE, with acceptable anchors not accepted yet. */
+  canAccept: boolean;
+  message: string;
+}
+
+/** "2026-12-22 09:41:07 UTC" of a wall-clock ms (UTC), "—" for 0 or absent. */
+export function wallText(ms: string | number | undefined): string {
+  const v = num(ms);
+  if (!(v > 0)) return '—';
+  return new Date(v).toISOString().replace('T', ' ').replace(/\.\d+Z$/, ' UTC');
+}
+
+/** The list's rows, in the server's order (newest first). */
+export function runListRows(runs: CalibrationRun[]): RunListRow[] {
+  return runs.map((r, i) => {
+    const anchors = r.anchors ?? [];
+    const acceptable = anchors.filter((a) => a.acceptable).length;
+    const accepted = anchors.filter((a) => a.accepted).length;
+    return {
+      runId: num(r.run_id),
+      state: stateShort(r.state),
+      started: wallText(r.started_at_ms),
+      who: r.who ?? '',
+      anchors: anchors.length,
+      acceptable,
+      accepted,
+      canAccept: i === 0 && r.state === 'CALIBRATION_STATE_DONE' && anchors.some((a) => a.acceptable && !a.accepted),
+      message: r.message ?? '',
+    };
+  });
 }
 
 export interface AcceptCalibrationResponse {

@@ -5,6 +5,9 @@
 // the displacement of an anchor flagged "moved, or wrong survey"), and accept all or the ticked
 // anchors (POST .../accept after a confirmation). Nothing changes on the boards before that accept;
 // after it the ack panel shows the boards acking the new config revision, as for any survey edit.
+// Below the form, the runs uwbd keeps (GET /v1/calibration/runs, newest first, across restarts):
+// "Open" shows that run's progress or result here (and a DONE one can be accepted from it; the
+// server accepts only the latest run and says so otherwise).
 // The server's error messages are shown as they come (calib-error and a toast). Main thread only.
 import * as L from 'leaflet';
 import type { App, View } from '../app';
@@ -17,9 +20,11 @@ import {
   isFinished,
   progressFraction,
   progressText,
+  runListRows,
   startRequest,
   stateShort,
   type AcceptCalibrationResponse,
+  type ListCalibrationRunsResponse,
   type CalibrationAnchor,
   type CalibrationRun,
   type StartCalibrationRequest,
@@ -56,6 +61,10 @@ export class CalibrateView implements View {
   private readonly progressBar: HTMLProgressElement;
   private readonly progressText: HTMLElement;
   private readonly resultEl: HTMLElement;
+  private readonly runsEl: HTMLElement;
+  private runsKey = '';
+  /** The newest kept run (the only one uwbd accepts), from the list; 0 until listed. */
+  private latestRunId = 0;
   private readonly mapEl: HTMLElement;
   private readonly magnify: HTMLSelectElement;
   private map: L.Map | null = null;
@@ -90,6 +99,7 @@ export class CalibrateView implements View {
     this.progressEl = h('div', { testid: 'calib-progress', class: 'calib-progress', role: 'status', 'aria-live': 'polite', 'data-state': 'none' },
       this.progressBar, ' ', this.progressText);
     this.resultEl = h('section', { class: 'calib-result', 'aria-label': 'Calibration result' });
+    this.runsEl = h('section', { testid: 'calib-runs', class: 'calib-runs', 'aria-label': 'Kept calibration runs' });
     this.mapEl = h('div', { testid: 'calib-map', class: 'map calib-map', role: 'img', 'aria-label': 'Calibration result on the site map' });
     this.magnify = h('select', { id: 'calib-magnify', testid: 'calib-magnify' },
       ...MAGNIFY.map((m) => h('option', { value: String(m), selected: m === 10 }, `×${m}`)));
@@ -123,7 +133,7 @@ export class CalibrateView implements View {
       h('p', { class: 'hint' }, 'A run makes the anchors range each other for a few seconds (tags keep ranging), then proposes antenna delays ',
         'and/or positions. Nothing changes on the boards until you accept; an accept is a survey edit with history and a new config revision.'),
       form, this.errorEl, this.progressEl, this.resultEl,
-      h('div', { class: 'map-wrap' }, this.mapEl, mapSide));
+      h('div', { class: 'map-wrap' }, this.mapEl, mapSide), this.runsEl);
 
     this.startBtn.addEventListener('click', () => void this.start());
     this.selfSurvey.addEventListener('change', () => this.syncForm());
@@ -138,6 +148,7 @@ export class CalibrateView implements View {
     if (!this.map) this.initMap();
     requestAnimationFrame(() => this.map?.invalidateSize());
     void this.refresh(0, true);  // the latest run, also one started elsewhere (uwbctl calibrate)
+    void this.loadRuns();
   }
 
   hide(): void {
@@ -266,6 +277,60 @@ export class CalibrateView implements View {
     this.renderResult();
     this.drawMap();
     if (!finished) this.schedule(run.run_id);
+    // The list follows the shown run's state and acceptance (a new run, finished, accepted).
+    const key = `${run.run_id}:${run.state}:${(run.anchors ?? []).filter((a) => a.accepted).length}`;
+    if (key !== this.runsKey) {
+      this.runsKey = key;
+      void this.loadRuns();
+    }
+  }
+
+  // ---- kept runs ----
+
+  /** GET /v1/calibration/runs and draw the list; a failure shows in the list, not as a toast. */
+  private async loadRuns(): Promise<void> {
+    try {
+      const r = await this.app.api.get<ListCalibrationRunsResponse>('/v1/calibration/runs?limit=20');
+      this.renderRuns(r.runs ?? []);
+    } catch (e) {
+      clear(this.runsEl);
+      this.runsEl.append(h('h2', {}, 'Earlier runs'), h('p', { class: 'problems' }, `runs not listed: ${e instanceof Error ? e.message : String(e)}`));
+    }
+  }
+
+  private renderRuns(runs: CalibrationRun[]): void {
+    clear(this.runsEl);
+    this.runsEl.append(h('h2', {}, 'Earlier runs'));
+    const rows = runListRows(runs);
+    const latest = rows[0]?.runId ?? 0;
+    if (latest !== this.latestRunId) {
+      this.latestRunId = latest;
+      this.renderResult();
+    }
+    if (rows.length === 0) {
+      this.runsEl.append(h('p', { class: 'muted' }, 'No calibration run kept yet.'));
+      return;
+    }
+    const head = ['Run', 'State', 'Started', 'Who', 'Anchors', 'Acceptable', 'Accepted', 'Message', ''];
+    const tbody = h('tbody');
+    for (const r of rows) {
+      const open = h('button', { type: 'button', class: 'secondary', testid: 'calib-run-open', 'data-run-id': String(r.runId) },
+        r.canAccept ? 'Open (accept)' : 'Open');
+      open.addEventListener('click', () => {
+        this.request = null;  // not started here: the frame note says so
+        void this.refresh(r.runId);
+      });
+      const shown = this.run?.run_id === r.runId;
+      tbody.append(h('tr', { testid: 'calib-run-row', 'data-run-id': String(r.runId), 'data-state': r.state,
+        'data-can-accept': String(r.canAccept), class: shown ? 'row-selected' : undefined },
+      h('th', { scope: 'row' }, String(r.runId)), h('td', {}, r.state), h('td', {}, r.started), h('td', {}, r.who),
+      h('td', { class: 'num' }, String(r.anchors)), h('td', { class: 'num' }, String(r.acceptable)),
+      h('td', { class: 'num' }, String(r.accepted)), h('td', { class: 'small' }, r.message), h('td', {}, open)));
+    }
+    this.runsEl.append(h('div', { class: 'table-wrap' },
+      h('table', { testid: 'calib-runs-table', class: 'grid-table' },
+        h('caption', {}, 'The runs uwbd keeps (the newest 50, across restarts), newest first. Only the latest can be accepted.'),
+        h('thead', {}, h('tr', {}, ...head.map((t) => h('th', { scope: 'col' }, t)))), tbody)));
   }
 
   private renderResult(): void {
@@ -301,14 +366,17 @@ export class CalibrateView implements View {
     const acceptSel = h('button', { type: 'button', testid: 'calib-accept' }, 'Accept ticked');
     const acceptAll = h('button', { type: 'button', testid: 'calib-accept-all', class: 'secondary' }, 'Accept all acceptable');
     const open = anchors.filter((a) => a.acceptable && !a.accepted);
-    acceptAll.disabled = open.length === 0;
-    acceptSel.disabled = this.chosen.size === 0;
-    tbody.addEventListener('change', () => (acceptSel.disabled = this.chosen.size === 0 || this.busy));
+    // uwbd accepts only its latest run: an older one opened from the list is shown read-only.
+    const older = this.latestRunId !== 0 && run.run_id !== this.latestRunId;
+    acceptAll.disabled = open.length === 0 || older;
+    acceptSel.disabled = this.chosen.size === 0 || older;
+    tbody.addEventListener('change', () => (acceptSel.disabled = this.chosen.size === 0 || this.busy || older));
     acceptSel.addEventListener('click', () => void this.accept([...this.chosen]));
     acceptAll.addEventListener('click', () => void this.accept(open.map((a) => a.anchor_id)));
     const accepted = anchors.filter((a) => a.accepted).map((a) => a.anchor_id);
     this.resultEl.append(h('div', { class: 'table-wrap' }, table),
       h('div', { class: 'toolbar' }, acceptSel, acceptAll,
+        older ? h('span', { testid: 'calib-older', class: 'muted' }, `Run ${run.run_id} is not the latest (${this.latestRunId}): uwbd accepts only the latest run. `) : null,
         accepted.length
           ? h('span', { testid: 'calib-accepted', 'data-revision': String(num(run.accepted_revision)), 'data-anchors': accepted.join(',') },
             `Accepted ${accepted.join(', ')} in config revision ${num(run.accepted_revision)}.`)
