@@ -54,6 +54,9 @@ void Fill(const CalibrationRun& run, int64_t now_ns, api::CalibrationRun* out) {
   plan->set_peers_per_slot(p.plan.peers_per_slot);
   plan->set_slots_per_initiator(p.plan.slots_per_initiator);
   plan->set_ranging_s(p.plan.ranging_s);
+  plan->set_tag_slots(p.plan.tag_slots);
+  plan->set_tag_slots_normal(p.plan.tag_slots_normal);
+  plan->set_original_superframe_us(p.plan.original_superframe_us);
   if (run.state() != CalibrationState::kDone) return;
   const CalibrationResult& r = run.result();
   out->set_complete(r.complete);

@@ -73,6 +73,14 @@ describe('progress', () => {
     expect(progressFraction(run({ state: 'CALIBRATION_STATE_FAILED', message: 'no inter-anchor range arrived' }))).toBe(1);
     expect(progressText(run({ state: 'CALIBRATION_STATE_FAILED', message: 'no range' }))).toMatch(/failed: .* — no range$/);
   });
+  it('under per-tag scheduling says what the tags keep (and a stretched superframe)', () => {
+    const plan = { superframe_period_us: 100000, slot_length_us: 6700, initiators: 5, peers_per_slot: 4, slots_per_initiator: 10, ranging_s: 1 };
+    expect(progressText(run({ plan: { ...plan, tag_slots: 31, tag_slots_normal: 48, original_superframe_us: 100000 } })))
+      .toBe('run 3 collecting: 7 of 10 pairs heard, slot 4 / 10, 212 ranges, 2.3 s, tags keep 31 of 48 slots');
+    expect(progressText(run({ plan: { ...plan, superframe_period_us: 192000, tag_slots: 48, tag_slots_normal: 48, original_superframe_us: 100000 } })))
+      .toMatch(/tags keep 48 of 48 slots \(superframe 192 ms, was 100 ms\)$/);
+    expect(progressText(run({ plan }))).not.toMatch(/tags keep/);
+  });
 });
 
 describe('compareAnchor', () => {

@@ -56,6 +56,10 @@ export interface CalibrationPlan {
   peers_per_slot: number;
   slots_per_initiator: number;
   ranging_s: number;
+  /** Per-tag scheduling only: the tags' slots per superframe during the run and without it. */
+  tag_slots?: number;
+  tag_slots_normal?: number;
+  original_superframe_us?: number;
 }
 
 export interface CalibrationRun {
@@ -225,6 +229,12 @@ export function progressText(r: CalibrationRun): string {
   const parts = [`${num(r.pairs_heard)} of ${num(r.pairs_expected)} pairs heard`];
   if (num(r.slots_per_initiator) > 0) parts.push(`slot ${num(r.slots_done)} / ${num(r.slots_per_initiator)}`);
   parts.push(`${num(r.samples)} ranges`, `${num(r.elapsed_s).toFixed(1)} s`);
+  // Under per-tag scheduling: what the tags keep while the run lasts.
+  if (r.plan && num(r.plan.tag_slots_normal) > 0) {
+    const sf = num(r.plan.superframe_period_us), was = num(r.plan.original_superframe_us);
+    parts.push(`tags keep ${num(r.plan.tag_slots)} of ${num(r.plan.tag_slots_normal)} slots` +
+      (was > 0 && sf > was ? ` (superframe ${sf / 1000} ms, was ${was / 1000} ms)` : ''));
+  }
   const msg = r.message ? ` — ${r.message}` : '';
   return `${head}: ${parts.join(', ')}${msg}`;
 }
