@@ -9,4 +9,5 @@ uwb_warnings(uwbd_configpush)
 
 uwb_add_test(NAME uwbd_configpush_test SOURCES tdma_plan_test.cpp site_config_test.cpp retry_backoff_test.cpp
              config_parts_test.cpp
+             calibration_plan_test.cpp
              LIBS uwbd_configpush uwb_firmware_app)

@@ -5,6 +5,7 @@ import {
   flagText,
   progressFraction,
   progressText,
+  runListRows,
   startRequest,
   type CalibrationAnchor,
   type CalibrationRun,
@@ -72,6 +73,14 @@ describe('progress', () => {
     expect(progressFraction(run({ state: 'CALIBRATION_STATE_FAILED', message: 'no inter-anchor range arrived' }))).toBe(1);
     expect(progressText(run({ state: 'CALIBRATION_STATE_FAILED', message: 'no range' }))).toMatch(/failed: .* — no range$/);
   });
+  it('under per-tag scheduling says what the tags keep (and a stretched superframe)', () => {
+    const plan = { superframe_period_us: 100000, slot_length_us: 6700, initiators: 5, peers_per_slot: 4, slots_per_initiator: 10, ranging_s: 1 };
+    expect(progressText(run({ plan: { ...plan, tag_slots: 31, tag_slots_normal: 48, original_superframe_us: 100000 } })))
+      .toBe('run 3 collecting: 7 of 10 pairs heard, slot 4 / 10, 212 ranges, 2.3 s, tags keep 31 of 48 slots');
+    expect(progressText(run({ plan: { ...plan, superframe_period_us: 192000, tag_slots: 48, tag_slots_normal: 48, original_superframe_us: 100000 } })))
+      .toMatch(/tags keep 48 of 48 slots \(superframe 192 ms, was 100 ms\)$/);
+    expect(progressText(run({ plan }))).not.toMatch(/tags keep/);
+  });
 });
 
 describe('compareAnchor', () => {
@@ -112,5 +121,34 @@ describe('acceptBody', () => {
     expect(acceptBody(r, ['B', 'A'])).toEqual({ anchors: [] });
     expect(acceptBody(r, ['B'])).toEqual({ anchors: ['B'] });
     expect(acceptBody(r, [])).toBeNull();
+  });
+});
+
+describe('runListRows', () => {
+  const run = (o: Partial<CalibrationRun>): CalibrationRun => ({
+    run_id: 1, state: 'CALIBRATION_STATE_DONE', config_revision: '3', pairs_heard: 10, pairs_expected: 10, slots_done: 10,
+    slots_per_initiator: 10, samples: '200', elapsed_s: 1.3, ranging_s: 1, message: '', complete: true, accepted_revision: '0',
+    ...o,
+  });
+
+  it('one row per kept run, newest first as listed, with counts, who and the UTC start', () => {
+    const rows = runListRows([
+      run({ run_id: 9, who: 'alice', started_at_ms: '1766396467000', anchors: [anchor({ anchor_id: 'A' }), anchor({ anchor_id: 'B', acceptable: false })] }),
+      run({ run_id: 7, state: 'CALIBRATION_STATE_FAILED', message: 'uwbd restarted during the run', anchors: [] }),
+    ]);
+    expect(rows.map((r) => r.runId)).toEqual([9, 7]);
+    expect(rows[0]).toMatchObject({ state: 'done', who: 'alice', anchors: 2, acceptable: 1, accepted: 0, canAccept: true });
+    expect(rows[0].started).toBe('2025-12-22 09:41:07 UTC');
+    expect(rows[1]).toMatchObject({ state: 'failed', started: '—', canAccept: false, message: 'uwbd restarted during the run' });
+  });
+
+  it('only the newest DONE run with an open acceptable anchor can be accepted', () => {
+    const rows = runListRows([
+      run({ run_id: 5, anchors: [anchor({ accepted: true })] }),
+      run({ run_id: 4, anchors: [anchor()] }),
+    ]);
+    expect(rows.map((r) => r.canAccept)).toEqual([false, false]);
+    expect(runListRows([run({ run_id: 4, anchors: [anchor()] })])[0].canAccept).toBe(true);
+    expect(runListRows([run({ state: 'CALIBRATION_STATE_COLLECTING', anchors: [anchor()] })])[0].canAccept).toBe(false);
   });
 });
