@@ -11,6 +11,8 @@
 # Configures and builds the `fuzz` preset first when needed (clang; only the fuzz targets and the
 # libraries they link). Prints executions and coverage (libFuzzer's cov:/ft:) per target at the end.
 # Extra libFuzzer flags can be given in UWB_FUZZ_FLAGS (e.g. UWB_FUZZ_FLAGS=-jobs=2).
+# UWB_FUZZ_PRESET=ci-sanitize uses that preset's tree instead (build/ci-sanitize: the same flags, with
+# the tests; CI step 3 builds it once for its ASan tests and these targets).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -21,18 +23,23 @@ declare -A CI_RUNS=(
   [frame_open]=600000 [uplink]=200000 [config_push]=600000 [ble_config]=1000000 [rest_binding]=120000
   [survey_csv]=300000 [range_log_csv]=300000 [scenario_toml]=60000 [static_files]=120000
 )
-BUILD=build/fuzz
+PRESET=${UWB_FUZZ_PRESET:-fuzz}
+case "$PRESET" in
+  fuzz|ci-sanitize) ;;
+  *) echo "run-fuzz.sh: UWB_FUZZ_PRESET must be fuzz or ci-sanitize, not '$PRESET'" >&2; exit 2 ;;
+esac
+BUILD=build/$PRESET
 BIN=$BUILD/bin
 
-usage() { sed -n '2,14p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
+usage() { sed -n '2,15p' "$0" | sed 's/^# \{0,1\}//'; exit 2; }
 
 build() {
   if [ ! -f "$BUILD/build.ninja" ]; then
-    echo "==> [fuzz] configure"
-    cmake --preset fuzz >/dev/null
+    echo "==> [fuzz] configure ($PRESET)"
+    cmake --preset "$PRESET" >/dev/null
   fi
-  echo "==> [fuzz] build"
-  cmake --build --preset fuzz -j "$(nproc)"
+  echo "==> [fuzz] build ($PRESET: fuzz_targets)"
+  cmake --build --preset "$PRESET" -j "$(nproc)" --target fuzz_targets
 }
 
 # summary TARGET LOG: "TARGET: N executions in S s, cov: C ft: F" from libFuzzer's output.

@@ -6,16 +6,22 @@
 #      images (label mcu, 2-4 min on 2 cores; docs/mcu.md) and the Debian package of the ci build
 #      (label package, about 20 s; as root with CI=true also a real dpkg -i / --purge, about 40 s;
 #      docs/operations.md "Installing the Debian package")
-#   3. configure, build and test the `ci-asan` preset (AddressSanitizer + UBSan) for the code that
-#      handles untrusted input and memory directly: core/ (double build), firmware/ and the simulated
-#      site, the protocol golden vectors, CSV/replay, the gateway's ingest,
-#      config-push, hub and metrics units, the gateway core on its deterministic harness and the
-#      device-protocol attack tests (ASAN_TARGETS below). The float/MCU variants, the gRPC/HTTP
-#      process tests and the web tests run in step 2 only, which keeps the whole run inside its
-#      45-minute budget on 2 cores. UWB_ASAN_ALL=1 builds and tests everything under ASan.
-#   2b. between them: the `fuzz` preset (clang, ASan + UBSan) and every libFuzzer target of fuzz/ for a
-#      fixed number of executions (deploy/run-fuzz.sh --ci; docs/fuzzing.md)
-# Set UWB_SKIP_ASAN=1 to skip step 3, UWB_SKIP_FUZZ=1 to skip step 2b during development.
+#   3. configure the `ci-sanitize` preset (clang, ASan + UBSan, the libraries also carry libFuzzer's
+#      coverage instrumentation; tests and fuzz targets in one tree, build/ci-sanitize) and build, in
+#      one go, every libFuzzer target of fuzz/ and the ASan test subset (ASAN_TARGETS below), so the
+#      sanitized libraries are compiled once for both. Then
+#      3a. run that subset under ASan + UBSan: the code that handles untrusted input and memory
+#          directly: core/ (double build), firmware/ and the simulated site, the protocol golden
+#          vectors, CSV/replay, the gateway's ingest, config-push, hub and metrics units, the gateway
+#          core on its deterministic harness and the device-protocol attack tests. The float/MCU
+#          variants, the gRPC/HTTP process tests and the web tests run in step 2 only, which keeps
+#          the whole run inside its 45-minute budget on 2 cores;
+#      3b. run every fuzz target for a fixed number of executions (deploy/run-fuzz.sh --ci with
+#          UWB_FUZZ_PRESET=ci-sanitize; docs/fuzzing.md).
+#      Warnings are errors in step 2 (gcc) only; clang's extra warnings do not fail step 3.
+# UWB_ASAN_ALL=1 instead builds and tests everything under ASan in the gcc `ci-asan` preset
+# (warnings are errors; step 3 then builds only the fuzz targets). Set UWB_SKIP_ASAN=1 to skip the
+# ASan tests, UWB_SKIP_FUZZ=1 to skip the fuzz runs during development.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -36,6 +42,15 @@ ASAN_TARGETS=(
   uwbd_core_test gateway_core_test gateway_security_test uwbd_ota_test uwbd_firmware_test gateway_ota_test
 )
 
+# ctest_built PRESET: the tests of the executables built in PRESET's tree. Test executables that were
+# not built register as <target>_NOT_BUILT; leave them out, and the script-driven tests labelled `sdk`
+# and `web`, which need the whole tree (uwbd, the installed SDK, the built dashboard), `mcu` (the cross
+# build and qemu images: step 2 ran them; no ASan) and `package` (the Debian package of the whole
+# tree: step 2 ran it).
+ctest_built() {
+  ctest --preset "$1" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web|mcu|package)$'
+}
+
 # run_preset PRESET [TARGET...]: configure, build (all, or only the targets), test what was built.
 run_preset() {
   local preset=$1
@@ -50,23 +65,34 @@ run_preset() {
   else
     cmake --build --preset "$preset" -j "$jobs" --target "$@"
     echo "==> [$preset] test (targets built above)"
-    # Test executables that were not built register as <target>_NOT_BUILT; leave them out, and the
-    # script-driven tests labelled `sdk` and `web`, which need the whole tree (uwbd, the installed SDK,
-    # the built dashboard), `mcu` (the cross build and qemu images: step 2 ran them; no ASan) and
-    # `package` (the Debian package of the whole tree: step 2 ran it).
-    ctest --preset "$preset" -j "$jobs" -E '_NOT_BUILT$' -LE '^(sdk|web|mcu|package)$'
+    ctest_built "$preset"
   fi
 }
 
 run_preset ci
-if [ "${UWB_SKIP_FUZZ:-0}" != "1" ]; then
-  ./deploy/run-fuzz.sh --ci
-fi
-if [ "${UWB_SKIP_ASAN:-0}" != "1" ]; then
-  if [ "${UWB_ASAN_ALL:-0}" = "1" ]; then
-    run_preset ci-asan
-  else
-    run_preset ci-asan "${ASAN_TARGETS[@]}"
+
+# Step 3: one clang sanitizer tree for the ASan subset and the fuzz targets.
+asan_subset=0
+fuzz=0
+[ "${UWB_SKIP_ASAN:-0}" != "1" ] && [ "${UWB_ASAN_ALL:-0}" != "1" ] && asan_subset=1
+[ "${UWB_SKIP_FUZZ:-0}" != "1" ] && fuzz=1
+targets=()
+((fuzz)) && targets+=(fuzz_targets)
+((asan_subset)) && targets+=("${ASAN_TARGETS[@]}")
+if ((${#targets[@]})); then
+  echo "==> [ci-sanitize] configure"
+  cmake --preset ci-sanitize >/dev/null
+  echo "==> [ci-sanitize] build"
+  cmake --build --preset ci-sanitize -j "$jobs" --target "${targets[@]}"
+  if ((asan_subset)); then
+    echo "==> [ci-sanitize] test (ASan subset)"
+    ctest_built ci-sanitize
   fi
+  if ((fuzz)); then
+    UWB_FUZZ_PRESET=ci-sanitize ./deploy/run-fuzz.sh --ci
+  fi
+fi
+if [ "${UWB_SKIP_ASAN:-0}" != "1" ] && [ "${UWB_ASAN_ALL:-0}" = "1" ]; then
+  run_preset ci-asan
 fi
 echo "==> all tests passed"
