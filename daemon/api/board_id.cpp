@@ -179,7 +179,8 @@ std::string BoardIdOpenApi(std::string_view swagger) {
           // A dotted parameter name: walk the request's fields.
           const Descriptor* d = m->input_type();
           const FieldDescriptor* f = nullptr;
-          std::string_view name = prm.value("name", "");
+          const std::string dotted = prm.value("name", "");
+          std::string_view name = dotted;  // into `dotted`, which outlives the walk
           while (d != nullptr && !name.empty()) {
             const size_t dot = name.find('.');
             f = FieldOf(d, std::string(name.substr(0, dot)));

@@ -13,8 +13,6 @@
 namespace uwb::calibration {
 namespace {
 
-constexpr double kK = kMetresPerDeviceTick;
-
 // Number of a board's pairs whose residual is beyond outlier_z sigmas.
 int OutlierPairs(int i, const std::vector<NetworkPair>& pairs, const std::vector<double>& residual, double outlier_z) {
   int n = 0;
