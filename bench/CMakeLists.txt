@@ -35,13 +35,16 @@ endif()
 # accuracy_bench: every estimator (current TagTracker, the frozen pre-issue-11 tracker in
 # bench/legacy/, per-epoch least squares, the window estimator once it exists) on every simulator
 # scenario and several seeds; runs the built uwbsim as a subprocess. Prints a table, asserts nothing.
-add_executable(accuracy_bench accuracy_bench.cpp accuracy_estimators.cpp sim_runner.cpp legacy/tag_tracker.cpp)
+add_executable(accuracy_bench accuracy_bench.cpp accuracy_breakdown.cpp accuracy_estimators.cpp sim_runner.cpp
+  legacy/tag_tracker.cpp)
 target_include_directories(accuracy_bench PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(accuracy_bench PRIVATE uwb_replay uwb_accuracy_report uwb_window uwb_sim uwb_core uwb_csv CLI11::CLI11)
 target_compile_definitions(accuracy_bench PRIVATE UWB_SCENARIO_DIR="${CMAKE_SOURCE_DIR}/firmware/sim/scenarios")
 add_dependencies(accuracy_bench uwbsim)
 uwb_warnings(accuracy_bench)
 uwb_add_test(NAME accuracy_bench_unit_test SOURCES sim_runner_test.cpp sim_runner.cpp LIBS uwb_core LABELS fast)
+uwb_add_test(NAME accuracy_breakdown_test SOURCES accuracy_breakdown_test.cpp accuracy_breakdown.cpp
+  LIBS uwb_replay uwb_core LABELS fast)
 if(UWB_BUILD_TESTS)
   # Smoke run: one short scenario, one seed; the table header and rows must appear (< 20 s).
   add_test(NAME accuracy_bench_smoke

@@ -2,7 +2,8 @@
 // seeds, run causally and UWB-only (bench/README.md "accuracy_bench"). Prints a table and the issue
 // 11 targets beside the measured numbers; asserts nothing (exit code 0 unless a run fails).
 //   accuracy_bench [--scenarios a,b] [--seeds N] [--duration S] [--keep DIR] [--skip S]
-//                  [--no-diagnostics] [--fixed-height a,b] [--uwbsim PATH] [--scenario-dir DIR]
+//                  [--no-diagnostics] [--fixed-height a,b] [--breakdown] [--uwbsim PATH]
+//                  [--scenario-dir DIR]
 #include <CLI/CLI.hpp>
 #include <stdlib.h>
 #include <unistd.h>
@@ -16,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "bench/accuracy_breakdown.h"
 #include "bench/accuracy_estimators.h"
 #include "firmware/sim/scenario.h"
 #include "bench/sim_runner.h"
@@ -67,6 +69,7 @@ struct Options {
   std::vector<std::string> fixed_height;
   bool fixed_height_given = false;
   bool bounds = true;  // give the trackers the scenario's floor box as site bounds
+  bool breakdown = false;  // print where the candidates' error comes from (accuracy_breakdown.h)
   std::string uwbsim;
   std::string scenario_dir = UWB_SCENARIO_DIR;
 };
@@ -207,6 +210,7 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
   std::map<Estimator, std::vector<RunResult>> results;
   std::map<Estimator, std::vector<double>> pooled_errors;
   std::map<Estimator, Pooled> pooled;
+  std::map<Estimator, ErrorBreakdown> breakdown;
   std::string mode_note;
   for (int seed = 1; seed <= o_.seeds; ++seed) {
     const std::string dir = (fs::path(work_) / name / ("seed-" + std::to_string(seed))).string();
@@ -325,6 +329,7 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
         if (st.ok()) st = WriteAccuracyReport(dir + "/report-" + EstimatorName(e), data);
         if (!st.ok()) std::fprintf(stderr, "accuracy_bench: --keep: %s\n", st.message());
       }
+      if (o_.breakdown) breakdown[e].Merge(BreakDownErrors(r.report, *log, *truth));
       // Free the per-fix data; the summaries stay.
       for (auto& [tag, acc] : r.report.tags) acc.fixes = {};
       r.run.tracks = {};
@@ -339,6 +344,13 @@ bool Bench::RunScenario(const ScenarioSpec& spec_in) {
   }
   std::printf("  %s: %.0f s per seed, %s, %s\n", name.c_str(), duration, mode_note.c_str(),
               ranges_only ? "ranges only (rx/fp power ignored)" : "with rx/fp power where the log has it");
+  if (o_.breakdown) {
+    for (Estimator c : kCandidates) {
+      if (!breakdown.count(c)) continue;
+      std::printf("  breakdown %s %s, all seeds (anchors heard in the second before the fix; truth still or "
+                  "moving):\n%s", name.c_str(), EstimatorName(c), FormatBreakdown(breakdown[c], "    ").c_str());
+    }
+  }
   PrintTargets(spec, results, pooled);
   return true;
 }
@@ -459,6 +471,8 @@ int main(int argc, char** argv) {
   app.add_flag("--no-diagnostics", o.no_diagnostics, "ignore rx/fp power in every scenario (ranges only)");
   app.add_option("--fixed-height", fixed_height,
                  "comma-separated scenarios to run in fixed-height mode (default: behind-walls,corridor)");
+  app.add_flag("--breakdown", o.breakdown,
+               "split the ekf and window errors by anchors heard in the last second and still/moving truth");
   app.add_flag("!--no-bounds", o.bounds, "do not give the trackers the site bounds (the scenario's floor box)");
   app.add_option("--uwbsim", o.uwbsim, "the uwbsim binary")->capture_default_str();
   app.add_option("--scenario-dir", o.scenario_dir, "scenario directory")->capture_default_str();

@@ -5,6 +5,7 @@ uwb_core_sources(
   bounded_acquisition.cpp
   epoch_quality.cpp
   filter_settings.cpp
+  floor_prior.cpp
   motion_model.cpp
   nlos.cpp
   range_model.cpp
@@ -17,6 +18,7 @@ uwb_core_test(core_estimation_unit_test
   cv_ekf_test.cpp
   epoch_quality_test.cpp
   filter_settings_test.cpp
+  floor_prior_test.cpp
   motion_model_test.cpp
   nlos_test.cpp
   range_gate_test.cpp

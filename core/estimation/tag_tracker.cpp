@@ -632,12 +632,14 @@ TrackState TagTracker::PredictTo(int64_t t_ns) const {
   if (fixed_height()) {
     TrackFilter<2> f = f2_;
     Predict<2>(f, t_ns_, out.t_ns, false);
+    f.TruncateToFloor(bounds_);  // the reported estimate uses the floor as a prior
     out.position = f.SitePosition();
     out.velocity = f.SiteVelocity();
     out.position_covariance = f.SitePositionCovariance();
   } else {
     TrackFilter<3> f = f3_;
     Predict<3>(f, t_ns_, out.t_ns, false);
+    f.TruncateToFloor(bounds_);  // the reported estimate uses the floor as a prior
     out.position = f.SitePosition();
     out.velocity = f.SiteVelocity();
     out.position_covariance = f.SitePositionCovariance();
