@@ -257,3 +257,51 @@ TEST_F(TagTrackerTest, TagOnAnAnchorGivesNoNaN) {
 
 }  // namespace
 }  // namespace uwb
+
+namespace uwb {
+namespace {
+
+// Two anchors at the two ends of a 2 m wide corridor, then only the west one for a minute while the
+// tag stands still: the held track's doubt across the corridor grows (hold diffusion) past the
+// corridor's width. The reported estimate takes the floor as a prior (floor_prior.h): its variance
+// across is no more than a uniform one's over the 2 m, and it lies on the floor. In a hall as wide
+// as the doubt the same track reports its own, larger variance.
+TrackState HeldInCorridor(const SiteBounds& bounds, TrackerMode* mode) {
+  AnchorTable table;
+  testing::FillTable({Eigen::Vector3d(0.3, 0.4, 2.4), Eigen::Vector3d(29.7, 1.6, 2.4)}, &table);
+  FilterSettings s;
+  s.mode = FilterMode::kFixedHeight;
+  s.fixed_height_m = 1;
+  const Vector3 truth(8, Scalar(1.2), 1);
+  TagTracker tr(&table, s);
+  EXPECT_TRUE(tr.SetBounds(bounds).ok());
+  for (int64_t k = 0; k < 630; ++k) {  // 10 Hz: 3 s both anchors, then 60 s the west one only
+    for (uint16_t i = 0; i < (k < 30 ? 2 : 1); ++i) {
+      RangeObservation o;
+      o.t_ns = k * 100 * kMs + i * 20 * kMs;
+      o.anchor_index = i;
+      o.range_m = (truth - table.at(i).position).norm() + Scalar(0.02) * Scalar((k * 7 + i * 3) % 5 - 2) / 2;
+      tr.Update(o);
+    }
+  }
+  *mode = tr.mode();
+  EXPECT_TRUE(tr.has_fix());
+  return tr.state();
+}
+
+TEST(TagTrackerFloorPrior, HeldTrackInACorridorReportsNoMoreDoubtThanTheFloorAllows) {
+  TrackerMode mode;
+  const TrackState corridor = HeldInCorridor(SiteBounds::Box(0, 0, 30, 2), &mode);
+  EXPECT_EQ(mode, TrackerMode::kUnderDetermined);
+  EXPECT_LT(corridor.position_covariance(1, 1), Scalar(4.0 / 12 + 0.01));
+  EXPECT_GT(corridor.position_covariance(1, 1), Scalar(0.1));
+  EXPECT_GE(corridor.position.y(), 0);
+  EXPECT_LE(corridor.position.y(), 2);
+  const TrackState hall = HeldInCorridor(SiteBounds::Box(0, -20, 30, 22), &mode);
+  EXPECT_EQ(mode, TrackerMode::kUnderDetermined);
+  EXPECT_GT(hall.position_covariance(1, 1), Scalar(0.5));
+  EXPECT_NEAR(hall.position.x(), corridor.position.x(), 0.2);
+}
+
+}  // namespace
+}  // namespace uwb
