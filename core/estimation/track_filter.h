@@ -181,24 +181,10 @@ class TrackFilter {
   // the filter, not the running one: applied at every update it would count the floor again each
   // time. No-op without a floor.
   void TruncateToFloor(const SiteBounds& bounds) {
-    if (!bounds.has_floor()) return;
-    const Eigen::SelfAdjointEigenSolver<Matrix2> eig(ekf_.P().template topLeftCorner<2, 2>().eval());
-    for (int k = 1; k >= 0; --k) {
-      const Vector2 u = eig.eigenvectors().col(k);
-      typename Ekf::StateMatrix P = ekf_.P();
-      typename Ekf::StateVector b = P.template leftCols<2>() * u;  // cov(state, u . xy)
-      const Scalar var = u.dot(b.template head<2>());
-      if (!(var > Scalar(1e-12))) continue;
-      Scalar lo = 0, hi = 0;
-      const Vector2 xy = ekf_.x().template head<2>();
-      if (!FloorChord(bounds, xy, u, &lo, &hi)) continue;
-      const Scalar sigma = std::sqrt(var);
-      if (lo < -5 * sigma && hi > 5 * sigma) continue;  // the floor cuts nothing worth a change
-      const TruncatedMoments m = TruncateNormal(lo, hi, sigma);
-      typename Ekf::StateVector x = ekf_.x() + b * (m.mean / var);
-      P -= (b * b.transpose()) * ((1 - m.variance / var) / var);
-      ekf_.Set(x, P);
-    }
+    typename Ekf::StateVector x = ekf_.x();
+    typename Ekf::StateMatrix P = ekf_.P();
+    TruncateStateToFloor(bounds, &x, &P);
+    ekf_.Set(x, P);
   }
   // 3-D only (no-op in 2-D): state-only pull of z towards `target_z` with variance r_var.
   void PullHeight(Scalar target_z, Scalar r_var) {
