@@ -639,7 +639,8 @@ TrackState TagTracker::PredictTo(int64_t t_ns) const {
   } else {
     TrackFilter<3> f = f3_;
     Predict<3>(f, t_ns_, out.t_ns, false);
-    f.TruncateToFloor(bounds_);  // the reported estimate uses the floor as a prior
+    // No floor prior in 3-D: on paper-grid (a tag on the floor's edge, 1 m jumps) it made the
+    // per-point sigma worse (up to 0.5 m at some points, accuracy_bench, 6 seeds); not understood yet.
     out.position = f.SitePosition();
     out.velocity = f.SiteVelocity();
     out.position_covariance = f.SitePositionCovariance();

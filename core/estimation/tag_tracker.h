@@ -181,8 +181,8 @@ class TagTracker {
   bool still() const { return still_.still; }
   // The online bias (metres) learnt for anchor `anchor_index` (0 when unknown).
   Scalar anchor_bias_m(uint16_t anchor_index) const;
-  // The state at the time of the last processed measurement. It is reported with the site's floor
-  // (if any) applied as a uniform prior (floor_prior.h): along a direction the track is unsure of
+  // The state at the time of the last processed measurement. In fixed-height mode it is reported
+  // with the site's floor (if any) applied as a uniform prior (floor_prior.h): along a direction the track is unsure of
   // beyond the floor's extent there (a corridor's width, seen from anchors at its ends), the
   // estimate moves towards the middle of the floor and its variance shrinks to what the floor
   // allows. The running filter keeps its own estimate (the floor is not counted again at every range).
