@@ -14,6 +14,7 @@
 
 #include "core/common/scalar.h"
 #include "core/estimation/cv_ekf.h"
+#include "core/estimation/floor_prior.h"
 #include "core/estimation/motion_model.h"
 #include "core/estimation/range_model.h"
 #include "core/geometry/site_bounds.h"
@@ -172,6 +173,18 @@ class TrackFilter {
     }
     if (moved) ekf_.Set(x, ekf_.P());
     return moved;
+  }
+  // The floor polygon of `bounds` as a uniform prior on the horizontal position (floor_prior.h):
+  // along each principal axis of the horizontal covariance (the wider first) the Gaussian is cut to
+  // the floor's chord through the estimate; the cut's mean and variance move the whole state
+  // through its covariance (as a measurement along that axis would). Meant for a reported copy of
+  // the filter, not the running one: applied at every update it would count the floor again each
+  // time. No-op without a floor.
+  void TruncateToFloor(const SiteBounds& bounds) {
+    typename Ekf::StateVector x = ekf_.x();
+    typename Ekf::StateMatrix P = ekf_.P();
+    TruncateStateToFloor(bounds, &x, &P);
+    ekf_.Set(x, P);
   }
   // 3-D only (no-op in 2-D): state-only pull of z towards `target_z` with variance r_var.
   void PullHeight(Scalar target_z, Scalar r_var) {
