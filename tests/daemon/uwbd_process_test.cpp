@@ -310,7 +310,14 @@ TEST_F(UwbdProcessTest, CorruptDatabaseStopsStartUpBeforeAnyWrite) {
   UwbdProcess uwbd(Args(), {});
   EXPECT_EQ(uwbd.WaitExit(kStartTimeout), 1) << uwbd.output();
   EXPECT_NE(uwbd.output().find("start-up failed: gateway: "), std::string::npos) << uwbd.output();
-  EXPECT_NE(uwbd.output().find("database " + db + " is corrupt"), std::string::npos) << uwbd.output();
+  // Which check finds it depends on what the page holds: the integrity check ("database D is
+  // corrupt (integrity check: ...)") or, for a page of the schema table, the first read ("open
+  // database D: ... the file is corrupt or not a database and was not modified").
+  const std::string out = uwbd.output();
+  EXPECT_TRUE(out.find("database " + db + " is corrupt") != std::string::npos ||
+              out.find("open database " + db + ": database disk image is malformed") != std::string::npos)
+      << out;
+  EXPECT_NE(out.find("not modified"), std::string::npos) << out;
   EXPECT_EQ(uwb::testing::FileBytes(db), bytes);
   EXPECT_FALSE(std::filesystem::exists(db + "-wal"));
   EXPECT_FALSE(std::filesystem::exists(db + "-shm"));
